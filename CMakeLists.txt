@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.22)
+project(rtwin VERSION 0.1.0 LANGUAGES CXX)
+
+# Digital twin of the UC Berkeley/UCSF RTW slave robot. See README.md.
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
+
+option(RTW_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(RTW_BUILD_BENCHMARKS "Build the Google Benchmark programs (build/bench/)" ON)
+
+# Binaries run from the build tree and the install tree without LD_LIBRARY_PATH.
+set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
+set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(MuJoCo REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+
+# Warnings for our own code only (third-party headers come in as SYSTEM).
+add_library(rtw_warnings INTERFACE)
+target_compile_options(rtw_warnings INTERFACE -Wall -Wextra -Wpedantic)
+
+add_subdirectory(src)
+
+# The thin command-line front end: build/rtwin.
+add_executable(rtwin
+  src/cli/main.cc
+  src/cli/csv_commands.cc
+  src/cli/demo_command.cc
+  src/cli/geometry_command.cc)
+target_link_libraries(rtwin PRIVATE rtw::core mujoco::mujoco CLI11::CLI11
+                      fmt::fmt rtw_warnings)
+set_target_properties(rtwin PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}"
+  BUILD_RPATH "${MuJoCo_LIBRARY_DIR}")
+
+if(RTW_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RTW_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

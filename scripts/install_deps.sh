@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Installs everything rtwin needs on Debian 12: Debian packages (apt) and the
+# pinned MuJoCo wheel in the project-local virtual environment .venv/.
+# Safe to rerun: it only installs what is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Exact pins. MuJoCo comes from the official PyPI wheel (libmujoco + C headers).
+# 4.1.0 is on PyPI but its mujoco-core==4.1.0 dependency is not, so 4.0.1.
+MUJOCO_VERSION=4.0.1
+MATPLOTLIB_VERSION=3.9.2
+
+APT_PACKAGES=(
+  cmake g++ make ninja-build pkg-config git
+  libeigen3-dev libceres-dev libtinyxml-dev
+  liburdfdom-dev liburdfdom-tools
+  libosmesa6-dev ffmpeg
+  libgtest-dev libgmock-dev libbenchmark-dev
+  liborocos-kdl-dev libkdl-parser-dev
+  nlohmann-json3-dev libcli11-dev libfmt-dev
+  python3 python3-venv python3-pip
+)
+
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[install_deps] apt: installing ${missing[*]}"
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "[install_deps] need root (or sudo) to install: ${missing[*]}" >&2; exit 1; }
+    SUDO=sudo
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+# Project-local Python environment with the pinned MuJoCo wheel.
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "[install_deps] creating .venv"
+  "$PY" -m venv .venv
+fi
+want="mujoco==${MUJOCO_VERSION} matplotlib==${MATPLOTLIB_VERSION}"
+if ! .venv/bin/python - "$MUJOCO_VERSION" "$MATPLOTLIB_VERSION" <<'PYEOF' 2>/dev/null
+import sys
+from importlib.metadata import version
+assert version("mujoco") == sys.argv[1]
+assert version("matplotlib") == sys.argv[2]
+PYEOF
+then
+  echo "[install_deps] pip: installing ${want}"
+  .venv/bin/python -m pip install -q --disable-pip-version-check ${want}
+fi
+echo "[install_deps] ok (mujoco ${MUJOCO_VERSION})"

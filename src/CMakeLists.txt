@@ -1,0 +1,18 @@
+# rtw::core: SE(3) helpers, Paden-Kahan subproblems, slave geometry and the
+# closed-form kinematics, CSV and file helpers, the training-box setup.
+add_library(rtw_core
+  csv.cc
+  demo_trajectory.cc
+  geometry.cc
+  geometry_io.cc
+  kinematics.cc
+  training_box.cc
+  urdf_export.cc)
+add_library(rtw::core ALIAS rtw_core)
+target_include_directories(rtw_core PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(rtw_core
+  PUBLIC Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json
+  PRIVATE fmt::fmt urdfdom::urdfdom_model rtw_warnings)
+target_include_directories(rtw_core SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
+find_library(RTW_TINYXML_LIBRARY tinyxml REQUIRED)  # urdfdom's exporter API
+target_link_libraries(rtw_core PRIVATE ${RTW_TINYXML_LIBRARY})

@@ -1,0 +1,44 @@
+// rtwin geometry: print the active geometry, write the serial-equivalent URDF.
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+
+#include "src/cli/commands.h"
+#include "src/geometry_io.h"
+#include "src/urdf_export.h"
+
+namespace rtw::cli {
+
+void AddGeometryOption(CLI::App* command, std::string* path) {
+  command->add_option("--geometry", *path,
+                      "Slave geometry JSON (docs/geometry.md); default: the "
+                      "built-in reference geometry");
+}
+
+SlaveGeometry ActiveGeometry(const std::string& path) {
+  return path.empty() ? ReferenceGeometry() : LoadGeometry(path);
+}
+
+void AddGeometryCommand(CLI::App* app) {
+  struct Args {
+    std::string geometry, urdf;
+    bool json = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app->add_subcommand(
+      "geometry", "Print the active slave geometry as JSON or write its URDF");
+  AddGeometryOption(cmd, &args->geometry);
+  cmd->add_flag("--json", args->json, "Print the geometry as one JSON object (SI units)");
+  cmd->add_option("--urdf", args->urdf,
+                  "Write the 6-DOF serial equivalent of the millirobot (m1..m6) as URDF");
+  cmd->callback([args] {
+    const SlaveGeometry g = ActiveGeometry(args->geometry);
+    if (!args->json && args->urdf.empty()) {
+      throw std::invalid_argument("geometry: give --json and/or --urdf OUT.urdf");
+    }
+    if (!args->urdf.empty()) WriteMillirobotUrdf(g, args->urdf);
+    if (args->json) std::cout << GeometryToJson(g).dump(2) << "\n";
+  });
+}
+
+}  // namespace rtw::cli

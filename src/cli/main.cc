@@ -1,0 +1,46 @@
+// rtwin: the command-line front end over the rtw libraries.
+#include <cstdio>
+#include <exception>
+#include <stdexcept>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <mujoco/mujoco.h>
+
+#include "src/cli/commands.h"
+#include "src/csv.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "rtwin: digital twin of the UC Berkeley/UCSF RTW slave robot (kinematics, "
+      "replay, simulation). Units: SI (m, rad, s)."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version",
+                       fmt::format("rtwin 0.1.0 (MuJoCo {})", mj_versionString()));
+  rtw::cli::AddGeometryCommand(&app);
+  rtw::cli::AddIkCommand(&app);
+  rtw::cli::AddFkCommand(&app);
+  rtw::cli::AddDemoCommand(&app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);  // prints the message and usage hint to stderr
+    return 2;
+  } catch (const rtw::InputError& e) {
+    std::fprintf(stderr, "rtwin: error: %s\n", e.what());
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "rtwin: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rtwin: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

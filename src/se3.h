@@ -1,0 +1,212 @@
+// SE(3) and product-of-exponentials helpers on Eigen, templated on the scalar.
+//
+// Conventions (Murray, Li, Sastry; Drake monograms):
+//   X_AB      pose of frame B in frame A: p_A = X_AB * p_B.
+//   Twist     xi = (v, w). Revolute about unit w through q: (-w x q, w).
+//             Prismatic along unit v: (v, 0). Screw of pitch h: (-w x q + h w, w).
+//   exp(xi th) the rigid motion of the twist after angle (or length) th.
+//
+// Every function works for double and for ceres::Jet (autodiff); branches only
+// compare values, so they are safe for jets.
+#ifndef RTW_SRC_SE3_H_
+#define RTW_SRC_SE3_H_
+
+#include <cmath>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace rtw {
+
+template <typename T>
+using Vec3 = Eigen::Matrix<T, 3, 1>;
+template <typename T>
+using Mat3 = Eigen::Matrix<T, 3, 3>;
+
+inline constexpr double kPi = 3.14159265358979323846;
+
+// The value part of a scalar: the number itself for double, `a` for a jet.
+inline double Value(double x) { return x; }
+template <typename J>
+inline auto Value(const J& x) -> decltype(Value(x.a)) {
+  return Value(x.a);
+}
+
+// Converts between scalar types: double -> jet gives a constant jet, jet ->
+// double drops the derivative part.
+template <typename U, typename T>
+inline U ScalarCast(const T& x) {
+  if constexpr (std::is_same_v<U, T>) {
+    return x;
+  } else {
+    return U(Value(x));
+  }
+}
+
+// Rigid transform X_AB = [R_AB, p_AoBo_A].
+template <typename T>
+struct Pose {
+  Mat3<T> R = Mat3<T>::Identity();
+  Vec3<T> p = Vec3<T>::Zero();
+
+  static Pose Identity() { return Pose(); }
+  static Pose Translation(const Vec3<T>& p) {
+    Pose X;
+    X.p = p;
+    return X;
+  }
+  static Pose Make(const Mat3<T>& R, const Vec3<T>& p) {
+    Pose X;
+    X.R = R;
+    X.p = p;
+    return X;
+  }
+
+  // X_AB * X_BC = X_AC.
+  Pose operator*(const Pose& X_BC) const { return Make(R * X_BC.R, R * X_BC.p + p); }
+  // X_AB * p_B = p_A.
+  Vec3<T> operator*(const Vec3<T>& p_B) const { return R * p_B + p; }
+  // X_AB -> X_BA.
+  Pose inverse() const {
+    const Mat3<T> Rt = R.transpose();
+    return Make(Rt, -(Rt * p));
+  }
+  Eigen::Matrix<T, 4, 4> matrix() const {
+    Eigen::Matrix<T, 4, 4> M = Eigen::Matrix<T, 4, 4>::Identity();
+    M.template block<3, 3>(0, 0) = R;
+    M.template block<3, 1>(0, 3) = p;
+    return M;
+  }
+  template <typename U>
+  Pose<U> cast() const {
+    Pose<U> X;
+    for (int i = 0; i < 3; ++i) {
+      X.p[i] = ScalarCast<U>(p[i]);
+      for (int j = 0; j < 3; ++j) X.R(i, j) = ScalarCast<U>(R(i, j));
+    }
+    return X;
+  }
+};
+
+// Twist xi = (v, w).
+template <typename T>
+struct Twist {
+  Vec3<T> v = Vec3<T>::Zero();
+  Vec3<T> w = Vec3<T>::Zero();
+};
+
+template <typename T>
+Twist<T> RevoluteTwist(const Vec3<T>& w, const Vec3<T>& q) {
+  return {-w.cross(q), w};
+}
+template <typename T>
+Twist<T> PrismaticTwist(const Vec3<T>& v) {
+  return {v, Vec3<T>::Zero()};
+}
+template <typename T>
+Twist<T> ScrewTwist(const Vec3<T>& w, const Vec3<T>& q, const T& h) {
+  return {-w.cross(q) + h * w, w};
+}
+
+template <typename T>
+Mat3<T> Skew(const Vec3<T>& w) {
+  Mat3<T> S;
+  S << T(0), -w.z(), w.y(), w.z(), T(0), -w.x(), -w.y(), w.x(), T(0);
+  return S;
+}
+
+// Rotation by angle th about the unit axis w (Rodrigues).
+template <typename T>
+Mat3<T> RotationAboutAxis(const Vec3<T>& w, const T& th) {
+  using std::cos;
+  using std::sin;
+  const Mat3<T> W = Skew(w);
+  return Mat3<T>::Identity() + sin(th) * W + (T(1) - cos(th)) * (W * W);
+}
+
+// Elementary rotations about the coordinate axes.
+template <typename T>
+Mat3<T> RotX(const T& th) {
+  using std::cos;
+  using std::sin;
+  Mat3<T> R;
+  const T c = cos(th), s = sin(th);
+  R << T(1), T(0), T(0), T(0), c, -s, T(0), s, c;
+  return R;
+}
+template <typename T>
+Mat3<T> RotY(const T& th) {
+  using std::cos;
+  using std::sin;
+  Mat3<T> R;
+  const T c = cos(th), s = sin(th);
+  R << c, T(0), s, T(0), T(1), T(0), -s, T(0), c;
+  return R;
+}
+template <typename T>
+Mat3<T> RotZ(const T& th) {
+  using std::cos;
+  using std::sin;
+  Mat3<T> R;
+  const T c = cos(th), s = sin(th);
+  R << c, -s, T(0), s, c, T(0), T(0), T(0), T(1);
+  return R;
+}
+
+// exp(xi th) for a revolute joint about unit w through q: [R, q - R q].
+template <typename T>
+Pose<T> RotationAboutLine(const Vec3<T>& w, const Vec3<T>& q, const T& th) {
+  const Mat3<T> R = RotationAboutAxis(w, th);
+  return Pose<T>::Make(R, q - R * q);
+}
+
+// exp(xi th) for a general twist (MLS eq. 2.36). A zero w is a translation.
+template <typename T>
+Pose<T> ExpTwist(const Twist<T>& xi, const T& th) {
+  if (Value(xi.w.squaredNorm()) == 0.0) return Pose<T>::Translation(xi.v * th);
+  const Mat3<T> R = RotationAboutAxis(xi.w, th);
+  const Vec3<T> wxv = xi.w.cross(xi.v);
+  return Pose<T>::Make(
+      R, (Mat3<T>::Identity() - R) * wxv + xi.w * (xi.w.dot(xi.v) * th));
+}
+
+// Adjoint Ad(X) xi: the twist xi expressed in the frame X maps it to.
+template <typename T>
+Twist<T> Adjoint(const Pose<T>& X, const Twist<T>& xi) {
+  Twist<T> out;
+  out.w = X.R * xi.w;
+  out.v = X.R * xi.v + X.p.cross(out.w);
+  return out;
+}
+
+// Angle wrapped into (-pi, pi]. Only the value decides the shift.
+template <typename T>
+T WrapToPi(const T& angle) {
+  const double k = std::ceil((Value(angle) - kPi) / (2.0 * kPi));
+  return angle - T(2.0 * kPi * k);
+}
+
+// Pose from a unit quaternion (w, x, y, z) and a position (double only).
+inline Pose<double> PoseFromQuaternion(const Eigen::Vector3d& p,
+                                       const Eigen::Quaterniond& q) {
+  return Pose<double>::Make(q.toRotationMatrix(), p);
+}
+
+// Unit quaternion of a rotation matrix with w >= 0 (a unique representative).
+inline Eigen::Quaterniond QuaternionFromRotation(const Eigen::Matrix3d& R) {
+  Eigen::Quaterniond q(R);
+  q.normalize();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  return q;
+}
+
+// Angle of the rotation R_a^T R_b (0..pi), for comparing orientations.
+inline double RotationDistance(const Eigen::Matrix3d& R_a,
+                               const Eigen::Matrix3d& R_b) {
+  const Eigen::AngleAxisd aa(R_a.transpose() * R_b);
+  return std::abs(aa.angle());
+}
+
+}  // namespace rtw
+
+#endif  // RTW_SRC_SE3_H_
