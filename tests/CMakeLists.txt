@@ -1,0 +1,36 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# rtw_test(<folder> <name> [libs...]): tests/<folder>/<name>_test.cc, one
+# executable per source file, every TEST registered with CTest.
+function(rtw_test folder name)
+  set(target ${folder}_${name}_test)
+  add_executable(${target} ${folder}/${name}_test.cc)
+  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gtest_main
+                        rtw_warnings ${ARGN})
+  target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(${target} PRIVATE
+    RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
+                       PROPERTIES LABELS "${folder}")
+endfunction()
+
+rtw_test(src se3 rtw::core)
+rtw_test(src subproblems rtw::core)
+rtw_test(src geometry rtw::core)
+rtw_test(src kinematics rtw::core)
+rtw_test(src continuity rtw::core)
+rtw_test(src csv rtw::core)
+rtw_test(src training_box rtw::core)
+rtw_test(src demo_trajectory rtw::core)
+
+find_package(orocos_kdl REQUIRED)
+find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
+rtw_test(src urdf_export rtw::core ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES}
+         urdfdom::urdfdom_model)
+target_include_directories(src_urdf_export_test SYSTEM PRIVATE
+                           ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
+
+rtw_test(cli rtwin rtw::core fmt::fmt)
+add_dependencies(cli_rtwin_test rtwin)

@@ -1,0 +1,47 @@
+#include "src/continuity.h"
+
+#include <gtest/gtest.h>
+
+#include "src/kinematics.h"
+
+namespace rtw {
+namespace {
+
+TEST(ContinuityTest, UnwrapAcrossPlusMinusPi) {
+  // Crossing +pi from below: the principal value jumps to -pi + eps.
+  EXPECT_NEAR(UnwrapNear(-kPi + 0.01, kPi - 0.01), kPi + 0.01, 1e-12);
+  EXPECT_NEAR(UnwrapNear(kPi - 0.01, -kPi + 0.01), -kPi - 0.01, 1e-12);
+  // Several turns away.
+  EXPECT_NEAR(UnwrapNear(0.1, 4 * kPi), 4 * kPi + 0.1, 1e-12);
+  EXPECT_DOUBLE_EQ(UnwrapNear(0.3, 0.2), 0.3);
+}
+
+TEST(ContinuityTest, UnwrapsAMultiTurnSweep) {
+  // A gross rotation sweeping 700 deg, sampled as principal values.
+  SlaveJoints<double> previous;
+  previous.t[5] = 0.0;
+  previous.m6 = 0.0;
+  for (int k = 1; k <= 700; ++k) {
+    const double truth = k * kPi / 180.0;
+    SlaveJoints<double> q;
+    q.t[5] = WrapToPi(truth);
+    q.m6 = WrapToPi(-truth / 2);
+    UnwrapMultiTurn(previous, &q);
+    ASSERT_NEAR(q.t[5], truth, 1e-12);
+    ASSERT_NEAR(q.m6, -truth / 2, 1e-12);
+    previous = q;
+  }
+}
+
+TEST(ContinuityTest, SplitKeepsTheDifferenceAndMovesLeast) {
+  double t6 = 3.0, m6 = 0.0;  // pose demands t6 - m6 = 3.0 (mod 2 pi)
+  ContinuousSplit(-2.0, 1.5, &t6, &m6);  // previous difference -3.5
+  // New difference 3.0 = -3.5 + 6.5 -> wraps to -3.5 + (6.5 - 2 pi).
+  const double delta = 6.5 - 2 * kPi;
+  EXPECT_NEAR(t6, -2.0 + delta / 2, 1e-12);
+  EXPECT_NEAR(m6, 1.5 - delta / 2, 1e-12);
+  EXPECT_NEAR(WrapToPi(t6 - m6 - 3.0), 0.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace rtw

@@ -1,0 +1,98 @@
+#include "src/csv.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+namespace rtw {
+namespace {
+
+std::string WriteTemp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(CsvTest, ReadsHeaderRowsAndComments) {
+  const std::string path =
+      WriteTemp("ok.csv", "# units: mm\n\na, b ,c\r\n1,2, 3\n# mid\n4,5,6\n");
+  const CsvTable t = ReadCsv(path);
+  ASSERT_EQ(t.header.size(), 3u);
+  EXPECT_EQ(t.header[1], "b");
+  EXPECT_EQ(t.header_line, 3);
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_EQ(t.rows[1].line, 6);
+  EXPECT_DOUBLE_EQ(t.Number(t.rows[0], 2), 3.0);
+  EXPECT_EQ(t.rows[0].columns[2], 6);
+  ASSERT_EQ(t.comments.size(), 2u);
+  EXPECT_EQ(t.comments[0].second, " units: mm");
+}
+
+TEST(CsvTest, WhitespaceSeparatedWithoutHeader) {
+  const std::string path = WriteTemp("ws.txt", "1  2\t3\n 4 5 6\n");
+  const CsvTable t = ReadCsv(path, ' ', false);
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_DOUBLE_EQ(t.Number(t.rows[1], 0), 4.0);
+  EXPECT_EQ(t.rows[1].columns[0], 2);
+}
+
+TEST(CsvTest, ErrorsArePinned) {
+  const std::string bad_count = WriteTemp("count.csv", "a,b\n1,2\n3\n");
+  EXPECT_EQ(ErrorOf([&] { ReadCsv(bad_count); }),
+            bad_count + ":3:1: expected 2 fields (as the header), found 1");
+  const std::string text = WriteTemp("text.csv", "a,b\n1,x1\n");
+  const CsvTable t = ReadCsv(text);
+  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 1); }),
+            text + ":2:3: column 'b': expected a number, got 'x1'");
+  const std::string nan = WriteTemp("nan.csv", "a,b\n1,nan\n");
+  const CsvTable tn = ReadCsv(nan);
+  EXPECT_EQ(ErrorOf([&] { tn.Number(tn.rows[0], 1); }),
+            nan + ":2:3: column 'b': NaN is not allowed");
+  EXPECT_EQ(ErrorOf([&] { t.RequireColumn("z"); }),
+            text + ":1: missing column 'z' (header is 'a,b')");
+  EXPECT_EQ(ErrorOf([] { ReadCsv("/nonexistent.csv"); }),
+            "/nonexistent.csv: cannot open file: No such file or directory");
+  const std::string empty = WriteTemp("empty.csv", "# only a comment\n");
+  EXPECT_EQ(ErrorOf([&] { ReadCsv(empty); }), empty + ": no header line (the file is empty)");
+}
+
+TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
+  const std::string path = ::testing::TempDir() + "atomic.txt";
+  std::filesystem::remove(path);
+  {
+    AtomicFile f(path);
+    f.stream() << "partial";
+    EXPECT_FALSE(std::filesystem::exists(path));
+  }  // not committed
+  EXPECT_FALSE(std::filesystem::exists(path));
+  for (const auto& e : std::filesystem::directory_iterator(::testing::TempDir())) {
+    EXPECT_EQ(e.path().filename().string().find("atomic.txt.tmp"), std::string::npos);
+  }
+  {
+    AtomicFile f(path);
+    f.stream() << "done\n";
+    f.Commit();
+  }
+  std::ifstream in(path);
+  std::string s;
+  std::getline(in, s);
+  EXPECT_EQ(s, "done");
+}
+
+TEST(AtomicFileTest, UnwritableDirectoryThrows) {
+  EXPECT_EQ(ErrorOf([] { AtomicFile f("/nonexistent/dir/out.csv"); }),
+            "/nonexistent/dir/out.csv: cannot write: No such file or directory");
+}
+
+}  // namespace
+}  // namespace rtw

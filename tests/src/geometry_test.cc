@@ -1,0 +1,126 @@
+#include "src/geometry.h"
+
+#include <cstdio>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "src/geometry_io.h"
+
+namespace rtw {
+namespace {
+
+std::string WriteTemp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(GeometryTest, ReferenceValuesAsSpecified) {
+  const SlaveGeometry g = ReferenceGeometry();
+  EXPECT_DOUBLE_EQ(g.d1, 0.30);
+  EXPECT_DOUBLE_EQ(g.d4, 0.30);
+  EXPECT_DOUBLE_EQ(g.h * 2 * kPi, 0.002);
+  EXPECT_TRUE(g.X_BF.p.isApprox(Eigen::Vector3d(0.25, 0, 0.15)));
+  for (int i = 0; i < 3; ++i) {
+    // Legs 0.400 m long and splayed 35 deg from z_B, 120 deg apart.
+    const Eigen::Vector3d d = g.p_BoA_B[i] - g.p_BoB_B[i];
+    EXPECT_NEAR(d.norm(), 0.400, 2e-4);
+    EXPECT_NEAR(std::acos(d.z() / d.norm()) * 180 / kPi, 35.0, 0.05);
+  }
+  EXPECT_NEAR(g.m5_limits.hi, kPi / 2, 1e-15);
+  EXPECT_NEAR(g.m6_limits.width(), 1.5 * kPi, 1e-12);
+  EXPECT_NEAR(g.t6_limits.width(), 4 * kPi, 1e-12);
+  EXPECT_NO_THROW(ValidateGeometry(g, "reference"));
+}
+
+TEST(GeometryTest, NextGenerationLimits) {
+  SlaveGeometry g = ReferenceGeometry();
+  ApplyLimitSet(LimitSet::kNextGeneration, &g);
+  EXPECT_NEAR(g.m5_limits.hi * 180 / kPi, 135.0, 1e-12);
+  EXPECT_NEAR(g.m6_limits.width() * 180 / kPi, 720.0, 1e-9);
+  EXPECT_NEAR(g.t6_limits.width() * 180 / kPi, 1000.0, 1e-9);
+}
+
+TEST(GeometryTest, LegFrameIsARotationWithZAlongTheLeg) {
+  const SlaveGeometry g = ReferenceGeometry();
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Matrix3d R = LegFrameRotation(g, i);
+    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-14);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-14);
+    EXPECT_LT((R.col(2) - (g.p_BoA_B[i] - g.p_BoB_B[i]).normalized()).norm(), 1e-14);
+  }
+}
+
+TEST(GeometryIoTest, JsonRoundTrip) {
+  SlaveGeometry g = ReferenceGeometry();
+  g.d2 = 0.2512;
+  g.X_BF.R = RotZ(0.1);
+  g.stroke[1] = {0.31, 0.48};
+  const SlaveGeometry h = GeometryFromJson(GeometryToJson(g), "memory");
+  EXPECT_DOUBLE_EQ(h.d2, 0.2512);
+  EXPECT_TRUE(h.X_BF.R.isApprox(RotZ(0.1), 1e-15));
+  EXPECT_DOUBLE_EQ(h.stroke[1].hi, 0.48);
+  EXPECT_EQ(GeometryToJson(h), GeometryToJson(g));
+}
+
+TEST(GeometryIoTest, FileRoundTripAndFlatRotation) {
+  nlohmann::json j = GeometryToJson(ReferenceGeometry());
+  j["R_BF"] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const std::string path = WriteTemp("geometry_flat.json", j.dump());
+  EXPECT_DOUBLE_EQ(LoadGeometry(path).d3, 0.15);
+}
+
+TEST(GeometryIoTest, ErrorsNameFileAndField) {
+  nlohmann::json j = GeometryToJson(ReferenceGeometry());
+  j.erase("d3");
+  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }), "g.json: field 'd3': missing");
+
+  j = GeometryToJson(ReferenceGeometry());
+  j["legs"][1]["stroke"] = {0.5, 0.4};
+  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
+            "g.json: field 'legs[1].stroke': empty range [0.5, 0.4]: min must be below max");
+
+  j = GeometryToJson(ReferenceGeometry());
+  j["d_1"] = 0.3;
+  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }), "g.json: field 'd_1': unknown field");
+
+  j = GeometryToJson(ReferenceGeometry());
+  j["R_BF"][0][0] = 1.1;
+  EXPECT_NE(ErrorOf([&] { GeometryFromJson(j, "g.json"); })
+                .find("g.json: field 'R_BF': not a rotation matrix"),
+            std::string::npos);
+
+  j = GeometryToJson(ReferenceGeometry());
+  j["d4"] = "long";
+  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
+            "g.json: field 'd4': expected a number, got \"long\"");
+
+  j = GeometryToJson(ReferenceGeometry());
+  j["d1"] = -0.3;
+  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
+            "g.json: field 'd1': must be a positive length in metres, got -0.3");
+}
+
+TEST(GeometryIoTest, SyntaxErrorNamesLineAndColumn) {
+  const std::string path = WriteTemp("geometry_bad.json", "{\n  \"d1\": 0.3,\n  \"d2\": ,\n}\n");
+  const std::string e = ErrorOf([&] { LoadGeometry(path); });
+  EXPECT_EQ(e.rfind(path + ":3:9: invalid JSON", 0), 0u) << e;
+}
+
+TEST(GeometryIoTest, MissingFile) {
+  EXPECT_EQ(ErrorOf([] { LoadGeometry("/nonexistent/g.json"); }),
+            "/nonexistent/g.json: cannot open geometry file");
+}
+
+}  // namespace
+}  // namespace rtw
