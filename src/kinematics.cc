@@ -53,7 +53,7 @@ Eigen::Matrix3d LegDistanceJacobian(const SlaveGeometry& g,
 }
 
 #define RTW_INSTANTIATE_KINEMATICS(T)                                        \
-  template MillirobotSolution<T> SolveMillirobotIk<T>(const Pose<T>&, int);  \
+  template MillirobotSolution<T> SolveMillirobotIk<T>(const Pose<T>&, int, bool); \
   template Pose<T> MillirobotFk<T>(const std::array<T, 3>&, const T&,        \
                                    const T&, const T&);                      \
   template std::array<LegSolution<T>, 3> SolveLegs<T>(                       \

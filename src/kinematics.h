@@ -67,7 +67,8 @@ struct SlaveJoints {
   T m5{};                   // wrist yaw th_m5 (rad), mechanically in [0, pi]
   T m6{};                   // wrist roll th_m6 (rad)
   std::array<T, 3> m123{};  // port ball joint th_m1..th_m3 of the 6-DOF
-                            // serial equivalent (rad)
+                            // serial equivalent (rad); IK fills it only with
+                            // IkOptions::port_angles
 };
 
 // Per-leg solution: the U-joint and screw angles of the exact model, measured
@@ -100,6 +101,9 @@ struct IkOptions {
   // previous solution (nullptr: th_m6 = 0).
   const SlaveJoints<double>* previous = nullptr;
   IkBranch branch;
+  // Also fill SlaveJoints::m123 (the serial-equivalent port angles; not
+  // needed by the robot's own joints, so off by default).
+  bool port_angles = false;
 };
 
 template <typename T>
@@ -123,9 +127,11 @@ struct MillirobotSolution {
 };
 
 // Inverse kinematics of the millirobot: insertion, yaw and roll (th_m6 in
-// (-pi, pi]) and the port angles th_m1..th_m3. `branch` as in IkBranch.
+// (-pi, pi]) and, with port_angles, th_m1..th_m3 of the serial equivalent.
+// `branch` as in IkBranch.
 template <typename T>
-MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch = -1);
+MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch = -1,
+                                        bool port_angles = true);
 
 // Forward kinematics of the 6-DOF serial equivalent m1..m6 (X_FE).
 template <typename T>

@@ -43,11 +43,20 @@ Pose<T> AboutPoint(const Mat3<T>& R, const Vec3<T>& q) {
 // exp(xi_1 th1) exp(xi_2 th2) exp(xi_3 th3) for the gross stage: z and y
 // through the origin, then y through (0, 0, pivot). pivot = d1 for the
 // tool-holding chain (t1..t3), d3 for the leg side of the four-bar (b1..b3).
+// sn, cs: sines and cosines of the three angles.
+template <typename T>
+Pose<T> StageMotion(const std::array<T, 3>& sn, const std::array<T, 3>& cs,
+                    const T& pivot) {
+  const Mat3<T> R12 = RotZ(sn[0], cs[0]) * RotY(sn[1], cs[1]);
+  const Pose<T> P3 = AboutPoint(RotY(sn[2], cs[2]), Vec3<T>(T(0), T(0), pivot));
+  return Pose<T>::Make(R12 * P3.R, R12 * P3.p);
+}
 template <typename T>
 Pose<T> StageMotion(const std::array<T, 3>& th, const T& pivot) {
-  const Mat3<T> R12 = RotZ(th[0]) * RotY(th[1]);
-  const Pose<T> P3 = AboutPoint(RotY(th[2]), Vec3<T>(T(0), T(0), pivot));
-  return Pose<T>::Make(R12 * P3.R, R12 * P3.p);
+  using std::cos;
+  using std::sin;
+  return StageMotion<T>({sin(th[0]), sin(th[1]), sin(th[2])},
+                        {cos(th[0]), cos(th[1]), cos(th[2])}, pivot);
 }
 
 // Port ball-joint angles from R_FW = Rx(m1) Ry(m2) Rz(-m3).
@@ -64,24 +73,41 @@ inline bool InRange(double x, double lo, double hi) {
   return x >= lo - kBranchSlack && x <= hi + kBranchSlack;
 }
 
-// Index of the solution whose angles all lie in [lo, hi] (the smallest
-// largest |angle| if several); -1 if none.
+// Index of the solution whose angles all lie in [-pi/2, pi/2] (cosines >= 0),
+// the one with the smallest largest |angle| if both do; -1 if none. Decided
+// from the cosines alone, without computing the angles.
 template <typename T>
-int PickSolution(const SubproblemSolutions<T>& s, bool two_angles, double lo,
-                 double hi) {
+int PickHalfPlane(const SubproblemSolutions<T>& s, bool two_angles) {
   int best = -1;
-  double best_size = 0;
+  double best_cos = 0;
   for (int k = 0; k < s.count; ++k) {
-    const double a = Value(s.theta1[k]);
-    const double b = two_angles ? Value(s.theta2[k]) : 0.0;
-    if (!InRange(a, lo, hi) || !InRange(b, lo, hi)) continue;
-    const double size = std::max(std::abs(a), std::abs(b));
-    if (best < 0 || size < best_size) {
+    const double a = Value(s.cos1[k]);
+    const double b = two_angles ? Value(s.cos2[k]) : 1.0;
+    if (a < -kBranchSlack || b < -kBranchSlack) continue;
+    const double smallest = std::min(a, b);
+    if (best < 0 || smallest > best_cos) {
       best = k;
-      best_size = size;
+      best_cos = smallest;
     }
   }
   return best;
+}
+
+template <typename T>
+bool InHalfPlane(const SubproblemSolutions<T>& s, int k, bool two_angles) {
+  return Value(s.cos1[k]) >= -kBranchSlack &&
+         (!two_angles || Value(s.cos2[k]) >= -kBranchSlack);
+}
+
+template <typename T>
+T Angle1(const SubproblemSolutions<T>& s, int k) {
+  using std::atan2;
+  return atan2(s.sin1[k], s.cos1[k]);
+}
+template <typename T>
+T Angle2(const SubproblemSolutions<T>& s, int k) {
+  using std::atan2;
+  return atan2(s.sin2[k], s.cos2[k]);
 }
 
 // True when x + 2 pi k lies in the range for some integer k.
@@ -130,6 +156,54 @@ inline Eigen::Matrix3d ExactLegJacobian(const SlaveGeometry& g,
   return J;
 }
 
+// Legs for the leg-side link of the four-bar at E_b = exp(xi_b1 th1)
+// exp(xi_b2 th2) exp(xi_b3 th3).
+template <typename T>
+std::array<LegSolution<T>, 3> SolveLegsAt(const SlaveGeometryT<T>& g,
+                                          const Pose<T>& E_b, LegModel model) {
+  std::array<LegSolution<T>, 3> out;
+  for (int i = 0; i < 3; ++i) {
+    LegSolution<T>& leg = out[i];
+    const Vec3<T> d = E_b * g.p_BoA_B[i] - g.p_BoB_B[i];
+    leg.distance = d.norm();
+    leg.length = leg.distance;
+    if (model == LegModel::kApproximate) continue;
+    // Exact model (thesis eqs. 2.74-2.82) in the leg frame L_i, whose zero
+    // configuration is zero extension.
+    const Mat3<T> R_BL = LegFrameRotation(g, i);
+    const Vec3<T> p_top = R_BL.transpose() * d;
+    const Mat3<T> R_top = R_BL.transpose() * E_b.R * R_BL;
+    const SubproblemSolutions<T> s12 = Subproblem2(
+        Vec3<T>(Vec3<T>::UnitX()), Vec3<T>(Vec3<T>::UnitY()),
+        Vec3<T>(Vec3<T>::Zero()), Vec3<T>(T(0), T(0), leg.distance), p_top,
+        1e-7);
+    const int k12 = PickHalfPlane(s12, true);
+    if (k12 < 0) {
+      leg.ok = false;
+      continue;
+    }
+    leg.th_l1 = s12.theta1[k12];
+    leg.th_l2 = s12.theta2[k12];
+    const Mat3<T> R_l12 = RotX(s12.sin1[k12], s12.cos1[k12]) * RotY(s12.sin2[k12], s12.cos2[k12]);
+    // Remaining rotation exp(xi'_l4 th4) exp(xi_l5 th5) exp(xi_l6 th6), found
+    // from the point (0, 1, 0) on the l6 axis.
+    const Mat3<T> R_H = R_l12.transpose() * R_top;
+    const Vec3<T> y(Vec3<T>::UnitY());
+    const SubproblemSolutions<T> s45 =
+        Subproblem2(Vec3<T>(Vec3<T>::UnitZ()), Vec3<T>(Vec3<T>::UnitX()),
+                    Vec3<T>(Vec3<T>::Zero()), y, Vec3<T>(R_H * y), 1e-7);
+    const int k45 = PickHalfPlane(s45, true);
+    if (k45 < 0) {
+      leg.ok = false;
+      continue;
+    }
+    leg.th_l4 = s45.theta1[k45];
+    leg.th_l5 = s45.theta2[k45];
+    leg.length = leg.distance - g.h * leg.th_l4;
+  }
+  return out;
+}
+
 // Solves the IK with explicit branch indices (-1: feasible). Returns false
 // when an index asks for a solution that does not exist.
 template <typename T>
@@ -140,7 +214,8 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   bool out_of_range = false;  // an explicitly chosen branch is infeasible
 
   // 1. Millirobot.
-  const MillirobotSolution<T> ms = SolveMillirobotIk(X_FE, want.millirobot);
+  const MillirobotSolution<T> ms =
+      SolveMillirobotIk(X_FE, want.millirobot, options.port_angles);
   if (want.millirobot >= ms.count && want.millirobot >= 0) return false;
   out->q.m4 = ms.m4;
   out->q.m5 = ms.m5;
@@ -165,83 +240,93 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   // 3. th_t3 by SP3: the holder's distance to the origin is |p_h|.
   const SubproblemSolutions<T> s3 = Subproblem3(
       Vec3<T>(Vec3<T>::UnitY()), pivot, p_h0, Vec3<T>(Vec3<T>::Zero()),
-      T(p_h.norm()));
+      T(p_h.norm()), kSubproblemTolerance, /*angles=*/false);
   if (s3.count == 0) {
     out->status = Status::kOutOfReach;
     return want.t3 < 0;
   }
   int k3 = want.t3;
   if (k3 < 0) {
-    k3 = PickSolution(s3, false, -kPi / 2, kPi / 2);
+    k3 = PickHalfPlane(s3, false);
     if (k3 < 0) {
       out->status = Status::kBranchOutOfRange;
       return true;
     }
   } else if (k3 >= s3.count) {
     return false;
-  } else if (!InRange(Value(s3.theta1[k3]), -kPi / 2, kPi / 2)) {
+  } else if (!InHalfPlane(s3, k3, false)) {
     out_of_range = true;
   }
   out->branch.t3 = k3;
-  std::array<T, 3> t123;
-  t123[2] = s3.theta1[k3];
+  // Sines and cosines of th_t1..th_t3 build the rotations; the angles are
+  // only taken (atan2) for the output.
+  std::array<T, 3> t123, sn, cs;
+  sn[2] = s3.sin1[k3];
+  cs[2] = s3.cos1[k3];
+  t123[2] = Angle1(s3, k3);
 
   // 4. (th_t1, th_t2) by SP2 on the rotated holder point.
-  const Vec3<T> p3 = AboutPoint(RotY(t123[2]), pivot) * p_h0;
+  const Vec3<T> p3 = AboutPoint(RotY(sn[2], cs[2]), pivot) * p_h0;
   const SubproblemSolutions<T> s12 =
       Subproblem2(Vec3<T>(Vec3<T>::UnitZ()), Vec3<T>(Vec3<T>::UnitY()),
-                  Vec3<T>(Vec3<T>::Zero()), p3, p_h);
+                  Vec3<T>(Vec3<T>::Zero()), p3, p_h, kSubproblemTolerance,
+                  /*angles=*/false);
   if (s12.count == 0) {
     out->status = Status::kOutOfReach;
     return want.t12 < 0;
   }
   int k12 = want.t12;
   if (k12 < 0) {
-    k12 = PickSolution(s12, true, -kPi / 2, kPi / 2);
+    k12 = PickHalfPlane(s12, true);
     if (k12 < 0) {
       out->status = Status::kBranchOutOfRange;
       return true;
     }
   } else if (k12 >= s12.count) {
     return false;
-  } else if (!InRange(Value(s12.theta1[k12]), -kPi / 2, kPi / 2) ||
-             !InRange(Value(s12.theta2[k12]), -kPi / 2, kPi / 2)) {
+  } else if (!InHalfPlane(s12, k12, true)) {
     out_of_range = true;
   }
   out->branch.t12 = k12;
-  t123[0] = s12.theta1[k12];
-  t123[1] = s12.theta2[k12];
+  sn[0] = s12.sin1[k12];
+  cs[0] = s12.cos1[k12];
+  sn[1] = s12.sin2[k12];
+  cs[1] = s12.cos2[k12];
+  t123[0] = Angle1(s12, k12);
+  t123[1] = Angle2(s12, k12);
   for (int k = 0; k < 3; ++k) out->q.t[k] = t123[k];
 
   // 5. (th_t4, th_t5) by SP2 on a point of the t6 axis.
-  const Pose<T> M = StageMotion(t123, g.d1).inverse() * G;
+  const Pose<T> M = StageMotion(sn, cs, g.d1).inverse() * G;
   const Vec3<T> k_axis(g.d2, T(0), T(0));  // on the t6 axis
   const SubproblemSolutions<T> s45 =
       Subproblem2(Vec3<T>(Vec3<T>::UnitX()), Vec3<T>(Vec3<T>::UnitY()), p_h0,
-                  k_axis, Vec3<T>(M * k_axis));
+                  k_axis, Vec3<T>(M * k_axis), kSubproblemTolerance,
+                  /*angles=*/false);
   if (s45.count == 0) {
     out->status = Status::kOutOfReach;
     return want.t45 < 0;
   }
   int k45 = want.t45;
   if (k45 < 0) {
-    k45 = PickSolution(s45, true, -kPi / 2, kPi / 2);
+    k45 = PickHalfPlane(s45, true);
     if (k45 < 0) {
       out->status = Status::kBranchOutOfRange;
       return true;
     }
   } else if (k45 >= s45.count) {
     return false;
-  } else if (!InRange(Value(s45.theta1[k45]), -kPi / 2, kPi / 2) ||
-             !InRange(Value(s45.theta2[k45]), -kPi / 2, kPi / 2)) {
+  } else if (!InHalfPlane(s45, k45, true)) {
     out_of_range = true;
   }
   out->branch.t45 = k45;
-  out->q.t[3] = s45.theta1[k45];
-  out->q.t[4] = s45.theta2[k45];
+  out->q.t[3] = Angle1(s45, k45);
+  out->q.t[4] = Angle2(s45, k45);
 
   // 6. th_t6 by SP1 on the origin (off the t6 axis).
-  const Pose<T> P45 = AboutPoint(Mat3<T>(RotX(out->q.t[3]) * RotY(out->q.t[4])), p_h0);
+  const Pose<T> P45 = AboutPoint(
+      Mat3<T>(RotX(s45.sin1[k45], s45.cos1[k45]) * RotY(s45.sin2[k45], s45.cos2[k45])),
+      p_h0);
   const SubproblemSolutions<T> s6 =
       Subproblem1(Vec3<T>(Vec3<T>::UnitZ()), k_axis, Vec3<T>(Vec3<T>::Zero()),
                   Vec3<T>(P45.inverse() * M.p), 1e-7);
@@ -258,7 +343,7 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   }
 
   // 7. Legs.
-  out->legs = SolveLegs(g, t123, options.legs);
+  out->legs = SolveLegsAt(g, StageMotion(sn, cs, g.d3), options.legs);
   for (int i = 0; i < 3; ++i) {
     out->q.l[i] = out->legs[i].length;
     if (!out->legs[i].ok) {
@@ -279,7 +364,8 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
 }  // namespace internal
 
 template <typename T>
-MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch) {
+MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch,
+                                        bool port_angles) {
   using std::abs;
   MillirobotSolution<T> out;
   if (!internal::AllFinite(X_FE)) {
@@ -297,7 +383,8 @@ MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch) {
   // by th_m6 and about -x by th_m5.
   const SubproblemSolutions<T> s = Subproblem2(
       Vec3<T>(Vec3<T>::UnitZ()), Vec3<T>(-Vec3<T>::UnitX()),
-      Vec3<T>(Vec3<T>::Zero()), Vec3<T>(T(0), T(0), out.m4), p, 1e-7);
+      Vec3<T>(Vec3<T>::Zero()), Vec3<T>(T(0), T(0), out.m4), p, 1e-7,
+      /*angles=*/false);
   out.count = s.count;
   if (s.count == 0) {
     out.status = Status::kOutOfReach;
@@ -306,7 +393,7 @@ MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch) {
   int k = branch;
   if (k < 0) {
     for (int j = 0; j < s.count; ++j) {
-      if (internal::InRange(Value(s.theta2[j]), 0.0, kPi)) {
+      if (Value(s.sin2[j]) >= -internal::kBranchSlack) {  // yaw in [0, pi]
         k = j;
         break;
       }
@@ -316,14 +403,15 @@ MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch) {
     out.status = Status::kOutOfReach;
     return out;
   }
-  out.m6 = WrapToPi(s.theta1[k]);
-  out.m5 = s.theta2[k];
+  out.m6 = internal::Angle1(s, k);
+  out.m5 = internal::Angle2(s, k);
   const double yaw = Value(out.m5);
   out.yaw_singular = s.degenerate || std::abs(yaw) < internal::kYawSingularTolerance ||
                      std::abs(kPi - std::abs(yaw)) < internal::kYawSingularTolerance;
-  out.X_FW = X_FE * Pose<T>::Make(Mat3<T>(RotZ(out.m6) * RotX(T(-out.m5))),
+  out.X_FW = X_FE * Pose<T>::Make(Mat3<T>(RotZ(s.sin1[k], s.cos1[k]) *
+                                          RotX(T(-s.sin2[k]), s.cos2[k])),
                                   Vec3<T>(Vec3<T>::Zero()));
-  out.m123 = internal::PortAngles(out.X_FW.R);
+  if (port_angles) out.m123 = internal::PortAngles(out.X_FW.R);
   return out;
 }
 
@@ -340,47 +428,7 @@ template <typename T>
 std::array<LegSolution<T>, 3> SolveLegs(const SlaveGeometryT<T>& g,
                                         const std::array<T, 3>& t123,
                                         LegModel model) {
-  std::array<LegSolution<T>, 3> out;
-  const Pose<T> E_b = internal::StageMotion(t123, g.d3);  // leg-side link
-  for (int i = 0; i < 3; ++i) {
-    LegSolution<T>& leg = out[i];
-    const Vec3<T> d = E_b * g.p_BoA_B[i] - g.p_BoB_B[i];
-    leg.distance = d.norm();
-    leg.length = leg.distance;
-    if (model == LegModel::kApproximate) continue;
-    // Exact model (thesis eqs. 2.74-2.82) in the leg frame L_i, whose zero
-    // configuration is zero extension.
-    const Mat3<T> R_BL = LegFrameRotation(g, i);
-    const Vec3<T> p_top = R_BL.transpose() * d;
-    const Mat3<T> R_top = R_BL.transpose() * E_b.R * R_BL;
-    const SubproblemSolutions<T> s12 = Subproblem2(
-        Vec3<T>(Vec3<T>::UnitX()), Vec3<T>(Vec3<T>::UnitY()),
-        Vec3<T>(Vec3<T>::Zero()), Vec3<T>(T(0), T(0), leg.distance), p_top,
-        1e-7);
-    const int k12 = internal::PickSolution(s12, true, -kPi / 2, kPi / 2);
-    if (k12 < 0) {
-      leg.ok = false;
-      continue;
-    }
-    leg.th_l1 = s12.theta1[k12];
-    leg.th_l2 = s12.theta2[k12];
-    // Remaining rotation exp(xi'_l4 th4) exp(xi_l5 th5) exp(xi_l6 th6), found
-    // from the point (0, 1, 0) on the l6 axis.
-    const Mat3<T> R_H = RotY(T(-leg.th_l2)) * RotX(T(-leg.th_l1)) * R_top;
-    const Vec3<T> y(Vec3<T>::UnitY());
-    const SubproblemSolutions<T> s45 =
-        Subproblem2(Vec3<T>(Vec3<T>::UnitZ()), Vec3<T>(Vec3<T>::UnitX()),
-                    Vec3<T>(Vec3<T>::Zero()), y, Vec3<T>(R_H * y), 1e-7);
-    const int k45 = internal::PickSolution(s45, true, -kPi / 2, kPi / 2);
-    if (k45 < 0) {
-      leg.ok = false;
-      continue;
-    }
-    leg.th_l4 = s45.theta1[k45];
-    leg.th_l5 = s45.theta2[k45];
-    leg.length = leg.distance - g.h * leg.th_l4;
-  }
-  return out;
+  return internal::SolveLegsAt(g, internal::StageMotion(t123, g.d3), model);
 }
 
 template <typename T>

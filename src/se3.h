@@ -153,6 +153,26 @@ Mat3<T> RotZ(const T& th) {
   return R;
 }
 
+// The same rotations from a sine and cosine (no trigonometric calls).
+template <typename T>
+Mat3<T> RotX(const T& s, const T& c) {
+  Mat3<T> R;
+  R << T(1), T(0), T(0), T(0), c, -s, T(0), s, c;
+  return R;
+}
+template <typename T>
+Mat3<T> RotY(const T& s, const T& c) {
+  Mat3<T> R;
+  R << c, T(0), s, T(0), T(1), T(0), -s, T(0), c;
+  return R;
+}
+template <typename T>
+Mat3<T> RotZ(const T& s, const T& c) {
+  Mat3<T> R;
+  R << c, -s, T(0), s, c, T(0), T(0), T(0), T(1);
+  return R;
+}
+
 // exp(xi th) for a revolute joint about unit w through q: [R, q - R q].
 template <typename T>
 Pose<T> RotationAboutLine(const Vec3<T>& w, const Vec3<T>& q, const T& th) {

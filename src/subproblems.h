@@ -33,6 +33,11 @@ struct SubproblemSolutions {
   int count = 0;                        // number of solutions: 0, 1 or 2
   std::array<T, 2> theta1{T(0), T(0)};  // SP1/SP3: the angle; SP2: th1
   std::array<T, 2> theta2{T(0), T(0)};  // SP2: th2 (unused for SP1/SP3)
+  // Sine and cosine of each angle. Always filled; the angles themselves only
+  // when asked for (atan2 dominates the cost of the IK, and a branch can be
+  // chosen from signs of sines and cosines).
+  std::array<T, 2> sin1{T(0), T(0)}, cos1{T(1), T(1)};
+  std::array<T, 2> sin2{T(0), T(0)}, cos2{T(1), T(1)};
   // An angle is arbitrary (the point lies on its axis); it was set to 0. For
   // SP2 also set for parallel axes (then count = 0: not an SP2 instance).
   bool degenerate = false;
@@ -42,9 +47,11 @@ struct SubproblemSolutions {
 template <typename T>
 SubproblemSolutions<T> Subproblem1(const Vec3<T>& w, const Vec3<T>& r,
                                    const Vec3<T>& p, const Vec3<T>& q,
-                                   double tol = kSubproblemTolerance) {
+                                   double tol = kSubproblemTolerance,
+                                   bool angles = true) {
   using std::abs;
   using std::atan2;
+  using std::sqrt;
   SubproblemSolutions<T> out;
   const Vec3<T> u = p - r;
   const Vec3<T> v = q - r;
@@ -58,17 +65,50 @@ SubproblemSolutions<T> Subproblem1(const Vec3<T>& w, const Vec3<T>& r,
     out.degenerate = true;
     return out;
   }
-  out.theta1[0] = atan2(w.dot(up.cross(vp)), up.dot(vp));
+  const T y = w.dot(up.cross(vp)), x = up.dot(vp);
+  const T norm = sqrt(x * x + y * y);
+  out.sin1[0] = y / norm;
+  out.cos1[0] = x / norm;
+  if (angles) out.theta1[0] = atan2(y, x);
   return out;
 }
 
+namespace internal {
+
+// Sine and cosine of the rotation about unit w taking u onto v (both measured
+// from a point of the axis), when u and v are known to be consistent. Returns
+// false (sine 0, cosine 1) when u lies on the axis.
+template <typename T>
+bool RotationSinCos(const Vec3<T>& w, const Vec3<T>& u, const Vec3<T>& v,
+                    double tol, T* sin_out, T* cos_out) {
+  using std::sqrt;
+  const T wu = w.dot(u), wv = w.dot(v);
+  // w . (u' x v') = w . (u x v); u' . v' = u . v - (w . u)(w . v).
+  const T y = w.dot(u.cross(v));
+  const T x = u.dot(v) - wu * wv;
+  const T n2 = x * x + y * y;
+  if (Value(u.squaredNorm() - wu * wu) <= tol * tol || Value(n2) == 0.0) {
+    *sin_out = T(0);
+    *cos_out = T(1);
+    return false;
+  }
+  const T n = sqrt(n2);
+  *sin_out = y / n;
+  *cos_out = x / n;
+  return true;
+}
+
+}  // namespace internal
+
 // SP2: (th1, th2) with exp(xi1 th1) exp(xi2 th2) p = q; the axes w1, w2 meet
-// at r.
+// at r. With angles = false only the sines and cosines are filled.
 template <typename T>
 SubproblemSolutions<T> Subproblem2(const Vec3<T>& w1, const Vec3<T>& w2,
                                    const Vec3<T>& r, const Vec3<T>& p,
                                    const Vec3<T>& q,
-                                   double tol = kSubproblemTolerance) {
+                                   double tol = kSubproblemTolerance,
+                                   bool angles = true) {
+  using std::atan2;
   using std::sqrt;
   SubproblemSolutions<T> out;
   const Vec3<T> u = p - r;
@@ -79,30 +119,32 @@ SubproblemSolutions<T> Subproblem2(const Vec3<T>& w1, const Vec3<T>& w2,
     out.degenerate = true;
     return out;
   }
-  if (std::abs(Value(u.norm() - v.norm())) > tol) return out;
+  const T uu = u.squaredNorm();
+  const double scale = 1.0 + std::sqrt(Value(uu));
+  if (std::abs(Value(uu - v.squaredNorm())) > 2.0 * tol * scale) return out;
   const T c12 = w1.dot(w2);
   const T den = c12 * c12 - T(1);
   const T alpha = (c12 * w2.dot(u) - w1.dot(v)) / den;
   const T beta = (c12 * w1.dot(v) - w2.dot(u)) / den;
-  const T g2 = (u.squaredNorm() - alpha * alpha - beta * beta -
-                T(2) * alpha * beta * c12) / s2;
-  const double scale = 1.0 + Value(u.norm());
+  const T g2 = (uu - alpha * alpha - beta * beta - T(2) * alpha * beta * c12) / s2;
   if (Value(g2) < -tol * scale) return out;
   const bool tangent = Value(g2) <= tol * tol * scale * scale;
   const T gamma = tangent ? T(0) : sqrt(g2);
   const int n = tangent ? 1 : 2;
+  const Vec3<T> z0 = alpha * w1 + beta * w2;
   for (int k = 0; k < n; ++k) {
-    const T g = k == 0 ? gamma : -gamma;
-    const Vec3<T> c = r + alpha * w1 + beta * w2 + g * w12;
+    // c - r: the intersection of the two circles.
+    const Vec3<T> z = k == 0 ? Vec3<T>(z0 + gamma * w12) : Vec3<T>(z0 - gamma * w12);
     // exp(xi2 th2) p = c, then exp(xi1 th1) c = q.
-    const SubproblemSolutions<T> s2sol = Subproblem1(w2, r, p, c, 1e3 * tol);
-    const SubproblemSolutions<T> s1sol = Subproblem1(w1, r, c, q, 1e3 * tol);
-    if (s1sol.count == 0 || s2sol.count == 0) continue;
-    out.degenerate = out.degenerate || s1sol.degenerate || s2sol.degenerate;
-    out.theta1[out.count] = s1sol.theta1[0];
-    out.theta2[out.count] = s2sol.theta1[0];
-    ++out.count;
+    const bool free2 = !internal::RotationSinCos(w2, u, z, tol, &out.sin2[k], &out.cos2[k]);
+    const bool free1 = !internal::RotationSinCos(w1, z, v, tol, &out.sin1[k], &out.cos1[k]);
+    out.degenerate = out.degenerate || free1 || free2;
+    if (angles) {
+      out.theta1[k] = atan2(out.sin1[k], out.cos1[k]);
+      out.theta2[k] = atan2(out.sin2[k], out.cos2[k]);
+    }
   }
+  out.count = n;
   return out;
 }
 
@@ -112,9 +154,11 @@ template <typename T>
 SubproblemSolutions<T> Subproblem3(const Vec3<T>& w, const Vec3<T>& r,
                                    const Vec3<T>& p, const Vec3<T>& q,
                                    const T& delta,
-                                   double tol = kSubproblemTolerance) {
+                                   double tol = kSubproblemTolerance,
+                                   bool angles = true) {
   using std::acos;
   using std::atan2;
+  using std::sqrt;
   SubproblemSolutions<T> out;
   const Vec3<T> u = p - r;
   const Vec3<T> v = q - r;
@@ -132,19 +176,33 @@ SubproblemSolutions<T> Subproblem3(const Vec3<T>& w, const Vec3<T>& r,
     }
     return out;
   }
-  const T th0 = atan2(w.dot(up.cross(vp)), up.dot(vp));
-  const T c = (nu * nu + nv * nv - dp2) / (T(2) * nu * nv);
+  const T y0 = w.dot(up.cross(vp)), x0 = up.dot(vp);
+  const T n0 = sqrt(x0 * x0 + y0 * y0);
+  const T s0 = y0 / n0, c0 = x0 / n0;  // sine, cosine of th0
+  const T c = (nu * nu + nv * nv - dp2) / (T(2) * nu * nv);  // cos(th0 - th)
   const double cv = Value(c);
   if (std::abs(cv) > 1.0 + tol) return out;
   if (std::abs(cv) >= 1.0 - tol * tol) {  // tangent: one (double) solution
     out.count = 1;
-    out.theta1[0] = WrapToPi(cv > 0 ? th0 : th0 + T(kPi));
+    const T sign(cv > 0 ? 1.0 : -1.0);
+    out.sin1[0] = sign * s0;
+    out.cos1[0] = sign * c0;
+    if (angles) out.theta1[0] = WrapToPi(T(atan2(y0, x0) + T(cv > 0 ? 0.0 : kPi)));
     return out;
   }
-  const T a = acos(c);
+  // th = th0 -+ a with cos(a) = c, sin(a) = sa.
+  const T sa = sqrt(T(1) - c * c);
   out.count = 2;
-  out.theta1[0] = WrapToPi(th0 - a);
-  out.theta1[1] = WrapToPi(th0 + a);
+  out.sin1[0] = s0 * c - c0 * sa;
+  out.cos1[0] = c0 * c + s0 * sa;
+  out.sin1[1] = s0 * c + c0 * sa;
+  out.cos1[1] = c0 * c - s0 * sa;
+  if (angles) {
+    const T th0 = atan2(y0, x0);
+    const T a = acos(c);
+    out.theta1[0] = WrapToPi(T(th0 - a));
+    out.theta1[1] = WrapToPi(T(th0 + a));
+  }
   return out;
 }
 

@@ -15,7 +15,7 @@
 
 #include "src/csv.h"
 #include "src/kinematics.h"
-#include "tests/src/test_util.h"
+#include "src/workspace_sampling.h"
 
 namespace rtw {
 namespace {
@@ -119,7 +119,7 @@ TEST(RtwinCliTest, IkFkRoundTripThroughCsv) {
   poses << "# poses of E in F, m\nx,y,z,qw,qx,qy,qz\n";
   std::vector<Pose<double>> truth;
   for (int n = 0; n < 200; ++n) {
-    const auto c = testing::SampleConfiguration(g, rng);
+    const auto c = SampleConfiguration(g, rng);
     truth.push_back(c.fk.X_FE);
     const Eigen::Quaterniond q = QuaternionFromRotation(c.fk.X_FE.R);
     char line[512];

@@ -7,13 +7,11 @@
 #include <gtest/gtest.h>
 
 #include "src/continuity.h"
-#include "tests/src/test_util.h"
+#include "src/workspace_sampling.h"
 
 namespace rtw {
 namespace {
 
-using testing::Configuration;
-using testing::SampleConfiguration;
 
 constexpr int kRoundTrips = 10000;
 

@@ -1,14 +1,14 @@
-// Shared helpers for the kinematics tests: seeded samplers of the working
-// region and comparisons.
-#ifndef RTW_TESTS_SRC_TEST_UTIL_H_
-#define RTW_TESTS_SRC_TEST_UTIL_H_
+// Seeded sampling of the slave's working region, for tests, benchmarks and
+// synthetic data. The caller owns the generator (no global random state).
+#ifndef RTW_SRC_WORKSPACE_SAMPLING_H_
+#define RTW_SRC_WORKSPACE_SAMPLING_H_
 
 #include <array>
 #include <random>
 
 #include "src/kinematics.h"
 
-namespace rtw::testing {
+namespace rtw {
 
 // A configuration in the working region: gross-stage angles within +-0.25
 // rad, legs within stroke, insertion >= 3 cm, yaw in [0.05, 1.5] rad.
@@ -18,6 +18,7 @@ struct Configuration {
   FkSolution<double> fk;  // its forward kinematics
 };
 
+// Rejection-samples until FK succeeds within limits with enough insertion.
 inline Configuration SampleConfiguration(const SlaveGeometry& g, std::mt19937_64& rng,
                                          LegModel model = LegModel::kApproximate) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -36,6 +37,6 @@ inline Configuration SampleConfiguration(const SlaveGeometry& g, std::mt19937_64
   }
 }
 
-}  // namespace rtw::testing
+}  // namespace rtw
 
-#endif  // RTW_TESTS_SRC_TEST_UTIL_H_
+#endif  // RTW_SRC_WORKSPACE_SAMPLING_H_

@@ -1,0 +1,12 @@
+find_package(benchmark REQUIRED)
+find_package(orocos_kdl REQUIRED)
+find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
+
+# Benchmarks land in build/bench/.
+add_executable(kinematics_bench kinematics_bench.cc)
+target_link_libraries(kinematics_bench PRIVATE rtw::core benchmark::benchmark
+                      ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES} fmt::fmt
+                      rtw_warnings)
+target_include_directories(kinematics_bench SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+set_target_properties(kinematics_bench PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
