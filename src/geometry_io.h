@@ -1,4 +1,4 @@
-// JSON form of SlaveGeometry (documented in docs/geometry.md).
+// JSON form of SlaveGeometry (documented in docs/formats.md).
 #ifndef RTW_SRC_GEOMETRY_IO_H_
 #define RTW_SRC_GEOMETRY_IO_H_
 

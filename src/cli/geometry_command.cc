@@ -11,7 +11,7 @@ namespace rtw::cli {
 
 void AddGeometryOption(CLI::App* command, std::string* path) {
   command->add_option("--geometry", *path,
-                      "Slave geometry JSON (docs/geometry.md); default: the "
+                      "Slave geometry JSON (docs/formats.md); default: the "
                       "built-in reference geometry");
 }
 
