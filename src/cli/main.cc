@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
+#include "replay/replay_commands.h"
 #include "src/cli/commands.h"
 #include "src/csv.h"
 
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddIkCommand(&app);
   rtw::cli::AddFkCommand(&app);
   rtw::cli::AddDemoCommand(&app);
+  rtw::cli::AddReplayCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
