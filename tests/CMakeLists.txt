@@ -34,3 +34,5 @@ target_include_directories(src_urdf_export_test SYSTEM PRIVATE
 
 rtw_test(cli rtwin rtw::core fmt::fmt)
 add_dependencies(cli_rtwin_test rtwin)
+
+rtw_test(twin arm_binding rtw::twin)

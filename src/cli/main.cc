@@ -10,6 +10,8 @@
 #include "replay/replay_commands.h"
 #include "src/cli/commands.h"
 #include "src/csv.h"
+#include "twin/model.h"
+#include "twin/twin_commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -23,6 +25,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddFkCommand(&app);
   rtw::cli::AddDemoCommand(&app);
   rtw::cli::AddReplayCommands(&app);
+  rtw::cli::AddTwinCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -40,6 +43,9 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());
     return 2;
+  } catch (const rtw::twin::SimulationError& e) {
+    std::fprintf(stderr, "rtwin: simulation stopped: %s\n", e.what());
+    return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());
     return 1;

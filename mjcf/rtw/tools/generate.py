@@ -1,0 +1,472 @@
+#!/usr/bin/env python3
+"""Writes the RTW slave MJCF files (rtw_arm.xml, scene_training_box.xml and the
+per-target scenes) from the reference geometry of docs/kinematics.md.
+
+The XML files are the single source of truth for the twin's geometry: rtwin's
+C++ code reads every kinematic parameter back from the compiled model by name.
+This script only documents (and reproduces) how the numbers were derived; see
+../README.md. Run it from anywhere: `.venv/bin/python mjcf/rtw/tools/generate.py`.
+"""
+
+import math
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+OUT = os.path.dirname(HERE)
+
+# ---- Reference geometry (docs/kinematics.md), metres and radians ----------
+D1, D2, D3, D4 = 0.30, 0.25, 0.15, 0.30
+PITCH = 0.002 / (2 * math.pi)          # lead 2 mm per turn (m/rad)
+P_BF = np.array([0.25, 0.0, 0.15])     # fulcrum in B, R_BF = I
+A = [np.array([0.2100, 0.0000, 0.1500]),
+     np.array([0.1200, 0.0520, 0.1500]),
+     np.array([0.1200, -0.0520, 0.1500])]
+B = [np.array([0.4394, 0.0000, -0.1777]),
+     np.array([0.0053, 0.2507, -0.1777]),
+     np.array([0.0053, -0.2507, -0.1777])]
+STROKE = (0.33, 0.47)
+WRIST_TO_TIP = 0.05
+TOOL_RADIUS = 0.0075                    # 15 mm tool
+DEG = math.pi / 180
+YAW_RANGE = (0.0, 90 * DEG)             # as built
+ROLL_RANGE = (-135 * DEG, 135 * DEG)    # 270 deg
+GROSS_RANGE = (-360 * DEG, 360 * DEG)   # 720 deg
+JAW_TRAVEL = 0.006                      # per jaw: 12 mm opening >= 8 mm
+
+# Nominal wrist coupling: [yaw (rad), roll (rad), grip opening (m)] =
+# C [motor1, motor2, motor3] (rad). Yaw and roll are a cable differential of
+# motors 1 and 2; the grip cable runs over the roll pulleys, so it picks up
+# motors 1 and 2 as well.
+COUPLING = np.array([[0.5, 0.5, 0.0],
+                     [-0.5, 0.5, 0.0],
+                     [0.0004, -0.0004, 0.002]])
+
+
+def fmt(v):
+  return " ".join(f"{x:.10g}" for x in np.atleast_1d(v))
+
+
+def leg_frame(i):
+  """Columns x, y, z of leg frame L_i in B (src/geometry.h LegFrameRotation)."""
+  z = (A[i] - B[i]) / np.linalg.norm(A[i] - B[i])
+  x = np.cross([0, 0, 1.0], z)
+  x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-9 else np.array([1.0, 0, 0])
+  return x, np.cross(z, x), z
+
+
+def quat_from_matrix(R):
+  w = math.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+  x = math.copysign(math.sqrt(max(0.0, 1 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
+  y = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
+  z = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
+  return np.array([w, x, y, z])
+
+
+def arm_xml():
+  legs_bodies = []
+  legs_eq = []
+  for i in range(3):
+    n = i + 1
+    x, y, z = leg_frame(i)
+    l0 = np.linalg.norm(A[i] - B[i])
+    housing_top = B[i] + 0.22 * z
+    rod_bottom = A[i] - 0.20 * z
+    legs_bodies.append(f"""
+      <!-- Leg {n}: base U-joint at B_{n} (hinges about x and y of L_{n}), lead-screw
+           extension along z of L_{n}; qpos of leg{n} is the U-joint distance l_{n}. -->
+      <body name="leg{n}_cardan">
+        <inertial pos="{fmt(B[i])}" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
+        <joint name="leg{n}_u1" class="passive" pos="{fmt(B[i])}" axis="{fmt(x)}"/>
+        <body name="leg{n}_housing">
+          <inertial pos="{fmt(B[i] + 0.11 * z)}" mass="0.40" diaginertia="1.7e-3 1.7e-3 5e-5"/>
+          <joint name="leg{n}_u2" class="passive" pos="{fmt(B[i])}" axis="{fmt(y)}"/>
+          <geom class="visual" type="capsule" size="0.016" fromto="{fmt(B[i])} {fmt(housing_top)}" material="leg"/>
+          <body name="leg{n}_rod">
+            <inertial pos="{fmt(A[i] - 0.10 * z)}" mass="0.15" diaginertia="5e-4 5e-4 1e-5"/>
+            <joint name="leg{n}" class="leg" axis="{fmt(z)}" ref="{l0:.10g}"/>
+            <geom class="visual" type="capsule" size="0.006" fromto="{fmt(rod_bottom)} {fmt(A[i])}" material="rod"/>
+            <site name="leg{n}_top" pos="{fmt(A[i])}" size="0.006"/>
+          </body>
+        </body>
+      </body>""")
+    legs_eq.append(
+        f'    <connect name="leg{n}_top" body1="leg{n}_rod" body2="fourbar_leg" anchor="{fmt(A[i])}"/>')
+
+  holder = np.array([D2, 0, D1])
+  wrist = np.array([D2, 0, D1 - D4])
+  tip = wrist - np.array([0, 0, WRIST_TO_TIP])
+  c = COUPLING
+  tendons = []
+  for name, joints, row in (("yaw_cable", [("wrist_yaw", 1.0)], 0),
+                            ("roll_cable", [("wrist_roll", 1.0)], 1),
+                            ("grip_cable", [("jaw_left", 1.0), ("jaw_right", 1.0)], 2)):
+    items = "".join(f'\n      <joint joint="{j}" coef="{k:g}"/>' for j, k in joints)
+    for m in range(3):
+      if c[row, m] != 0:
+        items += f'\n      <joint joint="wrist_motor{m + 1}" coef="{-c[row, m]:.10g}"/>'
+    tendons.append(f'    <fixed name="{name}">{items}\n    </fixed>')
+
+  return f"""<!-- RTW slave arm (one arm) of the UC Berkeley/UCSF Robotic Telesurgical
+     Workstation. Generated by tools/generate.py from the reference geometry;
+     see README.md for how every number was derived. SI units, radians.
+     All bodies are defined at the zero configuration with their frames equal
+     to the base frame B; joint anchors and geoms are given in B. -->
+<mujoco model="rtw_arm">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!-- discrete, not implicitfast: MuJoCo 4 integrates flex elasticity
+       implicitly only with discrete, the scenes need it for the pad, and an
+       attached model with another integrator is an attach conflict. discrete
+       also treats joint damping implicitly (what implicitfast is used for). -->
+  <option integrator="discrete" timestep="0.001"/>
+
+  <default>
+    <default class="rtw">
+      <joint damping="0.002" armature="1e-5"/>
+      <geom contype="0" conaffinity="0"/>
+      <site group="4" rgba="1 0.5 0 1"/>
+      <default class="visual">
+        <geom group="2" contype="0" conaffinity="0" density="0"/>
+      </default>
+      <default class="collision">
+        <!-- Arm geoms collide with the world (bit 0) and the other arm's (bit 1),
+             not with their own arm: the mechanism's own links overlap at joints. -->
+        <geom group="3" contype="2" conaffinity="1" density="0" condim="3" friction="0.8 0.01 0.001"/>
+        <default class="jaw">
+          <geom condim="4" friction="1.2 0.02 0.001" solref="0.002 1"/>
+        </default>
+      </default>
+      <default class="passive">
+        <joint damping="0.01" armature="1e-5"/>
+      </default>
+      <default class="leg">
+        <!-- Lead screw: motor rotor 1e-6 kg m^2 through a 2 mm lead reflects
+             J (2 pi / lead)^2 = 9.87 kg onto the extension. -->
+        <joint type="slide" damping="40" armature="9.87" range="{STROKE[0]} {STROKE[1]}"/>
+      </default>
+      <default class="wrist_motor">
+        <joint damping="1e-4" armature="2e-5"/>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="frame" rgba="0.55 0.57 0.6 1"/>
+    <material name="leg" rgba="0.25 0.3 0.35 1"/>
+    <material name="rod" rgba="0.8 0.8 0.82 1"/>
+    <material name="tool" rgba="0.15 0.15 0.17 1"/>
+    <material name="steel" rgba="0.85 0.85 0.88 1"/>
+  </asset>
+
+  <custom>
+    <!-- Lead-screw pitch of the legs (m/rad): the exact leg model's h. -->
+    <numeric name="screw_pitch" data="{PITCH:.12g}"/>
+    <!-- Nominal wrist coupling C, row-major: [yaw, roll, grip] = C [m1, m2, m3]. -->
+    <numeric name="wrist_coupling" data="{fmt(c.flatten())}"/>
+  </custom>
+
+  <worldbody>
+    <body name="base" childclass="rtw">
+      <geom class="visual" type="cylinder" size="0.28 0.01" pos="0.20 0 -0.19" material="frame"/>
+      <geom class="visual" type="box" size="0.02 0.02 0.16" pos="0 0 -0.03" material="frame"/>
+      <!-- The entry port (frame F); fixed to the base as the robot is mounted. -->
+      <body name="port" pos="0 0 0">
+        <site name="fulcrum" pos="{fmt(P_BF)}" size="0.004"/>
+      </body>
+      <!-- Gross stage: t1 (z) and t2 (y) through the origin. -->
+      <body name="stage_yaw">
+        <inertial pos="0 0 0.05" mass="0.8" diaginertia="4e-3 4e-3 2e-3"/>
+        <joint name="t1" class="passive" pos="0 0 0" axis="0 0 1" range="-1.5708 1.5708"/>
+        <geom class="visual" type="cylinder" size="0.03 0.04" pos="0 0 0.04" material="frame"/>
+        <body name="stage_pitch">
+          <inertial pos="0 0 0.15" mass="0.6" diaginertia="5e-3 5e-3 3e-4"/>
+          <joint name="t2" class="passive" pos="0 0 0" axis="0 1 0" range="-1.5708 1.5708"/>
+          <geom class="visual" type="capsule" size="0.012" fromto="0 0 0 0 0 {D1}" material="frame"/>
+          <!-- Four-bar, tool side: t3 about y through (0, 0, d1), carries the holder. -->
+          <body name="fourbar_tool">
+            <inertial pos="{fmt(holder / 2 + np.array([0, 0, D1 / 2]))}" mass="0.5" diaginertia="3e-4 3e-3 3e-3"/>
+            <joint name="t3" class="passive" pos="0 0 {D1}" axis="0 1 0" range="-1.5708 1.5708"/>
+            <geom class="visual" type="capsule" size="0.01" fromto="0 0 {D1} {fmt(holder)}" material="frame"/>
+            <!-- Passive U-joint at the tool holder: t4 about x, t5 about y. -->
+            <body name="holder_roll">
+              <inertial pos="{fmt(holder)}" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
+              <joint name="t4" class="passive" pos="{fmt(holder)}" axis="1 0 0" range="-1.5708 1.5708"/>
+              <body name="holder_pitch">
+                <inertial pos="{fmt(holder)}" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
+                <joint name="t5" class="passive" pos="{fmt(holder)}" axis="0 1 0" range="-1.5708 1.5708"/>
+                <!-- The tool: gross rotation t6 about the shaft; the wrist motors sit at its outer end. -->
+                <body name="tool">
+                  <inertial pos="{fmt(holder + np.array([0, 0, 0.03]))}" mass="0.45" diaginertia="2e-4 2e-4 1e-4"/>
+                  <joint name="gross_rotation" pos="{fmt(wrist)}" axis="0 0 1" range="{GROSS_RANGE[0]:.10g} {GROSS_RANGE[1]:.10g}" damping="0.005" armature="2e-4"/>
+                  <geom class="visual" type="cylinder" size="0.025 0.03" pos="{fmt(holder + np.array([0, 0, 0.03]))}" material="tool"/>
+                  <geom class="visual" type="capsule" size="{TOOL_RADIUS}" fromto="{fmt(holder)} {fmt(wrist + np.array([0, 0, 0.012]))}" material="tool"/>
+                  <geom class="collision" type="capsule" size="{TOOL_RADIUS}" fromto="{fmt(holder)} {fmt(wrist + np.array([0, 0, 0.012]))}"/>
+                  <body name="wrist_motor1_rotor">
+                    <inertial pos="{fmt(holder + np.array([0, 0, 0.04]))}" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>
+                    <joint name="wrist_motor1" class="wrist_motor" pos="{fmt(holder)}" axis="0 0 1"/>
+                  </body>
+                  <body name="wrist_motor2_rotor">
+                    <inertial pos="{fmt(holder + np.array([0, 0, 0.04]))}" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>
+                    <joint name="wrist_motor2" class="wrist_motor" pos="{fmt(holder)}" axis="0 0 1"/>
+                  </body>
+                  <body name="wrist_motor3_rotor">
+                    <inertial pos="{fmt(holder + np.array([0, 0, 0.04]))}" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>
+                    <joint name="wrist_motor3" class="wrist_motor" pos="{fmt(holder)}" axis="0 0 1"/>
+                  </body>
+                  <!-- Trocar sleeve: slides along the shaft, pinned to the port by an
+                       equality constraint, so the port is a passive fulcrum. -->
+                  <body name="sleeve">
+                    <inertial pos="{fmt(P_BF)}" mass="0.005" diaginertia="1e-7 1e-7 1e-7"/>
+                    <joint name="port_slide" class="passive" type="slide" pos="{fmt(P_BF)}" axis="0 0 1"/>
+                    <geom class="visual" type="cylinder" size="0.011 0.004" pos="{fmt(P_BF)}" material="steel"/>
+                  </body>
+                  <!-- Millirobot: yaw (flexion) about x at the wrist centre, then roll about -z. -->
+                  <body name="wrist_yaw_link">
+                    <inertial pos="{fmt(wrist)}" mass="0.008" diaginertia="2e-7 2e-7 2e-7"/>
+                    <joint name="wrist_yaw" pos="{fmt(wrist)}" axis="1 0 0" range="{YAW_RANGE[0]:.10g} {YAW_RANGE[1]:.10g}"/>
+                    <geom class="visual" type="sphere" size="{TOOL_RADIUS}" pos="{fmt(wrist)}" material="steel"/>
+                    <body name="wrist_roll_link">
+                      <inertial pos="{fmt(wrist - np.array([0, 0, 0.02]))}" mass="0.008" diaginertia="1e-6 1e-6 1e-7"/>
+                      <joint name="wrist_roll" pos="{fmt(wrist)}" axis="0 0 -1" range="{ROLL_RANGE[0]:.10g} {ROLL_RANGE[1]:.10g}"/>
+                      <geom class="visual" type="cylinder" size="0.006 0.012" pos="{fmt(wrist - np.array([0, 0, 0.012]))}" material="tool"/>
+                      <geom class="collision" type="capsule" size="0.006" fromto="{fmt(wrist)} {fmt(wrist - np.array([0, 0, 0.024]))}"/>
+                      <site name="wrist_center" pos="{fmt(wrist)}" size="0.003"/>
+                      <site name="tool_tip" pos="{fmt(tip)}" size="0.002"/>
+                      <!-- Two jaws opening along y_E. -->
+                      <body name="jaw_left">
+                        <inertial pos="{fmt(tip + np.array([0, 0.002, 0.013]))}" mass="0.002" diaginertia="1e-8 1e-8 1e-8"/>
+                        <joint name="jaw_left" type="slide" pos="{fmt(tip)}" axis="0 1 0" range="0 {JAW_TRAVEL}" damping="0.5" armature="1e-3"/>
+                        <geom class="visual" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip + np.array([0, 0.0015, 0.013]))}" material="steel"/>
+                        <geom class="jaw" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip + np.array([0, 0.0015, 0.013]))}"/>
+                      </body>
+                      <body name="jaw_right">
+                        <inertial pos="{fmt(tip + np.array([0, -0.002, 0.013]))}" mass="0.002" diaginertia="1e-8 1e-8 1e-8"/>
+                        <joint name="jaw_right" type="slide" pos="{fmt(tip)}" axis="0 -1 0" range="0 {JAW_TRAVEL}" damping="0.5" armature="1e-3"/>
+                        <geom class="visual" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip - np.array([0, 0.0015, -0.013]))}" material="steel"/>
+                        <geom class="jaw" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip - np.array([0, 0.0015, -0.013]))}"/>
+                      </body>
+                    </body>
+                  </body>
+                </body>
+              </body>
+            </body>
+          </body>
+          <!-- Four-bar, leg side: b3 about y through (0, 0, d3); the legs attach here. -->
+          <body name="fourbar_leg">
+            <inertial pos="0.16 0 {D3}" mass="0.5" diaginertia="3e-4 2e-3 2e-3"/>
+            <joint name="b3" class="passive" pos="0 0 {D3}" axis="0 1 0"/>
+            <geom class="visual" type="capsule" size="0.01" fromto="0 0 {D3} {fmt(A[0])}" material="frame"/>
+            <geom class="visual" type="capsule" size="0.008" fromto="{fmt(A[1])} {fmt(A[2])}" material="frame"/>
+          </body>
+        </body>
+      </body>{''.join(legs_bodies)}
+    </body>
+  </worldbody>
+
+  <tendon>
+{chr(10).join(tendons)}
+  </tendon>
+
+  <equality>
+{chr(10).join(legs_eq)}
+    <!-- Parallelogram four-bar: th_b3 = th_t3. -->
+    <joint name="parallelogram" joint1="b3" joint2="t3"/>
+    <!-- Fulcrum: the sleeve's centre stays at the port. -->
+    <connect name="fulcrum" body1="sleeve" body2="port" anchor="{fmt(P_BF)}"/>
+    <!-- Wrist cables: joint = C motor, stiff but compliant (solref time constant). -->
+    <tendon name="yaw_cable" tendon1="yaw_cable" solref="0.004 1"/>
+    <tendon name="roll_cable" tendon1="roll_cable" solref="0.004 1"/>
+    <tendon name="grip_cable" tendon1="grip_cable" solref="0.004 1"/>
+    <joint name="jaw_symmetry" joint1="jaw_right" joint2="jaw_left"/>
+  </equality>
+
+  <actuator>
+    <!-- Force/torque commands from rtwin's 1 kHz PID servo (twin/servo.h). -->
+    <motor name="leg1" joint="leg1" ctrlrange="-200 200"/>
+    <motor name="leg2" joint="leg2" ctrlrange="-200 200"/>
+    <motor name="leg3" joint="leg3" ctrlrange="-200 200"/>
+    <motor name="gross_rotation" joint="gross_rotation" ctrlrange="-0.5 0.5"/>
+    <motor name="wrist_motor1" joint="wrist_motor1" ctrlrange="-0.25 0.25"/>
+    <motor name="wrist_motor2" joint="wrist_motor2" ctrlrange="-0.25 0.25"/>
+    <motor name="wrist_motor3" joint="wrist_motor3" ctrlrange="-0.1 0.1"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def port_frame(sign):
+  p = np.array([sign * 0.2 * math.sin(math.pi / 6), 0.0, 0.2 * math.cos(math.pi / 6)])
+  z = p / np.linalg.norm(p)
+  x = np.cross([0, 1.0, 0], z)
+  x /= np.linalg.norm(x)
+  R = np.column_stack([x, np.cross(z, x), z])
+  return R, p
+
+
+def look_at(eye, target, up=(0, 0, 1.0)):
+  """Camera quaternion: the camera looks along its -z, y up."""
+  f = np.asarray(target, float) - np.asarray(eye, float)
+  f /= np.linalg.norm(f)
+  x = np.cross(f, up)
+  x /= np.linalg.norm(x)
+  y = np.cross(x, f)
+  return quat_from_matrix(np.column_stack([x, y, -f]))
+
+
+def target_rotation(target):
+  """R_WS of suturing target 1..6 in the box frame W (docs in ../README.md).
+
+  W: origin at target 1, z up, x from the left port to the right port, y away
+  from the laparoscope. Odd targets: incision along the optical axis (y_S);
+  even: across it (x_S). 3/4 tilted 45 deg towards the laparoscope (about
+  x_W); 5/6 tilted the same and then turned -45/+45 deg about the vertical."""
+  def rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+  def rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+  tilt = {1: 0, 2: 0, 3: 45, 4: 45, 5: 45, 6: 45}[target] * DEG
+  turn = {5: -45, 6: 45}.get(target, 0) * DEG
+  incision = 0 if target % 2 == 1 else 90 * DEG
+  return rz(turn) @ rx(-tilt) @ rz(incision)
+
+
+PAD = dict(size=0.08, thickness=0.01, count=(16, 16, 4), young=6.0e4,
+           poisson=0.45, damping=0.002, mass=0.07)
+NEEDLE_RADIUS = 0.026 / math.pi
+
+
+def scene_xml(target, key_qpos=None, pad=True):
+  R = target_rotation(target)
+  pad_center = R @ np.array([0, 0, -PAD["thickness"] / 2])
+  n = PAD["count"]
+  spacing = [PAD["size"] / (n[0] - 1), PAD["size"] / (n[1] - 1), PAD["thickness"] / (n[2] - 1)]
+  arms = []
+  for name, sign in (("left", -1), ("right", 1)):
+    R_SF, p_SF = port_frame(sign)
+    p_SB = p_SF - R_SF @ P_BF
+    arms.append(f"""    <body name="{name}_mount" pos="{fmt(p_SB)}" quat="{fmt(quat_from_matrix(R_SF))}">
+      <attach model="rtw_arm" body="base" prefix="{name}_"/>
+    </body>""")
+  # Needle: a 26 mm semicircle of capsules, lying on the pad beside the target.
+  segs = []
+  k = 8
+  for j in range(k):
+    a0, a1 = math.pi * j / k, math.pi * (j + 1) / k
+    p0 = [NEEDLE_RADIUS * math.cos(a0), NEEDLE_RADIUS * math.sin(a0), 0]
+    p1 = [NEEDLE_RADIUS * math.cos(a1), NEEDLE_RADIUS * math.sin(a1), 0]
+    segs.append(f'        <geom class="needle" fromto="{fmt(p0)} {fmt(p1)}"/>')
+  needle_pos = R @ np.array([0.0, 0.02, 0.0006])
+  eye_lap = np.array([0.0, -0.16, 0.13])
+  eye_over = np.array([0.35, -0.55, 0.40])
+  pad_block = f"""    <!-- The suturing pad: latex over gauze, 8 x 8 x 1 cm, {n[0] * n[1] * n[2]} vertices, a 3D flex
+         whose bottom layer is fixed to its mount (quadratic dofs: 27 nodes). -->
+    <flexcomp name="pad" type="grid" dim="3" count="{n[0]} {n[1]} {n[2]}"
+              spacing="{fmt(spacing)}" pos="{fmt(pad_center)}" quat="{fmt(quat_from_matrix(R))}"
+              radius="0.0004" mass="{PAD['mass']}" dof="quadratic" rgba="0.93 0.8 0.7 1">
+      <edge equality="false"/>
+      <elasticity young="{PAD['young']:g}" poisson="{PAD['poisson']}" damping="{PAD['damping']}"/>
+      <contact condim="3" solref="0.003 1" selfcollide="none" contype="1" conaffinity="2"/>
+      <pin gridrange="0 0 0 2 2 0"/>
+    </flexcomp>
+""" if pad else ""
+  key = ""
+  if key_qpos is not None:
+    key = f"""
+  <keyframe>
+    <!-- home: the zero configuration of both arms (tool tips on the target),
+         every equality constraint satisfied exactly; no actuator effort. -->
+    <key name="home" qpos="{fmt(key_qpos)}" ctrl="{' '.join(['0'] * 14)}"/>
+  </keyframe>"""
+  return f"""<!-- Training box with both RTW slave arms, suturing target {target}.
+     Generated by tools/generate.py; see README.md. SI units, radians.
+     World frame W: target 1 at the origin, z up, x from the left port to the
+     right port, y away from the laparoscope. -->
+<mujoco model="rtw_training_box_target{target}">
+  <compiler angle="radian" autolimits="true"/>
+  <!-- discrete: flex elasticity is integrated implicitly (MuJoCo 4). -->
+  <option timestep="0.001" integrator="discrete" cone="elliptic" impratio="1"/>
+
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+    <quality shadowsize="2048"/>
+  </visual>
+
+  <default>
+    <default class="box">
+      <geom type="box" contype="1" conaffinity="2" rgba="0.9 0.9 0.85 1" group="1"/>
+    </default>
+    <default class="needle">
+      <geom type="capsule" size="0.00035" contype="1" conaffinity="3" condim="4"
+            friction="1.0 0.02 0.001" density="7900" rgba="0.75 0.75 0.8 1"/>
+    </default>
+  </default>
+
+  <asset>
+    <model name="rtw_arm" file="rtw_arm.xml"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.3 0.32 0.35" rgb2="0.25 0.27 0.3" width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
+  </asset>
+
+  <worldbody>
+    <light name="key" pos="0.2 -0.4 0.8" dir="-0.2 0.4 -0.8" directional="true" diffuse="0.7 0.7 0.7"/>
+    <light name="lamp" pos="0 -0.1 0.16" dir="0 0.3 -1" cutoff="60" diffuse="0.6 0.6 0.55"/>
+    <geom name="floor" type="plane" size="1 1 0.01" pos="0 0 -0.45" material="floor" contype="1" conaffinity="2"/>
+    <!-- Training box 30 x 24 cm, 5 mm walls; the top cover with the ports is
+         drawn but does not collide (the tools pass through its ports). -->
+    <body name="box">
+      <geom name="box_floor" class="box" size="0.15 0.12 0.0025" pos="0 0 -0.0145"/>
+      <geom name="box_wall_back" class="box" size="0.15 0.0025 0.095" pos="0 0.12 0.078"/>
+      <geom name="box_wall_front" class="box" size="0.15 0.0025 0.03" pos="0 -0.12 0.013" rgba="0.9 0.9 0.85 0.4"/>
+      <geom name="box_wall_left" class="box" size="0.0025 0.12 0.03" pos="-0.15 0 0.013"/>
+      <geom name="box_wall_right" class="box" size="0.0025 0.12 0.03" pos="0.15 0 0.013"/>
+      <geom name="box_top" type="box" size="0.15 0.12 0.002" pos="0 0 0.1732" contype="0" conaffinity="0"
+            group="1" rgba="0.6 0.6 0.6 0.15"/>
+      <site name="target" pos="0 0 0" quat="{fmt(quat_from_matrix(R))}" size="0.0015" group="1" rgba="1 0 0 1"/>
+      <site name="entry" pos="{fmt(R @ [0, -0.005, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="exit" pos="{fmt(R @ [0, 0.005, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
+    </body>
+{pad_block}    <body name="needle" pos="{fmt(needle_pos)}" quat="{fmt(quat_from_matrix(R))}">
+      <freejoint name="needle"/>
+{chr(10).join(segs)}
+    </body>
+    <camera name="laparoscope" pos="{fmt(eye_lap)}" quat="{fmt(look_at(eye_lap, [0, 0, 0]))}" fovy="70"/>
+    <camera name="overview" pos="{fmt(eye_over)}" quat="{fmt(look_at(eye_over, [0, 0, 0.03]))}" fovy="45"/>
+{chr(10).join(arms)}
+  </worldbody>{key}
+</mujoco>
+"""
+
+
+def write(path, text):
+  tmp = path + ".tmp"
+  with open(tmp, "w") as f:
+    f.write(text)
+  os.replace(tmp, path)
+  print("wrote", os.path.relpath(path))
+
+
+def main():
+  import mujoco  # only for the keyframes: qpos0 of the compiled scenes
+  write(os.path.join(OUT, "rtw_arm.xml"), arm_xml())
+  for target in range(1, 7):
+    name = "scene_training_box.xml" if target == 1 else f"scene_training_box_target{target}.xml"
+    path = os.path.join(OUT, name)
+    write(path, scene_xml(target))
+    model = mujoco.MjModel.from_xml_path(path)
+    write(path, scene_xml(target, key_qpos=model.qpos0))
+  # Both arms without the pad (benchmarks and tests that do not need tissue).
+  path = os.path.join(OUT, "scene_bimanual.xml")
+  write(path, scene_xml(1, pad=False))
+  model = mujoco.MjModel.from_xml_path(path)
+  write(path, scene_xml(1, key_qpos=model.qpos0, pad=False))
+
+
+if __name__ == "__main__":
+  sys.exit(main())

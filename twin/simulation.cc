@@ -1,0 +1,150 @@
+#include "twin/simulation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "twin/model.h"
+
+namespace rtw::twin {
+namespace {
+
+ActuatedJoints Lerp(const ActuatedJoints& a, const ActuatedJoints& b, double s) {
+  ActuatedJoints out;
+  for (int i = 0; i < 3; ++i) out.l[i] = a.l[i] + s * (b.l[i] - a.l[i]);
+  out.t6 = a.t6 + s * (b.t6 - a.t6);
+  out.m5 = a.m5 + s * (b.m5 - a.m5);
+  out.m6 = a.m6 + s * (b.m6 - a.m6);
+  out.grip = a.grip + s * (b.grip - a.grip);
+  return out;
+}
+
+ActuatedJoints Slope(const ActuatedJoints& a, const ActuatedJoints& b, double dt) {
+  ActuatedJoints out;
+  for (int i = 0; i < 3; ++i) out.l[i] = (b.l[i] - a.l[i]) / dt;
+  out.t6 = (b.t6 - a.t6) / dt;
+  out.m5 = (b.m5 - a.m5) / dt;
+  out.m6 = (b.m6 - a.m6) / dt;
+  out.grip = (b.grip - a.grip) / dt;
+  return out;
+}
+
+}  // namespace
+
+ServoTarget SampleTrajectory(const ArmTrajectory& traj, double t) {
+  ServoTarget target;
+  const auto& s = traj.samples;
+  if (s.empty()) return target;
+  if (t <= s.front().t) {
+    target.position = s.front().q;
+    return target;
+  }
+  if (t >= s.back().t) {
+    target.position = s.back().q;
+    return target;
+  }
+  const auto it = std::upper_bound(s.begin(), s.end(), t,
+                                   [](double x, const JointSample& js) { return x < js.t; });
+  const JointSample& b = *it;
+  const JointSample& a = *(it - 1);
+  target.position = Lerp(a.q, b.q, (t - a.t) / (b.t - a.t));
+  target.velocity = Slope(a.q, b.q, b.t - a.t);
+  return target;
+}
+
+ActuatedJoints ActuatedFromQpos(const ArmBinding& a, const double* qpos) {
+  ActuatedJoints j;
+  for (int i = 0; i < 3; ++i) j.l[i] = qpos[a.q_leg[i]];
+  j.t6 = qpos[a.q_t6];
+  j.m5 = qpos[a.q_yaw];
+  j.m6 = qpos[a.q_roll];
+  j.grip = qpos[a.q_jaw_left] + qpos[a.q_jaw_right];
+  return j;
+}
+
+SimulationSummary Simulate(const mjModel* m, mjData* d, const std::vector<ArmBinding>& arms,
+                           const std::vector<SlaveGeometry>& geometries,
+                           const std::vector<ArmTrajectory>& trajectories,
+                           const SimulationOptions& options,
+                           const std::function<void(const ArmStepRecord&)>& sink) {
+  const std::size_t n = arms.size();
+  if (geometries.size() != n || trajectories.size() != n) {
+    throw std::invalid_argument("Simulate: one geometry and one trajectory per arm");
+  }
+  // Start at rest on the first samples, every constraint satisfied.
+  DataPtr scratch = MakeData(m);
+  std::vector<ArmTrajectory> plans = trajectories;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (plans[k].samples.empty()) {
+      plans[k].samples.push_back({0.0, ActuatedFromQpos(arms[k], d->qpos)});
+      continue;
+    }
+    const JointSample& first = plans[k].samples.front();
+    const Status s = FullQpos(m, scratch.get(), arms[k], geometries[k], first.q, d->qpos);
+    if (s != Status::kOk) {
+      throw std::invalid_argument(fmt::format("arm '{}': first sample (t = {} s) is not "
+                                              "reachable: {}",
+                                              arms[k].prefix, first.t, StatusWord(s)));
+    }
+  }
+  mju_zero(d->qvel, m->nv);
+  mj_forward(m, d);
+
+  // Which arm each equality constraint belongs to.
+  std::vector<int> eq_arm(m->neq, -1);
+  for (std::size_t k = 0; k < n; ++k) {
+    for (int e : arms[k].equalities) eq_arm[e] = static_cast<int>(k);
+  }
+
+  SimulationSummary summary;
+  std::vector<ServoState> states(n);
+  Watchdog watchdog;
+  watchdog.timeout = options.watchdog_timeout;
+  watchdog.last_heartbeat = d->time;
+  const double dt = m->opt.timestep;
+  const double t0 = d->time;
+  const int steps = static_cast<int>(std::lround(options.duration / dt));
+  std::vector<TrackingError> errors(n);
+  std::vector<double> residual(n);
+  for (int step = 0; step < steps; ++step) {
+    const double t = d->time - t0;
+    if (t < options.heartbeat_stop_at) Heartbeat(&watchdog, d->time);
+    WatchdogExpired(&watchdog, d->time);
+    for (std::size_t k = 0; k < n; ++k) {
+      const ServoTarget target = SampleTrajectory(plans[k], t);
+      errors[k] = ServoUpdate(m, d, arms[k], options.servo, target, dt, &states[k]);
+    }
+    if (watchdog.tripped) CutPower(m, d);
+    StepChecked(m, d);
+    ++summary.steps;
+    // Equality residuals of the constraints MuJoCo just solved.
+    std::fill(residual.begin(), residual.end(), 0.0);
+    for (int i = 0; i < d->nefc; ++i) {
+      if (d->efc_type[i] != mjCNSTR_EQUALITY) continue;
+      const int k = eq_arm[d->efc_id[i]];
+      if (k >= 0) residual[k] = std::max(residual[k], std::abs(d->efc_pos[i]));
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      ArmStepRecord r;
+      r.t = d->time - t0;
+      r.arm = static_cast<int>(k);
+      const int s = arms[k].site_wrist;
+      r.X_W_wrist.p = Eigen::Vector3d(d->site_xpos + 3 * s);
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) r.X_W_wrist.R(i, j) = d->site_xmat[9 * s + 3 * i + j];
+      }
+      r.error = errors[k];
+      r.equality_residual = residual[k];
+      r.heartbeat_ok = !watchdog.tripped;
+      summary.max_equality_residual = std::max(summary.max_equality_residual, residual[k]);
+      if (sink) sink(r);
+    }
+  }
+  summary.watchdog_tripped = watchdog.tripped;
+  summary.watchdog_tripped_at = watchdog.tripped_at - t0;
+  return summary;
+}
+
+}  // namespace rtw::twin

@@ -1,0 +1,74 @@
+// Simulation of the twin following joint trajectories through the servo at
+// 1 kHz (one control step per MuJoCo step), with the heartbeat watchdog.
+#ifndef RTW_TWIN_SIMULATION_H_
+#define RTW_TWIN_SIMULATION_H_
+
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+
+#include "twin/arm_binding.h"
+#include "twin/servo.h"
+
+namespace rtw::twin {
+
+struct JointSample {
+  double t = 0;  // s
+  ActuatedJoints q;
+};
+
+// Samples of one arm, strictly increasing in time. Between samples the target
+// is interpolated linearly (with the slope as velocity feed-forward); before
+// the first and after the last it holds.
+struct ArmTrajectory {
+  std::vector<JointSample> samples;
+};
+
+ServoTarget SampleTrajectory(const ArmTrajectory& trajectory, double t);
+
+// The actuated values of the arm in qpos (legs, t6, yaw, roll, grip).
+ActuatedJoints ActuatedFromQpos(const ArmBinding& arm, const double* qpos);
+
+struct SimulationOptions {
+  double duration = 1.0;  // s
+  // The controller stops sending heartbeats from this time on (s).
+  double heartbeat_stop_at = std::numeric_limits<double>::infinity();
+  double watchdog_timeout = 0.010;  // s
+  ServoConfig servo;
+};
+
+// One arm at one control step.
+struct ArmStepRecord {
+  double t = 0;
+  int arm = 0;                 // index into the bindings
+  Pose<double> X_W_wrist;      // wrist_center site in the world
+  TrackingError error{};       // target - measured, see servo.h
+  double equality_residual = 0;  // largest |residual| of the arm's equalities
+  bool heartbeat_ok = true;    // false once the watchdog cut the power
+};
+
+struct SimulationSummary {
+  int steps = 0;
+  bool watchdog_tripped = false;
+  double watchdog_tripped_at = -1;
+  double max_equality_residual = 0;
+};
+
+// Starts every arm that has a trajectory at its first sample (FullQpos, at
+// rest); arms with an empty trajectory hold their current configuration.
+// Steps for options.duration, calling `sink` for every arm after every step.
+// Throws SimulationError on any MuJoCo warning or unstable state, and
+// std::invalid_argument when a first sample is unreachable.
+SimulationSummary Simulate(const mjModel* model, mjData* data,
+                           const std::vector<ArmBinding>& arms,
+                           const std::vector<SlaveGeometry>& geometries,
+                           const std::vector<ArmTrajectory>& trajectories,
+                           const SimulationOptions& options,
+                           const std::function<void(const ArmStepRecord&)>& sink);
+
+}  // namespace rtw::twin
+
+#endif  // RTW_TWIN_SIMULATION_H_

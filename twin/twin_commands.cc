@@ -1,0 +1,222 @@
+#include "twin/twin_commands.h"
+
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "src/csv.h"
+#include "twin/arm_binding.h"
+#include "twin/model.h"
+#include "twin/simulation.h"
+
+namespace rtw::cli {
+namespace {
+
+using twin::ArmBinding;
+
+struct LoadedScene {
+  twin::ModelPtr model;
+  std::vector<ArmBinding> arms;
+  std::vector<SlaveGeometry> geometries;
+};
+
+LoadedScene Load(const std::string& path) {
+  LoadedScene s;
+  s.model = twin::LoadModel(path);
+  for (const std::string& p : twin::ArmPrefixes(s.model.get())) {
+    s.arms.push_back(twin::BindArm(s.model.get(), p));
+    s.geometries.push_back(twin::GeometryFromModel(s.model.get(), s.arms.back()));
+  }
+  if (s.arms.empty()) throw std::invalid_argument(path + ": no RTW arm in this model");
+  return s;
+}
+
+int ArmIndex(const LoadedScene& s, const std::string& arm) {
+  for (std::size_t k = 0; k < s.arms.size(); ++k) {
+    if (s.arms[k].prefix == arm + "_" || (s.arms[k].prefix.empty() && s.arms.size() == 1)) {
+      return static_cast<int>(k);
+    }
+  }
+  throw std::invalid_argument(fmt::format("no arm '{}' in this model", arm));
+}
+
+void ResetHome(const mjModel* m, mjData* d) {
+  const int key = mj_name2id(m, mjOBJ_KEY, "home");
+  if (key >= 0) {
+    mj_resetDataKeyframe(m, d, key);
+  } else {
+    mj_resetData(m, d);
+  }
+}
+
+}  // namespace
+
+std::string DefaultScene() {
+  const char* dir = std::getenv("RTWIN_MJCF_DIR");
+  return std::string(dir != nullptr ? dir : RTW_MJCF_DIR) + "/scene_training_box.xml";
+}
+
+void AddTwinCommands(CLI::App* app) {
+  CLI::App* model = app->add_subcommand("model", "Inspect the MuJoCo twin");
+  model->require_subcommand(1);
+
+  auto scene = std::make_shared<std::string>();
+  CLI::App* check = model->add_subcommand(
+      "check", "Print sizes and the largest equality residual at `home` as JSON");
+  check->add_option("--scene", *scene, "MJCF scene (default: the training box)");
+  check->callback([scene] {
+    LoadedScene s = Load(scene->empty() ? DefaultScene() : *scene);
+    const mjModel* m = s.model.get();
+    twin::DataPtr d = twin::MakeData(m);
+    ResetHome(m, d.get());
+    const double residual = twin::MaxEqualityResidual(m, d.get());
+    nlohmann::json j = {{"nq", m->nq},       {"nv", m->nv},     {"nu", m->nu},
+                        {"neq", m->neq},     {"nflex", m->nflex},
+                        {"nflexvert", m->nflexvert},
+                        {"max_equality_residual_home", residual}};
+    std::cout << j.dump(2) << "\n";
+  });
+
+  struct QposArgs {
+    std::string scene, arm = "left", joints;
+  };
+  auto qa = std::make_shared<QposArgs>();
+  CLI::App* qpos = model->add_subcommand(
+      "qpos", "Full qpos (JSON array, model order) for one arm's actuated joints; the "
+              "other arm at home");
+  qpos->add_option("--scene", qa->scene, "MJCF scene (default: the training box)");
+  qpos->add_option("--arm", qa->arm, "left or right")->check(CLI::IsMember({"left", "right"}));
+  qpos->add_option("--joints", qa->joints, "l1,l2,l3,t6,m5,m6 (m, rad); optional 7th: grip (m)")
+      ->required();
+  qpos->callback([qa] {
+    LoadedScene s = Load(qa->scene.empty() ? DefaultScene() : qa->scene);
+    const mjModel* m = s.model.get();
+    std::vector<double> v;
+    std::stringstream ss(qa->joints);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      char* end = nullptr;
+      const double x = std::strtod(item.c_str(), &end);
+      if (item.empty() || *end != '\0' || !std::isfinite(x)) {
+        throw std::invalid_argument(fmt::format("--joints: '{}' is not a finite number", item));
+      }
+      v.push_back(x);
+    }
+    if (v.size() != 6 && v.size() != 7) {
+      throw std::invalid_argument(fmt::format(
+          "--joints: expected 6 values l1,l2,l3,t6,m5,m6 (or 7 with grip), got {}", v.size()));
+    }
+    twin::ActuatedJoints j;
+    j.l = {v[0], v[1], v[2]};
+    j.t6 = v[3];
+    j.m5 = v[4];
+    j.m6 = v[5];
+    j.grip = v.size() == 7 ? v[6] : 0.0;
+    twin::DataPtr d = twin::MakeData(m);
+    ResetHome(m, d.get());
+    twin::DataPtr scratch = twin::MakeData(m);
+    const int k = ArmIndex(s, qa->arm);
+    std::vector<double> q(d->qpos, d->qpos + m->nq);
+    const Status st = twin::FullQpos(m, scratch.get(), s.arms[k], s.geometries[k], j, q.data());
+    if (st != Status::kOk) {
+      throw std::invalid_argument(fmt::format("--joints: not reachable: {}", StatusWord(st)));
+    }
+    std::cout << nlohmann::json(q).dump() << "\n";
+  });
+
+  struct SimArgs {
+    std::string scene, joints, out;
+    double duration = -1, heartbeat_stop = -1;
+  };
+  auto sa = std::make_shared<SimArgs>();
+  CLI::App* sim = app->add_subcommand(
+      "sim", "Drive the MuJoCo twin along joint trajectories through its 1 kHz servo");
+  sim->add_option("--scene", sa->scene, "MJCF scene (default: the training box)");
+  sim->add_option("--joints", sa->joints,
+                  "CSV t,arm,l1,l2,l3,t6,m5,m6,grip (s, left|right, m, rad, m)")
+      ->required();
+  sim->add_option("--out", sa->out,
+                  "CSV per control step and arm: t,arm,x,y,z,qw,qx,qy,qz (wrist_center in "
+                  "the world, m), e_l1,e_l2,e_l3 (m), e_t6,e_motor1..3 (rad), "
+                  "eq_residual, heartbeat")
+      ->required();
+  sim->add_option("--duration", sa->duration,
+                  "Simulated time (s); default: to the last sample")
+      ->check(CLI::Range(0.0, 3600.0));
+  sim->add_option("--stop-heartbeat", sa->heartbeat_stop,
+                  "Stop the control heartbeat at this time (s), to test the watchdog");
+  sim->callback([sa] {
+    LoadedScene s = Load(sa->scene.empty() ? DefaultScene() : sa->scene);
+    const mjModel* m = s.model.get();
+    const CsvTable table = ReadCsv(sa->joints);
+    const char* names[] = {"t", "arm", "l1", "l2", "l3", "t6", "m5", "m6", "grip"};
+    int col[9];
+    for (int k = 0; k < 9; ++k) col[k] = table.RequireColumn(names[k]);
+    std::vector<twin::ArmTrajectory> trajectories(s.arms.size());
+    double t_end = 0;
+    for (const CsvRow& row : table.rows) {
+      const std::string& arm = row.fields[col[1]];
+      if (arm != "left" && arm != "right") {
+        table.Fail(row, col[1], fmt::format("arm must be 'left' or 'right', got '{}'", arm));
+      }
+      int k = -1;
+      try {
+        k = ArmIndex(s, arm);
+      } catch (const std::invalid_argument&) {
+        table.Fail(row, col[1], fmt::format("the scene has no arm '{}'", arm));
+      }
+      twin::JointSample js;
+      js.t = table.Number(row, col[0]);
+      js.q.l = {table.Number(row, col[2]), table.Number(row, col[3]), table.Number(row, col[4])};
+      js.q.t6 = table.Number(row, col[5]);
+      js.q.m5 = table.Number(row, col[6]);
+      js.q.m6 = table.Number(row, col[7]);
+      js.q.grip = table.Number(row, col[8]);
+      auto& samples = trajectories[k].samples;
+      if (!samples.empty() && js.t <= samples.back().t) {
+        table.Fail(row, col[0], fmt::format("time {} does not increase (previous sample of "
+                                            "this arm: {})", js.t, samples.back().t));
+      }
+      samples.push_back(js);
+      t_end = std::max(t_end, js.t);
+    }
+    twin::SimulationOptions options;
+    options.duration = sa->duration >= 0 ? sa->duration : t_end;
+    if (sa->heartbeat_stop >= 0) options.heartbeat_stop_at = sa->heartbeat_stop;
+    twin::DataPtr d = twin::MakeData(m);
+    ResetHome(m, d.get());
+    AtomicFile file(sa->out);
+    std::ostream& out = file.stream();
+    out << "# rtwin sim: wrist_center pose in the world frame (m, unit quaternion), "
+           "tracking errors target - measured (m, rad)\n";
+    out << "t,arm,x,y,z,qw,qx,qy,qz,e_l1,e_l2,e_l3,e_t6,e_motor1,e_motor2,e_motor3,"
+           "eq_residual,heartbeat\n";
+    const twin::SimulationSummary summary = twin::Simulate(
+        m, d.get(), s.arms, s.geometries, trajectories, options,
+        [&](const twin::ArmStepRecord& r) {
+          const Eigen::Quaterniond q = QuaternionFromRotation(r.X_W_wrist.R);
+          const std::string& prefix = s.arms[r.arm].prefix;
+          out << fmt::format("{:.4f},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", r.t,
+                             prefix.empty() ? "arm" : prefix.substr(0, prefix.size() - 1),
+                             r.X_W_wrist.p.x(), r.X_W_wrist.p.y(), r.X_W_wrist.p.z(), q.w(),
+                             q.x(), q.y(), q.z());
+          for (double e : r.error) out << fmt::format(",{:.6g}", e);
+          out << fmt::format(",{:.3g},{}\n", r.equality_residual, r.heartbeat_ok ? "ok" : "lost");
+        });
+    file.Commit();
+    std::cerr << fmt::format("rtwin sim: {} steps, max equality residual {:.3g}", summary.steps,
+                             summary.max_equality_residual);
+    if (summary.watchdog_tripped) {
+      std::cerr << fmt::format(", heartbeat lost: power cut at t = {:.3f} s",
+                               summary.watchdog_tripped_at);
+    }
+    std::cerr << "\n";
+  });
+}
+
+}  // namespace rtw::cli
