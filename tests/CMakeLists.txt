@@ -36,3 +36,8 @@ rtw_test(cli rtwin rtw::core fmt::fmt)
 add_dependencies(cli_rtwin_test rtwin)
 
 rtw_test(twin arm_binding rtw::twin)
+rtw_test(twin servo rtw::twin)
+rtw_test(twin model rtw::twin)
+rtw_test(twin tissue rtw::twin)
+rtw_test(twin twin_commands rtw::core fmt::fmt)
+add_dependencies(twin_twin_commands_test rtwin)

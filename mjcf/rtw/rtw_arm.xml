@@ -40,6 +40,16 @@
         <joint damping="1e-4" armature="2e-5"/>
       </default>
     </default>
+    <!-- Closed kinematic loops: as stiff as the 1 ms step allows (time constant
+         two steps, impedance near 1), so loop residuals stay well below 0.1 mm. -->
+    <default class="loop">
+      <equality solref="0.002 1" solimp="0.99 0.999 0.0001"/>
+    </default>
+    <!-- Wrist cables: stiff but compliant; the time constant stands for cable
+         stretch (calibrated by rtwin calibrate dynamics). -->
+    <default class="cable">
+      <equality solref="0.004 1" solimp="0.99 0.999 0.0001"/>
+    </default>
   </default>
 
   <asset>
@@ -227,18 +237,18 @@
   </tendon>
 
   <equality>
-    <connect name="leg1_top" body1="leg1_rod" body2="fourbar_leg" anchor="0.21 0 0.15"/>
-    <connect name="leg2_top" body1="leg2_rod" body2="fourbar_leg" anchor="0.12 0.052 0.15"/>
-    <connect name="leg3_top" body1="leg3_rod" body2="fourbar_leg" anchor="0.12 -0.052 0.15"/>
+    <connect name="leg1_top" class="loop" body1="leg1_rod" body2="fourbar_leg" anchor="0.21 0 0.15"/>
+    <connect name="leg2_top" class="loop" body1="leg2_rod" body2="fourbar_leg" anchor="0.12 0.052 0.15"/>
+    <connect name="leg3_top" class="loop" body1="leg3_rod" body2="fourbar_leg" anchor="0.12 -0.052 0.15"/>
     <!-- Parallelogram four-bar: th_b3 = th_t3. -->
-    <joint name="parallelogram" joint1="b3" joint2="t3"/>
+    <joint name="parallelogram" class="loop" joint1="b3" joint2="t3"/>
     <!-- Fulcrum: the sleeve's centre stays at the port. -->
-    <connect name="fulcrum" body1="sleeve" body2="port" anchor="0.25 0 0.15"/>
+    <connect name="fulcrum" class="loop" body1="sleeve" body2="port" anchor="0.25 0 0.15"/>
     <!-- Wrist cables: joint = C motor, stiff but compliant (solref time constant). -->
-    <tendon name="yaw_cable" tendon1="yaw_cable" solref="0.004 1"/>
-    <tendon name="roll_cable" tendon1="roll_cable" solref="0.004 1"/>
-    <tendon name="grip_cable" tendon1="grip_cable" solref="0.004 1"/>
-    <joint name="jaw_symmetry" joint1="jaw_right" joint2="jaw_left"/>
+    <tendon name="yaw_cable" class="cable" tendon1="yaw_cable"/>
+    <tendon name="roll_cable" class="cable" tendon1="roll_cable"/>
+    <tendon name="grip_cable" class="cable" tendon1="grip_cable"/>
+    <joint name="jaw_symmetry" class="loop" joint1="jaw_right" joint2="jaw_left"/>
   </equality>
 
   <actuator>
@@ -251,4 +261,10 @@
     <motor name="wrist_motor2" joint="wrist_motor2" ctrlrange="-0.25 0.25"/>
     <motor name="wrist_motor3" joint="wrist_motor3" ctrlrange="-0.1 0.1"/>
   </actuator>
+
+  <keyframe>
+    <!-- home: the zero configuration (insertion 0.15 m, grasper tip 0.20 m
+         below the port), every equality satisfied exactly; no actuator effort. -->
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.4000145622 0 0 0.4000313363 0 0 0.4000313363" ctrl="0 0 0 0 0 0 0"/>
+  </keyframe>
 </mujoco>

@@ -52,8 +52,8 @@
               spacing="0.005333333333 0.005333333333 0.003333333333" pos="0 -0.003535533906 -0.003535533906" quat="0.9238795325 -0.3826834324 0 0"
               radius="0.0004" mass="0.07" dof="quadratic" rgba="0.93 0.8 0.7 1">
       <edge equality="false"/>
-      <elasticity young="60000" poisson="0.45" damping="0.002"/>
-      <contact condim="3" solref="0.003 1" selfcollide="none" contype="1" conaffinity="2"/>
+      <elasticity young="60000" poisson="0.45" damping="0.01"/>
+      <contact condim="3" solref="0.006 1" selfcollide="none" contype="1" conaffinity="2"/>
       <pin gridrange="0 0 0 2 2 0"/>
     </flexcomp>
     <body name="needle" pos="0 0.01456639969 -0.01371787156" quat="0.9238795325 -0.3826834324 0 0">

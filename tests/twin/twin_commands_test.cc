@@ -1,0 +1,99 @@
+// rtwin model / sim end to end.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "src/csv.h"
+
+namespace rtw {
+namespace {
+
+struct RunResult {
+  int status = -1;
+  std::string out, err;
+};
+
+RunResult Rtwin(const std::string& args) {
+  static int calls = 0;
+  const std::string stem = fmt::format("{}twin_cli_{}_{}", ::testing::TempDir(),
+                                       static_cast<long>(getpid()), calls++);
+  const std::string cmd = fmt::format("{}/rtwin {} >{}.out 2>{}.err </dev/null", RTW_BINARY_DIR,
+                                      args, stem, stem);
+  RunResult r;
+  const int raw = std::system(cmd.c_str());
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  std::stringstream so, se;
+  so << std::ifstream(stem + ".out").rdbuf();
+  se << std::ifstream(stem + ".err").rdbuf();
+  r.out = so.str();
+  r.err = se.str();
+  return r;
+}
+
+const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+
+TEST(TwinCommandsTest, ModelCheckReportsSizesAndAClosedLoopAtHome) {
+  const RunResult r = Rtwin("model check");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["nflex"], 1);
+  EXPECT_GE(j["nflexvert"].get<int>(), 1000);
+  EXPECT_EQ(j["nu"], 14);
+  EXPECT_LT(j["max_equality_residual_home"].get<double>(), 1e-12);
+  for (const char* k : {"nq", "nv", "neq"}) EXPECT_GT(j[k].get<int>(), 0) << k;
+}
+
+TEST(TwinCommandsTest, ModelQposPlacesOneArm) {
+  const RunResult r =
+      Rtwin("model qpos --arm right --joints 0.40,0.41,0.39,0.3,0.5,0.2 --scene " + kMjcf +
+            "scene_bimanual.xml");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json q = nlohmann::json::parse(r.out);
+  const RunResult c = Rtwin("model check --scene " + kMjcf + "scene_bimanual.xml");
+  EXPECT_EQ(static_cast<int>(q.size()), nlohmann::json::parse(c.out)["nq"].get<int>());
+  const RunResult bad = Rtwin("model qpos --arm right --joints 0.4,0.4");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("expected 6 values"), std::string::npos) << bad.err;
+  const RunResult far = Rtwin("model qpos --arm left --joints 0.1,0.9,0.1,0,0.5,0");
+  EXPECT_EQ(far.status, 2);
+  EXPECT_NE(far.err.find("not reachable"), std::string::npos) << far.err;
+}
+
+TEST(TwinCommandsTest, SimFollowsATrajectoryAndReportsTheHeartbeat) {
+  const std::string dir = ::testing::TempDir();
+  const std::string in = dir + "sim_joints.csv", out = dir + "sim_state.csv";
+  std::ofstream(in) << "t,arm,l1,l2,l3,t6,m5,m6,grip\n"
+                       "0,left,0.400,0.400,0.400,0,0.2,0,0\n"
+                       "0.3,left,0.405,0.398,0.402,0.2,0.4,0.1,0.004\n";
+  std::filesystem::remove(out);
+  RunResult r = Rtwin("sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in +
+                      " --out " + out + " --duration 0.5 --stop-heartbeat 0.4");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("heartbeat lost: power cut at t = 0.4"), std::string::npos) << r.err;
+  const CsvTable t = ReadCsv(out);
+  ASSERT_EQ(t.rows.size(), 1000u);  // 500 steps x 2 arms
+  const int hb = t.RequireColumn("heartbeat"), eq = t.RequireColumn("eq_residual");
+  EXPECT_EQ(t.rows.front().fields[hb], "ok");
+  EXPECT_EQ(t.rows.back().fields[hb], "lost");
+  for (const CsvRow& row : t.rows) EXPECT_LT(t.Number(row, eq), 1e-4);
+  // Bad input: time going backwards, named by line and column.
+  std::ofstream(in) << "t,arm,l1,l2,l3,t6,m5,m6,grip\n0.2,left,0.4,0.4,0.4,0,0.2,0,0\n"
+                       "0.1,left,0.4,0.4,0.4,0,0.2,0,0\n";
+  std::filesystem::remove(out);
+  r = Rtwin("sim --joints " + in + " --out " + out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, "rtwin: error: " + in +
+                       ":3:1: column 't': time 0.1 does not increase (previous sample of this "
+                       "arm: 0.2)\n");
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+}  // namespace
+}  // namespace rtw
