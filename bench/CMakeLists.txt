@@ -10,3 +10,9 @@ target_link_libraries(kinematics_bench PRIVATE rtw::core benchmark::benchmark
 target_include_directories(kinematics_bench SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 set_target_properties(kinematics_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+
+add_executable(twin_bench twin_bench.cc)
+target_link_libraries(twin_bench PRIVATE rtw::twin benchmark::benchmark rtw_warnings)
+target_compile_definitions(twin_bench PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(twin_bench PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
