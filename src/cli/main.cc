@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
+#include "calibration/calibration_commands.h"
 #include "replay/replay_commands.h"
 #include "src/cli/commands.h"
 #include "src/csv.h"
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddDemoCommand(&app);
   rtw::cli::AddReplayCommands(&app);
   rtw::cli::AddTwinCommands(&app);
+  rtw::cli::AddCalibrationCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

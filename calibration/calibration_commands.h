@@ -1,0 +1,13 @@
+// rtwin subcommands of the calibration library (calibrate, synth-recording).
+#ifndef RTW_CALIBRATION_CALIBRATION_COMMANDS_H_
+#define RTW_CALIBRATION_CALIBRATION_COMMANDS_H_
+
+#include <CLI/CLI.hpp>
+
+namespace rtw::cli {
+
+void AddCalibrationCommands(CLI::App* app);
+
+}  // namespace rtw::cli
+
+#endif  // RTW_CALIBRATION_CALIBRATION_COMMANDS_H_
