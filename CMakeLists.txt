@@ -35,6 +35,7 @@ add_subdirectory(src)
 add_subdirectory(twin)
 add_subdirectory(replay)
 add_subdirectory(calibration)
+add_subdirectory(media)
 
 # The thin command-line front end: build/rtwin.
 add_executable(rtwin
@@ -42,7 +43,7 @@ add_executable(rtwin
   src/cli/csv_commands.cc
   src/cli/demo_command.cc
   src/cli/geometry_command.cc)
-target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration mujoco::mujoco CLI11::CLI11
+target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::media mujoco::mujoco CLI11::CLI11
                       fmt::fmt rtw_warnings)
 set_target_properties(rtwin PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}"

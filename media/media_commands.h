@@ -1,0 +1,13 @@
+// rtwin subcommands of the media library: `render`, `workspace`.
+#ifndef RTW_MEDIA_MEDIA_COMMANDS_H_
+#define RTW_MEDIA_MEDIA_COMMANDS_H_
+
+#include <CLI/CLI.hpp>
+
+namespace rtw::cli {
+
+void AddMediaCommands(CLI::App* app);
+
+}  // namespace rtw::cli
+
+#endif  // RTW_MEDIA_MEDIA_COMMANDS_H_

@@ -1,0 +1,201 @@
+#include "media/renderer.h"
+
+#include <GL/osmesa.h>
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace rtw::media {
+
+struct Renderer::GlContext {
+  OSMesaContext context = nullptr;
+  std::vector<std::uint8_t> buffer;  // OSMesa's default framebuffer (unused)
+  ~GlContext() {
+    if (context != nullptr) OSMesaDestroyContext(context);
+  }
+};
+
+Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality quality)
+    : model_(model), width_(width), height_(height), gl_(std::make_unique<GlContext>()) {
+  if (width <= 0 || height <= 0 || width > 8192 || height > 8192) {
+    throw std::invalid_argument(
+        fmt::format("image size {} x {} out of range (1..8192)", width, height));
+  }
+  gl_->context = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 0, nullptr);
+  if (gl_->context == nullptr) throw std::runtime_error("OSMesa: cannot create a GL context");
+  // MuJoCo renders into its own offscreen framebuffer; the window buffer can
+  // stay tiny.
+  gl_->buffer.resize(4 * 16 * 16);
+  if (!OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16)) {
+    throw std::runtime_error("OSMesa: cannot make the GL context current");
+  }
+  model->vis.global.offwidth = std::max(model->vis.global.offwidth, width);
+  model->vis.global.offheight = std::max(model->vis.global.offheight, height);
+  if (quality == Quality::kFast) model->vis.quality.offsamples = 0;
+  mjv_defaultScene(&scene_);
+  mjv_defaultOption(&option_);
+  mjr_defaultContext(&context_);
+  mjv_makeScene(model, &scene_, max_geoms);
+  mjr_makeContext(model, &context_, mjFONTSCALE_100);
+  if (context_.offFBO == 0) {
+    mjv_freeScene(&scene_);
+    mjr_freeContext(&context_);
+    throw std::runtime_error("MuJoCo: no offscreen framebuffer on this OpenGL context");
+  }
+  mjr_setBuffer(mjFB_OFFSCREEN, &context_);
+  if (quality == Quality::kFast) {
+    scene_.flags[mjRND_SHADOW] = 0;
+    scene_.flags[mjRND_REFLECTION] = 0;
+  }
+  rgb_buffer_.resize(3 * static_cast<std::size_t>(width) * height);
+  depth_buffer_.resize(static_cast<std::size_t>(width) * height);
+}
+
+Renderer::~Renderer() {
+  OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+  mjr_freeContext(&context_);
+  mjv_freeScene(&scene_);
+}
+
+namespace {
+
+void DrawOverlay(const Overlay& o, const mjrRect& viewport, const mjrContext* con) {
+  if (!o.text.left_top.empty()) {
+    mjr_overlay(mjFONT_NORMAL, mjGRID_TOPLEFT, viewport, o.text.left_top.c_str(), nullptr, con);
+  }
+  if (!o.text.right_top.empty()) {
+    mjr_overlay(mjFONT_NORMAL, mjGRID_TOPRIGHT, viewport, o.text.right_top.c_str(), nullptr,
+                con);
+  }
+  if (!o.text.left_bottom.empty()) {
+    if (o.text.warning) {
+      // A red band behind the warning text.
+      mjr_rectangle(mjrRect{viewport.left, viewport.bottom, viewport.width, 28}, 0.7f, 0.05f,
+                    0.05f, 0.85f);
+    }
+    mjr_overlay(mjFONT_BIG, mjGRID_BOTTOMLEFT, viewport, o.text.left_bottom.c_str(), nullptr,
+                con);
+  }
+  // Limit-margin bars along the right edge, under the top-right text.
+  const int bar_w = std::max(40, viewport.width / 8), bar_h = 10, gap = 6;
+  int y = viewport.bottom + viewport.height - 60;
+  for (const OverlayBar& b : o.bars) {
+    const int x = viewport.left + viewport.width - bar_w - 8;
+    mjr_rectangle(mjrRect{x, y, bar_w, bar_h}, 0.2f, 0.2f, 0.2f, 0.8f);
+    const int filled = static_cast<int>(std::clamp(b.fraction, 0.0, 1.0) * bar_w);
+    if (filled > 0) {
+      mjr_rectangle(mjrRect{x, y, filled, bar_h}, b.violated ? 0.9f : 0.2f,
+                    b.violated ? 0.1f : 0.8f, 0.2f, 0.95f);
+    }
+    mjr_text(mjFONT_NORMAL, b.label.c_str(), con,
+             static_cast<float>(x - 6) / viewport.width - 0.06f,
+             static_cast<float>(y) / viewport.height, 1, 1, 1);
+    y -= bar_h + gap;
+  }
+}
+
+}  // namespace
+
+void Renderer::Render(const mjData* data, const mjvCamera& camera, Image* image,
+                      const SceneDecorator& decorate, const Overlay* overlay,
+                      std::vector<float>* depth) {
+  OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+  mjvCamera cam = camera;
+  mjv_updateScene(model_, const_cast<mjData*>(data), &option_, nullptr, &cam, mjCAT_ALL,
+                  &scene_);
+  if (decorate) decorate(&scene_);
+  const mjrRect viewport{0, 0, width_, height_};
+  mjr_render(viewport, &scene_, &context_);
+  if (overlay != nullptr) DrawOverlay(*overlay, viewport, &context_);
+  mjr_readPixels(rgb_buffer_.data(), depth ? depth_buffer_.data() : nullptr, viewport,
+                 &context_);
+  // OpenGL's rows run bottom to top.
+  image->width = width_;
+  image->height = height_;
+  image->rgb.resize(rgb_buffer_.size());
+  const std::size_t row = 3 * static_cast<std::size_t>(width_);
+  for (int y = 0; y < height_; ++y) {
+    std::memcpy(&image->rgb[y * row], &rgb_buffer_[(height_ - 1 - y) * row], row);
+  }
+  if (depth != nullptr) {
+    // Depth buffer values to metres (MuJoCo's reversed-Z convention).
+    const double extent = model_->stat.extent;
+    const double znear = model_->vis.map.znear * extent, zfar = model_->vis.map.zfar * extent;
+    depth->resize(depth_buffer_.size());
+    for (int y = 0; y < height_; ++y) {
+      for (int x = 0; x < width_; ++x) {
+        const double z = depth_buffer_[(height_ - 1 - y) * width_ + x];
+        (*depth)[y * width_ + x] =
+            static_cast<float>(znear / (1.0 - z * (1.0 - znear / zfar)));
+      }
+    }
+  }
+}
+
+void Renderer::RenderSegmentation(const mjData* data, const mjvCamera& camera,
+                                  std::vector<int>* ids, std::vector<int>* types) {
+  scene_.flags[mjRND_SEGMENT] = 1;
+  scene_.flags[mjRND_IDCOLOR] = 1;
+  Image image;
+  Render(data, camera, &image);
+  scene_.flags[mjRND_SEGMENT] = 0;
+  scene_.flags[mjRND_IDCOLOR] = 0;
+  const std::size_t n = static_cast<std::size_t>(width_) * height_;
+  ids->assign(n, -1);
+  types->assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int segid = image.rgb[3 * i] + 256 * image.rgb[3 * i + 1] +
+                      65536 * image.rgb[3 * i + 2] - 1;
+    if (segid < 0 || segid >= scene_.ngeom) continue;
+    (*ids)[i] = scene_.geoms[segid].objid;
+    (*types)[i] = scene_.geoms[segid].objtype;
+  }
+}
+
+mjvCamera FixedCamera(const mjModel* m, const std::string& name) {
+  const int id = mj_name2id(m, mjOBJ_CAMERA, name.c_str());
+  if (id < 0) {
+    std::string have;
+    for (int i = 0; i < m->ncam; ++i) {
+      const char* n = mj_id2name(m, mjOBJ_CAMERA, i);
+      have += std::string(have.empty() ? "" : ", ") + (n ? n : "?");
+    }
+    throw std::invalid_argument(fmt::format("the model has no camera '{}' (it has: {})", name,
+                                            have.empty() ? "none" : have));
+  }
+  mjvCamera cam;
+  mjv_defaultCamera(&cam);
+  cam.type = mjCAMERA_FIXED;
+  cam.fixedcamid = id;
+  return cam;
+}
+
+mjvCamera OrbitCamera(const double lookat[3], double distance, double elevation,
+                      double azimuth) {
+  mjvCamera cam;
+  mjv_defaultCamera(&cam);
+  cam.type = mjCAMERA_FREE;
+  for (int i = 0; i < 3; ++i) cam.lookat[i] = lookat[i];
+  cam.distance = distance;
+  cam.elevation = elevation;
+  cam.azimuth = azimuth;
+  return cam;
+}
+
+Image SideBySide(const Image& a, const Image& b) {
+  if (a.height != b.height) throw std::invalid_argument("SideBySide: heights differ");
+  Image out;
+  out.width = a.width + b.width;
+  out.height = a.height;
+  out.rgb.resize(3 * static_cast<std::size_t>(out.width) * out.height);
+  for (int y = 0; y < out.height; ++y) {
+    std::memcpy(out.pixel(0, y), a.pixel(0, y), 3 * a.width);
+    std::memcpy(out.pixel(a.width, y), b.pixel(0, y), 3 * b.width);
+  }
+  return out;
+}
+
+}  // namespace rtw::media

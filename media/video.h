@@ -1,0 +1,53 @@
+// H.264 MP4 videos and PNG stills through the ffmpeg program, spawned with an
+// argument vector (no shell) and fed raw RGB frames through a pipe. Output goes
+// to a temporary file renamed over the target only when complete.
+#ifndef RTW_MEDIA_VIDEO_H_
+#define RTW_MEDIA_VIDEO_H_
+
+#include <string>
+#include <sys/types.h>
+
+#include "media/renderer.h"
+
+namespace rtw::media {
+
+struct VideoOptions {
+  double fps = 30;
+  int crf = 20;                  // x264 quality (0 lossless .. 51 worst)
+  std::string preset = "veryfast";
+};
+
+class VideoWriter {
+ public:
+  // Starts ffmpeg writing `path` (.mp4) for frames of width x height (even
+  // sizes; x264 with yuv420p needs them). Throws std::runtime_error when
+  // ffmpeg cannot be started or the directory is not writable.
+  VideoWriter(std::string path, int width, int height, const VideoOptions& options = {});
+  ~VideoWriter();  // an unfinished video is discarded
+  VideoWriter(const VideoWriter&) = delete;
+  VideoWriter& operator=(const VideoWriter&) = delete;
+
+  void AddFrame(const Image& frame);
+  // Closes the pipe, waits for ffmpeg and renames the file into place.
+  void Finish();
+  int frames() const { return frames_; }
+
+ private:
+  void Abort();
+  std::string path_, tmp_path_;
+  int width_, height_;
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  int frames_ = 0;
+  bool finished_ = false;
+};
+
+// Writes one image as PNG (atomically).
+void WritePng(const std::string& path, const Image& image);
+
+// True when `path` ends with `suffix` (case-insensitive).
+bool HasExtension(const std::string& path, const std::string& suffix);
+
+}  // namespace rtw::media
+
+#endif  // RTW_MEDIA_VIDEO_H_
