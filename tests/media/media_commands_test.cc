@@ -1,0 +1,94 @@
+// rtwin render / workspace end to end.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace rtw {
+namespace {
+
+namespace fs = std::filesystem;
+
+int Rtwin(const std::string& args, std::string* err) {
+  const std::string e = ::testing::TempDir() + fmt::format("media_cli_{}.err", getpid());
+  const int raw = std::system(
+      fmt::format("{}/rtwin {} >/dev/null 2>{} </dev/null", RTW_BINARY_DIR, args, e).c_str());
+  std::stringstream s;
+  s << std::ifstream(e).rdbuf();
+  *err = s.str();
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+}
+
+const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+
+TEST(MediaCommandsTest, RenderHomeVideoWithStats) {
+  const std::string out = ::testing::TempDir() + "home.mp4", stats = ::testing::TempDir() + "stats.json";
+  fs::remove(out);
+  std::string err;
+  ASSERT_EQ(Rtwin(fmt::format("render --scene {}scene_bimanual.xml --out {} --width 160 "
+                              "--height 120 --fps 10 --duration 0.5 --camera both --stats {}",
+                              kMjcf, out, stats),
+                  &err),
+            0)
+      << err;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(stats));
+  EXPECT_EQ(j["frames"], 5);
+  EXPECT_EQ(j["width"], 320);  // two cameras side by side
+  EXPECT_EQ(j["height"], 120);
+  for (const char* k : {"render_fps", "encode_fps", "total_seconds"}) EXPECT_GT(j[k].get<double>(), 0);
+  EXPECT_GT(fs::file_size(out), 1000u);
+}
+
+TEST(MediaCommandsTest, RenderAJointTrajectoryToPng) {
+  const std::string dir = ::testing::TempDir();
+  std::ofstream(dir + "render_joints.csv") << "t,arm,l1,l2,l3,t6,m5,m6,grip\n"
+                                              "0,left,0.40,0.40,0.40,0,0.2,0,0\n"
+                                              "0.2,left,0.41,0.39,0.40,0.3,0.5,0.2,0.006\n";
+  std::string err;
+  ASSERT_EQ(Rtwin(fmt::format("render --scene {}scene_bimanual.xml --joints {}render_joints.csv "
+                              "--out {}traj.png --width 96 --height 72",
+                              kMjcf, dir, dir),
+                  &err),
+            0)
+      << err;
+  EXPECT_TRUE(fs::exists(dir + "traj.png"));
+}
+
+TEST(MediaCommandsTest, ErrorsLeaveNoPartialFile) {
+  std::string err;
+  const std::string out = ::testing::TempDir() + "never.mp4";
+  fs::remove(out);
+  EXPECT_EQ(Rtwin("render --scene /nonexistent/scene.xml --out " + out, &err), 2);
+  EXPECT_NE(err.find("/nonexistent/scene.xml: cannot load MuJoCo model"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(Rtwin(fmt::format("render --scene {}scene_bimanual.xml --width 64 --height 48 "
+                              "--duration 0.1 --out /nonexistent/dir/x.mp4",
+                              kMjcf),
+                  &err),
+            1);
+  EXPECT_NE(err.find("cannot write"), std::string::npos) << err;
+  EXPECT_EQ(Rtwin("render --out video.avi", &err), 2);
+  EXPECT_NE(err.find("give a .mp4 or .png file"), std::string::npos) << err;
+}
+
+TEST(MediaCommandsTest, WorkspaceStill) {
+  const std::string out = ::testing::TempDir() + "ws.png";
+  std::string err;
+  ASSERT_EQ(Rtwin(fmt::format("workspace --scene {}scene_bimanual.xml --samples 6 --width 96 "
+                              "--height 72 --out {}",
+                              kMjcf, out),
+                  &err),
+            0)
+      << err;
+  EXPECT_NE(err.find("reachable points"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out));
+}
+
+}  // namespace
+}  // namespace rtw

@@ -1,0 +1,118 @@
+#include "media/renderer.h"
+
+#include <gtest/gtest.h>
+
+#include "twin/model.h"
+
+namespace rtw::media {
+namespace {
+
+const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+
+struct Scene {
+  twin::ModelPtr model;
+  twin::DataPtr data;
+};
+
+Scene Home(const std::string& file) {
+  Scene s{twin::LoadModel(kMjcf + file), nullptr};
+  s.data = twin::MakeData(s.model.get());
+  mj_resetDataKeyframe(s.model.get(), s.data.get(), mj_name2id(s.model.get(), mjOBJ_KEY, "home"));
+  mj_forward(s.model.get(), s.data.get());
+  return s;
+}
+
+TEST(RendererTest, FramesHaveTheSizeAndAreNotBlank) {
+  Scene s = Home("scene_training_box.xml");
+  Renderer r(s.model.get(), 160, 120);
+  Image img;
+  std::vector<float> depth;
+  r.Render(s.data.get(), FixedCamera(s.model.get(), "laparoscope"), &img, nullptr, nullptr, &depth);
+  ASSERT_EQ(img.width, 160);
+  ASSERT_EQ(img.height, 120);
+  ASSERT_EQ(img.rgb.size(), 160u * 120u * 3u);
+  double mean = 0, var = 0;
+  for (auto c : img.rgb) mean += c;
+  mean /= img.rgb.size();
+  for (auto c : img.rgb) var += (c - mean) * (c - mean);
+  EXPECT_GT(std::sqrt(var / img.rgb.size()), 20.0) << "a flat image";
+  // Depth: the target (image centre) is about 0.21 m from the laparoscope.
+  const float centre = depth[60 * 160 + 80];
+  EXPECT_GT(centre, 0.1f);
+  EXPECT_LT(centre, 0.4f);
+}
+
+// Segmentation: the pad (flex) and both robots cover a good part of the
+// laparoscope's view.
+TEST(RendererTest, TheRobotAndThePadAreVisible) {
+  Scene s = Home("scene_training_box.xml");
+  const mjModel* m = s.model.get();
+  Renderer r(s.model.get(), 160, 120);
+  std::vector<int> ids, types;
+  r.RenderSegmentation(s.data.get(), FixedCamera(m, "laparoscope"), &ids, &types);
+  int pad = 0, left = 0, right = 0;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (types[i] == mjOBJ_FLEX) ++pad;
+    if (types[i] == mjOBJ_GEOM) {
+      const char* body = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[ids[i]]);
+      const std::string b = body ? body : "";
+      left += b.rfind("left_", 0) == 0;
+      right += b.rfind("right_", 0) == 0;
+    }
+  }
+  const double n = static_cast<double>(ids.size());
+  EXPECT_GT(pad / n, 0.03) << "pad pixels " << pad;
+  EXPECT_GT(left / n, 0.02) << "left arm pixels " << left;
+  EXPECT_GT(right / n, 0.02) << "right arm pixels " << right;
+}
+
+TEST(RendererTest, SameStateGivesIdenticalFrames) {
+  Scene s = Home("scene_bimanual.xml");
+  Renderer r(s.model.get(), 128, 96);
+  Image a, b;
+  r.Render(s.data.get(), FixedCamera(s.model.get(), "overview"), &a);
+  r.Render(s.data.get(), FixedCamera(s.model.get(), "overview"), &b);
+  EXPECT_EQ(a.rgb, b.rgb);
+  Renderer r2(s.model.get(), 128, 96);
+  Image c;
+  r2.Render(s.data.get(), FixedCamera(s.model.get(), "overview"), &c);
+  EXPECT_EQ(a.rgb, c.rgb) << "a second renderer draws the same";
+}
+
+TEST(RendererTest, OverlayChangesTheFrame) {
+  Scene s = Home("scene_bimanual.xml");
+  Renderer r(s.model.get(), 200, 150);
+  Image plain, marked;
+  const mjvCamera cam = FixedCamera(s.model.get(), "laparoscope");
+  r.Render(s.data.get(), cam, &plain);
+  Overlay o;
+  o.text.left_top = "t = 1.00 s";
+  o.text.left_bottom = "yaw singularity";
+  o.text.warning = true;
+  o.bars.push_back({"yaw", 0.1, true});
+  r.Render(s.data.get(), cam, &marked, nullptr, &o);
+  int changed = 0, reddish = 0;
+  for (int y = 0; y < 150; ++y) {
+    for (int x = 0; x < 200; ++x) {
+      const auto* p = plain.pixel(x, y);
+      const auto* q = marked.pixel(x, y);
+      changed += p[0] != q[0] || p[1] != q[1] || p[2] != q[2];
+      reddish += y > 130 && q[0] > 120 && q[1] < 60 && q[2] < 60;
+    }
+  }
+  EXPECT_GT(changed, 200);
+  EXPECT_GT(reddish, 100) << "the red warning band at the bottom";
+}
+
+TEST(RendererTest, UnknownCameraIsAClearError) {
+  Scene s = Home("rtw_arm.xml");
+  try {
+    FixedCamera(s.model.get(), "endoscope");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "the model has no camera 'endoscope' (it has: none)");
+  }
+}
+
+}  // namespace
+}  // namespace rtw::media
