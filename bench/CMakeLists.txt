@@ -16,3 +16,9 @@ target_link_libraries(twin_bench PRIVATE rtw::twin benchmark::benchmark rtw_warn
 target_compile_definitions(twin_bench PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(twin_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+
+add_executable(media_bench media_bench.cc)
+target_link_libraries(media_bench PRIVATE rtw::media benchmark::benchmark rtw_warnings)
+target_compile_definitions(media_bench PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(media_bench PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
