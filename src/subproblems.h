@@ -82,19 +82,26 @@ template <typename T>
 bool RotationSinCos(const Vec3<T>& w, const Vec3<T>& u, const Vec3<T>& v,
                     double tol, T* sin_out, T* cos_out) {
   using std::sqrt;
-  const T wu = w.dot(u), wv = w.dot(v);
+  // Written out by components: this runs a dozen times per IK and Eigen's
+  // expression templates on 3-vectors cost several times more here.
+  const T wu = w[0] * u[0] + w[1] * u[1] + w[2] * u[2];
+  const T wv = w[0] * v[0] + w[1] * v[1] + w[2] * v[2];
   // w . (u' x v') = w . (u x v); u' . v' = u . v - (w . u)(w . v).
-  const T y = w.dot(u.cross(v));
-  const T x = u.dot(v) - wu * wv;
+  const T cx = u[1] * v[2] - u[2] * v[1];
+  const T cy = u[2] * v[0] - u[0] * v[2];
+  const T cz = u[0] * v[1] - u[1] * v[0];
+  const T y = w[0] * cx + w[1] * cy + w[2] * cz;
+  const T x = u[0] * v[0] + u[1] * v[1] + u[2] * v[2] - wu * wv;
   const T n2 = x * x + y * y;
-  if (Value(u.squaredNorm() - wu * wu) <= tol * tol || Value(n2) == 0.0) {
+  const T uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+  if (Value(uu - wu * wu) <= tol * tol || Value(n2) == 0.0) {
     *sin_out = T(0);
     *cos_out = T(1);
     return false;
   }
-  const T n = sqrt(n2);
-  *sin_out = y / n;
-  *cos_out = x / n;
+  const T inv = T(1) / sqrt(n2);
+  *sin_out = y * inv;
+  *cos_out = x * inv;
   return true;
 }
 
