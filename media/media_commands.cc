@@ -104,8 +104,9 @@ void AddMediaCommands(CLI::App* app) {
   cmd->add_option("--joints", a->joints,
                   "Joint trajectory CSV t,arm,l1,l2,l3,t6,m5,m6,grip, simulated through the "
                   "servo");
-  cmd->add_option("--camera", a->camera, "laparoscope, overview or both (side by side)")
-      ->check(CLI::IsMember({"laparoscope", "overview", "both"}));
+  cmd->add_option("--camera", a->camera,
+                  "laparoscope, overview, both (the two side by side), or any camera of the "
+                  "model (e.g. left_arm_view, right_arm_view)");
   cmd->add_option("--out", a->out, "OUT.mp4 (H.264) or OUT.png (last frame)")->required();
   cmd->add_option("--width", a->width, "Frame width (px, per camera)")->check(CLI::Range(16, 4096));
   cmd->add_option("--height", a->height, "Frame height (px)")->check(CLI::Range(16, 4096));
@@ -195,8 +196,9 @@ void AddMediaCommands(CLI::App* app) {
     const bool both = a->camera == "both";
     media::Renderer renderer(m, a->width, a->height, 20000,
                              a->quality == "full" ? media::Quality::kFull : media::Quality::kFast);
-    const mjvCamera cam_lap = media::FixedCamera(m, "laparoscope");
-    const mjvCamera cam_over = media::FixedCamera(m, "overview");
+    const mjvCamera cam_lap = media::FixedCamera(m, both ? "laparoscope" : a->camera);
+    const mjvCamera cam_over = both ? media::FixedCamera(m, "overview") : cam_lap;
+    const mjvCamera& single = cam_lap;
     std::unique_ptr<media::VideoWriter> video;
     if (!png) {
       media::VideoOptions vo;
@@ -288,8 +290,7 @@ void AddMediaCommands(CLI::App* app) {
         renderer.Render(d.get(), cam_over, &right, decorate, nullptr);
         frame = media::SideBySide(left, right);
       } else {
-        renderer.Render(d.get(), a->camera == "overview" ? cam_over : cam_lap, &frame, decorate,
-                        &overlay);
+        renderer.Render(d.get(), single, &frame, decorate, &overlay);
       }
       const auto t1 = Clock::now();
       if (video) video->AddFrame(frame);

@@ -110,7 +110,7 @@ TEST(RendererTest, UnknownCameraIsAClearError) {
     FixedCamera(s.model.get(), "endoscope");
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "the model has no camera 'endoscope' (it has: none)");
+    EXPECT_STREQ(e.what(), "the model has no camera 'endoscope' (it has: arm_view)");
   }
 }
 

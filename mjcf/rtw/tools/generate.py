@@ -191,6 +191,8 @@ def arm_xml(key_qpos=None):
     <body name="base" childclass="rtw">
       <geom class="visual" type="cylinder" size="0.28 0.01" pos="0.20 0 -0.19" material="frame"/>
       <geom class="visual" type="box" size="0.02 0.02 0.16" pos="0 0 -0.03" material="frame"/>
+      <!-- Per-arm view: from beside the base, following the tool. -->
+      <camera name="arm_view" pos="0.75 -0.55 0.45" mode="targetbody" target="tool" fovy="40"/>
       <!-- The entry port (frame F); fixed to the base as the robot is mounted. -->
       <body name="port" pos="0 0 0">
         <site name="fulcrum" pos="{fmt(P_BF)}" size="0.004"/>
