@@ -232,10 +232,11 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   // 2. Desired tool-holder pose: d4 up the shaft from the wrist centre.
   const Vec3<T> p_h0(g.d2, T(0), g.d1);  // holder point at zero configuration
   const Vec3<T> pivot(T(0), T(0), g.d1);
-  const Pose<T> X_Bt =
-      g.X_BF * ms.X_FW * Pose<T>::Translation(Vec3<T>(T(0), T(0), g.d4));
-  const Vec3<T>& p_h = X_Bt.p;
-  const Pose<T> G = X_Bt * Pose<T>::Translation(-p_h0);
+  // X_Bt = X_BF X_FW [I, (0, 0, d4)] and G = X_Bt g_t(0)^-1, with the
+  // translations applied directly (no 3x3 products).
+  const Mat3<T> R_Bt = g.X_BF.R * ms.X_FW.R;
+  const Vec3<T> p_h = g.X_BF * Vec3<T>(ms.X_FW.p + ms.X_FW.R.col(2) * g.d4);
+  const Pose<T> G = Pose<T>::Make(R_Bt, p_h - R_Bt * p_h0);
 
   // 3. th_t3 by SP3: the holder's distance to the origin is |p_h|.
   const SubproblemSolutions<T> s3 = Subproblem3(
@@ -297,7 +298,10 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   for (int k = 0; k < 3; ++k) out->q.t[k] = t123[k];
 
   // 5. (th_t4, th_t5) by SP2 on a point of the t6 axis.
-  const Pose<T> M = StageMotion(sn, cs, g.d1).inverse() * G;
+  // E_t^-1 G; E_t and the leg side E_b share their rotation.
+  const Pose<T> E_t = StageMotion(sn, cs, g.d1);
+  const Mat3<T> Rt_T = E_t.R.transpose();
+  const Pose<T> M = Pose<T>::Make(Rt_T * G.R, Rt_T * (G.p - E_t.p));
   const Vec3<T> k_axis(g.d2, T(0), T(0));  // on the t6 axis
   const SubproblemSolutions<T> s45 =
       Subproblem2(Vec3<T>(Vec3<T>::UnitX()), Vec3<T>(Vec3<T>::UnitY()), p_h0,
@@ -343,7 +347,12 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   }
 
   // 7. Legs.
-  out->legs = SolveLegsAt(g, StageMotion(sn, cs, g.d3), options.legs);
+  // E_b = [R, R12 ((0,0,d3) - Ry(t3) (0,0,d3))] with R = E_t.R.
+  const Mat3<T> R12 = RotZ(sn[0], cs[0]) * RotY(sn[1], cs[1]);
+  const Vec3<T> b_pivot(T(0), T(0), g.d3);
+  const Pose<T> E_b =
+      Pose<T>::Make(E_t.R, R12 * Vec3<T>(b_pivot - RotY(sn[2], cs[2]) * b_pivot));
+  out->legs = SolveLegsAt(g, E_b, options.legs);
   for (int i = 0; i < 3; ++i) {
     out->q.l[i] = out->legs[i].length;
     if (!out->legs[i].ok) {
