@@ -162,32 +162,7 @@ void AddMediaCommands(CLI::App* app) {
       }
     } else if (!a->joints.empty()) {
       title = "simulation " + Stem(a->joints);
-      const CsvTable table = ReadCsv(a->joints);
-      const char* names[] = {"t", "arm", "l1", "l2", "l3", "t6", "m5", "m6", "grip"};
-      int col[9];
-      for (int k = 0; k < 9; ++k) col[k] = table.RequireColumn(names[k]);
-      t_end = 0;
-      for (const CsvRow& row : table.rows) {
-        const std::string& side = row.fields[col[1]];
-        int k = -1;
-        for (std::size_t i = 0; i < arms.size(); ++i) {
-          if (arms[i].prefix == side + "_") k = static_cast<int>(i);
-        }
-        if (k < 0) table.Fail(row, col[1], fmt::format("the scene has no arm '{}'", side));
-        twin::JointSample js;
-        js.t = table.Number(row, col[0]);
-        js.q.l = {table.Number(row, col[2]), table.Number(row, col[3]), table.Number(row, col[4])};
-        js.q.t6 = table.Number(row, col[5]);
-        js.q.m5 = table.Number(row, col[6]);
-        js.q.m6 = table.Number(row, col[7]);
-        js.q.grip = table.Number(row, col[8]);
-        auto& s = trajectories[k].samples;
-        if (!s.empty() && js.t <= s.back().t) {
-          table.Fail(row, col[0], fmt::format("time {} does not increase", js.t));
-        }
-        s.push_back(js);
-        t_end = std::max(t_end, js.t);
-      }
+      trajectories = twin::ReadJointTrajectories(a->joints, arms, &t_end);
     }
     const double duration = a->duration >= 0 ? a->duration : t_end;
     const int frames = png ? 1 : std::max(1, static_cast<int>(std::lround(duration * a->fps)));

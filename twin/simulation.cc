@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "src/csv.h"
 #include "twin/model.h"
 
 namespace rtw::twin {
@@ -52,6 +53,47 @@ ServoTarget SampleTrajectory(const ArmTrajectory& traj, double t) {
   target.position = Lerp(a.q, b.q, (t - a.t) / (b.t - a.t));
   target.velocity = Slope(a.q, b.q, b.t - a.t);
   return target;
+}
+
+std::vector<ArmTrajectory> ReadJointTrajectories(const std::string& path,
+                                                 const std::vector<ArmBinding>& arms,
+                                                 double* t_end) {
+  const CsvTable table = ReadCsv(path);
+  const char* names[] = {"t", "arm", "l1", "l2", "l3", "t6", "m5", "m6", "grip"};
+  int col[9];
+  for (int k = 0; k < 9; ++k) col[k] = table.RequireColumn(names[k]);
+  std::vector<ArmTrajectory> out(arms.size());
+  *t_end = 0;
+  for (const CsvRow& row : table.rows) {
+    const std::string& side = row.fields[col[1]];
+    if (side != "left" && side != "right") {
+      table.Fail(row, col[1], fmt::format("arm must be 'left' or 'right', got '{}'", side));
+    }
+    int k = -1;
+    for (std::size_t i = 0; i < arms.size(); ++i) {
+      // The arm alone (prefix "") takes either name.
+      if (arms[i].prefix == side + "_" || (arms.size() == 1 && arms[i].prefix.empty())) {
+        k = static_cast<int>(i);
+      }
+    }
+    if (k < 0) table.Fail(row, col[1], fmt::format("the scene has no arm '{}'", side));
+    JointSample js;
+    js.t = table.Number(row, col[0]);
+    js.q.l = {table.Number(row, col[2]), table.Number(row, col[3]), table.Number(row, col[4])};
+    js.q.t6 = table.Number(row, col[5]);
+    js.q.m5 = table.Number(row, col[6]);
+    js.q.m6 = table.Number(row, col[7]);
+    js.q.grip = table.Number(row, col[8]);
+    auto& samples = out[k].samples;
+    if (!samples.empty() && js.t <= samples.back().t) {
+      table.Fail(row, col[0], fmt::format("time {} does not increase (previous sample of "
+                                          "this arm: {})",
+                                          js.t, samples.back().t));
+    }
+    samples.push_back(js);
+    *t_end = std::max(*t_end, js.t);
+  }
+  return out;
 }
 
 ActuatedJoints ActuatedFromQpos(const ArmBinding& a, const double* qpos) {

@@ -29,6 +29,15 @@ struct ArmTrajectory {
 
 ServoTarget SampleTrajectory(const ArmTrajectory& trajectory, double t);
 
+// Reads a joint-trajectory CSV `t,arm,l1,l2,l3,t6,m5,m6,grip` (s, left|right,
+// m, rad, m; docs/formats.md) into one trajectory per arm of `arms` (matched
+// by prefix). Throws InputError (file:line:column) for a malformed row, an
+// arm the model does not have, or time not increasing within an arm.
+// *t_end is the last time stamp.
+std::vector<ArmTrajectory> ReadJointTrajectories(const std::string& path,
+                                                 const std::vector<ArmBinding>& arms,
+                                                 double* t_end);
+
 // The actuated values of the arm in qpos (legs, t6, yaw, roll, grip).
 ActuatedJoints ActuatedFromQpos(const ArmBinding& arm, const double* qpos);
 

@@ -153,38 +153,9 @@ void AddTwinCommands(CLI::App* app) {
   sim->callback([sa] {
     LoadedScene s = Load(sa->scene.empty() ? DefaultScene() : sa->scene);
     const mjModel* m = s.model.get();
-    const CsvTable table = ReadCsv(sa->joints);
-    const char* names[] = {"t", "arm", "l1", "l2", "l3", "t6", "m5", "m6", "grip"};
-    int col[9];
-    for (int k = 0; k < 9; ++k) col[k] = table.RequireColumn(names[k]);
-    std::vector<twin::ArmTrajectory> trajectories(s.arms.size());
     double t_end = 0;
-    for (const CsvRow& row : table.rows) {
-      const std::string& arm = row.fields[col[1]];
-      if (arm != "left" && arm != "right") {
-        table.Fail(row, col[1], fmt::format("arm must be 'left' or 'right', got '{}'", arm));
-      }
-      int k = -1;
-      try {
-        k = ArmIndex(s, arm);
-      } catch (const std::invalid_argument&) {
-        table.Fail(row, col[1], fmt::format("the scene has no arm '{}'", arm));
-      }
-      twin::JointSample js;
-      js.t = table.Number(row, col[0]);
-      js.q.l = {table.Number(row, col[2]), table.Number(row, col[3]), table.Number(row, col[4])};
-      js.q.t6 = table.Number(row, col[5]);
-      js.q.m5 = table.Number(row, col[6]);
-      js.q.m6 = table.Number(row, col[7]);
-      js.q.grip = table.Number(row, col[8]);
-      auto& samples = trajectories[k].samples;
-      if (!samples.empty() && js.t <= samples.back().t) {
-        table.Fail(row, col[0], fmt::format("time {} does not increase (previous sample of "
-                                            "this arm: {})", js.t, samples.back().t));
-      }
-      samples.push_back(js);
-      t_end = std::max(t_end, js.t);
-    }
+    const std::vector<twin::ArmTrajectory> trajectories =
+        twin::ReadJointTrajectories(sa->joints, s.arms, &t_end);
     twin::SimulationOptions options;
     options.duration = sa->duration >= 0 ? sa->duration : t_end;
     if (sa->heartbeat_stop >= 0) options.heartbeat_stop_at = sa->heartbeat_stop;

@@ -16,44 +16,17 @@
 #include "src/csv.h"
 #include "src/kinematics.h"
 #include "src/workspace_sampling.h"
+#include "tests/test_support.h"
 
 namespace rtw {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::RunResult;
+using testing::WriteTemp;
 
-struct RunResult {
-  int status = -1;
-  std::string out, err;
-};
-
-// Runs build/rtwin with the arguments (already shell-quoted where needed).
-RunResult Rtwin(const std::string& args) {
-  // Unique per process: CTest runs the tests of this file in parallel.
-  static int calls = 0;
-  const std::string stem = fmt::format("{}rtwin_{}_{}", ::testing::TempDir(),
-                                       static_cast<long>(getpid()), calls++);
-  const std::string out = stem + ".out", err = stem + ".err";
-  const std::string cmd = std::string(RTW_BINARY_DIR) + "/rtwin " + args + " >" + out +
-                          " 2>" + err + " </dev/null";
-  RunResult r;
-  const int raw = std::system(cmd.c_str());
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  std::stringstream so, se;
-  so << std::ifstream(out).rdbuf();
-  se << std::ifstream(err).rdbuf();
-  r.out = so.str();
-  r.err = se.str();
-  return r;
-}
-
-std::string Temp(const std::string& name) { return ::testing::TempDir() + name; }
-
-std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = Temp(name);
-  std::ofstream(path) << text;
-  return path;
-}
+RunResult Rtwin(const std::string& args) { return testing::RunRtwin(args); }
+std::string Temp(const std::string& name) { return testing::TempPath(name); }
 
 TEST(RtwinCliTest, HelpOnEverySubcommand) {
   for (const char* sub : {"", "geometry", "ik", "fk", "demo"}) {

@@ -10,19 +10,17 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/test_support.h"
+
 namespace rtw {
 namespace {
 
 namespace fs = std::filesystem;
 
 int Rtwin(const std::string& args, std::string* err) {
-  const std::string e = ::testing::TempDir() + fmt::format("media_cli_{}.err", getpid());
-  const int raw = std::system(
-      fmt::format("{}/rtwin {} >/dev/null 2>{} </dev/null", RTW_BINARY_DIR, args, e).c_str());
-  std::stringstream s;
-  s << std::ifstream(e).rdbuf();
-  *err = s.str();
-  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  const testing::RunResult r = testing::RunRtwin(args);
+  *err = r.err;
+  return r.status;
 }
 
 const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";

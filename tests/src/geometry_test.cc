@@ -5,25 +5,16 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "src/geometry_io.h"
 
 namespace rtw {
 namespace {
 
-std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using testing::ErrorOf;
+using testing::WriteTemp;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 TEST(GeometryTest, ReferenceValuesAsSpecified) {
   const SlaveGeometry g = ReferenceGeometry();

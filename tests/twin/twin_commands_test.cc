@@ -11,31 +11,13 @@
 #include <nlohmann/json.hpp>
 
 #include "src/csv.h"
+#include "tests/test_support.h"
 
 namespace rtw {
 namespace {
 
-struct RunResult {
-  int status = -1;
-  std::string out, err;
-};
-
-RunResult Rtwin(const std::string& args) {
-  static int calls = 0;
-  const std::string stem = fmt::format("{}twin_cli_{}_{}", ::testing::TempDir(),
-                                       static_cast<long>(getpid()), calls++);
-  const std::string cmd = fmt::format("{}/rtwin {} >{}.out 2>{}.err </dev/null", RTW_BINARY_DIR,
-                                      args, stem, stem);
-  RunResult r;
-  const int raw = std::system(cmd.c_str());
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  std::stringstream so, se;
-  so << std::ifstream(stem + ".out").rdbuf();
-  se << std::ifstream(stem + ".err").rdbuf();
-  r.out = so.str();
-  r.err = se.str();
-  return r;
-}
+using testing::RunResult;
+RunResult Rtwin(const std::string& args) { return testing::RunRtwin(args); }
 
 const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
 
