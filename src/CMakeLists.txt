@@ -5,6 +5,7 @@ add_library(rtw_core
   demo_trajectory.cc
   geometry.cc
   geometry_io.cc
+  json_file.cc
   kinematics.cc
   training_box.cc
   urdf_export.cc)

@@ -1,8 +1,8 @@
 #include "src/geometry_io.h"
 
-#include <fstream>
+#include "src/json_file.h"
+
 #include <set>
-#include <sstream>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -146,29 +146,7 @@ SlaveGeometry GeometryFromJson(const json& j, const std::string& source) {
 }
 
 SlaveGeometry LoadGeometry(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot open geometry file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    // Translate the byte offset into line:column.
-    int line = 1, column = 1;
-    for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
-      if (text[k] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    throw std::invalid_argument(
-        fmt::format("{}:{}:{}: invalid JSON: {}", path, line, column, e.what()));
-  }
-  return GeometryFromJson(j, path);
+  return GeometryFromJson(ReadJsonFile(path, "geometry"), path);
 }
 
 }  // namespace rtw
