@@ -80,19 +80,22 @@ void DrawOverlay(const Overlay& o, const mjrRect& viewport, const mjrContext* co
                 con);
   }
   // Limit-margin bars along the right edge, under the top-right text.
-  const int bar_w = std::max(40, viewport.width / 8), bar_h = 10, gap = 6;
-  int y = viewport.bottom + viewport.height - 60;
+  const int bar_w = std::max(40, viewport.width / 8), bar_h = 10, gap = 12;
+  int y = viewport.bottom + viewport.height - 70;
   for (const OverlayBar& b : o.bars) {
     const int x = viewport.left + viewport.width - bar_w - 8;
     mjr_rectangle(mjrRect{x, y, bar_w, bar_h}, 0.2f, 0.2f, 0.2f, 0.8f);
-    const int filled = static_cast<int>(std::clamp(b.fraction, 0.0, 1.0) * bar_w);
+    // A violated limit shows as a full red bar.
+    const int filled =
+        b.violated ? bar_w : static_cast<int>(std::clamp(b.fraction, 0.0, 1.0) * bar_w);
     if (filled > 0) {
       mjr_rectangle(mjrRect{x, y, filled, bar_h}, b.violated ? 0.9f : 0.2f,
                     b.violated ? 0.1f : 0.8f, 0.2f, 0.95f);
     }
-    mjr_text(mjFONT_NORMAL, b.label.c_str(), con,
-             static_cast<float>(x - 6) / viewport.width - 0.06f,
-             static_cast<float>(y) / viewport.height, 1, 1, 1);
+    // Label right-aligned against its bar (an overlay in a one-line rect).
+    const int label_w = std::max(0, x - viewport.left - 4);
+    mjr_overlay(mjFONT_NORMAL, mjGRID_TOPRIGHT, mjrRect{viewport.left, y - 6, label_w, 22},
+                b.label.c_str(), nullptr, con);
     y -= bar_h + gap;
   }
 }

@@ -32,7 +32,7 @@ struct OverlayText {
 struct OverlayBar {
   std::string label;
   double fraction = 0;  // 0..1 of the bar filled (limit margin)
-  bool violated = false;  // red instead of green
+  bool violated = false;  // a full red bar instead
 };
 struct Overlay {
   OverlayText text;
