@@ -1,6 +1,7 @@
 #include "media/video.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -15,7 +16,11 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string Shell(const std::string& cmd) {
-  const std::string out = ::testing::TempDir() + "video_test_cmd.txt";
+  // Unique per process and call: CTest runs these tests in parallel.
+  static int calls = 0;
+  const std::string out = ::testing::TempDir() + "video_test_cmd_" +
+                          std::to_string(static_cast<long>(getpid())) + "_" +
+                          std::to_string(calls++) + ".txt";
   const int raw = std::system((cmd + " >" + out + " 2>/dev/null").c_str());
   EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << cmd;
   std::stringstream s;
