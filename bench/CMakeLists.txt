@@ -22,3 +22,11 @@ target_link_libraries(media_bench PRIVATE rtw::media benchmark::benchmark rtw_wa
 target_compile_definitions(media_bench PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(media_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+
+add_executable(replay_bench replay_bench.cc)
+target_link_libraries(replay_bench PRIVATE rtw::replay rtw::core benchmark::benchmark
+                      ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES} fmt::fmt
+                      rtw_warnings)
+target_include_directories(replay_bench SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+set_target_properties(replay_bench PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")

@@ -1,7 +1,469 @@
+// rtwin replay, replay-merge, synth-trial and ports (docs/replay.md).
+//
+// Every command reads and validates all of its input before it writes
+// anything: bad input (InputError, std::invalid_argument) leaves no output
+// and exits with status 2 through main.cc.
 #include "replay/replay_commands.h"
 
-namespace rtw::cli {
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
-void AddReplayCommands(CLI::App* /*app*/) {}
+#include <fmt/format.h>
+
+#include "replay/parallel.h"
+#include "replay/placement.h"
+#include "replay/ports.h"
+#include "replay/replay.h"
+#include "replay/report.h"
+#include "replay/run_support.h"
+#include "replay/synthetic_trial.h"
+#include "replay/trial.h"
+#include "src/csv.h"
+#include "src/geometry_io.h"
+
+namespace rtw::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace rtw::replay;  // NOLINT: the commands are this library's front end
+
+constexpr double kDeg = kPi / 180.0;
+
+// Options shared by replay and ports.
+struct CommonArgs {
+  std::vector<std::string> trials;
+  std::string format = "auto", placement, limits, geometry, out;
+  double rate = 0;
+  int jobs = 0;
+  bool exact_legs = false, progress = false, no_plots = false;
+  double singular_deg = 10.0;
+  double idle_speed = 0, idle_angular = 0.2, idle_min_time = 1.0;
+};
+
+void AddCommonOptions(CLI::App* cmd, CommonArgs* a) {
+  cmd->add_option("TRIAL", a->trials,
+                  "Trial files (rtwin CSV, JIGSAWS .txt, d-lfd Arm1_/Arm2_*.csv)")
+      ->required();
+  cmd->add_option("--format", a->format, "Input format: auto (by file name), rtwin, jigsaws, dlfd")
+      ->capture_default_str();
+  cmd->add_option("--rate", a->rate,
+                  "Sample rate (Hz) of formats without time stamps (default: jigsaws 30, dlfd 20)");
+  cmd->add_option("--placement", a->placement,
+                  "Placement JSON (docs/replay.md): X_SX, ports X_SF, tool offsets, streams, "
+                  "limits; default: the training box, tracker frame = S");
+  cmd->add_option("--limits", a->limits,
+                  "Joint limits: as_built or next_generation (overrides the placement; "
+                  "default: as built; with --geometry, the file's own)");
+  cmd->add_option("--geometry", a->geometry, "Slave geometry JSON (docs/formats.md)");
+  cmd->add_option("--out", a->out, "Output folder")->required();
+  cmd->add_option("--jobs", a->jobs, "Threads (default: all cores)")->check(CLI::Range(1, 1024));
+  cmd->add_flag("--exact-legs", a->exact_legs, "Exact leg model (lead-screw pitch)");
+  cmd->add_option("--singular-deg", a->singular_deg,
+                  "Yaw below this (deg) counts as near the wrist singularity")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 90.0));
+  cmd->add_option("--idle-speed", a->idle_speed,
+                  "Remove idle stretches: tool speed below this (m/s; 0: keep everything)")
+      ->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--idle-angular", a->idle_angular,
+                  "Idle also needs the angular speed below this (rad/s)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--idle-min-time", a->idle_min_time, "Shortest idle stretch removed (s)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6));
+  cmd->add_flag("--progress", a->progress, "Show a progress bar even when stderr is no terminal");
+  cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_replay.py");
+}
+
+struct Setup {
+  SlaveGeometry geometry;
+  Placement placement;
+  ReplayOptions options;
+  TrialFormat format = TrialFormat::kAuto;
+  int jobs = 1;
+};
+
+Setup MakeSetup(const CommonArgs& a) {
+  Setup s;
+  s.geometry = a.geometry.empty() ? ReferenceGeometry() : LoadGeometry(a.geometry);
+  s.placement = a.placement.empty() ? DefaultPlacement() : LoadPlacement(a.placement);
+  if (a.limits == "as_built") {
+    s.placement.limits = LimitSet::kAsBuilt;
+  } else if (a.limits == "next_generation") {
+    s.placement.limits = LimitSet::kNextGeneration;
+  } else if (!a.limits.empty()) {
+    throw std::invalid_argument(
+        fmt::format("--limits '{}': expected as_built or next_generation", a.limits));
+  }
+  // Without --geometry the reference geometry's limits are the as-built set.
+  if (!s.placement.limits && a.geometry.empty()) s.placement.limits = LimitSet::kAsBuilt;
+  if (s.placement.limits) ApplyLimitSet(*s.placement.limits, &s.geometry);
+  s.format = TrialFormatFromWord(a.format);
+  s.options.legs = a.exact_legs ? LegModel::kExact : LegModel::kApproximate;
+  s.options.singular_threshold = a.singular_deg * kDeg;
+  s.options.idle.speed = a.idle_speed;
+  s.options.idle.angular = a.idle_angular;
+  s.options.idle.min_time = a.idle_min_time;
+  s.jobs = a.jobs > 0 ? a.jobs : HardwareJobs();
+  if (a.rate < 0) throw std::invalid_argument("--rate must be positive");
+  return s;
+}
+
+void Plot(bool skip, const std::vector<std::string>& args) {
+  if (skip) return;
+  std::string why;
+  if (!RunPlotScript(args, &why)) {
+    std::fprintf(stderr, "rtwin: warning: plots skipped: %s\n", why.c_str());
+  }
+}
+
+// Replays every active arm of every trial; `jobs` threads over trials and
+// arms, or inside a trial when there are fewer tasks than threads.
+std::vector<TrialResult> ReplayAll(const Setup& s, const std::vector<Trial>& trials,
+                                   bool progress) {
+  std::vector<TrialResult> results(trials.size());
+  struct Task {
+    std::size_t trial;
+    int arm;
+  };
+  std::vector<Task> tasks;
+  std::int64_t total = 0;
+  for (std::size_t k = 0; k < trials.size(); ++k) {
+    TrialResult& r = results[k];
+    r.name = trials[k].name;
+    r.path = trials[k].path;
+    r.format = trials[k].format;
+    r.notes = trials[k].notes;
+    const std::array<ResolvedArm, 2> resolved = ResolvePlacement(s.placement, trials[k], s.geometry);
+    for (int a = 0; a < 2; ++a) {
+      r.arms[a].placement = resolved[a];
+      if (!resolved[a].active) continue;
+      tasks.push_back({k, a});
+      total += static_cast<std::int64_t>(trials[k].Find(resolved[a].stream)->t.size());
+    }
+  }
+  ProgressBar bar("replay", total, progress);
+  const bool across = static_cast<int>(tasks.size()) >= s.jobs;
+  ParallelFor(static_cast<std::int64_t>(tasks.size()), across ? s.jobs : 1, 1,
+              [&](std::int64_t begin, std::int64_t end) {
+                for (std::int64_t i = begin; i < end; ++i) {
+                  const Task& t = tasks[i];
+                  TrialArmResult& r = results[t.trial].arms[t.arm];
+                  const Stream& stream = *trials[t.trial].Find(r.placement.stream);
+                  r.replay = ReplayStream(s.geometry, r.placement, stream, s.options,
+                                          across ? 1 : s.jobs, bar.counter());
+                }
+              });
+  bar.Finish();
+  return results;
+}
+
+void AddReplayCommand(CLI::App* app) {
+  struct Args : CommonArgs {
+    std::string shard;
+    bool sim = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app->add_subcommand(
+      "replay",
+      "Replay tracked trials through the slave IK: joint ranges, limits, singularity "
+      "(report.json, joints_<arm>.csv, plots)");
+  AddCommonOptions(cmd, args.get());
+  cmd->add_option("--shard", args->shard,
+                  "Replay only part I/N of the trials (I = 0..N-1, contiguous blocks); "
+                  "combine the shards' folders with replay-merge");
+  cmd->add_flag("--sim", args->sim, "Dynamic replay in the MuJoCo twin (not available yet)");
+  cmd->callback([args] {
+    if (args->sim) {
+      throw std::invalid_argument(
+          "--sim is not available yet: needs the MuJoCo twin (rtwin replay is kinematic "
+          "only for now)");
+    }
+    const Shard shard = args->shard.empty() ? Shard{} : ParseShard(args->shard);
+    const Setup s = MakeSetup(*args);
+    const std::vector<std::string> all = UniqueTrialPaths(args->trials, s.format);
+    const auto [begin, end] = shard.Slice(static_cast<int>(all.size()));
+    const std::vector<std::string> mine(all.begin() + begin, all.begin() + end);
+    // All input is read and checked before anything is written.
+    const std::vector<Trial> trials = ReadTrials(mine, s.format, args->rate);
+    const std::vector<TrialResult> results = ReplayAll(s, trials, args->progress);
+
+    ReportSettings settings;
+    settings.geometry = s.geometry;
+    settings.limits = s.placement.limits;
+    settings.options = s.options;
+    settings.placement_source = args->placement.empty() ? "(default)" : args->placement;
+    settings.shard = shard;
+    settings.trials_total = static_cast<int>(all.size());
+    std::vector<nlohmann::json> trial_json;
+    for (const TrialResult& r : results) trial_json.push_back(TrialToJson(r));
+    const nlohmann::json report = BuildReport(settings, trial_json);
+    WriteReplayOutputs(report, results, args->out);
+    std::cout << SummaryTable(report);
+    if (shard.count > 1) {
+      std::cout << fmt::format("shard {}/{}: trials {}..{} of {}\n", shard.index, shard.count,
+                               begin, end - 1, all.size());
+    }
+    std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
+    Plot(args->no_plots, {"replay", args->out});
+  });
+}
+
+void AddReplayMergeCommand(CLI::App* app) {
+  struct Args {
+    std::vector<std::string> dirs;
+    std::string out;
+    bool no_plots = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app->add_subcommand(
+      "replay-merge", "Merge the output folders of `rtwin replay --shard I/N` runs");
+  cmd->add_option("DIR", args->dirs, "Shard output folders (every I of 0..N-1 once)")->required();
+  cmd->add_option("--out", args->out, "Output folder of the merged report")->required();
+  cmd->add_flag("--no-plots", args->no_plots, "Do not run scripts/plot_replay.py");
+  cmd->callback([args] {
+    const nlohmann::json merged = MergeShards(args->dirs, args->out);
+    std::cout << SummaryTable(merged);
+    std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
+    Plot(args->no_plots, {"replay", args->out});
+  });
+}
+
+void AddSynthTrialCommand(CLI::App* app) {
+  struct Args {
+    SynthOptions o;
+    double noise_mm = 0.2, noise_deg = 0.1;
+    bool no_drift = false;
+    std::string out;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app->add_subcommand(
+      "synth-trial",
+      "Write a seeded synthetic open-suturing trial (both hands, rtwin trial CSV)");
+  cmd->add_option("--seed", args->o.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--target", args->o.target,
+                  "Target 1..6: 1/2 horizontal, 3/4 tilted 45 deg, 5/6 tilted and turned "
+                  "-45/+45 deg (docs/replay.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 6));
+  cmd->add_option("--duration", args->o.duration,
+                  "Trial length (s); 0: the task's natural duration")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  cmd->add_option("--rate", args->o.rate, "Sample rate (Hz)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 10000.0));
+  cmd->add_option("--noise-mm", args->noise_mm, "Tracker position noise (mm, 1 sigma per axis)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--noise-deg", args->noise_deg,
+                  "Tracker orientation noise (deg, 1 sigma per axis)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 45.0));
+  cmd->add_flag("--no-drift", args->no_drift, "No slow hand drift");
+  cmd->add_option("--out", args->out, "Output trial CSV")->required();
+  cmd->callback([args] {
+    SynthOptions o = args->o;
+    o.position_noise = args->noise_mm * 1e-3;
+    o.rotation_noise = args->noise_deg * kDeg;
+    o.drift = !args->no_drift;
+    const SynthResult r = SynthesizeTrial(o);
+    AtomicFile file(args->out);
+    WriteRtwinTrial(r.trial, file.stream());
+    file.Commit();
+    std::cout << fmt::format(
+        "wrote {}: target {}, seed {}, {:.1f} s at {:g} Hz ({} samples per hand; the task "
+        "takes {:.1f} s at natural speed)\n",
+        args->out, o.target, o.seed, r.trial.streams[0].t.back(), o.rate,
+        r.trial.streams[0].t.size(), r.nominal_duration);
+  });
+}
+
+// "lo:hi:step" (inclusive) or "a,b,c", in the given unit.
+std::vector<double> ParseList(const std::string& text, double unit, const std::string& option) {
+  std::vector<double> out;
+  try {
+    if (text.find(':') != std::string::npos) {
+      const std::size_t a = text.find(':'), b = text.find(':', a + 1);
+      if (b == std::string::npos) throw std::invalid_argument("");
+      const double lo = std::stod(text.substr(0, a)), hi = std::stod(text.substr(a + 1, b - a - 1));
+      const double step = std::stod(text.substr(b + 1));
+      if (!(step > 0) || hi < lo || (hi - lo) / step > 10000) throw std::invalid_argument("");
+      for (int k = 0; lo + k * step <= hi + 1e-9 * step; ++k) out.push_back((lo + k * step) * unit);
+    } else {
+      std::size_t start = 0;
+      while (start <= text.size()) {
+        const std::size_t comma = std::min(text.find(',', start), text.size());
+        std::size_t used = 0;
+        const std::string item = text.substr(start, comma - start);
+        out.push_back(std::stod(item, &used) * unit);
+        if (used != item.size()) throw std::invalid_argument("");
+        start = comma + 1;
+      }
+    }
+  } catch (const std::exception&) {
+    throw std::invalid_argument(
+        fmt::format("{} '{}': expected lo:hi:step or a comma-separated list", option, text));
+  }
+  if (out.empty()) throw std::invalid_argument(fmt::format("{} '{}': no values", option, text));
+  return out;
+}
+
+void AddPortsCommand(CLI::App* app) {
+  struct Args : CommonArgs {
+    std::string elevation = "0:60:10", azimuth = "-60:60:15", distance = "0.2", tilt = "0,10";
+    int tilt_directions = 4, stride = 0, top = 5;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app->add_subcommand(
+      "ports",
+      "Search port placements (position on the box wall, approach direction) that keep "
+      "the trials reachable within the limits; ports.json, coverage maps");
+  AddCommonOptions(cmd, args.get());
+  cmd->add_option("--elevation-deg", args->elevation,
+                  "Port elevations from the vertical (deg): lo:hi:step or a,b,c")
+      ->capture_default_str();
+  cmd->add_option("--azimuth-deg", args->azimuth,
+                  "Port azimuths about the vertical, relative to the arm's side (deg)")
+      ->capture_default_str();
+  cmd->add_option("--distance", args->distance, "Port distances from the target (m)")
+      ->capture_default_str();
+  cmd->add_option("--tilt-deg", args->tilt,
+                  "Tilts of the tool axis off the line to the target (deg)")
+      ->capture_default_str();
+  cmd->add_option("--tilt-directions", args->tilt_directions,
+                  "Directions tried for each non-zero tilt")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 72));
+  cmd->add_option("--stride", args->stride,
+                  "Use every stride-th sample (default: about 20 Hz)")
+      ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--top", args->top, "Best placements reported per arm")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  cmd->callback([args] {
+    const Setup s = MakeSetup(*args);
+    PortSearchOptions o;
+    o.elevations = ParseList(args->elevation, kDeg, "--elevation-deg");
+    o.azimuth_offsets = ParseList(args->azimuth, kDeg, "--azimuth-deg");
+    o.distances = ParseList(args->distance, 1.0, "--distance");
+    o.tilts = ParseList(args->tilt, kDeg, "--tilt-deg");
+    for (double d : o.distances) {
+      if (!(d > 0.02 && d < 2.0)) throw std::invalid_argument("--distance: use 0.02..2 m");
+    }
+    for (double e : o.elevations) {
+      if (e < 0 || e > 85 * kDeg) throw std::invalid_argument("--elevation-deg: use 0..85 deg");
+    }
+    for (double t : o.tilts) {
+      if (t < 0 || t > 60 * kDeg) throw std::invalid_argument("--tilt-deg: use 0..60 deg");
+    }
+    o.tilt_directions = args->tilt_directions;
+    o.stride = args->stride;
+    o.top = args->top;
+    o.jobs = s.jobs;
+    const std::vector<Trial> trials = ReadTrials(args->trials, s.format, args->rate);
+    for (const Trial& t : trials) ResolvePlacement(s.placement, t, s.geometry);  // checks names
+
+    ProgressBar bar("ports", 2 * PortCandidateCount(o), args->progress);
+    const PortSearchResult result =
+        SearchPorts(s.geometry, s.placement, trials, s.options, o, bar.counter());
+    bar.Finish();
+
+    nlohmann::json out;
+    out["schema"] = "rtwin.ports/1";
+    out["objective"] =
+        "maximise reachable_fraction (samples within all limits), then "
+        "min_normalized_margin (smallest limit margin / limit width)";
+    out["trials"] = nlohmann::json::array();
+    for (const Trial& t : trials) out["trials"].push_back(t.path);
+    out["grid"] = {{"elevation_deg", args->elevation},
+                   {"azimuth_deg", args->azimuth},
+                   {"distance", args->distance},
+                   {"tilt_deg", args->tilt},
+                   {"tilt_directions", args->tilt_directions}};
+    Placement best = s.placement;
+    fs::create_directories(args->out);
+    for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+      const int a = static_cast<int>(arm);
+      nlohmann::json arm_json;
+      arm_json["searched"] = result.searched[a];
+      if (result.searched[a]) {
+        const std::vector<PortScore>& scores = result.scores[a];
+        arm_json["best"] = nlohmann::json::array();
+        for (int k = 0; k < std::min<int>(o.top, static_cast<int>(scores.size())); ++k) {
+          arm_json["best"].push_back(ToJson(scores[k]));
+        }
+        for (const PortScore& sc : scores) {
+          if (sc.is_default) arm_json["default"] = ToJson(sc);
+        }
+        best.arms[a].X_SF = scores.front().X_SF;
+        // Coverage map: the best candidate of each (elevation, azimuth).
+        AtomicFile f((fs::path(args->out) / fmt::format("coverage_{}.csv", ArmName(arm))).string());
+        f.stream() << "# rtwin ports: each candidate port of the " << ArmName(arm)
+                   << " arm; deg, m\n"
+                   << "elevation_deg,azimuth_deg,distance,tilt_deg,tilt_direction_deg,x,y,z,"
+                      "reachable_fraction,min_normalized_margin,default\n";
+        for (const PortScore& sc : scores) {
+          f.stream() << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},"
+                                    "{:.6g},{:.6g},{}\n",
+                                    sc.spec.elevation / kDeg, sc.spec.azimuth / kDeg,
+                                    sc.spec.distance, sc.spec.tilt / kDeg,
+                                    sc.spec.tilt_direction / kDeg, sc.X_SF.p.x(), sc.X_SF.p.y(),
+                                    sc.X_SF.p.z(), sc.reachable_fraction,
+                                    std::isfinite(sc.min_normalized_margin)
+                                        ? sc.min_normalized_margin
+                                        : std::nan(""),
+                                    sc.is_default ? 1 : 0);
+        }
+        f.Commit();
+        const PortScore& b = scores.front();
+        const PortScore* d = nullptr;
+        for (const PortScore& sc : scores) {
+          if (sc.is_default) d = &sc;
+        }
+        std::cout << fmt::format(
+            "{:<6} best port: elevation {:.0f} deg, azimuth {:.0f} deg, distance {:.3f} m, "
+            "tilt {:.0f} deg towards {:.0f} deg: within limits {:.1f}% (training-box port "
+            "{:.1f}%), min normalised margin {:.3f}\n",
+            ArmName(arm), b.spec.elevation / kDeg, b.spec.azimuth / kDeg, b.spec.distance,
+            b.spec.tilt / kDeg, b.spec.tilt_direction / kDeg, 100 * b.reachable_fraction,
+            d != nullptr ? 100 * d->reachable_fraction : 0.0, b.min_normalized_margin);
+      } else {
+        std::cout << fmt::format("{:<6} no trial has a stream for this arm\n", ArmName(arm));
+      }
+      out["arms"][ArmName(arm)] = arm_json;
+    }
+    {
+      AtomicFile f((fs::path(args->out) / "ports.json").string());
+      f.stream() << out.dump(1) << '\n';
+      f.Commit();
+    }
+    {
+      AtomicFile f((fs::path(args->out) / "placement_best.json").string());
+      nlohmann::json pj = PlacementToJson(best);
+      pj["comment"] = "rtwin ports: the best port of each arm; use with rtwin replay --placement";
+      f.stream() << pj.dump(1) << '\n';
+      f.Commit();
+    }
+    std::cout << "wrote " << (fs::path(args->out) / "ports.json").string() << "\n";
+    Plot(args->no_plots, {"ports", args->out});
+  });
+}
+
+}  // namespace
+
+void AddReplayCommands(CLI::App* app) {
+  AddReplayCommand(app);
+  AddReplayMergeCommand(app);
+  AddSynthTrialCommand(app);
+  AddPortsCommand(app);
+}
 
 }  // namespace rtw::cli

@@ -46,3 +46,15 @@ rtw_test(media video rtw::media)
 rtw_test(media media_commands fmt::fmt)
 add_dependencies(media_media_commands_test rtwin)
 rtw_test(media workspace rtw::media)
+
+# rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
+# trials, reports and merge, port search, the CLI end to end.
+rtw_test(replay trial rtw::replay fmt::fmt)
+rtw_test(replay replay rtw::replay)
+rtw_test(replay statistics rtw::replay)
+rtw_test(replay placement rtw::replay fmt::fmt)
+rtw_test(replay synthetic_trial rtw::replay)
+rtw_test(replay report rtw::replay fmt::fmt)
+rtw_test(replay ports rtw::replay)
+rtw_test(replay replay_cli fmt::fmt nlohmann_json::nlohmann_json)
+add_dependencies(replay_replay_cli_test rtwin)

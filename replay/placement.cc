@@ -1,0 +1,301 @@
+#include "replay/placement.h"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace rtw::replay {
+namespace {
+
+using nlohmann::json;
+
+constexpr double kDeg = kPi / 180.0;
+
+[[noreturn]] void Fail(const std::string& source, const std::string& field,
+                       const std::string& what) {
+  throw std::invalid_argument(fmt::format("{}: field '{}': {}", source, field, what));
+}
+
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+
+void RejectUnknown(const json& obj, const std::set<std::string>& known,
+                   const std::string& source, const std::string& path) {
+  for (const auto& [key, value] : obj.items()) {
+    if (!known.count(key)) Fail(source, Join(path, key), "unknown field");
+  }
+}
+
+double Number(const json& j, const std::string& source, const std::string& field) {
+  if (!j.is_number()) Fail(source, field, "expected a number, got " + j.dump());
+  const double x = j.get<double>();
+  if (!std::isfinite(x)) Fail(source, field, "not a finite number");
+  return x;
+}
+
+Eigen::Vector3d Vector(const json& j, const std::string& source, const std::string& field) {
+  if (!j.is_array() || j.size() != 3) {
+    Fail(source, field, "expected an array of 3 numbers, got " + j.dump());
+  }
+  return {Number(j[0], source, field + "[0]"), Number(j[1], source, field + "[1]"),
+          Number(j[2], source, field + "[2]")};
+}
+
+const json& Object(const json& j, const std::string& source, const std::string& field) {
+  if (!j.is_object()) Fail(source, field, "expected an object, got " + j.dump());
+  return j;
+}
+
+Arm ArmFromWord(const json& j, const std::string& source, const std::string& field) {
+  if (j == "left") return Arm::kLeft;
+  if (j == "right") return Arm::kRight;
+  Fail(source, field, "expected \"left\" or \"right\", got " + j.dump());
+}
+
+// Smallest rotation taking unit a onto unit b.
+Eigen::Matrix3d Align(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return Eigen::Quaterniond::FromTwoVectors(a, b).toRotationMatrix();
+}
+
+}  // namespace
+
+Placement DefaultPlacement() {
+  Placement p;
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    p.arms[static_cast<int>(arm)].X_SF = PortFrameInTarget(arm);
+  }
+  return p;
+}
+
+json PoseToJson(const Pose<double>& X) {
+  json R = json::array();
+  for (int r = 0; r < 3; ++r) R.push_back({X.R(r, 0), X.R(r, 1), X.R(r, 2)});
+  return {{"p", {X.p.x(), X.p.y(), X.p.z()}}, {"R", R}};
+}
+
+Pose<double> PoseFromJson(const json& j, const std::string& source,
+                          const std::string& field) {
+  Object(j, source, field);
+  RejectUnknown(j, {"p", "R", "q", "rpy_deg"}, source, field);
+  Pose<double> X;
+  if (j.contains("p")) X.p = Vector(j["p"], source, Join(field, "p"));
+  const int rotations = j.contains("R") + j.contains("q") + j.contains("rpy_deg");
+  if (rotations > 1) Fail(source, field, "give at most one of R, q, rpy_deg");
+  if (j.contains("R")) {
+    const json& R = j["R"];
+    const std::string f = Join(field, "R");
+    if (!R.is_array() || R.size() != 3) {
+      Fail(source, f, "expected 3 rows of 3 numbers (row-major), got " + R.dump());
+    }
+    for (int r = 0; r < 3; ++r) {
+      X.R.row(r) = Vector(R[r], source, fmt::format("{}[{}]", f, r)).transpose();
+    }
+    const double error = (X.R.transpose() * X.R - Eigen::Matrix3d::Identity()).norm();
+    if (error > 1e-6 || X.R.determinant() < 0) {
+      Fail(source, f,
+           fmt::format("not a rotation: |R^T R - I| = {:.3g}, det = {:.6g}", error,
+                       X.R.determinant()));
+    }
+  } else if (j.contains("q")) {
+    const json& q = j["q"];
+    const std::string f = Join(field, "q");
+    if (!q.is_array() || q.size() != 4) {
+      Fail(source, f, "expected [w, x, y, z], got " + q.dump());
+    }
+    Eigen::Quaterniond quat(Number(q[0], source, f + "[0]"), Number(q[1], source, f + "[1]"),
+                            Number(q[2], source, f + "[2]"), Number(q[3], source, f + "[3]"));
+    if (std::abs(quat.norm() - 1.0) > kQuaternionNormTolerance) {
+      Fail(source, f, fmt::format("quaternion norm {:.9g} is off unit by more than {:g}",
+                                  quat.norm(), kQuaternionNormTolerance));
+    }
+    X.R = quat.normalized().toRotationMatrix();
+  } else if (j.contains("rpy_deg")) {
+    const Eigen::Vector3d rpy = Vector(j["rpy_deg"], source, Join(field, "rpy_deg")) * kDeg;
+    X.R = RotZ(rpy.z()) * RotY(rpy.y()) * RotX(rpy.x());
+  }
+  return X;
+}
+
+Placement PlacementFromJson(const json& j, const std::string& source) {
+  Placement p = DefaultPlacement();
+  p.source = source;
+  Object(j, source, "(top level)");
+  RejectUnknown(j, {"comment", "units", "limits", "X_SX", "streams", "arms"}, source, "");
+  if (j.contains("limits")) {
+    const json& l = j["limits"];
+    if (l == "geometry") {
+      p.limits.reset();
+    } else if (l == "as_built") {
+      p.limits = LimitSet::kAsBuilt;
+    } else if (l == "next_generation") {
+      p.limits = LimitSet::kNextGeneration;
+    } else {
+      Fail(source, "limits",
+           "expected \"as_built\", \"next_generation\" or \"geometry\", got " + l.dump());
+    }
+  }
+  if (j.contains("X_SX")) p.X_SX = PoseFromJson(j["X_SX"], source, "X_SX");
+  if (j.contains("streams")) {
+    for (const auto& [name, s] : Object(j["streams"], source, "streams").items()) {
+      const std::string path = "streams." + name;
+      Object(s, source, path);
+      RejectUnknown(s, {"comment", "X_SX", "centre"}, source, path);
+      StreamPlacement sp;
+      if (s.contains("X_SX")) sp.X_SX = PoseFromJson(s["X_SX"], source, path + ".X_SX");
+      if (s.contains("centre")) {
+        const std::string cp = path + ".centre";
+        const json& c = Object(s["centre"], source, cp);
+        RejectUnknown(c, {"mode", "point", "arm", "spin_deg"}, source, cp);
+        if (!c.contains("mode")) Fail(source, cp + ".mode", "missing");
+        if (c["mode"] == "translate") {
+          sp.centring.mode = Centring::Mode::kTranslate;
+        } else if (c["mode"] == "port") {
+          sp.centring.mode = Centring::Mode::kPort;
+        } else if (c["mode"] == "none") {
+          sp.centring.mode = Centring::Mode::kNone;
+        } else {
+          Fail(source, cp + ".mode",
+               "expected \"none\", \"translate\" or \"port\", got " + c["mode"].dump());
+        }
+        if (c.contains("point")) sp.centring.point = Vector(c["point"], source, cp + ".point");
+        if (c.contains("arm")) sp.centring.arm = ArmFromWord(c["arm"], source, cp + ".arm");
+        if (c.contains("spin_deg")) {
+          sp.centring.spin = Number(c["spin_deg"], source, cp + ".spin_deg") * kDeg;
+        }
+        if (sp.centring.mode == Centring::Mode::kPort && !c.contains("arm")) {
+          Fail(source, cp + ".arm", "missing (mode \"port\" needs the arm whose port to use)");
+        }
+      }
+      p.streams[name] = sp;
+    }
+  }
+  if (j.contains("arms")) {
+    const json& arms = Object(j["arms"], source, "arms");
+    RejectUnknown(arms, {"left", "right"}, source, "arms");
+    for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+      if (!arms.contains(ArmName(arm))) continue;
+      const std::string path = std::string("arms.") + ArmName(arm);
+      const json& a = Object(arms[ArmName(arm)], source, path);
+      RejectUnknown(a, {"comment", "stream", "X_SF", "X_tool_E", "enabled"}, source, path);
+      ArmPlacement& ap = p.arms[static_cast<int>(arm)];
+      if (a.contains("stream")) {
+        if (!a["stream"].is_string() || a["stream"].get<std::string>().empty()) {
+          Fail(source, path + ".stream", "expected a stream name, got " + a["stream"].dump());
+        }
+        ap.stream = a["stream"].get<std::string>();
+      }
+      if (a.contains("X_SF")) ap.X_SF = PoseFromJson(a["X_SF"], source, path + ".X_SF");
+      if (a.contains("X_tool_E")) {
+        const json& t = a["X_tool_E"];
+        if (t == "tip") {
+          ap.X_tool_E.reset();
+        } else if (t == "identity") {
+          ap.X_tool_E = Pose<double>::Identity();
+        } else {
+          ap.X_tool_E = PoseFromJson(t, source, path + ".X_tool_E");
+        }
+      }
+      if (a.contains("enabled")) {
+        if (!a["enabled"].is_boolean()) {
+          Fail(source, path + ".enabled", "expected true or false, got " + a["enabled"].dump());
+        }
+        ap.enabled = a["enabled"].get<bool>();
+      }
+    }
+  }
+  return p;
+}
+
+Placement LoadPlacement(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(path + ": cannot open placement file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    int line = 1, column = 1;
+    for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
+      if (text[k] == '\n') {
+        ++line;
+        column = 1;
+      } else {
+        ++column;
+      }
+    }
+    throw std::invalid_argument(
+        fmt::format("{}:{}:{}: invalid JSON: {}", path, line, column, e.what()));
+  }
+  return PlacementFromJson(j, path);
+}
+
+std::array<ResolvedArm, 2> ResolvePlacement(const Placement& placement, const Trial& trial,
+                                            const SlaveGeometry& geometry) {
+  std::array<ResolvedArm, 2> out;
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    const ArmPlacement& ap = placement.arms[static_cast<int>(arm)];
+    ResolvedArm& r = out[static_cast<int>(arm)];
+    r.X_SF = ap.X_SF;
+    r.X_tool_E = ap.X_tool_E.value_or(
+        Pose<double>::Translation(Eigen::Vector3d(0, 0, geometry.wrist_to_tip)));
+    std::string stream = ap.stream;
+    if (stream.empty()) {
+      stream = trial.format == "dlfd" ? (arm == Arm::kRight ? "arm1" : "arm2") : ArmName(arm);
+    }
+    r.stream = stream;
+    const Stream* s = trial.Find(stream);
+    if (s == nullptr) {
+      if (!ap.stream.empty() && ap.enabled) {
+        std::string have;
+        for (const Stream& t : trial.streams) have += (have.empty() ? "" : ", ") + t.name;
+        Fail(placement.source, std::string("arms.") + ArmName(arm) + ".stream",
+             fmt::format("stream '{}' is not in trial {} (it has: {})", stream, trial.name,
+                         have));
+      }
+      continue;
+    }
+    r.active = ap.enabled && !s->t.empty();
+    const auto it = placement.streams.find(stream);
+    const StreamPlacement sp = it == placement.streams.end() ? StreamPlacement{} : it->second;
+    r.X_SX = sp.X_SX.value_or(placement.X_SX);
+    if (sp.centring.mode == Centring::Mode::kNone || s->t.empty()) continue;
+    Eigen::Vector3d mean_X = Eigen::Vector3d::Zero();
+    for (const Pose<double>& X : s->X) mean_X += X.p;
+    mean_X /= static_cast<double>(s->X.size());
+    if (sp.centring.mode == Centring::Mode::kTranslate) {
+      r.X_SX.p = sp.centring.point - r.X_SX.R * mean_X;
+    } else {
+      // Remote centre of motion at the port, aimed at the point.
+      const Pose<double> X_SF_c = placement.arms[static_cast<int>(sp.centring.arm)].X_SF;
+      const Eigen::Vector3d aim_F = X_SF_c.inverse() * sp.centring.point;
+      if (mean_X.norm() < 1e-9 || aim_F.norm() < 1e-9) {
+        Fail(placement.source, "streams." + stream + ".centre",
+             "mode \"port\" needs the mean tracked position and the point away from the "
+             "tracker origin and the port");
+      }
+      const Eigen::Vector3d v = aim_F.normalized();
+      const Eigen::Matrix3d R_FX =
+          Eigen::AngleAxisd(sp.centring.spin, v).toRotationMatrix() *
+          Align(mean_X.normalized(), v);
+      r.X_SX = X_SF_c * Pose<double>::Make(R_FX, Eigen::Vector3d::Zero());
+    }
+  }
+  return out;
+}
+
+json ResolvedToJson(const ResolvedArm& arm) {
+  return {{"active", arm.active},
+          {"stream", arm.stream},
+          {"X_SX", PoseToJson(arm.X_SX)},
+          {"X_SF", PoseToJson(arm.X_SF)},
+          {"X_tool_E", PoseToJson(arm.X_tool_E)}};
+}
+
+}  // namespace rtw::replay

@@ -1,0 +1,360 @@
+#include "replay/replay.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "replay/parallel.h"
+#include "src/continuity.h"
+
+namespace rtw::replay {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kTwoPi = 2.0 * kPi;
+
+// Opens, extends and closes one kind of segment as samples go by. A segment
+// that starts within `merge_gap` seconds of the previous one's end continues
+// it (noise around a threshold would otherwise cut one stretch into many).
+class SegmentBuilder {
+ public:
+  SegmentBuilder(std::vector<Segment>* out, std::string joint, double merge_gap,
+                 std::string status = "")
+      : out_(out), joint_(std::move(joint)), status_(std::move(status)), gap_(merge_gap) {}
+  ~SegmentBuilder() {
+    Close();
+    Flush();
+  }
+
+  // `active` for the sample at t; the worst sample has the smallest margin.
+  void Step(bool active, double t_start, double t, double margin, double value) {
+    if (!active) {
+      Close();
+      return;
+    }
+    if (!open_) {
+      open_ = true;
+      if (pending_ && t_start - current_.t_end <= gap_ && current_.status == status_) {
+        pending_ = false;  // continue the previous segment
+      } else {
+        Flush();
+        current_ = Segment{};
+        current_.joint = joint_;
+        current_.status = status_;
+        current_.t_start = t_start;
+        current_.margin = std::numeric_limits<double>::infinity();
+      }
+    }
+    current_.t_end = t;
+    ++current_.samples;
+    if (margin < current_.margin) {
+      current_.margin = margin;
+      current_.worst = value;
+    }
+  }
+  void SetStatus(const std::string& status) { status_ = status; }
+  void Close() {
+    if (open_) pending_ = true;
+    open_ = false;
+  }
+  bool open() const { return open_; }
+
+ private:
+  void Flush() {
+    if (pending_) out_->push_back(current_);
+    pending_ = false;
+  }
+
+  std::vector<Segment>* out_;
+  std::string joint_, status_;
+  double gap_;
+  Segment current_;
+  bool open_ = false;
+  bool pending_ = false;  // current_ is closed but may still be continued
+};
+
+double Margin(double x, const Range& r) { return std::min(x - r.lo, r.hi - x); }
+
+// Whole turns k maximising the samples with x + 2 pi k inside r, then the
+// smallest margin, then preferring small |k|. `x(i)` for the n samples
+// where `use(i)`. The smallest margin of a shift follows from min and max
+// alone, so only shifts that overlap the range need a counting pass.
+template <typename Value, typename Use>
+int BestTurns(std::int64_t n, const Value& x, const Use& use, const Range& r) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (!use(i)) continue;
+    lo = std::min(lo, x(i));
+    hi = std::max(hi, x(i));
+  }
+  if (!(lo <= hi)) return 0;
+  const int k_lo = static_cast<int>(std::floor((r.lo - hi) / kTwoPi)) - 1;
+  const int k_hi = static_cast<int>(std::ceil((r.hi - lo) / kTwoPi)) + 1;
+  int best = 0;
+  std::int64_t best_count = -1;
+  double best_margin = -std::numeric_limits<double>::infinity();
+  for (int k = k_lo; k <= k_hi; ++k) {
+    const double shift = kTwoPi * k;
+    const double margin = std::min(lo + shift - r.lo, r.hi - hi - shift);
+    std::int64_t count = 0;
+    if (lo + shift <= r.hi && hi + shift >= r.lo) {  // overlaps the range
+      for (std::int64_t i = 0; i < n; ++i) {
+        if (use(i)) count += r.Contains(x(i) + shift);
+      }
+    }
+    const bool better =
+        count > best_count || (count == best_count && margin > best_margin) ||
+        (count == best_count && margin == best_margin && std::abs(k) < std::abs(best));
+    if (better) {
+      best = k;
+      best_count = count;
+      best_margin = margin;
+    }
+  }
+  return best;
+}
+
+void SetNaN(SlaveJoints<double>* q) {
+  q->l.fill(kNaN);
+  q->t.fill(kNaN);
+  q->m4 = q->m5 = q->m6 = kNaN;
+}
+
+}  // namespace
+
+bool Solved(Status s) {
+  return s == Status::kOk || s == Status::kLegStrokeExceeded || s == Status::kYawOutOfRange ||
+         s == Status::kRollOutOfRange || s == Status::kGrossRotationOutOfRange;
+}
+
+std::vector<Pose<double>> WristPoses(const ResolvedArm& arm, const Stream& stream) {
+  const Pose<double> X_FX = arm.X_FX();
+  std::vector<Pose<double>> out;
+  out.reserve(stream.X.size());
+  for (const Pose<double>& X_Xtool : stream.X) out.push_back(X_FX * X_Xtool * arm.X_tool_E);
+  return out;
+}
+
+std::vector<bool> IdleMask(const Stream& s, const IdleOptions& o,
+                           std::vector<Segment>* segments) {
+  const std::size_t n = s.t.size();
+  std::vector<bool> idle(n, false);
+  if (o.speed <= 0 || n < 2) return idle;
+  // Slow samples: speeds over a window around each sample.
+  std::vector<bool> slow(n, false);
+  std::size_t j0 = 0, j1 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    while (j0 < i && s.t[j0] < s.t[i] - 0.5 * o.window) ++j0;
+    if (j1 < i) j1 = i;
+    while (j1 + 1 < n && s.t[j1 + 1] <= s.t[i] + 0.5 * o.window) ++j1;
+    std::size_t a = j0, b = j1;
+    if (a == b) {  // window shorter than the sample spacing
+      a = i > 0 ? i - 1 : i;
+      b = i + 1 < n ? i + 1 : i;
+    }
+    const double dt = s.t[b] - s.t[a];
+    const double v = (s.X[b].p - s.X[a].p).norm() / dt;
+    const double w = RotationDistance(s.X[a].R, s.X[b].R) / dt;
+    slow[i] = v < o.speed && w < o.angular;
+  }
+  // Runs of slow samples lasting at least min_time.
+  for (std::size_t i = 0; i < n;) {
+    if (!slow[i]) {
+      ++i;
+      continue;
+    }
+    std::size_t k = i;
+    while (k + 1 < n && slow[k + 1]) ++k;
+    if (s.t[k] - s.t[i] >= o.min_time) {
+      for (std::size_t m = i; m <= k; ++m) idle[m] = true;
+      Segment seg;
+      seg.joint = "idle";
+      seg.status = "idle";
+      seg.t_start = s.t[i];
+      seg.t_end = s.t[k];
+      seg.samples = static_cast<std::int64_t>(k - i + 1);
+      segments->push_back(seg);
+    }
+    i = k + 1;
+  }
+  return idle;
+}
+
+ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
+                      const std::vector<Pose<double>>& X_FE, const ReplayOptions& options,
+                      int jobs, std::atomic<std::int64_t>* progress) {
+  const std::int64_t n = static_cast<std::int64_t>(t.size());
+  ArmReplay out;
+  out.t = t;
+  out.q.resize(static_cast<std::size_t>(n));
+  out.status.resize(static_cast<std::size_t>(n));
+  // Per sample besides the joints: leg U-joint distances (the stroke limits
+  // them) and the exact-singularity flag.
+  std::vector<std::array<double, 3>> distance(static_cast<std::size_t>(n));
+  std::vector<unsigned char> exactly_singular(static_cast<std::size_t>(n));
+
+  // 1. IK at every sample, independent (parallel). Limits are checked later,
+  //    on the unwrapped trajectory.
+  ParallelFor(n, jobs, 4096, [&](std::int64_t begin, std::int64_t end) {
+    IkOptions ik;
+    ik.legs = options.legs;
+    ik.check_limits = false;
+    for (std::int64_t i = begin; i < end; ++i) {
+      const IkSolution<double> s = SolveIk(g, X_FE[i], ik);
+      out.status[i] = s.status;
+      exactly_singular[i] = s.yaw_singular;
+      out.q[i] = s.q;
+      for (int k = 0; k < 3; ++k) distance[i][k] = s.legs[k].distance;
+    }
+    if (progress != nullptr) progress->fetch_add(end - begin);
+  });
+
+  // 2. Continuity, in time order: the continuous split at the yaw
+  //    singularity, then the turn of th_t6 and th_m6 nearest the previous
+  //    solved sample.
+  const SlaveJoints<double>* previous = nullptr;
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (out.status[i] != Status::kOk) continue;
+    SlaveJoints<double>& q = out.q[i];
+    if (previous != nullptr) {
+      if (exactly_singular[i]) {
+        ContinuousSplit(previous->t[5], previous->m6, &q.t[5], &q.m6);
+      } else {
+        UnwrapMultiTurn(*previous, &q);
+      }
+    }
+    previous = &q;
+  }
+
+  // 3. Whole turns that fit the limits best.
+  if (options.choose_turns) {
+    const auto solved = [&](std::int64_t i) { return out.status[i] == Status::kOk; };
+    out.t6_turns = BestTurns(n, [&](std::int64_t i) { return out.q[i].t[5]; }, solved,
+                             g.t6_limits);
+    out.m6_turns = BestTurns(n, [&](std::int64_t i) { return out.q[i].m6; }, solved,
+                             g.m6_limits);
+    for (SlaveJoints<double>& q : out.q) {
+      q.t[5] += kTwoPi * out.t6_turns;
+      q.m6 += kTwoPi * out.m6_turns;
+    }
+  }
+
+  // 4. Limits, segments, statistics.
+  const std::array<Range, kJointCount> limits = JointLimits(g);
+  ArmStats& st = out.stats;
+  st.recorded = st.samples = n;
+  {
+    std::vector<SegmentBuilder> violation;
+    violation.reserve(6);
+    const double gap = options.merge_gap;
+    for (int j = 0; j < 6; ++j) violation.emplace_back(&out.violations, JointName(j), gap);
+    SegmentBuilder singular(&out.singular_segments, "m5", gap);
+    SegmentBuilder unreachable(&out.unreachable_segments, "ik", gap, "unreachable");
+    const int speed_joints[3] = {static_cast<int>(Joint::kT6), static_cast<int>(Joint::kM5),
+                                 static_cast<int>(Joint::kM6)};
+    const double max_speed[3] = {options.max_speed_t6, options.max_speed_m5,
+                                 options.max_speed_m6};
+    std::vector<SegmentBuilder> jump;
+    jump.reserve(3);
+    for (int j : speed_joints) jump.emplace_back(&out.discontinuities, JointName(j), gap);
+
+    std::int64_t last_solved = -1;
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (out.status[i] != Status::kOk) {
+        SetNaN(&out.q[i]);
+        for (SegmentBuilder& b : violation) b.Close();
+        singular.Close();
+        for (SegmentBuilder& b : jump) b.Close();
+        if (!unreachable.open()) unreachable.SetStatus(StatusWord(out.status[i]));
+        unreachable.Step(true, t[i], t[i], 0, 0);
+        continue;
+      }
+      unreachable.Close();
+      ++st.solved;
+      const SlaveJoints<double>& q = out.q[i];
+      const std::array<double, 3>& d = distance[i];
+      const double value[kJointCount] = {q.l[0], q.l[1], q.l[2], q.t[5], q.m5, q.m6, q.m4};
+      // Leg stroke limits the U-joint distance (the same as l_i in the
+      // approximate model).
+      const double checked[kJointCount] = {d[0], d[1], d[2], q.t[5], q.m5, q.m6, q.m4};
+      bool inside = true;
+      Status status = Status::kOk;
+      double normalized = std::numeric_limits<double>::infinity();
+      for (int j = 0; j < kJointCount; ++j) {
+        st.joints[j].Add(value[j]);
+        if (j == static_cast<int>(Joint::kM4)) continue;  // no limit
+        const double m = Margin(checked[j], limits[j]);
+        st.joints[j].min_margin = std::min(st.joints[j].min_margin, m);
+        normalized = std::min(normalized, m / limits[j].width());
+        violation[j].Step(m < 0, t[i], t[i], m, value[j]);
+        if (m < 0) inside = false;
+      }
+      // Report order of the first violated limit: stroke, yaw, roll, gross.
+      if (!inside) {
+        const bool stroke = Margin(d[0], limits[0]) < 0 || Margin(d[1], limits[1]) < 0 ||
+                            Margin(d[2], limits[2]) < 0;
+        status = stroke ? Status::kLegStrokeExceeded
+                 : Margin(q.m5, g.m5_limits) < 0 ? Status::kYawOutOfRange
+                 : Margin(q.m6, g.m6_limits) < 0 ? Status::kRollOutOfRange
+                                                 : Status::kGrossRotationOutOfRange;
+      }
+      out.status[i] = status;
+      st.within_limits += inside;
+      st.min_normalized_margin = std::min(st.min_normalized_margin, normalized);
+      const bool near = q.m5 < options.singular_threshold;
+      st.singular += near;
+      singular.Step(near, t[i], t[i], q.m5 - options.singular_threshold, q.m5);
+      // Speeds from the previous sample, when that one was solved too.
+      for (int k = 0; k < 3; ++k) {
+        if (last_solved != i - 1 || i == 0) {
+          jump[k].Close();
+          continue;
+        }
+        const int j = speed_joints[k];
+        const SlaveJoints<double>& p = out.q[i - 1];
+        const double before = j == static_cast<int>(Joint::kT6)   ? p.t[5]
+                              : j == static_cast<int>(Joint::kM5) ? p.m5
+                                                                  : p.m6;
+        const double v = std::abs(value[j] - before) / (t[i] - t[i - 1]);
+        jump[k].Step(v > max_speed[k], t[i - 1], t[i], max_speed[k] - v, v);
+      }
+      last_solved = i;
+    }
+  }
+  const auto by_start = [](const Segment& a, const Segment& b) {
+    return a.t_start < b.t_start || (a.t_start == b.t_start && a.joint < b.joint);
+  };
+  std::stable_sort(out.violations.begin(), out.violations.end(), by_start);
+  std::stable_sort(out.discontinuities.begin(), out.discontinuities.end(), by_start);
+  return out;
+}
+
+ArmReplay ReplayStream(const SlaveGeometry& geometry, const ResolvedArm& arm,
+                       const Stream& stream, const ReplayOptions& options, int jobs,
+                       std::atomic<std::int64_t>* progress) {
+  std::vector<Segment> idle_segments;
+  const std::vector<bool> idle = IdleMask(stream, options.idle, &idle_segments);
+  std::vector<Pose<double>> X_FE = WristPoses(arm, stream);
+  std::vector<double> t = stream.t;
+  std::int64_t removed = 0;
+  if (!idle_segments.empty()) {
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (idle[i]) continue;
+      t[k] = t[i];
+      X_FE[k] = X_FE[i];
+      ++k;
+    }
+    removed = static_cast<std::int64_t>(t.size() - k);
+    t.resize(k);
+    X_FE.resize(k);
+    if (progress != nullptr) progress->fetch_add(removed);
+  }
+  ArmReplay out = ReplayPoses(geometry, t, X_FE, options, jobs, progress);
+  out.idle_segments = std::move(idle_segments);
+  out.stats.recorded = static_cast<std::int64_t>(stream.t.size());
+  out.stats.idle = removed;
+  return out;
+}
+
+}  // namespace rtw::replay

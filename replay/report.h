@@ -1,0 +1,89 @@
+// Outputs of `rtwin replay` and `rtwin replay-merge` (schema in
+// docs/replay.md): report.json with per-trial and aggregated statistics,
+// joints_<arm>.csv, and the thesis Table 3.2-style terminal summary.
+//
+// Aggregates are always rebuilt from the per-trial objects of report.json,
+// so a merged set of shards gives exactly the numbers of one big run.
+#ifndef RTW_REPLAY_REPORT_H_
+#define RTW_REPLAY_REPORT_H_
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "replay/placement.h"
+#include "replay/replay.h"
+#include "replay/trial.h"
+
+namespace rtw::replay {
+
+inline constexpr const char* kReportSchema = "rtwin.replay.report/1";
+
+struct TrialArmResult {
+  ResolvedArm placement;  // placement.active: the arm was replayed
+  ArmReplay replay;
+};
+
+struct TrialResult {
+  std::string name, path, format;
+  ReaderNotes notes;
+  std::array<TrialArmResult, 2> arms;  // indexed by Arm
+};
+
+// Which part of a batch this run is (--shard I/N, I in 0..N-1).
+struct Shard {
+  int index = 0;
+  int count = 1;
+  // Splits `total` items into `count` contiguous blocks; this shard's
+  // [begin, end).
+  std::pair<int, int> Slice(int total) const;
+};
+
+// Parses "I/N" (0 <= I < N); throws std::invalid_argument.
+Shard ParseShard(const std::string& text);
+
+// Settings recorded in the report (they must agree between merged shards).
+struct ReportSettings {
+  SlaveGeometry geometry;
+  std::optional<LimitSet> limits;  // nullopt: the geometry's own
+  ReplayOptions options;
+  std::string placement_source;
+  Shard shard;
+  int trials_total = 0;  // over all shards
+};
+
+nlohmann::json TrialToJson(const TrialResult& trial);
+
+// The whole report: settings, aggregated arms, the per-trial objects.
+nlohmann::json BuildReport(const ReportSettings& settings,
+                           const std::vector<nlohmann::json>& trials);
+
+// Rebuilds the aggregated "arms" of a report from its "trials" (used by
+// BuildReport and the merge). Throws std::invalid_argument on bad objects.
+nlohmann::json AggregateArms(const std::vector<nlohmann::json>& trials,
+                             const std::string& source);
+
+// joints_<arm>.csv text for some trials: header
+// t,status,l1,l2,l3,t1,t2,t3,t4,t5,t6,m4,m5,m6; each trial's rows follow a
+// "# trial: NAME" comment.
+void WriteJointsCsv(const std::vector<TrialResult>& trials, Arm arm, std::ostream& out);
+
+// The Table 3.2-style summary of a report (deg and mm).
+std::string SummaryTable(const nlohmann::json& report);
+
+// Merges shard directories (each with report.json and joints_*.csv) into
+// `out_dir`. Checks that the shards belong to one batch: same settings, the
+// same shard count, every index exactly once. Throws std::invalid_argument.
+nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir);
+
+// Writes report.json and the joints files of a finished run into out_dir
+// (created if needed; every file written atomically).
+void WriteReplayOutputs(const nlohmann::json& report, const std::vector<TrialResult>& trials,
+                        const std::string& out_dir);
+
+}  // namespace rtw::replay
+
+#endif  // RTW_REPLAY_REPORT_H_

@@ -1,0 +1,216 @@
+#include "replay/statistics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace rtw::replay {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kJointNames[kJointCount] = {"l1", "l2", "l3", "t6", "m5", "m6", "m4"};
+
+[[noreturn]] void Fail(const std::string& source, const std::string& what) {
+  throw std::invalid_argument(fmt::format("{}: {}", source, what));
+}
+
+const json& Get(const json& j, const char* key, const std::string& source) {
+  if (!j.is_object() || !j.contains(key)) Fail(source, fmt::format("missing field '{}'", key));
+  return j[key];
+}
+
+double GetNumber(const json& j, const char* key, const std::string& source,
+                 double if_null = std::numeric_limits<double>::quiet_NaN()) {
+  const json& v = Get(j, key, source);
+  if (v.is_null()) return if_null;
+  if (!v.is_number()) Fail(source, fmt::format("field '{}': expected a number", key));
+  return v.get<double>();
+}
+
+std::int64_t GetCount(const json& j, const char* key, const std::string& source) {
+  const json& v = Get(j, key, source);
+  if (!v.is_number_integer()) Fail(source, fmt::format("field '{}': expected an integer", key));
+  return v.get<std::int64_t>();
+}
+
+json Finite(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+}  // namespace
+
+const char* JointName(int joint) { return kJointNames[joint]; }
+
+bool IsLengthJoint(int joint) {
+  return joint <= static_cast<int>(Joint::kL3) || joint == static_cast<int>(Joint::kM4);
+}
+
+int JointFromName(const std::string& name) {
+  for (int j = 0; j < kJointCount; ++j) {
+    if (name == kJointNames[j]) return j;
+  }
+  return -1;
+}
+
+double HistogramBinWidth(int joint) { return IsLengthJoint(joint) ? 1e-3 : 5.0 * kPi / 180.0; }
+
+void JointStats::Add(double x) {
+  ++count;
+  min = std::min(min, x);
+  max = std::max(max, x);
+  const auto bin = static_cast<std::int64_t>(std::floor(x / bin_width));
+  if (counts.empty()) {
+    first_bin = bin;
+    counts.assign(1, 0);
+  } else if (bin < first_bin) {
+    counts.insert(counts.begin(), static_cast<std::size_t>(first_bin - bin), 0);
+    first_bin = bin;
+  } else if (bin >= first_bin + static_cast<std::int64_t>(counts.size())) {
+    counts.resize(static_cast<std::size_t>(bin - first_bin + 1), 0);
+  }
+  ++counts[static_cast<std::size_t>(bin - first_bin)];
+}
+
+void JointStats::Merge(const JointStats& o) {
+  if (o.count == 0) {
+    min_margin = std::min(min_margin, o.min_margin);
+    return;
+  }
+  if (count == 0) {
+    const double margin = std::min(min_margin, o.min_margin);
+    *this = o;
+    min_margin = margin;
+    return;
+  }
+  count += o.count;
+  min = std::min(min, o.min);
+  max = std::max(max, o.max);
+  min_margin = std::min(min_margin, o.min_margin);
+  const std::int64_t lo = std::min(first_bin, o.first_bin);
+  const std::int64_t hi = std::max(first_bin + static_cast<std::int64_t>(counts.size()),
+                                   o.first_bin + static_cast<std::int64_t>(o.counts.size()));
+  std::vector<std::int64_t> merged(static_cast<std::size_t>(hi - lo), 0);
+  for (std::size_t k = 0; k < counts.size(); ++k) merged[first_bin - lo + k] += counts[k];
+  for (std::size_t k = 0; k < o.counts.size(); ++k) merged[o.first_bin - lo + k] += o.counts[k];
+  first_bin = lo;
+  counts = std::move(merged);
+}
+
+ArmStats::ArmStats() {
+  for (int j = 0; j < kJointCount; ++j) joints[j].bin_width = HistogramBinWidth(j);
+}
+
+void ArmStats::Merge(const ArmStats& o) {
+  recorded += o.recorded;
+  idle += o.idle;
+  samples += o.samples;
+  solved += o.solved;
+  within_limits += o.within_limits;
+  singular += o.singular;
+  min_normalized_margin = std::min(min_normalized_margin, o.min_normalized_margin);
+  for (int j = 0; j < kJointCount; ++j) joints[j].Merge(o.joints[j]);
+}
+
+std::array<Range, kJointCount> JointLimits(const SlaveGeometry& g) {
+  const double inf = std::numeric_limits<double>::infinity();
+  return {g.stroke[0], g.stroke[1], g.stroke[2], g.t6_limits,
+          g.m5_limits, g.m6_limits, Range{-inf, inf}};
+}
+
+json ToJson(const Segment& s, bool with_trial) {
+  json j;
+  if (with_trial) j["trial"] = s.trial;
+  j["joint"] = s.joint;
+  if (!s.status.empty()) j["status"] = s.status;
+  j["t_start"] = s.t_start;
+  j["t_end"] = s.t_end;
+  // Unreachable and idle stretches have no joint value to measure.
+  j["margin"] = s.status.empty() ? Finite(s.margin) : json(nullptr);
+  j["worst"] = s.status.empty() ? Finite(s.worst) : json(nullptr);
+  j["samples"] = s.samples;
+  return j;
+}
+
+Segment SegmentFromJson(const json& j, const std::string& source) {
+  Segment s;
+  if (j.contains("trial")) s.trial = j["trial"].get<std::string>();
+  if (j.contains("status")) s.status = j["status"].get<std::string>();
+  s.joint = Get(j, "joint", source).get<std::string>();
+  s.margin = GetNumber(j, "margin", source);
+  s.worst = GetNumber(j, "worst", source);
+  s.t_start = GetNumber(j, "t_start", source);
+  s.t_end = GetNumber(j, "t_end", source);
+  s.samples = GetCount(j, "samples", source);
+  return s;
+}
+
+json ToJson(const ArmStats& s) {
+  json j;
+  j["recorded_samples"] = s.recorded;
+  j["idle_samples"] = s.idle;
+  j["samples"] = s.samples;
+  j["solved"] = s.solved;
+  j["solved_fraction"] = s.solved_fraction();
+  j["within_limits"] = s.within_limits;
+  j["reachable_fraction"] = s.reachable_fraction();
+  j["singular_samples"] = s.singular;
+  j["min_normalized_margin"] = Finite(s.min_normalized_margin);
+  json ranges = json::object(), margins = json::object(), hist = json::object();
+  for (int k = 0; k < kJointCount; ++k) {
+    const JointStats& js = s.joints[k];
+    const char* unit = IsLengthJoint(k) ? "m" : "rad";
+    const bool any = js.count > 0;
+    ranges[JointName(k)] = {{"min", any ? json(js.min) : json(nullptr)},
+                            {"max", any ? json(js.max) : json(nullptr)},
+                            {"range", any ? json(js.range()) : json(nullptr)},
+                            {"count", js.count},
+                            {"unit", unit}};
+    margins[JointName(k)] = Finite(js.min_margin);
+    hist[JointName(k)] = {{"unit", unit},
+                          {"bin_width", js.bin_width},
+                          {"first_bin", js.first_bin},
+                          {"counts", js.counts}};
+  }
+  j["ranges"] = ranges;
+  j["min_margin"] = margins;
+  j["histograms"] = hist;
+  return j;
+}
+
+ArmStats ArmStatsFromJson(const json& j, const std::string& source) {
+  ArmStats s;
+  s.recorded = GetCount(j, "recorded_samples", source);
+  s.idle = GetCount(j, "idle_samples", source);
+  s.samples = GetCount(j, "samples", source);
+  s.solved = GetCount(j, "solved", source);
+  s.within_limits = GetCount(j, "within_limits", source);
+  s.singular = GetCount(j, "singular_samples", source);
+  s.min_normalized_margin = GetNumber(j, "min_normalized_margin", source,
+                                      std::numeric_limits<double>::infinity());
+  const json& ranges = Get(j, "ranges", source);
+  const json& margins = Get(j, "min_margin", source);
+  const json& hist = Get(j, "histograms", source);
+  for (int k = 0; k < kJointCount; ++k) {
+    const std::string where = fmt::format("{} (joint {})", source, JointName(k));
+    JointStats& js = s.joints[k];
+    const json& r = Get(ranges, JointName(k), where);
+    js.count = GetCount(r, "count", where);
+    if (js.count > 0) {
+      js.min = GetNumber(r, "min", where);
+      js.max = GetNumber(r, "max", where);
+    }
+    js.min_margin = GetNumber(margins, JointName(k), where,
+                              std::numeric_limits<double>::infinity());
+    const json& h = Get(hist, JointName(k), where);
+    js.bin_width = GetNumber(h, "bin_width", where);
+    js.first_bin = GetCount(h, "first_bin", where);
+    js.counts = Get(h, "counts", where).get<std::vector<std::int64_t>>();
+    if (std::abs(js.bin_width - HistogramBinWidth(k)) > 1e-15) {
+      Fail(where, "histogram bin width differs from this rtwin's");
+    }
+  }
+  return s;
+}
+
+}  // namespace rtw::replay

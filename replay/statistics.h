@@ -1,0 +1,99 @@
+// Joint statistics of a replay (thesis Table 3.2 and Figs. 3.4/3.5): min,
+// max, range and a histogram per joint, the reachable fraction, limit
+// margins, and time segments. Everything merges exactly, so per-trial and
+// per-shard results aggregate into the same numbers as one big run.
+#ifndef RTW_REPLAY_STATISTICS_H_
+#define RTW_REPLAY_STATISTICS_H_
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "src/geometry.h"
+
+namespace rtw::replay {
+
+// The joints replay reports, in report order.
+enum class Joint { kL1 = 0, kL2, kL3, kT6, kM5, kM6, kM4 };
+inline constexpr int kJointCount = 7;
+const char* JointName(int joint);  // "l1", "l2", "l3", "t6", "m5", "m6", "m4"
+bool IsLengthJoint(int joint);     // l1..l3, m4 (m); the others are angles (rad)
+// Index of a joint name, or -1.
+int JointFromName(const std::string& name);
+
+// Histogram bin widths: 1 mm for lengths, 5 deg for angles. Bins sit on a
+// fixed grid (bin k covers [k w, (k + 1) w)), so histograms of different
+// trials add bin by bin.
+double HistogramBinWidth(int joint);
+
+struct JointStats {
+  std::int64_t count = 0;
+  double min = std::numeric_limits<double>::infinity();
+  double max = -std::numeric_limits<double>::infinity();
+  // Smallest signed distance to the joint's limits (joint units; negative:
+  // beyond a limit). +inf when the joint has no limit or no sample.
+  double min_margin = std::numeric_limits<double>::infinity();
+  double bin_width = 0;
+  std::int64_t first_bin = 0;
+  std::vector<std::int64_t> counts;
+
+  void Add(double x);
+  void Merge(const JointStats& other);
+  double range() const { return count > 0 ? max - min : 0.0; }
+};
+
+// A stretch of consecutive samples where something holds.
+struct Segment {
+  std::string trial;   // set in aggregates
+  // "l1".."m6"; "m5" for singular segments; "ik" for unreachable ones,
+  // "idle" for idle ones.
+  std::string joint;
+  std::string status;  // unreachable: the IK status word; idle: "idle"
+  double t_start = 0;  // s, first sample
+  double t_end = 0;    // s, last sample
+  // Signed distance to the boundary at the worst sample, in joint units
+  // (rad, m; rad/s for discontinuities): negative means beyond it.
+  double margin = 0;
+  double worst = 0;    // the joint value (speed) at the worst sample
+  std::int64_t samples = 0;
+};
+
+struct ArmStats {
+  std::int64_t recorded = 0;       // samples in the stream
+  std::int64_t idle = 0;           // removed as idle
+  std::int64_t samples = 0;        // analysed (recorded - idle)
+  std::int64_t solved = 0;         // IK has a solution (limits ignored)
+  std::int64_t within_limits = 0;  // solved and every joint within its limits
+  std::int64_t singular = 0;       // solved with yaw below the threshold
+  // Smallest margin over samples and joints, each divided by the joint's
+  // limit width (the port search maximises it). +inf without samples.
+  double min_normalized_margin = std::numeric_limits<double>::infinity();
+  std::array<JointStats, kJointCount> joints;
+
+  ArmStats();
+  void Merge(const ArmStats& other);
+  double reachable_fraction() const {
+    return samples > 0 ? static_cast<double>(within_limits) / samples : 0.0;
+  }
+  double solved_fraction() const {
+    return samples > 0 ? static_cast<double>(solved) / samples : 0.0;
+  }
+};
+
+// Limits of each joint ([lo, hi]; legs: stroke; m4: none, {+-inf}).
+std::array<Range, kJointCount> JointLimits(const SlaveGeometry& geometry);
+
+// JSON forms (docs/replay.md). FromJson throws std::invalid_argument naming
+// `source` on a malformed object.
+nlohmann::json ToJson(const Segment& s, bool with_trial);
+Segment SegmentFromJson(const nlohmann::json& j, const std::string& source);
+nlohmann::json ToJson(const ArmStats& s);
+ArmStats ArmStatsFromJson(const nlohmann::json& j, const std::string& source);
+
+}  // namespace rtw::replay
+
+#endif  // RTW_REPLAY_STATISTICS_H_

@@ -1,0 +1,303 @@
+// rtwin replay, replay-merge, synth-trial and ports end to end: real
+// processes on real files (the bundled trials and fixtures written here).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/replay/test_util.h"
+
+namespace rtw::replay {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::ReadFile;
+using testing::TempDir;
+using testing::WriteFile;
+
+struct RunResult {
+  int status = -1;
+  std::string out, err;
+};
+
+// Runs build/rtwin with the arguments; `env` is prepended (VAR=value ...).
+RunResult Rtwin(const std::string& args, const std::string& env = "") {
+  static int calls = 0;
+  const std::string stem = fmt::format("{}replay_cli_{}_{}", ::testing::TempDir(),
+                                       static_cast<long>(getpid()), calls++);
+  const std::string cmd = fmt::format("{} {}/rtwin {} >{}.out 2>{}.err </dev/null", env,
+                                      RTW_BINARY_DIR, args, stem, stem);
+  const int raw = std::system(cmd.c_str());
+  RunResult r;
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = ReadFile(stem + ".out");
+  r.err = ReadFile(stem + ".err");
+  return r;
+}
+
+std::string Source(const std::string& rel) { return std::string(RTW_SOURCE_DIR) + "/" + rel; }
+
+json Report(const std::string& dir) { return json::parse(ReadFile(dir + "/report.json")); }
+
+TEST(ReplayCliTest, HelpOnEverySubcommand) {
+  for (const char* sub : {"replay", "replay-merge", "synth-trial", "ports"}) {
+    const RunResult r = Rtwin(std::string(sub) + " --help");
+    EXPECT_EQ(r.status, 0) << sub;
+    EXPECT_NE(r.out.find("--out"), std::string::npos) << sub;
+  }
+}
+
+TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
+  const std::string dir = TempDir("cli_e2e");
+  const RunResult s = Rtwin(fmt::format(
+      "synth-trial --seed 3 --target 5 --duration 45 --rate 50 --out {}/t.csv", dir));
+  ASSERT_EQ(s.status, 0) << s.err;
+  EXPECT_NE(s.out.find("45.0 s at 50 Hz (2251 samples per hand"), std::string::npos) << s.out;
+  const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --out {0}/out --progress", dir),
+                            "RTWIN_PYTHON=/nonexistent/python");
+  ASSERT_EQ(r.status, 0) << r.err;
+  // The Table 3.2-style summary on stdout.
+  EXPECT_NE(r.out.find("Joint ranges needed by the motion (1 trial(s), as_built limits"),
+            std::string::npos)
+      << r.out;
+  for (const char* row : {"\nm6 ", "\nm5 ", "\nt6 ", "\nl3 ", "\nl2 ", "\nl1 "}) {
+    EXPECT_NE(r.out.find(row), std::string::npos) << row;
+  }
+  // Plots: Python missing is a warning, not a failure; the progress bar ran.
+  EXPECT_NE(r.err.find("rtwin: warning: plots skipped: no Python interpreter at "
+                       "/nonexistent/python (set RTWIN_PYTHON)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("replay ["), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("100% 4502/4502"), std::string::npos) << r.err;
+
+  const json report = Report(dir + "/out");
+  EXPECT_EQ(report["schema"], "rtwin.replay.report/1");
+  EXPECT_EQ(report["limits"], "as_built");
+  for (const char* arm : {"left", "right"}) {
+    const json& a = report["arms"][arm];
+    EXPECT_EQ(a["samples"].get<int>(), 2251) << arm;
+    const double f = a["reachable_fraction"].get<double>();
+    EXPECT_GE(f, 0.0);
+    EXPECT_LE(f, 1.0);
+    for (const char* j : {"l1", "l2", "l3", "t6", "m5", "m6", "m4"}) {
+      const json& rg = a["ranges"][j];
+      EXPECT_NEAR(rg["range"].get<double>(), rg["max"].get<double>() - rg["min"].get<double>(),
+                  1e-12)
+          << j;
+    }
+    for (const char* list : {"violations", "singular_segments"}) {
+      ASSERT_TRUE(a[list].is_array());
+      for (const json& seg : a[list]) {
+        for (const char* k : {"joint", "t_start", "t_end", "margin"}) {
+          EXPECT_TRUE(seg.contains(k)) << list << " " << k;
+        }
+        EXPECT_LE(seg["t_start"].get<double>(), seg["t_end"].get<double>());
+        EXPECT_LT(seg["margin"].get<double>(), 0.0);
+      }
+    }
+  }
+  // Target 5 (tilted, turned): the right arm's yaw exceeds the as-built 90 deg.
+  EXPECT_FALSE(report["arms"]["right"]["violations"].empty());
+  // joints_<arm>.csv: the documented columns, one row per sample.
+  for (const char* arm : {"left", "right"}) {
+    std::ifstream in(fmt::format("{}/out/joints_{}.csv", dir, arm));
+    std::string line, header;
+    int rows = 0;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      if (header.empty()) {
+        header = line;
+      } else {
+        ++rows;
+      }
+    }
+    EXPECT_EQ(header, "t,status,l1,l2,l3,t1,t2,t3,t4,t5,t6,m4,m5,m6");
+    EXPECT_EQ(rows, 2251);
+  }
+  // No temporary files left behind.
+  for (const auto& e : fs::directory_iterator(dir + "/out")) {
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+  }
+}
+
+TEST(ReplayCliTest, BundledTrialsReplay) {
+  const std::string dir = TempDir("cli_bundled");
+  const RunResult r =
+      Rtwin(fmt::format("replay {} --out {}/synth --no-plots",
+                        Source("data/trials/synth_target1_seed1.csv"), dir));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(Report(dir + "/synth")["arms"]["right"]["samples"].get<int>(), 6001);
+
+  // The real d-lfd trial with its documented placement.
+  const RunResult d = Rtwin(fmt::format(
+      "replay {} --placement {} --out {}/dlfd --no-plots",
+      Source("data/trials/dlfd/Arm1_Test_10_CPose.csv"), Source("data/trials/dlfd/placement.json"),
+      dir));
+  ASSERT_EQ(d.status, 0) << d.err;
+  const json report = Report(dir + "/dlfd");
+  ASSERT_EQ(report["trials"].size(), 1u);
+  EXPECT_EQ(report["trials"][0]["name"], "Test_10");
+  EXPECT_EQ(report["trials"][0]["arms"]["right"]["stream"], "arm1");
+  EXPECT_EQ(report["trials"][0]["arms"]["left"]["stream"], "arm2");
+  for (const char* arm : {"left", "right"}) {
+    const json& a = report["arms"][arm];
+    EXPECT_EQ(a["samples"].get<int>(), 183);
+    EXPECT_DOUBLE_EQ(a["solved_fraction"].get<double>(), 1.0) << arm;
+    // Leg lengths in the stroke (the placement keeps the tool near the target).
+    for (const char* leg : {"l1", "l2", "l3"}) {
+      EXPECT_GT(a["ranges"][leg]["min"].get<double>(), 0.33) << arm << leg;
+      EXPECT_LT(a["ranges"][leg]["max"].get<double>(), 0.47) << arm << leg;
+    }
+  }
+  // The needle arm turns the needle about the jaw axis: a large roll range.
+  EXPECT_GT(report["arms"]["right"]["ranges"]["m6"]["range"].get<double>(), 1.0);
+}
+
+TEST(ReplayCliTest, JigsawsFixtureReplays) {
+  const std::string dir = TempDir("cli_jigsaws");
+  std::string text;
+  for (int i = 0; i < 90; ++i) {
+    std::string row;
+    for (int k = 0; k < 38; ++k) row += "0.0 ";
+    for (double x : {0.03, -0.04}) {
+      const double c = std::cos(0.01 * i), s = std::sin(0.01 * i);
+      // Tool tip near the target, pointing down; 3-digit rotations (off unit).
+      row += fmt::format("{:.4f} {:.4f} {:.4f} ", x, 0.01 * std::sin(0.1 * i), 0.01);
+      row += fmt::format("{:.3f} {:.3f} 0 {:.3f} {:.3f} 0 0 0 1 ", c, -s, s, c);
+      row += "0 0 0 0 0 0 0.1 ";
+    }
+    text += row + "\n";
+  }
+  WriteFile(dir + "/Suturing_X001.txt", text);
+  const RunResult r =
+      Rtwin(fmt::format("replay {0}/Suturing_X001.txt --out {0}/out --no-plots", dir));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json report = Report(dir + "/out");
+  EXPECT_EQ(report["trials"][0]["format"], "jigsaws");
+  EXPECT_GT(report["trials"][0]["reader"]["max_orthonormality_error"].get<double>(), 1e-5);
+  EXPECT_EQ(report["arms"]["left"]["samples"].get<int>(), 90);
+  EXPECT_DOUBLE_EQ(report["arms"]["left"]["solved_fraction"].get<double>(), 1.0);
+}
+
+TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
+  const std::string dir = TempDir("cli_bad");
+  const std::string bad = WriteFile(dir + "/bad.csv",
+                                    "t,arm,x,y,z,qw,qx,qy,qz\n0,left,0,0,0,1,0,0,0\n"
+                                    "0.1,left,0,0,0,0.9,0,0,0\n");
+  const RunResult r = Rtwin(fmt::format("replay {} --out {}/out", bad, dir));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:3:16: column 'qw': quaternion (qw,qx,qy,qz) "
+                               "has norm 0.9, off unit by 0.1 > 1e-06\n",
+                               bad));
+  EXPECT_FALSE(fs::exists(dir + "/out"));
+  // A good trial after a bad one: still nothing is written.
+  Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir));
+  EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv {1} --out {0}/out", dir, bad)).status, 2);
+  EXPECT_FALSE(fs::exists(dir + "/out"));
+
+  const RunResult sim = Rtwin(fmt::format("replay {0}/good.csv --sim --out {0}/out", dir));
+  EXPECT_EQ(sim.status, 2);
+  EXPECT_EQ(sim.err,
+            "rtwin: error: --sim is not available yet: needs the MuJoCo twin (rtwin replay is "
+            "kinematic only for now)\n");
+  const std::string placement = WriteFile(dir + "/p.json", R"({"arms": {"left": {"stream": "x"}}})");
+  const RunResult p =
+      Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, placement));
+  EXPECT_EQ(p.status, 2);
+  EXPECT_NE(p.err.find("field 'arms.left.stream': stream 'x' is not in trial good"),
+            std::string::npos)
+      << p.err;
+  EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv --shard 2/2 --out {0}/out", dir)).status, 2);
+  EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv --limits huge --out {0}/out", dir)).status, 2);
+  EXPECT_FALSE(fs::exists(dir + "/out"));
+  EXPECT_EQ(Rtwin(fmt::format("synth-trial --target 7 --out {}/x.csv", dir)).status, 2);
+  EXPECT_FALSE(fs::exists(dir + "/x.csv"));
+}
+
+TEST(ReplayCliTest, ShardsMergeIntoTheUnshardedResult) {
+  const std::string dir = TempDir("cli_shards");
+  std::string trials;
+  for (int k = 1; k <= 3; ++k) {
+    ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed {0} --target {0} --duration 30 --rate 25 "
+                                "--out {1}/t{0}.csv",
+                                k, dir))
+                  .status,
+              0);
+    trials += fmt::format(" {}/t{}.csv", dir, k);
+  }
+  ASSERT_EQ(Rtwin(fmt::format("replay{} --out {}/all --no-plots", trials, dir)).status, 0);
+  for (int i = 0; i < 2; ++i) {
+    const RunResult r =
+        Rtwin(fmt::format("replay{} --shard {}/2 --out {}/s{} --no-plots", trials, i, dir, i));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find(fmt::format("shard {}/2", i)), std::string::npos) << r.out;
+  }
+  EXPECT_EQ(Report(dir + "/s0")["trials"].size(), 1u);
+  EXPECT_EQ(Report(dir + "/s1")["trials"].size(), 2u);
+  const RunResult m =
+      Rtwin(fmt::format("replay-merge {0}/s1 {0}/s0 --out {0}/merged --no-plots", dir));
+  ASSERT_EQ(m.status, 0) << m.err;
+  const json all = Report(dir + "/all"), merged = Report(dir + "/merged");
+  EXPECT_EQ(merged["arms"], all["arms"]);
+  EXPECT_EQ(merged["trials"], all["trials"]);
+  EXPECT_EQ(ReadFile(dir + "/merged/joints_left.csv"), ReadFile(dir + "/all/joints_left.csv"));
+  const RunResult missing =
+      Rtwin(fmt::format("replay-merge {0}/s1 --out {0}/m2 --no-plots", dir));
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_EQ(missing.err, "rtwin: error: replay-merge: shard 0/2 is missing\n");
+}
+
+TEST(ReplayCliTest, PortsSearchWritesAPlacementThatReplays) {
+  const std::string dir = TempDir("cli_ports");
+  ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 2 --target 3 --duration 30 --out {}/t.csv", dir))
+                .status,
+            0);
+  const RunResult r = Rtwin(fmt::format(
+      "ports {0}/t.csv --out {0}/ports --elevation-deg 20:40:10 --azimuth-deg -30,0 "
+      "--tilt-deg 0 --jobs 2 --no-plots",
+      dir));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json ports = json::parse(ReadFile(dir + "/ports/ports.json"));
+  for (const char* arm : {"left", "right"}) {
+    const json& a = ports["arms"][arm];
+    ASSERT_TRUE(a["searched"].get<bool>());
+    ASSERT_FALSE(a["best"].empty());
+    EXPECT_GE(a["best"][0]["reachable_fraction"].get<double>(),
+              a["default"]["reachable_fraction"].get<double>());
+  }
+  EXPECT_TRUE(fs::exists(dir + "/ports/coverage_right.csv"));
+  const RunResult again = Rtwin(fmt::format(
+      "replay {0}/t.csv --placement {0}/ports/placement_best.json --out {0}/best --no-plots", dir));
+  ASSERT_EQ(again.status, 0) << again.err;
+  // Replaying at full rate from the best port gives about the fraction the
+  // search found on every fifth sample (~20 Hz).
+  EXPECT_NEAR(Report(dir + "/best")["arms"]["right"]["reachable_fraction"].get<double>(),
+              ports["arms"]["right"]["best"][0]["reachable_fraction"].get<double>(), 0.03);
+  EXPECT_EQ(Rtwin(fmt::format("ports {0}/t.csv --out {0}/p2 --elevation-deg 9:1:1", dir)).status,
+            2);
+}
+
+TEST(ReplayCliTest, PlotsAreDrawnWithTheProjectPython) {
+  const std::string python = Source(".venv/bin/python");
+  if (access(python.c_str(), X_OK) != 0) GTEST_SKIP() << "no " << python;
+  const std::string dir = TempDir("cli_plots");
+  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/t.csv", dir)).status,
+            0);
+  const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --out {0}/out", dir));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  for (const char* f : {"hist_left.png", "hist_right.png", "joints_left.png", "joints_right.png"}) {
+    EXPECT_GT(fs::file_size(dir + "/out/" + f), 10000u) << f;
+  }
+}
+
+}  // namespace
+}  // namespace rtw::replay

@@ -1,0 +1,172 @@
+// Reports, shards and their merge: a batch split into shards and merged
+// gives exactly the numbers of one run.
+#include "replay/report.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "replay/synthetic_trial.h"
+#include "tests/replay/test_util.h"
+
+namespace rtw::replay {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::ReadFile;
+using testing::TempDir;
+
+std::vector<TrialResult> Results(const std::vector<Trial>& trials, const SlaveGeometry& g) {
+  std::vector<TrialResult> out;
+  for (const Trial& t : trials) {
+    TrialResult r;
+    r.name = t.name;
+    r.path = t.path;
+    r.format = t.format;
+    const auto arms = ResolvePlacement(DefaultPlacement(), t, g);
+    for (int a = 0; a < 2; ++a) {
+      r.arms[a].placement = arms[a];
+      r.arms[a].replay = ReplayStream(g, arms[a], *t.Find(arms[a].stream), ReplayOptions{});
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<json> Json(const std::vector<TrialResult>& results) {
+  std::vector<json> out;
+  for (const TrialResult& r : results) out.push_back(TrialToJson(r));
+  return out;
+}
+
+class ShardTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    for (int target = 1; target <= 5; ++target) {
+      SynthOptions o;
+      o.seed = 10 + target;
+      o.target = target;
+      o.duration = 0;
+      o.rate = 50;
+      trials_.push_back(SynthesizeTrial(o).trial);
+    }
+    settings_.geometry = ReferenceGeometry();
+    settings_.limits = LimitSet::kAsBuilt;
+    settings_.trials_total = 5;
+    results_ = Results(trials_, settings_.geometry);
+  }
+
+  // Writes shard i of n into its own folder.
+  std::string WriteShard(int i, int n, const std::string& dir) {
+    ReportSettings s = settings_;
+    s.shard.index = i;
+    s.shard.count = n;
+    const auto [begin, end] = s.shard.Slice(5);
+    const std::vector<TrialResult> part(results_.begin() + begin, results_.begin() + end);
+    WriteReplayOutputs(BuildReport(s, Json(part)), part, dir);
+    return dir;
+  }
+
+  std::vector<Trial> trials_;
+  ReportSettings settings_;
+  std::vector<TrialResult> results_;
+};
+
+TEST_F(ShardTest, MergedShardsEqualOneRun) {
+  const json full = BuildReport(settings_, Json(results_));
+  const std::string dir = TempDir("shards");
+  WriteShard(0, 3, dir + "/s0");
+  WriteShard(1, 3, dir + "/s1");
+  WriteShard(2, 3, dir + "/s2");
+  const json merged = MergeShards({dir + "/s2", dir + "/s0", dir + "/s1"}, dir + "/all");
+  EXPECT_EQ(merged["arms"], full["arms"]);
+  EXPECT_EQ(merged["trials"], full["trials"]);
+  EXPECT_EQ(merged["shard"]["merged_from"], 3);
+  EXPECT_EQ(json::parse(ReadFile(dir + "/all/report.json")), merged);
+  // The joints files are the concatenation in shard order.
+  std::ostringstream expected;
+  WriteJointsCsv(results_, Arm::kRight, expected);
+  EXPECT_EQ(ReadFile(dir + "/all/joints_right.csv"), expected.str());
+  // The aggregate is the per-trial sum.
+  std::int64_t samples = 0;
+  for (const TrialResult& r : results_) samples += r.arms[1].replay.stats.samples;
+  EXPECT_EQ(full["arms"]["right"]["samples"].get<std::int64_t>(), samples);
+  EXPECT_EQ(full["arms"]["right"]["trials"].get<int>(), 5);
+  // Segments carry the trial they come from.
+  bool named = true;
+  for (const json& s : full["arms"]["right"]["violations"]) named &= !s["trial"].get<std::string>().empty();
+  EXPECT_TRUE(named);
+}
+
+TEST_F(ShardTest, MergeRefusesIncompleteOrForeignShards) {
+  const std::string dir = TempDir("bad_shards");
+  WriteShard(0, 3, dir + "/s0");
+  WriteShard(2, 3, dir + "/s2");
+  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s2"}, dir + "/out")),
+            "replay-merge: shard 1/3 is missing");
+  EXPECT_FALSE(fs::exists(dir + "/out"));  // nothing written
+  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s0"}, dir + "/out")),
+            fmt::format("replay-merge: shard 0/3 given twice ({0}/s0 and {0}/s0)", dir));
+  WriteShard(1, 2, dir + "/t1");
+  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/t1"}, dir + "/out")),
+            fmt::format("replay-merge: {0}/t1 is shard 1/2, but {0}/s0 is of 3", dir));
+  settings_.options.singular_threshold = 0.1;
+  WriteShard(1, 3, dir + "/u1");
+  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/u1", dir + "/s2"}, dir + "/out")),
+            fmt::format("replay-merge: {0}/u1 has a different 'options' from {0}/s0: not shards "
+                        "of one batch",
+                        dir));
+  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/none"}, dir + "/out")),
+            dir + "/none/report.json: cannot open (is it a replay output folder?)");
+}
+
+TEST(ShardParseTest, SlicesAndSyntax) {
+  const Shard s = ParseShard("1/4");
+  EXPECT_EQ(s.index, 1);
+  EXPECT_EQ(s.count, 4);
+  EXPECT_EQ(s.Slice(10), std::make_pair(2, 5));
+  EXPECT_EQ(ParseShard("3/4").Slice(10), std::make_pair(7, 10));
+  EXPECT_EQ(ParseShard("0/4").Slice(2), std::make_pair(0, 0));  // more shards than trials
+  int covered = 0;
+  for (int i = 0; i < 7; ++i) {
+    const auto [b, e] = Shard{i, 7}.Slice(23);
+    EXPECT_EQ(b, covered);
+    covered = e;
+  }
+  EXPECT_EQ(covered, 23);
+  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("4/4")),
+            "--shard '4/4': expected I/N with 0 <= I < N (shards count from 0)");
+  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("1")),
+            "--shard '1': expected I/N with integers 0 <= I < N");
+  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("a/2")),
+            "--shard 'a/2': expected I/N with integers 0 <= I < N");
+  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("1/2x")),
+            "--shard '1/2x': expected I/N with integers 0 <= I < N");
+}
+
+TEST_F(ShardTest, SummaryTableShowsTheRanges) {
+  const json full = BuildReport(settings_, Json(results_));
+  const std::string table = SummaryTable(full);
+  const double m5_max = full["arms"]["right"]["ranges"]["m5"]["max"].get<double>() * 180 / kPi;
+  const double l1_min = full["arms"]["left"]["ranges"]["l1"]["min"].get<double>() * 1e3;
+  std::istringstream lines(table);
+  std::string line;
+  bool m5 = false, l1 = false;
+  while (std::getline(lines, line)) {
+    if (line.rfind("m5 ", 0) == 0) {
+      m5 = true;
+      EXPECT_NE(line.find(fmt::format(" {:.0f} ", m5_max)), std::string::npos) << line;
+      EXPECT_NE(line.find("[0, 90]"), std::string::npos) << line;
+    }
+    if (line.rfind("l1 ", 0) == 0) {
+      l1 = true;
+      EXPECT_NE(line.find(fmt::format(" {:.0f} ", l1_min)), std::string::npos) << line;
+    }
+  }
+  EXPECT_TRUE(m5 && l1) << table;
+  EXPECT_NE(table.find("5 trial(s), as_built limits"), std::string::npos) << table;
+}
+
+}  // namespace
+}  // namespace rtw::replay

@@ -1,0 +1,121 @@
+// Joint statistics: fixed histogram grid, exact merging, JSON round trip.
+#include "replay/statistics.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "tests/replay/test_util.h"
+
+namespace rtw::replay {
+namespace {
+
+TEST(StatisticsTest, HistogramBinsSitOnAFixedGrid) {
+  JointStats s;
+  s.bin_width = HistogramBinWidth(static_cast<int>(Joint::kL1));
+  EXPECT_DOUBLE_EQ(s.bin_width, 1e-3);
+  EXPECT_DOUBLE_EQ(HistogramBinWidth(static_cast<int>(Joint::kM6)), 5.0 * kPi / 180.0);
+  s.Add(0.4005);   // bin 400
+  s.Add(0.4019);   // bin 401
+  s.Add(0.3981);   // bin 398
+  s.Add(-0.0005);  // bin -1
+  EXPECT_EQ(s.first_bin, -1);
+  ASSERT_EQ(s.counts.size(), 403u);
+  EXPECT_EQ(s.counts[0], 1);
+  EXPECT_EQ(s.counts[399], 1);
+  EXPECT_EQ(s.counts[400], 0);
+  EXPECT_EQ(s.counts[401], 1);
+  EXPECT_EQ(s.counts[402], 1);
+  EXPECT_EQ(s.count, 4);
+  EXPECT_DOUBLE_EQ(s.min, -0.0005);
+  EXPECT_DOUBLE_EQ(s.max, 0.4019);
+  EXPECT_DOUBLE_EQ(s.range(), 0.4024);
+}
+
+TEST(StatisticsTest, MergeEqualsOneRun) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 2.0);
+  ArmStats all, a, b;
+  for (int i = 0; i < 2000; ++i) {
+    ArmStats& part = i % 3 == 0 ? a : b;
+    double v[kJointCount];
+    for (int j = 0; j < kJointCount; ++j) v[j] = n(rng) * (j + 1);
+    for (ArmStats* s : {&all, &part}) {
+      ++s->samples;
+      ++s->recorded;
+      for (int j = 0; j < kJointCount; ++j) s->joints[j].Add(v[j]);
+    }
+  }
+  a.min_normalized_margin = -0.2;
+  b.min_normalized_margin = 0.1;
+  a.joints[4].min_margin = 0.3;
+  ArmStats merged = a;
+  merged.Merge(b);
+  EXPECT_EQ(merged.samples, all.samples);
+  EXPECT_DOUBLE_EQ(merged.min_normalized_margin, -0.2);
+  EXPECT_DOUBLE_EQ(merged.joints[4].min_margin, 0.3);
+  for (int j = 0; j < kJointCount; ++j) {
+    EXPECT_EQ(merged.joints[j].count, all.joints[j].count);
+    EXPECT_DOUBLE_EQ(merged.joints[j].min, all.joints[j].min);
+    EXPECT_DOUBLE_EQ(merged.joints[j].max, all.joints[j].max);
+    EXPECT_EQ(merged.joints[j].first_bin, all.joints[j].first_bin);
+    EXPECT_EQ(merged.joints[j].counts, all.joints[j].counts);
+  }
+  // Merging an empty one changes nothing.
+  ArmStats empty;
+  ArmStats m2 = merged;
+  m2.Merge(empty);
+  EXPECT_EQ(m2.joints[2].counts, merged.joints[2].counts);
+  empty.Merge(merged);
+  EXPECT_EQ(empty.joints[2].counts, merged.joints[2].counts);
+}
+
+TEST(StatisticsTest, JsonRoundTrip) {
+  ArmStats s;
+  s.recorded = 12;
+  s.idle = 2;
+  s.samples = 10;
+  s.solved = 9;
+  s.within_limits = 7;
+  s.singular = 1;
+  s.min_normalized_margin = -0.05;
+  for (int j = 0; j < kJointCount; ++j) {
+    for (int k = 0; k < 9; ++k) s.joints[j].Add(0.01 * k * (j + 1) - 0.02);
+  }
+  s.joints[0].min_margin = 0.012;
+  const nlohmann::json j = ToJson(s);
+  EXPECT_DOUBLE_EQ(j["reachable_fraction"].get<double>(), 0.7);
+  EXPECT_DOUBLE_EQ(j["ranges"]["m5"]["range"].get<double>(), 0.08 * 5);
+  EXPECT_TRUE(j["min_margin"]["m4"].is_null());  // no limit
+  const ArmStats back = ArmStatsFromJson(nlohmann::json::parse(j.dump()), "test");
+  EXPECT_EQ(back.within_limits, 7);
+  EXPECT_DOUBLE_EQ(back.min_normalized_margin, -0.05);
+  for (int k = 0; k < kJointCount; ++k) {
+    EXPECT_EQ(back.joints[k].counts, s.joints[k].counts);
+    EXPECT_EQ(back.joints[k].first_bin, s.joints[k].first_bin);
+    EXPECT_DOUBLE_EQ(back.joints[k].min, s.joints[k].min);
+    EXPECT_DOUBLE_EQ(back.joints[k].min_margin, s.joints[k].min_margin);
+  }
+  nlohmann::json bad = j;
+  bad["ranges"].erase("t6");
+  EXPECT_EQ(RTW_THROW_MESSAGE(ArmStatsFromJson(bad, "x.json")),
+            "x.json (joint t6): missing field 't6'");
+
+  Segment seg;
+  seg.trial = "a";
+  seg.joint = "m5";
+  seg.t_start = 1.5;
+  seg.t_end = 2.0;
+  seg.margin = -0.1;
+  seg.worst = 1.67;
+  seg.samples = 51;
+  const Segment sb = SegmentFromJson(ToJson(seg, true), "s");
+  EXPECT_EQ(sb.trial, "a");
+  EXPECT_EQ(sb.joint, "m5");
+  EXPECT_DOUBLE_EQ(sb.margin, -0.1);
+  EXPECT_EQ(sb.samples, 51);
+  EXPECT_FALSE(ToJson(seg, false).contains("trial"));
+}
+
+}  // namespace
+}  // namespace rtw::replay
