@@ -5,6 +5,8 @@
 // and exits with status 2 through main.cc.
 #include "replay/replay_commands.h"
 
+#include "replay/dynamic_replay.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -167,7 +169,7 @@ std::vector<TrialResult> ReplayAll(const Setup& s, const std::vector<Trial>& tri
 
 void AddReplayCommand(CLI::App* app) {
   struct Args : CommonArgs {
-    std::string shard;
+    std::string shard, sim_scene;
     bool sim = false;
   };
   auto args = std::make_shared<Args>();
@@ -179,13 +181,14 @@ void AddReplayCommand(CLI::App* app) {
   cmd->add_option("--shard", args->shard,
                   "Replay only part I/N of the trials (I = 0..N-1, contiguous blocks); "
                   "combine the shards' folders with replay-merge");
-  cmd->add_flag("--sim", args->sim, "Dynamic replay in the MuJoCo twin (not available yet)");
+  cmd->add_flag("--sim", args->sim,
+                "Also drive the MuJoCo twin with each joint trajectory through its 1 kHz "
+                "servo: tool-tip tracking error, loop residuals, contacts (report.json "
+                "trials[].sim)");
+  cmd->add_option("--sim-scene", args->sim_scene,
+                  "Scene for --sim (default: mjcf/rtw/scene_bimanual.xml, both arms and the "
+                  "box; its ports must be the placement's)");
   cmd->callback([args] {
-    if (args->sim) {
-      throw std::invalid_argument(
-          "--sim is not available yet: needs the MuJoCo twin (rtwin replay is kinematic "
-          "only for now)");
-    }
     const Shard shard = args->shard.empty() ? Shard{} : ParseShard(args->shard);
     const Setup s = MakeSetup(*args);
     const std::vector<std::string> all = UniqueTrialPaths(args->trials, s.format);
@@ -203,7 +206,26 @@ void AddReplayCommand(CLI::App* app) {
     settings.shard = shard;
     settings.trials_total = static_cast<int>(all.size());
     std::vector<nlohmann::json> trial_json;
-    for (const TrialResult& r : results) trial_json.push_back(TrialToJson(r));
+    const std::string sim_scene =
+        args->sim_scene.empty() ? std::string(RTW_MJCF_DIR) + "/scene_bimanual.xml"
+                                : args->sim_scene;
+    for (const TrialResult& r : results) {
+      trial_json.push_back(TrialToJson(r));
+      if (!args->sim) continue;
+      const SimResult sim = SimulateTrial(sim_scene, r);
+      trial_json.back()["sim"] = SimToJson(sim);
+      for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+        const ArmSimResult& a = sim.arms[static_cast<int>(arm)];
+        if (!a.active) continue;
+        std::cout << fmt::format(
+            "sim {} {}: tool-tip error rms {:.2f} mm, max {:.2f} mm; loop residual max "
+            "{:.3g}\n",
+            r.name, ArmName(arm), 1e3 * a.tip_rms, 1e3 * a.tip_max, a.max_equality_residual);
+      }
+      std::cout << fmt::format("sim {}: {} steps; contacts arm-arm {} steps, arm-box {} steps\n",
+                               r.name, sim.steps, sim.arm_arm_contact_steps,
+                               sim.arm_box_contact_steps);
+    }
     const nlohmann::json report = BuildReport(settings, trial_json);
     WriteReplayOutputs(report, results, args->out);
     std::cout << SummaryTable(report);

@@ -161,6 +161,26 @@ TEST(ReplayCliTest, BundledTrialsReplay) {
   EXPECT_GT(report["arms"]["right"]["ranges"]["m6"]["range"].get<double>(), 1.0);
 }
 
+// The joint trajectory drives the MuJoCo twin: the simulated tool tips follow
+// the analytic ones and the loops stay closed.
+TEST(ReplayCliTest, SimDrivesTheTwin) {
+  const std::string dir = TempDir("cli_sim");
+  ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/t.csv", dir)).status, 0);
+  const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --sim --no-plots --out {0}/out", dir));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json sim = Report(dir + "/out")["trials"][0]["sim"];
+  EXPECT_EQ(sim["steps"], 26000);
+  for (const char* arm : {"left", "right"}) {
+    const json& a = sim["arms"][arm];
+    ASSERT_TRUE(a["active"].get<bool>()) << arm;
+    EXPECT_GT(a["samples"].get<int>(), 20000);
+    EXPECT_LT(a["tip_error_rms"].get<double>(), 0.005) << arm;
+    EXPECT_LT(a["max_equality_residual"].get<double>(), 1e-3) << arm;
+  }
+  EXPECT_GE(sim["contacts"]["arm_arm_steps"].get<int>(), 0);
+  EXPECT_NE(r.out.find("tool-tip error rms"), std::string::npos);
+}
+
 TEST(ReplayCliTest, JigsawsFixtureReplays) {
   const std::string dir = TempDir("cli_jigsaws");
   std::string text;
@@ -203,11 +223,16 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv {1} --out {0}/out", dir, bad)).status, 2);
   EXPECT_FALSE(fs::exists(dir + "/out"));
 
-  const RunResult sim = Rtwin(fmt::format("replay {0}/good.csv --sim --out {0}/out", dir));
-  EXPECT_EQ(sim.status, 2);
-  EXPECT_EQ(sim.err,
-            "rtwin: error: --sim is not available yet: needs the MuJoCo twin (rtwin replay is "
-            "kinematic only for now)\n");
+  // --sim with ports that are not the scene's.
+  const std::string moved = WriteFile(
+      dir + "/moved.json",
+      R"({"arms": {"left": {"X_SF": {"p": [-0.12, 0, 0.17], "q": [1, 0, 0, 0]}}}})");
+  const RunResult sim = Rtwin(
+      fmt::format("replay {0}/good.csv --sim --placement {1} --out {0}/out", dir, moved));
+  EXPECT_EQ(sim.status, 2) << sim.err;
+  EXPECT_NE(sim.err.find("--sim: the left port of the placement is not the scene's"),
+            std::string::npos)
+      << sim.err;
   const std::string placement = WriteFile(dir + "/p.json", R"({"arms": {"left": {"stream": "x"}}})");
   const RunResult p =
       Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, placement));

@@ -1,0 +1,168 @@
+#include "replay/dynamic_replay.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "src/kinematics.h"
+#include "twin/arm_binding.h"
+#include "twin/model.h"
+#include "twin/simulation.h"
+
+namespace rtw::replay {
+namespace {
+
+// 0 for the left arm's bodies, 1 for the right's, 2 for the box, -1 else.
+std::vector<int> BodyOwners(const mjModel* m) {
+  std::vector<int> owner(m->nbody, -1);
+  for (int b = 0; b < m->nbody; ++b) {
+    const char* n = mj_id2name(m, mjOBJ_BODY, b);
+    const std::string name = n ? n : "";
+    if (name.rfind("left_", 0) == 0) owner[b] = 0;
+    if (name.rfind("right_", 0) == 0) owner[b] = 1;
+    if (name == "box") owner[b] = 2;
+  }
+  return owner;
+}
+
+}  // namespace
+
+SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
+  twin::ModelPtr model = twin::LoadModel(scene);
+  const mjModel* m = model.get();
+  twin::DataPtr d = twin::MakeData(m);
+  const int key = mj_name2id(m, mjOBJ_KEY, "home");
+  if (key >= 0) mj_resetDataKeyframe(m, d.get(), key);
+  mj_forward(m, d.get());
+
+  std::vector<twin::ArmBinding> arms;
+  std::vector<SlaveGeometry> geometries;
+  std::vector<twin::ArmTrajectory> trajectories;
+  std::vector<Pose<double>> X_WF;
+  std::array<int, 2> index{-1, -1};  // Arm -> position in the vectors
+  double t_end = 0;
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    const TrialArmResult& r = trial.arms[static_cast<int>(arm)];
+    const twin::ArmBinding binding = twin::BindArm(m, std::string(ArmName(arm)) + "_");
+    index[static_cast<int>(arm)] = static_cast<int>(arms.size());
+    arms.push_back(binding);
+    geometries.push_back(twin::GeometryFromModel(m, binding));
+    X_WF.push_back(twin::BaseInWorld(m, binding) * geometries.back().X_BF);
+    twin::ArmTrajectory traj;
+    if (r.placement.active) {
+      // The scene's world is the suturing frame S: the ports must agree.
+      const Pose<double>& X_SF = r.placement.X_SF;
+      if ((X_SF.p - X_WF.back().p).norm() > 1e-3 ||
+          RotationDistance(X_SF.R, X_WF.back().R) > 1e-3) {
+        throw std::invalid_argument(fmt::format(
+            "--sim: the {} port of the placement is not the scene's ({} differs by {:.1f} mm): "
+            "the twin's ports are fixed in {}",
+            ArmName(arm), trial.name, 1e3 * (X_SF.p - X_WF.back().p).norm(), scene));
+      }
+      const ArmReplay& rp = r.replay;
+      for (std::size_t i = 0; i < rp.t.size(); ++i) {
+        if (!Solved(rp.status[i])) continue;
+        twin::JointSample js;
+        js.t = rp.t[i] - rp.t.front();
+        js.q.l = rp.q[i].l;
+        js.q.t6 = rp.q[i].t[5];
+        js.q.m5 = rp.q[i].m5;
+        js.q.m6 = rp.q[i].m6;
+        if (!traj.samples.empty() && js.t <= traj.samples.back().t) continue;
+        traj.samples.push_back(js);
+      }
+      if (!traj.samples.empty()) t_end = std::max(t_end, traj.samples.back().t);
+    }
+    trajectories.push_back(traj);
+  }
+
+  SimResult result;
+  const std::vector<int> owner = BodyOwners(m);
+  std::vector<std::optional<std::array<double, 3>>> warm(arms.size());
+  std::vector<double> sum2(arms.size(), 0.0);
+  twin::SimulationOptions options;
+  options.duration = t_end;
+  mjData* data = d.get();
+  int last_step_checked = -1;
+  const twin::SimulationSummary summary = twin::Simulate(
+      m, data, arms, geometries, trajectories, options, [&](const twin::ArmStepRecord& rec) {
+        const int k = rec.arm;
+        const Arm arm = k == index[0] ? Arm::kLeft : Arm::kRight;
+        ArmSimResult& a = result.arms[static_cast<int>(arm)];
+        if (!trajectories[k].samples.empty()) {
+          a.active = true;
+          // The analytic tool tip of the commanded joints at this time.
+          const twin::ServoTarget target = twin::SampleTrajectory(trajectories[k], rec.t);
+          FkOptions fk_options;
+          fk_options.check_limits = false;
+          fk_options.warm_start = warm[k];
+          const FkSolution<double> fk =
+              SolveFk(geometries[k], target.position.l, target.position.t6,
+                      target.position.m5, target.position.m6, fk_options);
+          if (fk.status == Status::kOk) {
+            warm[k] = std::array<double, 3>{fk.q.t[0], fk.q.t[1], fk.q.t[2]};
+            const Eigen::Vector3d tip = (X_WF[k] * TipPose(geometries[k], fk.X_FE)).p;
+            const double* p = data->site_xpos + 3 * arms[k].site_tip;
+            const double e = (Eigen::Vector3d(p[0], p[1], p[2]) - tip).norm();
+            sum2[k] += e * e;
+            a.tip_max = std::max(a.tip_max, e);
+            ++a.samples;
+          }
+          a.max_equality_residual = std::max(a.max_equality_residual, rec.equality_residual);
+        }
+        // Contacts, once per step.
+        const int step = static_cast<int>(std::lround(rec.t / m->opt.timestep));
+        if (step == last_step_checked) return;
+        last_step_checked = step;
+        bool arm_arm = false, arm_box = false;
+        for (int c = 0; c < data->ncon; ++c) {
+          const int g1 = data->contact[c].geom[0], g2 = data->contact[c].geom[1];
+          if (g1 < 0 || g2 < 0) continue;  // flex contacts: tissue, not the box
+          const int o1 = owner[m->geom_bodyid[g1]], o2 = owner[m->geom_bodyid[g2]];
+          arm_arm = arm_arm || (o1 >= 0 && o1 < 2 && o2 >= 0 && o2 < 2 && o1 != o2);
+          arm_box = arm_box || (o1 == 2 && o2 >= 0 && o2 < 2) || (o2 == 2 && o1 >= 0 && o1 < 2);
+        }
+        if (arm_arm) {
+          if (result.arm_arm_contact_steps++ == 0) result.first_arm_arm_contact = rec.t;
+        }
+        if (arm_box) {
+          if (result.arm_box_contact_steps++ == 0) result.first_arm_box_contact = rec.t;
+        }
+      });
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    ArmSimResult& a = result.arms[static_cast<int>(arm)];
+    const int k = index[static_cast<int>(arm)];
+    if (a.samples > 0) a.tip_rms = std::sqrt(sum2[k] / a.samples);
+  }
+  result.steps = summary.steps;
+  result.duration = t_end;
+  return result;
+}
+
+nlohmann::json SimToJson(const SimResult& r) {
+  nlohmann::json arms = nlohmann::json::object();
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    const ArmSimResult& a = r.arms[static_cast<int>(arm)];
+    if (!a.active) {
+      arms[ArmName(arm)] = {{"active", false}};
+      continue;
+    }
+    arms[ArmName(arm)] = {{"active", true},
+                          {"samples", a.samples},
+                          {"tip_error_rms", a.tip_rms},
+                          {"tip_error_max", a.tip_max},
+                          {"max_equality_residual", a.max_equality_residual}};
+  }
+  return {{"units", "m (tip errors), m or rad (residuals), s (times)"},
+          {"duration", r.duration},
+          {"steps", r.steps},
+          {"arms", arms},
+          {"contacts",
+           {{"arm_arm_steps", r.arm_arm_contact_steps},
+            {"arm_box_steps", r.arm_box_contact_steps},
+            {"first_arm_arm", r.first_arm_arm_contact},
+            {"first_arm_box", r.first_arm_box_contact}}}};
+}
+
+}  // namespace rtw::replay

@@ -1,0 +1,44 @@
+// Dynamic replay (`rtwin replay --sim`): the joint trajectory of a kinematic
+// replay drives the MuJoCo twin through its 1 kHz servo; reports how well the
+// simulated tool tips follow the analytic ones, how closed the kinematic loops
+// stay, and contacts between the arms and with the box.
+#ifndef RTW_REPLAY_DYNAMIC_REPLAY_H_
+#define RTW_REPLAY_DYNAMIC_REPLAY_H_
+
+#include <array>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "replay/report.h"
+
+namespace rtw::replay {
+
+struct ArmSimResult {
+  bool active = false;
+  int samples = 0;                   // control steps compared
+  double tip_rms = 0, tip_max = 0;   // |simulated - analytic tool tip| (m)
+  double max_equality_residual = 0;  // largest loop residual (m or rad)
+};
+
+struct SimResult {
+  std::array<ArmSimResult, 2> arms;  // indexed by Arm
+  double duration = 0;               // simulated seconds
+  int steps = 0;
+  // Control steps with a contact between the two arms, and between an arm and
+  // the box (walls, floor); first times, -1 if never.
+  int arm_arm_contact_steps = 0, arm_box_contact_steps = 0;
+  double first_arm_arm_contact = -1, first_arm_box_contact = -1;
+};
+
+// Simulates one trial's replay in `scene` (its arms are `left_`/`right_`).
+// The twin's ports must be those the replay used (within 1 mm and 1e-3 rad);
+// otherwise throws std::invalid_argument, as for an unreachable first
+// sample. Throws twin::SimulationError when MuJoCo warns.
+SimResult SimulateTrial(const std::string& scene, const TrialResult& trial);
+
+nlohmann::json SimToJson(const SimResult& result);
+
+}  // namespace rtw::replay
+
+#endif  // RTW_REPLAY_DYNAMIC_REPLAY_H_
