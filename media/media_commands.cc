@@ -255,6 +255,12 @@ void AddMediaCommands(CLI::App* app) {
         const double* p = d->site_xpos + 3 * arms[k].site_tip;
         traces[k].points.emplace_back(p[0], p[1], p[2]);
         if (traces[k].bad.size() < traces[k].points.size()) traces[k].bad.push_back(false);
+        // The last few seconds only: every segment is a geom to draw.
+        constexpr std::size_t kTraceLength = 120;
+        if (traces[k].points.size() > kTraceLength) {
+          traces[k].points.erase(traces[k].points.begin());
+          traces[k].bad.erase(traces[k].bad.begin());
+        }
       }
       const auto decorate = [&](mjvScene* scn) {
         for (const Trace& tr : traces) DrawTrace(tr, scn);

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # The main job of the README on embedded defaults: installs what is missing,
-# builds, runs the suturing-box IK of both arms over the built-in motion
-# (joint ranges), then renders a headless video of the MuJoCo twin in the
-# training box. Outputs go to out/ (override with OUT=dir).
+# builds, replays the bundled synthetic suturing trial through the slave IK
+# (joint ranges, limits, singularity: the Table 3.2-style summary, report.json,
+# plots), drives the MuJoCo twin with the resulting joint trajectory, and
+# renders a headless video of the replay (laparoscope and overview side by
+# side). Outputs go to out/ (override with OUT=dir).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
 out=${OUT:-out}
 mkdir -p "$out"
-build/rtwin demo
-build/rtwin render --camera both --out "$out/training_box.mp4" --stats "$out/render_stats.json"
-echo "[demo] video: $out/training_box.mp4"
+build/rtwin replay data/trials/synth_target1_seed1.csv --sim --out "$out/replay"
+build/rtwin render --replay "$out/replay" --camera both --width 480 --height 360 --fps 15 \
+  --out "$out/replay.mp4" --stats "$out/render_stats.json"
+echo "[demo] report: $out/replay/report.json, plots: $out/replay/*.png, video: $out/replay.mp4"
