@@ -30,3 +30,9 @@ target_link_libraries(replay_bench PRIVATE rtw::replay rtw::core benchmark::benc
 target_include_directories(replay_bench SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 set_target_properties(replay_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+
+add_executable(calibration_bench calibration_bench.cc)
+target_link_libraries(calibration_bench PRIVATE rtw::calibration benchmark::benchmark rtw_warnings)
+target_compile_definitions(calibration_bench PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(calibration_bench PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")

@@ -58,3 +58,24 @@ rtw_test(replay report rtw::replay fmt::fmt)
 rtw_test(replay ports rtw::replay)
 rtw_test(replay replay_cli fmt::fmt nlohmann_json::nlohmann_json)
 add_dependencies(replay_replay_cli_test rtwin)
+
+# calibration/ (docs/calibration.md)
+rtw_test(calibration kinematic_calibration rtw::calibration)
+# Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
+add_executable(calibration_kinematic_monte_carlo_test
+  calibration/kinematic_monte_carlo_test.cc)
+target_link_libraries(calibration_kinematic_monte_carlo_test PRIVATE GTest::gtest
+                      GTest::gtest_main rtw_warnings rtw::calibration)
+target_include_directories(calibration_kinematic_monte_carlo_test PRIVATE "${PROJECT_SOURCE_DIR}")
+target_compile_definitions(calibration_kinematic_monte_carlo_test PRIVATE
+  RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_test(NAME calibration.KinematicMonteCarlo COMMAND calibration_kinematic_monte_carlo_test)
+set_tests_properties(calibration.KinematicMonteCarlo PROPERTIES LABELS "long;calibration"
+                     TIMEOUT 900)
+rtw_test(calibration recording rtw::calibration)
+rtw_test(calibration identifiability rtw::calibration)
+rtw_test(calibration mjcf_writer rtw::calibration)
+rtw_test(calibration calibration_commands fmt::fmt nlohmann_json::nlohmann_json)
+add_dependencies(calibration_calibration_commands_test rtwin)
+rtw_test(calibration tissue rtw::calibration)
+rtw_test(calibration dynamics rtw::calibration)
