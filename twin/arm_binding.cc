@@ -178,15 +178,20 @@ Status FullQpos(const mjModel* m, mjData* d, const ArmBinding& a, const SlaveGeo
   const Eigen::Vector3d motors = MotorAngles(a, j.m5, j.m6, j.grip);
   for (int k = 0; k < 3; ++k) qpos[a.q_motor[k]] = motors[k];
   qpos[a.q_jaw_left] = qpos[a.q_jaw_right] = j.grip / 2;
-  // Sleeve: slide the port anchor along the shaft onto the port. The tool
-  // body frame is B at the zero configuration, so the port's coordinate along
-  // the shaft in the tool frame minus its zero-configuration value is the slide.
+  // Sleeve: slide the fulcrum constraint's anchor along the port_slide axis
+  // onto the port (with the slide at zero, then by the projection), so this
+  // also holds for calibrated models whose shaft is tilted in the tool frame.
+  qpos[a.q_port_slide] = 0;
   mju_copy(d->qpos, qpos, m->nq);
   mj_kinematics(m, d);
+  const int eq = RequireId(m, mjOBJ_EQUALITY, a.prefix + "fulcrum");
+  const int sleeve = m->eq_obj1id[eq];
+  const Eigen::Vector3d anchor_W =
+      Vec(d->xpos + 3 * sleeve) + Mat(d->xmat + 9 * sleeve) * Vec(m->eq_data + mjNEQDATA * eq);
+  const int slide = Joint(m, a.prefix, "port_slide");
+  const Eigen::Vector3d axis_W = Vec(d->xaxis + 3 * slide);
   const Eigen::Vector3d p_W_port = Vec(d->site_xpos + 3 * a.site_fulcrum);
-  const Pose<double> X_W_tool =
-      Pose<double>::Make(Mat(d->xmat + 9 * a.body_tool), Vec(d->xpos + 3 * a.body_tool));
-  qpos[a.q_port_slide] = (X_W_tool.inverse() * p_W_port).z() - g.X_BF.p.z();
+  qpos[a.q_port_slide] = (p_W_port - anchor_W).dot(axis_W);
   return Status::kOk;
 }
 
