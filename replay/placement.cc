@@ -1,12 +1,12 @@
 #include "replay/placement.h"
 
 #include <cmath>
-#include <fstream>
 #include <set>
-#include <sstream>
 #include <stdexcept>
 
 #include <fmt/format.h>
+
+#include "src/json_file.h"
 
 namespace rtw::replay {
 namespace {
@@ -212,28 +212,7 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
 }
 
 Placement LoadPlacement(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot open placement file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    int line = 1, column = 1;
-    for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
-      if (text[k] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    throw std::invalid_argument(
-        fmt::format("{}:{}:{}: invalid JSON: {}", path, line, column, e.what()));
-  }
-  return PlacementFromJson(j, path);
+  return PlacementFromJson(ReadJsonFile(path, "placement"), path);
 }
 
 std::array<ResolvedArm, 2> ResolvePlacement(const Placement& placement, const Trial& trial,

@@ -1,11 +1,11 @@
 #include "src/geometry_io.h"
 
-#include "src/json_file.h"
-
 #include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
+
+#include "src/json_file.h"
 
 namespace rtw {
 namespace {
