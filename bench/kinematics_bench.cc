@@ -126,12 +126,12 @@ void BM_RtwFk(benchmark::State& state) {
 }
 BENCHMARK(BM_RtwFk);
 
-void BM_KdlIkSerial(benchmark::State& state) {
-  const KDL::Chain chain = SerialChain();
-  KDL::ChainIkSolverPos_LMA solver(chain, 1e-10, 500);
-  const auto& poses = Poses();
+// Times solver.CartToJnt from the zero configuration over the fixed poses
+// and records the share that reproduces the pose (outside the timing).
+void RunKdlSolver(benchmark::State& state, const KDL::Chain& chain,
+                  KDL::ChainIkSolverPos& solver) {
   std::vector<KDL::Frame> targets;
-  for (const auto& X : poses) targets.push_back(ToKdl(X));
+  for (const auto& X : Poses()) targets.push_back(ToKdl(X));
   const KDL::JntArray zero(chain.getNrOfJoints());
   KDL::JntArray q(chain.getNrOfJoints());
   std::size_t k = 0, calls = 0, failures = 0;
@@ -144,6 +144,12 @@ void BM_KdlIkSerial(benchmark::State& state) {
     k = (k + 1) % targets.size();
   }
   state.counters["success_rate"] = 1.0 - static_cast<double>(failures) / calls;
+}
+
+void BM_KdlIkSerial(benchmark::State& state) {
+  const KDL::Chain chain = SerialChain();
+  KDL::ChainIkSolverPos_LMA solver(chain, 1e-10, 500);
+  RunKdlSolver(state, chain, solver);
 }
 BENCHMARK(BM_KdlIkSerial);
 
@@ -160,21 +166,7 @@ void BM_KdlIkSerialNrJl(benchmark::State& state) {
   KDL::ChainFkSolverPos_recursive fk(chain);
   KDL::ChainIkSolverVel_pinv vel(chain);
   KDL::ChainIkSolverPos_NR_JL solver(chain, lo, hi, fk, vel, 500, 1e-10);
-  const auto& poses = Poses();
-  std::vector<KDL::Frame> targets;
-  for (const auto& X : poses) targets.push_back(ToKdl(X));
-  const KDL::JntArray zero(chain.getNrOfJoints());
-  KDL::JntArray q(chain.getNrOfJoints());
-  std::size_t k = 0, calls = 0, failures = 0;
-  for (auto _ : state) {
-    const int rc = solver.CartToJnt(zero, targets[k], q);
-    state.PauseTiming();
-    failures += rc < 0 || !Reaches(chain, q, targets[k]);
-    ++calls;
-    state.ResumeTiming();
-    k = (k + 1) % targets.size();
-  }
-  state.counters["success_rate"] = 1.0 - static_cast<double>(failures) / calls;
+  RunKdlSolver(state, chain, solver);
 }
 BENCHMARK(BM_KdlIkSerialNrJl);
 
