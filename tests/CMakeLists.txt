@@ -1,9 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# rtw_test(<folder> <name> [libs...]): tests/<folder>/<name>_test.cc, one
-# executable per source file, every TEST registered with CTest.
-function(rtw_test folder name)
+# The executable <folder>_<name>_test from tests/<folder>/<name>_test.cc.
+function(rtw_test_executable folder name)
   set(target ${folder}_${name}_test)
   add_executable(${target} ${folder}/${name}_test.cc)
   target_link_libraries(${target} PRIVATE GTest::gtest GTest::gtest_main
@@ -12,8 +11,22 @@ function(rtw_test folder name)
   target_compile_definitions(${target} PRIVATE
     RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
+endfunction()
+
+# rtw_test(<folder> <name> [libs...]): one executable per source file, every
+# TEST registered with CTest (label <folder>).
+function(rtw_test folder name)
+  rtw_test_executable(${folder} ${name} ${ARGN})
+  gtest_discover_tests(${folder}_${name}_test DISCOVERY_MODE PRE_TEST
                        PROPERTIES LABELS "${folder}")
+endfunction()
+
+# rtw_long_test(<folder> <name> [libs...]): the same executable registered as
+# one CTest test labelled `long` (not in the default suite; ctest -L long).
+function(rtw_long_test folder name)
+  rtw_test_executable(${folder} ${name} ${ARGN})
+  add_test(NAME ${folder}.${name} COMMAND ${folder}_${name}_test)
+  set_tests_properties(${folder}.${name} PROPERTIES LABELS "long;${folder}" TIMEOUT 900)
 endfunction()
 
 rtw_test(src se3 rtw::core)
@@ -62,16 +75,7 @@ add_dependencies(replay_replay_cli_test rtwin)
 # calibration/ (docs/calibration.md)
 rtw_test(calibration kinematic_calibration rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
-add_executable(calibration_kinematic_monte_carlo_test
-  calibration/kinematic_monte_carlo_test.cc)
-target_link_libraries(calibration_kinematic_monte_carlo_test PRIVATE GTest::gtest
-                      GTest::gtest_main rtw_warnings rtw::calibration)
-target_include_directories(calibration_kinematic_monte_carlo_test PRIVATE "${PROJECT_SOURCE_DIR}")
-target_compile_definitions(calibration_kinematic_monte_carlo_test PRIVATE
-  RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
-add_test(NAME calibration.KinematicMonteCarlo COMMAND calibration_kinematic_monte_carlo_test)
-set_tests_properties(calibration.KinematicMonteCarlo PROPERTIES LABELS "long;calibration"
-                     TIMEOUT 900)
+rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
 rtw_test(calibration recording rtw::calibration)
 rtw_test(calibration identifiability rtw::calibration)
 rtw_test(calibration mjcf_writer rtw::calibration)

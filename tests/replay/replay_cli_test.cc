@@ -177,7 +177,13 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
     EXPECT_LT(a["tip_error_rms"].get<double>(), 0.005) << arm;
     EXPECT_LT(a["max_equality_residual"].get<double>(), 1e-3) << arm;
   }
-  EXPECT_GE(sim["contacts"]["arm_arm_steps"].get<int>(), 0);
+  // Contact counts and first times agree (-1: never).
+  for (const char* kind : {"arm_arm", "arm_box"}) {
+    const json& c = sim["contacts"];
+    EXPECT_EQ(c[std::string(kind) + "_steps"].get<int>() == 0,
+              c["first_" + std::string(kind)].get<double>() < 0)
+        << kind;
+  }
   EXPECT_NE(r.out.find("tool-tip error rms"), std::string::npos);
 }
 
