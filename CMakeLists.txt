@@ -14,6 +14,7 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 
 option(RTW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RTW_BUILD_BENCHMARKS "Build the Google Benchmark programs (build/bench/)" ON)
+option(RTW_WERROR "Treat warnings in rtwin's own code as errors (on in CI)" OFF)
 
 # Binaries run from the build tree and the install tree without LD_LIBRARY_PATH.
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
@@ -29,25 +30,22 @@ find_package(fmt REQUIRED)
 
 # Warnings for our own code only (third-party headers come in as SYSTEM).
 add_library(rtw_warnings INTERFACE)
-target_compile_options(rtw_warnings INTERFACE -Wall -Wextra -Wpedantic)
+target_compile_options(rtw_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${RTW_WERROR}>:-Werror>)
+# No source path in the binaries (__FILE__ in assertions and messages).
+add_compile_options("-ffile-prefix-map=${PROJECT_SOURCE_DIR}/=")
+include(GNUInstallDirs)
 
 add_subdirectory(src)
 add_subdirectory(twin)
 add_subdirectory(replay)
 add_subdirectory(calibration)
 add_subdirectory(media)
+# The command layer (rtw_cli) and the thin build/rtwin executable.
+add_subdirectory(cli)
 
-# The thin command-line front end: build/rtwin.
-add_executable(rtwin
-  src/cli/main.cc
-  src/cli/csv_commands.cc
-  src/cli/demo_command.cc
-  src/cli/geometry_command.cc)
-target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::media mujoco::mujoco CLI11::CLI11
-                      fmt::fmt rtw_warnings)
-set_target_properties(rtwin PROPERTIES
-  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}"
-  BUILD_RPATH "${MuJoCo_LIBRARY_DIR}")
+# install and export: find_package(rtwin) gives rtw::core, rtw::twin, ...
+include(rtw_install)
 
 if(RTW_BUILD_TESTS)
   enable_testing()

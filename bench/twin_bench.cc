@@ -30,23 +30,21 @@ void StepScene(benchmark::State& state, const std::string& file) {
     arms.push_back(BindArm(m.get(), p));
     home.push_back(ActuatedFromQpos(arms.back(), d->qpos));
   }
-  std::vector<ServoState> states(arms.size());
-  const ServoConfig config;
-  const double dt = m->opt.timestep;
-  for (auto _ : state) {
-    // A slow sinusoidal motion of every actuated joint around home.
-    const double s = std::sin(2 * kPi * 0.5 * d->time);
-    for (std::size_t k = 0; k < arms.size(); ++k) {
-      ServoTarget target;
+  // A slow sinusoidal motion of every actuated joint around home.
+  FunctionController controller([&](double t, std::span<ServoTarget> targets) {
+    const double s = std::sin(2 * kPi * 0.5 * t);
+    for (std::size_t k = 0; k < targets.size(); ++k) {
+      ServoTarget& target = targets[k];
       target.position = home[k];
       for (double& l : target.position.l) l += 0.005 * s;
       target.position.t6 += 0.3 * s;
       target.position.m5 = 0.4 + 0.2 * s;
       target.position.m6 += 0.3 * s;
-      ServoUpdate(m.get(), d.get(), arms[k], config, target, dt, &states[k]);
     }
-    StepChecked(m.get(), d.get());
-  }
+  });
+  SteppingLoop loop(m.get(), d.get(), arms, &controller);
+  const double dt = m->opt.timestep;
+  for (auto _ : state) loop.Step();
   state.SetItemsProcessed(state.iterations());
   state.counters["realtime_factor"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * dt, benchmark::Counter::kIsRate);

@@ -3,10 +3,10 @@
 # calibration with identifiability and covariance, MJCF/URDF write-back,
 # tissue and dynamic identification with MuJoCo in the loop.
 add_library(rtw_calibration
-  calibration_commands.cc
   dynamics.cc
   identifiability.cc
   kinematic_calibration.cc
+  kinematic_report.cc
   kinematic_model.cc
   mjcf_writer.cc
   recording.cc
@@ -14,11 +14,7 @@ add_library(rtw_calibration
   synthetic_recording.cc
   tissue.cc)
 add_library(rtw::calibration ALIAS rtw_calibration)
-target_include_directories(rtw_calibration PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(rtw_calibration PUBLIC rtw::core rtw::twin CLI11::CLI11
+target_include_directories(rtw_calibration PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+target_link_libraries(rtw_calibration PUBLIC rtw::core rtw::twin
                       PRIVATE fmt::fmt rtw_warnings)
-# The plot of rtwin calibrate tissue: the project's Python (scripts/install_deps.sh
-# puts matplotlib in .venv); RTWIN_PYTHON / RTWIN_SCRIPTS_DIR override at run time.
-target_compile_definitions(rtw_calibration PRIVATE
-  RTW_PYTHON="${PROJECT_SOURCE_DIR}/.venv/bin/python"
-  RTW_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")

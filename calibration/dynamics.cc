@@ -15,6 +15,7 @@
 #include "src/se3.h"
 #include "twin/model.h"
 #include "twin/servo.h"
+#include "twin/stepping_loop.h"
 
 namespace rtw::calibration {
 namespace {
@@ -610,7 +611,6 @@ Recording SynthesizeDynamicsRecording(const mjModel* model, const std::string& p
   ApplyDynamics(m.get(), arm, truth);
   const SlaveGeometry g = twin::GeometryFromModel(m.get(), arm);
   twin::DataPtr d = twin::MakeData(m.get());
-  twin::DataPtr scratch = twin::MakeData(m.get());
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   // Excitation: each joint moves as a (1 - cos) at its own frequency from the
@@ -645,21 +645,21 @@ Recording SynthesizeDynamicsRecording(const mjModel* model, const std::string& p
     return s;
   };
   mju_copy(d->qpos, m->qpos0, m->nq);
-  if (twin::FullQpos(m.get(), scratch.get(), arm, g, start, d->qpos) != Status::kOk) {
+  twin::FunctionController controller(
+      [&](double t, std::span<twin::ServoTarget> targets) { targets[0] = target(t); });
+  twin::SteppingLoop loop(m.get(), d.get(), {arm}, &controller);
+  if (!loop.StartAtRest({g}, {start}).ok()) {
     throw std::logic_error("dynamics synthesis: start configuration unreachable");
   }
-  mj_forward(m.get(), d.get());
   Recording rec;
   rec.source = "synthetic-dynamics";
   rec.has_orientation = false;
   const double dt = m->opt.timestep;
   const int steps = static_cast<int>(std::lround(duration / dt));
-  twin::ServoConfig servo;
-  twin::ServoState state;
   const double leg_step = 0.002 / 2048, motor_step = 2 * kPi / 40960, joint_step = 2 * kPi / 40960;
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt;
-    twin::ServoUpdate(m.get(), d.get(), arm, servo, target(t), dt, &state);
+    loop.Control();  // the servo's commands for this step, recorded below
     RecordingSample s;
     s.t = t;
     for (int i = 0; i < 3; ++i) s.leg[i] = Quantize(d->qpos[arm.q_leg[i]], leg_step);
@@ -673,7 +673,7 @@ Recording SynthesizeDynamicsRecording(const mjModel* model, const std::string& p
     for (int i = 0; i < 3; ++i) cmd[4 + i] = d->ctrl[arm.act_motor[i]];
     s.command = cmd;
     rec.samples.push_back(s);
-    twin::StepChecked(m.get(), d.get());
+    loop.Advance();
   }
   std::vector<int> lines;
   RecordingCsv(rec, &lines);

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <ceres/types.h>
 #include <nlohmann/json.hpp>
 
 #include "calibration/identifiability.h"
@@ -96,7 +97,9 @@ struct KinematicCalibrationResult {
   double variance_factor = 1;  // chi^2 / (m - n) of the final fit
   int iterations = 0;          // Ceres iterations, all stages
   double solve_seconds = 0;
-  std::string termination;
+  // How Ceres ended the final stage; the calibrate command refuses a result
+  // that is not CONVERGENCE (NO_CONVERGENCE: more iterations are needed).
+  ceres::TerminationType termination = ceres::FAILURE;
   std::string ceres_report;  // with options.verbose
 };
 

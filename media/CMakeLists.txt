@@ -2,11 +2,11 @@
 # output through ffmpeg, workspace visualisation.
 find_library(RTW_OSMESA_LIBRARY OSMesa REQUIRED)
 add_library(rtw_media
-  media_commands.cc
   renderer.cc
   video.cc
   workspace.cc)
 add_library(rtw::media ALIAS rtw_media)
-target_include_directories(rtw_media PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(rtw_media PUBLIC rtw::core rtw::twin mujoco::mujoco CLI11::CLI11
+target_include_directories(rtw_media PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+target_link_libraries(rtw_media PUBLIC rtw::core rtw::twin mujoco::mujoco
                       PRIVATE ${RTW_OSMESA_LIBRARY} fmt::fmt rtw_warnings)

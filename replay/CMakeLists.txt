@@ -5,17 +5,14 @@ add_library(rtw_replay
   placement.cc
   ports.cc
   replay.cc
-  replay_commands.cc
   report.cc
-  run_support.cc
   statistics.cc
   synthetic_trial.cc
   trial.cc)
 add_library(rtw::replay ALIAS rtw_replay)
-target_include_directories(rtw_replay PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(rtw_replay PUBLIC rtw::core rtw::twin CLI11::CLI11 PRIVATE fmt::fmt rtw_warnings)
+target_include_directories(rtw_replay PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+target_link_libraries(rtw_replay PUBLIC rtw::core rtw::twin PRIVATE fmt::fmt rtw_warnings)
 find_package(Threads REQUIRED)
 target_link_libraries(rtw_replay PUBLIC Threads::Threads)
-# Where scripts/plot_replay.py and the project's .venv are found by default.
-target_compile_definitions(rtw_replay PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -2,6 +2,7 @@
 # closed-form kinematics, CSV and file helpers, the training-box setup.
 add_library(rtw_core
   csv.cc
+  demand.cc
   demo_trajectory.cc
   geometry.cc
   geometry_io.cc
@@ -10,7 +11,8 @@ add_library(rtw_core
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)
-target_include_directories(rtw_core PUBLIC "${PROJECT_SOURCE_DIR}")
+target_include_directories(rtw_core PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_core
   PUBLIC Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt urdfdom::urdfdom_model rtw_warnings)

@@ -35,6 +35,7 @@ rtw_test(src geometry rtw::core)
 rtw_test(src kinematics rtw::core)
 rtw_test(src continuity rtw::core)
 rtw_test(src csv rtw::core)
+rtw_test(src demand rtw::core)
 rtw_test(src training_box rtw::core)
 rtw_test(src demo_trajectory rtw::core)
 
@@ -45,23 +46,27 @@ rtw_test(src urdf_export rtw::core ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRAR
 target_include_directories(src_urdf_export_test SYSTEM PRIVATE
                            ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
 
+# cli/: every subcommand end to end through the built rtwin.
 rtw_test(cli rtwin rtw::core fmt::fmt)
-add_dependencies(cli_rtwin_test rtwin)
+rtw_test(cli twin_commands rtw::core fmt::fmt)
+rtw_test(cli media_commands fmt::fmt)
+rtw_test(cli replay_commands fmt::fmt nlohmann_json::nlohmann_json)
+rtw_test(cli calibration_commands fmt::fmt nlohmann_json::nlohmann_json)
+foreach(t rtwin twin_commands media_commands replay_commands calibration_commands)
+  add_dependencies(cli_${t}_test rtwin)
+endforeach()
 
 rtw_test(twin arm_binding rtw::twin)
 rtw_test(twin servo rtw::twin)
+rtw_test(twin stepping_loop rtw::twin)
 rtw_test(twin model rtw::twin)
 rtw_test(twin tissue rtw::twin)
-rtw_test(twin twin_commands rtw::core fmt::fmt)
-add_dependencies(twin_twin_commands_test rtwin)
 rtw_test(media renderer rtw::media)
 rtw_test(media video rtw::media)
-rtw_test(media media_commands fmt::fmt)
-add_dependencies(media_media_commands_test rtwin)
 rtw_test(media workspace rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
-# trials, reports and merge, port search, the CLI end to end.
+# trials, reports and merge, port search.
 rtw_test(replay trial rtw::replay fmt::fmt)
 rtw_test(replay replay rtw::replay)
 rtw_test(replay statistics rtw::replay)
@@ -69,8 +74,6 @@ rtw_test(replay placement rtw::replay fmt::fmt)
 rtw_test(replay synthetic_trial rtw::replay)
 rtw_test(replay report rtw::replay fmt::fmt)
 rtw_test(replay ports rtw::replay)
-rtw_test(replay replay_cli fmt::fmt nlohmann_json::nlohmann_json)
-add_dependencies(replay_replay_cli_test rtwin)
 
 # calibration/ (docs/calibration.md)
 rtw_test(calibration kinematic_calibration rtw::calibration)
@@ -79,7 +82,12 @@ rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
 rtw_test(calibration recording rtw::calibration)
 rtw_test(calibration identifiability rtw::calibration)
 rtw_test(calibration mjcf_writer rtw::calibration)
-rtw_test(calibration calibration_commands fmt::fmt nlohmann_json::nlohmann_json)
-add_dependencies(calibration_calibration_commands_test rtwin)
 rtw_test(calibration tissue rtw::calibration)
 rtw_test(calibration dynamics rtw::calibration)
+
+# The installed package: find_package(rtwin) from a small consumer project,
+# the installed rtwin on its bundled resources, no source paths in binaries.
+add_test(NAME install.consumer
+         COMMAND bash "${PROJECT_SOURCE_DIR}/tests/install/install_test.sh"
+                 "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
+set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)

@@ -5,12 +5,11 @@ add_library(rtw_twin
   model.cc
   servo.cc
   simulation.cc
-  twin_commands.cc)
+  stepping_loop.cc)
 add_library(rtw::twin ALIAS rtw_twin)
-target_include_directories(rtw_twin PUBLIC "${PROJECT_SOURCE_DIR}")
-target_compile_definitions(rtw_twin PUBLIC RTW_MJCF_DIR="${PROJECT_SOURCE_DIR}/mjcf/rtw")
-target_link_libraries(rtw_twin PUBLIC rtw::core mujoco::mujoco CLI11::CLI11
-                      PRIVATE fmt::fmt rtw_warnings)
-# Binaries linking the twin find libmujoco without LD_LIBRARY_PATH.
-set_target_properties(rtw_twin PROPERTIES INTERFACE_LINK_OPTIONS
-                      "-Wl,-rpath,${MuJoCo_LIBRARY_DIR}")
+target_include_directories(rtw_twin PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+target_link_libraries(rtw_twin PUBLIC rtw::core mujoco::mujoco PRIVATE fmt::fmt rtw_warnings)
+# Binaries of the build tree linking the twin find libmujoco without
+# LD_LIBRARY_PATH (installed ones through their own rpath, cmake/rtw_install.cmake).
+target_link_options(rtw_twin INTERFACE "$<BUILD_INTERFACE:-Wl,-rpath,${MuJoCo_LIBRARY_DIR}>")

@@ -6,6 +6,7 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
+#include "src/demand.h"
 #include "twin/model.h"
 
 namespace rtw::twin {
@@ -41,9 +42,20 @@ Eigen::Matrix3d Mat(const double* p) {
 
 }  // namespace
 
+namespace {
+std::array<mjtSize, 7> ModelShape(const mjModel* m) {
+  return {m->nq, m->nv, m->nu, m->neq, m->njnt, m->nbody, m->nsite};
+}
+}  // namespace
+
+bool ArmBinding::BelongsTo(const mjModel* model) const {
+  return model != nullptr && ModelShape(model) == model_shape;
+}
+
 ArmBinding BindArm(const mjModel* m, const std::string& p) {
   ArmBinding a;
   a.prefix = p;
+  a.model_shape = ModelShape(m);
   a.q_t1 = QposAdr(m, p, "t1");
   a.q_t2 = QposAdr(m, p, "t2");
   a.q_t3 = QposAdr(m, p, "t3");
@@ -102,6 +114,7 @@ Pose<double> BaseInWorld(const mjModel* m, const ArmBinding& a) {
 }
 
 SlaveGeometry GeometryFromModel(const mjModel* m, const ArmBinding& a) {
+  RTW_DEMAND_MSG(a.BelongsTo(m), "GeometryFromModel: the arm binding was made for another model");
   DataPtr d = MakeData(m);
   mj_kinematics(m, d.get());  // qpos0: the zero configuration
   const Pose<double> X_WB =
@@ -148,6 +161,7 @@ Eigen::Vector3d MotorAngles(const ArmBinding& a, double m5, double m6, double gr
 
 Status FullQpos(const mjModel* m, mjData* d, const ArmBinding& a, const SlaveGeometry& g,
                 const ActuatedJoints& j, double* qpos, FkSolution<double>* fk_out) {
+  RTW_DEMAND_MSG(a.BelongsTo(m), "FullQpos: the arm binding was made for another model");
   FkOptions options;
   options.check_limits = false;
   const FkSolution<double> fk = SolveFk(g, j.l, j.t6, j.m5, j.m6, options);

@@ -38,6 +38,13 @@ struct ArmBinding {
   // `<prefix>wrist_coupling`.
   Eigen::Matrix3d coupling;
   std::vector<int> equalities;  // the arm's equality constraints
+  // Sizes of the model the binding was made for: a binding used with another
+  // model is a bug (RTW_DEMAND in BelongsTo's callers), not an input error.
+  std::array<mjtSize, 7> model_shape{};  // nq, nv, nu, neq, njnt, nbody, nsite
+
+  // True when `model` has the sizes of the model this binding was made for
+  // (a copy of it qualifies: mj_copyModel, calibrated parameters).
+  bool BelongsTo(const mjModel* model) const;
 };
 
 // Finds every named element; throws std::invalid_argument naming the first

@@ -106,6 +106,25 @@ ActuatedJoints ActuatedFromQpos(const ArmBinding& a, const double* qpos) {
   return j;
 }
 
+void TrajectoryController::Update(const mjModel*, const mjData*, double t,
+                                  std::span<ServoTarget> targets) {
+  for (std::size_t k = 0; k < targets.size() && k < trajectories_.size(); ++k) {
+    if (!trajectories_[k].samples.empty()) targets[k] = SampleTrajectory(trajectories_[k], t);
+  }
+}
+
+std::vector<ActuatedJoints> TrajectoryStarts(const std::vector<ArmBinding>& arms,
+                                             const std::vector<ArmTrajectory>& trajectories,
+                                             const double* qpos) {
+  std::vector<ActuatedJoints> start(arms.size());
+  for (std::size_t k = 0; k < arms.size(); ++k) {
+    start[k] = k < trajectories.size() && !trajectories[k].samples.empty()
+                   ? trajectories[k].samples.front().q
+                   : ActuatedFromQpos(arms[k], qpos);
+  }
+  return start;
+}
+
 SimulationSummary Simulate(const mjModel* m, mjData* d, const std::vector<ArmBinding>& arms,
                            const std::vector<SlaveGeometry>& geometries,
                            const std::vector<ArmTrajectory>& trajectories,
@@ -115,24 +134,21 @@ SimulationSummary Simulate(const mjModel* m, mjData* d, const std::vector<ArmBin
   if (geometries.size() != n || trajectories.size() != n) {
     throw std::invalid_argument("Simulate: one geometry and one trajectory per arm");
   }
-  // Start at rest on the first samples, every constraint satisfied.
-  DataPtr scratch = MakeData(m);
+  // Arms without samples hold where they are.
   std::vector<ArmTrajectory> plans = trajectories;
   for (std::size_t k = 0; k < n; ++k) {
-    if (plans[k].samples.empty()) {
-      plans[k].samples.push_back({0.0, ActuatedFromQpos(arms[k], d->qpos)});
-      continue;
-    }
-    const JointSample& first = plans[k].samples.front();
-    const Status s = FullQpos(m, scratch.get(), arms[k], geometries[k], first.q, d->qpos);
-    if (s != Status::kOk) {
-      throw std::invalid_argument(fmt::format("arm '{}': first sample (t = {} s) is not "
-                                              "reachable: {}",
-                                              arms[k].prefix, first.t, StatusWord(s)));
-    }
+    if (plans[k].samples.empty()) plans[k].samples.push_back({0.0, ActuatedFromQpos(arms[k], d->qpos)});
   }
-  mju_zero(d->qvel, m->nv);
-  mj_forward(m, d);
+  TrajectoryController controller(plans);
+  SteppingLoop loop(m, d, arms, &controller, options.loop);
+  const StartStatus started = loop.StartAtRest(geometries, TrajectoryStarts(arms, plans, d->qpos));
+  if (!started.ok()) {
+    throw std::invalid_argument(fmt::format("arm '{}': first sample (t = {} s) is not "
+                                            "reachable: {}",
+                                            arms[started.arm].prefix,
+                                            plans[started.arm].samples.front().t,
+                                            StatusWord(started.status)));
+  }
 
   // Which arm each equality constraint belongs to.
   std::vector<int> eq_arm(m->neq, -1);
@@ -141,25 +157,10 @@ SimulationSummary Simulate(const mjModel* m, mjData* d, const std::vector<ArmBin
   }
 
   SimulationSummary summary;
-  std::vector<ServoState> states(n);
-  Watchdog watchdog;
-  watchdog.timeout = options.watchdog_timeout;
-  watchdog.last_heartbeat = d->time;
-  const double dt = m->opt.timestep;
-  const double t0 = d->time;
-  const int steps = static_cast<int>(std::lround(options.duration / dt));
-  std::vector<TrackingError> errors(n);
+  const int steps = static_cast<int>(std::lround(options.duration / m->opt.timestep));
   std::vector<double> residual(n);
   for (int step = 0; step < steps; ++step) {
-    const double t = d->time - t0;
-    if (t < options.heartbeat_stop_at) Heartbeat(&watchdog, d->time);
-    WatchdogExpired(&watchdog, d->time);
-    for (std::size_t k = 0; k < n; ++k) {
-      const ServoTarget target = SampleTrajectory(plans[k], t);
-      errors[k] = ServoUpdate(m, d, arms[k], options.servo, target, dt, &states[k]);
-    }
-    if (watchdog.tripped) CutPower(m, d);
-    StepChecked(m, d);
+    loop.Step();
     ++summary.steps;
     // Equality residuals of the constraints MuJoCo just solved.
     std::fill(residual.begin(), residual.end(), 0.0);
@@ -170,22 +171,22 @@ SimulationSummary Simulate(const mjModel* m, mjData* d, const std::vector<ArmBin
     }
     for (std::size_t k = 0; k < n; ++k) {
       ArmStepRecord r;
-      r.t = d->time - t0;
+      r.t = loop.time();
       r.arm = static_cast<int>(k);
       const int s = arms[k].site_wrist;
-      r.X_W_wrist.p = Eigen::Vector3d(d->site_xpos + 3 * s);
+      r.X_WE.p = Eigen::Vector3d(d->site_xpos + 3 * s);
       for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) r.X_W_wrist.R(i, j) = d->site_xmat[9 * s + 3 * i + j];
+        for (int j = 0; j < 3; ++j) r.X_WE.R(i, j) = d->site_xmat[9 * s + 3 * i + j];
       }
-      r.error = errors[k];
+      r.error = loop.errors()[k];
       r.equality_residual = residual[k];
-      r.heartbeat_ok = !watchdog.tripped;
+      r.heartbeat_ok = !loop.watchdog().tripped;
       summary.max_equality_residual = std::max(summary.max_equality_residual, residual[k]);
       if (sink) sink(r);
     }
   }
-  summary.watchdog_tripped = watchdog.tripped;
-  summary.watchdog_tripped_at = watchdog.tripped_at - t0;
+  summary.watchdog_tripped = loop.watchdog().tripped;
+  summary.watchdog_tripped_at = loop.watchdog().tripped_at - (d->time - loop.time());
   return summary;
 }
 

@@ -12,6 +12,7 @@
 
 #include "twin/arm_binding.h"
 #include "twin/servo.h"
+#include "twin/stepping_loop.h"
 
 namespace rtw::twin {
 
@@ -29,6 +30,25 @@ struct ArmTrajectory {
 
 ServoTarget SampleTrajectory(const ArmTrajectory& trajectory, double t);
 
+// Follows one joint trajectory per arm, in the loop's arm order.
+class TrajectoryController : public Controller {
+ public:
+  explicit TrajectoryController(std::vector<ArmTrajectory> trajectories)
+      : trajectories_(std::move(trajectories)) {}
+  void Update(const mjModel* model, const mjData* data, double t,
+              std::span<ServoTarget> targets) override;
+  const std::vector<ArmTrajectory>& trajectories() const { return trajectories_; }
+
+ private:
+  std::vector<ArmTrajectory> trajectories_;
+};
+
+// The first sample of every arm, or the arm's configuration in `qpos` for an
+// arm without samples: the start of StartAtRest.
+std::vector<ActuatedJoints> TrajectoryStarts(const std::vector<ArmBinding>& arms,
+                                             const std::vector<ArmTrajectory>& trajectories,
+                                             const double* qpos);
+
 // Reads a joint-trajectory CSV `t,arm,l1,l2,l3,t6,m5,m6,grip` (s, left|right,
 // m, rad, m; docs/formats.md) into one trajectory per arm of `arms` (matched
 // by prefix). Throws InputError (file:line:column) for a malformed row, an
@@ -43,17 +63,14 @@ ActuatedJoints ActuatedFromQpos(const ArmBinding& arm, const double* qpos);
 
 struct SimulationOptions {
   double duration = 1.0;  // s
-  // The controller stops sending heartbeats from this time on (s).
-  double heartbeat_stop_at = std::numeric_limits<double>::infinity();
-  double watchdog_timeout = 0.010;  // s
-  ServoConfig servo;
+  LoopOptions loop;       // servo gains, heartbeat, watchdog
 };
 
 // One arm at one control step.
 struct ArmStepRecord {
   double t = 0;
   int arm = 0;                 // index into the bindings
-  Pose<double> X_W_wrist;      // wrist_center site in the world
+  Pose<double> X_WE;           // E (the wrist_center site) in the world W
   TrackingError error{};       // target - measured, see servo.h
   double equality_residual = 0;  // largest |residual| of the arm's equalities
   bool heartbeat_ok = true;    // false once the watchdog cut the power

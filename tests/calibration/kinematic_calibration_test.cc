@@ -79,7 +79,7 @@ TEST(KinematicCalibrationTest, FlagsTheInjectedOutliersAndReachesTheNoiseFloor) 
   EXPECT_GT(r.heldout_before.rms_position, 2 * r.heldout_after.rms_position);
   EXPECT_NEAR(r.variance_factor, 1.0, 0.15);
   EXPECT_EQ(r.samples_heldout, 80);
-  EXPECT_EQ(r.termination, "CONVERGENCE");
+  EXPECT_EQ(r.termination, ceres::CONVERGENCE);
 }
 
 TEST(KinematicCalibrationTest, NamesTheGaugeFreedomsOfTheFullModel) {

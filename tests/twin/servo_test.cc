@@ -43,7 +43,7 @@ TEST(ServoTest, SettlesOnTheAnalyticForwardKinematics) {
     options.duration = 2.5;
     Pose<double> last;
     const SimulationSummary s = Simulate(m.get(), d.get(), {arm}, {g}, {traj}, options,
-                                         [&](const ArmStepRecord& r) { last = r.X_W_wrist; });
+                                         [&](const ArmStepRecord& r) { last = r.X_WE; });
     worst_eq = std::max(worst_eq, s.max_equality_residual);
     const Pose<double> X_W_E = X_WB * g.X_BF * c.fk.X_FE;
     worst_p = std::max(worst_p, (last.p - X_W_E.p).norm());
@@ -71,8 +71,8 @@ TEST(ServoTest, HeartbeatLossCutsPowerWithinOnePeriodAndTheArmRests) {
   traj.samples.push_back({2.0, FromIk(SolveIk(g, c.fk.X_FE).q, 0.004)});
   SimulationOptions options;
   options.duration = 3.0;
-  options.heartbeat_stop_at = 0.8;  // mid-motion
-  options.watchdog_timeout = 0.001;
+  options.loop.heartbeat_stop_at = 0.8;  // mid-motion
+  options.loop.watchdog_timeout = 0.001;
   double cut_at = -1;
   double max_ctrl_after = 0;
   const SimulationSummary s = Simulate(m.get(), d.get(), {arm}, {g}, {traj}, options,
@@ -87,7 +87,7 @@ TEST(ServoTest, HeartbeatLossCutsPowerWithinOnePeriodAndTheArmRests) {
                                        });
   ASSERT_TRUE(s.watchdog_tripped);
   // Tripped within one control period of the timeout after the last beat.
-  EXPECT_LE(s.watchdog_tripped_at, 0.8 + options.watchdog_timeout + 2 * m->opt.timestep);
+  EXPECT_LE(s.watchdog_tripped_at, 0.8 + options.loop.watchdog_timeout + 2 * m->opt.timestep);
   EXPECT_EQ(max_ctrl_after, 0.0);
   // At rest by the end: no joint moving.
   double speed = 0;

@@ -1,6 +1,6 @@
 // rtwin subcommands of the replay library (replay, synth-trial, ports, ...).
-#ifndef RTW_REPLAY_REPLAY_COMMANDS_H_
-#define RTW_REPLAY_REPLAY_COMMANDS_H_
+#ifndef RTW_CLI_REPLAY_COMMANDS_H_
+#define RTW_CLI_REPLAY_COMMANDS_H_
 
 #include <CLI/CLI.hpp>
 
@@ -10,4 +10,4 @@ void AddReplayCommands(CLI::App* app);
 
 }  // namespace rtw::cli
 
-#endif  // RTW_REPLAY_REPLAY_COMMANDS_H_
+#endif  // RTW_CLI_REPLAY_COMMANDS_H_

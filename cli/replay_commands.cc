@@ -3,7 +3,7 @@
 // Every command reads and validates all of its input before it writes
 // anything: bad input (InputError, std::invalid_argument) leaves no output
 // and exits with status 2 through main.cc.
-#include "replay/replay_commands.h"
+#include "cli/replay_commands.h"
 
 #include "replay/dynamic_replay.h"
 
@@ -18,12 +18,13 @@
 
 #include <fmt/format.h>
 
+#include "cli/common.h"
+#include "cli/progress.h"
 #include "replay/parallel.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
-#include "replay/run_support.h"
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
 #include "src/csv.h"
@@ -121,7 +122,7 @@ Setup MakeSetup(const CommonArgs& a) {
 void Plot(bool skip, const std::vector<std::string>& args) {
   if (skip) return;
   std::string why;
-  if (!RunPlotScript(args, &why)) {
+  if (!RunPlotScript(PlotPython(), ScriptPath("plot_replay.py"), args, &why)) {
     std::fprintf(stderr, "rtwin: warning: plots skipped: %s\n", why.c_str());
   }
 }
@@ -207,7 +208,7 @@ void AddReplayCommand(CLI::App* app) {
     settings.trials_total = static_cast<int>(all.size());
     std::vector<nlohmann::json> trial_json;
     const std::string sim_scene =
-        args->sim_scene.empty() ? std::string(RTW_MJCF_DIR) + "/scene_bimanual.xml"
+        args->sim_scene.empty() ? DefaultBimanualScene()
                                 : args->sim_scene;
     for (const TrialResult& r : results) {
       trial_json.push_back(TrialToJson(r));

@@ -1,4 +1,4 @@
-#include "twin/twin_commands.h"
+#include "cli/twin_commands.h"
 
 #include <cstdlib>
 #include <iostream>
@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/common.h"
 #include "src/csv.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
@@ -55,11 +56,6 @@ void ResetHome(const mjModel* m, mjData* d) {
 }
 
 }  // namespace
-
-std::string DefaultScene() {
-  const char* dir = std::getenv("RTWIN_MJCF_DIR");
-  return std::string(dir != nullptr ? dir : RTW_MJCF_DIR) + "/scene_training_box.xml";
-}
 
 void AddTwinCommands(CLI::App* app) {
   CLI::App* model = app->add_subcommand("model", "Inspect the MuJoCo twin");
@@ -158,7 +154,7 @@ void AddTwinCommands(CLI::App* app) {
         twin::ReadJointTrajectories(sa->joints, s.arms, &t_end);
     twin::SimulationOptions options;
     options.duration = sa->duration >= 0 ? sa->duration : t_end;
-    if (sa->heartbeat_stop >= 0) options.heartbeat_stop_at = sa->heartbeat_stop;
+    if (sa->heartbeat_stop >= 0) options.loop.heartbeat_stop_at = sa->heartbeat_stop;
     twin::DataPtr d = twin::MakeData(m);
     ResetHome(m, d.get());
     AtomicFile file(sa->out);
@@ -170,11 +166,11 @@ void AddTwinCommands(CLI::App* app) {
     const twin::SimulationSummary summary = twin::Simulate(
         m, d.get(), s.arms, s.geometries, trajectories, options,
         [&](const twin::ArmStepRecord& r) {
-          const Eigen::Quaterniond q = QuaternionFromRotation(r.X_W_wrist.R);
+          const Eigen::Quaterniond q = QuaternionFromRotation(r.X_WE.R);
           const std::string& prefix = s.arms[r.arm].prefix;
           out << fmt::format("{:.4f},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", r.t,
                              prefix.empty() ? "arm" : prefix.substr(0, prefix.size() - 1),
-                             r.X_W_wrist.p.x(), r.X_W_wrist.p.y(), r.X_W_wrist.p.z(), q.w(),
+                             r.X_WE.p.x(), r.X_WE.p.y(), r.X_WE.p.z(), q.w(),
                              q.x(), q.y(), q.z());
           for (double e : r.error) out << fmt::format(",{:.6g}", e);
           out << fmt::format(",{:.3g},{}\n", r.equality_residual, r.heartbeat_ok ? "ok" : "lost");

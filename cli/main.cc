@@ -7,13 +7,13 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "calibration/calibration_commands.h"
-#include "media/media_commands.h"
-#include "replay/replay_commands.h"
-#include "src/cli/commands.h"
+#include "cli/calibration_commands.h"
+#include "cli/core_commands.h"
+#include "cli/media_commands.h"
+#include "cli/replay_commands.h"
+#include "cli/twin_commands.h"
 #include "src/csv.h"
 #include "twin/model.h"
-#include "twin/twin_commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{

@@ -1,10 +1,8 @@
 // rtwin synth-recording and rtwin calibrate {kinematics, dynamics, tissue}
 // (docs/calibration.md). Every command computes all its outputs in memory,
 // then writes them atomically: a failed run leaves nothing half-written.
-#include "calibration/calibration_commands.h"
+#include "cli/calibration_commands.h"
 
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -18,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibration/dynamics.h"
+#include "cli/common.h"
 #include "calibration/kinematic_calibration.h"
 #include "calibration/mjcf_writer.h"
 #include "calibration/recording.h"
@@ -33,11 +32,6 @@ namespace {
 
 using namespace rtw::calibration;  // NOLINT: the command file of this library
 
-std::string DefaultArmModel() {
-  const char* dir = std::getenv("RTWIN_MJCF_DIR");
-  return std::string(dir != nullptr ? dir : RTW_MJCF_DIR) + "/rtw_arm.xml";
-}
-
 // The twin's arm: its model file, prefix, geometry and coupling.
 struct Arm {
   std::string model_path, prefix;
@@ -47,7 +41,7 @@ struct Arm {
 
 Arm LoadArm(const std::string& model_path, const std::string& arm_name) {
   Arm a;
-  a.model_path = model_path.empty() ? DefaultArmModel() : model_path;
+  a.model_path = model_path.empty() ? DefaultArm() : model_path;
   const twin::ModelPtr m = twin::LoadModel(a.model_path);
   const std::vector<std::string> prefixes = twin::ArmPrefixes(m.get());
   if (prefixes.empty()) throw std::invalid_argument(a.model_path + ": no RTW arm in this model");
@@ -277,7 +271,7 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     double heldout = 0.2, loss_scale = 4.0, rank_tolerance = 1e-6;
     double sigma_position = -1, sigma_orientation = -1;
     std::uint64_t seed = 1;
-    int threads = 1;
+    int threads = 1, max_iterations = 100;
     bool verbose = false;
   };
   auto a = std::make_shared<Args>();
@@ -309,6 +303,10 @@ void AddKinematicsCommand(CLI::App* calibrate) {
                   "Tracker orientation noise (rad) if not stated (0.25 deg)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--threads", a->threads, "Ceres threads (1)")->check(CLI::Range(1, 256));
+  cmd->add_option("--max-iterations", a->max_iterations,
+                  "Ceres iterations per stage (100); a final stage that does not converge "
+                  "is an error")
+      ->check(CLI::Range(1, 100000));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full reports");
   cmd->callback([a] {
     for (const std::string& key : a->freeze) MatchParameters(key);  // validate first
@@ -327,11 +325,19 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     if (a->sigma_position > 0) o.sigma_position = a->sigma_position;
     if (a->sigma_orientation > 0) o.sigma_orientation = a->sigma_orientation;
     o.num_threads = a->threads;
+    o.max_iterations = a->max_iterations;
     o.verbose = a->verbose;
     o.progress = Progress;
     Progress(fmt::format("{}: {} samples", a->data, rec.samples.size()));
     const KinematicCalibrationResult r = CalibrateKinematics(rec, o);
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
+    if (r.termination != ceres::CONVERGENCE) {
+      // Nothing is written: a calibration Ceres did not finish is no result.
+      throw std::runtime_error(fmt::format(
+          "{}: the final least-squares stage ended with {} after {} iterations{}", a->data,
+          ceres::TerminationTypeToString(r.termination), r.iterations,
+          r.termination == ceres::NO_CONVERGENCE ? " (raise --max-iterations)" : ""));
+    }
 
     // The calibrated MJCF and its consistency check.
     MjcfCalibration mc;
@@ -376,37 +382,17 @@ void AddKinematicsCommand(CLI::App* calibrate) {
   });
 }
 
-extern "C" char** environ;
-
-// Runs scripts/plot_calibration.py JSON PNG with the project's Python (an
-// argument vector, no shell). Returns an empty string on success, else why
-// the plot was skipped.
+// Runs scripts/plot_calibration.py JSON PNG; the plot is written under a
+// temporary name and renamed. Returns an empty string on success, else why the
+// plot was skipped.
 std::string RunPlot(const std::string& python_option, const std::string& json,
                     const std::string& png) {
-  std::string python = python_option;
-  if (python.empty()) {
-    const char* env = std::getenv("RTWIN_PYTHON");
-    python = env != nullptr ? env : RTW_PYTHON;
-  }
-  const char* scripts = std::getenv("RTWIN_SCRIPTS_DIR");
-  const std::string script =
-      std::string(scripts != nullptr ? scripts : RTW_SCRIPTS_DIR) + "/plot_calibration.py";
-  if (access(python.c_str(), X_OK) != 0) return "Python not found at " + python;
-  if (access(script.c_str(), R_OK) != 0) return "plot script not found at " + script;
   const std::string tmp = fmt::format("{}.tmp-{}.png", png, static_cast<long>(getpid()));
-  std::vector<std::string> args = {python, script, json, tmp};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-    return "cannot start " + python;
-  }
-  int status = 0;
-  if (waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+  std::string why;
+  if (!RunPlotScript(PlotPython(python_option), ScriptPath("plot_calibration.py"), {json, tmp},
+                     &why)) {
     std::remove(tmp.c_str());
-    return fmt::format("{} {} failed (exit status {})", python, script,
-                       WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    return why;
   }
   std::error_code ec;
   std::filesystem::rename(tmp, png, ec);

@@ -3,21 +3,12 @@
 #include <memory>
 #include <stdexcept>
 
-#include "src/cli/commands.h"
+#include "cli/common.h"
+#include "cli/core_commands.h"
 #include "src/geometry_io.h"
 #include "src/urdf_export.h"
 
 namespace rtw::cli {
-
-void AddGeometryOption(CLI::App* command, std::string* path) {
-  command->add_option("--geometry", *path,
-                      "Slave geometry JSON (docs/formats.md); default: the "
-                      "built-in reference geometry");
-}
-
-SlaveGeometry ActiveGeometry(const std::string& path) {
-  return path.empty() ? ReferenceGeometry() : LoadGeometry(path);
-}
 
 void AddGeometryCommand(CLI::App* app) {
   struct Args {

@@ -8,7 +8,8 @@
 
 #include <fmt/format.h>
 
-#include "src/cli/commands.h"
+#include "cli/common.h"
+#include "cli/core_commands.h"
 #include "src/continuity.h"
 #include "src/demo_trajectory.h"
 #include "src/kinematics.h"

@@ -1,4 +1,4 @@
-#include "media/media_commands.h"
+#include "cli/media_commands.h"
 
 #include <chrono>
 #include <cmath>
@@ -9,14 +9,15 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/common.h"
 #include "media/renderer.h"
 #include "media/video.h"
 #include "media/workspace.h"
 #include "src/csv.h"
+#include "src/json_file.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
-#include "twin/twin_commands.h"
 
 namespace rtw::cli {
 namespace {
@@ -85,6 +86,22 @@ void DrawTrace(const Trace& trace, mjvScene* scn) {
 
 std::string Stem(const std::string& path) { return std::filesystem::path(path).stem().string(); }
 
+// The trial name(s) from DIR/report.json for the video title; the folder's
+// name when the report has none.
+std::string ReplayTitle(const std::string& dir) {
+  const std::string path = dir + "/report.json";
+  if (!std::filesystem::exists(path)) return Stem(dir);
+  const nlohmann::json report = ReadJsonFile(path, "replay report");
+  const auto trials = report.find("trials");
+  if (trials == report.end() || !trials->is_array() || trials->empty()) return Stem(dir);
+  const nlohmann::json& first = trials->front();
+  const std::string name =
+      first.is_object() && first.contains("name") && first["name"].is_string()
+          ? first["name"].get<std::string>()
+          : Stem(dir);
+  return trials->size() == 1 ? name : fmt::format("{} and {} more", name, trials->size() - 1);
+}
+
 }  // namespace
 
 void AddMediaCommands(CLI::App* app) {
@@ -148,7 +165,7 @@ void AddMediaCommands(CLI::App* app) {
     double t_end = 2.0;
     std::string title = "home pose";
     if (!a->replay.empty()) {
-      title = "replay " + Stem(a->replay);
+      title = "replay " + ReplayTitle(a->replay);
       t_end = 0;
       for (std::size_t k = 0; k < arms.size(); ++k) {
         const std::string side = arms[k].prefix.empty() ? "left" : arms[k].prefix.substr(0, arms[k].prefix.size() - 1);
@@ -186,34 +203,26 @@ void AddMediaCommands(CLI::App* app) {
     double render_s = 0, encode_s = 0;
     media::Image frame, left, right;
     twin::DataPtr scratch = twin::MakeData(m);
-    std::vector<twin::ServoState> states(arms.size());
-    std::vector<twin::ActuatedJoints> home(arms.size());
-    for (std::size_t k = 0; k < arms.size(); ++k) home[k] = twin::ActuatedFromQpos(arms[k], d->qpos);
     const bool simulate = a->replay.empty();
+    // Simulated: the twin follows the trajectories through the stepping loop,
+    // started at the first samples like `sim` (an unreachable start is an error).
+    twin::TrajectoryController controller(trajectories);
+    twin::SteppingLoop loop(m, d.get(), arms, &controller);
     if (simulate) {
-      // Start every arm at its first sample, at rest.
-      for (std::size_t k = 0; k < arms.size(); ++k) {
-        if (trajectories[k].samples.empty()) trajectories[k].samples.push_back({0.0, home[k]});
-        twin::FullQpos(m, scratch.get(), arms[k], geoms[k], trajectories[k].samples.front().q,
-                       d->qpos);
+      const twin::StartStatus started =
+          loop.StartAtRest(geoms, twin::TrajectoryStarts(arms, trajectories, d->qpos));
+      if (!started.ok()) {
+        throw std::invalid_argument(fmt::format(
+            "{}: arm '{}': first sample is not reachable: {}", a->joints,
+            arms[started.arm].prefix, StatusWord(started.status)));
       }
-      mj_forward(m, d.get());
     }
-    const twin::ServoConfig servo;
-    const double dt = m->opt.timestep;
     for (int f = 0; f < frames; ++f) {
       const double t = png ? duration : f / a->fps;
       media::Overlay overlay;
       overlay.text.left_top = fmt::format("t = {:.2f} s\n{}", t, title);
       if (simulate) {
-        // Physics up to the frame time, servo at every step.
-        while (d->time < t - 0.5 * dt) {
-          for (std::size_t k = 0; k < arms.size(); ++k) {
-            twin::ServoUpdate(m, d.get(), arms[k], servo,
-                              twin::SampleTrajectory(trajectories[k], d->time), dt, &states[k]);
-          }
-          twin::StepChecked(m, d.get());
-        }
+        loop.StepUntil(t);  // physics up to the frame time, servo at every step
         mj_forward(m, d.get());
       } else {
         std::string status_line;
@@ -290,7 +299,8 @@ void AddMediaCommands(CLI::App* app) {
     encode_s += Seconds(t_enc, Clock::now());
     if (frames > 30 && isatty(2)) std::fprintf(stderr, "\n");
     const double total = Seconds(t_start, Clock::now());
-    nlohmann::json stats = {{"frames", frames},
+    nlohmann::json stats = {{"title", title},
+                            {"frames", frames},
                             {"width", frame.width},
                             {"height", frame.height},
                             {"render_fps", frames / std::max(render_s, 1e-9)},

@@ -1,6 +1,6 @@
 // rtwin subcommands of the media library: `render`, `workspace`.
-#ifndef RTW_MEDIA_MEDIA_COMMANDS_H_
-#define RTW_MEDIA_MEDIA_COMMANDS_H_
+#ifndef RTW_CLI_MEDIA_COMMANDS_H_
+#define RTW_CLI_MEDIA_COMMANDS_H_
 
 #include <CLI/CLI.hpp>
 
@@ -10,4 +10,4 @@ void AddMediaCommands(CLI::App* app);
 
 }  // namespace rtw::cli
 
-#endif  // RTW_MEDIA_MEDIA_COMMANDS_H_
+#endif  // RTW_CLI_MEDIA_COMMANDS_H_

@@ -56,6 +56,56 @@ TEST(MediaCommandsTest, RenderAJointTrajectoryToPng) {
             0)
       << err;
   EXPECT_TRUE(fs::exists(dir + "traj.png"));
+  // Another trajectory puts the arm elsewhere: the still must differ.
+  std::ofstream(dir + "render_joints2.csv") << "t,arm,l1,l2,l3,t6,m5,m6,grip\n"
+                                               "0,left,0.42,0.38,0.40,0.5,0.8,0.4,0\n"
+                                               "0.2,left,0.42,0.38,0.40,0.5,0.8,0.4,0\n";
+  ASSERT_EQ(Rtwin(fmt::format("render --scene {}scene_bimanual.xml --joints {}render_joints2.csv "
+                              "--out {}traj2.png --width 96 --height 72",
+                              kMjcf, dir, dir),
+                  &err),
+            0)
+      << err;
+  std::stringstream a, b;
+  a << std::ifstream(dir + "traj.png", std::ios::binary).rdbuf();
+  b << std::ifstream(dir + "traj2.png", std::ios::binary).rdbuf();
+  EXPECT_NE(a.str(), b.str());
+}
+
+TEST(MediaCommandsTest, RenderRejectsAnUnreachableFirstSampleLikeSim) {
+  const std::string dir = ::testing::TempDir();
+  std::ofstream(dir + "render_far.csv") << "t,arm,l1,l2,l3,t6,m5,m6,grip\n"
+                                           "0,left,5,5,5,0,0.2,0,0\n"
+                                           "0.2,left,5,5,5,0,0.2,0,0\n";
+  fs::remove(dir + "far.png");
+  std::string err;
+  EXPECT_EQ(Rtwin(fmt::format("render --scene {}scene_bimanual.xml --joints {}render_far.csv "
+                              "--out {}far.png --width 96 --height 72",
+                              kMjcf, dir, dir),
+                  &err),
+            2);
+  EXPECT_NE(err.find("first sample is not reachable"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(dir + "far.png"));
+}
+
+TEST(MediaCommandsTest, ReplayVideoIsTitledWithTheTrialName) {
+  const std::string dir = ::testing::TempDir() + "title_out_folder";
+  fs::remove_all(dir);
+  std::string err;
+  ASSERT_EQ(Rtwin(fmt::format("replay {}/data/trials/synth_target1_seed1.csv --no-plots --out {}",
+                              RTW_SOURCE_DIR, dir),
+                  &err),
+            0)
+      << err;
+  const std::string stats = dir + "_stats.json";
+  ASSERT_EQ(Rtwin(fmt::format("render --replay {} --out {}/v.mp4 --width 96 --height 72 "
+                              "--fps 5 --duration 0.4 --stats {}",
+                              dir, dir, stats),
+                  &err),
+            0)
+      << err;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(stats));
+  EXPECT_EQ(j["title"], "replay synth_target1_seed1");
 }
 
 TEST(MediaCommandsTest, ErrorsLeaveNoPartialFile) {

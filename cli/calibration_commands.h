@@ -1,6 +1,6 @@
 // rtwin subcommands of the calibration library (calibrate, synth-recording).
-#ifndef RTW_CALIBRATION_CALIBRATION_COMMANDS_H_
-#define RTW_CALIBRATION_CALIBRATION_COMMANDS_H_
+#ifndef RTW_CLI_CALIBRATION_COMMANDS_H_
+#define RTW_CLI_CALIBRATION_COMMANDS_H_
 
 #include <CLI/CLI.hpp>
 
@@ -10,4 +10,4 @@ void AddCalibrationCommands(CLI::App* app);
 
 }  // namespace rtw::cli
 
-#endif  // RTW_CALIBRATION_CALIBRATION_COMMANDS_H_
+#endif  // RTW_CLI_CALIBRATION_COMMANDS_H_

@@ -7,7 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "src/cli/commands.h"
+#include "cli/common.h"
+#include "cli/core_commands.h"
 #include "src/csv.h"
 #include "src/kinematics.h"
 

@@ -68,6 +68,24 @@ TEST(CalibrationCommandsTest, SynthesizeThenCalibrateKinematics) {
   EXPECT_NE(r.out.find("\"max_equality_residual_home\": 0.0"), std::string::npos) << r.out;
 }
 
+TEST(CalibrationCommandsTest, AFinalStageThatDoesNotConvergeIsAnErrorAndWritesNothing) {
+  const std::string dir = TempPath("cli_kin_noconv");
+  fs::remove_all(dir);
+  RunResult r = RunRtwin("synth-recording --seed 4 --samples 120 --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = RunRtwin("calibrate kinematics --max-iterations 1 --data " + dir +
+               "/syn/recording.csv --out " + dir + "/out");
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("ended with NO_CONVERGENCE after"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/out/report.json"));
+  // The report of a converged run says so.
+  r = RunRtwin("calibrate kinematics --data " + dir + "/syn/recording.csv --out " + dir + "/ok");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json rep = ReadJson(dir + "/ok/report.json");
+  EXPECT_EQ(rep["solver"]["termination"], "CONVERGENCE");
+  EXPECT_TRUE(rep["solver"]["converged"].get<bool>());
+}
+
 TEST(CalibrationCommandsTest, BadInputExitsWithStatus2AndWritesNothing) {
   const std::string dir = TempPath("cli_bad");
   fs::remove_all(dir);

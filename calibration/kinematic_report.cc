@@ -1,0 +1,76 @@
+// report.json of rtwin calibrate kinematics (docs/calibration.md).
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <ceres/types.h>
+
+#include "calibration/kinematic_calibration.h"
+
+namespace rtw::calibration {
+
+nlohmann::json KinematicReportJson(const KinematicCalibrationResult& r,
+                                   const std::string& data_path) {
+  using nlohmann::json;
+  const auto num = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+  const auto arr = [&](const std::vector<double>& v) {
+    if (v.size() == 1) return num(v[0]);
+    json a = json::array();
+    for (double x : v) a.push_back(num(x));
+    return a;
+  };
+  const auto errors = [&](const ErrorStats& e, bool rms) {
+    json j;
+    j["position"] = rms ? e.rms_position : e.max_position;
+    j["orientation"] = r.has_orientation ? num(rms ? e.rms_orientation : e.max_orientation)
+                                         : json(nullptr);
+    return j;
+  };
+  json j;
+  j["command"] = "rtwin calibrate kinematics";
+  j["data"] = data_path;
+  j["units"] = "SI: m, rad; errors: position m, orientation rad";
+  j["samples"] = {{"total", r.samples_total},
+                  {"tracked", r.samples_tracked},
+                  {"fit", r.samples_fit},
+                  {"heldout", r.samples_heldout},
+                  {"unusable_lines", r.unusable_lines},
+                  {"outlier_lines", r.outlier_lines}};
+  j["noise"] = {{"sigma_position", r.sigma_position},
+                {"sigma_orientation", r.sigma_orientation},
+                {"source", r.noise_from_recording ? "recording" : "option"},
+                {"orientation_tracked", r.has_orientation}};
+  json params = json::object();
+  for (const ParameterEstimate& e : r.parameters) {
+    json p;
+    p["value"] = arr(e.value);
+    p["sigma"] = arr(e.sigma);
+    p["nominal"] = arr(e.nominal);
+    p["identifiable"] = e.identifiable;
+    p["status"] = e.identifiable ? "estimated" : (e.user_frozen ? "frozen" : "unidentifiable");
+    params[e.name] = p;
+  }
+  j["parameters"] = params;
+  j["rms_before"] = errors(r.fit_before, true);
+  j["max_before"] = errors(r.fit_before, false);
+  j["rms_after"] = errors(r.fit_after, true);
+  j["max_after"] = errors(r.fit_after, false);
+  j["heldout"] = {{"samples", r.heldout_after.samples},
+                  {"rms_before", errors(r.heldout_before, true)},
+                  {"max_before", errors(r.heldout_before, false)},
+                  {"rms_after", errors(r.heldout_after, true)},
+                  {"max_after", errors(r.heldout_after, false)}};
+  j["condition_number"] = num(r.identifiability.condition_number);
+  std::vector<std::string> names;
+  for (const TangentParameter& t : TangentParameters()) names.push_back(t.name);
+  j["identifiability"] = IdentifiabilityToJson(r.identifiability, names);
+  j["identifiability_at_solution"] = IdentifiabilityToJson(r.identifiability_solution, names);
+  j["variance_factor"] = r.variance_factor;
+  j["solver"] = {{"iterations", r.iterations},
+                 {"seconds", r.solve_seconds},
+                 {"termination", ceres::TerminationTypeToString(r.termination)},
+                 {"converged", r.termination == ceres::CONVERGENCE}};
+  return j;
+}
+
+}  // namespace rtw::calibration

@@ -1,0 +1,120 @@
+#include "cli/common.h"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "src/geometry_io.h"
+
+extern char** environ;
+
+namespace rtw::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Env(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr ? std::string(v) : std::string();
+}
+
+}  // namespace
+
+void AddGeometryOption(CLI::App* command, std::string* path) {
+  command->add_option("--geometry", *path,
+                      "Slave geometry JSON (docs/formats.md); default: the "
+                      "built-in reference geometry");
+}
+
+SlaveGeometry ActiveGeometry(const std::string& path) {
+  return path.empty() ? ReferenceGeometry() : LoadGeometry(path);
+}
+
+std::string ResourceDir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot find the rtwin executable: " + ec.message());
+  const fs::path bin = exe.parent_path();
+  for (const fs::path& dir : {bin / "share" / "rtwin", bin.parent_path() / "share" / "rtwin"}) {
+    if (fs::is_directory(dir, ec)) return dir.string();
+  }
+  throw std::runtime_error(fmt::format(
+      "no bundled resources next to {} (expected {}/share/rtwin or {}/share/rtwin); "
+      "set RTWIN_MJCF_DIR and RTWIN_SCRIPTS_DIR",
+      exe.string(), bin.string(), bin.parent_path().string()));
+}
+
+std::string MjcfDir() {
+  const std::string dir = Env("RTWIN_MJCF_DIR");
+  return dir.empty() ? ResourceDir() + "/mjcf/rtw" : dir;
+}
+
+std::string DefaultScene() { return MjcfDir() + "/scene_training_box.xml"; }
+std::string DefaultBimanualScene() { return MjcfDir() + "/scene_bimanual.xml"; }
+std::string DefaultArm() { return MjcfDir() + "/rtw_arm.xml"; }
+
+std::string PlotPython(const std::string& python_option) {
+  if (!python_option.empty()) return python_option;
+  if (std::string p = Env("RTWIN_PYTHON"); !p.empty()) return p;
+  const std::string venv = ResourceDir() + "/venv/bin/python";
+  if (access(venv.c_str(), X_OK) == 0) return venv;
+  return "/usr/bin/python3";
+}
+
+std::string ScriptPath(const std::string& name) {
+  const std::string dir = Env("RTWIN_SCRIPTS_DIR");
+  return (dir.empty() ? ResourceDir() + "/scripts" : dir) + "/" + name;
+}
+
+bool RunPlotScript(const std::string& python, const std::string& script,
+                   const std::vector<std::string>& args, std::string* why) {
+  if (access(python.c_str(), X_OK) != 0) {
+    *why = fmt::format("no Python interpreter at {} (set RTWIN_PYTHON)", python);
+    return false;
+  }
+  if (access(script.c_str(), R_OK) != 0) {
+    *why = fmt::format("plot script {} not found (set RTWIN_SCRIPTS_DIR)", script);
+    return false;
+  }
+  std::vector<std::string> argv_s = {python, script};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  // The script reports on stderr only; stdout stays the command's.
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, python.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    *why = fmt::format("cannot start {}: {}", python, std::strerror(rc));
+    return false;
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) {
+      *why = fmt::format("waiting for the plot script: {}", std::strerror(errno));
+      return false;
+    }
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return true;
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 3) {
+    *why = fmt::format("matplotlib is not available to {}", python);
+  } else {
+    *why = WIFEXITED(status) ? fmt::format("the plot script failed (exit {})", WEXITSTATUS(status))
+                             : "the plot script was killed";
+  }
+  return false;
+}
+
+}  // namespace rtw::cli

@@ -1,0 +1,55 @@
+// What the rtwin subcommands share: the --geometry option, where the bundled
+// resources are (MJCF scenes, plotting scripts, the project's Python), and the
+// one runner of the matplotlib scripts. Only the CLI layer uses this; the
+// libraries take paths and values, never options or environment variables.
+#ifndef RTW_CLI_COMMON_H_
+#define RTW_CLI_COMMON_H_
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "src/geometry.h"
+
+namespace rtw::cli {
+
+// Adds `--geometry FILE` to a subcommand.
+void AddGeometryOption(CLI::App* command, std::string* path);
+// The reference geometry, or the one in `path` when it is not empty.
+SlaveGeometry ActiveGeometry(const std::string& path);
+
+// The folder of the bundled resources: `<prefix>/share/rtwin` next to an
+// installed `<prefix>/bin/rtwin`, or `<build>/share/rtwin` (links into the
+// source tree that CMake makes) for the rtwin of a build tree. Found from the
+// running executable, so no source path is compiled into the binary. Throws
+// std::runtime_error when neither exists.
+std::string ResourceDir();
+// $RTWIN_MJCF_DIR when set, else ResourceDir()/mjcf/rtw. Every command that
+// opens a bundled model goes through this.
+std::string MjcfDir();
+// MjcfDir()/scene_training_box.xml: the scene of `model`, `sim`, `render`.
+std::string DefaultScene();
+// MjcfDir()/scene_bimanual.xml: the scene of `replay --sim`.
+std::string DefaultBimanualScene();
+// MjcfDir()/rtw_arm.xml: the single arm of `calibrate` and `synth-recording`.
+std::string DefaultArm();
+
+// The Python of the plots: `python_option` when not empty, else
+// $RTWIN_PYTHON, else the project's .venv (ResourceDir()/venv), else
+// `python3` on PATH.
+std::string PlotPython(const std::string& python_option = "");
+// $RTWIN_SCRIPTS_DIR/<name> when the variable is set, else
+// ResourceDir()/scripts/<name>.
+std::string ScriptPath(const std::string& name);
+
+// Runs `python script args...` (an argument vector, no shell; the script's
+// stdout goes to stderr) and waits, retrying on EINTR. Returns false with the
+// reason in *why when Python, the script or matplotlib (exit status 3) is
+// missing or the script fails; callers warn and go on without the plot.
+bool RunPlotScript(const std::string& python, const std::string& script,
+                   const std::vector<std::string>& args, std::string* why);
+
+}  // namespace rtw::cli
+
+#endif  // RTW_CLI_COMMON_H_

@@ -1,0 +1,120 @@
+// The stepping loop and its Controller seam: one call per control period,
+// the servo, the watchdog's power cut, starting at rest, and no step past a
+// MuJoCo warning.
+#include "twin/stepping_loop.h"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "twin/model.h"
+#include "twin/simulation.h"
+
+namespace rtw::twin {
+namespace {
+
+const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+
+// Holds the start configuration and counts what the loop asks of it.
+class CountingController : public Controller {
+ public:
+  explicit CountingController(ActuatedJoints hold) : hold_(hold) {}
+  void Update(const mjModel* m, const mjData*, double t, std::span<ServoTarget> targets) override {
+    EXPECT_EQ(targets.size(), 1u);
+    if (updates_ > 0) {
+      EXPECT_NEAR(t - last_t_, m->opt.timestep, 1e-12);
+    }
+    last_t_ = t;
+    ++updates_;
+    targets[0].position = hold_;
+  }
+  void AfterServo(const mjModel*, mjData* d, double) override {
+    ++after_servo_;
+    if (poison_) d->ctrl[0] = std::numeric_limits<double>::quiet_NaN();
+  }
+  int updates_ = 0, after_servo_ = 0;
+  bool poison_ = false;
+
+ private:
+  ActuatedJoints hold_;
+  double last_t_ = 0;
+};
+
+struct Arm {
+  ModelPtr model = LoadModel(kMjcf + "rtw_arm.xml");
+  DataPtr data = MakeData(model.get());
+  ArmBinding arm = BindArm(model.get(), "");
+  SlaveGeometry geometry = GeometryFromModel(model.get(), arm);
+  ActuatedJoints start() {
+    mj_resetDataKeyframe(model.get(), data.get(), mj_name2id(model.get(), mjOBJ_KEY, "home"));
+    return ActuatedFromQpos(arm, data->qpos);
+  }
+};
+
+TEST(SteppingLoopTest, CallsTheControllerOncePerPeriodAndServoHoldsTheArm) {
+  Arm a;
+  const ActuatedJoints home = a.start();
+  CountingController c(home);
+  SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
+  ASSERT_TRUE(loop.StartAtRest({a.geometry}, {home}).ok());
+  loop.StepUntil(0.5);
+  EXPECT_EQ(loop.steps(), static_cast<int>(std::lround(0.5 / a.model->opt.timestep)));
+  EXPECT_EQ(c.updates_, loop.steps());
+  EXPECT_EQ(c.after_servo_, loop.steps());
+  EXPECT_NEAR(loop.time(), 0.5, 1e-9);
+  // The servo holds the start: every leg within 0.1 mm.
+  const ActuatedJoints now = ActuatedFromQpos(a.arm, a.data->qpos);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(now.l[i], home.l[i], 1e-4);
+  EXPECT_FALSE(loop.watchdog().tripped);
+}
+
+TEST(SteppingLoopTest, WatchdogCutsThePowerAndTheControllerNoLongerCommands) {
+  Arm a;
+  const ActuatedJoints home = a.start();
+  CountingController c(home);
+  LoopOptions o;
+  o.heartbeat_stop_at = 0.1;
+  o.watchdog_timeout = 0.005;
+  SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c, o);
+  ASSERT_TRUE(loop.StartAtRest({a.geometry}, {home}).ok());
+  loop.StepUntil(0.2);
+  ASSERT_TRUE(loop.watchdog().tripped);
+  EXPECT_NEAR(loop.watchdog().tripped_at - (a.data->time - loop.time()), 0.105, 0.0025);
+  for (int i = 0; i < a.model->nu; ++i) EXPECT_EQ(a.data->ctrl[i], 0.0) << i;
+  EXPECT_LT(c.after_servo_, c.updates_);
+}
+
+TEST(SteppingLoopTest, StartAtRestReportsTheUnreachableArm) {
+  Arm a;
+  ActuatedJoints far = a.start();
+  far.l = {5.0, 5.0, 5.0};
+  CountingController c(far);
+  SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
+  const StartStatus s = loop.StartAtRest({a.geometry}, {far});
+  EXPECT_FALSE(s.ok());
+  EXPECT_EQ(s.arm, 0);
+  EXPECT_NE(s.status, Status::kOk);
+}
+
+TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
+  Arm a;
+  const ActuatedJoints home = a.start();
+  CountingController c(home);
+  SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
+  ASSERT_TRUE(loop.StartAtRest({a.geometry}, {home}).ok());
+  loop.StepUntil(0.01);
+  c.poison_ = true;
+  EXPECT_THROW(loop.Step(), SimulationError);
+}
+
+TEST(SteppingLoopDeathTest, ABindingOfAnotherModelIsABug) {
+  Arm a;
+  ModelPtr other = LoadModel(kMjcf + "scene_bimanual.xml");
+  DataPtr d = MakeData(other.get());
+  CountingController c(a.start());
+  EXPECT_DEATH(SteppingLoop(other.get(), d.get(), {a.arm}, &c), "arm binding of another model");
+}
+
+}  // namespace
+}  // namespace rtw::twin

@@ -1,0 +1,130 @@
+// The one stepping loop of the twin and its controller seam.
+//
+// Every caller that drives the twin (sim, render, replay --sim, the dynamics
+// calibration's synthetic recordings, the benchmarks, teleoperation) goes
+// through SteppingLoop: per control period (one MuJoCo step, 1 kHz in the
+// bundled models) it sends the heartbeat, checks the watchdog, asks the
+// Controller for one ServoTarget per arm, runs the joint servo, cuts the power
+// once the watchdog tripped, and steps with StepChecked (any MuJoCo warning or
+// unstable state throws SimulationError with the time and the cause).
+//
+// A new controller is one class derived from Controller.
+#ifndef RTW_TWIN_STEPPING_LOOP_H_
+#define RTW_TWIN_STEPPING_LOOP_H_
+
+#include <functional>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+
+#include "src/geometry.h"
+#include "src/kinematics.h"
+#include "twin/arm_binding.h"
+#include "twin/servo.h"
+
+namespace rtw::twin {
+
+// Computes the servo targets of every arm once per control period.
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  // Targets for the control period that starts at `t` (s since the loop
+  // started). `targets` has one entry per arm of the loop, in the loop's arm
+  // order, holding the previous period's targets. `data` is the state at `t`
+  // (positions, velocities, sensors of the last step).
+  virtual void Update(const mjModel* model, const mjData* data, double t,
+                      std::span<ServoTarget> targets) = 0;
+  // Called after the servo wrote data->ctrl and before the step: a controller
+  // may set actuators the servo does not drive (a tool force, say). Not called
+  // once the watchdog has cut the power.
+  virtual void AfterServo(const mjModel* /*model*/, mjData* /*data*/, double /*t*/) {}
+};
+
+// Targets from a function of time (benchmarks, synthetic excitations).
+class FunctionController : public Controller {
+ public:
+  using TargetFunction = std::function<void(double t, std::span<ServoTarget> targets)>;
+  explicit FunctionController(TargetFunction f) : f_(std::move(f)) {}
+  void Update(const mjModel*, const mjData*, double t, std::span<ServoTarget> targets) override {
+    f_(t, targets);
+  }
+
+ private:
+  TargetFunction f_;
+};
+
+struct LoopOptions {
+  ServoConfig servo;
+  // The control program stops sending heartbeats from this time on (s since
+  // the loop started): a crashed controller, for the watchdog tests.
+  double heartbeat_stop_at = std::numeric_limits<double>::infinity();
+  double watchdog_timeout = 0.010;  // s
+};
+
+// Result of starting the arms: which arm's start configuration FullQpos
+// could not reach, and why.
+struct StartStatus {
+  Status status = Status::kOk;
+  int arm = -1;  // index into the loop's arms; -1 when every arm started
+  bool ok() const { return status == Status::kOk; }
+};
+
+// The loop over one model and data. It keeps the per-arm servo integrators,
+// the last targets and tracking errors, and the watchdog: the loop's state,
+// apart from mjData. The model, data and controller must outlive it.
+class SteppingLoop {
+ public:
+  SteppingLoop(const mjModel* model, mjData* data, std::vector<ArmBinding> arms,
+               Controller* controller, LoopOptions options = {});
+
+  // Puts every arm k at `start[k]` (FullQpos with `geometries[k]`), at rest,
+  // and runs mj_forward; the loop's clock starts at data->time. Stops at the
+  // first arm that cannot be placed (data then holds the arms before it).
+  StartStatus StartAtRest(const std::vector<SlaveGeometry>& geometries,
+                          const std::vector<ActuatedJoints>& start);
+  // Starts the clock at data->time as it is (the caller set the state).
+  void StartHere();
+
+  // One control period and one MuJoCo step: Control() then Advance().
+  void Step() {
+    Control();
+    Advance();
+  }
+  // Heartbeat, watchdog, controller targets, servo, power cut: d->ctrl for
+  // the next step. Split from Advance() for callers that record the commands.
+  void Control();
+  // StepChecked: throws SimulationError on a MuJoCo warning or bad state.
+  void Advance();
+  // Steps while time() < t - timestep/2.
+  void StepUntil(double t);
+
+  // s since the loop started.
+  double time() const { return data_->time - t0_; }
+  int steps() const { return steps_; }
+  const std::vector<ArmBinding>& arms() const { return arms_; }
+  // Tracking errors (target - measured) of the last Control(), per arm.
+  const std::vector<TrackingError>& errors() const { return errors_; }
+  const std::vector<ServoTarget>& targets() const { return targets_; }
+  const Watchdog& watchdog() const { return watchdog_; }
+  const mjModel* model() const { return model_; }
+  mjData* data() const { return data_; }
+
+ private:
+  const mjModel* model_;
+  mjData* data_;
+  std::vector<ArmBinding> arms_;
+  Controller* controller_;
+  LoopOptions options_;
+  std::vector<ServoState> servo_states_;
+  std::vector<ServoTarget> targets_;
+  std::vector<TrackingError> errors_;
+  Watchdog watchdog_;
+  double t0_ = 0;
+  int steps_ = 0;
+};
+
+}  // namespace rtw::twin
+
+#endif  // RTW_TWIN_STEPPING_LOOP_H_
