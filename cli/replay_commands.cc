@@ -28,7 +28,6 @@
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
 #include "src/csv.h"
-#include "src/geometry_io.h"
 
 namespace rtw::cli {
 namespace {
@@ -63,7 +62,7 @@ void AddCommonOptions(CLI::App* cmd, CommonArgs* a) {
   cmd->add_option("--limits", a->limits,
                   "Joint limits: as_built or next_generation (overrides the placement; "
                   "default: as built; with --geometry, the file's own)");
-  cmd->add_option("--geometry", a->geometry, "Slave geometry JSON (docs/formats.md)");
+  AddGeometryOption(cmd, &a->geometry);
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_option("--jobs", a->jobs, "Threads (default: all cores)")->check(CLI::Range(1, 1024));
   cmd->add_flag("--exact-legs", a->exact_legs, "Exact leg model (lead-screw pitch)");
@@ -95,7 +94,7 @@ struct Setup {
 
 Setup MakeSetup(const CommonArgs& a) {
   Setup s;
-  s.geometry = a.geometry.empty() ? ReferenceGeometry() : LoadGeometry(a.geometry);
+  s.geometry = ActiveGeometry(a.geometry);
   s.placement = a.placement.empty() ? DefaultPlacement() : LoadPlacement(a.placement);
   if (a.limits == "as_built") {
     s.placement.limits = LimitSet::kAsBuilt;

@@ -41,13 +41,14 @@ struct RunResult {
 };
 
 // Runs build/rtwin with `args` (shell-quoted by the caller), stdin from
-// /dev/null; files are unique per process and call (CTest runs in parallel).
-inline RunResult RunRtwin(const std::string& args) {
+// /dev/null, `env` (VAR=value ...) prepended; files are unique per process and
+// call (CTest runs in parallel).
+inline RunResult RunRtwin(const std::string& args, const std::string& env = "") {
   static int calls = 0;
   const std::string stem = ::testing::TempDir() + "rtwin_run_" +
                            std::to_string(static_cast<long>(getpid())) + "_" +
                            std::to_string(calls++);
-  const std::string cmd = std::string(RTW_BINARY_DIR) + "/rtwin " + args + " >" + stem +
+  const std::string cmd = env + " " + std::string(RTW_BINARY_DIR) + "/rtwin " + args + " >" + stem +
                           ".out 2>" + stem + ".err </dev/null";
   RunResult r;
   const int raw = std::system(cmd.c_str());

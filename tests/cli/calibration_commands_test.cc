@@ -137,7 +137,9 @@ TEST(CalibrationCommandsTest, TissueFitOfAPhantomWritesReportAndPlot) {
   const RunResult np = RunRtwin("calibrate tissue --test compression --curve " + curve +
                                 " --python /nonexistent/python --out " + dir + "/np");
   EXPECT_EQ(np.status, 0) << np.err;
-  EXPECT_NE(np.err.find("warning: plot skipped: Python not found"), std::string::npos) << np.err;
+  EXPECT_NE(np.err.find("warning: plot skipped: no Python interpreter at /nonexistent/python"),
+            std::string::npos)
+      << np.err;
   EXPECT_FALSE(fs::exists(dir + "/np/fit.png"));
   const RunResult bad = RunRtwin("calibrate tissue --test compression --out " + dir + "/x");
   EXPECT_EQ(bad.status, 2);

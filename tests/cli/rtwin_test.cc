@@ -213,5 +213,21 @@ TEST(RtwinCliTest, DemoPrintsJointRangesOfBothArms) {
   }
 }
 
+// Every command that opens a bundled model takes it from RTWIN_MJCF_DIR.
+TEST(RtwinCliTest, EveryModelCommandHonoursRtwinMjcfDir) {
+  const std::string env = "RTWIN_MJCF_DIR=/nonexistent/mjcf";
+  const std::string out = ::testing::TempDir() + "mjcf_dir_";
+  const std::string trial = std::string(RTW_SOURCE_DIR) + "/data/trials/synth_target1_seed1.csv";
+  for (const std::string& cmd :
+       {std::string("model check"),
+        "render --out " + out + "r.png", "workspace --out " + out + "w.png",
+        "replay " + trial + " --sim --no-plots --out " + out + "replay",
+        "synth-recording --seed 1 --out " + out + "syn"}) {
+    const RunResult r = testing::RunRtwin(cmd, env);
+    EXPECT_NE(r.status, 0) << cmd;
+    EXPECT_NE(r.err.find("/nonexistent/mjcf/"), std::string::npos) << cmd << ": " << r.err;
+  }
+}
+
 }  // namespace
 }  // namespace rtw

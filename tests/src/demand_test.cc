@@ -14,7 +14,7 @@ int Half(int even) {
 TEST(DemandTest, PassingConditionReturnsNormally) { EXPECT_EQ(Half(8), 4); }
 
 TEST(DemandDeathTest, FailingConditionAbortsWithConditionAndPlace) {
-  EXPECT_DEATH(Half(3), "internal error: tests/src/demand_test.cc:[0-9]+: "
+  EXPECT_DEATH(Half(3), "internal error: [./]*tests/src/demand_test.cc:[0-9]+: "
                         "RTW_DEMAND\\(even % 2 == 0\\) failed");
   EXPECT_DEATH(RTW_DEMAND_MSG(1 + 1 == 3, "arithmetic"), "failed: arithmetic");
 }
