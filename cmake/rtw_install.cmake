@@ -13,8 +13,8 @@ foreach(lib ${RTW_EXPORTED_LIBRARIES})
   string(REPLACE "rtw_" "" short "${lib}")
   set_target_properties(${lib} PROPERTIES EXPORT_NAME ${short})
 endforeach()
-set_target_properties(rtwin PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
-set(CMAKE_INSTALL_RPATH_USE_LINK_PATH OFF)
+set_target_properties(rtwin PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}"
+                      INSTALL_RPATH_USE_LINK_PATH OFF)
 
 # rtw_warnings only carries compile flags; static libraries name it at link time.
 install(TARGETS ${RTW_EXPORTED_LIBRARIES} rtw_warnings EXPORT rtwinTargets

@@ -10,6 +10,6 @@ add_library(rtw::twin ALIAS rtw_twin)
 target_include_directories(rtw_twin PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_twin PUBLIC rtw::core mujoco::mujoco PRIVATE fmt::fmt rtw_warnings)
-# Binaries of the build tree linking the twin find libmujoco without
-# LD_LIBRARY_PATH (installed ones through their own rpath, cmake/rtw_install.cmake).
-target_link_options(rtw_twin INTERFACE "$<BUILD_INTERFACE:-Wl,-rpath,${MuJoCo_LIBRARY_DIR}>")
+# Binaries of the build tree find libmujoco through CMake's build rpath (the
+# folder of the imported mujoco::mujoco); installed ones through
+# $ORIGIN/../lib (cmake/rtw_install.cmake).
