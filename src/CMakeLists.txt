@@ -8,6 +8,8 @@ add_library(rtw_core
   geometry_io.cc
   json_file.cc
   kinematics.cc
+  kinematics_jets_a.cc
+  kinematics_jets_b.cc
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)

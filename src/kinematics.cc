@@ -1,8 +1,7 @@
 #include "src/kinematics.h"
 
-#include <ceres/jet.h>
-
 #include "src/kinematics_impl.h"
+#include "src/kinematics_instantiate.h"
 
 namespace rtw {
 
@@ -52,34 +51,8 @@ Eigen::Matrix3d LegDistanceJacobian(const SlaveGeometry& g,
   return J;
 }
 
-#define RTW_INSTANTIATE_KINEMATICS(T)                                        \
-  template MillirobotSolution<T> SolveMillirobotIk<T>(const Pose<T>&, int, bool); \
-  template Pose<T> MillirobotFk<T>(const std::array<T, 3>&, const T&,        \
-                                   const T&, const T&);                      \
-  template std::array<LegSolution<T>, 3> SolveLegs<T>(                       \
-      const SlaveGeometryT<T>&, const std::array<T, 3>&, LegModel);          \
-  template IkSolution<T> SolveIk<T>(const SlaveGeometryT<T>&, const Pose<T>&, \
-                                    const IkOptions&);                       \
-  template std::vector<IkSolution<T>> EnumerateIk<T>(                        \
-      const SlaveGeometryT<T>&, const Pose<T>&, IkOptions);                  \
-  template Pose<T> ChainFk<T>(const SlaveGeometryT<T>&,                      \
-                              const std::array<T, 6>&, const T&, const T&);  \
-  template FkSolution<T> SolveFk<T>(const SlaveGeometryT<T>&,                \
-                                    const std::array<T, 3>&, const T&,       \
-                                    const T&, const T&, const FkOptions&);
-
 RTW_INSTANTIATE_KINEMATICS(double)
-using Jet1 = ceres::Jet<double, 1>;
-RTW_INSTANTIATE_KINEMATICS(Jet1)
-using Jet3 = ceres::Jet<double, 3>;
-RTW_INSTANTIATE_KINEMATICS(Jet3)
-using Jet6 = ceres::Jet<double, 6>;
-RTW_INSTANTIATE_KINEMATICS(Jet6)
-using Jet7 = ceres::Jet<double, 7>;
-RTW_INSTANTIATE_KINEMATICS(Jet7)
-using Jet12 = ceres::Jet<double, 12>;
-RTW_INSTANTIATE_KINEMATICS(Jet12)
-
-#undef RTW_INSTANTIATE_KINEMATICS
+// The jet instantiations are in kinematics_jets_*.cc: three translation units
+// compile in parallel.
 
 }  // namespace rtw

@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include <Eigen/SVD>
 #include <gtest/gtest.h>
 
 namespace rtw::calibration {
@@ -15,8 +16,21 @@ TEST(IdentifiabilityTest, FullRankKeepsEverything) {
   EXPECT_EQ(r.rank, 3);
   EXPECT_EQ(r.estimated.size(), 3u);
   EXPECT_TRUE(r.frozen.empty());
-  EXPECT_TRUE(std::isfinite(r.condition_number));
-  EXPECT_GE(r.condition_number, 1.0);
+  // The condition number and singular values are those of J with unit
+  // columns, computed here by an independent SVD.
+  Eigen::MatrixXd Jn = J;
+  for (int c = 0; c < 3; ++c) Jn.col(c).normalize();
+  const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXd>(Jn).singularValues();
+  ASSERT_EQ(r.singular_values.size(), 3u);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.singular_values[k], sv[k], 1e-12) << k;
+  EXPECT_NEAR(r.condition_number, sv[0] / sv[2], 1e-12 * sv[0] / sv[2]);
+  EXPECT_GT(r.condition_number, 1.2);  // this J is not orthogonal (1.34)
+  // Units do not matter: the second parameter in mm instead of m.
+  Eigen::MatrixXd Jmm = J;
+  Jmm.col(1) *= 1e-3;
+  const IdentifiabilityReport mm = AnalyzeIdentifiability(Jmm, {0, 1, 2}, {}, 1e-8);
+  EXPECT_EQ(mm.rank, 3);
+  EXPECT_NEAR(mm.condition_number, r.condition_number, 1e-9 * r.condition_number);
 }
 
 TEST(IdentifiabilityTest, DependentColumnIsFrozenLastInOrderWithItsCombination) {
