@@ -179,11 +179,13 @@ class RecordingReporter : public benchmark::ConsoleReporter {
       if (run.iterations == 0) continue;
       const std::string name = run.benchmark_name();
       seconds_[name] = run.real_accumulated_time / static_cast<double>(run.iterations);
+      cpu_seconds_[name] = run.cpu_accumulated_time / static_cast<double>(run.iterations);
       const auto it = run.counters.find("success_rate");
       if (it != run.counters.end()) success_[name] = it->second.value;
     }
   }
   std::map<std::string, double> seconds_;
+  std::map<std::string, double> cpu_seconds_;  // the thread's CPU time
   std::map<std::string, double> success_;
 };
 
@@ -196,23 +198,28 @@ int main(int argc, char** argv) {
   rtw::RecordingReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
-  const auto& t = reporter.seconds_;
+  // CPU time of the benchmark thread: on a shared, loaded machine the wall
+  // clock also counts the time other processes held the core.
+  const auto& t = reporter.cpu_seconds_;
+  const auto& wall = reporter.seconds_;
   const auto& s = reporter.success_;
   std::printf("\nSummary (%d fixed random reachable poses, seed %llu, single thread):\n",
               rtw::kPoses, static_cast<unsigned long long>(rtw::kSeed));
+  std::printf("  %-22s %10s %10s\n", "", "CPU us", "wall us");
   for (const auto& [name, sec] : t) {
-    std::printf("  %-22s %10.3f us/pose  success %.1f%%\n", name.c_str(), sec * 1e6,
-                s.count(name) ? 100.0 * s.at(name) : 100.0);
+    std::printf("  %-22s %10.3f %10.3f  success %.1f%%\n", name.c_str(), sec * 1e6,
+                wall.at(name) * 1e6, s.count(name) ? 100.0 * s.at(name) : 100.0);
   }
   const auto ratio = [&](const char* a, const char* b) {
     if (t.count(a) && t.count(b)) {
-      std::printf("  speed ratio %s / %s = %.0fx\n", a, b, t.at(a) / t.at(b));
+      std::printf("  speed ratio %s / %s = %.0fx (CPU time; wall clock %.0fx)\n", a, b,
+                  t.at(a) / t.at(b), wall.at(a) / wall.at(b));
     }
   };
   ratio("BM_KdlIkSerial", "BM_RtwIkSerial");
   ratio("BM_KdlIkSerialNrJl", "BM_RtwIkSerial");
   ratio("BM_KdlIkSerial", "BM_RtwIk");
-  std::printf("  goals: BM_RtwIk <= 0.5 us/pose; KDL serial / RtwIkSerial >= 100x; "
+  std::printf("  goals: BM_RtwIk <= 0.5 us/pose; KDL serial / BM_RtwIk >= 120x; "
               "100%% success on reachable poses\n");
   return 0;
 }

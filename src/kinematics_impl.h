@@ -62,11 +62,10 @@ Pose<T> StageMotion(const std::array<T, 3>& th, const T& pivot) {
 // Port ball-joint angles from R_FW = Rx(m1) Ry(m2) Rz(-m3).
 template <typename T>
 std::array<T, 3> PortAngles(const Mat3<T>& R) {
-  using std::atan2;
   using std::sqrt;
-  return {atan2(-R(1, 2), R(2, 2)),
-          atan2(R(0, 2), sqrt(R(1, 2) * R(1, 2) + R(2, 2) * R(2, 2))),
-          atan2(R(0, 1), R(0, 0))};
+  return {Atan2(T(-R(1, 2)), R(2, 2)),
+          Atan2(R(0, 2), T(sqrt(R(1, 2) * R(1, 2) + R(2, 2) * R(2, 2)))),
+          Atan2(R(0, 1), R(0, 0))};
 }
 
 inline bool InRange(double x, double lo, double hi) {
@@ -97,17 +96,6 @@ template <typename T>
 bool InHalfPlane(const SubproblemSolutions<T>& s, int k, bool two_angles) {
   return Value(s.cos1[k]) >= -kBranchSlack &&
          (!two_angles || Value(s.cos2[k]) >= -kBranchSlack);
-}
-
-template <typename T>
-T Angle1(const SubproblemSolutions<T>& s, int k) {
-  using std::atan2;
-  return atan2(s.sin1[k], s.cos1[k]);
-}
-template <typename T>
-T Angle2(const SubproblemSolutions<T>& s, int k) {
-  using std::atan2;
-  return atan2(s.sin2[k], s.cos2[k]);
 }
 
 // True when x + 2 pi k lies in the range for some integer k.
@@ -204,8 +192,164 @@ std::array<LegSolution<T>, 3> SolveLegsAt(const SlaveGeometryT<T>& g,
   return out;
 }
 
+// ---- The subproblems of the IK, specialised to its coordinate axes ---------
+//
+// The generic Paden-Kahan subproblems (subproblems.h) take arbitrary axes;
+// in the IK every axis is a coordinate axis and many vectors have zero
+// components, so each one reduces to a few products and one square root.
+// Each returns what the generic call returns (same solutions in the same
+// order, tested in kinematics_test) and falls back to it for degenerate
+// geometry.
+
+// SP3 for th_t3: rotate the holder point p_h0 = (d2, 0, d1) about y through
+// (0, 0, d1) until its squared distance to the origin is dist2.
+template <typename T>
+SubproblemSolutions<T> HolderDistanceSp3(const SlaveGeometryT<T>& g, const T& dist2,
+                                         double tol = kSubproblemTolerance) {
+  using std::abs;
+  using std::sqrt;
+  const T nu = abs(g.d2), nv = abs(g.d1);
+  if (Value(nu) <= tol || Value(nv) <= tol) {
+    return Subproblem3(Vec3<T>(Vec3<T>::UnitY()), Vec3<T>(T(0), T(0), g.d1),
+                       Vec3<T>(g.d2, T(0), g.d1), Vec3<T>(Vec3<T>::Zero()), T(sqrt(dist2)),
+                       tol, /*angles=*/false);
+  }
+  // Measured from the axis, u = (d2, 0, 0) and v = (0, 0, -d1): th0 = +-pi/2
+  // (sine s0, cosine 0).
+  SubproblemSolutions<T> out;
+  const T s0 = g.d1 * g.d2 / (nu * nv);
+  const T c = (nu * nu + nv * nv - dist2) / (T(2) * nu * nv);  // cos(th0 - th)
+  const double cv = Value(c);
+  if (std::abs(cv) > 1.0 + tol) return out;
+  if (std::abs(cv) >= 1.0 - tol * tol) {  // tangent: one solution
+    out.count = 1;
+    out.sin1[0] = cv > 0 ? s0 : T(-s0);
+    out.cos1[0] = T(0);
+    return out;
+  }
+  const T sa = sqrt(T(1) - c * c);
+  out.count = 2;
+  out.sin1[0] = out.sin1[1] = s0 * c;
+  out.cos1[0] = s0 * sa;
+  out.cos1[1] = -(s0 * sa);
+  return out;
+}
+
+// SP2 for (th_t1, th_t2): Rz(th1) Ry(th2) p = q with p = (px, 0, pz) (the
+// holder point after th_t3 has no y component). Solution k of the generic
+// SP2 passes through (sigma rho, 0, qz), sigma = -1 for k = 0 and +1 for
+// k = 1, rho = |(qx, qy)|.
+template <typename T>
+SubproblemSolutions<T> StageSp2(const T& px, const T& pz, const Vec3<T>& q,
+                                double tol = kSubproblemTolerance) {
+  using std::sqrt;
+  SubproblemSolutions<T> out;
+  const T uu = px * px + pz * pz;
+  const T rho2 = q[0] * q[0] + q[1] * q[1];
+  const T vv = rho2 + q[2] * q[2];
+  const double scale = 1.0 + std::sqrt(Value(uu));
+  if (std::abs(Value(uu - vv)) > 2.0 * tol * scale) return out;
+  if (Value(rho2) <= tol * tol * scale * scale) {  // q on the z axis: th1 free
+    out.count = 1;
+    out.degenerate = true;
+    // Ry(th2) p = (0, 0, qz) in the xz plane.
+    const T y = pz * T(0) - px * q[2], x = pz * q[2];
+    const T n = sqrt(x * x + y * y);
+    if (Value(n) > 0) {
+      out.sin2[0] = y / n;
+      out.cos2[0] = x / n;
+    }
+    return out;
+  }
+  const T rho = sqrt(rho2);
+  const T inv_rho = T(1) / rho;
+  for (int k = 0; k < 2; ++k) {
+    const T b = k == 0 ? T(-rho) : rho;  // x of the intersection point
+    out.sin1[k] = (k == 0 ? T(-q[1]) : q[1]) * inv_rho;
+    out.cos1[k] = (k == 0 ? T(-q[0]) : q[0]) * inv_rho;
+    // Ry(th2) (px, 0, pz) = (b, 0, qz): the rotation in the xz plane.
+    const T y = pz * b - px * q[2], x = px * b + pz * q[2];
+    const T inv = T(1) / sqrt(x * x + y * y);
+    out.sin2[k] = y * inv;
+    out.cos2[k] = x * inv;
+  }
+  out.count = 2;
+  return out;
+}
+
+// SP2 for (th_t4, th_t5): Rx(th4) Ry(th5) (0, 0, -d1) = v (both measured
+// from the holder point). Solution k of the generic SP2 passes through
+// (vx, 0, sigma gamma), sigma = +1 for k = 0 and -1 for k = 1.
+template <typename T>
+SubproblemSolutions<T> HolderSp2(const T& d1, const Vec3<T>& v,
+                                 double tol = kSubproblemTolerance) {
+  using std::abs;
+  using std::sqrt;
+  SubproblemSolutions<T> out;
+  const T uu = d1 * d1;
+  const T n2 = v[1] * v[1] + v[2] * v[2];
+  const T vv = v[0] * v[0] + n2;
+  const double scale = 1.0 + std::abs(Value(d1));
+  if (std::abs(Value(uu - vv)) > 2.0 * tol * scale || Value(uu) <= tol * tol) return out;
+  const bool tangent = Value(n2) <= tol * tol * scale * scale;
+  const int count = tangent ? 1 : 2;
+  const T gamma = tangent ? T(0) : T(sqrt(n2));
+  const T inv_gamma = tangent ? T(0) : T(T(1) / gamma);
+  for (int k = 0; k < count; ++k) {
+    const T c = k == 0 ? gamma : T(-gamma);  // z of the intersection point
+    // th5 takes (0, 0, -d1) to (vx, 0, c); th4 takes that to v.
+    const T y5 = -(d1 * v[0]), x5 = -(d1 * c);
+    const T inv5 = T(1) / sqrt(x5 * x5 + y5 * y5);
+    out.sin2[k] = y5 * inv5;
+    out.cos2[k] = x5 * inv5;
+    if (tangent) {
+      out.degenerate = true;  // (vx, 0, 0) on the x axis: th4 free
+    } else {
+      out.sin1[k] = (k == 0 ? T(-v[1]) : v[1]) * inv_gamma;
+      out.cos1[k] = (k == 0 ? v[2] : T(-v[2])) * inv_gamma;
+    }
+  }
+  out.count = count;
+  return out;
+}
+
+// ---- Branch choice ---------------------------------------------------------
+
+enum class BranchStep {
+  kTaken,    // *k is the solution to use
+  kStop,     // no usable solution: out->status says why, the solve ends
+  kMissing,  // an explicitly requested index does not exist
+};
+
+// The solution of one subproblem of the tool-holding chain: `want` (-1: the
+// one with every angle in [-pi/2, pi/2], decided from the cosines) as in
+// IkBranch. An explicit index outside the half-plane is taken and recorded
+// in *out_of_range.
+template <typename T>
+BranchStep ChooseBranch(const SubproblemSolutions<T>& s, bool two_angles, int want,
+                        IkSolution<T>* out, bool* out_of_range, int* k) {
+  if (s.count == 0) {
+    out->status = Status::kOutOfReach;
+    return want < 0 ? BranchStep::kStop : BranchStep::kMissing;
+  }
+  if (want < 0) {
+    *k = PickHalfPlane(s, two_angles);
+    if (*k >= 0) return BranchStep::kTaken;
+    out->status = Status::kBranchOutOfRange;
+    return BranchStep::kStop;
+  }
+  if (want >= s.count) return BranchStep::kMissing;
+  *k = want;
+  if (!InHalfPlane(s, want, two_angles)) *out_of_range = true;
+  return BranchStep::kTaken;
+}
+
 // Solves the IK with explicit branch indices (-1: feasible). Returns false
 // when an index asks for a solution that does not exist.
+//
+// Everything runs on sines and cosines; the eight output angles are the
+// only inverse trigonometric calls. Frames: t is the tool holder, W the
+// shaft frame at the wrist centre (X_FW of the millirobot solution).
 template <typename T>
 bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
                    const IkOptions& options, IkSolution<T>* out) {
@@ -229,116 +373,72 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   }
   if (!InRange(Value(ms.m5), 0.0, kPi)) out_of_range = true;
 
-  // 2. Desired tool-holder pose: d4 up the shaft from the wrist centre.
-  const Vec3<T> p_h0(g.d2, T(0), g.d1);  // holder point at zero configuration
-  const Vec3<T> pivot(T(0), T(0), g.d1);
-  // X_Bt = X_BF X_FW [I, (0, 0, d4)] and G = X_Bt g_t(0)^-1, with the
-  // translations applied directly (no 3x3 products).
-  const Mat3<T> R_Bt = g.X_BF.R * ms.X_FW.R;
-  const Vec3<T> p_h = g.X_BF * Vec3<T>(ms.X_FW.p + ms.X_FW.R.col(2) * g.d4);
-  const Pose<T> G = Pose<T>::Make(R_Bt, p_h - R_Bt * p_h0);
+  // 2. The tool holder: its rotation R_Bt = R_BF R_FW (only columns x and z
+  //    are needed) and its point p_h, d4 up the shaft from the wrist centre.
+  const Mat3<T>& R_BF = g.X_BF.R;
+  const Vec3<T> x_t = R_BF * ms.X_FW.R.col(0);
+  const Vec3<T> z_t = R_BF * ms.X_FW.R.col(2);
+  const Vec3<T> p_h = g.X_BF.p + R_BF * X_FE.p + z_t * g.d4;
 
-  // 3. th_t3 by SP3: the holder's distance to the origin is |p_h|.
-  const SubproblemSolutions<T> s3 = Subproblem3(
-      Vec3<T>(Vec3<T>::UnitY()), pivot, p_h0, Vec3<T>(Vec3<T>::Zero()),
-      T(p_h.norm()), kSubproblemTolerance, /*angles=*/false);
-  if (s3.count == 0) {
-    out->status = Status::kOutOfReach;
-    return want.t3 < 0;
-  }
-  int k3 = want.t3;
-  if (k3 < 0) {
-    k3 = PickHalfPlane(s3, false);
-    if (k3 < 0) {
-      out->status = Status::kBranchOutOfRange;
-      return true;
-    }
-  } else if (k3 >= s3.count) {
-    return false;
-  } else if (!InHalfPlane(s3, k3, false)) {
-    out_of_range = true;
+  // 3. th_t3 from the holder's distance to the origin.
+  const SubproblemSolutions<T> s3 = HolderDistanceSp3(g, T(p_h.squaredNorm()));
+  int k3 = -1;
+  switch (ChooseBranch(s3, false, want.t3, out, &out_of_range, &k3)) {
+    case BranchStep::kTaken: break;
+    case BranchStep::kStop: return true;
+    case BranchStep::kMissing: return false;
   }
   out->branch.t3 = k3;
-  // Sines and cosines of th_t1..th_t3 build the rotations; the angles are
-  // only taken (atan2) for the output.
-  std::array<T, 3> t123, sn, cs;
-  sn[2] = s3.sin1[k3];
-  cs[2] = s3.cos1[k3];
-  t123[2] = Angle1(s3, k3);
+  const T s3v = s3.sin1[k3], c3v = s3.cos1[k3];
 
-  // 4. (th_t1, th_t2) by SP2 on the rotated holder point.
-  const Vec3<T> p3 = AboutPoint(RotY(sn[2], cs[2]), pivot) * p_h0;
-  const SubproblemSolutions<T> s12 =
-      Subproblem2(Vec3<T>(Vec3<T>::UnitZ()), Vec3<T>(Vec3<T>::UnitY()),
-                  Vec3<T>(Vec3<T>::Zero()), p3, p_h, kSubproblemTolerance,
-                  /*angles=*/false);
-  if (s12.count == 0) {
-    out->status = Status::kOutOfReach;
-    return want.t12 < 0;
-  }
-  int k12 = want.t12;
-  if (k12 < 0) {
-    k12 = PickHalfPlane(s12, true);
-    if (k12 < 0) {
-      out->status = Status::kBranchOutOfRange;
-      return true;
-    }
-  } else if (k12 >= s12.count) {
-    return false;
-  } else if (!InHalfPlane(s12, k12, true)) {
-    out_of_range = true;
+  // 4. (th_t1, th_t2) on the holder point after th_t3,
+  //    (0, 0, d1) + Ry(th_t3) (d2, 0, 0).
+  const SubproblemSolutions<T> s12 = StageSp2(T(g.d2 * c3v), T(g.d1 - g.d2 * s3v), p_h);
+  int k12 = -1;
+  switch (ChooseBranch(s12, true, want.t12, out, &out_of_range, &k12)) {
+    case BranchStep::kTaken: break;
+    case BranchStep::kStop: return true;
+    case BranchStep::kMissing: return false;
   }
   out->branch.t12 = k12;
-  sn[0] = s12.sin1[k12];
-  cs[0] = s12.cos1[k12];
-  sn[1] = s12.sin2[k12];
-  cs[1] = s12.cos2[k12];
-  t123[0] = Angle1(s12, k12);
-  t123[1] = Angle2(s12, k12);
-  for (int k = 0; k < 3; ++k) out->q.t[k] = t123[k];
+  const T s1v = s12.sin1[k12], c1v = s12.cos1[k12];
+  const T s2v = s12.sin2[k12], c2v = s12.cos2[k12];
+  out->q.t[0] = Atan2(s1v, c1v);
+  out->q.t[1] = Atan2(s2v, c2v);
+  out->q.t[2] = Atan2(s3v, c3v);
 
-  // 5. (th_t4, th_t5) by SP2 on a point of the t6 axis.
-  // E_t^-1 G; E_t and the leg side E_b share their rotation.
-  const Pose<T> E_t = StageMotion(sn, cs, g.d1);
-  const Mat3<T> Rt_T = E_t.R.transpose();
-  const Pose<T> M = Pose<T>::Make(Rt_T * G.R, Rt_T * (G.p - E_t.p));
-  const Vec3<T> k_axis(g.d2, T(0), T(0));  // on the t6 axis
-  const SubproblemSolutions<T> s45 =
-      Subproblem2(Vec3<T>(Vec3<T>::UnitX()), Vec3<T>(Vec3<T>::UnitY()), p_h0,
-                  k_axis, Vec3<T>(M * k_axis), kSubproblemTolerance,
-                  /*angles=*/false);
-  if (s45.count == 0) {
-    out->status = Status::kOutOfReach;
-    return want.t45 < 0;
-  }
-  int k45 = want.t45;
-  if (k45 < 0) {
-    k45 = PickHalfPlane(s45, true);
-    if (k45 < 0) {
-      out->status = Status::kBranchOutOfRange;
-      return true;
-    }
-  } else if (k45 >= s45.count) {
-    return false;
-  } else if (!InHalfPlane(s45, k45, true)) {
-    out_of_range = true;
+  // The stage rotation R = Rz(th_t1) Ry(th_t2 + th_t3), shared by the tool
+  // side (pivot d1) and the leg side (pivot d3) of the four-bar.
+  const T s23 = s2v * c3v + c2v * s3v, c23 = c2v * c3v - s2v * s3v;
+  const auto rotate_back = [&](const Vec3<T>& a) {  // R^T a
+    const T x = c1v * a[0] + s1v * a[1], y = c1v * a[1] - s1v * a[0];
+    return Vec3<T>(c23 * x - s23 * a[2], y, s23 * x + c23 * a[2]);
+  };
+
+  // 5. (th_t4, th_t5) on the t6-axis point (d2, 0, 0), which the holder
+  //    carries to p_h - d1 z_t: in the frame after th_t3, measured from p_h0,
+  //    v = R^T (p_h - d1 z_t) + (d1 sin th_t3 - d2, 0, -d1 cos th_t3).
+  const Vec3<T> v = rotate_back(Vec3<T>(p_h - z_t * g.d1)) +
+                    Vec3<T>(g.d1 * s3v - g.d2, T(0), T(-(g.d1 * c3v)));
+  const SubproblemSolutions<T> s45 = HolderSp2(g.d1, v);
+  int k45 = -1;
+  switch (ChooseBranch(s45, true, want.t45, out, &out_of_range, &k45)) {
+    case BranchStep::kTaken: break;
+    case BranchStep::kStop: return true;
+    case BranchStep::kMissing: return false;
   }
   out->branch.t45 = k45;
-  out->q.t[3] = Angle1(s45, k45);
-  out->q.t[4] = Angle2(s45, k45);
+  const T s4v = s45.sin1[k45], c4v = s45.cos1[k45];
+  const T s5v = s45.sin2[k45], c5v = s45.cos2[k45];
+  out->q.t[3] = Atan2(s4v, c4v);
+  out->q.t[4] = Atan2(s5v, c5v);
 
-  // 6. th_t6 by SP1 on the origin (off the t6 axis).
-  const Pose<T> P45 = AboutPoint(
-      Mat3<T>(RotX(s45.sin1[k45], s45.cos1[k45]) * RotY(s45.sin2[k45], s45.cos2[k45])),
-      p_h0);
-  const SubproblemSolutions<T> s6 =
-      Subproblem1(Vec3<T>(Vec3<T>::UnitZ()), k_axis, Vec3<T>(Vec3<T>::Zero()),
-                  Vec3<T>(P45.inverse() * M.p), 1e-7);
-  if (s6.count == 0) {
-    out->status = Status::kOutOfReach;
-    return true;
-  }
-  out->q.t[5] = WrapToPi(s6.theta1[0]);
+  // 6. th_t6 from the rotation that is left: Rz(th_t6) = (Rx(th_t4)
+  //    Ry(th_t5))^T R^T R_Bt; its first column from R^T x_t.
+  const Vec3<T> m = rotate_back(x_t);
+  const T c6 = c5v * m[0] + s4v * s5v * m[1] - c4v * s5v * m[2];
+  const T s6 = c4v * m[1] + s4v * m[2];
+  out->q.t[5] = WrapToPi(Atan2(s6, c6));
   if (out->yaw_singular && options.previous != nullptr) {
     ContinuousSplit(options.previous->t[5], options.previous->m6, &out->q.t[5],
                     &out->q.m6);
@@ -346,12 +446,13 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
     out->q.m6 = WrapToPi(out->q.m6);
   }
 
-  // 7. Legs.
-  // E_b = [R, R12 ((0,0,d3) - Ry(t3) (0,0,d3))] with R = E_t.R.
-  const Mat3<T> R12 = RotZ(sn[0], cs[0]) * RotY(sn[1], cs[1]);
-  const Vec3<T> b_pivot(T(0), T(0), g.d3);
-  const Pose<T> E_b =
-      Pose<T>::Make(E_t.R, R12 * Vec3<T>(b_pivot - RotY(sn[2], cs[2]) * b_pivot));
+  // 7. Legs, on the leg side of the four-bar:
+  //    E_b = [R, Rz(th_t1) Ry(th_t2) (-d3 sin th_t3, 0, d3 (1 - cos th_t3))].
+  Mat3<T> R;
+  R << c1v * c23, -s1v, c1v * s23, s1v * c23, c1v, s1v * s23, -s23, T(0), c23;
+  const T bx = -(g.d3 * s3v), bz = g.d3 * (T(1) - c3v);
+  const T rx = c2v * bx + s2v * bz, rz = c2v * bz - s2v * bx;  // Ry(th_t2) b
+  const Pose<T> E_b = Pose<T>::Make(R, Vec3<T>(c1v * rx, s1v * rx, rz));
   out->legs = SolveLegsAt(g, E_b, options.legs);
   for (int i = 0; i < 3; ++i) {
     out->q.l[i] = out->legs[i].length;
@@ -375,7 +476,7 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
 template <typename T>
 MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch,
                                         bool port_angles) {
-  using std::abs;
+  using std::sqrt;
   MillirobotSolution<T> out;
   if (!internal::AllFinite(X_FE)) {
     out.status = Status::kInvalidInput;
@@ -383,43 +484,51 @@ MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch,
   }
   // The port seen from E; its distance is the insertion.
   const Vec3<T> p = -(X_FE.R.transpose() * X_FE.p);
-  out.m4 = p.norm();
+  const T L2 = p.squaredNorm();
+  out.m4 = sqrt(L2);
   if (Value(out.m4) < internal::kMinInsertion) {
     out.status = Status::kWristAtPort;
     return out;
   }
-  // exp(-xi_m6 th_m6) exp(-xi_m5 th_m5) (0, 0, th_m4) = p: rotations about +z
-  // by th_m6 and about -x by th_m5.
-  const SubproblemSolutions<T> s = Subproblem2(
-      Vec3<T>(Vec3<T>::UnitZ()), Vec3<T>(-Vec3<T>::UnitX()),
-      Vec3<T>(Vec3<T>::Zero()), Vec3<T>(T(0), T(0), out.m4), p, 1e-7,
-      /*angles=*/false);
-  out.count = s.count;
-  if (s.count == 0) {
-    out.status = Status::kOutOfReach;
-    return out;
-  }
+  // Rz(th_m6) Rx(-th_m5) (0, 0, th_m4) = p, i.e. (-r sin th_m6, r cos th_m6,
+  // th_m4 cos th_m5) with r = th_m4 sin th_m5: SP2 about +z then -x in closed
+  // form. Solution 0 has r < 0 (yaw in [-pi, 0]), solution 1 r > 0, as the
+  // generic Subproblem2 orders them; close to the z axis there is one
+  // (tangent) solution with th_m6 free (set to 0).
+  const T r2 = p[0] * p[0] + p[1] * p[1];
+  const double tol = 1e-7, scale = 1.0 + Value(out.m4);
+  const bool tangent = Value(r2) <= tol * tol * scale * scale;
+  out.count = tangent ? 1 : 2;
   int k = branch;
   if (k < 0) {
-    for (int j = 0; j < s.count; ++j) {
-      if (Value(s.sin2[j]) >= -internal::kBranchSlack) {  // yaw in [0, pi]
-        k = j;
-        break;
-      }
-    }
-    if (k < 0) k = 0;  // tangent case at yaw = pi: take the only one
-  } else if (k >= s.count) {
+    k = tangent ? 0 : 1;  // yaw in [0, pi]
+  } else if (k >= out.count) {
     out.status = Status::kOutOfReach;
     return out;
   }
-  out.m6 = internal::Angle1(s, k);
-  out.m5 = internal::Angle2(s, k);
+  const T inv_m4 = T(1) / out.m4;
+  T s5, c5 = p[2] * inv_m4, s6(0), c6(1);
+  if (tangent) {
+    s5 = T(0);
+    c5 = T(Value(p[2]) >= 0 ? 1.0 : -1.0);
+  } else {
+    const T r = sqrt(r2);
+    const T inv_r = T(1) / r;
+    s5 = (k == 0 ? T(-r) : r) * inv_m4;
+    s6 = (k == 0 ? p[0] : T(-p[0])) * inv_r;
+    c6 = (k == 0 ? T(-p[1]) : p[1]) * inv_r;
+  }
+  out.m6 = Atan2(s6, c6);
+  out.m5 = Atan2(s5, c5);
   const double yaw = Value(out.m5);
-  out.yaw_singular = s.degenerate || std::abs(yaw) < internal::kYawSingularTolerance ||
+  out.yaw_singular = tangent || std::abs(yaw) < internal::kYawSingularTolerance ||
                      std::abs(kPi - std::abs(yaw)) < internal::kYawSingularTolerance;
-  out.X_FW = X_FE * Pose<T>::Make(Mat3<T>(RotZ(s.sin1[k], s.cos1[k]) *
-                                          RotX(T(-s.sin2[k]), s.cos2[k])),
-                                  Vec3<T>(Vec3<T>::Zero()));
+  // R_FW = R_FE Rz(th_m6) Rx(-th_m5), by columns.
+  const Mat3<T>& R = X_FE.R;
+  out.X_FW.p = X_FE.p;
+  out.X_FW.R.col(0) = R.col(0) * c6 + R.col(1) * s6;
+  out.X_FW.R.col(2) = R.col(0) * T(-(s6 * s5)) + R.col(1) * T(c6 * s5) + R.col(2) * c5;
+  out.X_FW.R.col(1) = out.X_FW.R.col(2).cross(out.X_FW.R.col(0));
   if (port_angles) out.m123 = internal::PortAngles(out.X_FW.R);
   return out;
 }
@@ -583,8 +692,8 @@ FkSolution<T> SolveFk(const SlaveGeometryT<T>& g, const std::array<T, 3>& l,
   // Fulcrum constraint: the shaft from the holder points at the port.
   const Vec3<T> gamma = internal::StageMotion(t123, g.d1).inverse() * g.X_BF.p -
                         Vec3<T>(g.d2, T(0), g.d1);
-  out.q.t[3] = atan2(gamma.y(), T(-gamma.z()));
-  out.q.t[4] = atan2(T(-gamma.x()),
+  out.q.t[3] = Atan2(gamma.y(), T(-gamma.z()));
+  out.q.t[4] = Atan2(T(-gamma.x()),
                      sqrt(gamma.y() * gamma.y() + gamma.z() * gamma.z()));
   out.X_FE = ChainFk(g, out.q.t, m5, m6);
   // Shaft frame at the wrist and insertion (port at the origin of F).

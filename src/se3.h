@@ -12,6 +12,7 @@
 #define RTW_SRC_SE3_H_
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -196,6 +197,58 @@ Twist<T> Adjoint(const Pose<T>& X, const Twist<T>& xi) {
   Twist<T> out;
   out.w = X.R * xi.w;
   out.v = X.R * xi.v + X.p.cross(out.w);
+  return out;
+}
+
+namespace internal {
+
+// Coefficients c_k of atan(t) = t + t x sum_k c_k x^k, x = t^2, for
+// |t| <= tan(pi/8): the degree-10 Chebyshev interpolant of
+// (atan(sqrt x) / sqrt x - 1) / x on [0, tan(pi/8)^2], relative error below
+// 1e-17 before rounding (scripts/fit_atan.py computes them).
+inline constexpr double kAtanCoefficients[11] = {
+    -0.3333333333333333,   0.1999999999999552,   -0.14285714284666542,
+    0.11111111015256361,   -0.09090904578123903, 0.07692183190826087,
+    -0.06664511447381948,  0.0585814891280221,   -0.0508544973794026,
+    0.03923165829558719,   -0.019176887119062257};
+
+}  // namespace internal
+
+// atan2 of doubles without a library call: octant reduction, one division
+// and a polynomial (within 2 ulp of std::atan2 for finite inputs, tested in
+// se3_test). The inverse kinematics returns eight angles; libm's atan2 was a
+// fifth of its cost. Zeros, infinities and NaN go to std::atan2.
+inline double Atan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double hi = ay > ax ? ay : ax, lo = ay > ax ? ax : ay;
+  if (!(hi > 0.0 && hi < std::numeric_limits<double>::infinity())) return std::atan2(y, x);
+  // atan(lo / hi) in [0, pi/4]; above tan(pi/8) as pi/4 + atan of
+  // (lo - hi) / (lo + hi), so the polynomial only sees |t| <= tan(pi/8).
+  constexpr double kTanPi8 = 0.41421356237309504880;
+  const bool upper = lo > kTanPi8 * hi;
+  const double t = upper ? (lo - hi) / (lo + hi) : lo / hi;
+  const double x2 = t * t, x4 = x2 * x2, x8 = x4 * x4;
+  const double* c = internal::kAtanCoefficients;
+  // Estrin's scheme: independent products instead of one long chain.
+  const double p01 = c[0] + c[1] * x2, p23 = c[2] + c[3] * x2, p45 = c[4] + c[5] * x2,
+               p67 = c[6] + c[7] * x2, p89 = c[8] + c[9] * x2;
+  const double p03 = p01 + p23 * x4, p47 = p45 + p67 * x4, p8a = p89 + c[10] * x4;
+  const double p = p03 + (p47 + p8a * x8) * x8;
+  double a = t + t * x2 * p;
+  if (upper) a += 0.25 * kPi;
+  if (ay > ax) a = 0.5 * kPi - a;
+  if (x < 0) a = kPi - a;
+  return std::copysign(a, y);
+}
+
+// The same for a ceres::Jet (or any scalar with a value member `a`): the
+// derivative from the scalar's own atan2, the value from Atan2 above, so
+// double and jet evaluations of the kinematics agree bit for bit.
+template <typename J>
+J Atan2(const J& y, const J& x) {
+  using std::atan2;
+  J out = atan2(y, x);
+  out.a = Atan2(y.a, x.a);
   return out;
 }
 

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include "src/continuity.h"
+#include "src/kinematics_impl.h"
+#include "src/subproblems.h"
 #include "src/workspace_sampling.h"
 
 namespace rtw {
@@ -180,6 +182,109 @@ TEST(KinematicsTest, EnumerationHasOneFeasibleBranchAndAllSolveThePose) {
     }
     EXPECT_EQ(feasible, 1);
   }
+}
+
+// ---- The IK's specialised subproblems against the generic ones -----------
+
+// Same number of solutions, in the same order: the generic subproblems lose
+// digits near their tangent cases (sqrt of a difference), so the values only
+// agree loosely; the residual checks below hold the specialised ones to
+// round-off.
+template <typename A, typename B>
+void ExpectSameBranches(const A& fast, const B& generic, bool two_angles) {
+  ASSERT_EQ(fast.count, generic.count);
+  for (int k = 0; k < generic.count; ++k) {
+    EXPECT_NEAR(fast.sin1[k], generic.sin1[k], 1e-6) << "solution " << k;
+    EXPECT_NEAR(fast.cos1[k], generic.cos1[k], 1e-6) << "solution " << k;
+    if (!two_angles) continue;
+    EXPECT_NEAR(fast.sin2[k], generic.sin2[k], 1e-6) << "solution " << k;
+    EXPECT_NEAR(fast.cos2[k], generic.cos2[k], 1e-6) << "solution " << k;
+  }
+}
+
+TEST(KinematicsSubproblemTest, SpecialisedSubproblemsSolveTheirEquationsInTheGenericOrder) {
+  const SlaveGeometry g = ReferenceGeometry();
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), y = Eigen::Vector3d::UnitY(),
+                        z = Eigen::Vector3d::UnitZ(), o = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d p_h0(g.d2, 0, g.d1), pivot(0, 0, g.d1);
+  int two = 0;
+  for (int n = 0; n < 2000; ++n) {
+    SCOPED_TRACE("sample " + std::to_string(n));
+    {
+      SCOPED_TRACE("t3");  // distances inside and beyond the reach
+      const double reach = g.d1 + g.d2;
+      const double dist = n % 50 == 0 ? reach * (1.0 + 1e-3)
+                                      : reach * (0.05 + 0.95 * std::abs(u(rng)));
+      const auto s3 = internal::HolderDistanceSp3(g, dist * dist);
+      ExpectSameBranches(s3, Subproblem3(y, pivot, p_h0, o, dist, kSubproblemTolerance, false),
+                         false);
+      for (int k = 0; k < s3.count; ++k) {
+        const Eigen::Vector3d r = pivot + RotY(s3.sin1[k], s3.cos1[k]) * (p_h0 - pivot);
+        EXPECT_NEAR(r.norm(), dist, 1e-14);
+      }
+    }
+    {
+      SCOPED_TRACE("t12");  // p in the xz plane, q = Rz(a) Ry(b) p
+      const Eigen::Vector3d p(0.3 * u(rng), 0, 0.3 * u(rng));
+      const bool on_axis = n % 100 == 1;
+      const Eigen::Vector3d q = on_axis ? Eigen::Vector3d(0, 0, p.norm())
+                                        : Eigen::Vector3d(RotZ(3.0 * u(rng)) * RotY(3.0 * u(rng)) * p);
+      const auto s12 = internal::StageSp2(p.x(), p.z(), q);
+      if (on_axis) {
+        EXPECT_EQ(s12.count, 1);
+        EXPECT_TRUE(s12.degenerate);
+      } else {
+        ExpectSameBranches(s12, Subproblem2(z, y, o, p, q, kSubproblemTolerance, false), true);
+      }
+      for (int k = 0; k < s12.count; ++k) {
+        const Eigen::Vector3d r = RotZ(s12.sin1[k], s12.cos1[k]) * RotY(s12.sin2[k], s12.cos2[k]) * p;
+        EXPECT_LT((r - q).norm(), 1e-15);
+      }
+      two += s12.count == 2;
+    }
+    {
+      SCOPED_TRACE("t45");  // v = Rx(a) Ry(b) (0, 0, -d1), from p_h0
+      const Eigen::Vector3d w(0, 0, -g.d1);
+      const bool tangent = n % 100 == 2;  // th_t5 = -pi/2
+      const Eigen::Vector3d v = tangent ? Eigen::Vector3d(g.d1, 0, 0)
+                                        : Eigen::Vector3d(RotX(3.0 * u(rng)) * RotY(3.0 * u(rng)) * w);
+      const auto s45 = internal::HolderSp2(g.d1, v);
+      ExpectSameBranches(s45, Subproblem2(x, y, p_h0, Eigen::Vector3d(p_h0 + w),
+                                          Eigen::Vector3d(p_h0 + v), kSubproblemTolerance, false),
+                         true);
+      EXPECT_EQ(s45.count, tangent ? 1 : 2);
+      for (int k = 0; k < s45.count; ++k) {
+        const Eigen::Vector3d r = RotX(s45.sin1[k], s45.cos1[k]) * RotY(s45.sin2[k], s45.cos2[k]) * w;
+        EXPECT_LT((r - v).norm(), 1e-15);
+      }
+    }
+    {
+      SCOPED_TRACE("millirobot");  // both SP2 solutions, in the generic order
+      const bool straight = n % 100 == 3;  // yaw 0
+      const Pose<double> X_FE = MillirobotFk<double>(
+          {0.5 * u(rng), 0.5 * u(rng), 0.5 * u(rng)}, 0.05 + 0.1 * std::abs(u(rng)),
+          straight ? 0.0 : 1.5 * u(rng), 3.0 * u(rng));
+      const Eigen::Vector3d pe = -(X_FE.R.transpose() * X_FE.p);
+      const auto generic =
+          Subproblem2(z, Eigen::Vector3d(-x), o, Eigen::Vector3d(0, 0, pe.norm()), pe, 1e-7, false);
+      ASSERT_EQ(generic.count, straight ? 1 : 2);
+      for (int k = 0; k < generic.count; ++k) {
+        const MillirobotSolution<double> ms = SolveMillirobotIk(X_FE, k, false);
+        ASSERT_EQ(ms.count, generic.count);
+        EXPECT_NEAR(ms.m6, std::atan2(generic.sin1[k], generic.cos1[k]), 1e-6);
+        EXPECT_NEAR(ms.m5, std::atan2(generic.sin2[k], generic.cos2[k]), 1e-6);
+        EXPECT_EQ(ms.yaw_singular, straight);
+        // Same wrist pose through the serial equivalent.
+        const MillirobotSolution<double> full = SolveMillirobotIk(X_FE, k, true);
+        const Pose<double> X = MillirobotFk(full.m123, full.m4, full.m5, full.m6);
+        EXPECT_LT((X.p - X_FE.p).norm(), 1e-15);
+        EXPECT_LT(RotationDistance(X.R, X_FE.R), 1e-14);
+      }
+    }
+  }
+  EXPECT_GT(two, 1900);
 }
 
 // ---- Every status is reachable -------------------------------------------

@@ -1,5 +1,7 @@
 #include "src/se3.h"
 
+#include <cmath>
+#include <limits>
 #include <random>
 
 #include <ceres/jet.h>
@@ -73,6 +75,49 @@ TEST(Se3Test, JetsCarryDerivativesThroughRotations) {
   EXPECT_NEAR(R(1, 0).v[0], std::cos(0.3), 1e-15);
   EXPECT_DOUBLE_EQ(Value(WrapToPi(J(7.0, 0))), 7.0 - 2 * kPi);
   EXPECT_DOUBLE_EQ(WrapToPi(J(7.0, 0)).v[0], 1.0);
+}
+
+TEST(Se3Test, Atan2IsWithinTwoUlpOfTheLibrary) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> e(-300, 300);
+  double worst = 0;
+  for (int k = 0; k < 2000000; ++k) {
+    double y = u(rng), x = u(rng);
+    if (k % 3 == 1) {  // every ratio of magnitudes
+      y = std::ldexp(y, e(rng));
+      x = std::ldexp(x, e(rng));
+    }
+    if (k % 7 == 2) y = x * (1.0 + 1e-9 * u(rng));  // at the octant boundary
+    const double want = std::atan2(y, x);
+    const double ulp = std::nextafter(std::abs(want), 10.0) - std::abs(want);
+    worst = std::max(worst, std::abs(Atan2(y, x) - want) / ulp);
+  }
+  EXPECT_LE(worst, 2.0);
+  const double inf = std::numeric_limits<double>::infinity();
+  const double special[][2] = {{0.0, 1.0}, {-0.0, 1.0}, {0.0, -1.0}, {-0.0, -1.0},
+                               {1.0, 0.0}, {-1.0, -0.0}, {0.0, 0.0},  {-0.0, -0.0},
+                               {inf, 1.0}, {1.0, -inf},  {inf, inf}};
+  for (const auto& s : special) {
+    EXPECT_EQ(Atan2(s[0], s[1]), std::atan2(s[0], s[1])) << s[0] << ", " << s[1];
+    EXPECT_EQ(std::signbit(Atan2(s[0], s[1])), std::signbit(std::atan2(s[0], s[1])));
+  }
+  EXPECT_TRUE(std::isnan(Atan2(std::nan(""), 1.0)));
+  EXPECT_TRUE(std::isnan(Atan2(1.0, std::nan(""))));
+}
+
+TEST(Se3Test, JetAtan2HasTheDoubleValueAndTheJetDerivative) {
+  using J2 = ceres::Jet<double, 2>;
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  for (int k = 0; k < 1000; ++k) {
+    const J2 y(u(rng), 0), x(u(rng), 1);
+    const J2 a = Atan2(y, x), b = ceres::atan2(y, x);
+    EXPECT_EQ(a.a, Atan2(y.a, x.a));
+    EXPECT_NEAR(a.a, b.a, 1e-15);
+    EXPECT_EQ(a.v[0], b.v[0]);
+    EXPECT_EQ(a.v[1], b.v[1]);
+  }
 }
 
 TEST(Se3Test, QuaternionRepresentativeHasNonNegativeW) {
