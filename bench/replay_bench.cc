@@ -168,13 +168,15 @@ class RecordingReporter : public benchmark::ConsoleReporter {
       if (run.iterations == 0 || run.error_occurred) continue;
       seconds_[run.benchmark_name()] =
           run.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
+      cpu_seconds_[run.benchmark_name()] =
+          run.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
       const auto it = run.counters.find("items_per_second");
       if (it != run.counters.end()) rate_[run.benchmark_name()] = it->second.value;
       const auto s = run.counters.find("success_rate");
       if (s != run.counters.end()) success_[run.benchmark_name()] = s->second.value;
     }
   }
-  std::map<std::string, double> seconds_, rate_, success_;
+  std::map<std::string, double> seconds_, cpu_seconds_, rate_, success_;
 };
 
 }  // namespace
@@ -193,17 +195,24 @@ int main(int argc, char** argv) {
   const std::string all = fmt::format("BM_Replay/{}/real_time", cores);
   std::printf("\nSummary (synthetic open suturing in the training box, %d core(s)):\n", cores);
   if (r.count(one)) {
-    std::printf("  replay, 1 thread:        %10.0f poses/s  (%.3f us/pose; goal >= 2,000,000 "
-                "poses/s per core)\n",
-                r.at(one), 1e6 / r.at(one));
+    // One thread: its CPU time is the replay's (the wall clock also counts
+    // other processes on a shared machine).
+    const double cpu_rate = r.at(one) * sec.at(one) / reporter.cpu_seconds_.at(one);
+    std::printf("  replay, 1 thread:        %10.0f poses/s  (%.3f us/pose of CPU time; goal >= "
+                "2,000,000 poses/s per core; wall clock %.0f poses/s)\n",
+                cpu_rate, 1e6 / cpu_rate, r.at(one));
   }
   if (r.count(all) && r.count(one) && cores > 1) {
-    std::printf("  replay, %d threads:       %10.0f poses/s  (%.0f%% of linear scaling)\n",
+    std::printf("  replay, %d threads:       %10.0f poses/s  (wall clock; %.0f%% of linear "
+                "scaling of the 1-thread wall clock)\n",
                 cores, r.at(all), 100.0 * r.at(all) / (cores * r.at(one)));
   }
   if (r.count("BM_IkOnly") && r.count(one)) {
-    std::printf("  IK alone, 1 thread:      %10.0f poses/s  (replay overhead over IK: %.0f%%)\n",
-                r.at("BM_IkOnly"), 100.0 * (r.at("BM_IkOnly") / r.at(one) - 1.0));
+    // BM_IkOnly's rate is per CPU second already.
+    const double cpu_rate = r.at(one) * sec.at(one) / reporter.cpu_seconds_.at(one);
+    std::printf("  IK alone, 1 thread:      %10.0f poses/s  (CPU time; replay overhead over IK: "
+                "%.0f%%)\n",
+                r.at("BM_IkOnly"), 100.0 * (r.at("BM_IkOnly") / cpu_rate - 1.0));
   }
   if (r.count("BM_KdlIkSerial")) {
     std::printf("  KDL LMA serial IK:       %10.0f poses/s  (success %.1f%%)",
@@ -211,7 +220,11 @@ int main(int argc, char** argv) {
                 100.0 * (reporter.success_.count("BM_KdlIkSerial")
                              ? reporter.success_.at("BM_KdlIkSerial")
                              : 0.0));
-    if (r.count(one)) std::printf("; full replay is %.0fx faster", r.at(one) / r.at("BM_KdlIkSerial"));
+    if (r.count(one)) {
+      // KDL's rate is per CPU second (no UseRealTime), as is cpu_rate.
+      const double cpu_rate = r.at(one) * sec.at(one) / reporter.cpu_seconds_.at(one);
+      std::printf("; full replay is %.0fx faster (CPU time)", cpu_rate / r.at("BM_KdlIkSerial"));
+    }
     std::printf("\n");
   }
   for (const auto& [name, s] : sec) {

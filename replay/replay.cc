@@ -27,11 +27,23 @@ class SegmentBuilder {
   }
 
   // `active` for the sample at t; the worst sample has the smallest margin.
+  // Small enough to inline: most samples open no segment.
   void Step(bool active, double t_start, double t, double margin, double value) {
     if (!active) {
       Close();
       return;
     }
+    Extend(t_start, t, margin, value);
+  }
+  void SetStatus(const std::string& status) { status_ = status; }
+  void Close() {
+    if (open_) pending_ = true;
+    open_ = false;
+  }
+  bool open() const { return open_; }
+
+ private:
+  void Extend(double t_start, double t, double margin, double value) {
     if (!open_) {
       open_ = true;
       if (pending_ && t_start - current_.t_end <= gap_ && current_.status == status_) {
@@ -52,14 +64,6 @@ class SegmentBuilder {
       current_.worst = value;
     }
   }
-  void SetStatus(const std::string& status) { status_ = status; }
-  void Close() {
-    if (open_) pending_ = true;
-    open_ = false;
-  }
-  bool open() const { return open_; }
-
- private:
   void Flush() {
     if (pending_) out_->push_back(current_);
     pending_ = false;

@@ -55,7 +55,7 @@ int JointFromName(const std::string& name) {
 
 double HistogramBinWidth(int joint) { return IsLengthJoint(joint) ? 1e-3 : 5.0 * kPi / 180.0; }
 
-void JointStats::Add(double x) {
+void JointStats::AddSlow(double x) {
   ++count;
   min = std::min(min, x);
   max = std::max(max, x);

@@ -6,6 +6,7 @@
 #define RTW_REPLAY_STATISTICS_H_
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -41,7 +42,25 @@ struct JointStats {
   std::int64_t first_bin = 0;
   std::vector<std::int64_t> counts;
 
-  void Add(double x);
+  // Inline: replay adds every joint of every sample. The common case, a bin
+  // that exists, is the fast path; AddSlow grows the histogram.
+  void Add(double x) {
+    const double f = x / bin_width;
+    if (count > 0 && std::abs(f) < 1e15) {
+      double bin = static_cast<double>(static_cast<std::int64_t>(f));
+      if (bin > f) bin -= 1.0;  // floor
+      const double k = bin - static_cast<double>(first_bin);
+      if (k >= 0 && k < static_cast<double>(counts.size())) {
+        ++count;
+        if (x < min) min = x;
+        if (x > max) max = x;
+        ++counts[static_cast<std::size_t>(k)];
+        return;
+      }
+    }
+    AddSlow(x);
+  }
+  void AddSlow(double x);
   void Merge(const JointStats& other);
   double range() const { return count > 0 ? max - min : 0.0; }
 };

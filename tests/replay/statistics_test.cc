@@ -1,6 +1,8 @@
 // Joint statistics: fixed histogram grid, exact merging, JSON round trip.
 #include "replay/statistics.h"
 
+#include <cmath>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -30,6 +32,34 @@ TEST(StatisticsTest, HistogramBinsSitOnAFixedGrid) {
   EXPECT_DOUBLE_EQ(s.min, -0.0005);
   EXPECT_DOUBLE_EQ(s.max, 0.4019);
   EXPECT_DOUBLE_EQ(s.range(), 0.4024);
+}
+
+// Add's inline fast path and its growing slow path give the histogram of
+// the definition: bin floor(x / w), min, max, count, for values on both
+// sides of zero and on bin edges.
+TEST(StatisticsTest, AddCountsEverySampleInItsBin) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  JointStats s;
+  s.bin_width = HistogramBinWidth(static_cast<int>(Joint::kT6));
+  std::map<std::int64_t, std::int64_t> want;
+  double lo = 1e9, hi = -1e9;
+  for (int k = 0; k < 20000; ++k) {
+    const double x = k % 10 == 0 ? s.bin_width * std::round(u(rng) / s.bin_width) : u(rng);
+    s.Add(x);
+    ++want[static_cast<std::int64_t>(std::floor(x / s.bin_width))];
+    lo = std::min(lo, x);
+    hi = std::max(hi, x);
+  }
+  EXPECT_EQ(s.count, 20000);
+  EXPECT_EQ(s.min, lo);
+  EXPECT_EQ(s.max, hi);
+  ASSERT_EQ(s.first_bin, want.begin()->first);
+  ASSERT_EQ(static_cast<std::int64_t>(s.counts.size()), want.rbegin()->first - s.first_bin + 1);
+  for (std::size_t i = 0; i < s.counts.size(); ++i) {
+    const auto it = want.find(s.first_bin + static_cast<std::int64_t>(i));
+    EXPECT_EQ(s.counts[i], it == want.end() ? 0 : it->second) << "bin " << s.first_bin + i;
+  }
 }
 
 TEST(StatisticsTest, MergeEqualsOneRun) {
