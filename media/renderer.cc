@@ -34,7 +34,17 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
   }
   model->vis.global.offwidth = std::max(model->vis.global.offwidth, width);
   model->vis.global.offheight = std::max(model->vis.global.offheight, height);
-  if (quality == Quality::kFast) model->vis.quality.offsamples = 0;
+  if (quality == Quality::kFast) {
+    model->vis.quality.offsamples = 0;
+    // Coarser built-in shapes. llvmpipe spends most of a frame on vertex
+    // work, and the defaults (28 slices, 16 stacks) make every sphere,
+    // capsule and cylinder ~900 triangles: the tool-tip traces alone are
+    // hundreds of capsules. At video sizes 12 x 6 looks the same and halves
+    // the time per frame.
+    model->vis.quality.numslices = std::min(model->vis.quality.numslices, kFastSlices);
+    model->vis.quality.numstacks = std::min(model->vis.quality.numstacks, kFastStacks);
+    model->vis.quality.numquads = std::min(model->vis.quality.numquads, kFastQuads);
+  }
   mjv_defaultScene(&scene_);
   mjv_defaultOption(&option_);
   mjr_defaultContext(&context_);

@@ -43,14 +43,18 @@ struct Overlay {
 using SceneDecorator = std::function<void(mjvScene*)>;
 
 // kFast: no shadows, reflections or multisampling (what llvmpipe renders at
-// video rates; shadows alone cost ~4x); kFull: the model's own settings.
+// video rates; shadows alone cost ~4x) and built-in shapes tessellated at
+// most kFastSlices x kFastStacks (box faces kFastQuads); kFull: the model's
+// own settings.
 enum class Quality { kFast, kFull };
+inline constexpr int kFastSlices = 12, kFastStacks = 6, kFastQuads = 2;
 
 class Renderer {
  public:
   // Creates the OSMesa context and MuJoCo's rendering context for `model`.
   // Raises the model's offscreen buffer to width x height if it is smaller
-  // (and, for kFast, sets its offscreen multisampling to 0).
+  // (and, for kFast, sets its offscreen multisampling to 0 and lowers its
+  // tessellation, vis.quality, to the kFast limits).
   // Throws std::runtime_error when no OpenGL context can be made.
   Renderer(mjModel* model, int width, int height, int max_geoms = 20000,
            Quality quality = Quality::kFast);

@@ -10,7 +10,12 @@ cd "$(dirname "$0")/.."
 bash scripts/build.sh
 out=${OUT:-out}
 mkdir -p "$out"
+start=$SECONDS
 build/rtwin replay data/trials/synth_target1_seed1.csv --sim --out "$out/replay"
+replayed=$SECONDS
+# The render's default quality, fast: no shadows or antialiasing and coarser
+# built-in shapes, about 40 ms of CPU per side-by-side frame on llvmpipe.
 build/rtwin render --replay "$out/replay" --camera both --width 480 --height 360 --fps 15 \
   --out "$out/replay.mp4" --stats "$out/render_stats.json"
+echo "[demo] replay $((replayed - start)) s, video $((SECONDS - replayed)) s after the build"
 echo "[demo] report: $out/replay/report.json, plots: $out/replay/*.png, video: $out/replay.mp4"

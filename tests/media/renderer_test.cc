@@ -1,5 +1,7 @@
 #include "media/renderer.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "twin/model.h"
@@ -64,6 +66,36 @@ TEST(RendererTest, TheRobotAndThePadAreVisible) {
   EXPECT_GT(pad / n, 0.03) << "pad pixels " << pad;
   EXPECT_GT(left / n, 0.02) << "left arm pixels " << left;
   EXPECT_GT(right / n, 0.02) << "right arm pixels " << right;
+}
+
+TEST(RendererTest, FastQualityCoarsensShapesAndStillDrawsTheScene) {
+  Scene s = Home("scene_training_box.xml");
+  twin::ModelPtr full_model = twin::LoadModel(kMjcf + "scene_training_box.xml");
+  const mjVisual defaults = full_model->vis;
+  ASSERT_GT(defaults.quality.numslices, kFastSlices) << "the test needs finer defaults";
+  Renderer fast(s.model.get(), 160, 120, 20000, Quality::kFast);
+  EXPECT_EQ(s.model->vis.quality.numslices, kFastSlices);
+  EXPECT_EQ(s.model->vis.quality.numstacks, kFastStacks);
+  EXPECT_EQ(s.model->vis.quality.offsamples, 0);
+  Renderer full(full_model.get(), 160, 120, 20000, Quality::kFull);
+  EXPECT_EQ(full_model->vis.quality.numslices, defaults.quality.numslices);
+  EXPECT_EQ(full_model->vis.quality.numstacks, defaults.quality.numstacks);
+  // The same view in both qualities: different pixels (no shadows, facets),
+  // the same objects where they were (segmentation ids agree almost
+  // everywhere; only silhouettes of the coarser shapes move).
+  const mjvCamera cam = FixedCamera(s.model.get(), "laparoscope");
+  Image a, b;
+  fast.Render(s.data.get(), cam, &a);
+  full.Render(s.data.get(), cam, &b);
+  ASSERT_EQ(a.rgb.size(), b.rgb.size());
+  EXPECT_NE(a.rgb, b.rgb);
+  std::vector<int> ids_fast, ids_full, types;
+  fast.RenderSegmentation(s.data.get(), cam, &ids_fast, &types);
+  full.RenderSegmentation(s.data.get(), cam, &ids_full, &types);
+  ASSERT_EQ(ids_fast.size(), ids_full.size());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < ids_fast.size(); ++i) same += ids_fast[i] == ids_full[i];
+  EXPECT_GT(static_cast<double>(same) / ids_fast.size(), 0.97);
 }
 
 TEST(RendererTest, SameStateGivesIdenticalFrames) {
