@@ -1,33 +1,19 @@
-// The reachable workspace of the gross stage (thesis Fig. 2.11): the region of
-// wrist-centre positions bounded by the six surfaces of minimum and maximum
-// leg length, sampled densely, and the subset from which the grasper can
-// point within a cone around a given direction.
+// Drawing of the gross stage's reachable workspace (src/gross_stage_workspace.h)
+// in a MuJoCo scene.
 #ifndef RTW_MEDIA_WORKSPACE_H_
 #define RTW_MEDIA_WORKSPACE_H_
 
 #include <vector>
 
-#include <Eigen/Core>
 #include <mujoco/mujoco.h>
 
-#include "src/geometry.h"
+#include "src/gross_stage_workspace.h"
 
 namespace rtw::media {
 
-struct WorkspacePoint {
-  Eigen::Vector3d p_W;  // wrist centre in the world (m)
-  bool in_cone = false;  // the grasper can point within the cone from here
-};
-
-// Samples leg lengths on a grid of `per_leg`^3 points over the strokes, solves
-// the FK (zero gross rotation, yaw and roll) and keeps the converged
-// configurations with positive insertion. The grasper's reachable directions
-// are the cone of half-angle yaw_max around the shaft (roll turns it fully), so
-// a point is in the cone set when angle(shaft, axis_W) <= yaw_max + half_angle.
-std::vector<WorkspacePoint> GrossStageWorkspace(const SlaveGeometry& geometry,
-                                                const Pose<double>& X_WB, int per_leg,
-                                                const Eigen::Vector3d& axis_W,
-                                                double half_angle);
+// The workspace itself is kinematics and lives in core.
+using rtw::GrossStageWorkspace;
+using rtw::WorkspacePoint;
 
 // Adds the points to a scene as small spheres (green: in the cone, grey:
 // reachable only), as many as the scene has room for.

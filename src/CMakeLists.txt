@@ -5,6 +5,7 @@ add_library(rtw_core
   demo_trajectory.cc
   geometry.cc
   geometry_io.cc
+  gross_stage_workspace.cc
   json_file.cc
   kinematics.cc
   training_box.cc
