@@ -9,6 +9,10 @@ cd "$(dirname "$0")/.."
 # 4.1.0 is on PyPI but its mujoco-core==4.1.0 dependency is not, so 4.0.1.
 MUJOCO_VERSION=4.0.1
 MATPLOTLIB_VERSION=3.9.2
+# Test-time oracle and benchmark peer of rtw::control (never linked: SLICOT is GPL).
+CONTROL_VERSION=0.10.2
+SLYCOT_VERSION=0.7.1
+SCIPY_VERSION=1.17.1
 
 APT_PACKAGES=(
   cmake g++ make ninja-build pkg-config git
@@ -17,6 +21,7 @@ APT_PACKAGES=(
   libosmesa6-dev ffmpeg
   libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev libkdl-parser-dev
+  liblapack-dev libblas-dev
   nlohmann-json3-dev libcli11-dev libfmt-dev
   python3 python3-venv python3-pip
 )
@@ -45,15 +50,18 @@ if [ ! -x .venv/bin/python ]; then
   echo "[install_deps] creating .venv"
   "$PY" -m venv .venv
 fi
-want="mujoco==${MUJOCO_VERSION} matplotlib==${MATPLOTLIB_VERSION}"
-if ! .venv/bin/python - "$MUJOCO_VERSION" "$MATPLOTLIB_VERSION" <<'PYEOF' 2>/dev/null
+want="mujoco==${MUJOCO_VERSION} matplotlib==${MATPLOTLIB_VERSION} control==${CONTROL_VERSION} slycot==${SLYCOT_VERSION} scipy==${SCIPY_VERSION}"
+if ! .venv/bin/python - "$MUJOCO_VERSION" "$MATPLOTLIB_VERSION" "$CONTROL_VERSION" "$SLYCOT_VERSION" "$SCIPY_VERSION" <<'PYEOF' 2>/dev/null
 import sys
 from importlib.metadata import version
 assert version("mujoco") == sys.argv[1]
 assert version("matplotlib") == sys.argv[2]
+assert version("control") == sys.argv[3]
+assert version("slycot") == sys.argv[4]
+assert version("scipy") == sys.argv[5]
 PYEOF
 then
   echo "[install_deps] pip: installing ${want}"
-  .venv/bin/python -m pip install -q --disable-pip-version-check ${want}
+  .venv/bin/python -m pip install -q --disable-pip-version-check --only-binary=slycot ${want}
 fi
 echo "[install_deps] ok (mujoco ${MUJOCO_VERSION})"

@@ -83,3 +83,9 @@ rtw_test(calibration calibration_commands fmt::fmt nlohmann_json::nlohmann_json)
 add_dependencies(calibration_calibration_commands_test rtwin)
 rtw_test(calibration tissue rtw::calibration)
 rtw_test(calibration dynamics rtw::calibration)
+
+# rtw::control (control/): LTI numerics against analytic values and against
+# python-control + slycot (scripts/control_oracle.py in .venv).
+foreach(t state_space transfer_function norms lyapunov balanced_truncation discrete)
+  rtw_test(control ${t} rtw::control nlohmann_json::nlohmann_json)
+endforeach()

@@ -1,0 +1,93 @@
+#include "control/discrete.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+namespace rtw::control {
+
+StateSpace DiscretizeZoh(const StateSpace& g, double t) {
+  if (!(t > 0.0) || !std::isfinite(t)) throw std::invalid_argument("DiscretizeZoh: sample time must be > 0");
+  if (g.discrete()) throw std::invalid_argument("DiscretizeZoh: the system is already discrete");
+  const int n = g.states(), m = g.inputs();
+  Eigen::MatrixXd big = Eigen::MatrixXd::Zero(n + m, n + m);
+  big.topLeftCorner(n, n) = g.A * t;
+  big.topRightCorner(n, m) = g.B * t;
+  const Eigen::MatrixXd e = big.exp();
+  return StateSpace(e.topLeftCorner(n, n), e.topRightCorner(n, m), g.C, g.D, t);
+}
+
+VanLoanResult VanLoanDiscretize(const Eigen::MatrixXd& a, const Eigen::MatrixXd& g,
+                                const Eigen::MatrixXd& qc, double t) {
+  const auto n = a.rows();
+  if (a.cols() != n || g.rows() != n || qc.rows() != g.cols() || qc.cols() != g.cols()) {
+    throw std::invalid_argument("VanLoanDiscretize: shapes of A, G, Qc do not match");
+  }
+  if (!(t > 0.0) || !std::isfinite(t)) throw std::invalid_argument("VanLoanDiscretize: sample time must be > 0");
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(2 * n, 2 * n);
+  m.topLeftCorner(n, n) = -a * t;
+  m.topRightCorner(n, n) = g * qc * g.transpose() * t;
+  m.bottomRightCorner(n, n) = a.transpose() * t;
+  const Eigen::MatrixXd e = m.exp();
+  VanLoanResult r;
+  r.ad = e.bottomRightCorner(n, n).transpose();
+  r.qd = r.ad * e.topRightCorner(n, n);
+  r.qd = 0.5 * (r.qd + r.qd.transpose());
+  return r;
+}
+
+Eigen::MatrixXd SolveDare(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
+                          const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
+                          const DareOptions& opt) {
+  const auto n = a.rows(), m = b.cols();
+  if (a.cols() != n || b.rows() != n || q.rows() != n || q.cols() != n || r.rows() != m ||
+      r.cols() != m) {
+    throw std::invalid_argument("SolveDare: shapes of A, B, Q, R do not match");
+  }
+  if (!a.allFinite() || !b.allFinite() || !q.allFinite() || !r.allFinite()) {
+    throw std::invalid_argument("SolveDare: non-finite entry");
+  }
+  const Eigen::LLT<Eigen::MatrixXd> rl(0.5 * (r + r.transpose()));
+  if (rl.info() != Eigen::Success) throw std::invalid_argument("SolveDare: R is not positive definite");
+  // SDA: A0 = A, G0 = B R^-1 B', H0 = Q;  W = I + G H;
+  // A+ = A W^-1 A, G+ = G + A W^-1 G A', H+ = H + A' H W^-1 A;  H -> X.
+  Eigen::MatrixXd ak = a, gk = b * rl.solve(b.transpose()), hk = 0.5 * (q + q.transpose());
+  const Eigen::MatrixXd id = Eigen::MatrixXd::Identity(n, n);
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    const Eigen::PartialPivLU<Eigen::MatrixXd> w(id + gk * hk);
+    const Eigen::MatrixXd wa = w.solve(ak);   // W^-1 A
+    const Eigen::MatrixXd wg = w.solve(gk);   // W^-1 G
+    const Eigen::MatrixXd h_next = hk + ak.transpose() * hk * wa;
+    const Eigen::MatrixXd g_next = gk + ak * wg * ak.transpose();
+    const Eigen::MatrixXd a_next = ak * wa;
+    if (!h_next.allFinite() || !g_next.allFinite() || !a_next.allFinite()) break;
+    const double change = (h_next - hk).norm();
+    hk = 0.5 * (h_next + h_next.transpose());
+    gk = 0.5 * (g_next + g_next.transpose());
+    ak = a_next;
+    if (change <= opt.tolerance * std::max(1e-300, hk.norm())) {
+      // The stabilising solution makes A - B K Schur stable.
+      const Eigen::MatrixXd k = (r + b.transpose() * hk * b).ldlt().solve(b.transpose() * hk * a);
+      if (!(Eigenvalues(a - b * k).cwiseAbs().maxCoeff() < 1.0)) break;
+      return hk;
+    }
+  }
+  throw std::runtime_error("SolveDare: the doubling iteration did not converge (is (A, B) stabilisable and (A, Q) detectable?)");
+}
+
+KalmanResult SteadyKalman(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c,
+                          const Eigen::MatrixXd& q, const Eigen::MatrixXd& r) {
+  if (c.cols() != a.rows()) throw std::invalid_argument("SteadyKalman: C columns != states");
+  KalmanResult k;
+  // The filter DARE is the control DARE of the dual (A', C').
+  k.p_prior = SolveDare(a.transpose(), c.transpose(), q, r);
+  const Eigen::MatrixXd s = c * k.p_prior * c.transpose() + r;
+  k.gain = s.ldlt().solve(c * k.p_prior).transpose();
+  k.p_post = k.p_prior - k.gain * c * k.p_prior;
+  k.p_post = 0.5 * (k.p_post + k.p_post.transpose());
+  return k;
+}
+
+}  // namespace rtw::control

@@ -1,0 +1,84 @@
+#include "control/norms.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "control/transfer_function.h"
+#include "tests/control/oracle.h"
+
+namespace rtw::control {
+namespace {
+
+using testing::RelErr;
+
+StateSpace SecondOrder(double wn, double zeta) {
+  return TransferFunction(Polynomial::Constant(wn * wn),
+                          Polynomial::FromDescending({1.0, 2 * zeta * wn, wn * wn}))
+      .ToStateSpace();
+}
+
+TEST(NormsTest, FirstOrderLagAnalytic) {
+  for (double a : {0.01, 1.0, 250.0}) {
+    const StateSpace g = TransferFunction(Polynomial::Constant(1.0), Polynomial::Linear(a, 1.0)).ToStateSpace();
+    const HinfResult h = HinfNorm(g);
+    EXPECT_LT(RelErr(h.norm, 1.0 / a), 1e-9) << a;
+    EXPECT_NEAR(h.peak_frequency, 0.0, 1e-12);
+    EXPECT_LT(RelErr(H2Norm(g), 1.0 / std::sqrt(2.0 * a)), 1e-12) << a;
+  }
+}
+
+TEST(NormsTest, SecondOrderResonancePeak) {
+  for (double zeta : {0.5, 0.1, 0.01, 0.001}) {
+    const double wn = 60.0;
+    const HinfResult h = HinfNorm(SecondOrder(wn, zeta));
+    const double peak = 1.0 / (2.0 * zeta * std::sqrt(1.0 - zeta * zeta));
+    EXPECT_LT(RelErr(h.norm, peak), 1e-9) << zeta;
+    EXPECT_LT(RelErr(h.peak_frequency, wn * std::sqrt(1.0 - 2.0 * zeta * zeta)), 1e-4) << zeta;
+    EXPECT_LT(RelErr(H2Norm(SecondOrder(wn, zeta)), std::sqrt(wn / (4.0 * zeta))), 1e-10) << zeta;
+  }
+  // Above 1/sqrt(2) damping there is no resonance: the peak is the DC gain 1.
+  EXPECT_LT(RelErr(HinfNorm(SecondOrder(10.0, 0.9)).norm, 1.0), 1e-12);
+}
+
+TEST(NormsTest, UnstableAndImproperCases) {
+  const StateSpace unstable = TransferFunction(Polynomial::Constant(1), Polynomial::Linear(-1, 1)).ToStateSpace();
+  EXPECT_TRUE(std::isinf(HinfNorm(unstable).norm));
+  EXPECT_TRUE(std::isinf(H2Norm(unstable)));
+  const StateSpace biproper = TransferFunction(Polynomial::Linear(1, 2), Polynomial::Linear(1, 1)).ToStateSpace();
+  EXPECT_TRUE(std::isinf(H2Norm(biproper)));
+  EXPECT_LT(RelErr(HinfNorm(biproper).norm, 2.0), 1e-9);  // (2s+1)/(s+1): sup at w -> inf
+}
+
+TEST(NormsTest, MatchesSlycotOnRandomSystems) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const StateSpace g = testing::RandomStable(12 + 4 * seed, 2, 3, seed);
+    nlohmann::json req = testing::SystemJson(g);
+    req["op"] = "hinf";
+    const nlohmann::json o = testing::RunOracle(req);
+    ASSERT_FALSE(o.is_null());
+    const HinfResult h = HinfNorm(g);
+    EXPECT_LT(RelErr(h.norm, o["norm"].get<double>()), 1e-8) << seed;
+    // H2 needs D = 0.
+    StateSpace g0 = g;
+    g0.D.setZero();
+    req = testing::SystemJson(g0);
+    req["op"] = "h2";
+    const nlohmann::json o2 = testing::RunOracle(req);
+    ASSERT_FALSE(o2.is_null());
+    EXPECT_LT(RelErr(H2Norm(g0), o2["norm"].get<double>()), 1e-8) << seed;
+  }
+}
+
+TEST(NormsTest, DiscreteH2OfADelayLine) {
+  // y[k] = u[k-1] + 0.5 u[k-2]: impulse response energy 1 + 0.25.
+  Eigen::MatrixXd a(2, 2), b(2, 1), c(1, 2), d(1, 1);
+  a << 0, 0, 1, 0;
+  b << 1, 0;
+  c << 1, 0.5;
+  d << 0.0;
+  EXPECT_LT(RelErr(H2Norm(StateSpace(a, b, c, d, 0.1)), std::sqrt(1.25)), 1e-14);
+}
+
+}  // namespace
+}  // namespace rtw::control

@@ -1,0 +1,88 @@
+#include "control/state_space.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "control/transfer_function.h"
+#include "tests/control/oracle.h"
+
+namespace rtw::control {
+namespace {
+
+using C = std::complex<double>;
+
+TransferFunction Tf(std::vector<double> num_desc, std::vector<double> den_desc) {
+  return TransferFunction(Polynomial::FromDescending(num_desc), Polynomial::FromDescending(den_desc));
+}
+
+TEST(StateSpaceTest, RejectsBadShapesAndNaN) {
+  EXPECT_THROW(StateSpace(Eigen::MatrixXd::Zero(2, 3), Eigen::MatrixXd::Zero(2, 1),
+                          Eigen::MatrixXd::Zero(1, 2), Eigen::MatrixXd::Zero(1, 1)),
+               std::invalid_argument);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Identity(2, 2);
+  a(0, 1) = std::nan("");
+  EXPECT_THROW(StateSpace(a, Eigen::MatrixXd::Zero(2, 1), Eigen::MatrixXd::Zero(1, 2),
+                          Eigen::MatrixXd::Zero(1, 1)),
+               std::invalid_argument);
+}
+
+TEST(StateSpaceTest, SeriesParallelFeedbackMatchTransferFunctionAlgebra) {
+  const TransferFunction g1 = Tf({1, 2}, {1, 3, 5});
+  const TransferFunction g2 = Tf({4}, {1, 7});
+  const StateSpace s1 = g1.ToStateSpace(), s2 = g2.ToStateSpace();
+  const StateSpace ser = Series(s1, s2), par = Parallel(s1, s2), fb = Feedback(s1, s2, -1),
+                   pfb = Feedback(s1, s2, +1);
+  for (double w : {0.0, 0.3, 1.0, 4.0, 50.0}) {
+    const C s(0.0, w);
+    EXPECT_LT(std::abs(Evaluate(ser, s)(0, 0) - g1(s) * g2(s)), 1e-12 * std::abs(g1(s) * g2(s)));
+    EXPECT_LT(std::abs(Evaluate(par, s)(0, 0) - (g1(s) + g2(s))), 1e-12 * std::abs(g1(s) + g2(s)));
+    const C closed = g1(s) / (1.0 + g1(s) * g2(s));
+    EXPECT_LT(std::abs(Evaluate(fb, s)(0, 0) - closed), 1e-12 * std::abs(closed));
+    EXPECT_LT(std::abs(Evaluate(fb, s)(0, 0) - Feedback(g1, g2)(s)), 1e-12 * std::abs(closed));
+    const C pos = g1(s) / (1.0 - g1(s) * g2(s));
+    EXPECT_LT(std::abs(Evaluate(pfb, s)(0, 0) - pos), 1e-12 * std::abs(pos));
+  }
+}
+
+TEST(StateSpaceTest, FeedbackWithDirectFeedthroughAndSingularLoop) {
+  const StateSpace g = Tf({2, 1}, {1, 4}).ToStateSpace();  // biproper, D = 2
+  const StateSpace k = StateSpace::Gain(Eigen::MatrixXd::Constant(1, 1, 0.5));
+  const StateSpace fb = Feedback(g, k);
+  const C s(0.0, 2.0);
+  const C gs = (2.0 * s + 1.0) / (s + 4.0);
+  EXPECT_LT(std::abs(Evaluate(fb, s)(0, 0) - gs / (1.0 + 0.5 * gs)), 1e-13);
+  // u = r + (+1) * 0.5 y with D = 2: I - Dg Dh = 0, no solution.
+  EXPECT_THROW(Feedback(g, k, +1), std::invalid_argument);
+}
+
+TEST(StateSpaceTest, PolesAndStability) {
+  const StateSpace g = Tf({1}, {1, 3, 2}).ToStateSpace();  // poles -1, -2
+  Eigen::VectorXcd p = Poles(g);
+  std::vector<double> re = {p[0].real(), p[1].real()};
+  std::sort(re.begin(), re.end());
+  EXPECT_NEAR(re[0], -2.0, 1e-12);
+  EXPECT_NEAR(re[1], -1.0, 1e-12);
+  EXPECT_TRUE(IsStable(g));
+  EXPECT_FALSE(IsStable(Tf({1}, {1, -1, 2}).ToStateSpace()));
+  EXPECT_FALSE(IsStable(Tf({1}, {1, 0}).ToStateSpace()));  // integrator: not asymptotically stable
+}
+
+TEST(StateSpaceTest, HessenbergFrequencyResponseMatchesDenseSolve) {
+  const StateSpace g = testing::RandomStable(40, 2, 3, 7);
+  const FrequencyResponse fr(g);
+  for (double w : {0.0, 0.01, 0.7, 3.0, 100.0}) {
+    const Eigen::MatrixXcd a = fr.AtFrequency(w), b = Evaluate(g, C(0.0, w));
+    EXPECT_LT((a - b).norm(), 1e-10 * b.norm()) << w;
+  }
+  // Discrete: z = exp(j w T).
+  StateSpace d = g;
+  d.A = 0.1 * Eigen::MatrixXd::Identity(40, 40) + 0.01 * g.A;
+  d.sample_time = 0.01;
+  const FrequencyResponse frd(d);
+  const C z = std::exp(C(0.0, 30.0 * 0.01));
+  EXPECT_LT((frd.AtFrequency(30.0) - Evaluate(d, z)).norm(), 1e-10 * Evaluate(d, z).norm());
+}
+
+}  // namespace
+}  // namespace rtw::control
