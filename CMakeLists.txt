@@ -37,6 +37,7 @@ add_subdirectory(replay)
 add_subdirectory(calibration)
 add_subdirectory(media)
 add_subdirectory(control)
+add_subdirectory(teleop)
 
 # The thin command-line front end: build/rtwin.
 add_executable(rtwin

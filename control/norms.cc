@@ -49,8 +49,14 @@ HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
   const size_t probes = std::min<size_t>(cand.size(), 30);
   for (size_t i = 0; i < probes; ++i) probe(cand[i].second);
   if (lb == 0.0) {
-    // G == 0 on all probes: test any tiny level.
-    lb = 1e-300;
+    probe(1.0);
+    for (const auto& p : poles) probe(std::abs(p) + 1.0);
+  }
+  if (lb == 0.0) {
+    // A rational G that vanishes at all these points is zero.
+    r.norm = 0.0;
+    r.peak_frequency = 0.0;
+    return r;
   }
   const Eigen::MatrixXd& A = g.A;
   const Eigen::MatrixXd& B = g.B;

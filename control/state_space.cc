@@ -117,6 +117,8 @@ StateSpace Feedback(const StateSpace& g, const StateSpace& h, int sign) {
 Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a_in) {
   const int n = static_cast<int>(a_in.rows());
   if (n == 0) return Eigen::VectorXcd(0);
+  // LAPACK's xerbla would end the process on NaN input.
+  if (!a_in.allFinite()) throw std::invalid_argument("Eigenvalues: non-finite matrix entry");
   Eigen::MatrixXd a = a_in;
   Eigen::VectorXd wr(n), wi(n);
   int lwork = -1, info = 0, one = 1;

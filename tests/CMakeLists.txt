@@ -89,3 +89,8 @@ rtw_test(calibration dynamics rtw::calibration)
 foreach(t state_space transfer_function norms lyapunov balanced_truncation discrete)
   rtw_test(control ${t} rtw::control nlohmann_json::nlohmann_json)
 endforeach()
+
+# rtw::teleop (teleop/): two-port, measures, model files, design, Kalman.
+foreach(t two_port model kalman_compare design)
+  rtw_test(teleop ${t} rtw::teleop)
+endforeach()

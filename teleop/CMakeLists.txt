@@ -1,0 +1,12 @@
+# rtw::teleop: the 1-DOF two-port of thesis chapter 4 (docs/teleop.md):
+# PERR/KFF/P+FF measures, design search, alpha-curve, Kalman sensor comparison.
+add_library(rtw_teleop
+  design.cc
+  kalman_compare.cc
+  model.cc
+  two_port.cc)
+add_library(rtw::teleop ALIAS rtw_teleop)
+target_include_directories(rtw_teleop PUBLIC "${PROJECT_SOURCE_DIR}")
+find_package(Threads REQUIRED)
+target_link_libraries(rtw_teleop PUBLIC rtw::control rtw::core nlohmann_json::nlohmann_json Threads::Threads
+                      PRIVATE rtw_warnings)

@@ -1,0 +1,300 @@
+#include "teleop/design.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include "control/norms.h"
+
+namespace rtw::teleop {
+namespace {
+
+// The search keeps this margin below 1 on its estimated norms, so that the
+// exact norms of its answer are <= 1.
+constexpr double kLimit = 1.0 - 1e-6;
+
+double LogLerp(double lo, double hi, int i, int n) {
+  return n <= 1 ? std::sqrt(lo * hi) : lo * std::pow(hi / lo, static_cast<double>(i) / (n - 1));
+}
+
+// Everything the search knows about one (kp, kd).
+struct Candidate {
+  double kp = 0, kd = 0, kf = 0;
+  double tracking = 0;
+  double fid_per_kf = 0;  // worst-case fidelity at kf = 1
+  double objective = 0;   // to minimise: -fidelity if feasible, else 1e3 + violation
+  double violation = 0;
+  bool feasible = false;
+};
+
+class Searcher {
+ public:
+  Searcher(const Model& m, double alpha) : m_(m), alpha_(alpha), peaks_(m) {}
+
+  double RobustNorm(double kp, double kd, double kf) {
+    ++evaluations_;
+    return peaks_.RobustStability(Gains{kp, kd, kf, alpha_});
+  }
+
+  Candidate At(double kp, double kd) {
+    Candidate c;
+    c.kp = kp;
+    c.kd = kd;
+    ++evaluations_;
+    c.tracking = peaks_.Tracking(Gains{kp, kd, 1.0, alpha_});
+    const double track_excess = std::max(0.0, c.tracking - kLimit);
+    // The largest kf in [kf_min, kf_max] with ||W_u T|| <= 1 (bisection in log kf).
+    double lo = m_.kf_min, hi = m_.kf_max;
+    const double r_lo = RobustNorm(kp, kd, lo);
+    double stab_excess = 0.0;
+    if (!(r_lo <= kLimit)) {
+      c.kf = lo;
+      stab_excess = std::isfinite(r_lo) ? r_lo - kLimit : 10.0;
+    } else if (RobustNorm(kp, kd, hi) <= kLimit) {
+      c.kf = hi;
+    } else {
+      while (std::log(hi / lo) > 2e-3) {
+        const double mid = std::sqrt(lo * hi);
+        (RobustNorm(kp, kd, mid) <= kLimit ? lo : hi) = mid;
+      }
+      c.kf = lo;
+    }
+    double worst = std::numeric_limits<double>::infinity();
+    for (double k : FidelitySetStiffnesses(m_)) {
+      worst = std::min(worst, Fidelity(m_, Gains{kp, kd, 1.0, alpha_}, Impedance{k, m_.fid_tau}));
+    }
+    c.fid_per_kf = worst;
+    c.violation = track_excess + stab_excess;
+    c.feasible = c.violation == 0.0;
+    c.objective = c.feasible ? -c.kf * worst : 1e3 + c.violation;
+    return c;
+  }
+
+  // Nelder-Mead in (log kp, log kd), clamped to the box.
+  Candidate Refine(const Candidate& start, double step_kp, double step_kd, int iterations) {
+    auto eval = [&](const Eigen::Vector2d& x) {
+      const double kp = std::clamp(std::exp(x[0]), m_.kp_min, m_.kp_max);
+      const double kd = std::clamp(std::exp(x[1]), m_.kd_min, m_.kd_max);
+      return At(kp, kd);
+    };
+    std::vector<Eigen::Vector2d> xs = {{std::log(start.kp), std::log(start.kd)}};
+    xs.push_back(xs[0] + Eigen::Vector2d(step_kp, 0));
+    xs.push_back(xs[0] + Eigen::Vector2d(0, step_kd));
+    std::vector<Candidate> cs = {start, eval(xs[1]), eval(xs[2])};
+    for (int it = 0; it < iterations; ++it) {
+      std::vector<int> idx = {0, 1, 2};
+      std::sort(idx.begin(), idx.end(), [&](int a, int b) { return cs[a].objective < cs[b].objective; });
+      std::vector<Eigen::Vector2d> x2 = {xs[idx[0]], xs[idx[1]], xs[idx[2]]};
+      std::vector<Candidate> c2 = {cs[idx[0]], cs[idx[1]], cs[idx[2]]};
+      xs = x2;
+      cs = c2;
+      if ((xs[2] - xs[0]).norm() < 1e-3 && (xs[1] - xs[0]).norm() < 1e-3) break;
+      const Eigen::Vector2d centroid = 0.5 * (xs[0] + xs[1]);
+      const Eigen::Vector2d xr = centroid + (centroid - xs[2]);
+      const Candidate cr = eval(xr);
+      if (cr.objective < cs[0].objective) {
+        const Eigen::Vector2d xe = centroid + 2.0 * (centroid - xs[2]);
+        const Candidate ce = eval(xe);
+        if (ce.objective < cr.objective) {
+          xs[2] = xe;
+          cs[2] = ce;
+        } else {
+          xs[2] = xr;
+          cs[2] = cr;
+        }
+      } else if (cr.objective < cs[1].objective) {
+        xs[2] = xr;
+        cs[2] = cr;
+      } else {
+        const Eigen::Vector2d xc = centroid + 0.5 * (xs[2] - centroid);
+        const Candidate cc = eval(xc);
+        if (cc.objective < cs[2].objective) {
+          xs[2] = xc;
+          cs[2] = cc;
+        } else {
+          for (int k = 1; k < 3; ++k) {
+            xs[k] = xs[0] + 0.5 * (xs[k] - xs[0]);
+            cs[k] = eval(xs[k]);
+          }
+        }
+      }
+    }
+    int best = 0;
+    for (int k = 1; k < 3; ++k) {
+      if (cs[k].objective < cs[best].objective) best = k;
+    }
+    return cs[best];
+  }
+
+  long evaluations() const { return evaluations_; }
+
+ private:
+  const Model& m_;
+  double alpha_;
+  PeakEstimator peaks_;
+  long evaluations_ = 0;
+};
+
+}  // namespace
+
+DesignResult Design(const Model& m, Architecture arch, double alpha, const DesignOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DesignResult r;
+  r.arch = arch;
+  r.alpha = arch == Architecture::kPerr ? 0.0 : arch == Architecture::kKff ? 1.0 : alpha;
+  if (!(r.alpha >= 0.0 && r.alpha <= 1.0)) throw std::invalid_argument("alpha must be in [0, 1]");
+  Searcher s(m, r.alpha);
+  std::vector<Candidate> grid;
+  for (int i = 0; i < opt.kp_points; ++i) {
+    for (int j = 0; j < opt.kd_points; ++j) {
+      grid.push_back(s.At(LogLerp(m.kp_min, m.kp_max, i, opt.kp_points), LogLerp(m.kd_min, m.kd_max, j, opt.kd_points)));
+    }
+  }
+  std::sort(grid.begin(), grid.end(), [](const Candidate& a, const Candidate& b) { return a.objective < b.objective; });
+  const double step_kp = std::log(m.kp_max / m.kp_min) / std::max(1, opt.kp_points - 1);
+  const double step_kd = std::log(m.kd_max / m.kd_min) / std::max(1, opt.kd_points - 1);
+  Candidate best = grid.front();
+  for (int k = 0; k < std::min<int>(opt.starts, static_cast<int>(grid.size())); ++k) {
+    const Candidate c = s.Refine(grid[k], 0.5 * step_kp, 0.5 * step_kd, opt.local_iterations);
+    if (c.objective < best.objective) best = c;
+  }
+  r.gains = Gains{best.kp, best.kd, best.kf, r.alpha};
+  r.measures = Evaluate(m, r.gains);
+  // The search used grid estimates (lower bounds): if the exact robust norm
+  // is above 1, back kf off along the ray by bisection on the exact norm.
+  if (best.feasible && !r.measures.feasible && r.measures.tracking <= 1.0) {
+    double lo = best.kf * 0.5, hi = best.kf;
+    for (int k = 0; k < 20 && !Evaluate(m, Gains{best.kp, best.kd, lo, r.alpha}).feasible; ++k) lo *= 0.5;
+    for (int k = 0; k < 12; ++k) {
+      const double mid = std::sqrt(lo * hi);
+      (Evaluate(m, Gains{best.kp, best.kd, mid, r.alpha}).feasible ? lo : hi) = mid;
+    }
+    r.gains.kf = lo;
+    r.measures = Evaluate(m, r.gains);
+  }
+  r.feasible = r.measures.feasible;
+  r.evaluations = s.evaluations();
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+nlohmann::json DesignJson(const DesignResult& r) {
+  nlohmann::json j = MeasuresJson(r.measures);
+  j["arch"] = ArchitectureName(r.arch);
+  j["alpha"] = r.alpha;
+  j["gains"] = {{"kp", r.gains.kp}, {"kd", r.gains.kd}, {"kf", r.gains.kf}};
+  j["evaluations"] = r.evaluations;
+  j["seconds"] = r.seconds;
+  if (!r.feasible) j["note"] = "no feasible gains found: these are the least-violating gains of the search";
+  return j;
+}
+
+namespace {
+template <typename F>
+void ParallelFor(int n, int threads, F&& f) {
+  std::atomic<int> next{0};
+  std::vector<std::thread> pool;
+  for (int t = 0; t < std::max(1, threads); ++t) {
+    pool.emplace_back([&] {
+      for (int i; (i = next.fetch_add(1)) < n;) f(i);
+    });
+  }
+  for (auto& th : pool) th.join();
+}
+}  // namespace
+
+AlphaCurve ComputeAlphaCurve(const Model& m, int points, int threads, std::atomic<int>* progress,
+                             const DesignOptions& opt) {
+  if (points < 2) throw std::invalid_argument("alpha-curve needs at least 2 points");
+  AlphaCurve c;
+  c.points.resize(points);
+  ParallelFor(points, threads, [&](int i) {
+    const double a = static_cast<double>(i) / (points - 1);
+    c.points[i].alpha = a;
+    c.points[i].design = Design(m, Architecture::kPff, a, opt);
+    if (progress) progress->fetch_add(1);
+  });
+  int best = -1;
+  for (int i = 0; i < points; ++i) {
+    const auto& d = c.points[i].design;
+    if (!d.feasible) continue;
+    if (best < 0 || d.measures.fidelity_worst > c.points[best].design.measures.fidelity_worst) best = i;
+  }
+  if (best < 0) {
+    c.case_name = "infeasible";
+    return c;
+  }
+  c.max_alpha = c.points[best].alpha;
+  c.max_fidelity = c.points[best].design.measures.fidelity_worst;
+  c.case_name = best == 0 ? "perr_end" : best == points - 1 ? "kff_end" : "interior";
+  return c;
+}
+
+nlohmann::json AlphaCurveJson(const AlphaCurve& c) {
+  nlohmann::json pts = nlohmann::json::array();
+  for (const auto& p : c.points) {
+    const auto& d = p.design;
+    pts.push_back({{"alpha", p.alpha},
+                   {"fidelity_worst", d.measures.fidelity_worst},
+                   {"gains", {{"kp", d.gains.kp}, {"kd", d.gains.kd}, {"kf", d.gains.kf}}},
+                   {"feasible", d.feasible},
+                   {"robust_stability", std::isfinite(d.measures.robust_stability) ? nlohmann::json(d.measures.robust_stability) : nlohmann::json(nullptr)},
+                   {"tracking", d.measures.tracking},
+                   {"seconds", d.seconds}});
+  }
+  return {{"points", pts},
+          {"maximum", {{"alpha", c.max_alpha}, {"fidelity_worst", c.max_fidelity}}},
+          {"case", c.case_name}};
+}
+
+FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double alpha, int n_kp,
+                                       int n_kf, int threads) {
+  const double a = arch == Architecture::kPerr ? 0.0 : arch == Architecture::kKff ? 1.0 : alpha;
+  FidelitySurface fs;
+  for (int i = 0; i < n_kp; ++i) fs.kp.push_back(LogLerp(m.kp_min, m.kp_max, i, n_kp));
+  for (int i = 0; i < n_kf; ++i) fs.kf.push_back(LogLerp(m.kf_min, m.kf_max, i, n_kf));
+  fs.fidelity.assign(n_kf, std::vector<double>(n_kp));
+  fs.stability = fs.kd = fs.fidelity;
+  // The fidelity is kf * f1(kp, kd): the best kd does not depend on kf.
+  std::vector<double> best_kd(n_kp), best_f1(n_kp);
+  ParallelFor(n_kp, threads, [&](int i) {
+    auto f1 = [&](double lkd) {
+      double worst = std::numeric_limits<double>::infinity();
+      for (double k : FidelitySetStiffnesses(m)) {
+        worst = std::min(worst, Fidelity(m, Gains{fs.kp[i], std::exp(lkd), 1.0, a}, Impedance{k, m.fid_tau}));
+      }
+      return worst;
+    };
+    // Golden-section search in log kd (fidelity is unimodal in kd here; a
+    // coarse scan first guards against a second hump).
+    double lo = std::log(m.kd_min), hi = std::log(m.kd_max), bestx = lo, bestv = -1;
+    for (int k = 0; k <= 8; ++k) {
+      const double x = lo + (hi - lo) * k / 8.0, v = f1(x);
+      if (v > bestv) { bestv = v; bestx = x; }
+    }
+    double l = std::max(lo, bestx - (hi - lo) / 8.0), u = std::min(hi, bestx + (hi - lo) / 8.0);
+    const double gr = 0.5 * (std::sqrt(5.0) - 1.0);
+    double x1 = u - gr * (u - l), x2 = l + gr * (u - l), v1 = f1(x1), v2 = f1(x2);
+    for (int k = 0; k < 20; ++k) {
+      if (v1 > v2) { u = x2; x2 = x1; v2 = v1; x1 = u - gr * (u - l); v1 = f1(x1); }
+      else { l = x1; x1 = x2; v1 = v2; x2 = l + gr * (u - l); v2 = f1(x2); }
+    }
+    const double xb = v1 > v2 ? x1 : x2, vb = std::max(v1, v2);
+    best_kd[i] = vb > bestv ? std::exp(xb) : std::exp(bestx);
+    best_f1[i] = std::max(vb, bestv);
+  });
+  const PeakEstimator peaks(m);
+  ParallelFor(n_kp * n_kf, threads, [&](int idx) {
+    const int i = idx % n_kp, j = idx / n_kp;
+    const Gains g{fs.kp[i], best_kd[i], fs.kf[j], a};
+    fs.kd[j][i] = best_kd[i];
+    fs.fidelity[j][i] = fs.kf[j] * best_f1[i];
+    fs.stability[j][i] = peaks.RobustStability(g);
+  });
+  return fs;
+}
+
+}  // namespace rtw::teleop

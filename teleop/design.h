@@ -1,0 +1,68 @@
+// Gain optimisation (thesis 4.19), the alpha-curve (4.20) and the fidelity
+// surfaces of Fig. 4.11 (rtw::teleop). See docs/teleop.md for the search.
+#ifndef RTW_TELEOP_DESIGN_H_
+#define RTW_TELEOP_DESIGN_H_
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "teleop/two_port.h"
+
+namespace rtw::teleop {
+
+struct DesignOptions {
+  int kp_points = 14;  // global grid over log kp
+  int kd_points = 10;  // and log kd
+  int starts = 3;      // local refinements from the best grid points
+  int local_iterations = 60;
+};
+
+struct DesignResult {
+  Architecture arch = Architecture::kPerr;
+  double alpha = 0.0;
+  Gains gains;
+  Measures measures;  // exact, at `gains`
+  bool feasible = false;  // false: `gains` is the least-violating point found
+  long evaluations = 0;   // evaluations of the constraint norms
+  double seconds = 0.0;
+};
+
+// maximise min_{Ze in set} ||W_s dZt/dZe||_2 subject to nominal stability,
+// ||W_u T||inf <= 1, ||S W_p||inf <= 1. The fidelity is proportional to kf,
+// so for each (kp, kd) the best kf is the largest stable one: found by
+// bisection in log kf. Global: a log grid over (kp, kd); local: Nelder-Mead in
+// (log kp, log kd) from the best grid points. alpha is used for kPff only
+// (PERR: 0, KFF: 1).
+DesignResult Design(const Model& m, Architecture arch, double alpha, const DesignOptions& opt = {});
+nlohmann::json DesignJson(const DesignResult& r);
+
+struct AlphaPoint {
+  double alpha = 0;
+  DesignResult design;
+};
+struct AlphaCurve {
+  std::vector<AlphaPoint> points;
+  double max_alpha = 0, max_fidelity = 0;
+  std::string case_name;  // "perr_end", "kff_end" or "interior" (Fig. 4.7)
+};
+// `points` values of alpha evenly on [0, 1], run on `threads` threads;
+// `progress` (optional) counts finished points.
+AlphaCurve ComputeAlphaCurve(const Model& m, int points, int threads,
+                             std::atomic<int>* progress = nullptr, const DesignOptions& opt = {});
+nlohmann::json AlphaCurveJson(const AlphaCurve& c);
+
+// f(kp, kf) with kd at its fidelity optimum for each point and ||W_u T||inf
+// there (Fig. 4.11), on log grids over the model's kp and kf ranges.
+struct FidelitySurface {
+  std::vector<double> kp, kf;
+  std::vector<std::vector<double>> fidelity, stability, kd;  // [i_kf][i_kp]
+};
+FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double alpha, int n_kp,
+                                       int n_kf, int threads);
+
+}  // namespace rtw::teleop
+
+#endif  // RTW_TELEOP_DESIGN_H_

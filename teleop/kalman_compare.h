@@ -1,0 +1,41 @@
+// Kalman-filter comparison of sensor schemes (thesis 4.4.2; spec section 6).
+#ifndef RTW_TELEOP_KALMAN_COMPARE_H_
+#define RTW_TELEOP_KALMAN_COMPARE_H_
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <nlohmann/json.hpp>
+
+#include "teleop/model.h"
+
+namespace rtw::teleop {
+
+struct SensorSide {
+  bool acc = false;    // accelerometer (with its conditioning filter state)
+  bool force = false;  // force sensor
+};
+struct SensorConfig {
+  SensorSide master, slave;
+  std::string Name() const;  // "pos+acc+F/pos" (master/slave)
+};
+// The eight configurations of the thesis table, in its order.
+std::vector<SensorConfig> ThesisSensorConfigs();
+
+struct KalmanComparison {
+  SensorConfig config;
+  // P+ for (x_s, v_s, F_env, x_m, v_m, F_hop); a sensed force: d_F^2/12, no
+  // cross-covariance.
+  Eigen::Matrix<double, 6, 6> p_post;
+  double norm = 0, slave_norm = 0, master_norm = 0;  // spectral norms
+  int states = 0;  // of the filter model
+};
+// The continuous model, Van Loan discretisation, DARE and P+ of one config.
+KalmanComparison CompareSensorConfig(const Model& m, const SensorConfig& c);
+nlohmann::json KalmanJson(const std::vector<KalmanComparison>& r);
+
+}  // namespace rtw::teleop
+
+#endif  // RTW_TELEOP_KALMAN_COMPARE_H_

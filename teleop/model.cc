@@ -1,0 +1,338 @@
+#include "teleop/model.h"
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include "src/json_file.h"
+
+namespace rtw::teleop {
+
+using control::Polynomial;
+using control::StateSpace;
+using control::TransferFunction;
+
+std::complex<double> Weight::operator()(std::complex<double> s) const {
+  std::complex<double> v = gain;
+  for (const auto& f : factors) v *= f(s);
+  return v;
+}
+
+int Weight::NumeratorDegree() const {
+  int d = 0;
+  for (const auto& f : factors) d += f.num().degree();
+  return d;
+}
+
+int Weight::DenominatorDegree() const {
+  int d = 0;
+  for (const auto& f : factors) d += f.den().degree();
+  return d;
+}
+
+StateSpace Weight::ToStateSpace() const {
+  if (!IsProper()) throw std::invalid_argument("Weight: improper");
+  // Pair the factors so that each block is proper: improper ones are
+  // absorbed by multiplying with strictly proper neighbours.
+  std::vector<TransferFunction> blocks;
+  TransferFunction pending = TransferFunction::Constant(gain);
+  for (const auto& f : factors) {
+    pending = pending * f;
+    if (pending.IsProper()) {
+      blocks.push_back(pending);
+      pending = TransferFunction::Constant(1.0);
+    }
+  }
+  StateSpace ss = StateSpace::Gain(Eigen::MatrixXd::Constant(1, 1, 1.0));
+  for (const auto& bl : blocks) ss = control::Series(ss, bl.ToStateSpace());
+  if (pending.num().degree() > 0 || pending.den().degree() > 0) {
+    ss = control::Series(ss, pending.ToStateSpace());
+  } else {
+    ss = control::Scale(ss, pending.num()[0] / pending.den()[0]);
+  }
+  return ss;
+}
+
+Weight Weight::Inverse() const {
+  Weight w;
+  w.gain = 1.0 / gain;
+  for (const auto& f : factors) w.factors.push_back(TransferFunction(f.den(), f.num()));
+  return w;
+}
+
+namespace {
+
+TransferFunction Lead(double z, double p) {  // (s/z + 1) / (s/p + 1)
+  return TransferFunction(Polynomial::Linear(1.0, 1.0 / z), Polynomial::Linear(1.0, 1.0 / p));
+}
+
+void AddPower(Weight* w, const TransferFunction& f, int k) {
+  for (int i = 0; i < k; ++i) w->factors.push_back(f);
+}
+
+// ---- JSON reading with field paths --------------------------------------
+struct Reader {
+  std::string source;
+  [[noreturn]] void Fail(const std::string& field, const std::string& why) const {
+    throw std::invalid_argument(source + ": field " + field + ": " + why);
+  }
+  void CheckKeys(const nlohmann::json& j, const std::string& path,
+                 std::initializer_list<const char*> keys) const {
+    if (!j.is_object()) Fail(path.empty() ? "/" : path, "must be an object");
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      bool known = false;
+      for (const char* k : keys) known = known || it.key() == k;
+      if (!known) Fail(path + "/" + it.key(), "unknown field");
+    }
+  }
+  // A finite number; `positive`: > 0, else >= 0.
+  void Number(const nlohmann::json& j, const std::string& path, const char* key, double* out,
+              bool positive = true) const {
+    if (!j.contains(key)) return;
+    const auto& v = j.at(key);
+    const std::string p = path + "/" + key;
+    if (!v.is_number()) Fail(p, "must be a number");
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) Fail(p, "must be finite");
+    if (positive ? !(d > 0.0) : !(d >= 0.0)) Fail(p, positive ? "must be > 0" : "must be >= 0");
+    *out = d;
+  }
+  std::vector<double> Coeffs(const nlohmann::json& j, const std::string& p) const {
+    if (!j.is_array() || j.empty()) Fail(p, "must be a non-empty array of numbers (descending powers of s)");
+    std::vector<double> c;
+    for (size_t i = 0; i < j.size(); ++i) {
+      if (!j[i].is_number() || !std::isfinite(j[i].get<double>())) {
+        Fail(p + "/" + std::to_string(i), "must be a finite number");
+      }
+      c.push_back(j[i].get<double>());
+    }
+    bool nonzero = false;
+    for (double v : c) nonzero = nonzero || v != 0.0;
+    if (!nonzero) Fail(p, "is the zero polynomial");
+    return c;
+  }
+  Weight ReadWeight(const nlohmann::json& j, const std::string& path) const {
+    CheckKeys(j, path, {"gain", "factors"});
+    Weight w;
+    if (j.contains("gain")) {
+      if (!j["gain"].is_number() || !std::isfinite(j["gain"].get<double>()) || j["gain"].get<double>() == 0.0) {
+        Fail(path + "/gain", "must be a finite non-zero number");
+      }
+      w.gain = j["gain"].get<double>();
+    }
+    if (!j.contains("factors")) Fail(path + "/factors", "missing");
+    if (!j["factors"].is_array()) Fail(path + "/factors", "must be an array");
+    for (size_t i = 0; i < j["factors"].size(); ++i) {
+      const auto& f = j["factors"][i];
+      const std::string fp = path + "/factors/" + std::to_string(i);
+      CheckKeys(f, fp, {"num", "den", "power"});
+      if (!f.contains("num")) Fail(fp + "/num", "missing");
+      if (!f.contains("den")) Fail(fp + "/den", "missing");
+      int power = 1;
+      if (f.contains("power")) {
+        if (!f["power"].is_number_integer() || f["power"].get<int>() < 1 || f["power"].get<int>() > 32) {
+          Fail(fp + "/power", "must be an integer in [1, 32]");
+        }
+        power = f["power"].get<int>();
+      }
+      const TransferFunction tf(Polynomial::FromDescending(Coeffs(f["num"], fp + "/num")),
+                                Polynomial::FromDescending(Coeffs(f["den"], fp + "/den")));
+      if (!tf.IsStable()) Fail(fp + "/den", "has a pole in the closed right half-plane (weights must be stable)");
+      AddPower(&w, tf, power);
+    }
+    if (!w.IsProper()) {
+      Fail(path, "improper weight (numerator degree " + std::to_string(w.NumeratorDegree()) +
+                     " > denominator degree " + std::to_string(w.DenominatorDegree()) + ")");
+    }
+    return w;
+  }
+};
+
+}  // namespace
+
+Model PhantomModel() {
+  Model m;
+  m.name = "Phantom 1.5, vertical axis (thesis 4.5)";
+  m.master = {9.641e-5, 0.002665, 0.0322, 0.0};
+  m.slave = {9.641e-5, 0.002665, 0.0322, 5e-4};
+  m.env_nominal = {0.35, 0.05};
+  m.hop_nominal = {1.51, 0.0219};
+  const double w40 = 2.0 * std::numbers::pi * 40.0;
+  m.Ws.factors = {TransferFunction(Polynomial::Constant(1.0), Polynomial::Linear(1.0, 1.0 / w40))};
+  m.Delta.gain = std::pow(10.0, 3.8 / 20.0);
+  AddPower(&m.Delta, Lead(19.0, 80.0), 2);
+  AddPower(&m.Delta, Lead(125.0, 75.0), 3);
+  m.Wuh.gain = std::pow(10.0, 15.3 / 20.0);
+  m.Wuh.factors = {TransferFunction(Polynomial::Linear(1.0, 1.0 / 60.0),
+                                    Polynomial::FromDescending({1.0 / 3600.0, 2.0 * 0.7 / 60.0, 1.0}))};
+  m.b.factors = {TransferFunction(Polynomial::FromDescending({9.64e-5, 3.66e-3, 0.032}),
+                                  Polynomial::FromDescending({9.64e-5, 3.66e-3, 0.232}))};
+  AddPower(&m.b, Lead(70.0, 100.0), 8);
+  AddPower(&m.b, Lead(138.0, 100.0), 8);
+  return m;
+}
+
+Model LoadModel(const std::string& path) {
+  return ModelFromJson(ReadJsonFile(path, "teleop model"), path);
+}
+
+Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
+  Reader r{source};
+  Model m = PhantomModel();
+  r.CheckKeys(j, "", {"name", "units", "master", "slave", "environment", "operator", "weights", "kalman", "design"});
+  if (j.contains("name")) {
+    if (!j["name"].is_string()) r.Fail("/name", "must be a string");
+    m.name = j["name"].get<std::string>();
+  }
+  if (j.contains("units")) {
+    if (!j["units"].is_string() || j["units"].get<std::string>() != "N, mm, s") {
+      r.Fail("/units", "must be \"N, mm, s\" (the only unit system of the model)");
+    }
+  }
+  auto axis = [&](const char* key, Axis* a, bool slave) {
+    if (!j.contains(key)) return;
+    const std::string p = std::string("/") + key;
+    if (slave) r.CheckKeys(j[key], p, {"M", "B", "K", "Dx"});
+    else r.CheckKeys(j[key], p, {"M", "B", "K"});
+    r.Number(j[key], p, "M", &a->M);
+    r.Number(j[key], p, "B", &a->B, false);
+    r.Number(j[key], p, "K", &a->K, false);
+    if (slave) r.Number(j[key], p, "Dx", &a->Dx, false);
+  };
+  axis("master", &m.master, false);
+  axis("slave", &m.slave, true);
+  if (j.contains("environment")) {
+    const auto& e = j["environment"];
+    r.CheckKeys(e, "/environment", {"nominal", "fidelity_set", "stability_set"});
+    if (e.contains("nominal")) {
+      r.CheckKeys(e["nominal"], "/environment/nominal", {"K", "tau"});
+      r.Number(e["nominal"], "/environment/nominal", "K", &m.env_nominal.K);
+      r.Number(e["nominal"], "/environment/nominal", "tau", &m.env_nominal.tau, false);
+    }
+    if (e.contains("fidelity_set")) {
+      const auto& f = e["fidelity_set"];
+      r.CheckKeys(f, "/environment/fidelity_set", {"K_min", "K_max", "tau", "samples"});
+      r.Number(f, "/environment/fidelity_set", "K_min", &m.fid_K_min);
+      r.Number(f, "/environment/fidelity_set", "K_max", &m.fid_K_max);
+      r.Number(f, "/environment/fidelity_set", "tau", &m.fid_tau, false);
+      if (f.contains("samples")) {
+        if (!f["samples"].is_number_integer() || f["samples"].get<int>() < 1 || f["samples"].get<int>() > 1000) {
+          r.Fail("/environment/fidelity_set/samples", "must be an integer in [1, 1000]");
+        }
+        m.fid_samples = f["samples"].get<int>();
+      }
+      if (m.fid_K_max < m.fid_K_min) r.Fail("/environment/fidelity_set/K_max", "must be >= K_min");
+    }
+    if (e.contains("stability_set")) {
+      const auto& f = e["stability_set"];
+      r.CheckKeys(f, "/environment/stability_set", {"tau_max", "K_check_min", "K_check_max"});
+      r.Number(f, "/environment/stability_set", "tau_max", &m.env_tau_max, false);
+      r.Number(f, "/environment/stability_set", "K_check_min", &m.env_K_check_min);
+      r.Number(f, "/environment/stability_set", "K_check_max", &m.env_K_check_max);
+      if (m.env_K_check_max < m.env_K_check_min) r.Fail("/environment/stability_set/K_check_max", "must be >= K_check_min");
+    }
+  }
+  if (j.contains("operator")) {
+    const auto& o = j["operator"];
+    r.CheckKeys(o, "/operator", {"nominal", "stability_set"});
+    if (o.contains("nominal")) {
+      r.CheckKeys(o["nominal"], "/operator/nominal", {"K", "tau"});
+      r.Number(o["nominal"], "/operator/nominal", "K", &m.hop_nominal.K);
+      r.Number(o["nominal"], "/operator/nominal", "tau", &m.hop_nominal.tau, false);
+    }
+    if (o.contains("stability_set")) {
+      r.CheckKeys(o["stability_set"], "/operator/stability_set", {"K_min", "K_max"});
+      r.Number(o["stability_set"], "/operator/stability_set", "K_min", &m.hop_K_min);
+      r.Number(o["stability_set"], "/operator/stability_set", "K_max", &m.hop_K_max);
+      if (m.hop_K_max < m.hop_K_min) r.Fail("/operator/stability_set/K_max", "must be >= K_min");
+    }
+  }
+  if (j.contains("weights")) {
+    const auto& w = j["weights"];
+    r.CheckKeys(w, "/weights", {"Ws", "Delta", "Wuh", "b"});
+    if (w.contains("Ws")) m.Ws = r.ReadWeight(w["Ws"], "/weights/Ws");
+    if (w.contains("Delta")) m.Delta = r.ReadWeight(w["Delta"], "/weights/Delta");
+    if (w.contains("Wuh")) m.Wuh = r.ReadWeight(w["Wuh"], "/weights/Wuh");
+    if (w.contains("b")) {
+      m.b = r.ReadWeight(w["b"], "/weights/b");
+      if (m.b.NumeratorDegree() != m.b.DenominatorDegree()) {
+        r.Fail("/weights/b", "must be biproper (W_p = 1/b must be proper)");
+      }
+      for (size_t i = 0; i < m.b.factors.size(); ++i) {
+        if (!TransferFunction(m.b.factors[i].den(), m.b.factors[i].num()).IsStable()) {
+          r.Fail("/weights/b", "has a zero in the closed right half-plane (W_p = 1/b must be stable)");
+        }
+      }
+    }
+  }
+  if (j.contains("kalman")) {
+    const auto& k = j["kalman"];
+    const std::string p = "/kalman";
+    r.CheckKeys(k, p, {"T", "lambda_env_hz", "lambda_hop_hz", "sigma2_env", "sigma2_hop", "lambda_acc_hz", "d_pos", "rho", "d_acc", "d_F"});
+    KalmanParameters& kp = m.kalman;
+    r.Number(k, p, "T", &kp.T);
+    r.Number(k, p, "lambda_env_hz", &kp.lambda_env_hz);
+    r.Number(k, p, "lambda_hop_hz", &kp.lambda_hop_hz);
+    r.Number(k, p, "sigma2_env", &kp.sigma2_env);
+    r.Number(k, p, "sigma2_hop", &kp.sigma2_hop);
+    r.Number(k, p, "lambda_acc_hz", &kp.lambda_acc_hz);
+    r.Number(k, p, "d_pos", &kp.d_pos);
+    r.Number(k, p, "rho", &kp.rho, false);
+    r.Number(k, p, "d_acc", &kp.d_acc, false);
+    r.Number(k, p, "d_F", &kp.d_F);
+  }
+  if (j.contains("design")) {
+    const auto& d = j["design"];
+    r.CheckKeys(d, "/design", {"kp_range", "kd_range", "kf_range"});
+    auto range = [&](const char* key, double* lo, double* hi) {
+      if (!d.contains(key)) return;
+      const std::string p = std::string("/design/") + key;
+      const auto& v = d[key];
+      if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) r.Fail(p, "must be [min, max]");
+      const double a = v[0].get<double>(), b = v[1].get<double>();
+      if (!std::isfinite(a) || !std::isfinite(b) || !(a > 0.0) || !(b > a)) r.Fail(p, "must satisfy 0 < min < max");
+      *lo = a;
+      *hi = b;
+    };
+    range("kp_range", &m.kp_min, &m.kp_max);
+    range("kd_range", &m.kd_min, &m.kd_max);
+    range("kf_range", &m.kf_min, &m.kf_max);
+  }
+  return m;
+}
+
+namespace {
+nlohmann::json WeightJson(const Weight& w) {
+  nlohmann::json f = nlohmann::json::array();
+  for (const auto& tf : w.factors) {
+    std::vector<double> n = tf.num().coefficients(), d = tf.den().coefficients();
+    std::reverse(n.begin(), n.end());
+    std::reverse(d.begin(), d.end());
+    f.push_back({{"num", n}, {"den", d}});
+  }
+  return {{"gain", w.gain}, {"factors", f}};
+}
+}  // namespace
+
+nlohmann::json ModelToJson(const Model& m) {
+  const KalmanParameters& k = m.kalman;
+  return {
+      {"name", m.name},
+      {"units", "N, mm, s"},
+      {"master", {{"M", m.master.M}, {"B", m.master.B}, {"K", m.master.K}}},
+      {"slave", {{"M", m.slave.M}, {"B", m.slave.B}, {"K", m.slave.K}, {"Dx", m.slave.Dx}}},
+      {"environment",
+       {{"nominal", {{"K", m.env_nominal.K}, {"tau", m.env_nominal.tau}}},
+        {"fidelity_set", {{"K_min", m.fid_K_min}, {"K_max", m.fid_K_max}, {"tau", m.fid_tau}, {"samples", m.fid_samples}}},
+        {"stability_set", {{"tau_max", m.env_tau_max}, {"K_check_min", m.env_K_check_min}, {"K_check_max", m.env_K_check_max}}}}},
+      {"operator",
+       {{"nominal", {{"K", m.hop_nominal.K}, {"tau", m.hop_nominal.tau}}},
+        {"stability_set", {{"K_min", m.hop_K_min}, {"K_max", m.hop_K_max}}}}},
+      {"weights", {{"Ws", WeightJson(m.Ws)}, {"Delta", WeightJson(m.Delta)}, {"Wuh", WeightJson(m.Wuh)}, {"b", WeightJson(m.b)}}},
+      {"kalman", {{"T", k.T}, {"lambda_env_hz", k.lambda_env_hz}, {"lambda_hop_hz", k.lambda_hop_hz},
+                  {"sigma2_env", k.sigma2_env}, {"sigma2_hop", k.sigma2_hop}, {"lambda_acc_hz", k.lambda_acc_hz},
+                  {"d_pos", k.d_pos}, {"rho", k.rho}, {"d_acc", k.d_acc}, {"d_F", k.d_F}}},
+      {"design", {{"kp_range", {m.kp_min, m.kp_max}}, {"kd_range", {m.kd_min, m.kd_max}}, {"kf_range", {m.kf_min, m.kf_max}}}}};
+}
+
+}  // namespace rtw::teleop
