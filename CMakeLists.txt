@@ -44,8 +44,13 @@ add_executable(rtwin
   src/cli/main.cc
   src/cli/csv_commands.cc
   src/cli/demo_command.cc
-  src/cli/geometry_command.cc)
-target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::media mujoco::mujoco CLI11::CLI11
+  src/cli/geometry_command.cc
+  cli/teleop_commands.cc)
+# scripts/plot_teleop.py and .venv are found from the source folder.
+set_source_files_properties(cli/teleop_commands.cc PROPERTIES
+  COMPILE_DEFINITIONS "RTW_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
+target_include_directories(rtwin PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::media rtw::teleop mujoco::mujoco CLI11::CLI11
                       fmt::fmt rtw_warnings)
 set_target_properties(rtwin PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}"

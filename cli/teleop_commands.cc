@@ -1,0 +1,376 @@
+#include "cli/teleop_commands.h"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "control/state_space.h"
+#include "teleop/design.h"
+#include "teleop/kalman_compare.h"
+#include "teleop/model.h"
+#include "teleop/two_port.h"
+
+extern char** environ;
+
+namespace rtw::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using teleop::Architecture;
+
+struct Common {
+  std::string model_path;
+  bool no_plots = false;
+  std::string python;
+};
+
+void AddCommon(CLI::App* cmd, Common* c) {
+  cmd->add_option("--model", c->model_path,
+                  "Teleoperator model JSON (docs/formats.md); default: the spec's Phantom 1.5 model");
+  c->python = std::string(RTW_SOURCE_DIR) + "/.venv/bin/python";
+}
+
+teleop::Model LoadModelOrDefault(const std::string& path) {
+  return path.empty() ? teleop::PhantomModel() : teleop::LoadModel(path);
+}
+
+// A finite value >= 0 or an error naming the option.
+void CheckGain(double v, const char* option) {
+  if (!std::isfinite(v)) throw std::invalid_argument(fmt::format("{}: must be a finite number", option));
+  if (v < 0.0) throw std::invalid_argument(fmt::format("{}: must be >= 0 (got {})", option, v));
+}
+
+void CheckAlpha(double a) {
+  if (!std::isfinite(a) || a < 0.0 || a > 1.0) {
+    throw std::invalid_argument(fmt::format("--alpha: must be in [0, 1] (got {})", a));
+  }
+}
+
+// The output folder: created if missing; an existing file there is an error.
+void PrepareOut(const std::string& out) {
+  if (out.empty()) throw std::invalid_argument("--out: required");
+  if (fs::exists(out) && !fs::is_directory(out)) {
+    throw std::invalid_argument(fmt::format("--out: {} exists and is not a folder", out));
+  }
+  fs::create_directories(out);
+}
+
+// Writes through a temporary file and a rename (no half-written output).
+void WriteAtomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp" + std::to_string(getpid());
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+    f << text;
+    if (!f.good()) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+// Runs scripts/plot_teleop.py; warns (and goes on) when it cannot.
+void RunPlot(const Common& c, const std::vector<std::string>& args) {
+  if (c.no_plots) return;
+  const std::string script = std::string(RTW_SOURCE_DIR) + "/scripts/plot_teleop.py";
+  std::vector<std::string> argv_s = {c.python, script};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& s : argv_s) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) {
+    std::fprintf(stderr, "rtwin: warning: cannot run %s (plots skipped)\n", c.python.c_str());
+    return;
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::fprintf(stderr, "rtwin: warning: %s failed (plots skipped)\n", script.c_str());
+  }
+}
+
+Architecture ParseArch(const std::string& s) {
+  const auto a = teleop::ParseArchitecture(s);
+  if (!a) throw std::invalid_argument(fmt::format("--arch: unknown architecture '{}' (perr, kff, pff)", s));
+  return *a;
+}
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// Bode data of one design: |Z_t| at Z_e^, |S| and |b|, |W_u T|, |W_u|^-1 |T|.
+nlohmann::json BodeData(const teleop::Model& m, const teleop::Gains& g) {
+  const teleop::HybridParameters h = teleop::ComputeHybrid(m, g);
+  const control::FrequencyResponse wut(teleop::WuT(m, g));
+  const teleop::RobustStabilityParts parts = teleop::ComputeRobustStabilityParts(m, g);
+  nlohmann::json w = nlohmann::json::array(), zt = w, ze = w, s = w, b = w, wt = w, t = w, wuinv = w;
+  for (int i = 0; i < 300; ++i) {
+    const double f = 0.1 * std::pow(1e4, i / 299.0);
+    const std::complex<double> jw(0.0, f);
+    const std::complex<double> zen = m.env_nominal.Poly()(jw);
+    w.push_back(f);
+    zt.push_back(std::abs(teleop::TransmittedImpedance(h, zen, jw)));
+    ze.push_back(std::abs(zen));
+    s.push_back(std::abs(1.0 - h.h21(jw)));
+    b.push_back(std::abs(m.b(jw)));
+    wt.push_back(std::abs(wut.AtFrequency(f)(0, 0)));
+    t.push_back(std::abs(parts.T(jw)));
+    wuinv.push_back(1.0 / std::abs(teleop::Wu(m, g, jw)));
+  }
+  return {{"w", w}, {"Zt", zt}, {"Ze", ze}, {"S", s}, {"b", b}, {"WuT", wt}, {"T", t}, {"inv_Wu", wuinv}};
+}
+
+nlohmann::json SurfaceJson(const teleop::FidelitySurface& f) {
+  nlohmann::json st = nlohmann::json::array();
+  for (const auto& row : f.stability) {
+    nlohmann::json r = nlohmann::json::array();
+    for (double v : row) r.push_back(Num(v));
+    st.push_back(r);
+  }
+  return {{"kp", f.kp}, {"kf", f.kf}, {"fidelity", f.fidelity}, {"stability", st}, {"kd", f.kd}};
+}
+
+// ---- evaluate ----------------------------------------------------------
+struct EvaluateArgs {
+  Common common;
+  std::string arch;
+  double kp = NAN, kd = NAN, kf = NAN, alpha = NAN;
+  bool json = false;
+};
+
+void RunEvaluate(const EvaluateArgs& a) {
+  const Architecture arch = ParseArch(a.arch);
+  CheckGain(a.kp, "--kp");
+  CheckGain(a.kd, "--kd");
+  CheckGain(a.kf, "--kf");
+  double alpha = arch == Architecture::kKff ? 1.0 : 0.0;
+  if (!std::isnan(a.alpha) || arch == Architecture::kPff) {
+    if (arch != Architecture::kPff) throw std::invalid_argument("--alpha: only with --arch pff");
+    if (std::isnan(a.alpha)) throw std::invalid_argument("--alpha: required with --arch pff");
+    CheckAlpha(a.alpha);
+    alpha = a.alpha;
+  }
+  const teleop::Model m = LoadModelOrDefault(a.common.model_path);
+  const teleop::Gains g{a.kp, a.kd, a.kf, alpha};
+  const teleop::Measures r = teleop::Evaluate(m, g);
+  nlohmann::json j = teleop::MeasuresJson(r);
+  j["arch"] = teleop::ArchitectureName(arch);
+  j["alpha"] = alpha;
+  j["gains"] = {{"kp", g.kp}, {"kd", g.kd}, {"kf", g.kf}};
+  j["bounds_check"] = teleop::BoundCheckJson(teleop::CheckUncertaintyBounds(m, g));
+  if (a.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << fmt::format(
+      "{} (alpha {:.3f}), kp {:.6g} N/mm, kd {:.6g} N s/mm, kf {:.6g}\n"
+      "  nominally stable     {}\n  ||W_u T||inf         {:.6g}  (<= 1 robustly stable)\n"
+      "  ||S W_p||inf         {:.6g}  (<= 1 tracks)\n  fidelity at Z_e^     {:.6g}\n"
+      "  fidelity worst case  {:.6g}  (K_e = {:.4g} N/mm)\n  feasible             {}\n",
+      teleop::ArchitectureName(arch), alpha, g.kp, g.kd, g.kf, r.nominally_stable, r.robust_stability,
+      r.tracking, r.fidelity_nominal, r.fidelity_worst, r.worst_K, r.feasible);
+}
+
+// ---- design ------------------------------------------------------------
+struct DesignArgs {
+  Common common;
+  std::string arch = "all";
+  double alpha = NAN;
+  std::string out;
+  int surface_points = 20;
+};
+
+void RunDesign(const DesignArgs& a) {
+  std::vector<Architecture> archs;
+  if (a.arch == "all") {
+    archs = {Architecture::kPerr, Architecture::kKff, Architecture::kPff};
+  } else {
+    archs = {ParseArch(a.arch)};
+  }
+  const bool has_pff = std::find(archs.begin(), archs.end(), Architecture::kPff) != archs.end();
+  double alpha = 0.5;
+  if (!std::isnan(a.alpha)) {
+    if (!has_pff) throw std::invalid_argument("--alpha: only with --arch pff or all");
+    CheckAlpha(a.alpha);
+    alpha = a.alpha;
+  }
+  if (a.surface_points < 2 || a.surface_points > 200) throw std::invalid_argument("--surface-points: must be in [2, 200]");
+  const teleop::Model m = LoadModelOrDefault(a.common.model_path);
+  PrepareOut(a.out);
+  const int threads = std::max(1u, std::thread::hardware_concurrency());
+  nlohmann::json designs = nlohmann::json::object(), plots = nlohmann::json::object();
+  std::string table = fmt::format("Table 4.1 analogue (model: {})\n{:<6} {:>6} {:>16} {:>16} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+                                  m.name, "arch", "alpha", "fidelity_worst", "fidelity_nom", "kp", "kd", "kf", "||WuT||", "||SWp||");
+  for (Architecture arch : archs) {
+    std::fprintf(stderr, "[teleop design] %s ...\n", teleop::ArchitectureName(arch));
+    const teleop::DesignResult r = teleop::Design(m, arch, alpha);
+    designs[teleop::ArchitectureName(arch)] = teleop::DesignJson(r);
+    table += fmt::format("{:<6} {:>6.3f} {:>16.6g} {:>16.6g} {:>9.4g} {:>9.4g} {:>9.4g} {:>9.6f} {:>9.6f}{}\n",
+                         teleop::ArchitectureName(arch), r.alpha, r.measures.fidelity_worst,
+                         r.measures.fidelity_nominal, r.gains.kp, r.gains.kd, r.gains.kf,
+                         r.measures.robust_stability, r.measures.tracking, r.feasible ? "" : "  (infeasible: least-violating)");
+    if (!a.common.no_plots) {
+      const teleop::FidelitySurface fsurf =
+          teleop::ComputeFidelitySurface(m, arch, r.alpha, a.surface_points, a.surface_points, threads);
+      plots[teleop::ArchitectureName(arch)] = {{"surface", SurfaceJson(fsurf)}, {"bode", BodeData(m, r.gains)},
+                                               {"gains", {{"kp", r.gains.kp}, {"kd", r.gains.kd}, {"kf", r.gains.kf}}},
+                                               {"alpha", r.alpha}};
+    }
+  }
+  const nlohmann::json out = {{"model", m.name}, {"designs", designs}, {"table", table}};
+  WriteAtomically(fs::path(a.out) / "design.json", out.dump(2) + "\n");
+  std::cout << table;
+  if (!a.common.no_plots) {
+    const fs::path data = fs::path(a.out) / ".design_plot_data.json";
+    WriteAtomically(data, plots.dump());
+    RunPlot(a.common, {"design", data.string(), a.out});
+    fs::remove(data);
+  }
+}
+
+// ---- alpha-curve -------------------------------------------------------
+struct AlphaArgs {
+  Common common;
+  int points = 11;
+  int threads = 0;
+  std::string out;
+};
+
+void RunAlpha(const AlphaArgs& a) {
+  if (a.points < 2 || a.points > 1001) throw std::invalid_argument("--points: must be in [2, 1001]");
+  if (a.threads < 0) throw std::invalid_argument("--threads: must be >= 0 (0: all cores)");
+  const teleop::Model m = LoadModelOrDefault(a.common.model_path);
+  PrepareOut(a.out);
+  const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::atomic<int> done{0};
+  std::atomic<bool> stop{false};
+  std::thread progress([&] {
+    int shown = -1;
+    while (!stop) {
+      if (done != shown) {
+        shown = done;
+        std::fprintf(stderr, "\r[teleop alpha-curve] %d/%d points", shown, a.points);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    std::fprintf(stderr, "\r[teleop alpha-curve] %d/%d points\n", done.load(), a.points);
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  teleop::AlphaCurve c;
+  try {
+    c = teleop::ComputeAlphaCurve(m, a.points, threads, &done);
+  } catch (...) {
+    stop = true;
+    progress.join();
+    throw;
+  }
+  stop = true;
+  progress.join();
+  nlohmann::json j = teleop::AlphaCurveJson(c);
+  j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  j["threads"] = threads;
+  j["model"] = m.name;
+  WriteAtomically(fs::path(a.out) / "alpha_curve.json", j.dump(2) + "\n");
+  std::cout << fmt::format("alpha-curve: case {}, maximum fidelity {:.6g} at alpha {:.3f} ({:.2f} s on {} threads)\n",
+                           c.case_name, c.max_fidelity, c.max_alpha, j["seconds"].get<double>(), threads);
+  for (const auto& p : c.points) {
+    std::cout << fmt::format("  alpha {:.3f}  fidelity_worst {:.6g}  kp {:.4g} kd {:.4g} kf {:.4g}{}\n", p.alpha,
+                             p.design.measures.fidelity_worst, p.design.gains.kp, p.design.gains.kd,
+                             p.design.gains.kf, p.design.feasible ? "" : "  (infeasible)");
+  }
+  RunPlot(a.common, {"alpha", (fs::path(a.out) / "alpha_curve.json").string(), a.out});
+}
+
+// ---- kalman ------------------------------------------------------------
+struct KalmanArgs {
+  Common common;
+  std::string out;
+};
+
+void RunKalman(const KalmanArgs& a) {
+  const teleop::Model m = LoadModelOrDefault(a.common.model_path);
+  PrepareOut(a.out);
+  std::vector<teleop::KalmanComparison> r;
+  for (const auto& c : teleop::ThesisSensorConfigs()) r.push_back(teleop::CompareSensorConfig(m, c));
+  nlohmann::json j = teleop::KalmanJson(r);
+  j["model"] = m.name;
+  std::vector<std::pair<double, std::string>> rank;
+  for (const auto& c : r) rank.push_back({c.norm, c.config.Name()});
+  std::stable_sort(rank.begin(), rank.end());
+  nlohmann::json ranking = nlohmann::json::array();
+  for (const auto& [n, name] : rank) ranking.push_back(name);
+  j["ranking"] = ranking;
+  WriteAtomically(fs::path(a.out) / "kalman.json", j.dump(2) + "\n");
+  std::cout << fmt::format("{:<22} {:>12} {:>12} {:>12}   diag(P+): x_s v_s F_env x_m v_m F_hop\n", "master/slave",
+                           "||P+||", "slave", "master");
+  for (const auto& c : r) {
+    std::cout << fmt::format("{:<22} {:>12.6g} {:>12.6g} {:>12.6g}  ", c.config.Name(), c.norm, c.slave_norm, c.master_norm);
+    for (int i = 0; i < 6; ++i) std::cout << fmt::format(" {:.4g}", c.p_post(i, i));
+    std::cout << "\n";
+  }
+  std::cout << "ranking (smallest ||P+|| first): ";
+  for (size_t i = 0; i < rank.size(); ++i) std::cout << (i ? ", " : "") << rank[i].second;
+  std::cout << "\n";
+  RunPlot(a.common, {"kalman", (fs::path(a.out) / "kalman.json").string(), a.out});
+}
+
+}  // namespace
+
+void AddTeleopCommands(CLI::App* app) {
+  CLI::App* group = app->add_subcommand(
+      "teleop", "Bilateral teleoperation design of thesis ch. 4 (units N, mm, s; docs/teleop.md)");
+  group->require_subcommand(1);
+
+  auto ev = std::make_shared<EvaluateArgs>();
+  CLI::App* e = group->add_subcommand("evaluate", "Measures of one controller: stability, tracking, fidelity");
+  AddCommon(e, &ev->common);
+  e->add_option("--arch", ev->arch, "perr | kff | pff")->required();
+  e->add_option("--kp", ev->kp, "Slave position gain K_p, N/mm")->required();
+  e->add_option("--kd", ev->kd, "Slave damping gain K_d, N s/mm")->required();
+  e->add_option("--kf", ev->kf, "Force-feedback gain K_f")->required();
+  e->add_option("--alpha", ev->alpha, "Force-sensor blend a in [0, 1] (pff only)");
+  e->add_flag("--json", ev->json, "Print one JSON object");
+  e->callback([ev] { RunEvaluate(*ev); });
+
+  auto de = std::make_shared<DesignArgs>();
+  CLI::App* d = group->add_subcommand("design", "Gain optimisation (4.19): design.json, Table 4.1 analogue, plots");
+  AddCommon(d, &de->common);
+  d->add_option("--arch", de->arch, "perr | kff | pff | all")->capture_default_str();
+  d->add_option("--alpha", de->alpha, "Blend a for pff (default 0.5)");
+  d->add_option("--out", de->out, "Output folder")->required();
+  d->add_option("--surface-points", de->surface_points, "Grid size of the fidelity surfaces")->capture_default_str();
+  d->add_flag("--no-plots", de->common.no_plots, "Do not run scripts/plot_teleop.py");
+  d->callback([de] { RunDesign(*de); });
+
+  auto al = std::make_shared<AlphaArgs>();
+  CLI::App* c = group->add_subcommand("alpha-curve", "Best P+FF fidelity against the blend a (4.20): alpha_curve.json, plot");
+  AddCommon(c, &al->common);
+  c->add_option("--points", al->points, "Values of a evenly on [0, 1]")->capture_default_str();
+  c->add_option("--threads", al->threads, "Worker threads (0: all cores)")->capture_default_str();
+  c->add_option("--out", al->out, "Output folder")->required();
+  c->add_flag("--no-plots", al->common.no_plots, "Do not run scripts/plot_teleop.py");
+  c->callback([al] { RunAlpha(*al); });
+
+  auto ka = std::make_shared<KalmanArgs>();
+  CLI::App* k = group->add_subcommand("kalman", "Kalman-filter comparison of the eight sensor schemes (4.4.2)");
+  AddCommon(k, &ka->common);
+  k->add_option("--out", ka->out, "Output folder")->required();
+  k->add_flag("--no-plots", ka->common.no_plots, "Do not run scripts/plot_teleop.py");
+  k->callback([ka] { RunKalman(*ka); });
+}
+
+}  // namespace rtw::cli
