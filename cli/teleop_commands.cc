@@ -1,7 +1,5 @@
 #include "cli/teleop_commands.h"
 
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -20,13 +18,12 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/common.h"
 #include "control/state_space.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
 #include "teleop/model.h"
 #include "teleop/two_port.h"
-
-extern char** environ;
 
 namespace rtw::cli {
 namespace {
@@ -43,7 +40,7 @@ struct Common {
 void AddCommon(CLI::App* cmd, Common* c) {
   cmd->add_option("--model", c->model_path,
                   "Teleoperator model JSON (docs/formats.md); default: the spec's Phantom 1.5 model");
-  c->python = std::string(RTW_SOURCE_DIR) + "/.venv/bin/python";
+  cmd->add_option("--python", c->python, "Python with matplotlib for the plots (default: the project's .venv)");
 }
 
 teleop::Model LoadModelOrDefault(const std::string& path) {
@@ -83,24 +80,13 @@ void WriteAtomically(const fs::path& path, const std::string& text) {
   fs::rename(tmp, path);
 }
 
-// Runs scripts/plot_teleop.py; warns (and goes on) when it cannot.
+// Runs scripts/plot_teleop.py through the shared runner; warns and goes on
+// when it cannot.
 void RunPlot(const Common& c, const std::vector<std::string>& args) {
   if (c.no_plots) return;
-  const std::string script = std::string(RTW_SOURCE_DIR) + "/scripts/plot_teleop.py";
-  std::vector<std::string> argv_s = {c.python, script};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& s : argv_s) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) {
-    std::fprintf(stderr, "rtwin: warning: cannot run %s (plots skipped)\n", c.python.c_str());
-    return;
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::fprintf(stderr, "rtwin: warning: %s failed (plots skipped)\n", script.c_str());
+  std::string why;
+  if (!RunPlotScript(PlotPython(c.python), ScriptPath("plot_teleop.py"), args, &why)) {
+    std::fprintf(stderr, "rtwin: warning: plots skipped: %s\n", why.c_str());
   }
 }
 
