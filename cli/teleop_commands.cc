@@ -199,13 +199,13 @@ void RunDesign(const DesignArgs& a) {
   PrepareOut(a.out);
   const int threads = std::max(1u, std::thread::hardware_concurrency());
   nlohmann::json designs = nlohmann::json::object(), plots = nlohmann::json::object();
-  std::string table = fmt::format("Table 4.1 analogue (model: {})\n{:<6} {:>6} {:>16} {:>16} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+  std::string table = fmt::format("Table 4.1 analogue (model: {})\n{:<6} {:>6} {:>16} {:>16} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
                                   m.name, "arch", "alpha", "fidelity_worst", "fidelity_nom", "kp", "kd", "kf", "||WuT||", "||SWp||");
   for (Architecture arch : archs) {
     std::fprintf(stderr, "[teleop design] %s ...\n", teleop::ArchitectureName(arch));
     const teleop::DesignResult r = teleop::Design(m, arch, alpha);
     designs[teleop::ArchitectureName(arch)] = teleop::DesignJson(r);
-    table += fmt::format("{:<6} {:>6.3f} {:>16.6g} {:>16.6g} {:>9.4g} {:>9.4g} {:>9.4g} {:>9.6f} {:>9.6f}{}\n",
+    table += fmt::format("{:<6} {:>6.3f} {:>16.6g} {:>16.6g} {:>11.6g} {:>11.6g} {:>11.6g} {:>9.6f} {:>9.6f}{}\n",
                          teleop::ArchitectureName(arch), r.alpha, r.measures.fidelity_worst,
                          r.measures.fidelity_nominal, r.gains.kp, r.gains.kd, r.gains.kf,
                          r.measures.robust_stability, r.measures.tracking, r.feasible ? "" : "  (infeasible: least-violating)");
@@ -274,7 +274,7 @@ void RunAlpha(const AlphaArgs& a) {
   std::cout << fmt::format("alpha-curve: case {}, maximum fidelity {:.6g} at alpha {:.3f} ({:.2f} s on {} threads)\n",
                            c.case_name, c.max_fidelity, c.max_alpha, j["seconds"].get<double>(), threads);
   for (const auto& p : c.points) {
-    std::cout << fmt::format("  alpha {:.3f}  fidelity_worst {:.6g}  kp {:.4g} kd {:.4g} kf {:.4g}{}\n", p.alpha,
+    std::cout << fmt::format("  alpha {:.3f}  fidelity_worst {:.6g}  kp {:.6g} kd {:.6g} kf {:.6g}{}\n", p.alpha,
                              p.design.measures.fidelity_worst, p.design.gains.kp, p.design.gains.kd,
                              p.design.gains.kf, p.design.feasible ? "" : "  (infeasible)");
   }

@@ -31,8 +31,11 @@ def design(data, out):
         fid = np.array(s["fidelity"], dtype=float)
         st = np.array([[np.nan if v is None else v for v in row] for row in s["stability"]], dtype=float)
         fig, ax = plt.subplots(figsize=(7, 5.5))
-        pc = ax.pcolormesh(kp, kf, fid, shading="auto", cmap="viridis")
-        fig.colorbar(pc, ax=ax, label="worst-case fidelity ||W_s dZt/dZe||_2 (K_d at its optimum)")
+        from matplotlib.colors import LogNorm
+        pos = fid[fid > 0]
+        norm = LogNorm(vmin=pos.min(), vmax=pos.max()) if pos.size else None
+        pc = ax.pcolormesh(kp, kf, np.where(fid > 0, fid, np.nan), shading="auto", cmap="viridis", norm=norm)
+        fig.colorbar(pc, ax=ax, label="worst-case fidelity ||W_s dZt/dZe||_2 (K_d optimal per point)")
         st_plot = np.where(np.isfinite(st), st, 1e3)
         levels = [0.25, 0.5, 1.0, 2.0, 4.0]
         cs = ax.contour(kp, kf, st_plot, levels=levels, colors="w", linewidths=[0.8, 0.8, 2.2, 0.8, 0.8])

@@ -258,41 +258,41 @@ FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double
   for (int i = 0; i < n_kf; ++i) fs.kf.push_back(LogLerp(m.kf_min, m.kf_max, i, n_kf));
   fs.fidelity.assign(n_kf, std::vector<double>(n_kp));
   fs.stability = fs.kd = fs.fidelity;
-  // The fidelity is kf * f1(kp, kd): the best kd does not depend on kf.
-  std::vector<double> best_kd(n_kp), best_f1(n_kp);
-  ParallelFor(n_kp, threads, [&](int i) {
-    auto f1 = [&](double lkd) {
-      double worst = std::numeric_limits<double>::infinity();
-      for (double k : FidelitySetStiffnesses(m)) {
-        worst = std::min(worst, Fidelity(m, Gains{fs.kp[i], std::exp(lkd), 1.0, a}, Impedance{k, m.fid_tau}));
-      }
-      return worst;
-    };
-    // Golden-section search in log kd (fidelity is unimodal in kd here; a
-    // coarse scan first guards against a second hump).
-    double lo = std::log(m.kd_min), hi = std::log(m.kd_max), bestx = lo, bestv = -1;
-    for (int k = 0; k <= 8; ++k) {
-      const double x = lo + (hi - lo) * k / 8.0, v = f1(x);
-      if (v > bestv) { bestv = v; bestx = x; }
+  // The fidelity is kf * f1(kp, kd). For each (kp, kf) kd is chosen on a log
+  // grid: the largest fidelity among the robustly stable kd, or, if none is,
+  // the kd with the smallest ||W_u T||inf (then the point is unstable).
+  const int n_kd = 24;
+  std::vector<double> kds;
+  for (int k = 0; k < n_kd; ++k) kds.push_back(LogLerp(m.kd_min, m.kd_max, k, n_kd));
+  std::vector<std::vector<double>> f1(n_kp, std::vector<double>(n_kd));
+  ParallelFor(n_kp * n_kd, threads, [&](int idx) {
+    const int i = idx / n_kd, k = idx % n_kd;
+    double worst = std::numeric_limits<double>::infinity();
+    for (double ke : FidelitySetStiffnesses(m)) {
+      worst = std::min(worst, Fidelity(m, Gains{fs.kp[i], kds[k], 1.0, a}, Impedance{ke, m.fid_tau}));
     }
-    double l = std::max(lo, bestx - (hi - lo) / 8.0), u = std::min(hi, bestx + (hi - lo) / 8.0);
-    const double gr = 0.5 * (std::sqrt(5.0) - 1.0);
-    double x1 = u - gr * (u - l), x2 = l + gr * (u - l), v1 = f1(x1), v2 = f1(x2);
-    for (int k = 0; k < 20; ++k) {
-      if (v1 > v2) { u = x2; x2 = x1; v2 = v1; x1 = u - gr * (u - l); v1 = f1(x1); }
-      else { l = x1; x1 = x2; v1 = v2; x2 = l + gr * (u - l); v2 = f1(x2); }
-    }
-    const double xb = v1 > v2 ? x1 : x2, vb = std::max(v1, v2);
-    best_kd[i] = vb > bestv ? std::exp(xb) : std::exp(bestx);
-    best_f1[i] = std::max(vb, bestv);
+    f1[i][k] = worst;
   });
   const PeakEstimator peaks(m);
   ParallelFor(n_kp * n_kf, threads, [&](int idx) {
     const int i = idx % n_kp, j = idx / n_kp;
-    const Gains g{fs.kp[i], best_kd[i], fs.kf[j], a};
-    fs.kd[j][i] = best_kd[i];
-    fs.fidelity[j][i] = fs.kf[j] * best_f1[i];
-    fs.stability[j][i] = peaks.RobustStability(g);
+    int best = -1, least = 0;
+    double best_f = -1.0, least_rs = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < n_kd; ++k) {
+      const double rs = peaks.RobustStability(Gains{fs.kp[i], kds[k], fs.kf[j], a});
+      if (rs <= 1.0 && fs.kf[j] * f1[i][k] > best_f) {
+        best_f = fs.kf[j] * f1[i][k];
+        best = k;
+      }
+      if (rs < least_rs) {
+        least_rs = rs;
+        least = k;
+      }
+    }
+    const int k = best >= 0 ? best : least;
+    fs.kd[j][i] = kds[k];
+    fs.fidelity[j][i] = fs.kf[j] * f1[i][k];
+    fs.stability[j][i] = peaks.RobustStability(Gains{fs.kp[i], kds[k], fs.kf[j], a});
   });
   return fs;
 }

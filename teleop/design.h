@@ -54,8 +54,9 @@ AlphaCurve ComputeAlphaCurve(const Model& m, int points, int threads,
                              std::atomic<int>* progress = nullptr, const DesignOptions& opt = {});
 nlohmann::json AlphaCurveJson(const AlphaCurve& c);
 
-// f(kp, kf) with kd at its fidelity optimum for each point and ||W_u T||inf
-// there (Fig. 4.11), on log grids over the model's kp and kf ranges.
+// f(kp, kf) and ||W_u T||inf (estimated) on log grids over the model's kp and
+// kf ranges (Fig. 4.11), kd at its optimum for each point: the most faithful
+// robustly stable kd of a 24-point log grid, else the least unstable one.
 struct FidelitySurface {
   std::vector<double> kp, kf;
   std::vector<std::vector<double>> fidelity, stability, kd;  // [i_kf][i_kp]
