@@ -71,20 +71,11 @@ const DareData& TheDare() {
   return d;
 }
 
-double g_hinf = 0, g_h2 = 0;  // the values, printed next to slycot's
 void BM_HinfNorm500(benchmark::State& st) {
-  for (auto _ : st) {
-    g_hinf = rtw::control::HinfNorm(TheMesh()).norm;
-    benchmark::DoNotOptimize(g_hinf);
-  }
-  st.counters["value"] = g_hinf;
+  for (auto _ : st) benchmark::DoNotOptimize(rtw::control::HinfNorm(TheMesh()).norm);
 }
 void BM_H2Norm500(benchmark::State& st) {
-  for (auto _ : st) {
-    g_h2 = rtw::control::H2Norm(TheMesh());
-    benchmark::DoNotOptimize(g_h2);
-  }
-  st.counters["value"] = g_h2;
+  for (auto _ : st) benchmark::DoNotOptimize(rtw::control::H2Norm(TheMesh()));
 }
 void BM_BalancedTruncation500to10(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(rtw::control::BalancedTruncation(TheMesh(), 10).error_bound);
@@ -117,11 +108,10 @@ class RecordingReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const auto& r : runs) {
       seconds[r.benchmark_name()] = r.GetAdjustedRealTime() / 1e3;  // ms -> s
-      if (r.counters.count("value")) values[r.benchmark_name()] = r.counters.at("value");
     }
     ConsoleReporter::ReportRuns(runs);
   }
-  std::map<std::string, double> seconds, values;
+  std::map<std::string, double> seconds;
 };
 
 nlohmann::json Json(const Eigen::MatrixXd& m) {
@@ -172,9 +162,7 @@ int main(int argc, char** argv) {
     std::printf("%-28s %12.4f %12.4f %10.3f  (rtwin / slycot; < 1: rtwin faster)\n",
                 std::string(name).substr(3, std::string(name).find('/') - 3).c_str(), ours, theirs, ours / theirs);
   }
-  std::printf("values: H-inf rtwin %.10g slycot %.10g; H2 rtwin %.10g slycot %.10g\n",
-              reporter.values["BM_HinfNorm500/iterations:1/real_time"], s["hinf"].get<double>(),
-              reporter.values["BM_H2Norm500/iterations:1/real_time"], s["h2"].get<double>());
+  std::printf("slycot values: H-inf %.10g, H2 %.10g\n", s["hinf"].get<double>(), s["h2"].get<double>());
   std::printf("goals: design < 2 s on one core, 11-point alpha-curve < 30 s on 2 threads (see above)\n");
   return 0;
 }
