@@ -41,6 +41,8 @@ add_subdirectory(twin)
 add_subdirectory(replay)
 add_subdirectory(calibration)
 add_subdirectory(media)
+add_subdirectory(control)
+add_subdirectory(teleop)
 # The command layer (rtw_cli) and the thin build/rtwin executable.
 add_subdirectory(cli)
 

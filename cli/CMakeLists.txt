@@ -9,13 +9,14 @@ add_library(rtw_cli
   media_commands.cc
   progress.cc
   replay_commands.cc
+  teleop_commands.cc
   twin_commands.cc)
 add_library(rtw::cli ALIAS rtw_cli)
 target_include_directories(rtw_cli PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_cli
   PUBLIC rtw::core CLI11::CLI11
-  PRIVATE rtw::twin rtw::replay rtw::calibration rtw::media mujoco::mujoco fmt::fmt rtw_warnings)
+  PRIVATE rtw::twin rtw::replay rtw::calibration rtw::media rtw::teleop mujoco::mujoco fmt::fmt rtw_warnings)
 
 add_executable(rtwin main.cc)
 target_link_libraries(rtwin PRIVATE rtw::cli rtw::twin mujoco::mujoco CLI11::CLI11 fmt::fmt

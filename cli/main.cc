@@ -11,6 +11,7 @@
 #include "cli/core_commands.h"
 #include "cli/media_commands.h"
 #include "cli/replay_commands.h"
+#include "cli/teleop_commands.h"
 #include "cli/twin_commands.h"
 #include "src/csv.h"
 #include "twin/model.h"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddTwinCommands(&app);
   rtw::cli::AddCalibrationCommands(&app);
   rtw::cli::AddMediaCommands(&app);
+  rtw::cli::AddTeleopCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -86,6 +86,19 @@ rtw_test(calibration mjcf_writer rtw::calibration)
 rtw_test(calibration tissue rtw::calibration)
 rtw_test(calibration dynamics rtw::calibration)
 
+# rtw::control (control/): LTI numerics against analytic values and against
+# python-control + slycot (scripts/control_oracle.py in .venv).
+foreach(t state_space transfer_function norms lyapunov balanced_truncation discrete)
+  rtw_test(control ${t} rtw::control nlohmann_json::nlohmann_json)
+endforeach()
+
+# rtw::teleop (teleop/): two-port, measures, model files, design, Kalman.
+foreach(t two_port model kalman_compare design)
+  rtw_test(teleop ${t} rtw::teleop)
+endforeach()
+rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
+add_dependencies(cli_teleop_commands_test rtwin)
+
 # The installed package: find_package(rtwin) from a small consumer project,
 # the installed rtwin on its bundled resources, no source paths in binaries.
 add_test(NAME install.consumer
