@@ -11,5 +11,6 @@ add_library(rtw_control
   state_space.cc
   transfer_function.cc)
 add_library(rtw::control ALIAS rtw_control)
-target_include_directories(rtw_control PUBLIC "${PROJECT_SOURCE_DIR}")
+target_include_directories(rtw_control PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_control PUBLIC Eigen3::Eigen PRIVATE ${LAPACK_LIBRARIES} rtw_warnings)
