@@ -1,5 +1,6 @@
 #include "twin/arm_binding.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -60,6 +61,7 @@ ArmBinding BindArm(const mjModel* m, const std::string& p) {
   a.act_t6 = RequireId(m, mjOBJ_ACTUATOR, p + "gross_rotation");
   for (int i = 0; i < 3; ++i) {
     const std::string n = std::to_string(i + 1);
+    a.j_leg[i] = Joint(m, p, ("leg" + n).c_str());
     a.q_leg[i] = QposAdr(m, p, ("leg" + n).c_str());
     a.v_leg[i] = DofAdr(m, p, ("leg" + n).c_str());
     a.q_u1[i] = QposAdr(m, p, ("leg" + n + "_u1").c_str());
@@ -68,6 +70,17 @@ ArmBinding BindArm(const mjModel* m, const std::string& p) {
     a.v_motor[i] = DofAdr(m, p, ("wrist_motor" + n).c_str());
     a.act_leg[i] = RequireId(m, mjOBJ_ACTUATOR, p + "leg" + n);
     a.act_motor[i] = RequireId(m, mjOBJ_ACTUATOR, p + "wrist_motor" + n);
+  }
+  a.j_t6 = Joint(m, p, "gross_rotation");
+  a.j_yaw = Joint(m, p, "wrist_yaw");
+  a.j_roll = Joint(m, p, "wrist_roll");
+  a.j_jaw_left = Joint(m, p, "jaw_left");
+  for (int j = 0; j < m->njnt; ++j) {
+    const char* name = mj_id2name(m, mjOBJ_JOINT, j);
+    if (name == nullptr || std::string(name).rfind(p, 0) != 0) continue;
+    if (p.empty() && m->jnt_type[j] == mjJNT_FREE) continue;
+    const int nv = m->jnt_type[j] == mjJNT_FREE ? 6 : m->jnt_type[j] == mjJNT_BALL ? 3 : 1;
+    for (int k = 0; k < nv; ++k) a.dofs.push_back(m->jnt_dofadr[j] + k);
   }
   a.site_wrist = RequireId(m, mjOBJ_SITE, p + "wrist_center");
   a.site_tip = RequireId(m, mjOBJ_SITE, p + "tool_tip");
@@ -84,6 +97,23 @@ ArmBinding BindArm(const mjModel* m, const std::string& p) {
     if (name != nullptr && std::string(name).rfind(p, 0) == 0) a.equalities.push_back(e);
   }
   return a;
+}
+
+int ClampToRanges(const mjModel* m, const ArmBinding& a, ActuatedJoints* q) {
+  int mask = 0;
+  const auto clamp = [&](int joint, double scale, double* v, int bit) {
+    if (!m->jnt_limited[joint]) return;
+    const double lo = scale * m->jnt_range[2 * joint], hi = scale * m->jnt_range[2 * joint + 1];
+    const double c = std::clamp(*v, lo, hi);
+    if (c != *v) mask |= 1 << bit;
+    *v = c;
+  };
+  for (int i = 0; i < 3; ++i) clamp(a.j_leg[i], 1.0, &q->l[i], i);
+  clamp(a.j_t6, 1.0, &q->t6, 3);
+  clamp(a.j_yaw, 1.0, &q->m5, 4);
+  clamp(a.j_roll, 1.0, &q->m6, 5);
+  clamp(a.j_jaw_left, 2.0, &q->grip, 6);  // opening = both jaws
+  return mask;
 }
 
 std::vector<std::string> ArmPrefixes(const mjModel* m) {

@@ -31,6 +31,12 @@ struct ArmBinding {
   // Actuators: legs 1-3, gross rotation, wrist motors 1-3.
   std::array<int, 3> act_leg, act_motor;
   int act_t6;
+  // Joint ids of the actuated joints (their MJCF ranges bound the commands).
+  std::array<int, 3> j_leg;
+  int j_t6, j_yaw, j_roll, j_jaw_left;
+  // dof addresses of every joint of the arm (its part of the equations of
+  // motion; gravity feed-forward).
+  std::vector<int> dofs;
   int site_wrist, site_tip, site_fulcrum;
   int body_base, body_tool;
   // Nominal wrist coupling: [yaw (rad), roll (rad), grip opening (m)] =
@@ -66,6 +72,12 @@ struct ActuatedJoints {
   double m6 = 0;              // wrist roll (rad)
   double grip = 0;            // jaw opening (m)
 };
+
+// Clamps each actuated value to its joint's MJCF range (legs, gross rotation,
+// yaw, roll; grip to [0, 2 x the jaw's upper limit]). Returns which were
+// clamped as a bit mask (bit 0-2 legs, 3 t6, 4 yaw, 5 roll, 6 grip); 0 when
+// the command was inside every range.
+int ClampToRanges(const mjModel* model, const ArmBinding& arm, ActuatedJoints* joints);
 
 // Wrist motor angles for a yaw, roll and grip opening: C^-1 [m5, m6, grip].
 Eigen::Vector3d MotorAngles(const ArmBinding& arm, double m5, double m6, double grip);

@@ -14,7 +14,11 @@
 
   <default>
     <default class="rtw">
-      <joint damping="0.002" armature="1e-5"/>
+      <!-- Joint limits as stiff as the 1 ms step allows (time constant two
+           steps, impedance 0.99-0.999): a limit holds within 2 deg / 1 mm against
+           the actuators' full effort (MuJoCo's default 0.02 s lets a yaw
+           command of 132 deg reach 112 deg against the 90 deg stop). -->
+      <joint damping="0.002" armature="1e-5" solreflimit="0.002 1" solimplimit="0.99 0.999 0.001"/>
       <geom contype="0" conaffinity="0"/>
       <site group="4" rgba="1 0.5 0 1"/>
       <default class="visual">
@@ -23,7 +27,9 @@
       <default class="collision">
         <!-- Arm geoms collide with the world (bit 0) and the other arm's (bit 1),
              not with their own arm: the mechanism's own links overlap at joints. -->
-        <geom group="3" contype="2" conaffinity="1" density="0" condim="3" friction="0.8 0.01 0.001"/>
+        <!-- Stiff contact (two time steps), as the pad's: MuJoCo mixes both sides. -->
+        <geom group="3" contype="2" conaffinity="1" density="0" condim="3" friction="0.8 0.01 0.001"
+              solref="0.002 1" solimp="0.99 0.999 0.001"/>
         <default class="jaw">
           <geom condim="4" friction="1.2 0.02 0.001" solref="0.002 1"/>
         </default>
@@ -33,8 +39,16 @@
       </default>
       <default class="leg">
         <!-- Lead screw: motor rotor 1e-6 kg m^2 through a 2 mm lead reflects
-             J (2 pi / lead)^2 = 9.87 kg onto the extension. -->
-        <joint type="slide" damping="40" armature="9.87" range="0.33 0.47"/>
+             J (2 pi / lead)^2 = 9.87 kg onto the extension. Self-locking: a
+             2 mm lead on a 10 mm screw has tan(lead angle) = 0.064, below
+             the thread friction 0.15 (steel on bronze), so pi f d_m > lead (the
+             power-screw self-locking condition, Shigley's Mechanical Engineering
+             Design, ch. 8) and an axial load cannot back-drive it. Modelled as
+             Coulomb friction 40 N on the extension (frictionloss, stiff
+             so that it does not creep): more than the largest unpowered axial
+             load (README.md, Drive train); the servo feeds it forward in motion. -->
+        <joint type="slide" damping="40" armature="9.87" range="0.33 0.47"
+               frictionloss="40" solreffriction="0.002 1" solimpfriction="0.99 0.999 0.001"/>
       </default>
       <default class="wrist_motor">
         <joint damping="1e-4" armature="2e-5"/>
@@ -265,8 +279,9 @@
   </actuator>
 
   <keyframe>
-    <!-- home: the zero configuration (insertion 0.15 m, grasper tip 0.20 m
-         below the port), every equality satisfied exactly; no actuator effort. -->
-    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.4000145622 0 0 0.4000313363 0 0 0.4000313363" ctrl="0 0 0 0 0 0 0"/>
+    <!-- home: the zero configuration with the tool drawn back 20 mm along its
+         shaft (insertion 0.13 m), so that in the scenes nothing touches;
+         every equality satisfied (tools/generate.py, home_qpos); no actuator effort. -->
+    <key name="home" qpos="5.6763005924687748e-28 0.0026712365637791037 -0.082761111664775081 -1.3831813156435357e-27 0.080089875100996091 0 0 0 0 -0.020000000000000066 0 0 0 0 -0.082761111664775081 -0.02273267457615295 3.5069612728456945e-27 0.4140409910319639 -0.013481147340389407 3.4026625138557818e-05 0.40793716737272628 -0.013481147340389403 -3.402662513855632e-05 0.40793716737272628" ctrl="0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -16,8 +16,15 @@
     <default class="box">
       <geom type="box" contype="1" conaffinity="2" rgba="0.9 0.9 0.85 1" group="1"/>
     </default>
+    <default class="pad_surround">
+      <geom type="box" contype="1" conaffinity="2" rgba="0.93 0.8 0.7 1" group="1"/>
+    </default>
     <default class="needle">
+      <!-- Contact as stiff as the pad's: MuJoCo mixes the two geoms' solref and
+           solimp, and the default (0.02 s) let a 0.1 g needle pressed with 0.6 N
+           sink through the patch's surface. -->
       <geom type="capsule" size="0.00035" contype="1" conaffinity="3" condim="4"
+            solref="0.002 1" solimp="0.99 0.999 0.001"
             friction="1.0 0.02 0.001" density="7900" rgba="0.75 0.75 0.8 1"/>
     </default>
   </default>
@@ -67,8 +74,9 @@
     </body>
   </worldbody>
   <keyframe>
-    <!-- home: the zero configuration of both arms (tool tips on the target),
-         every equality constraint satisfied exactly; no actuator effort. -->
-    <key name="home" qpos="0 0.02 0.0006 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.4000145622 0 0 0.4000313363 0 0 0.4000313363 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.4000145622 0 0 0.4000313363 0 0 0.4000313363" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
+    <!-- home: both arms at the arm file's home (tool tips 20 mm above the
+         target along the port axes: nothing touches), every equality
+         constraint satisfied; no actuator effort. -->
+    <key name="home" qpos="0 0.02 0.00059999999999999995 1 0 0 0 5.6763005924687748e-28 0.0026712365637791037 -0.082761111664775081 -1.3831813156435357e-27 0.080089875100996091 0 0 0 0 -0.020000000000000066 0 0 0 0 -0.082761111664775081 -0.02273267457615295 3.5069612728456945e-27 0.4140409910319639 -0.013481147340389407 3.4026625138557818e-05 0.40793716737272628 -0.013481147340389403 -3.402662513855632e-05 0.40793716737272628 5.6763005924687748e-28 0.0026712365637791037 -0.082761111664775081 -1.3831813156435357e-27 0.080089875100996091 0 0 0 0 -0.020000000000000066 0 0 0 0 -0.082761111664775081 -0.02273267457615295 3.5069612728456945e-27 0.4140409910319639 -0.013481147340389407 3.4026625138557818e-05 0.40793716737272628 -0.013481147340389403 -3.402662513855632e-05 0.40793716737272628" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -16,8 +16,15 @@
     <default class="box">
       <geom type="box" contype="1" conaffinity="2" rgba="0.9 0.9 0.85 1" group="1"/>
     </default>
+    <default class="pad_surround">
+      <geom type="box" contype="1" conaffinity="2" rgba="0.93 0.8 0.7 1" group="1"/>
+    </default>
     <default class="needle">
+      <!-- Contact as stiff as the pad's: MuJoCo mixes the two geoms' solref and
+           solimp, and the default (0.02 s) let a 0.1 g needle pressed with 0.6 N
+           sink through the patch's surface. -->
       <geom type="capsule" size="0.00035" contype="1" conaffinity="3" condim="4"
+            solref="0.002 1" solimp="0.99 0.999 0.001"
             friction="1.0 0.02 0.001" density="7900" rgba="0.75 0.75 0.8 1"/>
     </default>
   </default>
@@ -46,17 +53,31 @@
       <site name="entry" pos="0.005 -2.164890141e-19 2.164890141e-19" size="0.0015" group="1" rgba="0 0 1 1"/>
       <site name="exit" pos="-0.005 2.164890141e-19 -2.164890141e-19" size="0.0015" group="1" rgba="0 0 1 1"/>
     </body>
-    <!-- The suturing pad: latex over gauze, 8 x 8 x 1 cm, 1024 vertices, a 3D flex
-         whose bottom layer is fixed to its mount (quadratic dofs: 27 nodes). -->
-    <flexcomp name="pad" type="grid" dim="3" count="16 16 4"
-              spacing="0.005333333333 0.005333333333 0.003333333333" pos="0 -0.003535533906 -0.003535533906" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824"
-              radius="0.0004" mass="0.07" dof="quadratic" rgba="0.93 0.8 0.7 1">
+    <!-- The suturing pad, latex over gauze, 8 x 8 x 1 cm. Around the target a
+         flex patch 24 x 24 mm: trilinear dofs on 8 x 8 x 2 cells (3 mm
+         nodes), 17 x 17 x 3 vertices (1.5 mm), bonded at its bottom and sides;
+         the rest of the pad is rigid (README.md, Tissue). -->
+    <body name="pad_surround">
+      <geom name="pad_front" class="pad_surround" pos="0.026 -0.003535533906 -0.003535533906" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824" size="0.04 0.014 0.005"/>
+      <geom name="pad_back" class="pad_surround" pos="-0.026 -0.003535533906 -0.003535533906" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824" size="0.04 0.014 0.005"/>
+      <geom name="pad_left" class="pad_surround" pos="-1.592040839e-18 -0.02192031022 0.0148492424" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824" size="0.014 0.012 0.005"/>
+      <geom name="pad_right" class="pad_surround" pos="1.592040839e-18 0.0148492424 -0.02192031022" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824" size="0.014 0.012 0.005"/>
+    </body>
+    <flexcomp name="pad" type="grid" dim="3" count="17 17 3"
+              spacing="0.0015 0.0015 0.005" pos="0 -0.003535533906 -0.003535533906" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824"
+              radius="0.00005" mass="0.0576" dof="trilinear" cellcount="8 8 2"
+              rgba="0.93 0.8 0.7 1">
       <edge equality="false"/>
       <elasticity young="60000" poisson="0.45" damping="0.01"/>
-      <contact condim="3" solref="0.006 1" selfcollide="none" contype="1" conaffinity="2"/>
-      <pin gridrange="0 0 0 2 2 0"/>
+      <contact condim="3" solref="0.002 1" solimp="0.99 0.999 0.001" selfcollide="none"
+               contype="1" conaffinity="2"/>
+      <pin gridrange="0 0 0 8 8 0"/>
+      <pin gridrange="0 0 0 0 8 2"/>
+      <pin gridrange="8 0 0 8 8 2"/>
+      <pin gridrange="0 0 0 8 0 2"/>
+      <pin gridrange="0 8 0 8 8 2"/>
     </flexcomp>
-    <body name="needle" pos="-0.02 0.0004242640687 0.0004242640687" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824">
+    <body name="needle" pos="0.02 0.0004242640687 0.0004242640687" quat="0.6532814824 -0.2705980501 0.2705980501 0.6532814824">
       <freejoint name="needle"/>
         <geom class="needle" fromto="0.008276057041 0 0 0.00764607971 0.003167109915 0"/>
         <geom class="needle" fromto="0.00764607971 0.003167109915 0 0.005852056055 0.005852056055 0"/>
@@ -77,8 +98,9 @@
     </body>
   </worldbody>
   <keyframe>
-    <!-- home: the zero configuration of both arms (tool tips on the target),
-         every equality constraint satisfied exactly; no actuator effort. -->
-    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 -0.02 0.0004242640687 0.0004242640687 0.6532814824 -0.2705980501 0.2705980501 0.6532814824 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.4000145622 0 0 0.4000313363 0 0 0.4000313363 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.4000145622 0 0 0.4000313363 0 0 0.4000313363" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
+    <!-- home: both arms at the arm file's home (tool tips 20 mm above the
+         target along the port axes: nothing touches), every equality
+         constraint satisfied; no actuator effort. -->
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.02 0.0004242640687 0.0004242640687 0.65328148242308459 -0.270598050109562 0.270598050109562 0.65328148242308459 5.6763005924687748e-28 0.0026712365637791037 -0.082761111664775081 -1.3831813156435357e-27 0.080089875100996091 0 0 0 0 -0.020000000000000066 0 0 0 0 -0.082761111664775081 -0.02273267457615295 3.5069612728456945e-27 0.4140409910319639 -0.013481147340389407 3.4026625138557818e-05 0.40793716737272628 -0.013481147340389403 -3.402662513855632e-05 0.40793716737272628 5.6763005924687748e-28 0.0026712365637791037 -0.082761111664775081 -1.3831813156435357e-27 0.080089875100996091 0 0 0 0 -0.020000000000000066 0 0 0 0 -0.082761111664775081 -0.02273267457615295 3.5069612728456945e-27 0.4140409910319639 -0.013481147340389407 3.4026625138557818e-05 0.40793716737272628 -0.013481147340389403 -3.402662513855632e-05 0.40793716737272628" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -59,6 +59,23 @@ TEST(ModelTest, HomeKeyframesSatisfyEveryConstraint) {
   }
 }
 
+// At home nothing touches: every contact MuJoCo finds is farther apart than
+// its force margin (found ahead of touching, carrying no force), in every model.
+TEST(ModelTest, AtHomeNothingTouches) {
+  for (const std::string& path : AllModels()) {
+    ModelPtr m = LoadModel(path);
+    DataPtr d = MakeData(m.get());
+    mj_resetDataKeyframe(m.get(), d.get(), mj_name2id(m.get(), mjOBJ_KEY, "home"));
+    mj_forward(m.get(), d.get());
+    for (int i = 0; i < d->ncon; ++i) {
+      const mjContact& c = d->contact[i];
+      EXPECT_GT(c.dist, c.includemargin)
+          << path << ": geoms " << c.geom[0] << " and " << c.geom[1] << " (flex " << c.flex[0]
+          << ", " << c.flex[1] << ") at " << c.dist << " m";
+    }
+  }
+}
+
 TEST(ModelTest, NamingContract) {
   ModelPtr m = LoadModel(kMjcf + "scene_training_box.xml");
   for (const char* arm : {"left_", "right_"}) {
@@ -78,7 +95,7 @@ TEST(ModelTest, NamingContract) {
   RequireId(m.get(), mjOBJ_CAMERA, "laparoscope");
   RequireId(m.get(), mjOBJ_CAMERA, "overview");
   EXPECT_EQ(m->nflex, 1);
-  EXPECT_GE(m->nflexvert, 1000);
+  EXPECT_GE(m->nflexvert, 500);
 }
 
 TEST(ModelTest, MeetsTheTable21ActuatorGoals) {

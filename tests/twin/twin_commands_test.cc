@@ -26,7 +26,7 @@ TEST(TwinCommandsTest, ModelCheckReportsSizesAndAClosedLoopAtHome) {
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["nflex"], 1);
-  EXPECT_GE(j["nflexvert"].get<int>(), 1000);
+  EXPECT_GE(j["nflexvert"].get<int>(), 500);
   EXPECT_EQ(j["nu"], 14);
   EXPECT_LT(j["max_equality_residual_home"].get<double>(), 1e-12);
   for (const char* k : {"nq", "nv", "neq"}) EXPECT_GT(j[k].get<int>(), 0) << k;

@@ -1,0 +1,139 @@
+// The tissue against contact mechanics: a sphere pressed into the scene's pad
+// against a bonded elastic layer of the pad's own modulus, a drag at depth that
+// keeps contact, a needle pressed with the thesis' driving force that stays on
+// the pad, and a force that never drops while the probe goes deeper.
+#include "twin/indentation.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+namespace rtw::twin {
+namespace {
+
+const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+
+// Dimitriadis et al. (2002) print the bonded-layer correction for nu = 0.5 as
+// 1 + 1.133 chi + 1.283 chi^2 + 0.769 chi^3 + 0.0975 chi^4; the general-nu
+// formula must reproduce it, and Hertz as chi -> 0.
+TEST(IndentationTest, BondedLayerMatchesThePublishedIncompressibleCoefficients) {
+  const double E = 6e4, R = 0.005, h = 0.01;
+  for (double depth : {1e-4, 5e-4, 1e-3, 2e-3, 4e-3}) {
+    const double chi = std::sqrt(R * depth) / h;
+    const double c = 1 + 1.133 * chi + 1.283 * chi * chi + 0.769 * chi * chi * chi +
+                     0.0975 * chi * chi * chi * chi;
+    EXPECT_NEAR(BondedLayerForce(E, 0.5, R, h, depth) / HertzForce(E, 0.5, R, depth), c, 2e-3 * c)
+        << "depth " << depth;
+  }
+  EXPECT_NEAR(BondedLayerForce(E, 0.45, R, 100.0, 1e-3) / HertzForce(E, 0.45, R, 1e-3), 1.0, 1e-3);
+  // Hertz: 4/3 E/(1 - nu^2) sqrt(R) d^1.5.
+  EXPECT_NEAR(HertzForce(E, 0.45, R, 1e-3), 4.0 / 3 * E / (1 - 0.2025) * std::sqrt(R) * 1e-3 * std::sqrt(1e-3), 1e-12);
+}
+
+// Within x0.6-1.6 of the bonded layer at 1 and 2 mm; the force never drops on
+// the way down.
+TEST(IndentationTest, SphereIndentationMatchesTheBondedLayer) {
+  IndentationOptions o;
+  o.radius = 0.005;
+  o.max_depth = 0.003;
+  const IndentationResult r = MeasureIndentation(kMjcf + "scene_training_box.xml", o);
+  EXPECT_NEAR(r.thickness, 0.010, 1e-4);
+  ASSERT_GE(r.table.size(), 4u);
+  for (const IndentationSample& s : r.table) {
+    std::printf("depth %.1f mm: sim %.3f N, bonded layer %.3f N (ratio %.2f), Hertz %.3f N\n",
+                s.depth * 1e3, s.force, s.analytic, s.force / s.analytic, s.hertz);
+    if (std::abs(s.depth - 0.001) < 1e-9 || std::abs(s.depth - 0.002) < 1e-9) {
+      EXPECT_GT(s.force / s.analytic, 0.6) << s.depth;
+      EXPECT_LT(s.force / s.analytic, 1.6) << s.depth;
+    }
+  }
+  EXPECT_TRUE(r.monotone) << "force dropped by " << r.max_drop << " N";
+  std::printf("%d steps in %.2f s\n", r.steps, r.seconds);
+}
+
+// A 20 mm/s drag at 3 mm depth across the patch, with the jaws' friction
+// (1.2): contact at every step, the force pointing out of the tissue and its
+// normal part of the size of the static one.
+TEST(IndentationTest, DragAtDepthKeepsContactAndPushesOut) {
+  ProbeScene p = MakeProbeScene(kMjcf + "scene_training_box.xml", 0.005, 1.2);
+  const double depth = 0.003, speed = 0.02, x0 = -0.006;
+  const double dt = p.model->opt.timestep;
+  for (int i = 0; i < 300; ++i) StepProbe(&p, Eigen::Vector3d(x0, 0, p.radius + 0.001));
+  // Down to depth at 5 mm/s, hold 0.2 s.
+  for (double z = 0.001; z > -depth; z -= 0.005 * dt) {
+    StepProbe(&p, Eigen::Vector3d(x0, 0, p.radius + z));
+  }
+  for (int i = 0; i < 200; ++i) StepProbe(&p, Eigen::Vector3d(x0, 0, p.radius - depth));
+  const double f_static = ProbeForce(p).z();
+  EXPECT_GT(f_static, 0.5);
+  double min_z = 1e9, worst_angle = 0;
+  int lost = 0;
+  for (double x = x0; x < -x0; x += speed * dt) {
+    StepProbe(&p, Eigen::Vector3d(x, 0, p.radius - depth));
+    int contacts = 0;
+    const Eigen::Vector3d f = ProbeForce(p, &contacts);
+    if (contacts == 0) ++lost;
+    min_z = std::min(min_z, f.z());
+    worst_angle = std::max(worst_angle, std::atan2(std::hypot(f.x(), f.y()), f.z()));
+  }
+  std::printf("drag: static %.3f N, least normal force %.3f N, largest tilt %.1f deg\n",
+              f_static, min_z, worst_angle * 180 / 3.14159265358979);
+  EXPECT_EQ(lost, 0);
+  EXPECT_GT(min_z, 0.5 * f_static);
+  // Friction 1.2 tilts the force at most atan(1.2) = 50 deg from the normal.
+  EXPECT_LT(worst_angle, 55 * 3.14159265358979 / 180);
+}
+
+// The needle lying on the patch, pressed into it with the 1.5 N needed to drive
+// it through tissue (thesis Table 2.1): the flex carries it; it sinks a few
+// mm at most and does not pass through to the floor.
+TEST(IndentationTest, NeedlePressedWithTheDrivingForceStaysOnThePad) {
+  ProbeScene p = MakeProbeScene(kMjcf + "scene_training_box.xml", 0.005);
+  const mjModel* m = p.model.get();
+  mjData* d = p.data.get();
+  const int needle = m->body_jntadr[mj_name2id(m, mjOBJ_BODY, "needle")];
+  const int body = mj_name2id(m, mjOBJ_BODY, "needle");
+  ASSERT_GE(needle, 0);
+  // Needle centre 4 mm before the target, 0.6 mm above the surface, in the
+  // surface's plane (the arc spans -4..4.3 mm along y_S, +-8.3 mm along x_S).
+  const Eigen::Vector3d p_W = p.p_WS + p.R_WS * Eigen::Vector3d(0, -0.004, 0.0006);
+  double* q = d->qpos + m->jnt_qposadr[needle];
+  for (int k = 0; k < 3; ++k) q[k] = p_W[k];
+  mju_mat2Quat(q + 3, Eigen::Matrix<double, 3, 3, Eigen::RowMajor>(p.R_WS).data());
+  mj_forward(m, d);
+  const Eigen::Vector3d n = p.R_WS.col(2);
+  const Eigen::Vector3d away(0, 0, 0.05);  // probe well above the pad
+  for (int i = 0; i < 200; ++i) StepProbe(&p, away);
+  double lowest = 1e9;
+  for (int i = 0; i < 1000; ++i) {
+    // Ramped up over 0.3 s (the needle weighs 0.1 g: a step load would throw it).
+    const double load = 1.5 * std::min(1.0, i / 300.0);
+    for (int k = 0; k < 3; ++k) d->xfrc_applied[6 * body + k] = -load * n[k];
+    StepProbe(&p, away);
+    if (i < 300) continue;
+    for (int g = 0; g < m->ngeom; ++g) {
+      if (m->geom_bodyid[g] != body) continue;
+      // Lowest point of the capsule: its centre less its radius along n.
+      lowest = std::min(lowest, n.dot(Eigen::Vector3d(d->geom_xpos + 3 * g) - p.p_WS) -
+                                    m->geom_size[3 * g]);
+    }
+  }
+  double on_pad = 0;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    const bool needle_geom = (c.geom[0] >= 0 && m->geom_bodyid[c.geom[0]] == body) ||
+                             (c.geom[1] >= 0 && m->geom_bodyid[c.geom[1]] == body);
+    if (!needle_geom || (c.flex[0] != p.flex && c.flex[1] != p.flex)) continue;
+    mjtNum f[6];
+    mj_contactForce(m, d, i, f);
+    on_pad += f[0] * std::abs(n.dot(Eigen::Vector3d(c.frame[0], c.frame[1], c.frame[2])));
+  }
+  std::printf("needle at 1.5 N: lowest point %.2f mm below the surface, pad force %.3f N\n",
+              -lowest * 1e3, on_pad);
+  EXPECT_GT(lowest, -0.004);
+  EXPECT_NEAR(on_pad, 1.5, 0.1);
+}
+
+}  // namespace
+}  // namespace rtw::twin

@@ -1,0 +1,211 @@
+#include "twin/indentation.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <mujoco/mujoco.h>
+
+#include "twin/arm_binding.h"
+#include "twin/model.h"
+#include "twin/servo.h"
+#include "twin/simulation.h"
+
+namespace rtw::twin {
+namespace {
+
+constexpr double kPiLocal = 3.14159265358979323846;
+
+struct SpecDeleter {
+  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
+};
+
+}  // namespace
+
+double HertzForce(double E, double nu, double R, double depth) {
+  if (depth <= 0) return 0;
+  return 4.0 / 3.0 * E / (1 - nu * nu) * std::sqrt(R) * std::pow(depth, 1.5);
+}
+
+double BondedLayerForce(double E, double nu, double R, double h, double depth) {
+  if (depth <= 0) return 0;
+  const double pi = kPiLocal;
+  const double a0 = -(1.2876 - 1.4678 * nu + 1.3442 * nu * nu) / (1 - nu);
+  const double b0 = (0.6387 - 1.0277 * nu + 1.5164 * nu * nu) / (1 - nu);
+  const double chi = std::sqrt(R * depth) / h;
+  const double c = 1 - 2 * a0 / pi * chi + 4 * a0 * a0 / (pi * pi) * chi * chi -
+                   8 / (pi * pi * pi) * (a0 * a0 * a0 + 4 * pi * pi * b0 / 15) * chi * chi * chi +
+                   -16 * a0 / (pi * pi * pi * pi) * (a0 * a0 * a0 + 3 * pi * pi * b0 / 5) *
+                       chi * chi * chi * chi;
+  return HertzForce(E, nu, R, depth) * c;
+}
+
+ProbeScene MakeProbeScene(const std::string& path, double radius, double friction) {
+  if (!(radius > 0 && radius <= 0.05)) {
+    throw std::invalid_argument(fmt::format("probe radius {} m out of (0, 0.05]", radius));
+  }
+  InstallWarningHandler();
+  char error[1024] = "";
+  std::unique_ptr<mjSpec, SpecDeleter> spec(
+      mj_parseXML(path.c_str(), nullptr, error, sizeof error));
+  if (spec == nullptr) {
+    throw std::invalid_argument(fmt::format("{}: cannot load MuJoCo model: {}", path, error));
+  }
+  mjsElement* fe = mjs_findElement(spec.get(), mjOBJ_FLEX, "pad");
+  if (fe == nullptr) throw std::invalid_argument(path + ": no flex named \"pad\"");
+  const mjsFlex* flex = mjs_asFlex(fe);
+  ProbeScene p;
+  p.young = flex->young;
+  p.poisson = flex->poisson;
+  p.radius = radius;
+  // A mocap sphere that touches the tissue and the box only.
+  mjsBody* probe = mjs_addBody(mjs_findBody(spec.get(), "world"), nullptr);
+  mjs_setName(probe->element, "indentation_probe");
+  probe->mocap = 1;
+  mjsGeom* g = mjs_addGeom(probe, nullptr);
+  mjs_setName(g->element, "indentation_probe");
+  g->type = mjGEOM_SPHERE;
+  g->size[0] = radius;
+  g->contype = 2;
+  g->conaffinity = 1;
+  g->condim = friction > 0 ? 3 : 1;
+  g->friction[0] = friction;
+  g->density = 0;
+  // As stiff as the pad's contact (MuJoCo mixes both sides' parameters).
+  g->solref[0] = 2 * spec->option.timestep;
+  g->solref[1] = 1;
+  g->solimp[0] = 0.99;
+  g->solimp[1] = 0.999;
+  g->solimp[2] = 0.001;
+  mjModel* raw = mj_compile(spec.get(), nullptr);
+  if (raw == nullptr) {
+    throw std::invalid_argument(fmt::format("{}: with the probe: {}", path, mjs_getError(spec.get())));
+  }
+  TakeWarningMessages();
+  p.model = ModelPtr(raw);
+  const mjModel* m = p.model.get();
+  p.data = MakeData(m);
+  mjData* d = p.data.get();
+  const int key = mj_name2id(m, mjOBJ_KEY, "home");
+  if (key >= 0) mj_resetDataKeyframe(m, d, key); else mj_resetData(m, d);
+  mj_forward(m, d);
+  const int site = RequireId(m, mjOBJ_SITE, "target");
+  p.geom = RequireId(m, mjOBJ_GEOM, "indentation_probe");
+  p.mocap = m->body_mocapid[RequireId(m, mjOBJ_BODY, "indentation_probe")];
+  p.flex = RequireId(m, mjOBJ_FLEX, "pad");
+  p.R_WS = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->site_xmat + 9 * site);
+  p.p_WS = Eigen::Vector3d(d->site_xpos + 3 * site);
+  const Eigen::Vector3d n = p.R_WS.col(2);
+  double lo = 1e9, hi = -1e9;
+  for (int v = m->flex_vertadr[p.flex]; v < m->flex_vertadr[p.flex] + m->flex_vertnum[p.flex]; ++v) {
+    const double s = n.dot(Eigen::Vector3d(d->flexvert_xpos + 3 * v) - p.p_WS);
+    lo = std::min(lo, s);
+    hi = std::max(hi, s);
+  }
+  p.thickness = hi - lo;
+  for (const std::string& prefix : ArmPrefixes(m)) {
+    p.arms.push_back(BindArm(m, prefix));
+    ServoTarget t;
+    t.position = ActuatedFromQpos(p.arms.back(), d->qpos);
+    p.home.push_back(t);
+  }
+  p.servo_states.resize(p.arms.size());
+  return p;
+}
+
+void StepProbe(ProbeScene* p, const Eigen::Vector3d& p_S) {
+  const mjModel* m = p->model.get();
+  mjData* d = p->data.get();
+  const Eigen::Vector3d c = p->p_WS + p->R_WS * p_S;
+  for (int k = 0; k < 3; ++k) d->mocap_pos[3 * p->mocap + k] = c[k];
+  const ServoConfig servo;
+  for (std::size_t k = 0; k < p->arms.size(); ++k) {
+    ServoUpdate(m, d, p->arms[k], servo, p->home[k], m->opt.timestep, &p->servo_states[k]);
+  }
+  StepChecked(m, d);
+}
+
+Eigen::Vector3d ProbeForce(const ProbeScene& p, int* contacts) {
+  const mjModel* m = p.model.get();
+  const mjData* d = p.data.get();
+  Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& con = d->contact[i];
+    if (con.geom[0] != p.geom && con.geom[1] != p.geom) continue;
+    if (con.flex[0] != p.flex && con.flex[1] != p.flex) continue;
+    mjtNum fc[6];
+    mj_contactForce(m, d, i, fc);
+    // fc is in the contact frame; the frame's rows are its axes in the world.
+    Eigen::Vector3d f_W = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      f_W += fc[k] * Eigen::Vector3d(con.frame[3 * k], con.frame[3 * k + 1], con.frame[3 * k + 2]);
+    }
+    // The contact force acts on geom[1] along +normal (from geom[0] to geom[1]).
+    total += con.geom[1] == p.geom ? f_W : Eigen::Vector3d(-f_W);
+    ++count;
+  }
+  if (contacts != nullptr) *contacts = count;
+  return p.R_WS.transpose() * total;
+}
+
+IndentationResult MeasureIndentation(const std::string& path, const IndentationOptions& o) {
+  if (!(o.speed > 0 && o.speed <= 0.1)) {
+    throw std::invalid_argument(fmt::format("indentation: speed {} m/s out of (0, 0.1]", o.speed));
+  }
+  ProbeScene p = MakeProbeScene(path, o.radius);
+  IndentationResult r;
+  r.scene = path;
+  r.young = p.young;
+  r.poisson = p.poisson;
+  r.radius = o.radius;
+  r.thickness = p.thickness;
+  if (!(o.max_depth > 0 && o.max_depth < r.thickness)) {
+    throw std::invalid_argument(fmt::format("indentation: max depth {} m out of (0, {})",
+                                            o.max_depth, r.thickness));
+  }
+  const mjData* d = p.data.get();
+  const double approach = 0.001;
+  const double settle = 0.3;  // s at the start: the pad settles under gravity
+  const double t_end = settle + (approach + o.max_depth) / o.speed;
+  const auto start = std::chrono::steady_clock::now();
+  double peak = 0;
+  while (d->time < t_end) {
+    const double travel = std::max(0.0, d->time - settle) * o.speed;
+    const double depth = std::min(o.max_depth, travel - approach);
+    StepProbe(&p, Eigen::Vector3d(o.at.x(), o.at.y(), o.radius - depth));
+    ++r.steps;
+    if (depth <= 0) continue;
+    // The force on the sphere points out of the tissue: +z of S.
+    const double force = ProbeForce(p).z();
+    r.curve.push_back({depth, force,
+                       BondedLayerForce(r.young, r.poisson, o.radius, r.thickness, depth),
+                       HertzForce(r.young, r.poisson, o.radius, depth)});
+    peak = std::max(peak, force);
+    r.max_drop = std::max(r.max_drop, peak - force);
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.monotone = r.max_drop <= 0.01 * peak;
+  for (double want : o.report_depths) {
+    if (want > o.max_depth + 1e-12) continue;
+    // Mean force over the samples within 0.02 mm of the depth.
+    double sum = 0;
+    int count = 0;
+    for (const IndentationSample& s : r.curve) {
+      if (std::abs(s.depth - want) <= 2e-5) {
+        sum += s.force;
+        ++count;
+      }
+    }
+    if (count == 0) continue;
+    r.table.push_back({want, sum / count,
+                       BondedLayerForce(r.young, r.poisson, o.radius, r.thickness, want),
+                       HertzForce(r.young, r.poisson, o.radius, want)});
+  }
+  return r;
+}
+
+}  // namespace rtw::twin

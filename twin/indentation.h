@@ -1,0 +1,99 @@
+// Sphere indentation of a scene's tissue (the flex named "pad"): a rigid,
+// frictionless sphere (a mocap body added to the scene) is pressed along the
+// suturing target's normal into the pad, slowly (quasi-static), while the arms
+// are servoed at `home`; the force is the sum of the sphere's contact forces
+// with the flex along the normal. The analytic reference is the bonded elastic
+// layer of the pad's own modulus (BondedLayerForce).
+#ifndef RTW_TWIN_INDENTATION_H_
+#define RTW_TWIN_INDENTATION_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "twin/arm_binding.h"
+#include "twin/model.h"
+#include "twin/servo.h"
+
+namespace rtw::twin {
+
+// Force (N) of a rigid sphere of radius R (m) pressed to `depth` (m) into an
+// elastic layer of thickness h (m), Young's modulus E (Pa) and Poisson ratio
+// nu, bonded to a rigid base: Hertz, F = 4/3 E/(1 - nu^2) R^1/2 depth^3/2,
+// times the thin-layer correction of Dimitriadis et al., "Determination of
+// elastic moduli of thin layers of soft material using the atomic force
+// microscope", Biophys. J. 82 (2002) 2798-2810, for a sample bonded to its
+// substrate: a polynomial in chi = sqrt(R depth) / h with their
+// nu-dependent coefficients alpha_0, beta_0. Valid for chi below about 1.
+double BondedLayerForce(double young, double poisson, double radius, double thickness,
+                        double depth);
+// Hertz alone (half-space), same units.
+double HertzForce(double young, double poisson, double radius, double depth);
+
+struct IndentationOptions {
+  double radius = 0.005;     // sphere radius (m)
+  double max_depth = 0.003;  // m below the undeformed surface
+  double speed = 0.002;      // m/s, constant after a 1 mm approach
+  // Where on the pad, in the target frame S (x, y on the surface), m.
+  Eigen::Vector2d at = Eigen::Vector2d::Zero();
+  // Depths at which the table is reported (m).
+  std::vector<double> report_depths = {0.0005, 0.001, 0.0015, 0.002, 0.0025, 0.003};
+};
+
+struct IndentationSample {
+  double depth = 0;     // m, sphere displacement below the undeformed surface
+  double force = 0;     // N, along the target normal
+  double analytic = 0;  // N, BondedLayerForce
+  double hertz = 0;     // N, HertzForce
+};
+
+struct IndentationResult {
+  std::string scene;
+  double young = 0, poisson = 0;  // the pad's material, from the MJCF
+  double thickness = 0;           // m, the pad's extent along the normal
+  double radius = 0;
+  std::vector<IndentationSample> curve;   // every step of the ramp below the surface
+  std::vector<IndentationSample> table;   // at report_depths
+  bool monotone = true;       // the force never dropped by more than 1% of its peak
+  double max_drop = 0;        // N, largest drop of the force while going deeper
+  int steps = 0;
+  double seconds = 0;         // wall time of the stepping
+};
+
+// A scene with a rigid sphere (mocap body "indentation_probe",
+// touching the tissue and the box, not the arms) and its arms servoed at
+// `home`. Built by MakeProbeScene; stepped by StepProbe.
+struct ProbeScene {
+  ModelPtr model;
+  DataPtr data;
+  int geom = -1, mocap = -1, flex = -1;
+  Eigen::Matrix3d R_WS;    // target frame S in the world at home
+  Eigen::Vector3d p_WS;
+  double young = 0, poisson = 0, thickness = 0, radius = 0;
+  std::vector<ArmBinding> arms;
+  std::vector<ServoTarget> home;
+  std::vector<ServoState> servo_states;
+};
+
+// Loads the scene and adds the probe (radius in (0, 0.05] m; friction 0:
+// frictionless, else its sliding friction coefficient); throws
+// std::invalid_argument without a flex "pad" or a site "target".
+ProbeScene MakeProbeScene(const std::string& scene_path, double radius, double friction = 0);
+// Puts the sphere's centre at p_S (target frame) and steps once (StepChecked),
+// the arms held at home.
+void StepProbe(ProbeScene* scene, const Eigen::Vector3d& p_S);
+// Total contact force of the flex on the sphere, in the target frame S (N);
+// `contacts` receives the number of sphere-flex contacts.
+Eigen::Vector3d ProbeForce(const ProbeScene& scene, int* contacts = nullptr);
+
+// Runs the indentation on the scene file. Throws std::invalid_argument when
+// the scene has no flex "pad" or site "target" or the options are out of range
+// (radius in (0, 0.05] m, max_depth in (0, thickness), speed in (0, 0.1] m/s),
+// SimulationError on any MuJoCo warning.
+IndentationResult MeasureIndentation(const std::string& scene_path,
+                                     const IndentationOptions& options);
+
+}  // namespace rtw::twin
+
+#endif  // RTW_TWIN_INDENTATION_H_
