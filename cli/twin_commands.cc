@@ -1,10 +1,15 @@
 #include "cli/twin_commands.h"
 
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <sstream>
+
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -12,6 +17,7 @@
 #include "cli/common.h"
 #include "src/csv.h"
 #include "twin/arm_binding.h"
+#include "twin/indentation.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
 
@@ -125,9 +131,87 @@ void AddTwinCommands(CLI::App* app) {
     std::cout << nlohmann::json(q).dump() << "\n";
   });
 
+  struct IndentArgs {
+    std::string scene, out;
+    double radius = 0.005, max_depth = 0.003, speed = 0.002;
+    bool plot = true;
+  };
+  auto ia = std::make_shared<IndentArgs>();
+  CLI::App* indent = model->add_subcommand(
+      "indent", "Press a rigid sphere into the scene's tissue (flex `pad`) at the target and "
+                "compare the force-indentation curve with the bonded elastic layer");
+  indent->add_option("--scene", ia->scene, "MJCF scene (default: the training box)");
+  indent->add_option("--radius", ia->radius, "Sphere radius (m, default 0.005)")
+      ->check(CLI::Range(1e-4, 0.05));
+  indent->add_option("--max-depth", ia->max_depth, "Deepest indentation (m, default 0.003)")
+      ->check(CLI::Range(1e-4, 0.009));
+  indent->add_option("--speed", ia->speed, "Indentation speed (m/s, default 0.002)")
+      ->check(CLI::Range(1e-4, 0.1));
+  indent->add_option("--out", ia->out,
+                     "Folder: indentation.csv (depth_m, force_N, bonded_layer_N, hertz_N), "
+                     "indentation.json (table, material), indentation.png")
+      ->required();
+  indent->add_flag("!--no-plot", ia->plot, "Skip the plot");
+  indent->callback([ia] {
+    twin::IndentationOptions o;
+    o.radius = ia->radius;
+    o.max_depth = ia->max_depth;
+    o.speed = ia->speed;
+    const std::string scene = ia->scene.empty() ? DefaultScene() : ia->scene;
+    const twin::IndentationResult r = twin::MeasureIndentation(scene, o);
+    std::filesystem::create_directories(ia->out);
+    const std::string csv_path = ia->out + "/indentation.csv";
+    AtomicFile csv(csv_path);
+    csv.stream() << fmt::format(
+        "# rtwin model indent: sphere R = {} m into {}; E = {} Pa, nu = {}, h = {} m\n",
+        r.radius, scene, r.young, r.poisson, r.thickness);
+    csv.stream() << "depth_m,force_N,bonded_layer_N,hertz_N\n";
+    for (std::size_t k = 0; k < r.curve.size(); k += 10) {
+      const twin::IndentationSample& c = r.curve[k];
+      csv.stream() << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g}\n", c.depth, c.force, c.analytic,
+                                  c.hertz);
+    }
+    csv.Commit();
+    nlohmann::json table = nlohmann::json::array();
+    for (const twin::IndentationSample& t : r.table) {
+      table.push_back({{"depth", t.depth}, {"force", t.force}, {"bonded_layer", t.analytic},
+                       {"ratio", t.force / t.analytic}, {"hertz", t.hertz}});
+    }
+    const nlohmann::json j = {
+        {"units", "m, N, Pa"}, {"scene", scene}, {"radius", r.radius},
+        {"young_modulus", r.young}, {"poisson", r.poisson}, {"thickness", r.thickness},
+        {"analytic", "Hertz x bonded thin-layer correction, Dimitriadis et al., Biophys. J. 82 "
+                     "(2002) 2798"},
+        {"table", table}, {"monotone", r.monotone}, {"max_force_drop", r.max_drop},
+        {"steps", r.steps}, {"seconds", r.seconds}};
+    AtomicFile json(ia->out + "/indentation.json");
+    json.stream() << j.dump(2) << "\n";
+    json.Commit();
+    for (const twin::IndentationSample& t : r.table) {
+      std::cerr << fmt::format("depth {:.2f} mm: {:.3f} N, bonded layer {:.3f} N (x{:.2f})\n",
+                               1e3 * t.depth, t.force, t.analytic, t.force / t.analytic);
+    }
+    if (ia->plot) {
+      const std::string png = ia->out + "/indentation.png";
+      const std::string tmp = fmt::format("{}.tmp-{}.png", png, static_cast<long>(getpid()));
+      std::string why;
+      const std::string title =
+          fmt::format("sphere R = {:g} mm, E = {:g} kPa", 1e3 * r.radius, 1e-3 * r.young);
+      if (RunPlotScript(PlotPython(), ScriptPath("plot_indentation.py"), {csv_path, tmp, title},
+                        &why)) {
+        std::error_code ec;
+        std::filesystem::rename(tmp, png, ec);
+        if (ec) why = ec.message();
+      } else {
+        std::remove(tmp.c_str());
+      }
+      if (!why.empty()) std::cerr << "rtwin model indent: warning: no plot: " << why << "\n";
+    }
+  });
+
   struct SimArgs {
     std::string scene, joints, out;
-    double duration = -1, heartbeat_stop = -1;
+    double duration = -1, heartbeat_stop = -1, watchdog_timeout = -1;
   };
   auto sa = std::make_shared<SimArgs>();
   CLI::App* sim = app->add_subcommand(
@@ -146,6 +230,10 @@ void AddTwinCommands(CLI::App* app) {
       ->check(CLI::Range(0.0, 3600.0));
   sim->add_option("--stop-heartbeat", sa->heartbeat_stop,
                   "Stop the control heartbeat at this time (s), to test the watchdog");
+  sim->add_option("--watchdog-timeout", sa->watchdog_timeout,
+                  "Cut the power after this long without a heartbeat (s; a whole number of "
+                  "control periods, default 0.010)")
+      ->check(CLI::Range(1e-6, 60.0));
   sim->callback([sa] {
     LoadedScene s = Load(sa->scene.empty() ? DefaultScene() : sa->scene);
     const mjModel* m = s.model.get();
@@ -155,6 +243,16 @@ void AddTwinCommands(CLI::App* app) {
     twin::SimulationOptions options;
     options.duration = sa->duration >= 0 ? sa->duration : t_end;
     if (sa->heartbeat_stop >= 0) options.loop.heartbeat_stop_at = sa->heartbeat_stop;
+    if (sa->watchdog_timeout > 0) {
+      // Counted in control periods: it must be a whole number of them.
+      const double periods = sa->watchdog_timeout / m->opt.timestep;
+      if (std::abs(periods - std::round(periods)) > 1e-6 * std::max(1.0, periods)) {
+        throw std::invalid_argument(fmt::format(
+            "--watchdog-timeout: {} s is not a whole number of control periods ({} s)",
+            sa->watchdog_timeout, m->opt.timestep));
+      }
+      options.loop.watchdog_timeout = std::round(periods) * m->opt.timestep;
+    }
     twin::DataPtr d = twin::MakeData(m);
     ResetHome(m, d.get());
     AtomicFile file(sa->out);

@@ -1,4 +1,5 @@
-// rtwin subcommands of the twin: `model check`, `model qpos`, `sim`.
+// rtwin subcommands of the twin: `model check`, `model qpos`, `model indent`,
+// `sim`.
 #ifndef RTW_CLI_TWIN_COMMANDS_H_
 #define RTW_CLI_TWIN_COMMANDS_H_
 

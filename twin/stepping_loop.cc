@@ -51,6 +51,7 @@ void SteppingLoop::StartHere() {
   steps_ = 0;
   watchdog_ = Watchdog{};
   watchdog_.timeout = options_.watchdog_timeout;
+  watchdog_.period = model_->opt.timestep;  // the timeout counts control periods
   watchdog_.last_heartbeat = data_->time;
   for (ServoState& s : servo_states_) s = ServoState{};
 }

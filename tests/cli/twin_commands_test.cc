@@ -2,6 +2,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -75,6 +76,66 @@ TEST(TwinCommandsTest, SimFollowsATrajectoryAndReportsTheHeartbeat) {
                        ":3:1: column 't': time 0.1 does not increase (previous sample of this "
                        "arm: 0.2)\n");
   EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+// Power-cut time printed by `rtwin sim` (s), or -1.
+double CutTime(const std::string& err) {
+  const std::string key = "power cut at t = ";
+  const std::size_t at = err.find(key);
+  return at == std::string::npos ? -1 : std::stod(err.substr(at + key.size()));
+}
+
+// --watchdog-timeout counts whole control periods: 3 ms trips exactly 7
+// periods before 10 ms; a timeout that is not a whole number of periods is
+// refused (exit 2, nothing written).
+TEST(TwinCommandsTest, SimWatchdogTimeoutInWholePeriods) {
+  const std::string dir = ::testing::TempDir();
+  const std::string in = dir + "wd_joints.csv", out = dir + "wd_state.csv";
+  std::ofstream(in) << "t,arm,l1,l2,l3,t6,m5,m6,grip\n0,left,0.400,0.400,0.400,0,0.2,0,0\n";
+  const std::string base = "sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in +
+                           " --out " + out + " --duration 0.3 --stop-heartbeat 0.2";
+  const RunResult a = Rtwin(base + " --watchdog-timeout 0.003");
+  const RunResult b = Rtwin(base + " --watchdog-timeout 0.010");
+  ASSERT_EQ(a.status, 0) << a.err;
+  ASSERT_EQ(b.status, 0) << b.err;
+  const double ta = CutTime(a.err), tb = CutTime(b.err);
+  ASSERT_GT(ta, 0.2) << a.err;
+  EXPECT_NEAR(tb - ta, 0.007, 1e-6);
+  EXPECT_LE(ta, 0.2 + 0.003 + 0.0015);
+  std::filesystem::remove(out);
+  const RunResult bad = Rtwin(base + " --watchdog-timeout 0.0025");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("not a whole number of control periods"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+// model indent: the curve, the table against the bonded layer (within
+// x0.6-1.6 at 1 and 2 mm), the material from the MJCF; bad options exit 2.
+TEST(TwinCommandsTest, ModelIndentMeasuresTheTissue) {
+  const std::string dir = ::testing::TempDir() + "indent_out";
+  std::filesystem::remove_all(dir);
+  const RunResult r = Rtwin("model indent --max-depth 0.002 --speed 0.004 --no-plot --out " + dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::ifstream f(dir + "/indentation.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_DOUBLE_EQ(j["young_modulus"].get<double>(), 6.0e4);
+  EXPECT_NEAR(j["thickness"].get<double>(), 0.010, 1e-4);
+  int checked = 0;
+  for (const auto& row : j["table"]) {
+    const double depth = row["depth"].get<double>();
+    if (std::abs(depth - 0.001) < 1e-9 || std::abs(depth - 0.002) < 1e-9) {
+      EXPECT_GT(row["ratio"].get<double>(), 0.6) << depth;
+      EXPECT_LT(row["ratio"].get<double>(), 1.6) << depth;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 2);
+  EXPECT_TRUE(j["monotone"].get<bool>());
+  const CsvTable t = ReadCsv(dir + "/indentation.csv");
+  EXPECT_GT(t.rows.size(), 50u);
+  t.RequireColumn("bonded_layer_N");
+  const RunResult bad = Rtwin("model indent --radius 0.5 --out " + dir);
+  EXPECT_EQ(bad.status, 2) << bad.err;
 }
 
 }  // namespace

@@ -220,8 +220,8 @@ TEST(ServoTest, LegsHoldAfterAPowerCut) {
     traj.samples.push_back({1.0, FromIk(SolveIk(g, c.fk.X_FE).q, 0.004)});
     SimulationOptions options;
     options.duration = 2.5;
-    options.heartbeat_stop_at = 1.3;  // holding the pose
-    options.watchdog_timeout = 0.005;
+    options.loop.heartbeat_stop_at = 1.3;  // holding the pose
+    options.loop.watchdog_timeout = 0.005;
     std::array<double, 3> at_cut{};
     double worst = 0;
     double cut = -1;
