@@ -4,7 +4,7 @@
 // (mjcb_time), where a step of each scene goes, and the pad scene's speed as a
 // ratio of the bimanual scene's measured in the same run.
 //
-//   build/bench/twin_bench
+//   build/bench/twin_bench [SCENE.xml ...]   (extra scenes, relative to mjcf/rtw/, profiled too)
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -132,5 +132,11 @@ int main(int argc, char** argv) {
               pad / both, arm / both);
   std::printf("targets: pad scene >= 2000 steps/s (%.0f here), arm >= 50000 steps/s (%.0f here)\n",
               pad, arm);
+  // Further scenes named on the command line (paths relative to mjcf/rtw/),
+  // e.g. an older pad, profiled in the same run.
+  for (int i = 1; i < argc; ++i) {
+    const double other = rtw::twin::Profile(argv[i], 2000);
+    std::printf("ratio (same run): %s / bimanual %.3f\n", argv[i], other / both);
+  }
   return 0;
 }
