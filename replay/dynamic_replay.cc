@@ -80,7 +80,7 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
   SimResult result;
   const std::vector<int> owner = BodyOwners(m);
   std::vector<std::optional<std::array<double, 3>>> warm(arms.size());
-  std::vector<double> sum2(arms.size(), 0.0);
+  std::vector<double> sum2(arms.size(), 0.0), sum2_reachable(arms.size(), 0.0);
   twin::SimulationOptions options;
   options.duration = t_end;
   mjData* data = d.get();
@@ -108,6 +108,16 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
             sum2[k] += e * e;
             a.tip_max = std::max(a.tip_max, e);
             ++a.samples;
+            // The servo clamps commands beyond the joint ranges: those samples
+            // measure the ranges, not the tracking.
+            twin::ActuatedJoints clamped = target.position;
+            if (twin::ClampToRanges(m, arms[k], &clamped) != 0) {
+              ++a.clamped_samples;
+            } else {
+              sum2_reachable[k] += e * e;
+              a.tip_max_reachable = std::max(a.tip_max_reachable, e);
+              ++a.reachable_samples;
+            }
           }
           a.max_equality_residual = std::max(a.max_equality_residual, rec.equality_residual);
         }
@@ -134,6 +144,7 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
     ArmSimResult& a = result.arms[static_cast<int>(arm)];
     const int k = index[static_cast<int>(arm)];
     if (a.samples > 0) a.tip_rms = std::sqrt(sum2[k] / a.samples);
+    if (a.reachable_samples > 0) a.tip_rms_reachable = std::sqrt(sum2_reachable[k] / a.reachable_samples);
   }
   result.steps = summary.steps;
   result.duration = t_end;
@@ -152,6 +163,10 @@ nlohmann::json SimToJson(const SimResult& r) {
                           {"samples", a.samples},
                           {"tip_error_rms", a.tip_rms},
                           {"tip_error_max", a.tip_max},
+                          {"clamped_samples", a.clamped_samples},
+                          {"reachable_samples", a.reachable_samples},
+                          {"tip_error_rms_reachable", a.tip_rms_reachable},
+                          {"tip_error_max_reachable", a.tip_max_reachable},
                           {"max_equality_residual", a.max_equality_residual}};
   }
   return {{"units", "m (tip errors), m or rad (residuals), s (times)"},

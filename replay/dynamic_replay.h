@@ -17,7 +17,12 @@ namespace rtw::replay {
 struct ArmSimResult {
   bool active = false;
   int samples = 0;                   // control steps compared
-  double tip_rms = 0, tip_max = 0;   // |simulated - analytic tool tip| (m)
+  double tip_rms = 0, tip_max = 0;   // |simulated - analytic tool tip| (m), all samples
+  // Samples whose command the servo clamped to the MJCF joint ranges (the
+  // twin cannot follow them there), and the tip error over the others.
+  int clamped_samples = 0;
+  int reachable_samples = 0;
+  double tip_rms_reachable = 0, tip_max_reachable = 0;  // m
   double max_equality_residual = 0;  // largest loop residual (m or rad)
 };
 

@@ -86,7 +86,15 @@ TrackingError ServoUpdate(const mjModel* m, mjData* d, const ArmBinding& a,
   if (mask & (1 << 5)) target.velocity.m6 = 0;
   if (mask & (1 << 6)) target.velocity.grip = 0;
   std::array<double, 7> ff{};
-  if (c.gravity_feedforward) ff = GravityFeedForward(m, d, a);
+  if (c.gravity_feedforward) {
+    if (s->feedforward_age < 0 || s->feedforward_age >= c.feedforward_every) {
+      s->feedforward = GravityFeedForward(m, d, a);
+      // No constraint rows yet (before the first mj_forward): solve again next period.
+      s->feedforward_age = d->nefc > 0 ? 0 : -1;
+    }
+    if (s->feedforward_age >= 0) ++s->feedforward_age;
+    ff = s->feedforward;
+  }
   TrackingError e{};
   for (int i = 0; i < 3; ++i) {
     e[i] = target.position.l[i] - d->qpos[a.q_leg[i]];

@@ -35,6 +35,10 @@ struct ServoConfig {
   // Adds the actuator efforts that hold the arm against gravity at the
   // current configuration (GravityFeedForward).
   bool gravity_feedforward = true;
+  // Control periods between two solves of the feed-forward (it changes with
+  // the configuration only; the solve costs about as much as a step of the
+  // arm alone).
+  int feedforward_every = 10;
   // Adds the legs' Coulomb friction (the MJCF frictionloss of the
   // self-locking lead screws) in the direction of the commanded velocity,
   // smoothed over friction_speed (m/s).
@@ -43,9 +47,11 @@ struct ServoConfig {
 };
 
 // Per arm: the integral of each actuated joint's error, in the order legs
-// 1-3, gross rotation, wrist motors 1-3.
+// 1-3, gross rotation, wrist motors 1-3, and the cached gravity feed-forward.
 struct ServoState {
   std::array<double, 7> integral{};
+  std::array<double, 7> feedforward{};  // the last GravityFeedForward
+  int feedforward_age = -1;             // periods since it was solved; -1: never
 };
 
 // Targets of one arm: positions and (optional) velocities.
