@@ -598,7 +598,9 @@ DynamicParameters PerturbDynamics(const DynamicParameters& nominal, std::uint64_
   std::array<double, kNumDynamic> v = nominal.ToArray();
   for (int k = 0; k < kNumDynamic; ++k) {
     const double f = 1 + (sign(rng) < 0 ? -1 : 1) * mag(rng);
-    v[k] = k == 1 ? friction(rng) : v[k] * f;
+    // Leg friction: a few N when the model has none, else perturbed like
+    // the rest (the self-locking lead screws carry tens of N).
+    v[k] = k == 1 && v[k] == 0 ? friction(rng) : v[k] * f;
   }
   return DynamicParameters::FromArray(v);
 }
