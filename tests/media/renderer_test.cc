@@ -42,26 +42,31 @@ TEST(RendererTest, FramesHaveTheSizeAndAreNotBlank) {
   EXPECT_LT(centre, 0.4f);
 }
 
-// Segmentation: the pad (flex) and both robots cover a good part of the
-// laparoscope's view.
+// Segmentation: the pad (its flex patch and rigid surround) and both robots
+// cover a good part of the laparoscope's view.
 TEST(RendererTest, TheRobotAndThePadAreVisible) {
   Scene s = Home("scene_training_box.xml");
   const mjModel* m = s.model.get();
   Renderer r(s.model.get(), 160, 120);
   std::vector<int> ids, types;
   r.RenderSegmentation(s.data.get(), FixedCamera(m, "laparoscope"), &ids, &types);
-  int pad = 0, left = 0, right = 0;
+  int pad = 0, flex = 0, left = 0, right = 0;
   for (std::size_t i = 0; i < ids.size(); ++i) {
-    if (types[i] == mjOBJ_FLEX) ++pad;
+    if (types[i] == mjOBJ_FLEX) {
+      ++pad;
+      ++flex;
+    }
     if (types[i] == mjOBJ_GEOM) {
       const char* body = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[ids[i]]);
       const std::string b = body ? body : "";
       left += b.rfind("left_", 0) == 0;
       right += b.rfind("right_", 0) == 0;
+      pad += b == "pad_surround";  // the rigid part of the pad around the flex patch
     }
   }
   const double n = static_cast<double>(ids.size());
   EXPECT_GT(pad / n, 0.03) << "pad pixels " << pad;
+  EXPECT_GT(flex, 20) << "flex patch pixels";
   EXPECT_GT(left / n, 0.02) << "left arm pixels " << left;
   EXPECT_GT(right / n, 0.02) << "right arm pixels " << right;
 }
