@@ -14,6 +14,7 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 
 option(RTW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RTW_BUILD_BENCHMARKS "Build the Google Benchmark programs (build/bench/)" ON)
+option(RTW_BUILD_PYTHON "Build the Python package rtwin (nanobind; build/python/)" ON)
 
 # Binaries run from the build tree and the install tree without LD_LIBRARY_PATH.
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
@@ -36,6 +37,9 @@ add_subdirectory(twin)
 add_subdirectory(replay)
 add_subdirectory(calibration)
 add_subdirectory(media)
+if(RTW_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # The thin command-line front end: build/rtwin.
 add_executable(rtwin

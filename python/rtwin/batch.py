@@ -1,0 +1,440 @@
+"""Batch runs of rtwin on Dask (docs/python.md).
+
+One Dask task per trial (replay) or per port-grid elevation (ports); every
+finished task's result is stored on disk under a key of its inputs (the file
+contents, the settings, the rtwin version), so a batch that was interrupted
+resumes where it stopped, and a repeated batch recomputes nothing. The results
+are merged by rtwin's own merge code (``rtwin replay-merge``), so the output
+folder holds what ``rtwin replay TRIAL... --out DIR`` writes.
+
+Command line::
+
+    python -m rtwin.batch replay TRIAL... --out DIR [--placement P]
+        [--scheduler local|tcp://HOST:PORT] [--workers N] [--cache DIR]
+    python -m rtwin.batch ports TRIAL... --out DIR [grid options]
+
+``--scheduler local`` (the default) starts a ``distributed.LocalCluster`` with
+one single-threaded worker process per core; an address connects to a running
+scheduler (``dask scheduler``, dask-jobqueue, ...). Workers must see the input
+files and the cache folder (a shared file system on a cluster).
+"""
+
+import argparse
+import contextlib
+import hashlib
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+import rtwin
+
+#: Bumped when the meaning of a cached result changes.
+CACHE_FORMAT = 1
+
+_REPLAY_DEFAULTS = dict(geometry=None, placement=None, limits="", format="auto", rate=0.0,
+                        exact_legs=False, singular_deg=10.0, idle_speed=0.0, idle_angular=0.2,
+                        idle_min_time=1.0)
+
+
+def default_cache_dir():
+    """$RTWIN_CACHE, else ~/.cache/rtwin/batch."""
+    return os.environ.get("RTWIN_CACHE") or os.path.join(
+        os.path.expanduser("~"), ".cache", "rtwin", "batch")
+
+
+# ---------------------------------------------------------------------------
+# Keys of inputs
+
+
+def _file_digest(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _trial_files(path, fmt):
+    """The files one trial reads: a d-lfd pair is two."""
+    files = [path]
+    name = os.path.basename(path)
+    if (fmt == "dlfd" or (fmt == "auto" and name.startswith(("Arm1_", "Arm2_")))):
+        other = ("Arm2_" if name.startswith("Arm1_") else "Arm1_") + name[5:]
+        partner = os.path.join(os.path.dirname(path), other)
+        if os.path.exists(partner):
+            files.append(partner)
+    return files
+
+
+def _settings_key(settings):
+    """The settings as JSON-able values, file arguments by their contents."""
+    out = {}
+    for k, v in sorted(settings.items()):
+        if k in ("geometry", "placement") and v is not None:
+            if isinstance(v, rtwin.Geometry):
+                v = {"geometry": v.to_json()}
+            elif isinstance(v, dict):
+                v = {"json": v}
+            else:
+                v = {"path": str(v), "sha256": _file_digest(str(v))}
+        out[k] = v
+    return out
+
+
+def task_key(kind, payload):
+    """sha256 of a task's inputs: kind, rtwin and cache versions, payload."""
+    text = json.dumps({"kind": kind, "rtwin": rtwin.__version__, "cache": CACHE_FORMAT,
+                       "payload": payload}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+# ---------------------------------------------------------------------------
+# Tasks (run on the workers; module-level so that they pickle by name)
+
+
+def _atomic_dir(final, fill):
+    """Calls fill(tmp) and renames tmp to `final` (a crash leaves no entry)."""
+    if os.path.isdir(final):
+        return final
+    parent = os.path.dirname(final)
+    os.makedirs(parent, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=".tmp-", dir=parent)
+    try:
+        fill(tmp)
+        try:
+            os.rename(tmp, final)
+        except OSError:
+            if not os.path.isdir(final):  # not another worker's identical result
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final
+
+
+def replay_shard_task(trials, shard, settings, out_dir):
+    """Replays shard `shard` ('I/N') of `trials` into out_dir (report.json,
+    joints_*.csv, as ``rtwin replay --shard I/N``). Returns out_dir."""
+    def fill(tmp):
+        run = rtwin.replay(trials, shard=shard, jobs=1, **settings)
+        run.write(tmp)
+    return _atomic_dir(out_dir, fill)
+
+
+def ports_task(trials, elevation_deg, grid, settings, out_file):
+    """Scores the port candidates of one elevation; stores the dict as JSON."""
+    if os.path.exists(out_file):
+        return out_file
+    result = rtwin.search_ports(trials, elevation_deg=[elevation_deg], jobs=1, **grid,
+                                **settings)
+    os.makedirs(os.path.dirname(out_file), exist_ok=True)
+    tmp = f"{out_file}.tmp-{os.getpid()}"
+    with open(tmp, "w") as f:
+        json.dump(result, f)
+    os.replace(tmp, out_file)
+    return out_file
+
+
+# ---------------------------------------------------------------------------
+# Cluster, progress
+
+
+@contextlib.contextmanager
+def connect(scheduler="local", workers=None, quiet=False):
+    """A distributed.Client: a LocalCluster (one single-threaded worker process
+    per core, or `workers`) for 'local', else the scheduler at the address."""
+    from distributed import Client, LocalCluster
+
+    if scheduler in (None, "", "local"):
+        n = workers or os.cpu_count() or 1
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                          dashboard_address="127.0.0.1:0", host="127.0.0.1",
+                          silence_logs="error") as cluster, Client(cluster) as client:
+            if not quiet:
+                print(f"[batch] local cluster: {n} workers; dashboard {client.dashboard_link}",
+                      file=sys.stderr)
+            yield client
+    else:
+        with Client(scheduler, timeout="20s") as client:
+            if not quiet:
+                link = client.dashboard_link or "(none)"
+                print(f"[batch] scheduler {scheduler}; dashboard {link}", file=sys.stderr)
+            yield client
+
+
+class Progress:
+    """A one-line progress bar on stderr (redrawn in place on a terminal)."""
+
+    def __init__(self, label, total, cached, enabled=True):
+        self.label, self.total, self.done, self.cached = label, total, cached, cached
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+        self.start = time.monotonic()
+        self._last = -1.0
+        self.draw()
+
+    def step(self):
+        self.done += 1
+        self.draw()
+
+    def draw(self, final=False):
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if not final and not self.tty and now - self._last < 2.0 and self.done < self.total:
+            return
+        self._last = now
+        frac = self.done / self.total if self.total else 1.0
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        line = (f"[batch] {self.label} [{bar}] {self.done}/{self.total} "
+                f"({self.cached} cached) {now - self.start:.1f} s")
+        end = "\n" if (final or not self.tty) else ""
+        print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
+
+    def finish(self):
+        self.draw(final=True)
+
+
+def _run_tasks(client, label, tasks, progress=True):
+    """Submits tasks["todo"], (key, function, args) of the tasks not in the
+    cache, and waits, drawing the progress; returns the number computed."""
+    from distributed import as_completed
+
+    bar = Progress(label, tasks["total"], tasks["cached"], progress)
+    futures = [client.submit(fn, *args, key=f"rtwin-{label}-{key}", pure=False)
+               for key, fn, args in tasks["todo"]]
+    for future in as_completed(futures):
+        future.result()  # re-raises the task's exception with its message
+        bar.step()
+    bar.finish()
+    return len(futures)
+
+
+# ---------------------------------------------------------------------------
+# replay
+
+
+def replay(trials, out, scheduler="local", workers=None, cache=None, client=None,
+           progress=True, plots=False, **settings):
+    """``rtwin replay TRIAL... --out OUT`` on Dask: one task per trial, merged
+    by rtwin's shard merge. Settings as :func:`rtwin.replay`. Returns a dict:
+    report (the merged report.json), computed and cached task counts."""
+    unknown = set(settings) - set(_REPLAY_DEFAULTS)
+    if unknown:
+        raise TypeError(f"replay: unknown settings {sorted(unknown)}")
+    settings = {**_REPLAY_DEFAULTS, **settings}
+    trials = [str(t) for t in trials]
+    cache = cache or default_cache_dir()
+    unique = rtwin.unique_trial_paths(trials, settings["format"])
+    if not unique:
+        raise ValueError("replay: give at least one trial")
+    for p in unique:
+        if not os.path.isfile(p):
+            raise rtwin.InputError(f"{p}: cannot open the trial file")
+    n = len(unique)
+    skey = _settings_key(settings)
+    dirs, todo = [], []
+    for i, path in enumerate(unique):
+        shard = f"{i}/{n}"
+        key = task_key("replay", {"trials": unique, "shard": shard, "settings": skey,
+                                  "files": [_file_digest(f) for f in
+                                            _trial_files(path, settings["format"])]})
+        d = os.path.join(cache, "replay", key)
+        dirs.append(d)
+        if not os.path.isdir(d):
+            todo.append((key, replay_shard_task, (unique, shard, settings, d)))
+    tasks = {"todo": todo, "total": n, "cached": n - len(todo)}
+    with (contextlib.nullcontext(client) if client is not None
+          else connect(scheduler, workers, quiet=not progress)) as c:
+        computed = _run_tasks(c, "replay", tasks, progress) if todo else 0
+        if not todo:
+            Progress("replay", n, n, progress).finish()
+    report = rtwin.merge_shards(dirs, out)
+    if plots:
+        why = rtwin.run_plot_script(["replay", str(out)])
+        if why:
+            print(f"rtwin.batch: warning: plots skipped: {why}", file=sys.stderr)
+    return {"report": report, "computed": computed, "cached": n - computed, "shards": dirs}
+
+
+# ---------------------------------------------------------------------------
+# ports
+
+
+def _ranked(scores):
+    """Best first, as rtwin's port search: reachable fraction, then the
+    smallest normalised margin (null: +inf); stable."""
+    def margin(s):
+        m = s["min_normalized_margin"]
+        return math.inf if m is None else m
+    return sorted(scores, key=lambda s: (-s["reachable_fraction"], -margin(s)))
+
+
+def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
+          azimuth_deg=(-60, -45, -30, -15, 0, 15, 30, 45, 60), distance=(0.2,),
+          tilt_deg=(0, 10), tilt_directions=4, stride=0, top=5, scheduler="local",
+          workers=None, cache=None, client=None, progress=True, **settings):
+    """``rtwin ports`` on Dask: one task per elevation of the grid; the
+    candidates are ranked together as one search does. Writes out/ports.json
+    (every candidate of each arm, best first, and the `top` best) and
+    out/placement_best.json. Returns a dict with the result and task counts."""
+    settings = {**_REPLAY_DEFAULTS, **settings}
+    trials = [str(t) for t in trials]
+    cache = cache or default_cache_dir()
+    grid = dict(azimuth_deg=list(azimuth_deg), distance=list(distance), tilt_deg=list(tilt_deg),
+                tilt_directions=tilt_directions, stride=stride, top=top)
+    files = {t: _file_digest(f) for t in trials for f in _trial_files(t, settings["format"])}
+    skey = _settings_key(settings)
+    elevations = list(elevation_deg)
+    outs, todo = [], []
+    for e in elevations:
+        key = task_key("ports", {"trials": trials, "files": files, "elevation_deg": e,
+                                 "grid": grid, "settings": skey})
+        f = os.path.join(cache, "ports", key + ".json")
+        outs.append(f)
+        if not os.path.exists(f):
+            todo.append((key, ports_task, (trials, e, grid, settings, f)))
+    tasks = {"todo": todo, "total": len(elevations), "cached": len(elevations) - len(todo)}
+    with (contextlib.nullcontext(client) if client is not None
+          else connect(scheduler, workers, quiet=not progress)) as c:
+        computed = _run_tasks(c, "ports", tasks, progress) if todo else 0
+    parts = []
+    for f in outs:
+        with open(f) as fh:
+            parts.append(json.load(fh))
+    result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
+    best_placement = parts[0]["placement_best"]
+    for arm in ("left", "right"):
+        searched = any(p["arms"][arm]["searched"] for p in parts)
+        # Candidates in the order of one search (elevations in order, the
+        # training-box port last), then the same stable ranking.
+        scores = [s for p in parts for s in p["arms"][arm]["scores"] if not s["default"]]
+        scores += [s for s in parts[0]["arms"][arm]["scores"] if s["default"]]
+        ranked = _ranked(scores)
+        entry = {"searched": searched}
+        if searched:
+            entry["best"] = ranked[:top]
+            entry["default"] = next(s for s in ranked if s["default"])
+            entry["scores"] = ranked
+            best_placement["arms"][arm]["X_SF"] = ranked[0]["X_SF"]
+        result["arms"][arm] = entry
+    os.makedirs(out, exist_ok=True)
+    for name, obj in (("ports.json", result), ("placement_best.json", best_placement)):
+        path = os.path.join(out, name)
+        tmp = f"{path}.tmp-{os.getpid()}"
+        with open(tmp, "w") as fh:
+            json.dump(obj, fh, indent=1)
+            fh.write("\n")
+        os.replace(tmp, path)
+    return {"result": result, "computed": computed, "cached": len(elevations) - computed}
+
+
+# ---------------------------------------------------------------------------
+# Command line
+
+
+def _add_common(p):
+    p.add_argument("trials", nargs="+", metavar="TRIAL",
+                   help="trial files (rtwin CSV, JIGSAWS .txt, d-lfd Arm1_/Arm2_*.csv)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--scheduler", default="local",
+                   help="'local' (a LocalCluster, one worker per core) or tcp://HOST:PORT")
+    p.add_argument("--workers", type=int, default=None, help="workers of the local cluster")
+    p.add_argument("--cache", default=None,
+                   help="folder of the cached task results (default $RTWIN_CACHE or "
+                        "~/.cache/rtwin/batch); must be shared with the workers")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--format", default="auto", choices=["auto", "rtwin", "jigsaws", "dlfd"])
+    p.add_argument("--rate", type=float, default=0.0,
+                   help="Hz of formats without time stamps (default: jigsaws 30, dlfd 20)")
+    p.add_argument("--placement", default=None, help="placement JSON (docs/replay.md)")
+    p.add_argument("--limits", default="", choices=["", "as_built", "next_generation"])
+    p.add_argument("--geometry", default=None, help="slave geometry JSON (docs/formats.md)")
+    p.add_argument("--exact-legs", action="store_true", help="exact leg model")
+    p.add_argument("--singular-deg", type=float, default=10.0)
+    p.add_argument("--idle-speed", type=float, default=0.0)
+    p.add_argument("--idle-angular", type=float, default=0.2)
+    p.add_argument("--idle-min-time", type=float, default=1.0)
+
+
+def _settings(a):
+    return dict(geometry=a.geometry, placement=a.placement, limits=a.limits, format=a.format,
+                rate=a.rate, exact_legs=a.exact_legs, singular_deg=a.singular_deg,
+                idle_speed=a.idle_speed, idle_angular=a.idle_angular,
+                idle_min_time=a.idle_min_time)
+
+
+def _floats(text, name):
+    """'lo:hi:step' (inclusive) or 'a,b,c', as `rtwin ports`."""
+    try:
+        if ":" in text:
+            lo, hi, step = (float(x) for x in text.split(":"))
+            if not step > 0 or hi < lo or (hi - lo) / step > 10000:
+                raise ValueError
+            out, k = [], 0
+            while lo + k * step <= hi + 1e-9 * step:
+                out.append(lo + k * step)
+                k += 1
+            return out
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ValueError(f"{name} '{text}': expected lo:hi:step or a comma-separated list") \
+            from None
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        prog="python -m rtwin.batch",
+        description="rtwin batch runs on Dask, cached and resumable (docs/python.md)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("replay", help="rtwin replay, one task per trial")
+    _add_common(p)
+    p.add_argument("--no-plots", action="store_true", help="do not run scripts/plot_replay.py")
+    q = sub.add_parser("ports", help="rtwin ports, one task per elevation")
+    _add_common(q)
+    q.add_argument("--elevation-deg", default="0:60:10")
+    q.add_argument("--azimuth-deg", default="-60:60:15")
+    q.add_argument("--distance", default="0.2")
+    q.add_argument("--tilt-deg", default="0,10")
+    q.add_argument("--tilt-directions", type=int, default=4)
+    q.add_argument("--stride", type=int, default=0)
+    q.add_argument("--top", type=int, default=5)
+    a = parser.parse_args(argv)
+    try:
+        if a.command == "replay":
+            r = replay(a.trials, a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
+                       progress=not a.no_progress, plots=not a.no_plots, **_settings(a))
+            print(rtwin.summary_table(r["report"]), end="")
+            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            print(f"wrote {os.path.join(a.out, 'report.json')}")
+        else:
+            r = ports(a.trials, a.out, elevation_deg=_floats(a.elevation_deg, "--elevation-deg"),
+                      azimuth_deg=_floats(a.azimuth_deg, "--azimuth-deg"),
+                      distance=_floats(a.distance, "--distance"),
+                      tilt_deg=_floats(a.tilt_deg, "--tilt-deg"),
+                      tilt_directions=a.tilt_directions, stride=a.stride, top=a.top,
+                      scheduler=a.scheduler, workers=a.workers, cache=a.cache,
+                      progress=not a.no_progress, **_settings(a))
+            for arm, e in r["result"]["arms"].items():
+                if not e["searched"]:
+                    print(f"{arm:<6} no trial has a stream for this arm")
+                    continue
+                b, d = e["best"][0], e["default"]
+                print(f"{arm:<6} best port: elevation {b['elevation_deg']:.0f} deg, azimuth "
+                      f"{b['azimuth_deg']:.0f} deg, distance {b['distance']:.3f} m, tilt "
+                      f"{b['tilt_deg']:.0f} deg: within limits "
+                      f"{100 * b['reachable_fraction']:.1f}% (training-box port "
+                      f"{100 * d['reachable_fraction']:.1f}%)")
+            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            print(f"wrote {os.path.join(a.out, 'ports.json')}")
+    except (ValueError, OSError) as e:  # rtwin.InputError is a ValueError
+        print(f"rtwin.batch: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

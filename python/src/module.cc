@@ -1,0 +1,37 @@
+// rtwin._rtwin: the nanobind extension behind the Python package rtwin.
+// C++ exceptions keep their messages: rtw::InputError becomes
+// rtwin.InputError (a ValueError), std::invalid_argument ValueError,
+// rtw::twin::SimulationError rtwin.SimulationError (a RuntimeError).
+#include <mujoco/mujoco.h>
+
+#include "python/src/bindings.h"
+#include "src/csv.h"
+#include "twin/model.h"
+
+namespace rtw::python {
+
+nb::object JsonToPython(const nlohmann::json& json) {
+  return nb::module_::import_("json").attr("loads")(json.dump());
+}
+
+nlohmann::json PythonToJson(const nb::handle& object) {
+  const std::string text =
+      nb::cast<std::string>(nb::module_::import_("json").attr("dumps")(object));
+  return nlohmann::json::parse(text);
+}
+
+}  // namespace rtw::python
+
+NB_MODULE(_rtwin, m) {
+  namespace nb = nanobind;
+  m.doc() =
+      "C++ core of the rtwin package (digital twin of the RTW slave robot). Use the "
+      "names re-exported by `rtwin`; units are SI (m, rad, s).";
+  nb::exception<rtw::InputError>(m, "InputError", PyExc_ValueError);
+  nb::exception<rtw::twin::SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  m.attr("MUJOCO_VERSION") = mj_versionString();
+  m.attr("SOURCE_DIR") = RTW_SOURCE_DIR;
+  rtw::python::BindKinematics(m);
+  rtw::python::BindReplay(m);
+  rtw::python::BindTwin(m);
+}

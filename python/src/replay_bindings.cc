@@ -1,0 +1,409 @@
+// rtwin.read_trial, rtwin.replay, rtwin.search_ports, rtwin.merge_shards: the
+// replay of tracked trials (replay/, docs/replay.md) with the settings of
+// `rtwin replay` and `rtwin ports`, results as dicts (report.json) and numpy
+// arrays (joints in the joints-CSV column order, statuses as uint8 codes).
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include "python/src/bindings.h"
+#include "replay/parallel.h"
+#include "replay/placement.h"
+#include "replay/ports.h"
+#include "replay/replay.h"
+#include "replay/report.h"
+#include "replay/run_support.h"
+#include "replay/trial.h"
+#include "src/geometry_io.h"
+
+namespace rtw::python {
+namespace {
+
+using namespace rtw::replay;  // NOLINT: this file binds that library
+
+constexpr double kDeg = kPi / 180.0;
+
+// The joints of a replay are SlaveJoints<double>: l, t, m4, m5, m6 are the 12
+// leading doubles in the joints-CSV order, so numpy views them without a copy.
+static_assert(sizeof(SlaveJoints<double>) == 15 * sizeof(double));
+static_assert(offsetof(SlaveJoints<double>, t) == 3 * sizeof(double));
+static_assert(offsetof(SlaveJoints<double>, m4) == 9 * sizeof(double));
+static_assert(offsetof(SlaveJoints<double>, m6) == 11 * sizeof(double));
+
+std::vector<std::string> Paths(const std::vector<nb::object>& objects) {
+  std::vector<std::string> out;
+  for (const nb::object& o : objects) out.push_back(nb::cast<std::string>(nb::str(o)));
+  return out;
+}
+
+// What `rtwin replay` and `rtwin ports` build from their common options.
+struct Setup {
+  SlaveGeometry geometry;
+  Placement placement;
+  std::string placement_source = "(default)";
+  ReplayOptions options;
+  TrialFormat format = TrialFormat::kAuto;
+  double rate = 0;
+  int jobs = 1;
+};
+
+void CheckRange(double x, double lo, double hi, const char* name) {
+  if (!(x >= lo && x <= hi)) {
+    throw std::invalid_argument(fmt::format("{} {}: not in [{}, {}]", name, x, lo, hi));
+  }
+}
+
+// The same rules as the CLI: without a geometry the limits are as built; an
+// explicit limits word overrides the placement's.
+Setup MakeSetup(const nb::handle& geometry, const nb::handle& placement, const std::string& limits,
+                const std::string& format, double rate, bool exact_legs, double singular_deg,
+                double idle_speed, double idle_angular, double idle_min_time, int jobs) {
+  CheckRange(singular_deg, 0.0, 90.0, "singular_deg");
+  CheckRange(idle_speed, 0.0, 10.0, "idle_speed");
+  CheckRange(idle_angular, 0.0, 100.0, "idle_angular");
+  CheckRange(idle_min_time, 0.0, 1e6, "idle_min_time");
+  if (rate < 0) throw std::invalid_argument("rate must be positive");
+  if (jobs < 0) throw std::invalid_argument("jobs must be >= 0 (0: all cores)");
+  Setup s;
+  s.geometry = GeometryArgument(geometry);
+  if (placement.is_none()) {
+    s.placement = DefaultPlacement();
+  } else if (nb::isinstance<nb::dict>(placement)) {
+    s.placement = PlacementFromJson(PythonToJson(placement), "(python placement)");
+    s.placement_source = "(python placement)";
+  } else {
+    s.placement_source = nb::cast<std::string>(nb::str(placement));
+    s.placement = LoadPlacement(s.placement_source);
+  }
+  if (limits == "as_built") {
+    s.placement.limits = LimitSet::kAsBuilt;
+  } else if (limits == "next_generation") {
+    s.placement.limits = LimitSet::kNextGeneration;
+  } else if (!limits.empty()) {
+    throw std::invalid_argument(
+        fmt::format("limits '{}': expected as_built or next_generation", limits));
+  }
+  if (!s.placement.limits && geometry.is_none()) s.placement.limits = LimitSet::kAsBuilt;
+  if (s.placement.limits) ApplyLimitSet(*s.placement.limits, &s.geometry);
+  s.format = TrialFormatFromWord(format);
+  s.rate = rate;
+  s.options.legs = exact_legs ? LegModel::kExact : LegModel::kApproximate;
+  s.options.singular_threshold = singular_deg * kDeg;
+  s.options.idle.speed = idle_speed;
+  s.options.idle.angular = idle_angular;
+  s.options.idle.min_time = idle_min_time;
+  s.jobs = jobs > 0 ? jobs : HardwareJobs();
+  return s;
+}
+
+// The keyword arguments of MakeSetup, in order.
+#define RTW_SETUP_ARGS                                                                      \
+  nb::arg("geometry") = nb::none(), nb::arg("placement") = nb::none(),                     \
+  nb::arg("limits") = "", nb::arg("format") = "auto", nb::arg("rate") = 0.0,              \
+  nb::arg("exact_legs") = false, nb::arg("singular_deg") = 10.0,                           \
+  nb::arg("idle_speed") = 0.0, nb::arg("idle_angular") = 0.2, nb::arg("idle_min_time") = 1.0, \
+  nb::arg("jobs") = 0
+#define RTW_SETUP_DOC                                                                        \
+  " Settings as `rtwin replay`: geometry (None: reference, a path or a Geometry), placement " \
+  "(None: the training box, a path or a dict of the placement schema), limits ('', "          \
+  "'as_built', 'next_generation'), format ('auto', 'rtwin', 'jigsaws', 'dlfd'), rate (Hz of " \
+  "formats without time stamps; 0: the format's), exact_legs, singular_deg (deg), "           \
+  "idle_speed (m/s; 0 keeps every sample), idle_angular (rad/s), idle_min_time (s), jobs "    \
+  "(threads; 0: all cores)."
+
+// Replays every active arm of every trial, threads across trials and arms
+// (or inside a trial when there are fewer tasks than threads), as the CLI.
+std::vector<TrialResult> ReplayAll(const Setup& s, const std::vector<Trial>& trials) {
+  std::vector<TrialResult> results(trials.size());
+  std::vector<std::pair<std::size_t, int>> tasks;
+  for (std::size_t k = 0; k < trials.size(); ++k) {
+    TrialResult& r = results[k];
+    r.name = trials[k].name;
+    r.path = trials[k].path;
+    r.format = trials[k].format;
+    r.notes = trials[k].notes;
+    const std::array<ResolvedArm, 2> resolved =
+        ResolvePlacement(s.placement, trials[k], s.geometry);
+    for (int a = 0; a < 2; ++a) {
+      r.arms[a].placement = resolved[a];
+      if (resolved[a].active) tasks.emplace_back(k, a);
+    }
+  }
+  const bool across = static_cast<int>(tasks.size()) >= s.jobs;
+  ParallelFor(static_cast<std::int64_t>(tasks.size()), across ? s.jobs : 1, 1,
+              [&](std::int64_t begin, std::int64_t end) {
+                for (std::int64_t i = begin; i < end; ++i) {
+                  const auto [k, a] = tasks[i];
+                  TrialArmResult& r = results[k].arms[a];
+                  r.replay = ReplayStream(s.geometry, r.placement, *trials[k].Find(r.placement.stream),
+                                          s.options, across ? 1 : s.jobs);
+                }
+              });
+  return results;
+}
+
+// A finished replay: report.json as built by `rtwin replay`, and the results
+// behind its joints files.
+struct ReplayRun {
+  std::vector<TrialResult> results;
+  nlohmann::json report;
+};
+
+ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& shard_text,
+                 const nb::handle& geometry, const nb::handle& placement, const std::string& limits,
+                 const std::string& format, double rate, bool exact_legs, double singular_deg,
+                 double idle_speed, double idle_angular, double idle_min_time, int jobs) {
+  const Shard shard = shard_text.empty() ? Shard{} : ParseShard(shard_text);
+  const Setup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
+                            idle_speed, idle_angular, idle_min_time, jobs);
+  const std::vector<std::string> all = UniqueTrialPaths(Paths(trial_paths), s.format);
+  ReplayRun run;
+  {
+    nb::gil_scoped_release release;
+    const auto [begin, end] = shard.Slice(static_cast<int>(all.size()));
+    const std::vector<std::string> mine(all.begin() + begin, all.begin() + end);
+    const std::vector<Trial> trials = ReadTrials(mine, s.format, s.rate);
+    run.results = ReplayAll(s, trials);
+    ReportSettings settings;
+    settings.geometry = s.geometry;
+    settings.limits = s.placement.limits;
+    settings.options = s.options;
+    settings.placement_source = s.placement_source;
+    settings.shard = shard;
+    settings.trials_total = static_cast<int>(all.size());
+    std::vector<nlohmann::json> trial_json;
+    for (const TrialResult& r : run.results) trial_json.push_back(TrialToJson(r));
+    run.report = BuildReport(settings, trial_json);
+  }
+  return run;
+}
+
+int ArmIndex(const std::string& arm) {
+  if (arm == "left") return static_cast<int>(Arm::kLeft);
+  if (arm == "right") return static_cast<int>(Arm::kRight);
+  throw std::invalid_argument(fmt::format("arm '{}': expected left or right", arm));
+}
+
+std::vector<double> ParseGrid(const std::vector<double>& values, double unit, const char* name) {
+  if (values.empty()) throw std::invalid_argument(fmt::format("{}: no values", name));
+  std::vector<double> out;
+  for (double v : values) out.push_back(v * unit);
+  return out;
+}
+
+nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
+                       const std::vector<double>& elevation_deg,
+                       const std::vector<double>& azimuth_deg, const std::vector<double>& distance,
+                       const std::vector<double>& tilt_deg, int tilt_directions, int stride,
+                       int top, const nb::handle& geometry, const nb::handle& placement,
+                       const std::string& limits, const std::string& format, double rate,
+                       bool exact_legs, double singular_deg, double idle_speed,
+                       double idle_angular, double idle_min_time, int jobs) {
+  const Setup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
+                            idle_speed, idle_angular, idle_min_time, jobs);
+  PortSearchOptions o;
+  o.elevations = ParseGrid(elevation_deg, kDeg, "elevation_deg");
+  o.azimuth_offsets = ParseGrid(azimuth_deg, kDeg, "azimuth_deg");
+  o.distances = ParseGrid(distance, 1.0, "distance");
+  o.tilts = ParseGrid(tilt_deg, kDeg, "tilt_deg");
+  for (double d : o.distances) {
+    if (!(d > 0.02 && d < 2.0)) throw std::invalid_argument("distance: use 0.02..2 m");
+  }
+  for (double e : o.elevations) {
+    if (e < 0 || e > 85 * kDeg) throw std::invalid_argument("elevation_deg: use 0..85 deg");
+  }
+  for (double t : o.tilts) {
+    if (t < 0 || t > 60 * kDeg) throw std::invalid_argument("tilt_deg: use 0..60 deg");
+  }
+  if (tilt_directions < 1 || tilt_directions > 72) {
+    throw std::invalid_argument("tilt_directions: use 1..72");
+  }
+  if (stride < 0) throw std::invalid_argument("stride: use >= 1 (0: about 20 Hz)");
+  if (top < 1) throw std::invalid_argument("top: use >= 1");
+  o.tilt_directions = tilt_directions;
+  o.stride = stride;
+  o.top = top;
+  o.jobs = s.jobs;
+  const std::vector<std::string> paths = Paths(trial_paths);
+  PortSearchResult result;
+  Placement best = s.placement;
+  {
+    nb::gil_scoped_release release;
+    const std::vector<Trial> trials = ReadTrials(paths, s.format, s.rate);
+    for (const Trial& t : trials) ResolvePlacement(s.placement, t, s.geometry);  // checks names
+    result = SearchPorts(s.geometry, s.placement, trials, s.options, o);
+  }
+  nlohmann::json arms;
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    const int a = static_cast<int>(arm);
+    nlohmann::json j;
+    j["searched"] = result.searched[a];
+    j["scores"] = nlohmann::json::array();
+    for (const PortScore& sc : result.scores[a]) j["scores"].push_back(ToJson(sc));
+    if (result.searched[a]) best.arms[a].X_SF = result.scores[a].front().X_SF;
+    arms[ArmName(arm)] = j;
+  }
+  nb::dict out;
+  out["arms"] = JsonToPython(arms);
+  out["placement_best"] = JsonToPython(PlacementToJson(best));
+  return out;
+}
+
+}  // namespace
+
+void BindReplay(nb::module_& m) {
+  nb::class_<Stream>(m, "Stream", "One tracked instrument of a trial.")
+      .def_ro("name", &Stream::name, "Stream name (placement key): left, right, arm1, ...")
+      .def_prop_ro(
+          "t",
+          [](const Stream& s) {
+            return nb::ndarray<nb::numpy, const double>(s.t.data(), {s.t.size()}, nb::handle());
+          },
+          nb::rv_policy::reference_internal, "Sample times (s), strictly increasing (n,).")
+      .def_prop_ro(
+          "poses",
+          [](const Stream& s) {
+            std::vector<double> v(7 * s.X.size());
+            for (std::size_t k = 0; k < s.X.size(); ++k) {
+              const Eigen::Quaterniond q = QuaternionFromRotation(s.X[k].R);
+              const double row[7] = {s.X[k].p.x(), s.X[k].p.y(), s.X[k].p.z(),
+                                     q.w(), q.x(), q.y(), q.z()};
+              std::copy(row, row + 7, &v[7 * k]);
+            }
+            return TakeArray(std::move(v), {s.X.size(), 7});
+          },
+          "Tracked poses X_X,tool in the tracker frame X (n, 7): x, y, z (m), qw, qx, qy, qz.");
+
+  nb::class_<Trial>(m, "Trial", "A tracked trial read and validated by rtwin's readers.")
+      .def_ro("name", &Trial::name)
+      .def_ro("path", &Trial::path)
+      .def_ro("format", &Trial::format)
+      .def_ro("streams", &Trial::streams)
+      .def_ro("comments", &Trial::comments);
+
+  m.def(
+      "read_trial",
+      [](const nb::object& path, const std::string& format, double rate) {
+        const std::string p = nb::cast<std::string>(nb::str(path));
+        nb::gil_scoped_release release;
+        return ReadTrial(p, TrialFormatFromWord(format), rate);
+      },
+      nb::arg("path"), nb::arg("format") = "auto", nb::arg("rate") = 0.0,
+      "Reads one trial (rtwin CSV, JIGSAWS .txt, d-lfd Arm1_/Arm2_*.csv; format 'auto' "
+      "guesses from the name). rate: Hz of formats without time stamps (0: the format's). "
+      "Bad input raises InputError 'file:line:column: ...'.");
+  m.def(
+      "unique_trial_paths",
+      [](const std::vector<nb::object>& paths, const std::string& format) {
+        return UniqueTrialPaths(Paths(paths), TrialFormatFromWord(format));
+      },
+      nb::arg("paths"), nb::arg("format") = "auto",
+      "The paths naming distinct trials, in order (one per d-lfd pair).");
+
+  nb::class_<ReplayRun>(m, "ReplayRun",
+                        "A finished replay: report (report.json as a dict), per-arm numpy "
+                        "arrays, and write() for the files of `rtwin replay`.")
+      .def_prop_ro("report", [](const ReplayRun& r) { return JsonToPython(r.report); },
+                   "report.json of `rtwin replay` as a dict (docs/replay.md).")
+      .def_prop_ro(
+          "trial_names",
+          [](const ReplayRun& r) {
+            std::vector<std::string> out;
+            for (const TrialResult& t : r.results) out.push_back(t.name);
+            return out;
+          })
+      .def(
+          "arm",
+          [](nb::handle self, int trial, const std::string& arm) -> nb::object {
+            const ReplayRun& r = nb::cast<const ReplayRun&>(self);
+            if (trial < 0 || trial >= static_cast<int>(r.results.size())) {
+              throw std::invalid_argument(
+                  fmt::format("trial {}: the run has {} trials", trial, r.results.size()));
+            }
+            const TrialArmResult& a = r.results[trial].arms[ArmIndex(arm)];
+            if (!a.placement.active) return nb::none();
+            const ArmReplay& p = a.replay;
+            std::vector<std::uint8_t> status;
+            for (Status s : p.status) status.push_back(static_cast<std::uint8_t>(s));
+            nb::dict d;
+            const size_t n = p.t.size();
+            // Views into the run (self keeps it alive).
+            d["t"] = nb::ndarray<nb::numpy, const double>(p.t.data(), {n}, self);
+            d["joints"] = nb::ndarray<nb::numpy, const double>(
+                reinterpret_cast<const double*>(p.q.data()), {n, 12}, self, {15, 1});
+            d["status"] = TakeArray(std::move(status), {n});
+            d["stream"] = a.placement.stream;
+            d["t6_turns"] = p.t6_turns;
+            d["m6_turns"] = p.m6_turns;
+            return d;
+          },
+          nb::arg("trial"), nb::arg("arm"),
+          "Arrays of one replayed arm ('left' or 'right') of trial `trial` (index): t (n,) s, "
+          "status (n,) uint8 codes, joints (n, 12) in JOINT_COLUMNS order (m, rad; unwrapped, "
+          "NaN when unsolved; a read-only view, no copy), stream, t6_turns, m6_turns. None "
+          "when the arm was not replayed.")
+      .def(
+          "write",
+          [](const ReplayRun& r, const nb::object& out_dir) {
+            const std::string dir = nb::cast<std::string>(nb::str(out_dir));
+            nb::gil_scoped_release release;
+            WriteReplayOutputs(r.report, r.results, dir);
+          },
+          nb::arg("out_dir"),
+          "Writes report.json and joints_<arm>.csv into out_dir, as `rtwin replay --no-plots` "
+          "(every file atomically).")
+      .def("summary", [](const ReplayRun& r) { return SummaryTable(r.report); },
+           "The Table 3.2-style summary `rtwin replay` prints (deg, mm).");
+
+  m.def("replay", &Replay, nb::arg("trials"), nb::arg("shard") = "", RTW_SETUP_ARGS,
+        "Replays trial files through the slave IK exactly as `rtwin replay TRIAL...`; shard "
+        "'I/N' replays only that block of the trials (merge_shards combines them)." RTW_SETUP_DOC
+        " The GIL is released while it runs.");
+  m.def("search_ports", &SearchPortsPy, nb::arg("trials"),
+        nb::arg("elevation_deg") = std::vector<double>{0, 10, 20, 30, 40, 50, 60},
+        nb::arg("azimuth_deg") = std::vector<double>{-60, -45, -30, -15, 0, 15, 30, 45, 60},
+        nb::arg("distance") = std::vector<double>{0.2},
+        nb::arg("tilt_deg") = std::vector<double>{0, 10}, nb::arg("tilt_directions") = 4,
+        nb::arg("stride") = 0, nb::arg("top") = 5, RTW_SETUP_ARGS,
+        "Port placement search of `rtwin ports` over the grid (deg, m). Returns {'arms': "
+        "{'left'|'right': {'searched': bool, 'scores': [every candidate, best first, as in "
+        "ports.json]}}, 'placement_best': placement dict}." RTW_SETUP_DOC);
+  m.def(
+      "merge_shards",
+      [](const std::vector<nb::object>& dirs, const nb::object& out_dir) {
+        const std::vector<std::string> paths = Paths(dirs);
+        const std::string out = nb::cast<std::string>(nb::str(out_dir));
+        nlohmann::json merged;
+        {
+          nb::gil_scoped_release release;
+          merged = MergeShards(paths, out);
+        }
+        return JsonToPython(merged);
+      },
+      nb::arg("dirs"), nb::arg("out_dir"),
+      "`rtwin replay-merge`: merges shard folders into out_dir; returns the merged report.");
+  m.def(
+      "summary_table",
+      [](const nb::handle& report) { return SummaryTable(PythonToJson(report)); },
+      nb::arg("report"), "The Table 3.2-style summary of a report dict.");
+  m.def(
+      "run_plot_script",
+      [](const std::vector<std::string>& args) -> std::optional<std::string> {
+        std::string why;
+        if (RunPlotScript(args, &why)) return std::nullopt;
+        return why;
+      },
+      nb::arg("args"), nb::call_guard<nb::gil_scoped_release>(),
+      "Runs scripts/plot_replay.py with args (as the CLI does); None on success, else why not.");
+}
+
+}  // namespace rtw::python

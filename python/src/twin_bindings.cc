@@ -1,0 +1,242 @@
+// rtwin.Twin: a MuJoCo scene of the twin (twin/, mjcf/rtw/) stepped at the
+// model's time step with rtwin's 1 kHz PID servo on every arm; the state as
+// numpy views into mjData. The same MJCF file (Twin.model_path) loads in the
+// official `mujoco` Python package.
+//
+// Actuated joints of an arm, in this order everywhere: l1, l2, l3 (m), t6,
+// m5, m6 (rad), grip (jaw opening, m).
+#include <array>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <mujoco/mujoco.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include "python/src/bindings.h"
+#include "twin/arm_binding.h"
+#include "twin/model.h"
+#include "twin/servo.h"
+#include "twin/simulation.h"
+
+namespace rtw::python {
+namespace {
+
+using namespace rtw::twin;  // NOLINT: this file binds that library
+
+using Actuated7 = nb::ndarray<const double, nb::shape<7>, nb::device::cpu>;
+
+ActuatedJoints FromArray(const Actuated7& a) {
+  ActuatedJoints q;
+  q.l = {a(0), a(1), a(2)};
+  q.t6 = a(3);
+  q.m5 = a(4);
+  q.m6 = a(5);
+  q.grip = a(6);
+  return q;
+}
+
+std::vector<double> ToVector(const ActuatedJoints& q) {
+  return {q.l[0], q.l[1], q.l[2], q.t6, q.m5, q.m6, q.grip};
+}
+
+std::vector<double> PoseRow(const Pose<double>& X) {
+  const Eigen::Quaterniond q = QuaternionFromRotation(X.R);
+  return {X.p.x(), X.p.y(), X.p.z(), q.w(), q.x(), q.y(), q.z()};
+}
+
+Pose<double> SitePose(const mjData* d, int site) {
+  Eigen::Matrix3d R;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R(r, c) = d->site_xmat[9 * site + 3 * r + c];
+  }
+  return Pose<double>::Make(R, Eigen::Vector3d(d->site_xpos[3 * site], d->site_xpos[3 * site + 1],
+                                               d->site_xpos[3 * site + 2]));
+}
+
+class Twin {
+ public:
+  explicit Twin(const std::string& path) : path_(path) {
+    InstallWarningHandler();
+    model_ = LoadModel(path);
+    data_ = MakeData(model_.get());
+    scratch_ = MakeData(model_.get());
+    for (const std::string& prefix : ArmPrefixes(model_.get())) {
+      arms_.push_back(BindArm(model_.get(), prefix));
+      geometries_.push_back(GeometryFromModel(model_.get(), arms_.back()));
+    }
+    states_.resize(arms_.size());
+    targets_.resize(arms_.size());
+    errors_.resize(arms_.size());
+    for (std::size_t k = 0; k < arms_.size(); ++k) {
+      targets_[k].position = ActuatedFromQpos(arms_[k], data_->qpos);
+    }
+    mj_forward(model_.get(), data_.get());
+  }
+
+  const std::string& path() const { return path_; }
+  const mjModel* model() const { return model_.get(); }
+  mjData* data() { return data_.get(); }
+
+  std::vector<std::string> arm_names() const {
+    std::vector<std::string> out;
+    for (const ArmBinding& a : arms_) out.push_back(Name(a));
+    return out;
+  }
+
+  // Every arm at rest at the given actuated values (others keep theirs),
+  // every constraint satisfied; servo integrators and targets reset there.
+  void Reset(const std::string& arm, const Actuated7& joints) {
+    const int k = Index(arm);
+    const ActuatedJoints q = FromArray(joints);
+    const Status s =
+        FullQpos(model_.get(), scratch_.get(), arms_[k], geometries_[k], q, data_->qpos);
+    if (s != Status::kOk) {
+      throw std::invalid_argument(
+          fmt::format("arm '{}': joints are not reachable: {}", Name(arms_[k]), StatusWord(s)));
+    }
+    mju_zero(data_->qvel, model_->nv);
+    states_[k] = ServoState{};
+    targets_[k] = ServoTarget{q, ActuatedJoints{}};
+    mj_forward(model_.get(), data_.get());
+  }
+
+  void SetTarget(const std::string& arm, const Actuated7& position,
+                 const std::optional<Actuated7>& velocity) {
+    const int k = Index(arm);
+    targets_[k].position = FromArray(position);
+    targets_[k].velocity = velocity ? FromArray(*velocity) : ActuatedJoints{};
+  }
+
+  // n steps: the servo of every arm, then mj_step with the state checked.
+  void Step(int n) {
+    if (n < 0) throw std::invalid_argument("step: n must be >= 0");
+    const double dt = model_->opt.timestep;
+    for (int i = 0; i < n; ++i) {
+      for (std::size_t k = 0; k < arms_.size(); ++k) {
+        errors_[k] = ServoUpdate(model_.get(), data_.get(), arms_[k], config_, targets_[k], dt,
+                                 &states_[k]);
+      }
+      StepChecked(model_.get(), data_.get());
+    }
+  }
+
+  std::vector<double> Actuated(const std::string& arm) const {
+    return ToVector(ActuatedFromQpos(arms_[Index(arm)], data_->qpos));
+  }
+  std::vector<double> Error(const std::string& arm) const {
+    const TrackingError& e = errors_[Index(arm)];
+    return std::vector<double>(e.begin(), e.end());
+  }
+  std::vector<double> Site(const std::string& arm, bool tip) const {
+    const ArmBinding& a = arms_[Index(arm)];
+    return PoseRow(SitePose(data_.get(), tip ? a.site_tip : a.site_wrist));
+  }
+  const SlaveGeometry& Geometry(const std::string& arm) const { return geometries_[Index(arm)]; }
+  ServoConfig& config() { return config_; }
+
+ private:
+  static std::string Name(const ArmBinding& a) {
+    if (a.prefix.empty()) return "arm";
+    return a.prefix.substr(0, a.prefix.size() - 1);  // "left_" -> "left"
+  }
+  int Index(const std::string& arm) const {
+    for (std::size_t k = 0; k < arms_.size(); ++k) {
+      if (Name(arms_[k]) == arm) return static_cast<int>(k);
+    }
+    std::string names;
+    for (const ArmBinding& a : arms_) names += (names.empty() ? "" : ", ") + Name(a);
+    throw std::invalid_argument(fmt::format("arm '{}': the model has {}", arm, names));
+  }
+
+  std::string path_;
+  ModelPtr model_;
+  DataPtr data_, scratch_;
+  std::vector<ArmBinding> arms_;
+  std::vector<SlaveGeometry> geometries_;
+  std::vector<ServoState> states_;
+  std::vector<ServoTarget> targets_;
+  std::vector<TrackingError> errors_;
+  ServoConfig config_;
+};
+
+// A writable view of n doubles of mjData owned by the Twin object `self`.
+nb::ndarray<nb::numpy, double> View(nb::handle self, double* data, size_t n) {
+  return nb::ndarray<nb::numpy, double>(data, {n}, self);
+}
+
+nb::ndarray<nb::numpy, double> Vector(std::vector<double>&& v) {
+  const size_t n = v.size();
+  return TakeArray(std::move(v), {n});
+}
+
+}  // namespace
+
+void BindTwin(nb::module_& m) {
+  nb::class_<Twin>(m, "Twin",
+                   "A MuJoCo scene of the twin (mjcf/rtw/) stepped with rtwin's PID servo on "
+                   "every arm. Actuated joints are (7,) arrays l1, l2, l3 (m), t6, m5, m6 "
+                   "(rad), grip (m). MuJoCo warnings and unstable states raise "
+                   "SimulationError.")
+      .def(nb::init<const std::string&>(), nb::arg("path"),
+           "Compiles the MJCF at `path` (ValueError with MuJoCo's message when it does not "
+           "load) and binds its arms ('arm' alone, 'left'/'right' in the scenes).")
+      .def_prop_ro("model_path", &Twin::path,
+                   "The MJCF file: `mujoco.MjModel.from_xml_path(twin.model_path)` loads the "
+                   "same model in the official mujoco package.")
+      .def_prop_ro("arms", &Twin::arm_names)
+      .def_prop_ro("time", [](Twin& t) { return t.data()->time; }, "Simulated time (s).")
+      .def_prop_ro("timestep", [](Twin& t) { return t.model()->opt.timestep; }, "s")
+      .def_prop_ro("nq", [](Twin& t) { return t.model()->nq; })
+      .def_prop_ro("nv", [](Twin& t) { return t.model()->nv; })
+      .def_prop_ro(
+          "qpos",
+          [](nb::handle self) {
+            Twin& t = nb::cast<Twin&>(self);
+            return View(self, t.data()->qpos, t.model()->nq);
+          },
+          "mjData.qpos (nq,), a writable view (same layout as mujoco.MjData.qpos).")
+      .def_prop_ro(
+          "qvel",
+          [](nb::handle self) {
+            Twin& t = nb::cast<Twin&>(self);
+            return View(self, t.data()->qvel, t.model()->nv);
+          },
+          "mjData.qvel (nv,), a writable view.")
+      .def_prop_ro(
+          "ctrl",
+          [](nb::handle self) {
+            Twin& t = nb::cast<Twin&>(self);
+            return View(self, t.data()->ctrl, t.model()->nu);
+          },
+          "mjData.ctrl (nu,), the last actuator commands.")
+      .def("reset", &Twin::Reset, nb::arg("arm"), nb::arg("joints"),
+           "Puts `arm` at rest at the actuated joints (7,) with every constraint satisfied "
+           "(analytic kinematics); the servo holds there.")
+      .def("set_target", &Twin::SetTarget, nb::arg("arm"), nb::arg("position"),
+           nb::arg("velocity") = nb::none(),
+           "Servo targets of `arm`: position (7,) and optional velocity feed-forward (7,).")
+      .def("step", &Twin::Step, nb::arg("n") = 1, nb::call_guard<nb::gil_scoped_release>(),
+           "n time steps, each: the servo of every arm, then mj_step (GIL released).")
+      .def("actuated", [](const Twin& t, const std::string& arm) { return Vector(t.Actuated(arm)); },
+           nb::arg("arm"), "The arm's actuated joints (7,) read from qpos.")
+      .def("tracking_error",
+           [](const Twin& t, const std::string& arm) { return Vector(t.Error(arm)); },
+           nb::arg("arm"),
+           "Servo error (target - measured) of the last step (7,): legs (m), t6, wrist motors "
+           "1-3 (rad).")
+      .def("wrist_pose",
+           [](const Twin& t, const std::string& arm) { return Vector(t.Site(arm, false)); },
+           nb::arg("arm"), "Wrist-centre site in the world (7,): x, y, z (m), qw, qx, qy, qz.")
+      .def("tip_pose",
+           [](const Twin& t, const std::string& arm) { return Vector(t.Site(arm, true)); },
+           nb::arg("arm"), "Grasper-tip site in the world (7,).")
+      .def("geometry", &Twin::Geometry, nb::arg("arm"),
+           "The arm's kinematic geometry read back from the compiled model (a Geometry).");
+}
+
+}  // namespace rtw::python
