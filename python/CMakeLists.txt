@@ -18,7 +18,7 @@ endif()
 find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 
 # The extension links the static rtw libraries into a shared module.
-set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration PROPERTIES
+set_target_properties(rtw_core rtw_twin rtw_replay PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 
 set(RTW_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_BINARY_DIR}/rtwin")

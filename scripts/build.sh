@@ -11,4 +11,10 @@ else
   cmake -S . -B build >/dev/null
 fi
 cmake --build build -j "$jobs"
-echo "[build] ok: build/rtwin"
+# The Python package: build/python on the .venv's path, so `.venv/bin/python
+# -c "import rtwin"` works (docs/python.md).
+if [ -d build/python/rtwin ]; then
+  site=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+  echo "$(pwd)/build/python" > "$site/rtwin-build.pth"
+fi
+echo "[build] ok: build/rtwin, Python package rtwin in .venv"

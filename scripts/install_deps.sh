@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs everything rtwin needs on Debian 12: Debian packages (apt) and the
-# pinned MuJoCo wheel in the project-local virtual environment .venv/.
+# pinned Python packages (MuJoCo wheel, matplotlib, and for the Python package
+# rtwin: nanobind, numpy, Dask, pytest) in the project-local virtual
+# environment .venv/.
 # Safe to rerun: it only installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,6 +11,15 @@ cd "$(dirname "$0")/.."
 # 4.1.0 is on PyPI but its mujoco-core==4.1.0 dependency is not, so 4.0.1.
 MUJOCO_VERSION=4.0.1
 MATPLOTLIB_VERSION=3.9.2
+# The Python package (python/, docs/python.md): bindings, batch runs, tests.
+PY_PACKAGES=(
+  nanobind==3.1.0
+  numpy==2.4.6
+  dask==2026.8.0
+  distributed==2026.8.0
+  bokeh==3.9.2
+  pytest==9.2.0
+)
 
 APT_PACKAGES=(
   cmake g++ make ninja-build pkg-config git
@@ -18,7 +29,7 @@ APT_PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev libkdl-parser-dev
   nlohmann-json3-dev libcli11-dev libfmt-dev
-  python3 python3-venv python3-pip
+  python3 python3-venv python3-pip python3-dev
 )
 
 missing=()
@@ -45,15 +56,16 @@ if [ ! -x .venv/bin/python ]; then
   echo "[install_deps] creating .venv"
   "$PY" -m venv .venv
 fi
-want="mujoco==${MUJOCO_VERSION} matplotlib==${MATPLOTLIB_VERSION}"
-if ! .venv/bin/python - "$MUJOCO_VERSION" "$MATPLOTLIB_VERSION" <<'PYEOF' 2>/dev/null
+want=("mujoco==${MUJOCO_VERSION}" "matplotlib==${MATPLOTLIB_VERSION}" "${PY_PACKAGES[@]}")
+if ! .venv/bin/python - "${want[@]}" <<'PYEOF' 2>/dev/null
 import sys
 from importlib.metadata import version
-assert version("mujoco") == sys.argv[1]
-assert version("matplotlib") == sys.argv[2]
+for pin in sys.argv[1:]:
+    name, wanted = pin.split("==")
+    assert version(name) == wanted, pin
 PYEOF
 then
-  echo "[install_deps] pip: installing ${want}"
-  .venv/bin/python -m pip install -q --disable-pip-version-check ${want}
+  echo "[install_deps] pip: installing ${want[*]}"
+  .venv/bin/python -m pip install -q --disable-pip-version-check "${want[@]}"
 fi
 echo "[install_deps] ok (mujoco ${MUJOCO_VERSION})"

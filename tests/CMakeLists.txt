@@ -83,3 +83,18 @@ rtw_test(calibration calibration_commands fmt::fmt nlohmann_json::nlohmann_json)
 add_dependencies(calibration_calibration_commands_test rtwin)
 rtw_test(calibration tissue rtw::calibration)
 rtw_test(calibration dynamics rtw::calibration)
+
+# The Python package (python/, tests/python/): one CTest test per pytest file,
+# run with the project's .venv against this build (label `python`).
+if(RTW_BUILD_PYTHON)
+  foreach(_name kinematics replay twin batch)
+    add_test(NAME python.${_name}
+             COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+                     "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")
+    set_tests_properties(python.${_name} PROPERTIES
+      LABELS python
+      TIMEOUT 900
+      WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/python"
+      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;RTWIN_BINARY_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+endif()

@@ -23,6 +23,7 @@ import argparse
 import contextlib
 import hashlib
 import json
+import logging
 import math
 import os
 import shutil
@@ -152,7 +153,7 @@ def connect(scheduler="local", workers=None, quiet=False):
         n = workers or os.cpu_count() or 1
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                           dashboard_address="127.0.0.1:0", host="127.0.0.1",
-                          silence_logs="error") as cluster, Client(cluster) as client:
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
             if not quiet:
                 print(f"[batch] local cluster: {n} workers; dashboard {client.dashboard_link}",
                       file=sys.stderr)

@@ -265,10 +265,11 @@ void BindReplay(nb::module_& m) {
       .def_ro("name", &Stream::name, "Stream name (placement key): left, right, arm1, ...")
       .def_prop_ro(
           "t",
-          [](const Stream& s) {
-            return nb::ndarray<nb::numpy, const double>(s.t.data(), {s.t.size()}, nb::handle());
+          [](nb::handle self) {
+            const Stream& s = nb::cast<const Stream&>(self);
+            return nb::ndarray<nb::numpy, const double>(s.t.data(), {s.t.size()}, self);
           },
-          nb::rv_policy::reference_internal, "Sample times (s), strictly increasing (n,).")
+          "Sample times (s), strictly increasing (n,): a read-only view.")
       .def_prop_ro(
           "poses",
           [](const Stream& s) {

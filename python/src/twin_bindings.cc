@@ -123,6 +123,9 @@ class Twin {
       }
       StepChecked(model_.get(), data_.get());
     }
+    // Positions, sites and sensors of the new qpos (mj_step leaves those of
+    // the previous one); the next mj_step recomputes them all the same.
+    if (n > 0) mj_forward(model_.get(), data_.get());
   }
 
   std::vector<double> Actuated(const std::string& arm) const {
@@ -221,7 +224,8 @@ void BindTwin(nb::module_& m) {
            nb::arg("velocity") = nb::none(),
            "Servo targets of `arm`: position (7,) and optional velocity feed-forward (7,).")
       .def("step", &Twin::Step, nb::arg("n") = 1, nb::call_guard<nb::gil_scoped_release>(),
-           "n time steps, each: the servo of every arm, then mj_step (GIL released).")
+           "n time steps, each: the servo of every arm, then mj_step (GIL released); then "
+           "mj_forward, so poses and sensors belong to the new state.")
       .def("actuated", [](const Twin& t, const std::string& arm) { return Vector(t.Actuated(arm)); },
            nb::arg("arm"), "The arm's actuated joints (7,) read from qpos.")
       .def("tracking_error",

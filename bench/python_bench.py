@@ -1,0 +1,143 @@
+#!/usr/bin/env python3
+"""Benchmark of the Python package (docs/python.md, docs/benchmarks.md).
+
+1. Python ``rtwin.ik`` over 1 M poses (one thread, numpy in and out) against
+   the per-pose time of ``build/bench/kinematics_bench`` (BM_RtwIk), run in
+   the same process tree right before. Target: within 1.2x.
+2. A replay batch on a local cluster with 2 workers against 1 worker, same
+   trials, fresh caches, cluster start-up excluded. Target: >= 1.7x on 2
+   cores.
+3. The batch layer's per-task overhead: many tiny trials through
+   ``rtwin.batch.replay`` (1 worker) against the same shards replayed and
+   written in this process, divided by the number of tasks.
+
+Not a test: it prints the figures and the machine's load average; a shared,
+loaded machine makes the ratios noisy.
+
+    PYTHONPATH=build/python .venv/bin/python bench/python_bench.py [--build build]
+"""
+
+import argparse
+import json
+import logging
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import rtwin
+import rtwin.batch
+
+
+def cpp_ik_per_pose(build):
+    exe = os.path.join(build, "bench", "kinematics_bench")
+    out = subprocess.run([exe, "--benchmark_filter=^BM_RtwIk$", "--benchmark_format=json",
+                          "--benchmark_repetitions=3", "--benchmark_min_time=1s"],
+                         capture_output=True, text=True, check=True).stdout
+    runs = [b for b in json.loads(out)["benchmarks"] if b.get("run_type") == "iteration"]
+    unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[runs[0]["time_unit"]]
+    return min(b["real_time"] for b in runs) * unit
+
+
+def sample_poses(n, seed=42):
+    """Reachable X_FE from random joints through the FK (within the ranges)."""
+    rng = np.random.default_rng(seed)
+    poses = []
+    while sum(len(p) for p in poses) < n:
+        j = np.zeros((200_000, 6))
+        j[:, 0:3] = rng.uniform(0.37, 0.45, (len(j), 3))
+        j[:, 3] = rng.uniform(-2.0, 2.0, len(j))
+        j[:, 4] = rng.uniform(0.05, 1.5, len(j))
+        j[:, 5] = rng.uniform(-2.0, 2.0, len(j))
+        s, p = rtwin.fk(j)
+        poses.append(p[s == 0])
+    return np.ascontiguousarray(np.vstack(poses)[:n])
+
+
+def python_ik_per_pose(poses, repeats=3):
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        status, joints = rtwin.ik(poses, jobs=1)
+        best = min(best, time.perf_counter() - t0)
+    ok = float(np.mean(status == 0))
+    return best / len(poses), ok
+
+
+def synth(folder, count, duration, rate, build):
+    paths = []
+    for k in range(count):
+        p = os.path.join(folder, f"trial_{duration}s_{k}.csv")
+        subprocess.run([os.path.join(build, "rtwin"), "synth-trial", "--seed", str(k + 1),
+                        "--target", str(1 + k % 6), "--duration", str(duration), "--rate",
+                        str(rate), "--out", p], check=True, capture_output=True)
+        paths.append(p)
+    return paths
+
+
+def timed_batch(trials, workers, folder, tag):
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        client.wait_for_workers(workers)
+        client.run(lambda: __import__("rtwin"))  # import on every worker first
+        t0 = time.perf_counter()
+        r = rtwin.batch.replay(trials, os.path.join(folder, f"out_{tag}"), client=client,
+                               cache=os.path.join(folder, f"cache_{tag}"), progress=False)
+        elapsed = time.perf_counter() - t0
+    assert r["computed"] == len(trials)
+    return elapsed
+
+
+def direct_shards(trials, folder):
+    """The batch's work in this process: every shard replayed and written."""
+    t0 = time.perf_counter()
+    n = len(trials)
+    dirs = []
+    for i in range(n):
+        d = os.path.join(folder, f"direct_{i}")
+        rtwin.replay(trials, shard=f"{i}/{n}", jobs=1).write(d)
+        dirs.append(d)
+    rtwin.merge_shards(dirs, os.path.join(folder, "direct_merged"))
+    return time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", default=os.path.join(os.path.dirname(__file__), "..", "build"))
+    ap.add_argument("--poses", type=int, default=1_000_000)
+    ap.add_argument("--trials", type=int, default=8)
+    ap.add_argument("--duration", type=float, default=120, help="s per batch trial")
+    ap.add_argument("--tiny", type=int, default=60, help="tasks of the overhead run")
+    a = ap.parse_args()
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()} (before)")
+
+    cpp = cpp_ik_per_pose(a.build)
+    poses = sample_poses(a.poses)
+    py, ok = python_ik_per_pose(poses)
+    print(f"ik: C++ BM_RtwIk {cpp * 1e9:.0f} ns/pose; Python rtwin.ik over {len(poses)} poses "
+          f"{py * 1e9:.0f} ns/pose (ok {100 * ok:.1f}%); ratio Python/C++ {py / cpp:.2f} "
+          f"(target <= 1.2)")
+
+    with tempfile.TemporaryDirectory(prefix="rtwin_bench_") as tmp:
+        trials = synth(tmp, a.trials, a.duration, 100, a.build)
+        t1 = timed_batch(trials, 1, tmp, "w1")
+        t2 = timed_batch(trials, 2, tmp, "w2")
+        print(f"batch replay of {len(trials)} trials x {a.duration:.0f} s at 100 Hz: 1 worker "
+              f"{t1:.2f} s, 2 workers {t2:.2f} s; speed-up {t1 / t2:.2f}x (target >= 1.7)")
+
+        tiny = synth(tmp, a.tiny, 30, 5, a.build)
+        direct = direct_shards(tiny, tmp)
+        batch = timed_batch(tiny, 1, tmp, "tiny")
+        print(f"per-task overhead: {len(tiny)} tiny tasks, in-process {direct:.2f} s, batch "
+              f"(1 worker) {batch:.2f} s: {1e3 * (batch - direct) / len(tiny):.1f} ms per task")
+    print(f"machine: load average {os.getloadavg()} (after)")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

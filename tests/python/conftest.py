@@ -1,0 +1,56 @@
+"""Shared fixtures of the Python tests (run by CTest: tests/CMakeLists.txt).
+
+RTWIN_BINARY_DIR names the build folder (build/rtwin, build/python); the
+tests compare the Python package with the rtwin executable on the same files.
+"""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+SOURCE_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+BINARY_DIR = os.environ.get("RTWIN_BINARY_DIR", os.path.join(SOURCE_DIR, "build"))
+RTWIN = os.environ.get("RTWIN_EXE", os.path.join(BINARY_DIR, "rtwin"))
+TRIAL = os.path.join(SOURCE_DIR, "data", "trials", "synth_target1_seed1.csv")
+DLFD_DIR = os.path.join(SOURCE_DIR, "data", "trials", "dlfd")
+
+
+def run_rtwin(*args, check=True, timeout=300):
+    """Runs build/rtwin; returns the CompletedProcess (text)."""
+    r = subprocess.run([RTWIN, *map(str, args)], capture_output=True, text=True,
+                       stdin=subprocess.DEVNULL, timeout=timeout)
+    if check and r.returncode != 0:
+        raise AssertionError(f"rtwin {' '.join(map(str, args))} exited {r.returncode}:\n{r.stderr}")
+    return r
+
+
+def python_env():
+    """Environment for child Python processes that import rtwin."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.path.join(BINARY_DIR, "python") + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+@pytest.fixture(scope="session")
+def rtwin_exe():
+    if not os.access(RTWIN, os.X_OK):
+        pytest.fail(f"{RTWIN} is missing: build the project first")
+    return RTWIN
+
+
+@pytest.fixture(scope="session")
+def synth_trials(tmp_path_factory, rtwin_exe):
+    """Four short seeded synthetic trials (two targets) written by rtwin synth-trial."""
+    d = tmp_path_factory.mktemp("trials")
+    paths = []
+    for seed, target in ((1, 1), (2, 3), (3, 5), (4, 2)):
+        p = d / f"synth_t{target}_s{seed}.csv"
+        run_rtwin("synth-trial", "--seed", seed, "--target", target, "--duration", 45,
+                  "--rate", 50, "--out", p)
+        paths.append(str(p))
+    return paths
+
+
+PYTHON = sys.executable

@@ -1,0 +1,64 @@
+"""rtwin.Twin: a real MuJoCo scene stepped with the servo; the same model in
+the official mujoco Python package."""
+
+import os
+
+import mujoco
+import numpy as np
+import pytest
+
+import rtwin
+
+SCENE = os.path.join(rtwin.MJCF_DIR, "scene_bimanual.xml")
+
+
+def test_servo_reaches_a_target():
+    twin = rtwin.Twin(SCENE)
+    assert twin.arms == ["left", "right"]
+    start = twin.actuated("right")
+    left = twin.actuated("left")
+    target = start.copy()
+    target[3] += 0.2   # gross rotation t6 (rad)
+    target[4] += 0.3   # yaw m5 (rad)
+    twin.set_target("right", target)
+    twin.step(1500)    # 1.5 s at 1 kHz
+    assert twin.time == pytest.approx(1500 * twin.timestep)
+    reached = twin.actuated("right")
+    np.testing.assert_allclose(reached[3:5], target[3:5], atol=2e-3)
+    # The left arm held still.
+    np.testing.assert_allclose(twin.actuated("left")[:6], left[:6], atol=1e-3)
+    assert np.all(np.abs(twin.tracking_error("right")[3:]) < 5e-3)
+
+
+def test_reset_puts_the_arm_on_the_joints():
+    twin = rtwin.Twin(SCENE)
+    q = twin.actuated("left")
+    q[0:3] += 0.01
+    q[4] = 0.6
+    twin.reset("left", q)
+    np.testing.assert_allclose(twin.actuated("left")[:6], q[:6], atol=1e-9)
+    with pytest.raises(ValueError, match="not reachable"):
+        twin.reset("left", np.array([2.0, 2.0, 2.0, 0, 0.5, 0, 0]))
+    with pytest.raises(ValueError, match="arm 'middle': the model has left, right"):
+        twin.actuated("middle")
+
+
+def test_model_path_loads_in_mujoco_with_the_same_state():
+    twin = rtwin.Twin(SCENE)
+    twin.step(50)
+    model = mujoco.MjModel.from_xml_path(twin.model_path)
+    assert (model.nq, model.nv) == (twin.nq, twin.nv)
+    data = mujoco.MjData(model)
+    data.qpos[:] = twin.qpos
+    mujoco.mj_forward(model, data)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "right_wrist_center")
+    assert site >= 0
+    np.testing.assert_allclose(data.site_xpos[site], twin.wrist_pose("right")[:3], atol=1e-12)
+
+
+def test_bad_model_raises_with_mujoco_message(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body><geom type='sphere' size='-1'/></body></worldbody>")
+    with pytest.raises(ValueError) as e:
+        rtwin.Twin(str(bad))
+    assert str(bad) in str(e.value) or "XML" in str(e.value)
