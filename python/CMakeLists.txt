@@ -18,7 +18,7 @@ endif()
 find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 
 # The extension links the static rtw libraries into a shared module.
-set_target_properties(rtw_core rtw_twin rtw_replay PROPERTIES
+set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 
 set(RTW_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_BINARY_DIR}/rtwin")
@@ -26,8 +26,9 @@ nanobind_add_module(_rtwin NB_STATIC
   src/module.cc
   src/kinematics_bindings.cc
   src/replay_bindings.cc
-  src/twin_bindings.cc)
-target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay fmt::fmt)
+  src/twin_bindings.cc
+  src/calibration_bindings.cc)
+target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration fmt::fmt)
 target_include_directories(_rtwin PRIVATE "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(_rtwin PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(_rtwin PROPERTIES

@@ -9,6 +9,7 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
 - Replay: :func:`read_trial`, :func:`replay` (a :class:`ReplayRun`),
   :func:`search_ports`, :func:`merge_shards`.
 - Twin: :class:`Twin` (a MuJoCo scene stepped with rtwin's servo).
+- Calibration: :func:`calibration_trial` (one Monte Carlo seed).
 - Batch runs on Dask: ``python -m rtwin.batch`` and :mod:`rtwin.batch`.
 """
 
@@ -30,6 +31,7 @@ from ._rtwin import (  # noqa: F401
     Trial,
     Twin,
     branches,
+    calibration_trial,
     fk,
     ik,
     merge_shards,

@@ -1,6 +1,7 @@
 """Batch runs of rtwin on Dask (docs/python.md).
 
-One Dask task per trial (replay) or per port-grid elevation (ports); every
+One Dask task per trial (replay), per port-grid elevation (ports) or per
+seed (calibration-mc); every
 finished task's result is stored on disk under a key of its inputs (the file
 contents, the settings, the rtwin version), so a batch that was interrupted
 resumes where it stopped, and a repeated batch recomputes nothing. The results
@@ -12,6 +13,7 @@ Command line::
     python -m rtwin.batch replay TRIAL... --out DIR [--placement P]
         [--scheduler local|tcp://HOST:PORT] [--workers N] [--cache DIR]
     python -m rtwin.batch ports TRIAL... --out DIR [grid options]
+    python -m rtwin.batch calibration-mc --seeds 1:100 --out DIR
 
 ``--scheduler local`` (the default) starts a ``distributed.LocalCluster`` with
 one single-threaded worker process per core; an address connects to a running
@@ -129,13 +131,24 @@ def ports_task(trials, elevation_deg, grid, settings, out_file):
     """Scores the port candidates of one elevation; stores the dict as JSON."""
     if os.path.exists(out_file):
         return out_file
-    result = rtwin.search_ports(trials, elevation_deg=[elevation_deg], jobs=1, **grid,
-                                **settings)
-    os.makedirs(os.path.dirname(out_file), exist_ok=True)
-    tmp = f"{out_file}.tmp-{os.getpid()}"
+    _write_json(rtwin.search_ports(trials, elevation_deg=[elevation_deg], jobs=1, **grid,
+                                   **settings), out_file)
+    return out_file
+
+
+def _write_json(obj, path):
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    tmp = f"{path}.tmp-{os.getpid()}"
     with open(tmp, "w") as f:
-        json.dump(result, f)
-    os.replace(tmp, out_file)
+        json.dump(obj, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def calibration_task(seed, samples, model, out_file):
+    """One seed of the calibration Monte Carlo; stores its dict as JSON."""
+    if not os.path.exists(out_file):
+        _write_json(rtwin.calibration_trial(seed, samples, model), out_file)
     return out_file
 
 
@@ -322,15 +335,75 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
             entry["scores"] = ranked
             best_placement["arms"][arm]["X_SF"] = ranked[0]["X_SF"]
         result["arms"][arm] = entry
-    os.makedirs(out, exist_ok=True)
     for name, obj in (("ports.json", result), ("placement_best.json", best_placement)):
-        path = os.path.join(out, name)
-        tmp = f"{path}.tmp-{os.getpid()}"
-        with open(tmp, "w") as fh:
-            json.dump(obj, fh, indent=1)
-            fh.write("\n")
-        os.replace(tmp, path)
+        _write_json(obj, os.path.join(out, name))
     return {"result": result, "computed": computed, "cached": len(elevations) - computed}
+
+
+# ---------------------------------------------------------------------------
+# calibration-mc
+
+
+def summarize_calibration(trials):
+    """Recovery statistics over Monte Carlo trials (as the long calibration
+    test): per parameter the fraction of |z| < 3 and the 95% coverage
+    (|z| < 1.959964), pooled coverage, planted and flagged outliers."""
+    z = {}
+    for t in trials:
+        for name, v in t["z"].items():
+            z.setdefault(name, []).append(v)
+    params = {}
+    pairs = covered = 0
+    for name in sorted(z):
+        v = z[name]
+        w3 = sum(abs(x) < 3.0 for x in v)
+        w95 = sum(abs(x) < 1.959964 for x in v)
+        pairs += len(v)
+        covered += w95
+        mean = sum(v) / len(v)
+        sd = math.sqrt(sum((x - mean) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
+        params[name] = {"trials": len(v), "within_3_sigma": w3 / len(v),
+                        "coverage_95": w95 / len(v), "z_mean": mean, "z_std": sd}
+    return {"schema": "rtwin.calibration-mc/1", "seeds": [t["seed"] for t in trials],
+            "parameters": params, "pooled_coverage_95": covered / pairs if pairs else None,
+            "outliers": sum(t["outliers"] for t in trials),
+            "flagged": sum(t["flagged"] for t in trials)}
+
+
+def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", workers=None,
+                   cache=None, client=None, progress=True):
+    """Kinematic-calibration Monte Carlo on Dask, one task per seed: writes
+    out/trials.json (every seed's result, in seed order) and out/summary.json
+    (summarize_calibration). Returns a dict with both and the task counts."""
+    model = str(model or os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml"))
+    if not os.path.isfile(model):
+        raise rtwin.InputError(f"{model}: cannot open the model file")
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("calibration-mc: give at least one seed")
+    cache = cache or default_cache_dir()
+    digest = _file_digest(model)
+    files, todo = [], []
+    for seed in seeds:
+        key = task_key("calibration-mc", {"seed": seed, "samples": samples, "model": model,
+                                          "model_sha256": digest})
+        f = os.path.join(cache, "calibration-mc", key + ".json")
+        files.append(f)
+        if not os.path.exists(f):
+            todo.append((key, calibration_task, (seed, samples, model, f)))
+    tasks = {"todo": todo, "total": len(seeds), "cached": len(seeds) - len(todo)}
+    with (contextlib.nullcontext(client) if client is not None
+          else connect(scheduler, workers, quiet=not progress)) as c:
+        computed = _run_tasks(c, "calibration-mc", tasks, progress) if todo else 0
+    trials = []
+    for f in files:
+        with open(f) as fh:
+            trials.append(json.load(fh))
+    summary = summarize_calibration(trials)
+    _write_json(trials, os.path.join(out, "trials.json"))
+    _write_json(summary, os.path.join(out, "summary.json"))
+    return {"summary": summary, "trials": trials, "computed": computed,
+            "cached": len(seeds) - computed}
 
 
 # ---------------------------------------------------------------------------
@@ -403,9 +476,35 @@ def main(argv=None):
     q.add_argument("--tilt-directions", type=int, default=4)
     q.add_argument("--stride", type=int, default=0)
     q.add_argument("--top", type=int, default=5)
+    c = sub.add_parser("calibration-mc", help="kinematic-calibration Monte Carlo, one task per seed")
+    c.add_argument("--seeds", default="1:20", help="seeds: lo:hi (inclusive) or a,b,c")
+    c.add_argument("--samples", type=int, default=300, help="poses per synthetic recording")
+    c.add_argument("--model", default=None, help="arm MJCF (default mjcf/rtw/rtw_arm.xml)")
+    c.add_argument("--out", required=True, help="output folder (trials.json, summary.json)")
+    c.add_argument("--scheduler", default="local")
+    c.add_argument("--workers", type=int, default=None)
+    c.add_argument("--cache", default=None)
+    c.add_argument("--no-progress", action="store_true")
     a = parser.parse_args(argv)
     try:
-        if a.command == "replay":
+        if a.command == "calibration-mc":
+            if ":" in a.seeds:
+                lo, hi = (int(x) for x in a.seeds.split(":"))
+                seeds = list(range(lo, hi + 1))
+            else:
+                seeds = [int(x) for x in a.seeds.split(",")]
+            r = calibration_mc(seeds, a.out, samples=a.samples, model=a.model,
+                               scheduler=a.scheduler, workers=a.workers, cache=a.cache,
+                               progress=not a.no_progress)
+            s = r["summary"]
+            for name, p in s["parameters"].items():
+                print(f"{name:<24} trials {p['trials']:3d}  |z|<3 {100 * p['within_3_sigma']:5.1f}%  "
+                      f"95%-coverage {100 * p['coverage_95']:5.1f}%")
+            print(f"pooled 95% coverage {100 * s['pooled_coverage_95']:.2f}%; outliers "
+                  f"{s['outliers']}, flagged {s['flagged']}")
+            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            print(f"wrote {os.path.join(a.out, 'summary.json')}")
+        elif a.command == "replay":
             r = replay(a.trials, a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                        progress=not a.no_progress, plots=not a.no_plots, **_settings(a))
             print(rtwin.summary_table(r["report"]), end="")

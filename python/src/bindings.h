@@ -40,6 +40,7 @@ SlaveGeometry GeometryArgument(const nb::handle& object);
 void BindKinematics(nb::module_& m);
 void BindReplay(nb::module_& m);
 void BindTwin(nb::module_& m);
+void BindCalibration(nb::module_& m);
 
 }  // namespace rtw::python
 

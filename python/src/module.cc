@@ -34,4 +34,5 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindKinematics(m);
   rtw::python::BindReplay(m);
   rtw::python::BindTwin(m);
+  rtw::python::BindCalibration(m);
 }

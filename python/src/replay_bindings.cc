@@ -269,7 +269,7 @@ void BindReplay(nb::module_& m) {
             const Stream& s = nb::cast<const Stream&>(self);
             return nb::ndarray<nb::numpy, const double>(s.t.data(), {s.t.size()}, self);
           },
-          "Sample times (s), strictly increasing (n,): a read-only view.")
+          nb::rv_policy::automatic, "Sample times (s), strictly increasing (n,): a read-only view.")
       .def_prop_ro(
           "poses",
           [](const Stream& s) {
@@ -282,6 +282,7 @@ void BindReplay(nb::module_& m) {
             }
             return TakeArray(std::move(v), {s.X.size(), 7});
           },
+          nb::rv_policy::automatic,
           "Tracked poses X_X,tool in the tracker frame X (n, 7): x, y, z (m), qw, qx, qy, qz.");
 
   nb::class_<Trial>(m, "Trial", "A tracked trial read and validated by rtwin's readers.")

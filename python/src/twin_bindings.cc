@@ -202,6 +202,7 @@ void BindTwin(nb::module_& m) {
             Twin& t = nb::cast<Twin&>(self);
             return View(self, t.data()->qpos, t.model()->nq);
           },
+          nb::rv_policy::automatic,
           "mjData.qpos (nq,), a writable view (same layout as mujoco.MjData.qpos).")
       .def_prop_ro(
           "qvel",
@@ -209,6 +210,7 @@ void BindTwin(nb::module_& m) {
             Twin& t = nb::cast<Twin&>(self);
             return View(self, t.data()->qvel, t.model()->nv);
           },
+          nb::rv_policy::automatic,
           "mjData.qvel (nv,), a writable view.")
       .def_prop_ro(
           "ctrl",
@@ -216,6 +218,7 @@ void BindTwin(nb::module_& m) {
             Twin& t = nb::cast<Twin&>(self);
             return View(self, t.data()->ctrl, t.model()->nu);
           },
+          nb::rv_policy::automatic,
           "mjData.ctrl (nu,), the last actuator commands.")
       .def("reset", &Twin::Reset, nb::arg("arm"), nb::arg("joints"),
            "Puts `arm` at rest at the actuated joints (7,) with every constraint satisfied "

@@ -229,3 +229,22 @@ def test_ports_batch_equals_cli(tmp_path, rtwin_exe):
     best = json.loads(read(tmp_path / "cli" / "placement_best.json"))
     best.pop("comment")
     assert json.loads(read(tmp_path / "out" / "placement_best.json")) == best
+
+
+def test_calibration_mc_equals_in_process(tmp_path):
+    seeds = [1001, 1002, 1003]
+    r = rtwin.batch.calibration_mc(seeds, tmp_path / "out", samples=150, workers=2,
+                                   cache=tmp_path / "cache", progress=False)
+    assert (r["computed"], r["cached"]) == (3, 0)
+    direct = [rtwin.calibration_trial(s, 150) for s in seeds]
+    assert r["trials"] == direct
+    assert json.loads(read(tmp_path / "out" / "summary.json")) == \
+        rtwin.batch.summarize_calibration(direct)
+    # The calibration recovers the truth: standardised errors are mostly small.
+    z = [abs(v) for t in direct for v in t["z"].values()]
+    assert len(z) > 30 and sum(x < 3 for x in z) / len(z) > 0.9
+    again = rtwin.batch.calibration_mc(seeds, tmp_path / "out2", samples=150, workers=1,
+                                       cache=tmp_path / "cache", progress=False)
+    assert (again["computed"], again["cached"]) == (0, 3)
+    with pytest.raises(ValueError, match="samples"):
+        rtwin.calibration_trial(1, 5)

@@ -62,3 +62,13 @@ def test_bad_model_raises_with_mujoco_message(tmp_path):
     with pytest.raises(ValueError) as e:
         rtwin.Twin(str(bad))
     assert str(bad) in str(e.value) or "XML" in str(e.value)
+
+
+def test_state_arrays_are_views_into_mjdata():
+    twin = rtwin.Twin(SCENE)
+    qpos = twin.qpos
+    assert qpos.shape == (twin.nq,) and not qpos.flags.owndata
+    twin.step(5)
+    np.testing.assert_array_equal(qpos, twin.qpos)  # the same memory, updated in place
+    ctrl = twin.ctrl
+    assert np.any(ctrl != 0)  # the servo wrote its commands
