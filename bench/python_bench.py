@@ -3,7 +3,8 @@
 
 1. Python ``rtwin.ik`` over 1 M poses (one thread, numpy in and out) against
    the per-pose time of ``build/bench/kinematics_bench`` (BM_RtwIk), run in
-   the same process tree right before. Target: within 1.2x.
+   the same process tree right before. Target: within 1.2x. Wall and CPU
+   times are both printed: on a loaded machine the CPU time is the fairer.
 2. A replay batch on a local cluster with 2 workers against 1 worker, same
    trials, fresh caches, cluster start-up excluded. Target: >= 1.7x on 2
    cores.
@@ -34,12 +35,15 @@ import rtwin.batch
 
 def cpp_ik_per_pose(build):
     exe = os.path.join(build, "bench", "kinematics_bench")
-    out = subprocess.run([exe, "--benchmark_filter=^BM_RtwIk$", "--benchmark_format=json",
-                          "--benchmark_repetitions=3", "--benchmark_min_time=1s"],
-                         capture_output=True, text=True, check=True).stdout
-    runs = [b for b in json.loads(out)["benchmarks"] if b.get("run_type") == "iteration"]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "bench.json")
+        subprocess.run([exe, "--benchmark_filter=^BM_RtwIk$", "--benchmark_repetitions=3",
+                        "--benchmark_min_time=1", f"--benchmark_out={out}",
+                        "--benchmark_out_format=json"], capture_output=True, check=True)
+        with open(out) as f:
+            runs = [b for b in json.load(f)["benchmarks"] if b.get("run_type") == "iteration"]
     unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[runs[0]["time_unit"]]
-    return min(b["real_time"] for b in runs) * unit
+    return (min(b["real_time"] for b in runs) * unit, min(b["cpu_time"] for b in runs) * unit)
 
 
 def sample_poses(n, seed=42):
@@ -58,13 +62,15 @@ def sample_poses(n, seed=42):
 
 
 def python_ik_per_pose(poses, repeats=3):
-    best = float("inf")
+    """Best wall and CPU time per pose of rtwin.ik (one thread), numpy in and out."""
+    wall = cpu = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         status, joints = rtwin.ik(poses, jobs=1)
-        best = min(best, time.perf_counter() - t0)
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
     ok = float(np.mean(status == 0))
-    return best / len(poses), ok
+    return wall / len(poses), cpu / len(poses), ok
 
 
 def synth(folder, count, duration, rate, build):
@@ -114,16 +120,20 @@ def main():
     ap.add_argument("--trials", type=int, default=8)
     ap.add_argument("--duration", type=float, default=120, help="s per batch trial")
     ap.add_argument("--tiny", type=int, default=60, help="tasks of the overhead run")
+    ap.add_argument("--ik-only", action="store_true", help="only the ik comparison")
     a = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()} (before)")
 
-    cpp = cpp_ik_per_pose(a.build)
+    cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build)
     poses = sample_poses(a.poses)
-    py, ok = python_ik_per_pose(poses)
-    print(f"ik: C++ BM_RtwIk {cpp * 1e9:.0f} ns/pose; Python rtwin.ik over {len(poses)} poses "
-          f"{py * 1e9:.0f} ns/pose (ok {100 * ok:.1f}%); ratio Python/C++ {py / cpp:.2f} "
-          f"(target <= 1.2)")
+    py_wall, py_cpu, ok = python_ik_per_pose(poses)
+    print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose CPU; "
+          f"Python rtwin.ik over {len(poses)} poses {py_wall * 1e9:.0f} ns/pose wall, "
+          f"{py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio Python/C++ "
+          f"{py_wall / cpp_wall:.2f} wall, {py_cpu / cpp_cpu:.2f} CPU (target <= 1.2)")
 
+    if a.ik_only:
+        return 0
     with tempfile.TemporaryDirectory(prefix="rtwin_bench_") as tmp:
         trials = synth(tmp, a.trials, a.duration, 100, a.build)
         t1 = timed_batch(trials, 1, tmp, "w1")

@@ -40,24 +40,34 @@ bool JointsComputed(Status s) {
 
 LegModel Legs(bool exact) { return exact ? LegModel::kExact : LegModel::kApproximate; }
 
-// Checks and converts row k of an (n, 7) pose array, as `rtwin ik` checks its CSV.
-Pose<double> PoseRow(const double* v, std::size_t k, bool normalize) {
+// Checks row k of an (n, 7) pose array as `rtwin ik` checks its CSV: finite,
+// the quaternion unit to 1e-6 (any non-zero norm with `normalize`).
+void CheckPoseRow(const double* v, std::size_t k, bool normalize) {
   for (int c = 0; c < 7; ++c) {
     if (!std::isfinite(v[c])) {
       throw std::invalid_argument(
           fmt::format("poses[{}, {}] ({}): not a finite number", k, c, kPoseColumns[c]));
     }
   }
-  Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
-  const double norm = q.norm();
+  const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
   if (std::abs(norm - 1.0) > kQuaternionTolerance && (!normalize || norm < 1e-9)) {
     throw std::invalid_argument(fmt::format(
         "poses[{}] (qw,qx,qy,qz): quaternion has norm {:.9g}, off unit by {:.3g} > {:g}{}", k,
         norm, std::abs(norm - 1.0), kQuaternionTolerance,
         norm < 1e-9 ? "" : " (pass normalize=True to normalise it)"));
   }
+}
+
+// The pose of a checked row (the quaternion normalised, as `rtwin ik`).
+Pose<double> PoseRow(const double* v) {
+  Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
   q.normalize();
   return PoseFromQuaternion(Eigen::Vector3d(v[0], v[1], v[2]), q);
+}
+
+Pose<double> PoseRow(const double* v, std::size_t k, bool normalize) {
+  CheckPoseRow(v, k, normalize);
+  return PoseRow(v);
 }
 
 void PutJoints(const SlaveJoints<double>& q, bool computed, double* out) {
@@ -77,15 +87,14 @@ nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, boo
     nb::gil_scoped_release release;
     const double* in = poses.data();
     // Validate everything before solving: bad input gives an error, no output.
-    std::vector<Pose<double>> X(n);
-    for (std::size_t k = 0; k < n; ++k) X[k] = PoseRow(in + 7 * k, k, normalize);
+    for (std::size_t k = 0; k < n; ++k) CheckPoseRow(in + 7 * k, k, normalize);
     IkOptions options;
     options.legs = Legs(exact);
     options.check_limits = check_limits;
     replay::ParallelFor(static_cast<std::int64_t>(n), jobs > 0 ? jobs : replay::HardwareJobs(),
                         4096, [&](std::int64_t begin, std::int64_t end) {
                           for (std::int64_t k = begin; k < end; ++k) {
-                            const IkSolution<double> s = SolveIk(g, X[k], options);
+                            const IkSolution<double> s = SolveIk(g, PoseRow(in + 7 * k), options);
                             status[k] = static_cast<std::uint8_t>(s.status);
                             PutJoints(s.q, JointsComputed(s.status), &joints[12 * k]);
                           }

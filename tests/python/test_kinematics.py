@@ -1,6 +1,8 @@
 """rtwin.ik / fk / branches against `rtwin ik` / `rtwin fk` on the same files."""
 
 import csv
+import threading
+import time
 import json
 
 import numpy as np
@@ -121,3 +123,24 @@ def test_bad_input_errors_carry_the_cpp_message(tmp_path, rtwin_exe):
     # Non-unit normalised on request.
     s, _ = rtwin.ik(np.array([[0, 0, -0.12, 1.01, 0, 0, 0]]), normalize=True)
     assert rtwin.status_words(s) == ["ok"]
+
+
+def test_ik_releases_the_gil():
+    poses = np.tile(sample_poses(500, seed=9), (1000, 1))  # ~500 k poses
+    done = threading.Event()
+    start = time.perf_counter()
+
+    def work():
+        rtwin.ik(poses)
+        done.set()
+
+    worker = threading.Thread(target=work)
+    worker.start()
+    ticks = 0
+    while not done.is_set():  # runs only while ik has released the GIL
+        ticks += 1
+        time.sleep(0.0005)
+    worker.join()
+    elapsed = time.perf_counter() - start
+    assert elapsed > 0.05, "too fast to tell"
+    assert ticks >= 10, f"the main thread ran {ticks} times in {elapsed:.2f} s"
