@@ -212,19 +212,40 @@ class Progress:
         self.draw(final=True)
 
 
-def _run_tasks(client, label, tasks, progress=True):
-    """Submits tasks["todo"], (key, function, args) of the tasks not in the
-    cache, and waits, drawing the progress; returns the number computed."""
+def _run_tasks(client, label, todo, total, progress=True):
+    """Submits `todo`, (key, function, args) of the tasks not in the cache,
+    and waits, drawing the progress; returns the number computed."""
     from distributed import as_completed
 
-    bar = Progress(label, tasks["total"], tasks["cached"], progress)
+    bar = Progress(label, total, total - len(todo), progress)
     futures = [client.submit(fn, *args, key=f"rtwin-{label}-{key}", pure=False)
-               for key, fn, args in tasks["todo"]]
+               for key, fn, args in todo]
     for future in as_completed(futures):
         future.result()  # re-raises the task's exception with its message
         bar.step()
     bar.finish()
     return len(futures)
+
+
+def _run_cached(label, entries, client, scheduler, workers, progress):
+    """entries: (key, cache path, function, args) of every task; runs those
+    whose cache entry (file or folder) is missing, on `client` or a cluster
+    from connect(). Returns the number computed."""
+    todo = [(key, fn, args) for key, path, fn, args in entries if not os.path.exists(path)]
+    if not todo:
+        Progress(label, len(entries), len(entries), progress).finish()
+        return 0
+    with (contextlib.nullcontext(client) if client is not None
+          else connect(scheduler, workers, quiet=not progress)) as c:
+        return _run_tasks(c, label, todo, len(entries), progress)
+
+
+def _load_json(paths):
+    out = []
+    for path in paths:
+        with open(path) as f:
+            out.append(json.load(f))
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -250,22 +271,16 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
             raise rtwin.InputError(f"{p}: cannot open the trial file")
     n = len(unique)
     skey = _settings_key(settings)
-    dirs, todo = [], []
+    entries = []
     for i, path in enumerate(unique):
         shard = f"{i}/{n}"
         key = task_key("replay", {"trials": unique, "shard": shard, "settings": skey,
                                   "files": [_file_digest(f) for f in
                                             _trial_files(path, settings["format"])]})
         d = os.path.join(cache, "replay", key)
-        dirs.append(d)
-        if not os.path.isdir(d):
-            todo.append((key, replay_shard_task, (unique, shard, settings, d)))
-    tasks = {"todo": todo, "total": n, "cached": n - len(todo)}
-    with (contextlib.nullcontext(client) if client is not None
-          else connect(scheduler, workers, quiet=not progress)) as c:
-        computed = _run_tasks(c, "replay", tasks, progress) if todo else 0
-        if not todo:
-            Progress("replay", n, n, progress).finish()
+        entries.append((key, d, replay_shard_task, (unique, shard, settings, d)))
+    computed = _run_cached("replay", entries, client, scheduler, workers, progress)
+    dirs = [e[1] for e in entries]
     report = rtwin.merge_shards(dirs, out)
     if plots:
         why = rtwin.run_plot_script(["replay", str(out)])
@@ -303,22 +318,14 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
     files = {t: _file_digest(f) for t in trials for f in _trial_files(t, settings["format"])}
     skey = _settings_key(settings)
     elevations = list(elevation_deg)
-    outs, todo = [], []
+    entries = []
     for e in elevations:
         key = task_key("ports", {"trials": trials, "files": files, "elevation_deg": e,
                                  "grid": grid, "settings": skey})
         f = os.path.join(cache, "ports", key + ".json")
-        outs.append(f)
-        if not os.path.exists(f):
-            todo.append((key, ports_task, (trials, e, grid, settings, f)))
-    tasks = {"todo": todo, "total": len(elevations), "cached": len(elevations) - len(todo)}
-    with (contextlib.nullcontext(client) if client is not None
-          else connect(scheduler, workers, quiet=not progress)) as c:
-        computed = _run_tasks(c, "ports", tasks, progress) if todo else 0
-    parts = []
-    for f in outs:
-        with open(f) as fh:
-            parts.append(json.load(fh))
+        entries.append((key, f, ports_task, (trials, e, grid, settings, f)))
+    computed = _run_cached("ports", entries, client, scheduler, workers, progress)
+    parts = _load_json(e[1] for e in entries)
     result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
     best_placement = parts[0]["placement_best"]
     for arm in ("left", "right"):
@@ -383,22 +390,14 @@ def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", worke
         raise ValueError("calibration-mc: give at least one seed")
     cache = cache or default_cache_dir()
     digest = _file_digest(model)
-    files, todo = [], []
+    entries = []
     for seed in seeds:
         key = task_key("calibration-mc", {"seed": seed, "samples": samples, "model": model,
                                           "model_sha256": digest})
         f = os.path.join(cache, "calibration-mc", key + ".json")
-        files.append(f)
-        if not os.path.exists(f):
-            todo.append((key, calibration_task, (seed, samples, model, f)))
-    tasks = {"todo": todo, "total": len(seeds), "cached": len(seeds) - len(todo)}
-    with (contextlib.nullcontext(client) if client is not None
-          else connect(scheduler, workers, quiet=not progress)) as c:
-        computed = _run_tasks(c, "calibration-mc", tasks, progress) if todo else 0
-    trials = []
-    for f in files:
-        with open(f) as fh:
-            trials.append(json.load(fh))
+        entries.append((key, f, calibration_task, (seed, samples, model, f)))
+    computed = _run_cached("calibration-mc", entries, client, scheduler, workers, progress)
+    trials = _load_json(e[1] for e in entries)
     summary = summarize_calibration(trials)
     _write_json(trials, os.path.join(out, "trials.json"))
     _write_json(summary, os.path.join(out, "summary.json"))

@@ -167,9 +167,14 @@ class Twin {
   ServoConfig config_;
 };
 
-// A writable view of n doubles of mjData owned by the Twin object `self`.
-nb::ndarray<nb::numpy, double> View(nb::handle self, double* data, size_t n) {
-  return nb::ndarray<nb::numpy, double>(data, {n}, self);
+// A getter of a writable view of an mjData array (size from mjModel), owned
+// by the Twin object it is read from.
+auto StateView(mjtNum* mjData::*field, mjtSize mjModel::*size) {
+  return [field, size](nb::handle self) {
+    Twin& t = nb::cast<Twin&>(self);
+    return nb::ndarray<nb::numpy, double>(t.data()->*field,
+                                          {static_cast<size_t>(t.model()->*size)}, self);
+  };
 }
 
 nb::ndarray<nb::numpy, double> Vector(std::vector<double>&& v) {
@@ -196,30 +201,12 @@ void BindTwin(nb::module_& m) {
       .def_prop_ro("timestep", [](Twin& t) { return t.model()->opt.timestep; }, "s")
       .def_prop_ro("nq", [](Twin& t) { return t.model()->nq; })
       .def_prop_ro("nv", [](Twin& t) { return t.model()->nv; })
-      .def_prop_ro(
-          "qpos",
-          [](nb::handle self) {
-            Twin& t = nb::cast<Twin&>(self);
-            return View(self, t.data()->qpos, t.model()->nq);
-          },
-          nb::rv_policy::automatic,
-          "mjData.qpos (nq,), a writable view (same layout as mujoco.MjData.qpos).")
-      .def_prop_ro(
-          "qvel",
-          [](nb::handle self) {
-            Twin& t = nb::cast<Twin&>(self);
-            return View(self, t.data()->qvel, t.model()->nv);
-          },
-          nb::rv_policy::automatic,
-          "mjData.qvel (nv,), a writable view.")
-      .def_prop_ro(
-          "ctrl",
-          [](nb::handle self) {
-            Twin& t = nb::cast<Twin&>(self);
-            return View(self, t.data()->ctrl, t.model()->nu);
-          },
-          nb::rv_policy::automatic,
-          "mjData.ctrl (nu,), the last actuator commands.")
+      .def_prop_ro("qpos", StateView(&mjData::qpos, &mjModel::nq), nb::rv_policy::automatic,
+                   "mjData.qpos (nq,), a writable view (same layout as mujoco.MjData.qpos).")
+      .def_prop_ro("qvel", StateView(&mjData::qvel, &mjModel::nv), nb::rv_policy::automatic,
+                   "mjData.qvel (nv,), a writable view.")
+      .def_prop_ro("ctrl", StateView(&mjData::ctrl, &mjModel::nu), nb::rv_policy::automatic,
+                   "mjData.ctrl (nu,), the last actuator commands, a writable view.")
       .def("reset", &Twin::Reset, nb::arg("arm"), nb::arg("joints"),
            "Puts `arm` at rest at the actuated joints (7,) with every constraint satisfied "
            "(analytic kinematics); the servo holds there.")
