@@ -30,7 +30,6 @@ nanobind_add_module(_rtwin NB_STATIC
   src/calibration_bindings.cc)
 target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration fmt::fmt)
 target_include_directories(_rtwin PRIVATE "${PROJECT_SOURCE_DIR}")
-target_compile_definitions(_rtwin PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(_rtwin PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY "${RTW_PYTHON_PACKAGE_DIR}"
   BUILD_RPATH "${MuJoCo_LIBRARY_DIR}")

@@ -17,11 +17,11 @@ import os as _os
 
 import numpy as _np
 
+from . import _rtwin
 from ._rtwin import (  # noqa: F401
     JOINT_COLUMNS,
     MUJOCO_VERSION,
     POSE_COLUMNS,
-    SOURCE_DIR,
     STATUS_WORDS,
     Geometry,
     InputError,
@@ -31,13 +31,11 @@ from ._rtwin import (  # noqa: F401
     Trial,
     Twin,
     branches,
-    calibration_trial,
     fk,
     ik,
     merge_shards,
     read_trial,
     replay,
-    run_plot_script,
     search_ports,
     summary_table,
     unique_trial_paths,
@@ -45,8 +43,36 @@ from ._rtwin import (  # noqa: F401
 
 __version__ = "0.1.0"
 
-#: Folder of the bundled MuJoCo models (mjcf/rtw).
-MJCF_DIR = _os.path.join(SOURCE_DIR, "mjcf", "rtw")
+# The build's resource folder (build/share/rtwin: links to mjcf/rtw, scripts/,
+# made by cli/CMakeLists.txt), found from this file (build/python/rtwin/).
+_SHARE = _os.path.join(_os.path.dirname(_os.path.dirname(_os.path.dirname(
+    _os.path.abspath(__file__)))), "share", "rtwin")
+
+#: Folder of the bundled MuJoCo models: $RTWIN_MJCF_DIR, else the build's mjcf/rtw.
+MJCF_DIR = _os.environ.get("RTWIN_MJCF_DIR") or _os.path.join(_SHARE, "mjcf", "rtw")
+#: Folder of the plotting scripts: $RTWIN_SCRIPTS_DIR, else the build's scripts/.
+SCRIPTS_DIR = _os.environ.get("RTWIN_SCRIPTS_DIR") or _os.path.join(_SHARE, "scripts")
+
+
+def calibration_trial(seed, samples=300, model=None):
+    """One Monte Carlo trial of the kinematic calibration (see
+    ``rtwin._rtwin.calibration_trial``); model: the arm MJCF, by default
+    MJCF_DIR/rtw_arm.xml."""
+    return _rtwin.calibration_trial(int(seed), int(samples),
+                                    str(model or _os.path.join(MJCF_DIR, "rtw_arm.xml")))
+
+
+def plot(kind, folder):
+    """Runs scripts/plot_replay.py KIND FOLDER ('replay' or 'ports') with this
+    Python, as the CLI does after a run; returns None, or why it did not plot."""
+    import subprocess
+    import sys
+    script = _os.path.join(SCRIPTS_DIR, "plot_replay.py")
+    if not _os.path.exists(script):
+        return f"{script} is missing"
+    r = subprocess.run([sys.executable, script, kind, str(folder)], stdout=subprocess.DEVNULL,
+                       stderr=subprocess.PIPE, text=True)
+    return None if r.returncode == 0 else (r.stderr.strip() or f"exit status {r.returncode}")
 
 
 def status_words(codes):

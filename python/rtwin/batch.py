@@ -283,7 +283,7 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
     dirs = [e[1] for e in entries]
     report = rtwin.merge_shards(dirs, out)
     if plots:
-        why = rtwin.run_plot_script(["replay", str(out)])
+        why = rtwin.plot("replay", out)
         if why:
             print(f"rtwin.batch: warning: plots skipped: {why}", file=sys.stderr)
     return {"report": report, "computed": computed, "cached": n - computed, "shards": dirs}

@@ -72,8 +72,8 @@ nb::dict CalibrationTrial(std::uint64_t seed, int samples, const std::string& mo
 }  // namespace
 
 void BindCalibration(nb::module_& m) {
-  m.def("calibration_trial", &CalibrationTrial, nb::arg("seed"), nb::arg("samples") = 300,
-        nb::arg("model") = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/rtw_arm.xml",
+  m.def("calibration_trial", &CalibrationTrial, nb::arg("seed"), nb::arg("samples"),
+        nb::arg("model"),
         "One Monte Carlo trial of the kinematic calibration: a synthetic recording (seed, "
         "samples poses, tracker noise and outliers; calibration/synthetic_recording.h) of the "
         "arm in `model`, calibrated with Ceres. Returns a dict: seed, samples, z {parameter: "

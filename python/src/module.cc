@@ -30,7 +30,6 @@ NB_MODULE(_rtwin, m) {
   nb::exception<rtw::InputError>(m, "InputError", PyExc_ValueError);
   nb::exception<rtw::twin::SimulationError>(m, "SimulationError", PyExc_RuntimeError);
   m.attr("MUJOCO_VERSION") = mj_versionString();
-  m.attr("SOURCE_DIR") = RTW_SOURCE_DIR;
   rtw::python::BindKinematics(m);
   rtw::python::BindReplay(m);
   rtw::python::BindTwin(m);

@@ -21,7 +21,6 @@
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
-#include "replay/run_support.h"
 #include "replay/trial.h"
 #include "src/geometry_io.h"
 
@@ -397,15 +396,6 @@ void BindReplay(nb::module_& m) {
       "summary_table",
       [](const nb::handle& report) { return SummaryTable(PythonToJson(report)); },
       nb::arg("report"), "The Table 3.2-style summary of a report dict.");
-  m.def(
-      "run_plot_script",
-      [](const std::vector<std::string>& args) -> std::optional<std::string> {
-        std::string why;
-        if (RunPlotScript(args, &why)) return std::nullopt;
-        return why;
-      },
-      nb::arg("args"), nb::call_guard<nb::gil_scoped_release>(),
-      "Runs scripts/plot_replay.py with args (as the CLI does); None on success, else why not.");
 }
 
 }  // namespace rtw::python

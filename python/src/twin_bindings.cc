@@ -6,6 +6,8 @@
 // Actuated joints of an arm, in this order everywhere: l1, l2, l3 (m), t6,
 // m5, m6 (rad), grip (jaw opening, m).
 #include <array>
+#include <functional>
+#include <span>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -22,6 +24,7 @@
 #include "twin/model.h"
 #include "twin/servo.h"
 #include "twin/simulation.h"
+#include "twin/stepping_loop.h"
 
 namespace rtw::python {
 namespace {
@@ -58,6 +61,55 @@ Pose<double> SitePose(const mjData* d, int site) {
                                                d->site_xpos[3 * site + 2]));
 }
 
+// The controller behind Twin: the targets set from Python (set_target), or,
+// while step() runs with a Python callback, the callback's answer once per
+// control period (the GIL is taken only for that call).
+class PyController : public Controller {
+ public:
+  explicit PyController(std::size_t arms) : targets_(arms) {}
+  std::vector<ServoTarget>& targets() { return targets_; }
+  void set_callback(nb::handle self, nb::handle callback) {
+    self_ = self;
+    callback_ = callback;
+  }
+  void Update(const mjModel*, const mjData*, double t, std::span<ServoTarget> targets) override;
+  // Arm index of a name; throws naming the arms there are.
+  std::function<int(const std::string&)> index;
+
+ private:
+  std::vector<ServoTarget> targets_;
+  nb::handle self_, callback_;
+};
+
+ActuatedJoints FromObject(const nb::handle& o) {
+  return FromArray(nb::cast<Actuated7>(o));
+}
+
+void PyController::Update(const mjModel*, const mjData*, double t,
+                          std::span<ServoTarget> targets) {
+  if (callback_.is_valid() && !callback_.is_none()) {
+    nb::gil_scoped_acquire acquire;
+    const nb::object answer = callback_(t, self_);
+    if (!answer.is_none()) {
+      if (!nb::isinstance<nb::dict>(answer)) {
+        throw std::invalid_argument(
+            "controller: return None or a dict {arm: position (7,) | (position, velocity)}");
+      }
+      for (const auto& [key, value] : nb::cast<nb::dict>(answer)) {
+        const int k = index(nb::cast<std::string>(key));
+        if (nb::isinstance<nb::tuple>(value)) {
+          const nb::tuple pv = nb::cast<nb::tuple>(value);
+          if (pv.size() != 2) throw std::invalid_argument("controller: (position, velocity)");
+          targets_[k] = ServoTarget{FromObject(pv[0]), FromObject(pv[1])};
+        } else {
+          targets_[k] = ServoTarget{FromObject(value), ActuatedJoints{}};
+        }
+      }
+    }
+  }
+  for (std::size_t k = 0; k < targets.size(); ++k) targets[k] = targets_[k];
+}
+
 class Twin {
  public:
   explicit Twin(const std::string& path) : path_(path) {
@@ -69,18 +121,19 @@ class Twin {
       arms_.push_back(BindArm(model_.get(), prefix));
       geometries_.push_back(GeometryFromModel(model_.get(), arms_.back()));
     }
-    states_.resize(arms_.size());
-    targets_.resize(arms_.size());
-    errors_.resize(arms_.size());
+    controller_ = std::make_unique<PyController>(arms_.size());
+    controller_->index = [this](const std::string& arm) { return Index(arm); };
     for (std::size_t k = 0; k < arms_.size(); ++k) {
-      targets_[k].position = ActuatedFromQpos(arms_[k], data_->qpos);
+      controller_->targets()[k].position = ActuatedFromQpos(arms_[k], data_->qpos);
     }
     mj_forward(model_.get(), data_.get());
+    loop_ = std::make_unique<SteppingLoop>(model_.get(), data_.get(), arms_, controller_.get());
   }
 
   const std::string& path() const { return path_; }
   const mjModel* model() const { return model_.get(); }
   mjData* data() { return data_.get(); }
+  double loop_time() const { return loop_->time(); }
 
   std::vector<std::string> arm_names() const {
     std::vector<std::string> out;
@@ -88,8 +141,9 @@ class Twin {
     return out;
   }
 
-  // Every arm at rest at the given actuated values (others keep theirs),
-  // every constraint satisfied; servo integrators and targets reset there.
+  // The arm at rest at the given actuated values (others keep theirs), every
+  // constraint satisfied; the servo holds there, the loop's clock and
+  // integrators restart.
   void Reset(const std::string& arm, const Actuated7& joints) {
     const int k = Index(arm);
     const ActuatedJoints q = FromArray(joints);
@@ -100,29 +154,33 @@ class Twin {
           fmt::format("arm '{}': joints are not reachable: {}", Name(arms_[k]), StatusWord(s)));
     }
     mju_zero(data_->qvel, model_->nv);
-    states_[k] = ServoState{};
-    targets_[k] = ServoTarget{q, ActuatedJoints{}};
+    controller_->targets()[k] = ServoTarget{q, ActuatedJoints{}};
     mj_forward(model_.get(), data_.get());
+    loop_->StartHere();
   }
 
   void SetTarget(const std::string& arm, const Actuated7& position,
                  const std::optional<Actuated7>& velocity) {
     const int k = Index(arm);
-    targets_[k].position = FromArray(position);
-    targets_[k].velocity = velocity ? FromArray(*velocity) : ActuatedJoints{};
+    controller_->targets()[k] =
+        ServoTarget{FromArray(position), velocity ? FromArray(*velocity) : ActuatedJoints{}};
   }
 
-  // n steps: the servo of every arm, then mj_step with the state checked.
-  void Step(int n) {
+  // n control periods of the stepping loop (twin/stepping_loop.h); with a
+  // callback, it gives the targets each period. Called without the GIL.
+  void Step(int n, nb::handle self, nb::handle callback) {
     if (n < 0) throw std::invalid_argument("step: n must be >= 0");
-    const double dt = model_->opt.timestep;
-    for (int i = 0; i < n; ++i) {
-      for (std::size_t k = 0; k < arms_.size(); ++k) {
-        errors_[k] = ServoUpdate(model_.get(), data_.get(), arms_[k], config_, targets_[k], dt,
-                                 &states_[k]);
+    if (stepping_) throw std::runtime_error("step: called from inside a controller callback");
+    stepping_ = true;
+    controller_->set_callback(self, callback);
+    struct Done {
+      Twin* t;
+      ~Done() {
+        t->stepping_ = false;
+        t->controller_->set_callback(nb::handle(), nb::handle());
       }
-      StepChecked(model_.get(), data_.get());
-    }
+    } done{this};
+    for (int i = 0; i < n; ++i) loop_->Step();
     // Positions, sites and sensors of the new qpos (mj_step leaves those of
     // the previous one); the next mj_step recomputes them all the same.
     if (n > 0) mj_forward(model_.get(), data_.get());
@@ -131,8 +189,11 @@ class Twin {
   std::vector<double> Actuated(const std::string& arm) const {
     return ToVector(ActuatedFromQpos(arms_[Index(arm)], data_->qpos));
   }
+  std::vector<double> Target(const std::string& arm) const {
+    return ToVector(controller_->targets()[Index(arm)].position);
+  }
   std::vector<double> Error(const std::string& arm) const {
-    const TrackingError& e = errors_[Index(arm)];
+    const TrackingError& e = loop_->errors()[Index(arm)];
     return std::vector<double>(e.begin(), e.end());
   }
   std::vector<double> Site(const std::string& arm, bool tip) const {
@@ -140,7 +201,6 @@ class Twin {
     return PoseRow(SitePose(data_.get(), tip ? a.site_tip : a.site_wrist));
   }
   const SlaveGeometry& Geometry(const std::string& arm) const { return geometries_[Index(arm)]; }
-  ServoConfig& config() { return config_; }
 
  private:
   static std::string Name(const ArmBinding& a) {
@@ -161,10 +221,9 @@ class Twin {
   DataPtr data_, scratch_;
   std::vector<ArmBinding> arms_;
   std::vector<SlaveGeometry> geometries_;
-  std::vector<ServoState> states_;
-  std::vector<ServoTarget> targets_;
-  std::vector<TrackingError> errors_;
-  ServoConfig config_;
+  std::unique_ptr<PyController> controller_;
+  std::unique_ptr<SteppingLoop> loop_;
+  bool stepping_ = false;
 };
 
 // A getter of a writable view of an mjData array (size from mjModel), owned
@@ -213,9 +272,24 @@ void BindTwin(nb::module_& m) {
       .def("set_target", &Twin::SetTarget, nb::arg("arm"), nb::arg("position"),
            nb::arg("velocity") = nb::none(),
            "Servo targets of `arm`: position (7,) and optional velocity feed-forward (7,).")
-      .def("step", &Twin::Step, nb::arg("n") = 1, nb::call_guard<nb::gil_scoped_release>(),
-           "n time steps, each: the servo of every arm, then mj_step (GIL released); then "
-           "mj_forward, so poses and sensors belong to the new state.")
+      .def(
+          "step",
+          [](nb::handle self, int n, nb::handle controller) {
+            Twin& t = nb::cast<Twin&>(self);
+            nb::gil_scoped_release release;
+            t.Step(n, self, controller);
+          },
+          nb::arg("n") = 1, nb::arg("controller") = nb::none(),
+          "n control periods of the twin's stepping loop (twin/stepping_loop.h), each: "
+          "heartbeat and watchdog, the targets, rtwin's PID servo on every arm, mj_step; then "
+          "mj_forward, so poses and sensors belong to the new state. `controller`: a Python "
+          "callable controller(t, twin) called once per period (t: s since the twin was "
+          "loaded or last reset) returning None (keep the targets) or a dict {arm: position "
+          "(7,) or (position, velocity)}. The GIL is released between callbacks.")
+      .def_prop_ro("loop_time", &Twin::loop_time,
+                   "s since the twin was loaded or last reset (the controller's t).")
+      .def("target", [](const Twin& t, const std::string& arm) { return Vector(t.Target(arm)); },
+           nb::arg("arm"), "The arm's current servo position target (7,).")
       .def("actuated", [](const Twin& t, const std::string& arm) { return Vector(t.Actuated(arm)); },
            nb::arg("arm"), "The arm's actuated joints (7,) read from qpos.")
       .def("tracking_error",

@@ -72,3 +72,43 @@ def test_state_arrays_are_views_into_mjdata():
     np.testing.assert_array_equal(qpos, twin.qpos)  # the same memory, updated in place
     ctrl = twin.ctrl
     assert np.any(ctrl != 0)  # the servo wrote its commands
+
+
+def test_python_controller_callback_drives_the_stepping_loop():
+    twin = rtwin.Twin(SCENE)
+    start = twin.actuated("right")
+    calls, seen = [], []
+
+    def controller(t, tw):
+        calls.append(t)
+        seen.append(tw.actuated("right")[4])  # the state at t, read in the callback
+        q = start.copy()
+        q[4] = start[4] + 0.3 * min(1.0, t / 0.5)  # yaw ramp over 0.5 s
+        return {"right": q}
+
+    twin.step(1200, controller=controller)
+    assert len(calls) == 1200 and calls[0] == 0.0
+    np.testing.assert_allclose(np.diff(calls), twin.timestep, rtol=1e-9)
+    assert twin.target("right")[4] == pytest.approx(start[4] + 0.3)
+    assert twin.actuated("right")[4] == pytest.approx(start[4] + 0.3, abs=3e-3)
+    assert seen[-1] > seen[0] + 0.25  # the arm followed during the run
+    # Without a callback the last targets hold.
+    twin.step(100)
+    assert twin.actuated("right")[4] == pytest.approx(start[4] + 0.3, abs=3e-3)
+
+
+def test_controller_errors_surface():
+    twin = rtwin.Twin(SCENE)
+
+    def boom(t, tw):
+        raise KeyError("boom")
+
+    with pytest.raises(KeyError, match="boom"):
+        twin.step(5, controller=boom)
+    with pytest.raises(ValueError, match="return None or a dict"):
+        twin.step(1, controller=lambda t, tw: 3)
+    with pytest.raises(ValueError, match="arm 'middle'"):
+        twin.step(1, controller=lambda t, tw: {"middle": np.zeros(7)})
+    with pytest.raises(RuntimeError, match="inside a controller callback"):
+        twin.step(1, controller=lambda t, tw: tw.step(1))
+    twin.step(10)  # still usable
