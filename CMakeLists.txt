@@ -15,6 +15,7 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 option(RTW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RTW_BUILD_BENCHMARKS "Build the Google Benchmark programs (build/bench/)" ON)
 option(RTW_WERROR "Treat warnings in rtwin's own code as errors (on in CI)" OFF)
+option(RTW_BUILD_PYTHON "Build the Python package rtwin (nanobind; build/python/)" ON)
 
 # Binaries run from the build tree and the install tree without LD_LIBRARY_PATH.
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
@@ -45,6 +46,9 @@ add_subdirectory(control)
 add_subdirectory(teleop)
 # The command layer (rtw_cli) and the thin build/rtwin executable.
 add_subdirectory(cli)
+if(RTW_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # install and export: find_package(rtwin) gives rtw::core, rtw::twin, ...
 include(rtw_install)

@@ -106,3 +106,18 @@ add_test(NAME install.consumer
          COMMAND bash "${PROJECT_SOURCE_DIR}/tests/install/install_test.sh"
                  "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
 set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
+
+# The Python package (python/, tests/python/): one CTest test per pytest file,
+# run with the project's .venv against this build (label `python`).
+if(RTW_BUILD_PYTHON)
+  foreach(_name kinematics replay twin batch)
+    add_test(NAME python.${_name}
+             COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+                     "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")
+    set_tests_properties(python.${_name} PROPERTIES
+      LABELS python
+      TIMEOUT 900
+      WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/python"
+      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;RTWIN_BINARY_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+endif()

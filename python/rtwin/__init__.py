@@ -1,0 +1,88 @@
+"""rtwin: digital twin of the UC Berkeley/UCSF RTW slave robot, from Python.
+
+Thin bindings over rtwin's C++ libraries (docs/python.md). Units are SI
+(m, rad, s). Poses are rows ``x, y, z, qw, qx, qy, qz``; X_FE is the wrist
+centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
+``rtwin ik``: ``l1, l2, l3, t1..t6, m4, m5, m6`` (JOINT_COLUMNS).
+
+- Kinematics: :class:`Geometry`, :func:`ik`, :func:`fk`, :func:`branches`.
+- Replay: :func:`read_trial`, :func:`replay` (a :class:`ReplayRun`),
+  :func:`search_ports`, :func:`merge_shards`.
+- Twin: :class:`Twin` (a MuJoCo scene stepped with rtwin's servo).
+- Calibration: :func:`calibration_trial` (one Monte Carlo seed).
+- Batch runs on Dask: ``python -m rtwin.batch`` and :mod:`rtwin.batch`.
+"""
+
+import os as _os
+
+import numpy as _np
+
+from . import _rtwin
+from ._rtwin import (  # noqa: F401
+    JOINT_COLUMNS,
+    MUJOCO_VERSION,
+    POSE_COLUMNS,
+    STATUS_WORDS,
+    Geometry,
+    InputError,
+    ReplayRun,
+    SimulationError,
+    Stream,
+    Trial,
+    Twin,
+    branches,
+    fk,
+    ik,
+    merge_shards,
+    read_trial,
+    replay,
+    search_ports,
+    summary_table,
+    unique_trial_paths,
+)
+
+__version__ = "0.1.0"
+
+# The build's resource folder (build/share/rtwin: links to mjcf/rtw, scripts/,
+# made by cli/CMakeLists.txt), found from this file (build/python/rtwin/).
+_SHARE = _os.path.join(_os.path.dirname(_os.path.dirname(_os.path.dirname(
+    _os.path.abspath(__file__)))), "share", "rtwin")
+
+#: Folder of the bundled MuJoCo models: $RTWIN_MJCF_DIR, else the build's mjcf/rtw.
+MJCF_DIR = _os.environ.get("RTWIN_MJCF_DIR") or _os.path.join(_SHARE, "mjcf", "rtw")
+#: Folder of the plotting scripts: $RTWIN_SCRIPTS_DIR, else the build's scripts/.
+SCRIPTS_DIR = _os.environ.get("RTWIN_SCRIPTS_DIR") or _os.path.join(_SHARE, "scripts")
+
+
+def calibration_trial(seed, samples=300, model=None):
+    """One Monte Carlo trial of the kinematic calibration (see
+    ``rtwin._rtwin.calibration_trial``); model: the arm MJCF, by default
+    MJCF_DIR/rtw_arm.xml."""
+    return _rtwin.calibration_trial(int(seed), int(samples),
+                                    str(model or _os.path.join(MJCF_DIR, "rtw_arm.xml")))
+
+
+def plot(kind, folder):
+    """Runs scripts/plot_replay.py KIND FOLDER ('replay' or 'ports') with this
+    Python, as the CLI does after a run; returns None, or why it did not plot."""
+    import subprocess
+    import sys
+    script = _os.path.join(SCRIPTS_DIR, "plot_replay.py")
+    if not _os.path.exists(script):
+        return f"{script} is missing"
+    r = subprocess.run([sys.executable, script, kind, str(folder)], stdout=subprocess.DEVNULL,
+                       stderr=subprocess.PIPE, text=True)
+    return None if r.returncode == 0 else (r.stderr.strip() or f"exit status {r.returncode}")
+
+
+def status_words(codes):
+    """Status words (``"ok"``, ``"out_of_reach"``, ...) of an array of status codes."""
+    return [STATUS_WORDS[int(c)] for c in _np.asarray(codes).ravel()]
+
+
+def status_code(word):
+    """The code of a status word (inverse of :func:`status_words`)."""
+    try:
+        return STATUS_WORDS.index(word)
+    except ValueError:
+        raise ValueError(f"unknown status '{word}'; expected one of {', '.join(STATUS_WORDS)}") from None
