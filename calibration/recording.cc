@@ -8,18 +8,12 @@
 #include <fmt/format.h>
 
 #include "src/csv.h"
+#include "src/text.h"
 
 namespace rtw::calibration {
 namespace {
 
 constexpr double kQuaternionTolerance = 1e-3;
-
-std::string Trim(const std::string& s) {
-  std::size_t a = 0, b = s.size();
-  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
-  return s.substr(a, b - a);
-}
 
 // Numbers of a metadata value ("0.33 0.33 0.33").
 std::vector<double> MetaNumbers(const std::string& path, int line, const std::string& key,
@@ -28,11 +22,10 @@ std::vector<double> MetaNumbers(const std::string& path, int line, const std::st
   std::istringstream in(value);
   std::string item;
   while (in >> item) {
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str(), &end);
-    if (end != item.c_str() + item.size() || !std::isfinite(x)) {
+    double x = 0;
+    if (!ParseDecimal(item, &x)) {
       throw InputError(path, line, 0,
-                       fmt::format("metadata '{}': expected a number, got '{}'", key, item));
+                       fmt::format("metadata '{}': expected a number, got '{}'", key, Clip(item)));
     }
     out.push_back(x);
   }

@@ -8,6 +8,9 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
+#include "src/json_file.h"
+#include "src/text.h"
+
 #include "calibration/kinematic_calibration.h"
 #include "src/workspace_sampling.h"
 
@@ -56,31 +59,27 @@ std::map<std::string, double> DefaultPerturbation() {
 }
 
 std::map<std::string, double> LoadPerturbation(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument(path + ": cannot open perturbation file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw std::invalid_argument(fmt::format("{}: not valid JSON: {}", path, e.what()));
-  }
+  const nlohmann::json j = ReadJsonFile(path, "perturbation");
   if (!j.is_object()) {
     throw std::invalid_argument(path + ": expected a JSON object {\"name\": sigma, ...}");
   }
   std::map<std::string, double> s = DefaultPerturbation();
   for (const auto& [key, value] : j.items()) {
-    if (key == "comment") continue;
+    if (key == "comment") {
+      JsonString(value, path, key);
+      continue;
+    }
     if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() < 0) {
       throw std::invalid_argument(
-          fmt::format("{}: key '{}': expected a sigma >= 0 (SI units), got {}", path, key,
-                      value.dump()));
+          fmt::format("{}: key '{}': expected a sigma >= 0 (SI units), got {}", path, Clip(key),
+                      JsonPreview(value)));
     }
     std::vector<int> cols;
     try {
       cols = MatchParameters(key);
     } catch (const std::invalid_argument&) {
       throw std::invalid_argument(
-          fmt::format("{}: key '{}' matches no calibration parameter", path, key));
+          fmt::format("{}: key '{}' matches no calibration parameter", path, Clip(key)));
     }
     for (int c : cols) s[TangentParameters()[c].name] = value.get<double>();
   }

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <memory>
 #include <numeric>
+#include <sstream>
 #include <stdexcept>
 
 #include <ceres/ceres.h>
@@ -15,6 +16,8 @@
 
 #include "calibration/identifiability.h"
 #include "src/csv.h"
+#include "src/input_file.h"
+#include "src/text.h"
 #include "src/se3.h"
 #include "twin/model.h"
 
@@ -31,20 +34,6 @@ struct SpecDeleter {
   void operator()(mjSpec* s) const { mj_deleteSpec(s); }
 };
 using SpecPtr = std::unique_ptr<mjSpec, SpecDeleter>;
-
-std::string Trim(const std::string& s) {
-  std::size_t a = 0, b = s.size();
-  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
-  return s.substr(a, b - a);
-}
-
-std::string Stem(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  std::string s = slash == std::string::npos ? path : path.substr(slash + 1);
-  const std::size_t dot = s.find_last_of('.');
-  return dot == std::string::npos ? s : s.substr(0, dot);
-}
 
 // "Cylinder Diameter: 50mm;" -> 0.05 (m).
 std::optional<double> MetadataLength(const std::string& line, const std::string& key) {
@@ -115,12 +104,11 @@ ForceCurve ReadPhantomCurve(const std::string& path, std::istream& in) {
                                    fields.size()));
     }
     const auto number = [&](int k) {
-      char* end = nullptr;
-      const double x = std::strtod(fields[k].c_str(), &end);
-      if (fields[k].empty() || end != fields[k].c_str() + fields[k].size() || !std::isfinite(x)) {
+      double x = 0;
+      if (!ParseDecimal(fields[k], &x)) {
         throw InputError(path, line_no, cols[k],
-                         fmt::format("column '{}': expected a number, got '{}'", header[k],
-                                     fields[k]));
+                         fmt::format("column '{}': expected a number, got '{}'", Clip(header[k]),
+                                     Clip(fields[k])));
       }
       return x;
     };
@@ -139,8 +127,8 @@ ForceCurve ReadPhantomCurve(const std::string& path, std::istream& in) {
   return c;
 }
 
-ForceCurve ReadGenericCurve(const std::string& path) {
-  const CsvTable t = ReadCsv(path);
+ForceCurve ReadGenericCurve(const std::string& path, const std::string& text) {
+  const CsvTable t = ParseCsv(text, path);
   ForceCurve c;
   c.name = Stem(path);
   for (const auto& [line, text] : t.comments) {
@@ -149,9 +137,8 @@ ForceCurve ReadGenericCurve(const std::string& path) {
     const std::string key = Trim(text.substr(0, colon));
     const std::string value = Trim(text.substr(colon + 1));
     if (key != "height" && key != "diameter") continue;
-    char* end = nullptr;
-    const double x = std::strtod(value.c_str(), &end);
-    if (end == value.c_str() || !std::isfinite(x) || x <= 0) {
+    double x = 0;
+    if (!ParseDecimal(value, &x) || x <= 0) {
       throw InputError(path, line, 0, fmt::format("metadata '{}': expected a length > 0 (m)", key));
     }
     (key == "height" ? c.height : c.diameter) = x;
@@ -451,22 +438,48 @@ FitOutcome Solve(const TissueRig& rig, const std::vector<const ForceCurve*>& cur
 }  // namespace
 
 ForceCurve ReadForceCurve(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, 0, "cannot open file");
-  std::string first;
-  std::getline(in, first);
+  const std::string text = ReadInputFile(path, "force curve");
+  const std::string first = text.substr(0, text.find('\n'));
   ForceCurve c;
   const std::string head = Trim(first);
   if (!head.empty() && head[0] == '#') {
-    c = ReadGenericCurve(path);
+    c = ReadGenericCurve(path, text);
   } else if (head.find("displacement") != std::string::npos) {
-    c = ReadGenericCurve(path);
+    c = ReadGenericCurve(path, text);
   } else {
-    in.clear();
-    in.seekg(0);
+    std::istringstream in(text);
     c = ReadPhantomCurve(path, in);
   }
   if (c.displacement.size() < 2) throw InputError(path, 0, 0, "the curve has fewer than 2 points");
+  // Physical ranges: an indentation test moves at most a metre and pushes
+  // with at most 100 kN; beyond that the numbers are not a tissue test (and
+  // the fit's arithmetic would overflow).
+  double max_d = 0, max_f = 0;
+  for (std::size_t k = 0; k < c.displacement.size(); ++k) {
+    if (!(std::abs(c.displacement[k]) <= kMaxCurveDisplacement)) {
+      throw InputError(path, 0, 0,
+                       fmt::format("point {}: displacement {:g} m is beyond {:g} m", k + 1,
+                                   c.displacement[k], kMaxCurveDisplacement));
+    }
+    if (!(std::abs(c.force[k]) <= kMaxCurveForce)) {
+      throw InputError(path, 0, 0,
+                       fmt::format("point {}: force {:g} N is beyond {:g} N", k + 1, c.force[k],
+                                   kMaxCurveForce));
+    }
+    max_d = std::max(max_d, c.displacement[k]);
+    max_f = std::max(max_f, c.force[k]);
+  }
+  if (!(max_d > 0) || !(max_f > 0)) {
+    throw InputError(path, 0, 0,
+                     "the curve has no point with positive displacement and force: nothing "
+                     "to fit (an all-zero curve?)");
+  }
+  if (c.height && !(*c.height <= kMaxCurveDisplacement)) {
+    throw InputError(path, 0, 0, "metadata height: beyond 1 m");
+  }
+  if (c.diameter && !(*c.diameter <= kMaxCurveDisplacement)) {
+    throw InputError(path, 0, 0, "metadata diameter: beyond 1 m");
+  }
   return c;
 }
 

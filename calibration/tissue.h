@@ -41,6 +41,10 @@ struct ForceCurve {
   std::optional<double> rate;        // test speed (m/s), from the time column
 };
 
+// Physical bounds ReadForceCurve enforces on every point (m, N).
+inline constexpr double kMaxCurveDisplacement = 1.0;
+inline constexpr double kMaxCurveForce = 1e5;
+
 // Reads a curve file: either the phantom-database format (metadata lines
 // "Cylinder Diameter: 50mm;", "Cylinder Height: 30mm;", then the header
 // "Time (s),Compression (mm),Load (N),...") or a CSV with the columns

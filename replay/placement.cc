@@ -17,44 +17,34 @@ constexpr double kDeg = kPi / 180.0;
 
 [[noreturn]] void Fail(const std::string& source, const std::string& field,
                        const std::string& what) {
-  throw std::invalid_argument(fmt::format("{}: field '{}': {}", source, field, what));
+  JsonFieldError(source, field, what);
 }
 
 std::string Join(const std::string& path, const std::string& key) {
-  return path.empty() ? key : path + "." + key;
+  return JsonFieldPath(path, key);
 }
 
 void RejectUnknown(const json& obj, const std::set<std::string>& known,
                    const std::string& source, const std::string& path) {
-  for (const auto& [key, value] : obj.items()) {
-    if (!known.count(key)) Fail(source, Join(path, key), "unknown field");
-  }
+  JsonRejectUnknown(obj, known, source, path);
 }
 
 double Number(const json& j, const std::string& source, const std::string& field) {
-  if (!j.is_number()) Fail(source, field, "expected a number, got " + j.dump());
-  const double x = j.get<double>();
-  if (!std::isfinite(x)) Fail(source, field, "not a finite number");
-  return x;
+  return JsonNumber(j, source, field);
 }
 
 Eigen::Vector3d Vector(const json& j, const std::string& source, const std::string& field) {
-  if (!j.is_array() || j.size() != 3) {
-    Fail(source, field, "expected an array of 3 numbers, got " + j.dump());
-  }
-  return {Number(j[0], source, field + "[0]"), Number(j[1], source, field + "[1]"),
-          Number(j[2], source, field + "[2]")};
+  return JsonVector3(j, source, field);
 }
 
 const json& Object(const json& j, const std::string& source, const std::string& field) {
-  if (!j.is_object()) Fail(source, field, "expected an object, got " + j.dump());
-  return j;
+  return JsonObject(j, source, field);
 }
 
 Arm ArmFromWord(const json& j, const std::string& source, const std::string& field) {
   if (j == "left") return Arm::kLeft;
   if (j == "right") return Arm::kRight;
-  Fail(source, field, "expected \"left\" or \"right\", got " + j.dump());
+  Fail(source, field, "expected \"left\" or \"right\", got " + JsonPreview(j));
 }
 
 // Smallest rotation taking unit a onto unit b.
@@ -90,7 +80,7 @@ Pose<double> PoseFromJson(const json& j, const std::string& source,
     const json& R = j["R"];
     const std::string f = Join(field, "R");
     if (!R.is_array() || R.size() != 3) {
-      Fail(source, f, "expected 3 rows of 3 numbers (row-major), got " + R.dump());
+      Fail(source, f, "expected 3 rows of 3 numbers (row-major), got " + JsonPreview(R));
     }
     for (int r = 0; r < 3; ++r) {
       X.R.row(r) = Vector(R[r], source, fmt::format("{}[{}]", f, r)).transpose();
@@ -105,7 +95,7 @@ Pose<double> PoseFromJson(const json& j, const std::string& source,
     const json& q = j["q"];
     const std::string f = Join(field, "q");
     if (!q.is_array() || q.size() != 4) {
-      Fail(source, f, "expected [w, x, y, z], got " + q.dump());
+      Fail(source, f, "expected [w, x, y, z], got " + JsonPreview(q));
     }
     Eigen::Quaterniond quat(Number(q[0], source, f + "[0]"), Number(q[1], source, f + "[1]"),
                             Number(q[2], source, f + "[2]"), Number(q[3], source, f + "[3]"));
@@ -136,7 +126,7 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
       p.limits = LimitSet::kNextGeneration;
     } else {
       Fail(source, "limits",
-           "expected \"as_built\", \"next_generation\" or \"geometry\", got " + l.dump());
+           "expected \"as_built\", \"next_generation\" or \"geometry\", got " + JsonPreview(l));
     }
   }
   if (j.contains("X_SX")) p.X_SX = PoseFromJson(j["X_SX"], source, "X_SX");
@@ -160,7 +150,7 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
           sp.centring.mode = Centring::Mode::kNone;
         } else {
           Fail(source, cp + ".mode",
-               "expected \"none\", \"translate\" or \"port\", got " + c["mode"].dump());
+               "expected \"none\", \"translate\" or \"port\", got " + JsonPreview(c["mode"]));
         }
         if (c.contains("point")) sp.centring.point = Vector(c["point"], source, cp + ".point");
         if (c.contains("arm")) sp.centring.arm = ArmFromWord(c["arm"], source, cp + ".arm");
@@ -185,7 +175,7 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
       ArmPlacement& ap = p.arms[static_cast<int>(arm)];
       if (a.contains("stream")) {
         if (!a["stream"].is_string() || a["stream"].get<std::string>().empty()) {
-          Fail(source, path + ".stream", "expected a stream name, got " + a["stream"].dump());
+          Fail(source, path + ".stream", "expected a stream name, got " + JsonPreview(a["stream"]));
         }
         ap.stream = a["stream"].get<std::string>();
       }
@@ -202,7 +192,7 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
       }
       if (a.contains("enabled")) {
         if (!a["enabled"].is_boolean()) {
-          Fail(source, path + ".enabled", "expected true or false, got " + a["enabled"].dump());
+          Fail(source, path + ".enabled", "expected true or false, got " + JsonPreview(a["enabled"]));
         }
         ap.enabled = a["enabled"].get<bool>();
       }

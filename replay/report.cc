@@ -13,6 +13,9 @@
 
 #include "src/csv.h"
 #include "src/geometry_io.h"
+#include "src/input_file.h"
+#include "src/json_file.h"
+#include "src/text.h"
 
 namespace rtw::replay {
 namespace {
@@ -21,6 +24,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr double kDeg = 180.0 / kPi;
+constexpr std::int64_t kMaxShards = 1000000;
 constexpr const char* kSegmentLists[] = {"violations", "singular_segments",
                                          "unreachable_segments", "discontinuities",
                                          "idle_segments"};
@@ -61,14 +65,51 @@ json JointLimitsJson(const SlaveGeometry& g) {
 
 std::string Num(double x) { return std::isfinite(x) ? fmt::format("{:.9g}", x) : "nan"; }
 
-json ReadJsonFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot open (is it a replay output folder?)");
-  try {
-    return json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw std::invalid_argument(fmt::format("{}: invalid JSON: {}", path, e.what()));
+// Report text: invalid UTF-8 (a trial file name with byte 0xFF) becomes
+// U+FFFD instead of an exception after the run.
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  out.flush();
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+std::string Dump(const json& j) { return j.dump(1, ' ', false, json::error_handler_t::replace); }
+
+// A shard's report.json, with the fields the merge relies on checked.
+json ReadShardReport(const std::string& path) {
+  if (!fs::exists(path)) {
+    throw InputError(path, 0, 0, "cannot open (is it a replay output folder?)");
   }
+  json r = ReadJsonFile(path, "replay report");
+  if (!r.is_object() || !r.contains("schema") || r["schema"] != kReportSchema) {
+    throw InputError(path, 0, 0,
+                     fmt::format("not an rtwin replay report (schema '{}')", kReportSchema));
+  }
+  const json& shard = JsonObject(JsonMember(r, "shard", path, ""), path, "shard");
+  const std::int64_t count =
+      JsonInteger(JsonMember(shard, "count", path, "shard"), path, "shard.count", 1, kMaxShards);
+  JsonInteger(JsonMember(shard, "index", path, "shard"), path, "shard.index", 0, count - 1);
+  JsonInteger(JsonMember(r, "trials_total", path, ""), path, "trials_total", 0, 1 << 30);
+  const json& trials = JsonMember(r, "trials", path, "");
+  if (!trials.is_array()) JsonFieldError(path, "trials", "expected an array");
+  for (std::size_t k = 0; k < trials.size(); ++k) {
+    const std::string f = fmt::format("trials[{}]", k);
+    const json& t = JsonObject(trials[k], path, f);
+    JsonString(JsonMember(t, "name", path, f), path, f + ".name");
+    const json& arms = JsonObject(JsonMember(t, "arms", path, f), path, f + ".arms");
+    for (const auto& [arm, a] : arms.items()) {
+      const std::string fa = f + ".arms." + Clip(arm);
+      JsonObject(a, path, fa);
+      if (a.contains("active")) JsonBool(a["active"], path, fa + ".active");
+      for (const char* name : kSegmentLists) {
+        if (a.contains(name) && !a[name].is_array()) {
+          JsonFieldError(path, fa + "." + name, "expected an array");
+        }
+      }
+    }
+  }
+  return r;
 }
 
 }  // namespace
@@ -141,20 +182,27 @@ json AggregateArms(const std::vector<json>& trials, const std::string& source) {
     std::map<std::string, json> lists;
     for (const char* name : kSegmentLists) lists[name] = json::array();
     for (const json& t : trials) {
+      const bool named = t.is_object() && t.contains("name") && t["name"].is_string();
+      const std::string trial_name = named ? t["name"].get<std::string>() : std::string();
       const std::string where = fmt::format("{}: trial '{}' arm {}", source,
-                                            t.value("name", std::string("?")), ArmName(arm));
-      if (!t.contains("arms") || !t["arms"].contains(ArmName(arm))) {
+                                            named ? Clip(trial_name) : "?", ArmName(arm));
+      if (!t.is_object() || !t.contains("arms") || !t["arms"].is_object() ||
+          !t["arms"].contains(ArmName(arm))) {
         throw std::invalid_argument(where + ": missing");
       }
       const json& a = t["arms"][ArmName(arm)];
-      if (!a.value("active", false)) continue;
+      if (!a.is_object()) throw std::invalid_argument(where + ": expected an object");
+      if (!a.contains("active")) continue;
+      if (!a["active"].is_boolean()) throw std::invalid_argument(where + ": 'active' must be true or false");
+      if (!a["active"].get<bool>()) continue;
       ++active;
       stats.Merge(ArmStatsFromJson(a, where));
       for (const char* name : kSegmentLists) {
         if (!a.contains(name)) continue;
+        if (!a[name].is_array()) throw std::invalid_argument(where + ": '" + name + "' must be an array");
         for (const json& s : a[name]) {
           Segment seg = SegmentFromJson(s, where);
-          seg.trial = t.value("name", std::string());
+          seg.trial = trial_name;
           lists[name].push_back(ToJson(seg, /*with_trial=*/true));
         }
       }
@@ -263,51 +311,39 @@ std::string SummaryTable(const json& report) {
 
 void WriteReplayOutputs(const json& report, const std::vector<TrialResult>& trials,
                         const std::string& out_dir) {
-  fs::create_directories(out_dir);
-  {
-    AtomicFile f((fs::path(out_dir) / "report.json").string());
-    f.stream() << report.dump(1) << '\n';
-    f.Commit();
-  }
+  OutputFolder folder(out_dir, "rtwin replay");
+  WriteFile(folder.File("report.json"), Dump(report) + "\n");
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
     bool any = false;
     for (const TrialResult& t : trials) any |= t.arms[static_cast<int>(arm)].placement.active;
-    const std::string path =
-        (fs::path(out_dir) / fmt::format("joints_{}.csv", ArmName(arm))).string();
-    if (!any) {
-      fs::remove(path);  // a stale file from an earlier run would mislead
-      continue;
-    }
-    AtomicFile f(path);
-    WriteJointsCsv(trials, arm, f.stream());
-    f.Commit();
+    if (!any) continue;  // the whole folder is replaced: no stale file stays
+    std::ostringstream text;
+    WriteJointsCsv(trials, arm, text);
+    WriteFile(folder.File(fmt::format("joints_{}.csv", ArmName(arm))), text.str());
   }
+  folder.Commit();
 }
 
 json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir) {
   if (dirs.empty()) throw std::invalid_argument("replay-merge: give the shard folders");
   struct Input {
-    std::string dir;
+    std::string dir, path;
     json report;
   };
   std::vector<Input> inputs;
   for (const std::string& d : dirs) {
     const std::string path = (fs::path(d) / "report.json").string();
-    json r = ReadJsonFile(path);
-    if (!r.is_object() || r.value("schema", std::string()) != kReportSchema) {
-      throw std::invalid_argument(
-          fmt::format("{}: not an rtwin replay report (schema '{}')", path, kReportSchema));
-    }
-    inputs.push_back({d, std::move(r)});
+    inputs.push_back({d, path, ReadShardReport(path)});
   }
   // One batch: the same settings and shard count, every index once.
   const json& first = inputs.front().report;
   const int count = first["shard"]["count"].get<int>();
-  std::vector<int> owner(count, -1);
+  // By index; a map, so that a count of 1e6 in an edited report costs nothing.
+  std::map<int, int> owner;
   for (std::size_t k = 0; k < inputs.size(); ++k) {
     const json& r = inputs[k].report;
     for (const char* key : {"limits", "geometry", "options", "placement", "trials_total"}) {
-      if (r[key] != first[key]) {
+      if (!r.contains(key) || !first.contains(key) || r[key] != first[key]) {
         throw std::invalid_argument(fmt::format(
             "replay-merge: {} has a different '{}' from {}: not shards of one batch",
             inputs[k].dir, key, inputs.front().dir));
@@ -318,14 +354,14 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
       throw std::invalid_argument(fmt::format("replay-merge: {} is shard {}/{}, but {} is of {}",
                                               inputs[k].dir, i, n, inputs.front().dir, count));
     }
-    if (owner[i] >= 0) {
+    if (owner.count(i)) {
       throw std::invalid_argument(fmt::format("replay-merge: shard {}/{} given twice ({} and {})",
                                               i, n, inputs[owner[i]].dir, inputs[k].dir));
     }
     owner[i] = static_cast<int>(k);
   }
   for (int i = 0; i < count; ++i) {
-    if (owner[i] < 0) {
+    if (!owner.count(i)) {
       throw std::invalid_argument(fmt::format("replay-merge: shard {}/{} is missing", i, count));
     }
   }
@@ -333,9 +369,10 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   for (int i = 0; i < count; ++i) {
     for (const json& t : inputs[owner[i]].report["trials"]) trials.push_back(t);
   }
-  if (static_cast<int>(trials.size()) != first["trials_total"].get<int>()) {
+  const int total = first["trials_total"].get<int>();
+  if (static_cast<int>(trials.size()) != total) {
     throw std::invalid_argument(fmt::format("replay-merge: the shards hold {} trials, expected {}",
-                                            trials.size(), first["trials_total"].get<int>()));
+                                            trials.size(), total));
   }
   json merged = first;
   merged["shard"] = {{"index", 0}, {"count", 1}, {"merged_from", count}};
@@ -349,8 +386,9 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
     bool header_done = false;
     for (int i = 0; i < count; ++i) {
       const fs::path path = fs::path(inputs[owner[i]].dir) / fmt::format("joints_{}.csv", arm);
-      std::ifstream in(path);
-      if (!in) continue;
+      if (!fs::exists(path)) continue;
+      const std::string body = ReadInputFile(path.string(), "joints");
+      std::istringstream in(body);
       std::string line;
       bool in_body = false;
       while (std::getline(in, line)) {
@@ -366,16 +404,42 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
     }
     if (header_done) joints[arm] = text;
   }
-  fs::create_directories(out_dir);
+  OutputFolder folder(out_dir, "rtwin replay-merge");
   for (const auto& [arm, text] : joints) {
-    AtomicFile f((fs::path(out_dir) / fmt::format("joints_{}.csv", arm)).string());
-    f.stream() << text;
-    f.Commit();
+    WriteFile(folder.File(fmt::format("joints_{}.csv", arm)), text);
   }
-  AtomicFile f((fs::path(out_dir) / "report.json").string());
-  f.stream() << merged.dump(1) << '\n';
-  f.Commit();
+  WriteFile(folder.File("report.json"), Dump(merged) + "\n");
+  folder.Commit();
   return merged;
+}
+
+std::vector<ReplayJointsSample> ReadReplayJoints(const std::string& path) {
+  const CsvTable table = ReadCsv(path);
+  const char* names[] = {"t",  "status", "l1", "l2", "l3", "t1", "t2",
+                         "t3", "t4",     "t5", "t6", "m4", "m5", "m6"};
+  int col[14];
+  for (int k = 0; k < 14; ++k) col[k] = table.RequireColumn(names[k]);
+  std::vector<ReplayJointsSample> out;
+  for (const CsvRow& row : table.rows) {
+    ReplayJointsSample s;
+    s.t = table.Number(row, col[0]);
+    s.status = row.fields[col[1]];
+    if (!out.empty() && !(s.t > out.back().t)) {
+      table.Fail(row, col[0], fmt::format("time {} s does not increase", s.t));
+    }
+    // "nan": no solution at this sample (WriteJointsCsv's Num).
+    const auto num = [&](int k) {
+      return row.fields[col[k]] == "nan" ? std::nan("") : table.Number(row, col[k]);
+    };
+    for (int i = 0; i < 3; ++i) s.q.l[i] = num(2 + i);
+    for (int i = 0; i < 6; ++i) s.q.t[i] = num(5 + i);
+    s.q.m4 = num(11);
+    s.q.m5 = num(12);
+    s.q.m6 = num(13);
+    out.push_back(s);
+  }
+  if (out.empty()) throw InputError(path, 0, 0, "no samples");
+  return out;
 }
 
 }  // namespace rtw::replay

@@ -71,16 +71,29 @@ nlohmann::json AggregateArms(const std::vector<nlohmann::json>& trials,
 // "# trial: NAME" comment.
 void WriteJointsCsv(const std::vector<TrialResult>& trials, Arm arm, std::ostream& out);
 
+// One row of joints_<arm>.csv; joints are NaN where the IK had no solution.
+struct ReplayJointsSample {
+  double t = 0;
+  std::string status;
+  SlaveJoints<double> q;
+};
+
+// Reads a joints_<arm>.csv written by WriteJointsCsv. Throws InputError.
+std::vector<ReplayJointsSample> ReadReplayJoints(const std::string& path);
+
 // The Table 3.2-style summary of a report (deg and mm).
 std::string SummaryTable(const nlohmann::json& report);
 
 // Merges shard directories (each with report.json and joints_*.csv) into
 // `out_dir`. Checks that the shards belong to one batch: same settings, the
-// same shard count, every index exactly once. Throws std::invalid_argument.
+// same shard count, every index exactly once. Throws InputError naming the
+// file and field for a bad report (out-of-range shard fields, wrong types),
+// std::invalid_argument for shards that do not fit together.
 nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir);
 
-// Writes report.json and the joints files of a finished run into out_dir
-// (created if needed; every file written atomically).
+// Writes report.json and the joints files of a finished run as one output
+// set (src/output.h OutputFolder): written into `<out_dir>.tmp-<pid>`, then
+// swapped into place in one rename; the previous set in out_dir goes.
 void WriteReplayOutputs(const nlohmann::json& report, const std::vector<TrialResult>& trials,
                         const std::string& out_dir);
 

@@ -32,8 +32,21 @@ double GetNumber(const json& j, const char* key, const std::string& source,
 
 std::int64_t GetCount(const json& j, const char* key, const std::string& source) {
   const json& v = Get(j, key, source);
-  if (!v.is_number_integer()) Fail(source, fmt::format("field '{}': expected an integer", key));
-  return v.get<std::int64_t>();
+  if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<std::uint64_t>() >
+                                                              static_cast<std::uint64_t>(1) << 62)) {
+    Fail(source, fmt::format("field '{}': expected an integer", key));
+  }
+  const std::int64_t n = v.get<std::int64_t>();
+  if (n < 0 && std::string(key) != "first_bin") {
+    Fail(source, fmt::format("field '{}': expected a count >= 0", key));
+  }
+  return n;
+}
+
+std::string GetString(const json& j, const char* key, const std::string& source) {
+  const json& v = Get(j, key, source);
+  if (!v.is_string()) Fail(source, fmt::format("field '{}': expected a string", key));
+  return v.get<std::string>();
 }
 
 json Finite(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
@@ -134,9 +147,10 @@ json ToJson(const Segment& s, bool with_trial) {
 
 Segment SegmentFromJson(const json& j, const std::string& source) {
   Segment s;
-  if (j.contains("trial")) s.trial = j["trial"].get<std::string>();
-  if (j.contains("status")) s.status = j["status"].get<std::string>();
-  s.joint = Get(j, "joint", source).get<std::string>();
+  if (!j.is_object()) Fail(source, "segment: expected an object");
+  if (j.contains("trial")) s.trial = GetString(j, "trial", source);
+  if (j.contains("status")) s.status = GetString(j, "status", source);
+  s.joint = GetString(j, "joint", source);
   s.margin = GetNumber(j, "margin", source);
   s.worst = GetNumber(j, "worst", source);
   s.t_start = GetNumber(j, "t_start", source);
@@ -204,8 +218,22 @@ ArmStats ArmStatsFromJson(const json& j, const std::string& source) {
                               std::numeric_limits<double>::infinity());
     const json& h = Get(hist, JointName(k), where);
     js.bin_width = GetNumber(h, "bin_width", where);
+    // Bounded so that merging histograms cannot allocate without limit: a
+    // million 1 mm or 5 deg bins is far beyond any joint's travel.
+    constexpr std::int64_t kMaxBins = 1000000;
     js.first_bin = GetCount(h, "first_bin", where);
-    js.counts = Get(h, "counts", where).get<std::vector<std::int64_t>>();
+    if (std::abs(js.first_bin) > kMaxBins) Fail(where, "histogram first_bin out of range");
+    const json& counts = Get(h, "counts", where);
+    if (!counts.is_array() || static_cast<std::int64_t>(counts.size()) > kMaxBins) {
+      Fail(where, "histogram counts: expected an array of at most a million counts");
+    }
+    js.counts.clear();
+    for (const json& c : counts) {
+      if (!c.is_number_integer() || c.get<std::int64_t>() < 0) {
+        Fail(where, "histogram counts: expected integers >= 0");
+      }
+      js.counts.push_back(c.get<std::int64_t>());
+    }
     if (std::abs(js.bin_width - HistogramBinWidth(k)) > 1e-15) {
       Fail(where, "histogram bin width differs from this rtwin's");
     }

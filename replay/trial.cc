@@ -10,18 +10,12 @@
 #include <fmt/format.h>
 
 #include "src/csv.h"
+#include "src/text.h"
 
 namespace rtw::replay {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Trim(const std::string& s) {
-  std::size_t a = 0, b = s.size();
-  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
-  return s.substr(a, b - a);
-}
 
 // Quaternion (w, x, y, z) checked against unit norm; `column` is where the
 // error points (the first quaternion column).
@@ -71,8 +65,6 @@ void CheckRate(double rate, const std::string& format) {
         fmt::format("{} reader: --rate must be a positive number of Hz, got {}", format, rate));
   }
 }
-
-std::string Stem(const std::string& path) { return fs::path(path).stem().string(); }
 
 // d-lfd: "Arm1_Test_10_CPose.csv" -> arm 1, suffix "Test_10_CPose.csv".
 bool SplitDlfdName(const std::string& path, int* arm, std::string* suffix) {
@@ -156,6 +148,7 @@ Trial ReadRtwinTrial(const std::string& path) {
 
   // Units: a `# units: ...` comment before the header.
   double scale = 1.0;
+  int units_line = 0;
   for (const auto& [line, text] : table.comments) {
     const std::string body = Trim(text);
     if (body.rfind("units", 0) == 0 && body.find(':') != std::string::npos) {
@@ -163,13 +156,20 @@ Trial ReadRtwinTrial(const std::string& path) {
       if (line > table.header_line) {
         throw InputError(path, line, 1, "'# units:' must come before the header");
       }
+      if (units_line > 0) {
+        throw InputError(path, line, 1,
+                         fmt::format("a second '# units:' line (the first is line {}); give "
+                                     "the units once",
+                                     units_line));
+      }
+      units_line = line;
       if (unit == "mm") {
         scale = 1e-3;
       } else if (unit == "m") {
         scale = 1.0;
       } else {
         throw InputError(path, line, 1,
-                         fmt::format("unknown units '{}' (expected m or mm)", unit));
+                         fmt::format("unknown units '{}' (expected m or mm)", Clip(unit)));
       }
     } else {
       trial.comments.push_back(body);
@@ -186,7 +186,7 @@ Trial ReadRtwinTrial(const std::string& path) {
   for (const CsvRow& row : table.rows) {
     const std::string& arm = row.fields[arm_col];
     if (arm != "left" && arm != "right") {
-      table.Fail(row, arm_col, fmt::format("expected left or right, got '{}'", arm));
+      table.Fail(row, arm_col, fmt::format("expected left or right, got '{}'", Clip(arm)));
     }
     double v[8];
     for (int k = 0; k < 8; ++k) v[k] = table.Number(row, col[k]);
@@ -220,6 +220,8 @@ Trial ReadJigsawsTrial(const std::string& path, double rate) {
   int rotations = 0;
   for (std::size_t i = 0; i < table.rows.size(); ++i) {
     const CsvRow& row = table.rows[i];
+    // The master columns (0-37) are not replayed but must be numbers too.
+    for (int k = 0; k < 38; ++k) table.Number(row, k);
     for (int tool = 0; tool < 2; ++tool) {
       const int base = 38 + 19 * tool;  // 0-based first column of the tool
       Eigen::Vector3d p;
@@ -288,9 +290,9 @@ Trial ReadTrial(const std::string& path, TrialFormat format, double rate) {
   if (format == TrialFormat::kAuto) format = DetectTrialFormat(path);
   switch (format) {
     case TrialFormat::kJigsaws:
-      return ReadJigsawsTrial(path, rate > 0 ? rate : 30.0);
+      return ReadJigsawsTrial(path, rate == 0 ? 30.0 : rate);
     case TrialFormat::kDlfd:
-      return ReadDlfdTrial(path, rate > 0 ? rate : 20.0);
+      return ReadDlfdTrial(path, rate == 0 ? 20.0 : rate);
     case TrialFormat::kAuto:
     case TrialFormat::kRtwin:
       break;

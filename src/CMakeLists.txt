@@ -3,10 +3,14 @@
 add_library(rtw_core
   csv.cc
   demo_trajectory.cc
+  errors.cc
   geometry.cc
   geometry_io.cc
+  input_file.cc
   json_file.cc
   kinematics.cc
+  output.cc
+  text.cc
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)

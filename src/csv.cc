@@ -1,28 +1,22 @@
 #include "src/csv.h"
 
-#include <unistd.h>
-
 #include <cerrno>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
-#include <cstring>
+#include <map>
 
 #include <fmt/format.h>
+
+#include "src/input_file.h"
+#include "src/text.h"
 
 namespace rtw {
 namespace {
 
-std::string Location(const std::string& file, int line, int column) {
-  if (line <= 0) return file;
-  if (column <= 0) return fmt::format("{}:{}", file, line);
-  return fmt::format("{}:{}:{}", file, line, column);
-}
-
 bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 
 // Splits one line into trimmed fields with their 1-based start columns.
-void SplitLine(const std::string& line, char separator, CsvRow* row) {
+void SplitLine(std::string_view line, char separator, CsvRow* row) {
   const std::size_t n = line.size();
   std::size_t i = 0;
   if (separator == ' ') {
@@ -31,18 +25,18 @@ void SplitLine(const std::string& line, char separator, CsvRow* row) {
       if (i >= n) break;
       const std::size_t start = i;
       while (i < n && !IsBlank(line[i])) ++i;
-      row->fields.push_back(line.substr(start, i - start));
+      row->fields.emplace_back(line.substr(start, i - start));
       row->columns.push_back(static_cast<int>(start) + 1);
     }
     return;
   }
   while (true) {
     std::size_t end = line.find(separator, i);
-    if (end == std::string::npos) end = n;
+    if (end == std::string_view::npos) end = n;
     std::size_t a = i, b = end;
     while (a < b && IsBlank(line[a])) ++a;
     while (b > a && IsBlank(line[b - 1])) --b;
-    row->fields.push_back(line.substr(a, b - a));
+    row->fields.emplace_back(line.substr(a, b - a));
     row->columns.push_back(static_cast<int>(a) + 1);
     if (end == n) break;
     i = end + 1;
@@ -50,13 +44,6 @@ void SplitLine(const std::string& line, char separator, CsvRow* row) {
 }
 
 }  // namespace
-
-InputError::InputError(const std::string& file, int line, int column,
-                       const std::string& message)
-    : std::runtime_error(Location(file, line, column) + ": " + message),
-      file_(file),
-      line_(line),
-      column_(column) {}
 
 int CsvTable::FindColumn(const std::string& name) const {
   for (std::size_t k = 0; k < header.size(); ++k) {
@@ -71,7 +58,7 @@ int CsvTable::RequireColumn(const std::string& name) const {
     std::string have;
     for (const std::string& h : header) have += (have.empty() ? "" : ",") + h;
     throw InputError(path, header_line, 0,
-                     fmt::format("missing column '{}' (header is '{}')", name, have));
+                     fmt::format("missing column '{}' (header is '{}')", name, Clip(have, 160)));
   }
   return k;
 }
@@ -80,46 +67,76 @@ void CsvTable::Fail(const CsvRow& row, int column,
                     const std::string& message) const {
   const std::string name =
       column >= 0 && column < static_cast<int>(header.size())
-          ? fmt::format("column '{}': ", header[column])
+          ? fmt::format("column '{}': ", Clip(header[column]))
           : fmt::format("column {}: ", column + 1);
   throw InputError(path, row.line, row.columns.at(column), name + message);
+}
+
+bool ParseDecimal(std::string_view text, double* x) {
+  // Only what a decimal literal may hold: strtod alone would also take hex
+  // floats ("0x1p3"), "inf", "nan" and leading blanks.
+  bool digit = false;
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const char c = text[k];
+    if (c >= '0' && c <= '9') {
+      digit = true;
+    } else if (c != '.' && c != 'e' && c != 'E' && c != '+' && c != '-') {
+      return false;
+    }
+  }
+  if (!digit) return false;
+  const std::string s(text);
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || !std::isfinite(v)) return false;
+  if (errno == ERANGE && std::abs(v) > 1.0) return false;  // overflow (underflow is 0)
+  *x = v;
+  return true;
 }
 
 double CsvTable::Number(const CsvRow& row, int column) const {
   const std::string& text = row.fields.at(column);
   if (text.empty()) Fail(row, column, "empty field, expected a number");
-  errno = 0;
-  char* end = nullptr;
-  const double x = std::strtod(text.c_str(), &end);
-  if (end != text.c_str() + text.size()) {
-    Fail(row, column, fmt::format("expected a number, got '{}'", text));
+  double x = 0;
+  if (ParseDecimal(text, &x)) return x;
+  std::string lower;
+  for (char c : text.substr(0, 8)) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower.find("nan") != std::string::npos) Fail(row, column, "NaN is not allowed");
+  const bool decimal_chars = text.find_first_not_of("0123456789.eE+-") == std::string::npos;
+  if (decimal_chars) {
+    errno = 0;
+    const double v = std::strtod(text.c_str(), nullptr);
+    if (!std::isfinite(v) || errno == ERANGE) {
+      Fail(row, column, fmt::format("number out of range: '{}'", Clip(text)));
+    }
   }
-  if (std::isnan(x)) Fail(row, column, "NaN is not allowed");
-  if (!std::isfinite(x) || errno == ERANGE) {
-    Fail(row, column, fmt::format("number out of range: '{}'", text));
+  if (lower.find("inf") != std::string::npos) {
+    Fail(row, column, fmt::format("number out of range: '{}'", Clip(text)));
   }
-  return x;
+  Fail(row, column, fmt::format("expected a number, got '{}'", Clip(text)));
 }
 
-CsvTable ReadCsv(const std::string& path, char separator, bool has_header) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw InputError(path, 0, 0,
-                     fmt::format("cannot open file: {}", std::strerror(errno)));
-  }
+CsvTable ParseCsv(std::string_view text, const std::string& path, char separator,
+                  bool has_header) {
+  if (text.size() >= 3 && text.compare(0, 3, "\xEF\xBB\xBF") == 0) text.remove_prefix(3);
   CsvTable table;
   table.path = path;
-  std::string line;
   int line_no = 0;
   std::size_t width = 0;
-  while (std::getline(in, line)) {
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t eol = text.find('\n', pos);
+    if (eol == std::string_view::npos) eol = text.size();
+    std::string_view line = text.substr(pos, eol - pos);
+    pos = eol + 1;
     ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     std::size_t first = 0;
     while (first < line.size() && IsBlank(line[first])) ++first;
     if (first == line.size()) continue;
     if (line[first] == '#') {
-      table.comments.emplace_back(line_no, line.substr(first + 1));
+      table.comments.emplace_back(line_no, std::string(line.substr(first + 1)));
       continue;
     }
     CsvRow row;
@@ -129,9 +146,16 @@ CsvTable ReadCsv(const std::string& path, char separator, bool has_header) {
       table.header = row.fields;
       table.header_line = line_no;
       width = row.fields.size();
+      std::map<std::string, int> seen;
       for (std::size_t k = 0; k < width; ++k) {
         if (table.header[k].empty()) {
           throw InputError(path, line_no, row.columns[k], "empty column name in header");
+        }
+        const auto [it, inserted] = seen.emplace(table.header[k], row.columns[k]);
+        if (!inserted) {
+          throw InputError(path, line_no, row.columns[k],
+                           fmt::format("duplicate column '{}' in the header (first at column {})",
+                                       Clip(table.header[k]), it->second));
         }
       }
       continue;
@@ -145,46 +169,14 @@ CsvTable ReadCsv(const std::string& path, char separator, bool has_header) {
     }
     table.rows.push_back(std::move(row));
   }
-  if (in.bad()) throw InputError(path, line_no, 0, "read error");
   if (has_header && table.header.empty()) {
     throw InputError(path, 0, 0, "no header line (the file is empty)");
   }
   return table;
 }
 
-AtomicFile::AtomicFile(std::string path)
-    : path_(std::move(path)),
-      tmp_path_(fmt::format("{}.tmp-{}", path_, static_cast<long>(getpid()))) {
-  out_.open(tmp_path_, std::ios::binary | std::ios::trunc);
-  if (!out_) {
-    throw std::runtime_error(fmt::format("{}: cannot write: {}", path_,
-                                         std::strerror(errno)));
-  }
-}
-
-AtomicFile::~AtomicFile() {
-  if (!committed_) {
-    out_.close();
-    std::remove(tmp_path_.c_str());
-  }
-}
-
-void AtomicFile::Commit() {
-  out_.flush();
-  const bool ok = static_cast<bool>(out_);
-  out_.close();
-  if (!ok || out_.fail()) {
-    std::remove(tmp_path_.c_str());
-    committed_ = true;
-    throw std::runtime_error(path_ + ": write failed");
-  }
-  if (std::rename(tmp_path_.c_str(), path_.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp_path_.c_str());
-    committed_ = true;
-    throw std::runtime_error(fmt::format("{}: cannot rename into place: {}", path_, why));
-  }
-  committed_ = true;
+CsvTable ReadCsv(const std::string& path, char separator, bool has_header) {
+  return ParseCsv(ReadInputFile(path, ""), path, separator, has_header);
 }
 
 }  // namespace rtw

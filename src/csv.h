@@ -1,37 +1,24 @@
 // Minimal, strict CSV reading and atomic file writing for rtwin's text
 // formats (docs/formats.md).
 //
-// Reading: `#` lines are comments (kept with their line numbers), blank lines
-// are skipped, the first other line is the header, every row must have the
-// header's field count. Errors are InputError with file:line:column.
-// Writing: AtomicFile writes to a temporary file beside the target and renames
-// it on Commit(), so a failed run leaves no half-written output.
+// Reading: a UTF-8 byte-order mark is skipped, CRLF line ends are accepted,
+// `#` lines are comments (kept with their line numbers), blank lines are
+// skipped, the first other line is the header (column names unique), every
+// row must have the header's field count. Errors are InputError with
+// file:line:column, quoting at most ~80 characters of the input.
+// Writing: AtomicFile (src/output.h).
 #ifndef RTW_SRC_CSV_H_
 #define RTW_SRC_CSV_H_
 
-#include <fstream>
-#include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
+#include "src/errors.h"
+#include "src/output.h"
+
 namespace rtw {
-
-// Bad user input, located in a file. what() is "file:line:column: message"
-// (line and column are 1-based; 0 means unknown and is omitted).
-class InputError : public std::runtime_error {
- public:
-  InputError(const std::string& file, int line, int column,
-             const std::string& message);
-  const std::string& file() const { return file_; }
-  int line() const { return line_; }
-  int column() const { return column_; }
-
- private:
-  std::string file_;
-  int line_;
-  int column_;
-};
 
 struct CsvRow {
   int line = 0;                     // 1-based line number in the file
@@ -51,7 +38,8 @@ struct CsvTable {
   // Index of a header column; throws InputError naming the header line.
   int RequireColumn(const std::string& name) const;
   // The field as a finite double; throws InputError with line, column and
-  // column name for text that is not a number, NaN or infinite.
+  // column name for text that is not a decimal number (hex floats, "inf" and
+  // "nan" are refused) or overflows.
   double Number(const CsvRow& row, int column) const;
   // Throws InputError at the row's field.
   [[noreturn]] void Fail(const CsvRow& row, int column,
@@ -64,26 +52,13 @@ struct CsvTable {
 // non-comment line is a row and all rows must have the same field count.
 CsvTable ReadCsv(const std::string& path, char separator = ',',
                  bool has_header = true);
+// The same for text in memory; `path` names it in errors.
+CsvTable ParseCsv(std::string_view text, const std::string& path, char separator = ',',
+                  bool has_header = true);
 
-// Writes a file atomically: to `path.tmp-<pid>` first, renamed over `path` on
-// Commit(). Destroying an uncommitted AtomicFile removes the temporary file.
-class AtomicFile {
- public:
-  explicit AtomicFile(std::string path);
-  ~AtomicFile();
-  AtomicFile(const AtomicFile&) = delete;
-  AtomicFile& operator=(const AtomicFile&) = delete;
-
-  std::ostream& stream() { return out_; }
-  // Flushes, checks for write errors and renames; throws std::runtime_error.
-  void Commit();
-
- private:
-  std::string path_;
-  std::string tmp_path_;
-  std::ofstream out_;
-  bool committed_ = false;
-};
+// Parses a decimal number (optional sign, digits, '.', exponent) as a finite
+// double; false for anything else, for hex floats, inf, nan and overflow.
+bool ParseDecimal(std::string_view text, double* x);
 
 }  // namespace rtw
 

@@ -14,50 +14,32 @@ using nlohmann::json;
 
 [[noreturn]] void Fail(const std::string& source, const std::string& field,
                        const std::string& what) {
-  throw std::invalid_argument(
-      fmt::format("{}: field '{}': {}", source, field, what));
+  JsonFieldError(source, field, what);
 }
 
 const json& Member(const json& obj, const char* key, const std::string& source,
                    const std::string& path) {
-  const auto it = obj.find(key);
-  const std::string field = path.empty() ? key : path + "." + key;
-  if (it == obj.end()) Fail(source, field, "missing");
-  return *it;
+  return JsonMember(obj, key, source, path);
 }
 
-double Number(const json& j, const std::string& source,
-              const std::string& field) {
-  if (!j.is_number()) Fail(source, field, "expected a number, got " + j.dump());
-  const double x = j.get<double>();
-  if (!std::isfinite(x)) Fail(source, field, "not a finite number");
-  return x;
+double Number(const json& j, const std::string& source, const std::string& field) {
+  return JsonNumber(j, source, field);
 }
 
-Eigen::Vector3d Vector(const json& j, const std::string& source,
-                       const std::string& field) {
-  if (!j.is_array() || j.size() != 3) {
-    Fail(source, field, "expected an array of 3 numbers, got " + j.dump());
-  }
-  return {Number(j[0], source, field + "[0]"), Number(j[1], source, field + "[1]"),
-          Number(j[2], source, field + "[2]")};
+Eigen::Vector3d Vector(const json& j, const std::string& source, const std::string& field) {
+  return JsonVector3(j, source, field);
 }
 
-Range RangeOf(const json& j, const std::string& source,
-              const std::string& field) {
+Range RangeOf(const json& j, const std::string& source, const std::string& field) {
   if (!j.is_array() || j.size() != 2) {
-    Fail(source, field, "expected [min, max], got " + j.dump());
+    Fail(source, field, "expected [min, max], got " + JsonPreview(j));
   }
   return {Number(j[0], source, field + "[0]"), Number(j[1], source, field + "[1]")};
 }
 
 void RejectUnknown(const json& obj, const std::set<std::string>& known,
                    const std::string& source, const std::string& path) {
-  for (const auto& [key, value] : obj.items()) {
-    if (!known.count(key)) {
-      Fail(source, path.empty() ? key : path + "." + key, "unknown field");
-    }
-  }
+  JsonRejectUnknown(obj, known, source, path);
 }
 
 json ToJson(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
@@ -117,7 +99,7 @@ SlaveGeometry GeometryFromJson(const json& j, const std::string& source) {
       g.X_BF.R(k / 3, k % 3) = Number(R[k], source, fmt::format("R_BF[{}]", k));
     }
   } else {
-    Fail(source, "R_BF", "expected 3 rows of 3 numbers (row-major), got " + R.dump());
+    Fail(source, "R_BF", "expected 3 rows of 3 numbers (row-major), got " + JsonPreview(R));
   }
   const json& legs = Member(j, "legs", source, "");
   if (!legs.is_array() || legs.size() != 3) {

@@ -9,10 +9,27 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <regex>
 #include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
+
+// Expects `expression` to throw `exception` (or a subclass) whose what()
+// contains a match of the ECMAScript regular expression `regexp`; like
+// Drake's DRAKE_EXPECT_THROWS_MESSAGE.
+#define RTW_EXPECT_THROWS_MESSAGE(expression, exception, regexp)                        \
+  do {                                                                                  \
+    try {                                                                               \
+      expression;                                                                       \
+      ADD_FAILURE() << "Expected " #expression " to throw " #exception ".";             \
+    } catch (const exception& rtw_expect_error) {                                       \
+      const std::string rtw_what = rtw_expect_error.what();                            \
+      EXPECT_TRUE(std::regex_search(rtw_what, std::regex(regexp)))                       \
+          << "what() of " #expression ":\n  " << rtw_what << "\ndoes not match:\n  " \
+          << (regexp);                                                                  \
+    }                                                                                   \
+  } while (false)
 
 namespace rtw::testing {
 

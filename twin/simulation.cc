@@ -85,10 +85,25 @@ std::vector<ArmTrajectory> ReadJointTrajectories(const std::string& path,
     js.q.m6 = table.Number(row, col[7]);
     js.q.grip = table.Number(row, col[8]);
     auto& samples = out[k].samples;
+    if (js.t < 0) {
+      table.Fail(row, col[0], fmt::format("time {:g} s is negative (the simulation starts at 0)",
+                                          js.t));
+    }
+    if (js.t > kMaxTrajectoryTime) {
+      table.Fail(row, col[0],
+                 fmt::format("time {:g} s is beyond the longest simulated run ({:g} s)", js.t,
+                             kMaxTrajectoryTime));
+    }
     if (!samples.empty() && js.t <= samples.back().t) {
       table.Fail(row, col[0], fmt::format("time {} does not increase (previous sample of "
                                           "this arm: {})",
                                           js.t, samples.back().t));
+    }
+    if (!samples.empty() && js.t - samples.back().t > kMaxSampleGap) {
+      table.Fail(row, col[0],
+                 fmt::format("{:g} s after the previous sample of this arm (at {:g} s): gaps "
+                             "longer than {:g} s are refused (a typo in the time column?)",
+                             js.t - samples.back().t, samples.back().t, kMaxSampleGap));
     }
     samples.push_back(js);
     *t_end = std::max(*t_end, js.t);

@@ -29,6 +29,12 @@ struct ArmTrajectory {
 
 ServoTarget SampleTrajectory(const ArmTrajectory& trajectory, double t);
 
+// Limits of ReadJointTrajectories: samples at 0..kMaxTrajectoryTime s (the
+// longest `sim --duration`), at most kMaxSampleGap s apart, so that a typo
+// such as t = 1e6 is an error instead of a run that never ends.
+inline constexpr double kMaxTrajectoryTime = 3600.0;
+inline constexpr double kMaxSampleGap = 60.0;
+
 // Reads a joint-trajectory CSV `t,arm,l1,l2,l3,t6,m5,m6,grip` (s, left|right,
 // m, rad, m; docs/formats.md) into one trajectory per arm of `arms` (matched
 // by prefix). Throws InputError (file:line:column) for a malformed row, an

@@ -152,6 +152,31 @@ TEST(TissueTest, ReadsThePhantomFormatAndRejectsBadInput) {
             std::string::npos);
 }
 
+// Issue 14: an all-zero curve was "fitted" to E = 0.02 Pa with a 5.6e8 %
+// residual; forces of 1e308 ended in a library error (exit 1); hex floats
+// were read.
+TEST(TissueTest, CurvesOutsidePhysicalRangesAreRejected) {
+  const std::string zero =
+      WriteTemp("zero_curve.csv", "displacement,force\n0,0\n0,0\n0,0\n0,0\n");
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve(zero), InputError,
+                            "zero_curve\\.csv: the curve has no point with positive "
+                            "displacement and force");
+  const std::string huge =
+      WriteTemp("huge_force.csv", "displacement,force\n0.001,1e308\n0.002,1e308\n");
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve(huge), InputError,
+                            "huge_force\\.csv: point 1: force 1e\\+308 N is beyond 100000 N");
+  const std::string far =
+      WriteTemp("far_curve.csv", "displacement,force\n0.001,1\n5,2\n");
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve(far), InputError,
+                            "point 2: displacement 5 m is beyond 1 m");
+  const std::string hex = WriteTemp(
+      "hex_phantom.csv", "Time (s),Compression (mm),Load (N)\n0,0,0\n0.1,0x1p-3,1\n");
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve(hex), InputError,
+                            "hex_phantom\\.csv:3:5: column 'Compression \\(mm\\)': expected a "
+                            "number, got '0x1p-3'");
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve("/dev/null"), InputError, "fewer than 2 points|no header");
+}
+
 TEST(TissueTest, ThighSkinLawHardensAndHasItsPole) {
   const ForceCurve law = ThighSkinLaw(0.030, 30);
   ASSERT_EQ(law.force.size(), 30u);

@@ -1,5 +1,6 @@
 // rtwin replay, replay-merge, synth-trial and ports end to end: real
 // processes on real files (the bundled trials and fixtures written here).
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -251,6 +252,98 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir + "/out"));
   EXPECT_EQ(Rtwin(fmt::format("synth-trial --target 7 --out {}/x.csv", dir)).status, 2);
   EXPECT_FALSE(fs::exists(dir + "/x.csv"));
+}
+
+// Issue 14: adversarial inputs that used to crash, exit 1 with library text,
+// or replace what --out named.
+TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
+  const std::string dir = TempDir("cli_adversarial");
+  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir)).status,
+            0);
+  // 100,000 nested arrays: SIGSEGV before (the message was built with dump()).
+  const std::string deep = WriteFile(
+      dir + "/deep.json",
+      "{\"X_SX\": {\"p\": " + std::string(100000, '[') + std::string(100000, ']') + "}}");
+  RunResult r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, deep));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:1:78: invalid JSON: nested deeper than 64 "
+                               "levels\n",
+                               deep));
+  // 1e999: exit 1 with nlohmann's text before.
+  const std::string big = WriteFile(dir + "/big.json", "{\"X_SX\": {\"p\": [1e999, 0, 0]}}");
+  r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, big));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:1:17: invalid JSON: number 1e999 is out of the "
+                               "range of a double\n",
+                               big));
+  const std::string dup =
+      WriteFile(dir + "/dup.json", "{\"limits\": \"as_built\", \"limits\": \"geometry\"}");
+  r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, dup));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find(dup + ":1:24: invalid JSON: duplicate key \"limits\""), std::string::npos)
+      << r.err;
+  const std::string comment = WriteFile(dir + "/comment.json", "{\"comment\": 5}");
+  r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, comment));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("field 'comment': expected a string, got 5"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/out"));
+  // --out naming a character device: it was replaced by a regular file.
+  r = Rtwin(fmt::format("replay {0}/good.csv --no-plots --out /dev/null", dir));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, "rtwin: error: /dev/null: output folder is a character device; give a folder "
+                   "(new or from an earlier rtwin run)\n");
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  r = Rtwin(fmt::format("synth-trial --duration 30 --out /dev/null"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("/dev/null: output is a character device"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  // A trial file name with byte 0xFF: exit 1 and an empty output folder
+  // before; now the report holds the name with U+FFFD.
+  fs::copy_file(dir + "/good.csv", dir + "/name_\xFF.csv");
+  r = Rtwin(fmt::format("replay '{0}/name_\xFF.csv' --no-plots --out {0}/utf8", dir));
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(Report(dir + "/utf8")["trials"][0]["name"], "name_\xEF\xBF\xBD");
+  // The folder holds one complete set and no temporaries.
+  for (const auto& e : fs::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
+}
+
+// Issue 14: SIGINT or SIGTERM during a run left `*.tmp-PID` files, and an
+// earlier result in the folder could end mixed with the new one.
+TEST(ReplayCliTest, InterruptedRunLeavesThePreviousSet) {
+  const std::string dir = TempDir("cli_interrupt");
+  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/small.csv", dir)).status,
+            0);
+  ASSERT_EQ(Rtwin(fmt::format("replay {0}/small.csv --no-plots --out {0}/out", dir)).status, 0);
+  const std::string before = ReadFile(dir + "/out/report.json");
+  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 900 --rate 100 --out {}/big.csv", dir))
+                .status,
+            0);
+  for (int sig : {SIGINT, SIGTERM}) {
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      const std::string rtwin = std::string(RTW_BINARY_DIR) + "/rtwin";
+      const std::string trial = dir + "/big.csv", out = dir + "/out";
+      freopen("/dev/null", "w", stdout);
+      freopen("/dev/null", "w", stderr);
+      execl(rtwin.c_str(), rtwin.c_str(), "replay", trial.c_str(), "--no-plots", "--out",
+            out.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    usleep(400000);
+    kill(pid, sig);
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    EXPECT_TRUE(WIFSIGNALED(status) || (WIFEXITED(status) && WEXITSTATUS(status) == 0));
+    EXPECT_EQ(ReadFile(dir + "/out/report.json").empty(), false);
+    if (WIFSIGNALED(status)) EXPECT_EQ(ReadFile(dir + "/out/report.json"), before);
+    for (const auto& e : fs::directory_iterator(dir)) {
+      EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+      EXPECT_EQ(e.path().filename().string().find(".old-"), std::string::npos) << e.path();
+    }
+  }
 }
 
 TEST(ReplayCliTest, ShardsMergeIntoTheUnshardedResult) {

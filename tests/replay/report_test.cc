@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "replay/synthetic_trial.h"
+#include "src/errors.h"
 #include "tests/replay/test_util.h"
 
 namespace rtw::replay {
@@ -119,6 +120,107 @@ TEST_F(ShardTest, MergeRefusesIncompleteOrForeignShards) {
                         dir));
   EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/none"}, dir + "/out")),
             dir + "/none/report.json: cannot open (is it a replay output folder?)");
+}
+
+// Issue 14: an edited shard index (-1e6, 5 of 2) read out of bounds, a count
+// of 2e9 allocated 8 GB, a missing field was undefined behaviour, wrong types
+// ended with a library message and exit 1.
+TEST_F(ShardTest, MergeChecksEveryShardField) {
+  const std::string dir = TempDir("edited_shards");
+  WriteShard(0, 2, dir + "/s0");
+  WriteShard(1, 2, dir + "/s1");
+  const std::string report = dir + "/s1/report.json";
+  const json original = json::parse(ReadFile(report));
+  struct Case {
+    std::string pointer;
+    json value;  // null with erase: remove the field
+    bool erase;
+    std::string message;
+  };
+  const Case cases[] = {
+      {"/shard/index", -1e6, false, "field 'shard.index': -1e+06 is out of range [0, 1]"},
+      {"/shard/index", 5, false, "field 'shard.index': 5 is out of range [0, 1]"},
+      {"/shard/count", 2e9, false, "field 'shard.count': 2e+09 is out of range [1, 1000000]"},
+      {"/shard/count", "2", false, "field 'shard.count': expected a number, got \"2\""},
+      {"/shard/index", nullptr, true, "field 'shard.index': missing"},
+      {"/shard", nullptr, true, "field 'shard': missing"},
+      {"/trials_total", 1.5, false, "field 'trials_total': expected an integer, got 1.5"},
+      {"/trials", json::object(), false, "field 'trials': expected an array"},
+      {"/trials/0/name", 7, false, "field 'trials[0].name': expected a string, got 7"},
+      {"/trials/0/arms/left/active", "yes", false,
+       "field 'trials[0].arms.left.active': expected true or false, got \"yes\""},
+      {"/trials/0/arms/left/violations", 3, false,
+       "field 'trials[0].arms.left.violations': expected an array"},
+  };
+  for (const Case& c : cases) {
+    json edited = original;
+    const json::json_pointer p(c.pointer);
+    if (c.erase) {
+      edited[p.parent_pointer()].erase(p.back());
+    } else {
+      edited[p] = c.value;
+    }
+    testing::WriteFile(report, edited.dump(1));
+    EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out")),
+              report + ": " + c.message)
+        << c.pointer;
+    EXPECT_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), InputError);
+    EXPECT_FALSE(fs::exists(dir + "/out"));
+  }
+  // Histogram fields: a huge first_bin would make the merge allocate without
+  // bound.
+  json edited = original;
+  edited["trials"][0]["arms"]["left"]["histograms"]["l1"]["first_bin"] = 4000000000000LL;
+  testing::WriteFile(report, edited.dump(1));
+  EXPECT_NE(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"))
+                .find("histogram first_bin out of range"),
+            std::string::npos);
+  testing::WriteFile(report, original.dump(1));
+  EXPECT_NO_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"));
+}
+
+// Issue 14: a report used to hold the old joints_*.csv of an earlier run
+// beside the new report.json (a mixed set that looks complete).
+TEST_F(ShardTest, OutputsReplaceTheWholeEarlierSet) {
+  const std::string dir = TempDir("replace_set");
+  WriteShard(0, 1, dir + "/out");
+  ASSERT_TRUE(fs::exists(dir + "/out/joints_left.csv"));
+  for (TrialResult& r : results_) r.arms[0].placement.active = false;
+  WriteShard(0, 1, dir + "/out");
+  EXPECT_FALSE(fs::exists(dir + "/out/joints_left.csv"));
+  EXPECT_TRUE(fs::exists(dir + "/out/joints_right.csv"));
+  EXPECT_TRUE(fs::exists(dir + "/out/.rtwin-output"));
+  for (const auto& e : fs::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename(), "out");  // no temporary folder left
+  }
+}
+
+// Issue 14: a trial file name with byte 0xFF ended in a JSON library error
+// (exit 1) after the run, leaving an empty output folder.
+TEST_F(ShardTest, InvalidUtf8NamesAreWrittenReplaced) {
+  const std::string dir = TempDir("utf8_name");
+  results_[0].name = "trial_\xFF";
+  results_[0].path = "/data/trial_\xFF.csv";
+  WriteShard(0, 1, dir + "/out");
+  const json r = json::parse(ReadFile(dir + "/out/report.json"));
+  EXPECT_EQ(r["trials"][0]["name"], "trial_\xEF\xBF\xBD");  // U+FFFD
+}
+
+// The joints-CSV reader next to its writer: what WriteJointsCsv writes reads
+// back, NaN (no IK solution) included.
+TEST_F(ShardTest, JointsCsvRoundTrips) {
+  const std::string dir = TempDir("joints_round_trip");
+  const std::vector<TrialResult> one(results_.begin(), results_.begin() + 1);
+  WriteReplayOutputs(BuildReport(settings_, Json(one)), one, dir + "/out");
+  const std::vector<ReplayJointsSample> left = ReadReplayJoints(dir + "/out/joints_left.csv");
+  const ArmReplay& a = results_[0].arms[0].replay;
+  ASSERT_EQ(left.size(), a.t.size());
+  for (std::size_t i = 0; i < a.t.size(); i += 97) {
+    EXPECT_NEAR(left[i].t, a.t[i], 1e-8);
+    EXPECT_EQ(left[i].status, StatusWord(a.status[i]));
+    if (std::isfinite(a.q[i].m6)) EXPECT_NEAR(left[i].q.m6, a.q[i].m6, 1e-8 * (1 + std::abs(a.q[i].m6)));
+    if (std::isfinite(a.q[i].l[1])) EXPECT_NEAR(left[i].q.l[1], a.q[i].l[1], 1e-9);
+  }
 }
 
 TEST(ShardParseTest, SlicesAndSyntax) {

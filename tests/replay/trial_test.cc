@@ -2,6 +2,7 @@
 // exact message (file:line:column: column: what).
 #include "replay/trial.h"
 
+#include <cmath>
 #include <filesystem>
 #include <random>
 #include <sstream>
@@ -111,6 +112,13 @@ TEST(RtwinTrialTest, MalformedInputIsPinnedByItsMessage) {
       {"missing", "t,arm,x,y,z,qw,qx,qz\n0,left,0,0,0,1,0,0\n",
        "1: missing column 'qy' (header is 't,arm,x,y,z,qw,qx,qz')"},
       {"empty_rows", "# nothing\n" + kHeader, " no samples in the file"},
+      // Issue 14: these used to be accepted silently.
+      {"units_twice", "# units: mm\n# units: m\n" + kHeader + "0,left,0,0,0,1,0,0,0\n",
+       "2:1: a second '# units:' line (the first is line 1); give the units once"},
+      {"hex", kHeader + "0,left,0x1p-3,0,0,1,0,0,0\n",
+       "2:8: column 'x': expected a number, got '0x1p-3'"},
+      {"duplicate_column", "t,arm,x,y,z,qw,qx,qy,qz,x\n0,left,0,0,0,1,0,0,0,1\n",
+       "1:25: duplicate column 'x' in the header (first at column 7)"},
   };
   for (const Case& c : cases) {
     const std::string path = WriteFile(fmt::format("{}/{}.csv", dir, c.name), c.text);
@@ -174,6 +182,29 @@ TEST(JigsawsTrialTest, ReadsBothToolsAndRepairsRotations) {
   EXPECT_NEAR(ReadJigsawsTrial(dir + "/Suturing_B001.txt", 10.0).streams[0].t[3], 0.3, 1e-15);
 }
 
+// Issue 14: a CSV with a UTF-8 BOM (Excel writes one) failed with "missing
+// column 't'", the BOM invisible in the message.
+TEST(RtwinTrialTest, ByteOrderMarkIsAccepted) {
+  const std::string dir = TempDir("rtwin_bom");
+  const std::string path =
+      WriteFile(dir + "/bom.csv", "\xEF\xBB\xBF" + kHeader + "0,left,0,0,0,1,0,0,0\r\n");
+  const Trial t = ReadRtwinTrial(path);
+  ASSERT_EQ(t.streams.size(), 1u);
+}
+
+// Issue 14: `--rate nan` was taken as 30 Hz.
+TEST(JigsawsTrialTest, RateMustBePositive) {
+  const std::string dir = TempDir("jigsaws_rate");
+  const Eigen::Vector3d p(0, 0, 0);
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  const std::string path = WriteFile(dir + "/t.txt", JigsawsRow(p, I, p, I));
+  EXPECT_EQ(RTW_THROW_MESSAGE(ReadTrial(path, TrialFormat::kJigsaws, std::nan(""))),
+            "jigsaws reader: --rate must be a positive number of Hz, got nan");
+  EXPECT_EQ(RTW_THROW_MESSAGE(ReadTrial(path, TrialFormat::kJigsaws, -5)),
+            "jigsaws reader: --rate must be a positive number of Hz, got -5");
+  EXPECT_EQ(ReadTrial(path, TrialFormat::kJigsaws, 0).streams[0].t.size(), 1u);  // 0: default
+}
+
 TEST(JigsawsTrialTest, MalformedInputIsPinnedByItsMessage) {
   const std::string dir = TempDir("jigsaws_bad");
   const Eigen::Vector3d p(0, 0, 0);
@@ -215,6 +246,18 @@ TEST(JigsawsTrialTest, MalformedInputIsPinnedByItsMessage) {
       << r5;
   EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(WriteFile(dir + "/empty.txt", "\n"))),
             dir + "/empty.txt: no samples in the file");
+  // Issue 14: the master columns (1-38) were not checked, though the docs
+  // say they are.
+  fields = {};
+  std::istringstream in2(good);
+  for (std::string f; in2 >> f;) fields.push_back(f);
+  fields[4] = "master?";
+  std::string bad_master;
+  for (const std::string& f : fields) bad_master += f + " ";
+  const std::string f6 = WriteFile(dir + "/master.txt", bad_master + "\n");
+  EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(f6)),
+            fmt::format("{}:1:{}: column 5: expected a number, got 'master?'", f6,
+                        bad_master.find("master?") + 1));
 }
 
 TEST(DlfdTrialTest, ReadsTheBundledPair) {

@@ -57,6 +57,47 @@ TEST(CsvTest, ErrorsArePinned) {
   EXPECT_EQ(ErrorOf([&] { ReadCsv(empty); }), empty + ": no header line (the file is empty)");
 }
 
+// Issue 14: a UTF-8 BOM (Excel writes one) used to make the first column
+// 'x' unfindable ("\xEF\xBB\xBFx"); duplicate columns were first-wins.
+TEST(CsvTest, ByteOrderMarkIsSkipped) {
+  const std::string path = WriteTemp("bom.csv", "\xEF\xBB\xBFx,y\r\n1,2\r\n");
+  const CsvTable t = ReadCsv(path);
+  EXPECT_EQ(t.RequireColumn("x"), 0);
+  EXPECT_EQ(t.header_line, 1);
+}
+
+TEST(CsvTest, DuplicateColumnsAreRejected) {
+  const std::string path = WriteTemp("dup.csv", "t,x,y,x\n1,2,3,4\n");
+  EXPECT_EQ(ErrorOf([&] { ReadCsv(path); }),
+            path + ":1:7: duplicate column 'x' in the header (first at column 3)");
+}
+
+TEST(CsvTest, OnlyDecimalNumbers) {
+  const std::string path = WriteTemp("hex.csv", "a,b,c,d,e\n0x1p3,inf,1e999,-Infinity,1e-400\n");
+  const CsvTable t = ReadCsv(path);
+  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 0); }),
+            path + ":2:1: column 'a': expected a number, got '0x1p3'");
+  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 1); }),
+            path + ":2:7: column 'b': number out of range: 'inf'");
+  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 2); }),
+            path + ":2:11: column 'c': number out of range: '1e999'");
+  EXPECT_NE(ErrorOf([&] { t.Number(t.rows[0], 3); }).find("out of range"), std::string::npos);
+  EXPECT_EQ(t.Number(t.rows[0], 4), 0.0);  // underflow is zero, not an error
+  double x = 0;
+  EXPECT_TRUE(ParseDecimal("-1.5e+3", &x));
+  EXPECT_EQ(x, -1500.0);
+  EXPECT_FALSE(ParseDecimal(" 1", &x));
+  EXPECT_FALSE(ParseDecimal("e", &x));
+}
+
+TEST(CsvTest, BadFieldIsQuotedShort) {
+  const std::string path = WriteTemp("huge_field.csv", "a\n" + std::string(10 << 20, 'z') + "\n");
+  const CsvTable t = ReadCsv(path);
+  const std::string e = ErrorOf([&] { t.Number(t.rows[0], 0); });
+  EXPECT_LT(e.size(), path.size() + 200) << e.substr(0, 300);
+  EXPECT_NE(e.find("... (10485760 bytes)"), std::string::npos);
+}
+
 TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
   const std::string path = ::testing::TempDir() + "atomic.txt";
   std::filesystem::remove(path);

@@ -110,7 +110,7 @@ TEST(GeometryIoTest, SyntaxErrorNamesLineAndColumn) {
 
 TEST(GeometryIoTest, MissingFile) {
   EXPECT_EQ(ErrorOf([] { LoadGeometry("/nonexistent/g.json"); }),
-            "/nonexistent/g.json: cannot open geometry file");
+            "/nonexistent/g.json: cannot open geometry file: No such file or directory");
 }
 
 }  // namespace

@@ -1,0 +1,23 @@
+#include "src/errors.h"
+
+#include <fmt/format.h>
+
+namespace rtw {
+namespace {
+
+std::string Location(const std::string& file, int line, int column) {
+  if (line <= 0) return file;
+  if (column <= 0) return fmt::format("{}:{}", file, line);
+  return fmt::format("{}:{}:{}", file, line, column);
+}
+
+}  // namespace
+
+InputError::InputError(const std::string& file, int line, int column,
+                       const std::string& message)
+    : std::runtime_error(Location(file, line, column) + ": " + message),
+      file_(file),
+      line_(line),
+      column_(column) {}
+
+}  // namespace rtw

@@ -1,0 +1,271 @@
+#include "src/output.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+
+#include <fmt/format.h>
+
+#include "src/errors.h"
+
+namespace rtw {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Temporary paths to remove on a signal. The handler may only make
+// async-signal-safe calls: fixed storage, lock-free atomics, unlink, rmdir.
+constexpr int kSlots = 128;
+constexpr std::size_t kPathMax = 4096;
+enum SlotState : int { kFree = 0, kFile = 1, kFolder = 2, kBusy = 3 };
+struct Slot {
+  std::atomic<int> state{kFree};
+  char path[kPathMax];
+};
+Slot g_slots[kSlots];
+std::atomic<int> g_order{0};  // registration counter, for reverse removal
+int g_slot_order[kSlots];
+
+void RemoveRegistered() {
+  // Newest first: files before the folder that holds them.
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int k = kSlots - 1; k >= 0; --k) {
+      const int s = g_slots[k].state.load(std::memory_order_acquire);
+      if (s == kFile && pass == 0) unlink(g_slots[k].path);
+      if (s == kFolder && pass == 1) rmdir(g_slots[k].path);
+    }
+  }
+}
+
+extern "C" void OnSignal(int sig) {
+  RemoveRegistered();
+  signal(sig, SIG_DFL);
+  raise(sig);
+}
+
+void InstallHandlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction old {};
+      if (sigaction(sig, nullptr, &old) != 0) continue;
+      if (old.sa_handler != SIG_DFL) continue;  // ignored or someone else's
+      struct sigaction sa {};
+      sa.sa_handler = OnSignal;
+      sigemptyset(&sa.sa_mask);
+      sa.sa_flags = 0;
+      sigaction(sig, &sa, nullptr);
+    }
+  });
+}
+
+// Registers `path`; returns the slot or -1 when full (then only the
+// destructor cleans up).
+int Register(const std::string& path, SlotState kind) {
+  InstallHandlers();
+  if (path.size() + 1 > kPathMax) return -1;
+  for (int k = 0; k < kSlots; ++k) {
+    int expected = kFree;
+    if (g_slots[k].state.compare_exchange_strong(expected, kBusy)) {
+      std::memcpy(g_slots[k].path, path.c_str(), path.size() + 1);
+      g_slot_order[k] = g_order++;
+      g_slots[k].state.store(kind, std::memory_order_release);
+      return k;
+    }
+  }
+  return -1;
+}
+
+void Unregister(int slot) {
+  if (slot >= 0) g_slots[slot].state.store(kFree, std::memory_order_release);
+}
+
+// Blocks SIGINT, SIGTERM and SIGHUP in this thread for its lifetime.
+class SignalHold {
+ public:
+  SignalHold() {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGHUP);
+    pthread_sigmask(SIG_BLOCK, &set, &old_);
+  }
+  ~SignalHold() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
+
+ private:
+  sigset_t old_;
+};
+
+const char* KindOf(mode_t mode) {
+  if (S_ISDIR(mode)) return "a folder";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+std::string TempName(const std::string& path) {
+  return fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
+}
+
+}  // namespace
+
+namespace internal {
+int RegisteredTemporaries() {
+  int n = 0;
+  for (const Slot& s : g_slots) n += s.state.load() == kFile || s.state.load() == kFolder;
+  return n;
+}
+}  // namespace internal
+
+void CheckOutputFile(const std::string& path) {
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0) return;  // absent (or unreachable: open says why)
+  if (!S_ISREG(st.st_mode)) {
+    throw InputError(path, 0, 0,
+                     fmt::format("output is {}; rtwin writes only regular files and never "
+                                 "replaces anything else",
+                                 KindOf(st.st_mode)));
+  }
+}
+
+AtomicFile::AtomicFile(std::string path) : path_(std::move(path)), tmp_path_(TempName(path_)) {
+  CheckOutputFile(path_);
+  slot_ = Register(tmp_path_, kFile);
+  out_.open(tmp_path_, std::ios::binary | std::ios::trunc);
+  if (!out_) {
+    const std::string why = std::strerror(errno);
+    Unregister(slot_);
+    throw std::runtime_error(fmt::format("{}: cannot write: {}", path_, why));
+  }
+}
+
+AtomicFile::~AtomicFile() {
+  if (!committed_) {
+    out_.close();
+    std::remove(tmp_path_.c_str());
+    Unregister(slot_);
+  }
+}
+
+void AtomicFile::Commit() {
+  out_.flush();
+  const bool ok = static_cast<bool>(out_);
+  out_.close();
+  committed_ = true;
+  if (!ok || out_.fail()) {
+    std::remove(tmp_path_.c_str());
+    Unregister(slot_);
+    throw std::runtime_error(path_ + ": write failed");
+  }
+  const SignalHold hold;
+  if (std::rename(tmp_path_.c_str(), path_.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp_path_.c_str());
+    Unregister(slot_);
+    throw std::runtime_error(fmt::format("{}: cannot rename into place: {}", path_, why));
+  }
+  Unregister(slot_);
+}
+
+OutputFolder::OutputFolder(std::string path, std::string command)
+    : path_(std::move(path)), command_(std::move(command)) {
+  while (path_.size() > 1 && path_.back() == '/') path_.pop_back();
+  if (path_.empty()) throw InputError("(output)", 0, 0, "empty output folder name");
+  tmp_path_ = TempName(path_);
+  struct stat st {};
+  if (stat(path_.c_str(), &st) == 0) {
+    if (!S_ISDIR(st.st_mode)) {
+      throw InputError(path_, 0, 0,
+                       fmt::format("output folder is {}; give a folder (new or from an "
+                                   "earlier rtwin run)",
+                                   KindOf(st.st_mode)));
+    }
+    std::error_code ec;
+    const bool empty = fs::is_empty(path_, ec);
+    const bool ours = fs::exists(fs::path(path_) / kOutputMarker, ec) ||
+                      fs::exists(fs::path(path_) / "report.json", ec);
+    if (!empty && !ours) {
+      throw InputError(path_, 0, 0,
+                       "output folder exists and holds files that are not an rtwin output "
+                       "set; rtwin replaces a whole output folder, so give a new or empty "
+                       "one");
+    }
+  }
+  const fs::path parent = fs::path(path_).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  fs::remove_all(tmp_path_, ec);  // a leftover of a killed run with our pid
+  slots_.push_back(Register(tmp_path_, kFolder));
+  if (mkdir(tmp_path_.c_str(), 0777) != 0) {
+    const std::string why = std::strerror(errno);
+    Unregister(slots_.back());
+    throw std::runtime_error(fmt::format("{}: cannot create the output folder: {}", path_, why));
+  }
+}
+
+OutputFolder::~OutputFolder() {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove_all(tmp_path_, ec);
+  for (int s : slots_) Unregister(s);
+}
+
+std::string OutputFolder::File(const std::string& name) {
+  const std::string p = (fs::path(tmp_path_) / name).string();
+  files_.push_back(name);
+  slots_.push_back(Register(p, kFile));
+  return p;
+}
+
+void OutputFolder::Commit() {
+  {
+    std::ofstream marker(File(kOutputMarker), std::ios::binary | std::ios::trunc);
+    marker << "rtwin output set written by: " << command_ << "\nfiles:";
+    for (const std::string& f : files_) {
+      if (f != kOutputMarker) marker << ' ' << f;
+    }
+    marker << '\n';
+    if (!marker) throw std::runtime_error(path_ + ": cannot write the output marker");
+  }
+  const SignalHold hold;
+  committed_ = true;
+  struct stat st {};
+  std::error_code ec;
+  if (stat(path_.c_str(), &st) != 0) {
+    if (std::rename(tmp_path_.c_str(), path_.c_str()) != 0) {
+      const std::string why = std::strerror(errno);
+      fs::remove_all(tmp_path_, ec);
+      for (int s : slots_) Unregister(s);
+      throw std::runtime_error(fmt::format("{}: cannot rename into place: {}", path_, why));
+    }
+  } else if (renameat2(AT_FDCWD, tmp_path_.c_str(), AT_FDCWD, path_.c_str(),
+                       RENAME_EXCHANGE) == 0) {
+    fs::remove_all(tmp_path_, ec);  // now the previous set
+  } else {
+    // No RENAME_EXCHANGE on this file system: move the old set aside first.
+    const std::string old = path_ + fmt::format(".old-{}", static_cast<long>(getpid()));
+    fs::remove_all(old, ec);
+    if (std::rename(path_.c_str(), old.c_str()) != 0 ||
+        std::rename(tmp_path_.c_str(), path_.c_str()) != 0) {
+      const std::string why = std::strerror(errno);
+      fs::remove_all(tmp_path_, ec);
+      for (int s : slots_) Unregister(s);
+      throw std::runtime_error(fmt::format("{}: cannot rename into place: {}", path_, why));
+    }
+    fs::remove_all(old, ec);
+  }
+  for (int s : slots_) Unregister(s);
+}
+
+}  // namespace rtw

@@ -1,0 +1,85 @@
+// Writing outputs so that no run leaves a half-written or mixed result
+// (docs/formats.md, "Outputs").
+//
+// - AtomicFile: one file, written as `<path>.tmp-<pid>` and renamed over the
+//   target on Commit().
+// - OutputFolder: a set of files (replay's report.json and joints CSVs),
+//   written into the temporary folder `<path>.tmp-<pid>` and swapped into
+//   place with one rename on Commit(); the old set goes in the same step.
+// Both refuse targets that are not regular files (folders, for
+// OutputFolder): `--out /dev/null` or a FIFO is an error, never replaced.
+// Temporary files and folders are removed when the object is destroyed
+// uncommitted (an exception) and, through a SIGINT/SIGTERM/SIGHUP handler
+// installed on first use, when the process is interrupted.
+#ifndef RTW_SRC_OUTPUT_H_
+#define RTW_SRC_OUTPUT_H_
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace rtw {
+
+// Throws InputError unless `path` is absent or a regular file (symbolic
+// links are followed).
+void CheckOutputFile(const std::string& path);
+
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  std::ostream& stream() { return out_; }
+  // Flushes, checks for write errors and renames; throws std::runtime_error.
+  void Commit();
+
+ private:
+  std::string path_;
+  std::string tmp_path_;
+  std::ofstream out_;
+  int slot_ = -1;
+  bool committed_ = false;
+};
+
+// Name of the marker file in every committed output folder. A folder that
+// exists is replaced only when it is empty, holds this marker, or holds a
+// report.json of an rtwin version before the marker; anything else (a
+// user's folder given as --out by mistake) is refused.
+inline constexpr const char* kOutputMarker = ".rtwin-output";
+
+class OutputFolder {
+ public:
+  // Checks the target and creates the temporary folder (and the target's
+  // parent folders). `command` is written into the marker.
+  OutputFolder(std::string path, std::string command);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+
+  const std::string& path() const { return path_; }
+  // The path of `name` inside the temporary folder (registered for cleanup).
+  std::string File(const std::string& name);
+  // Writes the marker and swaps the folder into place (renameat2 with
+  // RENAME_EXCHANGE where the file system has it, else two renames); the
+  // previous set is deleted. SIGINT/SIGTERM are held off meanwhile.
+  void Commit();
+
+ private:
+  std::string path_;
+  std::string tmp_path_;
+  std::string command_;
+  std::vector<std::string> files_;
+  std::vector<int> slots_;
+  bool committed_ = false;
+};
+
+namespace internal {
+// Number of temporary paths registered for removal on a signal (tests).
+int RegisteredTemporaries();
+}  // namespace internal
+
+}  // namespace rtw
+
+#endif  // RTW_SRC_OUTPUT_H_

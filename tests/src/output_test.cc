@@ -1,0 +1,138 @@
+// AtomicFile and OutputFolder (issue 14: non-regular targets, a mixed
+// output set, temporary files left by SIGINT/SIGTERM).
+#include "src/output.h"
+
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include "src/errors.h"
+#include "tests/test_support.h"
+
+namespace rtw {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Fresh(const std::string& name) {
+  const std::string dir =
+      fmt::format("{}output_{}_{}", ::testing::TempDir(), static_cast<long>(getpid()), name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string Read(const std::string& path) {
+  std::stringstream s;
+  s << std::ifstream(path).rdbuf();
+  return s.str();
+}
+
+std::vector<std::string> Names(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(OutputTest, NonRegularTargetsAreRefusedNotReplaced) {
+  // --out /dev/null used to become a regular file (as root, the real one).
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile("/dev/null"), InputError,
+                            "^/dev/null: output is a character device; rtwin writes only regular "
+                            "files");
+  const std::string dir = Fresh("fifo");
+  const std::string fifo = dir + "/out.csv";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile{fifo}, InputError, "output is a FIFO");
+  struct stat st {};
+  ASSERT_EQ(stat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  EXPECT_EQ(Names(dir), std::vector<std::string>{"out.csv"});  // no temp file left
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile{dir}, InputError, "output is a folder");
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fifo, "test"), InputError, "output folder is a FIFO");
+}
+
+TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
+  const std::string root = Fresh("swap");
+  const std::string out = root + "/result";
+  {
+    OutputFolder f(out, "test");
+    std::ofstream(f.File("report.json")) << "old";
+    std::ofstream(f.File("joints_left.csv")) << "old left";
+    f.Commit();
+  }
+  EXPECT_EQ(Names(out), (std::vector<std::string>{".rtwin-output", "joints_left.csv",
+                                                  "report.json"}));
+  {
+    OutputFolder f(out, "test");
+    std::ofstream(f.File("report.json")) << "new";
+    // Before the commit the old set is untouched.
+    EXPECT_EQ(Read(out + "/report.json"), "old");
+    f.Commit();
+  }
+  // The old joints_left.csv must not stay beside the new report.json.
+  EXPECT_EQ(Names(out), (std::vector<std::string>{".rtwin-output", "report.json"}));
+  EXPECT_EQ(Read(out + "/report.json"), "new");
+  EXPECT_EQ(Names(root), std::vector<std::string>{"result"});  // no temp or old folder
+  {
+    OutputFolder f(out, "test");
+    std::ofstream(f.File("report.json")) << "aborted";
+  }  // destroyed uncommitted, as by an exception
+  EXPECT_EQ(Read(out + "/report.json"), "new");
+  EXPECT_EQ(Names(root), std::vector<std::string>{"result"});
+  EXPECT_EQ(internal::RegisteredTemporaries(), 0);
+}
+
+TEST(OutputTest, FolderOfOtherFilesIsNotReplaced) {
+  const std::string mine = Fresh("user_folder");
+  std::ofstream(mine + "/thesis.tex") << "precious";
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(mine, "test"), InputError,
+                            "holds files that are not an rtwin output set");
+  EXPECT_EQ(Read(mine + "/thesis.tex"), "precious");
+}
+
+// The child writes part of an output set, then is killed by `sig`: the
+// handler must remove its temporary files and folder and leave the previous
+// set as it was.
+void KilledWhileWriting(int sig) {
+  const std::string root = Fresh(fmt::format("signal_{}", sig));
+  const std::string out = root + "/result";
+  {
+    OutputFolder f(out, "test");
+    std::ofstream(f.File("report.json")) << "old";
+    f.Commit();
+  }
+  const std::string single = root + "/single.csv";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    OutputFolder f(out, "test");
+    std::ofstream(f.File("report.json")) << "half";
+    std::ofstream(f.File("joints_left.csv")) << "half";
+    AtomicFile a(single);
+    a.stream() << "half" << std::flush;
+    raise(sig);
+    _exit(0);  // not reached
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  EXPECT_EQ(WTERMSIG(status), sig);
+  EXPECT_EQ(Names(root), std::vector<std::string>{"result"});  // no *.tmp-PID anywhere
+  EXPECT_EQ(Names(out), (std::vector<std::string>{".rtwin-output", "report.json"}));
+  EXPECT_EQ(Read(out + "/report.json"), "old");
+}
+
+TEST(OutputTest, SigintRemovesTemporaries) { KilledWhileWriting(SIGINT); }
+TEST(OutputTest, SigtermRemovesTemporaries) { KilledWhileWriting(SIGTERM); }
+
+}  // namespace
+}  // namespace rtw
