@@ -14,6 +14,26 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 
 option(RTW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RTW_BUILD_BENCHMARKS "Build the Google Benchmark programs (build/bench/)" ON)
+option(RTW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/test.sh --sanitize)" OFF)
+option(RTW_FUZZ "Build the libFuzzer targets of tests/fuzz/ (clang; implies RTW_SANITIZE)" OFF)
+
+if(RTW_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RTW_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  set(RTW_SANITIZE ON)
+  # Coverage instrumentation for everything the fuzz targets reach.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(RTW_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  # Eigen turns its "malloc is already aligned" detection off under ASan;
+  # Debian's static Ceres was built with it on. Both sides must agree, or
+  # memory Ceres allocates is freed with the wrong function.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 
 # Binaries run from the build tree and the install tree without LD_LIBRARY_PATH.
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
@@ -55,4 +75,7 @@ if(RTW_BUILD_TESTS)
 endif()
 if(RTW_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(RTW_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -19,6 +19,7 @@ APT_PACKAGES=(
   liborocos-kdl-dev libkdl-parser-dev
   nlohmann-json3-dev libcli11-dev libfmt-dev
   python3 python3-venv python3-pip
+  clang-14 libclang-rt-14-dev
 )
 
 missing=()

@@ -2,10 +2,51 @@
 # The test command of the README: installs what is missing, builds, and runs
 # the default CTest suite (everything not labelled `long`). Extra arguments go
 # to ctest, e.g. `scripts/test.sh -L long` for the long checks.
+#
+# scripts/test.sh --sanitize [ctest args]: the sanitizer job. Builds
+# everything with clang, AddressSanitizer and UndefinedBehaviorSanitizer
+# (-DRTW_SANITIZE=ON, plus the libFuzzer targets: -DRTW_FUZZ=ON) in its own
+# folder build-asan/ and runs the same suite there, with
+# EIGEN_MALLOC_ALREADY_ALIGNED set (CMakeLists.txt) and third-party leaks
+# suppressed (tests/sanitizer/lsan.supp). Any sanitizer report fails the test
+# that triggered it. Options for scripts/fuzz.sh: --configure-only,
+# --build DIR.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh
 jobs=$(nproc 2>/dev/null || echo 2)
+if [ "${1:-}" = "--sanitize" ]; then
+  shift
+  build=build-asan
+  configure_only=0
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --configure-only) configure_only=1; shift ;;
+      --build) build=$2; shift 2 ;;
+      *) break ;;
+    esac
+  done
+  bash scripts/install_deps.sh
+  if [ ! -f "$build/CMakeCache.txt" ]; then
+    launcher=()
+    command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+    # -O0 keeps the compile time of the Eigen- and Ceres-heavy code with
+    # sanitizers down; line tables keep file:line in the reports.
+    cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O0 -gline-tables-only" \
+      -DRTW_FUZZ=ON -DRTW_SANITIZE=ON -DRTW_BUILD_BENCHMARKS=OFF "${launcher[@]}"
+  fi
+  [ $configure_only -eq 1 ] && exit 0
+  cmake --build "$build" -j "$jobs"
+  export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
+  export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+  export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$(pwd)/tests/sanitizer/lsan.supp:print_suppressions=0}
+  args=("$@")
+  if [ ${#args[@]} -eq 0 ]; then args=(-LE long); fi
+  cd "$build"
+  ctest --output-on-failure -j "$jobs" --timeout 1500 "${args[@]}"
+  exit 0
+fi
+bash scripts/build.sh
 args=("$@")
 if [ ${#args[@]} -eq 0 ]; then args=(-LE long); fi
 cd build

@@ -1,0 +1,120 @@
+#!/usr/bin/env bash
+# Fuzzes rtwin's input readers with libFuzzer (tests/fuzz/README.md).
+#
+#   scripts/fuzz.sh [--time SECONDS] [--build DIR] [TARGET...]
+#       builds the sanitizer + fuzz build (default build-asan/, clang,
+#       -DRTW_FUZZ=ON) if needed, makes the seed corpora from data/ and the
+#       rtwin of that build (or of build/), then runs each target (all by default) for
+#       SECONDS (default 600), niced, one at a time; prints executions and
+#       crashes per target. Crash inputs land in DIR/fuzz/artifacts/.
+#   scripts/fuzz.sh --corpus-only [--build DIR] TARGET...
+#       runs each target once over its corpus (what CTest's fuzz.* tests do).
+#
+# Targets: rtwin_trial jigsaws dlfd joints_csv geometry_json placement_json
+#          recording tissue_curve shard_report
+set -euo pipefail
+cd "$(dirname "$0")/.."
+src=$(pwd)
+time_s=600
+build=build-asan
+corpus_only=0
+targets=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --time) time_s=$2; shift 2 ;;
+    --build) build=$2; shift 2 ;;
+    --corpus-only) corpus_only=1; shift ;;
+    -h|--help) sed -n 2,16p "$0"; exit 0 ;;
+    *) targets+=("$1"); shift ;;
+  esac
+done
+all=(rtwin_trial jigsaws dlfd joints_csv geometry_json placement_json recording tissue_curve shard_report)
+[ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
+case "$build" in /*) ;; *) build="$src/$build" ;; esac
+
+if [ $corpus_only -eq 0 ]; then
+  if [ ! -f "$build/CMakeCache.txt" ]; then
+    bash scripts/test.sh --sanitize --configure-only --build "$build"
+  fi
+  nice cmake --build "$build" -j "$(nproc 2>/dev/null || echo 2)" \
+    --target $(printf 'fuzz_%s ' "${targets[@]}")
+fi
+
+corpus="$build/fuzz/corpus"
+shard0="$build/fuzz/shard0"
+# Seed corpora: small cuts of the bundled data, and files the rtwin of this
+# build writes (geometry, a recording, a replay shard pair).
+make_seeds() {
+  local c=$corpus
+  mkdir -p "$c"/{rtwin_trial,jigsaws,dlfd,joints_csv,geometry_json,placement_json,recording,tissue_curve,shard_report}
+  head -n 40 data/trials/synth_target1_seed1.csv > "$c/rtwin_trial/synth_head.csv"
+  for f in data/trials/dlfd/Arm*_CPose.csv; do head -n 30 "$f" > "$c/dlfd/$(basename "$f")"; done
+  cp data/trials/dlfd/placement.json "$c/placement_json/dlfd_placement.json"
+  for f in data/phantom/*/*_A1.csv; do head -n 60 "$f" > "$c/tissue_curve/$(basename "$f")"; done
+  printf '# height: 0.02\ndisplacement,force,time\n0.001,0.5,1\n0.002,1.1,2\n' \
+    > "$c/tissue_curve/generic.csv"
+  # JIGSAWS: two rows of 76 numbers, identity rotations.
+  python3 - "$c/jigsaws/two_rows.txt" <<'PY'
+import sys
+rows = []
+for r in range(2):
+    v = [0.001 * k for k in range(38)]
+    for tool in range(2):
+        v += [0.01 * r, 0.02, 0.1] + [1, 0, 0, 0, 1, 0, 0, 0, 1] + [0.01] * 6 + [-0.2]
+    rows.append("   " + " ".join(f"{x:.6e}" for x in v))
+open(sys.argv[1], "w").write("\n".join(rows) + "\n")
+PY
+  printf 't,arm,l1,l2,l3,t6,m5,m6,grip\n0,left,0.2,0.2,0.2,0,0,0,0\n0.5,left,0.21,0.2,0.2,0.1,0,0,0\n' \
+    > "$c/joints_csv/trajectory.csv"
+  local rtwin="$build/rtwin"
+  [ -x "$rtwin" ] || rtwin="$src/build/rtwin"  # the Release build, if the sanitizer one has none
+  if [ -x "$rtwin" ]; then
+    "$rtwin" geometry --json > "$c/geometry_json/reference.json" 2>/dev/null || true
+    local tmp="$build/fuzz/seed_runs"
+    rm -rf "$tmp" && mkdir -p "$tmp"
+    if "$rtwin" synth-recording --seed 1 --samples 20 --out "$tmp/rec" >/dev/null 2>&1; then
+      cp "$tmp/rec/recording.csv" "$c/recording/synth.csv"
+    fi
+    printf 't,arm,x,y,z,qw,qx,qy,qz\n' > "$tmp/a.csv"
+    head -n 200 data/trials/synth_target1_seed1.csv | grep -v '^#' | tail -n +2 >> "$tmp/a.csv" || true
+    cp "$tmp/a.csv" "$tmp/b.csv"
+    for i in 0 1; do
+      "$rtwin" replay "$tmp/a.csv" "$tmp/b.csv" --shard $i/2 --no-plots --out "$tmp/s$i" \
+        >/dev/null 2>&1 || true
+    done
+    if [ -f "$tmp/s1/report.json" ]; then
+      cp "$tmp/s1/report.json" "$c/shard_report/shard1.json"
+      head -n 30 "$tmp/s1/joints_left.csv" > "$c/joints_csv/replay_joints_left.csv" 2>/dev/null || true
+      rm -rf "$shard0" && cp -r "$tmp/s0" "$shard0"
+    fi
+  fi
+}
+[ -d "$corpus/rtwin_trial" ] || make_seeds
+export RTW_FUZZ_SHARD0="$shard0"
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$src/tests/sanitizer/lsan.supp}
+
+status=0
+if [ $corpus_only -eq 1 ]; then
+  for t in "${targets[@]}"; do
+    "$build/fuzz/fuzz_$t" -runs=0 "$corpus/$t" || status=1
+  done
+  exit $status
+fi
+
+mkdir -p "$build/fuzz/artifacts" "$build/fuzz/logs"
+printf '%-16s %10s %12s %8s %s\n' target seconds executions crashes log
+for t in "${targets[@]}"; do
+  log="$build/fuzz/logs/$t.log"
+  mkdir -p "$build/fuzz/work/$t" "$build/fuzz/artifacts/$t"
+  before=$(ls "$build/fuzz/artifacts/$t" | wc -l)
+  # Corpus growth goes to work/; the seeds stay as they are.
+  nice -n 19 "$build/fuzz/fuzz_$t" -max_total_time="$time_s" -timeout=10 -rss_limit_mb=2048 \
+    -max_len=65536 -print_final_stats=1 -artifact_prefix="$build/fuzz/artifacts/$t/" \
+    -close_fd_mask=1 "$build/fuzz/work/$t" "$corpus/$t" > "$log" 2>&1 || status=1
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo '?')
+  after=$(ls "$build/fuzz/artifacts/$t" | wc -l)
+  printf '%-16s %10s %12s %8s %s\n' "$t" "$time_s" "${execs:-?}" "$((after - before))" "$log"
+done
+exit $status
