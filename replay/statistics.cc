@@ -32,13 +32,19 @@ double GetNumber(const json& j, const char* key, const std::string& source,
 
 std::int64_t GetCount(const json& j, const char* key, const std::string& source) {
   const json& v = Get(j, key, source);
-  if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<std::uint64_t>() >
-                                                              static_cast<std::uint64_t>(1) << 62)) {
+  // Counts up to 2^40 (10^12 samples): sums over the trials of a report
+  // (at most 512 MiB of JSON) then stay far from int64 overflow.
+  constexpr std::int64_t kMaxCount = std::int64_t{1} << 40;
+  if (!v.is_number_integer() ||
+      (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(kMaxCount))) {
     Fail(source, fmt::format("field '{}': expected an integer", key));
   }
   const std::int64_t n = v.get<std::int64_t>();
   if (n < 0 && std::string(key) != "first_bin") {
     Fail(source, fmt::format("field '{}': expected a count >= 0", key));
+  }
+  if (n > kMaxCount || n < -kMaxCount) {
+    Fail(source, fmt::format("field '{}': out of range", key));
   }
   return n;
 }
@@ -229,7 +235,8 @@ ArmStats ArmStatsFromJson(const json& j, const std::string& source) {
     }
     js.counts.clear();
     for (const json& c : counts) {
-      if (!c.is_number_integer() || c.get<std::int64_t>() < 0) {
+      if (!c.is_number_integer() || c.get<std::int64_t>() < 0 ||
+          c.get<std::int64_t>() > (std::int64_t{1} << 40)) {
         Fail(where, "histogram counts: expected integers >= 0");
       }
       js.counts.push_back(c.get<std::int64_t>());

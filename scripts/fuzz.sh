@@ -110,7 +110,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$build/fuzz/work/$t" "$build/fuzz/artifacts/$t"
   before=$(ls "$build/fuzz/artifacts/$t" | wc -l)
   # Corpus growth goes to work/; the seeds stay as they are.
-  nice -n 19 "$build/fuzz/fuzz_$t" -max_total_time="$time_s" -timeout=10 -rss_limit_mb=2048 \
+  nice -n 10 "$build/fuzz/fuzz_$t" -max_total_time="$time_s" -timeout=10 -rss_limit_mb=2048 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$build/fuzz/artifacts/$t/" \
     -close_fd_mask=1 "$build/fuzz/work/$t" "$corpus/$t" > "$log" 2>&1 || status=1
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo '?')
