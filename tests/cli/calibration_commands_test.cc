@@ -68,6 +68,24 @@ TEST(CalibrationCommandsTest, SynthesizeThenCalibrateKinematics) {
   EXPECT_NE(r.out.find("\"max_equality_residual_home\": 0.0"), std::string::npos) << r.out;
 }
 
+TEST(CalibrationCommandsTest, AFinalStageThatDoesNotConvergeIsAnErrorAndWritesNothing) {
+  const std::string dir = TempPath("cli_kin_noconv");
+  fs::remove_all(dir);
+  RunResult r = RunRtwin("synth-recording --seed 4 --samples 120 --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = RunRtwin("calibrate kinematics --max-iterations 1 --data " + dir +
+               "/syn/recording.csv --out " + dir + "/out");
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("ended with NO_CONVERGENCE after"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/out/report.json"));
+  // The report of a converged run says so.
+  r = RunRtwin("calibrate kinematics --data " + dir + "/syn/recording.csv --out " + dir + "/ok");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json rep = ReadJson(dir + "/ok/report.json");
+  EXPECT_EQ(rep["solver"]["termination"], "CONVERGENCE");
+  EXPECT_TRUE(rep["solver"]["converged"].get<bool>());
+}
+
 TEST(CalibrationCommandsTest, BadInputExitsWithStatus2AndWritesNothing) {
   const std::string dir = TempPath("cli_bad");
   fs::remove_all(dir);
@@ -119,7 +137,9 @@ TEST(CalibrationCommandsTest, TissueFitOfAPhantomWritesReportAndPlot) {
   const RunResult np = RunRtwin("calibrate tissue --test compression --curve " + curve +
                                 " --python /nonexistent/python --out " + dir + "/np");
   EXPECT_EQ(np.status, 0) << np.err;
-  EXPECT_NE(np.err.find("warning: plot skipped: Python not found"), std::string::npos) << np.err;
+  EXPECT_NE(np.err.find("warning: plot skipped: no Python interpreter at /nonexistent/python"),
+            std::string::npos)
+      << np.err;
   EXPECT_FALSE(fs::exists(dir + "/np/fit.png"));
   const RunResult bad = RunRtwin("calibrate tissue --test compression --out " + dir + "/x");
   EXPECT_EQ(bad.status, 2);
