@@ -507,7 +507,7 @@ void AddTissueCommand(CLI::App* calibrate) {
     const std::string png = a->out + "/fit.png";
     report["plot"] = a->no_plot ? nlohmann::json(nullptr) : nlohmann::json("fit.png");
     OutputSet out;
-    out.Add(plot_json, TissuePlotJson(r, curves, title).dump() + "\n");
+    out.Add(plot_json, TissuePlotJson(r, curves, title).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
     std::string why;
     if (!a->no_plot) {
       out.Commit();
@@ -519,7 +519,7 @@ void AddTissueCommand(CLI::App* calibrate) {
       }
     }
     OutputSet rep;
-    if (a->no_plot) rep.Add(plot_json, TissuePlotJson(r, curves, title).dump() + "\n");
+    if (a->no_plot) rep.Add(plot_json, TissuePlotJson(r, curves, title).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
     rep.Add(a->out + "/report.json", report.dump(2) + "\n");
     rep.Commit();
     Progress(fmt::format("young_modulus {:.4g} kPa (sigma {:.2g} kPa); wrote {}/report.json{}",

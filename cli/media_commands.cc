@@ -13,8 +13,10 @@
 #include "media/renderer.h"
 #include "media/video.h"
 #include "media/workspace.h"
+#include "replay/report.h"
 #include "src/csv.h"
 #include "src/json_file.h"
+#include "src/text.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
@@ -34,29 +36,20 @@ struct ReplaySample {
   twin::ActuatedJoints q;
 };
 
+// The replay's joints_<arm>.csv (replay::ReadReplayJoints, next to its
+// writer) as actuated joints.
 std::vector<ReplaySample> ReadReplayJoints(const std::string& path) {
-  const CsvTable table = ReadCsv(path);
-  const char* names[] = {"t", "status", "l1", "l2", "l3", "t6", "m5", "m6"};
-  int col[8];
-  for (int k = 0; k < 8; ++k) col[k] = table.RequireColumn(names[k]);
   std::vector<ReplaySample> out;
-  for (const CsvRow& row : table.rows) {
+  for (const replay::ReplayJointsSample& r : replay::ReadReplayJoints(path)) {
     ReplaySample s;
-    s.t = table.Number(row, col[0]);
-    s.status = row.fields[col[1]];
-    if (!out.empty() && s.t <= out.back().t) {
-      table.Fail(row, col[0], fmt::format("time {} does not increase", s.t));
-    }
-    const auto num = [&](int k) {
-      return row.fields[col[k]] == "nan" ? std::nan("") : table.Number(row, col[k]);
-    };
-    s.q.l = {num(2), num(3), num(4)};
-    s.q.t6 = num(5);
-    s.q.m5 = num(6);
-    s.q.m6 = num(7);
+    s.t = r.t;
+    s.status = r.status;
+    s.q.l = r.q.l;
+    s.q.t6 = r.q.t[5];
+    s.q.m5 = r.q.m5;
+    s.q.m6 = r.q.m6;
     out.push_back(s);
   }
-  if (out.empty()) throw InputError(path, 0, 0, "no samples");
   return out;
 }
 
@@ -83,8 +76,6 @@ void DrawTrace(const Trace& trace, mjvScene* scn) {
     g->category = mjCAT_DECOR;
   }
 }
-
-std::string Stem(const std::string& path) { return std::filesystem::path(path).stem().string(); }
 
 // The trial name(s) from DIR/report.json for the video title; the folder's
 // name when the report has none.

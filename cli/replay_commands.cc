@@ -8,6 +8,7 @@
 #include "replay/dynamic_replay.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -55,7 +56,19 @@ void AddCommonOptions(CLI::App* cmd, CommonArgs* a) {
   cmd->add_option("--format", a->format, "Input format: auto (by file name), rtwin, jigsaws, dlfd")
       ->capture_default_str();
   cmd->add_option("--rate", a->rate,
-                  "Sample rate (Hz) of formats without time stamps (default: jigsaws 30, dlfd 20)");
+                  "Sample rate (Hz) of formats without time stamps (default: jigsaws 30, dlfd 20)")
+      ->check(
+          [](const std::string& text) {
+            // Given, it must be a positive finite number: 0 and nan used
+            // to fall back to the default silently.
+            char* end = nullptr;
+            const double x = std::strtod(text.c_str(), &end);
+            if (end == text.c_str() || *end != '\0' || !(x > 0) || !std::isfinite(x)) {
+              return std::string("must be a positive number of Hz");
+            }
+            return std::string();
+          },
+          "RATE > 0");
   cmd->add_option("--placement", a->placement,
                   "Placement JSON (docs/replay.md): X_SX, ports X_SF, tool offsets, streams, "
                   "limits; default: the training box, tracker frame = S");

@@ -7,6 +7,7 @@
 #       rtwin of that build (or of build/), then runs each target (all by default) for
 #       SECONDS (default 600), niced, one at a time; prints executions and
 #       crashes per target. Crash inputs land in DIR/fuzz/artifacts/.
+#   scripts/fuzz.sh --no-build ...: the same with the targets as built.
 #   scripts/fuzz.sh --corpus-only [--build DIR] TARGET...
 #       runs each target once over its corpus (what CTest's fuzz.* tests do).
 #
@@ -18,12 +19,14 @@ src=$(pwd)
 time_s=600
 build=build-asan
 corpus_only=0
+no_build=0
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --time) time_s=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --corpus-only) corpus_only=1; shift ;;
+    --no-build) no_build=1; shift ;;
     -h|--help) sed -n 2,16p "$0"; exit 0 ;;
     *) targets+=("$1"); shift ;;
   esac
@@ -32,7 +35,7 @@ all=(rtwin_trial jigsaws dlfd joints_csv geometry_json placement_json recording 
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 case "$build" in /*) ;; *) build="$src/$build" ;; esac
 
-if [ $corpus_only -eq 0 ]; then
+if [ $corpus_only -eq 0 ] && [ $no_build -eq 0 ]; then
   if [ ! -f "$build/CMakeCache.txt" ]; then
     bash scripts/test.sh --sanitize --configure-only --build "$build"
   fi

@@ -303,6 +303,13 @@ TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
   r = Rtwin(fmt::format("replay '{0}/name_\xFF.csv' --no-plots --out {0}/utf8", dir));
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(Report(dir + "/utf8")["trials"][0]["name"], "name_\xEF\xBF\xBD");
+  // --rate 0 or nan used to be taken as 30 Hz.
+  for (const char* rate : {"0", "nan", "-3"}) {
+    r = Rtwin(fmt::format("replay {0}/good.csv --rate {1} --no-plots --out {0}/rate", dir, rate));
+    EXPECT_EQ(r.status, 2) << rate;
+    EXPECT_NE(r.err.find("must be a positive number of Hz"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/rate"));
   // The folder holds one complete set and no temporaries.
   for (const auto& e : fs::directory_iterator(dir)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();

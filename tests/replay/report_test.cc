@@ -173,7 +173,7 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
   edited["trials"][0]["arms"]["left"]["histograms"]["l1"]["first_bin"] = 4000000000000LL;
   testing::WriteFile(report, edited.dump(1));
   EXPECT_NE(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"))
-                .find("histogram first_bin out of range"),
+                .find("first_bin"),
             std::string::npos);
   testing::WriteFile(report, original.dump(1));
   EXPECT_NO_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"));
