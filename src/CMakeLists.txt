@@ -4,13 +4,17 @@ add_library(rtw_core
   csv.cc
   demand.cc
   demo_trajectory.cc
+  errors.cc
   geometry.cc
   geometry_io.cc
   gross_stage_workspace.cc
+  input_file.cc
   json_file.cc
   kinematics.cc
   kinematics_jets_a.cc
   kinematics_jets_b.cc
+  output.cc
+  text.cc
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)

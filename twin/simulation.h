@@ -30,6 +30,12 @@ struct ArmTrajectory {
 
 ServoTarget SampleTrajectory(const ArmTrajectory& trajectory, double t);
 
+// Limits of ReadJointTrajectories: samples at 0..kMaxTrajectoryTime s (the
+// longest `sim --duration`), at most kMaxSampleGap s apart, so that a typo
+// such as t = 1e6 is an error instead of a run that never ends.
+inline constexpr double kMaxTrajectoryTime = 3600.0;
+inline constexpr double kMaxSampleGap = 60.0;
+
 // Follows one joint trajectory per arm, in the loop's arm order.
 class TrajectoryController : public Controller {
  public:
