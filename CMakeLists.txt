@@ -36,6 +36,7 @@ add_subdirectory(twin)
 add_subdirectory(replay)
 add_subdirectory(calibration)
 add_subdirectory(media)
+add_subdirectory(haptics)
 
 # The thin command-line front end: build/rtwin.
 add_executable(rtwin

@@ -1,0 +1,13 @@
+# rtw::haptics: thesis ch. 5-6. The four haptic paradigms with SNR and lag,
+# lumped element and linear FEM meshes, LEM constants from the FEM element,
+# linearised mesh models, balanced reduction (rtw::control), local models and
+# the multirate haptic loop (docs/haptics.md).
+add_library(rtw_haptics
+  fem.cc
+  lem.cc
+  lem_from_fem.cc
+  linear_model.cc
+  paradigms.cc)
+add_library(rtw::haptics ALIAS rtw_haptics)
+target_include_directories(rtw_haptics PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen PRIVATE rtw_warnings)
