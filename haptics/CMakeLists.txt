@@ -8,6 +8,7 @@ add_library(rtw_haptics
   lem_from_fem.cc
   linear_model.cc
   local_model.cc
+  multirate.cc
   paradigms.cc)
 add_library(rtw::haptics ALIAS rtw_haptics)
 target_include_directories(rtw_haptics PUBLIC "${PROJECT_SOURCE_DIR}")
