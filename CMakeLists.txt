@@ -44,9 +44,11 @@ add_executable(rtwin
   src/cli/main.cc
   src/cli/csv_commands.cc
   src/cli/demo_command.cc
-  src/cli/geometry_command.cc)
-target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::media mujoco::mujoco CLI11::CLI11
+  src/cli/geometry_command.cc
+  cli/haptics_commands.cc)
+target_link_libraries(rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::media rtw::haptics mujoco::mujoco CLI11::CLI11
                       fmt::fmt rtw_warnings)
+target_compile_definitions(rtwin PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(rtwin PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}"
   BUILD_RPATH "${MuJoCo_LIBRARY_DIR}")

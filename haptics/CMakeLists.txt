@@ -9,7 +9,8 @@ add_library(rtw_haptics
   linear_model.cc
   local_model.cc
   multirate.cc
-  paradigms.cc)
+  paradigms.cc
+  reduction.cc)
 add_library(rtw::haptics ALIAS rtw_haptics)
 target_include_directories(rtw_haptics PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen PRIVATE rtw_warnings)
+target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control PRIVATE rtw_warnings)

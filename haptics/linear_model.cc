@@ -6,6 +6,7 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "control/state_space.h"
 #include "haptics/lem_from_fem.h"
 
 namespace rtw::haptics {
@@ -87,21 +88,14 @@ TissueLti LinearizeLem(const LemMesh& mesh, const Eigen::VectorXd& x0, const std
 std::vector<Eigen::MatrixXcd> FrequencyResponse(const TissueLti& g, const std::vector<double>& w) {
   std::vector<Eigen::MatrixXcd> out;
   const std::complex<double> j(0, 1);
+  const Eigen::MatrixXcd E = g.E.cast<std::complex<double>>();
   if (g.states() == 0) {
-    for (double wi : w) out.push_back(g.D.cast<std::complex<double>>() + j * wi * g.E.cast<std::complex<double>>());
+    for (double wi : w) out.push_back(g.D.cast<std::complex<double>>() + j * wi * E);
     return out;
   }
-  Eigen::EigenSolver<Eigen::MatrixXd> es(g.A);
-  const Eigen::MatrixXcd V = es.eigenvectors();
-  const Eigen::VectorXcd lam = es.eigenvalues();
-  Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
-  const Eigen::MatrixXcd CV = g.C.cast<std::complex<double>>() * V;
-  const Eigen::MatrixXcd ViB = lu.solve(g.B.cast<std::complex<double>>());
-  for (double wi : w) {
-    const Eigen::VectorXcd d = (j * wi - lam.array()).inverse();
-    out.push_back(CV * d.asDiagonal() * ViB + g.D.cast<std::complex<double>>() +
-                  j * wi * g.E.cast<std::complex<double>>());
-  }
+  // rtw::control: one Hessenberg reduction, then O(n^2) per frequency.
+  const control::FrequencyResponse fr(control::StateSpace(g.A, g.B, g.C, g.D));
+  for (double wi : w) out.push_back(fr.AtFrequency(wi) + j * wi * E);
   return out;
 }
 

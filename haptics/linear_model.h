@@ -45,8 +45,8 @@ TissueLti LinearModelFromMatrices(int dim, const Eigen::MatrixXd& K, const Eigen
                                   const Eigen::VectorXd& mass, const std::vector<bool>& fixed,
                                   const std::vector<int>& contact);
 
-// G(j w) = C (j w I - A)^-1 B + D + j w E for each w (rad/s), through one
-// eigendecomposition of A (A must be diagonalisable, as for damped meshes).
+// G(j w) = C (j w I - A)^-1 B + D + j w E for each w (rad/s), through
+// rtw::control's Hessenberg frequency response.
 std::vector<Eigen::MatrixXcd> FrequencyResponse(const TissueLti& g, const std::vector<double>& w);
 // Same, by a direct solve of the second-order equations of the mesh (the
 // independent check of the state-space form).

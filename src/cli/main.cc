@@ -8,6 +8,7 @@
 #include <mujoco/mujoco.h>
 
 #include "calibration/calibration_commands.h"
+#include "cli/haptics_commands.h"
 #include "media/media_commands.h"
 #include "replay/replay_commands.h"
 #include "src/cli/commands.h"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddTwinCommands(&app);
   rtw::cli::AddCalibrationCommands(&app);
   rtw::cli::AddMediaCommands(&app);
+  rtw::cli::AddHapticsCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,122 @@
+// rtwin haptics ... and rtwin tissue lem-from-fem, end to end.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/test_support.h"
+
+namespace rtw {
+namespace {
+
+using nlohmann::json;
+using testing::RunRtwin;
+
+json ReadJson(const std::string& path) {
+  std::ifstream f(path);
+  EXPECT_TRUE(f.good()) << path;
+  return json::parse(f);
+}
+
+std::string Dir(const std::string& name) {
+  const std::string d = ::testing::TempDir() + "haptics_cli_" + name + "_" + std::to_string(getpid());
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+TEST(TissueCli, LemFromFemPrintsTheClosedForm) {
+  const auto r = RunRtwin("tissue lem-from-fem --young 10000 --poisson 0.3 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json j = json::parse(r.out);
+  const double E = 1e4, nu = 0.3, lambda = E * nu / ((1 + nu) * (1 - 2 * nu)), mu = E / (2 * (1 + nu));
+  EXPECT_NEAR(j["k_edge"].get<double>(), lambda / 3 + mu / 2, 1e-9);
+  EXPECT_NEAR(j["k_diag"].get<double>(), 5 * lambda / 12 + 3 * mu / 4, 1e-9);
+  EXPECT_GT(j["rel_error_fro"].get<double>(), 0.0);
+  const auto text = RunRtwin("tissue lem-from-fem --young 10000 --poisson 0.3 --plane stress");
+  ASSERT_EQ(text.status, 0);
+  EXPECT_NE(text.out.find("k_edge"), std::string::npos);
+}
+
+TEST(TissueCli, BadMaterialExitsTwo) {
+  auto r = RunRtwin("tissue lem-from-fem --young 10000 --poisson 0.5");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("poisson"), std::string::npos) << r.err;
+  r = RunRtwin("tissue lem-from-fem --young -1 --poisson 0.3");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("young"), std::string::npos) << r.err;
+}
+
+TEST(HapticsCli, ParadigmsReportAndPlot) {
+  const std::string d = Dir("paradigms");
+  const auto r = RunRtwin("haptics paradigms --out " + d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json j = ReadJson(d + "/report.json");
+  for (const char* p : {"ideal", "zoh", "lpf", "local_tangent"}) {
+    ASSERT_TRUE(j["paradigms"].contains(p)) << p;
+    EXPECT_TRUE(j["paradigms"][p]["snr_db"].is_number());
+    EXPECT_TRUE(j["paradigms"][p]["lag_ms"].is_number());
+  }
+  EXPECT_GT(j["paradigms"]["local_tangent"]["snr_db"].get<double>(), j["paradigms"]["zoh"]["snr_db"].get<double>());
+  EXPECT_TRUE(std::filesystem::exists(d + "/paradigms.png")) << r.err;
+}
+
+TEST(HapticsCli, ParadigmsSweepAndBadRate) {
+  const std::string d = Dir("sweep");
+  auto r = RunRtwin("haptics paradigms --sweep --no-plots --duration 2 --out " + d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_GE(ReadJson(d + "/report.json")["sweep"].size(), 5u);
+  const std::string bad = Dir("bad_rate");
+  r = RunRtwin("haptics paradigms --model-rate 5000 --out " + bad);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("model_rate_hz"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(bad + "/report.json"));
+}
+
+TEST(HapticsCli, ReduceSmallSlab) {
+  const std::string d = Dir("reduce");
+  const auto r = RunRtwin("haptics reduce --mesh 6x6 --width 0.05 --order 12 --no-plots --out " + d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json j = ReadJson(d + "/report.json");
+  EXPECT_EQ(j["full_order"].get<int>(), 4 * (5 * 6 - 1));
+  EXPECT_EQ(j["reduced_order"].get<int>(), 12);
+  EXPECT_LE(j["hinf_error"].get<double>(), j["error_bound"].get<double>() * (1 + 1e-6));
+  EXPECT_GT(j["hinf_error"].get<double>(), 0.0);
+  const json full = ReadJson(d + "/full.json"), red = ReadJson(d + "/reduced.json");
+  EXPECT_EQ(full["A"].size(), 116u);
+  EXPECT_EQ(red["A"].size(), 12u);
+  EXPECT_EQ(red["B"][0].size(), 2u);
+  EXPECT_EQ(ReadJson(d + "/states.json")["states"].size(), 12u);
+}
+
+TEST(HapticsCli, BadMeshExitsTwo) {
+  const std::string d = Dir("badmesh");
+  auto r = RunRtwin("haptics reduce --mesh 5x6 --out " + d);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--mesh"), std::string::npos) << r.err;
+  r = RunRtwin("haptics reduce --mesh twelve --out " + d);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_FALSE(std::filesystem::exists(d + "/report.json"));
+}
+
+TEST(HapticsCli, LocalAndMultirateSmallSlab) {
+  const std::string d = Dir("local");
+  auto r = RunRtwin("haptics local --mesh 6x6 --width 0.05 --no-plots --out " + d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json l = ReadJson(d + "/report.json");
+  EXPECT_EQ(l["local_fixed"]["states"].get<int>(), 20);
+  EXPECT_EQ(l["reduced_same_order"]["states"].get<int>(), 20);
+  const std::string m = Dir("multirate");
+  r = RunRtwin("haptics multirate --mesh 6x6 --width 0.05 --model-rate 20 --duration 0.5 --no-plots --out " + m);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json j = ReadJson(m + "/report.json");
+  for (const char* p : {"zoh", "lpf", "local", "reduced"}) ASSERT_TRUE(j["paradigms"].contains(p)) << p;
+  EXPECT_GT(j["paradigms"]["local"]["snr_db"].get<double>(), j["paradigms"]["zoh"]["snr_db"].get<double>());
+  r = RunRtwin("haptics multirate --paradigm fast --out " + m);
+  EXPECT_EQ(r.status, 2);
+}
+
+}  // namespace
+}  // namespace rtw

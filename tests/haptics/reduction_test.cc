@@ -1,0 +1,64 @@
+#include "haptics/reduction.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "haptics/local_model.h"
+
+namespace rtw::haptics {
+namespace {
+
+TEST(Reduction, ChainKeepsTheBoundAndTheHankelLowerBound) {
+  const LemMesh c = Chain(3, 0.01, 100, 0.3);
+  const TissueLti g = LinearizeLem(c, c.RestVector(), {0});
+  const Reduction exact = ReduceBalanced(g, 6, 0);
+  EXPECT_LT(exact.hinf_error, 1e-8 * exact.hinf_full);
+  const Reduction r = ReduceBalanced(g, 2, 0);
+  ASSERT_EQ(r.reduced.states(), 2);
+  ASSERT_EQ(r.hsv.size(), 6u);
+  EXPECT_NEAR(r.error_bound, 2 * (r.hsv[2] + r.hsv[3] + r.hsv[4] + r.hsv[5]), 1e-12);
+  EXPECT_LE(r.hinf_error, r.error_bound * (1 + 1e-9));
+  EXPECT_GE(r.hinf_error, r.hsv[2] * (1 - 1e-6));
+  EXPECT_TRUE(r.reduced.E.isApprox(g.E));
+}
+
+TEST(Reduction, SlabReducesToALocalLowOrderModel) {
+  SlabOptions o;
+  o.nx = 8;
+  o.ny = 8;
+  o.width_m = 0.08;
+  const Slab s = MakeSlab(o);
+  const TissueLti g = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
+  ASSERT_EQ(g.states(), 4 * (7 * 8 - 1));
+  const Reduction r = ReduceBalanced(g, 0, 1e-3);
+  EXPECT_LT(r.reduced.states(), g.states() / 4);
+  EXPECT_LE(r.error_bound, 1e-3 * r.hinf_full);
+  EXPECT_LE(r.hinf_error, r.error_bound * (1 + 1e-6));
+  // Thesis Fig. 6.6: the reduced states are local. The shape of the dominant
+  // one (its displacement part) peaks next to the instrument and decays
+  // with depth.
+  const int nq = g.states() / 2;
+  std::vector<double> w(s.mesh.num_nodes(), 0.0);
+  for (int k = 0; k < nq; ++k) w[g.state_node[k]] += r.shapes(k, 0) * r.shapes(k, 0);
+  const auto peak = std::max_element(w.begin(), w.end()) - w.begin();
+  const auto near = NodesWithinHops(s.mesh, s.contact, 1);
+  EXPECT_NE(std::find(near.begin(), near.end(), peak), near.end());
+  const int mid = o.nx / 2, stride = o.nx + 1;
+  for (int j = o.ny - 1; j > 1; --j) EXPECT_GT(w[mid + stride * j], w[mid + stride * (j - 1)]);
+  EXPECT_GT(w[mid + stride * (o.ny - 1)], 25 * w[mid + stride]);
+}
+
+TEST(Reduction, HinfErrorNeedsTheSameDerivativeTerm) {
+  const LemMesh c = Chain(3, 0.01, 100, 0.3);
+  const TissueLti g = LinearizeLem(c, c.RestVector(), {0});
+  TissueLti h = g;
+  h.E(0, 0) *= 2;
+  EXPECT_TRUE(std::isinf(HinfError(g, h)));
+  EXPECT_LT(HinfError(g, g), 1e-12);
+  EXPECT_THROW(ReduceBalanced(g, 7, 0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rtw::haptics
