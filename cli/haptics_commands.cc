@@ -615,7 +615,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
   struct Args {
     SlabArgs slab;
     haptics::MultirateOptions o;
-    std::string paradigm = "all", out;
+    std::string paradigm = "all", out, local_kind = "fixed";
     int layers = 1, order = 20;
     bool no_plots = false;
   };
@@ -628,6 +628,9 @@ void AddMultirate(CLI::App* haptics_cmd) {
       ->check(CLI::IsMember({"zoh", "lpf", "local", "reduced", "all"}))
       ->capture_default_str();
   cmd->add_option("--layers", a->layers, "Layers of the local model")->check(CLI::Range(1, 20))->capture_default_str();
+  cmd->add_option("--local-kind", a->local_kind, "fixed (Fig. 6.8) | scaled (Fig. 6.10)")
+      ->check(CLI::IsMember({"fixed", "scaled"}))
+      ->capture_default_str();
   cmd->add_option("--order", a->order, "Order of the reduced model (balanced truncation at rest)")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
@@ -644,7 +647,8 @@ void AddMultirate(CLI::App* haptics_cmd) {
         a->paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"}
                              : std::vector<std::string>{a->paradigm};
     haptics::MultirateOptions o = a->o;
-    o.local = SlabLocalOptions(s, a->layers, haptics::LocalKind::kFixed);
+    o.local = SlabLocalOptions(s, a->layers,
+                               a->local_kind == "scaled" ? haptics::LocalKind::kScaled : haptics::LocalKind::kFixed);
     try {
       haptics::ValidateMultirateOptions(o);
     } catch (const std::invalid_argument& e) {
@@ -699,6 +703,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
                    {"haptic_rate_hz", o.haptic_rate_hz},
                    {"model_rate_hz", o.model_rate_hz},
                    {"local_layers", a->layers},
+                   {"local_kind", a->local_kind},
                    {"stimulus", fmt::format("indentation r(t) ({} + {} sin 2 pi {} t) m, tangential {} sin(2 pi {} t) m",
                                             o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m,
                                             0.7 * o.frequency_hz)},

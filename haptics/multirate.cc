@@ -31,50 +31,56 @@ Eigen::VectorXd ContactForce(const LemMesh& mesh, int contact, const LemState& s
   return f;
 }
 
-Eigen::VectorXd StepLem(const LemMesh& mesh, int contact, const Eigen::VectorXd& p_contact, double h,
-                        LemState* s) {
-  const int dim = mesh.dim, n = mesh.num_nodes();
+namespace {
+
+// The step with fixed-size node blocks (no allocation per spring).
+template <int Dim>
+Eigen::VectorXd StepLemFixed(const LemMesh& mesh, int contact, const Eigen::VectorXd& p_contact, double h,
+                             LemState* s) {
+  using Vec = Eigen::Matrix<double, Dim, 1>;
+  using Mat = Eigen::Matrix<double, Dim, Dim>;
+  const int n = mesh.num_nodes();
   // dof -> free index (>= 0), or -1 fixed, -2 contact.
-  std::vector<int> idx(dim * n);
+  std::vector<int> idx(Dim * n);
   int nf = 0;
   for (int i = 0; i < n; ++i)
-    for (int a = 0; a < dim; ++a) idx[dim * i + a] = mesh.fixed[i] ? -1 : (i == contact ? -2 : nf++);
-  const Eigen::VectorXd dxc = p_contact - s->x.segment(dim * contact, dim);
-  const Eigen::VectorXd vc_new = dxc / h;
-  const Eigen::VectorXd dvc = vc_new - s->v.segment(dim * contact, dim);
+    for (int a = 0; a < Dim; ++a) idx[Dim * i + a] = mesh.fixed[i] ? -1 : (i == contact ? -2 : nf++);
+  const Vec dxc = p_contact - s->x.template segment<Dim>(Dim * contact);
+  const Vec vc_new = dxc / h;
+  const Vec dvc = vc_new - s->v.template segment<Dim>(Dim * contact);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nf);
   std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(mesh.springs.size() * 4 * dim * dim + nf);
+  trip.reserve(mesh.springs.size() * 4 * Dim * Dim + nf);
   for (int i = 0; i < n; ++i)
-    for (int a = 0; a < dim; ++a)
-      if (idx[dim * i + a] >= 0) trip.emplace_back(idx[dim * i + a], idx[dim * i + a], mesh.mass(i));
-  Eigen::MatrixXd I = Eigen::MatrixXd::Identity(dim, dim);
+    for (int a = 0; a < Dim; ++a)
+      if (idx[Dim * i + a] >= 0) trip.emplace_back(idx[Dim * i + a], idx[Dim * i + a], mesh.mass(i));
   for (const Spring& sp : mesh.springs) {
-    Eigen::VectorXd e = s->x.segment(dim * sp.j, dim) - s->x.segment(dim * sp.i, dim);
+    Vec e = s->x.template segment<Dim>(Dim * sp.j) - s->x.template segment<Dim>(Dim * sp.i);
     const double len = e.norm();
     e /= len;
-    const Eigen::VectorXd vi = s->v.segment(dim * sp.i, dim), vj = s->v.segment(dim * sp.j, dim);
-    const Eigen::VectorXd fi = (sp.k * (len - sp.rest) + sp.b * e.dot(vj - vi)) * e;
+    const Vec vi = s->v.template segment<Dim>(Dim * sp.i), vj = s->v.template segment<Dim>(Dim * sp.j);
+    const Vec fi = (sp.k * (len - sp.rest) + sp.b * e.dot(vj - vi)) * e;
     const double r = sp.rest / len;
-    const Eigen::MatrixXd Kb = sp.k * ((1 - r) * I + r * e * e.transpose());
-    const Eigen::MatrixXd Cb = sp.b * e * e.transpose();
-    const Eigen::MatrixXd Sb = h * Cb + h * h * Kb;  // block of M + h C + h^2 K
+    const Mat eet = e * e.transpose();
+    const Mat Kb = sp.k * ((1 - r) * Mat::Identity() + r * eet);
+    const Mat Cb = sp.b * eet;
+    const Mat Sb = h * Cb + h * h * Kb;  // block of M + h C + h^2 K
     // K_ii += Kb, K_jj += Kb, K_ij -= Kb, K_ji -= Kb (same for C, S).
     const int nodes[2] = {sp.i, sp.j};
     for (int p = 0; p < 2; ++p) {
       const int a = nodes[p];
-      for (int r1 = 0; r1 < dim; ++r1) {
-        const int row = idx[dim * a + r1];
+      for (int r1 = 0; r1 < Dim; ++r1) {
+        const int row = idx[Dim * a + r1];
         if (row < 0) continue;
         rhs(row) += h * (p == 0 ? fi(r1) : -fi(r1));
         for (int q = 0; q < 2; ++q) {
           const int c = nodes[q];
           const double sign = p == q ? 1.0 : -1.0;
-          for (int c1 = 0; c1 < dim; ++c1) {
-            const int col = idx[dim * c + c1];
+          for (int c1 = 0; c1 < Dim; ++c1) {
+            const int col = idx[Dim * c + c1];
             if (col >= 0) {
               trip.emplace_back(row, col, sign * Sb(r1, c1));
-              rhs(row) -= h * h * sign * Kb(r1, c1) * s->v(dim * c + c1);
+              rhs(row) -= h * h * sign * Kb(r1, c1) * s->v(Dim * c + c1);
             } else if (col == -2) {
               rhs(row) -= h * sign * (Kb(r1, c1) * dxc(c1) + Cb(r1, c1) * dvc(c1));
             }
@@ -88,15 +94,28 @@ Eigen::VectorXd StepLem(const LemMesh& mesh, int contact, const Eigen::VectorXd&
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(S);
   if (ldlt.info() != Eigen::Success) throw std::runtime_error("StepLem: factorisation failed");
   const Eigen::VectorXd dv = ldlt.solve(rhs);
-  for (int d = 0; d < dim * n; ++d) {
+  for (int d = 0; d < Dim * n; ++d) {
     if (idx[d] >= 0) {
       s->v(d) += dv(idx[d]);
       s->x(d) += h * s->v(d);
     }
   }
-  s->x.segment(dim * contact, dim) = p_contact;
-  s->v.segment(dim * contact, dim) = vc_new;
+  s->x.template segment<Dim>(Dim * contact) = p_contact;
+  s->v.template segment<Dim>(Dim * contact) = vc_new;
   return ContactForce(mesh, contact, *s);
+}
+
+}  // namespace
+
+Eigen::VectorXd StepLem(const LemMesh& mesh, int contact, const Eigen::VectorXd& p_contact, double h,
+                        LemState* s) {
+  if (p_contact.size() != mesh.dim) throw std::invalid_argument("StepLem: contact position of the wrong size");
+  switch (mesh.dim) {
+    case 1: return StepLemFixed<1>(mesh, contact, p_contact, h, s);
+    case 2: return StepLemFixed<2>(mesh, contact, p_contact, h, s);
+    case 3: return StepLemFixed<3>(mesh, contact, p_contact, h, s);
+  }
+  throw std::invalid_argument("StepLem: dim must be 1, 2 or 3");
 }
 
 MultirateParadigm ParseMultirateParadigm(const std::string& s) {
