@@ -359,7 +359,8 @@ void AddParadigms(CLI::App* haptics_cmd) {
         {"paradigms", ParadigmTable(run)}};
     json sweep_plot;
     if (a->sweep) {
-      std::vector<double> rates = {2, 5, 10, 20, 50, 100, 200, 500, 1000};
+      // From 5 Hz: below twice the stimulus frequency the hold aliases and the lag is ambiguous.
+      std::vector<double> rates = {5, 10, 20, 50, 100, 200, 500, 1000};
       json rows = json::array();
       sweep_plot = {{"model_rate_hz", json::array()}, {"snr_db", json::object()}, {"lag_ms", json::object()}};
       for (double r : rates) {
