@@ -147,4 +147,102 @@ Eigen::VectorXd SolveWithPrescribed(const Eigen::MatrixXd& K, const Eigen::Vecto
   return u;
 }
 
+namespace {
+
+constexpr double kHx[8] = {-1, 1, 1, -1, -1, 1, 1, -1};
+constexpr double kHy[8] = {-1, -1, 1, 1, -1, -1, 1, 1};
+constexpr double kHz[8] = {-1, -1, -1, -1, 1, 1, 1, 1};
+
+double HexStrainDisplacement(const Eigen::Matrix<double, 3, 8>& X, double xi, double eta, double zeta,
+                             Eigen::Matrix<double, 6, 24>* B) {
+  Eigen::Matrix<double, 3, 8> dN;
+  for (int a = 0; a < 8; ++a) {
+    dN(0, a) = 0.125 * kHx[a] * (1 + kHy[a] * eta) * (1 + kHz[a] * zeta);
+    dN(1, a) = 0.125 * kHy[a] * (1 + kHx[a] * xi) * (1 + kHz[a] * zeta);
+    dN(2, a) = 0.125 * kHz[a] * (1 + kHx[a] * xi) * (1 + kHy[a] * eta);
+  }
+  const Eigen::Matrix3d J = dN * X.transpose();
+  const double det = J.determinant();
+  if (!(det > 0)) throw std::domain_error("hex element inverted or degenerate (det J <= 0)");
+  const Eigen::Matrix<double, 3, 8> d = J.inverse() * dN;
+  B->setZero();
+  for (int a = 0; a < 8; ++a) {
+    const int c = 3 * a;
+    (*B)(0, c) = d(0, a);
+    (*B)(1, c + 1) = d(1, a);
+    (*B)(2, c + 2) = d(2, a);
+    (*B)(3, c) = d(1, a);
+    (*B)(3, c + 1) = d(0, a);
+    (*B)(4, c + 1) = d(2, a);
+    (*B)(4, c + 2) = d(1, a);
+    (*B)(5, c) = d(2, a);
+    (*B)(5, c + 2) = d(0, a);
+  }
+  return det;
+}
+
+}  // namespace
+
+Eigen::Matrix<double, 6, 6> ElasticityMatrix3D(double young, double poisson) {
+  if (!std::isfinite(young) || young <= 0) throw std::invalid_argument("young: must be > 0 Pa");
+  if (!std::isfinite(poisson) || poisson <= -1 || poisson >= 0.5) {
+    throw std::invalid_argument("poisson: must be in (-1, 0.5) in 3-D");
+  }
+  const Lame l = LameFromYoung(young, poisson);
+  Eigen::Matrix<double, 6, 6> D = Eigen::Matrix<double, 6, 6>::Zero();
+  D.topLeftCorner<3, 3>().setConstant(l.lambda);
+  for (int i = 0; i < 3; ++i) D(i, i) += 2 * l.mu;
+  for (int i = 3; i < 6; ++i) D(i, i) = l.mu;
+  return D;
+}
+
+Eigen::Matrix<double, 24, 24> Hex8Stiffness(const Eigen::Matrix<double, 3, 8>& X,
+                                            const Eigen::Matrix<double, 6, 6>& D) {
+  Eigen::Matrix<double, 24, 24> K = Eigen::Matrix<double, 24, 24>::Zero();
+  const double g = 1.0 / std::sqrt(3.0);
+  Eigen::Matrix<double, 6, 24> B;
+  for (double xi : {-g, g})
+    for (double eta : {-g, g})
+      for (double zeta : {-g, g}) {
+        const double det = HexStrainDisplacement(X, xi, eta, zeta, &B);
+        K += det * B.transpose() * D * B;
+      }
+  return K;
+}
+
+Eigen::Matrix<double, 6, 1> Hex8Strain(const Eigen::Matrix<double, 3, 8>& X,
+                                       const Eigen::Matrix<double, 24, 1>& u, double xi, double eta,
+                                       double zeta) {
+  Eigen::Matrix<double, 6, 24> B;
+  HexStrainDisplacement(X, xi, eta, zeta, &B);
+  return B * u;
+}
+
+Eigen::MatrixXd AssembleStiffness3D(const FemMesh3D& mesh, const Eigen::Matrix<double, 6, 6>& D) {
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(mesh.num_dofs(), mesh.num_dofs());
+  for (const auto& h : mesh.hexes) {
+    Eigen::Matrix<double, 3, 8> X;
+    for (int a = 0; a < 8; ++a) X.col(a) = mesh.nodes.col(h[a]);
+    const auto Ke = Hex8Stiffness(X, D);
+    for (int a = 0; a < 8; ++a)
+      for (int b = 0; b < 8; ++b) K.block<3, 3>(3 * h[a], 3 * h[b]) += Ke.block<3, 3>(3 * a, 3 * b);
+  }
+  return K;
+}
+
+FemMesh3D GridFem3D(int nx, int ny, int nz, double h) {
+  FemMesh3D m;
+  m.nodes.resize(3, (nx + 1) * (ny + 1) * (nz + 1));
+  auto id = [&](int i, int j, int l) { return i + (nx + 1) * (j + (ny + 1) * l); };
+  for (int l = 0; l <= nz; ++l)
+    for (int j = 0; j <= ny; ++j)
+      for (int i = 0; i <= nx; ++i) m.nodes.col(id(i, j, l)) << i * h, j * h, l * h;
+  for (int l = 0; l < nz; ++l)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        m.hexes.push_back({id(i, j, l), id(i + 1, j, l), id(i + 1, j + 1, l), id(i, j + 1, l),
+                           id(i, j, l + 1), id(i + 1, j, l + 1), id(i + 1, j + 1, l + 1), id(i, j + 1, l + 1)});
+  return m;
+}
+
 }  // namespace rtw::haptics

@@ -52,6 +52,25 @@ Eigen::VectorXd SolveWithPrescribed(const Eigen::MatrixXd& K, const Eigen::Vecto
                                     const std::vector<int>& prescribed,
                                     const Eigen::VectorXd& values);
 
+// 3-D: isotropic D (6x6), strain = [e_xx, e_yy, e_zz, g_xy, g_yz, g_zx].
+Eigen::Matrix<double, 6, 6> ElasticityMatrix3D(double young, double poisson);
+// Eight-node trilinear hexahedron, 2x2x2 Gauss. Nodes X (3x8): bottom face
+// counter-clockwise seen from +z, then the top face in the same order.
+// Throws std::domain_error for an inverted element.
+Eigen::Matrix<double, 24, 24> Hex8Stiffness(const Eigen::Matrix<double, 3, 8>& X,
+                                            const Eigen::Matrix<double, 6, 6>& D);
+Eigen::Matrix<double, 6, 1> Hex8Strain(const Eigen::Matrix<double, 3, 8>& X,
+                                       const Eigen::Matrix<double, 24, 1>& u, double xi, double eta,
+                                       double zeta);
+struct FemMesh3D {
+  Eigen::MatrixXd nodes;                  // 3 x n, m
+  std::vector<std::array<int, 8>> hexes;  // node ids in Hex8 order
+  int num_dofs() const { return 3 * static_cast<int>(nodes.cols()); }
+};
+Eigen::MatrixXd AssembleStiffness3D(const FemMesh3D& mesh, const Eigen::Matrix<double, 6, 6>& D);
+// A regular nx x ny x nz grid of cubes of side h; node i + (nx+1)(j + (ny+1) l).
+FemMesh3D GridFem3D(int nx, int ny, int nz, double h);
+
 }  // namespace rtw::haptics
 
 #endif  // RTW_HAPTICS_FEM_H_

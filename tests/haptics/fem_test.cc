@@ -125,5 +125,43 @@ TEST(Fem, RejectsBadMaterial) {
   EXPECT_THROW(ElasticityMatrix(NAN, 0.3, Plane::kStress), std::invalid_argument);
 }
 
+TEST(Hex8, PatchTestAndRigidBodyModes) {
+  FemMesh3D m = GridFem3D(2, 2, 2, 1.0);
+  m.nodes.col(13) << 1.1, 0.93, 1.07;  // the interior node
+  const auto D = ElasticityMatrix3D(1e4, 0.3);
+  const Eigen::MatrixXd K = AssembleStiffness3D(m, D);
+  Eigen::Matrix3d G;
+  G << 1e-3, 2e-4, -3e-4, 5e-4, -4e-4, 1e-4, -2e-4, 3e-4, 6e-4;
+  const int n = static_cast<int>(m.nodes.cols());
+  Eigen::VectorXd exact(3 * n), values(3 * (n - 1));
+  std::vector<int> pre;
+  int c = 0;
+  for (int i = 0; i < n; ++i) {
+    exact.segment<3>(3 * i) = G * m.nodes.col(i);
+    if (i == 13) continue;
+    for (int d = 0; d < 3; ++d) {
+      pre.push_back(3 * i + d);
+      values(c++) = exact(3 * i + d);
+    }
+  }
+  const Eigen::VectorXd u = SolveWithPrescribed(K, Eigen::VectorXd::Zero(3 * n), pre, values);
+  EXPECT_LT((u - exact).cwiseAbs().maxCoeff(), 1e-14);
+  Eigen::Matrix<double, 6, 1> strain;
+  strain << G(0, 0), G(1, 1), G(2, 2), G(0, 1) + G(1, 0), G(1, 2) + G(2, 1), G(2, 0) + G(0, 2);
+  const auto& h = m.hexes[0];
+  Eigen::Matrix<double, 3, 8> X;
+  Eigen::Matrix<double, 24, 1> ue;
+  for (int a = 0; a < 8; ++a) {
+    X.col(a) = m.nodes.col(h[a]);
+    ue.segment<3>(3 * a) = u.segment<3>(3 * h[a]);
+  }
+  EXPECT_LT((Hex8Strain(X, ue, 0.3, -0.6, 0.1) - strain).norm(), 1e-12);
+  // Six rigid-body modes of one element.
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 24, 24>> es(Hex8Stiffness(X, D));
+  const double top = es.eigenvalues().maxCoeff();
+  EXPECT_EQ((es.eigenvalues().array().abs() < 1e-10 * top).count(), 6);
+  EXPECT_THROW(ElasticityMatrix3D(1e4, 0.5), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace rtw::haptics
