@@ -1,14 +1,10 @@
 #include "cli/haptics_commands.h"
 
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <cmath>
 #include <complex>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <numbers>
@@ -19,6 +15,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/common.h"
 #include "haptics/lem_from_fem.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
@@ -26,8 +23,6 @@
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
 #include "src/csv.h"
-
-extern char** environ;
 
 namespace rtw::cli {
 namespace {
@@ -79,43 +74,15 @@ std::filesystem::path MakeOutDir(const std::string& out) {
   return dir;
 }
 
-std::string PlotPython() {
-  if (const char* p = std::getenv("RTWIN_PYTHON"); p != nullptr && *p != '\0') return p;
-  return std::string(RTW_SOURCE_DIR) + "/.venv/bin/python";
-}
-
-// Runs scripts/plot_haptics.py KIND DATA OUT (into OUT.tmp, renamed): true on
-// success; otherwise prints why on stderr (a missing plot is not an error of
-// the computation, whose files are already written).
+// Runs scripts/plot_haptics.py KIND DATA OUT (into a temporary file, then
+// renamed) through the shared runner: true on success; otherwise warns on
+// stderr (the computed files are already written; a plot is extra).
 bool Plot(const std::string& kind, const std::filesystem::path& data, const std::filesystem::path& png) {
-  const std::string python = PlotPython();
-  const std::string script = std::string(RTW_SOURCE_DIR) + "/scripts/plot_haptics.py";
   const std::string tmp = png.string() + ".tmp.png";
-  if (access(python.c_str(), X_OK) != 0) {
-    std::fprintf(stderr, "rtwin: warning: no plot: no Python at %s (set RTWIN_PYTHON)\n", python.c_str());
-    return false;
-  }
-  std::vector<std::string> args = {python, script, kind, data.string(), tmp};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, python.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  int status = 0;
-  if (rc == 0) {
-    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-  }
-  if (rc != 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+  std::string why;
+  if (!RunPlotScript(PlotPython(), ScriptPath("plot_haptics.py"), {kind, data.string(), tmp}, &why)) {
     std::filesystem::remove(tmp);
-    std::fprintf(stderr, "rtwin: warning: plot %s failed (%s)\n", png.string().c_str(),
-                 rc != 0 ? "cannot start Python"
-                 : (WIFEXITED(status) && WEXITSTATUS(status) == 3) ? "matplotlib missing"
-                                                                   : "script error");
+    std::fprintf(stderr, "rtwin: warning: plot %s skipped: %s\n", png.string().c_str(), why.c_str());
     return false;
   }
   std::filesystem::rename(tmp, png);

@@ -3,7 +3,7 @@
 // Every command reads and validates all of its input before it writes
 // anything: bad input (InputError, std::invalid_argument) leaves no output
 // and exits with status 2 through main.cc.
-#include "replay/replay_commands.h"
+#include "cli/replay_commands.h"
 
 #include "replay/dynamic_replay.h"
 
@@ -18,16 +18,16 @@
 
 #include <fmt/format.h>
 
+#include "cli/common.h"
+#include "cli/progress.h"
 #include "replay/parallel.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
-#include "replay/run_support.h"
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
 #include "src/csv.h"
-#include "src/geometry_io.h"
 
 namespace rtw::cli {
 namespace {
@@ -62,7 +62,7 @@ void AddCommonOptions(CLI::App* cmd, CommonArgs* a) {
   cmd->add_option("--limits", a->limits,
                   "Joint limits: as_built or next_generation (overrides the placement; "
                   "default: as built; with --geometry, the file's own)");
-  cmd->add_option("--geometry", a->geometry, "Slave geometry JSON (docs/formats.md)");
+  AddGeometryOption(cmd, &a->geometry);
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_option("--jobs", a->jobs, "Threads (default: all cores)")->check(CLI::Range(1, 1024));
   cmd->add_flag("--exact-legs", a->exact_legs, "Exact leg model (lead-screw pitch)");
@@ -94,7 +94,7 @@ struct Setup {
 
 Setup MakeSetup(const CommonArgs& a) {
   Setup s;
-  s.geometry = a.geometry.empty() ? ReferenceGeometry() : LoadGeometry(a.geometry);
+  s.geometry = ActiveGeometry(a.geometry);
   s.placement = a.placement.empty() ? DefaultPlacement() : LoadPlacement(a.placement);
   if (a.limits == "as_built") {
     s.placement.limits = LimitSet::kAsBuilt;
@@ -121,7 +121,7 @@ Setup MakeSetup(const CommonArgs& a) {
 void Plot(bool skip, const std::vector<std::string>& args) {
   if (skip) return;
   std::string why;
-  if (!RunPlotScript(args, &why)) {
+  if (!RunPlotScript(PlotPython(), ScriptPath("plot_replay.py"), args, &why)) {
     std::fprintf(stderr, "rtwin: warning: plots skipped: %s\n", why.c_str());
   }
 }
@@ -207,7 +207,7 @@ void AddReplayCommand(CLI::App* app) {
     settings.trials_total = static_cast<int>(all.size());
     std::vector<nlohmann::json> trial_json;
     const std::string sim_scene =
-        args->sim_scene.empty() ? std::string(RTW_MJCF_DIR) + "/scene_bimanual.xml"
+        args->sim_scene.empty() ? DefaultBimanualScene()
                                 : args->sim_scene;
     for (const TrialResult& r : results) {
       trial_json.push_back(TrialToJson(r));
