@@ -42,6 +42,7 @@ add_subdirectory(replay)
 add_subdirectory(calibration)
 add_subdirectory(media)
 add_subdirectory(control)
+add_subdirectory(teleop)
 add_subdirectory(haptics)
 
 # The command layer (rtw_cli) and the thin build/rtwin executable.

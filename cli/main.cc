@@ -12,6 +12,7 @@
 #include "cli/haptics_commands.h"
 #include "cli/media_commands.h"
 #include "cli/replay_commands.h"
+#include "cli/teleop_commands.h"
 #include "cli/twin_commands.h"
 #include "src/csv.h"
 #include "twin/model.h"
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddTwinCommands(&app);
   rtw::cli::AddCalibrationCommands(&app);
   rtw::cli::AddMediaCommands(&app);
+  rtw::cli::AddTeleopCommands(&app);
   rtw::cli::AddHapticsCommands(&app);
   try {
     app.parse(argc, argv);

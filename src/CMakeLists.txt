@@ -6,8 +6,11 @@ add_library(rtw_core
   demo_trajectory.cc
   geometry.cc
   geometry_io.cc
+  gross_stage_workspace.cc
   json_file.cc
   kinematics.cc
+  kinematics_jets_a.cc
+  kinematics_jets_b.cc
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)

@@ -1,5 +1,7 @@
 #include "media/renderer.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "twin/model.h"
@@ -42,28 +44,63 @@ TEST(RendererTest, FramesHaveTheSizeAndAreNotBlank) {
   EXPECT_LT(centre, 0.4f);
 }
 
-// Segmentation: the pad (flex) and both robots cover a good part of the
-// laparoscope's view.
+// Segmentation: the pad (its flex patch and rigid surround) and both robots
+// cover a good part of the laparoscope's view.
 TEST(RendererTest, TheRobotAndThePadAreVisible) {
   Scene s = Home("scene_training_box.xml");
   const mjModel* m = s.model.get();
   Renderer r(s.model.get(), 160, 120);
   std::vector<int> ids, types;
   r.RenderSegmentation(s.data.get(), FixedCamera(m, "laparoscope"), &ids, &types);
-  int pad = 0, left = 0, right = 0;
+  int pad = 0, flex = 0, left = 0, right = 0;
   for (std::size_t i = 0; i < ids.size(); ++i) {
-    if (types[i] == mjOBJ_FLEX) ++pad;
+    if (types[i] == mjOBJ_FLEX) {
+      ++pad;
+      ++flex;
+    }
     if (types[i] == mjOBJ_GEOM) {
       const char* body = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[ids[i]]);
       const std::string b = body ? body : "";
       left += b.rfind("left_", 0) == 0;
       right += b.rfind("right_", 0) == 0;
+      pad += b == "pad_surround";  // the rigid part of the pad around the flex patch
     }
   }
   const double n = static_cast<double>(ids.size());
   EXPECT_GT(pad / n, 0.03) << "pad pixels " << pad;
+  EXPECT_GT(flex, 20) << "flex patch pixels";
   EXPECT_GT(left / n, 0.02) << "left arm pixels " << left;
   EXPECT_GT(right / n, 0.02) << "right arm pixels " << right;
+}
+
+TEST(RendererTest, FastQualityCoarsensShapesAndStillDrawsTheScene) {
+  Scene s = Home("scene_training_box.xml");
+  twin::ModelPtr full_model = twin::LoadModel(kMjcf + "scene_training_box.xml");
+  const mjVisual defaults = full_model->vis;
+  ASSERT_GT(defaults.quality.numslices, kFastSlices) << "the test needs finer defaults";
+  Renderer fast(s.model.get(), 160, 120, 20000, Quality::kFast);
+  EXPECT_EQ(s.model->vis.quality.numslices, kFastSlices);
+  EXPECT_EQ(s.model->vis.quality.numstacks, kFastStacks);
+  EXPECT_EQ(s.model->vis.quality.offsamples, 0);
+  Renderer full(full_model.get(), 160, 120, 20000, Quality::kFull);
+  EXPECT_EQ(full_model->vis.quality.numslices, defaults.quality.numslices);
+  EXPECT_EQ(full_model->vis.quality.numstacks, defaults.quality.numstacks);
+  // The same view in both qualities: different pixels (no shadows, facets),
+  // the same objects where they were (segmentation ids agree almost
+  // everywhere; only silhouettes of the coarser shapes move).
+  const mjvCamera cam = FixedCamera(s.model.get(), "laparoscope");
+  Image a, b;
+  fast.Render(s.data.get(), cam, &a);
+  full.Render(s.data.get(), cam, &b);
+  ASSERT_EQ(a.rgb.size(), b.rgb.size());
+  EXPECT_NE(a.rgb, b.rgb);
+  std::vector<int> ids_fast, ids_full, types;
+  fast.RenderSegmentation(s.data.get(), cam, &ids_fast, &types);
+  full.RenderSegmentation(s.data.get(), cam, &ids_full, &types);
+  ASSERT_EQ(ids_fast.size(), ids_full.size());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < ids_fast.size(); ++i) same += ids_fast[i] == ids_full[i];
+  EXPECT_GT(static_cast<double>(same) / ids_fast.size(), 0.97);
 }
 
 TEST(RendererTest, SameStateGivesIdenticalFrames) {
