@@ -64,6 +64,8 @@ add_subdirectory(calibration)
 add_subdirectory(media)
 add_subdirectory(control)
 add_subdirectory(teleop)
+add_subdirectory(haptics)
+
 # The command layer (rtw_cli) and the thin build/rtwin executable.
 add_subdirectory(cli)
 if(RTW_BUILD_PYTHON)

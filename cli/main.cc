@@ -9,6 +9,7 @@
 
 #include "cli/calibration_commands.h"
 #include "cli/core_commands.h"
+#include "cli/haptics_commands.h"
 #include "cli/media_commands.h"
 #include "cli/replay_commands.h"
 #include "cli/teleop_commands.h"
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddCalibrationCommands(&app);
   rtw::cli::AddMediaCommands(&app);
   rtw::cli::AddTeleopCommands(&app);
+  rtw::cli::AddHapticsCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

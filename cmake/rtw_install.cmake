@@ -33,6 +33,7 @@ install(DIRECTORY "${PROJECT_SOURCE_DIR}/mjcf/rtw" DESTINATION "${CMAKE_INSTALL_
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/data" DESTINATION "${CMAKE_INSTALL_DATADIR}/rtwin")
 install(FILES "${PROJECT_SOURCE_DIR}/scripts/plot_replay.py"
               "${PROJECT_SOURCE_DIR}/scripts/plot_calibration.py"
+              "${PROJECT_SOURCE_DIR}/scripts/plot_haptics.py"
         DESTINATION "${CMAKE_INSTALL_DATADIR}/rtwin/scripts")
 install(FILES "${PROJECT_SOURCE_DIR}/LICENSE" DESTINATION "${CMAKE_INSTALL_DATADIR}/doc/rtwin")
 

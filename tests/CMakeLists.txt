@@ -103,6 +103,17 @@ foreach(t two_port model kalman_compare design)
 endforeach()
 rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
 add_dependencies(cli_teleop_commands_test rtwin)
+# haptics/ (docs/haptics.md)
+rtw_test(haptics paradigms rtw::haptics)
+rtw_test(haptics lem rtw::haptics)
+rtw_test(haptics fem rtw::haptics)
+rtw_test(haptics lem_from_fem rtw::haptics)
+rtw_test(haptics linear_model rtw::haptics)
+rtw_test(haptics local_model rtw::haptics)
+rtw_test(haptics multirate rtw::haptics)
+rtw_test(haptics reduction rtw::haptics)
+rtw_test(cli haptics_commands nlohmann_json::nlohmann_json)
+add_dependencies(cli_haptics_commands_test rtwin)
 
 # The installed package: find_package(rtwin) from a small consumer project,
 # the installed rtwin on its bundled resources, no source paths in binaries.
