@@ -9,7 +9,7 @@
 include(CMakePackageConfigHelpers)
 
 set(RTW_EXPORTED_LIBRARIES rtw_core rtw_twin rtw_replay rtw_calibration rtw_media rtw_control
-    rtw_teleop)
+    rtw_teleop rtw_haptics)
 foreach(lib ${RTW_EXPORTED_LIBRARIES})
   string(REPLACE "rtw_" "" short "${lib}")
   set_target_properties(${lib} PROPERTIES EXPORT_NAME ${short})
@@ -22,7 +22,7 @@ install(TARGETS ${RTW_EXPORTED_LIBRARIES} rtw_warnings EXPORT rtwinTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS rtwin RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(folder src twin replay calibration media control teleop)
+foreach(folder src twin replay calibration media control teleop haptics)
   install(DIRECTORY "${PROJECT_SOURCE_DIR}/${folder}/"
           DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/rtwin/${folder}"
           FILES_MATCHING PATTERN "*.h")
@@ -31,10 +31,8 @@ install(FILES "${MuJoCo_LIBRARY}" DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY "${MuJoCo_INCLUDE_DIR}/mujoco" DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/mjcf/rtw" DESTINATION "${CMAKE_INSTALL_DATADIR}/rtwin/mjcf")
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/data" DESTINATION "${CMAKE_INSTALL_DATADIR}/rtwin")
-install(FILES "${PROJECT_SOURCE_DIR}/scripts/plot_replay.py"
-              "${PROJECT_SOURCE_DIR}/scripts/plot_calibration.py"
-              "${PROJECT_SOURCE_DIR}/scripts/plot_haptics.py"
-        DESTINATION "${CMAKE_INSTALL_DATADIR}/rtwin/scripts")
+file(GLOB RTW_PLOT_SCRIPTS "${PROJECT_SOURCE_DIR}/scripts/plot_*.py")
+install(FILES ${RTW_PLOT_SCRIPTS} DESTINATION "${CMAKE_INSTALL_DATADIR}/rtwin/scripts")
 install(FILES "${PROJECT_SOURCE_DIR}/LICENSE" DESTINATION "${CMAKE_INSTALL_DATADIR}/doc/rtwin")
 
 install(EXPORT rtwinTargets NAMESPACE rtw:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/rtwin")

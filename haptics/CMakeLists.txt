@@ -12,5 +12,6 @@ add_library(rtw_haptics
   paradigms.cc
   reduction.cc)
 add_library(rtw::haptics ALIAS rtw_haptics)
-target_include_directories(rtw_haptics PUBLIC "${PROJECT_SOURCE_DIR}")
+target_include_directories(rtw_haptics PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control PRIVATE rtw_warnings)
