@@ -89,8 +89,9 @@ double Profile(const std::string& file, int steps) {
                                  "actuation", "constraint", "advance", "pos_kinematics",
                                  "pos_inertia", "pos_collision", "pos_make", "pos_project",
                                  "col_broadphase", "col_narrowphase"};
-  std::printf("\n%s: nv %d, nflexvert %d, ncon %d, %.0f steps/s (servo included); per step:\n",
-              file.c_str(), r.m->nv, r.m->nflexvert, r.d->ncon, steps / wall);
+  std::printf("\n%s: nv %ld, nflexvert %ld, ncon %d, %.0f steps/s (servo included); per step:\n",
+              file.c_str(), static_cast<long>(r.m->nv), static_cast<long>(r.m->nflexvert),
+              static_cast<int>(r.d->ncon), steps / wall);
   const auto us = [&](int i) { return 1e6 * r.d->timer[i].duration / steps; };
   for (int i = 0; i < mjNTIMER; ++i) {
     if (r.d->timer[i].number == 0) continue;

@@ -358,7 +358,9 @@ TEST(ReplayCliTest, InterruptedRunLeavesThePreviousSet) {
     ASSERT_EQ(waitpid(pid, &status, 0), pid);
     EXPECT_TRUE(WIFSIGNALED(status) || (WIFEXITED(status) && WEXITSTATUS(status) == 0));
     EXPECT_EQ(ReadFile(dir + "/out/report.json").empty(), false);
-    if (WIFSIGNALED(status)) EXPECT_EQ(ReadFile(dir + "/out/report.json"), before);
+    if (WIFSIGNALED(status)) {
+      EXPECT_EQ(ReadFile(dir + "/out/report.json"), before);
+    }
     for (const auto& e : fs::directory_iterator(dir)) {
       EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
       EXPECT_EQ(e.path().filename().string().find(".old-"), std::string::npos) << e.path();

@@ -218,8 +218,12 @@ TEST_F(ShardTest, JointsCsvRoundTrips) {
   for (std::size_t i = 0; i < a.t.size(); i += 97) {
     EXPECT_NEAR(left[i].t, a.t[i], 1e-8);
     EXPECT_EQ(left[i].status, StatusWord(a.status[i]));
-    if (std::isfinite(a.q[i].m6)) EXPECT_NEAR(left[i].q.m6, a.q[i].m6, 1e-8 * (1 + std::abs(a.q[i].m6)));
-    if (std::isfinite(a.q[i].l[1])) EXPECT_NEAR(left[i].q.l[1], a.q[i].l[1], 1e-9);
+    if (std::isfinite(a.q[i].m6)) {
+      EXPECT_NEAR(left[i].q.m6, a.q[i].m6, 1e-8 * (1 + std::abs(a.q[i].m6)));
+    }
+    if (std::isfinite(a.q[i].l[1])) {
+      EXPECT_NEAR(left[i].q.l[1], a.q[i].l[1], 1e-9);
+    }
   }
 }
 
