@@ -237,7 +237,7 @@ double PeakEstimator::RobustStability(const Gains& g) const {
   const Polynomial ze = m_.env_nominal.Poly(), zh = m_.hop_nominal.Poly();
   const double a = g.alpha;
   return Peak([&](int i, Cx s) {
-    const Cx zm = p.zm(s), zs = p.zs(s), c = p.c(s), dn = p.dn(s), zes = ze(s), zhs = zh(s);
+    const Cx zm = p.zm(s), c = p.c(s), dn = p.dn(s), zes = ze(s), zhs = zh(s);
     const Cx det = (zm + zhs + (1.0 - a) * g.kf * c) * (dn + zes) - g.kf * c * ((1.0 - a) * c - a * zes);
     const Cx n = g.kf * ((1.0 - a) * c + a * dn) * c * zes;
     const Cx t = n / (dn * det);
