@@ -390,18 +390,10 @@ void AddPortsCommand(CLI::App* app) {
     o.azimuth_offsets = ParseList(args->azimuth, kDeg, "--azimuth-deg");
     o.distances = ParseList(args->distance, 1.0, "--distance");
     o.tilts = ParseList(args->tilt, kDeg, "--tilt-deg");
-    for (double d : o.distances) {
-      if (!(d > 0.02 && d < 2.0)) throw std::invalid_argument("--distance: use 0.02..2 m");
-    }
-    for (double e : o.elevations) {
-      if (e < 0 || e > 85 * kDeg) throw std::invalid_argument("--elevation-deg: use 0..85 deg");
-    }
-    for (double t : o.tilts) {
-      if (t < 0 || t > 60 * kDeg) throw std::invalid_argument("--tilt-deg: use 0..60 deg");
-    }
     o.tilt_directions = args->tilt_directions;
     o.stride = args->stride;
     o.top = args->top;
+    ValidatePortSearchOptions(o);
     o.jobs = s.jobs;
     const std::vector<Trial> trials = ReadTrials(args->trials, s.format, args->rate);
     for (const Trial& t : trials) ResolvePlacement(s.placement, t, s.geometry);  // checks names

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "replay/parallel.h"
 
@@ -94,6 +95,23 @@ PortSearchOptions DefaultPortSearchOptions() {
 
 std::int64_t PortCandidateCount(const PortSearchOptions& o) {
   return static_cast<std::int64_t>(Candidates(Arm::kRight, o).size()) + 1;
+}
+
+void ValidatePortSearchOptions(const PortSearchOptions& o) {
+  for (double d : o.distances) {
+    if (!(d > 0.02 && d < 2.0)) throw std::invalid_argument("distance: use 0.02..2 m");
+  }
+  for (double e : o.elevations) {
+    if (!(e >= 0 && e <= 85 * kDeg)) throw std::invalid_argument("elevation_deg: use 0..85 deg");
+  }
+  for (double t : o.tilts) {
+    if (!(t >= 0 && t <= 60 * kDeg)) throw std::invalid_argument("tilt_deg: use 0..60 deg");
+  }
+  if (o.tilt_directions < 1 || o.tilt_directions > 72) {
+    throw std::invalid_argument("tilt_directions: use 1..72");
+  }
+  if (o.stride < 0) throw std::invalid_argument("stride: use >= 1 (0: about 20 Hz)");
+  if (o.top < 1) throw std::invalid_argument("top: use >= 1");
 }
 
 PortSearchResult SearchPorts(const SlaveGeometry& geometry, const Placement& placement,

@@ -47,6 +47,12 @@ struct PortSearchOptions {
   int jobs = 1;
 };
 
+// Checks the grid before a search: distances in (0.02, 2) m, elevations in
+// [0, 85] deg, tilts in [0, 60] deg, 1..72 tilt directions, stride >= 0,
+// top >= 1. Throws std::invalid_argument naming the field (`elevation_deg`,
+// ...). The CLI and the Python bindings call it on what the user gave.
+void ValidatePortSearchOptions(const PortSearchOptions& options);
+
 // The default grid: elevation 0..60 deg by 10, azimuth -60..60 deg by 15,
 // distance 0.2 m, tilt 0 and 10 deg (4 directions).
 PortSearchOptions DefaultPortSearchOptions();

@@ -214,23 +214,10 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
   o.azimuth_offsets = ParseGrid(azimuth_deg, kDeg, "azimuth_deg");
   o.distances = ParseGrid(distance, 1.0, "distance");
   o.tilts = ParseGrid(tilt_deg, kDeg, "tilt_deg");
-  for (double d : o.distances) {
-    if (!(d > 0.02 && d < 2.0)) throw std::invalid_argument("distance: use 0.02..2 m");
-  }
-  for (double e : o.elevations) {
-    if (e < 0 || e > 85 * kDeg) throw std::invalid_argument("elevation_deg: use 0..85 deg");
-  }
-  for (double t : o.tilts) {
-    if (t < 0 || t > 60 * kDeg) throw std::invalid_argument("tilt_deg: use 0..60 deg");
-  }
-  if (tilt_directions < 1 || tilt_directions > 72) {
-    throw std::invalid_argument("tilt_directions: use 1..72");
-  }
-  if (stride < 0) throw std::invalid_argument("stride: use >= 1 (0: about 20 Hz)");
-  if (top < 1) throw std::invalid_argument("top: use >= 1");
   o.tilt_directions = tilt_directions;
   o.stride = stride;
   o.top = top;
+  ValidatePortSearchOptions(o);
   o.jobs = s.jobs;
   const std::vector<std::string> paths = Paths(trial_paths);
   PortSearchResult result;

@@ -2,6 +2,8 @@
 // fully reachable, where the training-box port is not.
 #include "replay/ports.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 namespace rtw::replay {
@@ -102,6 +104,28 @@ TEST(PortsTest, FindsThePortAMotionWasMadeFor) {
   EXPECT_LT((back.arms[1].X_SF.matrix() - best.X_SF.matrix()).norm(), 1e-15);
   EXPECT_FALSE(back.arms[1].X_tool_E.has_value());
   EXPECT_DOUBLE_EQ(ToJson(best)["elevation_deg"].get<double>(), 50.0);
+}
+
+TEST(PortsTest, ValidateNamesTheFieldOutOfRange) {
+  EXPECT_NO_THROW(ValidatePortSearchOptions(DefaultPortSearchOptions()));
+  const auto message = [](void (*edit)(PortSearchOptions*)) {
+    PortSearchOptions o = DefaultPortSearchOptions();
+    edit(&o);
+    try {
+      ValidatePortSearchOptions(o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_EQ(message([](PortSearchOptions* o) { o->distances = {2.5}; }),
+            "distance: use 0.02..2 m");
+  EXPECT_EQ(message([](PortSearchOptions* o) { o->elevations = {std::nan("")}; }),
+            "elevation_deg: use 0..85 deg");
+  EXPECT_EQ(message([](PortSearchOptions* o) { o->tilts = {-0.1}; }), "tilt_deg: use 0..60 deg");
+  EXPECT_EQ(message([](PortSearchOptions* o) { o->tilt_directions = 0; }),
+            "tilt_directions: use 1..72");
+  EXPECT_EQ(message([](PortSearchOptions* o) { o->top = 0; }), "top: use >= 1");
 }
 
 }  // namespace
