@@ -11,7 +11,8 @@ namespace rtw::cli {
 ProgressBar::ProgressBar(std::string label, std::int64_t total, bool force)
     : label_(std::move(label)),
       total_(total),
-      enabled_(total > 0 && (force || isatty(STDERR_FILENO) == 1)) {
+      enabled_(total > 0 && (force || isatty(STDERR_FILENO) == 1)),
+      force_(force) {
   if (!enabled_) return;
   const bool immediate = force;
   thread_ = std::thread([this, immediate] {
@@ -31,7 +32,9 @@ void ProgressBar::Finish() {
   if (!enabled_) return;
   stop_ = true;
   if (thread_.joinable()) thread_.join();
-  if (shown_) Draw(true);
+  // Forced bars always end with their final line, even when the run was
+  // over before the first redraw.
+  if (shown_ || force_) Draw(true);
   enabled_ = false;
 }
 

@@ -29,6 +29,7 @@ class ProgressBar {
   std::string label_;
   std::int64_t total_;
   bool enabled_;
+  bool force_;
   std::atomic<std::int64_t> done_{0};
   std::atomic<bool> stop_{false};
   bool shown_ = false;
