@@ -3,6 +3,7 @@
 add_library(rtw_twin
   arm_binding.cc
   indentation.cc
+  palpation.cc
   model.cc
   servo.cc
   simulation.cc

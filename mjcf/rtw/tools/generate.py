@@ -74,7 +74,11 @@ def quat_from_matrix(R):
   return np.array([w, x, y, z])
 
 
-def arm_xml(key_qpos=None):
+def arm_xml(key_qpos=None, probe=None):
+  """probe: None for the RTW grasper, or a tool variant (name, body, sensors)
+  from tools/generate_palpation.py: the jaws keep their joints (the naming
+  contract) but lose their geoms, `body` goes into wrist_roll_link, `sensors`
+  after the actuators."""
   legs_bodies = []
   legs_eq = []
   for i in range(3):
@@ -118,6 +122,15 @@ def arm_xml(key_qpos=None):
         items += f'\n      <joint joint="wrist_motor{m + 1}" coef="{-c[row, m]:.10g}"/>'
     tendons.append(f'    <fixed name="{name}">{items}\n    </fixed>')
 
+  jaw_geoms = [f"""                        <geom class="visual" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip + np.array([0, 0.0015, 0.013]))}" material="steel"/>
+                        <geom class="jaw" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip + np.array([0, 0.0015, 0.013]))}"/>
+""", f"""                        <geom class="visual" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip - np.array([0, 0.0015, -0.013]))}" material="steel"/>
+                        <geom class="jaw" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip - np.array([0, 0.0015, -0.013]))}"/>
+"""]
+  model_name, probe_body, sensors = "rtw_arm", "", ""
+  if probe is not None:
+    model_name, probe_body, sensors = probe
+    jaw_geoms = ["", ""]
   arm_key = ""
   if key_qpos is not None:
     arm_key = f"""
@@ -133,7 +146,7 @@ def arm_xml(key_qpos=None):
      see README.md for how every number was derived. SI units, radians.
      All bodies are defined at the zero configuration with their frames equal
      to the base frame B; joint anchors and geoms are given in B. -->
-<mujoco model="rtw_arm">
+<mujoco model="{model_name}">
   <compiler angle="radian" autolimits="true"/>
 
   <!-- discrete, not implicitfast: MuJoCo 4 integrates flex elasticity
@@ -284,15 +297,11 @@ def arm_xml(key_qpos=None):
                       <body name="jaw_left">
                         <inertial pos="{fmt(tip + np.array([0, 0.002, 0.013]))}" mass="0.002" diaginertia="1e-8 1e-8 1e-8"/>
                         <joint name="jaw_left" type="slide" pos="{fmt(tip)}" axis="0 1 0" range="0 {JAW_TRAVEL}" damping="0.5" armature="1e-3"/>
-                        <geom class="visual" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip + np.array([0, 0.0015, 0.013]))}" material="steel"/>
-                        <geom class="jaw" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip + np.array([0, 0.0015, 0.013]))}"/>
-                      </body>
+{jaw_geoms[0]}                      </body>
                       <body name="jaw_right">
                         <inertial pos="{fmt(tip + np.array([0, -0.002, 0.013]))}" mass="0.002" diaginertia="1e-8 1e-8 1e-8"/>
                         <joint name="jaw_right" type="slide" pos="{fmt(tip)}" axis="0 -1 0" range="0 {JAW_TRAVEL}" damping="0.5" armature="1e-3"/>
-                        <geom class="visual" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip - np.array([0, 0.0015, -0.013]))}" material="steel"/>
-                        <geom class="jaw" type="box" size="0.004 0.0015 0.013" pos="{fmt(tip - np.array([0, 0.0015, -0.013]))}"/>
-                      </body>
+{jaw_geoms[1]}                      </body>{probe_body}
                     </body>
                   </body>
                 </body>
@@ -337,7 +346,7 @@ def arm_xml(key_qpos=None):
     <motor name="wrist_motor1" joint="wrist_motor1" ctrlrange="-0.25 0.25"/>
     <motor name="wrist_motor2" joint="wrist_motor2" ctrlrange="-0.25 0.25"/>
     <motor name="wrist_motor3" joint="wrist_motor3" ctrlrange="-0.1 0.1"/>
-  </actuator>{arm_key}
+  </actuator>{sensors}{arm_key}
 </mujoco>
 """
 

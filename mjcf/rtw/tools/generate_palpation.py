@@ -1,0 +1,356 @@
+#!/usr/bin/env python3
+"""Writes the palpation experiment's MJCF files (thesis 4.6, spec teleop.md
+section 7): rtw_arm_probe.xml (the RTW arm with a 20 mm hemisphere probe and a
+6-axis force/torque sensor between probe and tool) and the gel scenes
+scene_palpation_{8,10,12,14}.xml (+ scene_palpation.xml, the 10 mm sample).
+
+Kept apart from generate.py (which writes the arm and the training box): it
+imports generate.py for the arm (arm_xml(probe=probe_xml())) and the keyframe
+solver. The XML files are the source of truth at run time (twin/palpation.h
+reads the gel, rod and probe geometry back from the compiled model by name);
+this script documents how every number was derived. Run it from anywhere:
+`.venv/bin/python mjcf/rtw/tools/generate_palpation.py`.
+"""
+
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import generate as g  # noqa: E402
+
+OUT = g.OUT
+
+# ---- Probe (thesis 4.6.1: "a rigid plastic hemisphere of 2 cm diameter") -----
+PROBE_RADIUS = 0.010
+PROBE_MASS = 0.0025          # kg, 2.1 cm^3 of plastic (1200 kg/m^3)
+PROBE_FRICTION = 0.3         # plastic on the latex skin (a choice)
+SENSOR_ABOVE_TIP = 2 * PROBE_RADIUS  # sensor flange: the hemisphere's flat face
+
+# ---- Gel sample (spec teleop.md 7, thesis 4.6.1) ------------------------------
+GEL_LENGTH, GEL_WIDTH, GEL_DEPTH = 0.120, 0.045, 0.018
+ROD_RADIUS = 0.00635 / 2     # 1/4 inch rod
+ROD_FROM_WALL = 0.030        # rod axis from the end wall at -x (rod in the -x half)
+ROD_DEPTHS_MM = (8, 10, 12, 14)
+DEFAULT_DEPTH_MM = 10
+# Modulus: the thesis gives none for GE RTV 6166; its control design uses the
+# nominal environment stiffness K_e = 0.35 N/mm (eq. 4.50, spec teleop.md 4),
+# the stiffness of these gel samples as the slave probe feels them. The gel's
+# Young's modulus is the one for which the bonded elastic layer (Hertz with
+# the thin-layer correction of Dimitriadis et al. 2002, twin/indentation.h),
+# indented by the 10 mm radius probe to NOMINAL_DEPTH, has that tangent
+# stiffness dF/dd. Poisson ratio 0.45 as the pad's (trilinear cells lock at
+# 0.5). Damping: Rayleigh (stiffness-proportional) 0.05 s, the B_e = 0.05 s
+# of Z_e = K_e (B_e s + 1) (eq. 4.50).
+NOMINAL_STIFFNESS = 350.0    # N/m
+NOMINAL_DEPTH = 0.003        # m
+GEL_POISSON = 0.45
+GEL_DAMPING = 0.05
+# Discretisation: trilinear dofs on 16 x 2 x 4 background cells (7.5 x 22.5 x
+# 4.5 mm; nodes 17 x 3 x 5, of which the bottom and the four walls are pinned:
+# 15 x 1 x 4 free nodes on the scan line, 180 dofs), 33 x 5 x 5 vertices
+# (3.75 mm along the scan line). Few dofs on purpose: a 10 s trial at 1 ms
+# must run faster than real time with the arm (docs/palpation.md).
+CELLS = (16, 2, 4)
+COUNT = (33, 5, 5)
+# Mass scaling as the pad's (generate.py PAD): 1e4 kg/m^3 on the nodes keeps
+# the contact penetration a small part of the indentation.
+GEL_DENSITY = 1.0e4
+CONTACT = dict(solref="0.002 1", solimp="0.99 0.999 0.001")
+BLOCK_MARGIN = 0.02          # wax block around the well (m)
+PORT_HEIGHT = 0.20           # fulcrum above the gel surface centre (m)
+
+
+def bonded_layer_force(young, nu, radius, h, depth):
+  """twin/indentation.cc BondedLayerForce (same formula, for the modulus)."""
+  a0 = -(1.2876 - 1.4678 * nu + 1.3442 * nu * nu) / (1 - nu)
+  b0 = (0.6387 - 1.0277 * nu + 1.5164 * nu * nu) / (1 - nu)
+  chi = math.sqrt(radius * depth) / h
+  pi = math.pi
+  c = (1 - 2 * a0 / pi * chi + 4 * a0 * a0 / pi ** 2 * chi ** 2
+       - 8 / pi ** 3 * (a0 ** 3 + 4 * pi ** 2 * b0 / 15) * chi ** 3
+       - 16 * a0 / pi ** 4 * (a0 ** 3 + 3 * pi ** 2 * b0 / 5) * chi ** 4)
+  return 4 / 3 * young / (1 - nu * nu) * math.sqrt(radius) * depth ** 1.5 * c
+
+
+def gel_modulus():
+  """E with dF/dd = NOMINAL_STIFFNESS at NOMINAL_DEPTH (F is linear in E)."""
+  h = 1e-7
+  slope = (bonded_layer_force(1.0, GEL_POISSON, PROBE_RADIUS, GEL_DEPTH, NOMINAL_DEPTH + h)
+           - bonded_layer_force(1.0, GEL_POISSON, PROBE_RADIUS, GEL_DEPTH, NOMINAL_DEPTH - h)) / (2 * h)
+  return NOMINAL_STIFFNESS / slope
+
+
+def probe_xml(tip=np.array([g.D2, 0, g.D1 - g.D4 - g.WRIST_TO_TIP])):
+  """The probe body (child of wrist_roll_link, welded: no joint) and the
+  sensors. The hemisphere's lowest point is the tool_tip site, so the arm's
+  kinematics (wrist to tip 50 mm) is unchanged; the sensor site sits on its
+  flat face, between probe and tool."""
+  fmt = g.fmt
+  center = tip + np.array([0, 0, PROBE_RADIUS])
+  flange = tip + np.array([0, 0, SENSOR_ABOVE_TIP])
+  inertia = 2 / 5 * PROBE_MASS * PROBE_RADIUS ** 2
+  body = f"""
+                      <!-- Palpation probe: a rigid plastic hemisphere of {2 * PROBE_RADIUS * 1e3:g} mm diameter
+                           (thesis 4.6.1) on a 6-axis force/torque sensor. Its own body, so that
+                           the force and torque sensors at probe_sensor measure what the tool
+                           transmits to it. Collision: a sphere whose lower half is the
+                           hemisphere (the upper half is inside the probe's mount). -->
+                      <body name="probe" pos="{fmt(flange)}">
+                        <inertial pos="{fmt(center - flange)}" mass="{PROBE_MASS:g}" diaginertia="{inertia:.4g} {inertia:.4g} {inertia:.4g}"/>
+                        <site name="probe_sensor" pos="0 0 0" size="0.003"/>
+                        <site name="probe_center" pos="{fmt(center - flange)}" size="0.002"/>
+                        <geom class="visual" type="sphere" size="{PROBE_RADIUS}" pos="{fmt(center - flange)}" rgba="0.9 0.9 0.95 1"/>
+                        <geom class="visual" type="cylinder" size="0.006 0.005" pos="0 0 0.005" material="steel"/>
+                        <geom name="probe" class="collision" type="sphere" size="{PROBE_RADIUS}" pos="{fmt(center - flange)}"
+                              friction="{PROBE_FRICTION} 0.005 0.0001"/>
+                      </body>"""
+  sensors = """
+
+  <sensor>
+    <!-- 6-axis force/torque sensor between probe and tool (thesis 4.6.1), in
+         the frame of the site probe_sensor (axes of the tool frame E): what
+         the tool exerts on the probe body (its weight and inertia included).
+         The sensor's sampling (540 Hz), delay (6 ms), quantisation and noise
+         are the teleop layer's signal model, not MuJoCo's. -->
+    <force name="probe_force" site="probe_sensor"/>
+    <torque name="probe_torque" site="probe_sensor"/>
+    <!-- MuJoCo 4.0.1 leaves flex contacts out of the bodies' external forces
+         (cfrc_ext), so probe_force does not see the gel; this contact sensor
+         measures the net force of every contact on the probe geom (world
+         frame, on the probe's contact partners), which ProbeForce adds back
+         (twin/palpation.h). -->
+    <contact name="probe_contact" geom1="probe" data="found force" reduce="netforce" num="1"/>
+  </sensor>"""
+  return "rtw_arm_probe", body, sensors
+
+
+def node_joint_name(i, j, k, axis):
+  return f"gel_{i}_{j}_{k}_{'xyz'[axis]}"
+
+
+def gel_xml(depth_mm):
+  """The gel flex, expanded (node bodies with named joints) so that the rod
+  constraint can name the node joints, and the rod's tendons and equalities."""
+  L, W, H = GEL_LENGTH, GEL_WIDTH, GEL_DEPTH
+  cx, cy, cz = CELLS
+  spacing = [L / (COUNT[0] - 1), W / (COUNT[1] - 1), H / (COUNT[2] - 1)]
+  mass = GEL_DENSITY * L * W * H
+  pins = [f"0 0 0 {cx} {cy} 0", f"0 0 0 0 {cy} {cz}", f"{cx} 0 0 {cx} {cy} {cz}",
+          f"0 0 0 {cx} 0 {cz}", f"0 {cy} 0 {cx} {cy} {cz}"]
+  pin_xml = "".join(f'<pin gridrange="{p}"/>' for p in pins)
+  young = gel_modulus()
+  src = f"""<mujoco><option timestep="0.001" integrator="discrete"/><worldbody>
+    <flexcomp name="gel" type="grid" dim="3" count="{COUNT[0]} {COUNT[1]} {COUNT[2]}"
+              spacing="{g.fmt(spacing)}" pos="0 0 {-H / 2:.10g}" radius="0.00005" mass="{mass:.6g}"
+              dof="trilinear" cellcount="{cx} {cy} {cz}" rgba="0.75 0.85 0.95 0.85">
+      <edge equality="false"/>
+      <elasticity young="{young:.6g}" poisson="{GEL_POISSON}" damping="{GEL_DAMPING}"/>
+      <contact condim="3" friction="{PROBE_FRICTION} 0.005 0.0001" solref="{CONTACT['solref']}"
+               solimp="{CONTACT['solimp']}" selfcollide="none" contype="1" conaffinity="2"/>{pin_xml}
+    </flexcomp></worldbody></mujoco>"""
+  import mujoco
+  spec = mujoco.MjSpec.from_string(src)
+  spec.compile()
+  root = ET.fromstring(spec.to_xml())
+  bodies = root.find("worldbody").findall("body")
+  for b in bodies:
+    # The gel's rest shape is its moulded shape under gravity: the nodes'
+    # weight is carried (gravcomp), so the scaled mass does not sag it.
+    b.set("gravcomp", "1")
+    _, i, j, k = b.get("name").split("_")
+    joints = b.findall("joint")
+    assert len(joints) == 3
+    for a, jt in enumerate(joints):
+      jt.set("name", node_joint_name(int(i), int(j), int(k), a))
+  flex = root.find("deformable").find("flex")
+  free = {tuple(int(x) for x in b.get("name").split("_")[1:]) for b in bodies}
+
+  # Rod: across the width (y) at x_r, its top at depth_mm. The rigid, bonded
+  # rod holds the gel's material line along its top still: per displacement
+  # component, the trilinear interpolation of the node displacements at the
+  # rod's top line (y = 0: with two cells across the width the line's
+  # displacement is the centre node's, tapered to the pinned walls) is held
+  # at zero by a tendon equality over the node joints.
+  d = depth_mm * 1e-3
+  x_r = -L / 2 + ROD_FROM_WALL
+  fi = (x_r + L / 2) / (L / cx)
+  fk = (H - d) / (H / cz)
+  i0, k0 = int(math.floor(fi + 1e-9)), int(math.floor(fk + 1e-9))
+  si, sk = fi - i0, fk - k0
+  j = cy // 2
+  terms = {}
+  for di, wi in ((0, 1 - si), (1, si)):
+    for dk, wk in ((0, 1 - sk), (1, sk)):
+      w = wi * wk
+      if w > 1e-12 and (i0 + di, j, k0 + dk) in free:
+        terms[(i0 + di, j, k0 + dk)] = w
+  assert terms, "the rod's top line has no free node"
+  tendons, eqs = [], []
+  for a in range(3):
+    items = "".join(f'\n      <joint joint="{node_joint_name(*n, a)}" coef="{w:.10g}"/>'
+                    for n, w in sorted(terms.items()))
+    tendons.append(f'    <fixed name="rod_top_{"xyz"[a]}">{items}\n    </fixed>')
+    eqs.append(f'    <tendon name="rod_top_{"xyz"[a]}" tendon1="rod_top_{"xyz"[a]}" '
+               f'solref="{CONTACT["solref"]}" solimp="0.99 0.999 0.0001"/>')
+
+  def text(e):
+    ET.indent(e, space="  ")
+    return ET.tostring(e, encoding="unicode")
+
+  body_xml = "\n".join("    " + text(b).replace("\n", "\n    ") for b in bodies)
+  flex_xml = "    " + text(flex).replace("\n", "\n    ")
+  return young, body_xml, flex_xml, "\n".join(tendons), "\n".join(eqs), x_r, d
+
+
+def block_xml():
+  """The wax block around the well: a bottom slab and four walls, rigid."""
+  L, W, H, m = GEL_LENGTH, GEL_WIDTH, GEL_DEPTH, BLOCK_MARGIN
+  boxes = [("block_bottom", (0, 0, -H - 0.005), (L / 2 + m, W / 2 + m, 0.005)),
+           ("block_wall_xneg", (-(L / 2 + m / 2), 0, -H / 2), (m / 2, W / 2 + m, H / 2)),
+           ("block_wall_xpos", (L / 2 + m / 2, 0, -H / 2), (m / 2, W / 2 + m, H / 2)),
+           ("block_wall_yneg", (0, -(W / 2 + m / 2), -H / 2), (L / 2, m / 2, H / 2)),
+           ("block_wall_ypos", (0, W / 2 + m / 2, -H / 2), (L / 2, m / 2, H / 2))]
+  return "\n".join(f'      <geom name="{n}" class="block" pos="{g.fmt(p)}" size="{g.fmt(s)}"/>'
+                   for n, p, s in boxes)
+
+
+def scene_xml(depth_mm, key_qpos=None):
+  young, bodies, flex, tendons, eqs, x_r, d = gel_xml(depth_mm)
+  p_SF = np.array([0.0, 0.0, PORT_HEIGHT])
+  p_SB = p_SF - g.P_BF
+  L, W, H = GEL_LENGTH, GEL_WIDTH, GEL_DEPTH
+  eye_lap = np.array([0.0, -0.12, 0.10])
+  eye_over = np.array([0.30, -0.45, 0.35])
+  key = ""
+  if key_qpos is not None:
+    key = f"""
+
+  <keyframe>
+    <!-- home: the arm at the arm file's home (probe tip {g.HOME_RETRACT * 1e3:g} mm above the gel
+         surface on the port axis: nothing touches), every equality satisfied;
+         the gel undeformed; no actuator effort. -->
+    <key name="home" qpos="{g.fmt_exact(key_qpos)}" ctrl="{' '.join(['0'] * 7)}"/>
+  </keyframe>"""
+  return f"""<!-- Palpation experiment (thesis 4.6, spec teleop.md 7): one RTW slave arm
+     with the hemisphere probe (rtw_arm_probe.xml, prefix right_) above a
+     silicone gel sample with a steel rod inclusion, rod top {depth_mm} mm below
+     the gel surface. Generated by tools/generate_palpation.py; see
+     docs/palpation.md. SI units, radians.
+     World frame W: origin at the centre of the gel's top surface (site
+     gel_top), z up, x along the 120 mm long axis (site gel_top's x axis),
+     y across the width; the rod runs along y at x = {x_r * 1e3:g} mm (the -x half). -->
+<mujoco model="rtw_palpation_{depth_mm}mm">
+  <compiler angle="radian" autolimits="true"/>
+  <!-- discrete: flex elasticity is integrated implicitly (MuJoCo 4). -->
+  <option timestep="0.001" integrator="discrete" cone="elliptic" impratio="1"/>
+
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+    <quality shadowsize="2048"/>
+  </visual>
+
+  <default>
+    <default class="block">
+      <geom type="box" contype="1" conaffinity="2" rgba="0.85 0.75 0.55 1" group="1"
+            solref="0.002 1" solimp="0.99 0.999 0.001"/>
+    </default>
+  </default>
+
+  <asset>
+    <model name="rtw_arm_probe" file="rtw_arm_probe.xml"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.3 0.32 0.35" rgb2="0.25 0.27 0.3" width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
+  </asset>
+
+  <custom>
+    <!-- The sample as built (m): the code reads these and checks them against
+         the geoms and the flex (twin/palpation.h ReadGelGeometry). -->
+    <numeric name="gel_size" data="{g.fmt([L, W, H])}"/>
+    <numeric name="rod_top_depth" data="{d:.10g}"/>
+    <numeric name="rod_radius" data="{ROD_RADIUS:.10g}"/>
+    <!-- Young's modulus (Pa) from K_e = {NOMINAL_STIFFNESS * 1e-3:g} N/mm (thesis eq. 4.50) through the
+         bonded layer at {NOMINAL_DEPTH * 1e3:g} mm (generate_palpation.py gel_modulus). -->
+    <numeric name="gel_material" data="{gel_modulus():.6g} {GEL_POISSON}"/>
+    <numeric name="gel_nominal_stiffness" data="{NOMINAL_STIFFNESS:g} {NOMINAL_DEPTH:g}"/>
+  </custom>
+
+  <worldbody>
+    <light name="key" pos="0.2 -0.4 0.8" dir="-0.2 0.4 -0.8" directional="true" diffuse="0.7 0.7 0.7"/>
+    <light name="lamp" pos="0 -0.1 0.16" dir="0 0.3 -1" cutoff="60" diffuse="0.6 0.6 0.55"/>
+    <geom name="floor" type="plane" size="1 1 0.01" pos="0 0 -0.45" material="floor" contype="1" conaffinity="2"/>
+    <site name="gel_top" pos="0 0 0" size="0.002" group="1" rgba="1 0 0 1"/>
+    <!-- Wax block with the well ({L * 1e3:g} x {W * 1e3:g} x {H * 1e3:g} mm); the gel is bonded to its
+         bottom and walls (pinned nodes). -->
+    <body name="block">
+{block_xml()}
+    </body>
+    <!-- Steel rod, 1/4 inch, across the width, its top {depth_mm} mm below the surface
+         ({ROD_FROM_WALL * 1e3:g} mm from the -x end wall). Drawn only: the gel holds it through the
+         rod_top equalities (below); its ends are embedded in the side walls. -->
+    <body name="rod" pos="{x_r:.10g} 0 {-(d + ROD_RADIUS):.10g}">
+      <geom name="rod" type="cylinder" size="{ROD_RADIUS:.10g} {W / 2:.10g}" quat="0.7071067811865476 0.7071067811865476 0 0"
+            contype="0" conaffinity="0" group="1" rgba="0.7 0.7 0.75 1"/>
+      <site name="rod_axis" pos="0 0 0" quat="0.7071067811865476 0.7071067811865476 0 0" size="0.001" group="4"/>
+    </body>
+    <!-- Silicone gel (GE RTV 6166) with its latex skin: E = {young:.4g} Pa, nu = {GEL_POISSON},
+         Rayleigh damping {GEL_DAMPING} s; trilinear dofs on {CELLS[0]} x {CELLS[1]} x {CELLS[2]} cells,
+         {COUNT[0]} x {COUNT[1]} x {COUNT[2]} vertices (expanded from a flexcomp so the node joints
+         have names). The skin is its surface: contact friction {PROBE_FRICTION}; its membrane
+         stiffness is negligible (docs/palpation.md). -->
+{bodies}
+    <camera name="laparoscope" pos="{g.fmt(eye_lap)}" quat="{g.fmt(g.look_at(eye_lap, [0, 0, 0]))}" fovy="70"/>
+    <camera name="overview" pos="{g.fmt(eye_over)}" quat="{g.fmt(g.look_at(eye_over, [0, 0, 0]))}" fovy="45"/>
+    <!-- The arm's port straight above the gel centre, {PORT_HEIGHT * 1e3:g} mm up; tool pointing down. -->
+    <body name="right_mount" pos="{g.fmt(p_SB)}">
+      <attach model="rtw_arm_probe" body="base" prefix="right_"/>
+    </body>
+  </worldbody>
+
+  <deformable>
+{flex}
+  </deformable>
+
+  <tendon>
+{tendons}
+  </tendon>
+
+  <equality>
+    <!-- The rod: the gel's material line at the rod's top held still. -->
+{eqs}
+  </equality>{key}
+</mujoco>
+"""
+
+
+def scene_path(depth_mm):
+  return os.path.join(OUT, f"scene_palpation_{depth_mm}.xml")
+
+
+def main():
+  import mujoco
+  arm_path = os.path.join(OUT, "rtw_arm_probe.xml")
+  g.write(arm_path, g.arm_xml(probe=probe_xml()))
+  arm = mujoco.MjModel.from_xml_path(arm_path)
+  arm.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+  arm_home = g.home_qpos(mujoco, arm)
+  g.write(arm_path, g.arm_xml(key_qpos=arm_home, probe=probe_xml()))
+  print(f"gel: E = {gel_modulus():.6g} Pa")
+  for depth in ROD_DEPTHS_MM:
+    for path in ([scene_path(depth)] +
+                 ([os.path.join(OUT, "scene_palpation.xml")] if depth == DEFAULT_DEPTH_MM else [])):
+      g.write(path, scene_xml(depth))
+      model = mujoco.MjModel.from_xml_path(path)
+      q = model.qpos0.copy()
+      for j in range(arm.njnt):
+        k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "right_" + arm.joint(j).name)
+        q[model.jnt_qposadr[k]] = arm_home[arm.jnt_qposadr[j]]
+      g.write(path, scene_xml(depth, key_qpos=q))
+
+
+if __name__ == "__main__":
+  sys.exit(main())
