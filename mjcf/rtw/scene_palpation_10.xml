@@ -56,11 +56,13 @@
       <geom name="block_wall_ypos" class="block" pos="0 0.0325 -0.009" size="0.06 0.01 0.009"/>
     </body>
     <!-- Steel rod, 1/4 inch, across the width, its top 10 mm below the surface
-         (30 mm from the -x end wall). Drawn only: the gel holds it through the
-         rod_top equalities (below); its ends are embedded in the side walls. -->
+         (30 mm from the -x end wall). The gel holds it through the
+         rod_top equalities (below); its ends are embedded in the side walls. Its
+         geom collides with the probe, not with the gel: a probe that squeezed
+         the gel above it away would meet the rigid rod (no tunnelling). -->
     <body name="rod" pos="-0.03 0 -0.013175">
       <geom name="rod" type="cylinder" size="0.003175 0.0225" quat="0.7071067811865476 0.7071067811865476 0 0"
-            contype="0" conaffinity="0" group="1" rgba="0.7 0.7 0.75 1"/>
+            contype="1" conaffinity="0" group="1" rgba="0.7 0.7 0.75 1" solref="0.002 1" solimp="0.99 0.999 0.001"/>
       <site name="rod_axis" pos="0 0 0" quat="0.7071067811865476 0.7071067811865476 0 0" size="0.001" group="4"/>
     </body>
     <!-- Silicone gel (GE RTV 6166) with its latex skin: E = 1.569e+04 Pa, nu = 0.45,

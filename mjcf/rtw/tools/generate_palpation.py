@@ -290,11 +290,13 @@ def scene_xml(depth_mm, key_qpos=None):
 {block_xml()}
     </body>
     <!-- Steel rod, 1/4 inch, across the width, its top {depth_mm} mm below the surface
-         ({ROD_FROM_WALL * 1e3:g} mm from the -x end wall). Drawn only: the gel holds it through the
-         rod_top equalities (below); its ends are embedded in the side walls. -->
+         ({ROD_FROM_WALL * 1e3:g} mm from the -x end wall). The gel holds it through the
+         rod_top equalities (below); its ends are embedded in the side walls. Its
+         geom collides with the probe, not with the gel: a probe that squeezed
+         the gel above it away would meet the rigid rod (no tunnelling). -->
     <body name="rod" pos="{x_r:.10g} 0 {-(d + ROD_RADIUS):.10g}">
       <geom name="rod" type="cylinder" size="{ROD_RADIUS:.10g} {W / 2:.10g}" quat="0.7071067811865476 0.7071067811865476 0 0"
-            contype="0" conaffinity="0" group="1" rgba="0.7 0.7 0.75 1"/>
+            contype="1" conaffinity="0" group="1" rgba="0.7 0.7 0.75 1" solref="0.002 1" solimp="0.99 0.999 0.001"/>
       <site name="rod_axis" pos="0 0 0" quat="0.7071067811865476 0.7071067811865476 0 0" size="0.001" group="4"/>
     </body>
     <!-- Silicone gel (GE RTV 6166) with its latex skin: E = {young:.4g} Pa, nu = {GEL_POISSON},
