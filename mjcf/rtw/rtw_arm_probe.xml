@@ -6,11 +6,11 @@
 <mujoco model="rtw_arm_probe">
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- discrete, not implicitfast: MuJoCo 4 integrates flex elasticity
-       implicitly only with discrete, the scenes need it for the pad, and an
-       attached model with another integrator is an attach conflict. discrete
-       also treats joint damping implicitly (what implicitfast is used for). -->
-  <option integrator="discrete" timestep="0.001"/>
+  <!-- Euler, not discrete (the grasper arm's integrator): the palpation scenes
+       integrate their gel explicitly (tools/generate_palpation.py), and an
+       attached model with another integrator is an attach conflict. Euler
+       treats joint damping implicitly too. -->
+  <option integrator="Euler" timestep="0.001"/>
 
   <default>
     <default class="rtw">

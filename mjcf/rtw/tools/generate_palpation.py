@@ -44,12 +44,15 @@ DEFAULT_DEPTH_MM = 10
 # the thin-layer correction of Dimitriadis et al. 2002, twin/indentation.h),
 # indented by the 10 mm radius probe to NOMINAL_DEPTH, has that tangent
 # stiffness dF/dd. Poisson ratio 0.45 as the pad's (trilinear cells lock at
-# 0.5). Damping: Rayleigh (stiffness-proportional) 0.05 s, the B_e = 0.05 s
-# of Z_e = K_e (B_e s + 1) (eq. 4.50).
+# 0.5). Damping: Rayleigh (stiffness-proportional) 0.002 s: the scenes use
+# the semi-implicit Euler integrator (a third of the discrete integrator's
+# cost per step, docs/palpation.md), under which the flex's elasticity and
+# damping are explicit; 0.01 s already diverged at 1 ms. The B_e = 0.05 s of
+# Z_e = K_e (B_e s + 1) (eq. 4.50) is therefore not in the gel.
 NOMINAL_STIFFNESS = 350.0    # N/m
 NOMINAL_DEPTH = 0.003        # m
 GEL_POISSON = 0.45
-GEL_DAMPING = 0.05
+GEL_DAMPING = 0.002
 # Discretisation: trilinear dofs on 16 x 2 x 4 background cells (7.5 x 22.5 x
 # 4.5 mm; nodes 17 x 3 x 5, of which the bottom and the four walls are pinned:
 # 15 x 1 x 4 free nodes on the scan line, 180 dofs), 33 x 5 x 5 vertices
@@ -127,6 +130,22 @@ def probe_xml(tip=np.array([g.D2, 0, g.D1 - g.D4 - g.WRIST_TO_TIP])):
     <contact name="probe_contact" geom1="probe" data="found force" reduce="netforce" num="1"/>
   </sensor>"""
   return "rtw_arm_probe", body, sensors
+
+
+EULER = """  <!-- Euler, not discrete (the grasper arm's integrator): the palpation scenes
+       integrate their gel explicitly (tools/generate_palpation.py), and an
+       attached model with another integrator is an attach conflict. Euler
+       treats joint damping implicitly too. -->
+  <option integrator="Euler" timestep="0.001"/>"""
+
+
+def probe_arm_xml(key_qpos=None):
+  """generate.arm_xml with the probe, and the Euler integrator."""
+  text = g.arm_xml(key_qpos=key_qpos, probe=probe_xml())
+  start = text.index("  <!-- discrete, not implicitfast")
+  end = text.index('<option integrator="discrete" timestep="0.001"/>', start)
+  end += len('<option integrator="discrete" timestep="0.001"/>')
+  return text[:start] + EULER + text[end:]
 
 
 def node_joint_name(i, j, k, axis):
@@ -246,8 +265,10 @@ def scene_xml(depth_mm, key_qpos=None):
      y across the width; the rod runs along y at x = {x_r * 1e3:g} mm (the -x half). -->
 <mujoco model="rtw_palpation_{depth_mm}mm">
   <compiler angle="radian" autolimits="true"/>
-  <!-- discrete: flex elasticity is integrated implicitly (MuJoCo 4). -->
-  <option timestep="0.001" integrator="discrete" cone="elliptic" impratio="1"/>
+  <!-- Euler (semi-implicit, joint damping implicit): the gel's few stiff-enough
+       cells are stable explicitly at 1 ms, at a third of the cost of discrete
+       (docs/palpation.md). The probe arm file says the same (attach). -->
+  <option timestep="0.001" integrator="Euler" cone="elliptic" impratio="1"/>
 
   <visual>
     <global offwidth="1280" offheight="960"/>
@@ -336,11 +357,11 @@ def scene_path(depth_mm):
 def main():
   import mujoco
   arm_path = os.path.join(OUT, "rtw_arm_probe.xml")
-  g.write(arm_path, g.arm_xml(probe=probe_xml()))
+  g.write(arm_path, probe_arm_xml())
   arm = mujoco.MjModel.from_xml_path(arm_path)
   arm.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
   arm_home = g.home_qpos(mujoco, arm)
-  g.write(arm_path, g.arm_xml(key_qpos=arm_home, probe=probe_xml()))
+  g.write(arm_path, probe_arm_xml(arm_home))
   print(f"gel: E = {gel_modulus():.6g} Pa")
   for depth in ROD_DEPTHS_MM:
     for path in ([scene_path(depth)] +
