@@ -134,12 +134,14 @@ void AddTwinCommands(CLI::App* app) {
   struct IndentArgs {
     std::string scene, out;
     double radius = 0.005, max_depth = 0.003, speed = 0.002;
+    std::vector<double> at;
     bool plot = true;
   };
   auto ia = std::make_shared<IndentArgs>();
   CLI::App* indent = model->add_subcommand(
-      "indent", "Press a rigid sphere into the scene's tissue (flex `pad`) at the target and "
-                "compare the force-indentation curve with the bonded elastic layer");
+      "indent", "Press a rigid sphere into the scene's tissue (flex `pad` at the target, or a "
+                "palpation scene's flex `gel` at gel_top) and compare the force-indentation "
+                "curve with the bonded elastic layer");
   indent->add_option("--scene", ia->scene, "MJCF scene (default: the training box)");
   indent->add_option("--radius", ia->radius, "Sphere radius (m, default 0.005)")
       ->check(CLI::Range(1e-4, 0.05));
@@ -147,6 +149,12 @@ void AddTwinCommands(CLI::App* app) {
       ->check(CLI::Range(1e-4, 0.009));
   indent->add_option("--speed", ia->speed, "Indentation speed (m/s, default 0.002)")
       ->check(CLI::Range(1e-4, 0.1));
+  indent->add_option("--at", ia->at,
+                     "Where on the surface: x,y (m) in the target frame (gel_top in the palpation "
+                     "scenes: x along the long axis; the rod is at x = -0.03); default 0,0")
+      ->expected(2)
+      ->delimiter(',')
+      ->check(CLI::Range(-0.06, 0.06));
   indent->add_option("--out", ia->out,
                      "Folder: indentation.csv (depth_m, force_N, bonded_layer_N, hertz_N), "
                      "indentation.json (table, material), indentation.png")
@@ -157,6 +165,7 @@ void AddTwinCommands(CLI::App* app) {
     o.radius = ia->radius;
     o.max_depth = ia->max_depth;
     o.speed = ia->speed;
+    if (ia->at.size() == 2) o.at = Eigen::Vector2d(ia->at[0], ia->at[1]);
     const std::string scene = ia->scene.empty() ? DefaultScene() : ia->scene;
     const twin::IndentationResult r = twin::MeasureIndentation(scene, o);
     std::filesystem::create_directories(ia->out);

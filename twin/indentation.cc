@@ -54,8 +54,16 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   if (spec == nullptr) {
     throw std::invalid_argument(fmt::format("{}: cannot load MuJoCo model: {}", path, error));
   }
+  // The training box's pad (site "target"), or the palpation scenes' gel
+  // (site "gel_top", twin/palpation.h).
   mjsElement* fe = mjs_findElement(spec.get(), mjOBJ_FLEX, "pad");
-  if (fe == nullptr) throw std::invalid_argument(path + ": no flex named \"pad\"");
+  std::string flex_name = "pad", site_name = "target";
+  if (fe == nullptr) {
+    fe = mjs_findElement(spec.get(), mjOBJ_FLEX, "gel");
+    flex_name = "gel";
+    site_name = "gel_top";
+  }
+  if (fe == nullptr) throw std::invalid_argument(path + ": no flex named \"pad\" or \"gel\"");
   const mjsFlex* flex = mjs_asFlex(fe);
   ProbeScene p;
   p.young = flex->young;
@@ -92,10 +100,10 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   const int key = mj_name2id(m, mjOBJ_KEY, "home");
   if (key >= 0) mj_resetDataKeyframe(m, d, key); else mj_resetData(m, d);
   mj_forward(m, d);
-  const int site = RequireId(m, mjOBJ_SITE, "target");
+  const int site = RequireId(m, mjOBJ_SITE, site_name);
   p.geom = RequireId(m, mjOBJ_GEOM, "indentation_probe");
   p.mocap = m->body_mocapid[RequireId(m, mjOBJ_BODY, "indentation_probe")];
-  p.flex = RequireId(m, mjOBJ_FLEX, "pad");
+  p.flex = RequireId(m, mjOBJ_FLEX, flex_name);
   p.R_WS = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->site_xmat + 9 * site);
   p.p_WS = Eigen::Vector3d(d->site_xpos + 3 * site);
   const Eigen::Vector3d n = p.R_WS.col(2);

@@ -1,4 +1,5 @@
-// Sphere indentation of a scene's tissue (the flex named "pad"): a rigid,
+// Sphere indentation of a scene's tissue (the flex named "pad", or "gel" in
+// the palpation scenes, whose site "gel_top" then stands for "target"): a rigid,
 // frictionless sphere (a mocap body added to the scene) is pressed along the
 // suturing target's normal into the pad, slowly (quasi-static), while the arms
 // are servoed at `home`; the force is the sum of the sphere's contact forces
@@ -78,7 +79,8 @@ struct ProbeScene {
 
 // Loads the scene and adds the probe (radius in (0, 0.05] m; friction 0:
 // frictionless, else its sliding friction coefficient); throws
-// std::invalid_argument without a flex "pad" or a site "target".
+// std::invalid_argument without a flex "pad" and site "target" (or a flex
+// "gel" and site "gel_top").
 ProbeScene MakeProbeScene(const std::string& scene_path, double radius, double friction = 0);
 // Puts the sphere's centre at p_S (target frame) and steps once (StepChecked),
 // the arms held at home.

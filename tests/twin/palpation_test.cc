@@ -148,6 +148,32 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
   }
 }
 
+// `rtwin model indent` works on the gel too (a frictionless mocap sphere of
+// the probe's radius, twin/indentation.h): the same contrast, and the bonded
+// layer's order of magnitude away from the rod.
+TEST(PalpationTest, IndentationOfTheGel) {
+  IndentationOptions o;
+  o.radius = 0.010;
+  o.speed = 0.005;
+  const std::string scene = PalpationScenePath(kMjcf, 8).string();
+  o.at = Eigen::Vector2d(0.03, 0);
+  const IndentationResult away = MeasureIndentation(scene, o);
+  o.at = Eigen::Vector2d(-0.03, 0);
+  const IndentationResult over = MeasureIndentation(scene, o);
+  ASSERT_FALSE(away.table.empty());
+  ASSERT_EQ(away.table.size(), over.table.size());
+  const IndentationSample& a = away.table.back();
+  const IndentationSample& b = over.table.back();
+  std::printf("indent at %.1f mm: away %.3f N (layer %.3f N, x%.2f), over the rod %.3f N (x%.2f)\n",
+              a.depth * 1e3, a.force, a.analytic, a.force / a.analytic, b.force, b.force / a.force);
+  EXPECT_NEAR(away.thickness, 0.018, 1e-9);
+  EXPECT_TRUE(away.monotone);
+  EXPECT_TRUE(over.monotone);
+  EXPECT_GT(a.force, 1.5 * a.analytic);
+  EXPECT_LT(a.force, 3.5 * a.analytic);
+  EXPECT_GT(b.force, 1.3 * a.force);
+}
+
 // Held at 3 mm for 1 s at 1 kHz: no MuJoCo warning (PressProbe throws), the
 // force settles and does not oscillate more at the end than early in the hold.
 TEST(PalpationTest, ContactIsStableAtOneKilohertz) {
