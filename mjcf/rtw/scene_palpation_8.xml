@@ -9,7 +9,7 @@
 <mujoco model="rtw_palpation_8mm">
   <compiler angle="radian" autolimits="true"/>
   <!-- Euler (semi-implicit, joint damping implicit): the gel's few stiff-enough
-       cells are stable explicitly at 1 ms, at a third of the cost of discrete
+       cells are stable explicitly at 1 ms, at less than half the cost of discrete
        (docs/palpation.md). The probe arm file says the same (attach). -->
   <option timestep="0.001" integrator="Euler" cone="elliptic" impratio="1"/>
 

@@ -45,8 +45,8 @@ DEFAULT_DEPTH_MM = 10
 # indented by the 10 mm radius probe to NOMINAL_DEPTH, has that tangent
 # stiffness dF/dd. Poisson ratio 0.45 as the pad's (trilinear cells lock at
 # 0.5). Damping: Rayleigh (stiffness-proportional) 0.002 s: the scenes use
-# the semi-implicit Euler integrator (a third of the discrete integrator's
-# cost per step, docs/palpation.md), under which the flex's elasticity and
+# the semi-implicit Euler integrator (less than half the discrete
+# integrator's cost per step, docs/palpation.md), under which the flex's elasticity and
 # damping are explicit; 0.01 s already diverged at 1 ms. The B_e = 0.05 s of
 # Z_e = K_e (B_e s + 1) (eq. 4.50) is therefore not in the gel.
 NOMINAL_STIFFNESS = 350.0    # N/m
@@ -266,7 +266,7 @@ def scene_xml(depth_mm, key_qpos=None):
 <mujoco model="rtw_palpation_{depth_mm}mm">
   <compiler angle="radian" autolimits="true"/>
   <!-- Euler (semi-implicit, joint damping implicit): the gel's few stiff-enough
-       cells are stable explicitly at 1 ms, at a third of the cost of discrete
+       cells are stable explicitly at 1 ms, at less than half the cost of discrete
        (docs/palpation.md). The probe arm file says the same (attach). -->
   <option timestep="0.001" integrator="Euler" cone="elliptic" impratio="1"/>
 
