@@ -138,5 +138,27 @@ TEST(TwinCommandsTest, ModelIndentMeasuresTheTissue) {
   EXPECT_EQ(bad.status, 2) << bad.err;
 }
 
+// The palpation gel (flex gel, site gel_top) at a point over the rod; --at
+// out of range or with one value exits 2 and writes nothing.
+TEST(TwinCommandsTest, ModelIndentOnThePalpationGel) {
+  const std::string dir = ::testing::TempDir() + "indent_gel_out";
+  std::filesystem::remove_all(dir);
+  const std::string scene = kMjcf + "scene_palpation_8.xml";
+  const RunResult r = Rtwin("model indent --scene " + scene +
+                            " --radius 0.01 --at -0.03,0 --speed 0.01 --no-plot --out " + dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::ifstream f(dir + "/indentation.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_NEAR(j["thickness"].get<double>(), 0.018, 1e-6);
+  EXPECT_TRUE(j["monotone"].get<bool>());
+  EXPECT_GT(j["table"].back()["force"].get<double>(), 0.5);
+  for (const char* at : {"0.07,0", "0.01"}) {
+    const std::string bad_dir = dir + "_bad";
+    const RunResult bad = Rtwin("model indent --scene " + scene + " --at " + at + " --out " + bad_dir);
+    EXPECT_EQ(bad.status, 2) << at << ": " << bad.err;
+    EXPECT_FALSE(std::filesystem::exists(bad_dir)) << at;
+  }
+}
+
 }  // namespace
 }  // namespace rtw
