@@ -457,4 +457,23 @@ PalpationPress PressProbe(const PalpationScene& s, const PalpationPressOptions& 
   return out;
 }
 
+StiffnessContrast MeasureStiffnessContrast(const PalpationScene& s, double depth) {
+  StiffnessContrast c;
+  c.depth = depth;
+  PalpationPressOptions o;
+  o.max_depth = depth;
+  o.offset = s.gel.rod_offset;
+  const PalpationPress over = PressProbe(s, o);
+  o.offset = -s.gel.rod_offset;
+  const PalpationPress away = PressProbe(s, o);
+  c.force_over = over.force_at_max;
+  c.force_away = away.force_at_max;
+  c.tip_depth_over = over.tip_depth_at_max;
+  c.tip_depth_away = away.tip_depth_at_max;
+  c.stiffness_over = c.tip_depth_over > 0 ? c.force_over / c.tip_depth_over : 0;
+  c.stiffness_away = c.tip_depth_away > 0 ? c.force_away / c.tip_depth_away : 0;
+  c.ratio = c.force_away > 0 ? c.force_over / c.force_away : 0;
+  return c;
+}
+
 }  // namespace rtw::twin

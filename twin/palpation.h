@@ -192,6 +192,19 @@ struct PalpationPress {
 // Throws SimulationError on any MuJoCo warning.
 PalpationPress PressProbe(const PalpationScene& scene, const PalpationPressOptions& options);
 
+// The true local stiffness contrast of a sample: PressProbe to `depth` over
+// the rod and at the mirror point in the other half (the same distance from
+// the centre), forces and tip depths after the hold; `stiffness_*` is the
+// secant force / tip depth (N/m).
+struct StiffnessContrast {
+  double depth = 0;  // commanded (m)
+  double force_over = 0, force_away = 0;          // N
+  double tip_depth_over = 0, tip_depth_away = 0;  // m
+  double stiffness_over = 0, stiffness_away = 0;  // N/m
+  double ratio = 0;  // force_over / force_away
+};
+StiffnessContrast MeasureStiffnessContrast(const PalpationScene& scene, double depth = 0.003);
+
 }  // namespace rtw::twin
 
 #endif  // RTW_TWIN_PALPATION_H_

@@ -150,6 +150,20 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
   }
 }
 
+// MeasureStiffnessContrast is the two presses above, mirrored about the
+// centre.
+TEST(PalpationTest, StiffnessContrastOfASample) {
+  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, 12));
+  const StiffnessContrast c = MeasureStiffnessContrast(s, 0.003);
+  std::printf("12 mm: over %.3f N (%.1f N/m), away %.3f N (%.1f N/m), ratio %.3f\n", c.force_over,
+              c.stiffness_over, c.force_away, c.stiffness_away, c.ratio);
+  EXPECT_GT(c.ratio, 1.05);
+  EXPECT_NEAR(c.ratio, c.force_over / c.force_away, 1e-12);
+  EXPECT_NEAR(c.stiffness_away, c.force_away / c.tip_depth_away, 1e-9);
+  EXPECT_NEAR(c.tip_depth_over, 0.003, 0.0003);
+  EXPECT_NEAR(c.tip_depth_away, 0.003, 0.0003);
+}
+
 // `rtwin model indent` works on the gel too (a frictionless mocap sphere of
 // the probe's radius, twin/indentation.h): the same contrast, and the bonded
 // layer's order of magnitude away from the rod.
