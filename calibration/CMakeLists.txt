@@ -12,7 +12,9 @@ add_library(rtw_calibration
   recording.cc
   statistics.cc
   synthetic_recording.cc
-  tissue.cc)
+  tissue.cc
+  tissue_curves.cc
+  tissue_rig.cc)
 add_library(rtw::calibration ALIAS rtw_calibration)
 target_include_directories(rtw_calibration PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")

@@ -624,7 +624,7 @@ Recording SynthesizeDynamicsRecording(const mjModel* model, const std::string& p
   const double amp[7] = {0.012, 0.012, 0.012, 0.8, 0.5, 0.8, 0.004};
   for (int k = 0; k < 7; ++k) w[k] = {amp[k] * (0.6 + 0.4 * u(rng)), 2 * kPi * (0.6 + 1.6 * u(rng))};
   twin::ActuatedJoints start;
-  for (int i = 0; i < 3; ++i) start.l[i] = (g.p_BoA_B[i] - g.p_BoB_B[i]).norm();
+  for (int i = 0; i < 3; ++i) start.l[i] = (g.p_BoA_B[i] - g.p_BoU_B[i]).norm();
   start.m5 = 0.3;
   start.grip = 0.002;
   const auto target = [&](double t) {

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -224,6 +226,285 @@ std::vector<double> ReportedValue(const std::string& name, const ParameterBlocks
   return Vec({b.block(tp.block)[tp.index]});
 }
 
+// The stages of CalibrateKinematics (docs/calibration.md), one function each.
+
+// The tracked samples that are reachable with the nominal model, with their
+// FK warm starts, the nominal marker positions in B and the tracked ones in X,
+// and the held-out split.
+struct SampleSet {
+  std::vector<RecordingSample> tracked;
+  std::vector<std::array<double, 3>> warm;
+  std::vector<Eigen::Vector3d> p_BM, p_XM;
+  std::vector<bool> hold;  // per tracked sample: held out of the fit
+  std::vector<RecordingSample> fit, held;
+  std::vector<std::array<double, 3>> warm_fit;
+  int size() const { return static_cast<int>(tracked.size()); }
+};
+
+// Stage 0: the usable tracked samples (unusable lines go to `res`).
+SampleSet SelectTracked(const Recording& rec, const KinematicParameters& nominal,
+                        KinematicCalibrationResult* res) {
+  SampleSet s;
+  const ParameterBlocks b = ToBlocks(nominal);
+  std::array<double, 3> warm{0, 0, 0};
+  for (const RecordingSample& r : rec.samples) {
+    if (!r.X_XM) continue;
+    ++res->samples_tracked;
+    const std::array<double, 2> w =
+        WristAngles<double>(r, b.motor_offsets.data(), b.coupling.data());
+    Pose<double> X_BE;
+    std::array<double, 3> start = warm;
+    if (!WristPose<double>(nominal.geometry, r, b.geometry.data(), b.joint_offsets.data(),
+                           w.data(), &start, &X_BE)) {
+      res->unusable_lines.push_back(r.line);
+      continue;
+    }
+    warm = start;
+    s.tracked.push_back(r);
+    s.warm.push_back(start);
+    s.p_BM.push_back(X_BE * nominal.X_EM.p);
+    s.p_XM.push_back(r.X_XM->p);
+  }
+  if (s.size() < 12) {
+    throw std::invalid_argument(fmt::format(
+        "{}: only {} tracked samples are reachable with the nominal model ({} tracked, {} "
+        "unusable); calibration needs at least 12",
+        rec.source, s.size(), res->samples_tracked, res->unusable_lines.size()));
+  }
+  return s;
+}
+
+// Seeded held-out split; at least 10 samples stay in the fit.
+void SplitHeldOut(double fraction, std::uint64_t seed, SampleSet* s) {
+  const int n = s->size();
+  std::vector<int> idx(n);
+  std::iota(idx.begin(), idx.end(), 0);
+  std::mt19937_64 rng(seed);
+  std::shuffle(idx.begin(), idx.end(), rng);
+  const int n_hold = std::clamp(static_cast<int>(std::floor(fraction * n)), 0, n - 10);
+  s->hold.assign(n, false);
+  for (int k = 0; k < n_hold; ++k) s->hold[idx[k]] = true;
+  for (int i = 0; i < n; ++i) {
+    if (s->hold[i]) {
+      s->held.push_back(s->tracked[i]);
+    } else {
+      s->fit.push_back(s->tracked[i]);
+      s->warm_fit.push_back(s->warm[i]);
+    }
+  }
+}
+
+// Stage 1a: point-set registration X_XB, trimmed once against outliers;
+// `use` marks the fit samples that stayed in.
+Pose<double> RegisterPointSets(const SampleSet& s, std::vector<bool>* use) {
+  const int n = s.size();
+  use->assign(n, false);
+  for (int i = 0; i < n; ++i) (*use)[i] = !s.hold[i];
+  Pose<double> X_XB = FitRigid(s.p_BM, s.p_XM, *use);
+  std::vector<double> d;
+  for (int i = 0; i < n; ++i) d.push_back((X_XB * s.p_BM[i] - s.p_XM[i]).norm());
+  const double med = Median(d);
+  for (int i = 0; i < n; ++i) (*use)[i] = !s.hold[i] && d[i] <= 3 * med + 1e-4;
+  return FitRigid(s.p_BM, s.p_XM, *use);
+}
+
+// Stage 1b: registration and tool marker with the nominal kinematics (robust
+// loss), the other blocks of `b` untouched.
+SolveStats FitSetup(const SampleSet& s, const std::vector<bool>& use,
+                    const KinematicParameters& nominal, const std::vector<bool>& user_frozen,
+                    bool orient, double sp, double sr, const KinematicCalibrationOptions& o,
+                    ParameterBlocks* b) {
+  ceres::Problem problem;
+  double* blocks[4] = {b->registration_p.data(), b->registration_q.data(), b->tool_p.data(),
+                       b->tool_r.data()};
+  const int block_ids[4] = {kRegistrationP, kRegistrationQ, kToolP, kToolR};
+  for (int i = 0; i < s.size(); ++i) {
+    if (s.hold[i] || !use[i]) continue;  // held out, or an outlier of stage 1a
+    const Pose<double> X_BE_i = WristPoseOf(nominal, s.tracked[i], s.warm[i]);
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<SetupResidual, ceres::DYNAMIC, 3, 4, 3, 3>(
+            new SetupResidual(X_BE_i, *s.tracked[i].X_XM, orient, sp, sr), orient ? 6 : 3),
+        MakeLoss(o.loss == LossType::kNone ? LossType::kNone : LossType::kHuber, o.loss_scale),
+        blocks[0], blocks[1], blocks[2], blocks[3]);
+  }
+  problem.SetManifold(blocks[1], new ceres::EigenQuaternionManifold());
+  for (int k = 0; k < 4; ++k) {
+    std::vector<int> constant;
+    for (const TangentParameter& t : TangentParameters()) {
+      if (t.block != block_ids[k]) continue;
+      if (user_frozen[TangentIndex(t.name)] || (t.block == kToolR && !orient)) {
+        constant.push_back(t.index);
+      }
+    }
+    if (constant.empty()) continue;
+    if (k == 1 || static_cast<int>(constant.size()) == 3) {
+      problem.SetParameterBlockConstant(blocks[k]);
+    } else {
+      problem.SetManifold(blocks[k], new ceres::SubsetManifold(3, constant));
+    }
+  }
+  return Solve(&problem, o, 1e-5);
+}
+
+// Stage 2: which parameters are estimated (identifiable and not frozen by the
+// user) at the stage-1 point; fills res->identifiability.
+FreeMask ChooseFree(const std::vector<MarkerCost*>& costs, const ParameterBlocks& b,
+                    const std::vector<int>& order, const std::vector<int>& excluded,
+                    double rank_tolerance, KinematicCalibrationResult* res) {
+  res->identifiability =
+      AnalyzeIdentifiability(TangentJacobian(costs, b), order, excluded, rank_tolerance);
+  FreeMask free;
+  free.fill(false);
+  for (int k : res->identifiability.estimated) free[k] = true;
+  // A partly frozen quaternion cannot be expressed: freeze the whole rotation.
+  bool any = false;
+  for (const TangentParameter& t : TangentParameters()) {
+    if (t.block == kRegistrationQ && !free[TangentIndex(t.name)]) any = true;
+  }
+  if (any) {
+    for (const TangentParameter& t : TangentParameters()) {
+      if (t.block == kRegistrationQ) free[TangentIndex(t.name)] = false;
+    }
+  }
+  return free;
+}
+
+// The samples of both splits whose whitened residual at the robust fit is
+// below the chi-square threshold; outlier lines go to res->outlier_lines.
+struct Inliers {
+  std::vector<RecordingSample> fit, held;
+  std::vector<MarkerCost*> fit_costs;
+};
+
+// Stage 3b: outliers by the whitened residual.
+Inliers RejectOutliers(const KinematicParameters& robust, const SampleSet& s,
+                       const std::vector<MarkerCost*>& costs, bool orient, double sp, double sr,
+                       double outlier_probability, const std::string& source,
+                       KinematicCalibrationResult* res) {
+  const int dof = orient ? 6 : 3;
+  const double quantile = ChiSquareQuantile(1.0 - outlier_probability, dof);
+  const std::vector<double> chi_fit = SampleChi2(robust, s.fit, orient, sp, sr);
+  const double robust_scale = std::max(1.0, Median(chi_fit) / ChiSquareQuantile(0.5, dof));
+  const double threshold = quantile * robust_scale;
+  Inliers in;
+  for (std::size_t i = 0; i < s.fit.size(); ++i) {
+    if (chi_fit[i] <= threshold) {
+      in.fit.push_back(s.fit[i]);
+      in.fit_costs.push_back(costs[i]);
+    } else {
+      res->outlier_lines.push_back(s.fit[i].line);
+    }
+  }
+  const std::vector<double> chi_held = SampleChi2(robust, s.held, orient, sp, sr);
+  for (std::size_t i = 0; i < s.held.size(); ++i) {
+    if (chi_held[i] <= threshold) {
+      in.held.push_back(s.held[i]);
+    } else {
+      res->outlier_lines.push_back(s.held[i].line);
+    }
+  }
+  std::sort(res->outlier_lines.begin(), res->outlier_lines.end());
+  if (in.fit.size() < 10) {
+    throw std::invalid_argument(fmt::format(
+        "{}: only {} inliers remain after outlier rejection", source, in.fit.size()));
+  }
+  return in;
+}
+
+// Covariance of the free tangent coordinates on the whitened residuals of the
+// final problem, scaled by the variance factor; NaN where Ceres fails.
+Eigen::MatrixXd EstimateCovariance(ceres::Problem* problem, const ParameterBlocks& b,
+                                   const FreeMask& free, double variance_factor,
+                                   int num_threads, const std::function<void(const std::string&)>& progress) {
+  Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(kNumTangent, kNumTangent);
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = 0;
+  co.min_reciprocal_condition_number = 1e-16;
+  co.num_threads = num_threads;
+  ceres::Covariance cov(co);
+  std::vector<const double*> blocks;
+  for (int k = 0; k < kNumBlocks; ++k) {
+    if (!problem->IsParameterBlockConstant(b.block(k))) blocks.push_back(b.block(k));
+  }
+  if (blocks.empty()) return covariance;
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (const double* x : blocks) {
+    for (const double* y : blocks) pairs.push_back({x, y});
+  }
+  if (!cov.Compute(pairs, problem)) {
+    progress("warning: ceres::Covariance failed; sigmas are reported as null");
+    covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return covariance;
+  }
+  // Tangent coordinates of each block that are free, in order.
+  std::array<std::vector<int>, kNumBlocks> free_of_block;
+  for (int k = 0; k < kNumTangent; ++k) {
+    if (free[k]) free_of_block[TangentParameters()[k].block].push_back(k);
+  }
+  for (int b1 = 0; b1 < kNumBlocks; ++b1) {
+    for (int b2 = 0; b2 < kNumBlocks; ++b2) {
+      const auto& f1 = free_of_block[b1];
+      const auto& f2 = free_of_block[b2];
+      if (f1.empty() || f2.empty()) continue;
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(f1.size(),
+                                                                               f2.size());
+      cov.GetCovarianceBlockInTangentSpace(b.block(b1), b.block(b2), C.data());
+      for (std::size_t i = 0; i < f1.size(); ++i) {
+        for (std::size_t j = 0; j < f2.size(); ++j) {
+          covariance(f1[i], f2[j]) = C(i, j) * variance_factor;
+        }
+      }
+    }
+  }
+  // EigenQuaternionManifold's tangent delta is half the rotation vector
+  // (q(delta) = [cos|delta|, sin|delta| delta/|delta|] turns by 2|delta|):
+  // report rotation-vector units (rad).
+  for (int k = 0; k < kNumTangent; ++k) {
+    if (TangentParameters()[k].block != kRegistrationQ) continue;
+    covariance.row(k) *= 2.0;
+    covariance.col(k) *= 2.0;
+  }
+  return covariance;
+}
+
+// The reported parameter table: value, nominal (registration and tool against
+// stage 1, the rest against the nominal model), sigma, identifiability.
+std::vector<ParameterEstimate> ParameterTable(const ParameterBlocks& b,
+                                              const KinematicParameters& initial,
+                                              const KinematicParameters& nominal,
+                                              const FreeMask& free,
+                                              const std::vector<bool>& user_frozen,
+                                              const Eigen::MatrixXd& covariance) {
+  const ParameterBlocks b_initial = ToBlocks(initial);
+  const ParameterBlocks b_nominal = ToBlocks(nominal);
+  std::vector<ParameterEstimate> table;
+  for (const std::string& name : ReportedNames()) {
+    ParameterEstimate e;
+    e.name = name;
+    e.value = ReportedValue(name, b);
+    const bool setup = name.rfind("registration", 0) == 0 || name.rfind("tool", 0) == 0;
+    e.nominal = ReportedValue(name, setup ? b_initial : b_nominal);
+    std::vector<int> cols;
+    if (name == "registration.rotation") {
+      for (const char* a : {"registration.rx", "registration.ry", "registration.rz"}) {
+        cols.push_back(TangentIndex(a));
+      }
+    } else {
+      cols.push_back(TangentIndex(name));
+    }
+    e.identifiable = true;
+    for (int c : cols) {
+      e.identifiable = e.identifiable && free[c];
+      e.user_frozen = e.user_frozen || user_frozen[c];
+      e.sigma.push_back(free[c] ? std::sqrt(std::max(0.0, covariance(c, c)))
+                                : std::numeric_limits<double>::quiet_NaN());
+    }
+    table.push_back(e);
+  }
+  return table;
+}
+
 }  // namespace
 
 std::vector<int> KinematicKeepOrder() {
@@ -234,11 +515,11 @@ std::vector<int> KinematicKeepOrder() {
                         "d4", "fulcrum.x", "fulcrum.y", "fulcrum.z"}) {
     names.push_back(n);
   }
-  for (const char* p : {"A", "B"}) {
+  for (const char* p : {"A", "U"}) {
     for (int i = 1; i <= 3; ++i) {
       for (const char* a : {"x", "y", "z"}) {
         const std::string n = fmt::format("{}{}.{}", p, i, a);
-        if (n != "B1.y") names.push_back(n);
+        if (n != "U1.y") names.push_back(n);
       }
     }
   }
@@ -248,7 +529,7 @@ std::vector<int> KinematicKeepOrder() {
   for (const char* n : {"offset.leg1", "offset.leg2", "offset.leg3", "offset.gross_rotation",
                         "coupling.yaw.motor1", "coupling.yaw.motor2", "coupling.roll.motor1",
                         "coupling.roll.motor2", "offset.motor1", "coupling.yaw.motor3",
-                        "coupling.roll.motor3", "B1.y", "offset.motor2", "offset.motor3"}) {
+                        "coupling.roll.motor3", "U1.y", "offset.motor2", "offset.motor3"}) {
     names.push_back(n);
   }
   std::vector<int> order;
@@ -303,7 +584,7 @@ ErrorStats Errors(const KinematicParameters& p, const std::vector<RecordingSampl
 KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
                                                const KinematicCalibrationOptions& o) {
   const auto t_start = Clock::now();
-  const auto progress = [&](const std::string& s) {
+  const std::function<void(const std::string&)> progress = [&](const std::string& s) {
     if (o.progress) {
       o.progress(fmt::format("[{:.3f} s] {}",
                              std::chrono::duration<double>(Clock::now() - t_start).count(), s));
@@ -319,86 +600,24 @@ KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
   const double sp = res.sigma_position, sr = res.sigma_orientation;
   const KinematicParameters& nominal = o.nominal;
 
-  // Tracked samples reachable with the nominal model; their FK warm starts
-  // and the nominal marker positions in B.
-  std::vector<RecordingSample> tracked;
-  std::vector<std::array<double, 3>> warm_all;
-  std::vector<Eigen::Vector3d> p_B, p_X;
-  {
-    const ParameterBlocks b = ToBlocks(nominal);
-    std::array<double, 3> warm{0, 0, 0};
-    for (const RecordingSample& s : rec.samples) {
-      if (!s.X_XM) continue;
-      ++res.samples_tracked;
-      const std::array<double, 2> w =
-          WristAngles<double>(s, b.motor_offsets.data(), b.coupling.data());
-      Pose<double> X_BE;
-      std::array<double, 3> start = warm;
-      if (!WristPose<double>(nominal.geometry, s, b.geometry.data(), b.joint_offsets.data(),
-                             w.data(), &start, &X_BE)) {
-        res.unusable_lines.push_back(s.line);
-        continue;
-      }
-      warm = start;
-      tracked.push_back(s);
-      warm_all.push_back(start);
-      p_B.push_back(X_BE * nominal.X_EM.p);
-      p_X.push_back(s.X_XM->p);
-    }
-  }
-  const int n = static_cast<int>(tracked.size());
-  if (n < 12) {
-    throw std::invalid_argument(fmt::format(
-        "{}: only {} tracked samples are reachable with the nominal model ({} tracked, {} "
-        "unusable); calibration needs at least 12",
-        rec.source, n, res.samples_tracked, res.unusable_lines.size()));
-  }
-
-  // Held-out split.
-  std::vector<int> idx(n);
-  std::iota(idx.begin(), idx.end(), 0);
-  std::mt19937_64 rng(o.seed);
-  std::shuffle(idx.begin(), idx.end(), rng);
-  const int n_hold = std::clamp(static_cast<int>(std::floor(o.heldout_fraction * n)), 0, n - 10);
-  std::vector<bool> hold(n, false);
-  for (int k = 0; k < n_hold; ++k) hold[idx[k]] = true;
-  std::vector<RecordingSample> fit, held;
-  std::vector<std::array<double, 3>> warm_fit;
-  for (int i = 0; i < n; ++i) {
-    if (hold[i]) {
-      held.push_back(tracked[i]);
-    } else {
-      fit.push_back(tracked[i]);
-      warm_fit.push_back(warm_all[i]);
-    }
-  }
-  res.samples_fit = static_cast<int>(fit.size());
+  SampleSet s = SelectTracked(rec, nominal, &res);
+  SplitHeldOut(o.heldout_fraction, o.seed, &s);
+  res.samples_fit = static_cast<int>(s.fit.size());
+  res.samples_heldout = static_cast<int>(s.held.size());
   // One residual per fit sample for all stages (warm starts, Jacobian cache).
   std::vector<std::unique_ptr<MarkerCost>> costs;
   std::vector<MarkerCost*> cost_ptrs;
-  for (std::size_t i = 0; i < fit.size(); ++i) {
-    costs.push_back(std::make_unique<MarkerCost>(nominal.geometry, fit[i], warm_fit[i], orient,
-                                                 sp, sr));
+  for (std::size_t i = 0; i < s.fit.size(); ++i) {
+    costs.push_back(
+        std::make_unique<MarkerCost>(nominal.geometry, s.fit[i], s.warm_fit[i], orient, sp, sr));
     cost_ptrs.push_back(costs.back().get());
   }
-  res.samples_heldout = static_cast<int>(held.size());
 
-  // Stage 1a: point-set registration, trimmed once against outliers.
-  std::vector<bool> use(n);
-  for (int i = 0; i < n; ++i) use[i] = !hold[i];
-  Pose<double> X_XB = FitRigid(p_B, p_X, use);
-  {
-    std::vector<double> d;
-    for (int i = 0; i < n; ++i) d.push_back((X_XB * p_B[i] - p_X[i]).norm());
-    const double med = Median(d);
-    for (int i = 0; i < n; ++i) use[i] = !hold[i] && d[i] <= 3 * med + 1e-4;
-    X_XB = FitRigid(p_B, p_X, use);
-  }
-  progress(fmt::format("registration: point-set fit on {} samples", fit.size()));
-
-  // Stage 1b: registration and tool marker with the nominal kinematics.
+  std::vector<bool> use;
   KinematicParameters init = nominal;
-  init.X_XB = X_XB;
+  init.X_XB = RegisterPointSets(s, &use);
+  progress(fmt::format("registration: point-set fit on {} samples", s.fit.size()));
+
   ParameterBlocks b = ToBlocks(init);
   std::vector<bool> user_frozen(kNumTangent, false);
   for (const std::string& key : o.freeze) {
@@ -406,75 +625,17 @@ KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
   }
   int iterations = 0;
   std::string report;
-  {
-    ceres::Problem problem;
-    double* blocks[4] = {b.registration_p.data(), b.registration_q.data(), b.tool_p.data(),
-                         b.tool_r.data()};
-    const int block_ids[4] = {kRegistrationP, kRegistrationQ, kToolP, kToolR};
-    for (int i = 0; i < n; ++i) {
-      if (hold[i]) continue;
-      if (!use[i]) continue;  // outliers of the point-set fit
-      const Pose<double> X_BE_i = WristPoseOf(nominal, tracked[i], warm_all[i]);
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<SetupResidual, ceres::DYNAMIC, 3, 4, 3, 3>(
-              new SetupResidual(X_BE_i, *tracked[i].X_XM, orient, sp, sr), orient ? 6 : 3),
-          MakeLoss(o.loss == LossType::kNone ? LossType::kNone : LossType::kHuber,
-                   o.loss_scale),
-          blocks[0], blocks[1], blocks[2], blocks[3]);
-    }
-    problem.SetManifold(blocks[1], new ceres::EigenQuaternionManifold());
-    for (int k = 0; k < 4; ++k) {
-      std::vector<int> constant;
-      for (const TangentParameter& t : TangentParameters()) {
-        if (t.block != block_ids[k]) continue;
-        if (user_frozen[TangentIndex(t.name)] || (t.block == kToolR && !orient)) {
-          constant.push_back(t.index);
-        }
-      }
-      if (constant.empty()) continue;
-      if (k == 1 || static_cast<int>(constant.size()) == 3) {
-        problem.SetParameterBlockConstant(blocks[k]);
-      } else {
-        problem.SetManifold(blocks[k], new ceres::SubsetManifold(3, constant));
-      }
-    }
-    const SolveStats s = Solve(&problem, o, 1e-5);
-    iterations += s.iterations;
-    report += s.report;
-  }
+  const auto account = [&](const SolveStats& st) {
+    iterations += st.iterations;
+    report += st.report;
+  };
+  account(FitSetup(s, use, nominal, user_frozen, orient, sp, sr, o, &b));
   res.initial = FromBlocks(b, nominal);
   progress("stage 1: registration and tool marker fitted with the nominal kinematics");
 
-  // Stage 2: identifiability of everything at the stage-1 point.
   std::vector<int> order, excluded;
-  for (int k : KinematicKeepOrder()) {
-    if (user_frozen[k]) {
-      excluded.push_back(k);
-    } else {
-      order.push_back(k);
-    }
-  }
-  std::vector<std::string> names;
-  for (const TangentParameter& t : TangentParameters()) names.push_back(t.name);
-  {
-    const Eigen::MatrixXd J = TangentJacobian(cost_ptrs, b);
-    res.identifiability = AnalyzeIdentifiability(J, order, excluded, o.rank_tolerance);
-  }
-  FreeMask free;
-  free.fill(false);
-  for (int k : res.identifiability.estimated) free[k] = true;
-  // A partly frozen quaternion cannot be expressed: freeze the whole rotation.
-  {
-    bool any = false;
-    for (const TangentParameter& t : TangentParameters()) {
-      if (t.block == kRegistrationQ && !free[TangentIndex(t.name)]) any = true;
-    }
-    if (any) {
-      for (const TangentParameter& t : TangentParameters()) {
-        if (t.block == kRegistrationQ) free[TangentIndex(t.name)] = false;
-      }
-    }
-  }
+  for (int k : KinematicKeepOrder()) (user_frozen[k] ? excluded : order).push_back(k);
+  const FreeMask free = ChooseFree(cost_ptrs, b, order, excluded, o.rank_tolerance, &res);
   progress(fmt::format("identifiability: rank {} of {}, {} parameter(s) frozen as "
                        "unidentifiable, condition number {:.3g}",
                        res.identifiability.rank, res.identifiability.parameters,
@@ -483,154 +644,42 @@ KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
   // Stage 3a: robust fit of every identifiable parameter.
   {
     Problem P = BuildProblem(cost_ptrs, &b, free, o.loss, o.loss_scale);
-    const SolveStats s = Solve(P.problem.get(), o, 1e-4);
-    iterations += s.iterations;
-    report += s.report;
+    account(Solve(P.problem.get(), o, 1e-4));
   }
   progress("stage 3: robust fit done");
 
-  // Stage 3b: outliers by the whitened residual, then plain least squares on
-  // the inliers.
-  const int dof = orient ? 6 : 3;
-  const double quantile = ChiSquareQuantile(1.0 - o.outlier_probability, dof);
-  const KinematicParameters robust = FromBlocks(b, nominal);
-  const std::vector<double> chi_fit = SampleChi2(robust, fit, orient, sp, sr);
-  const double robust_scale = std::max(1.0, Median(chi_fit) / ChiSquareQuantile(0.5, dof));
-  const double threshold = quantile * robust_scale;
-  std::vector<RecordingSample> inliers;
-  std::vector<MarkerCost*> inlier_costs;
-  for (std::size_t i = 0; i < fit.size(); ++i) {
-    if (chi_fit[i] <= threshold) {
-      inliers.push_back(fit[i]);
-      inlier_costs.push_back(cost_ptrs[i]);
-    } else {
-      res.outlier_lines.push_back(fit[i].line);
-    }
-  }
-  const std::vector<double> chi_held = SampleChi2(robust, held, orient, sp, sr);
-  std::vector<RecordingSample> held_in;
-  for (std::size_t i = 0; i < held.size(); ++i) {
-    if (chi_held[i] <= threshold) {
-      held_in.push_back(held[i]);
-    } else {
-      res.outlier_lines.push_back(held[i].line);
-    }
-  }
-  std::sort(res.outlier_lines.begin(), res.outlier_lines.end());
-  if (inliers.size() < 10) {
-    throw std::invalid_argument(fmt::format(
-        "{}: only {} inliers remain after outlier rejection", rec.source, inliers.size()));
-  }
-  Problem final_problem = BuildProblem(inlier_costs, &b, free, LossType::kNone, 1);
+  // Stage 3b: outliers, then plain least squares on the inliers.
+  const Inliers in = RejectOutliers(FromBlocks(b, nominal), s, cost_ptrs, orient, sp, sr,
+                                    o.outlier_probability, rec.source, &res);
+  Problem final_problem = BuildProblem(in.fit_costs, &b, free, LossType::kNone, 1);
   {
-    const SolveStats s = Solve(final_problem.problem.get(), o, 1e-9);
-    iterations += s.iterations;
-    report += s.report;
-    res.termination = s.termination;
+    const SolveStats st = Solve(final_problem.problem.get(), o, 1e-9);
+    account(st);
+    res.termination = st.termination;
   }
   res.calibrated = FromBlocks(b, nominal);
   progress(fmt::format("stage 3: least squares on {} inliers ({} outlier(s) flagged)",
-                       inliers.size(), res.outlier_lines.size()));
+                       in.fit.size(), res.outlier_lines.size()));
 
-  // Covariance on the whitened residuals, scaled by the variance factor.
+  // Stage 4: uncertainty, identifiability at the solution, errors, table.
   double cost = 0;
   final_problem.problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr,
                                   nullptr);
   int n_free = 0;
   for (bool f : free) n_free += f;
-  const int m = static_cast<int>(inliers.size()) * dof;
+  const int m = static_cast<int>(in.fit.size()) * (orient ? 6 : 3);
   res.variance_factor = m > n_free ? 2 * cost / (m - n_free) : 1.0;
-  res.covariance = Eigen::MatrixXd::Zero(kNumTangent, kNumTangent);
-  if (o.covariance) {
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = 0;
-    co.min_reciprocal_condition_number = 1e-16;
-    co.num_threads = o.num_threads;
-    ceres::Covariance cov(co);
-    std::vector<const double*> blocks;
-    for (int k = 0; k < kNumBlocks; ++k) {
-      if (!final_problem.problem->IsParameterBlockConstant(b.block(k))) {
-        blocks.push_back(b.block(k));
-      }
-    }
-    std::vector<std::pair<const double*, const double*>> pairs;
-    for (const double* x : blocks) {
-      for (const double* y : blocks) pairs.push_back({x, y});
-    }
-    if (!blocks.empty() && cov.Compute(pairs, final_problem.problem.get())) {
-      // Tangent coordinates of each block that are free, in order.
-      std::array<std::vector<int>, kNumBlocks> free_of_block;
-      for (int k = 0; k < kNumTangent; ++k) {
-        if (free[k]) free_of_block[TangentParameters()[k].block].push_back(k);
-      }
-      for (int b1 = 0; b1 < kNumBlocks; ++b1) {
-        for (int b2 = 0; b2 < kNumBlocks; ++b2) {
-          const auto& f1 = free_of_block[b1];
-          const auto& f2 = free_of_block[b2];
-          if (f1.empty() || f2.empty()) continue;
-          Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(f1.size(),
-                                                                                   f2.size());
-          cov.GetCovarianceBlockInTangentSpace(b.block(b1), b.block(b2), C.data());
-          for (std::size_t i = 0; i < f1.size(); ++i) {
-            for (std::size_t j = 0; j < f2.size(); ++j) {
-              res.covariance(f1[i], f2[j]) = C(i, j) * res.variance_factor;
-            }
-          }
-        }
-      }
-      // EigenQuaternionManifold's tangent delta is half the rotation vector
-      // (q(delta) = [cos|delta|, sin|delta| delta/|delta|] turns by 2|delta|):
-      // report rotation-vector units (rad).
-      for (int k = 0; k < kNumTangent; ++k) {
-        if (TangentParameters()[k].block != kRegistrationQ) continue;
-        res.covariance.row(k) *= 2.0;
-        res.covariance.col(k) *= 2.0;
-      }
-    } else if (!blocks.empty()) {
-      progress("warning: ceres::Covariance failed; sigmas are reported as null");
-      res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
-    }
-  }
-
-  // Identifiability at the solution, for the report.
-  res.identifiability_solution = AnalyzeIdentifiability(
-      TangentJacobian(inlier_costs, b), order, excluded,
-      o.rank_tolerance);
-
-  // Errors before and after on the inliers of both splits.
-  res.fit_before = Errors(res.initial, inliers, orient);
-  res.fit_after = Errors(res.calibrated, inliers, orient);
-  res.heldout_before = Errors(res.initial, held_in, orient);
-  res.heldout_after = Errors(res.calibrated, held_in, orient);
-
-  // Parameter table.
-  const ParameterBlocks b_nominal = ToBlocks(res.initial);
-  for (const std::string& name : ReportedNames()) {
-    ParameterEstimate e;
-    e.name = name;
-    e.value = ReportedValue(name, b);
-    e.nominal = ReportedValue(name, name.rfind("registration", 0) == 0 ||
-                                            name.rfind("tool", 0) == 0
-                                        ? b_nominal
-                                        : ToBlocks(nominal));
-    std::vector<int> cols;
-    if (name == "registration.rotation") {
-      for (const char* a : {"registration.rx", "registration.ry", "registration.rz"}) {
-        cols.push_back(TangentIndex(a));
-      }
-    } else {
-      cols.push_back(TangentIndex(name));
-    }
-    e.identifiable = true;
-    for (int c : cols) {
-      e.identifiable = e.identifiable && free[c];
-      e.user_frozen = e.user_frozen || user_frozen[c];
-      e.sigma.push_back(free[c] ? std::sqrt(std::max(0.0, res.covariance(c, c)))
-                                : std::numeric_limits<double>::quiet_NaN());
-    }
-    res.parameters.push_back(e);
-  }
+  res.covariance =
+      o.covariance ? EstimateCovariance(final_problem.problem.get(), b, free,
+                                        res.variance_factor, o.num_threads, progress)
+                   : Eigen::MatrixXd::Zero(kNumTangent, kNumTangent);
+  res.identifiability_solution = AnalyzeIdentifiability(TangentJacobian(in.fit_costs, b), order,
+                                                        excluded, o.rank_tolerance);
+  res.fit_before = Errors(res.initial, in.fit, orient);
+  res.fit_after = Errors(res.calibrated, in.fit, orient);
+  res.heldout_before = Errors(res.initial, in.held, orient);
+  res.heldout_after = Errors(res.calibrated, in.held, orient);
+  res.parameters = ParameterTable(b, res.initial, nominal, free, user_frozen, res.covariance);
   res.iterations = iterations;
   res.ceres_report = report;
   res.solve_seconds = std::chrono::duration<double>(Clock::now() - t_start).count();

@@ -115,9 +115,9 @@ nlohmann::json KinematicReportJson(const KinematicCalibrationResult& result,
 
 // The identifiability preference order (most preferred to keep first) over
 // TangentParameters(): registration, tool marker, d1..d4, fulcrum, leg
-// anchors (B1.y last), leg and gross-rotation offsets, the motor-1/2 columns
+// anchors (U1.y last), leg and gross-rotation offsets, the motor-1/2 columns
 // of the coupling, offset.motor1, the motor-3 column of the coupling, then the
-// conventional gauge fixes B1.y, offset.motor2, offset.motor3.
+// conventional gauge fixes U1.y, offset.motor2, offset.motor3.
 std::vector<int> KinematicKeepOrder();
 
 // Tangent indices a freeze key selects ("A" -> A1.x..A3.z, "tool.r" ->

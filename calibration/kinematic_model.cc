@@ -9,7 +9,7 @@ namespace rtw::calibration {
 namespace {
 
 std::string fmt_A(int i, const char* axis) { return fmt::format("A{}.{}", i + 1, axis); }
-std::string fmt_B(int i, const char* axis) { return fmt::format("B{}.{}", i + 1, axis); }
+std::string fmt_U(int i, const char* axis) { return fmt::format("U{}.{}", i + 1, axis); }
 
 std::vector<TangentParameter> MakeTangentParameters() {
   std::vector<TangentParameter> out;
@@ -23,7 +23,7 @@ std::vector<TangentParameter> MakeTangentParameters() {
     for (int k = 0; k < 3; ++k) add(fmt_A(i, xyz[k]), kGeometry, 4 + 3 * i + k);
   }
   for (int i = 0; i < 3; ++i) {
-    for (int k = 0; k < 3; ++k) add(fmt_B(i, xyz[k]), kGeometry, 13 + 3 * i + k);
+    for (int k = 0; k < 3; ++k) add(fmt_U(i, xyz[k]), kGeometry, 13 + 3 * i + k);
   }
   for (int k = 0; k < 3; ++k) add(std::string("fulcrum.") + xyz[k], kGeometry, 22 + k);
   for (int i = 0; i < 3; ++i) add("offset.leg" + std::to_string(i + 1), kJointOffsets, i);
@@ -85,7 +85,7 @@ ParameterBlocks ToBlocks(const KinematicParameters& p) {
   for (int i = 0; i < 3; ++i) {
     for (int k = 0; k < 3; ++k) {
       b.geometry[4 + 3 * i + k] = g.p_BoA_B[i][k];
-      b.geometry[13 + 3 * i + k] = g.p_BoB_B[i][k];
+      b.geometry[13 + 3 * i + k] = g.p_BoU_B[i][k];
     }
   }
   for (int k = 0; k < 3; ++k) b.geometry[22 + k] = g.X_BF.p[k];

@@ -12,7 +12,7 @@
 //
 // Parameter blocks (Ceres), with the scalar names used in reports and in
 // synth-recording's truth.json:
-//   geometry (25)        d1 d2 d3 d4, A1.x .. A3.z, B1.x .. B3.z, fulcrum.x/y/z (m)
+//   geometry (25)        d1 d2 d3 d4, A1.x .. A3.z, U1.x .. U3.z, fulcrum.x/y/z (m)
 //   joint_offsets (4)    offset.leg1..3 (m), offset.gross_rotation (rad)
 //   motor_offsets (3)    offset.motor1..3 (rad)
 //   coupling (6)         coupling.yaw.motor1..3, coupling.roll.motor1..3
@@ -43,7 +43,7 @@ namespace rtw::calibration {
 
 // Every calibrated quantity, in physical form.
 struct KinematicParameters {
-  // d1..d4, A_i, B_i and X_BF.p are calibrated; the rest (h, R_BF, strokes,
+  // d1..d4, A_i, U_i and X_BF.p are calibrated; the rest (h, R_BF, strokes,
   // limits, wrist_to_tip) stays as given.
   SlaveGeometry geometry;
   std::array<double, 3> leg_offset{};    // m
@@ -136,7 +136,7 @@ SlaveGeometryT<T> GeometryFromBlock(const SlaveGeometry& base, const T* v) {
   for (int i = 0; i < 3; ++i) {
     for (int k = 0; k < 3; ++k) {
       g.p_BoA_B[i][k] = v[4 + 3 * i + k];
-      g.p_BoB_B[i][k] = v[13 + 3 * i + k];
+      g.p_BoU_B[i][k] = v[13 + 3 * i + k];
     }
   }
   for (int k = 0; k < 3; ++k) g.X_BF.p[k] = v[22 + k];

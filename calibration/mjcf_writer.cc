@@ -275,27 +275,27 @@ void ApplyGeometry(const Elements& el, const SlaveGeometry& g0, const SlaveGeome
     const Eigen::Matrix3d L = LegFrameRotation(g, i);
     const Eigen::Vector3d x = L.col(0), y = L.col(1), z = L.col(2);
     const Eigen::Vector3d& A = g.p_BoA_B[i];
-    const Eigen::Vector3d& B = g.p_BoB_B[i];
-    Set(el.Body("leg" + n + "_cardan")->ipos, B);
+    const Eigen::Vector3d& U = g.p_BoU_B[i];
+    Set(el.Body("leg" + n + "_cardan")->ipos, U);
     mjsJoint* u1 = el.Joint("leg" + n + "_u1");
-    Set(u1->pos, B);
+    Set(u1->pos, U);
     Set(u1->axis, x);
     mjsBody* housing = el.Body("leg" + n + "_housing");
-    Set(housing->ipos, B + 0.11 * z);
+    Set(housing->ipos, U + 0.11 * z);
     mjsJoint* u2 = el.Joint("leg" + n + "_u2");
-    Set(u2->pos, B);
+    Set(u2->pos, U);
     Set(u2->axis, y);
     for (mjsElement* e = mjs_firstChild(housing, mjOBJ_GEOM, 0); e;
          e = mjs_nextChild(housing, e, 0)) {
       mjsGeom* geom = mjs_asGeom(e);
-      Set(geom->fromto, B);
-      Set(geom->fromto + 3, B + 0.22 * z);
+      Set(geom->fromto, U);
+      Set(geom->fromto + 3, U + 0.22 * z);
     }
     mjsBody* rod = el.Body("leg" + n + "_rod");
     Set(rod->ipos, A - 0.10 * z);
     mjsJoint* leg = el.Joint("leg" + n);
     Set(leg->axis, z);
-    leg->ref = (A - B).norm();
+    leg->ref = (A - U).norm();
     for (mjsElement* e = mjs_firstChild(rod, mjOBJ_GEOM, 0); e; e = mjs_nextChild(rod, e, 0)) {
       mjsGeom* geom = mjs_asGeom(e);
       Set(geom->fromto, A - 0.20 * z);
@@ -482,7 +482,7 @@ MjcfCheck CheckCalibratedModel(const mjModel* model, const std::string& prefix,
   for (int i = 0; i < 3; ++i) {
     for (int k = 0; k < 3; ++k) {
       diff(g.p_BoA_B[i][k], expected.p_BoA_B[i][k]);
-      diff(g.p_BoB_B[i][k], expected.p_BoB_B[i][k]);
+      diff(g.p_BoU_B[i][k], expected.p_BoU_B[i][k]);
     }
     diff(g.stroke[i].lo, expected.stroke[i].lo);
     diff(g.stroke[i].hi, expected.stroke[i].hi);

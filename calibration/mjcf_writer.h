@@ -3,7 +3,7 @@
 // mj_saveXMLString), and checks the written model against the analytic
 // kinematics.
 //
-// Kinematics: every element that encodes d1..d4, the leg anchors A_i/B_i
+// Kinematics: every element that encodes d1..d4, the leg anchors A_i/U_i
 // and the fulcrum (joint anchors and axes, sites, leg frames and reference
 // lengths, loop-closure anchors, visual geoms, inertial frames) is
 // recomputed from the calibrated geometry the way mjcf/rtw/tools/generate.py

@@ -37,12 +37,12 @@ std::map<std::string, double> DefaultPerturbation() {
   std::map<std::string, double> s;
   for (const TangentParameter& t : TangentParameters()) s[t.name] = 0;
   for (const char* n : {"d1", "d2", "d3", "d4"}) s[n] = 1e-3;
-  for (const char* p : {"A", "B"}) {
+  for (const char* p : {"A", "U"}) {
     for (int i = 1; i <= 3; ++i) {
       for (const char* a : {"x", "y", "z"}) s[fmt::format("{}{}.{}", p, i, a)] = 1e-3;
     }
   }
-  s["B1.y"] = 0;  // gauge: the base rotation about z_B
+  s["U1.y"] = 0;  // gauge: the base rotation about z_B
   for (const char* a : {"x", "y", "z"}) s[std::string("fulcrum.") + a] = 2e-3;
   for (int i = 1; i <= 3; ++i) s[fmt::format("offset.leg{}", i)] = 1e-3;
   s["offset.gross_rotation"] = 0.01;
@@ -89,12 +89,12 @@ std::map<std::string, double> LoadPerturbation(const std::string& path) {
 KinematicParameters NormalizeGauge(const KinematicParameters& p,
                                    const KinematicParameters& nominal) {
   KinematicParameters q = p;
-  // Base rotation about z_B: B1 back to its nominal azimuth.
-  const Eigen::Vector3d& B1 = p.geometry.p_BoB_B[0];
-  const Eigen::Vector3d& B1n = nominal.geometry.p_BoB_B[0];
-  const double alpha = std::atan2(B1.y(), B1.x()) - std::atan2(B1n.y(), B1n.x());
+  // Base rotation about z_B: U1 back to its nominal azimuth.
+  const Eigen::Vector3d& U1 = p.geometry.p_BoU_B[0];
+  const Eigen::Vector3d& U1n = nominal.geometry.p_BoU_B[0];
+  const double alpha = std::atan2(U1.y(), U1.x()) - std::atan2(U1n.y(), U1n.x());
   const Eigen::Matrix3d Rz = RotZ(-alpha);
-  for (int i = 0; i < 3; ++i) q.geometry.p_BoB_B[i] = Rz * p.geometry.p_BoB_B[i];
+  for (int i = 0; i < 3; ++i) q.geometry.p_BoU_B[i] = Rz * p.geometry.p_BoU_B[i];
   q.geometry.X_BF.p = Rz * p.geometry.X_BF.p;
   q.X_XB = p.X_XB * Pose<double>::Make(Rz.transpose(), Eigen::Vector3d::Zero());
   // Motor offsets: only the yaw offset is observable; carry it by motor 1
@@ -257,7 +257,7 @@ nlohmann::json TruthJson(const SynthResult& r, const SynthOptions& o) {
   j["parameters"] = params;
   j["perturbation_sigma"] = r.perturbation;
   j["gauge"] =
-      "Truth in the calibration's conventions: base rotation about z_B fixed by B1.y at its "
+      "Truth in the calibration's conventions: base rotation about z_B fixed by U1.y at its "
       "nominal azimuth; offset.motor2 = offset.motor3 = 0 with the roll part of the motor "
       "offsets carried by the tool marker (docs/calibration.md).";
   return j;

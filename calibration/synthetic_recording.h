@@ -4,7 +4,7 @@
 // tracker noise and a few gross outliers on the tracked marker poses.
 //
 // The truth is reported in the calibration's gauge conventions
-// (docs/calibration.md): the base rotation about z_B is fixed by B1.y, and
+// (docs/calibration.md): the base rotation about z_B is fixed by U1.y, and
 // the wrist motor offsets 2 and 3 by zero (the roll part of their effect is
 // carried by the tool marker). A perturbation outside these conventions is
 // mapped onto an equivalent parameter set that predicts identical marker
@@ -59,7 +59,7 @@ struct SynthResult {
 // Default perturbation sigmas: lengths 1 mm (fulcrum 2 mm), leg offsets
 // 1 mm, gross-rotation offset 0.01 rad, motor-1 offset 0.02 rad, coupling
 // 0.005 (0.002 for the motor-3 column), tool marker 1-2 mm and 0.02 rad; the
-// gauge-fixed B1.y, offset.motor2, offset.motor3 are not perturbed.
+// gauge-fixed U1.y, offset.motor2, offset.motor3 are not perturbed.
 std::map<std::string, double> DefaultPerturbation();
 
 // Reads a perturbation file: a JSON object {key: sigma} with keys as in

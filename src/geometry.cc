@@ -39,7 +39,7 @@ SlaveGeometry ReferenceGeometry() {
   g.p_BoA_B = {Eigen::Vector3d(0.2100, 0.0000, 0.1500),
                Eigen::Vector3d(0.1200, 0.0520, 0.1500),
                Eigen::Vector3d(0.1200, -0.0520, 0.1500)};
-  g.p_BoB_B = {Eigen::Vector3d(0.4394, 0.0000, -0.1777),
+  g.p_BoU_B = {Eigen::Vector3d(0.4394, 0.0000, -0.1777),
                Eigen::Vector3d(0.0053, 0.2507, -0.1777),
                Eigen::Vector3d(0.0053, -0.2507, -0.1777)};
   for (Range& s : g.stroke) s = {0.33, 0.47};
@@ -87,8 +87,8 @@ void ValidateGeometry(const SlaveGeometry& g, const std::string& source) {
   for (int i = 0; i < 3; ++i) {
     const std::string leg = fmt::format("legs[{}]", i);
     Require(g.p_BoA_B[i].allFinite(), source, leg + ".A", "must be finite");
-    Require(g.p_BoB_B[i].allFinite(), source, leg + ".B", "must be finite");
-    Require((g.p_BoA_B[i] - g.p_BoB_B[i]).norm() > 1e-6, source, leg,
+    Require(g.p_BoU_B[i].allFinite(), source, leg + ".U", "must be finite");
+    Require((g.p_BoA_B[i] - g.p_BoU_B[i]).norm() > 1e-6, source, leg,
             "A and B coincide");
     CheckRange(g.stroke[i], source, leg + ".stroke");
     Require(g.stroke[i].lo > 0, source, leg + ".stroke",

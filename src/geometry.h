@@ -36,9 +36,9 @@ struct SlaveGeometryT {
   T h;  // lead-screw pitch of the legs (m/rad)
   Pose<T> X_BF;  // fulcrum (port) frame F in the base B
   // Leg i (0..2): top anchor A_i on the leg side of the four-bar at the zero
-  // configuration, and base U-joint centre B_i, both in B (m).
+  // configuration, and base U-joint centre U_i, both in B (m).
   std::array<Vec3<T>, 3> p_BoA_B;
-  std::array<Vec3<T>, 3> p_BoB_B;
+  std::array<Vec3<T>, 3> p_BoU_B;
   // Admissible distance between the leg's U-joint centres (m).
   std::array<Range, 3> stroke;
   Range m5_limits;  // wrist yaw th_m5 (rad)
@@ -59,7 +59,7 @@ struct SlaveGeometryT {
     for (int i = 0; i < 3; ++i) {
       for (int k = 0; k < 3; ++k) {
         g.p_BoA_B[i][k] = ScalarCast<U>(p_BoA_B[i][k]);
-        g.p_BoB_B[i][k] = ScalarCast<U>(p_BoB_B[i][k]);
+        g.p_BoU_B[i][k] = ScalarCast<U>(p_BoU_B[i][k]);
       }
     }
     g.stroke = stroke;
@@ -85,12 +85,12 @@ void ApplyLimitSet(LimitSet set, SlaveGeometry* geometry);
 void ValidateGeometry(const SlaveGeometry& geometry, const std::string& source);
 
 // Orientation of the frame L_i of leg i (columns x, y, z in B): z along
-// A_i - B_i at the zero configuration, x = unit(z_B x z) (x_B when the leg is
+// A_i - U_i at the zero configuration, x = unit(z_B x z) (x_B when the leg is
 // vertical), y = z x x. The U-joint and screw angles of the exact leg model are
 // measured in this frame.
 template <typename T>
 Mat3<T> LegFrameRotation(const SlaveGeometryT<T>& g, int leg) {
-  const Vec3<T> z = (g.p_BoA_B[leg] - g.p_BoB_B[leg]).normalized();
+  const Vec3<T> z = (g.p_BoA_B[leg] - g.p_BoU_B[leg]).normalized();
   Vec3<T> x = Vec3<T>::UnitZ().cross(z);
   if (Value(x.norm()) < 1e-9) {
     x = Vec3<T>::UnitX();

@@ -64,7 +64,7 @@ json GeometryToJson(const SlaveGeometry& g) {
   json legs = json::array();
   for (int i = 0; i < 3; ++i) {
     legs.push_back({{"A", ToJson(g.p_BoA_B[i])},
-                    {"B", ToJson(g.p_BoB_B[i])},
+                    {"U", ToJson(g.p_BoU_B[i])},
                     {"stroke", ToJson(g.stroke[i])}});
   }
   out["legs"] = legs;
@@ -109,9 +109,15 @@ SlaveGeometry GeometryFromJson(const json& j, const std::string& source) {
     const std::string path = fmt::format("legs[{}]", i);
     const json& leg = legs[i];
     if (!leg.is_object()) Fail(source, path, "expected an object");
-    RejectUnknown(leg, {"A", "B", "stroke"}, source, path);
+    RejectUnknown(leg, {"A", "U", "B", "stroke"}, source, path);
     g.p_BoA_B[i] = Vector(Member(leg, "A", source, path), source, path + ".A");
-    g.p_BoB_B[i] = Vector(Member(leg, "B", source, path), source, path + ".B");
+    // "U" (base U-joint centre) today; "B", the thesis's letter, is
+    // still read so older files keep working, but not both.
+    if (leg.contains("U") && leg.contains("B")) {
+      Fail(source, path, "has both \"U\" and its old name \"B\"; keep \"U\"");
+    }
+    const char* u_key = leg.contains("B") ? "B" : "U";
+    g.p_BoU_B[i] = Vector(Member(leg, u_key, source, path), source, path + "." + u_key);
     g.stroke[i] =
         RangeOf(Member(leg, "stroke", source, path), source, path + ".stroke");
   }

@@ -45,7 +45,7 @@ Eigen::Matrix3d LegDistanceJacobian(const SlaveGeometry& g,
   Eigen::Matrix3d J;
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector3d a = E_b * g.p_BoA_B[i];
-    const Eigen::Vector3d u = (a - g.p_BoB_B[i]).normalized();
+    const Eigen::Vector3d u = (a - g.p_BoU_B[i]).normalized();
     for (int k = 0; k < 3; ++k) J(i, k) = u.dot(w[k].cross(a - q[k]));
   }
   return J;

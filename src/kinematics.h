@@ -121,7 +121,7 @@ struct MillirobotSolution {
   Status status = Status::kOk;
   T m4{}, m5{}, m6{};
   std::array<T, 3> m123{};
-  Pose<T> X_FW;  // frame W at the wrist centre aligned with the shaft, in F
+  Pose<T> X_FShaft;  // frame Shaft at the wrist centre, aligned with the shaft, in F
   bool yaw_singular = false;
   int count = 0;  // number of SP2 solutions (0, 1 or 2)
 };

@@ -59,7 +59,7 @@ Pose<T> StageMotion(const std::array<T, 3>& th, const T& pivot) {
                         {cos(th[0]), cos(th[1]), cos(th[2])}, pivot);
 }
 
-// Port ball-joint angles from R_FW = Rx(m1) Ry(m2) Rz(-m3).
+// Port ball-joint angles from R_FShaft = Rx(m1) Ry(m2) Rz(-m3).
 template <typename T>
 std::array<T, 3> PortAngles(const Mat3<T>& R) {
   using std::sqrt;
@@ -152,7 +152,7 @@ std::array<LegSolution<T>, 3> SolveLegsAt(const SlaveGeometryT<T>& g,
   std::array<LegSolution<T>, 3> out;
   for (int i = 0; i < 3; ++i) {
     LegSolution<T>& leg = out[i];
-    const Vec3<T> d = E_b * g.p_BoA_B[i] - g.p_BoB_B[i];
+    const Vec3<T> d = E_b * g.p_BoA_B[i] - g.p_BoU_B[i];
     leg.distance = d.norm();
     leg.length = leg.distance;
     if (model == LegModel::kApproximate) continue;
@@ -348,8 +348,8 @@ BranchStep ChooseBranch(const SubproblemSolutions<T>& s, bool two_angles, int wa
 // when an index asks for a solution that does not exist.
 //
 // Everything runs on sines and cosines; the eight output angles are the
-// only inverse trigonometric calls. Frames: t is the tool holder, W the
-// shaft frame at the wrist centre (X_FW of the millirobot solution).
+// only inverse trigonometric calls. Frames: t is the tool holder, Shaft the
+// frame at the wrist centre (X_FShaft of the millirobot solution).
 template <typename T>
 bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
                    const IkOptions& options, IkSolution<T>* out) {
@@ -373,11 +373,11 @@ bool SolveIkBranch(const SlaveGeometryT<T>& g, const Pose<T>& X_FE,
   }
   if (!InRange(Value(ms.m5), 0.0, kPi)) out_of_range = true;
 
-  // 2. The tool holder: its rotation R_Bt = R_BF R_FW (only columns x and z
+  // 2. The tool holder: its rotation R_Bt = R_BF R_FShaft (only columns x and z
   //    are needed) and its point p_h, d4 up the shaft from the wrist centre.
   const Mat3<T>& R_BF = g.X_BF.R;
-  const Vec3<T> x_t = R_BF * ms.X_FW.R.col(0);
-  const Vec3<T> z_t = R_BF * ms.X_FW.R.col(2);
+  const Vec3<T> x_t = R_BF * ms.X_FShaft.R.col(0);
+  const Vec3<T> z_t = R_BF * ms.X_FShaft.R.col(2);
   const Vec3<T> p_h = g.X_BF.p + R_BF * X_FE.p + z_t * g.d4;
 
   // 3. th_t3 from the holder's distance to the origin.
@@ -523,22 +523,22 @@ MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch,
   const double yaw = Value(out.m5);
   out.yaw_singular = tangent || std::abs(yaw) < internal::kYawSingularTolerance ||
                      std::abs(kPi - std::abs(yaw)) < internal::kYawSingularTolerance;
-  // R_FW = R_FE Rz(th_m6) Rx(-th_m5), by columns.
+  // R_FShaft = R_FE Rz(th_m6) Rx(-th_m5), by columns.
   const Mat3<T>& R = X_FE.R;
-  out.X_FW.p = X_FE.p;
-  out.X_FW.R.col(0) = R.col(0) * c6 + R.col(1) * s6;
-  out.X_FW.R.col(2) = R.col(0) * T(-(s6 * s5)) + R.col(1) * T(c6 * s5) + R.col(2) * c5;
-  out.X_FW.R.col(1) = out.X_FW.R.col(2).cross(out.X_FW.R.col(0));
-  if (port_angles) out.m123 = internal::PortAngles(out.X_FW.R);
+  out.X_FShaft.p = X_FE.p;
+  out.X_FShaft.R.col(0) = R.col(0) * c6 + R.col(1) * s6;
+  out.X_FShaft.R.col(2) = R.col(0) * T(-(s6 * s5)) + R.col(1) * T(c6 * s5) + R.col(2) * c5;
+  out.X_FShaft.R.col(1) = out.X_FShaft.R.col(2).cross(out.X_FShaft.R.col(0));
+  if (port_angles) out.m123 = internal::PortAngles(out.X_FShaft.R);
   return out;
 }
 
 template <typename T>
 Pose<T> MillirobotFk(const std::array<T, 3>& m123, const T& m4, const T& m5,
                      const T& m6) {
-  const Mat3<T> R_FW = RotX(m123[0]) * RotY(m123[1]) * RotZ(T(-m123[2]));
-  const Pose<T> X_FW = Pose<T>::Make(R_FW, R_FW * Vec3<T>(T(0), T(0), -m4));
-  return X_FW * Pose<T>::Make(Mat3<T>(RotX(m5) * RotZ(T(-m6))),
+  const Mat3<T> R_FShaft = RotX(m123[0]) * RotY(m123[1]) * RotZ(T(-m123[2]));
+  const Pose<T> X_FShaft = Pose<T>::Make(R_FShaft, R_FShaft * Vec3<T>(T(0), T(0), -m4));
+  return X_FShaft * Pose<T>::Make(Mat3<T>(RotX(m5) * RotZ(T(-m6))),
                               Vec3<T>(Vec3<T>::Zero()));
 }
 
@@ -697,10 +697,10 @@ FkSolution<T> SolveFk(const SlaveGeometryT<T>& g, const std::array<T, 3>& l,
                      sqrt(gamma.y() * gamma.y() + gamma.z() * gamma.z()));
   out.X_FE = ChainFk(g, out.q.t, m5, m6);
   // Shaft frame at the wrist and insertion (port at the origin of F).
-  const Pose<T> X_FW = out.X_FE * Pose<T>::Make(Mat3<T>(RotZ(m6) * RotX(T(-m5))),
+  const Pose<T> X_FShaft = out.X_FE * Pose<T>::Make(Mat3<T>(RotZ(m6) * RotX(T(-m5))),
                                                 Vec3<T>(Vec3<T>::Zero()));
-  out.q.m4 = -X_FW.R.col(2).dot(X_FW.p);
-  out.q.m123 = internal::PortAngles(X_FW.R);
+  out.q.m4 = -X_FShaft.R.col(2).dot(X_FShaft.p);
+  out.q.m123 = internal::PortAngles(X_FShaft.R);
   if (out.status == Status::kOk && options.check_limits) {
     out.status = internal::CheckLimits(g, SolveLegs(g, t123, LegModel::kApproximate),
                                        out.q, /*principal_values=*/false);

@@ -174,7 +174,7 @@ SlaveGeometry GeometryFromModel(const mjModel* m, const ArmBinding& a) {
   for (int i = 0; i < 3; ++i) {
     const std::string n = std::to_string(i + 1);
     g.p_BoA_B[i] = site(RequireId(m, mjOBJ_SITE, a.prefix + "leg" + n + "_top"));
-    g.p_BoB_B[i] = anchor(("leg" + n + "_u1").c_str());
+    g.p_BoU_B[i] = anchor(("leg" + n + "_u1").c_str());
     g.stroke[i] = range(("leg" + n).c_str());
   }
   g.m5_limits = range("wrist_yaw");
@@ -214,7 +214,7 @@ Status FullQpos(const mjModel* m, mjData* d, const ArmBinding& a, const SlaveGeo
       RotZ(t[0]) * RotY(t[1]) * (Eigen::Vector3d(0, 0, g.d3) - RotY(t[2]) * Eigen::Vector3d(0, 0, g.d3)));
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector3d u =
-        LegFrameRotation(g, i).transpose() * (E_b * g.p_BoA_B[i] - g.p_BoB_B[i]).normalized();
+        LegFrameRotation(g, i).transpose() * (E_b * g.p_BoA_B[i] - g.p_BoU_B[i]).normalized();
     qpos[a.q_u2[i]] = std::asin(std::clamp(u.x(), -1.0, 1.0));
     qpos[a.q_u1[i]] = std::atan2(-u.y(), u.z());
     qpos[a.q_leg[i]] = legs[i].distance;

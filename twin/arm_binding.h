@@ -62,7 +62,7 @@ ArmBinding BindArm(const mjModel* model, const std::string& prefix);
 std::vector<std::string> ArmPrefixes(const mjModel* model);
 
 // Kinematic parameters of the arm as the compiled model has them, at qpos0:
-// d1..d4 from joint anchors, A_i from the leg-top sites, B_i from the base
+// d1..d4 from joint anchors, A_i from the leg-top sites, U_i from the base
 // U-joint anchors, X_BF from the fulcrum site, limits from joint ranges,
 // h from the custom numeric `<prefix>screw_pitch`, wrist_to_tip from the
 // sites. Everything is expressed in the arm's base frame B.

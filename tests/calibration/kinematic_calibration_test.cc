@@ -90,11 +90,11 @@ TEST(KinematicCalibrationTest, NamesTheGaugeFreedomsOfTheFullModel) {
   std::vector<std::string> frozen;
   for (int k : r.identifiability.frozen) frozen.push_back(names[k]);
   std::sort(frozen.begin(), frozen.end());
-  EXPECT_EQ(frozen, (std::vector<std::string>{"B1.y", "offset.motor2", "offset.motor3"}));
+  EXPECT_EQ(frozen, (std::vector<std::string>{"U1.y", "offset.motor2", "offset.motor3"}));
   EXPECT_EQ(r.identifiability.rank, 47);
   for (const Dependency& d : r.identifiability.dependencies) {
     const std::string text = DependencyText(d, names);
-    if (names[d.parameter] == "B1.y") {
+    if (names[d.parameter] == "U1.y") {
       // A rotation of the base about z_B: base anchors, fulcrum, registration.
       EXPECT_NE(text.find("registration.rz"), std::string::npos) << text;
       EXPECT_NE(text.find("fulcrum.y"), std::string::npos) << text;
@@ -106,9 +106,9 @@ TEST(KinematicCalibrationTest, NamesTheGaugeFreedomsOfTheFullModel) {
       EXPECT_TRUE(d.no_effect) << text;
     }
   }
-  EXPECT_FALSE(Find(r, "B1.y").identifiable);
-  EXPECT_TRUE(std::isnan(Find(r, "B1.y").sigma[0]));
-  EXPECT_DOUBLE_EQ(Find(r, "B1.y").value[0], Find(r, "B1.y").nominal[0]);
+  EXPECT_FALSE(Find(r, "U1.y").identifiable);
+  EXPECT_TRUE(std::isnan(Find(r, "U1.y").sigma[0]));
+  EXPECT_DOUBLE_EQ(Find(r, "U1.y").value[0], Find(r, "U1.y").nominal[0]);
   EXPECT_GT(r.identifiability.condition_number, 1.0);
   EXPECT_TRUE(std::isfinite(r.identifiability.condition_number));
   EXPECT_FALSE(std::isfinite(r.identifiability.condition_number_all));
@@ -191,7 +191,7 @@ TEST(KinematicCalibrationTest, ReportHasTheDocumentedFields) {
   }
   EXPECT_EQ(j["parameters"]["registration.rotation"]["value"].size(), 4u);
   EXPECT_EQ(j["parameters"]["registration.rotation"]["sigma"].size(), 3u);
-  EXPECT_TRUE(j["parameters"]["B1.y"]["sigma"].is_null());
+  EXPECT_TRUE(j["parameters"]["U1.y"]["sigma"].is_null());
   EXPECT_GT(j["rms_before"]["position"].get<double>(), j["rms_after"]["position"].get<double>());
   EXPECT_TRUE(j["heldout"].contains("rms_after"));
 }

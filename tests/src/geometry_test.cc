@@ -24,7 +24,7 @@ TEST(GeometryTest, ReferenceValuesAsSpecified) {
   EXPECT_TRUE(g.X_BF.p.isApprox(Eigen::Vector3d(0.25, 0, 0.15)));
   for (int i = 0; i < 3; ++i) {
     // Legs 0.400 m long and splayed 35 deg from z_B, 120 deg apart.
-    const Eigen::Vector3d d = g.p_BoA_B[i] - g.p_BoB_B[i];
+    const Eigen::Vector3d d = g.p_BoA_B[i] - g.p_BoU_B[i];
     EXPECT_NEAR(d.norm(), 0.400, 2e-4);
     EXPECT_NEAR(std::acos(d.z() / d.norm()) * 180 / kPi, 35.0, 0.05);
   }
@@ -48,7 +48,7 @@ TEST(GeometryTest, LegFrameIsARotationWithZAlongTheLeg) {
     const Eigen::Matrix3d R = LegFrameRotation(g, i);
     EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-14);
     EXPECT_NEAR(R.determinant(), 1.0, 1e-14);
-    EXPECT_LT((R.col(2) - (g.p_BoA_B[i] - g.p_BoB_B[i]).normalized()).norm(), 1e-14);
+    EXPECT_LT((R.col(2) - (g.p_BoA_B[i] - g.p_BoU_B[i]).normalized()).norm(), 1e-14);
   }
 }
 
@@ -62,6 +62,25 @@ TEST(GeometryIoTest, JsonRoundTrip) {
   EXPECT_TRUE(h.X_BF.R.isApprox(RotZ(0.1), 1e-15));
   EXPECT_DOUBLE_EQ(h.stroke[1].hi, 0.48);
   EXPECT_EQ(GeometryToJson(h), GeometryToJson(g));
+}
+
+// The base U-joint centre is "U" (not the base frame's letter); files that
+// still call it "B", the thesis's name, read the same, and a leg with both is
+// an error rather than a silent choice.
+TEST(GeometryIoTest, LegBaseJointKeyAndItsOldName) {
+  const SlaveGeometry g = ReferenceGeometry();
+  nlohmann::json j = GeometryToJson(g);
+  ASSERT_TRUE(j["legs"][1].contains("U"));
+  EXPECT_FALSE(j["legs"][1].contains("B"));
+  nlohmann::json old = j;
+  for (auto& leg : old["legs"]) {
+    leg["B"] = leg["U"];
+    leg.erase("U");
+  }
+  EXPECT_EQ(GeometryToJson(GeometryFromJson(old, "old.json")), j);
+  j["legs"][1]["B"] = j["legs"][1]["U"];
+  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
+            "g.json: field 'legs[1]': has both \"U\" and its old name \"B\"; keep \"U\"");
 }
 
 TEST(GeometryIoTest, FileRoundTripAndFlatRotation) {

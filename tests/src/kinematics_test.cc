@@ -454,7 +454,7 @@ SlaveGeometryT<T> PerturbGeometry(const SlaveGeometry& g0, const std::array<T, 7
   g.d3 += d[2];
   g.d4 += d[3];
   g.p_BoA_B[0].x() += d[4];
-  g.p_BoB_B[1].y() += d[5];
+  g.p_BoU_B[1].y() += d[5];
   g.X_BF.p.z() += d[6];
   return g;
 }

@@ -29,7 +29,7 @@ TEST(ArmBindingTest, GeometryFromModelReproducesTheReference) {
       EXPECT_LT((g.X_BF.R - ref.X_BF.R).norm(), 1e-12);
       for (int i = 0; i < 3; ++i) {
         EXPECT_LT((g.p_BoA_B[i] - ref.p_BoA_B[i]).norm(), 1e-12) << "A" << i;
-        EXPECT_LT((g.p_BoB_B[i] - ref.p_BoB_B[i]).norm(), 1e-12) << "B" << i;
+        EXPECT_LT((g.p_BoU_B[i] - ref.p_BoU_B[i]).norm(), 1e-12) << "U" << i;
         EXPECT_DOUBLE_EQ(g.stroke[i].lo, ref.stroke[i].lo);
         EXPECT_DOUBLE_EQ(g.stroke[i].hi, ref.stroke[i].hi);
       }

@@ -1,0 +1,255 @@
+// The simulated indentation rig: a MuJoCo flexcomp pressed by a plate or punch.
+#include "calibration/tissue.h"
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <mujoco/mujoco.h>
+
+#include "src/se3.h"
+#include "twin/model.h"
+
+namespace rtw::calibration {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct SpecDeleter {
+  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
+};
+using SpecPtr = std::unique_ptr<mjSpec, SpecDeleter>;
+
+// Node joints of an interpolated flexcomp, named in the spec so that
+// equalities can refer to them: "<body>_x", "_y", "_z".
+struct NodeJoint {
+  std::string name;
+  Eigen::Vector3d pos;  // node position at qpos0 (world)
+  int axis = 0;         // 0 x, 1 y, 2 z
+};
+
+std::vector<NodeJoint> NameNodeJoints(mjSpec* spec) {
+  std::vector<NodeJoint> out;
+  for (mjsElement* e = mjs_firstElement(spec, mjOBJ_JOINT); e != nullptr;
+       e = mjs_nextElement(spec, e)) {
+    mjsJoint* j = mjs_asJoint(e);
+    mjsBody* body = mjs_getParent(e);
+    const std::string bname = mjs_getString(mjs_getName(body->element));
+    int axis = 0;
+    for (int k = 1; k < 3; ++k) {
+      if (std::abs(j->axis[k]) > std::abs(j->axis[axis])) axis = k;
+    }
+    NodeJoint n;
+    n.axis = axis;
+    n.name = bname + "_" + "xyz"[axis];
+    n.pos = Eigen::Vector3d(body->pos[0], body->pos[1], body->pos[2]);
+    mjs_setName(e, n.name.c_str());
+    out.push_back(n);
+  }
+  return out;
+}
+
+void AddJointEquality(mjSpec* spec, const std::string& name, const std::string& joint,
+                      double timestep) {
+  mjsEquality* e = mjs_addEquality(spec, nullptr);
+  mjs_setName(e->element, name.c_str());
+  e->type = mjEQ_JOINT;
+  e->objtype = mjOBJ_JOINT;
+  mjs_setString(e->name1, joint.c_str());
+  for (double& d : e->data) d = 0;
+  e->solref[0] = 2 * timestep;  // as stiff as the step allows
+  e->solref[1] = 1;
+  e->solimp[0] = 0.99;
+  e->solimp[1] = 0.999;
+  e->solimp[2] = 1e-4;
+}
+
+struct Rig {
+  twin::ModelPtr model;
+  std::vector<int> driven;    // equality ids that impose -delta (top plate / punch)
+  std::vector<int> driven_q;  // qpos addresses of the driven node joints
+  std::vector<int> base_q;    // qpos addresses of bottom node z joints (compression)
+};
+
+Rig BuildRig(const TissueRig& r, const TissueMaterial& m) {
+  if (!(m.young > 0) || !(m.poisson > -1 && m.poisson < 0.5) || !(m.damping >= 0)) {
+    throw std::invalid_argument(fmt::format(
+        "tissue material out of range: young {} Pa (> 0), poisson {} (-1..0.5), damping {} s",
+        m.young, m.poisson, m.damping));
+  }
+  std::string flex;
+  double z_top = 0, z_bottom = 0, half = 0;
+  if (r.test == TissueTest::kCompression) {
+    if (!(r.height > 0) || !(r.diameter > 0)) throw std::invalid_argument("bad specimen size");
+    // Square prism with the cylinder's cross-section area.
+    const double side = std::sqrt(kPi) * r.diameter / 2;
+    const double mass = r.density * side * side * r.height;
+    half = side / 2;
+    z_bottom = 0;
+    z_top = r.height;
+    flex = fmt::format(
+        R"(<flexcomp name="specimen" type="grid" dim="3" count="5 5 5" spacing="{} {} {}"
+                  pos="0 0 {}" radius="{}" mass="{}" dof="trilinear">
+          <edge equality="false"/>
+          <elasticity young="{}" poisson="{}" damping="{}"/>
+          <contact contype="0" conaffinity="0"/>
+        </flexcomp>)",
+        side / 4, side / 4, r.height / 4, r.height / 2, 0.05 * std::min(side, r.height) / 4,
+        mass, m.young, m.poisson, m.damping);
+  } else {
+    if (!(r.pad_size > r.punch_size) || !(r.pad_thickness > 0) || r.cells_xy < 2 ||
+        r.cells_z < 1) {
+      throw std::invalid_argument("bad indentation rig");
+    }
+    const double mass = r.density * r.pad_size * r.pad_size * r.pad_thickness;
+    const int nxy = 2 * r.cells_xy + 1, nz = 2 * r.cells_z + 1;
+    half = r.punch_size / 2;
+    z_top = 0;
+    z_bottom = -r.pad_thickness;
+    flex = fmt::format(
+        R"(<flexcomp name="pad" type="grid" dim="3" count="{} {} {}" spacing="{} {} {}"
+                  pos="0 0 {}" radius="{}" mass="{}" dof="trilinear" cellcount="{} {} {}">
+          <edge equality="false"/>
+          <elasticity young="{}" poisson="{}" damping="{}"/>
+          <contact contype="0" conaffinity="0"/>
+          <pin gridrange="0 0 0 {} {} 0"/>
+        </flexcomp>)",
+        nxy, nxy, nz, r.pad_size / (nxy - 1), r.pad_size / (nxy - 1),
+        r.pad_thickness / (nz - 1), -r.pad_thickness / 2,
+        0.05 * r.pad_thickness / (nz - 1), mass, r.cells_xy, r.cells_xy, r.cells_z, m.young,
+        m.poisson, m.damping, r.cells_xy, r.cells_xy);
+  }
+  const std::string xml = fmt::format(
+      R"(<mujoco model="rtw_tissue_rig">
+  <option timestep="{}" integrator="discrete" gravity="0 0 0"/>
+  <worldbody>
+    {}
+  </worldbody>
+</mujoco>)",
+      r.timestep, flex);
+  twin::InstallWarningHandler();
+  char error[1024] = "";
+  SpecPtr spec(mj_parseXMLString(xml.c_str(), nullptr, error, sizeof error));
+  if (spec == nullptr) throw std::invalid_argument(std::string("tissue rig: ") + error);
+  const std::vector<NodeJoint> nodes = NameNodeJoints(spec.get());
+  const double tol = 1e-9;
+  std::vector<std::string> driven, base;
+  for (const NodeJoint& n : nodes) {
+    const bool top = std::abs(n.pos.z() - z_top) < tol;
+    const bool bottom = std::abs(n.pos.z() - z_bottom) < tol;
+    if (r.test == TissueTest::kCompression) {
+      if (n.axis == 2 && top) driven.push_back(n.name);
+      if (n.axis == 2 && bottom) base.push_back(n.name);
+      // Rigid-body modes in the plane of the plates: pin one bottom corner
+      // in x and y and the next along x in y.
+      const bool corner = bottom && n.pos.x() < -half + tol && n.pos.y() < -half + tol;
+      const bool next = bottom && n.pos.x() > half - tol && n.pos.y() < -half + tol;
+      if ((corner && n.axis != 2) || (next && n.axis == 1)) {
+        AddJointEquality(spec.get(), "fix_" + n.name, n.name, r.timestep);
+      }
+    } else if (n.axis == 2 && top && std::abs(n.pos.x()) < half + tol &&
+               std::abs(n.pos.y()) < half + tol) {
+      driven.push_back(n.name);
+    }
+  }
+  if (driven.empty()) throw std::invalid_argument("tissue rig: no node under the punch");
+  for (const std::string& n : driven) AddJointEquality(spec.get(), "drive_" + n, n, r.timestep);
+  for (const std::string& n : base) AddJointEquality(spec.get(), "base_" + n, n, r.timestep);
+  mjModel* raw = mj_compile(spec.get(), nullptr);
+  if (raw == nullptr) {
+    throw std::invalid_argument(std::string("tissue rig does not compile: ") +
+                                mjs_getError(spec.get()));
+  }
+  twin::TakeWarningMessages();  // compile-time notes of the generated flex
+  Rig rig;
+  rig.model = twin::ModelPtr(raw);
+  const mjModel* mm = rig.model.get();
+  for (const std::string& n : driven) {
+    rig.driven.push_back(twin::RequireId(mm, mjOBJ_EQUALITY, "drive_" + n));
+    rig.driven_q.push_back(mm->jnt_qposadr[twin::RequireId(mm, mjOBJ_JOINT, n)]);
+  }
+  for (const std::string& n : base) {
+    rig.base_q.push_back(mm->jnt_qposadr[twin::RequireId(mm, mjOBJ_JOINT, n)]);
+  }
+  return rig;
+}
+
+double Mean(const double* qpos, const std::vector<int>& adr) {
+  if (adr.empty()) return 0;
+  double s = 0;
+  for (int a : adr) s += qpos[a];
+  return s / static_cast<double>(adr.size());
+}
+
+}  // namespace
+
+RigCurve SimulateRig(const TissueRig& r, const TissueMaterial& material,
+                     double max_displacement) {
+  if (!(max_displacement > 0)) throw std::invalid_argument("max displacement must be > 0");
+  if (!(r.ramp_time > 0) || !(r.timestep > 0) || !(r.test_rate >= 0)) {
+    throw std::invalid_argument("tissue rig: ramp_time and timestep must be > 0, test_rate >= 0");
+  }
+  const auto t0 = Clock::now();
+  // Constant speed after a smooth start (cosine velocity ramp over the first
+  // kStart of the time), so the recorded part is free of start-up transients
+  // and its rate is known.
+  constexpr double kStart = 0.2;
+  const double speed = max_displacement / (r.ramp_time * (1 - kStart / 2));
+  // Time scaling: the rig runs faster than the real test (speed / test_rate
+  // times); dividing the damping by the same factor keeps the viscous stress
+  // (damping * strain rate) that of the real test. A quasi-static test
+  // (test_rate 0) has none.
+  TissueMaterial m_sim = material;
+  m_sim.damping = material.damping * r.test_rate / speed;
+  Rig rig = BuildRig(r, m_sim);
+  mjModel* m = rig.model.get();
+  twin::DataPtr d = twin::MakeData(m);
+  const int steps = std::max(50, static_cast<int>(std::lround(r.ramp_time / r.timestep)));
+  RigCurve out;
+  double last = 0;
+  for (int s = 1; s <= steps; ++s) {
+    const double u = static_cast<double>(s) / steps;
+    const double target =
+        u < kStart ? speed * r.ramp_time * (u / 2 - kStart / (2 * kPi) * std::sin(kPi * u / kStart))
+                   : speed * r.ramp_time * (kStart / 2 + (u - kStart));
+    for (int e : rig.driven) m->eq_data[mjNEQDATA * e] = -target;
+    twin::StepChecked(m, d.get());
+    const double delta = Mean(d->qpos, rig.base_q) - Mean(d->qpos, rig.driven_q);
+    double force = 0;
+    for (int i = 0; i < d->nefc; ++i) {
+      if (d->efc_type[i] != mjCNSTR_EQUALITY) continue;
+      if (std::find(rig.driven.begin(), rig.driven.end(), d->efc_id[i]) != rig.driven.end()) {
+        force -= d->efc_force[i];
+      }
+    }
+    if (delta > last) {  // keep the curve increasing in displacement
+      out.displacement.push_back(delta);
+      out.force.push_back(force);
+      last = delta;
+    }
+  }
+  out.steps = steps;
+  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+double InterpolateForce(const RigCurve& c, double x) {
+  if (c.displacement.empty()) return 0;
+  if (x <= c.displacement.front()) return c.force.front() * x / c.displacement.front();
+  const auto it = std::lower_bound(c.displacement.begin(), c.displacement.end(), x);
+  if (it == c.displacement.end()) {
+    const std::size_t n = c.displacement.size();
+    const double slope = (c.force[n - 1] - c.force[n - 2]) /
+                         (c.displacement[n - 1] - c.displacement[n - 2]);
+    return c.force[n - 1] + slope * (x - c.displacement[n - 1]);
+  }
+  const std::size_t k = static_cast<std::size_t>(it - c.displacement.begin());
+  const double a = c.displacement[k - 1], b = c.displacement[k];
+  return c.force[k - 1] + (c.force[k] - c.force[k - 1]) * (x - a) / (b - a);
+}
+
+}  // namespace rtw::calibration
