@@ -1,6 +1,11 @@
 // Speed of the haptics pieces (thesis ch. 6), single thread:
-//   BM_ReduceSlab12x12       balanced truncation of the 12x12 slab (524
-//       states) to order 20 (rtw::control); target < 1 s.
+//   BM_ReduceSlab12x12/P     balanced truncation of the 12x12 slab (524
+//       states) to order 20; target < 1 s (CPU time of this thread, the
+//       balanced truncation alone). P = 1: modal coordinates (the slab has
+//       Rayleigh damping, haptics' default); P = 0: the general path of
+//       rtw::control (one real Schur form for both gramians, dtrsyl3).
+//       Counter hinf_cpu_s: the two H-inf norms ReduceBalanced also reports
+//       (||G||inf and ||G - Gr||inf, rtw::control's level-set method).
 //   BM_LocalModelStep        one 1 kHz step of the 20-state local model;
 //       target < 20 us. Peer: BM_FullStep12x12, one implicit step of the
 //       whole nonlinear 12x12 slab.
@@ -55,17 +60,22 @@ Slab SlabOf(int n) {
 void BM_ReduceSlab12x12(benchmark::State& state) {
   const Slab s = SlabOf(12);
   const TissueLti g = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
-  double bt = 0;
+  const bool modal = state.range(0) != 0;
+  double bt = 0, hinf = 0;
   for (auto _ : state) {
-    const Reduction r = ReduceBalanced(g, 20, 0);
-    bt = r.wall_time_s;
+    const double t0 = ThreadSeconds();
+    const Reduction r = ReduceBalanced(g, 20, 0, modal);
+    bt = r.cpu_time_s;
+    hinf = ThreadSeconds() - t0 - bt;
     benchmark::DoNotOptimize(r.reduced.A.data());
   }
   state.counters["states"] = g.states();
-  state.counters["bt_only_s"] = bt;  // without the two H-inf norms
-  g_results["reduce_bt_s"] = bt;
+  state.counters["bt_cpu_s"] = bt;      // balanced truncation alone
+  state.counters["hinf_cpu_s"] = hinf;  // the two H-inf norms
+  g_results[modal ? "reduce_bt_modal_s" : "reduce_bt_schur_s"] = bt;
+  g_results["reduce_hinf_s"] = hinf;
 }
-BENCHMARK(BM_ReduceSlab12x12)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ReduceSlab12x12)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_LocalModelStep(benchmark::State& state) {
   const Slab s = SlabOf(12);
@@ -171,7 +181,11 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
   auto& r = rtw::haptics::g_results;
   std::printf("\nsummary (realtime_factor = simulated s / compute s; >= 1 is real time on one core)\n");
-  if (r.count("reduce_bt_s")) std::printf("  balanced truncation 12x12 (524 states): %.3f s (target < 1 s)\n", r["reduce_bt_s"]);
+  if (r.count("reduce_bt_modal_s")) {
+    std::printf("  balanced truncation 12x12 (524 states) to 20, CPU: modal %.3f s (target < 1 s)", r["reduce_bt_modal_s"]);
+    if (r.count("reduce_bt_schur_s")) std::printf(", general real-Schur path %.3f s", r["reduce_bt_schur_s"]);
+    std::printf("; the two H-inf norms %.3f s\n", r["reduce_hinf_s"]);
+  }
   for (int n : {12, 64}) {
     const std::string k = std::to_string(n);
     if (r.count("full_rt_" + k) && r.count("multirate_rt_" + k)) {

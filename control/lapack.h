@@ -19,6 +19,16 @@ void zgees_(const char* jobvs, const char* sort, int (*select)(const std::comple
 void dtrsyl_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n,
              const double* a, const int* lda, const double* b, const int* ldb, double* c,
              const int* ldc, double* scale, int* info, std::size_t, std::size_t);
+// Blocked (level-3) triangular Sylvester solver, LAPACK >= 3.11.
+void dtrsyl3_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n,
+              const double* a, const int* lda, const double* b, const int* ldb, double* c,
+              const int* ldc, double* scale, int* iwork, const int* liwork, double* swork,
+              const int* ldswork, int* info, std::size_t, std::size_t);
+// Cholesky factorisation with complete pivoting of a semidefinite matrix.
+void dpstrf_(const char* uplo, const int* n, double* a, const int* lda, int* piv, int* rank,
+             const double* tol, double* work, int* info, std::size_t);
+void dlanv2_(double* a, double* b, double* c, double* d, double* rt1r, double* rt1i, double* rt2r,
+             double* rt2i, double* cs, double* sn);
 void dgeev_(const char* jobvl, const char* jobvr, const int* n, double* a, const int* lda,
             double* wr, double* wi, double* vl, const int* ldvl, double* vr, const int* ldvr,
             double* work, const int* lwork, int* info, std::size_t, std::size_t);

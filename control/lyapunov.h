@@ -15,8 +15,22 @@ Eigen::MatrixXd ContinuousLyapunov(const Eigen::MatrixXd& a, const Eigen::Matrix
 // Stein equation column by column). Throws when some lambda_i lambda_j = 1.
 Eigen::MatrixXd DiscreteLyapunov(const Eigen::MatrixXd& a, const Eigen::MatrixXd& q);
 
-// Real Schur form A = U T U' (dgees); T quasi upper triangular.
-void RealSchur(const Eigen::MatrixXd& a, Eigen::MatrixXd* t, Eigen::MatrixXd* u);
+// Real Schur form A = U T U' (dgees); T quasi upper triangular. `eig`
+// (optional) receives the eigenvalues.
+void RealSchur(const Eigen::MatrixXd& a, Eigen::MatrixXd* t, Eigen::MatrixXd* u,
+               Eigen::VectorXcd* eig = nullptr);
+
+// The standardised real Schur form of a 2x2 matrix, a = q t q' (dlanv2): t
+// upper triangular for real eigenvalues, else t(0,0) = t(1,1) and
+// t(0,1) t(1,0) < 0; q a rotation.
+void RealSchur2x2(const Eigen::Matrix2d& a, Eigen::Matrix2d* t, Eigen::Matrix2d* q);
+
+// X with op(T) X + X op(T)' + Q = 0 for T in real Schur form (as RealSchur
+// gives it): op(T) = T when `transpose` is false, T' when true. LAPACK's
+// blocked dtrsyl3 (level-3 BLAS); a block-diagonal T (modal coordinates)
+// decouples into 2x2 equations, O(n^2). Throws std::runtime_error when T and
+// -T' share an eigenvalue.
+Eigen::MatrixXd SchurLyapunov(const Eigen::MatrixXd& t, const Eigen::MatrixXd& q, bool transpose);
 
 }  // namespace rtw::control
 

@@ -73,6 +73,7 @@ TissueLti LinearModelFromMatrices(int dim, const Eigen::MatrixXd& K, const Eigen
   g.C.rightCols(nq) = -Cif;
   g.D = Cif * MiCfi - Kii;
   g.E = -Cii;
+  g.mass = minv.cwiseInverse();
   for (int a = 0; a < nq; ++a) {
     g.state_node.push_back(p.free[a] / dim);
     g.state_axis.push_back(p.free[a] % dim);

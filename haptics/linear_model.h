@@ -28,6 +28,9 @@ struct TissueLti {
   // The free node of each displacement state 0..nq-1 and its axis (the
   // velocity-like state nq + s belongs to the same node and axis).
   std::vector<int> state_node, state_axis;
+  // Mass of each displacement state's node (kg; empty when not known): with
+  // it a proportionally damped model is reduced in modal coordinates.
+  Eigen::VectorXd mass;
   int states() const { return static_cast<int>(A.rows()); }
   int inputs() const { return static_cast<int>(B.cols()); }
   int outputs() const { return static_cast<int>(C.rows()); }

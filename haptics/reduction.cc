@@ -6,14 +6,78 @@
 #include <stdexcept>
 #include <string>
 
+#include <time.h>
+
 #include "control/balanced_truncation.h"
+#include "control/lyapunov.h"
 #include "control/norms.h"
 #include "control/state_space.h"
 
 namespace rtw::haptics {
 namespace {
 
+double ThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 control::StateSpace Proper(const TissueLti& g) { return control::StateSpace(g.A, g.B, g.C, g.D); }
+
+// Modal coordinates of a mesh model with Rayleigh damping. The states are
+// z = [q; w] with A = [0 I; -M^-1 K, -M^-1 C]; when M^-1 C = alpha I +
+// beta M^-1 K the modes of K~ = M^-1/2 K M^-1/2 = Phi L Phi' decouple it
+// into 2x2 blocks [0 1; -l, -alpha - beta l], each brought to standard real
+// Schur form by a rotation Q_i. z = X zm; returns false (and the caller
+// takes the general path) when the model has another structure.
+struct Modal {
+  control::StateSpace g;  // A block diagonal in real Schur form
+  Eigen::MatrixXd x, xinv;
+};
+
+bool ModalForm(const TissueLti& full, Modal* out) {
+  const int n = full.states(), nq = n / 2;
+  if (n == 0 || n % 2 != 0 || full.mass.size() != nq || !(full.mass.array() > 0).all()) return false;
+  const Eigen::MatrixXd& A = full.A;
+  const double scale = A.cwiseAbs().maxCoeff();
+  const double tol = 1e-12 * scale;
+  if (A.topLeftCorner(nq, nq).cwiseAbs().maxCoeff() > 0.0) return false;
+  if ((A.topRightCorner(nq, nq) - Eigen::MatrixXd::Identity(nq, nq)).cwiseAbs().maxCoeff() > 0.0) return false;
+  const Eigen::MatrixXd a21 = A.bottomLeftCorner(nq, nq), a22 = A.bottomRightCorner(nq, nq);
+  // Least-squares fit a22 = p I + r a21, then require it to be exact.
+  Eigen::Matrix2d nm;
+  nm << nq, a21.trace(), a21.trace(), a21.squaredNorm();
+  const Eigen::Vector2d pr = nm.ldlt().solve(Eigen::Vector2d(a22.trace(), (a21.array() * a22.array()).sum()));
+  Eigen::MatrixXd res = a22 - pr(1) * a21;
+  res.diagonal().array() -= pr(0);
+  if (!pr.allFinite() || res.cwiseAbs().maxCoeff() > tol) return false;
+  const Eigen::VectorXd mh = full.mass.cwiseSqrt();
+  const Eigen::MatrixXd kt = -(mh.asDiagonal() * a21 * mh.cwiseInverse().asDiagonal());  // M^-1/2 K M^-1/2
+  if ((kt - kt.transpose()).cwiseAbs().maxCoeff() > 1e-12 * kt.cwiseAbs().maxCoeff()) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (kt + kt.transpose()));
+  if (es.info() != Eigen::Success) return false;
+  const Eigen::MatrixXd s = mh.cwiseInverse().asDiagonal() * es.eigenvectors();  // q = S eta
+  const Eigen::MatrixXd sinv = es.eigenvectors().transpose() * mh.asDiagonal();  // eta = S^-1 q
+  Eigen::MatrixXd am = Eigen::MatrixXd::Zero(n, n);
+  out->x = Eigen::MatrixXd::Zero(n, n);
+  out->xinv = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < nq; ++i) {
+    const double l = es.eigenvalues()(i);
+    Eigen::Matrix2d blk, t, q;
+    blk << 0, 1, -l, pr(0) - pr(1) * l;
+    control::RealSchur2x2(blk, &t, &q);
+    am.block<2, 2>(2 * i, 2 * i) = t;
+    // [eta_i; xi_i] = Q_i zm_i; z_q = S eta, z_w = S xi.
+    for (int c = 0; c < 2; ++c) {
+      out->x.col(2 * i + c).head(nq) = s.col(i) * q(0, c);
+      out->x.col(2 * i + c).tail(nq) = s.col(i) * q(1, c);
+      out->xinv.row(2 * i + c).head(nq) = sinv.row(i) * q(0, c);
+      out->xinv.row(2 * i + c).tail(nq) = sinv.row(i) * q(1, c);
+    }
+  }
+  out->g = control::StateSpace(am, out->xinv * full.B, full.C * out->x, full.D);
+  return true;
+}
 
 }  // namespace
 
@@ -25,7 +89,7 @@ double HinfError(const TissueLti& a, const TissueLti& b) {
   return control::HinfNorm(control::Difference(Proper(a), Proper(b))).norm;
 }
 
-Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol) {
+Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol, bool allow_modal) {
   if (order < 0 || order > full.states()) {
     throw std::invalid_argument("order: must be in [0, " + std::to_string(full.states()) + "]");
   }
@@ -33,17 +97,28 @@ Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol) {
   Reduction r;
   r.hinf_full = control::HinfNorm(g).norm;
   const auto t0 = std::chrono::steady_clock::now();
-  const control::GramianFactors f = control::ComputeGramianFactors(g);
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(f.lo.transpose() * f.lc, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd s = svd.singularValues();
-  if (order == 0) {  // smallest order meeting the bound
-    double tail = 2 * s.sum();
-    order = 0;
-    while (order < s.size() && tail > rel_tol * r.hinf_full) tail -= 2 * s(order++);
-    order = std::max(order, 1);
+  const double c0 = ThreadCpuSeconds();
+  // One balancing: the order is chosen from its HSVs.
+  const auto choose = [&](const Eigen::VectorXd& s) {
+    if (order > 0) return order;
+    double tail = 2 * s.sum();  // smallest order meeting the bound
+    int k = 0;
+    while (k < s.size() && tail > rel_tol * r.hinf_full) tail -= 2 * s(k++);
+    return std::max(k, 1);
+  };
+  Modal modal;
+  control::BalancedTruncationResult bt;
+  if (allow_modal && ModalForm(full, &modal)) {
+    // Rayleigh damping: no Schur decomposition, O(n^2) gramians.
+    bt = control::BalancedTruncationSchur(modal.g, choose);
+    bt.left = bt.left * modal.xinv;
+    bt.right = modal.x * bt.right;
+    r.modal = true;
+  } else {
+    bt = control::BalancedTruncation(g, choose);
   }
-  const control::BalancedTruncationResult bt = control::BalancedTruncation(g, order);
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.cpu_time_s = ThreadCpuSeconds() - c0;
   r.hsv.assign(bt.hankel_singular_values.data(), bt.hankel_singular_values.data() + bt.hankel_singular_values.size());
   r.error_bound = bt.error_bound;
   r.reduced.A = bt.reduced.A;
@@ -51,10 +126,8 @@ Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol) {
   r.reduced.C = bt.reduced.C;
   r.reduced.D = bt.reduced.D;
   r.reduced.E = full.E;
-  const int k = bt.reduced.states();
-  r.projection = s.head(k).cwiseSqrt().cwiseInverse().asDiagonal() * svd.matrixU().leftCols(k).transpose() *
-                 f.lo.transpose();
-  r.shapes = f.lc * svd.matrixV().leftCols(k) * s.head(k).cwiseSqrt().cwiseInverse().asDiagonal();
+  r.projection = bt.left;
+  r.shapes = bt.right;
   r.hinf_error = HinfError(full, r.reduced);
   return r;
 }

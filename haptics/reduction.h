@@ -26,12 +26,19 @@ struct Reduction {
   // projection Lc V_r S_r^-1/2; column r is the shape of reduced state r.
   Eigen::MatrixXd shapes;
   double wall_time_s = 0;     // balanced truncation alone
+  double cpu_time_s = 0;      // the same in this thread's CPU time
+  // True when the model had Rayleigh damping and was balanced in modal
+  // coordinates (block-diagonal A, no Schur decomposition).
+  bool modal = false;
 };
 
-// order > 0: that order. order == 0: the smallest order whose bound
+// A model from LinearModelFromMatrices with Rayleigh damping (the slab's
+// b = tau k at rest) is balanced in its modal coordinates; any other model
+// through the real Schur form of A (rtw::control::BalancedTruncation).
+// (allow_modal = false forces the latter). order > 0: that order. order == 0: the smallest order whose bound
 // 2 sum(tail) <= rel_tol ||G||inf. Throws std::invalid_argument for an
 // unstable model or order > states.
-Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol);
+Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol, bool allow_modal = true);
 
 // ||G_a - G_b||inf of the proper parts; +inf when E differs (the improper
 // parts would not cancel) or a model is unstable.

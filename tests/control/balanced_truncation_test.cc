@@ -1,6 +1,10 @@
 #include "control/balanced_truncation.h"
 
+#include <random>
+
 #include <gtest/gtest.h>
+
+#include "control/lyapunov.h"
 
 #include "control/norms.h"
 #include "control/transfer_function.h"
@@ -68,6 +72,50 @@ TEST(BalancedTruncationTest, SemidefiniteGramiansStillReduce) {
   EXPECT_THROW(BalancedTruncation(
                    TransferFunction(Polynomial::Constant(1), Polynomial::Linear(-1, 1)).ToStateSpace(), 1),
                std::invalid_argument);
+}
+
+TEST(BalancedTruncationTest, SchurCoordinatesGiveTheSameReduction) {
+  // A system built in block-diagonal real Schur form, then hidden by a
+  // random similarity: the Schur entry point (no dgees, O(n^2) gramians) and
+  // the general one must give the same HSVs and reduced transfer function.
+  const int nb = 10, n = 2 * nb + 3;
+  Eigen::MatrixXd t = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < nb; ++i) {
+    Eigen::Matrix2d blk, tb, qb;
+    blk << 0, 1, -(1.0 + 3.0 * i * i), -(0.2 + 0.05 * i);
+    RealSchur2x2(blk, &tb, &qb);
+    t.block<2, 2>(2 * i, 2 * i) = tb;
+  }
+  for (int i = 2 * nb; i < n; ++i) t(i, i) = -1.0 - i;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> nd;
+  Eigen::MatrixXd b(n, 2), c(2, n), x(n, n);
+  for (int i = 0; i < n; ++i) {
+    b(i, 0) = nd(rng), b(i, 1) = nd(rng), c(0, i) = nd(rng), c(1, i) = nd(rng);
+    for (int j = 0; j < n; ++j) x(i, j) = (i == j ? 3.0 : 0.0) + 0.3 * nd(rng);
+  }
+  const StateSpace gs(t, b, c, Eigen::MatrixXd::Zero(2, 2));
+  const StateSpace gx(x * t * x.inverse(), x * b, c * x.inverse(), Eigen::MatrixXd::Zero(2, 2));
+  const int r = 6;
+  const BalancedTruncationResult a = BalancedTruncationSchur(gs, [](const Eigen::VectorXd&) { return r; });
+  const BalancedTruncationResult g = BalancedTruncation(gx, r);
+  ASSERT_EQ(a.reduced.states(), r);
+  for (int i = 0; i < n; ++i) {
+    EXPECT_LT(std::abs(a.hankel_singular_values[i] - g.hankel_singular_values[i]),
+              1e-9 * g.hankel_singular_values[i] + 1e-10 * g.hankel_singular_values[0]) << i;
+  }
+  for (double w : {0.0, 1.0, 4.0, 20.0}) {
+    const Eigen::MatrixXcd ea = Evaluate(a.reduced, {0.0, w}), eg = Evaluate(g.reduced, {0.0, w});
+    EXPECT_LT((ea - eg).norm(), 1e-8 * eg.norm()) << w;
+  }
+  EXPECT_LT((a.left * a.right - Eigen::MatrixXd::Identity(r, r)).norm(), 1e-9);
+  EXPECT_LT((g.left * g.right - Eigen::MatrixXd::Identity(r, r)).norm(), 1e-9);
+  EXPECT_LE(HinfNorm(Difference(gs, a.reduced)).norm, a.error_bound * (1 + 1e-9));
+  // Not quasi triangular / unstable.
+  EXPECT_THROW(BalancedTruncationSchur(gx, [](const Eigen::VectorXd&) { return 2; }), std::invalid_argument);
+  StateSpace bad = gs;
+  bad.A(n - 1, n - 1) = 0.5;
+  EXPECT_THROW(BalancedTruncationSchur(bad, [](const Eigen::VectorXd&) { return 2; }), std::invalid_argument);
 }
 
 }  // namespace

@@ -60,5 +60,39 @@ TEST(Reduction, HinfErrorNeedsTheSameDerivativeTerm) {
   EXPECT_THROW(ReduceBalanced(g, 7, 0), std::invalid_argument);
 }
 
+TEST(Reduction, ModalPathMatchesTheSchurPath) {
+  // The slab at rest has b = tau k (Rayleigh damping): reduced in modal
+  // coordinates. The general real-Schur path must give the same result.
+  SlabOptions o;
+  o.nx = 6;
+  o.ny = 6;
+  o.width_m = 0.06;
+  const Slab s = MakeSlab(o);
+  const TissueLti g = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
+  const Reduction m = ReduceBalanced(g, 10, 0), d = ReduceBalanced(g, 10, 0, false);
+  EXPECT_TRUE(m.modal);
+  EXPECT_FALSE(d.modal);
+  ASSERT_EQ(m.hsv.size(), d.hsv.size());
+  for (size_t i = 0; i < m.hsv.size(); ++i) EXPECT_LT(std::abs(m.hsv[i] - d.hsv[i]), 1e-8 * d.hsv[0]) << i;
+  EXPECT_LT(std::abs(m.hinf_error - d.hinf_error), 1e-6 * d.hinf_error);
+  const std::vector<double> w = {0.0, 30.0, 300.0, 3000.0};
+  const auto fm = FrequencyResponse(m.reduced, w), fd = FrequencyResponse(d.reduced, w);
+  for (size_t i = 0; i < w.size(); ++i) EXPECT_LT((fm[i] - fd[i]).norm(), 1e-7 * fd[i].norm()) << w[i];
+  // The projections map the full model onto the reduced one in both.
+  for (const Reduction* r : {&m, &d}) {
+    EXPECT_LT((r->projection * r->shapes - Eigen::MatrixXd::Identity(10, 10)).norm(), 1e-8);
+    EXPECT_LT((r->projection * g.A * r->shapes - r->reduced.A).norm(), 1e-8 * r->reduced.A.norm());
+  }
+  // Away from rest the tangent stiffness has geometric terms, the damping not:
+  // no longer proportional, so the general path.
+  Eigen::VectorXd x = s.mesh.RestVector();
+  x(2 * s.contact + 1) -= 0.004;
+  for (int i = 0; i < s.mesh.num_nodes(); ++i) {
+    if (!s.mesh.fixed[i]) x(2 * i + 1) -= 0.001 * (1.0 + std::sin(1.0 * i));
+  }
+  const TissueLti gd = LinearizeLem(s.mesh, x, {s.contact});
+  EXPECT_FALSE(ReduceBalanced(gd, 4, 0).modal);
+}
+
 }  // namespace
 }  // namespace rtw::haptics
