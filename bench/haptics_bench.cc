@@ -19,6 +19,14 @@
 //       (one implicit step of 50 ms), local model rebuilt at each update and
 //       run at 1 kHz. The summary prints both factors and their ratio.
 //
+//   BM_FlexFullLoop/C/V      the twin's MuJoCo flex pad (C trilinear cells per
+//       side, V vertices per cell; 8/2: the scene's pad, 867 vertices, 294
+//       dofs; 12/3: 4,107 vertices, 4.7x, 726 dofs) stepped by MuJoCo at
+//       1 kHz under the sphere: realtime_factor.
+//   BM_FlexMultirateLoop/C/V the multirate loop on that pad: the pad with a
+//       50 ms timestep stepped at 20 Hz, the local tangent (3 extra steps
+//       by finite differences) at each update, f = f_k + K (p - p_k) at 1 kHz.
+//
 //   Loop factors use this thread's CPU time (the machine is shared).
 //
 //   build/bench/haptics_bench
@@ -32,6 +40,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "haptics/flex_tissue.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
 #include "haptics/multirate.h"
@@ -172,6 +181,50 @@ void BM_MultirateLoop(benchmark::State& state) {
 }
 BENCHMARK(BM_MultirateLoop)->Arg(12)->Arg(64)->Unit(benchmark::kMillisecond)->Iterations(1);
 
+Eigen::Vector3d FlexProbe(const FlexPadOptions& o, double t) {
+  return Eigen::Vector3d(0.5e-3 * std::sin(2 * M_PI * 1.4 * t), 0,
+                         o.probe_radius_m - 3e-3 * std::min(1.0, t / 0.25) - 1e-3 * std::sin(2 * M_PI * 2 * t));
+}
+
+// One simulated second per iteration.
+void BM_FlexFullLoop(benchmark::State& state) {
+  FlexPadOptions o;
+  o.cells = static_cast<int>(state.range(0));
+  o.vertices_per_cell = static_cast<int>(state.range(1));
+  double compute = 0, simulated = 0;
+  int vertices = 0;
+  for (auto _ : state) {
+    FlexPad pad(o, 1e-3);
+    vertices = pad.vertices();
+    const double t0 = ThreadSeconds();
+    for (int n = 1; n <= 1000; ++n) benchmark::DoNotOptimize(pad.Step(FlexProbe(o, n * 1e-3)).data());
+    compute += ThreadSeconds() - t0;
+    simulated += 1.0;
+  }
+  state.counters["vertices"] = vertices;
+  state.counters["realtime_factor"] = simulated / compute;
+  g_results["flex_full_rt_" + std::to_string(state.range(0))] = simulated / compute;
+  g_results["flex_vertices_" + std::to_string(state.range(0))] = vertices;
+}
+BENCHMARK(BM_FlexFullLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kMillisecond)->Iterations(1);
+
+void BM_FlexMultirateLoop(benchmark::State& state) {
+  FlexPadOptions o;
+  o.cells = static_cast<int>(state.range(0));
+  o.vertices_per_cell = static_cast<int>(state.range(1));
+  double compute = 0, simulated = 0;
+  for (auto _ : state) {
+    FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kLocal);
+    const double t0 = ThreadSeconds();
+    for (int n = 1; n <= 1000; ++n) benchmark::DoNotOptimize(model.Step(FlexProbe(o, n * 1e-3)).data());
+    compute += ThreadSeconds() - t0;
+    simulated += 1.0;
+  }
+  state.counters["realtime_factor"] = simulated / compute;
+  g_results["flex_multirate_rt_" + std::to_string(state.range(0))] = simulated / compute;
+}
+BENCHMARK(BM_FlexMultirateLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kMillisecond)->Iterations(1);
+
 }  // namespace
 }  // namespace rtw::haptics
 
@@ -191,6 +244,15 @@ int main(int argc, char** argv) {
     if (r.count("full_rt_" + k) && r.count("multirate_rt_" + k)) {
       std::printf("  %dx%d slab: full at 1 kHz %.3fx real time, multirate (20 Hz full + 1 kHz local) %.3fx: ratio %.1f\n",
                   n, n, r["full_rt_" + k], r["multirate_rt_" + k], r["multirate_rt_" + k] / r["full_rt_" + k]);
+    }
+  }
+  for (int c : {8, 12}) {
+    const std::string k = std::to_string(c);
+    if (r.count("flex_full_rt_" + k) && r.count("flex_multirate_rt_" + k)) {
+      std::printf("  flex pad %d cells (%.0f vertices): full at 1 kHz %.3fx real time, multirate (20 Hz pad + 1 kHz local "
+                  "tangent) %.3fx: ratio %.1f\n",
+                  c, r["flex_vertices_" + k], r["flex_full_rt_" + k], r["flex_multirate_rt_" + k],
+                  r["flex_multirate_rt_" + k] / r["flex_full_rt_" + k]);
     }
   }
   return 0;

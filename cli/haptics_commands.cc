@@ -19,6 +19,7 @@
 #include "haptics/lem_from_fem.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
+#include "haptics/flex_tissue.h"
 #include "haptics/multirate.h"
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
@@ -579,18 +580,110 @@ void AddLocal(CLI::App* haptics_cmd) {
 
 // --- haptics multirate -------------------------------------------------------------
 
+// `haptics multirate --tissue flex`: the twin's flex pad (haptics/flex_tissue.h).
+template <typename Args>
+void RunFlexMultirateCommand(const Args& a) {
+  std::vector<std::string> names =
+      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local"} : std::vector<std::string>{a.paradigm};
+  if (a.paradigm == "reduced") {
+    throw std::invalid_argument("multirate: paradigm: reduced is not available with --tissue flex (zoh, lpf, local)");
+  }
+  std::vector<haptics::MultirateParadigm> ps;
+  for (const auto& n : names) ps.push_back(haptics::ParseMultirateParadigm(n));
+  haptics::MultirateOptions o = a.o;
+  o.paradigm = haptics::MultirateParadigm::kZoh;
+  try {
+    haptics::ValidateMultirateOptions(o);
+    haptics::ValidateFlexPadOptions(a.pad);
+    if (o.depth_m + o.amplitude_m >= 0.8 * a.pad.thickness_m) {
+      throw std::invalid_argument("depth: depth + amplitude must stay below 80% of the pad's thickness");
+    }
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
+  }
+  const bool tty = isatty(STDERR_FILENO);
+  const auto runs = haptics::RunFlexMultirate(a.pad, o, ps, [&](int done, int total) {
+    if (tty) std::fprintf(stderr, "\rflex pad %5.1f%%", 100.0 * done / total);
+  });
+  if (tty) std::fprintf(stderr, "\n");
+  const haptics::FlexPad probe(a.pad, 1.0 / o.haptic_rate_hz);
+  json table = json::object(), plot_runs = json::array();
+  for (size_t k = 0; k < runs.size(); ++k) {
+    const haptics::MultirateRun& r = runs[k];
+    table[names[k]] = {{"snr_db", r.snr_normal_db},
+                       {"lag_ms", r.lag_normal_ms},
+                       {"snr_tangential_db", r.snr_tangential_db},
+                       {"lag_tangential_ms", r.lag_tangential_ms},
+                       {"intersample_states", r.local_states},
+                       {"full_updates", r.full_updates},
+                       {"mean_full_update_cpu_s", r.full_update_s},
+                       {"mean_haptic_step_cpu_s", r.haptic_step_s},
+                       {"mean_reference_step_cpu_s", r.reference_step_s}};
+    json fn = {{"normal", json::array()}, {"tangential", json::array()}};
+    for (const auto& f : r.multirate_n) {
+      fn["normal"].push_back(f.y());
+      fn["tangential"].push_back(f.x());
+    }
+    plot_runs.push_back({{"paradigm", names[k]}, {"force_n", fn}});
+  }
+  json ref = {{"normal", json::array()}, {"tangential", json::array()}};
+  for (const auto& f : runs.front().reference_n) {
+    ref["normal"].push_back(f.y());
+    ref["tangential"].push_back(f.x());
+  }
+  json report = {{"command", "haptics multirate"},
+                 {"tissue", "flex"},
+                 {"pad", {{"cells", a.pad.cells}, {"vertices_per_cell", a.pad.vertices_per_cell}, {"vertices", probe.vertices()}, {"dofs", probe.dofs()},
+                          {"side_m", a.pad.side_m}, {"thickness_m", a.pad.thickness_m}, {"young_pa", a.pad.young_pa},
+                          {"poisson", a.pad.poisson}, {"probe_radius_m", a.pad.probe_radius_m}}},
+                 {"full_model", "the MuJoCo flex pad with a timestep of 1 / model rate, one step per update; local: "
+                                "tangent dF/dp of that step by finite differences, f = f_k + K (p - p_k)"},
+                 {"reference", fmt::format("the same pad stepped by MuJoCo at {} Hz", o.haptic_rate_hz)},
+                 {"haptic_rate_hz", o.haptic_rate_hz},
+                 {"model_rate_hz", o.model_rate_hz},
+                 {"stimulus", fmt::format("sphere indentation r(t) ({} + {} sin 2 pi {} t) m, tangential {} sin(2 pi {} t) m",
+                                          o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m, 0.7 * o.frequency_hz)},
+                 {"definitions", "snr_db, lag_ms: normal force against the reference, as in haptics paradigms"},
+                 {"paradigms", table}};
+  json trace = {{"time_s", runs.front().time_s}, {"haptic_rate_hz", o.haptic_rate_hz},
+                {"model_rate_hz", o.model_rate_hz}, {"reference_n", ref}, {"runs", plot_runs}};
+  const auto dir = MakeOutDir(a.out);
+  WriteJson(dir / "trace.json", trace);
+  WriteJson(dir / "report.json", report);
+  std::printf("paradigm   SNR (dB)  lag (ms)  [model %g Hz, haptic %g Hz, flex pad %d cells, %d vertices]\n",
+              o.model_rate_hz, o.haptic_rate_hz, a.pad.cells, probe.vertices());
+  for (const auto& n : names) {
+    const json& e = table[n];
+    std::printf("%-9s %9.2f %9.2f\n", n.c_str(), e["snr_db"].get<double>(), e["lag_ms"].get<double>());
+  }
+  if (!a.no_plots) Plot("multirate", dir / "trace.json", dir / "multirate.png");
+  std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+}
+
 void AddMultirate(CLI::App* haptics_cmd) {
   struct Args {
     SlabArgs slab;
     haptics::MultirateOptions o;
-    std::string paradigm = "all", out, local_kind = "fixed";
+    std::string paradigm = "all", out, local_kind = "fixed", tissue = "lem";
     int layers = 1, order = 20;
+    haptics::FlexPadOptions pad;
     bool no_plots = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = haptics_cmd->add_subcommand(
-      "multirate", "Multirate haptic loop over the nonlinear lumped element slab against a 1 kHz full simulation (thesis 6.5)");
+      "multirate",
+      "Multirate haptic loop over the nonlinear lumped element slab or the twin's MuJoCo flex pad against a 1 kHz "
+      "full simulation (thesis 6.5)");
   AddSlabOptions(cmd, &a->slab);
+  cmd->add_option("--tissue", a->tissue, "lem (lumped element slab) | flex (the twin's MuJoCo flex pad)")
+      ->check(CLI::IsMember({"lem", "flex"}))
+      ->capture_default_str();
+  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side (8: the twin's pad, 867 vertices)")
+      ->check(CLI::Range(2, 64))
+      ->capture_default_str();
+  cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane (2: the twin's pad)")
+      ->check(CLI::Range(1, 8))
+      ->capture_default_str();
   cmd->add_option("--model-rate", a->o.model_rate_hz, "Full model update rate (Hz)")->capture_default_str();
   cmd->add_option("--paradigm", a->paradigm, "zoh | lpf | local | reduced | all")
       ->check(CLI::IsMember({"zoh", "lpf", "local", "reduced", "all"}))
@@ -610,6 +703,10 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
+    if (a->tissue == "flex") {
+      RunFlexMultirateCommand(*a);
+      return;
+    }
     const haptics::Slab s = BuildSlab(&a->slab);
     std::vector<std::string> names =
         a->paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"}

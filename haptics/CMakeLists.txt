@@ -4,6 +4,7 @@
 # the multirate haptic loop (docs/haptics.md).
 add_library(rtw_haptics
   fem.cc
+  flex_tissue.cc
   lem.cc
   lem_from_fem.cc
   linear_model.cc
@@ -14,4 +15,5 @@ add_library(rtw_haptics
 add_library(rtw::haptics ALIAS rtw_haptics)
 target_include_directories(rtw_haptics PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
-target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control PRIVATE rtw_warnings)
+# flex_tissue.cc: the twin's MuJoCo flex pad (rtw::twin, MuJoCo).
+target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control rtw::twin mujoco::mujoco PRIVATE fmt::fmt rtw_warnings)

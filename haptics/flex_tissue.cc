@@ -1,0 +1,242 @@
+#include "haptics/flex_tissue.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <time.h>
+
+#include "twin/model.h"
+
+namespace rtw::haptics {
+
+double ThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+void ValidateFlexPadOptions(const FlexPadOptions& o) {
+  auto req = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(what);
+  };
+  req(o.cells >= 2 && o.cells <= 64, "cells: must be in [2, 64]");
+  req(o.vertices_per_cell >= 1 && o.vertices_per_cell <= 8, "vertices_per_cell: must be in [1, 8]");
+  req(std::isfinite(o.side_m) && o.side_m > 0 && o.side_m <= 1, "side_m: must be in (0, 1] m");
+  req(std::isfinite(o.thickness_m) && o.thickness_m > 0 && o.thickness_m <= 0.5, "thickness_m: must be in (0, 0.5] m");
+  req(std::isfinite(o.mass_kg) && o.mass_kg > 0, "mass_kg: must be > 0");
+  req(std::isfinite(o.young_pa) && o.young_pa > 0, "young_pa: must be > 0");
+  req(std::isfinite(o.poisson) && o.poisson >= 0 && o.poisson < 0.5, "poisson: must be in [0, 0.5)");
+  req(std::isfinite(o.damping) && o.damping >= 0, "damping: must be >= 0");
+  req(std::isfinite(o.probe_radius_m) && o.probe_radius_m > 0 && o.probe_radius_m < 0.5 * o.side_m,
+      "probe_radius_m: must be in (0, side/2)");
+}
+
+std::string FlexPadXml(const FlexPadOptions& o, double h) {
+  ValidateFlexPadOptions(o);
+  if (!(std::isfinite(h) && h > 0 && h <= 0.2)) throw std::invalid_argument("timestep: must be in (0, 0.2] s");
+  const int c = o.cells, n = o.vertices_per_cell * c + 1;  // vertices per side (the scene: 2 * 8 + 1)
+  const double sp = o.side_m / (n - 1), sz = o.thickness_m / 2;
+  // The contact of the scene pad (solref 0.002 s, damping ratio 1) as the
+  // direct stiffness 1/0.002^2 and damping 2/0.002 of MuJoCo's soft
+  // constraint: a time constant would be raised to 2 timesteps (mjDSBL_REFSAFE),
+  // a contact 25x softer at 50 ms steps (the force fell to a sixth).
+  const std::string solref = "-250000 -1000";
+  return fmt::format(R"(<mujoco model="rtw_flex_pad">
+  <option timestep="{h:.9g}" integrator="discrete" cone="elliptic" impratio="1"/>
+  <worldbody>
+    <flexcomp name="pad" type="grid" dim="3" count="{n} {n} 3" spacing="{sp:.9g} {sp:.9g} {sz:.9g}"
+              pos="0 0 {zc:.9g}" radius="0.00005" mass="{mass:.9g}" dof="trilinear" cellcount="{c} {c} 2">
+      <edge equality="false"/>
+      <elasticity young="{E:.9g}" poisson="{nu:.9g}" damping="{damp:.9g}"/>
+      <contact condim="3" solref="{solref}" solimp="0.99 0.999 0.001" selfcollide="none" contype="1" conaffinity="2"/>
+      <pin gridrange="0 0 0 {c} {c} 0"/>
+      <pin gridrange="0 0 0 0 {c} 2"/>
+      <pin gridrange="{c} 0 0 {c} {c} 2"/>
+      <pin gridrange="0 0 0 {c} 0 2"/>
+      <pin gridrange="0 {c} 0 {c} {c} 2"/>
+    </flexcomp>
+    <body name="probe" mocap="true" pos="0 0 {r0:.9g}">
+      <geom name="probe" type="sphere" size="{r:.9g}" contype="2" conaffinity="1" condim="1"
+            solref="{solref}" solimp="0.99 0.999 0.001"/>
+    </body>
+  </worldbody>
+</mujoco>
+)",
+                     fmt::arg("h", h), fmt::arg("n", n), fmt::arg("sp", sp), fmt::arg("sz", sz),
+                     fmt::arg("zc", -sz), fmt::arg("mass", o.mass_kg), fmt::arg("c", c), fmt::arg("E", o.young_pa),
+                     fmt::arg("nu", o.poisson), fmt::arg("damp", o.damping), fmt::arg("solref", solref),
+                     fmt::arg("r0", o.probe_radius_m + 1e-3), fmt::arg("r", o.probe_radius_m));
+}
+
+FlexPad::FlexPad(const FlexPadOptions& o, double timestep_s) {
+  twin::InstallWarningHandler();
+  model_ = twin::LoadModelFromString(FlexPadXml(o, timestep_s), "flex pad");
+  data_ = twin::MakeData(model_.get());
+  scratch_ = twin::MakeData(model_.get());
+  geom_ = twin::RequireId(model_.get(), mjOBJ_GEOM, "probe");
+  flex_ = twin::RequireId(model_.get(), mjOBJ_FLEX, "pad");
+  mocap_ = model_->body_mocapid[twin::RequireId(model_.get(), mjOBJ_BODY, "probe")];
+  mj_forward(model_.get(), data_.get());
+}
+
+namespace {
+
+Eigen::Vector3d ContactForceOn(const mjModel* m, const mjData* d, int geom, int flex) {
+  Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& con = d->contact[i];
+    if (con.geom[0] != geom && con.geom[1] != geom) continue;
+    if (con.flex[0] != flex && con.flex[1] != flex) continue;
+    mjtNum fc[6];
+    mj_contactForce(m, d, i, fc);
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) f += fc[k] * Eigen::Vector3d(con.frame[3 * k], con.frame[3 * k + 1], con.frame[3 * k + 2]);
+    // The contact force acts on geom[1] along +normal.
+    total += con.geom[1] == geom ? f : Eigen::Vector3d(-f);
+  }
+  return total;
+}
+
+}  // namespace
+
+Eigen::Vector3d FlexPad::Force() const { return ContactForceOn(model_.get(), data_.get(), geom_, flex_); }
+
+Eigen::Vector3d FlexPad::Step(const Eigen::Vector3d& p) {
+  if (!p.allFinite()) throw std::invalid_argument("FlexPad::Step: non-finite probe position");
+  for (int k = 0; k < 3; ++k) data_->mocap_pos[3 * mocap_ + k] = p[k];
+  twin::StepChecked(model_.get(), data_.get());
+  return Force();
+}
+
+Eigen::Matrix3d FlexPad::TangentStiffness(const Eigen::Vector3d& p, double eps) {
+  const mjModel* m = model_.get();
+  mjData* s = scratch_.get();
+  auto step_from_here = [&](const Eigen::Vector3d& q) {
+    mj_copyData(s, m, data_.get());
+    for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = q[k];
+    twin::StepChecked(m, s);
+    return ContactForceOn(m, s, geom_, flex_);
+  };
+  const Eigen::Vector3d f0 = step_from_here(p);
+  Eigen::Matrix3d k;
+  for (int j = 0; j < 3; ++j) {
+    Eigen::Vector3d q = p;
+    q[j] += eps;
+    k.col(j) = (step_from_here(q) - f0) / eps;
+  }
+  return k;
+}
+
+FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
+                                       MultirateParadigm paradigm)
+    : slow_(pad, [&] {
+        if (!(std::isfinite(haptic_rate_hz) && haptic_rate_hz > 0)) throw std::invalid_argument("haptic_rate_hz: must be > 0");
+        if (!(std::isfinite(model_rate_hz) && model_rate_hz > 0 && model_rate_hz <= haptic_rate_hz)) {
+          throw std::invalid_argument("model_rate_hz: must be in (0, haptic rate]");
+        }
+        return std::llround(haptic_rate_hz / model_rate_hz) / haptic_rate_hz;
+      }()),
+      paradigm_(paradigm) {
+  if (paradigm == MultirateParadigm::kReduced) {
+    throw std::invalid_argument("paradigm: reduced is not available on the flex pad (zoh, lpf or local)");
+  }
+  per_update_ = std::max(1, static_cast<int>(std::llround(haptic_rate_hz / model_rate_hz)));
+  for (int k = 0; k < 3; ++k) lpf_.emplace_back(model_rate_hz, haptic_rate_hz);
+}
+
+Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
+  if (n_ % per_update_ == 0) {  // full model update
+    const double t0 = ThreadCpuSeconds();
+    if (paradigm_ == MultirateParadigm::kLocal) k_ = slow_.TangentStiffness(p);
+    f_model_ = slow_.Step(p);
+    p_update_ = p;
+    ++updates_;
+    update_s_ += ThreadCpuSeconds() - t0;
+  }
+  ++n_;
+  switch (paradigm_) {
+    case MultirateParadigm::kZoh: return f_model_;
+    case MultirateParadigm::kLpf: return Eigen::Vector3d(lpf_[0].Step(f_model_.x()), lpf_[1].Step(f_model_.y()),
+                                                         lpf_[2].Step(f_model_.z()));
+    default: {
+      Eigen::Vector3d f = f_model_ + k_ * (p - p_update_);
+      if (f.z() < 0) f.setZero();  // the tissue only pushes (thesis 6.5)
+      return f;
+    }
+  }
+}
+
+std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const MultirateOptions& o,
+                                           const std::vector<MultirateParadigm>& paradigms,
+                                           const std::function<void(int, int)>& progress) {
+  MultirateOptions check = o;
+  check.paradigm = MultirateParadigm::kZoh;
+  ValidateMultirateOptions(check);
+  ValidateFlexPadOptions(pad);
+  if (o.depth_m + o.amplitude_m >= 0.8 * pad.thickness_m) {
+    throw std::invalid_argument("depth_m: depth + amplitude must stay below 80% of the pad's thickness");
+  }
+  const double dt = 1.0 / o.haptic_rate_hz;
+  const int steps = static_cast<int>(std::llround(o.duration_s * o.haptic_rate_hz));
+  const Eigen::Vector3d p0(0, 0, pad.probe_radius_m);  // touching the surface at its centre
+  auto position = [&](double t) {
+    const double r = t >= 0.25 ? 1.0 : 0.5 - 0.5 * std::cos(std::numbers::pi * t / 0.25);
+    const double depth = r * (o.depth_m + o.amplitude_m * std::sin(2 * std::numbers::pi * o.frequency_hz * t));
+    const double side = r * o.tangential_m * std::sin(2 * std::numbers::pi * 0.7 * o.frequency_hz * t);
+    return Eigen::Vector3d(p0 + Eigen::Vector3d(side, 0, -depth));
+  };
+  FlexPad ref(pad, dt);
+  std::vector<FlexMultirateModel> models;
+  for (MultirateParadigm p : paradigms) models.emplace_back(pad, o.haptic_rate_hz, o.model_rate_hz, p);
+  std::vector<MultirateRun> runs(paradigms.size());
+  double t_ref = 0;
+  std::vector<double> t_hap(paradigms.size(), 0.0);
+  std::vector<std::vector<double>> mn(paradigms.size()), mt(paradigms.size());
+  std::vector<double> rn, rt;
+  auto clamp = [&](Eigen::Vector3d f) {
+    if (o.push_only && f.z() < 0) f.setZero();
+    return Eigen::Vector2d(f.x(), f.z());
+  };
+  for (int n = 0; n < steps; ++n) {
+    const double t = n * dt;
+    const Eigen::Vector3d p = position(t);
+    double c0 = ThreadCpuSeconds();
+    const Eigen::Vector2d f_ref = clamp(n == 0 ? ref.Force() : ref.Step(p));
+    t_ref += ThreadCpuSeconds() - c0;
+    rn.push_back(f_ref.y());
+    rt.push_back(f_ref.x());
+    for (size_t k = 0; k < models.size(); ++k) {
+      c0 = ThreadCpuSeconds();
+      const Eigen::Vector2d f = clamp(models[k].Step(p));
+      t_hap[k] += ThreadCpuSeconds() - c0;
+      MultirateRun& run = runs[k];
+      run.time_s.push_back(t);
+      run.position_m.push_back(Eigen::Vector2d((p - p0).x(), (p - p0).z()));
+      run.reference_n.push_back(f_ref);
+      run.multirate_n.push_back(f);
+      run.model_n.push_back(clamp(models[k].model_force()));
+      mn[k].push_back(f.y());
+      mt[k].push_back(f.x());
+    }
+    if (progress && (n % 100 == 0 || n + 1 == steps)) progress(n + 1, steps);
+  }
+  const int max_lag = std::min(steps / 4, static_cast<int>(std::llround(0.5 * o.haptic_rate_hz)));
+  for (size_t k = 0; k < models.size(); ++k) {
+    MultirateRun& run = runs[k];
+    run.snr_normal_db = SnrDb(rn, mn[k]);
+    run.lag_normal_ms = 1e3 * dt * LagSamples(rn, mn[k], max_lag);
+    run.snr_tangential_db = SnrDb(rt, mt[k]);
+    run.lag_tangential_ms = 1e3 * dt * LagSamples(rt, mt[k], max_lag);
+    run.full_updates = models[k].updates();
+    run.local_states = paradigms[k] == MultirateParadigm::kLocal ? 3 : 0;
+    run.full_update_s = models[k].update_cpu_s() / std::max(1, run.full_updates);
+    run.haptic_step_s = (t_hap[k] - models[k].update_cpu_s()) / steps;
+    run.reference_step_s = t_ref / std::max(1, steps - 1);
+  }
+  return runs;
+}
+
+}  // namespace rtw::haptics
