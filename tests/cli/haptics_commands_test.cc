@@ -116,6 +116,20 @@ TEST(HapticsCli, LocalAndMultirateSmallSlab) {
   EXPECT_GT(j["paradigms"]["local"]["snr_db"].get<double>(), j["paradigms"]["zoh"]["snr_db"].get<double>());
   r = RunRtwin("haptics multirate --paradigm fast --out " + m);
   EXPECT_EQ(r.status, 2);
+  // The twin's flex pad (a coarse 4-cell one, to keep the test short).
+  const std::string f = Dir("multirate_flex");
+  r = RunRtwin("haptics multirate --tissue flex --cells 4 --model-rate 20 --duration 0.5 --no-plots --out " + f);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json k = ReadJson(f + "/report.json");
+  EXPECT_EQ(k["tissue"], "flex");
+  EXPECT_EQ(k["pad"]["vertices"].get<int>(), 9 * 9 * 3);
+  for (const char* p : {"zoh", "lpf", "local"}) ASSERT_TRUE(k["paradigms"].contains(p)) << p;
+  EXPECT_EQ(k["paradigms"]["zoh"]["full_updates"].get<int>(), 10);
+  const std::string g = Dir("multirate_flex_reduced");
+  r = RunRtwin("haptics multirate --tissue flex --paradigm reduced --out " + g);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("reduced is not available"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(g + "/report.json"));
 }
 
 }  // namespace
