@@ -128,7 +128,7 @@ def multirate(d, out):
     ax.grid(True, alpha=0.3)
   axes[0].legend(fontsize=8)
   axes[1].set_xlabel("time (s)")
-  fig.suptitle("Multirate haptic loop over the lumped element tissue (thesis 6.5)")
+  fig.suptitle("Multirate haptic loop against the full model at the haptic rate (thesis 6.5)")
   fig.tight_layout()
   fig.savefig(out, dpi=120)
 
