@@ -1,6 +1,11 @@
 // Speed of the haptics pieces (thesis ch. 6), single thread:
-//   BM_ReduceSlab12x12       balanced truncation of the 12x12 slab (524
-//       states) to order 20 (rtw::control); target < 1 s.
+//   BM_ReduceSlab12x12/P     balanced truncation of the 12x12 slab (524
+//       states) to order 20; target < 1 s (CPU time of this thread, the
+//       balanced truncation alone). P = 1: modal coordinates (the slab has
+//       Rayleigh damping, haptics' default); P = 0: the general path of
+//       rtw::control (one real Schur form for both gramians, dtrsyl3).
+//       Counter hinf_cpu_s: the two H-inf norms ReduceBalanced also reports
+//       (||G||inf and ||G - Gr||inf, rtw::control's level-set method).
 //   BM_LocalModelStep        one 1 kHz step of the 20-state local model;
 //       target < 20 us. Peer: BM_FullStep12x12, one implicit step of the
 //       whole nonlinear 12x12 slab.
@@ -13,6 +18,14 @@
 //   BM_MultirateLoop/N       the multirate loop: full slab updated at 20 Hz
 //       (one implicit step of 50 ms), local model rebuilt at each update and
 //       run at 1 kHz. The summary prints both factors and their ratio.
+//
+//   BM_FlexFullLoop/C/V      the twin's MuJoCo flex pad (C trilinear cells per
+//       side, V vertices per cell; 8/2: the scene's pad, 867 vertices, 294
+//       dofs; 12/3: 4,107 vertices, 4.7x, 726 dofs) stepped by MuJoCo at
+//       1 kHz under the sphere: realtime_factor.
+//   BM_FlexMultirateLoop/C/V the multirate loop on that pad: the pad with a
+//       50 ms timestep stepped at 20 Hz, the local tangent (3 extra steps
+//       by finite differences) at each update, f = f_k + K (p - p_k) at 1 kHz.
 //
 //   Loop factors use this thread's CPU time (the machine is shared).
 //
@@ -27,6 +40,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "haptics/flex_tissue.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
 #include "haptics/multirate.h"
@@ -55,17 +69,22 @@ Slab SlabOf(int n) {
 void BM_ReduceSlab12x12(benchmark::State& state) {
   const Slab s = SlabOf(12);
   const TissueLti g = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
-  double bt = 0;
+  const bool modal = state.range(0) != 0;
+  double bt = 0, hinf = 0;
   for (auto _ : state) {
-    const Reduction r = ReduceBalanced(g, 20, 0);
-    bt = r.wall_time_s;
+    const double t0 = ThreadSeconds();
+    const Reduction r = ReduceBalanced(g, 20, 0, modal);
+    bt = r.cpu_time_s;
+    hinf = ThreadSeconds() - t0 - bt;
     benchmark::DoNotOptimize(r.reduced.A.data());
   }
   state.counters["states"] = g.states();
-  state.counters["bt_only_s"] = bt;  // without the two H-inf norms
-  g_results["reduce_bt_s"] = bt;
+  state.counters["bt_cpu_s"] = bt;      // balanced truncation alone
+  state.counters["hinf_cpu_s"] = hinf;  // the two H-inf norms
+  g_results[modal ? "reduce_bt_modal_s" : "reduce_bt_schur_s"] = bt;
+  g_results["reduce_hinf_s"] = hinf;
 }
-BENCHMARK(BM_ReduceSlab12x12)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ReduceSlab12x12)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_LocalModelStep(benchmark::State& state) {
   const Slab s = SlabOf(12);
@@ -162,6 +181,50 @@ void BM_MultirateLoop(benchmark::State& state) {
 }
 BENCHMARK(BM_MultirateLoop)->Arg(12)->Arg(64)->Unit(benchmark::kMillisecond)->Iterations(1);
 
+Eigen::Vector3d FlexProbe(const FlexPadOptions& o, double t) {
+  return Eigen::Vector3d(0.5e-3 * std::sin(2 * M_PI * 1.4 * t), 0,
+                         o.probe_radius_m - 3e-3 * std::min(1.0, t / 0.25) - 1e-3 * std::sin(2 * M_PI * 2 * t));
+}
+
+// One simulated second per iteration.
+void BM_FlexFullLoop(benchmark::State& state) {
+  FlexPadOptions o;
+  o.cells = static_cast<int>(state.range(0));
+  o.vertices_per_cell = static_cast<int>(state.range(1));
+  double compute = 0, simulated = 0;
+  int vertices = 0;
+  for (auto _ : state) {
+    FlexPad pad(o, 1e-3);
+    vertices = pad.vertices();
+    const double t0 = ThreadSeconds();
+    for (int n = 1; n <= 1000; ++n) benchmark::DoNotOptimize(pad.Step(FlexProbe(o, n * 1e-3)).data());
+    compute += ThreadSeconds() - t0;
+    simulated += 1.0;
+  }
+  state.counters["vertices"] = vertices;
+  state.counters["realtime_factor"] = simulated / compute;
+  g_results["flex_full_rt_" + std::to_string(state.range(0))] = simulated / compute;
+  g_results["flex_vertices_" + std::to_string(state.range(0))] = vertices;
+}
+BENCHMARK(BM_FlexFullLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kMillisecond)->Iterations(1);
+
+void BM_FlexMultirateLoop(benchmark::State& state) {
+  FlexPadOptions o;
+  o.cells = static_cast<int>(state.range(0));
+  o.vertices_per_cell = static_cast<int>(state.range(1));
+  double compute = 0, simulated = 0;
+  for (auto _ : state) {
+    FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kLocal);
+    const double t0 = ThreadSeconds();
+    for (int n = 1; n <= 1000; ++n) benchmark::DoNotOptimize(model.Step(FlexProbe(o, n * 1e-3)).data());
+    compute += ThreadSeconds() - t0;
+    simulated += 1.0;
+  }
+  state.counters["realtime_factor"] = simulated / compute;
+  g_results["flex_multirate_rt_" + std::to_string(state.range(0))] = simulated / compute;
+}
+BENCHMARK(BM_FlexMultirateLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kMillisecond)->Iterations(1);
+
 }  // namespace
 }  // namespace rtw::haptics
 
@@ -171,12 +234,25 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
   auto& r = rtw::haptics::g_results;
   std::printf("\nsummary (realtime_factor = simulated s / compute s; >= 1 is real time on one core)\n");
-  if (r.count("reduce_bt_s")) std::printf("  balanced truncation 12x12 (524 states): %.3f s (target < 1 s)\n", r["reduce_bt_s"]);
+  if (r.count("reduce_bt_modal_s")) {
+    std::printf("  balanced truncation 12x12 (524 states) to 20, CPU: modal %.3f s (target < 1 s)", r["reduce_bt_modal_s"]);
+    if (r.count("reduce_bt_schur_s")) std::printf(", general real-Schur path %.3f s", r["reduce_bt_schur_s"]);
+    std::printf("; the two H-inf norms %.3f s\n", r["reduce_hinf_s"]);
+  }
   for (int n : {12, 64}) {
     const std::string k = std::to_string(n);
     if (r.count("full_rt_" + k) && r.count("multirate_rt_" + k)) {
       std::printf("  %dx%d slab: full at 1 kHz %.3fx real time, multirate (20 Hz full + 1 kHz local) %.3fx: ratio %.1f\n",
                   n, n, r["full_rt_" + k], r["multirate_rt_" + k], r["multirate_rt_" + k] / r["full_rt_" + k]);
+    }
+  }
+  for (int c : {8, 12}) {
+    const std::string k = std::to_string(c);
+    if (r.count("flex_full_rt_" + k) && r.count("flex_multirate_rt_" + k)) {
+      std::printf("  flex pad %d cells (%.0f vertices): full at 1 kHz %.3fx real time, multirate (20 Hz pad + 1 kHz local "
+                  "tangent) %.3fx: ratio %.1f\n",
+                  c, r["flex_vertices_" + k], r["flex_full_rt_" + k], r["flex_multirate_rt_" + k],
+                  r["flex_multirate_rt_" + k] / r["flex_full_rt_" + k]);
     }
   }
   return 0;
