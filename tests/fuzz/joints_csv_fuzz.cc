@@ -2,6 +2,9 @@
 // (what `rtwin ik --in` reads), the joint-trajectory reader of `sim` and
 // `render --joints` (twin/simulation.cc) and the replay joints_<arm>.csv
 // reader (replay/report.cc ReadReplayJoints).
+#include <string>
+#include <vector>
+
 #include "replay/report.h"
 #include "src/csv.h"
 #include "tests/fuzz/fuzz_support.h"
@@ -9,16 +12,25 @@
 #include "twin/model.h"
 #include "twin/simulation.h"
 
+namespace {
+rtw::twin::ModelPtr* g_model = nullptr;
+std::vector<rtw::twin::ArmBinding>* g_arms = nullptr;
+}  // namespace
+
+// The model is compiled once before fuzzing starts, outside the per-input
+// timeout (slow under ASan at -O0 on a loaded machine).
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  g_model = new rtw::twin::ModelPtr(
+      rtw::twin::LoadModel(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/scene_bimanual.xml"));
+  g_arms = new std::vector<rtw::twin::ArmBinding>();
+  for (const std::string& p : rtw::twin::ArmPrefixes(g_model->get())) {
+    g_arms->push_back(rtw::twin::BindArm(g_model->get(), p));
+  }
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const rtw::twin::ModelPtr model =
-      rtw::twin::LoadModel(std::string(RTW_MJCF_DIR) + "/scene_bimanual.xml");
-  static const std::vector<rtw::twin::ArmBinding> arms = [] {
-    std::vector<rtw::twin::ArmBinding> a;
-    for (const std::string& p : rtw::twin::ArmPrefixes(model.get())) {
-      a.push_back(rtw::twin::BindArm(model.get(), p));
-    }
-    return a;
-  }();
+  const std::vector<rtw::twin::ArmBinding>& arms = *g_arms;
   const std::string path = rtw::fuzz::InputFile(data, size, "joints.csv");
   rtw::fuzz::ExpectCleanRejection([&] {
     const rtw::CsvTable t = rtw::ReadCsv(path);
