@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());
     return 2;
   } catch (const rtw::twin::SimulationError& e) {
-    std::fprintf(stderr, "rtwin: simulation stopped: %s\n", e.what());
+    std::fprintf(stderr, "rtwin: simulation stopped %s\n", e.what());
     return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());

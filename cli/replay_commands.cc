@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
 #include "src/csv.h"
+#include "src/text.h"
+#include "twin/fault_report.h"
+#include "twin/model.h"
 
 namespace rtw::cli {
 namespace {
@@ -222,9 +226,13 @@ void AddReplayCommand(CLI::App* app) {
     const std::string sim_scene =
         args->sim_scene.empty() ? DefaultBimanualScene()
                                 : args->sim_scene;
+    // A fault in one trial's simulation stops the run: the kinematic results
+    // and the simulations so far are written, marked incomplete.
+    std::optional<twin::Fault> fault;
+    std::string fault_trial;
     for (const TrialResult& r : results) {
       trial_json.push_back(TrialToJson(r));
-      if (!args->sim) continue;
+      if (!args->sim || fault) continue;
       const SimResult sim = SimulateTrial(sim_scene, r);
       trial_json.back()["sim"] = SimToJson(sim);
       for (Arm arm : {Arm::kLeft, Arm::kRight}) {
@@ -238,8 +246,16 @@ void AddReplayCommand(CLI::App* app) {
       std::cout << fmt::format("sim {}: {} steps; contacts arm-arm {} steps, arm-box {} steps\n",
                                r.name, sim.steps, sim.arm_arm_contact_steps,
                                sim.arm_box_contact_steps);
+      if (sim.fault) {
+        fault = sim.fault;
+        fault_trial = r.name;
+      }
     }
-    const nlohmann::json report = BuildReport(settings, trial_json);
+    nlohmann::json report = BuildReport(settings, trial_json);
+    if (args->sim) {
+      twin::MarkCompletion(&report, fault);
+      if (fault) report["fault"]["trial"] = fault_trial;
+    }
     WriteReplayOutputs(report, results, args->out);
     std::cout << SummaryTable(report);
     if (shard.count > 1) {
@@ -247,6 +263,13 @@ void AddReplayCommand(CLI::App* app) {
                                begin, end - 1, all.size());
     }
     std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
+    if (fault) {
+      std::cerr << fmt::format(
+          "rtwin replay --sim: the simulation of trial {} stopped; {} holds the results up "
+          "to then, marked incomplete (report.json: \"complete\": false); no plots\n",
+          Clip(fault_trial), args->out);
+      throw twin::SimulationError(*fault);
+    }
     Plot(args->no_plots, {"replay", args->out});
   });
 }

@@ -17,6 +17,7 @@
 #include "cli/common.h"
 #include "src/csv.h"
 #include "twin/arm_binding.h"
+#include "twin/fault_report.h"
 #include "twin/indentation.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
@@ -261,18 +262,30 @@ void AddTwinCommands(CLI::App* app) {
            "tracking errors target - measured (m, rad)\n";
     out << "t,arm,x,y,z,qw,qx,qy,qz,e_l1,e_l2,e_l3,e_t6,e_motor1,e_motor2,e_motor3,"
            "eq_residual,heartbeat\n";
-    const twin::SimulationSummary summary = twin::Simulate(
-        m, d.get(), s.arms, s.geometries, trajectories, options,
-        [&](const twin::ArmStepRecord& r) {
-          const Eigen::Quaterniond q = QuaternionFromRotation(r.X_WE.R);
-          const std::string& prefix = s.arms[r.arm].prefix;
-          out << fmt::format("{:.4f},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", r.t,
-                             prefix.empty() ? "arm" : prefix.substr(0, prefix.size() - 1),
-                             r.X_WE.p.x(), r.X_WE.p.y(), r.X_WE.p.z(), q.w(),
-                             q.x(), q.y(), q.z());
-          for (double e : r.error) out << fmt::format(",{:.6g}", e);
-          out << fmt::format(",{:.3g},{}\n", r.equality_residual, r.heartbeat_ok ? "ok" : "lost");
-        });
+    twin::SimulationSummary summary;
+    try {
+      summary = twin::Simulate(
+          m, d.get(), s.arms, s.geometries, trajectories, options,
+          [&](const twin::ArmStepRecord& r) {
+            const Eigen::Quaterniond q = QuaternionFromRotation(r.X_WE.R);
+            const std::string& prefix = s.arms[r.arm].prefix;
+            out << fmt::format("{:.4f},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", r.t,
+                               prefix.empty() ? "arm" : prefix.substr(0, prefix.size() - 1),
+                               r.X_WE.p.x(), r.X_WE.p.y(), r.X_WE.p.z(), q.w(),
+                               q.x(), q.y(), q.z());
+            for (double e : r.error) out << fmt::format(",{:.6g}", e);
+            out << fmt::format(",{:.3g},{}\n", r.equality_residual,
+                               r.heartbeat_ok ? "ok" : "lost");
+          });
+    } catch (const twin::SimulationError& e) {
+      // Keep the rows up to the fault, marked incomplete on their first line;
+      // main() reports the fault and exits 3.
+      file.CommitWithPreamble(twin::IncompleteCsvLine(e.fault()));
+      std::cerr << fmt::format("rtwin sim: the rows up to the fault are in {}, marked "
+                               "incomplete (first line)\n",
+                               sa->out);
+      throw;
+    }
     file.Commit();
     std::cerr << fmt::format("rtwin sim: {} steps, max equality residual {:.3g}", summary.steps,
                              summary.max_equality_residual);

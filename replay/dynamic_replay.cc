@@ -7,6 +7,7 @@
 
 #include "src/kinematics.h"
 #include "twin/arm_binding.h"
+#include "twin/fault_report.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
 
@@ -85,8 +86,8 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
   options.duration = t_end;
   mjData* data = d.get();
   int last_step_checked = -1;
-  const twin::SimulationSummary summary = twin::Simulate(
-      m, data, arms, geometries, trajectories, options, [&](const twin::ArmStepRecord& rec) {
+  int steps_recorded = 0;  // completed steps (counted once per step, below)
+  const auto record = [&](const twin::ArmStepRecord& rec) {
         const int k = rec.arm;
         const Arm arm = k == index[0] ? Arm::kLeft : Arm::kRight;
         ArmSimResult& a = result.arms[static_cast<int>(arm)];
@@ -139,15 +140,29 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
         if (arm_box) {
           if (result.arm_box_contact_steps++ == 0) result.first_arm_box_contact = rec.t;
         }
-      });
+        ++steps_recorded;
+      };
+  // A fault stops the run; the figures so far are kept (never a silent
+  // success: the caller sees `fault`).
+  twin::SimulationSummary summary;
+  try {
+    summary = twin::Simulate(m, data, arms, geometries, trajectories, options, record);
+  } catch (const twin::SimulationError& e) {
+    result.fault = e.fault();
+  }
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
     ArmSimResult& a = result.arms[static_cast<int>(arm)];
     const int k = index[static_cast<int>(arm)];
     if (a.samples > 0) a.tip_rms = std::sqrt(sum2[k] / a.samples);
     if (a.reachable_samples > 0) a.tip_rms_reachable = std::sqrt(sum2_reachable[k] / a.reachable_samples);
   }
-  result.steps = summary.steps;
-  result.duration = t_end;
+  if (result.fault) {
+    result.steps = steps_recorded;  // the steps completed before the fault
+    result.duration = result.steps * m->opt.timestep;
+  } else {
+    result.steps = summary.steps;
+    result.duration = t_end;
+  }
   return result;
 }
 
@@ -169,15 +184,17 @@ nlohmann::json SimToJson(const SimResult& r) {
                           {"tip_error_max_reachable", a.tip_max_reachable},
                           {"max_equality_residual", a.max_equality_residual}};
   }
-  return {{"units", "m (tip errors), m or rad (residuals), s (times)"},
-          {"duration", r.duration},
-          {"steps", r.steps},
-          {"arms", arms},
-          {"contacts",
-           {{"arm_arm_steps", r.arm_arm_contact_steps},
-            {"arm_box_steps", r.arm_box_contact_steps},
-            {"first_arm_arm", r.first_arm_arm_contact},
-            {"first_arm_box", r.first_arm_box_contact}}}};
+  nlohmann::json j = {{"units", "m (tip errors), m or rad (residuals), s (times)"},
+                      {"duration", r.duration},
+                      {"steps", r.steps},
+                      {"arms", arms},
+                      {"contacts",
+                       {{"arm_arm_steps", r.arm_arm_contact_steps},
+                        {"arm_box_steps", r.arm_box_contact_steps},
+                        {"first_arm_arm", r.first_arm_arm_contact},
+                        {"first_arm_box", r.first_arm_box_contact}}}};
+  twin::MarkCompletion(&j, r.fault);
+  return j;
 }
 
 }  // namespace rtw::replay

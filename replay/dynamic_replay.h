@@ -6,11 +6,13 @@
 #define RTW_REPLAY_DYNAMIC_REPLAY_H_
 
 #include <array>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "replay/report.h"
+#include "twin/model.h"
 
 namespace rtw::replay {
 
@@ -34,14 +36,20 @@ struct SimResult {
   // the box (walls, floor); first times, -1 if never.
   int arm_arm_contact_steps = 0, arm_box_contact_steps = 0;
   double first_arm_arm_contact = -1, first_arm_box_contact = -1;
+  // Set when a MuJoCo warning or an unstable state stopped the run: the
+  // figures above then cover the steps before it (steps, duration up to it).
+  std::optional<twin::Fault> fault;
 };
 
 // Simulates one trial's replay in `scene` (its arms are `left_`/`right_`).
 // The twin's ports must be those the replay used (within 1 mm and 1e-3 rad);
 // otherwise throws std::invalid_argument, as for an unreachable first
-// sample. Throws twin::SimulationError when MuJoCo warns.
+// sample. A MuJoCo warning or unstable state stops the run: the result then
+// holds the figures up to it and `fault` (never a silent success).
 SimResult SimulateTrial(const std::string& scene, const TrialResult& trial);
 
+// The "sim" object of a trial in report.json, with "complete" and, after a
+// fault, "fault": {"time_s", "cause"} (docs/formats.md).
 nlohmann::json SimToJson(const SimResult& result);
 
 }  // namespace rtw::replay

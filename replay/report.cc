@@ -86,6 +86,21 @@ json ReadShardReport(const std::string& path) {
     throw InputError(path, 0, 0,
                      fmt::format("not an rtwin replay report (schema '{}')", kReportSchema));
   }
+  // A run that a simulation fault stopped is not a result to merge.
+  if (r.contains("complete") && !JsonBool(r["complete"], path, "complete")) {
+    std::string why = "a fault stopped its simulation";
+    if (r.contains("fault") && r["fault"].is_object() && r["fault"].contains("time_s") &&
+        r["fault"]["time_s"].is_number() && r["fault"].contains("cause") &&
+        r["fault"]["cause"].is_string()) {
+      why = fmt::format("its simulation stopped at t = {:.4f} s: {}",
+                        r["fault"]["time_s"].get<double>(),
+                        Clip(r["fault"]["cause"].get<std::string>()));
+    }
+    throw InputError(path, 0, 0,
+                     fmt::format("incomplete replay output (\"complete\": false: {}); run "
+                                 "this shard again",
+                                 why));
+  }
   const json& shard = JsonObject(JsonMember(r, "shard", path, ""), path, "shard");
   const std::int64_t count =
       JsonInteger(JsonMember(shard, "count", path, "shard"), path, "shard.count", 1, kMaxShards);

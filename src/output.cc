@@ -178,6 +178,43 @@ void AtomicFile::Commit() {
   Unregister(slot_);
 }
 
+void AtomicFile::CommitWithPreamble(const std::string& preamble) {
+  out_.flush();
+  const bool ok = static_cast<bool>(out_);
+  out_.close();
+  if (!ok || out_.fail()) {
+    committed_ = true;
+    std::remove(tmp_path_.c_str());
+    Unregister(slot_);
+    throw std::runtime_error(path_ + ": write failed");
+  }
+  // The first temporary becomes the body of a second one; the destructor of
+  // `final` removes it if anything below throws, ours the first.
+  const std::string body = tmp_path_;
+  tmp_path_ += ".p";
+  const int body_slot = slot_;
+  slot_ = Register(tmp_path_, kFile);
+  out_.open(tmp_path_, std::ios::binary | std::ios::trunc);
+  bool copied = static_cast<bool>(out_);
+  if (copied) {
+    out_ << preamble;
+    std::ifstream in(body, std::ios::binary);
+    copied = static_cast<bool>(in);
+    if (copied && in.peek() != std::ifstream::traits_type::eof()) out_ << in.rdbuf();
+  }
+  std::remove(body.c_str());
+  Unregister(body_slot);
+  if (!copied) {
+    const std::string why = std::strerror(errno);
+    out_.close();
+    committed_ = true;
+    std::remove(tmp_path_.c_str());
+    Unregister(slot_);
+    throw std::runtime_error(fmt::format("{}: cannot write: {}", path_, why));
+  }
+  Commit();
+}
+
 OutputFolder::OutputFolder(std::string path, std::string command)
     : path_(std::move(path)), command_(std::move(command)) {
   while (path_.size() > 1 && path_.back() == '/') path_.pop_back();
@@ -232,8 +269,10 @@ void OutputFolder::Commit() {
   {
     std::ofstream marker(File(kOutputMarker), std::ios::binary | std::ios::trunc);
     marker << "rtwin output set written by: " << command_ << "\nfiles:";
+    std::error_code ec;
     for (const std::string& f : files_) {
-      if (f != kOutputMarker) marker << ' ' << f;
+      // Only what is there: a file another program failed to write is not.
+      if (f != kOutputMarker && fs::exists(fs::path(tmp_path_) / f, ec)) marker << ' ' << f;
     }
     marker << '\n';
     if (!marker) throw std::runtime_error(path_ + ": cannot write the output marker");

@@ -34,6 +34,10 @@ class AtomicFile {
   std::ostream& stream() { return out_; }
   // Flushes, checks for write errors and renames; throws std::runtime_error.
   void Commit();
+  // Commit() with `preamble` put before what was written: the mark of an
+  // output a fault cut short (twin::IncompleteCsvLine). The text is copied
+  // once into a second temporary file, which is renamed into place.
+  void CommitWithPreamble(const std::string& preamble);
 
  private:
   std::string path_;

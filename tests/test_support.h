@@ -78,6 +78,37 @@ inline RunResult RunRtwin(const std::string& args, const std::string& env = "") 
   return r;
 }
 
+// Writes `dir`/unstable_scene.xml: the bundled bimanual scene with one more
+// body that is unstable by construction, a slider of 1 g with a negative
+// stiffness of -10 N/m (gravity pulls it off its rest point and it runs away
+// as e^(100 t)), so that a run stops on the twin's state check after about
+// 0.19 s of simulated time. Returns the path. For the tests of faults during
+// runs (docs/twin.md).
+inline std::string WriteUnstableScene(const std::string& dir) {
+  const std::string mjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+  std::stringstream in;
+  in << std::ifstream(mjcf + "scene_bimanual.xml").rdbuf();
+  std::string xml = in.str();
+  const auto replace = [&xml](const std::string& from, const std::string& to) {
+    const std::size_t at = xml.find(from);
+    if (at == std::string::npos) {
+      ADD_FAILURE() << "scene_bimanual.xml has no '" << from << "'";
+      return;
+    }
+    xml.replace(at, from.size(), to);
+  };
+  replace("file=\"rtw_arm.xml\"", "file=\"" + mjcf + "rtw_arm.xml\"");
+  replace("</worldbody>",
+          "  <body name=\"unstable_probe\" pos=\"0 0 -1\">\n"
+          "      <joint name=\"unstable_probe\" type=\"slide\" axis=\"0 0 1\" stiffness=\"-10\"/>\n"
+          "      <geom type=\"sphere\" size=\"0.01\" mass=\"0.001\" contype=\"0\" "
+          "conaffinity=\"0\"/>\n"
+          "    </body>\n  </worldbody>");
+  const std::string path = dir + "/unstable_scene.xml";
+  std::ofstream(path) << xml;
+  return path;
+}
+
 }  // namespace rtw::testing
 
 #endif  // RTW_TESTS_TEST_SUPPORT_H_

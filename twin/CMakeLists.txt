@@ -2,6 +2,7 @@
 # full configurations, servo and heartbeat, trajectory simulation).
 add_library(rtw_twin
   arm_binding.cc
+  fault_report.cc
   indentation.cc
   model.cc
   servo.cc

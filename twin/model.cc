@@ -76,34 +76,38 @@ std::vector<std::string> TakeWarningMessages() {
   return out;
 }
 
-void CheckState(const mjModel* m, const mjData* d) {
+SimulationError::SimulationError(Fault fault)
+    : std::runtime_error(fmt::format("at t = {:.4f} s: {}", fault.time_s, fault.cause)),
+      fault_(std::move(fault)) {}
+
+void CheckState(const mjModel* m, const mjData* d, std::optional<double> time) {
+  const double t = time.value_or(d->time);
   for (int i = 0; i < mjNWARNING; ++i) {
     if (d->warning[i].number > 0) {
-      throw SimulationError(fmt::format(
-          "MuJoCo warning at t = {:.4f} s: {} (info {}, {} time(s))", d->time,
-          WarningName(i), d->warning[i].lastinfo, d->warning[i].number));
+      throw SimulationError({t, fmt::format("MuJoCo warning: {} (info {}, {} time(s))",
+                                            WarningName(i), d->warning[i].lastinfo,
+                                            d->warning[i].number)});
     }
   }
   for (int i = 0; i < m->nq; ++i) {
     if (!std::isfinite(d->qpos[i])) {
-      throw SimulationError(fmt::format("non-finite qpos[{}] at t = {:.4f} s", i, d->time));
+      throw SimulationError({t, fmt::format("non-finite qpos[{}]", i)});
     }
   }
   for (int i = 0; i < m->nv; ++i) {
     if (!std::isfinite(d->qvel[i]) || !std::isfinite(d->qacc[i]) ||
         std::abs(d->qacc[i]) > 1e9) {
       const char* jname = mj_id2name(m, mjOBJ_JOINT, m->dof_jntid[i]);
-      throw SimulationError(fmt::format("unstable dof {} (joint '{}') at t = {:.4f} s: "
-                                        "qvel {:.3g}, qacc {:.3g}",
-                                        i, jname ? jname : "?", d->time, d->qvel[i],
-                                        d->qacc[i]));
+      throw SimulationError({t, fmt::format("unstable dof {} (joint '{}'): qvel {:.3g}, qacc {:.3g}",
+                                            i, jname ? jname : "?", d->qvel[i], d->qacc[i])});
     }
   }
 }
 
 void StepChecked(const mjModel* m, mjData* d) {
+  const double t = d->time + m->opt.timestep;
   mj_step(m, d);
-  CheckState(m, d);
+  CheckState(m, d, t);
 }
 
 int RequireId(const mjModel* m, mjtObj type, const std::string& name) {

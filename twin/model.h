@@ -4,6 +4,7 @@
 #define RTW_TWIN_MODEL_H_
 
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -12,11 +13,21 @@
 
 namespace rtw::twin {
 
+// What stopped a run, and when (docs/twin.md, "Faults during a run").
+struct Fault {
+  double time_s = 0;  // simulated time of the step that failed (s)
+  std::string cause;  // e.g. "MuJoCo warning: bad ctrl (info 0, 1 time(s))"
+};
+
 // A simulation stopped because MuJoCo raised a warning or the state went bad
-// (NaN, huge accelerations). what() says what and at which simulated time.
+// (NaN, huge accelerations). what() is "at t = <time> s: <cause>".
 class SimulationError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit SimulationError(Fault fault);
+  const Fault& fault() const { return fault_; }
+
+ private:
+  Fault fault_;
 };
 
 struct ModelDeleter {
@@ -43,10 +54,13 @@ void InstallWarningHandler();
 std::vector<std::string> TakeWarningMessages();
 
 // Throws SimulationError if mjData holds any warning, a non-finite qpos, qvel
-// or qacc, or |qacc| beyond 1e9, naming the problem and d->time.
-void CheckState(const mjModel* model, const mjData* data);
+// or qacc, or |qacc| beyond 1e9, naming the problem and `time` (default
+// d->time; MuJoCo's automatic reset after a bad qpos/qvel/qacc sets d->time
+// to 0, so callers that step pass the time of the step).
+void CheckState(const mjModel* model, const mjData* data,
+                std::optional<double> time = std::nullopt);
 
-// mj_step followed by CheckState.
+// mj_step followed by CheckState with the time the step was to reach.
 void StepChecked(const mjModel* model, mjData* data);
 
 // Ids by name, throwing std::invalid_argument naming the missing element.

@@ -54,9 +54,11 @@ void SteppingLoop::StartHere() {
   watchdog_.period = model_->opt.timestep;  // the timeout counts control periods
   watchdog_.last_heartbeat = data_->time;
   for (ServoState& s : servo_states_) s = ServoState{};
+  fault_.reset();
 }
 
 void SteppingLoop::Control() {
+  if (fault_) throw SimulationError(*fault_);
   const double t = time();
   if (t < options_.heartbeat_stop_at) Heartbeat(&watchdog_, data_->time);
   WatchdogExpired(&watchdog_, data_->time);
@@ -74,7 +76,16 @@ void SteppingLoop::Control() {
 }
 
 void SteppingLoop::Advance() {
-  StepChecked(model_, data_);
+  if (fault_) throw SimulationError(*fault_);
+  // MuJoCo resets data->time with the state after a bad qpos/qvel/qacc: the
+  // time of the failed step is taken before it.
+  const double t = time() + model_->opt.timestep;
+  try {
+    StepChecked(model_, data_);
+  } catch (const SimulationError& e) {
+    fault_ = Fault{t, e.fault().cause};
+    throw SimulationError(*fault_);
+  }
   ++steps_;
 }
 

@@ -6,7 +6,8 @@
 // bundled models) it sends the heartbeat, checks the watchdog, asks the
 // Controller for one ServoTarget per arm, runs the joint servo, cuts the power
 // once the watchdog tripped, and steps with StepChecked (any MuJoCo warning or
-// unstable state throws SimulationError with the time and the cause).
+// unstable state throws SimulationError with the time and the cause; the loop
+// keeps the Fault and never steps again: docs/twin.md, "Faults during a run").
 //
 // A new controller is one class derived from Controller.
 #ifndef RTW_TWIN_STEPPING_LOOP_H_
@@ -14,6 +15,7 @@
 
 #include <functional>
 #include <limits>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -22,6 +24,7 @@
 #include "src/geometry.h"
 #include "src/kinematics.h"
 #include "twin/arm_binding.h"
+#include "twin/model.h"
 #include "twin/servo.h"
 
 namespace rtw::twin {
@@ -95,7 +98,9 @@ class SteppingLoop {
   // Heartbeat, watchdog, controller targets, servo, power cut: d->ctrl for
   // the next step. Split from Advance() for callers that record the commands.
   void Control();
-  // StepChecked: throws SimulationError on a MuJoCo warning or bad state.
+  // StepChecked: throws SimulationError on a MuJoCo warning or bad state,
+  // with the fault's time in the loop's clock (time() of the step that
+  // failed). The loop keeps the fault; Control() and Advance() throw it again.
   void Advance();
   // Steps while time() < t - timestep/2.
   void StepUntil(double t);
@@ -108,6 +113,9 @@ class SteppingLoop {
   const std::vector<TrackingError>& errors() const { return errors_; }
   const std::vector<ServoTarget>& targets() const { return targets_; }
   const Watchdog& watchdog() const { return watchdog_; }
+  // The fault that stopped the loop, if one did. The data then hold what
+  // MuJoCo left (after a bad qpos/qvel/qacc: its reset state).
+  const std::optional<Fault>& fault() const { return fault_; }
   const mjModel* model() const { return model_; }
   mjData* data() const { return data_; }
 
@@ -123,6 +131,7 @@ class SteppingLoop {
   Watchdog watchdog_;
   double t0_ = 0;
   int steps_ = 0;
+  std::optional<Fault> fault_;
 };
 
 }  // namespace rtw::twin

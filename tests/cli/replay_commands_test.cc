@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
@@ -171,7 +173,10 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
   ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/t.csv", dir)).status, 0);
   const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --sim --no-plots --out {0}/out", dir));
   ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(Report(dir + "/out")["complete"], true);
   const json sim = Report(dir + "/out")["trials"][0]["sim"];
+  EXPECT_EQ(sim["complete"], true);
+  EXPECT_FALSE(sim.contains("fault"));
   EXPECT_EQ(sim["steps"], 26000);
   for (const char* arm : {"left", "right"}) {
     const json& a = sim["arms"][arm];
@@ -199,6 +204,50 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
         << kind;
   }
   EXPECT_NE(r.out.find("tool-tip error rms"), std::string::npos);
+}
+
+// A fault in the twin (here a scene that goes unstable after ~0.19 s) stops
+// replay --sim with the time and the cause, exit 3; the output folder keeps
+// the kinematic results and the simulation up to the fault, marked
+// incomplete, later trials are not simulated, and replay-merge refuses it.
+TEST(ReplayCliTest, SimFaultKeepsTheResultsMarkedIncomplete) {
+  const std::string dir = TempDir("cli_sim_fault");
+  for (const char* name : {"a", "b"}) {
+    ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/{}.csv", dir, name))
+                  .status,
+              0);
+  }
+  const std::string scene = rtw::testing::WriteUnstableScene(dir);
+  const RunResult r = Rtwin(fmt::format(
+      "replay {0}/a.csv {0}/b.csv --sim --sim-scene {1} --no-plots --out {0}/out", dir, scene));
+  EXPECT_EQ(r.status, 3) << r.err;
+  EXPECT_NE(r.err.find("rtwin: simulation stopped at t = "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("marked incomplete"), std::string::npos) << r.err;
+  const json report = Report(dir + "/out");
+  EXPECT_EQ(report["complete"], false);
+  const double t = report["fault"]["time_s"].get<double>();
+  EXPECT_GT(t, 0.1);
+  EXPECT_LT(t, 0.3);
+  EXPECT_NE(report["fault"]["cause"].get<std::string>().find("joint 'unstable_probe'"),
+            std::string::npos)
+      << report["fault"];
+  EXPECT_EQ(report["fault"]["trial"], report["trials"][0]["name"]);
+  const json& sim = report["trials"][0]["sim"];
+  EXPECT_EQ(sim["complete"], false);
+  EXPECT_EQ(sim["fault"]["time_s"], report["fault"]["time_s"]);
+  // The figures cover the steps before the fault.
+  EXPECT_EQ(sim["steps"].get<int>(), static_cast<int>(std::lround(t / 0.001)) - 1);
+  EXPECT_GT(sim["arms"]["left"]["samples"].get<int>(), 0);
+  EXPECT_FALSE(report["trials"][1].contains("sim"));
+  EXPECT_EQ(report["trials"].size(), 2u);
+  EXPECT_TRUE(fs::exists(dir + "/out/joints_left.csv"));
+  for (const auto& e : fs::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
+  const RunResult m = Rtwin(fmt::format("replay-merge {0}/out --out {0}/merged --no-plots", dir));
+  EXPECT_EQ(m.status, 2);
+  EXPECT_NE(m.err.find("incomplete replay output"), std::string::npos) << m.err;
+  EXPECT_FALSE(fs::exists(dir + "/merged"));
 }
 
 TEST(ReplayCliTest, JigsawsFixtureReplays) {

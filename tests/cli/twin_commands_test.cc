@@ -109,6 +109,49 @@ TEST(TwinCommandsTest, SimWatchdogTimeoutInWholePeriods) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+// A fault mid-run (here a scene that goes unstable after ~0.19 s) stops sim
+// with the time and the cause, exit 3, and keeps the rows up to the fault,
+// marked incomplete on the first line; no temporary file stays.
+TEST(TwinCommandsTest, SimFaultKeepsThePartialOutputMarkedIncomplete) {
+  const std::string dir = ::testing::TempDir() + "sim_fault";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string scene = testing::WriteUnstableScene(dir);
+  const std::string in = dir + "/joints.csv", out = dir + "/state.csv";
+  std::ofstream(in) << "t,arm,l1,l2,l3,t6,m5,m6,grip\n"
+                       "0,left,0.400,0.400,0.400,0,0.2,0,0\n"
+                       "0.5,left,0.405,0.398,0.402,0.2,0.4,0.1,0.004\n";
+  const RunResult r =
+      Rtwin("sim --scene " + scene + " --joints " + in + " --out " + out + " --duration 0.5");
+  EXPECT_EQ(r.status, 3) << r.err;
+  const std::string key = "rtwin: simulation stopped at t = ";
+  const std::size_t at = r.err.find(key);
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const double t_fault = std::stod(r.err.substr(at + key.size()));
+  EXPECT_GT(t_fault, 0.1) << r.err;
+  EXPECT_LT(t_fault, 0.3) << r.err;
+  EXPECT_NE(r.err.find("joint 'unstable_probe'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("marked incomplete"), std::string::npos) << r.err;
+  ASSERT_TRUE(std::filesystem::exists(out));
+  std::string first;
+  std::ifstream file(out);
+  std::getline(file, first);
+  EXPECT_EQ(first.rfind(fmt::format("# incomplete: simulation stopped at t = {:.4f} s: unstable "
+                                    "dof ",
+                                    t_fault),
+                        0),
+            0u)
+      << first;
+  const CsvTable t = ReadCsv(out);
+  // Two arms per completed step, every step before the fault.
+  const int steps = static_cast<int>(std::lround(t_fault / 0.001)) - 1;
+  ASSERT_EQ(t.rows.size(), 2u * steps);
+  EXPECT_NEAR(t.Number(t.rows.back(), 0), t_fault - 0.001, 1e-9);
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
+}
+
 // model indent: the curve, the table against the bonded layer (within
 // x0.6-1.6 at 1 and 2 mm), the material from the MJCF; bad options exit 2.
 TEST(TwinCommandsTest, ModelIndentMeasuresTheTissue) {

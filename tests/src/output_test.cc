@@ -43,6 +43,28 @@ std::vector<std::string> Names(const std::string& dir) {
   return out;
 }
 
+// An output a fault cut short: what was written, after the preamble, in one
+// rename; no temporary file stays.
+TEST(OutputTest, CommitWithPreambleKeepsWhatWasWrittenMarked) {
+  const std::string dir = Fresh("preamble");
+  const std::string path = dir + "/out.csv";
+  std::ofstream(path) << "old\n";
+  {
+    AtomicFile f(path);
+    f.stream() << "t,x\n0,1\n";
+    EXPECT_EQ(Read(path), "old\n");
+    f.CommitWithPreamble("# incomplete: stopped\n");
+  }
+  EXPECT_EQ(Read(path), "# incomplete: stopped\nt,x\n0,1\n");
+  EXPECT_EQ(Names(dir), std::vector<std::string>{"out.csv"});
+  EXPECT_EQ(internal::RegisteredTemporaries(), 0);
+  {
+    AtomicFile f(dir + "/empty.csv");
+    f.CommitWithPreamble("# only this\n");
+  }
+  EXPECT_EQ(Read(dir + "/empty.csv"), "# only this\n");
+}
+
 TEST(OutputTest, NonRegularTargetsAreRefusedNotReplaced) {
   // --out /dev/null used to become a regular file (as root, the real one).
   RTW_EXPECT_THROWS_MESSAGE(AtomicFile("/dev/null"), InputError,

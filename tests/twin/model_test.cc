@@ -134,7 +134,8 @@ TEST(ModelTest, LoadErrorsNameTheFile) {
 }
 
 TEST(ModelTest, InstabilityStopsTheRunWithWhatAndWhen) {
-  ModelPtr m = LoadModelFromString(R"(<mujoco><worldbody><body><joint type="slide"/>
+  ModelPtr m = LoadModelFromString(R"(<mujoco><option timestep="0.001"/>
+      <worldbody><body><joint type="slide"/>
       <geom type="sphere" size="0.1"/></body></worldbody></mujoco>)");
   DataPtr d = MakeData(m.get());
   mj_step(m.get(), d.get());
@@ -143,8 +144,12 @@ TEST(ModelTest, InstabilityStopsTheRunWithWhatAndWhen) {
     StepChecked(m.get(), d.get());
     FAIL();
   } catch (const SimulationError& e) {
-    EXPECT_NE(std::string(e.what()).find("MuJoCo warning at t = "), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("bad qvel"), std::string::npos) << e.what();
+    // MuJoCo resets the data (time 0) after a bad qvel: the time named is the
+    // step's, 2 ms.
+    EXPECT_EQ(std::string(e.what()).rfind("at t = 0.0020 s: MuJoCo warning: bad qvel", 0), 0u)
+        << e.what();
+    EXPECT_NEAR(e.fault().time_s, 0.002, 1e-12);
+    EXPECT_NE(e.fault().cause.find("bad qvel"), std::string::npos) << e.what();
   }
 }
 

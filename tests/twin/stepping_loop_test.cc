@@ -32,9 +32,11 @@ class CountingController : public Controller {
   void AfterServo(const mjModel*, mjData* d, double) override {
     ++after_servo_;
     if (poison_) d->ctrl[0] = std::numeric_limits<double>::quiet_NaN();
+    if (poison_force_) d->qfrc_applied[0] = std::numeric_limits<double>::quiet_NaN();
   }
   int updates_ = 0, after_servo_ = 0;
   bool poison_ = false;
+  bool poison_force_ = false;
 
  private:
   ActuatedJoints hold_;
@@ -106,6 +108,48 @@ TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
   loop.StepUntil(0.01);
   c.poison_ = true;
   EXPECT_THROW(loop.Step(), SimulationError);
+}
+
+// A NaN force from a controller: MuJoCo warns of a bad qacc and resets the
+// data (time 0 again). The loop keeps the fault with the time of the step
+// that failed in its own clock, and the cause; it never steps again.
+TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
+  Arm a;
+  const ActuatedJoints home = a.start();
+  CountingController c(home);
+  SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
+  ASSERT_TRUE(loop.StartAtRest({a.geometry}, {home}).ok());
+  loop.StepUntil(0.05);
+  ASSERT_EQ(loop.steps(), 50);
+  EXPECT_FALSE(loop.fault().has_value());
+  c.poison_force_ = true;
+  try {
+    loop.Step();
+    ADD_FAILURE() << "no fault";
+  } catch (const SimulationError& e) {
+    EXPECT_NEAR(e.fault().time_s, 0.051, 1e-9);
+    EXPECT_NE(e.fault().cause.find("MuJoCo warning: bad qacc"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("at t = 0.0510 s: MuJoCo warning: bad qacc", 0), 0u)
+        << e.what();
+  }
+  ASSERT_TRUE(loop.fault().has_value());
+  EXPECT_NEAR(loop.fault()->time_s, 0.051, 1e-9);
+  EXPECT_EQ(loop.steps(), 50);
+  const int updates = c.updates_;
+  EXPECT_THROW(loop.Step(), SimulationError);
+  EXPECT_THROW(loop.Advance(), SimulationError);
+  EXPECT_EQ(c.updates_, updates);  // the controller is not asked again
+  // A NaN command: MuJoCo's bad ctrl (no reset), at the loop's time too.
+  Arm b;
+  CountingController cb(b.start());
+  SteppingLoop loop_b(b.model.get(), b.data.get(), {b.arm}, &cb);
+  ASSERT_TRUE(loop_b.StartAtRest({b.geometry}, {b.start()}).ok());
+  loop_b.StepUntil(0.02);
+  cb.poison_ = true;
+  EXPECT_THROW(loop_b.Step(), SimulationError);
+  ASSERT_TRUE(loop_b.fault().has_value());
+  EXPECT_NEAR(loop_b.fault()->time_s, 0.021, 1e-9);
+  EXPECT_NE(loop_b.fault()->cause.find("bad ctrl"), std::string::npos) << loop_b.fault()->cause;
 }
 
 TEST(SteppingLoopDeathTest, ABindingOfAnotherModelIsABug) {
