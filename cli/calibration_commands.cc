@@ -3,12 +3,12 @@
 // then writes them atomically: a failed run leaves nothing half-written.
 #include "cli/calibration_commands.h"
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -23,6 +23,7 @@
 #include "calibration/synthetic_recording.h"
 #include "calibration/tissue.h"
 #include "src/csv.h"
+#include "src/output.h"
 #include "src/urdf_export.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
@@ -64,32 +65,29 @@ Arm LoadArm(const std::string& model_path, const std::string& arm_name) {
 
 void Progress(const std::string& message) { std::fprintf(stderr, "rtwin: %s\n", message.c_str()); }
 
-void MakeDirectory(const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir)) {
-    throw std::runtime_error(fmt::format("{}: cannot create the output directory: {}", dir,
-                                         ec ? ec.message() : "not a directory"));
-  }
-}
-
-// Files written together at the end of a command.
+// The files of one command, written into a temporary folder and swapped into
+// place as one step at the end (rtw::OutputFolder; docs/formats.md,
+// "Outputs"): an interrupted or failed run leaves the earlier set whole.
 class OutputSet {
  public:
-  void Add(const std::string& path, std::string content) {
-    files_.push_back({path, std::move(content)});
-  }
-  void Commit() {
-    std::vector<std::unique_ptr<AtomicFile>> open;
-    for (const auto& [path, text] : files_) {
-      open.push_back(std::make_unique<AtomicFile>(path));
-      open.back()->stream() << text;
+  OutputSet(const std::string& dir, const std::string& command) : folder_(dir, command) {}
+  // Writes `name` (a file name inside the set) now, into the temporary folder.
+  void Add(const std::string& name, const std::string& content) {
+    const std::string path = folder_.File(name);
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << content;
+    out.flush();
+    if (!out) {
+      throw std::runtime_error(fmt::format("{}/{}: write failed", folder_.path(), name));
     }
-    for (auto& f : open) f->Commit();
   }
+  // Where `name` goes inside the temporary folder (for files another program
+  // writes, the plot).
+  std::string Path(const std::string& name) { return folder_.File(name); }
+  void Commit() { folder_.Commit(); }
 
  private:
-  std::vector<std::pair<std::string, std::string>> files_;
+  OutputFolder folder_;
 };
 
 void AddSynthCommand(CLI::App* app) {
@@ -151,10 +149,9 @@ void AddSynthCommand(CLI::App* app) {
       }
       t["parameters"] = params;
       t["nominal"] = nom;
-      MakeDirectory(a->out);
-      OutputSet out;
-      out.Add(a->out + "/recording.csv", RecordingCsv(rec));
-      out.Add(a->out + "/truth.json", t.dump(2) + "\n");
+      OutputSet out(a->out, "rtwin synth-recording --dynamics");
+      out.Add("recording.csv", RecordingCsv(rec));
+      out.Add("truth.json", t.dump(2) + "\n");
       out.Commit();
       Progress(fmt::format("wrote {}/recording.csv ({} samples, dynamics) and truth.json", a->out,
                            rec.samples.size()));
@@ -180,11 +177,10 @@ void AddSynthCommand(CLI::App* app) {
     nlohmann::json outlier_lines = nlohmann::json::array();
     for (int k : r.outlier_samples) outlier_lines.push_back(lines[k]);
     truth["outlier_lines"] = outlier_lines;
-    MakeDirectory(a->out);
     const std::string rec_path = a->out + "/recording.csv";
-    OutputSet out;
-    out.Add(rec_path, csv);
-    out.Add(a->out + "/truth.json", truth.dump(2) + "\n");
+    OutputSet out(a->out, "rtwin synth-recording");
+    out.Add("recording.csv", csv);
+    out.Add("truth.json", truth.dump(2) + "\n");
     out.Commit();
     Progress(fmt::format("wrote {} ({} samples, {} outliers) and {}/truth.json", rec_path,
                          r.recording.samples.size(), r.outlier_samples.size(), a->out));
@@ -255,10 +251,9 @@ void AddDynamicsCommand(CLI::App* calibrate) {
     nlohmann::json report = DynamicsReportJson(r, a->data);
     report["model"] = arm.model_path;
     report["arm"] = arm.prefix;
-    MakeDirectory(a->out);
-    OutputSet out;
-    out.Add(a->out + "/report.json", report.dump(2) + "\n");
-    out.Add(a->out + "/scene_calibrated.xml", xml);
+    OutputSet out(a->out, "rtwin calibrate dynamics");
+    out.Add("report.json", report.dump(2) + "\n");
+    out.Add("scene_calibrated.xml", xml);
     out.Commit();
     Progress(fmt::format("wrote {}/report.json and scene_calibrated.xml", a->out));
   });
@@ -368,11 +363,10 @@ void AddKinematicsCommand(CLI::App* calibrate) {
                             {"equality_residual", check.equality_residual},
                             {"samples", check.samples},
                             {"ok", check.ok}};
-    MakeDirectory(a->out);
-    OutputSet out;
-    out.Add(a->out + "/report.json", report.dump(2) + "\n");
-    out.Add(a->out + "/scene_calibrated.xml", xml);
-    out.Add(a->out + "/calibrated.urdf", MillirobotUrdf(r.calibrated.geometry));
+    OutputSet out(a->out, "rtwin calibrate kinematics");
+    out.Add("report.json", report.dump(2) + "\n");
+    out.Add("scene_calibrated.xml", xml);
+    out.Add("calibrated.urdf", MillirobotUrdf(r.calibrated.geometry));
     out.Commit();
     Progress(fmt::format(
         "position rms {:.3f} -> {:.3f} mm (held out {:.3f} -> {:.3f} mm); wrote {}/report.json, "
@@ -382,21 +376,17 @@ void AddKinematicsCommand(CLI::App* calibrate) {
   });
 }
 
-// Runs scripts/plot_calibration.py JSON PNG; the plot is written under a
-// temporary name and renamed. Returns an empty string on success, else why the
-// plot was skipped.
+// Runs scripts/plot_calibration.py JSON PNG, PNG inside an OutputSet's
+// temporary folder (the set's commit puts it in place). Returns an empty
+// string on success, else why the plot was skipped.
 std::string RunPlot(const std::string& python_option, const std::string& json,
                     const std::string& png) {
-  const std::string tmp = fmt::format("{}.tmp-{}.png", png, static_cast<long>(getpid()));
   std::string why;
-  if (!RunPlotScript(PlotPython(python_option), ScriptPath("plot_calibration.py"), {json, tmp},
+  if (!RunPlotScript(PlotPython(python_option), ScriptPath("plot_calibration.py"), {json, png},
                      &why)) {
-    std::remove(tmp.c_str());
+    std::remove(png.c_str());
     return why;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, png, ec);
-  if (ec) return "cannot move the plot into place: " + ec.message();
   return "";
 }
 
@@ -502,26 +492,24 @@ void AddTissueCommand(CLI::App* calibrate) {
         fmt::format("{} ({}): E = {:.4g} kPa", a->test,
                     curves.size() == 1 ? curves[0].name : std::to_string(curves.size()) + " curves",
                     1e-3 * r.material.young);
-    MakeDirectory(a->out);
-    const std::string plot_json = a->out + "/curves.json";
-    const std::string png = a->out + "/fit.png";
     report["plot"] = a->no_plot ? nlohmann::json(nullptr) : nlohmann::json("fit.png");
-    OutputSet out;
-    out.Add(plot_json, TissuePlotJson(r, curves, title).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+    OutputSet out(a->out, "rtwin calibrate tissue");
+    out.Add("curves.json", TissuePlotJson(r, curves, title)
+                               .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
+                               "\n");
     std::string why;
     if (!a->no_plot) {
-      out.Commit();
-      why = RunPlot(a->python, plot_json, png);
+      // The plot is drawn from the set's curves.json into the set, before the
+      // one commit.
+      why = RunPlot(a->python, out.Path("curves.json"), out.Path("fit.png"));
       if (!why.empty()) {
         Progress("warning: plot skipped: " + why);
         report["plot"] = nullptr;
         report["plot_skipped"] = why;
       }
     }
-    OutputSet rep;
-    if (a->no_plot) rep.Add(plot_json, TissuePlotJson(r, curves, title).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
-    rep.Add(a->out + "/report.json", report.dump(2) + "\n");
-    rep.Commit();
+    out.Add("report.json", report.dump(2) + "\n");
+    out.Commit();
     Progress(fmt::format("young_modulus {:.4g} kPa (sigma {:.2g} kPa); wrote {}/report.json{}",
                          1e-3 * r.material.young,
                          r.parameters[0].sigma ? 1e-3 * *r.parameters[0].sigma : 0.0, a->out,

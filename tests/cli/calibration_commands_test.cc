@@ -112,6 +112,34 @@ TEST(CalibrationCommandsTest, BadInputExitsWithStatus2AndWritesNothing) {
   EXPECT_NE(r.err.find("key 'A': expected a sigma >= 0"), std::string::npos) << r.err;
 }
 
+// The outputs of synth-recording and calibrate are one set, swapped into
+// place as one folder (docs/formats.md, "Outputs"): a rerun leaves no file of
+// the earlier set beside the new one, and a folder of other files is refused
+// untouched.
+TEST(CalibrationCommandsTest, OutputsAreCommittedAsOneSet) {
+  const std::string dir = TempPath("cli_set");
+  fs::remove_all(dir);
+  RunResult r = RunRtwin("synth-recording --seed 1 --samples 40 --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir + "/syn/.rtwin-output"));
+  std::ofstream(dir + "/syn/stale.csv") << "from an earlier run\n";
+  r = RunRtwin("synth-recording --seed 2 --samples 40 --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/syn/stale.csv"));
+  EXPECT_TRUE(fs::exists(dir + "/syn/recording.csv"));
+  EXPECT_EQ(ReadJson(dir + "/syn/truth.json")["seed"], 2);
+  fs::create_directories(dir + "/mine");
+  std::ofstream(dir + "/mine/notes.txt") << "keep\n";
+  r = RunRtwin("synth-recording --seed 1 --samples 40 --out " + dir + "/mine");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("not an rtwin output set"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir + "/mine/notes.txt"));
+  EXPECT_FALSE(fs::exists(dir + "/mine/recording.csv"));
+  for (const auto& e : fs::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
+}
+
 TEST(CalibrationCommandsTest, TissueFitOfAPhantomWritesReportAndPlot) {
   const std::string dir = TempPath("cli_tissue");
   fs::remove_all(dir);
