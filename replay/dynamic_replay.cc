@@ -80,7 +80,9 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
   SimResult result;
   const std::vector<int> owner = BodyOwners(m);
   std::vector<std::optional<std::array<double, 3>>> warm(arms.size());
-  std::vector<double> sum2(arms.size(), 0.0), sum2_reachable(arms.size(), 0.0);
+  std::vector<double> sum2(arms.size(), 0.0), sum2_reachable(arms.size(), 0.0),
+      sum2_free(arms.size(), 0.0);
+  std::array<bool, 2> touching{false, false};  // by Arm, at the current step
   twin::SimulationOptions options;
   options.duration = t_end;
   mjData* data = d.get();
@@ -90,6 +92,31 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
         const int k = rec.arm;
         const Arm arm = k == index[0] ? Arm::kLeft : Arm::kRight;
         ArmSimResult& a = result.arms[static_cast<int>(arm)];
+        // Contacts, once per step (before the arms' records of the step use them).
+        const int step = static_cast<int>(std::lround(rec.t / m->opt.timestep));
+        if (step != last_step_checked) {
+          last_step_checked = step;
+          bool arm_arm = false, arm_box = false;
+          touching = {false, false};
+          for (int c = 0; c < data->ncon; ++c) {
+            const mjContact& con = data->contact[c];
+            const int g1 = con.geom[0], g2 = con.geom[1];
+            if (g1 < 0 || g2 < 0) continue;  // flex contacts: tissue, not the box
+            if (con.dist > con.includemargin) continue;  // found ahead, no force
+            const int o1 = owner[m->geom_bodyid[g1]], o2 = owner[m->geom_bodyid[g2]];
+            arm_arm = arm_arm || (o1 >= 0 && o1 < 2 && o2 >= 0 && o2 < 2 && o1 != o2);
+            arm_box = arm_box || (o1 == 2 && o2 >= 0 && o2 < 2) || (o2 == 2 && o1 >= 0 && o1 < 2);
+            for (int o : {o1, o2}) {
+              if (o == 0 || o == 1) touching[o] = true;
+            }
+          }
+          if (arm_arm) {
+            if (result.arm_arm_contact_steps++ == 0) result.first_arm_arm_contact = rec.t;
+          }
+          if (arm_box) {
+            if (result.arm_box_contact_steps++ == 0) result.first_arm_box_contact = rec.t;
+          }
+        }
         if (!trajectories[k].samples.empty()) {
           a.active = true;
           // The analytic tool tip of the commanded joints at this time.
@@ -117,27 +144,15 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
               sum2_reachable[k] += e * e;
               a.tip_max_reachable = std::max(a.tip_max_reachable, e);
               ++a.reachable_samples;
+              if (!touching[static_cast<int>(arm)]) {
+                sum2_free[k] += e * e;
+                a.tip_max_free = std::max(a.tip_max_free, e);
+                ++a.free_samples;
+              }
             }
+            if (touching[static_cast<int>(arm)]) ++a.contact_samples;
           }
           a.max_equality_residual = std::max(a.max_equality_residual, rec.equality_residual);
-        }
-        // Contacts, once per step.
-        const int step = static_cast<int>(std::lround(rec.t / m->opt.timestep));
-        if (step == last_step_checked) return;
-        last_step_checked = step;
-        bool arm_arm = false, arm_box = false;
-        for (int c = 0; c < data->ncon; ++c) {
-          const int g1 = data->contact[c].geom[0], g2 = data->contact[c].geom[1];
-          if (g1 < 0 || g2 < 0) continue;  // flex contacts: tissue, not the box
-          const int o1 = owner[m->geom_bodyid[g1]], o2 = owner[m->geom_bodyid[g2]];
-          arm_arm = arm_arm || (o1 >= 0 && o1 < 2 && o2 >= 0 && o2 < 2 && o1 != o2);
-          arm_box = arm_box || (o1 == 2 && o2 >= 0 && o2 < 2) || (o2 == 2 && o1 >= 0 && o1 < 2);
-        }
-        if (arm_arm) {
-          if (result.arm_arm_contact_steps++ == 0) result.first_arm_arm_contact = rec.t;
-        }
-        if (arm_box) {
-          if (result.arm_box_contact_steps++ == 0) result.first_arm_box_contact = rec.t;
         }
       });
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
@@ -145,6 +160,7 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
     const int k = index[static_cast<int>(arm)];
     if (a.samples > 0) a.tip_rms = std::sqrt(sum2[k] / a.samples);
     if (a.reachable_samples > 0) a.tip_rms_reachable = std::sqrt(sum2_reachable[k] / a.reachable_samples);
+    if (a.free_samples > 0) a.tip_rms_free = std::sqrt(sum2_free[k] / a.free_samples);
   }
   result.steps = summary.steps;
   result.duration = t_end;
@@ -167,6 +183,10 @@ nlohmann::json SimToJson(const SimResult& r) {
                           {"reachable_samples", a.reachable_samples},
                           {"tip_error_rms_reachable", a.tip_rms_reachable},
                           {"tip_error_max_reachable", a.tip_max_reachable},
+                          {"contact_samples", a.contact_samples},
+                          {"free_samples", a.free_samples},
+                          {"tip_error_rms_free", a.tip_rms_free},
+                          {"tip_error_max_free", a.tip_max_free},
                           {"max_equality_residual", a.max_equality_residual}};
   }
   return {{"units", "m (tip errors), m or rad (residuals), s (times)"},

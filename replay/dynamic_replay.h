@@ -23,6 +23,13 @@ struct ArmSimResult {
   int clamped_samples = 0;
   int reachable_samples = 0;
   double tip_rms_reachable = 0, tip_max_reachable = 0;  // m
+  // Samples where a geom of this arm touches a rigid body (the other arm, the
+  // box, its own links, the needle, the laparoscope; tissue contacts do not
+  // count): the twin stops where the recorded motion went through something.
+  // The tip error over the reachable samples free of such contact.
+  int contact_samples = 0;
+  int free_samples = 0;
+  double tip_rms_free = 0, tip_max_free = 0;  // m
   double max_equality_residual = 0;  // largest loop residual (m or rad)
 };
 

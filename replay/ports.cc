@@ -55,14 +55,15 @@ Stream Subsample(const Stream& s, int stride) {
 
 }  // namespace
 
-Pose<double> PortFrame(const PortSpec& s) {
+Pose<double> PortFrame(const PortSpec& s, Arm arm) {
   const Eigen::Vector3d p =
       s.distance * Eigen::Vector3d(std::sin(s.elevation) * std::cos(s.azimuth),
                                    std::sin(s.elevation) * std::sin(s.azimuth),
                                    std::cos(s.elevation));
-  const auto Frame = [](const Eigen::Vector3d& z) {
-    Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z);
-    x = x.norm() < 1e-9 ? Eigen::Vector3d::UnitX() : x.normalized();
+  const double side = arm == Arm::kLeft ? 1.0 : -1.0;  // the right arm mirrored
+  const auto Frame = [side](const Eigen::Vector3d& z) {
+    Eigen::Vector3d x = side * Eigen::Vector3d::UnitY().cross(z);
+    x = x.norm() < 1e-9 ? Eigen::Vector3d(side, 0, 0) : x.normalized();
     Eigen::Matrix3d R;
     R.col(0) = x;
     R.col(1) = z.cross(x);
@@ -141,7 +142,7 @@ PortSearchResult SearchPorts(const SlaveGeometry& geometry, const Placement& pla
                 [&](std::int64_t begin, std::int64_t end) {
                   for (std::int64_t c = begin; c < end; ++c) {
                     Placement p = placement;
-                    p.arms[a].X_SF = PortFrame(specs[c]);
+                    p.arms[a].X_SF = PortFrame(specs[c], static_cast<Arm>(a));
                     ArmStats stats;
                     for (const Trial& trial : sub) {
                       const std::array<ResolvedArm, 2> resolved =

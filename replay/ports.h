@@ -25,14 +25,15 @@ namespace rtw::replay {
 // One port: position on the sphere of radius `distance` about the target
 // (elevation from the vertical z_S, azimuth from x_S about z_S), the tool
 // axis z_F aimed at the target and then tilted by `tilt` towards the
-// direction `tilt_direction` (about z_F, from x_F). x_F = unit(y_S x z_F) as
-// in PortFrameInTarget. All angles rad, distance m.
+// direction `tilt_direction` (about z_F, from x_F). x_F as in
+// PortFrameInTarget: unit(y_S x z_F) for the left arm, unit(z_F x y_S) for the
+// right (the arms mirrored on opposite sides). All angles rad, distance m.
 struct PortSpec {
   double elevation = 0, azimuth = 0, distance = 0.2, tilt = 0, tilt_direction = 0;
 };
 
-Pose<double> PortFrame(const PortSpec& spec);
-// The spec of the training-box port of `arm` (PortFrame(spec) ==
+Pose<double> PortFrame(const PortSpec& spec, Arm arm);
+// The spec of the training-box port of `arm` (PortFrame(spec, arm) ==
 // PortFrameInTarget(arm)).
 PortSpec DefaultPortSpec(Arm arm);
 

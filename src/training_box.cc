@@ -16,7 +16,8 @@ Eigen::Vector3d PortPositionInTarget(Arm arm) {
 Pose<double> PortFrameInTarget(Arm arm) {
   const Eigen::Vector3d p = PortPositionInTarget(arm);
   const Eigen::Vector3d z = p.normalized();
-  const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
+  const Eigen::Vector3d y_S = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d x = (arm == Arm::kLeft ? y_S.cross(z) : z.cross(y_S)).normalized();
   Eigen::Matrix3d R;
   R.col(0) = x;
   R.col(1) = z.cross(x);

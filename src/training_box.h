@@ -20,7 +20,10 @@ const char* ArmName(Arm arm);  // "left" / "right"
 // Port (origin of F) of the arm in S (m).
 Eigen::Vector3d PortPositionInTarget(Arm arm);
 
-// X_SF: z_F = unit(port - target), x_F = unit(y_S x z_F), y_F = z_F x x_F.
+// X_SF: z_F = unit(port - target), y_F = z_F x x_F, and x_F = unit(y_S x z_F)
+// for the left arm, unit(z_F x y_S) for the right: each base stands outside
+// its own side of the box (B is on the -x_F side of its port), the right arm
+// the left one turned 180 deg about the vertical through the target (mirrored).
 Pose<double> PortFrameInTarget(Arm arm);
 
 // X_SB = X_SF X_BF^-1 for the arm's geometry.

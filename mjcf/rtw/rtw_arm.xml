@@ -25,10 +25,12 @@
         <geom group="2" contype="0" conaffinity="0" density="0"/>
       </default>
       <default class="collision">
-        <!-- Arm geoms collide with the world (bit 0) and the other arm's (bit 1),
-             not with their own arm: the mechanism's own links overlap at joints. -->
+        <!-- Arm geoms (contype bits 1 and 2) collide with the world (contype bit 0)
+             and with every arm geom (bit 2): the other arm's and their own arm's,
+             except parent and child bodies (MuJoCo's filterparent) and the pairs
+             that touch by design (<contact><exclude>, below). -->
         <!-- Stiff contact (two time steps), as the pad's: MuJoCo mixes both sides. -->
-        <geom group="3" contype="2" conaffinity="1" density="0" condim="3" friction="0.8 0.01 0.001"
+        <geom group="3" contype="6" conaffinity="5" density="0" condim="3" friction="0.8 0.01 0.001"
               solref="0.002 1" solimp="0.99 0.999 0.001"/>
         <default class="jaw">
           <geom condim="4" friction="1.2 0.02 0.001" solref="0.002 1"/>
@@ -100,11 +102,13 @@
           <inertial pos="0 0 0.15" mass="0.6" diaginertia="5e-3 5e-3 3e-4"/>
           <joint name="t2" class="passive" pos="0 0 0" axis="0 1 0" range="-1.5708 1.5708"/>
           <geom class="visual" type="capsule" size="0.012" fromto="0 0 0 0 0 0.3" material="frame"/>
+          <geom class="collision" type="capsule" size="0.012" fromto="0 0 0 0 0 0.3"/>
           <!-- Four-bar, tool side: t3 about y through (0, 0, d1), carries the holder. -->
           <body name="fourbar_tool">
             <inertial pos="0.125 0 0.3" mass="0.5" diaginertia="3e-4 3e-3 3e-3"/>
             <joint name="t3" class="passive" pos="0 0 0.3" axis="0 1 0" range="-1.5708 1.5708"/>
             <geom class="visual" type="capsule" size="0.01" fromto="0 0 0.3 0.25 0 0.3" material="frame"/>
+            <geom class="collision" type="capsule" size="0.01" fromto="0 0 0.3 0.25 0 0.3"/>
             <!-- Passive U-joint at the tool holder: t4 about x, t5 about y. -->
             <body name="holder_roll">
               <inertial pos="0.25 0 0.3" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
@@ -117,6 +121,7 @@
                   <inertial pos="0.25 0 0.33" mass="0.45" diaginertia="2e-4 2e-4 1e-4"/>
                   <joint name="gross_rotation" pos="0.25 0 0" axis="0 0 1" range="-6.283185307 6.283185307" damping="0.005" armature="2e-4"/>
                   <geom class="visual" type="cylinder" size="0.025 0.03" pos="0.25 0 0.33" material="tool"/>
+                  <geom class="collision" type="cylinder" size="0.025 0.03" pos="0.25 0 0.33"/>
                   <geom class="visual" type="capsule" size="0.0075" fromto="0.25 0 0.3 0.25 0 0.012" material="tool"/>
                   <geom class="collision" type="capsule" size="0.0075" fromto="0.25 0 0.3 0.25 0 0.012"/>
                   <body name="wrist_motor1_rotor">
@@ -175,6 +180,8 @@
             <joint name="b3" class="passive" pos="0 0 0.15" axis="0 1 0"/>
             <geom class="visual" type="capsule" size="0.01" fromto="0 0 0.15 0.21 0 0.15" material="frame"/>
             <geom class="visual" type="capsule" size="0.008" fromto="0.12 0.052 0.15 0.12 -0.052 0.15" material="frame"/>
+            <geom class="collision" type="capsule" size="0.01" fromto="0 0 0.15 0.21 0 0.15"/>
+            <geom class="collision" type="capsule" size="0.008" fromto="0.12 0.052 0.15 0.12 -0.052 0.15"/>
           </body>
         </body>
       </body>
@@ -204,10 +211,12 @@
           <inertial pos="0.03684002913 0.1960617804 -0.08758955931" mass="0.40" diaginertia="1.7e-3 1.7e-3 5e-5"/>
           <joint name="leg2_u2" class="passive" pos="0.0053 0.2507 -0.1777" axis="-0.409540696 0.7094658788 0.5735281903"/>
           <geom class="visual" type="capsule" size="0.016" fromto="0.0053 0.2507 -0.1777 0.06838005827 0.1414235608 0.002520881373" material="leg"/>
+          <geom class="collision" type="capsule" size="0.016" fromto="0.0053 0.2507 -0.1777 0.06838005827 0.1414235608 0.002520881373"/>
           <body name="leg2_rod">
             <inertial pos="0.09132724624 0.1016711087 0.06808141756" mass="0.15" diaginertia="5e-4 5e-4 1e-5"/>
             <joint name="leg2" class="leg" axis="0.2867275376 -0.4967110873 0.8191858244" ref="0.4000313363"/>
             <geom class="visual" type="capsule" size="0.006" fromto="0.06265449249 0.1513422175 -0.01383716488 0.12 0.052 0.15" material="rod"/>
+            <geom class="collision" type="capsule" size="0.006" fromto="0.06265449249 0.1513422175 -0.01383716488 0.12 0.052 0.15"/>
             <site name="leg2_top" pos="0.12 0.052 0.15" size="0.006"/>
           </body>
         </body>
@@ -221,16 +230,30 @@
           <inertial pos="0.03684002913 -0.1960617804 -0.08758955931" mass="0.40" diaginertia="1.7e-3 1.7e-3 5e-5"/>
           <joint name="leg3_u2" class="passive" pos="0.0053 -0.2507 -0.1777" axis="-0.409540696 -0.7094658788 0.5735281903"/>
           <geom class="visual" type="capsule" size="0.016" fromto="0.0053 -0.2507 -0.1777 0.06838005827 -0.1414235608 0.002520881373" material="leg"/>
+          <geom class="collision" type="capsule" size="0.016" fromto="0.0053 -0.2507 -0.1777 0.06838005827 -0.1414235608 0.002520881373"/>
           <body name="leg3_rod">
             <inertial pos="0.09132724624 -0.1016711087 0.06808141756" mass="0.15" diaginertia="5e-4 5e-4 1e-5"/>
             <joint name="leg3" class="leg" axis="0.2867275376 0.4967110873 0.8191858244" ref="0.4000313363"/>
             <geom class="visual" type="capsule" size="0.006" fromto="0.06265449249 -0.1513422175 -0.01383716488 0.12 -0.052 0.15" material="rod"/>
+            <geom class="collision" type="capsule" size="0.006" fromto="0.06265449249 -0.1513422175 -0.01383716488 0.12 -0.052 0.15"/>
             <site name="leg3_top" pos="0.12 -0.052 0.15" size="0.006"/>
           </body>
         </body>
       </body>
     </body>
   </worldbody>
+
+  <!-- Self-collision: only the pairs that touch by design are excluded (parent
+       and child bodies are already, by MuJoCo's filterparent): the tool holder
+       on the four-bar, the wrist's roll link inside the shaft's end, the closed
+       jaws, and the rods of legs 2 and 3 at their top U-joints on the four-bar. -->
+  <contact>
+    <exclude body1="fourbar_tool" body2="tool"/>
+    <exclude body1="tool" body2="wrist_roll_link"/>
+    <exclude body1="jaw_left" body2="jaw_right"/>
+    <exclude body1="leg2_rod" body2="fourbar_leg"/>
+    <exclude body1="leg3_rod" body2="fourbar_leg"/>
+  </contact>
 
   <tendon>
     <fixed name="yaw_cable">

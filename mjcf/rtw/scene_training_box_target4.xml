@@ -88,12 +88,23 @@
         <geom class="needle" fromto="-0.005852056055 0.005852056055 0 -0.00764607971 0.003167109915 0"/>
         <geom class="needle" fromto="-0.00764607971 0.003167109915 0 -0.008276057041 1.013524676e-18 0"/>
     </body>
-    <camera name="laparoscope" pos="0 -0.16 0.13" quat="0.9029376017 0.429771669 -0 -0" fovy="70"/>
+    <!-- 30 deg laparoscope through its own port (README.md, Layout): shaft
+         10 deg from vertical, 67 mm of it inside the box; the camera at
+         its tip looks 30 deg off the shaft, at the target, from 140 mm. -->
+    <body name="laparoscope" pos="0 -0.1016205918 0.1732050808" quat="0.9961946981 0.08715574275 -0 0">
+      <site name="laparoscope_port" pos="0 0 0" size="0.004" group="1" rgba="0 0.6 1 1"/>
+      <geom name="laparoscope_port_ring" type="cylinder" size="0.009 0.003" contype="0" conaffinity="0"
+            group="1" rgba="0.35 0.35 0.38 1"/>
+      <geom name="laparoscope_shaft" class="box" type="capsule" size="0.005"
+            fromto="0 0 0.15 0 0 -0.06697638043" rgba="0.2 0.2 0.22 1"/>
+      <site name="laparoscope_tip" pos="0 0 -0.06697638043" size="0.002" group="1" rgba="0 0.6 1 1"/>
+      <camera name="laparoscope" pos="0 0 -0.06697638043" quat="0.9659258263 0.2588190451 0 0" fovy="70"/>
+    </body>
     <camera name="overview" pos="0.35 -0.55 0.4" quat="0.829711792 0.4831242967 0.1406861272 0.241612644" fovy="45"/>
     <body name="left_mount" pos="-0.2415063509 0 -0.08169872981" quat="0.9659258263 5.268356064e-09 -0.2588190451 -0">
       <attach model="rtw_arm" body="base" prefix="left_"/>
     </body>
-    <body name="right_mount" pos="-0.1915063509 0 0.1683012702" quat="0.9659258263 5.268356064e-09 0.2588190451 0">
+    <body name="right_mount" pos="0.2415063509 0 -0.08169872981" quat="0 0.2588190451 5.268356064e-09 0.9659258263">
       <attach model="rtw_arm" body="base" prefix="right_"/>
     </body>
   </worldbody>

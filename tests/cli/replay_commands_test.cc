@@ -177,9 +177,14 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
     const json& a = sim["arms"][arm];
     ASSERT_TRUE(a["active"].get<bool>()) << arm;
     EXPECT_GT(a["samples"].get<int>(), 20000);
-    // Where the command stays in the joint ranges the tip follows within 5 mm
-    // rms; clamped samples (the twin stops at its limits) are reported apart.
-    EXPECT_LT(a["tip_error_rms_reachable"].get<double>(), 0.005) << arm;
+    // Where the command stays in the joint ranges and the arm touches nothing
+    // rigid the tip follows within 5 mm rms; clamped samples (the twin stops at
+    // its limits) and samples in contact (the synthetic motion ignores the
+    // other tool, the box walls and the arm's own links) are reported apart.
+    EXPECT_LT(a["tip_error_rms_free"].get<double>(), 0.005) << arm;
+    EXPECT_GT(a["free_samples"].get<int>(), 10000) << arm;
+    EXPECT_LE(a["free_samples"].get<int>(), a["reachable_samples"].get<int>()) << arm;
+    EXPECT_LE(a["tip_error_max_free"].get<double>(), a["tip_error_max_reachable"].get<double>());
     EXPECT_GT(a["tip_error_rms"].get<double>(), 0.0) << arm;
     EXPECT_LT(a["max_equality_residual"].get<double>(), 1e-3) << arm;
     // Samples the servo clamped to the joint ranges are reported apart.
@@ -187,9 +192,12 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
               a["samples"].get<int>())
         << arm;
     EXPECT_LE(a["tip_error_max_reachable"].get<double>(), a["tip_error_max"].get<double>());
-    std::printf("%s: %d of %d samples clamped; tip error rms %.3g m (all), %.3g m (reachable)\n",
-                arm, a["clamped_samples"].get<int>(), a["samples"].get<int>(),
-                a["tip_error_rms"].get<double>(), a["tip_error_rms_reachable"].get<double>());
+    std::printf(
+        "%s: %d of %d samples clamped, %d in contact; tip error rms %.3g m (all), %.3g m "
+        "(reachable), %.3g m (reachable, free)\n",
+        arm, a["clamped_samples"].get<int>(), a["samples"].get<int>(),
+        a["contact_samples"].get<int>(), a["tip_error_rms"].get<double>(),
+        a["tip_error_rms_reachable"].get<double>(), a["tip_error_rms_free"].get<double>());
   }
   // Contact counts and first times agree (-1: never).
   for (const char* kind : {"arm_arm", "arm_box"}) {

@@ -13,14 +13,15 @@ constexpr double kDeg = kPi / 180.0;
 
 TEST(PortsTest, DefaultSpecIsTheTrainingBoxPort) {
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
-    EXPECT_LT((PortFrame(DefaultPortSpec(arm)).matrix() - PortFrameInTarget(arm).matrix()).norm(),
-              1e-15);
+    EXPECT_LT(
+        (PortFrame(DefaultPortSpec(arm), arm).matrix() - PortFrameInTarget(arm).matrix()).norm(),
+        1e-15);
   }
   // A tilt turns the tool axis off the line to the target by that angle.
   PortSpec s = DefaultPortSpec(Arm::kRight);
   s.tilt = 10 * kDeg;
   s.tilt_direction = 90 * kDeg;
-  const Pose<double> X = PortFrame(s);
+  const Pose<double> X = PortFrame(s, Arm::kRight);
   EXPECT_NEAR(std::acos(X.R.col(2).dot(X.p.normalized())), 10 * kDeg, 1e-12);
   EXPECT_LT((X.p - PortFrameInTarget(Arm::kRight).p).norm(), 1e-15);
   EXPECT_LT((X.R.transpose() * X.R - Eigen::Matrix3d::Identity()).norm(), 1e-15);
@@ -28,7 +29,7 @@ TEST(PortsTest, DefaultSpecIsTheTrainingBoxPort) {
 
 // A right-arm motion within every limit when seen from the port `spec`.
 Trial DesignedFor(const PortSpec& spec, const SlaveGeometry& g) {
-  const Pose<double> X_SF = PortFrame(spec);
+  const Pose<double> X_SF = PortFrame(spec, Arm::kRight);
   const Pose<double> X_ET = Pose<double>::Translation(Eigen::Vector3d(0, 0, -g.wrist_to_tip));
   Stream s;
   s.name = "right";
@@ -55,7 +56,7 @@ TEST(PortsTest, FindsThePortAMotionWasMadeFor) {
   const SlaveGeometry g = ReferenceGeometry();
   PortSpec target;
   target.elevation = 50 * kDeg;
-  target.azimuth = 30 * kDeg;
+  target.azimuth = -30 * kDeg;  // a port the training-box one cannot stand in for
   target.distance = 0.2;
   const Trial trial = DesignedFor(target, g);
   PortSearchOptions o;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "src/kinematics.h"
 #include "twin/arm_binding.h"
 
 namespace rtw::twin {
@@ -96,6 +97,153 @@ TEST(ModelTest, NamingContract) {
   RequireId(m.get(), mjOBJ_CAMERA, "overview");
   EXPECT_EQ(m->nflex, 1);
   EXPECT_GE(m->nflexvert, 500);
+}
+
+// Layout (issue 10 item 4): the arms stand on opposite sides of the box,
+// mirrored: the right base is the left one turned 180 deg about the vertical
+// through the target, and each is outside the box on its own side.
+TEST(LayoutTest, ArmsStandMirroredOnOppositeSidesOfTheBox) {
+  for (const char* scene : {"scene_bimanual.xml", "scene_training_box.xml"}) {
+    ModelPtr m = LoadModel(kMjcf + scene);
+    const Pose<double> X_WL = BaseInWorld(m.get(), BindArm(m.get(), "left_"));
+    const Pose<double> X_WR = BaseInWorld(m.get(), BindArm(m.get(), "right_"));
+    EXPECT_LT(X_WL.p.x(), -0.1525) << scene << ": left base not left of the box";
+    EXPECT_GT(X_WR.p.x(), 0.1525) << scene << ": right base not right of the box";
+    const Pose<double> Rz = Pose<double>::Make(
+        Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+        Eigen::Vector3d::Zero());
+    const Pose<double> mirrored = Rz * X_WL;
+    EXPECT_LT((mirrored.p - X_WR.p).norm(), 1e-9) << scene;
+    EXPECT_LT(RotationDistance(mirrored.R, X_WR.R), 1e-9) << scene;
+  }
+}
+
+// Contacts between a geom of the left arm and one of the right arm.
+std::vector<std::pair<std::string, std::string>> ArmArmContacts(const mjModel* m,
+                                                                const mjData* d) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (c.geom[0] < 0 || c.geom[1] < 0 || c.dist > 0) continue;
+    std::string a = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[c.geom[0]]);
+    std::string b = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[c.geom[1]]);
+    if (a.rfind("right_", 0) == 0) std::swap(a, b);
+    if (a.rfind("left_", 0) == 0 && b.rfind("right_", 0) == 0) out.emplace_back(a, b);
+  }
+  return out;
+}
+
+// Both arms' configurations for tool tips at p_left and p_right (world), each
+// shaft through its port; false when either is out of reach.
+bool AimTips(const mjModel* m, mjData* d, const Eigen::Vector3d& p_left,
+             const Eigen::Vector3d& p_right) {
+  DataPtr scratch = MakeData(m);
+  std::vector<double> q(m->qpos0, m->qpos0 + m->nq);
+  for (const char* prefix : {"left_", "right_"}) {
+    const ArmBinding arm = BindArm(m, prefix);
+    const SlaveGeometry g = GeometryFromModel(m, arm);
+    const Pose<double> X_WF = BaseInWorld(m, arm) * g.X_BF;
+    const Eigen::Vector3d tip = prefix[0] == 'l' ? p_left : p_right;
+    const Eigen::Vector3d z = (X_WF.p - tip).normalized();  // shaft, out of the body
+    const Eigen::Vector3d x = (X_WF.R.col(0) - X_WF.R.col(0).dot(z) * z).normalized();
+    Eigen::Matrix3d R;
+    R << x, z.cross(x), z;
+    const Pose<double> X_WE = Pose<double>::Make(R, tip + g.wrist_to_tip * z);
+    const IkSolution<double> ik = SolveIk(g, X_WF.inverse() * X_WE);
+    if (ik.status != Status::kOk) return false;
+    ActuatedJoints j;
+    j.l = ik.q.l;
+    j.t6 = ik.q.t[5];
+    j.m5 = ik.q.m5;
+    j.m6 = ik.q.m6;
+    if (FullQpos(m, scratch.get(), arm, g, j, q.data()) != Status::kOk) return false;
+  }
+  mju_copy(d->qpos, q.data(), m->nq);
+  mj_forward(m, d);
+  return true;
+}
+
+// Arm-arm collisions are detected: tools brought to one point inside the box
+// touch each other, and stages driven towards each other (each tool swung
+// out, its holder and motor pack over the middle of the box) touch with their
+// outer parts. Apart, nothing of one arm touches the other.
+TEST(LayoutTest, ArmsDrivenIntoEachOtherCollide) {
+  ModelPtr m = LoadModel(kMjcf + "scene_bimanual.xml");
+  DataPtr d = MakeData(m.get());
+  ASSERT_TRUE(AimTips(m.get(), d.get(), {-0.03, 0, 0.03}, {0.03, 0, 0.03}));
+  EXPECT_TRUE(ArmArmContacts(m.get(), d.get()).empty()) << "tips 6 cm apart";
+  ASSERT_TRUE(AimTips(m.get(), d.get(), {0, 0, 0.03}, {0, 0, 0.03}));
+  EXPECT_FALSE(ArmArmContacts(m.get(), d.get()).empty()) << "tips at one point";
+  // Stages: swing both tools out until their outer ends meet over the box.
+  bool stages = false;
+  std::string which;
+  for (double x = 0.10; x <= 0.20 && !stages; x += 0.005) {
+    if (!AimTips(m.get(), d.get(), {-x, 0, 0.03}, {x, 0, 0.03})) continue;
+    for (const auto& [a, b] : ArmArmContacts(m.get(), d.get())) {
+      const bool tip_part = a.find("jaw") != std::string::npos ||
+                            a.find("wrist") != std::string::npos ||
+                            b.find("jaw") != std::string::npos ||
+                            b.find("wrist") != std::string::npos;
+      if (!tip_part) {
+        stages = true;
+        which = a + " / " + b;
+      }
+    }
+  }
+  EXPECT_TRUE(stages) << "no contact between the arms' outer parts";
+  RecordProperty("stage_contact", which);
+}
+
+// The 30 deg laparoscope is a body through its own port in the box top, and
+// the `laparoscope` camera sits at its tip inside the box, 30 deg off the
+// shaft, with the target at the centre of its view.
+TEST(LayoutTest, LaparoscopeEntersThroughItsPortWithTheCameraInside) {
+  for (const std::string& path : AllModels()) {
+    if (path.find("scene_") == std::string::npos) continue;
+    ModelPtr m = LoadModel(path);
+    DataPtr d = MakeData(m.get());
+    mj_resetDataKeyframe(m.get(), d.get(), mj_name2id(m.get(), mjOBJ_KEY, "home"));
+    mj_forward(m.get(), d.get());
+    const int cam = RequireId(m.get(), mjOBJ_CAMERA, "laparoscope");
+    const int body = RequireId(m.get(), mjOBJ_BODY, "laparoscope");
+    EXPECT_EQ(m->cam_bodyid[cam], body) << path;
+    const Eigen::Vector3d c(d->cam_xpos + 3 * cam);
+    // Inside the box: walls at x +-0.15, y +-0.12 (inner faces 2.5 mm in),
+    // floor top at -0.012, top cover at the ports' height.
+    const double top = 0.2 * std::cos(kPi / 6);
+    EXPECT_LT(std::abs(c.x()), 0.1475) << path;
+    EXPECT_LT(std::abs(c.y()), 0.1175) << path;
+    EXPECT_GT(c.z(), -0.012) << path;
+    EXPECT_LT(c.z(), top - 0.01) << path;
+    // The shaft passes through the port in the box top.
+    const int port = RequireId(m.get(), mjOBJ_SITE, "laparoscope_port");
+    const Eigen::Vector3d p(d->site_xpos + 3 * port);
+    EXPECT_NEAR(p.z(), top, 1e-9) << path;
+    EXPECT_LT(std::abs(p.x()), 0.15) << path;
+    EXPECT_LT(std::abs(p.y()), 0.12) << path;
+    const int shaft = RequireId(m.get(), mjOBJ_GEOM, "laparoscope_shaft");
+    EXPECT_EQ(m->geom_bodyid[shaft], body) << path;
+    const Eigen::Vector3d axis(d->geom_xmat[9 * shaft + 2], d->geom_xmat[9 * shaft + 5],
+                               d->geom_xmat[9 * shaft + 8]);
+    const Eigen::Vector3d centre(d->geom_xpos + 3 * shaft);
+    const double half = m->geom_size[3 * shaft + 1];
+    const auto off_axis = [&](const Eigen::Vector3d& x) {
+      const Eigen::Vector3d r = x - centre;
+      return (r - r.dot(axis) * axis).norm();
+    };
+    EXPECT_LT(off_axis(p), 1e-9) << path << ": the shaft misses its port";
+    EXPECT_LT(off_axis(c), 1e-9) << path << ": the camera is not on the shaft";
+    const double s_port = (p - centre).dot(axis), s_cam = (c - centre).dot(axis);
+    EXPECT_LT(std::abs(s_port), half) << path << ": the port is not along the shaft";
+    EXPECT_NEAR(std::abs(s_cam), half, 1e-9) << path << ": the camera is not at the tip";
+    EXPECT_GT(std::abs(s_cam - s_port), 0.02) << path;
+    // 30 deg optics, aimed at the target (origin).
+    const Eigen::Vector3d view(-d->cam_xmat[9 * cam + 2], -d->cam_xmat[9 * cam + 5],
+                               -d->cam_xmat[9 * cam + 8]);
+    const Eigen::Vector3d inwards = (c - p).normalized();
+    EXPECT_NEAR(std::acos(view.dot(inwards)) * 180 / kPi, 30.0, 1e-6) << path;
+    EXPECT_LT(std::acos(std::min(1.0, view.dot(-c.normalized()))), 1e-6) << path;
+  }
 }
 
 TEST(ModelTest, MeetsTheTable21ActuatorGoals) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -25,18 +26,42 @@ ActuatedJoints FromIk(const SlaveJoints<double>& q, double grip) {
   return j;
 }
 
-// Servo from home to 20 random poses under gravity: the settled wrist centre
-// matches the analytic FK of the command, and the loops stay closed.
+// True when the arm at the IK solution for `c` touches itself (the links
+// collide; the servo cannot reach such a pose).
+bool SelfCollides(const mjModel* m, mjData* scratch, const ArmBinding& arm,
+                  const SlaveGeometry& g, const Configuration& c) {
+  std::vector<double> q(m->qpos0, m->qpos0 + m->nq);
+  if (FullQpos(m, scratch, arm, g, FromIk(SolveIk(g, c.fk.X_FE).q, 0.004), q.data()) !=
+      Status::kOk) {
+    return true;
+  }
+  mju_copy(scratch->qpos, q.data(), m->nq);
+  mj_forward(m, scratch);
+  for (int i = 0; i < scratch->ncon; ++i) {
+    if (scratch->contact[i].dist < 0) return true;
+  }
+  return false;
+}
+
+// Servo from home to 20 random poses (free of self-collision) under gravity:
+// the settled wrist centre matches the analytic FK of the command, and the
+// loops stay closed.
 TEST(ServoTest, SettlesOnTheAnalyticForwardKinematics) {
   ModelPtr m = LoadModel(kMjcf + "rtw_arm.xml");
   const ArmBinding arm = BindArm(m.get(), "");
   const SlaveGeometry g = GeometryFromModel(m.get(), arm);
   const Pose<double> X_WB = BaseInWorld(m.get(), arm);
   DataPtr d = MakeData(m.get());
+  DataPtr scratch = MakeData(m.get());
   std::mt19937_64 rng(43);
   double worst_p = 0, worst_r = 0, worst_eq = 0;
+  int colliding = 0;
   for (int n = 0; n < 20; ++n) {
-    const Configuration c = SampleConfiguration(g, rng);
+    Configuration c = SampleConfiguration(g, rng);
+    while (SelfCollides(m.get(), scratch.get(), arm, g, c)) {
+      ++colliding;
+      c = SampleConfiguration(g, rng);
+    }
     mj_resetData(m.get(), d.get());
     ArmTrajectory traj;
     traj.samples.push_back({0.0, ActuatedFromQpos(arm, d->qpos)});
@@ -57,8 +82,9 @@ TEST(ServoTest, SettlesOnTheAnalyticForwardKinematics) {
   RecordProperty("worst_position_m", std::to_string(worst_p));
   RecordProperty("worst_angle_rad", std::to_string(worst_r));
   RecordProperty("worst_equality", std::to_string(worst_eq));
-  std::printf("settled: worst position %.3g m, angle %.3g rad, equality %.3g\n", worst_p,
-              worst_r, worst_eq);
+  std::printf("settled: worst position %.3g m, angle %.3g rad, equality %.3g (%d sampled poses "
+              "self-colliding, skipped)\n",
+              worst_p, worst_r, worst_eq, colliding);
 }
 
 TEST(ServoTest, HeartbeatLossCutsPowerWithinOnePeriodAndTheArmRests) {

@@ -83,6 +83,16 @@ def arm_xml(key_qpos=None):
     l0 = np.linalg.norm(A[i] - B[i])
     housing_top = B[i] + 0.22 * z
     rod_bottom = A[i] - 0.20 * z
+    # Legs 2 and 3 collide. Leg 1 is drawn only: in the reference geometry its
+    # base U-joint B_1 lies 0.33 m down the tool axis, beyond the port, so the leg
+    # runs inside the body and crosses its own tool shaft 57 mm below the port
+    # (README.md, Layout); a physical leg 1 needs refined geometry.
+    housing_col = rod_col = ""
+    if n != 1:
+      housing_col = f"""
+          <geom class="collision" type="capsule" size="0.016" fromto="{fmt(B[i])} {fmt(housing_top)}"/>"""
+      rod_col = f"""
+            <geom class="collision" type="capsule" size="0.006" fromto="{fmt(rod_bottom)} {fmt(A[i])}"/>"""
     legs_bodies.append(f"""
       <!-- Leg {n}: base U-joint at B_{n} (hinges about x and y of L_{n}), lead-screw
            extension along z of L_{n}; qpos of leg{n} is the U-joint distance l_{n}. -->
@@ -92,11 +102,11 @@ def arm_xml(key_qpos=None):
         <body name="leg{n}_housing">
           <inertial pos="{fmt(B[i] + 0.11 * z)}" mass="0.40" diaginertia="1.7e-3 1.7e-3 5e-5"/>
           <joint name="leg{n}_u2" class="passive" pos="{fmt(B[i])}" axis="{fmt(y)}"/>
-          <geom class="visual" type="capsule" size="0.016" fromto="{fmt(B[i])} {fmt(housing_top)}" material="leg"/>
+          <geom class="visual" type="capsule" size="0.016" fromto="{fmt(B[i])} {fmt(housing_top)}" material="leg"/>{housing_col}
           <body name="leg{n}_rod">
             <inertial pos="{fmt(A[i] - 0.10 * z)}" mass="0.15" diaginertia="5e-4 5e-4 1e-5"/>
             <joint name="leg{n}" class="leg" axis="{fmt(z)}" ref="{l0:.10g}"/>
-            <geom class="visual" type="capsule" size="0.006" fromto="{fmt(rod_bottom)} {fmt(A[i])}" material="rod"/>
+            <geom class="visual" type="capsule" size="0.006" fromto="{fmt(rod_bottom)} {fmt(A[i])}" material="rod"/>{rod_col}
             <site name="leg{n}_top" pos="{fmt(A[i])}" size="0.006"/>
           </body>
         </body>
@@ -155,10 +165,12 @@ def arm_xml(key_qpos=None):
         <geom group="2" contype="0" conaffinity="0" density="0"/>
       </default>
       <default class="collision">
-        <!-- Arm geoms collide with the world (bit 0) and the other arm's (bit 1),
-             not with their own arm: the mechanism's own links overlap at joints. -->
+        <!-- Arm geoms (contype bits 1 and 2) collide with the world (contype bit 0)
+             and with every arm geom (bit 2): the other arm's and their own arm's,
+             except parent and child bodies (MuJoCo's filterparent) and the pairs
+             that touch by design (<contact><exclude>, below). -->
         <!-- Stiff contact (two time steps), as the pad's: MuJoCo mixes both sides. -->
-        <geom group="3" contype="2" conaffinity="1" density="0" condim="3" friction="0.8 0.01 0.001"
+        <geom group="3" contype="6" conaffinity="5" density="0" condim="3" friction="0.8 0.01 0.001"
               solref="0.002 1" solimp="0.99 0.999 0.001"/>
         <default class="jaw">
           <geom condim="4" friction="1.2 0.02 0.001" solref="0.002 1"/>
@@ -230,11 +242,13 @@ def arm_xml(key_qpos=None):
           <inertial pos="0 0 0.15" mass="0.6" diaginertia="5e-3 5e-3 3e-4"/>
           <joint name="t2" class="passive" pos="0 0 0" axis="0 1 0" range="-1.5708 1.5708"/>
           <geom class="visual" type="capsule" size="0.012" fromto="0 0 0 0 0 {D1}" material="frame"/>
+          <geom class="collision" type="capsule" size="0.012" fromto="0 0 0 0 0 {D1}"/>
           <!-- Four-bar, tool side: t3 about y through (0, 0, d1), carries the holder. -->
           <body name="fourbar_tool">
             <inertial pos="{fmt(holder / 2 + np.array([0, 0, D1 / 2]))}" mass="0.5" diaginertia="3e-4 3e-3 3e-3"/>
             <joint name="t3" class="passive" pos="0 0 {D1}" axis="0 1 0" range="-1.5708 1.5708"/>
             <geom class="visual" type="capsule" size="0.01" fromto="0 0 {D1} {fmt(holder)}" material="frame"/>
+            <geom class="collision" type="capsule" size="0.01" fromto="0 0 {D1} {fmt(holder)}"/>
             <!-- Passive U-joint at the tool holder: t4 about x, t5 about y. -->
             <body name="holder_roll">
               <inertial pos="{fmt(holder)}" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
@@ -247,6 +261,7 @@ def arm_xml(key_qpos=None):
                   <inertial pos="{fmt(holder + np.array([0, 0, 0.03]))}" mass="0.45" diaginertia="2e-4 2e-4 1e-4"/>
                   <joint name="gross_rotation" pos="{fmt(wrist)}" axis="0 0 1" range="{GROSS_RANGE[0]:.10g} {GROSS_RANGE[1]:.10g}" damping="0.005" armature="2e-4"/>
                   <geom class="visual" type="cylinder" size="0.025 0.03" pos="{fmt(holder + np.array([0, 0, 0.03]))}" material="tool"/>
+                  <geom class="collision" type="cylinder" size="0.025 0.03" pos="{fmt(holder + np.array([0, 0, 0.03]))}"/>
                   <geom class="visual" type="capsule" size="{TOOL_RADIUS}" fromto="{fmt(holder)} {fmt(wrist + np.array([0, 0, 0.012]))}" material="tool"/>
                   <geom class="collision" type="capsule" size="{TOOL_RADIUS}" fromto="{fmt(holder)} {fmt(wrist + np.array([0, 0, 0.012]))}"/>
                   <body name="wrist_motor1_rotor">
@@ -305,11 +320,25 @@ def arm_xml(key_qpos=None):
             <joint name="b3" class="passive" pos="0 0 {D3}" axis="0 1 0"/>
             <geom class="visual" type="capsule" size="0.01" fromto="0 0 {D3} {fmt(A[0])}" material="frame"/>
             <geom class="visual" type="capsule" size="0.008" fromto="{fmt(A[1])} {fmt(A[2])}" material="frame"/>
+            <geom class="collision" type="capsule" size="0.01" fromto="0 0 {D3} {fmt(A[0])}"/>
+            <geom class="collision" type="capsule" size="0.008" fromto="{fmt(A[1])} {fmt(A[2])}"/>
           </body>
         </body>
       </body>{''.join(legs_bodies)}
     </body>
   </worldbody>
+
+  <!-- Self-collision: only the pairs that touch by design are excluded (parent
+       and child bodies are already, by MuJoCo's filterparent): the tool holder
+       on the four-bar, the wrist's roll link inside the shaft's end, the closed
+       jaws, and the rods of legs 2 and 3 at their top U-joints on the four-bar. -->
+  <contact>
+    <exclude body1="fourbar_tool" body2="tool"/>
+    <exclude body1="tool" body2="wrist_roll_link"/>
+    <exclude body1="jaw_left" body2="jaw_right"/>
+    <exclude body1="leg2_rod" body2="fourbar_leg"/>
+    <exclude body1="leg3_rod" body2="fourbar_leg"/>
+  </contact>
 
   <tendon>
 {chr(10).join(tendons)}
@@ -343,22 +372,75 @@ def arm_xml(key_qpos=None):
 
 
 def port_frame(sign):
+  """X_SF of the left (sign -1) or right (+1) port (src/training_box.cc): the
+  right arm is the left one turned 180 deg about the vertical through the
+  target, so that the arms stand mirrored on opposite sides of the box."""
   p = np.array([sign * 0.2 * math.sin(math.pi / 6), 0.0, 0.2 * math.cos(math.pi / 6)])
   z = p / np.linalg.norm(p)
-  x = np.cross([0, 1.0, 0], z)
+  x = np.cross([0, 1.0, 0], z) if sign < 0 else np.cross(z, [0, 1.0, 0])
   x /= np.linalg.norm(x)
   R = np.column_stack([x, np.cross(z, x), z])
   return R, p
 
 
-def look_at(eye, target, up=(0, 0, 1.0)):
-  """Camera quaternion: the camera looks along its -z, y up."""
+def _look_at_matrix(eye, target, up=(0, 0, 1.0)):
   f = np.asarray(target, float) - np.asarray(eye, float)
   f /= np.linalg.norm(f)
   x = np.cross(f, up)
   x /= np.linalg.norm(x)
   y = np.cross(x, f)
-  return quat_from_matrix(np.column_stack([x, y, -f]))
+  return np.column_stack([x, y, -f])
+
+
+def look_at(eye, target, up=(0, 0, 1.0)):
+  """Camera quaternion: the camera looks along its -z, y up."""
+  return quat_from_matrix(_look_at_matrix(eye, target, up))
+
+
+# The laparoscope: a 10 mm, 30 deg angled scope through its own port in the box
+# top, in front of the tools' ports (thesis 3.3.1: stationary, the target at the
+# centre of the field of view). Its shaft is LAP_SHAFT_TILT from vertical, leaning
+# away from the surgeon (+y); the optics look LAP_ANGLE further from vertical, so
+# the view meets the target 50 deg below the horizontal from LAP_DISTANCE. Box
+# top at BOX_TOP (the ports' height).
+BOX_TOP = 0.2 * math.cos(math.pi / 6)
+LAP_ANGLE = 30 * DEG
+LAP_SHAFT_TILT = 10 * DEG
+LAP_DISTANCE = 0.14
+LAP_RADIUS = 0.005
+LAP_OUTSIDE = 0.15  # shaft length above the port
+
+
+def laparoscope_frame():
+  """(tip, port, R_W,lap): the scope's body frame sits at its port, z out of the
+  box along the shaft (as F for the tools); the tip is inside the box."""
+  elevation = math.pi / 2 - LAP_SHAFT_TILT - LAP_ANGLE  # of the view, below horizontal
+  tip = LAP_DISTANCE * np.array([0.0, -math.cos(elevation), math.sin(elevation)])
+  into = np.array([0.0, math.sin(LAP_SHAFT_TILT), -math.cos(LAP_SHAFT_TILT)])  # shaft, inwards
+  depth = (BOX_TOP - tip[2]) / -into[2]
+  port = tip - depth * into
+  z = -into
+  x = np.array([1.0, 0, 0])
+  return tip, port, np.column_stack([x, np.cross(z, x), z]), depth
+
+
+def laparoscope_xml():
+  tip, port, R, depth = laparoscope_frame()
+  # Camera orientation in the scope's body frame (the camera looks along -z).
+  q_cam = quat_from_matrix(R.T @ _look_at_matrix(tip, [0, 0, 0]))
+  return f"""    <!-- 30 deg laparoscope through its own port (README.md, Layout): shaft
+         {LAP_SHAFT_TILT / DEG:g} deg from vertical, {depth * 1e3:.0f} mm of it inside the box; the camera at
+         its tip looks {LAP_ANGLE / DEG:g} deg off the shaft, at the target, from {LAP_DISTANCE * 1e3:g} mm. -->
+    <body name="laparoscope" pos="{fmt(port)}" quat="{fmt(quat_from_matrix(R))}">
+      <site name="laparoscope_port" pos="0 0 0" size="0.004" group="1" rgba="0 0.6 1 1"/>
+      <geom name="laparoscope_port_ring" type="cylinder" size="0.009 0.003" contype="0" conaffinity="0"
+            group="1" rgba="0.35 0.35 0.38 1"/>
+      <geom name="laparoscope_shaft" class="box" type="capsule" size="{LAP_RADIUS}"
+            fromto="0 0 {LAP_OUTSIDE:.10g} 0 0 {-depth:.10g}" rgba="0.2 0.2 0.22 1"/>
+      <site name="laparoscope_tip" pos="0 0 {-depth:.10g}" size="0.002" group="1" rgba="0 0.6 1 1"/>
+      <camera name="laparoscope" pos="0 0 {-depth:.10g}" quat="{fmt(q_cam)}" fovy="70"/>
+    </body>
+"""
 
 
 def target_rotation(target):
@@ -460,7 +542,7 @@ def scene_xml(target, key_qpos=None, pad=True):
   # on the upper side of tilted ones (the lower side is inside the box floor).
   needle_side = 0.02 if target in (1, 2) else -0.02
   needle_pos = R @ np.array([0.0, needle_side, 0.0006])
-  eye_lap = np.array([0.0, -0.16, 0.13])
+  lap = laparoscope_xml()
   eye_over = np.array([0.35, -0.55, 0.40])
   pad_block = pad_xml(R) if pad else ""
   key = ""
@@ -531,8 +613,7 @@ def scene_xml(target, key_qpos=None, pad=True):
       <freejoint name="needle"/>
 {chr(10).join(segs)}
     </body>
-    <camera name="laparoscope" pos="{fmt(eye_lap)}" quat="{fmt(look_at(eye_lap, [0, 0, 0]))}" fovy="70"/>
-    <camera name="overview" pos="{fmt(eye_over)}" quat="{fmt(look_at(eye_over, [0, 0, 0.03]))}" fovy="45"/>
+{lap}    <camera name="overview" pos="{fmt(eye_over)}" quat="{fmt(look_at(eye_over, [0, 0, 0.03]))}" fovy="45"/>
 {chr(10).join(arms)}
   </worldbody>{key}
 </mujoco>
