@@ -5,6 +5,8 @@
 // ratio of the bimanual scene's measured in the same run.
 //
 //   build/bench/twin_bench [SCENE.xml ...]   (extra scenes, relative to mjcf/rtw/, profiled too)
+#include <time.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -74,24 +76,37 @@ mjtNum NowSeconds() {
       .count();
 }
 
-// Steps the scene `steps` times with MuJoCo's timers on; prints steps/s and the
-// mean time of each stage per step (us). Returns steps/s.
+// CPU time of this thread (s): on a shared machine the wall clock counts the
+// time other processes held the core.
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Steps the scene `steps` times with MuJoCo's timers on; prints steps/s (wall
+// and thread CPU time) and the mean time of each stage per step (us, wall).
+// Returns steps per CPU second.
 double Profile(const std::string& file, int steps) {
   Runner r(file);
   for (int k = 0; k < 200; ++k) r.loop->Step();  // past the start
   mjcb_time = NowSeconds;
   for (int i = 0; i < mjNTIMER; ++i) r.d->timer[i] = mjTimerStat{};
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = ThreadCpuSeconds();
   for (int k = 0; k < steps; ++k) r.loop->Step();
+  const double cpu = ThreadCpuSeconds() - c0;
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   mjcb_time = nullptr;
   const char* names[mjNTIMER] = {"step", "forward", "inverse", "position", "velocity",
                                  "actuation", "constraint", "advance", "pos_kinematics",
                                  "pos_inertia", "pos_collision", "pos_make", "pos_project",
                                  "col_broadphase", "col_narrowphase"};
-  std::printf("\n%s: nv %ld, nflexvert %ld, ncon %d, %.0f steps/s (servo included); per step:\n",
-              file.c_str(), static_cast<long>(r.m->nv), static_cast<long>(r.m->nflexvert),
-              static_cast<int>(r.d->ncon), steps / wall);
+  std::printf(
+      "\n%s: nv %ld, nflexvert %ld, ncon %d, %.0f steps/s wall, %.0f steps per CPU second "
+      "(servo included); per step (wall):\n",
+      file.c_str(), static_cast<long>(r.m->nv), static_cast<long>(r.m->nflexvert),
+      static_cast<int>(r.d->ncon), steps / wall, steps / cpu);
   const auto us = [&](int i) { return 1e6 * r.d->timer[i].duration / steps; };
   for (int i = 0; i < mjNTIMER; ++i) {
     if (r.d->timer[i].number == 0) continue;
@@ -107,7 +122,7 @@ double Profile(const std::string& file, int steps) {
                                     us(mjTIMER_POS_INERTIA) - us(mjTIMER_POS_COLLISION) -
                                     us(mjTIMER_POS_MAKE) - us(mjTIMER_POS_PROJECT));
   std::printf("  %-16s %8.1f us  (wall per step, servo included)\n", "total", 1e6 * wall / steps);
-  return steps / wall;
+  return steps / cpu;
 }
 
 void BM_StepArm(benchmark::State& s) { StepScene(s, "rtw_arm.xml"); }
@@ -129,15 +144,17 @@ int main(int argc, char** argv) {
   const double arm = rtw::twin::Profile("rtw_arm.xml", 20000);
   const double both = rtw::twin::Profile("scene_bimanual.xml", 5000);
   const double pad = rtw::twin::Profile("scene_training_box.xml", 2000);
-  std::printf("\nratios (same run): pad scene / bimanual %.3f, arm / bimanual %.2f\n",
+  std::printf("\nratios (same run, CPU time): pad scene / bimanual %.3f, arm / bimanual %.2f\n",
               pad / both, arm / both);
-  std::printf("targets: pad scene >= 2000 steps/s (%.0f here), arm >= 50000 steps/s (%.0f here)\n",
+  std::printf(
+      "targets: pad scene >= 2000 steps/s (%.0f per CPU second here), arm >= 50000 steps/s (%.0f "
+      "here)\n",
               pad, arm);
   // Further scenes named on the command line (paths relative to mjcf/rtw/),
   // e.g. an older pad, profiled in the same run.
   for (int i = 1; i < argc; ++i) {
     const double other = rtw::twin::Profile(argv[i], 2000);
-    std::printf("ratio (same run): %s / bimanual %.3f\n", argv[i], other / both);
+    std::printf("ratio (same run, CPU time): %s / bimanual %.3f\n", argv[i], other / both);
   }
   return 0;
 }
