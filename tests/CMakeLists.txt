@@ -124,6 +124,14 @@ add_test(NAME install.consumer
                  "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
 set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
 
+# The checked-in MJCF is the generator's output (mjcf/rtw/tools/generate.py
+# --check regenerates every file into a temporary folder and diffs).
+add_test(NAME mjcf.generated
+         COMMAND "${PROJECT_SOURCE_DIR}/.venv/bin/python"
+                 "${PROJECT_SOURCE_DIR}/mjcf/rtw/tools/generate.py" --check)
+set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
 # The Python package (python/, tests/python/): one CTest test per pytest file,
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)

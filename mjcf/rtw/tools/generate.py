@@ -698,5 +698,55 @@ def main():
   write(path, scene_xml(1, key_qpos=scene_home(mujoco, model, arm, arm_home), pad=False))
 
 
+def check():
+  """--check: regenerate every model file (this script's and
+  generate_palpation.py's) into a temporary folder and compare each with the
+  checked-in one. Exit 1 with a diff when any differs or is missing."""
+  import contextlib
+  import difflib
+  import io
+  import tempfile
+  global OUT
+  sys.path.insert(0, HERE)
+  import generate_palpation as gp
+  real = OUT
+  bad = 0
+  with tempfile.TemporaryDirectory() as tmp:
+    OUT = gp.OUT = gp.g.OUT = tmp
+    try:
+      with contextlib.redirect_stdout(io.StringIO()):
+        main()
+        gp.main()
+    finally:
+      OUT = gp.OUT = gp.g.OUT = real
+    for name in sorted(os.listdir(tmp)):
+      with open(os.path.join(tmp, name)) as f:
+        fresh = f.read()
+      path = os.path.join(real, name)
+      if not os.path.exists(path):
+        print(f"mjcf/rtw/{name}: missing (the generator writes it)")
+        bad += 1
+        continue
+      with open(path) as f:
+        old = f.read()
+      if old == fresh:
+        print(f"mjcf/rtw/{name}: up to date")
+        continue
+      bad += 1
+      diff = list(difflib.unified_diff(old.splitlines(), fresh.splitlines(),
+                                       f"mjcf/rtw/{name} (checked in)",
+                                       f"mjcf/rtw/{name} (generated)", lineterm="", n=1))
+      print("\n".join(diff[:40] + ([f"... {len(diff) - 40} more diff lines"] if len(diff) > 40 else [])))
+  if bad:
+    print(f"{bad} file(s) differ from the generator's output: run "
+          "mjcf/rtw/tools/generate.py and generate_palpation.py and commit the result")
+    return 1
+  return 0
+
+
 if __name__ == "__main__":
+  if sys.argv[1:] == ["--check"]:
+    sys.exit(check())
+  if sys.argv[1:]:
+    sys.exit("usage: generate.py [--check]")
   sys.exit(main())
