@@ -1,6 +1,7 @@
 # rtw::teleop: the 1-DOF two-port of thesis chapter 4 (docs/teleop.md):
 # PERR/KFF/P+FF measures, design search, alpha-curve, Kalman sensor comparison.
 add_library(rtw_teleop
+  bilateral.cc
   design.cc
   kalman_compare.cc
   model.cc
@@ -10,4 +11,4 @@ target_include_directories(rtw_teleop PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 find_package(Threads REQUIRED)
 target_link_libraries(rtw_teleop PUBLIC rtw::control rtw::core nlohmann_json::nlohmann_json Threads::Threads
-                      PRIVATE rtw_warnings)
+                      PRIVATE fmt::fmt rtw_warnings)

@@ -98,7 +98,7 @@ foreach(t state_space transfer_function norms lyapunov balanced_truncation discr
 endforeach()
 
 # rtw::teleop (teleop/): two-port, measures, model files, design, Kalman.
-foreach(t two_port model kalman_compare design)
+foreach(t two_port model kalman_compare design bilateral)
   rtw_test(teleop ${t} rtw::teleop)
 endforeach()
 rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
