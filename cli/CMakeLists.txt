@@ -11,6 +11,7 @@ add_library(rtw_cli
   progress.cc
   replay_commands.cc
   teleop_commands.cc
+  teleop_run_commands.cc
   twin_commands.cc)
 add_library(rtw::cli ALIAS rtw_cli)
 target_include_directories(rtw_cli PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"

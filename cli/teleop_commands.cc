@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
+#include "cli/teleop_run_commands.h"
 #include "control/state_space.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
@@ -357,6 +358,8 @@ void AddTeleopCommands(CLI::App* app) {
   k->add_option("--out", ka->out, "Output folder")->required();
   k->add_flag("--no-plots", ka->common.no_plots, "Do not run scripts/plot_teleop.py");
   k->callback([ka] { RunKalman(*ka); });
+
+  AddTeleopRunCommands(group);
 }
 
 }  // namespace rtw::cli

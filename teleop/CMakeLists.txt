@@ -5,10 +5,11 @@ add_library(rtw_teleop
   design.cc
   kalman_compare.cc
   model.cc
+  palpation_trial.cc
   two_port.cc)
 add_library(rtw::teleop ALIAS rtw_teleop)
 target_include_directories(rtw_teleop PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 find_package(Threads REQUIRED)
-target_link_libraries(rtw_teleop PUBLIC rtw::control rtw::core nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(rtw_teleop PUBLIC rtw::control rtw::core rtw::twin nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE fmt::fmt rtw_warnings)

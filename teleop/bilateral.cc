@@ -251,7 +251,7 @@ OperatorPhase Operator::Phase(double t) const {
   return OperatorPhase::kLift;
 }
 
-Vec3 Operator::IntentForce(double t, const Vec3& felt_force) {
+Vec3 Operator::IntentForce(double t, const Vec3& felt_force, const std::optional<Vec3>& seen) {
   const double dt = first_ ? 0.0 : t - last_t_;
   last_t_ = t;
   const OperatorPhase ph = Phase(t);
@@ -280,6 +280,14 @@ Vec3 Operator::IntentForce(double t, const Vec3& felt_force) {
     const Vec3 end = plan_.scan_to + depth_offset_ * down;
     x = MinJerk(end, end + opt_.lift_height * down, (t - opt_.t_lift) / std::max(1e-3, opt_.duration - opt_.t_lift));
   }
+  // Visual correction of the plan by the seen probe position.
+  if (seen && dt > 0.0) {
+    const Vec3 err = x - *seen;
+    const int axes = ph == OperatorPhase::kFree ? 3 : 2;
+    for (int i = 0; i < axes; ++i) visual_[i] += opt_.visual_gain * err[i] * dt;
+    for (int i = 0; i < 3; ++i) visual_[i] = std::clamp(visual_[i], -30.0, 30.0);
+  }
+  x += visual_;
   // Tremor (a displacement at 8-12 Hz) and low-passed force noise.
   for (int i = 0; i < 3; ++i) {
     x[i] += opt_.tremor_amplitude * std::sin(2.0 * std::numbers::pi * tremor_hz_ * t + tremor_phase_[i]);

@@ -282,12 +282,17 @@ class Bilateral {
 //                             felt force, gain force_gain) plus a palpation
 //                             oscillation of the depth;
 //   lift     [t_lift, end]:   up by lift_height.
+// A visual loop corrects the plan by the error of the seen probe.
 struct OperatorOptions {
   double k_hop = 1.51, tau_hop = 0.0219;  // N/mm, s (4.49 nominal)
-  double target_force = 0.5;              // N, normal push during the scan
+  double target_force = 1.0;              // N, normal push during the scan
   double force_gain = 8.0;                // mm/(N s)
   double palpation_amplitude = 0.8;       // mm, depth oscillation
-  double palpation_hz = 1.5;
+  double palpation_hz = 2.0;
+  // Visual correction (the operator watches the probe): an integral of the
+  // error between the planned and the seen probe position, 1/s; on every
+  // axis in free space, on the lateral ones (x, y) in contact phases.
+  double visual_gain = 1.5;
   double tremor_amplitude = 0.03;  // mm, physiological tremor, 8-12 Hz
   double noise_sd = 0.01;          // N, low-passed (5 Hz) force noise
   double t_free = 2.0, t_scan = 3.0, t_lift = 9.5, duration = 10.0;
@@ -303,8 +308,9 @@ class Operator {
  public:
   Operator(const OperatorOptions& opt, const ScanPlan& plan, std::uint64_t seed);
   // F_h* for the period at t; `felt_force` is F_h of the last period (the
-  // force the hand pushes on the device; its -z part is the push).
-  Vec3 IntentForce(double t, const Vec3& felt_force);
+  // force the hand pushes on the device; its -z part is the push); `seen`
+  // the probe's position mapped to the master frame (mm), when seen.
+  Vec3 IntentForce(double t, const Vec3& felt_force, const std::optional<Vec3>& seen = std::nullopt);
   OperatorPhase Phase(double t) const;
   const Vec3& intent_position() const { return x_int_; }
   const OperatorOptions& options() const { return opt_; }
@@ -317,6 +323,7 @@ class Operator {
   double tremor_hz_, tremor_phase_[3];
   Vec3 noise_ = Vec3::Zero();
   double depth_offset_ = 0.0;  // mm, the force loop's state
+  Vec3 visual_ = Vec3::Zero();  // mm, the visual correction's state
   double last_t_ = 0.0;
   Vec3 x_int_ = Vec3::Zero(), last_x_int_ = Vec3::Zero();
   bool first_ = true;

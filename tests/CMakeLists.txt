@@ -101,6 +101,8 @@ endforeach()
 foreach(t two_port model kalman_compare design bilateral)
   rtw_test(teleop ${t} rtw::teleop)
 endforeach()
+# Short palpation trials on the MuJoCo scene (issue 11).
+rtw_test(teleop palpation_trial rtw::teleop rtw::twin)
 rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
 add_dependencies(cli_teleop_commands_test rtwin)
 # haptics/ (docs/haptics.md)

@@ -98,5 +98,105 @@ TEST(TeleopCliTest, DesignWritesJsonTableAndPlots) {
   EXPECT_TRUE(fs::exists(out + "/bode_kff.png"));
 }
 
+// ---- teleop run / compare (the palpation experiment) --------------------
+
+TEST(TeleopRunCliTest, BadInputExitsTwoAndWritesNothing) {
+  const std::string out = testing::TempPath("teleop_run_bad_out");
+  fs::remove_all(out);
+  const std::string kff_only = testing::WriteTemp(
+      "teleop_gains_kff.json",
+      R"({"model": "x", "designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 0.2, "kd": 0.003, "kf": 0.7}}}})");
+  const std::string one_perr = testing::WriteTemp(
+      "teleop_gains_perr.json", R"({"arch": "perr", "alpha": 0, "gains": {"kp": 0.2, "kd": 0.003, "kf": 0.7}})");
+  const std::string negative = testing::WriteTemp(
+      "teleop_gains_neg.json", R"({"arch": "perr", "alpha": 0, "gains": {"kp": -0.2, "kd": 0.003, "kf": 0.7}})");
+  const std::string broken = testing::WriteTemp("teleop_gains_broken.json", "{\"arch\": ");
+  struct Case {
+    std::string args, expect;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"teleop run --controller pid --out " + out, "--controller"},
+           {"teleop run --controller perr --sample 9 --out " + out, "--sample"},
+           {"teleop run --controller perr --delay-ms -1 --out " + out, "--delay-ms"},
+           {"teleop run --controller perr --delay-ms nan --out " + out, "--delay-ms"},
+           {"teleop run --controller perr --loss 1 --out " + out, "--loss"},
+           {"teleop run --controller perr --k-hop 5 --out " + out, "--k-hop"},
+           {"teleop run --controller perr --gains " + kff_only + " --out " + out, "wrong architecture"},
+           {"teleop run --controller kff --gains " + one_perr + " --out " + out, "does not match"},
+           {"teleop run --controller perr --gains " + negative + " --out " + out, "gains"},
+           {"teleop run --controller perr --gains " + broken + " --out " + out, "teleop_gains_broken.json"},
+           {"teleop run --controller perr --gains /nonexistent/g.json --out " + out, "g.json"},
+           {"teleop run --controller probe --gains " + one_perr + " --out " + out, "--gains"},
+           {"teleop compare --controllers perr,foo --out " + out, "--controllers"},
+           {"teleop compare --samples 8,11 --out " + out, "--samples"},
+           {"teleop compare --trials 0 --out " + out, "--trials"},
+           {"teleop compare --delay-ms -5 --out " + out, "--delay-ms"},
+       }) {
+    const RunResult r = Rtwin(c.args);
+    EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.args;
+  }
+}
+
+TEST(TeleopRunCliTest, ShortTrialWritesCsvAndReport) {
+  const std::string out = testing::TempPath("teleop_run_out");
+  fs::remove_all(out);
+  const RunResult r = Rtwin("teleop run --controller pff --sample 10 --duration 2 --no-plots --seed 3 --out " + out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::ifstream f(out + "/report.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["controller"], "pff");
+  EXPECT_EQ(j["sample_depth_mm"], 10);
+  EXPECT_TRUE(j["stable"].get<bool>()) << j.dump(2);
+  EXPECT_TRUE(j["complete"].get<bool>()) << j.dump(2);
+  EXPECT_NEAR(j["simulated_s"].get<double>(), 2.0, 2e-3);
+  for (const char* k : {"free_space_tracking_mm", "force_tracking", "stiffness_N_per_mm", "oscillation_energy_mm2_per_s",
+                        "rod_side", "answer", "correct", "gains"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  std::ifstream csv(out + "/trial.csv");
+  std::string line;
+  int rows = 0;
+  bool units = false;
+  while (std::getline(csv, line)) {
+    if (line.rfind("# units", 0) == 0) units = true;
+    if (!line.empty() && line[0] != '#') ++rows;
+  }
+  EXPECT_TRUE(units);
+  EXPECT_EQ(rows, 1 + 2000);  // header + one row per 1 ms period
+}
+
+TEST(TeleopRunCliTest, CompareIsReproducible) {
+  std::string reports[2];
+  for (int k = 0; k < 2; ++k) {
+    const std::string out = testing::TempPath("teleop_compare_out" + std::to_string(k));
+    fs::remove_all(out);
+    const RunResult r = Rtwin("teleop compare --controllers probe,perr --samples 8,14 --trials 1 --duration 1.5 "
+                              "--jobs 2 --no-plots --seed 5 --out " + out);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("percent correct"), std::string::npos) << r.out;
+    std::ifstream f(out + "/report.json");
+    const nlohmann::json j = nlohmann::json::parse(f);
+    for (const char* c : {"probe", "perr"}) {
+      for (const char* d : {"8", "14"}) {
+        const auto& s = j["controllers"][c]["samples"][d];
+        EXPECT_EQ(s["trials"], 1) << c << d;
+        EXPECT_GE(s["percent_correct"].get<double>(), 0.0);
+      }
+      for (const auto& run : j["controllers"][c]["runs"]) EXPECT_TRUE(run.contains("stable"));
+    }
+    nlohmann::json runs = {j["controllers"]["probe"]["runs"], j["controllers"]["perr"]["runs"]};
+    for (auto& rs : runs) {
+      for (auto& run : rs) {
+        run.erase("wall_s");
+        run.erase("cpu_s");
+      }
+    }
+    reports[k] = runs.dump();
+  }
+  EXPECT_EQ(reports[0], reports[1]);
+}
+
 }  // namespace
 }  // namespace rtw

@@ -1,0 +1,259 @@
+#include "teleop/palpation_trial.h"
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <numbers>
+
+#include "twin/model.h"
+
+namespace rtw::teleop {
+namespace {
+
+constexpr double kMm = 1e3;  // mm per m
+
+std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) {
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (salt + 1);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// The plan of the operator in the master frame (mm, origin at the probe's
+// start, world axes): a free-space excursion, then the scan line on the gel.
+ScanPlan MakePlan(const twin::GelGeometry& g, const Vec3& tip0_W, const TrialOptions& opt, int direction,
+                  const Clutch& clutch) {
+  const Vec3 up(0.0, 0.0, 1.0);
+  const Vec3 surface = g.p_WoGel_W;
+  const Vec3 from_W = surface - direction * opt.scan_half_length * g.long_axis_W;
+  const Vec3 to_W = surface + direction * opt.scan_half_length * g.long_axis_W;
+  const Vec3 side = up.cross(g.long_axis_W).normalized();
+  const Vec3 above_W = from_W + 0.010 * up;
+  const Vec3 way_W = 0.5 * (tip0_W + above_W) + 0.015 * side + 0.008 * up;
+  auto m = [&](const Vec3& p) { return clutch.ToMaster(kMm * p); };
+  return ScanPlan{m(tip0_W), m(way_W), m(above_W), m(from_W), m(to_W)};
+}
+
+}  // namespace
+
+nlohmann::json MetricsJson(const TrialMetrics& m) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json j;
+  j["stable"] = m.stable;
+  j["complete"] = m.complete;
+  if (!m.stop_reason.empty()) j["stop_reason"] = m.stop_reason;
+  j["simulated_s"] = m.simulated;
+  j["free_space_tracking_mm"] = {{"rms", num(m.free_rms_mm)}, {"max", num(m.free_max_mm)}};
+  j["force_tracking"] = {{"rms_error_N", num(m.force_rms_error)},
+                         {"felt_over_environment", num(m.force_ratio)},
+                         {"mean_push_N", num(m.mean_push)}};
+  j["stiffness_N_per_mm"] = {
+      {"felt", {{"minus", num(m.felt_stiffness[0])}, {"plus", num(m.felt_stiffness[1])}}},
+      {"true", {{"minus", num(m.true_stiffness[0])}, {"plus", num(m.true_stiffness[1])}}},
+      {"samples", {{"minus", m.samples_per_half[0]}, {"plus", m.samples_per_half[1]}}}};
+  j["oscillation_energy_mm2_per_s"] = num(m.oscillation_energy);
+  j["rod_side"] = m.rod_side;
+  j["answer"] = m.answer;
+  j["correct"] = m.correct;
+  j["unreachable_periods"] = m.unreachable_periods;
+  return j;
+}
+
+PalpationTrialController::PalpationTrialController(const twin::PalpationScene& scene, const Model& model,
+                                                   const TrialOptions& opt, const mjData* start_data,
+                                                   bool record)
+    : scene_(scene),
+      opt_(opt),
+      gel_(scene.gel),
+      slave_(scene),
+      bilateral_(model, opt.controller, opt.gains, opt.bilateral, Mix(opt.seed, 1)),
+      sensor_(opt.sensor, Mix(opt.seed, 2)),
+      clutch_(opt.scale),
+      record_(record) {
+  const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, start_data);
+  // Master frame origin at the start: engage the clutch there.
+  clutch_.Engage(Vec3::Zero(), kMm * tip0);
+  int direction = opt.scan_direction;
+  if (direction == 0) direction = (Mix(opt.seed, 3) & 1) ? +1 : -1;
+  operator_.emplace(opt.op, MakePlan(gel_, tip0, opt, direction, clutch_), Mix(opt.seed, 4));
+  bilateral_.Reset(Vec3::Zero());
+  if (record_) samples_.reserve(static_cast<std::size_t>(opt.op.duration * 1000.0) + 2);
+  scan_.reserve(static_cast<std::size_t>((opt.op.t_lift - opt.op.t_scan) * 1000.0) + 2);
+}
+
+void PalpationTrialController::Update(const mjModel* model, const mjData* data, double t,
+                                      std::span<twin::ServoTarget> targets) {
+  const Vec3 tip = twin::ProbeTipPosition(scene_.probe, data);
+  const Vec3 fe = twin::ProbeForce(model, scene_.probe, data);
+  const Vec3 fs = sensor_.Update(t, fe);
+  const OperatorPhase phase = operator_->Phase(t);
+  const Vec3 intent = operator_->IntentForce(t, last_hand_force_, clutch_.ToMaster(kMm * tip));
+  const Vec3 master_W = clutch_.ToSlave(bilateral_.master_position()) / kMm;
+  const Vec3 command_prev_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
+  bilateral_.Step(t, intent, fe, fs);
+  last_hand_force_ = bilateral_.hand_force();
+  const Vec3 command_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
+  if (slave_.Command(model, data, command_W, targets) != Status::kOk) ++unreachable_;
+
+  const bool contact = fe.norm() > 0.02;
+  const double dt = have_tip_ ? t - last_t_ : 0.0;
+  // Free-space tracking: the probe against the master's command.
+  if (phase == OperatorPhase::kFree && !contact) {
+    const double e = kMm * (tip - master_W).norm();
+    free_sq_ += e * e;
+    free_max_ = std::max(free_max_, e);
+    ++free_n_;
+  }
+  if (phase == OperatorPhase::kScan && contact) {
+    const double push = -last_hand_force_.z();
+    force_sq_ += (push - fe.z()) * (push - fe.z());
+    push_sum_ += push;
+    env_sum_ += fe.z();
+    ++force_n_;
+  }
+  if (phase == OperatorPhase::kScan) {
+    scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral_.master_position().z(),
+                     -last_hand_force_.z(), -kMm * tip.z(), fe.z(), contact});
+  }
+  // Oscillation: the tip velocity above ~15 Hz (velocity minus its low-pass).
+  if (have_tip_ && dt > 0.0) {
+    const Vec3 v = kMm * (tip - last_tip_) / dt;
+    const double a = std::exp(-2.0 * std::numbers::pi * 15.0 * dt);
+    v_lp_ = a * v_lp_ + (1.0 - a) * v;
+    osc_ += (v - v_lp_).squaredNorm() * dt;
+  }
+  last_tip_ = tip;
+  last_t_ = t;
+  have_tip_ = true;
+
+  if (failure_.empty()) {
+    if ((tip - command_prev_W).norm() > opt_.max_tracking_error) {
+      failure_ = "unstable: the probe is more than " + std::to_string(kMm * opt_.max_tracking_error) +
+                 " mm from its command at t = " + std::to_string(t) + " s";
+    } else if (fe.norm() > opt_.max_force || last_hand_force_.norm() > opt_.max_force) {
+      failure_ = "unstable: force beyond " + std::to_string(opt_.max_force) + " N at t = " + std::to_string(t) + " s";
+    } else if (!bilateral_.master_position().allFinite() || bilateral_.master_position().norm() > 500.0) {
+      failure_ = "unstable: the master diverged at t = " + std::to_string(t) + " s";
+    }
+  }
+  if (record_) {
+    samples_.push_back({t, phase, master_W, command_W, tip, last_hand_force_, fe, fs, contact});
+  }
+}
+
+TrialMetrics PalpationTrialController::Metrics() const {
+  TrialMetrics m;
+  m.free_rms_mm = free_n_ ? std::sqrt(free_sq_ / free_n_) : NAN;
+  m.free_max_mm = free_n_ ? free_max_ : NAN;
+  m.force_rms_error = force_n_ ? std::sqrt(force_sq_ / force_n_) : NAN;
+  m.force_ratio = force_n_ && env_sum_ != 0.0 ? push_sum_ / env_sum_ : NAN;
+  m.mean_push = force_n_ ? push_sum_ / force_n_ : NAN;
+  // Residuals about a centred moving average over one palpation period.
+  const int n = static_cast<int>(scan_.size());
+  const int half_window = std::max(1, static_cast<int>(0.5 / (opt_.op.palpation_hz * 1e-3)));
+  std::vector<double> c[4];
+  for (auto& v : c) v.assign(n + 1, 0.0);
+  for (int i = 0; i < n; ++i) {
+    c[0][i + 1] = c[0][i] + scan_[i].felt_depth;
+    c[1][i + 1] = c[1][i] + scan_[i].push;
+    c[2][i + 1] = c[2][i] + scan_[i].tip_depth;
+    c[3][i + 1] = c[3][i] + scan_[i].env;
+  }
+  // Local stiffness over each palpation cycle (a window of one period of
+  // in-contact samples on one half); a half's stiffness is its stiffest cycle.
+  std::vector<double> fx, ff, tx, tf;
+  int window_half = -1;
+  const std::size_t window = static_cast<std::size_t>(2 * half_window);
+  for (int h = 0; h < 2; ++h) m.felt_stiffness[h] = m.true_stiffness[h] = NAN;
+  auto flush = [&] {
+    if (window_half >= 0 && fx.size() >= window * 3 / 4) {
+      const double kf = Slope(fx, ff), kt = Slope(tx, tf);
+      double& mf = m.felt_stiffness[window_half];
+      double& mt = m.true_stiffness[window_half];
+      if (!(mf >= kf)) mf = kf;
+      if (!(mt >= kt)) mt = kt;
+    }
+    fx.clear();
+    ff.clear();
+    tx.clear();
+    tf.clear();
+  };
+  for (int i = half_window; i + half_window < n; ++i) {
+    const ScanSample& s = scan_[i];
+    const int h = s.u > 0 ? 1 : 0;
+    if (!s.contact || std::abs(s.u) < 0.005 || h != window_half || fx.size() >= window) {
+      flush();
+      window_half = (!s.contact || std::abs(s.u) < 0.005) ? -1 : h;
+      if (window_half < 0) continue;
+    }
+    const double w = 2.0 * half_window + 1.0;
+    auto mean = [&](int k) { return (c[k][i + half_window + 1] - c[k][i - half_window]) / w; };
+    fx.push_back(s.felt_depth - mean(0));
+    ff.push_back(s.push - mean(1));
+    tx.push_back(s.tip_depth - mean(2));
+    tf.push_back(s.env - mean(3));
+    ++m.samples_per_half[h];
+  }
+  flush();
+  m.oscillation_energy = osc_;
+  m.rod_side = gel_.rod_side;
+  m.unreachable_periods = unreachable_;
+  return m;
+}
+
+TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
+                              bool record) {
+  const auto w0 = std::chrono::steady_clock::now();
+  const double c0 = CpuSeconds();
+  twin::InstallWarningHandler();
+  const mjModel* model_ptr = scene.model.get();
+  twin::DataPtr data = twin::MakeData(model_ptr);
+  TrialResult r;
+  std::string stop;
+  bool stable = true;
+  double simulated = 0.0;
+  std::optional<PalpationTrialController> ctrl;
+  twin::ResetPalpation(scene, data.get());
+  ctrl.emplace(scene, model, opt, data.get(), record);
+  twin::SteppingLoop loop(model_ptr, data.get(), {scene.arm}, &*ctrl);
+  loop.StartHere();
+  const int steps = static_cast<int>(std::round(opt.op.duration / model_ptr->opt.timestep));
+  try {
+    for (int k = 0; k < steps; ++k) {
+      loop.Step();
+      if (!ctrl->failure().empty()) {
+        stable = false;
+        stop = ctrl->failure();
+        break;
+      }
+    }
+  } catch (const twin::SimulationError& e) {
+    stable = false;
+    stop = std::string("MuJoCo: ") + e.what();
+  }
+  simulated = loop.time();
+  twin::TakeWarningMessages();
+  r.metrics = ctrl->Metrics();
+  r.metrics.stable = stable;
+  r.metrics.complete = stop.empty();
+  r.metrics.stop_reason = stop;
+  r.metrics.simulated = simulated;
+  if (stable && stop.empty()) {
+    const int answer = ObserverAnswer(opt.observer, r.metrics.felt_stiffness[0], r.metrics.felt_stiffness[1],
+                                      Mix(opt.seed, 5));
+    r.metrics.answer = answer;
+    r.metrics.correct = answer == r.metrics.rod_side;
+  }
+  if (record) r.samples = ctrl->samples();
+  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+  r.cpu_seconds = CpuSeconds() - c0;
+  return r;
+}
+
+}  // namespace rtw::teleop

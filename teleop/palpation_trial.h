@@ -1,0 +1,142 @@
+// One palpation trial of thesis 4.6 in the twin (rtw::teleop; docs/teleop.md,
+// "Teleoperation in the twin"): the operator, master, channel and bilateral
+// controller of teleop/bilateral.h drive the RTW slave with the probe tool
+// through twin::CartesianSlave, the slave's force comes from the MuJoCo
+// force sensor through the sensor signal model, everything at 1 kHz on
+// twin::SteppingLoop. Metrics per run and the model observer's answer.
+#ifndef RTW_TELEOP_PALPATION_TRIAL_H_
+#define RTW_TELEOP_PALPATION_TRIAL_H_
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+#include <nlohmann/json.hpp>
+
+#include "teleop/bilateral.h"
+#include "teleop/model.h"
+#include "twin/palpation.h"
+#include "twin/stepping_loop.h"
+
+namespace rtw::teleop {
+
+struct TrialOptions {
+  ControllerKind controller = ControllerKind::kPff;
+  Gains gains;  // ignored for kProbe
+  BilateralOptions bilateral;
+  OperatorOptions op;
+  ForceSensorOptions sensor;
+  ObserverOptions observer;
+  double scale = 1.0;  // slave mm per master mm
+  std::uint64_t seed = 1;
+  // Scan direction along the gel's long axis: +1, -1, or 0 (seeded random,
+  // so that the start transient favours neither half).
+  int scan_direction = 0;
+  double scan_half_length = 0.045;  // m, from the gel centre
+  // The run is stopped as unstable when the probe is this far from its
+  // command (m) or a force exceeds max_force (N).
+  double max_tracking_error = 0.03, max_force = 40.0;
+};
+
+// One control period, SI (m, N) in the world frame except where named.
+struct TrialSample {
+  double t = 0;
+  OperatorPhase phase = OperatorPhase::kFree;
+  Vec3 master = Vec3::Zero();   // x_m mapped to the slave world (m)
+  Vec3 command = Vec3::Zero();  // probe-tip command (m)
+  Vec3 tip = Vec3::Zero();      // measured probe tip (m)
+  Vec3 hand_force = Vec3::Zero();   // F_h, N (master frame = world axes)
+  Vec3 env_force = Vec3::Zero();    // F_e from the MuJoCo sensor, N
+  Vec3 sensed_force = Vec3::Zero(); // the sensor model's reading, N
+  bool contact = false;
+};
+
+struct TrialMetrics {
+  bool stable = true;
+  bool complete = true;       // false: stopped early (unstable, unreachable)
+  std::string stop_reason;    // empty when complete
+  double simulated = 0;       // s actually simulated
+  double free_rms_mm = 0, free_max_mm = 0;  // free-space tracking
+  double force_rms_error = 0;  // N, push felt - normal environment force, in contact
+  double force_ratio = 0;      // mean push felt / mean normal environment force
+  double mean_push = 0;        // N, felt during the scan
+  // Felt (hand) and true (probe) stiffness per half, N/mm: index 0 the half
+  // at -long_axis, 1 the half at +long_axis. The slope of the normal force on
+  // the depth (felt: the push -F_h,z on the master's depth; true: F_e,z on the
+  // probe's depth), both with their moving average over one palpation period
+  // removed (so that the slow force regulation and the spatial change do not
+  // bias it), over each palpation cycle: a half's stiffness is that of its
+  // stiffest cycle (the "hard spot" the observer looks for); NaN without a
+  // full cycle in contact on that half.
+  double felt_stiffness[2] = {0, 0}, true_stiffness[2] = {0, 0};
+  int samples_per_half[2] = {0, 0};
+  double oscillation_energy = 0;  // mm^2/s: integral of the >15 Hz tip velocity squared
+  int rod_side = 0;               // the truth, -1 or +1
+  int answer = 0;                 // the observer: -1, +1, 0 when not answered
+  bool correct = false;
+  int unreachable_periods = 0;    // CartesianSlave held the last reachable target
+};
+nlohmann::json MetricsJson(const TrialMetrics& m);
+
+struct TrialResult {
+  TrialMetrics metrics;
+  std::vector<TrialSample> samples;  // empty unless recorded
+  double wall_seconds = 0, cpu_seconds = 0;
+};
+
+// The trial's Controller (the stepping-loop seam): per period it reads the
+// probe force and tip, runs sensor model, operator, channel and bilateral
+// controller, and commands the slave through CartesianSlave.
+class PalpationTrialController : public twin::Controller {
+ public:
+  PalpationTrialController(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
+                           const mjData* start_data, bool record);
+  void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
+  // Set when the run must stop (divergence); the loop's caller checks it.
+  const std::string& failure() const { return failure_; }
+  const std::vector<TrialSample>& samples() const { return samples_; }
+  TrialMetrics Metrics() const;  // from the accumulated data
+  const twin::GelGeometry& gel() const { return gel_; }
+
+ private:
+  const twin::PalpationScene& scene_;
+  TrialOptions opt_;
+  twin::GelGeometry gel_;
+  twin::CartesianSlave slave_;
+  Bilateral bilateral_;
+  std::optional<Operator> operator_;
+  ForceSensorModel sensor_;
+  Clutch clutch_;
+  Vec3 last_hand_force_ = Vec3::Zero();
+  bool record_;
+  std::vector<TrialSample> samples_;
+  std::string failure_;
+  int unreachable_ = 0;
+  // Accumulators.
+  double free_sq_ = 0, free_max_ = 0;
+  int free_n_ = 0;
+  double force_sq_ = 0, push_sum_ = 0, env_sum_ = 0;
+  int force_n_ = 0;
+  // Scan-phase samples (contiguous periods) for the stiffness estimates.
+  struct ScanSample {
+    double u, felt_depth, push, tip_depth, env;  // m along the axis; mm; N; mm; N
+    bool contact;
+  };
+  std::vector<ScanSample> scan_;
+  Vec3 last_tip_ = Vec3::Zero(), v_lp_ = Vec3::Zero();
+  bool have_tip_ = false;
+  double osc_ = 0, last_t_ = 0;
+};
+
+// Runs one trial of opt.op.duration on `scene` (its own mjData). Never
+// throws for an unstable run: a MuJoCo warning or divergence stops it, with
+// metrics.stable = false and complete = false. `record` keeps the samples.
+TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
+                              bool record);
+
+}  // namespace rtw::teleop
+
+#endif  // RTW_TELEOP_PALPATION_TRIAL_H_

@@ -1,0 +1,95 @@
+// The palpation trial on the real scene (teleop/palpation_trial.h): short
+// trials (the operator's timeline compressed to 2 s) that really step the
+// MuJoCo gel through the stepping loop.
+#include "teleop/palpation_trial.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "teleop/bilateral.h"
+#include "teleop/model.h"
+#include "twin/palpation.h"
+
+namespace rtw::teleop {
+namespace {
+
+const twin::PalpationScene& Scene() {
+  static const twin::PalpationScene s =
+      twin::LoadPalpationScene(twin::PalpationScenePath(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw", 10));
+  return s;
+}
+
+TrialOptions Short(ControllerKind k, const Gains& g, std::uint64_t seed) {
+  TrialOptions o;
+  o.controller = k;
+  o.gains = g;
+  o.seed = seed;
+  o.op.t_free = 0.4;
+  o.op.t_scan = 0.8;
+  o.op.t_lift = 1.9;
+  o.op.duration = 2.0;
+  return o;
+}
+
+// Gains of the PERR design of docs/teleop.md (the design search itself is
+// tested in design_test.cc).
+const Gains kPerr{0.201269, 0.00346049, 0.737354, 0.0};
+const Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
+
+TEST(PalpationTrial, ProbeTouchesTheGelStably) {
+  const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(ControllerKind::kProbe, {}, 1), true);
+  const TrialMetrics& m = r.metrics;
+  EXPECT_TRUE(m.stable) << m.stop_reason;
+  EXPECT_TRUE(m.complete) << m.stop_reason;
+  EXPECT_NEAR(m.simulated, 2.0, 1e-6);
+  ASSERT_EQ(r.samples.size(), 2000u);
+  int contact = 0;
+  for (const auto& s : r.samples) contact += s.contact;
+  EXPECT_GT(contact, 500);  // the scan is in contact
+  // The operator regulates the push toward its 1 N target.
+  EXPECT_GT(m.mean_push, 0.3);
+  EXPECT_LT(m.mean_push, 2.0);
+  // The hand-held probe: the felt force is the environment's.
+  EXPECT_NEAR(m.force_ratio, 1.0, 0.15);
+  EXPECT_EQ(m.rod_side, Scene().gel.rod_side);
+  EXPECT_NE(m.answer, 0);
+  EXPECT_EQ(m.correct, m.answer == m.rod_side);
+}
+
+TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
+  for (auto [k, g] : {std::pair{ControllerKind::kPerr, kPerr}, std::pair{ControllerKind::kPff, kPff}}) {
+    const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(k, g, 2), false);
+    const TrialMetrics& m = r.metrics;
+    EXPECT_TRUE(m.stable) << ControllerName(k) << ": " << m.stop_reason;
+    EXPECT_TRUE(m.complete) << ControllerName(k);
+    EXPECT_TRUE(std::isfinite(m.free_rms_mm));
+    EXPECT_LT(m.free_rms_mm, 15.0) << ControllerName(k);
+    EXPECT_GT(m.mean_push, 0.2) << ControllerName(k);
+    EXPECT_EQ(m.unreachable_periods, 0) << ControllerName(k);
+  }
+}
+
+TEST(PalpationTrial, SeededRunsRepeat) {
+  const TrialOptions o = Short(ControllerKind::kPff, kPff, 7);
+  const TrialResult a = RunPalpationTrial(Scene(), PhantomModel(), o, false);
+  const TrialResult b = RunPalpationTrial(Scene(), PhantomModel(), o, false);
+  EXPECT_EQ(MetricsJson(a.metrics).dump(), MetricsJson(b.metrics).dump());
+}
+
+TEST(PalpationTrial, UnstableRunIsStoppedAndReported) {
+  // A force-feedback gain far beyond the stability bound: the run must stop
+  // as unstable, not continue.
+  Gains g = kPerr;
+  g.kf = 60.0;
+  const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(ControllerKind::kPerr, g, 3), false);
+  EXPECT_FALSE(r.metrics.stable);
+  EXPECT_FALSE(r.metrics.complete);
+  EXPECT_FALSE(r.metrics.stop_reason.empty());
+  EXPECT_LT(r.metrics.simulated, 2.0);
+  EXPECT_EQ(r.metrics.answer, 0);
+  EXPECT_FALSE(r.metrics.correct);
+}
+
+}  // namespace
+}  // namespace rtw::teleop
