@@ -77,12 +77,14 @@ PalpationTrialController::PalpationTrialController(const twin::PalpationScene& s
       clutch_(opt.scale),
       record_(record) {
   const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, start_data);
-  // Master frame origin at the start: engage the clutch there.
-  clutch_.Engage(Vec3::Zero(), kMm * tip0);
+  // The master's neutral (the origin of its springs K, eq. 4.47) maps to the
+  // centre of the gel's surface, so the device springs are relaxed where the
+  // scan presses and load the two halves alike.
+  clutch_.Engage(Vec3::Zero(), kMm * gel_.p_WoGel_W);
   int direction = opt.scan_direction;
   if (direction == 0) direction = (Mix(opt.seed, 3) & 1) ? +1 : -1;
   operator_.emplace(opt.op, MakePlan(gel_, tip0, opt, direction, clutch_), Mix(opt.seed, 4));
-  bilateral_.Reset(Vec3::Zero());
+  bilateral_.Reset(clutch_.ToMaster(kMm * tip0));
   if (record_) samples_.reserve(static_cast<std::size_t>(opt.op.duration * 1000.0) + 2);
   scan_.reserve(static_cast<std::size_t>((opt.op.t_lift - opt.op.t_scan) * 1000.0) + 2);
 }
@@ -101,8 +103,12 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   const Vec3 command_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
   if (slave_.Command(model, data, command_W, targets) != Status::kOk) ++unreachable_;
 
-  const bool contact = fe.norm() > 0.02;
   const double dt = have_tip_ ? t - last_t_ : 0.0;
+  // Contact from the force through a 30 Hz low-pass: the flex contact can
+  // drop out for single steps while the probe is in the gel.
+  const double a_c = dt > 0.0 ? std::exp(-2.0 * std::numbers::pi * 30.0 * dt) : 0.0;
+  force_lp_ = a_c * force_lp_ + (1.0 - a_c) * fe.norm();
+  const bool contact = force_lp_ > 0.05;
   // Free-space tracking: the probe against the master's command.
   if (phase == OperatorPhase::kFree && !contact) {
     const double e = kMm * (tip - master_W).norm();

@@ -128,7 +128,7 @@ class PalpationTrialController : public twin::Controller {
   std::vector<ScanSample> scan_;
   Vec3 last_tip_ = Vec3::Zero(), v_lp_ = Vec3::Zero();
   bool have_tip_ = false;
-  double osc_ = 0, last_t_ = 0;
+  double osc_ = 0, last_t_ = 0, force_lp_ = 0;
 };
 
 // Runs one trial of opt.op.duration on `scene` (its own mjData). Never
