@@ -41,9 +41,9 @@ using teleop::ControllerKind;
 
 constexpr int kDepths[] = {8, 10, 12, 14};
 
-ControllerKind ParseControllerOption(const std::string& s) {
+ControllerKind ParseControllerOption(const std::string& s, const char* option) {
   const auto k = teleop::ParseController(s);
-  if (!k) throw std::invalid_argument(fmt::format("--controller: unknown controller '{}' (perr, kff, pff, probe)", s));
+  if (!k) throw std::invalid_argument(fmt::format("{}: unknown controller '{}' (perr, kff, pff, probe)", option, s));
   return *k;
 }
 
@@ -258,7 +258,7 @@ struct RunArgs {
 };
 
 void RunTrial(const RunArgs& a) {
-  const ControllerKind kind = ParseControllerOption(a.controller);
+  const ControllerKind kind = ParseControllerOption(a.controller, "--controller");
   const int depth = ParseDepth(a.sample, "--sample");
   CheckCommon(a.common);
   if (a.out.empty()) throw std::invalid_argument("--out: required");
@@ -327,7 +327,7 @@ std::uint64_t RunSeed(std::uint64_t base, int controller, int depth, int trial) 
 void RunCompare(const CompareArgs& a) {
   std::vector<ControllerKind> kinds;
   for (const auto& s : SplitList(a.controllers)) {
-    const ControllerKind k = ParseControllerOption(s);
+    const ControllerKind k = ParseControllerOption(s, "--controllers");
     if (std::find(kinds.begin(), kinds.end(), k) != kinds.end()) {
       throw std::invalid_argument(fmt::format("--controllers: '{}' given twice", s));
     }

@@ -271,13 +271,15 @@ Vec3 Operator::IntentForce(double t, const Vec3& felt_force, const std::optional
     x = MinJerk(plan_.above, plan_.scan_from, (t - opt_.t_free) / (0.6 * (opt_.t_scan - opt_.t_free)));
     x += depth_offset_ * down;
   } else if (ph == OperatorPhase::kScan) {
+    // There and back: each half is scanned in both directions.
     const double s = (t - opt_.t_scan) / (opt_.t_lift - opt_.t_scan);
-    x = plan_.scan_from + s * (plan_.scan_to - plan_.scan_from);
+    const double tri = s < 0.5 ? 2.0 * s : 2.0 - 2.0 * s;
+    x = plan_.scan_from + tri * (plan_.scan_to - plan_.scan_from);
     const double ramp = std::min(1.0, (t - opt_.t_scan) / 0.5);
     x += (depth_offset_ - ramp * opt_.palpation_amplitude *
                               std::sin(2.0 * std::numbers::pi * opt_.palpation_hz * (t - opt_.t_scan))) * down;
   } else {
-    const Vec3 end = plan_.scan_to + depth_offset_ * down;
+    const Vec3 end = plan_.scan_from + depth_offset_ * down;
     x = MinJerk(end, end + opt_.lift_height * down, (t - opt_.t_lift) / std::max(1e-3, opt_.duration - opt_.t_lift));
   }
   // Visual correction of the plan by the seen probe position.

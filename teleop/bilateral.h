@@ -276,8 +276,9 @@ class Bilateral {
 //                             `above` (free-space moves, tracking metric);
 //   approach [t_free, t_scan): down from `above` to the scan start on the
 //                             surface; the force loop starts;
-//   scan     [t_scan, t_lift): along the line from scan_from to scan_to at
-//                             constant speed, the normal intent regulated to
+//   scan     [t_scan, t_lift): along the line from scan_from to scan_to and
+//                             back at constant speed (each half scanned in
+//                             both directions), the normal intent regulated to
 //                             the target push force (integral loop on the
 //                             felt force, gain force_gain) plus a palpation
 //                             oscillation of the depth;

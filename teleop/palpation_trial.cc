@@ -56,6 +56,8 @@ nlohmann::json MetricsJson(const TrialMetrics& m) {
   j["stiffness_N_per_mm"] = {
       {"felt", {{"minus", num(m.felt_stiffness[0])}, {"plus", num(m.felt_stiffness[1])}}},
       {"true", {{"minus", num(m.true_stiffness[0])}, {"plus", num(m.true_stiffness[1])}}},
+      {"felt_per_cycle", {{"minus", num(m.felt_cycle_stiffness[0])}, {"plus", num(m.felt_cycle_stiffness[1])}}},
+      {"true_per_cycle", {{"minus", num(m.true_cycle_stiffness[0])}, {"plus", num(m.true_cycle_stiffness[1])}}},
       {"samples", {{"minus", m.samples_per_half[0]}, {"plus", m.samples_per_half[1]}}}};
   j["oscillation_energy_mm2_per_s"] = num(m.oscillation_energy);
   j["rod_side"] = m.rod_side;
@@ -125,7 +127,7 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   }
   if (phase == OperatorPhase::kScan) {
     scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral_.master_position().z(),
-                     -last_hand_force_.z(), -kMm * tip.z(), fe.z(), contact});
+                     -last_hand_force_.z(), -kMm * (tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
   }
   // Oscillation: the tip velocity above ~15 Hz (velocity minus its low-pass).
   if (have_tip_ && dt > 0.0) {
@@ -172,18 +174,18 @@ TrialMetrics PalpationTrialController::Metrics() const {
     c[3][i + 1] = c[3][i] + scan_[i].env;
   }
   // Local stiffness over each palpation cycle (a window of one period of
-  // in-contact samples on one half); a half's stiffness is its stiffest cycle.
+  // in-contact samples on one half); a half's stiffness is the mean over its
+  // cycles.
   std::vector<double> fx, ff, tx, tf;
   int window_half = -1;
   const std::size_t window = static_cast<std::size_t>(2 * half_window);
-  for (int h = 0; h < 2; ++h) m.felt_stiffness[h] = m.true_stiffness[h] = NAN;
+  double sum_f[2] = {0, 0}, sum_t[2] = {0, 0};
+  int cycles[2] = {0, 0};
   auto flush = [&] {
     if (window_half >= 0 && fx.size() >= window * 3 / 4) {
-      const double kf = Slope(fx, ff), kt = Slope(tx, tf);
-      double& mf = m.felt_stiffness[window_half];
-      double& mt = m.true_stiffness[window_half];
-      if (!(mf >= kf)) mf = kf;
-      if (!(mt >= kt)) mt = kt;
+      sum_f[window_half] += Slope(fx, ff);
+      sum_t[window_half] += Slope(tx, tf);
+      ++cycles[window_half];
     }
     fx.clear();
     ff.clear();
@@ -193,9 +195,10 @@ TrialMetrics PalpationTrialController::Metrics() const {
   for (int i = half_window; i + half_window < n; ++i) {
     const ScanSample& s = scan_[i];
     const int h = s.u > 0 ? 1 : 0;
-    if (!s.contact || std::abs(s.u) < 0.005 || h != window_half || fx.size() >= window) {
+    const bool use = s.contact && std::abs(s.u) >= opt_.analysis_min && std::abs(s.u) <= opt_.analysis_max;
+    if (!use || h != window_half || fx.size() >= window) {
       flush();
-      window_half = (!s.contact || std::abs(s.u) < 0.005) ? -1 : h;
+      window_half = use ? h : -1;
       if (window_half < 0) continue;
     }
     const double w = 2.0 * half_window + 1.0;
@@ -207,6 +210,25 @@ TrialMetrics PalpationTrialController::Metrics() const {
     ++m.samples_per_half[h];
   }
   flush();
+  for (int h = 0; h < 2; ++h) {
+    m.felt_cycle_stiffness[h] = cycles[h] ? sum_f[h] / cycles[h] : NAN;
+    m.true_cycle_stiffness[h] = cycles[h] ? sum_t[h] / cycles[h] : NAN;
+  }
+  // Secant stiffness per half: mean force over mean depth below the surface
+  // (the master's depth below its neutral, which maps to the surface).
+  double push[2] = {0, 0}, mdepth[2] = {0, 0}, env[2] = {0, 0}, tdepth[2] = {0, 0};
+  for (const ScanSample& s : scan_) {
+    if (!s.contact || std::abs(s.u) < opt_.analysis_min || std::abs(s.u) > opt_.analysis_max) continue;
+    const int h = s.u > 0 ? 1 : 0;
+    push[h] += s.push;
+    mdepth[h] += s.felt_depth;
+    env[h] += s.env;
+    tdepth[h] += s.tip_depth;
+  }
+  for (int h = 0; h < 2; ++h) {
+    m.felt_stiffness[h] = mdepth[h] > 0.0 ? push[h] / mdepth[h] : NAN;
+    m.true_stiffness[h] = tdepth[h] > 0.0 ? env[h] / tdepth[h] : NAN;
+  }
   m.oscillation_energy = osc_;
   m.rod_side = gel_.rod_side;
   m.unreachable_periods = unreachable_;

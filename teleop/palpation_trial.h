@@ -36,6 +36,10 @@ struct TrialOptions {
   // so that the start transient favours neither half).
   int scan_direction = 0;
   double scan_half_length = 0.045;  // m, from the gel centre
+  // The stiffness of a half is estimated where the probe is between these
+  // distances from the centre along the long axis (m): away from the centre
+  // line and from the gel bonded to the end walls (60 mm from the centre).
+  double analysis_min = 0.005, analysis_max = 0.040;
   // The run is stopped as unstable when the probe is this far from its
   // command (m) or a force exceeds max_force (N).
   double max_tracking_error = 0.03, max_force = 40.0;
@@ -64,14 +68,15 @@ struct TrialMetrics {
   double force_ratio = 0;      // mean push felt / mean normal environment force
   double mean_push = 0;        // N, felt during the scan
   // Felt (hand) and true (probe) stiffness per half, N/mm: index 0 the half
-  // at -long_axis, 1 the half at +long_axis. The slope of the normal force on
-  // the depth (felt: the push -F_h,z on the master's depth; true: F_e,z on the
-  // probe's depth), both with their moving average over one palpation period
-  // removed (so that the slow force regulation and the spatial change do not
-  // bias it), over each palpation cycle: a half's stiffness is that of its
-  // stiffest cycle (the "hard spot" the observer looks for); NaN without a
-  // full cycle in contact on that half.
+  // at -long_axis, 1 the half at +long_axis, over the in-contact scan samples
+  // with the probe between analysis_min and analysis_max from the centre.
+  // Secant (what the observer compares): felt = mean push -F_h,z / mean
+  // depth of the master below its neutral (which maps to the gel surface);
+  // true = mean F_e,z / mean depth of the probe tip below the surface.
   double felt_stiffness[2] = {0, 0}, true_stiffness[2] = {0, 0};
+  // Per palpation cycle: the slope of the force on the depth with both
+  // moving averages over one cycle removed, averaged over the half's cycles.
+  double felt_cycle_stiffness[2] = {0, 0}, true_cycle_stiffness[2] = {0, 0};
   int samples_per_half[2] = {0, 0};
   double oscillation_energy = 0;  // mm^2/s: integral of the >15 Hz tip velocity squared
   int rod_side = 0;               // the truth, -1 or +1

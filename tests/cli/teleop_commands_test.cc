@@ -16,7 +16,8 @@ using testing::RunResult;
 RunResult Rtwin(const std::string& args) { return testing::RunRtwin(args); }
 
 TEST(TeleopCliTest, HelpOnEverySubcommand) {
-  for (const char* sub : {"teleop", "teleop evaluate", "teleop design", "teleop alpha-curve", "teleop kalman"}) {
+  for (const char* sub : {"teleop", "teleop evaluate", "teleop design", "teleop alpha-curve", "teleop kalman",
+                          "teleop run", "teleop compare"}) {
     const RunResult r = Rtwin(std::string(sub) + " --help");
     EXPECT_EQ(r.status, 0) << sub;
     EXPECT_NE(r.out.find("--help"), std::string::npos) << sub;
