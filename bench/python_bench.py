@@ -27,10 +27,14 @@ import sys
 import tempfile
 import time
 
-import numpy as np
+# numpy's OpenBLAS threads spin after a BLAS call and would be counted in this
+# process's CPU time; rtwin.ik does not use them.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import rtwin
-import rtwin.batch
+import numpy as np  # noqa: E402
+
+import rtwin  # noqa: E402
+import rtwin.batch  # noqa: E402
 
 
 def cpp_ik_per_pose(build):
@@ -61,14 +65,17 @@ def sample_poses(n, seed=42):
     return np.ascontiguousarray(np.vstack(poses)[:n])
 
 
-def python_ik_per_pose(poses, repeats=3):
-    """Best wall and CPU time per pose of rtwin.ik (one thread), numpy in and out."""
+def python_ik_per_pose(poses, repeats=3, reuse=False):
+    """Best wall and CPU time per pose of rtwin.ik (one thread), numpy in and
+    out: new output arrays per call, or (reuse) the same arrays passed as out=."""
     wall = cpu = float("inf")
+    out = (np.empty(len(poses), np.uint8), np.empty((len(poses), 12))) if reuse else None
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
-        status, joints = rtwin.ik(poses, jobs=1)
+        status, joints = rtwin.ik(poses, jobs=1, out=out)
         wall = min(wall, time.perf_counter() - t0)
         cpu = min(cpu, time.process_time() - c0)
+        del joints  # frees the array before the next call, as a loop over batches would
     ok = float(np.mean(status == 0))
     return wall / len(poses), cpu / len(poses), ok
 
@@ -126,11 +133,12 @@ def main():
 
     cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build)
     poses = sample_poses(a.poses)
-    py_wall, py_cpu, ok = python_ik_per_pose(poses)
-    print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose CPU; "
-          f"Python rtwin.ik over {len(poses)} poses {py_wall * 1e9:.0f} ns/pose wall, "
-          f"{py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio Python/C++ "
-          f"{py_wall / cpp_wall:.2f} wall, {py_cpu / cpp_cpu:.2f} CPU (target <= 1.2)")
+    print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose CPU")
+    for reuse, what in ((False, "new output arrays"), (True, "out= reused arrays")):
+        py_wall, py_cpu, ok = python_ik_per_pose(poses, reuse=reuse)
+        print(f"ik: Python rtwin.ik over {len(poses)} poses, {what}: {py_wall * 1e9:.0f} ns/pose "
+              f"wall, {py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio Python/C++ "
+              f"{py_wall / cpp_wall:.2f} wall, {py_cpu / cpp_cpu:.2f} CPU (target <= 1.2)")
 
     if a.ik_only:
         return 0

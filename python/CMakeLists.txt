@@ -17,12 +17,14 @@ if(NOT _rtw_nanobind_rc EQUAL 0)
 endif()
 find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 
-# The extension links the static rtw libraries into a shared module.
+# The extension links the static rtw libraries into a shared module. NOMINSIZE:
+# the binding code is built with the project's -O flags, not nanobind's -Os (the
+# per-pose loop of ik runs in it).
 set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 
 set(RTW_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_BINARY_DIR}/rtwin")
-nanobind_add_module(_rtwin NB_STATIC
+nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/module.cc
   src/kinematics_bindings.cc
   src/replay_bindings.cc

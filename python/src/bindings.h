@@ -3,8 +3,13 @@
 #ifndef RTW_PYTHON_SRC_BINDINGS_H_
 #define RTW_PYTHON_SRC_BINDINGS_H_
 
+#include <sys/mman.h>
+
+#include <algorithm>
 #include <cstddef>
+#include <cstdlib>
 #include <initializer_list>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -26,6 +31,28 @@ nb::ndarray<nb::numpy, T> TakeArray(std::vector<T>&& values, std::initializer_li
   auto* owned = new std::vector<T>(std::move(values));
   nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
   return nb::ndarray<nb::numpy, T>(owned->data(), shape, owner);
+}
+
+// A new numpy array of `shape`, uninitialised (the caller fills every entry):
+// no zero-fill pass, and a large one is 2 MiB aligned and advised to the
+// kernel as transparent huge pages, so writing it costs one page fault per
+// 2 MiB instead of per 4 KiB (the output of ik over 1 M poses is 96 MB).
+template <typename T>
+nb::ndarray<nb::numpy, T> EmptyArray(std::initializer_list<size_t> shape) {
+  size_t count = 1;
+  for (size_t d : shape) count *= d;
+  constexpr size_t kHuge = size_t{2} << 20;
+  const size_t bytes = std::max<size_t>(count * sizeof(T), 1);
+  void* p = nullptr;
+  if (bytes >= kHuge) {
+    p = std::aligned_alloc(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+    if (p != nullptr) madvise(p, bytes, MADV_HUGEPAGE);  // advice only: failure is harmless
+  } else {
+    p = std::malloc(bytes);
+  }
+  if (p == nullptr) throw std::bad_alloc();
+  nb::capsule owner(p, [](void* q) noexcept { std::free(q); });
+  return nb::ndarray<nb::numpy, T>(static_cast<T*>(p), shape, owner);
 }
 
 // nlohmann::json <-> Python objects, through the json module (exact for

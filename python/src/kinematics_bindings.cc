@@ -4,6 +4,7 @@
 // quaternion qw, qx, qy, qz. Joints are in the column order of the joints CSV
 // of `rtwin ik`: l1, l2, l3 (m), t1..t6 (rad), m4 (m), m5, m6 (rad).
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -77,30 +78,88 @@ void PutJoints(const SlaveJoints<double>& q, bool computed, double* out) {
   for (int c = 0; c < 12; ++c) out[c] = computed ? v[c] : nan;
 }
 
+// A row is valid when finite with a unit quaternion (to 1e-6; any non-zero
+// norm with `normalize`): the test of CheckPoseRow without the message.
+bool ValidPoseRow(const double* v, bool normalize) {
+  bool finite = true;
+  for (int c = 0; c < 7; ++c) finite &= std::isfinite(v[c]);
+  if (!finite) return false;
+  const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+  return std::abs(norm - 1.0) <= kQuaternionTolerance || (normalize && norm >= 1e-9);
+}
+
+using StatusOut = nb::ndarray<std::uint8_t, nb::shape<-1>, nb::c_contig, nb::device::cpu>;
+using JointOut = nb::ndarray<double, nb::shape<-1, 12>, nb::c_contig, nb::device::cpu>;
+
+// One pass over the poses, writing straight into the numpy buffers: check a
+// row, solve it with the kernel BM_RtwIk times (SolveIk), store its status
+// byte and 12 joints. A bad row stops its block; the first bad row overall
+// is reported after the loop (the caller drops the partly written output).
 nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, bool check_limits,
-             bool normalize, int jobs) {
+             bool normalize, int jobs, const nb::handle& out) {
   const SlaveGeometry g = GeometryArgument(geometry);
   const std::size_t n = poses.shape(0);
-  std::vector<std::uint8_t> status(n);
-  std::vector<double> joints(12 * n);
+  nb::object status_obj, joints_obj;
+  std::uint8_t* status = nullptr;
+  double* joints = nullptr;
+  if (!out.is_none()) {
+    // The caller's arrays, used as they are (no conversion: a converted copy
+    // would be filled and lost).
+    const auto bad_out = [n] {
+      return std::invalid_argument(fmt::format(
+          "out: expected a pair of writable C-contiguous arrays ((n,) uint8, (n, 12) float64) "
+          "for n = {} poses",
+          n));
+    };
+    if (!nb::isinstance<nb::tuple>(out) && !nb::isinstance<nb::list>(out)) throw bad_out();
+    if (nb::len(out) != 2) throw bad_out();
+    status_obj = out[0];
+    joints_obj = out[1];
+    StatusOut s;
+    JointOut j;
+    if (!nb::try_cast(status_obj, s, false) || !nb::try_cast(joints_obj, j, false) ||
+        s.shape(0) != n || j.shape(0) != n) {
+      throw bad_out();
+    }
+    status = s.data();
+    joints = j.data();
+  } else {
+    auto s = EmptyArray<std::uint8_t>({n});
+    auto j = EmptyArray<double>({n, 12});
+    status = s.data();
+    joints = j.data();
+    status_obj = nb::cast(s);
+    joints_obj = nb::cast(j);
+  }
+  const auto count = static_cast<std::int64_t>(n);
+  std::atomic<std::int64_t> first_bad{count};
   {
     nb::gil_scoped_release release;
     const double* in = poses.data();
-    // Validate everything before solving: bad input gives an error, no output.
-    for (std::size_t k = 0; k < n; ++k) CheckPoseRow(in + 7 * k, k, normalize);
     IkOptions options;
     options.legs = Legs(exact);
     options.check_limits = check_limits;
-    replay::ParallelFor(static_cast<std::int64_t>(n), jobs > 0 ? jobs : replay::HardwareJobs(),
-                        4096, [&](std::int64_t begin, std::int64_t end) {
+    replay::ParallelFor(count, jobs > 0 ? jobs : replay::HardwareJobs(), 4096,
+                        [&](std::int64_t begin, std::int64_t end) {
+                          if (begin > first_bad.load(std::memory_order_relaxed)) return;
                           for (std::int64_t k = begin; k < end; ++k) {
-                            const IkSolution<double> s = SolveIk(g, PoseRow(in + 7 * k), options);
+                            const double* row = in + 7 * k;
+                            if (!ValidPoseRow(row, normalize)) {
+                              std::int64_t seen = first_bad.load();
+                              while (k < seen && !first_bad.compare_exchange_weak(seen, k)) {
+                              }
+                              return;
+                            }
+                            const IkSolution<double> s = SolveIk(g, PoseRow(row), options);
                             status[k] = static_cast<std::uint8_t>(s.status);
-                            PutJoints(s.q, JointsComputed(s.status), &joints[12 * k]);
+                            PutJoints(s.q, JointsComputed(s.status), joints + 12 * k);
                           }
                         });
   }
-  return nb::make_tuple(TakeArray(std::move(status), {n}), TakeArray(std::move(joints), {n, 12}));
+  if (const std::int64_t k = first_bad.load(); k < count) {
+    CheckPoseRow(poses.data() + 7 * k, static_cast<std::size_t>(k), normalize);  // throws
+  }
+  return nb::make_tuple(status_obj, joints_obj);
 }
 
 nb::tuple Fk(const JointArray& joints, const nb::handle& geometry, bool exact,
@@ -268,12 +327,17 @@ void BindKinematics(nb::module_& m) {
 
   m.def("ik", &Ik, nb::arg("poses"), nb::arg("geometry") = nb::none(), nb::arg("exact") = false,
         nb::arg("check_limits") = true, nb::arg("normalize") = false, nb::arg("jobs") = 1,
+        nb::arg("out") = nb::none(),
         "Closed-form inverse kinematics of `poses`, an (n, 7) float64 array of X_FE rows x, y, "
         "z (m), qw, qx, qy, qz (unit quaternion; off unit by more than 1e-6 is an error unless "
         "normalize). Returns (statuses, joints): uint8 status codes (n,) (STATUS_WORDS[code]) "
         "and an (n, 12) float64 array in JOINT_COLUMNS order (m, rad; NaN where the IK failed), "
         "exactly as `rtwin ik` writes them. exact: the lead-screw leg model. jobs: threads "
-        "(0: all cores). The GIL is released while it solves.");
+        "(0: all cores). out: optional (statuses, joints) arrays ((n,) uint8, (n, 12) float64, "
+        "C-contiguous, writable) to fill instead of new ones (reusing them saves the page "
+        "faults of fresh memory in repeated calls); they are returned. The GIL is released "
+        "while it solves; bad input raises ValueError naming the first bad row (out may then "
+        "be partly written).");
   m.def("fk", &Fk, nb::arg("joints"), nb::arg("geometry") = nb::none(), nb::arg("exact") = false,
         nb::arg("statuses") = nb::none(),
         "Newton forward kinematics from the actuated joints. `joints`: (n, 12) in JOINT_COLUMNS "

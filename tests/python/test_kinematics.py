@@ -83,6 +83,37 @@ def test_parallel_ik_is_identical():
     np.testing.assert_array_equal(q1, q2)
 
 
+def test_ik_into_given_arrays():
+    poses = sample_poses(2000, seed=6)
+    s0, q0 = rtwin.ik(poses)
+    status = np.full(len(poses), 255, np.uint8)
+    joints = np.full((len(poses), 12), -7.0)
+    s1, q1 = rtwin.ik(poses, jobs=2, out=(status, joints))
+    assert s1 is status and q1 is joints
+    np.testing.assert_array_equal(status, s0)
+    np.testing.assert_array_equal(joints, q0)
+    # Wrong shapes or dtypes, read-only or non-contiguous arrays are refused,
+    # never silently converted into a copy.
+    for out in ((status[:-1], joints), (status.astype(np.int64), joints),
+                (status, joints.astype(np.float32)), (status, np.asfortranarray(joints)),
+                (status, joints[:, :6]), (status,), [status, joints, joints], "ab"):
+        with pytest.raises((ValueError, TypeError)):
+            rtwin.ik(poses, out=out)
+    ro = joints.copy()
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="writable"):
+        rtwin.ik(poses, out=(status, ro))
+
+
+def test_first_bad_row_is_reported_with_threads():
+    poses = sample_poses(20000, seed=8)
+    poses[15000, 3] = 3.0
+    poses[9000, 1] = np.inf
+    for jobs in (1, 2):
+        with pytest.raises(ValueError, match=r"poses\[9000, 1\] \(y\): not a finite number"):
+            rtwin.ik(poses, jobs=jobs)
+
+
 def test_branches_contain_the_default():
     pose = sample_poses(5, seed=3)[0]
     status, joints = rtwin.ik(pose[None, :])
