@@ -13,8 +13,10 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -26,6 +28,7 @@
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
+#include "replay/setup.h"
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
 #include "src/csv.h"
@@ -97,38 +100,24 @@ void AddCommonOptions(CLI::App* cmd, CommonArgs* a) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_replay.py");
 }
 
-struct Setup {
-  SlaveGeometry geometry;
-  Placement placement;
-  ReplayOptions options;
-  TrialFormat format = TrialFormat::kAuto;
-  int jobs = 1;
-};
-
-Setup MakeSetup(const CommonArgs& a) {
-  Setup s;
-  s.geometry = ActiveGeometry(a.geometry);
-  s.placement = a.placement.empty() ? DefaultPlacement() : LoadPlacement(a.placement);
-  if (a.limits == "as_built") {
-    s.placement.limits = LimitSet::kAsBuilt;
-  } else if (a.limits == "next_generation") {
-    s.placement.limits = LimitSet::kNextGeneration;
-  } else if (!a.limits.empty()) {
-    throw std::invalid_argument(
-        fmt::format("--limits '{}': expected as_built or next_generation", a.limits));
-  }
-  // Without --geometry the reference geometry's limits are the as-built set.
-  if (!s.placement.limits && a.geometry.empty()) s.placement.limits = LimitSet::kAsBuilt;
-  if (s.placement.limits) ApplyLimitSet(*s.placement.limits, &s.geometry);
-  s.format = TrialFormatFromWord(a.format);
-  s.options.legs = a.exact_legs ? LegModel::kExact : LegModel::kApproximate;
-  s.options.singular_threshold = a.singular_deg * kDeg;
-  s.options.idle.speed = a.idle_speed;
-  s.options.idle.angular = a.idle_angular;
-  s.options.idle.min_time = a.idle_min_time;
-  s.jobs = a.jobs > 0 ? a.jobs : HardwareJobs();
-  if (a.rate < 0) throw std::invalid_argument("--rate must be positive");
-  return s;
+// The shared settings of replay and ports (replay/setup.h).
+ReplaySetup MakeSetup(const CommonArgs& a) {
+  ReplaySettings settings;
+  settings.format = a.format;
+  settings.limits = a.limits;
+  settings.rate = a.rate;
+  settings.jobs = a.jobs;
+  settings.exact_legs = a.exact_legs;
+  settings.singular_deg = a.singular_deg;
+  settings.idle_speed = a.idle_speed;
+  settings.idle_angular = a.idle_angular;
+  settings.idle_min_time = a.idle_min_time;
+  std::optional<SlaveGeometry> geometry;
+  if (!a.geometry.empty()) geometry = ActiveGeometry(a.geometry);
+  return MakeReplaySetup(std::move(geometry),
+                         a.placement.empty() ? DefaultPlacement() : LoadPlacement(a.placement),
+                         a.placement.empty() ? "(default)" : a.placement, settings,
+                         SettingNames::kCli);
 }
 
 void Plot(bool skip, const std::vector<std::string>& args) {
@@ -139,43 +128,11 @@ void Plot(bool skip, const std::vector<std::string>& args) {
   }
 }
 
-// Replays every active arm of every trial; `jobs` threads over trials and
-// arms, or inside a trial when there are fewer tasks than threads.
-std::vector<TrialResult> ReplayAll(const Setup& s, const std::vector<Trial>& trials,
+// Replays every active arm of every trial (replay/setup.h) with a progress bar.
+std::vector<TrialResult> ReplayAll(const ReplaySetup& s, const std::vector<Trial>& trials,
                                    bool progress) {
-  std::vector<TrialResult> results(trials.size());
-  struct Task {
-    std::size_t trial;
-    int arm;
-  };
-  std::vector<Task> tasks;
-  std::int64_t total = 0;
-  for (std::size_t k = 0; k < trials.size(); ++k) {
-    TrialResult& r = results[k];
-    r.name = trials[k].name;
-    r.path = trials[k].path;
-    r.format = trials[k].format;
-    r.notes = trials[k].notes;
-    const std::array<ResolvedArm, 2> resolved = ResolvePlacement(s.placement, trials[k], s.geometry);
-    for (int a = 0; a < 2; ++a) {
-      r.arms[a].placement = resolved[a];
-      if (!resolved[a].active) continue;
-      tasks.push_back({k, a});
-      total += static_cast<std::int64_t>(trials[k].Find(resolved[a].stream)->t.size());
-    }
-  }
-  ProgressBar bar("replay", total, progress);
-  const bool across = static_cast<int>(tasks.size()) >= s.jobs;
-  ParallelFor(static_cast<std::int64_t>(tasks.size()), across ? s.jobs : 1, 1,
-              [&](std::int64_t begin, std::int64_t end) {
-                for (std::int64_t i = begin; i < end; ++i) {
-                  const Task& t = tasks[i];
-                  TrialArmResult& r = results[t.trial].arms[t.arm];
-                  const Stream& stream = *trials[t.trial].Find(r.placement.stream);
-                  r.replay = ReplayStream(s.geometry, r.placement, stream, s.options,
-                                          across ? 1 : s.jobs, bar.counter());
-                }
-              });
+  ProgressBar bar("replay", ReplaySampleCount(s, trials), progress);
+  std::vector<TrialResult> results = ReplayTrials(s, trials, bar.counter());
   bar.Finish();
   return results;
 }
@@ -203,7 +160,7 @@ void AddReplayCommand(CLI::App* app) {
                   "box; its ports must be the placement's)");
   cmd->callback([args] {
     const Shard shard = args->shard.empty() ? Shard{} : ParseShard(args->shard);
-    const Setup s = MakeSetup(*args);
+    const ReplaySetup s = MakeSetup(*args);
     const std::vector<std::string> all = UniqueTrialPaths(args->trials, s.format);
     const auto [begin, end] = shard.Slice(static_cast<int>(all.size()));
     const std::vector<std::string> mine(all.begin() + begin, all.begin() + end);
@@ -211,13 +168,7 @@ void AddReplayCommand(CLI::App* app) {
     const std::vector<Trial> trials = ReadTrials(mine, s.format, args->rate);
     const std::vector<TrialResult> results = ReplayAll(s, trials, args->progress);
 
-    ReportSettings settings;
-    settings.geometry = s.geometry;
-    settings.limits = s.placement.limits;
-    settings.options = s.options;
-    settings.placement_source = args->placement.empty() ? "(default)" : args->placement;
-    settings.shard = shard;
-    settings.trials_total = static_cast<int>(all.size());
+    const ReportSettings settings = MakeReportSettings(s, shard, static_cast<int>(all.size()));
     std::vector<nlohmann::json> trial_json;
     const std::string sim_scene =
         args->sim_scene.empty() ? DefaultBimanualScene()
@@ -384,7 +335,7 @@ void AddPortsCommand(CLI::App* app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   cmd->callback([args] {
-    const Setup s = MakeSetup(*args);
+    const ReplaySetup s = MakeSetup(*args);
     PortSearchOptions o;
     o.elevations = ParseList(args->elevation, kDeg, "--elevation-deg");
     o.azimuth_offsets = ParseList(args->azimuth, kDeg, "--azimuth-deg");

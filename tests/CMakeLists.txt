@@ -80,6 +80,7 @@ rtw_test(replay placement rtw::replay fmt::fmt)
 rtw_test(replay synthetic_trial rtw::replay)
 rtw_test(replay report rtw::replay fmt::fmt)
 rtw_test(replay ports rtw::replay)
+rtw_test(replay setup rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)
 rtw_test(calibration kinematic_calibration rtw::calibration)

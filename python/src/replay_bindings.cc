@@ -8,6 +8,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -21,6 +22,7 @@
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
+#include "replay/setup.h"
 #include "replay/trial.h"
 #include "src/geometry_io.h"
 
@@ -44,64 +46,36 @@ std::vector<std::string> Paths(const std::vector<nb::object>& objects) {
   return out;
 }
 
-// What `rtwin replay` and `rtwin ports` build from their common options.
-struct Setup {
-  SlaveGeometry geometry;
-  Placement placement;
-  std::string placement_source = "(default)";
-  ReplayOptions options;
-  TrialFormat format = TrialFormat::kAuto;
-  double rate = 0;
-  int jobs = 1;
-};
-
-void CheckRange(double x, double lo, double hi, const char* name) {
-  if (!(x >= lo && x <= hi)) {
-    throw std::invalid_argument(fmt::format("{} {}: not in [{}, {}]", name, x, lo, hi));
+// The shared settings of `rtwin replay` and `rtwin ports` (replay/setup.h),
+// with geometry and placement as Python arguments: None, a path, or a
+// Geometry / a placement dict.
+ReplaySetup MakeSetup(const nb::handle& geometry, const nb::handle& placement,
+                      const std::string& limits, const std::string& format, double rate,
+                      bool exact_legs, double singular_deg, double idle_speed,
+                      double idle_angular, double idle_min_time, int jobs) {
+  ReplaySettings settings;
+  settings.format = format;
+  settings.limits = limits;
+  settings.rate = rate;
+  settings.jobs = jobs;
+  settings.exact_legs = exact_legs;
+  settings.singular_deg = singular_deg;
+  settings.idle_speed = idle_speed;
+  settings.idle_angular = idle_angular;
+  settings.idle_min_time = idle_min_time;
+  std::optional<SlaveGeometry> g;
+  if (!geometry.is_none()) g = GeometryArgument(geometry);
+  Placement p = DefaultPlacement();
+  std::string source = "(default)";
+  if (nb::isinstance<nb::dict>(placement)) {
+    source = "(python placement)";
+    p = PlacementFromJson(PythonToJson(placement), source);
+  } else if (!placement.is_none()) {
+    source = nb::cast<std::string>(nb::str(placement));
+    p = LoadPlacement(source);
   }
-}
-
-// The same rules as the CLI: without a geometry the limits are as built; an
-// explicit limits word overrides the placement's.
-Setup MakeSetup(const nb::handle& geometry, const nb::handle& placement, const std::string& limits,
-                const std::string& format, double rate, bool exact_legs, double singular_deg,
-                double idle_speed, double idle_angular, double idle_min_time, int jobs) {
-  CheckRange(singular_deg, 0.0, 90.0, "singular_deg");
-  CheckRange(idle_speed, 0.0, 10.0, "idle_speed");
-  CheckRange(idle_angular, 0.0, 100.0, "idle_angular");
-  CheckRange(idle_min_time, 0.0, 1e6, "idle_min_time");
-  if (rate < 0) throw std::invalid_argument("rate must be positive");
-  if (jobs < 0) throw std::invalid_argument("jobs must be >= 0 (0: all cores)");
-  Setup s;
-  s.geometry = GeometryArgument(geometry);
-  if (placement.is_none()) {
-    s.placement = DefaultPlacement();
-  } else if (nb::isinstance<nb::dict>(placement)) {
-    s.placement = PlacementFromJson(PythonToJson(placement), "(python placement)");
-    s.placement_source = "(python placement)";
-  } else {
-    s.placement_source = nb::cast<std::string>(nb::str(placement));
-    s.placement = LoadPlacement(s.placement_source);
-  }
-  if (limits == "as_built") {
-    s.placement.limits = LimitSet::kAsBuilt;
-  } else if (limits == "next_generation") {
-    s.placement.limits = LimitSet::kNextGeneration;
-  } else if (!limits.empty()) {
-    throw std::invalid_argument(
-        fmt::format("limits '{}': expected as_built or next_generation", limits));
-  }
-  if (!s.placement.limits && geometry.is_none()) s.placement.limits = LimitSet::kAsBuilt;
-  if (s.placement.limits) ApplyLimitSet(*s.placement.limits, &s.geometry);
-  s.format = TrialFormatFromWord(format);
-  s.rate = rate;
-  s.options.legs = exact_legs ? LegModel::kExact : LegModel::kApproximate;
-  s.options.singular_threshold = singular_deg * kDeg;
-  s.options.idle.speed = idle_speed;
-  s.options.idle.angular = idle_angular;
-  s.options.idle.min_time = idle_min_time;
-  s.jobs = jobs > 0 ? jobs : HardwareJobs();
-  return s;
+  return MakeReplaySetup(std::move(g), std::move(p), std::move(source), settings,
+                         SettingNames::kPython);
 }
 
 // The keyword arguments of MakeSetup, in order.
@@ -119,37 +93,6 @@ Setup MakeSetup(const nb::handle& geometry, const nb::handle& placement, const s
   "idle_speed (m/s; 0 keeps every sample), idle_angular (rad/s), idle_min_time (s), jobs "    \
   "(threads; 0: all cores)."
 
-// Replays every active arm of every trial, threads across trials and arms
-// (or inside a trial when there are fewer tasks than threads), as the CLI.
-std::vector<TrialResult> ReplayAll(const Setup& s, const std::vector<Trial>& trials) {
-  std::vector<TrialResult> results(trials.size());
-  std::vector<std::pair<std::size_t, int>> tasks;
-  for (std::size_t k = 0; k < trials.size(); ++k) {
-    TrialResult& r = results[k];
-    r.name = trials[k].name;
-    r.path = trials[k].path;
-    r.format = trials[k].format;
-    r.notes = trials[k].notes;
-    const std::array<ResolvedArm, 2> resolved =
-        ResolvePlacement(s.placement, trials[k], s.geometry);
-    for (int a = 0; a < 2; ++a) {
-      r.arms[a].placement = resolved[a];
-      if (resolved[a].active) tasks.emplace_back(k, a);
-    }
-  }
-  const bool across = static_cast<int>(tasks.size()) >= s.jobs;
-  ParallelFor(static_cast<std::int64_t>(tasks.size()), across ? s.jobs : 1, 1,
-              [&](std::int64_t begin, std::int64_t end) {
-                for (std::int64_t i = begin; i < end; ++i) {
-                  const auto [k, a] = tasks[i];
-                  TrialArmResult& r = results[k].arms[a];
-                  r.replay = ReplayStream(s.geometry, r.placement, *trials[k].Find(r.placement.stream),
-                                          s.options, across ? 1 : s.jobs);
-                }
-              });
-  return results;
-}
-
 // A finished replay: report.json as built by `rtwin replay`, and the results
 // behind its joints files.
 struct ReplayRun {
@@ -162,8 +105,8 @@ ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& 
                  const std::string& format, double rate, bool exact_legs, double singular_deg,
                  double idle_speed, double idle_angular, double idle_min_time, int jobs) {
   const Shard shard = shard_text.empty() ? Shard{} : ParseShard(shard_text);
-  const Setup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
-                            idle_speed, idle_angular, idle_min_time, jobs);
+  const ReplaySetup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs,
+                                  singular_deg, idle_speed, idle_angular, idle_min_time, jobs);
   const std::vector<std::string> all = UniqueTrialPaths(Paths(trial_paths), s.format);
   ReplayRun run;
   {
@@ -171,14 +114,8 @@ ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& 
     const auto [begin, end] = shard.Slice(static_cast<int>(all.size()));
     const std::vector<std::string> mine(all.begin() + begin, all.begin() + end);
     const std::vector<Trial> trials = ReadTrials(mine, s.format, s.rate);
-    run.results = ReplayAll(s, trials);
-    ReportSettings settings;
-    settings.geometry = s.geometry;
-    settings.limits = s.placement.limits;
-    settings.options = s.options;
-    settings.placement_source = s.placement_source;
-    settings.shard = shard;
-    settings.trials_total = static_cast<int>(all.size());
+    run.results = ReplayTrials(s, trials);
+    const ReportSettings settings = MakeReportSettings(s, shard, static_cast<int>(all.size()));
     std::vector<nlohmann::json> trial_json;
     for (const TrialResult& r : run.results) trial_json.push_back(TrialToJson(r));
     run.report = BuildReport(settings, trial_json);
@@ -207,8 +144,8 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
                        const std::string& limits, const std::string& format, double rate,
                        bool exact_legs, double singular_deg, double idle_speed,
                        double idle_angular, double idle_min_time, int jobs) {
-  const Setup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
-                            idle_speed, idle_angular, idle_min_time, jobs);
+  const ReplaySetup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs,
+                                  singular_deg, idle_speed, idle_angular, idle_min_time, jobs);
   PortSearchOptions o;
   o.elevations = ParseGrid(elevation_deg, kDeg, "elevation_deg");
   o.azimuth_offsets = ParseGrid(azimuth_deg, kDeg, "azimuth_deg");

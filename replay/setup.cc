@@ -1,0 +1,140 @@
+#include "replay/setup.h"
+
+#include <array>
+#include <cstddef>
+#include <stdexcept>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "replay/parallel.h"
+
+namespace rtw::replay {
+namespace {
+
+constexpr double kDeg = kPi / 180.0;
+
+// "--singular-deg" or "singular_deg" for the field `singular_deg`.
+std::string Name(const char* field, SettingNames names) {
+  if (names == SettingNames::kPython) return field;
+  std::string out = "--";
+  for (const char* c = field; *c != '\0'; ++c) out += *c == '_' ? '-' : *c;
+  return out;
+}
+
+void CheckRange(double x, double lo, double hi, const char* field, SettingNames names) {
+  if (!(x >= lo && x <= hi)) {
+    throw std::invalid_argument(fmt::format("{} {}: not in [{}, {}]", Name(field, names), x, lo, hi));
+  }
+}
+
+}  // namespace
+
+ReplaySetup MakeReplaySetup(std::optional<SlaveGeometry> geometry, Placement placement,
+                            std::string placement_source, const ReplaySettings& a,
+                            SettingNames names) {
+  CheckRange(a.singular_deg, 0.0, 90.0, "singular_deg", names);
+  CheckRange(a.idle_speed, 0.0, 10.0, "idle_speed", names);
+  CheckRange(a.idle_angular, 0.0, 100.0, "idle_angular", names);
+  CheckRange(a.idle_min_time, 0.0, 1e6, "idle_min_time", names);
+  if (!(a.rate >= 0)) throw std::invalid_argument(Name("rate", names) + " must be positive");
+  if (a.jobs < 0) {
+    throw std::invalid_argument(Name("jobs", names) + " must be >= 0 (0: all cores)");
+  }
+  ReplaySetup s;
+  const bool reference = !geometry.has_value();
+  s.geometry = reference ? ReferenceGeometry() : *std::move(geometry);
+  s.placement = std::move(placement);
+  s.placement_source = std::move(placement_source);
+  if (a.limits == "as_built") {
+    s.placement.limits = LimitSet::kAsBuilt;
+  } else if (a.limits == "next_generation") {
+    s.placement.limits = LimitSet::kNextGeneration;
+  } else if (!a.limits.empty()) {
+    throw std::invalid_argument(fmt::format("{} '{}': expected as_built or next_generation",
+                                            Name("limits", names), a.limits));
+  }
+  // Without a geometry the reference geometry's limits are the as-built set.
+  if (!s.placement.limits && reference) s.placement.limits = LimitSet::kAsBuilt;
+  if (s.placement.limits) ApplyLimitSet(*s.placement.limits, &s.geometry);
+  s.format = TrialFormatFromWord(a.format);
+  s.rate = a.rate;
+  s.options.legs = a.exact_legs ? LegModel::kExact : LegModel::kApproximate;
+  s.options.singular_threshold = a.singular_deg * kDeg;
+  s.options.idle.speed = a.idle_speed;
+  s.options.idle.angular = a.idle_angular;
+  s.options.idle.min_time = a.idle_min_time;
+  s.jobs = a.jobs > 0 ? a.jobs : HardwareJobs();
+  return s;
+}
+
+namespace {
+
+struct Task {
+  std::size_t trial;
+  int arm;
+};
+
+// The results with names and resolved placements filled, and the arms to replay.
+std::vector<TrialResult> Prepare(const ReplaySetup& s, const std::vector<Trial>& trials,
+                                 std::vector<Task>* tasks, std::int64_t* samples) {
+  std::vector<TrialResult> results(trials.size());
+  *samples = 0;
+  for (std::size_t k = 0; k < trials.size(); ++k) {
+    TrialResult& r = results[k];
+    r.name = trials[k].name;
+    r.path = trials[k].path;
+    r.format = trials[k].format;
+    r.notes = trials[k].notes;
+    const std::array<ResolvedArm, 2> resolved = ResolvePlacement(s.placement, trials[k], s.geometry);
+    for (int a = 0; a < 2; ++a) {
+      r.arms[a].placement = resolved[a];
+      if (!resolved[a].active) continue;
+      tasks->push_back({k, a});
+      *samples += static_cast<std::int64_t>(trials[k].Find(resolved[a].stream)->t.size());
+    }
+  }
+  return results;
+}
+
+}  // namespace
+
+std::int64_t ReplaySampleCount(const ReplaySetup& setup, const std::vector<Trial>& trials) {
+  std::vector<Task> tasks;
+  std::int64_t samples = 0;
+  Prepare(setup, trials, &tasks, &samples);
+  return samples;
+}
+
+std::vector<TrialResult> ReplayTrials(const ReplaySetup& s, const std::vector<Trial>& trials,
+                                      std::atomic<std::int64_t>* progress) {
+  std::vector<Task> tasks;
+  std::int64_t samples = 0;
+  std::vector<TrialResult> results = Prepare(s, trials, &tasks, &samples);
+  const bool across = static_cast<int>(tasks.size()) >= s.jobs;
+  ParallelFor(static_cast<std::int64_t>(tasks.size()), across ? s.jobs : 1, 1,
+              [&](std::int64_t begin, std::int64_t end) {
+                for (std::int64_t i = begin; i < end; ++i) {
+                  const Task& t = tasks[i];
+                  TrialArmResult& r = results[t.trial].arms[t.arm];
+                  const Stream& stream = *trials[t.trial].Find(r.placement.stream);
+                  r.replay = ReplayStream(s.geometry, r.placement, stream, s.options,
+                                          across ? 1 : s.jobs, progress);
+                }
+              });
+  return results;
+}
+
+ReportSettings MakeReportSettings(const ReplaySetup& setup, const Shard& shard,
+                                  int trials_total) {
+  ReportSettings r;
+  r.geometry = setup.geometry;
+  r.limits = setup.placement.limits;
+  r.options = setup.options;
+  r.placement_source = setup.placement_source;
+  r.shard = shard;
+  r.trials_total = trials_total;
+  return r;
+}
+
+}  // namespace rtw::replay
