@@ -152,16 +152,11 @@ void RunEvaluate(const EvaluateArgs& a) {
   }
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   const teleop::Gains g{a.kp, a.kd, a.kf, alpha};
-  const teleop::Measures r = teleop::Evaluate(m, g);
-  nlohmann::json j = teleop::MeasuresJson(r);
-  j["arch"] = teleop::ArchitectureName(arch);
-  j["alpha"] = alpha;
-  j["gains"] = {{"kp", g.kp}, {"kd", g.kd}, {"kf", g.kf}};
-  j["bounds_check"] = teleop::BoundCheckJson(teleop::CheckUncertaintyBounds(m, g));
   if (a.json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << teleop::EvaluationJson(m, arch, g).dump(2) << "\n";
     return;
   }
+  const teleop::Measures r = teleop::Evaluate(m, g);
   std::cout << fmt::format(
       "{} (alpha {:.3f}), kp {:.6g} N/mm, kd {:.6g} N s/mm, kf {:.6g}\n"
       "  nominally stable     {}\n  ||W_u T||inf         {:.6g}  (<= 1 robustly stable)\n"

@@ -20,7 +20,8 @@ find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 # The extension links the static rtw libraries into a shared module. NOMINSIZE:
 # the binding code is built with the project's -O flags, not nanobind's -Os (the
 # per-pose loop of ik runs in it).
-set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration PROPERTIES
+set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration rtw_control rtw_teleop
+                      rtw_haptics PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 
 set(RTW_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_BINARY_DIR}/rtwin")
@@ -29,8 +30,11 @@ nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/kinematics_bindings.cc
   src/replay_bindings.cc
   src/twin_bindings.cc
-  src/calibration_bindings.cc)
-target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration fmt::fmt)
+  src/calibration_bindings.cc
+  src/teleop_bindings.cc
+  src/haptics_bindings.cc)
+target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::teleop
+                      rtw::haptics fmt::fmt)
 target_include_directories(_rtwin PRIVATE "${PROJECT_SOURCE_DIR}")
 set_target_properties(_rtwin PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY "${RTW_PYTHON_PACKAGE_DIR}"

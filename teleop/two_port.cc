@@ -311,4 +311,13 @@ nlohmann::json BoundCheckJson(const BoundCheck& b) {
                         {"violated_fraction", b.hop_violated_fraction}, {"bounds", b.hop_max_ratio <= 1.0}}}};
 }
 
+nlohmann::json EvaluationJson(const Model& m, Architecture arch, const Gains& g) {
+  nlohmann::json j = MeasuresJson(Evaluate(m, g));
+  j["arch"] = ArchitectureName(arch);
+  j["alpha"] = g.alpha;
+  j["gains"] = {{"kp", g.kp}, {"kd", g.kd}, {"kf", g.kf}};
+  j["bounds_check"] = BoundCheckJson(CheckUncertaintyBounds(m, g));
+  return j;
+}
+
 }  // namespace rtw::teleop

@@ -104,6 +104,10 @@ struct BoundCheck {
 BoundCheck CheckUncertaintyBounds(const Model& m, const Gains& g, int frequencies = 200);
 nlohmann::json BoundCheckJson(const BoundCheck& b);
 
+// What `rtwin teleop evaluate --json` prints for one gain point: the
+// measures, arch, alpha, gains {kp, kd, kf} and the bounds check.
+nlohmann::json EvaluationJson(const Model& m, Architecture arch, const Gains& g);
+
 }  // namespace rtw::teleop
 
 #endif  // RTW_TELEOP_TWO_PORT_H_

@@ -126,7 +126,7 @@ set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
 # The Python package (python/, tests/python/): one CTest test per pytest file,
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
-  foreach(_name kinematics replay twin batch)
+  foreach(_name kinematics replay twin batch teleop_haptics)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")

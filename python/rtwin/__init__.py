@@ -10,6 +10,11 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
   :func:`search_ports`, :func:`merge_shards`.
 - Twin: :class:`Twin` (a MuJoCo scene stepped with rtwin's servo).
 - Calibration: :func:`calibration_trial` (one Monte Carlo seed).
+- Teleoperation design (thesis ch. 4; N, mm, s): :class:`TeleopModel`,
+  :func:`teleop_evaluate`, :func:`teleop_design`, :func:`teleop_alpha_curve`.
+- Haptics and tissue (thesis ch. 5-6): :func:`haptics_paradigms`,
+  :func:`haptics_reduce` (A, B, C, D, E as numpy), :func:`lem_from_fem`,
+  :func:`skin_force`.
 - Batch runs on Dask: ``python -m rtwin.batch`` and :mod:`rtwin.batch`.
 """
 
@@ -28,16 +33,24 @@ from ._rtwin import (  # noqa: F401
     ReplayRun,
     SimulationError,
     Stream,
+    TeleopModel,
     Trial,
     Twin,
     branches,
     fk,
+    haptics_paradigms,
+    haptics_reduce,
     ik,
+    lem_from_fem,
     merge_shards,
     read_trial,
     replay,
     search_ports,
+    skin_force,
     summary_table,
+    teleop_alpha_curve,
+    teleop_design,
+    teleop_evaluate,
     unique_trial_paths,
 )
 

@@ -68,6 +68,8 @@ void BindKinematics(nb::module_& m);
 void BindReplay(nb::module_& m);
 void BindTwin(nb::module_& m);
 void BindCalibration(nb::module_& m);
+void BindTeleop(nb::module_& m);
+void BindHaptics(nb::module_& m);
 
 }  // namespace rtw::python
 

@@ -34,4 +34,6 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindReplay(m);
   rtw::python::BindTwin(m);
   rtw::python::BindCalibration(m);
+  rtw::python::BindTeleop(m);
+  rtw::python::BindHaptics(m);
 }

@@ -1,0 +1,228 @@
+// rtwin.haptics_paradigms, rtwin.haptics_reduce, rtwin.lem_from_fem: the
+// haptics tools of thesis chapters 5-6 (haptics/, docs/haptics.md) with
+// numpy arrays out. SI units: m, N, s, Pa; state-space matrices as in
+// `rtwin haptics reduce` (dz/dt = A z + B u, y = C z + D u + E du/dt; u the
+// instrument displacement [x tangential, y normal] in m, y the tissue force on
+// the instrument [x, y] in N).
+#include <cmath>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+
+#include "haptics/lem_from_fem.h"
+#include "haptics/linear_model.h"
+#include "haptics/paradigms.h"
+#include "haptics/reduction.h"
+#include "python/src/bindings.h"
+
+namespace rtw::python {
+namespace {
+
+using haptics::Plane;
+
+nb::ndarray<nb::numpy, double> Matrix(const Eigen::MatrixXd& m) {
+  std::vector<double> v(static_cast<std::size_t>(m.size()));
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      v.data(), m.rows(), m.cols()) = m;
+  return TakeArray(std::move(v), {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())});
+}
+
+nb::ndarray<nb::numpy, double> Vector(std::vector<double> v) {
+  const size_t n = v.size();
+  return TakeArray(std::move(v), {n});
+}
+
+Plane PlaneArgument(const std::string& word) {
+  if (word == "strain") return Plane::kStrain;
+  if (word == "stress") return Plane::kStress;
+  throw std::invalid_argument(fmt::format("plane '{}': expected strain or stress", word));
+}
+
+nb::dict System(const haptics::TissueLti& g) {
+  nb::dict d;
+  d["A"] = Matrix(g.A);
+  d["B"] = Matrix(g.B);
+  d["C"] = Matrix(g.C);
+  d["D"] = Matrix(g.D);
+  d["E"] = Matrix(g.E);
+  d["states"] = g.states();
+  return d;
+}
+
+nb::dict Paradigms(double model_rate, double haptic_rate, double lpf_cutoff, double offset,
+                   double amplitude, double frequency, double duration, double position_quantum,
+                   double force_quantum) {
+  haptics::ParadigmOptions o;
+  o.model_rate_hz = model_rate;
+  o.haptic_rate_hz = haptic_rate;
+  o.lpf_cutoff_hz = lpf_cutoff;
+  o.offset_m = offset;
+  o.amplitude_m = amplitude;
+  o.frequency_hz = frequency;
+  o.duration_s = duration;
+  o.position_quantum_m = position_quantum;
+  o.force_quantum_n = force_quantum;
+  haptics::ValidateParadigmOptions(o);
+  haptics::ParadigmRun run;
+  {
+    nb::gil_scoped_release release;
+    run = haptics::RunParadigms(o);
+  }
+  nb::dict out;
+  out["time_s"] = Vector(std::move(run.time_s));
+  out["position_m"] = Vector(std::move(run.position_m));
+  out["reference_force_n"] = Vector(std::move(run.reference_force_n));
+  nb::dict paradigms;
+  for (haptics::ParadigmResult& p : run.paradigms) {
+    nb::dict d;
+    d["force_n"] = Vector(std::move(p.force_n));
+    d["snr_db"] = p.snr_db;
+    d["snr_aligned_db"] = p.snr_aligned_db;
+    d["lag_ms"] = p.lag_ms;
+    paradigms[p.name.c_str()] = d;
+  }
+  out["paradigms"] = paradigms;
+  return out;
+}
+
+nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, double poisson,
+                const std::string& plane, double width, double thickness, double density,
+                double damping_time) {
+  haptics::SlabOptions o;
+  o.nx = std::get<0>(mesh);
+  o.ny = std::get<1>(mesh);
+  if (o.nx % 2 != 0) {
+    throw std::invalid_argument(
+        fmt::format("mesh ({}, {}): nx must be even (the instrument is on the top middle node)",
+                    o.nx, o.ny));
+  }
+  o.young_pa = young;
+  o.poisson = poisson;
+  o.plane = PlaneArgument(plane);
+  o.width_m = width;
+  o.thickness_m = thickness;
+  o.density = density;
+  o.damping_time_s = damping_time;
+  if (order < 0) throw std::invalid_argument("order: must be >= 0 (0: from tol)");
+  if (!(tol > 0)) throw std::invalid_argument("tol: must be > 0");
+  haptics::Slab slab;
+  haptics::TissueLti full;
+  haptics::Reduction red;
+  {
+    nb::gil_scoped_release release;
+    slab = haptics::MakeSlab(o);
+    full = haptics::LinearizeLem(slab.mesh, slab.mesh.RestVector(), {slab.contact});
+    if (order > full.states()) {
+      throw std::invalid_argument(
+          fmt::format("order {}: above the full order {}", order, full.states()));
+    }
+    red = haptics::ReduceBalanced(full, order, tol);
+  }
+  nb::dict out;
+  out["full"] = System(full);
+  out["reduced"] = System(red.reduced);
+  out["full_order"] = full.states();
+  out["reduced_order"] = red.reduced.states();
+  out["hsv"] = Vector(red.hsv);
+  out["hinf_full"] = red.hinf_full;
+  out["hinf_error"] = red.hinf_error;
+  out["error_bound"] = red.error_bound;
+  out["projection"] = Matrix(red.projection);
+  out["shapes"] = Matrix(red.shapes);
+  out["contact_node"] = slab.contact;
+  out["nodes"] = slab.mesh.num_nodes();
+  out["wall_time_s"] = red.wall_time_s;
+  return out;
+}
+
+nb::dict LemFromFemPy(double young, double poisson, const std::string& plane) {
+  const haptics::LemFromFem r = haptics::FitLemToFem(young, poisson, PlaneArgument(plane));
+  const auto fit = [](const haptics::LemFit& f) {
+    nb::dict d;
+    d["k_edge"] = f.k_edge;
+    d["k_diag"] = f.k_diag;
+    d["rel_error_fro"] = f.rel_error_fro;
+    d["rel_error_2"] = f.rel_error_2;
+    return d;
+  };
+  nb::dict out;
+  out["young_pa"] = r.young;
+  out["poisson"] = r.poisson;
+  out["plane"] = plane;
+  out["lambda_pa"] = r.lambda;
+  out["mu_pa"] = r.mu;
+  out["k_edge"] = r.block.k_edge;
+  out["k_diag"] = r.block.k_diag;
+  out["rel_error_fro"] = r.block.rel_error_fro;
+  out["rel_error_2"] = r.block.rel_error_2;
+  nb::dict closed;
+  closed["k_edge"] = r.k_edge_closed;
+  closed["k_diag"] = r.k_diag_closed;
+  out["closed_form"] = closed;
+  out["block_fit"] = fit(r.block);
+  out["full_matrix_fit"] = fit(r.full);
+  nb::dict modes;
+  modes["fem"] = r.fem_zero_modes;
+  modes["lem"] = r.lem_zero_modes;
+  out["rigid_body_modes"] = modes;
+  out["fem"] = Matrix(r.fem);
+  out["lem_edge"] = Matrix(r.lem_edge);
+  out["lem_diag"] = Matrix(r.lem_diag);
+  return out;
+}
+
+}  // namespace
+
+void BindHaptics(nb::module_& m) {
+  m.def("skin_force", &haptics::SkinForce, nb::arg("x"),
+        "The thigh-skin law of thesis 6.5: force (N) at indentation x (m), valid for 0 <= x < "
+        "38.36 mm.");
+  const haptics::ParadigmOptions d;
+  m.def("haptics_paradigms", &Paradigms, nb::arg("model_rate") = d.model_rate_hz,
+        nb::arg("haptic_rate") = d.haptic_rate_hz, nb::arg("lpf_cutoff") = d.lpf_cutoff_hz,
+        nb::arg("offset") = d.offset_m, nb::arg("amplitude") = d.amplitude_m,
+        nb::arg("frequency") = d.frequency_hz, nb::arg("duration") = d.duration_s,
+        nb::arg("position_quantum") = d.position_quantum_m,
+        nb::arg("force_quantum") = d.force_quantum_n,
+        "The four haptic simulation paradigms of thesis 6.1 on the skin spring (`rtwin haptics "
+        "paradigms`): a haptic_rate (Hz) loop whose model is updated at 1 kHz (ideal) or at "
+        "model_rate (Hz) with zero-order hold (zoh), a 2nd-order Butterworth low-pass at "
+        "lpf_cutoff (Hz; 0: the model rate) after it (lpf), or the local tangent "
+        "(local_tangent); stimulus offset + amplitude sin(2 pi frequency t) (m, Hz) for "
+        "duration (s); quantisation position_quantum (m) and force_quantum (N). Returns "
+        "{time_s, position_m, reference_force_n: (n,) arrays, paradigms: {name: {force_n (n,) "
+        "N, snr_db, snr_aligned_db (dB), lag_ms}}}. Bad options raise ValueError naming the "
+        "field.");
+  const haptics::SlabOptions s;
+  m.def("haptics_reduce", &Reduce, nb::arg("mesh") = std::make_tuple(s.nx, s.ny),
+        nb::arg("order") = 0, nb::arg("tol") = 1e-6, nb::arg("young") = s.young_pa,
+        nb::arg("poisson") = s.poisson, nb::arg("plane") = "strain",
+        nb::arg("width") = s.width_m, nb::arg("thickness") = s.thickness_m,
+        nb::arg("density") = s.density, nb::arg("damping_time") = s.damping_time_s,
+        "Balanced truncation of the linearised tissue slab of thesis Fig. 6.4 (`rtwin haptics "
+        "reduce`): a (nx, ny)-element lumped element mesh (nx even; bottom, left and right "
+        "edges fixed, the instrument on the top middle node), young (Pa), poisson, plane "
+        "('strain' or 'stress'), width and thickness (m), density (kg/m^3), dampers b = "
+        "damping_time (s) x k. order > 0: that order; 0: the smallest whose bound 2 sum(tail "
+        "HSV) <= tol ||G||inf. Returns {full, reduced: {A, B, C, D, E numpy arrays, states}, "
+        "full_order, reduced_order, hsv (descending), hinf_full, hinf_error, error_bound "
+        "(N/m; norms of the proper part), projection (order x n), shapes (n x order), "
+        "contact_node, nodes, wall_time_s}. The GIL is released.");
+  m.def("lem_from_fem", &LemFromFemPy, nb::arg("young"), nb::arg("poisson"),
+        nb::arg("plane") = "strain",
+        "Spring constants of the square LEM element fitted to the bilinear FEM element "
+        "(thesis 5.5, `rtwin tissue lem-from-fem --json` plus the matrices): young (Pa), "
+        "poisson, plane ('strain' or 'stress'). Returns k_edge, k_diag (N/m per unit "
+        "thickness), rel_error_fro, rel_error_2, lambda_pa, mu_pa, closed_form, block_fit, "
+        "full_matrix_fit, rigid_body_modes, and the 8 x 8 element stiffness matrices fem, "
+        "lem_edge, lem_diag (unit square, unit thickness).");
+}
+
+}  // namespace rtw::python
