@@ -1,7 +1,7 @@
 """Batch runs of rtwin on Dask (docs/python.md).
 
-One Dask task per trial (replay), per port-grid elevation (ports) or per
-seed (calibration-mc); every
+One Dask task per trial (replay), per port-grid elevation (ports), per gain
+point (teleop-sweep) or per seed (calibration-mc); every
 finished task's result is stored on disk under a key of its inputs (the file
 contents, the settings, the rtwin version), so a batch that was interrupted
 resumes where it stopped, and a repeated batch recomputes nothing. The results
@@ -13,11 +13,14 @@ Command line::
     python -m rtwin.batch replay TRIAL... --out DIR [--placement P]
         [--scheduler local|tcp://HOST:PORT] [--workers N] [--cache DIR]
     python -m rtwin.batch ports TRIAL... --out DIR [grid options]
+    python -m rtwin.batch teleop-sweep --arch perr,kff,pff --kp 0.1,0.3,1 \
+        --kd 0.001,0.01 --kf 0.1,0.5,1 [--alpha 0.25,0.5] --out DIR
     python -m rtwin.batch calibration-mc --seeds 1:100 --out DIR
 
 ``--scheduler local`` (the default) starts a ``distributed.LocalCluster`` with
 one single-threaded worker process per core; an address connects to a running
-scheduler (``dask scheduler``, dask-jobqueue, ...). Workers must see the input
+scheduler (``dask scheduler``, dask-jobqueue, ...); ``inline`` runs the tasks
+one after the other in this process, without Dask (the single-process run). Workers must see the input
 files and the cache folder (a shared file system on a cluster).
 """
 
@@ -77,7 +80,9 @@ def _settings_key(settings):
     """The settings as JSON-able values, file arguments by their contents."""
     out = {}
     for k, v in sorted(settings.items()):
-        if k in ("geometry", "placement") and v is not None:
+        if k == "sim_scene" and v:
+            v = {"path": str(v), "sha256": _file_digest(str(v))}
+        elif k in ("geometry", "placement") and v is not None:
             if isinstance(v, rtwin.Geometry):
                 v = {"geometry": v.to_json()}
             elif isinstance(v, dict):
@@ -136,13 +141,25 @@ def ports_task(trials, elevation_deg, grid, settings, out_file):
     return out_file
 
 
-def _write_json(obj, path):
+def _write_text(text, path):
+    """Writes through a temporary file and a rename (no half-written file)."""
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     tmp = f"{path}.tmp-{os.getpid()}"
     with open(tmp, "w") as f:
-        json.dump(obj, f, indent=1)
-        f.write("\n")
+        f.write(text)
     os.replace(tmp, path)
+
+
+def _write_json(obj, path):
+    _write_text(json.dumps(obj, indent=1) + "\n", path)
+
+
+def teleop_point_task(arch, kp, kd, kf, alpha, model, out_file):
+    """One gain point of a teleop sweep (rtwin.teleop_evaluate); stores its dict
+    as JSON. model: the model's JSON dict (None: the Phantom 1.5 model)."""
+    if not os.path.exists(out_file):
+        _write_json(rtwin.teleop_evaluate(arch, kp, kd, kf, alpha=alpha, model=model), out_file)
+    return out_file
 
 
 def calibration_task(seed, samples, model, out_file):
@@ -235,6 +252,13 @@ def _run_cached(label, entries, client, scheduler, workers, progress):
     if not todo:
         Progress(label, len(entries), len(entries), progress).finish()
         return 0
+    if client is None and scheduler == "inline":
+        bar = Progress(label, len(entries), len(entries) - len(todo), progress)
+        for _, fn, args in todo:
+            fn(*args)
+            bar.step()
+        bar.finish()
+        return len(todo)
     with (contextlib.nullcontext(client) if client is not None
           else connect(scheduler, workers, quiet=not progress)) as c:
         return _run_tasks(c, label, todo, len(entries), progress)
@@ -253,14 +277,21 @@ def _load_json(paths):
 
 
 def replay(trials, out, scheduler="local", workers=None, cache=None, client=None,
-           progress=True, plots=False, **settings):
+           progress=True, plots=False, sim=False, sim_scene="", **settings):
     """``rtwin replay TRIAL... --out OUT`` on Dask: one task per trial, merged
-    by rtwin's shard merge. Settings as :func:`rtwin.replay`. Returns a dict:
-    report (the merged report.json), computed and cached task counts."""
+    by rtwin's shard merge. Settings as :func:`rtwin.replay`; sim (and
+    sim_scene) as ``rtwin replay --sim``: each task also drives the twin.
+    Returns a dict: report (the merged report.json), computed and cached task
+    counts."""
     unknown = set(settings) - set(_REPLAY_DEFAULTS)
     if unknown:
         raise TypeError(f"replay: unknown settings {sorted(unknown)}")
     settings = {**_REPLAY_DEFAULTS, **settings}
+    if sim:
+        sim_scene = str(sim_scene or os.path.join(rtwin.MJCF_DIR, "scene_bimanual.xml"))
+        if not os.path.isfile(sim_scene):
+            raise rtwin.InputError(f"{sim_scene}: cannot open the scene file")
+        settings.update(sim=True, sim_scene=sim_scene)
     trials = [str(t) for t in trials]
     cache = cache or default_cache_dir()
     unique = rtwin.unique_trial_paths(trials, settings["format"])
@@ -302,14 +333,31 @@ def _ranked(scores):
     return sorted(scores, key=lambda s: (-s["reachable_fraction"], -margin(s)))
 
 
+def coverage_csv(arm, scores):
+    """coverage_<arm>.csv of ``rtwin ports``: every candidate (ranked), deg and m."""
+    def g(x):
+        return "nan" if x is None else f"{x:.6g}"
+    lines = [f"# rtwin ports: each candidate port of the {arm} arm; deg, m",
+             "elevation_deg,azimuth_deg,distance,tilt_deg,tilt_direction_deg,x,y,z,"
+             "reachable_fraction,min_normalized_margin,default"]
+    for sc in scores:
+        p = sc["X_SF"]["p"]
+        lines.append(",".join([g(sc["elevation_deg"]), g(sc["azimuth_deg"]), g(sc["distance"]),
+                               g(sc["tilt_deg"]), g(sc["tilt_direction_deg"]), g(p[0]), g(p[1]),
+                               g(p[2]), g(sc["reachable_fraction"]),
+                               g(sc["min_normalized_margin"]), "1" if sc["default"] else "0"]))
+    return "\n".join(lines) + "\n"
+
+
 def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
           azimuth_deg=(-60, -45, -30, -15, 0, 15, 30, 45, 60), distance=(0.2,),
           tilt_deg=(0, 10), tilt_directions=4, stride=0, top=5, scheduler="local",
           workers=None, cache=None, client=None, progress=True, **settings):
     """``rtwin ports`` on Dask: one task per elevation of the grid; the
     candidates are ranked together as one search does. Writes out/ports.json
-    (every candidate of each arm, best first, and the `top` best) and
-    out/placement_best.json. Returns a dict with the result and task counts."""
+    (every candidate of each arm, best first, and the `top` best),
+    out/placement_best.json and the coverage maps out/coverage_<arm>.csv, as
+    ``rtwin ports``. Returns a dict with the result and task counts."""
     settings = {**_REPLAY_DEFAULTS, **settings}
     trials = [str(t) for t in trials]
     cache = cache or default_cache_dir()
@@ -342,9 +390,114 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
             entry["scores"] = ranked
             best_placement["arms"][arm]["X_SF"] = ranked[0]["X_SF"]
         result["arms"][arm] = entry
-    for name, obj in (("ports.json", result), ("placement_best.json", best_placement)):
-        _write_json(obj, os.path.join(out, name))
+    best_placement["comment"] = ("rtwin ports: the best port of each arm; use with rtwin replay "
+                                 "--placement")
+    for arm in ("left", "right"):
+        if result["arms"][arm]["searched"]:
+            _write_text(coverage_csv(arm, result["arms"][arm]["scores"]),
+                        os.path.join(out, f"coverage_{arm}.csv"))
+    _write_json(result, os.path.join(out, "ports.json"))
+    # Keys sorted as rtwin's JSON writer sorts them: the file `rtwin ports` writes.
+    _write_text(json.dumps(best_placement, indent=1, sort_keys=True) + "\n",
+                os.path.join(out, "placement_best.json"))
     return {"result": result, "computed": computed, "cached": len(elevations) - computed}
+
+
+# ---------------------------------------------------------------------------
+# teleop-sweep
+
+#: Columns of sweep.csv (units: kp N/mm, kd N s/mm, fidelity_worst_K N/mm).
+SWEEP_COLUMNS = ("arch", "alpha", "kp", "kd", "kf", "nominally_stable", "robust_stability",
+                 "tracking", "fidelity_nominal", "fidelity_worst", "fidelity_worst_K",
+                 "feasible", "violation")
+
+
+def sweep_grid(arch=("perr", "kff", "pff"), kp=(), kd=(), kf=(), alpha=(0.5,)):
+    """The gain points of a sweep, in the order of sweep.json: per architecture
+    (and per alpha for 'pff'; PERR is alpha 0, KFF 1), kp, then kd, then kf.
+    Each point is (arch, kp, kd, kf, alpha or None)."""
+    arch = [arch] if isinstance(arch, str) else list(arch)
+    for name, values in (("arch", arch), ("kp", kp), ("kd", kd), ("kf", kf)):
+        if not list(values):
+            raise ValueError(f"teleop-sweep: {name}: give at least one value")
+    points = []
+    for a in arch:
+        if a not in ("perr", "kff", "pff"):
+            raise ValueError(f"arch '{a}': unknown architecture (perr, kff, pff)")
+        alphas = [float(x) for x in alpha] if a == "pff" else [None]
+        if not alphas:
+            raise ValueError("teleop-sweep: alpha: give at least one value for 'pff'")
+        for al in alphas:
+            for p in kp:
+                for d in kd:
+                    for f in kf:
+                        points.append((a, float(p), float(d), float(f), al))
+    return points
+
+
+def _model_json(model):
+    """The teleop model as its JSON dict (None stays None: the Phantom model)."""
+    if model is None:
+        return None
+    if isinstance(model, rtwin.TeleopModel):
+        return model.to_json()
+    if isinstance(model, dict):
+        return rtwin.TeleopModel.from_json(model).to_json()
+    return rtwin.TeleopModel.load(str(model)).to_json()
+
+
+def merge_sweep(points, results, model_name):
+    """sweep.json (dict) and sweep.csv (text) of evaluated points; the best
+    feasible point of each architecture (and alpha) by worst-case fidelity."""
+    best = {}
+    for (a, _, _, _, al), r in zip(points, results):
+        tag = a if al is None else f"{a}@{al:g}"
+        if r["feasible"] and (tag not in best or r["fidelity_worst"] > best[tag]["fidelity_worst"]):
+            best[tag] = r
+    sweep = {"schema": "rtwin.teleop-sweep/1", "model": model_name,
+             "units": "kp N/mm, kd N s/mm, kf and alpha -, fidelity_worst_K N/mm",
+             "points": list(results), "best_feasible": best}
+
+    def cell(v):
+        if v is None:
+            return ""
+        if isinstance(v, bool):
+            return "1" if v else "0"
+        if isinstance(v, float):
+            return repr(v)
+        return str(v)
+    rows = [",".join(SWEEP_COLUMNS)]
+    for r in results:
+        flat = dict(r, kp=r["gains"]["kp"], kd=r["gains"]["kd"], kf=r["gains"]["kf"])
+        rows.append(",".join(cell(flat[c]) for c in SWEEP_COLUMNS))
+    return sweep, "\n".join(rows) + "\n"
+
+
+def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001, 0.01),
+                 kf=(0.1, 0.5, 1.0), alpha=(0.5,), model=None, scheduler="local", workers=None,
+                 cache=None, client=None, progress=True):
+    """A controller-gain sweep on Dask, one task per gain point (``rtwin teleop
+    evaluate`` of each; see :func:`sweep_grid` for the order): writes
+    out/sweep.json (every point's measures, the best feasible point per
+    architecture) and out/sweep.csv (SWEEP_COLUMNS), the same for any scheduler.
+    model: None (Phantom 1.5), a TeleopModel, a dict or a model file. Returns a
+    dict with the sweep and the task counts."""
+    points = sweep_grid(arch, kp, kd, kf, alpha)
+    mjson = _model_json(model)
+    name = rtwin.TeleopModel.phantom().name if mjson is None else mjson["name"]
+    cache = cache or default_cache_dir()
+    entries = []
+    for a, p, d, f, al in points:
+        key = task_key("teleop-sweep", {"arch": a, "kp": p, "kd": d, "kf": f, "alpha": al,
+                                        "model": mjson})
+        path = os.path.join(cache, "teleop-sweep", key + ".json")
+        entries.append((key, path, teleop_point_task, (a, p, d, f, al, mjson, path)))
+    computed = _run_cached("teleop-sweep", entries, client, scheduler, workers, progress)
+    results = _load_json(e[1] for e in entries)
+    sweep, csv = merge_sweep(points, results, name)
+    _write_json(sweep, os.path.join(out, "sweep.json"))
+    _write_text(csv, os.path.join(out, "sweep.csv"))
+    return {"sweep": sweep, "computed": computed, "cached": len(points) - computed}
 
 
 # ---------------------------------------------------------------------------
@@ -414,7 +567,8 @@ def _add_common(p):
                    help="trial files (rtwin CSV, JIGSAWS .txt, d-lfd Arm1_/Arm2_*.csv)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--scheduler", default="local",
-                   help="'local' (a LocalCluster, one worker per core) or tcp://HOST:PORT")
+                   help="'local' (a LocalCluster, one worker per core), tcp://HOST:PORT, or "
+                        "'inline' (this process, no Dask)")
     p.add_argument("--workers", type=int, default=None, help="workers of the local cluster")
     p.add_argument("--cache", default=None,
                    help="folder of the cached task results (default $RTWIN_CACHE or "
@@ -466,6 +620,10 @@ def main(argv=None):
     p = sub.add_parser("replay", help="rtwin replay, one task per trial")
     _add_common(p)
     p.add_argument("--no-plots", action="store_true", help="do not run scripts/plot_replay.py")
+    p.add_argument("--sim", action="store_true",
+                   help="also drive the MuJoCo twin with each joint trajectory (rtwin replay --sim)")
+    p.add_argument("--sim-scene", default="",
+                   help="scene for --sim (default: mjcf/rtw/scene_bimanual.xml)")
     q = sub.add_parser("ports", help="rtwin ports, one task per elevation")
     _add_common(q)
     q.add_argument("--elevation-deg", default="0:60:10")
@@ -475,6 +633,19 @@ def main(argv=None):
     q.add_argument("--tilt-directions", type=int, default=4)
     q.add_argument("--stride", type=int, default=0)
     q.add_argument("--top", type=int, default=5)
+    t = sub.add_parser("teleop-sweep", help="teleop controller gains, one task per gain point")
+    t.add_argument("--arch", default="perr,kff,pff", help="architectures: perr,kff,pff")
+    t.add_argument("--kp", default="0.1,0.3,1", help="kp values (N/mm): lo:hi:step or a,b,c")
+    t.add_argument("--kd", default="0.001,0.01", help="kd values (N s/mm)")
+    t.add_argument("--kf", default="0.1,0.5,1", help="kf values (-)")
+    t.add_argument("--alpha", default="0.5", help="P+FF blends in [0, 1] (pff only)")
+    t.add_argument("--model", default=None,
+                   help="teleop model JSON (docs/formats.md; default: the Phantom 1.5 model)")
+    t.add_argument("--out", required=True, help="output folder (sweep.json, sweep.csv)")
+    t.add_argument("--scheduler", default="local")
+    t.add_argument("--workers", type=int, default=None)
+    t.add_argument("--cache", default=None)
+    t.add_argument("--no-progress", action="store_true")
     c = sub.add_parser("calibration-mc", help="kinematic-calibration Monte Carlo, one task per seed")
     c.add_argument("--seeds", default="1:20", help="seeds: lo:hi (inclusive) or a,b,c")
     c.add_argument("--samples", type=int, default=300, help="poses per synthetic recording")
@@ -503,9 +674,25 @@ def main(argv=None):
                   f"{s['outliers']}, flagged {s['flagged']}")
             print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
             print(f"wrote {os.path.join(a.out, 'summary.json')}")
+        elif a.command == "teleop-sweep":
+            r = teleop_sweep(a.out, arch=a.arch.split(","), kp=_floats(a.kp, "--kp"),
+                             kd=_floats(a.kd, "--kd"), kf=_floats(a.kf, "--kf"),
+                             alpha=_floats(a.alpha, "--alpha"), model=a.model,
+                             scheduler=a.scheduler, workers=a.workers, cache=a.cache,
+                             progress=not a.no_progress)
+            sw = r["sweep"]
+            print(f"{len(sw['points'])} gain points, "
+                  f"{sum(p['feasible'] for p in sw['points'])} feasible")
+            for tag, b in sw["best_feasible"].items():
+                g = b["gains"]
+                print(f"{tag:<10} best feasible: kp {g['kp']:.6g} N/mm, kd {g['kd']:.6g} N s/mm, "
+                      f"kf {g['kf']:.6g}: fidelity_worst {b['fidelity_worst']:.6g}")
+            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            print(f"wrote {os.path.join(a.out, 'sweep.json')}")
         elif a.command == "replay":
             r = replay(a.trials, a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
-                       progress=not a.no_progress, plots=not a.no_plots, **_settings(a))
+                       progress=not a.no_progress, plots=not a.no_plots, sim=a.sim,
+                       sim_scene=a.sim_scene, **_settings(a))
             print(rtwin.summary_table(r["report"]), end="")
             print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
             print(f"wrote {os.path.join(a.out, 'report.json')}")

@@ -17,6 +17,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
+#include "replay/dynamic_replay.h"
 #include "replay/parallel.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
@@ -103,7 +104,13 @@ struct ReplayRun {
 ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& shard_text,
                  const nb::handle& geometry, const nb::handle& placement, const std::string& limits,
                  const std::string& format, double rate, bool exact_legs, double singular_deg,
-                 double idle_speed, double idle_angular, double idle_min_time, int jobs) {
+                 double idle_speed, double idle_angular, double idle_min_time, int jobs,
+                 bool sim, const std::string& sim_scene_arg) {
+  std::string sim_scene = sim_scene_arg;
+  if (sim && sim_scene.empty()) {
+    sim_scene = nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR")) +
+                "/scene_bimanual.xml";
+  }
   const Shard shard = shard_text.empty() ? Shard{} : ParseShard(shard_text);
   const ReplaySetup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs,
                                   singular_deg, idle_speed, idle_angular, idle_min_time, jobs);
@@ -117,7 +124,11 @@ ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& 
     run.results = ReplayTrials(s, trials);
     const ReportSettings settings = MakeReportSettings(s, shard, static_cast<int>(all.size()));
     std::vector<nlohmann::json> trial_json;
-    for (const TrialResult& r : run.results) trial_json.push_back(TrialToJson(r));
+    for (const TrialResult& r : run.results) {
+      trial_json.push_back(TrialToJson(r));
+      // The dynamic replay in the twin, as `rtwin replay --sim`.
+      if (sim) trial_json.back()["sim"] = SimToJson(SimulateTrial(sim_scene, r));
+    }
     run.report = BuildReport(settings, trial_json);
   }
   return run;
@@ -290,9 +301,14 @@ void BindReplay(nb::module_& m) {
            "The Table 3.2-style summary `rtwin replay` prints (deg, mm).");
 
   m.def("replay", &Replay, nb::arg("trials"), nb::arg("shard") = "", RTW_SETUP_ARGS,
+        nb::arg("sim") = false, nb::arg("sim_scene") = "",
         "Replays trial files through the slave IK exactly as `rtwin replay TRIAL...`; shard "
         "'I/N' replays only that block of the trials (merge_shards combines them)." RTW_SETUP_DOC
-        " The GIL is released while it runs.");
+        " sim: also drive the MuJoCo twin with each joint trajectory through its 1 kHz servo, "
+        "as `rtwin replay --sim` (report['trials'][k]['sim']: tool-tip tracking error in m, "
+        "loop residuals, contact steps); sim_scene: its scene ('' : "
+        "MJCF_DIR/scene_bimanual.xml; its ports must be the placement's). The GIL is released "
+        "while it runs.");
   m.def("search_ports", &SearchPortsPy, nb::arg("trials"),
         nb::arg("elevation_deg") = std::vector<double>{0, 10, 20, 30, 40, 50, 60},
         nb::arg("azimuth_deg") = std::vector<double>{-60, -45, -30, -15, 0, 15, 30, 45, 60},

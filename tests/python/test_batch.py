@@ -226,9 +226,12 @@ def test_ports_batch_equals_cli(tmp_path, rtwin_exe):
     for arm in ("left", "right"):
         assert got["arms"][arm]["best"] == cli["arms"][arm]["best"]
         assert got["arms"][arm]["default"] == cli["arms"][arm]["default"]
-    best = json.loads(read(tmp_path / "cli" / "placement_best.json"))
-    best.pop("comment")
-    assert json.loads(read(tmp_path / "out" / "placement_best.json")) == best
+    assert read(tmp_path / "out" / "placement_best.json") == \
+        read(tmp_path / "cli" / "placement_best.json")
+    # The coverage maps: every candidate, ranked, byte for byte.
+    for arm in ("left", "right"):
+        name = f"coverage_{arm}.csv"
+        assert read(tmp_path / "out" / name) == read(tmp_path / "cli" / name), name
 
 
 def test_calibration_mc_equals_in_process(tmp_path):
@@ -248,3 +251,52 @@ def test_calibration_mc_equals_in_process(tmp_path):
     assert (again["computed"], again["cached"]) == (0, 3)
     with pytest.raises(ValueError, match="samples"):
         rtwin.calibration_trial(1, 5)
+
+
+SWEEP = ["--arch", "perr,pff", "--kp", "0.3,1", "--kd", "0.01", "--kf", "0.5,1", "--alpha",
+         "0.25"]
+
+
+def test_teleop_sweep_equals_single_process_and_resumes(tmp_path, rtwin_exe):
+    cache = tmp_path / "cache"
+    r = subprocess.run([sys.executable, "-m", "rtwin.batch", "teleop-sweep", *SWEEP, "--workers",
+                        "2", "--cache", str(cache), "--out", str(tmp_path / "out"),
+                        "--no-progress"], capture_output=True, text=True, env=python_env(),
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "batch: 8 tasks computed, 0 from the cache" in r.stdout
+    # The same sweep in this process, without Dask, from a fresh cache.
+    one = rtwin.batch.teleop_sweep(tmp_path / "inline", arch=["perr", "pff"], kp=[0.3, 1],
+                                   kd=[0.01], kf=[0.5, 1], alpha=[0.25], scheduler="inline",
+                                   cache=tmp_path / "cache1", progress=False)
+    assert one["computed"] == 8
+    for name in ("sweep.json", "sweep.csv"):
+        assert read(tmp_path / "out" / name) == read(tmp_path / "inline" / name), name
+    points = json.loads(read(tmp_path / "out" / "sweep.json"))["points"]
+    grid = rtwin.batch.sweep_grid(["perr", "pff"], [0.3, 1], [0.01], [0.5, 1], [0.25])
+    assert [(p["arch"], p["gains"]["kp"], p["gains"]["kd"], p["gains"]["kf"]) for p in points] \
+        == [(a, kp, kd, kf) for a, kp, kd, kf, _ in grid]
+    # Each point is `rtwin teleop evaluate --json` of its gains.
+    cli = json.loads(run_rtwin("teleop", "evaluate", "--arch", "pff", "--kp", "1", "--kd",
+                               "0.01", "--kf", "0.5", "--alpha", "0.25", "--json").stdout)
+    assert points[6] == cli
+    lines = read(tmp_path / "out" / "sweep.csv").splitlines()
+    assert lines[0].split(",") == list(rtwin.batch.SWEEP_COLUMNS) and len(lines) == 9
+    # Resume: drop three finished tasks; only they run again, same files.
+    entries = sorted((cache / "teleop-sweep").iterdir())
+    for e in entries[:3]:
+        e.unlink()
+    again = rtwin.batch.teleop_sweep(tmp_path / "out2", arch=["perr", "pff"], kp=[0.3, 1],
+                                     kd=[0.01], kf=[0.5, 1], alpha=[0.25], workers=1,
+                                     cache=cache, progress=False)
+    assert (again["computed"], again["cached"]) == (3, 5)
+    for name in ("sweep.json", "sweep.csv"):
+        assert read(tmp_path / "out2" / name) == read(tmp_path / "out" / name), name
+    # Bad input: the C++ message, exit 2, nothing written.
+    bad = subprocess.run([sys.executable, "-m", "rtwin.batch", "teleop-sweep", "--arch", "perr",
+                          "--kp", "1", "--kd=-0.01", "--kf", "1", "--scheduler", "inline",
+                          "--cache", str(cache), "--out", str(tmp_path / "bad"),
+                          "--no-progress"], capture_output=True, text=True, env=python_env(),
+                         timeout=120)
+    assert bad.returncode == 2 and "kd must be >= 0" in bad.stderr, bad.stderr
+    assert not (tmp_path / "bad").exists()

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import rtwin
+import rtwin.batch
 from conftest import DLFD_DIR, TRIAL, run_rtwin
 
 
@@ -134,3 +135,25 @@ def test_bad_trial_raises_with_the_cpp_message(tmp_path, rtwin_exe):
         rtwin.replay([TRIAL], limits="sideways")
     with pytest.raises(ValueError, match="expected left or right"):
         rtwin.replay([TRIAL]).arm(0, "middle")
+
+
+def test_replay_sim_equals_cli(tmp_path, rtwin_exe):
+    """`rtwin replay --sim` through Python: the same report, the twin's
+    tracking errors included; and through the batch (inline: the sim is the slow part)."""
+    trial = tmp_path / "t.csv"
+    run_rtwin("synth-trial", "--seed", 3, "--duration", 26, "--rate", 50, "--out", trial)
+    run_rtwin("replay", trial, "--sim", "--no-plots", "--out", tmp_path / "cli")
+    cli = json.loads(read(tmp_path / "cli" / "report.json"))
+    run = rtwin.replay([str(trial)], sim=True)
+    assert run.report == cli
+    sim = run.report["trials"][0]["sim"]
+    assert sim["steps"] == 26000 and sim["arms"]["right"]["active"]
+    r = rtwin.batch.replay([trial], tmp_path / "batch", scheduler="inline", cache=tmp_path / "cache",
+                           progress=False, sim=True)
+    got = json.loads(read(tmp_path / "batch" / "report.json"))
+    assert got.pop("shard")["count"] == 1 and cli.pop("shard") == {"index": 0, "count": 1}
+    assert got == cli and r["computed"] == 1
+    # A scene whose ports are not the placement's: the C++ message.
+    moved = {"arms": {"left": {"X_SF": {"p": [-0.12, 0, 0.17], "q": [1, 0, 0, 0]}}}}
+    with pytest.raises(ValueError, match="the left port of the placement is not the scene's"):
+        rtwin.replay([str(trial)], sim=True, placement=moved)
