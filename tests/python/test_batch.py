@@ -17,7 +17,9 @@ import rtwin
 import rtwin.batch
 from conftest import BINARY_DIR, TRIAL, python_env, run_rtwin
 
-DASK = os.path.join(os.path.dirname(sys.executable), "dask")
+# `python -m dask`, not the .venv's `dask` script: a script's shebang names the
+# interpreter path the .venv was made with, which a moved or linked .venv lacks.
+DASK = [sys.executable, "-m", "dask"]
 START_TIMEOUT = 60  # s, for the scheduler and workers to come up
 
 
@@ -86,7 +88,7 @@ def dask_cluster(tmp_path, workers=2):
     def start(args, name):
         log = open(tmp_path / f"{name}.log", "w")
         logs.append(log)
-        p = subprocess.Popen([DASK, *args], stdout=log, stderr=subprocess.STDOUT, env=env,
+        p = subprocess.Popen([*DASK, *args], stdout=log, stderr=subprocess.STDOUT, env=env,
                              stdin=subprocess.DEVNULL, start_new_session=True)
         procs.append(p)
         return p
