@@ -139,6 +139,8 @@ nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, 
   out["contact_node"] = slab.contact;
   out["nodes"] = slab.mesh.num_nodes();
   out["wall_time_s"] = red.wall_time_s;
+  out["cpu_time_s"] = red.cpu_time_s;
+  out["modal"] = red.modal;  // balanced in modal coordinates (Rayleigh damping)
   return out;
 }
 
@@ -214,7 +216,8 @@ void BindHaptics(nb::module_& m) {
         "HSV) <= tol ||G||inf. Returns {full, reduced: {A, B, C, D, E numpy arrays, states}, "
         "full_order, reduced_order, hsv (descending), hinf_full, hinf_error, error_bound "
         "(N/m; norms of the proper part), projection (order x n), shapes (n x order), "
-        "contact_node, nodes, wall_time_s}. The GIL is released.");
+        "contact_node, nodes, wall_time_s, cpu_time_s, modal (balanced in modal coordinates)}. The "
+        "GIL is released.");
   m.def("lem_from_fem", &LemFromFemPy, nb::arg("young"), nb::arg("poisson"),
         nb::arg("plane") = "strain",
         "Spring constants of the square LEM element fitted to the bilinear FEM element "
