@@ -81,6 +81,7 @@ rtw_test(replay placement rtw::replay fmt::fmt)
 rtw_test(replay synthetic_trial rtw::replay)
 rtw_test(replay report rtw::replay fmt::fmt)
 rtw_test(replay ports rtw::replay)
+rtw_test(replay setup rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)
 rtw_test(calibration kinematic_calibration rtw::calibration)
@@ -137,7 +138,7 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # The Python package (python/, tests/python/): one CTest test per pytest file,
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
-  foreach(_name kinematics replay twin batch)
+  foreach(_name kinematics replay twin batch teleop_haptics)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")
