@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -26,6 +27,7 @@
 #include "replay/setup.h"
 #include "replay/trial.h"
 #include "src/geometry_io.h"
+#include "twin/fault_report.h"
 
 namespace rtw::python {
 namespace {
@@ -124,12 +126,25 @@ ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& 
     run.results = ReplayTrials(s, trials);
     const ReportSettings settings = MakeReportSettings(s, shard, static_cast<int>(all.size()));
     std::vector<nlohmann::json> trial_json;
+    // The dynamic replay in the twin, as `rtwin replay --sim`: a fault stops
+    // the simulations and the report says so ("complete": false, "fault").
+    std::optional<twin::Fault> fault;
+    std::string fault_trial;
     for (const TrialResult& r : run.results) {
       trial_json.push_back(TrialToJson(r));
-      // The dynamic replay in the twin, as `rtwin replay --sim`.
-      if (sim) trial_json.back()["sim"] = SimToJson(SimulateTrial(sim_scene, r));
+      if (!sim || fault) continue;
+      const SimResult result = SimulateTrial(sim_scene, r);
+      trial_json.back()["sim"] = SimToJson(result);
+      if (result.fault) {
+        fault = result.fault;
+        fault_trial = r.name;
+      }
     }
     run.report = BuildReport(settings, trial_json);
+    if (sim) {
+      twin::MarkCompletion(&run.report, fault);
+      if (fault) run.report["fault"]["trial"] = fault_trial;
+    }
   }
   return run;
 }
@@ -306,7 +321,9 @@ void BindReplay(nb::module_& m) {
         "'I/N' replays only that block of the trials (merge_shards combines them)." RTW_SETUP_DOC
         " sim: also drive the MuJoCo twin with each joint trajectory through its 1 kHz servo, "
         "as `rtwin replay --sim` (report['trials'][k]['sim']: tool-tip tracking error in m, "
-        "loop residuals, contact steps); sim_scene: its scene ('' : "
+        "loop residuals, contact steps; report['complete'] is False and report['fault'] "
+        "gives time_s, cause and trial when a MuJoCo instability, NaN or warning stopped a "
+        "simulation, the later trials then not simulated); sim_scene: its scene ('' : "
         "MJCF_DIR/scene_bimanual.xml; its ports must be the placement's). The GIL is released "
         "while it runs.");
   m.def("search_ports", &SearchPortsPy, nb::arg("trials"),

@@ -117,6 +117,11 @@ class Twin {
     model_ = LoadModel(path);
     data_ = MakeData(model_.get());
     scratch_ = MakeData(model_.get());
+    // Start at the scene's `home` keyframe (nothing touching) where there is
+    // one: at qpos0 the arms' tools meet at the target, and the two arms'
+    // geoms collide.
+    const int home = mj_name2id(model_.get(), mjOBJ_KEY, "home");
+    if (home >= 0) mj_resetDataKeyframe(model_.get(), data_.get(), home);
     for (const std::string& prefix : ArmPrefixes(model_.get())) {
       arms_.push_back(BindArm(model_.get(), prefix));
       geometries_.push_back(GeometryFromModel(model_.get(), arms_.back()));
@@ -251,7 +256,9 @@ void BindTwin(nb::module_& m) {
                    "SimulationError.")
       .def(nb::init<const std::string&>(), nb::arg("path"),
            "Compiles the MJCF at `path` (ValueError with MuJoCo's message when it does not "
-           "load) and binds its arms ('arm' alone, 'left'/'right' in the scenes).")
+           "load) and binds its arms ('arm' alone, 'left'/'right' in the scenes); the state "
+           "starts at the model's `home` keyframe where it has one (qpos0 otherwise), the "
+           "servo holding there.")
       .def_prop_ro("model_path", &Twin::path,
                    "The MJCF file: `mujoco.MjModel.from_xml_path(twin.model_path)` loads the "
                    "same model in the official mujoco package.")

@@ -199,7 +199,10 @@ TEST(LayoutTest, ArmsDrivenIntoEachOtherCollide) {
 // shaft, with the target at the centre of its view.
 TEST(LayoutTest, LaparoscopeEntersThroughItsPortWithTheCameraInside) {
   for (const std::string& path : AllModels()) {
+    // The training-box scenes; the palpation rig (scene_palpation*) is a gel
+    // well on a bench, viewed by a fixed camera.
     if (path.find("scene_") == std::string::npos) continue;
+    if (path.find("scene_palpation") != std::string::npos) continue;
     ModelPtr m = LoadModel(path);
     DataPtr d = MakeData(m.get());
     mj_resetDataKeyframe(m.get(), d.get(), mj_name2id(m.get(), mjOBJ_KEY, "home"));

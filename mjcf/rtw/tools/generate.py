@@ -39,6 +39,10 @@ ROLL_RANGE = (-135 * DEG, 135 * DEG)    # 270 deg
 GROSS_RANGE = (-360 * DEG, 360 * DEG)   # 720 deg
 JAW_TRAVEL = 0.006                      # per jaw: 12 mm opening >= 8 mm
 HOME_RETRACT = 0.020                    # home: tool tip 20 mm back along the shaft
+# Two-arm scenes: the mirrored tools point at one target from opposite sides,
+# so at 20 mm their jaws are 20 mm apart and meet when either arm yaws or
+# rolls; 50 mm back they are 50 mm apart and every wrist motion is free.
+SCENE_HOME_RETRACT = 0.050
 
 # Nominal wrist coupling: [yaw (rad), roll (rad), grip opening (m)] =
 # C [motor1, motor2, motor3] (rad). Yaw and roll are a cable differential of
@@ -558,8 +562,8 @@ def scene_xml(target, key_qpos=None, pad=True):
   if key_qpos is not None:
     key = f"""
   <keyframe>
-    <!-- home: both arms at the arm file's home (tool tips {HOME_RETRACT * 1e3:g} mm above the
-         target along the port axes: nothing touches), every equality
+    <!-- home: both arms with the tool tips {SCENE_HOME_RETRACT * 1e3:g} mm back from the target
+         along the port axes (nothing touches, the wrists move freely), every equality
          constraint satisfied; no actuator effort. -->
     <key name="home" qpos="{fmt_exact(key_qpos)}" ctrl="{' '.join(['0'] * 14)}"/>
   </keyframe>"""
@@ -637,8 +641,8 @@ def write(path, text):
   print("wrote", os.path.relpath(path))
 
 
-def home_qpos(mujoco, model):
-  """qpos of the arm alone with the grasper tip HOME_RETRACT up the shaft from
+def home_qpos(mujoco, model, retract=HOME_RETRACT):
+  """qpos of the arm alone with the grasper tip `retract` up the shaft from
   the zero configuration (the shaft keeps its direction through the port),
   every equality satisfied: Gauss-Newton on the equality residuals and the tip
   position over the arm's joints, wrist, jaws and motors held at zero."""
@@ -646,7 +650,7 @@ def home_qpos(mujoco, model):
   data.qpos[:] = model.qpos0
   tip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tool_tip")
   mujoco.mj_forward(model, data)
-  target = data.site_xpos[tip] + np.array([0, 0, HOME_RETRACT])
+  target = data.site_xpos[tip] + np.array([0, 0, retract])
   held = {"gross_rotation", "wrist_yaw", "wrist_roll", "jaw_left", "jaw_right",
           "wrist_motor1", "wrist_motor2", "wrist_motor3"}
   free = [model.jnt_dofadr[j] for j in range(model.njnt) if model.joint(j).name not in held]
@@ -668,7 +672,7 @@ def home_qpos(mujoco, model):
 
 
 def scene_home(mujoco, scene, arm, arm_home):
-  """Scene qpos0 with both arms at the arm file's home (joints matched by name)."""
+  """Scene qpos0 with both arms at `arm_home` (joints matched by name)."""
   q = scene.qpos0.copy()
   for prefix in ("left_", "right_"):
     for j in range(arm.njnt):
@@ -685,17 +689,18 @@ def main():
   arm.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
   arm_home = home_qpos(mujoco, arm)
   write(arm_path, arm_xml(key_qpos=arm_home))
+  scene_arm_home = home_qpos(mujoco, arm, SCENE_HOME_RETRACT)
   for target in range(1, 7):
     name = "scene_training_box.xml" if target == 1 else f"scene_training_box_target{target}.xml"
     path = os.path.join(OUT, name)
     write(path, scene_xml(target))
     model = mujoco.MjModel.from_xml_path(path)
-    write(path, scene_xml(target, key_qpos=scene_home(mujoco, model, arm, arm_home)))
+    write(path, scene_xml(target, key_qpos=scene_home(mujoco, model, arm, scene_arm_home)))
   # Both arms without the pad (benchmarks and tests that do not need tissue).
   path = os.path.join(OUT, "scene_bimanual.xml")
   write(path, scene_xml(1, pad=False))
   model = mujoco.MjModel.from_xml_path(path)
-  write(path, scene_xml(1, key_qpos=scene_home(mujoco, model, arm, arm_home), pad=False))
+  write(path, scene_xml(1, key_qpos=scene_home(mujoco, model, arm, scene_arm_home), pad=False))
 
 
 def check():
