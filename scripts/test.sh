@@ -30,10 +30,13 @@ if [ "${1:-}" = "--sanitize" ]; then
     launcher=()
     command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
     # -O0 keeps the compile time of the Eigen- and Ceres-heavy code with
-    # sanitizers down; line tables keep file:line in the reports.
+    # sanitizers down; line tables keep file:line in the reports. No Python
+    # module: an instrumented extension does not load into the uninstrumented
+    # interpreter (undefined __ubsan_* / __asan_* symbols).
     cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O0 -gline-tables-only" \
-      -DRTW_FUZZ=ON -DRTW_SANITIZE=ON -DRTW_BUILD_BENCHMARKS=OFF "${launcher[@]}"
+      -DRTW_FUZZ=ON -DRTW_SANITIZE=ON -DRTW_BUILD_BENCHMARKS=OFF -DRTW_BUILD_PYTHON=OFF \
+      "${launcher[@]}"
   fi
   [ $configure_only -eq 1 ] && exit 0
   cmake --build "$build" -j "$jobs"
