@@ -6,8 +6,6 @@
 #include "twin/palpation.h"
 
 #include <algorithm>
-#include <chrono>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -349,44 +347,6 @@ TEST(PalpationTest, CartesianSlaveHoldsTheLastReachableTarget) {
   }
   EXPECT_EQ(slave.refused(), 3);
   EXPECT_EQ((slave.last_tip() - ok).norm(), 0);
-}
-
-// Not a check (timings belong in benchmarks): the speed of a 10 s scan in
-// contact (2 mm deep along the long axis, at 24 mm/s), wall and CPU time.
-// Run with --gtest_also_run_disabled_tests --gtest_filter=*TenSecondScan*.
-TEST(PalpationTest, DISABLED_TenSecondScanSpeed) {
-  const PalpationScene s = LoadPalpationScene(kMjcf / "scene_palpation.xml");
-  const mjModel* m = s.model.get();
-  DataPtr data = MakeData(m);
-  mjData* d = data.get();
-  ResetPalpation(s, d);
-  const GelGeometry& g = s.gel;
-  const Eigen::Vector3d start = ProbeTipPosition(s.probe, d);
-  const auto path = [&](double t) -> Eigen::Vector3d {
-    const Eigen::Vector3d on = g.p_WoGel_W - 0.002 * g.normal_W - 0.04 * g.long_axis_W;
-    if (t < 1.0) return start + t * (on - start);
-    const double u = std::fmod((t - 1.0) * 0.024, 0.16);
-    return on + (u < 0.08 ? u : 0.16 - u) * g.long_axis_W;
-  };
-  CartesianSlave slave(s);
-  FunctionController c(
-      [&](double t, std::span<ServoTarget> targets) { slave.Command(m, d, path(t), targets); });
-  SteppingLoop loop(m, d, {s.arm}, &c);
-  loop.StartHere();
-  const std::clock_t cpu0 = std::clock();
-  const auto wall0 = std::chrono::steady_clock::now();
-  double force = 0;
-  while (loop.time() < 10.0 - 0.5 * m->opt.timestep) {
-    loop.Step();
-    force = std::max(force, ProbeForce(m, s.probe, d).dot(g.normal_W));
-  }
-  const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  std::printf("10 s scan: %d steps, wall %.2f s (%.0f steps/s, %.2fx real time), cpu %.2f s "
-              "(%.0f steps/s, %.2fx real time); peak force %.2f N\n",
-              loop.steps(), wall, loop.steps() / wall, 10.0 / wall, cpu, loop.steps() / cpu,
-              10.0 / cpu, force);
-  EXPECT_GT(force, 0.2);
 }
 
 }  // namespace
