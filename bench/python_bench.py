@@ -124,17 +124,21 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default=os.path.join(os.path.dirname(__file__), "..", "build"))
     ap.add_argument("--poses", type=int, default=1_000_000)
-    ap.add_argument("--trials", type=int, default=8)
-    ap.add_argument("--duration", type=float, default=120, help="s per batch trial")
+    ap.add_argument("--trials", type=int, default=16)
+    ap.add_argument("--duration", type=float, default=300, help="s per batch trial")
     ap.add_argument("--tiny", type=int, default=60, help="tasks of the overhead run")
     ap.add_argument("--ik-only", action="store_true", help="only the ik comparison")
+    ap.add_argument("--batch-only", action="store_true", help="skip the ik comparison")
     a = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()} (before)")
 
-    cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build)
-    poses = sample_poses(a.poses)
-    print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose CPU")
-    for reuse, what in ((False, "new output arrays"), (True, "out= reused arrays")):
+    cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build) if not a.batch_only else (0, 0)
+    poses = sample_poses(a.poses) if not a.batch_only else None
+    if not a.batch_only:
+        print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose "
+              "CPU")
+    for reuse, what in (() if a.batch_only else
+                        ((False, "new output arrays"), (True, "out= reused arrays"))):
         py_wall, py_cpu, ok = python_ik_per_pose(poses, reuse=reuse)
         print(f"ik: Python rtwin.ik over {len(poses)} poses, {what}: {py_wall * 1e9:.0f} ns/pose "
               f"wall, {py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio Python/C++ "

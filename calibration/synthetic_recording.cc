@@ -25,10 +25,21 @@ Eigen::Matrix3d ExpRotation(const Eigen::Vector3d& w) {
   return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
 }
 
+// Draws of a distribution into a vector, in a fixed order. The arguments of
+// one constructor call are evaluated in an order the compiler picks (GCC: last
+// first, clang: first first), so `Vector3d(n(rng), n(rng), n(rng))` made a
+// different recording under each. The order is the one GCC used, which keeps
+// the recordings made so far.
+template <int N, typename Distribution>
+Eigen::Matrix<double, N, 1> DrawLastFirst(Distribution& d, std::mt19937_64& rng) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int k = N - 1; k >= 0; --k) v[k] = d(rng);
+  return v;
+}
+
 Eigen::Vector3d RandomUnit(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0, 1);
-  Eigen::Vector3d v(n(rng), n(rng), n(rng));
-  return v.normalized();
+  return DrawLastFirst<3>(n, rng).normalized();
 }
 
 }  // namespace
@@ -129,7 +140,8 @@ SynthResult SynthesizeRecording(const SynthOptions& o) {
     const double sigma = it == res.perturbation.end() ? 0.0 : it->second;
     b.block(t.block)[t.index] += sigma * normal(rng);
   }
-  Eigen::Quaterniond q(normal(rng), normal(rng), normal(rng), normal(rng));
+  const Eigen::Vector4d wxyz = DrawLastFirst<4>(normal, rng);
+  Eigen::Quaterniond q(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
   q.normalize();
   b.registration_q = {q.x(), q.y(), q.z(), q.w()};
   for (int k = 0; k < 3; ++k) b.registration_p[k] = uniform(rng) - 0.5;
@@ -174,8 +186,8 @@ SynthResult SynthesizeRecording(const SynthOptions& o) {
     // The tracker sees the true pose (unquantised joints).
     const Pose<double> X_BE = raw.geometry.X_BF * c.fk.X_FE;
     Pose<double> X_XM = raw.X_XB * X_BE * raw.X_EM;
-    Eigen::Vector3d dp(normal(rng), normal(rng), normal(rng));
-    Eigen::Vector3d dr(normal(rng), normal(rng), normal(rng));
+    const Eigen::Vector3d dp = DrawLastFirst<3>(normal, rng);
+    const Eigen::Vector3d dr = DrawLastFirst<3>(normal, rng);
     X_XM.p += o.sigma_position * dp;
     X_XM.R = X_XM.R * ExpRotation(o.sigma_orientation * dr);
     s.X_XM = X_XM;
@@ -204,9 +216,13 @@ SynthResult SynthesizeRecording(const SynthOptions& o) {
   std::shuffle(order.begin(), order.end(), rng);
   for (int k = 0; k < n_out; ++k) {
     Pose<double>& X = *rec.samples[order[k]].X_XM;
-    X.p += (0.005 + 0.015 * uniform(rng)) * RandomUnit(rng);
+    // Direction first, then size: the order GCC evaluated `size * direction`
+    // in (see DrawLastFirst).
+    const Eigen::Vector3d dp = RandomUnit(rng);
+    X.p += (0.005 + 0.015 * uniform(rng)) * dp;
     if (o.orientation) {
-      X.R = X.R * ExpRotation((2.0 + 8.0 * uniform(rng)) * kPi / 180 * RandomUnit(rng));
+      const Eigen::Vector3d axis = RandomUnit(rng);
+      X.R = X.R * ExpRotation((2.0 + 8.0 * uniform(rng)) * kPi / 180 * axis);
     }
     res.outlier_samples.push_back(order[k]);
   }

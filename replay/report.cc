@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -339,6 +342,53 @@ void WriteReplayOutputs(const json& report, const std::vector<TrialResult>& tria
   folder.Commit();
 }
 
+namespace {
+
+// Writes the joints files `inputs` (shards in order) into `output` as one:
+// the first file's leading comments and header, then every file's rows. A
+// file with no header holds no rows and is skipped.
+void ConcatenateJoints(const std::vector<std::string>& inputs, const std::string& output) {
+  std::ofstream out(output, std::ios::binary | std::ios::trunc);
+  std::vector<char> buffer(1 << 20);
+  bool header_done = false;
+  char last = '\n';
+  for (const std::string& path : inputs) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, 0, 0, "cannot open the joints file");
+    // The header: the first line that is neither empty nor a comment.
+    std::string line;
+    std::streamoff rows = -1;
+    while (std::getline(in, line)) {
+      if (!line.empty() && line[0] != '#' && line != "\r") {
+        rows = in.tellg();
+        break;
+      }
+    }
+    if (rows < 0) continue;  // comments only
+    in.clear();
+    in.seekg(header_done ? rows : 0);
+    if (!in) throw InputError(path, 0, 0, "cannot seek in the joints file");
+    header_done = true;
+    while (in) {
+      in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+      const std::streamsize n = in.gcount();
+      if (n <= 0) break;
+      out.write(buffer.data(), n);
+      last = buffer[static_cast<std::size_t>(n) - 1];
+    }
+    if (in.bad()) throw InputError(path, 0, 0, "read error in the joints file");
+    if (last != '\n') {
+      out.put('\n');
+      last = '\n';
+    }
+  }
+  out.close();
+  if (!out) throw std::runtime_error(fmt::format("{}: write failed", output));
+  if (!header_done) std::remove(output.c_str());  // no rows in any shard: no file, as before
+}
+
+}  // namespace
+
 json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir) {
   if (dirs.empty()) throw std::invalid_argument("replay-merge: give the shard folders");
   struct Input {
@@ -394,35 +444,31 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   merged["arms"] = AggregateArms(trials, "replay-merge");
   merged["trials"] = trials;
 
-  // Joints files: concatenated in shard order, one header.
-  std::map<std::string, std::string> joints;
+  // Joints files: concatenated in shard order, one header, streamed from
+  // file to file in blocks: a batch's joints run to hundreds of MB, and this
+  // merge is the serial part of every sharded run. The two arms' files are
+  // independent: one thread each.
+  OutputFolder folder(out_dir, "rtwin replay-merge");
+  std::vector<std::pair<std::vector<std::string>, std::string>> arms;  // inputs, output
   for (const char* arm : {"left", "right"}) {
-    std::string text;
-    bool header_done = false;
+    std::vector<std::string> paths;
     for (int i = 0; i < count; ++i) {
       const fs::path path = fs::path(inputs[owner[i]].dir) / fmt::format("joints_{}.csv", arm);
       if (!fs::exists(path)) continue;
-      const std::string body = ReadInputFile(path.string(), "joints");
-      std::istringstream in(body);
-      std::string line;
-      bool in_body = false;
-      while (std::getline(in, line)) {
-        if (!in_body && !line.empty() && line[0] != '#') {  // the header
-          in_body = true;
-          if (header_done) continue;
-          header_done = true;
-        } else if (!in_body && header_done) {
-          continue;  // the shard's leading comments
-        }
-        text += line + '\n';
+      if (!fs::is_regular_file(path)) {
+        throw InputError(path.string(), 0, 0, "is not a regular file, expected a joints file");
       }
+      paths.push_back(path.string());
     }
-    if (header_done) joints[arm] = text;
+    if (!paths.empty()) arms.emplace_back(paths, folder.File(fmt::format("joints_{}.csv", arm)));
   }
-  OutputFolder folder(out_dir, "rtwin replay-merge");
-  for (const auto& [arm, text] : joints) {
-    WriteFile(folder.File(fmt::format("joints_{}.csv", arm)), text);
+  std::vector<std::future<void>> copies;
+  for (std::size_t k = 1; k < arms.size(); ++k) {
+    copies.push_back(std::async(std::launch::async, ConcatenateJoints, arms[k].first,
+                                arms[k].second));
   }
+  if (!arms.empty()) ConcatenateJoints(arms[0].first, arms[0].second);
+  for (std::future<void>& c : copies) c.get();
   WriteFile(folder.File("report.json"), Dump(merged) + "\n");
   folder.Commit();
   return merged;

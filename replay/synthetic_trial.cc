@@ -208,9 +208,23 @@ struct TaskParameters {
     hold_heading = left_heading + u(-25, 25) * kDeg;
     hold_pitch = u(-80, -55) * kDeg;
     tip_pitch = u(-60, -35) * kDeg;
-    rest_right = Vec(0.06 + u(-0.01, 0.01), -0.05 + u(-0.01, 0.01), 0.06 + u(-0.01, 0.01));
-    rest_left = Vec(-0.06 + u(-0.01, 0.01), -0.05 + u(-0.01, 0.01), 0.06 + u(-0.01, 0.01));
-    needle_P = Vec(0.012 + u(-0.005, 0.005), -0.025 + u(-0.005, 0.005), 0.0);
+    // One draw per statement: the arguments of a constructor call are
+    // evaluated in an order the compiler picks (GCC last first, clang first
+    // first), which made a different trial under each. z, y, x is the order
+    // GCC used, which keeps the bundled trials.
+    const auto around = [&u](double x, double y, double z, double half) {
+      const double dz = u(-half, half);
+      const double dy = u(-half, half);
+      const double dx = u(-half, half);
+      return Vec(x + dx, y + dy, z + dz);
+    };
+    rest_right = around(0.06, -0.05, 0.06, 0.01);
+    rest_left = around(-0.06, -0.05, 0.06, 0.01);
+    {
+      const double dy = u(-0.005, 0.005);
+      const double dx = u(-0.005, 0.005);
+      needle_P = Vec(0.012 + dx, -0.025 + dy, 0.0);
+    }
     pull_out = u(0.04, 0.06);
     pull_up = u(0.05, 0.07);
     for (int k = 0; k < 3; ++k) {

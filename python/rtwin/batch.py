@@ -25,6 +25,7 @@ files and the cache folder (a shared file system on a cluster).
 """
 
 import argparse
+import concurrent.futures
 import contextlib
 import hashlib
 import json
@@ -62,6 +63,16 @@ def _file_digest(path):
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+def _file_digests(paths):
+    """{path: sha256} of many files, hashed on a few threads (hashlib releases
+    the GIL): the digests are the serial start of every batch."""
+    paths = sorted(set(paths))
+    if len(paths) < 2:
+        return {p: _file_digest(p) for p in paths}
+    with concurrent.futures.ThreadPoolExecutor(min(len(paths), os.cpu_count() or 1)) as pool:
+        return dict(zip(paths, pool.map(_file_digest, paths)))
 
 
 def _trial_files(path, fmt):
@@ -302,12 +313,13 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
             raise rtwin.InputError(f"{p}: cannot open the trial file")
     n = len(unique)
     skey = _settings_key(settings)
+    files = {p: _trial_files(p, settings["format"]) for p in unique}
+    digest = _file_digests([f for fs in files.values() for f in fs])
     entries = []
     for i, path in enumerate(unique):
         shard = f"{i}/{n}"
         key = task_key("replay", {"trials": unique, "shard": shard, "settings": skey,
-                                  "files": [_file_digest(f) for f in
-                                            _trial_files(path, settings["format"])]})
+                                  "files": [digest[f] for f in files[path]]})
         d = os.path.join(cache, "replay", key)
         entries.append((key, d, replay_shard_task, (unique, shard, settings, d)))
     computed = _run_cached("replay", entries, client, scheduler, workers, progress)
@@ -363,7 +375,10 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
     cache = cache or default_cache_dir()
     grid = dict(azimuth_deg=list(azimuth_deg), distance=list(distance), tilt_deg=list(tilt_deg),
                 tilt_directions=tilt_directions, stride=stride, top=top)
-    files = {t: _file_digest(f) for t in trials for f in _trial_files(t, settings["format"])}
+    # Every file of every trial (a d-lfd pair is two).
+    paths = {t: _trial_files(t, settings["format"]) for t in trials}
+    digest = _file_digests([f for fs in paths.values() for f in fs])
+    files = {t: [digest[f] for f in fs] for t, fs in paths.items()}
     skey = _settings_key(settings)
     elevations = list(elevation_deg)
     entries = []
