@@ -38,16 +38,55 @@ HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
       lb = s;
       w_peak = w;
     }
+    return s;
+  };
+  // A local maximum of sigma(w) in [a, b] by golden-section search. An
+  // evaluation costs O(n^2) (Hessenberg form), a Hamiltonian eigenvalue
+  // problem O((2n)^3): a lower bound at a peak to full precision saves the
+  // level-set iterations that would otherwise creep up to it (lightly damped
+  // tissue modes have sharp peaks).
+  auto refine = [&](double a, double b) {
+    const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+    double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    double f1 = probe(x1), f2 = probe(x2);
+    for (int k = 0; k < 80 && b - a > 1e-10 * std::max(b, 1e-300); ++k) {
+      if (f1 < f2) {
+        a = x1;
+        x1 = x2;
+        f1 = f2;
+        x2 = a + g * (b - a);
+        f2 = probe(x2);
+      } else {
+        b = x2;
+        x2 = x1;
+        f2 = f1;
+        x1 = b - g * (b - a);
+        f1 = probe(x1);
+      }
+    }
   };
   probe(0.0);
-  std::vector<std::pair<double, double>> cand;  // (score, |p|)
+  struct Candidate {
+    double score, w, half_width, sigma = 0.0;
+  };
+  std::vector<Candidate> cand;
   for (const auto& p : poles) {
     if (p.imag() < 0.0) continue;
-    cand.push_back({std::abs(p.imag() / p.real()) / std::max(std::abs(p), 1e-300), std::abs(p)});
+    cand.push_back({std::abs(p.imag() / p.real()) / std::max(std::abs(p), 1e-300), std::abs(p),
+                    std::abs(p.real())});
   }
-  std::sort(cand.begin(), cand.end(), [](auto& a, auto& b) { return a.first > b.first; });
-  const size_t probes = std::min<size_t>(cand.size(), 30);
-  for (size_t i = 0; i < probes; ++i) probe(cand[i].second);
+  std::sort(cand.begin(), cand.end(), [](auto& a, auto& b) { return a.score > b.score; });
+  // Every resonance up to a few hundred: a probe is far cheaper than one more
+  // Hamiltonian iteration.
+  const size_t probes = std::min<size_t>(cand.size(), 400);
+  for (size_t i = 0; i < probes; ++i) cand[i].sigma = probe(cand[i].w);
+  // The best few resonances, each searched over its half-power band and more.
+  std::sort(cand.begin(), cand.begin() + probes,
+            [](auto& a, auto& b) { return a.sigma > b.sigma; });
+  for (size_t i = 0; i < std::min<size_t>(probes, 5); ++i) {
+    if (cand[i].sigma <= 0.0) continue;
+    refine(std::max(0.0, cand[i].w - 3.0 * cand[i].half_width), cand[i].w + 3.0 * cand[i].half_width);
+  }
   if (lb == 0.0) {
     probe(1.0);
     for (const auto& p : poles) probe(std::abs(p) + 1.0);
@@ -86,14 +125,20 @@ HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
     }
     if (ws.empty()) break;
     std::sort(ws.begin(), ws.end());
-    // Candidates and midpoints between consecutive ones.
+    // Candidates and midpoints between consecutive ones; then the intervals
+    // above gamma with the highest midpoints searched for their peaks.
+    std::vector<std::pair<double, size_t>> above;  // (sigma at the midpoint, i)
     for (size_t i = 0; i < ws.size(); ++i) {
       probe(ws[i]);
       if (i + 1 < ws.size()) {
         const double mid = (ws[i] > 0.0) ? std::sqrt(ws[i] * ws[i + 1]) : 0.5 * (ws[i] + ws[i + 1]);
-        probe(mid);
-        probe(0.5 * (ws[i] + ws[i + 1]));
+        const double s = std::max(probe(mid), probe(0.5 * (ws[i] + ws[i + 1])));
+        if (s > gamma) above.push_back({s, i});
       }
+    }
+    std::sort(above.begin(), above.end(), [](auto& a, auto& b) { return a.first > b.first; });
+    for (size_t k = 0; k < std::min<size_t>(above.size(), 3); ++k) {
+      refine(ws[above[k].second], ws[above[k].second + 1]);
     }
     if (lb <= gamma * (1.0 + opt.tolerance)) break;  // no midpoint above gamma: the bound stalls
   }

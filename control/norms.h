@@ -28,7 +28,10 @@ struct HinfResult {
 // the imaginary eigenvalues of the Hamiltonian H(gamma) give the frequencies
 // where sigma(G) = gamma; each candidate and the midpoints between them are
 // checked with sigma(G(jw)) >= gamma, raising the lower bound; the iteration
-// stops when no imaginary eigenvalue is left or the bound stalls.
+// stops when no imaginary eigenvalue is left or the bound stalls. The lower
+// bound starts at the sharpest resonances and is raised to the local peak by a
+// golden-section search (O(n^2) per frequency) before each Hamiltonian
+// eigenvalue problem (O(n^3)): most systems need one or two of those.
 // Unstable A gives +inf. Throws for a discrete system.
 HinfResult HinfNorm(const StateSpace& g, const HinfOptions& options = {});
 
