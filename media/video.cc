@@ -114,7 +114,12 @@ VideoWriter::VideoWriter(std::string path, int width, int height, const VideoOpt
                            "+bitexact", "-flags:v", "+bitexact", "-movflags", "+faststart",
                            "-f", "mp4", tmp_path_});
   signal(SIGPIPE, SIG_IGN);  // a dying ffmpeg must not kill us
-  pid_ = Spawn(argv, &fd_);
+  try {
+    pid_ = Spawn(argv, &fd_);
+  } catch (...) {
+    std::remove(tmp_path_.c_str());  // CheckWritable created it; no destructor runs
+    throw;
+  }
 }
 
 VideoWriter::~VideoWriter() {

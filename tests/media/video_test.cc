@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -99,6 +100,22 @@ TEST(VideoTest, BadArgumentsAreClearErrors) {
     EXPECT_NE(std::string(e.what()).find("cannot write"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(fs::exists("/nonexistent/dir/out.mp4"));
+}
+
+TEST(VideoTest, NoFfmpegIsAClearErrorAndLeavesNothing) {
+  const std::string dir = ::testing::TempDir() + "no_ffmpeg/";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string path_env = std::getenv("PATH") ? std::getenv("PATH") : "";
+  setenv("PATH", "/nonexistent", 1);
+  try {
+    VideoWriter v(dir + "out.mp4", 64, 48);
+    ADD_FAILURE() << "ffmpeg started without a PATH";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot start ffmpeg"), std::string::npos) << e.what();
+  }
+  setenv("PATH", path_env.c_str(), 1);
+  EXPECT_TRUE(fs::is_empty(dir)) << "a temporary file was left";
 }
 
 TEST(VideoTest, PngStill) {
