@@ -198,6 +198,18 @@ mjvCamera OrbitCamera(const double lookat[3], double distance, double elevation,
   return cam;
 }
 
+bool AddArrow(mjvScene* scn, const double from[3], const double to[3], double width,
+              const float rgba[4]) {
+  if (scn->ngeom >= scn->maxgeom) return false;
+  const double d[3] = {to[0] - from[0], to[1] - from[1], to[2] - from[2]};
+  if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < 1e-12) return false;
+  mjvGeom* g = &scn->geoms[scn->ngeom++];
+  mjv_initGeom(g, mjGEOM_NONE, nullptr, nullptr, nullptr, rgba);
+  mjv_connector(g, mjGEOM_ARROW, width, from, to);
+  g->category = mjCAT_DECOR;
+  return true;
+}
+
 Image SideBySide(const Image& a, const Image& b) {
   if (a.height != b.height) throw std::invalid_argument("SideBySide: heights differ");
   Image out;

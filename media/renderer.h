@@ -99,6 +99,12 @@ mjvCamera FixedCamera(const mjModel* model, const std::string& name);
 mjvCamera OrbitCamera(const double lookat[3], double distance, double elevation,
                       double azimuth);
 
+// Adds an arrow (mjGEOM_ARROW, category decor) from `from` to `to` (world,
+// m), shaft `width` m, to the scene in a SceneDecorator. Returns false, and
+// adds nothing, when the scene is full or the arrow shorter than 1e-6 m.
+bool AddArrow(mjvScene* scene, const double from[3], const double to[3], double width,
+              const float rgba[4]);
+
 // Puts two images side by side (same height).
 Image SideBySide(const Image& left, const Image& right);
 

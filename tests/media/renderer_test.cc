@@ -141,6 +141,45 @@ TEST(RendererTest, OverlayChangesTheFrame) {
   EXPECT_GT(reddish, 100) << "the red warning band at the bottom";
 }
 
+// An arrow added by a decorator is drawn in its colour where it points, and
+// nothing is added for a zero-length arrow or a full scene.
+TEST(RendererTest, DecoratorArrowIsDrawnInItsColour) {
+  Scene s = Home("scene_bimanual.xml");
+  const mjModel* m = s.model.get();
+  Renderer r(s.model.get(), 200, 150);
+  const mjvCamera cam = FixedCamera(m, "laparoscope");
+  // From the left tool tip 40 mm towards the camera's right and up.
+  const int tip = mj_name2id(m, mjOBJ_SITE, "left_tool_tip");
+  ASSERT_GE(tip, 0);
+  const double* from = s.data->site_xpos + 3 * tip;
+  const double to[3] = {from[0] + 0.03, from[1], from[2] + 0.03};
+  const float magenta[4] = {1.0f, 0.0f, 1.0f, 1.0f};
+  Image plain, arrow, none;
+  r.Render(s.data.get(), cam, &plain);
+  bool added = false;
+  r.Render(s.data.get(), cam, &arrow, [&](mjvScene* scn) { added = AddArrow(scn, from, to, 0.003, magenta); });
+  EXPECT_TRUE(added);
+  r.Render(s.data.get(), cam, &none, [&](mjvScene* scn) { added = AddArrow(scn, from, from, 0.003, magenta); });
+  EXPECT_FALSE(added) << "a zero-length arrow";
+  EXPECT_EQ(none.rgb, plain.rgb);
+  auto count = [](const Image& img) {
+    int n = 0;
+    for (int y = 0; y < img.height; ++y) {
+      for (int x = 0; x < img.width; ++x) {
+        const auto* p = img.pixel(x, y);
+        n += p[0] > 120 && p[2] > 120 && p[1] < 60;  // lit magenta
+      }
+    }
+    return n;
+  };
+  EXPECT_EQ(count(plain), 0) << "the scene itself has no magenta";
+  EXPECT_GT(count(arrow), 30);
+  mjvScene full = r.scene();
+  full.ngeom = full.maxgeom;
+  EXPECT_FALSE(AddArrow(&full, from, to, 0.003, magenta));
+  EXPECT_EQ(full.ngeom, full.maxgeom);
+}
+
 TEST(RendererTest, UnknownCameraIsAClearError) {
   Scene s = Home("rtw_arm.xml");
   try {
