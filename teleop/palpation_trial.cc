@@ -150,9 +150,8 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
       failure_ = "unstable: the master diverged at t = " + std::to_string(t) + " s";
     }
   }
-  if (record_) {
-    samples_.push_back({t, phase, master_W, command_W, tip, last_hand_force_, fe, fs, contact});
-  }
+  last_sample_ = {t, phase, master_W, command_W, tip, last_hand_force_, fe, fs, contact};
+  if (record_) samples_.push_back(last_sample_);
 }
 
 TrialMetrics PalpationTrialController::Metrics() const {
@@ -236,7 +235,7 @@ TrialMetrics PalpationTrialController::Metrics() const {
 }
 
 TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
-                              bool record) {
+                              bool record, const TrialObserver& observer) {
   const auto w0 = std::chrono::steady_clock::now();
   const double c0 = CpuSeconds();
   twin::InstallWarningHandler();
@@ -252,9 +251,17 @@ TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& mo
   twin::SteppingLoop loop(model_ptr, data.get(), {scene.arm}, &*ctrl);
   loop.StartHere();
   const int steps = static_cast<int>(std::round(opt.op.duration / model_ptr->opt.timestep));
+  double observer_wall = 0.0, observer_cpu = 0.0;
   try {
     for (int k = 0; k < steps; ++k) {
       loop.Step();
+      if (observer) {
+        const auto ow = std::chrono::steady_clock::now();
+        const double oc = CpuSeconds();
+        observer(data.get(), *ctrl);
+        observer_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - ow).count();
+        observer_cpu += CpuSeconds() - oc;
+      }
       if (!ctrl->failure().empty()) {
         stable = false;
         stop = ctrl->failure();
@@ -279,8 +286,10 @@ TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& mo
     r.metrics.correct = answer == r.metrics.rod_side;
   }
   if (record) r.samples = ctrl->samples();
-  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-  r.cpu_seconds = CpuSeconds() - c0;
+  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count() - observer_wall;
+  r.cpu_seconds = CpuSeconds() - c0 - observer_cpu;
+  r.observer_wall_seconds = observer_wall;
+  r.observer_cpu_seconds = observer_cpu;
   return r;
 }
 

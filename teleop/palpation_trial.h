@@ -8,6 +8,7 @@
 #define RTW_TELEOP_PALPATION_TRIAL_H_
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -89,7 +90,10 @@ nlohmann::json MetricsJson(const TrialMetrics& m);
 struct TrialResult {
   TrialMetrics metrics;
   std::vector<TrialSample> samples;  // empty unless recorded
+  // The trial's own time (the observer's, below, left out) and the time
+  // spent in the observer (a video's rendering and encoding).
   double wall_seconds = 0, cpu_seconds = 0;
+  double observer_wall_seconds = 0, observer_cpu_seconds = 0;
 };
 
 // The trial's Controller (the stepping-loop seam): per period it reads the
@@ -103,6 +107,8 @@ class PalpationTrialController : public twin::Controller {
   // Set when the run must stop (divergence); the loop's caller checks it.
   const std::string& failure() const { return failure_; }
   const std::vector<TrialSample>& samples() const { return samples_; }
+  // The sample of the last Update (kept also when not recording).
+  const TrialSample& last_sample() const { return last_sample_; }
   TrialMetrics Metrics() const;  // from the accumulated data
   const twin::GelGeometry& gel() const { return gel_; }
 
@@ -118,6 +124,7 @@ class PalpationTrialController : public twin::Controller {
   Vec3 last_hand_force_ = Vec3::Zero();
   bool record_;
   std::vector<TrialSample> samples_;
+  TrialSample last_sample_;
   std::string failure_;
   int unreachable_ = 0;
   // Accumulators.
@@ -136,11 +143,20 @@ class PalpationTrialController : public twin::Controller {
   double osc_ = 0, last_t_ = 0, force_lp_ = 0;
 };
 
+// Watches a running trial without touching it: called after every step
+// with the trial's data (read only: render from a copy, mj_copyData) and
+// its controller, whose last_sample() is the period that step simulated
+// (the data's positions are the ones that period's control read). A video
+// samples its frames here (rtwin teleop run --video). An exception thrown
+// here ends the run and leaves RunPalpationTrial.
+using TrialObserver = std::function<void(const mjData* data, const PalpationTrialController& controller)>;
+
 // Runs one trial of opt.op.duration on `scene` (its own mjData). Never
 // throws for an unstable run: a MuJoCo warning or divergence stops it, with
 // metrics.stable = false and complete = false. `record` keeps the samples.
+// An `observer` sees every step; the trial's results do not depend on it.
 TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
-                              bool record);
+                              bool record, const TrialObserver& observer = nullptr);
 
 }  // namespace rtw::teleop
 
