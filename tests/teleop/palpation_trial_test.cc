@@ -9,6 +9,7 @@
 
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
+#include "twin/model.h"
 #include "twin/palpation.h"
 
 namespace rtw::teleop {
@@ -75,6 +76,32 @@ TEST(PalpationTrial, SeededRunsRepeat) {
   const TrialResult a = RunPalpationTrial(Scene(), PhantomModel(), o, false);
   const TrialResult b = RunPalpationTrial(Scene(), PhantomModel(), o, false);
   EXPECT_EQ(MetricsJson(a.metrics).dump(), MetricsJson(b.metrics).dump());
+}
+
+// The observer sees every step, with the period's sample and data it may
+// copy (as the video does), and changes nothing.
+TEST(PalpationTrial, ObserverSeesEveryStepAndChangesNothing) {
+  const TrialOptions o = Short(ControllerKind::kPff, kPff, 9);
+  const TrialResult plain = RunPalpationTrial(Scene(), PhantomModel(), o, true);
+  int calls = 0;
+  bool in_step = true;
+  twin::DataPtr copy = twin::MakeData(Scene().model.get());
+  const TrialObserver observer = [&](const mjData* d, const PalpationTrialController& c) {
+    in_step = in_step && std::abs(c.last_sample().t - 1e-3 * calls) < 1e-9;
+    mj_copyData(copy.get(), Scene().model.get(), d);
+    ++calls;
+  };
+  const TrialResult watched = RunPalpationTrial(Scene(), PhantomModel(), o, true, observer);
+  EXPECT_EQ(calls, static_cast<int>(plain.samples.size()));
+  EXPECT_TRUE(in_step) << "last_sample() is not the step's period";
+  EXPECT_EQ(MetricsJson(plain.metrics).dump(), MetricsJson(watched.metrics).dump());
+  ASSERT_EQ(plain.samples.size(), watched.samples.size());
+  for (std::size_t i = 0; i < plain.samples.size(); ++i) {
+    ASSERT_EQ(plain.samples[i].tip, watched.samples[i].tip) << i;
+    ASSERT_EQ(plain.samples[i].env_force, watched.samples[i].env_force) << i;
+    ASSERT_EQ(plain.samples[i].hand_force, watched.samples[i].hand_force) << i;
+  }
+  EXPECT_GT(watched.observer_wall_seconds, 0.0);
 }
 
 TEST(PalpationTrial, UnstableRunIsStoppedAndReported) {
