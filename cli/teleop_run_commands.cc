@@ -25,6 +25,7 @@
 
 #include "cli/common.h"
 #include "cli/progress.h"
+#include "cli/teleop_video.h"
 #include "src/errors.h"
 #include "src/json_file.h"
 #include "src/output.h"
@@ -255,6 +256,8 @@ struct RunArgs {
   Common common;
   std::string controller, sample = "10", gains, out;
   bool video = false;
+  TrialVideoOptions video_options;
+  std::string quality = "fast";
 };
 
 void RunTrial(const RunArgs& a) {
@@ -265,15 +268,33 @@ void RunTrial(const RunArgs& a) {
   if (!a.gains.empty() && kind == ControllerKind::kProbe) {
     throw std::invalid_argument("--gains: the probe controller has no gains");
   }
-  if (a.video) throw std::invalid_argument("--video: not available in this build (see docs/teleop.md)");
+  if (a.video && (a.video_options.width % 2 != 0 || a.video_options.height % 2 != 0)) {
+    throw std::invalid_argument(fmt::format("--width/--height: the video needs even sizes (got {} x {})",
+                                            a.video_options.width, a.video_options.height));
+  }
   const teleop::Gains g = !a.gains.empty() ? LoadGains(a.gains, kind) : DesignedGains(kind);
   const std::string scene_path = twin::PalpationScenePath(MjcfDir(), depth).string();
   const twin::PalpationScene scene = twin::LoadPalpationScene(scene_path);
   OutputFolder out(a.out, "teleop run");
   const teleop::TrialOptions o = MakeTrialOptions(a.common, kind, g, a.common.seed);
+  // The video samples the running trial (an observer: the trial's results
+  // are the same without it); a renderer or ffmpeg that cannot start fails
+  // the run before it simulates, and nothing is written.
+  std::unique_ptr<TrialVideo> video;
+  if (a.video) {
+    TrialVideoOptions vo = a.video_options;
+    vo.quality = a.quality == "full" ? media::Quality::kFull : media::Quality::kFast;
+    vo.title = fmt::format("{}, {} mm, seed {}", teleop::ControllerName(kind), depth, a.common.seed);
+    video = std::make_unique<TrialVideo>(scene, out.File("video.mp4"), vo);
+  }
   std::fprintf(stderr, "[teleop run] %s on the %d mm sample, %g s ...\n", teleop::ControllerName(kind), depth,
                a.common.duration);
-  const teleop::TrialResult r = teleop::RunPalpationTrial(scene, teleop::PhantomModel(), o, true);
+  teleop::TrialObserver observer;
+  if (video) {
+    observer = [&video](const mjData* d, const teleop::PalpationTrialController& c) { video->Observe(d, c); };
+  }
+  const teleop::TrialResult r = teleop::RunPalpationTrial(scene, teleop::PhantomModel(), o, true, observer);
+  if (video) video->Finish();
   nlohmann::json j = teleop::MetricsJson(r.metrics);
   j["controller"] = teleop::ControllerName(kind);
   j["sample_depth_mm"] = depth;
@@ -286,6 +307,18 @@ void RunTrial(const RunArgs& a) {
   j["cpu_s"] = r.cpu_seconds;
   j["real_time_factor"] = r.metrics.simulated / std::max(1e-9, r.wall_seconds);
   j["units"] = "lengths mm, forces N, stiffness N/mm, time s";
+  if (video) {
+    j["video"] = {{"file", "video.mp4"},
+                  {"frames", video->frames()},
+                  {"width", a.video_options.width},
+                  {"height", a.video_options.height},
+                  {"fps", a.video_options.fps},
+                  {"camera", video->camera()},
+                  {"arrow_mm_per_N", a.video_options.arrow_mm_per_newton},
+                  {"render_s", video->render_seconds()},
+                  {"encode_s", video->encode_seconds()},
+                  {"wall_s", r.observer_wall_seconds}};
+  }
   WriteTrialCsv(out.File("trial.csv"), r,
                 fmt::format("controller {}, sample {} mm, seed {}", teleop::ControllerName(kind), depth, a.common.seed));
   {
@@ -483,12 +516,28 @@ void RunCompare(const CompareArgs& a) {
 
 void AddTeleopRunCommands(CLI::App* group) {
   auto ra = std::make_shared<RunArgs>();
-  CLI::App* r = group->add_subcommand("run", "One 10 s palpation trial in the twin: trial.csv, report.json, trial.png");
+  CLI::App* r = group->add_subcommand("run", "One 10 s palpation trial in the twin: trial.csv, report.json, trial.png (and video.mp4 with --video)");
   AddCommon(r, &ra->common);
   r->add_option("--controller", ra->controller, "perr | kff | pff | probe")->required();
   r->add_option("--sample", ra->sample, "Gel sample: rod depth 8, 10, 12 or 14 mm")->capture_default_str();
   r->add_option("--gains", ra->gains, "design.json of `rtwin teleop design` (default: its optimum, computed)");
-  r->add_flag("--video", ra->video, "Laparoscope video with force arrows (not available yet)");
+  r->add_flag("--video", ra->video,
+              "Also write video.mp4: the laparoscope's view of the trial with the force arrows (F_e green, "
+              "F_h orange)");
+  TrialVideoOptions& vo = ra->video_options;
+  r->add_option("--width", vo.width, "Video frame width (px, even)")->check(CLI::Range(16, 4096))->capture_default_str();
+  r->add_option("--height", vo.height, "Video frame height (px, even)")->check(CLI::Range(16, 4096))->capture_default_str();
+  r->add_option("--fps", vo.fps, "Video frames per second of simulated time")
+      ->check(CLI::Range(1.0, 240.0))
+      ->capture_default_str();
+  r->add_option("--quality", ra->quality,
+                "Video: fast (no shadows, reflections or antialiasing) or full (the model's settings)")
+      ->check(CLI::IsMember({"fast", "full"}))
+      ->capture_default_str();
+  r->add_option("--crf", vo.crf, "Video: x264 quality, 0 (lossless) to 51")->check(CLI::Range(0, 51))->capture_default_str();
+  r->add_option("--arrow-scale", vo.arrow_mm_per_newton, "Video: force arrow length, mm per N")
+      ->check(CLI::Range(0.1, 1000.0))
+      ->capture_default_str();
   r->add_option("--out", ra->out, "Output folder")->required();
   r->callback([ra] { RunTrial(*ra); });
 

@@ -1,6 +1,12 @@
 // `rtwin teleop ...` end to end: real processes, real files.
+#include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -166,6 +172,122 @@ TEST(TeleopRunCliTest, ShortTrialWritesCsvAndReport) {
   }
   EXPECT_TRUE(units);
   EXPECT_EQ(rows, 1 + 2000);  // header + one row per 1 ms period
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// The report without what may differ between two runs of the same trial
+// (timings) and the video's own section.
+nlohmann::json TrialReport(const std::string& dir) {
+  nlohmann::json j = nlohmann::json::parse(ReadAll(dir + "/report.json"));
+  for (const char* k : {"wall_s", "cpu_s", "real_time_factor", "video"}) j.erase(k);
+  return j;
+}
+
+// A short trial with --video: video.mp4 in the output set, one frame per
+// 1/fps s of the trial at the asked size, frames that change, the
+// environment force's (green) arrow in contact and not before it; the trial
+// itself (trial.csv, report.json) the same as without the video.
+TEST(TeleopRunCliTest, VideoSamplesTheTrialWithForceArrowsAndChangesNothing) {
+  const std::string plain = testing::TempPath("teleop_run_plain"), filmed = testing::TempPath("teleop_run_video");
+  fs::remove_all(plain);
+  fs::remove_all(filmed);
+  const std::string args = "teleop run --controller pff --sample 8 --duration 2 --no-plots --seed 4 --out ";
+  const RunResult r0 = Rtwin(args + plain);
+  ASSERT_EQ(r0.status, 0) << r0.err;
+  const RunResult r1 = Rtwin(args + filmed + " --video --width 320 --height 240 --fps 10");
+  ASSERT_EQ(r1.status, 0) << r1.err;
+  EXPECT_FALSE(fs::exists(plain + "/video.mp4"));
+  ASSERT_TRUE(fs::exists(filmed + "/video.mp4"));
+  EXPECT_EQ(ReadAll(plain + "/trial.csv"), ReadAll(filmed + "/trial.csv")) << "the video changed the trial";
+  EXPECT_EQ(TrialReport(plain).dump(), TrialReport(filmed).dump()) << "the video changed the trial";
+  const nlohmann::json report = nlohmann::json::parse(ReadAll(filmed + "/report.json"));
+  ASSERT_TRUE(report.contains("video")) << report.dump(2);
+  EXPECT_EQ(report["video"]["frames"], 20);  // 2 s at 10 fps: t = 0, 0.1, .., 1.9 s
+  EXPECT_EQ(report["video"]["camera"], "laparoscope");
+
+  const std::string video = filmed + "/video.mp4";
+  const std::string probe = testing::TempPath("teleop_video_probe.json");
+  ASSERT_EQ(std::system(("ffprobe -v error -select_streams v:0 -count_frames -show_entries "
+                         "stream=codec_name,nb_read_frames,width,height -of json " + video + " >" + probe)
+                            .c_str()),
+            0);
+  const nlohmann::json p = nlohmann::json::parse(ReadAll(probe))["streams"][0];
+  EXPECT_EQ(p["codec_name"], "h264");
+  EXPECT_EQ(p["nb_read_frames"], "20");
+  EXPECT_EQ(p["width"], 320);
+  EXPECT_EQ(p["height"], 240);
+
+  // The decoded frames, RGB.
+  const std::string raw = testing::TempPath("teleop_video_frames.rgb");
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -i " + video + " -f rawvideo -pix_fmt rgb24 " + raw).c_str()), 0);
+  const std::string bytes = ReadAll(raw);
+  const std::size_t frame_bytes = 320 * 240 * 3;
+  ASSERT_EQ(bytes.size(), 20 * frame_bytes);
+  std::set<std::string> distinct;
+  for (int f = 0; f < 20; ++f) distinct.insert(bytes.substr(f * frame_bytes, frame_bytes));
+  EXPECT_GE(distinct.size(), 15u) << "the frames do not follow the trial";
+  auto green = [&](int f) {
+    int n = 0;
+    for (std::size_t i = f * frame_bytes; i < (f + 1) * frame_bytes; i += 3) {
+      const auto r = static_cast<std::uint8_t>(bytes[i]), g = static_cast<std::uint8_t>(bytes[i + 1]),
+                 b = static_cast<std::uint8_t>(bytes[i + 2]);
+      n += g > r + 40 && g > b + 40;  // the arrow's green, lit or shaded
+    }
+    return n;
+  };
+  // The environment force at each frame's period from trial.csv (t = f/10 s).
+  std::vector<double> fe(20, -1.0);
+  std::istringstream csv(ReadAll(filmed + "/trial.csv"));
+  for (std::string line; std::getline(csv, line);) {
+    if (line.empty() || line[0] == '#' || line[0] == 't') continue;
+    std::vector<std::string> c;
+    std::stringstream ls(line);
+    for (std::string v; std::getline(ls, v, ',');) c.push_back(v);
+    ASSERT_EQ(c.size(), 21u) << line;
+    const int ms = static_cast<int>(std::lround(std::stod(c[0]) * 1000.0));
+    if (ms % 100 == 0) fe[ms / 100] = std::hypot(std::stod(c[14]), std::stod(c[15]), std::stod(c[16]));
+  }
+  int pressed = -1;
+  for (int f = 0; f < 20; ++f) {
+    ASSERT_GE(fe[f], 0.0) << "no trial.csv row at frame " << f;
+    if (pressed < 0 && fe[f] > 0.5) pressed = f;
+  }
+  ASSERT_GE(pressed, 0) << "the trial never pressed 0.5 N at a frame time";
+  EXPECT_LT(fe[0], 0.02);
+  EXPECT_EQ(green(0), 0) << "no environment force at the start, no green arrow";
+  EXPECT_GT(green(pressed), 40) << "frame " << pressed << ": F_e = " << fe[pressed] << " N, no green arrow";
+}
+
+// A video that cannot be made (here: no ffmpeg on the PATH) fails the run
+// as `rtwin render` fails (exit 1, the cause), before the trial starts, and
+// writes nothing; odd video sizes are bad input (exit 2).
+TEST(TeleopRunCliTest, VideoThatCannotBeMadeFailsAndWritesNothing) {
+  const std::string out = testing::TempPath("teleop_run_video_fail");
+  fs::remove_all(out);
+  const std::string no_ffmpeg = "PATH=/nonexistent";
+  const RunResult render =
+      testing::RunRtwin("render --width 64 --height 48 --duration 0.1 --out " + testing::TempPath("no_ffmpeg.mp4"),
+                        no_ffmpeg);
+  const RunResult r = testing::RunRtwin(
+      "teleop run --controller probe --duration 1 --no-plots --video --width 64 --height 48 --out " + out, no_ffmpeg);
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_EQ(r.status, render.status) << r.err << "\n" << render.err;
+  EXPECT_NE(r.err.find("cannot start ffmpeg"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("[teleop run]"), std::string::npos) << "the trial started: " << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& e : fs::directory_iterator(fs::path(out).parent_path())) {
+    EXPECT_EQ(e.path().filename().string().find("teleop_run_video_fail"), std::string::npos) << e.path();
+  }
+  const RunResult odd = Rtwin("teleop run --controller probe --duration 1 --no-plots --video --width 65 --out " + out);
+  EXPECT_EQ(odd.status, 2) << odd.err;
+  EXPECT_NE(odd.err.find("--width"), std::string::npos) << odd.err;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(TeleopRunCliTest, CompareIsReproducible) {

@@ -1,0 +1,100 @@
+#include "cli/teleop_video.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "teleop/bilateral.h"
+
+namespace rtw::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// Translucent, so that the rod shows through the gel and the environment
+// force's arrow through the probe (render copy of the model only).
+constexpr float kGelAlpha = 0.55f, kProbeAlpha = 0.4f;
+constexpr double kArrowWidth = 0.0025;       // m, shaft
+// Both arrows are drawn in front of the probe (towards -y, the side of the
+// laparoscope and of the orbit camera), each kArrowSideOffset to one side
+// along x, so that neither the tool nor the other arrow hides them.
+constexpr double kArrowFrontOffset = 0.013, kArrowSideOffset = 0.004;  // m
+constexpr double kMinArrowForce = 0.02;      // N: shorter arrows are not drawn
+
+}  // namespace
+
+int TrialVideoFrames(double duration, double timestep, double fps) {
+  const int steps = static_cast<int>(std::round(duration / timestep));
+  if (steps <= 0) return 0;
+  const double last = (steps - 1) * timestep;
+  return static_cast<int>(std::floor((last + 0.5 * timestep) * fps)) + 1;
+}
+
+TrialVideo::TrialVideo(const twin::PalpationScene& scene, const std::string& path, const TrialVideoOptions& options)
+    : scene_(scene), opt_(options), dt_(scene.model->opt.timestep) {
+  model_.reset(mj_copyModel(nullptr, scene.model.get()));
+  if (!model_) throw std::runtime_error("cannot copy the scene's model for rendering");
+  data_ = twin::MakeData(model_.get());
+  mjModel* m = model_.get();
+  if (scene.flex >= 0) m->flex_rgba[4 * scene.flex + 3] = kGelAlpha;
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (m->geom_bodyid[g] == scene.probe.body) m->geom_rgba[4 * g + 3] = kProbeAlpha;
+  }
+  renderer_ = std::make_unique<media::Renderer>(m, opt_.width, opt_.height, 2000, opt_.quality);
+  if (mj_name2id(m, mjOBJ_CAMERA, "laparoscope") >= 0) {
+    camera_ = media::FixedCamera(m, "laparoscope");
+    camera_name_ = "laparoscope";
+  } else {
+    // A scene without a laparoscope: a free camera on the gel well, from the
+    // side and above (the laparoscope's side, -y).
+    camera_ = media::OrbitCamera(scene.gel.p_WoGel_W.data(), 0.22, -35.0, 90.0);
+    camera_name_ = "orbit on the gel";
+  }
+  media::VideoOptions vo;
+  vo.fps = opt_.fps;
+  vo.crf = opt_.crf;
+  video_ = std::make_unique<media::VideoWriter>(path, opt_.width, opt_.height, vo);
+}
+
+void TrialVideo::DrawForces(const teleop::TrialSample& s, double mm_per_newton, mjvScene* scene) {
+  const double scale = 1e-3 * mm_per_newton;  // m per N
+  const Eigen::Vector3d side(kArrowSideOffset, 0.0, 0.0), front(0.0, -kArrowFrontOffset, 0.0);
+  if (s.env_force.norm() >= kMinArrowForce) {
+    const Eigen::Vector3d from = s.tip + front - side, to = from + scale * s.env_force;
+    media::AddArrow(scene, from.data(), to.data(), kArrowWidth, kEnvironmentArrowRgba);
+  }
+  if (s.hand_force.norm() >= kMinArrowForce) {
+    const Eigen::Vector3d to = s.tip + front + side, from = to - scale * s.hand_force;
+    media::AddArrow(scene, from.data(), to.data(), kArrowWidth, kOperatorArrowRgba);
+  }
+}
+
+void TrialVideo::Observe(const mjData* data, const teleop::PalpationTrialController& controller) {
+  const teleop::TrialSample& s = controller.last_sample();
+  if (s.t + 0.5 * dt_ < next_frame_ / opt_.fps) return;
+  const auto t0 = Clock::now();
+  mj_copyData(data_.get(), model_.get(), data);
+  media::Overlay overlay;
+  overlay.text.left_top = fmt::format("t {:.2f} s {}{}\n{}", s.t, teleop::PhaseName(s.phase),
+                                      s.contact ? ", contact" : "", opt_.title);
+  overlay.text.right_top = fmt::format("green F_e {:.2f} N\norange F_h {:.2f} N\n{:g} mm per N", s.env_force.norm(),
+                                       s.hand_force.norm(), opt_.arrow_mm_per_newton);
+  renderer_->Render(
+      data_.get(), camera_, &frame_, [&](mjvScene* scn) { DrawForces(s, opt_.arrow_mm_per_newton, scn); }, &overlay);
+  const auto t1 = Clock::now();
+  video_->AddFrame(frame_);
+  render_s_ += Seconds(t0, t1);
+  encode_s_ += Seconds(t1, Clock::now());
+  ++next_frame_;
+}
+
+void TrialVideo::Finish() {
+  const auto t0 = Clock::now();
+  video_->Finish();
+  encode_s_ += Seconds(t0, Clock::now());
+}
+
+}  // namespace rtw::cli

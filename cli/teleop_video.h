@@ -1,0 +1,83 @@
+// The video of `rtwin teleop run --video` (docs/teleop.md, "Video"): frames
+// sampled from the running palpation trial at the video rate through its
+// TrialObserver, rendered headless (media::Renderer) with the force arrows,
+// encoded by ffmpeg (media::VideoWriter).
+#ifndef RTW_CLI_TELEOP_VIDEO_H_
+#define RTW_CLI_TELEOP_VIDEO_H_
+
+#include <memory>
+#include <string>
+
+#include <mujoco/mujoco.h>
+
+#include "media/renderer.h"
+#include "media/video.h"
+#include "teleop/palpation_trial.h"
+#include "twin/model.h"
+#include "twin/palpation.h"
+
+namespace rtw::cli {
+
+struct TrialVideoOptions {
+  int width = 320, height = 240;  // px, even
+  double fps = 15;
+  int crf = 23;
+  media::Quality quality = media::Quality::kFast;
+  double arrow_mm_per_newton = 30.0;  // arrow length per N of force
+  std::string title;                  // the overlay's second line
+};
+
+// Force-arrow colours (RGBA) of the video: the environment force on the probe
+// and the operator's hand force on the master.
+inline constexpr float kEnvironmentArrowRgba[4] = {0.1f, 0.85f, 0.15f, 1.0f};
+inline constexpr float kOperatorArrowRgba[4] = {1.0f, 0.5f, 0.0f, 1.0f};
+
+class TrialVideo {
+ public:
+  // Opens the renderer (throws std::runtime_error without an OpenGL
+  // context) and ffmpeg for `path`. The renderer draws a copy of the scene's
+  // model (its visual settings changed: translucent gel and probe), never
+  // the trial's.
+  TrialVideo(const twin::PalpationScene& scene, const std::string& path, const TrialVideoOptions& options);
+  // The TrialObserver: renders a frame when the controller's last period
+  // reaches the next frame time (frame f at f / fps s), from a copy of `data`.
+  void Observe(const mjData* data, const teleop::PalpationTrialController& controller);
+  // Closes the video (renamed into place).
+  void Finish();
+
+  int frames() const { return video_->frames(); }
+  const std::string& camera() const { return camera_name_; }
+  double render_seconds() const { return render_s_; }
+  double encode_seconds() const { return encode_s_; }
+
+  // The scene's arrows for one sample, arrow_mm_per_newton mm per N, at the
+  // probe tip: F_e starting there (the gel pushes the probe), F_h of the
+  // hand on the master ending there (the operator pushes), so that a
+  // transparent teleoperator shows two equal, opposite arrows side by side.
+  // Both are moved 13 mm towards -y (the camera's side, in front of the probe
+  // and the tool) and 8 mm apart along x (F_e at -x); forces under 0.02 N
+  // are not drawn.
+  static void DrawForces(const teleop::TrialSample& s, double mm_per_newton, mjvScene* scene);
+
+ private:
+  const twin::PalpationScene& scene_;
+  TrialVideoOptions opt_;
+  twin::ModelPtr model_;  // the render copy
+  twin::DataPtr data_;    // the frame's copy of the trial's data
+  std::unique_ptr<media::Renderer> renderer_;
+  mjvCamera camera_;
+  std::string camera_name_;
+  std::unique_ptr<media::VideoWriter> video_;
+  media::Image frame_;
+  double dt_;
+  int next_frame_ = 0;
+  double render_s_ = 0, encode_s_ = 0;
+};
+
+// The number of frames a trial of `duration` s with `timestep` gives at `fps`
+// (frames at f / fps for every f / fps <= the last period's time).
+int TrialVideoFrames(double duration, double timestep, double fps);
+
+}  // namespace rtw::cli
+
+#endif  // RTW_CLI_TELEOP_VIDEO_H_
