@@ -1,7 +1,6 @@
 #include "cli/teleop_video.h"
 
 #include <chrono>
-#include <cmath>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -26,15 +25,8 @@ constexpr double kMinArrowForce = 0.02;      // N: shorter arrows are not drawn
 
 }  // namespace
 
-int TrialVideoFrames(double duration, double timestep, double fps) {
-  const int steps = static_cast<int>(std::round(duration / timestep));
-  if (steps <= 0) return 0;
-  const double last = (steps - 1) * timestep;
-  return static_cast<int>(std::floor((last + 0.5 * timestep) * fps)) + 1;
-}
-
 TrialVideo::TrialVideo(const twin::PalpationScene& scene, const std::string& path, const TrialVideoOptions& options)
-    : scene_(scene), opt_(options), dt_(scene.model->opt.timestep) {
+    : opt_(options), dt_(scene.model->opt.timestep) {
   model_.reset(mj_copyModel(nullptr, scene.model.get()));
   if (!model_) throw std::runtime_error("cannot copy the scene's model for rendering");
   data_ = twin::MakeData(model_.get());

@@ -60,7 +60,6 @@ class TrialVideo {
   static void DrawForces(const teleop::TrialSample& s, double mm_per_newton, mjvScene* scene);
 
  private:
-  const twin::PalpationScene& scene_;
   TrialVideoOptions opt_;
   twin::ModelPtr model_;  // the render copy
   twin::DataPtr data_;    // the frame's copy of the trial's data
@@ -73,10 +72,6 @@ class TrialVideo {
   int next_frame_ = 0;
   double render_s_ = 0, encode_s_ = 0;
 };
-
-// The number of frames a trial of `duration` s with `timestep` gives at `fps`
-// (frames at f / fps for every f / fps <= the last period's time).
-int TrialVideoFrames(double duration, double timestep, double fps);
 
 }  // namespace rtw::cli
 
