@@ -15,7 +15,7 @@ double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::d
 
 // Translucent, so that the rod shows through the gel and the environment
 // force's arrow through the probe (render copy of the model only).
-constexpr float kGelAlpha = 0.55f, kProbeAlpha = 0.4f;
+constexpr float kGelAlpha = 0.4f, kProbeAlpha = 0.4f;
 constexpr double kArrowWidth = 0.0025;       // m, shaft
 // Both arrows are drawn in front of the probe (towards -y, the side of the
 // laparoscope and of the orbit camera), each kArrowSideOffset to one side
@@ -25,16 +25,20 @@ constexpr double kMinArrowForce = 0.02;      // N: shorter arrows are not drawn
 
 }  // namespace
 
+void PrepareVideoModel(const twin::PalpationScene& scene, mjModel* m) {
+  if (scene.flex >= 0) m->flex_rgba[4 * scene.flex + 3] = kGelAlpha;
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (m->geom_bodyid[g] == scene.probe.body) m->geom_rgba[4 * g + 3] = kProbeAlpha;
+  }
+}
+
 TrialVideo::TrialVideo(const twin::PalpationScene& scene, const std::string& path, const TrialVideoOptions& options)
     : opt_(options), dt_(scene.model->opt.timestep) {
   model_.reset(mj_copyModel(nullptr, scene.model.get()));
   if (!model_) throw std::runtime_error("cannot copy the scene's model for rendering");
   data_ = twin::MakeData(model_.get());
   mjModel* m = model_.get();
-  if (scene.flex >= 0) m->flex_rgba[4 * scene.flex + 3] = kGelAlpha;
-  for (int g = 0; g < m->ngeom; ++g) {
-    if (m->geom_bodyid[g] == scene.probe.body) m->geom_rgba[4 * g + 3] = kProbeAlpha;
-  }
+  PrepareVideoModel(scene, m);
   renderer_ = std::make_unique<media::Renderer>(m, opt_.width, opt_.height, 2000, opt_.quality);
   if (mj_name2id(m, mjOBJ_CAMERA, "laparoscope") >= 0) {
     camera_ = media::FixedCamera(m, "laparoscope");

@@ -32,6 +32,11 @@ struct TrialVideoOptions {
 inline constexpr float kEnvironmentArrowRgba[4] = {0.1f, 0.85f, 0.15f, 1.0f};
 inline constexpr float kOperatorArrowRgba[4] = {1.0f, 0.5f, 0.0f, 1.0f};
 
+// The video's changes to its copy of a palpation scene's model: the gel
+// (flex) translucent, alpha 0.4, so that the rod shows through it, and the
+// probe's geoms at alpha 0.4, so that nothing hides the arrows at its tip.
+void PrepareVideoModel(const twin::PalpationScene& scene, mjModel* copy);
+
 class TrialVideo {
  public:
   // Opens the renderer (throws std::runtime_error without an OpenGL

@@ -106,6 +106,7 @@ endforeach()
 # Short palpation trials on the MuJoCo scene (issue 11).
 rtw_test(teleop palpation_trial rtw::teleop rtw::twin)
 rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
+rtw_test(cli teleop_video rtw::cli rtw::media rtw::teleop rtw::twin mujoco::mujoco)
 add_dependencies(cli_teleop_commands_test rtwin)
 # haptics/ (docs/haptics.md)
 rtw_test(haptics paradigms rtw::haptics)
