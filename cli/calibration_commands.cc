@@ -1,94 +1,28 @@
 // rtwin synth-recording and rtwin calibrate {kinematics, dynamics, tissue}
-// (docs/calibration.md). Every command computes all its outputs in memory,
-// then writes them atomically: a failed run leaves nothing half-written.
+// (docs/calibration.md): the options and progress lines of the commands. What
+// they compute and write is the calibration library's
+// (calibration/commands.h): all outputs in memory first, then one atomic
+// write, so a failed run leaves nothing half-written.
 #include "cli/calibration_commands.h"
 
+#include <cstdint>
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
-#include "calibration/dynamics.h"
+#include "calibration/commands.h"
 #include "cli/common.h"
-#include "calibration/kinematic_calibration.h"
-#include "calibration/mjcf_writer.h"
-#include "calibration/recording.h"
-#include "calibration/synthetic_recording.h"
-#include "calibration/tissue.h"
-#include "src/csv.h"
-#include "src/output.h"
-#include "src/urdf_export.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
 
 namespace rtw::cli {
 namespace {
 
 using namespace rtw::calibration;  // NOLINT: the command file of this library
 
-// The twin's arm: its model file, prefix, geometry and coupling.
-struct Arm {
-  std::string model_path, prefix;
-  SlaveGeometry geometry;
-  Eigen::Matrix3d coupling;
-};
-
-Arm LoadArm(const std::string& model_path, const std::string& arm_name) {
-  Arm a;
-  a.model_path = model_path.empty() ? DefaultArm() : model_path;
-  const twin::ModelPtr m = twin::LoadModel(a.model_path);
-  const std::vector<std::string> prefixes = twin::ArmPrefixes(m.get());
-  if (prefixes.empty()) throw std::invalid_argument(a.model_path + ": no RTW arm in this model");
-  if (arm_name.empty()) {
-    if (prefixes.size() != 1) {
-      throw std::invalid_argument(a.model_path + ": the model has two arms; pass --arm left|right");
-    }
-    a.prefix = prefixes[0];
-  } else {
-    a.prefix = arm_name + "_";
-    if (std::find(prefixes.begin(), prefixes.end(), a.prefix) == prefixes.end()) {
-      throw std::invalid_argument(fmt::format("{}: no arm '{}'", a.model_path, arm_name));
-    }
-  }
-  const twin::ArmBinding binding = twin::BindArm(m.get(), a.prefix);
-  a.geometry = twin::GeometryFromModel(m.get(), binding);
-  a.coupling = binding.coupling;
-  return a;
-}
-
 void Progress(const std::string& message) { std::fprintf(stderr, "rtwin: %s\n", message.c_str()); }
-
-// The files of one command, written into a temporary folder and swapped into
-// place as one step at the end (rtw::OutputFolder; docs/formats.md,
-// "Outputs"): an interrupted or failed run leaves the earlier set whole.
-class OutputSet {
- public:
-  OutputSet(const std::string& dir, const std::string& command) : folder_(dir, command) {}
-  // Writes `name` (a file name inside the set) now, into the temporary folder.
-  void Add(const std::string& name, const std::string& content) {
-    const std::string path = folder_.File(name);
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out << content;
-    out.flush();
-    if (!out) {
-      throw std::runtime_error(fmt::format("{}/{}: write failed", folder_.path(), name));
-    }
-  }
-  // Where `name` goes inside the temporary folder (for files another program
-  // writes, the plot).
-  std::string Path(const std::string& name) { return folder_.File(name); }
-  void Commit() { folder_.Commit(); }
-
- private:
-  OutputFolder folder_;
-};
 
 void AddSynthCommand(CLI::App* app) {
   struct Args {
@@ -129,61 +63,28 @@ void AddSynthCommand(CLI::App* app) {
       ->check(CLI::Range(0.2, 60.0));
   cmd->add_option("--out", a->out, "Output directory: recording.csv, truth.json")->required();
   cmd->callback([a] {
-    const Arm arm = LoadArm(a->model, a->arm);
-    if (a->dynamics) {
-      const twin::ModelPtr m = twin::LoadModel(arm.model_path);
-      const twin::ArmBinding binding = twin::BindArm(m.get(), arm.prefix);
-      const DynamicParameters nominal = ReadDynamics(m.get(), binding);
-      const DynamicParameters truth = PerturbDynamics(nominal, a->seed);
-      Recording rec = SynthesizeDynamicsRecording(m.get(), arm.prefix, truth, a->seed, a->duration);
-      rec.arm = a->arm;
-      nlohmann::json t;
-      t["command"] = "rtwin synth-recording --dynamics";
-      t["seed"] = a->seed;
-      t["samples"] = rec.samples.size();
-      nlohmann::json params = nlohmann::json::object(), nom = nlohmann::json::object();
-      const auto tv = truth.ToArray(), nv = nominal.ToArray();
-      for (int k = 0; k < kNumDynamic; ++k) {
-        params[DynamicNames()[k]] = tv[k];
-        nom[DynamicNames()[k]] = nv[k];
-      }
-      t["parameters"] = params;
-      t["nominal"] = nom;
-      OutputSet out(a->out, "rtwin synth-recording --dynamics");
-      out.Add("recording.csv", RecordingCsv(rec));
-      out.Add("truth.json", t.dump(2) + "\n");
-      out.Commit();
-      Progress(fmt::format("wrote {}/recording.csv ({} samples, dynamics) and truth.json", a->out,
-                           rec.samples.size()));
-      return;
-    }
-    SynthOptions o;
+    SynthRecordingOptions o;
+    o.model = a->model.empty() ? DefaultArm() : a->model;
+    o.arm = a->arm;
     o.seed = a->seed;
     o.samples = a->samples;
     o.sigma_position = a->noise * 1e-3;
     o.sigma_orientation = a->noise * kPi / 180;
-    o.outlier_fraction = a->outliers;
+    o.outliers = a->outliers;
+    o.perturb = a->perturb;
+    o.leg_units = a->leg_units;
     o.orientation = !a->no_orientation;
-    o.leg_units = a->leg_units == "m" ? LegUnits::kMeters : LegUnits::kCounts;
-    o.nominal = NominalParameters(arm.geometry, arm.coupling);
-    o.coupling = arm.coupling;
-    if (!a->perturb.empty()) o.perturbation = LoadPerturbation(a->perturb);
-    SynthResult r = SynthesizeRecording(o);
-    r.recording.arm = a->arm;
-    std::vector<int> lines;
-    const std::string csv = RecordingCsv(r.recording, &lines);
-    // Lines of the outliers in the written file, for comparison with reports.
-    nlohmann::json truth = TruthJson(r, o);
-    nlohmann::json outlier_lines = nlohmann::json::array();
-    for (int k : r.outlier_samples) outlier_lines.push_back(lines[k]);
-    truth["outlier_lines"] = outlier_lines;
-    const std::string rec_path = a->out + "/recording.csv";
-    OutputSet out(a->out, "rtwin synth-recording");
-    out.Add("recording.csv", csv);
-    out.Add("truth.json", truth.dump(2) + "\n");
-    out.Commit();
-    Progress(fmt::format("wrote {} ({} samples, {} outliers) and {}/truth.json", rec_path,
-                         r.recording.samples.size(), r.outlier_samples.size(), a->out));
+    o.dynamics = a->dynamics;
+    o.duration = a->duration;
+    const SynthRecordingRun run = RunSynthRecording(o);
+    run.Write(a->out);
+    if (a->dynamics) {
+      Progress(fmt::format("wrote {}/recording.csv ({} samples, dynamics) and truth.json", a->out,
+                           run.samples));
+    } else {
+      Progress(fmt::format("wrote {}/recording.csv ({} samples, {} outliers) and {}/truth.json",
+                           a->out, run.samples, run.outliers, a->out));
+    }
   });
 }
 
@@ -215,46 +116,18 @@ void AddDynamicsCommand(CLI::App* calibrate) {
   cmd->add_option("--threads", a->threads, "Parallel rollouts (2)")->check(CLI::Range(1, 256));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full report");
   cmd->callback([a] {
-    const Arm arm = LoadArm(a->model, a->arm);
-    const Recording rec = ReadRecording(a->data);
-    const twin::ModelPtr m = twin::LoadModel(arm.model_path);
-    DynamicsOptions o;
+    DynamicsCommandOptions o;
+    o.data = a->data;
+    o.model = a->model.empty() ? DefaultArm() : a->model;
+    o.arm = a->arm;
+    o.freeze = a->freeze;
     o.segment = a->segment;
     o.threads = a->threads;
-    o.freeze = a->freeze;
     o.verbose = a->verbose;
     o.progress = Progress;
-    const DynamicsResult r = IdentifyDynamics(m.get(), arm.prefix, rec, o);
-    if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
-    MjcfCalibration mc;
-    const DynamicParameters& p = r.calibrated;
-    for (int i = 1; i <= 3; ++i) {
-      mc.joints.push_back({fmt::format("leg{}", i), p.leg_damping, p.leg_frictionloss,
-                           p.leg_armature});
-      mc.joints.push_back({fmt::format("wrist_motor{}", i), p.motor_damping, std::nullopt,
-                           std::nullopt});
-      mc.actuator_gear.push_back({fmt::format("leg{}", i), p.leg_gear});
-    }
-    mc.cable_timeconst = p.cable_timeconst;
-    mc.comment = fmt::format(" Dynamics identified by rtwin calibrate dynamics from {} ", a->data);
-    const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
-    // The written model carries the identified values.
-    const twin::ModelPtr written = twin::LoadModelFromString(xml, "scene_calibrated.xml");
-    const DynamicParameters back =
-        ReadDynamics(written.get(), twin::BindArm(written.get(), arm.prefix));
-    const auto want = p.ToArray(), got = back.ToArray();
-    for (int k = 0; k < kNumDynamic; ++k) {
-      if (std::abs(want[k] - got[k]) > 1e-9 * std::max(1.0, std::abs(want[k]))) {
-        throw std::runtime_error(fmt::format("the written MJCF lost {}", DynamicNames()[k]));
-      }
-    }
-    nlohmann::json report = DynamicsReportJson(r, a->data);
-    report["model"] = arm.model_path;
-    report["arm"] = arm.prefix;
-    OutputSet out(a->out, "rtwin calibrate dynamics");
-    out.Add("report.json", report.dump(2) + "\n");
-    out.Add("scene_calibrated.xml", xml);
-    out.Commit();
+    const DynamicsRun run = RunDynamicCalibration(o);
+    if (a->verbose) std::fprintf(stderr, "%s\n", run.result.ceres_report.c_str());
+    run.Write(a->out);
     Progress(fmt::format("wrote {}/report.json and scene_calibrated.xml", a->out));
   });
 }
@@ -304,70 +177,27 @@ void AddKinematicsCommand(CLI::App* calibrate) {
       ->check(CLI::Range(1, 100000));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full reports");
   cmd->callback([a] {
-    for (const std::string& key : a->freeze) MatchParameters(key);  // validate first
-    const Arm arm = LoadArm(a->model, a->arm);
-    const Recording rec = ReadRecording(a->data);
-    KinematicCalibrationOptions o;
-    o.nominal = NominalParameters(arm.geometry, arm.coupling);
-    o.heldout_fraction = a->heldout;
+    KinematicsCommandOptions o;
+    o.data = a->data;
+    o.model = a->model.empty() ? DefaultArm() : a->model;
+    o.arm = a->arm;
+    o.freeze = a->freeze;
+    o.heldout = a->heldout;
     o.seed = a->seed;
-    o.loss = a->loss == "none" ? LossType::kNone
-             : a->loss == "huber" ? LossType::kHuber
-                                  : LossType::kCauchy;
+    o.loss = a->loss;
     o.loss_scale = a->loss_scale;
     o.rank_tolerance = a->rank_tolerance;
-    o.freeze = a->freeze;
     if (a->sigma_position > 0) o.sigma_position = a->sigma_position;
     if (a->sigma_orientation > 0) o.sigma_orientation = a->sigma_orientation;
-    o.num_threads = a->threads;
+    o.threads = a->threads;
     o.max_iterations = a->max_iterations;
     o.verbose = a->verbose;
     o.progress = Progress;
-    Progress(fmt::format("{}: {} samples", a->data, rec.samples.size()));
-    const KinematicCalibrationResult r = CalibrateKinematics(rec, o);
+    // A final stage that does not converge throws before anything is written.
+    const KinematicsRun run = RunKinematicCalibration(o);
+    const KinematicCalibrationResult& r = run.result;
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
-    if (r.termination != ceres::CONVERGENCE) {
-      // Nothing is written: a calibration Ceres did not finish is no result.
-      throw std::runtime_error(fmt::format(
-          "{}: the final least-squares stage ended with {} after {} iterations{}", a->data,
-          ceres::TerminationTypeToString(r.termination), r.iterations,
-          r.termination == ceres::NO_CONVERGENCE ? " (raise --max-iterations)" : ""));
-    }
-
-    // The calibrated MJCF and its consistency check.
-    MjcfCalibration mc;
-    mc.geometry = r.calibrated.geometry;
-    mc.coupling = r.calibrated.coupling;
-    const KinematicParameters& p = r.calibrated;
-    mc.joint_offsets = std::array<double, 7>{p.leg_offset[0],   p.leg_offset[1],
-                                             p.leg_offset[2],   p.gross_rotation_offset,
-                                             p.motor_offset[0], p.motor_offset[1],
-                                             p.motor_offset[2]};
-    mc.comment = fmt::format(" Calibrated by rtwin calibrate kinematics from {} ", a->data);
-    const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
-    const twin::ModelPtr model = twin::LoadModelFromString(xml, "scene_calibrated.xml");
-    const MjcfCheck check = CheckCalibratedModel(model.get(), arm.prefix, r.calibrated.geometry);
-    if (!check.ok) {
-      throw std::runtime_error(fmt::format(
-          "the calibrated MJCF fails the consistency check (geometry {:.3g} m, wrist {:.3g} m, "
-          "wrist vs calibrated FK {:.3g} m, {} samples)",
-          check.geometry_error, check.wrist_error, check.wrist_error_expected, check.samples));
-    }
-    nlohmann::json report = KinematicReportJson(r, a->data);
-    report["model"] = arm.model_path;
-    report["arm"] = arm.prefix;
-    report["mjcf_check"] = {{"geometry_error", check.geometry_error},
-                            {"geometry_tolerance", kMjcfGeometryTolerance},
-                            {"wrist_error", check.wrist_error},
-                            {"wrist_error_calibrated_fk", check.wrist_error_expected},
-                            {"equality_residual", check.equality_residual},
-                            {"samples", check.samples},
-                            {"ok", check.ok}};
-    OutputSet out(a->out, "rtwin calibrate kinematics");
-    out.Add("report.json", report.dump(2) + "\n");
-    out.Add("scene_calibrated.xml", xml);
-    out.Add("calibrated.urdf", MillirobotUrdf(r.calibrated.geometry));
-    out.Commit();
+    run.Write(a->out);
     Progress(fmt::format(
         "position rms {:.3f} -> {:.3f} mm (held out {:.3f} -> {:.3f} mm); wrote {}/report.json, "
         "scene_calibrated.xml, calibrated.urdf",
@@ -378,13 +208,13 @@ void AddKinematicsCommand(CLI::App* calibrate) {
 
 // Runs scripts/plot_calibration.py JSON PNG, PNG inside an OutputSet's
 // temporary folder (the set's commit puts it in place). Returns an empty
-// string on success, else why the plot was skipped.
+// string on success, else why the plot was skipped (TissueRun::Write then
+// removes what the script left).
 std::string RunPlot(const std::string& python_option, const std::string& json,
                     const std::string& png) {
   std::string why;
   if (!RunPlotScript(PlotPython(python_option), ScriptPath("plot_calibration.py"), {json, png},
                      &why)) {
-    std::remove(png.c_str());
     return why;
   }
   return "";
@@ -453,63 +283,34 @@ void AddTissueCommand(CLI::App* calibrate) {
     if (a->curves.empty() == a->law.empty()) {
       throw std::invalid_argument("calibrate tissue: give --curve FILE... or --law thigh-skin");
     }
-    std::vector<ForceCurve> curves;
-    for (const std::string& path : a->curves) curves.push_back(ReadForceCurve(path));
-    if (!a->law.empty()) curves.push_back(ThighSkinLaw(a->law_depth, 200));
-    TissueRig rig;
-    rig.test = a->test == "compression" ? TissueTest::kCompression : TissueTest::kIndentation;
-    if (a->height > 0) rig.height = a->height;
-    if (a->diameter > 0) rig.diameter = a->diameter;
-    if (a->height > 0 || a->diameter > 0) {
-      for (ForceCurve& c : curves) {
-        if (a->height > 0) c.height = a->height;
-        if (a->diameter > 0) c.diameter = a->diameter;
-      }
-    }
-    if (a->rate >= 0) {
-      rig.test_rate = a->rate;
-      for (ForceCurve& c : curves) c.rate.reset();
-    }
-    rig.pad_size = a->pad_size;
-    rig.pad_thickness = a->pad_thickness;
-    rig.punch_size = a->punch_size;
-    rig.cells_xy = a->cells;
-    rig.cells_z = std::max(1, static_cast<int>(std::lround(a->cells * a->pad_thickness /
-                                                           a->pad_size)));
-    rig.ramp_time = a->ramp_time > 0 ? a->ramp_time
-                    : rig.test == TissueTest::kCompression ? 1.0
-                                                           : 0.3;
-    TissueFitOptions o;
+    TissueCommandOptions o;
+    o.curves = a->curves;
+    o.law = a->law;
+    o.test = a->test;
     o.max_strain = a->max_strain;
     o.max_depth = a->max_depth;
-    o.prior = {a->young, a->poisson, a->damping};
+    o.law_depth = a->law_depth;
+    o.poisson = a->poisson;
+    o.damping = a->damping;
+    o.young = a->young;
+    if (a->height > 0) o.height = a->height;
+    if (a->diameter > 0) o.diameter = a->diameter;
+    if (a->rate >= 0) o.rate = a->rate;
+    o.pad_size = a->pad_size;
+    o.pad_thickness = a->pad_thickness;
+    o.punch_size = a->punch_size;
+    o.cells = a->cells;
+    if (a->ramp_time > 0) o.ramp_time = a->ramp_time;
+    o.plot = !a->no_plot;
     o.verbose = a->verbose;
     o.progress = Progress;
-    const TissueFitResult r = FitTissue(curves, rig, o);
+    TissueRun run = RunTissueCalibration(o);
+    const TissueFitResult& r = run.result;
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
-    nlohmann::json report = TissueReportJson(r, curves);
-    const std::string title =
-        fmt::format("{} ({}): E = {:.4g} kPa", a->test,
-                    curves.size() == 1 ? curves[0].name : std::to_string(curves.size()) + " curves",
-                    1e-3 * r.material.young);
-    report["plot"] = a->no_plot ? nlohmann::json(nullptr) : nlohmann::json("fit.png");
-    OutputSet out(a->out, "rtwin calibrate tissue");
-    out.Add("curves.json", TissuePlotJson(r, curves, title)
-                               .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
-                               "\n");
-    std::string why;
-    if (!a->no_plot) {
-      // The plot is drawn from the set's curves.json into the set, before the
-      // one commit.
-      why = RunPlot(a->python, out.Path("curves.json"), out.Path("fit.png"));
-      if (!why.empty()) {
-        Progress("warning: plot skipped: " + why);
-        report["plot"] = nullptr;
-        report["plot_skipped"] = why;
-      }
-    }
-    out.Add("report.json", report.dump(2) + "\n");
-    out.Commit();
+    const std::string why = run.Write(a->out, [&](const std::string& json, const std::string& png) {
+      return RunPlot(a->python, json, png);
+    });
+    if (!why.empty()) Progress("warning: plot skipped: " + why);
     Progress(fmt::format("young_modulus {:.4g} kPa (sigma {:.2g} kPa); wrote {}/report.json{}",
                          1e-3 * r.material.young,
                          r.parameters[0].sigma ? 1e-3 * *r.parameters[0].sigma : 0.0, a->out,

@@ -92,6 +92,7 @@ rtw_test(calibration identifiability rtw::calibration)
 rtw_test(calibration mjcf_writer rtw::calibration)
 rtw_test(calibration tissue rtw::calibration)
 rtw_test(calibration dynamics rtw::calibration)
+rtw_test(calibration commands rtw::calibration)
 
 # rtw::control (control/): LTI numerics against analytic values and against
 # python-control + slycot (scripts/control_oracle.py in .venv).

@@ -1,0 +1,383 @@
+// The calibration commands as library calls (calibration/commands.h): the
+// logic of rtwin synth-recording and rtwin calibrate {kinematics, dynamics,
+// tissue}, without the command line.
+#include "calibration/commands.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "calibration/synthetic_recording.h"
+#include "src/urdf_export.h"
+#include "twin/arm_binding.h"
+#include "twin/model.h"
+
+namespace rtw::calibration {
+namespace {
+
+// The checks CLI11 makes on the command line, for callers without one.
+void CheckRange(const char* name, double value, double lo, double hi) {
+  if (!(value >= lo && value <= hi)) {
+    throw std::invalid_argument(
+        fmt::format("{} = {} is out of range [{}, {}]", name, value, lo, hi));
+  }
+}
+void CheckPositive(const char* name, double value) {
+  if (!(value > 0 && std::isfinite(value))) {
+    throw std::invalid_argument(fmt::format("{} = {} must be positive", name, value));
+  }
+}
+void CheckMember(const char* name, const std::string& value,
+                 const std::vector<std::string>& allowed) {
+  if (std::find(allowed.begin(), allowed.end(), value) == allowed.end()) {
+    std::string list;
+    for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    throw std::invalid_argument(fmt::format("{} = '{}': expected one of {}", name, value, list));
+  }
+}
+void CheckRequired(const char* name, const std::string& value) {
+  if (value.empty()) throw std::invalid_argument(fmt::format("{}: a path is required", name));
+}
+
+void Report(const ProgressFn& progress, const std::string& message) {
+  if (progress) progress(message);
+}
+
+std::string ReportText(const nlohmann::json& report) { return report.dump(2) + "\n"; }
+
+}  // namespace
+
+CalibrationArm LoadCalibrationArm(const std::string& model_path, const std::string& arm_name) {
+  CheckRequired("model", model_path);
+  CalibrationArm a;
+  a.model_path = model_path;
+  const twin::ModelPtr m = twin::LoadModel(a.model_path);
+  const std::vector<std::string> prefixes = twin::ArmPrefixes(m.get());
+  if (prefixes.empty()) throw std::invalid_argument(a.model_path + ": no RTW arm in this model");
+  if (arm_name.empty()) {
+    if (prefixes.size() != 1) {
+      throw std::invalid_argument(a.model_path + ": the model has two arms; pass --arm left|right");
+    }
+    a.prefix = prefixes[0];
+  } else {
+    a.prefix = arm_name + "_";
+    if (std::find(prefixes.begin(), prefixes.end(), a.prefix) == prefixes.end()) {
+      throw std::invalid_argument(fmt::format("{}: no arm '{}'", a.model_path, arm_name));
+    }
+  }
+  const twin::ArmBinding binding = twin::BindArm(m.get(), a.prefix);
+  a.geometry = twin::GeometryFromModel(m.get(), binding);
+  a.coupling = binding.coupling;
+  return a;
+}
+
+OutputSet::OutputSet(const std::string& dir, const std::string& command)
+    : folder_(dir, command) {}
+
+void OutputSet::Add(const std::string& name, const std::string& content) {
+  const std::string path = Path(name);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << content;
+  out.flush();
+  if (!out) throw std::runtime_error(fmt::format("{}/{}: write failed", folder_.path(), name));
+}
+
+std::string OutputSet::Path(const std::string& name) {
+  // Registered once: the marker lists each file once.
+  auto it = paths_.find(name);
+  if (it == paths_.end()) it = paths_.emplace(name, folder_.File(name)).first;
+  return it->second;
+}
+
+void OutputSet::Commit() { folder_.Commit(); }
+
+void CommandOutput::Write(const std::string& dir) const {
+  OutputSet out(dir, command);
+  for (const OutputFile& f : files) out.Add(f.name, f.content);
+  out.Commit();
+}
+
+SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
+  CheckRange("samples", opt.samples, 12, 1000000);
+  CheckRange("sigma_position", opt.sigma_position, 0.0, 0.010);
+  CheckRange("sigma_orientation", opt.sigma_orientation, 0.0, 10 * kPi / 180);
+  CheckRange("outliers", opt.outliers, 0.0, 0.5);
+  CheckMember("leg_units", opt.leg_units, {"counts", "m"});
+  CheckRange("duration", opt.duration, 0.2, 60.0);
+  const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
+  SynthRecordingRun run;
+  if (opt.dynamics) {
+    const twin::ModelPtr m = twin::LoadModel(arm.model_path);
+    const twin::ArmBinding binding = twin::BindArm(m.get(), arm.prefix);
+    const DynamicParameters nominal = ReadDynamics(m.get(), binding);
+    const DynamicParameters truth = PerturbDynamics(nominal, opt.seed);
+    Recording rec = SynthesizeDynamicsRecording(m.get(), arm.prefix, truth, opt.seed,
+                                                opt.duration);
+    rec.arm = opt.arm;
+    nlohmann::json t;
+    t["command"] = "rtwin synth-recording --dynamics";
+    t["seed"] = opt.seed;
+    t["samples"] = rec.samples.size();
+    nlohmann::json params = nlohmann::json::object(), nom = nlohmann::json::object();
+    const auto tv = truth.ToArray(), nv = nominal.ToArray();
+    for (int k = 0; k < kNumDynamic; ++k) {
+      params[DynamicNames()[k]] = tv[k];
+      nom[DynamicNames()[k]] = nv[k];
+    }
+    t["parameters"] = params;
+    t["nominal"] = nom;
+    run.command = "rtwin synth-recording --dynamics";
+    run.samples = static_cast<int>(rec.samples.size());
+    run.files = {{"recording.csv", RecordingCsv(rec)}, {"truth.json", ReportText(t)}};
+    run.report = std::move(t);
+    return run;
+  }
+  SynthOptions o;
+  o.seed = opt.seed;
+  o.samples = opt.samples;
+  o.sigma_position = opt.sigma_position;
+  o.sigma_orientation = opt.sigma_orientation;
+  o.outlier_fraction = opt.outliers;
+  o.orientation = opt.orientation;
+  o.leg_units = opt.leg_units == "m" ? LegUnits::kMeters : LegUnits::kCounts;
+  o.nominal = NominalParameters(arm.geometry, arm.coupling);
+  o.coupling = arm.coupling;
+  if (!opt.perturb.empty()) o.perturbation = LoadPerturbation(opt.perturb);
+  SynthResult r = SynthesizeRecording(o);
+  r.recording.arm = opt.arm;
+  std::vector<int> lines;
+  const std::string csv = RecordingCsv(r.recording, &lines);
+  // Lines of the outliers in the written file, for comparison with reports.
+  nlohmann::json truth = TruthJson(r, o);
+  nlohmann::json outlier_lines = nlohmann::json::array();
+  for (int k : r.outlier_samples) outlier_lines.push_back(lines[k]);
+  truth["outlier_lines"] = outlier_lines;
+  run.command = "rtwin synth-recording";
+  run.samples = static_cast<int>(r.recording.samples.size());
+  run.outliers = static_cast<int>(r.outlier_samples.size());
+  run.files = {{"recording.csv", csv}, {"truth.json", ReportText(truth)}};
+  run.report = std::move(truth);
+  return run;
+}
+
+KinematicsRun RunKinematicCalibration(const KinematicsCommandOptions& opt) {
+  CheckRequired("data", opt.data);
+  CheckRange("heldout", opt.heldout, 0.0, 0.9);
+  CheckMember("loss", opt.loss, {"cauchy", "huber", "none"});
+  CheckPositive("loss_scale", opt.loss_scale);
+  CheckRange("rank_tolerance", opt.rank_tolerance, 1e-15, 1e-1);
+  if (opt.sigma_position) CheckPositive("sigma_position", *opt.sigma_position);
+  if (opt.sigma_orientation) CheckPositive("sigma_orientation", *opt.sigma_orientation);
+  CheckRange("threads", opt.threads, 1, 256);
+  CheckRange("max_iterations", opt.max_iterations, 1, 100000);
+  for (const std::string& key : opt.freeze) MatchParameters(key);  // validate first
+  const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
+  const Recording rec = ReadRecording(opt.data);
+  KinematicCalibrationOptions o;
+  o.nominal = NominalParameters(arm.geometry, arm.coupling);
+  o.heldout_fraction = opt.heldout;
+  o.seed = opt.seed;
+  o.loss = opt.loss == "none"    ? LossType::kNone
+           : opt.loss == "huber" ? LossType::kHuber
+                                 : LossType::kCauchy;
+  o.loss_scale = opt.loss_scale;
+  o.rank_tolerance = opt.rank_tolerance;
+  o.freeze = opt.freeze;
+  if (opt.sigma_position) o.sigma_position = *opt.sigma_position;
+  if (opt.sigma_orientation) o.sigma_orientation = *opt.sigma_orientation;
+  o.num_threads = opt.threads;
+  o.max_iterations = opt.max_iterations;
+  o.verbose = opt.verbose;
+  o.progress = opt.progress;
+  Report(opt.progress, fmt::format("{}: {} samples", opt.data, rec.samples.size()));
+  KinematicsRun run;
+  run.result = CalibrateKinematics(rec, o);
+  const KinematicCalibrationResult& r = run.result;
+  if (r.termination != ceres::CONVERGENCE) {
+    // A calibration Ceres did not finish is no result.
+    throw std::runtime_error(fmt::format(
+        "{}: the final least-squares stage ended with {} after {} iterations{}", opt.data,
+        ceres::TerminationTypeToString(r.termination), r.iterations,
+        r.termination == ceres::NO_CONVERGENCE ? " (raise --max-iterations)" : ""));
+  }
+
+  // The calibrated MJCF and its consistency check.
+  MjcfCalibration mc;
+  mc.geometry = r.calibrated.geometry;
+  mc.coupling = r.calibrated.coupling;
+  const KinematicParameters& p = r.calibrated;
+  mc.joint_offsets = std::array<double, 7>{p.leg_offset[0],   p.leg_offset[1],
+                                           p.leg_offset[2],   p.gross_rotation_offset,
+                                           p.motor_offset[0], p.motor_offset[1],
+                                           p.motor_offset[2]};
+  mc.comment = fmt::format(" Calibrated by rtwin calibrate kinematics from {} ", opt.data);
+  const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
+  const twin::ModelPtr model = twin::LoadModelFromString(xml, "scene_calibrated.xml");
+  run.check = CheckCalibratedModel(model.get(), arm.prefix, r.calibrated.geometry);
+  const MjcfCheck& check = run.check;
+  if (!check.ok) {
+    throw std::runtime_error(fmt::format(
+        "the calibrated MJCF fails the consistency check (geometry {:.3g} m, wrist {:.3g} m, "
+        "wrist vs calibrated FK {:.3g} m, {} samples)",
+        check.geometry_error, check.wrist_error, check.wrist_error_expected, check.samples));
+  }
+  nlohmann::json report = KinematicReportJson(r, opt.data);
+  report["model"] = arm.model_path;
+  report["arm"] = arm.prefix;
+  report["mjcf_check"] = {{"geometry_error", check.geometry_error},
+                          {"geometry_tolerance", kMjcfGeometryTolerance},
+                          {"wrist_error", check.wrist_error},
+                          {"wrist_error_calibrated_fk", check.wrist_error_expected},
+                          {"equality_residual", check.equality_residual},
+                          {"samples", check.samples},
+                          {"ok", check.ok}};
+  run.command = "rtwin calibrate kinematics";
+  run.files = {{"report.json", ReportText(report)},
+               {"scene_calibrated.xml", xml},
+               {"calibrated.urdf", MillirobotUrdf(r.calibrated.geometry)}};
+  run.report = std::move(report);
+  return run;
+}
+
+DynamicsRun RunDynamicCalibration(const DynamicsCommandOptions& opt) {
+  CheckRequired("data", opt.data);
+  CheckRange("segment", opt.segment, 0.01, 10.0);
+  CheckRange("threads", opt.threads, 1, 256);
+  const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
+  const Recording rec = ReadRecording(opt.data);
+  const twin::ModelPtr m = twin::LoadModel(arm.model_path);
+  DynamicsOptions o;
+  o.segment = opt.segment;
+  o.threads = opt.threads;
+  o.freeze = opt.freeze;
+  o.verbose = opt.verbose;
+  o.progress = opt.progress;
+  DynamicsRun run;
+  run.result = IdentifyDynamics(m.get(), arm.prefix, rec, o);
+  const DynamicsResult& r = run.result;
+  MjcfCalibration mc;
+  const DynamicParameters& p = r.calibrated;
+  for (int i = 1; i <= 3; ++i) {
+    mc.joints.push_back({fmt::format("leg{}", i), p.leg_damping, p.leg_frictionloss,
+                         p.leg_armature});
+    mc.joints.push_back({fmt::format("wrist_motor{}", i), p.motor_damping, std::nullopt,
+                         std::nullopt});
+    mc.actuator_gear.push_back({fmt::format("leg{}", i), p.leg_gear});
+  }
+  mc.cable_timeconst = p.cable_timeconst;
+  mc.comment = fmt::format(" Dynamics identified by rtwin calibrate dynamics from {} ", opt.data);
+  const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
+  // The written model carries the identified values.
+  const twin::ModelPtr written = twin::LoadModelFromString(xml, "scene_calibrated.xml");
+  const DynamicParameters back =
+      ReadDynamics(written.get(), twin::BindArm(written.get(), arm.prefix));
+  const auto want = p.ToArray(), got = back.ToArray();
+  for (int k = 0; k < kNumDynamic; ++k) {
+    if (std::abs(want[k] - got[k]) > 1e-9 * std::max(1.0, std::abs(want[k]))) {
+      throw std::runtime_error(fmt::format("the written MJCF lost {}", DynamicNames()[k]));
+    }
+  }
+  nlohmann::json report = DynamicsReportJson(r, opt.data);
+  report["model"] = arm.model_path;
+  report["arm"] = arm.prefix;
+  run.command = "rtwin calibrate dynamics";
+  run.files = {{"report.json", ReportText(report)}, {"scene_calibrated.xml", xml}};
+  run.report = std::move(report);
+  return run;
+}
+
+TissueRun RunTissueCalibration(const TissueCommandOptions& opt) {
+  if (opt.curves.empty() == opt.law.empty()) {
+    throw std::invalid_argument("tissue calibration: give curve files or the law thigh-skin");
+  }
+  if (!opt.law.empty()) CheckMember("law", opt.law, {"thigh-skin"});
+  CheckMember("test", opt.test, {"compression", "indentation"});
+  CheckRange("max_strain", opt.max_strain, 0.005, 0.9);
+  CheckRange("max_depth", opt.max_depth, 1e-5, 0.03);
+  CheckRange("law_depth", opt.law_depth, 1e-4, 0.03);
+  CheckRange("poisson", opt.poisson, 0.0, 0.499);
+  CheckRange("damping", opt.damping, 0.0, 1.0);
+  CheckPositive("young", opt.young);
+  if (opt.height) CheckPositive("height", *opt.height);
+  if (opt.diameter) CheckPositive("diameter", *opt.diameter);
+  if (opt.rate) CheckRange("rate", *opt.rate, 0.0, 1.0);
+  CheckPositive("pad_size", opt.pad_size);
+  CheckPositive("pad_thickness", opt.pad_thickness);
+  CheckPositive("punch_size", opt.punch_size);
+  CheckRange("cells", opt.cells, 2, 16);
+  if (opt.ramp_time) CheckRange("ramp_time", *opt.ramp_time, 0.05, 20.0);
+
+  TissueRun run;
+  std::vector<ForceCurve>& curves = run.curves;
+  for (const std::string& path : opt.curves) curves.push_back(ReadForceCurve(path));
+  if (!opt.law.empty()) curves.push_back(ThighSkinLaw(opt.law_depth, 200));
+  TissueRig rig;
+  rig.test = opt.test == "compression" ? TissueTest::kCompression : TissueTest::kIndentation;
+  if (opt.height) rig.height = *opt.height;
+  if (opt.diameter) rig.diameter = *opt.diameter;
+  for (ForceCurve& c : curves) {
+    if (opt.height) c.height = *opt.height;
+    if (opt.diameter) c.diameter = *opt.diameter;
+  }
+  if (opt.rate) {
+    rig.test_rate = *opt.rate;
+    for (ForceCurve& c : curves) c.rate.reset();
+  }
+  rig.pad_size = opt.pad_size;
+  rig.pad_thickness = opt.pad_thickness;
+  rig.punch_size = opt.punch_size;
+  rig.cells_xy = opt.cells;
+  rig.cells_z =
+      std::max(1, static_cast<int>(std::lround(opt.cells * opt.pad_thickness / opt.pad_size)));
+  rig.ramp_time = opt.ramp_time                             ? *opt.ramp_time
+                  : rig.test == TissueTest::kCompression ? 1.0
+                                                         : 0.3;
+  TissueFitOptions o;
+  o.max_strain = opt.max_strain;
+  o.max_depth = opt.max_depth;
+  o.prior = {opt.young, opt.poisson, opt.damping};
+  o.verbose = opt.verbose;
+  o.progress = opt.progress;
+  run.result = FitTissue(curves, rig, o);
+  const TissueFitResult& r = run.result;
+  run.report = TissueReportJson(r, curves);
+  const std::string title =
+      fmt::format("{} ({}): E = {:.4g} kPa", opt.test,
+                  curves.size() == 1 ? curves[0].name : std::to_string(curves.size()) + " curves",
+                  1e-3 * r.material.young);
+  run.plot = opt.plot;
+  run.report["plot"] = opt.plot ? nlohmann::json("fit.png") : nlohmann::json(nullptr);
+  run.curves_json = TissuePlotJson(r, curves, title)
+                        .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
+                    "\n";
+  return run;
+}
+
+std::string TissueRun::Write(const std::string& dir, const Plotter& plotter) {
+  OutputSet out(dir, "rtwin calibrate tissue");
+  out.Add("curves.json", curves_json);
+  std::string why;
+  if (plot) {
+    // The plot is drawn from the set's curves.json into the set, before the
+    // one commit.
+    const std::string json = out.Path("curves.json"), png = out.Path("fit.png");
+    why = plotter ? plotter(json, png) : "no plotter";
+    if (!why.empty()) {
+      std::remove(png.c_str());
+      report["plot"] = nullptr;
+      report["plot_skipped"] = why;
+    }
+  }
+  out.Add("report.json", ReportText(report));
+  out.Commit();
+  return why;
+}
+
+}  // namespace rtw::calibration
