@@ -37,6 +37,7 @@
 #include "calibration/tissue.h"
 #include "src/geometry.h"
 #include "src/output.h"
+#include "src/se3.h"
 
 namespace rtw::calibration {
 

@@ -9,7 +9,11 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
 - Replay: :func:`read_trial`, :func:`replay` (a :class:`ReplayRun`),
   :func:`search_ports`, :func:`merge_shards`.
 - Twin: :class:`Twin` (a MuJoCo scene stepped with rtwin's servo).
-- Calibration: :func:`calibration_trial` (one Monte Carlo seed).
+- Calibration (the commands ``rtwin synth-recording`` and ``rtwin calibrate
+  kinematics | dynamics | tissue``): :func:`synth_recording`,
+  :func:`calibrate_kinematics`, :func:`calibrate_dynamics`,
+  :func:`calibrate_tissue` (report dicts; ``out=`` writes the CLI's files);
+  :func:`calibration_trial` (one Monte Carlo seed).
 - Teleoperation design (thesis ch. 4; N, mm, s): :class:`TeleopModel`,
   :func:`teleop_evaluate`, :func:`teleop_design`, :func:`teleop_alpha_curve`.
 - Haptics and tissue (thesis ch. 5-6): :func:`haptics_paradigms`,
@@ -37,6 +41,9 @@ from ._rtwin import (  # noqa: F401
     Trial,
     Twin,
     branches,
+    calibrate_dynamics,
+    calibrate_kinematics,
+    calibrate_tissue,
     fk,
     haptics_paradigms,
     haptics_reduce,
@@ -48,6 +55,7 @@ from ._rtwin import (  # noqa: F401
     search_ports,
     skin_force,
     summary_table,
+    synth_recording,
     teleop_alpha_curve,
     teleop_design,
     teleop_evaluate,
@@ -73,6 +81,30 @@ def calibration_trial(seed, samples=300, model=None):
     MJCF_DIR/rtw_arm.xml."""
     return _rtwin.calibration_trial(int(seed), int(samples),
                                     str(model or _os.path.join(MJCF_DIR, "rtw_arm.xml")))
+
+
+def _plot_calibration(json_path, png_path):
+    """Runs scripts/plot_calibration.py JSON PNG with this Python (the plot of
+    calibrate_tissue, drawn inside the output set's temporary folder); returns
+    "" or why it did not plot, in the words of the CLI's warning."""
+    import subprocess
+    import sys
+    script = _os.path.join(SCRIPTS_DIR, "plot_calibration.py")
+    if not _os.access(script, _os.R_OK):
+        return f"plot script {script} not found (set RTWIN_SCRIPTS_DIR)"
+    try:
+        # The script reports on stderr (inherited), as under the CLI.
+        r = subprocess.run([sys.executable, script, str(json_path), str(png_path)],
+                           stdout=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+    except OSError as e:
+        return f"cannot start {sys.executable}: {e.strerror}"
+    if r.returncode == 0:
+        return ""
+    if r.returncode == 3:
+        return f"matplotlib is not available to {sys.executable}"
+    if r.returncode < 0:
+        return "the plot script was killed"
+    return f"the plot script failed (exit {r.returncode})"
 
 
 def plot(kind, folder):

@@ -1,0 +1,207 @@
+"""rtwin.synth_recording / calibrate_kinematics / calibrate_dynamics /
+calibrate_tissue against `rtwin synth-recording` and `rtwin calibrate ...` on
+the same inputs: the same reports (apart from timings) and the same files."""
+
+import json
+import os
+import threading
+import time
+
+import pytest
+
+import rtwin
+from conftest import SOURCE_DIR, run_rtwin
+
+PHANTOM = os.path.join(SOURCE_DIR, "data", "phantom", "EF10_50T", "EF10_50T_A1.csv")
+
+
+def read(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def untimed(value):
+    """The report without its wall-clock fields ("seconds", at any depth)."""
+    if isinstance(value, dict):
+        return {k: untimed(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [untimed(v) for v in value]
+    return value
+
+
+def same_files(a, b, timed=("report.json",)):
+    """The two folders hold the same files, byte for byte (reports apart from timings)."""
+    assert sorted(os.listdir(a)) == sorted(os.listdir(b))
+    for name in os.listdir(a):
+        if name in timed:
+            assert untimed(load(os.path.join(a, name))) == untimed(load(os.path.join(b, name))), name
+        elif name.endswith(".png"):
+            assert os.path.getsize(os.path.join(b, name)) > 1000, name
+        else:
+            assert read(os.path.join(a, name)) == read(os.path.join(b, name)), name
+
+
+@pytest.fixture(scope="module")
+def kinematic_recording(tmp_path_factory, rtwin_exe):
+    """A small synthetic recording by the CLI and by Python: the same files."""
+    d = tmp_path_factory.mktemp("synth")
+    run_rtwin("synth-recording", "--seed", 3, "--samples", 60, "--out", d / "cli")
+    truth = rtwin.synth_recording(d / "py", 3, samples=60)
+    same_files(d / "cli", d / "py", timed=())
+    assert truth == load(d / "cli" / "truth.json")
+    assert truth["samples"] == 60
+    return str(d / "cli" / "recording.csv")
+
+
+def test_synth_recording_options_equal_cli(tmp_path, rtwin_exe):
+    run_rtwin("synth-recording", "--seed", 5, "--samples", 40, "--noise-tracker", 0.5,
+              "--outliers", 0.1, "--leg-units", "m", "--no-orientation", "--out", tmp_path / "cli")
+    truth = rtwin.synth_recording(str(tmp_path / "py"), 5, samples=40, sigma_position=0.5e-3,
+                                  sigma_orientation=0.5 * 3.141592653589793 / 180,
+                                  outliers=0.1, leg_units="m", orientation=False)
+    same_files(tmp_path / "cli", tmp_path / "py", timed=())
+    assert truth == load(tmp_path / "cli" / "truth.json")
+
+
+def test_kinematics_equals_cli(tmp_path, kinematic_recording):
+    run_rtwin("calibrate", "kinematics", "--data", kinematic_recording, "--out", tmp_path / "cli")
+    messages = []
+    report = rtwin.calibrate_kinematics(kinematic_recording, out=tmp_path / "py",
+                                        progress=messages.append)
+    cli = load(tmp_path / "cli" / "report.json")
+    assert untimed(report) == untimed(cli)
+    assert report["model"] == os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml")
+    assert report["mjcf_check"]["ok"]
+    assert any(m.endswith(f"{kinematic_recording}: 60 samples") for m in messages), messages
+    same_files(tmp_path / "cli", tmp_path / "py")
+    assert sorted(os.listdir(tmp_path / "py")) == [
+        ".rtwin-output", "calibrated.urdf", "report.json", "scene_calibrated.xml"]
+
+    # Other options, without out: the same report as the CLI's.
+    report = rtwin.calibrate_kinematics(kinematic_recording, freeze=["coupling"], loss="huber",
+                                        heldout=0.3, seed=4)
+    run_rtwin("calibrate", "kinematics", "--data", kinematic_recording, "--freeze", "coupling",
+              "--loss", "huber", "--heldout", 0.3, "--seed", 4, "--out", tmp_path / "cli2")
+    assert untimed(report) == untimed(load(tmp_path / "cli2" / "report.json"))
+    assert report["parameters"]["coupling.yaw.motor1"]["status"] == "frozen"
+
+
+def test_kinematics_errors(tmp_path, kinematic_recording):
+    # A missing file: rtwin.InputError with the CLI's message.
+    missing = str(tmp_path / "none.csv")
+    r = run_rtwin("calibrate", "kinematics", "--data", missing, "--out", tmp_path / "o", check=False)
+    assert r.returncode == 2
+    with pytest.raises(rtwin.InputError) as e:
+        rtwin.calibrate_kinematics(missing, out=tmp_path / "o")
+    assert f"rtwin: error: {e.value}\n" in r.stderr and missing in str(e.value)
+    # A malformed CSV: file and line.
+    lines = open(kinematic_recording).read().splitlines()
+    header = next(i for i, line in enumerate(lines) if line and not line.startswith("#"))
+    fields = lines[header + 2].split(",")
+    fields[1] = "abc"
+    lines[header + 2] = ",".join(fields)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    r = run_rtwin("calibrate", "kinematics", "--data", bad, "--out", tmp_path / "o", check=False)
+    assert r.returncode == 2
+    with pytest.raises(rtwin.InputError) as e:
+        rtwin.calibrate_kinematics(bad, out=tmp_path / "o")
+    assert f"rtwin: error: {e.value}\n" in r.stderr
+    assert str(e.value).startswith(f"{bad}:{header + 3}:"), str(e.value)
+    # A two-arm model without arm=.
+    scene = os.path.join(rtwin.MJCF_DIR, "scene_bimanual.xml")
+    with pytest.raises(ValueError, match="the model has two arms; pass --arm left|right"):
+        rtwin.calibrate_kinematics(kinematic_recording, model=scene)
+    with pytest.raises(ValueError, match="no arm 'middle'"):
+        rtwin.calibrate_kinematics(kinematic_recording, model=scene, arm="middle")
+    # A final stage that does not converge: RuntimeError, nothing written.
+    r = run_rtwin("calibrate", "kinematics", "--data", kinematic_recording, "--max-iterations", 1,
+                  "--out", tmp_path / "o", check=False)
+    assert r.returncode == 1
+    with pytest.raises(RuntimeError, match="final least-squares stage ended with") as e:
+        rtwin.calibrate_kinematics(kinematic_recording, out=tmp_path / "o", max_iterations=1)
+    assert f"rtwin: error: {e.value}\n" in r.stderr
+    # Options outside the CLI's ranges; unknown names.
+    with pytest.raises(ValueError, match="heldout"):
+        rtwin.calibrate_kinematics(kinematic_recording, heldout=0.95)
+    with pytest.raises(ValueError, match="loss"):
+        rtwin.calibrate_kinematics(kinematic_recording, loss="l1")
+    with pytest.raises(ValueError):
+        rtwin.calibrate_kinematics(kinematic_recording, freeze="no_such_parameter")
+    with pytest.raises(ValueError, match="samples"):
+        rtwin.synth_recording(tmp_path / "s", 1, samples=3)
+    assert not os.path.exists(tmp_path / "o") and not os.path.exists(tmp_path / "s")
+
+
+def test_dynamics_equals_cli(tmp_path, rtwin_exe):
+    run_rtwin("synth-recording", "--dynamics", "--seed", 2, "--duration", 0.4,
+              "--out", tmp_path / "syn")
+    truth = rtwin.synth_recording(tmp_path / "pysyn", 2, dynamics=True, duration=0.4)
+    same_files(tmp_path / "syn", tmp_path / "pysyn", timed=())
+    assert truth["command"] == "rtwin synth-recording --dynamics"
+    data = str(tmp_path / "syn" / "recording.csv")
+    run_rtwin("calibrate", "dynamics", "--data", data, "--out", tmp_path / "cli")
+    # In a thread: the GIL is released while it runs (seconds), so this
+    # thread keeps running Python meanwhile.
+    result, ticks = {}, 0
+    worker = threading.Thread(target=lambda: result.update(
+        r=rtwin.calibrate_dynamics(data, out=str(tmp_path / "py"))))
+    start = time.monotonic()
+    worker.start()
+    while worker.is_alive():
+        ticks += 1
+        time.sleep(0.001)
+    elapsed = time.monotonic() - start
+    assert "r" in result
+    report = result["r"]
+    assert elapsed < 0.5 or ticks > 50, (ticks, elapsed)
+    assert untimed(report) == untimed(load(tmp_path / "cli" / "report.json"))
+    same_files(tmp_path / "cli", tmp_path / "py")
+    # A recording without commands: the C++ message, as the CLI's.
+    rtwin.synth_recording(tmp_path / "kin", 1, samples=12)
+    kin = str(tmp_path / "kin" / "recording.csv")
+    r = run_rtwin("calibrate", "dynamics", "--data", kin, "--out", tmp_path / "o", check=False)
+    assert r.returncode == 2
+    with pytest.raises(ValueError) as e:
+        rtwin.calibrate_dynamics(kin, out=tmp_path / "o")
+    assert f"rtwin: error: {e.value}\n" in r.stderr
+    assert not os.path.exists(tmp_path / "o")
+
+
+def test_tissue_equals_cli(tmp_path, rtwin_exe):
+    run_rtwin("calibrate", "tissue", "--curve", PHANTOM, "--no-plot", "--out", tmp_path / "cli")
+    report = rtwin.calibrate_tissue(PHANTOM, out=tmp_path / "py", plot=False)
+    cli = load(tmp_path / "cli" / "report.json")
+    assert untimed(report) == untimed(cli)
+    assert report["plot"] is None
+    same_files(tmp_path / "cli", tmp_path / "py")
+    assert sorted(os.listdir(tmp_path / "py")) == [".rtwin-output", "curves.json", "report.json"]
+    # Without out: the same report, and no plot.
+    assert untimed(rtwin.calibrate_tissue([PHANTOM])) == untimed(cli)
+    # Bad input: the C++ messages.
+    with pytest.raises(ValueError, match="give curve files or the law thigh-skin"):
+        rtwin.calibrate_tissue()
+    with pytest.raises(rtwin.InputError, match="nope.csv"):
+        rtwin.calibrate_tissue(str(tmp_path / "nope.csv"))
+    with pytest.raises(ValueError, match="test"):
+        rtwin.calibrate_tissue(PHANTOM, test="shear")
+
+
+def test_tissue_plot_equals_cli(tmp_path, rtwin_exe):
+    run_rtwin("calibrate", "tissue", "--law", "thigh-skin", "--law-depth", 0.004, "--test",
+              "compression", "--python", rtwin_python(), "--out", tmp_path / "cli")
+    report = rtwin.calibrate_tissue(law="thigh-skin", law_depth=0.004, out=tmp_path / "py")
+    cli = load(tmp_path / "cli" / "report.json")
+    assert untimed(report) == untimed(cli)
+    assert report["plot"] == "fit.png", report.get("plot_skipped")
+    same_files(tmp_path / "cli", tmp_path / "py")
+
+
+def rtwin_python():
+    import sys
+    return sys.executable
