@@ -124,12 +124,26 @@ auto WithoutGil(F&& run) {
   return run();
 }
 
+// Runs a command (calibration/commands.h) without the GIL, writes its file
+// set into `dir` unless it is empty, and returns its report as a dict.
+template <typename Run, typename Options>
+nb::dict RunCommand(Run (*command)(const Options&), const Options& options,
+                    const std::string& dir) {
+  const nlohmann::json report = WithoutGil([&] {
+    const Run run = command(options);
+    if (!dir.empty()) run.Write(dir);
+    return run.report;
+  });
+  return nb::cast<nb::dict>(JsonToPython(report));
+}
+
 nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
                         double sigma_position, double sigma_orientation, double outliers,
                         const nb::handle& perturb, const nb::handle& model,
                         const std::optional<std::string>& arm, const std::string& leg_units,
                         bool orientation, bool dynamics, double duration) {
-  if (out.is_none()) throw std::invalid_argument("synth_recording: out (a folder) is required");
+  const std::string dir = PathArg(out);
+  if (dir.empty()) throw std::invalid_argument("synth_recording: out (a folder) is required");
   SynthRecordingOptions o;
   o.model = ModelArg(model);
   o.arm = arm.value_or("");
@@ -143,13 +157,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
   o.orientation = orientation;
   o.dynamics = dynamics;
   o.duration = duration;
-  const std::string dir = PathArg(out);
-  const SynthRecordingRun run = WithoutGil([&] {
-    SynthRecordingRun r = RunSynthRecording(o);
-    r.Write(dir);
-    return r;
-  });
-  return nb::cast<nb::dict>(JsonToPython(run.report));
+  return RunCommand(&RunSynthRecording, o, dir);
 }
 
 nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
@@ -174,13 +182,7 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
   o.threads = threads;
   o.max_iterations = max_iterations;
   o.progress = ProgressArg(progress);
-  const std::string dir = PathArg(out);
-  const nlohmann::json report = WithoutGil([&] {
-    const KinematicsRun run = RunKinematicCalibration(o);
-    if (!dir.empty()) run.Write(dir);
-    return run.report;
-  });
-  return nb::cast<nb::dict>(JsonToPython(report));
+  return RunCommand(&RunKinematicCalibration, o, PathArg(out));
 }
 
 nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
@@ -195,13 +197,7 @@ nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
   o.segment = segment;
   o.threads = threads;
   o.progress = ProgressArg(progress);
-  const std::string dir = PathArg(out);
-  const nlohmann::json report = WithoutGil([&] {
-    const DynamicsRun run = RunDynamicCalibration(o);
-    if (!dir.empty()) run.Write(dir);
-    return run.report;
-  });
-  return nb::cast<nb::dict>(JsonToPython(report));
+  return RunCommand(&RunDynamicCalibration, o, PathArg(out));
 }
 
 nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
