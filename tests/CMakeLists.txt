@@ -92,6 +92,7 @@ rtw_test(calibration identifiability rtw::calibration)
 rtw_test(calibration mjcf_writer rtw::calibration)
 rtw_test(calibration tissue rtw::calibration)
 rtw_test(calibration dynamics rtw::calibration)
+rtw_test(calibration commands rtw::calibration)
 
 # rtw::control (control/): LTI numerics against analytic values and against
 # python-control + slycot (scripts/control_oracle.py in .venv).
@@ -139,7 +140,7 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # The Python package (python/, tests/python/): one CTest test per pytest file,
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
-  foreach(_name kinematics replay twin batch teleop_haptics)
+  foreach(_name kinematics replay twin batch teleop_haptics calibration)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")
