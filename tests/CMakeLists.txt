@@ -124,10 +124,16 @@ add_dependencies(cli_haptics_commands_test rtwin)
 
 # The installed package: find_package(rtwin) from a small consumer project,
 # the installed rtwin on its bundled resources, no source paths in binaries.
-add_test(NAME install.consumer
-         COMMAND bash "${PROJECT_SOURCE_DIR}/tests/install/install_test.sh"
-                 "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
-set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
+# Not in the sanitizer build: its libraries need clang's sanitizer runtimes at
+# link time, which the consumer (built with the default compiler, as a user's
+# would be) does not have, and its line tables name the build folder. An
+# instrumented build is for the tests, not for installing.
+if(NOT RTW_SANITIZE)
+  add_test(NAME install.consumer
+           COMMAND bash "${PROJECT_SOURCE_DIR}/tests/install/install_test.sh"
+                   "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
+  set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
+endif()
 
 # The checked-in MJCF is the generator's output (mjcf/rtw/tools/generate.py
 # --check regenerates every file into a temporary folder and diffs).
