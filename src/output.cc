@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
@@ -260,6 +261,9 @@ OutputFolder::~OutputFolder() {
 
 std::string OutputFolder::File(const std::string& name) {
   const std::string p = (fs::path(tmp_path_) / name).string();
+  // Asked again for a file of the set (a plot drawn from its JSON, say): the
+  // same path, registered and listed in the marker once.
+  if (std::find(files_.begin(), files_.end(), name) != files_.end()) return p;
   files_.push_back(name);
   slots_.push_back(Register(p, kFile));
   return p;

@@ -113,6 +113,23 @@ TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
   EXPECT_EQ(internal::RegisteredTemporaries(), 0);
 }
 
+// A file asked for twice (written, then read by a plotter that writes
+// another) is one file of the set: one path, listed once in the marker.
+TEST(OutputTest, FileAskedForTwiceIsListedOnce) {
+  const std::string out = Fresh("twice") + "/result";
+  {
+    OutputFolder f(out, "test");
+    const std::string a = f.File("curves.json");
+    std::ofstream(a) << "{}";
+    EXPECT_EQ(f.File("curves.json"), a);
+    std::ofstream(f.File("report.json")) << "{}";
+    f.Commit();
+  }
+  EXPECT_EQ(Read(out + "/.rtwin-output"),
+            "rtwin output set written by: test\nfiles: curves.json report.json\n");
+  EXPECT_EQ(internal::RegisteredTemporaries(), 0);
+}
+
 TEST(OutputTest, FolderOfOtherFilesIsNotReplaced) {
   const std::string mine = Fresh("user_folder");
   std::ofstream(mine + "/thesis.tex") << "precious";
