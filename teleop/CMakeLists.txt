@@ -5,6 +5,7 @@ add_library(rtw_teleop
   design.cc
   kalman_compare.cc
   model.cc
+  palpation_run.cc
   palpation_trial.cc
   two_port.cc)
 add_library(rtw::teleop ALIAS rtw_teleop)

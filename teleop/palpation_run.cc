@@ -1,0 +1,389 @@
+// The palpation experiment's commands as library calls (palpation_run.h).
+#include "teleop/palpation_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "src/errors.h"
+#include "src/json_file.h"
+#include "teleop/design.h"
+#include "teleop/model.h"
+
+namespace rtw::teleop {
+namespace {
+
+constexpr int kDepths[] = {8, 10, 12, 14};
+
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    out.push_back(item);
+  }
+  return out;
+}
+
+double ProcessCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+}  // namespace
+
+ControllerKind ParseControllerOption(const std::string& s, const char* option) {
+  const auto k = teleop::ParseController(s);
+  if (!k) throw std::invalid_argument(fmt::format("{}: unknown controller '{}' (perr, kff, pff, probe)", option, s));
+  return *k;
+}
+
+int ParseSampleDepth(const std::string& s, const char* option) {
+  for (int d : kDepths) {
+    if (s == std::to_string(d)) return d;
+  }
+  throw std::invalid_argument(fmt::format("{}: unknown sample '{}' (8, 10, 12, 14: rod depth in mm)", option, s));
+}
+
+// Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
+// or one design object (with "arch"). A file without the controller's
+// architecture is an input error.
+teleop::Gains LoadPalpationGains(const std::string& path, ControllerKind kind) {
+  const std::string name = teleop::ControllerName(kind);
+  const nlohmann::json j = ReadJsonFile(path, "gains");
+  if (!j.is_object()) throw InputError(path, 0, 0, "a gains file is a JSON object (the design.json of `rtwin teleop design`)");
+  const nlohmann::json* d = nullptr;
+  std::string field;
+  if (j.contains("designs")) {
+    const nlohmann::json& ds = j["designs"];
+    if (!ds.is_object()) throw InputError(path, 0, 0, "field 'designs': must be an object");
+    if (!ds.contains(name)) {
+      std::string have;
+      for (auto it = ds.begin(); it != ds.end(); ++it) have += (have.empty() ? "" : ", ") + it.key();
+      throw InputError(path, 0, 0,
+                       fmt::format("field 'designs': no '{}' design (the file holds: {}): gains of the wrong "
+                                   "architecture for --controller {}",
+                                   name, have.empty() ? "none" : have, name));
+    }
+    d = &ds[name];
+    field = "designs." + name;
+  } else {
+    d = &j;
+  }
+  if (!d->is_object()) throw InputError(path, 0, 0, fmt::format("field '{}': must be an object", field));
+  if (d->contains("arch")) {
+    const auto& a = (*d)["arch"];
+    if (!a.is_string() || a.get<std::string>() != name) {
+      throw InputError(path, 0, 0,
+                       fmt::format("field '{}': architecture {} does not match --controller {}",
+                                   JsonFieldPath(field, "arch"), JsonPreview(a), name));
+    }
+  } else if (field.empty()) {
+    throw InputError(path, 0, 0, "field 'arch': missing (or give the design.json with 'designs')");
+  }
+  const std::string gf = JsonFieldPath(field, "gains");
+  const nlohmann::json& g = JsonMember(*d, "gains", path, field);
+  teleop::Gains out;
+  out.kp = JsonNumber(JsonMember(g, "kp", path, gf), path, JsonFieldPath(gf, "kp"));
+  out.kd = JsonNumber(JsonMember(g, "kd", path, gf), path, JsonFieldPath(gf, "kd"));
+  out.kf = JsonNumber(JsonMember(g, "kf", path, gf), path, JsonFieldPath(gf, "kf"));
+  out.alpha = kind == ControllerKind::kKff ? 1.0 : 0.0;
+  if (d->contains("alpha")) {
+    out.alpha = JsonNumber((*d)["alpha"], path, JsonFieldPath(field, "alpha"));
+  } else if (kind == ControllerKind::kPff) {
+    throw InputError(path, 0, 0, fmt::format("field '{}': missing", JsonFieldPath(field, "alpha")));
+  }
+  if ((kind == ControllerKind::kPerr && out.alpha != 0.0) || (kind == ControllerKind::kKff && out.alpha != 1.0) ||
+      (kind == ControllerKind::kPff && !(out.alpha > 0.0 && out.alpha < 1.0))) {
+    throw InputError(path, 0, 0,
+                     fmt::format("field '{}': alpha {} is not a {} design", JsonFieldPath(field, "alpha"), out.alpha, name));
+  }
+  try {
+    teleop::ValidateGains(out);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path, 0, 0, fmt::format("field '{}': {}", gf, e.what()));
+  }
+  return out;
+}
+
+// The design tools' optimum for the controller's architecture (P+FF at
+// alpha 0.5, the design default).
+teleop::Gains DesignedPalpationGains(ControllerKind kind) {
+  if (kind == ControllerKind::kProbe) return {};
+  const teleop::Model m = teleop::PhantomModel();
+  const teleop::DesignResult r = teleop::Design(m, teleop::ControllerArchitecture(kind), 0.5);
+  return r.gains;
+}
+
+nlohmann::json PalpationGainsJson(ControllerKind kind, const teleop::Gains& g) {
+  if (kind == ControllerKind::kProbe) return nullptr;
+  return {{"kp_N_per_mm", g.kp}, {"kd_N_s_per_mm", g.kd}, {"kf", g.kf}, {"alpha", g.alpha}};
+}
+
+void CheckPalpationCommon(const PalpationCommonOptions& c) {
+  auto finite_nonneg = [](double v, const char* name) {
+    if (!std::isfinite(v) || v < 0.0) throw std::invalid_argument(fmt::format("{}: must be a number >= 0 (got {})", name, v));
+  };
+  finite_nonneg(c.delay_ms, "--delay-ms");
+  finite_nonneg(c.jitter_ms, "--jitter-ms");
+  if (c.delay_ms > 1000.0) throw std::invalid_argument("--delay-ms: must be <= 1000");
+  if (!std::isfinite(c.loss) || c.loss < 0.0 || c.loss >= 1.0) {
+    throw std::invalid_argument(fmt::format("--loss: must be in [0, 1) (got {})", c.loss));
+  }
+  if (!std::isfinite(c.k_hop) || c.k_hop < 0.2 || c.k_hop > 2.0) {
+    throw std::invalid_argument(fmt::format("--k-hop: must be in [0.2, 2] N/mm, the operator set of 4.49 (got {})", c.k_hop));
+  }
+  if (!std::isfinite(c.target_force) || c.target_force <= 0.0 || c.target_force > 5.0) {
+    throw std::invalid_argument(fmt::format("--target-force: must be in (0, 5] N (got {})", c.target_force));
+  }
+  if (!std::isfinite(c.weber) || c.weber < 0.0 || c.weber > 2.0) {
+    throw std::invalid_argument(fmt::format("--weber: must be in [0, 2] (got {})", c.weber));
+  }
+  if (!std::isfinite(c.duration) || c.duration < 1.0 || c.duration > 60.0) {
+    throw std::invalid_argument(fmt::format("--duration: must be in [1, 60] s (got {})", c.duration));
+  }
+  if (!std::isfinite(c.scale) || c.scale < 0.1 || c.scale > 10.0) {
+    throw std::invalid_argument(fmt::format("--scale: must be in [0.1, 10] (got {})", c.scale));
+  }
+}
+
+teleop::TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, ControllerKind kind, const teleop::Gains& g,
+                                      std::uint64_t seed) {
+  teleop::TrialOptions o;
+  o.controller = kind;
+  o.gains = g;
+  o.seed = seed;
+  o.scale = c.scale;
+  o.bilateral.channel = {c.delay_ms * 1e-3, c.jitter_ms * 1e-3, c.loss};
+  o.bilateral.k_hop = c.k_hop;
+  o.op.k_hop = c.k_hop;
+  o.op.target_force = c.target_force;
+  o.observer.weber = c.weber;
+  const double f = c.duration / o.op.duration;
+  o.op.t_free *= f;
+  o.op.t_scan *= f;
+  o.op.t_lift *= f;
+  o.op.duration = c.duration;
+  return o;
+}
+
+void WriteTrialCsv(const std::string& path, const teleop::TrialResult& r, const std::string& what) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  f << "# rtwin teleop run: " << what << "\n"
+    << "# units: t s; positions m (world frame W, z up): master = master position mapped to the slave "
+       "(clutch and scaling), command = probe-tip command, tip = measured probe tip; forces N (world axes): "
+       "hand = F_h on the master (the hand's push is -hand_z), env = F_e on the probe (MuJoCo force sensor), "
+       "sensed = the sensor model's reading; contact 0/1\n";
+  f << "t,phase,master_x,master_y,master_z,command_x,command_y,command_z,tip_x,tip_y,tip_z,hand_fx,hand_fy,hand_fz,"
+       "env_fx,env_fy,env_fz,sensed_fx,sensed_fy,sensed_fz,contact\n";
+  for (const auto& s : r.samples) {
+    f << fmt::format("{:.4f},{},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.6g},{:.6g},{:.6g},"
+                     "{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{}\n",
+                     s.t, teleop::PhaseName(s.phase), s.master.x(), s.master.y(), s.master.z(), s.command.x(),
+                     s.command.y(), s.command.z(), s.tip.x(), s.tip.y(), s.tip.z(), s.hand_force.x(),
+                     s.hand_force.y(), s.hand_force.z(), s.env_force.x(), s.env_force.y(), s.env_force.z(),
+                     s.sensed_force.x(), s.sensed_force.y(), s.sensed_force.z(), s.contact ? 1 : 0);
+  }
+  if (!f.good()) throw std::runtime_error("cannot write " + path);
+}
+
+std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, int trial) {
+  std::uint64_t z = base * 0x100000001b3ULL + static_cast<std::uint64_t>(controller) * 1000003ULL +
+                    static_cast<std::uint64_t>(depth) * 10007ULL + static_cast<std::uint64_t>(trial) + 1;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// ---- run ---------------------------------------------------------------
+TeleopRun PrepareTeleopRun(const TeleopRunOptions& o) {
+  TeleopRun run;
+  run.kind = ParseControllerOption(o.controller, "--controller");
+  run.depth = ParseSampleDepth(o.sample, "--sample");
+  CheckPalpationCommon(o.common);
+  if (!o.gains.empty() && run.kind == ControllerKind::kProbe) {
+    throw std::invalid_argument("--gains: the probe controller has no gains");
+  }
+  run.gains = !o.gains.empty() ? LoadPalpationGains(o.gains, run.kind) : DesignedPalpationGains(run.kind);
+  run.scene_path = twin::PalpationScenePath(o.mjcf_dir, run.depth).string();
+  run.scene = std::make_unique<twin::PalpationScene>(twin::LoadPalpationScene(run.scene_path));
+  run.trial = MakePalpationTrialOptions(o.common, run.kind, run.gains, o.common.seed);
+  return run;
+}
+
+std::string TeleopRunDescription(const TeleopRunOptions& o, const TeleopRun& run) {
+  return fmt::format("controller {}, sample {} mm, seed {}", ControllerName(run.kind), run.depth, o.common.seed);
+}
+
+nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const TrialResult& r) {
+  nlohmann::json j = MetricsJson(r.metrics);
+  j["controller"] = ControllerName(run.kind);
+  j["sample_depth_mm"] = run.depth;
+  j["scene"] = run.scene_path;
+  j["gains"] = PalpationGainsJson(run.kind, run.gains);
+  j["gains_source"] = o.gains.empty() ? "rtwin teleop design (optimum)" : o.gains;
+  j["seed"] = o.common.seed;
+  j["channel"] = {{"delay_ms", o.common.delay_ms}, {"jitter_ms", o.common.jitter_ms}, {"loss", o.common.loss}};
+  j["wall_s"] = r.wall_seconds;
+  j["cpu_s"] = r.cpu_seconds;
+  j["real_time_factor"] = r.metrics.simulated / std::max(1e-9, r.wall_seconds);
+  j["units"] = "lengths mm, forces N, stiffness N/mm, time s";
+  return j;
+}
+
+// ---- compare -----------------------------------------------------------
+TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
+  TeleopCompare c;
+  c.options = o;
+  for (const auto& s : SplitList(o.controllers)) {
+    const ControllerKind k = ParseControllerOption(s, "--controllers");
+    if (std::find(c.kinds.begin(), c.kinds.end(), k) != c.kinds.end()) {
+      throw std::invalid_argument(fmt::format("--controllers: '{}' given twice", s));
+    }
+    c.kinds.push_back(k);
+  }
+  for (const auto& s : SplitList(o.samples)) {
+    const int d = ParseSampleDepth(s, "--samples");
+    if (std::find(c.depths.begin(), c.depths.end(), d) != c.depths.end()) {
+      throw std::invalid_argument(fmt::format("--samples: '{}' given twice", s));
+    }
+    c.depths.push_back(d);
+  }
+  if (c.kinds.empty()) throw std::invalid_argument("--controllers: empty");
+  if (c.depths.empty()) throw std::invalid_argument("--samples: empty");
+  if (o.trials < 1 || o.trials > 1000) throw std::invalid_argument("--trials: must be in [1, 1000]");
+  if (o.jobs < 0 || o.jobs > 256) throw std::invalid_argument("--jobs: must be in [0, 256] (0: all cores)");
+  CheckPalpationCommon(o.common);
+  for (int d : c.depths) {
+    c.scene_paths[d] = twin::PalpationScenePath(o.mjcf_dir, d).string();
+    c.scenes[d] = std::make_unique<twin::PalpationScene>(twin::LoadPalpationScene(c.scene_paths[d]));
+  }
+  for (ControllerKind k : c.kinds) c.gains.push_back(DesignedPalpationGains(k));
+  c.threads = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return c;
+}
+
+nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress) {
+  const TeleopCompareOptions& a = c.options;
+  const std::vector<ControllerKind>& kinds = c.kinds;
+  const std::vector<int>& depths = c.depths;
+  struct Job {
+    int c, d, trial;
+    std::uint64_t seed;
+  };
+  std::vector<Job> jobs;
+  for (std::size_t k = 0; k < kinds.size(); ++k) {
+    for (int d : depths) {
+      for (int t = 0; t < a.trials; ++t) {
+        jobs.push_back({static_cast<int>(k), d, t, CompareTrialSeed(a.common.seed, static_cast<int>(kinds[k]), d, t)});
+      }
+    }
+  }
+  std::vector<TrialResult> results(jobs.size());
+  const auto w0 = std::chrono::steady_clock::now();
+  const double c0 = ProcessCpuSeconds();
+  std::atomic<std::size_t> next{0};
+  std::mutex error_mutex;
+  std::string error;
+  std::vector<std::thread> pool;
+  for (int t = 0; t < c.threads; ++t) {
+    pool.emplace_back([&] {
+      for (std::size_t i; (i = next.fetch_add(1)) < jobs.size();) {
+        const Job& jb = jobs[i];
+        try {
+          const TrialOptions o = MakePalpationTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed);
+          results[i] = RunPalpationTrial(*c.scenes.at(jb.d), PhantomModel(), o, false);
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> lock(error_mutex);
+          if (error.empty()) error = e.what();
+        }
+        if (progress != nullptr) progress->fetch_add(1);
+      }
+    });
+  }
+  for (auto& th : pool) th.join();
+  if (!error.empty()) throw std::runtime_error("teleop compare: a trial failed: " + error);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+  const double cpu = ProcessCpuSeconds() - c0;
+
+  nlohmann::json controllers = nlohmann::json::object();
+  std::string table = fmt::format("percent correct (model observer, {} trials per cell)\n{:<8}", a.trials, "");
+  for (int d : depths) table += fmt::format(" {:>7}", fmt::format("{} mm", d));
+  table += fmt::format(" {:>9} {:>9} {:>9}\n", "free rms", "F err", "unstable");
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  for (std::size_t k = 0; k < kinds.size(); ++k) {
+    const std::string name = ControllerName(kinds[k]);
+    nlohmann::json samples = nlohmann::json::object(), runs = nlohmann::json::array();
+    double free_sum = 0, ferr_sum = 0, ratio_sum = 0, osc_sum = 0;
+    int free_n = 0, ferr_n = 0, unstable = 0;
+    table += fmt::format("{:<8}", name);
+    for (int d : depths) {
+      int correct = 0, n = 0, stable_runs = 0;
+      for (std::size_t i = 0; i < jobs.size(); ++i) {
+        if (jobs[i].c != static_cast<int>(k) || jobs[i].d != d) continue;
+        const auto& m = results[i].metrics;
+        ++n;
+        correct += m.correct;
+        stable_runs += m.stable;
+        unstable += !m.stable;
+        if (std::isfinite(m.free_rms_mm)) {
+          free_sum += m.free_rms_mm;
+          ++free_n;
+        }
+        if (std::isfinite(m.force_rms_error) && std::isfinite(m.force_ratio)) {
+          ferr_sum += m.force_rms_error;
+          ratio_sum += m.force_ratio;
+          osc_sum += m.oscillation_energy;
+          ++ferr_n;
+        }
+        nlohmann::json r = MetricsJson(m);
+        r["sample_depth_mm"] = d;
+        r["trial"] = jobs[i].trial;
+        r["seed"] = jobs[i].seed;
+        r["wall_s"] = results[i].wall_seconds;
+        r["cpu_s"] = results[i].cpu_seconds;
+        runs.push_back(r);
+      }
+      const double pc = n ? 100.0 * correct / n : 0.0;
+      samples[std::to_string(d)] = {{"correct", correct}, {"trials", n}, {"percent_correct", pc},
+                                    {"stable_runs", stable_runs}};
+      table += fmt::format(" {:>6.0f}%", pc);
+    }
+    const double free_mean = free_n ? free_sum / free_n : NAN, ferr_mean = ferr_n ? ferr_sum / ferr_n : NAN;
+    table += fmt::format(" {:>6.3f}mm {:>7.3f}N {:>9}\n", free_mean, ferr_mean, unstable);
+    controllers[name] = {{"gains", PalpationGainsJson(kinds[k], c.gains[k])},
+                         {"samples", samples},
+                         {"tracking", {{"free_space_rms_mm_mean", num(free_mean)}}},
+                         {"force", {{"rms_error_N_mean", num(ferr_mean)},
+                                    {"felt_over_environment_mean", num(ferr_n ? ratio_sum / ferr_n : NAN)}}},
+                         {"oscillation_energy_mean", num(ferr_n ? osc_sum / ferr_n : NAN)},
+                         {"unstable_runs", unstable},
+                         {"runs", runs}};
+  }
+  nlohmann::json scenes_json = nlohmann::json::object();
+  for (int d : depths) scenes_json[std::to_string(d)] = c.scene_paths.at(d);
+  return {{"controllers", controllers},
+          {"trials", a.trials},
+          {"seed", a.common.seed},
+          {"scenes", scenes_json},
+          {"channel", {{"delay_ms", a.common.delay_ms}, {"jitter_ms", a.common.jitter_ms}, {"loss", a.common.loss}}},
+          {"observer", {{"weber", a.common.weber}, {"sigma", ObserverSigma({a.common.weber})}}},
+          {"threads", c.threads},
+          {"wall_s", wall},
+          {"cpu_s", cpu},
+          {"table", table},
+          {"note", "an unstable or incomplete run counts as a trial without a correct answer"}};
+}
+
+}  // namespace rtw::teleop

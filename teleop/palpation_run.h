@@ -1,0 +1,124 @@
+// `rtwin teleop run` and `rtwin teleop compare` as library calls (docs/teleop.md,
+// "Teleoperation in the twin"): the option checks, the gains, the trial CSV
+// and the report JSON of the palpation experiment of thesis 4.6, for the CLI
+// layer (cli/teleop_run_commands.cc) and the Python package
+// (python/src/teleop_bindings.cc) alike.
+//
+// Options use the CLI's units (delay and jitter in ms, k_hop N/mm, forces N,
+// duration s); bad options throw std::invalid_argument with the CLI's message
+// (naming the option, e.g. "--delay-ms: ..."), a bad gains file rtw::InputError.
+// Nothing here writes a file except WriteTrialCsv; the callers put the set in
+// place with rtw::OutputFolder.
+#ifndef RTW_TELEOP_PALPATION_RUN_H_
+#define RTW_TELEOP_PALPATION_RUN_H_
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "teleop/bilateral.h"
+#include "teleop/palpation_trial.h"
+#include "twin/palpation.h"
+
+namespace rtw::teleop {
+
+// The options both commands share.
+struct PalpationCommonOptions {
+  double delay_ms = 0.0, jitter_ms = 0.0, loss = 0.0;  // one-way channel: ms, ms, probability
+  std::uint64_t seed = 1;
+  double weber = ObserverOptions{}.weber;
+  double target_force = OperatorOptions{}.target_force;  // N
+  double k_hop = OperatorOptions{}.k_hop;                // N/mm
+  double scale = 1.0;                                    // slave mm per master mm
+  double duration = 10.0;                                // s
+};
+
+// Throws std::invalid_argument naming the first bad option.
+void CheckPalpationCommon(const PalpationCommonOptions& c);
+
+// The trial options of one run (the operator's timeline scaled to duration).
+TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, ControllerKind kind, const Gains& g,
+                                       std::uint64_t seed);
+
+// "perr" | "kff" | "pff" | "probe"; else std::invalid_argument "<option>: unknown controller ...".
+ControllerKind ParseControllerOption(const std::string& s, const char* option);
+// "8" | "10" | "12" | "14" (rod depth, mm); else std::invalid_argument.
+int ParseSampleDepth(const std::string& s, const char* option);
+
+// Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
+// or one design object (with "arch"); InputError naming the file and field.
+Gains LoadPalpationGains(const std::string& path, ControllerKind kind);
+// The design tools' optimum for the controller's architecture (P+FF at alpha
+// 0.5); all zero for the probe.
+Gains DesignedPalpationGains(ControllerKind kind);
+// {kp_N_per_mm, kd_N_s_per_mm, kf, alpha}, null for the probe.
+nlohmann::json PalpationGainsJson(ControllerKind kind, const Gains& g);
+
+// trial.csv of `rtwin teleop run` (units in its header; docs/formats.md).
+void WriteTrialCsv(const std::string& path, const TrialResult& r, const std::string& what);
+
+// ---- run ---------------------------------------------------------------
+struct TeleopRunOptions {
+  PalpationCommonOptions common;
+  std::string controller, sample = "10";
+  std::string gains;     // design.json path; empty: DesignedPalpationGains
+  std::string mjcf_dir;  // folder of the palpation scenes (the bundled mjcf/rtw)
+};
+
+// A checked run with its scene loaded.
+struct TeleopRun {
+  ControllerKind kind = ControllerKind::kPff;
+  int depth = 10;
+  Gains gains;
+  std::string scene_path;
+  std::unique_ptr<twin::PalpationScene> scene;
+  TrialOptions trial;
+};
+
+// Checks the options (in the CLI's order), reads the gains and loads the scene.
+TeleopRun PrepareTeleopRun(const TeleopRunOptions& o);
+// The "what" line of trial.csv's header.
+std::string TeleopRunDescription(const TeleopRunOptions& o, const TeleopRun& run);
+// report.json of `rtwin teleop run` without the video block (timing fields
+// wall_s, cpu_s, real_time_factor included).
+nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const TrialResult& r);
+
+// ---- compare -----------------------------------------------------------
+struct TeleopCompareOptions {
+  PalpationCommonOptions common;
+  std::string controllers = "perr,kff,pff,probe", samples = "8,10,12,14";  // comma-separated
+  int trials = 20, jobs = 0;  // jobs: worker threads, 0 all cores
+  std::string mjcf_dir;
+};
+
+struct TeleopCompare {
+  TeleopCompareOptions options;
+  std::vector<ControllerKind> kinds;
+  std::vector<int> depths;
+  std::vector<Gains> gains;
+  std::map<int, std::string> scene_paths;
+  std::map<int, std::unique_ptr<twin::PalpationScene>> scenes;
+  int threads = 1;
+  std::size_t trial_count() const { return kinds.size() * depths.size() * static_cast<std::size_t>(options.trials); }
+};
+
+// Checks the options (in the CLI's order), loads the scenes and designs the gains.
+TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o);
+
+// The seed of one trial of the experiment, from the base seed.
+std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, int trial);
+
+// Runs every trial on `threads` threads (adding 1 to *progress per finished
+// trial when given) and returns report.json of `rtwin teleop compare` (its
+// "table" the text the CLI prints; timing fields wall_s, cpu_s and each run's
+// wall_s, cpu_s). A failed trial throws std::runtime_error.
+nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress = nullptr);
+
+}  // namespace rtw::teleop
+
+#endif  // RTW_TELEOP_PALPATION_RUN_H_
