@@ -32,6 +32,7 @@ nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/twin_bindings.cc
   src/calibration_bindings.cc
   src/teleop_bindings.cc
+  src/teleop_trial_bindings.cc
   src/haptics_bindings.cc)
 target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::teleop
                       rtw::haptics fmt::fmt)

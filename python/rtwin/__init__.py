@@ -15,7 +15,10 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
   :func:`calibrate_tissue` (report dicts; ``out=`` writes the CLI's files);
   :func:`calibration_trial` (one Monte Carlo seed).
 - Teleoperation design (thesis ch. 4; N, mm, s): :class:`TeleopModel`,
-  :func:`teleop_evaluate`, :func:`teleop_design`, :func:`teleop_alpha_curve`.
+  :func:`teleop_evaluate`, :func:`teleop_design`, :func:`teleop_alpha_curve`;
+  the palpation experiment in the twin (``rtwin teleop run | compare``):
+  :func:`teleop_run` (report dict and trial time series as numpy),
+  :func:`teleop_compare` (report dict); ``out=`` writes the CLI's files.
 - Haptics and tissue (thesis ch. 5-6): :func:`haptics_paradigms`,
   :func:`haptics_reduce` (A, B, C, D, E as numpy), :func:`lem_from_fem`,
   :func:`skin_force`.
@@ -57,8 +60,10 @@ from ._rtwin import (  # noqa: F401
     summary_table,
     synth_recording,
     teleop_alpha_curve,
+    teleop_compare,
     teleop_design,
     teleop_evaluate,
+    teleop_run,
     unique_trial_paths,
 )
 

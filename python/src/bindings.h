@@ -69,6 +69,7 @@ void BindReplay(nb::module_& m);
 void BindTwin(nb::module_& m);
 void BindCalibration(nb::module_& m);
 void BindTeleop(nb::module_& m);
+void BindTeleopTrials(nb::module_& m);
 void BindHaptics(nb::module_& m);
 
 }  // namespace rtw::python

@@ -35,5 +35,6 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindTwin(m);
   rtw::python::BindCalibration(m);
   rtw::python::BindTeleop(m);
+  rtw::python::BindTeleopTrials(m);
   rtw::python::BindHaptics(m);
 }

@@ -1,0 +1,209 @@
+// rtwin.teleop_run and rtwin.teleop_compare: the palpation experiment of
+// thesis 4.6 in the twin (`rtwin teleop run` and `rtwin teleop compare`,
+// docs/teleop.md), through the same library calls as the CLI
+// (teleop/palpation_run.h): the same checks and messages, the same report
+// and, with out=, the same files (without the plots).
+#include <cstdint>
+#include <fstream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/string.h>
+
+#include "python/src/bindings.h"
+#include "src/output.h"
+#include "teleop/model.h"
+#include "teleop/palpation_run.h"
+#include "teleop/palpation_trial.h"
+
+namespace rtw::python {
+namespace {
+
+using namespace nb::literals;
+
+// report.json as the CLI writes it (2-space indent, final newline).
+void WriteReport(const std::string& path, const nlohmann::json& report) {
+  std::ofstream f(path);
+  f << report.dump(2) << "\n";
+  if (!f.good()) throw std::runtime_error("cannot write " + path);
+}
+
+// A path argument: None -> "", else str(path) (str or os.PathLike).
+std::string PathArgument(const nb::handle& o) {
+  return o.is_none() ? std::string() : nb::cast<std::string>(nb::str(o));
+}
+
+// The scene folder: the argument, else rtwin.MJCF_DIR (the CLI's default).
+std::string MjcfDirArgument(const nb::handle& o) {
+  if (!o.is_none()) return PathArgument(o);
+  return nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR"));
+}
+
+// A comma-separated list as the CLI takes it: a str as given, else the items
+// of an iterable (str or int) joined with commas.
+std::string ListArgument(const nb::handle& o) {
+  if (nb::isinstance<nb::str>(o)) return nb::cast<std::string>(o);
+  std::string out;
+  bool first = true;
+  for (nb::handle item : o) {
+    out += (first ? "" : ",") + nb::cast<std::string>(nb::str(item));
+    first = false;
+  }
+  return out;
+}
+
+teleop::PalpationCommonOptions CommonOptions(std::uint64_t seed, double delay_ms, double jitter_ms,
+                                             double loss, double k_hop, double target_force, double weber,
+                                             double scale, double duration) {
+  teleop::PalpationCommonOptions c;
+  c.seed = seed;
+  c.delay_ms = delay_ms;
+  c.jitter_ms = jitter_ms;
+  c.loss = loss;
+  c.k_hop = k_hop;
+  c.target_force = target_force;
+  c.weber = weber;
+  c.scale = scale;
+  c.duration = duration;
+  return c;
+}
+
+// The columns of trial.csv as numpy arrays (SI: s, m, N; world frame W, z up).
+nb::dict SeriesDict(std::vector<teleop::TrialSample>&& samples) {
+  const size_t n = samples.size();
+  static const char* const kVectorNames[] = {"master", "command", "tip", "hand_f", "env_f", "sensed_f"};
+  std::vector<double> t(n);
+  std::vector<std::vector<double>> columns(18, std::vector<double>(n));
+  std::vector<bool> contact(n);
+  nb::list phase;
+  for (size_t i = 0; i < n; ++i) {
+    const teleop::TrialSample& s = samples[i];
+    t[i] = s.t;
+    const teleop::Vec3* v[] = {&s.master, &s.command, &s.tip, &s.hand_force, &s.env_force, &s.sensed_force};
+    for (int k = 0; k < 6; ++k) {
+      for (int a = 0; a < 3; ++a) columns[3 * k + a][i] = (*v[k])[a];
+    }
+    contact[i] = s.contact;
+    phase.append(teleop::PhaseName(s.phase));
+  }
+  nb::module_ np = nb::module_::import_("numpy");
+  nb::dict d;
+  d["t"] = TakeArray(std::move(t), {n});
+  d["phase"] = np.attr("array")(phase, "dtype"_a = "U8");
+  for (int k = 0; k < 6; ++k) {
+    const std::string base = kVectorNames[k];
+    const bool force = k >= 3;
+    for (int a = 0; a < 3; ++a) {
+      const std::string name = force ? base + "xyz"[a] : base + "_" + "xyz"[a];
+      d[name.c_str()] = TakeArray(std::move(columns[3 * k + a]), {n});
+    }
+  }
+  std::vector<std::uint8_t> c(contact.begin(), contact.end());
+  d["contact"] = np.attr("asarray")(TakeArray(std::move(c), {n}), "dtype"_a = "bool");
+  return d;
+}
+
+}  // namespace
+
+void BindTeleopTrials(nb::module_& m) {
+  const teleop::PalpationCommonOptions kd;
+  m.def(
+      "teleop_run",
+      [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double delay_ms,
+         double jitter_ms, double loss, double k_hop, double target_force, double weber, double scale,
+         double duration, const nb::handle& gains, const nb::handle& out, const nb::handle& mjcf_dir) {
+        teleop::TeleopRunOptions o;
+        o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
+        o.controller = controller;
+        o.sample = nb::cast<std::string>(nb::str(sample));
+        o.gains = PathArgument(gains);
+        o.mjcf_dir = MjcfDirArgument(mjcf_dir);
+        const std::string dir = PathArgument(out);
+        nlohmann::json report;
+        std::vector<teleop::TrialSample> samples;
+        {
+          nb::gil_scoped_release release;
+          const teleop::TeleopRun run = teleop::PrepareTeleopRun(o);
+          std::unique_ptr<OutputFolder> folder;
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop run");
+          teleop::TrialResult r = teleop::RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true);
+          report = teleop::TeleopRunReport(o, run, r);
+          if (folder) {
+            teleop::WriteTrialCsv(folder->File("trial.csv"), r, teleop::TeleopRunDescription(o, run));
+            WriteReport(folder->File("report.json"), report);
+            folder->Commit();
+          }
+          samples = std::move(r.samples);
+        }
+        return std::make_pair(nb::cast<nb::dict>(JsonToPython(report)), SeriesDict(std::move(samples)));
+      },
+      nb::arg("controller"), nb::arg("sample") = 10, nb::arg("seed") = 1, nb::arg("delay_ms") = 0.0,
+      nb::arg("jitter_ms") = 0.0, nb::arg("loss") = 0.0, nb::arg("k_hop") = kd.k_hop,
+      nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
+      nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("out") = nb::none(),
+      nb::arg("mjcf_dir") = nb::none(),
+      "One palpation trial in the twin (thesis 4.6), as `rtwin teleop run`: the operator model "
+      "scans the gel sample with rod depth `sample` (8, 10, 12 or 14 mm) through the bilateral "
+      "`controller` ('perr', 'kff', 'pff' or 'probe') over a channel with one-way delay_ms and "
+      "jitter_ms (ms) and packet-loss probability loss; k_hop: operator arm stiffness (N/mm, "
+      "[0.2, 2]), target_force: the operator's push (N), weber: the model observer's stiffness "
+      "Weber fraction, scale: slave mm per master mm, duration: trial length (s, [1, 60]). "
+      "gains: a design.json of `rtwin teleop design` (default: its optimum, computed). "
+      "Returns (report, series): report is the dict of the CLI's report.json (lengths mm, forces "
+      "N, stiffness N/mm, time s; wall_s, cpu_s and real_time_factor are timings); series maps "
+      "trial.csv's columns to numpy arrays: t (s), phase (str), master_x/y/z, command_x/y/z, "
+      "tip_x/y/z (m, world frame W, z up; master is the master position mapped to the slave), "
+      "hand_fx/fy/fz, env_fx/fy/fz, sensed_fx/fy/fz (N, world axes) and contact (bool). With "
+      "out= (a folder) writes the CLI's trial.csv and report.json as one set (no trial.png). Bad "
+      "options raise ValueError with the CLI's message and write nothing. The GIL is released.");
+
+  m.def(
+      "teleop_compare",
+      [](const nb::handle& controllers, const nb::handle& samples, int trials, int jobs, std::uint64_t seed,
+         double delay_ms, double jitter_ms, double loss, double k_hop, double target_force, double weber,
+         double scale, double duration, const nb::handle& out, const nb::handle& mjcf_dir) {
+        teleop::TeleopCompareOptions o;
+        o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
+        o.controllers = ListArgument(controllers);
+        o.samples = ListArgument(samples);
+        o.trials = trials;
+        o.jobs = jobs;
+        o.mjcf_dir = MjcfDirArgument(mjcf_dir);
+        const std::string dir = PathArgument(out);
+        nlohmann::json report;
+        {
+          nb::gil_scoped_release release;
+          const teleop::TeleopCompare c = teleop::PrepareTeleopCompare(o);
+          std::unique_ptr<OutputFolder> folder;
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
+          report = teleop::RunTeleopCompare(c);
+          if (folder) {
+            WriteReport(folder->File("report.json"), report);
+            folder->Commit();
+          }
+        }
+        return nb::cast<nb::dict>(JsonToPython(report));
+      },
+      nb::arg("controllers") = "perr,kff,pff,probe", nb::arg("samples") = "8,10,12,14",
+      nb::arg("trials") = 20, nb::arg("jobs") = 0, nb::arg("seed") = 1, nb::arg("delay_ms") = 0.0,
+      nb::arg("jitter_ms") = 0.0, nb::arg("loss") = 0.0, nb::arg("k_hop") = kd.k_hop,
+      nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
+      nb::arg("duration") = 10.0, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
+      "The palpation experiment (thesis 4.6), as `rtwin teleop compare`: every controller of "
+      "`controllers` (a comma-separated str or a list of 'perr', 'kff', 'pff', 'probe', each with "
+      "the design tools' optimum gains) on every sample of `samples` (rod depths in mm: a str "
+      "'8,10' or a list [8, 10]), `trials` seeded trials each (seeds drawn from `seed`), on `jobs` "
+      "threads (0: all cores). Channel and operator options as teleop_run (delay_ms, jitter_ms "
+      "ms; k_hop N/mm; target_force N; duration s). Returns the dict of the CLI's report.json: "
+      "per controller its gains, percent correct per sample, tracking (mm) and force (N) means, "
+      "unstable runs and every run's metrics; table (the text the CLI prints); wall_s, cpu_s and "
+      "each run's wall_s, cpu_s are timings. With out= (a folder) writes the CLI's report.json "
+      "(no psychometric.png). Bad options raise ValueError with the CLI's message and write "
+      "nothing. The GIL is released.");
+}
+
+}  // namespace rtw::python

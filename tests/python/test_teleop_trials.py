@@ -1,0 +1,162 @@
+"""rtwin.teleop_run / teleop_compare against `rtwin teleop run | compare` on
+the same inputs: the same report (apart from timings), the same files, the
+same error messages, and nothing written on bad input. Short trials (1-1.5 s
+of the 10 s experiment) keep the file fast."""
+
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+import rtwin
+from conftest import run_rtwin
+
+RUN_TIMINGS = ("wall_s", "cpu_s", "real_time_factor")
+
+
+def without_run_timings(report):
+    return {k: v for k, v in report.items() if k not in RUN_TIMINGS}
+
+
+def without_compare_timings(report):
+    r = json.loads(json.dumps(report))
+    for key in ("wall_s", "cpu_s"):
+        r.pop(key)
+    for c in r["controllers"].values():
+        for run in c["runs"]:
+            run.pop("wall_s")
+            run.pop("cpu_s")
+    return r
+
+
+def cli_message(*args):
+    r = run_rtwin(*args, check=False)
+    assert r.returncode == 2, r.stderr
+    return r.stderr.strip().splitlines()[-1].removeprefix("rtwin: error: ")
+
+
+def test_teleop_run_equals_cli(tmp_path, rtwin_exe):
+    gains = tmp_path / "gains.json"
+    gains.write_text(json.dumps({"arch": "perr", "gains": {"kp": 0.8, "kd": 0.004, "kf": 0.6}}))
+    args = dict(controller="perr", sample=12, seed=3, delay_ms=5.0, jitter_ms=1.0, loss=0.05,
+                k_hop=0.8, duration=1.5, gains=str(gains))
+    report, series = rtwin.teleop_run(**args, out=tmp_path / "py")
+    run_rtwin("teleop", "run", "--controller", "perr", "--sample", 12, "--seed", 3, "--delay-ms", 5,
+              "--jitter-ms", 1, "--loss", 0.05, "--k-hop", 0.8, "--duration", 1.5, "--gains", gains,
+              "--no-plots", "--out", tmp_path / "cli")
+    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
+    written = json.loads((tmp_path / "py" / "report.json").read_text())
+    assert written == report
+    assert without_run_timings(report) == without_run_timings(cli)
+    assert report["gains"] == {"kp_N_per_mm": 0.8, "kd_N_s_per_mm": 0.004, "kf": 0.6, "alpha": 0.0}
+    assert report["channel"] == {"delay_ms": 5.0, "jitter_ms": 1.0, "loss": 0.05}
+    assert report["wall_s"] > 0
+    assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
+    assert (tmp_path / "py" / "trial.csv").read_bytes() == (tmp_path / "cli" / "trial.csv").read_bytes()
+
+    # The series are trial.csv's columns, at full precision.
+    with open(tmp_path / "cli" / "trial.csv") as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    assert list(series) == list(rows[0])
+    n = len(rows)
+    assert n > 100 and all(len(v) == n for v in series.values())
+    assert list(series["phase"]) == [r["phase"] for r in rows]
+    assert series["contact"].dtype == np.bool_
+    np.testing.assert_array_equal(series["contact"], [r["contact"] == "1" for r in rows])
+    for name, values in series.items():
+        if name in ("phase", "contact"):
+            continue
+        assert values.dtype == np.float64
+        # The CSV prints t to 0.1 ms, positions to 7 and forces to 6 digits.
+        if name == "t":
+            rtol, atol = 0, 5e-5
+        else:
+            rtol, atol = (5e-6 if "_f" in name else 5e-7), 1e-12
+        np.testing.assert_allclose(values, [float(r[name]) for r in rows], rtol=rtol, atol=atol,
+                                   err_msg=name)
+    assert np.all(np.diff(series["t"]) > 0)
+    # Physics: in contact the probe is lower and the gel pushes it up (+z);
+    # out of contact the force sensor reads (nearly) nothing.
+    c = series["contact"]
+    assert c.any() and (~c).any()
+    assert np.mean(series["env_fz"][c]) > 0.1
+    assert np.max(np.abs(series["env_fz"][~c])) < 0.1
+    assert np.mean(series["tip_z"][c]) < np.mean(series["tip_z"][~c])
+
+
+def test_teleop_run_without_out_writes_nothing(tmp_path):
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        report, series = rtwin.teleop_run("probe", sample="8", duration=1.0)
+    finally:
+        os.chdir(cwd)
+    assert os.listdir(tmp_path) == []
+    assert report["controller"] == "probe" and report["gains"] is None
+    assert report["sample_depth_mm"] == 8
+    assert report["scene"].endswith(".xml") and os.path.isfile(report["scene"])
+    assert report["simulated_s"] == pytest.approx(1.0, abs=0.01)
+    assert len(series["t"]) > 0
+
+
+def test_teleop_compare_equals_cli(tmp_path, rtwin_exe):
+    report = rtwin.teleop_compare(controllers=["kff"], samples=[10], trials=2, jobs=2, seed=5,
+                                  duration=1.0, out=tmp_path / "py")
+    run_rtwin("teleop", "compare", "--controllers", "kff", "--samples", 10, "--trials", 2, "--jobs",
+              2, "--seed", 5, "--duration", 1, "--no-plots", "--out", tmp_path / "cli")
+    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert json.loads((tmp_path / "py" / "report.json").read_text()) == report
+    assert without_compare_timings(report) == without_compare_timings(cli)
+    assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
+    runs = report["controllers"]["kff"]["runs"]
+    assert [r["trial"] for r in runs] == [0, 1] and runs[0]["seed"] != runs[1]["seed"]
+    assert report["controllers"]["kff"]["samples"]["10"]["trials"] == 2
+    # The same experiment given as the CLI's strings, without files.
+    again = rtwin.teleop_compare(controllers="kff", samples="10", trials=2, jobs=1, seed=5,
+                                 duration=1.0)
+    a, b = without_compare_timings(again), without_compare_timings(report)
+    assert a.pop("threads") == 1 and b.pop("threads") == 2
+    assert a == b
+
+
+@pytest.mark.parametrize("call,cli", [
+    (dict(controller="foo"), ["--controller", "foo"]),
+    (dict(controller="pff", delay_ms=-1.0), ["--controller", "pff", "--delay-ms", "-1"]),
+    (dict(controller="pff", sample=11), ["--controller", "pff", "--sample", "11"]),
+    (dict(controller="pff", duration=0.5), ["--controller", "pff", "--duration", "0.5"]),
+])
+def test_teleop_run_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
+    out = tmp_path / "out"
+    message = cli_message("teleop", "run", *cli, "--no-plots", "--out", out)
+    with pytest.raises(ValueError) as e:
+        rtwin.teleop_run(**call, out=out)
+    assert str(e.value) == message
+    assert os.listdir(tmp_path) == []
+
+
+def test_teleop_run_bad_gains_file_raises_input_error(tmp_path, rtwin_exe):
+    gains = tmp_path / "gains.json"
+    gains.write_text(json.dumps({"arch": "kff", "gains": {"kp": 1, "kd": 0.01, "kf": 1}}))
+    out = tmp_path / "out"
+    message = cli_message("teleop", "run", "--controller", "perr", "--gains", gains, "--out", out)
+    with pytest.raises(rtwin.InputError) as e:
+        rtwin.teleop_run("perr", gains=gains, out=out)
+    assert str(e.value) == message and str(gains) in message
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("call,cli", [
+    (dict(controllers="perr,foo"), ["--controllers", "perr,foo"]),
+    (dict(controllers=["kff"], samples=[8, 11]), ["--controllers", "kff", "--samples", "8,11"]),
+    (dict(trials=0), ["--trials", "0"]),
+    (dict(delay_ms=-5.0), ["--delay-ms", "-5"]),
+])
+def test_teleop_compare_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
+    out = tmp_path / "out"
+    message = cli_message("teleop", "compare", *cli, "--no-plots", "--out", out)
+    with pytest.raises(ValueError) as e:
+        rtwin.teleop_compare(**call, out=out)
+    assert str(e.value) == message
+    assert os.listdir(tmp_path) == []
