@@ -3,6 +3,7 @@
 # linearised mesh models, balanced reduction (rtw::control), local models and
 # the multirate haptic loop (docs/haptics.md).
 add_library(rtw_haptics
+  commands.cc
   fem.cc
   flex_tissue.cc
   lem.cc

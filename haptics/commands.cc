@@ -1,0 +1,411 @@
+// The haptics commands as library calls (commands.h).
+#include "haptics/commands.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "haptics/reduction.h"
+#include "src/output.h"
+
+namespace rtw::haptics {
+
+using json = nlohmann::json;
+
+nlohmann::json MatrixJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (int i = 0; i < m.rows(); ++i) {
+    json r = json::array();
+    for (int j = 0; j < m.cols(); ++j) r.push_back(m(i, j));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+
+json SystemJson(const TissueLti& g, const std::string& what) {
+  return {{"description", what},
+          {"convention", "dz/dt = A z + B u, y = C z + D u + E du/dt; u: instrument displacement "
+                         "[x tangential, y normal] (m), y: tissue force on the instrument [x, y] (N); "
+                         "matrices as arrays of rows"},
+          {"states", g.states()},
+          {"A", MatrixJson(g.A)},
+          {"B", MatrixJson(g.B)},
+          {"C", MatrixJson(g.C)},
+          {"D", MatrixJson(g.D)},
+          {"E", MatrixJson(g.E)}};
+}
+
+json SlabJson(const Slab& s) {
+  const auto& o = s.options;
+  return {{"elements", {o.nx, o.ny}},
+          {"nodes", s.mesh.num_nodes()},
+          {"element_side_m", o.width_m / o.nx},
+          {"width_m", o.width_m},
+          {"height_m", o.width_m / o.nx * o.ny},
+          {"thickness_m", o.thickness_m},
+          {"young_pa", o.young_pa},
+          {"poisson", o.poisson},
+          {"plane", o.plane == Plane::kStress ? "stress" : "strain"},
+          {"density_kg_m3", o.density},
+          {"damping_time_s", o.damping_time_s},
+          {"fixed", "bottom, left and right edges"},
+          {"contact_node", s.contact},
+          {"contact_position_m", {s.mesh.rest(0, s.contact), s.mesh.rest(1, s.contact)}}};
+}
+
+LocalModelOptions SlabLocalOptions(const Slab& s, int layers, LocalKind kind) {
+  LocalModelOptions o;
+  o.layers = layers;
+  o.kind = kind;
+  o.surface.assign(s.mesh.num_nodes(), false);
+  for (int i = 0; i <= s.options.nx; ++i) o.surface[i + (s.options.nx + 1) * s.options.ny] = true;
+  return o;
+}
+
+std::vector<double> LogGrid(double lo, double hi, int n) {
+  std::vector<double> w;
+  for (int i = 0; i < n; ++i) w.push_back(lo * std::pow(hi / lo, static_cast<double>(i) / (n - 1)));
+  return w;
+}
+
+const char* const kResponseChannels[4] = {"Tangential displacement to tangential force",
+                            "Normal displacement to tangential force",
+                            "Tangential displacement to normal force",
+                            "Normal displacement to normal force"};
+
+// Magnitude (dB of N/m) and unwrapped phase (deg) per channel (row-major
+// output x input) of a system over w.
+json BodeJson(const std::string& name, const std::string& style, const std::vector<Eigen::MatrixXcd>& G) {
+  json mag = json::array(), ph = json::array();
+  for (int o = 0; o < 2; ++o) {
+    for (int i = 0; i < 2; ++i) {
+      std::vector<double> m, p;
+      double prev = 0;
+      for (size_t k = 0; k < G.size(); ++k) {
+        const std::complex<double> g = G[k](o, i);
+        m.push_back(20 * std::log10(std::max(std::abs(g), 1e-300)));
+        double a = std::arg(g) * 180 / std::numbers::pi;
+        if (k > 0) a += 360 * std::round((prev - a) / 360);
+        p.push_back(a);
+        prev = a;
+      }
+      mag.push_back(m);
+      ph.push_back(p);
+    }
+  }
+  return {{"name", name}, {"style", style}, {"mag_db", mag}, {"phase_deg", ph}};
+}
+
+// Largest relative error of the normal-normal response over [w_lo, w_hi].
+double BandError(const std::vector<double>& w, const std::vector<Eigen::MatrixXcd>& g,
+                 const std::vector<Eigen::MatrixXcd>& ref, double w_lo, double w_hi) {
+  double e = 0;
+  for (size_t k = 0; k < w.size(); ++k) {
+    if (w[k] < w_lo || w[k] > w_hi) continue;
+    e = std::max(e, std::abs(g[k](1, 1) - ref[k](1, 1)) / std::abs(ref[k](1, 1)));
+  }
+  return e;
+}
+
+std::filesystem::path MakeCommandDir(const std::string& out) {
+  std::filesystem::path dir(out);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) {
+    throw std::invalid_argument(fmt::format("--out {}: cannot create the directory", out));
+  }
+  return dir;
+}
+
+void WriteCommandJson(const std::filesystem::path& path, const json& j) {
+  AtomicFile f(path.string());
+  f.stream() << j.dump(1) << "\n";
+  f.Commit();
+}
+
+// ---- haptics local ----------------------------------------------------------
+LocalCommandRun RunLocalCommand(const Slab& s, int layers) {
+  if (layers < 1 || layers > 20) throw std::invalid_argument(fmt::format("--layers: must be in [1, 20] (got {})", layers));
+  const Eigen::VectorXd x0 = s.mesh.RestVector();
+  const TissueLti full = LinearizeLem(s.mesh, x0, {s.contact});
+  const auto fixed = BuildLocalModel(s.mesh, x0, s.contact,
+                                              SlabLocalOptions(s, layers, LocalKind::kFixed));
+  const auto scaled = BuildLocalModel(s.mesh, x0, s.contact,
+                                               SlabLocalOptions(s, layers, LocalKind::kScaled));
+  const Reduction red = ReduceBalanced(full, fixed.lti.states(), 0);
+  const auto w = LogGrid(0.1, 1e4, 200);
+  const auto gf = FrequencyResponse(full, w), g1 = FrequencyResponse(fixed.lti, w),
+             g2 = FrequencyResponse(scaled.lti, w), gr = FrequencyResponse(red.reduced, w);
+  const double lo = 2 * std::numbers::pi * 10, hi = 2 * std::numbers::pi * 1000;
+  const Eigen::MatrixXd dcf = DcGain(full);
+  auto entry = [&](const TissueLti& g, const std::vector<Eigen::MatrixXcd>& G, const std::string& what) {
+    const Eigen::MatrixXd dc = DcGain(g);
+    return json{{"description", what},
+                {"states", g.states()},
+                {"dc_gain_normal_n_per_m", dc(1, 1)},
+                {"dc_gain_ratio", dc(1, 1) / dcf(1, 1)},
+                {"max_rel_error_10_1000hz", BandError(w, G, gf, lo, hi)},
+                {"max_rel_error_all", BandError(w, G, gf, 0, 1e300)},
+                {"hinf_error", HinfError(full, g)}};
+  };
+  json report = {
+      {"command", "haptics local"},
+      {"slab", SlabJson(s)},
+      {"layers", layers},
+      {"error_measure", "normal-normal |G - G_full| / |G_full|; hinf_error: ||G_full - G||inf of the proper parts (N/m)"},
+      {"full", {{"states", full.states()}, {"dc_gain_normal_n_per_m", dcf(1, 1)}}},
+      {"local_fixed", entry(fixed.lti, g1, "Fig. 6.8: nodes within the layers free, the rest held")},
+      {"local_scaled", entry(scaled.lti, g2, "Fig. 6.10: outer connections scaled (6.4.2), masses scaled")},
+      {"reduced_same_order", entry(red.reduced, gr, "balanced truncation with the local model's order")}};
+  // Fig. 6.16: block stiffness against mesh density.
+  json scaling = {{"layers", json::array()}, {"1d", json::array()}, {"2d", json::array()}, {"3d", json::array()}};
+  for (int d = 1; d <= 8; ++d) {
+    scaling["layers"].push_back(d);
+    scaling["1d"].push_back(BlockScaling(1, d));
+    scaling["2d"].push_back(BlockScaling(2, d));
+    scaling["3d"].push_back(d <= 6 ? BlockScaling(3, d) : NAN);
+  }
+  report["block_scaling"] = scaling;
+  // Fig. 6.15: the four-layer chain and its two local models (thesis 6.6, 6.10, 6.12).
+  const double m = 1e-3, k = 100, b = 0.2;
+  const LemMesh chain = Chain(3, m, k, b);
+  const TissueLti cf = LinearizeLem(chain, chain.RestVector(), {0});
+  LocalModelOptions co;
+  const auto c1 = BuildLocalModel(chain, chain.RestVector(), 0, co);
+  co.kind = LocalKind::kScaled;
+  const auto c2 = BuildLocalModel(chain, chain.RestVector(), 0, co);
+  auto scalar = [](const std::vector<Eigen::MatrixXcd>& G) {
+    std::vector<Eigen::MatrixXcd> out;
+    for (const auto& g : G) {
+      Eigen::MatrixXcd e = Eigen::MatrixXcd::Zero(2, 2);
+      e(1, 1) = g(0, 0);
+      e(0, 0) = g(0, 0);
+      e(0, 1) = e(1, 0) = 1e-300;
+      out.push_back(e);
+    }
+    return out;
+  };
+  const auto wc = LogGrid(1, 1e5, 200);
+  json chain_bode = {{"title", "Four-layer chain (m 1 g, k 100 N/m, b 0.2 N s/m) and its local models (Fig. 6.15)"},
+                     {"w_rad_s", wc},
+                     {"channels", {"displacement to force"}},
+                     {"systems",
+                      {BodeJson("full chain (6.6)", "--", scalar(FrequencyResponse(cf, wc))),
+                       BodeJson("first local model (6.10)", "-", scalar(FrequencyResponse(c1.lti, wc))),
+                       BodeJson("second local model (6.12)", ":", scalar(FrequencyResponse(c2.lti, wc)))}}};
+  // One channel only: keep the normal-normal entry.
+  for (auto& sys : chain_bode["systems"]) {
+    sys["mag_db"] = json::array({sys["mag_db"][3]});
+    sys["phase_deg"] = json::array({sys["phase_deg"][3]});
+  }
+  report["chain"] = {{"dc_gain_full", DcGain(cf)(0, 0)}, {"dc_gain_first", DcGain(c1.lti)(0, 0)},
+                     {"dc_gain_second", DcGain(c2.lti)(0, 0)}};
+  json bode = {{"title", fmt::format("Local models ({} layer(s)) against the full slab (Figs. 6.9, 6.11)", layers)},
+               {"w_rad_s", w},
+               {"channels", json(std::vector<std::string>(kResponseChannels, kResponseChannels + 4))},
+               {"systems",
+                {BodeJson(fmt::format("full ({})", full.states()), "--", gf),
+                 BodeJson(fmt::format("local, fixed ({})", fixed.lti.states()), "-", g1),
+                 BodeJson(fmt::format("local, scaled ({})", scaled.lti.states()), "-.", g2),
+                 BodeJson(fmt::format("balanced ({})", red.reduced.states()), ":", gr)}}};
+  LocalCommandRun run;
+  run.report = std::move(report);
+  run.bode = std::move(bode);
+  run.chain_bode = std::move(chain_bode);
+  run.scaling = std::move(scaling);
+  run.local_fixed = SystemJson(fixed.lti, "local model, held boundary");
+  run.local_scaled = SystemJson(scaled.lti, "local model, scaled boundary");
+  return run;
+}
+
+void LocalCommandRun::Write(const std::string& out) const {
+  const auto dir = MakeCommandDir(out);
+  WriteCommandJson(dir / "bode.json", bode);
+  WriteCommandJson(dir / "chain_bode.json", chain_bode);
+  WriteCommandJson(dir / "scaling.json", scaling);
+  WriteCommandJson(dir / "local_fixed.json", local_fixed);
+  WriteCommandJson(dir / "local_scaled.json", local_scaled);
+  WriteCommandJson(dir / "report.json", report);
+}
+
+// ---- haptics multirate ------------------------------------------------------
+void CheckMultirateCommandOptions(const MultirateCommandOptions& a) {
+  static const char* const kParadigms[] = {"zoh", "lpf", "local", "reduced", "all"};
+  if (std::find(std::begin(kParadigms), std::end(kParadigms), a.paradigm) == std::end(kParadigms)) {
+    throw std::invalid_argument(
+        fmt::format("--paradigm: '{}' is not one of zoh, lpf, local, reduced, all", a.paradigm));
+  }
+  if (a.local_kind != "fixed" && a.local_kind != "scaled") {
+    throw std::invalid_argument(fmt::format("--local-kind: '{}' is not one of fixed, scaled", a.local_kind));
+  }
+  if (a.layers < 1 || a.layers > 20) throw std::invalid_argument(fmt::format("--layers: must be in [1, 20] (got {})", a.layers));
+  if (a.order < 1 || a.order > 10000) {
+    throw std::invalid_argument(fmt::format("--order: must be in [1, 10000] (got {})", a.order));
+  }
+  if (a.pad.cells < 2 || a.pad.cells > 64) {
+    throw std::invalid_argument(fmt::format("--cells: must be in [2, 64] (got {})", a.pad.cells));
+  }
+  if (a.pad.vertices_per_cell < 1 || a.pad.vertices_per_cell > 8) {
+    throw std::invalid_argument(fmt::format("--vertices-per-cell: must be in [1, 8] (got {})", a.pad.vertices_per_cell));
+  }
+}
+
+void MultirateCommandRun::Write(const std::string& out) const {
+  const auto dir = MakeCommandDir(out);
+  WriteCommandJson(dir / "trace.json", trace);
+  WriteCommandJson(dir / "report.json", report);
+}
+
+MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, const CommandProgress& progress) {
+  CheckMultirateCommandOptions(a);
+  std::vector<std::string> names =
+      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local"} : std::vector<std::string>{a.paradigm};
+  if (a.paradigm == "reduced") {
+    throw std::invalid_argument("multirate: paradigm: reduced is not available with --tissue flex (zoh, lpf, local)");
+  }
+  std::vector<MultirateParadigm> ps;
+  for (const auto& n : names) ps.push_back(ParseMultirateParadigm(n));
+  MultirateOptions o = a.o;
+  o.paradigm = MultirateParadigm::kZoh;
+  try {
+    ValidateMultirateOptions(o);
+    ValidateFlexPadOptions(a.pad);
+    if (o.depth_m + o.amplitude_m >= 0.8 * a.pad.thickness_m) {
+      throw std::invalid_argument("depth: depth + amplitude must stay below 80% of the pad's thickness");
+    }
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
+  }
+  const auto runs = RunFlexMultirate(a.pad, o, ps, [&](int done, int total) {
+    if (progress) progress("flex pad", done, total);
+  });
+  const FlexPad probe(a.pad, 1.0 / o.haptic_rate_hz);
+  json table = json::object(), plot_runs = json::array();
+  for (size_t k = 0; k < runs.size(); ++k) {
+    const MultirateRun& r = runs[k];
+    table[names[k]] = {{"snr_db", r.snr_normal_db},
+                       {"lag_ms", r.lag_normal_ms},
+                       {"snr_tangential_db", r.snr_tangential_db},
+                       {"lag_tangential_ms", r.lag_tangential_ms},
+                       {"intersample_states", r.local_states},
+                       {"full_updates", r.full_updates},
+                       {"mean_full_update_cpu_s", r.full_update_s},
+                       {"mean_haptic_step_cpu_s", r.haptic_step_s},
+                       {"mean_reference_step_cpu_s", r.reference_step_s}};
+    json fn = {{"normal", json::array()}, {"tangential", json::array()}};
+    for (const auto& f : r.multirate_n) {
+      fn["normal"].push_back(f.y());
+      fn["tangential"].push_back(f.x());
+    }
+    plot_runs.push_back({{"paradigm", names[k]}, {"force_n", fn}});
+  }
+  json ref = {{"normal", json::array()}, {"tangential", json::array()}};
+  for (const auto& f : runs.front().reference_n) {
+    ref["normal"].push_back(f.y());
+    ref["tangential"].push_back(f.x());
+  }
+  json report = {{"command", "haptics multirate"},
+                 {"tissue", "flex"},
+                 {"pad", {{"cells", a.pad.cells}, {"vertices_per_cell", a.pad.vertices_per_cell}, {"vertices", probe.vertices()}, {"dofs", probe.dofs()},
+                          {"side_m", a.pad.side_m}, {"thickness_m", a.pad.thickness_m}, {"young_pa", a.pad.young_pa},
+                          {"poisson", a.pad.poisson}, {"probe_radius_m", a.pad.probe_radius_m}}},
+                 {"full_model", "the MuJoCo flex pad with a timestep of 1 / model rate, one step per update; local: "
+                                "tangent dF/dp of that step by finite differences, f = f_k + K (p - p_k)"},
+                 {"reference", fmt::format("the same pad stepped by MuJoCo at {} Hz", o.haptic_rate_hz)},
+                 {"haptic_rate_hz", o.haptic_rate_hz},
+                 {"model_rate_hz", o.model_rate_hz},
+                 {"stimulus", fmt::format("sphere indentation r(t) ({} + {} sin 2 pi {} t) m, tangential {} sin(2 pi {} t) m",
+                                          o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m, 0.7 * o.frequency_hz)},
+                 {"definitions", "snr_db, lag_ms: normal force against the reference, as in haptics paradigms"},
+                 {"paradigms", table}};
+  json trace = {{"time_s", runs.front().time_s}, {"haptic_rate_hz", o.haptic_rate_hz},
+                {"model_rate_hz", o.model_rate_hz}, {"reference_n", ref}, {"runs", plot_runs}};
+  MultirateCommandRun run;
+  run.report = std::move(report);
+  run.trace = std::move(trace);
+  run.names = std::move(names);
+  run.pad_vertices = probe.vertices();
+  return run;
+}
+
+MultirateCommandRun RunLemMultirateCommand(const Slab& s, const MultirateCommandOptions& a,
+                                           const CommandProgress& progress) {
+  CheckMultirateCommandOptions(a);
+  std::vector<std::string> names =
+      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"}
+                           : std::vector<std::string>{a.paradigm};
+  MultirateOptions o = a.o;
+  o.local = SlabLocalOptions(s, a.layers,
+                             a.local_kind == "scaled" ? LocalKind::kScaled : LocalKind::kFixed);
+  try {
+    ValidateMultirateOptions(o);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
+  }
+  TissueLti reduced;
+  json reduced_info;
+  for (const auto& n : names) {
+    if (n != "reduced") continue;
+    const TissueLti full = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
+    const auto red = ReduceBalanced(full, std::min(a.order, full.states()), 0);
+    reduced = red.reduced;
+    reduced_info = {{"full_order", full.states()}, {"order", reduced.states()}, {"hinf_error", red.hinf_error},
+                    {"linearisation", "rest configuration (computed once)"}};
+  }
+  o.reduced = &reduced;
+  json runs = json::array(), plot_runs = json::array(), table = json::object();
+  MultirateRun last;
+  for (const auto& n : names) {
+    o.paradigm = ParseMultirateParadigm(n);
+    last = RunMultirate(s.mesh, s.contact, o, [&](int done, int total) {
+      if (progress) progress(n, done, total);
+    });
+    table[n] = {{"snr_db", last.snr_normal_db},
+                {"lag_ms", last.lag_normal_ms},
+                {"snr_tangential_db", last.snr_tangential_db},
+                {"lag_tangential_ms", last.lag_tangential_ms},
+                {"intersample_states", last.local_states},
+                {"full_updates", last.full_updates},
+                {"mean_full_update_s", last.full_update_s},
+                {"mean_haptic_step_s", last.haptic_step_s},
+                {"mean_reference_step_s", last.reference_step_s}};
+    json fn = {{"normal", json::array()}, {"tangential", json::array()}};
+    for (const auto& f : last.multirate_n) {
+      fn["normal"].push_back(f.y());
+      fn["tangential"].push_back(f.x());
+    }
+    plot_runs.push_back({{"paradigm", n}, {"force_n", fn}});
+  }
+  json ref = {{"normal", json::array()}, {"tangential", json::array()}};
+  for (const auto& f : last.reference_n) {
+    ref["normal"].push_back(f.y());
+    ref["tangential"].push_back(f.x());
+  }
+  json report = {{"command", "haptics multirate"},
+                 {"slab", SlabJson(s)},
+                 {"full_model", "nonlinear lumped element slab, linearly implicit Euler, one step per update"},
+                 {"reference", fmt::format("the same model stepped at {} Hz", o.haptic_rate_hz)},
+                 {"haptic_rate_hz", o.haptic_rate_hz},
+                 {"model_rate_hz", o.model_rate_hz},
+                 {"local_layers", a.layers},
+                 {"local_kind", a.local_kind},
+                 {"stimulus", fmt::format("indentation r(t) ({} + {} sin 2 pi {} t) m, tangential {} sin(2 pi {} t) m",
+                                          o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m,
+                                          0.7 * o.frequency_hz)},
+                 {"definitions", "snr_db, lag_ms: normal force against the reference, as in haptics paradigms"},
+                 {"paradigms", table}};
+  if (!reduced_info.is_null()) report["reduced"] = reduced_info;
+  json trace = {{"time_s", last.time_s}, {"haptic_rate_hz", o.haptic_rate_hz}, {"model_rate_hz", o.model_rate_hz},
+                {"reference_n", ref}, {"runs", plot_runs}};
+  MultirateCommandRun run;
+  run.report = std::move(report);
+  run.trace = std::move(trace);
+  run.names = std::move(names);
+  return run;
+}
+
+}  // namespace rtw::haptics
