@@ -21,7 +21,8 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
   :func:`teleop_compare` (report dict); ``out=`` writes the CLI's files.
 - Haptics and tissue (thesis ch. 5-6): :func:`haptics_paradigms`,
   :func:`haptics_reduce` (A, B, C, D, E as numpy), :func:`lem_from_fem`,
-  :func:`skin_force`.
+  :func:`skin_force`; :func:`haptics_local`, :func:`haptics_multirate` (the
+  report dicts of ``rtwin haptics local | multirate``; ``out=`` writes their files).
 - Batch runs on Dask: ``python -m rtwin.batch`` and :mod:`rtwin.batch`.
 """
 
@@ -48,6 +49,8 @@ from ._rtwin import (  # noqa: F401
     calibrate_kinematics,
     calibrate_tissue,
     fk,
+    haptics_local,
+    haptics_multirate,
     haptics_paradigms,
     haptics_reduce,
     ik,

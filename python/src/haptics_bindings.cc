@@ -16,6 +16,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
+#include "haptics/commands.h"
 #include "haptics/lem_from_fem.h"
 #include "haptics/linear_model.h"
 #include "haptics/paradigms.h"
@@ -92,9 +93,10 @@ nb::dict Paradigms(double model_rate, double haptic_rate, double lpf_cutoff, dou
   return out;
 }
 
-nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, double poisson,
-                const std::string& plane, double width, double thickness, double density,
-                double damping_time) {
+// The slab of a Python call (thesis Fig. 6.4), as haptics_reduce takes it.
+haptics::SlabOptions SlabArgument(std::tuple<int, int> mesh, double young, double poisson,
+                                  const std::string& plane, double width, double thickness,
+                                  double density, double damping_time) {
   haptics::SlabOptions o;
   o.nx = std::get<0>(mesh);
   o.ny = std::get<1>(mesh);
@@ -110,6 +112,23 @@ nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, 
   o.thickness_m = thickness;
   o.density = density;
   o.damping_time_s = damping_time;
+  return o;
+}
+
+// MakeSlab with the CLI's "slab: " before a bad option's message.
+haptics::Slab CommandSlab(const haptics::SlabOptions& o) {
+  try {
+    return haptics::MakeSlab(o);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("slab: {}", e.what()));
+  }
+}
+
+nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, double poisson,
+                const std::string& plane, double width, double thickness, double density,
+                double damping_time) {
+  const haptics::SlabOptions o =
+      SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
   if (order < 0) throw std::invalid_argument("order: must be >= 0 (0: from tol)");
   if (!(tol > 0)) throw std::invalid_argument("tol: must be > 0");
   haptics::Slab slab;
@@ -180,6 +199,61 @@ nb::dict LemFromFemPy(double young, double poisson, const std::string& plane) {
   return out;
 }
 
+nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poisson,
+                 const std::string& plane, double width, double thickness, double density,
+                 double damping_time, const nb::handle& out) {
+  const haptics::SlabOptions o =
+      SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
+  const std::string dir = out.is_none() ? std::string() : nb::cast<std::string>(nb::str(out));
+  nlohmann::json report;
+  {
+    nb::gil_scoped_release release;
+    const haptics::Slab slab = CommandSlab(o);
+    const haptics::LocalCommandRun run = haptics::RunLocalCommand(slab, layers);
+    if (!dir.empty()) run.Write(dir);
+    report = run.report;
+  }
+  return nb::cast<nb::dict>(JsonToPython(report));
+}
+
+nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, double model_rate,
+                     int layers, const std::string& local_kind, int order, double duration,
+                     double depth, double amplitude, double frequency, double tangential, int cells,
+                     int vertices_per_cell, std::tuple<int, int> mesh, double young,
+                     double poisson, const std::string& plane, double width, double thickness,
+                     double density, double damping_time, const nb::handle& out) {
+  if (tissue != "lem" && tissue != "flex") {
+    throw std::invalid_argument(fmt::format("--tissue: '{}' is not one of lem, flex", tissue));
+  }
+  haptics::MultirateCommandOptions a;
+  a.paradigm = paradigm;
+  a.local_kind = local_kind;
+  a.layers = layers;
+  a.order = order;
+  a.o.model_rate_hz = model_rate;
+  a.o.duration_s = duration;
+  a.o.depth_m = depth;
+  a.o.amplitude_m = amplitude;
+  a.o.frequency_hz = frequency;
+  a.o.tangential_m = tangential;
+  a.pad.cells = cells;
+  a.pad.vertices_per_cell = vertices_per_cell;
+  haptics::CheckMultirateCommandOptions(a);
+  const haptics::SlabOptions so =
+      SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
+  const std::string dir = out.is_none() ? std::string() : nb::cast<std::string>(nb::str(out));
+  nlohmann::json report;
+  {
+    nb::gil_scoped_release release;
+    const haptics::MultirateCommandRun run =
+        tissue == "flex" ? haptics::RunFlexMultirateCommand(a)
+                         : haptics::RunLemMultirateCommand(CommandSlab(so), a);
+    if (!dir.empty()) run.Write(dir);
+    report = run.report;
+  }
+  return nb::cast<nb::dict>(JsonToPython(report));
+}
+
 }  // namespace
 
 void BindHaptics(nb::module_& m) {
@@ -226,6 +300,48 @@ void BindHaptics(nb::module_& m) {
         "thickness), rel_error_fro, rel_error_2, lambda_pa, mu_pa, closed_form, block_fit, "
         "full_matrix_fit, rigid_body_modes, and the 8 x 8 element stiffness matrices fem, "
         "lem_edge, lem_diag (unit square, unit thickness).");
+  m.def("haptics_local", &LocalPy, nb::arg("mesh") = std::make_tuple(s.nx, s.ny),
+        nb::arg("layers") = 1, nb::arg("young") = s.young_pa, nb::arg("poisson") = s.poisson,
+        nb::arg("plane") = "strain", nb::arg("width") = s.width_m,
+        nb::arg("thickness") = s.thickness_m, nb::arg("density") = s.density,
+        nb::arg("damping_time") = s.damping_time_s, nb::arg("out") = nb::none(),
+        "The local models of thesis 6.4 (`rtwin haptics local`): the nodes within `layers` "
+        "(1-20) of the instrument on the slab of haptics_reduce (same slab arguments: mesh "
+        "(nx, ny), young Pa, poisson, plane, width and thickness m, density kg/m^3, "
+        "damping_time s), with the rest held (local_fixed, Fig. 6.8) or its connections "
+        "scaled (local_scaled, Fig. 6.10), against the full slab and a balanced truncation of "
+        "the same order. Returns the dict of the CLI's report.json: per model states, "
+        "dc_gain_normal_n_per_m (N/m), dc_gain_ratio, max_rel_error_10_1000hz, "
+        "max_rel_error_all, hinf_error (N/m); full, slab, chain (Fig. 6.15), block_scaling "
+        "(Fig. 6.16). With out= (a folder) writes the CLI's bode.json, chain_bode.json, "
+        "scaling.json, local_fixed.json, local_scaled.json and report.json (no plots). The GIL "
+        "is released.");
+  const haptics::MultirateOptions mo;
+  const haptics::MultirateCommandOptions mc;
+  m.def("haptics_multirate", &MultiratePy, nb::arg("tissue") = "lem",
+        nb::arg("paradigm") = mc.paradigm, nb::arg("model_rate") = mo.model_rate_hz,
+        nb::arg("layers") = mc.layers, nb::arg("local_kind") = mc.local_kind,
+        nb::arg("order") = mc.order, nb::arg("duration") = mo.duration_s,
+        nb::arg("depth") = mo.depth_m, nb::arg("amplitude") = mo.amplitude_m,
+        nb::arg("frequency") = mo.frequency_hz, nb::arg("tangential") = mo.tangential_m,
+        nb::arg("cells") = mc.pad.cells, nb::arg("vertices_per_cell") = mc.pad.vertices_per_cell,
+        nb::arg("mesh") = std::make_tuple(s.nx, s.ny), nb::arg("young") = s.young_pa,
+        nb::arg("poisson") = s.poisson, nb::arg("plane") = "strain",
+        nb::arg("width") = s.width_m, nb::arg("thickness") = s.thickness_m,
+        nb::arg("density") = s.density, nb::arg("damping_time") = s.damping_time_s,
+        nb::arg("out") = nb::none(),
+        "The multirate haptic loop of thesis 6.5 (`rtwin haptics multirate`): a 1 kHz haptic "
+        "loop over a full model updated at model_rate (Hz), with the intersample paradigm "
+        "`paradigm` (zoh, lpf, local, reduced or all; reduced: a balanced model of `order`; "
+        "local: `layers` and local_kind 'fixed' or 'scaled'), against the full model stepped at "
+        "1 kHz. tissue 'lem': the nonlinear lumped element slab (slab arguments as "
+        "haptics_reduce); 'flex': the twin's MuJoCo flex pad (cells, vertices_per_cell; no "
+        "'reduced'). Stimulus: indentation (depth + amplitude sin 2 pi frequency t) m, "
+        "tangential sin(2 pi 0.7 frequency t) m, for duration s. Returns the dict of the CLI's "
+        "report.json: per paradigm snr_db, lag_ms (normal force), snr_tangential_db, "
+        "lag_tangential_ms, intersample_states, full_updates and mean_* step times (s; timings). "
+        "With out= (a folder) writes the CLI's trace.json and report.json (no plot). The GIL is "
+        "released.");
 }
 
 }  // namespace rtw::python

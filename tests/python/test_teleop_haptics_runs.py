@@ -1,4 +1,5 @@
-"""rtwin.teleop_run / teleop_compare against `rtwin teleop run | compare` on
+"""rtwin.teleop_run / teleop_compare and haptics_local / haptics_multirate against
+`rtwin teleop run | compare` and `rtwin haptics local | multirate` on
 the same inputs: the same report (apart from timings), the same files, the
 same error messages, and nothing written on bad input. Short trials (1-1.5 s
 of the 10 s experiment) keep the file fast."""
@@ -159,4 +160,95 @@ def test_teleop_compare_bad_input_raises_the_cli_message(call, cli, tmp_path, rt
     with pytest.raises(ValueError) as e:
         rtwin.teleop_compare(**call, out=out)
     assert str(e.value) == message
+    assert os.listdir(tmp_path) == []
+
+
+# ---- haptics local / multirate (the same approach: the CLI's library calls) ----
+
+SLAB = dict(mesh=(6, 4), young=2e4, damping_time=0.002)
+SLAB_CLI = ["--mesh", "6x4", "--young", "2e4", "--damping-time", "0.002"]
+
+
+def without_step_timings(report):
+    r = json.loads(json.dumps(report))
+    for p in r["paradigms"].values():
+        for k in [k for k in p if k.startswith("mean_")]:
+            p.pop(k)
+    return r
+
+
+def assert_json_close(a, b, rel=1e-9, where="$"):
+    """Equal JSON, floats to `rel`: one H-inf norm of `haptics local` (the
+    scaled local model's hinf_error) differs in its last digits (4e-12) between
+    the rtwin executable and a Python process, each deterministic; the cause
+    (which BLAS/LAPACK the process resolves, most likely) is not pinned down."""
+    if isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=rel, abs=1e-300), where
+    elif isinstance(a, dict):
+        assert list(a) == list(b), where
+        for k in a:
+            assert_json_close(a[k], b[k], rel, f"{where}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_json_close(x, y, rel, f"{where}[{i}]")
+    else:
+        assert a == b, where
+
+
+def test_haptics_local_equals_cli(tmp_path, rtwin_exe):
+    report = rtwin.haptics_local(**SLAB, layers=2, out=tmp_path / "py")
+    run_rtwin("haptics", "local", *SLAB_CLI, "--layers", 2, "--no-plots", "--out", tmp_path / "cli")
+    assert_json_close(report, json.loads((tmp_path / "cli" / "report.json").read_text()))
+    assert report == json.loads((tmp_path / "py" / "report.json").read_text())
+    names = sorted(os.listdir(tmp_path / "cli"))
+    assert names == sorted(os.listdir(tmp_path / "py")) and len(names) == 6
+    for name in names:
+        assert_json_close(json.loads((tmp_path / "py" / name).read_text()),
+                          json.loads((tmp_path / "cli" / name).read_text()), where=name)
+    assert report["layers"] == 2 and report["slab"]["young_pa"] == 2e4
+    # A local model is smaller than the full slab and keeps its static stiffness within 2x.
+    assert report["local_fixed"]["states"] < report["full"]["states"]
+    assert 0.5 < report["local_scaled"]["dc_gain_ratio"] < 2.0
+
+
+@pytest.mark.parametrize("tissue,extra,cli_extra", [
+    ("lem", dict(**SLAB, paradigm="all", order=6), [*SLAB_CLI, "--order", "6"]),
+    ("flex", dict(cells=2, vertices_per_cell=1, paradigm="local"),
+     ["--cells", "2", "--vertices-per-cell", "1", "--paradigm", "local"]),
+])
+def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_exe):
+    report = rtwin.haptics_multirate(tissue=tissue, duration=0.5, **extra, out=tmp_path / "py")
+    run_rtwin("haptics", "multirate", "--tissue", tissue, "--duration", 0.5, *cli_extra, "--no-plots",
+              "--out", tmp_path / "cli")
+    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert json.loads((tmp_path / "py" / "report.json").read_text()) == report
+    assert_json_close(without_step_timings(report), without_step_timings(cli))
+    assert_json_close(json.loads((tmp_path / "py" / "trace.json").read_text()),
+                      json.loads((tmp_path / "cli" / "trace.json").read_text()))
+    expected = ["zoh", "lpf", "local", "reduced"] if tissue == "lem" else ["local"]
+    assert sorted(report["paradigms"]) == sorted(expected)
+    assert report["paradigms"]["local"]["intersample_states"] > 0
+
+
+@pytest.mark.parametrize("call,cli", [
+    (dict(duration=-1.0), ["--duration", "-1"]),
+    (dict(tissue="flex", paradigm="reduced"), ["--tissue", "flex", "--paradigm", "reduced"]),
+    (dict(young=-5.0), ["--young", "-5"]),
+])
+def test_haptics_multirate_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
+    out = tmp_path / "out"
+    message = cli_message("haptics", "multirate", *cli, "--no-plots", "--out", out)
+    with pytest.raises(ValueError) as e:
+        rtwin.haptics_multirate(**call, out=out)
+    assert str(e.value) == message
+    assert os.listdir(tmp_path) == []
+
+
+def test_haptics_bad_options_the_cli_parser_checks(tmp_path):
+    for call in (lambda: rtwin.haptics_local(layers=0, out=tmp_path / "a"),
+                 lambda: rtwin.haptics_multirate(paradigm="foo", out=tmp_path / "b"),
+                 lambda: rtwin.haptics_multirate(tissue="fem", out=tmp_path / "c")):
+        with pytest.raises(ValueError):
+            call()
     assert os.listdir(tmp_path) == []
