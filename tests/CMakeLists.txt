@@ -106,6 +106,7 @@ foreach(t two_port model kalman_compare design bilateral)
 endforeach()
 # Short palpation trials on the MuJoCo scene (issue 11).
 rtw_test(teleop palpation_trial rtw::teleop rtw::twin)
+rtw_test(teleop palpation_run rtw::teleop rtw::twin)
 rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
 rtw_test(cli teleop_video rtw::cli rtw::media rtw::teleop rtw::twin mujoco::mujoco)
 add_dependencies(cli_teleop_commands_test rtwin)

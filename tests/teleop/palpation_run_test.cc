@@ -1,0 +1,123 @@
+// The palpation experiment's commands as library calls (teleop/palpation_run.h):
+// option checks with the CLI's messages, the operator's timeline scaled to the
+// duration, the gains files, and a short run and comparison whose reports
+// agree with the trials they hold.
+#include "teleop/palpation_run.h"
+
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <fstream>
+#include <set>
+#include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "src/errors.h"
+
+namespace rtw::teleop {
+namespace {
+
+std::string Mjcf() { return std::string(RTW_SOURCE_DIR) + "/mjcf/rtw"; }
+
+std::string Message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PalpationRunTest, OptionChecksNameTheOption) {
+  PalpationCommonOptions c;
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "");
+  c.delay_ms = -1;
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "--delay-ms: must be a number >= 0 (got -1)");
+  c = {};
+  c.duration = 0.5;
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "--duration: must be in [1, 60] s (got 0.5)");
+  c = {};
+  c.loss = 1.0;
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }).rfind("--loss:", 0), 0u);
+  EXPECT_EQ(Message([] { ParseControllerOption("foo", "--controller"); }),
+            "--controller: unknown controller 'foo' (perr, kff, pff, probe)");
+  EXPECT_EQ(ParseSampleDepth("14", "--sample"), 14);
+  EXPECT_EQ(Message([] { ParseSampleDepth("9", "--sample"); }).rfind("--sample: unknown sample '9'", 0), 0u);
+  TeleopCompareOptions o;
+  o.mjcf_dir = Mjcf();
+  o.controllers = "perr,perr";
+  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "--controllers: 'perr' given twice");
+  o.controllers = "perr";
+  o.trials = 0;
+  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "--trials: must be in [1, 1000]");
+}
+
+TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
+  PalpationCommonOptions c;
+  const TrialOptions ten = MakePalpationTrialOptions(c, ControllerKind::kPerr, {}, 1);
+  c.duration = 5.0;
+  c.delay_ms = 20;
+  const TrialOptions five = MakePalpationTrialOptions(c, ControllerKind::kPerr, {}, 1);
+  EXPECT_DOUBLE_EQ(five.op.duration, 5.0);
+  EXPECT_DOUBLE_EQ(five.op.t_scan, 0.5 * ten.op.t_scan);
+  EXPECT_DOUBLE_EQ(five.op.t_free, 0.5 * ten.op.t_free);
+  EXPECT_DOUBLE_EQ(five.bilateral.channel.delay, 0.020);  // ms -> s
+}
+
+TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
+  const std::string path = testing::TempDir() + "palpation_run_gains.json";
+  std::ofstream(path) << R"({"designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 1, "kd": 0.01, "kf": 1}}}})";
+  EXPECT_THROW(LoadPalpationGains(path, ControllerKind::kPerr), InputError);
+  const Gains g = LoadPalpationGains(path, ControllerKind::kKff);
+  EXPECT_DOUBLE_EQ(g.kp, 1.0);
+  EXPECT_DOUBLE_EQ(g.alpha, 1.0);
+  std::remove(path.c_str());
+}
+
+TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
+  TeleopRunOptions o;
+  o.controller = "probe";
+  o.sample = "8";
+  o.common.duration = 1.0;
+  o.mjcf_dir = Mjcf();
+  const TeleopRun run = PrepareTeleopRun(o);
+  EXPECT_EQ(run.depth, 8);
+  const TrialResult r = RunPalpationTrial(*run.scene, PhantomModel(), run.trial, true);
+  const nlohmann::json j = TeleopRunReport(o, run, r);
+  EXPECT_EQ(j["controller"], "probe");
+  EXPECT_TRUE(j["gains"].is_null());
+  EXPECT_EQ(j["scene"], run.scene_path);
+  EXPECT_NEAR(j["simulated_s"].get<double>(), 1.0, 0.01);
+  EXPECT_FALSE(r.samples.empty());
+
+  TeleopCompareOptions c;
+  c.controllers = "probe";
+  c.samples = "8,14";
+  c.trials = 2;
+  c.jobs = 2;
+  c.common.duration = 1.0;
+  c.mjcf_dir = Mjcf();
+  const TeleopCompare prepared = PrepareTeleopCompare(c);
+  EXPECT_EQ(prepared.trial_count(), 4u);
+  std::atomic<std::int64_t> done{0};
+  const nlohmann::json report = RunTeleopCompare(prepared, &done);
+  EXPECT_EQ(done.load(), 4);
+  const auto& runs = report["controllers"]["probe"]["runs"];
+  ASSERT_EQ(runs.size(), 4u);
+  std::set<std::uint64_t> seeds;
+  int correct8 = 0;
+  for (const auto& run_json : runs) {
+    seeds.insert(run_json["seed"].get<std::uint64_t>());
+    if (run_json["sample_depth_mm"] == 8) correct8 += run_json["correct"].get<bool>();
+  }
+  EXPECT_EQ(seeds.size(), 4u);
+  EXPECT_EQ(report["controllers"]["probe"]["samples"]["8"]["correct"], correct8);
+  EXPECT_EQ(CompareTrialSeed(1, 3, 8, 0), CompareTrialSeed(1, 3, 8, 0));
+  EXPECT_NE(CompareTrialSeed(1, 3, 8, 0), CompareTrialSeed(2, 3, 8, 0));
+}
+
+}  // namespace
+}  // namespace rtw::teleop
