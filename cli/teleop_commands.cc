@@ -287,15 +287,7 @@ void RunKalman(const KalmanArgs& a) {
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   PrepareOut(a.out);
   std::vector<teleop::KalmanComparison> r;
-  for (const auto& c : teleop::ThesisSensorConfigs()) r.push_back(teleop::CompareSensorConfig(m, c));
-  nlohmann::json j = teleop::KalmanJson(r);
-  j["model"] = m.name;
-  std::vector<std::pair<double, std::string>> rank;
-  for (const auto& c : r) rank.push_back({c.norm, c.config.Name()});
-  std::stable_sort(rank.begin(), rank.end());
-  nlohmann::json ranking = nlohmann::json::array();
-  for (const auto& [n, name] : rank) ranking.push_back(name);
-  j["ranking"] = ranking;
+  const nlohmann::json j = teleop::KalmanReport(m, &r);
   WriteAtomically(fs::path(a.out) / "kalman.json", j.dump(2) + "\n");
   std::cout << fmt::format("{:<22} {:>12} {:>12} {:>12}   diag(P+): x_s v_s F_env x_m v_m F_hop\n", "master/slave",
                            "||P+||", "slave", "master");
@@ -305,7 +297,9 @@ void RunKalman(const KalmanArgs& a) {
     std::cout << "\n";
   }
   std::cout << "ranking (smallest ||P+|| first): ";
-  for (size_t i = 0; i < rank.size(); ++i) std::cout << (i ? ", " : "") << rank[i].second;
+  for (size_t i = 0; i < j["ranking"].size(); ++i) {
+    std::cout << (i ? ", " : "") << j["ranking"][i].get<std::string>();
+  }
   std::cout << "\n";
   RunPlot(a.common, {"kalman", (fs::path(a.out) / "kalman.json").string(), a.out});
 }

@@ -1,5 +1,8 @@
 #include "teleop/kalman_compare.h"
 
+#include <algorithm>
+#include <utility>
+
 #include <cmath>
 #include <numbers>
 
@@ -131,6 +134,21 @@ nlohmann::json KalmanJson(const std::vector<KalmanComparison>& r) {
           {"order", order},
           {"diag_states", {"x_s [mm^2]", "v_s [(mm/s)^2]", "F_env [N^2]", "x_m [mm^2]", "v_m [(mm/s)^2]", "F_hop [N^2]"}},
           {"convention", "P+ = steady a-posteriori error covariance (thesis 4.33), norms are spectral norms"}};
+}
+
+nlohmann::json KalmanReport(const Model& m, std::vector<KalmanComparison>* comparisons) {
+  std::vector<KalmanComparison> r;
+  for (const auto& c : ThesisSensorConfigs()) r.push_back(CompareSensorConfig(m, c));
+  nlohmann::json j = KalmanJson(r);
+  j["model"] = m.name;
+  std::vector<std::pair<double, std::string>> rank;
+  for (const auto& c : r) rank.push_back({c.norm, c.config.Name()});
+  std::stable_sort(rank.begin(), rank.end());
+  nlohmann::json ranking = nlohmann::json::array();
+  for (const auto& [n, name] : rank) ranking.push_back(name);
+  j["ranking"] = ranking;
+  if (comparisons) *comparisons = std::move(r);
+  return j;
 }
 
 }  // namespace rtw::teleop

@@ -35,6 +35,11 @@ struct KalmanComparison {
 // The continuous model, Van Loan discretisation, DARE and P+ of one config.
 KalmanComparison CompareSensorConfig(const Model& m, const SensorConfig& c);
 nlohmann::json KalmanJson(const std::vector<KalmanComparison>& r);
+// The report of `rtwin teleop kalman` (kalman.json) for model `m`: the eight
+// configurations of ThesisSensorConfigs, KalmanJson of them, plus "model"
+// (its name) and "ranking" (configuration names, smallest ||P+|| first,
+// stable). `comparisons`, when given, receives the comparisons.
+nlohmann::json KalmanReport(const Model& m, std::vector<KalmanComparison>* comparisons = nullptr);
 
 }  // namespace rtw::teleop
 

@@ -15,7 +15,8 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
   :func:`calibrate_tissue` (report dicts; ``out=`` writes the CLI's files);
   :func:`calibration_trial` (one Monte Carlo seed).
 - Teleoperation design (thesis ch. 4; N, mm, s): :class:`TeleopModel`,
-  :func:`teleop_evaluate`, :func:`teleop_design`, :func:`teleop_alpha_curve`;
+  :func:`teleop_evaluate`, :func:`teleop_design`, :func:`teleop_alpha_curve`,
+  :func:`teleop_kalman` (the sensor-scheme comparison of 4.4.2);
   the palpation experiment in the twin (``rtwin teleop run | compare``):
   :func:`teleop_run` (report dict and trial time series as numpy),
   :func:`teleop_compare` (report dict); ``out=`` writes the CLI's files.
@@ -66,6 +67,7 @@ from ._rtwin import (  # noqa: F401
     teleop_compare,
     teleop_design,
     teleop_evaluate,
+    teleop_kalman,
     teleop_run,
     unique_trial_paths,
 )

@@ -15,6 +15,7 @@
 #include "python/src/bindings.h"
 #include "replay/parallel.h"
 #include "teleop/design.h"
+#include "teleop/kalman_compare.h"
 #include "teleop/model.h"
 #include "teleop/two_port.h"
 
@@ -98,6 +99,25 @@ void BindTeleop(nb::module_& m) {
         new (&mo) teleop::Model(teleop::ModelFromJson(nlohmann::json::parse(text), "(pickle)"));
       });
 
+  m.def(
+      "teleop_kalman",
+      [](const nb::handle& model) {
+        const teleop::Model mo = TeleopModelArgument(model);
+        nlohmann::json j;
+        {
+          nb::gil_scoped_release release;
+          j = teleop::KalmanReport(mo);
+        }
+        return JsonToPython(j);
+      },
+      nb::arg("model") = nb::none(),
+      "The Kalman-filter comparison of the eight sensor schemes of thesis 4.4.2, the dict of "
+      "`rtwin teleop kalman`'s kalman.json: configs {name: norm, slave_norm, master_norm "
+      "(spectral norms of the steady a-posteriori covariance P+), diag (P+ of x_s mm^2, v_s "
+      "(mm/s)^2, F_env N^2, x_m mm^2, v_m (mm/s)^2, F_hop N^2), filter_states}, order (the "
+      "thesis table's), ranking (smallest ||P+|| first), model. Names read master/slave, e.g. "
+      "'pos+acc+F/pos'. model: None (Phantom 1.5), a TeleopModel, a dict or a path. The GIL "
+      "is released.");
   m.def(
       "teleop_evaluate",
       [](const std::string& arch, double kp, double kd, double kf, std::optional<double> alpha,

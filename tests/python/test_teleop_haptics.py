@@ -23,6 +23,33 @@ def cli_evaluate(arch, kp, kd, kf, alpha, *extra):
     return json.loads(run_rtwin(*args).stdout)
 
 
+def test_teleop_kalman_equals_cli(tmp_path, rtwin_exe):
+    run_rtwin("teleop", "kalman", "--no-plots", "--out", str(tmp_path / "k"))
+    with open(tmp_path / "k" / "kalman.json") as f:
+        cli = json.load(f)
+    got = rtwin.teleop_kalman()
+    assert got == cli
+    assert sorted(got["ranking"]) == sorted(got["order"]) and len(got["order"]) == 8
+    norms = [got["configs"][n]["norm"] for n in got["ranking"]]
+    assert norms == sorted(norms)
+    # A stiffer slave: other covariances, equal to the CLI with --model.
+    j2 = rtwin.TeleopModel.phantom().to_json()
+    j2["name"] = "stiff slave"
+    j2["slave"]["K"] = 2 * j2["slave"]["K"] + 0.01
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(j2))
+    run_rtwin("teleop", "kalman", "--no-plots", "--model", str(path), "--out", str(tmp_path / "k2"))
+    with open(tmp_path / "k2" / "kalman.json") as f:
+        cli2 = json.load(f)
+    got2 = rtwin.teleop_kalman(model=j2)
+    assert got2 != got
+    assert {k: v for k, v in got2.items() if k != "model"} == \
+        {k: v for k, v in cli2.items() if k != "model"}
+    missing = tmp_path / "missing.json"
+    with pytest.raises(rtwin.InputError, match="missing.json"):
+        rtwin.teleop_kalman(model=str(missing))
+
+
 @pytest.mark.parametrize("arch,kp,kd,kf,alpha", POINTS)
 def test_teleop_evaluate_equals_cli(arch, kp, kd, kf, alpha, rtwin_exe):
     got = rtwin.teleop_evaluate(arch, kp, kd, kf, alpha=alpha)
