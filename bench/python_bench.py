@@ -132,17 +132,17 @@ def main():
     a = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()} (before)")
 
-    cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build) if not a.batch_only else (0, 0)
-    poses = sample_poses(a.poses) if not a.batch_only else None
     if not a.batch_only:
+        cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build)
+        poses = sample_poses(a.poses)
         print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose "
               "CPU")
-    for reuse, what in (() if a.batch_only else
-                        ((False, "new output arrays"), (True, "out= reused arrays"))):
-        py_wall, py_cpu, ok = python_ik_per_pose(poses, reuse=reuse)
-        print(f"ik: Python rtwin.ik over {len(poses)} poses, {what}: {py_wall * 1e9:.0f} ns/pose "
-              f"wall, {py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio Python/C++ "
-              f"{py_wall / cpp_wall:.2f} wall, {py_cpu / cpp_cpu:.2f} CPU (target <= 1.2)")
+        for reuse, what in ((False, "new output arrays"), (True, "out= reused arrays")):
+            py_wall, py_cpu, ok = python_ik_per_pose(poses, reuse=reuse)
+            print(f"ik: Python rtwin.ik over {len(poses)} poses, {what}: {py_wall * 1e9:.0f} "
+                  f"ns/pose wall, {py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio "
+                  f"Python/C++ {py_wall / cpp_wall:.2f} wall, {py_cpu / cpp_cpu:.2f} CPU (target "
+                  "<= 1.2)")
 
     if a.ik_only:
         return 0

@@ -15,8 +15,8 @@
 #include <fmt/format.h>
 
 #include "src/csv.h"
+#include "src/errors.h"
 #include "src/geometry_io.h"
-#include "src/input_file.h"
 #include "src/json_file.h"
 #include "src/text.h"
 

@@ -60,6 +60,12 @@ nb::ndarray<nb::numpy, T> EmptyArray(std::initializer_list<size_t> shape) {
 nb::object JsonToPython(const nlohmann::json& json);
 nlohmann::json PythonToJson(const nb::handle& object);
 
+// A path argument: None -> "", else str(o) (a str or an os.PathLike).
+std::string PathArgument(const nb::handle& o);
+// rtwin.MJCF_DIR: the folder of the bundled models ($RTWIN_MJCF_DIR or the
+// build's mjcf/rtw), the CLI's default.
+std::string MjcfDir();
+
 // The geometry a Python argument names: None (the reference geometry), a
 // rtwin.Geometry, or a path to a geometry JSON file.
 SlaveGeometry GeometryArgument(const nb::handle& object);

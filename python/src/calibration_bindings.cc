@@ -78,23 +78,18 @@ nb::dict CalibrationTrial(std::uint64_t seed, int samples, const std::string& mo
   return nb::cast<nb::dict>(JsonToPython(out));
 }
 
-// A path argument: None -> "", else str(path) (str or os.PathLike).
-std::string PathArg(const nb::handle& o) {
-  return o.is_none() ? std::string() : nb::cast<std::string>(nb::str(o));
-}
-
 // The model argument: None -> MJCF_DIR/rtw_arm.xml, the default of the CLI.
 std::string ModelArg(const nb::handle& o) {
-  if (!o.is_none()) return PathArg(o);
-  return nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR")) + "/rtw_arm.xml";
+  if (!o.is_none()) return PathArgument(o);
+  return MjcfDir() + "/rtw_arm.xml";
 }
 
 // A list of names or paths: one str (or path), or an iterable of them.
 std::vector<std::string> StringsArg(const nb::handle& o) {
   std::vector<std::string> out;
   if (o.is_none()) return out;
-  if (nb::isinstance<nb::str>(o) || nb::hasattr(o, "__fspath__")) return {PathArg(o)};
-  for (nb::handle item : o) out.push_back(PathArg(item));
+  if (nb::isinstance<nb::str>(o) || nb::hasattr(o, "__fspath__")) return {PathArgument(o)};
+  for (nb::handle item : o) out.push_back(PathArgument(item));
   return out;
 }
 
@@ -142,7 +137,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
                         const nb::handle& perturb, const nb::handle& model,
                         const std::optional<std::string>& arm, const std::string& leg_units,
                         bool orientation, bool dynamics, double duration) {
-  const std::string dir = PathArg(out);
+  const std::string dir = PathArgument(out);
   if (dir.empty()) throw std::invalid_argument("synth_recording: out (a folder) is required");
   SynthRecordingOptions o;
   o.model = ModelArg(model);
@@ -152,7 +147,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
   o.sigma_position = sigma_position;
   o.sigma_orientation = sigma_orientation;
   o.outliers = outliers;
-  o.perturb = PathArg(perturb);
+  o.perturb = PathArgument(perturb);
   o.leg_units = leg_units;
   o.orientation = orientation;
   o.dynamics = dynamics;
@@ -168,7 +163,7 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
                                std::optional<double> sigma_orientation, int threads,
                                int max_iterations, const nb::handle& progress) {
   KinematicsCommandOptions o;
-  o.data = PathArg(data);
+  o.data = PathArgument(data);
   o.model = ModelArg(model);
   o.arm = arm.value_or("");
   o.freeze = StringsArg(freeze);
@@ -182,7 +177,7 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
   o.threads = threads;
   o.max_iterations = max_iterations;
   o.progress = ProgressArg(progress);
-  return RunCommand(&RunKinematicCalibration, o, PathArg(out));
+  return RunCommand(&RunKinematicCalibration, o, PathArgument(out));
 }
 
 nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
@@ -190,14 +185,14 @@ nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
                              const nb::handle& freeze, double segment, int threads,
                              const nb::handle& progress) {
   DynamicsCommandOptions o;
-  o.data = PathArg(data);
+  o.data = PathArgument(data);
   o.model = ModelArg(model);
   o.arm = arm.value_or("");
   o.freeze = StringsArg(freeze);
   o.segment = segment;
   o.threads = threads;
   o.progress = ProgressArg(progress);
-  return RunCommand(&RunDynamicCalibration, o, PathArg(out));
+  return RunCommand(&RunDynamicCalibration, o, PathArgument(out));
 }
 
 nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
@@ -226,7 +221,7 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
   o.punch_size = punch_size;
   o.cells = cells;
   o.ramp_time = ramp_time;
-  const std::string dir = PathArg(out);
+  const std::string dir = PathArgument(out);
   o.plot = plot && !dir.empty();  // the plot is a file of the set
   o.progress = ProgressArg(progress);
   TissueRun run = WithoutGil([&] { return RunTissueCalibration(o); });

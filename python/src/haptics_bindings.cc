@@ -204,7 +204,7 @@ nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poi
                  double damping_time, const nb::handle& out) {
   const haptics::SlabOptions o =
       SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
-  const std::string dir = out.is_none() ? std::string() : nb::cast<std::string>(nb::str(out));
+  const std::string dir = PathArgument(out);
   nlohmann::json report;
   {
     nb::gil_scoped_release release;
@@ -241,7 +241,7 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   haptics::CheckMultirateCommandOptions(a);
   const haptics::SlabOptions so =
       SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
-  const std::string dir = out.is_none() ? std::string() : nb::cast<std::string>(nb::str(out));
+  const std::string dir = PathArgument(out);
   nlohmann::json report;
   {
     nb::gil_scoped_release release;

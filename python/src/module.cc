@@ -14,6 +14,12 @@ nb::object JsonToPython(const nlohmann::json& json) {
   return nb::module_::import_("json").attr("loads")(json.dump());
 }
 
+std::string PathArgument(const nb::handle& o) {
+  return o.is_none() ? std::string() : nb::cast<std::string>(nb::str(o));
+}
+
+std::string MjcfDir() { return nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR")); }
+
 nlohmann::json PythonToJson(const nb::handle& object) {
   const std::string text =
       nb::cast<std::string>(nb::module_::import_("json").attr("dumps")(object));

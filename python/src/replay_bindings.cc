@@ -110,8 +110,7 @@ ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& 
                  bool sim, const std::string& sim_scene_arg) {
   std::string sim_scene = sim_scene_arg;
   if (sim && sim_scene.empty()) {
-    sim_scene = nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR")) +
-                "/scene_bimanual.xml";
+    sim_scene = MjcfDir() + "/scene_bimanual.xml";
   }
   const Shard shard = shard_text.empty() ? Shard{} : ParseShard(shard_text);
   const ReplaySetup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs,

@@ -32,15 +32,10 @@ void WriteReport(const std::string& path, const nlohmann::json& report) {
   if (!f.good()) throw std::runtime_error("cannot write " + path);
 }
 
-// A path argument: None -> "", else str(path) (str or os.PathLike).
-std::string PathArgument(const nb::handle& o) {
-  return o.is_none() ? std::string() : nb::cast<std::string>(nb::str(o));
-}
-
 // The scene folder: the argument, else rtwin.MJCF_DIR (the CLI's default).
 std::string MjcfDirArgument(const nb::handle& o) {
   if (!o.is_none()) return PathArgument(o);
-  return nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR"));
+  return MjcfDir();
 }
 
 // A comma-separated list as the CLI takes it: a str as given, else the items

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "control/state_space.h"
 #include "haptics/local_model.h"
 
 namespace rtw::haptics {
@@ -48,6 +50,29 @@ TEST(Reduction, SlabReducesToALocalLowOrderModel) {
   const int mid = o.nx / 2, stride = o.nx + 1;
   for (int j = o.ny - 1; j > 1; --j) EXPECT_GT(w[mid + stride * j], w[mid + stride * (j - 1)]);
   EXPECT_GT(w[mid + stride * (o.ny - 1)], 25 * w[mid + stride]);
+}
+
+// The reported error is the sup over frequency: at least sigma_max of the
+// error system at any frequency, here a fine grid and every resonance of the
+// full model with its half-power band. (The level set used to stop early on
+// such lightly damped errors, below values this grid finds.)
+TEST(Reduction, HinfErrorIsAtLeastTheErrorAtEveryFrequency) {
+  const Slab s = MakeSlab(SlabOptions{});  // the 12x12 slab of `rtwin haptics reduce`
+  const TissueLti g = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
+  const Reduction r = ReduceBalanced(g, 0, 1e-6);
+  const auto proper = [](const TissueLti& t) { return control::StateSpace(t.A, t.B, t.C, t.D); };
+  const control::FrequencyResponse e(control::Difference(proper(g), proper(r.reduced)));
+  std::vector<double> w;
+  for (int k = 0; k <= 1000; ++k) w.push_back(std::pow(10.0, -1.0 + 6.0 * k / 1000));
+  for (const auto& p : control::Poles(proper(g))) {
+    if (p.imag() < 0) continue;
+    for (int k = -6; k <= 6; ++k) w.push_back(std::max(0.0, std::abs(p) + 0.25 * k * std::abs(p.real())));
+  }
+  double sampled = 0.0;
+  for (double wk : w) sampled = std::max(sampled, e.MaxSingularValue(wk));
+  EXPECT_GT(sampled, 0.0);
+  EXPECT_GE(r.hinf_error, sampled * (1 - 1e-9));
+  EXPECT_LE(r.hinf_error, r.error_bound * (1 + 1e-9));
 }
 
 TEST(Reduction, HinfErrorNeedsTheSameDerivativeTerm) {
