@@ -7,6 +7,7 @@ add_library(rtw_teleop
   model.cc
   palpation_run.cc
   palpation_trial.cc
+  teleoperator.cc
   two_port.cc)
 add_library(rtw::teleop ALIAS rtw_teleop)
 target_include_directories(rtw_teleop PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"

@@ -12,32 +12,12 @@ namespace {
 
 constexpr double kMm = 1e3;  // mm per m
 
-std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) {
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (salt + 1);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
+std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) { return MixSeed(seed, salt); }
 
 double CpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-// The plan of the operator in the master frame (mm, origin at the probe's
-// start, world axes): a free-space excursion, then the scan line on the gel.
-ScanPlan MakePlan(const twin::GelGeometry& g, const Vec3& tip0_W, const TrialOptions& opt, int direction,
-                  const Clutch& clutch) {
-  const Vec3 up(0.0, 0.0, 1.0);
-  const Vec3 surface = g.p_WoGel_W;
-  const Vec3 from_W = surface - direction * opt.scan_half_length * g.long_axis_W;
-  const Vec3 to_W = surface + direction * opt.scan_half_length * g.long_axis_W;
-  const Vec3 side = up.cross(g.long_axis_W).normalized();
-  const Vec3 above_W = from_W + 0.010 * up;
-  const Vec3 way_W = 0.5 * (tip0_W + above_W) + 0.015 * side + 0.008 * up;
-  auto m = [&](const Vec3& p) { return clutch.ToMaster(kMm * p); };
-  return ScanPlan{m(tip0_W), m(way_W), m(above_W), m(from_W), m(to_W)};
 }
 
 }  // namespace
@@ -74,19 +54,14 @@ PalpationTrialController::PalpationTrialController(const twin::PalpationScene& s
       opt_(opt),
       gel_(scene.gel),
       slave_(scene),
-      bilateral_(model, opt.controller, opt.gains, opt.bilateral, Mix(opt.seed, 1)),
-      sensor_(opt.sensor, Mix(opt.seed, 2)),
-      clutch_(opt.scale),
       record_(record) {
   const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, start_data);
+  int direction = opt.scan_direction;
+  if (direction == 0) direction = (Mix(opt.seed, 3) & 1) ? +1 : -1;
   // The master's neutral (the origin of its springs K, eq. 4.47) maps to the
   // centre of the gel's surface, so the device springs are relaxed where the
   // scan presses and load the two halves alike.
-  clutch_.Engage(Vec3::Zero(), kMm * gel_.p_WoGel_W);
-  int direction = opt.scan_direction;
-  if (direction == 0) direction = (Mix(opt.seed, 3) & 1) ? +1 : -1;
-  operator_.emplace(opt.op, MakePlan(gel_, tip0, opt, direction, clutch_), Mix(opt.seed, 4));
-  bilateral_.Reset(clutch_.ToMaster(kMm * tip0));
+  teleop_.emplace(model, opt, opt.seed, gel_.p_WoGel_W, tip0, MakeScanPlan(tip0, gel_.p_WoGel_W, gel_.long_axis_W, opt.scan_half_length, direction));
   if (record_) samples_.reserve(static_cast<std::size_t>(opt.op.duration * 1000.0) + 2);
   scan_.reserve(static_cast<std::size_t>((opt.op.t_lift - opt.op.t_scan) * 1000.0) + 2);
 }
@@ -95,14 +70,13 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
                                       std::span<twin::ServoTarget> targets) {
   const Vec3 tip = twin::ProbeTipPosition(scene_.probe, data);
   const Vec3 fe = twin::ProbeForce(model, scene_.probe, data);
-  const Vec3 fs = sensor_.Update(t, fe);
-  const OperatorPhase phase = operator_->Phase(t);
-  const Vec3 intent = operator_->IntentForce(t, last_hand_force_, clutch_.ToMaster(kMm * tip));
-  const Vec3 master_W = clutch_.ToSlave(bilateral_.master_position()) / kMm;
-  const Vec3 command_prev_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
-  bilateral_.Step(t, intent, fe, fs);
-  last_hand_force_ = bilateral_.hand_force();
-  const Vec3 command_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
+  const TeleoperatorPeriod& p = teleop_->Step(t, tip, fe);
+  const Bilateral& bilateral = teleop_->bilateral();
+  const OperatorPhase phase = p.phase;
+  const Vec3& fs = p.sensed_force;
+  const Vec3& master_W = p.master_W;
+  const Vec3& command_W = p.command_W;
+  const Vec3& hand = p.hand_force;
   if (slave_.Command(model, data, command_W, targets) != Status::kOk) ++unreachable_;
 
   const double dt = have_tip_ ? t - last_t_ : 0.0;
@@ -119,15 +93,15 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
     ++free_n_;
   }
   if (phase == OperatorPhase::kScan && contact) {
-    const double push = -last_hand_force_.z();
+    const double push = -hand.z();
     force_sq_ += (push - fe.z()) * (push - fe.z());
     push_sum_ += push;
     env_sum_ += fe.z();
     ++force_n_;
   }
   if (phase == OperatorPhase::kScan) {
-    scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral_.master_position().z(),
-                     -last_hand_force_.z(), -kMm * (tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
+    scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral.master_position().z(),
+                     -hand.z(), -kMm * (tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
   }
   // Oscillation: the tip velocity above ~15 Hz (velocity minus its low-pass).
   if (have_tip_ && dt > 0.0) {
@@ -140,17 +114,8 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   last_t_ = t;
   have_tip_ = true;
 
-  if (failure_.empty()) {
-    if ((tip - command_prev_W).norm() > opt_.max_tracking_error) {
-      failure_ = "unstable: the probe is more than " + std::to_string(kMm * opt_.max_tracking_error) +
-                 " mm from its command at t = " + std::to_string(t) + " s";
-    } else if (fe.norm() > opt_.max_force || last_hand_force_.norm() > opt_.max_force) {
-      failure_ = "unstable: force beyond " + std::to_string(opt_.max_force) + " N at t = " + std::to_string(t) + " s";
-    } else if (!bilateral_.master_position().allFinite() || bilateral_.master_position().norm() > 500.0) {
-      failure_ = "unstable: the master diverged at t = " + std::to_string(t) + " s";
-    }
-  }
-  last_sample_ = {t, phase, master_W, command_W, tip, last_hand_force_, fe, fs, contact};
+  if (failure_.empty()) failure_ = TeleoperatorFailure(*teleop_, t, tip, fe, opt_.max_tracking_error, opt_.max_force);
+  last_sample_ = {t, phase, master_W, command_W, tip, hand, fe, fs, contact};
   if (record_) samples_.push_back(last_sample_);
 }
 

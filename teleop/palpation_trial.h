@@ -19,19 +19,16 @@
 
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
+#include "teleop/teleoperator.h"
 #include "twin/palpation.h"
 #include "twin/stepping_loop.h"
 
 namespace rtw::teleop {
 
-struct TrialOptions {
-  ControllerKind controller = ControllerKind::kPff;
-  Gains gains;  // ignored for kProbe
-  BilateralOptions bilateral;
-  OperatorOptions op;
-  ForceSensorOptions sensor;
+// The master side (controller, gains, bilateral, op, sensor, scale) and the
+// palpation experiment's own options.
+struct TrialOptions : TeleoperatorOptions {
   ObserverOptions observer;
-  double scale = 1.0;  // slave mm per master mm
   std::uint64_t seed = 1;
   // Scan direction along the gel's long axis: +1, -1, or 0 (seeded random,
   // so that the start transient favours neither half).
@@ -97,8 +94,9 @@ struct TrialResult {
 };
 
 // The trial's Controller (the stepping-loop seam): per period it reads the
-// probe force and tip, runs sensor model, operator, channel and bilateral
-// controller, and commands the slave through CartesianSlave.
+// probe force and tip, runs the master side (teleop/teleoperator.h: sensor
+// model, operator, channel and bilateral controller), and commands the slave
+// through CartesianSlave.
 class PalpationTrialController : public twin::Controller {
  public:
   PalpationTrialController(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
@@ -117,11 +115,7 @@ class PalpationTrialController : public twin::Controller {
   TrialOptions opt_;
   twin::GelGeometry gel_;
   twin::CartesianSlave slave_;
-  Bilateral bilateral_;
-  std::optional<Operator> operator_;
-  ForceSensorModel sensor_;
-  Clutch clutch_;
-  Vec3 last_hand_force_ = Vec3::Zero();
+  std::optional<Teleoperator> teleop_;
   bool record_;
   std::vector<TrialSample> samples_;
   TrialSample last_sample_;
