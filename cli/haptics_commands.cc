@@ -24,7 +24,9 @@
 #include "haptics/multirate.h"
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
+#include "haptics/teleop_multirate.h"
 #include "src/csv.h"
+#include "src/output.h"
 
 namespace rtw::cli {
 namespace {
@@ -435,6 +437,54 @@ void RunFlexMultirateCommand(const Args& a) {
   std::printf("wrote %s\n", (dir / "report.json").string().c_str());
 }
 
+// `haptics multirate --teleop CTRL`: the bilateral loop of `teleop run` on the
+// flex pad, the multirate model against the pad at the haptic rate
+// (haptics/teleop_multirate.h). Everything is checked before anything runs;
+// the files appear together (OutputFolder) or not at all.
+template <typename Args>
+void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
+  haptics::TeleopMultirateOptions o;
+  o.controller = a.teleop;
+  o.common = a.common;
+  o.common.duration = duration_given ? a.o.duration_s : 4.0;
+  o.model_rate_hz = a.o.model_rate_hz;
+  o.paradigm = a.paradigm;
+  o.pad = a.pad;
+  o.stroke_half_length_m = a.stroke;
+  o.arm_xml = MjcfDir() + "/rtw_arm_probe.xml";
+  haptics::CheckTeleopMultirateOptions(o);
+  if (a.out.empty()) throw std::invalid_argument("--out: required");
+  OutputFolder out(a.out, "haptics multirate --teleop");
+  std::string last;
+  const haptics::TeleopMultirateRun run = haptics::RunTeleopMultirate(o, TtyProgress(&last));
+  if (!last.empty()) std::fprintf(stderr, "\n");
+  run.WriteReport(out.File("report.json"));
+  run.WriteTrialCsv(out.File("trial.csv"));
+  if (!a.no_plots) Plot("teleop", out.File("report.json"), out.File("teleop.png"));
+  out.Commit();
+  const json& rep = run.report;
+  const json& ref = rep["reference"];
+  std::printf("teleop %s on the flex pad (%d vertices), model %g Hz, haptic %g Hz, %g s, seed %llu\n",
+              a.teleop.c_str(), rep["pad"]["vertices"].get<int>(), o.model_rate_hz,
+              rep["haptic_rate_hz"].get<double>(), o.common.duration,
+              static_cast<unsigned long long>(o.common.seed));
+  std::printf("reference (pad at the haptic rate): %s, mean push in the scan %.3f N, CPU %.2f s (pad %.2f s)\n",
+              ref["stable"].get<bool>() ? "stable" : "UNSTABLE", ref["mean_push_in_scan_N"].is_null()
+                                                                      ? NAN : ref["mean_push_in_scan_N"].get<double>(),
+              ref["cpu_s"].get<double>(), ref["environment_cpu_s"].get<double>());
+  std::printf("paradigm  felt SNR (dB)  felt lag (ms)  env SNR (dB)  open-loop env SNR/lag (dB/ms)  tip rms (mm)  CPU (s)  "
+              "CPU/ref  stable\n");
+  auto num = [](const json& v) { return v.is_null() ? NAN : v.get<double>(); };
+  for (std::size_t k = 1; k < run.names.size(); ++k) {
+    const json& e = rep["paradigms"][run.names[k]];
+    std::printf("%-8s %14.2f %14.2f %13.2f %20.2f / %6.2f %13.3f %8.2f %8.3f  %s\n", run.names[k].c_str(),
+                num(e["felt_snr_db"]), num(e["felt_lag_ms"]), num(e["env_snr_db"]), num(e["open_loop_env_snr_db"]),
+                num(e["open_loop_env_lag_ms"]), num(e["tip_rms_from_reference_mm"]), num(e["cpu_s"]),
+                num(e["cpu_over_reference"]), e["stable"].get<bool>() ? "yes" : "NO");
+  }
+  std::printf("wrote %s\n", (std::filesystem::path(a.out) / "report.json").string().c_str());
+}
+
 void AddMultirate(CLI::App* haptics_cmd) {
   struct Args {
     SlabArgs slab;
@@ -443,6 +493,10 @@ void AddMultirate(CLI::App* haptics_cmd) {
     int layers = 1, order = 20;
     haptics::FlexPadOptions pad;
     bool no_plots = false;
+    // --teleop
+    std::string teleop;
+    teleop::PalpationCommonOptions common;
+    double stroke = haptics::TeleopMultirateOptions{}.stroke_half_length_m;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = haptics_cmd->add_subcommand(
@@ -470,14 +524,53 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--order", a->order, "Order of the reduced model (balanced truncation at rest)")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
-  cmd->add_option("--duration", a->o.duration_s, "Duration (s)")->capture_default_str();
-  cmd->add_option("--depth", a->o.depth_m, "Mean indentation (m)")->capture_default_str();
-  cmd->add_option("--amplitude", a->o.amplitude_m, "Indentation amplitude (m)")->capture_default_str();
-  cmd->add_option("--frequency", a->o.frequency_hz, "Indentation frequency (Hz)")->capture_default_str();
-  cmd->add_option("--tangential", a->o.tangential_m, "Tangential amplitude (m)")->capture_default_str();
+  CLI::Option* duration =
+      cmd->add_option("--duration", a->o.duration_s, "Duration (s); with --teleop the trial length (default 4 s)")
+          ->capture_default_str();
+  // Options of the prescribed stimulus, which --teleop replaces by the operator.
+  std::vector<CLI::Option*> stimulus = {
+      cmd->add_option("--depth", a->o.depth_m, "Mean indentation (m)")->capture_default_str(),
+      cmd->add_option("--amplitude", a->o.amplitude_m, "Indentation amplitude (m)")->capture_default_str(),
+      cmd->add_option("--frequency", a->o.frequency_hz, "Indentation frequency (Hz)")->capture_default_str(),
+      cmd->add_option("--tangential", a->o.tangential_m, "Tangential amplitude (m)")->capture_default_str()};
+  CLI::Option* teleop = cmd->add_option(
+      "--teleop", a->teleop,
+      "perr | kff | pff | probe: the bilateral loop of `teleop run` (operator, master, controller, the twin's probe "
+      "arm) on the flex pad, the multirate model against the pad at 1 kHz (docs/haptics.md)");
+  std::vector<CLI::Option*> teleop_only = {
+      cmd->add_option("--seed", a->common.seed, "--teleop: seed of the operator, sensor and channel")
+          ->capture_default_str(),
+      cmd->add_option("--target-force", a->common.target_force, "--teleop: the operator's normal push, N")
+          ->capture_default_str(),
+      cmd->add_option("--k-hop", a->common.k_hop, "--teleop: operator arm stiffness K_hop (4.49), N/mm")
+          ->capture_default_str(),
+      cmd->add_option("--delay-ms", a->common.delay_ms, "--teleop: one-way channel delay, ms")->capture_default_str(),
+      cmd->add_option("--stroke", a->stroke, "--teleop: the operator strokes +- this along x over the pad centre (m)")
+          ->capture_default_str()};
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
-  cmd->callback([a] {
+  CLI::Option* tissue = cmd->get_option("--tissue");
+  std::vector<CLI::Option*> lem_only = {cmd->get_option("--layers"), cmd->get_option("--local-kind"),
+                                        cmd->get_option("--order"), cmd->get_option("--mesh")};
+  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only] {
+    if (teleop->count() > 0) {
+      if (tissue->count() > 0 && a->tissue != "flex") {
+        throw std::invalid_argument("--teleop: runs on the flex pad (--tissue flex), not --tissue " + a->tissue);
+      }
+      for (const CLI::Option* opt : stimulus) {
+        if (opt->count() > 0) {
+          throw std::invalid_argument(opt->get_name() + ": not used with --teleop (the operator presses and strokes)");
+        }
+      }
+      for (const CLI::Option* opt : lem_only) {
+        if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": not used with --teleop (the flex pad)");
+      }
+      RunTeleopMultirateCommand(*a, duration->count() > 0);
+      return;
+    }
+    for (const CLI::Option* opt : teleop_only) {
+      if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": only with --teleop");
+    }
     if (a->tissue == "flex") {
       RunFlexMultirateCommand(*a);
       return;

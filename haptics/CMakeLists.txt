@@ -12,9 +12,11 @@ add_library(rtw_haptics
   local_model.cc
   multirate.cc
   paradigms.cc
-  reduction.cc)
+  reduction.cc
+  teleop_multirate.cc)
 add_library(rtw::haptics ALIAS rtw_haptics)
 target_include_directories(rtw_haptics PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 # flex_tissue.cc: the twin's MuJoCo flex pad (rtw::twin, MuJoCo).
-target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control rtw::twin mujoco::mujoco PRIVATE fmt::fmt rtw_warnings)
+# teleop_multirate.cc: the pad in the bilateral loop of rtw::teleop.
+target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control rtw::twin rtw::teleop mujoco::mujoco PRIVATE fmt::fmt rtw_warnings)

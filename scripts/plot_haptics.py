@@ -7,12 +7,16 @@ Usage: plot_haptics.py KIND DATA.json OUT.png
   6.9, 6.11, 6.15: DATA has "w_rad_s" and "systems": [{"name", "style",
   "mag_db": [[ch][w]], "phase_deg": ...}], "channels": [names]), states
   (Fig. 6.6: "nx", "ny", "states": [[node magnitudes]]), scaling (Fig. 6.16),
-  multirate (force against time of the multirate loop).
+  multirate (force against time of the multirate loop), teleop (DATA is the
+  report.json of `haptics multirate --teleop`; its trial.csv next to it: the
+  felt force, the pad's force and the probe depth of each run).
 Exit status 3 when matplotlib is missing.
 """
 
+import csv
 import json
 import math
+import os
 import sys
 
 try:
@@ -133,8 +137,38 @@ def multirate(d, out):
   fig.savefig(out, dpi=120)
 
 
+def teleop(d, out):
+  runs = {}
+  with open(os.path.join(os.path.dirname(os.path.abspath(out)), "trial.csv"), encoding="utf-8") as f:
+    rows = csv.reader(line for line in f if not line.startswith("#"))
+    header = next(rows)
+    col = {name: i for i, name in enumerate(header)}
+    for r in rows:
+      run = runs.setdefault(r[0], {"t": [], "push": [], "env": [], "depth": []})
+      run["t"].append(float(r[col["t"]]))
+      run["push"].append(-float(r[col["hand_fz"]]))
+      run["env"].append(float(r[col["env_fz"]]))
+      run["depth"].append(1e3 * (d["pad"]["surface_centre_W_m"][2] - float(r[col["tip_z"]])))
+  fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+  panels = (("push", "felt push -F_h,z (N)"), ("env", "pad force F_e,z (N)"), ("depth", "probe tip depth (mm)"))
+  for ax, (key, label) in zip(axes, panels):
+    for name, run in runs.items():
+      ref = name == "reference"
+      tag = "pad at %g Hz (reference)" % d["haptic_rate_hz"] if ref else "%s, pad at %g Hz" % (name, d["model_rate_hz"])
+      ax.plot(run["t"], run[key], color="0.4" if ref else None, lw=2.0 if ref else 1.0, label=tag)
+    ax.set_ylabel(label)
+    ax.grid(True, alpha=0.3)
+    for t in d["window_s"]:
+      ax.axvline(t, color="0.7", ls=":", lw=0.8)
+  axes[0].legend(fontsize=8)
+  axes[2].set_xlabel("time (s)")
+  fig.suptitle("Teleoperation (%s) on the flex pad: multirate model against the pad at the haptic rate" % d["controller"])
+  fig.tight_layout()
+  fig.savefig(out, dpi=120)
+
+
 def main(argv):
-  if len(argv) != 4 or argv[1] not in ("paradigms", "sweep", "bode", "states", "scaling", "multirate"):
+  if len(argv) != 4 or argv[1] not in ("paradigms", "sweep", "bode", "states", "scaling", "multirate", "teleop"):
     print(__doc__, file=sys.stderr)
     return 2
   with open(argv[2], encoding="utf-8") as f:

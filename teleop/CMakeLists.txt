@@ -8,6 +8,7 @@ add_library(rtw_teleop
   palpation_run.cc
   palpation_trial.cc
   teleoperator.cc
+  virtual_tissue_trial.cc
   two_port.cc)
 add_library(rtw::teleop ALIAS rtw_teleop)
 target_include_directories(rtw_teleop PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"

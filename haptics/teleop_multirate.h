@@ -1,0 +1,107 @@
+// The multirate flex pad in the bilateral teleoperation loop (thesis 6.5 on
+// the twin; docs/haptics.md, "Teleoperation on the multirate pad"): the
+// operator, master device and controller of `rtwin teleop run` drive the RTW
+// twin's probe arm (teleop/virtual_tissue_trial.h) on the twin's flex pad,
+// whose force comes either from the pad stepped by MuJoCo at the haptic rate
+// (the reference) or from FlexMultirateModel (the pad at the model rate, the
+// paradigm at the haptic rate). `rtwin haptics multirate --teleop CTRL`.
+//
+// The same operator (seed, intent, timeline, gains) runs the same closed loop
+// twice or more: once on the reference and once per paradigm; the felt force
+// of each paradigm is compared with the reference's (SNR, lag: the
+// definitions of haptics paradigms).
+#ifndef RTW_HAPTICS_TELEOP_MULTIRATE_H_
+#define RTW_HAPTICS_TELEOP_MULTIRATE_H_
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "haptics/flex_tissue.h"
+#include "haptics/multirate.h"
+#include "teleop/palpation_run.h"
+#include "teleop/virtual_tissue_trial.h"
+
+namespace rtw::haptics {
+
+// The flex pad as a teleoperation environment. The tissue frame T is the
+// pad's (origin at the centre of its top surface); the probe tip is the
+// lowest point of the pad model's sphere, whose centre is tip + radius z.
+class FlexPadEnvironment : public teleop::ForceEnvironment {
+ public:
+  // The full pad stepped by MuJoCo once per call (1/haptic_rate_hz steps).
+  FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz);
+  // FlexMultirateModel: the pad at model_rate_hz, `paradigm` in between
+  // (zoh, lpf, local; reduced throws std::invalid_argument).
+  FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
+                     MultirateParadigm paradigm);
+  Eigen::Vector3d Step(double t, const Eigen::Vector3d& p_ToTip_T) override;
+  // Full pad steps taken (the reference: one per call; multirate: updates).
+  int pad_steps() const;
+
+ private:
+  double radius_;
+  std::optional<FlexPad> full_;
+  std::optional<FlexMultirateModel> multirate_;
+  int steps_ = 0;
+};
+
+struct TeleopMultirateOptions {
+  TeleopMultirateOptions() { common.duration = 4.0; }
+  std::string controller = "pff";        // perr | kff | pff | probe
+  teleop::PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
+  double model_rate_hz = 20.0;
+  std::string paradigm = "all";          // zoh | lpf | local | all
+  FlexPadOptions pad;
+  double stroke_half_length_m = 0.004;   // the operator strokes +- this along x over the pad centre
+  double surface_below_home_m = 0.015;   // the pad's surface below the probe tip at home
+  std::string arm_xml;                   // the probe arm, mjcf/rtw/rtw_arm_probe.xml
+  std::optional<teleop::Gains> gains;    // unset: DesignedPalpationGains (teleop run's default)
+};
+// Throws std::invalid_argument with the CLI's message ("--teleop: ...",
+// "--paradigm: ...", "--model-rate: ...", the teleop run options').
+void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o);
+
+// The trial options of o (checked): teleop run's master side for the
+// controller (MakePalpationTrialOptions: gains, operator timeline scaled to
+// the trial length, channel, seed) with o's stroke and pad placement. The
+// gains are o.gains when set, else teleop run's defaults (the design optimum).
+teleop::VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o);
+
+// Felt-force and environment-force agreement of one run with the reference
+// over the window [t0, t1) (the samples both runs have); SNR and lag as in
+// `haptics paradigms`, the lag searched over 0-200 ms.
+struct TeleopAgreement {
+  double felt_snr_db = 0, felt_lag_ms = 0;                        // push -F_h,z
+  double felt_tangential_snr_db = 0, felt_tangential_lag_ms = 0;  // -F_h,x (the stroke axis)
+  double env_snr_db = 0, env_lag_ms = 0;                          // F_e,z
+  // F_e,z of `open_loop` stepped along the reference run's tip path (NaN
+  // without one): the model's own error, without the loop's response to it.
+  double open_loop_env_snr_db = NAN, open_loop_env_lag_ms = NAN;
+  double tip_rms_mm = 0;  // rms distance of the probe tip from the reference's
+  int samples = 0;        // in the window
+};
+TeleopAgreement CompareWithReference(const teleop::VirtualTissueTrialResult& reference,
+                                     const teleop::VirtualTissueTrialResult& run, double t0, double t1, double dt,
+                                     teleop::ForceEnvironment* open_loop = nullptr);
+
+struct TeleopMultirateRun {
+  nlohmann::json report;
+  std::vector<std::string> names;  // "reference" first, then the paradigms
+  std::vector<teleop::VirtualTissueTrialResult> runs;
+  // report.json and trial.csv (every run's periods, a `run` column first).
+  void WriteReport(const std::string& path) const;
+  void WriteTrialCsv(const std::string& path) const;
+};
+// progress(what, done, total) per run ("reference", "zoh", ...), steps done.
+using TeleopProgress = std::function<void(const std::string& what, int done, int total)>;
+TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const TeleopProgress& progress = {});
+
+}  // namespace rtw::haptics
+
+#endif  // RTW_HAPTICS_TELEOP_MULTIRATE_H_
