@@ -120,6 +120,7 @@ rtw_test(haptics local_model rtw::haptics)
 rtw_test(haptics multirate rtw::haptics)
 rtw_test(haptics reduction rtw::haptics)
 rtw_test(haptics flex_tissue rtw::haptics rtw::twin)
+rtw_test(haptics teleop_multirate rtw::haptics rtw::teleop rtw::twin)
 rtw_test(cli haptics_commands nlohmann_json::nlohmann_json)
 add_dependencies(cli_haptics_commands_test rtwin)
 

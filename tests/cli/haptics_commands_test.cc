@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -130,6 +131,69 @@ TEST(HapticsCli, LocalAndMultirateSmallSlab) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("reduced is not available"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(g + "/report.json"));
+}
+
+// --teleop: the bilateral loop on the pad. A 1 s trial of the hand-held
+// probe with one paradigm: the reference and one multirate run.
+TEST(HapticsCli, TeleopWritesReportTrialAndPlot) {
+  const std::string d = Dir("teleop");
+  const auto r = RunRtwin("haptics multirate --teleop probe --model-rate 50 --paradigm zoh --duration 1 --out " + d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("felt SNR"), std::string::npos) << r.out;
+  const json j = ReadJson(d + "/report.json");
+  EXPECT_EQ(j["command"], "haptics multirate --teleop");
+  EXPECT_EQ(j["controller"], "probe");
+  EXPECT_EQ(j["model_rate_hz"].get<double>(), 50.0);
+  EXPECT_TRUE(j["reference"]["stable"].get<bool>());
+  EXPECT_EQ(j["reference"]["pad_steps"].get<int>(), 1000);
+  ASSERT_TRUE(j["paradigms"].contains("zoh"));
+  EXPECT_FALSE(j["paradigms"].contains("local"));
+  const json& z = j["paradigms"]["zoh"];
+  EXPECT_EQ(z["pad_steps"].get<int>(), 50);
+  for (const char* k : {"felt_snr_db", "felt_lag_ms", "env_snr_db", "open_loop_env_snr_db", "open_loop_env_lag_ms",
+                        "tip_rms_from_reference_mm", "cpu_s", "cpu_over_reference"}) {
+    EXPECT_TRUE(z[k].is_number()) << k;
+  }
+  EXPECT_LT(z["environment_cpu_s"].get<double>(), j["reference"]["environment_cpu_s"].get<double>());
+  std::ifstream csv(d + "/trial.csv");
+  std::string line;
+  int rows = 0, reference = 0;
+  while (std::getline(csv, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (rows++ == 0) {
+      EXPECT_EQ(line.rfind("run,t,phase,master_x", 0), 0u) << line;
+      continue;
+    }
+    reference += line.rfind("reference,", 0) == 0;
+  }
+  EXPECT_EQ(rows, 1 + 2 * 1000);
+  EXPECT_EQ(reference, 1000);
+  EXPECT_TRUE(std::filesystem::exists(d + "/teleop.png")) << r.err;
+}
+
+TEST(HapticsCli, TeleopOptionErrorsExitTwoAndWriteNothing) {
+  const std::string d = Dir("teleop_bad");
+  const std::pair<const char*, const char*> cases[] = {
+      {"--teleop pid", "--teleop: unknown controller 'pid'"},
+      {"--teleop pff --paradigm reduced", "--paradigm: reduced is not available with --teleop"},
+      {"--teleop pff --tissue lem", "--teleop: runs on the flex pad"},
+      {"--teleop pff --depth 0.002", "--depth: not used with --teleop"},
+      {"--teleop pff --order 4", "--order: not used with --teleop"},
+      {"--teleop pff --model-rate 0.5", "--model-rate: must be in [1, 1000]"},
+      {"--teleop pff --model-rate 2000", "--model-rate: must be in [1, 1000]"},
+      {"--teleop kff --stroke 0.01", "--stroke:"},
+      {"--teleop pff --delay-ms -3", "--delay-ms:"},
+      {"--teleop pff --duration 0.5", "--duration: must be in [1, 60]"},
+      {"--teleop pff --target-force 0", "--target-force:"},
+      {"--seed 3", "--seed: only with --teleop"},
+      {"--tissue flex --stroke 0.002", "--stroke: only with --teleop"},
+  };
+  for (const auto& [args, message] : cases) {
+    const auto r = RunRtwin(std::string("haptics multirate ") + args + " --out " + d);
+    EXPECT_EQ(r.status, 2) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << args << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(d)) << args;
+  }
 }
 
 }  // namespace

@@ -1,0 +1,190 @@
+// The multirate flex pad in the bilateral loop (haptics/teleop_multirate.h,
+// teleop/virtual_tissue_trial.h): short trials (the operator's timeline
+// compressed to 1.5 s) of the twin's probe arm on SteppingLoop, the pad
+// stepped by MuJoCo at 1 kHz or at the model rate.
+#include "haptics/teleop_multirate.h"
+
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "teleop/bilateral.h"
+#include "teleop/model.h"
+#include "teleop/virtual_tissue_trial.h"
+
+namespace rtw::haptics {
+namespace {
+
+const teleop::ProbeArmScene& Arm() {
+  static const teleop::ProbeArmScene s =
+      teleop::LoadProbeArmScene(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/rtw_arm_probe.xml");
+  return s;
+}
+
+TeleopMultirateOptions Short(const std::string& controller) {
+  TeleopMultirateOptions o;
+  o.controller = controller;
+  o.common.duration = 1.5;  // free 0.3 s, approach 0.15 s, scan 0.975 s, lift 0.075 s
+  o.arm_xml = Arm().path;
+  return o;
+}
+
+teleop::VirtualTissueTrialResult Reference(const teleop::VirtualTissueTrialOptions& v) {
+  FlexPadEnvironment pad(FlexPadOptions{}, 1000.0);
+  return teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+}
+
+// Every controller, with teleop run's default (designed) gains, presses on
+// and strokes the pad stepped at 1 kHz without going unstable, and the
+// operator's push reaches the pad.
+class TeleopOnThePad : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TeleopOnThePad, StableAtTheReferenceRate) {
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
+  const teleop::VirtualTissueTrialResult r = Reference(v);
+  EXPECT_TRUE(r.stable) << r.stop_reason;
+  EXPECT_TRUE(r.complete) << r.stop_reason;
+  EXPECT_NEAR(r.simulated, 1.5, 1e-6);
+  ASSERT_EQ(r.samples.size(), 1500u);
+  EXPECT_EQ(r.unreachable_periods, 0);
+  int contact = 0;
+  double push = 0, env = 0, depth_max = 0;
+  for (const auto& s : r.samples) {
+    if (s.phase != teleop::OperatorPhase::kScan) continue;
+    contact += s.contact;
+    push += -s.hand_force.z();
+    env += s.env_force.z();
+    depth_max = std::max(depth_max, r.p_WoSurface_W.z() - s.tip.z());
+  }
+  EXPECT_GT(contact, 800) << "the scan is in contact";  // of 975 periods
+  EXPECT_GT(env / contact, 0.2);       // N: the pad pushes back
+  EXPECT_LT(env / contact, 2.0);
+  EXPECT_GT(push / contact, 0.1);      // the hand feels it
+  EXPECT_LT(depth_max, 0.008);         // within the 10 mm pad
+  // The slave's tip follows its command (stiff position servo).
+  double err = 0;
+  for (const auto& s : r.samples) err = std::max(err, (s.tip - s.command).norm());
+  EXPECT_LT(err, 0.003);
+}
+
+INSTANTIATE_TEST_SUITE_P(Controllers, TeleopOnThePad, ::testing::Values("perr", "kff", "pff", "probe"));
+
+// The hand-held probe feels the pad's force itself: the felt push follows
+// F_e (the probe's mass and damping between them).
+TEST(TeleopMultirate, ProbeFeelsThePadForce) {
+  TeleopMultirateOptions o = Short("probe");
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const teleop::VirtualTissueTrialResult r = Reference(v);
+  ASSERT_TRUE(r.stable) << r.stop_reason;
+  double push = 0, env = 0;
+  for (const auto& s : r.samples) {
+    if (s.phase != teleop::OperatorPhase::kScan) continue;
+    push += -s.hand_force.z();
+    env += s.env_force.z();
+  }
+  EXPECT_NEAR(push / env, 1.0, 0.15);
+}
+
+// The master feels the multirate model converge to the reference as the
+// model rate rises (local tangent, P+FF: SNR of the felt push at 100 Hz
+// above 10 Hz), and the held force lags the reference where the local
+// tangent does not (the model's lag along the reference's path).
+TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
+  const TeleopMultirateOptions o = Short("pff");
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const teleop::VirtualTissueTrialResult ref = Reference(v);
+  ASSERT_TRUE(ref.stable) << ref.stop_reason;
+  const double t0 = v.op.t_free, t1 = v.op.t_lift, dt = 1e-3;
+  auto run = [&](double rate, MultirateParadigm p) {
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, p);
+    const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    FlexPadEnvironment open(FlexPadOptions{}, 1000.0, rate, p);
+    return std::pair{r, CompareWithReference(ref, r, t0, t1, dt, &open)};
+  };
+  const auto [r10, a10] = run(10, MultirateParadigm::kLocal);
+  const auto [r100, a100] = run(100, MultirateParadigm::kLocal);
+  EXPECT_TRUE(r100.stable) << r100.stop_reason;
+  EXPECT_GT(a100.felt_snr_db, a10.felt_snr_db + 3.0);
+  EXPECT_GT(a100.felt_snr_db, 10.0);
+  EXPECT_LT(a100.tip_rms_mm, a10.tip_rms_mm);
+  const auto [z10, zoh10] = run(10, MultirateParadigm::kZoh);
+  EXPECT_GT(zoh10.open_loop_env_lag_ms, 20.0);  // about half the 100 ms hold
+  EXPECT_GT(zoh10.open_loop_env_lag_ms, a10.open_loop_env_lag_ms + 15.0);
+  EXPECT_LT(a10.open_loop_env_lag_ms, 5.0);
+  EXPECT_GT(a100.samples, 1000);
+}
+
+// The same options give the same trial, sample for sample.
+TEST(TeleopMultirate, SeededRunsRepeat) {
+  TeleopMultirateOptions o = Short("perr");
+  o.common.duration = 1.0;
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  auto once = [&] {
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, MultirateParadigm::kZoh);
+    return teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+  };
+  const auto a = once(), b = once();
+  ASSERT_EQ(a.samples.size(), b.samples.size());
+  for (std::size_t i = 0; i < a.samples.size(); ++i) {
+    ASSERT_EQ(a.samples[i].tip, b.samples[i].tip) << i;
+    ASSERT_EQ(a.samples[i].hand_force, b.samples[i].hand_force) << i;
+  }
+}
+
+TEST(TeleopMultirate, OptionErrorsNameTheOption) {
+  auto message = [](TeleopMultirateOptions o) {
+    try {
+      CheckTeleopMultirateOptions(o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  TeleopMultirateOptions o = Short("pff");
+  EXPECT_EQ(message(o), "");
+  o.controller = "pid";
+  EXPECT_NE(message(o).find("--teleop: unknown controller 'pid'"), std::string::npos) << message(o);
+  o = Short("pff");
+  o.paradigm = "reduced";
+  EXPECT_NE(message(o).find("--paradigm: reduced"), std::string::npos) << message(o);
+  o = Short("pff");
+  o.model_rate_hz = 0.5;
+  EXPECT_NE(message(o).find("--model-rate"), std::string::npos) << message(o);
+  o = Short("pff");
+  o.stroke_half_length_m = 0.008;  // + 5 mm radius beyond the 12 mm half side
+  EXPECT_NE(message(o).find("--stroke"), std::string::npos) << message(o);
+  o = Short("pff");
+  o.common.delay_ms = -1;
+  EXPECT_NE(message(o).find("--delay-ms"), std::string::npos) << message(o);
+  o = Short("pff");
+  o.pad.cells = 1;
+  EXPECT_NE(message(o).find("--cells"), std::string::npos) << message(o);
+}
+
+// The arm loaded by the pad's force: the servo holds the probe near its
+// command, and without the load the tip sits on the command as in free space.
+TEST(TeleopMultirate, PadForceLoadsTheArm) {
+  TeleopMultirateOptions o = Short("probe");
+  o.common.duration = 1.0;
+  teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  auto lag = [&](bool load) {
+    v.load_arm = load;
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 50.0, MultirateParadigm::kZoh);
+    const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    double up = 0;  // mean tip-above-command in contact (the load pushes the probe up)
+    int n = 0;
+    for (const auto& s : r.samples) {
+      if (!s.contact || s.phase != teleop::OperatorPhase::kScan) continue;
+      up += s.tip.z() - s.command.z();
+      ++n;
+    }
+    return n ? up / n : NAN;
+  };
+  const double loaded = lag(true), free = lag(false);
+  EXPECT_GT(loaded - free, 2e-6);  // m: about 8 um at 0.4 N (the servo is stiff)
+  EXPECT_LT(loaded, 0.002);
+}
+
+}  // namespace
+}  // namespace rtw::haptics
