@@ -71,6 +71,31 @@ TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
   }
 }
 
+// Contact stays on while the probe slides over the gel at 1 kHz: during the
+// scan, wherever the force over the surrounding 21 ms exceeds 0.3 N, no step
+// reads under 0.05 N (the gel's contact once dropped out for single steps,
+// about one scan step in five, and made up for it with twice the force in the
+// next; docs/palpation.md).
+TEST(PalpationTrial, ContactHoldsWhileTheProbeSlides) {
+  for (auto [k, g] : {std::pair{ControllerKind::kProbe, Gains{}}, std::pair{ControllerKind::kPerr, kPerr}}) {
+    const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(k, g, 4), true);
+    ASSERT_TRUE(r.metrics.stable) << ControllerName(k) << ": " << r.metrics.stop_reason;
+    const auto normal = [&](std::size_t i) { return r.samples[i].env_force.dot(Scene().gel.normal_W); };
+    int loaded = 0, dropped = 0;
+    for (std::size_t i = 10; i + 10 < r.samples.size(); ++i) {
+      if (r.samples[i].phase != OperatorPhase::kScan) continue;
+      double mean = 0;
+      for (std::size_t j = i - 10; j <= i + 10; ++j) mean += normal(j) / 21;
+      if (mean < 0.3) continue;
+      ++loaded;
+      if (normal(i) < 0.05) ++dropped;
+    }
+    std::printf("%s: %d of %d loaded scan steps under 0.05 N\n", ControllerName(k), dropped, loaded);
+    EXPECT_GT(loaded, 500) << ControllerName(k);
+    EXPECT_EQ(dropped, 0) << ControllerName(k);
+  }
+}
+
 TEST(PalpationTrial, SeededRunsRepeat) {
   const TrialOptions o = Short(ControllerKind::kPff, kPff, 7);
   const TrialResult a = RunPalpationTrial(Scene(), PhantomModel(), o, false);

@@ -64,6 +64,17 @@ COUNT = (33, 5, 5)
 # the contact penetration a small part of the indentation.
 GEL_DENSITY = 1.0e4
 CONTACT = dict(solref="0.002 1", solimp="0.99 0.999 0.001")
+# The gel's own contact with the probe (priority over the probe geom's, so
+# MuJoCo does not mix the two). At CONTACT's values (a two-step time
+# constant, impedance 0.99 from zero penetration) the equilibrium penetration
+# was a few micrometres: a probe sliding in static friction over the
+# tetrahedra drifted out of it, lost contact for one step and made up for it
+# with twice the force in the next (18 % of the scan's steps under 0.05 N at
+# 28 mm/s, 58 % at 164 mm/s). A 15 ms time constant and an impedance rising
+# from 0.5 at touch to 0.999 at 0.1 mm keep every scan step in contact at
+# both speeds, at about 0.09 mm of contact penetration: the force at 3 mm is
+# 4 % lower (docs/palpation.md).
+GEL_CONTACT = dict(solref="0.015 1", solimp="0.5 0.999 0.0001", priority="1")
 BLOCK_MARGIN = 0.02          # wax block around the well (m)
 PORT_HEIGHT = 0.20           # fulcrum above the gel surface centre (m)
 
@@ -169,8 +180,9 @@ def gel_xml(depth_mm):
               dof="trilinear" cellcount="{cx} {cy} {cz}" rgba="0.75 0.85 0.95 0.85">
       <edge equality="false"/>
       <elasticity young="{young:.6g}" poisson="{GEL_POISSON}" damping="{GEL_DAMPING}"/>
-      <contact condim="3" friction="{PROBE_FRICTION} 0.005 0.0001" solref="{CONTACT['solref']}"
-               solimp="{CONTACT['solimp']}" selfcollide="none" contype="1" conaffinity="2"/>{pin_xml}
+      <contact condim="3" friction="{PROBE_FRICTION} 0.005 0.0001" solref="{GEL_CONTACT['solref']}"
+               solimp="{GEL_CONTACT['solimp']}" priority="{GEL_CONTACT['priority']}" selfcollide="none"
+               contype="1" conaffinity="2"/>{pin_xml}
     </flexcomp></worldbody></mujoco>"""
   import mujoco
   spec = mujoco.MjSpec.from_string(src)
