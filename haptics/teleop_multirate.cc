@@ -71,6 +71,16 @@ std::vector<double> Window(const teleop::VirtualTissueTrialResult& r, double t0,
 
 }  // namespace
 
+std::pair<double, double> OpenLoopAgreement(const teleop::VirtualTissueTrialResult& reference, double t0, double t1,
+                                            double dt, teleop::ForceEnvironment* model) {
+  std::vector<double> env;
+  for (const auto& s : reference.samples) {
+    const double fz = model->Step(s.t, s.tip - reference.p_WoSurface_W).z();
+    if (s.t >= t0 - 1e-9 && s.t < t1 - 1e-9) env.push_back(fz);
+  }
+  return SnrLag(Window(reference, t0, t1, [](const teleop::TrialSample& s) { return s.env_force.z(); }), env, dt);
+}
+
 TeleopAgreement CompareWithReference(const teleop::VirtualTissueTrialResult& reference,
                                      const teleop::VirtualTissueTrialResult& run, double t0, double t1, double dt,
                                      teleop::ForceEnvironment* open_loop) {
@@ -85,12 +95,7 @@ TeleopAgreement CompareWithReference(const teleop::VirtualTissueTrialResult& ref
       SnrLag(Window(reference, t0, t1, drag), Window(run, t0, t1, drag), dt);
   std::tie(a.env_snr_db, a.env_lag_ms) = SnrLag(ref_env, Window(run, t0, t1, env_z), dt);
   if (open_loop != nullptr) {
-    std::vector<double> open_env;
-    for (const auto& s : reference.samples) {
-      const double fz = open_loop->Step(s.t, s.tip - reference.p_WoSurface_W).z();
-      if (s.t >= t0 - 1e-9 && s.t < t1 - 1e-9) open_env.push_back(fz);
-    }
-    std::tie(a.open_loop_env_snr_db, a.open_loop_env_lag_ms) = SnrLag(ref_env, open_env, dt);
+    std::tie(a.open_loop_env_snr_db, a.open_loop_env_lag_ms) = OpenLoopAgreement(reference, t0, t1, dt, open_loop);
   }
   a.samples = static_cast<int>(std::min(ref_push.size(), run_push.size()));
   double tip_sq = 0;

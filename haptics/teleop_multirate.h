@@ -86,6 +86,10 @@ struct TeleopAgreement {
   double tip_rms_mm = 0;  // rms distance of the probe tip from the reference's
   int samples = 0;        // in the window
 };
+// The open-loop part alone: `model` stepped along the reference run's tip
+// path; {SNR dB, lag ms} of its F_e,z against the reference's over [t0, t1).
+std::pair<double, double> OpenLoopAgreement(const teleop::VirtualTissueTrialResult& reference, double t0, double t1,
+                                            double dt, teleop::ForceEnvironment* model);
 TeleopAgreement CompareWithReference(const teleop::VirtualTissueTrialResult& reference,
                                      const teleop::VirtualTissueTrialResult& run, double t0, double t1, double dt,
                                      teleop::ForceEnvironment* open_loop = nullptr);

@@ -86,33 +86,52 @@ TEST(TeleopMultirate, ProbeFeelsThePadForce) {
   EXPECT_NEAR(push / env, 1.0, 0.15);
 }
 
+// The P+FF design of docs/teleop.md (what DesignedPalpationGains returns;
+// given here to spare the tests below the design search).
+const teleop::Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
+
+TeleopMultirateOptions ShortPff() {
+  TeleopMultirateOptions o = Short("pff");
+  o.gains = kPff;
+  return o;
+}
+
 // The master feels the multirate model converge to the reference as the
-// model rate rises (local tangent, P+FF: SNR of the felt push at 100 Hz
-// above 10 Hz), and the held force lags the reference where the local
-// tangent does not (the model's lag along the reference's path).
+// model rate rises (local tangent, P+FF: the felt push's SNR at 100 Hz above
+// 10 Hz, the probe's path closer to the reference's).
 TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
-  const TeleopMultirateOptions o = Short("pff");
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
   const teleop::VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
-  const double t0 = v.op.t_free, t1 = v.op.t_lift, dt = 1e-3;
-  auto run = [&](double rate, MultirateParadigm p) {
-    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, p);
+  auto run = [&](double rate) {
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, MultirateParadigm::kLocal);
     const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
-    FlexPadEnvironment open(FlexPadOptions{}, 1000.0, rate, p);
-    return std::pair{r, CompareWithReference(ref, r, t0, t1, dt, &open)};
+    return std::pair{r, CompareWithReference(ref, r, v.op.t_free, v.op.t_lift, 1e-3)};
   };
-  const auto [r10, a10] = run(10, MultirateParadigm::kLocal);
-  const auto [r100, a100] = run(100, MultirateParadigm::kLocal);
+  const auto [r10, a10] = run(10);
+  const auto [r100, a100] = run(100);
   EXPECT_TRUE(r100.stable) << r100.stop_reason;
   EXPECT_GT(a100.felt_snr_db, a10.felt_snr_db + 3.0);
   EXPECT_GT(a100.felt_snr_db, 10.0);
   EXPECT_LT(a100.tip_rms_mm, a10.tip_rms_mm);
-  const auto [z10, zoh10] = run(10, MultirateParadigm::kZoh);
-  EXPECT_GT(zoh10.open_loop_env_lag_ms, 20.0);  // about half the 100 ms hold
-  EXPECT_GT(zoh10.open_loop_env_lag_ms, a10.open_loop_env_lag_ms + 15.0);
-  EXPECT_LT(a10.open_loop_env_lag_ms, 5.0);
   EXPECT_GT(a100.samples, 1000);
+}
+
+// The held force lags the reference where the local tangent does not: the
+// 10 Hz model stepped along the reference run's tip path (the force the
+// master would be shown there).
+TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
+  const teleop::VirtualTissueTrialResult ref = Reference(v);
+  ASSERT_TRUE(ref.stable) << ref.stop_reason;
+  auto lag = [&](MultirateParadigm p) {
+    FlexPadEnvironment model(FlexPadOptions{}, 1000.0, 10.0, p);
+    return OpenLoopAgreement(ref, v.op.t_free, v.op.t_lift, 1e-3, &model).second;
+  };
+  const double zoh = lag(MultirateParadigm::kZoh), local = lag(MultirateParadigm::kLocal);
+  EXPECT_GT(zoh, 20.0);  // about half the 100 ms hold
+  EXPECT_GT(zoh, local + 15.0);
+  EXPECT_LT(local, 5.0);
 }
 
 // The same options give the same trial, sample for sample.
