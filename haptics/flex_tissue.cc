@@ -44,6 +44,11 @@ std::string FlexPadXml(const FlexPadOptions& o, double h) {
   // constraint: a time constant would be raised to 2 timesteps (mjDSBL_REFSAFE),
   // a contact 25x softer at 50 ms steps (the force fell to a sixth).
   const std::string solref = "-250000 -1000";
+  // Impedance 0.5 at touch rising to 0.999 at 0.1 mm of penetration (as the
+  // palpation gel's contact): with 0.99 from zero penetration the equilibrium
+  // penetration was micrometres and the contact opened and closed every few
+  // steps while the sphere rose (docs/haptics.md, "chatter on unloading").
+  const std::string solimp = "0.5 0.999 0.0001";
   return fmt::format(R"(<mujoco model="rtw_flex_pad">
   <option timestep="{h:.9g}" integrator="discrete" cone="elliptic" impratio="1"/>
   <worldbody>
@@ -51,7 +56,7 @@ std::string FlexPadXml(const FlexPadOptions& o, double h) {
               pos="0 0 {zc:.9g}" radius="0.00005" mass="{mass:.9g}" dof="trilinear" cellcount="{c} {c} 2">
       <edge equality="false"/>
       <elasticity young="{E:.9g}" poisson="{nu:.9g}" damping="{damp:.9g}"/>
-      <contact condim="3" solref="{solref}" solimp="0.99 0.999 0.001" selfcollide="none" contype="1" conaffinity="2"/>
+      <contact condim="3" solref="{solref}" solimp="{solimp}" selfcollide="none" contype="1" conaffinity="2"/>
       <pin gridrange="0 0 0 {c} {c} 0"/>
       <pin gridrange="0 0 0 0 {c} 2"/>
       <pin gridrange="{c} 0 0 {c} {c} 2"/>
@@ -60,14 +65,14 @@ std::string FlexPadXml(const FlexPadOptions& o, double h) {
     </flexcomp>
     <body name="probe" mocap="true" pos="0 0 {r0:.9g}">
       <geom name="probe" type="sphere" size="{r:.9g}" contype="2" conaffinity="1" condim="1"
-            solref="{solref}" solimp="0.99 0.999 0.001"/>
+            solref="{solref}" solimp="{solimp}"/>
     </body>
   </worldbody>
 </mujoco>
 )",
                      fmt::arg("h", h), fmt::arg("n", n), fmt::arg("sp", sp), fmt::arg("sz", sz),
                      fmt::arg("zc", -sz), fmt::arg("mass", o.mass_kg), fmt::arg("c", c), fmt::arg("E", o.young_pa),
-                     fmt::arg("nu", o.poisson), fmt::arg("damp", o.damping), fmt::arg("solref", solref),
+                     fmt::arg("nu", o.poisson), fmt::arg("damp", o.damping), fmt::arg("solref", solref), fmt::arg("solimp", solimp),
                      fmt::arg("r0", o.probe_radius_m + 1e-3), fmt::arg("r", o.probe_radius_m));
 }
 

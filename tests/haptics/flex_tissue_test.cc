@@ -1,7 +1,10 @@
 #include "haptics/flex_tissue.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -59,6 +62,33 @@ TEST(FlexTissue, IndentationForceAndTangent) {
   EXPECT_TRUE(pad.Force().isApprox(before, 1e-12));
   const Eigen::Vector3d f_same = pad.TangentStiffness(p).col(2);
   EXPECT_TRUE(f_same.isApprox(k.col(2), 1e-9));
+}
+
+// The pad at 1 kHz under the multirate stimulus (indent 3 +- 2 mm at 2 Hz
+// with a tangential wiggle): the contact force is smooth while the sphere
+// presses and while it rises. Wherever the force's 21 ms mean exceeds 0.1 N
+// no step reads under a fifth of it (the contact once opened and closed
+// every few steps on unloading).
+TEST(FlexTissue, ContactDoesNotChatterOnUnloading) {
+  FlexPad pad(FlexPadOptions{}, 1e-3);
+  const double r = FlexPadOptions{}.probe_radius_m;
+  std::vector<double> f;
+  for (int n = 1; n <= 1500; ++n) {
+    const double t = 1e-3 * n, s = std::min(1.0, t / 0.25), ramp = s * s * (3 - 2 * s);
+    const double depth = ramp * (3e-3 + 2e-3 * std::sin(2 * M_PI * 2 * t));
+    f.push_back(pad.Step(Eigen::Vector3d(1e-3 * std::sin(2 * M_PI * 1.4 * t), 0, r - depth)).z());
+  }
+  int loaded = 0, dropped = 0;
+  for (std::size_t i = 10; i + 10 < f.size(); ++i) {
+    double mean = 0;
+    for (std::size_t j = i - 10; j <= i + 10; ++j) mean += f[j] / 21;
+    if (mean < 0.1) continue;
+    ++loaded;
+    if (f[i] < 0.2 * mean) ++dropped;
+  }
+  std::printf("%d of %d loaded steps under a fifth of their 21 ms mean\n", dropped, loaded);
+  EXPECT_GT(loaded, 1000);
+  EXPECT_EQ(dropped, 0);
 }
 
 TEST(FlexTissue, MultirateOnThePad) {
