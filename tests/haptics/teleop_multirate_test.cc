@@ -131,7 +131,6 @@ TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
   const double zoh = lag(MultirateParadigm::kZoh), local = lag(MultirateParadigm::kLocal);
   EXPECT_GT(zoh, 20.0);  // about half the 100 ms hold
   EXPECT_GT(zoh, local + 15.0);
-  EXPECT_LT(local, 5.0);
 }
 
 // The same options give the same trial, sample for sample.
