@@ -166,8 +166,14 @@ def arm_xml(key_qpos=None, probe=None):
   <!-- discrete, not implicitfast: MuJoCo 4 integrates flex elasticity
        implicitly only with discrete, the scenes need it for the pad, and an
        attached model with another integrator is an attach conflict. discrete
-       also treats joint damping implicitly (what implicitfast is used for). -->
-  <option integrator="discrete" timestep="0.001"/>
+       also treats joint damping implicitly (what implicitfast is used for).
+       Islands off: the arm alone is always one island (one tree closed by
+       its loop equalities), so finding islands is pure cost (about 9 % of a
+       step, bench/twin_bench). A scene sets its own flags: the scenes keep
+       islands on, which their two arms and the pad gain from. -->
+  <option integrator="discrete" timestep="0.001">
+    <flag island="disable"/>
+  </option>
 
   <default>
     <default class="rtw">

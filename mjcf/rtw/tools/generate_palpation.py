@@ -154,8 +154,8 @@ def probe_arm_xml(key_qpos=None):
   """generate.arm_xml with the probe, and the Euler integrator."""
   text = g.arm_xml(key_qpos=key_qpos, probe=probe_xml())
   start = text.index("  <!-- discrete, not implicitfast")
-  end = text.index('<option integrator="discrete" timestep="0.001"/>', start)
-  end += len('<option integrator="discrete" timestep="0.001"/>')
+  end = text.index("</option>", text.index('<option integrator="discrete"', start))
+  end += len("</option>")
   return text[:start] + EULER + text[end:]
 
 
