@@ -57,7 +57,7 @@ std::string MjcfDir() {
   return dir.empty() ? ResourceDir() + "/mjcf/rtw" : dir;
 }
 
-std::string DefaultScene() { return MjcfDir() + "/scene_training_box.xml"; }
+std::string DefaultScene() { return MjcfDir() + "/scene.xml"; }
 std::string DefaultBimanualScene() { return MjcfDir() + "/scene_bimanual.xml"; }
 std::string DefaultArm() { return MjcfDir() + "/rtw_arm.xml"; }
 

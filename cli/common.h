@@ -28,7 +28,8 @@ std::string ResourceDir();
 // $RTWIN_MJCF_DIR when set, else ResourceDir()/mjcf/rtw. Every command that
 // opens a bundled model goes through this.
 std::string MjcfDir();
-// MjcfDir()/scene_training_box.xml: the scene of `model`, `sim`, `render`.
+// MjcfDir()/scene.xml, the default scene (the training box at target 1, the
+// same model as scene_training_box.xml): the scene of `model`, `sim`, `render`.
 std::string DefaultScene();
 // MjcfDir()/scene_bimanual.xml: the scene of `replay --sim`.
 std::string DefaultBimanualScene();

@@ -98,12 +98,20 @@ inline std::string WriteUnstableScene(const std::string& dir) {
     xml.replace(at, from.size(), to);
   };
   replace("file=\"rtw_arm.xml\"", "file=\"" + mjcf + "rtw_arm.xml\"");
-  replace("</worldbody>",
-          "  <body name=\"unstable_probe\" pos=\"0 0 -1\">\n"
+  // The scene is thin: its shared parts are included relative to its folder.
+  const std::string include = "<include file=\"";
+  for (std::size_t at = xml.find(include); at != std::string::npos;
+       at = xml.find(include, at + include.size())) {
+    xml.insert(at + include.size(), mjcf);
+  }
+  // After the arms (the last body, so the home keyframe's qpos still fits).
+  replace("<keyframe>",
+          "<worldbody>\n"
+          "    <body name=\"unstable_probe\" pos=\"0 0 -1\">\n"
           "      <joint name=\"unstable_probe\" type=\"slide\" axis=\"0 0 1\" stiffness=\"-10\"/>\n"
           "      <geom type=\"sphere\" size=\"0.01\" mass=\"0.001\" contype=\"0\" "
           "conaffinity=\"0\"/>\n"
-          "    </body>\n  </worldbody>");
+          "    </body>\n  </worldbody>\n  <keyframe>");
   const std::string path = dir + "/unstable_scene.xml";
   std::ofstream(path) << xml;
   return path;

@@ -1,7 +1,10 @@
 #include "twin/model.h"
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -13,13 +16,76 @@ namespace {
 
 const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
 
+// The loadable models (Menagerie's convention): the robot files rtw_*.xml and
+// the scenes scene*.xml. The other .xml files are shared parts the scenes
+// <include> (training_box*.xml, palpation_*.xml), not models of their own.
+bool IsModelFile(const std::filesystem::path& p) {
+  const std::string name = p.filename().string();
+  return p.extension() == ".xml" && (name.rfind("rtw_", 0) == 0 || name.rfind("scene", 0) == 0);
+}
+
 std::vector<std::string> AllModels() {
   std::vector<std::string> out;
   for (const auto& e : std::filesystem::directory_iterator(kMjcf)) {
-    if (e.path().extension() == ".xml") out.push_back(e.path().string());
+    if (IsModelFile(e.path())) out.push_back(e.path().string());
   }
   std::sort(out.begin(), out.end());
   return out;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Every shared part is included by a scene (no orphans; the scenes are thin,
+// mjcf/rtw/README.md). That they load is EveryModelSteps...'s job.
+TEST(ModelTest, EverySharedPartIsIncludedByAScene) {
+  std::vector<std::string> parts;
+  for (const auto& e : std::filesystem::directory_iterator(kMjcf)) {
+    if (e.path().extension() == ".xml" && !IsModelFile(e.path())) {
+      parts.push_back(e.path().filename().string());
+    }
+  }
+  ASSERT_GE(parts.size(), 5u);  // training_box{,_walls,_arms}.xml, palpation_{block,gel}.xml
+  for (const std::string& part : parts) {
+    int includers = 0;
+    for (const std::string& model : AllModels()) {
+      if (ReadText(model).find("<include file=\"" + part + "\"/>") == std::string::npos) continue;
+      ++includers;
+    }
+    EXPECT_GT(includers, 0) << part << " is not included by any scene";
+  }
+}
+
+// scene.xml, the CLI's default scene, is the training box at target 1.
+TEST(ModelTest, DefaultSceneIsTheTrainingBoxAtTarget1) {
+  const ModelPtr a = LoadModel(kMjcf + "scene.xml");
+  const ModelPtr b = LoadModel(kMjcf + "scene_training_box.xml");
+  const mjModel* m = a.get();
+  const mjModel* n = b.get();
+  ASSERT_EQ(m->nbody, n->nbody);
+  ASSERT_EQ(m->ngeom, n->ngeom);
+  ASSERT_EQ(m->njnt, n->njnt);
+  ASSERT_EQ(m->nv, n->nv);
+  ASSERT_EQ(m->nflexvert, n->nflexvert);
+  ASSERT_EQ(m->nkey, n->nkey);
+  const auto same = [](const mjtNum* x, const mjtNum* y, int size) {
+    return std::equal(x, x + size, y);
+  };
+  EXPECT_TRUE(same(m->body_pos, n->body_pos, 3 * m->nbody));
+  EXPECT_TRUE(same(m->body_quat, n->body_quat, 4 * m->nbody));
+  EXPECT_TRUE(same(m->geom_size, n->geom_size, 3 * m->ngeom));
+  EXPECT_TRUE(same(m->geom_pos, n->geom_pos, 3 * m->ngeom));
+  EXPECT_TRUE(same(m->jnt_range, n->jnt_range, 2 * m->njnt));
+  EXPECT_TRUE(same(m->site_pos, n->site_pos, 3 * m->nsite));
+  EXPECT_TRUE(same(m->flex_vert, n->flex_vert, 3 * m->nflexvert));
+  EXPECT_TRUE(same(m->key_qpos, n->key_qpos, m->nkey * m->nq));
+  EXPECT_EQ(m->opt.timestep, n->opt.timestep);
+  EXPECT_EQ(m->opt.integrator, n->opt.integrator);
+  EXPECT_EQ(mj_name2id(m, mjOBJ_SITE, "target"), mj_name2id(n, mjOBJ_SITE, "target"));
 }
 
 // Model CI (as MuJoCo Menagerie's model_test): every model compiles without a
