@@ -18,6 +18,11 @@ add_library(rtw_core
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)
+# ReferenceGeometry()'s numbers, from the one source the MJCF generator reads.
+include(rtw_reference_geometry)
+rtw_reference_geometry("${PROJECT_SOURCE_DIR}/mjcf/rtw/reference_geometry.json"
+                       "${PROJECT_BINARY_DIR}/generated/rtw_reference_geometry.inc")
+target_include_directories(rtw_core PRIVATE "${PROJECT_BINARY_DIR}/generated")
 target_include_directories(rtw_core PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_core

@@ -10,6 +10,10 @@ namespace {
 
 constexpr double kDeg = kPi / 180.0;
 
+// The reference geometry, generated from mjcf/rtw/reference_geometry.json
+// (cmake/rtw_reference_geometry.cmake): kRef_d1 ... kRef_limits_deg.
+#include "rtw_reference_geometry.inc"
+
 void Require(bool ok, const std::string& source, const std::string& field,
              const std::string& what) {
   if (!ok) {
@@ -30,35 +34,35 @@ void CheckRange(const Range& r, const std::string& source,
 
 SlaveGeometry ReferenceGeometry() {
   SlaveGeometry g;
-  g.d1 = 0.30;
-  g.d2 = 0.25;
-  g.d3 = 0.15;
-  g.d4 = 0.30;
-  g.h = 0.002 / (2.0 * kPi);  // 2 mm lead
-  g.X_BF = Pose<double>::Translation(Eigen::Vector3d(0.25, 0.0, 0.15));
-  g.p_BoA_B = {Eigen::Vector3d(0.2100, 0.0000, 0.1500),
-               Eigen::Vector3d(0.1200, 0.0520, 0.1500),
-               Eigen::Vector3d(0.1200, -0.0520, 0.1500)};
-  g.p_BoU_B = {Eigen::Vector3d(0.4394, 0.0000, -0.1777),
-               Eigen::Vector3d(0.0053, 0.2507, -0.1777),
-               Eigen::Vector3d(0.0053, -0.2507, -0.1777)};
-  for (Range& s : g.stroke) s = {0.33, 0.47};
-  g.wrist_to_tip = 0.05;
+  g.d1 = kRef_d1;
+  g.d2 = kRef_d2;
+  g.d3 = kRef_d3;
+  g.d4 = kRef_d4;
+  g.h = kRef_screw_lead / (2.0 * kPi);
+  g.X_BF = Pose<double>::Translation(Eigen::Vector3d(kRef_p_BF[0], kRef_p_BF[1], kRef_p_BF[2]));
+  for (int i = 0; i < 3; ++i) {
+    g.p_BoA_B[i] = Eigen::Vector3d(kRef_p_BoA_B[i][0], kRef_p_BoA_B[i][1], kRef_p_BoA_B[i][2]);
+    g.p_BoU_B[i] = Eigen::Vector3d(kRef_p_BoU_B[i][0], kRef_p_BoU_B[i][1], kRef_p_BoU_B[i][2]);
+  }
+  for (Range& s : g.stroke) s = {kRef_stroke[0], kRef_stroke[1]};
+  g.wrist_to_tip = kRef_wrist_to_tip;
   ApplyLimitSet(LimitSet::kAsBuilt, &g);
   return g;
 }
 
 void ApplyLimitSet(LimitSet set, SlaveGeometry* g) {
+  const auto apply = [g](int k) {
+    const auto range = [](const double (&deg)[2]) { return Range{deg[0] * kDeg, deg[1] * kDeg}; };
+    g->m5_limits = range(kRef_limits_deg[k][0]);
+    g->m6_limits = range(kRef_limits_deg[k][1]);
+    g->t6_limits = range(kRef_limits_deg[k][2]);
+  };
   switch (set) {
     case LimitSet::kAsBuilt:
-      g->m5_limits = {0.0, 90.0 * kDeg};
-      g->m6_limits = {-135.0 * kDeg, 135.0 * kDeg};
-      g->t6_limits = {-360.0 * kDeg, 360.0 * kDeg};
+      apply(0);
       return;
     case LimitSet::kNextGeneration:
-      g->m5_limits = {0.0, 135.0 * kDeg};
-      g->m6_limits = {-360.0 * kDeg, 360.0 * kDeg};
-      g->t6_limits = {-500.0 * kDeg, 500.0 * kDeg};
+      apply(1);
       return;
   }
 }

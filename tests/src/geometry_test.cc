@@ -2,8 +2,11 @@
 
 #include <cstdio>
 #include <fstream>
+#include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "tests/test_support.h"
 
@@ -32,6 +35,43 @@ TEST(GeometryTest, ReferenceValuesAsSpecified) {
   EXPECT_NEAR(g.m6_limits.width(), 1.5 * kPi, 1e-12);
   EXPECT_NEAR(g.t6_limits.width(), 4 * kPi, 1e-12);
   EXPECT_NO_THROW(ValidateGeometry(g, "reference"));
+}
+
+// The reference geometry has one source, mjcf/rtw/reference_geometry.json,
+// which the MJCF generator reads too: ReferenceGeometry() is its numbers,
+// bit for bit (the limit sets in deg, the screw as its lead per turn).
+TEST(GeometryTest, ReferenceGeometryIsTheJsonFile) {
+  std::ifstream in(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/reference_geometry.json");
+  ASSERT_TRUE(in.good());
+  const nlohmann::json j = nlohmann::json::parse(in);
+  SlaveGeometry g = ReferenceGeometry();
+  EXPECT_EQ(g.d1, j.at("d1").get<double>());
+  EXPECT_EQ(g.d2, j.at("d2").get<double>());
+  EXPECT_EQ(g.d3, j.at("d3").get<double>());
+  EXPECT_EQ(g.d4, j.at("d4").get<double>());
+  EXPECT_EQ(g.h, j.at("screw_lead").get<double>() / (2.0 * kPi));
+  EXPECT_EQ(g.wrist_to_tip, j.at("wrist_to_tip").get<double>());
+  EXPECT_TRUE(g.X_BF.R.isIdentity(0.0));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(g.X_BF.p[k], j.at("p_BF").at(k).get<double>()) << k;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(g.p_BoA_B[i][k], j.at("p_BoA_B").at(i).at(k).get<double>()) << i << k;
+      EXPECT_EQ(g.p_BoU_B[i][k], j.at("p_BoU_B").at(i).at(k).get<double>()) << i << k;
+    }
+    EXPECT_EQ(g.stroke[k].lo, j.at("stroke").at(0).get<double>());
+    EXPECT_EQ(g.stroke[k].hi, j.at("stroke").at(1).get<double>());
+  }
+  const double deg = kPi / 180.0;
+  for (const auto& [set, name] : {std::pair{LimitSet::kAsBuilt, "as_built"},
+                                  std::pair{LimitSet::kNextGeneration, "next_generation"}}) {
+    ApplyLimitSet(set, &g);
+    const nlohmann::json& l = j.at("limits_deg").at(name);
+    for (const auto& [range, joint] : {std::pair{&g.m5_limits, "m5"}, std::pair{&g.m6_limits, "m6"},
+                                       std::pair{&g.t6_limits, "t6"}}) {
+      EXPECT_EQ(range->lo, l.at(joint).at(0).get<double>() * deg) << name << " " << joint;
+      EXPECT_EQ(range->hi, l.at(joint).at(1).get<double>() * deg) << name << " " << joint;
+    }
+  }
 }
 
 TEST(GeometryTest, NextGenerationLimits) {

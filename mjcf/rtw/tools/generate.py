@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""Writes the RTW slave MJCF files (rtw_arm.xml, scene_training_box.xml and the
-per-target scenes) from the reference geometry of docs/kinematics.md.
+"""Writes the RTW slave MJCF files (rtw_arm.xml, the shared training-box parts,
+scene.xml and the thin per-target scenes) from the reference geometry of
+docs/kinematics.md (../reference_geometry.json, which src/geometry.cc is
+built from too).
 
 The XML files are the single source of truth for the twin's geometry: rtwin's
 C++ code reads every kinematic parameter back from the compiled model by name.
@@ -8,6 +10,7 @@ This script only documents (and reproduces) how the numbers were derived; see
 ../README.md. Run it from anywhere: `.venv/bin/python mjcf/rtw/tools/generate.py`.
 """
 
+import json
 import math
 import os
 import sys
@@ -18,25 +21,26 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.dirname(HERE)
 
 # ---- Reference geometry (docs/kinematics.md), metres and radians ----------
-D1, D2, D3, D4 = 0.30, 0.25, 0.15, 0.30
-PITCH = 0.002 / (2 * math.pi)          # lead 2 mm per turn (m/rad)
-P_BF = np.array([0.25, 0.0, 0.15])     # fulcrum in B, R_BF = I
-A = [np.array([0.2100, 0.0000, 0.1500]),
-     np.array([0.1200, 0.0520, 0.1500]),
-     np.array([0.1200, -0.0520, 0.1500])]
-B = [np.array([0.4394, 0.0000, -0.1777]),
-     np.array([0.0053, 0.2507, -0.1777]),
-     np.array([0.0053, -0.2507, -0.1777])]
-STROKE = (0.33, 0.47)
+# One source for this script and for src/geometry.cc's ReferenceGeometry()
+# (through cmake/rtw_reference_geometry.cmake): ../reference_geometry.json.
+with open(os.path.join(OUT, "reference_geometry.json")) as _f:
+  REFERENCE = json.load(_f)
+D1, D2, D3, D4 = (REFERENCE[k] for k in ("d1", "d2", "d3", "d4"))
+PITCH = REFERENCE["screw_lead"] / (2 * math.pi)  # lead per turn -> m/rad
+P_BF = np.array(REFERENCE["p_BF"])     # fulcrum in B, R_BF = I
+A = [np.array(p) for p in REFERENCE["p_BoA_B"]]
+B = [np.array(p) for p in REFERENCE["p_BoU_B"]]
+STROKE = tuple(REFERENCE["stroke"])
 SCREW_DIAMETER = 0.010                  # lead-screw mean diameter (m)
 SCREW_FRICTION = 0.15                   # thread friction, steel on bronze
 LEG_FRICTION = 40.0                     # N, Coulomb friction of the extension
-WRIST_TO_TIP = 0.05
+WRIST_TO_TIP = REFERENCE["wrist_to_tip"]
 TOOL_RADIUS = 0.0075                    # 15 mm tool
 DEG = math.pi / 180
-YAW_RANGE = (0.0, 90 * DEG)             # as built
-ROLL_RANGE = (-135 * DEG, 135 * DEG)    # 270 deg
-GROSS_RANGE = (-360 * DEG, 360 * DEG)   # 720 deg
+_AS_BUILT = REFERENCE["limits_deg"]["as_built"]
+YAW_RANGE = tuple(x * DEG for x in _AS_BUILT["m5"])    # 0..90 deg
+ROLL_RANGE = tuple(x * DEG for x in _AS_BUILT["m6"])   # 270 deg
+GROSS_RANGE = tuple(x * DEG for x in _AS_BUILT["t6"])  # 720 deg
 JAW_TRAVEL = 0.006                      # per jaw: 12 mm opening >= 8 mm
 HOME_RETRACT = 0.020                    # home: tool tip 20 mm back along the shaft
 # Two-arm scenes: the mirrored tools point at one target from opposite sides,
