@@ -17,6 +17,10 @@ constexpr double kDeg = kPi / 180.0;
 constexpr double kNeedleRadius = 0.026 / kPi;  // 26 mm semicircle
 constexpr double kBite = 0.010;                // entry to exit (m)
 
+// The six suturing targets, generated from mjcf/rtw/suturing_targets.json
+// (cmake/rtw_reference_geometry.cmake): kTargetAnglesDeg.
+#include "rtw_suturing_targets.inc"
+
 double MinJerk(double s) {
   s = std::clamp(s, 0.0, 1.0);
   return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
@@ -468,21 +472,19 @@ double Envelope(const std::vector<std::pair<double, double>>& rests, double t) {
 }  // namespace
 
 Pose<double> TargetSurfaceFrame(int target) {
-  const double tilt = 45.0 * kDeg;
-  // Incision along the optical axis: x_P = +y_S (stitch right to left);
-  // across it: x_P = -x_S (stitch far to near).
-  const Mat along = RotZ(90.0 * kDeg), across = RotZ(180.0 * kDeg);
-  switch (target) {
-    case 1: return Pose<double>::Make(along, Vec::Zero());
-    case 2: return Pose<double>::Make(across, Vec::Zero());
-    case 3: return Pose<double>::Make(RotX(tilt) * along, Vec::Zero());
-    case 4: return Pose<double>::Make(RotX(tilt) * across, Vec::Zero());
-    case 5: return Pose<double>::Make(RotZ(-45.0 * kDeg) * RotX(tilt) * along, Vec::Zero());
-    case 6: return Pose<double>::Make(RotZ(45.0 * kDeg) * RotX(tilt) * along, Vec::Zero());
-    default: break;
+  if (target < 1 || target > 6) {
+    throw std::invalid_argument(
+        fmt::format("synth-trial: --target must be 1..6 (kinematics.md), got {}", target));
   }
-  throw std::invalid_argument(
-      fmt::format("synth-trial: --target must be 1..6 (kinematics.md), got {}", target));
+  // R_SP = (Rz(turn) Rx(tilt)) Rz(incision) (mjcf/rtw/suturing_targets.json).
+  // Identity factors (no tilt, no turn) are left out and the products taken
+  // in this order, so that R is bit for bit the frame it always was.
+  const double* a = kTargetAnglesDeg[target - 1];
+  const Mat incision = RotZ(a[0] * kDeg);
+  if (a[1] == 0 && a[2] == 0) return Pose<double>::Make(incision, Vec::Zero());
+  Mat surface = RotX(a[1] * kDeg);
+  if (a[2] != 0) surface = RotZ(a[2] * kDeg) * surface;
+  return Pose<double>::Make(surface * incision, Vec::Zero());
 }
 
 SynthResult SynthesizeTrial(const SynthOptions& o) {

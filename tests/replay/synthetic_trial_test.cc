@@ -35,6 +35,29 @@ const SynthPhase& Phase(const SynthResult& r, const std::string& name) {
   return r.phases.front();
 }
 
+// TargetSurfaceFrame comes from mjcf/rtw/suturing_targets.json (the file the
+// MJCF generator reads too); it is, bit for bit, the frame its hard-coded
+// rotations gave before (pinned here), so synthetic trials are unchanged.
+TEST(SynthTrialTest, TargetFramesFromTheJsonAreTheOldOnes) {
+  const double deg = kPi / 180.0, tilt = 45.0 * deg;
+  const Eigen::Matrix3d along = RotZ(90.0 * deg), across = RotZ(180.0 * deg);
+  const Eigen::Matrix3d before[6] = {along,
+                                     across,
+                                     RotX(tilt) * along,
+                                     RotX(tilt) * across,
+                                     RotZ(-45.0 * deg) * RotX(tilt) * along,
+                                     RotZ(45.0 * deg) * RotX(tilt) * along};
+  for (int k = 1; k <= 6; ++k) {
+    const Pose<double> X_SP = TargetSurfaceFrame(k);
+    for (int i = 0; i < 9; ++i) {
+      EXPECT_EQ(X_SP.R.data()[i], before[k - 1].data()[i]) << "target " << k << " entry " << i;
+    }
+    EXPECT_TRUE(X_SP.p.isZero(0.0)) << k;
+  }
+  EXPECT_EQ(RTW_THROW_MESSAGE(TargetSurfaceFrame(0)),
+            "synth-trial: --target must be 1..6 (kinematics.md), got 0");
+}
+
 TEST(SynthTrialTest, TargetFramesAreTheDocumentedOnes) {
   for (int k = 1; k <= 6; ++k) {
     const Eigen::Matrix3d R = TargetSurfaceFrame(k).R;
