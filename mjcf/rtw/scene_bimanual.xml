@@ -21,8 +21,8 @@
     <body name="box">
       <include file="training_box_walls.xml"/>
       <site name="target" pos="0 0 0" quat="1 0 0 0" size="0.0015" group="1" rgba="1 0 0 1"/>
-      <site name="entry" pos="0 -0.005 0" size="0.0015" group="1" rgba="0 0 1 1"/>
-      <site name="exit" pos="0 0.005 0" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="entry" pos="0.005 0 0" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="exit" pos="-0.005 0 0" size="0.0015" group="1" rgba="0 0 1 1"/>
     </body>
     <body name="needle" pos="0 0.02 0.0006" quat="1 0 0 0">
       <freejoint name="needle"/>

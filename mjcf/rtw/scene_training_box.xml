@@ -21,8 +21,8 @@
     <body name="box">
       <include file="training_box_walls.xml"/>
       <site name="target" pos="0 0 0" quat="1 0 0 0" size="0.0015" group="1" rgba="1 0 0 1"/>
-      <site name="entry" pos="0 -0.005 0" size="0.0015" group="1" rgba="0 0 1 1"/>
-      <site name="exit" pos="0 0.005 0" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="entry" pos="0.005 0 0" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="exit" pos="-0.005 0 0" size="0.0015" group="1" rgba="0 0 1 1"/>
     </body>
     <!-- The suturing pad, latex over gauze, 8 x 8 x 1 cm. Around the target a
          flex patch 24 x 24 mm: trilinear dofs on 8 x 8 x 2 cells (3 mm

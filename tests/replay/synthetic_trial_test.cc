@@ -5,12 +5,14 @@
 
 #include <algorithm>
 #include <complex>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "replay/placement.h"
 #include "replay/replay.h"
 #include "tests/replay/test_util.h"
+#include "twin/model.h"
 
 namespace rtw::replay {
 namespace {
@@ -56,6 +58,40 @@ TEST(SynthTrialTest, TargetFramesFromTheJsonAreTheOldOnes) {
   }
   EXPECT_EQ(RTW_THROW_MESSAGE(TargetSurfaceFrame(0)),
             "synth-trial: --target must be 1..6 (kinematics.md), got 0");
+}
+
+// The MJCF scenes pose the same targets (both from suturing_targets.json):
+// the site `target` of scene k is P_k turned -90 deg about the normal
+// (R_SG = R_SP Rz(-90 deg), docs/kinematics.md), the suture points 5 mm
+// before and after the target along the stitch y_P.
+TEST(SynthTrialTest, TheScenesPoseTheSameTargets) {
+  for (int k = 1; k <= 6; ++k) {
+    const std::string file =
+        k == 1 ? "scene_training_box.xml" : "scene_training_box_target" + std::to_string(k) + ".xml";
+    const twin::ModelPtr model = twin::LoadModel(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/" + file);
+    const mjModel* m = model.get();
+    twin::DataPtr d = twin::MakeData(m);
+    mj_forward(m, d.get());
+    const auto site = [&](const char* name) {
+      const int id = mj_name2id(m, mjOBJ_SITE, name);
+      EXPECT_GE(id, 0) << file << " " << name;
+      return std::max(id, 0);
+    };
+    const int target = site("target");
+    Eigen::Matrix3d R_SG;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) R_SG(r, c) = d->site_xmat[9 * target + 3 * r + c];
+    }
+    const Pose<double> X_SP = TargetSurfaceFrame(k);
+    EXPECT_LT((R_SG - X_SP.R * RotZ(-90.0 * kDeg)).norm(), 1e-9) << file;
+    const Eigen::Vector3d y_P = X_SP.R.col(1);
+    const int entry = site("entry"), exit = site("exit");
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR(d->site_xpos[3 * target + i], 0.0, 1e-12) << file;
+      EXPECT_NEAR(d->site_xpos[3 * entry + i], -0.005 * y_P[i], 1e-9) << file;
+      EXPECT_NEAR(d->site_xpos[3 * exit + i], 0.005 * y_P[i], 1e-9) << file;
+    }
+  }
 }
 
 TEST(SynthTrialTest, TargetFramesAreTheDocumentedOnes) {

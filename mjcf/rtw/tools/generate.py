@@ -460,13 +460,22 @@ def laparoscope_xml():
 """
 
 
-def target_rotation(target):
-  """R_WS of suturing target 1..6 in the box frame W (docs in ../README.md).
+# The six suturing targets, defined once for this script and for
+# replay/synthetic_trial.cc (TargetSurfaceFrame): ../suturing_targets.json.
+with open(os.path.join(OUT, "suturing_targets.json")) as _f:
+  TARGETS = {t["target"]: t for t in json.load(_f)["targets"]}
 
-  W: origin at target 1, z up, x from the left port to the right port, y away
-  from the laparoscope. Odd targets: incision along the optical axis (y_S);
-  even: across it (x_S). 3/4 tilted 45 deg towards the laparoscope (about
-  x_W); 5/6 tilted the same and then turned -45/+45 deg about the vertical."""
+
+def target_rotation(target):
+  """R_SG of suturing target 1..6: the site `target` (frame G) in the box
+  frame S (= W, docs/kinematics.md, Suturing targets).
+
+  The JSON gives the surface frame P, R_SP = (Rz(turn) Rx(tilt)) Rz(incision):
+  z_P the normal, x_P the incision, y_P the stitch from entry to exit. The
+  site's frame is P turned -90 deg about the normal, R_PG = Rz(-90 deg)
+  (x_G = -y_P, y_G = x_P), so R_SG = Rz(turn) Rx(tilt) Rz(incision - 90 deg):
+  odd targets (incision along the optical axis) have G = S on the
+  horizontal, even ones G turned 90 deg."""
   def rx(a):
     c, s = math.cos(a), math.sin(a)
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
@@ -475,10 +484,8 @@ def target_rotation(target):
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
-  tilt = {1: 0, 2: 0, 3: 45, 4: 45, 5: 45, 6: 45}[target] * DEG
-  turn = {5: -45, 6: 45}.get(target, 0) * DEG
-  incision = 0 if target % 2 == 1 else 90 * DEG
-  return rz(turn) @ rx(-tilt) @ rz(incision)
+  t = TARGETS[target]
+  return rz(t["turn_deg"] * DEG) @ rx(t["tilt_deg"] * DEG) @ rz((t["incision_deg"] - 90) * DEG)
 
 
 # The suturing pad (80 x 80 x 10 mm). Tools work around the target: there the
@@ -660,9 +667,10 @@ def scene_xml(target, key_qpos=None, pad=True, default=False):
     p0 = [NEEDLE_RADIUS * math.cos(a0), NEEDLE_RADIUS * math.sin(a0), 0]
     p1 = [NEEDLE_RADIUS * math.cos(a1), NEEDLE_RADIUS * math.sin(a1), 0]
     segs.append(f'        <geom class="needle" fromto="{fmt(p0)} {fmt(p1)}"/>')
-  # Beside the target on the pad's surround: behind it on horizontal targets,
-  # on the upper side of tilted ones (the lower side is inside the box floor).
-  needle_side = 0.02 if target in (1, 2) else -0.02
+  # Beside the target on the pad's surround, along y_G: behind it on
+  # horizontal targets, on the upper side of tilted ones where y_G climbs
+  # the slope (the lower side is inside the box floor), else on -y_G.
+  needle_side = 0.02 if target in (1, 2) or R[2, 1] > 1e-9 else -0.02
   needle_pos = R @ np.array([0.0, needle_side, 0.0006])
   pad_block = pad_xml(R) if pad else ""
   key = ""
@@ -703,8 +711,8 @@ def scene_xml(target, key_qpos=None, pad=True, default=False):
     <body name="box">
       <include file="{BOX_WALLS_FILE}"/>
       <site name="target" pos="0 0 0" quat="{fmt(quat_from_matrix(R))}" size="0.0015" group="1" rgba="1 0 0 1"/>
-      <site name="entry" pos="{fmt(R @ [0, -0.005, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
-      <site name="exit" pos="{fmt(R @ [0, 0.005, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="entry" pos="{fmt(R @ [0.005, 0, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="exit" pos="{fmt(R @ [-0.005, 0, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
     </body>
 {pad_block}    <body name="needle" pos="{fmt(needle_pos)}" quat="{fmt(quat_from_matrix(R))}">
       <freejoint name="needle"/>
