@@ -40,21 +40,22 @@ std::string ReadText(const std::string& path) {
   return ss.str();
 }
 
-// Every shared part is included by a scene (no orphans; the scenes are thin,
-// mjcf/rtw/README.md). That they load is EveryModelSteps...'s job.
-TEST(ModelTest, EverySharedPartIsIncludedByAScene) {
-  std::vector<std::string> parts;
+// Every shared part is included by a scene or by another part (no orphans;
+// the scenes are thin, mjcf/rtw/README.md). That they load is
+// EveryModelSteps...'s job.
+TEST(ModelTest, EverySharedPartIsIncluded) {
+  std::vector<std::string> files, parts;
   for (const auto& e : std::filesystem::directory_iterator(kMjcf)) {
-    if (e.path().extension() == ".xml" && !IsModelFile(e.path())) {
-      parts.push_back(e.path().filename().string());
-    }
+    if (e.path().extension() != ".xml") continue;
+    files.push_back(e.path().string());
+    if (!IsModelFile(e.path())) parts.push_back(e.path().filename().string());
   }
-  ASSERT_GE(parts.size(), 5u);  // training_box{,_walls,_arms}.xml, palpation_{block,gel}.xml
+  // world.xml, training_box{,_walls,_arms}.xml, palpation_{block,gel}.xml
+  ASSERT_GE(parts.size(), 6u);
   for (const std::string& part : parts) {
     int includers = 0;
-    for (const std::string& model : AllModels()) {
-      if (ReadText(model).find("<include file=\"" + part + "\"/>") == std::string::npos) continue;
-      ++includers;
+    for (const std::string& file : files) {
+      includers += ReadText(file).find("<include file=\"" + part + "\"/>") != std::string::npos;
     }
     EXPECT_GT(includers, 0) << part << " is not included by any scene";
   }
