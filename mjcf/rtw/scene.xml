@@ -8,7 +8,8 @@
      lights, floor), training_box_walls.xml (the box), training_box_arms.xml
      (laparoscope, cameras, both arms at their ports). This file holds what
      depends on the target: the target's sites, the pad and the needle,
-     posed on the target frame S, and the home keyframe. -->
+     posed on the target (site target, frame G: docs/kinematics.md, Suturing
+     targets), and the home keyframe. -->
 <mujoco model="rtw_training_box_target1">
   <include file="training_box.xml"/>
 
