@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""Writes the RTW slave MJCF files (rtw_arm.xml, scene_training_box.xml and the
-per-target scenes) from the reference geometry of docs/kinematics.md.
+"""Writes the RTW slave MJCF files (rtw_arm.xml, the shared training-box parts,
+scene.xml and the thin per-target scenes) from the reference geometry of
+docs/kinematics.md (../reference_geometry.json, which src/geometry.cc is
+built from too).
 
 The XML files are the single source of truth for the twin's geometry: rtwin's
 C++ code reads every kinematic parameter back from the compiled model by name.
@@ -8,6 +10,7 @@ This script only documents (and reproduces) how the numbers were derived; see
 ../README.md. Run it from anywhere: `.venv/bin/python mjcf/rtw/tools/generate.py`.
 """
 
+import json
 import math
 import os
 import sys
@@ -18,25 +21,26 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.dirname(HERE)
 
 # ---- Reference geometry (docs/kinematics.md), metres and radians ----------
-D1, D2, D3, D4 = 0.30, 0.25, 0.15, 0.30
-PITCH = 0.002 / (2 * math.pi)          # lead 2 mm per turn (m/rad)
-P_BF = np.array([0.25, 0.0, 0.15])     # fulcrum in B, R_BF = I
-A = [np.array([0.2100, 0.0000, 0.1500]),
-     np.array([0.1200, 0.0520, 0.1500]),
-     np.array([0.1200, -0.0520, 0.1500])]
-B = [np.array([0.4394, 0.0000, -0.1777]),
-     np.array([0.0053, 0.2507, -0.1777]),
-     np.array([0.0053, -0.2507, -0.1777])]
-STROKE = (0.33, 0.47)
+# One source for this script and for src/geometry.cc's ReferenceGeometry()
+# (through cmake/rtw_reference_geometry.cmake): ../reference_geometry.json.
+with open(os.path.join(OUT, "reference_geometry.json")) as _f:
+  REFERENCE = json.load(_f)
+D1, D2, D3, D4 = (REFERENCE[k] for k in ("d1", "d2", "d3", "d4"))
+PITCH = REFERENCE["screw_lead"] / (2 * math.pi)  # lead per turn -> m/rad
+P_BF = np.array(REFERENCE["p_BF"])     # fulcrum in B, R_BF = I
+A = [np.array(p) for p in REFERENCE["p_BoA_B"]]
+B = [np.array(p) for p in REFERENCE["p_BoU_B"]]
+STROKE = tuple(REFERENCE["stroke"])
 SCREW_DIAMETER = 0.010                  # lead-screw mean diameter (m)
 SCREW_FRICTION = 0.15                   # thread friction, steel on bronze
 LEG_FRICTION = 40.0                     # N, Coulomb friction of the extension
-WRIST_TO_TIP = 0.05
+WRIST_TO_TIP = REFERENCE["wrist_to_tip"]
 TOOL_RADIUS = 0.0075                    # 15 mm tool
 DEG = math.pi / 180
-YAW_RANGE = (0.0, 90 * DEG)             # as built
-ROLL_RANGE = (-135 * DEG, 135 * DEG)    # 270 deg
-GROSS_RANGE = (-360 * DEG, 360 * DEG)   # 720 deg
+_AS_BUILT = REFERENCE["limits_deg"]["as_built"]
+YAW_RANGE = tuple(x * DEG for x in _AS_BUILT["m5"])    # 0..90 deg
+ROLL_RANGE = tuple(x * DEG for x in _AS_BUILT["m6"])   # 270 deg
+GROSS_RANGE = tuple(x * DEG for x in _AS_BUILT["t6"])  # 720 deg
 JAW_TRAVEL = 0.006                      # per jaw: 12 mm opening >= 8 mm
 HOME_RETRACT = 0.020                    # home: tool tip 20 mm back along the shaft
 # Two-arm scenes: the mirrored tools point at one target from opposite sides,
@@ -462,13 +466,22 @@ def laparoscope_xml():
 """
 
 
-def target_rotation(target):
-  """R_WS of suturing target 1..6 in the box frame W (docs in ../README.md).
+# The six suturing targets, defined once for this script and for
+# replay/synthetic_trial.cc (TargetSurfaceFrame): ../suturing_targets.json.
+with open(os.path.join(OUT, "suturing_targets.json")) as _f:
+  TARGETS = {t["target"]: t for t in json.load(_f)["targets"]}
 
-  W: origin at target 1, z up, x from the left port to the right port, y away
-  from the laparoscope. Odd targets: incision along the optical axis (y_S);
-  even: across it (x_S). 3/4 tilted 45 deg towards the laparoscope (about
-  x_W); 5/6 tilted the same and then turned -45/+45 deg about the vertical."""
+
+def target_rotation(target):
+  """R_SG of suturing target 1..6: the site `target` (frame G) in the box
+  frame S (= W, docs/kinematics.md, Suturing targets).
+
+  The JSON gives the surface frame P, R_SP = (Rz(turn) Rx(tilt)) Rz(incision):
+  z_P the normal, x_P the incision, y_P the stitch from entry to exit. The
+  site's frame is P turned -90 deg about the normal, R_PG = Rz(-90 deg)
+  (x_G = -y_P, y_G = x_P), so R_SG = Rz(turn) Rx(tilt) Rz(incision - 90 deg):
+  odd targets (incision along the optical axis) have G = S on the
+  horizontal, even ones G turned 90 deg."""
   def rx(a):
     c, s = math.cos(a), math.sin(a)
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
@@ -477,10 +490,8 @@ def target_rotation(target):
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
-  tilt = {1: 0, 2: 0, 3: 45, 4: 45, 5: 45, 6: 45}[target] * DEG
-  turn = {5: -45, 6: 45}.get(target, 0) * DEG
-  incision = 0 if target % 2 == 1 else 90 * DEG
-  return rz(turn) @ rx(-tilt) @ rz(incision)
+  t = TARGETS[target]
+  return rz(t["turn_deg"] * DEG) @ rx(t["tilt_deg"] * DEG) @ rz((t["incision_deg"] - 90) * DEG)
 
 
 # The suturing pad (80 x 80 x 10 mm). Tools work around the target: there the
@@ -539,53 +550,35 @@ def pad_xml(R):
 """
 
 
-def scene_xml(target, key_qpos=None, pad=True):
-  R = target_rotation(target)
-  pad_center = R @ np.array([0, 0, -PAD["thickness"] / 2])
-  arms = []
-  for name, sign in (("left", -1), ("right", 1)):
-    R_SF, p_SF = port_frame(sign)
-    p_SB = p_SF - R_SF @ P_BF
-    arms.append(f"""    <body name="{name}_mount" pos="{fmt(p_SB)}" quat="{fmt(quat_from_matrix(R_SF))}">
-      <attach model="rtw_arm" body="base" prefix="{name}_"/>
-    </body>""")
-  # Needle: a 26 mm semicircle of capsules, lying on the pad beside the target.
-  segs = []
-  k = 8
-  for j in range(k):
-    a0, a1 = math.pi * j / k, math.pi * (j + 1) / k
-    p0 = [NEEDLE_RADIUS * math.cos(a0), NEEDLE_RADIUS * math.sin(a0), 0]
-    p1 = [NEEDLE_RADIUS * math.cos(a1), NEEDLE_RADIUS * math.sin(a1), 0]
-    segs.append(f'        <geom class="needle" fromto="{fmt(p0)} {fmt(p1)}"/>')
-  # Beside the target on the pad's surround: behind it on horizontal targets,
-  # on the upper side of tilted ones (the lower side is inside the box floor).
-  needle_side = 0.02 if target in (1, 2) else -0.02
-  needle_pos = R @ np.array([0.0, needle_side, 0.0006])
-  lap = laparoscope_xml()
-  eye_over = np.array([0.35, -0.55, 0.40])
-  pad_block = pad_xml(R) if pad else ""
-  key = ""
-  if key_qpos is not None:
-    key = f"""
-  <keyframe>
-    <!-- home: both arms with the tool tips {SCENE_HOME_RETRACT * 1e3:g} mm back from the target
-         along the port axes (nothing touches, the wrists move freely), every equality
-         constraint satisfied; no actuator effort. -->
-    <key name="home" qpos="{fmt_exact(key_qpos)}" ctrl="{' '.join(['0'] * 14)}"/>
-  </keyframe>"""
-  return f"""<!-- Training box with both RTW slave arms, suturing target {target}.
-     Generated by tools/generate.py; see README.md. SI units, radians.
-     World frame W: target 1 at the origin, z up, x from the left port to the
-     right port, y away from the laparoscope. -->
-<mujoco model="rtw_training_box_target{target}">
+# The training-box scenes are thin (as MuJoCo Menagerie's scene files): the
+# parts every scene shares are written once, and each scene_*.xml includes
+# them and holds only what depends on its suturing target. MuJoCo assembles
+# the includes into one document before parsing (an included file's root
+# element is dropped, its children inserted in place of the <include>; each
+# file at most once per model; names relative to the main file's folder), so
+# every scene compiles to the same mjModel as the single file it replaces,
+# element order included (tools/compare_models.py checks that).
+WORLD_FILE = "world.xml"               # every scene's: render settings, lights, floor
+BOX_FILE = "training_box.xml"          # options, defaults, lights, floor
+BOX_WALLS_FILE = "training_box_walls.xml"  # the box's geoms (inside its body)
+BOX_ARMS_FILE = "training_box_arms.xml"    # laparoscope, overview camera, both arms
+DEFAULT_SCENE = "scene.xml"            # the default scene: target 1 with both arms
+
+
+def scene_name(target):
+  return "scene_training_box.xml" if target == 1 else f"scene_training_box_target{target}.xml"
+
+
+def training_box_xml():
+  """The shared head of every training-box scene."""
+  return f"""<!-- The training box's shared setting, included by every scene_training_box*.xml
+     and scene_bimanual.xml, first: options, defaults, and world.xml (render
+     settings, lights, floor).
+     Generated by tools/generate.py; see README.md. SI units, radians. -->
+<mujoco model="rtw_training_box">
   <compiler angle="radian" autolimits="true"/>
   <!-- discrete: flex elasticity is integrated implicitly (MuJoCo 4). -->
   <option timestep="0.001" integrator="discrete" cone="elliptic" impratio="1"/>
-
-  <visual>
-    <global offwidth="1280" offheight="960"/>
-    <quality shadowsize="2048"/>
-  </visual>
 
   <default>
     <default class="box">
@@ -604,8 +597,25 @@ def scene_xml(target, key_qpos=None, pad=True):
     </default>
   </default>
 
+  <include file="{WORLD_FILE}"/>
+</mujoco>
+"""
+
+
+def world_xml():
+  """What every scene shares (the training box's and the palpation's):
+  off-screen render size, shadows, the floor and the two lights."""
+  return """<!-- The world every rtwin scene shares, included by training_box.xml and
+     palpation_block.xml: the off-screen render size and shadow quality, the
+     floor (0.45 m below the origin) with its texture, and the two lights.
+     Generated by tools/generate.py; see README.md. SI units. -->
+<mujoco>
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+    <quality shadowsize="2048"/>
+  </visual>
+
   <asset>
-    <model name="rtw_arm" file="rtw_arm.xml"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.3 0.32 0.35" rgb2="0.25 0.27 0.3" width="256" height="256"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
   </asset>
@@ -614,27 +624,124 @@ def scene_xml(target, key_qpos=None, pad=True):
     <light name="key" pos="0.2 -0.4 0.8" dir="-0.2 0.4 -0.8" directional="true" diffuse="0.7 0.7 0.7"/>
     <light name="lamp" pos="0 -0.1 0.16" dir="0 0.3 -1" cutoff="60" diffuse="0.6 0.6 0.55"/>
     <geom name="floor" type="plane" size="1 1 0.01" pos="0 0 -0.45" material="floor" contype="1" conaffinity="2"/>
-    <!-- Training box 30 x 24 cm, 5 mm walls; the top cover with the ports is
-         drawn but does not collide (the tools pass through its ports). -->
+  </worldbody>
+</mujoco>
+"""
+
+
+def training_box_walls_xml():
+  """The box's geoms, included inside the scenes' body `box` (which also
+  carries the target's sites)."""
+  return """<!-- The training box, 30 x 24 cm, 5 mm walls: the geoms of the body `box`
+     (included inside it by the scenes, which add the target's sites). The top
+     cover with the ports is drawn but does not collide (the tools pass
+     through its ports). Generated by tools/generate.py; see README.md. -->
+<mujoco>
+  <geom name="box_floor" class="box" size="0.15 0.12 0.0025" pos="0 0 -0.0145"/>
+  <geom name="box_wall_back" class="box" size="0.15 0.0025 0.095" pos="0 0.12 0.078"/>
+  <geom name="box_wall_front" class="box" size="0.15 0.0025 0.03" pos="0 -0.12 0.013" rgba="0.9 0.9 0.85 0.4"/>
+  <geom name="box_wall_left" class="box" size="0.0025 0.12 0.03" pos="-0.15 0 0.013"/>
+  <geom name="box_wall_right" class="box" size="0.0025 0.12 0.03" pos="0.15 0 0.013"/>
+  <geom name="box_top" type="box" size="0.15 0.12 0.002" pos="0 0 0.1732" contype="0" conaffinity="0"
+        group="1" rgba="0.6 0.6 0.6 0.15"/>
+</mujoco>
+"""
+
+
+def training_box_arms_xml():
+  """The laparoscope, the overview camera and both arms at their ports: the
+  same for every target (the ports are fixed in W)."""
+  arms = []
+  for name, sign in (("left", -1), ("right", 1)):
+    R_SF, p_SF = port_frame(sign)
+    p_SB = p_SF - R_SF @ P_BF
+    arms.append(f"""    <body name="{name}_mount" pos="{fmt(p_SB)}" quat="{fmt(quat_from_matrix(R_SF))}">
+      <attach model="rtw_arm" body="base" prefix="{name}_"/>
+    </body>""")
+  eye_over = np.array([0.35, -0.55, 0.40])
+  return f"""<!-- The training box's laparoscope, overview camera and both RTW slave arms
+     (rtw_arm.xml attached with the prefixes left_ and right_) at their ports,
+     X_WB = X_WF X_BF^-1 (README.md, Training box): the same for every target.
+     Included by the scenes after their target-dependent bodies.
+     Generated by tools/generate.py; see README.md. SI units, radians. -->
+<mujoco>
+  <worldbody>
+{laparoscope_xml()}    <camera name="overview" pos="{fmt(eye_over)}" quat="{fmt(look_at(eye_over, [0, 0, 0.03]))}" fovy="45"/>
+{chr(10).join(arms)}
+  </worldbody>
+</mujoco>
+"""
+
+
+def scene_xml(target, key_qpos=None, pad=True, default=False):
+  """A thin scene: the shared files included, the target's sites, pad and
+  needle posed on the target frame S, and the home keyframe. default: the
+  header of scene.xml, the default scene (target 1; the same model as
+  scene_training_box.xml: it cannot include that file, see the arm's asset)."""
+  R = target_rotation(target)
+  # Needle: a 26 mm semicircle of capsules, lying on the pad beside the target.
+  segs = []
+  k = 8
+  for j in range(k):
+    a0, a1 = math.pi * j / k, math.pi * (j + 1) / k
+    p0 = [NEEDLE_RADIUS * math.cos(a0), NEEDLE_RADIUS * math.sin(a0), 0]
+    p1 = [NEEDLE_RADIUS * math.cos(a1), NEEDLE_RADIUS * math.sin(a1), 0]
+    segs.append(f'        <geom class="needle" fromto="{fmt(p0)} {fmt(p1)}"/>')
+  # Beside the target on the pad's surround, along y_G: behind it on
+  # horizontal targets, on the upper side of tilted ones where y_G climbs
+  # the slope (the lower side is inside the box floor), else on -y_G.
+  needle_side = 0.02 if target in (1, 2) or R[2, 1] > 1e-9 else -0.02
+  needle_pos = R @ np.array([0.0, needle_side, 0.0006])
+  pad_block = pad_xml(R) if pad else ""
+  key = ""
+  if key_qpos is not None:
+    key = f"""
+  <keyframe>
+    <!-- home: both arms with the tool tips {SCENE_HOME_RETRACT * 1e3:g} mm back from the target
+         along the port axes (nothing touches, the wrists move freely), every equality
+         constraint satisfied; no actuator effort. -->
+    <key name="home" qpos="{fmt_exact(key_qpos)}" ctrl="{' '.join(['0'] * 14)}"/>
+  </keyframe>"""
+  what = "the target's sites, the pad and the needle" if pad else "the target's sites and the needle (no pad)"
+  title = f"Training box with both RTW slave arms, suturing target {target}{'' if pad else ', without the pad'}."
+  if default:
+    title = (f"The default scene (as MuJoCo Menagerie's scene.xml), loaded by rtwin's commands\n"
+             f"     when none is given: the training box with both RTW slave arms at suturing\n"
+             f"     target {target}, the same model as {scene_name(target)}.")
+  return f"""<!-- {title}
+     Generated by tools/generate.py; see README.md. SI units, radians.
+     World frame W: target 1 at the origin, z up, x from the left port to the
+     right port, y away from the laparoscope.
+     The shared parts are included: {BOX_FILE} (options, defaults,
+     lights, floor), {BOX_WALLS_FILE} (the box), {BOX_ARMS_FILE}
+     (laparoscope, cameras, both arms at their ports). This file holds what
+     depends on the target: {what},
+     posed on the target (site target, frame G: docs/kinematics.md, Suturing
+     targets), and the home keyframe. -->
+<mujoco model="rtw_training_box_target{target}">
+  <include file="{BOX_FILE}"/>
+
+  <!-- The arm, attached twice by {BOX_ARMS_FILE}. Declared here, in the main
+       file: MuJoCo 4.0.1 resolves the file of a <model> inside an included
+       file against the main file's folder twice, which breaks relative paths. -->
+  <asset>
+    <model name="rtw_arm" file="rtw_arm.xml"/>
+  </asset>
+
+  <worldbody>
     <body name="box">
-      <geom name="box_floor" class="box" size="0.15 0.12 0.0025" pos="0 0 -0.0145"/>
-      <geom name="box_wall_back" class="box" size="0.15 0.0025 0.095" pos="0 0.12 0.078"/>
-      <geom name="box_wall_front" class="box" size="0.15 0.0025 0.03" pos="0 -0.12 0.013" rgba="0.9 0.9 0.85 0.4"/>
-      <geom name="box_wall_left" class="box" size="0.0025 0.12 0.03" pos="-0.15 0 0.013"/>
-      <geom name="box_wall_right" class="box" size="0.0025 0.12 0.03" pos="0.15 0 0.013"/>
-      <geom name="box_top" type="box" size="0.15 0.12 0.002" pos="0 0 0.1732" contype="0" conaffinity="0"
-            group="1" rgba="0.6 0.6 0.6 0.15"/>
+      <include file="{BOX_WALLS_FILE}"/>
       <site name="target" pos="0 0 0" quat="{fmt(quat_from_matrix(R))}" size="0.0015" group="1" rgba="1 0 0 1"/>
-      <site name="entry" pos="{fmt(R @ [0, -0.005, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
-      <site name="exit" pos="{fmt(R @ [0, 0.005, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="entry" pos="{fmt(R @ [0.005, 0, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
+      <site name="exit" pos="{fmt(R @ [-0.005, 0, 0])}" size="0.0015" group="1" rgba="0 0 1 1"/>
     </body>
 {pad_block}    <body name="needle" pos="{fmt(needle_pos)}" quat="{fmt(quat_from_matrix(R))}">
       <freejoint name="needle"/>
 {chr(10).join(segs)}
     </body>
-{lap}    <camera name="overview" pos="{fmt(eye_over)}" quat="{fmt(look_at(eye_over, [0, 0, 0.03]))}" fovy="45"/>
-{chr(10).join(arms)}
-  </worldbody>{key}
+  </worldbody>
+
+  <include file="{BOX_ARMS_FILE}"/>{key}
 </mujoco>
 """
 
@@ -696,12 +803,18 @@ def main():
   arm_home = home_qpos(mujoco, arm)
   write(arm_path, arm_xml(key_qpos=arm_home))
   scene_arm_home = home_qpos(mujoco, arm, SCENE_HOME_RETRACT)
+  write(os.path.join(OUT, WORLD_FILE), world_xml())
+  write(os.path.join(OUT, BOX_FILE), training_box_xml())
+  write(os.path.join(OUT, BOX_WALLS_FILE), training_box_walls_xml())
+  write(os.path.join(OUT, BOX_ARMS_FILE), training_box_arms_xml())
   for target in range(1, 7):
-    name = "scene_training_box.xml" if target == 1 else f"scene_training_box_target{target}.xml"
-    path = os.path.join(OUT, name)
+    path = os.path.join(OUT, scene_name(target))
     write(path, scene_xml(target))
     model = mujoco.MjModel.from_xml_path(path)
     write(path, scene_xml(target, key_qpos=scene_home(mujoco, model, arm, scene_arm_home)))
+    if target == 1:
+      write(os.path.join(OUT, DEFAULT_SCENE), scene_xml(
+          target, key_qpos=scene_home(mujoco, model, arm, scene_arm_home), default=True))
   # Both arms without the pad (benchmarks and tests that do not need tissue).
   path = os.path.join(OUT, "scene_bimanual.xml")
   write(path, scene_xml(1, pad=False))
