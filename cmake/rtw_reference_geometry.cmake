@@ -7,27 +7,27 @@
 # changes; OUT is rewritten only when its text changes (no needless rebuild).
 # A malformed or incomplete JSON stops the configure with the file and field.
 
-function(_rtw_json_number json_file text field out_var)
-  string(JSON type ERROR_VARIABLE err TYPE "${text}" ${ARGN})
-  if(err OR NOT type STREQUAL "NUMBER")
+# Stops the configure unless the value at the path ARGN has JSON type `type`;
+# `what` says what the field must be.
+function(_rtw_json_expect json_file text field type what)
+  string(JSON got ERROR_VARIABLE err TYPE "${text}" ${ARGN})
+  if(err OR NOT got STREQUAL type)
     if(NOT err)
-      set(err "got ${type}")
+      set(err "got ${got}")
     endif()
-    message(FATAL_ERROR "${json_file}: field '${field}': a number is required (${err})")
+    message(FATAL_ERROR "${json_file}: field '${field}': ${what} is required (${err})")
   endif()
+endfunction()
+
+function(_rtw_json_number json_file text field out_var)
+  _rtw_json_expect("${json_file}" "${text}" "${field}" NUMBER "a number" ${ARGN})
   string(JSON value GET "${text}" ${ARGN})
   set(${out_var} "${value}" PARENT_SCOPE)
 endfunction()
 
 # Sets out_var to "{a, b, ...}" for a numeric array of `size` at the path ARGN.
 function(_rtw_json_array json_file text field size out_var)
-  string(JSON type ERROR_VARIABLE err TYPE "${text}" ${ARGN})
-  if(err OR NOT type STREQUAL "ARRAY")
-    if(NOT err)
-      set(err "got ${type}")
-    endif()
-    message(FATAL_ERROR "${json_file}: field '${field}': an array of ${size} numbers is required (${err})")
-  endif()
+  _rtw_json_expect("${json_file}" "${text}" "${field}" ARRAY "an array of ${size} numbers" ${ARGN})
   string(JSON n LENGTH "${text}" ${ARGN})
   if(NOT n EQUAL size)
     message(FATAL_ERROR "${json_file}: field '${field}': ${size} numbers are required, got ${n}")
