@@ -33,14 +33,18 @@
 
 namespace rtw::testing {
 
+// The process id keeps two test runs on one machine (two build trees, say)
+// from writing the same file at once.
+inline std::string TempPath(const std::string& name) {
+  return ::testing::TempDir() + "rtwin-" + std::to_string(::getpid()) + "-" + name;
+}
+
 // Writes `text` to a file in the test's temporary directory; returns its path.
 inline std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = TempPath(name);
   std::ofstream(path) << text;
   return path;
 }
-
-inline std::string TempPath(const std::string& name) { return ::testing::TempDir() + name; }
 
 // The what() of the exception `f` throws, or "(no error)".
 inline std::string ErrorOf(const std::function<void()>& f) {

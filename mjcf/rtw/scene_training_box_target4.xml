@@ -35,20 +35,26 @@
       <geom name="pad_left" class="pad_surround" pos="-1.592040839e-18 -0.0148492424 -0.02192031022" quat="0.6532814824 0.2705980501 -0.2705980501 0.6532814824" size="0.014 0.012 0.005"/>
       <geom name="pad_right" class="pad_surround" pos="1.592040839e-18 0.02192031022 0.0148492424" quat="0.6532814824 0.2705980501 -0.2705980501 0.6532814824" size="0.014 0.012 0.005"/>
     </body>
-    <flexcomp name="pad" type="grid" dim="3" count="17 17 3"
-              spacing="0.0015 0.0015 0.005" pos="0 0.003535533906 -0.003535533906" quat="0.6532814824 0.2705980501 -0.2705980501 0.6532814824"
-              radius="0.00005" mass="0.0576" dof="trilinear" cellcount="8 8 2"
-              rgba="0.93 0.8 0.7 1">
-      <edge equality="false"/>
-      <elasticity young="60000" poisson="0.45" damping="0.01"/>
-      <contact condim="3" solref="0.002 1" solimp="0.99 0.999 0.001" selfcollide="none"
-               contype="1" conaffinity="2"/>
-      <pin gridrange="0 0 0 8 8 0"/>
-      <pin gridrange="0 0 0 0 8 2"/>
-      <pin gridrange="8 0 0 8 8 2"/>
-      <pin gridrange="0 0 0 8 0 2"/>
-      <pin gridrange="0 8 0 8 8 2"/>
-    </flexcomp>
+    <!-- The patch's frame: the flexcomp itself is unrotated in it. MuJoCo 4.0.1
+         applies a flexcomp's own quat before matching the pins' gridrange, and
+         a turn about the normal pinned extra nodes (10 of the 98 free ones
+         at targets 5 and 6). -->
+    <body name="pad_frame" pos="0 0.003535533906 -0.003535533906" quat="0.6532814824 0.2705980501 -0.2705980501 0.6532814824">
+      <flexcomp name="pad" type="grid" dim="3" count="17 17 3"
+                spacing="0.0015 0.0015 0.005" pos="0 0 0"
+                radius="0.00005" mass="0.0576" dof="trilinear" cellcount="8 8 2"
+                rgba="0.93 0.8 0.7 1">
+        <edge equality="false"/>
+        <elasticity young="60000" poisson="0.45" damping="0.01"/>
+        <contact condim="3" solref="0.002 1" solimp="0.99 0.999 0.001" selfcollide="none"
+                 contype="1" conaffinity="2"/>
+        <pin gridrange="0 0 0 8 8 0"/>
+        <pin gridrange="0 0 0 0 8 2"/>
+        <pin gridrange="8 0 0 8 8 2"/>
+        <pin gridrange="0 0 0 8 0 2"/>
+        <pin gridrange="0 8 0 8 8 2"/>
+      </flexcomp>
+    </body>
     <body name="needle" pos="0.02 -0.0004242640687 0.0004242640687" quat="0.6532814824 0.2705980501 -0.2705980501 0.6532814824">
       <freejoint name="needle"/>
         <geom class="needle" fromto="0.008276057041 0 0 0.00764607971 0.003167109915 0"/>

@@ -51,7 +51,7 @@ void WriteVideo(const std::string& path, int frames) {
 }
 
 TEST(VideoTest, Mp4IsValidH264WithTheFramesAndDuration) {
-  const std::string path = ::testing::TempDir() + "gradient.mp4";
+  const std::string path = ::testing::TempDir() + "gradient_" + std::to_string(::getpid()) + ".mp4";
   fs::remove(path);
   WriteVideo(path, 25);
   ASSERT_TRUE(fs::exists(path));
@@ -66,7 +66,8 @@ TEST(VideoTest, Mp4IsValidH264WithTheFramesAndDuration) {
 }
 
 TEST(VideoTest, SameInputGivesByteIdenticalDecodedFrames) {
-  const std::string a = ::testing::TempDir() + "run_a.mp4", b = ::testing::TempDir() + "run_b.mp4";
+  const std::string pid = std::to_string(::getpid());
+  const std::string a = ::testing::TempDir() + "run_a_" + pid + ".mp4", b = ::testing::TempDir() + "run_b_" + pid + ".mp4";
   WriteVideo(a, 12);
   WriteVideo(b, 12);
   const auto md5 = [&](const std::string& p) {
@@ -78,7 +79,8 @@ TEST(VideoTest, SameInputGivesByteIdenticalDecodedFrames) {
 }
 
 TEST(VideoTest, UnfinishedVideoLeavesNothingAndOldFileSurvives) {
-  const std::string path = ::testing::TempDir() + "keep.mp4";
+  const std::string path = ::testing::TempDir() + "keep_" + std::to_string(::getpid()) + ".mp4";
+  const std::string tmp_prefix = fs::path(path).filename().string() + ".tmp";
   WriteVideo(path, 5);
   const auto size = fs::file_size(path);
   {
@@ -87,7 +89,7 @@ TEST(VideoTest, UnfinishedVideoLeavesNothingAndOldFileSurvives) {
   }  // destroyed without Finish: discarded
   EXPECT_EQ(fs::file_size(path), size) << "the existing output is replaced only when complete";
   for (const auto& e : fs::directory_iterator(::testing::TempDir())) {
-    EXPECT_EQ(e.path().filename().string().find("keep.mp4.tmp"), std::string::npos);
+    EXPECT_EQ(e.path().filename().string().find(tmp_prefix), std::string::npos);
   }
 }
 

@@ -99,7 +99,8 @@ TEST(CsvTest, BadFieldIsQuotedShort) {
 }
 
 TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
-  const std::string path = ::testing::TempDir() + "atomic.txt";
+  const std::string path = testing::TempPath("atomic.txt");
+  const std::string tmp_prefix = std::filesystem::path(path).filename().string() + ".tmp";
   std::filesystem::remove(path);
   {
     AtomicFile f(path);
@@ -108,7 +109,7 @@ TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
   }  // not committed
   EXPECT_FALSE(std::filesystem::exists(path));
   for (const auto& e : std::filesystem::directory_iterator(::testing::TempDir())) {
-    EXPECT_EQ(e.path().filename().string().find("atomic.txt.tmp"), std::string::npos);
+    EXPECT_EQ(e.path().filename().string().find(tmp_prefix), std::string::npos);
   }
   {
     AtomicFile f(path);

@@ -91,6 +91,30 @@ TEST(ModelTest, DefaultSceneIsTheTrainingBoxAtTarget1) {
 
 // Model CI (as MuJoCo Menagerie's model_test): every model compiles without a
 // warning and steps 2 s under random controls within ctrlrange with none.
+// Every target's pad has all its free nodes: the 8 x 8 x 2 cell patch pinned
+// at its bottom and sides leaves 7 x 7 x 2 = 98 node bodies with 3 dofs each,
+// however the target is turned (MuJoCo pinned 10 more of a flexcomp turned
+// about its normal, so targets 5 and 6 had a partly rigid pad).
+TEST(ModelTest, EveryTargetsPadHasAllItsFreeNodes) {
+  for (int target = 1; target <= 6; ++target) {
+    const std::string file =
+        target == 1 ? "scene_training_box.xml" : "scene_training_box_target" + std::to_string(target) + ".xml";
+    const ModelPtr m = LoadModel(kMjcf + file);
+    int nodes = 0, dofs = 0;
+    for (int b = 0; b < m->nbody; ++b) {
+      const char* name = mj_id2name(m.get(), mjOBJ_BODY, b);
+      if (name == nullptr || std::string(name).rfind("pad_", 0) != 0 || std::string(name) == "pad_surround" ||
+          std::string(name) == "pad_frame") {
+        continue;
+      }
+      ++nodes;
+      dofs += m->body_dofnum[b];
+    }
+    EXPECT_EQ(nodes, 98) << file;
+    EXPECT_EQ(dofs, 3 * 98) << file;
+  }
+}
+
 TEST(ModelTest, EveryModelStepsUnderRandomControlsWithoutWarnings) {
   const auto models = AllModels();
   ASSERT_GE(models.size(), 8u);  // arm, 6 targets, bimanual

@@ -520,7 +520,7 @@ def pad_xml(R):
   # Bottom and the four sides of the node grid are pinned (bonded).
   pins = [f"0 0 0 {c[0]} {c[1]} 0", f"0 0 0 0 {c[1]} {c[2]}", f"{c[0]} 0 0 {c[0]} {c[1]} {c[2]}",
           f"0 0 0 {c[0]} 0 {c[2]}", f"0 {c[1]} 0 {c[0]} {c[1]} {c[2]}"]
-  pin_xml = "".join(f'\n      <pin gridrange="{g}"/>' for g in pins)
+  pin_xml = "".join(f'\n        <pin gridrange="{g}"/>' for g in pins)
   # Surround: two boxes along x_S (full width) and two along y_S (patch width).
   w = (size - patch) / 4  # half-width of a surround strip
   boxes = []
@@ -538,15 +538,21 @@ def pad_xml(R):
     <body name="pad_surround">
 {chr(10).join(boxes)}
     </body>
-    <flexcomp name="pad" type="grid" dim="3" count="{n[0]} {n[1]} {n[2]}"
-              spacing="{fmt(spacing)}" pos="{fmt(center)}" quat="{quat}"
-              radius="0.00005" mass="{mass:.6g}" dof="trilinear" cellcount="{c[0]} {c[1]} {c[2]}"
-              rgba="0.93 0.8 0.7 1">
-      <edge equality="false"/>
-      <elasticity young="{PAD['young']:g}" poisson="{PAD['poisson']}" damping="{PAD['damping']}"/>
-      <contact condim="3" solref="{PAD['solref']}" solimp="{PAD['solimp']}" selfcollide="none"
-               contype="1" conaffinity="2"/>{pin_xml}
-    </flexcomp>
+    <!-- The patch's frame: the flexcomp itself is unrotated in it. MuJoCo 4.0.1
+         applies a flexcomp's own quat before matching the pins' gridrange, and
+         a turn about the normal pinned extra nodes (10 of the 98 free ones
+         at targets 5 and 6). -->
+    <body name="pad_frame" pos="{fmt(center)}" quat="{quat}">
+      <flexcomp name="pad" type="grid" dim="3" count="{n[0]} {n[1]} {n[2]}"
+                spacing="{fmt(spacing)}" pos="0 0 0"
+                radius="0.00005" mass="{mass:.6g}" dof="trilinear" cellcount="{c[0]} {c[1]} {c[2]}"
+                rgba="0.93 0.8 0.7 1">
+        <edge equality="false"/>
+        <elasticity young="{PAD['young']:g}" poisson="{PAD['poisson']}" damping="{PAD['damping']}"/>
+        <contact condim="3" solref="{PAD['solref']}" solimp="{PAD['solimp']}" selfcollide="none"
+                 contype="1" conaffinity="2"/>{pin_xml}
+      </flexcomp>
+    </body>
 """
 
 
