@@ -53,7 +53,9 @@ void ValidateFlexPadOptions(const FlexPadOptions& o);  // throws "field: ..."
 
 // The MJCF of the pad and the probe, with the given timestep; the contact
 // is the scene pad's (solref 0.002 s, ratio 1) as direct stiffness and
-// damping, so that it does not soften with the timestep.
+// damping, so that it does not soften with the timestep, with an impedance
+// rising from 0.5 at touch to 0.999 at 0.1 mm (the scene pad's is 0.99 from
+// zero penetration, which chattered on unloading).
 std::string FlexPadXml(const FlexPadOptions& o, double timestep_s);
 
 // One compiled pad with its data (RAII). Stepping goes through

@@ -38,6 +38,17 @@ def cli_message(*args):
     return r.stderr.strip().splitlines()[-1].removeprefix("rtwin: error: ")
 
 
+def assert_raises_the_cli_message(function, command, call, cli, tmp_path):
+    """function(**call) raises ValueError with the message `rtwin COMMAND CLI`
+    exits 2 with, and neither writes anything under tmp_path."""
+    out = tmp_path / "out"
+    message = cli_message(*command, *cli, "--no-plots", "--out", out)
+    with pytest.raises(ValueError) as e:
+        function(**call, out=out)
+    assert str(e.value) == message
+    assert os.listdir(tmp_path) == []
+
+
 def test_teleop_run_equals_cli(tmp_path, rtwin_exe):
     gains = tmp_path / "gains.json"
     gains.write_text(json.dumps({"arch": "perr", "gains": {"kp": 0.8, "kd": 0.004, "kf": 0.6}}))
@@ -129,12 +140,7 @@ def test_teleop_compare_equals_cli(tmp_path, rtwin_exe):
     (dict(controller="pff", duration=0.5), ["--controller", "pff", "--duration", "0.5"]),
 ])
 def test_teleop_run_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    out = tmp_path / "out"
-    message = cli_message("teleop", "run", *cli, "--no-plots", "--out", out)
-    with pytest.raises(ValueError) as e:
-        rtwin.teleop_run(**call, out=out)
-    assert str(e.value) == message
-    assert os.listdir(tmp_path) == []
+    assert_raises_the_cli_message(rtwin.teleop_run, ("teleop", "run"), call, cli, tmp_path)
 
 
 def test_teleop_run_bad_gains_file_raises_input_error(tmp_path, rtwin_exe):
@@ -155,12 +161,7 @@ def test_teleop_run_bad_gains_file_raises_input_error(tmp_path, rtwin_exe):
     (dict(delay_ms=-5.0), ["--delay-ms", "-5"]),
 ])
 def test_teleop_compare_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    out = tmp_path / "out"
-    message = cli_message("teleop", "compare", *cli, "--no-plots", "--out", out)
-    with pytest.raises(ValueError) as e:
-        rtwin.teleop_compare(**call, out=out)
-    assert str(e.value) == message
-    assert os.listdir(tmp_path) == []
+    assert_raises_the_cli_message(rtwin.teleop_compare, ("teleop", "compare"), call, cli, tmp_path)
 
 
 # ---- haptics local / multirate (the same approach: the CLI's library calls) ----
@@ -237,12 +238,7 @@ def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_
     (dict(young=-5.0), ["--young", "-5"]),
 ])
 def test_haptics_multirate_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    out = tmp_path / "out"
-    message = cli_message("haptics", "multirate", *cli, "--no-plots", "--out", out)
-    with pytest.raises(ValueError) as e:
-        rtwin.haptics_multirate(**call, out=out)
-    assert str(e.value) == message
-    assert os.listdir(tmp_path) == []
+    assert_raises_the_cli_message(rtwin.haptics_multirate, ("haptics", "multirate"), call, cli, tmp_path)
 
 
 def test_haptics_bad_options_the_cli_parser_checks(tmp_path):
