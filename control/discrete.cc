@@ -19,6 +19,37 @@ StateSpace DiscretizeZoh(const StateSpace& g, double t) {
   return StateSpace(e.topLeftCorner(n, n), e.topRightCorner(n, m), g.C, g.D, t);
 }
 
+StateSpace BilinearToContinuous(const StateSpace& g) {
+  if (!g.discrete()) throw std::invalid_argument("BilinearToContinuous: the system is continuous");
+  const int n = g.states();
+  const double a = 2.0 / g.sample_time, s = std::sqrt(2.0 * a);
+  const Eigen::MatrixXd i = Eigen::MatrixXd::Identity(n, n);
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(g.A + i);
+  // Partial-pivot LU does not report singularity: check the reciprocal condition.
+  if (n > 0 && !(lu.rcond() > 1e-13)) {
+    throw std::invalid_argument("BilinearToContinuous: A_d has an eigenvalue at -1 (no continuous image)");
+  }
+  const Eigen::MatrixXd mb = lu.solve(g.B);  // M B_d
+  const Eigen::MatrixXd cm = g.C * lu.inverse();
+  return StateSpace(a * lu.solve(g.A - i), s * mb, s * cm, g.D - g.C * mb, 0.0);
+}
+
+StateSpace BilinearToDiscrete(const StateSpace& g, double t) {
+  if (!(t > 0.0) || !std::isfinite(t)) throw std::invalid_argument("BilinearToDiscrete: sample time must be > 0");
+  if (g.discrete()) throw std::invalid_argument("BilinearToDiscrete: the system is already discrete");
+  const int n = g.states();
+  const double a = 2.0 / t, s = std::sqrt(2.0 * a);
+  const Eigen::MatrixXd i = Eigen::MatrixXd::Identity(n, n);
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(a * i - g.A);
+  if (n > 0 && !(lu.rcond() > 1e-13)) {
+    throw std::invalid_argument("BilinearToDiscrete: A has an eigenvalue at 2 / T (no discrete image)");
+  }
+  const Eigen::MatrixXd nb = lu.solve(g.B);
+  const Eigen::MatrixXd cn = g.C * lu.inverse();
+  // (aI + A) N = N (aI + A) (they commute); solve instead of forming N.
+  return StateSpace(lu.solve(a * i + g.A), s * nb, s * cn, g.D + g.C * nb, t);
+}
+
 VanLoanResult VanLoanDiscretize(const Eigen::MatrixXd& a, const Eigen::MatrixXd& g,
                                 const Eigen::MatrixXd& qc, double t) {
   const auto n = a.rows();

@@ -13,6 +13,20 @@ namespace rtw::control {
 // exponential of [[A, B], [0, 0]] T); C, D unchanged. Throws for T <= 0.
 StateSpace DiscretizeZoh(const StateSpace& g, double t);
 
+// The bilinear (Tustin) transform s = a (z - 1) / (z + 1), a = 2 / T, in its
+// power-symmetric form (Al-Saggaf and Franklin 1987): with M = (I + A_d)^-1,
+//   A = a M (A_d - I),  B = sqrt(2a) M B_d,  C = sqrt(2a) C_d M,  D = D_d - C_d M B_d,
+// and back with N = (aI - A)^-1,
+//   A_d = (aI + A) N,  B_d = sqrt(2a) N B,  C_d = sqrt(2a) C N,  D_d = D + C N B.
+// G(s) = G_d(z) on the unit circle (w = a tan(theta / 2)), stability is kept,
+// and the two systems have the same gramians, so the same Hankel singular
+// values: balanced truncation of the continuous image, transformed back, is
+// the balanced truncation of the discrete system, with the same error bound.
+// Throws std::invalid_argument for a continuous input (ToContinuous) or a
+// discrete one (ToDiscrete), T <= 0, or -1 (a) an eigenvalue of A_d (A).
+StateSpace BilinearToContinuous(const StateSpace& discrete);
+StateSpace BilinearToDiscrete(const StateSpace& continuous, double t);
+
 // Van Loan (1978): the covariance of the sampled process noise,
 // Q_d = int_0^T e^{A t} G Qc G' e^{A' t} dt, from the exponential of
 // [[-A, G Qc G'], [0, A']] T = [[., F12], [0, F22]]: A_d = F22', Q_d = A_d F12.

@@ -56,8 +56,8 @@ def main():
     elif op == "dlyap":
         out = {"X": np.asarray(control.dlyap(m(req, "A"), m(req, "Q"))).tolist()}
     elif op == "c2d":
-        d = sys_.sample(float(req["T"]), method="zoh")
-        out = {"A": d.A.tolist(), "B": d.B.tolist()}
+        d = sys_.sample(float(req["T"]), method=req.get("method", "zoh"))
+        out = {"A": d.A.tolist(), "B": d.B.tolist(), "C": d.C.tolist(), "D": d.D.tolist()}
     elif op == "bench":
         out = bench(req)
     else:

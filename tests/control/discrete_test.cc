@@ -1,9 +1,14 @@
 #include "control/discrete.h"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <utility>
 
 #include <gtest/gtest.h>
 
+#include "control/balanced_truncation.h"
+#include "control/lyapunov.h"
 #include "tests/control/oracle.h"
 
 namespace rtw::control {
@@ -43,6 +48,71 @@ TEST(DiscreteTest, ZohMatchesPythonControl) {
   ASSERT_FALSE(o.is_null());
   EXPECT_LT(RelErr(d.A, testing::FromJson(o["A"])), 1e-10);
   EXPECT_LT(RelErr(d.B, testing::FromJson(o["B"])), 1e-10);
+}
+
+TEST(DiscreteTest, BilinearRoundTripAndFrequencyMap) {
+  const StateSpace g = testing::RandomStable(9, 2, 3, 57);
+  const double t = 0.02, a = 2 / t;
+  const StateSpace d = BilinearToDiscrete(g, t);
+  EXPECT_TRUE(d.discrete());
+  EXPECT_TRUE(IsStable(d));
+  const StateSpace back = BilinearToContinuous(d);
+  EXPECT_FALSE(back.discrete());
+  for (const auto& [x, y] : {std::pair{&back.A, &g.A}, {&back.B, &g.B}, {&back.C, &g.C}, {&back.D, &g.D}}) {
+    EXPECT_LT(RelErr(*x, *y), 1e-11);
+  }
+  // G(j w) = G_d(e^{j theta}) with w = a tan(theta / 2).
+  const FrequencyResponse fc(g), fd(d);
+  for (double theta : {0.01, 0.3, 1.0, 2.5, 3.1}) {
+    const Eigen::MatrixXcd gc = fc.At({0, a * std::tan(theta / 2)});
+    const Eigen::MatrixXcd gd = fd.At(std::polar(1.0, theta));
+    EXPECT_LT((gc - gd).norm() / gc.norm(), 1e-10) << theta;
+  }
+}
+
+TEST(DiscreteTest, BilinearKeepsTheHankelSingularValues) {
+  // Discrete gramians from the Stein equations against the continuous
+  // image's (its own Lyapunov equations): equal, so the HSVs are.
+  const StateSpace d = BilinearToDiscrete(testing::RandomStable(12, 3, 2, 58), 0.05);
+  const Eigen::MatrixXd p = DiscreteLyapunov(d.A, d.B * d.B.transpose());
+  const Eigen::MatrixXd q = DiscreteLyapunov(d.A.transpose(), d.C.transpose() * d.C);
+  Eigen::VectorXd hsv_d = (p * q).eigenvalues().real().cwiseMax(0).cwiseSqrt();
+  std::sort(hsv_d.data(), hsv_d.data() + hsv_d.size(), std::greater<>());
+  const Eigen::VectorXd hsv_c = HankelSingularValues(BilinearToContinuous(d));
+  ASSERT_EQ(hsv_c.size(), hsv_d.size());
+  for (int i = 0; i < hsv_c.size(); ++i) EXPECT_LT(std::abs(hsv_c(i) - hsv_d(i)), 1e-9 * hsv_d(0)) << i;
+}
+
+TEST(DiscreteTest, BilinearMatchesPythonControl) {
+  const StateSpace g = testing::RandomStable(8, 2, 2, 59);
+  const double t = 0.05;
+  const StateSpace d = BilinearToDiscrete(g, t);
+  nlohmann::json req = testing::SystemJson(g);
+  req["op"] = "c2d";
+  req["T"] = t;
+  req["method"] = "bilinear";
+  const nlohmann::json o = testing::RunOracle(req);
+  ASSERT_FALSE(o.is_null());
+  // scipy scales B and C differently (B_d = T N B, C_d = C N): A_d, D_d and
+  // every Markov parameter C_d A_d^k B_d agree.
+  const Eigen::MatrixXd ao = testing::FromJson(o["A"]), bo = testing::FromJson(o["B"]),
+                        co = testing::FromJson(o["C"]), dd = testing::FromJson(o["D"]);
+  EXPECT_LT(RelErr(d.A, ao), 1e-12);
+  EXPECT_LT(RelErr(d.D, dd), 1e-12);
+  Eigen::MatrixXd ak = Eigen::MatrixXd::Identity(8, 8);
+  for (int k = 0; k < 4; ++k, ak = ak * d.A) EXPECT_LT(RelErr(d.C * ak * d.B, co * ak * bo), 1e-11) << k;
+}
+
+TEST(DiscreteTest, BilinearErrors) {
+  const StateSpace g = testing::RandomStable(3, 1, 1, 60);
+  EXPECT_THROW(BilinearToContinuous(g), std::invalid_argument);
+  EXPECT_THROW(BilinearToDiscrete(g, 0.0), std::invalid_argument);
+  EXPECT_THROW(BilinearToDiscrete(BilinearToDiscrete(g, 0.1), 0.1), std::invalid_argument);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, 1);
+  a(0, 0) = -1;  // a pole at z = -1 has no continuous image
+  EXPECT_THROW(BilinearToContinuous(StateSpace(a, Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1),
+                                               Eigen::MatrixXd::Zero(1, 1), 0.1)),
+               std::invalid_argument);
 }
 
 TEST(DiscreteTest, ScalarDareAnalytic) {
