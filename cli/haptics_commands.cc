@@ -404,6 +404,8 @@ haptics::MultirateCommandOptions CommandOptions(const Args& a) {
   c.layers = a.layers;
   c.order = a.order;
   c.pad = a.pad;
+  c.flex_reduced = a.flex_reduced;
+  if (a.order_given) c.flex_reduced.order = a.order;
   return c;
 }
 
@@ -450,6 +452,8 @@ void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   o.model_rate_hz = a.o.model_rate_hz;
   o.paradigm = a.paradigm;
   o.pad = a.pad;
+  o.reduced = a.flex_reduced;
+  if (a.order_given) o.reduced.order = a.order;
   o.stroke_half_length_m = a.stroke;
   o.arm_xml = MjcfDir() + "/rtw_arm_probe.xml";
   haptics::CheckTeleopMultirateOptions(o);
@@ -491,7 +495,9 @@ void AddMultirate(CLI::App* haptics_cmd) {
     haptics::MultirateOptions o;
     std::string paradigm = "all", out, local_kind = "fixed", tissue = "lem";
     int layers = 1, order = 20;
+    bool order_given = false;
     haptics::FlexPadOptions pad;
+    haptics::FlexReducedOptions flex_reduced;
     bool no_plots = false;
     // --teleop
     std::string teleop;
@@ -521,8 +527,16 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--local-kind", a->local_kind, "fixed (Fig. 6.8) | scaled (Fig. 6.10)")
       ->check(CLI::IsMember({"fixed", "scaled"}))
       ->capture_default_str();
-  cmd->add_option("--order", a->order, "Order of the reduced model (balanced truncation at rest)")
-      ->check(CLI::Range(1, 10000))
+  CLI::Option* order = cmd->add_option("--order", a->order,
+                                       "Order of the reduced model (lem: balanced truncation at rest; flex: of each "
+                                       "linearisation, default: by --rel-tol)")
+                           ->check(CLI::Range(1, 10000))
+                           ->capture_default_str();
+  cmd->add_option("--rel-tol", a->flex_reduced.rel_tol,
+                  "flex reduced: the smallest order with 2 sum(tail HSV) <= this x max(|G(1)|, |G(-1)|)")
+      ->capture_default_str();
+  cmd->add_option("--relinearize-every", a->flex_reduced.relinearize_every,
+                  "flex reduced: linearise the 1 kHz pad again every N full-model updates (0: once, at first contact)")
       ->capture_default_str();
   CLI::Option* duration =
       cmd->add_option("--duration", a->o.duration_s, "Duration (s); with --teleop the trial length (default 4 s)")
@@ -551,8 +565,15 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--out", a->out, "Output directory")->required();
   CLI::Option* tissue = cmd->get_option("--tissue");
   std::vector<CLI::Option*> lem_only = {cmd->get_option("--layers"), cmd->get_option("--local-kind"),
-                                        cmd->get_option("--order"), cmd->get_option("--mesh")};
-  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only] {
+                                        cmd->get_option("--mesh")};
+  std::vector<CLI::Option*> flex_only = {cmd->get_option("--rel-tol"), cmd->get_option("--relinearize-every")};
+  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only, flex_only, order] {
+    a->order_given = order->count() > 0;
+    if (a->tissue != "flex" && teleop->count() == 0) {
+      for (const CLI::Option* opt : flex_only) {
+        if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": only with --tissue flex or --teleop");
+      }
+    }
     if (teleop->count() > 0) {
       if (tissue->count() > 0 && a->tissue != "flex") {
         throw std::invalid_argument("--teleop: runs on the flex pad (--tissue flex), not --tissue " + a->tissue);

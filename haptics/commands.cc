@@ -262,11 +262,9 @@ void MultirateCommandRun::Write(const std::string& out) const {
 
 MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, const CommandProgress& progress) {
   CheckMultirateCommandOptions(a);
+  CheckFlexReducedCliOptions(a.flex_reduced);
   std::vector<std::string> names =
-      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local"} : std::vector<std::string>{a.paradigm};
-  if (a.paradigm == "reduced") {
-    throw std::invalid_argument("multirate: paradigm: reduced is not available with --tissue flex (zoh, lpf, local)");
-  }
+      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"} : std::vector<std::string>{a.paradigm};
   std::vector<MultirateParadigm> ps;
   for (const auto& n : names) ps.push_back(ParseMultirateParadigm(n));
   MultirateOptions o = a.o;
@@ -282,7 +280,7 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
   }
   const auto runs = RunFlexMultirate(a.pad, o, ps, [&](int done, int total) {
     if (progress) progress("flex pad", done, total);
-  });
+  }, a.flex_reduced);
   const FlexPad probe(a.pad, 1.0 / o.haptic_rate_hz);
   json table = json::object(), plot_runs = json::array();
   for (size_t k = 0; k < runs.size(); ++k) {
@@ -296,6 +294,10 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
                        {"mean_full_update_cpu_s", r.full_update_s},
                        {"mean_haptic_step_cpu_s", r.haptic_step_s},
                        {"mean_reference_step_cpu_s", r.reference_step_s}};
+    if (ps[k] == MultirateParadigm::kReduced) {
+      table[names[k]]["linearizations"] = r.linearizations;
+      table[names[k]]["mean_linearize_cpu_s"] = r.linearize_s;
+    }
     json fn = {{"normal", json::array()}, {"tangential", json::array()}};
     for (const auto& f : r.multirate_n) {
       fn["normal"].push_back(f.y());
@@ -314,7 +316,12 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
                           {"side_m", a.pad.side_m}, {"thickness_m", a.pad.thickness_m}, {"young_pa", a.pad.young_pa},
                           {"poisson", a.pad.poisson}, {"probe_radius_m", a.pad.probe_radius_m}}},
                  {"full_model", "the MuJoCo flex pad with a timestep of 1 / model rate, one step per update; local: "
-                                "tangent dF/dp of that step by finite differences, f = f_k + K (p - p_k)"},
+                                "tangent dF/dp of that step by finite differences, f = f_k + K (p - p_k); reduced: "
+                                "the pad at the haptic rate linearised at the slow pad's state (mjd_transitionFD), "
+                                "balanced truncation, run on p - p_k from zero state at each update"},
+                 {"reduced_model", {{"order", a.flex_reduced.order}, {"rel_tol", a.flex_reduced.rel_tol},
+                                    {"relinearize_every", a.flex_reduced.relinearize_every},
+                                    {"note", "order 0: the smallest order with 2 sum(tail HSV) <= rel_tol max(|G(1)|, |G(-1)|)"}}},
                  {"reference", fmt::format("the same pad stepped by MuJoCo at {} Hz", o.haptic_rate_hz)},
                  {"haptic_rate_hz", o.haptic_rate_hz},
                  {"model_rate_hz", o.model_rate_hz},

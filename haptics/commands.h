@@ -71,6 +71,7 @@ struct MultirateCommandOptions {
   std::string local_kind = "fixed";    // fixed | scaled
   int layers = 1, order = 20;          // local model layers; reduced model order
   FlexPadOptions pad;                  // the flex pad (RunFlexMultirateCommand)
+  FlexReducedOptions flex_reduced;     // the flex pad's reduced paradigm
 };
 // Checks the options the CLI's parser checks (paradigm, local_kind, layers
 // [1, 20], order [1, 10000], cells [2, 64], vertices_per_cell [1, 8]).
@@ -88,7 +89,7 @@ using CommandProgress = std::function<void(const std::string& what, int done, in
 // The multirate loop over the nonlinear lumped element slab (--tissue lem).
 MultirateCommandRun RunLemMultirateCommand(const Slab& s, const MultirateCommandOptions& a,
                                            const CommandProgress& progress = {});
-// The same over the twin's MuJoCo flex pad (--tissue flex; no "reduced").
+// The same over the twin's MuJoCo flex pad (--tissue flex).
 MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, const CommandProgress& progress = {});
 
 }  // namespace rtw::haptics

@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 #include <time.h>
 
+#include "control/balanced_truncation.h"
+#include "control/discrete.h"
 #include "twin/model.h"
 
 namespace rtw::haptics {
@@ -68,6 +70,10 @@ std::string FlexPadXml(const FlexPadOptions& o, double h) {
             solref="{solref}" solimp="{solimp}"/>
     </body>
   </worldbody>
+  <sensor>
+    <!-- The net contact force on the probe, read by mjd_transitionFD (FlexPad::Linearize). -->
+    <contact name="probe_force" geom1="probe" data="force" reduce="netforce"/>
+  </sensor>
 </mujoco>
 )",
                      fmt::arg("h", h), fmt::arg("n", n), fmt::arg("sp", sp), fmt::arg("sz", sz),
@@ -84,7 +90,24 @@ FlexPad::FlexPad(const FlexPadOptions& o, double timestep_s) {
   geom_ = twin::RequireId(model_.get(), mjOBJ_GEOM, "probe");
   flex_ = twin::RequireId(model_.get(), mjOBJ_FLEX, "pad");
   mocap_ = model_->body_mocapid[twin::RequireId(model_.get(), mjOBJ_BODY, "probe")];
+  sensor_adr_ = model_->sensor_adr[twin::RequireId(model_.get(), mjOBJ_SENSOR, "probe_force")];
   mj_forward(model_.get(), data_.get());
+}
+
+void FlexPad::CopyStateFrom(const FlexPad& other) {
+  const mjModel *m = model_.get(), *o = other.model_.get();
+  if (m->nq != o->nq || m->nv != o->nv || m->nmocap != o->nmocap) {
+    throw std::invalid_argument("FlexPad::CopyStateFrom: the pads differ in size");
+  }
+  mjData *d = data_.get();
+  const mjData* s = other.data_.get();
+  std::copy_n(s->qpos, m->nq, d->qpos);
+  std::copy_n(s->qvel, m->nv, d->qvel);
+  std::copy_n(s->qacc_warmstart, m->nv, d->qacc_warmstart);
+  std::copy_n(s->mocap_pos, 3 * m->nmocap, d->mocap_pos);
+  std::copy_n(s->mocap_quat, 4 * m->nmocap, d->mocap_quat);
+  d->time = s->time;
+  mj_forward(m, d);
 }
 
 namespace {
@@ -135,8 +158,126 @@ Eigen::Matrix3d FlexPad::TangentStiffness(const Eigen::Vector3d& p, double eps) 
   return k;
 }
 
+FlexLinearization FlexPad::Linearize(const Eigen::Vector3d& p, double eps) {
+  if (!p.allFinite()) throw std::invalid_argument("FlexPad::Linearize: non-finite probe position");
+  if (!(std::isfinite(eps) && eps > 0)) throw std::invalid_argument("FlexPad::Linearize: eps must be > 0");
+  const double c0 = ThreadCpuSeconds();
+  const mjModel* m = model_.get();
+  mjData* s = scratch_.get();
+  const int nx = 2 * m->nv + m->na;
+  // mjd_transitionFD and MuJoCo's matrices are row-major: A is nx x nx,
+  // C nsensordata x nx, so Eigen's RowMajor maps them as they are.
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajor a(nx, nx), c(m->nsensordata, nx);
+  mj_copyData(s, m, data_.get());
+  for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = p[k];
+  mjd_transitionFD(m, s, eps, 0, a.data(), nullptr, c.data(), nullptr);
+  twin::CheckState(m, s);  // a warning in any of its steps is in s->warning
+  // B and D: the mocap position by forward differences, in the convention
+  // of mjd_transitionFD (next state in the tangent space, sensors of the step).
+  auto step_to = [&](const Eigen::Vector3d& q, Eigen::VectorXd* x, Eigen::Vector3d* y) {
+    mj_copyData(s, m, data_.get());
+    for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = q[k];
+    twin::StepChecked(m, s);
+    x->resize(nx);
+    mj_differentiatePos(m, x->data(), 1.0, data_->qpos, s->qpos);  // qpos - qpos*, in the tangent space
+    for (int i = 0; i < m->nv; ++i) (*x)(m->nv + i) = s->qvel[i];
+    for (int i = 0; i < m->na; ++i) (*x)(2 * m->nv + i) = s->act[i];
+    for (int k = 0; k < 3; ++k) (*y)[k] = -s->sensordata[sensor_adr_ + k];  // the sensor: force on the pad
+  };
+  Eigen::VectorXd x0, x1;
+  Eigen::Vector3d y0, y1;
+  step_to(p, &x0, &y0);
+  Eigen::MatrixXd b(nx, 3), d(3, 3);
+  for (int j = 0; j < 3; ++j) {
+    Eigen::Vector3d q = p;
+    q[j] += eps;
+    step_to(q, &x1, &y1);
+    b.col(j) = (x1 - x0) / eps;
+    d.col(j) = (y1 - y0) / eps;
+  }
+  FlexLinearization lin;
+  lin.system = control::StateSpace(a, b, -c.middleRows(sensor_adr_, 3), d, m->opt.timestep);
+  lin.force = y0;
+  for (int i = 0; i < s->ncon; ++i) {
+    const mjContact& con = s->contact[i];
+    if ((con.geom[0] == geom_ || con.geom[1] == geom_) && (con.flex[0] == flex_ || con.flex[1] == flex_)) ++lin.contacts;
+  }
+  lin.cpu_s = ThreadCpuSeconds() - c0;
+  return lin;
+}
+
+FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, double rel_tol) {
+  if (order < 0) throw std::invalid_argument("order: must be >= 0");
+  if (!(std::isfinite(rel_tol) && rel_tol > 0 && rel_tol < 1)) throw std::invalid_argument("rel_tol: must be in (0, 1)");
+  const double c0 = ThreadCpuSeconds();
+  const control::StateSpace& g = lin.system;
+  FlexReduction r;
+  r.full_order = g.states();
+  const control::FrequencyResponse fr(g);
+  auto sigma = [](const Eigen::MatrixXcd& m) { return m.jacobiSvd().singularValues()(0); };
+  r.gain = std::max(sigma(fr.At(1.0)), sigma(fr.At(-1.0)));
+  if (!(r.gain > 0) || g.C.isZero(0) || g.B.isZero(0)) {  // no contact: nothing to reduce
+    r.reduced = control::StateSpace::Gain(g.D, g.sample_time);
+    r.hsv = Eigen::VectorXd::Zero(g.states());
+    r.cpu_s = ThreadCpuSeconds() - c0;
+    return r;
+  }
+  // Along a loading path the pad's step has modes just outside the unit
+  // circle (|z| up to 1.005 measured: sliding friction and a contact set
+  // that grows), which balanced truncation cannot take. G(z) = G~(z / rho)
+  // with A~ = A / rho, B~ = B / rho is stable for rho > |z|max; it is
+  // reduced, then scaled back (A_r = rho A~_r, B_r = rho B~_r): the bound
+  // then holds on the circle |z| = rho. The correction restarts at each
+  // update, so a slow growth over one update interval stays bounded.
+  double radius = 0;
+  for (const auto& z : control::Poles(g)) radius = std::max(radius, std::abs(z));
+  if (!std::isfinite(radius) || radius > 1.1) {
+    throw std::invalid_argument(fmt::format("ReduceFlexLinearization: the linearised pad has a pole at |z| = {:.4g}", radius));
+  }
+  r.shift = radius < 0.9999 ? 1.0 : 1.0001 * radius / 0.9999;
+  control::StateSpace shifted(g.A / r.shift, g.B / r.shift, g.C, g.D, g.sample_time);
+  if (r.shift > 1) r.gain = std::max(sigma(control::FrequencyResponse(shifted).At(1.0)), r.gain);
+  const control::BalancedTruncationResult bt = control::BalancedTruncation(
+      control::BilinearToContinuous(shifted), [&](const Eigen::VectorXd& hsv) {
+        if (order > 0) return order;
+        double tail = 0;
+        int k = static_cast<int>(hsv.size());
+        while (k > 0 && 2 * (tail + hsv(k - 1)) <= rel_tol * r.gain) tail += hsv(--k);
+        return k;
+      });
+  r.hsv = bt.hankel_singular_values;
+  r.error_bound = bt.error_bound;
+  if (bt.reduced.states() > 0) {
+    control::StateSpace d = control::BilinearToDiscrete(bt.reduced, g.sample_time);
+    r.reduced = control::StateSpace(r.shift * d.A, r.shift * d.B, d.C, d.D, g.sample_time);
+  } else {
+    r.reduced = control::StateSpace::Gain(bt.reduced.D, g.sample_time);
+  }
+  r.cpu_s = ThreadCpuSeconds() - c0;
+  return r;
+}
+
+void ValidateFlexReducedOptions(const FlexReducedOptions& o) {
+  if (o.order < 0) throw std::invalid_argument("order: must be >= 0 (0: chosen by rel_tol)");
+  if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) throw std::invalid_argument("rel_tol: must be in (0, 1)");
+  if (o.relinearize_every < 0) throw std::invalid_argument("relinearize_every: must be >= 0 (0: once)");
+}
+
+void CheckFlexReducedCliOptions(const FlexReducedOptions& o) {
+  if (o.order < 0 || o.order > 10000) {
+    throw std::invalid_argument(fmt::format("--order: must be in [0, 10000], 0: by --rel-tol (got {})", o.order));
+  }
+  if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) {
+    throw std::invalid_argument(fmt::format("--rel-tol: must be in (0, 1) (got {})", o.rel_tol));
+  }
+  if (o.relinearize_every < 0) {
+    throw std::invalid_argument(fmt::format("--relinearize-every: must be >= 0, 0: once (got {})", o.relinearize_every));
+  }
+}
+
 FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                                       MultirateParadigm paradigm)
+                                       MultirateParadigm paradigm, const FlexReducedOptions& reduced)
     : slow_(pad, [&] {
         if (!(std::isfinite(haptic_rate_hz) && haptic_rate_hz > 0)) throw std::invalid_argument("haptic_rate_hz: must be > 0");
         if (!(std::isfinite(model_rate_hz) && model_rate_hz > 0 && model_rate_hz <= haptic_rate_hz)) {
@@ -144,9 +285,12 @@ FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_
         }
         return std::llround(haptic_rate_hz / model_rate_hz) / haptic_rate_hz;
       }()),
+      reduced_options_(reduced),
       paradigm_(paradigm) {
+  ValidateFlexReducedOptions(reduced);
   if (paradigm == MultirateParadigm::kReduced) {
-    throw std::invalid_argument("paradigm: reduced is not available on the flex pad (zoh, lpf or local)");
+    fast_ = std::make_unique<FlexPad>(pad, 1.0 / haptic_rate_hz);
+    reduced_ = control::StateSpace::Gain(Eigen::Matrix3d::Zero(), 1.0 / haptic_rate_hz);
   }
   per_update_ = std::max(1, static_cast<int>(std::llround(haptic_rate_hz / model_rate_hz)));
   for (int k = 0; k < 3; ++k) lpf_.emplace_back(model_rate_hz, haptic_rate_hz);
@@ -156,6 +300,15 @@ Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
   if (n_ % per_update_ == 0) {  // full model update
     const double t0 = ThreadCpuSeconds();
     if (paradigm_ == MultirateParadigm::kLocal) k_ = slow_.TangentStiffness(p);
+    if (paradigm_ == MultirateParadigm::kReduced) {
+      // Linearised once the slow pad carries a force (out of contact there
+      // is nothing to reduce and the correction is zero), then when due.
+      const bool first_in_contact = !linearized_in_contact_ && f_model_.z() > 0;
+      const bool due = reduced_options_.relinearize_every > 0 && since_linearization_ >= reduced_options_.relinearize_every;
+      if (first_in_contact || (linearized_in_contact_ && due)) Relinearize(p);
+      ++since_linearization_;
+      z_ = Eigen::VectorXd::Zero(reduced_.states());  // the correction restarts from the update
+    }
     f_model_ = slow_.Step(p);
     p_update_ = p;
     ++updates_;
@@ -166,6 +319,13 @@ Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
     case MultirateParadigm::kZoh: return f_model_;
     case MultirateParadigm::kLpf: return Eigen::Vector3d(lpf_[0].Step(f_model_.x()), lpf_[1].Step(f_model_.y()),
                                                          lpf_[2].Step(f_model_.z()));
+    case MultirateParadigm::kReduced: {
+      const Eigen::Vector3d du = p - p_update_;
+      Eigen::Vector3d f = f_model_ + reduced_.C * z_ + reduced_.D * du;
+      z_ = reduced_.A * z_ + reduced_.B * du;
+      if (f.z() < 0) f.setZero();
+      return f;
+    }
     default: {
       Eigen::Vector3d f = f_model_ + k_ * (p - p_update_);
       if (f.z() < 0) f.setZero();  // the tissue only pushes (thesis 6.5)
@@ -174,9 +334,26 @@ Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
   }
 }
 
+void FlexMultirateModel::Relinearize(const Eigen::Vector3d& p) {
+  const double c0 = ThreadCpuSeconds();
+  fast_->CopyStateFrom(slow_);
+  const FlexLinearization lin = fast_->Linearize(p);
+  since_linearization_ = 0;
+  // The slow pad loses the contact for a step now and then (docs/haptics.md):
+  // a linearisation without contact keeps the last one that had it.
+  if (lin.contacts > 0 || !linearized_in_contact_) {
+    last_ = ReduceFlexLinearization(lin, reduced_options_.order, reduced_options_.rel_tol);
+    reduced_ = last_.reduced;
+    linearized_in_contact_ = lin.contacts > 0;
+  }
+  ++linearizations_;
+  linearize_s_ += ThreadCpuSeconds() - c0;
+}
+
 std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const MultirateOptions& o,
                                            const std::vector<MultirateParadigm>& paradigms,
-                                           const std::function<void(int, int)>& progress) {
+                                           const std::function<void(int, int)>& progress,
+                                           const FlexReducedOptions& reduced) {
   MultirateOptions check = o;
   check.paradigm = MultirateParadigm::kZoh;
   ValidateMultirateOptions(check);
@@ -195,7 +372,7 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
   };
   FlexPad ref(pad, dt);
   std::vector<FlexMultirateModel> models;
-  for (MultirateParadigm p : paradigms) models.emplace_back(pad, o.haptic_rate_hz, o.model_rate_hz, p);
+  for (MultirateParadigm p : paradigms) models.emplace_back(pad, o.haptic_rate_hz, o.model_rate_hz, p, reduced);
   std::vector<MultirateRun> runs(paradigms.size());
   double t_ref = 0;
   std::vector<double> t_hap(paradigms.size(), 0.0);
@@ -236,7 +413,11 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
     run.snr_tangential_db = SnrDb(rt, mt[k]);
     run.lag_tangential_ms = 1e3 * dt * LagSamples(rt, mt[k], max_lag);
     run.full_updates = models[k].updates();
-    run.local_states = paradigms[k] == MultirateParadigm::kLocal ? 3 : 0;
+    run.local_states = paradigms[k] == MultirateParadigm::kLocal     ? 3
+                       : paradigms[k] == MultirateParadigm::kReduced ? models[k].reduced_order()
+                                                                     : 0;
+    run.linearizations = models[k].linearizations();
+    run.linearize_s = models[k].linearize_cpu_s() / std::max(1, run.linearizations);
     run.full_update_s = models[k].update_cpu_s() / std::max(1, run.full_updates);
     run.haptic_step_s = (t_hap[k] - models[k].update_cpu_s()) / steps;
     run.reference_step_s = t_ref / std::max(1, steps - 1);

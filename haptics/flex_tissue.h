@@ -13,21 +13,25 @@
 // (zoh), low-pass filtered (lpf), or corrected by the local tangent (local):
 // f = f_k + K_k (p - p_k), K_k = dF/dp of the slow model's step at its
 // current state by MuJoCo finite differences (three extra steps from a copy
-// of mjData, mj_copyData). Why not mjd_transitionFD: it differentiates with
-// respect to ctrl, qpos, qvel and act, not a mocap pose, and its state
-// columns cost 2 nv + na steps per update (0.9 s for the 294-dof pad); a
-// probe on actuated slide joints (so that B = dx'/du is the tangent) adds a
-// stiff coupling mode that steps of 10-100 ms do not resolve.
+// of mjData, mj_copyData), or a balanced truncation of the pad's 1 kHz
+// dynamics (reduced): the pad linearised at the slow model's state with
+// mjd_transitionFD (FlexPad::Linearize), reduced through the bilinear
+// transform (ReduceFlexLinearization) and run at the haptic rate on the
+// displacement since the update. The linearisation costs 2 nv + 3 steps of
+// the 1 kHz pad (0.3-0.8 s for the 294-dof pad), so it is rebuilt every few
+// updates (FlexReducedOptions), not at each.
 #ifndef RTW_HAPTICS_FLEX_TISSUE_H_
 #define RTW_HAPTICS_FLEX_TISSUE_H_
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Dense>
 #include <mujoco/mujoco.h>
 
+#include "control/state_space.h"
 #include "haptics/multirate.h"
 #include "haptics/paradigms.h"
 #include "twin/model.h"
@@ -58,6 +62,45 @@ void ValidateFlexPadOptions(const FlexPadOptions& o);  // throws "field: ..."
 // zero penetration, which chattered on unloading).
 std::string FlexPadXml(const FlexPadOptions& o, double timestep_s);
 
+// The pad's one-step map linearised at an operating point (state x*, probe
+// at p*), a discrete system at the pad's timestep h:
+//   x[k+1] = A x[k] + B u[k],  y[k] = C x[k] + D u[k],
+// x = the deviation of the pad's vertex dofs and velocities (2 nv, MuJoCo's
+// tangent-space convention, as mjd_transitionFD), u = the probe's
+// displacement from p* (m, world), y = the change of the tissue's force on
+// the probe (N, world) in the step (the force of Step). A and C by
+// mjd_transitionFD (the force read by the pad's contact sensor); B and D by
+// forward differences of the mocap position, which mjd_transitionFD does not
+// differentiate. Only the contacts active at the operating point are in it.
+struct FlexLinearization {
+  control::StateSpace system;
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  // y at the operating point (N)
+  int contacts = 0;                                  // probe-pad contacts there
+  double cpu_s = 0;                                  // thread CPU time
+};
+
+// Balanced truncation of a FlexLinearization: the bilinear image
+// (control::BilinearToContinuous) is truncated and transformed back, which is
+// the discrete balanced truncation with the same HSVs and bound. order > 0:
+// that order (clamped to the non-zero HSVs); 0: the smallest order whose
+// bound 2 sum(tail) <= rel_tol * max(|G(1)|, |G(-1)|) (the static and the
+// Nyquist gain, lower bounds of the H-inf norm, so the test is conservative).
+// A model without contact (C = D = 0) reduces to order 0. A linearisation
+// with poles on or outside the unit circle (loading with friction: |z| up to
+// 1.005) is reduced as G(rho z) with rho just above its spectral radius, and
+// the bound then holds on |z| = rho. Throws std::invalid_argument for a pole
+// beyond |z| = 1.1.
+struct FlexReduction {
+  control::StateSpace reduced;  // discrete at the linearisation's timestep
+  Eigen::VectorXd hsv;          // all 2 nv, descending
+  double error_bound = 0;       // 2 sum of the discarded HSVs (N/m)
+  double gain = 0;              // max(|G(1)|, |G(-1)|) (N/m)
+  double shift = 1;             // rho: 1, or just above the spectral radius
+  int full_order = 0;
+  double cpu_s = 0;
+};
+FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, double rel_tol);
+
 // One compiled pad with its data (RAII). Stepping goes through
 // twin::StepChecked (a MuJoCo warning throws twin::SimulationError).
 class FlexPad {
@@ -71,6 +114,13 @@ class FlexPad {
   // dF/dp (N/m) of one Step to p from the current state, by forward
   // differences of step eps (m) on a scratch copy; the state is unchanged.
   Eigen::Matrix3d TangentStiffness(const Eigen::Vector3d& p, double eps = 1e-4);
+  // The linearisation of one Step to p from the current state (above), on a
+  // scratch copy; the state is unchanged.
+  FlexLinearization Linearize(const Eigen::Vector3d& p, double eps = 1e-6);
+  // Copies the state (positions, velocities, warm start, probe, time) of a
+  // pad of the same options, e.g. a pad with another timestep. Throws
+  // std::invalid_argument when the pads differ in size.
+  void CopyStateFrom(const FlexPad& other);
   int vertices() const { return model_->nflexvert; }
   int dofs() const { return model_->nv; }
   double timestep() const { return model_->opt.timestep; }
@@ -80,26 +130,55 @@ class FlexPad {
  private:
   twin::ModelPtr model_;
   twin::DataPtr data_, scratch_;
-  int geom_ = -1, flex_ = -1, mocap_ = -1;
+  int geom_ = -1, flex_ = -1, mocap_ = -1, sensor_adr_ = -1;
 };
+
+// The reduced paradigm's settings: the 1 kHz pad is linearised at the first
+// update with the probe in contact and again every relinearize_every updates
+// (0: never again), then reduced to `order` (0: by rel_tol).
+struct FlexReducedOptions {
+  int order = 0;
+  double rel_tol = 1e-3;
+  int relinearize_every = 5;
+};
+void ValidateFlexReducedOptions(const FlexReducedOptions& o);  // throws "field: ..."
+// The same with the CLI's names ("--order: ...", "--rel-tol: ...",
+// "--relinearize-every: ...").
+void CheckFlexReducedCliOptions(const FlexReducedOptions& o);
 
 // The force model a teleoperation controller queries at the haptic rate:
 // Step(p) once per haptic period with the instrument's position returns the
 // force to display. Inside, the slow pad steps every haptic_rate/model_rate
-// calls and the paradigm fills the periods between (zoh, lpf, local; reduced
-// throws std::invalid_argument: no reduced model of the flex pad).
+// calls and the paradigm fills the periods between (zoh, lpf, local,
+// reduced: FlexReducedOptions).
 class FlexMultirateModel {
  public:
   FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                     MultirateParadigm paradigm);
+                     MultirateParadigm paradigm, const FlexReducedOptions& reduced = {});
   Eigen::Vector3d Step(const Eigen::Vector3d& p);
   int updates() const { return updates_; }
   const Eigen::Vector3d& model_force() const { return f_model_; }
   const FlexPad& pad() const { return slow_; }
   double update_cpu_s() const { return update_s_; }  // thread CPU time in the updates, total
+  // reduced: linearisations so far, their CPU time with the reductions
+  // (total, also in update_cpu_s), and the last one's orders and bound.
+  int linearizations() const { return linearizations_; }
+  double linearize_cpu_s() const { return linearize_s_; }
+  int reduced_order() const { return reduced_.states(); }
+  const FlexReduction* last_reduction() const { return last_.full_order > 0 ? &last_ : nullptr; }
 
  private:
+  void Relinearize(const Eigen::Vector3d& p);
+
   FlexPad slow_;
+  std::unique_ptr<FlexPad> fast_;  // reduced: the pad at the haptic rate, linearised
+  FlexReducedOptions reduced_options_;
+  control::StateSpace reduced_;
+  FlexReduction last_;
+  Eigen::VectorXd z_;
+  bool linearized_in_contact_ = false;
+  int linearizations_ = 0, since_linearization_ = 0;
+  double linearize_s_ = 0;
   MultirateParadigm paradigm_;
   int per_update_ = 1, n_ = 0, updates_ = 0;
   Eigen::Vector3d f_model_ = Eigen::Vector3d::Zero(), p_update_ = Eigen::Vector3d::Zero();
@@ -115,7 +194,8 @@ class FlexMultirateModel {
 // (tangential x, normal z). progress(done, total) as RunMultirate.
 std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const MultirateOptions& o,
                                            const std::vector<MultirateParadigm>& paradigms,
-                                           const std::function<void(int, int)>& progress = {});
+                                           const std::function<void(int, int)>& progress = {},
+                                           const FlexReducedOptions& reduced = {});
 
 // Thread CPU time (s), for loops timed on a shared machine.
 double ThreadCpuSeconds();

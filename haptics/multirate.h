@@ -68,6 +68,8 @@ struct MultirateRun {
   double snr_normal_db = 0, lag_normal_ms = 0, snr_tangential_db = 0, lag_tangential_ms = 0;
   int full_updates = 0;
   int local_states = 0;  // order of the intersample model (0 for zoh/lpf)
+  int linearizations = 0;   // flex reduced: linearisations of the 1 kHz pad
+  double linearize_s = 0;   // their mean CPU time with the reduction (also in full_update_s)
   double full_update_s = 0, haptic_step_s = 0, reference_step_s = 0;  // mean wall times
 };
 

@@ -21,9 +21,9 @@ FlexPadEnvironment::FlexPadEnvironment(const FlexPadOptions& pad, double haptic_
 }
 
 FlexPadEnvironment::FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                                       MultirateParadigm paradigm)
+                                       MultirateParadigm paradigm, const FlexReducedOptions& reduced)
     : radius_(pad.probe_radius_m) {
-  multirate_.emplace(pad, haptic_rate_hz, model_rate_hz, paradigm);
+  multirate_.emplace(pad, haptic_rate_hz, model_rate_hz, paradigm, reduced);
 }
 
 Eigen::Vector3d FlexPadEnvironment::Step(double /*t*/, const Eigen::Vector3d& p_ToTip_T) {
@@ -40,7 +40,7 @@ int FlexPadEnvironment::pad_steps() const { return full_ ? steps_ : multirate_->
 namespace {
 
 std::vector<std::string> ParadigmNames(const std::string& p) {
-  return p == "all" ? std::vector<std::string>{"zoh", "lpf", "local"} : std::vector<std::string>{p};
+  return p == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"} : std::vector<std::string>{p};
 }
 
 // The longest lag searched (s): below half the operator's 2 Hz palpation
@@ -112,13 +112,11 @@ TeleopAgreement CompareWithReference(const teleop::VirtualTissueTrialResult& ref
 
 void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o) {
   teleop::ParseControllerOption(o.controller, "--teleop");
-  if (o.paradigm == "reduced") {
-    throw std::invalid_argument("--paradigm: reduced is not available with --teleop (the flex pad has no reduced model: "
-                                "zoh, lpf, local, all)");
+  if (o.paradigm != "zoh" && o.paradigm != "lpf" && o.paradigm != "local" && o.paradigm != "reduced" &&
+      o.paradigm != "all") {
+    throw std::invalid_argument(fmt::format("--paradigm: '{}' is not one of zoh, lpf, local, reduced, all", o.paradigm));
   }
-  if (o.paradigm != "zoh" && o.paradigm != "lpf" && o.paradigm != "local" && o.paradigm != "all") {
-    throw std::invalid_argument(fmt::format("--paradigm: '{}' is not one of zoh, lpf, local, all", o.paradigm));
-  }
+  CheckFlexReducedCliOptions(o.reduced);
   if (!std::isfinite(o.model_rate_hz) || o.model_rate_hz < 1.0 || o.model_rate_hz > 1000.0) {
     throw std::invalid_argument(
         fmt::format("--model-rate: must be in [1, 1000] Hz, the haptic rate at most (got {})", o.model_rate_hz));
@@ -210,11 +208,11 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
   json table = json::object();
   for (const auto& name : paradigms) {
     const MultirateParadigm p = ParseMultirateParadigm(name);
-    FlexPadEnvironment env(o.pad, haptic_rate, o.model_rate_hz, p);
+    FlexPadEnvironment env(o.pad, haptic_rate, o.model_rate_hz, p, o.reduced);
     run.runs.push_back(run_on(name, &env));
     pad_steps.push_back(env.pad_steps());
     const teleop::VirtualTissueTrialResult& r = run.runs.back();
-    FlexPadEnvironment open(o.pad, haptic_rate, o.model_rate_hz, p);
+    FlexPadEnvironment open(o.pad, haptic_rate, o.model_rate_hz, p, o.reduced);
     const TeleopAgreement a = CompareWithReference(reference, r, t0, t1, dt, &open);
     const double tip_rms_mm = a.tip_rms_mm;
     table[name] = {{"felt_snr_db", Num(a.felt_snr_db)},

@@ -36,10 +36,9 @@ class FlexPadEnvironment : public teleop::ForceEnvironment {
  public:
   // The full pad stepped by MuJoCo once per call (1/haptic_rate_hz steps).
   FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz);
-  // FlexMultirateModel: the pad at model_rate_hz, `paradigm` in between
-  // (zoh, lpf, local; reduced throws std::invalid_argument).
+  // FlexMultirateModel: the pad at model_rate_hz, `paradigm` in between.
   FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                     MultirateParadigm paradigm);
+                     MultirateParadigm paradigm, const FlexReducedOptions& reduced = {});
   Eigen::Vector3d Step(double t, const Eigen::Vector3d& p_ToTip_T) override;
   // Full pad steps taken (the reference: one per call; multirate: updates).
   int pad_steps() const;
@@ -56,8 +55,9 @@ struct TeleopMultirateOptions {
   std::string controller = "pff";        // perr | kff | pff | probe
   teleop::PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
   double model_rate_hz = 20.0;
-  std::string paradigm = "all";          // zoh | lpf | local | all
+  std::string paradigm = "all";          // zoh | lpf | local | reduced | all
   FlexPadOptions pad;
+  FlexReducedOptions reduced;            // the reduced paradigm's linearisation and order
   double stroke_half_length_m = 0.004;   // the operator strokes +- this along x over the pad centre
   double surface_below_home_m = 0.015;   // the pad's surface below the probe tip at home
   std::string arm_xml;                   // the probe arm, mjcf/rtw/rtw_arm_probe.xml

@@ -13,6 +13,7 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
@@ -217,7 +218,8 @@ nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poi
 }
 
 nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, double model_rate,
-                     int layers, const std::string& local_kind, int order, double duration,
+                     int layers, const std::string& local_kind, std::optional<int> order,
+                     double rel_tol, int relinearize_every, double duration,
                      double depth, double amplitude, double frequency, double tangential, int cells,
                      int vertices_per_cell, std::tuple<int, int> mesh, double young,
                      double poisson, const std::string& plane, double width, double thickness,
@@ -229,7 +231,10 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   a.paradigm = paradigm;
   a.local_kind = local_kind;
   a.layers = layers;
-  a.order = order;
+  a.order = order.value_or(a.order);
+  a.flex_reduced.order = order.value_or(0);
+  a.flex_reduced.rel_tol = rel_tol;
+  a.flex_reduced.relinearize_every = relinearize_every;
   a.o.model_rate_hz = model_rate;
   a.o.duration_s = duration;
   a.o.depth_m = depth;
@@ -321,7 +326,8 @@ void BindHaptics(nb::module_& m) {
   m.def("haptics_multirate", &MultiratePy, nb::arg("tissue") = "lem",
         nb::arg("paradigm") = mc.paradigm, nb::arg("model_rate") = mo.model_rate_hz,
         nb::arg("layers") = mc.layers, nb::arg("local_kind") = mc.local_kind,
-        nb::arg("order") = mc.order, nb::arg("duration") = mo.duration_s,
+        nb::arg("order") = nb::none(), nb::arg("rel_tol") = mc.flex_reduced.rel_tol,
+        nb::arg("relinearize_every") = mc.flex_reduced.relinearize_every, nb::arg("duration") = mo.duration_s,
         nb::arg("depth") = mo.depth_m, nb::arg("amplitude") = mo.amplitude_m,
         nb::arg("frequency") = mo.frequency_hz, nb::arg("tangential") = mo.tangential_m,
         nb::arg("cells") = mc.pad.cells, nb::arg("vertices_per_cell") = mc.pad.vertices_per_cell,
@@ -332,11 +338,13 @@ void BindHaptics(nb::module_& m) {
         nb::arg("out") = nb::none(),
         "The multirate haptic loop of thesis 6.5 (`rtwin haptics multirate`): a 1 kHz haptic "
         "loop over a full model updated at model_rate (Hz), with the intersample paradigm "
-        "`paradigm` (zoh, lpf, local, reduced or all; reduced: a balanced model of `order`; "
-        "local: `layers` and local_kind 'fixed' or 'scaled'), against the full model stepped at "
-        "1 kHz. tissue 'lem': the nonlinear lumped element slab (slab arguments as "
-        "haptics_reduce); 'flex': the twin's MuJoCo flex pad (cells, vertices_per_cell; no "
-        "'reduced'). Stimulus: indentation (depth + amplitude sin 2 pi frequency t) m, "
+        "`paradigm` (zoh, lpf, local, reduced or all; reduced: a balanced model of `order`, "
+        "default 20 on 'lem'; local: `layers` and local_kind 'fixed' or 'scaled'), against the "
+        "full model stepped at 1 kHz. tissue 'lem': the nonlinear lumped element slab (slab "
+        "arguments as haptics_reduce); 'flex': the twin's MuJoCo flex pad (cells, "
+        "vertices_per_cell; reduced: the 1 kHz pad linearised by mjd_transitionFD every "
+        "relinearize_every updates, 0: once, and reduced to `order` or, by default, the "
+        "smallest order within rel_tol). Stimulus: indentation (depth + amplitude sin 2 pi frequency t) m, "
         "tangential sin(2 pi 0.7 frequency t) m, for duration s. Returns the dict of the CLI's "
         "report.json: per paradigm snr_db, lag_ms (normal force), snr_tangential_db, "
         "lag_tangential_ms, intersample_states, full_updates and mean_* step times (s; timings). "

@@ -124,13 +124,26 @@ TEST(HapticsCli, LocalAndMultirateSmallSlab) {
   const json k = ReadJson(f + "/report.json");
   EXPECT_EQ(k["tissue"], "flex");
   EXPECT_EQ(k["pad"]["vertices"].get<int>(), 9 * 9 * 3);
-  for (const char* p : {"zoh", "lpf", "local"}) ASSERT_TRUE(k["paradigms"].contains(p)) << p;
+  for (const char* p : {"zoh", "lpf", "local", "reduced"}) ASSERT_TRUE(k["paradigms"].contains(p)) << p;
   EXPECT_EQ(k["paradigms"]["zoh"]["full_updates"].get<int>(), 10);
+  EXPECT_FALSE(k["paradigms"]["zoh"].contains("linearizations"));
+  EXPECT_EQ(k["reduced_model"]["relinearize_every"].get<int>(), 5);
+  // reduced alone, a fixed order, linearised once.
   const std::string g = Dir("multirate_flex_reduced");
-  r = RunRtwin("haptics multirate --tissue flex --paradigm reduced --out " + g);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("reduced is not available"), std::string::npos) << r.err;
-  EXPECT_FALSE(std::filesystem::exists(g + "/report.json"));
+  r = RunRtwin("haptics multirate --tissue flex --cells 4 --paradigm reduced --order 6 --relinearize-every 0 "
+               "--model-rate 20 --duration 0.5 --no-plots --out " + g);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json red = ReadJson(g + "/report.json")["paradigms"]["reduced"];
+  EXPECT_EQ(red["linearizations"].get<int>(), 1);
+  EXPECT_EQ(red["intersample_states"].get<int>(), 6);
+  EXPECT_GT(red["mean_linearize_cpu_s"].get<double>(), 0);
+  const std::string bad = Dir("multirate_flex_bad");
+  for (const char* args : {"--tissue flex --relinearize-every -1", "--tissue flex --rel-tol 0", "--rel-tol 0.01"}) {
+    r = RunRtwin(std::string("haptics multirate ") + args + " --out " + bad);
+    EXPECT_EQ(r.status, 2) << args;
+    EXPECT_FALSE(std::filesystem::exists(bad + "/report.json")) << args;
+  }
+  EXPECT_NE(r.err.find("--rel-tol: only with --tissue flex or --teleop"), std::string::npos) << r.err;
 }
 
 // --teleop: the bilateral loop on the pad. A 1 s trial of the hand-held
@@ -175,10 +188,10 @@ TEST(HapticsCli, TeleopOptionErrorsExitTwoAndWriteNothing) {
   const std::string d = Dir("teleop_bad");
   const std::pair<const char*, const char*> cases[] = {
       {"--teleop pid", "--teleop: unknown controller 'pid'"},
-      {"--teleop pff --paradigm reduced", "--paradigm: reduced is not available with --teleop"},
+      {"--teleop pff --paradigm fast", "--paradigm: fast not in"},
       {"--teleop pff --tissue lem", "--teleop: runs on the flex pad"},
       {"--teleop pff --depth 0.002", "--depth: not used with --teleop"},
-      {"--teleop pff --order 4", "--order: not used with --teleop"},
+      {"--teleop pff --layers 4", "--layers: not used with --teleop"},
       {"--teleop pff --model-rate 0.5", "--model-rate: must be in [1, 1000]"},
       {"--teleop pff --model-rate 2000", "--model-rate: must be in [1, 1000]"},
       {"--teleop kff --stroke 0.01", "--stroke:"},

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "control/state_space.h"
 #include "twin/indentation.h"
 #include "twin/model.h"
 
@@ -117,13 +119,156 @@ TEST(FlexTissue, MultirateOnThePad) {
     EXPECT_TRUE(std::isfinite(r->lag_normal_ms));
   }
   EXPECT_LT(zoh.full_updates * zoh.full_update_s, 0.5 * 800 * zoh.reference_step_s);
-  EXPECT_THROW(FlexMultirateModel(pad, 1000, 20, MultirateParadigm::kReduced), std::invalid_argument);
+  FlexReducedOptions bad_reduced;
+  bad_reduced.rel_tol = 0;
+  EXPECT_THROW(FlexMultirateModel(pad, 1000, 20, MultirateParadigm::kReduced, bad_reduced), std::invalid_argument);
   FlexPadOptions bad = pad;
   bad.poisson = 0.5;
   EXPECT_THROW(FlexPad(bad, 1e-3), std::invalid_argument);
   MultirateOptions deep = o;
   deep.depth_m = 9e-3;
   EXPECT_THROW(RunFlexMultirate(pad, deep, {MultirateParadigm::kZoh}), std::invalid_argument);
+}
+
+// The small pad pressed 2 mm into it at 1 kHz and held.
+FlexPad PressedPad(const FlexPadOptions& o, double depth, Eigen::Vector3d* p) {
+  FlexPad pad(o, 1e-3);
+  for (int n = 1; n <= 500; ++n) {
+    *p = Eigen::Vector3d(0, 0, o.probe_radius_m - depth * std::min(1.0, n / 300.0));
+    pad.Step(*p);
+  }
+  return pad;
+}
+
+TEST(FlexTissue, LinearizationPredictsThePad) {
+  // The linearised one-step map (mjd_transitionFD for the state, mocap
+  // differences for the probe) run on a small probe motion against the pad
+  // itself: the force deviation over 100 steps.
+  FlexPadOptions o;
+  o.cells = 4;
+  Eigen::Vector3d p;
+  FlexPad pad = PressedPad(o, 2e-3, &p);
+  const FlexLinearization lin = pad.Linearize(p);
+  const control::StateSpace& g = lin.system;
+  EXPECT_EQ(g.states(), 2 * pad.dofs());
+  EXPECT_EQ(g.inputs(), 3);
+  EXPECT_EQ(g.outputs(), 3);
+  EXPECT_DOUBLE_EQ(g.sample_time, 1e-3);
+  EXPECT_GT(lin.contacts, 0);
+  EXPECT_TRUE(control::IsStable(g));
+  // The operating force is the pad's own (Linearize leaves the state alone).
+  const Eigen::Vector3d f0 = lin.force;
+  EXPECT_GT(f0.z(), 0.3);
+  // D: the direct contact stiffness; pushing in raises the normal force.
+  EXPECT_LT(g.D(2, 2), 0);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(g.states());
+  double err = 0, scale = 0;
+  for (int n = 0; n < 100; ++n) {
+    const double s = std::sin(2 * std::numbers::pi * n / 100.0);
+    const Eigen::Vector3d du(3e-5 * s, 0, -5e-5 * s);  // 0.05 mm deeper and back, 0.03 mm sideways
+    const Eigen::Vector3d y_lin = g.C * x + g.D * du;
+    x = g.A * x + g.B * du;
+    const Eigen::Vector3d y = pad.Step(p + du) - f0;
+    err = std::max(err, (y - y_lin).norm());
+    scale = std::max(scale, y.norm());
+  }
+  // 13 % measured: the contact's impedance bends within 0.01 mm (a 0.01 mm
+  // step gives 16 % less force than D says), and friction adds some (2 %
+  // without it); the linearisation is exact to first order only.
+  std::printf("linearisation: max |dF| %.4f N, max error %.5f N\n", scale, err);
+  EXPECT_GT(scale, 0.05);
+  EXPECT_LT(err, 0.2 * scale);
+}
+
+TEST(FlexTissue, ReductionOfTheLinearisedPad) {
+  FlexPadOptions o;
+  o.cells = 4;
+  Eigen::Vector3d p;
+  FlexPad pad = PressedPad(o, 2e-3, &p);
+  const FlexLinearization lin = pad.Linearize(p);
+  const FlexReduction r = ReduceFlexLinearization(lin, 0, 1e-3);
+  std::printf("reduction: full %d, reduced %d, bound %.3g N/m of %.4g N/m\n", r.full_order, r.reduced.states(),
+              r.error_bound, r.gain);
+  EXPECT_EQ(r.full_order, lin.system.states());
+  EXPECT_GT(r.reduced.states(), 0);
+  EXPECT_LT(r.reduced.states(), r.full_order / 3);
+  EXPECT_LE(r.error_bound, 1e-3 * r.gain);
+  EXPECT_TRUE(r.reduced.discrete());
+  EXPECT_TRUE(control::IsStable(r.reduced));
+  // The bound holds on the unit circle, and the reduced model keeps the
+  // static stiffness.
+  const control::FrequencyResponse full(lin.system), red(r.reduced);
+  for (double theta : {0.0, 0.01, 0.1, 0.5, 1.5, 3.14159}) {
+    const double e = (full.At(std::polar(1.0, theta)) - red.At(std::polar(1.0, theta))).jacobiSvd().singularValues()(0);
+    EXPECT_LE(e, r.error_bound * (1 + 1e-6) + 1e-9) << theta;
+  }
+  // A lower order by request; a pad out of contact reduces to nothing.
+  EXPECT_EQ(ReduceFlexLinearization(lin, 4, 1e-3).reduced.states(), 4);
+  FlexPad free(o, 1e-3);
+  const FlexLinearization none = free.Linearize(Eigen::Vector3d(0, 0, 0.01));
+  EXPECT_EQ(none.contacts, 0);
+  EXPECT_EQ(ReduceFlexLinearization(none, 0, 1e-3).reduced.states(), 0);
+  EXPECT_THROW(ReduceFlexLinearization(lin, -1, 1e-3), std::invalid_argument);
+  EXPECT_THROW(pad.Linearize(Eigen::Vector3d(0, 0, NAN)), std::invalid_argument);
+}
+
+TEST(FlexTissue, ReducedModelPredictsBetweenUpdates) {
+  // Thesis 6.2: between two updates of the full model, the 1 kHz reduced
+  // model of its linearisation carries the force on; the nonlinear pad at
+  // 1 kHz is the truth, the held force (zoh) the baseline.
+  FlexPadOptions o;
+  o.cells = 4;
+  FlexPad pad(o, 1e-3);
+  auto position = [&](int n) {
+    const double t = n * 1e-3, r = std::min(1.0, t / 0.25);
+    return Eigen::Vector3d(0, 0, o.probe_radius_m - r * (3e-3 + 2e-3 * std::sin(2 * std::numbers::pi * 2 * t)));
+  };
+  int n = 1;
+  for (; n <= 300; ++n) pad.Step(position(n));
+  const Eigen::Vector3d p0 = position(n);
+  const FlexLinearization lin = pad.Linearize(p0);
+  const FlexReduction red = ReduceFlexLinearization(lin, 0, 1e-3);
+  ASSERT_GT(red.reduced.states(), 0);
+  const control::StateSpace& g = red.reduced;
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(g.states());
+  double e_red = 0, e_zoh = 0;
+  for (int k = 0; k < 50; ++k, ++n) {  // one 20 Hz update interval
+    const Eigen::Vector3d du = position(n) - p0;
+    const Eigen::Vector3d f_red = lin.force + g.C * z + g.D * du;
+    z = g.A * z + g.B * du;
+    const Eigen::Vector3d f = pad.Step(position(n));
+    e_red += (f - f_red).squaredNorm();
+    e_zoh += (f - lin.force).squaredNorm();
+  }
+  std::printf("over one 50 ms interval: rms error reduced (order %d) %.4f N, held %.4f N\n", g.states(),
+              std::sqrt(e_red / 50), std::sqrt(e_zoh / 50));
+  EXPECT_LT(e_red, 0.36 * e_zoh);  // rms error at most 0.6 of the held force's (0.49 measured)
+}
+
+TEST(FlexTissue, ReducedMultirateOnThePad) {
+  FlexPadOptions pad;
+  pad.cells = 4;
+  MultirateOptions o;
+  o.model_rate_hz = 20;
+  o.duration_s = 0.8;
+  FlexReducedOptions ro;
+  ro.relinearize_every = 4;
+  const auto runs = RunFlexMultirate(pad, o, {MultirateParadigm::kZoh, MultirateParadigm::kReduced}, {}, ro);
+  const MultirateRun &zoh = runs[0], &red = runs[1];
+  std::printf("zoh %.2f dB %.1f ms, reduced %.2f dB %.1f ms (order %d, %d linearisations, %.3f s each)\n",
+              zoh.snr_normal_db, zoh.lag_normal_ms, red.snr_normal_db, red.lag_normal_ms, red.local_states,
+              red.linearizations, red.linearize_s);
+  // Linearised at the first update after contact, then every 4th of the 16.
+  EXPECT_GE(red.linearizations, 3);
+  EXPECT_LE(red.linearizations, 5);
+  EXPECT_GT(red.local_states, 0);
+  EXPECT_GT(red.linearize_s, 0);
+  // The correction restarts at each update, and the tissue only pushes.
+  for (int n = 0; n < 800; n += 50) EXPECT_TRUE(red.multirate_n[n].isApprox(red.model_n[n], 1e-12)) << n;
+  for (const auto& f : red.multirate_n) EXPECT_GE(f.y(), 0);
+  // The slow pad's own contact bounds both (docs/haptics.md); the reduced
+  // model does not make it worse.
+  EXPECT_GT(red.snr_normal_db, zoh.snr_normal_db - 1);
 }
 
 }  // namespace

@@ -165,7 +165,13 @@ TEST(TeleopMultirate, OptionErrorsNameTheOption) {
   EXPECT_NE(message(o).find("--teleop: unknown controller 'pid'"), std::string::npos) << message(o);
   o = Short("pff");
   o.paradigm = "reduced";
-  EXPECT_NE(message(o).find("--paradigm: reduced"), std::string::npos) << message(o);
+  EXPECT_EQ(message(o), "");
+  o.paradigm = "fast";
+  EXPECT_NE(message(o).find("--paradigm: 'fast' is not one of zoh, lpf, local, reduced, all"), std::string::npos)
+      << message(o);
+  o = Short("pff");
+  o.reduced.relinearize_every = -2;
+  EXPECT_NE(message(o).find("--relinearize-every: must be >= 0"), std::string::npos) << message(o);
   o = Short("pff");
   o.model_rate_hz = 0.5;
   EXPECT_NE(message(o).find("--model-rate"), std::string::npos) << message(o);

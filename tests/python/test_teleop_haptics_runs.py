@@ -217,6 +217,9 @@ def test_haptics_local_equals_cli(tmp_path, rtwin_exe):
     ("lem", dict(**SLAB, paradigm="all", order=6), [*SLAB_CLI, "--order", "6"]),
     ("flex", dict(cells=2, vertices_per_cell=1, paradigm="local"),
      ["--cells", "2", "--vertices-per-cell", "1", "--paradigm", "local"]),
+    ("flex", dict(cells=3, vertices_per_cell=1, paradigm="reduced", rel_tol=1e-2, relinearize_every=3),
+     ["--cells", "3", "--vertices-per-cell", "1", "--paradigm", "reduced", "--rel-tol", "0.01",
+      "--relinearize-every", "3"]),
 ])
 def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_exe):
     report = rtwin.haptics_multirate(tissue=tissue, duration=0.5, **extra, out=tmp_path / "py")
@@ -227,14 +230,15 @@ def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_
     assert_json_close(without_step_timings(report), without_step_timings(cli))
     assert_json_close(json.loads((tmp_path / "py" / "trace.json").read_text()),
                       json.loads((tmp_path / "cli" / "trace.json").read_text()))
-    expected = ["zoh", "lpf", "local", "reduced"] if tissue == "lem" else ["local"]
+    expected = ["zoh", "lpf", "local", "reduced"] if tissue == "lem" else [extra["paradigm"]]
     assert sorted(report["paradigms"]) == sorted(expected)
-    assert report["paradigms"]["local"]["intersample_states"] > 0
+    assert report["paradigms"][expected[-1]]["intersample_states"] > 0
 
 
 @pytest.mark.parametrize("call,cli", [
     (dict(duration=-1.0), ["--duration", "-1"]),
-    (dict(tissue="flex", paradigm="reduced"), ["--tissue", "flex", "--paradigm", "reduced"]),
+    (dict(tissue="flex", paradigm="reduced", relinearize_every=-1),
+     ["--tissue", "flex", "--paradigm", "reduced", "--relinearize-every", "-1"]),
     (dict(young=-5.0), ["--young", "-5"]),
 ])
 def test_haptics_multirate_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
