@@ -296,6 +296,7 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
                        {"mean_reference_step_cpu_s", r.reference_step_s}};
     if (ps[k] == MultirateParadigm::kReduced) {
       table[names[k]]["linearizations"] = r.linearizations;
+      table[names[k]]["rejected_linearizations"] = r.rejected_linearizations;
       table[names[k]]["mean_linearize_cpu_s"] = r.linearize_s;
     }
     json fn = {{"normal", json::array()}, {"tangential", json::array()}};

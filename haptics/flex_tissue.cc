@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
 
 #include <fmt/format.h>
 #include <time.h>
@@ -207,6 +208,8 @@ FlexLinearization FlexPad::Linearize(const Eigen::Vector3d& p, double eps) {
   return lin;
 }
 
+constexpr double kMaxSpectralRadius = 1.1;
+
 FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, double rel_tol) {
   if (order < 0) throw std::invalid_argument("order: must be >= 0");
   if (!(std::isfinite(rel_tol) && rel_tol > 0 && rel_tol < 1)) throw std::invalid_argument("rel_tol: must be in (0, 1)");
@@ -232,8 +235,12 @@ FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, d
   // update, so a slow growth over one update interval stays bounded.
   double radius = 0;
   for (const auto& z : control::Poles(g)) radius = std::max(radius, std::abs(z));
-  if (!std::isfinite(radius) || radius > 1.1) {
-    throw std::invalid_argument(fmt::format("ReduceFlexLinearization: the linearised pad has a pole at |z| = {:.4g}", radius));
+  r.spectral_radius = radius;
+  if (!std::isfinite(radius) || radius > kMaxSpectralRadius) {
+    r.ok = false;  // an expected outcome: the caller keeps its previous model
+    r.reduced = control::StateSpace::Gain(g.D, g.sample_time);
+    r.cpu_s = ThreadCpuSeconds() - c0;
+    return r;
   }
   r.shift = radius < 0.9999 ? 1.0 : 1.0001 * radius / 0.9999;
   control::StateSpace shifted(g.A / r.shift, g.B / r.shift, g.C, g.D, g.sample_time);
@@ -262,6 +269,7 @@ void ValidateFlexReducedOptions(const FlexReducedOptions& o) {
   if (o.order < 0) throw std::invalid_argument("order: must be >= 0 (0: chosen by rel_tol)");
   if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) throw std::invalid_argument("rel_tol: must be in (0, 1)");
   if (o.relinearize_every < 0) throw std::invalid_argument("relinearize_every: must be >= 0 (0: once)");
+  if (o.settle_steps < 0 || o.settle_steps > 1000) throw std::invalid_argument("settle_steps: must be in [0, 1000]");
 }
 
 void CheckFlexReducedCliOptions(const FlexReducedOptions& o) {
@@ -274,6 +282,7 @@ void CheckFlexReducedCliOptions(const FlexReducedOptions& o) {
   if (o.relinearize_every < 0) {
     throw std::invalid_argument(fmt::format("--relinearize-every: must be >= 0, 0: once (got {})", o.relinearize_every));
   }
+  ValidateFlexReducedOptions(o);
 }
 
 FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
@@ -336,15 +345,26 @@ Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
 
 void FlexMultirateModel::Relinearize(const Eigen::Vector3d& p) {
   const double c0 = ThreadCpuSeconds();
+  // The slow pad's state after its 10-100 ms implicit step, relaxed by a few
+  // 1 kHz steps with the probe held at p, so that the contacts are the ones
+  // the 1 kHz pad would have (linearised as copied, its poles reached |z| =
+  // 1.2-4.5 on the scene's pad at 10-50 Hz).
   fast_->CopyStateFrom(slow_);
+  for (int k = 0; k < reduced_options_.settle_steps; ++k) fast_->Step(p);
   const FlexLinearization lin = fast_->Linearize(p);
   since_linearization_ = 0;
   // The slow pad loses the contact for a step now and then (docs/haptics.md):
-  // a linearisation without contact keeps the last one that had it.
+  // a linearisation without contact keeps the last one that had it, and so
+  // does one that is not stable enough to reduce.
   if (lin.contacts > 0 || !linearized_in_contact_) {
-    last_ = ReduceFlexLinearization(lin, reduced_options_.order, reduced_options_.rel_tol);
-    reduced_ = last_.reduced;
-    linearized_in_contact_ = lin.contacts > 0;
+    FlexReduction r = ReduceFlexLinearization(lin, reduced_options_.order, reduced_options_.rel_tol);
+    if (r.ok) {
+      last_ = std::move(r);
+      reduced_ = last_.reduced;
+      linearized_in_contact_ = lin.contacts > 0;
+    } else {
+      ++rejected_;
+    }
   }
   ++linearizations_;
   linearize_s_ += ThreadCpuSeconds() - c0;
@@ -417,6 +437,7 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
                        : paradigms[k] == MultirateParadigm::kReduced ? models[k].reduced_order()
                                                                      : 0;
     run.linearizations = models[k].linearizations();
+    run.rejected_linearizations = models[k].rejected_linearizations();
     run.linearize_s = models[k].linearize_cpu_s() / std::max(1, run.linearizations);
     run.full_update_s = models[k].update_cpu_s() / std::max(1, run.full_updates);
     run.haptic_step_s = (t_hap[k] - models[k].update_cpu_s()) / steps;

@@ -88,16 +88,20 @@ struct FlexLinearization {
 // A model without contact (C = D = 0) reduces to order 0. A linearisation
 // with poles on or outside the unit circle (loading with friction: |z| up to
 // 1.005) is reduced as G(rho z) with rho just above its spectral radius, and
-// the bound then holds on |z| = rho. Throws std::invalid_argument for a pole
-// beyond |z| = 1.1.
+// the bound then holds on |z| = rho. A pole beyond |z| = 1.1 is reported
+// (ok = false), not reduced.
 struct FlexReduction {
   control::StateSpace reduced;  // discrete at the linearisation's timestep
   Eigen::VectorXd hsv;          // all 2 nv, descending
   double error_bound = 0;       // 2 sum of the discarded HSVs (N/m)
   double gain = 0;              // max(|G(1)|, |G(-1)|) (N/m)
   double shift = 1;             // rho: 1, or just above the spectral radius
+  double spectral_radius = 0;   // of the full linearisation
   int full_order = 0;
   double cpu_s = 0;
+  // False when a pole lies beyond |z| = 1.1 (contacts switched on or off
+  // within a finite-difference step): nothing was reduced (reduced = D).
+  bool ok = true;
 };
 FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, double rel_tol);
 
@@ -140,6 +144,7 @@ struct FlexReducedOptions {
   int order = 0;
   double rel_tol = 1e-3;
   int relinearize_every = 5;
+  int settle_steps = 10;  // 1 kHz steps from the slow pad's state before linearising
 };
 void ValidateFlexReducedOptions(const FlexReducedOptions& o);  // throws "field: ..."
 // The same with the CLI's names ("--order: ...", "--rel-tol: ...",
@@ -163,6 +168,7 @@ class FlexMultirateModel {
   // reduced: linearisations so far, their CPU time with the reductions
   // (total, also in update_cpu_s), and the last one's orders and bound.
   int linearizations() const { return linearizations_; }
+  int rejected_linearizations() const { return rejected_; }  // not stable enough (FlexReduction::ok)
   double linearize_cpu_s() const { return linearize_s_; }
   int reduced_order() const { return reduced_.states(); }
   const FlexReduction* last_reduction() const { return last_.full_order > 0 ? &last_ : nullptr; }
@@ -177,7 +183,7 @@ class FlexMultirateModel {
   FlexReduction last_;
   Eigen::VectorXd z_;
   bool linearized_in_contact_ = false;
-  int linearizations_ = 0, since_linearization_ = 0;
+  int linearizations_ = 0, since_linearization_ = 0, rejected_ = 0;
   double linearize_s_ = 0;
   MultirateParadigm paradigm_;
   int per_update_ = 1, n_ = 0, updates_ = 0;

@@ -69,6 +69,7 @@ struct MultirateRun {
   int full_updates = 0;
   int local_states = 0;  // order of the intersample model (0 for zoh/lpf)
   int linearizations = 0;   // flex reduced: linearisations of the 1 kHz pad
+  int rejected_linearizations = 0;  // of those, not stable enough to reduce (the last model kept)
   double linearize_s = 0;   // their mean CPU time with the reduction (also in full_update_s)
   double full_update_s = 0, haptic_step_s = 0, reference_step_s = 0;  // mean wall times
 };

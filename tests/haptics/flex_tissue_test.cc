@@ -208,6 +208,16 @@ TEST(FlexTissue, ReductionOfTheLinearisedPad) {
   const FlexLinearization none = free.Linearize(Eigen::Vector3d(0, 0, 0.01));
   EXPECT_EQ(none.contacts, 0);
   EXPECT_EQ(ReduceFlexLinearization(none, 0, 1e-3).reduced.states(), 0);
+  EXPECT_TRUE(r.ok);
+  EXPECT_LE(r.spectral_radius, 1.01);
+  // Poles far outside the unit circle (contacts switching within a
+  // difference step) are reported, not reduced.
+  FlexLinearization unstable = lin;
+  unstable.system.A *= 1.5 / r.spectral_radius;
+  const FlexReduction u = ReduceFlexLinearization(unstable, 0, 1e-3);
+  EXPECT_FALSE(u.ok);
+  EXPECT_NEAR(u.spectral_radius, 1.5, 1e-6);
+  EXPECT_EQ(u.reduced.states(), 0);
   EXPECT_THROW(ReduceFlexLinearization(lin, -1, 1e-3), std::invalid_argument);
   EXPECT_THROW(pad.Linearize(Eigen::Vector3d(0, 0, NAN)), std::invalid_argument);
 }
