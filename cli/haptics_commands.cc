@@ -513,10 +513,10 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--tissue", a->tissue, "lem (lumped element slab) | flex (the twin's MuJoCo flex pad)")
       ->check(CLI::IsMember({"lem", "flex"}))
       ->capture_default_str();
-  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side (8: the twin's pad, 867 vertices)")
+  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side (8: the training box's pad before issue 10, 867 vertices)")
       ->check(CLI::Range(2, 64))
       ->capture_default_str();
-  cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane (2: the twin's pad)")
+  cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane (2: that pad's)")
       ->check(CLI::Range(1, 8))
       ->capture_default_str();
   cmd->add_option("--model-rate", a->o.model_rate_hz, "Full model update rate (Hz)")->capture_default_str();

@@ -38,9 +38,11 @@
 
 namespace rtw::haptics {
 
-// The pad's geometry and material. Defaults: the twin's pad (scene
-// training_box: 8 x 8 x 2 trilinear cells, 2 vertices per cell in the plane,
-// 17 x 17 x 3 = 867 vertices, 294 dofs, 24 x 24 x 10 mm, 57.6 g). cells = 12
+// The pad's geometry and material. Defaults: the training box's pad as it
+// was until issue 10 made it quadratic (8 x 8 x 2 trilinear cells, 2 vertices
+// per cell in the plane, 17 x 17 x 3 = 867 vertices, 294 dofs, 24 x 24 x 10
+// mm, 57.6 g; the scene's is now 3 x 3 x 1 quadratic cells, 150 dofs, 20 mm).
+// The haptics studies (docs/haptics.md) were measured on this pad and keep it. cells = 12
 // with 3 vertices per cell: 37 x 37 x 3 = 4,107 vertices (4.7x), 726 dofs.
 // (Finer cells at 2 layers, e.g. 17 x 17 x 2, make M + h^2 K too
 // ill-conditioned for MuJoCo at 20-100 ms steps: "inertia too small".)

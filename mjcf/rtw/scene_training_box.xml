@@ -26,33 +26,33 @@
       <site name="exit" pos="-0.005 0 0" size="0.0015" group="1" rgba="0 0 1 1"/>
     </body>
     <!-- The suturing pad, latex over gauze, 8 x 8 x 1 cm. Around the target a
-         flex patch 24 x 24 mm: trilinear dofs on 8 x 8 x 2 cells (3 mm
-         nodes), 17 x 17 x 3 vertices (1.5 mm), bonded at its bottom and sides;
+         flex patch 20 x 20 mm: quadratic dofs on 3 x 3 x 1 cells (3.33 mm
+         nodes), 17 x 17 x 3 vertices (1.25 mm), bonded at its bottom and sides;
          the rest of the pad is rigid (README.md, Tissue). -->
     <body name="pad_surround">
-      <geom name="pad_front" class="pad_surround" pos="0 -0.026 -0.005" quat="1 0 0 0" size="0.04 0.014 0.005"/>
-      <geom name="pad_back" class="pad_surround" pos="0 0.026 -0.005" quat="1 0 0 0" size="0.04 0.014 0.005"/>
-      <geom name="pad_left" class="pad_surround" pos="-0.026 0 -0.005" quat="1 0 0 0" size="0.014 0.012 0.005"/>
-      <geom name="pad_right" class="pad_surround" pos="0.026 0 -0.005" quat="1 0 0 0" size="0.014 0.012 0.005"/>
+      <geom name="pad_front" class="pad_surround" pos="0 -0.025 -0.005" quat="1 0 0 0" size="0.04 0.015 0.005"/>
+      <geom name="pad_back" class="pad_surround" pos="0 0.025 -0.005" quat="1 0 0 0" size="0.04 0.015 0.005"/>
+      <geom name="pad_left" class="pad_surround" pos="-0.025 0 -0.005" quat="1 0 0 0" size="0.015 0.01 0.005"/>
+      <geom name="pad_right" class="pad_surround" pos="0.025 0 -0.005" quat="1 0 0 0" size="0.015 0.01 0.005"/>
     </body>
     <!-- The patch's frame: the flexcomp itself is unrotated in it. MuJoCo 4.0.1
          applies a flexcomp's own quat before matching the pins' gridrange, and
          a turn about the normal pinned extra nodes (10 of the 98 free ones
-         at targets 5 and 6). -->
+         of the former trilinear patch at targets 5 and 6). -->
     <body name="pad_frame" pos="0 0 -0.005" quat="1 0 0 0">
       <flexcomp name="pad" type="grid" dim="3" count="17 17 3"
-                spacing="0.0015 0.0015 0.005" pos="0 0 0"
-                radius="0.00005" mass="0.0576" dof="trilinear" cellcount="8 8 2"
+                spacing="0.00125 0.00125 0.005" pos="0 0 0"
+                radius="0.00005" mass="0.04" dof="quadratic" cellcount="3 3 1"
                 rgba="0.93 0.8 0.7 1">
         <edge equality="false"/>
         <elasticity young="60000" poisson="0.45" damping="0.01"/>
         <contact condim="3" solref="0.002 1" solimp="0.99 0.999 0.001" selfcollide="none"
                  contype="1" conaffinity="2"/>
-        <pin gridrange="0 0 0 8 8 0"/>
-        <pin gridrange="0 0 0 0 8 2"/>
-        <pin gridrange="8 0 0 8 8 2"/>
-        <pin gridrange="0 0 0 8 0 2"/>
-        <pin gridrange="0 8 0 8 8 2"/>
+        <pin gridrange="0 0 0 6 6 0"/>
+        <pin gridrange="0 0 0 0 6 2"/>
+        <pin gridrange="6 0 0 6 6 2"/>
+        <pin gridrange="0 0 0 6 0 2"/>
+        <pin gridrange="0 6 0 6 6 2"/>
       </flexcomp>
     </body>
     <body name="needle" pos="0 0.02 0.0006" quat="1 0 0 0">
@@ -73,6 +73,6 @@
     <!-- home: both arms with the tool tips 50 mm back from the target
          along the port axes (nothing touches, the wrists move freely), every equality
          constraint satisfied; no actuator effort. -->
-    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.02 0.00059999999999999995 1 0 0 0 2.5458200668258912e-23 0.016866599159232856 -0.2183987279555995 -1.9514085812996351e-23 0.20153212879636659 0 0 0 0 -0.049999999999999968 0 0 0 0 -0.2183987279555995 -0.05205232700658638 -1.1661215919207996e-23 0.43601079801572107 -0.032683344805788363 0.00020869664899360112 0.41994439399819955 -0.032683344805788397 -0.0002086966489936143 0.41994439399819955 2.5458200668258912e-23 0.016866599159232856 -0.2183987279555995 -1.9514085812996351e-23 0.20153212879636659 0 0 0 0 -0.049999999999999968 0 0 0 0 -0.2183987279555995 -0.05205232700658638 -1.1661215919207996e-23 0.43601079801572107 -0.032683344805788363 0.00020869664899360112 0.41994439399819955 -0.032683344805788397 -0.0002086966489936143 0.41994439399819955" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.02 0.00059999999999999995 1 0 0 0 2.5458200668258912e-23 0.016866599159232856 -0.2183987279555995 -1.9514085812996351e-23 0.20153212879636659 0 0 0 0 -0.049999999999999968 0 0 0 0 -0.2183987279555995 -0.05205232700658638 -1.1661215919207996e-23 0.43601079801572107 -0.032683344805788363 0.00020869664899360112 0.41994439399819955 -0.032683344805788397 -0.0002086966489936143 0.41994439399819955 2.5458200668258912e-23 0.016866599159232856 -0.2183987279555995 -1.9514085812996351e-23 0.20153212879636659 0 0 0 0 -0.049999999999999968 0 0 0 0 -0.2183987279555995 -0.05205232700658638 -1.1661215919207996e-23 0.43601079801572107 -0.032683344805788363 0.00020869664899360112 0.41994439399819955 -0.032683344805788397 -0.0002086966489936143 0.41994439399819955" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

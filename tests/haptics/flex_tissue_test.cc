@@ -16,13 +16,15 @@
 namespace rtw::haptics {
 namespace {
 
-TEST(FlexTissue, DefaultPadIsTheScenePad) {
-  // The stand-alone pad has the scene's flex: same vertices and dofs.
+TEST(FlexTissue, DefaultPadIsTheFormerScenePad) {
+  // The stand-alone pad is the scene's trilinear patch before issue 10: the
+  // scene's vertex grid (17 x 17 x 3), 7 x 7 x 2 free nodes.
   const twin::ModelPtr scene = twin::LoadModel(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/scene_training_box.xml");
   const int f = twin::RequireId(scene.get(), mjOBJ_FLEX, "pad");
   const FlexPad pad({}, 1e-3);
   EXPECT_EQ(pad.vertices(), scene->flex_vertnum[f]);
   EXPECT_EQ(pad.vertices(), 17 * 17 * 3);
+  EXPECT_EQ(pad.dofs(), 3 * 7 * 7 * 2);
   // The benchmark's heavier pad: 4x the vertices at least, and it steps at
   // the slow model's 50 ms without a MuJoCo warning (StepChecked throws).
   FlexPadOptions big;

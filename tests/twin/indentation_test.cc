@@ -57,7 +57,9 @@ TEST(IndentationTest, SphereIndentationMatchesTheBondedLayer) {
 // normal part of the size of the static one.
 TEST(IndentationTest, DragAtDepthKeepsContactAndPushesOut) {
   ProbeScene p = MakeProbeScene(kMjcf + "scene_training_box.xml", 0.005, 1.2);
-  const double depth = 0.003, speed = 0.02, x0 = -0.006;
+  // From 4 mm left of the target to 4 mm right: the sphere stays 1 mm inside
+  // the 20 mm patch (its edge at 10 mm, the rigid surround beyond).
+  const double depth = 0.003, speed = 0.02, x0 = -0.004;
   const double dt = p.model->opt.timestep;
   for (int i = 0; i < 300; ++i) StepProbe(&p, Eigen::Vector3d(x0, 0, p.radius + 0.001));
   // Down to depth at 5 mm/s, hold 0.2 s.

@@ -91,10 +91,11 @@ TEST(ModelTest, DefaultSceneIsTheTrainingBoxAtTarget1) {
 
 // Model CI (as MuJoCo Menagerie's model_test): every model compiles without a
 // warning and steps 2 s under random controls within ctrlrange with none.
-// Every target's pad has all its free nodes: the 8 x 8 x 2 cell patch pinned
-// at its bottom and sides leaves 7 x 7 x 2 = 98 node bodies with 3 dofs each,
-// however the target is turned (MuJoCo pinned 10 more of a flexcomp turned
-// about its normal, so targets 5 and 6 had a partly rigid pad).
+// Every target's pad has all its free nodes: the 3 x 3 x 1 quadratic cell
+// patch (7 x 7 x 3 nodes) pinned at its bottom and sides leaves 5 x 5 x 2 = 50
+// node bodies with 3 dofs each, however the target is turned (MuJoCo pinned 10
+// more of a flexcomp turned about its normal, so targets 5 and 6 had a partly
+// rigid pad).
 TEST(ModelTest, EveryTargetsPadHasAllItsFreeNodes) {
   for (int target = 1; target <= 6; ++target) {
     const std::string file =
@@ -110,8 +111,8 @@ TEST(ModelTest, EveryTargetsPadHasAllItsFreeNodes) {
       ++nodes;
       dofs += m->body_dofnum[b];
     }
-    EXPECT_EQ(nodes, 98) << file;
-    EXPECT_EQ(dofs, 3 * 98) << file;
+    EXPECT_EQ(nodes, 50) << file;
+    EXPECT_EQ(dofs, 3 * 50) << file;
   }
 }
 

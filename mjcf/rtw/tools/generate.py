@@ -495,15 +495,19 @@ def target_rotation(target):
 
 
 # The suturing pad (80 x 80 x 10 mm). Tools work around the target: there the
-# pad is a flex patch (PATCH x PATCH, trilinear dofs on CELLS background cells:
-# 3 mm nodes, 1.5 mm surface vertices), bonded to its base and to the rigid
-# surround (four static boxes) at its sides. Mass scaling: MuJoCo's contact
+# pad is a flex patch (PATCH x PATCH, quadratic dofs on CELLS background cells:
+# 27-node cells, nodes every 3.3 mm, 1.25 mm surface vertices), bonded to its
+# base and to the rigid surround (four static boxes) at its sides. Quadratic
+# rather than trilinear cells: at nu = 0.45 the trilinear cell locks (8 x 8 x 1
+# trilinear cells, 147 dofs, indented 1.9x the layer at 1 mm), while 3 x 3 x 1
+# quadratic cells with as many dofs (150) indent 1.5x, and step twice as fast
+# as the 8 x 8 x 2 trilinear patch they replace (294 dofs, 1.5x; issue 10). Mass scaling: MuJoCo's contact
 # softness acts in acceleration space, so the penetration a contact needs to
 # carry a force scales with 1 / (node mass); at the real density (1094 kg/m^3)
 # the penetration is most of a 1 mm indentation. The patch's nodes carry a
 # density of 1e4 kg/m^3 (9x): penetration < 10% of the depth, the patch's
 # first mode still above 100 Hz, its sag under gravity 2 um.
-PAD = dict(size=0.08, thickness=0.01, patch=0.024, cells=(8, 8, 2), count=(17, 17, 3),
+PAD = dict(size=0.08, thickness=0.01, patch=0.020, cells=(3, 3, 1), count=(17, 17, 3), dof="quadratic",
            young=6.0e4, poisson=0.45, damping=0.01, density=1.0e4,
            solref="0.002 1", solimp="0.99 0.999 0.001")
 NEEDLE_RADIUS = 0.026 / math.pi
@@ -513,13 +517,15 @@ def pad_xml(R):
   """The pad: a flex patch around the target and a rigid surround."""
   t, size, patch = PAD["thickness"], PAD["size"], PAD["patch"]
   n, c = PAD["count"], PAD["cells"]
+  # The pins' gridrange counts nodes: 2 per cell and axis for quadratic dofs.
+  g = [2 * x for x in c] if PAD["dof"] == "quadratic" else list(c)
   spacing = [patch / (n[0] - 1), patch / (n[1] - 1), t / (n[2] - 1)]
   center = R @ np.array([0, 0, -t / 2])
   quat = fmt(quat_from_matrix(R))
   mass = PAD["density"] * patch * patch * t
   # Bottom and the four sides of the node grid are pinned (bonded).
-  pins = [f"0 0 0 {c[0]} {c[1]} 0", f"0 0 0 0 {c[1]} {c[2]}", f"{c[0]} 0 0 {c[0]} {c[1]} {c[2]}",
-          f"0 0 0 {c[0]} 0 {c[2]}", f"0 {c[1]} 0 {c[0]} {c[1]} {c[2]}"]
+  pins = [f"0 0 0 {g[0]} {g[1]} 0", f"0 0 0 0 {g[1]} {g[2]}", f"{g[0]} 0 0 {g[0]} {g[1]} {g[2]}",
+          f"0 0 0 {g[0]} 0 {g[2]}", f"0 {g[1]} 0 {g[0]} {g[1]} {g[2]}"]
   pin_xml = "".join(f'\n        <pin gridrange="{g}"/>' for g in pins)
   # Surround: two boxes along x_S (full width) and two along y_S (patch width).
   w = (size - patch) / 4  # half-width of a surround strip
@@ -532,7 +538,7 @@ def pad_xml(R):
     boxes.append(f'      <geom name="{name}" class="pad_surround" pos="{fmt(p)}" quat="{quat}" '
                  f'size="{fmt([half[0], half[1], t / 2])}"/>')
   return f"""    <!-- The suturing pad, latex over gauze, 8 x 8 x 1 cm. Around the target a
-         flex patch {patch * 1e3:g} x {patch * 1e3:g} mm: trilinear dofs on {c[0]} x {c[1]} x {c[2]} cells ({patch / c[0] * 1e3:g} mm
+         flex patch {patch * 1e3:g} x {patch * 1e3:g} mm: {PAD['dof']} dofs on {c[0]} x {c[1]} x {c[2]} cells ({patch / g[0] * 1e3:.3g} mm
          nodes), {n[0]} x {n[1]} x {n[2]} vertices ({patch / (n[0] - 1) * 1e3:g} mm), bonded at its bottom and sides;
          the rest of the pad is rigid (README.md, Tissue). -->
     <body name="pad_surround">
@@ -541,11 +547,11 @@ def pad_xml(R):
     <!-- The patch's frame: the flexcomp itself is unrotated in it. MuJoCo 4.0.1
          applies a flexcomp's own quat before matching the pins' gridrange, and
          a turn about the normal pinned extra nodes (10 of the 98 free ones
-         at targets 5 and 6). -->
+         of the former trilinear patch at targets 5 and 6). -->
     <body name="pad_frame" pos="{fmt(center)}" quat="{quat}">
       <flexcomp name="pad" type="grid" dim="3" count="{n[0]} {n[1]} {n[2]}"
                 spacing="{fmt(spacing)}" pos="0 0 0"
-                radius="0.00005" mass="{mass:.6g}" dof="trilinear" cellcount="{c[0]} {c[1]} {c[2]}"
+                radius="0.00005" mass="{mass:.6g}" dof="{PAD['dof']}" cellcount="{c[0]} {c[1]} {c[2]}"
                 rgba="0.93 0.8 0.7 1">
         <edge equality="false"/>
         <elasticity young="{PAD['young']:g}" poisson="{PAD['poisson']}" damping="{PAD['damping']}"/>
