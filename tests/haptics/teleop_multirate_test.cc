@@ -133,6 +133,32 @@ TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
   EXPECT_GT(zoh, local + 15.0);
 }
 
+// Thesis 6.5: the low-order model at the haptic rate stabilises the slow
+// loop. At 20 Hz the P+FF loop on the held force cycles (docs/haptics.md);
+// the reduced model of the 1 kHz pad, linearised once at the first contact,
+// keeps it close to the reference.
+TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
+  TeleopMultirateOptions o = Short("pff");  // the designed gains, as the CLI
+  o.common.duration = 3.0;                   // a scan of 2 s: the cycle needs time to build
+  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const teleop::VirtualTissueTrialResult ref = Reference(v);
+  ASSERT_TRUE(ref.stable) << ref.stop_reason;
+  FlexReducedOptions once;
+  once.relinearize_every = 0;
+  auto run = [&](MultirateParadigm p) {
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, p, once);
+    const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    return std::pair{r, CompareWithReference(ref, r, v.op.t_free, v.op.t_lift, 1e-3)};
+  };
+  const auto [zoh, az] = run(MultirateParadigm::kZoh);
+  const auto [red, ar] = run(MultirateParadigm::kReduced);
+  std::printf("20 Hz: zoh felt %.2f dB, tip rms %.2f mm; reduced felt %.2f dB, tip rms %.2f mm\n", az.felt_snr_db,
+              az.tip_rms_mm, ar.felt_snr_db, ar.tip_rms_mm);
+  EXPECT_TRUE(red.stable) << red.stop_reason;
+  EXPECT_GT(ar.felt_snr_db, az.felt_snr_db + 3.0);
+  EXPECT_LT(ar.tip_rms_mm, az.tip_rms_mm);
+}
+
 // The same options give the same trial, sample for sample.
 TEST(TeleopMultirate, SeededRunsRepeat) {
   TeleopMultirateOptions o = Short("perr");
