@@ -225,6 +225,35 @@ void BM_FlexMultirateLoop(benchmark::State& state) {
 }
 BENCHMARK(BM_FlexMultirateLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// The reduced paradigm, linearised once at the first contact: two simulated
+// seconds per iteration; the one-off linearisation and reduction reported
+// apart from the loop after it.
+void BM_FlexReducedLoop(benchmark::State& state) {
+  FlexPadOptions o;
+  o.cells = static_cast<int>(state.range(0));
+  o.vertices_per_cell = static_cast<int>(state.range(1));
+  FlexReducedOptions once;
+  once.relinearize_every = 0;
+  double compute = 0, simulated = 0, linearize = 0;
+  int order = 0;
+  for (auto _ : state) {
+    FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kReduced, once);
+    const double t0 = ThreadSeconds();
+    for (int n = 1; n <= 2000; ++n) benchmark::DoNotOptimize(model.Step(FlexProbe(o, n * 1e-3)).data());
+    compute += ThreadSeconds() - t0;
+    linearize += model.linearize_cpu_s();
+    simulated += 2.0;
+    order = model.reduced_order();
+  }
+  state.counters["order"] = order;
+  state.counters["linearize_s"] = linearize;
+  state.counters["realtime_factor_after"] = simulated / (compute - linearize);
+  g_results["flex_reduced_linearize_s_" + std::to_string(state.range(0))] = linearize;
+  g_results["flex_reduced_rt_after_" + std::to_string(state.range(0))] = simulated / (compute - linearize);
+  g_results["flex_reduced_order_" + std::to_string(state.range(0))] = order;
+}
+BENCHMARK(BM_FlexReducedLoop)->Args({8, 2})->Unit(benchmark::kMillisecond)->Iterations(1);
+
 }  // namespace
 }  // namespace rtw::haptics
 
@@ -253,6 +282,12 @@ int main(int argc, char** argv) {
                   "tangent) %.3fx: ratio %.1f\n",
                   c, r["flex_vertices_" + k], r["flex_full_rt_" + k], r["flex_multirate_rt_" + k],
                   r["flex_multirate_rt_" + k] / r["flex_full_rt_" + k]);
+    }
+    if (r.count("flex_full_rt_" + k) && r.count("flex_reduced_rt_after_" + k)) {
+      std::printf("  flex pad %d cells: reduced (20 Hz pad + 1 kHz order %.0f, linearised once in %.2f s of CPU) "
+                  "%.3fx real time after it: ratio %.1f to the full pad\n",
+                  c, r["flex_reduced_order_" + k], r["flex_reduced_linearize_s_" + k], r["flex_reduced_rt_after_" + k],
+                  r["flex_reduced_rt_after_" + k] / r["flex_full_rt_" + k]);
     }
   }
   return 0;
