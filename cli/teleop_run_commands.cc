@@ -26,13 +26,13 @@ namespace {
 
 using teleop::ControllerKind;
 
-struct Common {
+struct TrialCommon {
   teleop::PalpationCommonOptions o;
   std::string python;
   bool no_plots = false;
 };
 
-void AddCommon(CLI::App* c, Common* o) {
+void AddTrialCommon(CLI::App* c, TrialCommon* o) {
   c->add_option("--delay-ms", o->o.delay_ms, "One-way channel delay master <-> slave, ms")->capture_default_str();
   c->add_option("--jitter-ms", o->o.jitter_ms, "Channel jitter (uniform, added to the delay), ms")->capture_default_str();
   c->add_option("--loss", o->o.loss, "Channel packet-loss probability in [0, 1)")->capture_default_str();
@@ -48,7 +48,7 @@ void AddCommon(CLI::App* c, Common* o) {
   c->add_flag("--no-plots", o->no_plots, "Do not run scripts/plot_teleop_trial.py");
 }
 
-void RunPlot(const Common& c, const std::vector<std::string>& args) {
+void RunTrialPlot(const TrialCommon& c, const std::vector<std::string>& args) {
   if (c.no_plots) return;
   std::string why;
   if (!RunPlotScript(PlotPython(c.python), ScriptPath("plot_teleop_trial.py"), args, &why)) {
@@ -58,7 +58,7 @@ void RunPlot(const Common& c, const std::vector<std::string>& args) {
 
 // ---- run ---------------------------------------------------------------
 struct RunArgs {
-  Common common;
+  TrialCommon common;
   std::string controller, sample = "10", gains, out;
   bool video = false;
   TrialVideoOptions video_options;
@@ -117,7 +117,7 @@ void RunTrial(const RunArgs& a) {
     std::ofstream f(out.File("report.json"));
     f << j.dump(2) << "\n";
   }
-  RunPlot(a.common, {"trial", out.File("trial.csv"), out.File("trial.png")});
+  RunTrialPlot(a.common, {"trial", out.File("trial.csv"), out.File("trial.png")});
   out.Commit();
   const auto& m = r.metrics;
   std::cout << fmt::format(
@@ -134,7 +134,7 @@ void RunTrial(const RunArgs& a) {
 
 // ---- compare -----------------------------------------------------------
 struct CompareArgs {
-  Common common;
+  TrialCommon common;
   std::string controllers = "perr,kff,pff,probe", samples = "8,10,12,14";
   int trials = 20, jobs = 0;
   std::string out;
@@ -167,7 +167,7 @@ void RunCompare(const CompareArgs& a) {
     std::ofstream f(out.File("report.json"));
     f << report.dump(2) << "\n";
   }
-  RunPlot(a.common, {"psychometric", out.File("report.json"), out.File("psychometric.png")});
+  RunTrialPlot(a.common, {"psychometric", out.File("report.json"), out.File("psychometric.png")});
   out.Commit();
   std::cout << report["table"].get<std::string>()
             << fmt::format("{} trials in {:.1f} s wall, {:.1f} s CPU on {} threads\n", c.trial_count(),
@@ -179,7 +179,7 @@ void RunCompare(const CompareArgs& a) {
 void AddTeleopRunCommands(CLI::App* group) {
   auto ra = std::make_shared<RunArgs>();
   CLI::App* r = group->add_subcommand("run", "One 10 s palpation trial in the twin: trial.csv, report.json, trial.png (and video.mp4 with --video)");
-  AddCommon(r, &ra->common);
+  AddTrialCommon(r, &ra->common);
   r->add_option("--controller", ra->controller, "perr | kff | pff | probe")->required();
   r->add_option("--sample", ra->sample, "Gel sample: rod depth 8, 10, 12 or 14 mm")->capture_default_str();
   r->add_option("--gains", ra->gains, "design.json of `rtwin teleop design` (default: its optimum, computed)");
@@ -206,7 +206,7 @@ void AddTeleopRunCommands(CLI::App* group) {
   auto ca = std::make_shared<CompareArgs>();
   CLI::App* c = group->add_subcommand(
       "compare", "The palpation experiment (thesis 4.6): controllers x samples x trials, report.json, psychometric.png");
-  AddCommon(c, &ca->common);
+  AddTrialCommon(c, &ca->common);
   c->add_option("--controllers", ca->controllers, "Comma-separated: perr,kff,pff,probe")->capture_default_str();
   c->add_option("--samples", ca->samples, "Comma-separated rod depths (mm): 8,10,12,14")->capture_default_str();
   c->add_option("--trials", ca->trials, "Trials per controller and sample")->capture_default_str();

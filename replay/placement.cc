@@ -7,13 +7,13 @@
 #include <fmt/format.h>
 
 #include "src/json_file.h"
+#include "src/se3.h"
 
 namespace rtw::replay {
 namespace {
 
 using nlohmann::json;
 
-constexpr double kDeg = kPi / 180.0;
 
 [[noreturn]] void Fail(const std::string& source, const std::string& field,
                        const std::string& what) {

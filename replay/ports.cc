@@ -5,11 +5,11 @@
 #include <stdexcept>
 
 #include "replay/parallel.h"
+#include "src/se3.h"
 
 namespace rtw::replay {
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 
 bool Better(const PortScore& a, const PortScore& b) {
   if (a.reachable_fraction != b.reachable_fraction) {

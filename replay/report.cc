@@ -26,7 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr double kDeg = 180.0 / kPi;
+constexpr double kDegPerRad = 180.0 / kPi;
 constexpr std::int64_t kMaxShards = 1000000;
 constexpr const char* kSegmentLists[] = {"violations", "singular_segments",
                                          "unreachable_segments", "discontinuities",
@@ -281,7 +281,7 @@ std::string SummaryTable(const json& report) {
   const char* order[] = {"m6", "m5", "t6", "l3", "l2", "l1", "m4"};
   for (const char* joint : order) {
     const int j = JointFromName(joint);
-    const double scale = IsLengthJoint(j) ? 1e3 : kDeg;
+    const double scale = IsLengthJoint(j) ? 1e3 : kDegPerRad;
     std::string row = fmt::format("{:<6}", joint);
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     int width = 10;

@@ -8,11 +8,11 @@
 #include <fmt/format.h>
 
 #include "replay/parallel.h"
+#include "src/se3.h"
 
 namespace rtw::replay {
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 
 // "--singular-deg" or "singular_deg" for the field `singular_deg`.
 std::string Name(const char* field, SettingNames names) {

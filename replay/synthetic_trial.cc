@@ -7,13 +7,14 @@
 
 #include <fmt/format.h>
 
+#include "src/se3.h"
+
 namespace rtw::replay {
 namespace {
 
 using Vec = Eigen::Vector3d;
 using Mat = Eigen::Matrix3d;
 
-constexpr double kDeg = kPi / 180.0;
 constexpr double kNeedleRadius = 0.026 / kPi;  // 26 mm semicircle
 constexpr double kBite = 0.010;                // entry to exit (m)
 

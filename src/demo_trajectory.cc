@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "src/se3.h"
+
 namespace rtw {
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 constexpr double kNeedleRadius = 0.026 / kPi;  // semicircle of 26 mm arc length
 
 struct Key {

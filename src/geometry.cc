@@ -5,10 +5,11 @@
 
 #include <fmt/format.h>
 
+#include "src/se3.h"
+
 namespace rtw {
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 
 // The reference geometry, generated from mjcf/rtw/reference_geometry.json
 // (cmake/rtw_reference_geometry.cmake): kRef_d1 ... kRef_limits_deg.

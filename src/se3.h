@@ -25,6 +25,8 @@ template <typename T>
 using Mat3 = Eigen::Matrix<T, 3, 3>;
 
 inline constexpr double kPi = 3.14159265358979323846;
+// One degree in radians (x * kDeg: degrees to radians).
+inline constexpr double kDeg = kPi / 180.0;
 
 // The value part of a scalar: the number itself for double, `a` for a jet.
 inline double Value(double x) { return x; }

@@ -10,8 +10,6 @@
 namespace rtw::teleop {
 namespace {
 
-constexpr double kMm = 1e3;  // mm per m
-
 std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) { return MixSeed(seed, salt); }
 
 double CpuSeconds() {

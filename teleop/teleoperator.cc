@@ -1,9 +1,6 @@
 #include "teleop/teleoperator.h"
 
 namespace rtw::teleop {
-namespace {
-constexpr double kMm = 1e3;  // mm per m
-}  // namespace
 
 std::uint64_t MixSeed(std::uint64_t seed, std::uint64_t salt) {
   std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (salt + 1);

@@ -22,6 +22,9 @@
 
 namespace rtw::teleop {
 
+// Millimetres per metre: the design units of teleop/bilateral.h from SI.
+inline constexpr double kMm = 1e3;
+
 // The options of the master side (the fields teleop run's TrialOptions
 // shares with every trial).
 struct TeleoperatorOptions {

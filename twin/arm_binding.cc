@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "src/demand.h"
+#include "twin/mj_eigen.h"
 #include "twin/model.h"
 
 namespace rtw::twin {
@@ -23,27 +24,6 @@ int DofAdr(const mjModel* m, const std::string& prefix, const char* name) {
   return m->jnt_dofadr[Joint(m, prefix, name)];
 }
 
-// Custom numeric data by name.
-std::vector<double> Numeric(const mjModel* m, const std::string& name, int size) {
-  const int id = RequireId(m, mjOBJ_NUMERIC, name);
-  if (m->numeric_size[id] != size) {
-    throw std::invalid_argument(fmt::format("custom numeric '{}' has {} values, expected {}",
-                                            name, m->numeric_size[id], size));
-  }
-  const double* p = m->numeric_data + m->numeric_adr[id];
-  return std::vector<double>(p, p + size);
-}
-
-Eigen::Vector3d Vec(const double* p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
-Eigen::Matrix3d Mat(const double* p) {
-  Eigen::Matrix3d R;
-  R << p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8];
-  return R;
-}
-
-}  // namespace
-
-namespace {
 std::array<mjtSize, 7> ModelShape(const mjModel* m) {
   return {m->nq, m->nv, m->nu, m->neq, m->njnt, m->nbody, m->nsite};
 }
@@ -99,7 +79,7 @@ ArmBinding BindArm(const mjModel* m, const std::string& p) {
   a.site_fulcrum = RequireId(m, mjOBJ_SITE, p + "fulcrum");
   a.body_base = RequireId(m, mjOBJ_BODY, p + "base");
   a.body_tool = RequireId(m, mjOBJ_BODY, p + "tool");
-  const std::vector<double> c = Numeric(m, p + "wrist_coupling", 9);
+  const std::vector<double> c = RequireNumeric(m, p + "wrist_coupling", 9);
   a.coupling << c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8];
   if (std::abs(a.coupling.determinant()) < 1e-12) {
     throw std::invalid_argument(p + "wrist_coupling: the coupling matrix is singular");
@@ -140,7 +120,7 @@ std::vector<std::string> ArmPrefixes(const mjModel* m) {
 Pose<double> BaseInWorld(const mjModel* m, const ArmBinding& a) {
   DataPtr d = MakeData(m);
   mj_kinematics(m, d.get());
-  return Pose<double>::Make(Mat(d->xmat + 9 * a.body_base), Vec(d->xpos + 3 * a.body_base));
+  return Pose<double>::Make(Mat3At(d->xmat + 9 * a.body_base), Vec3At(d->xpos + 3 * a.body_base));
 }
 
 SlaveGeometry GeometryFromModel(const mjModel* m, const ArmBinding& a) {
@@ -148,12 +128,12 @@ SlaveGeometry GeometryFromModel(const mjModel* m, const ArmBinding& a) {
   DataPtr d = MakeData(m);
   mj_kinematics(m, d.get());  // qpos0: the zero configuration
   const Pose<double> X_WB =
-      Pose<double>::Make(Mat(d->xmat + 9 * a.body_base), Vec(d->xpos + 3 * a.body_base));
+      Pose<double>::Make(Mat3At(d->xmat + 9 * a.body_base), Vec3At(d->xpos + 3 * a.body_base));
   const Pose<double> X_BW = X_WB.inverse();
   const auto anchor = [&](const char* joint) {
-    return Eigen::Vector3d(X_BW * Vec(d->xanchor + 3 * Joint(m, a.prefix, joint)));
+    return Eigen::Vector3d(X_BW * Vec3At(d->xanchor + 3 * Joint(m, a.prefix, joint)));
   };
-  const auto site = [&](int id) { return Eigen::Vector3d(X_BW * Vec(d->site_xpos + 3 * id)); };
+  const auto site = [&](int id) { return Eigen::Vector3d(X_BW * Vec3At(d->site_xpos + 3 * id)); };
   const auto range = [&](const char* joint) {
     const int j = Joint(m, a.prefix, joint);
     if (!m->jnt_limited[j]) {
@@ -168,9 +148,9 @@ SlaveGeometry GeometryFromModel(const mjModel* m, const ArmBinding& a) {
   g.d2 = t4.x();
   g.d3 = b3.z();
   g.d4 = (t5 - yaw).norm();
-  g.h = Numeric(m, a.prefix + "screw_pitch", 1)[0];
+  g.h = RequireNumeric(m, a.prefix + "screw_pitch", 1)[0];
   const int f = a.site_fulcrum;
-  g.X_BF = X_BW * Pose<double>::Make(Mat(d->site_xmat + 9 * f), Vec(d->site_xpos + 3 * f));
+  g.X_BF = X_BW * Pose<double>::Make(Mat3At(d->site_xmat + 9 * f), Vec3At(d->site_xpos + 3 * f));
   for (int i = 0; i < 3; ++i) {
     const std::string n = std::to_string(i + 1);
     g.p_BoA_B[i] = site(RequireId(m, mjOBJ_SITE, a.prefix + "leg" + n + "_top"));
@@ -231,10 +211,10 @@ Status FullQpos(const mjModel* m, mjData* d, const ArmBinding& a, const SlaveGeo
   const int eq = RequireId(m, mjOBJ_EQUALITY, a.prefix + "fulcrum");
   const int sleeve = m->eq_obj1id[eq];
   const Eigen::Vector3d anchor_W =
-      Vec(d->xpos + 3 * sleeve) + Mat(d->xmat + 9 * sleeve) * Vec(m->eq_data + mjNEQDATA * eq);
+      Vec3At(d->xpos + 3 * sleeve) + Mat3At(d->xmat + 9 * sleeve) * Vec3At(m->eq_data + mjNEQDATA * eq);
   const int slide = Joint(m, a.prefix, "port_slide");
-  const Eigen::Vector3d axis_W = Vec(d->xaxis + 3 * slide);
-  const Eigen::Vector3d p_W_port = Vec(d->site_xpos + 3 * a.site_fulcrum);
+  const Eigen::Vector3d axis_W = Vec3At(d->xaxis + 3 * slide);
+  const Eigen::Vector3d p_W_port = Vec3At(d->site_xpos + 3 * a.site_fulcrum);
   qpos[a.q_port_slide] = (p_W_port - anchor_W).dot(axis_W);
   return Status::kOk;
 }

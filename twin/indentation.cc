@@ -19,10 +19,6 @@ namespace {
 
 constexpr double kPiLocal = 3.14159265358979323846;
 
-struct SpecDeleter {
-  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
-};
-
 }  // namespace
 
 double HertzForce(double E, double nu, double R, double depth) {
@@ -49,7 +45,7 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   }
   InstallWarningHandler();
   char error[1024] = "";
-  std::unique_ptr<mjSpec, SpecDeleter> spec(
+  SpecPtr spec(
       mj_parseXML(path.c_str(), nullptr, error, sizeof error));
   if (spec == nullptr) {
     throw std::invalid_argument(fmt::format("{}: cannot load MuJoCo model: {}", path, error));

@@ -110,6 +110,16 @@ void StepChecked(const mjModel* m, mjData* d) {
   CheckState(m, d, t);
 }
 
+std::vector<double> RequireNumeric(const mjModel* m, const std::string& name, int size) {
+  const int id = RequireId(m, mjOBJ_NUMERIC, name);
+  if (m->numeric_size[id] != size) {
+    throw std::invalid_argument(fmt::format("custom numeric '{}' has {} values, expected {}", name,
+                                            m->numeric_size[id], size));
+  }
+  const double* p = m->numeric_data + m->numeric_adr[id];
+  return std::vector<double>(p, p + size);
+}
+
 int RequireId(const mjModel* m, mjtObj type, const std::string& name) {
   const int id = mj_name2id(m, type, name.c_str());
   if (id < 0) {

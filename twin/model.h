@@ -36,8 +36,12 @@ struct ModelDeleter {
 struct DataDeleter {
   void operator()(mjData* d) const { mj_deleteData(d); }
 };
+struct SpecDeleter {
+  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
+};
 using ModelPtr = std::unique_ptr<mjModel, ModelDeleter>;
 using DataPtr = std::unique_ptr<mjData, DataDeleter>;
+using SpecPtr = std::unique_ptr<mjSpec, SpecDeleter>;
 
 // Compiles an MJCF file. Throws std::invalid_argument with MuJoCo's message
 // (file and element) when it does not load.
@@ -65,6 +69,9 @@ void StepChecked(const mjModel* model, mjData* data);
 
 // Ids by name, throwing std::invalid_argument naming the missing element.
 int RequireId(const mjModel* model, mjtObj type, const std::string& name);
+// The values of the custom numeric `name`, which must have `size` of them
+// (std::invalid_argument otherwise).
+std::vector<double> RequireNumeric(const mjModel* model, const std::string& name, int size);
 
 }  // namespace rtw::twin
 

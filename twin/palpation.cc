@@ -12,26 +12,12 @@
 
 #include "src/continuity.h"
 #include "src/demand.h"
+#include "twin/mj_eigen.h"
 #include "twin/simulation.h"
 #include "twin/stepping_loop.h"
 
 namespace rtw::twin {
 namespace {
-
-Eigen::Vector3d Vec(const double* p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
-Eigen::Matrix3d Mat(const double* p) {
-  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(p);
-}
-
-std::vector<double> Numeric(const mjModel* m, const std::string& name, int size) {
-  const int id = RequireId(m, mjOBJ_NUMERIC, name);
-  if (m->numeric_size[id] != size) {
-    throw std::invalid_argument(fmt::format("custom numeric '{}' has {} values, expected {}", name,
-                                            m->numeric_size[id], size));
-  }
-  const double* p = m->numeric_data + m->numeric_adr[id];
-  return std::vector<double>(p, p + size);
-}
 
 // Calls f(contact, force on the probe in W) for every contact of the probe geom.
 template <typename F>
@@ -42,7 +28,7 @@ void ForEachProbeContact(const mjModel* m, const ProbeBinding& p, const mjData* 
     mjtNum fc[6];
     mj_contactForce(m, d, i, fc);
     Eigen::Vector3d f_W = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) f_W += fc[k] * Vec(con.frame + 3 * k);
+    for (int k = 0; k < 3; ++k) f_W += fc[k] * Vec3At(con.frame + 3 * k);
     // The contact force acts on geom[1] along +normal (from geom[0] to geom[1]).
     f(con, con.geom[1] == p.geom ? f_W : Eigen::Vector3d(-f_W));
   }
@@ -58,15 +44,11 @@ Eigen::Vector3d ProbeRigidContactForce(const mjModel* m, const ProbeBinding& p, 
   return total;
 }
 
-struct SpecDeleter {
-  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
-};
-
 // The modulus of the MJCF's flex "gel" (elasticity element) against the
 // numeric gel_material the code uses.
 void CheckGelMaterial(const std::string& path, const GelGeometry& g) {
   char error[1024] = "";
-  std::unique_ptr<mjSpec, SpecDeleter> spec(mj_parseXML(path.c_str(), nullptr, error, sizeof error));
+  SpecPtr spec(mj_parseXML(path.c_str(), nullptr, error, sizeof error));
   if (spec == nullptr) throw std::invalid_argument(error);
   mjsElement* e = mjs_findElement(spec.get(), mjOBJ_FLEX, "gel");
   if (e == nullptr) throw std::invalid_argument("no flex named \"gel\"");
@@ -131,16 +113,16 @@ GelGeometry ReadGelGeometry(const mjModel* m) {
   DataPtr d = MakeData(m);
   mj_fwdPosition(m, d.get());  // qpos0: the gel undeformed (flex vertices too)
   const int site = RequireId(m, mjOBJ_SITE, "gel_top");
-  const Eigen::Matrix3d R = Mat(d->site_xmat + 9 * site);
-  g.p_WoGel_W = Vec(d->site_xpos + 3 * site);
+  const Eigen::Matrix3d R = Mat3At(d->site_xmat + 9 * site);
+  g.p_WoGel_W = Vec3At(d->site_xpos + 3 * site);
   g.long_axis_W = R.col(0);
   g.normal_W = R.col(2);
-  const std::vector<double> size = Numeric(m, "gel_size", 3);
+  const std::vector<double> size = RequireNumeric(m, "gel_size", 3);
   g.length = size[0];
   g.width = size[1];
   g.depth = size[2];
-  g.rod_top_depth = Numeric(m, "rod_top_depth", 1)[0];
-  g.rod_radius = Numeric(m, "rod_radius", 1)[0];
+  g.rod_top_depth = RequireNumeric(m, "rod_top_depth", 1)[0];
+  g.rod_radius = RequireNumeric(m, "rod_radius", 1)[0];
   for (double v : {g.length, g.width, g.depth, g.rod_top_depth, g.rod_radius}) {
     if (!(v > 0 && std::isfinite(v))) {
       throw std::invalid_argument("gel_size, rod_top_depth and rod_radius must be positive");
@@ -149,8 +131,8 @@ GelGeometry ReadGelGeometry(const mjModel* m) {
   // The rod: its body's frame is on the axis; the cylinder's axis (local z)
   // runs across the width.
   const int rod = RequireId(m, mjOBJ_GEOM, "rod");
-  g.p_WoRod_W = Vec(d->geom_xpos + 3 * rod);
-  g.rod_axis_W = Mat(d->geom_xmat + 9 * rod).col(2);
+  g.p_WoRod_W = Vec3At(d->geom_xpos + 3 * rod);
+  g.rod_axis_W = Mat3At(d->geom_xmat + 9 * rod).col(2);
   const Eigen::Vector3d r = g.p_WoRod_W - g.p_WoGel_W;
   g.rod_offset = r.dot(g.long_axis_W);
   g.rod_side = g.rod_offset < 0 ? -1 : 1;
@@ -170,14 +152,14 @@ GelGeometry ReadGelGeometry(const mjModel* m) {
   // MuJoCo keeps the element stiffness, not the modulus: the generator writes
   // the modulus twice, in the flex's elasticity and as the numeric
   // gel_material (LoadPalpationScene checks that they agree).
-  const std::vector<double> material = Numeric(m, "gel_material", 2);
+  const std::vector<double> material = RequireNumeric(m, "gel_material", 2);
   g.young = material[0];
   g.poisson = material[1];
   g.damping = m->flex_damping[flex];
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
   const Eigen::Vector3d w_axis = g.normal_W.cross(g.long_axis_W);
   for (int v = m->flex_vertadr[flex]; v < m->flex_vertadr[flex] + m->flex_vertnum[flex]; ++v) {
-    const Eigen::Vector3d q = Vec(d->flexvert_xpos + 3 * v) - g.p_WoGel_W;
+    const Eigen::Vector3d q = Vec3At(d->flexvert_xpos + 3 * v) - g.p_WoGel_W;
     const Eigen::Vector3d s(q.dot(g.long_axis_W), q.dot(w_axis), q.dot(g.normal_W));
     lo = lo.cwiseMin(s);
     hi = hi.cwiseMax(s);
@@ -229,11 +211,11 @@ void ResetPalpation(const PalpationScene& s, mjData* d) {
 }
 
 Eigen::Vector3d ProbeTipPosition(const ProbeBinding& p, const mjData* d) {
-  return Vec(d->site_xpos + 3 * p.site_tip);
+  return Vec3At(d->site_xpos + 3 * p.site_tip);
 }
 
 Eigen::Vector3d ProbeTipPosition(const mjModel* m, const mjData* d) {
-  return Vec(d->site_xpos + 3 * RequireId(m, mjOBJ_SITE, ProbePrefix(m) + "tool_tip"));
+  return Vec3At(d->site_xpos + 3 * RequireId(m, mjOBJ_SITE, ProbePrefix(m) + "tool_tip"));
 }
 
 Eigen::Vector3d ProbeForce(const mjModel* m, const ProbeBinding& p, const mjData* d) {
@@ -242,10 +224,10 @@ Eigen::Vector3d ProbeForce(const mjModel* m, const ProbeBinding& p, const mjData
   // The contact sensor's net force (world frame) acts on the probe's partners:
   // minus it acts on the probe. MuJoCo's force sensor leaves flex contacts
   // out; a rigid partner's contact is in it already.
-  const Eigen::Vector3d f_S = Vec(d->sensordata + p.force_adr);
-  const Eigen::Vector3d f_contact = -Vec(d->sensordata + p.contact_adr + 1);
+  const Eigen::Vector3d f_S = Vec3At(d->sensordata + p.force_adr);
+  const Eigen::Vector3d f_contact = -Vec3At(d->sensordata + p.contact_adr + 1);
   const Eigen::Vector3d f_rigid = ProbeRigidContactForce(m, p, d);
-  return p.mass * -Vec(m->opt.gravity) - Mat(d->site_xmat + 9 * p.site_sensor) * f_S +
+  return p.mass * -Vec3At(m->opt.gravity) - Mat3At(d->site_xmat + 9 * p.site_sensor) * f_S +
          (f_contact - f_rigid);
 }
 
@@ -257,17 +239,17 @@ Eigen::Vector3d ProbeTorque(const mjModel* m, const ProbeBinding& p, int flex, c
   // Tare of the weight's moment about the sensor site (the probe's centre of
   // mass is below it on the tool axis), and the flex contacts' moments that
   // MuJoCo's torque sensor leaves out.
-  const Eigen::Vector3d o = Vec(d->site_xpos + 3 * p.site_sensor);
-  const Eigen::Vector3d c = Vec(d->xipos + 3 * p.body) - o;
-  const Eigen::Vector3d weight = p.mass * Vec(m->opt.gravity);
-  const Eigen::Vector3d t_S = Vec(d->sensordata + p.torque_adr);
+  const Eigen::Vector3d o = Vec3At(d->site_xpos + 3 * p.site_sensor);
+  const Eigen::Vector3d c = Vec3At(d->xipos + 3 * p.body) - o;
+  const Eigen::Vector3d weight = p.mass * Vec3At(m->opt.gravity);
+  const Eigen::Vector3d t_S = Vec3At(d->sensordata + p.torque_adr);
   Eigen::Vector3d flex_moment = Eigen::Vector3d::Zero();
   ForEachProbeContact(m, p, d, [&](const mjContact& con, const Eigen::Vector3d& f_on_probe) {
     if (con.flex[0] == flex || con.flex[1] == flex) {
-      flex_moment += (Vec(con.pos) - o).cross(f_on_probe);
+      flex_moment += (Vec3At(con.pos) - o).cross(f_on_probe);
     }
   });
-  return -c.cross(weight) - Mat(d->site_xmat + 9 * p.site_sensor) * t_S + flex_moment;
+  return -c.cross(weight) - Mat3At(d->site_xmat + 9 * p.site_sensor) * t_S + flex_moment;
 }
 
 Eigen::Vector3d ProbeContactForce(const mjModel* m, const ProbeBinding& p, int flex,
