@@ -33,6 +33,13 @@ nb::ndarray<nb::numpy, T> TakeArray(std::vector<T>&& values, std::initializer_li
   return nb::ndarray<nb::numpy, T>(owned->data(), shape, owner);
 }
 
+// A 1-D numpy array that takes `values` over.
+template <typename T>
+nb::ndarray<nb::numpy, T> TakeVector(std::vector<T>&& values) {
+  const size_t n = values.size();
+  return TakeArray(std::move(values), {n});
+}
+
 // A new numpy array of `shape`, uninitialised (the caller fills every entry):
 // no zero-fill pass, and a large one is 2 MiB aligned and advised to the
 // kernel as transparent huge pages, so writing it costs one page fault per

@@ -36,11 +36,6 @@ nb::ndarray<nb::numpy, double> Matrix(const Eigen::MatrixXd& m) {
   return TakeArray(std::move(v), {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())});
 }
 
-nb::ndarray<nb::numpy, double> Vector(std::vector<double> v) {
-  const size_t n = v.size();
-  return TakeArray(std::move(v), {n});
-}
-
 Plane PlaneArgument(const std::string& word) {
   if (word == "strain") return Plane::kStrain;
   if (word == "stress") return Plane::kStress;
@@ -78,13 +73,13 @@ nb::dict Paradigms(double model_rate, double haptic_rate, double lpf_cutoff, dou
     run = haptics::RunParadigms(o);
   }
   nb::dict out;
-  out["time_s"] = Vector(std::move(run.time_s));
-  out["position_m"] = Vector(std::move(run.position_m));
-  out["reference_force_n"] = Vector(std::move(run.reference_force_n));
+  out["time_s"] = TakeVector(std::move(run.time_s));
+  out["position_m"] = TakeVector(std::move(run.position_m));
+  out["reference_force_n"] = TakeVector(std::move(run.reference_force_n));
   nb::dict paradigms;
   for (haptics::ParadigmResult& p : run.paradigms) {
     nb::dict d;
-    d["force_n"] = Vector(std::move(p.force_n));
+    d["force_n"] = TakeVector(std::move(p.force_n));
     d["snr_db"] = p.snr_db;
     d["snr_aligned_db"] = p.snr_aligned_db;
     d["lag_ms"] = p.lag_ms;
@@ -150,7 +145,7 @@ nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, 
   out["reduced"] = System(red.reduced);
   out["full_order"] = full.states();
   out["reduced_order"] = red.reduced.states();
-  out["hsv"] = Vector(red.hsv);
+  out["hsv"] = TakeVector(std::vector<double>(red.hsv));
   out["hinf_full"] = red.hinf_full;
   out["hinf_error"] = red.hinf_error;
   out["error_bound"] = red.error_bound;

@@ -241,11 +241,6 @@ auto StateView(mjtNum* mjData::*field, mjtSize mjModel::*size) {
   };
 }
 
-nb::ndarray<nb::numpy, double> Vector(std::vector<double>&& v) {
-  const size_t n = v.size();
-  return TakeArray(std::move(v), {n});
-}
-
 }  // namespace
 
 void BindTwin(nb::module_& m) {
@@ -295,20 +290,20 @@ void BindTwin(nb::module_& m) {
           "(7,) or (position, velocity)}. The GIL is released between callbacks.")
       .def_prop_ro("loop_time", &Twin::loop_time,
                    "s since the twin was loaded or last reset (the controller's t).")
-      .def("target", [](const Twin& t, const std::string& arm) { return Vector(t.Target(arm)); },
+      .def("target", [](const Twin& t, const std::string& arm) { return TakeVector(t.Target(arm)); },
            nb::arg("arm"), "The arm's current servo position target (7,).")
-      .def("actuated", [](const Twin& t, const std::string& arm) { return Vector(t.Actuated(arm)); },
+      .def("actuated", [](const Twin& t, const std::string& arm) { return TakeVector(t.Actuated(arm)); },
            nb::arg("arm"), "The arm's actuated joints (7,) read from qpos.")
       .def("tracking_error",
-           [](const Twin& t, const std::string& arm) { return Vector(t.Error(arm)); },
+           [](const Twin& t, const std::string& arm) { return TakeVector(t.Error(arm)); },
            nb::arg("arm"),
            "Servo error (target - measured) of the last step (7,): legs (m), t6, wrist motors "
            "1-3 (rad).")
       .def("wrist_pose",
-           [](const Twin& t, const std::string& arm) { return Vector(t.Site(arm, false)); },
+           [](const Twin& t, const std::string& arm) { return TakeVector(t.Site(arm, false)); },
            nb::arg("arm"), "Wrist-centre site in the world (7,): x, y, z (m), qw, qx, qy, qz.")
       .def("tip_pose",
-           [](const Twin& t, const std::string& arm) { return Vector(t.Site(arm, true)); },
+           [](const Twin& t, const std::string& arm) { return TakeVector(t.Site(arm, true)); },
            nb::arg("arm"), "Grasper-tip site in the world (7,).")
       .def("geometry", &Twin::Geometry, nb::arg("arm"),
            "The arm's kinematic geometry read back from the compiled model (a Geometry).");
