@@ -23,7 +23,8 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
 - Haptics and tissue (thesis ch. 5-6): :func:`haptics_paradigms`,
   :func:`haptics_reduce` (A, B, C, D, E as numpy), :func:`lem_from_fem`,
   :func:`skin_force`; :func:`haptics_local`, :func:`haptics_multirate` (the
-  report dicts of ``rtwin haptics local | multirate``; ``out=`` writes their files).
+  report dicts of ``rtwin haptics local | multirate``; ``out=`` writes their files),
+  :func:`haptics_teleop` (``rtwin haptics multirate --teleop``).
 - Batch runs on Dask: ``python -m rtwin.batch`` and :mod:`rtwin.batch`.
 """
 
@@ -54,6 +55,7 @@ from ._rtwin import (  # noqa: F401
     haptics_multirate,
     haptics_paradigms,
     haptics_reduce,
+    haptics_teleop,
     ik,
     lem_from_fem,
     merge_shards,

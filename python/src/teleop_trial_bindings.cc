@@ -2,7 +2,9 @@
 // thesis 4.6 in the twin (`rtwin teleop run` and `rtwin teleop compare`,
 // docs/teleop.md), through the same library calls as the CLI
 // (teleop/palpation_run.h): the same checks and messages, the same report
-// and, with out=, the same files (without the plots).
+// and, with out=, the same files (without the plots). rtwin.haptics_teleop:
+// `rtwin haptics multirate --teleop` (haptics/teleop_multirate.h), the same
+// way.
 #include <cstdint>
 #include <fstream>
 #include <memory>
@@ -11,9 +13,11 @@
 #include <utility>
 #include <vector>
 
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 
+#include "haptics/teleop_multirate.h"
 #include "python/src/bindings.h"
 #include "src/output.h"
 #include "teleop/model.h"
@@ -155,6 +159,67 @@ void BindTeleopTrials(nb::module_& m) {
       "hand_fx/fy/fz, env_fx/fy/fz, sensed_fx/fy/fz (N, world axes) and contact (bool). With "
       "out= (a folder) writes the CLI's trial.csv and report.json as one set (no trial.png). Bad "
       "options raise ValueError with the CLI's message and write nothing. The GIL is released.");
+
+  const haptics::TeleopMultirateOptions kt;
+  m.def(
+      "haptics_teleop",
+      [](const std::string& controller, double model_rate, const std::string& paradigm, double duration,
+         std::uint64_t seed, double target_force, double k_hop, double delay_ms, double stroke, int cells,
+         int vertices_per_cell, std::optional<int> order, double rel_tol, int relinearize_every,
+         const nb::handle& out, const nb::handle& mjcf_dir) {
+        haptics::TeleopMultirateOptions o;
+        o.controller = controller;
+        o.common.seed = seed;
+        o.common.target_force = target_force;
+        o.common.k_hop = k_hop;
+        o.common.delay_ms = delay_ms;
+        o.common.duration = duration;
+        o.model_rate_hz = model_rate;
+        o.paradigm = paradigm;
+        o.pad.cells = cells;
+        o.pad.vertices_per_cell = vertices_per_cell;
+        o.reduced.order = order.value_or(0);
+        o.reduced.rel_tol = rel_tol;
+        o.reduced.relinearize_every = relinearize_every;
+        o.stroke_half_length_m = stroke;
+        o.arm_xml = MjcfDirArgument(mjcf_dir) + "/rtw_arm_probe.xml";
+        haptics::CheckTeleopMultirateOptions(o);
+        const std::string dir = PathArgument(out);
+        nlohmann::json report;
+        {
+          nb::gil_scoped_release release;
+          std::unique_ptr<OutputFolder> folder;
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate --teleop");
+          const haptics::TeleopMultirateRun run = haptics::RunTeleopMultirate(o);
+          if (folder) {
+            run.WriteReport(folder->File("report.json"));
+            run.WriteTrialCsv(folder->File("trial.csv"));
+            folder->Commit();
+          }
+          report = run.report;
+        }
+        return nb::cast<nb::dict>(JsonToPython(report));
+      },
+      nb::arg("controller"), nb::arg("model_rate") = kt.model_rate_hz, nb::arg("paradigm") = kt.paradigm,
+      nb::arg("duration") = kt.common.duration, nb::arg("seed") = kt.common.seed,
+      nb::arg("target_force") = kt.common.target_force, nb::arg("k_hop") = kt.common.k_hop,
+      nb::arg("delay_ms") = kt.common.delay_ms, nb::arg("stroke") = kt.stroke_half_length_m,
+      nb::arg("cells") = kt.pad.cells, nb::arg("vertices_per_cell") = kt.pad.vertices_per_cell,
+      nb::arg("order") = nb::none(), nb::arg("rel_tol") = kt.reduced.rel_tol,
+      nb::arg("relinearize_every") = kt.reduced.relinearize_every, nb::arg("out") = nb::none(),
+      nb::arg("mjcf_dir") = nb::none(),
+      "Teleoperation on the multirate flex pad, as `rtwin haptics multirate --teleop`: the "
+      "operator presses and strokes (+- stroke m) the haptics study pad through `controller` "
+      "('perr', 'kff', 'pff' or 'probe') and the twin's probe arm; the pad's force comes from the "
+      "multirate model (the pad at model_rate Hz, `paradigm` 'zoh', 'lpf', 'local', 'reduced' or "
+      "'all' at 1 kHz; reduced: linearised every relinearize_every updates, 0: once, to `order` "
+      "or within rel_tol), compared with the same loop on the pad at 1 kHz. duration: trial "
+      "length (s, [1, 60]); seed, target_force (N), k_hop (N/mm), delay_ms (ms) as teleop_run. "
+      "Returns the dict of the CLI's report.json (per paradigm felt_snr_db, felt_lag_ms, "
+      "open_loop_env_snr_db, tip_rms_from_reference_mm, stable, ...; wall_s, cpu_s and the "
+      "*_cpu_* fields are timings). With out= (a folder) writes the CLI's report.json and trial.csv as "
+      "one set (no teleop.png). Bad options raise ValueError with the CLI's message and write "
+      "nothing. The GIL is released.");
 
   m.def(
       "teleop_compare",

@@ -252,3 +252,38 @@ def test_haptics_bad_options_the_cli_parser_checks(tmp_path):
         with pytest.raises(ValueError):
             call()
     assert os.listdir(tmp_path) == []
+
+
+def without_cpu(report):
+    """The report without its timings (keys with 'cpu' in them, and wall_s)."""
+    def strip(o):
+        if isinstance(o, dict):
+            return {k: strip(v) for k, v in o.items() if "cpu" not in k and k != "wall_s"}
+        if isinstance(o, list):
+            return [strip(v) for v in o]
+        return o
+    return strip(json.loads(json.dumps(report)))
+
+
+def test_haptics_teleop_equals_cli(tmp_path, rtwin_exe):
+    report = rtwin.haptics_teleop("probe", model_rate=50, paradigm="zoh", duration=1.0, out=tmp_path / "py")
+    run_rtwin("haptics", "multirate", "--teleop", "probe", "--model-rate", 50, "--paradigm", "zoh",
+              "--duration", 1, "--no-plots", "--out", tmp_path / "cli")
+    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert json.loads((tmp_path / "py" / "report.json").read_text()) == report
+    assert without_cpu(report) == without_cpu(cli)
+    # Seeded: the trial is the CLI's, sample for sample.
+    assert (tmp_path / "py" / "trial.csv").read_bytes() == (tmp_path / "cli" / "trial.csv").read_bytes()
+    assert report["paradigms"]["zoh"]["pad_steps"] == 50
+    assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
+    assert {"report.json", "trial.csv"} <= set(os.listdir(tmp_path / "py"))
+
+
+@pytest.mark.parametrize("call,cli", [
+    (dict(controller="pff", model_rate=0.5), ["--teleop", "pff", "--model-rate", "0.5"]),
+    (dict(controller="pff", paradigm="reduced", relinearize_every=-1),
+     ["--teleop", "pff", "--paradigm", "reduced", "--relinearize-every", "-1"]),
+    (dict(controller="pid"), ["--teleop", "pid"]),
+])
+def test_haptics_teleop_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
+    assert_raises_the_cli_message(rtwin.haptics_teleop, ("haptics", "multirate"), call, cli, tmp_path)
