@@ -140,13 +140,18 @@ Eigen::Vector3d FlexPad::Step(const Eigen::Vector3d& p) {
   return Force();
 }
 
+mjData* FlexPad::ScratchAt(const Eigen::Vector3d& q) {
+  mjData* s = scratch_.get();
+  mj_copyData(s, model_.get(), data_.get());
+  for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = q[k];
+  return s;
+}
+
 Eigen::Matrix3d FlexPad::TangentStiffness(const Eigen::Vector3d& p, double eps) {
   const mjModel* m = model_.get();
   mjData* s = scratch_.get();
   auto step_from_here = [&](const Eigen::Vector3d& q) {
-    mj_copyData(s, m, data_.get());
-    for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = q[k];
-    twin::StepChecked(m, s);
+    twin::StepChecked(m, ScratchAt(q));
     return ContactForceOn(m, s, geom_, flex_);
   };
   const Eigen::Vector3d f0 = step_from_here(p);
@@ -170,16 +175,12 @@ FlexLinearization FlexPad::Linearize(const Eigen::Vector3d& p, double eps) {
   // C nsensordata x nx, so Eigen's RowMajor maps them as they are.
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajor a(nx, nx), c(m->nsensordata, nx);
-  mj_copyData(s, m, data_.get());
-  for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = p[k];
-  mjd_transitionFD(m, s, eps, 0, a.data(), nullptr, c.data(), nullptr);
+  mjd_transitionFD(m, ScratchAt(p), eps, 0, a.data(), nullptr, c.data(), nullptr);
   twin::CheckState(m, s);  // a warning in any of its steps is in s->warning
   // B and D: the mocap position by forward differences, in the convention
   // of mjd_transitionFD (next state in the tangent space, sensors of the step).
   auto step_to = [&](const Eigen::Vector3d& q, Eigen::VectorXd* x, Eigen::Vector3d* y) {
-    mj_copyData(s, m, data_.get());
-    for (int k = 0; k < 3; ++k) s->mocap_pos[3 * mocap_ + k] = q[k];
-    twin::StepChecked(m, s);
+    twin::StepChecked(m, ScratchAt(q));
     x->resize(nx);
     mj_differentiatePos(m, x->data(), 1.0, data_->qpos, s->qpos);  // qpos - qpos*, in the tangent space
     for (int i = 0; i < m->nv; ++i) (*x)(m->nv + i) = s->qvel[i];
@@ -211,8 +212,7 @@ FlexLinearization FlexPad::Linearize(const Eigen::Vector3d& p, double eps) {
 constexpr double kMaxSpectralRadius = 1.1;
 
 FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, double rel_tol) {
-  if (order < 0) throw std::invalid_argument("order: must be >= 0");
-  if (!(std::isfinite(rel_tol) && rel_tol > 0 && rel_tol < 1)) throw std::invalid_argument("rel_tol: must be in (0, 1)");
+  ValidateFlexReducedOptions({.order = order, .rel_tol = rel_tol});
   const double c0 = ThreadCpuSeconds();
   const control::StateSpace& g = lin.system;
   FlexReduction r;
@@ -244,7 +244,7 @@ FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, d
   }
   r.shift = radius < 0.9999 ? 1.0 : 1.0001 * radius / 0.9999;
   control::StateSpace shifted(g.A / r.shift, g.B / r.shift, g.C, g.D, g.sample_time);
-  if (r.shift > 1) r.gain = std::max(sigma(control::FrequencyResponse(shifted).At(1.0)), r.gain);
+  if (r.shift > 1) r.gain = std::max(sigma(fr.At(r.shift)), r.gain);  // the shifted system's G~(1) = G(rho)
   const control::BalancedTruncationResult bt = control::BalancedTruncation(
       control::BilinearToContinuous(shifted), [&](const Eigen::VectorXd& hsv) {
         if (order > 0) return order;
@@ -265,24 +265,37 @@ FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, d
   return r;
 }
 
+namespace {
+
+// The option names in the messages: the struct's fields or the CLI's options.
+struct ReducedOptionNames {
+  const char *order, *rel_tol, *relinearize_every, *settle_steps;
+};
+
+void CheckReducedOptions(const FlexReducedOptions& o, const ReducedOptionNames& n) {
+  if (o.order < 0 || o.order > 10000) {
+    throw std::invalid_argument(fmt::format("{}: must be in [0, 10000], 0: by rel_tol (got {})", n.order, o.order));
+  }
+  if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) {
+    throw std::invalid_argument(fmt::format("{}: must be in (0, 1) (got {})", n.rel_tol, o.rel_tol));
+  }
+  if (o.relinearize_every < 0) {
+    throw std::invalid_argument(
+        fmt::format("{}: must be >= 0, 0: once (got {})", n.relinearize_every, o.relinearize_every));
+  }
+  if (o.settle_steps < 0 || o.settle_steps > 1000) {
+    throw std::invalid_argument(fmt::format("{}: must be in [0, 1000] (got {})", n.settle_steps, o.settle_steps));
+  }
+}
+
+}  // namespace
+
 void ValidateFlexReducedOptions(const FlexReducedOptions& o) {
-  if (o.order < 0) throw std::invalid_argument("order: must be >= 0 (0: chosen by rel_tol)");
-  if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) throw std::invalid_argument("rel_tol: must be in (0, 1)");
-  if (o.relinearize_every < 0) throw std::invalid_argument("relinearize_every: must be >= 0 (0: once)");
-  if (o.settle_steps < 0 || o.settle_steps > 1000) throw std::invalid_argument("settle_steps: must be in [0, 1000]");
+  CheckReducedOptions(o, {"order", "rel_tol", "relinearize_every", "settle_steps"});
 }
 
 void CheckFlexReducedCliOptions(const FlexReducedOptions& o) {
-  if (o.order < 0 || o.order > 10000) {
-    throw std::invalid_argument(fmt::format("--order: must be in [0, 10000], 0: by --rel-tol (got {})", o.order));
-  }
-  if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) {
-    throw std::invalid_argument(fmt::format("--rel-tol: must be in (0, 1) (got {})", o.rel_tol));
-  }
-  if (o.relinearize_every < 0) {
-    throw std::invalid_argument(fmt::format("--relinearize-every: must be >= 0, 0: once (got {})", o.relinearize_every));
-  }
-  ValidateFlexReducedOptions(o);
+  CheckReducedOptions(o, {"--order", "--rel-tol", "--relinearize-every", "settle_steps"});
 }
 
 FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,

@@ -18,8 +18,9 @@
 // mjd_transitionFD (FlexPad::Linearize), reduced through the bilinear
 // transform (ReduceFlexLinearization) and run at the haptic rate on the
 // displacement since the update. The linearisation costs 2 nv + 3 steps of
-// the 1 kHz pad (0.3-0.8 s for the 294-dof pad), so it is rebuilt every few
-// updates (FlexReducedOptions), not at each.
+// the 1 kHz pad (0.7 s of CPU for the 294-dof pad, and about 1 s more for
+// the reduction), so it is rebuilt every few updates (FlexReducedOptions),
+// or once.
 #ifndef RTW_HAPTICS_FLEX_TISSUE_H_
 #define RTW_HAPTICS_FLEX_TISSUE_H_
 
@@ -96,7 +97,7 @@ struct FlexReduction {
   control::StateSpace reduced;  // discrete at the linearisation's timestep
   Eigen::VectorXd hsv;          // all 2 nv, descending
   double error_bound = 0;       // 2 sum of the discarded HSVs (N/m)
-  double gain = 0;              // max(|G(1)|, |G(-1)|) (N/m)
+  double gain = 0;              // max(|G(1)|, |G(-1)|, and |G(rho)| when shifted) (N/m)
   double shift = 1;             // rho: 1, or just above the spectral radius
   double spectral_radius = 0;   // of the full linearisation
   int full_order = 0;
@@ -134,6 +135,9 @@ class FlexPad {
   const mjData* data() const { return data_.get(); }
 
  private:
+  // The scratch data at the current state with the probe at q.
+  mjData* ScratchAt(const Eigen::Vector3d& q);
+
   twin::ModelPtr model_;
   twin::DataPtr data_, scratch_;
   int geom_ = -1, flex_ = -1, mocap_ = -1, sensor_adr_ = -1;

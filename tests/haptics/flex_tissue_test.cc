@@ -5,6 +5,7 @@
 #include <numbers>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -142,15 +143,30 @@ FlexPad PressedPad(const FlexPadOptions& o, double depth, Eigen::Vector3d* p) {
   return pad;
 }
 
-TEST(FlexTissue, LinearizationPredictsThePad) {
-  // The linearised one-step map (mjd_transitionFD for the state, mocap
-  // differences for the probe) run on a small probe motion against the pad
-  // itself: the force deviation over 100 steps.
+// The 4-cell pad pressed 2 mm, linearised there.
+struct Pressed {
+  FlexPadOptions options;
+  Eigen::Vector3d p;
+  FlexPad pad;
+  FlexLinearization lin;
+};
+Pressed PressedAndLinearized() {
   FlexPadOptions o;
   o.cells = 4;
   Eigen::Vector3d p;
   FlexPad pad = PressedPad(o, 2e-3, &p);
-  const FlexLinearization lin = pad.Linearize(p);
+  FlexLinearization lin = pad.Linearize(p);
+  return {o, p, std::move(pad), std::move(lin)};
+}
+
+TEST(FlexTissue, LinearizationPredictsThePad) {
+  // The linearised one-step map (mjd_transitionFD for the state, mocap
+  // differences for the probe) run on a small probe motion against the pad
+  // itself: the force deviation over 100 steps.
+  Pressed pr = PressedAndLinearized();
+  FlexPad& pad = pr.pad;
+  const Eigen::Vector3d p = pr.p;
+  const FlexLinearization& lin = pr.lin;
   const control::StateSpace& g = lin.system;
   EXPECT_EQ(g.states(), 2 * pad.dofs());
   EXPECT_EQ(g.inputs(), 3);
@@ -183,11 +199,10 @@ TEST(FlexTissue, LinearizationPredictsThePad) {
 }
 
 TEST(FlexTissue, ReductionOfTheLinearisedPad) {
-  FlexPadOptions o;
-  o.cells = 4;
-  Eigen::Vector3d p;
-  FlexPad pad = PressedPad(o, 2e-3, &p);
-  const FlexLinearization lin = pad.Linearize(p);
+  Pressed pr = PressedAndLinearized();
+  FlexPad& pad = pr.pad;
+  const FlexPadOptions& o = pr.options;
+  const FlexLinearization& lin = pr.lin;
   const FlexReduction r = ReduceFlexLinearization(lin, 0, 1e-3);
   std::printf("reduction: full %d, reduced %d, bound %.3g N/m of %.4g N/m\n", r.full_order, r.reduced.states(),
               r.error_bound, r.gain);

@@ -505,8 +505,8 @@ def target_rotation(target):
 # softness acts in acceleration space, so the penetration a contact needs to
 # carry a force scales with 1 / (node mass); at the real density (1094 kg/m^3)
 # the penetration is most of a 1 mm indentation. The patch's nodes carry a
-# density of 1e4 kg/m^3 (9x): penetration < 10% of the depth, the patch's
-# first mode still above 100 Hz, its sag under gravity 2 um.
+# density of 1e4 kg/m^3 (9x): penetration < 10% of the depth, its sag under
+# gravity 41 um (mjcf/rtw/README.md, Tissue).
 PAD = dict(size=0.08, thickness=0.01, patch=0.020, cells=(3, 3, 1), count=(17, 17, 3), dof="quadratic",
            young=6.0e4, poisson=0.45, damping=0.01, density=1.0e4,
            solref="0.002 1", solimp="0.99 0.999 0.001")
