@@ -13,6 +13,7 @@ This script only documents (and reproduces) how the numbers were derived; see
 import json
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -834,6 +835,25 @@ def main():
   write(path, scene_xml(1, key_qpos=scene_home(mujoco, model, arm, scene_arm_home), pad=False))
 
 
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def same_up_to_rounding(old, fresh, tol=1e-12):
+  """The texts are equal except for numbers that differ by at most `tol`
+  (absolute, or relative to the larger). The keyframes are printed to 17
+  digits from a least-squares solve whose last bits depend on the CPU's
+  vector unit (numpy's LAPACK), so a byte compare fails across machines."""
+  if old == fresh:
+    return True
+  a, b = NUMBER.split(old), NUMBER.split(fresh)
+  if a != b:
+    return False
+  for x, y in zip(NUMBER.findall(old), NUMBER.findall(fresh)):
+    if x != y and abs(float(x) - float(y)) > tol * max(1.0, abs(float(x)), abs(float(y))):
+      return False
+  return True
+
+
 def check():
   """--check: regenerate every model file (this script's and
   generate_palpation.py's) into a temporary folder and compare each with the
@@ -865,7 +885,7 @@ def check():
         continue
       with open(path) as f:
         old = f.read()
-      if old == fresh:
+      if same_up_to_rounding(old, fresh):
         print(f"mjcf/rtw/{name}: up to date")
         continue
       bad += 1
