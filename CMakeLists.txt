@@ -56,6 +56,7 @@ target_compile_options(rtw_warnings INTERFACE -Wall -Wextra -Wpedantic
 # No source path in the binaries (__FILE__ in assertions and messages).
 add_compile_options("-ffile-prefix-map=${PROJECT_SOURCE_DIR}/=")
 include(GNUInstallDirs)
+include(rtw_pch)
 
 add_subdirectory(src)
 add_subdirectory(twin)

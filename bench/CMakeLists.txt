@@ -12,6 +12,14 @@ function(rtw_bench name)
   target_include_directories(${name} SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
   target_compile_definitions(${name} PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+  # One precompiled header for all benchmarks (the same definitions: each links
+  # fmt and, through its rtw library, rtw::core).
+  if(TARGET kinematics_bench AND NOT name STREQUAL "kinematics_bench")
+    rtw_precompile_shared(${name} kinematics_bench)
+  else()
+    rtw_precompile(${name} <string> <vector> <benchmark/benchmark.h> <Eigen/Dense>
+                   <fmt/format.h>)
+  endif()
 endfunction()
 
 rtw_bench(kinematics_bench rtw::core)

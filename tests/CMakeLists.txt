@@ -1,16 +1,41 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# The executable <folder>_<name>_test from tests/<folder>/<name>_test.cc.
+# What every test is compiled with. The same options and definitions for all
+# of them, so they share one precompiled header (cmake/rtw_pch.cmake): rtw::core
+# and fmt bring the Ceres/glog and fmt definitions, and MuJoCo's headers are on
+# every test's include path.
+add_library(rtw_test_common INTERFACE)
+target_link_libraries(rtw_test_common INTERFACE GTest::gtest GTest::gtest_main rtw::core
+                      fmt::fmt nlohmann_json::nlohmann_json rtw_warnings)
+target_include_directories(rtw_test_common SYSTEM INTERFACE
+                           $<TARGET_PROPERTY:mujoco::mujoco,INTERFACE_INCLUDE_DIRECTORIES>)
+target_include_directories(rtw_test_common INTERFACE "${PROJECT_SOURCE_DIR}")
+target_compile_definitions(rtw_test_common INTERFACE
+  RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
+# GCC 12 at -O3 warns falsely about std::string concatenation (GCC bug 105329,
+# "forming offset [32, N] is out of the bounds [0, 32]") in test files compiled
+# with the precompiled header; -Werror would turn that into a failed build.
+if(RTW_PCH AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(rtw_test_common INTERFACE -Wno-array-bounds -Wno-stringop-overflow
+                         -Wno-stringop-overread)
+endif()
+
+# The executable <folder>_<name>_test from tests/<folder>/<name>_test.cc. The
+# first one precompiles the tests' header; the others reuse it.
 function(rtw_test_executable folder name)
   set(target ${folder}_${name}_test)
   add_executable(${target} ${folder}/${name}_test.cc)
-  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gtest_main
-                        rtw_warnings ${ARGN})
-  target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}")
-  target_compile_definitions(${target} PRIVATE
-    RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_link_libraries(${target} PRIVATE rtw_test_common ${ARGN})
+  get_property(owner GLOBAL PROPERTY RTW_TEST_PCH_OWNER)
+  if(owner)
+    rtw_precompile_shared(${target} ${owner})
+  else()
+    set_property(GLOBAL PROPERTY RTW_TEST_PCH_OWNER ${target})
+    rtw_precompile(${target} <string> <vector> <filesystem> <gtest/gtest.h> <Eigen/Dense>
+                   <mujoco/mujoco.h> <nlohmann/json.hpp> <fmt/format.h>)
+  endif()
 endfunction()
 
 # rtw_test(<folder> <name> [libs...]): one executable per source file, every
