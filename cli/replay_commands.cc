@@ -117,10 +117,11 @@ ReplaySetup MakeSetup(const CommonArgs& a) {
   settings.idle_min_time = a.idle_min_time;
   std::optional<SlaveGeometry> geometry;
   if (!a.geometry.empty()) geometry = ActiveGeometry(a.geometry);
-  return MakeReplaySetup(std::move(geometry),
-                         a.placement.empty() ? DefaultPlacement() : LoadPlacement(a.placement),
-                         a.placement.empty() ? "(default)" : a.placement, settings,
-                         SettingNames::kCli);
+  PlacementChoice placement = a.placement.empty() ? DefaultPlacementFor(a.format, a.trials)
+                                                  : PlacementChoice{LoadPlacement(a.placement),
+                                                                    a.placement};
+  return MakeReplaySetup(std::move(geometry), std::move(placement.placement),
+                         std::move(placement.source), settings, SettingNames::kCli);
 }
 
 void Plot(bool skip, const std::vector<std::string>& args) {

@@ -62,6 +62,25 @@ Placement DefaultPlacement() {
   return p;
 }
 
+Placement JigsawsPlacement() {
+  // R_SX = Rz(14.01) Ry(0.78) Rx(-150.13) deg: the rows x_S = (0.970, 0.203,
+  // -0.132), y_S = (0.242, -0.843, 0.480), z_S = (-0.014, -0.498, -0.867) in X.
+  static const json kJson = json::parse(R"json({
+    "comment": "JIGSAWS: both tips in one camera-like frame (docs/replay.md)",
+    "limits": "as_built",
+    "X_SX": {"p": [0, 0, 0], "rpy_deg": [-150.13, 0.78, 14.01]},
+    "streams": {
+      "left": {"centre": {"mode": "translate", "point": [-0.025, 0, 0.02]}},
+      "right": {"centre": {"mode": "translate", "point": [0.025, 0, 0.02]}}
+    },
+    "arms": {
+      "left": {"stream": "left", "X_tool_E": {"p": [0, 0, -0.05], "rpy_deg": [180, 0, 0]}},
+      "right": {"stream": "right", "X_tool_E": {"p": [0, 0, -0.05], "rpy_deg": [180, 0, 0]}}
+    }
+  })json");
+  return PlacementFromJson(kJson, kJigsawsPlacementSource);
+}
+
 json PoseToJson(const Pose<double>& X) {
   json R = json::array();
   for (int r = 0; r < 3; ++r) R.push_back({X.R(r, 0), X.R(r, 1), X.R(r, 2)});

@@ -71,6 +71,18 @@ struct Placement {
 // X_SX = I, the training-box ports, tip-frame tools, the geometry's limits.
 Placement DefaultPlacement();
 
+// The placement for JIGSAWS trials (docs/replay.md, "The JIGSAWS
+// placement"), used when a JIGSAWS trial is replayed without --placement.
+// JIGSAWS gives both tool tips in one camera-like frame X (x right, y down,
+// z into the scene); R_SX was worked out from sampled JIGSAWS kinematics:
+// z_S is minus the bisector of the two tools' mean jaw directions, x_S their
+// mirror axis. Each stream is translated so that its mean tip lands 2 cm
+// above the target, 5 cm apart (the da Vinci's per-arm offsets in X are
+// centimetres); the tool frames are da Vinci tip frames (z along the jaws),
+// turned into E as for d-lfd. Source name: kJigsawsPlacementSource.
+Placement JigsawsPlacement();
+inline constexpr char kJigsawsPlacementSource[] = "(JIGSAWS default)";
+
 // Parses a placement object (schema in docs/replay.md). Unknown fields are
 // rejected. Throws std::invalid_argument "source: field 'a.b': what".
 Placement PlacementFromJson(const nlohmann::json& json, const std::string& source);

@@ -30,6 +30,20 @@ void CheckRange(double x, double lo, double hi, const char* field, SettingNames 
 
 }  // namespace
 
+PlacementChoice DefaultPlacementFor(const std::string& format,
+                                    const std::vector<std::string>& trial_paths) {
+  const TrialFormat f = TrialFormatFromWord(format);
+  bool jigsaws = f == TrialFormat::kJigsaws;
+  if (f == TrialFormat::kAuto && !trial_paths.empty()) {
+    jigsaws = true;
+    for (const std::string& path : trial_paths) {
+      jigsaws = jigsaws && DetectTrialFormat(path) == TrialFormat::kJigsaws;
+    }
+  }
+  if (jigsaws) return {JigsawsPlacement(), kJigsawsPlacementSource};
+  return {DefaultPlacement(), "(default)"};
+}
+
 ReplaySetup MakeReplaySetup(std::optional<SlaveGeometry> geometry, Placement placement,
                             std::string placement_source, const ReplaySettings& a,
                             SettingNames names) {

@@ -35,6 +35,18 @@ struct ReplaySettings {
   double idle_min_time = 1.0;   // s
 };
 
+// The placement used when the user gives none, with its name for
+// report.json: JigsawsPlacement() when every trial is JIGSAWS (`format`
+// "jigsaws", or "auto" and DetectTrialFormat says JIGSAWS for every path),
+// else DefaultPlacement() as "(default)". Throws std::invalid_argument for an
+// unknown format word.
+struct PlacementChoice {
+  Placement placement;
+  std::string source;
+};
+PlacementChoice DefaultPlacementFor(const std::string& format,
+                                    const std::vector<std::string>& trial_paths);
+
 struct ReplaySetup {
   SlaveGeometry geometry;       // with the limit set applied
   Placement placement;

@@ -51,11 +51,13 @@ std::vector<std::string> Paths(const std::vector<nb::object>& objects) {
 
 // The shared settings of `rtwin replay` and `rtwin ports` (replay/setup.h),
 // with geometry and placement as Python arguments: None, a path, or a
-// Geometry / a placement dict.
-ReplaySetup MakeSetup(const nb::handle& geometry, const nb::handle& placement,
-                      const std::string& limits, const std::string& format, double rate,
-                      bool exact_legs, double singular_deg, double idle_speed,
-                      double idle_angular, double idle_min_time, int jobs) {
+// Geometry / a placement dict; `trials` choose the default placement
+// (replay::DefaultPlacementFor).
+ReplaySetup MakeSetup(const std::vector<std::string>& trials, const nb::handle& geometry,
+                      const nb::handle& placement, const std::string& limits,
+                      const std::string& format, double rate, bool exact_legs,
+                      double singular_deg, double idle_speed, double idle_angular,
+                      double idle_min_time, int jobs) {
   ReplaySettings settings;
   settings.format = format;
   settings.limits = limits;
@@ -68,8 +70,9 @@ ReplaySetup MakeSetup(const nb::handle& geometry, const nb::handle& placement,
   settings.idle_min_time = idle_min_time;
   std::optional<SlaveGeometry> g;
   if (!geometry.is_none()) g = GeometryArgument(geometry);
-  Placement p = DefaultPlacement();
-  std::string source = "(default)";
+  PlacementChoice choice = DefaultPlacementFor(format, trials);
+  Placement p = std::move(choice.placement);
+  std::string source = std::move(choice.source);
   if (nb::isinstance<nb::dict>(placement)) {
     source = "(python placement)";
     p = PlacementFromJson(PythonToJson(placement), source);
@@ -113,8 +116,9 @@ ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& 
     sim_scene = MjcfDir() + "/scene_bimanual.xml";
   }
   const Shard shard = shard_text.empty() ? Shard{} : ParseShard(shard_text);
-  const ReplaySetup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs,
-                                  singular_deg, idle_speed, idle_angular, idle_min_time, jobs);
+  const ReplaySetup s = MakeSetup(Paths(trial_paths), geometry, placement, limits, format, rate,
+                                  exact_legs, singular_deg, idle_speed, idle_angular,
+                                  idle_min_time, jobs);
   const std::vector<std::string> all = UniqueTrialPaths(Paths(trial_paths), s.format);
   ReplayRun run;
   {
@@ -169,8 +173,9 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
                        const std::string& limits, const std::string& format, double rate,
                        bool exact_legs, double singular_deg, double idle_speed,
                        double idle_angular, double idle_min_time, int jobs) {
-  const ReplaySetup s = MakeSetup(geometry, placement, limits, format, rate, exact_legs,
-                                  singular_deg, idle_speed, idle_angular, idle_min_time, jobs);
+  const ReplaySetup s = MakeSetup(Paths(trial_paths), geometry, placement, limits, format, rate,
+                                  exact_legs, singular_deg, idle_speed, idle_angular,
+                                  idle_min_time, jobs);
   PortSearchOptions o;
   o.elevations = ParseGrid(elevation_deg, kDeg, "elevation_deg");
   o.azimuth_offsets = ParseGrid(azimuth_deg, kDeg, "azimuth_deg");

@@ -282,6 +282,17 @@ TEST(ReplayCliTest, JigsawsFixtureReplays) {
   EXPECT_GT(report["trials"][0]["reader"]["max_orthonormality_error"].get<double>(), 1e-5);
   EXPECT_EQ(report["arms"]["left"]["samples"].get<int>(), 90);
   EXPECT_DOUBLE_EQ(report["arms"]["left"]["solved_fraction"].get<double>(), 1.0);
+  // Without --placement a JIGSAWS trial gets the JIGSAWS placement: each
+  // tool's mean tip 2 cm over the target, 5 cm apart.
+  EXPECT_EQ(report["placement"], "(JIGSAWS default)");
+  const json& left = report["trials"][0]["arms"]["left"]["placement"];
+  EXPECT_EQ(left["stream"], "left");
+  // --placement replaces it.
+  const std::string box = WriteFile(dir + "/box.json", R"({"comment": "identity"})");
+  const RunResult q = Rtwin(fmt::format(
+      "replay {0}/Suturing_X001.txt --placement {1} --out {0}/out2 --no-plots", dir, box));
+  ASSERT_EQ(q.status, 0) << q.err;
+  EXPECT_EQ(Report(dir + "/out2")["placement"], box);
 }
 
 TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {

@@ -53,6 +53,9 @@ def test_jigsaws_through_python_equals_cli(tmp_path, rtwin_exe):
     run = rtwin.replay([str(path)])
     assert run.report == json.loads(read(tmp_path / "cli" / "report.json"))
     assert run.report["trials"][0]["format"] == "jigsaws"
+    # Without a placement, the JIGSAWS one (as in the CLI); a dict replaces it.
+    assert run.report["placement"] == "(JIGSAWS default)"
+    assert rtwin.replay([str(path)], placement={}).report["placement"] == "(python placement)"
 
 
 @pytest.mark.parametrize("case", ["default", "dlfd"])

@@ -2,9 +2,12 @@
 // elsewhere.
 #include "replay/placement.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "replay/trial.h"
+#include "src/training_box.h"
 #include "tests/replay/test_util.h"
 
 namespace rtw::replay {
@@ -152,6 +155,60 @@ TEST(PlacementTest, CentringMovesTheMeanOntoTheTarget) {
   q.streams["arm2"].centring.spin = 0;
   const ResolvedArm unspun = ResolvePlacement(q, trial, g)[static_cast<int>(Arm::kLeft)];
   EXPECT_NEAR(RotationDistance(unspun.X_SX.R, left.X_SX.R), 20.0 * kPi / 180, 1e-9);
+}
+
+// JIGSAWS tips at the pooled means of the sampled suturing trials in X, with
+// their mean jaw directions (docs/replay.md, "The JIGSAWS placement").
+TEST(PlacementTest, JigsawsPlacementAimsTheShaftsAtThePorts) {
+  const SlaveGeometry g = ReferenceGeometry();
+  struct Tool {
+    const char* name;
+    Eigen::Vector3d p_X, jaw_X;
+  };
+  const Tool tools[] = {{"left", {0.0403, 0.0377, -0.0056}, {0.528, 0.530, 0.664}},
+                        {"right", {0.0815, 0.0410, -0.0523}, {-0.505, 0.313, 0.804}}};
+  Trial trial;
+  trial.name = "Suturing_B001";
+  trial.format = "jigsaws";
+  for (const Tool& tool : tools) {
+    Stream s;
+    s.name = tool.name;
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), tool.jaw_X).toRotationMatrix();
+    for (int i = 0; i < 3; ++i) {  // mean = p_X
+      s.t.push_back(i / 30.0);
+      s.X.push_back(Pose<double>::Make(R, tool.p_X + Eigen::Vector3d(0.01 * (i - 1), 0, 0)));
+    }
+    trial.streams.push_back(s);
+  }
+  const Placement p = JigsawsPlacement();
+  EXPECT_EQ(p.source, kJigsawsPlacementSource);
+  ASSERT_TRUE(p.limits.has_value());
+  EXPECT_EQ(*p.limits, LimitSet::kAsBuilt);
+  const auto r = ResolvePlacement(p, trial, g);
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    const ResolvedArm& a = r[static_cast<int>(arm)];
+    const Tool& tool = tools[static_cast<int>(arm)];
+    SCOPED_TRACE(ArmName(arm));
+    ASSERT_TRUE(a.active);
+    EXPECT_EQ(a.stream, ArmName(arm));
+    // One rotation for both streams (one frame); each mean 2 cm over the target.
+    EXPECT_LT((a.X_SX.R - r[0].X_SX.R).norm(), 1e-15);
+    const double side = arm == Arm::kLeft ? -1.0 : 1.0;
+    EXPECT_LT((a.X_SX * tool.p_X - Eigen::Vector3d(0.025 * side, 0, 0.02)).norm(), 1e-12);
+    // The jaws point down and inwards; the shaft behind them (wrist straight)
+    // runs to within 10 deg of this arm's RTW port.
+    const Eigen::Vector3d jaw_S = a.X_SX.R * tool.jaw_X.normalized();
+    EXPECT_LT(jaw_S.z(), -0.8);
+    EXPECT_LT(side * jaw_S.x(), -0.4);
+    const Eigen::Vector3d tip_S = a.X_SX * tool.p_X;
+    const Eigen::Vector3d to_port = (PortPositionInTarget(arm) - tip_S).normalized();
+    EXPECT_GT((-jaw_S).dot(to_port), std::cos(10.0 * kPi / 180)) << jaw_S.transpose();
+    // E: its -z along the jaws, 5 cm behind the tip.
+    const Pose<double> X_SE = a.X_SX * trial.streams[static_cast<int>(arm)].X[1] * a.X_tool_E;
+    EXPECT_LT((-X_SE.R.col(2) - jaw_S).norm(), 1e-12);
+    EXPECT_LT((tip_S - X_SE.p - 0.05 * jaw_S).norm(), 1e-12);
+  }
 }
 
 }  // namespace

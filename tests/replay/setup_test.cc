@@ -82,6 +82,23 @@ TEST(ReplaySetupTest, OptionsAndJobs) {
             1);
 }
 
+TEST(ReplaySetupTest, JigsawsTrialsGetTheJigsawsPlacement) {
+  const auto source = [](const std::string& format, const std::vector<std::string>& paths) {
+    return DefaultPlacementFor(format, paths).source;
+  };
+  EXPECT_EQ(source("jigsaws", {"a.csv"}), kJigsawsPlacementSource);
+  EXPECT_EQ(source("auto", {"x/Suturing_B001.txt", "Knot_Tying_C002.txt"}),
+            kJigsawsPlacementSource);
+  EXPECT_EQ(source("auto", {"x/Suturing_B001.txt", "trial.csv"}), "(default)");
+  EXPECT_EQ(source("auto", {}), "(default)");
+  EXPECT_EQ(source("rtwin", {"Suturing_B001.txt"}), "(default)");
+  EXPECT_EQ(source("dlfd", {"Arm1_t.csv"}), "(default)");
+  const Placement p = DefaultPlacementFor("jigsaws", {}).placement;
+  EXPECT_LT((p.X_SX.R - JigsawsPlacement().X_SX.R).norm(), 1e-15);
+  EXPECT_EQ(RTW_THROW_MESSAGE(DefaultPlacementFor("csv", {})),
+            "unknown trial format 'csv' (expected auto, rtwin, jigsaws or dlfd)");
+}
+
 std::string Message(const ReplaySettings& settings, SettingNames names) {
   return RTW_THROW_MESSAGE(
       MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings, names));
