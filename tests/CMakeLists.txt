@@ -14,12 +14,23 @@ target_include_directories(rtw_test_common INTERFACE "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(rtw_test_common INTERFACE
   RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RTW_BINARY_DIR="${PROJECT_BINARY_DIR}")
-# GCC 12 at -O3 warns falsely about std::string concatenation (GCC bug 105329,
-# "forming offset [32, N] is out of the bounds [0, 32]") in test files compiled
-# with the precompiled header; -Werror would turn that into a failed build.
-if(RTW_PCH AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+# GCC 12 warns falsely about library code inlined into test bodies: std::string
+# concatenation at -O3 with the precompiled header (GCC bug 105329, "forming
+# offset [32, N] is out of the bounds [0, 32]"), an Eigen comma initializer at
+# -O1 ("may be used uninitialized"); -Werror would fail the build on them. The
+# libraries keep these warnings.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(rtw_test_common INTERFACE -Wno-array-bounds -Wno-stringop-overflow
-                         -Wno-stringop-overread)
+                         -Wno-stringop-overread -Wno-maybe-uninitialized)
+endif()
+# The test files' own code (set-up and checks) at -O1 in Release builds: the
+# code under test is in the libraries and keeps -O3. Without -ffast-math and
+# with -ffp-contract off (ISO C++), the optimisation level does not change a
+# floating-point result. docs/benchmarks.md, "Build", has the times.
+set(RTW_TEST_OPTIMIZE "-O1" CACHE STRING
+    "Optimisation flag of the test files in Release builds (empty: the build type's)")
+if(CMAKE_BUILD_TYPE STREQUAL "Release" AND RTW_TEST_OPTIMIZE)
+  target_compile_options(rtw_test_common INTERFACE ${RTW_TEST_OPTIMIZE})
 endif()
 
 # The executable <folder>_<name>_test from tests/<folder>/<name>_test.cc. The
