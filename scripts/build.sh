@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is missing (scripts/install_deps.sh), configures and builds
 # rtwin in build/ (Release). Safe to rerun: only what changed is rebuilt.
+# Arguments are CMake targets to build instead of all of them (scripts/demo.sh
+# builds only `rtwin`: no tests, benchmarks or Python module).
 # In CI (CI=true) warnings in rtwin's own code are errors (RTW_WERROR).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,11 +19,17 @@ if [ ! -f build/CMakeCache.txt ]; then
 else
   cmake -S . -B build -DRTW_WERROR="$werror" >/dev/null
 fi
-cmake --build build -j "$jobs"
+targets=()
+if [ $# -gt 0 ]; then targets=(--target "$@"); fi
+cmake --build build -j "$jobs" "${targets[@]}"
 # The Python package: build/python on the .venv's path, so `.venv/bin/python
 # -c "import rtwin"` works (docs/python.md).
 if [ -d build/python/rtwin ]; then
   site=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
   echo "$(pwd)/build/python" > "$site/rtwin-build.pth"
 fi
-echo "[build] ok: build/rtwin, Python package rtwin in .venv"
+if [ $# -gt 0 ]; then
+  echo "[build] ok: $*"
+else
+  echo "[build] ok: build/rtwin, Python package rtwin in .venv"
+fi

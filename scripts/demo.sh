@@ -7,7 +7,8 @@
 # side). Outputs go to out/ (override with OUT=dir).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh
+# Only what the main job runs: the tests and benchmarks are the test command's.
+bash scripts/build.sh rtwin
 out=${OUT:-out}
 mkdir -p "$out"
 start=$SECONDS
