@@ -282,8 +282,8 @@ TEST(ReplayCliTest, JigsawsFixtureReplays) {
   EXPECT_GT(report["trials"][0]["reader"]["max_orthonormality_error"].get<double>(), 1e-5);
   EXPECT_EQ(report["arms"]["left"]["samples"].get<int>(), 90);
   EXPECT_DOUBLE_EQ(report["arms"]["left"]["solved_fraction"].get<double>(), 1.0);
-  // Without --placement a JIGSAWS trial gets the JIGSAWS placement: each
-  // tool's mean tip 2 cm over the target, 5 cm apart.
+  // Without --placement a JIGSAWS trial gets the JIGSAWS placement (its
+  // geometry: tests/replay/placement_test.cc).
   EXPECT_EQ(report["placement"], "(JIGSAWS default)");
   const json& left = report["trials"][0]["arms"]["left"]["placement"];
   EXPECT_EQ(left["stream"], "left");
