@@ -1,9 +1,9 @@
 # Precompiled third-party headers for the tests and benchmarks (RTW_PCH, on by
 # default).
 #
-# A test file spends about 3 s of its compile parsing GoogleTest, Eigen,
+# A test file spends about 4.6 s of its compile on GoogleTest, Eigen,
 # nlohmann/json, fmt and MuJoCo's headers before any of its own code (GCC 12,
-# -O3, on the 2-core build machine): the 70-odd test executables share one
+# -O3, on the 2-core build machine; 1.5 s with this header): the 70-odd test executables share one
 # precompiled header of them (tests/CMakeLists.txt), as the benchmarks share
 # another. The libraries do not use one: measured per file, a precompiled
 # header saved 2-4 s on the Eigen-heavy sources and cost up to 6 s on the light
