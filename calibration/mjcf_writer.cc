@@ -56,10 +56,7 @@ class FullXmlPrecision {
   int previous_ = 6;
 };
 
-struct SpecDeleter {
-  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
-};
-using SpecPtr = std::unique_ptr<mjSpec, SpecDeleter>;
+using twin::SpecPtr;
 
 // Element lookup by (prefixed) name; throws naming what is missing.
 class Elements {

@@ -19,10 +19,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-struct SpecDeleter {
-  void operator()(mjSpec* s) const { mj_deleteSpec(s); }
-};
-using SpecPtr = std::unique_ptr<mjSpec, SpecDeleter>;
+using twin::SpecPtr;
 
 // Node joints of an interpolated flexcomp, named in the spec so that
 // equalities can refer to them: "<body>_x", "_y", "_z".

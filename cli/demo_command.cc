@@ -42,7 +42,7 @@ void AddDemoCommand(CLI::App* app) {
   cmd->add_option("--rate", args->rate, "Sample rate (Hz)")->check(CLI::Range(1.0, 10000.0));
   cmd->callback([args] {
     const SlaveGeometry g = ActiveGeometry(args->geometry);
-    constexpr double kDeg = 180.0 / kPi;
+    constexpr double kDegPerRad = 180.0 / kPi;
     fmt::print("rtwin demo: built-in needle-driving motion in the training box, "
                "{:.1f} s at {:.0f} Hz, as-built limits\n\n",
                args->duration, args->rate);
@@ -69,9 +69,9 @@ void AddDemoCommand(CLI::App* app) {
           ranges["l2 (mm)"].Add(ik.q.l[1] * 1e3);
           ranges["l3 (mm)"].Add(ik.q.l[2] * 1e3);
           ranges["m4 (mm)"].Add(ik.q.m4 * 1e3);
-          ranges["m5 (deg)"].Add(ik.q.m5 * kDeg);
-          ranges["m6 (deg)"].Add(ik.q.m6 * kDeg);
-          ranges["t6 (deg)"].Add(ik.q.t[5] * kDeg);
+          ranges["m5 (deg)"].Add(ik.q.m5 * kDegPerRad);
+          ranges["m6 (deg)"].Add(ik.q.m6 * kDegPerRad);
+          ranges["t6 (deg)"].Add(ik.q.t[5] * kDegPerRad);
         }
       }
       for (const auto& [name, r] : ranges) {

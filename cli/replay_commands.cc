@@ -42,8 +42,6 @@ namespace {
 namespace fs = std::filesystem;
 using namespace rtw::replay;  // NOLINT: the commands are this library's front end
 
-constexpr double kDeg = kPi / 180.0;
-
 // Options shared by replay and ports.
 struct CommonArgs {
   std::vector<std::string> trials;

@@ -274,7 +274,7 @@ struct ReducedOptionNames {
 
 void CheckReducedOptions(const FlexReducedOptions& o, const ReducedOptionNames& n) {
   if (o.order < 0 || o.order > 10000) {
-    throw std::invalid_argument(fmt::format("{}: must be in [0, 10000], 0: by rel_tol (got {})", n.order, o.order));
+    throw std::invalid_argument(fmt::format("{}: must be in [0, 10000], 0: by {} (got {})", n.order, n.rel_tol, o.order));
   }
   if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) {
     throw std::invalid_argument(fmt::format("{}: must be in (0, 1) (got {})", n.rel_tol, o.rel_tol));

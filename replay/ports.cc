@@ -10,7 +10,6 @@
 namespace rtw::replay {
 namespace {
 
-
 bool Better(const PortScore& a, const PortScore& b) {
   if (a.reachable_fraction != b.reachable_fraction) {
     return a.reachable_fraction > b.reachable_fraction;

@@ -10,7 +10,6 @@
 namespace rtw {
 namespace {
 
-
 // The reference geometry, generated from mjcf/rtw/reference_geometry.json
 // (cmake/rtw_reference_geometry.cmake): kRef_d1 ... kRef_limits_deg.
 #include "rtw_reference_geometry.inc"

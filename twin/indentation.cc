@@ -9,17 +9,13 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
+#include "src/se3.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/servo.h"
 #include "twin/simulation.h"
 
 namespace rtw::twin {
-namespace {
-
-constexpr double kPiLocal = 3.14159265358979323846;
-
-}  // namespace
 
 double HertzForce(double E, double nu, double R, double depth) {
   if (depth <= 0) return 0;
@@ -28,7 +24,7 @@ double HertzForce(double E, double nu, double R, double depth) {
 
 double BondedLayerForce(double E, double nu, double R, double h, double depth) {
   if (depth <= 0) return 0;
-  const double pi = kPiLocal;
+  const double pi = kPi;
   const double a0 = -(1.2876 - 1.4678 * nu + 1.3442 * nu * nu) / (1 - nu);
   const double b0 = (0.6387 - 1.0277 * nu + 1.5164 * nu * nu) / (1 - nu);
   const double chi = std::sqrt(R * depth) / h;

@@ -49,15 +49,10 @@ ModelPtr LoadModel(const std::string& path) {
 ModelPtr LoadModelFromString(const std::string& xml, const std::string& name) {
   InstallWarningHandler();
   char error[1024] = "";
-  mjSpec* spec = mj_parseXMLString(xml.c_str(), nullptr, error, sizeof error);
+  SpecPtr spec(mj_parseXMLString(xml.c_str(), nullptr, error, sizeof error));
   if (spec == nullptr) return Finish(nullptr, error, name);
-  mjModel* m = mj_compile(spec, nullptr);
-  if (m == nullptr) {
-    const std::string why = mjs_getError(spec);
-    mj_deleteSpec(spec);
-    return Finish(nullptr, why.c_str(), name);
-  }
-  mj_deleteSpec(spec);
+  mjModel* m = mj_compile(spec.get(), nullptr);
+  if (m == nullptr) return Finish(nullptr, mjs_getError(spec.get()), name);
   return ModelPtr(m);
 }
 

@@ -34,8 +34,6 @@ namespace {
 
 using namespace rtw::replay;  // NOLINT: this file binds that library
 
-constexpr double kDeg = kPi / 180.0;
-
 // The joints of a replay are SlaveJoints<double>: l, t, m4, m5, m6 are the 12
 // leading doubles in the joints-CSV order, so numpy views them without a copy.
 static_assert(sizeof(SlaveJoints<double>) == 15 * sizeof(double));
