@@ -14,6 +14,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 // Expects `expression` to throw `exception` (or a subclass) whose what()
 // contains a match of the ECMAScript regular expression `regexp`; like
@@ -32,6 +33,16 @@
   } while (false)
 
 namespace rtw::testing {
+
+// The bundled MJCF folder of the source tree, with a trailing slash.
+inline const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+
+// The JSON document in the file `path`; a test failure if it does not open.
+inline nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << path;
+  return nlohmann::json::parse(in);
+}
 
 // The process id keeps two test runs on one machine (two build trees, say)
 // from writing the same file at once.
@@ -89,9 +100,8 @@ inline RunResult RunRtwin(const std::string& args, const std::string& env = "") 
 // 0.19 s of simulated time. Returns the path. For the tests of faults during
 // runs (docs/twin.md).
 inline std::string WriteUnstableScene(const std::string& dir) {
-  const std::string mjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
   std::stringstream in;
-  in << std::ifstream(mjcf + "scene_bimanual.xml").rdbuf();
+  in << std::ifstream(kMjcf + "scene_bimanual.xml").rdbuf();
   std::string xml = in.str();
   const auto replace = [&xml](const std::string& from, const std::string& to) {
     const std::size_t at = xml.find(from);
@@ -101,12 +111,12 @@ inline std::string WriteUnstableScene(const std::string& dir) {
     }
     xml.replace(at, from.size(), to);
   };
-  replace("file=\"rtw_arm.xml\"", "file=\"" + mjcf + "rtw_arm.xml\"");
+  replace("file=\"rtw_arm.xml\"", "file=\"" + kMjcf + "rtw_arm.xml\"");
   // The scene is thin: its shared parts are included relative to its folder.
   const std::string include = "<include file=\"";
   for (std::size_t at = xml.find(include); at != std::string::npos;
        at = xml.find(include, at + include.size())) {
-    xml.insert(at + include.size(), mjcf);
+    xml.insert(at + include.size(), kMjcf);
   }
   // After the arms (the last body, so the home keyframe's qpos still fits).
   replace("<keyframe>",

@@ -18,10 +18,7 @@ using testing::RunResult;
 using testing::RunRtwin;
 using testing::TempPath;
 
-nlohmann::json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
+using testing::ReadJson;
 
 TEST(CalibrationCommandsTest, HelpOnEverySubcommand) {
   for (const char* sub : {"synth-recording", "calibrate", "calibrate kinematics",

@@ -16,11 +16,7 @@ namespace {
 using nlohmann::json;
 using testing::RunRtwin;
 
-json ReadJson(const std::string& path) {
-  std::ifstream f(path);
-  EXPECT_TRUE(f.good()) << path;
-  return json::parse(f);
-}
+using testing::ReadJson;
 
 std::string Dir(const std::string& name) {
   const std::string d = ::testing::TempDir() + "haptics_cli_" + name + "_" + std::to_string(getpid());

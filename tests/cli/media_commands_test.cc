@@ -23,7 +23,7 @@ int Rtwin(const std::string& args, std::string* err) {
   return r.status;
 }
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 TEST(MediaCommandsTest, RenderHomeVideoWithStats) {
   const std::string out = ::testing::TempDir() + "home.mp4", stats = ::testing::TempDir() + "stats.json";

@@ -1,8 +1,5 @@
 // rtwin replay, replay-merge, synth-trial and ports end to end: real
 // processes on real files (the bundled trials and fixtures written here).
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -26,25 +23,8 @@ using testing::ReadFile;
 using testing::TempDir;
 using testing::WriteFile;
 
-struct RunResult {
-  int status = -1;
-  std::string out, err;
-};
-
-// Runs build/rtwin with the arguments; `env` is prepended (VAR=value ...).
-RunResult Rtwin(const std::string& args, const std::string& env = "") {
-  static int calls = 0;
-  const std::string stem = fmt::format("{}replay_cli_{}_{}", ::testing::TempDir(),
-                                       static_cast<long>(getpid()), calls++);
-  const std::string cmd = fmt::format("{} {}/rtwin {} >{}.out 2>{}.err </dev/null", env,
-                                      RTW_BINARY_DIR, args, stem, stem);
-  const int raw = std::system(cmd.c_str());
-  RunResult r;
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  r.out = ReadFile(stem + ".out");
-  r.err = ReadFile(stem + ".err");
-  return r;
-}
+using rtw::testing::RunResult;
+using rtw::testing::RunRtwin;
 
 std::string Source(const std::string& rel) { return std::string(RTW_SOURCE_DIR) + "/" + rel; }
 
@@ -52,7 +32,7 @@ json Report(const std::string& dir) { return json::parse(ReadFile(dir + "/report
 
 TEST(ReplayCliTest, HelpOnEverySubcommand) {
   for (const char* sub : {"replay", "replay-merge", "synth-trial", "ports"}) {
-    const RunResult r = Rtwin(std::string(sub) + " --help");
+    const RunResult r = RunRtwin(std::string(sub) + " --help");
     EXPECT_EQ(r.status, 0) << sub;
     EXPECT_NE(r.out.find("--out"), std::string::npos) << sub;
   }
@@ -60,11 +40,11 @@ TEST(ReplayCliTest, HelpOnEverySubcommand) {
 
 TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
   const std::string dir = TempDir("cli_e2e");
-  const RunResult s = Rtwin(fmt::format(
+  const RunResult s = RunRtwin(fmt::format(
       "synth-trial --seed 3 --target 5 --duration 45 --rate 50 --out {}/t.csv", dir));
   ASSERT_EQ(s.status, 0) << s.err;
   EXPECT_NE(s.out.find("45.0 s at 50 Hz (2251 samples per hand"), std::string::npos) << s.out;
-  const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --out {0}/out --progress", dir),
+  const RunResult r = RunRtwin(fmt::format("replay {0}/t.csv --out {0}/out --progress", dir),
                             "RTWIN_PYTHON=/nonexistent/python");
   ASSERT_EQ(r.status, 0) << r.err;
   // The Table 3.2-style summary on stdout.
@@ -135,13 +115,13 @@ TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
 TEST(ReplayCliTest, BundledTrialsReplay) {
   const std::string dir = TempDir("cli_bundled");
   const RunResult r =
-      Rtwin(fmt::format("replay {} --out {}/synth --no-plots",
+      RunRtwin(fmt::format("replay {} --out {}/synth --no-plots",
                         Source("data/trials/synth_target1_seed1.csv"), dir));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(Report(dir + "/synth")["arms"]["right"]["samples"].get<int>(), 6001);
 
   // The real d-lfd trial with its documented placement.
-  const RunResult d = Rtwin(fmt::format(
+  const RunResult d = RunRtwin(fmt::format(
       "replay {} --placement {} --out {}/dlfd --no-plots",
       Source("data/trials/dlfd/Arm1_Test_10_CPose.csv"), Source("data/trials/dlfd/placement.json"),
       dir));
@@ -170,8 +150,8 @@ TEST(ReplayCliTest, BundledTrialsReplay) {
 // the servo clamps are counted apart, and the loops stay closed.
 TEST(ReplayCliTest, SimDrivesTheTwin) {
   const std::string dir = TempDir("cli_sim");
-  ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/t.csv", dir)).status, 0);
-  const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --sim --no-plots --out {0}/out", dir));
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/t.csv", dir)).status, 0);
+  const RunResult r = RunRtwin(fmt::format("replay {0}/t.csv --sim --no-plots --out {0}/out", dir));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(Report(dir + "/out")["complete"], true);
   const json sim = Report(dir + "/out")["trials"][0]["sim"];
@@ -221,12 +201,12 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
 TEST(ReplayCliTest, SimFaultKeepsTheResultsMarkedIncomplete) {
   const std::string dir = TempDir("cli_sim_fault");
   for (const char* name : {"a", "b"}) {
-    ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/{}.csv", dir, name))
+    ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/{}.csv", dir, name))
                   .status,
               0);
   }
   const std::string scene = rtw::testing::WriteUnstableScene(dir);
-  const RunResult r = Rtwin(fmt::format(
+  const RunResult r = RunRtwin(fmt::format(
       "replay {0}/a.csv {0}/b.csv --sim --sim-scene {1} --no-plots --out {0}/out", dir, scene));
   EXPECT_EQ(r.status, 3) << r.err;
   EXPECT_NE(r.err.find("rtwin: simulation stopped at t = "), std::string::npos) << r.err;
@@ -252,7 +232,7 @@ TEST(ReplayCliTest, SimFaultKeepsTheResultsMarkedIncomplete) {
   for (const auto& e : fs::directory_iterator(dir)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
   }
-  const RunResult m = Rtwin(fmt::format("replay-merge {0}/out --out {0}/merged --no-plots", dir));
+  const RunResult m = RunRtwin(fmt::format("replay-merge {0}/out --out {0}/merged --no-plots", dir));
   EXPECT_EQ(m.status, 2);
   EXPECT_NE(m.err.find("incomplete replay output"), std::string::npos) << m.err;
   EXPECT_FALSE(fs::exists(dir + "/merged"));
@@ -275,7 +255,7 @@ TEST(ReplayCliTest, JigsawsFixtureReplays) {
   }
   WriteFile(dir + "/Suturing_X001.txt", text);
   const RunResult r =
-      Rtwin(fmt::format("replay {0}/Suturing_X001.txt --out {0}/out --no-plots", dir));
+      RunRtwin(fmt::format("replay {0}/Suturing_X001.txt --out {0}/out --no-plots", dir));
   ASSERT_EQ(r.status, 0) << r.err;
   const json report = Report(dir + "/out");
   EXPECT_EQ(report["trials"][0]["format"], "jigsaws");
@@ -289,7 +269,7 @@ TEST(ReplayCliTest, JigsawsFixtureReplays) {
   EXPECT_EQ(left["stream"], "left");
   // --placement replaces it.
   const std::string box = WriteFile(dir + "/box.json", R"({"comment": "identity"})");
-  const RunResult q = Rtwin(fmt::format(
+  const RunResult q = RunRtwin(fmt::format(
       "replay {0}/Suturing_X001.txt --placement {1} --out {0}/out2 --no-plots", dir, box));
   ASSERT_EQ(q.status, 0) << q.err;
   EXPECT_EQ(Report(dir + "/out2")["placement"], box);
@@ -300,22 +280,22 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
   const std::string bad = WriteFile(dir + "/bad.csv",
                                     "t,arm,x,y,z,qw,qx,qy,qz\n0,left,0,0,0,1,0,0,0\n"
                                     "0.1,left,0,0,0,0.9,0,0,0\n");
-  const RunResult r = Rtwin(fmt::format("replay {} --out {}/out", bad, dir));
+  const RunResult r = RunRtwin(fmt::format("replay {} --out {}/out", bad, dir));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:3:16: column 'qw': quaternion (qw,qx,qy,qz) "
                                "has norm 0.9, off unit by 0.1 > 1e-06\n",
                                bad));
   EXPECT_FALSE(fs::exists(dir + "/out"));
   // A good trial after a bad one: still nothing is written.
-  Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir));
-  EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv {1} --out {0}/out", dir, bad)).status, 2);
+  RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir));
+  EXPECT_EQ(RunRtwin(fmt::format("replay {0}/good.csv {1} --out {0}/out", dir, bad)).status, 2);
   EXPECT_FALSE(fs::exists(dir + "/out"));
 
   // --sim with ports that are not the scene's.
   const std::string moved = WriteFile(
       dir + "/moved.json",
       R"({"arms": {"left": {"X_SF": {"p": [-0.12, 0, 0.17], "q": [1, 0, 0, 0]}}}})");
-  const RunResult sim = Rtwin(
+  const RunResult sim = RunRtwin(
       fmt::format("replay {0}/good.csv --sim --placement {1} --out {0}/out", dir, moved));
   EXPECT_EQ(sim.status, 2) << sim.err;
   EXPECT_NE(sim.err.find("--sim: the left port of the placement is not the scene's"),
@@ -323,15 +303,15 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
       << sim.err;
   const std::string placement = WriteFile(dir + "/p.json", R"({"arms": {"left": {"stream": "x"}}})");
   const RunResult p =
-      Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, placement));
+      RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, placement));
   EXPECT_EQ(p.status, 2);
   EXPECT_NE(p.err.find("field 'arms.left.stream': stream 'x' is not in trial good"),
             std::string::npos)
       << p.err;
-  EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv --shard 2/2 --out {0}/out", dir)).status, 2);
-  EXPECT_EQ(Rtwin(fmt::format("replay {0}/good.csv --limits huge --out {0}/out", dir)).status, 2);
+  EXPECT_EQ(RunRtwin(fmt::format("replay {0}/good.csv --shard 2/2 --out {0}/out", dir)).status, 2);
+  EXPECT_EQ(RunRtwin(fmt::format("replay {0}/good.csv --limits huge --out {0}/out", dir)).status, 2);
   EXPECT_FALSE(fs::exists(dir + "/out"));
-  EXPECT_EQ(Rtwin(fmt::format("synth-trial --target 7 --out {}/x.csv", dir)).status, 2);
+  EXPECT_EQ(RunRtwin(fmt::format("synth-trial --target 7 --out {}/x.csv", dir)).status, 2);
   EXPECT_FALSE(fs::exists(dir + "/x.csv"));
 }
 
@@ -339,54 +319,54 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
 // or replace what --out named.
 TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
   const std::string dir = TempDir("cli_adversarial");
-  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir)).status,
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir)).status,
             0);
   // 100,000 nested arrays: SIGSEGV before (the message was built with dump()).
   const std::string deep = WriteFile(
       dir + "/deep.json",
       "{\"X_SX\": {\"p\": " + std::string(100000, '[') + std::string(100000, ']') + "}}");
-  RunResult r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, deep));
+  RunResult r = RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, deep));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:1:78: invalid JSON: nested deeper than 64 "
                                "levels\n",
                                deep));
   // 1e999: exit 1 with nlohmann's text before.
   const std::string big = WriteFile(dir + "/big.json", "{\"X_SX\": {\"p\": [1e999, 0, 0]}}");
-  r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, big));
+  r = RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, big));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:1:17: invalid JSON: number 1e999 is out of the "
                                "range of a double\n",
                                big));
   const std::string dup =
       WriteFile(dir + "/dup.json", "{\"limits\": \"as_built\", \"limits\": \"geometry\"}");
-  r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, dup));
+  r = RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, dup));
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find(dup + ":1:24: invalid JSON: duplicate key \"limits\""), std::string::npos)
       << r.err;
   const std::string comment = WriteFile(dir + "/comment.json", "{\"comment\": 5}");
-  r = Rtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, comment));
+  r = RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, comment));
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("field 'comment': expected a string, got 5"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir + "/out"));
   // --out naming a character device: it was replaced by a regular file.
-  r = Rtwin(fmt::format("replay {0}/good.csv --no-plots --out /dev/null", dir));
+  r = RunRtwin(fmt::format("replay {0}/good.csv --no-plots --out /dev/null", dir));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, "rtwin: error: /dev/null: output folder is a character device; give a folder "
                    "(new or from an earlier rtwin run)\n");
   EXPECT_TRUE(fs::is_character_file("/dev/null"));
-  r = Rtwin(fmt::format("synth-trial --duration 30 --out /dev/null"));
+  r = RunRtwin(fmt::format("synth-trial --duration 30 --out /dev/null"));
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("/dev/null: output is a character device"), std::string::npos) << r.err;
   EXPECT_TRUE(fs::is_character_file("/dev/null"));
   // A trial file name with byte 0xFF: exit 1 and an empty output folder
   // before; now the report holds the name with U+FFFD.
   fs::copy_file(dir + "/good.csv", dir + "/name_\xFF.csv");
-  r = Rtwin(fmt::format("replay '{0}/name_\xFF.csv' --no-plots --out {0}/utf8", dir));
+  r = RunRtwin(fmt::format("replay '{0}/name_\xFF.csv' --no-plots --out {0}/utf8", dir));
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(Report(dir + "/utf8")["trials"][0]["name"], "name_\xEF\xBF\xBD");
   // --rate 0 or nan used to be taken as 30 Hz.
   for (const char* rate : {"0", "nan", "-3"}) {
-    r = Rtwin(fmt::format("replay {0}/good.csv --rate {1} --no-plots --out {0}/rate", dir, rate));
+    r = RunRtwin(fmt::format("replay {0}/good.csv --rate {1} --no-plots --out {0}/rate", dir, rate));
     EXPECT_EQ(r.status, 2) << rate;
     EXPECT_NE(r.err.find("must be a positive number of Hz"), std::string::npos) << r.err;
   }
@@ -401,11 +381,11 @@ TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
 // earlier result in the folder could end mixed with the new one.
 TEST(ReplayCliTest, InterruptedRunLeavesThePreviousSet) {
   const std::string dir = TempDir("cli_interrupt");
-  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/small.csv", dir)).status,
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/small.csv", dir)).status,
             0);
-  ASSERT_EQ(Rtwin(fmt::format("replay {0}/small.csv --no-plots --out {0}/out", dir)).status, 0);
+  ASSERT_EQ(RunRtwin(fmt::format("replay {0}/small.csv --no-plots --out {0}/out", dir)).status, 0);
   const std::string before = ReadFile(dir + "/out/report.json");
-  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 900 --rate 100 --out {}/big.csv", dir))
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 900 --rate 100 --out {}/big.csv", dir))
                 .status,
             0);
   for (int sig : {SIGINT, SIGTERM}) {
@@ -440,41 +420,41 @@ TEST(ReplayCliTest, ShardsMergeIntoTheUnshardedResult) {
   const std::string dir = TempDir("cli_shards");
   std::string trials;
   for (int k = 1; k <= 3; ++k) {
-    ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed {0} --target {0} --duration 30 --rate 25 "
+    ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed {0} --target {0} --duration 30 --rate 25 "
                                 "--out {1}/t{0}.csv",
                                 k, dir))
                   .status,
               0);
     trials += fmt::format(" {}/t{}.csv", dir, k);
   }
-  ASSERT_EQ(Rtwin(fmt::format("replay{} --out {}/all --no-plots", trials, dir)).status, 0);
+  ASSERT_EQ(RunRtwin(fmt::format("replay{} --out {}/all --no-plots", trials, dir)).status, 0);
   for (int i = 0; i < 2; ++i) {
     const RunResult r =
-        Rtwin(fmt::format("replay{} --shard {}/2 --out {}/s{} --no-plots", trials, i, dir, i));
+        RunRtwin(fmt::format("replay{} --shard {}/2 --out {}/s{} --no-plots", trials, i, dir, i));
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find(fmt::format("shard {}/2", i)), std::string::npos) << r.out;
   }
   EXPECT_EQ(Report(dir + "/s0")["trials"].size(), 1u);
   EXPECT_EQ(Report(dir + "/s1")["trials"].size(), 2u);
   const RunResult m =
-      Rtwin(fmt::format("replay-merge {0}/s1 {0}/s0 --out {0}/merged --no-plots", dir));
+      RunRtwin(fmt::format("replay-merge {0}/s1 {0}/s0 --out {0}/merged --no-plots", dir));
   ASSERT_EQ(m.status, 0) << m.err;
   const json all = Report(dir + "/all"), merged = Report(dir + "/merged");
   EXPECT_EQ(merged["arms"], all["arms"]);
   EXPECT_EQ(merged["trials"], all["trials"]);
   EXPECT_EQ(ReadFile(dir + "/merged/joints_left.csv"), ReadFile(dir + "/all/joints_left.csv"));
   const RunResult missing =
-      Rtwin(fmt::format("replay-merge {0}/s1 --out {0}/m2 --no-plots", dir));
+      RunRtwin(fmt::format("replay-merge {0}/s1 --out {0}/m2 --no-plots", dir));
   EXPECT_EQ(missing.status, 2);
   EXPECT_EQ(missing.err, "rtwin: error: replay-merge: shard 0/2 is missing\n");
 }
 
 TEST(ReplayCliTest, PortsSearchWritesAPlacementThatReplays) {
   const std::string dir = TempDir("cli_ports");
-  ASSERT_EQ(Rtwin(fmt::format("synth-trial --seed 2 --target 3 --duration 30 --out {}/t.csv", dir))
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed 2 --target 3 --duration 30 --out {}/t.csv", dir))
                 .status,
             0);
-  const RunResult r = Rtwin(fmt::format(
+  const RunResult r = RunRtwin(fmt::format(
       "ports {0}/t.csv --out {0}/ports --elevation-deg 20:40:10 --azimuth-deg -30,0 "
       "--tilt-deg 0 --jobs 2 --no-plots",
       dir));
@@ -488,14 +468,14 @@ TEST(ReplayCliTest, PortsSearchWritesAPlacementThatReplays) {
               a["default"]["reachable_fraction"].get<double>());
   }
   EXPECT_TRUE(fs::exists(dir + "/ports/coverage_right.csv"));
-  const RunResult again = Rtwin(fmt::format(
+  const RunResult again = RunRtwin(fmt::format(
       "replay {0}/t.csv --placement {0}/ports/placement_best.json --out {0}/best --no-plots", dir));
   ASSERT_EQ(again.status, 0) << again.err;
   // Replaying at full rate from the best port gives about the fraction the
   // search found on every fifth sample (~20 Hz).
   EXPECT_NEAR(Report(dir + "/best")["arms"]["right"]["reachable_fraction"].get<double>(),
               ports["arms"]["right"]["best"][0]["reachable_fraction"].get<double>(), 0.03);
-  EXPECT_EQ(Rtwin(fmt::format("ports {0}/t.csv --out {0}/p2 --elevation-deg 9:1:1", dir)).status,
+  EXPECT_EQ(RunRtwin(fmt::format("ports {0}/t.csv --out {0}/p2 --elevation-deg 9:1:1", dir)).status,
             2);
 }
 
@@ -503,9 +483,9 @@ TEST(ReplayCliTest, PlotsAreDrawnWithTheProjectPython) {
   const std::string python = Source(".venv/bin/python");
   if (access(python.c_str(), X_OK) != 0) GTEST_SKIP() << "no " << python;
   const std::string dir = TempDir("cli_plots");
-  ASSERT_EQ(Rtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/t.csv", dir)).status,
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/t.csv", dir)).status,
             0);
-  const RunResult r = Rtwin(fmt::format("replay {0}/t.csv --out {0}/out", dir));
+  const RunResult r = RunRtwin(fmt::format("replay {0}/t.csv --out {0}/out", dir));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
   for (const char* f : {"hist_left.png", "hist_right.png", "joints_left.png", "joints_right.png"}) {

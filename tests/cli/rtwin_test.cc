@@ -25,28 +25,28 @@ namespace fs = std::filesystem;
 using testing::RunResult;
 using testing::WriteTemp;
 
-RunResult Rtwin(const std::string& args) { return testing::RunRtwin(args); }
+using testing::RunRtwin;
 std::string Temp(const std::string& name) { return testing::TempPath(name); }
 
 TEST(RtwinCliTest, HelpOnEverySubcommand) {
   for (const char* sub : {"", "geometry", "ik", "fk", "demo"}) {
-    const RunResult r = Rtwin(std::string(sub) + " --help");
+    const RunResult r = RunRtwin(std::string(sub) + " --help");
     EXPECT_EQ(r.status, 0) << sub;
     EXPECT_NE(r.out.find("--help"), std::string::npos) << sub;
   }
-  const RunResult v = Rtwin("--version");
+  const RunResult v = RunRtwin("--version");
   EXPECT_EQ(v.status, 0);
   EXPECT_NE(v.out.find("MuJoCo 4.0.1"), std::string::npos) << v.out;
 }
 
 TEST(RtwinCliTest, UnknownSubcommandOrOptionFails) {
-  EXPECT_EQ(Rtwin("fly").status, 2);
-  EXPECT_EQ(Rtwin("ik --bogus").status, 2);
-  EXPECT_NE(Rtwin("").status, 0);
+  EXPECT_EQ(RunRtwin("fly").status, 2);
+  EXPECT_EQ(RunRtwin("ik --bogus").status, 2);
+  EXPECT_NE(RunRtwin("").status, 0);
 }
 
 TEST(RtwinCliTest, GeometryJsonHasTheDocumentedFields) {
-  const RunResult r = Rtwin("geometry --json");
+  const RunResult r = RunRtwin("geometry --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   for (const char* k : {"d1", "d2", "d3", "d4", "h", "p_BF", "R_BF", "legs", "limits",
@@ -62,16 +62,16 @@ TEST(RtwinCliTest, GeometryJsonHasTheDocumentedFields) {
 }
 
 TEST(RtwinCliTest, GeometryOptionLoadsAnotherGeometry) {
-  const RunResult base = Rtwin("geometry --json");
+  const RunResult base = RunRtwin("geometry --json");
   nlohmann::json j = nlohmann::json::parse(base.out);
   j["d4"] = 0.31;
   const std::string path = WriteTemp("other_geometry.json", j.dump(1));
-  const RunResult r = Rtwin("geometry --json --geometry " + path);
+  const RunResult r = RunRtwin("geometry --json --geometry " + path);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(r.out)["d4"].get<double>(), 0.31);
   j["d4"] = "x";
   WriteTemp("bad_geometry.json", j.dump(1));
-  const RunResult bad = Rtwin("ik --in x.csv --out y.csv --geometry " + Temp("bad_geometry.json"));
+  const RunResult bad = RunRtwin("ik --in x.csv --out y.csv --geometry " + Temp("bad_geometry.json"));
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.err.find("field 'd4': expected a number"), std::string::npos) << bad.err;
 }
@@ -79,7 +79,7 @@ TEST(RtwinCliTest, GeometryOptionLoadsAnotherGeometry) {
 TEST(RtwinCliTest, UrdfPassesCheckUrdf) {
   const std::string urdf = Temp("millirobot.urdf");
   fs::remove(urdf);
-  ASSERT_EQ(Rtwin("geometry --urdf " + urdf).status, 0);
+  ASSERT_EQ(RunRtwin("geometry --urdf " + urdf).status, 0);
   ASSERT_TRUE(fs::exists(urdf));
   const int raw = std::system(("check_urdf " + urdf + " >/dev/null 2>&1").c_str());
   EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << "check_urdf rejected " << urdf;
@@ -106,7 +106,7 @@ TEST(RtwinCliTest, IkFkRoundTripThroughCsv) {
   const std::string joints = Temp("joints.csv"), back = Temp("poses_back.csv");
   for (const bool exact : {false, true}) {
     const std::string flag = exact ? " --exact" : "";
-    RunResult r = Rtwin("ik --in " + in + " --out " + joints + flag);
+    RunResult r = RunRtwin("ik --in " + in + " --out " + joints + flag);
     ASSERT_EQ(r.status, 0) << r.err;
     const CsvTable jt = ReadCsv(joints);
     ASSERT_EQ(jt.header.size(), 13u);
@@ -114,7 +114,7 @@ TEST(RtwinCliTest, IkFkRoundTripThroughCsv) {
     EXPECT_EQ(jt.header[12], "m6");
     ASSERT_EQ(jt.rows.size(), 201u);
     EXPECT_NE(jt.rows.back().fields[0], "ok");
-    r = Rtwin("fk --in " + joints + " --out " + back + flag);
+    r = RunRtwin("fk --in " + joints + " --out " + back + flag);
     ASSERT_EQ(r.status, 0) << r.err;
     const CsvTable pt = ReadCsv(back);
     ASSERT_EQ(pt.rows.size(), 201u);
@@ -146,7 +146,7 @@ TEST_P(RtwinBadInputTest, FailsCleanly) {
   const std::string in = WriteTemp(std::string(c.name) + ".csv", c.text);
   const std::string out = Temp(std::string(c.name) + "_out.csv");
   fs::remove(out);
-  const RunResult r = Rtwin("ik --in " + in + " --out " + out + " " + c.extra);
+  const RunResult r = RunRtwin("ik --in " + in + " --out " + out + " " + c.extra);
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, "rtwin: error: " + in + c.message + "\n");
   EXPECT_FALSE(fs::exists(out)) << "no half-written output";
@@ -178,19 +178,19 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(RtwinCliTest, NormalizeAcceptsOffUnitQuaternions) {
   const std::string in = WriteTemp("quat_ok.csv", "x,y,z,qw,qx,qy,qz\n0,0,-0.15,1.001,0,0,0\n");
   const std::string out = Temp("quat_ok_out.csv");
-  const RunResult r = Rtwin("ik --normalize --in " + in + " --out " + out);
+  const RunResult r = RunRtwin("ik --normalize --in " + in + " --out " + out);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(ReadCsv(out).rows.at(0).fields[0], "ok");
 }
 
 TEST(RtwinCliTest, MissingFileAndUnwritableOutput) {
-  RunResult r = Rtwin("ik --in /nonexistent/poses.csv --out " + Temp("never.csv"));
+  RunResult r = RunRtwin("ik --in /nonexistent/poses.csv --out " + Temp("never.csv"));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err,
             "rtwin: error: /nonexistent/poses.csv: cannot open file: No such file or directory\n");
   EXPECT_FALSE(fs::exists(Temp("never.csv")));
   const std::string in = WriteTemp("one.csv", "x,y,z,qw,qx,qy,qz\n0,0,-0.15,1,0,0,0\n");
-  r = Rtwin("ik --in " + in + " --out /nonexistent/dir/out.csv");
+  r = RunRtwin("ik --in " + in + " --out /nonexistent/dir/out.csv");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("/nonexistent/dir/out.csv: cannot write"), std::string::npos) << r.err;
 }
@@ -199,14 +199,14 @@ TEST(RtwinCliTest, FkRejectsBadJoints) {
   const std::string in = WriteTemp("badjoints.csv", "l1,l2,l3,t6,m5,m6\n0.4,0.4,inf,0,0.5,0\n");
   const std::string out = Temp("badjoints_out.csv");
   fs::remove(out);
-  const RunResult r = Rtwin("fk --in " + in + " --out " + out);
+  const RunResult r = RunRtwin("fk --in " + in + " --out " + out);
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, "rtwin: error: " + in + ":2:9: column 'l3': number out of range: 'inf'\n");
   EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(RtwinCliTest, DemoPrintsJointRangesOfBothArms) {
-  const RunResult r = Rtwin("demo --duration 2");
+  const RunResult r = RunRtwin("demo --duration 2");
   ASSERT_EQ(r.status, 0) << r.err;
   for (const char* s : {"left", "right", "m5 (deg)", "t6 (deg)", "l1 (mm)", "samples=201"}) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;

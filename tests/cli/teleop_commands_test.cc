@@ -19,19 +19,19 @@ namespace {
 namespace fs = std::filesystem;
 using testing::RunResult;
 
-RunResult Rtwin(const std::string& args) { return testing::RunRtwin(args); }
+using testing::RunRtwin;
 
 TEST(TeleopCliTest, HelpOnEverySubcommand) {
   for (const char* sub : {"teleop", "teleop evaluate", "teleop design", "teleop alpha-curve", "teleop kalman",
                           "teleop run", "teleop compare"}) {
-    const RunResult r = Rtwin(std::string(sub) + " --help");
+    const RunResult r = RunRtwin(std::string(sub) + " --help");
     EXPECT_EQ(r.status, 0) << sub;
     EXPECT_NE(r.out.find("--help"), std::string::npos) << sub;
   }
 }
 
 TEST(TeleopCliTest, EvaluatePrintsTheDocumentedFields) {
-  const RunResult r = Rtwin("teleop evaluate --arch pff --kp 0.3 --kd 0.004 --kf 0.5 --alpha 0.4 --json");
+  const RunResult r = RunRtwin("teleop evaluate --arch pff --kp 0.3 --kd 0.004 --kf 0.5 --alpha 0.4 --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   for (const char* k : {"nominally_stable", "robust_stability", "tracking", "fidelity_nominal", "fidelity_worst",
@@ -63,7 +63,7 @@ TEST(TeleopCliTest, BadInputExitsTwoAndWritesNothing) {
            {"teleop kalman --model " + unknown + " --out " + out, "/slave/mass"},
            {"teleop alpha-curve --points 1 --out " + out, "--points"},
        }) {
-    const RunResult r = Rtwin(c.args);
+    const RunResult r = RunRtwin(c.args);
     EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << "\n" << r.err;
     EXPECT_FALSE(fs::exists(out)) << c.args;
@@ -73,7 +73,7 @@ TEST(TeleopCliTest, BadInputExitsTwoAndWritesNothing) {
 TEST(TeleopCliTest, KalmanWritesEightConfigurationsAndAChart) {
   const std::string out = testing::TempPath("teleop_kalman_out");
   fs::remove_all(out);
-  const RunResult r = Rtwin("teleop kalman --out " + out);
+  const RunResult r = RunRtwin("teleop kalman --out " + out);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(out + "/kalman.json");
   const nlohmann::json j = nlohmann::json::parse(f);
@@ -89,7 +89,7 @@ TEST(TeleopCliTest, KalmanWritesEightConfigurationsAndAChart) {
 TEST(TeleopCliTest, DesignWritesJsonTableAndPlots) {
   const std::string out = testing::TempPath("teleop_design_out");
   fs::remove_all(out);
-  const RunResult r = Rtwin("teleop design --arch kff --surface-points 8 --out " + out);
+  const RunResult r = RunRtwin("teleop design --arch kff --surface-points 8 --out " + out);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("Table 4.1 analogue"), std::string::npos);
   std::ifstream f(out + "/design.json");
@@ -139,7 +139,7 @@ TEST(TeleopRunCliTest, BadInputExitsTwoAndWritesNothing) {
            {"teleop compare --trials 0 --out " + out, "--trials"},
            {"teleop compare --delay-ms -5 --out " + out, "--delay-ms"},
        }) {
-    const RunResult r = Rtwin(c.args);
+    const RunResult r = RunRtwin(c.args);
     EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << "\n" << r.err;
     EXPECT_FALSE(fs::exists(out)) << c.args;
@@ -149,7 +149,7 @@ TEST(TeleopRunCliTest, BadInputExitsTwoAndWritesNothing) {
 TEST(TeleopRunCliTest, ShortTrialWritesCsvAndReport) {
   const std::string out = testing::TempPath("teleop_run_out");
   fs::remove_all(out);
-  const RunResult r = Rtwin("teleop run --controller pff --sample 10 --duration 2 --no-plots --seed 3 --out " + out);
+  const RunResult r = RunRtwin("teleop run --controller pff --sample 10 --duration 2 --no-plots --seed 3 --out " + out);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(out + "/report.json");
   const nlohmann::json j = nlohmann::json::parse(f);
@@ -198,9 +198,9 @@ TEST(TeleopRunCliTest, VideoSamplesTheTrialWithForceArrowsAndChangesNothing) {
   fs::remove_all(plain);
   fs::remove_all(filmed);
   const std::string args = "teleop run --controller pff --sample 8 --duration 2 --no-plots --seed 4 --out ";
-  const RunResult r0 = Rtwin(args + plain);
+  const RunResult r0 = RunRtwin(args + plain);
   ASSERT_EQ(r0.status, 0) << r0.err;
-  const RunResult r1 = Rtwin(args + filmed + " --video --width 320 --height 240 --fps 10");
+  const RunResult r1 = RunRtwin(args + filmed + " --video --width 320 --height 240 --fps 10");
   ASSERT_EQ(r1.status, 0) << r1.err;
   EXPECT_FALSE(fs::exists(plain + "/video.mp4"));
   ASSERT_TRUE(fs::exists(filmed + "/video.mp4"));
@@ -284,7 +284,7 @@ TEST(TeleopRunCliTest, VideoThatCannotBeMadeFailsAndWritesNothing) {
   for (const auto& e : fs::directory_iterator(fs::path(out).parent_path())) {
     EXPECT_EQ(e.path().filename().string().find("teleop_run_video_fail"), std::string::npos) << e.path();
   }
-  const RunResult odd = Rtwin("teleop run --controller probe --duration 1 --no-plots --video --width 65 --out " + out);
+  const RunResult odd = RunRtwin("teleop run --controller probe --duration 1 --no-plots --video --width 65 --out " + out);
   EXPECT_EQ(odd.status, 2) << odd.err;
   EXPECT_NE(odd.err.find("--width"), std::string::npos) << odd.err;
   EXPECT_FALSE(fs::exists(out));
@@ -295,7 +295,7 @@ TEST(TeleopRunCliTest, CompareIsReproducible) {
   for (int k = 0; k < 2; ++k) {
     const std::string out = testing::TempPath("teleop_compare_out" + std::to_string(k));
     fs::remove_all(out);
-    const RunResult r = Rtwin("teleop compare --controllers probe,perr --samples 8,14 --trials 1 --duration 1.5 "
+    const RunResult r = RunRtwin("teleop compare --controllers probe,perr --samples 8,14 --trials 1 --duration 1.5 "
                               "--jobs 2 --no-plots --seed 5 --out " + out);
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("percent correct"), std::string::npos) << r.out;

@@ -18,12 +18,12 @@ namespace rtw {
 namespace {
 
 using testing::RunResult;
-RunResult Rtwin(const std::string& args) { return testing::RunRtwin(args); }
+using testing::RunRtwin;
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 TEST(TwinCommandsTest, ModelCheckReportsSizesAndAClosedLoopAtHome) {
-  const RunResult r = Rtwin("model check");
+  const RunResult r = RunRtwin("model check");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["nflex"], 1);
@@ -35,16 +35,16 @@ TEST(TwinCommandsTest, ModelCheckReportsSizesAndAClosedLoopAtHome) {
 
 TEST(TwinCommandsTest, ModelQposPlacesOneArm) {
   const RunResult r =
-      Rtwin("model qpos --arm right --joints 0.40,0.41,0.39,0.3,0.5,0.2 --scene " + kMjcf +
+      RunRtwin("model qpos --arm right --joints 0.40,0.41,0.39,0.3,0.5,0.2 --scene " + kMjcf +
             "scene_bimanual.xml");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json q = nlohmann::json::parse(r.out);
-  const RunResult c = Rtwin("model check --scene " + kMjcf + "scene_bimanual.xml");
+  const RunResult c = RunRtwin("model check --scene " + kMjcf + "scene_bimanual.xml");
   EXPECT_EQ(static_cast<int>(q.size()), nlohmann::json::parse(c.out)["nq"].get<int>());
-  const RunResult bad = Rtwin("model qpos --arm right --joints 0.4,0.4");
+  const RunResult bad = RunRtwin("model qpos --arm right --joints 0.4,0.4");
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.err.find("expected 6 values"), std::string::npos) << bad.err;
-  const RunResult far = Rtwin("model qpos --arm left --joints 0.1,0.9,0.1,0,0.5,0");
+  const RunResult far = RunRtwin("model qpos --arm left --joints 0.1,0.9,0.1,0,0.5,0");
   EXPECT_EQ(far.status, 2);
   EXPECT_NE(far.err.find("not reachable"), std::string::npos) << far.err;
 }
@@ -56,7 +56,7 @@ TEST(TwinCommandsTest, SimFollowsATrajectoryAndReportsTheHeartbeat) {
                        "0,left,0.400,0.400,0.400,0,0.2,0,0\n"
                        "0.3,left,0.405,0.398,0.402,0.2,0.4,0.1,0.004\n";
   std::filesystem::remove(out);
-  RunResult r = Rtwin("sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in +
+  RunResult r = RunRtwin("sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in +
                       " --out " + out + " --duration 0.5 --stop-heartbeat 0.4");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("heartbeat lost: power cut at t = 0.4"), std::string::npos) << r.err;
@@ -70,7 +70,7 @@ TEST(TwinCommandsTest, SimFollowsATrajectoryAndReportsTheHeartbeat) {
   std::ofstream(in) << "t,arm,l1,l2,l3,t6,m5,m6,grip\n0.2,left,0.4,0.4,0.4,0,0.2,0,0\n"
                        "0.1,left,0.4,0.4,0.4,0,0.2,0,0\n";
   std::filesystem::remove(out);
-  r = Rtwin("sim --joints " + in + " --out " + out);
+  r = RunRtwin("sim --joints " + in + " --out " + out);
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, "rtwin: error: " + in +
                        ":3:1: column 't': time 0.1 does not increase (previous sample of this "
@@ -94,8 +94,8 @@ TEST(TwinCommandsTest, SimWatchdogTimeoutInWholePeriods) {
   std::ofstream(in) << "t,arm,l1,l2,l3,t6,m5,m6,grip\n0,left,0.400,0.400,0.400,0,0.2,0,0\n";
   const std::string base = "sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in +
                            " --out " + out + " --duration 0.3 --stop-heartbeat 0.2";
-  const RunResult a = Rtwin(base + " --watchdog-timeout 0.003");
-  const RunResult b = Rtwin(base + " --watchdog-timeout 0.010");
+  const RunResult a = RunRtwin(base + " --watchdog-timeout 0.003");
+  const RunResult b = RunRtwin(base + " --watchdog-timeout 0.010");
   ASSERT_EQ(a.status, 0) << a.err;
   ASSERT_EQ(b.status, 0) << b.err;
   const double ta = CutTime(a.err), tb = CutTime(b.err);
@@ -103,7 +103,7 @@ TEST(TwinCommandsTest, SimWatchdogTimeoutInWholePeriods) {
   EXPECT_NEAR(tb - ta, 0.007, 1e-6);
   EXPECT_LE(ta, 0.2 + 0.003 + 0.0015);
   std::filesystem::remove(out);
-  const RunResult bad = Rtwin(base + " --watchdog-timeout 0.0025");
+  const RunResult bad = RunRtwin(base + " --watchdog-timeout 0.0025");
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.err.find("not a whole number of control periods"), std::string::npos) << bad.err;
   EXPECT_FALSE(std::filesystem::exists(out));
@@ -122,7 +122,7 @@ TEST(TwinCommandsTest, SimFaultKeepsThePartialOutputMarkedIncomplete) {
                        "0,left,0.400,0.400,0.400,0,0.2,0,0\n"
                        "0.5,left,0.405,0.398,0.402,0.2,0.4,0.1,0.004\n";
   const RunResult r =
-      Rtwin("sim --scene " + scene + " --joints " + in + " --out " + out + " --duration 0.5");
+      RunRtwin("sim --scene " + scene + " --joints " + in + " --out " + out + " --duration 0.5");
   EXPECT_EQ(r.status, 3) << r.err;
   const std::string key = "rtwin: simulation stopped at t = ";
   const std::size_t at = r.err.find(key);
@@ -157,7 +157,7 @@ TEST(TwinCommandsTest, SimFaultKeepsThePartialOutputMarkedIncomplete) {
 TEST(TwinCommandsTest, ModelIndentMeasuresTheTissue) {
   const std::string dir = ::testing::TempDir() + "indent_out";
   std::filesystem::remove_all(dir);
-  const RunResult r = Rtwin("model indent --max-depth 0.002 --speed 0.004 --no-plot --out " + dir);
+  const RunResult r = RunRtwin("model indent --max-depth 0.002 --speed 0.004 --no-plot --out " + dir);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(dir + "/indentation.json");
   const nlohmann::json j = nlohmann::json::parse(f);
@@ -177,7 +177,7 @@ TEST(TwinCommandsTest, ModelIndentMeasuresTheTissue) {
   const CsvTable t = ReadCsv(dir + "/indentation.csv");
   EXPECT_GT(t.rows.size(), 50u);
   t.RequireColumn("bonded_layer_N");
-  const RunResult bad = Rtwin("model indent --radius 0.5 --out " + dir);
+  const RunResult bad = RunRtwin("model indent --radius 0.5 --out " + dir);
   EXPECT_EQ(bad.status, 2) << bad.err;
 }
 
@@ -187,7 +187,7 @@ TEST(TwinCommandsTest, ModelIndentOnThePalpationGel) {
   const std::string dir = ::testing::TempDir() + "indent_gel_out";
   std::filesystem::remove_all(dir);
   const std::string scene = kMjcf + "scene_palpation_8.xml";
-  const RunResult r = Rtwin("model indent --scene " + scene +
+  const RunResult r = RunRtwin("model indent --scene " + scene +
                             " --radius 0.01 --at -0.03,0 --speed 0.01 --no-plot --out " + dir);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(dir + "/indentation.json");
@@ -197,7 +197,7 @@ TEST(TwinCommandsTest, ModelIndentOnThePalpationGel) {
   EXPECT_GT(j["table"].back()["force"].get<double>(), 0.5);
   for (const char* at : {"0.07,0", "0.01"}) {
     const std::string bad_dir = dir + "_bad";
-    const RunResult bad = Rtwin("model indent --scene " + scene + " --at " + at + " --out " + bad_dir);
+    const RunResult bad = RunRtwin("model indent --scene " + scene + " --at " + at + " --out " + bad_dir);
     EXPECT_EQ(bad.status, 2) << at << ": " << bad.err;
     EXPECT_FALSE(std::filesystem::exists(bad_dir)) << at;
   }

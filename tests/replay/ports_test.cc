@@ -9,7 +9,6 @@
 namespace rtw::replay {
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 
 TEST(PortsTest, DefaultSpecIsTheTrainingBoxPort) {
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {

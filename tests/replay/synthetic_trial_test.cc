@@ -17,7 +17,6 @@
 namespace rtw::replay {
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 
 SynthOptions Clean(int target, std::uint64_t seed) {
   SynthOptions o;

@@ -70,7 +70,7 @@ TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
 }
 
 TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
-  const std::string path = testing::TempDir() + "palpation_run_gains_" + std::to_string(::getpid()) + ".json";
+  const std::string path = ::testing::TempDir() + "palpation_run_gains_" + std::to_string(::getpid()) + ".json";
   std::ofstream(path) << R"({"designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 1, "kd": 0.01, "kf": 1}}}})";
   EXPECT_THROW(LoadPalpationGains(path, ControllerKind::kPerr), InputError);
   const Gains g = LoadPalpationGains(path, ControllerKind::kKff);

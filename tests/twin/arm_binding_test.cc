@@ -5,12 +5,13 @@
 #include <gtest/gtest.h>
 
 #include "src/workspace_sampling.h"
+#include "tests/test_support.h"
 #include "twin/model.h"
 
 namespace rtw::twin {
 namespace {
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 TEST(ArmBindingTest, GeometryFromModelReproducesTheReference) {
   for (const char* file : {"rtw_arm.xml", "scene_training_box.xml", "scene_bimanual.xml"}) {

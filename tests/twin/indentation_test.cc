@@ -9,10 +9,12 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::twin {
 namespace {
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 // Dimitriadis et al. (2002) print the bonded-layer correction for nu = 0.5 as
 // 1 + 1.133 chi + 1.283 chi^2 + 0.769 chi^3 + 0.0975 chi^4; the general-nu

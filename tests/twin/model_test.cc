@@ -9,12 +9,13 @@
 #include <gtest/gtest.h>
 
 #include "src/kinematics.h"
+#include "tests/test_support.h"
 #include "twin/arm_binding.h"
 
 namespace rtw::twin {
 namespace {
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 // The loadable models (Menagerie's convention): the robot files rtw_*.xml and
 // the scenes scene*.xml. The other .xml files are shared parts the scenes

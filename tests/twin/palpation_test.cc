@@ -12,27 +12,28 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
 #include "twin/indentation.h"
 #include "twin/stepping_loop.h"
 
 namespace rtw::twin {
 namespace {
 
-const std::filesystem::path kMjcf = std::filesystem::path(RTW_SOURCE_DIR) / "mjcf/rtw";
+const std::filesystem::path kScenes = testing::kMjcf;
 
 TEST(PalpationTest, ScenePathsAndBadInput) {
-  EXPECT_EQ(PalpationScenePath(kMjcf, 12).filename(), "scene_palpation_12.xml");
-  EXPECT_THROW(PalpationScenePath(kMjcf, 9), std::invalid_argument);
-  EXPECT_THROW(PalpationScenePath(kMjcf, -8), std::invalid_argument);
+  EXPECT_EQ(PalpationScenePath(kScenes, 12).filename(), "scene_palpation_12.xml");
+  EXPECT_THROW(PalpationScenePath(kScenes, 9), std::invalid_argument);
+  EXPECT_THROW(PalpationScenePath(kScenes, -8), std::invalid_argument);
   // The training box is no palpation scene: the message names the file.
   try {
-    LoadPalpationScene(kMjcf / "scene_training_box.xml");
+    LoadPalpationScene(kScenes / "scene_training_box.xml");
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("scene_training_box.xml"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("probe"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(LoadPalpationScene(kMjcf / "no_such_scene.xml"), std::invalid_argument);
+  EXPECT_THROW(LoadPalpationScene(kScenes / "no_such_scene.xml"), std::invalid_argument);
 }
 
 // What the generator wrote (spec teleop.md 7): a 120 x 45 x 18 mm well, a
@@ -40,7 +41,7 @@ TEST(PalpationTest, ScenePathsAndBadInput) {
 // deep; a 20 mm hemisphere whose lowest point is the tool tip.
 TEST(PalpationTest, GeometryReadFromTheModelIsTheSample) {
   for (int depth : kPalpationDepthsMm) {
-    const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, depth));
+    const PalpationScene s = LoadPalpationScene(PalpationScenePath(kScenes, depth));
     const GelGeometry& g = s.gel;
     EXPECT_NEAR(g.length, 0.120, 1e-12);
     EXPECT_NEAR(g.width, 0.045, 1e-12);
@@ -76,7 +77,7 @@ TEST(PalpationTest, GeometryReadFromTheModelIsTheSample) {
 // The modulus is K_e = 0.35 N/mm (thesis eq. 4.50) through the bonded layer:
 // the tangent stiffness of the analytic layer at 3 mm.
 TEST(PalpationTest, ModulusIsTheNominalEnvironmentStiffness) {
-  const PalpationScene s = LoadPalpationScene(kMjcf / "scene_palpation.xml");
+  const PalpationScene s = LoadPalpationScene(kScenes / "scene_palpation.xml");
   EXPECT_NEAR(s.gel.rod_top_depth, kDefaultPalpationDepthMm * 1e-3, 1e-12);
   const GelGeometry& g = s.gel;
   const double h = 1e-6;
@@ -90,7 +91,7 @@ TEST(PalpationTest, ModulusIsTheNominalEnvironmentStiffness) {
 // flex) agrees with the sum of the contact forces on the probe, in free space
 // (zero but for the probe's inertia) and pressed into the gel.
 TEST(PalpationTest, ProbeForceIsTheContactForce) {
-  const PalpationScene s = LoadPalpationScene(kMjcf / "scene_palpation_10.xml");
+  const PalpationScene s = LoadPalpationScene(kScenes / "scene_palpation_10.xml");
   PalpationPressOptions o;
   o.offset = 0.02;
   o.max_depth = 0.003;
@@ -114,7 +115,7 @@ TEST(PalpationTest, ProbeForceIsTheContactForce) {
 TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
   double away = 0;
   {
-    const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, 10));
+    const PalpationScene s = LoadPalpationScene(PalpationScenePath(kScenes, 10));
     PalpationPressOptions o;
     o.offset = -s.gel.rod_offset;
     const PalpationPress p = PressProbe(s, o);
@@ -131,7 +132,7 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
   }
   double previous = 1e9;
   for (int depth : kPalpationDepthsMm) {
-    const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, depth));
+    const PalpationScene s = LoadPalpationScene(PalpationScenePath(kScenes, depth));
     PalpationPressOptions o;
     o.offset = s.gel.rod_offset;
     const PalpationPress p = PressProbe(s, o);
@@ -151,7 +152,7 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
 // MeasureStiffnessContrast is the two presses above, mirrored about the
 // centre.
 TEST(PalpationTest, StiffnessContrastOfASample) {
-  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, 12));
+  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kScenes, 12));
   const StiffnessContrast c = MeasureStiffnessContrast(s, 0.003);
   std::printf("12 mm: over %.3f N (%.1f N/m), away %.3f N (%.1f N/m), ratio %.3f\n", c.force_over,
               c.stiffness_over, c.force_away, c.stiffness_away, c.ratio);
@@ -169,7 +170,7 @@ TEST(PalpationTest, IndentationOfTheGel) {
   IndentationOptions o;
   o.radius = 0.010;
   o.speed = 0.005;
-  const std::string scene = PalpationScenePath(kMjcf, 8).string();
+  const std::string scene = PalpationScenePath(kScenes, 8).string();
   o.at = Eigen::Vector2d(0.03, 0);
   const IndentationResult away = MeasureIndentation(scene, o);
   o.at = Eigen::Vector2d(-0.03, 0);
@@ -191,7 +192,7 @@ TEST(PalpationTest, IndentationOfTheGel) {
 // Held at 3 mm for 1 s at 1 kHz: no MuJoCo warning (PressProbe throws), the
 // force settles and does not oscillate more at the end than early in the hold.
 TEST(PalpationTest, ContactIsStableAtOneKilohertz) {
-  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, 8));
+  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kScenes, 8));
   PalpationPressOptions o;
   o.offset = s.gel.rod_offset;
   o.hold = 1.0;
@@ -227,7 +228,7 @@ TEST(PalpationTest, ContactIsStableAtOneKilohertz) {
 // force's peak), and the probe ends above the rod and the gel's bottom with
 // a large force (ten times the palpation forces).
 TEST(PalpationTest, ProbeCannotTunnel) {
-  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kMjcf, 8));
+  const PalpationScene s = LoadPalpationScene(PalpationScenePath(kScenes, 8));
   for (const auto& [offset, limit, label] :
        {std::tuple{s.gel.rod_offset, s.gel.rod_top_depth, "over the rod"},
         std::tuple{-s.gel.rod_offset, s.gel.depth, "away from the rod"}}) {
@@ -275,7 +276,7 @@ TEST(PalpationTest, ProbeCannotTunnel) {
 // servo: within 0.5 mm rms and 2 mm at worst while scanning (the servo's
 // lag at the turns; measured 0.29 and 1.18 mm), within 0.2 mm when held.
 TEST(PalpationTest, CartesianSlaveTracksInFreeSpace) {
-  const PalpationScene s = LoadPalpationScene(kMjcf / "scene_palpation.xml");
+  const PalpationScene s = LoadPalpationScene(kScenes / "scene_palpation.xml");
   const mjModel* m = s.model.get();
   DataPtr data = MakeData(m);
   mjData* d = data.get();
@@ -327,7 +328,7 @@ TEST(PalpationTest, CartesianSlaveTracksInFreeSpace) {
 // Beyond the arm's reach the slave refuses the command and holds the last
 // reachable target.
 TEST(PalpationTest, CartesianSlaveHoldsTheLastReachableTarget) {
-  const PalpationScene s = LoadPalpationScene(kMjcf / "scene_palpation.xml");
+  const PalpationScene s = LoadPalpationScene(kScenes / "scene_palpation.xml");
   const mjModel* m = s.model.get();
   DataPtr d = MakeData(m);
   ResetPalpation(s, d.get());

@@ -8,13 +8,14 @@
 #include <gtest/gtest.h>
 
 #include "src/workspace_sampling.h"
+#include "tests/test_support.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
 
 namespace rtw::twin {
 namespace {
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 ActuatedJoints FromIk(const SlaveJoints<double>& q, double grip) {
   ActuatedJoints j;

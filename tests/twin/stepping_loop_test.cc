@@ -8,13 +8,14 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
 
 namespace rtw::twin {
 namespace {
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 // Holds the start configuration and counts what the loop asks of it.
 class CountingController : public Controller {
@@ -43,7 +44,8 @@ class CountingController : public Controller {
   double last_t_ = 0;
 };
 
-struct Arm {
+// The one-arm model at its home keyframe, with its binding and geometry.
+struct SingleArm {
   ModelPtr model = LoadModel(kMjcf + "rtw_arm.xml");
   DataPtr data = MakeData(model.get());
   ArmBinding arm = BindArm(model.get(), "");
@@ -55,7 +57,7 @@ struct Arm {
 };
 
 TEST(SteppingLoopTest, CallsTheControllerOncePerPeriodAndServoHoldsTheArm) {
-  Arm a;
+  SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
   SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
@@ -72,7 +74,7 @@ TEST(SteppingLoopTest, CallsTheControllerOncePerPeriodAndServoHoldsTheArm) {
 }
 
 TEST(SteppingLoopTest, WatchdogCutsThePowerAndTheControllerNoLongerCommands) {
-  Arm a;
+  SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
   LoopOptions o;
@@ -88,7 +90,7 @@ TEST(SteppingLoopTest, WatchdogCutsThePowerAndTheControllerNoLongerCommands) {
 }
 
 TEST(SteppingLoopTest, StartAtRestReportsTheUnreachableArm) {
-  Arm a;
+  SingleArm a;
   ActuatedJoints far = a.start();
   far.l = {5.0, 5.0, 5.0};
   CountingController c(far);
@@ -100,7 +102,7 @@ TEST(SteppingLoopTest, StartAtRestReportsTheUnreachableArm) {
 }
 
 TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
-  Arm a;
+  SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
   SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
@@ -114,7 +116,7 @@ TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
 // data (time 0 again). The loop keeps the fault with the time of the step
 // that failed in its own clock, and the cause; it never steps again.
 TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
-  Arm a;
+  SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
   SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
@@ -140,7 +142,7 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
   EXPECT_THROW(loop.Advance(), SimulationError);
   EXPECT_EQ(c.updates_, updates);  // the controller is not asked again
   // A NaN command: MuJoCo's bad ctrl (no reset), at the loop's time too.
-  Arm b;
+  SingleArm b;
   CountingController cb(b.start());
   SteppingLoop loop_b(b.model.get(), b.data.get(), {b.arm}, &cb);
   ASSERT_TRUE(loop_b.StartAtRest({b.geometry}, {b.start()}).ok());
@@ -153,7 +155,7 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
 }
 
 TEST(SteppingLoopDeathTest, ABindingOfAnotherModelIsABug) {
-  Arm a;
+  SingleArm a;
   ModelPtr other = LoadModel(kMjcf + "scene_bimanual.xml");
   DataPtr d = MakeData(other.get());
   CountingController c(a.start());

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "src/training_box.h"
+#include "tests/test_support.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
@@ -10,7 +11,7 @@
 namespace rtw::twin {
 namespace {
 
-const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
+using testing::kMjcf;
 
 // Force of the flex on the arm's bodies [first_body, last_body], world frame
 // (N); *count receives the number of contacts.
