@@ -15,6 +15,9 @@ add_library(rtw_haptics
   reduction.cc
   teleop_multirate.cc)
 add_library(rtw::haptics ALIAS rtw_haptics)
+# Measured slower as a unity build (92 core-s against 80 file by file): its
+# Eigen-heavy files gain nothing from sharing and the batch is optimised as one.
+set_target_properties(rtw_haptics PROPERTIES UNITY_BUILD OFF)
 target_include_directories(rtw_haptics PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 # flex_tissue.cc: the twin's MuJoCo flex pad (rtw::twin, MuJoCo).

@@ -18,6 +18,10 @@ add_library(rtw_core
   training_box.cc
   urdf_export.cc)
 add_library(rtw::core ALIAS rtw_core)
+# The Jet instantiations of the kinematics are split in two files so that they
+# compile in parallel (18 s each); a unity batch would join them again.
+set_source_files_properties(kinematics_jets_a.cc kinematics_jets_b.cc PROPERTIES
+                            SKIP_UNITY_BUILD_INCLUSION ON)
 # ReferenceGeometry()'s numbers, from the one source the MJCF generator reads.
 include(rtw_reference_geometry)
 rtw_reference_geometry("${PROJECT_SOURCE_DIR}/mjcf/rtw/reference_geometry.json"

@@ -33,12 +33,12 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release" AND RTW_TEST_OPTIMIZE)
   target_compile_options(rtw_test_common INTERFACE ${RTW_TEST_OPTIMIZE})
 endif()
 
-# The executable <folder>_<name>_test from tests/<folder>/<name>_test.cc. The
-# first one precompiles the tests' header; the others reuse it.
-function(rtw_test_executable folder name)
-  set(target ${folder}_${name}_test)
-  add_executable(${target} ${folder}/${name}_test.cc)
-  target_link_libraries(${target} PRIVATE rtw_test_common ${ARGN})
+# rtw_test_executable(<target> <source>... LIBS <lib>...): a test executable.
+# The first one precompiles the tests' header; the others reuse it.
+function(rtw_test_executable target)
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "" "LIBS")
+  add_executable(${target} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${target} PRIVATE rtw_test_common ${ARG_LIBS})
   get_property(owner GLOBAL PROPERTY RTW_TEST_PCH_OWNER)
   if(owner)
     rtw_precompile_shared(${target} ${owner})
@@ -49,116 +49,80 @@ function(rtw_test_executable folder name)
   endif()
 endfunction()
 
-# rtw_test(<folder> <name> [libs...]): one executable per source file, every
-# TEST registered with CTest (label <folder>).
-function(rtw_test folder name)
-  rtw_test_executable(${folder} ${name} ${ARGN})
-  gtest_discover_tests(${folder}_${name}_test DISCOVERY_MODE PRE_TEST
+# rtw_tests(<folder> <name>... LIBS <lib>...): one executable, <folder>_tests,
+# from tests/<folder>/<name>_test.cc..., every TEST registered with CTest
+# (label <folder>; `ctest -R` selects by test name as before). A unity build
+# with RTW_UNITY (a few files per translation unit, as the libraries): the
+# files of a folder share the precompiled header's load and the GoogleTest and
+# Eigen code they instantiate. Names at file scope must therefore be unique
+# within a folder (RTW_UNITY=OFF finds a file that relies on another's).
+function(rtw_tests folder)
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "" "LIBS")
+  set(sources)
+  foreach(name IN LISTS ARG_UNPARSED_ARGUMENTS)
+    list(APPEND sources ${folder}/${name}_test.cc)
+  endforeach()
+  rtw_test_executable(${folder}_tests ${sources} LIBS ${ARG_LIBS})
+  set_target_properties(${folder}_tests PROPERTIES UNITY_BUILD ${RTW_UNITY})
+  gtest_discover_tests(${folder}_tests DISCOVERY_MODE PRE_TEST
                        PROPERTIES LABELS "${folder}")
 endfunction()
 
-# rtw_long_test(<folder> <name> [libs...]): the same executable registered as
-# one CTest test labelled `long` (not in the default suite; ctest -L long).
+# rtw_long_test(<folder> <name> [libs...]): the executable
+# <folder>_<name>_test registered as one CTest test labelled `long` (not in
+# the default suite; ctest -L long).
 function(rtw_long_test folder name)
-  rtw_test_executable(${folder} ${name} ${ARGN})
-  add_test(NAME ${folder}.${name} COMMAND ${folder}_${name}_test)
+  set(target ${folder}_${name}_test)
+  rtw_test_executable(${target} ${folder}/${name}_test.cc LIBS ${ARGN})
+  add_test(NAME ${folder}.${name} COMMAND ${target})
   set_tests_properties(${folder}.${name} PROPERTIES LABELS "long;${folder}" TIMEOUT 900)
 endfunction()
 
-rtw_test(src se3 rtw::core)
-rtw_test(src subproblems rtw::core)
-rtw_test(src geometry rtw::core)
-rtw_test(src kinematics rtw::core)
-rtw_test(src gross_stage_workspace rtw::core)
-rtw_test(src continuity rtw::core)
-rtw_test(src csv rtw::core)
-rtw_test(src json_file rtw::core)
-rtw_test(src output rtw::core fmt::fmt)
-rtw_test(src text rtw::core)
-rtw_test(src demand rtw::core)
-rtw_test(src training_box rtw::core)
-rtw_test(src demo_trajectory rtw::core)
-
+# src/ (rtw::core). urdf_export checks the exported URDF with KDL's parser.
 find_package(orocos_kdl REQUIRED)
 find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
-rtw_test(src urdf_export rtw::core ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES}
-         urdfdom::urdfdom_model)
-target_include_directories(src_urdf_export_test SYSTEM PRIVATE
+rtw_tests(src se3 subproblems geometry kinematics gross_stage_workspace continuity csv
+          json_file output text demand training_box demo_trajectory urdf_export
+          LIBS rtw::core fmt::fmt ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES}
+               urdfdom::urdfdom_model)
+target_include_directories(src_tests SYSTEM PRIVATE
                            ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
 
 # cli/: every subcommand end to end through the built rtwin.
-rtw_test(cli rtwin rtw::core fmt::fmt)
-rtw_test(cli twin_commands rtw::core fmt::fmt)
-rtw_test(cli media_commands fmt::fmt)
-rtw_test(cli replay_commands fmt::fmt nlohmann_json::nlohmann_json)
-rtw_test(cli calibration_commands fmt::fmt nlohmann_json::nlohmann_json)
-foreach(t rtwin twin_commands media_commands replay_commands calibration_commands)
-  add_dependencies(cli_${t}_test rtwin)
-endforeach()
+rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
+          teleop_commands teleop_video haptics_commands
+          LIBS rtw::cli rtw::media rtw::teleop rtw::twin mujoco::mujoco fmt::fmt
+               nlohmann_json::nlohmann_json)
+add_dependencies(cli_tests rtwin)
 
-rtw_test(twin arm_binding rtw::twin)
-rtw_test(twin servo rtw::twin)
-rtw_test(twin simulation rtw::twin)
-rtw_test(twin stepping_loop rtw::twin)
-rtw_test(twin model rtw::twin)
-rtw_test(twin tissue rtw::twin)
-rtw_test(twin indentation rtw::twin)
-rtw_test(twin palpation rtw::twin)
-rtw_test(media renderer rtw::media)
-rtw_test(media video rtw::media)
-rtw_test(media workspace rtw::media)
+rtw_tests(twin arm_binding servo simulation stepping_loop model tissue indentation palpation
+          LIBS rtw::twin)
+rtw_tests(media renderer video workspace LIBS rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
 # trials, reports and merge, port search.
-rtw_test(replay trial rtw::replay fmt::fmt)
-rtw_test(replay replay rtw::replay)
-rtw_test(replay statistics rtw::replay)
-rtw_test(replay placement rtw::replay fmt::fmt)
-rtw_test(replay synthetic_trial rtw::replay)
-rtw_test(replay report rtw::replay fmt::fmt)
-rtw_test(replay ports rtw::replay)
-rtw_test(replay setup rtw::replay fmt::fmt)
+rtw_tests(replay trial replay statistics placement synthetic_trial report ports setup
+          LIBS rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)
-rtw_test(calibration kinematic_calibration rtw::calibration)
+rtw_tests(calibration kinematic_calibration recording identifiability mjcf_writer tissue
+          dynamics commands LIBS rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
 rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
-rtw_test(calibration recording rtw::calibration)
-rtw_test(calibration identifiability rtw::calibration)
-rtw_test(calibration mjcf_writer rtw::calibration)
-rtw_test(calibration tissue rtw::calibration)
-rtw_test(calibration dynamics rtw::calibration)
-rtw_test(calibration commands rtw::calibration)
 
 # rtw::control (control/): LTI numerics against analytic values and against
 # python-control + slycot (scripts/control_oracle.py in .venv).
-foreach(t state_space transfer_function norms lyapunov balanced_truncation discrete)
-  rtw_test(control ${t} rtw::control nlohmann_json::nlohmann_json)
-endforeach()
+rtw_tests(control state_space transfer_function norms lyapunov balanced_truncation discrete
+          LIBS rtw::control nlohmann_json::nlohmann_json)
 
-# rtw::teleop (teleop/): two-port, measures, model files, design, Kalman.
-foreach(t two_port model kalman_compare design bilateral)
-  rtw_test(teleop ${t} rtw::teleop)
-endforeach()
-# Short palpation trials on the MuJoCo scene (issue 11).
-rtw_test(teleop palpation_trial rtw::teleop rtw::twin)
-rtw_test(teleop palpation_run rtw::teleop rtw::twin)
-rtw_test(cli teleop_commands fmt::fmt nlohmann_json::nlohmann_json)
-rtw_test(cli teleop_video rtw::cli rtw::media rtw::teleop rtw::twin mujoco::mujoco)
-add_dependencies(cli_teleop_commands_test rtwin)
+# rtw::teleop (teleop/): two-port, measures, model files, design, Kalman, and
+# short palpation trials on the MuJoCo scene (issue 11).
+rtw_tests(teleop two_port model kalman_compare design bilateral palpation_trial palpation_run
+          LIBS rtw::teleop rtw::twin)
+
 # haptics/ (docs/haptics.md)
-rtw_test(haptics paradigms rtw::haptics)
-rtw_test(haptics lem rtw::haptics)
-rtw_test(haptics fem rtw::haptics)
-rtw_test(haptics lem_from_fem rtw::haptics)
-rtw_test(haptics linear_model rtw::haptics)
-rtw_test(haptics local_model rtw::haptics)
-rtw_test(haptics multirate rtw::haptics)
-rtw_test(haptics reduction rtw::haptics)
-rtw_test(haptics flex_tissue rtw::haptics rtw::twin)
-rtw_test(haptics teleop_multirate rtw::haptics rtw::teleop rtw::twin)
-rtw_test(cli haptics_commands nlohmann_json::nlohmann_json)
-add_dependencies(cli_haptics_commands_test rtwin)
+rtw_tests(haptics paradigms lem fem lem_from_fem linear_model local_model multirate reduction
+          flex_tissue teleop_multirate LIBS rtw::haptics rtw::teleop rtw::twin)
 
 # The installed package: find_package(rtwin) from a small consumer project,
 # the installed rtwin on its bundled resources, no source paths in binaries.
