@@ -3,11 +3,13 @@
 #
 # A test file spends about 4.6 s of its compile on GoogleTest, Eigen,
 # nlohmann/json, fmt and MuJoCo's headers before any of its own code (GCC 12,
-# -O3, on the 2-core build machine; 1.5 s with this header): the 70-odd test executables share one
-# precompiled header of them (tests/CMakeLists.txt), as the benchmarks share
-# another. The libraries do not use one: measured per file, a precompiled
-# header saved 2-4 s on the Eigen-heavy sources and cost up to 6 s on the light
-# ones (loading it), about even over a library plus the 8-10 s of building it.
+# -O3, on the 2-core build machine; 1.5 s with this header): the test
+# executables (one per folder, tests/CMakeLists.txt) share one precompiled
+# header of them, as the benchmarks share another. The libraries do not use
+# one: measured per file, a precompiled header saved 2-4 s on the Eigen-heavy
+# sources and cost up to 6 s on the light ones (loading it), about even over a
+# library plus the 8-10 s of building it; they are unity builds instead
+# (RTW_UNITY in CMakeLists.txt).
 #
 # The headers are force-included, so a test that forgets an include of one of
 # them still compiles with RTW_PCH=ON: configure with -DRTW_PCH=OFF to check
