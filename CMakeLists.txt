@@ -61,10 +61,11 @@ include(rtw_pch)
 # Unity builds of the libraries, the CLI and the Python module: each library's
 # sources compiled a few at a time as one translation unit, so the Eigen, Ceres,
 # json and fmt code they all instantiate is compiled once per batch rather than
-# once per file (docs/benchmarks.md, "Build"). The tests and benchmarks keep
-# one file per executable and share a precompiled header instead.
-# -DRTW_UNITY=OFF compiles each file on its own (include hygiene, and what a
-# file-by-file tool such as clang-tidy sees).
+# once per file (docs/benchmarks.md, "Build from scratch"). The tests are unity
+# builds too, one executable per folder (tests/CMakeLists.txt); the benchmarks,
+# one file each, share a precompiled header instead. -DRTW_UNITY=OFF compiles
+# each file on its own (include hygiene, and what a file-by-file tool such as
+# clang-tidy sees).
 option(RTW_UNITY "Unity builds of rtwin's libraries (faster build from scratch)" ON)
 set(CMAKE_UNITY_BUILD ${RTW_UNITY})
 
@@ -86,11 +87,12 @@ endif()
 # install and export: find_package(rtwin) gives rtw::core, rtw::twin, ...
 include(rtw_install)
 
+# Targets made from here on choose for themselves (tests/CMakeLists.txt).
 set(CMAKE_UNITY_BUILD OFF)
 
 # Release builds: the code the speed goals measure (rtw_core's IK, rtw_replay's
 # loop) at the build type's -O3, the rest at -O2, which compiles about 13 %
-# faster (docs/benchmarks.md, "Build"). Empty: every library at the build
+# faster (docs/benchmarks.md, "Build from scratch"). Empty: every library at the build
 # type's flags.
 set(RTW_LIBRARY_OPTIMIZE "-O2" CACHE STRING
     "Optimisation flag of the libraries other than rtw_core and rtw_replay in Release builds")
