@@ -1,5 +1,8 @@
 // rtwin replay, replay-merge, synth-trial and ports end to end: real
 // processes on real files (the bundled trials and fixtures written here).
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -40,12 +43,12 @@ TEST(ReplayCliTest, HelpOnEverySubcommand) {
 
 TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
   const std::string dir = TempDir("cli_e2e");
-  const RunResult s = RunRtwin(fmt::format(
-      "synth-trial --seed 3 --target 5 --duration 45 --rate 50 --out {}/t.csv", dir));
+  const RunResult s = RunRtwin(
+      fmt::format("synth-trial --seed 3 --target 5 --duration 45 --rate 50 --out {}/t.csv", dir));
   ASSERT_EQ(s.status, 0) << s.err;
   EXPECT_NE(s.out.find("45.0 s at 50 Hz (2251 samples per hand"), std::string::npos) << s.out;
   const RunResult r = RunRtwin(fmt::format("replay {0}/t.csv --out {0}/out --progress", dir),
-                            "RTWIN_PYTHON=/nonexistent/python");
+                               "RTWIN_PYTHON=/nonexistent/python");
   ASSERT_EQ(r.status, 0) << r.err;
   // The Table 3.2-style summary on stdout.
   EXPECT_NE(r.out.find("Joint ranges needed by the motion (1 trial(s), as_built limits"),
@@ -114,17 +117,15 @@ TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
 
 TEST(ReplayCliTest, BundledTrialsReplay) {
   const std::string dir = TempDir("cli_bundled");
-  const RunResult r =
-      RunRtwin(fmt::format("replay {} --out {}/synth --no-plots",
-                        Source("data/trials/synth_target1_seed1.csv"), dir));
+  const RunResult r = RunRtwin(fmt::format("replay {} --out {}/synth --no-plots",
+                                           Source("data/trials/synth_target1_seed1.csv"), dir));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(Report(dir + "/synth")["arms"]["right"]["samples"].get<int>(), 6001);
 
   // The real d-lfd trial with its documented placement.
-  const RunResult d = RunRtwin(fmt::format(
-      "replay {} --placement {} --out {}/dlfd --no-plots",
-      Source("data/trials/dlfd/Arm1_Test_10_CPose.csv"), Source("data/trials/dlfd/placement.json"),
-      dir));
+  const RunResult d = RunRtwin(fmt::format("replay {} --placement {} --out {}/dlfd --no-plots",
+                                           Source("data/trials/dlfd/Arm1_Test_10_CPose.csv"),
+                                           Source("data/trials/dlfd/placement.json"), dir));
   ASSERT_EQ(d.status, 0) << d.err;
   const json report = Report(dir + "/dlfd");
   ASSERT_EQ(report["trials"].size(), 1u);
@@ -150,7 +151,8 @@ TEST(ReplayCliTest, BundledTrialsReplay) {
 // the servo clamps are counted apart, and the loops stay closed.
 TEST(ReplayCliTest, SimDrivesTheTwin) {
   const std::string dir = TempDir("cli_sim");
-  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/t.csv", dir)).status, 0);
+  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed 3 --duration 26 --out {}/t.csv", dir)).status,
+            0);
   const RunResult r = RunRtwin(fmt::format("replay {0}/t.csv --sim --no-plots --out {0}/out", dir));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(Report(dir + "/out")["complete"], true);
@@ -232,7 +234,8 @@ TEST(ReplayCliTest, SimFaultKeepsTheResultsMarkedIncomplete) {
   for (const auto& e : fs::directory_iterator(dir)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
   }
-  const RunResult m = RunRtwin(fmt::format("replay-merge {0}/out --out {0}/merged --no-plots", dir));
+  const RunResult m =
+      RunRtwin(fmt::format("replay-merge {0}/out --out {0}/merged --no-plots", dir));
   EXPECT_EQ(m.status, 2);
   EXPECT_NE(m.err.find("incomplete replay output"), std::string::npos) << m.err;
   EXPECT_FALSE(fs::exists(dir + "/merged"));
@@ -295,8 +298,8 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
   const std::string moved = WriteFile(
       dir + "/moved.json",
       R"({"arms": {"left": {"X_SF": {"p": [-0.12, 0, 0.17], "q": [1, 0, 0, 0]}}}})");
-  const RunResult sim = RunRtwin(
-      fmt::format("replay {0}/good.csv --sim --placement {1} --out {0}/out", dir, moved));
+  const RunResult sim =
+      RunRtwin(fmt::format("replay {0}/good.csv --sim --placement {1} --out {0}/out", dir, moved));
   EXPECT_EQ(sim.status, 2) << sim.err;
   EXPECT_NE(sim.err.find("--sim: the left port of the placement is not the scene's"),
             std::string::npos)
@@ -309,7 +312,8 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
             std::string::npos)
       << p.err;
   EXPECT_EQ(RunRtwin(fmt::format("replay {0}/good.csv --shard 2/2 --out {0}/out", dir)).status, 2);
-  EXPECT_EQ(RunRtwin(fmt::format("replay {0}/good.csv --limits huge --out {0}/out", dir)).status, 2);
+  EXPECT_EQ(RunRtwin(fmt::format("replay {0}/good.csv --limits huge --out {0}/out", dir)).status,
+            2);
   EXPECT_FALSE(fs::exists(dir + "/out"));
   EXPECT_EQ(RunRtwin(fmt::format("synth-trial --target 7 --out {}/x.csv", dir)).status, 2);
   EXPECT_FALSE(fs::exists(dir + "/x.csv"));
@@ -319,13 +323,15 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
 // or replace what --out named.
 TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
   const std::string dir = TempDir("cli_adversarial");
-  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir)).status,
-            0);
+  ASSERT_EQ(
+      RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/good.csv", dir)).status,
+      0);
   // 100,000 nested arrays: SIGSEGV before (the message was built with dump()).
   const std::string deep = WriteFile(
       dir + "/deep.json",
       "{\"X_SX\": {\"p\": " + std::string(100000, '[') + std::string(100000, ']') + "}}");
-  RunResult r = RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, deep));
+  RunResult r =
+      RunRtwin(fmt::format("replay {0}/good.csv --placement {1} --out {0}/out", dir, deep));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(r.err, fmt::format("rtwin: error: {}:1:78: invalid JSON: nested deeper than 64 "
                                "levels\n",
@@ -366,7 +372,8 @@ TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
   EXPECT_EQ(Report(dir + "/utf8")["trials"][0]["name"], "name_\xEF\xBF\xBD");
   // --rate 0 or nan used to be taken as 30 Hz.
   for (const char* rate : {"0", "nan", "-3"}) {
-    r = RunRtwin(fmt::format("replay {0}/good.csv --rate {1} --no-plots --out {0}/rate", dir, rate));
+    r = RunRtwin(
+        fmt::format("replay {0}/good.csv --rate {1} --no-plots --out {0}/rate", dir, rate));
     EXPECT_EQ(r.status, 2) << rate;
     EXPECT_NE(r.err.find("must be a positive number of Hz"), std::string::npos) << r.err;
   }
@@ -381,13 +388,14 @@ TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
 // earlier result in the folder could end mixed with the new one.
 TEST(ReplayCliTest, InterruptedRunLeavesThePreviousSet) {
   const std::string dir = TempDir("cli_interrupt");
-  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/small.csv", dir)).status,
-            0);
+  ASSERT_EQ(
+      RunRtwin(fmt::format("synth-trial --duration 30 --rate 20 --out {}/small.csv", dir)).status,
+      0);
   ASSERT_EQ(RunRtwin(fmt::format("replay {0}/small.csv --no-plots --out {0}/out", dir)).status, 0);
   const std::string before = ReadFile(dir + "/out/report.json");
-  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --duration 900 --rate 100 --out {}/big.csv", dir))
-                .status,
-            0);
+  ASSERT_EQ(
+      RunRtwin(fmt::format("synth-trial --duration 900 --rate 100 --out {}/big.csv", dir)).status,
+      0);
   for (int sig : {SIGINT, SIGTERM}) {
     const pid_t pid = fork();
     ASSERT_GE(pid, 0);
@@ -421,8 +429,8 @@ TEST(ReplayCliTest, ShardsMergeIntoTheUnshardedResult) {
   std::string trials;
   for (int k = 1; k <= 3; ++k) {
     ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed {0} --target {0} --duration 30 --rate 25 "
-                                "--out {1}/t{0}.csv",
-                                k, dir))
+                                   "--out {1}/t{0}.csv",
+                                   k, dir))
                   .status,
               0);
     trials += fmt::format(" {}/t{}.csv", dir, k);
@@ -451,13 +459,14 @@ TEST(ReplayCliTest, ShardsMergeIntoTheUnshardedResult) {
 
 TEST(ReplayCliTest, PortsSearchWritesAPlacementThatReplays) {
   const std::string dir = TempDir("cli_ports");
-  ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed 2 --target 3 --duration 30 --out {}/t.csv", dir))
-                .status,
-            0);
-  const RunResult r = RunRtwin(fmt::format(
-      "ports {0}/t.csv --out {0}/ports --elevation-deg 20:40:10 --azimuth-deg -30,0 "
-      "--tilt-deg 0 --jobs 2 --no-plots",
-      dir));
+  ASSERT_EQ(
+      RunRtwin(fmt::format("synth-trial --seed 2 --target 3 --duration 30 --out {}/t.csv", dir))
+          .status,
+      0);
+  const RunResult r = RunRtwin(
+      fmt::format("ports {0}/t.csv --out {0}/ports --elevation-deg 20:40:10 --azimuth-deg -30,0 "
+                  "--tilt-deg 0 --jobs 2 --no-plots",
+                  dir));
   ASSERT_EQ(r.status, 0) << r.err;
   const json ports = json::parse(ReadFile(dir + "/ports/ports.json"));
   for (const char* arm : {"left", "right"}) {

@@ -71,7 +71,8 @@ TEST(RtwinCliTest, GeometryOptionLoadsAnotherGeometry) {
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(r.out)["d4"].get<double>(), 0.31);
   j["d4"] = "x";
   WriteTemp("bad_geometry.json", j.dump(1));
-  const RunResult bad = RunRtwin("ik --in x.csv --out y.csv --geometry " + Temp("bad_geometry.json"));
+  const RunResult bad =
+      RunRtwin("ik --in x.csv --out y.csv --geometry " + Temp("bad_geometry.json"));
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.err.find("field 'd4': expected a number"), std::string::npos) << bad.err;
 }

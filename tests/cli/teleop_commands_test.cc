@@ -31,7 +31,8 @@ TEST(TeleopCliTest, HelpOnEverySubcommand) {
 }
 
 TEST(TeleopCliTest, EvaluatePrintsTheDocumentedFields) {
-  const RunResult r = RunRtwin("teleop evaluate --arch pff --kp 0.3 --kd 0.004 --kf 0.5 --alpha 0.4 --json");
+  const RunResult r =
+      RunRtwin("teleop evaluate --arch pff --kp 0.3 --kd 0.004 --kf 0.5 --alpha 0.4 --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   for (const char* k : {"nominally_stable", "robust_stability", "tracking", "fidelity_nominal", "fidelity_worst",
@@ -149,7 +150,8 @@ TEST(TeleopRunCliTest, BadInputExitsTwoAndWritesNothing) {
 TEST(TeleopRunCliTest, ShortTrialWritesCsvAndReport) {
   const std::string out = testing::TempPath("teleop_run_out");
   fs::remove_all(out);
-  const RunResult r = RunRtwin("teleop run --controller pff --sample 10 --duration 2 --no-plots --seed 3 --out " + out);
+  const RunResult r = RunRtwin(
+      "teleop run --controller pff --sample 10 --duration 2 --no-plots --seed 3 --out " + out);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(out + "/report.json");
   const nlohmann::json j = nlohmann::json::parse(f);
@@ -284,7 +286,8 @@ TEST(TeleopRunCliTest, VideoThatCannotBeMadeFailsAndWritesNothing) {
   for (const auto& e : fs::directory_iterator(fs::path(out).parent_path())) {
     EXPECT_EQ(e.path().filename().string().find("teleop_run_video_fail"), std::string::npos) << e.path();
   }
-  const RunResult odd = RunRtwin("teleop run --controller probe --duration 1 --no-plots --video --width 65 --out " + out);
+  const RunResult odd = RunRtwin(
+      "teleop run --controller probe --duration 1 --no-plots --video --width 65 --out " + out);
   EXPECT_EQ(odd.status, 2) << odd.err;
   EXPECT_NE(odd.err.find("--width"), std::string::npos) << odd.err;
   EXPECT_FALSE(fs::exists(out));
@@ -295,8 +298,10 @@ TEST(TeleopRunCliTest, CompareIsReproducible) {
   for (int k = 0; k < 2; ++k) {
     const std::string out = testing::TempPath("teleop_compare_out" + std::to_string(k));
     fs::remove_all(out);
-    const RunResult r = RunRtwin("teleop compare --controllers probe,perr --samples 8,14 --trials 1 --duration 1.5 "
-                              "--jobs 2 --no-plots --seed 5 --out " + out);
+    const RunResult r = RunRtwin(
+        "teleop compare --controllers probe,perr --samples 8,14 --trials 1 --duration 1.5 "
+        "--jobs 2 --no-plots --seed 5 --out " +
+        out);
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("percent correct"), std::string::npos) << r.out;
     std::ifstream f(out + "/report.json");

@@ -36,7 +36,7 @@ TEST(TwinCommandsTest, ModelCheckReportsSizesAndAClosedLoopAtHome) {
 TEST(TwinCommandsTest, ModelQposPlacesOneArm) {
   const RunResult r =
       RunRtwin("model qpos --arm right --joints 0.40,0.41,0.39,0.3,0.5,0.2 --scene " + kMjcf +
-            "scene_bimanual.xml");
+               "scene_bimanual.xml");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json q = nlohmann::json::parse(r.out);
   const RunResult c = RunRtwin("model check --scene " + kMjcf + "scene_bimanual.xml");
@@ -56,8 +56,8 @@ TEST(TwinCommandsTest, SimFollowsATrajectoryAndReportsTheHeartbeat) {
                        "0,left,0.400,0.400,0.400,0,0.2,0,0\n"
                        "0.3,left,0.405,0.398,0.402,0.2,0.4,0.1,0.004\n";
   std::filesystem::remove(out);
-  RunResult r = RunRtwin("sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in +
-                      " --out " + out + " --duration 0.5 --stop-heartbeat 0.4");
+  RunResult r = RunRtwin("sim --scene " + kMjcf + "scene_bimanual.xml --joints " + in + " --out " +
+                         out + " --duration 0.5 --stop-heartbeat 0.4");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("heartbeat lost: power cut at t = 0.4"), std::string::npos) << r.err;
   const CsvTable t = ReadCsv(out);
@@ -157,7 +157,8 @@ TEST(TwinCommandsTest, SimFaultKeepsThePartialOutputMarkedIncomplete) {
 TEST(TwinCommandsTest, ModelIndentMeasuresTheTissue) {
   const std::string dir = ::testing::TempDir() + "indent_out";
   std::filesystem::remove_all(dir);
-  const RunResult r = RunRtwin("model indent --max-depth 0.002 --speed 0.004 --no-plot --out " + dir);
+  const RunResult r =
+      RunRtwin("model indent --max-depth 0.002 --speed 0.004 --no-plot --out " + dir);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(dir + "/indentation.json");
   const nlohmann::json j = nlohmann::json::parse(f);
@@ -188,7 +189,7 @@ TEST(TwinCommandsTest, ModelIndentOnThePalpationGel) {
   std::filesystem::remove_all(dir);
   const std::string scene = kMjcf + "scene_palpation_8.xml";
   const RunResult r = RunRtwin("model indent --scene " + scene +
-                            " --radius 0.01 --at -0.03,0 --speed 0.01 --no-plot --out " + dir);
+                               " --radius 0.01 --at -0.03,0 --speed 0.01 --no-plot --out " + dir);
   ASSERT_EQ(r.status, 0) << r.err;
   std::ifstream f(dir + "/indentation.json");
   const nlohmann::json j = nlohmann::json::parse(f);
@@ -197,7 +198,8 @@ TEST(TwinCommandsTest, ModelIndentOnThePalpationGel) {
   EXPECT_GT(j["table"].back()["force"].get<double>(), 0.5);
   for (const char* at : {"0.07,0", "0.01"}) {
     const std::string bad_dir = dir + "_bad";
-    const RunResult bad = RunRtwin("model indent --scene " + scene + " --at " + at + " --out " + bad_dir);
+    const RunResult bad =
+        RunRtwin("model indent --scene " + scene + " --at " + at + " --out " + bad_dir);
     EXPECT_EQ(bad.status, 2) << at << ": " << bad.err;
     EXPECT_FALSE(std::filesystem::exists(bad_dir)) << at;
   }
