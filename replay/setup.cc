@@ -1,5 +1,6 @@
 #include "replay/setup.h"
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <stdexcept>
@@ -33,13 +34,12 @@ void CheckRange(double x, double lo, double hi, const char* field, SettingNames 
 PlacementChoice DefaultPlacementFor(const std::string& format,
                                     const std::vector<std::string>& trial_paths) {
   const TrialFormat f = TrialFormatFromWord(format);
-  bool jigsaws = f == TrialFormat::kJigsaws;
-  if (f == TrialFormat::kAuto && !trial_paths.empty()) {
-    jigsaws = true;
-    for (const std::string& path : trial_paths) {
-      jigsaws = jigsaws && DetectTrialFormat(path) == TrialFormat::kJigsaws;
-    }
-  }
+  const bool jigsaws =
+      f == TrialFormat::kJigsaws ||
+      (f == TrialFormat::kAuto && !trial_paths.empty() &&
+       std::all_of(trial_paths.begin(), trial_paths.end(), [](const std::string& path) {
+         return DetectTrialFormat(path) == TrialFormat::kJigsaws;
+       }));
   if (jigsaws) return {JigsawsPlacement(), kJigsawsPlacementSource};
   return {DefaultPlacement(), "(default)"};
 }

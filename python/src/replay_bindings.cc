@@ -68,17 +68,17 @@ ReplaySetup MakeSetup(const std::vector<std::string>& trials, const nb::handle& 
   settings.idle_min_time = idle_min_time;
   std::optional<SlaveGeometry> g;
   if (!geometry.is_none()) g = GeometryArgument(geometry);
-  PlacementChoice choice = DefaultPlacementFor(format, trials);
-  Placement p = std::move(choice.placement);
-  std::string source = std::move(choice.source);
-  if (nb::isinstance<nb::dict>(placement)) {
-    source = "(python placement)";
-    p = PlacementFromJson(PythonToJson(placement), source);
-  } else if (!placement.is_none()) {
-    source = nb::cast<std::string>(nb::str(placement));
-    p = LoadPlacement(source);
+  PlacementChoice p;
+  if (placement.is_none()) {
+    p = DefaultPlacementFor(format, trials);
+  } else if (nb::isinstance<nb::dict>(placement)) {
+    p.source = "(python placement)";
+    p.placement = PlacementFromJson(PythonToJson(placement), p.source);
+  } else {
+    p.source = nb::cast<std::string>(nb::str(placement));
+    p.placement = LoadPlacement(p.source);
   }
-  return MakeReplaySetup(std::move(g), std::move(p), std::move(source), settings,
+  return MakeReplaySetup(std::move(g), std::move(p.placement), std::move(p.source), settings,
                          SettingNames::kPython);
 }
 
