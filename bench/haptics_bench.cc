@@ -40,7 +40,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "haptics/flex_tissue.h"
+#include "experiments/flex_tissue.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
 #include "haptics/multirate.h"
@@ -181,20 +181,20 @@ void BM_MultirateLoop(benchmark::State& state) {
 }
 BENCHMARK(BM_MultirateLoop)->Arg(12)->Arg(64)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-Eigen::Vector3d FlexProbe(const FlexPadOptions& o, double t) {
+Eigen::Vector3d FlexProbe(const experiments::FlexPadOptions& o, double t) {
   return Eigen::Vector3d(0.5e-3 * std::sin(2 * M_PI * 1.4 * t), 0,
                          o.probe_radius_m - 3e-3 * std::min(1.0, t / 0.25) - 1e-3 * std::sin(2 * M_PI * 2 * t));
 }
 
 // One simulated second per iteration.
 void BM_FlexFullLoop(benchmark::State& state) {
-  FlexPadOptions o;
+  experiments::FlexPadOptions o;
   o.cells = static_cast<int>(state.range(0));
   o.vertices_per_cell = static_cast<int>(state.range(1));
   double compute = 0, simulated = 0;
   int vertices = 0;
   for (auto _ : state) {
-    FlexPad pad(o, 1e-3);
+    experiments::FlexPad pad(o, 1e-3);
     vertices = pad.vertices();
     const double t0 = ThreadSeconds();
     for (int n = 1; n <= 1000; ++n) benchmark::DoNotOptimize(pad.Step(FlexProbe(o, n * 1e-3)).data());
@@ -209,12 +209,12 @@ void BM_FlexFullLoop(benchmark::State& state) {
 BENCHMARK(BM_FlexFullLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_FlexMultirateLoop(benchmark::State& state) {
-  FlexPadOptions o;
+  experiments::FlexPadOptions o;
   o.cells = static_cast<int>(state.range(0));
   o.vertices_per_cell = static_cast<int>(state.range(1));
   double compute = 0, simulated = 0;
   for (auto _ : state) {
-    FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kLocal);
+    experiments::FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kLocal);
     const double t0 = ThreadSeconds();
     for (int n = 1; n <= 1000; ++n) benchmark::DoNotOptimize(model.Step(FlexProbe(o, n * 1e-3)).data());
     compute += ThreadSeconds() - t0;
@@ -229,15 +229,15 @@ BENCHMARK(BM_FlexMultirateLoop)->Args({8, 2})->Args({12, 3})->Unit(benchmark::kM
 // seconds per iteration; the one-off linearisation and reduction reported
 // apart from the loop after it.
 void BM_FlexReducedLoop(benchmark::State& state) {
-  FlexPadOptions o;
+  experiments::FlexPadOptions o;
   o.cells = static_cast<int>(state.range(0));
   o.vertices_per_cell = static_cast<int>(state.range(1));
-  FlexReducedOptions once;
+  experiments::FlexReducedOptions once;
   once.relinearize_every = 0;
   double compute = 0, simulated = 0, linearize = 0;
   int order = 0;
   for (auto _ : state) {
-    FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kReduced, once);
+    experiments::FlexMultirateModel model(o, 1000, 20, MultirateParadigm::kReduced, once);
     const double t0 = ThreadSeconds();
     for (int n = 1; n <= 2000; ++n) benchmark::DoNotOptimize(model.Step(FlexProbe(o, n * 1e-3)).data());
     compute += ThreadSeconds() - t0;

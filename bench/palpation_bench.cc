@@ -1,4 +1,4 @@
-// Speed of the palpation experiment (issue 11): one 10 s trial of each
+// Speed of the palpation experiment: one 10 s trial of each
 // controller on the 10 mm sample, single thread, against the peer measured
 // in the same run: the same scene stepped for 10 s through the same stepping
 // loop with a controller that holds the arm (no teleoperator, no contact
@@ -16,12 +16,12 @@
 
 #include "teleop/design.h"
 #include "teleop/model.h"
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_trial.h"
 #include "twin/palpation.h"
 #include "twin/simulation.h"
 #include "twin/stepping_loop.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 namespace {
 
 const twin::PalpationScene& Scene() {
@@ -62,21 +62,21 @@ void BM_SceneHold10s(benchmark::State& state) {
 }
 
 void BM_PalpationTrial10s(benchmark::State& state) {
-  const auto kind = static_cast<ControllerKind>(state.range(0));
-  const Model m = PhantomModel();
+  const auto kind = static_cast<teleop::ControllerKind>(state.range(0));
+  const teleop::Model m = teleop::PhantomModel();
   TrialOptions o;
   o.controller = kind;
-  if (kind != ControllerKind::kProbe) o.gains = Design(m, ControllerArchitecture(kind), 0.5).gains;
+  if (kind != teleop::ControllerKind::kProbe) o.gains = teleop::Design(m, teleop::ControllerArchitecture(kind), 0.5).gains;
   double wall = 0, cpu = 0;
   bool stable = true;
   for (auto _ : state) {
-    const TrialResult r = RunPalpationTrial(Scene(), m, o, false);
+    const PalpationTrialResult r = RunPalpationTrial(Scene(), m, o, false);
     wall += r.wall_seconds;
     cpu += r.cpu_seconds;
     stable &= r.metrics.stable;
   }
   const double n = static_cast<double>(state.iterations());
-  state.SetLabel(std::string(ControllerName(kind)) + (stable ? "" : " (UNSTABLE)"));
+  state.SetLabel(std::string(teleop::ControllerName(kind)) + (stable ? "" : " (UNSTABLE)"));
   state.counters["real_time_factor"] = 10.0 * n / wall;
   state.counters["cpu_s"] = cpu / n;
   if (g_peer_seconds > 0) state.counters["ratio_to_hold"] = (wall / n) / g_peer_seconds;
@@ -84,15 +84,15 @@ void BM_PalpationTrial10s(benchmark::State& state) {
 
 BENCHMARK(BM_SceneHold10s)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_PalpationTrial10s)
-    ->Arg(static_cast<int>(ControllerKind::kProbe))
-    ->Arg(static_cast<int>(ControllerKind::kPerr))
-    ->Arg(static_cast<int>(ControllerKind::kKff))
-    ->Arg(static_cast<int>(ControllerKind::kPff))
+    ->Arg(static_cast<int>(teleop::ControllerKind::kProbe))
+    ->Arg(static_cast<int>(teleop::ControllerKind::kPerr))
+    ->Arg(static_cast<int>(teleop::ControllerKind::kKff))
+    ->Arg(static_cast<int>(teleop::ControllerKind::kPff))
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
 
 }  // namespace
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments
 
 BENCHMARK_MAIN();

@@ -19,7 +19,7 @@ target_include_directories(rtw_cli PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DI
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 target_link_libraries(rtw_cli
   PUBLIC rtw::core CLI11::CLI11
-  PRIVATE rtw::twin rtw::replay rtw::calibration rtw::media rtw::teleop rtw::haptics mujoco::mujoco fmt::fmt rtw_warnings)
+  PRIVATE rtw::twin rtw::replay rtw::calibration rtw::media rtw::teleop rtw::haptics rtw::experiments mujoco::mujoco fmt::fmt rtw_warnings)
 
 add_executable(rtwin main.cc)
 target_link_libraries(rtwin PRIVATE rtw::cli rtw::twin mujoco::mujoco CLI11::CLI11 fmt::fmt

@@ -19,12 +19,12 @@
 #include "haptics/lem_from_fem.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
-#include "haptics/flex_tissue.h"
-#include "haptics/commands.h"
+#include "experiments/flex_tissue.h"
+#include "experiments/haptics_jobs.h"
 #include "haptics/multirate.h"
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
-#include "haptics/teleop_multirate.h"
+#include "experiments/teleop_multirate.h"
 #include "src/csv.h"
 #include "src/output.h"
 
@@ -36,14 +36,14 @@ using json = nlohmann::json;
 
 // --- output helpers ----------------------------------------------------------
 
-using haptics::BodeJson;
-using haptics::LogGrid;
-using haptics::SlabJson;
-using haptics::SystemJson;
+using experiments::BodeJson;
+using experiments::LogGrid;
+using experiments::SlabJson;
+using experiments::SystemJson;
 
-void WriteJson(const std::filesystem::path& path, const json& j) { haptics::WriteCommandJson(path, j); }
+void WriteJson(const std::filesystem::path& path, const json& j) { experiments::WriteCommandJson(path, j); }
 
-std::filesystem::path MakeOutDir(const std::string& out) { return haptics::MakeCommandDir(out); }
+std::filesystem::path MakeOutDir(const std::string& out) { return experiments::MakeCommandDir(out); }
 
 // Runs scripts/plot_haptics.py KIND DATA OUT (into a temporary file, then
 // renamed) through the shared runner: true on success; otherwise warns on
@@ -313,7 +313,7 @@ void AddReduce(CLI::App* haptics_cmd) {
     json bode = {{"title", fmt::format("Full (order {}) and reduced (order {}) slab (thesis Fig. 6.5)",
                                        full.states(), red.reduced.states())},
                  {"w_rad_s", w},
-                 {"channels", json(std::vector<std::string>(haptics::kResponseChannels, haptics::kResponseChannels + 4))},
+                 {"channels", json(std::vector<std::string>(experiments::kResponseChannels, experiments::kResponseChannels + 4))},
                  {"systems", {BodeJson("full", "--", gf), BodeJson("reduced", "-", gr)}}};
     // Fig. 6.6: the shape of each reduced state in the original coordinates
     // (column of the right projection), per node the norm of its x and y
@@ -372,7 +372,7 @@ void AddLocal(CLI::App* haptics_cmd) {
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
     const haptics::Slab s = BuildSlab(&a->slab);
-    const haptics::LocalCommandRun run = haptics::RunLocalCommand(s, a->layers);
+    const experiments::LocalCommandRun run = experiments::RunLocalCommand(s, a->layers);
     const json& report = run.report;
     run.Write(a->out);
     const std::filesystem::path dir(a->out);
@@ -393,11 +393,11 @@ void AddLocal(CLI::App* haptics_cmd) {
 
 // --- haptics multirate -------------------------------------------------------------
 
-// `haptics multirate --tissue flex`: the twin's flex pad (haptics/flex_tissue.h).
+// `haptics multirate --tissue flex`: the twin's flex pad (experiments/flex_tissue.h).
 // The library's options from the command's arguments.
 template <typename Args>
-haptics::MultirateCommandOptions CommandOptions(const Args& a) {
-  haptics::MultirateCommandOptions c;
+experiments::MultirateCommandOptions CommandOptions(const Args& a) {
+  experiments::MultirateCommandOptions c;
   c.o = a.o;
   c.paradigm = a.paradigm;
   c.local_kind = a.local_kind;
@@ -410,7 +410,7 @@ haptics::MultirateCommandOptions CommandOptions(const Args& a) {
 }
 
 // A progress callback that redraws one line per paradigm on a terminal.
-haptics::CommandProgress TtyProgress(std::string* last) {
+experiments::CommandProgress TtyProgress(std::string* last) {
   if (!isatty(STDERR_FILENO)) return {};
   return [last](const std::string& what, int done, int total) {
     if (!last->empty() && *last != what) std::fprintf(stderr, "\n");
@@ -422,7 +422,7 @@ haptics::CommandProgress TtyProgress(std::string* last) {
 template <typename Args>
 void RunFlexMultirateCommand(const Args& a) {
   std::string last;
-  const haptics::MultirateCommandRun run = haptics::RunFlexMultirateCommand(CommandOptions(a), TtyProgress(&last));
+  const experiments::MultirateCommandRun run = experiments::RunFlexMultirateCommand(CommandOptions(a), TtyProgress(&last));
   if (!last.empty()) std::fprintf(stderr, "\n");
   const haptics::MultirateOptions& o = a.o;
   const std::vector<std::string>& names = run.names;
@@ -441,11 +441,11 @@ void RunFlexMultirateCommand(const Args& a) {
 
 // `haptics multirate --teleop CTRL`: the bilateral loop of `teleop run` on the
 // flex pad, the multirate model against the pad at the haptic rate
-// (haptics/teleop_multirate.h). Everything is checked before anything runs;
+// (experiments/teleop_multirate.h). Everything is checked before anything runs;
 // the files appear together (OutputFolder) or not at all.
 template <typename Args>
 void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
-  haptics::TeleopMultirateOptions o;
+  experiments::TeleopMultirateOptions o;
   o.controller = a.teleop;
   o.common = a.common;
   o.common.duration = duration_given ? a.o.duration_s : 4.0;
@@ -456,11 +456,11 @@ void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   if (a.order_given) o.reduced.order = a.order;
   o.stroke_half_length_m = a.stroke;
   o.arm_xml = MjcfDir() + "/rtw_arm_probe.xml";
-  haptics::CheckTeleopMultirateOptions(o);
+  experiments::CheckTeleopMultirateOptions(o);
   if (a.out.empty()) throw std::invalid_argument("--out: required");
   OutputFolder out(a.out, "haptics multirate --teleop");
   std::string last;
-  const haptics::TeleopMultirateRun run = haptics::RunTeleopMultirate(o, TtyProgress(&last));
+  const experiments::TeleopMultirateRun run = experiments::RunTeleopMultirate(o, TtyProgress(&last));
   if (!last.empty()) std::fprintf(stderr, "\n");
   run.WriteReport(out.File("report.json"));
   run.WriteTrialCsv(out.File("trial.csv"));
@@ -496,13 +496,13 @@ void AddMultirate(CLI::App* haptics_cmd) {
     std::string paradigm = "all", out, local_kind = "fixed", tissue = "lem";
     int layers = 1, order = 20;
     bool order_given = false;
-    haptics::FlexPadOptions pad;
-    haptics::FlexReducedOptions flex_reduced;
+    experiments::FlexPadOptions pad;
+    experiments::FlexReducedOptions flex_reduced;
     bool no_plots = false;
     // --teleop
     std::string teleop;
-    teleop::PalpationCommonOptions common;
-    double stroke = haptics::TeleopMultirateOptions{}.stroke_half_length_m;
+    experiments::PalpationCommonOptions common;
+    double stroke = experiments::TeleopMultirateOptions{}.stroke_half_length_m;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = haptics_cmd->add_subcommand(
@@ -598,8 +598,8 @@ void AddMultirate(CLI::App* haptics_cmd) {
     }
     const haptics::Slab s = BuildSlab(&a->slab);
     std::string last;
-    const haptics::MultirateCommandRun run =
-        haptics::RunLemMultirateCommand(s, CommandOptions(*a), TtyProgress(&last));
+    const experiments::MultirateCommandRun run =
+        experiments::RunLemMultirateCommand(s, CommandOptions(*a), TtyProgress(&last));
     if (!last.empty()) std::fprintf(stderr, "\n");
     const haptics::MultirateOptions& o = a->o;
     const std::vector<std::string>& names = run.names;

@@ -18,8 +18,8 @@
 #include "cli/teleop_video.h"
 #include "src/output.h"
 #include "teleop/model.h"
-#include "teleop/palpation_run.h"
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_run.h"
+#include "experiments/palpation_trial.h"
 
 namespace rtw::cli {
 namespace {
@@ -27,7 +27,7 @@ namespace {
 using teleop::ControllerKind;
 
 struct TrialCommon {
-  teleop::PalpationCommonOptions o;
+  experiments::PalpationCommonOptions o;
   std::string python;
   bool no_plots = false;
 };
@@ -71,13 +71,13 @@ void RunTrial(const RunArgs& a) {
     throw std::invalid_argument(fmt::format("--width/--height: the video needs even sizes (got {} x {})",
                                             a.video_options.width, a.video_options.height));
   }
-  teleop::TeleopRunOptions ro;
+  experiments::TeleopRunOptions ro;
   ro.common = a.common.o;
   ro.controller = a.controller;
   ro.sample = a.sample;
   ro.gains = a.gains;
   ro.mjcf_dir = MjcfDir();
-  const teleop::TeleopRun run = teleop::PrepareTeleopRun(ro);
+  const experiments::TeleopRun run = experiments::PrepareTeleopRun(ro);
   const ControllerKind kind = run.kind;
   const int depth = run.depth;
   OutputFolder out(a.out, "teleop run");
@@ -93,13 +93,13 @@ void RunTrial(const RunArgs& a) {
   }
   std::fprintf(stderr, "[teleop run] %s on the %d mm sample, %g s ...\n", teleop::ControllerName(kind), depth,
                ro.common.duration);
-  teleop::TrialObserver observer;
+  experiments::TrialObserver observer;
   if (video) {
-    observer = [&video](const mjData* d, const teleop::PalpationTrialController& c) { video->Observe(d, c); };
+    observer = [&video](const mjData* d, const experiments::PalpationTrialController& c) { video->Observe(d, c); };
   }
-  const teleop::TrialResult r = teleop::RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true, observer);
+  const experiments::PalpationTrialResult r = experiments::RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true, observer);
   if (video) video->Finish();
-  nlohmann::json j = teleop::TeleopRunReport(ro, run, r);
+  nlohmann::json j = experiments::TeleopRunReport(ro, run, r);
   if (video) {
     j["video"] = {{"file", "video.mp4"},
                   {"frames", video->frames()},
@@ -112,7 +112,7 @@ void RunTrial(const RunArgs& a) {
                   {"encode_s", video->encode_seconds()},
                   {"wall_s", r.observer_wall_seconds}};
   }
-  teleop::WriteTrialCsv(out.File("trial.csv"), r, teleop::TeleopRunDescription(ro, run));
+  experiments::WriteTrialCsv(out.File("trial.csv"), r, experiments::TeleopRunDescription(ro, run));
   {
     std::ofstream f(out.File("report.json"));
     f << j.dump(2) << "\n";
@@ -142,7 +142,7 @@ struct CompareArgs {
 };
 
 void RunCompare(const CompareArgs& a) {
-  teleop::TeleopCompareOptions co;
+  experiments::TeleopCompareOptions co;
   co.common = a.common.o;
   co.controllers = a.controllers;
   co.samples = a.samples;
@@ -150,14 +150,14 @@ void RunCompare(const CompareArgs& a) {
   co.jobs = a.jobs;
   co.mjcf_dir = MjcfDir();
   if (a.out.empty()) throw std::invalid_argument("--out: required");
-  const teleop::TeleopCompare c = teleop::PrepareTeleopCompare(co);
+  const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(co);
   OutputFolder out(a.out, "teleop compare");
   std::fprintf(stderr, "[teleop compare] %zu trials (%zu controllers x %zu samples x %d) on %d threads\n",
                c.trial_count(), c.kinds.size(), c.depths.size(), a.trials, c.threads);
   ProgressBar bar("teleop compare", static_cast<std::int64_t>(c.trial_count()), a.progress);
   nlohmann::json report;
   try {
-    report = teleop::RunTeleopCompare(c, bar.counter());
+    report = experiments::RunTeleopCompare(c, bar.counter());
   } catch (...) {
     bar.Finish();
     throw;

@@ -55,7 +55,7 @@ TrialVideo::TrialVideo(const twin::PalpationScene& scene, const std::string& pat
   video_ = std::make_unique<media::VideoWriter>(path, opt_.width, opt_.height, vo);
 }
 
-void TrialVideo::DrawForces(const teleop::TrialSample& s, double mm_per_newton, mjvScene* scene) {
+void TrialVideo::DrawForces(const experiments::TrialSample& s, double mm_per_newton, mjvScene* scene) {
   const double scale = 1e-3 * mm_per_newton;  // m per N
   const Eigen::Vector3d side(kArrowSideOffset, 0.0, 0.0), front(0.0, -kArrowFrontOffset, 0.0);
   if (s.env_force.norm() >= kMinArrowForce) {
@@ -68,8 +68,8 @@ void TrialVideo::DrawForces(const teleop::TrialSample& s, double mm_per_newton, 
   }
 }
 
-void TrialVideo::Observe(const mjData* data, const teleop::PalpationTrialController& controller) {
-  const teleop::TrialSample& s = controller.last_sample();
+void TrialVideo::Observe(const mjData* data, const experiments::PalpationTrialController& controller) {
+  const experiments::TrialSample& s = controller.last_sample();
   if (s.t + 0.5 * dt_ < next_frame_ / opt_.fps) return;
   const auto t0 = Clock::now();
   mj_copyData(data_.get(), model_.get(), data);

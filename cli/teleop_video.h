@@ -12,7 +12,7 @@
 
 #include "media/renderer.h"
 #include "media/video.h"
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_trial.h"
 #include "twin/model.h"
 #include "twin/palpation.h"
 
@@ -46,7 +46,7 @@ class TrialVideo {
   TrialVideo(const twin::PalpationScene& scene, const std::string& path, const TrialVideoOptions& options);
   // The TrialObserver: renders a frame when the controller's last period
   // reaches the next frame time (frame f at f / fps s), from a copy of `data`.
-  void Observe(const mjData* data, const teleop::PalpationTrialController& controller);
+  void Observe(const mjData* data, const experiments::PalpationTrialController& controller);
   // Closes the video (renamed into place).
   void Finish();
 
@@ -62,7 +62,7 @@ class TrialVideo {
   // Both are moved 13 mm towards -y (the camera's side, in front of the probe
   // and the tool) and 8 mm apart along x (F_e at -x); forces under 0.02 N
   // are not drawn.
-  static void DrawForces(const teleop::TrialSample& s, double mm_per_newton, mjvScene* scene);
+  static void DrawForces(const experiments::TrialSample& s, double mm_per_newton, mjvScene* scene);
 
  private:
   TrialVideoOptions opt_;

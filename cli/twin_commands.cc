@@ -18,7 +18,7 @@
 #include "src/csv.h"
 #include "twin/arm_binding.h"
 #include "twin/fault_report.h"
-#include "twin/indentation.h"
+#include "experiments/indentation.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
 
@@ -162,13 +162,13 @@ void AddTwinCommands(CLI::App* app) {
       ->required();
   indent->add_flag("!--no-plot", ia->plot, "Skip the plot");
   indent->callback([ia] {
-    twin::IndentationOptions o;
+    experiments::IndentationOptions o;
     o.radius = ia->radius;
     o.max_depth = ia->max_depth;
     o.speed = ia->speed;
     if (ia->at.size() == 2) o.at = Eigen::Vector2d(ia->at[0], ia->at[1]);
     const std::string scene = ia->scene.empty() ? DefaultScene() : ia->scene;
-    const twin::IndentationResult r = twin::MeasureIndentation(scene, o);
+    const experiments::IndentationResult r = experiments::MeasureIndentation(scene, o);
     std::filesystem::create_directories(ia->out);
     const std::string csv_path = ia->out + "/indentation.csv";
     AtomicFile csv(csv_path);
@@ -177,13 +177,13 @@ void AddTwinCommands(CLI::App* app) {
         r.radius, scene, r.young, r.poisson, r.thickness);
     csv.stream() << "depth_m,force_N,bonded_layer_N,hertz_N\n";
     for (std::size_t k = 0; k < r.curve.size(); k += 10) {
-      const twin::IndentationSample& c = r.curve[k];
+      const experiments::IndentationSample& c = r.curve[k];
       csv.stream() << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g}\n", c.depth, c.force, c.analytic,
                                   c.hertz);
     }
     csv.Commit();
     nlohmann::json table = nlohmann::json::array();
-    for (const twin::IndentationSample& t : r.table) {
+    for (const experiments::IndentationSample& t : r.table) {
       table.push_back({{"depth", t.depth}, {"force", t.force}, {"bonded_layer", t.analytic},
                        {"ratio", t.force / t.analytic}, {"hertz", t.hertz}});
     }
@@ -197,7 +197,7 @@ void AddTwinCommands(CLI::App* app) {
     AtomicFile json(ia->out + "/indentation.json");
     json.stream() << j.dump(2) << "\n";
     json.Commit();
-    for (const twin::IndentationSample& t : r.table) {
+    for (const experiments::IndentationSample& t : r.table) {
       std::cerr << fmt::format("depth {:.2f} mm: {:.3f} N, bonded layer {:.3f} N (x{:.2f})\n",
                                1e3 * t.depth, t.force, t.analytic, t.force / t.analytic);
     }

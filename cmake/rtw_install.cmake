@@ -9,7 +9,7 @@
 include(CMakePackageConfigHelpers)
 
 set(RTW_EXPORTED_LIBRARIES rtw_core rtw_twin rtw_replay rtw_calibration rtw_media rtw_control
-    rtw_teleop rtw_haptics)
+    rtw_teleop rtw_haptics rtw_experiments)
 foreach(lib ${RTW_EXPORTED_LIBRARIES})
   string(REPLACE "rtw_" "" short "${lib}")
   set_target_properties(${lib} PROPERTIES EXPORT_NAME ${short})
@@ -22,7 +22,7 @@ install(TARGETS ${RTW_EXPORTED_LIBRARIES} rtw_warnings EXPORT rtwinTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS rtwin RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(folder src twin replay calibration media control teleop haptics)
+foreach(folder src twin replay calibration media control teleop haptics experiments)
   install(DIRECTORY "${PROJECT_SOURCE_DIR}/${folder}/"
           DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/rtwin/${folder}"
           FILES_MATCHING PATTERN "*.h")

@@ -21,7 +21,7 @@ find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 # the binding code is built with the project's -O flags, not nanobind's -Os (the
 # per-pose loop of ik runs in it).
 set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration rtw_control rtw_teleop
-                      rtw_haptics PROPERTIES
+                      rtw_haptics rtw_experiments PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 
 set(RTW_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_BINARY_DIR}/rtwin")
@@ -35,7 +35,7 @@ nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/teleop_trial_bindings.cc
   src/haptics_bindings.cc)
 target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::teleop
-                      rtw::haptics fmt::fmt)
+                      rtw::haptics rtw::experiments fmt::fmt)
 target_include_directories(_rtwin PRIVATE "${PROJECT_SOURCE_DIR}")
 set_target_properties(_rtwin PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY "${RTW_PYTHON_PACKAGE_DIR}"

@@ -8,7 +8,7 @@
 //
 // Units are those of the 1-DOF design model (teleop/model.h): mm, N, s, in
 // the master's frame, whose axes are the slave world's axes (z up). Pure
-// models: no MuJoCo here (teleop/palpation_trial.h couples them to the twin).
+// models: no MuJoCo here (experiments/palpation_trial.h couples them to the twin).
 #ifndef RTW_TELEOP_BILATERAL_H_
 #define RTW_TELEOP_BILATERAL_H_
 

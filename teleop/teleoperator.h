@@ -4,8 +4,8 @@
 // and the clutch, between the slave's measured probe tip and environment
 // force (in) and the slave's Cartesian command (out). Pure (no MuJoCo): the
 // trial controllers on the stepping-loop seam hold one and differ only in
-// where the environment force comes from (teleop/palpation_trial.h: the MuJoCo
-// gel through the probe's force sensor; teleop/virtual_tissue_trial.h: a
+// where the environment force comes from (experiments/palpation_trial.h: the MuJoCo
+// gel through the probe's force sensor; experiments/virtual_tissue_trial.h: a
 // ForceEnvironment at the probe tip).
 //
 // Outside SI, world frame W (m, N); inside the design units of

@@ -91,12 +91,13 @@ target_include_directories(src_tests SYSTEM PRIVATE
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
           teleop_commands teleop_video haptics_commands
-          LIBS rtw::cli rtw::media rtw::teleop rtw::twin mujoco::mujoco fmt::fmt
+          LIBS rtw::cli rtw::media rtw::experiments rtw::twin mujoco::mujoco fmt::fmt
                nlohmann_json::nlohmann_json)
 add_dependencies(cli_tests rtwin)
 
-rtw_tests(twin arm_binding servo simulation stepping_loop model tissue indentation palpation
-          LIBS rtw::twin)
+# palpation_test checks the gel against haptics' contact mechanics.
+rtw_tests(twin arm_binding servo simulation stepping_loop model tissue palpation
+          LIBS rtw::twin rtw::haptics)
 rtw_tests(media renderer video workspace LIBS rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
@@ -115,14 +116,18 @@ rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
 rtw_tests(control state_space transfer_function norms lyapunov balanced_truncation discrete
           LIBS rtw::control nlohmann_json::nlohmann_json)
 
-# rtw::teleop (teleop/): two-port, measures, model files, design, Kalman, and
-# short palpation trials on the MuJoCo scene (issue 11).
-rtw_tests(teleop two_port model kalman_compare design bilateral palpation_trial palpation_run
-          LIBS rtw::teleop rtw::twin)
+# rtw::teleop (teleop/): two-port, measures, model files, design, Kalman.
+rtw_tests(teleop two_port model kalman_compare design bilateral LIBS rtw::teleop)
 
 # haptics/ (docs/haptics.md)
-rtw_tests(haptics paradigms lem fem lem_from_fem linear_model local_model multirate reduction
-          flex_tissue teleop_multirate LIBS rtw::haptics rtw::teleop rtw::twin)
+rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model local_model multirate reduction
+          LIBS rtw::haptics)
+
+# rtw::experiments (experiments/): short palpation trials on the MuJoCo scene,
+# the teleop run/compare studies, the flex pad, the pad in the teleoperation
+# loop, the indentation.
+rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation
+          LIBS rtw::experiments)
 
 # The installed package: find_package(rtwin) from a small consumer project,
 # the installed rtwin on its bundled resources, no source paths in binaries.

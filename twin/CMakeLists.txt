@@ -3,7 +3,6 @@
 add_library(rtw_twin
   arm_binding.cc
   fault_report.cc
-  indentation.cc
   palpation.cc
   model.cc
   servo.cc

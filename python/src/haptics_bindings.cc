@@ -17,7 +17,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
-#include "haptics/commands.h"
+#include "experiments/haptics_jobs.h"
 #include "haptics/lem_from_fem.h"
 #include "haptics/linear_model.h"
 #include "haptics/paradigms.h"
@@ -205,7 +205,7 @@ nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poi
   {
     nb::gil_scoped_release release;
     const haptics::Slab slab = CommandSlab(o);
-    const haptics::LocalCommandRun run = haptics::RunLocalCommand(slab, layers);
+    const experiments::LocalCommandRun run = experiments::RunLocalCommand(slab, layers);
     if (!dir.empty()) run.Write(dir);
     report = run.report;
   }
@@ -222,7 +222,7 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   if (tissue != "lem" && tissue != "flex") {
     throw std::invalid_argument(fmt::format("--tissue: '{}' is not one of lem, flex", tissue));
   }
-  haptics::MultirateCommandOptions a;
+  experiments::MultirateCommandOptions a;
   a.paradigm = paradigm;
   a.local_kind = local_kind;
   a.layers = layers;
@@ -238,16 +238,16 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   a.o.tangential_m = tangential;
   a.pad.cells = cells;
   a.pad.vertices_per_cell = vertices_per_cell;
-  haptics::CheckMultirateCommandOptions(a);
+  experiments::CheckMultirateCommandOptions(a);
   const haptics::SlabOptions so =
       SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
   const std::string dir = PathArgument(out);
   nlohmann::json report;
   {
     nb::gil_scoped_release release;
-    const haptics::MultirateCommandRun run =
-        tissue == "flex" ? haptics::RunFlexMultirateCommand(a)
-                         : haptics::RunLemMultirateCommand(CommandSlab(so), a);
+    const experiments::MultirateCommandRun run =
+        tissue == "flex" ? experiments::RunFlexMultirateCommand(a)
+                         : experiments::RunLemMultirateCommand(CommandSlab(so), a);
     if (!dir.empty()) run.Write(dir);
     report = run.report;
   }
@@ -317,7 +317,7 @@ void BindHaptics(nb::module_& m) {
         "scaling.json, local_fixed.json, local_scaled.json and report.json (no plots). The GIL "
         "is released.");
   const haptics::MultirateOptions mo;
-  const haptics::MultirateCommandOptions mc;
+  const experiments::MultirateCommandOptions mc;
   m.def("haptics_multirate", &MultiratePy, nb::arg("tissue") = "lem",
         nb::arg("paradigm") = mc.paradigm, nb::arg("model_rate") = mo.model_rate_hz,
         nb::arg("layers") = mc.layers, nb::arg("local_kind") = mc.local_kind,

@@ -1,9 +1,9 @@
 // rtwin.teleop_run and rtwin.teleop_compare: the palpation experiment of
 // thesis 4.6 in the twin (`rtwin teleop run` and `rtwin teleop compare`,
 // docs/teleop.md), through the same library calls as the CLI
-// (teleop/palpation_run.h): the same checks and messages, the same report
+// (experiments/palpation_run.h): the same checks and messages, the same report
 // and, with out=, the same files (without the plots). rtwin.haptics_teleop:
-// `rtwin haptics multirate --teleop` (haptics/teleop_multirate.h), the same
+// `rtwin haptics multirate --teleop` (experiments/teleop_multirate.h), the same
 // way.
 #include <cstdint>
 #include <fstream>
@@ -17,12 +17,12 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 
-#include "haptics/teleop_multirate.h"
+#include "experiments/teleop_multirate.h"
 #include "python/src/bindings.h"
 #include "src/output.h"
 #include "teleop/model.h"
-#include "teleop/palpation_run.h"
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_run.h"
+#include "experiments/palpation_trial.h"
 
 namespace rtw::python {
 namespace {
@@ -55,10 +55,10 @@ std::string ListArgument(const nb::handle& o) {
   return out;
 }
 
-teleop::PalpationCommonOptions CommonOptions(std::uint64_t seed, double delay_ms, double jitter_ms,
+experiments::PalpationCommonOptions CommonOptions(std::uint64_t seed, double delay_ms, double jitter_ms,
                                              double loss, double k_hop, double target_force, double weber,
                                              double scale, double duration) {
-  teleop::PalpationCommonOptions c;
+  experiments::PalpationCommonOptions c;
   c.seed = seed;
   c.delay_ms = delay_ms;
   c.jitter_ms = jitter_ms;
@@ -72,7 +72,7 @@ teleop::PalpationCommonOptions CommonOptions(std::uint64_t seed, double delay_ms
 }
 
 // The columns of trial.csv as numpy arrays (SI: s, m, N; world frame W, z up).
-nb::dict SeriesDict(std::vector<teleop::TrialSample>&& samples) {
+nb::dict SeriesDict(std::vector<experiments::TrialSample>&& samples) {
   const size_t n = samples.size();
   static const char* const kVectorNames[] = {"master", "command", "tip", "hand_f", "env_f", "sensed_f"};
   std::vector<double> t(n);
@@ -80,7 +80,7 @@ nb::dict SeriesDict(std::vector<teleop::TrialSample>&& samples) {
   std::vector<bool> contact(n);
   nb::list phase;
   for (size_t i = 0; i < n; ++i) {
-    const teleop::TrialSample& s = samples[i];
+    const experiments::TrialSample& s = samples[i];
     t[i] = s.t;
     const teleop::Vec3* v[] = {&s.master, &s.command, &s.tip, &s.hand_force, &s.env_force, &s.sensed_force};
     for (int k = 0; k < 6; ++k) {
@@ -109,13 +109,13 @@ nb::dict SeriesDict(std::vector<teleop::TrialSample>&& samples) {
 }  // namespace
 
 void BindTeleopTrials(nb::module_& m) {
-  const teleop::PalpationCommonOptions kd;
+  const experiments::PalpationCommonOptions kd;
   m.def(
       "teleop_run",
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double delay_ms,
          double jitter_ms, double loss, double k_hop, double target_force, double weber, double scale,
          double duration, const nb::handle& gains, const nb::handle& out, const nb::handle& mjcf_dir) {
-        teleop::TeleopRunOptions o;
+        experiments::TeleopRunOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
         o.controller = controller;
         o.sample = nb::cast<std::string>(nb::str(sample));
@@ -123,16 +123,16 @@ void BindTeleopTrials(nb::module_& m) {
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
         const std::string dir = PathArgument(out);
         nlohmann::json report;
-        std::vector<teleop::TrialSample> samples;
+        std::vector<experiments::TrialSample> samples;
         {
           nb::gil_scoped_release release;
-          const teleop::TeleopRun run = teleop::PrepareTeleopRun(o);
+          const experiments::TeleopRun run = experiments::PrepareTeleopRun(o);
           std::unique_ptr<OutputFolder> folder;
           if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop run");
-          teleop::TrialResult r = teleop::RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true);
-          report = teleop::TeleopRunReport(o, run, r);
+          experiments::PalpationTrialResult r = experiments::RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true);
+          report = experiments::TeleopRunReport(o, run, r);
           if (folder) {
-            teleop::WriteTrialCsv(folder->File("trial.csv"), r, teleop::TeleopRunDescription(o, run));
+            experiments::WriteTrialCsv(folder->File("trial.csv"), r, experiments::TeleopRunDescription(o, run));
             WriteReport(folder->File("report.json"), report);
             folder->Commit();
           }
@@ -160,14 +160,14 @@ void BindTeleopTrials(nb::module_& m) {
       "out= (a folder) writes the CLI's trial.csv and report.json as one set (no trial.png). Bad "
       "options raise ValueError with the CLI's message and write nothing. The GIL is released.");
 
-  const haptics::TeleopMultirateOptions kt;
+  const experiments::TeleopMultirateOptions kt;
   m.def(
       "haptics_teleop",
       [](const std::string& controller, double model_rate, const std::string& paradigm, double duration,
          std::uint64_t seed, double target_force, double k_hop, double delay_ms, double stroke, int cells,
          int vertices_per_cell, std::optional<int> order, double rel_tol, int relinearize_every,
          const nb::handle& out, const nb::handle& mjcf_dir) {
-        haptics::TeleopMultirateOptions o;
+        experiments::TeleopMultirateOptions o;
         o.controller = controller;
         o.common.seed = seed;
         o.common.target_force = target_force;
@@ -183,14 +183,14 @@ void BindTeleopTrials(nb::module_& m) {
         o.reduced.relinearize_every = relinearize_every;
         o.stroke_half_length_m = stroke;
         o.arm_xml = MjcfDirArgument(mjcf_dir) + "/rtw_arm_probe.xml";
-        haptics::CheckTeleopMultirateOptions(o);
+        experiments::CheckTeleopMultirateOptions(o);
         const std::string dir = PathArgument(out);
         nlohmann::json report;
         {
           nb::gil_scoped_release release;
           std::unique_ptr<OutputFolder> folder;
           if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate --teleop");
-          const haptics::TeleopMultirateRun run = haptics::RunTeleopMultirate(o);
+          const experiments::TeleopMultirateRun run = experiments::RunTeleopMultirate(o);
           if (folder) {
             run.WriteReport(folder->File("report.json"));
             run.WriteTrialCsv(folder->File("trial.csv"));
@@ -226,7 +226,7 @@ void BindTeleopTrials(nb::module_& m) {
       [](const nb::handle& controllers, const nb::handle& samples, int trials, int jobs, std::uint64_t seed,
          double delay_ms, double jitter_ms, double loss, double k_hop, double target_force, double weber,
          double scale, double duration, const nb::handle& out, const nb::handle& mjcf_dir) {
-        teleop::TeleopCompareOptions o;
+        experiments::TeleopCompareOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
         o.controllers = ListArgument(controllers);
         o.samples = ListArgument(samples);
@@ -237,10 +237,10 @@ void BindTeleopTrials(nb::module_& m) {
         nlohmann::json report;
         {
           nb::gil_scoped_release release;
-          const teleop::TeleopCompare c = teleop::PrepareTeleopCompare(o);
+          const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
           std::unique_ptr<OutputFolder> folder;
           if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
-          report = teleop::RunTeleopCompare(c);
+          report = experiments::RunTeleopCompare(c);
           if (folder) {
             WriteReport(folder->File("report.json"), report);
             folder->Commit();

@@ -12,8 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "haptics/contact_mechanics.h"
 #include "tests/test_support.h"
-#include "twin/indentation.h"
 #include "twin/stepping_loop.h"
 
 namespace rtw::twin {
@@ -81,8 +81,8 @@ TEST(PalpationTest, ModulusIsTheNominalEnvironmentStiffness) {
   EXPECT_NEAR(s.gel.rod_top_depth, kDefaultPalpationDepthMm * 1e-3, 1e-12);
   const GelGeometry& g = s.gel;
   const double h = 1e-6;
-  const double k = (BondedLayerForce(g.young, g.poisson, s.probe.radius, g.depth, 0.003 + h) -
-                    BondedLayerForce(g.young, g.poisson, s.probe.radius, g.depth, 0.003 - h)) /
+  const double k = (haptics::BondedLayerForce(g.young, g.poisson, s.probe.radius, g.depth, 0.003 + h) -
+                    haptics::BondedLayerForce(g.young, g.poisson, s.probe.radius, g.depth, 0.003 - h)) /
                    (2 * h);
   EXPECT_NEAR(k, 350.0, 0.5);
 }
@@ -121,7 +121,7 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
     const PalpationPress p = PressProbe(s, o);
     away = p.force_at_max;
     const double analytic =
-        BondedLayerForce(s.gel.young, s.gel.poisson, s.probe.radius, s.gel.depth, p.tip_depth_at_max);
+        haptics::BondedLayerForce(s.gel.young, s.gel.poisson, s.probe.radius, s.gel.depth, p.tip_depth_at_max);
     std::printf("away from the rod: %.3f N at %.3f mm; bonded layer %.3f N (x%.2f)\n", away,
                 p.tip_depth_at_max * 1e3, analytic, away / analytic);
     EXPECT_NEAR(p.tip_depth_at_max, 0.003, 0.0003);
@@ -161,32 +161,6 @@ TEST(PalpationTest, StiffnessContrastOfASample) {
   EXPECT_NEAR(c.stiffness_away, c.force_away / c.tip_depth_away, 1e-9);
   EXPECT_NEAR(c.tip_depth_over, 0.003, 0.0003);
   EXPECT_NEAR(c.tip_depth_away, 0.003, 0.0003);
-}
-
-// `rtwin model indent` works on the gel too (a frictionless mocap sphere of
-// the probe's radius, twin/indentation.h): the same contrast, and the bonded
-// layer's order of magnitude away from the rod.
-TEST(PalpationTest, IndentationOfTheGel) {
-  IndentationOptions o;
-  o.radius = 0.010;
-  o.speed = 0.005;
-  const std::string scene = PalpationScenePath(kScenes, 8).string();
-  o.at = Eigen::Vector2d(0.03, 0);
-  const IndentationResult away = MeasureIndentation(scene, o);
-  o.at = Eigen::Vector2d(-0.03, 0);
-  const IndentationResult over = MeasureIndentation(scene, o);
-  ASSERT_FALSE(away.table.empty());
-  ASSERT_EQ(away.table.size(), over.table.size());
-  const IndentationSample& a = away.table.back();
-  const IndentationSample& b = over.table.back();
-  std::printf("indent at %.1f mm: away %.3f N (layer %.3f N, x%.2f), over the rod %.3f N (x%.2f)\n",
-              a.depth * 1e3, a.force, a.analytic, a.force / a.analytic, b.force, b.force / a.force);
-  EXPECT_NEAR(away.thickness, 0.018, 1e-9);
-  EXPECT_TRUE(away.monotone);
-  EXPECT_TRUE(over.monotone);
-  EXPECT_GT(a.force, 1.5 * a.analytic);
-  EXPECT_LT(a.force, 3.5 * a.analytic);
-  EXPECT_GT(b.force, 1.3 * a.force);
 }
 
 // Held at 3 mm for 1 s at 1 kHz: no MuJoCo warning (PressProbe throws), the

@@ -41,7 +41,7 @@ DEFAULT_DEPTH_MM = 10
 # nominal environment stiffness K_e = 0.35 N/mm (eq. 4.50, spec teleop.md 4),
 # the stiffness of these gel samples as the slave probe feels them. The gel's
 # Young's modulus is the one for which the bonded elastic layer (Hertz with
-# the thin-layer correction of Dimitriadis et al. 2002, twin/indentation.h),
+# the thin-layer correction of Dimitriadis et al. 2002, experiments/indentation.h),
 # indented by the 10 mm radius probe to NOMINAL_DEPTH, has that tangent
 # stiffness dF/dd. Poisson ratio 0.45 as the pad's (trilinear cells lock at
 # 0.5). Damping: Rayleigh (stiffness-proportional) 0.002 s: the scenes use
@@ -80,7 +80,7 @@ PORT_HEIGHT = 0.20           # fulcrum above the gel surface centre (m)
 
 
 def bonded_layer_force(young, nu, radius, h, depth):
-  """twin/indentation.cc BondedLayerForce (same formula, for the modulus)."""
+  """haptics/contact_mechanics.cc BondedLayerForce (same formula, for the modulus)."""
   a0 = -(1.2876 - 1.4678 * nu + 1.3442 * nu * nu) / (1 - nu)
   b0 = (0.6387 - 1.0277 * nu + 1.5164 * nu * nu) / (1 - nu)
   chi = math.sqrt(radius * depth) / h

@@ -1,7 +1,7 @@
 // The multirate flex pad in the bilateral teleoperation loop (thesis 6.5 on
 // the twin; docs/haptics.md, "Teleoperation on the multirate pad"): the
 // operator, master device and controller of `rtwin teleop run` drive the RTW
-// twin's probe arm (teleop/virtual_tissue_trial.h) on the twin's flex pad,
+// twin's probe arm (experiments/virtual_tissue_trial.h) on the twin's flex pad,
 // whose force comes either from the pad stepped by MuJoCo at the haptic rate
 // (the reference) or from FlexMultirateModel (the pad at the model rate, the
 // paradigm at the haptic rate). `rtwin haptics multirate --teleop CTRL`.
@@ -10,8 +10,8 @@
 // twice or more: once on the reference and once per paradigm; the felt force
 // of each paradigm is compared with the reference's (SNR, lag: the
 // definitions of haptics paradigms).
-#ifndef RTW_HAPTICS_TELEOP_MULTIRATE_H_
-#define RTW_HAPTICS_TELEOP_MULTIRATE_H_
+#ifndef RTW_EXPERIMENTS_TELEOP_MULTIRATE_H_
+#define RTW_EXPERIMENTS_TELEOP_MULTIRATE_H_
 
 #include <functional>
 #include <optional>
@@ -22,23 +22,23 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "haptics/flex_tissue.h"
+#include "experiments/flex_tissue.h"
 #include "haptics/multirate.h"
-#include "teleop/palpation_run.h"
-#include "teleop/virtual_tissue_trial.h"
+#include "experiments/palpation_run.h"
+#include "experiments/virtual_tissue_trial.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 
 // The flex pad as a teleoperation environment. The tissue frame T is the
 // pad's (origin at the centre of its top surface); the probe tip is the
 // lowest point of the pad model's sphere, whose centre is tip + radius z.
-class FlexPadEnvironment : public teleop::ForceEnvironment {
+class FlexPadEnvironment : public experiments::ForceEnvironment {
  public:
   // The full pad stepped by MuJoCo once per call (1/haptic_rate_hz steps).
   FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz);
   // FlexMultirateModel: the pad at model_rate_hz, `paradigm` in between.
   FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                     MultirateParadigm paradigm, const FlexReducedOptions& reduced = {});
+                     haptics::MultirateParadigm paradigm, const FlexReducedOptions& reduced = {});
   Eigen::Vector3d Step(double t, const Eigen::Vector3d& p_ToTip_T) override;
   // Full pad steps taken (the reference: one per call; multirate: updates).
   int pad_steps() const;
@@ -53,7 +53,7 @@ class FlexPadEnvironment : public teleop::ForceEnvironment {
 struct TeleopMultirateOptions {
   TeleopMultirateOptions() { common.duration = 4.0; }
   std::string controller = "pff";        // perr | kff | pff | probe
-  teleop::PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
+  experiments::PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
   double model_rate_hz = 20.0;
   std::string paradigm = "all";          // zoh | lpf | local | reduced | all
   FlexPadOptions pad;
@@ -71,7 +71,7 @@ void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o);
 // controller (MakePalpationTrialOptions: gains, operator timeline scaled to
 // the trial length, channel, seed) with o's stroke and pad placement. The
 // gains are o.gains when set, else teleop run's defaults (the design optimum).
-teleop::VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o);
+experiments::VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o);
 
 // Felt-force and environment-force agreement of one run with the reference
 // over the window [t0, t1) (the samples both runs have); SNR and lag as in
@@ -88,16 +88,16 @@ struct TeleopAgreement {
 };
 // The open-loop part alone: `model` stepped along the reference run's tip
 // path; {SNR dB, lag ms} of its F_e,z against the reference's over [t0, t1).
-std::pair<double, double> OpenLoopAgreement(const teleop::VirtualTissueTrialResult& reference, double t0, double t1,
-                                            double dt, teleop::ForceEnvironment* model);
-TeleopAgreement CompareWithReference(const teleop::VirtualTissueTrialResult& reference,
-                                     const teleop::VirtualTissueTrialResult& run, double t0, double t1, double dt,
-                                     teleop::ForceEnvironment* open_loop = nullptr);
+std::pair<double, double> OpenLoopAgreement(const experiments::VirtualTissueTrialResult& reference, double t0, double t1,
+                                            double dt, experiments::ForceEnvironment* model);
+TeleopAgreement CompareWithReference(const experiments::VirtualTissueTrialResult& reference,
+                                     const experiments::VirtualTissueTrialResult& run, double t0, double t1, double dt,
+                                     experiments::ForceEnvironment* open_loop = nullptr);
 
 struct TeleopMultirateRun {
   nlohmann::json report;
   std::vector<std::string> names;  // "reference" first, then the paradigms
-  std::vector<teleop::VirtualTissueTrialResult> runs;
+  std::vector<experiments::VirtualTissueTrialResult> runs;
   // report.json and trial.csv (every run's periods, a `run` column first).
   void WriteReport(const std::string& path) const;
   void WriteTrialCsv(const std::string& path) const;
@@ -106,6 +106,6 @@ struct TeleopMultirateRun {
 using TeleopProgress = std::function<void(const std::string& what, int done, int total)>;
 TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const TeleopProgress& progress = {});
 
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments
 
-#endif  // RTW_HAPTICS_TELEOP_MULTIRATE_H_
+#endif  // RTW_EXPERIMENTS_TELEOP_MULTIRATE_H_

@@ -9,8 +9,8 @@
 // (naming the option, e.g. "--delay-ms: ..."), a bad gains file rtw::InputError.
 // Nothing here writes a file except WriteTrialCsv; the callers put the set in
 // place with rtw::OutputFolder.
-#ifndef RTW_TELEOP_PALPATION_RUN_H_
-#define RTW_TELEOP_PALPATION_RUN_H_
+#ifndef RTW_EXPERIMENTS_PALPATION_RUN_H_
+#define RTW_EXPERIMENTS_PALPATION_RUN_H_
 
 #include <atomic>
 #include <cstdint>
@@ -22,18 +22,18 @@
 #include <nlohmann/json.hpp>
 
 #include "teleop/bilateral.h"
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_trial.h"
 #include "twin/palpation.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 
 // The options both commands share.
 struct PalpationCommonOptions {
   double delay_ms = 0.0, jitter_ms = 0.0, loss = 0.0;  // one-way channel: ms, ms, probability
   std::uint64_t seed = 1;
-  double weber = ObserverOptions{}.weber;
-  double target_force = OperatorOptions{}.target_force;  // N
-  double k_hop = OperatorOptions{}.k_hop;                // N/mm
+  double weber = teleop::ObserverOptions{}.weber;
+  double target_force = teleop::OperatorOptions{}.target_force;  // N
+  double k_hop = teleop::OperatorOptions{}.k_hop;                // N/mm
   double scale = 1.0;                                    // slave mm per master mm
   double duration = 10.0;                                // s
 };
@@ -42,25 +42,25 @@ struct PalpationCommonOptions {
 void CheckPalpationCommon(const PalpationCommonOptions& c);
 
 // The trial options of one run (the operator's timeline scaled to duration).
-TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, ControllerKind kind, const Gains& g,
+TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind, const teleop::Gains& g,
                                        std::uint64_t seed);
 
 // "perr" | "kff" | "pff" | "probe"; else std::invalid_argument "<option>: unknown controller ...".
-ControllerKind ParseControllerOption(const std::string& s, const char* option);
+teleop::ControllerKind ParseControllerOption(const std::string& s, const char* option);
 // "8" | "10" | "12" | "14" (rod depth, mm); else std::invalid_argument.
 int ParseSampleDepth(const std::string& s, const char* option);
 
 // Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
 // or one design object (with "arch"); InputError naming the file and field.
-Gains LoadPalpationGains(const std::string& path, ControllerKind kind);
+teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind kind);
 // The design tools' optimum for the controller's architecture (P+FF at alpha
 // 0.5); all zero for the probe.
-Gains DesignedPalpationGains(ControllerKind kind);
+teleop::Gains DesignedPalpationGains(teleop::ControllerKind kind);
 // {kp_N_per_mm, kd_N_s_per_mm, kf, alpha}, null for the probe.
-nlohmann::json PalpationGainsJson(ControllerKind kind, const Gains& g);
+nlohmann::json PalpationGainsJson(teleop::ControllerKind kind, const teleop::Gains& g);
 
 // trial.csv of `rtwin teleop run` (units in its header; docs/formats.md).
-void WriteTrialCsv(const std::string& path, const TrialResult& r, const std::string& what);
+void WriteTrialCsv(const std::string& path, const PalpationTrialResult& r, const std::string& what);
 
 // ---- run ---------------------------------------------------------------
 struct TeleopRunOptions {
@@ -72,9 +72,9 @@ struct TeleopRunOptions {
 
 // A checked run with its scene loaded.
 struct TeleopRun {
-  ControllerKind kind = ControllerKind::kPff;
+  teleop::ControllerKind kind = teleop::ControllerKind::kPff;
   int depth = 10;
-  Gains gains;
+  teleop::Gains gains;
   std::string scene_path;
   std::unique_ptr<twin::PalpationScene> scene;
   TrialOptions trial;
@@ -86,7 +86,7 @@ TeleopRun PrepareTeleopRun(const TeleopRunOptions& o);
 std::string TeleopRunDescription(const TeleopRunOptions& o, const TeleopRun& run);
 // report.json of `rtwin teleop run` without the video block (timing fields
 // wall_s, cpu_s, real_time_factor included).
-nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const TrialResult& r);
+nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const PalpationTrialResult& r);
 
 // ---- compare -----------------------------------------------------------
 struct TeleopCompareOptions {
@@ -98,9 +98,9 @@ struct TeleopCompareOptions {
 
 struct TeleopCompare {
   TeleopCompareOptions options;
-  std::vector<ControllerKind> kinds;
+  std::vector<teleop::ControllerKind> kinds;
   std::vector<int> depths;
-  std::vector<Gains> gains;
+  std::vector<teleop::Gains> gains;
   std::map<int, std::string> scene_paths;
   std::map<int, std::unique_ptr<twin::PalpationScene>> scenes;
   int threads = 1;
@@ -119,6 +119,6 @@ std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, in
 // wall_s, cpu_s). A failed trial throws std::runtime_error.
 nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress = nullptr);
 
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments
 
-#endif  // RTW_TELEOP_PALPATION_RUN_H_
+#endif  // RTW_EXPERIMENTS_PALPATION_RUN_H_

@@ -1,8 +1,8 @@
-// The palpation experiment's commands as library calls (teleop/palpation_run.h):
+// The palpation experiment's commands as library calls (experiments/palpation_run.h):
 // option checks with the CLI's messages, the operator's timeline scaled to the
 // duration, the gains files, and a short run and comparison whose reports
 // agree with the trials they hold.
-#include "teleop/palpation_run.h"
+#include "experiments/palpation_run.h"
 
 #include <unistd.h>
 
@@ -19,7 +19,7 @@
 
 #include "src/errors.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 namespace {
 
 std::string Mjcf() { return std::string(RTW_SOURCE_DIR) + "/mjcf/rtw"; }
@@ -59,10 +59,10 @@ TEST(PalpationRunTest, OptionChecksNameTheOption) {
 
 TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
   PalpationCommonOptions c;
-  const TrialOptions ten = MakePalpationTrialOptions(c, ControllerKind::kPerr, {}, 1);
+  const TrialOptions ten = MakePalpationTrialOptions(c, teleop::ControllerKind::kPerr, {}, 1);
   c.duration = 5.0;
   c.delay_ms = 20;
-  const TrialOptions five = MakePalpationTrialOptions(c, ControllerKind::kPerr, {}, 1);
+  const TrialOptions five = MakePalpationTrialOptions(c, teleop::ControllerKind::kPerr, {}, 1);
   EXPECT_DOUBLE_EQ(five.op.duration, 5.0);
   EXPECT_DOUBLE_EQ(five.op.t_scan, 0.5 * ten.op.t_scan);
   EXPECT_DOUBLE_EQ(five.op.t_free, 0.5 * ten.op.t_free);
@@ -72,8 +72,8 @@ TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
 TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
   const std::string path = ::testing::TempDir() + "palpation_run_gains_" + std::to_string(::getpid()) + ".json";
   std::ofstream(path) << R"({"designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 1, "kd": 0.01, "kf": 1}}}})";
-  EXPECT_THROW(LoadPalpationGains(path, ControllerKind::kPerr), InputError);
-  const Gains g = LoadPalpationGains(path, ControllerKind::kKff);
+  EXPECT_THROW(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError);
+  const teleop::Gains g = LoadPalpationGains(path, teleop::ControllerKind::kKff);
   EXPECT_DOUBLE_EQ(g.kp, 1.0);
   EXPECT_DOUBLE_EQ(g.alpha, 1.0);
   std::remove(path.c_str());
@@ -87,7 +87,7 @@ TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
   o.mjcf_dir = Mjcf();
   const TeleopRun run = PrepareTeleopRun(o);
   EXPECT_EQ(run.depth, 8);
-  const TrialResult r = RunPalpationTrial(*run.scene, PhantomModel(), run.trial, true);
+  const PalpationTrialResult r = RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true);
   const nlohmann::json j = TeleopRunReport(o, run, r);
   EXPECT_EQ(j["controller"], "probe");
   EXPECT_TRUE(j["gains"].is_null());
@@ -122,4 +122,4 @@ TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
 }
 
 }  // namespace
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments

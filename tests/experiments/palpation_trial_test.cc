@@ -1,7 +1,7 @@
-// The palpation trial on the real scene (teleop/palpation_trial.h): short
+// The palpation trial on the real scene (experiments/palpation_trial.h): short
 // trials (the operator's timeline compressed to 2 s) that really step the
 // MuJoCo gel through the stepping loop.
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_trial.h"
 
 #include <cmath>
 
@@ -12,7 +12,7 @@
 #include "twin/model.h"
 #include "twin/palpation.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 namespace {
 
 const twin::PalpationScene& Scene() {
@@ -21,7 +21,7 @@ const twin::PalpationScene& Scene() {
   return s;
 }
 
-TrialOptions Short(ControllerKind k, const Gains& g, std::uint64_t seed) {
+TrialOptions Short(teleop::ControllerKind k, const teleop::Gains& g, std::uint64_t seed) {
   TrialOptions o;
   o.controller = k;
   o.gains = g;
@@ -35,11 +35,11 @@ TrialOptions Short(ControllerKind k, const Gains& g, std::uint64_t seed) {
 
 // Gains of the PERR design of docs/teleop.md (the design search itself is
 // tested in design_test.cc).
-const Gains kPerr{0.201269, 0.00346049, 0.737354, 0.0};
-const Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
+const teleop::Gains kPerr{0.201269, 0.00346049, 0.737354, 0.0};
+const teleop::Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
 
 TEST(PalpationTrial, ProbeTouchesTheGelStably) {
-  const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(ControllerKind::kProbe, {}, 1), true);
+  const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(teleop::ControllerKind::kProbe, {}, 1), true);
   const TrialMetrics& m = r.metrics;
   EXPECT_TRUE(m.stable) << m.stop_reason;
   EXPECT_TRUE(m.complete) << m.stop_reason;
@@ -59,15 +59,15 @@ TEST(PalpationTrial, ProbeTouchesTheGelStably) {
 }
 
 TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
-  for (auto [k, g] : {std::pair{ControllerKind::kPerr, kPerr}, std::pair{ControllerKind::kPff, kPff}}) {
-    const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(k, g, 2), false);
+  for (auto [k, g] : {std::pair{teleop::ControllerKind::kPerr, kPerr}, std::pair{teleop::ControllerKind::kPff, kPff}}) {
+    const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(k, g, 2), false);
     const TrialMetrics& m = r.metrics;
-    EXPECT_TRUE(m.stable) << ControllerName(k) << ": " << m.stop_reason;
-    EXPECT_TRUE(m.complete) << ControllerName(k);
+    EXPECT_TRUE(m.stable) << teleop::ControllerName(k) << ": " << m.stop_reason;
+    EXPECT_TRUE(m.complete) << teleop::ControllerName(k);
     EXPECT_TRUE(std::isfinite(m.free_rms_mm));
-    EXPECT_LT(m.free_rms_mm, 15.0) << ControllerName(k);
-    EXPECT_GT(m.mean_push, 0.2) << ControllerName(k);
-    EXPECT_EQ(m.unreachable_periods, 0) << ControllerName(k);
+    EXPECT_LT(m.free_rms_mm, 15.0) << teleop::ControllerName(k);
+    EXPECT_GT(m.mean_push, 0.2) << teleop::ControllerName(k);
+    EXPECT_EQ(m.unreachable_periods, 0) << teleop::ControllerName(k);
   }
 }
 
@@ -77,37 +77,37 @@ TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
 // about one scan step in five, and made up for it with twice the force in the
 // next; docs/palpation.md).
 TEST(PalpationTrial, ContactHoldsWhileTheProbeSlides) {
-  for (auto [k, g] : {std::pair{ControllerKind::kProbe, Gains{}}, std::pair{ControllerKind::kPerr, kPerr}}) {
-    const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(k, g, 4), true);
-    ASSERT_TRUE(r.metrics.stable) << ControllerName(k) << ": " << r.metrics.stop_reason;
+  for (auto [k, g] : {std::pair{teleop::ControllerKind::kProbe, teleop::Gains{}}, std::pair{teleop::ControllerKind::kPerr, kPerr}}) {
+    const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(k, g, 4), true);
+    ASSERT_TRUE(r.metrics.stable) << teleop::ControllerName(k) << ": " << r.metrics.stop_reason;
     const auto normal = [&](std::size_t i) { return r.samples[i].env_force.dot(Scene().gel.normal_W); };
     int loaded = 0, dropped = 0;
     for (std::size_t i = 10; i + 10 < r.samples.size(); ++i) {
-      if (r.samples[i].phase != OperatorPhase::kScan) continue;
+      if (r.samples[i].phase != teleop::OperatorPhase::kScan) continue;
       double mean = 0;
       for (std::size_t j = i - 10; j <= i + 10; ++j) mean += normal(j) / 21;
       if (mean < 0.3) continue;
       ++loaded;
       if (normal(i) < 0.05) ++dropped;
     }
-    std::printf("%s: %d of %d loaded scan steps under 0.05 N\n", ControllerName(k), dropped, loaded);
-    EXPECT_GT(loaded, 500) << ControllerName(k);
-    EXPECT_EQ(dropped, 0) << ControllerName(k);
+    std::printf("%s: %d of %d loaded scan steps under 0.05 N\n", teleop::ControllerName(k), dropped, loaded);
+    EXPECT_GT(loaded, 500) << teleop::ControllerName(k);
+    EXPECT_EQ(dropped, 0) << teleop::ControllerName(k);
   }
 }
 
 TEST(PalpationTrial, SeededRunsRepeat) {
-  const TrialOptions o = Short(ControllerKind::kPff, kPff, 7);
-  const TrialResult a = RunPalpationTrial(Scene(), PhantomModel(), o, false);
-  const TrialResult b = RunPalpationTrial(Scene(), PhantomModel(), o, false);
+  const TrialOptions o = Short(teleop::ControllerKind::kPff, kPff, 7);
+  const PalpationTrialResult a = RunPalpationTrial(Scene(), teleop::PhantomModel(), o, false);
+  const PalpationTrialResult b = RunPalpationTrial(Scene(), teleop::PhantomModel(), o, false);
   EXPECT_EQ(MetricsJson(a.metrics).dump(), MetricsJson(b.metrics).dump());
 }
 
 // The observer sees every step, with the period's sample and data it may
 // copy (as the video does), and changes nothing.
 TEST(PalpationTrial, ObserverSeesEveryStepAndChangesNothing) {
-  const TrialOptions o = Short(ControllerKind::kPff, kPff, 9);
-  const TrialResult plain = RunPalpationTrial(Scene(), PhantomModel(), o, true);
+  const TrialOptions o = Short(teleop::ControllerKind::kPff, kPff, 9);
+  const PalpationTrialResult plain = RunPalpationTrial(Scene(), teleop::PhantomModel(), o, true);
   int calls = 0;
   bool in_step = true;
   twin::DataPtr copy = twin::MakeData(Scene().model.get());
@@ -116,7 +116,7 @@ TEST(PalpationTrial, ObserverSeesEveryStepAndChangesNothing) {
     mj_copyData(copy.get(), Scene().model.get(), d);
     ++calls;
   };
-  const TrialResult watched = RunPalpationTrial(Scene(), PhantomModel(), o, true, observer);
+  const PalpationTrialResult watched = RunPalpationTrial(Scene(), teleop::PhantomModel(), o, true, observer);
   EXPECT_EQ(calls, static_cast<int>(plain.samples.size()));
   EXPECT_TRUE(in_step) << "last_sample() is not the step's period";
   EXPECT_EQ(MetricsJson(plain.metrics).dump(), MetricsJson(watched.metrics).dump());
@@ -132,9 +132,9 @@ TEST(PalpationTrial, ObserverSeesEveryStepAndChangesNothing) {
 TEST(PalpationTrial, UnstableRunIsStoppedAndReported) {
   // A force-feedback gain far beyond the stability bound: the run must stop
   // as unstable, not continue.
-  Gains g = kPerr;
+  teleop::Gains g = kPerr;
   g.kf = 60.0;
-  const TrialResult r = RunPalpationTrial(Scene(), PhantomModel(), Short(ControllerKind::kPerr, g, 3), false);
+  const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(teleop::ControllerKind::kPerr, g, 3), false);
   EXPECT_FALSE(r.metrics.stable);
   EXPECT_FALSE(r.metrics.complete);
   EXPECT_FALSE(r.metrics.stop_reason.empty());
@@ -144,4 +144,4 @@ TEST(PalpationTrial, UnstableRunIsStoppedAndReported) {
 }
 
 }  // namespace
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments

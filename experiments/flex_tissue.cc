@@ -1,4 +1,4 @@
-#include "haptics/flex_tissue.h"
+#include "experiments/flex_tissue.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +13,7 @@
 #include "control/discrete.h"
 #include "twin/model.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 
 double ThreadCpuSeconds() {
   timespec t;
@@ -299,7 +299,7 @@ void CheckFlexReducedCliOptions(const FlexReducedOptions& o) {
 }
 
 FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                                       MultirateParadigm paradigm, const FlexReducedOptions& reduced)
+                                       haptics::MultirateParadigm paradigm, const FlexReducedOptions& reduced)
     : slow_(pad, [&] {
         if (!(std::isfinite(haptic_rate_hz) && haptic_rate_hz > 0)) throw std::invalid_argument("haptic_rate_hz: must be > 0");
         if (!(std::isfinite(model_rate_hz) && model_rate_hz > 0 && model_rate_hz <= haptic_rate_hz)) {
@@ -310,7 +310,7 @@ FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_
       reduced_options_(reduced),
       paradigm_(paradigm) {
   ValidateFlexReducedOptions(reduced);
-  if (paradigm == MultirateParadigm::kReduced) {
+  if (paradigm == haptics::MultirateParadigm::kReduced) {
     fast_ = std::make_unique<FlexPad>(pad, 1.0 / haptic_rate_hz);
     reduced_ = control::StateSpace::Gain(Eigen::Matrix3d::Zero(), 1.0 / haptic_rate_hz);
   }
@@ -321,8 +321,8 @@ FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_
 Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
   if (n_ % per_update_ == 0) {  // full model update
     const double t0 = ThreadCpuSeconds();
-    if (paradigm_ == MultirateParadigm::kLocal) k_ = slow_.TangentStiffness(p);
-    if (paradigm_ == MultirateParadigm::kReduced) {
+    if (paradigm_ == haptics::MultirateParadigm::kLocal) k_ = slow_.TangentStiffness(p);
+    if (paradigm_ == haptics::MultirateParadigm::kReduced) {
       // Linearised once the slow pad carries a force (out of contact there
       // is nothing to reduce and the correction is zero), then when due.
       const bool first_in_contact = !linearized_in_contact_ && f_model_.z() > 0;
@@ -338,10 +338,10 @@ Eigen::Vector3d FlexMultirateModel::Step(const Eigen::Vector3d& p) {
   }
   ++n_;
   switch (paradigm_) {
-    case MultirateParadigm::kZoh: return f_model_;
-    case MultirateParadigm::kLpf: return Eigen::Vector3d(lpf_[0].Step(f_model_.x()), lpf_[1].Step(f_model_.y()),
+    case haptics::MultirateParadigm::kZoh: return f_model_;
+    case haptics::MultirateParadigm::kLpf: return Eigen::Vector3d(lpf_[0].Step(f_model_.x()), lpf_[1].Step(f_model_.y()),
                                                          lpf_[2].Step(f_model_.z()));
-    case MultirateParadigm::kReduced: {
+    case haptics::MultirateParadigm::kReduced: {
       const Eigen::Vector3d du = p - p_update_;
       Eigen::Vector3d f = f_model_ + reduced_.C * z_ + reduced_.D * du;
       z_ = reduced_.A * z_ + reduced_.B * du;
@@ -383,13 +383,13 @@ void FlexMultirateModel::Relinearize(const Eigen::Vector3d& p) {
   linearize_s_ += ThreadCpuSeconds() - c0;
 }
 
-std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const MultirateOptions& o,
-                                           const std::vector<MultirateParadigm>& paradigms,
+std::vector<haptics::MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const haptics::MultirateOptions& o,
+                                           const std::vector<haptics::MultirateParadigm>& paradigms,
                                            const std::function<void(int, int)>& progress,
                                            const FlexReducedOptions& reduced) {
-  MultirateOptions check = o;
-  check.paradigm = MultirateParadigm::kZoh;
-  ValidateMultirateOptions(check);
+  haptics::MultirateOptions check = o;
+  check.paradigm = haptics::MultirateParadigm::kZoh;
+  haptics::ValidateMultirateOptions(check);
   ValidateFlexPadOptions(pad);
   if (o.depth_m + o.amplitude_m >= 0.8 * pad.thickness_m) {
     throw std::invalid_argument("depth_m: depth + amplitude must stay below 80% of the pad's thickness");
@@ -405,8 +405,8 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
   };
   FlexPad ref(pad, dt);
   std::vector<FlexMultirateModel> models;
-  for (MultirateParadigm p : paradigms) models.emplace_back(pad, o.haptic_rate_hz, o.model_rate_hz, p, reduced);
-  std::vector<MultirateRun> runs(paradigms.size());
+  for (haptics::MultirateParadigm p : paradigms) models.emplace_back(pad, o.haptic_rate_hz, o.model_rate_hz, p, reduced);
+  std::vector<haptics::MultirateRun> runs(paradigms.size());
   double t_ref = 0;
   std::vector<double> t_hap(paradigms.size(), 0.0);
   std::vector<std::vector<double>> mn(paradigms.size()), mt(paradigms.size());
@@ -427,7 +427,7 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
       c0 = ThreadCpuSeconds();
       const Eigen::Vector2d f = clamp(models[k].Step(p));
       t_hap[k] += ThreadCpuSeconds() - c0;
-      MultirateRun& run = runs[k];
+      haptics::MultirateRun& run = runs[k];
       run.time_s.push_back(t);
       run.position_m.push_back(Eigen::Vector2d((p - p0).x(), (p - p0).z()));
       run.reference_n.push_back(f_ref);
@@ -440,14 +440,14 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
   }
   const int max_lag = std::min(steps / 4, static_cast<int>(std::llround(0.5 * o.haptic_rate_hz)));
   for (size_t k = 0; k < models.size(); ++k) {
-    MultirateRun& run = runs[k];
-    run.snr_normal_db = SnrDb(rn, mn[k]);
-    run.lag_normal_ms = 1e3 * dt * LagSamples(rn, mn[k], max_lag);
-    run.snr_tangential_db = SnrDb(rt, mt[k]);
-    run.lag_tangential_ms = 1e3 * dt * LagSamples(rt, mt[k], max_lag);
+    haptics::MultirateRun& run = runs[k];
+    run.snr_normal_db = haptics::SnrDb(rn, mn[k]);
+    run.lag_normal_ms = 1e3 * dt * haptics::LagSamples(rn, mn[k], max_lag);
+    run.snr_tangential_db = haptics::SnrDb(rt, mt[k]);
+    run.lag_tangential_ms = 1e3 * dt * haptics::LagSamples(rt, mt[k], max_lag);
     run.full_updates = models[k].updates();
-    run.local_states = paradigms[k] == MultirateParadigm::kLocal     ? 3
-                       : paradigms[k] == MultirateParadigm::kReduced ? models[k].reduced_order()
+    run.local_states = paradigms[k] == haptics::MultirateParadigm::kLocal     ? 3
+                       : paradigms[k] == haptics::MultirateParadigm::kReduced ? models[k].reduced_order()
                                                                      : 0;
     run.linearizations = models[k].linearizations();
     run.rejected_linearizations = models[k].rejected_linearizations();
@@ -459,4 +459,4 @@ std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const Mult
   return runs;
 }
 
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments

@@ -1,4 +1,4 @@
-#include "twin/indentation.h"
+#include "experiments/indentation.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,33 +15,15 @@
 #include "twin/servo.h"
 #include "twin/simulation.h"
 
-namespace rtw::twin {
-
-double HertzForce(double E, double nu, double R, double depth) {
-  if (depth <= 0) return 0;
-  return 4.0 / 3.0 * E / (1 - nu * nu) * std::sqrt(R) * std::pow(depth, 1.5);
-}
-
-double BondedLayerForce(double E, double nu, double R, double h, double depth) {
-  if (depth <= 0) return 0;
-  const double pi = kPi;
-  const double a0 = -(1.2876 - 1.4678 * nu + 1.3442 * nu * nu) / (1 - nu);
-  const double b0 = (0.6387 - 1.0277 * nu + 1.5164 * nu * nu) / (1 - nu);
-  const double chi = std::sqrt(R * depth) / h;
-  const double c = 1 - 2 * a0 / pi * chi + 4 * a0 * a0 / (pi * pi) * chi * chi -
-                   8 / (pi * pi * pi) * (a0 * a0 * a0 + 4 * pi * pi * b0 / 15) * chi * chi * chi +
-                   -16 * a0 / (pi * pi * pi * pi) * (a0 * a0 * a0 + 3 * pi * pi * b0 / 5) *
-                       chi * chi * chi * chi;
-  return HertzForce(E, nu, R, depth) * c;
-}
+namespace rtw::experiments {
 
 ProbeScene MakeProbeScene(const std::string& path, double radius, double friction) {
   if (!(radius > 0 && radius <= 0.05)) {
     throw std::invalid_argument(fmt::format("probe radius {} m out of (0, 0.05]", radius));
   }
-  InstallWarningHandler();
+  twin::InstallWarningHandler();
   char error[1024] = "";
-  SpecPtr spec(
+  twin::SpecPtr spec(
       mj_parseXML(path.c_str(), nullptr, error, sizeof error));
   if (spec == nullptr) {
     throw std::invalid_argument(fmt::format("{}: cannot load MuJoCo model: {}", path, error));
@@ -84,18 +66,18 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   if (raw == nullptr) {
     throw std::invalid_argument(fmt::format("{}: with the probe: {}", path, mjs_getError(spec.get())));
   }
-  TakeWarningMessages();
-  p.model = ModelPtr(raw);
+  twin::TakeWarningMessages();
+  p.model = twin::ModelPtr(raw);
   const mjModel* m = p.model.get();
-  p.data = MakeData(m);
+  p.data = twin::MakeData(m);
   mjData* d = p.data.get();
   const int key = mj_name2id(m, mjOBJ_KEY, "home");
   if (key >= 0) mj_resetDataKeyframe(m, d, key); else mj_resetData(m, d);
   mj_forward(m, d);
-  const int site = RequireId(m, mjOBJ_SITE, site_name);
-  p.geom = RequireId(m, mjOBJ_GEOM, "indentation_probe");
-  p.mocap = m->body_mocapid[RequireId(m, mjOBJ_BODY, "indentation_probe")];
-  p.flex = RequireId(m, mjOBJ_FLEX, flex_name);
+  const int site = twin::RequireId(m, mjOBJ_SITE, site_name);
+  p.geom = twin::RequireId(m, mjOBJ_GEOM, "indentation_probe");
+  p.mocap = m->body_mocapid[twin::RequireId(m, mjOBJ_BODY, "indentation_probe")];
+  p.flex = twin::RequireId(m, mjOBJ_FLEX, flex_name);
   p.R_WS = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->site_xmat + 9 * site);
   p.p_WS = Eigen::Vector3d(d->site_xpos + 3 * site);
   const Eigen::Vector3d n = p.R_WS.col(2);
@@ -106,10 +88,10 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
     hi = std::max(hi, s);
   }
   p.thickness = hi - lo;
-  for (const std::string& prefix : ArmPrefixes(m)) {
-    p.arms.push_back(BindArm(m, prefix));
-    ServoTarget t;
-    t.position = ActuatedFromQpos(p.arms.back(), d->qpos);
+  for (const std::string& prefix : twin::ArmPrefixes(m)) {
+    p.arms.push_back(twin::BindArm(m, prefix));
+    twin::ServoTarget t;
+    t.position = twin::ActuatedFromQpos(p.arms.back(), d->qpos);
     p.home.push_back(t);
   }
   p.servo_states.resize(p.arms.size());
@@ -121,14 +103,14 @@ void StepProbe(ProbeScene* p, const Eigen::Vector3d& p_S) {
   mjData* d = p->data.get();
   const Eigen::Vector3d c = p->p_WS + p->R_WS * p_S;
   for (int k = 0; k < 3; ++k) d->mocap_pos[3 * p->mocap + k] = c[k];
-  const ServoConfig servo;
+  const twin::ServoConfig servo;
   for (std::size_t k = 0; k < p->arms.size(); ++k) {
-    ServoUpdate(m, d, p->arms[k], servo, p->home[k], m->opt.timestep, &p->servo_states[k]);
+    twin::ServoUpdate(m, d, p->arms[k], servo, p->home[k], m->opt.timestep, &p->servo_states[k]);
   }
-  StepChecked(m, d);
+  twin::StepChecked(m, d);
 }
 
-Eigen::Vector3d ProbeForce(const ProbeScene& p, int* contacts) {
+Eigen::Vector3d IndenterForce(const ProbeScene& p, int* contacts) {
   const mjModel* m = p.model.get();
   const mjData* d = p.data.get();
   Eigen::Vector3d total = Eigen::Vector3d::Zero();
@@ -180,10 +162,10 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
     ++r.steps;
     if (depth <= 0) continue;
     // The force on the sphere points out of the tissue: +z of S.
-    const double force = ProbeForce(p).z();
+    const double force = IndenterForce(p).z();
     r.curve.push_back({depth, force,
-                       BondedLayerForce(r.young, r.poisson, o.radius, r.thickness, depth),
-                       HertzForce(r.young, r.poisson, o.radius, depth)});
+                       haptics::BondedLayerForce(r.young, r.poisson, o.radius, r.thickness, depth),
+                       haptics::HertzForce(r.young, r.poisson, o.radius, depth)});
     peak = std::max(peak, force);
     r.max_drop = std::max(r.max_drop, peak - force);
   }
@@ -202,10 +184,10 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
     }
     if (count == 0) continue;
     r.table.push_back({want, sum / count,
-                       BondedLayerForce(r.young, r.poisson, o.radius, r.thickness, want),
-                       HertzForce(r.young, r.poisson, o.radius, want)});
+                       haptics::BondedLayerForce(r.young, r.poisson, o.radius, r.thickness, want),
+                       haptics::HertzForce(r.young, r.poisson, o.radius, want)});
   }
   return r;
 }
 
-}  // namespace rtw::twin
+}  // namespace rtw::experiments

@@ -1,4 +1,4 @@
-#include "teleop/virtual_tissue_trial.h"
+#include "experiments/virtual_tissue_trial.h"
 
 #include <chrono>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 namespace {
 
 double ThreadCpu() {
@@ -48,19 +48,19 @@ void ValidateVirtualTissueTrialOptions(const VirtualTissueTrialOptions& o) {
   req(std::isfinite(o.max_force) && o.max_force > 0.0, "max_force: must be > 0");
 }
 
-VirtualTissueTrialController::VirtualTissueTrialController(const ProbeArmScene& scene, const Model& model,
+VirtualTissueTrialController::VirtualTissueTrialController(const ProbeArmScene& scene, const teleop::Model& model,
                                                            ForceEnvironment* environment,
                                                            const VirtualTissueTrialOptions& o,
                                                            const mjData* start_data)
     : scene_(scene), env_(environment), opt_(o), slave_(scene.model.get(), scene.arm, scene.geometry) {
   if (env_ == nullptr) throw std::invalid_argument("VirtualTissueTrialController: no environment");
   ValidateVirtualTissueTrialOptions(o);
-  const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, start_data);
-  surface_W_ = tip0 - o.surface_below_home * Vec3::UnitZ();
+  const Eigen::Vector3d tip0 = twin::ProbeTipPosition(scene.probe, start_data);
+  surface_W_ = tip0 - o.surface_below_home * Eigen::Vector3d::UnitZ();
   // As in the palpation trial: the master's neutral on the surface centre,
   // the scan along the world x axis.
   teleop_.emplace(model, o, o.seed, surface_W_, tip0,
-                  MakeScanPlan(tip0, surface_W_, Vec3::UnitX(), o.stroke_half_length, +1));
+                  teleop::MakeScanPlan(tip0, surface_W_, Eigen::Vector3d::UnitX(), o.stroke_half_length, +1));
   samples_.reserve(static_cast<std::size_t>(o.op.duration * 1000.0) + 2);
 }
 
@@ -70,9 +70,9 @@ void VirtualTissueTrialController::Update(const mjModel* model, const mjData* da
   const double c0 = ThreadCpu();
   fe_ = env_->Step(t, tip_ - surface_W_);
   env_cpu_ += ThreadCpu() - c0;
-  const TeleoperatorPeriod& p = teleop_->Step(t, tip_, fe_);
+  const teleop::TeleoperatorPeriod& p = teleop_->Step(t, tip_, fe_);
   if (slave_.Command(model, data, p.command_W, targets) != Status::kOk) ++unreachable_;
-  if (failure_.empty()) failure_ = TeleoperatorFailure(*teleop_, t, tip_, fe_, opt_.max_tracking_error, opt_.max_force);
+  if (failure_.empty()) failure_ = teleop::TeleoperatorFailure(*teleop_, t, tip_, fe_, opt_.max_tracking_error, opt_.max_force);
   samples_.push_back({t, p.phase, p.master_W, p.command_W, tip_, p.hand_force, fe_, p.sensed_force, fe_.norm() > 0.0});
 }
 
@@ -83,7 +83,7 @@ void VirtualTissueTrialController::AfterServo(const mjModel* model, mjData* data
   mj_applyFT(model, data, force, torque, point, scene_.probe.body, data->qfrc_applied);
 }
 
-VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const Model& model,
+VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const teleop::Model& model,
                                                ForceEnvironment* environment, const VirtualTissueTrialOptions& o) {
   const auto w0 = std::chrono::steady_clock::now();
   const double c0 = ThreadCpu();
@@ -122,4 +122,4 @@ VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const
   return r;
 }
 
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments

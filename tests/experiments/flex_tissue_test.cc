@@ -1,4 +1,4 @@
-#include "haptics/flex_tissue.h"
+#include "experiments/flex_tissue.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,10 +11,10 @@
 #include <gtest/gtest.h>
 
 #include "control/state_space.h"
-#include "twin/indentation.h"
+#include "experiments/indentation.h"
 #include "twin/model.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 namespace {
 
 TEST(FlexTissue, DefaultPadIsTheFormerScenePad) {
@@ -54,8 +54,8 @@ TEST(FlexTissue, IndentationForceAndTangent) {
   EXPECT_LT(std::abs(f.x()), 0.05 * f.z());
   // Physics: between the half-space (Hertz) and the bonded-layer force of
   // the pad's material and thickness, within the coarse mesh's error.
-  const double hertz = twin::HertzForce(o.young_pa, o.poisson, o.probe_radius_m, 2e-3);
-  const double bonded = twin::BondedLayerForce(o.young_pa, o.poisson, o.probe_radius_m, o.thickness_m, 2e-3);
+  const double hertz = haptics::HertzForce(o.young_pa, o.poisson, o.probe_radius_m, 2e-3);
+  const double bonded = haptics::BondedLayerForce(o.young_pa, o.poisson, o.probe_radius_m, o.thickness_m, 2e-3);
   EXPECT_GT(f.z(), 0.3 * hertz) << hertz << " " << bonded;
   EXPECT_LT(f.z(), 3.0 * bonded) << hertz << " " << bonded;
   // The finite-difference tangent: pressing deeper (p.z down) raises the
@@ -99,12 +99,12 @@ TEST(FlexTissue, ContactDoesNotChatterOnUnloading) {
 TEST(FlexTissue, MultirateOnThePad) {
   FlexPadOptions pad;
   pad.cells = 4;
-  MultirateOptions o;
+  haptics::MultirateOptions o;
   o.model_rate_hz = 20;
   o.duration_s = 0.8;
-  const auto runs = RunFlexMultirate(pad, o, {MultirateParadigm::kZoh, MultirateParadigm::kLpf, MultirateParadigm::kLocal});
+  const auto runs = RunFlexMultirate(pad, o, {haptics::MultirateParadigm::kZoh, haptics::MultirateParadigm::kLpf, haptics::MultirateParadigm::kLocal});
   ASSERT_EQ(runs.size(), 3u);
-  const MultirateRun &zoh = runs[0], &lpf = runs[1], &local = runs[2];
+  const haptics::MultirateRun &zoh = runs[0], &lpf = runs[1], &local = runs[2];
   EXPECT_EQ(zoh.full_updates, 16);
   ASSERT_EQ(zoh.time_s.size(), 800u);
   for (int n = 0; n < 800; ++n) {
@@ -117,20 +117,20 @@ TEST(FlexTissue, MultirateOnThePad) {
   }
   // The slow pad follows the reference in the mean (the SNR, as thesis 6.1
   // defines it, is well above 0 dB) at a fraction of the reference's cost.
-  for (const MultirateRun* r : {&zoh, &lpf, &local}) {
+  for (const haptics::MultirateRun* r : {&zoh, &lpf, &local}) {
     EXPECT_GT(r->snr_normal_db, 3.0);
     EXPECT_TRUE(std::isfinite(r->lag_normal_ms));
   }
   EXPECT_LT(zoh.full_updates * zoh.full_update_s, 0.5 * 800 * zoh.reference_step_s);
   FlexReducedOptions bad_reduced;
   bad_reduced.rel_tol = 0;
-  EXPECT_THROW(FlexMultirateModel(pad, 1000, 20, MultirateParadigm::kReduced, bad_reduced), std::invalid_argument);
+  EXPECT_THROW(FlexMultirateModel(pad, 1000, 20, haptics::MultirateParadigm::kReduced, bad_reduced), std::invalid_argument);
   FlexPadOptions bad = pad;
   bad.poisson = 0.5;
   EXPECT_THROW(FlexPad(bad, 1e-3), std::invalid_argument);
-  MultirateOptions deep = o;
+  haptics::MultirateOptions deep = o;
   deep.depth_m = 9e-3;
-  EXPECT_THROW(RunFlexMultirate(pad, deep, {MultirateParadigm::kZoh}), std::invalid_argument);
+  EXPECT_THROW(RunFlexMultirate(pad, deep, {haptics::MultirateParadigm::kZoh}), std::invalid_argument);
 }
 
 // The small pad pressed 2 mm into it at 1 kHz and held.
@@ -275,13 +275,13 @@ TEST(FlexTissue, ReducedModelPredictsBetweenUpdates) {
 TEST(FlexTissue, ReducedMultirateOnThePad) {
   FlexPadOptions pad;
   pad.cells = 4;
-  MultirateOptions o;
+  haptics::MultirateOptions o;
   o.model_rate_hz = 20;
   o.duration_s = 0.8;
   FlexReducedOptions ro;
   ro.relinearize_every = 4;
-  const auto runs = RunFlexMultirate(pad, o, {MultirateParadigm::kZoh, MultirateParadigm::kReduced}, {}, ro);
-  const MultirateRun &zoh = runs[0], &red = runs[1];
+  const auto runs = RunFlexMultirate(pad, o, {haptics::MultirateParadigm::kZoh, haptics::MultirateParadigm::kReduced}, {}, ro);
+  const haptics::MultirateRun &zoh = runs[0], &red = runs[1];
   std::printf("zoh %.2f dB %.1f ms, reduced %.2f dB %.1f ms (order %d, %d linearisations, %.3f s each)\n",
               zoh.snr_normal_db, zoh.lag_normal_ms, red.snr_normal_db, red.lag_normal_ms, red.local_states,
               red.linearizations, red.linearize_s);
@@ -299,4 +299,4 @@ TEST(FlexTissue, ReducedMultirateOnThePad) {
 }
 
 }  // namespace
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments

@@ -4,33 +4,22 @@
 // suturing target's normal into the pad, slowly (quasi-static), while the arms
 // are servoed at `home`; the force is the sum of the sphere's contact forces
 // with the flex along the normal. The analytic reference is the bonded elastic
-// layer of the pad's own modulus (BondedLayerForce).
-#ifndef RTW_TWIN_INDENTATION_H_
-#define RTW_TWIN_INDENTATION_H_
+// layer of the pad's own modulus (haptics::BondedLayerForce,
+// haptics/contact_mechanics.h).
+#ifndef RTW_EXPERIMENTS_INDENTATION_H_
+#define RTW_EXPERIMENTS_INDENTATION_H_
 
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "haptics/contact_mechanics.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/servo.h"
 
-namespace rtw::twin {
-
-// Force (N) of a rigid sphere of radius R (m) pressed to `depth` (m) into an
-// elastic layer of thickness h (m), Young's modulus E (Pa) and Poisson ratio
-// nu, bonded to a rigid base: Hertz, F = 4/3 E/(1 - nu^2) R^1/2 depth^3/2,
-// times the thin-layer correction of Dimitriadis et al., "Determination of
-// elastic moduli of thin layers of soft material using the atomic force
-// microscope", Biophys. J. 82 (2002) 2798-2810, for a sample bonded to its
-// substrate: a polynomial in chi = sqrt(R depth) / h with their
-// nu-dependent coefficients alpha_0, beta_0. Valid for chi below about 1.
-double BondedLayerForce(double young, double poisson, double radius, double thickness,
-                        double depth);
-// Hertz alone (half-space), same units.
-double HertzForce(double young, double poisson, double radius, double depth);
+namespace rtw::experiments {
 
 struct IndentationOptions {
   double radius = 0.005;     // sphere radius (m)
@@ -45,8 +34,8 @@ struct IndentationOptions {
 struct IndentationSample {
   double depth = 0;     // m, sphere displacement below the undeformed surface
   double force = 0;     // N, along the target normal
-  double analytic = 0;  // N, BondedLayerForce
-  double hertz = 0;     // N, HertzForce
+  double analytic = 0;  // N, haptics::BondedLayerForce
+  double hertz = 0;     // N, haptics::HertzForce
 };
 
 struct IndentationResult {
@@ -66,15 +55,15 @@ struct IndentationResult {
 // touching the tissue and the box, not the arms) and its arms servoed at
 // `home`. Built by MakeProbeScene; stepped by StepProbe.
 struct ProbeScene {
-  ModelPtr model;
-  DataPtr data;
+  twin::ModelPtr model;
+  twin::DataPtr data;
   int geom = -1, mocap = -1, flex = -1;
   Eigen::Matrix3d R_WS;    // target frame S in the world at home
   Eigen::Vector3d p_WS;
   double young = 0, poisson = 0, thickness = 0, radius = 0;
-  std::vector<ArmBinding> arms;
-  std::vector<ServoTarget> home;
-  std::vector<ServoState> servo_states;
+  std::vector<twin::ArmBinding> arms;
+  std::vector<twin::ServoTarget> home;
+  std::vector<twin::ServoState> servo_states;
 };
 
 // Loads the scene and adds the probe (radius in (0, 0.05] m; friction 0:
@@ -87,7 +76,7 @@ ProbeScene MakeProbeScene(const std::string& scene_path, double radius, double f
 void StepProbe(ProbeScene* scene, const Eigen::Vector3d& p_S);
 // Total contact force of the flex on the sphere, in the target frame S (N);
 // `contacts` receives the number of sphere-flex contacts.
-Eigen::Vector3d ProbeForce(const ProbeScene& scene, int* contacts = nullptr);
+Eigen::Vector3d IndenterForce(const ProbeScene& scene, int* contacts = nullptr);
 
 // Runs the indentation on the scene file. Throws std::invalid_argument when
 // the scene has no flex "pad" or site "target" or the options are out of range
@@ -96,6 +85,6 @@ Eigen::Vector3d ProbeForce(const ProbeScene& scene, int* contacts = nullptr);
 IndentationResult MeasureIndentation(const std::string& scene_path,
                                      const IndentationOptions& options);
 
-}  // namespace rtw::twin
+}  // namespace rtw::experiments
 
-#endif  // RTW_TWIN_INDENTATION_H_
+#endif  // RTW_EXPERIMENTS_INDENTATION_H_

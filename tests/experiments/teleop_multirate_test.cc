@@ -1,8 +1,8 @@
-// The multirate flex pad in the bilateral loop (haptics/teleop_multirate.h,
-// teleop/virtual_tissue_trial.h): short trials (the operator's timeline
+// The multirate flex pad in the bilateral loop (experiments/teleop_multirate.h,
+// experiments/virtual_tissue_trial.h): short trials (the operator's timeline
 // compressed to 1.5 s) of the twin's probe arm on SteppingLoop, the pad
 // stepped by MuJoCo at 1 kHz or at the model rate.
-#include "haptics/teleop_multirate.h"
+#include "experiments/teleop_multirate.h"
 
 #include <cmath>
 #include <string>
@@ -11,14 +11,14 @@
 
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
-#include "teleop/virtual_tissue_trial.h"
+#include "experiments/virtual_tissue_trial.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 namespace {
 
-const teleop::ProbeArmScene& Arm() {
-  static const teleop::ProbeArmScene s =
-      teleop::LoadProbeArmScene(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/rtw_arm_probe.xml");
+const experiments::ProbeArmScene& Arm() {
+  static const experiments::ProbeArmScene s =
+      experiments::LoadProbeArmScene(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/rtw_arm_probe.xml");
   return s;
 }
 
@@ -30,9 +30,9 @@ TeleopMultirateOptions Short(const std::string& controller) {
   return o;
 }
 
-teleop::VirtualTissueTrialResult Reference(const teleop::VirtualTissueTrialOptions& v) {
+experiments::VirtualTissueTrialResult Reference(const experiments::VirtualTissueTrialOptions& v) {
   FlexPadEnvironment pad(FlexPadOptions{}, 1000.0);
-  return teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+  return experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
 }
 
 // Every controller, with teleop run's default (designed) gains, presses on
@@ -41,8 +41,8 @@ teleop::VirtualTissueTrialResult Reference(const teleop::VirtualTissueTrialOptio
 class TeleopOnThePad : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(TeleopOnThePad, StableAtTheReferenceRate) {
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
-  const teleop::VirtualTissueTrialResult r = Reference(v);
+  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
+  const experiments::VirtualTissueTrialResult r = Reference(v);
   EXPECT_TRUE(r.stable) << r.stop_reason;
   EXPECT_TRUE(r.complete) << r.stop_reason;
   EXPECT_NEAR(r.simulated, 1.5, 1e-6);
@@ -74,8 +74,8 @@ INSTANTIATE_TEST_SUITE_P(Controllers, TeleopOnThePad, ::testing::Values("perr", 
 // F_e (the probe's mass and damping between them).
 TEST(TeleopMultirate, ProbeFeelsThePadForce) {
   TeleopMultirateOptions o = Short("probe");
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
-  const teleop::VirtualTissueTrialResult r = Reference(v);
+  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const experiments::VirtualTissueTrialResult r = Reference(v);
   ASSERT_TRUE(r.stable) << r.stop_reason;
   double push = 0, env = 0;
   for (const auto& s : r.samples) {
@@ -100,12 +100,12 @@ TeleopMultirateOptions ShortPff() {
 // model rate rises (local tangent, P+FF: the felt push's SNR at 100 Hz above
 // 10 Hz, the probe's path closer to the reference's).
 TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
-  const teleop::VirtualTissueTrialResult ref = Reference(v);
+  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
+  const experiments::VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
   auto run = [&](double rate) {
-    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, MultirateParadigm::kLocal);
-    const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, haptics::MultirateParadigm::kLocal);
+    const auto r = experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
     return std::pair{r, CompareWithReference(ref, r, v.op.t_free, v.op.t_lift, 1e-3)};
   };
   const auto [r10, a10] = run(10);
@@ -121,14 +121,14 @@ TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
 // 10 Hz model stepped along the reference run's tip path (the force the
 // master would be shown there).
 TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
-  const teleop::VirtualTissueTrialResult ref = Reference(v);
+  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
+  const experiments::VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
-  auto lag = [&](MultirateParadigm p) {
+  auto lag = [&](haptics::MultirateParadigm p) {
     FlexPadEnvironment model(FlexPadOptions{}, 1000.0, 10.0, p);
     return OpenLoopAgreement(ref, v.op.t_free, v.op.t_lift, 1e-3, &model).second;
   };
-  const double zoh = lag(MultirateParadigm::kZoh), local = lag(MultirateParadigm::kLocal);
+  const double zoh = lag(haptics::MultirateParadigm::kZoh), local = lag(haptics::MultirateParadigm::kLocal);
   EXPECT_GT(zoh, 20.0);  // about half the 100 ms hold
   EXPECT_GT(zoh, local + 15.0);
 }
@@ -140,18 +140,18 @@ TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
 TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
   TeleopMultirateOptions o = Short("pff");  // the designed gains, as the CLI
   o.common.duration = 3.0;                   // a scan of 2 s: the cycle needs time to build
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
-  const teleop::VirtualTissueTrialResult ref = Reference(v);
+  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const experiments::VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
   FlexReducedOptions once;
   once.relinearize_every = 0;
-  auto run = [&](MultirateParadigm p) {
+  auto run = [&](haptics::MultirateParadigm p) {
     FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, p, once);
-    const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    const auto r = experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
     return std::pair{r, CompareWithReference(ref, r, v.op.t_free, v.op.t_lift, 1e-3)};
   };
-  const auto [zoh, az] = run(MultirateParadigm::kZoh);
-  const auto [red, ar] = run(MultirateParadigm::kReduced);
+  const auto [zoh, az] = run(haptics::MultirateParadigm::kZoh);
+  const auto [red, ar] = run(haptics::MultirateParadigm::kReduced);
   std::printf("20 Hz: zoh felt %.2f dB, tip rms %.2f mm; reduced felt %.2f dB, tip rms %.2f mm\n", az.felt_snr_db,
               az.tip_rms_mm, ar.felt_snr_db, ar.tip_rms_mm);
   EXPECT_TRUE(red.stable) << red.stop_reason;
@@ -163,10 +163,10 @@ TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
 TEST(TeleopMultirate, SeededRunsRepeat) {
   TeleopMultirateOptions o = Short("perr");
   o.common.duration = 1.0;
-  const teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   auto once = [&] {
-    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, MultirateParadigm::kZoh);
-    return teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, haptics::MultirateParadigm::kZoh);
+    return experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
   };
   const auto a = once(), b = once();
   ASSERT_EQ(a.samples.size(), b.samples.size());
@@ -217,11 +217,11 @@ TEST(TeleopMultirate, OptionErrorsNameTheOption) {
 TEST(TeleopMultirate, PadForceLoadsTheArm) {
   TeleopMultirateOptions o = Short("probe");
   o.common.duration = 1.0;
-  teleop::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   auto lag = [&](bool load) {
     v.load_arm = load;
-    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 50.0, MultirateParadigm::kZoh);
-    const auto r = teleop::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 50.0, haptics::MultirateParadigm::kZoh);
+    const auto r = experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
     double up = 0;  // mean tip-above-command in contact (the load pushes the probe up)
     int n = 0;
     for (const auto& s : r.samples) {
@@ -237,4 +237,4 @@ TEST(TeleopMultirate, PadForceLoadsTheArm) {
 }
 
 }  // namespace
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments

@@ -1,5 +1,5 @@
 // The haptics commands as library calls (commands.h).
-#include "haptics/commands.h"
+#include "experiments/haptics_jobs.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include "haptics/reduction.h"
 #include "src/output.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 
 using json = nlohmann::json;
 
@@ -26,7 +26,7 @@ nlohmann::json MatrixJson(const Eigen::MatrixXd& m) {
 }
 
 
-json SystemJson(const TissueLti& g, const std::string& what) {
+json SystemJson(const haptics::TissueLti& g, const std::string& what) {
   return {{"description", what},
           {"convention", "dz/dt = A z + B u, y = C z + D u + E du/dt; u: instrument displacement "
                          "[x tangential, y normal] (m), y: tissue force on the instrument [x, y] (N); "
@@ -39,7 +39,7 @@ json SystemJson(const TissueLti& g, const std::string& what) {
           {"E", MatrixJson(g.E)}};
 }
 
-json SlabJson(const Slab& s) {
+json SlabJson(const haptics::Slab& s) {
   const auto& o = s.options;
   return {{"elements", {o.nx, o.ny}},
           {"nodes", s.mesh.num_nodes()},
@@ -49,7 +49,7 @@ json SlabJson(const Slab& s) {
           {"thickness_m", o.thickness_m},
           {"young_pa", o.young_pa},
           {"poisson", o.poisson},
-          {"plane", o.plane == Plane::kStress ? "stress" : "strain"},
+          {"plane", o.plane == haptics::Plane::kStress ? "stress" : "strain"},
           {"density_kg_m3", o.density},
           {"damping_time_s", o.damping_time_s},
           {"fixed", "bottom, left and right edges"},
@@ -57,8 +57,8 @@ json SlabJson(const Slab& s) {
           {"contact_position_m", {s.mesh.rest(0, s.contact), s.mesh.rest(1, s.contact)}}};
 }
 
-LocalModelOptions SlabLocalOptions(const Slab& s, int layers, LocalKind kind) {
-  LocalModelOptions o;
+haptics::LocalModelOptions SlabLocalOptions(const haptics::Slab& s, int layers, haptics::LocalKind kind) {
+  haptics::LocalModelOptions o;
   o.layers = layers;
   o.kind = kind;
   o.surface.assign(s.mesh.num_nodes(), false);
@@ -128,29 +128,29 @@ void WriteCommandJson(const std::filesystem::path& path, const json& j) {
 }
 
 // ---- haptics local ----------------------------------------------------------
-LocalCommandRun RunLocalCommand(const Slab& s, int layers) {
+LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers) {
   if (layers < 1 || layers > 20) throw std::invalid_argument(fmt::format("--layers: must be in [1, 20] (got {})", layers));
   const Eigen::VectorXd x0 = s.mesh.RestVector();
-  const TissueLti full = LinearizeLem(s.mesh, x0, {s.contact});
-  const auto fixed = BuildLocalModel(s.mesh, x0, s.contact,
-                                              SlabLocalOptions(s, layers, LocalKind::kFixed));
-  const auto scaled = BuildLocalModel(s.mesh, x0, s.contact,
-                                               SlabLocalOptions(s, layers, LocalKind::kScaled));
-  const Reduction red = ReduceBalanced(full, fixed.lti.states(), 0);
+  const haptics::TissueLti full = haptics::LinearizeLem(s.mesh, x0, {s.contact});
+  const auto fixed = haptics::BuildLocalModel(s.mesh, x0, s.contact,
+                                              SlabLocalOptions(s, layers, haptics::LocalKind::kFixed));
+  const auto scaled = haptics::BuildLocalModel(s.mesh, x0, s.contact,
+                                               SlabLocalOptions(s, layers, haptics::LocalKind::kScaled));
+  const haptics::Reduction red = haptics::ReduceBalanced(full, fixed.lti.states(), 0);
   const auto w = LogGrid(0.1, 1e4, 200);
-  const auto gf = FrequencyResponse(full, w), g1 = FrequencyResponse(fixed.lti, w),
-             g2 = FrequencyResponse(scaled.lti, w), gr = FrequencyResponse(red.reduced, w);
+  const auto gf = haptics::FrequencyResponse(full, w), g1 = haptics::FrequencyResponse(fixed.lti, w),
+             g2 = haptics::FrequencyResponse(scaled.lti, w), gr = haptics::FrequencyResponse(red.reduced, w);
   const double lo = 2 * std::numbers::pi * 10, hi = 2 * std::numbers::pi * 1000;
-  const Eigen::MatrixXd dcf = DcGain(full);
-  auto entry = [&](const TissueLti& g, const std::vector<Eigen::MatrixXcd>& G, const std::string& what) {
-    const Eigen::MatrixXd dc = DcGain(g);
+  const Eigen::MatrixXd dcf = haptics::DcGain(full);
+  auto entry = [&](const haptics::TissueLti& g, const std::vector<Eigen::MatrixXcd>& G, const std::string& what) {
+    const Eigen::MatrixXd dc = haptics::DcGain(g);
     return json{{"description", what},
                 {"states", g.states()},
                 {"dc_gain_normal_n_per_m", dc(1, 1)},
                 {"dc_gain_ratio", dc(1, 1) / dcf(1, 1)},
                 {"max_rel_error_10_1000hz", BandError(w, G, gf, lo, hi)},
                 {"max_rel_error_all", BandError(w, G, gf, 0, 1e300)},
-                {"hinf_error", HinfError(full, g)}};
+                {"hinf_error", haptics::HinfError(full, g)}};
   };
   json report = {
       {"command", "haptics local"},
@@ -165,19 +165,19 @@ LocalCommandRun RunLocalCommand(const Slab& s, int layers) {
   json scaling = {{"layers", json::array()}, {"1d", json::array()}, {"2d", json::array()}, {"3d", json::array()}};
   for (int d = 1; d <= 8; ++d) {
     scaling["layers"].push_back(d);
-    scaling["1d"].push_back(BlockScaling(1, d));
-    scaling["2d"].push_back(BlockScaling(2, d));
-    scaling["3d"].push_back(d <= 6 ? BlockScaling(3, d) : NAN);
+    scaling["1d"].push_back(haptics::BlockScaling(1, d));
+    scaling["2d"].push_back(haptics::BlockScaling(2, d));
+    scaling["3d"].push_back(d <= 6 ? haptics::BlockScaling(3, d) : NAN);
   }
   report["block_scaling"] = scaling;
   // Fig. 6.15: the four-layer chain and its two local models (thesis 6.6, 6.10, 6.12).
   const double m = 1e-3, k = 100, b = 0.2;
-  const LemMesh chain = Chain(3, m, k, b);
-  const TissueLti cf = LinearizeLem(chain, chain.RestVector(), {0});
-  LocalModelOptions co;
-  const auto c1 = BuildLocalModel(chain, chain.RestVector(), 0, co);
-  co.kind = LocalKind::kScaled;
-  const auto c2 = BuildLocalModel(chain, chain.RestVector(), 0, co);
+  const haptics::LemMesh chain = haptics::Chain(3, m, k, b);
+  const haptics::TissueLti cf = haptics::LinearizeLem(chain, chain.RestVector(), {0});
+  haptics::LocalModelOptions co;
+  const auto c1 = haptics::BuildLocalModel(chain, chain.RestVector(), 0, co);
+  co.kind = haptics::LocalKind::kScaled;
+  const auto c2 = haptics::BuildLocalModel(chain, chain.RestVector(), 0, co);
   auto scalar = [](const std::vector<Eigen::MatrixXcd>& G) {
     std::vector<Eigen::MatrixXcd> out;
     for (const auto& g : G) {
@@ -194,16 +194,16 @@ LocalCommandRun RunLocalCommand(const Slab& s, int layers) {
                      {"w_rad_s", wc},
                      {"channels", {"displacement to force"}},
                      {"systems",
-                      {BodeJson("full chain (6.6)", "--", scalar(FrequencyResponse(cf, wc))),
-                       BodeJson("first local model (6.10)", "-", scalar(FrequencyResponse(c1.lti, wc))),
-                       BodeJson("second local model (6.12)", ":", scalar(FrequencyResponse(c2.lti, wc)))}}};
+                      {BodeJson("full chain (6.6)", "--", scalar(haptics::FrequencyResponse(cf, wc))),
+                       BodeJson("first local model (6.10)", "-", scalar(haptics::FrequencyResponse(c1.lti, wc))),
+                       BodeJson("second local model (6.12)", ":", scalar(haptics::FrequencyResponse(c2.lti, wc)))}}};
   // One channel only: keep the normal-normal entry.
   for (auto& sys : chain_bode["systems"]) {
     sys["mag_db"] = json::array({sys["mag_db"][3]});
     sys["phase_deg"] = json::array({sys["phase_deg"][3]});
   }
-  report["chain"] = {{"dc_gain_full", DcGain(cf)(0, 0)}, {"dc_gain_first", DcGain(c1.lti)(0, 0)},
-                     {"dc_gain_second", DcGain(c2.lti)(0, 0)}};
+  report["chain"] = {{"dc_gain_full", haptics::DcGain(cf)(0, 0)}, {"dc_gain_first", haptics::DcGain(c1.lti)(0, 0)},
+                     {"dc_gain_second", haptics::DcGain(c2.lti)(0, 0)}};
   json bode = {{"title", fmt::format("Local models ({} layer(s)) against the full slab (Figs. 6.9, 6.11)", layers)},
                {"w_rad_s", w},
                {"channels", json(std::vector<std::string>(kResponseChannels, kResponseChannels + 4))},
@@ -265,12 +265,12 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
   CheckFlexReducedCliOptions(a.flex_reduced);
   std::vector<std::string> names =
       a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"} : std::vector<std::string>{a.paradigm};
-  std::vector<MultirateParadigm> ps;
-  for (const auto& n : names) ps.push_back(ParseMultirateParadigm(n));
-  MultirateOptions o = a.o;
-  o.paradigm = MultirateParadigm::kZoh;
+  std::vector<haptics::MultirateParadigm> ps;
+  for (const auto& n : names) ps.push_back(haptics::ParseMultirateParadigm(n));
+  haptics::MultirateOptions o = a.o;
+  o.paradigm = haptics::MultirateParadigm::kZoh;
   try {
-    ValidateMultirateOptions(o);
+    haptics::ValidateMultirateOptions(o);
     ValidateFlexPadOptions(a.pad);
     if (o.depth_m + o.amplitude_m >= 0.8 * a.pad.thickness_m) {
       throw std::invalid_argument("depth: depth + amplitude must stay below 80% of the pad's thickness");
@@ -284,7 +284,7 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
   const FlexPad probe(a.pad, 1.0 / o.haptic_rate_hz);
   json table = json::object(), plot_runs = json::array();
   for (size_t k = 0; k < runs.size(); ++k) {
-    const MultirateRun& r = runs[k];
+    const haptics::MultirateRun& r = runs[k];
     table[names[k]] = {{"snr_db", r.snr_normal_db},
                        {"lag_ms", r.lag_normal_ms},
                        {"snr_tangential_db", r.snr_tangential_db},
@@ -294,7 +294,7 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
                        {"mean_full_update_cpu_s", r.full_update_s},
                        {"mean_haptic_step_cpu_s", r.haptic_step_s},
                        {"mean_reference_step_cpu_s", r.reference_step_s}};
-    if (ps[k] == MultirateParadigm::kReduced) {
+    if (ps[k] == haptics::MultirateParadigm::kReduced) {
       table[names[k]]["linearizations"] = r.linearizations;
       table[names[k]]["rejected_linearizations"] = r.rejected_linearizations;
       table[names[k]]["mean_linearize_cpu_s"] = r.linearize_s;
@@ -340,36 +340,36 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
   return run;
 }
 
-MultirateCommandRun RunLemMultirateCommand(const Slab& s, const MultirateCommandOptions& a,
+MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const MultirateCommandOptions& a,
                                            const CommandProgress& progress) {
   CheckMultirateCommandOptions(a);
   std::vector<std::string> names =
       a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"}
                            : std::vector<std::string>{a.paradigm};
-  MultirateOptions o = a.o;
+  haptics::MultirateOptions o = a.o;
   o.local = SlabLocalOptions(s, a.layers,
-                             a.local_kind == "scaled" ? LocalKind::kScaled : LocalKind::kFixed);
+                             a.local_kind == "scaled" ? haptics::LocalKind::kScaled : haptics::LocalKind::kFixed);
   try {
-    ValidateMultirateOptions(o);
+    haptics::ValidateMultirateOptions(o);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
   }
-  TissueLti reduced;
+  haptics::TissueLti reduced;
   json reduced_info;
   for (const auto& n : names) {
     if (n != "reduced") continue;
-    const TissueLti full = LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
-    const auto red = ReduceBalanced(full, std::min(a.order, full.states()), 0);
+    const haptics::TissueLti full = haptics::LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
+    const auto red = haptics::ReduceBalanced(full, std::min(a.order, full.states()), 0);
     reduced = red.reduced;
     reduced_info = {{"full_order", full.states()}, {"order", reduced.states()}, {"hinf_error", red.hinf_error},
                     {"linearisation", "rest configuration (computed once)"}};
   }
   o.reduced = &reduced;
   json runs = json::array(), plot_runs = json::array(), table = json::object();
-  MultirateRun last;
+  haptics::MultirateRun last;
   for (const auto& n : names) {
-    o.paradigm = ParseMultirateParadigm(n);
-    last = RunMultirate(s.mesh, s.contact, o, [&](int done, int total) {
+    o.paradigm = haptics::ParseMultirateParadigm(n);
+    last = haptics::RunMultirate(s.mesh, s.contact, o, [&](int done, int total) {
       if (progress) progress(n, done, total);
     });
     table[n] = {{"snr_db", last.snr_normal_db},
@@ -416,4 +416,4 @@ MultirateCommandRun RunLemMultirateCommand(const Slab& s, const MultirateCommand
   return run;
 }
 
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments

@@ -1,4 +1,4 @@
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_trial.h"
 
 #include <chrono>
 #include <cmath>
@@ -7,10 +7,10 @@
 
 #include "twin/model.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 namespace {
 
-std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) { return MixSeed(seed, salt); }
+std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) { return teleop::MixSeed(seed, salt); }
 
 double CpuSeconds() {
   timespec ts{};
@@ -45,7 +45,7 @@ nlohmann::json MetricsJson(const TrialMetrics& m) {
   return j;
 }
 
-PalpationTrialController::PalpationTrialController(const twin::PalpationScene& scene, const Model& model,
+PalpationTrialController::PalpationTrialController(const twin::PalpationScene& scene, const teleop::Model& model,
                                                    const TrialOptions& opt, const mjData* start_data,
                                                    bool record)
     : scene_(scene),
@@ -53,28 +53,28 @@ PalpationTrialController::PalpationTrialController(const twin::PalpationScene& s
       gel_(scene.gel),
       slave_(scene),
       record_(record) {
-  const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, start_data);
+  const Eigen::Vector3d tip0 = twin::ProbeTipPosition(scene.probe, start_data);
   int direction = opt.scan_direction;
   if (direction == 0) direction = (Mix(opt.seed, 3) & 1) ? +1 : -1;
   // The master's neutral (the origin of its springs K, eq. 4.47) maps to the
   // centre of the gel's surface, so the device springs are relaxed where the
   // scan presses and load the two halves alike.
-  teleop_.emplace(model, opt, opt.seed, gel_.p_WoGel_W, tip0, MakeScanPlan(tip0, gel_.p_WoGel_W, gel_.long_axis_W, opt.scan_half_length, direction));
+  teleop_.emplace(model, opt, opt.seed, gel_.p_WoGel_W, tip0, teleop::MakeScanPlan(tip0, gel_.p_WoGel_W, gel_.long_axis_W, opt.scan_half_length, direction));
   if (record_) samples_.reserve(static_cast<std::size_t>(opt.op.duration * 1000.0) + 2);
   scan_.reserve(static_cast<std::size_t>((opt.op.t_lift - opt.op.t_scan) * 1000.0) + 2);
 }
 
 void PalpationTrialController::Update(const mjModel* model, const mjData* data, double t,
                                       std::span<twin::ServoTarget> targets) {
-  const Vec3 tip = twin::ProbeTipPosition(scene_.probe, data);
-  const Vec3 fe = twin::ProbeForce(model, scene_.probe, data);
-  const TeleoperatorPeriod& p = teleop_->Step(t, tip, fe);
-  const Bilateral& bilateral = teleop_->bilateral();
-  const OperatorPhase phase = p.phase;
-  const Vec3& fs = p.sensed_force;
-  const Vec3& master_W = p.master_W;
-  const Vec3& command_W = p.command_W;
-  const Vec3& hand = p.hand_force;
+  const Eigen::Vector3d tip = twin::ProbeTipPosition(scene_.probe, data);
+  const Eigen::Vector3d fe = twin::ProbeForce(model, scene_.probe, data);
+  const teleop::TeleoperatorPeriod& p = teleop_->Step(t, tip, fe);
+  const teleop::Bilateral& bilateral = teleop_->bilateral();
+  const teleop::OperatorPhase phase = p.phase;
+  const Eigen::Vector3d& fs = p.sensed_force;
+  const Eigen::Vector3d& master_W = p.master_W;
+  const Eigen::Vector3d& command_W = p.command_W;
+  const Eigen::Vector3d& hand = p.hand_force;
   if (slave_.Command(model, data, command_W, targets) != Status::kOk) ++unreachable_;
 
   const double dt = have_tip_ ? t - last_t_ : 0.0;
@@ -84,26 +84,26 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   force_lp_ = a_c * force_lp_ + (1.0 - a_c) * fe.norm();
   const bool contact = force_lp_ > 0.05;
   // Free-space tracking: the probe against the master's command.
-  if (phase == OperatorPhase::kFree && !contact) {
-    const double e = kMm * (tip - master_W).norm();
+  if (phase == teleop::OperatorPhase::kFree && !contact) {
+    const double e = teleop::kMm * (tip - master_W).norm();
     free_sq_ += e * e;
     free_max_ = std::max(free_max_, e);
     ++free_n_;
   }
-  if (phase == OperatorPhase::kScan && contact) {
+  if (phase == teleop::OperatorPhase::kScan && contact) {
     const double push = -hand.z();
     force_sq_ += (push - fe.z()) * (push - fe.z());
     push_sum_ += push;
     env_sum_ += fe.z();
     ++force_n_;
   }
-  if (phase == OperatorPhase::kScan) {
+  if (phase == teleop::OperatorPhase::kScan) {
     scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral.master_position().z(),
-                     -hand.z(), -kMm * (tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
+                     -hand.z(), -teleop::kMm * (tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
   }
   // Oscillation: the tip velocity above ~15 Hz (velocity minus its low-pass).
   if (have_tip_ && dt > 0.0) {
-    const Vec3 v = kMm * (tip - last_tip_) / dt;
+    const Eigen::Vector3d v = teleop::kMm * (tip - last_tip_) / dt;
     const double a = std::exp(-2.0 * std::numbers::pi * 15.0 * dt);
     v_lp_ = a * v_lp_ + (1.0 - a) * v;
     osc_ += (v - v_lp_).squaredNorm() * dt;
@@ -112,7 +112,7 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   last_t_ = t;
   have_tip_ = true;
 
-  if (failure_.empty()) failure_ = TeleoperatorFailure(*teleop_, t, tip, fe, opt_.max_tracking_error, opt_.max_force);
+  if (failure_.empty()) failure_ = teleop::TeleoperatorFailure(*teleop_, t, tip, fe, opt_.max_tracking_error, opt_.max_force);
   last_sample_ = {t, phase, master_W, command_W, tip, hand, fe, fs, contact};
   if (record_) samples_.push_back(last_sample_);
 }
@@ -145,8 +145,8 @@ TrialMetrics PalpationTrialController::Metrics() const {
   int cycles[2] = {0, 0};
   auto flush = [&] {
     if (window_half >= 0 && fx.size() >= window * 3 / 4) {
-      sum_f[window_half] += Slope(fx, ff);
-      sum_t[window_half] += Slope(tx, tf);
+      sum_f[window_half] += teleop::Slope(fx, ff);
+      sum_t[window_half] += teleop::Slope(tx, tf);
       ++cycles[window_half];
     }
     fx.clear();
@@ -197,14 +197,14 @@ TrialMetrics PalpationTrialController::Metrics() const {
   return m;
 }
 
-TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
+PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                               bool record, const TrialObserver& observer) {
   const auto w0 = std::chrono::steady_clock::now();
   const double c0 = CpuSeconds();
   twin::InstallWarningHandler();
   const mjModel* model_ptr = scene.model.get();
   twin::DataPtr data = twin::MakeData(model_ptr);
-  TrialResult r;
+  PalpationTrialResult r;
   std::string stop;
   bool stable = true;
   double simulated = 0.0;
@@ -243,7 +243,7 @@ TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& mo
   r.metrics.stop_reason = stop;
   r.metrics.simulated = simulated;
   if (stable && stop.empty()) {
-    const int answer = ObserverAnswer(opt.observer, r.metrics.felt_stiffness[0], r.metrics.felt_stiffness[1],
+    const int answer = teleop::ObserverAnswer(opt.observer, r.metrics.felt_stiffness[0], r.metrics.felt_stiffness[1],
                                       Mix(opt.seed, 5));
     r.metrics.answer = answer;
     r.metrics.correct = answer == r.metrics.rod_side;
@@ -256,4 +256,4 @@ TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& mo
   return r;
 }
 
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments

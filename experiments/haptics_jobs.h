@@ -7,8 +7,8 @@
 // JSON files into a folder (each file written to a temporary and renamed).
 // The plots are the caller's (scripts/plot_haptics.py). Bad options throw
 // std::invalid_argument with the CLI's message. SI units: m, N, s, Hz, Pa.
-#ifndef RTW_HAPTICS_COMMANDS_H_
-#define RTW_HAPTICS_COMMANDS_H_
+#ifndef RTW_EXPERIMENTS_HAPTICS_JOBS_H_
+#define RTW_EXPERIMENTS_HAPTICS_JOBS_H_
 
 #include <complex>
 #include <filesystem>
@@ -20,20 +20,20 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "haptics/flex_tissue.h"
+#include "experiments/flex_tissue.h"
 #include "haptics/lem.h"
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
 #include "haptics/multirate.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 
 // ---- JSON of the haptics commands' files --------------------------------
 nlohmann::json MatrixJson(const Eigen::MatrixXd& m);  // array of rows
 // A linear tissue model (A..E, states, the convention) as in reduced.json.
-nlohmann::json SystemJson(const TissueLti& g, const std::string& what);
+nlohmann::json SystemJson(const haptics::TissueLti& g, const std::string& what);
 // The slab block of a report (mesh, material, contact node).
-nlohmann::json SlabJson(const Slab& s);
+nlohmann::json SlabJson(const haptics::Slab& s);
 // Magnitude (dB of N/m) and unwrapped phase (deg) per channel (row-major
 // output x input) of a system over a frequency grid, for plot_haptics.py.
 nlohmann::json BodeJson(const std::string& name, const std::string& style, const std::vector<Eigen::MatrixXcd>& G);
@@ -45,7 +45,7 @@ std::vector<double> LogGrid(double lo, double hi, int n);
 extern const char* const kResponseChannels[4];
 // Local model options of the slab: `layers` around the contact, its top
 // surface free.
-LocalModelOptions SlabLocalOptions(const Slab& s, int layers, LocalKind kind);
+haptics::LocalModelOptions SlabLocalOptions(const haptics::Slab& s, int layers, haptics::LocalKind kind);
 
 // Creates `out` (and parents); std::invalid_argument "--out DIR: cannot
 // create the directory" when it cannot.
@@ -62,11 +62,11 @@ struct LocalCommandRun {
 };
 // Local models of thesis 6.4 (`layers` in [1, 20]) against the full and the
 // balanced reduced slab, the four-layer chain and the block scaling.
-LocalCommandRun RunLocalCommand(const Slab& s, int layers);
+LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers);
 
 // ---- haptics multirate ----------------------------------------------------
 struct MultirateCommandOptions {
-  MultirateOptions o;                  // rates, stimulus, duration
+  haptics::MultirateOptions o;                  // rates, stimulus, duration
   std::string paradigm = "all";        // zoh | lpf | local | reduced | all
   std::string local_kind = "fixed";    // fixed | scaled
   int layers = 1, order = 20;          // local model layers; reduced model order
@@ -87,11 +87,11 @@ struct MultirateCommandRun {
 // progress(what, done, total): the paradigm (or "flex pad") and its steps.
 using CommandProgress = std::function<void(const std::string& what, int done, int total)>;
 // The multirate loop over the nonlinear lumped element slab (--tissue lem).
-MultirateCommandRun RunLemMultirateCommand(const Slab& s, const MultirateCommandOptions& a,
+MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const MultirateCommandOptions& a,
                                            const CommandProgress& progress = {});
 // The same over the twin's MuJoCo flex pad (--tissue flex).
 MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, const CommandProgress& progress = {});
 
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments
 
-#endif  // RTW_HAPTICS_COMMANDS_H_
+#endif  // RTW_EXPERIMENTS_HAPTICS_JOBS_H_

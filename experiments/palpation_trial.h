@@ -4,8 +4,8 @@
 // through twin::CartesianSlave, the slave's force comes from the MuJoCo
 // force sensor through the sensor signal model, everything at 1 kHz on
 // twin::SteppingLoop. Metrics per run and the model observer's answer.
-#ifndef RTW_TELEOP_PALPATION_TRIAL_H_
-#define RTW_TELEOP_PALPATION_TRIAL_H_
+#ifndef RTW_EXPERIMENTS_PALPATION_TRIAL_H_
+#define RTW_EXPERIMENTS_PALPATION_TRIAL_H_
 
 #include <cstdint>
 #include <functional>
@@ -23,12 +23,12 @@
 #include "twin/palpation.h"
 #include "twin/stepping_loop.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 
 // The master side (controller, gains, bilateral, op, sensor, scale) and the
 // palpation experiment's own options.
-struct TrialOptions : TeleoperatorOptions {
-  ObserverOptions observer;
+struct TrialOptions : teleop::TeleoperatorOptions {
+  teleop::ObserverOptions observer;
   std::uint64_t seed = 1;
   // Scan direction along the gel's long axis: +1, -1, or 0 (seeded random,
   // so that the start transient favours neither half).
@@ -46,13 +46,13 @@ struct TrialOptions : TeleoperatorOptions {
 // One control period, SI (m, N) in the world frame except where named.
 struct TrialSample {
   double t = 0;
-  OperatorPhase phase = OperatorPhase::kFree;
-  Vec3 master = Vec3::Zero();   // x_m mapped to the slave world (m)
-  Vec3 command = Vec3::Zero();  // probe-tip command (m)
-  Vec3 tip = Vec3::Zero();      // measured probe tip (m)
-  Vec3 hand_force = Vec3::Zero();   // F_h, N (master frame = world axes)
-  Vec3 env_force = Vec3::Zero();    // F_e from the MuJoCo sensor, N
-  Vec3 sensed_force = Vec3::Zero(); // the sensor model's reading, N
+  teleop::OperatorPhase phase = teleop::OperatorPhase::kFree;
+  Eigen::Vector3d master = Eigen::Vector3d::Zero();   // x_m mapped to the slave world (m)
+  Eigen::Vector3d command = Eigen::Vector3d::Zero();  // probe-tip command (m)
+  Eigen::Vector3d tip = Eigen::Vector3d::Zero();      // measured probe tip (m)
+  Eigen::Vector3d hand_force = Eigen::Vector3d::Zero();   // F_h, N (master frame = world axes)
+  Eigen::Vector3d env_force = Eigen::Vector3d::Zero();    // F_e from the MuJoCo sensor, N
+  Eigen::Vector3d sensed_force = Eigen::Vector3d::Zero(); // the sensor model's reading, N
   bool contact = false;
 };
 
@@ -84,7 +84,7 @@ struct TrialMetrics {
 };
 nlohmann::json MetricsJson(const TrialMetrics& m);
 
-struct TrialResult {
+struct PalpationTrialResult {
   TrialMetrics metrics;
   std::vector<TrialSample> samples;  // empty unless recorded
   // The trial's own time (the observer's, below, left out) and the time
@@ -99,7 +99,7 @@ struct TrialResult {
 // through CartesianSlave.
 class PalpationTrialController : public twin::Controller {
  public:
-  PalpationTrialController(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
+  PalpationTrialController(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                            const mjData* start_data, bool record);
   void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
   // Set when the run must stop (divergence); the loop's caller checks it.
@@ -115,7 +115,7 @@ class PalpationTrialController : public twin::Controller {
   TrialOptions opt_;
   twin::GelGeometry gel_;
   twin::CartesianSlave slave_;
-  std::optional<Teleoperator> teleop_;
+  std::optional<teleop::Teleoperator> teleop_;
   bool record_;
   std::vector<TrialSample> samples_;
   TrialSample last_sample_;
@@ -132,7 +132,7 @@ class PalpationTrialController : public twin::Controller {
     bool contact;
   };
   std::vector<ScanSample> scan_;
-  Vec3 last_tip_ = Vec3::Zero(), v_lp_ = Vec3::Zero();
+  Eigen::Vector3d last_tip_ = Eigen::Vector3d::Zero(), v_lp_ = Eigen::Vector3d::Zero();
   bool have_tip_ = false;
   double osc_ = 0, last_t_ = 0, force_lp_ = 0;
 };
@@ -149,9 +149,9 @@ using TrialObserver = std::function<void(const mjData* data, const PalpationTria
 // throws for an unstable run: a MuJoCo warning or divergence stops it, with
 // metrics.stable = false and complete = false. `record` keeps the samples.
 // An `observer` sees every step; the trial's results do not depend on it.
-TrialResult RunPalpationTrial(const twin::PalpationScene& scene, const Model& model, const TrialOptions& opt,
+PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                               bool record, const TrialObserver& observer = nullptr);
 
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments
 
-#endif  // RTW_TELEOP_PALPATION_TRIAL_H_
+#endif  // RTW_EXPERIMENTS_PALPATION_TRIAL_H_

@@ -8,8 +8,8 @@
 // model, its force is the raw sensor F_e of the bilateral controller (and of
 // the sensor model), and it loads the arm (applied at the tip, qfrc_applied),
 // as a contact would. World frame W, SI units.
-#ifndef RTW_TELEOP_VIRTUAL_TISSUE_TRIAL_H_
-#define RTW_TELEOP_VIRTUAL_TISSUE_TRIAL_H_
+#ifndef RTW_EXPERIMENTS_VIRTUAL_TISSUE_TRIAL_H_
+#define RTW_EXPERIMENTS_VIRTUAL_TISSUE_TRIAL_H_
 
 #include <cstdint>
 #include <filesystem>
@@ -22,14 +22,14 @@
 
 #include "src/geometry.h"
 #include "teleop/model.h"
-#include "teleop/palpation_trial.h"
+#include "experiments/palpation_trial.h"
 #include "teleop/teleoperator.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/palpation.h"
 #include "twin/stepping_loop.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 
 // The environment a slave's probe touches, as a force model queried once per
 // control period. Its frame T has the world's axes, its origin at the centre
@@ -41,7 +41,7 @@ class ForceEnvironment {
   // force of the tissue on the probe (N, T = W axes) out. Called at every
   // period in order; may throw twin::SimulationError (a MuJoCo model that
   // fails), which ends the trial as unstable.
-  virtual Vec3 Step(double t, const Vec3& p_ToTip_T) = 0;
+  virtual Eigen::Vector3d Step(double t, const Eigen::Vector3d& p_ToTip_T) = 0;
 };
 
 // The probe arm alone: the model (RAII), arm and probe bindings, the arm's
@@ -58,7 +58,7 @@ struct ProbeArmScene {
 // a "home" key); std::invalid_argument naming the file and what is missing.
 ProbeArmScene LoadProbeArmScene(const std::filesystem::path& xml);
 
-struct VirtualTissueTrialOptions : TeleoperatorOptions {
+struct VirtualTissueTrialOptions : teleop::TeleoperatorOptions {
   std::uint64_t seed = 1;
   // Where the tissue's surface centre is: this far below the probe tip at
   // the home keyframe (m).
@@ -78,7 +78,7 @@ struct VirtualTissueTrialResult {
   bool stable = true, complete = true;
   std::string stop_reason;        // empty when complete
   double simulated = 0;           // s
-  Vec3 p_WoSurface_W = Vec3::Zero();  // the tissue frame's origin in W
+  Eigen::Vector3d p_WoSurface_W = Eigen::Vector3d::Zero();  // the tissue frame's origin in W
   std::vector<TrialSample> samples;   // every period (contact: F_e != 0)
   int unreachable_periods = 0;
   // This thread's CPU and wall time of the trial, and the CPU time inside
@@ -89,14 +89,14 @@ struct VirtualTissueTrialResult {
 // The trial's Controller on the stepping-loop seam.
 class VirtualTissueTrialController : public twin::Controller {
  public:
-  VirtualTissueTrialController(const ProbeArmScene& scene, const Model& model, ForceEnvironment* environment,
+  VirtualTissueTrialController(const ProbeArmScene& scene, const teleop::Model& model, ForceEnvironment* environment,
                                const VirtualTissueTrialOptions& o, const mjData* start_data);
   void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
   // Applies the period's F_e at the probe tip (qfrc_applied) when load_arm.
   void AfterServo(const mjModel* model, mjData* data, double t) override;
   const std::string& failure() const { return failure_; }
   const std::vector<TrialSample>& samples() const { return samples_; }
-  const Vec3& p_WoSurface_W() const { return surface_W_; }
+  const Eigen::Vector3d& p_WoSurface_W() const { return surface_W_; }
   int unreachable() const { return unreachable_; }
   double environment_cpu_seconds() const { return env_cpu_; }
 
@@ -104,11 +104,11 @@ class VirtualTissueTrialController : public twin::Controller {
   const ProbeArmScene& scene_;
   ForceEnvironment* env_;
   VirtualTissueTrialOptions opt_;
-  Vec3 surface_W_;
+  Eigen::Vector3d surface_W_;
   twin::CartesianSlave slave_;
-  std::optional<Teleoperator> teleop_;
+  std::optional<teleop::Teleoperator> teleop_;
   std::vector<TrialSample> samples_;
-  Vec3 fe_ = Vec3::Zero(), tip_ = Vec3::Zero();
+  Eigen::Vector3d fe_ = Eigen::Vector3d::Zero(), tip_ = Eigen::Vector3d::Zero();
   std::string failure_;
   int unreachable_ = 0;
   double env_cpu_ = 0;
@@ -117,9 +117,9 @@ class VirtualTissueTrialController : public twin::Controller {
 // Runs one trial of o.op.duration from the home keyframe (its own mjData).
 // Never throws for an unstable run: a MuJoCo warning (arm or environment) or
 // the stop rule ends it with stable = false, complete = false.
-VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const Model& model,
+VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const teleop::Model& model,
                                                ForceEnvironment* environment, const VirtualTissueTrialOptions& o);
 
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments
 
-#endif  // RTW_TELEOP_VIRTUAL_TISSUE_TRIAL_H_
+#endif  // RTW_EXPERIMENTS_VIRTUAL_TISSUE_TRIAL_H_

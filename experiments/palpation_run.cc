@@ -1,5 +1,5 @@
 // The palpation experiment's commands as library calls (palpation_run.h).
-#include "teleop/palpation_run.h"
+#include "experiments/palpation_run.h"
 
 #include <algorithm>
 #include <chrono>
@@ -18,7 +18,7 @@
 #include "teleop/design.h"
 #include "teleop/model.h"
 
-namespace rtw::teleop {
+namespace rtw::experiments {
 namespace {
 
 constexpr int kDepths[] = {8, 10, 12, 14};
@@ -42,7 +42,7 @@ double ProcessCpuSeconds() {
 
 }  // namespace
 
-ControllerKind ParseControllerOption(const std::string& s, const char* option) {
+teleop::ControllerKind ParseControllerOption(const std::string& s, const char* option) {
   const auto k = teleop::ParseController(s);
   if (!k) throw std::invalid_argument(fmt::format("{}: unknown controller '{}' (perr, kff, pff, probe)", option, s));
   return *k;
@@ -58,7 +58,7 @@ int ParseSampleDepth(const std::string& s, const char* option) {
 // Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
 // or one design object (with "arch"). A file without the controller's
 // architecture is an input error.
-teleop::Gains LoadPalpationGains(const std::string& path, ControllerKind kind) {
+teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind kind) {
   const std::string name = teleop::ControllerName(kind);
   const nlohmann::json j = ReadJsonFile(path, "gains");
   if (!j.is_object()) throw InputError(path, 0, 0, "a gains file is a JSON object (the design.json of `rtwin teleop design`)");
@@ -97,14 +97,14 @@ teleop::Gains LoadPalpationGains(const std::string& path, ControllerKind kind) {
   out.kp = JsonNumber(JsonMember(g, "kp", path, gf), path, JsonFieldPath(gf, "kp"));
   out.kd = JsonNumber(JsonMember(g, "kd", path, gf), path, JsonFieldPath(gf, "kd"));
   out.kf = JsonNumber(JsonMember(g, "kf", path, gf), path, JsonFieldPath(gf, "kf"));
-  out.alpha = kind == ControllerKind::kKff ? 1.0 : 0.0;
+  out.alpha = kind == teleop::ControllerKind::kKff ? 1.0 : 0.0;
   if (d->contains("alpha")) {
     out.alpha = JsonNumber((*d)["alpha"], path, JsonFieldPath(field, "alpha"));
-  } else if (kind == ControllerKind::kPff) {
+  } else if (kind == teleop::ControllerKind::kPff) {
     throw InputError(path, 0, 0, fmt::format("field '{}': missing", JsonFieldPath(field, "alpha")));
   }
-  if ((kind == ControllerKind::kPerr && out.alpha != 0.0) || (kind == ControllerKind::kKff && out.alpha != 1.0) ||
-      (kind == ControllerKind::kPff && !(out.alpha > 0.0 && out.alpha < 1.0))) {
+  if ((kind == teleop::ControllerKind::kPerr && out.alpha != 0.0) || (kind == teleop::ControllerKind::kKff && out.alpha != 1.0) ||
+      (kind == teleop::ControllerKind::kPff && !(out.alpha > 0.0 && out.alpha < 1.0))) {
     throw InputError(path, 0, 0,
                      fmt::format("field '{}': alpha {} is not a {} design", JsonFieldPath(field, "alpha"), out.alpha, name));
   }
@@ -118,15 +118,15 @@ teleop::Gains LoadPalpationGains(const std::string& path, ControllerKind kind) {
 
 // The design tools' optimum for the controller's architecture (P+FF at
 // alpha 0.5, the design default).
-teleop::Gains DesignedPalpationGains(ControllerKind kind) {
-  if (kind == ControllerKind::kProbe) return {};
+teleop::Gains DesignedPalpationGains(teleop::ControllerKind kind) {
+  if (kind == teleop::ControllerKind::kProbe) return {};
   const teleop::Model m = teleop::PhantomModel();
   const teleop::DesignResult r = teleop::Design(m, teleop::ControllerArchitecture(kind), 0.5);
   return r.gains;
 }
 
-nlohmann::json PalpationGainsJson(ControllerKind kind, const teleop::Gains& g) {
-  if (kind == ControllerKind::kProbe) return nullptr;
+nlohmann::json PalpationGainsJson(teleop::ControllerKind kind, const teleop::Gains& g) {
+  if (kind == teleop::ControllerKind::kProbe) return nullptr;
   return {{"kp_N_per_mm", g.kp}, {"kd_N_s_per_mm", g.kd}, {"kf", g.kf}, {"alpha", g.alpha}};
 }
 
@@ -157,9 +157,9 @@ void CheckPalpationCommon(const PalpationCommonOptions& c) {
   }
 }
 
-teleop::TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, ControllerKind kind, const teleop::Gains& g,
+experiments::TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind, const teleop::Gains& g,
                                       std::uint64_t seed) {
-  teleop::TrialOptions o;
+  experiments::TrialOptions o;
   o.controller = kind;
   o.gains = g;
   o.seed = seed;
@@ -177,7 +177,7 @@ teleop::TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, 
   return o;
 }
 
-void WriteTrialCsv(const std::string& path, const teleop::TrialResult& r, const std::string& what) {
+void WriteTrialCsv(const std::string& path, const experiments::PalpationTrialResult& r, const std::string& what) {
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
   f << "# rtwin teleop run: " << what << "\n"
@@ -212,7 +212,7 @@ TeleopRun PrepareTeleopRun(const TeleopRunOptions& o) {
   run.kind = ParseControllerOption(o.controller, "--controller");
   run.depth = ParseSampleDepth(o.sample, "--sample");
   CheckPalpationCommon(o.common);
-  if (!o.gains.empty() && run.kind == ControllerKind::kProbe) {
+  if (!o.gains.empty() && run.kind == teleop::ControllerKind::kProbe) {
     throw std::invalid_argument("--gains: the probe controller has no gains");
   }
   run.gains = !o.gains.empty() ? LoadPalpationGains(o.gains, run.kind) : DesignedPalpationGains(run.kind);
@@ -223,12 +223,12 @@ TeleopRun PrepareTeleopRun(const TeleopRunOptions& o) {
 }
 
 std::string TeleopRunDescription(const TeleopRunOptions& o, const TeleopRun& run) {
-  return fmt::format("controller {}, sample {} mm, seed {}", ControllerName(run.kind), run.depth, o.common.seed);
+  return fmt::format("controller {}, sample {} mm, seed {}", teleop::ControllerName(run.kind), run.depth, o.common.seed);
 }
 
-nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const TrialResult& r) {
+nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const PalpationTrialResult& r) {
   nlohmann::json j = MetricsJson(r.metrics);
-  j["controller"] = ControllerName(run.kind);
+  j["controller"] = teleop::ControllerName(run.kind);
   j["sample_depth_mm"] = run.depth;
   j["scene"] = run.scene_path;
   j["gains"] = PalpationGainsJson(run.kind, run.gains);
@@ -247,7 +247,7 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
   TeleopCompare c;
   c.options = o;
   for (const auto& s : SplitList(o.controllers)) {
-    const ControllerKind k = ParseControllerOption(s, "--controllers");
+    const teleop::ControllerKind k = ParseControllerOption(s, "--controllers");
     if (std::find(c.kinds.begin(), c.kinds.end(), k) != c.kinds.end()) {
       throw std::invalid_argument(fmt::format("--controllers: '{}' given twice", s));
     }
@@ -269,14 +269,14 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
     c.scene_paths[d] = twin::PalpationScenePath(o.mjcf_dir, d).string();
     c.scenes[d] = std::make_unique<twin::PalpationScene>(twin::LoadPalpationScene(c.scene_paths[d]));
   }
-  for (ControllerKind k : c.kinds) c.gains.push_back(DesignedPalpationGains(k));
+  for (teleop::ControllerKind k : c.kinds) c.gains.push_back(DesignedPalpationGains(k));
   c.threads = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return c;
 }
 
 nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress) {
   const TeleopCompareOptions& a = c.options;
-  const std::vector<ControllerKind>& kinds = c.kinds;
+  const std::vector<teleop::ControllerKind>& kinds = c.kinds;
   const std::vector<int>& depths = c.depths;
   struct Job {
     int c, d, trial;
@@ -290,7 +290,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
       }
     }
   }
-  std::vector<TrialResult> results(jobs.size());
+  std::vector<PalpationTrialResult> results(jobs.size());
   const auto w0 = std::chrono::steady_clock::now();
   const double c0 = ProcessCpuSeconds();
   std::atomic<std::size_t> next{0};
@@ -303,7 +303,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
         const Job& jb = jobs[i];
         try {
           const TrialOptions o = MakePalpationTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed);
-          results[i] = RunPalpationTrial(*c.scenes.at(jb.d), PhantomModel(), o, false);
+          results[i] = RunPalpationTrial(*c.scenes.at(jb.d), teleop::PhantomModel(), o, false);
         } catch (const std::exception& e) {
           std::lock_guard<std::mutex> lock(error_mutex);
           if (error.empty()) error = e.what();
@@ -323,7 +323,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   table += fmt::format(" {:>9} {:>9} {:>9}\n", "free rms", "F err", "unstable");
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   for (std::size_t k = 0; k < kinds.size(); ++k) {
-    const std::string name = ControllerName(kinds[k]);
+    const std::string name = teleop::ControllerName(kinds[k]);
     nlohmann::json samples = nlohmann::json::object(), runs = nlohmann::json::array();
     double free_sum = 0, ferr_sum = 0, ratio_sum = 0, osc_sum = 0;
     int free_n = 0, ferr_n = 0, unstable = 0;
@@ -378,7 +378,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
           {"seed", a.common.seed},
           {"scenes", scenes_json},
           {"channel", {{"delay_ms", a.common.delay_ms}, {"jitter_ms", a.common.jitter_ms}, {"loss", a.common.loss}}},
-          {"observer", {{"weber", a.common.weber}, {"sigma", ObserverSigma({a.common.weber})}}},
+          {"observer", {{"weber", a.common.weber}, {"sigma", teleop::ObserverSigma({a.common.weber})}}},
           {"threads", c.threads},
           {"wall_s", wall},
           {"cpu_s", cpu},
@@ -386,4 +386,4 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
           {"note", "an unstable or incomplete run counts as a trial without a correct answer"}};
 }
 
-}  // namespace rtw::teleop
+}  // namespace rtw::experiments

@@ -21,8 +21,8 @@
 // the 1 kHz pad (0.7 s of CPU for the 294-dof pad, and about 1 s more for
 // the reduction), so it is rebuilt every few updates (FlexReducedOptions),
 // or once.
-#ifndef RTW_HAPTICS_FLEX_TISSUE_H_
-#define RTW_HAPTICS_FLEX_TISSUE_H_
+#ifndef RTW_EXPERIMENTS_FLEX_TISSUE_H_
+#define RTW_EXPERIMENTS_FLEX_TISSUE_H_
 
 #include <functional>
 #include <memory>
@@ -37,7 +37,7 @@
 #include "haptics/paradigms.h"
 #include "twin/model.h"
 
-namespace rtw::haptics {
+namespace rtw::experiments {
 
 // The pad's geometry and material. Defaults: the training box's pad as it
 // was until issue 10 made it quadratic (8 x 8 x 2 trilinear cells, 2 vertices
@@ -165,7 +165,7 @@ void CheckFlexReducedCliOptions(const FlexReducedOptions& o);
 class FlexMultirateModel {
  public:
   FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
-                     MultirateParadigm paradigm, const FlexReducedOptions& reduced = {});
+                     haptics::MultirateParadigm paradigm, const FlexReducedOptions& reduced = {});
   Eigen::Vector3d Step(const Eigen::Vector3d& p);
   int updates() const { return updates_; }
   const Eigen::Vector3d& model_force() const { return f_model_; }
@@ -191,11 +191,11 @@ class FlexMultirateModel {
   bool linearized_in_contact_ = false;
   int linearizations_ = 0, since_linearization_ = 0, rejected_ = 0;
   double linearize_s_ = 0;
-  MultirateParadigm paradigm_;
+  haptics::MultirateParadigm paradigm_;
   int per_update_ = 1, n_ = 0, updates_ = 0;
   Eigen::Vector3d f_model_ = Eigen::Vector3d::Zero(), p_update_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d k_ = Eigen::Matrix3d::Zero();
-  std::vector<Butterworth2> lpf_;
+  std::vector<haptics::Butterworth2> lpf_;
   double update_s_ = 0;
 };
 
@@ -204,14 +204,14 @@ class FlexMultirateModel {
 // frequency and tangential (x) motion. Runs the 1 kHz reference once and
 // every paradigm in `paradigms` alongside; forces are stored as
 // (tangential x, normal z). progress(done, total) as RunMultirate.
-std::vector<MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const MultirateOptions& o,
-                                           const std::vector<MultirateParadigm>& paradigms,
+std::vector<haptics::MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, const haptics::MultirateOptions& o,
+                                           const std::vector<haptics::MultirateParadigm>& paradigms,
                                            const std::function<void(int, int)>& progress = {},
                                            const FlexReducedOptions& reduced = {});
 
 // Thread CPU time (s), for loops timed on a shared machine.
 double ThreadCpuSeconds();
 
-}  // namespace rtw::haptics
+}  // namespace rtw::experiments
 
-#endif  // RTW_HAPTICS_FLEX_TISSUE_H_
+#endif  // RTW_EXPERIMENTS_FLEX_TISSUE_H_

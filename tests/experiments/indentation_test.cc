@@ -2,7 +2,7 @@
 // against a bonded elastic layer of the pad's own modulus, a drag at depth that
 // keeps contact, a needle pressed with the thesis' driving force that stays on
 // the pad, and a force that never drops while the probe goes deeper.
-#include "twin/indentation.h"
+#include "experiments/indentation.h"
 
 #include <cmath>
 #include <cstdio>
@@ -10,28 +10,12 @@
 #include <gtest/gtest.h>
 
 #include "tests/test_support.h"
+#include "twin/palpation.h"
 
-namespace rtw::twin {
+namespace rtw::experiments {
 namespace {
 
 using testing::kMjcf;
-
-// Dimitriadis et al. (2002) print the bonded-layer correction for nu = 0.5 as
-// 1 + 1.133 chi + 1.283 chi^2 + 0.769 chi^3 + 0.0975 chi^4; the general-nu
-// formula must reproduce it, and Hertz as chi -> 0.
-TEST(IndentationTest, BondedLayerMatchesThePublishedIncompressibleCoefficients) {
-  const double E = 6e4, R = 0.005, h = 0.01;
-  for (double depth : {1e-4, 5e-4, 1e-3, 2e-3, 4e-3}) {
-    const double chi = std::sqrt(R * depth) / h;
-    const double c = 1 + 1.133 * chi + 1.283 * chi * chi + 0.769 * chi * chi * chi +
-                     0.0975 * chi * chi * chi * chi;
-    EXPECT_NEAR(BondedLayerForce(E, 0.5, R, h, depth) / HertzForce(E, 0.5, R, depth), c, 2e-3 * c)
-        << "depth " << depth;
-  }
-  EXPECT_NEAR(BondedLayerForce(E, 0.45, R, 100.0, 1e-3) / HertzForce(E, 0.45, R, 1e-3), 1.0, 1e-3);
-  // Hertz: 4/3 E/(1 - nu^2) sqrt(R) d^1.5.
-  EXPECT_NEAR(HertzForce(E, 0.45, R, 1e-3), 4.0 / 3 * E / (1 - 0.2025) * std::sqrt(R) * 1e-3 * std::sqrt(1e-3), 1e-12);
-}
 
 // Within x0.6-1.6 of the bonded layer at 1 and 2 mm; the force never drops on
 // the way down.
@@ -69,14 +53,14 @@ TEST(IndentationTest, DragAtDepthKeepsContactAndPushesOut) {
     StepProbe(&p, Eigen::Vector3d(x0, 0, p.radius + z));
   }
   for (int i = 0; i < 200; ++i) StepProbe(&p, Eigen::Vector3d(x0, 0, p.radius - depth));
-  const double f_static = ProbeForce(p).z();
+  const double f_static = IndenterForce(p).z();
   EXPECT_GT(f_static, 0.5);
   double min_z = 1e9, worst_angle = 0;
   int lost = 0;
   for (double x = x0; x < -x0; x += speed * dt) {
     StepProbe(&p, Eigen::Vector3d(x, 0, p.radius - depth));
     int contacts = 0;
-    const Eigen::Vector3d f = ProbeForce(p, &contacts);
+    const Eigen::Vector3d f = IndenterForce(p, &contacts);
     if (contacts == 0) ++lost;
     min_z = std::min(min_z, f.z());
     worst_angle = std::max(worst_angle, std::atan2(std::hypot(f.x(), f.y()), f.z()));
@@ -139,5 +123,31 @@ TEST(IndentationTest, NeedlePressedWithTheDrivingForceStaysOnThePad) {
   EXPECT_NEAR(on_pad, 1.5, 0.1);
 }
 
+// `rtwin model indent` works on the gel too (a frictionless mocap sphere of
+// the probe's radius, experiments/indentation.h): the same contrast, and the bonded
+// layer's order of magnitude away from the rod.
+TEST(IndentationTest, IndentationOfTheGel) {
+  IndentationOptions o;
+  o.radius = 0.010;
+  o.speed = 0.005;
+  const std::string scene = twin::PalpationScenePath(kMjcf, 8).string();
+  o.at = Eigen::Vector2d(0.03, 0);
+  const IndentationResult away = MeasureIndentation(scene, o);
+  o.at = Eigen::Vector2d(-0.03, 0);
+  const IndentationResult over = MeasureIndentation(scene, o);
+  ASSERT_FALSE(away.table.empty());
+  ASSERT_EQ(away.table.size(), over.table.size());
+  const IndentationSample& a = away.table.back();
+  const IndentationSample& b = over.table.back();
+  std::printf("indent at %.1f mm: away %.3f N (layer %.3f N, x%.2f), over the rod %.3f N (x%.2f)\n",
+              a.depth * 1e3, a.force, a.analytic, a.force / a.analytic, b.force, b.force / a.force);
+  EXPECT_NEAR(away.thickness, 0.018, 1e-9);
+  EXPECT_TRUE(away.monotone);
+  EXPECT_TRUE(over.monotone);
+  EXPECT_GT(a.force, 1.5 * a.analytic);
+  EXPECT_LT(a.force, 3.5 * a.analytic);
+  EXPECT_GT(b.force, 1.3 * a.force);
+}
+
 }  // namespace
-}  // namespace rtw::twin
+}  // namespace rtw::experiments
