@@ -157,9 +157,9 @@ void CheckPalpationCommon(const PalpationCommonOptions& c) {
   }
 }
 
-experiments::TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind, const teleop::Gains& g,
+TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind, const teleop::Gains& g,
                                       std::uint64_t seed) {
-  experiments::TrialOptions o;
+  TrialOptions o;
   o.controller = kind;
   o.gains = g;
   o.seed = seed;
@@ -177,7 +177,7 @@ experiments::TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions
   return o;
 }
 
-void WriteTrialCsv(const std::string& path, const experiments::PalpationTrialResult& r, const std::string& what) {
+void WriteTrialCsv(const std::string& path, const PalpationTrialResult& r, const std::string& what) {
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
   f << "# rtwin teleop run: " << what << "\n"

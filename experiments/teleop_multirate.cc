@@ -61,7 +61,7 @@ json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // The window's part of f over a run's samples.
 template <typename F>
-std::vector<double> Window(const experiments::VirtualTissueTrialResult& r, double t0, double t1, F f) {
+std::vector<double> Window(const VirtualTissueTrialResult& r, double t0, double t1, F f) {
   std::vector<double> out;
   for (const auto& s : r.samples) {
     if (s.t >= t0 - 1e-9 && s.t < t1 - 1e-9) out.push_back(f(s));
@@ -71,22 +71,22 @@ std::vector<double> Window(const experiments::VirtualTissueTrialResult& r, doubl
 
 }  // namespace
 
-std::pair<double, double> OpenLoopAgreement(const experiments::VirtualTissueTrialResult& reference, double t0, double t1,
-                                            double dt, experiments::ForceEnvironment* model) {
+std::pair<double, double> OpenLoopAgreement(const VirtualTissueTrialResult& reference, double t0, double t1,
+                                            double dt, ForceEnvironment* model) {
   std::vector<double> env;
   for (const auto& s : reference.samples) {
     const double fz = model->Step(s.t, s.tip - reference.p_WoSurface_W).z();
     if (s.t >= t0 - 1e-9 && s.t < t1 - 1e-9) env.push_back(fz);
   }
-  return SnrLag(Window(reference, t0, t1, [](const experiments::TrialSample& s) { return s.env_force.z(); }), env, dt);
+  return SnrLag(Window(reference, t0, t1, [](const TrialSample& s) { return s.env_force.z(); }), env, dt);
 }
 
-TeleopAgreement CompareWithReference(const experiments::VirtualTissueTrialResult& reference,
-                                     const experiments::VirtualTissueTrialResult& run, double t0, double t1, double dt,
-                                     experiments::ForceEnvironment* open_loop) {
-  auto push = [](const experiments::TrialSample& s) { return -s.hand_force.z(); };
-  auto drag = [](const experiments::TrialSample& s) { return -s.hand_force.x(); };
-  auto env_z = [](const experiments::TrialSample& s) { return s.env_force.z(); };
+TeleopAgreement CompareWithReference(const VirtualTissueTrialResult& reference,
+                                     const VirtualTissueTrialResult& run, double t0, double t1, double dt,
+                                     ForceEnvironment* open_loop) {
+  auto push = [](const TrialSample& s) { return -s.hand_force.z(); };
+  auto drag = [](const TrialSample& s) { return -s.hand_force.x(); };
+  auto env_z = [](const TrialSample& s) { return s.env_force.z(); };
   TeleopAgreement a;
   const auto ref_push = Window(reference, t0, t1, push), ref_env = Window(reference, t0, t1, env_z);
   const auto run_push = Window(run, t0, t1, push);
@@ -111,7 +111,7 @@ TeleopAgreement CompareWithReference(const experiments::VirtualTissueTrialResult
 }
 
 void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o) {
-  experiments::ParseControllerOption(o.controller, "--teleop");
+  ParseControllerOption(o.controller, "--teleop");
   if (o.paradigm != "zoh" && o.paradigm != "lpf" && o.paradigm != "local" && o.paradigm != "reduced" &&
       o.paradigm != "all") {
     throw std::invalid_argument(fmt::format("--paradigm: '{}' is not one of zoh, lpf, local, reduced, all", o.paradigm));
@@ -121,7 +121,7 @@ void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o) {
     throw std::invalid_argument(
         fmt::format("--model-rate: must be in [1, 1000] Hz, the haptic rate at most (got {})", o.model_rate_hz));
   }
-  experiments::CheckPalpationCommon(o.common);
+  CheckPalpationCommon(o.common);
   if (o.pad.cells < 2 || o.pad.cells > 64) {
     throw std::invalid_argument(fmt::format("--cells: must be in [2, 64] (got {})", o.pad.cells));
   }
@@ -146,15 +146,15 @@ void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o) {
   if (o.arm_xml.empty()) throw std::invalid_argument("arm_xml: no probe arm model given");
 }
 
-experiments::VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o) {
+VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o) {
   CheckTeleopMultirateOptions(o);
-  const teleop::ControllerKind kind = experiments::ParseControllerOption(o.controller, "--teleop");
-  const teleop::Gains gains = o.gains ? *o.gains : experiments::DesignedPalpationGains(kind);
+  const teleop::ControllerKind kind = ParseControllerOption(o.controller, "--teleop");
+  const teleop::Gains gains = o.gains ? *o.gains : DesignedPalpationGains(kind);
   // The operator, master side and timeline of `teleop run` (its option
   // checks and scaling), on the pad.
-  experiments::VirtualTissueTrialOptions v;
+  VirtualTissueTrialOptions v;
   static_cast<teleop::TeleoperatorOptions&>(v) =
-      experiments::MakePalpationTrialOptions(o.common, kind, gains, o.common.seed);
+      MakePalpationTrialOptions(o.common, kind, gains, o.common.seed);
   v.seed = o.common.seed;
   v.stroke_half_length = o.stroke_half_length_m;
   v.surface_below_home = o.surface_below_home_m;
@@ -162,10 +162,10 @@ experiments::VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultir
 }
 
 TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const TeleopProgress& progress) {
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   const teleop::ControllerKind kind = v.controller;
   const teleop::Gains& gains = v.gains;
-  const experiments::ProbeArmScene scene = experiments::LoadProbeArmScene(o.arm_xml);
+  const ProbeArmScene scene = LoadProbeArmScene(o.arm_xml);
   const double dt = scene.model->opt.timestep;
   const double haptic_rate = 1.0 / dt;
 
@@ -175,8 +175,8 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
   for (const auto& n : paradigms) run.names.push_back(n);
   const int steps = static_cast<int>(std::round(v.op.duration / dt));
   // Progress: the environment is stepped once per period.
-  struct Progressing : experiments::ForceEnvironment {
-    experiments::ForceEnvironment* inner;
+  struct Progressing : ForceEnvironment {
+    ForceEnvironment* inner;
     std::function<void(int)> report;
     int n = 0;
     Eigen::Vector3d Step(double t, const Eigen::Vector3d& p) override {
@@ -184,11 +184,11 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
       return inner->Step(t, p);
     }
   };
-  auto run_on = [&](const std::string& name, experiments::ForceEnvironment* env) {
+  auto run_on = [&](const std::string& name, ForceEnvironment* env) {
     Progressing pe;
     pe.inner = env;
     if (progress) pe.report = [&](int n) { progress(name, n, steps); };
-    experiments::VirtualTissueTrialResult r = experiments::RunVirtualTissueTrial(scene, teleop::PhantomModel(), &pe, v);
+    VirtualTissueTrialResult r = RunVirtualTissueTrial(scene, teleop::PhantomModel(), &pe, v);
     if (progress) progress(name, steps, steps);
     return r;
   };
@@ -199,19 +199,19 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
     run.runs.push_back(run_on("reference", &ref));
     pad_steps.push_back(ref.pad_steps());
   }
-  const experiments::VirtualTissueTrialResult& reference = run.runs.front();
+  const VirtualTissueTrialResult& reference = run.runs.front();
   // The comparison window: approach and scan (the operator presses and
   // strokes); the free-space moves before it are the same in every run.
   const double t0 = v.op.t_free, t1 = v.op.t_lift;
-  auto push = [](const experiments::TrialSample& s) { return -s.hand_force.z(); };
-  auto env_z = [](const experiments::TrialSample& s) { return s.env_force.z(); };
+  auto push = [](const TrialSample& s) { return -s.hand_force.z(); };
+  auto env_z = [](const TrialSample& s) { return s.env_force.z(); };
   json table = json::object();
   for (const auto& name : paradigms) {
     const haptics::MultirateParadigm p = haptics::ParseMultirateParadigm(name);
     FlexPadEnvironment env(o.pad, haptic_rate, o.model_rate_hz, p, o.reduced);
     run.runs.push_back(run_on(name, &env));
     pad_steps.push_back(env.pad_steps());
-    const experiments::VirtualTissueTrialResult& r = run.runs.back();
+    const VirtualTissueTrialResult& r = run.runs.back();
     FlexPadEnvironment open(o.pad, haptic_rate, o.model_rate_hz, p, o.reduced);
     const TeleopAgreement a = CompareWithReference(reference, r, t0, t1, dt, &open);
     const double tip_rms_mm = a.tip_rms_mm;
@@ -236,7 +236,7 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
                    {"environment_cpu_over_reference",
                     r.environment_cpu_seconds / std::max(1e-9, reference.environment_cpu_seconds)}};
   }
-  auto mean_in_scan = [&](const experiments::VirtualTissueTrialResult& r, auto f) {
+  auto mean_in_scan = [&](const VirtualTissueTrialResult& r, auto f) {
     double s = 0;
     int n = 0;
     for (const auto& x : r.samples) {
@@ -254,7 +254,7 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
       {"command", "haptics multirate --teleop"},
       {"tissue", "flex"},
       {"controller", o.controller},
-      {"gains", experiments::PalpationGainsJson(kind, gains)},
+      {"gains", PalpationGainsJson(kind, gains)},
       {"gains_source", o.gains ? "given" : "rtwin teleop design (optimum), as teleop run"},
       {"seed", o.common.seed},
       {"channel", {{"delay_ms", o.common.delay_ms}, {"jitter_ms", o.common.jitter_ms}, {"loss", o.common.loss}}},

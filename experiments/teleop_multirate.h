@@ -32,7 +32,7 @@ namespace rtw::experiments {
 // The flex pad as a teleoperation environment. The tissue frame T is the
 // pad's (origin at the centre of its top surface); the probe tip is the
 // lowest point of the pad model's sphere, whose centre is tip + radius z.
-class FlexPadEnvironment : public experiments::ForceEnvironment {
+class FlexPadEnvironment : public ForceEnvironment {
  public:
   // The full pad stepped by MuJoCo once per call (1/haptic_rate_hz steps).
   FlexPadEnvironment(const FlexPadOptions& pad, double haptic_rate_hz);
@@ -53,7 +53,7 @@ class FlexPadEnvironment : public experiments::ForceEnvironment {
 struct TeleopMultirateOptions {
   TeleopMultirateOptions() { common.duration = 4.0; }
   std::string controller = "pff";        // perr | kff | pff | probe
-  experiments::PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
+  PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
   double model_rate_hz = 20.0;
   std::string paradigm = "all";          // zoh | lpf | local | reduced | all
   FlexPadOptions pad;
@@ -71,7 +71,7 @@ void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o);
 // controller (MakePalpationTrialOptions: gains, operator timeline scaled to
 // the trial length, channel, seed) with o's stroke and pad placement. The
 // gains are o.gains when set, else teleop run's defaults (the design optimum).
-experiments::VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o);
+VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o);
 
 // Felt-force and environment-force agreement of one run with the reference
 // over the window [t0, t1) (the samples both runs have); SNR and lag as in
@@ -88,16 +88,16 @@ struct TeleopAgreement {
 };
 // The open-loop part alone: `model` stepped along the reference run's tip
 // path; {SNR dB, lag ms} of its F_e,z against the reference's over [t0, t1).
-std::pair<double, double> OpenLoopAgreement(const experiments::VirtualTissueTrialResult& reference, double t0, double t1,
-                                            double dt, experiments::ForceEnvironment* model);
-TeleopAgreement CompareWithReference(const experiments::VirtualTissueTrialResult& reference,
-                                     const experiments::VirtualTissueTrialResult& run, double t0, double t1, double dt,
-                                     experiments::ForceEnvironment* open_loop = nullptr);
+std::pair<double, double> OpenLoopAgreement(const VirtualTissueTrialResult& reference, double t0, double t1,
+                                            double dt, ForceEnvironment* model);
+TeleopAgreement CompareWithReference(const VirtualTissueTrialResult& reference,
+                                     const VirtualTissueTrialResult& run, double t0, double t1, double dt,
+                                     ForceEnvironment* open_loop = nullptr);
 
 struct TeleopMultirateRun {
   nlohmann::json report;
   std::vector<std::string> names;  // "reference" first, then the paradigms
-  std::vector<experiments::VirtualTissueTrialResult> runs;
+  std::vector<VirtualTissueTrialResult> runs;
   // report.json and trial.csv (every run's periods, a `run` column first).
   void WriteReport(const std::string& path) const;
   void WriteTrialCsv(const std::string& path) const;

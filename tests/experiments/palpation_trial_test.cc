@@ -9,6 +9,7 @@
 
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
+#include "tests/experiments/designed_gains.h"
 #include "twin/model.h"
 #include "twin/palpation.h"
 
@@ -33,10 +34,8 @@ TrialOptions Short(teleop::ControllerKind k, const teleop::Gains& g, std::uint64
   return o;
 }
 
-// Gains of the PERR design of docs/teleop.md (the design search itself is
-// tested in design_test.cc).
-const teleop::Gains kPerr{0.201269, 0.00346049, 0.737354, 0.0};
-const teleop::Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
+using testing::kPerr;
+using testing::kPff;
 
 TEST(PalpationTrial, ProbeTouchesTheGelStably) {
   const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(teleop::ControllerKind::kProbe, {}, 1), true);

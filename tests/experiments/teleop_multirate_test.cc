@@ -9,16 +9,17 @@
 
 #include <gtest/gtest.h>
 
+#include "experiments/virtual_tissue_trial.h"
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
-#include "experiments/virtual_tissue_trial.h"
+#include "tests/experiments/designed_gains.h"
 
 namespace rtw::experiments {
 namespace {
 
-const experiments::ProbeArmScene& Arm() {
-  static const experiments::ProbeArmScene s =
-      experiments::LoadProbeArmScene(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/rtw_arm_probe.xml");
+const ProbeArmScene& Arm() {
+  static const ProbeArmScene s =
+      LoadProbeArmScene(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/rtw_arm_probe.xml");
   return s;
 }
 
@@ -30,9 +31,9 @@ TeleopMultirateOptions Short(const std::string& controller) {
   return o;
 }
 
-experiments::VirtualTissueTrialResult Reference(const experiments::VirtualTissueTrialOptions& v) {
+VirtualTissueTrialResult Reference(const VirtualTissueTrialOptions& v) {
   FlexPadEnvironment pad(FlexPadOptions{}, 1000.0);
-  return experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+  return RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
 }
 
 // Every controller, with teleop run's default (designed) gains, presses on
@@ -41,8 +42,8 @@ experiments::VirtualTissueTrialResult Reference(const experiments::VirtualTissue
 class TeleopOnThePad : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(TeleopOnThePad, StableAtTheReferenceRate) {
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
-  const experiments::VirtualTissueTrialResult r = Reference(v);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
+  const VirtualTissueTrialResult r = Reference(v);
   EXPECT_TRUE(r.stable) << r.stop_reason;
   EXPECT_TRUE(r.complete) << r.stop_reason;
   EXPECT_NEAR(r.simulated, 1.5, 1e-6);
@@ -74,8 +75,8 @@ INSTANTIATE_TEST_SUITE_P(Controllers, TeleopOnThePad, ::testing::Values("perr", 
 // F_e (the probe's mass and damping between them).
 TEST(TeleopMultirate, ProbeFeelsThePadForce) {
   TeleopMultirateOptions o = Short("probe");
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
-  const experiments::VirtualTissueTrialResult r = Reference(v);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const VirtualTissueTrialResult r = Reference(v);
   ASSERT_TRUE(r.stable) << r.stop_reason;
   double push = 0, env = 0;
   for (const auto& s : r.samples) {
@@ -86,9 +87,7 @@ TEST(TeleopMultirate, ProbeFeelsThePadForce) {
   EXPECT_NEAR(push / env, 1.0, 0.15);
 }
 
-// The P+FF design of docs/teleop.md (what DesignedPalpationGains returns;
-// given here to spare the tests below the design search).
-const teleop::Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
+using testing::kPff;
 
 TeleopMultirateOptions ShortPff() {
   TeleopMultirateOptions o = Short("pff");
@@ -100,12 +99,12 @@ TeleopMultirateOptions ShortPff() {
 // model rate rises (local tangent, P+FF: the felt push's SNR at 100 Hz above
 // 10 Hz, the probe's path closer to the reference's).
 TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
-  const experiments::VirtualTissueTrialResult ref = Reference(v);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
+  const VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
   auto run = [&](double rate) {
     FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, haptics::MultirateParadigm::kLocal);
-    const auto r = experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    const auto r = RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
     return std::pair{r, CompareWithReference(ref, r, v.op.t_free, v.op.t_lift, 1e-3)};
   };
   const auto [r10, a10] = run(10);
@@ -121,8 +120,8 @@ TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
 // 10 Hz model stepped along the reference run's tip path (the force the
 // master would be shown there).
 TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
-  const experiments::VirtualTissueTrialResult ref = Reference(v);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
+  const VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
   auto lag = [&](haptics::MultirateParadigm p) {
     FlexPadEnvironment model(FlexPadOptions{}, 1000.0, 10.0, p);
@@ -140,14 +139,14 @@ TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
 TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
   TeleopMultirateOptions o = Short("pff");  // the designed gains, as the CLI
   o.common.duration = 3.0;                   // a scan of 2 s: the cycle needs time to build
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
-  const experiments::VirtualTissueTrialResult ref = Reference(v);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const VirtualTissueTrialResult ref = Reference(v);
   ASSERT_TRUE(ref.stable) << ref.stop_reason;
   FlexReducedOptions once;
   once.relinearize_every = 0;
   auto run = [&](haptics::MultirateParadigm p) {
     FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, p, once);
-    const auto r = experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    const auto r = RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
     return std::pair{r, CompareWithReference(ref, r, v.op.t_free, v.op.t_lift, 1e-3)};
   };
   const auto [zoh, az] = run(haptics::MultirateParadigm::kZoh);
@@ -163,10 +162,10 @@ TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
 TEST(TeleopMultirate, SeededRunsRepeat) {
   TeleopMultirateOptions o = Short("perr");
   o.common.duration = 1.0;
-  const experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   auto once = [&] {
     FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 20.0, haptics::MultirateParadigm::kZoh);
-    return experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    return RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
   };
   const auto a = once(), b = once();
   ASSERT_EQ(a.samples.size(), b.samples.size());
@@ -217,11 +216,11 @@ TEST(TeleopMultirate, OptionErrorsNameTheOption) {
 TEST(TeleopMultirate, PadForceLoadsTheArm) {
   TeleopMultirateOptions o = Short("probe");
   o.common.duration = 1.0;
-  experiments::VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
+  VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   auto lag = [&](bool load) {
     v.load_arm = load;
     FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, 50.0, haptics::MultirateParadigm::kZoh);
-    const auto r = experiments::RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
+    const auto r = RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
     double up = 0;  // mean tip-above-command in contact (the load pushes the probe up)
     int n = 0;
     for (const auto& s : r.samples) {
