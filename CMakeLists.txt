@@ -99,7 +99,7 @@ set(CMAKE_UNITY_BUILD OFF)
 set(RTW_LIBRARY_OPTIMIZE "-O2" CACHE STRING
     "Optimisation flag of the libraries other than rtw_core and rtw_replay in Release builds")
 if(CMAKE_BUILD_TYPE STREQUAL "Release" AND RTW_LIBRARY_OPTIMIZE)
-  foreach(_target rtw_twin rtw_calibration rtw_media rtw_control rtw_teleop rtw_haptics
+  foreach(_target rtw_base rtw_twin rtw_calibration rtw_media rtw_control rtw_teleop rtw_haptics
                   rtw_experiments rtw_cli
                   rtwin)
     target_compile_options(${_target} PRIVATE ${RTW_LIBRARY_OPTIMIZE})

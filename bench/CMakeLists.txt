@@ -6,14 +6,16 @@ find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
 # (the peer of the kinematics benchmarks) and RTW_SOURCE_DIR for the models.
 function(rtw_bench name)
   add_executable(${name} ${name}.cc)
-  target_link_libraries(${name} PRIVATE ${ARGN} benchmark::benchmark
+  # rtw::core for every benchmark: its Ceres/glog definitions are part of the
+  # one precompiled header they share (teleop and haptics no longer bring it).
+  target_link_libraries(${name} PRIVATE ${ARGN} rtw::core benchmark::benchmark
                         ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES} fmt::fmt
                         rtw_warnings)
   target_include_directories(${name} SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
   target_compile_definitions(${name} PRIVATE RTW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
   # One precompiled header for all benchmarks (the same definitions: each links
-  # fmt and, through its rtw library, rtw::core).
+  # fmt and rtw::core).
   if(TARGET kinematics_bench AND NOT name STREQUAL "kinematics_bench")
     rtw_precompile_shared(${name} kinematics_bench)
   else()

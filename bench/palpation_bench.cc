@@ -8,15 +8,15 @@
 //   build/bench/palpation_bench [--benchmark_filter=...]
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <span>
 #include <string>
 
 #include <benchmark/benchmark.h>
 
+#include "experiments/palpation_trial.h"
+#include "src/base/cpu_clock.h"
 #include "teleop/design.h"
 #include "teleop/model.h"
-#include "experiments/palpation_trial.h"
 #include "twin/palpation.h"
 #include "twin/simulation.h"
 #include "twin/stepping_loop.h"
@@ -28,12 +28,6 @@ const twin::PalpationScene& Scene() {
   static const twin::PalpationScene s =
       twin::LoadPalpationScene(twin::PalpationScenePath(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw", 10));
   return s;
-}
-
-double ThreadCpu() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 double g_peer_seconds = 0.0;
@@ -50,10 +44,10 @@ void BM_SceneHold10s(benchmark::State& state) {
     twin::SteppingLoop loop(scene.model.get(), d.get(), {scene.arm}, &hold);
     loop.StartHere();
     const auto w0 = std::chrono::steady_clock::now();
-    const double c0 = ThreadCpu();
+    const double c0 = ThreadCpuSeconds();
     for (int k = 0; k < 10000; ++k) loop.Step();
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-    cpu += ThreadCpu() - c0;
+    cpu += ThreadCpuSeconds() - c0;
   }
   const double n = static_cast<double>(state.iterations());
   g_peer_seconds = wall / n;

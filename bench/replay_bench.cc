@@ -18,7 +18,7 @@
 #include <kdl/chainiksolverpos_lma.hpp>
 #include <kdl_parser/kdl_parser.hpp>
 
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "replay/placement.h"
 #include "replay/replay.h"
 #include "replay/synthetic_trial.h"
@@ -190,7 +190,7 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
   const auto& r = reporter.rate_;
   const auto& sec = reporter.seconds_;
-  const int cores = rtw::replay::HardwareJobs();
+  const int cores = rtw::HardwareJobs();
   const std::string one = "BM_Replay/1/real_time";
   const std::string all = fmt::format("BM_Replay/{}/real_time", cores);
   std::printf("\nSummary (synthetic open suturing in the training box, %d core(s)):\n", cores);

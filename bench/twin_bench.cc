@@ -5,7 +5,6 @@
 // ratio of the bimanual scene's measured in the same run.
 //
 //   build/bench/twin_bench [SCENE.xml ...]   (extra scenes, relative to mjcf/rtw/, profiled too)
-#include <time.h>
 
 #include <chrono>
 #include <cmath>
@@ -17,6 +16,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "src/base/cpu_clock.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/servo.h"
@@ -78,12 +78,6 @@ mjtNum NowSeconds() {
 
 // CPU time of this thread (s): on a shared machine the wall clock counts the
 // time other processes held the core.
-double ThreadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 // Steps the scene `steps` times with MuJoCo's timers on; prints steps/s (wall
 // and thread CPU time) and the mean time of each stage per step (us, wall).
 // Returns steps per CPU second.

@@ -36,7 +36,7 @@
 #include "calibration/recording.h"
 #include "calibration/tissue.h"
 #include "src/geometry.h"
-#include "src/output.h"
+#include "src/base/output.h"
 #include "src/se3.h"
 
 namespace rtw::calibration {

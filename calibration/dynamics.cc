@@ -7,11 +7,11 @@
 #include <memory>
 #include <random>
 #include <stdexcept>
-#include <thread>
 
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
+#include "src/base/parallel.h"
 #include "src/se3.h"
 #include "twin/model.h"
 #include "twin/servo.h"
@@ -261,17 +261,11 @@ class RolloutCost : public ceres::CostFunction {
     const int nr = num_residuals();
     std::vector<std::vector<double>> out(points.size(), std::vector<double>(nr));
     std::vector<char> ok(points.size(), 0);
-    const int nt = std::min<int>(static_cast<int>(models_.size()), static_cast<int>(points.size()));
-    std::vector<std::thread> pool;
-    for (int t = 0; t < nt; ++t) {
-      pool.emplace_back([&, t] {
-        for (std::size_t i = t; i < points.size(); i += nt) {
-          ok[i] = replay_.Rollout(models_[t].get(), datas_[t].get(), FromX(points[i].data()),
-                                  out[i].data());
-        }
-      });
-    }
-    for (std::thread& th : pool) th.join();
+    ParallelForEach(static_cast<std::int64_t>(points.size()), static_cast<int>(models_.size()),
+                    [&](int worker, std::int64_t i) {
+                      ok[i] = replay_.Rollout(models_[worker].get(), datas_[worker].get(),
+                                              FromX(points[i].data()), out[i].data());
+                    });
     *rollouts_ += static_cast<int>(points.size());
     if (!ok[0]) return false;
     std::copy(out[0].begin(), out[0].end(), residual);

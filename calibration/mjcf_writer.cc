@@ -10,7 +10,7 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "src/kinematics.h"
 #include "src/workspace_sampling.h"
 #include "twin/arm_binding.h"

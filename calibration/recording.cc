@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "src/csv.h"
-#include "src/text.h"
+#include "src/base/csv.h"
+#include "src/base/text.h"
 
 namespace rtw::calibration {
 namespace {

@@ -8,8 +8,8 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
-#include "src/json_file.h"
-#include "src/text.h"
+#include "src/base/json_file.h"
+#include "src/base/text.h"
 
 #include "calibration/kinematic_calibration.h"
 #include "src/workspace_sampling.h"

@@ -16,9 +16,9 @@
 #include <mujoco/mujoco.h>
 
 #include "calibration/identifiability.h"
-#include "src/csv.h"
-#include "src/input_file.h"
-#include "src/text.h"
+#include "src/base/csv.h"
+#include "src/base/input_file.h"
+#include "src/base/text.h"
 #include "src/se3.h"
 #include "twin/model.h"
 

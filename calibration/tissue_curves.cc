@@ -11,10 +11,10 @@
 
 #include <fmt/format.h>
 
-#include "src/csv.h"
-#include "src/errors.h"
-#include "src/input_file.h"
-#include "src/text.h"
+#include "src/base/csv.h"
+#include "src/base/errors.h"
+#include "src/base/input_file.h"
+#include "src/base/text.h"
 
 namespace rtw::calibration {
 namespace {

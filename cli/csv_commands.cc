@@ -9,7 +9,7 @@
 
 #include "cli/common.h"
 #include "cli/core_commands.h"
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "src/kinematics.h"
 
 namespace rtw::cli {

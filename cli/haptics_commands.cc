@@ -25,8 +25,8 @@
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
 #include "experiments/teleop_multirate.h"
-#include "src/csv.h"
-#include "src/output.h"
+#include "src/base/csv.h"
+#include "src/base/output.h"
 
 namespace rtw::cli {
 namespace {

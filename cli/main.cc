@@ -14,7 +14,7 @@
 #include "cli/replay_commands.h"
 #include "cli/teleop_commands.h"
 #include "cli/twin_commands.h"
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "twin/model.h"
 
 int main(int argc, char** argv) {

@@ -23,7 +23,7 @@
 
 #include "cli/common.h"
 #include "cli/progress.h"
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
 #include "replay/replay.h"
@@ -31,8 +31,8 @@
 #include "replay/setup.h"
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
-#include "src/csv.h"
-#include "src/text.h"
+#include "src/base/csv.h"
+#include "src/base/text.h"
 #include "twin/fault_report.h"
 #include "twin/model.h"
 

@@ -16,7 +16,7 @@
 #include "cli/common.h"
 #include "cli/progress.h"
 #include "cli/teleop_video.h"
-#include "src/output.h"
+#include "src/base/output.h"
 #include "teleop/model.h"
 #include "experiments/palpation_run.h"
 #include "experiments/palpation_trial.h"

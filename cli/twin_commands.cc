@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "twin/arm_binding.h"
 #include "twin/fault_report.h"
 #include "experiments/indentation.h"

@@ -8,7 +8,7 @@
 # Installed binaries carry an rpath relative to themselves and no source path.
 include(CMakePackageConfigHelpers)
 
-set(RTW_EXPORTED_LIBRARIES rtw_core rtw_twin rtw_replay rtw_calibration rtw_media rtw_control
+set(RTW_EXPORTED_LIBRARIES rtw_base rtw_core rtw_twin rtw_replay rtw_calibration rtw_media rtw_control
     rtw_teleop rtw_haptics rtw_experiments)
 foreach(lib ${RTW_EXPORTED_LIBRARIES})
   string(REPLACE "rtw_" "" short "${lib}")

@@ -7,19 +7,13 @@
 #include <utility>
 
 #include <fmt/format.h>
-#include <time.h>
 
 #include "control/balanced_truncation.h"
 #include "control/discrete.h"
+#include "src/base/cpu_clock.h"
 #include "twin/model.h"
 
 namespace rtw::experiments {
-
-double ThreadCpuSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
 
 void ValidateFlexPadOptions(const FlexPadOptions& o) {
   auto req = [](bool ok, const char* what) {

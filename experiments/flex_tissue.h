@@ -209,9 +209,6 @@ std::vector<haptics::MultirateRun> RunFlexMultirate(const FlexPadOptions& pad, c
                                            const std::function<void(int, int)>& progress = {},
                                            const FlexReducedOptions& reduced = {});
 
-// Thread CPU time (s), for loops timed on a shared machine.
-double ThreadCpuSeconds();
-
 }  // namespace rtw::experiments
 
 #endif  // RTW_EXPERIMENTS_FLEX_TISSUE_H_

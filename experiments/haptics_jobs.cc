@@ -9,7 +9,7 @@
 #include <fmt/format.h>
 
 #include "haptics/reduction.h"
-#include "src/output.h"
+#include "src/base/output.h"
 
 namespace rtw::experiments {
 

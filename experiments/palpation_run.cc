@@ -4,17 +4,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <fstream>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include <fmt/format.h>
 
-#include "src/errors.h"
-#include "src/json_file.h"
+#include "src/base/cpu_clock.h"
+#include "src/base/errors.h"
+#include "src/base/json_file.h"
+#include "src/base/parallel.h"
 #include "teleop/design.h"
 #include "teleop/model.h"
 
@@ -32,12 +31,6 @@ std::vector<std::string> SplitList(const std::string& s) {
     out.push_back(item);
   }
   return out;
-}
-
-double ProcessCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 }  // namespace
@@ -270,7 +263,7 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
     c.scenes[d] = std::make_unique<twin::PalpationScene>(twin::LoadPalpationScene(c.scene_paths[d]));
   }
   for (teleop::ControllerKind k : c.kinds) c.gains.push_back(DesignedPalpationGains(k));
-  c.threads = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  c.threads = o.jobs > 0 ? o.jobs : HardwareJobs();
   return c;
 }
 
@@ -293,27 +286,16 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   std::vector<PalpationTrialResult> results(jobs.size());
   const auto w0 = std::chrono::steady_clock::now();
   const double c0 = ProcessCpuSeconds();
-  std::atomic<std::size_t> next{0};
-  std::mutex error_mutex;
-  std::string error;
-  std::vector<std::thread> pool;
-  for (int t = 0; t < c.threads; ++t) {
-    pool.emplace_back([&] {
-      for (std::size_t i; (i = next.fetch_add(1)) < jobs.size();) {
-        const Job& jb = jobs[i];
-        try {
-          const TrialOptions o = MakePalpationTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed);
-          results[i] = RunPalpationTrial(*c.scenes.at(jb.d), teleop::PhantomModel(), o, false);
-        } catch (const std::exception& e) {
-          std::lock_guard<std::mutex> lock(error_mutex);
-          if (error.empty()) error = e.what();
-        }
-        if (progress != nullptr) progress->fetch_add(1);
-      }
+  try {
+    ParallelForEach(static_cast<std::int64_t>(jobs.size()), c.threads, [&](int /*worker*/, std::int64_t i) {
+      const Job& jb = jobs[i];
+      const TrialOptions o = MakePalpationTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed);
+      results[i] = RunPalpationTrial(*c.scenes.at(jb.d), teleop::PhantomModel(), o, false);
+      if (progress != nullptr) progress->fetch_add(1);
     });
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("teleop compare: a trial failed: ") + e.what());
   }
-  for (auto& th : pool) th.join();
-  if (!error.empty()) throw std::runtime_error("teleop compare: a trial failed: " + error);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   const double cpu = ProcessCpuSeconds() - c0;
 

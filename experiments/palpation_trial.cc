@@ -2,21 +2,15 @@
 
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <numbers>
 
+#include "src/base/cpu_clock.h"
 #include "twin/model.h"
 
 namespace rtw::experiments {
 namespace {
 
 std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) { return teleop::MixSeed(seed, salt); }
-
-double CpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 }  // namespace
 
@@ -200,7 +194,7 @@ TrialMetrics PalpationTrialController::Metrics() const {
 PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                               bool record, const TrialObserver& observer) {
   const auto w0 = std::chrono::steady_clock::now();
-  const double c0 = CpuSeconds();
+  const double c0 = ThreadCpuSeconds();
   twin::InstallWarningHandler();
   const mjModel* model_ptr = scene.model.get();
   twin::DataPtr data = twin::MakeData(model_ptr);
@@ -220,10 +214,10 @@ PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const 
       loop.Step();
       if (observer) {
         const auto ow = std::chrono::steady_clock::now();
-        const double oc = CpuSeconds();
+        const double oc = ThreadCpuSeconds();
         observer(data.get(), *ctrl);
         observer_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - ow).count();
-        observer_cpu += CpuSeconds() - oc;
+        observer_cpu += ThreadCpuSeconds() - oc;
       }
       if (!ctrl->failure().empty()) {
         stable = false;
@@ -250,7 +244,7 @@ PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const 
   }
   if (record) r.samples = ctrl->samples();
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count() - observer_wall;
-  r.cpu_seconds = CpuSeconds() - c0 - observer_cpu;
+  r.cpu_seconds = ThreadCpuSeconds() - c0 - observer_cpu;
   r.observer_wall_seconds = observer_wall;
   r.observer_cpu_seconds = observer_cpu;
   return r;

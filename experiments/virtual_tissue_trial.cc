@@ -2,21 +2,13 @@
 
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
+#include "src/base/cpu_clock.h"
+
 namespace rtw::experiments {
-namespace {
-
-double ThreadCpu() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-}  // namespace
 
 ProbeArmScene LoadProbeArmScene(const std::filesystem::path& xml) {
   twin::InstallWarningHandler();
@@ -67,9 +59,9 @@ VirtualTissueTrialController::VirtualTissueTrialController(const ProbeArmScene& 
 void VirtualTissueTrialController::Update(const mjModel* model, const mjData* data, double t,
                                           std::span<twin::ServoTarget> targets) {
   tip_ = twin::ProbeTipPosition(scene_.probe, data);
-  const double c0 = ThreadCpu();
+  const double c0 = ThreadCpuSeconds();
   fe_ = env_->Step(t, tip_ - surface_W_);
-  env_cpu_ += ThreadCpu() - c0;
+  env_cpu_ += ThreadCpuSeconds() - c0;
   const teleop::TeleoperatorPeriod& p = teleop_->Step(t, tip_, fe_);
   if (slave_.Command(model, data, p.command_W, targets) != Status::kOk) ++unreachable_;
   if (failure_.empty()) failure_ = teleop::TeleoperatorFailure(*teleop_, t, tip_, fe_, opt_.max_tracking_error, opt_.max_force);
@@ -86,7 +78,7 @@ void VirtualTissueTrialController::AfterServo(const mjModel* model, mjData* data
 VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const teleop::Model& model,
                                                ForceEnvironment* environment, const VirtualTissueTrialOptions& o) {
   const auto w0 = std::chrono::steady_clock::now();
-  const double c0 = ThreadCpu();
+  const double c0 = ThreadCpuSeconds();
   twin::InstallWarningHandler();
   const mjModel* m = scene.model.get();
   twin::DataPtr data = twin::MakeData(m);
@@ -117,7 +109,7 @@ VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const
   r.samples = ctrl.samples();
   r.unreachable_periods = ctrl.unreachable();
   r.environment_cpu_seconds = ctrl.environment_cpu_seconds();
-  r.cpu_seconds = ThreadCpu() - c0;
+  r.cpu_seconds = ThreadCpuSeconds() - c0;
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   return r;
 }

@@ -18,6 +18,6 @@ add_library(rtw::haptics ALIAS rtw_haptics)
 set_target_properties(rtw_haptics PROPERTIES UNITY_BUILD OFF)
 target_include_directories(rtw_haptics PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
-# Pure numerics on rtw::control: no MuJoCo (the flex pad and the pad in the
+# Pure numerics on rtw::control (and rtw::base's CPU clock): no MuJoCo (the flex pad and the pad in the
 # teleoperation loop are rtw::experiments).
-target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control PRIVATE fmt::fmt rtw_warnings)
+target_link_libraries(rtw_haptics PUBLIC Eigen3::Eigen rtw::control rtw::base PRIVATE fmt::fmt rtw_warnings)

@@ -6,21 +6,15 @@
 #include <stdexcept>
 #include <string>
 
-#include <time.h>
 
 #include "control/balanced_truncation.h"
 #include "control/lyapunov.h"
 #include "control/norms.h"
 #include "control/state_space.h"
+#include "src/base/cpu_clock.h"
 
 namespace rtw::haptics {
 namespace {
-
-double ThreadCpuSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
 
 control::StateSpace Proper(const TissueLti& g) { return control::StateSpace(g.A, g.B, g.C, g.D); }
 

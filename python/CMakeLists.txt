@@ -20,7 +20,7 @@ find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 # The extension links the static rtw libraries into a shared module. NOMINSIZE:
 # the binding code is built with the project's -O flags, not nanobind's -Os (the
 # per-pose loop of ik runs in it).
-set_target_properties(rtw_core rtw_twin rtw_replay rtw_calibration rtw_control rtw_teleop
+set_target_properties(rtw_base rtw_core rtw_twin rtw_replay rtw_calibration rtw_control rtw_teleop
                       rtw_haptics rtw_experiments PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 

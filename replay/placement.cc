@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "src/json_file.h"
+#include "src/base/json_file.h"
 #include "src/se3.h"
 
 namespace rtw::replay {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "src/se3.h"
 
 namespace rtw::replay {

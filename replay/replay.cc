@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "src/continuity.h"
 
 namespace rtw::replay {

@@ -14,11 +14,11 @@
 
 #include <fmt/format.h>
 
-#include "src/csv.h"
-#include "src/errors.h"
+#include "src/base/csv.h"
+#include "src/base/errors.h"
 #include "src/geometry_io.h"
-#include "src/json_file.h"
-#include "src/text.h"
+#include "src/base/json_file.h"
+#include "src/base/text.h"
 
 namespace rtw::replay {
 namespace {

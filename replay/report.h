@@ -92,7 +92,7 @@ std::string SummaryTable(const nlohmann::json& report);
 nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir);
 
 // Writes report.json and the joints files of a finished run as one output
-// set (src/output.h OutputFolder): written into `<out_dir>.tmp-<pid>`, then
+// set (src/base/output.h OutputFolder): written into `<out_dir>.tmp-<pid>`, then
 // swapped into place in one rename; the previous set in out_dir goes.
 void WriteReplayOutputs(const nlohmann::json& report, const std::vector<TrialResult>& trials,
                         const std::string& out_dir);

@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "src/se3.h"
 
 namespace rtw::replay {

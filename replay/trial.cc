@@ -9,8 +9,8 @@
 #include <Eigen/SVD>
 #include <fmt/format.h>
 
-#include "src/csv.h"
-#include "src/text.h"
+#include "src/base/csv.h"
+#include "src/base/text.h"
 
 namespace rtw::replay {
 namespace {

@@ -5,7 +5,7 @@
 
 #include <fmt/format.h>
 
-#include "src/json_file.h"
+#include "src/base/json_file.h"
 
 namespace rtw {
 namespace {

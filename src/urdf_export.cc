@@ -6,7 +6,7 @@
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 
 namespace rtw {
 namespace {

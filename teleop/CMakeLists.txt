@@ -13,5 +13,5 @@ add_library(rtw::teleop ALIAS rtw_teleop)
 target_include_directories(rtw_teleop PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 find_package(Threads REQUIRED)
-target_link_libraries(rtw_teleop PUBLIC rtw::control rtw::core nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(rtw_teleop PUBLIC rtw::control rtw::base nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE fmt::fmt rtw_warnings)

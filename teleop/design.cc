@@ -4,10 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <mutex>
-#include <thread>
 
 #include "control/norms.h"
+#include "src/base/parallel.h"
 
 namespace rtw::teleop {
 namespace {
@@ -193,16 +192,10 @@ nlohmann::json DesignJson(const DesignResult& r) {
 }
 
 namespace {
+// Every index of [0, n) once, from `threads` workers.
 template <typename F>
 void ParallelFor(int n, int threads, F&& f) {
-  std::atomic<int> next{0};
-  std::vector<std::thread> pool;
-  for (int t = 0; t < std::max(1, threads); ++t) {
-    pool.emplace_back([&] {
-      for (int i; (i = next.fetch_add(1)) < n;) f(i);
-    });
-  }
-  for (auto& th : pool) th.join();
+  ParallelForEach(n, threads, [&](int /*worker*/, std::int64_t i) { f(static_cast<int>(i)); });
 }
 }  // namespace
 

@@ -4,7 +4,7 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "src/json_file.h"
+#include "src/base/json_file.h"
 
 namespace rtw::teleop {
 

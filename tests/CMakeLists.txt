@@ -62,10 +62,13 @@ function(rtw_tests folder)
   foreach(name IN LISTS ARG_UNPARSED_ARGUMENTS)
     list(APPEND sources ${folder}/${name}_test.cc)
   endforeach()
-  rtw_test_executable(${folder}_tests ${sources} LIBS ${ARG_LIBS})
-  set_target_properties(${folder}_tests PROPERTIES UNITY_BUILD ${RTW_UNITY})
-  gtest_discover_tests(${folder}_tests DISCOVERY_MODE PRE_TEST
-                       PROPERTIES LABELS "${folder}")
+  # src/base: executable src_base_tests, label base.
+  string(REPLACE "/" "_" target "${folder}_tests")
+  get_filename_component(label "${folder}" NAME)
+  rtw_test_executable(${target} ${sources} LIBS ${ARG_LIBS})
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ${RTW_UNITY})
+  gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
+                       PROPERTIES LABELS "${label}")
 endfunction()
 
 # rtw_long_test(<folder> <name> [libs...]): the executable
@@ -81,12 +84,15 @@ endfunction()
 # src/ (rtw::core). urdf_export checks the exported URDF with KDL's parser.
 find_package(orocos_kdl REQUIRED)
 find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
-rtw_tests(src se3 subproblems geometry kinematics gross_stage_workspace continuity csv
-          json_file output text demand training_box demo_trajectory urdf_export
+rtw_tests(src se3 subproblems geometry kinematics gross_stage_workspace continuity demand
+          training_box demo_trajectory urdf_export
           LIBS rtw::core fmt::fmt ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES}
                urdfdom::urdfdom_model)
 target_include_directories(src_tests SYSTEM PRIVATE
                            ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
+
+# src/base/ (rtw::base): CSV, JSON, output folders, text, the parallel loop.
+rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
 
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands

@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "twin/model.h"
 
 namespace rtw::twin {

@@ -17,7 +17,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "src/geometry_io.h"
 #include "src/kinematics.h"
 
@@ -139,7 +139,7 @@ nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, boo
     IkOptions options;
     options.legs = Legs(exact);
     options.check_limits = check_limits;
-    replay::ParallelFor(count, jobs > 0 ? jobs : replay::HardwareJobs(), 4096,
+    ParallelFor(count, jobs > 0 ? jobs : HardwareJobs(), 4096,
                         [&](std::int64_t begin, std::int64_t end) {
                           if (begin > first_bad.load(std::memory_order_relaxed)) return;
                           for (std::int64_t k = begin; k < end; ++k) {

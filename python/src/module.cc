@@ -5,7 +5,7 @@
 #include <mujoco/mujoco.h>
 
 #include "python/src/bindings.h"
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "twin/model.h"
 
 namespace rtw::python {

@@ -19,7 +19,7 @@
 
 #include "python/src/bindings.h"
 #include "replay/dynamic_replay.h"
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
 #include "replay/replay.h"

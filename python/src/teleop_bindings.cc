@@ -13,7 +13,7 @@
 #include <nanobind/stl/string.h>
 
 #include "python/src/bindings.h"
-#include "replay/parallel.h"
+#include "src/base/parallel.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
 #include "teleop/model.h"
@@ -190,7 +190,7 @@ void BindTeleop(nb::module_& m) {
         {
           nb::gil_scoped_release release;
           j = teleop::AlphaCurveJson(
-              teleop::ComputeAlphaCurve(mo, points, threads > 0 ? threads : replay::HardwareJobs()));
+              teleop::ComputeAlphaCurve(mo, points, threads > 0 ? threads : HardwareJobs()));
         }
         j["model"] = mo.name;
         return JsonToPython(j);

@@ -19,7 +19,7 @@
 
 #include "experiments/teleop_multirate.h"
 #include "python/src/bindings.h"
-#include "src/output.h"
+#include "src/base/output.h"
 #include "teleop/model.h"
 #include "experiments/palpation_run.h"
 #include "experiments/palpation_trial.h"

@@ -11,7 +11,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/errors.h"
+#include "src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
 

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "tests/test_support.h"
 
 namespace rtw::calibration {

@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "src/se3.h"
 #include "tests/test_support.h"
 

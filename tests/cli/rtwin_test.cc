@@ -13,7 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "src/kinematics.h"
 #include "src/workspace_sampling.h"
 #include "tests/test_support.h"

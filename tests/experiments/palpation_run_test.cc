@@ -17,7 +17,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/errors.h"
+#include "src/base/errors.h"
 
 namespace rtw::experiments {
 namespace {

@@ -14,7 +14,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/errors.h"
+#include "src/base/errors.h"
 
 namespace rtw::fuzz {
 

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "replay/report.h"
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "tests/fuzz/fuzz_support.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"

@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "replay/synthetic_trial.h"
-#include "src/errors.h"
+#include "src/base/errors.h"
 #include "tests/replay/test_util.h"
 
 namespace rtw::replay {

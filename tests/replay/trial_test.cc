@@ -10,7 +10,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "src/csv.h"
+#include "src/base/csv.h"
 #include "tests/replay/test_util.h"
 
 namespace rtw::replay {

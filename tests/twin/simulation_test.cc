@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/errors.h"
+#include "src/base/errors.h"
 #include "tests/test_support.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"

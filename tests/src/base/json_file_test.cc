@@ -1,15 +1,15 @@
 // ParseJson / ReadJsonFile and the shared field readers (issue 14: deep
 // nesting, duplicate keys, overflow, BOM, quoted excerpts).
-#include "src/json_file.h"
+#include "src/base/json_file.h"
 
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "src/errors.h"
+#include "src/base/errors.h"
 #include "src/geometry.h"
 #include "src/geometry_io.h"
-#include "src/input_file.h"
+#include "src/base/input_file.h"
 #include "tests/test_support.h"
 
 namespace rtw {

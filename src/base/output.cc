@@ -1,4 +1,4 @@
-#include "src/output.h"
+#include "src/base/output.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -15,7 +15,7 @@
 
 #include <fmt/format.h>
 
-#include "src/errors.h"
+#include "src/base/errors.h"
 
 namespace rtw {
 namespace {

@@ -1,4 +1,4 @@
-#include "src/errors.h"
+#include "src/base/errors.h"
 
 #include <fmt/format.h>
 

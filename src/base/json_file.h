@@ -7,8 +7,8 @@
 // readers of geometry, placement, perturbation and report files share; their
 // errors are "<source>: field '<a.b[2]>': <what>" with at most ~80
 // characters of the offending value quoted.
-#ifndef RTW_SRC_JSON_FILE_H_
-#define RTW_SRC_JSON_FILE_H_
+#ifndef RTW_SRC_BASE_JSON_FILE_H_
+#define RTW_SRC_BASE_JSON_FILE_H_
 
 #include <cstdint>
 #include <set>
@@ -63,4 +63,4 @@ void JsonRejectUnknown(const nlohmann::json& obj, const std::set<std::string>& k
 
 }  // namespace rtw
 
-#endif  // RTW_SRC_JSON_FILE_H_
+#endif  // RTW_SRC_BASE_JSON_FILE_H_

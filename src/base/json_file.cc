@@ -1,4 +1,4 @@
-#include "src/json_file.h"
+#include "src/base/json_file.h"
 
 #include <cerrno>
 #include <cmath>
@@ -8,9 +8,9 @@
 
 #include <fmt/format.h>
 
-#include "src/errors.h"
-#include "src/input_file.h"
-#include "src/text.h"
+#include "src/base/errors.h"
+#include "src/base/input_file.h"
+#include "src/base/text.h"
 
 namespace rtw {
 namespace {

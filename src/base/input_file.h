@@ -1,6 +1,6 @@
 // Reading a whole input file with limits, for every reader of user input.
-#ifndef RTW_SRC_INPUT_FILE_H_
-#define RTW_SRC_INPUT_FILE_H_
+#ifndef RTW_SRC_BASE_INPUT_FILE_H_
+#define RTW_SRC_BASE_INPUT_FILE_H_
 
 #include <cstddef>
 #include <string>
@@ -22,4 +22,4 @@ std::string ReadInputFile(const std::string& path, const std::string& what,
 
 }  // namespace rtw
 
-#endif  // RTW_SRC_INPUT_FILE_H_
+#endif  // RTW_SRC_BASE_INPUT_FILE_H_

@@ -6,17 +6,17 @@
 // skipped, the first other line is the header (column names unique), every
 // row must have the header's field count. Errors are InputError with
 // file:line:column, quoting at most ~80 characters of the input.
-// Writing: AtomicFile (src/output.h).
-#ifndef RTW_SRC_CSV_H_
-#define RTW_SRC_CSV_H_
+// Writing: AtomicFile (src/base/output.h).
+#ifndef RTW_SRC_BASE_CSV_H_
+#define RTW_SRC_BASE_CSV_H_
 
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
-#include "src/errors.h"
-#include "src/output.h"
+#include "src/base/errors.h"
+#include "src/base/output.h"
 
 namespace rtw {
 
@@ -62,4 +62,4 @@ bool ParseDecimal(std::string_view text, double* x);
 
 }  // namespace rtw
 
-#endif  // RTW_SRC_CSV_H_
+#endif  // RTW_SRC_BASE_CSV_H_

@@ -11,8 +11,8 @@
 // Temporary files and folders are removed when the object is destroyed
 // uncommitted (an exception) and, through a SIGINT/SIGTERM/SIGHUP handler
 // installed on first use, when the process is interrupted.
-#ifndef RTW_SRC_OUTPUT_H_
-#define RTW_SRC_OUTPUT_H_
+#ifndef RTW_SRC_BASE_OUTPUT_H_
+#define RTW_SRC_BASE_OUTPUT_H_
 
 #include <fstream>
 #include <string>
@@ -86,4 +86,4 @@ int RegisteredTemporaries();
 
 }  // namespace rtw
 
-#endif  // RTW_SRC_OUTPUT_H_
+#endif  // RTW_SRC_BASE_OUTPUT_H_

@@ -1,4 +1,4 @@
-#include "src/csv.h"
+#include "src/base/csv.h"
 
 #include <filesystem>
 #include <fstream>

@@ -1,6 +1,6 @@
 // Small string helpers shared by the readers.
-#ifndef RTW_SRC_TEXT_H_
-#define RTW_SRC_TEXT_H_
+#ifndef RTW_SRC_BASE_TEXT_H_
+#define RTW_SRC_BASE_TEXT_H_
 
 #include <cstddef>
 #include <string>
@@ -26,4 +26,4 @@ bool IsValidUtf8(std::string_view text);
 
 }  // namespace rtw
 
-#endif  // RTW_SRC_TEXT_H_
+#endif  // RTW_SRC_BASE_TEXT_H_

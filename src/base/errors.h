@@ -1,8 +1,8 @@
 // The exception for bad user input (GUIDE.md, "errors in three tiers"): a
 // message that names the file and, where known, the line, column and field.
 // The command layer maps it to exit status 2.
-#ifndef RTW_SRC_ERRORS_H_
-#define RTW_SRC_ERRORS_H_
+#ifndef RTW_SRC_BASE_ERRORS_H_
+#define RTW_SRC_BASE_ERRORS_H_
 
 #include <stdexcept>
 #include <string>
@@ -26,4 +26,4 @@ class InputError : public std::runtime_error {
 
 }  // namespace rtw
 
-#endif  // RTW_SRC_ERRORS_H_
+#endif  // RTW_SRC_BASE_ERRORS_H_

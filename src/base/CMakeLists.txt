@@ -1,0 +1,17 @@
+# rtw::base: what every library of rtwin stands on, apart from the kinematics:
+# errors with file, line and field; text and number parsing; input files with
+# their size caps; one JSON reader with field paths; CSV; atomic output folders
+# and files; one parallel loop; one CPU clock. Eigen for the JSON reader's vectors; no Ceres or MuJoCo.
+add_library(rtw_base
+  csv.cc
+  errors.cc
+  input_file.cc
+  json_file.cc
+  output.cc
+  text.cc)
+add_library(rtw::base ALIAS rtw_base)
+target_include_directories(rtw_base PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+find_package(Threads REQUIRED)
+target_link_libraries(rtw_base PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+                      PRIVATE fmt::fmt rtw_warnings)
