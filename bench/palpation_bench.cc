@@ -67,7 +67,7 @@ void BM_PalpationTrial10s(benchmark::State& state) {
     const PalpationTrialResult r = RunPalpationTrial(Scene(), m, o, false);
     wall += r.wall_seconds;
     cpu += r.cpu_seconds;
-    stable &= r.metrics.stable;
+    stable &= r.metrics.stable();
   }
   const double n = static_cast<double>(state.iterations());
   state.SetLabel(std::string(teleop::ControllerName(kind)) + (stable ? "" : " (UNSTABLE)"));

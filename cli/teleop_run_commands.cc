@@ -125,7 +125,7 @@ void RunTrial(const RunArgs& a) {
       "  force: push felt - environment rms {:.3f} N, felt/environment {:.3f}, mean push {:.3f} N\n"
       "  stiffness felt  - half {:.4f}  + half {:.4f} N/mm\n  stiffness true  - half {:.4f}  + half {:.4f} N/mm\n"
       "  rod on the {} half; observer answered {} ({})\n  {:.2f} s simulated in {:.2f} s wall, {:.2f} s CPU\n",
-      teleop::ControllerName(kind), depth, m.stable ? "stable" : "UNSTABLE", m.complete ? "" : " (incomplete: " + m.stop_reason + ")",
+      teleop::ControllerName(kind), depth, m.stable() ? "stable" : "UNSTABLE", m.stable() ? "" : " (incomplete: " + experiments::StopReasonText(m.run) + ")",
       m.free_rms_mm, m.free_max_mm, m.force_rms_error, m.force_ratio, m.mean_push, m.felt_stiffness[0],
       m.felt_stiffness[1], m.true_stiffness[0], m.true_stiffness[1], m.rod_side > 0 ? "+" : "-",
       m.answer == 0 ? "nothing" : (m.answer > 0 ? "+" : "-"), m.correct ? "correct" : "wrong", m.simulated,

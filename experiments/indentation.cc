@@ -88,26 +88,31 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
     hi = std::max(hi, s);
   }
   p.thickness = hi - lo;
+  std::vector<twin::ServoTarget> home;
   for (const std::string& prefix : twin::ArmPrefixes(m)) {
     p.arms.push_back(twin::BindArm(m, prefix));
     twin::ServoTarget t;
     t.position = twin::ActuatedFromQpos(p.arms.back(), d->qpos);
-    p.home.push_back(t);
+    home.push_back(t);
   }
-  p.servo_states.resize(p.arms.size());
+  p.controller = std::make_unique<IndenterController>(std::move(home), p.mocap, p.R_WS, p.p_WS);
+  p.loop = std::make_unique<twin::SteppingLoop>(m, d, p.arms, p.controller.get());
   return p;
 }
 
+void IndenterController::Update(const mjModel*, const mjData*, double t, std::span<twin::ServoTarget> targets) {
+  for (std::size_t k = 0; k < targets.size(); ++k) targets[k] = home_[k];
+  if (path_) p_S_ = path_(t);
+}
+
+void IndenterController::AfterServo(const mjModel*, mjData* data, double) {
+  const Eigen::Vector3d c = p_WS_ + R_WS_ * p_S_;
+  for (int k = 0; k < 3; ++k) data->mocap_pos[3 * mocap_ + k] = c[k];
+}
+
 void StepProbe(ProbeScene* p, const Eigen::Vector3d& p_S) {
-  const mjModel* m = p->model.get();
-  mjData* d = p->data.get();
-  const Eigen::Vector3d c = p->p_WS + p->R_WS * p_S;
-  for (int k = 0; k < 3; ++k) d->mocap_pos[3 * p->mocap + k] = c[k];
-  const twin::ServoConfig servo;
-  for (std::size_t k = 0; k < p->arms.size(); ++k) {
-    twin::ServoUpdate(m, d, p->arms[k], servo, p->home[k], m->opt.timestep, &p->servo_states[k]);
-  }
-  twin::StepChecked(m, d);
+  p->controller->set_target(p_S);
+  p->loop->Step();
 }
 
 Eigen::Vector3d IndenterForce(const ProbeScene& p, int* contacts) {
@@ -149,18 +154,24 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
     throw std::invalid_argument(fmt::format("indentation: max depth {} m out of (0, {})",
                                             o.max_depth, r.thickness));
   }
-  const mjData* d = p.data.get();
   const double approach = 0.001;
   const double settle = 0.3;  // s at the start: the pad settles under gravity
   const double t_end = settle + (approach + o.max_depth) / o.speed;
   const auto start = std::chrono::steady_clock::now();
   double peak = 0;
-  while (d->time < t_end) {
-    const double travel = std::max(0.0, d->time - settle) * o.speed;
-    const double depth = std::min(o.max_depth, travel - approach);
-    StepProbe(&p, Eigen::Vector3d(o.at.x(), o.at.y(), o.radius - depth));
+  // The sphere's depth below the surface at the loop's time t.
+  const auto depth_at = [&](double t) {
+    const double travel = std::max(0.0, t - settle) * o.speed;
+    return std::min(o.max_depth, travel - approach);
+  };
+  double depth = 0;  // of the period being stepped
+  p.controller->set_path([&](double t) {
+    depth = depth_at(t);
+    return Eigen::Vector3d(o.at.x(), o.at.y(), o.radius - depth);
+  });
+  const twin::StepObserver record = [&] {
     ++r.steps;
-    if (depth <= 0) continue;
+    if (depth <= 0) return;
     // The force on the sphere points out of the tissue: +z of S.
     const double force = IndenterForce(p).z();
     r.curve.push_back({depth, force,
@@ -168,7 +179,10 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
                        haptics::HertzForce(r.young, r.poisson, o.radius, depth)});
     peak = std::max(peak, force);
     r.max_drop = std::max(r.max_drop, peak - force);
-  }
+  };
+  // Steps while the loop's time is below t_end (Run stops half a step early).
+  const twin::RunStatus run = p.loop->Run(t_end + 0.5 * p.model->opt.timestep, record);
+  if (run.reason == twin::StopReason::kFault) throw twin::SimulationError(*p.loop->fault());
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.monotone = r.max_drop <= 0.01 * peak;
   for (double want : o.report_depths) {

@@ -9,15 +9,20 @@
 #ifndef RTW_EXPERIMENTS_INDENTATION_H_
 #define RTW_EXPERIMENTS_INDENTATION_H_
 
+#include <functional>
+#include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <mujoco/mujoco.h>
 
 #include "haptics/contact_mechanics.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/servo.h"
+#include "twin/stepping_loop.h"
 
 namespace rtw::experiments {
 
@@ -51,9 +56,38 @@ struct IndentationResult {
   double seconds = 0;         // wall time of the stepping
 };
 
+// The indenter on the stepping-loop seam: holds every arm at `home` and puts
+// the sphere's centre (mocap body) at path(t), or at the set target, in the
+// target frame S.
+class IndenterController : public twin::Controller {
+ public:
+  IndenterController(std::vector<twin::ServoTarget> home, int mocap, const Eigen::Matrix3d& R_WS,
+                     const Eigen::Vector3d& p_WS)
+      : home_(std::move(home)), mocap_(mocap), R_WS_(R_WS), p_WS_(p_WS) {}
+  void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
+  void AfterServo(const mjModel* model, mjData* data, double t) override;
+  // The sphere's centre in S from now on: fixed, or a function of the loop's time (s).
+  void set_target(const Eigen::Vector3d& p_S) {
+    p_S_ = p_S;
+    path_ = nullptr;
+  }
+  void set_path(std::function<Eigen::Vector3d(double t)> path) { path_ = std::move(path); }
+  // The centre commanded for the last period (S, m).
+  const Eigen::Vector3d& target() const { return p_S_; }
+
+ private:
+  std::vector<twin::ServoTarget> home_;
+  int mocap_;
+  Eigen::Matrix3d R_WS_;
+  Eigen::Vector3d p_WS_;
+  Eigen::Vector3d p_S_ = Eigen::Vector3d::Zero();
+  std::function<Eigen::Vector3d(double)> path_;
+};
+
 // A scene with a rigid sphere (mocap body "indentation_probe",
 // touching the tissue and the box, not the arms) and its arms servoed at
-// `home`. Built by MakeProbeScene; stepped by StepProbe.
+// `home`, on one stepping loop. Built by MakeProbeScene; stepped by StepProbe
+// or loop->Run.
 struct ProbeScene {
   twin::ModelPtr model;
   twin::DataPtr data;
@@ -62,8 +96,9 @@ struct ProbeScene {
   Eigen::Vector3d p_WS;
   double young = 0, poisson = 0, thickness = 0, radius = 0;
   std::vector<twin::ArmBinding> arms;
-  std::vector<twin::ServoTarget> home;
-  std::vector<twin::ServoState> servo_states;
+  // Heap-held: the loop keeps pointers to the model, data and controller.
+  std::unique_ptr<IndenterController> controller;
+  std::unique_ptr<twin::SteppingLoop> loop;
 };
 
 // Loads the scene and adds the probe (radius in (0, 0.05] m; friction 0:
@@ -71,8 +106,8 @@ struct ProbeScene {
 // std::invalid_argument without a flex "pad" and site "target" (or a flex
 // "gel" and site "gel_top").
 ProbeScene MakeProbeScene(const std::string& scene_path, double radius, double friction = 0);
-// Puts the sphere's centre at p_S (target frame) and steps once (StepChecked),
-// the arms held at home.
+// Puts the sphere's centre at p_S (target frame) and steps the loop once
+// (SimulationError on a MuJoCo warning), the arms held at home.
 void StepProbe(ProbeScene* scene, const Eigen::Vector3d& p_S);
 // Total contact force of the flex on the sphere, in the target frame S (N);
 // `contacts` receives the number of sphere-flex contacts.

@@ -317,8 +317,8 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
         const auto& m = results[i].metrics;
         ++n;
         correct += m.correct;
-        stable_runs += m.stable;
-        unstable += !m.stable;
+        stable_runs += m.stable();
+        unstable += !m.stable();
         if (std::isfinite(m.free_rms_mm)) {
           free_sum += m.free_rms_mm;
           ++free_n;

@@ -17,9 +17,10 @@ std::uint64_t Mix(std::uint64_t seed, std::uint64_t salt) { return teleop::MixSe
 nlohmann::json MetricsJson(const TrialMetrics& m) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json j;
-  j["stable"] = m.stable;
-  j["complete"] = m.complete;
-  if (!m.stop_reason.empty()) j["stop_reason"] = m.stop_reason;
+  // "complete" is the same as "stable" (kept for the report format).
+  j["stable"] = m.stable();
+  j["complete"] = m.stable();
+  if (!m.stable()) j["stop_reason"] = StopReasonText(m.run);
   j["simulated_s"] = m.simulated;
   j["free_space_tracking_mm"] = {{"rms", num(m.free_rms_mm)}, {"max", num(m.free_max_mm)}};
   j["force_tracking"] = {{"rms_error_N", num(m.force_rms_error)},
@@ -191,6 +192,15 @@ TrialMetrics PalpationTrialController::Metrics() const {
   return m;
 }
 
+std::string StopReasonText(const twin::RunStatus& run) {
+  switch (run.reason) {
+    case twin::StopReason::kReachedEnd: return {};
+    case twin::StopReason::kControllerStop: return run.message;
+    case twin::StopReason::kFault: return "MuJoCo: " + run.message;
+  }
+  return run.message;
+}
+
 PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                               bool record, const TrialObserver& observer) {
   const auto w0 = std::chrono::steady_clock::now();
@@ -199,46 +209,30 @@ PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const 
   const mjModel* model_ptr = scene.model.get();
   twin::DataPtr data = twin::MakeData(model_ptr);
   PalpationTrialResult r;
-  std::string stop;
-  bool stable = true;
-  double simulated = 0.0;
   std::optional<PalpationTrialController> ctrl;
   twin::ResetPalpation(scene, data.get());
   ctrl.emplace(scene, model, opt, data.get(), record);
   twin::SteppingLoop loop(model_ptr, data.get(), {scene.arm}, &*ctrl);
   loop.StartHere();
-  const int steps = static_cast<int>(std::round(opt.op.duration / model_ptr->opt.timestep));
   double observer_wall = 0.0, observer_cpu = 0.0;
-  try {
-    for (int k = 0; k < steps; ++k) {
-      loop.Step();
-      if (observer) {
-        const auto ow = std::chrono::steady_clock::now();
-        const double oc = ThreadCpuSeconds();
-        observer(data.get(), *ctrl);
-        observer_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - ow).count();
-        observer_cpu += ThreadCpuSeconds() - oc;
-      }
-      if (!ctrl->failure().empty()) {
-        stable = false;
-        stop = ctrl->failure();
-        break;
-      }
-    }
-  } catch (const twin::SimulationError& e) {
-    stable = false;
-    stop = std::string("MuJoCo: ") + e.what();
+  twin::StepObserver watch;
+  if (observer) {
+    watch = [&] {
+      const auto ow = std::chrono::steady_clock::now();
+      const double oc = ThreadCpuSeconds();
+      observer(data.get(), *ctrl);
+      observer_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - ow).count();
+      observer_cpu += ThreadCpuSeconds() - oc;
+    };
   }
-  simulated = loop.time();
+  const twin::RunStatus run = loop.Run(opt.op.duration, watch);
   twin::TakeWarningMessages();
   r.metrics = ctrl->Metrics();
-  r.metrics.stable = stable;
-  r.metrics.complete = stop.empty();
-  r.metrics.stop_reason = stop;
-  r.metrics.simulated = simulated;
-  if (stable && stop.empty()) {
+  r.metrics.run = run;
+  r.metrics.simulated = loop.time();
+  if (r.metrics.stable()) {
     const int answer = teleop::ObserverAnswer(opt.observer, r.metrics.felt_stiffness[0], r.metrics.felt_stiffness[1],
-                                      Mix(opt.seed, 5));
+                                              Mix(opt.seed, 5));
     r.metrics.answer = answer;
     r.metrics.correct = answer == r.metrics.rod_side;
   }

@@ -57,9 +57,10 @@ struct TrialSample {
 };
 
 struct TrialMetrics {
-  bool stable = true;
-  bool complete = true;       // false: stopped early (unstable, unreachable)
-  std::string stop_reason;    // empty when complete
+  // How the run ended (twin::SteppingLoop::Run): at its end, or early by
+  // the stop rule (divergence: kControllerStop) or a MuJoCo fault (kFault).
+  twin::RunStatus run;
+  bool stable() const { return run.reached_end(); }
   double simulated = 0;       // s actually simulated
   double free_rms_mm = 0, free_max_mm = 0;  // free-space tracking
   double force_rms_error = 0;  // N, push felt - normal environment force, in contact
@@ -84,6 +85,10 @@ struct TrialMetrics {
 };
 nlohmann::json MetricsJson(const TrialMetrics& m);
 
+// The stop reason of a trial's report: empty when it reached its end, the
+// stop rule's message, or "MuJoCo: " and the fault.
+std::string StopReasonText(const twin::RunStatus& run);
+
 struct PalpationTrialResult {
   TrialMetrics metrics;
   std::vector<TrialSample> samples;  // empty unless recorded
@@ -102,8 +107,8 @@ class PalpationTrialController : public twin::Controller {
   PalpationTrialController(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                            const mjData* start_data, bool record);
   void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
-  // Set when the run must stop (divergence); the loop's caller checks it.
-  const std::string& failure() const { return failure_; }
+  // Set when the run must stop (divergence); SteppingLoop::Run stops on it.
+  std::string StopRequest() const override { return failure_; }
   const std::vector<TrialSample>& samples() const { return samples_; }
   // The sample of the last Update (kept also when not recording).
   const TrialSample& last_sample() const { return last_sample_; }
@@ -147,7 +152,7 @@ using TrialObserver = std::function<void(const mjData* data, const PalpationTria
 
 // Runs one trial of opt.op.duration on `scene` (its own mjData). Never
 // throws for an unstable run: a MuJoCo warning or divergence stops it, with
-// metrics.stable = false and complete = false. `record` keeps the samples.
+// metrics.run saying why (metrics.stable() false). `record` keeps the samples.
 // An `observer` sees every step; the trial's results do not depend on it.
 PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                               bool record, const TrialObserver& observer = nullptr);

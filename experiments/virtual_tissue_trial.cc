@@ -88,22 +88,8 @@ VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const
   twin::SteppingLoop loop(m, data.get(), {scene.arm}, &ctrl);
   loop.StartHere();
   VirtualTissueTrialResult r;
-  const int steps = static_cast<int>(std::round(o.op.duration / m->opt.timestep));
-  try {
-    for (int k = 0; k < steps; ++k) {
-      loop.Step();
-      if (!ctrl.failure().empty()) {
-        r.stable = false;
-        r.stop_reason = ctrl.failure();
-        break;
-      }
-    }
-  } catch (const twin::SimulationError& e) {
-    r.stable = false;
-    r.stop_reason = std::string("MuJoCo: ") + e.what();
-  }
+  r.run = loop.Run(o.op.duration);
   twin::TakeWarningMessages();
-  r.complete = r.stop_reason.empty();
   r.simulated = loop.time();
   r.p_WoSurface_W = ctrl.p_WoSurface_W();
   r.samples = ctrl.samples();

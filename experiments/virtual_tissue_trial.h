@@ -75,8 +75,9 @@ struct VirtualTissueTrialOptions : teleop::TeleoperatorOptions {
 void ValidateVirtualTissueTrialOptions(const VirtualTissueTrialOptions& o);
 
 struct VirtualTissueTrialResult {
-  bool stable = true, complete = true;
-  std::string stop_reason;        // empty when complete
+  // How the run ended (twin::SteppingLoop::Run; StopReasonText for reports).
+  twin::RunStatus run;
+  bool stable() const { return run.reached_end(); }
   double simulated = 0;           // s
   Eigen::Vector3d p_WoSurface_W = Eigen::Vector3d::Zero();  // the tissue frame's origin in W
   std::vector<TrialSample> samples;   // every period (contact: F_e != 0)
@@ -94,7 +95,8 @@ class VirtualTissueTrialController : public twin::Controller {
   void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
   // Applies the period's F_e at the probe tip (qfrc_applied) when load_arm.
   void AfterServo(const mjModel* model, mjData* data, double t) override;
-  const std::string& failure() const { return failure_; }
+  // Set when the run must stop (the stop rule); SteppingLoop::Run stops on it.
+  std::string StopRequest() const override { return failure_; }
   const std::vector<TrialSample>& samples() const { return samples_; }
   const Eigen::Vector3d& p_WoSurface_W() const { return surface_W_; }
   int unreachable() const { return unreachable_; }
@@ -116,7 +118,7 @@ class VirtualTissueTrialController : public twin::Controller {
 
 // Runs one trial of o.op.duration from the home keyframe (its own mjData).
 // Never throws for an unstable run: a MuJoCo warning (arm or environment) or
-// the stop rule ends it with stable = false, complete = false.
+// the stop rule ends it, with `run` saying why (stable() false).
 VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const teleop::Model& model,
                                                ForceEnvironment* environment, const VirtualTissueTrialOptions& o);
 

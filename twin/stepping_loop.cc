@@ -94,4 +94,30 @@ void SteppingLoop::StepUntil(double t) {
   while (time() < t - half) Step();
 }
 
+const char* StopReasonName(StopReason reason) {
+  switch (reason) {
+    case StopReason::kReachedEnd: return "reached_end";
+    case StopReason::kControllerStop: return "controller_stop";
+    case StopReason::kFault: return "fault";
+  }
+  return "?";
+}
+
+RunStatus SteppingLoop::Run(double t_end, const StepObserver& after_step) {
+  const double half = 0.5 * model_->opt.timestep;
+  try {
+    while (time() < t_end - half) {
+      Step();
+      if (after_step) after_step();
+      std::string stop = controller_->StopRequest();
+      if (!stop.empty()) return {StopReason::kControllerStop, time(), std::move(stop)};
+    }
+  } catch (const SimulationError& e) {
+    // The loop keeps the fault; MuJoCo may have reset data->time with the
+    // state, so the time is the fault's.
+    return {StopReason::kFault, fault_ ? fault_->time_s : time(), e.what()};
+  }
+  return {StopReason::kReachedEnd, time(), {}};
+}
+
 }  // namespace rtw::twin

@@ -9,6 +9,10 @@
 // unstable state throws SimulationError with the time and the cause; the loop
 // keeps the Fault and never steps again: docs/twin.md, "Faults during a run").
 //
+// A run is SteppingLoop::Run: it steps to a time or until the controller asks
+// to stop or a fault ends it, and returns a RunStatus (the reason as an enum,
+// the time, a message) instead of throwing.
+//
 // A new controller is one class derived from Controller.
 #ifndef RTW_TWIN_STEPPING_LOOP_H_
 #define RTW_TWIN_STEPPING_LOOP_H_
@@ -17,6 +21,7 @@
 #include <limits>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <mujoco/mujoco.h>
@@ -43,7 +48,33 @@ class Controller {
   // may set actuators the servo does not drive (a tool force, say). Not called
   // once the watchdog has cut the power.
   virtual void AfterServo(const mjModel* /*model*/, mjData* /*data*/, double /*t*/) {}
+  // Why the run must stop after the current period (the state diverged, a
+  // target was unreachable), or empty to go on. SteppingLoop::Run asks after
+  // every step.
+  virtual std::string StopRequest() const { return {}; }
 };
+
+// Why a run stopped.
+enum class StopReason {
+  kReachedEnd,      // it ran to the requested time
+  kControllerStop,  // the controller asked to stop (Controller::StopRequest)
+  kFault,           // a MuJoCo warning or a bad state (SteppingLoop::fault())
+};
+// "reached_end", "controller_stop", "fault".
+const char* StopReasonName(StopReason reason);
+
+// How a run ended (Drake's SimulatorStatus): the reason, the loop time of the
+// last completed step and a message (empty when it reached the end; the
+// controller's request; SimulationError's what() for a fault).
+struct RunStatus {
+  StopReason reason = StopReason::kReachedEnd;
+  double time_s = 0;  // s since the loop started
+  std::string message;
+  bool reached_end() const { return reason == StopReason::kReachedEnd; }
+};
+
+// Called after every step of SteppingLoop::Run (a video's frames, a recorder).
+using StepObserver = std::function<void()>;
 
 // Targets from a function of time (benchmarks, synthetic excitations).
 class FunctionController : public Controller {
@@ -104,6 +135,11 @@ class SteppingLoop {
   void Advance();
   // Steps while time() < t - timestep/2.
   void StepUntil(double t);
+  // The run: Step() while time() < t_end - timestep/2, after each step calls
+  // `after_step` (when given) and then asks the controller's StopRequest().
+  // A fault ends it with StopReason::kFault (never a SimulationError thrown);
+  // exceptions of the controller or the observer propagate.
+  RunStatus Run(double t_end, const StepObserver& after_step = nullptr);
 
   // s since the loop started.
   double time() const { return data_->time - t0_; }

@@ -40,8 +40,7 @@ using testing::kPff;
 TEST(PalpationTrial, ProbeTouchesTheGelStably) {
   const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(teleop::ControllerKind::kProbe, {}, 1), true);
   const TrialMetrics& m = r.metrics;
-  EXPECT_TRUE(m.stable) << m.stop_reason;
-  EXPECT_TRUE(m.complete) << m.stop_reason;
+  EXPECT_TRUE(m.stable()) << StopReasonText(m.run);
   EXPECT_NEAR(m.simulated, 2.0, 1e-6);
   ASSERT_EQ(r.samples.size(), 2000u);
   int contact = 0;
@@ -61,8 +60,7 @@ TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
   for (auto [k, g] : {std::pair{teleop::ControllerKind::kPerr, kPerr}, std::pair{teleop::ControllerKind::kPff, kPff}}) {
     const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(k, g, 2), false);
     const TrialMetrics& m = r.metrics;
-    EXPECT_TRUE(m.stable) << teleop::ControllerName(k) << ": " << m.stop_reason;
-    EXPECT_TRUE(m.complete) << teleop::ControllerName(k);
+    EXPECT_TRUE(m.stable()) << teleop::ControllerName(k) << ": " << StopReasonText(m.run);
     EXPECT_TRUE(std::isfinite(m.free_rms_mm));
     EXPECT_LT(m.free_rms_mm, 15.0) << teleop::ControllerName(k);
     EXPECT_GT(m.mean_push, 0.2) << teleop::ControllerName(k);
@@ -78,7 +76,7 @@ TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
 TEST(PalpationTrial, ContactHoldsWhileTheProbeSlides) {
   for (auto [k, g] : {std::pair{teleop::ControllerKind::kProbe, teleop::Gains{}}, std::pair{teleop::ControllerKind::kPerr, kPerr}}) {
     const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(k, g, 4), true);
-    ASSERT_TRUE(r.metrics.stable) << teleop::ControllerName(k) << ": " << r.metrics.stop_reason;
+    ASSERT_TRUE(r.metrics.stable()) << teleop::ControllerName(k) << ": " << StopReasonText(r.metrics.run);
     const auto normal = [&](std::size_t i) { return r.samples[i].env_force.dot(Scene().gel.normal_W); };
     int loaded = 0, dropped = 0;
     for (std::size_t i = 10; i + 10 < r.samples.size(); ++i) {
@@ -134,10 +132,14 @@ TEST(PalpationTrial, UnstableRunIsStoppedAndReported) {
   teleop::Gains g = kPerr;
   g.kf = 60.0;
   const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(teleop::ControllerKind::kPerr, g, 3), false);
-  EXPECT_FALSE(r.metrics.stable);
-  EXPECT_FALSE(r.metrics.complete);
-  EXPECT_FALSE(r.metrics.stop_reason.empty());
+  EXPECT_FALSE(r.metrics.stable());
+  // Stopped by the trial's stop rule or by MuJoCo, with its reason, at the
+  // time the loop stopped.
+  EXPECT_NE(r.metrics.run.reason, twin::StopReason::kReachedEnd);
+  EXPECT_FALSE(r.metrics.run.message.empty());
+  EXPECT_FALSE(StopReasonText(r.metrics.run).empty());
   EXPECT_LT(r.metrics.simulated, 2.0);
+  EXPECT_NEAR(r.metrics.run.time_s, r.metrics.simulated, 1e-9);
   EXPECT_EQ(r.metrics.answer, 0);
   EXPECT_FALSE(r.metrics.correct);
 }

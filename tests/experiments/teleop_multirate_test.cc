@@ -44,8 +44,7 @@ class TeleopOnThePad : public ::testing::TestWithParam<const char*> {};
 TEST_P(TeleopOnThePad, StableAtTheReferenceRate) {
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
   const VirtualTissueTrialResult r = Reference(v);
-  EXPECT_TRUE(r.stable) << r.stop_reason;
-  EXPECT_TRUE(r.complete) << r.stop_reason;
+  EXPECT_TRUE(r.stable()) << StopReasonText(r.run);
   EXPECT_NEAR(r.simulated, 1.5, 1e-6);
   ASSERT_EQ(r.samples.size(), 1500u);
   EXPECT_EQ(r.unreachable_periods, 0);
@@ -77,7 +76,7 @@ TEST(TeleopMultirate, ProbeFeelsThePadForce) {
   TeleopMultirateOptions o = Short("probe");
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   const VirtualTissueTrialResult r = Reference(v);
-  ASSERT_TRUE(r.stable) << r.stop_reason;
+  ASSERT_TRUE(r.stable()) << StopReasonText(r.run);
   double push = 0, env = 0;
   for (const auto& s : r.samples) {
     if (s.phase != teleop::OperatorPhase::kScan) continue;
@@ -101,7 +100,7 @@ TeleopMultirateOptions ShortPff() {
 TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
   const VirtualTissueTrialResult ref = Reference(v);
-  ASSERT_TRUE(ref.stable) << ref.stop_reason;
+  ASSERT_TRUE(ref.stable()) << StopReasonText(ref.run);
   auto run = [&](double rate) {
     FlexPadEnvironment pad(FlexPadOptions{}, 1000.0, rate, haptics::MultirateParadigm::kLocal);
     const auto r = RunVirtualTissueTrial(Arm(), teleop::PhantomModel(), &pad, v);
@@ -109,7 +108,7 @@ TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
   };
   const auto [r10, a10] = run(10);
   const auto [r100, a100] = run(100);
-  EXPECT_TRUE(r100.stable) << r100.stop_reason;
+  EXPECT_TRUE(r100.stable()) << StopReasonText(r100.run);
   EXPECT_GT(a100.felt_snr_db, a10.felt_snr_db + 3.0);
   EXPECT_GT(a100.felt_snr_db, 10.0);
   EXPECT_LT(a100.tip_rms_mm, a10.tip_rms_mm);
@@ -122,7 +121,7 @@ TEST(TeleopMultirate, FeltForceConvergesWithTheModelRate) {
 TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(ShortPff());
   const VirtualTissueTrialResult ref = Reference(v);
-  ASSERT_TRUE(ref.stable) << ref.stop_reason;
+  ASSERT_TRUE(ref.stable()) << StopReasonText(ref.run);
   auto lag = [&](haptics::MultirateParadigm p) {
     FlexPadEnvironment model(FlexPadOptions{}, 1000.0, 10.0, p);
     return OpenLoopAgreement(ref, v.op.t_free, v.op.t_lift, 1e-3, &model).second;
@@ -141,7 +140,7 @@ TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
   o.common.duration = 3.0;                   // a scan of 2 s: the cycle needs time to build
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   const VirtualTissueTrialResult ref = Reference(v);
-  ASSERT_TRUE(ref.stable) << ref.stop_reason;
+  ASSERT_TRUE(ref.stable()) << StopReasonText(ref.run);
   FlexReducedOptions once;
   once.relinearize_every = 0;
   auto run = [&](haptics::MultirateParadigm p) {
@@ -153,7 +152,7 @@ TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
   const auto [red, ar] = run(haptics::MultirateParadigm::kReduced);
   std::printf("20 Hz: zoh felt %.2f dB, tip rms %.2f mm; reduced felt %.2f dB, tip rms %.2f mm\n", az.felt_snr_db,
               az.tip_rms_mm, ar.felt_snr_db, ar.tip_rms_mm);
-  EXPECT_TRUE(red.stable) << red.stop_reason;
+  EXPECT_TRUE(red.stable()) << StopReasonText(red.run);
   EXPECT_GT(ar.felt_snr_db, az.felt_snr_db + 3.0);
   EXPECT_LT(ar.tip_rms_mm, az.tip_rms_mm);
 }

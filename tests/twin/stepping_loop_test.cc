@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -35,9 +36,11 @@ class CountingController : public Controller {
     if (poison_) d->ctrl[0] = std::numeric_limits<double>::quiet_NaN();
     if (poison_force_) d->qfrc_applied[0] = std::numeric_limits<double>::quiet_NaN();
   }
+  std::string StopRequest() const override { return updates_ >= stop_after_ ? "enough" : ""; }
   int updates_ = 0, after_servo_ = 0;
   bool poison_ = false;
   bool poison_force_ = false;
+  int stop_after_ = std::numeric_limits<int>::max();
 
  private:
   ActuatedJoints hold_;
@@ -152,6 +155,45 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
   ASSERT_TRUE(loop_b.fault().has_value());
   EXPECT_NEAR(loop_b.fault()->time_s, 0.021, 1e-9);
   EXPECT_NE(loop_b.fault()->cause.find("bad ctrl"), std::string::npos) << loop_b.fault()->cause;
+}
+
+// The run owns the loop: to its end, to the controller's stop request, or to a
+// fault, each a status with its reason, time and message, never a throw.
+TEST(SteppingLoopTest, RunReturnsWhyItStopped) {
+  SingleArm a;
+  const ActuatedJoints home = a.start();
+  CountingController c(home);
+  SteppingLoop loop(a.model.get(), a.data.get(), {a.arm}, &c);
+  ASSERT_TRUE(loop.StartAtRest({a.geometry}, {home}).ok());
+  int observed = 0;
+  const RunStatus end = loop.Run(0.05, [&] { ++observed; });
+  EXPECT_EQ(end.reason, StopReason::kReachedEnd);
+  EXPECT_TRUE(end.reached_end());
+  EXPECT_TRUE(end.message.empty());
+  EXPECT_NEAR(end.time_s, 0.05, 1e-9);
+  EXPECT_EQ(loop.steps(), 50);
+  EXPECT_EQ(observed, 50);
+  EXPECT_STREQ(StopReasonName(end.reason), "reached_end");
+
+  c.stop_after_ = 60;
+  const RunStatus stopped = loop.Run(1.0);
+  EXPECT_EQ(stopped.reason, StopReason::kControllerStop);
+  EXPECT_EQ(stopped.message, "enough");
+  EXPECT_NEAR(stopped.time_s, 0.060, 1e-9);
+  EXPECT_EQ(loop.steps(), 60);
+  EXPECT_STREQ(StopReasonName(stopped.reason), "controller_stop");
+
+  c.stop_after_ = std::numeric_limits<int>::max();
+  c.poison_force_ = true;
+  const RunStatus fault = loop.Run(1.0);
+  EXPECT_EQ(fault.reason, StopReason::kFault);
+  EXPECT_NEAR(fault.time_s, 0.061, 1e-9);  // the step that failed, in the loop's clock
+  EXPECT_EQ(fault.message.rfind("at t = 0.0610 s: MuJoCo warning: bad qacc", 0), 0u) << fault.message;
+  EXPECT_EQ(loop.steps(), 60);
+  EXPECT_STREQ(StopReasonName(fault.reason), "fault");
+  // A faulted loop runs no further.
+  EXPECT_EQ(loop.Run(2.0).reason, StopReason::kFault);
+  EXPECT_EQ(loop.steps(), 60);
 }
 
 TEST(SteppingLoopDeathTest, ABindingOfAnotherModelIsABug) {
