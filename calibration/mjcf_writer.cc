@@ -347,7 +347,12 @@ twin::ModelPtr Compile(mjSpec* spec, const std::string& what) {
     throw std::invalid_argument(fmt::format("{}: the calibrated model does not compile: {}",
                                             what, mjs_getError(spec)));
   }
-  return twin::ModelPtr(m);
+  twin::ModelPtr model(m);
+  if (mjs_isWarning(spec)) {
+    throw std::invalid_argument(fmt::format("{}: the calibrated model compiles with a MuJoCo warning: {}",
+                                            what, mjs_getError(spec)));
+  }
+  return model;
 }
 
 bool HasPrefix(const char* name, const std::string& prefix) {

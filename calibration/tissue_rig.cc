@@ -156,14 +156,16 @@ Rig BuildRig(const TissueRig& r, const TissueMaterial& m) {
   if (driven.empty()) throw std::invalid_argument("tissue rig: no node under the punch");
   for (const std::string& n : driven) AddJointEquality(spec.get(), "drive_" + n, n, r.timestep);
   for (const std::string& n : base) AddJointEquality(spec.get(), "base_" + n, n, r.timestep);
-  mjModel* raw = mj_compile(spec.get(), nullptr);
-  if (raw == nullptr) {
-    throw std::invalid_argument(std::string("tissue rig does not compile: ") +
-                                mjs_getError(spec.get()));
-  }
-  twin::TakeWarningMessages();  // compile-time notes of the generated flex
   Rig rig;
-  rig.model = twin::ModelPtr(raw);
+  std::vector<std::string> warnings;
+  rig.model = twin::CompileSpec(spec.get(), "tissue rig", &warnings);
+  // MuJoCo's note on the specimen (its nodes are held by the rig's joint
+  // equalities, not by a flex equality) is expected; any other warning is not.
+  for (const std::string& w : warnings) {
+    if (w.find("is not rigid and has no equality constraints or passive forces") == std::string::npos) {
+      throw std::invalid_argument("tissue rig: MuJoCo compiler warning: " + w);
+    }
+  }
   const mjModel* mm = rig.model.get();
   for (const std::string& n : driven) {
     rig.driven.push_back(twin::RequireId(mm, mjOBJ_EQUALITY, "drive_" + n));

@@ -62,12 +62,7 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   g->solimp[0] = 0.99;
   g->solimp[1] = 0.999;
   g->solimp[2] = 0.001;
-  mjModel* raw = mj_compile(spec.get(), nullptr);
-  if (raw == nullptr) {
-    throw std::invalid_argument(fmt::format("{}: with the probe: {}", path, mjs_getError(spec.get())));
-  }
-  twin::TakeWarningMessages();
-  p.model = twin::ModelPtr(raw);
+  p.model = twin::CompileSpec(spec.get(), path + " with the indentation probe");
   const mjModel* m = p.model.get();
   p.data = twin::MakeData(m);
   mjData* d = p.data.get();

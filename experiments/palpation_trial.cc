@@ -226,7 +226,6 @@ PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const 
     };
   }
   const twin::RunStatus run = loop.Run(opt.op.duration, watch);
-  twin::TakeWarningMessages();
   r.metrics = ctrl->Metrics();
   r.metrics.run = run;
   r.metrics.simulated = loop.time();

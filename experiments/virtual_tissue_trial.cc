@@ -89,7 +89,6 @@ VirtualTissueTrialResult RunVirtualTissueTrial(const ProbeArmScene& scene, const
   loop.StartHere();
   VirtualTissueTrialResult r;
   r.run = loop.Run(o.op.duration);
-  twin::TakeWarningMessages();
   r.simulated = loop.time();
   r.p_WoSurface_W = ctrl.p_WoSurface_W();
   r.samples = ctrl.samples();

@@ -49,7 +49,7 @@ function(rtw_test_executable target)
   endif()
 endfunction()
 
-# rtw_tests(<folder> <name>... LIBS <lib>...): one executable, <folder>_tests,
+# rtw_tests(<folder> <name>... [MUJOCO_WARNINGS_FAIL] LIBS <lib>...): one executable, <folder>_tests,
 # from tests/<folder>/<name>_test.cc..., every TEST registered with CTest
 # (label <folder>; `ctest -R` selects by test name as before). A unity build
 # with RTW_UNITY (a few files per translation unit, as the libraries): the
@@ -57,7 +57,7 @@ endfunction()
 # Eigen code they instantiate. Names at file scope must therefore be unique
 # within a folder (RTW_UNITY=OFF finds a file that relies on another's).
 function(rtw_tests folder)
-  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "" "LIBS")
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "MUJOCO_WARNINGS_FAIL" "" "LIBS")
   set(sources)
   foreach(name IN LISTS ARG_UNPARSED_ARGUMENTS)
     list(APPEND sources ${folder}/${name}_test.cc)
@@ -66,6 +66,12 @@ function(rtw_tests folder)
   string(REPLACE "/" "_" target "${folder}_tests")
   get_filename_component(label "${folder}" NAME)
   rtw_test_executable(${target} ${sources} LIBS ${ARG_LIBS})
+  if(ARG_MUJOCO_WARNINGS_FAIL)
+    # Any MuJoCo warning fails the test that raised it (tests/mujoco_warnings.h).
+    target_sources(${target} PRIVATE mujoco_warnings.cc)
+    set_source_files_properties(mujoco_warnings.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+    target_link_libraries(${target} PRIVATE rtw::twin)
+  endif()
   set_target_properties(${target} PROPERTIES UNITY_BUILD ${RTW_UNITY})
   gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
                        PROPERTIES LABELS "${label}")
@@ -96,24 +102,24 @@ rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
 
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
-          teleop_commands teleop_video haptics_commands
+          teleop_commands teleop_video haptics_commands MUJOCO_WARNINGS_FAIL
           LIBS rtw::cli rtw::media rtw::experiments rtw::twin mujoco::mujoco fmt::fmt
                nlohmann_json::nlohmann_json)
 add_dependencies(cli_tests rtwin)
 
 # palpation_test checks the gel against haptics' contact mechanics.
 rtw_tests(twin arm_binding servo simulation stepping_loop model tissue palpation
-          LIBS rtw::twin rtw::haptics)
-rtw_tests(media renderer video workspace LIBS rtw::media)
+          MUJOCO_WARNINGS_FAIL LIBS rtw::twin rtw::haptics)
+rtw_tests(media renderer video workspace MUJOCO_WARNINGS_FAIL LIBS rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
 # trials, reports and merge, port search.
 rtw_tests(replay trial replay statistics placement synthetic_trial report ports setup
-          LIBS rtw::replay fmt::fmt)
+          MUJOCO_WARNINGS_FAIL LIBS rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)
 rtw_tests(calibration kinematic_calibration recording identifiability mjcf_writer tissue
-          dynamics commands LIBS rtw::calibration)
+          dynamics commands MUJOCO_WARNINGS_FAIL LIBS rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
 rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
 
@@ -133,7 +139,7 @@ rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model 
 # the teleop run/compare studies, the flex pad, the pad in the teleoperation
 # loop, the indentation.
 rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation
-          LIBS rtw::experiments)
+          MUJOCO_WARNINGS_FAIL LIBS rtw::experiments)
 
 # The installed package: find_package(rtwin) from a small consumer project,
 # the installed rtwin on its bundled resources, no source paths in binaries.

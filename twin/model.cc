@@ -1,20 +1,34 @@
 #include "twin/model.h"
 
+#include <atomic>
 #include <cmath>
 #include <mutex>
+#include <utility>
 
 #include <fmt/format.h>
 
 namespace rtw::twin {
 namespace {
 
-std::mutex g_mutex;
-std::vector<std::string>* g_messages = nullptr;
+// The warnings of the compile running on this thread (CompileSpec), if any.
+thread_local std::vector<std::string>* t_compile_warnings = nullptr;
+// What was installed before rtwin's handler, and the test fixtures' hook.
+void (*g_previous_handler)(const char*) = nullptr;
+std::atomic<void (*)(const char*)> g_text_hook{nullptr};
 
-void WarningHandler(const char* message) {
-  std::lock_guard<std::mutex> lock(g_mutex);
-  if (g_messages == nullptr) g_messages = new std::vector<std::string>();
-  g_messages->emplace_back(message);
+// MuJoCo's text of a warning. A compile's goes to that compile; any other
+// (a step's: its mjData counts it, CheckState reads that) is dropped, or
+// passed to the hook or to the handler installed before.
+void WarningText(const char* message) {
+  if (t_compile_warnings != nullptr) {
+    t_compile_warnings->emplace_back(message);
+    return;
+  }
+  if (auto* hook = g_text_hook.load()) {
+    hook(message);
+  } else if (g_previous_handler != nullptr) {
+    g_previous_handler(message);
+  }
 }
 
 const char* WarningName(int i) {
@@ -39,21 +53,39 @@ ModelPtr Finish(mjModel* m, const char* error, const std::string& name) {
 
 }  // namespace
 
-ModelPtr LoadModel(const std::string& path) {
+ModelPtr CompileSpec(mjSpec* spec, const std::string& name, std::vector<std::string>* compile_warnings) {
   InstallWarningHandler();
-  char error[1024] = "";
-  mjModel* m = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
-  return Finish(m, error, path);
+  std::vector<std::string> warnings;
+  t_compile_warnings = &warnings;
+  mjModel* m = mj_compile(spec, nullptr);
+  t_compile_warnings = nullptr;
+  if (m == nullptr) return Finish(nullptr, mjs_getError(spec), name);
+  ModelPtr model(m);
+  if (mjs_isWarning(spec) && warnings.empty()) warnings.emplace_back(mjs_getError(spec));
+  if (!warnings.empty() && compile_warnings == nullptr) {
+    throw std::invalid_argument(fmt::format("{}: MuJoCo compiler warning: {}", name, warnings.front()));
+  }
+  if (compile_warnings != nullptr) {
+    for (std::string& w : warnings) compile_warnings->push_back(std::move(w));
+  }
+  return model;
 }
 
-ModelPtr LoadModelFromString(const std::string& xml, const std::string& name) {
+ModelPtr LoadModel(const std::string& path, std::vector<std::string>* compile_warnings) {
+  InstallWarningHandler();
+  char error[1024] = "";
+  SpecPtr spec(mj_parseXML(path.c_str(), nullptr, error, sizeof error));
+  if (spec == nullptr) return Finish(nullptr, error, path);
+  return CompileSpec(spec.get(), path, compile_warnings);
+}
+
+ModelPtr LoadModelFromString(const std::string& xml, const std::string& name,
+                             std::vector<std::string>* compile_warnings) {
   InstallWarningHandler();
   char error[1024] = "";
   SpecPtr spec(mj_parseXMLString(xml.c_str(), nullptr, error, sizeof error));
   if (spec == nullptr) return Finish(nullptr, error, name);
-  mjModel* m = mj_compile(spec.get(), nullptr);
-  if (m == nullptr) return Finish(nullptr, mjs_getError(spec.get()), name);
-  return ModelPtr(m);
+  return CompileSpec(spec.get(), name, compile_warnings);
 }
 
 DataPtr MakeData(const mjModel* model) {
@@ -62,13 +94,17 @@ DataPtr MakeData(const mjModel* model) {
   return DataPtr(d);
 }
 
-void InstallWarningHandler() { mju_user_warning = &WarningHandler; }
+void InstallWarningHandler() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    if (mju_user_warning != &WarningText) g_previous_handler = mju_user_warning;
+    mju_user_warning = &WarningText;
+  });
+}
 
-std::vector<std::string> TakeWarningMessages() {
-  std::lock_guard<std::mutex> lock(g_mutex);
-  std::vector<std::string> out;
-  if (g_messages != nullptr) out.swap(*g_messages);
-  return out;
+void SetWarningTextHook(void (*hook)(const char* message)) {
+  InstallWarningHandler();
+  g_text_hook.store(hook);
 }
 
 SimulationError::SimulationError(Fault fault)

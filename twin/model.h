@@ -1,5 +1,10 @@
 // RAII ownership of MuJoCo models and data, loading with the error buffer
-// checked, and one handler for every MuJoCo warning.
+// checked, and MuJoCo's warnings captured where they belong: a compiler
+// warning with the compile it came from (CompileSpec, LoadModel: MuJoCo's
+// text of it, captured on the compiling thread), a warning of a step in its
+// mjData (mjData::warning, CheckState). No global buffer: any other text on
+// MuJoCo's channel (mju_user_warning) is dropped, or passed on to a test
+// fixture's hook (SetWarningTextHook).
 #ifndef RTW_TWIN_MODEL_H_
 #define RTW_TWIN_MODEL_H_
 
@@ -44,18 +49,30 @@ using DataPtr = std::unique_ptr<mjData, DataDeleter>;
 using SpecPtr = std::unique_ptr<mjSpec, SpecDeleter>;
 
 // Compiles an MJCF file. Throws std::invalid_argument with MuJoCo's message
-// (file and element) when it does not load.
-ModelPtr LoadModel(const std::string& path);
-// Compiles MJCF text (tests); `name` labels errors.
-ModelPtr LoadModelFromString(const std::string& xml, const std::string& name = "xml");
+// (file and element) when it does not load. A compiler warning is appended
+// to `compile_warnings` when given, and is an error (std::invalid_argument
+// naming the file) when not: a bundled model compiles without one.
+ModelPtr LoadModel(const std::string& path, std::vector<std::string>* compile_warnings = nullptr);
+// Compiles MJCF text (tests); `name` labels errors; warnings as LoadModel.
+ModelPtr LoadModelFromString(const std::string& xml, const std::string& name = "xml",
+                             std::vector<std::string>* compile_warnings = nullptr);
+// Compiles an edited spec; `name` labels errors ("<name>: cannot compile
+// MuJoCo model: ..."); warnings as LoadModel.
+ModelPtr CompileSpec(mjSpec* spec, const std::string& name,
+                     std::vector<std::string>* compile_warnings = nullptr);
 
 DataPtr MakeData(const mjModel* model);
 
-// Routes mju_user_warning to rtwin's handler, which records each message;
-// idempotent. MuJoCo's per-step warnings also land in mjData::warning.
+// Routes MuJoCo's warning text (mju_user_warning) to rtwin's handler, which
+// gives a compile's text to that compile and otherwise drops it (passes it to
+// the hook below, or to a handler the program installed before), so MuJoCo
+// neither prints it nor appends it to MUJOCO_LOG.TXT. Idempotent and
+// thread-safe; the loaders call it.
 void InstallWarningHandler();
-// Messages recorded by the handler since the last call (and clears them).
-std::vector<std::string> TakeWarningMessages();
+// For test fixtures (tests/test_support.h fails a test on any warning): a
+// function called with MuJoCo's text of every warning no compile claimed,
+// from the thread that raised it; nullptr to stop. Library code never sets it.
+void SetWarningTextHook(void (*hook)(const char* message));
 
 // Throws SimulationError if mjData holds any warning, a non-finite qpos, qvel
 // or qacc, or |qacc| beyond 1e9, naming the problem and `time` (default

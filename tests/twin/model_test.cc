@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "src/kinematics.h"
+#include "tests/mujoco_warnings.h"
 #include "tests/test_support.h"
 #include "twin/arm_binding.h"
 
@@ -121,9 +122,9 @@ TEST(ModelTest, EveryModelStepsUnderRandomControlsWithoutWarnings) {
   const auto models = AllModels();
   ASSERT_GE(models.size(), 8u);  // arm, 6 targets, bimanual
   for (const std::string& path : models) {
-    TakeWarningMessages();
-    ModelPtr m = LoadModel(path);
-    EXPECT_TRUE(TakeWarningMessages().empty()) << path << " warned while compiling";
+    std::vector<std::string> compile_warnings;
+    ModelPtr m = LoadModel(path, &compile_warnings);
+    EXPECT_TRUE(compile_warnings.empty()) << path << " warned while compiling: " << compile_warnings.front();
     DataPtr d = MakeData(m.get());
     const int key = mj_name2id(m.get(), mjOBJ_KEY, "home");
     ASSERT_GE(key, 0) << path << " has no home keyframe";
@@ -140,7 +141,7 @@ TEST(ModelTest, EveryModelStepsUnderRandomControlsWithoutWarnings) {
       }
       ASSERT_NO_THROW(StepChecked(m.get(), d.get())) << path << " at step " << k;
     }
-    EXPECT_TRUE(TakeWarningMessages().empty()) << path;
+    for (int i = 0; i < mjNWARNING; ++i) EXPECT_EQ(d->warning[i].number, 0) << path << ", warning " << i;
   }
 }
 
@@ -378,6 +379,7 @@ TEST(ModelTest, LoadErrorsNameTheFile) {
 }
 
 TEST(ModelTest, InstabilityStopsTheRunWithWhatAndWhen) {
+  const testing::ExpectMujocoWarnings expected;  // the test raises one
   ModelPtr m = LoadModelFromString(R"(<mujoco><option timestep="0.001"/>
       <worldbody><body><joint type="slide"/>
       <geom type="sphere" size="0.1"/></body></worldbody></mujoco>)");
@@ -394,6 +396,28 @@ TEST(ModelTest, InstabilityStopsTheRunWithWhatAndWhen) {
         << e.what();
     EXPECT_NEAR(e.fault().time_s, 0.002, 1e-12);
     EXPECT_NE(e.fault().cause.find("bad qvel"), std::string::npos) << e.what();
+  }
+}
+
+// A compiler warning belongs to its compile: returned to a caller that asks
+// for it, an error naming the model for one that does not, and never left
+// for the next test (the fixture would fail this one).
+TEST(ModelTest, CompilerWarningsBelongToTheirCompile) {
+  constexpr char kXml[] = R"(<mujoco>
+  <worldbody>
+    <flexcomp name="sheet" type="grid" count="3 3 1" spacing="0.05 0.05 0.05" dim="2" radius="0.005"/>
+  </worldbody>
+</mujoco>)";
+  std::vector<std::string> warnings;
+  ModelPtr m = LoadModelFromString(kXml, "sheet.xml", &warnings);
+  ASSERT_NE(m, nullptr);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("flex 'sheet'"), std::string::npos) << warnings[0];
+  try {
+    LoadModelFromString(kXml, "sheet.xml");
+    ADD_FAILURE() << "no error for the compiler warning";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("sheet.xml: MuJoCo compiler warning: flex 'sheet'", 0), 0u) << e.what();
   }
 }
 

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/mujoco_warnings.h"
 #include "tests/test_support.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
@@ -105,6 +106,7 @@ TEST(SteppingLoopTest, StartAtRestReportsTheUnreachableArm) {
 }
 
 TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
+  const testing::ExpectMujocoWarnings expected;  // the test raises them
   SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
@@ -119,6 +121,7 @@ TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
 // data (time 0 again). The loop keeps the fault with the time of the step
 // that failed in its own clock, and the cause; it never steps again.
 TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
+  const testing::ExpectMujocoWarnings expected;  // the test raises them
   SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
@@ -160,6 +163,7 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
 // The run owns the loop: to its end, to the controller's stop request, or to a
 // fault, each a status with its reason, time and message, never a throw.
 TEST(SteppingLoopTest, RunReturnsWhyItStopped) {
+  const testing::ExpectMujocoWarnings expected;  // the test raises them
   SingleArm a;
   const ActuatedJoints home = a.start();
   CountingController c(home);
