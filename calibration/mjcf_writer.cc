@@ -266,7 +266,7 @@ void ApplyGeometry(const Elements& el, const SlaveGeometry& g0, const SlaveGeome
   Set(fulcrum->data, g.X_BF.p);
   Set(el.Site("fulcrum")->pos, g.X_BF.p);
 
-  // Legs, as generate.py builds them.
+  // Legs, as mjcf/rtw/tools/arm_and_box.py builds them.
   for (int i = 0; i < 3; ++i) {
     const std::string n = std::to_string(i + 1);
     const Eigen::Matrix3d L = LegFrameRotation(g, i);
@@ -502,11 +502,7 @@ MjcfCheck CheckCalibratedModel(const mjModel* model, const std::string& prefix,
     io.check_limits = false;
     const IkSolution<double> ik = SolveIk(g, c.fk.X_FE, io);
     if (ik.status != Status::kOk) continue;
-    twin::ActuatedJoints j;
-    j.l = ik.q.l;
-    j.t6 = ik.q.t[5];
-    j.m5 = ik.q.m5;
-    j.m6 = ik.q.m6;
+    const twin::ActuatedJoints j = twin::ActuatedFromIk(ik.q);
     mj_resetData(model, d.get());
     FkSolution<double> fk;
     if (twin::FullQpos(model, scratch.get(), arm, g, j, d->qpos, &fk) != Status::kOk) {

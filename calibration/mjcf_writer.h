@@ -6,7 +6,7 @@
 // Kinematics: every element that encodes d1..d4, the leg anchors A_i/U_i
 // and the fulcrum (joint anchors and axes, sites, leg frames and reference
 // lengths, loop-closure anchors, visual geoms, inertial frames) is
-// recomputed from the calibrated geometry the way mjcf/rtw/tools/generate.py
+// recomputed from the calibrated geometry the way mjcf/rtw/tools/arm_and_box.py
 // derives it. A fulcrum off the zero-configuration shaft line tilts the tool
 // at the reference configuration: the holder U-joint angles (th_t4, th_t5)
 // of the zero configuration become the `ref` of t4 and t5 and the tool's

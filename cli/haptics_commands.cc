@@ -513,7 +513,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--tissue", a->tissue, "lem (lumped element slab) | flex (the twin's MuJoCo flex pad)")
       ->check(CLI::IsMember({"lem", "flex"}))
       ->capture_default_str();
-  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side (8: the training box's pad before issue 10, 867 vertices)")
+  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side (8: an 8 x 8 x 2 trilinear patch, 867 vertices)")
       ->check(CLI::Range(2, 64))
       ->capture_default_str();
   cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane (2: that pad's)")

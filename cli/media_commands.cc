@@ -44,10 +44,7 @@ std::vector<ReplaySample> ReadReplayJoints(const std::string& path) {
     ReplaySample s;
     s.t = r.t;
     s.status = r.status;
-    s.q.l = r.q.l;
-    s.q.t6 = r.q.t[5];
-    s.q.m5 = r.q.m5;
-    s.q.m6 = r.q.m6;
+    s.q = twin::ActuatedFromIk(r.q);
     out.push_back(s);
   }
   return out;

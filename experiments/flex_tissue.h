@@ -39,8 +39,8 @@
 
 namespace rtw::experiments {
 
-// The pad's geometry and material. Defaults: the training box's pad as it
-// was until issue 10 made it quadratic (8 x 8 x 2 trilinear cells, 2 vertices
+// The pad's geometry and material. Defaults: the training box's former,
+// trilinear pad (CHANGELOG.md; 8 x 8 x 2 trilinear cells, 2 vertices
 // per cell in the plane, 17 x 17 x 3 = 867 vertices, 294 dofs, 24 x 24 x 10
 // mm, 57.6 g; the scene's is now 3 x 3 x 1 quadratic cells, 150 dofs, 20 mm).
 // The haptics studies (docs/haptics.md) were measured on this pad and keep it. cells = 12

@@ -66,10 +66,7 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
         if (!Solved(rp.status[i])) continue;
         twin::JointSample js;
         js.t = rp.t[i] - rp.t.front();
-        js.q.l = rp.q[i].l;
-        js.q.t6 = rp.q[i].t[5];
-        js.q.m5 = rp.q[i].m5;
-        js.q.m6 = rp.q[i].m6;
+        js.q = twin::ActuatedFromIk(rp.q[i]);
         if (!traj.samples.empty() && js.t <= traj.samples.back().t) continue;
         traj.samples.push_back(js);
       }

@@ -1,5 +1,5 @@
-// The 1-DOF bilateral teleoperation model of thesis chapter 4 as fixed by
-// /work/shared/spec/teleop.md (rtw::teleop): plant, impedance sets, weights,
+// The 1-DOF bilateral teleoperation model of thesis chapter 4 as fixed for
+// rtwin (docs/teleop.md; rtw::teleop): plant, impedance sets, weights,
 // Kalman sensor parameters. Units: N, mm, s, rad/s. Loads from a JSON model
 // file (docs/formats.md); the spec's Phantom 1.5 model is the default.
 #ifndef RTW_TELEOP_MODEL_H_

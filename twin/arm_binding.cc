@@ -228,4 +228,14 @@ double MaxEqualityResidual(const mjModel* m, mjData* d) {
   return worst;
 }
 
+ActuatedJoints ActuatedFromIk(const SlaveJoints<double>& q, double grip) {
+  ActuatedJoints j;
+  j.l = q.l;
+  j.t6 = q.t[5];
+  j.m5 = q.m5;
+  j.m6 = q.m6;
+  j.grip = grip;
+  return j;
+}
+
 }  // namespace rtw::twin

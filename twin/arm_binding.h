@@ -80,6 +80,11 @@ struct ActuatedJoints {
   double grip = 0;            // jaw opening (m)
 };
 
+// The actuated joints of an IK solution (SolveIk's q: legs l1..l3, th_t6,
+// th_m5, th_m6) with the jaw opening `grip` (m): the one mapping from the
+// kinematics to the twin's actuators.
+ActuatedJoints ActuatedFromIk(const SlaveJoints<double>& q, double grip = 0);
+
 // Clamps each actuated value to its joint's MJCF range (legs, gross rotation,
 // yaw, roll; grip to [0, 2 x the jaw's upper limit]). Returns which were
 // clamped as a bit mask (bit 0-2 legs, 3 t6, 4 yaw, 5 roll, 6 grip); 0 when

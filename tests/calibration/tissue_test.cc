@@ -152,7 +152,7 @@ TEST(TissueTest, ReadsThePhantomFormatAndRejectsBadInput) {
             std::string::npos);
 }
 
-// Issue 14: an all-zero curve was "fitted" to E = 0.02 Pa with a 5.6e8 %
+// Regression: an all-zero curve was "fitted" to E = 0.02 Pa with a 5.6e8 %
 // residual; forces of 1e308 ended in a library error (exit 1); hex floats
 // were read.
 TEST(TissueTest, CurvesOutsidePhysicalRangesAreRejected) {

@@ -319,7 +319,7 @@ TEST(ReplayCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir + "/x.csv"));
 }
 
-// Issue 14: adversarial inputs that used to crash, exit 1 with library text,
+// Regression: adversarial inputs that used to crash, exit 1 with library text,
 // or replace what --out named.
 TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
   const std::string dir = TempDir("cli_adversarial");
@@ -384,7 +384,7 @@ TEST(ReplayCliTest, AdversarialInputsExitTwoAndLeaveNoOutput) {
   }
 }
 
-// Issue 14: SIGINT or SIGTERM during a run left `*.tmp-PID` files, and an
+// Regression: SIGINT or SIGTERM during a run left `*.tmp-PID` files, and an
 // earlier result in the folder could end mixed with the new one.
 TEST(ReplayCliTest, InterruptedRunLeavesThePreviousSet) {
   const std::string dir = TempDir("cli_interrupt");

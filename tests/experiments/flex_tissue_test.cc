@@ -18,7 +18,7 @@ namespace rtw::experiments {
 namespace {
 
 TEST(FlexTissue, DefaultPadIsTheFormerScenePad) {
-  // The stand-alone pad is the scene's trilinear patch before issue 10: the
+  // The stand-alone pad is the scene's former trilinear patch: the
   // scene's vertex grid (17 x 17 x 3), 7 x 7 x 2 free nodes.
   const twin::ModelPtr scene = twin::LoadModel(std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/scene_training_box.xml");
   const int f = twin::RequireId(scene.get(), mjOBJ_FLEX, "pad");

@@ -122,7 +122,7 @@ TEST_F(ShardTest, MergeRefusesIncompleteOrForeignShards) {
             dir + "/none/report.json: cannot open (is it a replay output folder?)");
 }
 
-// Issue 14: an edited shard index (-1e6, 5 of 2) read out of bounds, a count
+// Regression: an edited shard index (-1e6, 5 of 2) read out of bounds, a count
 // of 2e9 allocated 8 GB, a missing field was undefined behaviour, wrong types
 // ended with a library message and exit 1.
 TEST_F(ShardTest, MergeChecksEveryShardField) {
@@ -179,7 +179,7 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
   EXPECT_NO_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"));
 }
 
-// Issue 14: a report used to hold the old joints_*.csv of an earlier run
+// Regression: a report used to hold the old joints_*.csv of an earlier run
 // beside the new report.json (a mixed set that looks complete).
 TEST_F(ShardTest, OutputsReplaceTheWholeEarlierSet) {
   const std::string dir = TempDir("replace_set");
@@ -195,7 +195,7 @@ TEST_F(ShardTest, OutputsReplaceTheWholeEarlierSet) {
   }
 }
 
-// Issue 14: a trial file name with byte 0xFF ended in a JSON library error
+// Regression: a trial file name with byte 0xFF ended in a JSON library error
 // (exit 1) after the run, leaving an empty output folder.
 TEST_F(ShardTest, InvalidUtf8NamesAreWrittenReplaced) {
   const std::string dir = TempDir("utf8_name");

@@ -112,7 +112,7 @@ TEST(RtwinTrialTest, MalformedInputIsPinnedByItsMessage) {
       {"missing", "t,arm,x,y,z,qw,qx,qz\n0,left,0,0,0,1,0,0\n",
        "1: missing column 'qy' (header is 't,arm,x,y,z,qw,qx,qz')"},
       {"empty_rows", "# nothing\n" + kHeader, " no samples in the file"},
-      // Issue 14: these used to be accepted silently.
+      // Regression: these used to be accepted silently.
       {"units_twice", "# units: mm\n# units: m\n" + kHeader + "0,left,0,0,0,1,0,0,0\n",
        "2:1: a second '# units:' line (the first is line 1); give the units once"},
       {"hex", kHeader + "0,left,0x1p-3,0,0,1,0,0,0\n",
@@ -182,7 +182,7 @@ TEST(JigsawsTrialTest, ReadsBothToolsAndRepairsRotations) {
   EXPECT_NEAR(ReadJigsawsTrial(dir + "/Suturing_B001.txt", 10.0).streams[0].t[3], 0.3, 1e-15);
 }
 
-// Issue 14: a CSV with a UTF-8 BOM (Excel writes one) failed with "missing
+// Regression: a CSV with a UTF-8 BOM (Excel writes one) failed with "missing
 // column 't'", the BOM invisible in the message.
 TEST(RtwinTrialTest, ByteOrderMarkIsAccepted) {
   const std::string dir = TempDir("rtwin_bom");
@@ -192,7 +192,7 @@ TEST(RtwinTrialTest, ByteOrderMarkIsAccepted) {
   ASSERT_EQ(t.streams.size(), 1u);
 }
 
-// Issue 14: `--rate nan` was taken as 30 Hz.
+// Regression: `--rate nan` was taken as 30 Hz.
 TEST(JigsawsTrialTest, RateMustBePositive) {
   const std::string dir = TempDir("jigsaws_rate");
   const Eigen::Vector3d p(0, 0, 0);
@@ -246,7 +246,7 @@ TEST(JigsawsTrialTest, MalformedInputIsPinnedByItsMessage) {
       << r5;
   EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(WriteFile(dir + "/empty.txt", "\n"))),
             dir + "/empty.txt: no samples in the file");
-  // Issue 14: the master columns (1-38) were not checked, though the docs
+  // Regression: the master columns (1-38) were not checked, though the docs
   // say they are.
   fields = {};
   std::istringstream in2(good);

@@ -69,12 +69,7 @@ TEST(ArmBindingTest, FullQposIsKinematicallyConsistent) {
       const Configuration c = SampleConfiguration(g, rng);
       const IkSolution<double> ik = SolveIk(g, c.fk.X_FE);
       ASSERT_EQ(ik.status, Status::kOk);
-      ActuatedJoints j;
-      j.l = ik.q.l;
-      j.t6 = ik.q.t[5];
-      j.m5 = ik.q.m5;
-      j.m6 = ik.q.m6;
-      j.grip = grip(rng);
+      const ActuatedJoints j = ActuatedFromIk(ik.q, grip(rng));
       std::vector<double> q(m->qpos0, m->qpos0 + m->nq);
       ASSERT_EQ(FullQpos(m.get(), scratch.get(), arm, g, j, q.data()), Status::kOk);
       mju_copy(d->qpos, q.data(), m->nq);

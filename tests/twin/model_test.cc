@@ -193,7 +193,7 @@ TEST(ModelTest, NamingContract) {
   EXPECT_GE(m->nflexvert, 500);
 }
 
-// Layout (issue 10 item 4): the arms stand on opposite sides of the box,
+// Layout: the arms stand on opposite sides of the box,
 // mirrored: the right base is the left one turned 180 deg about the vertical
 // through the target, and each is outside the box on its own side.
 TEST(LayoutTest, ArmsStandMirroredOnOppositeSidesOfTheBox) {
@@ -245,11 +245,7 @@ bool AimTips(const mjModel* m, mjData* d, const Eigen::Vector3d& p_left,
     const Pose<double> X_WE = Pose<double>::Make(R, tip + g.wrist_to_tip * z);
     const IkSolution<double> ik = SolveIk(g, X_WF.inverse() * X_WE);
     if (ik.status != Status::kOk) return false;
-    ActuatedJoints j;
-    j.l = ik.q.l;
-    j.t6 = ik.q.t[5];
-    j.m5 = ik.q.m5;
-    j.m6 = ik.q.m6;
+    const ActuatedJoints j = ActuatedFromIk(ik.q);
     if (FullQpos(m, scratch.get(), arm, g, j, q.data()) != Status::kOk) return false;
   }
   mju_copy(d->qpos, q.data(), m->nq);

@@ -17,15 +17,7 @@ namespace {
 
 using testing::kMjcf;
 
-ActuatedJoints FromIk(const SlaveJoints<double>& q, double grip) {
-  ActuatedJoints j;
-  j.l = q.l;
-  j.t6 = q.t[5];
-  j.m5 = q.m5;
-  j.m6 = q.m6;
-  j.grip = grip;
-  return j;
-}
+ActuatedJoints FromIk(const SlaveJoints<double>& q, double grip) { return ActuatedFromIk(q, grip); }
 
 // True when the arm at the IK solution for `c` touches itself (the links
 // collide; the servo cannot reach such a pose).

@@ -1,4 +1,4 @@
-// ReadJointTrajectories (issue 14): samples far in the future used to make
+// ReadJointTrajectories (regressions): samples far in the future used to make
 // `sim` and `render --joints` run for ever; negative times ran 0 steps.
 #include "twin/simulation.h"
 

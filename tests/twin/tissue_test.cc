@@ -79,12 +79,7 @@ TEST(TissueTest, ForceRisesWithDepthAndThePadRecovers) {
     options.check_limits = false;
     const IkSolution<double> ik = SolveIk(g, X_FE, options);
     EXPECT_EQ(ik.status, Status::kOk);
-    ActuatedJoints j;
-    j.l = ik.q.l;
-    j.t6 = ik.q.t[5];
-    j.m5 = ik.q.m5;
-    j.m6 = ik.q.m6;
-    return j;
+    return ActuatedFromIk(ik.q);
   };
   // Hold above the pad while it settles, press to 0.5, 1.5, 2.5, 3.5 mm below the
   // surface, then lift off and hold.
@@ -161,12 +156,7 @@ TEST(TissueTest, GrasperDraggedAtDepthKeepsContactAndIsPushedOut) {
     options.check_limits = false;
     const IkSolution<double> ik = SolveIk(g, X_FE, options);
     EXPECT_EQ(ik.status, Status::kOk);
-    ActuatedJoints j;
-    j.l = ik.q.l;
-    j.t6 = ik.q.t[5];
-    j.m5 = ik.q.m5;
-    j.m6 = ik.q.m6;
-    return j;
+    return ActuatedFromIk(ik.q);
   };
   const double depth = 0.003, x0 = -0.006, x1 = 0.006, speed = 0.02;
   const double t_drag = 1.5, t_end = t_drag + (x1 - x0) / speed;

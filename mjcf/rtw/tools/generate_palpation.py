@@ -4,12 +4,11 @@ section 7): rtw_arm_probe.xml (the RTW arm with a 20 mm hemisphere probe and a
 6-axis force/torque sensor between probe and tool) and the gel scenes
 scene_palpation_{8,10,12,14}.xml (+ scene_palpation.xml, the 10 mm sample).
 
-Kept apart from generate.py (which writes the arm and the training box): it
-imports generate.py for the arm (arm_xml(probe=probe_xml())) and the keyframe
-solver. The XML files are the source of truth at run time (twin/palpation.h
-reads the gel, rod and probe geometry back from the compiled model by name);
-this script documents how every number was derived. Run it from anywhere:
-`.venv/bin/python mjcf/rtw/tools/generate_palpation.py`.
+A module of the one generator, tools/generate.py (run that): it takes the arm
+(arm_xml(probe=probe_xml())) and the keyframe solver from arm_and_box.py. The
+XML files are the source of truth at run time (twin/palpation.h reads the gel,
+rod and probe geometry back from the compiled model by name); this module
+documents how every number was derived.
 """
 
 import math
@@ -21,9 +20,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-import generate as g  # noqa: E402
-
-OUT = g.OUT
+import arm_and_box as g  # noqa: E402
 
 # ---- Probe (thesis 4.6.1: "a rigid plastic hemisphere of 2 cm diameter") -----
 PROBE_RADIUS = 0.010
@@ -411,25 +408,26 @@ def scene_xml(depth_mm, key_qpos=None):
 """
 
 
-def scene_path(depth_mm):
-  return os.path.join(OUT, f"scene_palpation_{depth_mm}.xml")
+def scene_path(out, depth_mm):
+  return os.path.join(out, f"scene_palpation_{depth_mm}.xml")
 
 
-def main():
+def write_all(out):
+  """Writes this module's model files into the folder `out`."""
   import mujoco
-  arm_path = os.path.join(OUT, "rtw_arm_probe.xml")
+  arm_path = os.path.join(out, "rtw_arm_probe.xml")
   g.write(arm_path, probe_arm_xml())
   arm = mujoco.MjModel.from_xml_path(arm_path)
   arm.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
   arm_home = g.home_qpos(mujoco, arm)
   g.write(arm_path, probe_arm_xml(arm_home))
   print(f"gel: E = {gel_modulus():.6g} Pa")
-  g.write(os.path.join(OUT, g.WORLD_FILE), g.world_xml())
-  g.write(os.path.join(OUT, BLOCK_FILE), block_file_xml())
-  g.write(os.path.join(OUT, GEL_FILE), gel_file_xml())
+  g.write(os.path.join(out, g.WORLD_FILE), g.world_xml())
+  g.write(os.path.join(out, BLOCK_FILE), block_file_xml())
+  g.write(os.path.join(out, GEL_FILE), gel_file_xml())
   for depth in ROD_DEPTHS_MM:
-    for path in ([scene_path(depth)] +
-                 ([os.path.join(OUT, "scene_palpation.xml")] if depth == DEFAULT_DEPTH_MM else [])):
+    for path in ([scene_path(out, depth)] +
+                 ([os.path.join(out, "scene_palpation.xml")] if depth == DEFAULT_DEPTH_MM else [])):
       g.write(path, scene_xml(depth))
       model = mujoco.MjModel.from_xml_path(path)
       q = model.qpos0.copy()
@@ -437,7 +435,3 @@ def main():
         k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "right_" + arm.joint(j).name)
         q[model.jnt_qposadr[k]] = arm_home[arm.jnt_qposadr[j]]
       g.write(path, scene_xml(depth, key_qpos=q))
-
-
-if __name__ == "__main__":
-  sys.exit(main())

@@ -57,7 +57,7 @@ TEST(CsvTest, ErrorsArePinned) {
   EXPECT_EQ(ErrorOf([&] { ReadCsv(empty); }), empty + ": no header line (the file is empty)");
 }
 
-// Issue 14: a UTF-8 BOM (Excel writes one) used to make the first column
+// Regression: a UTF-8 BOM (Excel writes one) used to make the first column
 // 'x' unfindable ("\xEF\xBB\xBFx"); duplicate columns were first-wins.
 TEST(CsvTest, ByteOrderMarkIsSkipped) {
   const std::string path = WriteTemp("bom.csv", "\xEF\xBB\xBFx,y\r\n1,2\r\n");

@@ -1,4 +1,4 @@
-// ParseJson / ReadJsonFile and the shared field readers (issue 14: deep
+// ParseJson / ReadJsonFile and the shared field readers (regressions: deep
 // nesting, duplicate keys, overflow, BOM, quoted excerpts).
 #include "src/base/json_file.h"
 

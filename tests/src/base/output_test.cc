@@ -1,4 +1,4 @@
-// AtomicFile and OutputFolder (issue 14: non-regular targets, a mixed
+// AtomicFile and OutputFolder (regressions: non-regular targets, a mixed
 // output set, temporary files left by SIGINT/SIGTERM).
 #include "src/base/output.h"
 
