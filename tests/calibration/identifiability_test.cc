@@ -6,6 +6,8 @@
 #include <Eigen/SVD>
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::calibration {
 namespace {
 
@@ -71,8 +73,10 @@ TEST(IdentifiabilityTest, ExcludedColumnsAreLeftOutAndOrderIsChecked) {
   const IdentifiabilityReport r = AnalyzeIdentifiability(J, {0, 2}, {1}, 1e-8);
   EXPECT_EQ(r.parameters, 2);
   EXPECT_EQ(r.estimated, (std::vector<int>{0, 2}));
-  EXPECT_THROW(AnalyzeIdentifiability(J, {0, 1}, {}, 1e-8), std::invalid_argument);
-  EXPECT_THROW(AnalyzeIdentifiability(J, {0, 1, 1}, {2}, 1e-8), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(AnalyzeIdentifiability(J, {0, 1}, {}, 1e-8), std::invalid_argument,
+      "AnalyzeIdentifiability: a column is in neither list");
+  RTW_EXPECT_THROWS_MESSAGE(AnalyzeIdentifiability(J, {0, 1, 1}, {2}, 1e-8), std::invalid_argument,
+      "AnalyzeIdentifiability: order must list every column once");
 }
 
 TEST(IdentifiabilityTest, IllConditionedPairBelowToleranceIsFrozen) {

@@ -158,7 +158,8 @@ TEST(KinematicCalibrationTest, FrozenParametersStayNominalAndAreReportedAsFrozen
     EXPECT_TRUE(e.user_frozen) << n;
     EXPECT_DOUBLE_EQ(e.value[0], e.nominal[0]) << n;
   }
-  EXPECT_THROW(MatchParameters("bogus"), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(MatchParameters("bogus"), std::invalid_argument,
+      "--freeze: 'bogus' matches no calibration parameter \\(names: d1, A2\\.x, fulcrum\\.z, offset\\.leg1, offset\\.motor2, coupling\\.yaw\\.motor1, registration, tool\\.rx, \\.\\.\\.; a prefix such as 'A', 'coupling' or 'offset\\.motor' selects a group\\)");
   EXPECT_EQ(MatchParameters("A").size(), 9u);
   EXPECT_EQ(MatchParameters("offset.motor").size(), 3u);
   EXPECT_EQ(MatchParameters("registration").size(), 6u);

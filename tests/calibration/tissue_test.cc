@@ -184,7 +184,8 @@ TEST(TissueTest, ThighSkinLawHardensAndHasItsPole) {
     // Secant stiffness f/x increases with depth (hardening).
     EXPECT_GT(law.force[k] / law.displacement[k], law.force[k - 1] / law.displacement[k - 1]);
   }
-  EXPECT_THROW(ThighSkinLaw(0.039, 10), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ThighSkinLaw(0.039, 10), std::invalid_argument,
+      "thigh-skin law: depth must be in \\(0, 38 mm\\) \\(the law has a pole at 38\\.4 mm\\), n >= 2");
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/lyapunov.h"
 
 #include "control/norms.h"
@@ -69,9 +71,9 @@ TEST(BalancedTruncationTest, SemidefiniteGramiansStillReduce) {
   const BalancedTruncationResult bt = BalancedTruncation(big, 30);
   EXPECT_LE(bt.reduced.states(), 20);  // only the minimal part is balanced
   EXPECT_LT(HinfNorm(Difference(big, bt.reduced)).norm, 1e-6 * HinfNorm(big).norm);
-  EXPECT_THROW(BalancedTruncation(
-                   TransferFunction(Polynomial::Constant(1), Polynomial::Linear(-1, 1)).ToStateSpace(), 1),
-               std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(BalancedTruncation(
+                   TransferFunction(Polynomial::Constant(1), Polynomial::Linear(-1, 1)).ToStateSpace(), 1), std::invalid_argument,
+      "BalancedTruncation: the system is not stable");
 }
 
 TEST(BalancedTruncationTest, SchurCoordinatesGiveTheSameReduction) {
@@ -112,10 +114,12 @@ TEST(BalancedTruncationTest, SchurCoordinatesGiveTheSameReduction) {
   EXPECT_LT((g.left * g.right - Eigen::MatrixXd::Identity(r, r)).norm(), 1e-9);
   EXPECT_LE(HinfNorm(Difference(gs, a.reduced)).norm, a.error_bound * (1 + 1e-9));
   // Not quasi triangular / unstable.
-  EXPECT_THROW(BalancedTruncationSchur(gx, [](const Eigen::VectorXd&) { return 2; }), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(BalancedTruncationSchur(gx, [](const Eigen::VectorXd&) { return 2; }), std::invalid_argument,
+      "BalancedTruncationSchur: A is not quasi upper triangular");
   StateSpace bad = gs;
   bad.A(n - 1, n - 1) = 0.5;
-  EXPECT_THROW(BalancedTruncationSchur(bad, [](const Eigen::VectorXd&) { return 2; }), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(BalancedTruncationSchur(bad, [](const Eigen::VectorXd&) { return 2; }), std::invalid_argument,
+      "BalancedTruncation: the system is not stable");
 }
 
 }  // namespace

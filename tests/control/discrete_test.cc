@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/balanced_truncation.h"
 #include "control/lyapunov.h"
 #include "tests/control/oracle.h"
@@ -105,14 +107,17 @@ TEST(DiscreteTest, BilinearMatchesPythonControl) {
 
 TEST(DiscreteTest, BilinearErrors) {
   const StateSpace g = testing::RandomStable(3, 1, 1, 60);
-  EXPECT_THROW(BilinearToContinuous(g), std::invalid_argument);
-  EXPECT_THROW(BilinearToDiscrete(g, 0.0), std::invalid_argument);
-  EXPECT_THROW(BilinearToDiscrete(BilinearToDiscrete(g, 0.1), 0.1), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(BilinearToContinuous(g), std::invalid_argument,
+      "BilinearToContinuous: the system is continuous");
+  RTW_EXPECT_THROWS_MESSAGE(BilinearToDiscrete(g, 0.0), std::invalid_argument,
+      "BilinearToDiscrete: sample time must be > 0");
+  RTW_EXPECT_THROWS_MESSAGE(BilinearToDiscrete(BilinearToDiscrete(g, 0.1), 0.1), std::invalid_argument,
+      "BilinearToDiscrete: the system is already discrete");
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, 1);
   a(0, 0) = -1;  // a pole at z = -1 has no continuous image
-  EXPECT_THROW(BilinearToContinuous(StateSpace(a, Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1),
-                                               Eigen::MatrixXd::Zero(1, 1), 0.1)),
-               std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(BilinearToContinuous(StateSpace(a, Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1),
+                                               Eigen::MatrixXd::Zero(1, 1), 0.1)), std::invalid_argument,
+      "BilinearToContinuous: A_d has an eigenvalue at -1 \\(no continuous image\\)");
 }
 
 TEST(DiscreteTest, ScalarDareAnalytic) {
@@ -153,9 +158,11 @@ TEST(DiscreteTest, DareErrors) {
   b << 0.0;  // unstabilisable
   q << 1.0;
   r << 1.0;
-  EXPECT_THROW(SolveDare(a, b, q, r), std::runtime_error);
+  RTW_EXPECT_THROWS_MESSAGE(SolveDare(a, b, q, r), std::runtime_error,
+      "SolveDare: the doubling iteration did not converge \\(is \\(A, B\\) stabilisable and \\(A, Q\\) detectable\\?\\)");
   r << -1.0;
-  EXPECT_THROW(SolveDare(a, b, q, r), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(SolveDare(a, b, q, r), std::invalid_argument,
+      "SolveDare: R is not positive definite");
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "tests/control/oracle.h"
 
 namespace rtw::control {
@@ -78,8 +80,10 @@ TEST(LyapunovTest, ScalarAndErrors) {
   a << 0.5;
   EXPECT_NEAR(DiscreteLyapunov(a, q)(0, 0), 4.0, 1e-14);
   a << 1.0;
-  EXPECT_THROW(DiscreteLyapunov(a, q), std::runtime_error);
-  EXPECT_THROW(ContinuousLyapunov(Eigen::MatrixXd::Zero(2, 3), q), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(DiscreteLyapunov(a, q), std::runtime_error,
+      "DiscreteLyapunov: lambda_i lambda_j = 1 \\(no unique solution\\)");
+  RTW_EXPECT_THROWS_MESSAGE(ContinuousLyapunov(Eigen::MatrixXd::Zero(2, 3), q), std::invalid_argument,
+      "ContinuousLyapunov: A and Q must be square and of one size");
 }
 
 }  // namespace

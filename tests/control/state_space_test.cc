@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/transfer_function.h"
 #include "tests/control/oracle.h"
 
@@ -17,14 +19,14 @@ TransferFunction Tf(std::vector<double> num_desc, std::vector<double> den_desc) 
 }
 
 TEST(StateSpaceTest, RejectsBadShapesAndNaN) {
-  EXPECT_THROW(StateSpace(Eigen::MatrixXd::Zero(2, 3), Eigen::MatrixXd::Zero(2, 1),
-                          Eigen::MatrixXd::Zero(1, 2), Eigen::MatrixXd::Zero(1, 1)),
-               std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(StateSpace(Eigen::MatrixXd::Zero(2, 3), Eigen::MatrixXd::Zero(2, 1),
+                          Eigen::MatrixXd::Zero(1, 2), Eigen::MatrixXd::Zero(1, 1)), std::invalid_argument,
+      "StateSpace: A is not square");
   Eigen::MatrixXd a = Eigen::MatrixXd::Identity(2, 2);
   a(0, 1) = std::nan("");
-  EXPECT_THROW(StateSpace(a, Eigen::MatrixXd::Zero(2, 1), Eigen::MatrixXd::Zero(1, 2),
-                          Eigen::MatrixXd::Zero(1, 1)),
-               std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(StateSpace(a, Eigen::MatrixXd::Zero(2, 1), Eigen::MatrixXd::Zero(1, 2),
+                          Eigen::MatrixXd::Zero(1, 1)), std::invalid_argument,
+      "StateSpace: A is not finite");
 }
 
 TEST(StateSpaceTest, SeriesParallelFeedbackMatchTransferFunctionAlgebra) {
@@ -53,7 +55,8 @@ TEST(StateSpaceTest, FeedbackWithDirectFeedthroughAndSingularLoop) {
   const C gs = (2.0 * s + 1.0) / (s + 4.0);
   EXPECT_LT(std::abs(Evaluate(fb, s)(0, 0) - gs / (1.0 + 0.5 * gs)), 1e-13);
   // u = r + (+1) * 0.5 y with D = 2: I - Dg Dh = 0, no solution.
-  EXPECT_THROW(Feedback(g, k, +1), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(Feedback(g, k, +1), std::invalid_argument,
+      "Feedback: algebraic loop I - sign Dg Dh is singular");
 }
 
 TEST(StateSpaceTest, PolesAndStability) {

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::control {
 namespace {
 
@@ -24,7 +26,8 @@ TEST(TransferFunctionTest, PolynomialArithmeticAndRoots) {
   EXPECT_NEAR(re[1], 2.0, 1e-12);
   EXPECT_EQ((p - p).degree(), 0);
   EXPECT_TRUE((p - p).IsZero());
-  EXPECT_THROW(Polynomial({1.0, std::nan("")}), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(Polynomial({1.0, std::nan("")}), std::invalid_argument,
+      "Polynomial: coefficient is not finite");
 }
 
 TEST(TransferFunctionTest, ProperRealisationMatchesAtManyFrequencies) {
@@ -42,8 +45,10 @@ TEST(TransferFunctionTest, ProperRealisationMatchesAtManyFrequencies) {
   EXPECT_NEAR(biproper.ToStateSpace().D(0, 0), 2.0, 1e-15);
   const TransferFunction improper(Polynomial::FromDescending({1, 0, 0}), Polynomial::FromDescending({1, 1}));
   EXPECT_FALSE(improper.IsProper());
-  EXPECT_THROW(improper.ToStateSpace(), std::invalid_argument);
-  EXPECT_THROW(TransferFunction(Polynomial::Constant(1), Polynomial::Constant(0)), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(improper.ToStateSpace(), std::invalid_argument,
+      "TransferFunction::ToStateSpace: improper transfer function");
+  RTW_EXPECT_THROWS_MESSAGE(TransferFunction(Polynomial::Constant(1), Polynomial::Constant(0)), std::invalid_argument,
+      "TransferFunction: zero denominator");
 }
 
 TEST(TransferFunctionTest, AlgebraPolesZerosFeedback) {

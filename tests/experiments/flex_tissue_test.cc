@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/state_space.h"
 #include "experiments/indentation.h"
 #include "twin/model.h"
@@ -124,13 +126,15 @@ TEST(FlexTissue, MultirateOnThePad) {
   EXPECT_LT(zoh.full_updates * zoh.full_update_s, 0.5 * 800 * zoh.reference_step_s);
   FlexReducedOptions bad_reduced;
   bad_reduced.rel_tol = 0;
-  EXPECT_THROW(FlexMultirateModel(pad, 1000, 20, haptics::MultirateParadigm::kReduced, bad_reduced), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(FlexMultirateModel(pad, 1000, 20, haptics::MultirateParadigm::kReduced, bad_reduced), std::invalid_argument,
+      "rel_tol: must be in \\(0, 1\\) \\(got 0\\)");
   FlexPadOptions bad = pad;
   bad.poisson = 0.5;
-  EXPECT_THROW(FlexPad(bad, 1e-3), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(FlexPad(bad, 1e-3), std::invalid_argument, "poisson: must be in \\[0, 0\\.5\\)");
   haptics::MultirateOptions deep = o;
   deep.depth_m = 9e-3;
-  EXPECT_THROW(RunFlexMultirate(pad, deep, {haptics::MultirateParadigm::kZoh}), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(RunFlexMultirate(pad, deep, {haptics::MultirateParadigm::kZoh}), std::invalid_argument,
+      "depth_m: depth \\+ amplitude must stay below 80% of the pad's thickness");
 }
 
 // The small pad pressed 2 mm into it at 1 kHz and held.
@@ -235,8 +239,10 @@ TEST(FlexTissue, ReductionOfTheLinearisedPad) {
   EXPECT_FALSE(u.ok);
   EXPECT_NEAR(u.spectral_radius, 1.5, 1e-6);
   EXPECT_EQ(u.reduced.states(), 0);
-  EXPECT_THROW(ReduceFlexLinearization(lin, -1, 1e-3), std::invalid_argument);
-  EXPECT_THROW(pad.Linearize(Eigen::Vector3d(0, 0, NAN)), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ReduceFlexLinearization(lin, -1, 1e-3), std::invalid_argument,
+      "order: must be in \\[0, [-+0-9.eE]+\\], 0: by rel_tol \\(got -1\\)");
+  RTW_EXPECT_THROWS_MESSAGE(pad.Linearize(Eigen::Vector3d(0, 0, NAN)), std::invalid_argument,
+      "FlexPad::Linearize: non-finite probe position");
 }
 
 TEST(FlexTissue, ReducedModelPredictsBetweenUpdates) {

@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "src/base/errors.h"
 
 namespace rtw::experiments {
@@ -72,7 +74,8 @@ TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
 TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
   const std::string path = ::testing::TempDir() + "palpation_run_gains_" + std::to_string(::getpid()) + ".json";
   std::ofstream(path) << R"({"designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 1, "kd": 0.01, "kf": 1}}}})";
-  EXPECT_THROW(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError);
+  RTW_EXPECT_THROWS_MESSAGE(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError,
+      ".*palpation_run_gains_[0-9]+\\.json: field 'designs': no 'perr' design \\(the file holds: kff\\): gains of the wrong architecture for --controller perr");
   const teleop::Gains g = LoadPalpationGains(path, teleop::ControllerKind::kKff);
   EXPECT_DOUBLE_EQ(g.kp, 1.0);
   EXPECT_DOUBLE_EQ(g.alpha, 1.0);

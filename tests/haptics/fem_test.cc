@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -74,7 +76,8 @@ TEST(Quad4, RigidBodyModesHaveZeroEnergy) {
 TEST(Quad4, InvertedElementThrows) {
   Eigen::Matrix<double, 2, 4> X;
   X << 0, 0, 1, 1, 0, 1, 1, 0;  // clockwise
-  EXPECT_THROW(Quad4Stiffness(X, ElasticityMatrix(1e4, 0.3, Plane::kStrain), 1.0), std::domain_error);
+  RTW_EXPECT_THROWS_MESSAGE(Quad4Stiffness(X, ElasticityMatrix(1e4, 0.3, Plane::kStrain), 1.0), std::domain_error,
+      "quad element inverted or degenerate \\(det J <= 0\\)");
 }
 
 // Uniaxial tension of a free strip: lateral contraction nu (plane stress) or
@@ -121,8 +124,10 @@ TEST(Fem, RejectsBadMaterial) {
     EXPECT_NE(std::string(e.what()).find("poisson"), std::string::npos);
   }
   EXPECT_NO_THROW(ElasticityMatrix(1e4, 0.5, Plane::kStress));
-  EXPECT_THROW(ElasticityMatrix(-1, 0.3, Plane::kStress), std::invalid_argument);
-  EXPECT_THROW(ElasticityMatrix(NAN, 0.3, Plane::kStress), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ElasticityMatrix(-1, 0.3, Plane::kStress), std::invalid_argument,
+      "young: must be > 0 Pa");
+  RTW_EXPECT_THROWS_MESSAGE(ElasticityMatrix(NAN, 0.3, Plane::kStress), std::invalid_argument,
+      "young: must be > 0 Pa");
 }
 
 TEST(Hex8, PatchTestAndRigidBodyModes) {
@@ -160,7 +165,8 @@ TEST(Hex8, PatchTestAndRigidBodyModes) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 24, 24>> es(Hex8Stiffness(X, D));
   const double top = es.eigenvalues().maxCoeff();
   EXPECT_EQ((es.eigenvalues().array().abs() < 1e-10 * top).count(), 6);
-  EXPECT_THROW(ElasticityMatrix3D(1e4, 0.5), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ElasticityMatrix3D(1e4, 0.5), std::invalid_argument,
+      "poisson: must be in \\(-1, 0\\.5\\) in 3-D");
 }
 
 }  // namespace

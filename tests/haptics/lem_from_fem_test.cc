@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -41,8 +43,10 @@ TEST(LemFromFem, ElementStiffnessScalesWithModulus) {
 }
 
 TEST(LemFromFem, RejectsBadInput) {
-  EXPECT_THROW(FitLemToFem(0, 0.3, Plane::kStrain), std::invalid_argument);
-  EXPECT_THROW(FitLemToFem(1e3, 0.5, Plane::kStrain), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(FitLemToFem(0, 0.3, Plane::kStrain), std::invalid_argument,
+      "young: must be > 0 Pa");
+  RTW_EXPECT_THROWS_MESSAGE(FitLemToFem(1e3, 0.5, Plane::kStrain), std::invalid_argument,
+      "poisson: must be in \\(-1, 0\\.5\\) for plane strain");
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -83,12 +85,14 @@ TEST(Discretize, StepResponseSettlesToTheDcGain) {
 TEST(Slab, RejectsBadOptions) {
   SlabOptions o;
   o.nx = 1;
-  EXPECT_THROW(MakeSlab(o), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(MakeSlab(o), std::invalid_argument, "nx: must be in \\[2, 200\\]");
   o = {};
   o.poisson = 0.6;
-  EXPECT_THROW(MakeSlab(o), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(MakeSlab(o), std::invalid_argument,
+      "poisson: must be in \\(-1, 0\\.5\\) for plane strain");
   const Slab s = MakeSlab({});
-  EXPECT_THROW(LinearizeLem(s.mesh, s.mesh.RestVector(), {0}), std::invalid_argument);  // fixed
+  RTW_EXPECT_THROWS_MESSAGE(LinearizeLem(s.mesh, s.mesh.RestVector(), {0}), std::invalid_argument,
+      "contact node 0 is fixed");  // fixed
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -67,10 +69,12 @@ TEST(Multirate, RejectsBadOptions) {
   const Slab s = SmallSlab();
   MultirateOptions o;
   o.paradigm = MultirateParadigm::kReduced;
-  EXPECT_THROW(RunMultirate(s.mesh, s.contact, o), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(RunMultirate(s.mesh, s.contact, o), std::invalid_argument,
+      "reduced: no reduced model given");
   o = {};
   o.model_rate_hz = 0;
-  EXPECT_THROW(RunMultirate(s.mesh, s.contact, o), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(RunMultirate(s.mesh, s.contact, o), std::invalid_argument,
+      "model_rate_hz: must be in \\(0, haptic rate\\]");
   try {
     ParseMultirateParadigm("fast");
     FAIL();

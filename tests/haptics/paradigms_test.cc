@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -97,10 +99,12 @@ TEST(Paradigms, RejectsBadOptions) {
   }
   o = {};
   o.amplitude_m = 20e-3;  // loses contact
-  EXPECT_THROW(RunParadigms(o), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,
+      "amplitude_m: the stimulus must keep contact \\(offset - amplitude > 0\\)");
   o = {};
   o.offset_m = NAN;
-  EXPECT_THROW(RunParadigms(o), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,
+      "amplitude_m: the stimulus must keep contact \\(offset - amplitude > 0\\)");
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/state_space.h"
 #include "haptics/local_model.h"
 
@@ -82,7 +84,7 @@ TEST(Reduction, HinfErrorNeedsTheSameDerivativeTerm) {
   h.E(0, 0) *= 2;
   EXPECT_TRUE(std::isinf(HinfError(g, h)));
   EXPECT_LT(HinfError(g, g), 1e-12);
-  EXPECT_THROW(ReduceBalanced(g, 7, 0), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ReduceBalanced(g, 7, 0), std::invalid_argument, "order: must be in \\[0, 6\\]");
 }
 
 TEST(Reduction, ModalPathMatchesTheSchurPath) {

@@ -9,6 +9,8 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+
+#include "tests/test_support.h"
 #include <nlohmann/json.hpp>
 
 namespace rtw::media {
@@ -94,7 +96,8 @@ TEST(VideoTest, UnfinishedVideoLeavesNothingAndOldFileSurvives) {
 }
 
 TEST(VideoTest, BadArgumentsAreClearErrors) {
-  EXPECT_THROW(VideoWriter(::testing::TempDir() + "odd.mp4", 63, 48), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(VideoWriter(::testing::TempDir() + "odd.mp4", 63, 48), std::invalid_argument,
+      "video size 63 x 48: width and height must be even \\(H\\.264, yuv420p\\)");
   try {
     VideoWriter v("/nonexistent/dir/out.mp4", 64, 48);
     FAIL();

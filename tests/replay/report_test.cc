@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "replay/synthetic_trial.h"
 #include "src/base/errors.h"
 #include "tests/replay/test_util.h"
@@ -164,7 +166,8 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
     EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out")),
               report + ": " + c.message)
         << c.pointer;
-    EXPECT_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), InputError);
+    RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), InputError,
+        ".*report\\.json: field '");
     EXPECT_FALSE(fs::exists(dir + "/out"));
   }
   // Histogram fields: a huge first_bin would make the merge allocate without

@@ -10,6 +10,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "src/base/csv.h"
 #include "tests/replay/test_util.h"
 
@@ -126,7 +128,8 @@ TEST(RtwinTrialTest, MalformedInputIsPinnedByItsMessage) {
         << c.name;
   }
   // The error type is InputError (exit status 2 in the CLI).
-  EXPECT_THROW(ReadRtwinTrial(dir + "/nan.csv"), InputError);
+  RTW_EXPECT_THROWS_MESSAGE(ReadRtwinTrial(dir + "/nan.csv"), InputError,
+      ".*nan\\.csv:2:12: column 'z': NaN is not allowed");
   EXPECT_EQ(RTW_THROW_MESSAGE(ReadRtwinTrial(dir + "/absent.csv")),
             dir + "/absent.csv: cannot open file: No such file or directory");
 }

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "src/kinematics.h"
 
 namespace rtw {
@@ -62,8 +64,8 @@ TEST(GrossStageWorkspaceTest, ConeSubsetFollowsTheAxis) {
   }
   EXPECT_EQ(n_down, static_cast<int>(down.size()));
   EXPECT_LT(n_side, n_down);
-  EXPECT_THROW(GrossStageWorkspace(g, X_WB, 1, Eigen::Vector3d(1, 0, 0), 0.0),
-               std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(GrossStageWorkspace(g, X_WB, 1, Eigen::Vector3d(1, 0, 0), 0.0), std::invalid_argument,
+      "GrossStageWorkspace: per_leg must be >= 2");
 }
 
 }  // namespace

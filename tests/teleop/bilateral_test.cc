@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/state_space.h"
 #include "teleop/model.h"
 #include "teleop/two_port.h"
@@ -153,9 +155,12 @@ TEST(Channel, DelayLossAndOrder) {
     }
     last = r;
   }
-  EXPECT_THROW(ValidateChannel({-1.0, 0.0, 0.0}), std::invalid_argument);
-  EXPECT_THROW(ValidateChannel({0.0, NAN, 0.0}), std::invalid_argument);
-  EXPECT_THROW(ValidateChannel({0.0, 0.0, 1.0}), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ValidateChannel({-1.0, 0.0, 0.0}), std::invalid_argument,
+      "channel delay: must be a finite number >= 0 \\(got -1\\)");
+  RTW_EXPECT_THROWS_MESSAGE(ValidateChannel({0.0, NAN, 0.0}), std::invalid_argument,
+      "channel jitter: must be a finite number >= 0 \\(got nan\\)");
+  RTW_EXPECT_THROWS_MESSAGE(ValidateChannel({0.0, 0.0, 1.0}), std::invalid_argument,
+      "channel loss: must be in \\[0, 1\\) \\(got 1\\)");
 }
 
 TEST(Clutch, IndexingDoesNotJump) {
@@ -255,9 +260,10 @@ TEST(Bilateral, NamesAndGains) {
   EXPECT_EQ(ParseController("probe"), ControllerKind::kProbe);
   EXPECT_FALSE(ParseController("pid").has_value());
   EXPECT_EQ(ControllerArchitecture(ControllerKind::kKff), Architecture::kKff);
-  EXPECT_THROW(ControllerArchitecture(ControllerKind::kProbe), std::invalid_argument);
-  EXPECT_THROW(Bilateral(PhantomModel(), ControllerKind::kPerr, {-1.0, 0.0, 0.0, 0.0}, {}, 1),
-               std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ControllerArchitecture(ControllerKind::kProbe), std::invalid_argument,
+      "the probe controller has no two-port architecture");
+  RTW_EXPECT_THROWS_MESSAGE(Bilateral(PhantomModel(), ControllerKind::kPerr, {-1.0, 0.0, 0.0, 0.0}, {}, 1), std::invalid_argument,
+      "kp must be >= 0");
 }
 
 TEST(Observer, WeberFractionGivesSeventyFivePercent) {

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 #include "control/norms.h"
 
 namespace rtw::teleop {
@@ -136,9 +138,11 @@ TEST(TwoPortTest, NominalStabilityFromTheClosedLoop) {
 }
 
 TEST(TwoPortTest, GainValidation) {
-  EXPECT_THROW(ValidateGains(Gains{-1, 0, 0, 0}), std::invalid_argument);
-  EXPECT_THROW(ValidateGains(Gains{1, std::nan(""), 0, 0}), std::invalid_argument);
-  EXPECT_THROW(ValidateGains(Gains{1, 0, 0, 1.5}), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(ValidateGains(Gains{-1, 0, 0, 0}), std::invalid_argument, "kp must be >= 0");
+  RTW_EXPECT_THROWS_MESSAGE(ValidateGains(Gains{1, std::nan(""), 0, 0}), std::invalid_argument,
+      "kd must be a finite number");
+  RTW_EXPECT_THROWS_MESSAGE(ValidateGains(Gains{1, 0, 0, 1.5}), std::invalid_argument,
+      "alpha must be in \\[0, 1\\]");
   EXPECT_EQ(ParseArchitecture("pff"), Architecture::kPff);
   EXPECT_FALSE(ParseArchitecture("pid").has_value());
 }

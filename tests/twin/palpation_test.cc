@@ -23,8 +23,10 @@ const std::filesystem::path kScenes = testing::kMjcf;
 
 TEST(PalpationTest, ScenePathsAndBadInput) {
   EXPECT_EQ(PalpationScenePath(kScenes, 12).filename(), "scene_palpation_12.xml");
-  EXPECT_THROW(PalpationScenePath(kScenes, 9), std::invalid_argument);
-  EXPECT_THROW(PalpationScenePath(kScenes, -8), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(PalpationScenePath(kScenes, 9), std::invalid_argument,
+      "palpation sample 9 mm: the samples are 8, 10, 12 and 14 mm");
+  RTW_EXPECT_THROWS_MESSAGE(PalpationScenePath(kScenes, -8), std::invalid_argument,
+      "palpation sample -8 mm: the samples are 8, 10, 12 and 14 mm");
   // The training box is no palpation scene: the message names the file.
   try {
     LoadPalpationScene(kScenes / "scene_training_box.xml");
@@ -33,7 +35,8 @@ TEST(PalpationTest, ScenePathsAndBadInput) {
     EXPECT_NE(std::string(e.what()).find("scene_training_box.xml"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("probe"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(LoadPalpationScene(kScenes / "no_such_scene.xml"), std::invalid_argument);
+  RTW_EXPECT_THROWS_MESSAGE(LoadPalpationScene(kScenes / "no_such_scene.xml"), std::invalid_argument,
+      ".*no_such_scene\\.xml: cannot load MuJoCo model: ParseXML: Error opening file '.*no_such_scene\\.xml'");
 }
 
 // What the generator wrote (spec teleop.md 7): a 120 x 45 x 18 mm well, a

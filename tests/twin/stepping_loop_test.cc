@@ -114,7 +114,8 @@ TEST(SteppingLoopTest, NeverStepsPastAMujocoWarning) {
   ASSERT_TRUE(loop.StartAtRest({a.geometry}, {home}).ok());
   loop.StepUntil(0.01);
   c.poison_ = true;
-  EXPECT_THROW(loop.Step(), SimulationError);
+  RTW_EXPECT_THROWS_MESSAGE(loop.Step(), SimulationError,
+      "at t = [-+0-9.eE]+ s: MuJoCo warning: bad ctrl \\(info 0, 1 time\\(s\\)\\)");
 }
 
 // A NaN force from a controller: MuJoCo warns of a bad qacc and resets the
@@ -144,8 +145,10 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
   EXPECT_NEAR(loop.fault()->time_s, 0.051, 1e-9);
   EXPECT_EQ(loop.steps(), 50);
   const int updates = c.updates_;
-  EXPECT_THROW(loop.Step(), SimulationError);
-  EXPECT_THROW(loop.Advance(), SimulationError);
+  RTW_EXPECT_THROWS_MESSAGE(loop.Step(), SimulationError,
+      "at t = [-+0-9.eE]+ s: MuJoCo warning: bad qacc \\(NaN or huge\\), simulation reset \\(info 0, 1 time\\(s\\)\\)");
+  RTW_EXPECT_THROWS_MESSAGE(loop.Advance(), SimulationError,
+      "at t = [-+0-9.eE]+ s: MuJoCo warning: bad qacc \\(NaN or huge\\), simulation reset \\(info 0, 1 time\\(s\\)\\)");
   EXPECT_EQ(c.updates_, updates);  // the controller is not asked again
   // A NaN command: MuJoCo's bad ctrl (no reset), at the loop's time too.
   SingleArm b;
@@ -154,7 +157,8 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
   ASSERT_TRUE(loop_b.StartAtRest({b.geometry}, {b.start()}).ok());
   loop_b.StepUntil(0.02);
   cb.poison_ = true;
-  EXPECT_THROW(loop_b.Step(), SimulationError);
+  RTW_EXPECT_THROWS_MESSAGE(loop_b.Step(), SimulationError,
+      "at t = [-+0-9.eE]+ s: MuJoCo warning: bad ctrl \\(info 0, 1 time\\(s\\)\\)");
   ASSERT_TRUE(loop_b.fault().has_value());
   EXPECT_NEAR(loop_b.fault()->time_s, 0.021, 1e-9);
   EXPECT_NE(loop_b.fault()->cause.find("bad ctrl"), std::string::npos) << loop_b.fault()->cause;

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
+
 namespace rtw {
 namespace {
 
@@ -49,21 +51,21 @@ TEST(ParallelTest, ParallelForEachNamesItsWorkers) {
 TEST(ParallelTest, TheFirstExceptionIsRethrown) {
   for (int jobs : {1, 2}) {
     std::atomic<int> ran{0};
-    EXPECT_THROW(ParallelForEach(1000, jobs,
+    RTW_EXPECT_THROWS_MESSAGE(ParallelForEach(1000, jobs,
                                  [&](int, std::int64_t i) {
                                    ran.fetch_add(1);
                                    if (i == 10) throw std::runtime_error("item 10");
-                                 }),
-                 std::runtime_error);
+                                 }), std::runtime_error,
+        "item 10");
     // One worker: the hand-out stopped at the item that threw.
     if (jobs == 1) {
       EXPECT_EQ(ran.load(), 11);
     }
   }
-  EXPECT_THROW(ParallelFor(100, 2, 1, [](std::int64_t b, std::int64_t) {
+  RTW_EXPECT_THROWS_MESSAGE(ParallelFor(100, 2, 1, [](std::int64_t b, std::int64_t) {
                  if (b == 50) throw std::invalid_argument("block 50");
-               }),
-               std::invalid_argument);
+               }), std::invalid_argument,
+      "block 50");
   // Nothing to do: the body is never called.
   ParallelForEach(0, 4, [](int, std::int64_t) { FAIL(); });
   ParallelFor(0, 4, 1, [](std::int64_t, std::int64_t) { FAIL(); });
