@@ -71,9 +71,13 @@ TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
   for (const char* arm : {"left", "right"}) {
     const json& a = report["arms"][arm];
     EXPECT_EQ(a["samples"].get<int>(), 2251) << arm;
-    const double f = a["reachable_fraction"].get<double>();
-    EXPECT_GE(f, 0.0);
-    EXPECT_LE(f, 1.0);
+    // The fractions are the counts over the samples.
+    EXPECT_NEAR(a["reachable_fraction"].get<double>(),
+                a["within_limits"].get<double>() / a["samples"].get<double>(), 1e-12)
+        << arm;
+    EXPECT_NEAR(a["solved_fraction"].get<double>(), a["solved"].get<double>() / a["samples"].get<double>(),
+                1e-12)
+        << arm;
     for (const char* j : {"l1", "l2", "l3", "t6", "m5", "m6", "m4"}) {
       const json& rg = a["ranges"][j];
       EXPECT_NEAR(rg["range"].get<double>(), rg["max"].get<double>() - rg["min"].get<double>(),

@@ -152,12 +152,16 @@ TEST(TwoPortTest, UncertaintyBoundsAreChecked) {
   const BoundCheck b = CheckUncertaintyBounds(m, Gains{0.3, 0.004, 0.5, 0.0});
   EXPECT_GT(b.env_max_ratio, 0.0);
   EXPECT_GT(b.hop_max_ratio, 0.0);
-  EXPECT_GE(b.env_violated_fraction, 0.0);
-  EXPECT_LE(b.env_violated_fraction, 1.0);
+  // Grid points violate the bound exactly when the largest ratio exceeds 1.
+  EXPECT_EQ(b.env_violated_fraction > 0, b.env_max_ratio > 1.0);
+  EXPECT_EQ(b.hop_violated_fraction > 0, b.hop_max_ratio > 1.0);
   // A tiny Delta cannot bound the environment variation.
   Model tiny = m;
   tiny.Delta.gain *= 1e-3;
-  EXPECT_GT(CheckUncertaintyBounds(tiny, Gains{0.3, 0.004, 0.5, 0.0}).env_max_ratio, 1.0);
+  const BoundCheck t = CheckUncertaintyBounds(tiny, Gains{0.3, 0.004, 0.5, 0.0});
+  EXPECT_GT(t.env_max_ratio, 1.0);
+  EXPECT_GT(t.env_violated_fraction, 0.0);
+  EXPECT_GT(t.env_max_ratio, b.env_max_ratio);  // the same variation over a 1000x smaller bound
 }
 
 }  // namespace
