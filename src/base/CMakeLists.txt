@@ -12,6 +12,18 @@ add_library(rtw_base
 add_library(rtw::base ALIAS rtw_base)
 target_include_directories(rtw_base PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+# Code outside rtwin includes its headers under the rtwin/ prefix
+# (`#include "rtwin/src/kinematics.h"`), in the build tree (build/include/rtwin/
+# holds a link to each code folder) and installed (include/rtwin/...); rtwin's
+# own headers include each other without it. Every library links rtw::base, so
+# the prefix reaches every consumer.
+file(MAKE_DIRECTORY "${PROJECT_BINARY_DIR}/include/rtwin")
+foreach(_folder src twin replay calibration media control teleop haptics experiments)
+  file(CREATE_LINK "${PROJECT_SOURCE_DIR}/${_folder}" "${PROJECT_BINARY_DIR}/include/rtwin/${_folder}"
+       SYMBOLIC)
+endforeach()
+target_include_directories(rtw_base PUBLIC "$<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
 find_package(Threads REQUIRED)
 target_link_libraries(rtw_base PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE fmt::fmt rtw_warnings)

@@ -6,10 +6,10 @@
 #include <exception>
 #include <string>
 
-#include "src/geometry.h"
-#include "src/kinematics.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 int main(int argc, char** argv) {
   if (argc != 2) {
