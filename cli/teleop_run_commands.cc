@@ -73,8 +73,8 @@ void RunTrial(const RunArgs& a) {
   }
   experiments::TeleopRunOptions ro;
   ro.common = a.common.o;
-  ro.controller = a.controller;
-  ro.sample = a.sample;
+  ro.controller = experiments::ParseControllerOption(a.controller, "--controller");
+  ro.sample_depth_mm = experiments::ParseSampleDepth(a.sample, "--sample");
   ro.gains = a.gains;
   ro.mjcf_dir = MjcfDir();
   const experiments::TeleopRun run = experiments::PrepareTeleopRun(ro);
@@ -144,8 +144,8 @@ struct CompareArgs {
 void RunCompare(const CompareArgs& a) {
   experiments::TeleopCompareOptions co;
   co.common = a.common.o;
-  co.controllers = a.controllers;
-  co.samples = a.samples;
+  co.controllers = experiments::ParseControllerList(a.controllers, "--controllers");
+  co.sample_depths_mm = experiments::ParseSampleList(a.samples, "--samples");
   co.trials = a.trials;
   co.jobs = a.jobs;
   co.mjcf_dir = MjcfDir();

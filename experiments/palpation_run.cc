@@ -199,11 +199,37 @@ std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, in
   return z ^ (z >> 31);
 }
 
+std::vector<teleop::ControllerKind> ParseControllerList(const std::string& list, const char* option) {
+  std::vector<teleop::ControllerKind> out;
+  for (const auto& s : SplitList(list)) {
+    const teleop::ControllerKind k = ParseControllerOption(s, option);
+    if (std::find(out.begin(), out.end(), k) != out.end()) {
+      throw std::invalid_argument(fmt::format("{}: '{}' given twice", option, s));
+    }
+    out.push_back(k);
+  }
+  if (out.empty()) throw std::invalid_argument(fmt::format("{}: empty", option));
+  return out;
+}
+
+std::vector<int> ParseSampleList(const std::string& list, const char* option) {
+  std::vector<int> out;
+  for (const auto& s : SplitList(list)) {
+    const int d = ParseSampleDepth(s, option);
+    if (std::find(out.begin(), out.end(), d) != out.end()) {
+      throw std::invalid_argument(fmt::format("{}: '{}' given twice", option, s));
+    }
+    out.push_back(d);
+  }
+  if (out.empty()) throw std::invalid_argument(fmt::format("{}: empty", option));
+  return out;
+}
+
 // ---- run ---------------------------------------------------------------
 TeleopRun PrepareTeleopRun(const TeleopRunOptions& o) {
   TeleopRun run;
-  run.kind = ParseControllerOption(o.controller, "--controller");
-  run.depth = ParseSampleDepth(o.sample, "--sample");
+  run.kind = o.controller;
+  run.depth = o.sample_depth_mm;
   CheckPalpationCommon(o.common);
   if (!o.gains.empty() && run.kind == teleop::ControllerKind::kProbe) {
     throw std::invalid_argument("--gains: the probe controller has no gains");
@@ -239,22 +265,20 @@ nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, 
 TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
   TeleopCompare c;
   c.options = o;
-  for (const auto& s : SplitList(o.controllers)) {
-    const teleop::ControllerKind k = ParseControllerOption(s, "--controllers");
-    if (std::find(c.kinds.begin(), c.kinds.end(), k) != c.kinds.end()) {
-      throw std::invalid_argument(fmt::format("--controllers: '{}' given twice", s));
+  c.kinds = o.controllers;
+  c.depths = o.sample_depths_mm;
+  for (std::size_t i = 0; i < c.kinds.size(); ++i) {
+    if (std::find(c.kinds.begin(), c.kinds.begin() + i, c.kinds[i]) != c.kinds.begin() + i) {
+      throw std::invalid_argument(fmt::format("controllers: {} given twice", teleop::ControllerName(c.kinds[i])));
     }
-    c.kinds.push_back(k);
   }
-  for (const auto& s : SplitList(o.samples)) {
-    const int d = ParseSampleDepth(s, "--samples");
-    if (std::find(c.depths.begin(), c.depths.end(), d) != c.depths.end()) {
-      throw std::invalid_argument(fmt::format("--samples: '{}' given twice", s));
+  for (std::size_t i = 0; i < c.depths.size(); ++i) {
+    if (std::find(c.depths.begin(), c.depths.begin() + i, c.depths[i]) != c.depths.begin() + i) {
+      throw std::invalid_argument(fmt::format("sample_depths_mm: {} given twice", c.depths[i]));
     }
-    c.depths.push_back(d);
   }
-  if (c.kinds.empty()) throw std::invalid_argument("--controllers: empty");
-  if (c.depths.empty()) throw std::invalid_argument("--samples: empty");
+  if (c.kinds.empty()) throw std::invalid_argument("controllers: empty");
+  if (c.depths.empty()) throw std::invalid_argument("sample_depths_mm: empty");
   if (o.trials < 1 || o.trials > 1000) throw std::invalid_argument("--trials: must be in [1, 1000]");
   if (o.jobs < 0 || o.jobs > 256) throw std::invalid_argument("--jobs: must be in [0, 256] (0: all cores)");
   CheckPalpationCommon(o.common);

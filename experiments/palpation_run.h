@@ -45,10 +45,15 @@ void CheckPalpationCommon(const PalpationCommonOptions& c);
 TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind, const teleop::Gains& g,
                                        std::uint64_t seed);
 
-// "perr" | "kff" | "pff" | "probe"; else std::invalid_argument "<option>: unknown controller ...".
+// Words of the front ends (`option` names what the user typed, for the
+// message): "perr" | "kff" | "pff" | "probe"; else std::invalid_argument
+// "<option>: unknown controller ...".
 teleop::ControllerKind ParseControllerOption(const std::string& s, const char* option);
 // "8" | "10" | "12" | "14" (rod depth, mm); else std::invalid_argument.
 int ParseSampleDepth(const std::string& s, const char* option);
+// Comma-separated lists of the above, each item once, not empty.
+std::vector<teleop::ControllerKind> ParseControllerList(const std::string& list, const char* option);
+std::vector<int> ParseSampleList(const std::string& list, const char* option);
 
 // Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
 // or one design object (with "arch"); InputError naming the file and field.
@@ -65,7 +70,8 @@ void WriteTrialCsv(const std::string& path, const PalpationTrialResult& r, const
 // ---- run ---------------------------------------------------------------
 struct TeleopRunOptions {
   PalpationCommonOptions common;
-  std::string controller, sample = "10";
+  teleop::ControllerKind controller = teleop::ControllerKind::kPff;
+  int sample_depth_mm = 10;  // the rod depth of the gel sample: 8, 10, 12 or 14
   std::string gains;     // design.json path; empty: DesignedPalpationGains
   std::string mjcf_dir;  // folder of the palpation scenes (the bundled mjcf/rtw)
 };
@@ -91,7 +97,9 @@ nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, 
 // ---- compare -----------------------------------------------------------
 struct TeleopCompareOptions {
   PalpationCommonOptions common;
-  std::string controllers = "perr,kff,pff,probe", samples = "8,10,12,14";  // comma-separated
+  std::vector<teleop::ControllerKind> controllers = {teleop::ControllerKind::kPerr, teleop::ControllerKind::kKff,
+                                                     teleop::ControllerKind::kPff, teleop::ControllerKind::kProbe};
+  std::vector<int> sample_depths_mm = {8, 10, 12, 14};  // rod depths, each once
   int trials = 20, jobs = 0;  // jobs: worker threads, 0 all cores
   std::string mjcf_dir;
 };

@@ -117,8 +117,9 @@ void BindTeleopTrials(nb::module_& m) {
          double duration, const nb::handle& gains, const nb::handle& out, const nb::handle& mjcf_dir) {
         experiments::TeleopRunOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
-        o.controller = controller;
-        o.sample = nb::cast<std::string>(nb::str(sample));
+        // The CLI's words and messages.
+        o.controller = experiments::ParseControllerOption(controller, "--controller");
+        o.sample_depth_mm = experiments::ParseSampleDepth(nb::cast<std::string>(nb::str(sample)), "--sample");
         o.gains = PathArgument(gains);
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
         const std::string dir = PathArgument(out);
@@ -228,8 +229,8 @@ void BindTeleopTrials(nb::module_& m) {
          double scale, double duration, const nb::handle& out, const nb::handle& mjcf_dir) {
         experiments::TeleopCompareOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
-        o.controllers = ListArgument(controllers);
-        o.samples = ListArgument(samples);
+        o.controllers = experiments::ParseControllerList(ListArgument(controllers), "--controllers");
+        o.sample_depths_mm = experiments::ParseSampleList(ListArgument(samples), "--samples");
         o.trials = trials;
         o.jobs = jobs;
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);

@@ -12,6 +12,7 @@
 #include <functional>
 #include <fstream>
 #include <set>
+#include <vector>
 #include <stdexcept>
 #include <string>
 
@@ -50,11 +51,19 @@ TEST(PalpationRunTest, OptionChecksNameTheOption) {
             "--controller: unknown controller 'foo' (perr, kff, pff, probe)");
   EXPECT_EQ(ParseSampleDepth("14", "--sample"), 14);
   EXPECT_EQ(Message([] { ParseSampleDepth("9", "--sample"); }).rfind("--sample: unknown sample '9'", 0), 0u);
+  // The front ends' lists: each item once, not empty.
+  EXPECT_EQ(Message([] { ParseControllerList("perr,perr", "--controllers"); }), "--controllers: 'perr' given twice");
+  EXPECT_EQ(Message([] { ParseSampleList("", "--samples"); }), "--samples: empty");
+  EXPECT_EQ(ParseSampleList("14, 8", "--samples"), (std::vector<int>{14, 8}));
   TeleopCompareOptions o;
   o.mjcf_dir = Mjcf();
-  o.controllers = "perr,perr";
-  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "--controllers: 'perr' given twice");
-  o.controllers = "perr";
+  // The typed options are checked again, naming the field.
+  o.controllers = {teleop::ControllerKind::kPerr, teleop::ControllerKind::kPerr};
+  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "controllers: perr given twice");
+  o.controllers = {teleop::ControllerKind::kPerr};
+  o.sample_depths_mm = {};
+  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "sample_depths_mm: empty");
+  o.sample_depths_mm = {8};
   o.trials = 0;
   EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "--trials: must be in [1, 1000]");
 }
@@ -84,8 +93,8 @@ TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
 
 TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
   TeleopRunOptions o;
-  o.controller = "probe";
-  o.sample = "8";
+  o.controller = teleop::ControllerKind::kProbe;
+  o.sample_depth_mm = 8;
   o.common.duration = 1.0;
   o.mjcf_dir = Mjcf();
   const TeleopRun run = PrepareTeleopRun(o);
@@ -99,8 +108,8 @@ TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
   EXPECT_FALSE(r.samples.empty());
 
   TeleopCompareOptions c;
-  c.controllers = "probe";
-  c.samples = "8,14";
+  c.controllers = {teleop::ControllerKind::kProbe};
+  c.sample_depths_mm = {8, 14};
   c.trials = 2;
   c.jobs = 2;
   c.common.duration = 1.0;
