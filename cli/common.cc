@@ -117,4 +117,12 @@ bool RunPlotScript(const std::string& python, const std::string& script,
   return false;
 }
 
+std::string FlagOfField(const std::string& field) {
+  std::string flag = "--" + field;
+  for (char& c : flag) {
+    if (c == '_') c = '-';
+  }
+  return flag;
+}
+
 }  // namespace rtw::cli

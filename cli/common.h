@@ -25,6 +25,10 @@ SlaveGeometry ActiveGeometry(const std::string& path);
 // running executable, so no source path is compiled into the binary. Throws
 // std::runtime_error when neither exists.
 std::string ResourceDir();
+
+// The flag of an options field (rtw::OptionError::field): "delay_ms" ->
+// "--delay-ms", the CLI's naming of every option it passes on to a library.
+std::string FlagOfField(const std::string& field);
 // $RTWIN_MJCF_DIR when set, else ResourceDir()/mjcf/rtw. Every command that
 // opens a bundled model goes through this.
 std::string MjcfDir();

@@ -8,6 +8,7 @@
 #include <mujoco/mujoco.h>
 
 #include "cli/calibration_commands.h"
+#include "cli/common.h"
 #include "cli/core_commands.h"
 #include "cli/haptics_commands.h"
 #include "cli/media_commands.h"
@@ -15,6 +16,7 @@
 #include "cli/teleop_commands.h"
 #include "cli/twin_commands.h"
 #include "src/base/csv.h"
+#include "src/base/errors.h"
 #include "twin/model.h"
 
 int main(int argc, char** argv) {
@@ -47,6 +49,10 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const rtw::InputError& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());
+    return 2;
+  } catch (const rtw::OptionError& e) {
+    // A library names the field of its options; the CLI, its flag.
+    std::fprintf(stderr, "rtwin: error: %s: %s\n", rtw::cli::FlagOfField(e.field()).c_str(), e.detail().c_str());
     return 2;
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());

@@ -65,7 +65,7 @@ teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind
       for (auto it = ds.begin(); it != ds.end(); ++it) have += (have.empty() ? "" : ", ") + it.key();
       throw InputError(path, 0, 0,
                        fmt::format("field 'designs': no '{}' design (the file holds: {}): gains of the wrong "
-                                   "architecture for --controller {}",
+                                   "architecture for the controller {}",
                                    name, have.empty() ? "none" : have, name));
     }
     d = &ds[name];
@@ -78,7 +78,7 @@ teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind
     const auto& a = (*d)["arch"];
     if (!a.is_string() || a.get<std::string>() != name) {
       throw InputError(path, 0, 0,
-                       fmt::format("field '{}': architecture {} does not match --controller {}",
+                       fmt::format("field '{}': architecture {} does not match the controller {}",
                                    JsonFieldPath(field, "arch"), JsonPreview(a), name));
     }
   } else if (field.empty()) {
@@ -124,29 +124,29 @@ nlohmann::json PalpationGainsJson(teleop::ControllerKind kind, const teleop::Gai
 }
 
 void CheckPalpationCommon(const PalpationCommonOptions& c) {
-  auto finite_nonneg = [](double v, const char* name) {
-    if (!std::isfinite(v) || v < 0.0) throw std::invalid_argument(fmt::format("{}: must be a number >= 0 (got {})", name, v));
+  auto finite_nonneg = [](double v, const char* field) {
+    if (!std::isfinite(v) || v < 0.0) throw OptionError(field, fmt::format("must be a number >= 0 (got {})", v));
   };
-  finite_nonneg(c.delay_ms, "--delay-ms");
-  finite_nonneg(c.jitter_ms, "--jitter-ms");
-  if (c.delay_ms > 1000.0) throw std::invalid_argument("--delay-ms: must be <= 1000");
+  finite_nonneg(c.delay_ms, "delay_ms");
+  finite_nonneg(c.jitter_ms, "jitter_ms");
+  if (c.delay_ms > 1000.0) throw OptionError("delay_ms", "must be <= 1000");
   if (!std::isfinite(c.loss) || c.loss < 0.0 || c.loss >= 1.0) {
-    throw std::invalid_argument(fmt::format("--loss: must be in [0, 1) (got {})", c.loss));
+    throw OptionError("loss", fmt::format("must be in [0, 1) (got {})", c.loss));
   }
   if (!std::isfinite(c.k_hop) || c.k_hop < 0.2 || c.k_hop > 2.0) {
-    throw std::invalid_argument(fmt::format("--k-hop: must be in [0.2, 2] N/mm, the operator set of 4.49 (got {})", c.k_hop));
+    throw OptionError("k_hop", fmt::format("must be in [0.2, 2] N/mm, the operator set of 4.49 (got {})", c.k_hop));
   }
   if (!std::isfinite(c.target_force) || c.target_force <= 0.0 || c.target_force > 5.0) {
-    throw std::invalid_argument(fmt::format("--target-force: must be in (0, 5] N (got {})", c.target_force));
+    throw OptionError("target_force", fmt::format("must be in (0, 5] N (got {})", c.target_force));
   }
   if (!std::isfinite(c.weber) || c.weber < 0.0 || c.weber > 2.0) {
-    throw std::invalid_argument(fmt::format("--weber: must be in [0, 2] (got {})", c.weber));
+    throw OptionError("weber", fmt::format("must be in [0, 2] (got {})", c.weber));
   }
   if (!std::isfinite(c.duration) || c.duration < 1.0 || c.duration > 60.0) {
-    throw std::invalid_argument(fmt::format("--duration: must be in [1, 60] s (got {})", c.duration));
+    throw OptionError("duration", fmt::format("must be in [1, 60] s (got {})", c.duration));
   }
   if (!std::isfinite(c.scale) || c.scale < 0.1 || c.scale > 10.0) {
-    throw std::invalid_argument(fmt::format("--scale: must be in [0.1, 10] (got {})", c.scale));
+    throw OptionError("scale", fmt::format("must be in [0.1, 10] (got {})", c.scale));
   }
 }
 
@@ -232,7 +232,7 @@ TeleopRun PrepareTeleopRun(const TeleopRunOptions& o) {
   run.depth = o.sample_depth_mm;
   CheckPalpationCommon(o.common);
   if (!o.gains.empty() && run.kind == teleop::ControllerKind::kProbe) {
-    throw std::invalid_argument("--gains: the probe controller has no gains");
+    throw OptionError("gains", "the probe controller has no gains");
   }
   run.gains = !o.gains.empty() ? LoadPalpationGains(o.gains, run.kind) : DesignedPalpationGains(run.kind);
   run.scene_path = twin::PalpationScenePath(o.mjcf_dir, run.depth).string();
@@ -269,18 +269,18 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
   c.depths = o.sample_depths_mm;
   for (std::size_t i = 0; i < c.kinds.size(); ++i) {
     if (std::find(c.kinds.begin(), c.kinds.begin() + i, c.kinds[i]) != c.kinds.begin() + i) {
-      throw std::invalid_argument(fmt::format("controllers: {} given twice", teleop::ControllerName(c.kinds[i])));
+      throw OptionError("controllers", fmt::format("{} given twice", teleop::ControllerName(c.kinds[i])));
     }
   }
   for (std::size_t i = 0; i < c.depths.size(); ++i) {
     if (std::find(c.depths.begin(), c.depths.begin() + i, c.depths[i]) != c.depths.begin() + i) {
-      throw std::invalid_argument(fmt::format("sample_depths_mm: {} given twice", c.depths[i]));
+      throw OptionError("sample_depths_mm", fmt::format("{} given twice", c.depths[i]));
     }
   }
-  if (c.kinds.empty()) throw std::invalid_argument("controllers: empty");
-  if (c.depths.empty()) throw std::invalid_argument("sample_depths_mm: empty");
-  if (o.trials < 1 || o.trials > 1000) throw std::invalid_argument("--trials: must be in [1, 1000]");
-  if (o.jobs < 0 || o.jobs > 256) throw std::invalid_argument("--jobs: must be in [0, 256] (0: all cores)");
+  if (c.kinds.empty()) throw OptionError("controllers", "empty");
+  if (c.depths.empty()) throw OptionError("sample_depths_mm", "empty");
+  if (o.trials < 1 || o.trials > 1000) throw OptionError("trials", "must be in [1, 1000]");
+  if (o.jobs < 0 || o.jobs > 256) throw OptionError("jobs", "must be in [0, 256] (0: all cores)");
   CheckPalpationCommon(o.common);
   for (int d : c.depths) {
     c.scene_paths[d] = twin::PalpationScenePath(o.mjcf_dir, d).string();

@@ -4,9 +4,10 @@
 // layer (cli/teleop_run_commands.cc) and the Python package
 // (python/src/teleop_bindings.cc) alike.
 //
-// Options use the CLI's units (delay and jitter in ms, k_hop N/mm, forces N,
-// duration s); bad options throw std::invalid_argument with the CLI's message
-// (naming the option, e.g. "--delay-ms: ..."), a bad gains file rtw::InputError.
+// Options are typed (enums, integers, vectors) in the design units of the
+// experiment (delay and jitter in ms, k_hop N/mm, forces N, duration s: the
+// names say so); a bad option throws rtw::OptionError naming its field
+// ("delay_ms: ..."; the CLI names its flag), a bad gains file rtw::InputError.
 // Nothing here writes a file except WriteTrialCsv; the callers put the set in
 // place with rtw::OutputFolder.
 #ifndef RTW_EXPERIMENTS_PALPATION_RUN_H_

@@ -117,9 +117,9 @@ void BindTeleopTrials(nb::module_& m) {
          double duration, const nb::handle& gains, const nb::handle& out, const nb::handle& mjcf_dir) {
         experiments::TeleopRunOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
-        // The CLI's words and messages.
-        o.controller = experiments::ParseControllerOption(controller, "--controller");
-        o.sample_depth_mm = experiments::ParseSampleDepth(nb::cast<std::string>(nb::str(sample)), "--sample");
+        // The CLI's words; a message names the argument.
+        o.controller = experiments::ParseControllerOption(controller, "controller");
+        o.sample_depth_mm = experiments::ParseSampleDepth(nb::cast<std::string>(nb::str(sample)), "sample");
         o.gains = PathArgument(gains);
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
         const std::string dir = PathArgument(out);
@@ -159,7 +159,7 @@ void BindTeleopTrials(nb::module_& m) {
       "tip_x/y/z (m, world frame W, z up; master is the master position mapped to the slave), "
       "hand_fx/fy/fz, env_fx/fy/fz, sensed_fx/fy/fz (N, world axes) and contact (bool). With "
       "out= (a folder) writes the CLI's trial.csv and report.json as one set (no trial.png). Bad "
-      "options raise ValueError with the CLI's message and write nothing. The GIL is released.");
+      "options raise ValueError naming the argument (the CLI's message with the argument for the flag) and write nothing. The GIL is released.");
 
   const experiments::TeleopMultirateOptions kt;
   m.def(
@@ -229,8 +229,8 @@ void BindTeleopTrials(nb::module_& m) {
          double scale, double duration, const nb::handle& out, const nb::handle& mjcf_dir) {
         experiments::TeleopCompareOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
-        o.controllers = experiments::ParseControllerList(ListArgument(controllers), "--controllers");
-        o.sample_depths_mm = experiments::ParseSampleList(ListArgument(samples), "--samples");
+        o.controllers = experiments::ParseControllerList(ListArgument(controllers), "controllers");
+        o.sample_depths_mm = experiments::ParseSampleList(ListArgument(samples), "samples");
         o.trials = trials;
         o.jobs = jobs;
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
@@ -263,7 +263,7 @@ void BindTeleopTrials(nb::module_& m) {
       "per controller its gains, percent correct per sample, tracking (mm) and force (N) means, "
       "unstable runs and every run's metrics; table (the text the CLI prints); wall_s, cpu_s and "
       "each run's wall_s, cpu_s are timings. With out= (a folder) writes the CLI's report.json "
-      "(no psychometric.png). Bad options raise ValueError with the CLI's message and write "
+      "(no psychometric.png). Bad options raise ValueError naming the argument (the CLI's message with the argument for the flag) and write "
       "nothing. The GIL is released.");
 }
 

@@ -20,4 +20,7 @@ InputError::InputError(const std::string& file, int line, int column,
       line_(line),
       column_(column) {}
 
+OptionError::OptionError(const std::string& field, const std::string& detail)
+    : std::invalid_argument(field + ": " + detail), field_(field), detail_(detail) {}
+
 }  // namespace rtw

@@ -24,6 +24,22 @@ class InputError : public std::runtime_error {
   int column_;
 };
 
+// A bad value of an option of a library call (a field of its options
+// struct): what() is "<field>: <detail>". Libraries name the field, never a
+// flag; each front end names it its own way: the CLI as its flag
+// ("delay_ms" -> "--delay-ms", cli/main.cc), Python as the keyword argument
+// of the same name. A std::invalid_argument, so exit status 2 and ValueError.
+class OptionError : public std::invalid_argument {
+ public:
+  OptionError(const std::string& field, const std::string& detail);
+  const std::string& field() const { return field_; }
+  const std::string& detail() const { return detail_; }
+
+ private:
+  std::string field_;
+  std::string detail_;
+};
+
 }  // namespace rtw
 
 #endif  // RTW_SRC_BASE_ERRORS_H_

@@ -36,17 +36,25 @@ std::string Message(const std::function<void()>& f) {
   return "";
 }
 
+// The library names the field (the CLI turns it into its flag,
+// tests/cli/teleop_commands_test.cc).
 TEST(PalpationRunTest, OptionChecksNameTheOption) {
   PalpationCommonOptions c;
   EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "");
   c.delay_ms = -1;
-  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "--delay-ms: must be a number >= 0 (got -1)");
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "delay_ms: must be a number >= 0 (got -1)");
+  try {
+    CheckPalpationCommon(c);
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "delay_ms");
+    EXPECT_EQ(e.detail(), "must be a number >= 0 (got -1)");
+  }
   c = {};
   c.duration = 0.5;
-  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "--duration: must be in [1, 60] s (got 0.5)");
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }), "duration: must be in [1, 60] s (got 0.5)");
   c = {};
   c.loss = 1.0;
-  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }).rfind("--loss:", 0), 0u);
+  EXPECT_EQ(Message([&] { CheckPalpationCommon(c); }).rfind("loss:", 0), 0u);
   EXPECT_EQ(Message([] { ParseControllerOption("foo", "--controller"); }),
             "--controller: unknown controller 'foo' (perr, kff, pff, probe)");
   EXPECT_EQ(ParseSampleDepth("14", "--sample"), 14);
@@ -65,7 +73,7 @@ TEST(PalpationRunTest, OptionChecksNameTheOption) {
   EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "sample_depths_mm: empty");
   o.sample_depths_mm = {8};
   o.trials = 0;
-  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "--trials: must be in [1, 1000]");
+  EXPECT_EQ(Message([&] { PrepareTeleopCompare(o); }), "trials: must be in [1, 1000]");
 }
 
 TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
@@ -84,7 +92,7 @@ TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
   const std::string path = ::testing::TempDir() + "palpation_run_gains_" + std::to_string(::getpid()) + ".json";
   std::ofstream(path) << R"({"designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 1, "kd": 0.01, "kf": 1}}}})";
   RTW_EXPECT_THROWS_MESSAGE(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError,
-      ".*palpation_run_gains_[0-9]+\\.json: field 'designs': no 'perr' design \\(the file holds: kff\\): gains of the wrong architecture for --controller perr");
+      ".*palpation_run_gains_[0-9]+\\.json: field 'designs': no 'perr' design \\(the file holds: kff\\): gains of the wrong architecture for the controller perr");
   const teleop::Gains g = LoadPalpationGains(path, teleop::ControllerKind::kKff);
   EXPECT_DOUBLE_EQ(g.kp, 1.0);
   EXPECT_DOUBLE_EQ(g.alpha, 1.0);

@@ -38,11 +38,18 @@ def cli_message(*args):
     return r.stderr.strip().splitlines()[-1].removeprefix("rtwin: error: ")
 
 
-def assert_raises_the_cli_message(function, command, call, cli, tmp_path):
+def assert_raises_the_cli_message(function, command, call, cli, tmp_path, names_the_argument=False):
     """function(**call) raises ValueError with the message `rtwin COMMAND CLI`
-    exits 2 with, and neither writes anything under tmp_path."""
+    exits 2 with, and neither writes anything under tmp_path. With
+    names_the_argument, the message names the keyword argument where the CLI
+    names its flag (the CLI's "--delay-ms: ..." is "delay_ms: ...")."""
     out = tmp_path / "out"
     message = cli_message(*command, *cli, "--no-plots", "--out", out)
+    if names_the_argument:
+        flag = message.split(":", 1)[0]
+        argument = flag[2:].replace("-", "_")
+        assert flag.startswith("--") and argument in call, message
+        message = argument + message[len(flag):]
     with pytest.raises(ValueError) as e:
         function(**call, out=out)
     assert str(e.value) == message
@@ -140,7 +147,8 @@ def test_teleop_compare_equals_cli(tmp_path, rtwin_exe):
     (dict(controller="pff", duration=0.5), ["--controller", "pff", "--duration", "0.5"]),
 ])
 def test_teleop_run_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    assert_raises_the_cli_message(rtwin.teleop_run, ("teleop", "run"), call, cli, tmp_path)
+    assert_raises_the_cli_message(rtwin.teleop_run, ("teleop", "run"), call, cli, tmp_path,
+                                  names_the_argument=True)
 
 
 def test_teleop_run_bad_gains_file_raises_input_error(tmp_path, rtwin_exe):
@@ -161,7 +169,8 @@ def test_teleop_run_bad_gains_file_raises_input_error(tmp_path, rtwin_exe):
     (dict(delay_ms=-5.0), ["--delay-ms", "-5"]),
 ])
 def test_teleop_compare_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    assert_raises_the_cli_message(rtwin.teleop_compare, ("teleop", "compare"), call, cli, tmp_path)
+    assert_raises_the_cli_message(rtwin.teleop_compare, ("teleop", "compare"), call, cli, tmp_path,
+                                  names_the_argument=True)
 
 
 # ---- haptics local / multirate (the same approach: the CLI's library calls) ----
