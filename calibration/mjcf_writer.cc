@@ -341,18 +341,9 @@ void RewriteCable(const Elements& el, const std::string& name,
   }
 }
 
+// A compile error or a compiler warning is an error naming the model.
 twin::ModelPtr Compile(mjSpec* spec, const std::string& what) {
-  mjModel* m = mj_compile(spec, nullptr);
-  if (m == nullptr) {
-    throw std::invalid_argument(fmt::format("{}: the calibrated model does not compile: {}",
-                                            what, mjs_getError(spec)));
-  }
-  twin::ModelPtr model(m);
-  if (mjs_isWarning(spec)) {
-    throw std::invalid_argument(fmt::format("{}: the calibrated model compiles with a MuJoCo warning: {}",
-                                            what, mjs_getError(spec)));
-  }
-  return model;
+  return twin::CompileSpec(spec, what + " (calibrated)");
 }
 
 bool HasPrefix(const char* name, const std::string& prefix) {

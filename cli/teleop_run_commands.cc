@@ -144,8 +144,8 @@ struct CompareArgs {
 void RunCompare(const CompareArgs& a) {
   experiments::TeleopCompareOptions co;
   co.common = a.common.o;
-  co.controllers = experiments::ParseControllerList(a.controllers, "--controllers");
-  co.sample_depths_mm = experiments::ParseSampleList(a.samples, "--samples");
+  co.controllers = experiments::ParseControllerList(experiments::SplitWordList(a.controllers), "--controllers");
+  co.sample_depths_mm = experiments::ParseSampleList(experiments::SplitWordList(a.samples), "--samples");
   co.trials = a.trials;
   co.jobs = a.jobs;
   co.mjcf_dir = MjcfDir();

@@ -22,17 +22,6 @@ namespace {
 
 constexpr int kDepths[] = {8, 10, 12, 14};
 
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');) {
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    out.push_back(item);
-  }
-  return out;
-}
-
 }  // namespace
 
 teleop::ControllerKind ParseControllerOption(const std::string& s, const char* option) {
@@ -199,9 +188,20 @@ std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, in
   return z ^ (z >> 31);
 }
 
-std::vector<teleop::ControllerKind> ParseControllerList(const std::string& list, const char* option) {
+std::vector<std::string> SplitWordList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    out.push_back(item);
+  }
+  return out;
+}
+
+std::vector<teleop::ControllerKind> ParseControllerList(const std::vector<std::string>& words, const char* option) {
   std::vector<teleop::ControllerKind> out;
-  for (const auto& s : SplitList(list)) {
+  for (const auto& s : words) {
     const teleop::ControllerKind k = ParseControllerOption(s, option);
     if (std::find(out.begin(), out.end(), k) != out.end()) {
       throw std::invalid_argument(fmt::format("{}: '{}' given twice", option, s));
@@ -212,9 +212,9 @@ std::vector<teleop::ControllerKind> ParseControllerList(const std::string& list,
   return out;
 }
 
-std::vector<int> ParseSampleList(const std::string& list, const char* option) {
+std::vector<int> ParseSampleList(const std::vector<std::string>& words, const char* option) {
   std::vector<int> out;
-  for (const auto& s : SplitList(list)) {
+  for (const auto& s : words) {
     const int d = ParseSampleDepth(s, option);
     if (std::find(out.begin(), out.end(), d) != out.end()) {
       throw std::invalid_argument(fmt::format("{}: '{}' given twice", option, s));

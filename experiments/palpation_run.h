@@ -52,9 +52,11 @@ TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::
 teleop::ControllerKind ParseControllerOption(const std::string& s, const char* option);
 // "8" | "10" | "12" | "14" (rod depth, mm); else std::invalid_argument.
 int ParseSampleDepth(const std::string& s, const char* option);
-// Comma-separated lists of the above, each item once, not empty.
-std::vector<teleop::ControllerKind> ParseControllerList(const std::string& list, const char* option);
-std::vector<int> ParseSampleList(const std::string& list, const char* option);
+// The items of a comma-separated list, blanks around them trimmed.
+std::vector<std::string> SplitWordList(const std::string& list);
+// Lists of the above words, each item once, not empty.
+std::vector<teleop::ControllerKind> ParseControllerList(const std::vector<std::string>& words, const char* option);
+std::vector<int> ParseSampleList(const std::vector<std::string>& words, const char* option);
 
 // Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
 // or one design object (with "arch"); InputError naming the file and field.

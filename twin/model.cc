@@ -61,7 +61,10 @@ ModelPtr CompileSpec(mjSpec* spec, const std::string& name, std::vector<std::str
   t_compile_warnings = nullptr;
   if (m == nullptr) return Finish(nullptr, mjs_getError(spec), name);
   ModelPtr model(m);
-  if (mjs_isWarning(spec) && warnings.empty()) warnings.emplace_back(mjs_getError(spec));
+  if (mjs_isWarning(spec) && warnings.empty()) {
+    const std::string text = mjs_getError(spec);
+    warnings.push_back(text.empty() ? "(MuJoCo gave no text)" : text);
+  }
   if (!warnings.empty() && compile_warnings == nullptr) {
     throw std::invalid_argument(fmt::format("{}: MuJoCo compiler warning: {}", name, warnings.front()));
   }

@@ -44,14 +44,12 @@ std::string MjcfDirArgument(const nb::handle& o) {
 
 // A comma-separated list as the CLI takes it: a str as given, else the items
 // of an iterable (str or int) joined with commas.
-std::string ListArgument(const nb::handle& o) {
-  if (nb::isinstance<nb::str>(o)) return nb::cast<std::string>(o);
-  std::string out;
-  bool first = true;
-  for (nb::handle item : o) {
-    out += (first ? "" : ",") + nb::cast<std::string>(nb::str(item));
-    first = false;
-  }
+// The words of a list argument: the CLI's comma-separated str, or a sequence
+// (of str or int) taken item by item.
+std::vector<std::string> ListArgument(const nb::handle& o) {
+  if (nb::isinstance<nb::str>(o)) return experiments::SplitWordList(nb::cast<std::string>(o));
+  std::vector<std::string> out;
+  for (nb::handle item : o) out.push_back(nb::cast<std::string>(nb::str(item)));
   return out;
 }
 

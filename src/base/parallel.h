@@ -43,37 +43,6 @@ void RunWorkers(int workers, const Work& work) {
 
 }  // namespace internal
 
-// Calls body(begin, end) on blocks of [0, n) of about `block` items from
-// `jobs` threads.
-template <typename Body>
-void ParallelFor(std::int64_t n, int jobs, std::int64_t block, const Body& body) {
-  if (n <= 0) return;
-  block = std::max<std::int64_t>(1, block);
-  const std::int64_t blocks = (n + block - 1) / block;
-  jobs = static_cast<int>(std::clamp<std::int64_t>(jobs, 1, blocks));
-  if (jobs == 1) {
-    body(std::int64_t{0}, n);
-    return;
-  }
-  std::atomic<std::int64_t> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  internal::RunWorkers(jobs, [&](int /*worker*/) {
-    while (true) {
-      const std::int64_t b = next.fetch_add(1);
-      if (b >= blocks) return;
-      try {
-        body(b * block, std::min(n, (b + 1) * block));
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-        next.store(blocks);
-      }
-    }
-  });
-  if (error) std::rethrow_exception(error);
-}
-
 // Calls body(worker, i) for every i in [0, n), one item at a time, from
 // min(jobs, n) threads; `worker` in [0, min(jobs, n)) names the thread, for
 // per-thread scratch (a MuJoCo model and data each, say).
@@ -98,6 +67,22 @@ void ParallelForEach(std::int64_t n, int jobs, const Body& body) {
     }
   });
   if (error) std::rethrow_exception(error);
+}
+
+// Calls body(begin, end) on blocks of [0, n) of about `block` items from
+// `jobs` threads; with one job, once on the whole range.
+template <typename Body>
+void ParallelFor(std::int64_t n, int jobs, std::int64_t block, const Body& body) {
+  if (n <= 0) return;
+  block = std::max<std::int64_t>(1, block);
+  const std::int64_t blocks = (n + block - 1) / block;
+  if (std::clamp<std::int64_t>(jobs, 1, blocks) == 1) {
+    body(std::int64_t{0}, n);
+    return;
+  }
+  ParallelForEach(blocks, jobs, [&](int /*worker*/, std::int64_t b) {
+    body(b * block, std::min(n, (b + 1) * block));
+  });
 }
 
 }  // namespace rtw

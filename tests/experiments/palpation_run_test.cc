@@ -60,9 +60,11 @@ TEST(PalpationRunTest, OptionChecksNameTheOption) {
   EXPECT_EQ(ParseSampleDepth("14", "--sample"), 14);
   EXPECT_EQ(Message([] { ParseSampleDepth("9", "--sample"); }).rfind("--sample: unknown sample '9'", 0), 0u);
   // The front ends' lists: each item once, not empty.
-  EXPECT_EQ(Message([] { ParseControllerList("perr,perr", "--controllers"); }), "--controllers: 'perr' given twice");
-  EXPECT_EQ(Message([] { ParseSampleList("", "--samples"); }), "--samples: empty");
-  EXPECT_EQ(ParseSampleList("14, 8", "--samples"), (std::vector<int>{14, 8}));
+  EXPECT_EQ(Message([] { ParseControllerList(SplitWordList("perr,perr"), "--controllers"); }),
+            "--controllers: 'perr' given twice");
+  EXPECT_EQ(Message([] { ParseSampleList(SplitWordList(""), "--samples"); }), "--samples: empty");
+  EXPECT_EQ(SplitWordList(" 14, 8 "), (std::vector<std::string>{"14", "8"}));
+  EXPECT_EQ(ParseSampleList({"14", "8"}, "--samples"), (std::vector<int>{14, 8}));
   TeleopCompareOptions o;
   o.mjcf_dir = Mjcf();
   // The typed options are checked again, naming the field.
