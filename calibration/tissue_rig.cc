@@ -12,6 +12,7 @@
 #include <mujoco/mujoco.h>
 
 #include "src/se3.h"
+#include "twin/flex_grid.h"
 #include "twin/model.h"
 
 namespace rtw::calibration {
@@ -78,60 +79,56 @@ Rig BuildRig(const TissueRig& r, const TissueMaterial& m) {
         "tissue material out of range: young {} Pa (> 0), poisson {} (-1..0.5), damping {} s",
         m.young, m.poisson, m.damping));
   }
-  std::string flex;
   double z_top = 0, z_bottom = 0, half = 0;
+  twin::SpecPtr spec(mj_makeSpec());
+  mjs_setString(spec->modelname, "rtw_tissue_rig");
+  spec->option.timestep = r.timestep;
+  spec->option.integrator = mjINT_DISCRETE;
+  for (double& g : spec->option.gravity) g = 0;
+  mjsBody* world = mjs_findBody(spec.get(), "world");
+  twin::TrilinearGrid grid;
+  twin::NodeSelector pinned;
   if (r.test == TissueTest::kCompression) {
     if (!(r.height > 0) || !(r.diameter > 0)) throw std::invalid_argument("bad specimen size");
-    // Square prism with the cylinder's cross-section area.
+    // Square prism with the cylinder's cross-section area, one trilinear
+    // cell (MuJoCo's default) on a 5 x 5 x 5 vertex grid.
     const double side = std::sqrt(kPi) * r.diameter / 2;
-    const double mass = r.density * side * side * r.height;
     half = side / 2;
     z_bottom = 0;
     z_top = r.height;
-    flex = fmt::format(
-        R"(<flexcomp name="specimen" type="grid" dim="3" count="5 5 5" spacing="{} {} {}"
-                  pos="0 0 {}" radius="{}" mass="{}" dof="trilinear">
-          <edge equality="false"/>
-          <elasticity young="{}" poisson="{}" damping="{}"/>
-          <contact contype="0" conaffinity="0"/>
-        </flexcomp>)",
-        side / 4, side / 4, r.height / 4, r.height / 2, 0.05 * std::min(side, r.height) / 4,
-        mass, m.young, m.poisson, m.damping);
+    grid.name = "specimen";
+    grid.vertices = {5, 5, 5};
+    grid.cells = {0, 0, 0};
+    grid.spacing_m = Eigen::Vector3d(side / 4, side / 4, r.height / 4);
+    grid.center_m = Eigen::Vector3d(0, 0, r.height / 2);
+    grid.radius_m = 0.05 * std::min(side, r.height) / 4;
+    grid.mass_kg = r.density * side * side * r.height;
   } else {
     if (!(r.pad_size > r.punch_size) || !(r.pad_thickness > 0) || r.cells_xy < 2 ||
         r.cells_z < 1) {
       throw std::invalid_argument("bad indentation rig");
     }
-    const double mass = r.density * r.pad_size * r.pad_size * r.pad_thickness;
+    // The pad bonded at its bottom, two vertices per cell and axis.
     const int nxy = 2 * r.cells_xy + 1, nz = 2 * r.cells_z + 1;
     half = r.punch_size / 2;
     z_top = 0;
     z_bottom = -r.pad_thickness;
-    flex = fmt::format(
-        R"(<flexcomp name="pad" type="grid" dim="3" count="{} {} {}" spacing="{} {} {}"
-                  pos="0 0 {}" radius="{}" mass="{}" dof="trilinear" cellcount="{} {} {}">
-          <edge equality="false"/>
-          <elasticity young="{}" poisson="{}" damping="{}"/>
-          <contact contype="0" conaffinity="0"/>
-          <pin gridrange="0 0 0 {} {} 0"/>
-        </flexcomp>)",
-        nxy, nxy, nz, r.pad_size / (nxy - 1), r.pad_size / (nxy - 1),
-        r.pad_thickness / (nz - 1), -r.pad_thickness / 2,
-        0.05 * r.pad_thickness / (nz - 1), mass, r.cells_xy, r.cells_xy, r.cells_z, m.young,
-        m.poisson, m.damping, r.cells_xy, r.cells_xy);
+    grid.name = "pad";
+    grid.vertices = {nxy, nxy, nz};
+    grid.cells = {r.cells_xy, r.cells_xy, r.cells_z};
+    grid.spacing_m = Eigen::Vector3d(r.pad_size / (nxy - 1), r.pad_size / (nxy - 1), r.pad_thickness / (nz - 1));
+    grid.center_m = Eigen::Vector3d(0, 0, -r.pad_thickness / 2);
+    grid.radius_m = 0.05 * r.pad_thickness / (nz - 1);
+    grid.mass_kg = r.density * r.pad_size * r.pad_size * r.pad_thickness;
+    pinned = [](int, int, int k) { return k == 0; };
   }
-  const std::string xml = fmt::format(
-      R"(<mujoco model="rtw_tissue_rig">
-  <option timestep="{}" integrator="discrete" gravity="0 0 0"/>
-  <worldbody>
-    {}
-  </worldbody>
-</mujoco>)",
-      r.timestep, flex);
   twin::InstallWarningHandler();
-  char error[1024] = "";
-  SpecPtr spec(mj_parseXMLString(xml.c_str(), nullptr, error, sizeof error));
-  if (spec == nullptr) throw std::invalid_argument(std::string("tissue rig: ") + error);
+  mjsFlex* flex = twin::AddTrilinearGrid(spec.get(), world, grid, pinned);
+  flex->young = m.young;
+  flex->poisson = m.poisson;
+  flex->damping = m.damping;
+  flex->contype = 0;
+  flex->conaffinity = 0;
   const std::vector<NodeJoint> nodes = NameNodeJoints(spec.get());
   const double tol = 1e-9;
   std::vector<std::string> driven, base;

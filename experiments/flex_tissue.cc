@@ -7,10 +7,12 @@
 #include <utility>
 
 #include <fmt/format.h>
+#include <mujoco/mujoco.h>
 
 #include "control/balanced_truncation.h"
 #include "control/discrete.h"
 #include "src/base/cpu_clock.h"
+#include "twin/flex_grid.h"
 #include "twin/model.h"
 
 namespace rtw::experiments {
@@ -31,55 +33,97 @@ void ValidateFlexPadOptions(const FlexPadOptions& o) {
       "probe_radius_m: must be in (0, side/2)");
 }
 
-std::string FlexPadXml(const FlexPadOptions& o, double h) {
+namespace {
+
+// The contact of the scene pad (solref 0.002 s, damping ratio 1) as the
+// direct stiffness 1/0.002^2 and damping 2/0.002 of MuJoCo's soft
+// constraint: a time constant would be raised to 2 timesteps (mjDSBL_REFSAFE),
+// a contact 25x softer at 50 ms steps (the force fell to a sixth).
+constexpr double kSolref[2] = {-250000, -1000};
+// Impedance 0.5 at touch rising to 0.999 at 0.1 mm of penetration (as the
+// palpation gel's contact): with 0.99 from zero penetration the equilibrium
+// penetration was micrometres and the contact opened and closed every few
+// steps while the sphere rose (docs/haptics.md, "chatter on unloading").
+constexpr double kSolimp[3] = {0.5, 0.999, 0.0001};
+
+template <typename T>
+void SetContact(T* element) {
+  std::copy_n(kSolref, 2, element->solref);
+  std::copy_n(kSolimp, 3, element->solimp);
+}
+
+}  // namespace
+
+twin::SpecPtr FlexPadSpec(const FlexPadOptions& o, double h) {
   ValidateFlexPadOptions(o);
   if (!(std::isfinite(h) && h > 0 && h <= 0.2)) throw std::invalid_argument("timestep: must be in (0, 0.2] s");
-  const int c = o.cells, n = o.vertices_per_cell * c + 1;  // vertices per side (the scene: 2 * 8 + 1)
+  twin::SpecPtr spec(mj_makeSpec());
+  mjSpec* s = spec.get();
+  mjs_setString(s->modelname, "rtw_flex_pad");
+  s->option.timestep = h;
+  s->option.integrator = mjINT_DISCRETE;
+  s->option.cone = mjCONE_ELLIPTIC;
+  s->option.impratio = 1;
+  mjsBody* world = mjs_findBody(s, "world");
+
+  // The pad: 2 layers of trilinear cells, the vertex grid finer in the plane
+  // (the scene's pad: 8 cells, 2 * 8 + 1 vertices per side), top surface at
+  // z = 0, bonded at its bottom and its four sides.
+  const int c = o.cells, n = o.vertices_per_cell * c + 1;
+  twin::TrilinearGrid grid;
+  grid.name = "pad";
+  grid.vertices = {n, n, 3};
+  grid.cells = {c, c, 2};
   const double sp = o.side_m / (n - 1), sz = o.thickness_m / 2;
-  // The contact of the scene pad (solref 0.002 s, damping ratio 1) as the
-  // direct stiffness 1/0.002^2 and damping 2/0.002 of MuJoCo's soft
-  // constraint: a time constant would be raised to 2 timesteps (mjDSBL_REFSAFE),
-  // a contact 25x softer at 50 ms steps (the force fell to a sixth).
-  const std::string solref = "-250000 -1000";
-  // Impedance 0.5 at touch rising to 0.999 at 0.1 mm of penetration (as the
-  // palpation gel's contact): with 0.99 from zero penetration the equilibrium
-  // penetration was micrometres and the contact opened and closed every few
-  // steps while the sphere rose (docs/haptics.md, "chatter on unloading").
-  const std::string solimp = "0.5 0.999 0.0001";
-  return fmt::format(R"(<mujoco model="rtw_flex_pad">
-  <option timestep="{h:.9g}" integrator="discrete" cone="elliptic" impratio="1"/>
-  <worldbody>
-    <flexcomp name="pad" type="grid" dim="3" count="{n} {n} 3" spacing="{sp:.9g} {sp:.9g} {sz:.9g}"
-              pos="0 0 {zc:.9g}" radius="0.00005" mass="{mass:.9g}" dof="trilinear" cellcount="{c} {c} 2">
-      <edge equality="false"/>
-      <elasticity young="{E:.9g}" poisson="{nu:.9g}" damping="{damp:.9g}"/>
-      <contact condim="3" solref="{solref}" solimp="{solimp}" selfcollide="none" contype="1" conaffinity="2"/>
-      <pin gridrange="0 0 0 {c} {c} 0"/>
-      <pin gridrange="0 0 0 0 {c} 2"/>
-      <pin gridrange="{c} 0 0 {c} {c} 2"/>
-      <pin gridrange="0 0 0 {c} 0 2"/>
-      <pin gridrange="0 {c} 0 {c} {c} 2"/>
-    </flexcomp>
-    <body name="probe" mocap="true" pos="0 0 {r0:.9g}">
-      <geom name="probe" type="sphere" size="{r:.9g}" contype="2" conaffinity="1" condim="1"
-            solref="{solref}" solimp="{solimp}"/>
-    </body>
-  </worldbody>
-  <sensor>
-    <!-- The net contact force on the probe, read by mjd_transitionFD (FlexPad::Linearize). -->
-    <contact name="probe_force" geom1="probe" data="force" reduce="netforce"/>
-  </sensor>
-</mujoco>
-)",
-                     fmt::arg("h", h), fmt::arg("n", n), fmt::arg("sp", sp), fmt::arg("sz", sz),
-                     fmt::arg("zc", -sz), fmt::arg("mass", o.mass_kg), fmt::arg("c", c), fmt::arg("E", o.young_pa),
-                     fmt::arg("nu", o.poisson), fmt::arg("damp", o.damping), fmt::arg("solref", solref), fmt::arg("solimp", solimp),
-                     fmt::arg("r0", o.probe_radius_m + 1e-3), fmt::arg("r", o.probe_radius_m));
+  grid.spacing_m = Eigen::Vector3d(sp, sp, sz);
+  grid.center_m = Eigen::Vector3d(0, 0, -sz);
+  grid.radius_m = 0.00005;
+  grid.mass_kg = o.mass_kg;
+  mjsFlex* pad = twin::AddTrilinearGrid(s, world, grid, [c](int i, int j, int k) {
+    return k == 0 || i == 0 || i == c || j == 0 || j == c;
+  });
+  pad->young = o.young_pa;
+  pad->poisson = o.poisson;
+  pad->damping = o.damping;
+  pad->condim = 3;
+  SetContact(pad);
+  pad->selfcollide = mjFLEXSELF_NONE;
+  pad->contype = 1;
+  pad->conaffinity = 2;
+
+  // The probe: a mocap sphere 1 mm above the pad.
+  mjsBody* probe = mjs_addBody(world, nullptr);
+  mjs_setName(probe->element, "probe");
+  probe->mocap = 1;
+  probe->pos[2] = o.probe_radius_m + 1e-3;
+  mjsGeom* sphere = mjs_addGeom(probe, nullptr);
+  mjs_setName(sphere->element, "probe");
+  sphere->type = mjGEOM_SPHERE;
+  sphere->size[0] = o.probe_radius_m;
+  sphere->contype = 2;
+  sphere->conaffinity = 1;
+  sphere->condim = 1;
+  SetContact(sphere);
+
+  // The net contact force on the probe, read by mjd_transitionFD
+  // (FlexPad::Linearize): MJCF's <contact geom1="probe" data="force"
+  // reduce="netforce"/>.
+  mjsSensor* force = mjs_addSensor(s);
+  mjs_setName(force->element, "probe_force");
+  force->type = mjSENS_CONTACT;
+  force->objtype = mjOBJ_GEOM;
+  mjs_setString(force->objname, "probe");
+  force->reftype = mjOBJ_UNKNOWN;
+  force->intprm[0] = 1 << mjCONDATA_FORCE;
+  force->intprm[1] = 3;  // reduce="netforce"
+  force->intprm[2] = 1;
+  return spec;
 }
 
 FlexPad::FlexPad(const FlexPadOptions& o, double timestep_s) {
   twin::InstallWarningHandler();
-  model_ = twin::LoadModelFromString(FlexPadXml(o, timestep_s), "flex pad");
+  const twin::SpecPtr spec = FlexPadSpec(o, timestep_s);
+  model_ = twin::CompileSpec(spec.get(), "flex pad");
   data_ = twin::MakeData(model_.get());
   scratch_ = twin::MakeData(model_.get());
   geom_ = twin::RequireId(model_.get(), mjOBJ_GEOM, "probe");

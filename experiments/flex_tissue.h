@@ -58,12 +58,13 @@ struct FlexPadOptions {
 };
 void ValidateFlexPadOptions(const FlexPadOptions& o);  // throws "field: ..."
 
-// The MJCF of the pad and the probe, with the given timestep; the contact
-// is the scene pad's (solref 0.002 s, ratio 1) as direct stiffness and
-// damping, so that it does not soften with the timestep, with an impedance
-// rising from 0.5 at touch to 0.999 at 0.1 mm (the scene pad's is 0.99 from
-// zero penetration, which chattered on unloading).
-std::string FlexPadXml(const FlexPadOptions& o, double timestep_s);
+// The model of the pad and the probe, with the given timestep, as an mjSpec
+// (the pad by twin::AddTrilinearGrid). The contact is the scene pad's
+// (solref 0.002 s, ratio 1) as direct stiffness and damping, so that it does
+// not soften with the timestep, with an impedance rising from 0.5 at touch to
+// 0.999 at 0.1 mm (the scene pad's is 0.99 from zero penetration, which
+// chattered on unloading). Throws std::invalid_argument naming the option.
+twin::SpecPtr FlexPadSpec(const FlexPadOptions& o, double timestep_s);
 
 // The pad's one-step map linearised at an operating point (state x*, probe
 // at p*), a discrete system at the pad's timestep h:

@@ -3,6 +3,7 @@
 add_library(rtw_twin
   arm_binding.cc
   fault_report.cc
+  flex_grid.cc
   palpation.cc
   model.cc
   servo.cc
