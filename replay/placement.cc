@@ -15,36 +15,10 @@ namespace {
 using nlohmann::json;
 
 
-[[noreturn]] void Fail(const std::string& source, const std::string& field,
-                       const std::string& what) {
-  JsonFieldError(source, field, what);
-}
-
-std::string Join(const std::string& path, const std::string& key) {
-  return JsonFieldPath(path, key);
-}
-
-void RejectUnknown(const json& obj, const std::set<std::string>& known,
-                   const std::string& source, const std::string& path) {
-  JsonRejectUnknown(obj, known, source, path);
-}
-
-double Number(const json& j, const std::string& source, const std::string& field) {
-  return JsonNumber(j, source, field);
-}
-
-Eigen::Vector3d Vector(const json& j, const std::string& source, const std::string& field) {
-  return JsonVector3(j, source, field);
-}
-
-const json& Object(const json& j, const std::string& source, const std::string& field) {
-  return JsonObject(j, source, field);
-}
-
 Arm ArmFromWord(const json& j, const std::string& source, const std::string& field) {
   if (j == "left") return Arm::kLeft;
   if (j == "right") return Arm::kRight;
-  Fail(source, field, "expected \"left\" or \"right\", got " + JsonPreview(j));
+  JsonFieldError(source, field, "expected \"left\" or \"right\", got " + JsonPreview(j));
 }
 
 // Smallest rotation taking unit a onto unit b.
@@ -89,42 +63,42 @@ json PoseToJson(const Pose<double>& X) {
 
 Pose<double> PoseFromJson(const json& j, const std::string& source,
                           const std::string& field) {
-  Object(j, source, field);
-  RejectUnknown(j, {"p", "R", "q", "rpy_deg"}, source, field);
+  JsonObject(j, source, field);
+  JsonRejectUnknown(j, {"p", "R", "q", "rpy_deg"}, source, field);
   Pose<double> X;
-  if (j.contains("p")) X.p = Vector(j["p"], source, Join(field, "p"));
+  if (j.contains("p")) X.p = JsonVector3(j["p"], source, JsonFieldPath(field, "p"));
   const int rotations = j.contains("R") + j.contains("q") + j.contains("rpy_deg");
-  if (rotations > 1) Fail(source, field, "give at most one of R, q, rpy_deg");
+  if (rotations > 1) JsonFieldError(source, field, "give at most one of R, q, rpy_deg");
   if (j.contains("R")) {
     const json& R = j["R"];
-    const std::string f = Join(field, "R");
+    const std::string f = JsonFieldPath(field, "R");
     if (!R.is_array() || R.size() != 3) {
-      Fail(source, f, "expected 3 rows of 3 numbers (row-major), got " + JsonPreview(R));
+      JsonFieldError(source, f, "expected 3 rows of 3 numbers (row-major), got " + JsonPreview(R));
     }
     for (int r = 0; r < 3; ++r) {
-      X.R.row(r) = Vector(R[r], source, fmt::format("{}[{}]", f, r)).transpose();
+      X.R.row(r) = JsonVector3(R[r], source, fmt::format("{}[{}]", f, r)).transpose();
     }
     const double error = (X.R.transpose() * X.R - Eigen::Matrix3d::Identity()).norm();
     if (error > 1e-6 || X.R.determinant() < 0) {
-      Fail(source, f,
+      JsonFieldError(source, f,
            fmt::format("not a rotation: |R^T R - I| = {:.3g}, det = {:.6g}", error,
                        X.R.determinant()));
     }
   } else if (j.contains("q")) {
     const json& q = j["q"];
-    const std::string f = Join(field, "q");
+    const std::string f = JsonFieldPath(field, "q");
     if (!q.is_array() || q.size() != 4) {
-      Fail(source, f, "expected [w, x, y, z], got " + JsonPreview(q));
+      JsonFieldError(source, f, "expected [w, x, y, z], got " + JsonPreview(q));
     }
-    Eigen::Quaterniond quat(Number(q[0], source, f + "[0]"), Number(q[1], source, f + "[1]"),
-                            Number(q[2], source, f + "[2]"), Number(q[3], source, f + "[3]"));
+    Eigen::Quaterniond quat(JsonNumber(q[0], source, f + "[0]"), JsonNumber(q[1], source, f + "[1]"),
+                            JsonNumber(q[2], source, f + "[2]"), JsonNumber(q[3], source, f + "[3]"));
     if (std::abs(quat.norm() - 1.0) > kQuaternionNormTolerance) {
-      Fail(source, f, fmt::format("quaternion norm {:.9g} is off unit by more than {:g}",
+      JsonFieldError(source, f, fmt::format("quaternion norm {:.9g} is off unit by more than {:g}",
                                   quat.norm(), kQuaternionNormTolerance));
     }
     X.R = quat.normalized().toRotationMatrix();
   } else if (j.contains("rpy_deg")) {
-    const Eigen::Vector3d rpy = Vector(j["rpy_deg"], source, Join(field, "rpy_deg")) * kDeg;
+    const Eigen::Vector3d rpy = JsonVector3(j["rpy_deg"], source, JsonFieldPath(field, "rpy_deg")) * kDeg;
     X.R = RotZ(rpy.z()) * RotY(rpy.y()) * RotX(rpy.x());
   }
   return X;
@@ -133,8 +107,8 @@ Pose<double> PoseFromJson(const json& j, const std::string& source,
 Placement PlacementFromJson(const json& j, const std::string& source) {
   Placement p = DefaultPlacement();
   p.source = source;
-  Object(j, source, "(top level)");
-  RejectUnknown(j, {"comment", "units", "limits", "X_SX", "streams", "arms"}, source, "");
+  JsonObject(j, source, "(top level)");
+  JsonRejectUnknown(j, {"comment", "units", "limits", "X_SX", "streams", "arms"}, source, "");
   if (j.contains("limits")) {
     const json& l = j["limits"];
     if (l == "geometry") {
@@ -144,23 +118,23 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
     } else if (l == "next_generation") {
       p.limits = LimitSet::kNextGeneration;
     } else {
-      Fail(source, "limits",
+      JsonFieldError(source, "limits",
            "expected \"as_built\", \"next_generation\" or \"geometry\", got " + JsonPreview(l));
     }
   }
   if (j.contains("X_SX")) p.X_SX = PoseFromJson(j["X_SX"], source, "X_SX");
   if (j.contains("streams")) {
-    for (const auto& [name, s] : Object(j["streams"], source, "streams").items()) {
+    for (const auto& [name, s] : JsonObject(j["streams"], source, "streams").items()) {
       const std::string path = "streams." + name;
-      Object(s, source, path);
-      RejectUnknown(s, {"comment", "X_SX", "centre"}, source, path);
+      JsonObject(s, source, path);
+      JsonRejectUnknown(s, {"comment", "X_SX", "centre"}, source, path);
       StreamPlacement sp;
       if (s.contains("X_SX")) sp.X_SX = PoseFromJson(s["X_SX"], source, path + ".X_SX");
       if (s.contains("centre")) {
         const std::string cp = path + ".centre";
-        const json& c = Object(s["centre"], source, cp);
-        RejectUnknown(c, {"mode", "point", "arm", "spin_deg"}, source, cp);
-        if (!c.contains("mode")) Fail(source, cp + ".mode", "missing");
+        const json& c = JsonObject(s["centre"], source, cp);
+        JsonRejectUnknown(c, {"mode", "point", "arm", "spin_deg"}, source, cp);
+        if (!c.contains("mode")) JsonFieldError(source, cp + ".mode", "missing");
         if (c["mode"] == "translate") {
           sp.centring.mode = Centring::Mode::kTranslate;
         } else if (c["mode"] == "port") {
@@ -168,33 +142,33 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
         } else if (c["mode"] == "none") {
           sp.centring.mode = Centring::Mode::kNone;
         } else {
-          Fail(source, cp + ".mode",
+          JsonFieldError(source, cp + ".mode",
                "expected \"none\", \"translate\" or \"port\", got " + JsonPreview(c["mode"]));
         }
-        if (c.contains("point")) sp.centring.point = Vector(c["point"], source, cp + ".point");
+        if (c.contains("point")) sp.centring.point = JsonVector3(c["point"], source, cp + ".point");
         if (c.contains("arm")) sp.centring.arm = ArmFromWord(c["arm"], source, cp + ".arm");
         if (c.contains("spin_deg")) {
-          sp.centring.spin = Number(c["spin_deg"], source, cp + ".spin_deg") * kDeg;
+          sp.centring.spin = JsonNumber(c["spin_deg"], source, cp + ".spin_deg") * kDeg;
         }
         if (sp.centring.mode == Centring::Mode::kPort && !c.contains("arm")) {
-          Fail(source, cp + ".arm", "missing (mode \"port\" needs the arm whose port to use)");
+          JsonFieldError(source, cp + ".arm", "missing (mode \"port\" needs the arm whose port to use)");
         }
       }
       p.streams[name] = sp;
     }
   }
   if (j.contains("arms")) {
-    const json& arms = Object(j["arms"], source, "arms");
-    RejectUnknown(arms, {"left", "right"}, source, "arms");
+    const json& arms = JsonObject(j["arms"], source, "arms");
+    JsonRejectUnknown(arms, {"left", "right"}, source, "arms");
     for (Arm arm : {Arm::kLeft, Arm::kRight}) {
       if (!arms.contains(ArmName(arm))) continue;
       const std::string path = std::string("arms.") + ArmName(arm);
-      const json& a = Object(arms[ArmName(arm)], source, path);
-      RejectUnknown(a, {"comment", "stream", "X_SF", "X_tool_E", "enabled"}, source, path);
+      const json& a = JsonObject(arms[ArmName(arm)], source, path);
+      JsonRejectUnknown(a, {"comment", "stream", "X_SF", "X_tool_E", "enabled"}, source, path);
       ArmPlacement& ap = p.arms[static_cast<int>(arm)];
       if (a.contains("stream")) {
         if (!a["stream"].is_string() || a["stream"].get<std::string>().empty()) {
-          Fail(source, path + ".stream", "expected a stream name, got " + JsonPreview(a["stream"]));
+          JsonFieldError(source, path + ".stream", "expected a stream name, got " + JsonPreview(a["stream"]));
         }
         ap.stream = a["stream"].get<std::string>();
       }
@@ -211,7 +185,7 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
       }
       if (a.contains("enabled")) {
         if (!a["enabled"].is_boolean()) {
-          Fail(source, path + ".enabled", "expected true or false, got " + JsonPreview(a["enabled"]));
+          JsonFieldError(source, path + ".enabled", "expected true or false, got " + JsonPreview(a["enabled"]));
         }
         ap.enabled = a["enabled"].get<bool>();
       }
@@ -243,7 +217,7 @@ std::array<ResolvedArm, 2> ResolvePlacement(const Placement& placement, const Tr
       if (!ap.stream.empty() && ap.enabled) {
         std::string have;
         for (const Stream& t : trial.streams) have += (have.empty() ? "" : ", ") + t.name;
-        Fail(placement.source, std::string("arms.") + ArmName(arm) + ".stream",
+        JsonFieldError(placement.source, std::string("arms.") + ArmName(arm) + ".stream",
              fmt::format("stream '{}' is not in trial {} (it has: {})", stream, trial.name,
                          have));
       }
@@ -264,7 +238,7 @@ std::array<ResolvedArm, 2> ResolvePlacement(const Placement& placement, const Tr
       const Pose<double> X_SF_c = placement.arms[static_cast<int>(sp.centring.arm)].X_SF;
       const Eigen::Vector3d aim_F = X_SF_c.inverse() * sp.centring.point;
       if (mean_X.norm() < 1e-9 || aim_F.norm() < 1e-9) {
-        Fail(placement.source, "streams." + stream + ".centre",
+        JsonFieldError(placement.source, "streams." + stream + ".centre",
              "mode \"port\" needs the mean tracked position and the point away from the "
              "tracker origin and the port");
       }

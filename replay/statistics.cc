@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "src/base/json_file.h"
+
 namespace rtw::replay {
 namespace {
 
@@ -13,46 +15,32 @@ using nlohmann::json;
 
 constexpr const char* kJointNames[kJointCount] = {"l1", "l2", "l3", "t6", "m5", "m6", "m4"};
 
-[[noreturn]] void Fail(const std::string& source, const std::string& what) {
-  throw std::invalid_argument(fmt::format("{}: {}", source, what));
+// The base readers (src/base/json_file.h): errors name the field's path in
+// the block, "<source>: field 'ranges.t6.count': ...".
+const json& Get(const json& j, const std::string& key, const std::string& source,
+                const std::string& path = "") {
+  return JsonMember(j, key, source, path);
 }
 
-const json& Get(const json& j, const char* key, const std::string& source) {
-  if (!j.is_object() || !j.contains(key)) Fail(source, fmt::format("missing field '{}'", key));
-  return j[key];
-}
-
-double GetNumber(const json& j, const char* key, const std::string& source,
+double GetNumber(const json& j, const std::string& key, const std::string& source,
+                 const std::string& path = "",
                  double if_null = std::numeric_limits<double>::quiet_NaN()) {
-  const json& v = Get(j, key, source);
+  const json& v = Get(j, key, source, path);
   if (v.is_null()) return if_null;
-  if (!v.is_number()) Fail(source, fmt::format("field '{}': expected a number", key));
-  return v.get<double>();
+  return JsonNumber(v, source, JsonFieldPath(path, key));
 }
 
-std::int64_t GetCount(const json& j, const char* key, const std::string& source) {
-  const json& v = Get(j, key, source);
-  // Counts up to 2^40 (10^12 samples): sums over the trials of a report
-  // (at most 512 MiB of JSON) then stay far from int64 overflow.
-  constexpr std::int64_t kMaxCount = std::int64_t{1} << 40;
-  if (!v.is_number_integer() ||
-      (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(kMaxCount))) {
-    Fail(source, fmt::format("field '{}': expected an integer", key));
-  }
-  const std::int64_t n = v.get<std::int64_t>();
-  if (n < 0 && std::string(key) != "first_bin") {
-    Fail(source, fmt::format("field '{}': expected a count >= 0", key));
-  }
-  if (n > kMaxCount || n < -kMaxCount) {
-    Fail(source, fmt::format("field '{}': out of range", key));
-  }
-  return n;
+// Counts up to 2^40 (10^12 samples): sums over the trials of a report (at
+// most 512 MiB of JSON) then stay far from int64 overflow.
+constexpr std::int64_t kMaxCount = std::int64_t{1} << 40;
+
+std::int64_t GetCount(const json& j, const std::string& key, const std::string& source,
+                      const std::string& path = "", std::int64_t lo = 0) {
+  return JsonInteger(Get(j, key, source, path), source, JsonFieldPath(path, key), lo, kMaxCount);
 }
 
-std::string GetString(const json& j, const char* key, const std::string& source) {
-  const json& v = Get(j, key, source);
-  if (!v.is_string()) Fail(source, fmt::format("field '{}': expected a string", key));
-  return v.get<std::string>();
+std::string GetString(const json& j, const std::string& key, const std::string& source) {
+  return JsonString(Get(j, key, source), source, key);
 }
 
 json Finite(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
@@ -153,7 +141,7 @@ json ToJson(const Segment& s, bool with_trial) {
 
 Segment SegmentFromJson(const json& j, const std::string& source) {
   Segment s;
-  if (!j.is_object()) Fail(source, "segment: expected an object");
+  JsonObject(j, source, "(segment)");
   if (j.contains("trial")) s.trial = GetString(j, "trial", source);
   if (j.contains("status")) s.status = GetString(j, "status", source);
   s.joint = GetString(j, "joint", source);
@@ -206,43 +194,40 @@ ArmStats ArmStatsFromJson(const json& j, const std::string& source) {
   s.solved = GetCount(j, "solved", source);
   s.within_limits = GetCount(j, "within_limits", source);
   s.singular = GetCount(j, "singular_samples", source);
-  s.min_normalized_margin = GetNumber(j, "min_normalized_margin", source,
+  s.min_normalized_margin = GetNumber(j, "min_normalized_margin", source, "",
                                       std::numeric_limits<double>::infinity());
   const json& ranges = Get(j, "ranges", source);
   const json& margins = Get(j, "min_margin", source);
   const json& hist = Get(j, "histograms", source);
   for (int k = 0; k < kJointCount; ++k) {
-    const std::string where = fmt::format("{} (joint {})", source, JointName(k));
+    const std::string joint = JointName(k);
     JointStats& js = s.joints[k];
-    const json& r = Get(ranges, JointName(k), where);
-    js.count = GetCount(r, "count", where);
+    const std::string rp = "ranges." + joint;
+    const json& r = Get(ranges, joint, source, "ranges");
+    js.count = GetCount(r, "count", source, rp);
     if (js.count > 0) {
-      js.min = GetNumber(r, "min", where);
-      js.max = GetNumber(r, "max", where);
+      js.min = GetNumber(r, "min", source, rp);
+      js.max = GetNumber(r, "max", source, rp);
     }
-    js.min_margin = GetNumber(margins, JointName(k), where,
+    js.min_margin = GetNumber(margins, joint, source, "min_margin",
                               std::numeric_limits<double>::infinity());
-    const json& h = Get(hist, JointName(k), where);
-    js.bin_width = GetNumber(h, "bin_width", where);
+    const std::string hp = "histograms." + joint;
+    const json& h = Get(hist, joint, source, "histograms");
+    js.bin_width = GetNumber(h, "bin_width", source, hp);
     // Bounded so that merging histograms cannot allocate without limit: a
     // million 1 mm or 5 deg bins is far beyond any joint's travel.
     constexpr std::int64_t kMaxBins = 1000000;
-    js.first_bin = GetCount(h, "first_bin", where);
-    if (std::abs(js.first_bin) > kMaxBins) Fail(where, "histogram first_bin out of range");
-    const json& counts = Get(h, "counts", where);
+    js.first_bin = JsonInteger(Get(h, "first_bin", source, hp), source, hp + ".first_bin", -kMaxBins, kMaxBins);
+    const json& counts = Get(h, "counts", source, hp);
     if (!counts.is_array() || static_cast<std::int64_t>(counts.size()) > kMaxBins) {
-      Fail(where, "histogram counts: expected an array of at most a million counts");
+      JsonFieldError(source, hp + ".counts", "expected an array of at most a million counts");
     }
     js.counts.clear();
-    for (const json& c : counts) {
-      if (!c.is_number_integer() || c.get<std::int64_t>() < 0 ||
-          c.get<std::int64_t>() > (std::int64_t{1} << 40)) {
-        Fail(where, "histogram counts: expected integers >= 0");
-      }
-      js.counts.push_back(c.get<std::int64_t>());
+    for (std::size_t i = 0; i < counts.size(); ++i) {
+      js.counts.push_back(JsonInteger(counts[i], source, fmt::format("{}.counts[{}]", hp, i), 0, kMaxCount));
     }
     if (std::abs(js.bin_width - HistogramBinWidth(k)) > 1e-15) {
-      Fail(where, "histogram bin width differs from this rtwin's");
+      JsonFieldError(source, hp + ".bin_width", "differs from this rtwin's");
     }
   }
   return s;

@@ -12,34 +12,11 @@ namespace {
 
 using nlohmann::json;
 
-[[noreturn]] void Fail(const std::string& source, const std::string& field,
-                       const std::string& what) {
-  JsonFieldError(source, field, what);
-}
-
-const json& Member(const json& obj, const char* key, const std::string& source,
-                   const std::string& path) {
-  return JsonMember(obj, key, source, path);
-}
-
-double Number(const json& j, const std::string& source, const std::string& field) {
-  return JsonNumber(j, source, field);
-}
-
-Eigen::Vector3d Vector(const json& j, const std::string& source, const std::string& field) {
-  return JsonVector3(j, source, field);
-}
-
 Range RangeOf(const json& j, const std::string& source, const std::string& field) {
   if (!j.is_array() || j.size() != 2) {
-    Fail(source, field, "expected [min, max], got " + JsonPreview(j));
+    JsonFieldError(source, field, "expected [min, max], got " + JsonPreview(j));
   }
-  return {Number(j[0], source, field + "[0]"), Number(j[1], source, field + "[1]")};
-}
-
-void RejectUnknown(const json& obj, const std::set<std::string>& known,
-                   const std::string& source, const std::string& path) {
-  JsonRejectUnknown(obj, known, source, path);
+  return {JsonNumber(j[0], source, field + "[0]"), JsonNumber(j[1], source, field + "[1]")};
 }
 
 json ToJson(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
@@ -76,59 +53,59 @@ json GeometryToJson(const SlaveGeometry& g) {
 }
 
 SlaveGeometry GeometryFromJson(const json& j, const std::string& source) {
-  if (!j.is_object()) Fail(source, "(top level)", "expected a JSON object");
-  RejectUnknown(j,
+  if (!j.is_object()) JsonFieldError(source, "(top level)", "expected a JSON object");
+  JsonRejectUnknown(j,
                 {"units", "comment", "d1", "d2", "d3", "d4", "h", "p_BF", "R_BF",
                  "legs", "limits", "wrist_to_tip"},
                 source, "");
   SlaveGeometry g;
-  g.d1 = Number(Member(j, "d1", source, ""), source, "d1");
-  g.d2 = Number(Member(j, "d2", source, ""), source, "d2");
-  g.d3 = Number(Member(j, "d3", source, ""), source, "d3");
-  g.d4 = Number(Member(j, "d4", source, ""), source, "d4");
-  g.h = Number(Member(j, "h", source, ""), source, "h");
-  g.X_BF.p = Vector(Member(j, "p_BF", source, ""), source, "p_BF");
-  const json& R = Member(j, "R_BF", source, "");
+  g.d1 = JsonNumber(JsonMember(j, "d1", source, ""), source, "d1");
+  g.d2 = JsonNumber(JsonMember(j, "d2", source, ""), source, "d2");
+  g.d3 = JsonNumber(JsonMember(j, "d3", source, ""), source, "d3");
+  g.d4 = JsonNumber(JsonMember(j, "d4", source, ""), source, "d4");
+  g.h = JsonNumber(JsonMember(j, "h", source, ""), source, "h");
+  g.X_BF.p = JsonVector3(JsonMember(j, "p_BF", source, ""), source, "p_BF");
+  const json& R = JsonMember(j, "R_BF", source, "");
   if (R.is_array() && R.size() == 3) {
     for (int r = 0; r < 3; ++r) {
       g.X_BF.R.row(r) =
-          Vector(R[r], source, fmt::format("R_BF[{}]", r)).transpose();
+          JsonVector3(R[r], source, fmt::format("R_BF[{}]", r)).transpose();
     }
   } else if (R.is_array() && R.size() == 9) {
     for (int k = 0; k < 9; ++k) {
-      g.X_BF.R(k / 3, k % 3) = Number(R[k], source, fmt::format("R_BF[{}]", k));
+      g.X_BF.R(k / 3, k % 3) = JsonNumber(R[k], source, fmt::format("R_BF[{}]", k));
     }
   } else {
-    Fail(source, "R_BF", "expected 3 rows of 3 numbers (row-major), got " + JsonPreview(R));
+    JsonFieldError(source, "R_BF", "expected 3 rows of 3 numbers (row-major), got " + JsonPreview(R));
   }
-  const json& legs = Member(j, "legs", source, "");
+  const json& legs = JsonMember(j, "legs", source, "");
   if (!legs.is_array() || legs.size() != 3) {
-    Fail(source, "legs", "expected an array of 3 leg objects");
+    JsonFieldError(source, "legs", "expected an array of 3 leg objects");
   }
   for (int i = 0; i < 3; ++i) {
     const std::string path = fmt::format("legs[{}]", i);
     const json& leg = legs[i];
-    if (!leg.is_object()) Fail(source, path, "expected an object");
-    RejectUnknown(leg, {"A", "U", "B", "stroke"}, source, path);
-    g.p_BoA_B[i] = Vector(Member(leg, "A", source, path), source, path + ".A");
+    if (!leg.is_object()) JsonFieldError(source, path, "expected an object");
+    JsonRejectUnknown(leg, {"A", "U", "B", "stroke"}, source, path);
+    g.p_BoA_B[i] = JsonVector3(JsonMember(leg, "A", source, path), source, path + ".A");
     // "U" (base U-joint centre) today; "B", the thesis's letter, is
     // still read so older files keep working, but not both.
     if (leg.contains("U") && leg.contains("B")) {
-      Fail(source, path, "has both \"U\" and its old name \"B\"; keep \"U\"");
+      JsonFieldError(source, path, "has both \"U\" and its old name \"B\"; keep \"U\"");
     }
     const char* u_key = leg.contains("B") ? "B" : "U";
-    g.p_BoU_B[i] = Vector(Member(leg, u_key, source, path), source, path + "." + u_key);
+    g.p_BoU_B[i] = JsonVector3(JsonMember(leg, u_key, source, path), source, path + "." + u_key);
     g.stroke[i] =
-        RangeOf(Member(leg, "stroke", source, path), source, path + ".stroke");
+        RangeOf(JsonMember(leg, "stroke", source, path), source, path + ".stroke");
   }
-  const json& limits = Member(j, "limits", source, "");
-  if (!limits.is_object()) Fail(source, "limits", "expected an object");
-  RejectUnknown(limits, {"m5", "m6", "t6"}, source, "limits");
-  g.m5_limits = RangeOf(Member(limits, "m5", source, "limits"), source, "limits.m5");
-  g.m6_limits = RangeOf(Member(limits, "m6", source, "limits"), source, "limits.m6");
-  g.t6_limits = RangeOf(Member(limits, "t6", source, "limits"), source, "limits.t6");
+  const json& limits = JsonMember(j, "limits", source, "");
+  if (!limits.is_object()) JsonFieldError(source, "limits", "expected an object");
+  JsonRejectUnknown(limits, {"m5", "m6", "t6"}, source, "limits");
+  g.m5_limits = RangeOf(JsonMember(limits, "m5", source, "limits"), source, "limits.m5");
+  g.m6_limits = RangeOf(JsonMember(limits, "m6", source, "limits"), source, "limits.m6");
+  g.t6_limits = RangeOf(JsonMember(limits, "t6", source, "limits"), source, "limits.t6");
   g.wrist_to_tip =
-      Number(Member(j, "wrist_to_tip", source, ""), source, "wrist_to_tip");
+      JsonNumber(JsonMember(j, "wrist_to_tip", source, ""), source, "wrist_to_tip");
   ValidateGeometry(g, source);
   return g;
 }

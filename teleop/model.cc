@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <set>
 #include <stdexcept>
 
 #include "src/base/json_file.h"
@@ -70,42 +71,31 @@ void AddPower(Weight* w, const TransferFunction& f, int k) {
   for (int i = 0; i < k; ++i) w->factors.push_back(f);
 }
 
-// ---- JSON reading with field paths --------------------------------------
+// ---- JSON reading with field paths (on the base readers) ------------------
+// Fields are named as in every rtwin file: "weights.Ws.factors[0].den".
 struct Reader {
   std::string source;
   [[noreturn]] void Fail(const std::string& field, const std::string& why) const {
-    throw std::invalid_argument(source + ": field " + field + ": " + why);
+    JsonFieldError(source, field, why);
   }
   void CheckKeys(const nlohmann::json& j, const std::string& path,
-                 std::initializer_list<const char*> keys) const {
-    if (!j.is_object()) Fail(path.empty() ? "/" : path, "must be an object");
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      bool known = false;
-      for (const char* k : keys) known = known || it.key() == k;
-      if (!known) Fail(path + "/" + it.key(), "unknown field");
-    }
+                 const std::set<std::string>& keys) const {
+    JsonObject(j, source, path.empty() ? "(top level)" : path);
+    JsonRejectUnknown(j, keys, source, path);
   }
   // A finite number; `positive`: > 0, else >= 0.
   void Number(const nlohmann::json& j, const std::string& path, const char* key, double* out,
               bool positive = true) const {
     if (!j.contains(key)) return;
-    const auto& v = j.at(key);
-    const std::string p = path + "/" + key;
-    if (!v.is_number()) Fail(p, "must be a number");
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) Fail(p, "must be finite");
+    const std::string p = JsonFieldPath(path, key);
+    const double d = JsonNumber(j.at(key), source, p);
     if (positive ? !(d > 0.0) : !(d >= 0.0)) Fail(p, positive ? "must be > 0" : "must be >= 0");
     *out = d;
   }
   std::vector<double> Coeffs(const nlohmann::json& j, const std::string& p) const {
     if (!j.is_array() || j.empty()) Fail(p, "must be a non-empty array of numbers (descending powers of s)");
     std::vector<double> c;
-    for (size_t i = 0; i < j.size(); ++i) {
-      if (!j[i].is_number() || !std::isfinite(j[i].get<double>())) {
-        Fail(p + "/" + std::to_string(i), "must be a finite number");
-      }
-      c.push_back(j[i].get<double>());
-    }
+    for (size_t i = 0; i < j.size(); ++i) c.push_back(JsonNumber(j[i], source, p + "[" + std::to_string(i) + "]"));
     bool nonzero = false;
     for (double v : c) nonzero = nonzero || v != 0.0;
     if (!nonzero) Fail(p, "is the zero polynomial");
@@ -115,29 +105,19 @@ struct Reader {
     CheckKeys(j, path, {"gain", "factors"});
     Weight w;
     if (j.contains("gain")) {
-      if (!j["gain"].is_number() || !std::isfinite(j["gain"].get<double>()) || j["gain"].get<double>() == 0.0) {
-        Fail(path + "/gain", "must be a finite non-zero number");
-      }
-      w.gain = j["gain"].get<double>();
+      w.gain = JsonNumber(j["gain"], source, path + ".gain");
+      if (w.gain == 0.0) Fail(path + ".gain", "must be non-zero");
     }
-    if (!j.contains("factors")) Fail(path + "/factors", "missing");
-    if (!j["factors"].is_array()) Fail(path + "/factors", "must be an array");
-    for (size_t i = 0; i < j["factors"].size(); ++i) {
-      const auto& f = j["factors"][i];
-      const std::string fp = path + "/factors/" + std::to_string(i);
+    const nlohmann::json& factors = JsonMember(j, "factors", source, path);
+    if (!factors.is_array()) Fail(path + ".factors", "expected an array, got " + JsonPreview(factors));
+    for (size_t i = 0; i < factors.size(); ++i) {
+      const auto& f = factors[i];
+      const std::string fp = path + ".factors[" + std::to_string(i) + "]";
       CheckKeys(f, fp, {"num", "den", "power"});
-      if (!f.contains("num")) Fail(fp + "/num", "missing");
-      if (!f.contains("den")) Fail(fp + "/den", "missing");
-      int power = 1;
-      if (f.contains("power")) {
-        if (!f["power"].is_number_integer() || f["power"].get<int>() < 1 || f["power"].get<int>() > 32) {
-          Fail(fp + "/power", "must be an integer in [1, 32]");
-        }
-        power = f["power"].get<int>();
-      }
-      const TransferFunction tf(Polynomial::FromDescending(Coeffs(f["num"], fp + "/num")),
-                                Polynomial::FromDescending(Coeffs(f["den"], fp + "/den")));
-      if (!tf.IsStable()) Fail(fp + "/den", "has a pole in the closed right half-plane (weights must be stable)");
+      const int power = f.contains("power") ? static_cast<int>(JsonInteger(f["power"], source, fp + ".power", 1, 32)) : 1;
+      const TransferFunction tf(Polynomial::FromDescending(Coeffs(JsonMember(f, "num", source, fp), fp + ".num")),
+                                Polynomial::FromDescending(Coeffs(JsonMember(f, "den", source, fp), fp + ".den")));
+      if (!tf.IsStable()) Fail(fp + ".den", "has a pole in the closed right half-plane (weights must be stable)");
       AddPower(&w, tf, power);
     }
     if (!w.IsProper()) {
@@ -181,17 +161,16 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
   Model m = PhantomModel();
   r.CheckKeys(j, "", {"name", "units", "master", "slave", "environment", "operator", "weights", "kalman", "design"});
   if (j.contains("name")) {
-    if (!j["name"].is_string()) r.Fail("/name", "must be a string");
-    m.name = j["name"].get<std::string>();
+    m.name = JsonString(j["name"], source, "name");
   }
   if (j.contains("units")) {
     if (!j["units"].is_string() || j["units"].get<std::string>() != "N, mm, s") {
-      r.Fail("/units", "must be \"N, mm, s\" (the only unit system of the model)");
+      r.Fail("units", "must be \"N, mm, s\" (the only unit system of the model)");
     }
   }
   auto axis = [&](const char* key, Axis* a, bool slave) {
     if (!j.contains(key)) return;
-    const std::string p = std::string("/") + key;
+    const std::string p = key;
     if (slave) r.CheckKeys(j[key], p, {"M", "B", "K", "Dx"});
     else r.CheckKeys(j[key], p, {"M", "B", "K"});
     r.Number(j[key], p, "M", &a->M);
@@ -203,71 +182,68 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
   axis("slave", &m.slave, true);
   if (j.contains("environment")) {
     const auto& e = j["environment"];
-    r.CheckKeys(e, "/environment", {"nominal", "fidelity_set", "stability_set"});
+    r.CheckKeys(e, "environment", {"nominal", "fidelity_set", "stability_set"});
     if (e.contains("nominal")) {
-      r.CheckKeys(e["nominal"], "/environment/nominal", {"K", "tau"});
-      r.Number(e["nominal"], "/environment/nominal", "K", &m.env_nominal.K);
-      r.Number(e["nominal"], "/environment/nominal", "tau", &m.env_nominal.tau, false);
+      r.CheckKeys(e["nominal"], "environment.nominal", {"K", "tau"});
+      r.Number(e["nominal"], "environment.nominal", "K", &m.env_nominal.K);
+      r.Number(e["nominal"], "environment.nominal", "tau", &m.env_nominal.tau, false);
     }
     if (e.contains("fidelity_set")) {
       const auto& f = e["fidelity_set"];
-      r.CheckKeys(f, "/environment/fidelity_set", {"K_min", "K_max", "tau", "samples"});
-      r.Number(f, "/environment/fidelity_set", "K_min", &m.fid_K_min);
-      r.Number(f, "/environment/fidelity_set", "K_max", &m.fid_K_max);
-      r.Number(f, "/environment/fidelity_set", "tau", &m.fid_tau, false);
+      r.CheckKeys(f, "environment.fidelity_set", {"K_min", "K_max", "tau", "samples"});
+      r.Number(f, "environment.fidelity_set", "K_min", &m.fid_K_min);
+      r.Number(f, "environment.fidelity_set", "K_max", &m.fid_K_max);
+      r.Number(f, "environment.fidelity_set", "tau", &m.fid_tau, false);
       if (f.contains("samples")) {
-        if (!f["samples"].is_number_integer() || f["samples"].get<int>() < 1 || f["samples"].get<int>() > 1000) {
-          r.Fail("/environment/fidelity_set/samples", "must be an integer in [1, 1000]");
-        }
-        m.fid_samples = f["samples"].get<int>();
+        m.fid_samples = static_cast<int>(JsonInteger(f["samples"], source, "environment.fidelity_set.samples", 1, 1000));
       }
-      if (m.fid_K_max < m.fid_K_min) r.Fail("/environment/fidelity_set/K_max", "must be >= K_min");
+      if (m.fid_K_max < m.fid_K_min) r.Fail("environment.fidelity_set.K_max", "must be >= K_min");
     }
     if (e.contains("stability_set")) {
       const auto& f = e["stability_set"];
-      r.CheckKeys(f, "/environment/stability_set", {"tau_max", "K_check_min", "K_check_max"});
-      r.Number(f, "/environment/stability_set", "tau_max", &m.env_tau_max, false);
-      r.Number(f, "/environment/stability_set", "K_check_min", &m.env_K_check_min);
-      r.Number(f, "/environment/stability_set", "K_check_max", &m.env_K_check_max);
-      if (m.env_K_check_max < m.env_K_check_min) r.Fail("/environment/stability_set/K_check_max", "must be >= K_check_min");
+      r.CheckKeys(f, "environment.stability_set", {"tau_max", "K_check_min", "K_check_max"});
+      r.Number(f, "environment.stability_set", "tau_max", &m.env_tau_max, false);
+      r.Number(f, "environment.stability_set", "K_check_min", &m.env_K_check_min);
+      r.Number(f, "environment.stability_set", "K_check_max", &m.env_K_check_max);
+      if (m.env_K_check_max < m.env_K_check_min) r.Fail("environment.stability_set.K_check_max", "must be >= K_check_min");
     }
   }
   if (j.contains("operator")) {
     const auto& o = j["operator"];
-    r.CheckKeys(o, "/operator", {"nominal", "stability_set"});
+    r.CheckKeys(o, "operator", {"nominal", "stability_set"});
     if (o.contains("nominal")) {
-      r.CheckKeys(o["nominal"], "/operator/nominal", {"K", "tau"});
-      r.Number(o["nominal"], "/operator/nominal", "K", &m.hop_nominal.K);
-      r.Number(o["nominal"], "/operator/nominal", "tau", &m.hop_nominal.tau, false);
+      r.CheckKeys(o["nominal"], "operator.nominal", {"K", "tau"});
+      r.Number(o["nominal"], "operator.nominal", "K", &m.hop_nominal.K);
+      r.Number(o["nominal"], "operator.nominal", "tau", &m.hop_nominal.tau, false);
     }
     if (o.contains("stability_set")) {
-      r.CheckKeys(o["stability_set"], "/operator/stability_set", {"K_min", "K_max"});
-      r.Number(o["stability_set"], "/operator/stability_set", "K_min", &m.hop_K_min);
-      r.Number(o["stability_set"], "/operator/stability_set", "K_max", &m.hop_K_max);
-      if (m.hop_K_max < m.hop_K_min) r.Fail("/operator/stability_set/K_max", "must be >= K_min");
+      r.CheckKeys(o["stability_set"], "operator.stability_set", {"K_min", "K_max"});
+      r.Number(o["stability_set"], "operator.stability_set", "K_min", &m.hop_K_min);
+      r.Number(o["stability_set"], "operator.stability_set", "K_max", &m.hop_K_max);
+      if (m.hop_K_max < m.hop_K_min) r.Fail("operator.stability_set.K_max", "must be >= K_min");
     }
   }
   if (j.contains("weights")) {
     const auto& w = j["weights"];
-    r.CheckKeys(w, "/weights", {"Ws", "Delta", "Wuh", "b"});
-    if (w.contains("Ws")) m.Ws = r.ReadWeight(w["Ws"], "/weights/Ws");
-    if (w.contains("Delta")) m.Delta = r.ReadWeight(w["Delta"], "/weights/Delta");
-    if (w.contains("Wuh")) m.Wuh = r.ReadWeight(w["Wuh"], "/weights/Wuh");
+    r.CheckKeys(w, "weights", {"Ws", "Delta", "Wuh", "b"});
+    if (w.contains("Ws")) m.Ws = r.ReadWeight(w["Ws"], "weights.Ws");
+    if (w.contains("Delta")) m.Delta = r.ReadWeight(w["Delta"], "weights.Delta");
+    if (w.contains("Wuh")) m.Wuh = r.ReadWeight(w["Wuh"], "weights.Wuh");
     if (w.contains("b")) {
-      m.b = r.ReadWeight(w["b"], "/weights/b");
+      m.b = r.ReadWeight(w["b"], "weights.b");
       if (m.b.NumeratorDegree() != m.b.DenominatorDegree()) {
-        r.Fail("/weights/b", "must be biproper (W_p = 1/b must be proper)");
+        r.Fail("weights.b", "must be biproper (W_p = 1/b must be proper)");
       }
       for (size_t i = 0; i < m.b.factors.size(); ++i) {
         if (!TransferFunction(m.b.factors[i].den(), m.b.factors[i].num()).IsStable()) {
-          r.Fail("/weights/b", "has a zero in the closed right half-plane (W_p = 1/b must be stable)");
+          r.Fail("weights.b", "has a zero in the closed right half-plane (W_p = 1/b must be stable)");
         }
       }
     }
   }
   if (j.contains("kalman")) {
     const auto& k = j["kalman"];
-    const std::string p = "/kalman";
+    const std::string p = "kalman";
     r.CheckKeys(k, p, {"T", "lambda_env_hz", "lambda_hop_hz", "sigma2_env", "sigma2_hop", "lambda_acc_hz", "d_pos", "rho", "d_acc", "d_F"});
     KalmanParameters& kp = m.kalman;
     r.Number(k, p, "T", &kp.T);
@@ -283,14 +259,14 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
   }
   if (j.contains("design")) {
     const auto& d = j["design"];
-    r.CheckKeys(d, "/design", {"kp_range", "kd_range", "kf_range"});
+    r.CheckKeys(d, "design", {"kp_range", "kd_range", "kf_range"});
     auto range = [&](const char* key, double* lo, double* hi) {
       if (!d.contains(key)) return;
-      const std::string p = std::string("/design/") + key;
+      const std::string p = std::string("design.") + key;
       const auto& v = d[key];
-      if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) r.Fail(p, "must be [min, max]");
-      const double a = v[0].get<double>(), b = v[1].get<double>();
-      if (!std::isfinite(a) || !std::isfinite(b) || !(a > 0.0) || !(b > a)) r.Fail(p, "must satisfy 0 < min < max");
+      if (!v.is_array() || v.size() != 2) r.Fail(p, "expected [min, max], got " + JsonPreview(v));
+      const double a = JsonNumber(v[0], source, p + "[0]"), b = JsonNumber(v[1], source, p + "[1]");
+      if (!(a > 0.0) || !(b > a)) r.Fail(p, "must satisfy 0 < min < max");
       *lo = a;
       *hi = b;
     };

@@ -128,8 +128,12 @@ TEST(StatisticsTest, JsonRoundTrip) {
   }
   nlohmann::json bad = j;
   bad["ranges"].erase("t6");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ArmStatsFromJson(bad, "x.json")),
-            "x.json (joint t6): missing field 't6'");
+  RTW_EXPECT_THROWS_MESSAGE(ArmStatsFromJson(bad, "x.json"), std::exception,
+                            "^x\\.json: field 'ranges\\.t6': missing$");
+  nlohmann::json negative = j;
+  negative["histograms"]["m5"]["counts"][0] = -1;
+  RTW_EXPECT_THROWS_MESSAGE(ArmStatsFromJson(negative, "x.json"), std::exception,
+                            "^x\\.json: field 'histograms\\.m5\\.counts\\[0\\]': -1 is out of range");
 
   Segment seg;
   seg.trial = "a";

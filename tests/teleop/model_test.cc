@@ -7,7 +7,6 @@
 namespace rtw::teleop {
 namespace {
 
-using rtw::testing::ErrorOf;
 using rtw::testing::WriteTemp;
 
 TEST(TeleopModelTest, PhantomDefaultsAreTheSpec) {
@@ -51,26 +50,33 @@ TEST(TeleopModelTest, ErrorsNameFileAndField) {
     const char* expect;
   };
   for (const Case& c : std::vector<Case>{
-           {R"({"slave": {"Mass": 1}})", "field /slave/Mass: unknown field"},
-           {R"({"bogus": 1})", "field /bogus: unknown field"},
-           {R"({"master": {"M": -1}})", "field /master/M: must be > 0"},
-           {R"({"master": {"K": "stiff"}})", "field /master/K: must be a number"},
-           {R"({"weights": {"Ws": {"factors": [{"num": [1, 0, 0], "den": [1, 1]}]}}})", "field /weights/Ws: improper weight"},
-           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, -1]}]}}})", "field /weights/Ws/factors/0/den: has a pole"},
-           {R"({"weights": {"b": {"factors": [{"num": [1], "den": [1, 1]}]}}})", "field /weights/b: must be biproper"},
-           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [0, 0]}]}}})", "field /weights/Ws/factors/0/den: is the zero polynomial"},
-           {R"({"environment": {"fidelity_set": {"K_min": 0.6, "K_max": 0.5}}})", "field /environment/fidelity_set/K_max"},
-           {R"({"kalman": {"T": 0}})", "field /kalman/T: must be > 0"},
-           {R"({"design": {"kp_range": [1, 0.5]}})", "field /design/kp_range"},
-           {R"({"units": "N, m, s"})", "field /units"},
+           {R"({"slave": {"Mass": 1}})", "field 'slave.Mass': unknown field"},
+           {R"({"bogus": 1})", "field 'bogus': unknown field"},
+           {R"({"master": {"M": -1}})", "field 'master.M': must be > 0"},
+           {R"({"master": {"K": "stiff"}})", "field 'master.K': expected a number, got \"stiff\""},
+           {R"({"weights": {"Ws": {"factors": [{"num": [1, 0, 0], "den": [1, 1]}]}}})", "field 'weights.Ws': improper weight"},
+           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, -1]}]}}})", "field 'weights.Ws.factors[0].den': has a pole"},
+           {R"({"weights": {"b": {"factors": [{"num": [1], "den": [1, 1]}]}}})", "field 'weights.b': must be biproper"},
+           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [0, 0]}]}}})", "field 'weights.Ws.factors[0].den': is the zero polynomial"},
+           {R"({"environment": {"fidelity_set": {"K_min": 0.6, "K_max": 0.5}}})", "field 'environment.fidelity_set.K_max': must be >= K_min"},
+           {R"({"kalman": {"T": 0}})", "field 'kalman.T': must be > 0"},
+           {R"({"design": {"kp_range": [1, 0.5]}})", "field 'design.kp_range': must satisfy 0 < min < max"},
+           {R"({"units": "N, m, s"})", "field 'units': must be"},
+           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, 1], "power": 40}]}}})",
+            "field 'weights.Ws.factors[0].power': 40 is out of range [1, 32]"},
+           {R"({"weights": {"Ws": {"factors": [{"den": [1, 1]}]}}})", "field 'weights.Ws.factors[0].num': missing"},
+           {R"({"environment": {"fidelity_set": {"samples": 0}}})",
+            "field 'environment.fidelity_set.samples': 0 is out of range [1, 1000]"},
        }) {
     const std::string path = WriteTemp("teleop_bad.json", c.json);
-    const std::string err = ErrorOf([&] { LoadModel(path); });
-    EXPECT_NE(err.find(path + ": " + c.expect), std::string::npos) << c.json << " -> " << err;
+    SCOPED_TRACE(c.json);
+    RTW_EXPECT_THROWS_MESSAGE(LoadModel(path), std::exception, "^" + testing::RegexQuote(path + ": " + c.expect));
   }
   const std::string bad = WriteTemp("teleop_syntax.json", "{\n \"master\": {\"M\": }\n}");
-  EXPECT_NE(ErrorOf([&] { LoadModel(bad); }).find(bad + ":2:"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { LoadModel("/nonexistent/m.json"); }).find("/nonexistent/m.json"), std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(LoadModel(bad), std::exception,
+                            testing::RegexQuote(bad + ":2:"));
+  RTW_EXPECT_THROWS_MESSAGE(LoadModel("/nonexistent/m.json"), std::exception,
+                            testing::RegexQuote("/nonexistent/m.json"));
 }
 
 }  // namespace
