@@ -6,9 +6,9 @@ find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
 # (the peer of the kinematics benchmarks) and RTW_SOURCE_DIR for the models.
 function(rtw_bench name)
   add_executable(${name} ${name}.cc)
-  # rtw::core for every benchmark: its Ceres/glog definitions are part of the
-  # one precompiled header they share (teleop and haptics no longer bring it).
-  target_link_libraries(${name} PRIVATE ${ARGN} rtw::core benchmark::benchmark
+  # Ceres for every benchmark: its glog definitions are part of the one
+  # precompiled header they share.
+  target_link_libraries(${name} PRIVATE ${ARGN} rtw::core Ceres::ceres benchmark::benchmark
                         ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES} fmt::fmt
                         rtw_warnings)
   target_include_directories(${name} SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})

@@ -20,5 +20,5 @@ add_library(rtw_calibration
 add_library(rtw::calibration ALIAS rtw_calibration)
 target_include_directories(rtw_calibration PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
-target_link_libraries(rtw_calibration PUBLIC rtw::core rtw::twin
+target_link_libraries(rtw_calibration PUBLIC rtw::core rtw::twin Ceres::ceres
                       PRIVATE fmt::fmt rtw_warnings)

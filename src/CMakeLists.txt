@@ -24,9 +24,13 @@ rtw_reference_geometry("${PROJECT_SOURCE_DIR}/mjcf/rtw/reference_geometry.json"
 target_include_directories(rtw_core PRIVATE "${PROJECT_BINARY_DIR}/generated")
 target_include_directories(rtw_core PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
+# Ceres is private: the public headers are templates on the scalar with no
+# Ceres type in them; the Jet instantiations (kinematics_jets_*.cc) and the
+# code that differentiates them (calibration/, which links Ceres itself)
+# include src/kinematics_impl.h.
 target_link_libraries(rtw_core
-  PUBLIC rtw::base Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt urdfdom::urdfdom_model rtw_warnings)
+  PUBLIC rtw::base Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE Ceres::ceres fmt::fmt urdfdom::urdfdom_model rtw_warnings)
 target_include_directories(rtw_core SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
 find_library(RTW_TINYXML_LIBRARY tinyxml REQUIRED)  # urdfdom's exporter API
 target_link_libraries(rtw_core PRIVATE ${RTW_TINYXML_LIBRARY})

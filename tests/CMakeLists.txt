@@ -2,12 +2,12 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # What every test is compiled with. The same options and definitions for all
-# of them, so they share one precompiled header (cmake/rtw_pch.cmake): rtw::core
+# of them, so they share one precompiled header (cmake/rtw_pch.cmake): Ceres
 # and fmt bring the Ceres/glog and fmt definitions, and MuJoCo's headers are on
 # every test's include path.
 add_library(rtw_test_common INTERFACE)
 target_link_libraries(rtw_test_common INTERFACE GTest::gtest GTest::gtest_main rtw::core
-                      fmt::fmt nlohmann_json::nlohmann_json rtw_warnings)
+                      Ceres::ceres fmt::fmt nlohmann_json::nlohmann_json rtw_warnings)
 target_include_directories(rtw_test_common SYSTEM INTERFACE
                            $<TARGET_PROPERTY:mujoco::mujoco,INTERFACE_INCLUDE_DIRECTORIES>)
 target_include_directories(rtw_test_common INTERFACE "${PROJECT_SOURCE_DIR}")
@@ -108,7 +108,7 @@ rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_com
 add_dependencies(cli_tests rtwin)
 
 # palpation_test checks the gel against haptics' contact mechanics.
-rtw_tests(twin arm_binding servo simulation stepping_loop model tissue palpation
+rtw_tests(twin arm_binding servo simulation stepping_loop model tissue palpation flex_grid
           MUJOCO_WARNINGS_FAIL LIBS rtw::twin rtw::haptics)
 rtw_tests(media renderer video workspace MUJOCO_WARNINGS_FAIL LIBS rtw::media)
 
