@@ -34,6 +34,18 @@
 
 namespace rtw::testing {
 
+// `text` as an ECMAScript regular expression that matches it literally, for
+// RTW_EXPECT_THROWS_MESSAGE with a message built from a path or a value.
+inline std::string RegexQuote(const std::string& text) {
+  static const std::string kSpecial = "\\^$.|?*+()[]{}";
+  std::string out;
+  for (char c : text) {
+    if (kSpecial.find(c) != std::string::npos) out += '\\';
+    out += c;
+  }
+  return out;
+}
+
 // The bundled MJCF folder of the source tree, with a trailing slash.
 inline const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
 

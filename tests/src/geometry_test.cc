@@ -15,7 +15,6 @@
 namespace rtw {
 namespace {
 
-using testing::ErrorOf;
 using testing::WriteTemp;
 
 
@@ -119,8 +118,8 @@ TEST(GeometryIoTest, LegBaseJointKeyAndItsOldName) {
   }
   EXPECT_EQ(GeometryToJson(GeometryFromJson(old, "old.json")), j);
   j["legs"][1]["B"] = j["legs"][1]["U"];
-  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
-            "g.json: field 'legs[1]': has both \"U\" and its old name \"B\"; keep \"U\"");
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            "^" + testing::RegexQuote("g.json: field 'legs[1]': has both \"U\" and its old name \"B\"; keep \"U\"") + "$");
 }
 
 TEST(GeometryIoTest, FileRoundTripAndFlatRotation) {
@@ -133,43 +132,44 @@ TEST(GeometryIoTest, FileRoundTripAndFlatRotation) {
 TEST(GeometryIoTest, ErrorsNameFileAndField) {
   nlohmann::json j = GeometryToJson(ReferenceGeometry());
   j.erase("d3");
-  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }), "g.json: field 'd3': missing");
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            "^" + testing::RegexQuote("g.json: field 'd3': missing") + "$");
 
   j = GeometryToJson(ReferenceGeometry());
   j["legs"][1]["stroke"] = {0.5, 0.4};
-  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
-            "g.json: field 'legs[1].stroke': empty range [0.5, 0.4]: min must be below max");
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            "^" + testing::RegexQuote("g.json: field 'legs[1].stroke': empty range [0.5, 0.4]: min must be below max") + "$");
 
   j = GeometryToJson(ReferenceGeometry());
   j["d_1"] = 0.3;
-  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }), "g.json: field 'd_1': unknown field");
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            "^" + testing::RegexQuote("g.json: field 'd_1': unknown field") + "$");
 
   j = GeometryToJson(ReferenceGeometry());
   j["R_BF"][0][0] = 1.1;
-  EXPECT_NE(ErrorOf([&] { GeometryFromJson(j, "g.json"); })
-                .find("g.json: field 'R_BF': not a rotation matrix"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            testing::RegexQuote("g.json: field 'R_BF': not a rotation matrix"));
 
   j = GeometryToJson(ReferenceGeometry());
   j["d4"] = "long";
-  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
-            "g.json: field 'd4': expected a number, got \"long\"");
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            "^" + testing::RegexQuote("g.json: field 'd4': expected a number, got \"long\"") + "$");
 
   j = GeometryToJson(ReferenceGeometry());
   j["d1"] = -0.3;
-  EXPECT_EQ(ErrorOf([&] { GeometryFromJson(j, "g.json"); }),
-            "g.json: field 'd1': must be a positive length in metres, got -0.3");
+  RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
+                            "^" + testing::RegexQuote("g.json: field 'd1': must be a positive length in metres, got -0.3") + "$");
 }
 
 TEST(GeometryIoTest, SyntaxErrorNamesLineAndColumn) {
   const std::string path = WriteTemp("geometry_bad.json", "{\n  \"d1\": 0.3,\n  \"d2\": ,\n}\n");
-  const std::string e = ErrorOf([&] { LoadGeometry(path); });
-  EXPECT_EQ(e.rfind(path + ":3:9: invalid JSON", 0), 0u) << e;
+  RTW_EXPECT_THROWS_MESSAGE(LoadGeometry(path), std::exception,
+                            "^" + testing::RegexQuote(path + ":3:9: invalid JSON"));
 }
 
 TEST(GeometryIoTest, MissingFile) {
-  EXPECT_EQ(ErrorOf([] { LoadGeometry("/nonexistent/g.json"); }),
-            "/nonexistent/g.json: cannot open geometry file: No such file or directory");
+  RTW_EXPECT_THROWS_MESSAGE(LoadGeometry("/nonexistent/g.json"), std::exception,
+                            "^" + testing::RegexQuote("/nonexistent/g.json: cannot open geometry file: No such file or directory") + "$");
 }
 
 }  // namespace

@@ -44,12 +44,8 @@ TEST(ArmBindingTest, GeometryFromModelReproducesTheReference) {
 
 TEST(ArmBindingTest, MissingNamesAreReported) {
   ModelPtr m = LoadModel(kMjcf + "rtw_arm.xml");
-  try {
-    BindArm(m.get(), "left_");
-    FAIL() << "expected an error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "model has no joint named 'left_t1'");
-  }
+  RTW_EXPECT_THROWS_MESSAGE(BindArm(m.get(), "left_"), std::invalid_argument,
+                            "^model has no joint named 'left_t1'$");
 }
 
 // IK -> FullQpos -> mj_kinematics: MuJoCo's wrist_center equals the analytic

@@ -359,19 +359,11 @@ TEST(ModelTest, MeetsTheTable21ActuatorGoals) {
 }
 
 TEST(ModelTest, LoadErrorsNameTheFile) {
-  try {
-    LoadModel("/nonexistent/scene.xml");
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/scene.xml: cannot load MuJoCo model"),
-              std::string::npos);
-  }
-  try {
-    LoadModelFromString("<mujoco><worldbody><geom type='sphere'/></worldbody>", "inline");
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("inline: cannot load MuJoCo model"), std::string::npos);
-  }
+  RTW_EXPECT_THROWS_MESSAGE(LoadModel("/nonexistent/scene.xml"), std::invalid_argument,
+                            "^/nonexistent/scene\\.xml: cannot load MuJoCo model");
+  RTW_EXPECT_THROWS_MESSAGE(
+      LoadModelFromString("<mujoco><worldbody><geom type='sphere'/></worldbody>", "inline"),
+      std::invalid_argument, "^inline: cannot load MuJoCo model");
 }
 
 TEST(ModelTest, InstabilityStopsTheRunWithWhatAndWhen) {
@@ -382,17 +374,10 @@ TEST(ModelTest, InstabilityStopsTheRunWithWhatAndWhen) {
   DataPtr d = MakeData(m.get());
   mj_step(m.get(), d.get());
   d->qvel[0] = std::nan("");
-  try {
-    StepChecked(m.get(), d.get());
-    FAIL();
-  } catch (const SimulationError& e) {
-    // MuJoCo resets the data (time 0) after a bad qvel: the time named is the
-    // step's, 2 ms.
-    EXPECT_EQ(std::string(e.what()).rfind("at t = 0.0020 s: MuJoCo warning: bad qvel", 0), 0u)
-        << e.what();
-    EXPECT_NEAR(e.fault().time_s, 0.002, 1e-12);
-    EXPECT_NE(e.fault().cause.find("bad qvel"), std::string::npos) << e.what();
-  }
+  // MuJoCo resets the data (time 0) after a bad qvel: the time named is the
+  // step's, 2 ms (SimulationError's what() is its fault's time and cause).
+  RTW_EXPECT_THROWS_MESSAGE(StepChecked(m.get(), d.get()), SimulationError,
+                            "^at t = 0\\.0020 s: MuJoCo warning: bad qvel");
 }
 
 // A compiler warning belongs to its compile: returned to a caller that asks
@@ -409,12 +394,8 @@ TEST(ModelTest, CompilerWarningsBelongToTheirCompile) {
   ASSERT_NE(m, nullptr);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find("flex 'sheet'"), std::string::npos) << warnings[0];
-  try {
-    LoadModelFromString(kXml, "sheet.xml");
-    ADD_FAILURE() << "no error for the compiler warning";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("sheet.xml: MuJoCo compiler warning: flex 'sheet'", 0), 0u) << e.what();
-  }
+  RTW_EXPECT_THROWS_MESSAGE(LoadModelFromString(kXml, "sheet.xml"), std::invalid_argument,
+                            "^sheet\\.xml: MuJoCo compiler warning: flex 'sheet'");
 }
 
 }  // namespace

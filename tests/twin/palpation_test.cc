@@ -28,13 +28,8 @@ TEST(PalpationTest, ScenePathsAndBadInput) {
   RTW_EXPECT_THROWS_MESSAGE(PalpationScenePath(kScenes, -8), std::invalid_argument,
       "palpation sample -8 mm: the samples are 8, 10, 12 and 14 mm");
   // The training box is no palpation scene: the message names the file.
-  try {
-    LoadPalpationScene(kScenes / "scene_training_box.xml");
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("scene_training_box.xml"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("probe"), std::string::npos) << e.what();
-  }
+  RTW_EXPECT_THROWS_MESSAGE(LoadPalpationScene(kScenes / "scene_training_box.xml"), std::invalid_argument,
+                            "scene_training_box\\.xml.*probe");
   RTW_EXPECT_THROWS_MESSAGE(LoadPalpationScene(kScenes / "no_such_scene.xml"), std::invalid_argument,
       ".*no_such_scene\\.xml: cannot load MuJoCo model: ParseXML: Error opening file '.*no_such_scene\\.xml'");
 }

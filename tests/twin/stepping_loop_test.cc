@@ -132,17 +132,10 @@ TEST(SteppingLoopTest, KeepsAFaultWithItsTimeAndCause) {
   ASSERT_EQ(loop.steps(), 50);
   EXPECT_FALSE(loop.fault().has_value());
   c.poison_force_ = true;
-  try {
-    loop.Step();
-    ADD_FAILURE() << "no fault";
-  } catch (const SimulationError& e) {
-    EXPECT_NEAR(e.fault().time_s, 0.051, 1e-9);
-    EXPECT_NE(e.fault().cause.find("MuJoCo warning: bad qacc"), std::string::npos) << e.what();
-    EXPECT_EQ(std::string(e.what()).rfind("at t = 0.0510 s: MuJoCo warning: bad qacc", 0), 0u)
-        << e.what();
-  }
+  RTW_EXPECT_THROWS_MESSAGE(loop.Step(), SimulationError, "^at t = 0\\.0510 s: MuJoCo warning: bad qacc");
   ASSERT_TRUE(loop.fault().has_value());
   EXPECT_NEAR(loop.fault()->time_s, 0.051, 1e-9);
+  EXPECT_NE(loop.fault()->cause.find("MuJoCo warning: bad qacc"), std::string::npos) << loop.fault()->cause;
   EXPECT_EQ(loop.steps(), 50);
   const int updates = c.updates_;
   RTW_EXPECT_THROWS_MESSAGE(loop.Step(), SimulationError,

@@ -10,7 +10,6 @@
 namespace rtw {
 namespace {
 
-using testing::ErrorOf;
 using testing::WriteTemp;
 
 
@@ -39,22 +38,23 @@ TEST(CsvTest, WhitespaceSeparatedWithoutHeader) {
 
 TEST(CsvTest, ErrorsArePinned) {
   const std::string bad_count = WriteTemp("count.csv", "a,b\n1,2\n3\n");
-  EXPECT_EQ(ErrorOf([&] { ReadCsv(bad_count); }),
-            bad_count + ":3:1: expected 2 fields (as the header), found 1");
+  RTW_EXPECT_THROWS_MESSAGE(ReadCsv(bad_count), std::exception,
+                            "^" + testing::RegexQuote(bad_count + ":3:1: expected 2 fields (as the header), found 1") + "$");
   const std::string text = WriteTemp("text.csv", "a,b\n1,x1\n");
   const CsvTable t = ReadCsv(text);
-  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 1); }),
-            text + ":2:3: column 'b': expected a number, got 'x1'");
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 1), std::exception,
+                            "^" + testing::RegexQuote(text + ":2:3: column 'b': expected a number, got 'x1'") + "$");
   const std::string nan = WriteTemp("nan.csv", "a,b\n1,nan\n");
   const CsvTable tn = ReadCsv(nan);
-  EXPECT_EQ(ErrorOf([&] { tn.Number(tn.rows[0], 1); }),
-            nan + ":2:3: column 'b': NaN is not allowed");
-  EXPECT_EQ(ErrorOf([&] { t.RequireColumn("z"); }),
-            text + ":1: missing column 'z' (header is 'a,b')");
-  EXPECT_EQ(ErrorOf([] { ReadCsv("/nonexistent.csv"); }),
-            "/nonexistent.csv: cannot open file: No such file or directory");
+  RTW_EXPECT_THROWS_MESSAGE(tn.Number(tn.rows[0], 1), std::exception,
+                            "^" + testing::RegexQuote(nan + ":2:3: column 'b': NaN is not allowed") + "$");
+  RTW_EXPECT_THROWS_MESSAGE(t.RequireColumn("z"), std::exception,
+                            "^" + testing::RegexQuote(text + ":1: missing column 'z' (header is 'a,b')") + "$");
+  RTW_EXPECT_THROWS_MESSAGE(ReadCsv("/nonexistent.csv"), std::exception,
+                            "^" + testing::RegexQuote("/nonexistent.csv: cannot open file: No such file or directory") + "$");
   const std::string empty = WriteTemp("empty.csv", "# only a comment\n");
-  EXPECT_EQ(ErrorOf([&] { ReadCsv(empty); }), empty + ": no header line (the file is empty)");
+  RTW_EXPECT_THROWS_MESSAGE(ReadCsv(empty), std::exception,
+                            "^" + testing::RegexQuote(empty + ": no header line (the file is empty)") + "$");
 }
 
 // Regression: a UTF-8 BOM (Excel writes one) used to make the first column
@@ -68,20 +68,21 @@ TEST(CsvTest, ByteOrderMarkIsSkipped) {
 
 TEST(CsvTest, DuplicateColumnsAreRejected) {
   const std::string path = WriteTemp("dup.csv", "t,x,y,x\n1,2,3,4\n");
-  EXPECT_EQ(ErrorOf([&] { ReadCsv(path); }),
-            path + ":1:7: duplicate column 'x' in the header (first at column 3)");
+  RTW_EXPECT_THROWS_MESSAGE(ReadCsv(path), std::exception,
+                            "^" + testing::RegexQuote(path + ":1:7: duplicate column 'x' in the header (first at column 3)") + "$");
 }
 
 TEST(CsvTest, OnlyDecimalNumbers) {
   const std::string path = WriteTemp("hex.csv", "a,b,c,d,e\n0x1p3,inf,1e999,-Infinity,1e-400\n");
   const CsvTable t = ReadCsv(path);
-  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 0); }),
-            path + ":2:1: column 'a': expected a number, got '0x1p3'");
-  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 1); }),
-            path + ":2:7: column 'b': number out of range: 'inf'");
-  EXPECT_EQ(ErrorOf([&] { t.Number(t.rows[0], 2); }),
-            path + ":2:11: column 'c': number out of range: '1e999'");
-  EXPECT_NE(ErrorOf([&] { t.Number(t.rows[0], 3); }).find("out of range"), std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 0), std::exception,
+                            "^" + testing::RegexQuote(path + ":2:1: column 'a': expected a number, got '0x1p3'") + "$");
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 1), std::exception,
+                            "^" + testing::RegexQuote(path + ":2:7: column 'b': number out of range: 'inf'") + "$");
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 2), std::exception,
+                            "^" + testing::RegexQuote(path + ":2:11: column 'c': number out of range: '1e999'") + "$");
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 3), std::exception,
+                            testing::RegexQuote("out of range"));
   EXPECT_EQ(t.Number(t.rows[0], 4), 0.0);  // underflow is zero, not an error
   double x = 0;
   EXPECT_TRUE(ParseDecimal("-1.5e+3", &x));
@@ -93,9 +94,10 @@ TEST(CsvTest, OnlyDecimalNumbers) {
 TEST(CsvTest, BadFieldIsQuotedShort) {
   const std::string path = WriteTemp("huge_field.csv", "a\n" + std::string(10 << 20, 'z') + "\n");
   const CsvTable t = ReadCsv(path);
-  const std::string e = ErrorOf([&] { t.Number(t.rows[0], 0); });
-  EXPECT_LT(e.size(), path.size() + 200) << e.substr(0, 300);
-  EXPECT_NE(e.find("... (10485760 bytes)"), std::string::npos);
+  // The value is clipped: the whole message stays short.
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 0), std::exception,
+                            "^[\\s\\S]{0," + std::to_string(path.size() + 200) + "}$");
+  RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 0), std::exception, "\\.\\.\\. \\(10485760 bytes\\)");
 }
 
 TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
@@ -123,8 +125,8 @@ TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
 }
 
 TEST(AtomicFileTest, UnwritableDirectoryThrows) {
-  EXPECT_EQ(ErrorOf([] { AtomicFile f("/nonexistent/dir/out.csv"); }),
-            "/nonexistent/dir/out.csv: cannot write: No such file or directory");
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile f("/nonexistent/dir/out.csv"), std::exception,
+                            "^" + testing::RegexQuote("/nonexistent/dir/out.csv: cannot write: No such file or directory") + "$");
 }
 
 }  // namespace

@@ -58,14 +58,9 @@ TEST(JsonFileTest, ByteOrderMarkIsSkipped) {
 
 TEST(JsonFileTest, MessagesQuoteAtMost80Characters) {
   const nlohmann::json big = std::string(10 << 20, 'x');  // a 10 MB string
-  try {
-    JsonNumber(big, "big.json", "d1");
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_LT(std::string(e.what()).size(), 200u) << e.what();
-    EXPECT_NE(std::string(e.what()).find("big.json: field 'd1': expected a number, got \"xxx"),
-              std::string::npos);
-  }
+  // The whole message under 200 characters.
+  RTW_EXPECT_THROWS_MESSAGE(JsonNumber(big, "big.json", "d1"), InputError,
+                            "^big\\.json: field 'd1': expected a number, got \"x{3}[\\s\\S]{0,160}$");
 }
 
 TEST(JsonFileTest, FieldReaders) {
