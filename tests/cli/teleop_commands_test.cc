@@ -60,8 +60,8 @@ TEST(TeleopCliTest, BadInputExitsTwoAndWritesNothing) {
            {"teleop evaluate --arch pff --kp 0.3 --kd 0.004 --kf 0.5 --alpha 1.5", "--alpha"},
            {"teleop evaluate --arch pid --kp 0.3 --kd 0.004 --kf 0.5", "--arch"},
            {"teleop design --arch pff --alpha -0.1 --out " + out, "--alpha"},
-           {"teleop design --arch perr --model " + bad_model + " --out " + out, "/weights/Wuh"},
-           {"teleop kalman --model " + unknown + " --out " + out, "/slave/mass"},
+           {"teleop design --arch perr --model " + bad_model + " --out " + out, "field 'weights.Wuh': improper weight"},
+           {"teleop kalman --model " + unknown + " --out " + out, "field 'slave.mass': unknown field"},
            {"teleop alpha-curve --points 1 --out " + out, "--points"},
        }) {
     const RunResult r = RunRtwin(c.args);
