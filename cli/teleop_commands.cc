@@ -163,8 +163,8 @@ void RunEvaluate(const EvaluateArgs& a) {
       "  nominally stable     {}\n  ||W_u T||inf         {:.6g}  (<= 1 robustly stable)\n"
       "  ||S W_p||inf         {:.6g}  (<= 1 tracks)\n  fidelity at Z_e^     {:.6g}\n"
       "  fidelity worst case  {:.6g}  (K_e = {:.4g} N/mm)\n  feasible             {}\n",
-      teleop::ArchitectureName(arch), alpha, g.kp, g.kd, g.kf, r.nominally_stable, r.robust_stability,
-      r.tracking, r.fidelity_nominal, r.fidelity_worst, r.worst_K, r.feasible);
+      teleop::ArchitectureName(arch), alpha, g.kp / teleop::kMm, g.kd / teleop::kMm, g.kf, r.nominally_stable,
+      r.robust_stability, r.tracking, r.fidelity_nominal, r.fidelity_worst, r.worst_K / teleop::kMm, r.feasible);
 }
 
 // ---- design ------------------------------------------------------------
@@ -196,14 +196,14 @@ void RunDesign(const DesignArgs& a) {
   const int threads = std::max(1u, std::thread::hardware_concurrency());
   nlohmann::json designs = nlohmann::json::object(), plots = nlohmann::json::object();
   std::string table = fmt::format("Table 4.1 analogue (model: {})\n{:<6} {:>6} {:>16} {:>16} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
-                                  m.name, "arch", "alpha", "fidelity_worst", "fidelity_nom", "kp", "kd", "kf", "||WuT||", "||SWp||");
+                                  m.name, "arch", "alpha", "fidelity_worst", "fidelity_nom", "kp [N/mm]", "kd [N s/mm]", "kf", "||WuT||", "||SWp||");
   for (Architecture arch : archs) {
     std::fprintf(stderr, "[teleop design] %s ...\n", teleop::ArchitectureName(arch));
     const teleop::DesignResult r = teleop::Design(m, arch, alpha);
     designs[teleop::ArchitectureName(arch)] = teleop::DesignJson(r);
     table += fmt::format("{:<6} {:>6.3f} {:>16.6g} {:>16.6g} {:>11.6g} {:>11.6g} {:>11.6g} {:>9.6f} {:>9.6f}{}\n",
                          teleop::ArchitectureName(arch), r.alpha, r.measures.fidelity_worst,
-                         r.measures.fidelity_nominal, r.gains.kp, r.gains.kd, r.gains.kf,
+                         r.measures.fidelity_nominal, r.gains.kp / teleop::kMm, r.gains.kd / teleop::kMm, r.gains.kf,
                          r.measures.robust_stability, r.measures.tracking, r.feasible ? "" : "  (infeasible: least-violating)");
     if (!a.common.no_plots) {
       const teleop::FidelitySurface fsurf =
@@ -213,7 +213,7 @@ void RunDesign(const DesignArgs& a) {
                                                {"alpha", r.alpha}};
     }
   }
-  const nlohmann::json out = {{"model", m.name}, {"designs", designs}, {"table", table}};
+  const nlohmann::json out = {{"model", m.name}, {"units", "SI"}, {"designs", designs}, {"table", table}};
   WriteAtomically(fs::path(a.out) / "design.json", out.dump(2) + "\n");
   std::cout << table;
   if (!a.common.no_plots) {
@@ -270,8 +270,8 @@ void RunAlpha(const AlphaArgs& a) {
   std::cout << fmt::format("alpha-curve: case {}, maximum fidelity {:.6g} at alpha {:.3f} ({:.2f} s on {} threads)\n",
                            c.case_name, c.max_fidelity, c.max_alpha, j["seconds"].get<double>(), threads);
   for (const auto& p : c.points) {
-    std::cout << fmt::format("  alpha {:.3f}  fidelity_worst {:.6g}  kp {:.6g} kd {:.6g} kf {:.6g}{}\n", p.alpha,
-                             p.design.measures.fidelity_worst, p.design.gains.kp, p.design.gains.kd,
+    std::cout << fmt::format("  alpha {:.3f}  fidelity_worst {:.6g}  kp {:.6g} N/mm kd {:.6g} N s/mm kf {:.6g}{}\n", p.alpha,
+                             p.design.measures.fidelity_worst, p.design.gains.kp / teleop::kMm, p.design.gains.kd / teleop::kMm,
                              p.design.gains.kf, p.design.feasible ? "" : "  (infeasible)");
   }
   RunPlot(a.common, {"alpha", (fs::path(a.out) / "alpha_curve.json").string(), a.out});
@@ -289,11 +289,14 @@ void RunKalman(const KalmanArgs& a) {
   std::vector<teleop::KalmanComparison> r;
   const nlohmann::json j = teleop::KalmanReport(m, &r);
   WriteAtomically(fs::path(a.out) / "kalman.json", j.dump(2) + "\n");
+  std::cout << "spectral norms and diag(P+) with lengths in mm: mm^2, (mm/s)^2, N^2\n";
   std::cout << fmt::format("{:<22} {:>12} {:>12} {:>12}   diag(P+): x_s v_s F_env x_m v_m F_hop\n", "master/slave",
                            "||P+||", "slave", "master");
   for (const auto& c : r) {
-    std::cout << fmt::format("{:<22} {:>12.6g} {:>12.6g} {:>12.6g}  ", c.config.Name(), c.norm, c.slave_norm, c.master_norm);
-    for (int i = 0; i < 6; ++i) std::cout << fmt::format(" {:.4g}", c.p_post(i, i));
+    std::cout << fmt::format("{:<22} {:>12.6g} {:>12.6g} {:>12.6g}  ", c.config.Name(), c.norm_mm, c.slave_norm_mm,
+                             c.master_norm_mm);
+    const double mm2[6] = {1e6, 1e6, 1.0, 1e6, 1e6, 1.0};  // SI -> mm^2, (mm/s)^2, N^2
+    for (int i = 0; i < 6; ++i) std::cout << fmt::format(" {:.4g}", mm2[i] * c.p_post(i, i));
     std::cout << "\n";
   }
   std::cout << "ranking (smallest ||P+|| first): ";
@@ -308,15 +311,15 @@ void RunKalman(const KalmanArgs& a) {
 
 void AddTeleopCommands(CLI::App* app) {
   CLI::App* group = app->add_subcommand(
-      "teleop", "Bilateral teleoperation design of thesis ch. 4 (units N, mm, s; docs/teleop.md)");
+      "teleop", "Bilateral teleoperation design of thesis ch. 4 (SI units; docs/teleop.md)");
   group->require_subcommand(1);
 
   auto ev = std::make_shared<EvaluateArgs>();
   CLI::App* e = group->add_subcommand("evaluate", "Measures of one controller: stability, tracking, fidelity");
   AddCommon(e, &ev->common);
   e->add_option("--arch", ev->arch, "perr | kff | pff")->required();
-  e->add_option("--kp", ev->kp, "Slave position gain K_p, N/mm")->required();
-  e->add_option("--kd", ev->kd, "Slave damping gain K_d, N s/mm")->required();
+  e->add_option("--kp", ev->kp, "Slave position gain K_p, N/m (SI, as design.json)")->required();
+  e->add_option("--kd", ev->kd, "Slave damping gain K_d, N s/m (SI, as design.json)")->required();
   e->add_option("--kf", ev->kf, "Force-feedback gain K_f")->required();
   e->add_option("--alpha", ev->alpha, "Force-sensor blend a in [0, 1] (pff only)");
   e->add_flag("--json", ev->json, "Print one JSON object");

@@ -40,7 +40,7 @@ void AddTrialCommon(CLI::App* c, TrialCommon* o) {
   c->add_option("--k-hop", o->o.k_hop, "Operator arm stiffness K_hop (4.49), N/mm, in [0.2, 2]")->capture_default_str();
   c->add_option("--target-force", o->o.target_force, "Operator's normal push during the scan, N")->capture_default_str();
   c->add_option("--weber", o->o.weber, "Model observer's stiffness Weber fraction")->capture_default_str();
-  c->add_option("--scale", o->o.scale, "Motion scaling, slave mm per master mm")->capture_default_str();
+  c->add_option("--scale", o->o.scale, "Motion scaling, slave m per master m")->capture_default_str();
   c->add_option("--duration", o->o.duration,
                  "Trial length, s (the operator's timeline scales with it; the experiment is 10 s)")
       ->capture_default_str();
@@ -126,8 +126,9 @@ void RunTrial(const RunArgs& a) {
       "  stiffness felt  - half {:.4f}  + half {:.4f} N/mm\n  stiffness true  - half {:.4f}  + half {:.4f} N/mm\n"
       "  rod on the {} half; observer answered {} ({})\n  {:.2f} s simulated in {:.2f} s wall, {:.2f} s CPU\n",
       teleop::ControllerName(kind), depth, m.stable() ? "stable" : "UNSTABLE", m.stable() ? "" : " (incomplete: " + experiments::StopReasonText(m.run) + ")",
-      m.free_rms_mm, m.free_max_mm, m.force_rms_error, m.force_ratio, m.mean_push, m.felt_stiffness[0],
-      m.felt_stiffness[1], m.true_stiffness[0], m.true_stiffness[1], m.rod_side > 0 ? "+" : "-",
+      teleop::kMm * m.free_rms_m, teleop::kMm * m.free_max_m, m.force_rms_error, m.force_ratio, m.mean_push,
+      m.felt_stiffness[0] / teleop::kMm, m.felt_stiffness[1] / teleop::kMm, m.true_stiffness[0] / teleop::kMm,
+      m.true_stiffness[1] / teleop::kMm, m.rod_side > 0 ? "+" : "-",
       m.answer == 0 ? "nothing" : (m.answer > 0 ? "+" : "-"), m.correct ? "correct" : "wrong", m.simulated,
       r.wall_seconds, r.cpu_seconds);
 }

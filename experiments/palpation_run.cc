@@ -73,6 +73,20 @@ teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind
   } else if (field.empty()) {
     throw InputError(path, 0, 0, "field 'arch': missing (or give the design.json with 'designs')");
   }
+  // "units": "SI" (design.json since the SI change, on the design object or
+  // the file); none or "N, mm, s": the thesis's N/mm, N s/mm of earlier files.
+  double per_length = teleop::kMm;
+  for (const auto& [obj, at] : {std::pair{d, field}, std::pair{&j, std::string()}}) {
+    if (!obj->contains("units")) continue;
+    const auto& u = (*obj)["units"];
+    if (!u.is_string() || (u.get<std::string>() != "SI" && u.get<std::string>() != "N, mm, s")) {
+      throw InputError(path, 0, 0,
+                       fmt::format("field '{}': must be \"SI\" or \"N, mm, s\" (got {})", JsonFieldPath(at, "units"),
+                                   JsonPreview(u)));
+    }
+    per_length = u.get<std::string>() == "SI" ? 1.0 : teleop::kMm;
+    break;
+  }
   const std::string gf = JsonFieldPath(field, "gains");
   const nlohmann::json& g = JsonMember(*d, "gains", path, field);
   teleop::Gains out;
@@ -95,6 +109,8 @@ teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind
   } catch (const std::invalid_argument& e) {
     throw InputError(path, 0, 0, fmt::format("field '{}': {}", gf, e.what()));
   }
+  out.kp *= per_length;  // to SI
+  out.kd *= per_length;
   return out;
 }
 
@@ -109,7 +125,7 @@ teleop::Gains DesignedPalpationGains(teleop::ControllerKind kind) {
 
 nlohmann::json PalpationGainsJson(teleop::ControllerKind kind, const teleop::Gains& g) {
   if (kind == teleop::ControllerKind::kProbe) return nullptr;
-  return {{"kp_N_per_mm", g.kp}, {"kd_N_s_per_mm", g.kd}, {"kf", g.kf}, {"alpha", g.alpha}};
+  return {{"kp_N_per_mm", g.kp / teleop::kMm}, {"kd_N_s_per_mm", g.kd / teleop::kMm}, {"kf", g.kf}, {"alpha", g.alpha}};
 }
 
 void CheckPalpationCommon(const PalpationCommonOptions& c) {
@@ -147,8 +163,8 @@ TrialOptions MakePalpationTrialOptions(const PalpationCommonOptions& c, teleop::
   o.seed = seed;
   o.scale = c.scale;
   o.bilateral.channel = {c.delay_ms * 1e-3, c.jitter_ms * 1e-3, c.loss};
-  o.bilateral.k_hop = c.k_hop;
-  o.op.k_hop = c.k_hop;
+  o.bilateral.k_hop = c.k_hop * teleop::kMm;  // N/mm -> N/m
+  o.op.k_hop = c.k_hop * teleop::kMm;
   o.op.target_force = c.target_force;
   o.observer.weber = c.weber;
   const double f = c.duration / o.op.duration;
@@ -343,14 +359,14 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
         correct += m.correct;
         stable_runs += m.stable();
         unstable += !m.stable();
-        if (std::isfinite(m.free_rms_mm)) {
-          free_sum += m.free_rms_mm;
+        if (std::isfinite(m.free_rms_m)) {
+          free_sum += teleop::kMm * m.free_rms_m;
           ++free_n;
         }
         if (std::isfinite(m.force_rms_error) && std::isfinite(m.force_ratio)) {
           ferr_sum += m.force_rms_error;
           ratio_sum += m.force_ratio;
-          osc_sum += m.oscillation_energy;
+          osc_sum += teleop::kMm * teleop::kMm * m.oscillation_energy;
           ++ferr_n;
         }
         nlohmann::json r = MetricsJson(m);
@@ -373,7 +389,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
                          {"tracking", {{"free_space_rms_mm_mean", num(free_mean)}}},
                          {"force", {{"rms_error_N_mean", num(ferr_mean)},
                                     {"felt_over_environment_mean", num(ferr_n ? ratio_sum / ferr_n : NAN)}}},
-                         {"oscillation_energy_mean", num(ferr_n ? osc_sum / ferr_n : NAN)},
+                         {"oscillation_energy_mm2_per_s_mean", num(ferr_n ? osc_sum / ferr_n : NAN)},
                          {"unstable_runs", unstable},
                          {"runs", runs}};
   }

@@ -4,9 +4,9 @@
 // layer (cli/teleop_run_commands.cc) and the Python package
 // (python/src/teleop_bindings.cc) alike.
 //
-// Options are typed (enums, integers, vectors) in the design units of the
-// experiment (delay and jitter in ms, k_hop N/mm, forces N, duration s: the
-// names say so); a bad option throws rtw::OptionError naming its field
+// Options are typed (enums, integers, vectors) in the units of the command
+// line (delay and jitter in ms, k_hop N/mm as the thesis's operator set,
+// forces N, duration s), converted to SI in MakePalpationTrialOptions; a bad option throws rtw::OptionError naming its field
 // ("delay_ms: ..."; the CLI names its flag), a bad gains file rtw::InputError.
 // Nothing here writes a file except WriteTrialCsv; the callers put the set in
 // place with rtw::OutputFolder.
@@ -34,8 +34,8 @@ struct PalpationCommonOptions {
   std::uint64_t seed = 1;
   double weber = teleop::ObserverOptions{}.weber;
   double target_force = teleop::OperatorOptions{}.target_force;  // N
-  double k_hop = teleop::OperatorOptions{}.k_hop;                // N/mm
-  double scale = 1.0;                                    // slave mm per master mm
+  double k_hop = teleop::OperatorOptions{}.k_hop / teleop::kMm;  // N/mm (1.51; SI in TrialOptions)
+  double scale = 1.0;                                    // slave m per master m
   double duration = 10.0;                                // s
 };
 
@@ -58,13 +58,16 @@ std::vector<std::string> SplitWordList(const std::string& list);
 std::vector<teleop::ControllerKind> ParseControllerList(const std::vector<std::string>& words, const char* option);
 std::vector<int> ParseSampleList(const std::vector<std::string>& words, const char* option);
 
-// Gains of `kind` from a design.json of `rtwin teleop design` (designs.<arch>)
-// or one design object (with "arch"); InputError naming the file and field.
+// Gains of `kind` (SI) from a design.json of `rtwin teleop design`
+// (designs.<arch>) or one design object (with "arch"); InputError naming the
+// file and field. Gains are SI where the design or the file says "units":
+// "SI", else the thesis's N/mm, N s/mm of earlier design.json files.
 teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind kind);
 // The design tools' optimum for the controller's architecture (P+FF at alpha
 // 0.5); all zero for the probe.
 teleop::Gains DesignedPalpationGains(teleop::ControllerKind kind);
-// {kp_N_per_mm, kd_N_s_per_mm, kf, alpha}, null for the probe.
+// {kp_N_per_mm, kd_N_s_per_mm, kf, alpha} of SI gains (shown in N/mm as the
+// names say), null for the probe.
 nlohmann::json PalpationGainsJson(teleop::ControllerKind kind, const teleop::Gains& g);
 
 // trial.csv of `rtwin teleop run` (units in its header; docs/formats.md).

@@ -22,17 +22,21 @@ nlohmann::json MetricsJson(const TrialMetrics& m) {
   j["complete"] = m.stable();
   if (!m.stable()) j["stop_reason"] = StopReasonText(m.run);
   j["simulated_s"] = m.simulated;
-  j["free_space_tracking_mm"] = {{"rms", num(m.free_rms_mm)}, {"max", num(m.free_max_mm)}};
+  constexpr double kMm = teleop::kMm;
+  j["free_space_tracking_mm"] = {{"rms", num(kMm * m.free_rms_m)}, {"max", num(kMm * m.free_max_m)}};
   j["force_tracking"] = {{"rms_error_N", num(m.force_rms_error)},
                          {"felt_over_environment", num(m.force_ratio)},
                          {"mean_push_N", num(m.mean_push)}};
+  auto n_per_mm = [&](const double (&k)[2]) {
+    return nlohmann::json{{"minus", num(k[0] / kMm)}, {"plus", num(k[1] / kMm)}};
+  };
   j["stiffness_N_per_mm"] = {
-      {"felt", {{"minus", num(m.felt_stiffness[0])}, {"plus", num(m.felt_stiffness[1])}}},
-      {"true", {{"minus", num(m.true_stiffness[0])}, {"plus", num(m.true_stiffness[1])}}},
-      {"felt_per_cycle", {{"minus", num(m.felt_cycle_stiffness[0])}, {"plus", num(m.felt_cycle_stiffness[1])}}},
-      {"true_per_cycle", {{"minus", num(m.true_cycle_stiffness[0])}, {"plus", num(m.true_cycle_stiffness[1])}}},
+      {"felt", n_per_mm(m.felt_stiffness)},
+      {"true", n_per_mm(m.true_stiffness)},
+      {"felt_per_cycle", n_per_mm(m.felt_cycle_stiffness)},
+      {"true_per_cycle", n_per_mm(m.true_cycle_stiffness)},
       {"samples", {{"minus", m.samples_per_half[0]}, {"plus", m.samples_per_half[1]}}}};
-  j["oscillation_energy_mm2_per_s"] = num(m.oscillation_energy);
+  j["oscillation_energy_mm2_per_s"] = num(kMm * kMm * m.oscillation_energy);
   j["rod_side"] = m.rod_side;
   j["answer"] = m.answer;
   j["correct"] = m.correct;
@@ -80,7 +84,7 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   const bool contact = force_lp_ > 0.05;
   // Free-space tracking: the probe against the master's command.
   if (phase == teleop::OperatorPhase::kFree && !contact) {
-    const double e = teleop::kMm * (tip - master_W).norm();
+    const double e = (tip - master_W).norm();
     free_sq_ += e * e;
     free_max_ = std::max(free_max_, e);
     ++free_n_;
@@ -94,11 +98,11 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   }
   if (phase == teleop::OperatorPhase::kScan) {
     scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral.master_position().z(),
-                     -hand.z(), -teleop::kMm * (tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
+                     -hand.z(), -(tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
   }
   // Oscillation: the tip velocity above ~15 Hz (velocity minus its low-pass).
   if (have_tip_ && dt > 0.0) {
-    const Eigen::Vector3d v = teleop::kMm * (tip - last_tip_) / dt;
+    const Eigen::Vector3d v = (tip - last_tip_) / dt;
     const double a = std::exp(-2.0 * std::numbers::pi * 15.0 * dt);
     v_lp_ = a * v_lp_ + (1.0 - a) * v;
     osc_ += (v - v_lp_).squaredNorm() * dt;
@@ -114,8 +118,8 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
 
 TrialMetrics PalpationTrialController::Metrics() const {
   TrialMetrics m;
-  m.free_rms_mm = free_n_ ? std::sqrt(free_sq_ / free_n_) : NAN;
-  m.free_max_mm = free_n_ ? free_max_ : NAN;
+  m.free_rms_m = free_n_ ? std::sqrt(free_sq_ / free_n_) : NAN;
+  m.free_max_m = free_n_ ? free_max_ : NAN;
   m.force_rms_error = force_n_ ? std::sqrt(force_sq_ / force_n_) : NAN;
   m.force_ratio = force_n_ && env_sum_ != 0.0 ? push_sum_ / env_sum_ : NAN;
   m.mean_push = force_n_ ? push_sum_ / force_n_ : NAN;

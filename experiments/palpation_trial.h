@@ -43,7 +43,7 @@ struct TrialOptions : teleop::TeleoperatorOptions {
   double max_tracking_error = 0.03, max_force = 40.0;
 };
 
-// One control period, SI (m, N) in the world frame except where named.
+// One control period, SI (m, N) in the world frame.
 struct TrialSample {
   double t = 0;
   teleop::OperatorPhase phase = teleop::OperatorPhase::kFree;
@@ -62,11 +62,11 @@ struct TrialMetrics {
   twin::RunStatus run;
   bool stable() const { return run.reached_end(); }
   double simulated = 0;       // s actually simulated
-  double free_rms_mm = 0, free_max_mm = 0;  // free-space tracking
+  double free_rms_m = 0, free_max_m = 0;  // free-space tracking, m
   double force_rms_error = 0;  // N, push felt - normal environment force, in contact
   double force_ratio = 0;      // mean push felt / mean normal environment force
   double mean_push = 0;        // N, felt during the scan
-  // Felt (hand) and true (probe) stiffness per half, N/mm: index 0 the half
+  // Felt (hand) and true (probe) stiffness per half, N/m: index 0 the half
   // at -long_axis, 1 the half at +long_axis, over the in-contact scan samples
   // with the probe between analysis_min and analysis_max from the centre.
   // Secant (what the observer compares): felt = mean push -F_h,z / mean
@@ -77,12 +77,14 @@ struct TrialMetrics {
   // moving averages over one cycle removed, averaged over the half's cycles.
   double felt_cycle_stiffness[2] = {0, 0}, true_cycle_stiffness[2] = {0, 0};
   int samples_per_half[2] = {0, 0};
-  double oscillation_energy = 0;  // mm^2/s: integral of the >15 Hz tip velocity squared
+  double oscillation_energy = 0;  // m^2/s: integral of the >15 Hz tip velocity squared
   int rod_side = 0;               // the truth, -1 or +1
   int answer = 0;                 // the observer: -1, +1, 0 when not answered
   bool correct = false;
   int unreachable_periods = 0;    // CartesianSlave held the last reachable target
 };
+// The metrics of a report: the names carry the units where they are not SI
+// (free_space_tracking_mm, stiffness_N_per_mm, oscillation_energy_mm2_per_s).
 nlohmann::json MetricsJson(const TrialMetrics& m);
 
 // The stop reason of a trial's report: empty when it reached its end, the
@@ -133,7 +135,7 @@ class PalpationTrialController : public twin::Controller {
   int force_n_ = 0;
   // Scan-phase samples (contiguous periods) for the stiffness estimates.
   struct ScanSample {
-    double u, felt_depth, push, tip_depth, env;  // m along the axis; mm; N; mm; N
+    double u, felt_depth, push, tip_depth, env;  // m along the axis; m; N; m; N
     bool contact;
   };
   std::vector<ScanSample> scan_;

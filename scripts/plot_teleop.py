@@ -27,7 +27,8 @@ def save(fig, path):
 def design(data, out):
     for arch, d in data.items():
         s = d["surface"]
-        kp, kf = np.array(s["kp"]), np.array(s["kf"])
+        # design data in SI (N/m, N s/m); shown in the thesis's N/mm
+        kp, kf = np.array(s["kp"]) / 1e3, np.array(s["kf"])
         fid = np.array(s["fidelity"], dtype=float)
         st = np.array([[np.nan if v is None else v for v in row] for row in s["stability"]], dtype=float)
         fig, ax = plt.subplots(figsize=(7, 5.5))
@@ -41,7 +42,7 @@ def design(data, out):
         cs = ax.contour(kp, kf, st_plot, levels=levels, colors="w", linewidths=[0.8, 0.8, 2.2, 0.8, 0.8])
         ax.clabel(cs, fmt=lambda v: f"||WuT||={v:g}", fontsize=7)
         g = d["gains"]
-        ax.plot([g["kp"]], [g["kf"]], "r*", ms=14, label="design")
+        ax.plot([g["kp"] / 1e3], [g["kf"]], "r*", ms=14, label="design")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("K_p [N/mm]")
@@ -54,11 +55,12 @@ def design(data, out):
         b = d["bode"]
         w = np.array(b["w"])
         fig, axs = plt.subplots(3, 1, figsize=(7, 9), sharex=True)
-        axs[0].loglog(w, b["Zt"], label="|Z_t| at Z_e^")
-        axs[0].loglog(w, b["Ze"], "--", label="|Z_e^|")
+        axs[0].loglog(w, np.array(b["Zt"]) / 1e3, label="|Z_t| at Z_e^")
+        axs[0].loglog(w, np.array(b["Ze"]) / 1e3, "--", label="|Z_e^|")
         axs[0].set_ylabel("N/mm")
         axs[0].legend()
-        axs[0].set_title(f"{arch.upper()} design: kp={g['kp']:.4g} kd={g['kd']:.4g} kf={g['kf']:.4g}", fontsize=9)
+        axs[0].set_title(f"{arch.upper()} design: kp={g['kp'] / 1e3:.4g} N/mm kd={g['kd'] / 1e3:.4g} N s/mm "
+                         f"kf={g['kf']:.4g}", fontsize=9)
         axs[1].loglog(w, b["S"], label="|S| = |1 - h21|")
         axs[1].loglog(w, b["b"], "--", label="|b| (tracking bound)")
         axs[1].legend()
@@ -92,13 +94,13 @@ def kalman(data, out):
     cfg = data["configs"]
     x = np.arange(len(names))
     fig, ax = plt.subplots(figsize=(9, 4.8))
-    for k, (key, lab) in enumerate([("norm", "||P+|| (6x6)"), ("slave_norm", "slave 3x3"),
-                                    ("master_norm", "master 3x3")]):
+    for k, (key, lab) in enumerate([("norm_mm", "||P+|| (6x6)"), ("slave_norm_mm", "slave 3x3"),
+                                    ("master_norm_mm", "master 3x3")]):
         ax.bar(x + (k - 1) * 0.27, [cfg[n][key] for n in names], 0.27, label=lab)
     ax.set_yscale("log")
     ax.set_xticks(x)
     ax.set_xticklabels(names, rotation=30, ha="right")
-    ax.set_ylabel("spectral norm of P+ (mixed units)")
+    ax.set_ylabel("spectral norm of P+ (mm^2, (mm/s)^2, N^2)")
     ax.set_title("Kalman-filter comparison of sensor schemes (master/slave)")
     ax.legend()
     save(fig, os.path.join(out, "kalman.png"))

@@ -259,7 +259,7 @@ Vec3 Operator::IntentForce(double t, const Vec3& felt_force, const std::optional
   if (ph == OperatorPhase::kApproach || ph == OperatorPhase::kScan) {
     const double push = -felt_force.z();
     depth_offset_ -= opt_.force_gain * (opt_.target_force - push) * dt;
-    depth_offset_ = std::clamp(depth_offset_, -15.0, 6.0);
+    depth_offset_ = std::clamp(depth_offset_, -0.015, 0.006);  // m
   }
   Vec3 x;
   const double half = 0.5 * opt_.t_free;
@@ -287,7 +287,7 @@ Vec3 Operator::IntentForce(double t, const Vec3& felt_force, const std::optional
     const Vec3 err = x - *seen;
     const int axes = ph == OperatorPhase::kFree ? 3 : 2;
     for (int i = 0; i < axes; ++i) visual_[i] += opt_.visual_gain * err[i] * dt;
-    for (int i = 0; i < 3; ++i) visual_[i] = std::clamp(visual_[i], -30.0, 30.0);
+    for (int i = 0; i < 3; ++i) visual_[i] = std::clamp(visual_[i], -0.030, 0.030);  // m
   }
   x += visual_;
   // Tremor (a displacement at 8-12 Hz) and low-passed force noise.

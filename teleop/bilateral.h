@@ -6,9 +6,9 @@
 // a communication channel, motion scaling with a clutch, and the bilateral
 // controllers PERR / KFF / P+FF of spec section 2 plus the ideal `probe`.
 //
-// Units are those of the 1-DOF design model (teleop/model.h): mm, N, s, in
-// the master's frame, whose axes are the slave world's axes (z up). Pure
-// models: no MuJoCo here (experiments/palpation_trial.h couples them to the twin).
+// Units SI (m, N, s; stiffness N/m, damping N s/m), in the master's frame,
+// whose axes are the slave world's axes (z up). Pure models: no MuJoCo here
+// (experiments/palpation_trial.h couples them to the twin).
 #ifndef RTW_TELEOP_BILATERAL_H_
 #define RTW_TELEOP_BILATERAL_H_
 
@@ -30,8 +30,8 @@ namespace rtw::teleop {
 using Vec3 = Eigen::Vector3d;
 
 // Three identical decoupled axes m x'' + b x' + k x = u, advanced exactly over
-// one period of a zero-order-held force u (control::DiscretizeZoh). State per
-// axis (x mm, v mm/s).
+// one period of a zero-order-held force u (control::DiscretizeZoh); m kg,
+// b N s/m, k N/m. State per axis (x m, v m/s).
 class ImpedanceAxes {
  public:
   ImpedanceAxes(double m, double b, double k, double period);
@@ -39,7 +39,7 @@ class ImpedanceAxes {
   void Reset(const Vec3& x, const Vec3& v);
   const Vec3& position() const { return x_; }
   const Vec3& velocity() const { return v_; }
-  // The per-axis discrete model (input force N, outputs x mm and v mm/s).
+  // The per-axis discrete model (input force N, outputs x m and v m/s).
   const control::StateSpace& discrete() const { return d_; }
 
  private:
@@ -60,18 +60,19 @@ Vec3 Quantize(const Vec3& x, double q);
 // k_hop = 0 gives the bare device of eq. 4.47.
 struct MasterOptions {
   double period = 1e-3;           // s
-  double encoder_quantum = 0.03;  // mm (spec 6, d_pos)
+  double encoder_quantum = 3e-5;  // m (spec 6, d_pos: 0.03 mm)
   // First-order low-pass on the encoder's backward difference (the velocity
   // the controller sees), Hz; 0: the raw difference.
   double velocity_cutoff_hz = 150.0;
 };
 class MasterDevice {
  public:
+  // k_hop N/m, tau_hop s.
   MasterDevice(const Axis& axis, double k_hop, double tau_hop, const MasterOptions& opt = {});
   // One period with the hand intent force F_h* and the motor force F_mc (N).
   void Step(const Vec3& intent_force, const Vec3& motor_force);
   void Reset(const Vec3& x);
-  const Vec3& position() const { return axes_.position(); }  // true, mm
+  const Vec3& position() const { return axes_.position(); }  // true, m
   const Vec3& velocity() const { return axes_.velocity(); }
   Vec3 Encoder() const { return Quantize(position(), opt_.encoder_quantum); }
   // The velocity estimate from the encoder (filtered backward difference).
@@ -103,7 +104,7 @@ class Clutch {
   }
   bool engaged() const { return engaged_; }
   double scale() const { return scale_; }
-  // Slave position (slave frame, mm) for a master position; `hold` while open.
+  // Slave position (slave frame, m) for a master position; `hold` while open.
   Vec3 ToSlave(const Vec3& master) const;
   Vec3 ToMaster(const Vec3& slave) const;
 
@@ -141,7 +142,7 @@ class ForceSensorModel {
 
 // Accelerometer signal model (spec 6): the acceleration through the
 // conditioning low-pass l_acc, white noise of density rho (sd rho / sqrt(T)),
-// quantised to d_acc; units of the Kalman model (mm/s^2).
+// quantised to d_acc (KalmanParameters, SI: m/s^2).
 class Accelerometer {
  public:
   Accelerometer(const KalmanParameters& k, std::uint64_t seed);
@@ -228,20 +229,20 @@ Architecture ControllerArchitecture(ControllerKind k);
 struct BilateralOptions {
   MasterOptions master;
   ChannelOptions channel;
-  double k_hop = 1.51, tau_hop = 0.0219;  // operator arm (4.49), N/mm, s
+  double k_hop = 1510.0, tau_hop = 0.0219;  // operator arm (4.49), N/m (1.51 N/mm), s
 };
 class Bilateral {
  public:
   Bilateral(const Model& m, ControllerKind kind, const Gains& gains, const BilateralOptions& opt,
             std::uint64_t seed);
-  // Puts master and slave at rest at x (mm).
+  // Puts master and slave at rest at x (m).
   void Reset(const Vec3& x);
   // One control period at time t: hand intent force F_h*, the true contact
   // force F_e on the slave and the force-sensor reading of it (N).
   void Step(double t, const Vec3& intent_force, const Vec3& env_force, const Vec3& sensed_force);
   ControllerKind kind() const { return kind_; }
-  const Vec3& master_position() const;  // mm
-  const Vec3& slave_position() const;   // the slave command, mm
+  const Vec3& master_position() const;  // m
+  const Vec3& slave_position() const;   // the slave command, m
   const Vec3& slave_velocity() const;
   // F_h of the last Step (hand on device or probe), N.
   const Vec3& hand_force() const { return hand_force_; }
@@ -271,7 +272,7 @@ class Bilateral {
 // The operator: intent trajectory, force regulation, tremor and noise.
 // Hand intent force F_h* = Z_hop x_int + tremor + noise (so F_h = Z_hop
 // (x_int - x_m) + ...: the arm pulls the hand toward the intended position
-// through its impedance). The plan (master frame, mm), by phase:
+// through its impedance). The plan (master frame, m), by phase:
 //   free     [0, t_free):     min-jerk from `start` to `waypoint` and on to
 //                             `above` (free-space moves, tracking metric);
 //   approach [t_free, t_scan): down from `above` to the scan start on the
@@ -285,22 +286,22 @@ class Bilateral {
 //   lift     [t_lift, end]:   up by lift_height.
 // A visual loop corrects the plan by the error of the seen probe.
 struct OperatorOptions {
-  double k_hop = 1.51, tau_hop = 0.0219;  // N/mm, s (4.49 nominal)
-  double target_force = 1.0;              // N, normal push during the scan
-  double force_gain = 8.0;                // mm/(N s)
-  double palpation_amplitude = 0.8;       // mm, depth oscillation
+  double k_hop = 1510.0, tau_hop = 0.0219;  // N/m, s (4.49 nominal: 1.51 N/mm)
+  double target_force = 1.0;                // N, normal push during the scan
+  double force_gain = 0.008;                // m/(N s) (8 mm/(N s))
+  double palpation_amplitude = 0.0008;      // m, depth oscillation (0.8 mm)
   double palpation_hz = 2.0;
   // Visual correction (the operator watches the probe): an integral of the
   // error between the planned and the seen probe position, 1/s; on every
   // axis in free space, on the lateral ones (x, y) in contact phases.
   double visual_gain = 1.5;
-  double tremor_amplitude = 0.03;  // mm, physiological tremor, 8-12 Hz
+  double tremor_amplitude = 3e-5;  // m, physiological tremor (0.03 mm), 8-12 Hz
   double noise_sd = 0.01;          // N, low-passed (5 Hz) force noise
   double t_free = 2.0, t_scan = 3.0, t_lift = 9.5, duration = 10.0;
-  double lift_height = 8.0;  // mm
+  double lift_height = 0.008;  // m
 };
 struct ScanPlan {
-  Vec3 start, waypoint, above, scan_from, scan_to;  // mm, master frame
+  Vec3 start, waypoint, above, scan_from, scan_to;  // m
 };
 enum class OperatorPhase { kFree, kApproach, kScan, kLift };
 const char* PhaseName(OperatorPhase p);
@@ -310,7 +311,7 @@ class Operator {
   Operator(const OperatorOptions& opt, const ScanPlan& plan, std::uint64_t seed);
   // F_h* for the period at t; `felt_force` is F_h of the last period (the
   // force the hand pushes on the device; its -z part is the push); `seen`
-  // the probe's position mapped to the master frame (mm), when seen.
+  // the probe's position mapped to the master frame (m), when seen.
   Vec3 IntentForce(double t, const Vec3& felt_force, const std::optional<Vec3>& seen = std::nullopt);
   OperatorPhase Phase(double t) const;
   const Vec3& intent_position() const { return x_int_; }
@@ -323,8 +324,8 @@ class Operator {
   std::normal_distribution<double> normal_{0.0, 1.0};
   double tremor_hz_, tremor_phase_[3];
   Vec3 noise_ = Vec3::Zero();
-  double depth_offset_ = 0.0;  // mm, the force loop's state
-  Vec3 visual_ = Vec3::Zero();  // mm, the visual correction's state
+  double depth_offset_ = 0.0;  // m, the force loop's state
+  Vec3 visual_ = Vec3::Zero();  // m, the visual correction's state
   double last_t_ = 0.0;
   Vec3 x_int_ = Vec3::Zero(), last_x_int_ = Vec3::Zero();
   bool first_ = true;

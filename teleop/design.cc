@@ -7,6 +7,7 @@
 
 #include "control/norms.h"
 #include "src/base/parallel.h"
+#include "teleop/design_scale.h"
 
 namespace rtw::teleop {
 namespace {
@@ -29,6 +30,8 @@ struct Candidate {
   bool feasible = false;
 };
 
+// The search runs on the core's scale (design_scale.h): `m_` and every kp,
+// kd here are N/mm, N s/mm.
 class Searcher {
  public:
   Searcher(const Model& m, double alpha) : m_(m), alpha_(alpha), peaks_(m) {}
@@ -62,8 +65,8 @@ class Searcher {
       c.kf = lo;
     }
     double worst = std::numeric_limits<double>::infinity();
-    for (double k : FidelitySetStiffnesses(m_)) {
-      worst = std::min(worst, Fidelity(m_, Gains{kp, kd, 1.0, alpha_}, Impedance{k, m_.fid_tau}));
+    for (double k : core::FidelitySetStiffnesses(m_)) {
+      worst = std::min(worst, core::Fidelity(m_, Gains{kp, kd, 1.0, alpha_}, Impedance{k, m_.fid_tau}));
     }
     c.fid_per_kf = worst;
     c.violation = track_excess + stab_excess;
@@ -133,14 +136,16 @@ class Searcher {
  private:
   const Model& m_;
   double alpha_;
-  PeakEstimator peaks_;
+  core::PeakEstimator peaks_;
   long evaluations_ = 0;
 };
 
 }  // namespace
 
-DesignResult Design(const Model& m, Architecture arch, double alpha, const DesignOptions& opt) {
+DesignResult Design(const Model& m_si, Architecture arch, double alpha, const DesignOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
+  // The search and the exact evaluation on the core's scale; the result back in SI.
+  const Model m = core::ToCore(m_si);
   DesignResult r;
   r.arch = arch;
   r.alpha = arch == Architecture::kPerr ? 0.0 : arch == Architecture::kKff ? 1.0 : alpha;
@@ -160,20 +165,22 @@ DesignResult Design(const Model& m, Architecture arch, double alpha, const Desig
     const Candidate c = s.Refine(grid[k], 0.5 * step_kp, 0.5 * step_kd, opt.local_iterations);
     if (c.objective < best.objective) best = c;
   }
-  r.gains = Gains{best.kp, best.kd, best.kf, r.alpha};
-  r.measures = Evaluate(m, r.gains);
+  Gains gains{best.kp, best.kd, best.kf, r.alpha};
+  Measures measures = core::Evaluate(m, gains);
   // The search used grid estimates (lower bounds): if the exact robust norm
   // is above 1, back kf off along the ray by bisection on the exact norm.
-  if (best.feasible && !r.measures.feasible && r.measures.tracking <= 1.0) {
+  if (best.feasible && !measures.feasible && measures.tracking <= 1.0) {
     double lo = best.kf * 0.5, hi = best.kf;
-    for (int k = 0; k < 20 && !Evaluate(m, Gains{best.kp, best.kd, lo, r.alpha}).feasible; ++k) lo *= 0.5;
+    for (int k = 0; k < 20 && !core::Evaluate(m, Gains{best.kp, best.kd, lo, r.alpha}).feasible; ++k) lo *= 0.5;
     for (int k = 0; k < 12; ++k) {
       const double mid = std::sqrt(lo * hi);
-      (Evaluate(m, Gains{best.kp, best.kd, mid, r.alpha}).feasible ? lo : hi) = mid;
+      (core::Evaluate(m, Gains{best.kp, best.kd, mid, r.alpha}).feasible ? lo : hi) = mid;
     }
-    r.gains.kf = lo;
-    r.measures = Evaluate(m, r.gains);
+    gains.kf = lo;
+    measures = core::Evaluate(m, gains);
   }
+  r.gains = core::FromCore(gains);
+  r.measures = core::FromCore(measures);
   r.feasible = r.measures.feasible;
   r.evaluations = s.evaluations();
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -185,6 +192,7 @@ nlohmann::json DesignJson(const DesignResult& r) {
   j["arch"] = ArchitectureName(r.arch);
   j["alpha"] = r.alpha;
   j["gains"] = {{"kp", r.gains.kp}, {"kd", r.gains.kd}, {"kf", r.gains.kf}};
+  j["units"] = "SI";
   j["evaluations"] = r.evaluations;
   j["seconds"] = r.seconds;
   if (!r.feasible) j["note"] = "no feasible gains found: these are the least-violating gains of the search";
@@ -238,13 +246,16 @@ nlohmann::json AlphaCurveJson(const AlphaCurve& c) {
                    {"tracking", d.measures.tracking},
                    {"seconds", d.seconds}});
   }
-  return {{"points", pts},
+  return {{"units", "SI"},
+          {"points", pts},
           {"maximum", {{"alpha", c.max_alpha}, {"fidelity_worst", c.max_fidelity}}},
           {"case", c.case_name}};
 }
 
-FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double alpha, int n_kp,
+FidelitySurface ComputeFidelitySurface(const Model& m_si, Architecture arch, double alpha, int n_kp,
                                        int n_kf, int threads) {
+  // On the core's scale; kp and kd back to SI at the end.
+  const Model m = core::ToCore(m_si);
   const double a = arch == Architecture::kPerr ? 0.0 : arch == Architecture::kKff ? 1.0 : alpha;
   FidelitySurface fs;
   for (int i = 0; i < n_kp; ++i) fs.kp.push_back(LogLerp(m.kp_min, m.kp_max, i, n_kp));
@@ -261,12 +272,12 @@ FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double
   ParallelFor(n_kp * n_kd, threads, [&](int idx) {
     const int i = idx / n_kd, k = idx % n_kd;
     double worst = std::numeric_limits<double>::infinity();
-    for (double ke : FidelitySetStiffnesses(m)) {
-      worst = std::min(worst, Fidelity(m, Gains{fs.kp[i], kds[k], 1.0, a}, Impedance{ke, m.fid_tau}));
+    for (double ke : core::FidelitySetStiffnesses(m)) {
+      worst = std::min(worst, core::Fidelity(m, Gains{fs.kp[i], kds[k], 1.0, a}, Impedance{ke, m.fid_tau}));
     }
     f1[i][k] = worst;
   });
-  const PeakEstimator peaks(m);
+  const core::PeakEstimator peaks(m);
   ParallelFor(n_kp * n_kf, threads, [&](int idx) {
     const int i = idx % n_kp, j = idx / n_kp;
     int best = -1, least = 0;
@@ -287,6 +298,10 @@ FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double
     fs.fidelity[j][i] = fs.kf[j] * f1[i][k];
     fs.stability[j][i] = peaks.RobustStability(Gains{fs.kp[i], kds[k], fs.kf[j], a});
   });
+  for (double& v : fs.kp) v = core::PerLengthFromCore(v);
+  for (auto& row : fs.kd) {
+    for (double& v : row) v = core::PerLengthFromCore(v);
+  }
   return fs;
 }
 

@@ -1,5 +1,8 @@
 // Gain optimisation (thesis 4.19), the alpha-curve (4.20) and the fidelity
 // surfaces of Fig. 4.11 (rtw::teleop). See docs/teleop.md for the search.
+// Inputs and results SI (gains kp N/m, kd N s/m); the search itself runs on
+// the thesis's N/mm scale (teleop/design_scale.h), which keeps its grids and
+// tolerances.
 #ifndef RTW_TELEOP_DESIGN_H_
 #define RTW_TELEOP_DESIGN_H_
 
@@ -23,7 +26,7 @@ struct DesignOptions {
 struct DesignResult {
   Architecture arch = Architecture::kPerr;
   double alpha = 0.0;
-  Gains gains;
+  Gains gains;        // N/m, N s/m, -, -
   Measures measures;  // exact, at `gains`
   bool feasible = false;  // false: `gains` is the least-violating point found
   long evaluations = 0;   // evaluations of the constraint norms
@@ -37,6 +40,8 @@ struct DesignResult {
 // (log kp, log kd) from the best grid points. alpha is used for kPff only
 // (PERR: 0, KFF: 1).
 DesignResult Design(const Model& m, Architecture arch, double alpha, const DesignOptions& opt = {});
+// The design object of design.json: MeasuresJson, arch, alpha, gains
+// {kp, kd, kf} (SI), "units": "SI", evaluations, seconds, a note if infeasible.
 nlohmann::json DesignJson(const DesignResult& r);
 
 struct AlphaPoint {
@@ -58,8 +63,8 @@ nlohmann::json AlphaCurveJson(const AlphaCurve& c);
 // kf ranges (Fig. 4.11), kd at its optimum for each point: the most faithful
 // robustly stable kd of a 24-point log grid, else the least unstable one.
 struct FidelitySurface {
-  std::vector<double> kp, kf;
-  std::vector<std::vector<double>> fidelity, stability, kd;  // [i_kf][i_kp]
+  std::vector<double> kp, kf;  // N/m, -
+  std::vector<std::vector<double>> fidelity, stability, kd;  // [i_kf][i_kp]; kd N s/m
 };
 FidelitySurface ComputeFidelitySurface(const Model& m, Architecture arch, double alpha, int n_kp,
                                        int n_kf, int threads);

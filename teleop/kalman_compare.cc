@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "control/discrete.h"
+#include "teleop/design_scale.h"
 
 namespace rtw::teleop {
 
@@ -31,7 +32,9 @@ std::vector<SensorConfig> ThesisSensorConfigs() {
   return c;
 }
 
-KalmanComparison CompareSensorConfig(const Model& m, const SensorConfig& cfg) {
+KalmanComparison CompareSensorConfig(const Model& m_si, const SensorConfig& cfg) {
+  // The filter on the core's scale (design_scale.h: mm, mm/s, N), P+ back to SI.
+  const Model m = core::ToCore(m_si);
   const KalmanParameters& k = m.kalman;
   const double two_pi = 2.0 * std::numbers::pi;
   const double l_env = two_pi * k.lambda_env_hz, l_hop = two_pi * k.lambda_hop_hz;
@@ -114,9 +117,15 @@ KalmanComparison CompareSensorConfig(const Model& m, const SensorConfig& cfg) {
     if (idx[i] < 0) out.p_post(i, i) = qf;
   }
   auto spec = [](const Eigen::MatrixXd& x) { return Eigen::JacobiSVD<Eigen::MatrixXd>(x).singularValues()(0); };
-  out.norm = spec(out.p_post);
-  out.slave_norm = spec(out.p_post.topLeftCorner(3, 3));
-  out.master_norm = spec(out.p_post.bottomRightCorner(3, 3));
+  out.norm_mm = spec(out.p_post);
+  out.slave_norm_mm = spec(out.p_post.topLeftCorner(3, 3));
+  out.master_norm_mm = spec(out.p_post.bottomRightCorner(3, 3));
+  // P+ to SI: positions and velocities mm -> m, forces N.
+  const double to_si[6] = {1.0 / core::kLengthPerM, 1.0 / core::kLengthPerM, 1.0,
+                           1.0 / core::kLengthPerM, 1.0 / core::kLengthPerM, 1.0};
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) out.p_post(i, j) *= to_si[i] * to_si[j];
+  }
   return out;
 }
 
@@ -126,14 +135,16 @@ nlohmann::json KalmanJson(const std::vector<KalmanComparison>& r) {
   for (const auto& c : r) {
     std::vector<double> diag(6);
     for (int i = 0; i < 6; ++i) diag[i] = c.p_post(i, i);
-    cfgs[c.config.Name()] = {{"norm", c.norm}, {"slave_norm", c.slave_norm}, {"master_norm", c.master_norm},
-                             {"diag", diag}, {"filter_states", c.states}};
+    cfgs[c.config.Name()] = {{"norm_mm", c.norm_mm}, {"slave_norm_mm", c.slave_norm_mm},
+                             {"master_norm_mm", c.master_norm_mm}, {"diag", diag}, {"filter_states", c.states}};
     order.push_back(c.config.Name());
   }
   return {{"configs", cfgs},
           {"order", order},
-          {"diag_states", {"x_s [mm^2]", "v_s [(mm/s)^2]", "F_env [N^2]", "x_m [mm^2]", "v_m [(mm/s)^2]", "F_hop [N^2]"}},
-          {"convention", "P+ = steady a-posteriori error covariance (thesis 4.33), norms are spectral norms"}};
+          {"diag_states", {"x_s [m^2]", "v_s [(m/s)^2]", "F_env [N^2]", "x_m [m^2]", "v_m [(m/s)^2]", "F_hop [N^2]"}},
+          {"convention", "P+ = steady a-posteriori error covariance (thesis 4.33), diag in SI; norm_mm, "
+                         "slave_norm_mm, master_norm_mm are spectral norms of P+ with lengths in mm (mm^2, "
+                         "(mm/s)^2, N^2: the thesis's measure, which ranks the configurations)"}};
 }
 
 nlohmann::json KalmanReport(const Model& m, std::vector<KalmanComparison>* comparisons) {
@@ -142,7 +153,7 @@ nlohmann::json KalmanReport(const Model& m, std::vector<KalmanComparison>* compa
   nlohmann::json j = KalmanJson(r);
   j["model"] = m.name;
   std::vector<std::pair<double, std::string>> rank;
-  for (const auto& c : r) rank.push_back({c.norm, c.config.Name()});
+  for (const auto& c : r) rank.push_back({c.norm_mm, c.config.Name()});
   std::stable_sort(rank.begin(), rank.end());
   nlohmann::json ranking = nlohmann::json::array();
   for (const auto& [n, name] : rank) ranking.push_back(name);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "src/base/json_file.h"
+#include "teleop/design_scale.h"
 
 namespace rtw::teleop {
 
@@ -153,10 +154,12 @@ struct Reader {
 Model PhantomModel() {
   Model m;
   m.name = "Phantom 1.5, vertical axis (thesis 4.5)";
-  m.master = {9.641e-5, 0.002665, 0.0322, 0.0};
-  m.slave = {9.641e-5, 0.002665, 0.0322, 5e-4};
-  m.env_nominal = {0.35, 0.05};
-  m.hop_nominal = {1.51, 0.0219};
+  // SI: kg, N s/m, N/m (the thesis's 9.641e-5 N s^2/mm, 0.002665 N s/mm,
+  // 0.0322 N/mm; each divides by 1e3 back to those exactly).
+  m.master = {0.09641, 2.665, 32.2, 0.0};
+  m.slave = {0.09641, 2.665, 32.2, 0.5};
+  m.env_nominal = {350.0, 0.05};   // 0.35 N/mm
+  m.hop_nominal = {1510.0, 0.0219};  // 1.51 N/mm
   const double w40 = 2.0 * std::numbers::pi * 40.0;
   m.Ws.factors = {TransferFunction(Polynomial::Constant(1.0), Polynomial::Linear(1.0, 1.0 / w40))};
   m.Delta.gain = std::pow(10.0, 3.8 / 20.0);
@@ -165,12 +168,44 @@ Model PhantomModel() {
   m.Wuh.gain = std::pow(10.0, 15.3 / 20.0);
   m.Wuh.factors = {TransferFunction(Polynomial::Linear(1.0, 1.0 / 60.0),
                                     Polynomial::FromDescending({1.0 / 3600.0, 2.0 * 0.7 / 60.0, 1.0}))};
+  // The weights are dimensionless: b's factor is a ratio of two polynomials
+  // of the thesis's N/mm scale, the same function in SI.
   m.b.factors = {TransferFunction(Polynomial::FromDescending({9.64e-5, 3.66e-3, 0.032}),
                                   Polynomial::FromDescending({9.64e-5, 3.66e-3, 0.232}))};
   AddPower(&m.b, Lead(70.0, 100.0), 8);
   AddPower(&m.b, Lead(138.0, 100.0), 8);
   return m;
 }
+
+namespace core {
+namespace {
+// Applies `per_length` to every quantity of force per length (stiffness,
+// damping, mass: N/m, N s/m, kg) and `length` to lengths and accelerations.
+template <typename F, typename G>
+Model Rescale(Model m, F&& per_length, G&& length) {
+  for (Axis* a : {&m.master, &m.slave}) {
+    a->M = per_length(a->M);
+    a->B = per_length(a->B);
+    a->K = per_length(a->K);
+    a->Dx = per_length(a->Dx);
+  }
+  m.env_nominal.K = per_length(m.env_nominal.K);
+  m.hop_nominal.K = per_length(m.hop_nominal.K);
+  for (double* k : {&m.fid_K_min, &m.fid_K_max, &m.env_K_check_min, &m.env_K_check_max, &m.hop_K_min, &m.hop_K_max,
+                    &m.kp_min, &m.kp_max, &m.kd_min, &m.kd_max}) {
+    *k = per_length(*k);
+  }
+  m.kalman.d_pos = length(m.kalman.d_pos);
+  m.kalman.rho = length(m.kalman.rho);
+  m.kalman.d_acc = length(m.kalman.d_acc);
+  return m;
+}
+}  // namespace
+
+Model ToCore(const Model& si) { return Rescale(si, PerLengthToCore, LengthToCore); }
+Model FromCore(const Model& c) { return Rescale(c, PerLengthFromCore, LengthFromCore); }
+
+}  // namespace core
 
 Model LoadModel(const std::string& path) {
   return ModelFromJson(ReadJsonFile(path, "teleop model"), path);
@@ -184,11 +219,19 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
     if (!j["name"].is_string()) r.Fail("/name", "must be a string");
     m.name = j["name"].get<std::string>();
   }
+  // "units": "SI", or the thesis's "N, mm, s" (also a file without "units",
+  // the format's first version): such a file is read onto the Phantom model
+  // on the thesis's scale (design_scale.h, the same numbers as its N/mm
+  // file) and converted to SI at the end.
+  bool thesis_units = true;
   if (j.contains("units")) {
-    if (!j["units"].is_string() || j["units"].get<std::string>() != "N, mm, s") {
-      r.Fail("/units", "must be \"N, mm, s\" (the only unit system of the model)");
+    const auto& u = j["units"];
+    if (!u.is_string() || (u.get<std::string>() != "SI" && u.get<std::string>() != "N, mm, s")) {
+      r.Fail("/units", "must be \"SI\" or \"N, mm, s\" (the thesis's units, converted to SI on load)");
     }
+    thesis_units = u.get<std::string>() == "N, mm, s";
   }
+  if (thesis_units) m = core::ToCore(m);
   auto axis = [&](const char* key, Axis* a, bool slave) {
     if (!j.contains(key)) return;
     const std::string p = std::string("/") + key;
@@ -298,7 +341,7 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
     range("kd_range", &m.kd_min, &m.kd_max);
     range("kf_range", &m.kf_min, &m.kf_max);
   }
-  return m;
+  return thesis_units ? core::FromCore(m) : m;
 }
 
 namespace {
@@ -318,7 +361,7 @@ nlohmann::json ModelToJson(const Model& m) {
   const KalmanParameters& k = m.kalman;
   return {
       {"name", m.name},
-      {"units", "N, mm, s"},
+      {"units", "SI"},
       {"master", {{"M", m.master.M}, {"B", m.master.B}, {"K", m.master.K}}},
       {"slave", {{"M", m.slave.M}, {"B", m.slave.B}, {"K", m.slave.K}, {"Dx", m.slave.Dx}}},
       {"environment",

@@ -1,7 +1,9 @@
 // The 1-DOF bilateral teleoperation model of thesis chapter 4 as fixed for
 // rtwin (docs/teleop.md; rtw::teleop): plant, impedance sets, weights,
-// Kalman sensor parameters. Units: N, mm, s, rad/s. Loads from a JSON model
-// file (docs/formats.md); the spec's Phantom 1.5 model is the default.
+// Kalman sensor parameters. Units SI: m, kg, s, N, N/m, N s/m, rad/s (Hz
+// only where a name ends in _hz); the weights are dimensionless. Loads from a
+// JSON model file (docs/formats.md: "units": "SI", or the thesis's
+// "N, mm, s", converted on load); the spec's Phantom 1.5 model is the default.
 #ifndef RTW_TELEOP_MODEL_H_
 #define RTW_TELEOP_MODEL_H_
 
@@ -16,8 +18,14 @@
 
 namespace rtw::teleop {
 
+// Millimetres per metre: for values shown in the thesis's mm and N/mm
+// (stdout, report fields whose names say _mm or _N_per_mm, the options of
+// the command line that are given in them).
+inline constexpr double kMm = 1e3;
+
 // A weight as gain * prod factor_i^power_i (each factor a low-order rational
 // function). Kept factored so its realisation is a series of small blocks.
+// Dimensionless (the same in every unit system).
 struct Weight {
   double gain = 1.0;
   std::vector<control::TransferFunction> factors;  // powers already expanded
@@ -33,11 +41,11 @@ struct Weight {
 };
 
 struct Axis {
-  double M = 0, B = 0, K = 0;  // N s^2/mm, N s/mm, N/mm
-  double Dx = 0;               // active damping (slave only), N s/mm
+  double M = 0, B = 0, K = 0;  // kg, N s/m, N/m
+  double Dx = 0;               // active damping (slave only), N s/m
 };
 
-// Z(s) = K (tau s + 1).
+// Z(s) = K (tau s + 1): K N/m, tau s.
 struct Impedance {
   double K = 0, tau = 0;
   control::Polynomial Poly() const { return control::Polynomial::Linear(K, K * tau); }
@@ -47,11 +55,11 @@ struct KalmanParameters {
   double T = 1e-3;               // sampling time, s
   double lambda_env_hz = 100.0;  // bandwidth of F_env
   double lambda_hop_hz = 5.0;    // bandwidth of F_hop
-  double sigma2_env = 1.0, sigma2_hop = 1.0;  // white-noise intensities
+  double sigma2_env = 1.0, sigma2_hop = 1.0;  // white-noise intensities, N^2 s
   double lambda_acc_hz = 200.0;  // accelerometer conditioning filter
-  double d_pos = 0.03;           // encoder quantum, mm
-  double rho = 24.06;            // accelerometer noise density
-  double d_acc = 11.98;          // accelerometer quantum
+  double d_pos = 3e-5;           // encoder quantum, m
+  double rho = 0.02406;          // accelerometer noise density, m/s^2 sqrt(s)
+  double d_acc = 0.01198;        // accelerometer quantum, m/s^2
   double d_F = 0.025;            // force-sensor quantum, N
 };
 
@@ -59,27 +67,30 @@ struct Model {
   std::string name;
   Axis master, slave;
   Impedance env_nominal, hop_nominal;
-  // Fidelity set: K_e log-spaced in [K_min, K_max], tau fixed.
-  double fid_K_min = 0.2, fid_K_max = 0.5, fid_tau = 0.05;
+  // Fidelity set: K_e log-spaced in [K_min, K_max] (N/m), tau fixed (s).
+  double fid_K_min = 200.0, fid_K_max = 500.0, fid_tau = 0.05;
   int fid_samples = 16;
-  // Robust-stability sets (for the bound check of Fig. 4.9).
-  double env_tau_max = 0.05, env_K_check_min = 1e-3, env_K_check_max = 1e3;
-  double hop_K_min = 0.2, hop_K_max = 2.0;
+  // Robust-stability sets (for the bound check of Fig. 4.9): s, N/m.
+  double env_tau_max = 0.05, env_K_check_min = 1.0, env_K_check_max = 1e6;
+  double hop_K_min = 200.0, hop_K_max = 2000.0;
   Weight Ws, Delta, Wuh, b;
   KalmanParameters kalman;
-  // Design search box (N/mm, N s/mm, -).
-  double kp_min = 0.01, kp_max = 10.0, kd_min = 1e-4, kd_max = 0.1, kf_min = 0.01, kf_max = 10.0;
+  // Design search box (N/m, N s/m, -).
+  double kp_min = 10.0, kp_max = 1e4, kd_min = 0.1, kd_max = 100.0, kf_min = 0.01, kf_max = 10.0;
 };
 
 // The spec's Phantom 1.5 model (thesis 4.47-4.54, 4.56-4.67).
 Model PhantomModel();
 
 // Reads a model file: every field optional (missing ones keep the Phantom
-// default), unknown or wrong fields rejected. Throws std::invalid_argument
+// default), unknown or wrong fields rejected. "units": "SI" files are read
+// as they are; "N, mm, s" files (and files without "units", the format's
+// first version) are converted to SI on load. Throws std::invalid_argument
 // "<path>: field <json/pointer>: <reason>" (or file:line:column for bad JSON).
 Model LoadModel(const std::string& path);
 // The same from parsed JSON; `source` names the file in messages.
 Model ModelFromJson(const nlohmann::json& j, const std::string& source);
+// The model as the JSON of an SI model file ("units": "SI").
 nlohmann::json ModelToJson(const Model& m);
 
 }  // namespace rtw::teleop

@@ -31,7 +31,7 @@ std::string TeleoperatorFailure(const Teleoperator& teleop, double t, const Vec3
   if (env_force_W.norm() > max_force || p.hand_force.norm() > max_force) {
     return "unstable: force beyond " + std::to_string(max_force) + " N at t = " + std::to_string(t) + " s";
   }
-  if (!x_m.allFinite() || x_m.norm() > 500.0) return "unstable: the master diverged at t = " + std::to_string(t) + " s";
+  if (!x_m.allFinite() || x_m.norm() > 0.5) return "unstable: the master diverged at t = " + std::to_string(t) + " s";
   return {};
 }
 
@@ -40,8 +40,8 @@ Teleoperator::Teleoperator(const Model& model, const TeleoperatorOptions& o, std
     : bilateral_(model, o.controller, o.gains, o.bilateral, MixSeed(seed, 1)),
       sensor_(o.sensor, MixSeed(seed, 2)),
       clutch_(o.scale) {
-  clutch_.Engage(Vec3::Zero(), kMm * neutral_W);
-  auto m = [&](const Vec3& p) { return clutch_.ToMaster(kMm * p); };
+  clutch_.Engage(Vec3::Zero(), neutral_W);
+  auto m = [&](const Vec3& p) { return clutch_.ToMaster(p); };
   operator_.emplace(o.op,
                     ScanPlan{m(plan_W.start), m(plan_W.waypoint), m(plan_W.above), m(plan_W.scan_from),
                              m(plan_W.scan_to)},
@@ -52,13 +52,13 @@ Teleoperator::Teleoperator(const Model& model, const TeleoperatorOptions& o, std
 const TeleoperatorPeriod& Teleoperator::Step(double t, const Vec3& tip_W, const Vec3& env_force_W) {
   last_.sensed_force = sensor_.Update(t, env_force_W);
   last_.phase = operator_->Phase(t);
-  const Vec3 intent = operator_->IntentForce(t, last_hand_force_, clutch_.ToMaster(kMm * tip_W));
-  last_.master_W = clutch_.ToSlave(bilateral_.master_position()) / kMm;
-  last_.command_prev_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
+  const Vec3 intent = operator_->IntentForce(t, last_hand_force_, clutch_.ToMaster(tip_W));
+  last_.master_W = clutch_.ToSlave(bilateral_.master_position());
+  last_.command_prev_W = clutch_.ToSlave(bilateral_.slave_position());
   bilateral_.Step(t, intent, env_force_W, last_.sensed_force);
   last_hand_force_ = bilateral_.hand_force();
   last_.hand_force = last_hand_force_;
-  last_.command_W = clutch_.ToSlave(bilateral_.slave_position()) / kMm;
+  last_.command_W = clutch_.ToSlave(bilateral_.slave_position());
   return last_;
 }
 

@@ -8,8 +8,8 @@
 // gel through the probe's force sensor; experiments/virtual_tissue_trial.h: a
 // ForceEnvironment at the probe tip).
 //
-// Outside SI, world frame W (m, N); inside the design units of
-// teleop/bilateral.h (mm, N, master frame with the world's axes).
+// SI (m, N, s): the world frame W outside, the master frame (the world's
+// axes) of teleop/bilateral.h inside.
 #ifndef RTW_TELEOP_TELEOPERATOR_H_
 #define RTW_TELEOP_TELEOPERATOR_H_
 
@@ -22,9 +22,6 @@
 
 namespace rtw::teleop {
 
-// Millimetres per metre: the design units of teleop/bilateral.h from SI.
-inline constexpr double kMm = 1e3;
-
 // The options of the master side (the fields teleop run's TrialOptions
 // shares with every trial).
 struct TeleoperatorOptions {
@@ -33,7 +30,7 @@ struct TeleoperatorOptions {
   BilateralOptions bilateral;
   OperatorOptions op;
   ForceSensorOptions sensor;
-  double scale = 1.0;  // slave mm per master mm
+  double scale = 1.0;  // slave m per master m
 };
 
 // An independent seed stream `salt` of a trial's seed (splitmix64): the

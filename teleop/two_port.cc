@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "control/norms.h"
+#include "teleop/design_scale.h"
 
 namespace rtw::teleop {
 
@@ -43,6 +44,8 @@ void ValidateGains(const Gains& g) {
   }
 }
 
+// ---- core: the measures on the thesis's N/mm scale (design_scale.h) ------
+namespace core {
 namespace {
 
 struct Polys {
@@ -85,11 +88,6 @@ HybridParameters ComputeHybrid(const Model& m, const Gains& g) {
   return h;
 }
 
-Cx TransmittedImpedance(const HybridParameters& h, Cx ze, Cx s) {
-  const Cx h11 = h.h11(s), h12 = h.h12(s), h21 = h.h21(s), h22 = h.h22(s);
-  return (h11 + (h11 * h22 - h12 * h21) * ze) / (1.0 + h22 * ze);
-}
-
 TransferFunction ImpedanceSensitivity(const Model& m, const Gains& g, const Impedance& ze) {
   const Polys p = MakePolys(m, g);
   const Polynomial d = p.dn + ze.Poly();
@@ -97,7 +95,7 @@ TransferFunction ImpedanceSensitivity(const Model& m, const Gains& g, const Impe
 }
 
 double Fidelity(const Model& m, const Gains& g, const Impedance& ze) {
-  const StateSpace f = control::Series(ImpedanceSensitivity(m, g, ze).ToStateSpace(), m.Ws.ToStateSpace());
+  const StateSpace f = control::Series(core::ImpedanceSensitivity(m, g, ze).ToStateSpace(), m.Ws.ToStateSpace());
   return control::H2Norm(f);
 }
 
@@ -128,7 +126,7 @@ RobustStabilityParts ComputeRobustStabilityParts(const Model& m, const Gains& g)
 
 StateSpace WuT(const Model& m, const Gains& g) {
   const Polys p = MakePolys(m, g);
-  const RobustStabilityParts parts = ComputeRobustStabilityParts(m, g);
+  const RobustStabilityParts parts = core::ComputeRobustStabilityParts(m, g);
   // W_u T = Delta / Ze^ (1 + W_uh) (Dn T) + W_uh T, with Dn T = N / det proper.
   const Polynomial ze = m.env_nominal.Poly(), zh = m.hop_nominal.Poly();
   const double a = g.alpha;
@@ -159,15 +157,15 @@ Cx Wu(const Model& m, const Gains& g, Cx s) {
 Measures Evaluate(const Model& m, const Gains& g) {
   ValidateGains(g);
   Measures r;
-  const RobustStabilityParts parts = ComputeRobustStabilityParts(m, g);
+  const RobustStabilityParts parts = core::ComputeRobustStabilityParts(m, g);
   r.nominally_stable = parts.nominally_stable;
-  r.robust_stability = r.nominally_stable ? control::HinfNorm(WuT(m, g), kHinf).norm
+  r.robust_stability = r.nominally_stable ? control::HinfNorm(core::WuT(m, g), kHinf).norm
                                           : std::numeric_limits<double>::infinity();
-  r.tracking = control::HinfNorm(SWp(m, g), kHinf).norm;
-  r.fidelity_nominal = Fidelity(m, g, m.env_nominal);
+  r.tracking = control::HinfNorm(core::SWp(m, g), kHinf).norm;
+  r.fidelity_nominal = core::Fidelity(m, g, m.env_nominal);
   r.fidelity_worst = std::numeric_limits<double>::infinity();
-  for (double k : FidelitySetStiffnesses(m)) {
-    const double f = Fidelity(m, g, Impedance{k, m.fid_tau});
+  for (double k : core::FidelitySetStiffnesses(m)) {
+    const double f = core::Fidelity(m, g, Impedance{k, m.fid_tau});
     if (f < r.fidelity_worst) {
       r.fidelity_worst = f;
       r.worst_K = k;
@@ -179,19 +177,8 @@ Measures Evaluate(const Model& m, const Gains& g) {
   return r;
 }
 
-nlohmann::json MeasuresJson(const Measures& r) {
-  auto num = [](double v) -> nlohmann::json { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
-  return {{"nominally_stable", r.nominally_stable},
-          {"robust_stability", num(r.robust_stability)},
-          {"tracking", num(r.tracking)},
-          {"fidelity_nominal", num(r.fidelity_nominal)},
-          {"fidelity_worst", num(r.fidelity_worst)},
-          {"fidelity_worst_K", r.worst_K},
-          {"feasible", r.feasible},
-          {"violation", num(r.violation)}};
-}
-
-PeakEstimator::PeakEstimator(const Model& m, int points) : m_(m) {
+PeakEstimator::PeakEstimator(const Model& core_model, int points) : m_(core_model) {
+  const Model& m = m_;
   for (int i = 0; i < points; ++i) {
     const double w = 1e-2 * std::pow(1e7, static_cast<double>(i) / (points - 1));  // 0.01 .. 1e5 rad/s
     w_.push_back(w);
@@ -232,7 +219,7 @@ double PeakEstimator::Peak(F&& f) const {
 }
 
 double PeakEstimator::RobustStability(const Gains& g) const {
-  if (!ComputeRobustStabilityParts(m_, g).nominally_stable) return std::numeric_limits<double>::infinity();
+  if (!core::ComputeRobustStabilityParts(m_, g).nominally_stable) return std::numeric_limits<double>::infinity();
   const Polys p = MakePolys(m_, g);
   const Polynomial ze = m_.env_nominal.Poly(), zh = m_.hop_nominal.Poly();
   const double a = g.alpha;
@@ -257,7 +244,7 @@ double PeakEstimator::Tracking(const Gains& g) const {
 
 BoundCheck CheckUncertaintyBounds(const Model& m, const Gains& g, int nf) {
   ValidateGains(g);
-  const HybridParameters h = ComputeHybrid(m, g);
+  const HybridParameters h = core::ComputeHybrid(m, g);
   BoundCheck b;
   const Polynomial ze_hat = m.env_nominal.Poly(), zh_hat = m.hop_nominal.Poly();
   std::vector<double> ks = {0.0};
@@ -303,6 +290,98 @@ BoundCheck CheckUncertaintyBounds(const Model& m, const Gains& g, int nf) {
   return b;
 }
 
+}  // namespace core
+
+// ---- the SI API ------------------------------------------------------------
+namespace core {
+
+Gains ToCore(const Gains& si) { return {PerLengthToCore(si.kp), PerLengthToCore(si.kd), si.kf, si.alpha}; }
+Gains FromCore(const Gains& c) { return {PerLengthFromCore(c.kp), PerLengthFromCore(c.kd), c.kf, c.alpha}; }
+Impedance ToCore(const Impedance& si) { return {PerLengthToCore(si.K), si.tau}; }
+Measures FromCore(const Measures& c) {
+  Measures r = c;
+  r.worst_K = PerLengthFromCore(c.worst_K);
+  return r;
+}
+
+}  // namespace core
+
+namespace {
+// A polynomial times a scalar (the unit changes of the public results).
+Polynomial Scaled(double f, const Polynomial& p) { return f * p; }
+}  // namespace
+
+HybridParameters ComputeHybrid(const Model& m, const Gains& g) {
+  HybridParameters h = core::ComputeHybrid(core::ToCore(m), core::ToCore(g));
+  // h11 N/mm -> N/m, h22 mm/N -> m/N; h12 and h21 are dimensionless.
+  h.h11 = TransferFunction(Scaled(core::kLengthPerM, h.h11.num()), h.h11.den());
+  h.h22 = TransferFunction(Scaled(1.0 / core::kLengthPerM, h.h22.num()), h.h22.den());
+  return h;
+}
+
+Cx TransmittedImpedance(const HybridParameters& h, Cx ze, Cx s) {
+  const Cx h11 = h.h11(s), h12 = h.h12(s), h21 = h.h21(s), h22 = h.h22(s);
+  return (h11 + (h11 * h22 - h12 * h21) * ze) / (1.0 + h22 * ze);
+}
+
+TransferFunction ImpedanceSensitivity(const Model& m, const Gains& g, const Impedance& ze) {
+  return core::ImpedanceSensitivity(core::ToCore(m), core::ToCore(g), core::ToCore(ze));  // dimensionless
+}
+
+double Fidelity(const Model& m, const Gains& g, const Impedance& ze) {
+  return core::Fidelity(core::ToCore(m), core::ToCore(g), core::ToCore(ze));
+}
+
+std::vector<double> FidelitySetStiffnesses(const Model& m) {
+  std::vector<double> k = core::FidelitySetStiffnesses(core::ToCore(m));
+  for (double& v : k) v = core::PerLengthFromCore(v);
+  return k;
+}
+
+RobustStabilityParts ComputeRobustStabilityParts(const Model& m, const Gains& g) {
+  RobustStabilityParts r = core::ComputeRobustStabilityParts(core::ToCore(m), core::ToCore(g));
+  // The characteristic polynomial is of (N/mm)^3; T (dimensionless) keeps its value.
+  const double f = core::kLengthPerM * core::kLengthPerM * core::kLengthPerM;
+  r.characteristic = Scaled(f, r.characteristic);
+  r.T = TransferFunction(Scaled(f, r.T.num()), r.characteristic);
+  return r;
+}
+
+StateSpace WuT(const Model& m, const Gains& g) { return core::WuT(core::ToCore(m), core::ToCore(g)); }
+StateSpace SWp(const Model& m, const Gains& g) { return core::SWp(core::ToCore(m), core::ToCore(g)); }
+Cx Wu(const Model& m, const Gains& g, Cx s) { return core::Wu(core::ToCore(m), core::ToCore(g), s); }
+
+Measures Evaluate(const Model& m, const Gains& g) {
+  ValidateGains(g);
+  return core::FromCore(core::Evaluate(core::ToCore(m), core::ToCore(g)));
+}
+
+PeakEstimator::PeakEstimator(const Model& m, int points)
+    : core_(std::make_unique<core::PeakEstimator>(core::ToCore(m), points)) {}
+PeakEstimator::~PeakEstimator() = default;
+double PeakEstimator::RobustStability(const Gains& g) const { return core_->RobustStability(core::ToCore(g)); }
+double PeakEstimator::Tracking(const Gains& g) const { return core_->Tracking(core::ToCore(g)); }
+
+BoundCheck CheckUncertaintyBounds(const Model& m, const Gains& g, int nf) {
+  ValidateGains(g);
+  BoundCheck b = core::CheckUncertaintyBounds(core::ToCore(m), core::ToCore(g), nf);
+  b.env_K = core::PerLengthFromCore(b.env_K);
+  b.hop_K = core::PerLengthFromCore(b.hop_K);
+  return b;
+}
+
+nlohmann::json MeasuresJson(const Measures& r) {
+  auto num = [](double v) -> nlohmann::json { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"nominally_stable", r.nominally_stable},
+          {"robust_stability", num(r.robust_stability)},
+          {"tracking", num(r.tracking)},
+          {"fidelity_nominal", num(r.fidelity_nominal)},
+          {"fidelity_worst", num(r.fidelity_worst)},
+          {"fidelity_worst_K", r.worst_K},
+          {"feasible", r.feasible},
+          {"violation", num(r.violation)}};
+}
+
 nlohmann::json BoundCheckJson(const BoundCheck& b) {
   return {{"environment", {{"max_ratio", b.env_max_ratio}, {"frequency", b.env_frequency}, {"K", b.env_K},
                            {"tau", b.env_tau}, {"violated_fraction", b.env_violated_fraction},
@@ -316,6 +395,7 @@ nlohmann::json EvaluationJson(const Model& m, Architecture arch, const Gains& g)
   j["arch"] = ArchitectureName(arch);
   j["alpha"] = g.alpha;
   j["gains"] = {{"kp", g.kp}, {"kd", g.kd}, {"kf", g.kf}};
+  j["units"] = "SI";
   j["bounds_check"] = BoundCheckJson(CheckUncertaintyBounds(m, g));
   return j;
 }

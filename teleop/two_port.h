@@ -1,9 +1,13 @@
 // The hybrid two-port of the 1-DOF teleoperator for PERR, KFF and P+FF and
 // the design measures of thesis 4.2-4.3 (rtw::teleop); spec sections 2-4.
+// Units SI (m, N, s; stiffness N/m, damping N s/m); the measures (fidelity,
+// ||W_u T||inf, ||S W_p||inf) are dimensionless. The computations run on
+// the thesis's N/mm scale inside (teleop/design_scale.h).
 #ifndef RTW_TELEOP_TWO_PORT_H_
 #define RTW_TELEOP_TWO_PORT_H_
 
 #include <complex>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -14,12 +18,16 @@
 
 namespace rtw::teleop {
 
+namespace core {
+class PeakEstimator;
+}  // namespace core
+
 enum class Architecture { kPerr, kKff, kPff };
 const char* ArchitectureName(Architecture a);  // "perr", "kff", "pff"
 std::optional<Architecture> ParseArchitecture(const std::string& s);
 
 // Slave position controller C = kp + kd s, force-feedback gain kf, blend
-// alpha (0: PERR, 1: KFF). Units N/mm, N s/mm, -.
+// alpha (0: PERR, 1: KFF). Units N/m, N s/m, -, -.
 struct Gains {
   double kp = 0, kd = 0, kf = 0, alpha = 0;
 };
@@ -27,7 +35,8 @@ struct Gains {
 // alpha outside [0, 1].
 void ValidateGains(const Gains& g);
 
-// [F_h; x_s] = [h11 h12; h21 h22] [x_m; F_e] as rational functions.
+// [F_h; x_s] = [h11 h12; h21 h22] [x_m; F_e] as rational functions: h11
+// N/m, h12 and h21 dimensionless, h22 m/N.
 struct HybridParameters {
   control::TransferFunction h11, h12, h21, h22;
 };
@@ -41,14 +50,14 @@ std::complex<double> TransmittedImpedance(const HybridParameters& h, std::comple
 control::TransferFunction ImpedanceSensitivity(const Model& m, const Gains& g, const Impedance& ze);
 // ||W_s dZt/dZe||_2 at Z_e.
 double Fidelity(const Model& m, const Gains& g, const Impedance& ze);
-// The K_e samples of the fidelity set (log-spaced).
+// The K_e samples of the fidelity set (log-spaced), N/m.
 std::vector<double> FidelitySetStiffnesses(const Model& m);
 
 // Loop gain at the nominal impedances, T and the closed-loop polynomial
 // (Dn * det of the 2x2 closed loop; see docs/teleop.md).
 struct RobustStabilityParts {
   control::TransferFunction T;          // P^ / (1 + P^)
-  control::Polynomial characteristic;   // closed-loop characteristic polynomial
+  control::Polynomial characteristic;   // closed-loop characteristic polynomial, (N/m)^3
   bool nominally_stable = false;
 };
 RobustStabilityParts ComputeRobustStabilityParts(const Model& m, const Gains& g);
@@ -67,15 +76,12 @@ std::complex<double> Wu(const Model& m, const Gains& g, std::complex<double> s);
 class PeakEstimator {
  public:
   explicit PeakEstimator(const Model& m, int points = 400);
+  ~PeakEstimator();
   double RobustStability(const Gains& g) const;  // +inf if not nominally stable
   double Tracking(const Gains& g) const;
 
  private:
-  template <typename F>
-  double Peak(F&& f) const;
-  const Model& m_;
-  std::vector<double> w_;
-  std::vector<std::complex<double>> delta_, wuh_, wp_;
+  std::unique_ptr<core::PeakEstimator> core_;  // on the core's scale (design_scale.h)
 };
 
 struct Measures {
@@ -84,7 +90,7 @@ struct Measures {
   double tracking = 0;          // ||S W_p||inf
   double fidelity_nominal = 0;  // at Z_e^
   double fidelity_worst = 0;    // min over the fidelity set
-  double worst_K = 0;           // the K_e of the worst case
+  double worst_K = 0;           // the K_e of the worst case, N/m
   bool feasible = false;
   // How far from feasible: sum of the constraint excesses (0 when feasible).
   double violation = 0;
@@ -96,6 +102,7 @@ nlohmann::json MeasuresJson(const Measures& r);
 // |Delta| over the environment set and |(Zhop^ - Zhop)/(h11 + Zhop)| <= |W_uh|
 // over the operator set. ratio = max |term| / |bound|; <= 1 means it bounds.
 struct BoundCheck {
+  // frequencies rad/s, K N/m, tau s
   double env_max_ratio = 0, env_frequency = 0, env_K = 0, env_tau = 0;
   double env_violated_fraction = 0;  // of grid points (w, Ze) with ratio > 1
   double hop_max_ratio = 0, hop_frequency = 0, hop_K = 0;
@@ -105,7 +112,8 @@ BoundCheck CheckUncertaintyBounds(const Model& m, const Gains& g, int frequencie
 nlohmann::json BoundCheckJson(const BoundCheck& b);
 
 // What `rtwin teleop evaluate --json` prints for one gain point: the
-// measures, arch, alpha, gains {kp, kd, kf} and the bounds check.
+// measures, arch, alpha, gains {kp, kd, kf} (N/m, N s/m, -) and the bounds
+// check (fidelity_worst_K and the bounds' K in N/m), with "units": "SI".
 nlohmann::json EvaluationJson(const Model& m, Architecture arch, const Gains& g);
 
 }  // namespace rtw::teleop

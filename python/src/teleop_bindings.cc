@@ -2,7 +2,7 @@
 // rtwin.teleop_alpha_curve: the 1-DOF bilateral teleoperation design of
 // thesis chapter 4 (teleop/, docs/teleop.md) with the results of `rtwin
 // teleop evaluate --json`, `design` and `alpha-curve` as dicts. Units as the
-// teleop library: N, mm, s (gains kp N/mm, kd N s/mm, kf and alpha unitless).
+// teleop library: SI (gains kp N/m, kd N s/m, kf and alpha unitless).
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -65,10 +65,11 @@ teleop::Model TeleopModelArgument(const nb::handle& object) {
 void BindTeleop(nb::module_& m) {
   nb::class_<teleop::Model>(
       m, "TeleopModel",
-      "The 1-DOF teleoperator model of thesis ch. 4 (spec teleop.md): master and slave axes "
-      "(M N s^2/mm, B N s/mm, K N/mm), nominal environment and operator impedances, weights, "
+      "The 1-DOF teleoperator model of thesis ch. 4 (spec teleop.md), SI: master and slave axes "
+      "(M kg, B N s/m, K N/m), nominal environment and operator impedances, weights, "
       "Kalman sensor parameters and the design search box. Same JSON as the teleop model "
-      "files of docs/formats.md.")
+      "files of docs/formats.md: a dict or file with \"units\": \"SI\", or the thesis's "
+      "\"N, mm, s\" (also when \"units\" is missing), converted to SI.")
       .def_static("phantom", &teleop::PhantomModel,
                   "The spec's Phantom 1.5 model (thesis 4.47-4.54, 4.56-4.67), the default.")
       .def_static(
@@ -88,7 +89,7 @@ void BindTeleop(nb::module_& m) {
           "A model from its JSON object (a dict); errors name `source` and the field.")
       .def(
           "to_json", [](const teleop::Model& mo) { return JsonToPython(teleop::ModelToJson(mo)); },
-          "The model as the dict of a model file.")
+          "The model as the dict of an SI model file (\"units\": \"SI\").")
       .def_prop_ro("name", [](const teleop::Model& mo) { return mo.name; })
       .def("__copy__", [](const teleop::Model& mo) { return mo; })
       .def("__deepcopy__", [](const teleop::Model& mo, nb::handle) { return mo; },
@@ -112,10 +113,11 @@ void BindTeleop(nb::module_& m) {
       },
       nb::arg("model") = nb::none(),
       "The Kalman-filter comparison of the eight sensor schemes of thesis 4.4.2, the dict of "
-      "`rtwin teleop kalman`'s kalman.json: configs {name: norm, slave_norm, master_norm "
-      "(spectral norms of the steady a-posteriori covariance P+), diag (P+ of x_s mm^2, v_s "
-      "(mm/s)^2, F_env N^2, x_m mm^2, v_m (mm/s)^2, F_hop N^2), filter_states}, order (the "
-      "thesis table's), ranking (smallest ||P+|| first), model. Names read master/slave, e.g. "
+      "`rtwin teleop kalman`'s kalman.json: configs {name: norm_mm, slave_norm_mm, "
+      "master_norm_mm (spectral norms of the steady a-posteriori covariance P+ with lengths in "
+      "mm: mm^2, (mm/s)^2, N^2, the thesis's measure), diag (P+ of x_s m^2, v_s (m/s)^2, F_env "
+      "N^2, x_m m^2, v_m (m/s)^2, F_hop N^2), filter_states}, order (the thesis table's), "
+      "ranking (smallest norm_mm first), model. Names read master/slave, e.g. "
       "'pos+acc+F/pos'. model: None (Phantom 1.5), a TeleopModel, a dict or a path. The GIL "
       "is released.");
   m.def(
@@ -139,8 +141,8 @@ void BindTeleop(nb::module_& m) {
       "nominally_stable, robust_stability ||W_u T||inf (<= 1: robustly stable; None when not "
       "nominally stable), tracking ||S W_p||inf (<= 1 tracks), fidelity_nominal and "
       "fidelity_worst (||W_s dZt/dZe||_2 at Z_e^ and the least over the fidelity set), "
-      "fidelity_worst_K (N/mm), feasible, violation, arch, alpha, gains, bounds_check. arch: "
-      "'perr', 'kff' or 'pff'; kp N/mm, kd N s/mm, kf (-); alpha in [0, 1] only for 'pff' "
+      "fidelity_worst_K (N/m), feasible, violation, arch, alpha, gains (SI), units ('SI'), "
+      "bounds_check. arch: 'perr', 'kff' or 'pff'; kp N/m, kd N s/m, kf (-); alpha in [0, 1] only for 'pff' "
       "(PERR is 0, KFF 1). model: None (Phantom 1.5), a TeleopModel, a dict or a path. The "
       "GIL is released.");
 
@@ -173,9 +175,10 @@ void BindTeleop(nb::module_& m) {
       nb::arg("local_iterations") = 60,
       "The gain search of thesis 4.19 (`rtwin teleop design`, one architecture): maximise the "
       "worst-case fidelity subject to ||W_u T||inf <= 1 and ||S W_p||inf <= 1 over a log grid "
-      "of kp_points x kd_points (kp N/mm, kd N s/mm), refined by Nelder-Mead from `starts` "
+      "of kp_points x kd_points over the model's kp and kd ranges, refined by Nelder-Mead from `starts` "
       "grid points. alpha: the P+FF blend (default 0.5; only for 'pff'). Returns the design "
-      "dict of design.json (measures, arch, alpha, gains, evaluations, seconds; a note when "
+      "dict of design.json (measures, arch, alpha, gains kp N/m, kd N s/m, kf; units 'SI', "
+      "evaluations, seconds; a note when "
       "no feasible gains exist). The GIL is released.");
 
   m.def(
@@ -199,7 +202,7 @@ void BindTeleop(nb::module_& m) {
       "Best P+FF worst-case fidelity against the blend alpha (thesis 4.20, `rtwin teleop "
       "alpha-curve`): `points` values of alpha evenly on [0, 1], one design each, on `threads` "
       "threads (0: all cores). Returns the dict of alpha_curve.json without its timing "
-      "fields: points [{alpha, fidelity_worst, gains, feasible, robust_stability, tracking, "
+      "fields: units ('SI'), points [{alpha, fidelity_worst, gains (SI), feasible, robust_stability, tracking, "
       "seconds}], maximum {alpha, fidelity_worst}, case ('perr_end', 'kff_end', "
       "'interior'), model. The GIL is released.");
 }

@@ -149,7 +149,7 @@ void BindTeleopTrials(nb::module_& m) {
       "`controller` ('perr', 'kff', 'pff' or 'probe') over a channel with one-way delay_ms and "
       "jitter_ms (ms) and packet-loss probability loss; k_hop: operator arm stiffness (N/mm, "
       "[0.2, 2]), target_force: the operator's push (N), weber: the model observer's stiffness "
-      "Weber fraction, scale: slave mm per master mm, duration: trial length (s, [1, 60]). "
+      "Weber fraction, scale: slave m per master m, duration: trial length (s, [1, 60]). "
       "gains: a design.json of `rtwin teleop design` (default: its optimum, computed). "
       "Returns (report, series): report is the dict of the CLI's report.json (lengths mm, forces "
       "N, stiffness N/mm, time s; wall_s, cpu_s and real_time_factor are timings); series maps "
