@@ -60,7 +60,7 @@ Vec3 Quantize(const Vec3& x, double q);
 // k_hop = 0 gives the bare device of eq. 4.47.
 struct MasterOptions {
   double period = 1e-3;           // s
-  double encoder_quantum = 3e-5;  // m (spec 6, d_pos: 0.03 mm)
+  double encoder_quantum = 0.03 / kMm;  // m (spec 6, d_pos: 0.03 mm)
   // First-order low-pass on the encoder's backward difference (the velocity
   // the controller sees), Hz; 0: the raw difference.
   double velocity_cutoff_hz = 150.0;

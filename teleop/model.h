@@ -57,9 +57,12 @@ struct KalmanParameters {
   double lambda_hop_hz = 5.0;    // bandwidth of F_hop
   double sigma2_env = 1.0, sigma2_hop = 1.0;  // white-noise intensities, N^2 s
   double lambda_acc_hz = 200.0;  // accelerometer conditioning filter
-  double d_pos = 3e-5;           // encoder quantum, m
-  double rho = 0.02406;          // accelerometer noise density, m/s^2 sqrt(s)
-  double d_acc = 0.01198;        // accelerometer quantum, m/s^2
+  // The thesis's 0.03 mm, 24.06 mm/s^2 sqrt(s) and 11.98 mm/s^2 divided by
+  // 1e3, which multiply back to those exactly (the Kalman comparison runs on
+  // the mm scale: teleop/design_scale.h).
+  double d_pos = 0.03 / kMm;     // encoder quantum, m
+  double rho = 24.06 / kMm;      // accelerometer noise density, m/s^2 sqrt(s)
+  double d_acc = 11.98 / kMm;    // accelerometer quantum, m/s^2
   double d_F = 0.025;            // force-sensor quantum, N
 };
 

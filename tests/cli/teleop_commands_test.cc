@@ -32,7 +32,7 @@ TEST(TeleopCliTest, HelpOnEverySubcommand) {
 
 TEST(TeleopCliTest, EvaluatePrintsTheDocumentedFields) {
   const RunResult r =
-      RunRtwin("teleop evaluate --arch pff --kp 0.3 --kd 0.004 --kf 0.5 --alpha 0.4 --json");
+      RunRtwin("teleop evaluate --arch pff --kp 300 --kd 4 --kf 0.5 --alpha 0.4 --json");  // SI: N/m, N s/m
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   for (const char* k : {"nominally_stable", "robust_stability", "tracking", "fidelity_nominal", "fidelity_worst",
@@ -42,6 +42,9 @@ TEST(TeleopCliTest, EvaluatePrintsTheDocumentedFields) {
   EXPECT_TRUE(j["nominally_stable"].get<bool>());
   EXPECT_DOUBLE_EQ(j["alpha"].get<double>(), 0.4);
   EXPECT_LE(j["fidelity_worst"].get<double>(), j["fidelity_nominal"].get<double>() * 1.5);
+  EXPECT_EQ(j["units"], "SI");
+  EXPECT_DOUBLE_EQ(j["gains"]["kp"].get<double>(), 300.0);
+  EXPECT_NEAR(j["fidelity_worst_K"].get<double>(), 500.0, 1e-9);  // N/m, the fidelity set's stiff end
 }
 
 TEST(TeleopCliTest, BadInputExitsTwoAndWritesNothing) {
@@ -81,7 +84,7 @@ TEST(TeleopCliTest, KalmanWritesEightConfigurationsAndAChart) {
   ASSERT_EQ(j["configs"].size(), 8u);
   for (const auto& [name, c] : j["configs"].items()) {
     EXPECT_EQ(c["diag"].size(), 6u) << name;
-    EXPECT_GE(c["norm"].get<double>(), c["slave_norm"].get<double>() * (1 - 1e-12)) << name;
+    EXPECT_GE(c["norm_mm"].get<double>(), c["slave_norm_mm"].get<double>() * (1 - 1e-12)) << name;
   }
   EXPECT_TRUE(j["configs"].contains("pos+acc+F/pos+acc+F"));
   EXPECT_TRUE(fs::exists(out + "/kalman.png"));
@@ -102,6 +105,10 @@ TEST(TeleopCliTest, DesignWritesJsonTableAndPlots) {
   }
   EXPECT_TRUE(d["feasible"].get<bool>());
   EXPECT_LE(d["robust_stability"].get<double>(), 1.0);
+  // design.json is SI (and says so): kp ~0.2 N/mm is ~200 N/m.
+  EXPECT_EQ(j["units"], "SI");
+  EXPECT_EQ(d["units"], "SI");
+  EXPECT_NEAR(d["gains"]["kp"].get<double>(), 201.6, 1.0);
   EXPECT_TRUE(fs::exists(out + "/fidelity_surface_kff.png"));
   EXPECT_TRUE(fs::exists(out + "/bode_kff.png"));
 }

@@ -8,8 +8,9 @@
 
 namespace rtw::testing {
 
-inline const teleop::Gains kPerr{0.201269, 0.00346049, 0.737354, 0.0};
-inline const teleop::Gains kPff{0.201339, 0.00371247, 0.699795, 0.5};
+// SI: kp N/m, kd N s/m (0.201269 N/mm, 0.00346049 N s/mm for PERR).
+inline const teleop::Gains kPerr{201.269, 3.46049, 0.737354, 0.0};
+inline const teleop::Gains kPff{201.339, 3.71247, 0.699795, 0.5};
 
 }  // namespace rtw::testing
 

@@ -88,6 +88,10 @@ TEST(PalpationRunTest, TimelineScalesWithTheDuration) {
   EXPECT_DOUBLE_EQ(five.op.t_scan, 0.5 * ten.op.t_scan);
   EXPECT_DOUBLE_EQ(five.op.t_free, 0.5 * ten.op.t_free);
   EXPECT_DOUBLE_EQ(five.bilateral.channel.delay, 0.020);  // ms -> s
+  // k_hop is given in N/mm (the thesis's operator set [0.2, 2]), SI inside.
+  EXPECT_DOUBLE_EQ(c.k_hop, 1.51);
+  EXPECT_DOUBLE_EQ(five.op.k_hop, 1510.0);
+  EXPECT_DOUBLE_EQ(five.bilateral.k_hop, 1510.0);
 }
 
 TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
@@ -95,9 +99,27 @@ TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
   std::ofstream(path) << R"({"designs": {"kff": {"arch": "kff", "alpha": 1, "gains": {"kp": 1, "kd": 0.01, "kf": 1}}}})";
   RTW_EXPECT_THROWS_MESSAGE(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError,
       ".*palpation_run_gains_[0-9]+\\.json: field 'designs': no 'perr' design \\(the file holds: kff\\): gains of the wrong architecture for the controller perr");
+  // A file without "units" is an earlier design.json: N/mm, N s/mm.
   const teleop::Gains g = LoadPalpationGains(path, teleop::ControllerKind::kKff);
-  EXPECT_DOUBLE_EQ(g.kp, 1.0);
+  EXPECT_DOUBLE_EQ(g.kp, 1000.0);
+  EXPECT_DOUBLE_EQ(g.kd, 10.0);
+  EXPECT_DOUBLE_EQ(g.kf, 1.0);
   EXPECT_DOUBLE_EQ(g.alpha, 1.0);
+  std::remove(path.c_str());
+}
+
+TEST(PalpationRunTest, GainsFilesSayTheirUnits) {
+  const std::string path = ::testing::TempDir() + "palpation_run_units_" + std::to_string(::getpid()) + ".json";
+  // SI on the file (design.json) or on the design object.
+  std::ofstream(path) << R"({"units": "SI", "designs": {"perr": {"arch": "perr", "gains": {"kp": 201.3, "kd": 3.5, "kf": 0.7}}}})";
+  EXPECT_DOUBLE_EQ(LoadPalpationGains(path, teleop::ControllerKind::kPerr).kp, 201.3);
+  std::ofstream(path) << R"({"arch": "perr", "units": "SI", "gains": {"kp": 201.3, "kd": 3.5, "kf": 0.7}})";
+  EXPECT_DOUBLE_EQ(LoadPalpationGains(path, teleop::ControllerKind::kPerr).kd, 3.5);
+  std::ofstream(path) << R"({"arch": "perr", "units": "N, mm, s", "gains": {"kp": 0.2013, "kd": 0.0035, "kf": 0.7}})";
+  EXPECT_DOUBLE_EQ(LoadPalpationGains(path, teleop::ControllerKind::kPerr).kp, 201.3);
+  std::ofstream(path) << R"({"arch": "perr", "units": "mm", "gains": {"kp": 0.2, "kd": 0.0035, "kf": 0.7}})";
+  RTW_EXPECT_THROWS_MESSAGE(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError,
+      ".*palpation_run_units_[0-9]+\\.json: field 'units': must be \"SI\" or \"N, mm, s\" \\(got \"mm\"\\)");
   std::remove(path.c_str());
 }
 

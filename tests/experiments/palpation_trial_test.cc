@@ -61,8 +61,8 @@ TEST(PalpationTrial, BilateralControllersTrackAndStayStable) {
     const PalpationTrialResult r = RunPalpationTrial(Scene(), teleop::PhantomModel(), Short(k, g, 2), false);
     const TrialMetrics& m = r.metrics;
     EXPECT_TRUE(m.stable()) << teleop::ControllerName(k) << ": " << StopReasonText(m.run);
-    EXPECT_TRUE(std::isfinite(m.free_rms_mm));
-    EXPECT_LT(m.free_rms_mm, 15.0) << teleop::ControllerName(k);
+    EXPECT_TRUE(std::isfinite(m.free_rms_m));
+    EXPECT_LT(m.free_rms_m, 0.015) << teleop::ControllerName(k);  // m
     EXPECT_GT(m.mean_push, 0.2) << teleop::ControllerName(k);
     EXPECT_EQ(m.unreachable_periods, 0) << teleop::ControllerName(k);
   }

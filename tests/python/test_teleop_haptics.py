@@ -11,8 +11,9 @@ import pytest
 import rtwin
 from conftest import run_rtwin
 
-POINTS = [("perr", 1.0, 0.01, 0.5, None), ("kff", 0.3, 0.001, 1.0, None),
-          ("pff", 0.5, 0.005, 0.8, 0.25)]
+# Gains SI: kp N/m, kd N s/m.
+POINTS = [("perr", 1000.0, 10.0, 0.5, None), ("kff", 300.0, 1.0, 1.0, None),
+          ("pff", 500.0, 5.0, 0.8, 0.25)]
 
 
 def cli_evaluate(arch, kp, kd, kf, alpha, *extra):
@@ -30,8 +31,10 @@ def test_teleop_kalman_equals_cli(tmp_path, rtwin_exe):
     got = rtwin.teleop_kalman()
     assert got == cli
     assert sorted(got["ranking"]) == sorted(got["order"]) and len(got["order"]) == 8
-    norms = [got["configs"][n]["norm"] for n in got["ranking"]]
+    norms = [got["configs"][n]["norm_mm"] for n in got["ranking"]]
     assert norms == sorted(norms)
+    # diag is SI: the encoder quantum 0.03 mm bounds the position variance.
+    assert 0 < got["configs"]["pos/pos"]["diag"][0] < (3e-5) ** 2 / 12
     # A stiffer slave: other covariances, equal to the CLI with --model.
     j2 = rtwin.TeleopModel.phantom().to_json()
     j2["name"] = "stiff slave"
@@ -60,7 +63,12 @@ def test_teleop_evaluate_equals_cli(arch, kp, kd, kf, alpha, rtwin_exe):
 def test_teleop_model_round_trip_and_files(tmp_path, rtwin_exe):
     m = rtwin.TeleopModel.phantom()
     j = m.to_json()
+    assert j["units"] == "SI" and j["slave"]["M"] == 0.09641
     assert rtwin.TeleopModel.from_json(j).to_json() == j
+    # The thesis's "N, mm, s" (and a dict without "units") is converted to SI.
+    old = rtwin.TeleopModel.from_json({"units": "N, mm, s", "slave": {"K": 0.05}}).to_json()
+    assert old["slave"]["K"] == pytest.approx(50.0, rel=1e-15)
+    assert rtwin.TeleopModel.from_json({"slave": {"K": 0.05}}).to_json() == old
     assert pickle.loads(pickle.dumps(m)).to_json() == j
     # A model file with a stiffer slave: the same result through a path, a
     # TeleopModel and a dict, and equal to the CLI with --model.

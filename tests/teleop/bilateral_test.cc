@@ -60,13 +60,13 @@ TEST(MasterDevice, StepResponseExactAtSamples) {
 
 TEST(MasterDevice, EncoderIsQuantised) {
   const Model m = PhantomModel();
-  MasterDevice dev(m.master, 1.51, 0.0219);
+  MasterDevice dev(m.master, 1510.0, 0.0219);  // SI: N/m
   for (int k = 0; k < 200; ++k) {
-    dev.Step(Vec3(0.013, -0.02, 0.05), Vec3::Zero());
+    dev.Step(Vec3(13.0, -20.0, 50.0), Vec3::Zero());  // N: tens of mm of deflection
     for (int i = 0; i < 3; ++i) {
-      const double q = dev.Encoder()[i] / 0.03;
-      EXPECT_NEAR(q, std::round(q), 1e-9);
-      EXPECT_LE(std::abs(dev.Encoder()[i] - dev.position()[i]), 0.015 + 1e-12);
+      const double q = dev.Encoder()[i] / 3e-5;  // the 0.03 mm quantum, m
+      EXPECT_NEAR(q, std::round(q), 1e-6);
+      EXPECT_LE(std::abs(dev.Encoder()[i] - dev.position()[i]), 1.5e-5 + 1e-15);
     }
   }
 }
@@ -75,10 +75,10 @@ TEST(MasterDevice, HandCouplingIsZhop) {
   // With the hand on it, the static deflection under F_h* is F/(K + k_hop) and
   // F_h = F_h* - k_hop x.
   const Model m = PhantomModel();
-  MasterDevice dev(m.master, 1.51, 0.0219);
+  MasterDevice dev(m.master, 1510.0, 0.0219);
   for (int k = 0; k < 3000; ++k) dev.Step(Vec3(0.0, 0.0, 1.0), Vec3::Zero());
-  EXPECT_NEAR(dev.position().z(), 1.0 / (m.master.K + 1.51), 1e-9);
-  EXPECT_NEAR(dev.HandForce(Vec3(0.0, 0.0, 1.0)).z(), 1.0 - 1.51 * dev.position().z(), 1e-9);
+  EXPECT_NEAR(dev.position().z(), 1.0 / (m.master.K + 1510.0), 1e-12);  // m: ~0.65 mm
+  EXPECT_NEAR(dev.HandForce(Vec3(0.0, 0.0, 1.0)).z(), 1.0 - 1510.0 * dev.position().z(), 1e-9);
 }
 
 TEST(ForceSensor, DelayRateAndQuantisation) {
@@ -209,15 +209,15 @@ std::complex<double> SimulatedZt(ControllerKind kind, const Gains& g, double hz,
 
 TEST(Bilateral, ReproducesTwoPortInLinearLimit) {
   const Model m = PhantomModel();
-  const double ke = 0.35, tau_e = 0.05;
+  const double ke = 350.0, tau_e = 0.05;  // N/m, s
   struct Case {
     ControllerKind kind;
     Gains g;
   };
   // Gains near the designs of docs/teleop.md (any stable gains would do).
-  const Case cases[] = {{ControllerKind::kPerr, {0.2013, 0.00346, 0.737, 0.0}},
-                        {ControllerKind::kKff, {0.2016, 0.00278, 0.693, 1.0}},
-                        {ControllerKind::kPff, {0.2013, 0.00371, 0.700, 0.5}}};
+  const Case cases[] = {{ControllerKind::kPerr, {201.3, 3.46, 0.737, 0.0}},
+                        {ControllerKind::kKff, {201.6, 2.78, 0.693, 1.0}},
+                        {ControllerKind::kPff, {201.3, 3.71, 0.700, 0.5}}};
   for (const Case& c : cases) {
     const HybridParameters h = ComputeHybrid(m, c.g);
     for (double hz : {0.5, 2.0, 5.0}) {
@@ -235,8 +235,8 @@ TEST(Bilateral, ProbeTransmitsTheEnvironment) {
   const Model m = PhantomModel();
   for (double hz : {0.5, 2.0}) {
     const std::complex<double> s(0.0, 2.0 * kPi * hz);
-    const std::complex<double> zt = m.master.M * s * s + m.master.B * s + 0.35 * (0.05 * s + 1.0);
-    const std::complex<double> zs = SimulatedZt(ControllerKind::kProbe, {}, hz, 0.35, 0.05);
+    const std::complex<double> zt = m.master.M * s * s + m.master.B * s + 350.0 * (0.05 * s + 1.0);
+    const std::complex<double> zs = SimulatedZt(ControllerKind::kProbe, {}, hz, 350.0, 0.05);
     EXPECT_LT(std::abs(zs - zt) / std::abs(zt), 0.03) << hz << " Hz: " << zs << " vs " << zt;
   }
 }
@@ -245,12 +245,12 @@ TEST(Bilateral, DelayedChannelShiftsTheSlave) {
   const Model m = PhantomModel();
   BilateralOptions o;
   o.channel.delay = 0.02;
-  Bilateral b(m, ControllerKind::kPerr, {0.2, 0.0035, 0.7, 0.0}, o, 1);
+  Bilateral b(m, ControllerKind::kPerr, {200.0, 3.5, 0.7, 0.0}, o, 1);
   b.Reset(Vec3::Zero());
   double moved_at = -1.0;
   for (int k = 0; k < 100; ++k) {
     b.Step(k * 1e-3, Vec3(0.0, 0.0, 0.5), Vec3::Zero(), Vec3::Zero());
-    if (moved_at < 0 && std::abs(b.slave_position().z()) > 1e-6) moved_at = k * 1e-3;
+    if (moved_at < 0 && std::abs(b.slave_position().z()) > 1e-9) moved_at = k * 1e-3;  // m
   }
   EXPECT_GE(moved_at, 0.02 - 1e-9);
 }
@@ -284,7 +284,8 @@ TEST(Observer, WeberFractionGivesSeventyFivePercent) {
 
 TEST(Operator, PhasesAndSeededTremor) {
   OperatorOptions o;
-  ScanPlan p{Vec3(0, 0, 20), Vec3(10, 10, 20), Vec3(-50, 0, 10), Vec3(-50, 0, 0), Vec3(50, 0, 0)};
+  ScanPlan p{Vec3(0, 0, 0.020), Vec3(0.010, 0.010, 0.020), Vec3(-0.050, 0, 0.010), Vec3(-0.050, 0, 0),
+             Vec3(0.050, 0, 0)};  // m
   Operator a(o, p, 3), b(o, p, 3), c(o, p, 4);
   bool differs = false;
   for (int k = 0; k < 10000; ++k) {
@@ -298,6 +299,30 @@ TEST(Operator, PhasesAndSeededTremor) {
   EXPECT_EQ(a.Phase(2.5), OperatorPhase::kApproach);
   EXPECT_EQ(a.Phase(5.0), OperatorPhase::kScan);
   EXPECT_EQ(a.Phase(9.9), OperatorPhase::kLift);
+}
+
+// The operator in SI: with nothing felt the force loop drives the intent to
+// its deepest, 15 mm below the surface, and the palpation oscillation (0.8 mm)
+// and tremor (0.03 mm) ride on it; the intent force is k_hop (N/m) times it.
+TEST(Operator, ForceLoopDepthInMetres) {
+  OperatorOptions o;
+  o.noise_sd = 0.0;
+  ScanPlan p{Vec3(0, 0, 0.020), Vec3(0.010, 0.010, 0.020), Vec3(-0.050, 0, 0.010), Vec3(-0.050, 0, 0),
+             Vec3(0.050, 0, 0)};
+  Operator op(o, p, 3);
+  double lowest = 0.0, highest = -1.0;
+  Vec3 f = Vec3::Zero();
+  for (int k = 0; k < 9000; ++k) {
+    const double t = k * 1e-3;
+    f = op.IntentForce(t, Vec3::Zero());
+    if (t > 6.0) {
+      lowest = std::min(lowest, op.intent_position().z());
+      highest = std::max(highest, op.intent_position().z());
+    }
+  }
+  EXPECT_NEAR(lowest, -0.015 - 0.0008, 4e-5);
+  EXPECT_NEAR(highest, -0.015 + 0.0008, 4e-5);
+  EXPECT_LT(f.z(), -1510.0 * 0.014);  // N: the arm pulls ~22 N towards the deep intent
 }
 
 TEST(Slope, LeastSquares) {

@@ -39,12 +39,35 @@ TEST(DesignTest, FindsFeasibleGainsWithActiveConstraints) {
 
 TEST(DesignTest, InfeasibleProblemReturnsTheLeastViolatingPoint) {
   Model m = PhantomModel();
-  m.kp_max = 0.05;  // far below what tracking needs
-  m.kp_min = 0.01;
+  m.kp_max = 50.0;  // N/m: far below what tracking needs (~200)
+  m.kp_min = 10.0;
   const DesignResult r = Design(m, Architecture::kPerr, 0.0, DesignOptions{4, 4, 1, 20});
   EXPECT_FALSE(r.feasible);
   EXPECT_GT(r.measures.violation, 0.0);
-  EXPECT_NEAR(r.gains.kp, 0.05, 1e-9);  // as close to tracking as the box allows
+  EXPECT_NEAR(r.gains.kp, 50.0, 1e-9);  // as close to tracking as the box allows
+}
+
+// The search runs on the thesis's N/mm scale inside and answers in SI: the
+// designs of docs/teleop.md's Table 4.1 analogue (kp ~0.2 N/mm = ~200 N/m),
+// and every gain inside the model's SI box.
+TEST(DesignTest, AnswersInSi) {
+  const Model m = PhantomModel();
+  const DesignResult r = Design(m, Architecture::kPerr, 0.0);
+  ASSERT_TRUE(r.feasible);
+  EXPECT_NEAR(r.gains.kp, 201.269, 1e-3);     // N/m
+  EXPECT_NEAR(r.gains.kd, 3.46049, 1e-5);     // N s/m
+  EXPECT_NEAR(r.gains.kf, 0.737354, 1e-6);
+  EXPECT_NEAR(r.measures.fidelity_worst, 0.168225, 1e-6);
+  EXPECT_NEAR(r.measures.worst_K, 500.0, 1e-9);  // N/m
+  const FidelitySurface f = ComputeFidelitySurface(m, Architecture::kPerr, 0.0, 3, 2, 1);
+  EXPECT_DOUBLE_EQ(f.kp.front(), m.kp_min);
+  EXPECT_NEAR(f.kp.back(), m.kp_max, 1e-9 * m.kp_max);
+  for (const auto& row : f.kd) {
+    for (double kd : row) {
+      EXPECT_GE(kd, m.kd_min * (1 - 1e-12));
+      EXPECT_LE(kd, m.kd_max * (1 + 1e-12));
+    }
+  }
 }
 
 }  // namespace

@@ -30,12 +30,33 @@ TEST(KalmanCompareTest, SensorsNeverMakeEstimatesWorse) {
   // Covariances are symmetric positive semidefinite.
   for (auto& [name, k] : r) {
     EXPECT_LT((k.p_post - k.p_post.transpose()).norm(), 1e-12 * k.p_post.norm()) << name;
-    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(k.p_post).eigenvalues().minCoeff(), -1e-12 * k.norm) << name;
+    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(k.p_post).eigenvalues().minCoeff(), -1e-12 * k.p_post.norm()) << name;
   }
   // The slave force estimate improves by orders of magnitude with the sensor.
   EXPECT_LT(r["pos/pos+F"].p_post(2, 2), 1e-2 * r["pos/pos"].p_post(2, 2));
   // Sensing the slave side does not change the uncoupled master estimate.
   EXPECT_NEAR(r["pos/pos+F"].p_post(3, 3), r["pos/pos"].p_post(3, 3), 1e-9 * r["pos/pos"].p_post(3, 3));
+}
+
+// P+ is SI (m^2, (m/s)^2, N^2); the norms are the thesis's, with lengths in
+// mm (docs/teleop.md's table: 2597.07 for pos/pos, 11.9322 for pos+F/pos+F).
+TEST(KalmanCompareTest, SiCovarianceAndMillimetreNorms) {
+  const Model m = PhantomModel();
+  const KalmanComparison a = CompareSensorConfig(m, ThesisSensorConfigs()[0]);  // pos/pos
+  EXPECT_NEAR(a.norm_mm, 2597.07, 0.01);
+  const KalmanComparison d = CompareSensorConfig(m, ThesisSensorConfigs()[3]);  // pos+F/pos+F
+  EXPECT_NEAR(d.norm_mm, 11.9322, 1e-4);
+  // The position variance: below the encoder quantum's d^2/12 = (3e-5 m)^2 / 12
+  // (the filter does better than one reading), far above (3e-8 m)^2.
+  EXPECT_LT(a.p_post(0, 0), 3e-5 * 3e-5 / 12.0);
+  EXPECT_GT(a.p_post(0, 0), 1e-15);
+  // The norm of P+ in mm units from the SI matrix.
+  Eigen::Matrix<double, 6, 6> mm = a.p_post;
+  const double f[6] = {1e3, 1e3, 1.0, 1e3, 1e3, 1.0};
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) mm(i, j) *= f[i] * f[j];
+  }
+  EXPECT_NEAR(Eigen::JacobiSVD<Eigen::MatrixXd>(mm).singularValues()(0), a.norm_mm, 1e-9 * a.norm_mm);
 }
 
 TEST(KalmanCompareTest, VanLoanDiffersFromTheFirstOrderApproximation) {

@@ -35,7 +35,7 @@ Eigen::Vector2cd SolvePlant(const Model& m, const Gains& g, Cx s, Cx xm, Cx fe) 
 
 TEST(TwoPortTest, HybridParametersFollowFromThePlantEquations) {
   const Model m = PhantomModel();
-  for (const Gains& g : {Gains{0.3, 0.004, 0.8, 0.0}, Gains{0.5, 0.01, 1.5, 1.0}, Gains{0.25, 0.002, 0.6, 0.4}}) {
+  for (const Gains& g : {Gains{300.0, 4.0, 0.8, 0.0}, Gains{500.0, 10.0, 1.5, 1.0}, Gains{250.0, 2.0, 0.6, 0.4}}) {
     const HybridParameters h = ComputeHybrid(m, g);
     for (double w : {0.5, 10.0, 80.0, 700.0}) {
       const Cx s(0.0, w);
@@ -51,9 +51,9 @@ TEST(TwoPortTest, HybridParametersFollowFromThePlantEquations) {
 
 TEST(TwoPortTest, TransmittedImpedanceAndSensitivity) {
   const Model m = PhantomModel();
-  const Gains g{0.3, 0.004, 0.8, 0.5};
+  const Gains g{300.0, 4.0, 0.8, 0.5};  // SI: N/m, N s/m
   const HybridParameters h = ComputeHybrid(m, g);
-  const Impedance ze{0.35, 0.05};
+  const Impedance ze{350.0, 0.05};
   const control::TransferFunction dzt = ImpedanceSensitivity(m, g, ze);
   for (double w : {1.0, 30.0, 300.0}) {
     const Cx s(0.0, w), z = ze.Poly()(s);
@@ -78,8 +78,8 @@ TEST(TwoPortTest, TransmittedImpedanceAndSensitivity) {
 
 TEST(TwoPortTest, FidelityH2AgainstAFrequencyIntegral) {
   const Model m = PhantomModel();
-  const Gains g{0.3, 0.004, 0.8, 0.3};
-  const Impedance ze{0.35, 0.05};
+  const Gains g{300.0, 4.0, 0.8, 0.3};
+  const Impedance ze{350.0, 0.05};
   const control::TransferFunction dzt = ImpedanceSensitivity(m, g, ze);
   // (1/pi) int_0^inf |Ws dZt/dZe|^2 dw by the trapezoid rule in log w.
   double integral = 1e-3 * std::norm(dzt(Cx(0, 0))), prev = 0.0, prev_w = 0.0;  // [0, 1e-3]
@@ -95,15 +95,14 @@ TEST(TwoPortTest, FidelityH2AgainstAFrequencyIntegral) {
 
 TEST(TwoPortTest, RobustStabilityAndTrackingMatchTheirDefinitions) {
   const Model m = PhantomModel();
-  const Gains g{0.3, 0.004, 0.5, 0.2};
+  const Gains g{300.0, 4.0, 0.5, 0.2};
   const HybridParameters h = ComputeHybrid(m, g);
   const control::StateSpace wut = WuT(m, g), swp = SWp(m, g);
   const control::FrequencyResponse fw(wut), fs(swp);
-  const Cx ze(0.35), zh(1.51);
   double peak = 0.0;
   for (double w : {0.3, 5.0, 40.0, 120.0, 900.0}) {
     const Cx s(0, w);
-    const Cx zes = 0.35 * (0.05 * s + 1.0), zhs = 1.51 * (0.0219 * s + 1.0);
+    const Cx zes = 350.0 * (0.05 * s + 1.0), zhs = 1510.0 * (0.0219 * s + 1.0);
     const Cx p = -h.h12(s) * h.h21(s) * zes / ((h.h11(s) + zhs) * (1.0 + h.h22(s) * zes));
     const Cx t = p / (1.0 + p);
     const Cx wue = m.Delta(s) / (h.h22(s) * zes), wuh = m.Wuh(s);
@@ -117,22 +116,22 @@ TEST(TwoPortTest, RobustStabilityAndTrackingMatchTheirDefinitions) {
   const Measures r = Evaluate(m, g);
   EXPECT_TRUE(r.nominally_stable);
   EXPECT_GE(r.robust_stability, peak * (1 - 1e-9));
-  // Tracking at DC: |S(0)/b(0)| = (K / (K + kp)) / (0.032 / 0.232).
-  EXPECT_GE(r.tracking, (0.0322 / (0.0322 + 0.3)) / (0.032 / 0.232) * (1 - 1e-9));
+  // Tracking at DC: |S(0)/b(0)| = (K / (K + kp)) / (0.032 / 0.232) (b is dimensionless).
+  EXPECT_GE(r.tracking, (32.2 / (32.2 + 300.0)) / (0.032 / 0.232) * (1 - 1e-9));
   EXPECT_EQ(r.feasible, r.robust_stability <= 1.0 && r.tracking <= 1.0);
-  // Too soft a slave loop cannot track: kp = 0.1 < ~0.2.
-  EXPECT_GT(Evaluate(m, Gains{0.1, 0.004, 0.5, 0.2}).tracking, 1.0);
+  // Too soft a slave loop cannot track: kp = 100 < ~200 N/m.
+  EXPECT_GT(Evaluate(m, Gains{100.0, 4.0, 0.5, 0.2}).tracking, 1.0);
 }
 
 TEST(TwoPortTest, NominalStabilityFromTheClosedLoop) {
   const Model m = PhantomModel();
   // Huge force feedback destabilises the nominal loop.
-  const Gains g{2.0, 0.0, 50.0, 0.0};
+  const Gains g{2000.0, 0.0, 50.0, 0.0};
   const RobustStabilityParts parts = ComputeRobustStabilityParts(m, g);
   bool any_rhp = false;
   for (const auto& r : parts.characteristic.Roots()) any_rhp = any_rhp || r.real() >= 0.0;
   EXPECT_EQ(parts.nominally_stable, !any_rhp);
-  const Measures r = Evaluate(m, Gains{0.3, 0.004, 0.0, 0.0});
+  const Measures r = Evaluate(m, Gains{300.0, 4.0, 0.0, 0.0});
   EXPECT_TRUE(r.nominally_stable);
   EXPECT_NEAR(r.fidelity_worst, 0.0, 1e-300);  // no force feedback, nothing felt
 }
@@ -149,19 +148,41 @@ TEST(TwoPortTest, GainValidation) {
 
 TEST(TwoPortTest, UncertaintyBoundsAreChecked) {
   const Model m = PhantomModel();
-  const BoundCheck b = CheckUncertaintyBounds(m, Gains{0.3, 0.004, 0.5, 0.0});
+  const BoundCheck b = CheckUncertaintyBounds(m, Gains{300.0, 4.0, 0.5, 0.0});
   EXPECT_GT(b.env_max_ratio, 0.0);
   EXPECT_GT(b.hop_max_ratio, 0.0);
   // Grid points violate the bound exactly when the largest ratio exceeds 1.
   EXPECT_EQ(b.env_violated_fraction > 0, b.env_max_ratio > 1.0);
   EXPECT_EQ(b.hop_violated_fraction > 0, b.hop_max_ratio > 1.0);
+  // The stiffnesses where the ratios peak are SI, inside the model's sets (N/m).
+  EXPECT_GE(b.hop_K, m.hop_K_min);
+  EXPECT_LE(b.hop_K, m.hop_K_max);
+  EXPECT_LE(b.env_K, m.env_K_check_max);
   // A tiny Delta cannot bound the environment variation.
   Model tiny = m;
   tiny.Delta.gain *= 1e-3;
-  const BoundCheck t = CheckUncertaintyBounds(tiny, Gains{0.3, 0.004, 0.5, 0.0});
+  const BoundCheck t = CheckUncertaintyBounds(tiny, Gains{300.0, 4.0, 0.5, 0.0});
   EXPECT_GT(t.env_max_ratio, 1.0);
   EXPECT_GT(t.env_violated_fraction, 0.0);
   EXPECT_GT(t.env_max_ratio, b.env_max_ratio);  // the same variation over a 1000x smaller bound
+}
+
+TEST(TwoPortTest, SetsAndMeasuresAreSi) {
+  const Model m = PhantomModel();
+  const std::vector<double> k = FidelitySetStiffnesses(m);
+  ASSERT_EQ(k.size(), 16u);
+  EXPECT_DOUBLE_EQ(k.front(), 200.0);  // N/m (0.2 N/mm)
+  EXPECT_NEAR(k.back(), 500.0, 1e-12);
+  // The worst case of the fidelity set is one of its stiffnesses, in N/m.
+  const Measures r = Evaluate(m, Gains{300.0, 4.0, 0.8, 0.5});
+  EXPECT_NEAR(r.worst_K, 500.0, 1e-9);
+  EXPECT_NEAR(r.fidelity_worst, Fidelity(m, Gains{300.0, 4.0, 0.8, 0.5}, Impedance{r.worst_K, m.fid_tau}),
+              1e-12 * r.fidelity_worst);
+  // The characteristic polynomial is (N/m)^3: its leading coefficient is
+  // M_s (M_m) (M_s) kg^3 (Dn det of the closed loop).
+  const RobustStabilityParts parts = ComputeRobustStabilityParts(m, Gains{300.0, 4.0, 0.8, 0.5});
+  const auto& c = parts.characteristic.coefficients();
+  EXPECT_NEAR(c.back(), m.slave.M * m.master.M * m.slave.M, 1e-12 * c.back());
 }
 
 }  // namespace
