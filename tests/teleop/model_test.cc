@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "src/base/errors.h"
 #include "tests/test_support.h"
 
 namespace rtw::teleop {
@@ -131,7 +132,7 @@ TEST(TeleopModelTest, ThesisUnitsFileEqualsItsSiEquivalent) {
   old["design"]["kd_range"] = {1e-4, 0.1};
   same(ModelToJson(ModelFromJson(old, "old")), ModelToJson(p), "");
   // A unit system other than these two is an error naming the field.
-  RTW_EXPECT_THROWS_MESSAGE(ModelFromJson(nlohmann::json{{"units", "mm"}}, "f.json"), std::invalid_argument,
+  RTW_EXPECT_THROWS_MESSAGE(ModelFromJson(nlohmann::json{{"units", "mm"}}, "f.json"), InputError,
                             "f.json: field 'units': must be \"SI\" or \"N, mm, s\"");
 }
 
