@@ -1,10 +1,11 @@
 # rtw::calibration: Ceres calibration of the twin against recorded data
 # (docs/calibration.md): recordings, synthetic recordings, kinematic
 # calibration with identifiability and covariance, MJCF/URDF write-back,
-# tissue and dynamic identification with MuJoCo in the loop; the commands
-# (synth-recording, calibrate *) as library calls for the CLI and Python.
+# tissue and dynamic identification with MuJoCo in the loop; the jobs of
+# synth-recording and calibrate * (typed options and results) for the CLI and
+# Python.
 add_library(rtw_calibration
-  commands.cc
+  jobs.cc
   dynamics.cc
   identifiability.cc
   kinematic_calibration.cc

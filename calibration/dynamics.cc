@@ -11,6 +11,7 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
 #include "src/base/parallel.h"
 #include "src/se3.h"
 #include "twin/model.h"
@@ -431,10 +432,11 @@ DynamicsResult IdentifyDynamics(const mjModel* model, const std::string& prefix,
       }
     }
     if (!found) {
-      throw std::invalid_argument(fmt::format(
-          "--freeze: '{}' is not a dynamic parameter (leg.damping, leg.frictionloss, "
-          "leg.armature, leg.gear, motor.damping, cable.timeconst, or 'leg', 'motor', 'cable')",
-          key));
+      throw OptionError("freeze", fmt::format(
+                                      "'{}' is not a dynamic parameter (leg.damping, leg.frictionloss, "
+                                      "leg.armature, leg.gear, motor.damping, cable.timeconst, or 'leg', "
+                                      "'motor', 'cable')",
+                                      key));
     }
   }
 

@@ -60,7 +60,9 @@ struct DynamicsOptions {
   // parameters: ~2 mrad over 0.1 s), whatever the parameters.
   double sigma_leg = 1e-5, sigma_angle = 1e-3, sigma_motor = 3e-3;
   double rank_tolerance = 1e-6;
-  std::vector<std::string> freeze;  // names from DynamicNames()
+  // Names from DynamicNames() or their groups; an unknown one is an
+  // rtw::OptionError naming the field "freeze".
+  std::vector<std::string> freeze;
   int max_iterations = 30;
   bool verbose = false;
   std::function<void(const std::string&)> progress;

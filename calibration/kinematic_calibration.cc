@@ -19,6 +19,7 @@
 
 #include "calibration/marker_cost.h"
 #include "calibration/statistics.h"
+#include "src/base/errors.h"
 
 namespace rtw::calibration {
 namespace {
@@ -547,11 +548,11 @@ std::vector<int> MatchParameters(const std::string& key) {
     }
   }
   if (out.empty()) {
-    throw std::invalid_argument(fmt::format(
-        "--freeze: '{}' matches no calibration parameter (names: d1, A2.x, fulcrum.z, "
-        "offset.leg1, offset.motor2, coupling.yaw.motor1, registration, tool.rx, ...; a "
-        "prefix such as 'A', 'coupling' or 'offset.motor' selects a group)",
-        key));
+    throw OptionError("freeze", fmt::format(
+                                  "'{}' matches no calibration parameter (names: d1, A2.x, fulcrum.z, "
+                                  "offset.leg1, offset.motor2, coupling.yaw.motor1, registration, tool.rx, "
+                                  "...; a prefix such as 'A', 'coupling' or 'offset.motor' selects a group)",
+                                  key));
   }
   return out;
 }

@@ -121,7 +121,8 @@ nlohmann::json KinematicReportJson(const KinematicCalibrationResult& result,
 std::vector<int> KinematicKeepOrder();
 
 // Tangent indices a freeze key selects ("A" -> A1.x..A3.z, "tool.r" ->
-// tool.rx..rz); throws std::invalid_argument for a key matching nothing.
+// tool.rx..rz); throws rtw::OptionError (field "freeze") for a key matching
+// nothing.
 std::vector<int> MatchParameters(const std::string& key);
 
 // Position and orientation errors of `p` on the given samples.

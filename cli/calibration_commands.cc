@@ -1,20 +1,21 @@
 // rtwin synth-recording and rtwin calibrate {kinematics, dynamics, tissue}
-// (docs/calibration.md): the options and progress lines of the commands. What
-// they compute and write is the calibration library's
-// (calibration/commands.h): all outputs in memory first, then one atomic
-// write, so a failed run leaves nothing half-written.
+// (docs/calibration.md): the flags, their words and the progress lines of the
+// commands. What they compute and write is the calibration library's
+// (calibration/jobs.h): all outputs in memory first, then one atomic write, so
+// a failed run leaves nothing half-written.
 #include "cli/calibration_commands.h"
 
 #include <cstdint>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
 
-#include "calibration/commands.h"
+#include "calibration/jobs.h"
 #include "cli/common.h"
 
 namespace rtw::cli {
@@ -23,6 +24,12 @@ namespace {
 using namespace rtw::calibration;  // NOLINT: the command file of this library
 
 void Progress(const std::string& message) { std::fprintf(stderr, "rtwin: %s\n", message.c_str()); }
+
+// The --arm word; none when not given.
+std::optional<ArmSide> ArmOption(const std::string& word) {
+  if (word.empty()) return std::nullopt;
+  return ParseArmSide(word, "--arm");
+}
 
 void AddSynthCommand(CLI::App* app) {
   struct Args {
@@ -65,19 +72,19 @@ void AddSynthCommand(CLI::App* app) {
   cmd->callback([a] {
     SynthRecordingOptions o;
     o.model = a->model.empty() ? DefaultArm() : a->model;
-    o.arm = a->arm;
+    o.arm = ArmOption(a->arm);
     o.seed = a->seed;
     o.samples = a->samples;
     o.sigma_position = a->noise * 1e-3;
     o.sigma_orientation = a->noise * kPi / 180;
     o.outliers = a->outliers;
     o.perturb = a->perturb;
-    o.leg_units = a->leg_units;
+    o.leg_units = ParseLegUnits(a->leg_units, "--leg-units");
     o.orientation = !a->no_orientation;
     o.dynamics = a->dynamics;
     o.duration = a->duration;
     const SynthRecordingRun run = RunSynthRecording(o);
-    run.Write(a->out);
+    WriteOutputSet(run, a->out);
     if (a->dynamics) {
       Progress(fmt::format("wrote {}/recording.csv ({} samples, dynamics) and truth.json", a->out,
                            run.samples));
@@ -116,10 +123,10 @@ void AddDynamicsCommand(CLI::App* calibrate) {
   cmd->add_option("--threads", a->threads, "Parallel rollouts (2)")->check(CLI::Range(1, 256));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full report");
   cmd->callback([a] {
-    DynamicsCommandOptions o;
+    DynamicsJobOptions o;
     o.data = a->data;
     o.model = a->model.empty() ? DefaultArm() : a->model;
-    o.arm = a->arm;
+    o.arm = ArmOption(a->arm);
     o.freeze = a->freeze;
     o.segment = a->segment;
     o.threads = a->threads;
@@ -127,7 +134,7 @@ void AddDynamicsCommand(CLI::App* calibrate) {
     o.progress = Progress;
     const DynamicsRun run = RunDynamicCalibration(o);
     if (a->verbose) std::fprintf(stderr, "%s\n", run.result.ceres_report.c_str());
-    run.Write(a->out);
+    WriteOutputSet(run, a->out);
     Progress(fmt::format("wrote {}/report.json and scene_calibrated.xml", a->out));
   });
 }
@@ -177,14 +184,14 @@ void AddKinematicsCommand(CLI::App* calibrate) {
       ->check(CLI::Range(1, 100000));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full reports");
   cmd->callback([a] {
-    KinematicsCommandOptions o;
+    KinematicsJobOptions o;
     o.data = a->data;
     o.model = a->model.empty() ? DefaultArm() : a->model;
-    o.arm = a->arm;
+    o.arm = ArmOption(a->arm);
     o.freeze = a->freeze;
     o.heldout = a->heldout;
     o.seed = a->seed;
-    o.loss = a->loss;
+    o.loss = ParseLossType(a->loss, "--loss");
     o.loss_scale = a->loss_scale;
     o.rank_tolerance = a->rank_tolerance;
     if (a->sigma_position > 0) o.sigma_position = a->sigma_position;
@@ -194,10 +201,15 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     o.verbose = a->verbose;
     o.progress = Progress;
     // A final stage that does not converge throws before anything is written.
-    const KinematicsRun run = RunKinematicCalibration(o);
+    KinematicsRun run;
+    try {
+      run = RunKinematicCalibration(o);
+    } catch (const NotConvergedError& e) {
+      throw std::runtime_error(e.Message(FlagOfField("max_iterations")));
+    }
     const KinematicCalibrationResult& r = run.result;
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
-    run.Write(a->out);
+    WriteOutputSet(run, a->out);
     Progress(fmt::format(
         "position rms {:.3f} -> {:.3f} mm (held out {:.3f} -> {:.3f} mm); wrote {}/report.json, "
         "scene_calibrated.xml, calibrated.urdf",
@@ -206,9 +218,9 @@ void AddKinematicsCommand(CLI::App* calibrate) {
   });
 }
 
-// Runs scripts/plot_calibration.py JSON PNG, PNG inside an OutputSet's
+// Runs scripts/plot_calibration.py JSON PNG, PNG inside the output set's
 // temporary folder (the set's commit puts it in place). Returns an empty
-// string on success, else why the plot was skipped (TissueRun::Write then
+// string on success, else why the plot was skipped (WriteTissueOutputSet then
 // removes what the script left).
 std::string RunPlot(const std::string& python_option, const std::string& json,
                     const std::string& png) {
@@ -283,10 +295,10 @@ void AddTissueCommand(CLI::App* calibrate) {
     if (a->curves.empty() == a->law.empty()) {
       throw std::invalid_argument("calibrate tissue: give --curve FILE... or --law thigh-skin");
     }
-    TissueCommandOptions o;
+    TissueJobOptions o;
     o.curves = a->curves;
-    o.law = a->law;
-    o.test = a->test;
+    if (!a->law.empty()) o.law = ParseTissueLaw(a->law, "--law");
+    o.test = ParseTissueTest(a->test, "--test");
     o.max_strain = a->max_strain;
     o.max_depth = a->max_depth;
     o.law_depth = a->law_depth;
@@ -307,7 +319,7 @@ void AddTissueCommand(CLI::App* calibrate) {
     TissueRun run = RunTissueCalibration(o);
     const TissueFitResult& r = run.result;
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
-    const std::string why = run.Write(a->out, [&](const std::string& json, const std::string& png) {
+    const std::string why = WriteTissueOutputSet(&run, a->out, [&](const std::string& json, const std::string& png) {
       return RunPlot(a->python, json, png);
     });
     if (!why.empty()) Progress("warning: plot skipped: " + why);

@@ -1,5 +1,5 @@
 // rtwin.synth_recording, rtwin.calibrate_kinematics | calibrate_dynamics |
-// calibrate_tissue: the calibration commands (calibration/commands.h,
+// calibrate_tissue: the calibration jobs (calibration/jobs.h,
 // docs/calibration.md) with the defaults of `rtwin synth-recording` and
 // `rtwin calibrate ...`; the report as a dict, and with out= the same file
 // set as the CLI, written by the same C++ code. And rtwin.calibration_trial:
@@ -19,7 +19,7 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 
-#include "calibration/commands.h"
+#include "calibration/jobs.h"
 #include "calibration/kinematic_calibration.h"
 #include "calibration/kinematic_model.h"
 #include "calibration/synthetic_recording.h"
@@ -112,6 +112,12 @@ calibration::ProgressFn ProgressArg(const nb::handle& callback) {
   };
 }
 
+// The arm argument: None (a one-arm model), 'left' or 'right'.
+std::optional<ArmSide> ArmArg(const std::optional<std::string>& word) {
+  if (!word) return std::nullopt;
+  return ParseArmSide(*word, "arm");
+}
+
 // Runs `run` with the GIL released; returns what it returns.
 template <typename F>
 auto WithoutGil(F&& run) {
@@ -119,14 +125,14 @@ auto WithoutGil(F&& run) {
   return run();
 }
 
-// Runs a command (calibration/commands.h) without the GIL, writes its file
-// set into `dir` unless it is empty, and returns its report as a dict.
+// Runs a job (calibration/jobs.h) without the GIL, writes its file set into
+// `dir` unless it is empty, and returns its report as a dict.
 template <typename Run, typename Options>
-nb::dict RunCommand(Run (*command)(const Options&), const Options& options,
-                    const std::string& dir) {
+nb::dict RunJob(Run (*job)(const Options&), const Options& options,
+             const std::string& dir) {
   const nlohmann::json report = WithoutGil([&] {
-    const Run run = command(options);
-    if (!dir.empty()) run.Write(dir);
+    const Run run = job(options);
+    if (!dir.empty()) WriteOutputSet(run, dir);
     return run.report;
   });
   return nb::cast<nb::dict>(JsonToPython(report));
@@ -141,18 +147,18 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
   if (dir.empty()) throw std::invalid_argument("synth_recording: out (a folder) is required");
   SynthRecordingOptions o;
   o.model = ModelArg(model);
-  o.arm = arm.value_or("");
+  o.arm = ArmArg(arm);
   o.seed = seed;
   o.samples = samples;
   o.sigma_position = sigma_position;
   o.sigma_orientation = sigma_orientation;
   o.outliers = outliers;
   o.perturb = PathArgument(perturb);
-  o.leg_units = leg_units;
+  o.leg_units = ParseLegUnits(leg_units, "leg_units");
   o.orientation = orientation;
   o.dynamics = dynamics;
   o.duration = duration;
-  return RunCommand(&RunSynthRecording, o, dir);
+  return RunJob(&RunSynthRecording, o, dir);
 }
 
 nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
@@ -162,14 +168,14 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
                                std::optional<double> sigma_position,
                                std::optional<double> sigma_orientation, int threads,
                                int max_iterations, const nb::handle& progress) {
-  KinematicsCommandOptions o;
+  KinematicsJobOptions o;
   o.data = PathArgument(data);
   o.model = ModelArg(model);
-  o.arm = arm.value_or("");
+  o.arm = ArmArg(arm);
   o.freeze = StringsArg(freeze);
   o.heldout = heldout;
   o.seed = seed;
-  o.loss = loss;
+  o.loss = ParseLossType(loss, "loss");
   o.loss_scale = loss_scale;
   o.rank_tolerance = rank_tolerance;
   o.sigma_position = sigma_position;
@@ -177,22 +183,22 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
   o.threads = threads;
   o.max_iterations = max_iterations;
   o.progress = ProgressArg(progress);
-  return RunCommand(&RunKinematicCalibration, o, PathArgument(out));
+  return RunJob(&RunKinematicCalibration, o, PathArgument(out));
 }
 
 nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
                              const nb::handle& model, const std::optional<std::string>& arm,
                              const nb::handle& freeze, double segment, int threads,
                              const nb::handle& progress) {
-  DynamicsCommandOptions o;
+  DynamicsJobOptions o;
   o.data = PathArgument(data);
   o.model = ModelArg(model);
-  o.arm = arm.value_or("");
+  o.arm = ArmArg(arm);
   o.freeze = StringsArg(freeze);
   o.segment = segment;
   o.threads = threads;
   o.progress = ProgressArg(progress);
-  return RunCommand(&RunDynamicCalibration, o, PathArgument(out));
+  return RunJob(&RunDynamicCalibration, o, PathArgument(out));
 }
 
 nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
@@ -203,10 +209,10 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
                            std::optional<double> rate, double pad_size, double pad_thickness,
                            double punch_size, int cells, std::optional<double> ramp_time,
                            bool plot, const nb::handle& progress) {
-  TissueCommandOptions o;
+  TissueJobOptions o;
   o.curves = StringsArg(curves);
-  o.law = law.value_or("");
-  o.test = test;
+  if (law) o.law = ParseTissueLaw(*law, "law");
+  o.test = ParseTissueTest(test, "test");
   o.max_strain = max_strain;
   o.max_depth = max_depth;
   o.law_depth = law_depth;
@@ -230,7 +236,7 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
     // Python (rtwin._plot_calibration).
     const nb::object plotter = nb::module_::import_("rtwin").attr("_plot_calibration");
     const std::string why =
-        run.Write(dir, [&](const std::string& json, const std::string& png) {
+        WriteTissueOutputSet(&run, dir, [&](const std::string& json, const std::string& png) {
           return nb::cast<std::string>(plotter(json, png));
         });
     if (!why.empty() &&
@@ -250,7 +256,7 @@ void BindCalibration(nb::module_& m) {
         nb::arg("samples") = sd.samples, nb::arg("sigma_position") = sd.sigma_position,
         nb::arg("sigma_orientation") = sd.sigma_orientation, nb::arg("outliers") = sd.outliers,
         nb::arg("perturb") = nb::none(), nb::arg("model") = nb::none(),
-        nb::arg("arm") = nb::none(), nb::arg("leg_units") = sd.leg_units,
+        nb::arg("arm") = nb::none(), nb::arg("leg_units") = "counts",
         nb::arg("orientation") = sd.orientation, nb::arg("dynamics") = sd.dynamics,
         nb::arg("duration") = sd.duration,
         "A synthetic calibration recording with known truth, as `rtwin synth-recording`: the "
@@ -266,11 +272,11 @@ void BindCalibration(nb::module_& m) {
         "`duration` s (0.2..60); commands and joints at the model timestep. Writes "
         "recording.csv and truth.json into the folder `out` (one atomic set, as the CLI) and "
         "returns truth.json as a dict. The GIL is released while it runs.");
-  const KinematicsCommandOptions kd;
+  const KinematicsJobOptions kd;
   m.def("calibrate_kinematics", &CalibrateKinematicsPy, nb::arg("data"),
         nb::arg("out") = nb::none(), nb::arg("model") = nb::none(), nb::arg("arm") = nb::none(),
         nb::arg("freeze") = nb::tuple(), nb::arg("heldout") = kd.heldout,
-        nb::arg("seed") = kd.seed, nb::arg("loss") = kd.loss,
+        nb::arg("seed") = kd.seed, nb::arg("loss") = "cauchy",
         nb::arg("loss_scale") = kd.loss_scale, nb::arg("rank_tolerance") = kd.rank_tolerance,
         nb::arg("sigma_position") = nb::none(), nb::arg("sigma_orientation") = nb::none(),
         nb::arg("threads") = kd.threads, nb::arg("max_iterations") = kd.max_iterations,
@@ -291,7 +297,7 @@ void BindCalibration(nb::module_& m) {
         "scene_calibrated.xml and calibrated.urdf into that folder (one atomic set, as the "
         "CLI). The calibrated MJCF is checked against the analytic kinematics first "
         "(report['mjcf_check']). The GIL is released while it runs.");
-  const DynamicsCommandOptions dd;
+  const DynamicsJobOptions dd;
   m.def("calibrate_dynamics", &CalibrateDynamicsPy, nb::arg("data"),
         nb::arg("out") = nb::none(), nb::arg("model") = nb::none(), nb::arg("arm") = nb::none(),
         nb::arg("freeze") = nb::tuple(), nb::arg("segment") = dd.segment,
@@ -306,9 +312,9 @@ void BindCalibration(nb::module_& m) {
         "length, s (0.01..10); threads: parallel rollouts; progress: None or f(message). "
         "Returns report.json as a dict; with out= writes report.json and scene_calibrated.xml "
         "(one atomic set, as the CLI). The GIL is released while it runs.");
-  const TissueCommandOptions td;
+  const TissueJobOptions td;
   m.def("calibrate_tissue", &CalibrateTissuePy, nb::arg("curves") = nb::none(),
-        nb::arg("out") = nb::none(), nb::arg("law") = nb::none(), nb::arg("test") = td.test,
+        nb::arg("out") = nb::none(), nb::arg("law") = nb::none(), nb::arg("test") = "compression",
         nb::arg("max_strain") = td.max_strain, nb::arg("max_depth") = td.max_depth,
         nb::arg("law_depth") = td.law_depth, nb::arg("poisson") = td.poisson,
         nb::arg("damping") = td.damping, nb::arg("young") = td.young,

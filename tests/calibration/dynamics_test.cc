@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
 
@@ -57,14 +58,12 @@ TEST(DynamicsTest, FrozenParametersStayAndBadRecordingsAreRejected) {
   EXPECT_FALSE(r.parameters[5].identifiable);
   EXPECT_DOUBLE_EQ(r.calibrated.cable_timeconst, nominal.cable_timeconst);
   o.freeze = {"bogus"};
-  EXPECT_NE(rtw::testing::ErrorOf([&] { IdentifyDynamics(m.get(), "", rec, o); })
-                .find("'bogus' is not a dynamic parameter"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(IdentifyDynamics(m.get(), "", rec, o), OptionError,
+                            "^freeze: 'bogus' is not a dynamic parameter");
   o.freeze.clear();
   rec.samples[7].command.reset();
-  EXPECT_NE(rtw::testing::ErrorOf([&] { IdentifyDynamics(m.get(), "", rec, o); })
-                .find("needs the actuator commands"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(IdentifyDynamics(m.get(), "", rec, o), std::invalid_argument,
+                            "needs the actuator commands");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
 
@@ -158,8 +159,8 @@ TEST(KinematicCalibrationTest, FrozenParametersStayNominalAndAreReportedAsFrozen
     EXPECT_TRUE(e.user_frozen) << n;
     EXPECT_DOUBLE_EQ(e.value[0], e.nominal[0]) << n;
   }
-  RTW_EXPECT_THROWS_MESSAGE(MatchParameters("bogus"), std::invalid_argument,
-      "--freeze: 'bogus' matches no calibration parameter \\(names: d1, A2\\.x, fulcrum\\.z, offset\\.leg1, offset\\.motor2, coupling\\.yaw\\.motor1, registration, tool\\.rx, \\.\\.\\.; a prefix such as 'A', 'coupling' or 'offset\\.motor' selects a group\\)");
+  RTW_EXPECT_THROWS_MESSAGE(MatchParameters("bogus"), OptionError,
+      "^freeze: 'bogus' matches no calibration parameter \\(names: d1, A2\\.x, fulcrum\\.z, offset\\.leg1, offset\\.motor2, coupling\\.yaw\\.motor1, registration, tool\\.rx, \\.\\.\\.; a prefix such as 'A', 'coupling' or 'offset\\.motor' selects a group\\)");
   EXPECT_EQ(MatchParameters("A").size(), 9u);
   EXPECT_EQ(MatchParameters("offset.motor").size(), 3u);
   EXPECT_EQ(MatchParameters("registration").size(), 6u);
@@ -171,9 +172,8 @@ TEST(KinematicCalibrationTest, TooFewTrackedSamplesIsAnError) {
   for (int k = 0; k < 4; ++k) synth.recording.samples[k].X_XM.reset();
   KinematicCalibrationOptions o;
   o.nominal = so.nominal;
-  EXPECT_NE(rtw::testing::ErrorOf([&] { CalibrateKinematics(synth.recording, o); })
-                .find("only 8 tracked samples"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(CalibrateKinematics(synth.recording, o), std::invalid_argument,
+                            "only 8 tracked samples");
 }
 
 TEST(KinematicCalibrationTest, ReportHasTheDocumentedFields) {

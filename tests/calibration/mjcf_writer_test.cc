@@ -143,13 +143,10 @@ TEST(MjcfWriterTest, CalibratedModelReproducesTheRecording) {
 
 TEST(MjcfWriterTest, BadModelOrMissingElementIsAnError) {
   MjcfCalibration c;
-  EXPECT_NE(rtw::testing::ErrorOf([&] { CalibratedMjcf("/nonexistent.xml", "", c); })
-                .find("cannot load MuJoCo model"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(CalibratedMjcf("/nonexistent.xml", "", c), std::invalid_argument,
+                            "cannot load MuJoCo model");
   const std::string scene = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/scene_training_box.xml";
-  EXPECT_NE(rtw::testing::ErrorOf([&] { CalibratedMjcf(scene, "middle_", c); })
-                .find("middle_"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(CalibratedMjcf(scene, "middle_", c), std::invalid_argument, "middle_");
 }
 
 TEST(MjcfWriterTest, OneArmOfTheTrainingBoxScene) {

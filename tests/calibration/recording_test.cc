@@ -12,7 +12,6 @@
 namespace rtw::calibration {
 namespace {
 
-using rtw::testing::ErrorOf;
 using rtw::testing::WriteTemp;
 
 constexpr char kHeader[] =
@@ -82,54 +81,51 @@ TEST(RecordingTest, CountsRoundTripThroughTheWriter) {
 }
 
 TEST(RecordingTest, ErrorsNameFileLineAndColumn) {
-  const auto err = [](const std::string& name, const std::string& text) {
-    const std::string path = WriteTemp(name, text);
-    return ErrorOf([&] { ReadRecording(path); });
+  // Writes the file, then reads it: the message names it.
+  const auto read = [](const std::string& name, const std::string& text) {
+    ReadRecording(WriteTemp(name, text));
   };
   const std::string row = "0,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,0,0,0\n";
   // Not an rtw recording.
-  EXPECT_NE(err("e1.csv", std::string(kHeader).substr(19) + row)
-                .find("e1.csv:1: not an rtw recording"),
-            std::string::npos);
-  EXPECT_NE(err("e2.csv", std::string("# rtw_recording: 2\n") + (kHeader + 19) + row)
-                .find("e2.csv:1: unsupported recording format version '2'"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(read("e1.csv", std::string(kHeader).substr(19) + row), InputError,
+                            "e1\\.csv:1: not an rtw recording");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e2.csv", std::string("# rtw_recording: 2\n") + (kHeader + 19) + row), InputError,
+      "e2\\.csv:1: unsupported recording format version '2'");
   // A non-number, with line, column and column name.
-  EXPECT_NE(err("e3.csv", kHeader + row + "0.5,0.40,abc,0.42,0.1,0.2,0.3,0.4,1,2,3,1,0,0,0\n")
-                .find("e3.csv:4:10: column 'l2': expected a number, got 'abc'"),
-            std::string::npos);
-  EXPECT_NE(err("e4.csv", kHeader + row + row).find("e4.csv:4:1: column 't': time 0 does "
-                                                    "not increase"),
-            std::string::npos);
-  EXPECT_NE(err("e5.csv", kHeader + row + "1,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,,0,0\n")
-                .find("e5.csv:4:42: column 'tracker_qx': empty field in a partly filled "
-                      "tracker pose"),
-            std::string::npos);
-  EXPECT_NE(err("e6.csv", kHeader + std::string("0,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,1,0,0\n"))
-                .find("e6.csv:3:40: column 'tracker_qw': quaternion (tracker_qw..qz) has norm "
-                      "1.41421"),
-            std::string::npos);
-  EXPECT_NE(err("e7.csv", "# rtw_recording: 1\nt,l1,l2,l3,motor1,motor2,motor3\n0,1,1,1,0,0,0\n")
-                .find("e7.csv:2: missing column 't6'"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e3.csv", kHeader + row + "0.5,0.40,abc,0.42,0.1,0.2,0.3,0.4,1,2,3,1,0,0,0\n"),
+      InputError, "e3\\.csv:4:10: column 'l2': expected a number, got 'abc'");
+  RTW_EXPECT_THROWS_MESSAGE(read("e4.csv", kHeader + row + row), InputError,
+                            "e4\\.csv:4:1: column 't': time 0 does not increase");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e5.csv", kHeader + row + "1,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,,0,0\n"), InputError,
+      "e5\\.csv:4:42: column 'tracker_qx': empty field in a partly filled tracker pose");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e6.csv", kHeader + std::string("0,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,1,0,0\n")),
+      InputError,
+      "e6\\.csv:3:40: column 'tracker_qw': quaternion \\(tracker_qw\\.\\.qz\\) has norm 1\\.41421");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e7.csv", "# rtw_recording: 1\nt,l1,l2,l3,motor1,motor2,motor3\n0,1,1,1,0,0,0\n"),
+      InputError, "e7\\.csv:2: missing column 't6'");
   const std::string counts_header =
       "# rtw_recording: 1\nt,leg1_counts,leg2_counts,leg3_counts,t6,motor1,motor2,motor3\n";
-  EXPECT_NE(err("e8.csv", counts_header + "0,1,2,3,0,0,0,0\n")
-                .find("e8.csv:2: leg encoder counts need the metadata lines"),
-            std::string::npos);
-  EXPECT_NE(err("e9.csv", "# leg_m_per_count: 1e-6\n# leg_zero_m: 0.33 0.33 0.33\n" +
-                              counts_header + "0,1,2.5,3,0,0,0,0\n")
-                .find("e9.csv:5:5: column 'leg2_counts': encoder counts must be integers"),
-            std::string::npos);
-  EXPECT_NE(err("e10.csv", "# leg_zero_m: 0.33 0.33\n" + counts_header + "0,1,2,3,0,0,0,0\n")
-                .find("e10.csv:1: metadata 'leg_zero_m': expected 3 number(s), got 2"),
-            std::string::npos);
-  EXPECT_NE(err("e11.csv", std::string(kHeader)).find("the recording has no samples"),
-            std::string::npos);
-  EXPECT_NE(err("e12.csv", "# rtw_recording: 1\nt,l1,l2,l3,leg1_counts,leg2_counts,leg3_counts,"
-                           "t6,motor1,motor2,motor3\n0,1,1,1,1,1,1,0,0,0,0\n")
-                .find("not both"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(read("e8.csv", counts_header + "0,1,2,3,0,0,0,0\n"), InputError,
+                            "e8\\.csv:2: leg encoder counts need the metadata lines");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e9.csv", "# leg_m_per_count: 1e-6\n# leg_zero_m: 0.33 0.33 0.33\n" + counts_header +
+                         "0,1,2.5,3,0,0,0,0\n"),
+      InputError, "e9\\.csv:5:5: column 'leg2_counts': encoder counts must be integers");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e10.csv", "# leg_zero_m: 0.33 0.33\n" + counts_header + "0,1,2,3,0,0,0,0\n"),
+      InputError, "e10\\.csv:1: metadata 'leg_zero_m': expected 3 number\\(s\\), got 2");
+  RTW_EXPECT_THROWS_MESSAGE(read("e11.csv", std::string(kHeader)), InputError,
+                            "the recording has no samples");
+  RTW_EXPECT_THROWS_MESSAGE(
+      read("e12.csv",
+           "# rtw_recording: 1\nt,l1,l2,l3,leg1_counts,leg2_counts,leg3_counts,"
+           "t6,motor1,motor2,motor3\n0,1,1,1,1,1,1,0,0,0,0\n"),
+      InputError, "not both");
 }
 
 }  // namespace

@@ -16,7 +16,6 @@
 namespace rtw::calibration {
 namespace {
 
-using rtw::testing::ErrorOf;
 using rtw::testing::WriteTemp;
 
 const std::string kPhantom = std::string(RTW_SOURCE_DIR) + "/data/phantom/";
@@ -135,21 +134,18 @@ TEST(TissueTest, ReadsThePhantomFormatAndRejectsBadInput) {
   const std::string bad = WriteTemp(
       "bad_phantom.csv",
       "X\nCylinder Height: 30mm;\nTime (s),Compression (mm),Load (N)\n0,0,0\n0.1,0.01,zz\n");
-  EXPECT_NE(ErrorOf([&] { ReadForceCurve(bad); })
-                .find("bad_phantom.csv:5:10: column 'Load (N)': expected a number, got 'zz'"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve(bad), InputError,
+                            "bad_phantom\\.csv:5:10: column 'Load \\(N\\)': expected a number, got 'zz'");
   const std::string generic = WriteTemp(
       "generic_curve.csv", "# height: 0.02\ndisplacement,force,time\n0.001,0.5,1\n0.002,1.1,2\n");
   const ForceCurve g = ReadForceCurve(generic);
   EXPECT_DOUBLE_EQ(*g.height, 0.02);
   EXPECT_DOUBLE_EQ(*g.rate, 0.001);
   const std::string missing = WriteTemp("no_force.csv", "displacement,load\n0.001,0.5\n");
-  EXPECT_NE(ErrorOf([&] { ReadForceCurve(missing); }).find("missing column 'force'"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve(missing), InputError, "missing column 'force'");
   TissueFitOptions o;
   o.max_strain = 0.0001;
-  EXPECT_NE(ErrorOf([&] { FitTissue({c}, TissueRig(), o); }).find("fewer than 3 points"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(FitTissue({c}, TissueRig(), o), std::invalid_argument, "fewer than 3 points");
 }
 
 // Regression: an all-zero curve was "fitted" to E = 0.02 Pa with a 5.6e8 %

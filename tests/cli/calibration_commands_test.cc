@@ -74,7 +74,18 @@ TEST(CalibrationCommandsTest, AFinalStageThatDoesNotConvergeIsAnErrorAndWritesNo
                "/syn/recording.csv --out " + dir + "/out");
   EXPECT_EQ(r.status, 1) << r.err;
   EXPECT_NE(r.err.find("ended with NO_CONVERGENCE after"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(" iterations (raise --max-iterations)\n"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir + "/out/report.json"));
+  // The library names the field of a bad option, the CLI its flag.
+  r = RunRtwin("calibrate kinematics --data " + dir + "/syn/recording.csv --model " + rtw::testing::kMjcf +
+               "scene_bimanual.xml --out " + dir + "/out");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("rtwin: error: --arm: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("scene_bimanual.xml: the model has two arms; give left or right\n"), std::string::npos)
+      << r.err;
+  r = RunRtwin("calibrate kinematics --arm middle --data " + dir + "/syn/recording.csv --out " + dir + "/out");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("rtwin: error: --arm: 'middle' is not one of left, right\n"), std::string::npos) << r.err;
   // The report of a converged run says so.
   r = RunRtwin("calibrate kinematics --data " + dir + "/syn/recording.csv --out " + dir + "/ok");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -99,7 +110,7 @@ TEST(CalibrationCommandsTest, BadInputExitsWithStatus2AndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir + "/out"));
   r = RunRtwin("calibrate kinematics --data " + data + " --freeze bogus --out " + dir + "/out");
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("'bogus' matches no calibration parameter"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rtwin: error: --freeze: 'bogus' matches no calibration parameter"), std::string::npos) << r.err;
   r = RunRtwin("synth-recording --seed 1 --samples 3 --out " + dir + "/syn");
   EXPECT_EQ(r.status, 2);
   EXPECT_FALSE(fs::exists(dir + "/syn"));

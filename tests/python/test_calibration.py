@@ -115,25 +115,27 @@ def test_kinematics_errors(tmp_path, kinematic_recording):
     assert str(e.value).startswith(f"{bad}:{header + 3}:"), str(e.value)
     # A two-arm model without arm=.
     scene = os.path.join(rtwin.MJCF_DIR, "scene_bimanual.xml")
-    with pytest.raises(ValueError, match="the model has two arms; pass --arm left|right"):
+    # The messages name the argument (the CLI's name its flag).
+    with pytest.raises(ValueError, match=r"^arm: .*the model has two arms; give left or right$"):
         rtwin.calibrate_kinematics(kinematic_recording, model=scene)
-    with pytest.raises(ValueError, match="no arm 'middle'"):
+    with pytest.raises(ValueError, match=r"^arm: 'middle' is not one of left, right$"):
         rtwin.calibrate_kinematics(kinematic_recording, model=scene, arm="middle")
     # A final stage that does not converge: RuntimeError, nothing written.
     r = run_rtwin("calibrate", "kinematics", "--data", kinematic_recording, "--max-iterations", 1,
                   "--out", tmp_path / "o", check=False)
     assert r.returncode == 1
-    with pytest.raises(RuntimeError, match="final least-squares stage ended with") as e:
+    with pytest.raises(RuntimeError, match=r"final least-squares stage ended with .*\(raise max_iterations\)$") as e:
         rtwin.calibrate_kinematics(kinematic_recording, out=tmp_path / "o", max_iterations=1)
-    assert f"rtwin: error: {e.value}\n" in r.stderr
+    cli = str(e.value).replace("(raise max_iterations)", "(raise --max-iterations)")
+    assert f"rtwin: error: {cli}\n" in r.stderr
     # Options outside the CLI's ranges; unknown names.
-    with pytest.raises(ValueError, match="heldout"):
+    with pytest.raises(ValueError, match=r"^heldout: 0.95 is out of range \[0, 0.9\]$"):
         rtwin.calibrate_kinematics(kinematic_recording, heldout=0.95)
-    with pytest.raises(ValueError, match="loss"):
+    with pytest.raises(ValueError, match=r"^loss: 'l1' is not one of cauchy, huber, none$"):
         rtwin.calibrate_kinematics(kinematic_recording, loss="l1")
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"^freeze: 'no_such_parameter' matches no calibration parameter"):
         rtwin.calibrate_kinematics(kinematic_recording, freeze="no_such_parameter")
-    with pytest.raises(ValueError, match="samples"):
+    with pytest.raises(ValueError, match=r"^samples: 3 is out of range"):
         rtwin.synth_recording(tmp_path / "s", 1, samples=3)
     assert not os.path.exists(tmp_path / "o") and not os.path.exists(tmp_path / "s")
 
@@ -184,11 +186,11 @@ def test_tissue_equals_cli(tmp_path, rtwin_exe):
     # Without out: the same report, and no plot.
     assert untimed(rtwin.calibrate_tissue([PHANTOM])) == untimed(cli)
     # Bad input: the C++ messages.
-    with pytest.raises(ValueError, match="give curve files or the law thigh-skin"):
+    with pytest.raises(ValueError, match="^curves: give curve files or the law thigh-skin$"):
         rtwin.calibrate_tissue()
     with pytest.raises(rtwin.InputError, match="nope.csv"):
         rtwin.calibrate_tissue(str(tmp_path / "nope.csv"))
-    with pytest.raises(ValueError, match="test"):
+    with pytest.raises(ValueError, match="^test: 'shear' is not one of compression, indentation$"):
         rtwin.calibrate_tissue(PHANTOM, test="shear")
 
 

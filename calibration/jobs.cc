@@ -1,20 +1,24 @@
-// The calibration commands as library calls (calibration/commands.h): the
-// logic of rtwin synth-recording and rtwin calibrate {kinematics, dynamics,
-// tissue}, without the command line.
-#include "calibration/commands.h"
+// The calibration jobs (calibration/jobs.h): the logic of rtwin
+// synth-recording and rtwin calibrate {kinematics, dynamics, tissue}, without
+// the command line.
+#include "calibration/jobs.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "calibration/synthetic_recording.h"
+#include "src/base/errors.h"
+#include "src/base/output.h"
 #include "src/urdf_export.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
@@ -22,28 +26,32 @@
 namespace rtw::calibration {
 namespace {
 
-// The checks CLI11 makes on the command line, for callers without one.
-void CheckRange(const char* name, double value, double lo, double hi) {
+// The checks CLI11 makes on the command line, for callers without one; each
+// names the option's field.
+void CheckRange(const char* field, double value, double lo, double hi) {
   if (!(value >= lo && value <= hi)) {
-    throw std::invalid_argument(
-        fmt::format("{} = {} is out of range [{}, {}]", name, value, lo, hi));
+    throw OptionError(field, fmt::format("{} is out of range [{}, {}]", value, lo, hi));
   }
 }
-void CheckPositive(const char* name, double value) {
+void CheckPositive(const char* field, double value) {
   if (!(value > 0 && std::isfinite(value))) {
-    throw std::invalid_argument(fmt::format("{} = {} must be positive", name, value));
+    throw OptionError(field, fmt::format("{} must be positive", value));
   }
 }
-void CheckMember(const char* name, const std::string& value,
-                 const std::vector<std::string>& allowed) {
-  if (std::find(allowed.begin(), allowed.end(), value) == allowed.end()) {
-    std::string list;
-    for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    throw std::invalid_argument(fmt::format("{} = '{}': expected one of {}", name, value, list));
-  }
+void CheckRequired(const char* field, const std::string& value) {
+  if (value.empty()) throw OptionError(field, "a path is required");
 }
-void CheckRequired(const char* name, const std::string& value) {
-  if (value.empty()) throw std::invalid_argument(fmt::format("{}: a path is required", name));
+
+// The word of `value` among `words`, for Parse*: else "<option>: '<word>' is
+// not one of a, b".
+template <typename T, std::size_t N>
+T ParseWord(const std::string& word, const char* option, const std::pair<const char*, T> (&words)[N]) {
+  std::string list;
+  for (const auto& [w, v] : words) {
+    if (word == w) return v;
+    list += (list.empty() ? "" : ", ") + std::string(w);
+  }
+  throw std::invalid_argument(fmt::format("{}: '{}' is not one of {}", option, word, list));
 }
 
 void Report(const ProgressFn& progress, const std::string& message) {
@@ -54,22 +62,53 @@ std::string ReportText(const nlohmann::json& report) { return report.dump(2) + "
 
 }  // namespace
 
-CalibrationArm LoadCalibrationArm(const std::string& model_path, const std::string& arm_name) {
+const char* ArmSideName(ArmSide side) { return side == ArmSide::kLeft ? "left" : "right"; }
+
+ArmSide ParseArmSide(const std::string& word, const char* option) {
+  static constexpr std::pair<const char*, ArmSide> kWords[] = {{"left", ArmSide::kLeft},
+                                                               {"right", ArmSide::kRight}};
+  return ParseWord(word, option, kWords);
+}
+
+LegUnits ParseLegUnits(const std::string& word, const char* option) {
+  static constexpr std::pair<const char*, LegUnits> kWords[] = {{"counts", LegUnits::kCounts},
+                                                                {"m", LegUnits::kMeters}};
+  return ParseWord(word, option, kWords);
+}
+
+LossType ParseLossType(const std::string& word, const char* option) {
+  static constexpr std::pair<const char*, LossType> kWords[] = {
+      {"cauchy", LossType::kCauchy}, {"huber", LossType::kHuber}, {"none", LossType::kNone}};
+  return ParseWord(word, option, kWords);
+}
+
+TissueTest ParseTissueTest(const std::string& word, const char* option) {
+  static constexpr std::pair<const char*, TissueTest> kWords[] = {
+      {"compression", TissueTest::kCompression}, {"indentation", TissueTest::kIndentation}};
+  return ParseWord(word, option, kWords);
+}
+
+TissueLaw ParseTissueLaw(const std::string& word, const char* option) {
+  static constexpr std::pair<const char*, TissueLaw> kWords[] = {{"thigh-skin", TissueLaw::kThighSkin}};
+  return ParseWord(word, option, kWords);
+}
+
+CalibrationArm LoadCalibrationArm(const std::string& model_path, std::optional<ArmSide> arm) {
   CheckRequired("model", model_path);
   CalibrationArm a;
   a.model_path = model_path;
   const twin::ModelPtr m = twin::LoadModel(a.model_path);
   const std::vector<std::string> prefixes = twin::ArmPrefixes(m.get());
   if (prefixes.empty()) throw std::invalid_argument(a.model_path + ": no RTW arm in this model");
-  if (arm_name.empty()) {
+  if (!arm) {
     if (prefixes.size() != 1) {
-      throw std::invalid_argument(a.model_path + ": the model has two arms; pass --arm left|right");
+      throw OptionError("arm", a.model_path + ": the model has two arms; give left or right");
     }
     a.prefix = prefixes[0];
   } else {
-    a.prefix = arm_name + "_";
+    a.prefix = std::string(ArmSideName(*arm)) + "_";
     if (std::find(prefixes.begin(), prefixes.end(), a.prefix) == prefixes.end()) {
-      throw std::invalid_argument(fmt::format("{}: no arm '{}'", a.model_path, arm_name));
+      throw OptionError("arm", fmt::format("{}: no arm '{}'", a.model_path, ArmSideName(*arm)));
     }
   }
   const twin::ArmBinding binding = twin::BindArm(m.get(), a.prefix);
@@ -78,30 +117,62 @@ CalibrationArm LoadCalibrationArm(const std::string& model_path, const std::stri
   return a;
 }
 
-OutputSet::OutputSet(const std::string& dir, const std::string& command)
-    : folder_(dir, command) {}
+namespace {
 
-void OutputSet::Add(const std::string& name, const std::string& content) {
-  const std::string path = Path(name);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << content;
-  out.flush();
-  if (!out) throw std::runtime_error(fmt::format("{}/{}: write failed", folder_.path(), name));
-}
+// The files of one job in a temporary folder next to `dir`, swapped into
+// place by Commit(); destroyed uncommitted, it leaves nothing.
+class OutputSet {
+ public:
+  // `command` goes into the set's marker file ("rtwin calibrate kinematics").
+  OutputSet(const std::string& dir, const std::string& command) : folder_(dir, command) {}
+  // Writes `name` now, into the temporary folder.
+  void Add(const std::string& name, const std::string& content) {
+    std::ofstream out(Path(name), std::ios::binary | std::ios::trunc);
+    out << content;
+    out.flush();
+    if (!out) throw std::runtime_error(fmt::format("{}/{}: write failed", folder_.path(), name));
+  }
+  // Where `name` goes inside the temporary folder (registered once: the
+  // marker lists each file once).
+  std::string Path(const std::string& name) {
+    auto it = paths_.find(name);
+    if (it == paths_.end()) it = paths_.emplace(name, folder_.File(name)).first;
+    return it->second;
+  }
+  void Commit() { folder_.Commit(); }
 
-std::string OutputSet::Path(const std::string& name) {
-  // Registered once: the marker lists each file once.
-  auto it = paths_.find(name);
-  if (it == paths_.end()) it = paths_.emplace(name, folder_.File(name)).first;
-  return it->second;
-}
+ private:
+  OutputFolder folder_;
+  std::map<std::string, std::string> paths_;  // name -> path in the temporary folder
+};
 
-void OutputSet::Commit() { folder_.Commit(); }
+}  // namespace
 
-void CommandOutput::Write(const std::string& dir) const {
-  OutputSet out(dir, command);
-  for (const OutputFile& f : files) out.Add(f.name, f.content);
+void WriteOutputSet(const JobOutput& output, const std::string& dir) {
+  OutputSet out(dir, output.command);
+  for (const OutputFile& f : output.files) out.Add(f.name, f.content);
   out.Commit();
+}
+
+namespace {
+
+std::string NotConvergedMessage(const std::string& data, ceres::TerminationType termination, int iterations,
+                                const std::string& option) {
+  return fmt::format("{}: the final least-squares stage ended with {} after {} iterations{}", data,
+                     ceres::TerminationTypeToString(termination), iterations,
+                     termination == ceres::NO_CONVERGENCE ? " (raise " + option + ")" : "");
+}
+
+}  // namespace
+
+NotConvergedError::NotConvergedError(const std::string& data, ceres::TerminationType termination, int iterations)
+    : std::runtime_error(NotConvergedMessage(data, termination, iterations, "max_iterations")),
+      data_(data),
+      termination_(termination),
+      iterations_(iterations) {}
+
+std::string NotConvergedError::Message(const std::string& option) const {
+  return NotConvergedMessage(data_, termination_, iterations_, option);
 }
 
 SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
@@ -109,7 +180,6 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   CheckRange("sigma_position", opt.sigma_position, 0.0, 0.010);
   CheckRange("sigma_orientation", opt.sigma_orientation, 0.0, 10 * kPi / 180);
   CheckRange("outliers", opt.outliers, 0.0, 0.5);
-  CheckMember("leg_units", opt.leg_units, {"counts", "m"});
   CheckRange("duration", opt.duration, 0.2, 60.0);
   const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
   SynthRecordingRun run;
@@ -120,7 +190,7 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
     const DynamicParameters truth = PerturbDynamics(nominal, opt.seed);
     Recording rec = SynthesizeDynamicsRecording(m.get(), arm.prefix, truth, opt.seed,
                                                 opt.duration);
-    rec.arm = opt.arm;
+    rec.arm = opt.arm ? ArmSideName(*opt.arm) : "";
     nlohmann::json t;
     t["command"] = "rtwin synth-recording --dynamics";
     t["seed"] = opt.seed;
@@ -146,12 +216,12 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   o.sigma_orientation = opt.sigma_orientation;
   o.outlier_fraction = opt.outliers;
   o.orientation = opt.orientation;
-  o.leg_units = opt.leg_units == "m" ? LegUnits::kMeters : LegUnits::kCounts;
+  o.leg_units = opt.leg_units;
   o.nominal = NominalParameters(arm.geometry, arm.coupling);
   o.coupling = arm.coupling;
   if (!opt.perturb.empty()) o.perturbation = LoadPerturbation(opt.perturb);
   SynthResult r = SynthesizeRecording(o);
-  r.recording.arm = opt.arm;
+  r.recording.arm = opt.arm ? ArmSideName(*opt.arm) : "";
   std::vector<int> lines;
   const std::string csv = RecordingCsv(r.recording, &lines);
   // Lines of the outliers in the written file, for comparison with reports.
@@ -167,10 +237,9 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   return run;
 }
 
-KinematicsRun RunKinematicCalibration(const KinematicsCommandOptions& opt) {
+KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
   CheckRequired("data", opt.data);
   CheckRange("heldout", opt.heldout, 0.0, 0.9);
-  CheckMember("loss", opt.loss, {"cauchy", "huber", "none"});
   CheckPositive("loss_scale", opt.loss_scale);
   CheckRange("rank_tolerance", opt.rank_tolerance, 1e-15, 1e-1);
   if (opt.sigma_position) CheckPositive("sigma_position", *opt.sigma_position);
@@ -184,9 +253,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsCommandOptions& opt) {
   o.nominal = NominalParameters(arm.geometry, arm.coupling);
   o.heldout_fraction = opt.heldout;
   o.seed = opt.seed;
-  o.loss = opt.loss == "none"    ? LossType::kNone
-           : opt.loss == "huber" ? LossType::kHuber
-                                 : LossType::kCauchy;
+  o.loss = opt.loss;
   o.loss_scale = opt.loss_scale;
   o.rank_tolerance = opt.rank_tolerance;
   o.freeze = opt.freeze;
@@ -200,13 +267,8 @@ KinematicsRun RunKinematicCalibration(const KinematicsCommandOptions& opt) {
   KinematicsRun run;
   run.result = CalibrateKinematics(rec, o);
   const KinematicCalibrationResult& r = run.result;
-  if (r.termination != ceres::CONVERGENCE) {
-    // A calibration Ceres did not finish is no result.
-    throw std::runtime_error(fmt::format(
-        "{}: the final least-squares stage ended with {} after {} iterations{}", opt.data,
-        ceres::TerminationTypeToString(r.termination), r.iterations,
-        r.termination == ceres::NO_CONVERGENCE ? " (raise --max-iterations)" : ""));
-  }
+  // A calibration Ceres did not finish is no result.
+  if (r.termination != ceres::CONVERGENCE) throw NotConvergedError(opt.data, r.termination, r.iterations);
 
   // The calibrated MJCF and its consistency check.
   MjcfCalibration mc;
@@ -246,7 +308,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsCommandOptions& opt) {
   return run;
 }
 
-DynamicsRun RunDynamicCalibration(const DynamicsCommandOptions& opt) {
+DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   CheckRequired("data", opt.data);
   CheckRange("segment", opt.segment, 0.01, 10.0);
   CheckRange("threads", opt.threads, 1, 256);
@@ -293,12 +355,10 @@ DynamicsRun RunDynamicCalibration(const DynamicsCommandOptions& opt) {
   return run;
 }
 
-TissueRun RunTissueCalibration(const TissueCommandOptions& opt) {
-  if (opt.curves.empty() == opt.law.empty()) {
-    throw std::invalid_argument("tissue calibration: give curve files or the law thigh-skin");
+TissueRun RunTissueCalibration(const TissueJobOptions& opt) {
+  if (opt.curves.empty() == !opt.law) {
+    throw OptionError("curves", "give curve files or the law thigh-skin");
   }
-  if (!opt.law.empty()) CheckMember("law", opt.law, {"thigh-skin"});
-  CheckMember("test", opt.test, {"compression", "indentation"});
   CheckRange("max_strain", opt.max_strain, 0.005, 0.9);
   CheckRange("max_depth", opt.max_depth, 1e-5, 0.03);
   CheckRange("law_depth", opt.law_depth, 1e-4, 0.03);
@@ -317,9 +377,9 @@ TissueRun RunTissueCalibration(const TissueCommandOptions& opt) {
   TissueRun run;
   std::vector<ForceCurve>& curves = run.curves;
   for (const std::string& path : opt.curves) curves.push_back(ReadForceCurve(path));
-  if (!opt.law.empty()) curves.push_back(ThighSkinLaw(opt.law_depth, 200));
+  if (opt.law == TissueLaw::kThighSkin) curves.push_back(ThighSkinLaw(opt.law_depth, 200));
   TissueRig rig;
-  rig.test = opt.test == "compression" ? TissueTest::kCompression : TissueTest::kIndentation;
+  rig.test = opt.test;
   if (opt.height) rig.height = *opt.height;
   if (opt.diameter) rig.diameter = *opt.diameter;
   for (ForceCurve& c : curves) {
@@ -349,7 +409,7 @@ TissueRun RunTissueCalibration(const TissueCommandOptions& opt) {
   const TissueFitResult& r = run.result;
   run.report = TissueReportJson(r, curves);
   const std::string title =
-      fmt::format("{} ({}): E = {:.4g} kPa", opt.test,
+      fmt::format("{} ({}): E = {:.4g} kPa", opt.test == TissueTest::kCompression ? "compression" : "indentation",
                   curves.size() == 1 ? curves[0].name : std::to_string(curves.size()) + " curves",
                   1e-3 * r.material.young);
   run.plot = opt.plot;
@@ -360,22 +420,22 @@ TissueRun RunTissueCalibration(const TissueCommandOptions& opt) {
   return run;
 }
 
-std::string TissueRun::Write(const std::string& dir, const Plotter& plotter) {
+std::string WriteTissueOutputSet(TissueRun* run, const std::string& dir, const TissuePlotter& plotter) {
   OutputSet out(dir, "rtwin calibrate tissue");
-  out.Add("curves.json", curves_json);
+  out.Add("curves.json", run->curves_json);
   std::string why;
-  if (plot) {
+  if (run->plot) {
     // The plot is drawn from the set's curves.json into the set, before the
     // one commit.
     const std::string json = out.Path("curves.json"), png = out.Path("fit.png");
     why = plotter ? plotter(json, png) : "no plotter";
     if (!why.empty()) {
       std::remove(png.c_str());
-      report["plot"] = nullptr;
-      report["plot_skipped"] = why;
+      run->report["plot"] = nullptr;
+      run->report["plot_skipped"] = why;
     }
   }
-  out.Add("report.json", ReportText(report));
+  out.Add("report.json", ReportText(run->report));
   out.Commit();
   return why;
 }
