@@ -41,22 +41,22 @@ using experiments::LogGrid;
 using experiments::SlabJson;
 using experiments::SystemJson;
 
-void WriteJson(const std::filesystem::path& path, const json& j) { experiments::WriteCommandJson(path, j); }
+void WriteJson(OutputFolder* out, const std::string& name, const json& j) {
+  experiments::WriteJobJson(out->File(name), j);
+}
 
-std::filesystem::path MakeOutDir(const std::string& out) { return experiments::MakeCommandDir(out); }
-
-// Runs scripts/plot_haptics.py KIND DATA OUT (into a temporary file, then
-// renamed) through the shared runner: true on success; otherwise warns on
-// stderr (the computed files are already written; a plot is extra).
-bool Plot(const std::string& kind, const std::filesystem::path& data, const std::filesystem::path& png) {
-  const std::string tmp = png.string() + ".tmp.png";
+// Runs scripts/plot_haptics.py KIND DATA PNG through the shared runner, both
+// files of `out` (PNG is committed with the set); true on success, otherwise
+// warns on stderr and removes what the script left (a plot is extra).
+bool Plot(OutputFolder* out, const std::string& kind, const std::string& data, const std::string& png) {
+  const std::string path = out->File(png);
   std::string why;
-  if (!RunPlotScript(PlotPython(), ScriptPath("plot_haptics.py"), {kind, data.string(), tmp}, &why)) {
-    std::filesystem::remove(tmp);
-    std::fprintf(stderr, "rtwin: warning: plot %s skipped: %s\n", png.string().c_str(), why.c_str());
+  if (!RunPlotScript(PlotPython(), ScriptPath("plot_haptics.py"), {kind, out->File(data), path}, &why)) {
+    std::filesystem::remove(path);
+    std::fprintf(stderr, "rtwin: warning: plot %s skipped: %s\n",
+                 (std::filesystem::path(out->path()) / png).string().c_str(), why.c_str());
     return false;
   }
-  std::filesystem::rename(tmp, png);
   return true;
 }
 
@@ -94,15 +94,14 @@ void AddSlabOptions(CLI::App* cmd, SlabArgs* a) {
       ->capture_default_str();
 }
 
-haptics::Slab BuildSlab(SlabArgs* a) {
+// The slab options of the flags (--mesh and --plane parsed).
+haptics::SlabOptions SlabOptionsOf(SlabArgs* a) {
   ParseMesh(a->mesh, &a->slab);
   a->slab.plane = a->plane == "stress" ? haptics::Plane::kStress : haptics::Plane::kStrain;
-  try {
-    return haptics::MakeSlab(a->slab);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(fmt::format("slab: {}", e.what()));
-  }
+  return a->slab;
 }
+
+haptics::Slab BuildSlab(SlabArgs* a) { return experiments::MakeJobSlab(SlabOptionsOf(a)); }
 
 // --- tissue lem-from-fem ------------------------------------------------------
 
@@ -248,20 +247,21 @@ void AddParadigms(CLI::App* haptics_cmd) {
     json trace = {{"model_rate_hz", o.model_rate_hz}, {"time_s", run.time_s},
                   {"position_m", run.position_m}, {"reference_force_n", run.reference_force_n}};
     for (const auto& p : run.paradigms) trace["force_n"][p.name] = p.force_n;
-    const auto dir = MakeOutDir(a->out);
-    WriteJson(dir / "trace.json", trace);
-    if (a->sweep) WriteJson(dir / "sweep.json", sweep_plot);
-    WriteJson(dir / "report.json", report);
+    OutputFolder out(a->out, "haptics paradigms");
+    WriteJson(&out, "trace.json", trace);
+    if (a->sweep) WriteJson(&out, "sweep.json", sweep_plot);
+    WriteJson(&out, "report.json", report);
+    if (!a->no_plots) {
+      Plot(&out, "paradigms", "trace.json", "paradigms.png");
+      if (a->sweep) Plot(&out, "sweep", "sweep.json", "sweep.png");
+    }
+    out.Commit();
     std::printf("paradigm        SNR (dB)   SNR aligned (dB)   lag (ms)   [model %g Hz, haptic %g Hz]\n",
                 o.model_rate_hz, o.haptic_rate_hz);
     for (const auto& p : run.paradigms) {
       std::printf("%-14s %9.2f %18.2f %10.2f\n", p.name.c_str(), p.snr_db, p.snr_aligned_db, p.lag_ms);
     }
-    if (!a->no_plots) {
-      Plot("paradigms", dir / "trace.json", dir / "paradigms.png");
-      if (a->sweep) Plot("sweep", dir / "sweep.json", dir / "sweep.png");
-    }
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
   });
 }
 
@@ -333,23 +333,24 @@ void AddReduce(CLI::App* haptics_cmd) {
     }
     json shape = {{"nx", s.options.nx}, {"ny", s.options.ny}, {"width_mm", 1e3 * s.options.width_m},
                   {"height_mm", 1e3 * s.options.width_m / s.options.nx * s.options.ny}, {"states", states}};
-    const auto dir = MakeOutDir(a->out);
-    WriteJson(dir / "full.json", SystemJson(full, "linearised slab, full order"));
-    WriteJson(dir / "reduced.json", SystemJson(red.reduced, "balanced truncation"));
-    WriteJson(dir / "bode.json", bode);
-    WriteJson(dir / "states.json", shape);
-    WriteJson(dir / "report.json", report);
+    OutputFolder out(a->out, "haptics reduce");
+    WriteJson(&out, "full.json", SystemJson(full, "linearised slab, full order"));
+    WriteJson(&out, "reduced.json", SystemJson(red.reduced, "balanced truncation"));
+    WriteJson(&out, "bode.json", bode);
+    WriteJson(&out, "states.json", shape);
+    WriteJson(&out, "report.json", report);
+    if (!a->no_plots) {
+      Plot(&out, "bode", "bode.json", "bode.png");
+      Plot(&out, "states", "states.json", "states.png");
+    }
+    out.Commit();
     std::printf("full order %d, reduced order %d\n", full.states(), red.reduced.states());
     std::printf("||G||inf = %.6g N/m, ||G - Gr||inf = %.6g N/m (relative %.3g), bound 2 sum(tail) = %.6g N/m\n",
                 red.hinf_full, red.hinf_error, red.hinf_error / red.hinf_full, red.error_bound);
     std::printf("Hankel singular values (first 12):");
     for (size_t i = 0; i < red.hsv.size() && i < 12; ++i) std::printf(" %.4g", red.hsv[i]);
     std::printf("\n");
-    if (!a->no_plots) {
-      Plot("bode", dir / "bode.json", dir / "bode.png");
-      Plot("states", dir / "states.json", dir / "states.png");
-    }
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
   });
 }
 
@@ -371,46 +372,48 @@ void AddLocal(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
-    const haptics::Slab s = BuildSlab(&a->slab);
-    const experiments::LocalCommandRun run = experiments::RunLocalCommand(s, a->layers);
-    const json& report = run.report;
-    run.Write(a->out);
-    const std::filesystem::path dir(a->out);
-    std::printf("model             states  DC ratio  max rel err 10-1000 Hz   ||G - Gfull||inf (N/m)\n");
-    for (const char* name : {"local_fixed", "local_scaled", "reduced_same_order"}) {
-      const json& e = report[name];
-      std::printf("%-18s %5d %9.3f %22.3f %22.4g\n", name, e["states"].get<int>(), e["dc_gain_ratio"].get<double>(),
-                  e["max_rel_error_10_1000hz"].get<double>(), e["hinf_error"].get<double>());
-    }
+    experiments::HapticsLocalOptions o;
+    o.slab = SlabOptionsOf(&a->slab);
+    o.layers = a->layers;
+    const experiments::HapticsLocalResult run = experiments::RunHapticsLocal(o);
+    OutputFolder out(a->out, "haptics local");
+    experiments::WriteHapticsLocal(run, &out);
     if (!a->no_plots) {
-      Plot("bode", dir / "bode.json", dir / "bode.png");
-      Plot("bode", dir / "chain_bode.json", dir / "chain_bode.png");
-      Plot("scaling", dir / "scaling.json", dir / "scaling.png");
+      Plot(&out, "bode", "bode.json", "bode.png");
+      Plot(&out, "bode", "chain_bode.json", "chain_bode.png");
+      Plot(&out, "scaling", "scaling.json", "scaling.png");
     }
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    out.Commit();
+    std::printf("model             states  DC ratio  max rel err 10-1000 Hz   ||G - Gfull||inf (N/m)\n");
+    for (const experiments::LocalModelSummary& m : run.models) {
+      std::printf("%-18s %5d %9.3f %22.3f %22.4g\n", m.name.c_str(), m.states, m.dc_gain_ratio,
+                  m.max_rel_error_10_1000hz, m.hinf_error);
+    }
+    std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
   });
 }
 
 // --- haptics multirate -------------------------------------------------------------
 
-// `haptics multirate --tissue flex`: the twin's flex pad (experiments/flex_tissue.h).
-// The library's options from the command's arguments.
+// The job's options from the command's arguments (the words parsed here).
 template <typename Args>
-experiments::MultirateCommandOptions CommandOptions(const Args& a) {
-  experiments::MultirateCommandOptions c;
-  c.o = a.o;
-  c.paradigm = a.paradigm;
-  c.local_kind = a.local_kind;
-  c.layers = a.layers;
-  c.order = a.order;
-  c.pad = a.pad;
-  c.flex_reduced = a.flex_reduced;
-  if (a.order_given) c.flex_reduced.order = a.order;
+experiments::HapticsMultirateOptions JobOptions(Args* a) {
+  experiments::HapticsMultirateOptions c;
+  c.tissue = experiments::ParseHapticsTissue(a->tissue, "--tissue");
+  c.o = a->o;
+  c.paradigms = experiments::ParseMultirateParadigms(a->paradigm, "--paradigm");
+  c.local_kind = experiments::ParseLocalKind(a->local_kind, "--local-kind");
+  c.layers = a->layers;
+  c.order = a->order;
+  if (c.tissue == experiments::HapticsTissue::kLem) c.slab = SlabOptionsOf(&a->slab);
+  c.pad = a->pad;
+  c.flex_reduced = a->flex_reduced;
+  if (a->order_given) c.flex_reduced.order = a->order;
   return c;
 }
 
 // A progress callback that redraws one line per paradigm on a terminal.
-experiments::CommandProgress TtyProgress(std::string* last) {
+experiments::JobProgress TtyProgress(std::string* last) {
   if (!isatty(STDERR_FILENO)) return {};
   return [last](const std::string& what, int done, int total) {
     if (!last->empty() && *last != what) std::fprintf(stderr, "\n");
@@ -419,24 +422,37 @@ experiments::CommandProgress TtyProgress(std::string* last) {
   };
 }
 
+// `haptics multirate --tissue lem | flex`: the lumped element slab or the
+// twin's flex pad (experiments/haptics_jobs.h).
 template <typename Args>
-void RunFlexMultirateCommand(const Args& a) {
+void RunMultirateCommand(Args* a) {
+  const experiments::HapticsMultirateOptions o = JobOptions(a);
+  experiments::CheckHapticsMultirateOptions(o);
+  OutputFolder out(a->out, "haptics multirate");
   std::string last;
-  const experiments::MultirateCommandRun run = experiments::RunFlexMultirateCommand(CommandOptions(a), TtyProgress(&last));
+  const experiments::HapticsMultirateResult run = experiments::RunHapticsMultirate(o, TtyProgress(&last));
   if (!last.empty()) std::fprintf(stderr, "\n");
-  const haptics::MultirateOptions& o = a.o;
-  const std::vector<std::string>& names = run.names;
-  const json& table = run.report["paradigms"];
-  run.Write(a.out);
-  const std::filesystem::path dir(a.out);
-  std::printf("paradigm   SNR (dB)  lag (ms)  [model %g Hz, haptic %g Hz, flex pad %d cells, %d vertices]\n",
-              o.model_rate_hz, o.haptic_rate_hz, a.pad.cells, run.pad_vertices);
-  for (const auto& n : names) {
-    const json& e = table[n];
-    std::printf("%-9s %9.2f %9.2f\n", n.c_str(), e["snr_db"].get<double>(), e["lag_ms"].get<double>());
+  experiments::WriteHapticsMultirate(run, &out);
+  if (!a->no_plots) Plot(&out, "multirate", "trace.json", "multirate.png");
+  out.Commit();
+  const haptics::MultirateOptions& m = o.o;
+  if (o.tissue == experiments::HapticsTissue::kFlex) {
+    std::printf("paradigm   SNR (dB)  lag (ms)  [model %g Hz, haptic %g Hz, flex pad %d cells, %d vertices]\n",
+                m.model_rate_hz, m.haptic_rate_hz, o.pad.cells, run.pad_vertices);
+  } else {
+    std::printf("paradigm   SNR (dB)  lag (ms)  states  [model %g Hz, haptic %g Hz, slab %s]\n", m.model_rate_hz,
+                m.haptic_rate_hz, a->slab.mesh.c_str());
   }
-  if (!a.no_plots) Plot("multirate", dir / "trace.json", dir / "multirate.png");
-  std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+  for (std::size_t k = 0; k < run.paradigms.size(); ++k) {
+    const haptics::MultirateRun& r = run.runs[k];
+    const std::string name = haptics::ToString(run.paradigms[k]);
+    if (o.tissue == experiments::HapticsTissue::kFlex) {
+      std::printf("%-9s %9.2f %9.2f\n", name.c_str(), r.snr_normal_db, r.lag_normal_ms);
+    } else {
+      std::printf("%-9s %9.2f %9.2f %7d\n", name.c_str(), r.snr_normal_db, r.lag_normal_ms, r.local_states);
+    }
+  }
+  std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
 }
 
 // `haptics multirate --teleop CTRL`: the bilateral loop of `teleop run` on the
@@ -446,11 +462,11 @@ void RunFlexMultirateCommand(const Args& a) {
 template <typename Args>
 void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   experiments::TeleopMultirateOptions o;
-  o.controller = a.teleop;
+  o.controller = experiments::ParseControllerOption(a.teleop, "--teleop");
   o.common = a.common;
   o.common.duration = duration_given ? a.o.duration_s : 4.0;
   o.model_rate_hz = a.o.model_rate_hz;
-  o.paradigm = a.paradigm;
+  o.paradigms = experiments::ParseMultirateParadigms(a.paradigm, "--paradigm");
   o.pad = a.pad;
   o.reduced = a.flex_reduced;
   if (a.order_given) o.reduced.order = a.order;
@@ -464,12 +480,12 @@ void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   if (!last.empty()) std::fprintf(stderr, "\n");
   run.WriteReport(out.File("report.json"));
   run.WriteTrialCsv(out.File("trial.csv"));
-  if (!a.no_plots) Plot("teleop", out.File("report.json"), out.File("teleop.png"));
+  if (!a.no_plots) Plot(&out, "teleop", "report.json", "teleop.png");
   out.Commit();
   const json& rep = run.report;
   const json& ref = rep["reference"];
   std::printf("teleop %s on the flex pad (%d vertices), model %g Hz, haptic %g Hz, %g s, seed %llu\n",
-              a.teleop.c_str(), rep["pad"]["vertices"].get<int>(), o.model_rate_hz,
+              teleop::ControllerName(o.controller), rep["pad"]["vertices"].get<int>(), o.model_rate_hz,
               rep["haptic_rate_hz"].get<double>(), o.common.duration,
               static_cast<unsigned long long>(o.common.seed));
   std::printf("reference (pad at the haptic rate): %s, mean push in the scan %.3f N, CPU %.2f s (pad %.2f s)\n",
@@ -592,29 +608,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
     for (const CLI::Option* opt : teleop_only) {
       if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": only with --teleop");
     }
-    if (a->tissue == "flex") {
-      RunFlexMultirateCommand(*a);
-      return;
-    }
-    const haptics::Slab s = BuildSlab(&a->slab);
-    std::string last;
-    const experiments::MultirateCommandRun run =
-        experiments::RunLemMultirateCommand(s, CommandOptions(*a), TtyProgress(&last));
-    if (!last.empty()) std::fprintf(stderr, "\n");
-    const haptics::MultirateOptions& o = a->o;
-    const std::vector<std::string>& names = run.names;
-    const json& table = run.report["paradigms"];
-    run.Write(a->out);
-    const std::filesystem::path dir(a->out);
-    std::printf("paradigm   SNR (dB)  lag (ms)  states  [model %g Hz, haptic %g Hz, slab %s]\n", o.model_rate_hz,
-                o.haptic_rate_hz, a->slab.mesh.c_str());
-    for (const auto& n : names) {
-      const json& e = table[n];
-      std::printf("%-9s %9.2f %9.2f %7d\n", n.c_str(), e["snr_db"].get<double>(), e["lag_ms"].get<double>(),
-                  e["intersample_states"].get<int>());
-    }
-    if (!a->no_plots) Plot("multirate", dir / "trace.json", dir / "multirate.png");
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    RunMultirateCommand(a.get());
   });
 }
 

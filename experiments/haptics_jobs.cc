@@ -1,15 +1,16 @@
-// The haptics commands as library calls (commands.h).
+// The haptics jobs as library calls (haptics_jobs.h).
 #include "experiments/haptics_jobs.h"
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <numbers>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 #include "haptics/reduction.h"
-#include "src/base/output.h"
+#include "src/base/errors.h"
 
 namespace rtw::experiments {
 
@@ -111,25 +112,73 @@ double BandError(const std::vector<double>& w, const std::vector<Eigen::MatrixXc
   return e;
 }
 
-std::filesystem::path MakeCommandDir(const std::string& out) {
-  std::filesystem::path dir(out);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir)) {
-    throw std::invalid_argument(fmt::format("--out {}: cannot create the directory", out));
-  }
-  return dir;
+void WriteJobJson(const std::string& path, const json& j) {
+  std::ofstream f(path);
+  f << j.dump(1) << "\n";
+  if (!f.good()) throw std::runtime_error("cannot write " + path);
 }
 
-void WriteCommandJson(const std::filesystem::path& path, const json& j) {
-  AtomicFile f(path.string());
-  f.stream() << j.dump(1) << "\n";
-  f.Commit();
+// ---- words of the front ends --------------------------------------------------
+std::vector<haptics::MultirateParadigm> ParseMultirateParadigms(const std::string& word, const char* option) {
+  using haptics::MultirateParadigm;
+  if (word == "all") {
+    return {MultirateParadigm::kZoh, MultirateParadigm::kLpf, MultirateParadigm::kLocal, MultirateParadigm::kReduced};
+  }
+  for (MultirateParadigm p :
+       {MultirateParadigm::kZoh, MultirateParadigm::kLpf, MultirateParadigm::kLocal, MultirateParadigm::kReduced}) {
+    if (word == haptics::ToString(p)) return {p};
+  }
+  throw std::invalid_argument(fmt::format("{}: '{}' is not one of zoh, lpf, local, reduced, all", option, word));
+}
+
+haptics::LocalKind ParseLocalKind(const std::string& word, const char* option) {
+  if (word == "fixed") return haptics::LocalKind::kFixed;
+  if (word == "scaled") return haptics::LocalKind::kScaled;
+  throw std::invalid_argument(fmt::format("{}: '{}' is not one of fixed, scaled", option, word));
+}
+
+const char* LocalKindName(haptics::LocalKind kind) { return kind == haptics::LocalKind::kScaled ? "scaled" : "fixed"; }
+
+HapticsTissue ParseHapticsTissue(const std::string& word, const char* option) {
+  if (word == "lem") return HapticsTissue::kLem;
+  if (word == "flex") return HapticsTissue::kFlex;
+  throw std::invalid_argument(fmt::format("{}: '{}' is not one of lem, flex", option, word));
+}
+
+void CheckFlexPadJobOptions(const FlexPadOptions& pad) {
+  if (pad.cells < 2 || pad.cells > 64) {
+    throw OptionError("cells", fmt::format("must be in [2, 64] (got {})", pad.cells));
+  }
+  if (pad.vertices_per_cell < 1 || pad.vertices_per_cell > 8) {
+    throw OptionError("vertices_per_cell", fmt::format("must be in [1, 8] (got {})", pad.vertices_per_cell));
+  }
+}
+
+void CheckFlexReducedJobOptions(const FlexReducedOptions& reduced) {
+  try {
+    ValidateFlexReducedOptions(reduced);
+  } catch (const std::invalid_argument& e) {
+    // "field: detail", the field the front ends' name (order, rel_tol, ...).
+    const std::string what = e.what();
+    const std::size_t colon = what.find(": ");
+    if (colon == std::string::npos) throw;
+    throw OptionError(what.substr(0, colon), what.substr(colon + 2));
+  }
+}
+
+haptics::Slab MakeJobSlab(const haptics::SlabOptions& o) {
+  try {
+    return haptics::MakeSlab(o);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("slab: {}", e.what()));
+  }
 }
 
 // ---- haptics local ----------------------------------------------------------
-LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers) {
-  if (layers < 1 || layers > 20) throw std::invalid_argument(fmt::format("--layers: must be in [1, 20] (got {})", layers));
+HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
+  const int layers = options.layers;
+  if (layers < 1 || layers > 20) throw OptionError("layers", fmt::format("must be in [1, 20] (got {})", layers));
+  const haptics::Slab s = MakeJobSlab(options.slab);
   const Eigen::VectorXd x0 = s.mesh.RestVector();
   const haptics::TissueLti full = haptics::LinearizeLem(s.mesh, x0, {s.contact});
   const auto fixed = haptics::BuildLocalModel(s.mesh, x0, s.contact,
@@ -142,15 +191,20 @@ LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers) {
              g2 = haptics::FrequencyResponse(scaled.lti, w), gr = haptics::FrequencyResponse(red.reduced, w);
   const double lo = 2 * std::numbers::pi * 10, hi = 2 * std::numbers::pi * 1000;
   const Eigen::MatrixXd dcf = haptics::DcGain(full);
-  auto entry = [&](const haptics::TissueLti& g, const std::vector<Eigen::MatrixXcd>& G, const std::string& what) {
+  HapticsLocalResult run;
+  auto entry = [&](const char* name, const haptics::TissueLti& g, const std::vector<Eigen::MatrixXcd>& G,
+                   const std::string& what) {
     const Eigen::MatrixXd dc = haptics::DcGain(g);
+    const LocalModelSummary m{name, g.states(), dc(1, 1) / dcf(1, 1), BandError(w, G, gf, lo, hi),
+                              haptics::HinfError(full, g)};
+    run.models.push_back(m);
     return json{{"description", what},
-                {"states", g.states()},
+                {"states", m.states},
                 {"dc_gain_normal_n_per_m", dc(1, 1)},
-                {"dc_gain_ratio", dc(1, 1) / dcf(1, 1)},
-                {"max_rel_error_10_1000hz", BandError(w, G, gf, lo, hi)},
+                {"dc_gain_ratio", m.dc_gain_ratio},
+                {"max_rel_error_10_1000hz", m.max_rel_error_10_1000hz},
                 {"max_rel_error_all", BandError(w, G, gf, 0, 1e300)},
-                {"hinf_error", haptics::HinfError(full, g)}};
+                {"hinf_error", m.hinf_error}};
   };
   json report = {
       {"command", "haptics local"},
@@ -158,9 +212,11 @@ LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers) {
       {"layers", layers},
       {"error_measure", "normal-normal |G - G_full| / |G_full|; hinf_error: ||G_full - G||inf of the proper parts (N/m)"},
       {"full", {{"states", full.states()}, {"dc_gain_normal_n_per_m", dcf(1, 1)}}},
-      {"local_fixed", entry(fixed.lti, g1, "Fig. 6.8: nodes within the layers free, the rest held")},
-      {"local_scaled", entry(scaled.lti, g2, "Fig. 6.10: outer connections scaled (6.4.2), masses scaled")},
-      {"reduced_same_order", entry(red.reduced, gr, "balanced truncation with the local model's order")}};
+      {"local_fixed", entry("local_fixed", fixed.lti, g1, "Fig. 6.8: nodes within the layers free, the rest held")},
+      {"local_scaled",
+       entry("local_scaled", scaled.lti, g2, "Fig. 6.10: outer connections scaled (6.4.2), masses scaled")},
+      {"reduced_same_order",
+       entry("reduced_same_order", red.reduced, gr, "balanced truncation with the local model's order")}};
   // Fig. 6.16: block stiffness against mesh density.
   json scaling = {{"layers", json::array()}, {"1d", json::array()}, {"2d", json::array()}, {"3d", json::array()}};
   for (int d = 1; d <= 8; ++d) {
@@ -212,7 +268,6 @@ LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers) {
                  BodeJson(fmt::format("local, fixed ({})", fixed.lti.states()), "-", g1),
                  BodeJson(fmt::format("local, scaled ({})", scaled.lti.states()), "-.", g2),
                  BodeJson(fmt::format("balanced ({})", red.reduced.states()), ":", gr)}}};
-  LocalCommandRun run;
   run.report = std::move(report);
   run.bode = std::move(bode);
   run.chain_bode = std::move(chain_bode);
@@ -222,51 +277,34 @@ LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers) {
   return run;
 }
 
-void LocalCommandRun::Write(const std::string& out) const {
-  const auto dir = MakeCommandDir(out);
-  WriteCommandJson(dir / "bode.json", bode);
-  WriteCommandJson(dir / "chain_bode.json", chain_bode);
-  WriteCommandJson(dir / "scaling.json", scaling);
-  WriteCommandJson(dir / "local_fixed.json", local_fixed);
-  WriteCommandJson(dir / "local_scaled.json", local_scaled);
-  WriteCommandJson(dir / "report.json", report);
+void WriteHapticsLocal(const HapticsLocalResult& r, OutputFolder* out) {
+  WriteJobJson(out->File("bode.json"), r.bode);
+  WriteJobJson(out->File("chain_bode.json"), r.chain_bode);
+  WriteJobJson(out->File("scaling.json"), r.scaling);
+  WriteJobJson(out->File("local_fixed.json"), r.local_fixed);
+  WriteJobJson(out->File("local_scaled.json"), r.local_scaled);
+  WriteJobJson(out->File("report.json"), r.report);
 }
 
 // ---- haptics multirate ------------------------------------------------------
-void CheckMultirateCommandOptions(const MultirateCommandOptions& a) {
-  static const char* const kParadigms[] = {"zoh", "lpf", "local", "reduced", "all"};
-  if (std::find(std::begin(kParadigms), std::end(kParadigms), a.paradigm) == std::end(kParadigms)) {
-    throw std::invalid_argument(
-        fmt::format("--paradigm: '{}' is not one of zoh, lpf, local, reduced, all", a.paradigm));
-  }
-  if (a.local_kind != "fixed" && a.local_kind != "scaled") {
-    throw std::invalid_argument(fmt::format("--local-kind: '{}' is not one of fixed, scaled", a.local_kind));
-  }
-  if (a.layers < 1 || a.layers > 20) throw std::invalid_argument(fmt::format("--layers: must be in [1, 20] (got {})", a.layers));
-  if (a.order < 1 || a.order > 10000) {
-    throw std::invalid_argument(fmt::format("--order: must be in [1, 10000] (got {})", a.order));
-  }
-  if (a.pad.cells < 2 || a.pad.cells > 64) {
-    throw std::invalid_argument(fmt::format("--cells: must be in [2, 64] (got {})", a.pad.cells));
-  }
-  if (a.pad.vertices_per_cell < 1 || a.pad.vertices_per_cell > 8) {
-    throw std::invalid_argument(fmt::format("--vertices-per-cell: must be in [1, 8] (got {})", a.pad.vertices_per_cell));
-  }
+void CheckHapticsMultirateOptions(const HapticsMultirateOptions& a) {
+  if (a.paradigms.empty()) throw OptionError("paradigm", "no paradigm given");
+  if (a.layers < 1 || a.layers > 20) throw OptionError("layers", fmt::format("must be in [1, 20] (got {})", a.layers));
+  if (a.order < 1 || a.order > 10000) throw OptionError("order", fmt::format("must be in [1, 10000] (got {})", a.order));
+  CheckFlexPadJobOptions(a.pad);
+  if (a.tissue == HapticsTissue::kFlex) CheckFlexReducedJobOptions(a.flex_reduced);
 }
 
-void MultirateCommandRun::Write(const std::string& out) const {
-  const auto dir = MakeCommandDir(out);
-  WriteCommandJson(dir / "trace.json", trace);
-  WriteCommandJson(dir / "report.json", report);
+void WriteHapticsMultirate(const HapticsMultirateResult& r, OutputFolder* out) {
+  WriteJobJson(out->File("trace.json"), r.trace);
+  WriteJobJson(out->File("report.json"), r.report);
 }
 
-MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, const CommandProgress& progress) {
-  CheckMultirateCommandOptions(a);
-  CheckFlexReducedCliOptions(a.flex_reduced);
-  std::vector<std::string> names =
-      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"} : std::vector<std::string>{a.paradigm};
-  std::vector<haptics::MultirateParadigm> ps;
-  for (const auto& n : names) ps.push_back(haptics::ParseMultirateParadigm(n));
+namespace {
+
+// `haptics multirate` on the flex pad (options checked).
+HapticsMultirateResult RunFlexMultirateJob(const HapticsMultirateOptions& a, const JobProgress& progress) {
+  const std::vector<haptics::MultirateParadigm>& ps = a.paradigms;
   haptics::MultirateOptions o = a.o;
   o.paradigm = haptics::MultirateParadigm::kZoh;
   try {
@@ -278,14 +316,15 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
   }
-  const auto runs = RunFlexMultirate(a.pad, o, ps, [&](int done, int total) {
+  std::vector<haptics::MultirateRun> runs = RunFlexMultirate(a.pad, o, ps, [&](int done, int total) {
     if (progress) progress("flex pad", done, total);
   }, a.flex_reduced);
   const FlexPad probe(a.pad, 1.0 / o.haptic_rate_hz);
   json table = json::object(), plot_runs = json::array();
   for (size_t k = 0; k < runs.size(); ++k) {
     const haptics::MultirateRun& r = runs[k];
-    table[names[k]] = {{"snr_db", r.snr_normal_db},
+    const std::string name = haptics::ToString(ps[k]);
+    table[name] = {{"snr_db", r.snr_normal_db},
                        {"lag_ms", r.lag_normal_ms},
                        {"snr_tangential_db", r.snr_tangential_db},
                        {"lag_tangential_ms", r.lag_tangential_ms},
@@ -295,16 +334,16 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
                        {"mean_haptic_step_cpu_s", r.haptic_step_s},
                        {"mean_reference_step_cpu_s", r.reference_step_s}};
     if (ps[k] == haptics::MultirateParadigm::kReduced) {
-      table[names[k]]["linearizations"] = r.linearizations;
-      table[names[k]]["rejected_linearizations"] = r.rejected_linearizations;
-      table[names[k]]["mean_linearize_cpu_s"] = r.linearize_s;
+      table[name]["linearizations"] = r.linearizations;
+      table[name]["rejected_linearizations"] = r.rejected_linearizations;
+      table[name]["mean_linearize_cpu_s"] = r.linearize_s;
     }
     json fn = {{"normal", json::array()}, {"tangential", json::array()}};
     for (const auto& f : r.multirate_n) {
       fn["normal"].push_back(f.y());
       fn["tangential"].push_back(f.x());
     }
-    plot_runs.push_back({{"paradigm", names[k]}, {"force_n", fn}});
+    plot_runs.push_back({{"paradigm", name}, {"force_n", fn}});
   }
   json ref = {{"normal", json::array()}, {"tangential", json::array()}};
   for (const auto& f : runs.front().reference_n) {
@@ -332,23 +371,21 @@ MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, co
                  {"paradigms", table}};
   json trace = {{"time_s", runs.front().time_s}, {"haptic_rate_hz", o.haptic_rate_hz},
                 {"model_rate_hz", o.model_rate_hz}, {"reference_n", ref}, {"runs", plot_runs}};
-  MultirateCommandRun run;
+  HapticsMultirateResult run;
+  run.paradigms = ps;
+  run.runs = std::move(runs);
   run.report = std::move(report);
   run.trace = std::move(trace);
-  run.names = std::move(names);
   run.pad_vertices = probe.vertices();
   return run;
 }
 
-MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const MultirateCommandOptions& a,
-                                           const CommandProgress& progress) {
-  CheckMultirateCommandOptions(a);
-  std::vector<std::string> names =
-      a.paradigm == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"}
-                           : std::vector<std::string>{a.paradigm};
+// `haptics multirate` on the lumped element slab (options checked).
+HapticsMultirateResult RunLemMultirateJob(const HapticsMultirateOptions& a, const JobProgress& progress) {
+  const haptics::Slab s = MakeJobSlab(a.slab);
+  const std::vector<haptics::MultirateParadigm>& ps = a.paradigms;
   haptics::MultirateOptions o = a.o;
-  o.local = SlabLocalOptions(s, a.layers,
-                             a.local_kind == "scaled" ? haptics::LocalKind::kScaled : haptics::LocalKind::kFixed);
+  o.local = SlabLocalOptions(s, a.layers, a.local_kind);
   try {
     haptics::ValidateMultirateOptions(o);
   } catch (const std::invalid_argument& e) {
@@ -356,8 +393,8 @@ MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const Multira
   }
   haptics::TissueLti reduced;
   json reduced_info;
-  for (const auto& n : names) {
-    if (n != "reduced") continue;
+  for (haptics::MultirateParadigm p : ps) {
+    if (p != haptics::MultirateParadigm::kReduced) continue;
     const haptics::TissueLti full = haptics::LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
     const auto red = haptics::ReduceBalanced(full, std::min(a.order, full.states()), 0);
     reduced = red.reduced;
@@ -365,13 +402,15 @@ MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const Multira
                     {"linearisation", "rest configuration (computed once)"}};
   }
   o.reduced = &reduced;
-  json runs = json::array(), plot_runs = json::array(), table = json::object();
-  haptics::MultirateRun last;
-  for (const auto& n : names) {
-    o.paradigm = haptics::ParseMultirateParadigm(n);
-    last = haptics::RunMultirate(s.mesh, s.contact, o, [&](int done, int total) {
+  json plot_runs = json::array(), table = json::object();
+  HapticsMultirateResult run;
+  for (haptics::MultirateParadigm p : ps) {
+    const std::string n = haptics::ToString(p);
+    o.paradigm = p;
+    run.runs.push_back(haptics::RunMultirate(s.mesh, s.contact, o, [&](int done, int total) {
       if (progress) progress(n, done, total);
-    });
+    }));
+    const haptics::MultirateRun& last = run.runs.back();
     table[n] = {{"snr_db", last.snr_normal_db},
                 {"lag_ms", last.lag_normal_ms},
                 {"snr_tangential_db", last.snr_tangential_db},
@@ -388,6 +427,7 @@ MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const Multira
     }
     plot_runs.push_back({{"paradigm", n}, {"force_n", fn}});
   }
+  const haptics::MultirateRun& last = run.runs.back();
   json ref = {{"normal", json::array()}, {"tangential", json::array()}};
   for (const auto& f : last.reference_n) {
     ref["normal"].push_back(f.y());
@@ -400,7 +440,7 @@ MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const Multira
                  {"haptic_rate_hz", o.haptic_rate_hz},
                  {"model_rate_hz", o.model_rate_hz},
                  {"local_layers", a.layers},
-                 {"local_kind", a.local_kind},
+                 {"local_kind", LocalKindName(a.local_kind)},
                  {"stimulus", fmt::format("indentation r(t) ({} + {} sin 2 pi {} t) m, tangential {} sin(2 pi {} t) m",
                                           o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m,
                                           0.7 * o.frequency_hz)},
@@ -409,11 +449,17 @@ MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const Multira
   if (!reduced_info.is_null()) report["reduced"] = reduced_info;
   json trace = {{"time_s", last.time_s}, {"haptic_rate_hz", o.haptic_rate_hz}, {"model_rate_hz", o.model_rate_hz},
                 {"reference_n", ref}, {"runs", plot_runs}};
-  MultirateCommandRun run;
+  run.paradigms = ps;
   run.report = std::move(report);
   run.trace = std::move(trace);
-  run.names = std::move(names);
   return run;
+}
+
+}  // namespace
+
+HapticsMultirateResult RunHapticsMultirate(const HapticsMultirateOptions& o, const JobProgress& progress) {
+  CheckHapticsMultirateOptions(o);
+  return o.tissue == HapticsTissue::kFlex ? RunFlexMultirateJob(o, progress) : RunLemMultirateJob(o, progress);
 }
 
 }  // namespace rtw::experiments

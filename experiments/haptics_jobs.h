@@ -1,17 +1,19 @@
 // `rtwin haptics local` and `rtwin haptics multirate` as library calls
-// (docs/haptics.md): the reports and the data files of the two commands, for
-// the CLI layer (cli/haptics_commands.cc) and the Python package
-// (python/src/haptics_bindings.cc) alike.
+// (docs/haptics.md): typed options and results, the reports and the data
+// files of the two jobs, for the CLI layer (cli/haptics_commands.cc) and the
+// Python package (python/src/haptics_bindings.cc) alike.
 //
-// Each Run* function computes everything in memory; Write puts the command's
-// JSON files into a folder (each file written to a temporary and renamed).
-// The plots are the caller's (scripts/plot_haptics.py). Bad options throw
-// std::invalid_argument with the CLI's message. SI units: m, N, s, Hz, Pa.
+// Each Run* function computes everything in memory; the Write* functions put
+// the job's JSON files into an rtw::OutputFolder the caller commits (after
+// its plots, scripts/plot_haptics.py, where it draws them). A bad option
+// throws rtw::OptionError naming its field, the name the front ends give the
+// option ("layers: ..."; the CLI names its flag, Python the keyword
+// argument); the words of the front ends ("all", "scaled", "flex") are parsed
+// there by the Parse* helpers below. SI units: m, N, s, Hz, Pa.
 #ifndef RTW_EXPERIMENTS_HAPTICS_JOBS_H_
 #define RTW_EXPERIMENTS_HAPTICS_JOBS_H_
 
 #include <complex>
-#include <filesystem>
 #include <functional>
 #include <string>
 #include <utility>
@@ -25,10 +27,11 @@
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
 #include "haptics/multirate.h"
+#include "src/base/output.h"
 
 namespace rtw::experiments {
 
-// ---- JSON of the haptics commands' files --------------------------------
+// ---- JSON of the haptics jobs' files ------------------------------------
 nlohmann::json MatrixJson(const Eigen::MatrixXd& m);  // array of rows
 // A linear tissue model (A..E, states, the convention) as in reduced.json.
 nlohmann::json SystemJson(const haptics::TissueLti& g, const std::string& what);
@@ -47,50 +50,91 @@ extern const char* const kResponseChannels[4];
 // surface free.
 haptics::LocalModelOptions SlabLocalOptions(const haptics::Slab& s, int layers, haptics::LocalKind kind);
 
-// Creates `out` (and parents); std::invalid_argument "--out DIR: cannot
-// create the directory" when it cannot.
-std::filesystem::path MakeCommandDir(const std::string& out);
-// j.dump(1) into `path` through a temporary file.
-void WriteCommandJson(const std::filesystem::path& path, const nlohmann::json& j);
+// j.dump(1) and a newline into `path`, the format of every JSON file of the
+// haptics jobs; std::runtime_error on a write error.
+void WriteJobJson(const std::string& path, const nlohmann::json& j);
+
+// ---- words of the front ends ------------------------------------------------
+// `option` names what the user typed, for the message; else
+// std::invalid_argument "<option>: '<word>' is not one of ...".
+// "zoh" | "lpf" | "local" | "reduced", or "all": the four in that order.
+std::vector<haptics::MultirateParadigm> ParseMultirateParadigms(const std::string& word, const char* option);
+// "fixed" (Fig. 6.8) | "scaled" (Fig. 6.10).
+haptics::LocalKind ParseLocalKind(const std::string& word, const char* option);
+const char* LocalKindName(haptics::LocalKind kind);
+
+// The tissue of `haptics multirate`: the lumped element slab or the twin's
+// MuJoCo flex pad.
+enum class HapticsTissue { kLem, kFlex };
+HapticsTissue ParseHapticsTissue(const std::string& word, const char* option);  // "lem" | "flex"
+
+// The flex pad's size (cells [2, 64], vertices_per_cell [1, 8]) and the
+// reduced paradigm's settings (order, rel_tol, relinearize_every), each
+// naming its field; the pad's own checks are ValidateFlexPadOptions'.
+void CheckFlexPadJobOptions(const FlexPadOptions& pad);
+void CheckFlexReducedJobOptions(const FlexReducedOptions& reduced);
+
+// The slab of the haptics jobs: haptics::MakeSlab, a bad option
+// std::invalid_argument "slab: <field>: ...".
+haptics::Slab MakeJobSlab(const haptics::SlabOptions& o);
 
 // ---- haptics local --------------------------------------------------------
-struct LocalCommandRun {
-  nlohmann::json report, bode, chain_bode, scaling, local_fixed, local_scaled;
-  // bode.json, chain_bode.json, scaling.json, local_fixed.json,
-  // local_scaled.json, report.json into `out`.
-  void Write(const std::string& out) const;
+struct HapticsLocalOptions {
+  haptics::SlabOptions slab;
+  int layers = 1;  // of nodes around the instrument, [1, 20]
 };
-// Local models of thesis 6.4 (`layers` in [1, 20]) against the full and the
-// balanced reduced slab, the four-layer chain and the block scaling.
-LocalCommandRun RunLocalCommand(const haptics::Slab& s, int layers);
+// One model's agreement with the full slab (report.json's entry).
+struct LocalModelSummary {
+  std::string name;  // local_fixed, local_scaled, reduced_same_order
+  int states = 0;
+  double dc_gain_ratio = 0, max_rel_error_10_1000hz = 0, hinf_error = 0;  // -, -, N/m
+};
+struct HapticsLocalResult {
+  std::vector<LocalModelSummary> models;  // local_fixed, local_scaled, reduced_same_order
+  nlohmann::json report, bode, chain_bode, scaling, local_fixed, local_scaled;
+};
+// Local models of thesis 6.4 against the full and the balanced reduced slab,
+// the four-layer chain and the block scaling.
+HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& o);
+// bode.json, chain_bode.json, scaling.json, local_fixed.json,
+// local_scaled.json, report.json into `out`.
+void WriteHapticsLocal(const HapticsLocalResult& r, OutputFolder* out);
 
 // ---- haptics multirate ----------------------------------------------------
-struct MultirateCommandOptions {
-  haptics::MultirateOptions o;                  // rates, stimulus, duration
-  std::string paradigm = "all";        // zoh | lpf | local | reduced | all
-  std::string local_kind = "fixed";    // fixed | scaled
-  int layers = 1, order = 20;          // local model layers; reduced model order
-  FlexPadOptions pad;                  // the flex pad (RunFlexMultirateCommand)
-  FlexReducedOptions flex_reduced;     // the flex pad's reduced paradigm
+struct HapticsMultirateOptions {
+  HapticsTissue tissue = HapticsTissue::kLem;
+  // Rates, stimulus, duration (its paradigm, local and reduced are set per run).
+  haptics::MultirateOptions o;
+  std::vector<haptics::MultirateParadigm> paradigms = {
+      haptics::MultirateParadigm::kZoh, haptics::MultirateParadigm::kLpf, haptics::MultirateParadigm::kLocal,
+      haptics::MultirateParadigm::kReduced};  // run in this order, not empty
+  // lem: the slab, the local model (layers [1, 20]) and the reduced model's
+  // order ([1, 10000], balanced truncation at rest).
+  haptics::SlabOptions slab;
+  haptics::LocalKind local_kind = haptics::LocalKind::kFixed;
+  int layers = 1, order = 20;
+  // flex: the pad and its reduced paradigm.
+  FlexPadOptions pad;
+  FlexReducedOptions flex_reduced;
 };
-// Checks the options the CLI's parser checks (paradigm, local_kind, layers
-// [1, 20], order [1, 10000], cells [2, 64], vertices_per_cell [1, 8]).
-void CheckMultirateCommandOptions(const MultirateCommandOptions& o);
+// Checks the options that name a field (paradigms, layers, order, cells,
+// vertices_per_cell; flex: flex_reduced's); the rates and the stimulus are
+// checked by the run ("multirate: <field>: ...").
+void CheckHapticsMultirateOptions(const HapticsMultirateOptions& o);
 
-struct MultirateCommandRun {
+struct HapticsMultirateResult {
+  std::vector<haptics::MultirateParadigm> paradigms;  // as run
+  std::vector<haptics::MultirateRun> runs;            // one per paradigm
+  int pad_vertices = 0;                               // flex only
   nlohmann::json report, trace;
-  std::vector<std::string> names;  // the paradigms run, in order
-  int pad_vertices = 0;            // flex only
-  // trace.json, report.json into `out`.
-  void Write(const std::string& out) const;
 };
 // progress(what, done, total): the paradigm (or "flex pad") and its steps.
-using CommandProgress = std::function<void(const std::string& what, int done, int total)>;
-// The multirate loop over the nonlinear lumped element slab (--tissue lem).
-MultirateCommandRun RunLemMultirateCommand(const haptics::Slab& s, const MultirateCommandOptions& a,
-                                           const CommandProgress& progress = {});
-// The same over the twin's MuJoCo flex pad (--tissue flex).
-MultirateCommandRun RunFlexMultirateCommand(const MultirateCommandOptions& a, const CommandProgress& progress = {});
+using JobProgress = std::function<void(const std::string& what, int done, int total)>;
+// The multirate loop over the nonlinear lumped element slab or the twin's
+// MuJoCo flex pad.
+HapticsMultirateResult RunHapticsMultirate(const HapticsMultirateOptions& o, const JobProgress& progress = {});
+// trace.json, report.json into `out`.
+void WriteHapticsMultirate(const HapticsMultirateResult& r, OutputFolder* out);
 
 }  // namespace rtw::experiments
 

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "haptics/paradigms.h"
+#include "src/base/errors.h"
 #include "teleop/model.h"
 
 namespace rtw::experiments {
@@ -38,10 +39,6 @@ Eigen::Vector3d FlexPadEnvironment::Step(double /*t*/, const Eigen::Vector3d& p_
 int FlexPadEnvironment::pad_steps() const { return full_ ? steps_ : multirate_->updates(); }
 
 namespace {
-
-std::vector<std::string> ParadigmNames(const std::string& p) {
-  return p == "all" ? std::vector<std::string>{"zoh", "lpf", "local", "reduced"} : std::vector<std::string>{p};
-}
 
 // The longest lag searched (s): below half the operator's 2 Hz palpation
 // period, where the correlation of a periodic signal would lock onto the
@@ -111,23 +108,14 @@ TeleopAgreement CompareWithReference(const VirtualTissueTrialResult& reference,
 }
 
 void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o) {
-  ParseControllerOption(o.controller, "--teleop");
-  if (o.paradigm != "zoh" && o.paradigm != "lpf" && o.paradigm != "local" && o.paradigm != "reduced" &&
-      o.paradigm != "all") {
-    throw std::invalid_argument(fmt::format("--paradigm: '{}' is not one of zoh, lpf, local, reduced, all", o.paradigm));
-  }
-  CheckFlexReducedCliOptions(o.reduced);
+  if (o.paradigms.empty()) throw OptionError("paradigm", "no paradigm given");
+  CheckFlexReducedJobOptions(o.reduced);
   if (!std::isfinite(o.model_rate_hz) || o.model_rate_hz < 1.0 || o.model_rate_hz > 1000.0) {
-    throw std::invalid_argument(
-        fmt::format("--model-rate: must be in [1, 1000] Hz, the haptic rate at most (got {})", o.model_rate_hz));
+    throw OptionError("model_rate",
+                      fmt::format("must be in [1, 1000] Hz, the haptic rate at most (got {})", o.model_rate_hz));
   }
   CheckPalpationCommon(o.common);
-  if (o.pad.cells < 2 || o.pad.cells > 64) {
-    throw std::invalid_argument(fmt::format("--cells: must be in [2, 64] (got {})", o.pad.cells));
-  }
-  if (o.pad.vertices_per_cell < 1 || o.pad.vertices_per_cell > 8) {
-    throw std::invalid_argument(fmt::format("--vertices-per-cell: must be in [1, 8] (got {})", o.pad.vertices_per_cell));
-  }
+  CheckFlexPadJobOptions(o.pad);
   try {
     ValidateFlexPadOptions(o.pad);
   } catch (const std::invalid_argument& e) {
@@ -135,20 +123,20 @@ void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o) {
   }
   if (!std::isfinite(o.stroke_half_length_m) || o.stroke_half_length_m < 0.0 ||
       o.stroke_half_length_m + o.pad.probe_radius_m >= 0.5 * o.pad.side_m) {
-    throw std::invalid_argument(fmt::format(
-        "--stroke: must be >= 0 m and keep the probe inside the pad (stroke + probe radius {} m < side / 2 = {} m; "
-        "got {})",
-        o.pad.probe_radius_m, 0.5 * o.pad.side_m, o.stroke_half_length_m));
+    throw OptionError("stroke",
+                      fmt::format("must be >= 0 m and keep the probe inside the pad (stroke + probe radius {} m < "
+                                  "side / 2 = {} m; got {})",
+                                  o.pad.probe_radius_m, 0.5 * o.pad.side_m, o.stroke_half_length_m));
   }
   if (!std::isfinite(o.surface_below_home_m) || o.surface_below_home_m < 0.0 || o.surface_below_home_m > 0.05) {
-    throw std::invalid_argument("surface_below_home_m: must be in [0, 0.05] m");
+    throw OptionError("surface_below_home_m", "must be in [0, 0.05] m");
   }
-  if (o.arm_xml.empty()) throw std::invalid_argument("arm_xml: no probe arm model given");
+  if (o.arm_xml.empty()) throw OptionError("arm_xml", "no probe arm model given");
 }
 
 VirtualTissueTrialOptions MakeTeleopTrialOptions(const TeleopMultirateOptions& o) {
   CheckTeleopMultirateOptions(o);
-  const teleop::ControllerKind kind = ParseControllerOption(o.controller, "--teleop");
+  const teleop::ControllerKind kind = o.controller;
   const teleop::Gains gains = o.gains ? *o.gains : DesignedPalpationGains(kind);
   // The operator, master side and timeline of `teleop run` (its option
   // checks and scaling), on the pad.
@@ -170,9 +158,9 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
   const double haptic_rate = 1.0 / dt;
 
   TeleopMultirateRun run;
-  const std::vector<std::string> paradigms = ParadigmNames(o.paradigm);
+  run.paradigms = o.paradigms;
   run.names.push_back("reference");
-  for (const auto& n : paradigms) run.names.push_back(n);
+  for (haptics::MultirateParadigm p : o.paradigms) run.names.push_back(haptics::ToString(p));
   const int steps = static_cast<int>(std::round(v.op.duration / dt));
   // Progress: the environment is stepped once per period.
   struct Progressing : ForceEnvironment {
@@ -206,14 +194,15 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
   auto push = [](const TrialSample& s) { return -s.hand_force.z(); };
   auto env_z = [](const TrialSample& s) { return s.env_force.z(); };
   json table = json::object();
-  for (const auto& name : paradigms) {
-    const haptics::MultirateParadigm p = haptics::ParseMultirateParadigm(name);
+  for (haptics::MultirateParadigm p : o.paradigms) {
+    const std::string name = haptics::ToString(p);
     FlexPadEnvironment env(o.pad, haptic_rate, o.model_rate_hz, p, o.reduced);
     run.runs.push_back(run_on(name, &env));
     pad_steps.push_back(env.pad_steps());
     const VirtualTissueTrialResult& r = run.runs.back();
     FlexPadEnvironment open(o.pad, haptic_rate, o.model_rate_hz, p, o.reduced);
     const TeleopAgreement a = CompareWithReference(reference, r, t0, t1, dt, &open);
+    run.agreements.push_back(a);
     const double tip_rms_mm = a.tip_rms_mm;
     table[name] = {{"felt_snr_db", Num(a.felt_snr_db)},
                    {"felt_lag_ms", Num(a.felt_lag_ms)},
@@ -253,7 +242,7 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
   run.report = {
       {"command", "haptics multirate --teleop"},
       {"tissue", "flex"},
-      {"controller", o.controller},
+      {"controller", teleop::ControllerName(kind)},
       {"gains", PalpationGainsJson(kind, gains)},
       {"gains_source", o.gains ? "given" : "rtwin teleop design (optimum), as teleop run"},
       {"seed", o.common.seed},

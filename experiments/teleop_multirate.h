@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/flex_tissue.h"
+#include "experiments/haptics_jobs.h"
 #include "haptics/multirate.h"
 #include "experiments/palpation_run.h"
 #include "experiments/virtual_tissue_trial.h"
@@ -52,10 +53,13 @@ class FlexPadEnvironment : public ForceEnvironment {
 
 struct TeleopMultirateOptions {
   TeleopMultirateOptions() { common.duration = 4.0; }
-  std::string controller = "pff";        // perr | kff | pff | probe
+  teleop::ControllerKind controller = teleop::ControllerKind::kPff;
   PalpationCommonOptions common;  // channel, seed, operator, trial length (default 4 s here)
-  double model_rate_hz = 20.0;
-  std::string paradigm = "all";          // zoh | lpf | local | reduced | all
+  double model_rate_hz = 20.0;    // [1, 1000], the haptic rate at most
+  // Run in this order after the reference, not empty.
+  std::vector<haptics::MultirateParadigm> paradigms = {
+      haptics::MultirateParadigm::kZoh, haptics::MultirateParadigm::kLpf, haptics::MultirateParadigm::kLocal,
+      haptics::MultirateParadigm::kReduced};
   FlexPadOptions pad;
   FlexReducedOptions reduced;            // the reduced paradigm's linearisation and order
   double stroke_half_length_m = 0.004;   // the operator strokes +- this along x over the pad centre
@@ -63,8 +67,10 @@ struct TeleopMultirateOptions {
   std::string arm_xml;                   // the probe arm, mjcf/rtw/rtw_arm_probe.xml
   std::optional<teleop::Gains> gains;    // unset: DesignedPalpationGains (teleop run's default)
 };
-// Throws std::invalid_argument with the CLI's message ("--teleop: ...",
-// "--paradigm: ...", "--model-rate: ...", the teleop run options').
+// Throws rtw::OptionError naming the field of the first bad option, the name
+// the front ends give it ("model_rate: ...", "stroke: ...", the teleop run
+// options' "delay_ms: ..."; the CLI names its flag), or std::invalid_argument
+// "pad: ..." for the pad's own checks.
 void CheckTeleopMultirateOptions(const TeleopMultirateOptions& o);
 
 // The trial options of o (checked): teleop run's master side for the
@@ -96,8 +102,10 @@ TeleopAgreement CompareWithReference(const VirtualTissueTrialResult& reference,
 
 struct TeleopMultirateRun {
   nlohmann::json report;
+  std::vector<haptics::MultirateParadigm> paradigms;  // as run, after the reference
   std::vector<std::string> names;  // "reference" first, then the paradigms
-  std::vector<VirtualTissueTrialResult> runs;
+  std::vector<VirtualTissueTrialResult> runs;  // in the order of names
+  std::vector<TeleopAgreement> agreements;     // one per paradigm
   // report.json and trial.csv (every run's periods, a `run` column first).
   void WriteReport(const std::string& path) const;
   void WriteTrialCsv(const std::string& path) const;

@@ -138,7 +138,7 @@ rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model 
 # rtw::experiments (experiments/): short palpation trials on the MuJoCo scene,
 # the teleop run/compare studies, the flex pad, the pad in the teleoperation
 # loop, the indentation.
-rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation
+rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation haptics_jobs
           MUJOCO_WARNINGS_FAIL LIBS rtw::experiments)
 
 # The installed package: find_package(rtwin) from a small consumer project,

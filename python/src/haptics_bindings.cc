@@ -6,6 +6,7 @@
 // the instrument [x, y] in N).
 #include <cmath>
 #include <cstddef>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -23,6 +24,7 @@
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
 #include "python/src/bindings.h"
+#include "src/base/output.h"
 
 namespace rtw::python {
 namespace {
@@ -111,15 +113,6 @@ haptics::SlabOptions SlabArgument(std::tuple<int, int> mesh, double young, doubl
   return o;
 }
 
-// MakeSlab with the CLI's "slab: " before a bad option's message.
-haptics::Slab CommandSlab(const haptics::SlabOptions& o) {
-  try {
-    return haptics::MakeSlab(o);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(fmt::format("slab: {}", e.what()));
-  }
-}
-
 nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, double poisson,
                 const std::string& plane, double width, double thickness, double density,
                 double damping_time) {
@@ -198,15 +191,19 @@ nb::dict LemFromFemPy(double young, double poisson, const std::string& plane) {
 nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poisson,
                  const std::string& plane, double width, double thickness, double density,
                  double damping_time, const nb::handle& out) {
-  const haptics::SlabOptions o =
-      SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
+  experiments::HapticsLocalOptions o;
+  o.slab = SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
+  o.layers = layers;
   const std::string dir = PathArgument(out);
   nlohmann::json report;
   {
     nb::gil_scoped_release release;
-    const haptics::Slab slab = CommandSlab(o);
-    const experiments::LocalCommandRun run = experiments::RunLocalCommand(slab, layers);
-    if (!dir.empty()) run.Write(dir);
+    const experiments::HapticsLocalResult run = experiments::RunHapticsLocal(o);
+    if (!dir.empty()) {
+      OutputFolder folder(dir, "haptics local");
+      experiments::WriteHapticsLocal(run, &folder);
+      folder.Commit();
+    }
     report = run.report;
   }
   return nb::cast<nb::dict>(JsonToPython(report));
@@ -219,12 +216,11 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
                      int vertices_per_cell, std::tuple<int, int> mesh, double young,
                      double poisson, const std::string& plane, double width, double thickness,
                      double density, double damping_time, const nb::handle& out) {
-  if (tissue != "lem" && tissue != "flex") {
-    throw std::invalid_argument(fmt::format("--tissue: '{}' is not one of lem, flex", tissue));
-  }
-  experiments::MultirateCommandOptions a;
-  a.paradigm = paradigm;
-  a.local_kind = local_kind;
+  // The CLI's words; a message names the argument.
+  experiments::HapticsMultirateOptions a;
+  a.tissue = experiments::ParseHapticsTissue(tissue, "tissue");
+  a.paradigms = experiments::ParseMultirateParadigms(paradigm, "paradigm");
+  a.local_kind = experiments::ParseLocalKind(local_kind, "local_kind");
   a.layers = layers;
   a.order = order.value_or(a.order);
   a.flex_reduced.order = order.value_or(0);
@@ -238,17 +234,19 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   a.o.tangential_m = tangential;
   a.pad.cells = cells;
   a.pad.vertices_per_cell = vertices_per_cell;
-  experiments::CheckMultirateCommandOptions(a);
-  const haptics::SlabOptions so =
-      SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
+  experiments::CheckHapticsMultirateOptions(a);
+  a.slab = SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
   const std::string dir = PathArgument(out);
   nlohmann::json report;
   {
     nb::gil_scoped_release release;
-    const experiments::MultirateCommandRun run =
-        tissue == "flex" ? experiments::RunFlexMultirateCommand(a)
-                         : experiments::RunLemMultirateCommand(CommandSlab(so), a);
-    if (!dir.empty()) run.Write(dir);
+    std::unique_ptr<OutputFolder> folder;
+    if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate");
+    const experiments::HapticsMultirateResult run = experiments::RunHapticsMultirate(a);
+    if (folder) {
+      experiments::WriteHapticsMultirate(run, folder.get());
+      folder->Commit();
+    }
     report = run.report;
   }
   return nb::cast<nb::dict>(JsonToPython(report));
@@ -314,13 +312,13 @@ void BindHaptics(nb::module_& m) {
         "dc_gain_normal_n_per_m (N/m), dc_gain_ratio, max_rel_error_10_1000hz, "
         "max_rel_error_all, hinf_error (N/m); full, slab, chain (Fig. 6.15), block_scaling "
         "(Fig. 6.16). With out= (a folder) writes the CLI's bode.json, chain_bode.json, "
-        "scaling.json, local_fixed.json, local_scaled.json and report.json (no plots). The GIL "
-        "is released.");
+        "scaling.json, local_fixed.json, local_scaled.json and report.json as one set (no "
+        "plots). Bad options raise ValueError naming the argument. The GIL is released.");
   const haptics::MultirateOptions mo;
-  const experiments::MultirateCommandOptions mc;
+  const experiments::HapticsMultirateOptions mc;
   m.def("haptics_multirate", &MultiratePy, nb::arg("tissue") = "lem",
-        nb::arg("paradigm") = mc.paradigm, nb::arg("model_rate") = mo.model_rate_hz,
-        nb::arg("layers") = mc.layers, nb::arg("local_kind") = mc.local_kind,
+        nb::arg("paradigm") = "all", nb::arg("model_rate") = mo.model_rate_hz,
+        nb::arg("layers") = mc.layers, nb::arg("local_kind") = "fixed",
         nb::arg("order") = nb::none(), nb::arg("rel_tol") = mc.flex_reduced.rel_tol,
         nb::arg("relinearize_every") = mc.flex_reduced.relinearize_every, nb::arg("duration") = mo.duration_s,
         nb::arg("depth") = mo.depth_m, nb::arg("amplitude") = mo.amplitude_m,
@@ -343,8 +341,9 @@ void BindHaptics(nb::module_& m) {
         "tangential sin(2 pi 0.7 frequency t) m, for duration s. Returns the dict of the CLI's "
         "report.json: per paradigm snr_db, lag_ms (normal force), snr_tangential_db, "
         "lag_tangential_ms, intersample_states, full_updates and mean_* step times (s; timings). "
-        "With out= (a folder) writes the CLI's trace.json and report.json (no plot). The GIL is "
-        "released.");
+        "With out= (a folder) writes the CLI's trace.json and report.json as one set (no plot). "
+        "Bad options raise ValueError naming the argument (the CLI's message with the argument "
+        "for the flag). The GIL is released.");
 }
 
 }  // namespace rtw::python

@@ -167,14 +167,14 @@ void BindTeleopTrials(nb::module_& m) {
          int vertices_per_cell, std::optional<int> order, double rel_tol, int relinearize_every,
          const nb::handle& out, const nb::handle& mjcf_dir) {
         experiments::TeleopMultirateOptions o;
-        o.controller = controller;
+        o.controller = experiments::ParseControllerOption(controller, "controller");
         o.common.seed = seed;
         o.common.target_force = target_force;
         o.common.k_hop = k_hop;
         o.common.delay_ms = delay_ms;
         o.common.duration = duration;
         o.model_rate_hz = model_rate;
-        o.paradigm = paradigm;
+        o.paradigms = experiments::ParseMultirateParadigms(paradigm, "paradigm");
         o.pad.cells = cells;
         o.pad.vertices_per_cell = vertices_per_cell;
         o.reduced.order = order.value_or(0);
@@ -199,7 +199,7 @@ void BindTeleopTrials(nb::module_& m) {
         }
         return nb::cast<nb::dict>(JsonToPython(report));
       },
-      nb::arg("controller"), nb::arg("model_rate") = kt.model_rate_hz, nb::arg("paradigm") = kt.paradigm,
+      nb::arg("controller"), nb::arg("model_rate") = kt.model_rate_hz, nb::arg("paradigm") = "all",
       nb::arg("duration") = kt.common.duration, nb::arg("seed") = kt.common.seed,
       nb::arg("target_force") = kt.common.target_force, nb::arg("k_hop") = kt.common.k_hop,
       nb::arg("delay_ms") = kt.common.delay_ms, nb::arg("stroke") = kt.stroke_half_length_m,
@@ -217,8 +217,8 @@ void BindTeleopTrials(nb::module_& m) {
       "Returns the dict of the CLI's report.json (per paradigm felt_snr_db, felt_lag_ms, "
       "open_loop_env_snr_db, tip_rms_from_reference_mm, stable, ...; wall_s, cpu_s and the "
       "*_cpu_* fields are timings). With out= (a folder) writes the CLI's report.json and trial.csv as "
-      "one set (no teleop.png). Bad options raise ValueError with the CLI's message and write "
-      "nothing. The GIL is released.");
+      "one set (no teleop.png). Bad options raise ValueError naming the argument (the CLI's "
+      "message with the argument for the flag) and write nothing. The GIL is released.");
 
   m.def(
       "teleop_compare",

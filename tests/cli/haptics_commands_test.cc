@@ -105,6 +105,9 @@ TEST(HapticsCli, LocalAndMultirateSmallSlab) {
   const json l = ReadJson(d + "/report.json");
   EXPECT_EQ(l["local_fixed"]["states"].get<int>(), 20);
   EXPECT_EQ(l["reduced_same_order"]["states"].get<int>(), 20);
+  // One set with its marker (rtw::OutputFolder), as every command's.
+  EXPECT_TRUE(std::filesystem::exists(d + "/.rtwin-output"));
+  EXPECT_NE(r.out.find("local_fixed           20"), std::string::npos) << r.out;
   const std::string m = Dir("multirate");
   r = RunRtwin("haptics multirate --mesh 6x6 --width 0.05 --model-rate 20 --duration 0.5 --no-plots --out " + m);
   ASSERT_EQ(r.status, 0) << r.err;
@@ -134,9 +137,13 @@ TEST(HapticsCli, LocalAndMultirateSmallSlab) {
   EXPECT_EQ(red["intersample_states"].get<int>(), 6);
   EXPECT_GT(red["mean_linearize_cpu_s"].get<double>(), 0);
   const std::string bad = Dir("multirate_flex_bad");
-  for (const char* args : {"--tissue flex --relinearize-every -1", "--tissue flex --rel-tol 0", "--rel-tol 0.01"}) {
+  for (const auto& [args, message] : {std::pair<const char*, const char*>{"--tissue flex --relinearize-every -1",
+                                                                          "--relinearize-every: must be >= 0"},
+                                       {"--tissue flex --rel-tol 0", "--rel-tol: must be in (0, 1)"},
+                                       {"--rel-tol 0.01", "--rel-tol: only with"}}) {
     r = RunRtwin(std::string("haptics multirate ") + args + " --out " + bad);
     EXPECT_EQ(r.status, 2) << args;
+    EXPECT_NE(r.err.find(std::string("rtwin: error: ") + message), std::string::npos) << args << ": " << r.err;
     EXPECT_FALSE(std::filesystem::exists(bad + "/report.json")) << args;
   }
   EXPECT_NE(r.err.find("--rel-tol: only with --tissue flex or --teleop"), std::string::npos) << r.err;

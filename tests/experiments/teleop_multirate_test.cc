@@ -12,7 +12,9 @@
 #include "experiments/virtual_tissue_trial.h"
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
+#include "src/base/errors.h"
 #include "tests/experiments/designed_gains.h"
+#include "tests/test_support.h"
 
 namespace rtw::experiments {
 namespace {
@@ -23,7 +25,7 @@ const ProbeArmScene& Arm() {
   return s;
 }
 
-TeleopMultirateOptions Short(const std::string& controller) {
+TeleopMultirateOptions Short(teleop::ControllerKind controller) {
   TeleopMultirateOptions o;
   o.controller = controller;
   o.common.duration = 1.5;  // free 0.3 s, approach 0.15 s, scan 0.975 s, lift 0.075 s
@@ -73,7 +75,7 @@ INSTANTIATE_TEST_SUITE_P(Controllers, TeleopOnThePad, ::testing::Values("perr", 
 // The hand-held probe feels the pad's force itself: the felt push follows
 // F_e (the probe's mass and damping between them).
 TEST(TeleopMultirate, ProbeFeelsThePadForce) {
-  TeleopMultirateOptions o = Short("probe");
+  TeleopMultirateOptions o = Short(teleop::ControllerKind::kProbe);
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   const VirtualTissueTrialResult r = Reference(v);
   ASSERT_TRUE(r.stable()) << StopReasonText(r.run);
@@ -89,7 +91,7 @@ TEST(TeleopMultirate, ProbeFeelsThePadForce) {
 using testing::kPff;
 
 TeleopMultirateOptions ShortPff() {
-  TeleopMultirateOptions o = Short("pff");
+  TeleopMultirateOptions o = Short(teleop::ControllerKind::kPff);
   o.gains = kPff;
   return o;
 }
@@ -136,7 +138,7 @@ TEST(TeleopMultirate, HoldLagsWhereTheLocalTangentDoesNot) {
 // the reduced model of the 1 kHz pad, linearised once at the first contact,
 // keeps it close to the reference.
 TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
-  TeleopMultirateOptions o = Short("pff");  // the designed gains, as the CLI
+  TeleopMultirateOptions o = Short(teleop::ControllerKind::kPff);  // the designed gains, as the CLI
   o.common.duration = 3.0;                   // a scan of 2 s: the cycle needs time to build
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   const VirtualTissueTrialResult ref = Reference(v);
@@ -159,7 +161,7 @@ TEST(TeleopMultirate, ReducedModelStabilisesTheSlowLoop) {
 
 // The same options give the same trial, sample for sample.
 TEST(TeleopMultirate, SeededRunsRepeat) {
-  TeleopMultirateOptions o = Short("perr");
+  TeleopMultirateOptions o = Short(teleop::ControllerKind::kPerr);
   o.common.duration = 1.0;
   const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   auto once = [&] {
@@ -174,46 +176,37 @@ TEST(TeleopMultirate, SeededRunsRepeat) {
   }
 }
 
-TEST(TeleopMultirate, OptionErrorsNameTheOption) {
-  auto message = [](TeleopMultirateOptions o) {
-    try {
-      CheckTeleopMultirateOptions(o);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  TeleopMultirateOptions o = Short("pff");
-  EXPECT_EQ(message(o), "");
-  o.controller = "pid";
-  EXPECT_NE(message(o).find("--teleop: unknown controller 'pid'"), std::string::npos) << message(o);
-  o = Short("pff");
-  o.paradigm = "reduced";
-  EXPECT_EQ(message(o), "");
-  o.paradigm = "fast";
-  EXPECT_NE(message(o).find("--paradigm: 'fast' is not one of zoh, lpf, local, reduced, all"), std::string::npos)
-      << message(o);
-  o = Short("pff");
+TEST(TeleopMultirate, OptionErrorsNameTheField) {
+  TeleopMultirateOptions o = Short(teleop::ControllerKind::kPff);
+  EXPECT_NO_THROW(CheckTeleopMultirateOptions(o));
+  o.paradigms = {haptics::MultirateParadigm::kReduced};
+  EXPECT_NO_THROW(CheckTeleopMultirateOptions(o));
+  o.paradigms.clear();
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError, "^paradigm: no paradigm given$");
+  o = Short(teleop::ControllerKind::kPff);
   o.reduced.relinearize_every = -2;
-  EXPECT_NE(message(o).find("--relinearize-every: must be >= 0"), std::string::npos) << message(o);
-  o = Short("pff");
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError,
+                            "^relinearize_every: must be >= 0, 0: once \\(got -2\\)$");
+  o = Short(teleop::ControllerKind::kPff);
   o.model_rate_hz = 0.5;
-  EXPECT_NE(message(o).find("--model-rate"), std::string::npos) << message(o);
-  o = Short("pff");
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError,
+                            "^model_rate: must be in \\[1, 1000\\] Hz, the haptic rate at most \\(got 0.5\\)$");
+  o = Short(teleop::ControllerKind::kPff);
   o.stroke_half_length_m = 0.008;  // + 5 mm radius beyond the 12 mm half side
-  EXPECT_NE(message(o).find("--stroke"), std::string::npos) << message(o);
-  o = Short("pff");
-  o.common.delay_ms = -1;
-  EXPECT_EQ(message(o).rfind("delay_ms: ", 0), 0u) << message(o);  // the shared options name their field
-  o = Short("pff");
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError,
+                            "^stroke: must be >= 0 m and keep the probe inside the pad");
+  o = Short(teleop::ControllerKind::kPff);
+  o.common.delay_ms = -1;  // the shared options name their field
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError, "^delay_ms: ");
+  o = Short(teleop::ControllerKind::kPff);
   o.pad.cells = 1;
-  EXPECT_NE(message(o).find("--cells"), std::string::npos) << message(o);
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError, "^cells: must be in \\[2, 64\\] \\(got 1\\)$");
 }
 
 // The arm loaded by the pad's force: the servo holds the probe near its
 // command, and without the load the tip sits on the command as in free space.
 TEST(TeleopMultirate, PadForceLoadsTheArm) {
-  TeleopMultirateOptions o = Short("probe");
+  TeleopMultirateOptions o = Short(teleop::ControllerKind::kProbe);
   o.common.duration = 1.0;
   VirtualTissueTrialOptions v = MakeTeleopTrialOptions(o);
   auto lag = [&](bool load) {

@@ -117,12 +117,7 @@ TEST(Fem, LumpedMassesSumToTheMass) {
 }
 
 TEST(Fem, RejectsBadMaterial) {
-  try {
-    ElasticityMatrix(1e4, 0.5, Plane::kStrain);
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("poisson"), std::string::npos);
-  }
+  RTW_EXPECT_THROWS_MESSAGE(ElasticityMatrix(1e4, 0.5, Plane::kStrain), std::invalid_argument, "poisson");
   EXPECT_NO_THROW(ElasticityMatrix(1e4, 0.5, Plane::kStress));
   RTW_EXPECT_THROWS_MESSAGE(ElasticityMatrix(-1, 0.3, Plane::kStress), std::invalid_argument,
       "young: must be > 0 Pa");

@@ -75,12 +75,8 @@ TEST(Multirate, RejectsBadOptions) {
   o.model_rate_hz = 0;
   RTW_EXPECT_THROWS_MESSAGE(RunMultirate(s.mesh, s.contact, o), std::invalid_argument,
       "model_rate_hz: must be in \\(0, haptic rate\\]");
-  try {
-    ParseMultirateParadigm("fast");
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("paradigm"), std::string::npos);
-  }
+  RTW_EXPECT_THROWS_MESSAGE(ParseMultirateParadigm("fast"), std::invalid_argument,
+      "^paradigm: 'fast' is not one of zoh, lpf, local, reduced$");
 }
 
 }  // namespace

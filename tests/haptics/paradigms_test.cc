@@ -91,12 +91,7 @@ TEST(Paradigms, FasterModelIsBetter) {
 TEST(Paradigms, RejectsBadOptions) {
   ParadigmOptions o;
   o.model_rate_hz = 2000;
-  try {
-    RunParadigms(o);
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("model_rate_hz"), std::string::npos);
-  }
+  RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument, "model_rate_hz");
   o = {};
   o.amplitude_m = 20e-3;  // loses contact
   RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,

@@ -212,8 +212,12 @@ def test_haptics_local_equals_cli(tmp_path, rtwin_exe):
     assert_json_close(report, json.loads((tmp_path / "cli" / "report.json").read_text()))
     assert report == json.loads((tmp_path / "py" / "report.json").read_text())
     names = sorted(os.listdir(tmp_path / "cli"))
-    assert names == sorted(os.listdir(tmp_path / "py")) and len(names) == 6
+    # One set with its marker, as the CLI writes it.
+    assert names == sorted(os.listdir(tmp_path / "py")) and len(names) == 7 and ".rtwin-output" in names
+    assert (tmp_path / "py" / ".rtwin-output").read_bytes() == (tmp_path / "cli" / ".rtwin-output").read_bytes()
     for name in names:
+        if name == ".rtwin-output":
+            continue
         assert_json_close(json.loads((tmp_path / "py" / name).read_text()),
                           json.loads((tmp_path / "cli" / name).read_text()), where=name)
     assert report["layers"] == 2 and report["slab"]["young_pa"] == 2e4
@@ -251,14 +255,23 @@ def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_
     (dict(young=-5.0), ["--young", "-5"]),
 ])
 def test_haptics_multirate_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    assert_raises_the_cli_message(rtwin.haptics_multirate, ("haptics", "multirate"), call, cli, tmp_path)
+    # The library's option errors name the argument where the CLI names its
+    # flag; the haptics library's own ("multirate: duration_s: ...") read the same.
+    names_the_argument = "relinearize_every" in call
+    assert_raises_the_cli_message(rtwin.haptics_multirate, ("haptics", "multirate"), call, cli, tmp_path,
+                                  names_the_argument=names_the_argument)
 
 
 def test_haptics_bad_options_the_cli_parser_checks(tmp_path):
-    for call in (lambda: rtwin.haptics_local(layers=0, out=tmp_path / "a"),
-                 lambda: rtwin.haptics_multirate(paradigm="foo", out=tmp_path / "b"),
-                 lambda: rtwin.haptics_multirate(tissue="fem", out=tmp_path / "c")):
-        with pytest.raises(ValueError):
+    for call, message in ((lambda: rtwin.haptics_local(layers=0, out=tmp_path / "a"),
+                           r"^layers: must be in \[1, 20\] \(got 0\)$"),
+                          (lambda: rtwin.haptics_multirate(paradigm="foo", out=tmp_path / "b"),
+                           r"^paradigm: 'foo' is not one of zoh, lpf, local, reduced, all$"),
+                          (lambda: rtwin.haptics_multirate(tissue="fem", out=tmp_path / "c"),
+                           r"^tissue: 'fem' is not one of lem, flex$"),
+                          (lambda: rtwin.haptics_multirate(local_kind="free", out=tmp_path / "d"),
+                           r"^local_kind: 'free' is not one of fixed, scaled$")):
+        with pytest.raises(ValueError, match=message):
             call()
     assert os.listdir(tmp_path) == []
 
@@ -292,7 +305,16 @@ def test_haptics_teleop_equals_cli(tmp_path, rtwin_exe):
     (dict(controller="pff", model_rate=0.5), ["--teleop", "pff", "--model-rate", "0.5"]),
     (dict(controller="pff", paradigm="reduced", relinearize_every=-1),
      ["--teleop", "pff", "--paradigm", "reduced", "--relinearize-every", "-1"]),
-    (dict(controller="pid"), ["--teleop", "pid"]),
 ])
 def test_haptics_teleop_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    assert_raises_the_cli_message(rtwin.haptics_teleop, ("haptics", "multirate"), call, cli, tmp_path)
+    assert_raises_the_cli_message(rtwin.haptics_teleop, ("haptics", "multirate"), call, cli, tmp_path,
+                                  names_the_argument=True)
+
+
+def test_haptics_teleop_bad_words_name_the_argument(tmp_path):
+    # The CLI's --teleop is the argument controller.
+    with pytest.raises(ValueError, match=r"^controller: unknown controller 'pid' \(perr, kff, pff, probe\)$"):
+        rtwin.haptics_teleop("pid", out=tmp_path / "a")
+    with pytest.raises(ValueError, match=r"^paradigm: 'fast' is not one of zoh, lpf, local, reduced, all$"):
+        rtwin.haptics_teleop("pff", paradigm="fast", out=tmp_path / "b")
+    assert os.listdir(tmp_path) == []

@@ -1,0 +1,126 @@
+// The haptics jobs (experiments/haptics_jobs.h): the words of the front ends,
+// option checks naming the field, and the typed results with the report and
+// files they write (a 6 x 6 slab, half a second of the loop).
+#include "experiments/haptics_jobs.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "src/base/errors.h"
+#include "src/base/output.h"
+#include "tests/test_support.h"
+
+namespace rtw::experiments {
+namespace {
+
+using haptics::MultirateParadigm;
+
+haptics::SlabOptions SmallSlab() {
+  haptics::SlabOptions s;
+  s.nx = 6;
+  s.ny = 6;
+  s.width_m = 0.05;
+  return s;
+}
+
+std::string Read(const std::string& path) {
+  std::stringstream s;
+  s << std::ifstream(path).rdbuf();
+  return s.str();
+}
+
+TEST(HapticsJobs, ParseTheWordsOfTheFrontEnds) {
+  EXPECT_EQ(ParseMultirateParadigms("all", "paradigm"),
+            (std::vector<MultirateParadigm>{MultirateParadigm::kZoh, MultirateParadigm::kLpf,
+                                            MultirateParadigm::kLocal, MultirateParadigm::kReduced}));
+  EXPECT_EQ(ParseMultirateParadigms("lpf", "paradigm"), std::vector<MultirateParadigm>{MultirateParadigm::kLpf});
+  EXPECT_EQ(ParseLocalKind("scaled", "local_kind"), haptics::LocalKind::kScaled);
+  EXPECT_STREQ(LocalKindName(haptics::LocalKind::kScaled), "scaled");
+  EXPECT_EQ(ParseHapticsTissue("flex", "tissue"), HapticsTissue::kFlex);
+  RTW_EXPECT_THROWS_MESSAGE(ParseMultirateParadigms("fast", "--paradigm"), std::invalid_argument,
+                            "^--paradigm: 'fast' is not one of zoh, lpf, local, reduced, all$");
+  RTW_EXPECT_THROWS_MESSAGE(ParseLocalKind("free", "local_kind"), std::invalid_argument,
+                            "^local_kind: 'free' is not one of fixed, scaled$");
+  RTW_EXPECT_THROWS_MESSAGE(ParseHapticsTissue("fem", "tissue"), std::invalid_argument,
+                            "^tissue: 'fem' is not one of lem, flex$");
+}
+
+TEST(HapticsJobs, OptionErrorsNameTheField) {
+  HapticsMultirateOptions o;
+  EXPECT_NO_THROW(CheckHapticsMultirateOptions(o));
+  o.paradigms.clear();
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^paradigm: no paradigm given$");
+  o = {};
+  o.layers = 21;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^layers: must be in \\[1, 20\\] \\(got 21\\)$");
+  o = {};
+  o.order = 0;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^order: must be in \\[1, 10000\\]");
+  o = {};
+  o.pad.vertices_per_cell = 9;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^vertices_per_cell: must be in \\[1, 8\\]");
+  // The flex pad's reduced paradigm is checked on the flex pad only.
+  o = {};
+  o.flex_reduced.rel_tol = 0;
+  EXPECT_NO_THROW(CheckHapticsMultirateOptions(o));
+  o.tissue = HapticsTissue::kFlex;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^rel_tol: must be in \\(0, 1\\) \\(got 0\\)$");
+  HapticsLocalOptions l;
+  l.layers = 0;
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), OptionError, "^layers: must be in \\[1, 20\\] \\(got 0\\)$");
+  l.layers = 1;
+  l.slab.young_pa = -5;
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), std::invalid_argument, "^slab: young_pa: ");
+}
+
+TEST(HapticsJobs, LocalResultAndItsFiles) {
+  HapticsLocalOptions o;
+  o.slab = SmallSlab();
+  const HapticsLocalResult r = RunHapticsLocal(o);
+  ASSERT_EQ(r.models.size(), 3u);
+  EXPECT_EQ(r.models[0].name, "local_fixed");
+  EXPECT_EQ(r.models[2].name, "reduced_same_order");
+  for (const LocalModelSummary& m : r.models) {
+    EXPECT_EQ(r.report[m.name]["states"], m.states) << m.name;
+    EXPECT_EQ(r.report[m.name]["hinf_error"], m.hinf_error) << m.name;
+  }
+  EXPECT_EQ(r.models[0].states, 20);
+  const std::string dir = rtw::testing::TempPath("haptics_local");
+  std::filesystem::remove_all(dir);
+  OutputFolder out(dir, "haptics local");
+  WriteHapticsLocal(r, &out);
+  out.Commit();
+  EXPECT_EQ(Read(dir + "/report.json"), r.report.dump(1) + "\n");
+  EXPECT_EQ(Read(dir + "/.rtwin-output"),
+            "rtwin output set written by: haptics local\nfiles: bode.json chain_bode.json scaling.json "
+            "local_fixed.json local_scaled.json report.json\n");
+}
+
+TEST(HapticsJobs, MultirateResultPerParadigm) {
+  HapticsMultirateOptions o;
+  o.slab = SmallSlab();
+  o.o.duration_s = 0.5;
+  o.paradigms = {MultirateParadigm::kLocal, MultirateParadigm::kZoh};
+  const HapticsMultirateResult r = RunHapticsMultirate(o);
+  ASSERT_EQ(r.paradigms, o.paradigms);
+  ASSERT_EQ(r.runs.size(), 2u);
+  EXPECT_EQ(r.report["local_kind"], "fixed");
+  EXPECT_EQ(r.report["paradigms"]["local"]["snr_db"], r.runs[0].snr_normal_db);
+  EXPECT_EQ(r.report["paradigms"]["zoh"]["intersample_states"], r.runs[1].local_states);
+  EXPECT_GT(r.runs[0].snr_normal_db, r.runs[1].snr_normal_db);
+  EXPECT_EQ(r.trace["runs"][0]["paradigm"], "local");
+  const std::string dir = rtw::testing::TempPath("haptics_multirate");
+  std::filesystem::remove_all(dir);
+  OutputFolder out(dir, "haptics multirate");
+  WriteHapticsMultirate(r, &out);
+  out.Commit();
+  EXPECT_EQ(Read(dir + "/trace.json"), r.trace.dump(1) + "\n");
+  EXPECT_EQ(Read(dir + "/report.json"), r.report.dump(1) + "\n");
+}
+
+}  // namespace
+}  // namespace rtw::experiments
