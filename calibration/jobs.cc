@@ -192,7 +192,10 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
                                                 opt.duration);
     rec.arm = opt.arm ? ArmSideName(*opt.arm) : "";
     nlohmann::json t;
-    t["command"] = "rtwin synth-recording --dynamics";
+    // The command line that makes such a recording, for truth.json and the
+    // set's marker (an output's record, not a message).
+    const char* const command = "rtwin synth-recording --dynamics";
+    t["command"] = command;
     t["seed"] = opt.seed;
     t["samples"] = rec.samples.size();
     nlohmann::json params = nlohmann::json::object(), nom = nlohmann::json::object();
@@ -203,7 +206,7 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
     }
     t["parameters"] = params;
     t["nominal"] = nom;
-    run.command = "rtwin synth-recording --dynamics";
+    run.command = command;
     run.samples = static_cast<int>(rec.samples.size());
     run.files = {{"recording.csv", RecordingCsv(rec)}, {"truth.json", ReportText(t)}};
     run.report = std::move(t);

@@ -74,7 +74,7 @@ TEST(HapticsJobs, OptionErrorsNameTheField) {
   RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), OptionError, "^layers: must be in \\[1, 20\\] \\(got 0\\)$");
   l.layers = 1;
   l.slab.young_pa = -5;
-  RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), std::invalid_argument, "^slab: young_pa: ");
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), std::invalid_argument, "^slab: young: must be > 0 Pa$");
 }
 
 TEST(HapticsJobs, LocalResultAndItsFiles) {

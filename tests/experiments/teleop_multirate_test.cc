@@ -44,7 +44,7 @@ VirtualTissueTrialResult Reference(const VirtualTissueTrialOptions& v) {
 class TeleopOnThePad : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(TeleopOnThePad, StableAtTheReferenceRate) {
-  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(GetParam()));
+  const VirtualTissueTrialOptions v = MakeTeleopTrialOptions(Short(*teleop::ParseController(GetParam())));
   const VirtualTissueTrialResult r = Reference(v);
   EXPECT_TRUE(r.stable()) << StopReasonText(r.run);
   EXPECT_NEAR(r.simulated, 1.5, 1e-6);
