@@ -36,14 +36,6 @@ using json = nlohmann::json;
 
 // --- output helpers ----------------------------------------------------------
 
-using experiments::BodeJson;
-using experiments::LogGrid;
-using experiments::SlabJson;
-using experiments::SystemJson;
-
-void WriteJson(OutputFolder* out, const std::string& name, const json& j) {
-  experiments::WriteJobJson(out->File(name), j);
-}
 
 // Runs scripts/plot_haptics.py KIND DATA PNG through the shared runner, both
 // files of `out` (PNG is committed with the set); true on success, otherwise
@@ -101,7 +93,6 @@ haptics::SlabOptions SlabOptionsOf(SlabArgs* a) {
   return a->slab;
 }
 
-haptics::Slab BuildSlab(SlabArgs* a) { return experiments::MakeJobSlab(SlabOptionsOf(a)); }
 
 // --- tissue lem-from-fem ------------------------------------------------------
 
@@ -166,14 +157,6 @@ void AddLemFromFem(CLI::App* tissue) {
 
 // --- haptics paradigms ---------------------------------------------------------
 
-json ParadigmTable(const haptics::ParadigmRun& r) {
-  json t;
-  for (const auto& p : r.paradigms) {
-    t[p.name] = {{"snr_db", p.snr_db}, {"snr_aligned_db", p.snr_aligned_db}, {"lag_ms", p.lag_ms}};
-  }
-  return t;
-}
-
 void AddParadigms(CLI::App* haptics_cmd) {
   struct Args {
     haptics::ParadigmOptions o;
@@ -198,59 +181,14 @@ void AddParadigms(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
-    haptics::ParadigmRun run;
-    try {
-      run = haptics::RunParadigms(a->o);
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(fmt::format("paradigms: {}", e.what()));
-    }
+    experiments::HapticsParadigmsOptions po;
+    po.o = a->o;
+    po.sweep = a->sweep;
+    const experiments::HapticsParadigmsResult r = experiments::RunHapticsParadigms(po);
+    const haptics::ParadigmRun& run = r.run;
     const auto& o = a->o;
-    json report = {
-        {"command", "haptics paradigms"},
-        {"skin_law", "f(x) = x / (5.4398 - 0.1418 x), x in mm, f in N (thesis 6.5)"},
-        {"options",
-         {{"haptic_rate_hz", o.haptic_rate_hz}, {"model_rate_hz", o.model_rate_hz},
-          {"lpf", fmt::format("2nd-order Butterworth at {} Hz, at the haptic rate",
-                              o.lpf_cutoff_hz > 0 ? o.lpf_cutoff_hz : o.model_rate_hz)},
-          {"position_quantum_m", o.position_quantum_m}, {"force_quantum_n", o.force_quantum_n},
-          {"stimulus", fmt::format("x(t) = {} + {} sin(2 pi {} t) m", o.offset_m, o.amplitude_m, o.frequency_hz)},
-          {"duration_s", o.duration_s}}},
-        {"definitions",
-         {{"reference", "noise-free f(x(t)) at the haptic rate"},
-          {"snr_db", "10 log10(sum ref^2 / sum (y - ref)^2) over the whole run, lag not removed"},
-          {"snr_aligned_db", "the same after shifting y back by its lag (whole samples)"},
-          {"lag_ms", "delay of y behind ref maximising their Pearson correlation (0-500 ms, "
-                     "parabolic refinement)"}}},
-        {"paradigms", ParadigmTable(run)}};
-    json sweep_plot;
-    if (a->sweep) {
-      // From 5 Hz: below twice the stimulus frequency the hold aliases and the lag is ambiguous.
-      std::vector<double> rates = {5, 10, 20, 50, 100, 200, 500, 1000};
-      json rows = json::array();
-      sweep_plot = {{"model_rate_hz", json::array()}, {"snr_db", json::object()}, {"lag_ms", json::object()}};
-      for (double r : rates) {
-        if (r > o.haptic_rate_hz) continue;
-        haptics::ParadigmOptions so = o;
-        so.model_rate_hz = r;
-        so.lpf_cutoff_hz = 0;
-        if (r >= so.haptic_rate_hz / 2) so.lpf_cutoff_hz = 0.45 * so.haptic_rate_hz;
-        const auto sr = haptics::RunParadigms(so);
-        rows.push_back({{"model_rate_hz", r}, {"paradigms", ParadigmTable(sr)}});
-        sweep_plot["model_rate_hz"].push_back(r);
-        for (const auto& p : sr.paradigms) {
-          sweep_plot["snr_db"][p.name].push_back(std::isinf(p.snr_db) ? 200.0 : p.snr_db);
-          sweep_plot["lag_ms"][p.name].push_back(p.lag_ms);
-        }
-      }
-      report["sweep"] = rows;
-    }
-    json trace = {{"model_rate_hz", o.model_rate_hz}, {"time_s", run.time_s},
-                  {"position_m", run.position_m}, {"reference_force_n", run.reference_force_n}};
-    for (const auto& p : run.paradigms) trace["force_n"][p.name] = p.force_n;
     OutputFolder out(a->out, "haptics paradigms");
-    WriteJson(&out, "trace.json", trace);
-    if (a->sweep) WriteJson(&out, "sweep.json", sweep_plot);
-    WriteJson(&out, "report.json", report);
+    experiments::WriteHapticsParadigms(r, &out);
     if (!a->no_plots) {
       Plot(&out, "paradigms", "trace.json", "paradigms.png");
       if (a->sweep) Plot(&out, "sweep", "sweep.json", "sweep.png");
@@ -287,58 +225,15 @@ void AddReduce(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
-    const haptics::Slab s = BuildSlab(&a->slab);
-    const TissueLti full = haptics::LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
-    if (a->order > full.states()) {
-      throw std::invalid_argument(fmt::format("--order {}: above the full order {}", a->order, full.states()));
-    }
-    const haptics::Reduction red = haptics::ReduceBalanced(full, a->order, a->tol);
-    json report = {{"command", "haptics reduce"},
-                   {"slab", SlabJson(s)},
-                   {"linearisation", "rest configuration, velocities zero"},
-                   {"inputs", "instrument displacement [x tangential, y normal] (m) of the contact node"},
-                   {"outputs", "tissue force on the instrument [x, y] (N)"},
-                   {"order_count", "4 x free nodes less the contact node: displacement and velocity, x and y"},
-                   {"full_order", full.states()},
-                   {"reduced_order", red.reduced.states()},
-                   {"hsv", red.hsv},
-                   {"hinf_full", red.hinf_full},
-                   {"hinf_error", red.hinf_error},
-                   {"hinf_error_relative", red.hinf_error / red.hinf_full},
-                   {"error_bound", red.error_bound},
-                   {"hinf_note", "norms of the proper part (A, B, C, D); E du/dt is exact in both"},
-                   {"wall_time_s", red.wall_time_s}};
-    const auto w = LogGrid(0.1, 1e4, 200);
-    const auto gf = haptics::FrequencyResponse(full, w), gr = haptics::FrequencyResponse(red.reduced, w);
-    json bode = {{"title", fmt::format("Full (order {}) and reduced (order {}) slab (thesis Fig. 6.5)",
-                                       full.states(), red.reduced.states())},
-                 {"w_rad_s", w},
-                 {"channels", json(std::vector<std::string>(experiments::kResponseChannels, experiments::kResponseChannels + 4))},
-                 {"systems", {BodeJson("full", "--", gf), BodeJson("reduced", "-", gr)}}};
-    // Fig. 6.6: the shape of each reduced state in the original coordinates
-    // (column of the right projection), per node the norm of its x and y
-    // displacement components, normalised to the largest.
-    json states = json::array();
-    const int nq = full.states() / 2;
-    for (int r = 0; r < red.reduced.states(); ++r) {
-      std::vector<double> node(s.mesh.num_nodes(), 0.0);
-      for (int k = 0; k < nq; ++k) {
-        const double c = red.shapes(k, r);
-        node[full.state_node[k]] += c * c;
-      }
-      double top = 0;
-      for (double& v : node) top = std::max(top, v = std::sqrt(v));
-      for (double& v : node) v = top > 0 ? v / top : 0;
-      states.push_back(node);
-    }
-    json shape = {{"nx", s.options.nx}, {"ny", s.options.ny}, {"width_mm", 1e3 * s.options.width_m},
-                  {"height_mm", 1e3 * s.options.width_m / s.options.nx * s.options.ny}, {"states", states}};
+    experiments::HapticsReduceOptions ro;
+    ro.slab = SlabOptionsOf(&a->slab);
+    ro.order = a->order;
+    ro.tol = a->tol;
+    const experiments::HapticsReduceResult r = experiments::RunHapticsReduce(ro);
+    const TissueLti& full = r.full;
+    const haptics::Reduction& red = r.reduction;
     OutputFolder out(a->out, "haptics reduce");
-    WriteJson(&out, "full.json", SystemJson(full, "linearised slab, full order"));
-    WriteJson(&out, "reduced.json", SystemJson(red.reduced, "balanced truncation"));
-    WriteJson(&out, "bode.json", bode);
-    WriteJson(&out, "states.json", shape);
-    WriteJson(&out, "report.json", report);
+    experiments::WriteHapticsReduce(r, &out);
     if (!a->no_plots) {
       Plot(&out, "bode", "bode.json", "bode.png");
       Plot(&out, "states", "states.json", "states.png");

@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "haptics/paradigms.h"
 #include "haptics/reduction.h"
 #include "src/base/errors.h"
 
@@ -172,6 +173,149 @@ haptics::Slab MakeJobSlab(const haptics::SlabOptions& o) {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("slab: {}", e.what()));
   }
+}
+
+// ---- haptics paradigms --------------------------------------------------------
+namespace {
+
+json ParadigmTable(const haptics::ParadigmRun& r) {
+  json t;
+  for (const auto& p : r.paradigms) {
+    t[p.name] = {{"snr_db", p.snr_db}, {"snr_aligned_db", p.snr_aligned_db}, {"lag_ms", p.lag_ms}};
+  }
+  return t;
+}
+
+}  // namespace
+
+HapticsParadigmsResult RunHapticsParadigms(const HapticsParadigmsOptions& options) {
+  const haptics::ParadigmOptions& o = options.o;
+  HapticsParadigmsResult result;
+  haptics::ParadigmRun& run = result.run;
+  try {
+    run = haptics::RunParadigms(o);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("paradigms: {}", e.what()));
+  }
+  json report = {
+      {"command", "haptics paradigms"},
+      {"skin_law", "f(x) = x / (5.4398 - 0.1418 x), x in mm, f in N (thesis 6.5)"},
+      {"options",
+       {{"haptic_rate_hz", o.haptic_rate_hz}, {"model_rate_hz", o.model_rate_hz},
+        {"lpf", fmt::format("2nd-order Butterworth at {} Hz, at the haptic rate",
+                            o.lpf_cutoff_hz > 0 ? o.lpf_cutoff_hz : o.model_rate_hz)},
+        {"position_quantum_m", o.position_quantum_m}, {"force_quantum_n", o.force_quantum_n},
+        {"stimulus", fmt::format("x(t) = {} + {} sin(2 pi {} t) m", o.offset_m, o.amplitude_m, o.frequency_hz)},
+        {"duration_s", o.duration_s}}},
+      {"definitions",
+       {{"reference", "noise-free f(x(t)) at the haptic rate"},
+        {"snr_db", "10 log10(sum ref^2 / sum (y - ref)^2) over the whole run, lag not removed"},
+        {"snr_aligned_db", "the same after shifting y back by its lag (whole samples)"},
+        {"lag_ms", "delay of y behind ref maximising their Pearson correlation (0-500 ms, "
+                   "parabolic refinement)"}}},
+      {"paradigms", ParadigmTable(run)}};
+  json& sweep_plot = result.sweep;
+  if (options.sweep) {
+    // From 5 Hz: below twice the stimulus frequency the hold aliases and the lag is ambiguous.
+    std::vector<double> rates = {5, 10, 20, 50, 100, 200, 500, 1000};
+    json rows = json::array();
+    sweep_plot = {{"model_rate_hz", json::array()}, {"snr_db", json::object()}, {"lag_ms", json::object()}};
+    for (double r : rates) {
+      if (r > o.haptic_rate_hz) continue;
+      haptics::ParadigmOptions so = o;
+      so.model_rate_hz = r;
+      so.lpf_cutoff_hz = 0;
+      if (r >= so.haptic_rate_hz / 2) so.lpf_cutoff_hz = 0.45 * so.haptic_rate_hz;
+      const auto sr = haptics::RunParadigms(so);
+      rows.push_back({{"model_rate_hz", r}, {"paradigms", ParadigmTable(sr)}});
+      sweep_plot["model_rate_hz"].push_back(r);
+      for (const auto& p : sr.paradigms) {
+        sweep_plot["snr_db"][p.name].push_back(std::isinf(p.snr_db) ? 200.0 : p.snr_db);
+        sweep_plot["lag_ms"][p.name].push_back(p.lag_ms);
+      }
+    }
+    report["sweep"] = rows;
+  }
+  json trace = {{"model_rate_hz", o.model_rate_hz}, {"time_s", run.time_s},
+                {"position_m", run.position_m}, {"reference_force_n", run.reference_force_n}};
+  for (const auto& p : run.paradigms) trace["force_n"][p.name] = p.force_n;
+  result.report = std::move(report);
+  result.trace = std::move(trace);
+  return result;
+}
+
+void WriteHapticsParadigms(const HapticsParadigmsResult& r, OutputFolder* out) {
+  WriteJobJson(out->File("trace.json"), r.trace);
+  if (!r.sweep.is_null()) WriteJobJson(out->File("sweep.json"), r.sweep);
+  WriteJobJson(out->File("report.json"), r.report);
+}
+
+// ---- haptics reduce -----------------------------------------------------------
+HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
+  if (options.order < 0) throw OptionError("order", "must be >= 0 (0: from tol)");
+  if (!(options.tol > 0)) throw OptionError("tol", "must be > 0");
+  HapticsReduceResult result;
+  result.slab = MakeJobSlab(options.slab);
+  const haptics::Slab& s = result.slab;
+  result.full = haptics::LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
+  const haptics::TissueLti& full = result.full;
+  if (options.order > full.states()) {
+    throw OptionError("order", fmt::format("{} is above the full order {}", options.order, full.states()));
+  }
+  result.reduction = haptics::ReduceBalanced(full, options.order, options.tol);
+  const haptics::Reduction& red = result.reduction;
+  json report = {{"command", "haptics reduce"},
+                 {"slab", SlabJson(s)},
+                 {"linearisation", "rest configuration, velocities zero"},
+                 {"inputs", "instrument displacement [x tangential, y normal] (m) of the contact node"},
+                 {"outputs", "tissue force on the instrument [x, y] (N)"},
+                 {"order_count", "4 x free nodes less the contact node: displacement and velocity, x and y"},
+                 {"full_order", full.states()},
+                 {"reduced_order", red.reduced.states()},
+                 {"hsv", red.hsv},
+                 {"hinf_full", red.hinf_full},
+                 {"hinf_error", red.hinf_error},
+                 {"hinf_error_relative", red.hinf_error / red.hinf_full},
+                 {"error_bound", red.error_bound},
+                 {"hinf_note", "norms of the proper part (A, B, C, D); E du/dt is exact in both"},
+                 {"wall_time_s", red.wall_time_s}};
+  const auto w = LogGrid(0.1, 1e4, 200);
+  const auto gf = haptics::FrequencyResponse(full, w), gr = haptics::FrequencyResponse(red.reduced, w);
+  json bode = {{"title", fmt::format("Full (order {}) and reduced (order {}) slab (thesis Fig. 6.5)",
+                                     full.states(), red.reduced.states())},
+               {"w_rad_s", w},
+               {"channels", json(std::vector<std::string>(kResponseChannels, kResponseChannels + 4))},
+               {"systems", {BodeJson("full", "--", gf), BodeJson("reduced", "-", gr)}}};
+  // Fig. 6.6: the shape of each reduced state in the original coordinates
+  // (column of the right projection), per node the norm of its x and y
+  // displacement components, normalised to the largest.
+  json states = json::array();
+  const int nq = full.states() / 2;
+  for (int r = 0; r < red.reduced.states(); ++r) {
+    std::vector<double> node(s.mesh.num_nodes(), 0.0);
+    for (int k = 0; k < nq; ++k) {
+      const double c = red.shapes(k, r);
+      node[full.state_node[k]] += c * c;
+    }
+    double top = 0;
+    for (double& v : node) top = std::max(top, v = std::sqrt(v));
+    for (double& v : node) v = top > 0 ? v / top : 0;
+    states.push_back(node);
+  }
+  json shape = {{"nx", s.options.nx}, {"ny", s.options.ny}, {"width_mm", 1e3 * s.options.width_m},
+                {"height_mm", 1e3 * s.options.width_m / s.options.nx * s.options.ny}, {"states", states}};
+  result.report = std::move(report);
+  result.bode = std::move(bode);
+  result.states = std::move(shape);
+  return result;
+}
+
+void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out) {
+  WriteJobJson(out->File("full.json"), SystemJson(r.full, "linearised slab, full order"));
+  WriteJobJson(out->File("reduced.json"), SystemJson(r.reduction.reduced, "balanced truncation"));
+  WriteJobJson(out->File("bode.json"), r.bode);
+  WriteJobJson(out->File("states.json"), r.states);
+  WriteJobJson(out->File("report.json"), r.report);
 }
 
 // ---- haptics local ----------------------------------------------------------

@@ -1,6 +1,6 @@
-// `rtwin haptics local` and `rtwin haptics multirate` as library calls
+// `rtwin haptics paradigms | reduce | local | multirate` as library calls
 // (docs/haptics.md): typed options and results, the reports and the data
-// files of the two jobs, for the CLI layer (cli/haptics_commands.cc) and the
+// files of the jobs, for the CLI layer (cli/haptics_commands.cc) and the
 // Python package (python/src/haptics_bindings.cc) alike.
 //
 // Each Run* function computes everything in memory; the Write* functions put
@@ -27,6 +27,8 @@
 #include "haptics/linear_model.h"
 #include "haptics/local_model.h"
 #include "haptics/multirate.h"
+#include "haptics/paradigms.h"
+#include "haptics/reduction.h"
 #include "src/base/output.h"
 
 namespace rtw::experiments {
@@ -77,6 +79,39 @@ void CheckFlexReducedJobOptions(const FlexReducedOptions& reduced);
 // The slab of the haptics jobs: haptics::MakeSlab, a bad option
 // std::invalid_argument "slab: <field>: ...".
 haptics::Slab MakeJobSlab(const haptics::SlabOptions& o);
+
+// ---- haptics paradigms ----------------------------------------------------
+struct HapticsParadigmsOptions {
+  haptics::ParadigmOptions o;
+  bool sweep = false;  // also sweep the model rate (5 Hz to the haptic rate)
+};
+struct HapticsParadigmsResult {
+  haptics::ParadigmRun run;
+  nlohmann::json report, trace;
+  nlohmann::json sweep;  // sweep.json's data; null without the sweep
+};
+// The four paradigms of thesis 6.1 on the skin spring; a bad option
+// std::invalid_argument "paradigms: <field>: ...".
+HapticsParadigmsResult RunHapticsParadigms(const HapticsParadigmsOptions& o);
+// trace.json, sweep.json (with the sweep), report.json into `out`.
+void WriteHapticsParadigms(const HapticsParadigmsResult& r, OutputFolder* out);
+
+// ---- haptics reduce -------------------------------------------------------
+struct HapticsReduceOptions {
+  haptics::SlabOptions slab;
+  int order = 0;       // of the reduced model, at most the full order; 0: by tol
+  double tol = 1e-6;   // the bound 2 sum(tail HSV) <= tol ||G||inf, > 0
+};
+struct HapticsReduceResult {
+  haptics::Slab slab;
+  haptics::TissueLti full;       // linearised at rest
+  haptics::Reduction reduction;  // balanced truncation
+  nlohmann::json report, bode, states;  // report.json, bode.json, states.json (Fig. 6.6)
+};
+// Balanced truncation of the linearised slab (thesis 6.3).
+HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& o);
+// full.json, reduced.json, bode.json, states.json, report.json into `out`.
+void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out);
 
 // ---- haptics local --------------------------------------------------------
 struct HapticsLocalOptions {

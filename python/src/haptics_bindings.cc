@@ -116,27 +116,20 @@ haptics::SlabOptions SlabArgument(std::tuple<int, int> mesh, double young, doubl
 nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, double poisson,
                 const std::string& plane, double width, double thickness, double density,
                 double damping_time) {
-  const haptics::SlabOptions o =
-      SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
-  if (order < 0) throw std::invalid_argument("order: must be >= 0 (0: from tol)");
-  if (!(tol > 0)) throw std::invalid_argument("tol: must be > 0");
-  haptics::Slab slab;
-  haptics::TissueLti full;
-  haptics::Reduction red;
+  experiments::HapticsReduceOptions o;
+  o.slab = SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
+  o.order = order;
+  o.tol = tol;
+  experiments::HapticsReduceResult r;
   {
     nb::gil_scoped_release release;
-    slab = haptics::MakeSlab(o);
-    full = haptics::LinearizeLem(slab.mesh, slab.mesh.RestVector(), {slab.contact});
-    if (order > full.states()) {
-      throw std::invalid_argument(
-          fmt::format("order {}: above the full order {}", order, full.states()));
-    }
-    red = haptics::ReduceBalanced(full, order, tol);
+    r = experiments::RunHapticsReduce(o);
   }
+  const haptics::Reduction& red = r.reduction;
   nb::dict out;
-  out["full"] = System(full);
+  out["full"] = System(r.full);
   out["reduced"] = System(red.reduced);
-  out["full_order"] = full.states();
+  out["full_order"] = r.full.states();
   out["reduced_order"] = red.reduced.states();
   out["hsv"] = TakeVector(std::vector<double>(red.hsv));
   out["hinf_full"] = red.hinf_full;
@@ -144,8 +137,8 @@ nb::dict Reduce(std::tuple<int, int> mesh, int order, double tol, double young, 
   out["error_bound"] = red.error_bound;
   out["projection"] = Matrix(red.projection);
   out["shapes"] = Matrix(red.shapes);
-  out["contact_node"] = slab.contact;
-  out["nodes"] = slab.mesh.num_nodes();
+  out["contact_node"] = r.slab.contact;
+  out["nodes"] = r.slab.mesh.num_nodes();
   out["wall_time_s"] = red.wall_time_s;
   out["cpu_time_s"] = red.cpu_time_s;
   out["modal"] = red.modal;  // balanced in modal coordinates (Rayleigh damping)

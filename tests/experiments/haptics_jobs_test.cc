@@ -1,6 +1,7 @@
 // The haptics jobs (experiments/haptics_jobs.h): the words of the front ends,
 // option checks naming the field, and the typed results with the report and
-// files they write (a 6 x 6 slab, half a second of the loop).
+// files they write (a 6 x 6 slab, half a second of the multirate loop, one
+// second of the paradigms).
 #include "experiments/haptics_jobs.h"
 
 #include <filesystem>
@@ -75,6 +76,36 @@ TEST(HapticsJobs, OptionErrorsNameTheField) {
   l.layers = 1;
   l.slab.young_pa = -5;
   RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), std::invalid_argument, "^slab: young: must be > 0 Pa$");
+}
+
+TEST(HapticsJobs, ParadigmsResultAndItsReport) {
+  HapticsParadigmsOptions o;
+  o.o.duration_s = 1.0;
+  const HapticsParadigmsResult r = RunHapticsParadigms(o);
+  ASSERT_EQ(r.run.paradigms.size(), 4u);
+  for (const haptics::ParadigmResult& p : r.run.paradigms) {
+    EXPECT_EQ(r.report["paradigms"][p.name]["snr_db"], p.snr_db) << p.name;
+  }
+  EXPECT_TRUE(r.sweep.is_null());
+  EXPECT_EQ(r.trace["time_s"].size(), r.run.time_s.size());
+  o.o.model_rate_hz = 2000;
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsParadigms(o), std::invalid_argument, "^paradigms: model_rate_hz: ");
+}
+
+TEST(HapticsJobs, ReduceResultAndItsReport) {
+  HapticsReduceOptions o;
+  o.slab = SmallSlab();
+  o.order = 6;
+  const HapticsReduceResult r = RunHapticsReduce(o);
+  EXPECT_EQ(r.reduction.reduced.states(), 6);
+  EXPECT_EQ(r.report["full_order"], r.full.states());
+  EXPECT_EQ(r.report["hinf_error"], r.reduction.hinf_error);
+  EXPECT_EQ(r.states["states"].size(), 6u);
+  o.order = 999;
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, "^order: 999 is above the full order [0-9]+$");
+  o.order = 0;
+  o.tol = 0;
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, "^tol: must be > 0$");
 }
 
 TEST(HapticsJobs, LocalResultAndItsFiles) {

@@ -185,5 +185,5 @@ def test_haptics_reduce_equals_cli(tmp_path, rtwin_exe):
     assert got["hinf_error"] <= got["error_bound"] * (1 + 1e-9)
     with pytest.raises(ValueError, match="nx must be even"):
         rtwin.haptics_reduce(mesh=(5, 4))
-    with pytest.raises(ValueError, match="order 999: above the full order"):
+    with pytest.raises(ValueError, match=r"^order: 999 is above the full order [0-9]+$"):
         rtwin.haptics_reduce(mesh=(4, 4), order=999)
