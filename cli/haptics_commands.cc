@@ -36,27 +36,19 @@ using json = nlohmann::json;
 
 // --- output helpers ----------------------------------------------------------
 
-using experiments::BodeJson;
-using experiments::LogGrid;
-using experiments::SlabJson;
-using experiments::SystemJson;
 
-void WriteJson(const std::filesystem::path& path, const json& j) { experiments::WriteCommandJson(path, j); }
-
-std::filesystem::path MakeOutDir(const std::string& out) { return experiments::MakeCommandDir(out); }
-
-// Runs scripts/plot_haptics.py KIND DATA OUT (into a temporary file, then
-// renamed) through the shared runner: true on success; otherwise warns on
-// stderr (the computed files are already written; a plot is extra).
-bool Plot(const std::string& kind, const std::filesystem::path& data, const std::filesystem::path& png) {
-  const std::string tmp = png.string() + ".tmp.png";
+// Runs scripts/plot_haptics.py KIND DATA PNG through the shared runner, both
+// files of `out` (PNG is committed with the set); true on success, otherwise
+// warns on stderr and removes what the script left (a plot is extra).
+bool Plot(OutputFolder* out, const std::string& kind, const std::string& data, const std::string& png) {
+  const std::string path = out->File(png);
   std::string why;
-  if (!RunPlotScript(PlotPython(), ScriptPath("plot_haptics.py"), {kind, data.string(), tmp}, &why)) {
-    std::filesystem::remove(tmp);
-    std::fprintf(stderr, "rtwin: warning: plot %s skipped: %s\n", png.string().c_str(), why.c_str());
+  if (!RunPlotScript(PlotPython(), ScriptPath("plot_haptics.py"), {kind, out->File(data), path}, &why)) {
+    std::filesystem::remove(path);
+    std::fprintf(stderr, "rtwin: warning: plot %s skipped: %s\n",
+                 (std::filesystem::path(out->path()) / png).string().c_str(), why.c_str());
     return false;
   }
-  std::filesystem::rename(tmp, png);
   return true;
 }
 
@@ -94,15 +86,13 @@ void AddSlabOptions(CLI::App* cmd, SlabArgs* a) {
       ->capture_default_str();
 }
 
-haptics::Slab BuildSlab(SlabArgs* a) {
+// The slab options of the flags (--mesh and --plane parsed).
+haptics::SlabOptions SlabOptionsOf(SlabArgs* a) {
   ParseMesh(a->mesh, &a->slab);
   a->slab.plane = a->plane == "stress" ? haptics::Plane::kStress : haptics::Plane::kStrain;
-  try {
-    return haptics::MakeSlab(a->slab);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(fmt::format("slab: {}", e.what()));
-  }
+  return a->slab;
 }
+
 
 // --- tissue lem-from-fem ------------------------------------------------------
 
@@ -167,14 +157,6 @@ void AddLemFromFem(CLI::App* tissue) {
 
 // --- haptics paradigms ---------------------------------------------------------
 
-json ParadigmTable(const haptics::ParadigmRun& r) {
-  json t;
-  for (const auto& p : r.paradigms) {
-    t[p.name] = {{"snr_db", p.snr_db}, {"snr_aligned_db", p.snr_aligned_db}, {"lag_ms", p.lag_ms}};
-  }
-  return t;
-}
-
 void AddParadigms(CLI::App* haptics_cmd) {
   struct Args {
     haptics::ParadigmOptions o;
@@ -199,69 +181,25 @@ void AddParadigms(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
-    haptics::ParadigmRun run;
-    try {
-      run = haptics::RunParadigms(a->o);
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(fmt::format("paradigms: {}", e.what()));
-    }
+    experiments::HapticsParadigmsOptions po;
+    po.o = a->o;
+    po.sweep = a->sweep;
+    const experiments::HapticsParadigmsResult r = experiments::RunHapticsParadigms(po);
+    const haptics::ParadigmRun& run = r.run;
     const auto& o = a->o;
-    json report = {
-        {"command", "haptics paradigms"},
-        {"skin_law", "f(x) = x / (5.4398 - 0.1418 x), x in mm, f in N (thesis 6.5)"},
-        {"options",
-         {{"haptic_rate_hz", o.haptic_rate_hz}, {"model_rate_hz", o.model_rate_hz},
-          {"lpf", fmt::format("2nd-order Butterworth at {} Hz, at the haptic rate",
-                              o.lpf_cutoff_hz > 0 ? o.lpf_cutoff_hz : o.model_rate_hz)},
-          {"position_quantum_m", o.position_quantum_m}, {"force_quantum_n", o.force_quantum_n},
-          {"stimulus", fmt::format("x(t) = {} + {} sin(2 pi {} t) m", o.offset_m, o.amplitude_m, o.frequency_hz)},
-          {"duration_s", o.duration_s}}},
-        {"definitions",
-         {{"reference", "noise-free f(x(t)) at the haptic rate"},
-          {"snr_db", "10 log10(sum ref^2 / sum (y - ref)^2) over the whole run, lag not removed"},
-          {"snr_aligned_db", "the same after shifting y back by its lag (whole samples)"},
-          {"lag_ms", "delay of y behind ref maximising their Pearson correlation (0-500 ms, "
-                     "parabolic refinement)"}}},
-        {"paradigms", ParadigmTable(run)}};
-    json sweep_plot;
-    if (a->sweep) {
-      // From 5 Hz: below twice the stimulus frequency the hold aliases and the lag is ambiguous.
-      std::vector<double> rates = {5, 10, 20, 50, 100, 200, 500, 1000};
-      json rows = json::array();
-      sweep_plot = {{"model_rate_hz", json::array()}, {"snr_db", json::object()}, {"lag_ms", json::object()}};
-      for (double r : rates) {
-        if (r > o.haptic_rate_hz) continue;
-        haptics::ParadigmOptions so = o;
-        so.model_rate_hz = r;
-        so.lpf_cutoff_hz = 0;
-        if (r >= so.haptic_rate_hz / 2) so.lpf_cutoff_hz = 0.45 * so.haptic_rate_hz;
-        const auto sr = haptics::RunParadigms(so);
-        rows.push_back({{"model_rate_hz", r}, {"paradigms", ParadigmTable(sr)}});
-        sweep_plot["model_rate_hz"].push_back(r);
-        for (const auto& p : sr.paradigms) {
-          sweep_plot["snr_db"][p.name].push_back(std::isinf(p.snr_db) ? 200.0 : p.snr_db);
-          sweep_plot["lag_ms"][p.name].push_back(p.lag_ms);
-        }
-      }
-      report["sweep"] = rows;
+    OutputFolder out(a->out, "haptics paradigms");
+    experiments::WriteHapticsParadigms(r, &out);
+    if (!a->no_plots) {
+      Plot(&out, "paradigms", "trace.json", "paradigms.png");
+      if (a->sweep) Plot(&out, "sweep", "sweep.json", "sweep.png");
     }
-    json trace = {{"model_rate_hz", o.model_rate_hz}, {"time_s", run.time_s},
-                  {"position_m", run.position_m}, {"reference_force_n", run.reference_force_n}};
-    for (const auto& p : run.paradigms) trace["force_n"][p.name] = p.force_n;
-    const auto dir = MakeOutDir(a->out);
-    WriteJson(dir / "trace.json", trace);
-    if (a->sweep) WriteJson(dir / "sweep.json", sweep_plot);
-    WriteJson(dir / "report.json", report);
+    out.Commit();
     std::printf("paradigm        SNR (dB)   SNR aligned (dB)   lag (ms)   [model %g Hz, haptic %g Hz]\n",
                 o.model_rate_hz, o.haptic_rate_hz);
     for (const auto& p : run.paradigms) {
       std::printf("%-14s %9.2f %18.2f %10.2f\n", p.name.c_str(), p.snr_db, p.snr_aligned_db, p.lag_ms);
     }
-    if (!a->no_plots) {
-      Plot("paradigms", dir / "trace.json", dir / "paradigms.png");
-      if (a->sweep) Plot("sweep", dir / "sweep.json", dir / "sweep.png");
-    }
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
   });
 }
 
@@ -287,69 +225,27 @@ void AddReduce(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
-    const haptics::Slab s = BuildSlab(&a->slab);
-    const TissueLti full = haptics::LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
-    if (a->order > full.states()) {
-      throw std::invalid_argument(fmt::format("--order {}: above the full order {}", a->order, full.states()));
+    experiments::HapticsReduceOptions ro;
+    ro.slab = SlabOptionsOf(&a->slab);
+    ro.order = a->order;
+    ro.tol = a->tol;
+    const experiments::HapticsReduceResult r = experiments::RunHapticsReduce(ro);
+    const TissueLti& full = r.full;
+    const haptics::Reduction& red = r.reduction;
+    OutputFolder out(a->out, "haptics reduce");
+    experiments::WriteHapticsReduce(r, &out);
+    if (!a->no_plots) {
+      Plot(&out, "bode", "bode.json", "bode.png");
+      Plot(&out, "states", "states.json", "states.png");
     }
-    const haptics::Reduction red = haptics::ReduceBalanced(full, a->order, a->tol);
-    json report = {{"command", "haptics reduce"},
-                   {"slab", SlabJson(s)},
-                   {"linearisation", "rest configuration, velocities zero"},
-                   {"inputs", "instrument displacement [x tangential, y normal] (m) of the contact node"},
-                   {"outputs", "tissue force on the instrument [x, y] (N)"},
-                   {"order_count", "4 x free nodes less the contact node: displacement and velocity, x and y"},
-                   {"full_order", full.states()},
-                   {"reduced_order", red.reduced.states()},
-                   {"hsv", red.hsv},
-                   {"hinf_full", red.hinf_full},
-                   {"hinf_error", red.hinf_error},
-                   {"hinf_error_relative", red.hinf_error / red.hinf_full},
-                   {"error_bound", red.error_bound},
-                   {"hinf_note", "norms of the proper part (A, B, C, D); E du/dt is exact in both"},
-                   {"wall_time_s", red.wall_time_s}};
-    const auto w = LogGrid(0.1, 1e4, 200);
-    const auto gf = haptics::FrequencyResponse(full, w), gr = haptics::FrequencyResponse(red.reduced, w);
-    json bode = {{"title", fmt::format("Full (order {}) and reduced (order {}) slab (thesis Fig. 6.5)",
-                                       full.states(), red.reduced.states())},
-                 {"w_rad_s", w},
-                 {"channels", json(std::vector<std::string>(experiments::kResponseChannels, experiments::kResponseChannels + 4))},
-                 {"systems", {BodeJson("full", "--", gf), BodeJson("reduced", "-", gr)}}};
-    // Fig. 6.6: the shape of each reduced state in the original coordinates
-    // (column of the right projection), per node the norm of its x and y
-    // displacement components, normalised to the largest.
-    json states = json::array();
-    const int nq = full.states() / 2;
-    for (int r = 0; r < red.reduced.states(); ++r) {
-      std::vector<double> node(s.mesh.num_nodes(), 0.0);
-      for (int k = 0; k < nq; ++k) {
-        const double c = red.shapes(k, r);
-        node[full.state_node[k]] += c * c;
-      }
-      double top = 0;
-      for (double& v : node) top = std::max(top, v = std::sqrt(v));
-      for (double& v : node) v = top > 0 ? v / top : 0;
-      states.push_back(node);
-    }
-    json shape = {{"nx", s.options.nx}, {"ny", s.options.ny}, {"width_mm", 1e3 * s.options.width_m},
-                  {"height_mm", 1e3 * s.options.width_m / s.options.nx * s.options.ny}, {"states", states}};
-    const auto dir = MakeOutDir(a->out);
-    WriteJson(dir / "full.json", SystemJson(full, "linearised slab, full order"));
-    WriteJson(dir / "reduced.json", SystemJson(red.reduced, "balanced truncation"));
-    WriteJson(dir / "bode.json", bode);
-    WriteJson(dir / "states.json", shape);
-    WriteJson(dir / "report.json", report);
+    out.Commit();
     std::printf("full order %d, reduced order %d\n", full.states(), red.reduced.states());
     std::printf("||G||inf = %.6g N/m, ||G - Gr||inf = %.6g N/m (relative %.3g), bound 2 sum(tail) = %.6g N/m\n",
                 red.hinf_full, red.hinf_error, red.hinf_error / red.hinf_full, red.error_bound);
     std::printf("Hankel singular values (first 12):");
     for (size_t i = 0; i < red.hsv.size() && i < 12; ++i) std::printf(" %.4g", red.hsv[i]);
     std::printf("\n");
-    if (!a->no_plots) {
-      Plot("bode", dir / "bode.json", dir / "bode.png");
-      Plot("states", dir / "states.json", dir / "states.png");
-    }
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
   });
 }
 
@@ -371,46 +267,48 @@ void AddLocal(CLI::App* haptics_cmd) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a] {
-    const haptics::Slab s = BuildSlab(&a->slab);
-    const experiments::LocalCommandRun run = experiments::RunLocalCommand(s, a->layers);
-    const json& report = run.report;
-    run.Write(a->out);
-    const std::filesystem::path dir(a->out);
-    std::printf("model             states  DC ratio  max rel err 10-1000 Hz   ||G - Gfull||inf (N/m)\n");
-    for (const char* name : {"local_fixed", "local_scaled", "reduced_same_order"}) {
-      const json& e = report[name];
-      std::printf("%-18s %5d %9.3f %22.3f %22.4g\n", name, e["states"].get<int>(), e["dc_gain_ratio"].get<double>(),
-                  e["max_rel_error_10_1000hz"].get<double>(), e["hinf_error"].get<double>());
-    }
+    experiments::HapticsLocalOptions o;
+    o.slab = SlabOptionsOf(&a->slab);
+    o.layers = a->layers;
+    const experiments::HapticsLocalResult run = experiments::RunHapticsLocal(o);
+    OutputFolder out(a->out, "haptics local");
+    experiments::WriteHapticsLocal(run, &out);
     if (!a->no_plots) {
-      Plot("bode", dir / "bode.json", dir / "bode.png");
-      Plot("bode", dir / "chain_bode.json", dir / "chain_bode.png");
-      Plot("scaling", dir / "scaling.json", dir / "scaling.png");
+      Plot(&out, "bode", "bode.json", "bode.png");
+      Plot(&out, "bode", "chain_bode.json", "chain_bode.png");
+      Plot(&out, "scaling", "scaling.json", "scaling.png");
     }
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    out.Commit();
+    std::printf("model             states  DC ratio  max rel err 10-1000 Hz   ||G - Gfull||inf (N/m)\n");
+    for (const experiments::LocalModelSummary& m : run.models) {
+      std::printf("%-18s %5d %9.3f %22.3f %22.4g\n", m.name.c_str(), m.states, m.dc_gain_ratio,
+                  m.max_rel_error_10_1000hz, m.hinf_error);
+    }
+    std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
   });
 }
 
 // --- haptics multirate -------------------------------------------------------------
 
-// `haptics multirate --tissue flex`: the twin's flex pad (experiments/flex_tissue.h).
-// The library's options from the command's arguments.
+// The job's options from the command's arguments (the words parsed here).
 template <typename Args>
-experiments::MultirateCommandOptions CommandOptions(const Args& a) {
-  experiments::MultirateCommandOptions c;
-  c.o = a.o;
-  c.paradigm = a.paradigm;
-  c.local_kind = a.local_kind;
-  c.layers = a.layers;
-  c.order = a.order;
-  c.pad = a.pad;
-  c.flex_reduced = a.flex_reduced;
-  if (a.order_given) c.flex_reduced.order = a.order;
+experiments::HapticsMultirateOptions JobOptions(Args* a) {
+  experiments::HapticsMultirateOptions c;
+  c.tissue = experiments::ParseHapticsTissue(a->tissue, "--tissue");
+  c.o = a->o;
+  c.paradigms = experiments::ParseMultirateParadigms(a->paradigm, "--paradigm");
+  c.local_kind = experiments::ParseLocalKind(a->local_kind, "--local-kind");
+  c.layers = a->layers;
+  c.order = a->order;
+  if (c.tissue == experiments::HapticsTissue::kLem) c.slab = SlabOptionsOf(&a->slab);
+  c.pad = a->pad;
+  c.flex_reduced = a->flex_reduced;
+  if (a->order_given) c.flex_reduced.order = a->order;
   return c;
 }
 
 // A progress callback that redraws one line per paradigm on a terminal.
-experiments::CommandProgress TtyProgress(std::string* last) {
+experiments::JobProgress TtyProgress(std::string* last) {
   if (!isatty(STDERR_FILENO)) return {};
   return [last](const std::string& what, int done, int total) {
     if (!last->empty() && *last != what) std::fprintf(stderr, "\n");
@@ -419,24 +317,37 @@ experiments::CommandProgress TtyProgress(std::string* last) {
   };
 }
 
+// `haptics multirate --tissue lem | flex`: the lumped element slab or the
+// twin's flex pad (experiments/haptics_jobs.h).
 template <typename Args>
-void RunFlexMultirateCommand(const Args& a) {
+void RunMultirateCommand(Args* a) {
+  const experiments::HapticsMultirateOptions o = JobOptions(a);
+  experiments::CheckHapticsMultirateOptions(o);
+  OutputFolder out(a->out, "haptics multirate");
   std::string last;
-  const experiments::MultirateCommandRun run = experiments::RunFlexMultirateCommand(CommandOptions(a), TtyProgress(&last));
+  const experiments::HapticsMultirateResult run = experiments::RunHapticsMultirate(o, TtyProgress(&last));
   if (!last.empty()) std::fprintf(stderr, "\n");
-  const haptics::MultirateOptions& o = a.o;
-  const std::vector<std::string>& names = run.names;
-  const json& table = run.report["paradigms"];
-  run.Write(a.out);
-  const std::filesystem::path dir(a.out);
-  std::printf("paradigm   SNR (dB)  lag (ms)  [model %g Hz, haptic %g Hz, flex pad %d cells, %d vertices]\n",
-              o.model_rate_hz, o.haptic_rate_hz, a.pad.cells, run.pad_vertices);
-  for (const auto& n : names) {
-    const json& e = table[n];
-    std::printf("%-9s %9.2f %9.2f\n", n.c_str(), e["snr_db"].get<double>(), e["lag_ms"].get<double>());
+  experiments::WriteHapticsMultirate(run, &out);
+  if (!a->no_plots) Plot(&out, "multirate", "trace.json", "multirate.png");
+  out.Commit();
+  const haptics::MultirateOptions& m = o.o;
+  if (o.tissue == experiments::HapticsTissue::kFlex) {
+    std::printf("paradigm   SNR (dB)  lag (ms)  [model %g Hz, haptic %g Hz, flex pad %d cells, %d vertices]\n",
+                m.model_rate_hz, m.haptic_rate_hz, o.pad.cells, run.pad_vertices);
+  } else {
+    std::printf("paradigm   SNR (dB)  lag (ms)  states  [model %g Hz, haptic %g Hz, slab %s]\n", m.model_rate_hz,
+                m.haptic_rate_hz, a->slab.mesh.c_str());
   }
-  if (!a.no_plots) Plot("multirate", dir / "trace.json", dir / "multirate.png");
-  std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+  for (std::size_t k = 0; k < run.paradigms.size(); ++k) {
+    const haptics::MultirateRun& r = run.runs[k];
+    const std::string name = haptics::ToString(run.paradigms[k]);
+    if (o.tissue == experiments::HapticsTissue::kFlex) {
+      std::printf("%-9s %9.2f %9.2f\n", name.c_str(), r.snr_normal_db, r.lag_normal_ms);
+    } else {
+      std::printf("%-9s %9.2f %9.2f %7d\n", name.c_str(), r.snr_normal_db, r.lag_normal_ms, r.local_states);
+    }
+  }
+  std::printf("wrote %s\n", (std::filesystem::path(a->out) / "report.json").string().c_str());
 }
 
 // `haptics multirate --teleop CTRL`: the bilateral loop of `teleop run` on the
@@ -446,11 +357,11 @@ void RunFlexMultirateCommand(const Args& a) {
 template <typename Args>
 void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   experiments::TeleopMultirateOptions o;
-  o.controller = a.teleop;
+  o.controller = experiments::ParseControllerOption(a.teleop, "--teleop");
   o.common = a.common;
   o.common.duration = duration_given ? a.o.duration_s : 4.0;
   o.model_rate_hz = a.o.model_rate_hz;
-  o.paradigm = a.paradigm;
+  o.paradigms = experiments::ParseMultirateParadigms(a.paradigm, "--paradigm");
   o.pad = a.pad;
   o.reduced = a.flex_reduced;
   if (a.order_given) o.reduced.order = a.order;
@@ -464,12 +375,12 @@ void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   if (!last.empty()) std::fprintf(stderr, "\n");
   run.WriteReport(out.File("report.json"));
   run.WriteTrialCsv(out.File("trial.csv"));
-  if (!a.no_plots) Plot("teleop", out.File("report.json"), out.File("teleop.png"));
+  if (!a.no_plots) Plot(&out, "teleop", "report.json", "teleop.png");
   out.Commit();
   const json& rep = run.report;
   const json& ref = rep["reference"];
   std::printf("teleop %s on the flex pad (%d vertices), model %g Hz, haptic %g Hz, %g s, seed %llu\n",
-              a.teleop.c_str(), rep["pad"]["vertices"].get<int>(), o.model_rate_hz,
+              teleop::ControllerName(o.controller), rep["pad"]["vertices"].get<int>(), o.model_rate_hz,
               rep["haptic_rate_hz"].get<double>(), o.common.duration,
               static_cast<unsigned long long>(o.common.seed));
   std::printf("reference (pad at the haptic rate): %s, mean push in the scan %.3f N, CPU %.2f s (pad %.2f s)\n",
@@ -592,29 +503,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
     for (const CLI::Option* opt : teleop_only) {
       if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": only with --teleop");
     }
-    if (a->tissue == "flex") {
-      RunFlexMultirateCommand(*a);
-      return;
-    }
-    const haptics::Slab s = BuildSlab(&a->slab);
-    std::string last;
-    const experiments::MultirateCommandRun run =
-        experiments::RunLemMultirateCommand(s, CommandOptions(*a), TtyProgress(&last));
-    if (!last.empty()) std::fprintf(stderr, "\n");
-    const haptics::MultirateOptions& o = a->o;
-    const std::vector<std::string>& names = run.names;
-    const json& table = run.report["paradigms"];
-    run.Write(a->out);
-    const std::filesystem::path dir(a->out);
-    std::printf("paradigm   SNR (dB)  lag (ms)  states  [model %g Hz, haptic %g Hz, slab %s]\n", o.model_rate_hz,
-                o.haptic_rate_hz, a->slab.mesh.c_str());
-    for (const auto& n : names) {
-      const json& e = table[n];
-      std::printf("%-9s %9.2f %9.2f %7d\n", n.c_str(), e["snr_db"].get<double>(), e["lag_ms"].get<double>(),
-                  e["intersample_states"].get<int>());
-    }
-    if (!a->no_plots) Plot("multirate", dir / "trace.json", dir / "multirate.png");
-    std::printf("wrote %s\n", (dir / "report.json").string().c_str());
+    RunMultirateCommand(a.get());
   });
 }
 

@@ -119,7 +119,7 @@ rtw_tests(replay trial replay statistics placement synthetic_trial report ports 
 
 # calibration/ (docs/calibration.md)
 rtw_tests(calibration kinematic_calibration recording identifiability mjcf_writer tissue
-          dynamics commands MUJOCO_WARNINGS_FAIL LIBS rtw::calibration)
+          dynamics jobs MUJOCO_WARNINGS_FAIL LIBS rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
 rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
 
@@ -138,7 +138,7 @@ rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model 
 # rtw::experiments (experiments/): short palpation trials on the MuJoCo scene,
 # the teleop run/compare studies, the flex pad, the pad in the teleoperation
 # loop, the indentation.
-rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation
+rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation haptics_jobs
           MUJOCO_WARNINGS_FAIL LIBS rtw::experiments)
 
 # The installed package: find_package(rtwin) from a small consumer project,
