@@ -69,16 +69,6 @@ inline std::string WriteTemp(const std::string& name, const std::string& text) {
   return path;
 }
 
-// The what() of the exception `f` throws, or "(no error)".
-inline std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
 struct RunResult {
   int status = -1;  // exit status, -1 if killed
   std::string out, err;
