@@ -5,11 +5,9 @@
 // and exits with status 2 through main.cc.
 #include "cli/replay_commands.h"
 
-#include "replay/dynamic_replay.h"
-
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -23,17 +21,18 @@
 
 #include "cli/common.h"
 #include "cli/progress.h"
-#include "src/base/parallel.h"
+#include "replay/dynamic_replay.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
+#include "replay/run.h"
 #include "replay/setup.h"
 #include "replay/synthetic_trial.h"
 #include "replay/trial.h"
 #include "src/base/csv.h"
+#include "src/base/parallel.h"
 #include "src/base/text.h"
-#include "twin/fault_report.h"
 #include "twin/model.h"
 
 namespace rtw::cli {
@@ -101,11 +100,22 @@ void AddCommonOptions(CLI::App* cmd, CommonArgs* a) {
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_replay.py");
 }
 
-// The shared settings of replay and ports (replay/setup.h).
-ReplaySetup MakeSetup(const CommonArgs& a) {
+// The shared settings of replay and ports (replay/setup.h), parsed in the
+// order of the checks: geometry file, format, placement file, limits.
+struct SetupInputs {
+  std::optional<SlaveGeometry> geometry;
+  PlacementChoice placement;
   ReplaySettings settings;
-  settings.format = a.format;
-  settings.limits = a.limits;
+};
+
+SetupInputs ParseSetup(const CommonArgs& a) {
+  SetupInputs in;
+  if (!a.geometry.empty()) in.geometry = ActiveGeometry(a.geometry);
+  ReplaySettings& settings = in.settings;
+  settings.format = TrialFormatFromWord(a.format);
+  in.placement = a.placement.empty() ? DefaultPlacementFor(settings.format, a.trials)
+                                     : PlacementChoice{LoadPlacement(a.placement), a.placement};
+  settings.limits = ParseLimitSetWord(a.limits, "--limits");
   settings.rate = a.rate;
   settings.jobs = a.jobs;
   settings.exact_legs = a.exact_legs;
@@ -113,13 +123,13 @@ ReplaySetup MakeSetup(const CommonArgs& a) {
   settings.idle_speed = a.idle_speed;
   settings.idle_angular = a.idle_angular;
   settings.idle_min_time = a.idle_min_time;
-  std::optional<SlaveGeometry> geometry;
-  if (!a.geometry.empty()) geometry = ActiveGeometry(a.geometry);
-  PlacementChoice placement = a.placement.empty() ? DefaultPlacementFor(a.format, a.trials)
-                                                  : PlacementChoice{LoadPlacement(a.placement),
-                                                                    a.placement};
-  return MakeReplaySetup(std::move(geometry), std::move(placement.placement),
-                         std::move(placement.source), settings, SettingNames::kCli);
+  return in;
+}
+
+ReplaySetup MakeSetup(const CommonArgs& a) {
+  SetupInputs in = ParseSetup(a);
+  return MakeReplaySetup(std::move(in.geometry), std::move(in.placement.placement),
+                         std::move(in.placement.source), in.settings);
 }
 
 void Plot(bool skip, const std::vector<std::string>& args) {
@@ -128,15 +138,6 @@ void Plot(bool skip, const std::vector<std::string>& args) {
   if (!RunPlotScript(PlotPython(), ScriptPath("plot_replay.py"), args, &why)) {
     std::fprintf(stderr, "rtwin: warning: plots skipped: %s\n", why.c_str());
   }
-}
-
-// Replays every active arm of every trial (replay/setup.h) with a progress bar.
-std::vector<TrialResult> ReplayAll(const ReplaySetup& s, const std::vector<Trial>& trials,
-                                   bool progress) {
-  ProgressBar bar("replay", ReplaySampleCount(s, trials), progress);
-  std::vector<TrialResult> results = ReplayTrials(s, trials, bar.counter());
-  bar.Finish();
-  return results;
 }
 
 void AddReplayCommand(CLI::App* app) {
@@ -161,29 +162,23 @@ void AddReplayCommand(CLI::App* app) {
                   "Scene for --sim (default: mjcf/rtw/scene_bimanual.xml, both arms and the "
                   "box; its ports must be the placement's)");
   cmd->callback([args] {
-    const Shard shard = args->shard.empty() ? Shard{} : ParseShard(args->shard);
-    const ReplaySetup s = MakeSetup(*args);
-    const std::vector<std::string> all = UniqueTrialPaths(args->trials, s.format);
-    const auto [begin, end] = shard.Slice(static_cast<int>(all.size()));
-    const std::vector<std::string> mine(all.begin() + begin, all.begin() + end);
-    // All input is read and checked before anything is written.
-    const std::vector<Trial> trials = ReadTrials(mine, s.format, args->rate);
-    const std::vector<TrialResult> results = ReplayAll(s, trials, args->progress);
-
-    const ReportSettings settings = MakeReportSettings(s, shard, static_cast<int>(all.size()));
-    std::vector<nlohmann::json> trial_json;
-    const std::string sim_scene =
-        args->sim_scene.empty() ? DefaultBimanualScene()
-                                : args->sim_scene;
-    // A fault in one trial's simulation stops the run: the kinematic results
-    // and the simulations so far are written, marked incomplete.
-    std::optional<twin::Fault> fault;
-    std::string fault_trial;
-    for (const TrialResult& r : results) {
-      trial_json.push_back(TrialToJson(r));
-      if (!args->sim || fault) continue;
-      const SimResult sim = SimulateTrial(sim_scene, r);
-      trial_json.back()["sim"] = SimToJson(sim);
+    ReplayRunOptions o;
+    o.shard = args->shard.empty() ? Shard{} : ParseShard(args->shard, "--shard");
+    SetupInputs in = ParseSetup(*args);
+    o.trials = args->trials;
+    o.geometry = std::move(in.geometry);
+    o.placement = std::move(in.placement);
+    o.settings = in.settings;
+    o.sim = args->sim;
+    o.sim_scene = args->sim_scene.empty() ? DefaultBimanualScene() : args->sim_scene;
+    std::unique_ptr<ProgressBar> bar;
+    ReplayCallbacks callbacks;
+    callbacks.replay_started = [&](std::int64_t samples) {
+      bar = std::make_unique<ProgressBar>("replay", samples, args->progress);
+      return bar->counter();
+    };
+    callbacks.replay_finished = [&] { bar->Finish(); };
+    callbacks.trial_simulated = [](const TrialResult& r, const SimResult& sim) {
       for (Arm arm : {Arm::kLeft, Arm::kRight}) {
         const ArmSimResult& a = sim.arms[static_cast<int>(arm)];
         if (!a.active) continue;
@@ -195,29 +190,22 @@ void AddReplayCommand(CLI::App* app) {
       std::cout << fmt::format("sim {}: {} steps; contacts arm-arm {} steps, arm-box {} steps\n",
                                r.name, sim.steps, sim.arm_arm_contact_steps,
                                sim.arm_box_contact_steps);
-      if (sim.fault) {
-        fault = sim.fault;
-        fault_trial = r.name;
-      }
-    }
-    nlohmann::json report = BuildReport(settings, trial_json);
-    if (args->sim) {
-      twin::MarkCompletion(&report, fault);
-      if (fault) report["fault"]["trial"] = fault_trial;
-    }
-    WriteReplayOutputs(report, results, args->out);
-    std::cout << SummaryTable(report);
-    if (shard.count > 1) {
-      std::cout << fmt::format("shard {}/{}: trials {}..{} of {}\n", shard.index, shard.count,
-                               begin, end - 1, all.size());
+    };
+    const ReplayRunResult run = RunReplay(o, callbacks);
+    WriteReplayOutputs(run.report, run.trials, args->out);
+    std::cout << SummaryTable(run.report);
+    if (o.shard.count > 1) {
+      std::cout << fmt::format(
+          "shard {}/{}: trials {}..{} of {}\n", o.shard.index, o.shard.count, run.first_trial,
+          run.first_trial + static_cast<int>(run.trials.size()) - 1, run.trials_total);
     }
     std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
-    if (fault) {
+    if (run.fault) {
       std::cerr << fmt::format(
           "rtwin replay --sim: the simulation of trial {} stopped; {} holds the results up "
           "to then, marked incomplete (report.json: \"complete\": false); no plots\n",
-          Clip(fault_trial), args->out);
-      throw twin::SimulationError(*fault);
+          Clip(run.fault_trial), args->out);
+      throw twin::SimulationError(*run.fault);
     }
     Plot(args->no_plots, {"replay", args->out});
   });

@@ -6,6 +6,7 @@ add_library(rtw_replay
   ports.cc
   replay.cc
   report.cc
+  run.cc
   setup.cc
   statistics.cc
   synthetic_trial.cc

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
 #include "src/kinematics.h"
 #include "twin/arm_binding.h"
 #include "twin/fault_report.h"
@@ -56,10 +57,11 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
       const Pose<double>& X_SF = r.placement.X_SF;
       if ((X_SF.p - X_WF.back().p).norm() > 1e-3 ||
           RotationDistance(X_SF.R, X_WF.back().R) > 1e-3) {
-        throw std::invalid_argument(fmt::format(
-            "--sim: the {} port of the placement is not the scene's ({} differs by {:.1f} mm): "
-            "the twin's ports are fixed in {}",
-            ArmName(arm), trial.name, 1e3 * (X_SF.p - X_WF.back().p).norm(), scene));
+        throw OptionError(
+            "sim", fmt::format(
+                       "the {} port of the placement is not the scene's ({} differs by {:.1f} mm): "
+                       "the twin's ports are fixed in {}",
+                       ArmName(arm), trial.name, 1e3 * (X_SF.p - X_WF.back().p).norm(), scene));
       }
       const ArmReplay& rp = r.replay;
       for (std::size_t i = 0; i < rp.t.size(); ++i) {

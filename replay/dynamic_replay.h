@@ -50,9 +50,10 @@ struct SimResult {
 
 // Simulates one trial's replay in `scene` (its arms are `left_`/`right_`).
 // The twin's ports must be those the replay used (within 1 mm and 1e-3 rad);
-// otherwise throws std::invalid_argument, as for an unreachable first
-// sample. A MuJoCo warning or unstable state stops the run: the result then
-// holds the figures up to it and `fault` (never a silent success).
+// otherwise throws rtw::OptionError naming the field `sim` (of
+// ReplayRunOptions, replay/run.h); an unreachable first sample throws
+// std::invalid_argument (twin::Simulate). A MuJoCo warning or unstable state stops the run: the
+// result then holds the figures up to it and `fault` (never a silent success).
 SimResult SimulateTrial(const std::string& scene, const TrialResult& trial);
 
 // The "sim" object of a trial in report.json, with "complete" and, after a

@@ -16,9 +16,9 @@
 
 #include "src/base/csv.h"
 #include "src/base/errors.h"
-#include "src/geometry_io.h"
 #include "src/base/json_file.h"
 #include "src/base/text.h"
+#include "src/geometry_io.h"
 
 namespace rtw::replay {
 namespace {
@@ -139,7 +139,7 @@ std::pair<int, int> Shard::Slice(int total) const {
   return {at(index), at(index + 1)};
 }
 
-Shard ParseShard(const std::string& text) {
+Shard ParseShard(const std::string& text, const char* option) {
   const std::size_t slash = text.find('/');
   Shard s;
   try {
@@ -152,11 +152,11 @@ Shard ParseShard(const std::string& text) {
     if (used != n.size()) throw std::invalid_argument("");
   } catch (const std::exception&) {
     throw std::invalid_argument(
-        fmt::format("--shard '{}': expected I/N with integers 0 <= I < N", text));
+        fmt::format("{} '{}': expected I/N with integers 0 <= I < N", option, text));
   }
-  if (s.count < 1 || s.index < 0 || s.index >= s.count) {
+  if (!s.valid()) {
     throw std::invalid_argument(
-        fmt::format("--shard '{}': expected I/N with 0 <= I < N (shards count from 0)", text));
+        fmt::format("{} '{}': expected I/N with 0 <= I < N (shards count from 0)", option, text));
   }
   return s;
 }

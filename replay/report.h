@@ -33,17 +33,19 @@ struct TrialResult {
   std::array<TrialArmResult, 2> arms;  // indexed by Arm
 };
 
-// Which part of a batch this run is (--shard I/N, I in 0..N-1).
+// Which part of a batch this run is (shard I/N, I in 0..N-1).
 struct Shard {
   int index = 0;
   int count = 1;
+  bool valid() const { return count >= 1 && index >= 0 && index < count; }
   // Splits `total` items into `count` contiguous blocks; this shard's
   // [begin, end).
   std::pair<int, int> Slice(int total) const;
 };
 
-// Parses "I/N" (0 <= I < N); throws std::invalid_argument.
-Shard ParseShard(const std::string& text);
+// Parses a front end's "I/N" (0 <= I < N); throws std::invalid_argument
+// "<option> '<text>': expected ..." (`option`: the CLI's flag, Python's keyword).
+Shard ParseShard(const std::string& text, const char* option);
 
 // Settings recorded in the report (they must agree between merged shards).
 struct ReportSettings {

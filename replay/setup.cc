@@ -8,32 +8,29 @@
 
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
 #include "src/base/parallel.h"
 #include "src/se3.h"
 
 namespace rtw::replay {
 namespace {
 
-
-// "--singular-deg" or "singular_deg" for the field `singular_deg`.
-std::string Name(const char* field, SettingNames names) {
-  if (names == SettingNames::kPython) return field;
-  std::string out = "--";
-  for (const char* c = field; *c != '\0'; ++c) out += *c == '_' ? '-' : *c;
-  return out;
-}
-
-void CheckRange(double x, double lo, double hi, const char* field, SettingNames names) {
-  if (!(x >= lo && x <= hi)) {
-    throw std::invalid_argument(fmt::format("{} {}: not in [{}, {}]", Name(field, names), x, lo, hi));
-  }
+void CheckRange(double x, double lo, double hi, const char* field) {
+  if (!(x >= lo && x <= hi))
+    throw OptionError(field, fmt::format("must be in [{}, {}] (got {})", lo, hi, x));
 }
 
 }  // namespace
 
-PlacementChoice DefaultPlacementFor(const std::string& format,
-                                    const std::vector<std::string>& trial_paths) {
-  const TrialFormat f = TrialFormatFromWord(format);
+std::optional<LimitSet> ParseLimitSetWord(const std::string& word, const char* option) {
+  if (word.empty()) return std::nullopt;
+  if (word == "as_built") return LimitSet::kAsBuilt;
+  if (word == "next_generation") return LimitSet::kNextGeneration;
+  throw std::invalid_argument(
+      fmt::format("{} '{}': expected as_built or next_generation", option, word));
+}
+
+PlacementChoice DefaultPlacementFor(TrialFormat f, const std::vector<std::string>& trial_paths) {
   const bool jigsaws =
       f == TrialFormat::kJigsaws ||
       (f == TrialFormat::kAuto && !trial_paths.empty() &&
@@ -45,33 +42,25 @@ PlacementChoice DefaultPlacementFor(const std::string& format,
 }
 
 ReplaySetup MakeReplaySetup(std::optional<SlaveGeometry> geometry, Placement placement,
-                            std::string placement_source, const ReplaySettings& a,
-                            SettingNames names) {
-  CheckRange(a.singular_deg, 0.0, 90.0, "singular_deg", names);
-  CheckRange(a.idle_speed, 0.0, 10.0, "idle_speed", names);
-  CheckRange(a.idle_angular, 0.0, 100.0, "idle_angular", names);
-  CheckRange(a.idle_min_time, 0.0, 1e6, "idle_min_time", names);
-  if (!(a.rate >= 0)) throw std::invalid_argument(Name("rate", names) + " must be positive");
-  if (a.jobs < 0) {
-    throw std::invalid_argument(Name("jobs", names) + " must be >= 0 (0: all cores)");
-  }
+                            std::string placement_source, const ReplaySettings& a) {
+  CheckRange(a.singular_deg, 0.0, 90.0, "singular_deg");
+  CheckRange(a.idle_speed, 0.0, 10.0, "idle_speed");
+  CheckRange(a.idle_angular, 0.0, 100.0, "idle_angular");
+  CheckRange(a.idle_min_time, 0.0, 1e6, "idle_min_time");
+  // 0 is the format's own rate.
+  if (!(a.rate >= 0))
+    throw OptionError("rate", fmt::format("must be >= 0 Hz, 0: the format's (got {})", a.rate));
+  if (a.jobs < 0) throw OptionError("jobs", "must be >= 0 (0: all cores)");
   ReplaySetup s;
   const bool reference = !geometry.has_value();
   s.geometry = reference ? ReferenceGeometry() : *std::move(geometry);
   s.placement = std::move(placement);
   s.placement_source = std::move(placement_source);
-  if (a.limits == "as_built") {
-    s.placement.limits = LimitSet::kAsBuilt;
-  } else if (a.limits == "next_generation") {
-    s.placement.limits = LimitSet::kNextGeneration;
-  } else if (!a.limits.empty()) {
-    throw std::invalid_argument(fmt::format("{} '{}': expected as_built or next_generation",
-                                            Name("limits", names), a.limits));
-  }
+  if (a.limits) s.placement.limits = a.limits;
   // Without a geometry the reference geometry's limits are the as-built set.
   if (!s.placement.limits && reference) s.placement.limits = LimitSet::kAsBuilt;
   if (s.placement.limits) ApplyLimitSet(*s.placement.limits, &s.geometry);
-  s.format = TrialFormatFromWord(a.format);
+  s.format = a.format;
   s.rate = a.rate;
   s.options.legs = a.exact_legs ? LegModel::kExact : LegModel::kApproximate;
   s.options.singular_threshold = a.singular_deg * kDeg;

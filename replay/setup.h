@@ -18,14 +18,12 @@
 
 namespace rtw::replay {
 
-// How a message names a setting: the CLI's option (`--singular-deg`) or the
-// Python keyword (`singular_deg`).
-enum class SettingNames { kCli, kPython };
-
-// The user's words for the shared settings (units as the CLI's options).
+// The shared settings, typed, in the units of the CLI's options (the field
+// names are the options': a bad value throws rtw::OptionError naming the
+// field, which the CLI shows as its flag and Python as its keyword).
 struct ReplaySettings {
-  std::string format = "auto";  // auto, rtwin, jigsaws, dlfd
-  std::string limits;           // "", as_built, next_generation
+  TrialFormat format = TrialFormat::kAuto;
+  std::optional<LimitSet> limits;  // nullopt: the placement's, else the geometry's
   double rate = 0;              // Hz of formats without time stamps; 0: the format's
   int jobs = 0;                 // threads; 0: all cores
   bool exact_legs = false;
@@ -35,16 +33,20 @@ struct ReplaySettings {
   double idle_min_time = 1.0;   // s
 };
 
+// The limit set a front end's word names: "" (nullopt), "as_built" or
+// "next_generation"; else std::invalid_argument "<option> '<word>': expected
+// ..." (`option` names what the user typed: the CLI's flag, Python's keyword).
+std::optional<LimitSet> ParseLimitSetWord(const std::string& word, const char* option);
+
 // The placement used when the user gives none, with its name for
 // report.json: JigsawsPlacement() when every trial is JIGSAWS (`format`
-// "jigsaws", or "auto" and DetectTrialFormat says JIGSAWS for every path),
-// else DefaultPlacement() as "(default)". Throws std::invalid_argument for an
-// unknown format word.
+// kJigsaws, or kAuto and DetectTrialFormat says JIGSAWS for every path),
+// else DefaultPlacement() as "(default)".
 struct PlacementChoice {
   Placement placement;
   std::string source;
 };
-PlacementChoice DefaultPlacementFor(const std::string& format,
+PlacementChoice DefaultPlacementFor(TrialFormat format,
                                     const std::vector<std::string>& trial_paths);
 
 struct ReplaySetup {
@@ -60,11 +62,9 @@ struct ReplaySetup {
 // The rules of `rtwin replay`: `geometry` nullopt is the reference geometry,
 // whose limits are then the as-built set unless the placement or `limits`
 // names one; an explicit `limits` overrides the placement's. Throws
-// std::invalid_argument naming the setting (in `names` style) for a value out
-// of range or an unknown word.
+// rtw::OptionError naming the field of `settings` for a value out of range.
 ReplaySetup MakeReplaySetup(std::optional<SlaveGeometry> geometry, Placement placement,
-                            std::string placement_source, const ReplaySettings& settings,
-                            SettingNames names);
+                            std::string placement_source, const ReplaySettings& settings);
 
 // Replays every active arm of every trial with `setup.jobs` threads, across
 // trials and arms (or inside a trial when there are fewer tasks than

@@ -114,7 +114,7 @@ rtw_tests(media renderer video workspace MUJOCO_WARNINGS_FAIL LIBS rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
 # trials, reports and merge, port search.
-rtw_tests(replay trial replay statistics placement synthetic_trial report ports setup
+rtw_tests(replay trial replay statistics placement synthetic_trial report ports setup run
           MUJOCO_WARNINGS_FAIL LIBS rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)

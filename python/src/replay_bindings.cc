@@ -19,15 +19,15 @@
 
 #include "python/src/bindings.h"
 #include "replay/dynamic_replay.h"
-#include "src/base/parallel.h"
 #include "replay/placement.h"
 #include "replay/ports.h"
 #include "replay/replay.h"
 #include "replay/report.h"
+#include "replay/run.h"
 #include "replay/setup.h"
 #include "replay/trial.h"
+#include "src/base/parallel.h"
 #include "src/geometry_io.h"
-#include "twin/fault_report.h"
 
 namespace rtw::python {
 namespace {
@@ -49,16 +49,32 @@ std::vector<std::string> Paths(const std::vector<nb::object>& objects) {
 
 // The shared settings of `rtwin replay` and `rtwin ports` (replay/setup.h),
 // with geometry and placement as Python arguments: None, a path, or a
-// Geometry / a placement dict; `trials` choose the default placement
-// (replay::DefaultPlacementFor).
-ReplaySetup MakeSetup(const std::vector<std::string>& trials, const nb::handle& geometry,
-                      const nb::handle& placement, const std::string& limits,
-                      const std::string& format, double rate, bool exact_legs,
-                      double singular_deg, double idle_speed, double idle_angular,
-                      double idle_min_time, int jobs) {
+// Geometry / a placement dict (None: replay::DefaultPlacementFor the trials);
+// words parsed as the CLI does, a message naming the keyword.
+struct SetupInputs {
+  std::optional<SlaveGeometry> geometry;
+  std::optional<PlacementChoice> placement;
   ReplaySettings settings;
-  settings.format = format;
-  settings.limits = limits;
+};
+
+SetupInputs ParseSetup(const nb::handle& geometry, const nb::handle& placement,
+                       const std::string& limits, const std::string& format, double rate,
+                       bool exact_legs, double singular_deg, double idle_speed, double idle_angular,
+                       double idle_min_time, int jobs) {
+  SetupInputs in;
+  if (!geometry.is_none()) in.geometry = GeometryArgument(geometry);
+  ReplaySettings& settings = in.settings;
+  settings.format = TrialFormatFromWord(format);
+  if (nb::isinstance<nb::dict>(placement)) {
+    PlacementChoice p;
+    p.source = "(python placement)";
+    p.placement = PlacementFromJson(PythonToJson(placement), p.source);
+    in.placement = std::move(p);
+  } else if (!placement.is_none()) {
+    const std::string path = nb::cast<std::string>(nb::str(placement));
+    in.placement = PlacementChoice{LoadPlacement(path), path};
+  }
+  settings.limits = ParseLimitSetWord(limits, "limits");
   settings.rate = rate;
   settings.jobs = jobs;
   settings.exact_legs = exact_legs;
@@ -66,23 +82,10 @@ ReplaySetup MakeSetup(const std::vector<std::string>& trials, const nb::handle& 
   settings.idle_speed = idle_speed;
   settings.idle_angular = idle_angular;
   settings.idle_min_time = idle_min_time;
-  std::optional<SlaveGeometry> g;
-  if (!geometry.is_none()) g = GeometryArgument(geometry);
-  PlacementChoice p;
-  if (placement.is_none()) {
-    p = DefaultPlacementFor(format, trials);
-  } else if (nb::isinstance<nb::dict>(placement)) {
-    p.source = "(python placement)";
-    p.placement = PlacementFromJson(PythonToJson(placement), p.source);
-  } else {
-    p.source = nb::cast<std::string>(nb::str(placement));
-    p.placement = LoadPlacement(p.source);
-  }
-  return MakeReplaySetup(std::move(g), std::move(p.placement), std::move(p.source), settings,
-                         SettingNames::kPython);
+  return in;
 }
 
-// The keyword arguments of MakeSetup, in order.
+// The keyword arguments of ParseSetup, in order.
 #define RTW_SETUP_ARGS                                                                      \
   nb::arg("geometry") = nb::none(), nb::arg("placement") = nb::none(),                     \
   nb::arg("limits") = "", nb::arg("format") = "auto", nb::arg("rate") = 0.0,              \
@@ -97,57 +100,23 @@ ReplaySetup MakeSetup(const std::vector<std::string>& trials, const nb::handle& 
   "idle_speed (m/s; 0 keeps every sample), idle_angular (rad/s), idle_min_time (s), jobs "    \
   "(threads; 0: all cores)."
 
-// A finished replay: report.json as built by `rtwin replay`, and the results
-// behind its joints files.
-struct ReplayRun {
-  std::vector<TrialResult> results;
-  nlohmann::json report;
-};
-
-ReplayRun Replay(const std::vector<nb::object>& trial_paths, const std::string& shard_text,
-                 const nb::handle& geometry, const nb::handle& placement, const std::string& limits,
-                 const std::string& format, double rate, bool exact_legs, double singular_deg,
-                 double idle_speed, double idle_angular, double idle_min_time, int jobs,
-                 bool sim, const std::string& sim_scene_arg) {
-  std::string sim_scene = sim_scene_arg;
-  if (sim && sim_scene.empty()) {
-    sim_scene = MjcfDir() + "/scene_bimanual.xml";
-  }
-  const Shard shard = shard_text.empty() ? Shard{} : ParseShard(shard_text);
-  const ReplaySetup s = MakeSetup(Paths(trial_paths), geometry, placement, limits, format, rate,
-                                  exact_legs, singular_deg, idle_speed, idle_angular,
-                                  idle_min_time, jobs);
-  const std::vector<std::string> all = UniqueTrialPaths(Paths(trial_paths), s.format);
-  ReplayRun run;
-  {
-    nb::gil_scoped_release release;
-    const auto [begin, end] = shard.Slice(static_cast<int>(all.size()));
-    const std::vector<std::string> mine(all.begin() + begin, all.begin() + end);
-    const std::vector<Trial> trials = ReadTrials(mine, s.format, s.rate);
-    run.results = ReplayTrials(s, trials);
-    const ReportSettings settings = MakeReportSettings(s, shard, static_cast<int>(all.size()));
-    std::vector<nlohmann::json> trial_json;
-    // The dynamic replay in the twin, as `rtwin replay --sim`: a fault stops
-    // the simulations and the report says so ("complete": false, "fault").
-    std::optional<twin::Fault> fault;
-    std::string fault_trial;
-    for (const TrialResult& r : run.results) {
-      trial_json.push_back(TrialToJson(r));
-      if (!sim || fault) continue;
-      const SimResult result = SimulateTrial(sim_scene, r);
-      trial_json.back()["sim"] = SimToJson(result);
-      if (result.fault) {
-        fault = result.fault;
-        fault_trial = r.name;
-      }
-    }
-    run.report = BuildReport(settings, trial_json);
-    if (sim) {
-      twin::MarkCompletion(&run.report, fault);
-      if (fault) run.report["fault"]["trial"] = fault_trial;
-    }
-  }
-  return run;
+ReplayRunResult Replay(const std::vector<nb::object>& trial_paths, const std::string& shard,
+                       const nb::handle& geometry, const nb::handle& placement,
+                       const std::string& limits, const std::string& format, double rate,
+                       bool exact_legs, double singular_deg, double idle_speed, double idle_angular,
+                       double idle_min_time, int jobs, bool sim, const std::string& sim_scene) {
+  ReplayRunOptions o;
+  o.shard = shard.empty() ? Shard{} : ParseShard(shard, "shard");
+  SetupInputs in = ParseSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
+                              idle_speed, idle_angular, idle_min_time, jobs);
+  o.trials = Paths(trial_paths);
+  o.geometry = std::move(in.geometry);
+  o.placement = std::move(in.placement);
+  o.settings = in.settings;
+  o.sim = sim;
+  o.sim_scene = sim_scene.empty() ? MjcfDir() + "/scene_bimanual.xml" : sim_scene;
+  nb::gil_scoped_release release;
+  return RunReplay(o);
 }
 
 int ArmIndex(const std::string& arm) {
@@ -171,9 +140,12 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
                        const std::string& limits, const std::string& format, double rate,
                        bool exact_legs, double singular_deg, double idle_speed,
                        double idle_angular, double idle_min_time, int jobs) {
-  const ReplaySetup s = MakeSetup(Paths(trial_paths), geometry, placement, limits, format, rate,
-                                  exact_legs, singular_deg, idle_speed, idle_angular,
-                                  idle_min_time, jobs);
+  SetupInputs in = ParseSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
+                              idle_speed, idle_angular, idle_min_time, jobs);
+  PlacementChoice p = in.placement ? *std::move(in.placement)
+                                   : DefaultPlacementFor(in.settings.format, Paths(trial_paths));
+  const ReplaySetup s = MakeReplaySetup(std::move(in.geometry), std::move(p.placement),
+                                        std::move(p.source), in.settings);
   PortSearchOptions o;
   o.elevations = ParseGrid(elevation_deg, kDeg, "elevation_deg");
   o.azimuth_offsets = ParseGrid(azimuth_deg, kDeg, "azimuth_deg");
@@ -262,27 +234,27 @@ void BindReplay(nb::module_& m) {
       nb::arg("paths"), nb::arg("format") = "auto",
       "The paths naming distinct trials, in order (one per d-lfd pair).");
 
-  nb::class_<ReplayRun>(m, "ReplayRun",
-                        "A finished replay: report (report.json as a dict), per-arm numpy "
-                        "arrays, and write() for the files of `rtwin replay`.")
-      .def_prop_ro("report", [](const ReplayRun& r) { return JsonToPython(r.report); },
-                   "report.json of `rtwin replay` as a dict (docs/replay.md).")
+  nb::class_<ReplayRunResult>(m, "ReplayRun",
+                              "A finished replay: report (report.json as a dict), per-arm numpy "
+                              "arrays, and write() for the files of `rtwin replay`.")
       .def_prop_ro(
-          "trial_names",
-          [](const ReplayRun& r) {
-            std::vector<std::string> out;
-            for (const TrialResult& t : r.results) out.push_back(t.name);
-            return out;
-          })
+          "report", [](const ReplayRunResult& r) { return JsonToPython(r.report); },
+          "report.json of `rtwin replay` as a dict (docs/replay.md).")
+      .def_prop_ro("trial_names",
+                   [](const ReplayRunResult& r) {
+                     std::vector<std::string> out;
+                     for (const TrialResult& t : r.trials) out.push_back(t.name);
+                     return out;
+                   })
       .def(
           "arm",
           [](nb::handle self, int trial, const std::string& arm) -> nb::object {
-            const ReplayRun& r = nb::cast<const ReplayRun&>(self);
-            if (trial < 0 || trial >= static_cast<int>(r.results.size())) {
+            const ReplayRunResult& r = nb::cast<const ReplayRunResult&>(self);
+            if (trial < 0 || trial >= static_cast<int>(r.trials.size())) {
               throw std::invalid_argument(
-                  fmt::format("trial {}: the run has {} trials", trial, r.results.size()));
+                  fmt::format("trial {}: the run has {} trials", trial, r.trials.size()));
             }
-            const TrialArmResult& a = r.results[trial].arms[ArmIndex(arm)];
+            const TrialArmResult& a = r.trials[trial].arms[ArmIndex(arm)];
             if (!a.placement.active) return nb::none();
             const ArmReplay& p = a.replay;
             std::vector<std::uint8_t> status;
@@ -306,16 +278,17 @@ void BindReplay(nb::module_& m) {
           "when the arm was not replayed.")
       .def(
           "write",
-          [](const ReplayRun& r, const nb::object& out_dir) {
+          [](const ReplayRunResult& r, const nb::object& out_dir) {
             const std::string dir = nb::cast<std::string>(nb::str(out_dir));
             nb::gil_scoped_release release;
-            WriteReplayOutputs(r.report, r.results, dir);
+            WriteReplayOutputs(r.report, r.trials, dir);
           },
           nb::arg("out_dir"),
           "Writes report.json and joints_<arm>.csv into out_dir, as `rtwin replay --no-plots` "
           "(every file atomically).")
-      .def("summary", [](const ReplayRun& r) { return SummaryTable(r.report); },
-           "The Table 3.2-style summary `rtwin replay` prints (deg, mm).");
+      .def(
+          "summary", [](const ReplayRunResult& r) { return SummaryTable(r.report); },
+          "The Table 3.2-style summary `rtwin replay` prints (deg, mm).");
 
   m.def("replay", &Replay, nb::arg("trials"), nb::arg("shard") = "", RTW_SETUP_ARGS,
         nb::arg("sim") = false, nb::arg("sim_scene") = "",

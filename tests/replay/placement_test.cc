@@ -7,13 +7,17 @@
 #include <gtest/gtest.h>
 
 #include "replay/trial.h"
+#include "src/base/errors.h"
 #include "src/training_box.h"
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
 
 using nlohmann::json;
+using testing::Exactly;
+using testing::RegexEscape;
 using testing::TempDir;
 using testing::WriteFile;
 
@@ -86,42 +90,45 @@ TEST(PlacementTest, ParsesEveryField) {
 }
 
 TEST(PlacementTest, ErrorsNameTheField) {
-  const auto message = [](const std::string& text) {
-    return RTW_THROW_MESSAGE(PlacementFromJson(json::parse(text), "p.json"));
+  const auto expect = [](const std::string& text, const std::string& message) {
+    SCOPED_TRACE(text);
+    RTW_EXPECT_THROWS_MESSAGE(PlacementFromJson(json::parse(text), "p.json"), InputError,
+                              Exactly(message));
   };
-  EXPECT_EQ(message(R"({"limit": "as_built"})"), "p.json: field 'limit': unknown field");
-  EXPECT_EQ(message(R"({"limits": "big"})"),
-            "p.json: field 'limits': expected \"as_built\", \"next_generation\" or \"geometry\", "
-            "got \"big\"");
-  EXPECT_EQ(message(R"({"X_SX": {"p": [0, 0]}})"),
-            "p.json: field 'X_SX.p': expected an array of 3 numbers, got [0,0]");
-  EXPECT_EQ(message(R"({"X_SX": {"R": [[1,0,0],[0,1,0],[0,0.1,1]]}})"),
-            "p.json: field 'X_SX.R': not a rotation: |R^T R - I| = 0.142, det = 1");
-  EXPECT_EQ(message(R"({"X_SX": {"q": [1, 0, 0, 0.01]}})"),
-            "p.json: field 'X_SX.q': quaternion norm 1.00005 is off unit by more than 1e-06");
-  EXPECT_EQ(message(R"({"X_SX": {"q": [1, 0, 0, 0], "rpy_deg": [0, 0, 0]}})"),
-            "p.json: field 'X_SX': give at most one of R, q, rpy_deg");
-  EXPECT_EQ(message(R"({"arms": {"middle": {}}})"), "p.json: field 'arms.middle': unknown field");
-  EXPECT_EQ(message(R"({"arms": {"left": {"stream": 3}}})"),
-            "p.json: field 'arms.left.stream': expected a stream name, got 3");
-  EXPECT_EQ(message(R"({"streams": {"a": {"centre": {"mode": "port"}}}})"),
-            "p.json: field 'streams.a.centre.arm': missing (mode \"port\" needs the arm whose "
-            "port to use)");
-  EXPECT_EQ(message(R"({"streams": {"a": {"centre": {"mode": "middle"}}}})"),
-            "p.json: field 'streams.a.centre.mode': expected \"none\", \"translate\" or \"port\", "
-            "got \"middle\"");
+  expect(R"({"limit": "as_built"})", "p.json: field 'limit': unknown field");
+  expect(R"({"limits": "big"})",
+         "p.json: field 'limits': expected \"as_built\", \"next_generation\" or \"geometry\", "
+         "got \"big\"");
+  expect(R"({"X_SX": {"p": [0, 0]}})",
+         "p.json: field 'X_SX.p': expected an array of 3 numbers, got [0,0]");
+  expect(R"({"X_SX": {"R": [[1,0,0],[0,1,0],[0,0.1,1]]}})",
+         "p.json: field 'X_SX.R': not a rotation: |R^T R - I| = 0.142, det = 1");
+  expect(R"({"X_SX": {"q": [1, 0, 0, 0.01]}})",
+         "p.json: field 'X_SX.q': quaternion norm 1.00005 is off unit by more than 1e-06");
+  expect(R"({"X_SX": {"q": [1, 0, 0, 0], "rpy_deg": [0, 0, 0]}})",
+         "p.json: field 'X_SX': give at most one of R, q, rpy_deg");
+  expect(R"({"arms": {"middle": {}}})", "p.json: field 'arms.middle': unknown field");
+  expect(R"({"arms": {"left": {"stream": 3}}})",
+         "p.json: field 'arms.left.stream': expected a stream name, got 3");
+  expect(R"({"streams": {"a": {"centre": {"mode": "port"}}}})",
+         "p.json: field 'streams.a.centre.arm': missing (mode \"port\" needs the arm whose "
+         "port to use)");
+  expect(R"({"streams": {"a": {"centre": {"mode": "middle"}}}})",
+         "p.json: field 'streams.a.centre.mode': expected \"none\", \"translate\" or \"port\", "
+         "got \"middle\"");
   // A named stream that the trial lacks.
   const Placement p =
       PlacementFromJson(json::parse(R"({"arms": {"left": {"stream": "zz"}}})"), "p.json");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ResolvePlacement(p, TwoStreams("rtwin", "left", "right"),
-                                               ReferenceGeometry())),
-            "p.json: field 'arms.left.stream': stream 'zz' is not in trial t (it has: left, "
-            "right)");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ResolvePlacement(p, TwoStreams("rtwin", "left", "right"), ReferenceGeometry()),
+      std::exception,
+      Exactly("p.json: field 'arms.left.stream': stream 'zz' is not in trial t (it has: left, "
+              "right)"));
   // Syntax errors name line and column.
   const std::string dir = TempDir("placement");
   const std::string path = WriteFile(dir + "/bad.json", "{\n  \"limits\": as_built\n}\n");
-  const std::string m = RTW_THROW_MESSAGE(LoadPlacement(path));
-  EXPECT_EQ(m.rfind(path + ":2:13: invalid JSON:", 0), 0u) << m;
+  RTW_EXPECT_THROWS_MESSAGE(LoadPlacement(path), InputError,
+                            "^" + RegexEscape(path + ":2:13: invalid JSON:"));
 }
 
 TEST(PlacementTest, CentringMovesTheMeanOntoTheTarget) {

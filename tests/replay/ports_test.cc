@@ -9,6 +9,7 @@
 namespace rtw::replay {
 namespace {
 
+using testing::Exactly;
 
 TEST(PortsTest, DefaultSpecIsTheTrainingBoxPort) {
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
@@ -108,24 +109,18 @@ TEST(PortsTest, FindsThePortAMotionWasMadeFor) {
 
 TEST(PortsTest, ValidateNamesTheFieldOutOfRange) {
   EXPECT_NO_THROW(ValidatePortSearchOptions(DefaultPortSearchOptions()));
-  const auto message = [](void (*edit)(PortSearchOptions*)) {
+  const auto expect = [](void (*edit)(PortSearchOptions*), const std::string& message) {
     PortSearchOptions o = DefaultPortSearchOptions();
     edit(&o);
-    try {
-      ValidatePortSearchOptions(o);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
+    RTW_EXPECT_THROWS_MESSAGE(ValidatePortSearchOptions(o), std::invalid_argument,
+                              Exactly(message));
   };
-  EXPECT_EQ(message([](PortSearchOptions* o) { o->distances = {2.5}; }),
-            "distance: use 0.02..2 m");
-  EXPECT_EQ(message([](PortSearchOptions* o) { o->elevations = {std::nan("")}; }),
-            "elevation_deg: use 0..85 deg");
-  EXPECT_EQ(message([](PortSearchOptions* o) { o->tilts = {-0.1}; }), "tilt_deg: use 0..60 deg");
-  EXPECT_EQ(message([](PortSearchOptions* o) { o->tilt_directions = 0; }),
-            "tilt_directions: use 1..72");
-  EXPECT_EQ(message([](PortSearchOptions* o) { o->top = 0; }), "top: use >= 1");
+  expect([](PortSearchOptions* o) { o->distances = {2.5}; }, "distance: use 0.02..2 m");
+  expect([](PortSearchOptions* o) { o->elevations = {std::nan("")}; },
+         "elevation_deg: use 0..85 deg");
+  expect([](PortSearchOptions* o) { o->tilts = {-0.1}; }, "tilt_deg: use 0..60 deg");
+  expect([](PortSearchOptions* o) { o->tilt_directions = 0; }, "tilt_directions: use 1..72");
+  expect([](PortSearchOptions* o) { o->top = 0; }, "top: use >= 1");
 }
 
 }  // namespace

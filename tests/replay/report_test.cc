@@ -6,15 +6,15 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/test_support.h"
-
 #include "replay/synthetic_trial.h"
 #include "src/base/errors.h"
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
 
+using testing::Exactly;
 namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::ReadFile;
@@ -106,22 +106,26 @@ TEST_F(ShardTest, MergeRefusesIncompleteOrForeignShards) {
   const std::string dir = TempDir("bad_shards");
   WriteShard(0, 3, dir + "/s0");
   WriteShard(2, 3, dir + "/s2");
-  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s2"}, dir + "/out")),
-            "replay-merge: shard 1/3 is missing");
+  RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s2"}, dir + "/out"), std::exception,
+                            Exactly("replay-merge: shard 1/3 is missing"));
   EXPECT_FALSE(fs::exists(dir + "/out"));  // nothing written
-  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s0"}, dir + "/out")),
-            fmt::format("replay-merge: shard 0/3 given twice ({0}/s0 and {0}/s0)", dir));
+  RTW_EXPECT_THROWS_MESSAGE(
+      MergeShards({dir + "/s0", dir + "/s0"}, dir + "/out"), std::exception,
+      Exactly(fmt::format("replay-merge: shard 0/3 given twice ({0}/s0 and {0}/s0)", dir)));
   WriteShard(1, 2, dir + "/t1");
-  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/t1"}, dir + "/out")),
-            fmt::format("replay-merge: {0}/t1 is shard 1/2, but {0}/s0 is of 3", dir));
+  RTW_EXPECT_THROWS_MESSAGE(
+      MergeShards({dir + "/s0", dir + "/t1"}, dir + "/out"), std::exception,
+      Exactly(fmt::format("replay-merge: {0}/t1 is shard 1/2, but {0}/s0 is of 3", dir)));
   settings_.options.singular_threshold = 0.1;
   WriteShard(1, 3, dir + "/u1");
-  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/u1", dir + "/s2"}, dir + "/out")),
-            fmt::format("replay-merge: {0}/u1 has a different 'options' from {0}/s0: not shards "
-                        "of one batch",
-                        dir));
-  EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/none"}, dir + "/out")),
-            dir + "/none/report.json: cannot open (is it a replay output folder?)");
+  RTW_EXPECT_THROWS_MESSAGE(
+      MergeShards({dir + "/s0", dir + "/u1", dir + "/s2"}, dir + "/out"), std::exception,
+      Exactly(fmt::format("replay-merge: {0}/u1 has a different 'options' from {0}/s0: not shards "
+                          "of one batch",
+                          dir)));
+  RTW_EXPECT_THROWS_MESSAGE(
+      MergeShards({dir + "/none"}, dir + "/out"), std::exception,
+      Exactly(dir + "/none/report.json: cannot open (is it a replay output folder?)"));
 }
 
 // Regression: an edited shard index (-1e6, 5 of 2) read out of bounds, a count
@@ -163,11 +167,9 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
       edited[p] = c.value;
     }
     testing::WriteFile(report, edited.dump(1));
-    EXPECT_EQ(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out")),
-              report + ": " + c.message)
-        << c.pointer;
+    SCOPED_TRACE(c.pointer);
     RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), InputError,
-        ".*report\\.json: field '");
+                              Exactly(report + ": " + c.message));
     EXPECT_FALSE(fs::exists(dir + "/out"));
   }
   // Histogram fields: a huge first_bin would make the merge allocate without
@@ -175,9 +177,8 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
   json edited = original;
   edited["trials"][0]["arms"]["left"]["histograms"]["l1"]["first_bin"] = 4000000000000LL;
   testing::WriteFile(report, edited.dump(1));
-  EXPECT_NE(RTW_THROW_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"))
-                .find("first_bin"),
-            std::string::npos);
+  RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), std::exception,
+                            "first_bin");
   testing::WriteFile(report, original.dump(1));
   EXPECT_NO_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"));
 }
@@ -231,12 +232,13 @@ TEST_F(ShardTest, JointsCsvRoundTrips) {
 }
 
 TEST(ShardParseTest, SlicesAndSyntax) {
-  const Shard s = ParseShard("1/4");
+  const Shard s = ParseShard("1/4", "--shard");
   EXPECT_EQ(s.index, 1);
   EXPECT_EQ(s.count, 4);
   EXPECT_EQ(s.Slice(10), std::make_pair(2, 5));
-  EXPECT_EQ(ParseShard("3/4").Slice(10), std::make_pair(7, 10));
-  EXPECT_EQ(ParseShard("0/4").Slice(2), std::make_pair(0, 0));  // more shards than trials
+  EXPECT_EQ(ParseShard("3/4", "--shard").Slice(10), std::make_pair(7, 10));
+  EXPECT_EQ(ParseShard("0/4", "--shard").Slice(2),
+            std::make_pair(0, 0));  // more shards than trials
   int covered = 0;
   for (int i = 0; i < 7; ++i) {
     const auto [b, e] = Shard{i, 7}.Slice(23);
@@ -244,14 +246,15 @@ TEST(ShardParseTest, SlicesAndSyntax) {
     covered = e;
   }
   EXPECT_EQ(covered, 23);
-  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("4/4")),
-            "--shard '4/4': expected I/N with 0 <= I < N (shards count from 0)");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("1")),
-            "--shard '1': expected I/N with integers 0 <= I < N");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("a/2")),
-            "--shard 'a/2': expected I/N with integers 0 <= I < N");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ParseShard("1/2x")),
-            "--shard '1/2x': expected I/N with integers 0 <= I < N");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ParseShard("4/4", "--shard"), std::exception,
+      Exactly("--shard '4/4': expected I/N with 0 <= I < N (shards count from 0)"));
+  RTW_EXPECT_THROWS_MESSAGE(ParseShard("1", "--shard"), std::exception,
+                            Exactly("--shard '1': expected I/N with integers 0 <= I < N"));
+  RTW_EXPECT_THROWS_MESSAGE(ParseShard("a/2", "--shard"), std::exception,
+                            Exactly("--shard 'a/2': expected I/N with integers 0 <= I < N"));
+  RTW_EXPECT_THROWS_MESSAGE(ParseShard("1/2x", "--shard"), std::exception,
+                            Exactly("--shard '1/2x': expected I/N with integers 0 <= I < N"));
 }
 
 TEST_F(ShardTest, SummaryTableShowsTheRanges) {

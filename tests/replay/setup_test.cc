@@ -1,6 +1,6 @@
 // The settings shared by `rtwin replay`, `rtwin ports` and the Python package
-// (replay/setup.h): the limit rules, each setting's message in both naming
-// styles, and ReplayTrials against the replay of each stream on its own.
+// (replay/setup.h): the limit rules, each bad setting naming its field, the
+// limit words, and ReplayTrials against the replay of each stream on its own.
 #include "replay/setup.h"
 
 #include <atomic>
@@ -11,7 +11,9 @@
 #include <gtest/gtest.h>
 
 #include "replay/synthetic_trial.h"
+#include "src/base/errors.h"
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
@@ -37,22 +39,21 @@ TEST(ReplaySetupTest, LimitRules) {
   ASSERT_NE(as_built.m5_limits.hi, next.m5_limits.hi);
   ReplaySettings settings;
   // The reference geometry: the as-built set, recorded in the placement.
-  ReplaySetup s = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings,
-                                  SettingNames::kCli);
+  ReplaySetup s = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings);
   ExpectSameLimits(s.geometry, as_built);
   EXPECT_EQ(s.placement.limits, LimitSet::kAsBuilt);
   // A given geometry keeps its own limits.
-  s = MakeReplaySetup(next, DefaultPlacement(), "(default)", settings, SettingNames::kCli);
+  s = MakeReplaySetup(next, DefaultPlacement(), "(default)", settings);
   ExpectSameLimits(s.geometry, next);
   EXPECT_FALSE(s.placement.limits.has_value());
   // The placement's set applies; an explicit word overrides it.
   Placement p = DefaultPlacement();
   p.limits = LimitSet::kNextGeneration;
-  s = MakeReplaySetup(std::nullopt, p, "p.json", settings, SettingNames::kCli);
+  s = MakeReplaySetup(std::nullopt, p, "p.json", settings);
   ExpectSameLimits(s.geometry, next);
   EXPECT_EQ(s.placement_source, "p.json");
-  settings.limits = "as_built";
-  s = MakeReplaySetup(next, p, "p.json", settings, SettingNames::kCli);
+  settings.limits = LimitSet::kAsBuilt;
+  s = MakeReplaySetup(next, p, "p.json", settings);
   ExpectSameLimits(s.geometry, as_built);
   EXPECT_EQ(s.placement.limits, LimitSet::kAsBuilt);
 }
@@ -64,11 +65,10 @@ TEST(ReplaySetupTest, OptionsAndJobs) {
   settings.idle_speed = 0.004;
   settings.idle_angular = 0.5;
   settings.idle_min_time = 2;
-  settings.format = "jigsaws";
+  settings.format = TrialFormat::kJigsaws;
   settings.rate = 30;
   settings.jobs = 3;
-  const ReplaySetup s = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings,
-                                        SettingNames::kPython);
+  const ReplaySetup s = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings);
   EXPECT_EQ(s.options.legs, LegModel::kExact);
   EXPECT_DOUBLE_EQ(s.options.singular_threshold, 30 * kPi / 180);
   EXPECT_EQ(s.options.idle.speed, 0.004);
@@ -78,13 +78,12 @@ TEST(ReplaySetupTest, OptionsAndJobs) {
   EXPECT_EQ(s.rate, 30);
   EXPECT_EQ(s.jobs, 3);
   settings.jobs = 0;
-  EXPECT_GE(MakeReplaySetup(std::nullopt, DefaultPlacement(), "", settings, SettingNames::kCli).jobs,
-            1);
+  EXPECT_GE(MakeReplaySetup(std::nullopt, DefaultPlacement(), "", settings).jobs, 1);
 }
 
 TEST(ReplaySetupTest, JigsawsTrialsGetTheJigsawsPlacement) {
   const auto source = [](const std::string& format, const std::vector<std::string>& paths) {
-    return DefaultPlacementFor(format, paths).source;
+    return DefaultPlacementFor(TrialFormatFromWord(format), paths).source;
   };
   EXPECT_EQ(source("jigsaws", {"a.csv"}), kJigsawsPlacementSource);
   EXPECT_EQ(source("auto", {"x/Suturing_B001.txt", "Knot_Tying_C002.txt"}),
@@ -93,50 +92,49 @@ TEST(ReplaySetupTest, JigsawsTrialsGetTheJigsawsPlacement) {
   EXPECT_EQ(source("auto", {}), "(default)");
   EXPECT_EQ(source("rtwin", {"Suturing_B001.txt"}), "(default)");
   EXPECT_EQ(source("dlfd", {"Arm1_t.csv"}), "(default)");
-  const Placement p = DefaultPlacementFor("jigsaws", {}).placement;
+  const Placement p = DefaultPlacementFor(TrialFormat::kJigsaws, {}).placement;
   EXPECT_LT((p.X_SX.R - JigsawsPlacement().X_SX.R).norm(), 1e-15);
-  EXPECT_EQ(RTW_THROW_MESSAGE(DefaultPlacementFor("csv", {})),
-            "unknown trial format 'csv' (expected auto, rtwin, jigsaws or dlfd)");
 }
 
-std::string Message(const ReplaySettings& settings, SettingNames names) {
-  return RTW_THROW_MESSAGE(
-      MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings, names));
+TEST(ReplaySetupTest, LimitWordsNameTheOption) {
+  EXPECT_EQ(ParseLimitSetWord("", "--limits"), std::nullopt);
+  EXPECT_EQ(ParseLimitSetWord("as_built", "--limits"), LimitSet::kAsBuilt);
+  EXPECT_EQ(ParseLimitSetWord("next_generation", "limits"), LimitSet::kNextGeneration);
+  RTW_EXPECT_THROWS_MESSAGE(ParseLimitSetWord("newest", "--limits"), std::invalid_argument,
+                            "^--limits 'newest': expected as_built or next_generation$");
+  RTW_EXPECT_THROWS_MESSAGE(ParseLimitSetWord("newest", "limits"), std::invalid_argument,
+                            "^limits 'newest': expected as_built or next_generation$");
 }
 
-TEST(ReplaySetupTest, EachSettingIsNamedInItsStyle) {
+// Each bad setting throws OptionError naming its field first (the CLI shows
+// the flag, Python the keyword).
+TEST(ReplaySetupTest, EachBadSettingNamesItsField) {
   struct Case {
     void (*set)(ReplaySettings*);
-    const char* cli;
-    const char* python;
+    const char* message;
   };
   const Case cases[] = {
-      {[](ReplaySettings* s) { s->singular_deg = 95; }, "--singular-deg 95: not in [0, 90]",
-       "singular_deg 95: not in [0, 90]"},
-      {[](ReplaySettings* s) { s->singular_deg = NAN; }, "--singular-deg nan: not in [0, 90]",
-       "singular_deg nan: not in [0, 90]"},
-      {[](ReplaySettings* s) { s->idle_speed = -1; }, "--idle-speed -1: not in [0, 10]",
-       "idle_speed -1: not in [0, 10]"},
-      {[](ReplaySettings* s) { s->idle_angular = 101; }, "--idle-angular 101: not in [0, 100]",
-       "idle_angular 101: not in [0, 100]"},
+      {[](ReplaySettings* s) { s->singular_deg = 95; },
+       R"(^singular_deg: must be in \[0, 90\] \(got 95\)$)"},
+      {[](ReplaySettings* s) { s->singular_deg = NAN; },
+       R"(^singular_deg: must be in \[0, 90\] \(got nan\)$)"},
+      {[](ReplaySettings* s) { s->idle_speed = -1; },
+       R"(^idle_speed: must be in \[0, 10\] \(got -1\)$)"},
+      {[](ReplaySettings* s) { s->idle_angular = 101; },
+       R"(^idle_angular: must be in \[0, 100\] \(got 101\)$)"},
       {[](ReplaySettings* s) { s->idle_min_time = -0.5; },
-       "--idle-min-time -0.5: not in [0, 1000000]", "idle_min_time -0.5: not in [0, 1000000]"},
-      {[](ReplaySettings* s) { s->rate = -3; }, "--rate must be positive", "rate must be positive"},
-      {[](ReplaySettings* s) { s->jobs = -1; }, "--jobs must be >= 0 (0: all cores)",
-       "jobs must be >= 0 (0: all cores)"},
-      {[](ReplaySettings* s) { s->limits = "newest"; },
-       "--limits 'newest': expected as_built or next_generation",
-       "limits 'newest': expected as_built or next_generation"},
+       R"(^idle_min_time: must be in \[0, 1000000\] \(got -0.5\)$)"},
+      {[](ReplaySettings* s) { s->rate = -3; },
+       R"(^rate: must be >= 0 Hz, 0: the format's \(got -3\)$)"},
+      {[](ReplaySettings* s) { s->jobs = -1; }, R"(^jobs: must be >= 0 \(0: all cores\)$)"},
   };
   for (const Case& c : cases) {
     ReplaySettings settings;
     c.set(&settings);
-    EXPECT_EQ(Message(settings, SettingNames::kCli), c.cli);
-    EXPECT_EQ(Message(settings, SettingNames::kPython), c.python);
+    RTW_EXPECT_THROWS_MESSAGE(
+        MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings), OptionError,
+        c.message);
   }
-  ReplaySettings settings;
-  settings.format = "csvx";
-  EXPECT_NE(Message(settings, SettingNames::kCli).find("csvx"), std::string::npos);
 }
 
 TEST(ReplaySetupTest, ReplayTrialsEqualsEachStreamOnItsOwn) {
@@ -152,15 +150,13 @@ TEST(ReplaySetupTest, ReplayTrialsEqualsEachStreamOnItsOwn) {
   }
   ReplaySettings settings;
   settings.jobs = 1;
-  const ReplaySetup one = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings,
-                                          SettingNames::kCli);
+  const ReplaySetup one = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings);
   std::atomic<std::int64_t> done{0};
   const std::vector<TrialResult> a = ReplayTrials(one, trials, &done);
   EXPECT_EQ(done.load(), ReplaySampleCount(one, trials));
   EXPECT_EQ(done.load(), 3 * 2 * static_cast<std::int64_t>(trials[0].streams[0].t.size()));
   settings.jobs = 4;  // more threads than the six arm tasks: inside a trial
-  const ReplaySetup many = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)",
-                                           settings, SettingNames::kCli);
+  const ReplaySetup many = MakeReplaySetup(std::nullopt, DefaultPlacement(), "(default)", settings);
   const std::vector<TrialResult> b = ReplayTrials(many, trials);
   ASSERT_EQ(a.size(), 3u);
   for (std::size_t k = 0; k < a.size(); ++k) {

@@ -8,9 +8,12 @@
 #include <gtest/gtest.h>
 
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
+
+using testing::Exactly;
 
 TEST(StatisticsTest, HistogramBinsSitOnAFixedGrid) {
   JointStats s;
@@ -128,8 +131,8 @@ TEST(StatisticsTest, JsonRoundTrip) {
   }
   nlohmann::json bad = j;
   bad["ranges"].erase("t6");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ArmStatsFromJson(bad, "x.json")),
-            "x.json (joint t6): missing field 't6'");
+  RTW_EXPECT_THROWS_MESSAGE(ArmStatsFromJson(bad, "x.json"), std::exception,
+                            Exactly("x.json (joint t6): missing field 't6'"));
 
   Segment seg;
   seg.trial = "a";

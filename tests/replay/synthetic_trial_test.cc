@@ -12,11 +12,13 @@
 #include "replay/placement.h"
 #include "replay/replay.h"
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 #include "twin/model.h"
 
 namespace rtw::replay {
 namespace {
 
+using testing::Exactly;
 
 SynthOptions Clean(int target, std::uint64_t seed) {
   SynthOptions o;
@@ -55,8 +57,8 @@ TEST(SynthTrialTest, TargetFramesFromTheJsonAreTheOldOnes) {
     }
     EXPECT_TRUE(X_SP.p.isZero(0.0)) << k;
   }
-  EXPECT_EQ(RTW_THROW_MESSAGE(TargetSurfaceFrame(0)),
-            "synth-trial: --target must be 1..6 (kinematics.md), got 0");
+  RTW_EXPECT_THROWS_MESSAGE(TargetSurfaceFrame(0), std::exception,
+                            Exactly("synth-trial: --target must be 1..6 (kinematics.md), got 0"));
 }
 
 // The MJCF scenes pose the same targets (both from suturing_targets.json):
@@ -113,8 +115,8 @@ TEST(SynthTrialTest, TargetFramesAreTheDocumentedOnes) {
   // 5 and 6: the tilted surface turned -45 / +45 deg about the vertical.
   EXPECT_LT((TargetSurfaceFrame(5).R.col(2) - RotZ(-kPi / 4) * n34).norm(), 1e-15);
   EXPECT_LT((TargetSurfaceFrame(6).R.col(2) - RotZ(kPi / 4) * n34).norm(), 1e-15);
-  EXPECT_EQ(RTW_THROW_MESSAGE(TargetSurfaceFrame(7)),
-            "synth-trial: --target must be 1..6 (kinematics.md), got 7");
+  RTW_EXPECT_THROWS_MESSAGE(TargetSurfaceFrame(7), std::exception,
+                            Exactly("synth-trial: --target must be 1..6 (kinematics.md), got 7"));
 }
 
 TEST(SynthTrialTest, SeededAndSizedAsAsked) {
@@ -153,9 +155,8 @@ TEST(SynthTrialTest, SeededAndSizedAsAsked) {
   const SynthResult nominal = SynthesizeTrial(d);
   EXPECT_NEAR(nominal.trial.streams[0].t.back(), nominal.nominal_duration, 0.02);
   d.duration = 10;
-  const std::string m = RTW_THROW_MESSAGE(SynthesizeTrial(d));
-  EXPECT_EQ(m.rfind("synth-trial: --duration 10 s is too short for the task with seed 6", 0), 0u)
-      << m;
+  RTW_EXPECT_THROWS_MESSAGE(SynthesizeTrial(d), std::invalid_argument,
+                            "^synth-trial: --duration 10 s is too short for the task with seed 6");
 }
 
 TEST(SynthTrialTest, TheDriverRotatesAboutTheNeedleCentre) {

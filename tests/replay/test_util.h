@@ -1,5 +1,5 @@
 // Small helpers shared by the replay tests: temporary files and folders,
-// exception-message checks.
+// literal messages as regular expressions.
 #ifndef RTW_TESTS_REPLAY_TEST_UTIL_H_
 #define RTW_TESTS_REPLAY_TEST_UTIL_H_
 
@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -36,16 +37,20 @@ inline std::string ReadFile(const std::string& path) {
   return s.str();
 }
 
-// The message of the exception `statement` throws ("" if none).
-#define RTW_THROW_MESSAGE(statement)             \
-  [&]() -> std::string {                         \
-    try {                                        \
-      statement;                                 \
-    } catch (const std::exception& e) {          \
-      return e.what();                           \
-    }                                            \
-    return "";                                   \
-  }()
+// `text` as an ECMAScript regular expression that matches it literally, for
+// RTW_EXPECT_THROWS_MESSAGE (tests/test_support.h) with messages that hold
+// paths, brackets and dots.
+inline std::string RegexEscape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    if (std::string_view("\\^$.|?*+()[]{}").find(c) != std::string_view::npos) out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+// A regular expression matching exactly `message`, the whole what().
+inline std::string Exactly(const std::string& message) { return "^" + RegexEscape(message) + "$"; }
 
 }  // namespace rtw::replay::testing
 

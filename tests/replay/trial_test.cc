@@ -10,14 +10,15 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "tests/test_support.h"
-
 #include "src/base/csv.h"
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
 
+using testing::Exactly;
+using testing::RegexEscape;
 namespace fs = std::filesystem;
 using testing::ReadFile;
 using testing::TempDir;
@@ -124,14 +125,15 @@ TEST(RtwinTrialTest, MalformedInputIsPinnedByItsMessage) {
   };
   for (const Case& c : cases) {
     const std::string path = WriteFile(fmt::format("{}/{}.csv", dir, c.name), c.text);
-    EXPECT_EQ(RTW_THROW_MESSAGE(ReadRtwinTrial(path)), path + ":" + c.message)
-        << c.name;
+    SCOPED_TRACE(c.name);
+    RTW_EXPECT_THROWS_MESSAGE(ReadRtwinTrial(path), InputError, Exactly(path + ":" + c.message));
   }
   // The error type is InputError (exit status 2 in the CLI).
   RTW_EXPECT_THROWS_MESSAGE(ReadRtwinTrial(dir + "/nan.csv"), InputError,
       ".*nan\\.csv:2:12: column 'z': NaN is not allowed");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadRtwinTrial(dir + "/absent.csv")),
-            dir + "/absent.csv: cannot open file: No such file or directory");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadRtwinTrial(dir + "/absent.csv"), std::exception,
+      Exactly(dir + "/absent.csv: cannot open file: No such file or directory"));
 }
 
 // A JIGSAWS kinematics row: 38 master columns, then per tool position,
@@ -201,10 +203,12 @@ TEST(JigsawsTrialTest, RateMustBePositive) {
   const Eigen::Vector3d p(0, 0, 0);
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   const std::string path = WriteFile(dir + "/t.txt", JigsawsRow(p, I, p, I));
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadTrial(path, TrialFormat::kJigsaws, std::nan(""))),
-            "jigsaws reader: --rate must be a positive number of Hz, got nan");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadTrial(path, TrialFormat::kJigsaws, -5)),
-            "jigsaws reader: --rate must be a positive number of Hz, got -5");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadTrial(path, TrialFormat::kJigsaws, std::nan("")), std::exception,
+      Exactly("jigsaws reader: --rate must be a positive number of Hz, got nan"));
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadTrial(path, TrialFormat::kJigsaws, -5), std::exception,
+      Exactly("jigsaws reader: --rate must be a positive number of Hz, got -5"));
   EXPECT_EQ(ReadTrial(path, TrialFormat::kJigsaws, 0).streams[0].t.size(), 1u);  // 0: default
 }
 
@@ -216,10 +220,13 @@ TEST(JigsawsTrialTest, MalformedInputIsPinnedByItsMessage) {
   // 75 columns.
   std::string short_row = good.substr(0, good.rfind(' ')) + "\n";
   const std::string f1 = WriteFile(dir + "/short.txt", short_row);
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(f1)),
-            f1 + ":1:1: expected 76 whitespace-separated columns (JIGSAWS kinematics), found 75");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadJigsawsTrial(f1), std::exception,
+      Exactly(f1 +
+              ":1:1: expected 76 whitespace-separated columns (JIGSAWS kinematics), found 75"));
   const std::string f2 = WriteFile(dir + "/ragged.txt", good + short_row);
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(f2)), f2 + ":2:1: expected 76 fields, found 75");
+  RTW_EXPECT_THROWS_MESSAGE(ReadJigsawsTrial(f2), std::exception,
+                            Exactly(f2 + ":2:1: expected 76 fields, found 75"));
   // Column 42 (the left tool's R11) not a number.
   std::string text = good;
   std::istringstream in(good);
@@ -230,25 +237,24 @@ TEST(JigsawsTrialTest, MalformedInputIsPinnedByItsMessage) {
   for (const std::string& f : fields) bad += f + " ";
   const std::string f3 = WriteFile(dir + "/nonnum.txt", bad + "\n");
   const int col42 = static_cast<int>(bad.find("x1")) + 1;
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(f3)),
-            fmt::format("{}:1:{}: column 42: expected a number, got 'x1'", f3, col42));
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadJigsawsTrial(f3), std::exception,
+      Exactly(fmt::format("{}:1:{}: column 42: expected a number, got 'x1'", f3, col42)));
   // Far from orthonormal, and a reflection (right tool, columns 61-69).
   const std::string f4 = WriteFile(dir + "/skew.txt", good + JigsawsRow(p, 1.2 * I, p, I));
-  const std::string r4 = RTW_THROW_MESSAGE(ReadJigsawsTrial(f4));
-  EXPECT_NE(r4.find(f4 + ":2:"), std::string::npos) << r4;
-  EXPECT_NE(r4.find(": column 42: rotation (columns 42-50) is not orthonormal: |R^T R - I| = "
-                    "0.762 > 0.1"),
-            std::string::npos)
-      << r4;
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadJigsawsTrial(f4), InputError,
+      RegexEscape(f4 + ":2:") + ".*" +
+          RegexEscape(": column 42: rotation (columns 42-50) is not orthonormal: |R^T R - I| = "
+                      "0.762 > 0.1"));
   Eigen::Matrix3d mirror = I;
   mirror(2, 2) = -1;
   const std::string f5 = WriteFile(dir + "/mirror.txt", JigsawsRow(p, I, p, mirror));
-  const std::string r5 = RTW_THROW_MESSAGE(ReadJigsawsTrial(f5));
-  EXPECT_NE(r5.find(": column 61: rotation (columns 61-69) has determinant -1: not a rotation"),
-            std::string::npos)
-      << r5;
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(WriteFile(dir + "/empty.txt", "\n"))),
-            dir + "/empty.txt: no samples in the file");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadJigsawsTrial(f5), InputError,
+      RegexEscape(": column 61: rotation (columns 61-69) has determinant -1: not a rotation"));
+  RTW_EXPECT_THROWS_MESSAGE(ReadJigsawsTrial(WriteFile(dir + "/empty.txt", "\n")), std::exception,
+                            Exactly(dir + "/empty.txt: no samples in the file"));
   // Regression: the master columns (1-38) were not checked, though the docs
   // say they are.
   fields = {};
@@ -258,9 +264,10 @@ TEST(JigsawsTrialTest, MalformedInputIsPinnedByItsMessage) {
   std::string bad_master;
   for (const std::string& f : fields) bad_master += f + " ";
   const std::string f6 = WriteFile(dir + "/master.txt", bad_master + "\n");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadJigsawsTrial(f6)),
-            fmt::format("{}:1:{}: column 5: expected a number, got 'master?'", f6,
-                        bad_master.find("master?") + 1));
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadJigsawsTrial(f6), std::exception,
+      Exactly(fmt::format("{}:1:{}: column 5: expected a number, got 'master?'", f6,
+                          bad_master.find("master?") + 1)));
 }
 
 TEST(DlfdTrialTest, ReadsTheBundledPair) {
@@ -301,24 +308,30 @@ TEST(DlfdTrialTest, LoneFileAndMalformedInput) {
   EXPECT_EQ(lone.streams[0].name, "arm1");
 
   const std::string f1 = WriteFile(dir + "/Arm1_a.csv", "0,0,0,1,0.1,0.2,0.3\n0,0,0,1,0.1,0.2\n");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadDlfdTrial(f1)), f1 + ":2:1: expected 7 fields, found 6");
+  RTW_EXPECT_THROWS_MESSAGE(ReadDlfdTrial(f1), std::exception,
+                            Exactly(f1 + ":2:1: expected 7 fields, found 6"));
   const std::string f2 = WriteFile(dir + "/Arm1_b.csv", "0,0,1,0.1,0.2,0.3\n");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadDlfdTrial(f2)),
-            f2 + ":1:1: expected 7 comma-separated values qx,qy,qz,qw,x,y,z (d-lfd CPose), found 6");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadDlfdTrial(f2), std::exception,
+      Exactly(f2 +
+              ":1:1: expected 7 comma-separated values qx,qy,qz,qw,x,y,z (d-lfd CPose), found 6"));
   const std::string f3 = WriteFile(dir + "/Arm1_c.csv", "0,0,0.1,1,0.1,0.2,0.3\n");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadDlfdTrial(f3)),
-            f3 + ":1:1: column 1: quaternion (qx,qy,qz,qw) has norm 1.00498756, off unit by "
-                 "0.00499 > 1e-06");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadDlfdTrial(f3), std::exception,
+      Exactly(f3 + ":1:1: column 1: quaternion (qx,qy,qz,qw) has norm 1.00498756, off unit by "
+                   "0.00499 > 1e-06"));
   const std::string f4 = WriteFile(dir + "/Arm1_d.csv", "0,0,0,1,0.1,inf,0.3\n");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadDlfdTrial(f4)),
-            f4 + ":1:13: column 6: number out of range: 'inf'");
+  RTW_EXPECT_THROWS_MESSAGE(ReadDlfdTrial(f4), std::exception,
+                            Exactly(f4 + ":1:13: column 6: number out of range: 'inf'"));
   const std::string f5 = WriteFile(dir + "/Test_10.csv", "0,0,0,1,0,0,0\n");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadDlfdTrial(f5)),
-            f5 + ": not a d-lfd file name (expected Arm1_<trial>.csv or Arm2_<trial>.csv)");
-  EXPECT_EQ(RTW_THROW_MESSAGE(ReadDlfdTrial(f1, 0.0)),
-            "dlfd reader: --rate must be a positive number of Hz, got 0");
-  EXPECT_EQ(RTW_THROW_MESSAGE(TrialFormatFromWord("csv")),
-            "unknown trial format 'csv' (expected auto, rtwin, jigsaws or dlfd)");
+  RTW_EXPECT_THROWS_MESSAGE(
+      ReadDlfdTrial(f5), std::exception,
+      Exactly(f5 + ": not a d-lfd file name (expected Arm1_<trial>.csv or Arm2_<trial>.csv)"));
+  RTW_EXPECT_THROWS_MESSAGE(ReadDlfdTrial(f1, 0.0), std::exception,
+                            Exactly("dlfd reader: --rate must be a positive number of Hz, got 0"));
+  RTW_EXPECT_THROWS_MESSAGE(
+      TrialFormatFromWord("csv"), std::exception,
+      Exactly("unknown trial format 'csv' (expected auto, rtwin, jigsaws or dlfd)"));
 }
 
 }  // namespace
