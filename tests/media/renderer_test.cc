@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/test_support.h"
 #include "twin/model.h"
 
 namespace rtw::media {
@@ -182,12 +183,8 @@ TEST(RendererTest, DecoratorArrowIsDrawnInItsColour) {
 
 TEST(RendererTest, UnknownCameraIsAClearError) {
   Scene s = Home("rtw_arm.xml");
-  try {
-    FixedCamera(s.model.get(), "endoscope");
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "the model has no camera 'endoscope' (it has: arm_view)");
-  }
+  RTW_EXPECT_THROWS_MESSAGE(FixedCamera(s.model.get(), "endoscope"), std::invalid_argument,
+                            R"(^the model has no camera 'endoscope' \(it has: arm_view\)$)");
 }
 
 }  // namespace

@@ -9,9 +9,9 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "tests/test_support.h"
-#include <nlohmann/json.hpp>
 
 namespace rtw::media {
 namespace {
@@ -98,12 +98,8 @@ TEST(VideoTest, UnfinishedVideoLeavesNothingAndOldFileSurvives) {
 TEST(VideoTest, BadArgumentsAreClearErrors) {
   RTW_EXPECT_THROWS_MESSAGE(VideoWriter(::testing::TempDir() + "odd.mp4", 63, 48), std::invalid_argument,
       "video size 63 x 48: width and height must be even \\(H\\.264, yuv420p\\)");
-  try {
-    VideoWriter v("/nonexistent/dir/out.mp4", 64, 48);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot write"), std::string::npos) << e.what();
-  }
+  RTW_EXPECT_THROWS_MESSAGE(VideoWriter("/nonexistent/dir/out.mp4", 64, 48), std::runtime_error,
+                            "cannot write");
   EXPECT_FALSE(fs::exists("/nonexistent/dir/out.mp4"));
 }
 
@@ -113,12 +109,8 @@ TEST(VideoTest, NoFfmpegIsAClearErrorAndLeavesNothing) {
   fs::create_directories(dir);
   const std::string path_env = std::getenv("PATH") ? std::getenv("PATH") : "";
   setenv("PATH", "/nonexistent", 1);
-  try {
-    VideoWriter v(dir + "out.mp4", 64, 48);
-    ADD_FAILURE() << "ffmpeg started without a PATH";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot start ffmpeg"), std::string::npos) << e.what();
-  }
+  RTW_EXPECT_THROWS_MESSAGE(VideoWriter(dir + "out.mp4", 64, 48), std::runtime_error,
+                            "cannot start ffmpeg");
   setenv("PATH", path_env.c_str(), 1);
   EXPECT_TRUE(fs::is_empty(dir)) << "a temporary file was left";
 }
