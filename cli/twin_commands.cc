@@ -1,5 +1,7 @@
 #include "cli/twin_commands.h"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,16 +11,15 @@
 #include <memory>
 #include <sstream>
 
-#include <unistd.h>
-
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
+#include "experiments/indentation.h"
 #include "src/base/csv.h"
+#include "src/base/output.h"
 #include "twin/arm_binding.h"
 #include "twin/fault_report.h"
-#include "experiments/indentation.h"
 #include "twin/model.h"
 #include "twin/simulation.h"
 
@@ -168,55 +169,27 @@ void AddTwinCommands(CLI::App* app) {
     o.speed = ia->speed;
     if (ia->at.size() == 2) o.at = Eigen::Vector2d(ia->at[0], ia->at[1]);
     const std::string scene = ia->scene.empty() ? DefaultScene() : ia->scene;
+    // The folder first: a bad --out fails before the run, and nothing is in
+    // place until the set (with its plot) is complete.
+    OutputFolder folder(ia->out, "rtwin model indent");
     const experiments::IndentationResult r = experiments::MeasureIndentation(scene, o);
-    std::filesystem::create_directories(ia->out);
-    const std::string csv_path = ia->out + "/indentation.csv";
-    AtomicFile csv(csv_path);
-    csv.stream() << fmt::format(
-        "# rtwin model indent: sphere R = {} m into {}; E = {} Pa, nu = {}, h = {} m\n",
-        r.radius, scene, r.young, r.poisson, r.thickness);
-    csv.stream() << "depth_m,force_N,bonded_layer_N,hertz_N\n";
-    for (std::size_t k = 0; k < r.curve.size(); k += 10) {
-      const experiments::IndentationSample& c = r.curve[k];
-      csv.stream() << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g}\n", c.depth, c.force, c.analytic,
-                                  c.hertz);
-    }
-    csv.Commit();
-    nlohmann::json table = nlohmann::json::array();
-    for (const experiments::IndentationSample& t : r.table) {
-      table.push_back({{"depth", t.depth}, {"force", t.force}, {"bonded_layer", t.analytic},
-                       {"ratio", t.force / t.analytic}, {"hertz", t.hertz}});
-    }
-    const nlohmann::json j = {
-        {"units", "m, N, Pa"}, {"scene", scene}, {"radius", r.radius},
-        {"young_modulus", r.young}, {"poisson", r.poisson}, {"thickness", r.thickness},
-        {"analytic", "Hertz x bonded thin-layer correction, Dimitriadis et al., Biophys. J. 82 "
-                     "(2002) 2798"},
-        {"table", table}, {"monotone", r.monotone}, {"max_force_drop", r.max_drop},
-        {"steps", r.steps}, {"seconds", r.seconds}};
-    AtomicFile json(ia->out + "/indentation.json");
-    json.stream() << j.dump(2) << "\n";
-    json.Commit();
+    experiments::WriteIndentationFiles(r, &folder);
     for (const experiments::IndentationSample& t : r.table) {
       std::cerr << fmt::format("depth {:.2f} mm: {:.3f} N, bonded layer {:.3f} N (x{:.2f})\n",
                                1e3 * t.depth, t.force, t.analytic, t.force / t.analytic);
     }
     if (ia->plot) {
-      const std::string png = ia->out + "/indentation.png";
-      const std::string tmp = fmt::format("{}.tmp-{}.png", png, static_cast<long>(getpid()));
+      const std::string png = folder.File("indentation.png");
       std::string why;
       const std::string title =
           fmt::format("sphere R = {:g} mm, E = {:g} kPa", 1e3 * r.radius, 1e-3 * r.young);
-      if (RunPlotScript(PlotPython(), ScriptPath("plot_indentation.py"), {csv_path, tmp, title},
-                        &why)) {
-        std::error_code ec;
-        std::filesystem::rename(tmp, png, ec);
-        if (ec) why = ec.message();
-      } else {
-        std::remove(tmp.c_str());
+      if (!RunPlotScript(PlotPython(), ScriptPath("plot_indentation.py"),
+                         {folder.File("indentation.csv"), png, title}, &why)) {
+        std::remove(png.c_str());
+        std::cerr << "rtwin model indent: warning: no plot: " << why << "\n";
       }
-      if (!why.empty()) std::cerr << "rtwin model indent: warning: no plot: " << why << "\n";
     }
+    folder.Commit();
   });
 
   struct SimArgs {

@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
+#include "src/base/errors.h"
 #include "src/se3.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
@@ -135,8 +138,15 @@ Eigen::Vector3d IndenterForce(const ProbeScene& p, int* contacts) {
 }
 
 IndentationResult MeasureIndentation(const std::string& path, const IndentationOptions& o) {
+  if (!(o.radius > 0 && o.radius <= 0.05)) {
+    throw OptionError("radius", fmt::format("must be in (0, 0.05] m (got {})", o.radius));
+  }
   if (!(o.speed > 0 && o.speed <= 0.1)) {
-    throw std::invalid_argument(fmt::format("indentation: speed {} m/s out of (0, 0.1]", o.speed));
+    throw OptionError("speed", fmt::format("must be in (0, 0.1] m/s (got {})", o.speed));
+  }
+  if (!(std::abs(o.at.x()) <= 0.06 && std::abs(o.at.y()) <= 0.06)) {
+    throw OptionError("at", fmt::format("must be within [-0.06, 0.06] m on each axis (got {}, {})",
+                                        o.at.x(), o.at.y()));
   }
   ProbeScene p = MakeProbeScene(path, o.radius);
   IndentationResult r;
@@ -146,8 +156,9 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
   r.radius = o.radius;
   r.thickness = p.thickness;
   if (!(o.max_depth > 0 && o.max_depth < r.thickness)) {
-    throw std::invalid_argument(fmt::format("indentation: max depth {} m out of (0, {})",
-                                            o.max_depth, r.thickness));
+    throw OptionError("max_depth",
+                      fmt::format("must be in (0, {}) m, the tissue's thickness (got {})",
+                                  r.thickness, o.max_depth));
   }
   const double approach = 0.001;
   const double settle = 0.3;  // s at the start: the pad settles under gravity
@@ -197,6 +208,56 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
                        haptics::HertzForce(r.young, r.poisson, o.radius, want)});
   }
   return r;
+}
+
+nlohmann::json IndentationReport(const IndentationResult& r) {
+  nlohmann::json table = nlohmann::json::array();
+  for (const IndentationSample& t : r.table) {
+    table.push_back({{"depth", t.depth},
+                     {"force", t.force},
+                     {"bonded_layer", t.analytic},
+                     {"ratio", t.force / t.analytic},
+                     {"hertz", t.hertz}});
+  }
+  return {{"units", "m, N, Pa"},
+          {"scene", r.scene},
+          {"radius", r.radius},
+          {"young_modulus", r.young},
+          {"poisson", r.poisson},
+          {"thickness", r.thickness},
+          {"analytic",
+           "Hertz x bonded thin-layer correction, Dimitriadis et al., Biophys. J. 82 "
+           "(2002) 2798"},
+          {"table", table},
+          {"monotone", r.monotone},
+          {"max_force_drop", r.max_drop},
+          {"steps", r.steps},
+          {"seconds", r.seconds}};
+}
+
+void WriteIndentationCsv(const IndentationResult& r, std::ostream& out) {
+  out << fmt::format(
+      "# rtwin model indent: sphere R = {} m into {}; E = {} Pa, nu = {}, h = {} m\n", r.radius,
+      r.scene, r.young, r.poisson, r.thickness);
+  out << "depth_m,force_N,bonded_layer_N,hertz_N\n";
+  // Every 10th step: the curve is smooth, the file stays small.
+  for (std::size_t k = 0; k < r.curve.size(); k += 10) {
+    const IndentationSample& c = r.curve[k];
+    out << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g}\n", c.depth, c.force, c.analytic, c.hertz);
+  }
+}
+
+void WriteIndentationFiles(const IndentationResult& r, OutputFolder* folder) {
+  const auto write = [](const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error(path + ": write failed");
+  };
+  std::ostringstream csv;
+  WriteIndentationCsv(r, csv);
+  write(folder->File("indentation.csv"), csv.str());
+  write(folder->File("indentation.json"), IndentationReport(r).dump(2) + "\n");
 }
 
 }  // namespace rtw::experiments

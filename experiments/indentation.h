@@ -11,14 +11,17 @@
 
 #include <functional>
 #include <memory>
+#include <ostream>
 #include <span>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 #include <mujoco/mujoco.h>
+#include <nlohmann/json.hpp>
 
 #include "haptics/contact_mechanics.h"
+#include "src/base/output.h"
 #include "twin/arm_binding.h"
 #include "twin/model.h"
 #include "twin/servo.h"
@@ -26,11 +29,14 @@
 
 namespace rtw::experiments {
 
+// A bad value throws rtw::OptionError naming its field (the CLI shows its
+// flag, `--max-depth`; Python the keyword, `max_depth`).
 struct IndentationOptions {
-  double radius = 0.005;     // sphere radius (m)
-  double max_depth = 0.003;  // m below the undeformed surface
-  double speed = 0.002;      // m/s, constant after a 1 mm approach
-  // Where on the pad, in the target frame S (x, y on the surface), m.
+  double radius = 0.005;     // sphere radius (m), (0, 0.05]
+  double max_depth = 0.003;  // m below the undeformed surface, (0, the pad's thickness)
+  double speed = 0.002;      // m/s, constant after a 1 mm approach, (0, 0.1]
+  // Where on the pad, in the target frame S (x, y on the surface), m, each
+  // within [-0.06, 0.06].
   Eigen::Vector2d at = Eigen::Vector2d::Zero();
   // Depths at which the table is reported (m).
   std::vector<double> report_depths = {0.0005, 0.001, 0.0015, 0.002, 0.0025, 0.003};
@@ -113,12 +119,22 @@ void StepProbe(ProbeScene* scene, const Eigen::Vector3d& p_S);
 // `contacts` receives the number of sphere-flex contacts.
 Eigen::Vector3d IndenterForce(const ProbeScene& scene, int* contacts = nullptr);
 
-// Runs the indentation on the scene file. Throws std::invalid_argument when
-// the scene has no flex "pad" or site "target" or the options are out of range
-// (radius in (0, 0.05] m, max_depth in (0, thickness), speed in (0, 0.1] m/s),
-// SimulationError on any MuJoCo warning.
+// Runs the indentation on the scene file. Throws rtw::OptionError for an
+// option out of range, std::invalid_argument when the scene has no flex "pad"
+// or site "target" (or "gel" and "gel_top"), SimulationError on any MuJoCo
+// warning.
 IndentationResult MeasureIndentation(const std::string& scene_path,
                                      const IndentationOptions& options);
+
+// indentation.json of `rtwin model indent` (m, N, Pa): the material, the
+// table against the bonded layer, monotone, steps and the timing "seconds".
+nlohmann::json IndentationReport(const IndentationResult& result);
+// indentation.csv: every 10th sample of the curve (depth_m, force_N,
+// bonded_layer_N, hertz_N) under a comment naming the scene and material.
+void WriteIndentationCsv(const IndentationResult& result, std::ostream& out);
+// Writes indentation.csv and indentation.json into `folder`, not committed
+// (the CLI adds its plot first).
+void WriteIndentationFiles(const IndentationResult& result, OutputFolder* folder);
 
 }  // namespace rtw::experiments
 

@@ -21,7 +21,7 @@ find_package(nanobind CONFIG REQUIRED HINTS "${_rtw_nanobind_dir}")
 # the binding code is built with the project's -O flags, not nanobind's -Os (the
 # per-pose loop of ik runs in it).
 set_target_properties(rtw_base rtw_core rtw_twin rtw_replay rtw_calibration rtw_control rtw_teleop
-                      rtw_haptics rtw_experiments PROPERTIES
+                      rtw_haptics rtw_experiments rtw_media PROPERTIES
                       POSITION_INDEPENDENT_CODE ON)
 
 set(RTW_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_BINARY_DIR}/rtwin")
@@ -33,9 +33,11 @@ nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/calibration_bindings.cc
   src/teleop_bindings.cc
   src/teleop_trial_bindings.cc
-  src/haptics_bindings.cc)
+  src/haptics_bindings.cc
+  src/media_bindings.cc
+  src/indentation_bindings.cc)
 target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::teleop
-                      rtw::haptics rtw::experiments fmt::fmt)
+                      rtw::haptics rtw::experiments rtw::media fmt::fmt)
 target_include_directories(_rtwin PRIVATE "${PROJECT_SOURCE_DIR}")
 set_target_properties(_rtwin PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY "${RTW_PYTHON_PACKAGE_DIR}"

@@ -110,7 +110,7 @@ add_dependencies(cli_tests rtwin)
 # palpation_test checks the gel against haptics' contact mechanics.
 rtw_tests(twin arm_binding servo simulation stepping_loop model tissue palpation
           MUJOCO_WARNINGS_FAIL LIBS rtw::twin rtw::haptics)
-rtw_tests(media renderer video workspace MUJOCO_WARNINGS_FAIL LIBS rtw::media)
+rtw_tests(media renderer video workspace render MUJOCO_WARNINGS_FAIL LIBS rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
 # trials, reports and merge, port search.
@@ -165,7 +165,8 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # The Python package (python/, tests/python/): one CTest test per pytest file,
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
-  foreach(_name kinematics replay twin batch teleop_haptics teleop_haptics_runs calibration)
+  foreach(_name kinematics replay twin batch teleop_haptics teleop_haptics_runs calibration media
+                indentation)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")

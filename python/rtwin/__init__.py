@@ -8,7 +8,11 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
 - Kinematics: :class:`Geometry`, :func:`ik`, :func:`fk`, :func:`branches`.
 - Replay: :func:`read_trial`, :func:`replay` (a :class:`ReplayRun`),
   :func:`search_ports`, :func:`merge_shards`.
-- Twin: :class:`Twin` (a MuJoCo scene stepped with rtwin's servo).
+- Twin: :class:`Twin` (a MuJoCo scene stepped with rtwin's servo);
+  :func:`indent` (``rtwin model indent``: the sphere indentation of the
+  tissue; ``out=`` writes the CLI's files).
+- Media: :func:`render` (``rtwin render``: a video or still of the twin, a
+  :class:`RenderResult`).
 - Calibration (the commands ``rtwin synth-recording`` and ``rtwin calibrate
   kinematics | dynamics | tissue``): :func:`synth_recording`,
   :func:`calibrate_kinematics`, :func:`calibrate_dynamics`,
@@ -40,6 +44,7 @@ from ._rtwin import (  # noqa: F401
     STATUS_WORDS,
     Geometry,
     InputError,
+    RenderResult,
     ReplayRun,
     SimulationError,
     Stream,
@@ -57,9 +62,11 @@ from ._rtwin import (  # noqa: F401
     haptics_reduce,
     haptics_teleop,
     ik,
+    indent,
     lem_from_fem,
     merge_shards,
     read_trial,
+    render,
     replay,
     search_ports,
     skin_force,

@@ -84,6 +84,8 @@ void BindCalibration(nb::module_& m);
 void BindTeleop(nb::module_& m);
 void BindTeleopTrials(nb::module_& m);
 void BindHaptics(nb::module_& m);
+void BindMedia(nb::module_& m);
+void BindIndentation(nb::module_& m);
 
 }  // namespace rtw::python
 

@@ -43,4 +43,6 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindTeleop(m);
   rtw::python::BindTeleopTrials(m);
   rtw::python::BindHaptics(m);
+  rtw::python::BindMedia(m);
+  rtw::python::BindIndentation(m);
 }

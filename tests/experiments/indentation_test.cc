@@ -6,9 +6,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
+#include "src/base/errors.h"
 #include "tests/test_support.h"
 #include "twin/palpation.h"
 
@@ -41,6 +43,54 @@ TEST(IndentationTest, SphereIndentationMatchesTheBondedLayer) {
 // A 20 mm/s drag at 3 mm depth across the patch, with the jaws' friction
 // (1.2): contact at every step, the force pointing out of the tissue and its
 // normal part of the size of the static one.
+// Bad options name their field (the CLI's flag, Python's keyword), before a
+// step is run.
+TEST(IndentationTest, BadOptionsNameTheirField) {
+  const std::string scene = kMjcf + "scene_training_box.xml";
+  IndentationOptions o;
+  o.radius = 0;
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
+                            R"(^radius: must be in \(0, 0.05\] m \(got 0\)$)");
+  o = IndentationOptions{};
+  o.speed = 0.2;
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
+                            R"(^speed: must be in \(0, 0.1\])");
+  o = IndentationOptions{};
+  o.at = Eigen::Vector2d(0, -0.07);
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError, R"(^at: must be within)");
+  o = IndentationOptions{};
+  o.max_depth = 0.02;  // deeper than the 10 mm pad
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
+                            R"(^max_depth: must be in \(0, 0\.0\d+\) m, the tissue's thickness)");
+}
+
+// The files of `rtwin model indent`: every 10th step in the CSV, the table
+// and material in the report.
+TEST(IndentationTest, ReportAndCsvOfTheResult) {
+  IndentationResult r;
+  r.scene = "s.xml";
+  r.young = 6e4;
+  r.poisson = 0.45;
+  r.thickness = 0.01;
+  r.radius = 0.005;
+  for (int k = 1; k <= 12; ++k) r.curve.push_back({1e-4 * k, 0.1 * k, 0.05 * k, 0.2 * k});
+  r.table.push_back({0.001, 0.4, 0.2, 0.8});
+  r.steps = 99;
+  std::ostringstream csv;
+  WriteIndentationCsv(r, csv);
+  EXPECT_EQ(
+      csv.str(),
+      "# rtwin model indent: sphere R = 0.005 m into s.xml; E = 60000 Pa, nu = 0.45, h = 0.01 m\n"
+      "depth_m,force_N,bonded_layer_N,hertz_N\n"
+      "0.0001,0.1,0.05,0.2\n"
+      "0.0011,1.1,0.55,2.2\n");
+  const nlohmann::json j = IndentationReport(r);
+  EXPECT_EQ(j["scene"], "s.xml");
+  EXPECT_EQ(j["steps"], 99);
+  ASSERT_EQ(j["table"].size(), 1u);
+  EXPECT_DOUBLE_EQ(j["table"][0]["ratio"].get<double>(), 2.0);
+}
+
 TEST(IndentationTest, DragAtDepthKeepsContactAndPushesOut) {
   ProbeScene p = MakeProbeScene(kMjcf + "scene_training_box.xml", 0.005, 1.2);
   // From 4 mm left of the target to 4 mm right: the sphere stays 1 mm inside

@@ -1,0 +1,108 @@
+// RenderVideo (media/render.h), the render of `rtwin render` and
+// rtwin.render: a short clip with the frames asked for, a still, and bad
+// options naming their field before anything is loaded or written.
+#include "media/render.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "src/base/errors.h"
+#include "tests/test_support.h"
+
+namespace rtw::media {
+namespace {
+
+namespace fs = std::filesystem;
+
+RenderOptions Small(const std::string& out) {
+  RenderOptions o;
+  o.scene = testing::kMjcf + "scene_bimanual.xml";
+  o.width = 64;
+  o.height = 48;
+  o.fps = 10;
+  o.duration = 0.3;
+  o.out = out;
+  return o;
+}
+
+TEST(RenderTest, ClipHasTheFramesAskedFor) {
+  const std::string out = testing::TempPath("render_clip.mp4");
+  fs::remove(out);
+  RenderOptions o = Small(out);
+  o.camera = RenderCameraFromWord("both");
+  int calls = 0;
+  const RenderResult r = RenderVideo(o, [&](int done, int total) {
+    EXPECT_EQ(done, ++calls);
+    EXPECT_EQ(total, 3);
+  });
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(r.frames, 3);
+  EXPECT_EQ(r.width, 128);  // two cameras side by side
+  EXPECT_EQ(r.height, 48);
+  EXPECT_EQ(r.path, out);
+  EXPECT_EQ(r.title, "home pose");
+  const std::string probe = out + ".probe";
+  const std::string cmd =
+      "ffprobe -v error -select_streams v:0 -count_frames -show_entries "
+      "stream=nb_read_frames -of csv=p=0 " +
+      out + " >" + probe + " 2>/dev/null";
+  const int raw = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << cmd;
+  std::stringstream frames;
+  frames << std::ifstream(probe).rdbuf();
+  EXPECT_EQ(frames.str(), "3\n");
+}
+
+TEST(RenderTest, StillOfOneFrame) {
+  const std::string out = testing::TempPath("render_still.png");
+  fs::remove(out);
+  RenderOptions o = Small(out);
+  o.camera = RenderCameraFromWord("overview");
+  const RenderResult r = RenderVideo(o);
+  EXPECT_EQ(r.frames, 1);
+  EXPECT_EQ(r.width, 64);
+  EXPECT_GT(fs::file_size(out), 100u);
+}
+
+TEST(RenderTest, BadOptionsNameTheirFieldAndWriteNothing) {
+  const std::string out = testing::TempPath("render_bad.mp4");
+  fs::remove(out);
+  RenderOptions o = Small(out);
+  o.width = 8;
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError,
+                            R"(^width: must be in \[16, 4096\] \(got 8\)$)");
+  o = Small(out);
+  o.fps = 0;
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^fps: ");
+  o = Small(out);
+  o.duration = 4000;
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^duration: ");
+  o = Small(out);
+  o.crf = 52;
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^crf: ");
+  o = Small(testing::TempPath("render_bad.avi"));
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^out: give a .mp4 or .png file, not '");
+  o = Small(out);
+  o.replay = "/some/replay";
+  o.joints = "/some/joints.csv";
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^joints: not with a replay folder");
+  o = Small(out);
+  o.camera = RenderCameraFromWord("endoscope");
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), std::invalid_argument,
+                            "the model has no camera 'endoscope'");
+  EXPECT_FALSE(fs::exists(out));
+  RTW_EXPECT_THROWS_MESSAGE(ParseQualityWord("best", "--quality"), std::invalid_argument,
+                            "^--quality 'best': expected fast or full$");
+  EXPECT_EQ(ParseQualityWord("full", "quality"), Quality::kFull);
+}
+
+}  // namespace
+}  // namespace rtw::media
