@@ -46,6 +46,9 @@ inline std::string RegexQuote(const std::string& text) {
   return out;
 }
 
+// A regular expression matching exactly `message`, the whole what().
+inline std::string Exactly(const std::string& message) { return "^" + RegexQuote(message) + "$"; }
+
 // The bundled MJCF folder of the source tree, with a trailing slash.
 inline const std::string kMjcf = std::string(RTW_SOURCE_DIR) + "/mjcf/rtw/";
 

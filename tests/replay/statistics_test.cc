@@ -8,9 +8,12 @@
 #include <gtest/gtest.h>
 
 #include "tests/replay/test_util.h"
+#include "tests/test_support.h"
 
 namespace rtw::replay {
 namespace {
+
+using testing::Exactly;
 
 TEST(StatisticsTest, HistogramBinsSitOnAFixedGrid) {
   JointStats s;

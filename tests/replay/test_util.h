@@ -1,5 +1,5 @@
 // Small helpers shared by the replay tests: temporary files and folders,
-// exception-message checks.
+// literal messages as regular expressions.
 #ifndef RTW_TESTS_REPLAY_TEST_UTIL_H_
 #define RTW_TESTS_REPLAY_TEST_UTIL_H_
 
@@ -9,9 +9,12 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+
+#include "tests/test_support.h"
 
 namespace rtw::replay::testing {
 
@@ -36,16 +39,9 @@ inline std::string ReadFile(const std::string& path) {
   return s.str();
 }
 
-// The message of the exception `statement` throws ("" if none).
-#define RTW_THROW_MESSAGE(statement)             \
-  [&]() -> std::string {                         \
-    try {                                        \
-      statement;                                 \
-    } catch (const std::exception& e) {          \
-      return e.what();                           \
-    }                                            \
-    return "";                                   \
-  }()
+// The literal-message helpers of tests/test_support.h.
+using rtw::testing::Exactly;
+using rtw::testing::RegexQuote;
 
 }  // namespace rtw::replay::testing
 

@@ -119,7 +119,7 @@ TEST(GeometryIoTest, LegBaseJointKeyAndItsOldName) {
   EXPECT_EQ(GeometryToJson(GeometryFromJson(old, "old.json")), j);
   j["legs"][1]["B"] = j["legs"][1]["U"];
   RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
-                            "^" + testing::RegexQuote("g.json: field 'legs[1]': has both \"U\" and its old name \"B\"; keep \"U\"") + "$");
+                            testing::Exactly("g.json: field 'legs[1]': has both \"U\" and its old name \"B\"; keep \"U\""));
 }
 
 TEST(GeometryIoTest, FileRoundTripAndFlatRotation) {
@@ -133,17 +133,17 @@ TEST(GeometryIoTest, ErrorsNameFileAndField) {
   nlohmann::json j = GeometryToJson(ReferenceGeometry());
   j.erase("d3");
   RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
-                            "^" + testing::RegexQuote("g.json: field 'd3': missing") + "$");
+                            testing::Exactly("g.json: field 'd3': missing"));
 
   j = GeometryToJson(ReferenceGeometry());
   j["legs"][1]["stroke"] = {0.5, 0.4};
   RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
-                            "^" + testing::RegexQuote("g.json: field 'legs[1].stroke': empty range [0.5, 0.4]: min must be below max") + "$");
+                            testing::Exactly("g.json: field 'legs[1].stroke': empty range [0.5, 0.4]: min must be below max"));
 
   j = GeometryToJson(ReferenceGeometry());
   j["d_1"] = 0.3;
   RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
-                            "^" + testing::RegexQuote("g.json: field 'd_1': unknown field") + "$");
+                            testing::Exactly("g.json: field 'd_1': unknown field"));
 
   j = GeometryToJson(ReferenceGeometry());
   j["R_BF"][0][0] = 1.1;
@@ -153,12 +153,12 @@ TEST(GeometryIoTest, ErrorsNameFileAndField) {
   j = GeometryToJson(ReferenceGeometry());
   j["d4"] = "long";
   RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
-                            "^" + testing::RegexQuote("g.json: field 'd4': expected a number, got \"long\"") + "$");
+                            testing::Exactly("g.json: field 'd4': expected a number, got \"long\""));
 
   j = GeometryToJson(ReferenceGeometry());
   j["d1"] = -0.3;
   RTW_EXPECT_THROWS_MESSAGE(GeometryFromJson(j, "g.json"), std::exception,
-                            "^" + testing::RegexQuote("g.json: field 'd1': must be a positive length in metres, got -0.3") + "$");
+                            testing::Exactly("g.json: field 'd1': must be a positive length in metres, got -0.3"));
 }
 
 TEST(GeometryIoTest, SyntaxErrorNamesLineAndColumn) {
@@ -169,7 +169,7 @@ TEST(GeometryIoTest, SyntaxErrorNamesLineAndColumn) {
 
 TEST(GeometryIoTest, MissingFile) {
   RTW_EXPECT_THROWS_MESSAGE(LoadGeometry("/nonexistent/g.json"), std::exception,
-                            "^" + testing::RegexQuote("/nonexistent/g.json: cannot open geometry file: No such file or directory") + "$");
+                            testing::Exactly("/nonexistent/g.json: cannot open geometry file: No such file or directory"));
 }
 
 }  // namespace

@@ -39,22 +39,22 @@ TEST(CsvTest, WhitespaceSeparatedWithoutHeader) {
 TEST(CsvTest, ErrorsArePinned) {
   const std::string bad_count = WriteTemp("count.csv", "a,b\n1,2\n3\n");
   RTW_EXPECT_THROWS_MESSAGE(ReadCsv(bad_count), std::exception,
-                            "^" + testing::RegexQuote(bad_count + ":3:1: expected 2 fields (as the header), found 1") + "$");
+                            testing::Exactly(bad_count + ":3:1: expected 2 fields (as the header), found 1"));
   const std::string text = WriteTemp("text.csv", "a,b\n1,x1\n");
   const CsvTable t = ReadCsv(text);
   RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 1), std::exception,
-                            "^" + testing::RegexQuote(text + ":2:3: column 'b': expected a number, got 'x1'") + "$");
+                            testing::Exactly(text + ":2:3: column 'b': expected a number, got 'x1'"));
   const std::string nan = WriteTemp("nan.csv", "a,b\n1,nan\n");
   const CsvTable tn = ReadCsv(nan);
   RTW_EXPECT_THROWS_MESSAGE(tn.Number(tn.rows[0], 1), std::exception,
-                            "^" + testing::RegexQuote(nan + ":2:3: column 'b': NaN is not allowed") + "$");
+                            testing::Exactly(nan + ":2:3: column 'b': NaN is not allowed"));
   RTW_EXPECT_THROWS_MESSAGE(t.RequireColumn("z"), std::exception,
-                            "^" + testing::RegexQuote(text + ":1: missing column 'z' (header is 'a,b')") + "$");
+                            testing::Exactly(text + ":1: missing column 'z' (header is 'a,b')"));
   RTW_EXPECT_THROWS_MESSAGE(ReadCsv("/nonexistent.csv"), std::exception,
-                            "^" + testing::RegexQuote("/nonexistent.csv: cannot open file: No such file or directory") + "$");
+                            testing::Exactly("/nonexistent.csv: cannot open file: No such file or directory"));
   const std::string empty = WriteTemp("empty.csv", "# only a comment\n");
   RTW_EXPECT_THROWS_MESSAGE(ReadCsv(empty), std::exception,
-                            "^" + testing::RegexQuote(empty + ": no header line (the file is empty)") + "$");
+                            testing::Exactly(empty + ": no header line (the file is empty)"));
 }
 
 // Regression: a UTF-8 BOM (Excel writes one) used to make the first column
@@ -69,18 +69,18 @@ TEST(CsvTest, ByteOrderMarkIsSkipped) {
 TEST(CsvTest, DuplicateColumnsAreRejected) {
   const std::string path = WriteTemp("dup.csv", "t,x,y,x\n1,2,3,4\n");
   RTW_EXPECT_THROWS_MESSAGE(ReadCsv(path), std::exception,
-                            "^" + testing::RegexQuote(path + ":1:7: duplicate column 'x' in the header (first at column 3)") + "$");
+                            testing::Exactly(path + ":1:7: duplicate column 'x' in the header (first at column 3)"));
 }
 
 TEST(CsvTest, OnlyDecimalNumbers) {
   const std::string path = WriteTemp("hex.csv", "a,b,c,d,e\n0x1p3,inf,1e999,-Infinity,1e-400\n");
   const CsvTable t = ReadCsv(path);
   RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 0), std::exception,
-                            "^" + testing::RegexQuote(path + ":2:1: column 'a': expected a number, got '0x1p3'") + "$");
+                            testing::Exactly(path + ":2:1: column 'a': expected a number, got '0x1p3'"));
   RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 1), std::exception,
-                            "^" + testing::RegexQuote(path + ":2:7: column 'b': number out of range: 'inf'") + "$");
+                            testing::Exactly(path + ":2:7: column 'b': number out of range: 'inf'"));
   RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 2), std::exception,
-                            "^" + testing::RegexQuote(path + ":2:11: column 'c': number out of range: '1e999'") + "$");
+                            testing::Exactly(path + ":2:11: column 'c': number out of range: '1e999'"));
   RTW_EXPECT_THROWS_MESSAGE(t.Number(t.rows[0], 3), std::exception,
                             testing::RegexQuote("out of range"));
   EXPECT_EQ(t.Number(t.rows[0], 4), 0.0);  // underflow is zero, not an error
@@ -126,7 +126,7 @@ TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
 
 TEST(AtomicFileTest, UnwritableDirectoryThrows) {
   RTW_EXPECT_THROWS_MESSAGE(AtomicFile f("/nonexistent/dir/out.csv"), std::exception,
-                            "^" + testing::RegexQuote("/nonexistent/dir/out.csv: cannot write: No such file or directory") + "$");
+                            testing::Exactly("/nonexistent/dir/out.csv: cannot write: No such file or directory"));
 }
 
 }  // namespace
