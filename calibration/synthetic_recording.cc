@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
 #include "src/base/json_file.h"
 #include "src/base/text.h"
 
@@ -122,7 +123,7 @@ KinematicParameters NormalizeGauge(const KinematicParameters& p,
 }
 
 SynthResult SynthesizeRecording(const SynthOptions& o) {
-  if (o.samples < 12) throw std::invalid_argument("synth-recording: --samples must be >= 12");
+  if (o.samples < 12) throw OptionError("samples", "must be >= 12");
   if (!(o.sigma_position >= 0) || !(o.sigma_orientation >= 0)) {
     throw std::invalid_argument("synth-recording: tracker noise must be >= 0");
   }

@@ -12,6 +12,7 @@
 #include "control/balanced_truncation.h"
 #include "control/discrete.h"
 #include "src/base/cpu_clock.h"
+#include "src/base/errors.h"
 #include "twin/flex_grid.h"
 #include "twin/model.h"
 
@@ -303,37 +304,19 @@ FlexReduction ReduceFlexLinearization(const FlexLinearization& lin, int order, d
   return r;
 }
 
-namespace {
-
-// The option names in the messages: the struct's fields or the CLI's options.
-struct ReducedOptionNames {
-  const char *order, *rel_tol, *relinearize_every, *settle_steps;
-};
-
-void CheckReducedOptions(const FlexReducedOptions& o, const ReducedOptionNames& n) {
+void ValidateFlexReducedOptions(const FlexReducedOptions& o) {
   if (o.order < 0 || o.order > 10000) {
-    throw std::invalid_argument(fmt::format("{}: must be in [0, 10000], 0: by {} (got {})", n.order, n.rel_tol, o.order));
+    throw OptionError("order", fmt::format("must be in [0, 10000], 0: by rel_tol (got {})", o.order));
   }
   if (!(std::isfinite(o.rel_tol) && o.rel_tol > 0 && o.rel_tol < 1)) {
-    throw std::invalid_argument(fmt::format("{}: must be in (0, 1) (got {})", n.rel_tol, o.rel_tol));
+    throw OptionError("rel_tol", fmt::format("must be in (0, 1) (got {})", o.rel_tol));
   }
   if (o.relinearize_every < 0) {
-    throw std::invalid_argument(
-        fmt::format("{}: must be >= 0, 0: once (got {})", n.relinearize_every, o.relinearize_every));
+    throw OptionError("relinearize_every", fmt::format("must be >= 0, 0: once (got {})", o.relinearize_every));
   }
   if (o.settle_steps < 0 || o.settle_steps > 1000) {
-    throw std::invalid_argument(fmt::format("{}: must be in [0, 1000] (got {})", n.settle_steps, o.settle_steps));
+    throw OptionError("settle_steps", fmt::format("must be in [0, 1000] (got {})", o.settle_steps));
   }
-}
-
-}  // namespace
-
-void ValidateFlexReducedOptions(const FlexReducedOptions& o) {
-  CheckReducedOptions(o, {"order", "rel_tol", "relinearize_every", "settle_steps"});
-}
-
-void CheckFlexReducedCliOptions(const FlexReducedOptions& o) {
-  CheckReducedOptions(o, {"--order", "--rel-tol", "--relinearize-every", "settle_steps"});
 }
 
 FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,

@@ -153,10 +153,8 @@ struct FlexReducedOptions {
   int relinearize_every = 5;
   int settle_steps = 10;  // 1 kHz steps from the slow pad's state before linearising
 };
-void ValidateFlexReducedOptions(const FlexReducedOptions& o);  // throws "field: ..."
-// The same with the CLI's names ("--order: ...", "--rel-tol: ...",
-// "--relinearize-every: ...").
-void CheckFlexReducedCliOptions(const FlexReducedOptions& o);
+// Throws rtw::OptionError naming the field ("rel_tol: must be in (0, 1) ...").
+void ValidateFlexReducedOptions(const FlexReducedOptions& o);
 
 // The force model a teleoperation controller queries at the haptic rate:
 // Step(p) once per haptic period with the instrument's position returns the

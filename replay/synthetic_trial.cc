@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
 #include "src/se3.h"
 
 namespace rtw::replay {
@@ -474,8 +475,7 @@ double Envelope(const std::vector<std::pair<double, double>>& rests, double t) {
 
 Pose<double> TargetSurfaceFrame(int target) {
   if (target < 1 || target > 6) {
-    throw std::invalid_argument(
-        fmt::format("synth-trial: --target must be 1..6 (kinematics.md), got {}", target));
+    throw OptionError("target", fmt::format("must be 1..6 (kinematics.md), got {}", target));
   }
   // R_SP = (Rz(turn) Rx(tilt)) Rz(incision) (mjcf/rtw/suturing_targets.json).
   // Identity factors (no tilt, no turn) are left out and the products taken
@@ -491,7 +491,7 @@ Pose<double> TargetSurfaceFrame(int target) {
 SynthResult SynthesizeTrial(const SynthOptions& o) {
   const Pose<double> X_SP = TargetSurfaceFrame(o.target);
   if (!(o.rate > 0 && o.rate <= 10000)) {
-    throw std::invalid_argument(fmt::format("synth-trial: --rate must be in (0, 10000] Hz, got {}", o.rate));
+    throw OptionError("rate", fmt::format("must be in (0, 10000] Hz, got {}", o.rate));
   }
   std::mt19937_64 rng(o.seed);
   const TaskParameters params(rng);
@@ -504,8 +504,8 @@ SynthResult SynthesizeTrial(const SynthOptions& o) {
   double scale = 1.0, extra = 0.0;
   if (o.duration > 0) {
     if (o.duration < 0.6 * t_nominal) {
-      throw std::invalid_argument(fmt::format(
-          "synth-trial: --duration {:g} s is too short for the task with seed {} "
+      throw OptionError("duration", fmt::format(
+          "{:g} s is too short for the task with seed {} "
           "(at least {:.1f} s; nominal {:.1f} s)",
           o.duration, o.seed, 0.6 * t_nominal, t_nominal));
     }

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "src/base/csv.h"
+#include "src/base/errors.h"
 #include "src/base/text.h"
 
 namespace rtw::replay {
@@ -61,8 +62,7 @@ void RequireRows(const CsvTable& table) {
 
 void CheckRate(double rate, const std::string& format) {
   if (!(rate > 0 && std::isfinite(rate))) {
-    throw std::invalid_argument(
-        fmt::format("{} reader: --rate must be a positive number of Hz, got {}", format, rate));
+    throw OptionError("rate", fmt::format("must be a positive number of Hz for the {} reader, got {}", format, rate));
   }
 }
 

@@ -17,7 +17,7 @@ namespace {
 
 using nlohmann::json;
 using testing::Exactly;
-using testing::RegexEscape;
+using testing::RegexQuote;
 using testing::TempDir;
 using testing::WriteFile;
 

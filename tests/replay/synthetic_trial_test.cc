@@ -58,7 +58,7 @@ TEST(SynthTrialTest, TargetFramesFromTheJsonAreTheOldOnes) {
     EXPECT_TRUE(X_SP.p.isZero(0.0)) << k;
   }
   RTW_EXPECT_THROWS_MESSAGE(TargetSurfaceFrame(0), std::exception,
-                            Exactly("synth-trial: --target must be 1..6 (kinematics.md), got 0"));
+                            Exactly("target: must be 1..6 (kinematics.md), got 0"));
 }
 
 // The MJCF scenes pose the same targets (both from suturing_targets.json):
@@ -116,7 +116,7 @@ TEST(SynthTrialTest, TargetFramesAreTheDocumentedOnes) {
   EXPECT_LT((TargetSurfaceFrame(5).R.col(2) - RotZ(-kPi / 4) * n34).norm(), 1e-15);
   EXPECT_LT((TargetSurfaceFrame(6).R.col(2) - RotZ(kPi / 4) * n34).norm(), 1e-15);
   RTW_EXPECT_THROWS_MESSAGE(TargetSurfaceFrame(7), std::exception,
-                            Exactly("synth-trial: --target must be 1..6 (kinematics.md), got 7"));
+                            Exactly("target: must be 1..6 (kinematics.md), got 7"));
 }
 
 TEST(SynthTrialTest, SeededAndSizedAsAsked) {
@@ -156,7 +156,7 @@ TEST(SynthTrialTest, SeededAndSizedAsAsked) {
   EXPECT_NEAR(nominal.trial.streams[0].t.back(), nominal.nominal_duration, 0.02);
   d.duration = 10;
   RTW_EXPECT_THROWS_MESSAGE(SynthesizeTrial(d), std::invalid_argument,
-                            "^synth-trial: --duration 10 s is too short for the task with seed 6");
+                            "^duration: 10 s is too short for the task with seed 6");
 }
 
 TEST(SynthTrialTest, TheDriverRotatesAboutTheNeedleCentre) {

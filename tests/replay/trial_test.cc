@@ -18,7 +18,7 @@ namespace rtw::replay {
 namespace {
 
 using testing::Exactly;
-using testing::RegexEscape;
+using testing::RegexQuote;
 namespace fs = std::filesystem;
 using testing::ReadFile;
 using testing::TempDir;
@@ -205,10 +205,10 @@ TEST(JigsawsTrialTest, RateMustBePositive) {
   const std::string path = WriteFile(dir + "/t.txt", JigsawsRow(p, I, p, I));
   RTW_EXPECT_THROWS_MESSAGE(
       ReadTrial(path, TrialFormat::kJigsaws, std::nan("")), std::exception,
-      Exactly("jigsaws reader: --rate must be a positive number of Hz, got nan"));
+      Exactly("rate: must be a positive number of Hz for the jigsaws reader, got nan"));
   RTW_EXPECT_THROWS_MESSAGE(
       ReadTrial(path, TrialFormat::kJigsaws, -5), std::exception,
-      Exactly("jigsaws reader: --rate must be a positive number of Hz, got -5"));
+      Exactly("rate: must be a positive number of Hz for the jigsaws reader, got -5"));
   EXPECT_EQ(ReadTrial(path, TrialFormat::kJigsaws, 0).streams[0].t.size(), 1u);  // 0: default
 }
 
@@ -328,7 +328,7 @@ TEST(DlfdTrialTest, LoneFileAndMalformedInput) {
       ReadDlfdTrial(f5), std::exception,
       Exactly(f5 + ": not a d-lfd file name (expected Arm1_<trial>.csv or Arm2_<trial>.csv)"));
   RTW_EXPECT_THROWS_MESSAGE(ReadDlfdTrial(f1, 0.0), std::exception,
-                            Exactly("dlfd reader: --rate must be a positive number of Hz, got 0"));
+                            Exactly("rate: must be a positive number of Hz for the dlfd reader, got 0"));
   RTW_EXPECT_THROWS_MESSAGE(
       TrialFormatFromWord("csv"), std::exception,
       Exactly("unknown trial format 'csv' (expected auto, rtwin, jigsaws or dlfd)"));
