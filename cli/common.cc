@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "src/base/output.h"
 #include "src/geometry_io.h"
 
 extern char** environ;
@@ -94,18 +95,18 @@ bool RunPlotScript(const std::string& python, const std::string& script,
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, python.c_str(), &actions, nullptr, argv.data(), environ);
+  // Registered: on a signal it is killed and reaped before the temporary
+  // folder it draws into is removed.
+  const int rc = SpawnChild(&pid, python.c_str(), &actions, argv.data());
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) {
     *why = fmt::format("cannot start {}: {}", python, std::strerror(rc));
     return false;
   }
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) {
-      *why = fmt::format("waiting for the plot script: {}", std::strerror(errno));
-      return false;
-    }
+  if (WaitChild(pid, &status) < 0) {
+    *why = fmt::format("waiting for the plot script: {}", std::strerror(errno));
+    return false;
   }
   if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return true;
   if (WIFEXITED(status) && WEXITSTATUS(status) == 3) {

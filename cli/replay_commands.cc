@@ -376,7 +376,8 @@ void AddPortsCommand(CLI::App* app) {
                    {"tilt_deg", args->tilt},
                    {"tilt_directions", args->tilt_directions}};
     Placement best = s.placement;
-    fs::create_directories(args->out);
+    // One set, plots included, swapped in at the end (src/base/output.h).
+    OutputFolder folder(args->out, "rtwin ports");
     for (Arm arm : {Arm::kLeft, Arm::kRight}) {
       const int a = static_cast<int>(arm);
       nlohmann::json arm_json;
@@ -392,7 +393,7 @@ void AddPortsCommand(CLI::App* app) {
         }
         best.arms[a].X_SF = scores.front().X_SF;
         // Coverage map: the best candidate of each (elevation, azimuth).
-        AtomicFile f((fs::path(args->out) / fmt::format("coverage_{}.csv", ArmName(arm))).string());
+        AtomicFile f(folder.File(fmt::format("coverage_{}.csv", ArmName(arm))));
         f.stream() << "# rtwin ports: each candidate port of the " << ArmName(arm)
                    << " arm; deg, m\n"
                    << "elevation_deg,azimuth_deg,distance,tilt_deg,tilt_direction_deg,x,y,z,"
@@ -428,19 +429,20 @@ void AddPortsCommand(CLI::App* app) {
       out["arms"][ArmName(arm)] = arm_json;
     }
     {
-      AtomicFile f((fs::path(args->out) / "ports.json").string());
+      AtomicFile f(folder.File("ports.json"));
       f.stream() << out.dump(1) << '\n';
       f.Commit();
     }
     {
-      AtomicFile f((fs::path(args->out) / "placement_best.json").string());
+      AtomicFile f(folder.File("placement_best.json"));
       nlohmann::json pj = PlacementToJson(best);
       pj["comment"] = "rtwin ports: the best port of each arm; use with rtwin replay --placement";
       f.stream() << pj.dump(1) << '\n';
       f.Commit();
     }
+    Plot(args->no_plots, {"ports", folder.temporary_path()});
+    folder.Commit();
     std::cout << "wrote " << (fs::path(args->out) / "ports.json").string() << "\n";
-    Plot(args->no_plots, {"ports", args->out});
   });
 }
 

@@ -20,6 +20,7 @@
 
 #include "cli/common.h"
 #include "cli/teleop_run_commands.h"
+#include "src/base/output.h"
 #include "control/state_space.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
@@ -60,25 +61,21 @@ void CheckAlpha(double a) {
   }
 }
 
-// The output folder: created if missing; an existing file there is an error.
-void PrepareOut(const std::string& out) {
+// The output folder (src/base/output.h): written beside the target, plots
+// included, and swapped in by Commit(); a folder rtwin did not write is
+// refused.
+std::unique_ptr<OutputFolder> PrepareOut(const std::string& out, const char* command) {
   if (out.empty()) throw std::invalid_argument("--out: required");
-  if (fs::exists(out) && !fs::is_directory(out)) {
-    throw std::invalid_argument(fmt::format("--out: {} exists and is not a folder", out));
-  }
-  fs::create_directories(out);
+  return std::make_unique<OutputFolder>(out, command);
 }
 
-// Writes through a temporary file and a rename (no half-written output).
-void WriteAtomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp" + std::to_string(getpid());
-  {
-    std::ofstream f(tmp);
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-    f << text;
-    if (!f.good()) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, path);
+// Writes `text` into the temporary folder's file `path`.
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  f << text;
+  f.flush();
+  if (!f.good()) throw std::runtime_error("cannot write " + path);
 }
 
 // Runs scripts/plot_teleop.py through the shared runner; warns and goes on
@@ -192,7 +189,7 @@ void RunDesign(const DesignArgs& a) {
   }
   if (a.surface_points < 2 || a.surface_points > 200) throw std::invalid_argument("--surface-points: must be in [2, 200]");
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
-  PrepareOut(a.out);
+  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop design");
   const int threads = std::max(1u, std::thread::hardware_concurrency());
   nlohmann::json designs = nlohmann::json::object(), plots = nlohmann::json::object();
   std::string table = fmt::format("Table 4.1 analogue (model: {})\n{:<6} {:>6} {:>16} {:>16} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
@@ -214,14 +211,15 @@ void RunDesign(const DesignArgs& a) {
     }
   }
   const nlohmann::json out = {{"model", m.name}, {"units", "SI"}, {"designs", designs}, {"table", table}};
-  WriteAtomically(fs::path(a.out) / "design.json", out.dump(2) + "\n");
-  std::cout << table;
+  WriteText(folder->File("design.json"), out.dump(2) + "\n");
   if (!a.common.no_plots) {
-    const fs::path data = fs::path(a.out) / ".design_plot_data.json";
-    WriteAtomically(data, plots.dump());
-    RunPlot(a.common, {"design", data.string(), a.out});
+    const std::string data = folder->File(".design_plot_data.json");
+    WriteText(data, plots.dump());
+    RunPlot(a.common, {"design", data, folder->temporary_path()});
     fs::remove(data);
   }
+  folder->Commit();
+  std::cout << table;
 }
 
 // ---- alpha-curve -------------------------------------------------------
@@ -236,7 +234,7 @@ void RunAlpha(const AlphaArgs& a) {
   if (a.points < 2 || a.points > 1001) throw std::invalid_argument("--points: must be in [2, 1001]");
   if (a.threads < 0) throw std::invalid_argument("--threads: must be >= 0 (0: all cores)");
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
-  PrepareOut(a.out);
+  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop alpha-curve");
   const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
   std::atomic<int> done{0};
   std::atomic<bool> stop{false};
@@ -266,7 +264,9 @@ void RunAlpha(const AlphaArgs& a) {
   j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   j["threads"] = threads;
   j["model"] = m.name;
-  WriteAtomically(fs::path(a.out) / "alpha_curve.json", j.dump(2) + "\n");
+  WriteText(folder->File("alpha_curve.json"), j.dump(2) + "\n");
+  RunPlot(a.common, {"alpha", folder->File("alpha_curve.json"), folder->temporary_path()});
+  folder->Commit();
   std::cout << fmt::format("alpha-curve: case {}, maximum fidelity {:.6g} at alpha {:.3f} ({:.2f} s on {} threads)\n",
                            c.case_name, c.max_fidelity, c.max_alpha, j["seconds"].get<double>(), threads);
   for (const auto& p : c.points) {
@@ -274,7 +274,6 @@ void RunAlpha(const AlphaArgs& a) {
                              p.design.measures.fidelity_worst, p.design.gains.kp / teleop::kMm, p.design.gains.kd / teleop::kMm,
                              p.design.gains.kf, p.design.feasible ? "" : "  (infeasible)");
   }
-  RunPlot(a.common, {"alpha", (fs::path(a.out) / "alpha_curve.json").string(), a.out});
 }
 
 // ---- kalman ------------------------------------------------------------
@@ -285,10 +284,12 @@ struct KalmanArgs {
 
 void RunKalman(const KalmanArgs& a) {
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
-  PrepareOut(a.out);
+  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop kalman");
   std::vector<teleop::KalmanComparison> r;
   const nlohmann::json j = teleop::KalmanReport(m, &r);
-  WriteAtomically(fs::path(a.out) / "kalman.json", j.dump(2) + "\n");
+  WriteText(folder->File("kalman.json"), j.dump(2) + "\n");
+  RunPlot(a.common, {"kalman", folder->File("kalman.json"), folder->temporary_path()});
+  folder->Commit();
   std::cout << "spectral norms and diag(P+) with lengths in mm: mm^2, (mm/s)^2, N^2\n";
   std::cout << fmt::format("{:<22} {:>12} {:>12} {:>12}   diag(P+): x_s v_s F_env x_m v_m F_hop\n", "master/slave",
                            "||P+||", "slave", "master");
@@ -304,7 +305,6 @@ void RunKalman(const KalmanArgs& a) {
     std::cout << (i ? ", " : "") << j["ranking"][i].get<std::string>();
   }
   std::cout << "\n";
-  RunPlot(a.common, {"kalman", (fs::path(a.out) / "kalman.json").string(), a.out});
 }
 
 }  // namespace

@@ -34,7 +34,8 @@ pid_t Spawn(const std::vector<std::string>& argv, int* stdin_fd) {
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
   pid_t pid = -1;
-  const int rc = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environ);
+  // Registered: killed and reaped on a signal before the temporaries go.
+  const int rc = SpawnChild(&pid, args[0], &actions, args.data());
   posix_spawn_file_actions_destroy(&actions);
   close(fds[0]);
   if (rc != 0) {
@@ -61,9 +62,7 @@ void WriteAll(int fd, const std::uint8_t* p, std::size_t n) {
 
 int Wait(pid_t pid) {
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
-  }
+  if (WaitChild(pid, &status) < 0) return -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
@@ -104,6 +103,7 @@ VideoWriter::VideoWriter(std::string path, int width, int height, const VideoOpt
     throw std::invalid_argument(fmt::format("frame rate {} out of range (0, 240]", o.fps));
   }
   tmp_path_ = fmt::format("{}.tmp-{}", path_, static_cast<long>(getpid()));
+  tmp_ = std::make_unique<TemporaryPath>(tmp_path_);
   CheckWritable(tmp_path_);
   // The +bitexact flags keep the output byte-identical across runs.
   std::vector<std::string> argv = RawInput(width, height, o.fps);
@@ -164,10 +164,12 @@ void VideoWriter::Finish() {
     std::remove(tmp_path_.c_str());
     throw std::runtime_error(fmt::format("{}: cannot rename into place: {}", path_, why));
   }
+  tmp_->Release();
 }
 
 void WritePng(const std::string& path, const Image& image) {
   const std::string tmp = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
+  TemporaryPath guard(tmp);  // removed on a signal or an error
   CheckWritable(tmp);
   std::vector<std::string> argv = RawInput(image.width, image.height, 1);
   argv.insert(argv.end(), {"-frames:v", "1", "-fflags", "+bitexact", "-f", "image2", "-c:v",
@@ -189,6 +191,7 @@ void WritePng(const std::string& path, const Image& image) {
     std::remove(tmp.c_str());
     throw std::runtime_error(fmt::format("{}: writing the PNG failed (ffmpeg exit {})", path, rc));
   }
+  guard.Release();
 }
 
 }  // namespace rtw::media

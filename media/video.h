@@ -4,10 +4,12 @@
 #ifndef RTW_MEDIA_VIDEO_H_
 #define RTW_MEDIA_VIDEO_H_
 
+#include <memory>
 #include <string>
 #include <sys/types.h>
 
 #include "media/renderer.h"
+#include "src/base/output.h"
 
 namespace rtw::media {
 
@@ -35,6 +37,7 @@ class VideoWriter {
  private:
   void Abort();
   std::string path_, tmp_path_;
+  std::unique_ptr<TemporaryPath> tmp_;  // removed on a signal
   int width_, height_;
   pid_t pid_ = -1;
   int fd_ = -1;

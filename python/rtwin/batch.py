@@ -115,6 +115,24 @@ def task_key(kind, payload):
 # Tasks (run on the workers; module-level so that they pickle by name)
 
 
+@contextlib.contextmanager
+def output_set(out, command):
+    """The output policy of every rtwin command (docs/formats.md, "Outputs"),
+    through rtwin's own code (``rtwin._rtwin.OutputFolder``): yields the
+    folder; its files go into ``<out>.tmp-<pid>`` (``folder.file(name)``,
+    ``folder.temporary_path``), swapped into place when the block ends. An
+    existing ``out`` is replaced only when empty or marked ``.rtwin-output``
+    (InputError otherwise, before any work); an error, KeyboardInterrupt or
+    SIGTERM/SIGHUP leaves nothing and the previous set untouched."""
+    folder = rtwin._rtwin.OutputFolder(os.fspath(out), command)
+    try:
+        yield folder
+    except BaseException:
+        folder.abort()
+        raise
+    folder.commit()
+
+
 def _atomic_dir(final, fill):
     """Calls fill(tmp) and renames tmp to `final` (a crash leaves no entry)."""
     if os.path.isdir(final):
@@ -322,13 +340,15 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
                                   "files": [digest[f] for f in files[path]]})
         d = os.path.join(cache, "replay", key)
         entries.append((key, d, replay_shard_task, (unique, shard, settings, d)))
-    computed = _run_cached("replay", entries, client, scheduler, workers, progress)
-    dirs = [e[1] for e in entries]
-    report = rtwin.merge_shards(dirs, out)
-    if plots:
-        why = rtwin.plot("replay", out)
-        if why:
-            print(f"rtwin.batch: warning: plots skipped: {why}", file=sys.stderr)
+    with output_set(out, "rtwin.batch replay") as folder:
+        computed = _run_cached("replay", entries, client, scheduler, workers, progress)
+        dirs = [e[1] for e in entries]
+        # Merged into the (empty) temporary folder, plots drawn there: one set.
+        report = rtwin.merge_shards(dirs, folder.temporary_path)
+        if plots:
+            why = rtwin.plot("replay", folder.temporary_path)
+            if why:
+                print(f"rtwin.batch: warning: plots skipped: {why}", file=sys.stderr)
     return {"report": report, "computed": computed, "cached": n - computed, "shards": dirs}
 
 
@@ -387,34 +407,35 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
                                  "grid": grid, "settings": skey})
         f = os.path.join(cache, "ports", key + ".json")
         entries.append((key, f, ports_task, (trials, e, grid, settings, f)))
-    computed = _run_cached("ports", entries, client, scheduler, workers, progress)
-    parts = _load_json(e[1] for e in entries)
-    result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
-    best_placement = parts[0]["placement_best"]
-    for arm in ("left", "right"):
-        searched = any(p["arms"][arm]["searched"] for p in parts)
-        # Candidates in the order of one search (elevations in order, the
-        # training-box port last), then the same stable ranking.
-        scores = [s for p in parts for s in p["arms"][arm]["scores"] if not s["default"]]
-        scores += [s for s in parts[0]["arms"][arm]["scores"] if s["default"]]
-        ranked = _ranked(scores)
-        entry = {"searched": searched}
-        if searched:
-            entry["best"] = ranked[:top]
-            entry["default"] = next(s for s in ranked if s["default"])
-            entry["scores"] = ranked
-            best_placement["arms"][arm]["X_SF"] = ranked[0]["X_SF"]
-        result["arms"][arm] = entry
-    best_placement["comment"] = ("rtwin ports: the best port of each arm; use with rtwin replay "
-                                 "--placement")
-    for arm in ("left", "right"):
-        if result["arms"][arm]["searched"]:
-            _write_text(coverage_csv(arm, result["arms"][arm]["scores"]),
-                        os.path.join(out, f"coverage_{arm}.csv"))
-    _write_json(result, os.path.join(out, "ports.json"))
-    # Keys sorted as rtwin's JSON writer sorts them: the file `rtwin ports` writes.
-    _write_text(json.dumps(best_placement, indent=1, sort_keys=True) + "\n",
-                os.path.join(out, "placement_best.json"))
+    with output_set(out, "rtwin.batch ports") as folder:
+        computed = _run_cached("ports", entries, client, scheduler, workers, progress)
+        parts = _load_json(e[1] for e in entries)
+        result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
+        best_placement = parts[0]["placement_best"]
+        for arm in ("left", "right"):
+            searched = any(p["arms"][arm]["searched"] for p in parts)
+            # Candidates in the order of one search (elevations in order, the
+            # training-box port last), then the same stable ranking.
+            scores = [s for p in parts for s in p["arms"][arm]["scores"] if not s["default"]]
+            scores += [s for s in parts[0]["arms"][arm]["scores"] if s["default"]]
+            ranked = _ranked(scores)
+            entry = {"searched": searched}
+            if searched:
+                entry["best"] = ranked[:top]
+                entry["default"] = next(s for s in ranked if s["default"])
+                entry["scores"] = ranked
+                best_placement["arms"][arm]["X_SF"] = ranked[0]["X_SF"]
+            result["arms"][arm] = entry
+        best_placement["comment"] = ("rtwin ports: the best port of each arm; use with rtwin replay "
+                                     "--placement")
+        for arm in ("left", "right"):
+            if result["arms"][arm]["searched"]:
+                _write_text(coverage_csv(arm, result["arms"][arm]["scores"]),
+                            folder.file(f"coverage_{arm}.csv"))
+        _write_json(result, folder.file("ports.json"))
+        # Keys sorted as rtwin's JSON writer sorts them: the file `rtwin ports` writes.
+        _write_text(json.dumps(best_placement, indent=1, sort_keys=True) + "\n",
+                    folder.file("placement_best.json"))
     return {"result": result, "computed": computed, "cached": len(elevations) - computed}
 
 
@@ -507,11 +528,12 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001
                                         "model": mjson})
         path = os.path.join(cache, "teleop-sweep", key + ".json")
         entries.append((key, path, teleop_point_task, (a, p, d, f, al, mjson, path)))
-    computed = _run_cached("teleop-sweep", entries, client, scheduler, workers, progress)
-    results = _load_json(e[1] for e in entries)
-    sweep, csv = merge_sweep(points, results, name)
-    _write_json(sweep, os.path.join(out, "sweep.json"))
-    _write_text(csv, os.path.join(out, "sweep.csv"))
+    with output_set(out, "rtwin.batch teleop-sweep") as folder:
+        computed = _run_cached("teleop-sweep", entries, client, scheduler, workers, progress)
+        results = _load_json(e[1] for e in entries)
+        sweep, csv = merge_sweep(points, results, name)
+        _write_json(sweep, folder.file("sweep.json"))
+        _write_text(csv, folder.file("sweep.csv"))
     return {"sweep": sweep, "computed": computed, "cached": len(points) - computed}
 
 
@@ -564,11 +586,12 @@ def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", worke
                                           "model_sha256": digest})
         f = os.path.join(cache, "calibration-mc", key + ".json")
         entries.append((key, f, calibration_task, (seed, samples, model, f)))
-    computed = _run_cached("calibration-mc", entries, client, scheduler, workers, progress)
-    trials = _load_json(e[1] for e in entries)
-    summary = summarize_calibration(trials)
-    _write_json(trials, os.path.join(out, "trials.json"))
-    _write_json(summary, os.path.join(out, "summary.json"))
+    with output_set(out, "rtwin.batch calibration-mc") as folder:
+        computed = _run_cached("calibration-mc", entries, client, scheduler, workers, progress)
+        trials = _load_json(e[1] for e in entries)
+        summary = summarize_calibration(trials)
+        _write_json(trials, folder.file("trials.json"))
+        _write_json(summary, folder.file("summary.json"))
     return {"summary": summary, "trials": trials, "computed": computed,
             "cached": len(seeds) - computed}
 

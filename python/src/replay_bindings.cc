@@ -26,6 +26,7 @@
 #include "replay/run.h"
 #include "replay/setup.h"
 #include "replay/trial.h"
+#include "src/base/output.h"
 #include "src/base/parallel.h"
 #include "src/geometry_io.h"
 
@@ -310,6 +311,21 @@ void BindReplay(nb::module_& m) {
         "Port placement search of `rtwin ports` over the grid (deg, m). Returns {'arms': "
         "{'left'|'right': {'searched': bool, 'scores': [every candidate, best first, as in "
         "ports.json]}}, 'placement_best': placement dict}." RTW_SETUP_DOC);
+  // The output policy of every rtwin command (src/base/output.h), for the
+  // batch: written beside the target, swapped in by commit(); an existing
+  // folder is replaced only when empty or holding rtwin's marker.
+  nb::class_<OutputFolder>(m, "OutputFolder",
+                           "An output set written into `<path>.tmp-<pid>` and swapped into "
+                           "place by commit() (docs/formats.md, 'Outputs'); a folder that is "
+                           "neither empty nor marked .rtwin-output is refused (InputError).")
+      .def(nb::init<std::string, std::string>(), nb::arg("path"), nb::arg("command"))
+      .def_prop_ro("path", &OutputFolder::path)
+      .def_prop_ro("temporary_path", &OutputFolder::temporary_path,
+                   "The temporary folder (its files are committed and listed).")
+      .def("file", &OutputFolder::File, nb::arg("name"),
+           "Path of `name` inside the temporary folder (removed on a signal).")
+      .def("commit", &OutputFolder::Commit, "Writes the marker and swaps the set into place.")
+      .def("abort", &OutputFolder::Abort, "Removes the temporary folder; the target stays.");
   m.def(
       "merge_shards",
       [](const std::vector<nb::object>& dirs, const nb::object& out_dir) {

@@ -1,8 +1,12 @@
 #include "src/base/output.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,6 +20,8 @@
 #include <fmt/format.h>
 
 #include "src/base/errors.h"
+
+extern char** environ;
 
 namespace rtw {
 namespace {
@@ -35,13 +41,56 @@ Slot g_slots[kSlots];
 std::atomic<int> g_order{0};  // registration counter, for reverse removal
 int g_slot_order[kSlots];
 
+// Child processes (ffmpeg, the plot script) writing into a temporary: killed
+// and reaped before the temporaries go, so none writes on after.
+constexpr int kChildSlots = 32;
+std::atomic<pid_t> g_children[kChildSlots];
+
+// Removes the folder `name` in `parent_fd` with everything in it, without
+// allocating (getdents64 into a stack buffer); `depth` bounds the recursion.
+void RemoveTreeAt(int parent_fd, const char* name, int depth) {
+  const int fd = openat(parent_fd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd >= 0) {
+    alignas(8) char buf[4096];
+    for (;;) {
+      const long n = syscall(SYS_getdents64, fd, buf, sizeof buf);
+      if (n <= 0) break;
+      for (long off = 0; off < n;) {
+        struct Dirent64 {
+          unsigned long long d_ino;
+          long long d_off;
+          unsigned short d_reclen;
+          unsigned char d_type;
+          char d_name[1];
+        };
+        const auto* e = reinterpret_cast<const Dirent64*>(buf + off);
+        off += e->d_reclen;
+        const char* n0 = e->d_name;
+        if (n0[0] == '.' && (n0[1] == 0 || (n0[1] == '.' && n0[2] == 0))) continue;
+        if (unlinkat(fd, n0, 0) != 0 && depth > 0) RemoveTreeAt(fd, n0, depth - 1);
+      }
+    }
+    close(fd);
+  }
+  unlinkat(parent_fd, name, AT_REMOVEDIR);
+}
+
 void RemoveRegistered() {
-  // Newest first: files before the folder that holds them.
+  for (std::atomic<pid_t>& c : g_children) {
+    const pid_t pid = c.load(std::memory_order_acquire);
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      while (waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
+      }
+    }
+  }
+  // Newest first: files before the folder that holds them; a folder goes
+  // with whatever else is in it (a plot, a video another program wrote).
   for (int pass = 0; pass < 2; ++pass) {
     for (int k = kSlots - 1; k >= 0; --k) {
       const int s = g_slots[k].state.load(std::memory_order_acquire);
       if (s == kFile && pass == 0) unlink(g_slots[k].path);
-      if (s == kFolder && pass == 1) rmdir(g_slots[k].path);
+      if (s == kFolder && pass == 1) RemoveTreeAt(AT_FDCWD, g_slots[k].path, 8);
     }
   }
 }
@@ -128,6 +177,66 @@ int RegisteredTemporaries() {
   return n;
 }
 }  // namespace internal
+
+TemporaryPath::TemporaryPath(std::string path) : path_(std::move(path)), slot_(Register(path_, kFile)) {}
+
+TemporaryPath::~TemporaryPath() {
+  if (slot_ == -2) return;
+  std::remove(path_.c_str());
+  Unregister(slot_);
+}
+
+void TemporaryPath::Release() {
+  Unregister(slot_);
+  slot_ = -2;
+}
+
+int SpawnChild(pid_t* pid, const char* file, const posix_spawn_file_actions_t* actions,
+               char* const argv[]) {
+  InstallHandlers();
+  // Held off until the child is registered; the child starts with the mask
+  // we had.
+  sigset_t set, old;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &set, &old);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setsigmask(&attr, &old);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  const int rc = posix_spawnp(pid, file, actions, &attr, argv, environ);
+  posix_spawnattr_destroy(&attr);
+  if (rc == 0) {
+    for (std::atomic<pid_t>& c : g_children) {
+      pid_t expected = 0;
+      if (c.compare_exchange_strong(expected, *pid)) break;
+    }
+  }
+  pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  return rc;
+}
+
+int WaitChild(pid_t pid, int* status) {
+  // Wait without reaping, then forget the child and reap it with signals
+  // held, so the handler never kills a pid that is no longer ours.
+  siginfo_t info {};
+  while (waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOWAIT) < 0) {
+    if (errno != EINTR) break;
+  }
+  const SignalHold hold;
+  for (std::atomic<pid_t>& c : g_children) {
+    pid_t expected = pid;
+    c.compare_exchange_strong(expected, 0);
+  }
+  int st = 0;
+  pid_t r;
+  while ((r = waitpid(pid, &st, 0)) < 0 && errno == EINTR) {
+  }
+  if (status != nullptr) *status = st;
+  return r;
+}
 
 void CheckOutputFile(const std::string& path) {
   struct stat st {};
@@ -230,14 +339,18 @@ OutputFolder::OutputFolder(std::string path, std::string command)
                                    KindOf(st.st_mode)));
     }
     std::error_code ec;
-    const bool empty = fs::is_empty(path_, ec);
-    const bool ours = fs::exists(fs::path(path_) / kOutputMarker, ec) ||
-                      fs::exists(fs::path(path_) / "report.json", ec);
+    const bool empty = fs::is_empty(path_, ec) && !ec;
+    // rtwin's marker only, a regular file (not a link): a report.json alone
+    // (a user's, or a device named so) does not make a folder rtwin's.
+    struct stat mst {};
+    const std::string marker = (fs::path(path_) / kOutputMarker).string();
+    const bool ours = lstat(marker.c_str(), &mst) == 0 && S_ISREG(mst.st_mode);
     if (!empty && !ours) {
       throw InputError(path_, 0, 0,
-                       "output folder exists and holds files that are not an rtwin output "
-                       "set; rtwin replaces a whole output folder, so give a new or empty "
-                       "one");
+                       fmt::format("output folder exists and holds files that are not an rtwin "
+                                   "output set (no {} marker); rtwin replaces a whole output "
+                                   "folder, so give a new or empty one",
+                                   kOutputMarker));
     }
   }
   const fs::path parent = fs::path(path_).parent_path();
@@ -252,8 +365,11 @@ OutputFolder::OutputFolder(std::string path, std::string command)
   }
 }
 
-OutputFolder::~OutputFolder() {
+OutputFolder::~OutputFolder() { Abort(); }
+
+void OutputFolder::Abort() {
   if (committed_) return;
+  committed_ = true;
   std::error_code ec;
   fs::remove_all(tmp_path_, ec);
   for (int s : slots_) Unregister(s);
@@ -270,6 +386,7 @@ std::string OutputFolder::File(const std::string& name) {
 }
 
 void OutputFolder::Commit() {
+  if (committed_) throw std::logic_error(path_ + ": output folder committed or aborted already");
   {
     std::ofstream marker(File(kOutputMarker), std::ios::binary | std::ios::trunc);
     marker << "rtwin output set written by: " << command_ << "\nfiles:";
@@ -278,6 +395,16 @@ void OutputFolder::Commit() {
       // Only what is there: a file another program failed to write is not.
       if (f != kOutputMarker && fs::exists(fs::path(tmp_path_) / f, ec)) marker << ' ' << f;
     }
+    // Then what other programs put there (a plot script's PNGs), sorted.
+    std::vector<std::string> others;
+    for (const auto& e : fs::directory_iterator(tmp_path_, ec)) {
+      const std::string n = e.path().filename().string();
+      if (n != kOutputMarker && std::find(files_.begin(), files_.end(), n) == files_.end()) {
+        others.push_back(n);
+      }
+    }
+    std::sort(others.begin(), others.end());
+    for (const std::string& f : others) marker << ' ' << f;
     marker << '\n';
     if (!marker) throw std::runtime_error(path_ + ": cannot write the output marker");
   }

@@ -14,6 +14,9 @@
 #ifndef RTW_SRC_BASE_OUTPUT_H_
 #define RTW_SRC_BASE_OUTPUT_H_
 
+#include <spawn.h>
+#include <sys/types.h>
+
 #include <fstream>
 #include <string>
 #include <vector>
@@ -47,10 +50,35 @@ class AtomicFile {
   bool committed_ = false;
 };
 
+// A path another program writes (ffmpeg's temporary video): removed on a
+// signal, and by the destructor unless Release()d (it was renamed away).
+class TemporaryPath {
+ public:
+  explicit TemporaryPath(std::string path);
+  ~TemporaryPath();
+  TemporaryPath(const TemporaryPath&) = delete;
+  TemporaryPath& operator=(const TemporaryPath&) = delete;
+  const std::string& path() const { return path_; }
+  void Release();
+
+ private:
+  std::string path_;
+  int slot_;
+};
+
+// posix_spawnp for a child that writes outputs (ffmpeg, the plot script):
+// on SIGINT/SIGTERM/SIGHUP the handler kills it (SIGKILL) and reaps it
+// before removing the temporaries, so nothing is written after. Returns
+// posix_spawnp's code. WaitChild waits for it (retrying on EINTR), forgets
+// it and returns waitpid's result, its status in `status`.
+int SpawnChild(pid_t* pid, const char* file, const posix_spawn_file_actions_t* actions,
+               char* const argv[]);
+int WaitChild(pid_t pid, int* status);
+
 // Name of the marker file in every committed output folder. A folder that
-// exists is replaced only when it is empty, holds this marker, or holds a
-// report.json of an rtwin version before the marker; anything else (a
-// user's folder given as --out by mistake) is refused.
+// exists is replaced only when it is empty or holds this marker (a regular
+// file); anything else (a user's folder given as --out by mistake, a folder
+// with only a report.json) is refused.
 inline constexpr const char* kOutputMarker = ".rtwin-output";
 
 class OutputFolder {
@@ -63,12 +91,18 @@ class OutputFolder {
   OutputFolder& operator=(const OutputFolder&) = delete;
 
   const std::string& path() const { return path_; }
+  // The temporary folder, for a program that draws several files into it
+  // (the plot scripts); everything in it is committed and listed.
+  const std::string& temporary_path() const { return tmp_path_; }
   // The path of `name` inside the temporary folder (registered for cleanup).
   std::string File(const std::string& name);
   // Writes the marker and swaps the folder into place (renameat2 with
   // RENAME_EXCHANGE where the file system has it, else two renames); the
   // previous set is deleted. SIGINT/SIGTERM are held off meanwhile.
   void Commit();
+  // Removes the temporary folder now, as the destructor would (for owners
+  // whose destruction comes late: a Python object); the target is untouched.
+  void Abort();
 
  private:
   std::string path_;

@@ -138,6 +138,44 @@ TEST(OutputTest, FolderOfOtherFilesIsNotReplaced) {
   EXPECT_EQ(Read(mine + "/thesis.tex"), "precious");
 }
 
+// The policy is rtwin's marker only: a report.json does not make a folder
+// rtwin's (before: a user's folder with a report.json, or one whose
+// report.json is a device, was replaced).
+TEST(OutputTest, ReportJsonWithoutTheMarkerIsNotRtwins) {
+  const std::string mine = Fresh("report_only");
+  std::ofstream(mine + "/report.json") << "my notes";
+  std::ofstream(mine + "/thesis.tex") << "precious";
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(mine, "test"), InputError,
+                            "holds files that are not an rtwin output set \\(no \\.rtwin-output "
+                            "marker\\)");
+  EXPECT_EQ(Names(mine), (std::vector<std::string>{"report.json", "thesis.tex"}));
+  const std::string dev = Fresh("report_device");
+  ASSERT_EQ(symlink("/dev/null", (dev + "/report.json").c_str()), 0);
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(dev, "test"), InputError, "not an rtwin output set");
+  EXPECT_TRUE(fs::is_symlink(dev + "/report.json"));
+  // A marker that is not a regular file is no marker either.
+  const std::string fake = Fresh("marker_link");
+  std::ofstream(fake + "/thesis.tex") << "precious";
+  ASSERT_EQ(symlink("/dev/null", (fake + "/.rtwin-output").c_str()), 0);
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fake, "test"), InputError, "not an rtwin output set");
+  EXPECT_EQ(Read(fake + "/thesis.tex"), "precious");
+}
+
+// What another program drew into the temporary folder (a plot script's
+// PNGs) is committed with the set and listed in the marker after the
+// registered files.
+TEST(OutputTest, FilesOthersWroteAreCommittedAndListed) {
+  const std::string out = Fresh("others") + "/set";
+  {
+    OutputFolder f(out, "test");
+    std::ofstream(f.File("report.json")) << "r";
+    std::ofstream(f.temporary_path() + "/b.png") << "b";
+    std::ofstream(f.temporary_path() + "/a.png") << "a";
+    f.Commit();
+  }
+  EXPECT_EQ(Read(out + "/.rtwin-output"), "rtwin output set written by: test\nfiles: report.json a.png b.png\n");
+}
+
 // The child writes part of an output set, then is killed by `sig`: the
 // handler must remove its temporary files and folder and leave the previous
 // set as it was.
@@ -158,6 +196,17 @@ void KilledWhileWriting(int sig) {
     std::ofstream(f.File("joints_left.csv")) << "half";
     AtomicFile a(single);
     a.stream() << "half" << std::flush;
+    // Written by others: a file not registered (a plot's PNG, ffmpeg's
+    // video) and a child still writing; both used to stay.
+    std::ofstream(f.temporary_path() + "/video.mp4.tmp-1") << "half";
+    fs::create_directories(f.temporary_path() + "/sub");
+    std::ofstream(f.temporary_path() + "/sub/x.png") << "half";
+    std::string script = fmt::format(
+        "while :; do echo x >> {}/late.txt 2>/dev/null || true; sleep 0.01; done", root);
+    char* argv[] = {const_cast<char*>("sh"), const_cast<char*>("-c"), script.data(), nullptr};
+    pid_t child = 0;
+    if (SpawnChild(&child, "sh", nullptr, argv) != 0) _exit(9);
+    while (!fs::exists(root + "/late.txt")) usleep(1000);
     raise(sig);
     _exit(0);  // not reached
   }
@@ -165,6 +214,11 @@ void KilledWhileWriting(int sig) {
   ASSERT_EQ(waitpid(pid, &status, 0), pid);
   ASSERT_TRUE(WIFSIGNALED(status));
   EXPECT_EQ(WTERMSIG(status), sig);
+  // The child was killed before the handler returned: nothing grows after.
+  const auto size = fs::file_size(root + "/late.txt");
+  usleep(100000);
+  EXPECT_EQ(fs::file_size(root + "/late.txt"), size);
+  fs::remove(root + "/late.txt");
   EXPECT_EQ(Names(root), std::vector<std::string>{"result"});  // no *.tmp-PID anywhere
   EXPECT_EQ(Names(out), (std::vector<std::string>{".rtwin-output", "report.json"}));
   EXPECT_EQ(Read(out + "/report.json"), "old");
