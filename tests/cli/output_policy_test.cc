@@ -130,17 +130,16 @@ TEST(OutputPolicyTest, TeleopKalmanReplacesItsOwnSetWithPlots) {
 // exists with the child's pid in place of {pid}, sends SIGTERM and waits.
 // Returns false when `ready` never appeared (the run ended first).
 bool TermWhen(const std::vector<std::string>& args, const std::string& ready_pattern) {
-  std::vector<std::string> argv_s = {std::string(RTW_BINARY_DIR) + "/rtwin"};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
+  // Through `sh -c exec`: the pid is rtwin's own.
+  std::string line = "exec " + std::string(RTW_BINARY_DIR) + "/rtwin";
+  for (const std::string& a : args) line += " '" + a + "'";
+  char* argv[] = {const_cast<char*>("/bin/sh"), const_cast<char*>("-c"), line.data(), nullptr};
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv, environ);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) return false;
   const std::string ready =
