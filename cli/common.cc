@@ -4,7 +4,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -123,6 +128,73 @@ std::string FlagOfField(const std::string& field) {
     if (c == '_') c = '-';
   }
   return flag;
+}
+
+namespace {
+
+// The error of `text` as the value of a numeric option of CLI11 type name
+// `type` ("INT", "UINT", "FLOAT"); empty when it is a valid value.
+std::string NumericValueError(const std::string& type, const std::string& text) {
+  if (text.empty()) return "must not be empty";
+  if (type == "INT" || type == "UINT") {
+    std::size_t start = text[0] == '+' ? 1 : 0;
+    if (type == "INT" && text[0] == '-') start = 1;
+    if (type == "UINT" && text[0] == '-') return fmt::format("must be >= 0 (got '{}')", text);
+    const bool digits = start < text.size() &&
+                        std::all_of(text.begin() + static_cast<std::ptrdiff_t>(start), text.end(),
+                                    [](unsigned char c) { return std::isdigit(c) != 0; });
+    if (!digits) return fmt::format("must be a decimal integer (got '{}')", text);
+    const char* first = text.data() + (text[0] == '+' ? 1 : 0);
+    const char* last = text.data() + text.size();
+    std::errc ec;
+    if (type == "INT") {
+      std::int64_t v = 0;
+      ec = std::from_chars(first, last, v).ec;
+    } else {
+      std::uint64_t v = 0;
+      ec = std::from_chars(first, last, v).ec;
+    }
+    if (ec != std::errc()) return fmt::format("integer out of range (got '{}')", text);
+    return "";
+  }
+  // FLOAT: what parses as a number must be finite; what does not parse is
+  // left to CLI11's own conversion error.
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() + text.size() && !std::isfinite(v)) {
+    return fmt::format("must be a finite number (got '{}')", text);
+  }
+  if (end == text.c_str() + text.size() && errno == ERANGE && v != 0.0) {
+    return fmt::format("must be a finite number (got '{}')", text);
+  }
+  return "";
+}
+
+}  // namespace
+
+CLI::Validator PositiveUpTo(double max) {
+  return CLI::Validator(
+      [max](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size()) return fmt::format("must be a number (got '{}')", text);
+        if (!(v > 0 && v <= max)) return fmt::format("must be in (0, {:g}] (got {:g})", max, v);
+        return "";
+      },
+      fmt::format("(0, {:g}]", max), "PositiveUpTo");
+}
+
+void GuardNumericOptions(CLI::App* app) {
+  for (CLI::Option* opt : app->get_options()) {
+    // The type name, less the descriptions of the option's validators.
+    std::string type = opt->get_type_name();
+    type = type.substr(0, type.find(':'));
+    if (type != "INT" && type != "UINT" && type != "FLOAT") continue;
+    opt->check(CLI::Validator(
+        [type](std::string& text) { return NumericValueError(type, text); }, "", "numeric"));
+  }
+  for (CLI::App* sub : app->get_subcommands([](CLI::App*) { return true; })) GuardNumericOptions(sub);
 }
 
 }  // namespace rtw::cli

@@ -29,6 +29,19 @@ std::string ResourceDir();
 // The flag of an options field (rtw::OptionError::field): "delay_ms" ->
 // "--delay-ms", the CLI's naming of every option it passes on to a library.
 std::string FlagOfField(const std::string& field);
+
+// Adds to every numeric option of `app` and of its subcommands, recursively,
+// the checks that no option's own range can make: an integer option's value
+// is a decimal integer that fits its type (a negative value of an unsigned
+// option, a seed say, or a 20-digit one is an error, never wrapped); a
+// floating-point option's value is a finite number (not nan, not inf); no
+// numeric value is empty (CLI11 would read '' as 0). Errors name the flag:
+// "--kp: must be a finite number (got 'nan')", exit status 2.
+void GuardNumericOptions(CLI::App* app);
+
+// A CLI11 check: the value is a number in (0, max]; the help shows
+// "(0, max]", an error "--young: must be in (0, 1e+09] (got -1)".
+CLI::Validator PositiveUpTo(double max);
 // $RTWIN_MJCF_DIR when set, else ResourceDir()/mjcf/rtw. Every command that
 // opens a bundled model goes through this.
 std::string MjcfDir();

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   rtw::cli::AddMediaCommands(&app);
   rtw::cli::AddTeleopCommands(&app);
   rtw::cli::AddHapticsCommands(&app);
+  rtw::cli::GuardNumericOptions(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
