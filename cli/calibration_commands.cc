@@ -167,16 +167,16 @@ void AddKinematicsCommand(CLI::App* calibrate) {
   cmd->add_option("--loss", a->loss, "Robust loss: cauchy, huber or none")
       ->check(CLI::IsMember({"cauchy", "huber", "none"}));
   cmd->add_option("--loss-scale", a->loss_scale, "Robust loss scale, whitened units (4)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1e3));
   cmd->add_option("--rank-tolerance", a->rank_tolerance,
                   "Relative singular value counted as zero (1e-6)")
       ->check(CLI::Range(1e-15, 1e-1));
   cmd->add_option("--sigma-position", a->sigma_position,
                   "Tracker position noise (m) if the recording does not state it (2.5e-4)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(0.1));
   cmd->add_option("--sigma-orientation", a->sigma_orientation,
                   "Tracker orientation noise (rad) if not stated (0.25 deg)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1));
   cmd->add_option("--threads", a->threads, "Ceres threads (1)")->check(CLI::Range(1, 256));
   cmd->add_option("--max-iterations", a->max_iterations,
                   "Ceres iterations per stage (100); a final stage that does not converge "
@@ -269,20 +269,20 @@ void AddTissueCommand(CLI::App* calibrate) {
   cmd->add_option("--damping", a->damping, "Damping prior, s (0.002)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--young", a->young, "Young's modulus start, Pa (50e3)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1e9));
   cmd->add_option("--height", a->height, "Specimen height, m (default: from the file, 0.03)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1));
   cmd->add_option("--diameter", a->diameter, "Specimen diameter, m (from the file, 0.05)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1));
   cmd->add_option("--rate", a->rate,
                   "Speed of the real test, m/s (default: from the time column; 0: quasi-static)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--pad-size", a->pad_size, "Indentation pad side, m (0.06)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1));
   cmd->add_option("--pad-thickness", a->pad_thickness, "Indentation pad thickness, m (0.02)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1));
   cmd->add_option("--punch-size", a->punch_size, "Flat square punch side, m (0.02)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveUpTo(1));
   cmd->add_option("--cells", a->cells, "Indentation: cells across the pad (6)")
       ->check(CLI::Range(2, 16));
   cmd->add_option("--ramp-time", a->ramp_time,
