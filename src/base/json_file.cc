@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <stdexcept>
 #include <vector>
 
 #include <fmt/format.h>
@@ -214,5 +215,25 @@ void JsonRejectUnknown(const json& obj, const std::set<std::string>& known,
     }
   }
 }
+
+namespace {
+
+void RequireFiniteAt(const nlohmann::json& j, const std::string& path, const std::string& what) {
+  if (j.is_number_float()) {
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) {
+      throw std::runtime_error(
+          fmt::format("{}: '{}' is not finite ({})", what, path.empty() ? "(top level)" : path, v));
+    }
+  } else if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) RequireFiniteAt(*it, JsonFieldPath(path, it.key()), what);
+  } else if (j.is_array()) {
+    for (std::size_t i = 0; i < j.size(); ++i) RequireFiniteAt(j[i], fmt::format("{}[{}]", path, i), what);
+  }
+}
+
+}  // namespace
+
+void RequireFiniteJson(const nlohmann::json& j, const std::string& what) { RequireFiniteAt(j, "", what); }
 
 }  // namespace rtw

@@ -61,6 +61,12 @@ bool JsonBool(const nlohmann::json& j, const std::string& source, const std::str
 void JsonRejectUnknown(const nlohmann::json& obj, const std::set<std::string>& known,
                        const std::string& source, const std::string& path);
 
+// Checks a result before it is written: every number in `j` is finite (JSON
+// has no NaN or infinity; nlohmann::json would write null). Throws
+// std::runtime_error "<what>: '<path>' is not finite (nan)", the path as in
+// the readers ("paradigms.zoh.snr_db", "points[3].kp").
+void RequireFiniteJson(const nlohmann::json& j, const std::string& what);
+
 }  // namespace rtw
 
 #endif  // RTW_SRC_BASE_JSON_FILE_H_

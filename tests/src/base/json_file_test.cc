@@ -2,6 +2,7 @@
 // nesting, duplicate keys, overflow, BOM, quoted excerpts).
 #include "src/base/json_file.h"
 
+#include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -77,6 +78,17 @@ TEST(JsonFileTest, FieldReaders) {
   RTW_EXPECT_THROWS_MESSAGE(JsonRejectUnknown(ParseJson(R"({"n": 1, "s": 2})", "r.json"),
                                               {"n", "comment"}, "r.json", "a"),
                             InputError, "field 'a.s': unknown field");
+}
+
+TEST(JsonFileTest, ResultsMustBeFinite) {
+  nlohmann::json j = {{"a", 1.5}, {"n", 3}, {"s", "text"}, {"b", {{"c", {0.0, 2.0}}}}};
+  RequireFiniteJson(j, "report.json");  // all finite: no error
+  j["b"]["c"][1] = NAN;
+  RTW_EXPECT_THROWS_MESSAGE(RequireFiniteJson(j, "report.json"), std::runtime_error,
+                            testing::Exactly("report.json: 'b.c[1]' is not finite (nan)"));
+  j = {{"snr_db", -INFINITY}};
+  RTW_EXPECT_THROWS_MESSAGE(RequireFiniteJson(j, "x"), std::runtime_error,
+                            testing::Exactly("x: 'snr_db' is not finite (-inf)"));
 }
 
 TEST(JsonFileTest, DevicesAndFoldersAreRefused) {
