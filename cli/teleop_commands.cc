@@ -21,6 +21,7 @@
 #include "cli/common.h"
 #include "cli/teleop_run_commands.h"
 #include "control/state_space.h"
+#include "src/base/json_file.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
 #include "teleop/model.h"
@@ -48,10 +49,14 @@ teleop::Model LoadModelOrDefault(const std::string& path) {
   return path.empty() ? teleop::PhantomModel() : teleop::LoadModel(path);
 }
 
-// A finite value >= 0 or an error naming the option.
+// A finite value in [0, kMaxGain] or an error naming the option (far
+// beyond any design range; larger gains overflow the loop's polynomials).
+constexpr double kMaxGain = 1e9;
 void CheckGain(double v, const char* option) {
   if (!std::isfinite(v)) throw std::invalid_argument(fmt::format("{}: must be a finite number", option));
-  if (v < 0.0) throw std::invalid_argument(fmt::format("{}: must be >= 0 (got {})", option, v));
+  if (v < 0.0 || v > kMaxGain) {
+    throw std::invalid_argument(fmt::format("{}: must be in [0, {:g}] (got {:g})", option, kMaxGain, v));
+  }
 }
 
 void CheckAlpha(double a) {
@@ -154,7 +159,9 @@ void RunEvaluate(const EvaluateArgs& a) {
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   const teleop::Gains g{a.kp, a.kd, a.kf, alpha};
   if (a.json) {
-    std::cout << teleop::EvaluationJson(m, arch, g).dump(2) << "\n";
+    const nlohmann::json j = teleop::EvaluationJson(m, arch, g);
+    rtw::RequireFiniteJson(j, "teleop evaluate");
+    std::cout << j.dump(2) << "\n";
     return;
   }
   const teleop::Measures r = teleop::Evaluate(m, g);
@@ -190,7 +197,7 @@ void RunDesign(const DesignArgs& a) {
     CheckAlpha(a.alpha);
     alpha = a.alpha;
   }
-  if (a.surface_points < 2 || a.surface_points > 200) throw std::invalid_argument("--surface-points: must be in [2, 200]");
+  if (a.surface_points < 2 || a.surface_points > 200) throw std::invalid_argument(fmt::format("--surface-points: must be in [2, 200] (got {})", a.surface_points));
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   PrepareOut(a.out);
   const int threads = std::max(1u, std::thread::hardware_concurrency());
@@ -214,6 +221,7 @@ void RunDesign(const DesignArgs& a) {
     }
   }
   const nlohmann::json out = {{"model", m.name}, {"units", "SI"}, {"designs", designs}, {"table", table}};
+  rtw::RequireFiniteJson(out, "teleop design: design.json");
   WriteAtomically(fs::path(a.out) / "design.json", out.dump(2) + "\n");
   std::cout << table;
   if (!a.common.no_plots) {
@@ -233,8 +241,12 @@ struct AlphaArgs {
 };
 
 void RunAlpha(const AlphaArgs& a) {
-  if (a.points < 2 || a.points > 1001) throw std::invalid_argument("--points: must be in [2, 1001]");
-  if (a.threads < 0) throw std::invalid_argument("--threads: must be >= 0 (0: all cores)");
+  if (a.points < 2 || a.points > 1001) {
+    throw std::invalid_argument(fmt::format("--points: must be in [2, 1001] (got {})", a.points));
+  }
+  if (a.threads < 0 || a.threads > 256) {
+    throw std::invalid_argument(fmt::format("--threads: must be in [0, 256], 0: all cores (got {})", a.threads));
+  }
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   PrepareOut(a.out);
   const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
@@ -266,6 +278,7 @@ void RunAlpha(const AlphaArgs& a) {
   j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   j["threads"] = threads;
   j["model"] = m.name;
+  rtw::RequireFiniteJson(j, "teleop alpha-curve: alpha_curve.json");
   WriteAtomically(fs::path(a.out) / "alpha_curve.json", j.dump(2) + "\n");
   std::cout << fmt::format("alpha-curve: case {}, maximum fidelity {:.6g} at alpha {:.3f} ({:.2f} s on {} threads)\n",
                            c.case_name, c.max_fidelity, c.max_alpha, j["seconds"].get<double>(), threads);
@@ -288,6 +301,7 @@ void RunKalman(const KalmanArgs& a) {
   PrepareOut(a.out);
   std::vector<teleop::KalmanComparison> r;
   const nlohmann::json j = teleop::KalmanReport(m, &r);
+  rtw::RequireFiniteJson(j, "teleop kalman: kalman.json");
   WriteAtomically(fs::path(a.out) / "kalman.json", j.dump(2) + "\n");
   std::cout << "spectral norms and diag(P+) with lengths in mm: mm^2, (mm/s)^2, N^2\n";
   std::cout << fmt::format("{:<22} {:>12} {:>12} {:>12}   diag(P+): x_s v_s F_env x_m v_m F_hop\n", "master/slave",
@@ -318,9 +332,9 @@ void AddTeleopCommands(CLI::App* app) {
   CLI::App* e = group->add_subcommand("evaluate", "Measures of one controller: stability, tracking, fidelity");
   AddCommon(e, &ev->common);
   e->add_option("--arch", ev->arch, "perr | kff | pff")->required();
-  e->add_option("--kp", ev->kp, "Slave position gain K_p, N/m (SI, as design.json)")->required();
-  e->add_option("--kd", ev->kd, "Slave damping gain K_d, N s/m (SI, as design.json)")->required();
-  e->add_option("--kf", ev->kf, "Force-feedback gain K_f")->required();
+  e->add_option("--kp", ev->kp, "Slave position gain K_p, N/m (SI, as design.json), in [0, 1e9]")->required();
+  e->add_option("--kd", ev->kd, "Slave damping gain K_d, N s/m (SI, as design.json), in [0, 1e9]")->required();
+  e->add_option("--kf", ev->kf, "Force-feedback gain K_f, in [0, 1e9]")->required();
   e->add_option("--alpha", ev->alpha, "Force-sensor blend a in [0, 1] (pff only)");
   e->add_flag("--json", ev->json, "Print one JSON object");
   e->callback([ev] { RunEvaluate(*ev); });
@@ -331,15 +345,15 @@ void AddTeleopCommands(CLI::App* app) {
   d->add_option("--arch", de->arch, "perr | kff | pff | all")->capture_default_str();
   d->add_option("--alpha", de->alpha, "Blend a for pff (default 0.5)");
   d->add_option("--out", de->out, "Output folder")->required();
-  d->add_option("--surface-points", de->surface_points, "Grid size of the fidelity surfaces")->capture_default_str();
+  d->add_option("--surface-points", de->surface_points, "Grid size of the fidelity surfaces, in [2, 200]")->capture_default_str();
   d->add_flag("--no-plots", de->common.no_plots, "Do not run scripts/plot_teleop.py");
   d->callback([de] { RunDesign(*de); });
 
   auto al = std::make_shared<AlphaArgs>();
   CLI::App* c = group->add_subcommand("alpha-curve", "Best P+FF fidelity against the blend a (4.20): alpha_curve.json, plot");
   AddCommon(c, &al->common);
-  c->add_option("--points", al->points, "Values of a evenly on [0, 1]")->capture_default_str();
-  c->add_option("--threads", al->threads, "Worker threads (0: all cores)")->capture_default_str();
+  c->add_option("--points", al->points, "Values of a evenly on [0, 1], in [2, 1001]")->capture_default_str();
+  c->add_option("--threads", al->threads, "Worker threads in [0, 256] (0: all cores)")->capture_default_str();
   c->add_option("--out", al->out, "Output folder")->required();
   c->add_flag("--no-plots", al->common.no_plots, "Do not run scripts/plot_teleop.py");
   c->callback([al] { RunAlpha(*al); });

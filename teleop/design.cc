@@ -5,7 +5,10 @@
 #include <cmath>
 #include <limits>
 
+#include <fmt/format.h>
+
 #include "control/norms.h"
+#include "src/base/errors.h"
 #include "src/base/parallel.h"
 #include "teleop/design_scale.h"
 
@@ -209,7 +212,8 @@ void ParallelFor(int n, int threads, F&& f) {
 
 AlphaCurve ComputeAlphaCurve(const Model& m, int points, int threads, std::atomic<int>* progress,
                              const DesignOptions& opt) {
-  if (points < 2) throw std::invalid_argument("alpha-curve needs at least 2 points");
+  if (points < 2 || points > 1001) throw OptionError("points", fmt::format("must be in [2, 1001] (got {})", points));
+  if (threads < 1 || threads > 256) throw OptionError("threads", fmt::format("must be in [1, 256] (got {})", threads));
   AlphaCurve c;
   c.points.resize(points);
   ParallelFor(points, threads, [&](int i) {

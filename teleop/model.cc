@@ -1,9 +1,12 @@
 #include "teleop/model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <set>
 #include <stdexcept>
+
+#include <fmt/format.h>
 
 #include "src/base/json_file.h"
 #include "teleop/design_scale.h"
@@ -73,6 +76,10 @@ void AddPower(Weight* w, const TransferFunction& f, int k) {
 }
 
 // ---- JSON reading with field paths (on the base readers) ------------------
+// The bounds of a weight in a model file: factors listed, and its order.
+constexpr int kMaxWeightFactors = 64;
+constexpr int kMaxWeightOrder = 64;
+
 // Fields are named as in every rtwin file: "weights.Ws.factors[0].den".
 struct Reader {
   std::string source;
@@ -95,6 +102,10 @@ struct Reader {
   }
   std::vector<double> Coeffs(const nlohmann::json& j, const std::string& p) const {
     if (!j.is_array() || j.empty()) Fail(p, "must be a non-empty array of numbers (descending powers of s)");
+    if (j.size() > static_cast<size_t>(kMaxWeightOrder) + 1) {
+      Fail(p, fmt::format("at most {} coefficients, degree {} (got {})", kMaxWeightOrder + 1, kMaxWeightOrder,
+                          j.size()));
+    }
     std::vector<double> c;
     for (size_t i = 0; i < j.size(); ++i) c.push_back(JsonNumber(j[i], source, p + "[" + std::to_string(i) + "]"));
     bool nonzero = false;
@@ -111,6 +122,13 @@ struct Reader {
     }
     const nlohmann::json& factors = JsonMember(j, "factors", source, path);
     if (!factors.is_array()) Fail(path + ".factors", "expected an array, got " + JsonPreview(factors));
+    // Bounded so that a file cannot make the design's state space (one state
+    // per order of every weight) grow without limit; the defaults' largest
+    // weight, b, has 17 factors of order 18 in all.
+    if (factors.size() > static_cast<size_t>(kMaxWeightFactors)) {
+      Fail(path + ".factors", fmt::format("at most {} factors (got {})", kMaxWeightFactors, factors.size()));
+    }
+    int order = 0;
     for (size_t i = 0; i < factors.size(); ++i) {
       const auto& f = factors[i];
       const std::string fp = path + ".factors[" + std::to_string(i) + "]";
@@ -118,6 +136,11 @@ struct Reader {
       const int power = f.contains("power") ? static_cast<int>(JsonInteger(f["power"], source, fp + ".power", 1, 32)) : 1;
       const TransferFunction tf(Polynomial::FromDescending(Coeffs(JsonMember(f, "num", source, fp), fp + ".num")),
                                 Polynomial::FromDescending(Coeffs(JsonMember(f, "den", source, fp), fp + ".den")));
+      order += power * std::max(tf.num().degree(), tf.den().degree());
+      if (order > kMaxWeightOrder) {
+        Fail(fp, fmt::format("the weight's order (sum of power x degree of its factors) must be at most {} (got {} "
+                             "with this factor)", kMaxWeightOrder, order));
+      }
       if (!tf.IsStable()) Fail(fp + ".den", "has a pole in the closed right half-plane (weights must be stable)");
       AddPower(&w, tf, power);
     }

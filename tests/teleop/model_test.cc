@@ -157,6 +157,10 @@ TEST(TeleopModelTest, ErrorsNameFileAndField) {
            {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, 1], "power": 40}]}}})",
             "field 'weights.Ws.factors[0].power': 40 is out of range [1, 32]"},
            {R"({"weights": {"Ws": {"factors": [{"den": [1, 1]}]}}})", "field 'weights.Ws.factors[0].num': missing"},
+           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]}]}}})",
+            "field 'weights.Ws.factors[0].den': at most 65 coefficients, degree 64 (got 66)"},
+           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, 1, 1], "power": 20}, {"num": [1], "den": [1, 1], "power": 32}]}}})",
+            "field 'weights.Ws.factors[1]': the weight's order (sum of power x degree of its factors) must be at most 64 (got 72"},
            {R"({"environment": {"fidelity_set": {"samples": 0}}})",
             "field 'environment.fidelity_set.samples': 0 is out of range [1, 1000]"},
        }) {
