@@ -167,13 +167,13 @@ void AddParadigms(CLI::App* haptics_cmd) {
   CLI::App* cmd = haptics_cmd->add_subcommand(
       "paradigms", "The four haptic simulation paradigms of thesis 6.1 on the skin spring: SNR and lag");
   cmd->add_option("--model-rate", a->o.model_rate_hz, "Slow model update rate (Hz)")->capture_default_str();
-  cmd->add_option("--haptic-rate", a->o.haptic_rate_hz, "Haptic loop rate (Hz)")->capture_default_str();
+  cmd->add_option("--haptic-rate", a->o.haptic_rate_hz, "Haptic loop rate (Hz), in (0, 10000]; --duration x rate <= 1e6 samples")->capture_default_str();
   cmd->add_option("--lpf-cutoff", a->o.lpf_cutoff_hz, "Low-pass cutoff (Hz); 0: the model rate")
       ->capture_default_str();
   cmd->add_option("--offset", a->o.offset_m, "Stimulus mean indentation (m)")->capture_default_str();
   cmd->add_option("--amplitude", a->o.amplitude_m, "Stimulus amplitude (m)")->capture_default_str();
   cmd->add_option("--frequency", a->o.frequency_hz, "Stimulus frequency (Hz)")->capture_default_str();
-  cmd->add_option("--duration", a->o.duration_s, "Duration (s)")->capture_default_str();
+  cmd->add_option("--duration", a->o.duration_s, "Duration (s); x --haptic-rate at most 1e6 samples")->capture_default_str();
   cmd->add_option("--position-quantum", a->o.position_quantum_m, "Position quantisation (m)")
       ->capture_default_str();
   cmd->add_option("--force-quantum", a->o.force_quantum_n, "Force quantisation (N)")->capture_default_str();
@@ -217,10 +217,10 @@ void AddReduce(CLI::App* haptics_cmd) {
   CLI::App* cmd = haptics_cmd->add_subcommand(
       "reduce", "Balanced truncation of the linearised tissue slab (thesis 6.3, Figs. 6.5, 6.6)");
   AddSlabOptions(cmd, &a->slab);
-  cmd->add_option("--order", a->order, "Reduced order; 0: smallest with error bound <= --tol x ||G||inf")
-      ->check(CLI::Range(0, 100000))
+  cmd->add_option("--order", a->order, "Reduced order in [0, 10000]; 0: smallest with error bound <= --tol x ||G||inf")
+      ->check(CLI::Range(0, 10000))
       ->capture_default_str();
-  cmd->add_option("--tol", a->tol, "Relative error bound for the automatic order")->check(CLI::PositiveNumber)
+  cmd->add_option("--tol", a->tol, "Relative error bound for the automatic order")->check(PositiveUpTo(1))
       ->capture_default_str();
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();

@@ -12,8 +12,13 @@
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
 #include "src/base/errors.h"
+#include "src/base/json_file.h"
 
 namespace rtw::experiments {
+namespace {
+// The largest slab (NX x NY elements) of a haptics job: MakeJobSlab.
+constexpr long kMaxJobSlabElements = 576;
+}  // namespace
 
 using json = nlohmann::json;
 
@@ -168,6 +173,13 @@ void CheckFlexReducedJobOptions(const FlexReducedOptions& reduced) {
 }
 
 haptics::Slab MakeJobSlab(const haptics::SlabOptions& o) {
+  // Every job linearises the slab and reduces it with dense matrices of its
+  // full order, about 4 (NX + 1) NY states (n^2 doubles each, n^3 work): at
+  // most 576 elements (24x24, 2400 states, 46 MB a matrix).
+  if (static_cast<long>(o.nx) * o.ny > kMaxJobSlabElements) {
+    throw OptionError("mesh", fmt::format("NX x NY must be at most {} elements, 24x24 (got {}x{})",
+                                          kMaxJobSlabElements, o.nx, o.ny));
+  }
   try {
     return haptics::MakeSlab(o);
   } catch (const std::invalid_argument& e) {
@@ -245,6 +257,11 @@ HapticsParadigmsResult RunHapticsParadigms(const HapticsParadigmsOptions& option
 }
 
 void WriteHapticsParadigms(const HapticsParadigmsResult& r, OutputFolder* out) {
+  // Every number of these files is a measured quantity: none may be NaN or
+  // infinite (JSON would say null); checked before anything is written.
+  RequireFiniteJson(r.trace, "haptics paradigms: trace.json");
+  if (!r.sweep.is_null()) RequireFiniteJson(r.sweep, "haptics paradigms: sweep.json");
+  RequireFiniteJson(r.report, "haptics paradigms: report.json");
   WriteJobJson(out->File("trace.json"), r.trace);
   if (!r.sweep.is_null()) WriteJobJson(out->File("sweep.json"), r.sweep);
   WriteJobJson(out->File("report.json"), r.report);
@@ -252,8 +269,10 @@ void WriteHapticsParadigms(const HapticsParadigmsResult& r, OutputFolder* out) {
 
 // ---- haptics reduce -----------------------------------------------------------
 HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
-  if (options.order < 0) throw OptionError("order", "must be >= 0 (0: from tol)");
-  if (!(options.tol > 0)) throw OptionError("tol", "must be > 0");
+  if (options.order < 0 || options.order > 10000) {
+    throw OptionError("order", fmt::format("must be in [0, 10000], 0: from tol (got {})", options.order));
+  }
+  if (!(options.tol > 0 && options.tol <= 1)) throw OptionError("tol", fmt::format("must be in (0, 1] (got {:g})", options.tol));
   HapticsReduceResult result;
   result.slab = MakeJobSlab(options.slab);
   const haptics::Slab& s = result.slab;
@@ -311,6 +330,9 @@ HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
 }
 
 void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out) {
+  RequireFiniteJson(r.bode, "haptics reduce: bode.json");
+  RequireFiniteJson(r.states, "haptics reduce: states.json");
+  RequireFiniteJson(r.report, "haptics reduce: report.json");
   WriteJobJson(out->File("full.json"), SystemJson(r.full, "linearised slab, full order"));
   WriteJobJson(out->File("reduced.json"), SystemJson(r.reduction.reduced, "balanced truncation"));
   WriteJobJson(out->File("bode.json"), r.bode);
@@ -532,6 +554,12 @@ HapticsMultirateResult RunLemMultirateJob(const HapticsMultirateOptions& a, cons
   o.local = SlabLocalOptions(s, a.layers, a.local_kind);
   try {
     haptics::ValidateMultirateOptions(o);
+    const double height = a.slab.width_m * a.slab.ny / a.slab.nx;
+    if (o.depth_m + o.amplitude_m >= 0.8 * height) {
+      throw std::invalid_argument(fmt::format(
+          "depth: depth + amplitude must stay below 80% of the slab's height, {:g} m (got {:g} + {:g} m)", height,
+          o.depth_m, o.amplitude_m));
+    }
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
   }

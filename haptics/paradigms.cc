@@ -5,8 +5,13 @@
 #include <stdexcept>
 #include <string>
 
+#include <fmt/format.h>
+
 namespace rtw::haptics {
 namespace {
+
+constexpr double kMaxHapticRateHz = 10000.0;
+constexpr double kMaxParadigmSamples = 1e6;
 
 constexpr double kA = 5.4398;  // mm/N
 constexpr double kB = 0.1418;  // 1/N
@@ -33,7 +38,11 @@ double SkinSingularity() { return 1e-3 * kA / kB; }
 
 void ValidateParadigmOptions(const ParadigmOptions& o) {
   auto finite = [](double v) { return std::isfinite(v); };
-  Require(finite(o.haptic_rate_hz) && o.haptic_rate_hz > 0, "haptic_rate_hz", "must be > 0");
+  // The run keeps seven traces of duration x haptic rate samples and its lag
+  // search correlates them at up to max_lag x haptic rate shifts: both rates
+  // and the length are bounded (1e6 samples, 56 MB; 5e9 multiply-adds).
+  Require(finite(o.haptic_rate_hz) && o.haptic_rate_hz > 0 && o.haptic_rate_hz <= kMaxHapticRateHz,
+          "haptic_rate_hz", fmt::format("must be in (0, {:g}] Hz (got {:g})", kMaxHapticRateHz, o.haptic_rate_hz));
   Require(finite(o.model_rate_hz) && o.model_rate_hz > 0 && o.model_rate_hz <= o.haptic_rate_hz,
           "model_rate_hz", "must be in (0, haptic rate]");
   Require(finite(o.lpf_cutoff_hz) && o.lpf_cutoff_hz >= 0 && o.lpf_cutoff_hz < o.haptic_rate_hz / 2,
@@ -49,6 +58,9 @@ void ValidateParadigmOptions(const ParadigmOptions& o) {
   Require(finite(o.frequency_hz) && o.frequency_hz > 0, "frequency_hz", "must be > 0");
   Require(finite(o.duration_s) && o.duration_s * o.haptic_rate_hz >= 10, "duration_s",
           "must cover at least 10 haptic samples");
+  Require(o.duration_s * o.haptic_rate_hz <= kMaxParadigmSamples, "duration_s",
+          fmt::format("duration x haptic rate must be at most {:.0e} samples (got {:.6g} s x {:.6g} Hz)",
+                      kMaxParadigmSamples, o.duration_s, o.haptic_rate_hz));
   Require(finite(o.max_lag_s) && o.max_lag_s > 0 && o.max_lag_s < o.duration_s, "max_lag_s",
           "must be in (0, duration)");
 }

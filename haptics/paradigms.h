@@ -22,7 +22,7 @@ double SkinStiffness(double x_m);
 double SkinSingularity();
 
 struct ParadigmOptions {
-  double haptic_rate_hz = 1000.0;
+  double haptic_rate_hz = 1000.0;    // (0, 10 kHz]; duration x rate <= 1e6 samples
   double model_rate_hz = 10.0;       // slow model rate of zoh, lpf, local tangent
   double lpf_cutoff_hz = 0.0;        // 0: equal to model_rate_hz (thesis: 10 Hz)
   double position_quantum_m = 0.3e-3;  // Phantom 1.5 encoder step (thesis)

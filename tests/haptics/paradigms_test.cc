@@ -97,6 +97,14 @@ TEST(Paradigms, RejectsBadOptions) {
   RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,
       "amplitude_m: the stimulus must keep contact \\(offset - amplitude > 0\\)");
   o = {};
+  o.haptic_rate_hz = 1e9;  // would hold gigabytes of traces
+  RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,
+      testing::Exactly("haptic_rate_hz: must be in (0, 10000] Hz (got 1e+09)"));
+  o = {};
+  o.duration_s = 1e4;
+  RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,
+      "^duration_s: duration x haptic rate must be at most 1e\\+06 samples");
+  o = {};
   o.offset_m = NAN;
   RTW_EXPECT_THROWS_MESSAGE(RunParadigms(o), std::invalid_argument,
       "amplitude_m: the stimulus must keep contact \\(offset - amplitude > 0\\)");
