@@ -123,7 +123,9 @@ KinematicParameters NormalizeGauge(const KinematicParameters& p,
 }
 
 SynthResult SynthesizeRecording(const SynthOptions& o) {
-  if (o.samples < 12) throw OptionError("samples", "must be >= 12");
+  if (o.samples < 12 || o.samples > 1000000) {
+    throw OptionError("samples", fmt::format("must be in [12, 1000000] (got {})", o.samples));
+  }
   if (!(o.sigma_position >= 0) || !(o.sigma_orientation >= 0)) {
     throw std::invalid_argument("synth-recording: tracker noise must be >= 0");
   }

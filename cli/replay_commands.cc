@@ -249,7 +249,7 @@ void AddSynthTrialCommand(CLI::App* app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 6));
   cmd->add_option("--duration", args->o.duration,
-                  "Trial length (s); 0: the task's natural duration")
+                  "Trial length (s) in [0, 3600], 0: the task's natural duration; x --rate at most 2e6 samples")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
   cmd->add_option("--rate", args->o.rate, "Sample rate (Hz)")

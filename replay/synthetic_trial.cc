@@ -488,6 +488,10 @@ Pose<double> TargetSurfaceFrame(int target) {
   return Pose<double>::Make(surface * incision, Vec::Zero());
 }
 
+namespace {
+constexpr double kMaxSynthSamples = 2e6;
+}  // namespace
+
 SynthResult SynthesizeTrial(const SynthOptions& o) {
   const Pose<double> X_SP = TargetSurfaceFrame(o.target);
   if (!(o.rate > 0 && o.rate <= 10000)) {
@@ -514,6 +518,11 @@ SynthResult SynthesizeTrial(const SynthOptions& o) {
   }
   const Timeline T = BuildTimeline(params, X_SP, o.seed, scale, extra);
   const double t_end = o.duration > 0 ? o.duration : t_nominal;
+  // The trial is held in memory, both hands at every sample.
+  if (!(t_end * o.rate <= kMaxSynthSamples)) {
+    throw OptionError("duration", fmt::format("duration x rate must be at most {:.0e} samples (got {:g} s x {:g} Hz)",
+                                              kMaxSynthSamples, t_end, o.rate));
+  }
 
   SynthResult out;
   out.nominal_duration = t_nominal;
