@@ -1,0 +1,88 @@
+// Every option bounded and named: values that would be read as something else
+// (an empty value as 0, nan, a negative or overflowing seed wrapped) and
+// counts that would take unbounded time or memory are exit status 2 with a
+// message naming the flag, before any work (each case here fails in well under
+// a second; none allocates).
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "tests/test_support.h"
+
+namespace rtw {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::RunResult;
+using testing::RunRtwin;
+
+struct Case {
+  std::string args, expect;  // expect: a substring of stderr
+};
+
+void ExpectExitTwo(const std::vector<Case>& cases, const std::string& out) {
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    fs::remove_all(out);
+    const RunResult r = RunRtwin(c.args);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << "an output was made";
+  }
+}
+
+TEST(BoundsCliTest, NumericValuesAreNumbers) {
+  const std::string out = testing::TempPath("bounds_numeric_out");
+  ExpectExitTwo(
+      {
+          {"teleop evaluate --arch perr --kp '' --kd 4 --kf 0.5", "--kp: must not be empty"},
+          {"teleop evaluate --arch pff --kp 300 --kd 4 --kf 0.5 --alpha nan",
+           "--alpha: must be a finite number (got 'nan')"},
+          {"teleop design --alpha nan --no-plots --out " + out, "--alpha: must be a finite number (got 'nan')"},
+          {"teleop evaluate --arch perr --kp inf --kd 4 --kf 0.5", "--kp: must be a finite number (got 'inf')"},
+          {"teleop evaluate --arch perr --kp 1e400 --kd 4 --kf 0.5", "--kp: must be a finite number (got '1e400')"},
+          {"haptics reduce --tol nan --no-plots --out " + out, "--tol: must be in (0, 1] (got nan)"},
+          {"teleop run --controller perr --seed -1 --out " + out, "--seed: must be >= 0 (got '-1')"},
+          {"teleop run --controller perr --seed 99999999999999999999 --out " + out,
+           "--seed: integer out of range (got '99999999999999999999')"},
+          {"teleop alpha-curve --points '' --out " + out, "--points: must not be empty"},
+          {"teleop alpha-curve --points 1.5 --out " + out, "--points: must be a decimal integer (got '1.5')"},
+      },
+      out);
+}
+
+TEST(BoundsCliTest, CountsThatDriveWorkOrMemoryAreBounded) {
+  const std::string out = testing::TempPath("bounds_counts_out");
+  ExpectExitTwo(
+      {
+          {"teleop alpha-curve --threads 100000 --no-plots --out " + out,
+           "--threads: must be in [0, 256], 0: all cores (got 100000)"},
+          {"teleop alpha-curve --points 100000 --no-plots --out " + out, "--points: must be in [2, 1001] (got 100000)"},
+          {"teleop evaluate --arch perr --kp 1e300 --kd 4 --kf 0.5", "--kp: must be in [0, 1e+09] (got 1e+300)"},
+          {"haptics paradigms --haptic-rate 1e9 --no-plots --out " + out,
+           "haptic_rate_hz: must be in (0, 10000] Hz (got 1e+09)"},
+          {"haptics paradigms --haptic-rate 10000 --duration 1000 --no-plots --out " + out,
+           "duration_s: duration x haptic rate must be at most 1e+06 samples"},
+          {"haptics reduce --mesh 60x60 --no-plots --out " + out,
+           "--mesh: NX x NY must be at most 576 elements, 24x24 (got 60x60)"},
+          {"haptics multirate --depth 1 --amplitude 0.002 --no-plots --out " + out,
+           "depth: depth + amplitude must stay below 80% of the slab's height, 0.1 m"},
+      },
+      out);
+}
+
+TEST(BoundsCliTest, ModelFileWeightsAreBounded) {
+  const std::string out = testing::TempPath("bounds_model_out");
+  std::string factors;
+  for (int i = 0; i < 1000; ++i) factors += std::string(i ? "," : "") + R"({"num": [1], "den": [1]})";
+  const std::string model =
+      testing::WriteTemp("bounds_factors.json", R"({"weights": {"Ws": {"factors": [)" + factors + "]}}}");
+  ExpectExitTwo({{"teleop evaluate --arch perr --kp 300 --kd 4 --kf 0.5 --model " + model,
+                  model + ": field 'weights.Ws.factors': at most 64 factors (got 1000)"}},
+                out);
+}
+
+}  // namespace
+}  // namespace rtw
