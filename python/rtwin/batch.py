@@ -184,10 +184,47 @@ def calibration_task(seed, samples, model, out_file):
 # Cluster, progress
 
 
+MAX_WORKERS = 256
+
+
+def _check_workers(workers):
+    """`workers` of the API: None (one per core) or an int in [1, MAX_WORKERS];
+    raises TypeError/ValueError naming the argument."""
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int):
+        raise TypeError(f"workers: must be an int or None (got {workers!r})")
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"workers: must be in [1, {MAX_WORKERS}] (got {workers})")
+
+
+def _workers_arg(text):
+    """argparse type of --workers: an int in [1, MAX_WORKERS] (exit 2 otherwise)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer in [1, {MAX_WORKERS}] (got {text!r})")
+    if not 1 <= n <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"must be in [1, {MAX_WORKERS}] (got {n})")
+    return n
+
+
+def _finite_arg(text):
+    """argparse type of a float option: a finite number (not '', nan or inf)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number (got {text!r})")
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
+    return v
+
+
 @contextlib.contextmanager
 def connect(scheduler="local", workers=None, quiet=False):
     """A distributed.Client: a LocalCluster (one single-threaded worker process
     per core, or `workers`) for 'local', else the scheduler at the address."""
+    _check_workers(workers)
     from distributed import Client, LocalCluster
 
     if scheduler in (None, "", "local"):
@@ -259,6 +296,7 @@ def _run_cached(label, entries, client, scheduler, workers, progress):
     """entries: (key, cache path, function, args) of every task; runs those
     whose cache entry (file or folder) is missing, on `client` or a cluster
     from connect(). Returns the number computed."""
+    _check_workers(workers)
     todo = [(key, fn, args) for key, path, fn, args in entries if not os.path.exists(path)]
     if not todo:
         Progress(label, len(entries), len(entries), progress).finish()
@@ -294,6 +332,7 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
     sim_scene) as ``rtwin replay --sim``: each task also drives the twin.
     Returns a dict: report (the merged report.json), computed and cached task
     counts."""
+    _check_workers(workers)
     unknown = set(settings) - set(_REPLAY_DEFAULTS)
     if unknown:
         raise TypeError(f"replay: unknown settings {sorted(unknown)}")
@@ -584,22 +623,23 @@ def _add_common(p):
     p.add_argument("--scheduler", default="local",
                    help="'local' (a LocalCluster, one worker per core), tcp://HOST:PORT, or "
                         "'inline' (this process, no Dask)")
-    p.add_argument("--workers", type=int, default=None, help="workers of the local cluster")
+    p.add_argument("--workers", type=_workers_arg, default=None,
+                   help=f"workers of the local cluster, in [1, {MAX_WORKERS}] (default: one per core)")
     p.add_argument("--cache", default=None,
                    help="folder of the cached task results (default $RTWIN_CACHE or "
                         "~/.cache/rtwin/batch); must be shared with the workers")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--format", default="auto", choices=["auto", "rtwin", "jigsaws", "dlfd"])
-    p.add_argument("--rate", type=float, default=0.0,
+    p.add_argument("--rate", type=_finite_arg, default=0.0,
                    help="Hz of formats without time stamps (default: jigsaws 30, dlfd 20)")
     p.add_argument("--placement", default=None, help="placement JSON (docs/replay.md)")
     p.add_argument("--limits", default="", choices=["", "as_built", "next_generation"])
     p.add_argument("--geometry", default=None, help="slave geometry JSON (docs/formats.md)")
     p.add_argument("--exact-legs", action="store_true", help="exact leg model")
-    p.add_argument("--singular-deg", type=float, default=10.0)
-    p.add_argument("--idle-speed", type=float, default=0.0)
-    p.add_argument("--idle-angular", type=float, default=0.2)
-    p.add_argument("--idle-min-time", type=float, default=1.0)
+    p.add_argument("--singular-deg", type=_finite_arg, default=10.0)
+    p.add_argument("--idle-speed", type=_finite_arg, default=0.0)
+    p.add_argument("--idle-angular", type=_finite_arg, default=0.2)
+    p.add_argument("--idle-min-time", type=_finite_arg, default=1.0)
 
 
 def _settings(a):
@@ -658,7 +698,7 @@ def main(argv=None):
                    help="teleop model JSON (docs/formats.md; default: the Phantom 1.5 model)")
     t.add_argument("--out", required=True, help="output folder (sweep.json, sweep.csv)")
     t.add_argument("--scheduler", default="local")
-    t.add_argument("--workers", type=int, default=None)
+    t.add_argument("--workers", type=_workers_arg, default=None)
     t.add_argument("--cache", default=None)
     t.add_argument("--no-progress", action="store_true")
     c = sub.add_parser("calibration-mc", help="kinematic-calibration Monte Carlo, one task per seed")
@@ -667,7 +707,7 @@ def main(argv=None):
     c.add_argument("--model", default=None, help="arm MJCF (default mjcf/rtw/rtw_arm.xml)")
     c.add_argument("--out", required=True, help="output folder (trials.json, summary.json)")
     c.add_argument("--scheduler", default="local")
-    c.add_argument("--workers", type=int, default=None)
+    c.add_argument("--workers", type=_workers_arg, default=None)
     c.add_argument("--cache", default=None)
     c.add_argument("--no-progress", action="store_true")
     a = parser.parse_args(argv)

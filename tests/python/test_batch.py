@@ -76,6 +76,25 @@ def test_bad_input_exits_2_with_the_message(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("workers", ["-1", "0", "100000", "two", ""])
+def test_bad_workers_exit_2_before_any_work(tmp_path, workers):
+    r = subprocess.run([sys.executable, "-m", "rtwin.batch", "replay", TRIAL, "--workers", workers,
+                        "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out"),
+                        "--no-plots", "--no-progress"],
+                       capture_output=True, text=True, env=python_env(), timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "--workers: must be" in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_workers_raise_naming_the_argument(tmp_path):
+    with pytest.raises(ValueError, match=r"^workers: must be in \[1, 256\] \(got -1\)$"):
+        rtwin.batch.replay([TRIAL], str(tmp_path / "out"), workers=-1, cache=str(tmp_path / "c"))
+    with pytest.raises(TypeError, match="^workers: must be an int or None"):
+        rtwin.batch.replay([TRIAL], str(tmp_path / "out"), workers=2.5, cache=str(tmp_path / "c"))
+    assert not (tmp_path / "out").exists()
+
+
 @contextlib.contextmanager
 def dask_cluster(tmp_path, workers=2):
     """`dask scheduler` and `dask worker`s on 127.0.0.1; yields (address,
