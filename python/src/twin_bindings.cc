@@ -6,6 +6,7 @@
 // Actuated joints of an arm, in this order everywhere: l1, l2, l3 (m), t6,
 // m5, m6 (rad), grip (jaw opening, m).
 #include <array>
+#include <cmath>
 #include <functional>
 #include <span>
 #include <memory>
@@ -33,7 +34,13 @@ using namespace rtw::twin;  // NOLINT: this file binds that library
 
 using Actuated7 = nb::ndarray<const double, nb::shape<7>, nb::device::cpu>;
 
-ActuatedJoints FromArray(const Actuated7& a) {
+// `what` names the argument in errors: every entry must be finite.
+ActuatedJoints FromArray(const Actuated7& a, const std::string& what) {
+  for (std::size_t i = 0; i < 7; ++i) {
+    if (!std::isfinite(a(i))) {
+      throw std::invalid_argument(fmt::format("{}: entry {} is not finite ({})", what, i, a(i)));
+    }
+  }
   ActuatedJoints q;
   q.l = {a(0), a(1), a(2)};
   q.t6 = a(3);
@@ -81,8 +88,14 @@ class PyController : public Controller {
   nb::handle self_, callback_;
 };
 
-ActuatedJoints FromObject(const nb::handle& o) {
-  return FromArray(nb::cast<Actuated7>(o));
+ActuatedJoints FromObject(const nb::handle& o, const std::string& what) {
+  Actuated7 a;
+  if (!nb::try_cast<Actuated7>(o, a)) {
+    throw nb::type_error(fmt::format("{}: expected a float array of shape (7,), got {}", what,
+                                     nb::cast<std::string>(nb::repr(o)).substr(0, 80))
+                             .c_str());
+  }
+  return FromArray(a, what);
 }
 
 void PyController::Update(const mjModel*, const mjData*, double t,
@@ -96,13 +109,18 @@ void PyController::Update(const mjModel*, const mjData*, double t,
             "controller: return None or a dict {arm: position (7,) | (position, velocity)}");
       }
       for (const auto& [key, value] : nb::cast<nb::dict>(answer)) {
-        const int k = index(nb::cast<std::string>(key));
+        if (!nb::isinstance<nb::str>(key)) {
+          throw nb::type_error("controller: the keys of its dict are arm names (str)");
+        }
+        const std::string arm = nb::cast<std::string>(key);
+        const int k = index(arm);
+        const std::string what = fmt::format("controller: arm '{}'", arm);
         if (nb::isinstance<nb::tuple>(value)) {
           const nb::tuple pv = nb::cast<nb::tuple>(value);
           if (pv.size() != 2) throw std::invalid_argument("controller: (position, velocity)");
-          targets_[k] = ServoTarget{FromObject(pv[0]), FromObject(pv[1])};
+          targets_[k] = ServoTarget{FromObject(pv[0], what + " position"), FromObject(pv[1], what + " velocity")};
         } else {
-          targets_[k] = ServoTarget{FromObject(value), ActuatedJoints{}};
+          targets_[k] = ServoTarget{FromObject(value, what + " position"), ActuatedJoints{}};
         }
       }
     }
@@ -151,7 +169,7 @@ class Twin {
   // integrators restart.
   void Reset(const std::string& arm, const Actuated7& joints) {
     const int k = Index(arm);
-    const ActuatedJoints q = FromArray(joints);
+    const ActuatedJoints q = FromArray(joints, "joints");
     const Status s =
         FullQpos(model_.get(), scratch_.get(), arms_[k], geometries_[k], q, data_->qpos);
     if (s != Status::kOk) {
@@ -168,7 +186,7 @@ class Twin {
                  const std::optional<Actuated7>& velocity) {
     const int k = Index(arm);
     controller_->targets()[k] =
-        ServoTarget{FromArray(position), velocity ? FromArray(*velocity) : ActuatedJoints{}};
+        ServoTarget{FromArray(position, "position"), velocity ? FromArray(*velocity, "velocity") : ActuatedJoints{}};
   }
 
   // n control periods of the stepping loop (twin/stepping_loop.h); with a

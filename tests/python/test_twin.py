@@ -111,4 +111,26 @@ def test_controller_errors_surface():
         twin.step(1, controller=lambda t, tw: {"middle": np.zeros(7)})
     with pytest.raises(RuntimeError, match="inside a controller callback"):
         twin.step(1, controller=lambda t, tw: tw.step(1))
+    inf = np.zeros(7)
+    inf[2] = np.inf
+    with pytest.raises(ValueError, match=r"^controller: arm 'left' position: entry 2 is not finite \(inf\)$"):
+        twin.step(1, controller=lambda t, tw: {"left": inf})
+    with pytest.raises(ValueError, match=r"^controller: arm 'left' velocity: entry 2 is not finite"):
+        twin.step(1, controller=lambda t, tw: {"left": (np.zeros(7), inf)})
+    with pytest.raises(TypeError, match=r"^controller: arm 'left' position: expected a float array of shape \(7,\)"):
+        twin.step(1, controller=lambda t, tw: {"left": np.zeros(6)})
     twin.step(10)  # still usable
+
+
+def test_targets_must_be_finite():
+    twin = rtwin.Twin(SCENE)
+    before = twin.target("right")
+    bad = before.copy()
+    bad[0] = np.nan
+    with pytest.raises(ValueError, match=r"^position: entry 0 is not finite \(nan\)$"):
+        twin.set_target("right", bad)
+    with pytest.raises(ValueError, match=r"^velocity: entry 0 is not finite"):
+        twin.set_target("right", before, bad)
+    with pytest.raises(ValueError, match=r"^joints: entry 0 is not finite"):
+        twin.reset("right", bad)
+    np.testing.assert_array_equal(twin.target("right"), before)  # unchanged
