@@ -450,7 +450,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
                   "flex reduced: linearise the 1 kHz pad again every N full-model updates (0: once, at first contact)")
       ->capture_default_str();
   CLI::Option* duration =
-      cmd->add_option("--duration", a->o.duration_s, "Duration (s); with --teleop the trial length (default 4 s)")
+      cmd->add_option("--duration", a->o.duration_s, "Duration (s), at most 600 (1e6 haptic samples); with --teleop the trial length (default 4 s)")
           ->capture_default_str();
   // Options of the prescribed stimulus, which --teleop replaces by the operator.
   std::vector<CLI::Option*> stimulus = {

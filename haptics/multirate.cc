@@ -140,7 +140,9 @@ void ValidateMultirateOptions(const MultirateOptions& o) {
   auto req = [](bool ok, const char* what) {
     if (!ok) throw std::invalid_argument(what);
   };
-  req(std::isfinite(o.haptic_rate_hz) && o.haptic_rate_hz > 0, "haptic_rate_hz: must be > 0");
+  // Traces of duration x haptic rate samples are kept per paradigm: bounded.
+  req(std::isfinite(o.haptic_rate_hz) && o.haptic_rate_hz > 0 && o.haptic_rate_hz <= 10000,
+      "haptic_rate_hz: must be in (0, 10000] Hz");
   req(std::isfinite(o.model_rate_hz) && o.model_rate_hz > 0 && o.model_rate_hz <= o.haptic_rate_hz,
       "model_rate_hz: must be in (0, haptic rate]");
   req(std::isfinite(o.depth_m) && std::isfinite(o.amplitude_m) && o.amplitude_m >= 0 && o.depth_m > o.amplitude_m,
@@ -148,6 +150,8 @@ void ValidateMultirateOptions(const MultirateOptions& o) {
   req(std::isfinite(o.frequency_hz) && o.frequency_hz > 0, "frequency_hz: must be > 0");
   req(std::isfinite(o.tangential_m), "tangential_m: must be finite");
   req(std::isfinite(o.duration_s) && o.duration_s * o.model_rate_hz >= 2, "duration_s: must cover two model updates");
+  req(o.duration_s <= 600 && o.duration_s * o.haptic_rate_hz <= 1e6,
+      "duration_s: must be at most 600 s and duration x haptic rate at most 1e6 samples");
   req(o.paradigm != MultirateParadigm::kReduced || o.reduced != nullptr, "reduced: no reduced model given");
   req(std::abs(o.normal.norm() - 1) < 1e-9, "normal: must be a unit vector");
 }

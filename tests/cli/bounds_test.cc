@@ -67,6 +67,8 @@ TEST(BoundsCliTest, CountsThatDriveWorkOrMemoryAreBounded) {
            "duration_s: duration x haptic rate must be at most 1e+06 samples"},
           {"haptics reduce --mesh 60x60 --no-plots --out " + out,
            "--mesh: NX x NY must be at most 576 elements, 24x24 (got 60x60)"},
+          {"haptics multirate --duration 1e6 --no-plots --out " + out,
+           "duration_s: must be at most 600 s and duration x haptic rate at most 1e6 samples"},
           {"haptics multirate --depth 1 --amplitude 0.002 --no-plots --out " + out,
            "depth: depth + amplitude must stay below 80% of the slab's height, 0.1 m"},
       },

@@ -4,6 +4,7 @@
 // second of the paradigms).
 #include "experiments/haptics_jobs.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -105,7 +106,13 @@ TEST(HapticsJobs, ReduceResultAndItsReport) {
   RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, "^order: 999 is above the full order [0-9]+$");
   o.order = 0;
   o.tol = 0;
-  RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, "^tol: must be > 0$");
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, testing::Exactly("tol: must be in (0, 1] (got 0)"));
+  o.tol = NAN;
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, testing::Exactly("tol: must be in (0, 1] (got nan)"));
+  o.tol = 1e-6;
+  o.slab.nx = o.slab.ny = 60;  // a dense model of ~15,000 states would not fit in memory
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError,
+                            testing::Exactly("mesh: NX x NY must be at most 576 elements, 24x24 (got 60x60)"));
 }
 
 TEST(HapticsJobs, LocalResultAndItsFiles) {
