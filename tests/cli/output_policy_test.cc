@@ -122,7 +122,9 @@ TEST(OutputPolicyTest, TeleopKalmanReplacesItsOwnSetWithPlots) {
   const std::string marker = ReadAll(dir + "/.rtwin-output");
   EXPECT_EQ(marker.rfind("rtwin output set written by: teleop kalman\nfiles: kalman.json", 0), 0u)
       << marker;
-  if (fs::exists(dir + "/kalman.png")) EXPECT_NE(marker.find("kalman.png"), std::string::npos);
+  if (fs::exists(dir + "/kalman.png")) {
+    EXPECT_NE(marker.find("kalman.png"), std::string::npos);
+  }
   EXPECT_EQ(Listing(fs::path(dir).parent_path().string()).front(), "out");
 }
 
