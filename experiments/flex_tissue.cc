@@ -19,19 +19,26 @@
 namespace rtw::experiments {
 
 void ValidateFlexPadOptions(const FlexPadOptions& o) {
-  auto req = [](bool ok, const char* what) {
-    if (!ok) throw std::invalid_argument(what);
+  auto req = [](bool ok, const char* field, const std::string& detail) {
+    if (!ok) throw OptionError(field, detail);
   };
-  req(o.cells >= 2 && o.cells <= 64, "cells: must be in [2, 64]");
-  req(o.vertices_per_cell >= 1 && o.vertices_per_cell <= 8, "vertices_per_cell: must be in [1, 8]");
-  req(std::isfinite(o.side_m) && o.side_m > 0 && o.side_m <= 1, "side_m: must be in (0, 1] m");
-  req(std::isfinite(o.thickness_m) && o.thickness_m > 0 && o.thickness_m <= 0.5, "thickness_m: must be in (0, 0.5] m");
-  req(std::isfinite(o.mass_kg) && o.mass_kg > 0, "mass_kg: must be > 0");
-  req(std::isfinite(o.young_pa) && o.young_pa > 0, "young_pa: must be > 0");
-  req(std::isfinite(o.poisson) && o.poisson >= 0 && o.poisson < 0.5, "poisson: must be in [0, 0.5)");
-  req(std::isfinite(o.damping) && o.damping >= 0, "damping: must be >= 0");
+  req(o.cells >= 2 && o.cells <= 64, "cells", fmt::format("must be in [2, 64] (got {})", o.cells));
+  req(o.vertices_per_cell >= 1 && o.vertices_per_cell <= 8, "vertices_per_cell",
+      fmt::format("must be in [1, 8] (got {})", o.vertices_per_cell));
+  // The vertex grid is n x n x 3 with n = cells * vertices_per_cell + 1:
+  // at most 129 per side (50,000 vertices, a few hundred MB with the
+  // linearisation's matrices).
+  req(o.cells * o.vertices_per_cell <= 128, "vertices_per_cell",
+      fmt::format("cells x vertices_per_cell must be at most 128, a 129 x 129 vertex grid (got {} x {})", o.cells,
+                  o.vertices_per_cell));
+  req(std::isfinite(o.side_m) && o.side_m > 0 && o.side_m <= 1, "side_m", "must be in (0, 1] m");
+  req(std::isfinite(o.thickness_m) && o.thickness_m > 0 && o.thickness_m <= 0.5, "thickness_m", "must be in (0, 0.5] m");
+  req(std::isfinite(o.mass_kg) && o.mass_kg > 0, "mass_kg", "must be > 0");
+  req(std::isfinite(o.young_pa) && o.young_pa > 0, "young_pa", "must be > 0");
+  req(std::isfinite(o.poisson) && o.poisson >= 0 && o.poisson < 0.5, "poisson", "must be in [0, 0.5)");
+  req(std::isfinite(o.damping) && o.damping >= 0, "damping", "must be >= 0");
   req(std::isfinite(o.probe_radius_m) && o.probe_radius_m > 0 && o.probe_radius_m < 0.5 * o.side_m,
-      "probe_radius_m: must be in (0, side/2)");
+      "probe_radius_m", "must be in (0, side/2)");
 }
 
 namespace {
@@ -322,7 +329,7 @@ void ValidateFlexReducedOptions(const FlexReducedOptions& o) {
 FlexMultirateModel::FlexMultirateModel(const FlexPadOptions& pad, double haptic_rate_hz, double model_rate_hz,
                                        haptics::MultirateParadigm paradigm, const FlexReducedOptions& reduced)
     : slow_(pad, [&] {
-        if (!(std::isfinite(haptic_rate_hz) && haptic_rate_hz > 0)) throw std::invalid_argument("haptic_rate_hz: must be > 0");
+        if (!(std::isfinite(haptic_rate_hz) && haptic_rate_hz > 0)) throw OptionError("haptic_rate_hz", "must be > 0");
         if (!(std::isfinite(model_rate_hz) && model_rate_hz > 0 && model_rate_hz <= haptic_rate_hz)) {
           throw std::invalid_argument("model_rate_hz: must be in (0, haptic rate]");
         }

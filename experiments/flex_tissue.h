@@ -56,7 +56,7 @@ struct FlexPadOptions {
   double young_pa = 60000, poisson = 0.45, damping = 0.01;
   double probe_radius_m = 0.005;
 };
-void ValidateFlexPadOptions(const FlexPadOptions& o);  // throws "field: ..."
+void ValidateFlexPadOptions(const FlexPadOptions& o);  // throws OptionError naming the field
 
 // The model of the pad and the probe, with the given timestep, as an mjSpec
 // (the pad by twin::AddTrilinearGrid). The contact is the scene pad's

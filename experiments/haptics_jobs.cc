@@ -151,14 +151,7 @@ HapticsTissue ParseHapticsTissue(const std::string& word, const char* option) {
   throw std::invalid_argument(fmt::format("{}: '{}' is not one of lem, flex", option, word));
 }
 
-void CheckFlexPadJobOptions(const FlexPadOptions& pad) {
-  if (pad.cells < 2 || pad.cells > 64) {
-    throw OptionError("cells", fmt::format("must be in [2, 64] (got {})", pad.cells));
-  }
-  if (pad.vertices_per_cell < 1 || pad.vertices_per_cell > 8) {
-    throw OptionError("vertices_per_cell", fmt::format("must be in [1, 8] (got {})", pad.vertices_per_cell));
-  }
-}
+void CheckFlexPadJobOptions(const FlexPadOptions& pad) { ValidateFlexPadOptions(pad); }
 
 void CheckFlexReducedJobOptions(const FlexReducedOptions& reduced) {
   try {

@@ -65,6 +65,15 @@ TEST(HapticsJobs, OptionErrorsNameTheField) {
   o = {};
   o.pad.vertices_per_cell = 9;
   RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^vertices_per_cell: must be in \\[1, 8\\]");
+  // Each in range, together a 513 x 513 vertex grid: refused before any work.
+  o = {};
+  o.pad.cells = 64;
+  o.pad.vertices_per_cell = 8;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError,
+                            "^vertices_per_cell: cells x vertices_per_cell must be at most 128, a 129 x 129 vertex "
+                            "grid \\(got 64 x 8\\)$");
+  o.pad.vertices_per_cell = 2;
+  EXPECT_NO_THROW(CheckHapticsMultirateOptions(o));
   // The flex pad's reduced paradigm is checked on the flex pad only.
   o = {};
   o.flex_reduced.rel_tol = 0;
