@@ -22,7 +22,6 @@
 #include "cli/teleop_run_commands.h"
 #include "src/base/output.h"
 #include "control/state_space.h"
-#include "src/base/json_file.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
 #include "teleop/model.h"
@@ -157,7 +156,6 @@ void RunEvaluate(const EvaluateArgs& a) {
   const teleop::Gains g{a.kp, a.kd, a.kf, alpha};
   if (a.json) {
     const nlohmann::json j = teleop::EvaluationJson(m, arch, g);
-    rtw::RequireFiniteJson(j, "teleop evaluate");
     std::cout << j.dump(2) << "\n";
     return;
   }
@@ -218,7 +216,6 @@ void RunDesign(const DesignArgs& a) {
     }
   }
   const nlohmann::json out = {{"model", m.name}, {"units", "SI"}, {"designs", designs}, {"table", table}};
-  rtw::RequireFiniteJson(out, "teleop design: design.json");
   WriteText(folder->File("design.json"), out.dump(2) + "\n");
   if (!a.common.no_plots) {
     const std::string data = folder->File(".design_plot_data.json");
@@ -276,7 +273,6 @@ void RunAlpha(const AlphaArgs& a) {
   j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   j["threads"] = threads;
   j["model"] = m.name;
-  rtw::RequireFiniteJson(j, "teleop alpha-curve: alpha_curve.json");
   WriteText(folder->File("alpha_curve.json"), j.dump(2) + "\n");
   RunPlot(a.common, {"alpha", folder->File("alpha_curve.json"), folder->temporary_path()});
   folder->Commit();
@@ -300,7 +296,6 @@ void RunKalman(const KalmanArgs& a) {
   const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop kalman");
   std::vector<teleop::KalmanComparison> r;
   const nlohmann::json j = teleop::KalmanReport(m, &r);
-  rtw::RequireFiniteJson(j, "teleop kalman: kalman.json");
   WriteText(folder->File("kalman.json"), j.dump(2) + "\n");
   RunPlot(a.common, {"kalman", folder->File("kalman.json"), folder->temporary_path()});
   folder->Commit();

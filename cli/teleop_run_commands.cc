@@ -16,7 +16,6 @@
 #include "cli/common.h"
 #include "cli/progress.h"
 #include "cli/teleop_video.h"
-#include "src/base/json_file.h"
 #include "src/base/output.h"
 #include "teleop/model.h"
 #include "experiments/palpation_run.h"
@@ -113,7 +112,6 @@ void RunTrial(const RunArgs& a) {
                   {"encode_s", video->encode_seconds()},
                   {"wall_s", r.observer_wall_seconds}};
   }
-  RequireFiniteJson(j, "teleop run: report.json");
   experiments::WriteTrialCsv(out.File("trial.csv"), r, experiments::TeleopRunDescription(ro, run));
   {
     std::ofstream f(out.File("report.json"));
@@ -166,7 +164,6 @@ void RunCompare(const CompareArgs& a) {
     throw;
   }
   bar.Finish();
-  RequireFiniteJson(report, "teleop compare: report.json");
   {
     std::ofstream f(out.File("report.json"));
     f << report.dump(2) << "\n";

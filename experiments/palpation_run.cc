@@ -274,6 +274,7 @@ nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, 
   j["cpu_s"] = r.cpu_seconds;
   j["real_time_factor"] = r.metrics.simulated / std::max(1e-9, r.wall_seconds);
   j["units"] = "lengths mm, forces N, stiffness N/mm, time s";
+  RequireFiniteJson(j, "teleop run: report.json");
   return j;
 }
 
@@ -395,7 +396,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   }
   nlohmann::json scenes_json = nlohmann::json::object();
   for (int d : depths) scenes_json[std::to_string(d)] = c.scene_paths.at(d);
-  return {{"controllers", controllers},
+  nlohmann::json report = {{"controllers", controllers},
           {"trials", a.trials},
           {"seed", a.common.seed},
           {"scenes", scenes_json},
@@ -406,6 +407,8 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
           {"cpu_s", cpu},
           {"table", table},
           {"note", "an unstable or incomplete run counts as a trial without a correct answer"}};
+  RequireFiniteJson(report, "teleop compare: report.json");
+  return report;
 }
 
 }  // namespace rtw::experiments

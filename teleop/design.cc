@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "src/base/json_file.h"
 #include "control/norms.h"
 #include "src/base/errors.h"
 #include "src/base/parallel.h"
@@ -199,6 +200,7 @@ nlohmann::json DesignJson(const DesignResult& r) {
   j["evaluations"] = r.evaluations;
   j["seconds"] = r.seconds;
   if (!r.feasible) j["note"] = "no feasible gains found: these are the least-violating gains of the search";
+  RequireFiniteJson(j, fmt::format("teleop design {}", ArchitectureName(r.arch)));
   return j;
 }
 
@@ -250,10 +252,12 @@ nlohmann::json AlphaCurveJson(const AlphaCurve& c) {
                    {"tracking", d.measures.tracking},
                    {"seconds", d.seconds}});
   }
-  return {{"units", "SI"},
-          {"points", pts},
-          {"maximum", {{"alpha", c.max_alpha}, {"fidelity_worst", c.max_fidelity}}},
-          {"case", c.case_name}};
+  nlohmann::json j = {{"units", "SI"},
+                      {"points", pts},
+                      {"maximum", {{"alpha", c.max_alpha}, {"fidelity_worst", c.max_fidelity}}},
+                      {"case", c.case_name}};
+  RequireFiniteJson(j, "teleop alpha-curve");
+  return j;
 }
 
 FidelitySurface ComputeFidelitySurface(const Model& m_si, Architecture arch, double alpha, int n_kp,

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "control/discrete.h"
+#include "src/base/json_file.h"
 #include "teleop/design_scale.h"
 
 namespace rtw::teleop {
@@ -158,6 +159,7 @@ nlohmann::json KalmanReport(const Model& m, std::vector<KalmanComparison>* compa
   nlohmann::json ranking = nlohmann::json::array();
   for (const auto& [n, name] : rank) ranking.push_back(name);
   j["ranking"] = ranking;
+  RequireFiniteJson(j, "teleop kalman");
   if (comparisons) *comparisons = std::move(r);
   return j;
 }

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "control/norms.h"
+#include "src/base/json_file.h"
 #include "teleop/design_scale.h"
 
 namespace rtw::teleop {
@@ -397,6 +398,7 @@ nlohmann::json EvaluationJson(const Model& m, Architecture arch, const Gains& g)
   j["gains"] = {{"kp", g.kp}, {"kd", g.kd}, {"kf", g.kf}};
   j["units"] = "SI";
   j["bounds_check"] = BoundCheckJson(CheckUncertaintyBounds(m, g));
+  RequireFiniteJson(j, "teleop evaluate");
   return j;
 }
 
