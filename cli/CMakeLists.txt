@@ -12,6 +12,7 @@ add_library(rtw_cli
   replay_commands.cc
   teleop_commands.cc
   teleop_run_commands.cc
+  teleop_serve_commands.cc
   teleop_video.cc
   twin_commands.cc)
 add_library(rtw::cli ALIAS rtw_cli)

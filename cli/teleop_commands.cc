@@ -20,6 +20,7 @@
 
 #include "cli/common.h"
 #include "cli/teleop_run_commands.h"
+#include "cli/teleop_serve_commands.h"
 #include "src/base/output.h"
 #include "control/state_space.h"
 #include "teleop/design.h"
@@ -361,6 +362,7 @@ void AddTeleopCommands(CLI::App* app) {
   k->callback([ka] { RunKalman(*ka); });
 
   AddTeleopRunCommands(group);
+  AddTeleopServeCommands(group);
 }
 
 }  // namespace rtw::cli

@@ -12,6 +12,7 @@ add_library(rtw_experiments
   palpation_run.cc
   palpation_trial.cc
   teleop_multirate.cc
+  teleop_serve.cc
   virtual_tissue_trial.cc)
 add_library(rtw::experiments ALIAS rtw_experiments)
 target_include_directories(rtw_experiments PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"

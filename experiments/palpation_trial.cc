@@ -53,14 +53,26 @@ PalpationTrialController::PalpationTrialController(const twin::PalpationScene& s
       slave_(scene),
       record_(record) {
   const Eigen::Vector3d tip0 = twin::ProbeTipPosition(scene.probe, start_data);
-  int direction = opt.scan_direction;
-  if (direction == 0) direction = (Mix(opt.seed, 3) & 1) ? +1 : -1;
   // The master's neutral (the origin of its springs K, eq. 4.47) maps to the
   // centre of the gel's surface, so the device springs are relaxed where the
   // scan presses and load the two halves alike.
-  teleop_.emplace(model, opt, opt.seed, gel_.p_WoGel_W, tip0, teleop::MakeScanPlan(tip0, gel_.p_WoGel_W, gel_.long_axis_W, opt.scan_half_length, direction));
+  teleop_ = std::make_unique<teleop::Teleoperator>(
+      model, opt, opt.seed, gel_.p_WoGel_W, tip0,
+      teleop::MakeScanPlan(tip0, gel_.p_WoGel_W, gel_.long_axis_W, opt.scan_half_length, ScanDirection(opt)));
   if (record_) samples_.reserve(static_cast<std::size_t>(opt.op.duration * 1000.0) + 2);
   scan_.reserve(static_cast<std::size_t>((opt.op.t_lift - opt.op.t_scan) * 1000.0) + 2);
+}
+
+PalpationTrialController::PalpationTrialController(const twin::PalpationScene& scene, const TrialOptions& opt,
+                                                   std::unique_ptr<teleop::MasterSide> master, bool record)
+    : scene_(scene), opt_(opt), gel_(scene.gel), slave_(scene), teleop_(std::move(master)), record_(record) {
+  if (record_) samples_.reserve(static_cast<std::size_t>(opt.op.duration * 1000.0) + 2);
+  scan_.reserve(static_cast<std::size_t>((opt.op.t_lift - opt.op.t_scan) * 1000.0) + 2);
+}
+
+int PalpationTrialController::ScanDirection(const TrialOptions& opt) {
+  if (opt.scan_direction != 0) return opt.scan_direction;
+  return (Mix(opt.seed, 3) & 1) ? +1 : -1;
 }
 
 void PalpationTrialController::Update(const mjModel* model, const mjData* data, double t,
@@ -68,7 +80,6 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
   const Eigen::Vector3d tip = twin::ProbeTipPosition(scene_.probe, data);
   const Eigen::Vector3d fe = twin::ProbeForce(model, scene_.probe, data);
   const teleop::TeleoperatorPeriod& p = teleop_->Step(t, tip, fe);
-  const teleop::Bilateral& bilateral = teleop_->bilateral();
   const teleop::OperatorPhase phase = p.phase;
   const Eigen::Vector3d& fs = p.sensed_force;
   const Eigen::Vector3d& master_W = p.master_W;
@@ -97,7 +108,7 @@ void PalpationTrialController::Update(const mjModel* model, const mjData* data, 
     ++force_n_;
   }
   if (phase == teleop::OperatorPhase::kScan) {
-    scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -bilateral.master_position().z(),
+    scan_.push_back({(tip - gel_.p_WoGel_W).dot(gel_.long_axis_W), -teleop_->master_position().z(),
                      -hand.z(), -(tip - gel_.p_WoGel_W).dot(gel_.normal_W), fe.z(), contact});
   }
   // Oscillation: the tip velocity above ~15 Hz (velocity minus its low-pass).

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -108,6 +109,13 @@ class PalpationTrialController : public twin::Controller {
  public:
   PalpationTrialController(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
                            const mjData* start_data, bool record);
+  // The same trial with another master side (a master over the network:
+  // experiments/teleop_serve.h); `opt` gives the timeline, the analysis and
+  // the stop rule, `direction` the scan's (+1, -1: the gel half scanned first).
+  PalpationTrialController(const twin::PalpationScene& scene, const TrialOptions& opt,
+                           std::unique_ptr<teleop::MasterSide> master, bool record);
+  // The scan direction a trial of `opt` uses (opt.scan_direction, or seeded).
+  static int ScanDirection(const TrialOptions& opt);
   void Update(const mjModel* model, const mjData* data, double t, std::span<twin::ServoTarget> targets) override;
   // Set when the run must stop (divergence); SteppingLoop::Run stops on it.
   std::string StopRequest() const override { return failure_; }
@@ -122,7 +130,7 @@ class PalpationTrialController : public twin::Controller {
   TrialOptions opt_;
   twin::GelGeometry gel_;
   twin::CartesianSlave slave_;
-  std::optional<teleop::Teleoperator> teleop_;
+  std::unique_ptr<teleop::MasterSide> teleop_;
   bool record_;
   std::vector<TrialSample> samples_;
   TrialSample last_sample_;

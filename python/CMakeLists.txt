@@ -33,6 +33,7 @@ nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/calibration_bindings.cc
   src/teleop_bindings.cc
   src/teleop_trial_bindings.cc
+  src/teleop_serve_bindings.cc
   src/haptics_bindings.cc
   src/media_bindings.cc
   src/indentation_bindings.cc)

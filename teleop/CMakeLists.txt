@@ -7,6 +7,7 @@ add_library(rtw_teleop
   design.cc
   kalman_compare.cc
   model.cc
+  remote.cc
   teleoperator.cc
   two_port.cc)
 add_library(rtw::teleop ALIAS rtw_teleop)

@@ -157,10 +157,7 @@ Architecture ControllerArchitecture(ControllerKind k) {
   throw std::invalid_argument("the probe controller has no two-port architecture");
 }
 
-namespace {
-// The probe of the ideal teleoperator: the master's mass and damping, no spring.
 Axis ProbeAxis(const Axis& master) { return Axis{master.M, master.B, 0.0, 0.0}; }
-}  // namespace
 
 Bilateral::Bilateral(const Model& m, ControllerKind kind, const Gains& gains, const BilateralOptions& opt,
                      std::uint64_t seed)

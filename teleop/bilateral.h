@@ -213,6 +213,10 @@ std::optional<ControllerKind> ParseController(const std::string& s);
 // The two-port architecture of PERR/KFF/PFF (kProbe has none: throws).
 Architecture ControllerArchitecture(ControllerKind k);
 
+// The hand-held probe of the ideal teleoperator (kProbe): the master's mass
+// and damping, no spring.
+Axis ProbeAxis(const Axis& master);
+
 // The bilateral teleoperator of spec section 2 on three axes. The RTW slave
 // is a stiff position-controlled robot; the Phantom slave axis of the design,
 // Z_s x_s = F_sc + F_e, is rendered as an admittance: a simulated slave axis

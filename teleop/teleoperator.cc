@@ -20,10 +20,10 @@ ScanPlan MakeScanPlan(const Vec3& tip0_W, const Vec3& surface_W, const Vec3& axi
   return ScanPlan{tip0_W, way_W, above_W, from_W, to_W};
 }
 
-std::string TeleoperatorFailure(const Teleoperator& teleop, double t, const Vec3& tip_W, const Vec3& env_force_W,
+std::string TeleoperatorFailure(const MasterSide& master, double t, const Vec3& tip_W, const Vec3& env_force_W,
                                 double max_tracking_error, double max_force) {
-  const TeleoperatorPeriod& p = teleop.last();
-  const Vec3& x_m = teleop.bilateral().master_position();
+  const TeleoperatorPeriod& p = master.last();
+  const Vec3& x_m = master.master_position();
   if ((tip_W - p.command_prev_W).norm() > max_tracking_error) {
     return "unstable: the probe is more than " + std::to_string(kMm * max_tracking_error) +
            " mm from its command at t = " + std::to_string(t) + " s";

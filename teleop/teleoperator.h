@@ -55,15 +55,30 @@ struct TeleoperatorPeriod {
 ScanPlan MakeScanPlan(const Vec3& tip0_W, const Vec3& surface_W, const Vec3& axis_W, double half_length,
                       int direction);
 
-class Teleoperator;
+// The master side of a trial as the slave's controller sees it: in one
+// process the simulated operator and master (Teleoperator), or a master over
+// the network (experiments/teleop_serve.h).
+class MasterSide {
+ public:
+  virtual ~MasterSide() = default;
+  // One period at t: the measured probe tip and the true environment force on
+  // the probe in; the period's signals (the slave's command among them) out.
+  virtual const TeleoperatorPeriod& Step(double t, const Vec3& tip_W, const Vec3& env_force_W) = 0;
+  virtual const TeleoperatorPeriod& last() const = 0;
+  // The master's position after the period, m, in the master frame whose
+  // origin (the neutral) maps to the trial's surface point: its depth below
+  // the neutral is -z.
+  virtual const Vec3& master_position() const = 0;
+};
+
 // The stop rule of a trial, checked once per period after Step: the probe
 // tip more than max_tracking_error (m) from the command before the period,
 // a force (environment or hand) beyond max_force (N), or a diverged master.
 // Empty when none holds; otherwise "unstable: ... at t = ... s".
-std::string TeleoperatorFailure(const Teleoperator& teleop, double t, const Vec3& tip_W, const Vec3& env_force_W,
+std::string TeleoperatorFailure(const MasterSide& master, double t, const Vec3& tip_W, const Vec3& env_force_W,
                                 double max_tracking_error, double max_force);
 
-class Teleoperator {
+class Teleoperator : public MasterSide {
  public:
   // The clutch engages once, the master's neutral (the origin of its springs)
   // on `neutral_W`; master and slave start at rest at the probe tip
@@ -74,8 +89,9 @@ class Teleoperator {
   // One period at t: the measured probe tip and the true environment force on
   // the probe (the raw sensor) in; the operator's intent, the sensor model,
   // the channel and the controller advance; the slave's command out.
-  const TeleoperatorPeriod& Step(double t, const Vec3& tip_W, const Vec3& env_force_W);
-  const TeleoperatorPeriod& last() const { return last_; }
+  const TeleoperatorPeriod& Step(double t, const Vec3& tip_W, const Vec3& env_force_W) override;
+  const TeleoperatorPeriod& last() const override { return last_; }
+  const Vec3& master_position() const override { return bilateral_.master_position(); }
   const Bilateral& bilateral() const { return bilateral_; }
   const Clutch& clutch() const { return clutch_; }
   const Operator& op() const { return *operator_; }

@@ -129,7 +129,7 @@ rtw_tests(control state_space transfer_function norms lyapunov balanced_truncati
           LIBS rtw::control nlohmann_json::nlohmann_json)
 
 # rtw::teleop (teleop/): two-port, measures, model files, design, Kalman.
-rtw_tests(teleop two_port model kalman_compare design bilateral LIBS rtw::teleop)
+rtw_tests(teleop two_port model kalman_compare design bilateral remote LIBS rtw::teleop)
 
 # haptics/ (docs/haptics.md)
 rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model local_model multirate reduction
@@ -138,7 +138,7 @@ rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model 
 # rtw::experiments (experiments/): short palpation trials on the MuJoCo scene,
 # the teleop run/compare studies, the flex pad, the pad in the teleoperation
 # loop, the indentation.
-rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation haptics_jobs
+rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation haptics_jobs teleop_serve
           MUJOCO_WARNINGS_FAIL LIBS rtw::experiments)
 
 # The installed package: find_package(rtwin) from a small consumer project,

@@ -77,7 +77,9 @@ from ._rtwin import (  # noqa: F401
     teleop_design,
     teleop_evaluate,
     teleop_kalman,
+    teleop_master,
     teleop_run,
+    teleop_serve,
     unique_trial_paths,
 )
 

@@ -83,6 +83,7 @@ void BindTwin(nb::module_& m);
 void BindCalibration(nb::module_& m);
 void BindTeleop(nb::module_& m);
 void BindTeleopTrials(nb::module_& m);
+void BindTeleopServe(nb::module_& m);
 void BindHaptics(nb::module_& m);
 void BindMedia(nb::module_& m);
 void BindIndentation(nb::module_& m);

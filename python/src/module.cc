@@ -42,6 +42,7 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindCalibration(m);
   rtw::python::BindTeleop(m);
   rtw::python::BindTeleopTrials(m);
+  rtw::python::BindTeleopServe(m);
   rtw::python::BindHaptics(m);
   rtw::python::BindMedia(m);
   rtw::python::BindIndentation(m);

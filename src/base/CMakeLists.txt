@@ -8,7 +8,9 @@ add_library(rtw_base
   input_file.cc
   json_file.cc
   output.cc
-  text.cc)
+  stop_signal.cc
+  text.cc
+  udp.cc)
 add_library(rtw::base ALIAS rtw_base)
 target_include_directories(rtw_base PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")

@@ -1,0 +1,210 @@
+// `rtwin teleop serve` (the twin as a real-time slave over UDP) and `rtwin
+// teleop master` (the reference master), docs/teleop_serve.md.
+#include "cli/teleop_serve_commands.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "cli/common.h"
+#include "experiments/palpation_run.h"
+#include "experiments/teleop_serve.h"
+#include "src/base/output.h"
+#include "src/base/stop_signal.h"
+#include "teleop/model.h"
+
+namespace rtw::cli {
+namespace {
+
+void AddRunOptions(CLI::App* c, experiments::TeleopRunOptions* o, std::string* controller, std::string* sample) {
+  c->add_option("--controller", *controller, "perr | kff | pff | probe")->required();
+  c->add_option("--sample", *sample, "Gel sample: rod depth 8, 10, 12 or 14 mm")->capture_default_str();
+  c->add_option("--gains", o->gains, "design.json of `rtwin teleop design` (default: its optimum, computed)");
+  c->add_option("--seed", o->common.seed, "Seed (serve: the sensor model's; master: the operator's)")
+      ->capture_default_str();
+  c->add_option("--k-hop", o->common.k_hop, "Operator arm stiffness K_hop (4.49), N/mm, in [0.2, 2]")
+      ->capture_default_str();
+  c->add_option("--target-force", o->common.target_force, "Operator's normal push during the scan, N, in (0, 5]")
+      ->capture_default_str();
+  c->add_option("--weber", o->common.weber, "Model observer's stiffness Weber fraction, in [0, 2]")
+      ->capture_default_str();
+  c->add_option("--scale", o->common.scale, "Motion scaling, slave m per master m, in [0.1, 10]")->capture_default_str();
+}
+
+void FinishRunOptions(experiments::TeleopRunOptions* o, const std::string& controller, const std::string& sample) {
+  o->controller = experiments::ParseControllerOption(controller, "--controller");
+  o->sample_depth_mm = experiments::ParseSampleDepth(sample, "--sample");
+  o->mjcf_dir = MjcfDir();
+}
+
+// ---- serve ---------------------------------------------------------------
+struct ServeArgs {
+  experiments::ServeOptions o;
+  std::string controller, sample = "10", out, python;
+  double hold_timeout_ms = 20.0;
+  std::vector<double> rotation;
+  bool no_plots = false, progress = false;
+};
+
+void RunServeCommand(ServeArgs& a) {
+  if (a.out.empty()) throw std::invalid_argument("--out: required");
+  FinishRunOptions(&a.o.run, a.controller, a.sample);
+  a.o.hold_timeout_s = a.hold_timeout_ms * 1e-3;
+  if (!a.rotation.empty()) {
+    if (a.rotation.size() != 4) throw std::invalid_argument("--master-rotation: expected 4 numbers w,x,y,z");
+    for (int i = 0; i < 4; ++i) a.o.master_rotation_wxyz[static_cast<std::size_t>(i)] = a.rotation[static_cast<std::size_t>(i)];
+  }
+  experiments::ServeSession session = experiments::PrepareServe(a.o);
+  OutputFolder out(a.out, "teleop serve");
+  for (const std::string& w : session.warnings) std::fprintf(stderr, "rtwin: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "[teleop serve] %s on the %d mm sample: listening on UDP %s, %g s from the first packet "
+                       "(waiting up to %g s); Ctrl-C ends the session\n",
+               teleop::ControllerName(session.run.kind), session.run.depth, session.listen.ToString().c_str(),
+               a.o.run.common.duration, a.o.wait_s);
+  std::fflush(stderr);
+  experiments::ServeResult r;
+  {
+    StopOnSignals signals;
+    const bool tty = isatty(fileno(stderr)) != 0;
+    r = experiments::RunServe(session, signals.flag(), [&](double t, const experiments::LinkStats& l) {
+      if (!tty && !a.progress) return;
+      std::fprintf(stderr, "[teleop serve] t %.0f s: %lld packets (%lld bad), %lld overruns\n", t,
+                   static_cast<long long>(l.accepted), static_cast<long long>(l.datagrams - l.accepted),
+                   static_cast<long long>(l.overruns));
+    });
+  }
+  if (r.ended_by == "no_master") {
+    throw std::runtime_error(fmt::format("teleop serve: no master packet on UDP {} within {} s (--wait)",
+                                         session.listen.ToString(), a.o.wait_s));
+  }
+  const nlohmann::json j = experiments::ServeReport(session, r);
+  experiments::WriteTrialCsv(out.File("trial.csv"), r.trial,
+                             fmt::format("served session, controller {}, sample {} mm, master {} ({})",
+                                         teleop::ControllerName(session.run.kind), session.run.depth,
+                                         r.link.master_address, teleop::MasterFormatName(r.link.format)));
+  {
+    std::ofstream f(out.File("report.json"));
+    f << j.dump(2) << "\n";
+  }
+  if (!a.no_plots) {
+    std::string why;
+    if (!RunPlotScript(PlotPython(a.python), ScriptPath("plot_teleop_trial.py"),
+                       {"trial", out.File("trial.csv"), out.File("trial.png")}, &why)) {
+      std::fprintf(stderr, "rtwin: warning: plots skipped: %s\n", why.c_str());
+    }
+  }
+  out.Commit();
+  const nlohmann::json& l = j["link"];
+  const nlohmann::json& rtt = l["round_trip_ms"];
+  std::cout << fmt::format(
+      "teleop serve: ended by {} after {:.2f} s\n"
+      "  packets {} accepted of {} datagrams ({:.1f} Hz), lost {}, late {}, out of order {}, bad {}, foreign {}\n"
+      "  round trip ms p50 {} p99 {} max {}; longest gap {} ms\n"
+      "  periods {}, overruns {} ({:.3f} %), holds {}; scheduler {}\n",
+      r.ended_by, r.trial.metrics.simulated, r.link.accepted, r.link.datagrams, l["accepted_rate_hz"].get<double>(),
+      r.link.lost, r.link.late, r.link.out_of_order, l["dropped"]["bad_total"].get<std::int64_t>(), r.link.foreign,
+      rtt.value("p50", nlohmann::json(nullptr)).dump(), rtt.value("p99", nlohmann::json(nullptr)).dump(),
+      rtt.value("max", nlohmann::json(nullptr)).dump(), l["longest_gap_ms"].dump(), r.link.periods, r.link.overruns,
+      100.0 * l["overrun_fraction"].get<double>(), r.holds.size(), r.scheduler);
+}
+
+// ---- master --------------------------------------------------------------
+struct MasterArgs {
+  experiments::ReferenceMasterOptions o;
+  std::string controller, sample = "10", out;
+};
+
+void RunMasterCommand(MasterArgs& a) {
+  FinishRunOptions(&a.o.run, a.controller, a.sample);
+  std::unique_ptr<OutputFolder> out;
+  if (!a.out.empty()) out = std::make_unique<OutputFolder>(a.out, "teleop master");
+  experiments::ReferenceMasterResult r;
+  {
+    StopOnSignals signals;
+    r = experiments::RunReferenceMaster(a.o, signals.flag());
+  }
+  const nlohmann::json j = experiments::ReferenceMasterJson(a.o, r);
+  if (out) {
+    {
+      std::ofstream f(out->File("master.json"));
+      f << j.dump(2) << "\n";
+    }
+    out->Commit();
+  }
+  const nlohmann::json& rtt = j["round_trip_ms"];
+  std::cout << fmt::format("teleop master: {} packets sent, {} replies ({} in a hold), round trip ms p50 {} p99 {}; "
+                           "{} of {} periods overran\n",
+                           r.sent, r.replies, r.hold_replies, rtt.value("p50", nlohmann::json(nullptr)).dump(),
+                           rtt.value("p99", nlohmann::json(nullptr)).dump(), r.overruns, r.periods);
+}
+
+}  // namespace
+
+void AddTeleopServeCommands(CLI::App* group) {
+  auto sa = std::make_shared<ServeArgs>();
+  sa->o.run.common.duration = 10.0;
+  CLI::App* s = group->add_subcommand(
+      "serve", "The twin as a real-time slave over UDP: a master (dVRK socket streamer, rtwin JSON) drives the "
+               "palpation scene at 1 kHz; report.json, trial.csv, trial.png");
+  AddRunOptions(s, &sa->o.run, &sa->controller, &sa->sample);
+  s->add_option("--duration", sa->o.run.common.duration,
+                "Session length from the first master packet, s, in [1, 1200] (Ctrl-C ends it earlier)")
+      ->capture_default_str();
+  s->add_option("--listen", sa->o.listen,
+                "UDP HOST:PORT to listen on (port 0: any free one). Beyond 127.0.0.1 only when asked: the protocol "
+                "has no authentication")
+      ->capture_default_str();
+  s->add_option("--reply", sa->o.reply, "UDP HOST:PORT for the replies (default: the master's own address)");
+  s->add_option("--hold-timeout", sa->hold_timeout_ms,
+                "Hold the slave after this long without a master packet, ms, in [2, 1000]")
+      ->capture_default_str();
+  s->add_option("--resume-packets", sa->o.resume_packets,
+                "Packets of a fresh stream before a hold ends, in [1, 1000]")
+      ->capture_default_str();
+  s->add_option("--wait", sa->o.wait_s, "Wait this long for the first master packet, s, in [0, 3600]")
+      ->capture_default_str();
+  s->add_option("--master-rotation", sa->rotation,
+                "R_WM: the master frame in the slave's world, unit quaternion w,x,y,z (default identity)")
+      ->delimiter(',')
+      ->expected(4);
+  s->add_option("--max-packet-bytes", sa->o.limits.max_bytes, "Larger packets are dropped, bytes, in [64, 65000]")
+      ->capture_default_str();
+  s->add_option("--realtime-priority", sa->o.realtime_priority,
+                "SCHED_FIFO priority of the loop, in [1, 99] (needs CAP_SYS_NICE); 0: the normal scheduler")
+      ->capture_default_str();
+  s->add_option("--python", sa->python, "Python with matplotlib for the plot (default: the project's .venv)");
+  s->add_flag("--no-plots", sa->no_plots, "Do not draw trial.png");
+  s->add_flag("--progress", sa->progress, "Print the link's figures every second also when stderr is not a terminal");
+  s->add_option("--out", sa->out, "Output folder")->required();
+  s->callback([sa] { RunServeCommand(*sa); });
+
+  auto ma = std::make_shared<MasterArgs>();
+  ma->o.run.common.duration = 10.0;
+  CLI::App* m = group->add_subcommand(
+      "master", "The reference master: the palpation study's simulated operator and Phantom over UDP against "
+                "`teleop serve` (or a recorded master trajectory)");
+  AddRunOptions(m, &ma->o.run, &ma->controller, &ma->sample);
+  m->add_option("--duration", ma->o.run.common.duration, "Session length, s, in [1, 1200]")->capture_default_str();
+  m->add_option("--server", ma->o.server, "UDP HOST:PORT of `teleop serve`")->capture_default_str();
+  m->add_option("--rate", ma->o.rate_hz, "Packets per second, in [10, 10000]")->capture_default_str();
+  m->add_option("--replay", ma->o.replay_csv,
+                "trial.csv of `teleop run` or `teleop serve`: replay its master trajectory instead of the operator");
+  m->add_option("--stop-sending-at", ma->o.stop_sending_at,
+                "Stop sending at this time, s (a silent master: the slave's hold); negative: never")
+      ->capture_default_str();
+  m->add_option("--realtime-priority", ma->o.realtime_priority,
+                "SCHED_FIFO priority of the loop, in [1, 99] (needs CAP_SYS_NICE); 0: the normal scheduler")
+      ->capture_default_str();
+  m->add_option("--out", ma->out, "Output folder for master.json (optional)");
+  m->callback([ma] { RunMasterCommand(*ma); });
+}
+
+}  // namespace rtw::cli

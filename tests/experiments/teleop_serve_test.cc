@@ -1,0 +1,168 @@
+// The twin as a real-time slave over UDP (experiments/teleop_serve.h), on the
+// loopback: the options checked before any work, a session with the
+// reference master that runs the palpation task, a silent master that makes
+// the slave hold, bad packets and a flood that are counted and never stall
+// the loop. Timing figures are not checked here (the machines are shared):
+// docs/benchmarks.md has them, from scripts/teleop_loopback.py.
+#include "experiments/teleop_serve.h"
+
+#include <atomic>
+#include <chrono>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "src/base/errors.h"
+#include "src/base/udp.h"
+#include "tests/test_support.h"
+
+namespace rtw::experiments {
+namespace {
+
+std::string ServeMjcf() { return std::string(RTW_SOURCE_DIR) + "/mjcf/rtw"; }
+
+ServeOptions Options(double duration) {
+  ServeOptions o;
+  o.run.controller = teleop::ControllerKind::kPff;
+  o.run.mjcf_dir = ServeMjcf();
+  o.run.common.duration = duration;
+  o.listen = "127.0.0.1:0";
+  o.wait_s = 10.0;
+  return o;
+}
+
+TEST(TeleopServeTest, OptionsAreCheckedBeforeAnyWork) {
+  auto expect = [](const std::function<void(ServeOptions&)>& edit, const std::string& message) {
+    ServeOptions o = Options(2.0);
+    edit(o);
+    RTW_EXPECT_THROWS_MESSAGE(PrepareServe(o), std::invalid_argument, testing::RegexQuote(message));
+  };
+  expect([](ServeOptions& o) { o.run.common.delay_ms = 5; }, "delay_ms: must be 0 in a served session");
+  expect([](ServeOptions& o) { o.run.common.duration = 5000; }, "duration: must be in [1, 1200] s (got 5000)");
+  expect([](ServeOptions& o) { o.hold_timeout_s = 1e-4; }, "hold_timeout_s: must be in [0.002, 1] s");
+  expect([](ServeOptions& o) { o.hold_timeout_s = NAN; }, "hold_timeout_s: must be in [0.002, 1] s (got nan)");
+  expect([](ServeOptions& o) { o.resume_packets = 0; }, "resume_packets: must be in [1, 1000] (got 0)");
+  expect([](ServeOptions& o) { o.wait_s = -1; }, "wait_s: must be in [0, 3600] s");
+  expect([](ServeOptions& o) { o.listen = "localhost"; }, "listen: expected HOST:PORT");
+  expect([](ServeOptions& o) { o.listen = "10.0.0.300:47000"; }, "listen: '10.0.0.300' is not an IPv4 address");
+  expect([](ServeOptions& o) { o.listen = "127.0.0.1:70000"; }, "listen: port must be in [0, 65535] (got 70000)");
+  expect([](ServeOptions& o) { o.reply = "127.0.0.1:0"; }, "reply: port must be in [1, 65535] (got 0)");
+  expect([](ServeOptions& o) { o.master_rotation_wxyz = {1, 1, 0, 0}; }, "master_rotation_wxyz: must be a unit quaternion");
+  expect([](ServeOptions& o) { o.realtime_priority = 120; }, "realtime_priority: must be in [0, 99] (got 120)");
+  expect([](ServeOptions& o) { o.max_packets_per_period = 0; }, "max_packets_per_period: must be in [1, 4096]");
+  // A taken port names the address.
+  ServeSession first = PrepareServe(Options(2.0));
+  ServeOptions o = Options(2.0);
+  o.listen = first.listen.ToString();
+  RTW_EXPECT_THROWS_MESSAGE(PrepareServe(o), std::runtime_error,
+                            testing::RegexQuote("cannot listen on UDP " + o.listen + ": Address already in use"));
+  // Beyond the loopback only with a warning.
+  ServeOptions any = Options(2.0);
+  any.listen = "0.0.0.0:0";
+  EXPECT_NE(PrepareServe(any).warnings.at(0).find("no authentication"), std::string::npos);
+}
+
+TEST(TeleopServeTest, NoMasterEndsTheWait) {
+  ServeOptions o = Options(2.0);
+  o.wait_s = 0.2;
+  ServeSession s = PrepareServe(o);
+  const ServeResult r = RunServe(s, nullptr);
+  EXPECT_EQ(r.ended_by, "no_master");
+}
+
+// The reference master over the loopback for 2 s, silent after 1.5 s: the
+// session runs its length, receives the stream, holds once within a few
+// periods of the timeout, and the palpation metrics come out of the run.
+// Bad packets sent before the master, and a flood from a foreign address
+// during it, are dropped by kind.
+TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
+  ServeSession s = PrepareServe(Options(2.0));
+  const UdpAddress server = s.listen;
+  ServeResult result;
+  std::thread slave([&] { result = RunServe(s, nullptr); });
+
+  UdpSocket bad;
+  const std::string bad_packets[] = {
+      "garbage", "[1]", R"({"rtwin":1,"seq":0,"t_send":0,"position_m":[0,0]})",
+      R"({"rtwin":1,"seq":0,"t_send":0,"position_m":[0,null,0]})",
+      R"({"rtwin":1,"seq":0,"t_send":0,"position_m":[3,0,0]})", std::string(6000, 'x'),
+      R"({"measured_cp":{"Valid":false}})"};
+  for (const std::string& p : bad_packets) ASSERT_TRUE(bad.Send(server, p));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+
+  ReferenceMasterOptions m;
+  m.run.controller = teleop::ControllerKind::kPff;
+  m.run.mjcf_dir = ServeMjcf();
+  m.run.common.duration = 2.0;
+  m.server = server.ToString();
+  m.stop_sending_at = 1.5;
+  ReferenceMasterResult mr;
+  std::thread master([&] { mr = RunReferenceMaster(m); });
+  // A flood from another address in the middle of the stream.
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  for (int i = 0; i < 5000; ++i) bad.Send(server, R"({"rtwin":1,"seq":1,"t_send":0,"position_m":[0,0,0]})");
+  master.join();
+  slave.join();
+
+  const LinkStats& l = result.link;
+  EXPECT_EQ(result.ended_by, "duration");
+  EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kMalformed)], 2);
+  EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kWrongType)], 1);
+  EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kNonFinite)], 1);
+  EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kOutOfRange)], 1);
+  EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kTooLarge)], 1);
+  EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kInvalid)], 1);
+  EXPECT_GT(l.foreign, 100);  // the flood (the socket's queue may drop some)
+  // The stream: 1500 packets sent; a loaded machine may lose a few.
+  EXPECT_EQ(mr.sent, 1500);
+  EXPECT_GT(l.accepted, 1000);
+  EXPECT_EQ(l.out_of_order, 0);
+  EXPECT_EQ(l.periods, 2000);  // the loop never stalled
+  EXPECT_GT(mr.replies, 1000);
+  // One hold, after the timeout (20 ms) and within a few periods of it.
+  ASSERT_EQ(result.holds.size(), 1u);
+  EXPECT_GE(result.holds[0].silent_ms, 20.0);
+  EXPECT_LT(result.holds[0].silent_ms, 150.0);
+  EXPECT_GT(result.holds[0].t_start, 1.45);
+  EXPECT_LT(result.holds[0].t_end, 0.0);  // never resumed
+  EXPECT_GT(mr.hold_replies, 100);
+  // The trial: samples of every period, the operator's phases from the master.
+  ASSERT_EQ(result.trial.samples.size(), 2000u);
+  bool scanned = false;
+  for (const TrialSample& sm : result.trial.samples) scanned |= sm.phase == teleop::OperatorPhase::kScan;
+  EXPECT_TRUE(scanned);
+  // After the hold the force to the master is zero.
+  EXPECT_EQ(result.trial.samples.back().hand_force, teleop::Vec3::Zero());
+  const nlohmann::json j = ServeReport(s, result);
+  EXPECT_EQ(j["link"]["dropped"]["bad_total"], 7);
+  EXPECT_EQ(j["holds"].size(), 1u);
+}
+
+// A fresh stream ends the hold: the master falls silent early (near its
+// start, so that the second master's plan, engaged where the slave held,
+// stays near the first's), a new master resumes it.
+TEST(TeleopServeTest, FreshStreamResumesAfterHold) {
+  ServeOptions o = Options(3.0);
+  o.resume_packets = 5;
+  ServeSession s = PrepareServe(o);
+  ServeResult result;
+  std::thread slave([&] { result = RunServe(s, nullptr); });
+  ReferenceMasterOptions m;
+  m.run.controller = teleop::ControllerKind::kPff;
+  m.run.mjcf_dir = ServeMjcf();
+  m.run.common.duration = 1.0;
+  m.server = s.listen.ToString();
+  m.stop_sending_at = 0.05;
+  RunReferenceMaster(m);
+  m.stop_sending_at = -1.0;
+  RunReferenceMaster(m);  // a new socket: a new address and a new stream
+  slave.join();
+  ASSERT_GE(result.holds.size(), 1u);
+  EXPECT_GT(result.holds[0].t_end, result.holds[0].t_start);
+  EXPECT_EQ(result.ended_by, "duration") << StopReasonText(result.trial.metrics.run) << " holds "
+                                         << result.holds.size() << " t_end " << result.holds[0].t_end;
+}
+
+}  // namespace
+}  // namespace rtw::experiments
