@@ -10,6 +10,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@
 #include "cli/common.h"
 #include "experiments/palpation_run.h"
 #include "experiments/teleop_serve.h"
+#include "src/base/errors.h"
 #include "src/base/output.h"
 #include "src/base/stop_signal.h"
 #include "teleop/model.h"
@@ -45,6 +47,23 @@ void FinishRunOptions(experiments::TeleopRunOptions* o, const std::string& contr
   o->mjcf_dir = MjcfDir();
 }
 
+// The library names its options' fields; a few flags are spelled otherwise
+// (another unit or a shorter word): the error names the flag the user typed.
+template <typename F>
+auto WithFlagNames(F&& f) {
+  try {
+    return f();
+  } catch (const OptionError& e) {
+    static const std::pair<const char*, const char*> kFlags[] = {
+        {"wait_s", "wait"}, {"master_rotation_wxyz", "master_rotation"}, {"max_bytes", "max_packet_bytes"},
+        {"rate_hz", "rate"}, {"replay_csv", "replay"}};
+    for (const auto& [field, flag] : kFlags) {
+      if (e.field() == field) throw OptionError(flag, e.detail());
+    }
+    throw;
+  }
+}
+
 // ---- serve ---------------------------------------------------------------
 struct ServeArgs {
   experiments::ServeOptions o;
@@ -57,12 +76,15 @@ struct ServeArgs {
 void RunServeCommand(ServeArgs& a) {
   if (a.out.empty()) throw std::invalid_argument("--out: required");
   FinishRunOptions(&a.o.run, a.controller, a.sample);
+  if (!(a.hold_timeout_ms >= 2.0 && a.hold_timeout_ms <= 1000.0)) {
+    throw OptionError("hold_timeout", fmt::format("must be in [2, 1000] ms (got {})", a.hold_timeout_ms));
+  }
   a.o.hold_timeout_s = a.hold_timeout_ms * 1e-3;
   if (!a.rotation.empty()) {
     if (a.rotation.size() != 4) throw std::invalid_argument("--master-rotation: expected 4 numbers w,x,y,z");
     for (int i = 0; i < 4; ++i) a.o.master_rotation_wxyz[static_cast<std::size_t>(i)] = a.rotation[static_cast<std::size_t>(i)];
   }
-  experiments::ServeSession session = experiments::PrepareServe(a.o);
+  experiments::ServeSession session = WithFlagNames([&] { return experiments::PrepareServe(a.o); });
   OutputFolder out(a.out, "teleop serve");
   for (const std::string& w : session.warnings) std::fprintf(stderr, "rtwin: warning: %s\n", w.c_str());
   std::fprintf(stderr, "[teleop serve] %s on the %d mm sample: listening on UDP %s, %g s from the first packet "
@@ -129,7 +151,7 @@ void RunMasterCommand(MasterArgs& a) {
   experiments::ReferenceMasterResult r;
   {
     StopOnSignals signals;
-    r = experiments::RunReferenceMaster(a.o, signals.flag());
+    r = WithFlagNames([&] { return experiments::RunReferenceMaster(a.o, signals.flag()); });
   }
   const nlohmann::json j = experiments::ReferenceMasterJson(a.o, r);
   if (out) {

@@ -38,6 +38,17 @@ def _parser():
     return p
 
 
+# The library's argument names and this command's flags.
+_FLAGS = {"rate_hz": "--rate", "replay_csv": "--replay", "stop_sending_at": "--stop-sending-at",
+          "realtime_priority": "--realtime-priority", "duration": "--duration", "server": "--server",
+          "scale": "--scale", "seed": "--seed", "sample": "--sample", "controller": "--controller"}
+
+
+def _flag_message(text):
+    field, sep, rest = text.partition(":")
+    return f"{_FLAGS[field]}:{rest}" if sep and field in _FLAGS else text
+
+
 def main(argv=None):
     a = _parser().parse_args(argv)
     if a.seed < 0:
@@ -50,7 +61,7 @@ def main(argv=None):
             realtime_priority=a.realtime_priority, out=a.out)
     except (ValueError, TypeError) as e:
         # The library names the argument; the flag is its CLI spelling.
-        print(f"python -m rtwin.master: {e}", file=sys.stderr)
+        print(f"python -m rtwin.master: {_flag_message(str(e))}", file=sys.stderr)
         return 2
     except (RuntimeError, OSError, rtwin.InputError) as e:
         print(f"python -m rtwin.master: {e}", file=sys.stderr)

@@ -86,5 +86,31 @@ TEST(BoundsCliTest, ModelFileWeightsAreBounded) {
                 out);
 }
 
+// The served session's options: each checked before the socket opens or a
+// scene loads.
+TEST(BoundsCliTest, ServeAndMasterOptionsAreBounded) {
+  const std::string out = testing::TempPath("bounds_serve_out");
+  const std::string serve = "teleop serve --controller pff --no-plots --out " + out + " ";
+  ExpectExitTwo(
+      {
+          {serve + "--hold-timeout 1", "--hold-timeout: must be in [2, 1000] ms"},
+          {serve + "--hold-timeout nan", "--hold-timeout: must be a finite number (got 'nan')"},
+          {serve + "--duration 5000", "--duration: must be in [1, 1200] s (got 5000)"},
+          {serve + "--listen nowhere", "--listen: expected HOST:PORT"},
+          {serve + "--listen 127.0.0.1:99999", "--listen: port must be in [0, 65535] (got 99999)"},
+          {serve + "--reply 1.2.3:5", "--reply: '1.2.3' is not an IPv4 address"},
+          {serve + "--resume-packets 0", "--resume-packets: must be in [1, 1000] (got 0)"},
+          {serve + "--wait -1", "--wait: must be in [0, 3600] s"},
+          {serve + "--master-rotation 1,1,0,0", "--master-rotation: must be a unit quaternion"},
+          {serve + "--realtime-priority 100", "--realtime-priority: must be in [0, 99] (got 100)"},
+          {serve + "--max-packet-bytes 10", "--max-packet-bytes: must be in [64, 65000] (got 10)"},
+          {"teleop master --controller pff --rate 5", "--rate: must be in [10, 10000] Hz (got 5)"},
+          {"teleop master --controller pff --server 127.0.0.1", "--server: expected HOST:PORT"},
+          {"teleop master --controller pff --duration 0.5", "--duration: must be in [1, 1200] s (got 0.5)"},
+          {"teleop master --controller pff --replay /nonexistent/trial.csv", "/nonexistent/trial.csv"},
+      },
+      out);
+}
+
 }  // namespace
 }  // namespace rtw
