@@ -141,11 +141,17 @@ void RunServeCommand(ServeArgs& a) {
 // ---- master --------------------------------------------------------------
 struct MasterArgs {
   experiments::ReferenceMasterOptions o;
+  double answer_wait_ms = 0.5;
   std::string controller, sample = "10", out;
 };
 
 void RunMasterCommand(MasterArgs& a) {
   FinishRunOptions(&a.o.run, a.controller, a.sample);
+  if (!(a.answer_wait_ms >= 0.0 && a.answer_wait_ms <= 900.0 / a.o.rate_hz)) {
+    throw OptionError("answer_wait", fmt::format("must be in [0, 0.9 / rate] = [0, {:.6g}] ms (got {})",
+                                                 900.0 / a.o.rate_hz, a.answer_wait_ms));
+  }
+  a.o.answer_wait_s = a.answer_wait_ms * 1e-3;
   std::unique_ptr<OutputFolder> out;
   if (!a.out.empty()) out = std::make_unique<OutputFolder>(a.out, "teleop master");
   experiments::ReferenceMasterResult r;
@@ -221,6 +227,10 @@ void AddTeleopServeCommands(CLI::App* group) {
                 "trial.csv of `teleop run` or `teleop serve`: replay its master trajectory instead of the operator");
   m->add_option("--stop-sending-at", ma->o.stop_sending_at,
                 "Stop sending at this time, s (a silent master: the slave's hold); negative: never")
+      ->capture_default_str();
+  m->add_option("--answer-wait", ma->answer_wait_ms,
+                "Wait up to this long after each packet for its answer before the device steps, ms, in [0, "
+                "0.9 / rate] (0: step at once with the newest reply)")
       ->capture_default_str();
   m->add_option("--realtime-priority", ma->o.realtime_priority,
                 "SCHED_FIFO priority of the loop, in [1, 99] (needs CAP_SYS_NICE); 0: the normal scheduler")

@@ -76,7 +76,10 @@ class ServedMaster : public teleop::MasterSide {
       s_.socket->WaitReadable(std::min<std::int64_t>(end - now, 100000000LL));
       Drain();
       if (have_packet_) {
-        t0_ns_ = newest_arrival_;
+        // The periods start a quarter period after the first packet came:
+        // a master at the loop's rate has its packet in before the period
+        // that reads it (not a few microseconds after).
+        t0_ns_ = newest_arrival_ + static_cast<std::int64_t>(0.25 * period_ * kNsPerS);
         return true;
       }
     }
@@ -90,7 +93,6 @@ class ServedMaster : public teleop::MasterSide {
     const std::int64_t now = MonotonicNs();
     const Vec3 sensed = sensor_.Update(t, env_force_W);
     last_.sensed_force = sensed;
-    last_.master_W = neutral_W_ + trial_.scale * x_B_;
     last_.command_prev_W = command_W_;
     const bool fresh = accepted_count_ > seq_before;
     if (fresh) ++stats_->used;
@@ -112,6 +114,9 @@ class ServedMaster : public teleop::MasterSide {
     }
     if (state_ == State::kLive) {
       x_B_ = (clutch_.ToSlave(R_WM_ * newest_.position_M) - neutral_W_) / trial_.scale;
+      // The master's position of this period, mapped to the slave (as the
+      // in-process trial's master_W: the position its packet carries).
+      last_.master_W = neutral_W_ + trial_.scale * x_B_;
       std::optional<Vec3> v;
       if (newest_.velocity_M) v = R_WM_ * *newest_.velocity_M;
       slave_.Step(x_B_, v, env_force_W, sensed);
@@ -121,6 +126,7 @@ class ServedMaster : public teleop::MasterSide {
     } else {
       force_B_.setZero();
       last_.hand_force = Vec3::Zero();
+      last_.master_W = neutral_W_ + trial_.scale * x_B_;
     }
     last_.command_W = command_W_;
     last_.phase = newest_.phase.value_or(TimelinePhase(trial_.op, t));
@@ -392,6 +398,7 @@ ServeResult RunServe(ServeSession& s, const volatile int* stop,
   twin::SteppingLoop loop(model, data.get(), {scene.arm}, &ctrl);
   loop.StartHere();
   const std::int64_t t0 = served->t0_ns();
+  SleepUntilNs(t0, stop);
   const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(period * 1e9));
   std::int64_t k = 0, wake = t0;
   const double c0 = ThreadCpuSeconds();
@@ -576,6 +583,11 @@ ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const 
     throw OptionError("realtime_priority", fmt::format("must be in [0, 99] (got {})", o.realtime_priority));
   }
   if (!std::isfinite(o.stop_sending_at)) throw OptionError("stop_sending_at", "must be a finite number");
+  if (!std::isfinite(o.answer_wait_s) || o.answer_wait_s < 0.0 || o.answer_wait_s > 0.9 / o.rate_hz) {
+    throw OptionError("answer_wait_s",
+                      fmt::format("must be in [0, 0.9 / rate_hz] = [0, {:.6g}] s (got {})", 0.9 / o.rate_hz,
+                                  o.answer_wait_s));
+  }
   const UdpAddress server = ParseUdpAddress(o.server, "server");
   TeleopRunOptions ro = o.run;
   const double duration = ro.common.duration;
@@ -605,6 +617,7 @@ ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const 
   Vec3 force = Vec3::Zero();
   const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
   const double period = 1.0 / o.rate_hz;
+  const std::int64_t answer_wait_ns = static_cast<std::int64_t>(std::llround(o.answer_wait_s * 1e9));
   r.scheduler = SetRealtime(o.realtime_priority);
   const std::int64_t t0 = MonotonicNs();
   std::uint64_t seq = 0;
@@ -673,6 +686,18 @@ ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const 
         ++r.send_failed;
       }
     }
+    // Wait (a part of the period) for the answer to this very packet, so
+    // that the device steps with the force of its own position when the link
+    // is fast enough: the loop the in-process trial closes. Else the newest.
+    if (sending && answer_wait_ns > 0) {
+      const std::int64_t until = std::min(t0 + k * period_ns + answer_wait_ns, t0 + (k + 1) * period_ns);
+      for (std::int64_t now = MonotonicNs(); now < until; now = MonotonicNs()) {
+        if (newest && newest->seq && *newest->seq == *packet.seq) break;
+        if (socket.WaitReadable(until - now)) drain();
+      }
+      if (newest && newest->seq && *newest->seq == *packet.seq) ++r.answered_in_period;
+    }
+    if (newest) force = newest->force_M;
     if (!rec) master.Actuate(force);
     ++r.periods;
     const std::int64_t deadline = t0 + (k + 1) * period_ns;
@@ -698,6 +723,8 @@ nlohmann::json ReferenceMasterJson(const ReferenceMasterOptions& o, const Refere
                       {"replies", r.replies},
                       {"bad_replies", r.bad_replies},
                       {"hold_replies", r.hold_replies},
+                      {"answered_in_period", r.answered_in_period},
+                      {"answer_wait_ms", 1e3 * o.answer_wait_s},
                       {"periods", r.periods},
                       {"overruns", r.overruns},
                       {"round_trip_ms", Distribution(r.rtt_ms)},

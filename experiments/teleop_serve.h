@@ -143,11 +143,17 @@ struct ReferenceMasterOptions {
   // listening until the duration ends. Negative: never.
   double stop_sending_at = -1.0;
   int realtime_priority = 0;  // as ServeOptions::realtime_priority
+  // After sending, wait up to this long (s, [0, 0.9 / rate_hz]) for the
+  // answer to that packet before the device steps, so that on a fast link
+  // the device displays the force of its own position (the in-process
+  // loop); then, or at once with 0, the newest reply's force.
+  double answer_wait_s = 0.0005;
 };
 
 struct ReferenceMasterResult {
   std::int64_t sent = 0, send_failed = 0, replies = 0, bad_replies = 0;
   std::int64_t hold_replies = 0;  // replies that said the slave holds
+  std::int64_t answered_in_period = 0;  // packets whose answer came within answer_wait_s
   std::int64_t periods = 0, overruns = 0;
   std::vector<float> rtt_ms;  // from the echoed send time (the master's clock)
   double wall_s = 0;

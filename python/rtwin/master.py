@@ -32,6 +32,9 @@ def _parser():
     p.add_argument("--replay", default=None, help="trial.csv whose master trajectory to replay")
     p.add_argument("--stop-sending-at", type=float, default=-1.0,
                    help="fall silent at this time, s (the slave's hold); negative: never")
+    p.add_argument("--answer-wait", type=float, default=0.5,
+                   help="wait up to this long after each packet for its answer before the device steps, ms, "
+                        "in [0, 0.9 / rate] (0: at once, with the newest reply)")
     p.add_argument("--realtime-priority", type=int, default=0,
                    help="SCHED_FIFO priority in [1, 99] (needs CAP_SYS_NICE); 0: the normal scheduler")
     p.add_argument("--out", default=None, help="folder for master.json")
@@ -40,7 +43,7 @@ def _parser():
 
 # The library's argument names and this command's flags.
 _FLAGS = {"rate_hz": "--rate", "replay_csv": "--replay", "stop_sending_at": "--stop-sending-at",
-          "realtime_priority": "--realtime-priority", "duration": "--duration", "server": "--server",
+          "realtime_priority": "--realtime-priority", "answer_wait_ms": "--answer-wait", "duration": "--duration", "server": "--server",
           "scale": "--scale", "seed": "--seed", "sample": "--sample", "controller": "--controller"}
 
 
@@ -58,7 +61,7 @@ def main(argv=None):
         report = rtwin.teleop_master(
             a.controller, sample=a.sample, seed=a.seed, duration=a.duration, scale=a.scale,
             server=a.server, rate_hz=a.rate, replay=a.replay, stop_sending_at=a.stop_sending_at,
-            realtime_priority=a.realtime_priority, out=a.out)
+            answer_wait_ms=a.answer_wait, realtime_priority=a.realtime_priority, out=a.out)
     except (ValueError, TypeError) as e:
         # The library names the argument; the flag is its CLI spelling.
         print(f"python -m rtwin.master: {_flag_message(str(e))}", file=sys.stderr)

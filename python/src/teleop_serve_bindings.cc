@@ -109,18 +109,24 @@ void BindTeleopServe(nb::module_& m) {
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double k_hop,
          double target_force, double weber, double scale, double duration, const nb::handle& gains,
          const std::string& server, double rate_hz, const nb::handle& replay, double stop_sending_at,
-         int realtime_priority, const nb::handle& out) {
+         double answer_wait_ms, int realtime_priority, const nb::handle& out) {
         experiments::ReferenceMasterOptions o;
         o.run = RunOptions(controller, sample, seed, k_hop, target_force, weber, scale, duration, gains);
         o.server = server;
         o.rate_hz = rate_hz;
         o.replay_csv = PathArgument(replay);
         o.stop_sending_at = stop_sending_at;
+        o.answer_wait_s = answer_wait_ms * 1e-3;
         o.realtime_priority = realtime_priority;
         const std::string dir = PathArgument(out);
         nlohmann::json report;
         {
           nb::gil_scoped_release release;
+          if (rate_hz >= 10.0 && rate_hz <= 10000.0 &&
+              !(answer_wait_ms >= 0.0 && answer_wait_ms <= 900.0 / rate_hz)) {
+            throw OptionError("answer_wait_ms", "must be in [0, 0.9 / rate_hz] ms (got " +
+                                                    std::to_string(answer_wait_ms) + ")");
+          }
           std::unique_ptr<OutputFolder> folder;
           if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop master");
           experiments::ReferenceMasterResult r;
@@ -140,12 +146,12 @@ void BindTeleopServe(nb::module_& m) {
       nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
       nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("server") = ks.listen,
       nb::arg("rate_hz") = 1000.0, nb::arg("replay") = nb::none(), nb::arg("stop_sending_at") = -1.0,
-      nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(),
+      nb::arg("answer_wait_ms") = 0.5, nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(),
       "The reference master, as `rtwin teleop master`: the palpation study's simulated operator and "
       "Phantom (seed: the operator's; controller: the device, a probe for 'probe') send rtwin "
       "messages to `server` at rate_hz ([10, 10000]) for `duration` s and display the replies' "
       "force; replay= a trial.csv replays its master trajectory instead. stop_sending_at (s) makes "
-      "the master fall silent (negative: never). Returns master.json's dict (packets, replies, round "
+      "the master fall silent (negative: never); answer_wait_ms ([0, 0.9 / rate_hz] in ms): how long after each packet it waits for that packet's answer before the device steps (0: at once, with the newest reply). Returns master.json's dict (packets, replies, round "
       "trip in ms from the echoed send time).");
 }
 
