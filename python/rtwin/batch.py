@@ -4,14 +4,17 @@ One Dask task per trial (replay), per port-grid elevation (ports), per gain
 point (teleop-sweep) or per seed (calibration-mc); every
 finished task's result is stored on disk under a key of its inputs (the file
 contents, the settings, the rtwin version), so a batch that was interrupted
-resumes where it stopped, and a repeated batch recomputes nothing. The results
+resumes where it stopped, and a repeated batch recomputes nothing. Each cache
+entry carries a manifest of its files (sizes, sha256), checked before the entry
+is reused: a damaged entry is recomputed, with a line on stderr. The results
 are merged by rtwin's own merge code (``rtwin replay-merge``), so the output
 folder holds what ``rtwin replay TRIAL... --out DIR`` writes.
 
 Command line::
 
     python -m rtwin.batch replay TRIAL... --out DIR [--placement P]
-        [--scheduler local|tcp://HOST:PORT] [--workers N] [--cache DIR]
+        [--scheduler local|tcp://HOST:PORT|inline] [--scheduler-timeout S]
+        [--workers N] [--cache DIR]
     python -m rtwin.batch ports TRIAL... --out DIR [grid options]
     python -m rtwin.batch teleop-sweep --arch perr,kff,pff --kp 0.1,0.3,1 \
         --kd 0.001,0.01 --kf 0.1,0.5,1 [--alpha 0.25,0.5] --out DIR
@@ -19,12 +22,14 @@ Command line::
 
 ``--scheduler local`` (the default) starts a ``distributed.LocalCluster`` with
 one single-threaded worker process per core; an address connects to a running
-scheduler (``dask scheduler``, dask-jobqueue, ...); ``inline`` runs the tasks
+scheduler (``dask scheduler``, dask-jobqueue, ...), which must answer within
+``--scheduler-timeout`` seconds (20; exit 1 otherwise); ``inline`` runs the tasks
 one after the other in this process, without Dask (the single-process run). Workers must see the input
 files and the cache folder (a shared file system on a cluster).
 """
 
 import argparse
+import asyncio
 import concurrent.futures
 import contextlib
 import hashlib
@@ -32,15 +37,32 @@ import json
 import logging
 import math
 import os
+import re
 import shutil
+import socket
+import stat
 import sys
 import tempfile
+import threading
 import time
+import urllib.parse
 
 import rtwin
 
-#: Bumped when the meaning of a cached result changes.
-CACHE_FORMAT = 1
+#: Bumped when the meaning or the layout of a cached result changes (2: every
+#: entry has a manifest of its files, checked before the entry is reused).
+CACHE_FORMAT = 2
+
+#: The manifest inside a folder entry; a file entry's is the file's path + FILE_MANIFEST.
+ENTRY_MANIFEST = ".rtwin-entry.json"
+FILE_MANIFEST = ".manifest.json"
+
+# Bounds of what verify_entry reads: the manifests we write are a few hundred
+# bytes and an entry holds a handful of files.
+_MANIFEST_MAX_BYTES = 1 << 20
+_ENTRY_MAX_FILES = 10000
+_ENTRY_MAX_FILE_BYTES = 1 << 50
+_SHA256_HEX = re.compile(r"[0-9a-f]{64}")
 
 _REPLAY_DEFAULTS = dict(geometry=None, placement=None, limits="", format="auto", rate=0.0,
                         exact_legs=False, singular_deg=10.0, idle_speed=0.0, idle_angular=0.2,
@@ -112,6 +134,185 @@ def task_key(kind, payload):
 
 
 # ---------------------------------------------------------------------------
+# Cache entries: each one carries a manifest of its files (relative path, size,
+# sha256) written last, so that a truncated, edited, missing or extra file, or
+# an entry of another format, is found before the entry is reused.
+
+
+def _manifest_path(path):
+    """The manifest of the entry at `path` (a folder or a file)."""
+    if os.path.isdir(path) and not os.path.islink(path):
+        return os.path.join(path, ENTRY_MANIFEST)
+    return path + FILE_MANIFEST
+
+
+def _entry_key(path):
+    """The task key an entry is stored under: its name without '.json'."""
+    name = os.path.basename(os.path.normpath(path))
+    return name[:-5] if name.endswith(".json") else name
+
+
+def _entry_files(root):
+    """{relative POSIX path: size} of the regular files under the folder `root`
+    (its manifest left out); ValueError naming anything else found there."""
+    files = {}
+    for d, dirs, names in os.walk(root):
+        for n in dirs + names:
+            full = os.path.join(d, n)
+            rel = os.path.relpath(full, root).replace(os.sep, "/")
+            st = os.lstat(full)
+            if stat.S_ISDIR(st.st_mode):
+                continue
+            if not stat.S_ISREG(st.st_mode):
+                raise ValueError(f"{rel}: not a regular file")
+            if rel != ENTRY_MANIFEST:
+                files[rel] = st.st_size
+            if len(files) > _ENTRY_MAX_FILES:
+                raise ValueError(f"more than {_ENTRY_MAX_FILES} files")
+    return files
+
+
+def _write_manifest(path, key):
+    """Writes the manifest of the entry at `path` (a folder, or a file): every
+    file's relative path, size and sha256, the cache format and the task key;
+    through a temporary file and a rename."""
+    if os.path.isdir(path):
+        root, sizes = path, _entry_files(path)
+    else:
+        root, sizes = os.path.dirname(path), {os.path.basename(path): os.path.getsize(path)}
+    files = [{"path": rel, "size": size, "sha256": _file_digest(os.path.join(root, rel))}
+             for rel, size in sorted(sizes.items())]
+    _write_json({"cache_format": CACHE_FORMAT, "key": key, "files": files},
+                _manifest_path(path))
+
+
+def _safe_relpath(p):
+    """Whether `p` is a plain relative path inside an entry (no '..', not
+    absolute, no empty or '.' part): a manifest never leads outside it."""
+    if not isinstance(p, str) or not p or len(p) > 4096 or "\\" in p or "\0" in p:
+        return False
+    return all(part not in ("", ".", "..") for part in p.split("/"))
+
+
+def _read_manifest(mpath, key):
+    """The manifest's file list [(path, size, sha256)], or (None, why)."""
+    try:
+        st = os.lstat(mpath)
+    except FileNotFoundError:
+        return None, "no manifest (an entry of an older rtwin, or cut short)"
+    except OSError as e:
+        return None, f"manifest: {e.strerror or e}"
+    if not stat.S_ISREG(st.st_mode):
+        return None, "manifest: not a regular file"
+    if st.st_size > _MANIFEST_MAX_BYTES:
+        return None, f"manifest: {st.st_size} bytes, more than {_MANIFEST_MAX_BYTES}"
+    try:
+        with open(mpath, "rb") as f:
+            m = json.loads(f.read(_MANIFEST_MAX_BYTES + 1).decode("utf-8"))
+    except OSError as e:
+        return None, f"manifest: {e.strerror or e}"
+    except (ValueError, RecursionError):  # bad JSON or UTF-8, too deep, too many digits
+        return None, "manifest: not valid JSON"
+    if not isinstance(m, dict):
+        return None, "manifest: not a JSON object"
+    fmt = m.get("cache_format")
+    if type(fmt) is not int or fmt != CACHE_FORMAT:
+        return None, f"manifest: cache format {fmt!r:.40}, expected {CACHE_FORMAT}"
+    if m.get("key") != key:
+        return None, "manifest: of another task key"
+    files = m.get("files")
+    if not isinstance(files, list) or len(files) > _ENTRY_MAX_FILES:
+        return None, "manifest: 'files' is not a list of files"
+    out, seen = [], set()
+    for item in files:
+        if not isinstance(item, dict):
+            return None, "manifest: a file record is not an object"
+        p, size, digest = item.get("path"), item.get("size"), item.get("sha256")
+        if not _safe_relpath(p) or p == ENTRY_MANIFEST or p in seen:
+            return None, f"manifest: bad file path {p!r:.80}"
+        if type(size) is not int or not 0 <= size <= _ENTRY_MAX_FILE_BYTES:
+            return None, f"manifest: {p}: bad size {size!r:.40}"
+        if not isinstance(digest, str) or not _SHA256_HEX.fullmatch(digest):
+            return None, f"manifest: {p}: bad sha256"
+        seen.add(p)
+        out.append((p, size, digest))
+    return out, ""
+
+
+def verify_entry(path):
+    """Checks the cache entry at `path` (a folder, or a file with its manifest
+    beside it) against its manifest: the same files, no others, the sizes,
+    then the sha256 of each. Returns (ok, why); why names the first problem
+    found ('' when ok). Never raises: a malformed manifest or an unreadable
+    file is a bad entry, and paths in the manifest are only compared with the
+    entry's own listing, never opened outside it."""
+    path = os.fspath(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return False, f"{os.path.basename(path)}: missing"
+    except OSError as e:
+        return False, f"{os.path.basename(path)}: {e.strerror or e}"
+    try:
+        if stat.S_ISDIR(st.st_mode):
+            root, sizes = path, _entry_files(path)
+        elif stat.S_ISREG(st.st_mode):
+            root, sizes = os.path.dirname(path), {os.path.basename(path): st.st_size}
+        else:
+            return False, "not a regular file or folder"
+    except (OSError, ValueError) as e:
+        return False, str(e)
+    files, why = _read_manifest(_manifest_path(path), _entry_key(path))
+    if files is None:
+        return False, why
+    for p, _, _ in files:
+        if p not in sizes:
+            return False, f"{p}: missing"
+    listed = {p for p, _, _ in files}
+    for p in sorted(sizes):
+        if p not in listed:
+            return False, f"{p}: not in the manifest"
+    for p, size, _ in files:
+        if sizes[p] != size:
+            return False, f"{p}: size {sizes[p]}, manifest says {size}"
+    for p, _, digest in files:
+        try:
+            if _file_digest(os.path.join(root, p)) != digest:
+                return False, f"{p}: contents differ from the manifest (sha256)"
+        except OSError as e:
+            return False, f"{p}: {e.strerror or e}"
+    return True, ""
+
+
+def _remove_entry(path):
+    """Removes a bad entry and its manifest: a folder is renamed aside first,
+    so that no reader sees it half removed."""
+    if os.path.isdir(path) and not os.path.islink(path):
+        aside = os.path.join(os.path.dirname(path), f".bad-{os.getpid()}-{os.path.basename(path)}")
+        try:
+            os.rename(path, aside)
+        except OSError:
+            aside = path
+        shutil.rmtree(aside, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(path)
+    with contextlib.suppress(FileNotFoundError, IsADirectoryError):
+        os.unlink(path + FILE_MANIFEST)
+
+
+def _entry_ok(path):
+    """For the tasks: whether a good entry is already at `path` (another
+    worker's); a bad one is removed."""
+    if not os.path.lexists(path) and not os.path.lexists(path + FILE_MANIFEST):
+        return False
+    if verify_entry(path)[0]:
+        return True
+    _remove_entry(path)
+    return False
+
+
+# ---------------------------------------------------------------------------
 # Tasks (run on the workers; module-level so that they pickle by name)
 
 
@@ -134,18 +335,20 @@ def output_set(out, command):
 
 
 def _atomic_dir(final, fill):
-    """Calls fill(tmp) and renames tmp to `final` (a crash leaves no entry)."""
-    if os.path.isdir(final):
+    """Calls fill(tmp), writes tmp's manifest last and renames tmp to `final`
+    (a crash leaves no entry)."""
+    if _entry_ok(final):
         return final
     parent = os.path.dirname(final)
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix=".tmp-", dir=parent)
     try:
         fill(tmp)
+        _write_manifest(tmp, _entry_key(final))
         try:
             os.rename(tmp, final)
         except OSError:
-            if not os.path.isdir(final):  # not another worker's identical result
+            if not verify_entry(final)[0]:  # not another worker's identical result
                 raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -163,10 +366,9 @@ def replay_shard_task(trials, shard, settings, out_dir):
 
 def ports_task(trials, elevation_deg, grid, settings, out_file):
     """Scores the port candidates of one elevation; stores the dict as JSON."""
-    if os.path.exists(out_file):
-        return out_file
-    _write_json(rtwin.search_ports(trials, elevation_deg=[elevation_deg], jobs=1, **grid,
-                                   **settings), out_file)
+    if not _entry_ok(out_file):
+        _store_json(rtwin.search_ports(trials, elevation_deg=[elevation_deg], jobs=1, **grid,
+                                       **settings), out_file)
     return out_file
 
 
@@ -183,18 +385,24 @@ def _write_json(obj, path):
     _write_text(json.dumps(obj, indent=1) + "\n", path)
 
 
+def _store_json(obj, path):
+    """A file entry of the cache: the JSON file, then its manifest."""
+    _write_json(obj, path)
+    _write_manifest(path, _entry_key(path))
+
+
 def teleop_point_task(arch, kp, kd, kf, alpha, model, out_file):
     """One gain point of a teleop sweep (rtwin.teleop_evaluate); stores its dict
     as JSON. model: the model's JSON dict (None: the Phantom 1.5 model)."""
-    if not os.path.exists(out_file):
-        _write_json(rtwin.teleop_evaluate(arch, kp, kd, kf, alpha=alpha, model=model), out_file)
+    if not _entry_ok(out_file):
+        _store_json(rtwin.teleop_evaluate(arch, kp, kd, kf, alpha=alpha, model=model), out_file)
     return out_file
 
 
 def calibration_task(seed, samples, model, out_file):
     """One seed of the calibration Monte Carlo; stores its dict as JSON."""
-    if not os.path.exists(out_file):
-        _write_json(rtwin.calibration_trial(seed, samples, model), out_file)
+    if not _entry_ok(out_file):
+        _store_json(rtwin.calibration_trial(seed, samples, model), out_file)
     return out_file
 
 
@@ -238,14 +446,152 @@ def _finite_arg(text):
     return v
 
 
+#: Seconds a scheduler address has to answer (--scheduler-timeout), and its bounds.
+SCHEDULER_TIMEOUT = 20.0
+MIN_SCHEDULER_TIMEOUT, MAX_SCHEDULER_TIMEOUT = 1.0, 600.0
+
+
+class SchedulerError(ConnectionError):
+    """No Dask scheduler answered at the address (nothing listens there, it
+    does not speak Dask, or it did not answer within the timeout)."""
+
+
+def _scheduler_address(scheduler):
+    """'tcp://HOST:PORT' of a --scheduler value ('HOST:PORT' is tcp too);
+    None for 'local' and 'inline'. ValueError naming the argument otherwise."""
+    if scheduler in (None, "", "local", "inline"):
+        return None
+    text = str(scheduler)
+    try:
+        u = urllib.parse.urlsplit(text if "://" in text else "tcp://" + text)
+        ok = (u.scheme == "tcp" and u.hostname and u.port is not None and 0 < u.port
+              and not (u.path or u.query or u.fragment or u.username))
+    except ValueError:  # a port out of range or not a number
+        ok = False
+    if not ok:
+        raise ValueError(f"scheduler: expected 'local', 'inline' or tcp://HOST:PORT "
+                         f"(got {text!r:.100})")
+    return text if "://" in text else "tcp://" + text
+
+
+def _check_timeout(timeout):
+    """`scheduler_timeout` of the API: seconds in [MIN, MAX]_SCHEDULER_TIMEOUT."""
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)):
+        raise TypeError(f"scheduler_timeout: must be a number of seconds (got {timeout!r:.40})")
+    if not MIN_SCHEDULER_TIMEOUT <= timeout <= MAX_SCHEDULER_TIMEOUT:
+        raise ValueError(f"scheduler_timeout: must be in [{MIN_SCHEDULER_TIMEOUT:g}, "
+                         f"{MAX_SCHEDULER_TIMEOUT:g}] s (got {timeout!r:.40})")
+
+
+def _scheduler_arg(text):
+    """argparse type of --scheduler (exit 2 on a malformed address)."""
+    try:
+        _scheduler_address(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).split(": ", 1)[1])
+    return text
+
+
+def _timeout_arg(text):
+    """argparse type of --scheduler-timeout: seconds in the bounds (exit 2)."""
+    v = _finite_arg(text)
+    try:
+        _check_timeout(v)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).split(": ", 1)[1])
+    return v
+
+
+def _chain(exc):
+    """An exception and its causes, outermost first (cancellations left out)."""
+    chain = []
+    while exc is not None and len(chain) < 8:
+        if not isinstance(exc, asyncio.CancelledError):
+            chain.append(exc)
+        exc = exc.__cause__ or exc.__context__
+    return chain
+
+
+def _words(e):
+    text = e.strerror if isinstance(e, OSError) and e.strerror else f"{type(e).__name__}: {e}"
+    return (text[:1].lower() + text[1:])[:200]
+
+
+def _reason(exc):
+    """The innermost cause of an error, in words."""
+    chain = _chain(exc)
+    return _words(chain[-1]) if chain else "no reason given"
+
+
+def _connect_reason(address, exc):
+    """Why nothing answered at `address` (Dask's connect gave up): a name that
+    does not resolve, from Dask's error, else one plain TCP connect of half a
+    second (Dask's last attempt is often cut short by its deadline, so its
+    error says 'timeout' where the port refuses)."""
+    for e in _chain(exc):
+        if isinstance(e, socket.gaierror):
+            return f"cannot resolve the host: {_words(e)}"
+    u = urllib.parse.urlsplit(address)
+    try:
+        with socket.create_connection((u.hostname, u.port), timeout=0.5):
+            return "it accepted a connection only after the timeout"
+    except socket.timeout:  # before OSError: a subclass of it
+        return "the connection is not answered"
+    except OSError as e:
+        return _words(e)
+
+
+def _probe_scheduler(address, timeout):
+    """Dask's handshake with `address`, within `timeout` s of wall clock:
+    distributed's connect retries a refused connection until its timeout, but
+    then waits forever for a peer that accepts and never answers (and
+    Client(timeout=) with it). Runs on a thread of its own (a caller may be
+    inside an event loop), abandoned if even the cancellation hangs.
+    SchedulerError naming the address and why."""
+    from distributed.comm import connect as dask_connect
+
+    done = concurrent.futures.Future()
+
+    async def handshake():
+        # Dask's timeout half a second before ours: a refused or unresolvable
+        # address fails there, with its reason.
+        comm = await dask_connect(address, timeout=timeout - 0.5)
+        await comm.close()
+
+    async def bounded():
+        try:
+            await asyncio.wait_for(handshake(), timeout)
+            done.set_result(None)
+        except BaseException as e:  # handed to the caller's thread
+            done.set_exception(e)
+
+    threading.Thread(target=asyncio.run, args=(bounded(),), name="rtwin-scheduler-probe",
+                     daemon=True).start()
+    try:
+        done.result(timeout=timeout + 1.0)
+    except (asyncio.TimeoutError, concurrent.futures.TimeoutError):
+        raise SchedulerError(f"scheduler {address}: accepted the connection but did not answer "
+                             f"as a Dask scheduler within {timeout:g} s") from None
+    except OSError as e:
+        raise SchedulerError(f"scheduler {address}: no Dask scheduler within {timeout:g} s "
+                             f"({_connect_reason(address, e)})") from None
+    except Exception as e:  # garbage where the handshake should be
+        raise SchedulerError(f"scheduler {address}: not a Dask scheduler (the handshake "
+                             f"failed: {_reason(e)})") from None
+
+
 @contextlib.contextmanager
-def connect(scheduler="local", workers=None, quiet=False):
+def connect(scheduler="local", workers=None, quiet=False, timeout=SCHEDULER_TIMEOUT):
     """A distributed.Client: a LocalCluster (one single-threaded worker process
-    per core, or `workers`) for 'local', else the scheduler at the address."""
+    per core, or `workers`) for 'local', else the scheduler at the address
+    tcp://HOST:PORT, which must answer within `timeout` s (SchedulerError
+    naming the address otherwise)."""
     _check_workers(workers)
+    _check_timeout(timeout)
+    address = _scheduler_address(scheduler)
     from distributed import Client, LocalCluster
 
-    if scheduler in (None, "", "local"):
+    if address is None:
         n = workers or os.cpu_count() or 1
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                           dashboard_address="127.0.0.1:0", host="127.0.0.1",
@@ -255,10 +601,19 @@ def connect(scheduler="local", workers=None, quiet=False):
                       file=sys.stderr)
             yield client
     else:
-        with Client(scheduler, timeout="20s") as client:
+        start = time.monotonic()
+        _probe_scheduler(address, timeout)
+        # It spoke Dask: Client's own timeouts bound the rest of the connection.
+        left = max(timeout - (time.monotonic() - start), 1.0)
+        try:
+            client = Client(address, timeout=f"{left:.3f}s")
+        except Exception as e:
+            raise SchedulerError(f"scheduler {address}: the Dask client could not connect "
+                                 f"within {timeout:g} s ({_reason(e)})") from None
+        with client:
             if not quiet:
                 link = client.dashboard_link or "(none)"
-                print(f"[batch] scheduler {scheduler}; dashboard {link}", file=sys.stderr)
+                print(f"[batch] scheduler {address}; dashboard {link}", file=sys.stderr)
             yield client
 
 
@@ -310,25 +665,52 @@ def _run_tasks(client, label, todo, total, progress=True):
     return len(futures)
 
 
-def _run_cached(label, entries, client, scheduler, workers, progress):
+def _check_entries(label, entries):
+    """Which of `entries` (key, path, function, args) must run: a missing
+    entry, or one that fails verify_entry, which is removed with a line on
+    stderr. Returns (todo, number of bad entries)."""
+    present = [e for e in entries
+               if os.path.lexists(e[1]) or os.path.lexists(e[1] + FILE_MANIFEST)]
+    # Hashing is most of it; hashlib releases the GIL.
+    with concurrent.futures.ThreadPoolExecutor(min(8, os.cpu_count() or 1)) as pool:
+        verdicts = dict(zip((e[1] for e in present), pool.map(verify_entry,
+                                                               (e[1] for e in present))))
+    todo, bad = [], 0
+    for key, path, fn, args in entries:
+        ok, why = verdicts.get(path, (False, None))
+        if ok:
+            continue
+        if why is not None:
+            print(f"rtwin.batch: cache entry {label}/{os.path.basename(path)} is damaged "
+                  f"({why}); recomputing", file=sys.stderr)
+            _remove_entry(path)
+            bad += 1
+        todo.append((key, fn, args))
+    return todo, bad
+
+
+def _run_cached(label, entries, client, scheduler, workers, progress,
+                timeout=SCHEDULER_TIMEOUT):
     """entries: (key, cache path, function, args) of every task; runs those
-    whose cache entry (file or folder) is missing, on `client` or a cluster
-    from connect(). Returns the number computed."""
+    whose cache entry (file or folder) is missing or damaged, on `client` or a
+    cluster from connect(). Returns (computed, damaged entries recomputed)."""
     _check_workers(workers)
-    todo = [(key, fn, args) for key, path, fn, args in entries if not os.path.exists(path)]
+    _check_timeout(timeout)
+    _scheduler_address(scheduler)
+    todo, bad = _check_entries(label, entries)
     if not todo:
         Progress(label, len(entries), len(entries), progress).finish()
-        return 0
+        return 0, 0
     if client is None and scheduler == "inline":
         bar = Progress(label, len(entries), len(entries) - len(todo), progress)
         for _, fn, args in todo:
             fn(*args)
             bar.step()
         bar.finish()
-        return len(todo)
+        return len(todo), bad
     with (contextlib.nullcontext(client) if client is not None
-          else connect(scheduler, workers, quiet=not progress)) as c:
-        return _run_tasks(c, label, todo, len(entries), progress)
+          else connect(scheduler, workers, quiet=not progress, timeout=timeout)) as c:
+        return _run_tasks(c, label, todo, len(entries), progress), bad
 
 
 def _load_json(paths):
@@ -344,12 +726,15 @@ def _load_json(paths):
 
 
 def replay(trials, out, scheduler="local", workers=None, cache=None, client=None,
-           progress=True, plots=False, sim=False, sim_scene="", **settings):
+           progress=True, plots=False, sim=False, sim_scene="",
+           scheduler_timeout=SCHEDULER_TIMEOUT, **settings):
     """``rtwin replay TRIAL... --out OUT`` on Dask: one task per trial, merged
     by rtwin's shard merge. Settings as :func:`rtwin.replay`; sim (and
     sim_scene) as ``rtwin replay --sim``: each task also drives the twin.
-    Returns a dict: report (the merged report.json), computed and cached task
-    counts."""
+    scheduler_timeout: seconds a tcp:// scheduler has to answer (SchedulerError
+    otherwise). Returns a dict: report (the merged report.json), computed and
+    cached task counts, recomputed (the computed tasks whose cache entry was
+    damaged), shards (the cache folders merged)."""
     _check_workers(workers)
     unknown = set(settings) - set(_REPLAY_DEFAULTS)
     if unknown:
@@ -380,7 +765,8 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
         d = os.path.join(cache, "replay", key)
         entries.append((key, d, replay_shard_task, (unique, shard, settings, d)))
     with output_set(out, "rtwin.batch replay") as folder:
-        computed = _run_cached("replay", entries, client, scheduler, workers, progress)
+        computed, recomputed = _run_cached("replay", entries, client, scheduler, workers,
+                                            progress, scheduler_timeout)
         dirs = [e[1] for e in entries]
         # Merged into the (empty) temporary folder, plots drawn there: one set.
         report = rtwin.merge_shards(dirs, folder.temporary_path)
@@ -388,7 +774,8 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
             why = rtwin.plot("replay", folder.temporary_path)
             if why:
                 print(f"rtwin.batch: warning: plots skipped: {why}", file=sys.stderr)
-    return {"report": report, "computed": computed, "cached": n - computed, "shards": dirs}
+    return {"report": report, "computed": computed, "cached": n - computed,
+            "recomputed": recomputed, "shards": dirs}
 
 
 # ---------------------------------------------------------------------------
@@ -423,12 +810,14 @@ def coverage_csv(arm, scores):
 def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
           azimuth_deg=(-60, -45, -30, -15, 0, 15, 30, 45, 60), distance=(0.2,),
           tilt_deg=(0, 10), tilt_directions=4, stride=0, top=5, scheduler="local",
-          workers=None, cache=None, client=None, progress=True, **settings):
+          workers=None, cache=None, client=None, progress=True,
+          scheduler_timeout=SCHEDULER_TIMEOUT, **settings):
     """``rtwin ports`` on Dask: one task per elevation of the grid; the
     candidates are ranked together as one search does. Writes out/ports.json
     (every candidate of each arm, best first, and the `top` best),
     out/placement_best.json and the coverage maps out/coverage_<arm>.csv, as
-    ``rtwin ports``. Returns a dict with the result and task counts."""
+    ``rtwin ports``. Returns a dict with the result and the task counts
+    (computed, cached, recomputed: as :func:`replay`)."""
     settings = {**_REPLAY_DEFAULTS, **settings}
     trials = [str(t) for t in trials]
     cache = cache or default_cache_dir()
@@ -447,7 +836,8 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
         f = os.path.join(cache, "ports", key + ".json")
         entries.append((key, f, ports_task, (trials, e, grid, settings, f)))
     with output_set(out, "rtwin.batch ports") as folder:
-        computed = _run_cached("ports", entries, client, scheduler, workers, progress)
+        computed, recomputed = _run_cached("ports", entries, client, scheduler, workers,
+                                            progress, scheduler_timeout)
         parts = _load_json(e[1] for e in entries)
         result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
         best_placement = parts[0]["placement_best"]
@@ -475,7 +865,8 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
         # Keys sorted as rtwin's JSON writer sorts them: the file `rtwin ports` writes.
         _write_text(json.dumps(best_placement, indent=1, sort_keys=True) + "\n",
                     folder.file("placement_best.json"))
-    return {"result": result, "computed": computed, "cached": len(elevations) - computed}
+    return {"result": result, "computed": computed, "cached": len(elevations) - computed,
+            "recomputed": recomputed}
 
 
 # ---------------------------------------------------------------------------
@@ -550,13 +941,13 @@ def merge_sweep(points, results, model_name):
 
 def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001, 0.01),
                  kf=(0.1, 0.5, 1.0), alpha=(0.5,), model=None, scheduler="local", workers=None,
-                 cache=None, client=None, progress=True):
+                 cache=None, client=None, progress=True, scheduler_timeout=SCHEDULER_TIMEOUT):
     """A controller-gain sweep on Dask, one task per gain point (``rtwin teleop
     evaluate`` of each; see :func:`sweep_grid` for the order): writes
     out/sweep.json (every point's measures, the best feasible point per
     architecture) and out/sweep.csv (SWEEP_COLUMNS), the same for any scheduler.
     model: None (Phantom 1.5), a TeleopModel, a dict or a model file. Returns a
-    dict with the sweep and the task counts."""
+    dict with the sweep and the task counts (as :func:`replay`)."""
     points = sweep_grid(arch, kp, kd, kf, alpha)
     mjson = _model_json(model)
     name = rtwin.TeleopModel.phantom().name if mjson is None else mjson["name"]
@@ -568,12 +959,14 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001
         path = os.path.join(cache, "teleop-sweep", key + ".json")
         entries.append((key, path, teleop_point_task, (a, p, d, f, al, mjson, path)))
     with output_set(out, "rtwin.batch teleop-sweep") as folder:
-        computed = _run_cached("teleop-sweep", entries, client, scheduler, workers, progress)
+        computed, recomputed = _run_cached("teleop-sweep", entries, client, scheduler, workers,
+                                            progress, scheduler_timeout)
         results = _load_json(e[1] for e in entries)
         sweep, csv = merge_sweep(points, results, name)
         _write_json(sweep, folder.file("sweep.json"))
         _write_text(csv, folder.file("sweep.csv"))
-    return {"sweep": sweep, "computed": computed, "cached": len(points) - computed}
+    return {"sweep": sweep, "computed": computed, "cached": len(points) - computed,
+            "recomputed": recomputed}
 
 
 # ---------------------------------------------------------------------------
@@ -607,10 +1000,12 @@ def summarize_calibration(trials):
 
 
 def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", workers=None,
-                   cache=None, client=None, progress=True):
+                   cache=None, client=None, progress=True,
+                   scheduler_timeout=SCHEDULER_TIMEOUT):
     """Kinematic-calibration Monte Carlo on Dask, one task per seed: writes
     out/trials.json (every seed's result, in seed order) and out/summary.json
-    (summarize_calibration). Returns a dict with both and the task counts."""
+    (summarize_calibration). Returns a dict with both and the task counts (as
+    :func:`replay`)."""
     model = str(model or os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml"))
     if not os.path.isfile(model):
         raise rtwin.InputError(f"{model}: cannot open the model file")
@@ -626,32 +1021,44 @@ def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", worke
         f = os.path.join(cache, "calibration-mc", key + ".json")
         entries.append((key, f, calibration_task, (seed, samples, model, f)))
     with output_set(out, "rtwin.batch calibration-mc") as folder:
-        computed = _run_cached("calibration-mc", entries, client, scheduler, workers, progress)
+        computed, recomputed = _run_cached("calibration-mc", entries, client, scheduler, workers,
+                                            progress, scheduler_timeout)
         trials = _load_json(e[1] for e in entries)
         summary = summarize_calibration(trials)
         _write_json(trials, folder.file("trials.json"))
         _write_json(summary, folder.file("summary.json"))
     return {"summary": summary, "trials": trials, "computed": computed,
-            "cached": len(seeds) - computed}
+            "cached": len(seeds) - computed, "recomputed": recomputed}
 
 
 # ---------------------------------------------------------------------------
 # Command line
 
 
-def _add_common(p):
-    p.add_argument("trials", nargs="+", metavar="TRIAL",
-                   help="trial files (rtwin CSV, JIGSAWS .txt, d-lfd Arm1_/Arm2_*.csv)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--scheduler", default="local",
-                   help="'local' (a LocalCluster, one worker per core), tcp://HOST:PORT, or "
-                        "'inline' (this process, no Dask)")
+def _add_cluster(p):
+    """The options of where the tasks run and where their results are kept."""
+    p.add_argument("--scheduler", type=_scheduler_arg, default="local",
+                   help="'local' (a LocalCluster, one worker per core), tcp://HOST:PORT (a "
+                        "running Dask scheduler, which must answer within --scheduler-timeout; "
+                        "exit 1 otherwise), or 'inline' (this process, no Dask)")
+    p.add_argument("--scheduler-timeout", type=_timeout_arg, default=SCHEDULER_TIMEOUT,
+                   metavar="S",
+                   help=f"seconds a tcp:// scheduler has to answer, in "
+                        f"[{MIN_SCHEDULER_TIMEOUT:g}, {MAX_SCHEDULER_TIMEOUT:g}] "
+                        f"(default {SCHEDULER_TIMEOUT:g})")
     p.add_argument("--workers", type=_workers_arg, default=None,
                    help=f"workers of the local cluster, in [1, {MAX_WORKERS}] (default: one per core)")
     p.add_argument("--cache", default=None,
                    help="folder of the cached task results (default $RTWIN_CACHE or "
                         "~/.cache/rtwin/batch); must be shared with the workers")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _add_common(p):
+    p.add_argument("trials", nargs="+", metavar="TRIAL",
+                   help="trial files (rtwin CSV, JIGSAWS .txt, d-lfd Arm1_/Arm2_*.csv)")
+    p.add_argument("--out", required=True, help="output folder")
+    _add_cluster(p)
     p.add_argument("--format", default="auto", choices=["auto", "rtwin", "jigsaws", "dlfd"])
     p.add_argument("--rate", type=_finite_arg, default=0.0,
                    help="Hz of formats without time stamps (default: jigsaws 30, dlfd 20)")
@@ -690,6 +1097,12 @@ def _floats(text, name):
             from None
 
 
+def _print_counts(r):
+    n = r["recomputed"]
+    damaged = f" ({n} damaged {'entry' if n == 1 else 'entries'} recomputed)" if n else ""
+    print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache{damaged}")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(
         prog="python -m rtwin.batch",
@@ -720,19 +1133,13 @@ def main(argv=None):
     t.add_argument("--model", default=None,
                    help="teleop model JSON (docs/formats.md; default: the Phantom 1.5 model)")
     t.add_argument("--out", required=True, help="output folder (sweep.json, sweep.csv)")
-    t.add_argument("--scheduler", default="local")
-    t.add_argument("--workers", type=_workers_arg, default=None)
-    t.add_argument("--cache", default=None)
-    t.add_argument("--no-progress", action="store_true")
+    _add_cluster(t)
     c = sub.add_parser("calibration-mc", help="kinematic-calibration Monte Carlo, one task per seed")
     c.add_argument("--seeds", default="1:20", help="seeds: lo:hi (inclusive) or a,b,c")
     c.add_argument("--samples", type=int, default=300, help="poses per synthetic recording")
     c.add_argument("--model", default=None, help="arm MJCF (default mjcf/rtw/rtw_arm.xml)")
     c.add_argument("--out", required=True, help="output folder (trials.json, summary.json)")
-    c.add_argument("--scheduler", default="local")
-    c.add_argument("--workers", type=_workers_arg, default=None)
-    c.add_argument("--cache", default=None)
-    c.add_argument("--no-progress", action="store_true")
+    _add_cluster(c)
     a = parser.parse_args(argv)
     try:
         if a.command == "calibration-mc":
@@ -743,21 +1150,23 @@ def main(argv=None):
                 seeds = [int(x) for x in a.seeds.split(",")]
             r = calibration_mc(seeds, a.out, samples=a.samples, model=a.model,
                                scheduler=a.scheduler, workers=a.workers, cache=a.cache,
-                               progress=not a.no_progress)
+                               progress=not a.no_progress,
+                               scheduler_timeout=a.scheduler_timeout)
             s = r["summary"]
             for name, p in s["parameters"].items():
                 print(f"{name:<24} trials {p['trials']:3d}  |z|<3 {100 * p['within_3_sigma']:5.1f}%  "
                       f"95%-coverage {100 * p['coverage_95']:5.1f}%")
             print(f"pooled 95% coverage {100 * s['pooled_coverage_95']:.2f}%; outliers "
                   f"{s['outliers']}, flagged {s['flagged']}")
-            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'summary.json')}")
         elif a.command == "teleop-sweep":
             r = teleop_sweep(a.out, arch=a.arch.split(","), kp=_floats(a.kp, "--kp"),
                              kd=_floats(a.kd, "--kd"), kf=_floats(a.kf, "--kf"),
                              alpha=_floats(a.alpha, "--alpha"), model=a.model,
                              scheduler=a.scheduler, workers=a.workers, cache=a.cache,
-                             progress=not a.no_progress)
+                             progress=not a.no_progress,
+                             scheduler_timeout=a.scheduler_timeout)
             sw = r["sweep"]
             print(f"{len(sw['points'])} gain points, "
                   f"{sum(p['feasible'] for p in sw['points'])} feasible")
@@ -765,14 +1174,14 @@ def main(argv=None):
                 g = b["gains"]
                 print(f"{tag:<10} best feasible: kp {g['kp']:.6g} N/mm, kd {g['kd']:.6g} N s/mm, "
                       f"kf {g['kf']:.6g}: fidelity_worst {b['fidelity_worst']:.6g}")
-            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'sweep.json')}")
         elif a.command == "replay":
             r = replay(a.trials, a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
-                       progress=not a.no_progress, plots=not a.no_plots, sim=a.sim,
-                       sim_scene=a.sim_scene, **_settings(a))
+                       progress=not a.no_progress, scheduler_timeout=a.scheduler_timeout,
+                       plots=not a.no_plots, sim=a.sim, sim_scene=a.sim_scene, **_settings(a))
             print(rtwin.summary_table(r["report"]), end="")
-            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'report.json')}")
         else:
             r = ports(a.trials, a.out, elevation_deg=_floats(a.elevation_deg, "--elevation-deg"),
@@ -781,7 +1190,8 @@ def main(argv=None):
                       tilt_deg=_floats(a.tilt_deg, "--tilt-deg"),
                       tilt_directions=a.tilt_directions, stride=a.stride, top=a.top,
                       scheduler=a.scheduler, workers=a.workers, cache=a.cache,
-                      progress=not a.no_progress, **_settings(a))
+                      progress=not a.no_progress, scheduler_timeout=a.scheduler_timeout,
+                      **_settings(a))
             for arm, e in r["result"]["arms"].items():
                 if not e["searched"]:
                     print(f"{arm:<6} no trial has a stream for this arm")
@@ -792,8 +1202,11 @@ def main(argv=None):
                       f"{b['tilt_deg']:.0f} deg: within limits "
                       f"{100 * b['reachable_fraction']:.1f}% (training-box port "
                       f"{100 * d['reachable_fraction']:.1f}%)")
-            print(f"batch: {r['computed']} tasks computed, {r['cached']} from the cache")
+            _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'ports.json')}")
+    except SchedulerError as e:  # before OSError: not a bad input, exit 1
+        print(f"rtwin.batch: error: {e}", file=sys.stderr)
+        return 1
     except (ValueError, OSError) as e:  # rtwin.InputError is a ValueError
         print(f"rtwin.batch: error: {e}", file=sys.stderr)
         return 2

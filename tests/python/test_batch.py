@@ -303,14 +303,17 @@ def test_teleop_sweep_equals_single_process_and_resumes(tmp_path, rtwin_exe):
     assert points[6] == cli
     lines = read(tmp_path / "out" / "sweep.csv").splitlines()
     assert lines[0].split(",") == list(rtwin.batch.SWEEP_COLUMNS) and len(lines) == 9
-    # Resume: drop three finished tasks; only they run again, same files.
-    entries = sorted((cache / "teleop-sweep").iterdir())
+    # Resume: drop three finished tasks' files (their manifests stay: damaged
+    # entries); only they run again, same files.
+    entries = sorted(e for e in (cache / "teleop-sweep").iterdir()
+                     if not e.name.endswith(rtwin.batch.FILE_MANIFEST))
+    assert len(entries) == 8
     for e in entries[:3]:
         e.unlink()
     again = rtwin.batch.teleop_sweep(tmp_path / "out2", arch=["perr", "pff"], kp=[0.3, 1],
                                      kd=[0.01], kf=[0.5, 1], alpha=[0.25], workers=1,
                                      cache=cache, progress=False)
-    assert (again["computed"], again["cached"]) == (3, 5)
+    assert (again["computed"], again["cached"], again["recomputed"]) == (3, 5, 3)
     for name in ("sweep.json", "sweep.csv"):
         assert read(tmp_path / "out2" / name) == read(tmp_path / "out" / name), name
     # Bad input: the C++ message, exit 2, nothing written.
