@@ -23,6 +23,9 @@ PY_PACKAGES=(
   distributed==2026.8.0
   bokeh==3.9.2
   pytest==9.2.0
+  # tests/fuzz/batch_manifest_fuzz.py (a binary wheel; 3.0.0 is the newest pip
+  # installs for Python 3.11 here).
+  atheris==3.0.0
 )
 
 APT_PACKAGES=(

@@ -19,7 +19,7 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import python_env
+from conftest import SOURCE_DIR, python_env
 
 OUTPUTS = ("report.json", "joints_left.csv", "joints_right.csv")
 # The manifests' names (docs/python.md): inside a folder entry, beside a file entry.
@@ -164,6 +164,18 @@ def test_manifest_paths_never_lead_outside_the_entry(clean, tmp_path):
     (entry / MANIFEST).write_text(json.dumps(m))
     ok, why = rtwin.batch.verify_entry(entry)
     assert not ok and why.startswith("manifest: bad file path")
+
+
+def test_manifest_fuzz_target_runs(tmp_path):
+    """tests/fuzz/batch_manifest_fuzz.py, a few thousand inputs (where atheris
+    is installed: scripts/install_deps.sh)."""
+    pytest.importorskip("atheris")
+    target = os.path.join(SOURCE_DIR, "tests", "fuzz", "batch_manifest_fuzz.py")
+    r = subprocess.run([sys.executable, target, "-runs=3000", "-max_len=2048"],
+                       capture_output=True, text=True, env=python_env(), cwd=tmp_path,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Done 3000 runs" in r.stderr, r.stderr[-3000:]
 
 
 def test_verify_entry_never_raises(tmp_path):
