@@ -513,8 +513,10 @@ def _chain(exc):
 
 
 def _words(e):
-    text = e.strerror if isinstance(e, OSError) and e.strerror else f"{type(e).__name__}: {e}"
-    return (text[:1].lower() + text[1:])[:200]
+    """An error in words: 'connection refused', else 'TypeName: message'."""
+    if isinstance(e, OSError) and e.strerror:
+        return (e.strerror[:1].lower() + e.strerror[1:])[:200]
+    return f"{type(e).__name__}: {e}"[:200]
 
 
 def _reason(exc):
