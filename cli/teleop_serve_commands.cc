@@ -67,7 +67,7 @@ auto WithFlagNames(F&& f) {
 // ---- serve ---------------------------------------------------------------
 struct ServeArgs {
   experiments::ServeOptions o;
-  std::string controller, sample = "10", out, python;
+  std::string controller, sample = "10", out, python, scene = "palpation", arms = "left,right";
   double hold_timeout_ms = 20.0;
   std::vector<double> rotation;
   bool no_plots = false, progress = false;
@@ -76,6 +76,8 @@ struct ServeArgs {
 void RunServeCommand(ServeArgs& a) {
   if (a.out.empty()) throw std::invalid_argument("--out: required");
   FinishRunOptions(&a.o.run, a.controller, a.sample);
+  a.o.scene = experiments::ParseServeScene(a.scene, "scene");
+  a.o.arms = experiments::SplitWordList(a.arms);
   if (!(a.hold_timeout_ms >= 2.0 && a.hold_timeout_ms <= 1000.0)) {
     throw OptionError("hold_timeout", fmt::format("must be in [2, 1000] ms (got {})", a.hold_timeout_ms));
   }
@@ -108,15 +110,12 @@ void RunServeCommand(ServeArgs& a) {
                                          session.listen.ToString(), a.o.wait_s));
   }
   const nlohmann::json j = experiments::ServeReport(session, r);
-  experiments::WriteTrialCsv(out.File("trial.csv"), r.trial,
-                             fmt::format("served session, controller {}, sample {} mm, master {} ({})",
-                                         teleop::ControllerName(session.run.kind), session.run.depth,
-                                         r.link.master_address, teleop::MasterFormatName(r.link.format)));
+  experiments::WriteServeTrials(session, r, [&](const std::string& name) { return out.File(name); });
   {
     std::ofstream f(out.File("report.json"));
     f << j.dump(2) << "\n";
   }
-  if (!a.no_plots) {
+  if (!a.no_plots && session.box == nullptr) {
     std::string why;
     if (!RunPlotScript(PlotPython(a.python), ScriptPath("plot_teleop_trial.py"),
                        {"trial", out.File("trial.csv"), out.File("trial.png")}, &why)) {
@@ -124,18 +123,24 @@ void RunServeCommand(ServeArgs& a) {
     }
   }
   out.Commit();
-  const nlohmann::json& l = j["link"];
-  const nlohmann::json& rtt = l["round_trip_ms"];
-  std::cout << fmt::format(
-      "teleop serve: ended by {} after {:.2f} s\n"
-      "  packets {} accepted of {} datagrams ({:.1f} Hz), lost {}, late {}, out of order {}, bad {}, foreign {}\n"
-      "  round trip ms p50 {} p99 {} max {}; longest gap {} ms\n"
-      "  periods {}, overruns {} ({:.3f} %), holds {}; scheduler {}\n",
-      r.ended_by, r.trial.metrics.simulated, r.link.accepted, r.link.datagrams, l["accepted_rate_hz"].get<double>(),
-      r.link.lost, r.link.late, r.link.out_of_order, l["dropped"]["bad_total"].get<std::int64_t>(), r.link.foreign,
-      rtt.value("p50", nlohmann::json(nullptr)).dump(), rtt.value("p99", nlohmann::json(nullptr)).dump(),
-      rtt.value("max", nlohmann::json(nullptr)).dump(), l["longest_gap_ms"].dump(), r.link.periods, r.link.overruns,
-      100.0 * l["overrun_fraction"].get<double>(), r.holds.size(), r.scheduler);
+  std::cout << fmt::format("teleop serve: ended by {} after {:.2f} s, scheduler {}\n", r.ended_by,
+                           r.trial.metrics.simulated, r.scheduler);
+  for (const experiments::ServedArmResult& arm : r.arms) {
+    const nlohmann::json l = experiments::LinkStatsJson(arm.link);
+    const nlohmann::json& rtt = l["round_trip_ms"];
+    std::cout << fmt::format(
+        "  {} arm: packets {} accepted of {} datagrams ({:.1f} Hz), lost {}, late {}, out of order {}, bad {}, "
+        "foreign {}\n    round trip ms p50 {} p99 {} max {}; longest gap {} ms; holds {}\n",
+        arm.name, arm.link.accepted, arm.link.datagrams, l["accepted_rate_hz"].get<double>(), arm.link.lost,
+        arm.link.late, arm.link.out_of_order, l["dropped"]["bad_total"].get<std::int64_t>(), arm.link.foreign,
+        rtt.value("p50", nlohmann::json(nullptr)).dump(), rtt.value("p99", nlohmann::json(nullptr)).dump(),
+        rtt.value("max", nlohmann::json(nullptr)).dump(), l["longest_gap_ms"].dump(), arm.holds.size());
+  }
+  const experiments::LinkStats& timing = r.arms.at(0).link;
+  std::cout << fmt::format("  periods {}, overruns {} ({:.3f} %)\n", timing.periods, timing.overruns,
+                           timing.periods ? 100.0 * static_cast<double>(timing.overruns) /
+                                                static_cast<double>(timing.periods)
+                                          : 0.0);
 }
 
 // ---- master --------------------------------------------------------------
@@ -186,6 +191,10 @@ void AddTeleopServeCommands(CLI::App* group) {
   s->add_option("--duration", sa->o.run.common.duration,
                 "Session length from the first master packet, s, in [1, 1200] (Ctrl-C ends it earlier)")
       ->capture_default_str();
+  s->add_option("--scene", sa->scene,
+                "palpation (the probe over the gel, one arm) or box (the training box, --arms with their tools)")
+      ->capture_default_str();
+  s->add_option("--arms", sa->arms, "The training box's served arms: left, right or left,right")->capture_default_str();
   s->add_option("--listen", sa->o.listen,
                 "UDP HOST:PORT to listen on (port 0: any free one). Beyond 127.0.0.1 only when asked: the protocol "
                 "has no authentication")
@@ -223,6 +232,7 @@ void AddTeleopServeCommands(CLI::App* group) {
   m->add_option("--duration", ma->o.run.common.duration, "Session length, s, in [1, 1200]")->capture_default_str();
   m->add_option("--server", ma->o.server, "UDP HOST:PORT of `teleop serve`")->capture_default_str();
   m->add_option("--rate", ma->o.rate_hz, "Packets per second, in [10, 10000]")->capture_default_str();
+  m->add_option("--arm", ma->o.arm, "The slave arm its messages name (left, right; the training box)");
   m->add_option("--replay", ma->o.replay_csv,
                 "trial.csv of `teleop run` or `teleop serve`: replay its master trajectory instead of the operator");
   m->add_option("--stop-sending-at", ma->o.stop_sending_at,

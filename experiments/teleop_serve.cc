@@ -39,239 +39,342 @@ teleop::OperatorPhase TimelinePhase(const teleop::OperatorOptions& op, double t)
   return teleop::OperatorPhase::kLift;
 }
 
-// The master side of a served trial: the newest packet of the network's
-// master, the server's clutch, the slave half of the controller
-// (teleop::RemoteSlave) and the heartbeat hold. Reads the socket at the
-// start of each period and replies at its end.
-class ServedMaster : public teleop::MasterSide {
+// One master's stream (one arm): its newest packet, the heartbeat's state
+// and the link's figures.
+struct Stream {
+  enum class State { kWaiting, kLive, kHold };
+  State state = State::kWaiting;
+  bool have_packet = false;
+  teleop::MasterMessage newest;
+  std::int64_t newest_arrival = 0, accepted = 0, seq_count = 0;
+  int fresh_run = 0;  // packets in a row, each within the hold timeout
+  UdpAddress peer;
+  double min_transit = std::numeric_limits<double>::infinity();
+  std::vector<double> transits;
+  LinkStats* stats = nullptr;
+};
+
+// Reads the socket once per period and gives each valid packet to the stream
+// of its arm: the message's "arm" (rtwin) or MovingFrame MTML / MTMR (dVRK),
+// or the session's only arm. What names no served arm, or does not parse in
+// a session of two arms, is counted in `unrouted`.
+class Receiver {
  public:
-  ServedMaster(ServeSession& s, const Vec3& neutral_W, const Vec3& tip0_W, double period, LinkStats* stats,
-               std::vector<HoldEvent>* holds)
+  Receiver(ServeSession& s, const std::vector<std::string>& arms, std::vector<Stream>* streams, LinkStats* unrouted)
+      : s_(s), o_(s.options), arms_(arms), streams_(streams), unrouted_(unrouted) {
+    buffer_.resize(o_.limits.max_bytes + 1);
+  }
+
+  void Drain() {
+    for (int i = 0; i < o_.max_packets_per_period; ++i) {
+      UdpDatagram d;
+      if (!s_.socket->Receive(buffer_.data(), buffer_.size(), &d)) return;
+      LinkStats* fallback = streams_->size() == 1 ? (*streams_)[0].stats : unrouted_;
+      ++fallback->datagrams;
+      if (d.truncated || d.size > o_.limits.max_bytes) {
+        ++fallback->bad[static_cast<int>(teleop::PacketError::kTooLarge)];
+        continue;
+      }
+      const teleop::ParsedPacket p = teleop::ParseMasterPacket(std::string_view(buffer_.data(), d.size), o_.limits);
+      if (!p.ok()) {
+        ++fallback->bad[static_cast<int>(p.error)];
+        continue;
+      }
+      const int arm = Route(p.message);
+      if (arm < 0) {
+        ++fallback->bad[static_cast<int>(arms_.size() > 1 && p.message.arm.empty() ? teleop::PacketError::kMissingField
+                                                                                     : teleop::PacketError::kOutOfRange)];
+        continue;
+      }
+      Stream& st = (*streams_)[static_cast<std::size_t>(arm)];
+      if (streams_->size() > 1) ++st.stats->datagrams;
+      Accept(st, p.message, d);
+    }
+  }
+
+  const std::vector<std::string>& arms() const { return arms_; }
+
+ private:
+  int Route(const teleop::MasterMessage& m) const {
+    if (m.arm.empty()) return arms_.size() == 1 ? 0 : -1;
+    for (std::size_t i = 0; i < arms_.size(); ++i) {
+      if (arms_[i] == m.arm) return static_cast<int>(i);
+    }
+    return -1;
+  }
+
+  void Accept(Stream& st, const teleop::MasterMessage& m, const UdpDatagram& d) {
+    LinkStats& stats = *st.stats;
+    if (st.have_packet && !(d.from == st.peer)) {
+      if (st.state != Stream::State::kHold) {
+        ++stats.foreign;  // one master per stream while it is live
+        return;
+      }
+      // A new master after a hold: a new stream, its own ordering.
+      st.have_packet = false;
+      stats.have_seq = false;
+    }
+    if (st.have_packet) {
+      if (m.seq && st.newest.seq) {
+        if (*m.seq == *st.newest.seq) {
+          ++stats.duplicate;
+          return;
+        }
+        if (*m.seq < *st.newest.seq) {
+          ++stats.out_of_order;
+          return;
+        }
+      } else if (!(m.t_send > st.newest.t_send)) {
+        ++stats.out_of_order;
+        return;
+      }
+      const double gap_ms = 1e3 * Seconds(d.arrival_ns - st.newest_arrival);
+      stats.interarrival_ms.push_back(static_cast<float>(gap_ms));
+      // The silence before a packet decides whether it continues a fresh stream.
+      st.fresh_run = gap_ms <= 1e3 * o_.hold_timeout_s ? st.fresh_run + 1 : 1;
+    } else {
+      st.fresh_run = 1;
+      stats.format = m.format;
+      stats.master_address = d.from.ToString();
+    }
+    // One-way delay up to a constant (the clocks' offset): its variation is
+    // the jitter; beyond the fastest packet's by a period is late.
+    const double transit = Seconds(d.arrival_ns) - m.t_send;
+    st.min_transit = std::min(st.min_transit, transit);
+    st.transits.push_back(transit);
+    if (m.seq) {
+      if (!stats.have_seq) {
+        stats.first_seq = *m.seq;
+        stats.have_seq = true;
+      }
+      stats.last_seq = std::max(stats.last_seq, *m.seq);
+      ++st.seq_count;
+    }
+    if (m.echo_t_reply) {
+      const double rtt = Seconds(d.arrival_ns) - *m.echo_t_reply - m.echo_held_s;
+      if (rtt >= 0.0 && rtt < 60.0) stats.rtt_ms.push_back(static_cast<float>(1e3 * rtt));
+    }
+    st.newest = m;
+    st.newest_arrival = d.arrival_ns;
+    st.peer = d.from;
+    st.have_packet = true;
+    ++st.accepted;
+    ++stats.accepted;
+  }
+
+  ServeSession& s_;
+  const ServeOptions& o_;
+  std::vector<std::string> arms_;
+  std::vector<Stream>* streams_;
+  LinkStats* unrouted_;
+  std::vector<char> buffer_;
+};
+
+// Waits for the first valid packet of any stream; the session's clock
+// starts a quarter period after it (a master at the loop's rate then has its
+// packet in before the period that reads it, not a few microseconds after).
+// Returns the clock's start, or 0 when none came within wait_s or *stop.
+std::int64_t WaitForFirstPacket(ServeSession& s, Receiver& rx, const std::vector<Stream>& streams, double period,
+                                const volatile int* stop) {
+  const std::int64_t end = MonotonicNs() + static_cast<std::int64_t>(s.options.wait_s * kNsPerS);
+  while (!(stop != nullptr && *stop)) {
+    const std::int64_t now = MonotonicNs();
+    if (now >= end) return 0;
+    s.socket->WaitReadable(std::min<std::int64_t>(end - now, 100000000LL));
+    rx.Drain();
+    for (const Stream& st : streams) {
+      if (st.have_packet) return st.newest_arrival + static_cast<std::int64_t>(0.25 * period * kNsPerS);
+    }
+  }
+  return 0;
+}
+
+// The master side of one served arm: its stream's newest packet, the
+// server's clutch, the slave half of the controller (teleop::RemoteSlave),
+// the force sensor's model and the heartbeat hold. The first arm's Step
+// reads the socket; every arm replies to its master at the end of its Step.
+class ServedArm : public teleop::MasterSide {
+ public:
+  ServedArm(ServeSession& s, Receiver* rx, Stream* stream, const Vec3& neutral_W, const Vec3& tip0_W, double period,
+            std::uint64_t sensor_seed, std::vector<HoldEvent>* holds)
       : s_(s),
         o_(s.options),
         trial_(s.run.trial),
+        rx_(rx),
+        st_(*stream),
         neutral_W_(neutral_W),
         R_WM_(Rotation(s.options.master_rotation_wxyz)),
-        period_(period),
         clutch_(s.run.trial.scale),
         slave_(teleop::PhantomModel(), s.run.trial.controller, s.run.trial.gains, period,
                s.run.trial.bilateral.master.velocity_cutoff_hz),
-        sensor_(s.run.trial.sensor, teleop::MixSeed(s.run.trial.seed, 2)),
-        stats_(stats),
+        sensor_(s.run.trial.sensor, sensor_seed),
         holds_(holds),
         command_W_(tip0_W),
         x_B_((tip0_W - neutral_W) / s.run.trial.scale) {
     slave_.Reset(x_B_);
     last_.master_W = last_.command_prev_W = last_.command_W = tip0_W;
-    buffer_.resize(o_.limits.max_bytes + 1);
   }
-
-  // Waits for the first valid packet (the session's clock starts at its
-  // arrival); false when none came within wait_s or *stop was set.
-  bool WaitForStream(const volatile int* stop) {
-    const std::int64_t end = MonotonicNs() + static_cast<std::int64_t>(o_.wait_s * kNsPerS);
-    while (!(stop != nullptr && *stop)) {
-      const std::int64_t now = MonotonicNs();
-      if (now >= end) return false;
-      s_.socket->WaitReadable(std::min<std::int64_t>(end - now, 100000000LL));
-      Drain();
-      if (have_packet_) {
-        // The periods start a quarter period after the first packet came:
-        // a master at the loop's rate has its packet in before the period
-        // that reads it (not a few microseconds after).
-        t0_ns_ = newest_arrival_ + static_cast<std::int64_t>(0.25 * period_ * kNsPerS);
-        return true;
-      }
-    }
-    return false;
-  }
-  std::int64_t t0_ns() const { return t0_ns_; }
 
   const teleop::TeleoperatorPeriod& Step(double t, const Vec3& tip_W, const Vec3& env_force_W) override {
-    const std::int64_t seq_before = accepted_count_;
-    Drain();
+    const std::int64_t accepted_before = st_.accepted;
+    if (rx_ != nullptr) rx_->Drain();
     const std::int64_t now = MonotonicNs();
     const Vec3 sensed = sensor_.Update(t, env_force_W);
     last_.sensed_force = sensed;
     last_.command_prev_W = command_W_;
-    const bool fresh = accepted_count_ > seq_before;
-    if (fresh) ++stats_->used;
-
+    if (st_.accepted > accepted_before) ++st_.stats->used;
+    using State = Stream::State;
     // The heartbeat: a live stream silent for hold_timeout_s holds.
-    if (state_ == State::kLive && Seconds(now - newest_arrival_) > o_.hold_timeout_s) {
-      state_ = State::kHold;
+    if (st_.state == State::kLive && Seconds(now - st_.newest_arrival) > o_.hold_timeout_s) {
+      st_.state = State::kHold;
       slave_.Hold();
-      holds_->push_back({t, -1.0, 1e3 * Seconds(now - newest_arrival_)});
-      fresh_run_ = 0;
+      holds_->push_back({t, -1.0, 1e3 * Seconds(now - st_.newest_arrival)});
+      st_.fresh_run = 0;
     }
-    if (state_ != State::kLive && fresh_run_ >= (state_ == State::kWaiting ? 1 : o_.resume_packets)) {
+    if (st_.have_packet && st_.state != State::kLive &&
+        st_.fresh_run >= (st_.state == State::kWaiting ? 1 : o_.resume_packets)) {
       // (Re-)engage on the newest position: no jump of the slave.
-      clutch_.Engage(R_WM_ * newest_.position_M, command_W_);
+      clutch_.Engage(R_WM_ * st_.newest.position_M, command_W_);
       x_B_ = (command_W_ - neutral_W_) / trial_.scale;
       slave_.Reset(x_B_);
-      if (state_ == State::kHold && !holds_->empty()) holds_->back().t_end = t;
-      state_ = State::kLive;
+      if (st_.state == State::kHold && !holds_->empty()) holds_->back().t_end = t;
+      st_.state = State::kLive;
     }
-    if (state_ == State::kLive) {
-      x_B_ = (clutch_.ToSlave(R_WM_ * newest_.position_M) - neutral_W_) / trial_.scale;
+    if (st_.state == State::kLive) {
+      x_B_ = (clutch_.ToSlave(R_WM_ * st_.newest.position_M) - neutral_W_) / trial_.scale;
       // The master's position of this period, mapped to the slave (as the
       // in-process trial's master_W: the position its packet carries).
       last_.master_W = neutral_W_ + trial_.scale * x_B_;
       std::optional<Vec3> v;
-      if (newest_.velocity_M) v = R_WM_ * *newest_.velocity_M;
+      if (st_.newest.velocity_M) v = R_WM_ * *st_.newest.velocity_M;
       slave_.Step(x_B_, v, env_force_W, sensed);
       command_W_ = neutral_W_ + trial_.scale * slave_.command_M();
       force_B_ = slave_.display_force();
-      last_.hand_force = newest_.hand_force ? Vec3(R_WM_ * *newest_.hand_force) : Vec3(-force_B_);
+      last_.hand_force = st_.newest.hand_force ? Vec3(R_WM_ * *st_.newest.hand_force) : Vec3(-force_B_);
     } else {
       force_B_.setZero();
       last_.hand_force = Vec3::Zero();
       last_.master_W = neutral_W_ + trial_.scale * x_B_;
     }
     last_.command_W = command_W_;
-    last_.phase = newest_.phase.value_or(TimelinePhase(trial_.op, t));
+    last_.phase = st_.newest.phase.value_or(TimelinePhase(trial_.op, t));
     Reply(t, tip_W);
     return last_;
   }
   const teleop::TeleoperatorPeriod& last() const override { return last_; }
   const Vec3& master_position() const override { return x_B_; }
-  bool holding() const { return state_ != State::kLive; }
 
  private:
-  enum class State { kWaiting, kLive, kHold };
-
-  void Drain() {
-    for (int i = 0; i < o_.max_packets_per_period; ++i) {
-      UdpDatagram d;
-      if (!s_.socket->Receive(buffer_.data(), buffer_.size(), &d)) return;
-      ++stats_->datagrams;
-      if (d.truncated || d.size > o_.limits.max_bytes) {
-        ++stats_->bad[static_cast<int>(teleop::PacketError::kTooLarge)];
-        continue;
-      }
-      if (have_packet_ && state_ != State::kHold && !(d.from == peer_)) {
-        ++stats_->foreign;  // one master per stream
-        continue;
-      }
-      const teleop::ParsedPacket p =
-          teleop::ParseMasterPacket(std::string_view(buffer_.data(), d.size), o_.limits);
-      if (!p.ok()) {
-        ++stats_->bad[static_cast<int>(p.error)];
-        if (last_bad_detail_.empty()) last_bad_detail_ = p.detail;
-        continue;
-      }
-      const teleop::MasterMessage& m = p.message;
-      if (have_packet_ && !(d.from == peer_)) {
-        // A new master after a hold: a new stream, its own ordering.
-        have_packet_ = false;
-        stats_->have_seq = false;
-      }
-      if (have_packet_) {
-        if (m.seq && newest_.seq) {
-          if (*m.seq == *newest_.seq) {
-            ++stats_->duplicate;
-            continue;
-          }
-          if (*m.seq < *newest_.seq) {
-            ++stats_->out_of_order;
-            continue;
-          }
-        } else if (!(m.t_send > newest_.t_send)) {
-          ++stats_->out_of_order;
-          continue;
-        }
-        const double gap_ms = 1e3 * Seconds(d.arrival_ns - newest_arrival_);
-        stats_->interarrival_ms.push_back(static_cast<float>(gap_ms));
-        // The silence before a packet decides whether it continues a fresh stream.
-        fresh_run_ = gap_ms <= 1e3 * o_.hold_timeout_s ? fresh_run_ + 1 : 1;
-      } else {
-        fresh_run_ = 1;
-        stats_->format = m.format;
-        stats_->master_address = d.from.ToString();
-      }
-      // One-way delay up to a constant (the clocks' offset): its variation
-      // is the jitter; beyond the fastest packet's by a period is late.
-      const double transit = Seconds(d.arrival_ns) - m.t_send;
-      min_transit_ = std::min(min_transit_, transit);
-      transits_.push_back(transit);
-      if (m.seq) {
-        if (!stats_->have_seq) {
-          stats_->first_seq = *m.seq;
-          stats_->have_seq = true;
-        }
-        stats_->last_seq = std::max(stats_->last_seq, *m.seq);
-        ++seq_count_;
-      }
-      if (m.echo_t_reply) {
-        const double rtt = Seconds(d.arrival_ns) - *m.echo_t_reply - m.echo_held_s;
-        if (rtt >= 0.0 && rtt < 60.0) stats_->rtt_ms.push_back(static_cast<float>(1e3 * rtt));
-      }
-      newest_ = m;
-      newest_arrival_ = d.arrival_ns;
-      peer_ = d.from;
-      have_packet_ = true;
-      ++accepted_count_;
-      ++stats_->accepted;
-    }
-  }
-
   void Reply(double t, const Vec3& tip_W) {
-    if (!have_packet_) return;
+    if (!st_.have_packet) return;
     teleop::SlaveReply r;
-    r.seq = newest_.seq;
-    r.t_send_echo = newest_.t_send;
+    r.seq = st_.newest.seq;
+    r.t_send_echo = st_.newest.t_send;
     r.t_reply = Seconds(MonotonicNs());
     r.t = t;
     r.force_M = R_WM_.transpose() * force_B_;
     r.tip_W = tip_W;
-    r.hold = state_ != State::kLive;
-    const UdpAddress& to = s_.fixed_reply ? s_.reply : peer_;
-    if (s_.socket->Send(to, teleop::FormatSlaveReply(r, newest_.format))) {
-      ++stats_->replies;
+    r.hold = st_.state != Stream::State::kLive;
+    const UdpAddress& to = s_.fixed_reply ? s_.reply : st_.peer;
+    if (s_.socket->Send(to, teleop::FormatSlaveReply(r, st_.newest.format))) {
+      ++st_.stats->replies;
     } else {
-      ++stats_->replies_failed;
+      ++st_.stats->replies_failed;
     }
   }
 
- public:
-  // The figures that need the whole session.
-  void Finish() {
-    for (double tr : transits_) {
-      const double v = tr - min_transit_;
-      stats_->transit_variation_ms.push_back(static_cast<float>(1e3 * v));
-      if (v > period_) ++stats_->late;
-    }
-    if (stats_->have_seq) {
-      const std::int64_t span = static_cast<std::int64_t>(stats_->last_seq - stats_->first_seq) + 1;
-      stats_->lost = std::max<std::int64_t>(0, span - seq_count_);
-    }
-  }
-  const std::string& first_bad_detail() const { return last_bad_detail_; }
-
- private:
   ServeSession& s_;
   const ServeOptions& o_;
   const TrialOptions& trial_;
+  Receiver* rx_;
+  Stream& st_;
   Vec3 neutral_W_;
   Eigen::Matrix3d R_WM_;
-  double period_;
   teleop::Clutch clutch_;
   teleop::RemoteSlave slave_;
   teleop::ForceSensorModel sensor_;
-  LinkStats* stats_;
   std::vector<HoldEvent>* holds_;
-  std::vector<char> buffer_;
-  State state_ = State::kWaiting;
-  bool have_packet_ = false;
-  teleop::MasterMessage newest_;
-  std::int64_t newest_arrival_ = 0, t0_ns_ = 0, accepted_count_ = 0, seq_count_ = 0;
-  int fresh_run_ = 0;
-  UdpAddress peer_;
-  double min_transit_ = std::numeric_limits<double>::infinity();
-  std::vector<double> transits_;
   Vec3 command_W_, x_B_, force_B_ = Vec3::Zero();
   teleop::TeleoperatorPeriod last_;
-  std::string last_bad_detail_;
+};
+
+// The figures that need the whole session.
+void FinishStream(Stream& st, double period) {
+  LinkStats& stats = *st.stats;
+  for (double tr : st.transits) {
+    const double v = tr - st.min_transit;
+    stats.transit_variation_ms.push_back(static_cast<float>(1e3 * v));
+    if (v > period) ++stats.late;
+  }
+  if (stats.have_seq) {
+    const std::int64_t span = static_cast<std::int64_t>(stats.last_seq - stats.first_seq) + 1;
+    stats.lost = std::max<std::int64_t>(0, span - st.seq_count);
+  }
+}
+
+// The net force of the contacts on an arm's tool (the tool body and the
+// bodies below it), on the tool, world frame, N: the training box's
+// environment force (there is no force sensor on its tools).
+Vec3 ToolContactForce(const mjModel* m, const mjData* d, int body_tool) {
+  auto on_tool = [&](int geom) {
+    if (geom < 0) return false;
+    for (int b = m->geom_bodyid[geom]; b > 0; b = m->body_parentid[b]) {
+      if (b == body_tool) return true;
+    }
+    return false;
+  };
+  Vec3 total = Vec3::Zero();
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    const bool a = on_tool(c.geom[0]), b = on_tool(c.geom[1]);
+    if (a == b) continue;  // not the tool's, or the tool on itself
+    mjtNum f6[6];
+    mj_contactForce(m, d, i, f6);
+    // f6 is in the contact frame (its axes the rows of c.frame); it acts on
+    // geom[1], along +normal (from geom[0] to geom[1]).
+    Vec3 f_W = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      for (int r = 0; r < 3; ++r) f_W[r] += c.frame[3 * k + r] * f6[k];
+    }
+    total += b ? f_W : Vec3(-f_W);
+  }
+  return total;
+}
+
+// The training box's controller: each served arm's tool tip follows its
+// master through CartesianSlave; the tool's contact force is the
+// environment force.
+class BoxController : public twin::Controller {
+ public:
+  struct Arm {
+    std::string name;
+    twin::ArmBinding binding;
+    std::unique_ptr<twin::CartesianSlave> slave;
+    std::unique_ptr<ServedArm> master;
+    std::vector<TrialSample> samples;
+    int unreachable = 0;
+  };
+  explicit BoxController(std::vector<Arm>* arms, double max_force) : arms_(*arms), max_force_(max_force) {}
+  void Update(const mjModel* m, const mjData* d, double t, std::span<twin::ServoTarget> targets) override {
+    for (std::size_t i = 0; i < arms_.size(); ++i) {
+      Arm& a = arms_[i];
+      const Vec3 tip = Eigen::Map<const Eigen::Vector3d>(d->site_xpos + 3 * a.binding.site_tip);
+      const Vec3 fe = ToolContactForce(m, d, a.binding.body_tool);
+      const teleop::TeleoperatorPeriod& p = a.master->Step(t, tip, fe);
+      if (a.slave->Command(m, d, p.command_W, targets, static_cast<int>(i)) != Status::kOk) ++a.unreachable;
+      a.samples.push_back({t, p.phase, p.master_W, p.command_W, tip, p.hand_force, fe, p.sensed_force,
+                           fe.norm() > 0.05});
+      if (failure_.empty() && (fe.norm() > max_force_ || p.hand_force.norm() > max_force_)) {
+        failure_ = fmt::format("unstable: the {} tool's force beyond {} N at t = {} s", a.name, max_force_, t);
+      }
+    }
+  }
+  std::string StopRequest() const override { return failure_; }
+
+ private:
+  std::vector<Arm>& arms_;
+  double max_force_;
+  std::string failure_;
 };
 
 void CheckRange(double v, double lo, double hi, const char* field, const char* unit) {
@@ -361,8 +464,26 @@ ServeSession PrepareServe(const ServeOptions& o) {
   ro.common.duration = std::min(c.duration, 60.0);
   s.run = PrepareTeleopRun(ro);
   s.run.trial = MakePalpationTrialOptions(c, s.run.kind, s.run.gains, c.seed);
-  if (std::abs(s.run.scene->model->opt.timestep - 1e-3) > 1e-9) {
-    throw InputError(s.run.scene_path, 0, 0, "teleop serve: the scene's timestep must be 1 ms");
+  const mjModel* served = s.box ? s.box.get() : s.run.scene->model.get();
+  if (std::abs(served->opt.timestep - 1e-3) > 1e-9) {
+    throw InputError(s.box ? s.box_path : s.run.scene_path, 0, 0, "teleop serve: the scene's timestep must be 1 ms");
+  }
+  if (o.scene == ServeScene::kTrainingBox) {
+    if (o.arms.empty() || o.arms.size() > 2) throw OptionError("arms", "one or both of left, right");
+    for (std::size_t i = 0; i < o.arms.size(); ++i) {
+      if (o.arms[i] != "left" && o.arms[i] != "right") {
+        throw OptionError("arms", fmt::format("'{}': left or right", o.arms[i]));
+      }
+      if (i == 1 && o.arms[1] == o.arms[0]) throw OptionError("arms", fmt::format("'{}' given twice", o.arms[1]));
+    }
+    s.box_path = o.run.mjcf_dir + "/scene.xml";
+    s.box = twin::LoadModel(s.box_path);
+    s.arm_names = o.arms;
+    if (mj_name2id(s.box.get(), mjOBJ_KEY, "home") < 0) {
+      throw InputError(s.box_path, 0, 0, "teleop serve: the training box needs the keyframe 'home'");
+    }
+  } else {
+    s.arm_names = {"right"};
   }
   if (!s.listen.IsLoopback()) {
     s.warnings.push_back(fmt::format(
@@ -374,44 +495,91 @@ ServeSession PrepareServe(const ServeOptions& o) {
   return s;
 }
 
+ServeScene ParseServeScene(const std::string& word, const char* field) {
+  if (word == "palpation") return ServeScene::kPalpation;
+  if (word == "box") return ServeScene::kTrainingBox;
+  throw OptionError(field, fmt::format("palpation or box (got '{}')", word));
+}
+
 ServeResult RunServe(ServeSession& s, const volatile int* stop,
                      const std::function<void(double, const LinkStats&)>& progress) {
   ServeResult r;
-  const twin::PalpationScene& scene = *s.run.scene;
   twin::InstallWarningHandler();
-  const mjModel* model = scene.model.get();
+  const bool box = s.box != nullptr;
+  const mjModel* model = box ? s.box.get() : s.run.scene->model.get();
   twin::DataPtr data = twin::MakeData(model);
-  twin::ResetPalpation(scene, data.get());
   const double period = model->opt.timestep;
-  const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, data.get());
-  auto master = std::make_unique<ServedMaster>(s, scene.gel.p_WoGel_W, tip0, period, &r.link, &r.holds);
-  ServedMaster* served = master.get();
-  PalpationTrialController ctrl(scene, s.run.trial, std::move(master), /*record=*/true);
-  if (!served->WaitForStream(stop)) {
+  r.arms.resize(s.arm_names.size());
+  std::vector<Stream> streams(s.arm_names.size());
+  for (std::size_t i = 0; i < streams.size(); ++i) {
+    r.arms[i].name = s.arm_names[i];
+    streams[i].stats = &r.arms[i].link;
+  }
+  Receiver rx(s, s.arm_names, &streams, &r.unrouted);
+
+  // The scene's controller and its served arms (the first one reads the socket).
+  std::unique_ptr<PalpationTrialController> palpation;
+  std::vector<BoxController::Arm> box_arms;
+  std::unique_ptr<BoxController> box_ctrl;
+  std::vector<twin::ArmBinding> bindings;
+  if (!box) {
+    const twin::PalpationScene& scene = *s.run.scene;
+    twin::ResetPalpation(scene, data.get());
+    const Vec3 tip0 = twin::ProbeTipPosition(scene.probe, data.get());
+    auto arm = std::make_unique<ServedArm>(s, &rx, &streams[0], scene.gel.p_WoGel_W, tip0, period,
+                                           teleop::MixSeed(s.run.trial.seed, 2), &r.arms[0].holds);
+    palpation = std::make_unique<PalpationTrialController>(scene, s.run.trial, std::move(arm), /*record=*/true);
+    bindings = {scene.arm};
+  } else {
+    mj_resetDataKeyframe(model, data.get(), mj_name2id(model, mjOBJ_KEY, "home"));
+    mj_forward(model, data.get());
+    for (std::size_t i = 0; i < s.arm_names.size(); ++i) {
+      BoxController::Arm a;
+      a.name = s.arm_names[i];
+      a.binding = twin::BindArm(model, a.name + "_");
+      a.slave = std::make_unique<twin::CartesianSlave>(model, a.binding, twin::GeometryFromModel(model, a.binding));
+      const Vec3 tip0 = Eigen::Map<const Eigen::Vector3d>(data->site_xpos + 3 * a.binding.site_tip);
+      // The master's neutral maps to the arm's start: the clutch engages there.
+      a.master = std::make_unique<ServedArm>(s, i == 0 ? &rx : nullptr, &streams[i], tip0, tip0, period,
+                                             teleop::MixSeed(s.run.trial.seed, 2 + 16 * i), &r.arms[i].holds);
+      a.samples.reserve(static_cast<std::size_t>(s.run.trial.op.duration * 1000.0) + 2);
+      bindings.push_back(a.binding);
+      box_arms.push_back(std::move(a));
+    }
+    box_ctrl = std::make_unique<BoxController>(&box_arms, s.run.trial.max_force);
+  }
+  twin::Controller* ctrl = box ? static_cast<twin::Controller*>(box_ctrl.get()) : palpation.get();
+
+  auto finish_streams = [&] {
+    for (Stream& st : streams) FinishStream(st, period);
+  };
+  const std::int64_t t0 = WaitForFirstPacket(s, rx, streams, period, stop);
+  if (t0 == 0) {
     r.ended_by = (stop != nullptr && *stop) ? "signal" : "no_master";
-    r.trial.metrics = ctrl.Metrics();
+    if (palpation) r.trial.metrics = palpation->Metrics();
     r.trial.metrics.run = {twin::StopReason::kControllerStop, 0.0, "no master packet"};
-    served->Finish();
+    finish_streams();
     return r;
   }
   r.scheduler = SetRealtime(s.options.realtime_priority);
-  twin::SteppingLoop loop(model, data.get(), {scene.arm}, &ctrl);
+  twin::SteppingLoop loop(model, data.get(), bindings, ctrl);
   loop.StartHere();
-  const std::int64_t t0 = served->t0_ns();
   SleepUntilNs(t0, stop);
   const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(period * 1e9));
   std::int64_t k = 0, wake = t0;
   const double c0 = ThreadCpuSeconds();
   double next_progress = 1.0;
+  // Every arm's figures count the loop's periods.
+  LinkStats& timing = r.arms[0].link;
   auto pace = [&] {
     ++k;
     const std::int64_t deadline = t0 + k * period_ns;
     const std::int64_t now = MonotonicNs();
-    ++r.link.periods;
-    r.link.work_ms.push_back(static_cast<float>(1e-6 * static_cast<double>(now - wake)));
+    ++timing.periods;
+    timing.work_ms.push_back(static_cast<float>(1e-6 * static_cast<double>(now - wake)));
     if (now > deadline) {
-      ++r.link.overruns;
-      r.link.max_overrun_ms = std::max(r.link.max_overrun_ms, 1e-6 * static_cast<double>(now - deadline));
+      ++timing.overruns;
+      timing.max_overrun_ms = std::max(timing.max_overrun_ms, 1e-6 * static_cast<double>(now - deadline));
       wake = now;
     } else {
       SleepUntilNs(deadline, stop);
@@ -434,26 +602,41 @@ ServeResult RunServe(ServeSession& s, const volatile int* stop,
       break;
     }
     if (progress && loop.time() >= next_progress) {
-      progress(loop.time(), r.link);
+      progress(loop.time(), timing);
       next_progress += 1.0;
     }
   }
   if (!run.reached_end()) r.ended_by = run.reason == twin::StopReason::kFault ? "fault" : "unstable";
-  r.link.wall_s = Seconds(MonotonicNs() - t0);
   ClearRealtime(s.options.realtime_priority);
-  served->Finish();
-  r.trial.metrics = ctrl.Metrics();
+  const double wall = Seconds(MonotonicNs() - t0);
+  finish_streams();
+  for (std::size_t i = 0; i < r.arms.size(); ++i) {
+    r.arms[i].link.wall_s = wall;
+    if (i > 0) {
+      r.arms[i].link.periods = timing.periods;
+      r.arms[i].link.overruns = timing.overruns;
+      r.arms[i].link.max_overrun_ms = timing.max_overrun_ms;
+    }
+  }
+  if (palpation) {
+    r.trial.metrics = palpation->Metrics();
+    r.trial.samples = palpation->samples();
+    r.arms[0].unreachable_periods = r.trial.metrics.unreachable_periods;
+  }
   r.trial.metrics.run = run;
   r.trial.metrics.simulated = loop.time();
-  if (r.trial.metrics.stable()) {
+  if (palpation && r.trial.metrics.stable()) {
     const int answer = teleop::ObserverAnswer(s.run.trial.observer, r.trial.metrics.felt_stiffness[0],
                                               r.trial.metrics.felt_stiffness[1],
                                               teleop::MixSeed(s.run.trial.seed, 5));
     r.trial.metrics.answer = answer;
     r.trial.metrics.correct = answer == r.trial.metrics.rod_side;
   }
-  r.trial.samples = ctrl.samples();
-  r.trial.wall_seconds = r.link.wall_s;
+  for (std::size_t i = 0; i < box_arms.size(); ++i) {
+    r.arms[i].samples = std::move(box_arms[i].samples);
+    r.arms[i].unreachable_periods = box_arms[i].unreachable;
+  }
+  r.trial.wall_seconds = wall;
   r.trial.cpu_seconds = ThreadCpuSeconds() - c0;
   return r;
 }
@@ -495,26 +678,74 @@ nlohmann::json LinkStatsJson(const LinkStats& l) {
           {"wall_s", l.wall_s}};
 }
 
+namespace {
+
+nlohmann::json HoldsJson(const std::vector<HoldEvent>& hs) {
+  nlohmann::json holds = nlohmann::json::array();
+  for (const HoldEvent& h : hs) {
+    holds.push_back({{"t_start_s", h.t_start},
+                     {"t_end_s", h.t_end >= 0.0 ? nlohmann::json(h.t_end) : nlohmann::json(nullptr)},
+                     {"silent_ms", h.silent_ms}});
+  }
+  return holds;
+}
+
+// The training box's figures of one arm: how the tool followed its master
+// and what it touched (mm, N).
+nlohmann::json BoxArmJson(const ServedArmResult& a) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  double sq = 0, mx = 0, fmax = 0;
+  int n = 0, contact = 0;
+  for (const TrialSample& sm : a.samples) {
+    const double e = (sm.tip - sm.command).norm();
+    sq += e * e;
+    mx = std::max(mx, e);
+    fmax = std::max(fmax, sm.env_force.norm());
+    contact += sm.contact;
+    ++n;
+  }
+  return {{"tip_tracking_mm", {{"rms", num(n ? teleop::kMm * std::sqrt(sq / n) : NAN)},
+                               {"max", num(n ? teleop::kMm * mx : NAN)}}},
+          {"max_tool_force_N", fmax},
+          {"contact_periods", contact},
+          {"unreachable_periods", a.unreachable_periods},
+          {"link", LinkStatsJson(a.link)},
+          {"holds", HoldsJson(a.holds)}};
+}
+
+}  // namespace
+
 nlohmann::json ServeReport(const ServeSession& s, const ServeResult& r) {
-  nlohmann::json j = MetricsJson(r.trial.metrics);
   const ServeOptions& o = s.options;
+  const bool box = s.box != nullptr;
+  nlohmann::json j;
+  if (!box) {
+    j = MetricsJson(r.trial.metrics);
+    j["scene"] = s.run.scene_path;
+    j["sample_depth_mm"] = s.run.depth;
+    j["arm"] = r.arms.at(0).name;
+    j["link"] = LinkStatsJson(r.arms.at(0).link);
+    j["holds"] = HoldsJson(r.arms.at(0).holds);
+  } else {
+    j["stable"] = r.trial.metrics.stable();
+    if (!r.trial.metrics.stable()) j["stop_reason"] = StopReasonText(r.trial.metrics.run);
+    j["simulated_s"] = r.trial.metrics.simulated;
+    j["scene"] = s.box_path;
+    nlohmann::json arms = nlohmann::json::object();
+    for (const ServedArmResult& a : r.arms) arms[a.name] = BoxArmJson(a);
+    j["arms"] = arms;
+    nlohmann::json unrouted = LinkStatsJson(r.unrouted);
+    j["unrouted"] = {{"datagrams", unrouted["datagrams"]}, {"bad", unrouted["dropped"]["bad"]}};
+  }
   j["controller"] = teleop::ControllerName(s.run.kind);
-  j["sample_depth_mm"] = s.run.depth;
-  j["scene"] = s.run.scene_path;
   j["gains"] = PalpationGainsJson(s.run.kind, s.run.gains);
   j["gains_source"] = o.run.gains.empty() ? "rtwin teleop design (optimum)" : o.run.gains;
   j["seed"] = o.run.common.seed;
   j["ended_by"] = r.ended_by;
   j["scheduler"] = r.scheduler;
-  j["link"] = LinkStatsJson(r.link);
-  nlohmann::json holds = nlohmann::json::array();
-  for (const HoldEvent& h : r.holds) {
-    holds.push_back({{"t_start_s", h.t_start},
-                     {"t_end_s", h.t_end >= 0.0 ? nlohmann::json(h.t_end) : nlohmann::json(nullptr)},
-                     {"silent_ms", h.silent_ms}});
-  }
-  j["holds"] = holds;
-  j["options"] = {{"listen", s.listen.ToString()},
+  j["options"] = {{"scene", box ? "box" : "palpation"},
+                  {"arms", s.arm_names},
+                  {"listen", s.listen.ToString()},
                   {"reply", s.fixed_reply ? s.reply.ToString() : "the master's address"},
                   {"hold_timeout_ms", 1e3 * o.hold_timeout_s},
                   {"resume_packets", o.resume_packets},
@@ -530,6 +761,24 @@ nlohmann::json ServeReport(const ServeSession& s, const ServeResult& r) {
   j["units"] = "lengths mm, forces N, stiffness N/mm, time s; link times ms";
   RequireFiniteJson(j, "teleop serve: report.json");
   return j;
+}
+
+void WriteServeTrials(const ServeSession& s, const ServeResult& r,
+                      const std::function<std::string(const std::string& name)>& file) {
+  const std::string what = fmt::format("served session, controller {}", teleop::ControllerName(s.run.kind));
+  if (s.box == nullptr) {
+    const LinkStats& l = r.arms.at(0).link;
+    WriteTrialCsv(file("trial.csv"), r.trial,
+                  fmt::format("{}, sample {} mm, master {} ({})", what, s.run.depth, l.master_address,
+                              teleop::MasterFormatName(l.format)));
+    return;
+  }
+  for (const ServedArmResult& a : r.arms) {
+    PalpationTrialResult one;
+    one.samples = a.samples;
+    WriteTrialCsv(file("trial_" + a.name + ".csv"), one,
+                  fmt::format("{}, training box, {} arm, master {}", what, a.name, a.link.master_address));
+  }
 }
 
 // ---- the reference master ----------------------------------------------
@@ -579,6 +828,9 @@ Recording ReadMasterRecording(const std::string& path) {
 
 ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const volatile int* stop) {
   CheckRange(o.rate_hz, 10.0, 10000.0, "rate_hz", " Hz");
+  if (!o.arm.empty() && o.arm != "left" && o.arm != "right") {
+    throw OptionError("arm", fmt::format("left or right (got '{}')", o.arm));
+  }
   if (o.realtime_priority < 0 || o.realtime_priority > 99) {
     throw OptionError("realtime_priority", fmt::format("must be in [0, 99] (got {})", o.realtime_priority));
   }
@@ -674,6 +926,7 @@ ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const 
     const bool sending = o.stop_sending_at < 0.0 || t < o.stop_sending_at;
     if (sending) {
       packet.seq = seq++;
+      packet.arm = o.arm;
       const std::int64_t now = MonotonicNs();
       packet.t_send = Seconds(now);
       if (newest) {

@@ -38,12 +38,26 @@ namespace rtw::experiments {
 // bytes per period: 200 MB at 1200 s).
 inline constexpr double kMaxServeSeconds = 1200.0;
 
+// The served scene.
+enum class ServeScene {
+  kPalpation,    // scene_palpation_<sample>.xml: the probe arm over the gel (thesis 4.6)
+  kTrainingBox,  // scene.xml: the training box, both arms with their tools
+};
+// "palpation" | "box"; else OptionError(field).
+ServeScene ParseServeScene(const std::string& word, const char* field);
+
 struct ServeOptions {
   // Controller, gains, sample, seed (the sensor model's), operator settings
   // for the analysis, scale. common.duration: the session's length, in
   // [1, kMaxServeSeconds] s; the channel's simulated delay, jitter and loss
   // must be 0 (the network is the channel).
   TeleopRunOptions run;
+  ServeScene scene = ServeScene::kPalpation;
+  // The training box's served arms, each once: "left", "right" (the
+  // palpation scene has one arm, its own). A master names its arm in its
+  // messages (rtwin's "arm", the dVRK's MovingFrame MTML / MTMR) unless the
+  // session serves one.
+  std::vector<std::string> arms = {"left", "right"};
   std::string listen = "127.0.0.1:47000";  // HOST:PORT (port 0: any free one)
   std::string reply;                       // HOST:PORT; empty: the master's own address
   double hold_timeout_s = 0.020;           // [0.002, 1] s without a packet: hold
@@ -63,7 +77,11 @@ struct ServeOptions {
 // A bound, checked session: the socket is open before any work.
 struct ServeSession {
   ServeOptions options;
-  TeleopRun run;  // scene, gains, trial options (the timeline for the analysis)
+  TeleopRun run;  // palpation scene, gains, trial options (the timeline for the analysis)
+  // The training box, when served: its model, path and arms.
+  std::string box_path;
+  twin::ModelPtr box;
+  std::vector<std::string> arm_names;  // the served arms, in the loop's order
   std::unique_ptr<UdpSocket> socket;
   UdpAddress listen, reply;
   bool fixed_reply = false;
@@ -104,10 +122,20 @@ struct LinkStats {
   std::string master_address;
 };
 
-struct ServeResult {
-  PalpationTrialResult trial;  // samples, metrics (the master's phases)
+// One served arm's session.
+struct ServedArmResult {
+  std::string name;  // "right" on the palpation scene
   LinkStats link;
   std::vector<HoldEvent> holds;
+  std::vector<TrialSample> samples;  // the training box's (the palpation's are trial.samples)
+  int unreachable_periods = 0;
+};
+
+struct ServeResult {
+  PalpationTrialResult trial;  // palpation: samples, metrics (the master's phases)
+  std::vector<ServedArmResult> arms;
+  // Datagrams of a two-arm session that name no served arm or do not parse.
+  LinkStats unrouted;
   // "duration" (ran its length), "signal" (*stop was set), "no_master" (no
   // packet within wait_s), "unstable" or "fault" (the trial's stop rule, a
   // MuJoCo warning).
@@ -118,11 +146,18 @@ struct ServeResult {
 // Runs the session: waits for the first packet (up to wait_s), then paces
 // the loop until common.duration, *stop (a signal handler's flag) or a stop
 // of the trial. `progress` (when given) is called about once per second.
+// The trial.csv files of a session: {"trial.csv"} on the palpation scene,
+// {"trial_left.csv", "trial_right.csv"} (the served ones) on the box, each
+// with the columns of `teleop run`'s.
+void WriteServeTrials(const ServeSession& s, const ServeResult& r,
+                      const std::function<std::string(const std::string& name)>& file);
+
 ServeResult RunServe(ServeSession& session, const volatile int* stop,
                      const std::function<void(double t, const LinkStats&)>& progress = nullptr);
 
-// report.json of `rtwin teleop serve` (the metrics as `teleop run`'s, the
-// link, the holds, the options).
+// report.json of `rtwin teleop serve`: on the palpation scene the metrics as
+// `teleop run`'s, the link, the holds; on the training box each arm's tip
+// tracking, tool force, link and holds; the options.
 nlohmann::json ServeReport(const ServeSession& s, const ServeResult& r);
 // The link block alone (counts, rates, percentiles in ms).
 nlohmann::json LinkStatsJson(const LinkStats& l);
@@ -148,6 +183,9 @@ struct ReferenceMasterOptions {
   // the device displays the force of its own position (the in-process
   // loop); then, or at once with 0, the newest reply's force.
   double answer_wait_s = 0.0005;
+  // The arm its messages name ("left", "right"; empty: none, for a session
+  // of one arm).
+  std::string arm;
 };
 
 struct ReferenceMasterResult {

@@ -132,6 +132,11 @@ MasterMessage DecodeRtwin(const json& j, const PacketLimits& lim) {
     }
     if (!found) throw Bad{PacketError::kOutOfRange, "phase: one of free, approach, scan, lift"};
   }
+  if (const json* a = Find(j, "arm")) {
+    if (!a->is_string()) throw Bad{PacketError::kWrongType, "arm: expected a string"};
+    m.arm = a->get<std::string>();
+    if (m.arm != "left" && m.arm != "right") throw Bad{PacketError::kOutOfRange, "arm: left or right"};
+  }
   if (const json* e = Find(j, "echo")) {
     if (!e->is_object()) throw Bad{PacketError::kWrongType, "echo: expected an object"};
     m.echo_t_reply = Number(Require(*e, "t_reply", "echo."), "echo.t_reply");
@@ -168,6 +173,11 @@ MasterMessage DecodeDvrk(const json& j, const PacketLimits& lim) {
   }
   CheckRotation(m.rotation_M, lim.rotation_tolerance, "measured_cp.Position.Rotation");
   m.t_send = Number(Require(cp, "Timestamp", "measured_cp."), "measured_cp.Timestamp");
+  if (const json* f = Find(cp, "MovingFrame"); f != nullptr && f->is_string()) {
+    const std::string frame = f->get<std::string>();
+    if (frame == "MTML") m.arm = "left";
+    if (frame == "MTMR") m.arm = "right";
+  }
   if (const json* js = Find(j, "gripper/measured_js")) {
     if (!js->is_object()) throw Bad{PacketError::kWrongType, "gripper/measured_js: expected an object"};
     const json* valid = Find(*js, "Valid");
@@ -232,6 +242,7 @@ std::string FormatMasterMessage(const MasterMessage& m) {
   if (m.hand_force) j["hand_force_N"] = Vec(*m.hand_force);
   if (m.phase) j["phase"] = PhaseName(*m.phase);
   if (m.echo_t_reply) j["echo"] = {{"t_reply", *m.echo_t_reply}, {"held_s", m.echo_held_s}};
+  if (!m.arm.empty()) j["arm"] = m.arm;
   return j.dump();
 }
 

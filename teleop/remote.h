@@ -47,6 +47,9 @@ struct MasterMessage {
   std::optional<double> gripper;    // rad
   std::optional<Vec3> hand_force;   // N, F_h on the device (a simulated master knows it)
   std::optional<OperatorPhase> phase;  // the operator's phase (a simulated master knows it)
+  // The slave arm it drives: "left", "right", or empty (the session's only
+  // arm). rtwin: "arm"; dVRK: MovingFrame MTML -> left, MTMR -> right.
+  std::string arm;
   // The echo of the newest reply the master had: its t_reply (the server's
   // clock, s) and how long the master held it before sending this (s), for
   // the round trip without synchronised clocks.

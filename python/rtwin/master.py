@@ -29,6 +29,8 @@ def _parser():
     p.add_argument("--duration", type=float, default=10.0, help="session length, s, in [1, 1200]")
     p.add_argument("--rate", type=float, default=1000.0, help="packets per second, in [10, 10000]")
     p.add_argument("--scale", type=float, default=1.0, help="motion scaling, slave m per master m, in [0.1, 10]")
+    p.add_argument("--arm", default="", choices=["", "left", "right"],
+                   help="the slave arm its messages name (the training box)")
     p.add_argument("--replay", default=None, help="trial.csv whose master trajectory to replay")
     p.add_argument("--stop-sending-at", type=float, default=-1.0,
                    help="fall silent at this time, s (the slave's hold); negative: never")
@@ -60,7 +62,7 @@ def main(argv=None):
     try:
         report = rtwin.teleop_master(
             a.controller, sample=a.sample, seed=a.seed, duration=a.duration, scale=a.scale,
-            server=a.server, rate_hz=a.rate, replay=a.replay, stop_sending_at=a.stop_sending_at,
+            server=a.server, arm=a.arm, rate_hz=a.rate, replay=a.replay, stop_sending_at=a.stop_sending_at,
             answer_wait_ms=a.answer_wait, realtime_priority=a.realtime_priority, out=a.out)
     except (ValueError, TypeError) as e:
         # The library names the argument; the flag is its CLI spelling.

@@ -54,10 +54,17 @@ void BindTeleopServe(nb::module_& m) {
       "teleop_serve",
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double k_hop,
          double target_force, double weber, double scale, double duration, const nb::handle& gains,
-         const std::string& listen, const std::string& reply, double hold_timeout_ms, int resume_packets,
-         double wait_s, int realtime_priority, const nb::handle& out) {
+         const std::string& scene, const nb::handle& arms, const std::string& listen, const std::string& reply,
+         double hold_timeout_ms, int resume_packets, double wait_s, int realtime_priority, const nb::handle& out) {
         experiments::ServeOptions o;
         o.run = RunOptions(controller, sample, seed, k_hop, target_force, weber, scale, duration, gains);
+        o.scene = experiments::ParseServeScene(scene, "scene");
+        if (nb::isinstance<nb::str>(arms)) {
+          o.arms = experiments::SplitWordList(nb::cast<std::string>(arms));
+        } else {
+          o.arms.clear();
+          for (nb::handle a : arms) o.arms.push_back(nb::cast<std::string>(a));
+        }
         o.listen = listen;
         o.reply = reply;
         o.hold_timeout_s = hold_timeout_ms * 1e-3;
@@ -83,7 +90,7 @@ void BindTeleopServe(nb::module_& m) {
           }
           report = experiments::ServeReport(session, r);
           if (folder) {
-            experiments::WriteTrialCsv(folder->File("trial.csv"), r.trial, "served session (rtwin.teleop_serve)");
+            experiments::WriteServeTrials(session, r, [&](const std::string& name) { return folder->File(name); });
             WriteJson(folder->File("report.json"), report);
             folder->Commit();
           }
@@ -92,12 +99,13 @@ void BindTeleopServe(nb::module_& m) {
       },
       nb::arg("controller"), nb::arg("sample") = 10, nb::arg("seed") = 1, nb::arg("k_hop") = kd.k_hop,
       nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
-      nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("listen") = ks.listen,
-      nb::arg("reply") = "", nb::arg("hold_timeout_ms") = 1e3 * ks.hold_timeout_s,
+      nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("scene") = "palpation",
+      nb::arg("arms") = "left,right", nb::arg("listen") = ks.listen, nb::arg("reply") = "", nb::arg("hold_timeout_ms") = 1e3 * ks.hold_timeout_s,
       nb::arg("resume_packets") = ks.resume_packets, nb::arg("wait_s") = ks.wait_s,
       nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(),
       "The twin as a real-time slave over UDP, as `rtwin teleop serve`: listens on `listen` "
-      "(HOST:PORT), waits up to wait_s (s) for a master, then runs the palpation scene with "
+      "(HOST:PORT), waits up to wait_s (s) for a master, then runs `scene` ('palpation': the probe over the gel; "
+      "'box': the training box with `arms`, 'left', 'right' or both) with "
       "`controller` for `duration` s (from the first packet, [1, 1200]) paced to the wall clock at "
       "1 kHz, replying with the force to display. A master silent for hold_timeout_ms ([2, 1000] ms) "
       "holds the slave until resume_packets of a fresh stream. Returns the report dict (the CLI's "
@@ -108,11 +116,12 @@ void BindTeleopServe(nb::module_& m) {
       "teleop_master",
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double k_hop,
          double target_force, double weber, double scale, double duration, const nb::handle& gains,
-         const std::string& server, double rate_hz, const nb::handle& replay, double stop_sending_at,
-         double answer_wait_ms, int realtime_priority, const nb::handle& out) {
+         const std::string& server, const std::string& arm, double rate_hz, const nb::handle& replay,
+         double stop_sending_at, double answer_wait_ms, int realtime_priority, const nb::handle& out) {
         experiments::ReferenceMasterOptions o;
         o.run = RunOptions(controller, sample, seed, k_hop, target_force, weber, scale, duration, gains);
         o.server = server;
+        o.arm = arm;
         o.rate_hz = rate_hz;
         o.replay_csv = PathArgument(replay);
         o.stop_sending_at = stop_sending_at;
@@ -145,11 +154,12 @@ void BindTeleopServe(nb::module_& m) {
       nb::arg("controller"), nb::arg("sample") = 10, nb::arg("seed") = 1, nb::arg("k_hop") = kd.k_hop,
       nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
       nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("server") = ks.listen,
-      nb::arg("rate_hz") = 1000.0, nb::arg("replay") = nb::none(), nb::arg("stop_sending_at") = -1.0,
+      nb::arg("arm") = "", nb::arg("rate_hz") = 1000.0, nb::arg("replay") = nb::none(), nb::arg("stop_sending_at") = -1.0,
       nb::arg("answer_wait_ms") = 0.5, nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(),
       "The reference master, as `rtwin teleop master`: the palpation study's simulated operator and "
       "Phantom (seed: the operator's; controller: the device, a probe for 'probe') send rtwin "
-      "messages to `server` at rate_hz ([10, 10000]) for `duration` s and display the replies' "
+      "messages (naming `arm`, 'left' or 'right', when not empty: the training box) "
+      "to `server` at rate_hz ([10, 10000]) for `duration` s and display the replies' "
       "force; replay= a trial.csv replays its master trajectory instead. stop_sending_at (s) makes "
       "the master fall silent (negative: never); answer_wait_ms ([0, 0.9 / rate_hz] in ms): how long after each packet it waits for that packet's answer before the device steps (0: at once, with the newest reply). Returns master.json's dict (packets, replies, round "
       "trip in ms from the echoed send time).");

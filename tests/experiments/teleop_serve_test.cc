@@ -11,6 +11,8 @@
 #include <string>
 #include <thread>
 
+#include <fmt/format.h>
+
 #include <gtest/gtest.h>
 
 #include "src/base/errors.h"
@@ -105,7 +107,7 @@ TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
   master.join();
   slave.join();
 
-  const LinkStats& l = result.link;
+  const LinkStats& l = result.arms.at(0).link;
   EXPECT_EQ(result.ended_by, "duration");
   EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kMalformed)], 2);
   EXPECT_EQ(l.bad[static_cast<int>(teleop::PacketError::kWrongType)], 1);
@@ -121,11 +123,11 @@ TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
   EXPECT_EQ(l.periods, 2000);  // the loop never stalled
   EXPECT_GT(mr.replies, 1000);
   // One hold, after the timeout (20 ms) and within a few periods of it.
-  ASSERT_EQ(result.holds.size(), 1u);
-  EXPECT_GE(result.holds[0].silent_ms, 20.0);
-  EXPECT_LT(result.holds[0].silent_ms, 150.0);
-  EXPECT_GT(result.holds[0].t_start, 1.45);
-  EXPECT_LT(result.holds[0].t_end, 0.0);  // never resumed
+  ASSERT_EQ(result.arms.at(0).holds.size(), 1u);
+  EXPECT_GE(result.arms.at(0).holds[0].silent_ms, 20.0);
+  EXPECT_LT(result.arms.at(0).holds[0].silent_ms, 150.0);
+  EXPECT_GT(result.arms.at(0).holds[0].t_start, 1.45);
+  EXPECT_LT(result.arms.at(0).holds[0].t_end, 0.0);  // never resumed
   EXPECT_GT(mr.hold_replies, 100);
   // The trial: samples of every period, the operator's phases from the master.
   ASSERT_EQ(result.trial.samples.size(), 2000u);
@@ -158,10 +160,71 @@ TEST(TeleopServeTest, FreshStreamResumesAfterHold) {
   m.stop_sending_at = -1.0;
   RunReferenceMaster(m);  // a new socket: a new address and a new stream
   slave.join();
-  ASSERT_GE(result.holds.size(), 1u);
-  EXPECT_GT(result.holds[0].t_end, result.holds[0].t_start);
+  ASSERT_GE(result.arms.at(0).holds.size(), 1u);
+  EXPECT_GT(result.arms.at(0).holds[0].t_end, result.arms.at(0).holds[0].t_start);
   EXPECT_EQ(result.ended_by, "duration") << StopReasonText(result.trial.metrics.run) << " holds "
-                                         << result.holds.size() << " t_end " << result.holds[0].t_end;
+                                         << result.arms.at(0).holds.size() << " t_end " << result.arms.at(0).holds[0].t_end;
+}
+
+// A master trajectory for the training box: a 5 mm circle in the horizontal
+// plane, in free space (trial.csv's columns that a replay reads).
+std::string CircleTrajectory(const std::string& name) {
+  std::string csv = "t,phase,master_x,master_y,master_z,hand_fx,hand_fy,hand_fz\n";
+  for (int i = 0; i <= 150; ++i) {
+    const double t = 0.01 * i, a = 2.0 * 3.141592653589793 * t / 1.5;
+    csv += fmt::format("{},free,{},{},0,0,0,0\n", t, 0.005 * (std::cos(a) - 1.0), 0.005 * std::sin(a));
+  }
+  return testing::WriteTemp(name, csv);
+}
+
+// The training box with both arms, each driven by its own master (named in
+// its messages); a message that names no arm goes nowhere.
+TEST(TeleopServeTest, TrainingBoxServesBothArms) {
+  ServeOptions o = Options(2.0);
+  o.scene = ServeScene::kTrainingBox;
+  o.arms = {"left", "right"};
+  ServeSession s = PrepareServe(o);
+  ServeResult result;
+  std::thread slave([&] { result = RunServe(s, nullptr); });
+  UdpSocket anonymous;
+  ASSERT_TRUE(anonymous.Send(s.listen, R"({"rtwin":1,"seq":0,"t_send":0,"position_m":[0,0,0]})"));
+  const std::string path = CircleTrajectory("serve_circle.csv");
+  auto master = [&](const std::string& arm) {
+    ReferenceMasterOptions m;
+    m.run.controller = teleop::ControllerKind::kPff;
+    m.run.mjcf_dir = ServeMjcf();
+    m.run.common.duration = 2.0;
+    m.server = s.listen.ToString();
+    m.arm = arm;
+    m.replay_csv = path;
+    return RunReferenceMaster(m);
+  };
+  ReferenceMasterResult right;
+  std::thread right_master([&] { right = master("right"); });
+  const ReferenceMasterResult left = master("left");
+  right_master.join();
+  slave.join();
+  EXPECT_EQ(result.ended_by, "duration") << StopReasonText(result.trial.metrics.run);
+  EXPECT_EQ(result.unrouted.bad[static_cast<int>(teleop::PacketError::kMissingField)], 1);
+  ASSERT_EQ(result.arms.size(), 2u);
+  for (const ServedArmResult& a : result.arms) {
+    SCOPED_TRACE(a.name);
+    EXPECT_GT(a.link.accepted, 1000);
+    EXPECT_EQ(a.link.foreign, 0);
+    ASSERT_EQ(a.samples.size(), 2000u);
+    // The tool followed the circle: it moved, and tracked its command.
+    double moved = 0, err = 0;
+    for (const TrialSample& sm : a.samples) {
+      moved = std::max(moved, (sm.tip - a.samples.front().tip).norm());
+      err = std::max(err, (sm.tip - sm.command).norm());
+    }
+    EXPECT_GT(moved, 0.006);
+    EXPECT_LT(err, 0.005);
+  }
+  EXPECT_GT(left.replies, 1000);
+  EXPECT_GT(right.replies, 1000);
+  const nlohmann::json j = ServeReport(s, result);
+  EXPECT_TRUE(j["arms"].contains("left") && j["arms"].contains("right"));
 }
 
 }  // namespace
