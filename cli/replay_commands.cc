@@ -192,7 +192,10 @@ void AddReplayCommand(CLI::App* app) {
                                sim.arm_box_contact_steps);
     };
     const ReplayRunResult run = RunReplay(o, callbacks);
-    WriteReplayOutputs(run.report, run.trials, args->out);
+    // The plots go into the set before it is swapped in (none after a fault).
+    WriteReplayOutputs(run.report, run.trials, args->out, [&](const std::string& tmp) {
+      if (!run.fault) Plot(args->no_plots, {"replay", tmp});
+    });
     std::cout << SummaryTable(run.report);
     if (o.shard.count > 1) {
       std::cout << fmt::format(
@@ -207,7 +210,6 @@ void AddReplayCommand(CLI::App* app) {
           Clip(run.fault_trial), args->out);
       throw twin::SimulationError(*run.fault);
     }
-    Plot(args->no_plots, {"replay", args->out});
   });
 }
 
@@ -224,10 +226,10 @@ void AddReplayMergeCommand(CLI::App* app) {
   cmd->add_option("--out", args->out, "Output folder of the merged report")->required();
   cmd->add_flag("--no-plots", args->no_plots, "Do not run scripts/plot_replay.py");
   cmd->callback([args] {
-    const nlohmann::json merged = MergeShards(args->dirs, args->out);
+    const nlohmann::json merged =
+        MergeShards(args->dirs, args->out, [&](const std::string& tmp) { Plot(args->no_plots, {"replay", tmp}); });
     std::cout << SummaryTable(merged);
     std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
-    Plot(args->no_plots, {"replay", args->out});
   });
 }
 

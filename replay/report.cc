@@ -328,7 +328,7 @@ std::string SummaryTable(const json& report) {
 }
 
 void WriteReplayOutputs(const json& report, const std::vector<TrialResult>& trials,
-                        const std::string& out_dir) {
+                        const std::string& out_dir, const BeforeCommit& before_commit) {
   OutputFolder folder(out_dir, "rtwin replay");
   WriteFile(folder.File("report.json"), Dump(report) + "\n");
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
@@ -339,6 +339,7 @@ void WriteReplayOutputs(const json& report, const std::vector<TrialResult>& tria
     WriteJointsCsv(trials, arm, text);
     WriteFile(folder.File(fmt::format("joints_{}.csv", ArmName(arm))), text.str());
   }
+  if (before_commit) before_commit(folder.temporary_path());
   folder.Commit();
 }
 
@@ -389,7 +390,7 @@ void ConcatenateJoints(const std::vector<std::string>& inputs, const std::string
 
 }  // namespace
 
-json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir) {
+json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir, const BeforeCommit& before_commit) {
   if (dirs.empty()) throw std::invalid_argument("replay-merge: give the shard folders");
   struct Input {
     std::string dir, path;
@@ -470,6 +471,7 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   if (!arms.empty()) ConcatenateJoints(arms[0].first, arms[0].second);
   for (std::future<void>& c : copies) c.get();
   WriteFile(folder.File("report.json"), Dump(merged) + "\n");
+  if (before_commit) before_commit(folder.temporary_path());
   folder.Commit();
   return merged;
 }

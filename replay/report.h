@@ -9,6 +9,7 @@
 
 #include <array>
 #include <optional>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -91,13 +92,19 @@ std::string SummaryTable(const nlohmann::json& report);
 // same shard count, every index exactly once. Throws InputError naming the
 // file and field for a bad report (out-of-range shard fields, wrong types),
 // std::invalid_argument for shards that do not fit together.
-nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir);
+// Called with the output set's temporary folder just before it is swapped in
+// (the plots are drawn there, so that a plot never stands beside another
+// run's report and an interrupted run leaves nothing).
+using BeforeCommit = std::function<void(const std::string& temporary_folder)>;
+
+nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir,
+                           const BeforeCommit& before_commit = nullptr);
 
 // Writes report.json and the joints files of a finished run as one output
 // set (src/base/output.h OutputFolder): written into `<out_dir>.tmp-<pid>`, then
 // swapped into place in one rename; the previous set in out_dir goes.
 void WriteReplayOutputs(const nlohmann::json& report, const std::vector<TrialResult>& trials,
-                        const std::string& out_dir);
+                        const std::string& out_dir, const BeforeCommit& before_commit = nullptr);
 
 }  // namespace rtw::replay
 

@@ -195,6 +195,18 @@ TEST(OutputPolicyTest, SigtermDuringHapticsReducePlotsLeavesNothing) {
   ExpectPreviousSetOnly(root);
 }
 
+// The replay's plots are drawn into the set before it is swapped in: a
+// signal while they are drawn leaves the previous set (before, they were drawn
+// into the committed folder, beside its new report).
+TEST(OutputPolicyTest, SigtermDuringReplayPlotsLeavesThePreviousSet) {
+  const std::string root = FreshDir("sig_replay");
+  PreviousSet(root + "/out");
+  ASSERT_TRUE(TermWhen({"replay", std::string(RTW_SOURCE_DIR) + "/data/trials/synth_target1_seed1.csv", "--out",
+                        root + "/out"},
+                       root + "/out.tmp-{pid}/hist_left.png"));
+  ExpectPreviousSetOnly(root);
+}
+
 TEST(OutputPolicyTest, SigtermDuringAlphaCurveLeavesNoEmptyFolder) {
   const std::string root = FreshDir("sig_alpha");
   // Before: --out was created first, and stayed (empty) after the signal.
