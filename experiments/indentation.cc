@@ -1,5 +1,7 @@
 #include "experiments/indentation.h"
 
+#include "src/base/json_file.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -219,7 +221,7 @@ nlohmann::json IndentationReport(const IndentationResult& r) {
                      {"ratio", t.force / t.analytic},
                      {"hertz", t.hertz}});
   }
-  return {{"units", "m, N, Pa"},
+  nlohmann::json j = {{"units", "m, N, Pa"},
           {"scene", r.scene},
           {"radius", r.radius},
           {"young_modulus", r.young},
@@ -233,6 +235,9 @@ nlohmann::json IndentationReport(const IndentationResult& r) {
           {"max_force_drop", r.max_drop},
           {"steps", r.steps},
           {"seconds", r.seconds}};
+  // A zero analytic force (a depth of 0) would make the ratio NaN: a defect.
+  RequireFiniteJson(j, "model indent: indentation.json");
+  return j;
 }
 
 void WriteIndentationCsv(const IndentationResult& r, std::ostream& out) {

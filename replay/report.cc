@@ -246,6 +246,9 @@ json BuildReport(const ReportSettings& s, const std::vector<json>& trials) {
   r["trials_total"] = s.trials_total;
   r["arms"] = AggregateArms(trials, "report");
   r["trials"] = trials;
+  // Values without data are null by intent (Finite()); any other NaN or inf
+  // is a defect, never written as null.
+  RequireFiniteJson(r, "replay: report.json");
   return r;
 }
 
@@ -470,6 +473,7 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   }
   if (!arms.empty()) ConcatenateJoints(arms[0].first, arms[0].second);
   for (std::future<void>& c : copies) c.get();
+  RequireFiniteJson(merged, "replay-merge: report.json");
   WriteFile(folder.File("report.json"), Dump(merged) + "\n");
   if (before_commit) before_commit(folder.temporary_path());
   folder.Commit();

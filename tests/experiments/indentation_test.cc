@@ -201,3 +201,19 @@ TEST(IndentationTest, IndentationOfTheGel) {
 
 }  // namespace
 }  // namespace rtw::experiments
+
+namespace rtw::experiments {
+namespace {
+
+// A result that is not finite is refused where the report is built, naming
+// the field, never written as null.
+TEST(IndentationTest, NonFiniteResultIsRefused) {
+  IndentationResult r;
+  r.scene = "pad.xml";
+  r.table.push_back({0.001, NAN, 1.0, 1.0});
+  RTW_EXPECT_THROWS_MESSAGE(IndentationReport(r), std::runtime_error,
+                            testing::RegexQuote("model indent: indentation.json: 'table[0].force' is not finite"));
+}
+
+}  // namespace
+}  // namespace rtw::experiments
