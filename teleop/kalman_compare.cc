@@ -1,5 +1,7 @@
 #include "teleop/kalman_compare.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <utility>
 
@@ -103,8 +105,16 @@ KalmanComparison CompareSensorConfig(const Model& m_si, const SensorConfig& cfg)
     c.row(i) = rows[i];
     r(i, i) = rdiag[i];
   }
-  const control::VanLoanResult d = control::VanLoanDiscretize(a, g, qc, k.T);
-  const control::KalmanResult kf = control::SteadyKalman(d.ad, c, d.qd, r);
+  control::KalmanResult kf;
+  try {
+    const control::VanLoanResult d = control::VanLoanDiscretize(a, g, qc, k.T);
+    kf = control::SteadyKalman(d.ad, c, d.qd, r);
+  } catch (const std::exception& e) {
+    // The numerics name their routine; the user needs the model's part.
+    throw std::invalid_argument(fmt::format(
+        "teleop kalman: sensor scheme {}: the model's steady-state Kalman filter cannot be computed ({}); "
+        "check the model's kalman block and the master and slave axes", cfg.Name(), e.what()));
+  }
   KalmanComparison out;
   out.config = cfg;
   out.states = n;

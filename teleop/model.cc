@@ -210,6 +210,59 @@ Model FromCore(const Model& c) { return Rescale(c, PerLengthFromCore, LengthFrom
 
 }  // namespace core
 
+namespace {
+
+// The physical ranges of a model's fields, SI (docs/formats.md): a device of
+// grams to 100 kg, stiffness up to bone-on-steel contact, times from 10 us
+// to 10 s. Values outside them are no teleoperator the design tools or the
+// Kalman filter can work on (a 1e-300 s sample time overflows its
+// discretisation): refused, naming the field, before any work.
+void CheckModelRanges(const Model& m, const std::string& source, bool thesis_units) {
+  auto in = [&](double v, double lo, double hi, bool lo_open, const std::string& field, const char* unit) {
+    const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi;
+    if (!ok) {
+      JsonFieldError(source, field,
+                     fmt::format("must be in {}{:g}, {:g}] {} (got {:g}{})", lo_open ? "(" : "[", lo, hi, unit, v,
+                                 thesis_units ? " after conversion to SI" : ""));
+    }
+  };
+  for (const auto& [name, a] : {std::pair<const char*, const Axis*>{"master", &m.master}, {"slave", &m.slave}}) {
+    const std::string p = name;
+    in(a->M, 1e-6, 100.0, false, p + ".M", "kg");
+    in(a->B, 0.0, 1e5, false, p + ".B", "N s/m");
+    in(a->K, 0.0, 1e7, false, p + ".K", "N/m");
+    in(a->Dx, 0.0, 1e5, false, p + ".Dx", "N s/m");
+  }
+  in(m.env_nominal.K, 0.0, 1e9, true, "environment.nominal.K", "N/m");
+  in(m.env_nominal.tau, 0.0, 10.0, false, "environment.nominal.tau", "s");
+  in(m.fid_K_min, 0.0, 1e9, true, "environment.fidelity_set.K_min", "N/m");
+  in(m.fid_K_max, 0.0, 1e9, true, "environment.fidelity_set.K_max", "N/m");
+  in(m.fid_tau, 0.0, 10.0, false, "environment.fidelity_set.tau", "s");
+  in(m.env_tau_max, 0.0, 10.0, false, "environment.stability_set.tau_max", "s");
+  in(m.env_K_check_min, 0.0, 1e12, true, "environment.stability_set.K_check_min", "N/m");
+  in(m.env_K_check_max, 0.0, 1e12, true, "environment.stability_set.K_check_max", "N/m");
+  in(m.hop_nominal.K, 0.0, 1e7, true, "operator.nominal.K", "N/m");
+  in(m.hop_nominal.tau, 0.0, 10.0, false, "operator.nominal.tau", "s");
+  in(m.hop_K_min, 0.0, 1e7, true, "operator.stability_set.K_min", "N/m");
+  in(m.hop_K_max, 0.0, 1e7, true, "operator.stability_set.K_max", "N/m");
+  const KalmanParameters& k = m.kalman;
+  in(k.T, 1e-5, 0.1, false, "kalman.T", "s");
+  in(k.lambda_env_hz, 0.0, 1e5, true, "kalman.lambda_env_hz", "Hz");
+  in(k.lambda_hop_hz, 0.0, 1e5, true, "kalman.lambda_hop_hz", "Hz");
+  in(k.lambda_acc_hz, 0.0, 1e5, true, "kalman.lambda_acc_hz", "Hz");
+  in(k.sigma2_env, 0.0, 1e6, true, "kalman.sigma2_env", "N^2 s");
+  in(k.sigma2_hop, 0.0, 1e6, true, "kalman.sigma2_hop", "N^2 s");
+  in(k.d_pos, 0.0, 0.01, true, "kalman.d_pos", "m");
+  in(k.rho, 0.0, 1e3, false, "kalman.rho", "m/s^2 sqrt(s)");
+  in(k.d_acc, 0.0, 1e3, false, "kalman.d_acc", "m/s^2");
+  in(k.d_F, 0.0, 10.0, true, "kalman.d_F", "N");
+  in(m.kp_max, 0.0, 1e9, true, "design.kp_range[1]", "N/m");
+  in(m.kd_max, 0.0, 1e7, true, "design.kd_range[1]", "N s/m");
+  in(m.kf_max, 0.0, 1e3, true, "design.kf_range[1]", "");
+}
+
+}  // namespace
+
 Model LoadModel(const std::string& path) {
   return ModelFromJson(ReadJsonFile(path, "teleop model"), path);
 }
@@ -340,7 +393,9 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
     range("kd_range", &m.kd_min, &m.kd_max);
     range("kf_range", &m.kf_min, &m.kf_max);
   }
-  return thesis_units ? core::FromCore(m) : m;
+  Model si = thesis_units ? core::FromCore(m) : m;
+  CheckModelRanges(si, source, thesis_units);
+  return si;
 }
 
 namespace {

@@ -175,5 +175,23 @@ TEST(TeleopModelTest, ErrorsNameFileAndField) {
                             testing::RegexQuote("/nonexistent/m.json"));
 }
 
+// Every field has a physical range, checked on load (SI, also for a file in
+// the thesis's units): values that overflow the numerics never reach them.
+TEST(TeleopModelTest, FieldsOutsideTheirRangesAreRefused) {
+  const std::pair<std::string, std::string> cases[] = {
+      {R"({"units":"SI","kalman":{"T":1e-300}})", "field 'kalman.T': must be in [1e-05, 0.1] s (got 1e-300)"},
+      {R"({"units":"SI","kalman":{"rho":1e300}})", "field 'kalman.rho': must be in [0, 1000] m/s^2 sqrt(s)"},
+      {R"({"units":"SI","master":{"M":1e-300}})", "field 'master.M': must be in [1e-06, 100] kg (got 1e-300)"},
+      {R"({"units":"SI","slave":{"K":1e30}})", "field 'slave.K': must be in [0, 1e+07] N/m"},
+      {R"({"units":"SI","environment":{"nominal":{"tau":100}}})", "field 'environment.nominal.tau': must be in [0, 10] s"},
+      {R"({"units":"N, mm, s","master":{"M":1e-12}})",
+       "field 'master.M': must be in [1e-06, 100] kg (got 1e-09 after conversion to SI)"},
+  };
+  for (const auto& [text, message] : cases) {
+    const std::string path = WriteTemp("teleop_model_range.json", text);
+    RTW_EXPECT_THROWS_MESSAGE(LoadModel(path), InputError, testing::RegexQuote(path + ": " + message));
+  }
+}
+
 }  // namespace
 }  // namespace rtw::teleop
