@@ -13,6 +13,7 @@ add_library(rtw_calibration
   kinematic_model.cc
   mjcf_writer.cc
   recording.cc
+  solver_logging.cc
   statistics.cc
   synthetic_recording.cc
   tissue.cc

@@ -22,7 +22,7 @@ target_link_libraries(rtw_cli
   PRIVATE rtw::twin rtw::replay rtw::calibration rtw::media rtw::teleop rtw::haptics rtw::experiments mujoco::mujoco fmt::fmt rtw_warnings)
 
 add_executable(rtwin main.cc)
-target_link_libraries(rtwin PRIVATE rtw::cli rtw::twin mujoco::mujoco CLI11::CLI11 fmt::fmt
+target_link_libraries(rtwin PRIVATE rtw::cli rtw::calibration rtw::twin mujoco::mujoco CLI11::CLI11 fmt::fmt
                       rtw_warnings)
 set_target_properties(rtwin PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}"

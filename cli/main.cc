@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
+#include "calibration/solver_logging.h"
 #include "cli/calibration_commands.h"
 #include "cli/common.h"
 #include "cli/core_commands.h"
@@ -20,6 +21,8 @@
 #include "twin/model.h"
 
 int main(int argc, char** argv) {
+  // Ceres' glog lines never reach stderr raw (calibration/solver_logging.h).
+  rtw::calibration::InitSolverLogging();
   CLI::App app{
       "rtwin: digital twin of the UC Berkeley/UCSF RTW slave robot (kinematics, "
       "replay, simulation). Units: SI (m, rad, s)."};

@@ -4,6 +4,7 @@
 // rtw::twin::SimulationError rtwin.SimulationError (a RuntimeError).
 #include <mujoco/mujoco.h>
 
+#include "calibration/solver_logging.h"
 #include "python/src/bindings.h"
 #include "src/base/csv.h"
 #include "twin/model.h"
@@ -33,6 +34,9 @@ NB_MODULE(_rtwin, m) {
   m.doc() =
       "C++ core of the rtwin package (digital twin of the RTW slave robot). Use the "
       "names re-exported by `rtwin`; units are SI (m, rad, s).";
+  // Ceres' glog lines never reach stderr raw; the fits report them in their
+  // "status" and "reasons".
+  rtw::calibration::InitSolverLogging();
   nb::exception<rtw::InputError>(m, "InputError", PyExc_ValueError);
   nb::exception<rtw::twin::SimulationError>(m, "SimulationError", PyExc_RuntimeError);
   m.attr("MUJOCO_VERSION") = mj_versionString();
