@@ -7,6 +7,7 @@
 add_library(rtw_calibration
   jobs.cc
   dynamics.cc
+  fit_status.cc
   identifiability.cc
   kinematic_calibration.cc
   kinematic_report.cc

@@ -118,7 +118,7 @@ rtw_tests(replay trial replay statistics placement synthetic_trial report ports 
           MUJOCO_WARNINGS_FAIL LIBS rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)
-rtw_tests(calibration kinematic_calibration recording identifiability mjcf_writer tissue
+rtw_tests(calibration kinematic_calibration recording identifiability fit_status mjcf_writer tissue
           dynamics jobs MUJOCO_WARNINGS_FAIL LIBS rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
 rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
