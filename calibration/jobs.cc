@@ -60,6 +60,28 @@ void Report(const ProgressFn& progress, const std::string& message) {
 
 std::string ReportText(const nlohmann::json& report) { return report.dump(2) + "\n"; }
 
+// The custom text `name` of a model, "" when it has none; one line of
+// printable text (it goes into a recording's metadata line).
+std::string CustomText(const mjModel* m, const std::string& path, const std::string& name) {
+  const int id = mj_name2id(m, mjOBJ_TEXT, name.c_str());
+  if (id < 0) return "";
+  const std::string text(m->text_data + m->text_adr[id]);
+  for (unsigned char c : text) {
+    if (c < 0x20 || c == 0x7f) {
+      throw std::invalid_argument(
+          fmt::format("{}: custom text '{}' must be one line of text", path, name));
+    }
+  }
+  return text;
+}
+
+// The robot and arm a calibrated model of `arm` is of: the recording's,
+// where it says (a scene's arm is stated by its prefix).
+void SetIdentity(const Recording& rec, const CalibrationArm& arm, MjcfCalibration* mc) {
+  mc->robot = rec.robot;
+  if (arm.prefix.empty()) mc->arm = rec.arm;
+}
+
 }  // namespace
 
 const char* ArmSideName(ArmSide side) { return side == ArmSide::kLeft ? "left" : "right"; }
@@ -114,7 +136,35 @@ CalibrationArm LoadCalibrationArm(const std::string& model_path, std::optional<A
   const twin::ArmBinding binding = twin::BindArm(m.get(), a.prefix);
   a.geometry = twin::GeometryFromModel(m.get(), binding);
   a.coupling = binding.coupling;
+  a.robot = CustomText(m.get(), a.model_path, a.prefix + "rtw_robot");
+  if (a.prefix == "left_" || a.prefix == "right_") {
+    a.side = a.prefix.substr(0, a.prefix.size() - 1);
+  } else {
+    a.side = CustomText(m.get(), a.model_path, a.prefix + "rtw_arm");
+    if (!a.side.empty() && a.side != "left" && a.side != "right") {
+      throw std::invalid_argument(fmt::format("{}: custom text '{}rtw_arm': '{}' is not left or right",
+                                              a.model_path, a.prefix, a.side));
+    }
+  }
   return a;
+}
+
+void CheckSameRobot(const Recording& rec, const std::string& data, const CalibrationArm& arm) {
+  if (!rec.robot.empty() && !arm.robot.empty() && rec.robot != arm.robot) {
+    throw InputError(data, 0, 0,
+                     fmt::format("metadata 'robot' is '{}', but {} is a model of robot '{}' (custom "
+                                 "text '{}rtw_robot'): a recording and a model of different robots",
+                                 rec.robot, arm.model_path, arm.robot, arm.prefix));
+  }
+  if (!rec.arm.empty() && !arm.side.empty() && rec.arm != arm.side) {
+    const bool scene = arm.prefix == "left_" || arm.prefix == "right_";
+    throw InputError(
+        data, 0, 0,
+        fmt::format("metadata 'arm' is '{}', but the arm of {} being calibrated is '{}' ({}): a "
+                    "recording and a model of different arms",
+                    rec.arm, arm.model_path, arm.side,
+                    scene ? "arm" : "custom text '" + arm.prefix + "rtw_arm'"));
+  }
 }
 
 namespace {
@@ -190,7 +240,9 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
     const DynamicParameters truth = PerturbDynamics(nominal, opt.seed);
     Recording rec = SynthesizeDynamicsRecording(m.get(), arm.prefix, truth, opt.seed,
                                                 opt.duration);
-    rec.arm = opt.arm ? ArmSideName(*opt.arm) : "";
+    // A recording of the robot and arm the model is of.
+    rec.robot = arm.robot;
+    rec.arm = arm.side;
     nlohmann::json t;
     // The command line that makes such a recording, for truth.json and the
     // set's marker (an output's record, not a message).
@@ -224,7 +276,8 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   o.coupling = arm.coupling;
   if (!opt.perturb.empty()) o.perturbation = LoadPerturbation(opt.perturb);
   SynthResult r = SynthesizeRecording(o);
-  r.recording.arm = opt.arm ? ArmSideName(*opt.arm) : "";
+  r.recording.robot = arm.robot;
+  r.recording.arm = arm.side;
   std::vector<int> lines;
   const std::string csv = RecordingCsv(r.recording, &lines);
   // Lines of the outliers in the written file, for comparison with reports.
@@ -252,6 +305,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
   for (const std::string& key : opt.freeze) MatchParameters(key);  // validate first
   const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
   const Recording rec = ReadRecording(opt.data);
+  CheckSameRobot(rec, opt.data, arm);
   KinematicCalibrationOptions o;
   o.nominal = NominalParameters(arm.geometry, arm.coupling);
   o.heldout_fraction = opt.heldout;
@@ -283,6 +337,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
                                            p.motor_offset[0], p.motor_offset[1],
                                            p.motor_offset[2]};
   mc.comment = fmt::format(" Calibrated by rtwin calibrate kinematics from {} ", opt.data);
+  SetIdentity(rec, arm, &mc);
   const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
   const twin::ModelPtr model = twin::LoadModelFromString(xml, "scene_calibrated.xml");
   run.check = CheckCalibratedModel(model.get(), arm.prefix, r.calibrated.geometry);
@@ -317,6 +372,7 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   CheckRange("threads", opt.threads, 1, 256);
   const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
   const Recording rec = ReadRecording(opt.data);
+  CheckSameRobot(rec, opt.data, arm);
   const twin::ModelPtr m = twin::LoadModel(arm.model_path);
   DynamicsOptions o;
   o.segment = opt.segment;
@@ -338,6 +394,7 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   }
   mc.cable_timeconst = p.cable_timeconst;
   mc.comment = fmt::format(" Dynamics identified by rtwin calibrate dynamics from {} ", opt.data);
+  SetIdentity(rec, arm, &mc);
   const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
   // The written model carries the identified values.
   const twin::ModelPtr written = twin::LoadModelFromString(xml, "scene_calibrated.xml");

@@ -66,18 +66,34 @@ TissueLaw ParseTissueLaw(const std::string& word, const char* option);      // t
 
 // The arm a job calibrates: its model file, prefix ("" for rtw_arm.xml,
 // "left_" / "right_" in a scene), geometry and wrist coupling as the
-// compiled model has them.
+// compiled model has them, and which robot and arm the model says it is of
+// ("" when it does not say): the custom texts `<prefix>rtw_robot` and
+// `<prefix>rtw_arm` that a calibration writes (MjcfCalibration::robot,
+// ::arm), the side of a two-arm scene from its prefix. The bundled models
+// state neither: a nominal model is of no robot in particular.
 struct CalibrationArm {
   std::string model_path, prefix;
   SlaveGeometry geometry;
   Eigen::Matrix3d coupling;
+  std::string robot, side;
 };
 
 // Loads `model_path` and picks the arm: no `arm` for a one-arm model.
 // Throws rtw::OptionError naming "model" when the path is empty, "arm" when
 // the model has two arms and no `arm`, or no arm of that side; and
-// std::invalid_argument naming the model when it has no RTW arm.
+// std::invalid_argument naming the model when it has no RTW arm, or its
+// rtw_robot / rtw_arm text is not one line of text / not left or right.
 CalibrationArm LoadCalibrationArm(const std::string& model_path, std::optional<ArmSide> arm);
+
+// Refuses a recording (read from `data`) and a model of different robots:
+// rtw::InputError "<data>: metadata 'robot' is 'B', but <model> is a model
+// of robot 'A' (custom text 'rtw_robot'): ..." when both state a robot and
+// they differ, and the same for the arm ('arm' against the model's rtw_arm
+// or the side of a two-arm scene). A side that does not state the field
+// (recordings and models written before these fields, the bundled nominal
+// models) is not checked on it.
+void CheckSameRobot(const Recording& recording, const std::string& data,
+                    const CalibrationArm& arm);
 
 struct OutputFile {
   std::string name, content;

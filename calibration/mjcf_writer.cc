@@ -6,6 +6,8 @@
 #include <memory>
 #include <random>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
@@ -420,6 +422,14 @@ std::string CalibratedMjcf(const std::string& model_path, const std::string& pre
       }
       mjs_setDouble(key->qpos, qpos.data(), size);
     }
+  }
+  for (const auto& [field, value] : {std::pair{"rtw_robot", &c.robot}, std::pair{"rtw_arm", &c.arm}}) {
+    if (value->empty()) continue;
+    const std::string name = prefix + field;
+    mjsElement* e = mjs_findElement(spec.get(), mjOBJ_TEXT, name.c_str());
+    mjsText* text = e != nullptr ? mjs_asText(e) : mjs_addText(spec.get());
+    if (e == nullptr) mjs_setName(text->element, name.c_str());
+    mjs_setString(text->data, value->c_str());
   }
   if (!c.comment.empty()) mjs_setString(spec->comment, c.comment.c_str());
   Compile(spec.get(), model_path);

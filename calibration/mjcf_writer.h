@@ -48,6 +48,10 @@ struct MjcfCalibration {
   // solref time constant of the wrist cable equalities (s).
   std::optional<double> cable_timeconst;
   std::string comment;  // written as an XML comment of the model (provenance)
+  // The robot and arm the calibration is of (Recording::robot, ::arm), as
+  // the custom texts `<prefix>rtw_robot` and `<prefix>rtw_arm`; "" leaves
+  // the model's as they are (LoadCalibrationArm reads them back).
+  std::string robot, arm;
 };
 
 // The calibrated MJCF text of the arm `prefix` ("" for rtw_arm.xml, "left_"

@@ -91,7 +91,15 @@ Recording ReadRecording(const std::string& path) {
       }
       have_version = true;
     } else if (key == "arm") {
+      // Checked against the model's arm by the calibrations (jobs.h).
+      if (value != "left" && value != "right") {
+        throw InputError(path, line, 0,
+                         fmt::format("metadata 'arm': '{}' is not left or right", Clip(value)));
+      }
       rec.arm = value;
+    } else if (key == "robot") {
+      if (value.empty()) throw InputError(path, line, 0, "metadata 'robot' is empty");
+      rec.robot = value;
     } else if (key == "tracker_sigma_position" || key == "tracker_sigma_orientation") {
       const double s = MetaNumbers(path, line, key, value, 1)[0];
       if (!(s > 0)) {
@@ -234,6 +242,7 @@ std::string RecordingCsv(const Recording& rec, std::vector<int>* lines) {
   std::ostringstream out;
   out << "# rtw_recording: 1\n";
   out << "# Robot recording for rtwin calibrate (docs/calibration.md). SI units.\n";
+  if (!rec.robot.empty()) out << "# robot: " << rec.robot << "\n";
   if (!rec.arm.empty()) out << "# arm: " << rec.arm << "\n";
   if (rec.sigma_position) out << "# tracker_sigma_position: " << Num(*rec.sigma_position) << "\n";
   if (rec.sigma_orientation) {

@@ -52,7 +52,12 @@ struct Recording {
   // Tracker noise (standard deviation per axis) if the file states it.
   std::optional<double> sigma_position;     // m
   std::optional<double> sigma_orientation;  // rad
-  std::string arm;  // optional arm name ("left", "right" or "")
+  // Which robot and arm recorded it ("" when the file does not say):
+  // metadata "robot: <name>" (free text, e.g. a serial number) and "arm:
+  // left|right". The calibrations refuse a model stating another robot or
+  // arm (jobs.h, CheckSameRobot).
+  std::string robot;
+  std::string arm;
   std::vector<RecordingSample> samples;
 };
 

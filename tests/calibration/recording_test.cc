@@ -28,6 +28,7 @@ TEST(RecordingTest, ReadsLengthsPosesAndMetadata) {
   const Recording r = ReadRecording(path);
   ASSERT_EQ(r.samples.size(), 3u);
   EXPECT_EQ(r.arm, "left");
+  EXPECT_EQ(r.robot, "");
   ASSERT_TRUE(r.sigma_position.has_value());
   EXPECT_DOUBLE_EQ(*r.sigma_position, 0.0003);
   EXPECT_FALSE(r.sigma_orientation.has_value());
@@ -78,6 +79,26 @@ TEST(RecordingTest, CountsRoundTripThroughTheWriter) {
   }
   EXPECT_FALSE(back.sigma_position.has_value());
   EXPECT_DOUBLE_EQ(*back.sigma_orientation, 0.004);
+}
+
+// Which robot and arm recorded it: checked against the model by the
+// calibrations (jobs.h, CheckSameRobot), so an arm that is no arm is an error.
+TEST(RecordingTest, RobotAndArmRoundTripAndAreChecked) {
+  Recording r;
+  r.robot = "RTW slave #2";
+  r.arm = "right";
+  RecordingSample s;
+  r.samples = {s};
+  const std::string csv = RecordingCsv(r);
+  EXPECT_NE(csv.find("\n# robot: RTW slave #2\n# arm: right\n"), std::string::npos) << csv;
+  const Recording back = ReadRecording(WriteTemp("rec_robot.csv", csv));
+  EXPECT_EQ(back.robot, "RTW slave #2");
+  EXPECT_EQ(back.arm, "right");
+  const std::string row = "0,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,0,0,0\n";
+  RTW_EXPECT_THROWS_MESSAGE(ReadRecording(WriteTemp("rec_arm.csv", std::string(kHeader).insert(19, "# arm: middle\n") + row)),
+                            InputError, "^.*rec_arm\\.csv:2: metadata 'arm': 'middle' is not left or right$");
+  RTW_EXPECT_THROWS_MESSAGE(ReadRecording(WriteTemp("rec_robot_empty.csv", std::string(kHeader).insert(19, "# robot:\n") + row)),
+                            InputError, "rec_robot_empty\\.csv:2: metadata 'robot' is empty$");
 }
 
 TEST(RecordingTest, ErrorsNameFileLineAndColumn) {
