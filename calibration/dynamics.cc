@@ -26,6 +26,9 @@ using Clock = std::chrono::steady_clock;
 // Optimiser coordinates: logarithms of the positive parameters, friction
 // loss as is (it may be zero).
 constexpr bool kLog[kNumDynamic] = {true, false, true, true, true, true};
+// The solver keeps the log coordinates within this factor of the model's
+// values.
+constexpr double kLogBound = 1e3;
 // Central-difference steps in those coordinates.
 constexpr double kStep[kNumDynamic] = {1e-3, 1e-2, 1e-3, 1e-3, 1e-3, 1e-3};
 
@@ -346,6 +349,54 @@ void ApplyDynamics(mjModel* m, const twin::ArmBinding& arm, const DynamicParamet
   }
 }
 
+std::array<ParameterRange, kNumDynamic> DynamicRanges(const mjModel* model,
+                                                      const twin::ArmBinding& arm,
+                                                      const DynamicParameters& nominal,
+                                                      double fitted_gear) {
+  std::array<ParameterRange, kNumDynamic> r;
+  const std::array<double, kNumDynamic> v = nominal.ToArray();
+  const char* const units[kNumDynamic] = {"N s/m", "N", "kg", "", "N m s/rad", "s"};
+  for (int k = 0; k < kNumDynamic; ++k) {
+    r[k].unit = units[k];
+    // The model's values come from its drive train or were chosen plausible
+    // (mjcf/rtw/README.md, "Drive train", "Masses and inertias");
+    // identification refines them (the synthetic truth is 5-20% off). A
+    // decade away, the model is not of the machine that was recorded, or
+    // the fit ran away.
+    if (kLog[k] && v[k] > 0) {
+      r[k].lo = v[k] / 10;
+      r[k].hi = v[k] * 10;
+      r[k].why = fmt::format("within a factor 10 of the model's {:.6g}", v[k]);
+    }
+  }
+  // Friction: the solver's bound 0, and the legs moved, so it is below the
+  // largest force their actuators can apply.
+  ParameterRange& friction = r[1];
+  friction.lo = 0;
+  friction.lo_is_bound = true;
+  const int act = arm.act_leg[0];
+  if (model->actuator_ctrllimited[act]) {
+    const double umax = std::max(std::abs(model->actuator_ctrlrange[2 * act]),
+                                 std::abs(model->actuator_ctrlrange[2 * act + 1]));
+    friction.hi = umax * std::abs(fitted_gear);
+    friction.why = fmt::format("from the solver's bound 0 to the leg actuator's largest force {:.6g} N",
+                               friction.hi);
+  } else {
+    friction.why = "the solver's bound 0";
+  }
+  // Cable: MuJoCo's refsafe uses max(timeconst, 2 timestep), so nothing
+  // shorter can be seen; a time constant above 1 / (2 pi 5 Hz) puts the
+  // cables' own mode below the 5 Hz bandwidth the millirobot is built for
+  // (thesis Table 2.1, spec/robot.md).
+  ParameterRange& cable = r[5];
+  cable.lo = 2 * model->opt.timestep;
+  cable.hi = 1 / (2 * kPi * 5.0);
+  cable.why =
+      "from 2 timesteps, the shortest MuJoCo applies, to 1/(2 pi 5 Hz): the 5 Hz bandwidth of "
+      "thesis Table 2.1";
+  return r;
+}
+
 DynamicsResult IdentifyDynamics(const mjModel* model, const std::string& prefix,
                                 const Recording& rec, const DynamicsOptions& o) {
   const auto t0 = Clock::now();
@@ -480,6 +531,7 @@ DynamicsResult IdentifyDynamics(const mjModel* model, const std::string& prefix,
                        res.identifiability.parameters, res.identifiability.condition_number));
 
   // Least squares.
+  const std::array<double, kNumDynamic> nominal_array = res.nominal.ToArray();
   ceres::Problem problem;
   auto* cost = new RolloutCost(replay, free, o.threads, &res.rollouts);
   problem.AddResidualBlock(cost, nullptr, x.data());
@@ -493,6 +545,14 @@ DynamicsResult IdentifyDynamics(const mjModel* model, const std::string& prefix,
     problem.SetManifold(x.data(), new ceres::SubsetManifold(kNumDynamic, constant));
   }
   problem.SetParameterLowerBound(x.data(), 1, 0.0);  // friction loss >= 0
+  // The log coordinates within a factor kLogBound of the model's values: far
+  // outside DynamicRanges (a fit that gets there is not usable anyway), but
+  // it keeps a run-away fit from exp() overflowing into the simulation.
+  for (int k = 0; k < kNumDynamic; ++k) {
+    if (!kLog[k] || !free[k] || !(nominal_array[k] > 0)) continue;
+    problem.SetParameterLowerBound(x.data(), k, std::log(nominal_array[k] / kLogBound));
+    problem.SetParameterUpperBound(x.data(), k, std::log(nominal_array[k] * kLogBound));
+  }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
   so.max_num_iterations = o.max_iterations;
@@ -500,33 +560,53 @@ DynamicsResult IdentifyDynamics(const mjModel* model, const std::string& prefix,
   so.parameter_tolerance = 1e-8;
   so.initial_trust_region_radius = 1e6;
   so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   res.iterations = static_cast<int>(summary.iterations.size());
+  res.termination = summary.termination_type;
   if (o.verbose) res.ceres_report = summary.FullReport();
   res.calibrated = FromX(x.data());
   const int n_free = static_cast<int>(res.identifiability.estimated.size());
   res.variance_factor = res.residuals > n_free
                             ? 2 * summary.final_cost / (res.residuals - n_free)
                             : 1.0;
+  // Residuals and Jacobian (of the estimated columns) at the solution: the
+  // rank of what was estimated, where it ended up.
+  bool jacobian_ok = false;
   {
-    std::vector<double> r(replay.num_residuals);
+    std::vector<double> r(replay.num_residuals), J(replay.num_residuals * kNumDynamic);
     const double* params[1] = {x.data()};
-    cost->Evaluate(params, r.data(), nullptr);
+    double* jac[1] = {J.data()};
+    jacobian_ok = n_free > 0 && cost->Evaluate(params, r.data(), jac);
+    if (!jacobian_ok) cost->Evaluate(params, r.data(), nullptr);
     res.rms_after = group_rms(r);
     res.correlation_time = CorrelationTime(replay, r);
+    if (jacobian_ok) {
+      const Eigen::MatrixXd Jm =
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              J.data(), replay.num_residuals, kNumDynamic);
+      std::vector<int> rest;
+      for (int k = 0; k < kNumDynamic; ++k) {
+        if (!free[k]) rest.push_back(k);
+      }
+      res.identifiability_solution = AnalyzeIdentifiability(Jm, res.identifiability.estimated,
+                                                            rest, o.rank_tolerance);
+    }
   }
 
   // Covariance on the whitened residuals, scaled by the variance factor;
   // sigmas of the physical parameters through the log map.
   Eigen::Matrix<double, kNumDynamic, kNumDynamic, Eigen::RowMajor> C;
   C.setConstant(std::numeric_limits<double>::quiet_NaN());
+  bool covariance_ok = n_free == 0;
   if (n_free > 0) {
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;
     ceres::Covariance cov(co);
     std::vector<std::pair<const double*, const double*>> pairs = {{x.data(), x.data()}};
-    if (cov.Compute(pairs, &problem)) cov.GetCovarianceBlock(x.data(), x.data(), C.data());
+    covariance_ok = cov.Compute(pairs, &problem) &&
+                    cov.GetCovarianceBlock(x.data(), x.data(), C.data());
   }
   const std::array<double, kNumDynamic> value = res.calibrated.ToArray();
   const std::array<double, kNumDynamic> nominal = res.nominal.ToArray();
@@ -545,6 +625,34 @@ DynamicsResult IdentifyDynamics(const mjModel* model, const std::string& prefix,
                                   : std::numeric_limits<double>::quiet_NaN();
     res.parameters.push_back(e);
   }
+
+  // Is the answer usable (calibration/fit_status.h)?
+  std::vector<std::string> names(DynamicNames().begin(), DynamicNames().end());
+  AssessConvergence(res.termination, res.iterations, &res.fit);
+  if (n_free > 0 && !jacobian_ok) {
+    FitReason reason;
+    reason.kind = FitStatus::kRankDeficient;
+    reason.message = "the Jacobian at the solution cannot be evaluated (a rollout fails)";
+    res.fit.Add(reason);
+  } else {
+    AssessRank(res.identifiability_solution, names, &res.fit);
+  }
+  if (!covariance_ok) {
+    // No estimate has a sigma.
+    FitReason reason;
+    reason.kind = FitStatus::kRankDeficient;
+    for (int k : res.identifiability.estimated) reason.parameters.push_back(names[k]);
+    reason.message =
+        "the covariance of the estimates cannot be computed (ceres::Covariance: the information "
+        "matrix is rank deficient)";
+    res.fit.Add(reason);
+  }
+  const std::array<ParameterRange, kNumDynamic> ranges =
+      DynamicRanges(model, replay.arm, res.nominal, res.calibrated.leg_gear);
+  for (int k : res.identifiability.estimated) {
+    AssessRange(names[k], value[k], ranges[k], &res.fit, res.parameters[k].sigma);
+  }
+
   res.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   progress(fmt::format("dynamics: {} iterations, {} rollouts, {:.2f} s; leg rms {:.3g} -> {:.3g} "
                        "m, motor rms {:.3g} -> {:.3g} rad",
@@ -560,14 +668,15 @@ nlohmann::json DynamicsReportJson(const DynamicsResult& r, const std::string& da
   j["command"] = "rtwin calibrate dynamics";
   j["data"] = data_path;
   j["units"] = "SI: N s/m, N, kg, -, N m s/rad, s; residuals m and rad";
+  AddFitStatusJson(r.fit, &j);
   json params = json::object();
   for (const DynamicsEstimate& e : r.parameters) {
     params[e.name] = {{"value", e.value},
                       {"sigma", num(e.sigma)},
                       {"nominal", e.nominal},
                       {"identifiable", e.identifiable},
-                      {"status", e.identifiable ? "estimated"
-                                                : (e.user_frozen ? "frozen" : "unidentifiable")}};
+                      {"status", ParameterStatusName(r.fit, e.name, e.identifiable,
+                                                     e.user_frozen)}};
   }
   j["parameters"] = params;
   const auto groups = [&](const std::array<double, 4>& v) {
@@ -577,6 +686,7 @@ nlohmann::json DynamicsReportJson(const DynamicsResult& r, const std::string& da
   j["rms_after"] = groups(r.rms_after);
   std::vector<std::string> names(DynamicNames().begin(), DynamicNames().end());
   j["identifiability"] = IdentifiabilityToJson(r.identifiability, names);
+  j["identifiability_at_solution"] = IdentifiabilityToJson(r.identifiability_solution, names);
   j["condition_number"] = num(r.identifiability.condition_number);
   j["variance_factor"] = r.variance_factor;
   j["correlation_time"] = r.correlation_time;
@@ -584,7 +694,9 @@ nlohmann::json DynamicsReportJson(const DynamicsResult& r, const std::string& da
   j["residuals"] = r.residuals;
   j["solver"] = {{"iterations", r.iterations},
                  {"rollouts", r.rollouts},
-                 {"seconds", r.seconds}};
+                 {"seconds", r.seconds},
+                 {"termination", ceres::TerminationTypeToString(r.termination)},
+                 {"converged", r.termination == ceres::CONVERGENCE}};
   return j;
 }
 

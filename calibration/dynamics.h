@@ -24,9 +24,11 @@
 #include <string>
 #include <vector>
 
+#include <ceres/types.h>
 #include <mujoco/mujoco.h>
 #include <nlohmann/json.hpp>
 
+#include "calibration/fit_status.h"
 #include "calibration/identifiability.h"
 #include "calibration/recording.h"
 #include "twin/arm_binding.h"
@@ -79,7 +81,13 @@ struct DynamicsEstimate {
 struct DynamicsResult {
   DynamicParameters nominal, calibrated;
   std::vector<DynamicsEstimate> parameters;
-  IdentifiabilityReport identifiability;
+  IdentifiabilityReport identifiability;  // at the nominal point
+  // Of the estimated set at the solution (the others excluded).
+  IdentifiabilityReport identifiability_solution;
+  ceres::TerminationType termination = ceres::FAILURE;
+  // Whether the answer is usable: Ceres' termination, the rank at the
+  // solution and the covariance, the estimates against DynamicRanges.
+  FitAssessment fit;
   // RMS of the residuals by group before and after: legs (m), gross
   // rotation, wrist motors, wrist joints (rad).
   std::array<double, 4> rms_before{}, rms_after{};
@@ -91,6 +99,22 @@ struct DynamicsResult {
   double seconds = 0;
   std::string ceres_report;
 };
+
+// The physical ranges of the parameters, in DynamicNames() order
+// (docs/calibration.md, "Fit status"), for the arm of `model` whose values
+// are `nominal` and whose fitted leg gain is `fitted_gear`:
+//   leg.damping, leg.armature, leg.gear, motor.damping: within a factor 10 of
+//     the model's value (none when it is not positive);
+//   leg.frictionloss: at least 0 (the solver's bound, which it must not sit
+//     on) and below the leg actuator's largest force (|ctrl| max x fitted
+//     gear), which the recorded motion could not overcome;
+//   cable.timeconst: from 2 timesteps (MuJoCo's refsafe clamps anything
+//     shorter to that) to 1 / (2 pi 5 Hz), beyond which the cables' own mode
+//     is below the 5 Hz bandwidth of thesis Table 2.1.
+std::array<ParameterRange, kNumDynamic> DynamicRanges(const mjModel* model,
+                                                      const twin::ArmBinding& arm,
+                                                      const DynamicParameters& nominal,
+                                                      double fitted_gear);
 
 // Identifies the parameters of arm `prefix` of `model` (not modified) from
 // a recording with commands. Throws std::invalid_argument when the recording

@@ -204,27 +204,6 @@ void WriteOutputSet(const JobOutput& output, const std::string& dir) {
   out.Commit();
 }
 
-namespace {
-
-std::string NotConvergedMessage(const std::string& data, ceres::TerminationType termination, int iterations,
-                                const std::string& option) {
-  return fmt::format("{}: the final least-squares stage ended with {} after {} iterations{}", data,
-                     ceres::TerminationTypeToString(termination), iterations,
-                     termination == ceres::NO_CONVERGENCE ? " (raise " + option + ")" : "");
-}
-
-}  // namespace
-
-NotConvergedError::NotConvergedError(const std::string& data, ceres::TerminationType termination, int iterations)
-    : std::runtime_error(NotConvergedMessage(data, termination, iterations, "max_iterations")),
-      data_(data),
-      termination_(termination),
-      iterations_(iterations) {}
-
-std::string NotConvergedError::Message(const std::string& option) const {
-  return NotConvergedMessage(data_, termination_, iterations_, option);
-}
-
 SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   CheckRange("samples", opt.samples, 12, 1000000);
   CheckRange("sigma_position", opt.sigma_position, 0.0, 0.010);
@@ -324,8 +303,19 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
   KinematicsRun run;
   run.result = CalibrateKinematics(rec, o);
   const KinematicCalibrationResult& r = run.result;
-  // A calibration Ceres did not finish is no result.
-  if (r.termination != ceres::CONVERGENCE) throw NotConvergedError(opt.data, r.termination, r.iterations);
+  nlohmann::json report = KinematicReportJson(r, opt.data);
+  report["model"] = arm.model_path;
+  report["arm"] = arm.prefix;
+  report["robot"] = rec.robot.empty() ? nlohmann::json(nullptr) : nlohmann::json(rec.robot);
+  run.command = "rtwin calibrate kinematics";
+  if (!r.fit.usable()) {
+    // The report says why; no model is written from an answer that is not
+    // usable.
+    report["mjcf_check"] = nullptr;
+    run.files = {{"report.json", ReportText(report)}};
+    run.report = std::move(report);
+    return run;
+  }
 
   // The calibrated MJCF and its consistency check.
   MjcfCalibration mc;
@@ -348,9 +338,6 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
         "wrist vs calibrated FK {:.3g} m, {} samples)",
         check.geometry_error, check.wrist_error, check.wrist_error_expected, check.samples));
   }
-  nlohmann::json report = KinematicReportJson(r, opt.data);
-  report["model"] = arm.model_path;
-  report["arm"] = arm.prefix;
   report["mjcf_check"] = {{"geometry_error", check.geometry_error},
                           {"geometry_tolerance", kMjcfGeometryTolerance},
                           {"wrist_error", check.wrist_error},
@@ -358,7 +345,6 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
                           {"equality_residual", check.equality_residual},
                           {"samples", check.samples},
                           {"ok", check.ok}};
-  run.command = "rtwin calibrate kinematics";
   run.files = {{"report.json", ReportText(report)},
                {"scene_calibrated.xml", xml},
                {"calibrated.urdf", MillirobotUrdf(r.calibrated.geometry)}};
@@ -383,6 +369,18 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   DynamicsRun run;
   run.result = IdentifyDynamics(m.get(), arm.prefix, rec, o);
   const DynamicsResult& r = run.result;
+  nlohmann::json report = DynamicsReportJson(r, opt.data);
+  report["model"] = arm.model_path;
+  report["arm"] = arm.prefix;
+  report["robot"] = rec.robot.empty() ? nlohmann::json(nullptr) : nlohmann::json(rec.robot);
+  run.command = "rtwin calibrate dynamics";
+  if (!r.fit.usable()) {
+    // The report says why; no model is written from an answer that is not
+    // usable.
+    run.files = {{"report.json", ReportText(report)}};
+    run.report = std::move(report);
+    return run;
+  }
   MjcfCalibration mc;
   const DynamicParameters& p = r.calibrated;
   for (int i = 1; i <= 3; ++i) {
@@ -406,10 +404,6 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
       throw std::runtime_error(fmt::format("the written MJCF lost {}", DynamicNames()[k]));
     }
   }
-  nlohmann::json report = DynamicsReportJson(r, opt.data);
-  report["model"] = arm.model_path;
-  report["arm"] = arm.prefix;
-  run.command = "rtwin calibrate dynamics";
   run.files = {{"report.json", ReportText(report)}, {"scene_calibrated.xml", xml}};
   run.report = std::move(report);
   return run;

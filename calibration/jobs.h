@@ -11,11 +11,15 @@
 // place in one step (rtw::OutputFolder): a failed run or write leaves the
 // earlier set whole. A bad option throws rtw::OptionError naming its field
 // ("heldout: ..."; the CLI names its flag, Python the keyword argument), a bad
-// input file rtw::InputError (file:line:column), a result that is no result
-// (a non-converged kinematic fit: NotConvergedError; a calibrated MJCF
-// failing its consistency check) std::runtime_error. The words of the front
-// ends ("left", "counts", "cauchy", ...) are parsed there, by the Parse*
-// helpers below.
+// input file rtw::InputError (file:line:column), a recording and a model of
+// different robots or arms rtw::InputError naming both (CheckSameRobot),
+// before any work; a calibrated MJCF failing its consistency check
+// std::runtime_error. A fit that ends but whose answer is not usable (not
+// converged, rank deficient at the solution, an estimate out of its range:
+// calibration/fit_status.h) is no error: its result and report carry the
+// status and reasons, and its set holds the report but no calibrated model
+// (the CLI then exits 3). The words of the front ends ("left", "counts",
+// "cauchy", ...) are parsed there, by the Parse* helpers below.
 //
 // Paths are taken as given: the caller resolves the default model (the
 // bundled rtw_arm.xml; the CLI from its resource folder, Python from
@@ -27,13 +31,11 @@
 
 #include <cstdint>
 #include <functional>
-#include <stdexcept>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-#include <ceres/types.h>
 #include <nlohmann/json.hpp>
 
 #include "calibration/dynamics.h"
@@ -153,35 +155,20 @@ struct KinematicsJobOptions {
   std::optional<double> sigma_orientation;  // rad
   int threads = 1;           // Ceres threads, 1..256
   int max_iterations = 100;  // per stage, 1..1e5; a final stage that does not
-                             // converge is an error
+                             // converge makes the fit kNotConverged
   bool verbose = false;      // Ceres' full reports into result.ceres_report
   ProgressFn progress;
 };
 
-struct KinematicsRun : JobOutput {  // report.json, scene_calibrated.xml, calibrated.urdf
+// files: report.json, and for a usable fit (result.fit) scene_calibrated.xml
+// and calibrated.urdf.
+struct KinematicsRun : JobOutput {
   KinematicCalibrationResult result;
-  MjcfCheck check;
+  MjcfCheck check;  // of the written model; default (not ok) when none
 };
 
-// The final least-squares stage of a kinematic fit ended other than
-// CONVERGENCE: no result. what() names the data file, Ceres' termination and
-// the iterations, and at the iteration limit the option to raise by its field
-// ("(raise max_iterations)"); Message names that option as the caller does.
-class NotConvergedError : public std::runtime_error {
- public:
-  NotConvergedError(const std::string& data, ceres::TerminationType termination, int iterations);
-  // what() with `option` ("--max-iterations") for the field max_iterations.
-  std::string Message(const std::string& option) const;
-  bool at_iteration_limit() const { return termination_ == ceres::NO_CONVERGENCE; }
-
- private:
-  std::string data_;
-  ceres::TerminationType termination_;
-  int iterations_;
-};
-
-// Throws NotConvergedError when Ceres' final stage ends other than
-// CONVERGENCE, std::runtime_error when the calibrated MJCF fails its check.
+// Throws std::runtime_error when the calibrated MJCF of a usable fit fails
+// its check.
 KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& options);
 
 // `rtwin calibrate dynamics`.
@@ -196,11 +183,13 @@ struct DynamicsJobOptions {
   ProgressFn progress;
 };
 
-struct DynamicsRun : JobOutput {  // report.json, scene_calibrated.xml
+// files: report.json, and for a usable fit (result.fit) scene_calibrated.xml.
+struct DynamicsRun : JobOutput {
   DynamicsResult result;
 };
 
-// Throws std::runtime_error when the written MJCF loses an identified value.
+// Throws std::runtime_error when the MJCF of a usable fit loses an
+// identified value.
 DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& options);
 
 // `rtwin calibrate tissue`.

@@ -10,8 +10,11 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include <Eigen/SVD>
 #include <ceres/ceres.h>
@@ -103,6 +106,7 @@ SolveStats Solve(ceres::Problem* problem, const KinematicCalibrationOptions& o,
   so.parameter_tolerance = tolerance;
   so.gradient_tolerance = 1e-12;
   so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
   if (std::getenv("RTW_CERES_PROGRESS") != nullptr) {
     so.logging_type = ceres::PER_MINIMIZER_ITERATION;
     so.minimizer_progress_to_stdout = true;
@@ -506,7 +510,110 @@ std::vector<ParameterEstimate> ParameterTable(const ParameterBlocks& b,
   return table;
 }
 
+// Stage 5: whether the answer is usable (calibration/fit_status.h): the
+// final stage's convergence, the rank of the estimated set at the solution
+// (`order` filtered to the estimated columns, so every column the analysis
+// cannot keep was estimated), the covariance, and the estimates against
+// KinematicRange.
+void AssessKinematicFit(const Eigen::MatrixXd& J_solution, const std::vector<int>& order,
+                        const FreeMask& free, const KinematicParameters& nominal,
+                        const ParameterBlocks& b, const KinematicCalibrationOptions& o,
+                        int final_iterations, KinematicCalibrationResult* res) {
+  FitAssessment& fit = res->fit;
+  AssessConvergence(res->termination, final_iterations, &fit);
+  std::vector<std::string> names;
+  for (const TangentParameter& t : TangentParameters()) names.push_back(t.name);
+  std::vector<int> estimated, rest;
+  for (int k : order) {
+    if (free[k]) estimated.push_back(k);
+  }
+  for (int k = 0; k < kNumTangent; ++k) {
+    if (!free[k]) rest.push_back(k);
+  }
+  AssessRank(AnalyzeIdentifiability(J_solution, estimated, rest, o.rank_tolerance), names, &fit);
+  if (o.covariance) {
+    for (int k : estimated) {
+      if (std::isnan(res->covariance(k, k))) {
+        // No estimate has a sigma.
+        FitReason r;
+        r.kind = FitStatus::kRankDeficient;
+        for (int j : estimated) r.parameters.push_back(names[j]);
+        r.message =
+            "the covariance of the estimates cannot be computed (ceres::Covariance: the "
+            "information matrix is rank deficient)";
+        fit.Add(r);
+        break;
+      }
+    }
+  }
+  for (int k : estimated) {
+    const TangentParameter& t = TangentParameters()[k];
+    const std::optional<ParameterRange> range = KinematicRange(t.name, nominal);
+    if (!range) continue;
+    const double var = o.covariance ? res->covariance(k, k) : std::nan("");
+    AssessRange(t.name, b.block(t.block)[t.index], *range, &fit,
+                var >= 0 ? std::sqrt(var) : std::nan(""));
+  }
+}
+
 }  // namespace
+
+std::optional<ParameterRange> KinematicRange(const std::string& name,
+                                             const KinematicParameters& nominal) {
+  // A calibration corrects the assembly and machining deviations of a model
+  // of this robot: millimetres (the prototype's measured precision is 0.5 mm,
+  // thesis sec. 3.5; the synthetic perturbations are 1-2 mm). A correction of
+  // 20 mm, 40 times that, means the model is of another robot. The fulcrum is
+  // where the entry port was placed relative to the base: a setup quantity,
+  // given 50 mm.
+  constexpr double kMechanismCorrection = 0.020;  // m
+  constexpr double kFulcrumCorrection = 0.050;    // m
+  const int t = TangentIndex(name);
+  if (t < 0) return std::nullopt;
+  const TangentParameter& tp = TangentParameters()[t];
+  const ParameterBlocks b = ToBlocks(nominal);
+  const double v = b.block(tp.block)[tp.index];
+  ParameterRange r;
+  const auto around = [&](double d, const char* unit, std::string why) {
+    r.lo = v - d;
+    r.hi = v + d;
+    r.unit = unit;
+    r.why = std::move(why);
+    return r;
+  };
+  switch (tp.block) {
+    case kGeometry:
+      if (name.rfind("fulcrum", 0) == 0) {
+        return around(kFulcrumCorrection, "m",
+                      fmt::format("the port's placement, within 50 mm of the model's {:.6g} m", v));
+      }
+      return around(kMechanismCorrection, "m",
+                    fmt::format("a correction of the model's {:.6g} m by more than 20 mm means a "
+                                "model of another robot",
+                                v));
+    case kJointOffsets:
+      if (tp.index < 3) {
+        return around(kMechanismCorrection, "m",
+                      "a leg reading's zero off by more than 20 mm means a model of another robot");
+      }
+      return around(kPi, "rad", "an encoder zero is within half a turn");
+    case kMotorOffsets:
+      return around(kPi, "rad", "an encoder zero is within half a turn");
+    case kCoupling: {
+      // The yaw and roll rows are the cable routing's pulley ratios: changed
+      // by half the row's largest ratio, it is another wrist.
+      const int row = tp.index / 3;
+      double largest = 0;
+      for (int k = 0; k < 3; ++k) largest = std::max(largest, std::abs(b.coupling[3 * row + k]));
+      if (largest == 0) return std::nullopt;
+      return around(0.5 * largest, "",
+                    fmt::format("a pulley ratio within half the row's largest nominal ratio {:.6g}",
+                                largest));
+    }
+    default:
+      return std::nullopt;  // registration and tool marker: placed anew every session
+  }
+}
 
 std::vector<int> KinematicKeepOrder() {
   std::vector<std::string> names;
@@ -653,10 +760,12 @@ KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
   const Inliers in = RejectOutliers(FromBlocks(b, nominal), s, cost_ptrs, orient, sp, sr,
                                     o.outlier_probability, rec.source, &res);
   Problem final_problem = BuildProblem(in.fit_costs, &b, free, LossType::kNone, 1);
+  int final_iterations = 0;
   {
     const SolveStats st = Solve(final_problem.problem.get(), o, 1e-9);
     account(st);
     res.termination = st.termination;
+    final_iterations = st.iterations;
   }
   res.calibrated = FromBlocks(b, nominal);
   progress(fmt::format("stage 3: least squares on {} inliers ({} outlier(s) flagged)",
@@ -674,8 +783,9 @@ KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
       o.covariance ? EstimateCovariance(final_problem.problem.get(), b, free,
                                         res.variance_factor, o.num_threads, progress)
                    : Eigen::MatrixXd::Zero(kNumTangent, kNumTangent);
-  res.identifiability_solution = AnalyzeIdentifiability(TangentJacobian(in.fit_costs, b), order,
-                                                        excluded, o.rank_tolerance);
+  const Eigen::MatrixXd J_solution = TangentJacobian(in.fit_costs, b);
+  res.identifiability_solution =
+      AnalyzeIdentifiability(J_solution, order, excluded, o.rank_tolerance);
   res.fit_before = Errors(res.initial, in.fit, orient);
   res.fit_after = Errors(res.calibrated, in.fit, orient);
   res.heldout_before = Errors(res.initial, in.held, orient);
@@ -683,6 +793,7 @@ KinematicCalibrationResult CalibrateKinematics(const Recording& rec,
   res.parameters = ParameterTable(b, res.initial, nominal, free, user_frozen, res.covariance);
   res.iterations = iterations;
   res.ceres_report = report;
+  AssessKinematicFit(J_solution, order, free, nominal, b, o, final_iterations, &res);
   res.solve_seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
   return res;
 }

@@ -20,6 +20,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,7 @@
 #include <ceres/types.h>
 #include <nlohmann/json.hpp>
 
+#include "calibration/fit_status.h"
 #include "calibration/identifiability.h"
 #include "calibration/kinematic_model.h"
 #include "calibration/recording.h"
@@ -97,9 +99,13 @@ struct KinematicCalibrationResult {
   double variance_factor = 1;  // chi^2 / (m - n) of the final fit
   int iterations = 0;          // Ceres iterations, all stages
   double solve_seconds = 0;
-  // How Ceres ended the final stage; the calibrate command refuses a result
-  // that is not CONVERGENCE (NO_CONVERGENCE: more iterations are needed).
+  // How Ceres ended the final stage (NO_CONVERGENCE: more iterations are
+  // needed).
   ceres::TerminationType termination = ceres::FAILURE;
+  // Whether the answer is usable (KinematicRanges): the final stage's
+  // convergence, the rank of the estimated set at the solution and the
+  // covariance, the estimates against their ranges.
+  FitAssessment fit;
   std::string ceres_report;  // with options.verbose
 };
 
@@ -124,6 +130,16 @@ std::vector<int> KinematicKeepOrder();
 // tool.rx..rz); throws rtw::OptionError (field "freeze") for a key matching
 // nothing.
 std::vector<int> MatchParameters(const std::string& key);
+
+// The physical range of the estimated kinematic parameter `name` (a tangent
+// name: "d1", "fulcrum.x", "coupling.yaw.motor1", ...) around its value in
+// `nominal` (docs/calibration.md, "Fit status"): lengths, anchors and leg
+// offsets within 20 mm, the fulcrum within 50 mm, angle offsets within half
+// a turn of zero, coupling entries within half the row's largest nominal
+// ratio. None for the registration and the tool marker (placed anew in every
+// session).
+std::optional<ParameterRange> KinematicRange(const std::string& name,
+                                             const KinematicParameters& nominal);
 
 // Position and orientation errors of `p` on the given samples.
 ErrorStats Errors(const KinematicParameters& p, const std::vector<RecordingSample>& samples,

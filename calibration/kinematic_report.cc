@@ -30,6 +30,7 @@ nlohmann::json KinematicReportJson(const KinematicCalibrationResult& r,
   j["command"] = "rtwin calibrate kinematics";
   j["data"] = data_path;
   j["units"] = "SI: m, rad; errors: position m, orientation rad";
+  AddFitStatusJson(r.fit, &j);
   j["samples"] = {{"total", r.samples_total},
                   {"tracked", r.samples_tracked},
                   {"fit", r.samples_fit},
@@ -47,7 +48,15 @@ nlohmann::json KinematicReportJson(const KinematicCalibrationResult& r,
     p["sigma"] = arr(e.sigma);
     p["nominal"] = arr(e.nominal);
     p["identifiable"] = e.identifiable;
-    p["status"] = e.identifiable ? "estimated" : (e.user_frozen ? "frozen" : "unidentifiable");
+    // registration.rotation is reported as one; its reasons name the
+    // tangent directions.
+    std::string unusable = e.name;
+    if (e.name == "registration.rotation") {
+      for (const char* t : {"registration.rx", "registration.ry", "registration.rz"}) {
+        if (r.fit.Unusable(t)) unusable = t;
+      }
+    }
+    p["status"] = ParameterStatusName(r.fit, unusable, e.identifiable, e.user_frozen);
     params[e.name] = p;
   }
   j["parameters"] = params;

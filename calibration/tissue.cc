@@ -91,6 +91,8 @@ class TissueCost {
 struct FitOutcome {
   double log_young = 0;
   double sigma_log_young = 0;
+  ceres::TerminationType termination = ceres::FAILURE;
+  bool covariance_ok = false;  // computed when asked for
   double cost = 0;
   int residuals = 0;
   int iterations = 0;
@@ -123,10 +125,12 @@ FitOutcome Solve(const TissueRig& rig, const std::vector<const ForceCurve*>& cur
   so.function_tolerance = 1e-8;
   so.parameter_tolerance = 1e-8;
   so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   FitOutcome out;
   out.log_young = x0[0];
+  out.termination = summary.termination_type;
   out.cost = summary.final_cost;
   out.residuals = nr;
   out.iterations = static_cast<int>(summary.iterations.size());
@@ -138,7 +142,8 @@ FitOutcome Solve(const TissueRig& rig, const std::vector<const ForceCurve*>& cur
     std::vector<std::pair<const double*, const double*>> pairs = {{x0, x0}};
     double c00 = 0;
     int n_free = free[0] + free[1] + free[2];
-    if (cov.Compute(pairs, &problem) && cov.GetCovarianceBlock(x0, x0, &c00)) {
+    out.covariance_ok = cov.Compute(pairs, &problem) && cov.GetCovarianceBlock(x0, x0, &c00);
+    if (out.covariance_ok) {
       // Unit weights: rescale by the residual variance.
       const double s2 = nr > n_free ? 2 * summary.final_cost / (nr - n_free) : 0.0;
       out.sigma_log_young = std::sqrt(std::max(0.0, c00 * s2));
@@ -149,6 +154,24 @@ FitOutcome Solve(const TissueRig& rig, const std::vector<const ForceCurve*>& cur
 
 
 }  // namespace
+
+std::array<ParameterRange, 3> TissueRanges() {
+  std::array<ParameterRange, 3> r;
+  r[0].lo = 100;
+  r[0].hi = 100e6;
+  r[0].unit = "Pa";
+  r[0].why = "soft tissue and its phantoms: from softer than brain to stiffer than cartilage";
+  r[1].lo = 0;
+  r[1].hi = 0.499;
+  r[1].hi_is_bound = true;
+  r[1].why = "a tissue does not widen under tension; 0.499 is the solver's bound";
+  r[2].lo = 0;
+  r[2].lo_is_bound = true;
+  r[2].hi = 1;
+  r[2].unit = "s";
+  r[2].why = "from the solver's bound 0 to 1 s, the prior's range";
+  return r;
+}
 
 TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig& rig_in,
                           const TissueFitOptions& o) {
@@ -296,6 +319,7 @@ TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig
   const FitOutcome fit = Solve(res.rig, ptrs, points, limit, x, free, &res.simulations,
                                /*covariance=*/true, o.verbose);
   res.iterations = fit.iterations;
+  res.termination = fit.termination;
   res.ceres_report = fit.report;
   res.material = {std::exp(x[0]), x[1], x[2]};
   res.rms_residual = std::sqrt(2 * fit.cost / fit.residuals);
@@ -334,6 +358,27 @@ TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig
   const double priors[3] = {o.prior.young, o.prior.poisson, o.prior.damping};
   for (int p = 1; p < 3; ++p) {
     res.parameters.push_back({names[p], values[p], priors[p], std::nullopt, free[p], sens[p]});
+  }
+  // Is the answer usable (calibration/fit_status.h)? The identifiability
+  // above chose the estimated set; a covariance that cannot be computed at
+  // the solution says it is not identifiable there.
+  AssessConvergence(res.termination, res.iterations, &res.fit);
+  if (free[0] && !fit.covariance_ok) {
+    // No estimate has a sigma.
+    FitReason reason;
+    reason.kind = FitStatus::kRankDeficient;
+    for (int p = 0; p < 3; ++p) {
+      if (free[p]) reason.parameters.push_back(names[p]);
+    }
+    reason.message =
+        "the covariance of the estimates cannot be computed (ceres::Covariance: the information "
+        "matrix is rank deficient)";
+    res.fit.Add(reason);
+  }
+  const std::array<ParameterRange, 3> ranges = TissueRanges();
+  for (int p = 0; p < 3; ++p) {
+    const std::optional<double>& sigma = res.parameters[p].sigma;
+    if (free[p]) AssessRange(names[p], values[p], ranges[p], &res.fit, sigma ? *sigma : std::nan(""));
   }
 
   // The whole measured range with the fitted material: the large-strain
@@ -377,6 +422,7 @@ nlohmann::json TissueReportJson(const TissueFitResult& r, const std::vector<Forc
   json j;
   j["command"] = "rtwin calibrate tissue";
   j["units"] = "SI: Pa, s, m, N";
+  AddFitStatusJson(r.fit, &j);
   const bool compression = r.rig.test == TissueTest::kCompression;
   j["test"] = compression ? "compression" : "indentation";
   json files = json::array();
@@ -388,6 +434,7 @@ nlohmann::json TissueReportJson(const TissueFitResult& r, const std::vector<Forc
     e["sigma"] = p.sigma ? json(*p.sigma) : json(nullptr);
     e["prior"] = p.prior;
     e["identifiable"] = p.identifiable;
+    e["status"] = ParameterStatusName(r.fit, p.name, p.identifiable, false);
     e["relative_sensitivity"] = p.sensitivity;
     j[p.name] = e;
   }
@@ -416,7 +463,9 @@ nlohmann::json TissueReportJson(const TissueFitResult& r, const std::vector<Forc
               {"timestep", r.rig.timestep}};
   j["solver"] = {{"iterations", r.iterations},
                  {"simulations", r.simulations},
-                 {"seconds", r.seconds}};
+                 {"seconds", r.seconds},
+                 {"termination", ceres::TerminationTypeToString(r.termination)},
+                 {"converged", r.termination == ceres::CONVERGENCE}};
   return j;
 }
 

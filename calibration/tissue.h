@@ -21,12 +21,16 @@
 #ifndef RTW_CALIBRATION_TISSUE_H_
 #define RTW_CALIBRATION_TISSUE_H_
 
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include <ceres/types.h>
 #include <nlohmann/json.hpp>
+
+#include "calibration/fit_status.h"
 
 namespace rtw::calibration {
 
@@ -153,11 +157,25 @@ struct TissueFitResult {
   // comparison with the simulated fit.
   double apparent_modulus = 0;
   RigCurve simulated;        // over the whole measured range, fitted material
+  // How Ceres ended the joint fit, and whether the answer is usable: that
+  // termination, the covariance of the estimates, the estimates against
+  // TissueRanges.
+  ceres::TerminationType termination = ceres::FAILURE;
+  FitAssessment fit;
   int iterations = 0;
   int simulations = 0;
   double seconds = 0;
   std::string ceres_report;
 };
+
+// The physical ranges of young_modulus, poisson and damping
+// (docs/calibration.md, "Fit status"): E in [100 Pa, 100 MPa], from softer
+// than brain to stiffer than cartilage (the phantoms here are 16-161 kPa,
+// the thigh-skin law of thesis sec. 6.1 about 2 kPa); Poisson's ratio in
+// [0, 0.499] (a tissue does not widen under tension; 0.499 is the solver's
+// bound); damping in [0, 1] s (0 is the solver's bound, 1 s the range of
+// the prior).
+std::array<ParameterRange, 3> TissueRanges();
 
 // Fits one material to all curves (repeated tests of one material). Throws
 // std::invalid_argument for empty curves or curves without points in the fit

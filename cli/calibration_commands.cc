@@ -25,6 +25,14 @@ using namespace rtw::calibration;  // NOLINT: the command file of this library
 
 void Progress(const std::string& message) { std::fprintf(stderr, "rtwin: %s\n", message.c_str()); }
 
+// After the set is written: a fit whose answer is not usable is exit status
+// 3 with its first reason (calibration/fit_status.h); `hint` is appended.
+void RequireUsable(const FitAssessment& fit, const std::string& out, const std::string& hint = "") {
+  if (fit.usable()) return;
+  throw UnusableResultError(fmt::format("fit not usable ({}): {}{}; see {}/report.json",
+                                        FitStatusName(fit.status), fit.Summary(), hint, out));
+}
+
 // The --arm word; none when not given.
 std::optional<ArmSide> ArmOption(const std::string& word) {
   if (word.empty()) return std::nullopt;
@@ -135,6 +143,10 @@ void AddDynamicsCommand(CLI::App* calibrate) {
     const DynamicsRun run = RunDynamicCalibration(o);
     if (a->verbose) std::fprintf(stderr, "%s\n", run.result.ceres_report.c_str());
     WriteOutputSet(run, a->out);
+    if (!run.result.fit.usable()) {
+      Progress(fmt::format("wrote {}/report.json (no scene_calibrated.xml)", a->out));
+      RequireUsable(run.result.fit, a->out);
+    }
     Progress(fmt::format("wrote {}/report.json and scene_calibrated.xml", a->out));
   });
 }
@@ -200,16 +212,18 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     o.max_iterations = a->max_iterations;
     o.verbose = a->verbose;
     o.progress = Progress;
-    // A final stage that does not converge throws before anything is written.
-    KinematicsRun run;
-    try {
-      run = RunKinematicCalibration(o);
-    } catch (const NotConvergedError& e) {
-      throw std::runtime_error(e.Message(FlagOfField("max_iterations")));
-    }
+    const KinematicsRun run = RunKinematicCalibration(o);
     const KinematicCalibrationResult& r = run.result;
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
     WriteOutputSet(run, a->out);
+    if (!r.fit.usable()) {
+      Progress(fmt::format("wrote {}/report.json (no scene_calibrated.xml, calibrated.urdf)",
+                           a->out));
+      RequireUsable(r.fit, a->out,
+                    r.termination == ceres::NO_CONVERGENCE
+                        ? " (raise " + FlagOfField("max_iterations") + ")"
+                        : "");
+    }
     Progress(fmt::format(
         "position rms {:.3f} -> {:.3f} mm (held out {:.3f} -> {:.3f} mm); wrote {}/report.json, "
         "scene_calibrated.xml, calibrated.urdf",
@@ -323,6 +337,7 @@ void AddTissueCommand(CLI::App* calibrate) {
       return RunPlot(a->python, json, png);
     });
     if (!why.empty()) Progress("warning: plot skipped: " + why);
+    RequireUsable(r.fit, a->out);
     Progress(fmt::format("young_modulus {:.4g} kPa (sigma {:.2g} kPa); wrote {}/report.json{}",
                          1e-3 * r.material.young,
                          r.parameters[0].sigma ? 1e-3 * *r.parameters[0].sigma : 0.0, a->out,

@@ -5,6 +5,7 @@
 #ifndef RTW_CLI_COMMON_H_
 #define RTW_CLI_COMMON_H_
 
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,14 @@
 #include "src/geometry.h"
 
 namespace rtw::cli {
+
+// A command wrote its outputs, but its answer is not usable (a calibration
+// fit, calibration/fit_status.h): main prints "rtwin: <what>" (one line) and
+// exits with status 3.
+class UnusableResultError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Adds `--geometry FILE` to a subcommand.
 void AddGeometryOption(CLI::App* command, std::string* path);

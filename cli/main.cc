@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
   } catch (const rtw::twin::SimulationError& e) {
     std::fprintf(stderr, "rtwin: simulation stopped %s\n", e.what());
     return 3;
+  } catch (const rtw::cli::UnusableResultError& e) {
+    std::fprintf(stderr, "rtwin: %s\n", e.what());
+    return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());
     return 1;

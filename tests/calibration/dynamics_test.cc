@@ -43,6 +43,11 @@ TEST(DynamicsTest, RecoversLegAndMotorParametersFromASyntheticRecording) {
   const nlohmann::json j = DynamicsReportJson(r, "x.csv");
   EXPECT_TRUE(j["parameters"]["leg.armature"].contains("sigma"));
   EXPECT_EQ(j["identifiability"]["rank"], 6);
+  // The right model: a usable answer, every parameter estimated.
+  EXPECT_EQ(j["status"], "usable") << j["reasons"].dump(1);
+  EXPECT_EQ(j["solver"]["termination"], "CONVERGENCE");
+  EXPECT_EQ(j["identifiability_at_solution"]["rank"], 6);
+  for (const char* name : DynamicNames()) EXPECT_EQ(j["parameters"][name]["status"], "estimated") << name;
 }
 
 TEST(DynamicsTest, FrozenParametersStayAndBadRecordingsAreRejected) {

@@ -3,14 +3,17 @@
 // and their one atomic write, the refusal of a non-converged kinematic fit.
 #include "calibration/jobs.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "calibration/mjcf_writer.h"
 #include "src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
@@ -129,19 +132,153 @@ TEST(JobsTest, SynthThenKinematicsInMemoryThenOneWrite) {
   WriteOutputSet(run, out);
   for (const OutputFile& f : run.files) EXPECT_EQ(Read(out + "/" + f.name), f.content) << f.name;
 
-  // A final stage that does not converge is an error naming the data and
-  // the option to raise by its field; the caller names it its own way.
+  // A final stage that does not converge: the fit is not usable, its report
+  // says so and names the termination; no model is written.
   k.max_iterations = 1;
-  RTW_EXPECT_THROWS_MESSAGE(RunKinematicCalibration(k), NotConvergedError,
-                            "recording.csv: the final least-squares stage ended with "
-                            "NO_CONVERGENCE after [0-9]+ iterations \\(raise max_iterations\\)$");
-  const NotConvergedError e(k.data, ceres::NO_CONVERGENCE, 1);
-  EXPECT_TRUE(e.at_iteration_limit());
-  EXPECT_EQ(e.Message("--max-iterations"),
-            k.data + ": the final least-squares stage ended with NO_CONVERGENCE after 1 iterations "
-                     "(raise --max-iterations)");
-  EXPECT_EQ(NotConvergedError(k.data, ceres::FAILURE, 3).Message("--max-iterations"),
-            k.data + ": the final least-squares stage ended with FAILURE after 3 iterations");
+  const KinematicsRun stopped = RunKinematicCalibration(k);
+  EXPECT_EQ(stopped.report["status"], "not_converged");
+  ASSERT_EQ(stopped.report["reasons"].size(), 1u);
+  EXPECT_EQ(stopped.report["reasons"][0]["kind"], "not_converged");
+  EXPECT_TRUE(std::regex_search(
+      stopped.report["reasons"][0]["message"].get<std::string>(),
+      std::regex("^the solver ended with NO_CONVERGENCE after [0-9]+ iterations \\(the "
+                 "iteration limit\\)$")))
+      << stopped.report["reasons"][0]["message"];
+  EXPECT_EQ(stopped.report["parameters"]["d1"]["status"], "unusable");
+  EXPECT_EQ(stopped.report["parameters"]["U1.y"]["status"], "unidentifiable");
+  EXPECT_TRUE(stopped.report["mjcf_check"].is_null());
+  ASSERT_EQ(stopped.files.size(), 1u);
+  EXPECT_EQ(stopped.files[0].name, "report.json");
+}
+
+// A model of another robot, as a kinematic calibration of it would write
+// one: the twin with the link lengths d1, d2 and d4 changed by 30-50 mm.
+std::string OtherRobotModel(const std::string& name) {
+  const CalibrationArm nominal = LoadCalibrationArm(kArmXml, std::nullopt);
+  SlaveGeometry g = nominal.geometry;
+  g.d1 += 0.024;
+  g.d2 -= 0.033;
+  g.d4 -= 0.046;
+  g.p_BoA_B[1] += Eigen::Vector3d(0.020, 0.029, 0);
+  g.p_BoA_B[2] += Eigen::Vector3d(-0.016, -0.008, -0.010);
+  g.X_BF.p += Eigen::Vector3d(-0.009, 0, 0.006);
+  MjcfCalibration mc;
+  mc.geometry = g;
+  return rtw::testing::WriteTemp(name, CalibratedMjcf(kArmXml, "", mc));
+}
+
+// The issue's example: dynamics from a recording of the twin with the model
+// of another robot. The fit ends (Ceres converges) with a cable time
+// constant many decades off; it is reported not usable, with the reasons,
+// and no calibrated model is part of the set.
+TEST(JobsTest, DynamicsWithTheModelOfAnotherRobotIsNotUsable) {
+  SynthRecordingOptions s;
+  s.model = kArmXml;
+  s.dynamics = true;
+  s.seed = 2;
+  s.duration = 0.6;
+  const std::string dir = rtw::testing::TempPath("jobs_dyn_other");
+  fs::remove_all(dir);
+  WriteOutputSet(RunSynthRecording(s), dir);
+  DynamicsJobOptions d;
+  d.data = dir + "/recording.csv";
+  d.model = OtherRobotModel("jobs_other_robot.xml");
+  const DynamicsRun run = RunDynamicCalibration(d);
+  const nlohmann::json& rep = run.report;
+  std::printf("%s\n", rep.dump(1).c_str());
+  ASSERT_TRUE(rep.contains("status"));
+  EXPECT_NE(rep["status"], "usable");
+  ASSERT_TRUE(rep["reasons"].is_array());
+  EXPECT_FALSE(rep["reasons"].empty());
+  ASSERT_EQ(run.files.size(), 1u);
+  EXPECT_EQ(run.files[0].name, "report.json");
+}
+
+// `text` with `line` inserted after its first line (a recording's metadata).
+std::string WithLine(const std::string& text, const std::string& line) {
+  const std::size_t eol = text.find('\n');
+  return text.substr(0, eol + 1) + line + "\n" + text.substr(eol + 1);
+}
+
+// The one-arm twin stating the robot and arm it is of, as a calibration of
+// that robot writes them (custom texts rtw_robot, rtw_arm).
+std::string ModelOf(const std::string& name, const std::string& robot, const std::string& arm) {
+  std::string xml = Read(kArmXml);
+  const std::size_t at = xml.find("<custom>");
+  xml.insert(at + 8, "\n    <text name=\"rtw_robot\" data=\"" + robot +
+                         "\"/>\n    <text name=\"rtw_arm\" data=\"" + arm + "\"/>");
+  return rtw::testing::WriteTemp(name, xml);
+}
+
+// A recording of one robot and a model of another are refused before any
+// work, naming both files and the field; so are two arms.
+TEST(JobsTest, InputsOfDifferentRobotsOrArmsAreRefused) {
+  SynthRecordingOptions s;
+  s.model = kArmXml;
+  s.samples = 60;
+  const std::string csv = RunSynthRecording(s).files[0].content;
+  s.dynamics = true;
+  s.duration = 0.2;
+  const std::string dyn = RunSynthRecording(s).files[0].content;
+  const std::string model_a = ModelOf("robot_a.xml", "rtw-A", "left");
+  const std::string of_b = rtw::testing::WriteTemp("jobs_robot_b.csv", WithLine(csv, "# robot: rtw-B"));
+  const std::string robot_message =
+      "^" + rtw::testing::RegexQuote(of_b + ": metadata 'robot' is 'rtw-B', but " + model_a +
+                                     " is a model of robot 'rtw-A' (custom text 'rtw_robot'): a "
+                                     "recording and a model of different robots") + "$";
+  KinematicsJobOptions k;
+  k.model = model_a;
+  k.data = of_b;
+  RTW_EXPECT_THROWS_MESSAGE(RunKinematicCalibration(k), rtw::InputError, robot_message);
+  DynamicsJobOptions d;
+  d.model = model_a;
+  d.data = rtw::testing::WriteTemp("jobs_dyn_robot_b.csv", WithLine(dyn, "# robot: rtw-B"));
+  RTW_EXPECT_THROWS_MESSAGE(
+      RunDynamicCalibration(d), rtw::InputError,
+      "^" + rtw::testing::RegexQuote(d.data + ": metadata 'robot' is 'rtw-B', but " + model_a +
+                                     " is a model of robot 'rtw-A'"));
+  // The same robot, another arm.
+  k.data = rtw::testing::WriteTemp("jobs_robot_a_right.csv",
+                                   WithLine(csv, "# robot: rtw-A\n# arm: right"));
+  RTW_EXPECT_THROWS_MESSAGE(
+      RunKinematicCalibration(k), rtw::InputError,
+      "^" + rtw::testing::RegexQuote(k.data + ": metadata 'arm' is 'right', but the arm of " +
+                                     model_a + " being calibrated is 'left' (custom text "
+                                               "'rtw_arm'): a recording and a model of different "
+                                               "arms") + "$");
+  // A two-arm scene's arm is the one asked for.
+  k.model = kBimanual;
+  k.arm = ArmSide::kLeft;
+  k.data = rtw::testing::WriteTemp("jobs_right.csv", WithLine(csv, "# arm: right"));
+  RTW_EXPECT_THROWS_MESSAGE(RunKinematicCalibration(k), rtw::InputError,
+                            "jobs_right.csv: metadata 'arm' is 'right', but the arm of .*"
+                            "scene_bimanual.xml being calibrated is 'left' \\(arm\\)");
+}
+
+// A calibration writes the robot and arm of its recording into the model,
+// and a synthetic recording from that model is of them.
+TEST(JobsTest, ACalibratedModelIsOfTheRobotAndArmOfItsRecording) {
+  SynthRecordingOptions s;
+  s.model = kArmXml;
+  s.samples = 60;
+  KinematicsJobOptions k;
+  k.model = kArmXml;
+  k.data = rtw::testing::WriteTemp(
+      "jobs_robot_c.csv", WithLine(RunSynthRecording(s).files[0].content, "# robot: rtw-C\n# arm: left"));
+  const KinematicsRun run = RunKinematicCalibration(k);
+  ASSERT_TRUE(run.result.fit.usable()) << run.result.fit.Summary();
+  EXPECT_EQ(run.report["robot"], "rtw-C");
+  ASSERT_EQ(run.files[1].name, "scene_calibrated.xml");
+  const std::string model = rtw::testing::WriteTemp("jobs_robot_c.xml", run.files[1].content);
+  const CalibrationArm arm = LoadCalibrationArm(model, std::nullopt);
+  EXPECT_EQ(arm.robot, "rtw-C");
+  EXPECT_EQ(arm.side, "left");
+  s.model = model;
+  const std::string synth = RunSynthRecording(s).files[0].content;
+  EXPECT_NE(synth.find("\n# robot: rtw-C\n# arm: left\n"), std::string::npos) << synth.substr(0, 300);
+  // The nominal model states no robot: any recording goes with it.
+  EXPECT_EQ(LoadCalibrationArm(kArmXml, std::nullopt).robot, "");
+  EXPECT_EQ(LoadCalibrationArm(kBimanual, ArmSide::kRight).side, "right");
 }
 
 TEST(JobsTest, BadRecordingIsAnInputErrorNamingTheFile) {

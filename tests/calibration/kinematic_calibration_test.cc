@@ -181,15 +181,19 @@ TEST(KinematicCalibrationTest, ReportHasTheDocumentedFields) {
   const KinematicCalibrationResult r = Calibrate(so, SynthesizeRecording(so));
   const nlohmann::json j = KinematicReportJson(r, "x.csv");
   for (const char* k : {"parameters", "rms_before", "rms_after", "heldout", "condition_number",
-                        "identifiability", "samples", "noise", "variance_factor", "solver"}) {
+                        "identifiability", "samples", "noise", "variance_factor", "solver",
+                        "status", "reasons"}) {
     EXPECT_TRUE(j.contains(k)) << k;
   }
   for (const std::string& name : ReportedNames()) {
     const nlohmann::json& p = j["parameters"][name];
-    for (const char* k : {"value", "sigma", "nominal", "identifiable"}) {
+    for (const char* k : {"value", "sigma", "nominal", "identifiable", "status"}) {
       EXPECT_TRUE(p.contains(k)) << name << "." << k;
     }
   }
+  EXPECT_EQ(j["status"], "usable") << j["reasons"].dump(1);
+  EXPECT_EQ(j["parameters"]["d1"]["status"], "estimated");
+  EXPECT_EQ(j["parameters"]["registration.rotation"]["status"], "estimated");
   EXPECT_EQ(j["parameters"]["registration.rotation"]["value"].size(), 4u);
   EXPECT_EQ(j["parameters"]["registration.rotation"]["sigma"].size(), 3u);
   EXPECT_TRUE(j["parameters"]["U1.y"]["sigma"].is_null());

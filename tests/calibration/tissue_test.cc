@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <regex>
 
 #include <gtest/gtest.h>
 
@@ -94,6 +95,39 @@ TEST(TissueTest, RecoversTheModulusOfAnIndentationCurveAndFlagsPoisson) {
   // E and nu scale the indentation force together: only one is estimated.
   EXPECT_FALSE(r.parameters[1].identifiable);
   EXPECT_GT(r.parameters[1].sensitivity, 0.01) << "nu matters, but is confounded with E";
+  const nlohmann::json j = TissueReportJson(r, {c});
+  EXPECT_EQ(j["status"], "usable");
+  EXPECT_EQ(j["reasons"], nlohmann::json::array());
+  EXPECT_EQ(j["young_modulus"]["status"], "estimated");
+  EXPECT_EQ(j["poisson"]["status"], "unidentifiable");
+  EXPECT_EQ(j["solver"]["termination"], "CONVERGENCE");
+}
+
+// A curve far softer than any tissue (E = 30 Pa): the fit finds it, and says
+// the answer is outside the range of soft tissue (TissueRanges).
+TEST(TissueTest, AModulusOutsideTheRangeOfTissueIsNotUsable) {
+  TissueRig rig;
+  rig.test = TissueTest::kIndentation;
+  rig.pad_size = 0.04;
+  rig.punch_size = 0.02;
+  rig.cells_xy = 2;
+  rig.cells_z = 1;
+  rig.ramp_time = 0.2;
+  const ForceCurve c = SyntheticCurve(rig, {30, 0.45, 0.0}, 0.002, 40, 0.0, 2);
+  TissueFitOptions o;
+  o.prior = {20e3, 0.45, 0.0};
+  const TissueFitResult r = FitTissue({c}, rig, o);
+  const nlohmann::json j = TissueReportJson(r, {c});
+  std::printf("%s\n", j["reasons"].dump(1).c_str());
+  EXPECT_EQ(j["status"], "out_of_range");
+  ASSERT_FALSE(j["reasons"].empty());
+  EXPECT_EQ(j["reasons"][0]["kind"], "out_of_range");
+  EXPECT_EQ(j["reasons"][0]["parameters"], nlohmann::json({"young_modulus"}));
+  EXPECT_TRUE(std::regex_search(j["reasons"][0]["message"].get<std::string>(),
+                                std::regex("^young_modulus = 3[0-9.]* Pa \\(sigma .*\\) is below 100 Pa "
+                                           "\\(soft tissue")))
+      << j["reasons"][0]["message"];
+  EXPECT_EQ(j["young_modulus"]["status"], "unusable");
 }
 
 TEST(TissueTest, RealPhantomsAreOrderedAndMatchTheirOwnLinearModulus) {

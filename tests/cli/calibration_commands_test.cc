@@ -3,11 +3,17 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
+#include <string>
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "calibration/jobs.h"
+#include "calibration/mjcf_writer.h"
+#include "src/geometry.h"
 #include "tests/test_support.h"
 
 namespace rtw {
@@ -65,17 +71,27 @@ TEST(CalibrationCommandsTest, SynthesizeThenCalibrateKinematics) {
   EXPECT_NE(r.out.find("\"max_equality_residual_home\": 0.0"), std::string::npos) << r.out;
 }
 
-TEST(CalibrationCommandsTest, AFinalStageThatDoesNotConvergeIsAnErrorAndWritesNothing) {
+TEST(CalibrationCommandsTest, AFinalStageThatDoesNotConvergeExitsThreeWithTheReport) {
   const std::string dir = TempPath("cli_kin_noconv");
   fs::remove_all(dir);
   RunResult r = RunRtwin("synth-recording --seed 4 --samples 120 --out " + dir + "/syn");
   ASSERT_EQ(r.status, 0) << r.err;
   r = RunRtwin("calibrate kinematics --max-iterations 1 --data " + dir +
                "/syn/recording.csv --out " + dir + "/out");
-  EXPECT_EQ(r.status, 1) << r.err;
-  EXPECT_NE(r.err.find("ended with NO_CONVERGENCE after"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find(" iterations (raise --max-iterations)\n"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(dir + "/out/report.json"));
+  EXPECT_EQ(r.status, 3) << r.err;
+  EXPECT_NE(r.err.find("\nrtwin: fit not usable (not_converged): the solver ended with "
+                       "NO_CONVERGENCE after "),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find(" (raise --max-iterations); see " + dir + "/out/report.json\n"),
+            std::string::npos)
+      << r.err;
+  const nlohmann::json stopped = ReadJson(dir + "/out/report.json");
+  EXPECT_EQ(stopped["status"], "not_converged");
+  EXPECT_EQ(stopped["reasons"][0]["kind"], "not_converged");
+  EXPECT_EQ(stopped["parameters"]["d1"]["status"], "unusable");
+  EXPECT_FALSE(fs::exists(dir + "/out/scene_calibrated.xml"));
+  EXPECT_FALSE(fs::exists(dir + "/out/calibrated.urdf"));
   // The library names the field of a bad option, the CLI its flag.
   r = RunRtwin("calibrate kinematics --data " + dir + "/syn/recording.csv --model " + rtw::testing::kMjcf +
                "scene_bimanual.xml --out " + dir + "/out");
@@ -92,6 +108,122 @@ TEST(CalibrationCommandsTest, AFinalStageThatDoesNotConvergeIsAnErrorAndWritesNo
   const nlohmann::json rep = ReadJson(dir + "/ok/report.json");
   EXPECT_EQ(rep["solver"]["termination"], "CONVERGENCE");
   EXPECT_TRUE(rep["solver"]["converged"].get<bool>());
+  EXPECT_EQ(rep["status"], "usable");
+  EXPECT_EQ(rep["reasons"], nlohmann::json::array());
+  EXPECT_EQ(rep["parameters"]["d1"]["status"], "estimated");
+}
+
+// Every line rtwin printed is its own ("rtwin: ..."), none is glog's or
+// Ceres' ("WARNING: Logging before InitGoogleLogging() is written to
+// STDERR", "E... covariance_impl.cc:772] Error: Covariance matrix is near
+// rank deficient ...").
+void ExpectOnlyRtwinLines(const std::string& err) {
+  std::istringstream lines(err);
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_EQ(line.rfind("rtwin: ", 0), 0u) << "a line that is not rtwin's: " << line;
+  }
+  EXPECT_EQ(err.find("InitGoogleLogging"), std::string::npos) << err;
+  EXPECT_EQ(err.find("rank deficient and the user"), std::string::npos) << err;
+}
+
+// The issue's example (issue 28): dynamics from a recording of the twin with
+// the kinematic model of another robot. The fit ends with a cable time
+// constant decades off; the report is written with the status and reasons,
+// no calibrated model, exit status 3, and stderr holds rtwin's lines only.
+TEST(CalibrationCommandsTest, DynamicsWithTheModelOfAnotherRobotExitsThree) {
+  const std::string dir = TempPath("cli_dyn_other");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  RunResult r = RunRtwin("synth-recording --dynamics --seed 2 --duration 0.6 --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  // Another robot: link lengths d1, d2, d4 and leg anchors tens of mm off,
+  // written as a kinematic calibration of it would.
+  const calibration::CalibrationArm twin =
+      calibration::LoadCalibrationArm(testing::kMjcf + "rtw_arm.xml", std::nullopt);
+  SlaveGeometry g = twin.geometry;
+  g.d1 += 0.024;
+  g.d2 -= 0.033;
+  g.d4 -= 0.046;
+  g.p_BoA_B[1] += Eigen::Vector3d(0.020, 0.029, 0);
+  g.p_BoA_B[2] += Eigen::Vector3d(-0.016, -0.008, -0.010);
+  g.X_BF.p += Eigen::Vector3d(-0.009, 0, 0.006);
+  calibration::MjcfCalibration mc;
+  mc.geometry = g;
+  const std::string other = dir + "/other_robot.xml";
+  std::ofstream(other) << calibration::CalibratedMjcf(testing::kMjcf + "rtw_arm.xml", "", mc);
+  r = RunRtwin("calibrate dynamics --data " + dir + "/syn/recording.csv --model " + other +
+               " --out " + dir + "/out");
+  EXPECT_EQ(r.status, 3) << r.err;
+  EXPECT_NE(r.err.find("\nrtwin: fit not usable ("), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("; see " + dir + "/out/report.json\n"), std::string::npos) << r.err;
+  ExpectOnlyRtwinLines(r.err);
+  const nlohmann::json rep = ReadJson(dir + "/out/report.json");
+  EXPECT_NE(rep["status"], "usable");
+  ASSERT_TRUE(rep["reasons"].is_array());
+  bool cable = false;
+  for (const nlohmann::json& reason : rep["reasons"]) {
+    for (const nlohmann::json& p : reason["parameters"]) cable = cable || p == "cable.timeconst";
+  }
+  EXPECT_TRUE(cable) << rep["reasons"].dump(1);
+  EXPECT_EQ(rep["parameters"]["cable.timeconst"]["status"], "unusable");
+  EXPECT_FALSE(fs::exists(dir + "/out/scene_calibrated.xml"));
+}
+
+// A kinematic calibration whose nominal model is of another robot (link
+// lengths 30-60 mm off): corrections beyond the range of a calibration,
+// exit 3 with the report.
+TEST(CalibrationCommandsTest, KinematicsOfAnotherRobotExitsThree) {
+  const std::string dir = TempPath("cli_kin_other");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir + "/far.json") << R"({"d1": 0.06, "d2": 0.05, "d4": 0.05, "A": 0.03, "fulcrum": 0.03})";
+  RunResult r = RunRtwin("synth-recording --seed 11 --samples 300 --perturb " + dir +
+                         "/far.json --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = RunRtwin("calibrate kinematics --data " + dir + "/syn/recording.csv --out " + dir + "/out");
+  EXPECT_EQ(r.status, 3) << r.err;
+  EXPECT_NE(r.err.find("\nrtwin: fit not usable (out_of_range): "), std::string::npos) << r.err;
+  ExpectOnlyRtwinLines(r.err);
+  const nlohmann::json rep = ReadJson(dir + "/out/report.json");
+  EXPECT_EQ(rep["status"], "out_of_range");
+  ASSERT_FALSE(rep["reasons"].empty());
+  const nlohmann::json& first = rep["reasons"][0];
+  EXPECT_EQ(first["kind"], "out_of_range");
+  const std::string name = first["parameters"][0];
+  EXPECT_EQ(rep["parameters"][name]["status"], "unusable");
+  EXPECT_DOUBLE_EQ(first["value"].get<double>(), rep["parameters"][name]["value"].get<double>());
+  EXPECT_NE(first["message"].get<std::string>().find("by more than 20 mm means a model of another robot"),
+            std::string::npos)
+      << first["message"];
+  EXPECT_FALSE(fs::exists(dir + "/out/scene_calibrated.xml"));
+}
+
+// A recording that says which robot it is of and a model of another robot
+// are refused before any work (exit 2, nothing written).
+TEST(CalibrationCommandsTest, InputsOfDifferentRobotsAreRefused) {
+  const std::string dir = TempPath("cli_robots");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  RunResult r = RunRtwin("synth-recording --seed 3 --samples 60 --out " + dir + "/syn");
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::stringstream csv;
+  csv << std::ifstream(dir + "/syn/recording.csv").rdbuf();
+  std::ofstream(dir + "/b.csv") << "# robot: rtw-B\n" << csv.str();
+  std::stringstream xml;
+  xml << std::ifstream(testing::kMjcf + "rtw_arm.xml").rdbuf();
+  std::string model = xml.str();
+  model.insert(model.find("<custom>") + 8, "<text name=\"rtw_robot\" data=\"rtw-A\"/>");
+  std::ofstream(dir + "/a.xml") << model;
+  for (const char* command : {"kinematics", "dynamics"}) {
+    SCOPED_TRACE(command);
+    r = RunRtwin(std::string("calibrate ") + command + " --data " + dir + "/b.csv --model " + dir +
+                 "/a.xml --out " + dir + "/out");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_EQ(r.err, "rtwin: error: " + dir + "/b.csv: metadata 'robot' is 'rtw-B', but " + dir +
+                         "/a.xml is a model of robot 'rtw-A' (custom text 'rtw_robot'): a "
+                         "recording and a model of different robots\n");
+    EXPECT_FALSE(fs::exists(dir + "/out"));
+  }
 }
 
 TEST(CalibrationCommandsTest, BadInputExitsWithStatus2AndWritesNothing) {

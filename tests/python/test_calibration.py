@@ -120,14 +120,18 @@ def test_kinematics_errors(tmp_path, kinematic_recording):
         rtwin.calibrate_kinematics(kinematic_recording, model=scene)
     with pytest.raises(ValueError, match=r"^arm: 'middle' is not one of left, right$"):
         rtwin.calibrate_kinematics(kinematic_recording, model=scene, arm="middle")
-    # A final stage that does not converge: RuntimeError, nothing written.
+    # A final stage that does not converge: a report that says so (the CLI
+    # exits 3 after writing it), no calibrated model.
     r = run_rtwin("calibrate", "kinematics", "--data", kinematic_recording, "--max-iterations", 1,
-                  "--out", tmp_path / "o", check=False)
-    assert r.returncode == 1
-    with pytest.raises(RuntimeError, match=r"final least-squares stage ended with .*\(raise max_iterations\)$") as e:
-        rtwin.calibrate_kinematics(kinematic_recording, out=tmp_path / "o", max_iterations=1)
-    cli = str(e.value).replace("(raise max_iterations)", "(raise --max-iterations)")
-    assert f"rtwin: error: {cli}\n" in r.stderr
+                  "--out", tmp_path / "cli_stopped", check=False)
+    assert r.returncode == 3
+    assert "(raise --max-iterations); see " in r.stderr
+    stopped = rtwin.calibrate_kinematics(kinematic_recording, out=tmp_path / "stopped", max_iterations=1)
+    assert stopped["status"] == "not_converged"
+    assert stopped["reasons"][0]["message"].startswith("the solver ended with NO_CONVERGENCE after ")
+    assert stopped["parameters"]["d1"]["status"] == "unusable"
+    assert sorted(os.listdir(tmp_path / "stopped")) == [".rtwin-output", "report.json"]
+    assert sorted(os.listdir(tmp_path / "cli_stopped")) == [".rtwin-output", "report.json"]
     # Options outside the CLI's ranges; unknown names.
     with pytest.raises(ValueError, match=r"^heldout: 0.95 is out of range \[0, 0.9\]$"):
         rtwin.calibrate_kinematics(kinematic_recording, heldout=0.95)
