@@ -379,8 +379,8 @@ std::array<ParameterRange, kNumDynamic> DynamicRanges(const mjModel* model,
     const double umax = std::max(std::abs(model->actuator_ctrlrange[2 * act]),
                                  std::abs(model->actuator_ctrlrange[2 * act + 1]));
     friction.hi = umax * std::abs(fitted_gear);
-    friction.why = fmt::format("from the solver's bound 0 to the leg actuator's largest force {:.6g} N",
-                               friction.hi);
+    friction.why = fmt::format(
+        "from the solver's bound 0 to the leg actuator's largest force {:.6g} N", friction.hi);
   } else {
     friction.why = "the solver's bound 0";
   }

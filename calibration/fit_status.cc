@@ -125,7 +125,8 @@ void AssessRange(const std::string& name, double value, const ParameterRange& ra
   r.value = value;
   const std::string with_sigma =
       std::isfinite(sigma) && std::isfinite(value) ? fmt::format(" (sigma {:.2g})", sigma) : "";
-  r.message = fmt::format("{} = {:.6g}{}{} {} ({})", name, value, unit, with_sigma, what, range.why);
+  r.message =
+      fmt::format("{} = {:.6g}{}{} {} ({})", name, value, unit, with_sigma, what, range.why);
   assessment->Add(std::move(r));
 }
 

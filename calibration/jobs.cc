@@ -142,8 +142,8 @@ CalibrationArm LoadCalibrationArm(const std::string& model_path, std::optional<A
   } else {
     a.side = CustomText(m.get(), a.model_path, a.prefix + "rtw_arm");
     if (!a.side.empty() && a.side != "left" && a.side != "right") {
-      throw std::invalid_argument(fmt::format("{}: custom text '{}rtw_arm': '{}' is not left or right",
-                                              a.model_path, a.prefix, a.side));
+      throw std::invalid_argument(fmt::format(
+          "{}: custom text '{}rtw_arm': '{}' is not left or right", a.model_path, a.prefix, a.side));
     }
   }
   return a;
@@ -151,10 +151,11 @@ CalibrationArm LoadCalibrationArm(const std::string& model_path, std::optional<A
 
 void CheckSameRobot(const Recording& rec, const std::string& data, const CalibrationArm& arm) {
   if (!rec.robot.empty() && !arm.robot.empty() && rec.robot != arm.robot) {
-    throw InputError(data, 0, 0,
-                     fmt::format("metadata 'robot' is '{}', but {} is a model of robot '{}' (custom "
-                                 "text '{}rtw_robot'): a recording and a model of different robots",
-                                 rec.robot, arm.model_path, arm.robot, arm.prefix));
+    throw InputError(
+        data, 0, 0,
+        fmt::format("metadata 'robot' is '{}', but {} is a model of robot '{}' (custom text "
+                    "'{}rtw_robot'): a recording and a model of different robots",
+                    rec.robot, arm.model_path, arm.robot, arm.prefix));
   }
   if (!rec.arm.empty() && !arm.side.empty() && rec.arm != arm.side) {
     const bool scene = arm.prefix == "left_" || arm.prefix == "right_";

@@ -423,7 +423,8 @@ std::string CalibratedMjcf(const std::string& model_path, const std::string& pre
       mjs_setDouble(key->qpos, qpos.data(), size);
     }
   }
-  for (const auto& [field, value] : {std::pair{"rtw_robot", &c.robot}, std::pair{"rtw_arm", &c.arm}}) {
+  for (const auto& [field, value] :
+       {std::pair{"rtw_robot", &c.robot}, std::pair{"rtw_arm", &c.arm}}) {
     if (value->empty()) continue;
     const std::string name = prefix + field;
     mjsElement* e = mjs_findElement(spec.get(), mjOBJ_TEXT, name.c_str());

@@ -378,7 +378,9 @@ TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig
   const std::array<ParameterRange, 3> ranges = TissueRanges();
   for (int p = 0; p < 3; ++p) {
     const std::optional<double>& sigma = res.parameters[p].sigma;
-    if (free[p]) AssessRange(names[p], values[p], ranges[p], &res.fit, sigma ? *sigma : std::nan(""));
+    if (free[p]) {
+      AssessRange(names[p], values[p], ranges[p], &res.fit, sigma ? *sigma : std::nan(""));
+    }
   }
 
   // The whole measured range with the fitted material: the large-strain

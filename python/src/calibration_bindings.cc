@@ -292,10 +292,11 @@ void BindCalibration(nb::module_& m) {
         "rank_tolerance: relative singular value counted as zero; sigma_position (m), "
         "sigma_orientation (rad): tracker noise when the recording does not state it (None: "
         "2.5e-4 m, 0.25 deg); threads: Ceres threads; max_iterations per stage (a final stage "
-        "that does not converge raises RuntimeError); progress: None or f(message). Returns "
-        "report.json as a dict (positions m, angles rad); with out= writes report.json, "
-        "scene_calibrated.xml and calibrated.urdf into that folder (one atomic set, as the "
-        "CLI). The calibrated MJCF is checked against the analytic kinematics first "
+        "that does not converge is report['status'] 'not_converged'); progress: None or "
+        "f(message). Returns report.json as a dict (positions m, angles rad; report['status'] "
+        "'usable' or why not, report['reasons']); with out= writes report.json and, for a "
+        "usable fit, scene_calibrated.xml and calibrated.urdf into that folder (one atomic "
+        "set, as the CLI). The calibrated MJCF is checked against the analytic kinematics first "
         "(report['mjcf_check']). The GIL is released while it runs.");
   const DynamicsJobOptions dd;
   m.def("calibrate_dynamics", &CalibrateDynamicsPy, nb::arg("data"),
@@ -310,8 +311,9 @@ void BindCalibration(nb::module_& m) {
         "scene_calibrated.xml); arm: None, 'left' or 'right'; freeze: parameters held at the "
         "model's values (leg.damping, leg, motor, cable, ...); segment: shooting segment "
         "length, s (0.01..10); threads: parallel rollouts; progress: None or f(message). "
-        "Returns report.json as a dict; with out= writes report.json and scene_calibrated.xml "
-        "(one atomic set, as the CLI). The GIL is released while it runs.");
+        "Returns report.json as a dict (report['status'] 'usable' or why not, "
+        "report['reasons']); with out= writes report.json and, for a usable fit, "
+        "scene_calibrated.xml (one atomic set, as the CLI). The GIL is released while it runs.");
   const TissueJobOptions td;
   m.def("calibrate_tissue", &CalibrateTissuePy, nb::arg("curves") = nb::none(),
         nb::arg("out") = nb::none(), nb::arg("law") = nb::none(), nb::arg("test") = "compression",

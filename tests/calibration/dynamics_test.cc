@@ -47,7 +47,9 @@ TEST(DynamicsTest, RecoversLegAndMotorParametersFromASyntheticRecording) {
   EXPECT_EQ(j["status"], "usable") << j["reasons"].dump(1);
   EXPECT_EQ(j["solver"]["termination"], "CONVERGENCE");
   EXPECT_EQ(j["identifiability_at_solution"]["rank"], 6);
-  for (const char* name : DynamicNames()) EXPECT_EQ(j["parameters"][name]["status"], "estimated") << name;
+  for (const char* name : DynamicNames()) {
+    EXPECT_EQ(j["parameters"][name]["status"], "estimated") << name;
+  }
 }
 
 TEST(DynamicsTest, FrozenParametersStayAndBadRecordingsAreRejected) {

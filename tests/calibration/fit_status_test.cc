@@ -67,7 +67,8 @@ TEST(FitStatusTest, RangesNameTheParameterTheValueAndTheRange) {
   friction.why = "the solver's bound";
   FitAssessment e;
   AssessRange("leg.frictionloss", 0.0, friction, &e, 1.0);
-  EXPECT_EQ(e.Summary(), "leg.frictionloss = 0 N (sigma 1) is at its lower bound 0 N (the solver's bound)");
+  EXPECT_EQ(e.Summary(),
+            "leg.frictionloss = 0 N (sigma 1) is at its lower bound 0 N (the solver's bound)");
   FitAssessment f;
   AssessRange("leg.frictionloss", 3.0, friction, &f);
   EXPECT_TRUE(f.usable());

@@ -221,7 +221,8 @@ TEST(JobsTest, InputsOfDifferentRobotsOrArmsAreRefused) {
   s.duration = 0.2;
   const std::string dyn = RunSynthRecording(s).files[0].content;
   const std::string model_a = ModelOf("robot_a.xml", "rtw-A", "left");
-  const std::string of_b = rtw::testing::WriteTemp("jobs_robot_b.csv", WithLine(csv, "# robot: rtw-B"));
+  const std::string of_b =
+      rtw::testing::WriteTemp("jobs_robot_b.csv", WithLine(csv, "# robot: rtw-B"));
   const std::string robot_message =
       "^" + rtw::testing::RegexQuote(of_b + ": metadata 'robot' is 'rtw-B', but " + model_a +
                                      " is a model of robot 'rtw-A' (custom text 'rtw_robot'): a "
@@ -264,7 +265,8 @@ TEST(JobsTest, ACalibratedModelIsOfTheRobotAndArmOfItsRecording) {
   KinematicsJobOptions k;
   k.model = kArmXml;
   k.data = rtw::testing::WriteTemp(
-      "jobs_robot_c.csv", WithLine(RunSynthRecording(s).files[0].content, "# robot: rtw-C\n# arm: left"));
+      "jobs_robot_c.csv",
+      WithLine(RunSynthRecording(s).files[0].content, "# robot: rtw-C\n# arm: left"));
   const KinematicsRun run = RunKinematicCalibration(k);
   ASSERT_TRUE(run.result.fit.usable()) << run.result.fit.Summary();
   EXPECT_EQ(run.report["robot"], "rtw-C");
@@ -275,7 +277,8 @@ TEST(JobsTest, ACalibratedModelIsOfTheRobotAndArmOfItsRecording) {
   EXPECT_EQ(arm.side, "left");
   s.model = model;
   const std::string synth = RunSynthRecording(s).files[0].content;
-  EXPECT_NE(synth.find("\n# robot: rtw-C\n# arm: left\n"), std::string::npos) << synth.substr(0, 300);
+  EXPECT_NE(synth.find("\n# robot: rtw-C\n# arm: left\n"), std::string::npos)
+      << synth.substr(0, 300);
   // The nominal model states no robot: any recording goes with it.
   EXPECT_EQ(LoadCalibrationArm(kArmXml, std::nullopt).robot, "");
   EXPECT_EQ(LoadCalibrationArm(kBimanual, ArmSide::kRight).side, "right");

@@ -95,10 +95,12 @@ TEST(RecordingTest, RobotAndArmRoundTripAndAreChecked) {
   EXPECT_EQ(back.robot, "RTW slave #2");
   EXPECT_EQ(back.arm, "right");
   const std::string row = "0,0.40,0.41,0.42,0.1,0.2,0.3,0.4,1,2,3,1,0,0,0\n";
-  RTW_EXPECT_THROWS_MESSAGE(ReadRecording(WriteTemp("rec_arm.csv", std::string(kHeader).insert(19, "# arm: middle\n") + row)),
-                            InputError, "^.*rec_arm\\.csv:2: metadata 'arm': 'middle' is not left or right$");
-  RTW_EXPECT_THROWS_MESSAGE(ReadRecording(WriteTemp("rec_robot_empty.csv", std::string(kHeader).insert(19, "# robot:\n") + row)),
-                            InputError, "rec_robot_empty\\.csv:2: metadata 'robot' is empty$");
+  const std::string arm = std::string(kHeader).insert(19, "# arm: middle\n") + row;
+  RTW_EXPECT_THROWS_MESSAGE(ReadRecording(WriteTemp("rec_arm.csv", arm)), InputError,
+                            "rec_arm\\.csv:2: metadata 'arm': 'middle' is not left or right$");
+  const std::string robot = std::string(kHeader).insert(19, "# robot:\n") + row;
+  RTW_EXPECT_THROWS_MESSAGE(ReadRecording(WriteTemp("rec_robot_empty.csv", robot)), InputError,
+                            "rec_robot_empty\\.csv:2: metadata 'robot' is empty$");
 }
 
 TEST(RecordingTest, ErrorsNameFileLineAndColumn) {

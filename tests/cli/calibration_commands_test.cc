@@ -134,7 +134,8 @@ TEST(CalibrationCommandsTest, DynamicsWithTheModelOfAnotherRobotExitsThree) {
   const std::string dir = TempPath("cli_dyn_other");
   fs::remove_all(dir);
   fs::create_directories(dir);
-  RunResult r = RunRtwin("synth-recording --dynamics --seed 2 --duration 0.6 --out " + dir + "/syn");
+  RunResult r =
+      RunRtwin("synth-recording --dynamics --seed 2 --duration 0.6 --out " + dir + "/syn");
   ASSERT_EQ(r.status, 0) << r.err;
   // Another robot: link lengths d1, d2, d4 and leg anchors tens of mm off,
   // written as a kinematic calibration of it would.
@@ -176,7 +177,8 @@ TEST(CalibrationCommandsTest, KinematicsOfAnotherRobotExitsThree) {
   const std::string dir = TempPath("cli_kin_other");
   fs::remove_all(dir);
   fs::create_directories(dir);
-  std::ofstream(dir + "/far.json") << R"({"d1": 0.06, "d2": 0.05, "d4": 0.05, "A": 0.03, "fulcrum": 0.03})";
+  std::ofstream(dir + "/far.json")
+      << R"({"d1": 0.06, "d2": 0.05, "d4": 0.05, "A": 0.03, "fulcrum": 0.03})";
   RunResult r = RunRtwin("synth-recording --seed 11 --samples 300 --perturb " + dir +
                          "/far.json --out " + dir + "/syn");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -192,7 +194,8 @@ TEST(CalibrationCommandsTest, KinematicsOfAnotherRobotExitsThree) {
   const std::string name = first["parameters"][0];
   EXPECT_EQ(rep["parameters"][name]["status"], "unusable");
   EXPECT_DOUBLE_EQ(first["value"].get<double>(), rep["parameters"][name]["value"].get<double>());
-  EXPECT_NE(first["message"].get<std::string>().find("by more than 20 mm means a model of another robot"),
+  EXPECT_NE(first["message"].get<std::string>().find(
+                "by more than 20 mm means a model of another robot"),
             std::string::npos)
       << first["message"];
   EXPECT_FALSE(fs::exists(dir + "/out/scene_calibrated.xml"));
@@ -316,7 +319,8 @@ TEST(CalibrationCommandsTest, TissueFitOfAPhantomWritesReportAndPlot) {
 TEST(CalibrationCommandsTest, DynamicsFromASyntheticRecording) {
   const std::string dir = TempPath("cli_dyn");
   fs::remove_all(dir);
-  RunResult r = RunRtwin("synth-recording --dynamics --seed 2 --duration 0.6 --out " + dir + "/syn");
+  RunResult r =
+      RunRtwin("synth-recording --dynamics --seed 2 --duration 0.6 --out " + dir + "/syn");
   ASSERT_EQ(r.status, 0) << r.err;
   r = RunRtwin("calibrate dynamics --data " + dir + "/syn/recording.csv --out " + dir + "/out");
   ASSERT_EQ(r.status, 0) << r.err;
