@@ -7,12 +7,14 @@
 add_library(rtw_calibration
   jobs.cc
   dynamics.cc
+  fit_status.cc
   identifiability.cc
   kinematic_calibration.cc
   kinematic_report.cc
   kinematic_model.cc
   mjcf_writer.cc
   recording.cc
+  solver_logging.cc
   statistics.cc
   synthetic_recording.cc
   tissue.cc

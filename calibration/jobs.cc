@@ -60,6 +60,28 @@ void Report(const ProgressFn& progress, const std::string& message) {
 
 std::string ReportText(const nlohmann::json& report) { return report.dump(2) + "\n"; }
 
+// The custom text `name` of a model, "" when it has none; one line of
+// printable text (it goes into a recording's metadata line).
+std::string CustomText(const mjModel* m, const std::string& path, const std::string& name) {
+  const int id = mj_name2id(m, mjOBJ_TEXT, name.c_str());
+  if (id < 0) return "";
+  const std::string text(m->text_data + m->text_adr[id]);
+  for (unsigned char c : text) {
+    if (c < 0x20 || c == 0x7f) {
+      throw std::invalid_argument(
+          fmt::format("{}: custom text '{}' must be one line of text", path, name));
+    }
+  }
+  return text;
+}
+
+// The robot and arm a calibrated model of `arm` is of: the recording's,
+// where it says (a scene's arm is stated by its prefix).
+void SetIdentity(const Recording& rec, const CalibrationArm& arm, MjcfCalibration* mc) {
+  mc->robot = rec.robot;
+  if (arm.prefix.empty()) mc->arm = rec.arm;
+}
+
 }  // namespace
 
 const char* ArmSideName(ArmSide side) { return side == ArmSide::kLeft ? "left" : "right"; }
@@ -114,7 +136,36 @@ CalibrationArm LoadCalibrationArm(const std::string& model_path, std::optional<A
   const twin::ArmBinding binding = twin::BindArm(m.get(), a.prefix);
   a.geometry = twin::GeometryFromModel(m.get(), binding);
   a.coupling = binding.coupling;
+  a.robot = CustomText(m.get(), a.model_path, a.prefix + "rtw_robot");
+  if (a.prefix == "left_" || a.prefix == "right_") {
+    a.side = a.prefix.substr(0, a.prefix.size() - 1);
+  } else {
+    a.side = CustomText(m.get(), a.model_path, a.prefix + "rtw_arm");
+    if (!a.side.empty() && a.side != "left" && a.side != "right") {
+      throw std::invalid_argument(fmt::format(
+          "{}: custom text '{}rtw_arm': '{}' is not left or right", a.model_path, a.prefix, a.side));
+    }
+  }
   return a;
+}
+
+void CheckSameRobot(const Recording& rec, const std::string& data, const CalibrationArm& arm) {
+  if (!rec.robot.empty() && !arm.robot.empty() && rec.robot != arm.robot) {
+    throw InputError(
+        data, 0, 0,
+        fmt::format("metadata 'robot' is '{}', but {} is a model of robot '{}' (custom text "
+                    "'{}rtw_robot'): a recording and a model of different robots",
+                    rec.robot, arm.model_path, arm.robot, arm.prefix));
+  }
+  if (!rec.arm.empty() && !arm.side.empty() && rec.arm != arm.side) {
+    const bool scene = arm.prefix == "left_" || arm.prefix == "right_";
+    throw InputError(
+        data, 0, 0,
+        fmt::format("metadata 'arm' is '{}', but the arm of {} being calibrated is '{}' ({}): a "
+                    "recording and a model of different arms",
+                    rec.arm, arm.model_path, arm.side,
+                    scene ? "arm" : "custom text '" + arm.prefix + "rtw_arm'"));
+  }
 }
 
 namespace {
@@ -154,27 +205,6 @@ void WriteOutputSet(const JobOutput& output, const std::string& dir) {
   out.Commit();
 }
 
-namespace {
-
-std::string NotConvergedMessage(const std::string& data, ceres::TerminationType termination, int iterations,
-                                const std::string& option) {
-  return fmt::format("{}: the final least-squares stage ended with {} after {} iterations{}", data,
-                     ceres::TerminationTypeToString(termination), iterations,
-                     termination == ceres::NO_CONVERGENCE ? " (raise " + option + ")" : "");
-}
-
-}  // namespace
-
-NotConvergedError::NotConvergedError(const std::string& data, ceres::TerminationType termination, int iterations)
-    : std::runtime_error(NotConvergedMessage(data, termination, iterations, "max_iterations")),
-      data_(data),
-      termination_(termination),
-      iterations_(iterations) {}
-
-std::string NotConvergedError::Message(const std::string& option) const {
-  return NotConvergedMessage(data_, termination_, iterations_, option);
-}
-
 SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   CheckRange("samples", opt.samples, 12, 1000000);
   CheckRange("sigma_position", opt.sigma_position, 0.0, 0.010);
@@ -190,7 +220,9 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
     const DynamicParameters truth = PerturbDynamics(nominal, opt.seed);
     Recording rec = SynthesizeDynamicsRecording(m.get(), arm.prefix, truth, opt.seed,
                                                 opt.duration);
-    rec.arm = opt.arm ? ArmSideName(*opt.arm) : "";
+    // A recording of the robot and arm the model is of.
+    rec.robot = arm.robot;
+    rec.arm = arm.side;
     nlohmann::json t;
     // The command line that makes such a recording, for truth.json and the
     // set's marker (an output's record, not a message).
@@ -224,7 +256,8 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
   o.coupling = arm.coupling;
   if (!opt.perturb.empty()) o.perturbation = LoadPerturbation(opt.perturb);
   SynthResult r = SynthesizeRecording(o);
-  r.recording.arm = opt.arm ? ArmSideName(*opt.arm) : "";
+  r.recording.robot = arm.robot;
+  r.recording.arm = arm.side;
   std::vector<int> lines;
   const std::string csv = RecordingCsv(r.recording, &lines);
   // Lines of the outliers in the written file, for comparison with reports.
@@ -252,6 +285,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
   for (const std::string& key : opt.freeze) MatchParameters(key);  // validate first
   const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
   const Recording rec = ReadRecording(opt.data);
+  CheckSameRobot(rec, opt.data, arm);
   KinematicCalibrationOptions o;
   o.nominal = NominalParameters(arm.geometry, arm.coupling);
   o.heldout_fraction = opt.heldout;
@@ -270,8 +304,19 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
   KinematicsRun run;
   run.result = CalibrateKinematics(rec, o);
   const KinematicCalibrationResult& r = run.result;
-  // A calibration Ceres did not finish is no result.
-  if (r.termination != ceres::CONVERGENCE) throw NotConvergedError(opt.data, r.termination, r.iterations);
+  nlohmann::json report = KinematicReportJson(r, opt.data);
+  report["model"] = arm.model_path;
+  report["arm"] = arm.prefix;
+  report["robot"] = rec.robot.empty() ? nlohmann::json(nullptr) : nlohmann::json(rec.robot);
+  run.command = "rtwin calibrate kinematics";
+  if (!r.fit.usable()) {
+    // The report says why; no model is written from an answer that is not
+    // usable.
+    report["mjcf_check"] = nullptr;
+    run.files = {{"report.json", ReportText(report)}};
+    run.report = std::move(report);
+    return run;
+  }
 
   // The calibrated MJCF and its consistency check.
   MjcfCalibration mc;
@@ -283,6 +328,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
                                            p.motor_offset[0], p.motor_offset[1],
                                            p.motor_offset[2]};
   mc.comment = fmt::format(" Calibrated by rtwin calibrate kinematics from {} ", opt.data);
+  SetIdentity(rec, arm, &mc);
   const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
   const twin::ModelPtr model = twin::LoadModelFromString(xml, "scene_calibrated.xml");
   run.check = CheckCalibratedModel(model.get(), arm.prefix, r.calibrated.geometry);
@@ -293,9 +339,6 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
         "wrist vs calibrated FK {:.3g} m, {} samples)",
         check.geometry_error, check.wrist_error, check.wrist_error_expected, check.samples));
   }
-  nlohmann::json report = KinematicReportJson(r, opt.data);
-  report["model"] = arm.model_path;
-  report["arm"] = arm.prefix;
   report["mjcf_check"] = {{"geometry_error", check.geometry_error},
                           {"geometry_tolerance", kMjcfGeometryTolerance},
                           {"wrist_error", check.wrist_error},
@@ -303,7 +346,6 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
                           {"equality_residual", check.equality_residual},
                           {"samples", check.samples},
                           {"ok", check.ok}};
-  run.command = "rtwin calibrate kinematics";
   run.files = {{"report.json", ReportText(report)},
                {"scene_calibrated.xml", xml},
                {"calibrated.urdf", MillirobotUrdf(r.calibrated.geometry)}};
@@ -317,6 +359,7 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   CheckRange("threads", opt.threads, 1, 256);
   const CalibrationArm arm = LoadCalibrationArm(opt.model, opt.arm);
   const Recording rec = ReadRecording(opt.data);
+  CheckSameRobot(rec, opt.data, arm);
   const twin::ModelPtr m = twin::LoadModel(arm.model_path);
   DynamicsOptions o;
   o.segment = opt.segment;
@@ -327,6 +370,18 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   DynamicsRun run;
   run.result = IdentifyDynamics(m.get(), arm.prefix, rec, o);
   const DynamicsResult& r = run.result;
+  nlohmann::json report = DynamicsReportJson(r, opt.data);
+  report["model"] = arm.model_path;
+  report["arm"] = arm.prefix;
+  report["robot"] = rec.robot.empty() ? nlohmann::json(nullptr) : nlohmann::json(rec.robot);
+  run.command = "rtwin calibrate dynamics";
+  if (!r.fit.usable()) {
+    // The report says why; no model is written from an answer that is not
+    // usable.
+    run.files = {{"report.json", ReportText(report)}};
+    run.report = std::move(report);
+    return run;
+  }
   MjcfCalibration mc;
   const DynamicParameters& p = r.calibrated;
   for (int i = 1; i <= 3; ++i) {
@@ -338,6 +393,7 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
   }
   mc.cable_timeconst = p.cable_timeconst;
   mc.comment = fmt::format(" Dynamics identified by rtwin calibrate dynamics from {} ", opt.data);
+  SetIdentity(rec, arm, &mc);
   const std::string xml = CalibratedMjcf(arm.model_path, arm.prefix, mc);
   // The written model carries the identified values.
   const twin::ModelPtr written = twin::LoadModelFromString(xml, "scene_calibrated.xml");
@@ -349,10 +405,6 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
       throw std::runtime_error(fmt::format("the written MJCF lost {}", DynamicNames()[k]));
     }
   }
-  nlohmann::json report = DynamicsReportJson(r, opt.data);
-  report["model"] = arm.model_path;
-  report["arm"] = arm.prefix;
-  run.command = "rtwin calibrate dynamics";
   run.files = {{"report.json", ReportText(report)}, {"scene_calibrated.xml", xml}};
   run.report = std::move(report);
   return run;

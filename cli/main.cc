@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
+#include "calibration/solver_logging.h"
 #include "cli/calibration_commands.h"
 #include "cli/common.h"
 #include "cli/core_commands.h"
@@ -20,6 +21,8 @@
 #include "twin/model.h"
 
 int main(int argc, char** argv) {
+  // Ceres' glog lines never reach stderr raw (calibration/solver_logging.h).
+  rtw::calibration::InitSolverLogging();
   CLI::App app{
       "rtwin: digital twin of the UC Berkeley/UCSF RTW slave robot (kinematics, "
       "replay, simulation). Units: SI (m, rad, s)."};
@@ -60,6 +63,9 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const rtw::twin::SimulationError& e) {
     std::fprintf(stderr, "rtwin: simulation stopped %s\n", e.what());
+    return 3;
+  } catch (const rtw::cli::UnusableResultError& e) {
+    std::fprintf(stderr, "rtwin: %s\n", e.what());
     return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rtwin: error: %s\n", e.what());

@@ -103,7 +103,7 @@ rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
           teleop_commands teleop_video haptics_commands output_policy bounds MUJOCO_WARNINGS_FAIL
-          LIBS rtw::cli rtw::media rtw::experiments rtw::twin mujoco::mujoco fmt::fmt
+          LIBS rtw::cli rtw::calibration rtw::media rtw::experiments rtw::twin mujoco::mujoco fmt::fmt
                nlohmann_json::nlohmann_json)
 add_dependencies(cli_tests rtwin)
 
@@ -118,7 +118,7 @@ rtw_tests(replay trial replay statistics placement synthetic_trial report ports 
           MUJOCO_WARNINGS_FAIL LIBS rtw::replay fmt::fmt)
 
 # calibration/ (docs/calibration.md)
-rtw_tests(calibration kinematic_calibration recording identifiability mjcf_writer tissue
+rtw_tests(calibration kinematic_calibration recording identifiability fit_status mjcf_writer tissue
           dynamics jobs MUJOCO_WARNINGS_FAIL LIBS rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
 rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
