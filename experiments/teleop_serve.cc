@@ -935,6 +935,7 @@ ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const 
       }
       if (socket.Send(server, teleop::FormatMasterMessage(packet))) {
         ++r.sent;
+        if (o.sent_counter != nullptr) o.sent_counter->fetch_add(1);
       } else {
         ++r.send_failed;
       }

@@ -19,6 +19,7 @@
 #define RTW_EXPERIMENTS_TELEOP_SERVE_H_
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -186,6 +187,8 @@ struct ReferenceMasterOptions {
   // The arm its messages name ("left", "right"; empty: none, for a session
   // of one arm).
   std::string arm;
+  // When given, counts the packets sent as they go (a caller's progress).
+  std::atomic<std::int64_t>* sent_counter = nullptr;
 };
 
 struct ReferenceMasterResult {

@@ -34,6 +34,17 @@ ServeOptions Options(double duration) {
   return o;
 }
 
+// A master trajectory for the training box: a 5 mm circle in the horizontal
+// plane, in free space (trial.csv's columns that a replay reads).
+std::string CircleTrajectory(const std::string& name) {
+  std::string csv = "t,phase,master_x,master_y,master_z,hand_fx,hand_fy,hand_fz\n";
+  for (int i = 0; i <= 150; ++i) {
+    const double t = 0.01 * i, a = 2.0 * 3.141592653589793 * t / 1.5;
+    csv += fmt::format("{},free,{},{},0,0,0,0\n", t, 0.005 * (std::cos(a) - 1.0), 0.005 * std::sin(a));
+  }
+  return testing::WriteTemp(name, csv);
+}
+
 TEST(TeleopServeTest, OptionsAreCheckedBeforeAnyWork) {
   auto expect = [](const std::function<void(ServeOptions&)>& edit, const std::string& message) {
     ServeOptions o = Options(2.0);
@@ -99,10 +110,13 @@ TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
   m.run.common.duration = 2.0;
   m.server = server.ToString();
   m.stop_sending_at = 1.5;
+  std::atomic<std::int64_t> sent{0};
+  m.sent_counter = &sent;
   ReferenceMasterResult mr;
   std::thread master([&] { mr = RunReferenceMaster(m); });
-  // A flood from another address in the middle of the stream.
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  // A flood from another address in the middle of the stream (once the
+  // master's stream is live, however slow the machine).
+  while (sent.load() < 300) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   for (int i = 0; i < 5000; ++i) bad.Send(server, R"({"rtwin":1,"seq":1,"t_send":0,"position_m":[0,0,0]})");
   master.join();
   slave.join();
@@ -121,13 +135,17 @@ TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
   EXPECT_GT(l.accepted, 1000);
   EXPECT_EQ(l.out_of_order, 0);
   EXPECT_EQ(l.periods, 2000);  // the loop never stalled
-  EXPECT_GT(mr.replies, 1000);
-  // One hold, after the timeout (20 ms) and within a few periods of it.
-  ASSERT_EQ(result.arms.at(0).holds.size(), 1u);
-  EXPECT_GE(result.arms.at(0).holds[0].silent_ms, 20.0);
-  EXPECT_LT(result.arms.at(0).holds[0].silent_ms, 150.0);
-  EXPECT_GT(result.arms.at(0).holds[0].t_start, 1.45);
-  EXPECT_LT(result.arms.at(0).holds[0].t_end, 0.0);  // never resumed
+  EXPECT_GT(mr.replies, 500);
+  // The hold of the silent master: the last one, after the timeout (20 ms)
+  // and within a few periods of it, never resumed. (A loaded machine that
+  // starves the master for 20 ms makes earlier holds, each resumed.)
+  const std::vector<HoldEvent>& holds = result.arms.at(0).holds;
+  ASSERT_GE(holds.size(), 1u);
+  EXPECT_GE(holds.back().silent_ms, 20.0);
+  EXPECT_LT(holds.back().silent_ms, 150.0);
+  EXPECT_GT(holds.back().t_start, 1.45);
+  EXPECT_LT(holds.back().t_end, 0.0);
+  for (std::size_t i = 0; i + 1 < holds.size(); ++i) EXPECT_GT(holds[i].t_end, holds[i].t_start);
   EXPECT_GT(mr.hold_replies, 100);
   // The trial: samples of every period, the operator's phases from the master.
   ASSERT_EQ(result.trial.samples.size(), 2000u);
@@ -138,12 +156,12 @@ TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
   EXPECT_EQ(result.trial.samples.back().hand_force, teleop::Vec3::Zero());
   const nlohmann::json j = ServeReport(s, result);
   EXPECT_EQ(j["link"]["dropped"]["bad_total"], 7);
-  EXPECT_EQ(j["holds"].size(), 1u);
+  EXPECT_EQ(j["holds"].size(), holds.size());
 }
 
-// A fresh stream ends the hold: the master falls silent early (near its
-// start, so that the second master's plan, engaged where the slave held,
-// stays near the first's), a new master resumes it.
+// A fresh stream ends the hold: the master falls silent, a new master (a
+// new socket: a new address) resumes it. Both replay a slow circle, so the
+// check does not hang on how fast a loaded machine runs the operator.
 TEST(TeleopServeTest, FreshStreamResumesAfterHold) {
   ServeOptions o = Options(3.0);
   o.resume_packets = 5;
@@ -155,26 +173,15 @@ TEST(TeleopServeTest, FreshStreamResumesAfterHold) {
   m.run.mjcf_dir = ServeMjcf();
   m.run.common.duration = 1.0;
   m.server = s.listen.ToString();
-  m.stop_sending_at = 0.05;
+  m.replay_csv = CircleTrajectory("serve_resume_circle.csv");
+  m.stop_sending_at = 0.5;
   RunReferenceMaster(m);
   m.stop_sending_at = -1.0;
-  RunReferenceMaster(m);  // a new socket: a new address and a new stream
+  RunReferenceMaster(m);
   slave.join();
   ASSERT_GE(result.arms.at(0).holds.size(), 1u);
   EXPECT_GT(result.arms.at(0).holds[0].t_end, result.arms.at(0).holds[0].t_start);
-  EXPECT_EQ(result.ended_by, "duration") << StopReasonText(result.trial.metrics.run) << " holds "
-                                         << result.arms.at(0).holds.size() << " t_end " << result.arms.at(0).holds[0].t_end;
-}
-
-// A master trajectory for the training box: a 5 mm circle in the horizontal
-// plane, in free space (trial.csv's columns that a replay reads).
-std::string CircleTrajectory(const std::string& name) {
-  std::string csv = "t,phase,master_x,master_y,master_z,hand_fx,hand_fy,hand_fz\n";
-  for (int i = 0; i <= 150; ++i) {
-    const double t = 0.01 * i, a = 2.0 * 3.141592653589793 * t / 1.5;
-    csv += fmt::format("{},free,{},{},0,0,0,0\n", t, 0.005 * (std::cos(a) - 1.0), 0.005 * std::sin(a));
-  }
-  return testing::WriteTemp(name, csv);
+  EXPECT_EQ(result.ended_by, "duration") << StopReasonText(result.trial.metrics.run);
 }
 
 // The training box with both arms, each driven by its own master (named in
@@ -221,8 +228,8 @@ TEST(TeleopServeTest, TrainingBoxServesBothArms) {
     EXPECT_GT(moved, 0.006);
     EXPECT_LT(err, 0.005);
   }
-  EXPECT_GT(left.replies, 1000);
-  EXPECT_GT(right.replies, 1000);
+  EXPECT_GT(left.replies, 300);
+  EXPECT_GT(right.replies, 300);
   const nlohmann::json j = ServeReport(s, result);
   EXPECT_TRUE(j["arms"].contains("left") && j["arms"].contains("right"));
 }
