@@ -46,7 +46,7 @@ void AddSynthCommand(CLI::App* app) {
       "synth-recording",
       "Synthetic calibration recording with known truth: the twin perturbed by known "
       "amounts, poses by IK, encoder quantisation, tracker noise and outliers");
-  cmd->add_option("--seed", a->seed, "Random seed (reproducible output)")->required();
+  cmd->add_option("--seed", a->seed, "Random seed (reproducible output), in [0, 2^64 - 1]")->required();
   cmd->add_option("--samples", a->samples, "Number of poses")->check(CLI::Range(12, 1000000));
   cmd->add_option("--noise-tracker", a->noise,
                   "Tracker noise per axis: M mm in position and M deg in orientation "
@@ -163,7 +163,7 @@ void AddKinematicsCommand(CLI::App* calibrate) {
                   "tool.r, registration, ...)");
   cmd->add_option("--heldout", a->heldout, "Fraction held out for validation (0.2)")
       ->check(CLI::Range(0.0, 0.9));
-  cmd->add_option("--seed", a->seed, "Seed of the held-out split");
+  cmd->add_option("--seed", a->seed, "Seed of the held-out split, in [0, 2^64 - 1]");
   cmd->add_option("--loss", a->loss, "Robust loss: cauchy, huber or none")
       ->check(CLI::IsMember({"cauchy", "huber", "none"}));
   cmd->add_option("--loss-scale", a->loss_scale, "Robust loss scale, whitened units (4)")

@@ -73,16 +73,17 @@ struct SlabArgs {
 };
 
 void AddSlabOptions(CLI::App* cmd, SlabArgs* a) {
-  cmd->add_option("--mesh", a->mesh, "Elements NXxNY of the tissue slab (thesis Fig. 6.4: 12x12)")
+  cmd->add_option("--mesh", a->mesh, "Elements NXxNY of the tissue slab (thesis Fig. 6.4: 12x12), NX in [2, 200], NY in [1, 200]: "
+                  "the slab's dense matrices' memory")
       ->capture_default_str();
-  cmd->add_option("--young", a->slab.young_pa, "Young's modulus (Pa)")->capture_default_str();
-  cmd->add_option("--poisson", a->slab.poisson, "Poisson's ratio")->capture_default_str();
+  cmd->add_option("--young", a->slab.young_pa, "Young's modulus (Pa), > 0")->capture_default_str();
+  cmd->add_option("--poisson", a->slab.poisson, "Poisson's ratio, in (-1, 0.5) (plane stress: (-1, 0.5])")->capture_default_str();
   cmd->add_option("--plane", a->plane, "strain | stress")->check(CLI::IsMember({"strain", "stress"}))
       ->capture_default_str();
-  cmd->add_option("--width", a->slab.width_m, "Slab width (m); square elements")->capture_default_str();
-  cmd->add_option("--thickness", a->slab.thickness_m, "Slab thickness (m)")->capture_default_str();
-  cmd->add_option("--density", a->slab.density, "Density (kg/m^3)")->capture_default_str();
-  cmd->add_option("--damping-time", a->slab.damping_time_s, "Damper b = tau k of every spring (s)")
+  cmd->add_option("--width", a->slab.width_m, "Slab width (m), > 0; square elements")->capture_default_str();
+  cmd->add_option("--thickness", a->slab.thickness_m, "Slab thickness (m), > 0")->capture_default_str();
+  cmd->add_option("--density", a->slab.density, "Density (kg/m^3), > 0")->capture_default_str();
+  cmd->add_option("--damping-time", a->slab.damping_time_s, "Damper b = tau k of every spring (s), >= 0")
       ->capture_default_str();
 }
 
@@ -105,8 +106,8 @@ void AddLemFromFem(CLI::App* tissue) {
   auto a = std::make_shared<Args>();
   CLI::App* cmd = tissue->add_subcommand(
       "lem-from-fem", "Spring constants of the square LEM element fitted to the bilinear FEM element (thesis 5.5)");
-  cmd->add_option("--young", a->young, "Young's modulus E (Pa)")->required();
-  cmd->add_option("--poisson", a->poisson, "Poisson's ratio nu")->required();
+  cmd->add_option("--young", a->young, "Young's modulus E (Pa), > 0")->required();
+  cmd->add_option("--poisson", a->poisson, "Poisson's ratio nu, in (-1, 0.5) (plane stress: (-1, 0.5])")->required();
   cmd->add_option("--plane", a->plane, "strain | stress")->check(CLI::IsMember({"strain", "stress"}))
       ->capture_default_str();
   cmd->add_flag("--json", a->json, "JSON on stdout");
@@ -166,17 +167,18 @@ void AddParadigms(CLI::App* haptics_cmd) {
   auto a = std::make_shared<Args>();
   CLI::App* cmd = haptics_cmd->add_subcommand(
       "paradigms", "The four haptic simulation paradigms of thesis 6.1 on the skin spring: SNR and lag");
-  cmd->add_option("--model-rate", a->o.model_rate_hz, "Slow model update rate (Hz)")->capture_default_str();
+  cmd->add_option("--model-rate", a->o.model_rate_hz, "Slow model update rate (Hz), in (0, --haptic-rate]")->capture_default_str();
   cmd->add_option("--haptic-rate", a->o.haptic_rate_hz, "Haptic loop rate (Hz), in (0, 10000]; --duration x rate <= 1e6 samples")->capture_default_str();
-  cmd->add_option("--lpf-cutoff", a->o.lpf_cutoff_hz, "Low-pass cutoff (Hz); 0: the model rate")
+  cmd->add_option("--lpf-cutoff", a->o.lpf_cutoff_hz, "Low-pass cutoff (Hz), in [0, --haptic-rate / 2); 0: the model rate")
       ->capture_default_str();
-  cmd->add_option("--offset", a->o.offset_m, "Stimulus mean indentation (m)")->capture_default_str();
-  cmd->add_option("--amplitude", a->o.amplitude_m, "Stimulus amplitude (m)")->capture_default_str();
-  cmd->add_option("--frequency", a->o.frequency_hz, "Stimulus frequency (Hz)")->capture_default_str();
+  cmd->add_option("--offset", a->o.offset_m, "Stimulus mean indentation (m), > --amplitude, and --offset + --amplitude < 0.0345 (90% of the "
+                  "skin law's singular indentation)")->capture_default_str();
+  cmd->add_option("--amplitude", a->o.amplitude_m, "Stimulus amplitude (m), in [0, --offset)")->capture_default_str();
+  cmd->add_option("--frequency", a->o.frequency_hz, "Stimulus frequency (Hz), > 0")->capture_default_str();
   cmd->add_option("--duration", a->o.duration_s, "Duration (s); x --haptic-rate at most 1e6 samples")->capture_default_str();
-  cmd->add_option("--position-quantum", a->o.position_quantum_m, "Position quantisation (m)")
+  cmd->add_option("--position-quantum", a->o.position_quantum_m, "Position quantisation (m), >= 0")
       ->capture_default_str();
-  cmd->add_option("--force-quantum", a->o.force_quantum_n, "Force quantisation (N)")->capture_default_str();
+  cmd->add_option("--force-quantum", a->o.force_quantum_n, "Force quantisation (N), >= 0")->capture_default_str();
   cmd->add_flag("--sweep", a->sweep, "Also sweep the model rate and plot SNR against it");
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
@@ -430,7 +432,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane (2: that pad's)")
       ->check(CLI::Range(1, 8))
       ->capture_default_str();
-  cmd->add_option("--model-rate", a->o.model_rate_hz, "Full model update rate (Hz)")->capture_default_str();
+  cmd->add_option("--model-rate", a->o.model_rate_hz, "Full model update rate (Hz), in (0, 1000] (the 1 kHz haptic rate; --teleop: in [1, 1000])")->capture_default_str();
   cmd->add_option("--paradigm", a->paradigm, "zoh | lpf | local | reduced | all")
       ->check(CLI::IsMember({"zoh", "lpf", "local", "reduced", "all"}))
       ->capture_default_str();
@@ -444,33 +446,35 @@ void AddMultirate(CLI::App* haptics_cmd) {
                            ->check(CLI::Range(1, 10000))
                            ->capture_default_str();
   cmd->add_option("--rel-tol", a->flex_reduced.rel_tol,
-                  "flex reduced: the smallest order with 2 sum(tail HSV) <= this x max(|G(1)|, |G(-1)|)")
+                  "flex reduced: the smallest order with 2 sum(tail HSV) <= this x max(|G(1)|, |G(-1)|), in (0, 1)")
       ->capture_default_str();
   cmd->add_option("--relinearize-every", a->flex_reduced.relinearize_every,
-                  "flex reduced: linearise the 1 kHz pad again every N full-model updates (0: once, at first contact)")
+                  "flex reduced: linearise the 1 kHz pad again every N full-model updates, >= 0 (0: once, at first "
+                  "contact)")
       ->capture_default_str();
   CLI::Option* duration =
       cmd->add_option("--duration", a->o.duration_s, "Duration (s), at most 600 (1e6 haptic samples); with --teleop the trial length (default 4 s)")
           ->capture_default_str();
   // Options of the prescribed stimulus, which --teleop replaces by the operator.
   std::vector<CLI::Option*> stimulus = {
-      cmd->add_option("--depth", a->o.depth_m, "Mean indentation (m)")->capture_default_str(),
-      cmd->add_option("--amplitude", a->o.amplitude_m, "Indentation amplitude (m)")->capture_default_str(),
-      cmd->add_option("--frequency", a->o.frequency_hz, "Indentation frequency (Hz)")->capture_default_str(),
-      cmd->add_option("--tangential", a->o.tangential_m, "Tangential amplitude (m)")->capture_default_str()};
+      cmd->add_option("--depth", a->o.depth_m, "Mean indentation (m), > --amplitude")->capture_default_str(),
+      cmd->add_option("--amplitude", a->o.amplitude_m, "Indentation amplitude (m), in [0, --depth)")->capture_default_str(),
+      cmd->add_option("--frequency", a->o.frequency_hz, "Indentation frequency (Hz), > 0")->capture_default_str(),
+      cmd->add_option("--tangential", a->o.tangential_m, "Tangential amplitude (m), in [-0.1, 0.1]")->capture_default_str()};
   CLI::Option* teleop = cmd->add_option(
       "--teleop", a->teleop,
       "perr | kff | pff | probe: the bilateral loop of `teleop run` (operator, master, controller, the twin's probe "
       "arm) on the flex pad, the multirate model against the pad at 1 kHz (docs/haptics.md)");
   std::vector<CLI::Option*> teleop_only = {
-      cmd->add_option("--seed", a->common.seed, "--teleop: seed of the operator, sensor and channel")
+      cmd->add_option("--seed", a->common.seed, "--teleop: seed of the operator, sensor and channel, in [0, 2^64 - 1]")
           ->capture_default_str(),
-      cmd->add_option("--target-force", a->common.target_force, "--teleop: the operator's normal push, N")
+      cmd->add_option("--target-force", a->common.target_force, "--teleop: the operator's normal push, N, in (0, 5]")
           ->capture_default_str(),
-      cmd->add_option("--k-hop", a->common.k_hop, "--teleop: operator arm stiffness K_hop (4.49), N/mm")
+      cmd->add_option("--k-hop", a->common.k_hop, "--teleop: operator arm stiffness K_hop (4.49), N/mm, in [0.2, 2]")
           ->capture_default_str(),
-      cmd->add_option("--delay-ms", a->common.delay_ms, "--teleop: one-way channel delay, ms")->capture_default_str(),
-      cmd->add_option("--stroke", a->stroke, "--teleop: the operator strokes +- this along x over the pad centre (m)")
+      cmd->add_option("--delay-ms", a->common.delay_ms, "--teleop: one-way channel delay, ms, in [0, 1000]")->capture_default_str(),
+      cmd->add_option("--stroke", a->stroke, "--teleop: the operator strokes +- this along x over the pad centre (m), in [0, pad side / 2 - "
+                  "probe radius)")
           ->capture_default_str()};
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();

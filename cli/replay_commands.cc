@@ -242,7 +242,7 @@ void AddSynthTrialCommand(CLI::App* app) {
   CLI::App* cmd = app->add_subcommand(
       "synth-trial",
       "Write a seeded synthetic open-suturing trial (both hands, rtwin trial CSV)");
-  cmd->add_option("--seed", args->o.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--seed", args->o.seed, "Random seed, in [0, 2^64 - 1]")->capture_default_str();
   cmd->add_option("--target", args->o.target,
                   "Target 1..6: 1/2 horizontal, 3/4 tilted 45 deg, 5/6 tilted and turned "
                   "-45/+45 deg (docs/replay.md)")
@@ -323,15 +323,15 @@ void AddPortsCommand(CLI::App* app) {
       "the trials reachable within the limits; ports.json, coverage maps");
   AddCommonOptions(cmd, args.get());
   cmd->add_option("--elevation-deg", args->elevation,
-                  "Port elevations from the vertical (deg): lo:hi:step or a,b,c")
+                  "Port elevations from the vertical (deg), each in [0, 85]: lo:hi:step (at most 10001 values) or a,b,c")
       ->capture_default_str();
   cmd->add_option("--azimuth-deg", args->azimuth,
-                  "Port azimuths about the vertical, relative to the arm's side (deg)")
+                  "Port azimuths about the vertical, relative to the arm's side (deg), each in [-180, 180]")
       ->capture_default_str();
-  cmd->add_option("--distance", args->distance, "Port distances from the target (m)")
+  cmd->add_option("--distance", args->distance, "Port distances from the target (m), each in (0.02, 2)")
       ->capture_default_str();
   cmd->add_option("--tilt-deg", args->tilt,
-                  "Tilts of the tool axis off the line to the target (deg)")
+                  "Tilts of the tool axis off the line to the target (deg), each in [0, 60]")
       ->capture_default_str();
   cmd->add_option("--tilt-directions", args->tilt_directions,
                   "Directions tried for each non-zero tilt")

@@ -339,7 +339,7 @@ void AddTeleopCommands(CLI::App* app) {
   CLI::App* d = group->add_subcommand("design", "Gain optimisation (4.19): design.json, Table 4.1 analogue, plots");
   AddCommon(d, &de->common);
   d->add_option("--arch", de->arch, "perr | kff | pff | all")->capture_default_str();
-  d->add_option("--alpha", de->alpha, "Blend a for pff (default 0.5)");
+  d->add_option("--alpha", de->alpha, "Blend a for pff, in [0, 1] (default 0.5)");
   d->add_option("--out", de->out, "Output folder")->required();
   d->add_option("--surface-points", de->surface_points, "Grid size of the fidelity surfaces, in [2, 200]")->capture_default_str();
   d->add_flag("--no-plots", de->common.no_plots, "Do not run scripts/plot_teleop.py");

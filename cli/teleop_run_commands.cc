@@ -33,16 +33,16 @@ struct TrialCommon {
 };
 
 void AddTrialCommon(CLI::App* c, TrialCommon* o) {
-  c->add_option("--delay-ms", o->o.delay_ms, "One-way channel delay master <-> slave, ms")->capture_default_str();
-  c->add_option("--jitter-ms", o->o.jitter_ms, "Channel jitter (uniform, added to the delay), ms")->capture_default_str();
+  c->add_option("--delay-ms", o->o.delay_ms, "One-way channel delay master <-> slave, ms, in [0, 1000]")->capture_default_str();
+  c->add_option("--jitter-ms", o->o.jitter_ms, "Channel jitter (uniform, added to the delay), ms, in [0, 1000]")->capture_default_str();
   c->add_option("--loss", o->o.loss, "Channel packet-loss probability in [0, 1)")->capture_default_str();
-  c->add_option("--seed", o->o.seed, "Seed of every random draw of the run")->capture_default_str();
+  c->add_option("--seed", o->o.seed, "Seed of every random draw of the run, in [0, 2^64 - 1]")->capture_default_str();
   c->add_option("--k-hop", o->o.k_hop, "Operator arm stiffness K_hop (4.49), N/mm, in [0.2, 2]")->capture_default_str();
-  c->add_option("--target-force", o->o.target_force, "Operator's normal push during the scan, N")->capture_default_str();
-  c->add_option("--weber", o->o.weber, "Model observer's stiffness Weber fraction")->capture_default_str();
-  c->add_option("--scale", o->o.scale, "Motion scaling, slave m per master m")->capture_default_str();
+  c->add_option("--target-force", o->o.target_force, "Operator's normal push during the scan, N, in (0, 5]")->capture_default_str();
+  c->add_option("--weber", o->o.weber, "Model observer's stiffness Weber fraction, in [0, 2]")->capture_default_str();
+  c->add_option("--scale", o->o.scale, "Motion scaling, slave m per master m, in [0.1, 10]")->capture_default_str();
   c->add_option("--duration", o->o.duration,
-                 "Trial length, s (the operator's timeline scales with it; the experiment is 10 s)")
+                 "Trial length, s, in [1, 60] (the operator's timeline scales with it; the experiment is 10 s)")
       ->capture_default_str();
   c->add_option("--python", o->python, "Python with matplotlib for the plots (default: the project's .venv)");
   c->add_flag("--no-plots", o->no_plots, "Do not run scripts/plot_teleop_trial.py");
@@ -210,8 +210,8 @@ void AddTeleopRunCommands(CLI::App* group) {
   AddTrialCommon(c, &ca->common);
   c->add_option("--controllers", ca->controllers, "Comma-separated: perr,kff,pff,probe")->capture_default_str();
   c->add_option("--samples", ca->samples, "Comma-separated rod depths (mm): 8,10,12,14")->capture_default_str();
-  c->add_option("--trials", ca->trials, "Trials per controller and sample")->capture_default_str();
-  c->add_option("--jobs", ca->jobs, "Worker threads (0: all cores)")->capture_default_str();
+  c->add_option("--trials", ca->trials, "Trials per controller and sample, in [1, 1000]")->capture_default_str();
+  c->add_option("--jobs", ca->jobs, "Worker threads, in [0, 256] (0: all cores)")->capture_default_str();
   c->add_flag("--progress", ca->progress, "Show the progress bar also when stderr is not a terminal");
   c->add_option("--out", ca->out, "Output folder")->required();
   c->callback([ca] { RunCompare(*ca); });

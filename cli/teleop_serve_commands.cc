@@ -30,7 +30,7 @@ void AddRunOptions(CLI::App* c, experiments::TeleopRunOptions* o, std::string* c
   c->add_option("--controller", *controller, "perr | kff | pff | probe")->required();
   c->add_option("--sample", *sample, "Gel sample: rod depth 8, 10, 12 or 14 mm")->capture_default_str();
   c->add_option("--gains", o->gains, "design.json of `rtwin teleop design` (default: its optimum, computed)");
-  c->add_option("--seed", o->common.seed, "Seed (serve: the sensor model's; master: the operator's)")
+  c->add_option("--seed", o->common.seed, "Seed (serve: the sensor model's; master: the operator's), in [0, 2^64 - 1]")
       ->capture_default_str();
   c->add_option("--k-hop", o->common.k_hop, "Operator arm stiffness K_hop (4.49), N/mm, in [0.2, 2]")
       ->capture_default_str();
@@ -209,7 +209,8 @@ void AddTeleopServeCommands(CLI::App* group) {
   s->add_option("--wait", sa->o.wait_s, "Wait this long for the first master packet, s, in [0, 3600]")
       ->capture_default_str();
   s->add_option("--master-rotation", sa->rotation,
-                "R_WM: the master frame in the slave's world, unit quaternion w,x,y,z (default identity)")
+                "R_WM: the master frame in the slave's world, unit quaternion w,x,y,z (norm in [1 - 1e-6, 1 + 1e-6]; "
+                "default identity)")
       ->delimiter(',')
       ->expected(4);
   s->add_option("--max-packet-bytes", sa->o.limits.max_bytes, "Larger packets are dropped, bytes, in [64, 65000]")
@@ -236,7 +237,7 @@ void AddTeleopServeCommands(CLI::App* group) {
   m->add_option("--replay", ma->o.replay_csv,
                 "trial.csv of `teleop run` or `teleop serve`: replay its master trajectory instead of the operator");
   m->add_option("--stop-sending-at", ma->o.stop_sending_at,
-                "Stop sending at this time, s (a silent master: the slave's hold); negative: never")
+                "Stop sending at this time, s, at most 1200 (a silent master: the slave's hold); negative: never")
       ->capture_default_str();
   m->add_option("--answer-wait", ma->answer_wait_ms,
                 "Wait up to this long after each packet for its answer before the device steps, ms, in [0, "

@@ -212,7 +212,8 @@ void AddTwinCommands(CLI::App* app) {
                   "Simulated time (s); default: to the last sample")
       ->check(CLI::Range(0.0, 3600.0));
   sim->add_option("--stop-heartbeat", sa->heartbeat_stop,
-                  "Stop the control heartbeat at this time (s), to test the watchdog");
+                  "Stop the control heartbeat at this time (s), to test the watchdog")
+      ->check(CLI::Range(0.0, 3600.0));  // --duration's bound: a later stop is never reached
   sim->add_option("--watchdog-timeout", sa->watchdog_timeout,
                   "Cut the power after this long without a heartbeat (s; a whole number of "
                   "control periods, default 0.010)")

@@ -135,6 +135,9 @@ void CheckPalpationCommon(const PalpationCommonOptions& c) {
   finite_nonneg(c.delay_ms, "delay_ms");
   finite_nonneg(c.jitter_ms, "jitter_ms");
   if (c.delay_ms > 1000.0) throw OptionError("delay_ms", "must be <= 1000");
+  // As the delay: the channel keeps and scans every packet in flight, (delay +
+  // jitter) x the loop rate of them.
+  if (c.jitter_ms > 1000.0) throw OptionError("jitter_ms", "must be <= 1000");
   if (!std::isfinite(c.loss) || c.loss < 0.0 || c.loss >= 1.0) {
     throw OptionError("loss", fmt::format("must be in [0, 1) (got {})", c.loss));
   }

@@ -834,7 +834,11 @@ ReferenceMasterResult RunReferenceMaster(const ReferenceMasterOptions& o, const 
   if (o.realtime_priority < 0 || o.realtime_priority > 99) {
     throw OptionError("realtime_priority", fmt::format("must be in [0, 99] (got {})", o.realtime_priority));
   }
-  if (!std::isfinite(o.stop_sending_at)) throw OptionError("stop_sending_at", "must be a finite number");
+  // Past the longest session (1200 s) the time is never reached: a slip, since a
+  // negative value is how one says never.
+  if (!std::isfinite(o.stop_sending_at) || o.stop_sending_at > 1200.0) {
+    throw OptionError("stop_sending_at", fmt::format("must be at most 1200 s, negative: never (got {})", o.stop_sending_at));
+  }
   if (!std::isfinite(o.answer_wait_s) || o.answer_wait_s < 0.0 || o.answer_wait_s > 0.9 / o.rate_hz) {
     throw OptionError("answer_wait_s",
                       fmt::format("must be in [0, 0.9 / rate_hz] = [0, {:.6g}] s (got {})", 0.9 / o.rate_hz,

@@ -175,7 +175,7 @@ struct ReferenceMasterOptions {
   // simulated operator; empty: the operator.
   std::string replay_csv;
   // Stop sending at this time (s; the tests' silent master), then go on
-  // listening until the duration ends. Negative: never.
+  // listening until the duration ends. Negative: never; at most 1200 s.
   double stop_sending_at = -1.0;
   int realtime_priority = 0;  // as ServeOptions::realtime_priority
   // After sending, wait up to this long (s, [0, 0.9 / rate_hz]) for the

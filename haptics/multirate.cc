@@ -148,7 +148,8 @@ void ValidateMultirateOptions(const MultirateOptions& o) {
   req(std::isfinite(o.depth_m) && std::isfinite(o.amplitude_m) && o.amplitude_m >= 0 && o.depth_m > o.amplitude_m,
       "amplitude_m: the indentation must keep contact (depth > amplitude >= 0)");
   req(std::isfinite(o.frequency_hz) && o.frequency_hz > 0, "frequency_hz: must be > 0");
-  req(std::isfinite(o.tangential_m), "tangential_m: must be finite");
+  // A wiggle wider than the thesis slab (0.1 m) leaves any pad the loop models.
+  req(std::isfinite(o.tangential_m) && std::abs(o.tangential_m) <= 0.1, "tangential_m: must be in [-0.1, 0.1] m");
   req(std::isfinite(o.duration_s) && o.duration_s * o.model_rate_hz >= 2, "duration_s: must cover two model updates");
   req(o.duration_s <= 600 && o.duration_s * o.haptic_rate_hz <= 1e6,
       "duration_s: must be at most 600 s and duration x haptic rate at most 1e6 samples");

@@ -104,6 +104,11 @@ void ValidatePortSearchOptions(const PortSearchOptions& o) {
   for (double e : o.elevations) {
     if (!(e >= 0 && e <= 85 * kDeg)) throw std::invalid_argument("elevation_deg: use 0..85 deg");
   }
+  // Azimuths repeat every turn: a value outside one turn is a slip (a radian
+  // given as degrees, say), and a wider grid only searches the same ports again.
+  for (double a : o.azimuth_offsets) {
+    if (!(a >= -180 * kDeg && a <= 180 * kDeg)) throw std::invalid_argument("azimuth_deg: use -180..180 deg");
+  }
   for (double t : o.tilts) {
     if (!(t >= 0 && t <= 60 * kDeg)) throw std::invalid_argument("tilt_deg: use 0..60 deg");
   }

@@ -49,8 +49,8 @@ struct PortSearchOptions {
 };
 
 // Checks the grid before a search: distances in (0.02, 2) m, elevations in
-// [0, 85] deg, tilts in [0, 60] deg, 1..72 tilt directions, stride >= 0,
-// top >= 1. Throws std::invalid_argument naming the field (`elevation_deg`,
+// [0, 85] deg, azimuth offsets in [-180, 180] deg, tilts in [0, 60] deg,
+// 1..72 tilt directions, stride >= 0, top >= 1. Throws std::invalid_argument naming the field (`elevation_deg`,
 // ...). The CLI and the Python bindings call it on what the user gave.
 void ValidatePortSearchOptions(const PortSearchOptions& options);
 

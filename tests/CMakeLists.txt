@@ -102,7 +102,7 @@ rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
 
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
-          teleop_commands teleop_video haptics_commands output_policy bounds MUJOCO_WARNINGS_FAIL
+          teleop_commands teleop_video haptics_commands output_policy bounds help_ranges MUJOCO_WARNINGS_FAIL
           LIBS rtw::cli rtw::media rtw::experiments rtw::twin mujoco::mujoco fmt::fmt
                nlohmann_json::nlohmann_json)
 add_dependencies(cli_tests rtwin)
