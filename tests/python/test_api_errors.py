@@ -1,0 +1,595 @@
+"""Every bad argument of the public API raises ValueError or TypeError naming
+the argument (issue 28, point 5; docs/python.md, "Errors"): a table of cases,
+each cheap (options fail before any work; sizes are small)."""
+
+import inspect
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+
+import rtwin
+
+from conftest import SOURCE_DIR, TRIAL
+
+SCENE = os.path.join(rtwin.MJCF_DIR, "scene.xml")
+ARM = os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml")
+MISSING = os.path.join(SOURCE_DIR, "no", "such", "file.csv")
+FOLDER = SOURCE_DIR  # a folder where a file belongs
+
+# Required arguments of each function (valid), and its numeric keyword
+# arguments with their types; every numeric argument gets the bad values of
+# NUMERIC_BAD below. Arguments the table leaves out are the ones where a bad
+# number is a valid one (a seed) or that have their own cases further down.
+POSE = np.array([[0.0, 0.0, -0.15, 1.0, 0.0, 0.0, 0.0]])
+
+
+def _out(tmp):
+    return os.path.join(tmp, "out")
+
+
+FUNCTIONS = {
+    "ik": (lambda t: {"poses": POSE}, {"jobs": int}),
+    "fk": (lambda t: {"joints": np.zeros((1, 12))}, {}),
+    "read_trial": (lambda t: {"path": TRIAL}, {"rate": float}),
+    "replay": (lambda t: {"trials": [TRIAL], "out": _out(t)},
+               {"rate": float, "singular_deg": float, "idle_speed": float, "idle_angular": float,
+                "idle_min_time": float, "jobs": int}),
+    "search_ports": (lambda t: {"trials": [TRIAL]}, {"tilt_directions": int, "stride": int, "top": int,
+                                                     "jobs": int}),
+    "indent": (lambda t: {"scene": SCENE}, {"radius": float, "max_depth": float, "speed": float}),
+    "render": (lambda t: {"out": os.path.join(t, "v.mp4")},
+               {"width": int, "height": int, "fps": float, "duration": float}),
+    "synth_recording": (lambda t: {"out": _out(t), "seed": 1},
+                        {"samples": int, "sigma_position": float, "sigma_orientation": float,
+                         "outliers": float, "duration": float}),
+    "teleop_evaluate": (lambda t: {"arch": "perr", "kp": 300.0, "kd": 4.0, "kf": 0.5},
+                        {"kp": float, "kd": float, "kf": float}),
+    "teleop_design": (lambda t: {"arch": "pff"},
+                      {"alpha": float, "kp_points": int, "kd_points": int, "starts": int,
+                       "local_iterations": int}),
+    "teleop_alpha_curve": (lambda t: {}, {"points": int, "threads": int}),
+    "teleop_run": (lambda t: {"controller": "perr"},
+                   {"delay_ms": float, "jitter_ms": float, "loss": float, "k_hop": float,
+                    "target_force": float, "weber": float, "scale": float, "duration": float}),
+    "teleop_compare": (lambda t: {"trials": 1},
+                       {"trials": int, "jobs": int, "delay_ms": float, "jitter_ms": float, "loss": float,
+                        "k_hop": float, "target_force": float, "weber": float, "scale": float,
+                        "duration": float}),
+    "haptics_paradigms": (lambda t: {}, {"model_rate": float, "haptic_rate": float, "lpf_cutoff": float,
+                                         "offset": float, "amplitude": float, "frequency": float,
+                                         "duration": float, "position_quantum": float,
+                                         "force_quantum": float}),
+    "haptics_reduce": (lambda t: {}, {"order": int, "tol": float, "young": float, "poisson": float,
+                                      "width": float, "thickness": float, "density": float,
+                                      "damping_time": float}),
+    "haptics_local": (lambda t: {}, {"layers": int, "young": float, "poisson": float, "width": float,
+                                     "thickness": float, "density": float, "damping_time": float}),
+    "haptics_multirate": (lambda t: {}, {"model_rate": float, "layers": int, "rel_tol": float,
+                                         "relinearize_every": int, "duration": float, "depth": float,
+                                         "amplitude": float, "frequency": float, "tangential": float,
+                                         "young": float, "poisson": float}),
+    "haptics_teleop": (lambda t: {"controller": "perr"},
+                       {"model_rate": float, "duration": float, "target_force": float, "k_hop": float,
+                        "delay_ms": float, "stroke": float, "cells": int}),
+    "lem_from_fem": (lambda t: {"young": 2e4, "poisson": 0.3}, {"young": float, "poisson": float}),
+    "skin_force": (lambda t: {"x": 0.001}, {"x": float}),
+    "calibrate_tissue": (lambda t: {}, {"max_strain": float, "max_depth": float, "law_depth": float,
+                                        "poisson": float}),
+}
+
+# Bad values of every numeric argument: not a number, not finite, the wrong type.
+NUMERIC_BAD = {
+    float: [math.nan, math.inf, -math.inf, "1.0", {}, [1.0]],
+    int: [math.nan, 1.5, "3", {}, 10 ** 30, -10 ** 30],
+}
+
+
+def _numeric_cases():
+    for name, (base, numeric) in FUNCTIONS.items():
+        for arg, kind in numeric.items():
+            for bad in NUMERIC_BAD[kind]:
+                yield pytest.param(name, base, arg, bad, id=f"{name}-{arg}={bad!r}"[:80])
+
+
+def _names(message, arg):
+    """The message names `arg` as a word (not as part of a longer name)."""
+    return re.search(rf"(?<![\w-]){re.escape(arg)}(?!\w)", message) is not None
+
+
+def _expect_named(call, arg, types=(ValueError, TypeError)):
+    try:
+        call()
+    except types as e:
+        assert _names(str(e), arg), f"{type(e).__name__} does not name {arg!r}: {e}"
+        return
+    except Exception as e:  # noqa: BLE001 - the test is that nothing else escapes
+        pytest.fail(f"{type(e).__name__} (expected ValueError/TypeError naming {arg!r}): {e}")
+    pytest.fail(f"no error for a bad {arg!r}")
+
+
+@pytest.mark.parametrize("name,base,arg,bad", list(_numeric_cases()))
+def test_bad_number_names_the_argument(tmp_path, name, base, arg, bad):
+    kwargs = base(str(tmp_path))
+    kwargs[arg] = bad
+    _expect_named(lambda: getattr(rtwin, name)(**kwargs), arg)
+    assert not os.path.exists(_out(str(tmp_path))), "an output was made"
+
+
+# Negative or zero where the argument does not allow it, and sizes past
+# their bounds (each fails on its options, before any work).
+RANGE_CASES = [
+    ("ik", {"poses": POSE, "jobs": -1}, "jobs"),
+    ("ik", {"poses": POSE, "jobs": 100000}, "jobs"),
+    ("read_trial", {"path": TRIAL, "rate": -1.0}, "rate"),
+    ("replay", {"trials": [TRIAL], "jobs": 0}, "jobs"),
+    ("replay", {"trials": [TRIAL], "singular_deg": -1.0}, "singular_deg"),
+    ("replay", {"trials": [TRIAL], "idle_speed": -1.0}, "idle_speed"),
+    ("replay", {"trials": [TRIAL], "shard": "3/2"}, "shard"),
+    ("replay", {"trials": [TRIAL], "format": "nope"}, "format"),
+    ("replay", {"trials": [TRIAL], "limits": "nope"}, "limits"),
+    ("search_ports", {"trials": [TRIAL], "elevation_deg": [-10.0]}, "elevation_deg"),
+    ("search_ports", {"trials": [TRIAL], "azimuth_deg": [720.0]}, "azimuth_deg"),
+    ("search_ports", {"trials": [TRIAL], "distance": [-1.0]}, "distance"),
+    ("search_ports", {"trials": [TRIAL], "tilt_deg": [90.0]}, "tilt_deg"),
+    ("search_ports", {"trials": [TRIAL], "tilt_directions": 0}, "tilt_directions"),
+    ("search_ports", {"trials": [TRIAL], "top": 0}, "top"),
+    ("indent", {"scene": SCENE, "radius": 0.0}, "radius"),
+    ("indent", {"scene": SCENE, "max_depth": -1e-3}, "max_depth"),
+    ("indent", {"scene": SCENE, "speed": 0.0}, "speed"),
+    ("indent", {"scene": SCENE, "at": [1.0, 2.0, 3.0]}, "at"),
+    ("render", {"out": "OUT/v.mp4", "width": 0}, "width"),
+    ("render", {"out": "OUT/v.mp4", "width": 100000}, "width"),
+    ("render", {"out": "OUT/v.mp4", "height": -2}, "height"),
+    ("render", {"out": "OUT/v.mp4", "fps": 0.0}, "fps"),
+    ("render", {"out": "OUT/v.mp4", "duration": -1.0}, "duration"),
+    ("render", {"out": "OUT/v.mp4", "camera": "nope"}, "camera"),
+    ("render", {"out": "OUT/v.mp4", "quality": "nope"}, "quality"),
+    ("synth_recording", {"out": "OUT/r", "seed": 1, "samples": 3}, "samples"),
+    ("synth_recording", {"out": "OUT/r", "seed": 1, "samples": 10 ** 9}, "samples"),
+    ("synth_recording", {"out": "OUT/r", "seed": 1, "outliers": 2.0}, "outliers"),
+    ("synth_recording", {"out": "OUT/r", "seed": 1, "sigma_position": -1.0}, "sigma_position"),
+    ("synth_recording", {"out": "OUT/r", "seed": -1}, "seed"),
+    ("teleop_evaluate", {"arch": "nope", "kp": 300.0, "kd": 4.0, "kf": 0.5}, "arch"),
+    ("teleop_evaluate", {"arch": "perr", "kp": -1.0, "kd": 4.0, "kf": 0.5}, "kp"),
+    ("teleop_evaluate", {"arch": "perr", "kp": 300.0, "kd": -4.0, "kf": 0.5}, "kd"),
+    ("teleop_evaluate", {"arch": "pff", "kp": 300.0, "kd": 4.0, "kf": 0.5, "alpha": 2.0}, "alpha"),
+    ("teleop_design", {"arch": "pff", "alpha": -0.5}, "alpha"),
+    ("teleop_design", {"arch": "nope"}, "arch"),
+    ("teleop_design", {"arch": "perr", "kp_points": 0}, "kp_points"),
+    ("teleop_design", {"arch": "perr", "starts": 100000}, "starts"),
+    ("teleop_alpha_curve", {"points": 1}, "points"),
+    ("teleop_alpha_curve", {"points": 10 ** 6}, "points"),
+    ("teleop_alpha_curve", {"threads": -1}, "threads"),
+    ("teleop_alpha_curve", {"threads": 100000}, "threads"),
+    ("teleop_run", {"controller": "nope"}, "controller"),
+    ("teleop_run", {"controller": "perr", "sample": 9}, "sample"),
+    ("teleop_run", {"controller": "perr", "delay_ms": -1.0}, "delay_ms"),
+    ("teleop_run", {"controller": "perr", "delay_ms": 5000.0}, "delay_ms"),
+    ("teleop_run", {"controller": "perr", "jitter_ms": 5000.0}, "jitter_ms"),
+    ("teleop_run", {"controller": "perr", "loss": 1.0}, "loss"),
+    ("teleop_run", {"controller": "perr", "k_hop": 0.0}, "k_hop"),
+    ("teleop_run", {"controller": "perr", "target_force": 0.0}, "target_force"),
+    ("teleop_run", {"controller": "perr", "weber": -0.1}, "weber"),
+    ("teleop_run", {"controller": "perr", "scale": 0.0}, "scale"),
+    ("teleop_run", {"controller": "perr", "duration": 0.5}, "duration"),
+    ("teleop_run", {"controller": "perr", "gains": MISSING}, "gains"),
+    ("teleop_compare", {"trials": 0}, "trials"),
+    ("teleop_compare", {"trials": 100000}, "trials"),
+    ("teleop_compare", {"jobs": -1}, "jobs"),
+    ("teleop_compare", {"controllers": "perr,nope"}, "controllers"),
+    ("teleop_compare", {"samples": "8,9"}, "samples"),
+    ("teleop_compare", {"samples": ""}, "samples"),
+    ("haptics_paradigms", {"haptic_rate": 0.0}, "haptic_rate"),
+    ("haptics_paradigms", {"haptic_rate": 1e9}, "haptic_rate"),
+    ("haptics_paradigms", {"model_rate": -1.0}, "model_rate"),
+    ("haptics_paradigms", {"model_rate": 5000.0}, "model_rate"),
+    ("haptics_paradigms", {"lpf_cutoff": -1.0}, "lpf_cutoff"),
+    ("haptics_paradigms", {"lpf_cutoff": 600.0}, "lpf_cutoff"),
+    ("haptics_paradigms", {"amplitude": -0.001}, "amplitude"),
+    ("haptics_paradigms", {"amplitude": 0.02}, "amplitude"),
+    ("haptics_paradigms", {"offset": 0.04}, "offset"),
+    ("haptics_paradigms", {"frequency": 0.0}, "frequency"),
+    ("haptics_paradigms", {"duration": 0.0}, "duration"),
+    ("haptics_paradigms", {"duration": 1e9}, "duration"),
+    ("haptics_paradigms", {"position_quantum": -1.0}, "position_quantum"),
+    ("haptics_paradigms", {"force_quantum": -1.0}, "force_quantum"),
+    ("haptics_reduce", {"mesh": (1, 1)}, "mesh"),
+    ("haptics_reduce", {"mesh": (1000, 1000)}, "mesh"),
+    ("haptics_reduce", {"mesh": (12,)}, "mesh"),
+    ("haptics_reduce", {"order": -1}, "order"),
+    ("haptics_reduce", {"tol": 0.0}, "tol"),
+    ("haptics_reduce", {"tol": 2.0}, "tol"),
+    ("haptics_reduce", {"young": -1.0}, "young"),
+    ("haptics_reduce", {"poisson": 0.5}, "poisson"),
+    ("haptics_reduce", {"width": 0.0}, "width"),
+    ("haptics_reduce", {"thickness": -0.01}, "thickness"),
+    ("haptics_reduce", {"density": 0.0}, "density"),
+    ("haptics_reduce", {"damping_time": -1.0}, "damping_time"),
+    ("haptics_reduce", {"plane": "nope"}, "plane"),
+    ("haptics_local", {"layers": 0}, "layers"),
+    ("haptics_local", {"layers": 1000}, "layers"),
+    ("haptics_local", {"young": 0.0}, "young"),
+    ("haptics_local", {"width": -1.0}, "width"),
+    ("haptics_local", {"mesh": (0, 5)}, "mesh"),
+    ("haptics_multirate", {"tissue": "nope"}, "tissue"),
+    ("haptics_multirate", {"paradigm": "nope"}, "paradigm"),
+    ("haptics_multirate", {"model_rate": 0.0}, "model_rate"),
+    ("haptics_multirate", {"model_rate": 1e6}, "model_rate"),
+    ("haptics_multirate", {"layers": 0}, "layers"),
+    ("haptics_multirate", {"local_kind": "nope"}, "local_kind"),
+    ("haptics_multirate", {"order": 0}, "order"),
+    ("haptics_multirate", {"rel_tol": 0.0}, "rel_tol"),
+    ("haptics_multirate", {"relinearize_every": -1}, "relinearize_every"),
+    ("haptics_multirate", {"duration": 1e6}, "duration"),
+    ("haptics_multirate", {"duration": 0.0}, "duration"),
+    ("haptics_multirate", {"depth": 0.001, "amplitude": 0.002}, "amplitude"),
+    ("haptics_multirate", {"frequency": 0.0}, "frequency"),
+    ("haptics_multirate", {"tangential": 1.0}, "tangential"),
+    ("haptics_teleop", {"controller": "nope"}, "controller"),
+    ("haptics_teleop", {"controller": "perr", "model_rate": 0.5}, "model_rate"),
+    ("haptics_teleop", {"controller": "perr", "stroke": -1.0}, "stroke"),
+    ("haptics_teleop", {"controller": "perr", "stroke": 1.0}, "stroke"),
+    ("haptics_teleop", {"controller": "perr", "delay_ms": -1.0}, "delay_ms"),
+    ("haptics_teleop", {"controller": "perr", "target_force": 10.0}, "target_force"),
+    ("haptics_teleop", {"controller": "perr", "cells": 1}, "cells"),
+    ("haptics_teleop", {"controller": "perr", "cells": 10000}, "cells"),
+    ("lem_from_fem", {"young": -1.0, "poisson": 0.3}, "young"),
+    ("lem_from_fem", {"young": 2e4, "poisson": 0.7}, "poisson"),
+    ("lem_from_fem", {"young": 2e4, "poisson": 0.3, "plane": "nope"}, "plane"),
+    ("calibrate_tissue", {"max_strain": -0.1}, "max_strain"),
+    ("calibrate_tissue", {"max_depth": 0.0}, "max_depth"),
+    ("calibrate_tissue", {"poisson": 0.6}, "poisson"),
+    ("calibrate_tissue", {"law": "nope"}, "law"),
+    ("calibrate_tissue", {"test": "nope"}, "test"),
+    ("calibrate_kinematics", {"data": "DATA", "heldout": 1.5}, "heldout"),
+    ("calibrate_kinematics", {"data": "DATA", "loss": "nope"}, "loss"),
+    ("calibrate_kinematics", {"data": "DATA", "loss_scale": 0.0}, "loss_scale"),
+    ("calibrate_kinematics", {"data": "DATA", "rank_tolerance": 1.0}, "rank_tolerance"),
+    ("calibrate_kinematics", {"data": "DATA", "freeze": ["nope"]}, "freeze"),
+    ("calibrate_dynamics", {"data": "DATA", "segment": 0.0}, "segment"),
+    ("calibrate_dynamics", {"data": "DATA", "threads": 0}, "threads"),
+    ("calibrate_dynamics", {"data": "DATA", "threads": 100000}, "threads"),
+    ("skin_force", {"x": -0.001}, "x"),
+    ("skin_force", {"x": 0.05}, "x"),
+]
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """A tiny calibration recording (for the calibrate_* option cases)."""
+    d = tmp_path_factory.mktemp("rec")
+    rtwin.synth_recording(str(d / "r"), 1, samples=12)
+    return str(d / "r")
+
+
+def _fill(kwargs, tmp, recording_dir):
+    out = {}
+    for k, v in kwargs.items():
+        if isinstance(v, str):
+            v = v.replace("OUT", str(tmp))
+            if v == "DATA":
+                v = recording_dir
+        out[k] = v
+    return out
+
+
+@pytest.mark.parametrize("name,kwargs,arg", RANGE_CASES,
+                         ids=[f"{n}-{a}-{i}" for i, (n, _, a) in enumerate(RANGE_CASES)])
+def test_out_of_range_names_the_argument(tmp_path, recording, name, kwargs, arg):
+    kw = _fill(kwargs, tmp_path, recording)
+    _expect_named(lambda: getattr(rtwin, name)(**kw), arg)
+
+
+# Arrays of the wrong shape or dtype, non-unit quaternions, NaN in arrays.
+def _pose(q):
+    return np.array([[0.0, 0.0, -0.15, *q]])
+
+
+ARRAY_CASES = [
+    ("ik", {"poses": np.zeros((2, 6))}, "poses"),
+    ("ik", {"poses": np.zeros((2, 7, 1))}, "poses"),
+    ("ik", {"poses": np.zeros(7)}, "poses"),
+    ("ik", {"poses": np.array([["a"] * 7])}, "poses"),
+    ("ik", {"poses": _pose([2.0, 0.0, 0.0, 0.0])}, "poses"),
+    ("ik", {"poses": _pose([0.0, 0.0, 0.0, 0.0])}, "poses"),
+    ("ik", {"poses": _pose([math.nan, 0.0, 0.0, 0.0])}, "poses"),
+    ("ik", {"poses": "poses.csv"}, "poses"),
+    ("ik", {"poses": {"x": 1}}, "poses"),
+    ("ik", {"poses": POSE, "geometry": {"nope": 1}}, "geometry"),
+    ("ik", {"poses": POSE, "geometry": MISSING}, "geometry"),
+    ("fk", {"joints": np.zeros((2, 11))}, "joints"),
+    ("fk", {"joints": np.zeros(12)}, "joints"),
+    ("fk", {"joints": np.zeros((1, 12)), "statuses": np.zeros(3, dtype=np.uint8)}, "statuses"),
+    ("fk", {"joints": np.zeros((1, 12)), "statuses": np.zeros(1, dtype=np.float64)}, "statuses"),
+    ("branches", {"pose": np.zeros(6)}, "pose"),
+    ("branches", {"pose": np.array([0.0, 0.0, -0.15, 3.0, 0.0, 0.0, 0.0])}, "pose"),
+    ("branches", {"pose": np.array([0.0, 0.0, -0.15, math.nan, 0.0, 0.0, 0.0])}, "pose"),
+    ("branches", {"pose": "pose"}, "pose"),
+]
+
+
+@pytest.mark.parametrize("name,kwargs,arg", ARRAY_CASES,
+                         ids=[f"{n}-{a}-{i}" for i, (n, _, a) in enumerate(ARRAY_CASES)])
+def test_bad_array_names_the_argument(name, kwargs, arg):
+    _expect_named(lambda: getattr(rtwin, name)(**kwargs), arg)
+
+
+# Files: missing, a folder where a file belongs, bad contents, a dict for a
+# path. InputError (a ValueError) names the file; TypeError the argument.
+def _bad_text(tmp):
+    p = os.path.join(tmp, "bad.csv")
+    with open(p, "w") as f:
+        f.write("not,a,trial\n1,2\n")
+    return p
+
+
+FILE_CASES = [
+    ("read_trial", {"path": "MISSING"}, "MISSING"),
+    ("read_trial", {"path": "FOLDER"}, "FOLDER"),
+    ("read_trial", {"path": "BAD"}, "BAD"),
+    ("read_trial", {"path": {}}, "path"),
+    ("replay", {"trials": ["MISSING"]}, "MISSING"),
+    ("replay", {"trials": ["FOLDER"]}, "FOLDER"),
+    ("replay", {"trials": ["BAD"]}, "BAD"),
+    ("replay", {"trials": [{}]}, "trials"),
+    ("replay", {"trials": [TRIAL], "placement": "MISSING"}, "MISSING"),
+    ("replay", {"trials": [TRIAL], "geometry": "FOLDER"}, "FOLDER"),
+    ("search_ports", {"trials": ["MISSING"]}, "MISSING"),
+    ("unique_trial_paths", {"paths": [{}]}, "paths"),
+    ("merge_shards", {"dirs": ["MISSING"], "out_dir": "OUT/m"}, "MISSING"),
+    ("merge_shards", {"dirs": [{}], "out_dir": "OUT/m"}, "dirs"),
+    ("indent", {"scene": "MISSING"}, "MISSING"),
+    ("indent", {"scene": "FOLDER"}, "FOLDER"),
+    ("indent", {"scene": {}}, "scene"),
+    ("render", {"out": "OUT/v.mp4", "scene": "MISSING"}, "MISSING"),
+    ("render", {"out": "OUT/v.mp4", "joints": "MISSING"}, "MISSING"),
+    ("render", {"out": "OUT/v.mp4", "joints": "BAD"}, "BAD"),
+    ("render", {"out": {}}, "out"),
+    ("synth_recording", {"out": "OUT/r", "seed": 1, "model": "MISSING"}, "MISSING"),
+    ("synth_recording", {"out": "OUT/r", "seed": 1, "perturb": "MISSING"}, "MISSING"),
+    ("synth_recording", {"out": {}, "seed": 1}, "out"),
+    ("calibrate_kinematics", {"data": "MISSING"}, "MISSING"),
+    ("calibrate_kinematics", {"data": "FOLDER"}, "FOLDER"),
+    ("calibrate_kinematics", {"data": {}}, "data"),
+    ("calibrate_dynamics", {"data": "MISSING"}, "MISSING"),
+    ("calibrate_tissue", {"curves": "MISSING"}, "MISSING"),
+    ("calibrate_tissue", {"curves": "BAD"}, "BAD"),
+    ("teleop_evaluate", {"arch": "perr", "kp": 300.0, "kd": 4.0, "kf": 0.5, "model": "MISSING"}, "MISSING"),
+    ("teleop_evaluate", {"arch": "perr", "kp": 300.0, "kd": 4.0, "kf": 0.5, "model": "BAD"}, "BAD"),
+    ("teleop_kalman", {"model": "FOLDER"}, "FOLDER"),
+    ("teleop_run", {"controller": "perr", "gains": "BAD"}, "BAD"),
+    ("calibration_trial", {"seed": 1, "samples": 12, "model": "MISSING"}, "MISSING"),
+]
+
+
+@pytest.mark.parametrize("name,kwargs,named", FILE_CASES,
+                         ids=[f"{n}-{a}-{i}" for i, (n, _, a) in enumerate(FILE_CASES)])
+def test_bad_file_names_it(tmp_path, name, kwargs, named):
+    subst = {"MISSING": MISSING, "FOLDER": FOLDER, "BAD": _bad_text(str(tmp_path))}
+
+    def fill(v):
+        if isinstance(v, list):
+            return [fill(x) for x in v]
+        if isinstance(v, str):
+            return subst.get(v, v.replace("OUT", str(tmp_path)))
+        return v
+
+    kw = {k: fill(v) for k, v in kwargs.items()}
+    # A file is named by its path (as the message writes it); an argument by its keyword.
+    _expect_named(lambda: getattr(rtwin, name)(**kw), subst.get(named, named))
+
+
+# Twin: its constructor, targets and a Python controller of the wrong shape.
+@pytest.fixture(scope="module")
+def twin():
+    return rtwin.Twin(SCENE)
+
+
+def test_twin_bad_scene():
+    for path in (MISSING, FOLDER):
+        _expect_named(lambda: rtwin.Twin(path), path)
+    _expect_named(lambda: rtwin.Twin({}), "path")
+
+
+CONTROLLER_ANSWERS = [
+    ("a list", lambda t, tw: [0.0] * 7),
+    ("a number", lambda t, tw: 1.0),
+    ("an int key", lambda t, tw: {1: np.zeros(7)}),
+    ("an unknown arm", lambda t, tw: {"nope": np.zeros(7)}),
+    ("a short position", lambda t, tw: {tw.arms[0]: np.zeros(6)}),
+    ("a (7, 1) position", lambda t, tw: {tw.arms[0]: np.zeros((7, 1))}),
+    ("a str position", lambda t, tw: {tw.arms[0]: "home"}),
+    ("a NaN position", lambda t, tw: {tw.arms[0]: np.full(7, math.nan)}),
+    ("a 3-tuple", lambda t, tw: {tw.arms[0]: (np.zeros(7), np.zeros(7), np.zeros(7))}),
+    ("a short velocity", lambda t, tw: {tw.arms[0]: (np.zeros(7), np.zeros(3))}),
+    ("a dict position", lambda t, tw: {tw.arms[0]: {}}),
+]
+
+
+@pytest.mark.parametrize("what,answer", CONTROLLER_ANSWERS, ids=[w for w, _ in CONTROLLER_ANSWERS])
+def test_twin_controller_of_the_wrong_shape(twin, what, answer):
+    twin.reset()
+    _expect_named(lambda: twin.step(2, controller=answer), "controller")
+
+
+def test_twin_bad_arguments(twin):
+    arm = twin.arms[0]
+    _expect_named(lambda: twin.step(-1), "n")
+    _expect_named(lambda: twin.step("3"), "n")
+    _expect_named(lambda: twin.step(1, controller=3), "controller")
+    _expect_named(lambda: twin.set_target("nope", np.zeros(7)), "arm")
+    _expect_named(lambda: twin.set_target(arm, np.zeros(6)), "position")
+    _expect_named(lambda: twin.set_target(arm, np.full(7, math.nan)), "position")
+    _expect_named(lambda: twin.set_target(arm, "x"), "position")
+    _expect_named(lambda: twin.wrist_pose("nope"), "arm")
+    _expect_named(lambda: twin.tracking_error("nope"), "arm")
+
+
+def _signature(name):
+    f = getattr(rtwin, name)
+    if inspect.isfunction(f):
+        return " ".join(f"{p}: " for p in inspect.signature(f).parameters)
+    return (f.__doc__ or "").split("\n")[0]
+
+
+def test_the_tables_name_real_arguments():
+    """A misspelt keyword would raise nanobind's TypeError naming it: the
+    tables must use the functions' own keywords."""
+    used = [(n, a) for n, (_, numeric) in FUNCTIONS.items() for a in numeric]
+    used += [(n, a) for n, kw, a in RANGE_CASES + ARRAY_CASES]
+    used += [(n, k) for n, kw, _ in RANGE_CASES + ARRAY_CASES + FILE_CASES for k in kw]
+    wrong = sorted({(n, a) for n, a in used if not re.search(rf"\b{a}: ", _signature(n))})
+    assert not wrong, wrong
+
+
+# The cases that fail on this tree (the fixes are to come, issue 28 point 5):
+# strict, so a fixed case must leave the list. By class: field names where
+# the keyword differs (haptics_*: haptic_rate_hz for haptic_rate, slab:
+# width_m ...), NaN/inf passed through (read_trial rate, skin_force x,
+# calibrate_tissue's options checked after the curves), a dict for a path
+# read as the path '{}', std::bad_cast from render(duration=...), a Python
+# controller of the wrong shape (its messages name the arm, not the
+# controller), options with no check (ik jobs, teleop_design starts,
+# haptics_multirate rel_tol/relinearize_every on lem).
+KNOWN_FAILING = {
+    "test_bad_number_names_the_argument[read_trial-rate=nan]",
+    "test_bad_number_names_the_argument[read_trial-rate=inf]",
+    "test_bad_number_names_the_argument[read_trial-rate=-inf]",
+    "test_bad_number_names_the_argument[render-duration=-inf]",
+    "test_bad_number_names_the_argument[render-duration='1.0']",
+    "test_bad_number_names_the_argument[render-duration={}]",
+    "test_bad_number_names_the_argument[render-duration=[1.0]]",
+    "test_bad_number_names_the_argument[haptics_paradigms-model_rate=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-model_rate=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-model_rate=-inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-haptic_rate=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-haptic_rate=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-haptic_rate=-inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-lpf_cutoff=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-lpf_cutoff=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-lpf_cutoff=-inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-frequency=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-frequency=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-frequency=-inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-duration=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-duration=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-duration=-inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-position_quantum=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-position_quantum=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-position_quantum=-inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-force_quantum=nan]",
+    "test_bad_number_names_the_argument[haptics_paradigms-force_quantum=inf]",
+    "test_bad_number_names_the_argument[haptics_paradigms-force_quantum=-inf]",
+    "test_bad_number_names_the_argument[haptics_reduce-width=nan]",
+    "test_bad_number_names_the_argument[haptics_reduce-width=inf]",
+    "test_bad_number_names_the_argument[haptics_reduce-width=-inf]",
+    "test_bad_number_names_the_argument[haptics_reduce-thickness=nan]",
+    "test_bad_number_names_the_argument[haptics_reduce-thickness=inf]",
+    "test_bad_number_names_the_argument[haptics_reduce-thickness=-inf]",
+    "test_bad_number_names_the_argument[haptics_reduce-damping_time=nan]",
+    "test_bad_number_names_the_argument[haptics_reduce-damping_time=inf]",
+    "test_bad_number_names_the_argument[haptics_reduce-damping_time=-inf]",
+    "test_bad_number_names_the_argument[haptics_local-width=nan]",
+    "test_bad_number_names_the_argument[haptics_local-width=inf]",
+    "test_bad_number_names_the_argument[haptics_local-width=-inf]",
+    "test_bad_number_names_the_argument[haptics_local-thickness=nan]",
+    "test_bad_number_names_the_argument[haptics_local-thickness=inf]",
+    "test_bad_number_names_the_argument[haptics_local-thickness=-inf]",
+    "test_bad_number_names_the_argument[haptics_local-damping_time=nan]",
+    "test_bad_number_names_the_argument[haptics_local-damping_time=inf]",
+    "test_bad_number_names_the_argument[haptics_local-damping_time=-inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-model_rate=nan]",
+    "test_bad_number_names_the_argument[haptics_multirate-model_rate=inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-model_rate=-inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-rel_tol=nan]",
+    "test_bad_number_names_the_argument[haptics_multirate-rel_tol=inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-rel_tol=-inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-duration=nan]",
+    "test_bad_number_names_the_argument[haptics_multirate-duration=inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-duration=-inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-frequency=nan]",
+    "test_bad_number_names_the_argument[haptics_multirate-frequency=inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-frequency=-inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-tangential=nan]",
+    "test_bad_number_names_the_argument[haptics_multirate-tangential=inf]",
+    "test_bad_number_names_the_argument[haptics_multirate-tangential=-inf]",
+    "test_bad_number_names_the_argument[skin_force-x=nan]",
+    "test_bad_number_names_the_argument[skin_force-x=inf]",
+    "test_bad_number_names_the_argument[skin_force-x=-inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-max_strain=nan]",
+    "test_bad_number_names_the_argument[calibrate_tissue-max_strain=inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-max_strain=-inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-max_depth=nan]",
+    "test_bad_number_names_the_argument[calibrate_tissue-max_depth=inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-max_depth=-inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-law_depth=nan]",
+    "test_bad_number_names_the_argument[calibrate_tissue-law_depth=inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-law_depth=-inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-poisson=nan]",
+    "test_bad_number_names_the_argument[calibrate_tissue-poisson=inf]",
+    "test_bad_number_names_the_argument[calibrate_tissue-poisson=-inf]",
+    "test_out_of_range_names_the_argument[ik-jobs-0]",
+    "test_out_of_range_names_the_argument[ik-jobs-1]",
+    "test_out_of_range_names_the_argument[read_trial-rate-2]",
+    "test_out_of_range_names_the_argument[replay-jobs-3]",
+    "test_out_of_range_names_the_argument[render-duration-23]",
+    "test_out_of_range_names_the_argument[teleop_design-starts-38]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-haptic_rate-61]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-haptic_rate-62]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-model_rate-63]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-model_rate-64]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-lpf_cutoff-65]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-lpf_cutoff-66]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-frequency-70]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-duration-71]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-position_quantum-73]",
+    "test_out_of_range_names_the_argument[haptics_paradigms-force_quantum-74]",
+    "test_out_of_range_names_the_argument[haptics_reduce-width-83]",
+    "test_out_of_range_names_the_argument[haptics_reduce-thickness-84]",
+    "test_out_of_range_names_the_argument[haptics_reduce-damping_time-86]",
+    "test_out_of_range_names_the_argument[haptics_local-width-91]",
+    "test_out_of_range_names_the_argument[haptics_local-mesh-92]",
+    "test_out_of_range_names_the_argument[haptics_multirate-model_rate-95]",
+    "test_out_of_range_names_the_argument[haptics_multirate-model_rate-96]",
+    "test_out_of_range_names_the_argument[haptics_multirate-rel_tol-100]",
+    "test_out_of_range_names_the_argument[haptics_multirate-relinearize_every-101]",
+    "test_out_of_range_names_the_argument[haptics_multirate-duration-103]",
+    "test_out_of_range_names_the_argument[haptics_multirate-frequency-105]",
+    "test_out_of_range_names_the_argument[haptics_multirate-tangential-106]",
+    "test_out_of_range_names_the_argument[calibrate_tissue-max_strain-118]",
+    "test_out_of_range_names_the_argument[calibrate_tissue-max_depth-119]",
+    "test_out_of_range_names_the_argument[calibrate_tissue-poisson-120]",
+    "test_out_of_range_names_the_argument[skin_force-x-131]",
+    "test_out_of_range_names_the_argument[skin_force-x-132]",
+    "test_bad_array_names_the_argument[fk-statuses-14]",
+    "test_bad_array_names_the_argument[branches-pose-16]",
+    "test_bad_array_names_the_argument[branches-pose-17]",
+    "test_bad_file_names_it[read_trial-path-3]",
+    "test_bad_file_names_it[replay-trials-7]",
+    "test_bad_file_names_it[unique_trial_paths-paths-11]",
+    "test_bad_file_names_it[merge_shards-dirs-13]",
+    "test_bad_file_names_it[indent-scene-16]",
+    "test_bad_file_names_it[synth_recording-out-23]",
+    "test_bad_file_names_it[calibrate_kinematics-data-26]",
+    "test_twin_controller_of_the_wrong_shape[a list]",
+    "test_twin_controller_of_the_wrong_shape[a number]",
+    "test_twin_controller_of_the_wrong_shape[an int key]",
+    "test_twin_controller_of_the_wrong_shape[an unknown arm]",
+    "test_twin_controller_of_the_wrong_shape[a short position]",
+    "test_twin_controller_of_the_wrong_shape[a (7, 1) position]",
+    "test_twin_controller_of_the_wrong_shape[a str position]",
+    "test_twin_controller_of_the_wrong_shape[a NaN position]",
+    "test_twin_controller_of_the_wrong_shape[a 3-tuple]",
+    "test_twin_controller_of_the_wrong_shape[a short velocity]",
+    "test_twin_controller_of_the_wrong_shape[a dict position]",
+    "test_twin_bad_arguments",
+}
+
+
+@pytest.fixture(autouse=True)
+def _known_failing(request):
+    if request.node.name in KNOWN_FAILING:
+        request.node.add_marker(pytest.mark.xfail(strict=True, reason="issue 28 point 5: not fixed yet"))
