@@ -367,7 +367,9 @@ FILE_CASES = [
 
 @pytest.mark.parametrize("name,kwargs,named", FILE_CASES,
                          ids=[f"{n}-{a}-{i}" for i, (n, _, a) in enumerate(FILE_CASES)])
-def test_bad_file_names_it(tmp_path, name, kwargs, named):
+def test_bad_file_names_it(tmp_path, monkeypatch, name, kwargs, named):
+    # A dict taken for the path '{}' (synth_recording(out={}) writes it): in tmp_path.
+    monkeypatch.chdir(tmp_path)
     subst = {"MISSING": MISSING, "FOLDER": FOLDER, "BAD": _bad_text(str(tmp_path))}
 
     def fill(v):
