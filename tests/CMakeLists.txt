@@ -102,7 +102,7 @@ rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
 
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
-          teleop_commands teleop_video haptics_commands output_policy bounds MUJOCO_WARNINGS_FAIL
+          teleop_commands teleop_video haptics_commands output_policy bounds help_ranges MUJOCO_WARNINGS_FAIL
           LIBS rtw::cli rtw::calibration rtw::media rtw::experiments rtw::twin mujoco::mujoco fmt::fmt
                nlohmann_json::nlohmann_json)
 add_dependencies(cli_tests rtwin)
@@ -166,7 +166,7 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
   foreach(_name kinematics replay twin batch batch_outputs batch_cache teleop_haptics
-                teleop_haptics_runs calibration media indentation teleop_serve)
+                teleop_haptics_runs calibration media indentation teleop_serve api_errors)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")
