@@ -89,10 +89,13 @@ void RunServeCommand(ServeArgs& a) {
   experiments::ServeSession session = WithFlagNames([&] { return experiments::PrepareServe(a.o); });
   OutputFolder out(a.out, "teleop serve");
   for (const std::string& w : session.warnings) std::fprintf(stderr, "rtwin: warning: %s\n", w.c_str());
-  std::fprintf(stderr, "[teleop serve] %s on the %d mm sample: listening on UDP %s, %g s from the first packet "
+  const std::string length = a.o.run.common.duration > 0.0 ? fmt::format("{:g} s", a.o.run.common.duration)
+                                                           : std::string("until a signal (at most 1200 s)");
+  std::fprintf(stderr, "[teleop serve] %s on the %s: listening on UDP %s, %s from the first packet "
                        "(waiting up to %g s); Ctrl-C ends the session\n",
-               teleop::ControllerName(session.run.kind), session.run.depth, session.listen.ToString().c_str(),
-               a.o.run.common.duration, a.o.wait_s);
+               teleop::ControllerName(session.run.kind),
+               session.box ? "training box" : fmt::format("{} mm sample", session.run.depth).c_str(),
+               session.listen.ToString().c_str(), length.c_str(), a.o.wait_s);
   std::fflush(stderr);
   experiments::ServeResult r;
   {
@@ -189,7 +192,7 @@ void AddTeleopServeCommands(CLI::App* group) {
                "palpation scene at 1 kHz; report.json, trial.csv, trial.png");
   AddRunOptions(s, &sa->o.run, &sa->controller, &sa->sample);
   s->add_option("--duration", sa->o.run.common.duration,
-                "Session length from the first master packet, s, in [1, 1200] (Ctrl-C ends it earlier)")
+                "Session length from the first master packet, s, in [1, 1200], or 0: until Ctrl-C or SIGTERM (at most 1200)")
       ->capture_default_str();
   s->add_option("--scene", sa->scene,
                 "palpation (the probe over the gel, one arm) or box (the training box, --arms with their tools)")

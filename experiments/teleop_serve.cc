@@ -239,8 +239,21 @@ class ServedArm : public teleop::MasterSide {
       slave_.Reset(x_B_);
       if (st_.state == State::kHold && !holds_->empty()) holds_->back().t_end = t;
       st_.state = State::kLive;
+      clutched_ = false;
     }
-    if (st_.state == State::kLive) {
+    // The operator's clutch: pressed, the slave holds (not a safety hold);
+    // released, the clutch engages again where master and slave are.
+    const bool pedal = st_.state == State::kLive && st_.newest.clutch;
+    if (pedal && !clutched_) {
+      slave_.Hold();
+      clutched_ = true;
+    } else if (!pedal && clutched_ && st_.state == State::kLive) {
+      clutch_.Engage(R_WM_ * st_.newest.position_M, command_W_);
+      x_B_ = (command_W_ - neutral_W_) / trial_.scale;
+      slave_.Reset(x_B_);
+      clutched_ = false;
+    }
+    if (st_.state == State::kLive && !clutched_) {
       x_B_ = (clutch_.ToSlave(R_WM_ * st_.newest.position_M) - neutral_W_) / trial_.scale;
       // The master's position of this period, mapped to the slave (as the
       // in-process trial's master_W: the position its packet carries).
@@ -275,6 +288,7 @@ class ServedArm : public teleop::MasterSide {
     r.force_M = R_WM_.transpose() * force_B_;
     r.tip_W = tip_W;
     r.hold = st_.state != Stream::State::kLive;
+    r.clutched = clutched_;
     const UdpAddress& to = s_.fixed_reply ? s_.reply : st_.peer;
     if (s_.socket->Send(to, teleop::FormatSlaveReply(r, st_.newest.format))) {
       ++st_.stats->replies;
@@ -295,6 +309,7 @@ class ServedArm : public teleop::MasterSide {
   teleop::ForceSensorModel sensor_;
   std::vector<HoldEvent>* holds_;
   Vec3 command_W_, x_B_, force_B_ = Vec3::Zero();
+  bool clutched_ = false;
   teleop::TeleoperatorPeriod last_;
 };
 
@@ -434,7 +449,7 @@ ServeSession PrepareServe(const ServeOptions& o) {
     const char* f = c.delay_ms != 0.0 ? "delay_ms" : (c.jitter_ms != 0.0 ? "jitter_ms" : "loss");
     throw OptionError(f, "must be 0 in a served session: the network is the channel");
   }
-  CheckRange(c.duration, 1.0, kMaxServeSeconds, "duration", " s");
+  if (c.duration != 0.0) CheckRange(c.duration, 1.0, kMaxServeSeconds, "duration", " s (0: until a signal)");
   CheckRange(o.hold_timeout_s, 0.002, 1.0, "hold_timeout_s", " s");
   if (o.resume_packets < 1 || o.resume_packets > 1000) {
     throw OptionError("resume_packets", fmt::format("must be in [1, 1000] (got {})", o.resume_packets));
@@ -459,11 +474,14 @@ ServeSession PrepareServe(const ServeOptions& o) {
     s.reply = ParseUdpAddress(o.reply, "reply");
     s.fixed_reply = true;
   }
-  // The run's checks (the trial's timeline is the session's duration).
+  // The run's checks (the trial's timeline is the session's duration; 0:
+  // until a signal, at most kMaxServeSeconds).
+  PalpationCommonOptions common = c;
+  if (common.duration == 0.0) common.duration = kMaxServeSeconds;
   TeleopRunOptions ro = o.run;
-  ro.common.duration = std::min(c.duration, 60.0);
+  ro.common.duration = std::min(common.duration, 60.0);
   s.run = PrepareTeleopRun(ro);
-  s.run.trial = MakePalpationTrialOptions(c, s.run.kind, s.run.gains, c.seed);
+  s.run.trial = MakePalpationTrialOptions(common, s.run.kind, s.run.gains, c.seed);
   const mjModel* served = s.box ? s.box.get() : s.run.scene->model.get();
   if (std::abs(served->opt.timestep - 1e-3) > 1e-9) {
     throw InputError(s.box ? s.box_path : s.run.scene_path, 0, 0, "teleop serve: the scene's timestep must be 1 ms");

@@ -132,6 +132,10 @@ MasterMessage DecodeRtwin(const json& j, const PacketLimits& lim) {
     }
     if (!found) throw Bad{PacketError::kOutOfRange, "phase: one of free, approach, scan, lift"};
   }
+  if (const json* c = Find(j, "clutch")) {
+    if (!c->is_boolean()) throw Bad{PacketError::kWrongType, "clutch: expected true or false"};
+    m.clutch = c->get<bool>();
+  }
   if (const json* a = Find(j, "arm")) {
     if (!a->is_string()) throw Bad{PacketError::kWrongType, "arm: expected a string"};
     m.arm = a->get<std::string>();
@@ -243,6 +247,7 @@ std::string FormatMasterMessage(const MasterMessage& m) {
   if (m.phase) j["phase"] = PhaseName(*m.phase);
   if (m.echo_t_reply) j["echo"] = {{"t_reply", *m.echo_t_reply}, {"held_s", m.echo_held_s}};
   if (!m.arm.empty()) j["arm"] = m.arm;
+  if (m.clutch) j["clutch"] = true;
   return j.dump();
 }
 
@@ -253,7 +258,8 @@ std::string FormatSlaveReply(const SlaveReply& r, MasterFormat format) {
                {"t", r.t},
                {"force_N", Vec(r.force_M)},
                {"tip_m", Vec(r.tip_W)},
-               {"hold", r.hold}};
+               {"hold", r.hold},
+               {"clutched", r.clutched}};
   if (r.seq) body["seq"] = *r.seq;
   if (format == MasterFormat::kRtwin) return body.dump();
   const Vec3& f = r.force_M;
@@ -278,6 +284,7 @@ std::optional<SlaveReply> ParseSlaveReply(std::string_view bytes) {
     r.force_M = Numbers<3>(j.at("force_N"), "force_N");
     r.tip_W = Numbers<3>(j.at("tip_m"), "tip_m");
     r.hold = j.at("hold").get<bool>();
+    if (j.contains("clutched")) r.clutched = j.at("clutched").get<bool>();
     return r;
   } catch (const Bad&) {
     return std::nullopt;

@@ -47,6 +47,9 @@ struct MasterMessage {
   std::optional<double> gripper;    // rad
   std::optional<Vec3> hand_force;   // N, F_h on the device (a simulated master knows it)
   std::optional<OperatorPhase> phase;  // the operator's phase (a simulated master knows it)
+  // The clutch pedal (indexing): pressed, the slave holds and the master
+  // moves freely; released, the clutch engages where both are (no jump).
+  bool clutch = false;
   // The slave arm it drives: "left", "right", or empty (the session's only
   // arm). rtwin: "arm"; dVRK: MovingFrame MTML -> left, MTMR -> right.
   std::string arm;
@@ -105,6 +108,7 @@ struct SlaveReply {
   Vec3 force_M = Vec3::Zero();  // N, for the master to display (zero in a hold)
   Vec3 tip_W = Vec3::Zero();    // m, the slave's measured tip (world)
   bool hold = false;            // the slave holds (no fresh master stream)
+  bool clutched = false;        // the operator's clutch is pressed (the slave holds)
 };
 // JSON of the reply in the format of the master: rtwin's object, or for the
 // dVRK {"servo_cf": {"Force": [fx, fy, fz, 0, 0, 0]}, "rtwin": {...}}.

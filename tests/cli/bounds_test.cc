@@ -95,7 +95,7 @@ TEST(BoundsCliTest, ServeAndMasterOptionsAreBounded) {
       {
           {serve + "--hold-timeout 1", "--hold-timeout: must be in [2, 1000] ms"},
           {serve + "--hold-timeout nan", "--hold-timeout: must be a finite number (got 'nan')"},
-          {serve + "--duration 5000", "--duration: must be in [1, 1200] s (got 5000)"},
+          {serve + "--duration 5000", "--duration: must be in [1, 1200] s (0: until a signal) (got 5000)"},
           {serve + "--listen nowhere", "--listen: expected HOST:PORT"},
           {serve + "--listen 127.0.0.1:99999", "--listen: port must be in [0, 65535] (got 99999)"},
           {serve + "--reply 1.2.3:5", "--reply: '1.2.3' is not an IPv4 address"},

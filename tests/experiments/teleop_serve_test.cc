@@ -34,6 +34,38 @@ ServeOptions Options(double duration) {
   return o;
 }
 
+// The operator's clutch (indexing): while the pedal is down the master moves
+// and the slave holds; on release the slave follows again from where it
+// held, without a jump. A raw master of the test's own, at 1 kHz.
+TEST(TeleopServeTest, ClutchHoldsTheSlaveAndReengagesWithoutAJump) {
+  ServeSession s = PrepareServe(Options(1.0));
+  ServeResult result;
+  std::thread slave([&] { result = RunServe(s, nullptr); });
+  UdpSocket master;
+  const std::int64_t t0 = MonotonicNs();
+  for (int k = 0; k < 900; ++k) {
+    teleop::MasterMessage m;
+    m.seq = static_cast<std::uint64_t>(k);
+    m.t_send = 1e-9 * static_cast<double>(MonotonicNs());
+    m.position_M = teleop::Vec3(0.02 * 1e-3 * k, 0.0, 0.0);  // 20 mm/s along x
+    m.clutch = k >= 300 && k < 600;
+    master.Send(s.listen, teleop::FormatMasterMessage(m));
+    SleepUntilNs(t0 + (k + 1) * 1000000LL);
+  }
+  slave.join();
+  const std::vector<TrialSample>& sm = result.trial.samples;
+  ASSERT_EQ(sm.size(), 1000u);
+  EXPECT_TRUE(result.arms.at(0).holds.empty() || result.arms.at(0).holds.back().t_start > 0.85);
+  // The pedal is down from about 0.3 s to 0.6 s (the loop's clock starts at
+  // the first packet): the command stays put in 0.35-0.55 s.
+  EXPECT_LT((sm[550].command - sm[350].command).norm(), 1e-9);
+  // Before and after, it moves at the master's speed (times the scale), and
+  // the release makes no jump: the master moved 6 mm while clutched.
+  EXPECT_NEAR((sm[250].command - sm[150].command).x(), 0.002, 0.0005);
+  EXPECT_NEAR((sm[750].command - sm[650].command).x(), 0.002, 0.0005);
+  EXPECT_LT((sm[650].command - sm[550].command).norm(), 0.003);
+}
+
 // A master trajectory for the training box: a 5 mm circle in the horizontal
 // plane, in free space (trial.csv's columns that a replay reads).
 std::string CircleTrajectory(const std::string& name) {
@@ -52,7 +84,7 @@ TEST(TeleopServeTest, OptionsAreCheckedBeforeAnyWork) {
     RTW_EXPECT_THROWS_MESSAGE(PrepareServe(o), std::invalid_argument, testing::RegexQuote(message));
   };
   expect([](ServeOptions& o) { o.run.common.delay_ms = 5; }, "delay_ms: must be 0 in a served session");
-  expect([](ServeOptions& o) { o.run.common.duration = 5000; }, "duration: must be in [1, 1200] s (got 5000)");
+  expect([](ServeOptions& o) { o.run.common.duration = 5000; }, "duration: must be in [1, 1200] s (0: until a signal) (got 5000)");
   expect([](ServeOptions& o) { o.hold_timeout_s = 1e-4; }, "hold_timeout_s: must be in [0.002, 1] s");
   expect([](ServeOptions& o) { o.hold_timeout_s = NAN; }, "hold_timeout_s: must be in [0.002, 1] s (got nan)");
   expect([](ServeOptions& o) { o.resume_packets = 0; }, "resume_packets: must be in [1, 1000] (got 0)");
