@@ -276,6 +276,11 @@ class ServedArm : public teleop::MasterSide {
   }
   const teleop::TeleoperatorPeriod& last() const override { return last_; }
   const Vec3& master_position() const override { return x_B_; }
+  // The master's gripper angle (rad) while its stream drives the slave.
+  std::optional<double> gripper() const {
+    if (st_.state != Stream::State::kLive || clutched_) return std::nullopt;
+    return st_.newest.gripper;
+  }
 
  private:
   void Reply(double t, const Vec3& tip_W) {
@@ -368,6 +373,7 @@ class BoxController : public twin::Controller {
     std::unique_ptr<ServedArm> master;
     std::vector<TrialSample> samples;
     int unreachable = 0;
+    double grip = 0;  // m, the jaws' opening commanded
   };
   explicit BoxController(std::vector<Arm>* arms, double max_force) : arms_(*arms), max_force_(max_force) {}
   void Update(const mjModel* m, const mjData* d, double t, std::span<twin::ServoTarget> targets) override {
@@ -377,6 +383,14 @@ class BoxController : public twin::Controller {
       const Vec3 fe = ToolContactForce(m, d, a.binding.body_tool);
       const teleop::TeleoperatorPeriod& p = a.master->Step(t, tip, fe);
       if (a.slave->Command(m, d, p.command_W, targets, static_cast<int>(i)) != Status::kOk) ++a.unreachable;
+      // The master's gripper opens the jaws: 0 rad closed, 1 rad (about the
+      // MTM's and the Touch's full travel) and beyond fully open; a hold or
+      // the clutch keeps the last opening.
+      if (const std::optional<double> g = a.master->gripper()) {
+        a.grip = std::clamp(*g, 0.0, 1.0) * 2.0 * m->jnt_range[2 * a.binding.j_jaw_left + 1];
+      }
+      targets[i].position.grip = a.grip;
+
       a.samples.push_back({t, p.phase, p.master_W, p.command_W, tip, p.hand_force, fe, p.sensed_force,
                            fe.norm() > 0.05});
       if (failure_.empty() && (fe.norm() > max_force_ || p.hand_force.norm() > max_force_)) {
@@ -653,6 +667,9 @@ ServeResult RunServe(ServeSession& s, const volatile int* stop,
   for (std::size_t i = 0; i < box_arms.size(); ++i) {
     r.arms[i].samples = std::move(box_arms[i].samples);
     r.arms[i].unreachable_periods = box_arms[i].unreachable;
+    const twin::ArmBinding& b = box_arms[i].binding;
+    r.arms[i].final_grip = data->qpos[b.q_jaw_left] + data->qpos[b.q_jaw_right];
+    r.arms[i].max_grip = 2.0 * model->jnt_range[2 * b.j_jaw_left + 1];
   }
   r.trial.wall_seconds = wall;
   r.trial.cpu_seconds = ThreadCpuSeconds() - c0;

@@ -130,6 +130,9 @@ struct ServedArmResult {
   std::vector<HoldEvent> holds;
   std::vector<TrialSample> samples;  // the training box's (the palpation's are trial.samples)
   int unreachable_periods = 0;
+  // The training box: the jaw opening at the end and its largest (m, the
+  // two jaws' joint positions summed; the MJCF range's twice).
+  double final_grip = 0, max_grip = 0;
 };
 
 struct ServeResult {

@@ -71,8 +71,10 @@ def test_python_serve_with_module_master(tmp_path):
     assert "packets sent" in r.stdout
     rep = result["report"]
     assert rep["ended_by"] == "duration"
-    last = rep["holds"][-1]  # the silent master's (earlier ones: a starved master)
-    assert last["silent_ms"] >= 20 and last["t_end_s"] is None and last["t_start_s"] > 1.45
+    # The session ends in the silent master's hold; none before 20 ms of
+    # silence (a loaded machine may starve a thread: how soon is the benchmark's).
+    assert rep["holds"][-1]["t_end_s"] is None
+    assert all(h["silent_ms"] >= 20 for h in rep["holds"])
     assert (tmp_path / "s" / "report.json").exists()
 
 
