@@ -1,22 +1,27 @@
 #!/usr/bin/env bash
 # Fuzzes rtwin's input readers with libFuzzer (tests/fuzz/README.md).
 #
-#   scripts/fuzz.sh [--time SECONDS] [--build DIR] [TARGET...]
+#   scripts/fuzz.sh [--time SECONDS | --runs N] [--build DIR] [TARGET...]
 #       builds the sanitizer + fuzz build (default build-asan/, clang,
-#       -DRTW_FUZZ=ON) if needed, makes the seed corpora from data/ and the
-#       rtwin of that build (or of build/), then runs each target (all by default) for
-#       SECONDS (default 600), niced, one at a time; prints executions and
-#       crashes per target. Crash inputs land in DIR/fuzz/artifacts/.
+#       -DRTW_FUZZ=ON) if needed, makes the generated seed corpora from data/
+#       and the rtwin of that build (or of build/), then runs each target (all
+#       by default) for SECONDS (default 600) or N executions, niced, one at a
+#       time, with its dictionary tests/fuzz/dict/TARGET.dict and its
+#       committed corpus tests/fuzz/corpus/TARGET/; prints seconds,
+#       executions, exec/s and crashes per target. Crash inputs land in
+#       DIR/fuzz/artifacts/.
 #   scripts/fuzz.sh --no-build ...: the same with the targets as built.
 #   scripts/fuzz.sh --corpus-only [--build DIR] TARGET...
-#       runs each target once over its corpus (what CTest's fuzz.* tests do).
+#       runs each target once over its corpora (what CTest's fuzz.* tests do).
 #
 # Targets: rtwin_trial jigsaws dlfd joints_csv geometry_json placement_json
-#          recording tissue_curve shard_report
+#          recording tissue_curve shard_report teleop_model teleop_gains
+#          teleop_packet perturbation
 set -euo pipefail
 cd "$(dirname "$0")/.."
 src=$(pwd)
 time_s=600
+runs=0
 build=build-asan
 corpus_only=0
 no_build=0
@@ -24,14 +29,16 @@ targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --time) time_s=$2; shift 2 ;;
+    --runs) runs=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --corpus-only) corpus_only=1; shift ;;
     --no-build) no_build=1; shift ;;
-    -h|--help) sed -n 2,16p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,20p "$0"; exit 0 ;;
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(rtwin_trial jigsaws dlfd joints_csv geometry_json placement_json recording tissue_curve shard_report)
+all=(rtwin_trial jigsaws dlfd joints_csv geometry_json placement_json recording tissue_curve shard_report
+     teleop_model teleop_gains teleop_packet perturbation)
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 case "$build" in /*) ;; *) build="$src/$build" ;; esac
 
@@ -93,6 +100,10 @@ PY
   fi
 }
 [ -d "$corpus/rtwin_trial" ] || make_seeds
+for t in "${targets[@]}"; do mkdir -p "$corpus/$t"; done
+# The committed seeds and dictionary of a target (tests/fuzz/corpus, dict).
+seeds() { [ -d "$src/tests/fuzz/corpus/$1" ] && echo "$src/tests/fuzz/corpus/$1"; true; }
+dict() { [ -f "$src/tests/fuzz/dict/$1.dict" ] && echo "-dict=$src/tests/fuzz/dict/$1.dict"; true; }
 export RTW_FUZZ_SHARD0="$shard0"
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
@@ -101,23 +112,29 @@ export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$src/tests/sanitizer/lsan.supp}
 status=0
 if [ $corpus_only -eq 1 ]; then
   for t in "${targets[@]}"; do
-    "$build/fuzz/fuzz_$t" -runs=0 "$corpus/$t" || status=1
+    "$build/fuzz/fuzz_$t" -runs=0 "$corpus/$t" $(seeds "$t") || status=1
   done
   exit $status
 fi
 
 mkdir -p "$build/fuzz/artifacts" "$build/fuzz/logs"
-printf '%-16s %10s %12s %8s %s\n' target seconds executions crashes log
+if [ "$runs" -gt 0 ]; then limit=(-runs="$runs"); else limit=(-max_total_time="$time_s"); fi
+printf '%-16s %8s %12s %8s %8s %s\n' target seconds executions exec/s crashes log
 for t in "${targets[@]}"; do
   log="$build/fuzz/logs/$t.log"
   mkdir -p "$build/fuzz/work/$t" "$build/fuzz/artifacts/$t"
   before=$(ls "$build/fuzz/artifacts/$t" | wc -l)
   # Corpus growth goes to work/; the seeds stay as they are.
-  nice -n 10 "$build/fuzz/fuzz_$t" -max_total_time="$time_s" -timeout=10 -rss_limit_mb=2048 \
+  start=$(date +%s)
+  # shellcheck disable=SC2046  # seeds and dict are one word or none
+  nice -n 10 "$build/fuzz/fuzz_$t" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$build/fuzz/artifacts/$t/" \
-    -close_fd_mask=1 "$build/fuzz/work/$t" "$corpus/$t" > "$log" 2>&1 || status=1
+    $(dict "$t") -close_fd_mask=1 "$build/fuzz/work/$t" "$corpus/$t" $(seeds "$t") > "$log" 2>&1 || status=1
+  secs=$(( $(date +%s) - start ))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo '?')
+  rate='?'
+  case "$execs" in ''|*[!0-9]*) ;; *) rate=$(( execs / (secs > 0 ? secs : 1) )) ;; esac
   after=$(ls "$build/fuzz/artifacts/$t" | wc -l)
-  printf '%-16s %10s %12s %8s %s\n' "$t" "$time_s" "${execs:-?}" "$((after - before))" "$log"
+  printf '%-16s %8s %12s %8s %8s %s\n' "$t" "$secs" "${execs:-?}" "$rate" "$((after - before))" "$log"
 done
 exit $status

@@ -1,7 +1,8 @@
 # libFuzzer targets, one per reader (tests/fuzz/README.md). Built with
 # -DRTW_FUZZ=ON and clang; run with scripts/fuzz.sh. Each target also runs
-# once over its seed corpus as a CTest test (label `fuzz`), so a crash input
-# added to the corpus stays a regression test.
+# once over its seed corpus as a CTest test (label `fuzz`): the committed
+# seeds of tests/fuzz/corpus/<target>/ and the generated ones, so a crash
+# input added to the committed corpus stays a regression test.
 set(RTW_FUZZ_TARGETS
   rtwin_trial=rtw_replay
   jigsaws=rtw_replay
@@ -11,7 +12,11 @@ set(RTW_FUZZ_TARGETS
   placement_json=rtw_replay
   recording=rtw_calibration
   tissue_curve=rtw_calibration
-  shard_report=rtw_replay)
+  shard_report=rtw_replay
+  teleop_model=rtw_teleop
+  teleop_gains=rtw_experiments
+  teleop_packet=rtw_teleop
+  perturbation=rtw_calibration)
 foreach(entry ${RTW_FUZZ_TARGETS})
   string(REPLACE "=" ";" parts ${entry})
   list(GET parts 0 name)
