@@ -254,9 +254,11 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)), tmp_path_(Tem
   slot_ = Register(tmp_path_, kFile);
   out_.open(tmp_path_, std::ios::binary | std::ios::trunc);
   if (!out_) {
+    // A target the user named that cannot be created (its folder missing,
+    // a file where a folder should be, no permission): bad input, exit 2.
     const std::string why = std::strerror(errno);
     Unregister(slot_);
-    throw std::runtime_error(fmt::format("{}: cannot write: {}", path_, why));
+    throw InputError(path_, 0, 0, fmt::format("cannot write: {}", why));
   }
 }
 
@@ -361,7 +363,7 @@ OutputFolder::OutputFolder(std::string path, std::string command)
   if (mkdir(tmp_path_.c_str(), 0777) != 0) {
     const std::string why = std::strerror(errno);
     Unregister(slots_.back());
-    throw std::runtime_error(fmt::format("{}: cannot create the output folder: {}", path_, why));
+    throw InputError(path_, 0, 0, fmt::format("cannot create the output folder: {}", why));
   }
 }
 

@@ -82,6 +82,28 @@ TEST(OutputTest, NonRegularTargetsAreRefusedNotReplaced) {
   RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fifo, "test"), InputError, "output folder is a FIFO");
 }
 
+// A target that cannot be created (under a file, in a missing folder) is
+// the user's input: InputError naming it (exit 2), not a runtime_error
+// (exit 1); nothing is left behind (the adversarial sweep's "--out under a
+// file" and "missing parent" cases).
+TEST(OutputTest, UncreatableTargetsAreInputErrors) {
+  const std::string dir = Fresh("uncreatable");
+  std::ofstream(dir + "/afile") << "a user's file\n";
+  for (const std::string& path : {dir + "/afile/sub.csv", dir + "/no/such/x.csv"}) {
+    try {
+      AtomicFile f(path);
+      ADD_FAILURE() << path << ": accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), path);
+      EXPECT_NE(std::string(e.what()).find("cannot write"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(OutputFolder(dir + "/afile/sub", "test"), InputError);
+  EXPECT_EQ(Names(dir), std::vector<std::string>{"afile"});
+  EXPECT_EQ(Read(dir + "/afile"), "a user's file\n");
+  EXPECT_EQ(internal::RegisteredTemporaries(), 0);
+}
+
 TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
   const std::string root = Fresh("swap");
   const std::string out = root + "/result";
