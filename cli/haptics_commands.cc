@@ -184,10 +184,10 @@ void AddParadigms(CLI::App* haptics_cmd) {
     experiments::HapticsParadigmsOptions po;
     po.o = a->o;
     po.sweep = a->sweep;
+    OutputFolder out(a->out, "haptics paradigms");  // a bad --out fails before the run
     const experiments::HapticsParadigmsResult r = experiments::RunHapticsParadigms(po);
     const haptics::ParadigmRun& run = r.run;
     const auto& o = a->o;
-    OutputFolder out(a->out, "haptics paradigms");
     experiments::WriteHapticsParadigms(r, &out);
     if (!a->no_plots) {
       Plot(&out, "paradigms", "trace.json", "paradigms.png");
@@ -229,10 +229,10 @@ void AddReduce(CLI::App* haptics_cmd) {
     ro.slab = SlabOptionsOf(&a->slab);
     ro.order = a->order;
     ro.tol = a->tol;
+    OutputFolder out(a->out, "haptics reduce");  // a bad --out fails before the run
     const experiments::HapticsReduceResult r = experiments::RunHapticsReduce(ro);
     const TissueLti& full = r.full;
     const haptics::Reduction& red = r.reduction;
-    OutputFolder out(a->out, "haptics reduce");
     experiments::WriteHapticsReduce(r, &out);
     if (!a->no_plots) {
       Plot(&out, "bode", "bode.json", "bode.png");
@@ -270,8 +270,8 @@ void AddLocal(CLI::App* haptics_cmd) {
     experiments::HapticsLocalOptions o;
     o.slab = SlabOptionsOf(&a->slab);
     o.layers = a->layers;
+    OutputFolder out(a->out, "haptics local");  // a bad --out fails before the run
     const experiments::HapticsLocalResult run = experiments::RunHapticsLocal(o);
-    OutputFolder out(a->out, "haptics local");
     experiments::WriteHapticsLocal(run, &out);
     if (!a->no_plots) {
       Plot(&out, "bode", "bode.json", "bode.png");

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -69,6 +70,10 @@ void AddMediaCommands(CLI::App* app) {
     o.quality = media::ParseQualityWord(a->quality, "--quality");
     o.crf = a->crf;
     o.out = a->out;
+    // The stats file is opened before the render, so that a bad --stats
+    // fails before the video is written (no output of a failed command).
+    std::optional<AtomicFile> stats_file;
+    if (!a->stats.empty()) stats_file.emplace(a->stats);
     const bool progress = isatty(2) != 0;
     const media::RenderResult r = media::RenderVideo(o, [progress](int done, int frames) {
       if (frames > 30 && progress && (done - 1) % 10 == 0) {
@@ -83,10 +88,9 @@ void AddMediaCommands(CLI::App* app) {
                             {"render_fps", r.frames / std::max(r.render_seconds, 1e-9)},
                             {"encode_fps", r.frames / std::max(r.encode_seconds, 1e-9)},
                             {"total_seconds", r.total_seconds}};
-    if (!a->stats.empty()) {
-      AtomicFile f(a->stats);
-      f.stream() << stats.dump(2) << "\n";
-      f.Commit();
+    if (stats_file) {
+      stats_file->stream() << stats.dump(2) << "\n";
+      stats_file->Commit();
     }
     std::cerr << fmt::format(
         "rtwin render: {} frame(s) {}x{} -> {} ({:.1f} fps render, {:.1f} "
@@ -120,6 +124,7 @@ void AddMediaCommands(CLI::App* app) {
     if (!png && !media::HasExtension(w->out, ".mp4")) {
       throw std::invalid_argument(fmt::format("--out {}: give a .mp4 or .png file", w->out));
     }
+    media::CheckVideoTarget(w->out);  // a bad --out fails before the scene is loaded
     twin::ModelPtr model = twin::LoadModel(w->scene.empty() ? DefaultScene() : w->scene);
     mjModel* m = model.get();
     twin::DataPtr d = twin::MakeData(m);

@@ -151,8 +151,8 @@ void RunCompare(const CompareArgs& a) {
   co.jobs = a.jobs;
   co.mjcf_dir = MjcfDir();
   if (a.out.empty()) throw std::invalid_argument("--out: required");
+  OutputFolder out(a.out, "teleop compare");  // a bad --out fails before the gains are designed
   const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(co);
-  OutputFolder out(a.out, "teleop compare");
   std::fprintf(stderr, "[teleop compare] %zu trials (%zu controllers x %zu samples x %d) on %d threads\n",
                c.trial_count(), c.kinds.size(), c.depths.size(), a.trials, c.threads);
   ProgressBar bar("teleop compare", static_cast<std::int64_t>(c.trial_count()), a.progress);

@@ -109,6 +109,7 @@ void CheckOptions(const RenderOptions& o) {
   range(o.fps, 1, 240, "fps");
   if (o.duration >= 0 || std::isnan(o.duration)) range(o.duration, 0, 3600, "duration");
   range(o.crf, 0, 51, "crf");
+  CheckVideoTarget(o.out);  // before the scene is loaded and rendered
 }
 
 }  // namespace

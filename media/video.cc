@@ -14,6 +14,9 @@
 
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
+#include "src/base/output.h"
+
 extern char** environ;
 
 namespace rtw::media {
@@ -66,11 +69,11 @@ int Wait(pid_t pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-void CheckWritable(const std::string& path) {
+// Creates the temporary `path` of the output `target`; a target the user
+// named that cannot be written is bad input (InputError, exit 2).
+void CheckWritable(const std::string& path, const std::string& target) {
   FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) {
-    throw std::runtime_error(fmt::format("{}: cannot write: {}", path, std::strerror(errno)));
-  }
+  if (f == nullptr) throw InputError(target, 0, 0, fmt::format("cannot write: {}", std::strerror(errno)));
   std::fclose(f);
 }
 
@@ -81,6 +84,13 @@ std::vector<std::string> RawInput(int width, int height, double fps) {
 }
 
 }  // namespace
+
+void CheckVideoTarget(const std::string& path) {
+  CheckOutputFile(path);
+  const std::string probe = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
+  CheckWritable(probe, path);
+  std::remove(probe.c_str());
+}
 
 bool HasExtension(const std::string& path, const std::string& suffix) {
   if (path.size() < suffix.size()) return false;
@@ -104,7 +114,7 @@ VideoWriter::VideoWriter(std::string path, int width, int height, const VideoOpt
   }
   tmp_path_ = fmt::format("{}.tmp-{}", path_, static_cast<long>(getpid()));
   tmp_ = std::make_unique<TemporaryPath>(tmp_path_);
-  CheckWritable(tmp_path_);
+  CheckWritable(tmp_path_, path_);
   // The +bitexact flags keep the output byte-identical across runs.
   std::vector<std::string> argv = RawInput(width, height, o.fps);
   for (const char* a : {"-an", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-threads", "1"}) {
@@ -170,7 +180,7 @@ void VideoWriter::Finish() {
 void WritePng(const std::string& path, const Image& image) {
   const std::string tmp = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
   TemporaryPath guard(tmp);  // removed on a signal or an error
-  CheckWritable(tmp);
+  CheckWritable(tmp, path);
   std::vector<std::string> argv = RawInput(image.width, image.height, 1);
   argv.insert(argv.end(), {"-frames:v", "1", "-fflags", "+bitexact", "-f", "image2", "-c:v",
                            "png", tmp});

@@ -48,6 +48,11 @@ class VideoWriter {
 // Writes one image as PNG (atomically).
 void WritePng(const std::string& path, const Image& image);
 
+// Throws InputError naming `path` when a video or image cannot be written
+// there (its folder missing, a file where a folder should be, no
+// permission): called before rendering, so that a bad --out fails at once.
+void CheckVideoTarget(const std::string& path);
+
 // True when `path` ends with `suffix` (case-insensitive).
 bool HasExtension(const std::string& path, const std::string& suffix);
 
