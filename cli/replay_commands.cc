@@ -290,6 +290,7 @@ std::vector<double> ParseList(const std::string& text, double unit, const std::s
       if (b == std::string::npos) throw std::invalid_argument("");
       const double lo = std::stod(text.substr(0, a)), hi = std::stod(text.substr(a + 1, b - a - 1));
       const double step = std::stod(text.substr(b + 1));
+      if (!std::isfinite(lo) || !std::isfinite(hi) || !std::isfinite(step)) throw std::invalid_argument("");
       if (!(step > 0) || hi < lo || (hi - lo) / step > 10000) throw std::invalid_argument("");
       for (int k = 0; lo + k * step <= hi + 1e-9 * step; ++k) out.push_back((lo + k * step) * unit);
     } else {
@@ -298,8 +299,10 @@ std::vector<double> ParseList(const std::string& text, double unit, const std::s
         const std::size_t comma = std::min(text.find(',', start), text.size());
         std::size_t used = 0;
         const std::string item = text.substr(start, comma - start);
-        out.push_back(std::stod(item, &used) * unit);
-        if (used != item.size()) throw std::invalid_argument("");
+        const double v = std::stod(item, &used);
+        // nan and inf parse (std::stod) but are no angle or distance.
+        if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument("");
+        out.push_back(v * unit);
         start = comma + 1;
       }
     }
