@@ -191,6 +191,14 @@ void GuardNumericOptions(CLI::App* app) {
     // The type name, less the descriptions of the option's validators.
     std::string type = opt->get_type_name();
     type = type.substr(0, type.find(':'));
+    if (type == "TEXT") {
+      opt->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            return text.empty() ? "must not be empty (leave the option out for its default)" : "";
+          },
+          "", "nonempty"));
+      continue;
+    }
     if (type != "INT" && type != "UINT" && type != "FLOAT") continue;
     opt->check(CLI::Validator(
         [type](std::string& text) { return NumericValueError(type, text); }, "", "numeric"));

@@ -35,7 +35,9 @@ std::string FlagOfField(const std::string& field);
 // is a decimal integer that fits its type (a negative value of an unsigned
 // option, a seed say, or a 20-digit one is an error, never wrapped); a
 // floating-point option's value is a finite number (not nan, not inf); no
-// numeric value is empty (CLI11 would read '' as 0). Errors name the flag:
+// numeric value is empty (CLI11 would read '' as 0). A text option given
+// an empty value is an error too (an unset shell variable, `--arm $ARM`,
+// would otherwise pick the default silently). Errors name the flag:
 // "--kp: must be a finite number (got 'nan')", exit status 2.
 void GuardNumericOptions(CLI::App* app);
 
