@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -111,6 +112,15 @@ teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind
   }
   out.kp *= per_length;  // to SI
   out.kd *= per_length;
+  // The bound of `teleop evaluate --kp/--kd/--kf`: a gain beyond it is a
+  // typo (1e308 ran, and diverged at once), not a design.
+  constexpr double kMaxGain = 1e9;
+  for (const auto& [v, name] : {std::pair{out.kp, "kp"}, std::pair{out.kd, "kd"}, std::pair{out.kf, "kf"}}) {
+    if (v > kMaxGain) {
+      throw InputError(path, 0, 0,
+                       fmt::format("field '{}': {} (SI) is beyond {:g}", JsonFieldPath(gf, name), v, kMaxGain));
+    }
+  }
   return out;
 }
 

@@ -108,6 +108,23 @@ TEST(PalpationRunTest, GainsFileOfTheWrongArchitectureIsAnInputError) {
   std::remove(path.c_str());
 }
 
+// A gain beyond the bound of `teleop evaluate --kp` (1e9, SI) is an input
+// error naming the field; 1e308 ran and diverged at once with exit 0 (the
+// adversarial sweep's "teleop run: --gains huge").
+TEST(PalpationRunTest, HugeGainsAreAnInputError) {
+  const std::string path = ::testing::TempDir() + "palpation_run_huge_" + std::to_string(::getpid()) + ".json";
+  std::ofstream(path) << R"({"arch": "perr", "units": "SI", "gains": {"kp": 1e308, "kd": 1, "kf": 1}})";
+  RTW_EXPECT_THROWS_MESSAGE(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError,
+      ".*palpation_run_huge_[0-9]+\\.json: field 'gains.kp': .* is beyond 1e\\+09");
+  // In the thesis's units the bound applies after the conversion to SI.
+  std::ofstream(path) << R"({"arch": "perr", "units": "N, mm, s", "gains": {"kp": 1, "kd": 2e6, "kf": 1}})";
+  RTW_EXPECT_THROWS_MESSAGE(LoadPalpationGains(path, teleop::ControllerKind::kPerr), InputError,
+      ".*field 'gains.kd': .* is beyond 1e\\+09");
+  std::ofstream(path) << R"({"arch": "perr", "units": "SI", "gains": {"kp": 1e9, "kd": 1, "kf": 1}})";
+  EXPECT_DOUBLE_EQ(LoadPalpationGains(path, teleop::ControllerKind::kPerr).kp, 1e9);
+  std::remove(path.c_str());
+}
+
 TEST(PalpationRunTest, GainsFilesSayTheirUnits) {
   const std::string path = ::testing::TempDir() + "palpation_run_units_" + std::to_string(::getpid()) + ".json";
   // SI on the file (design.json) or on the design object.
