@@ -81,10 +81,13 @@ std::map<std::string, double> LoadPerturbation(const std::string& path) {
       JsonString(value, path, key);
       continue;
     }
-    if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() < 0) {
+    // At most 1 (m, rad, or a coupling ratio): a sigma of 1e300 made the
+    // perturbed twin's poses NaN and was written as a "recording".
+    if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() < 0 ||
+        value.get<double>() > 1) {
       throw std::invalid_argument(
-          fmt::format("{}: key '{}': expected a sigma >= 0 (SI units), got {}", path, Clip(key),
-                      JsonPreview(value)));
+          fmt::format("{}: key '{}': expected a sigma >= 0 and at most 1 (SI units: m, rad), got {}", path,
+                      Clip(key), JsonPreview(value)));
     }
     std::vector<int> cols;
     try {

@@ -3,9 +3,11 @@
 #include "calibration/recording.h"
 
 #include <cmath>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
+#include "calibration/synthetic_recording.h"
 #include "src/base/csv.h"
 #include "tests/test_support.h"
 
@@ -126,6 +128,17 @@ TEST(RecordingTest, ErrorsNameFileLineAndColumn) {
            "# rtw_recording: 1\nt,l1,l2,l3,leg1_counts,leg2_counts,leg3_counts,"
            "t6,motor1,motor2,motor3\n0,1,1,1,1,1,1,0,0,0,0\n"),
       InputError, "not both");
+}
+
+// The perturbation file of synth-recording --perturb: a sigma above 1 (SI)
+// is refused; 1e300 made every tracker quaternion NaN in a recording
+// written with exit 0 (the adversarial sweep's "--perturb huge").
+TEST(RecordingTest, PerturbationSigmasAreBounded) {
+  RTW_EXPECT_THROWS_MESSAGE(LoadPerturbation(WriteTemp("perturb_huge.json", "{\"tool\": 1e300}")),
+                            std::invalid_argument, ".*perturb_huge.json: key 'tool': expected a sigma >= 0 and at most 1.*");
+  RTW_EXPECT_THROWS_MESSAGE(LoadPerturbation(WriteTemp("perturb_neg.json", "{\"A\": -1}")), std::invalid_argument,
+                            ".*key 'A': expected a sigma >= 0.*");
+  EXPECT_DOUBLE_EQ(LoadPerturbation(WriteTemp("perturb_one.json", "{\"tool.x\": 1}")).at("tool.x"), 1.0);
 }
 
 }  // namespace
