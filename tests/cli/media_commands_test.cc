@@ -119,7 +119,7 @@ TEST(MediaCommandsTest, ErrorsLeaveNoPartialFile) {
                               "--duration 0.1 --out /nonexistent/dir/x.mp4",
                               kMjcf),
                   &err),
-            1);
+            2);  // checked before the render: bad input, exit 2
   EXPECT_NE(err.find("cannot write"), std::string::npos) << err;
   EXPECT_EQ(Rtwin("render --out video.avi", &err), 2);
   EXPECT_NE(err.find("give a .mp4 or .png file"), std::string::npos) << err;

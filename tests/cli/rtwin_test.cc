@@ -192,7 +192,7 @@ TEST(RtwinCliTest, MissingFileAndUnwritableOutput) {
   EXPECT_FALSE(fs::exists(Temp("never.csv")));
   const std::string in = WriteTemp("one.csv", "x,y,z,qw,qx,qy,qz\n0,0,-0.15,1,0,0,0\n");
   r = RunRtwin("ik --in " + in + " --out /nonexistent/dir/out.csv");
-  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(r.status, 2);  // the user's target: bad input (the adversarial sweep's "missing parent")
   EXPECT_NE(r.err.find("/nonexistent/dir/out.csv: cannot write"), std::string::npos) << r.err;
 }
 
