@@ -154,6 +154,25 @@ if(NOT RTW_SANITIZE)
   set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
 endif()
 
+# The adversarial sweep (tests/adversarial/sweep.py, issue 28): hostile
+# options, input files and --out targets for every rtwin command; each must
+# end in exit 2 (3 for a fit) with a message naming the flag or file and
+# leave no output. About 2 minutes on 2 cores in the Release build; in the
+# sanitizer build (-O0, instrumented) it is labelled `long` as well, so the
+# sanitizer job's default suite leaves it out (ctest -L adversarial runs it).
+if(TARGET rtwin)
+  add_test(NAME adversarial.sweep
+           COMMAND "${PROJECT_SOURCE_DIR}/.venv/bin/python"
+                   "${CMAKE_CURRENT_SOURCE_DIR}/adversarial/sweep.py" --rtwin "$<TARGET_FILE:rtwin>" -j 2)
+  if(RTW_SANITIZE)
+    set(_adversarial_labels "adversarial;long")
+  else()
+    set(_adversarial_labels adversarial)
+  endif()
+  set_tests_properties(adversarial.sweep PROPERTIES LABELS "${_adversarial_labels}" TIMEOUT 900
+                       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+endif()
+
 # The checked-in MJCF is the generator's output (mjcf/rtw/tools/generate.py
 # --check regenerates every file into a temporary folder and diffs).
 add_test(NAME mjcf.generated
