@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <exception>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -17,6 +19,7 @@
 #include "cli/twin_commands.h"
 #include "src/base/csv.h"
 #include "src/base/errors.h"
+#include "src/base/text.h"
 #include "twin/model.h"
 
 int main(int argc, char** argv) {
@@ -45,6 +48,17 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::RequiredError& e) {
+    // CLI11 reports "A subcommand is required" before the word that named
+    // none (`rtwin fly`, `rtwin teleop fly`): name the word instead.
+    const std::vector<std::string> extra = app.remaining(true);
+    if (!extra.empty()) {
+      std::fprintf(stderr, "rtwin: error: unknown command or option '%s' (rtwin --help lists the commands)\n",
+                   rtw::Clip(extra.front()).c_str());
+      return 2;
+    }
+    app.exit(e);
+    return 2;
   } catch (const CLI::ParseError& e) {
     app.exit(e);  // prints the message and usage hint to stderr
     return 2;

@@ -281,7 +281,7 @@ def re_quat(header: str, row: str) -> str:
 
 NUM_BAD = ["", "nan", "inf", "-inf", "1e400", "-1e400", "abc", "5mm", "1,2"]
 INT_BAD = ["", "nan", "1.5", "-1", "99999999999999999999", "1e400", "abc", "0x", "99999999999"]
-WORD_BAD = ["", "nonsense", "LEFT ", "all,all", "\xff"]
+WORD_BAD = ["", "nonsense", "LEFT ", "all,all", "\udcff"]  # \udcff: the raw byte 0xff
 
 
 def esc(s: str) -> str:
@@ -561,7 +561,7 @@ def build_cases() -> list[Case]:
                             ("bad joints", "{F}/replay_joints_bad", r"replay_joints_bad|joints")]:
         add(f"render: --replay {label}", rd + ["--replay", path], rx)
     add("render: --replay and --joints", rd + ["--replay", "{F}/replay_ok", "--joints", "{F}/traj.csv"], r"joints|replay")
-    option_cases("render", rd, "--camera", ["", "nonsense_camera", "\xff"])
+    option_cases("render", rd, "--camera", ["", "nonsense_camera", "\xff", "\udcff"])
     option_cases("render", rd, "--width", ["0", "15", "4097", "-1", "12345678901234567890", "nan", "1e400"])
     option_cases("render", rd, "--height", ["0", "4097", "abc"])
     option_cases("render", rd, "--fps", ["0", "241", "nan"])
@@ -719,10 +719,9 @@ def build_cases() -> list[Case]:
     option_cases("tissue lem-from-fem", tl + ["--young", "1e4", "--poisson", "0.3"], "--plane", WORD_BAD[:3])
 
     # ---- top level
-    unnamed = ("CLI11 reports 'A subcommand is required' before the unknown word (cli/main.cc; "
-               "left to the --help work)")
-    for args, rx, known in [(["nonsense"], r"nonsense", unnamed), (["--nonsense"], r"nonsense", unnamed),
-                            (["ik", "--in"], r"in", ""), (["teleop", "nonsense"], r"nonsense", unnamed),
+    for args, rx, known in [(["nonsense"], r"nonsense", ""), (["--nonsense"], r"nonsense", ""),
+                            (["ik", "--in"], r"in", ""), (["teleop", "nonsense"], r"nonsense", ""),
+                            (["\udcff\x01" + "x" * 500], r"unknown command.*\\x[fF][fF].*\.\.\.", ""),
                             (["haptics"], r"subcommand|haptics|required", ""),
                             (["ik", "--in", "{F}/poses.csv", "--out", "{D}/o.csv", "--in", "{F}/poses.csv"], r"in",
                              "")]:
