@@ -189,7 +189,7 @@ void AddTeleopServeCommands(CLI::App* group) {
   sa->o.run.common.duration = 10.0;
   CLI::App* s = group->add_subcommand(
       "serve", "The twin as a real-time slave over UDP: a master (dVRK socket streamer, rtwin JSON) drives the "
-               "palpation scene at 1 kHz; report.json, trial.csv, trial.png");
+               "palpation scene or the training box at 1 kHz; report.json, trial.csv, trial.png");
   AddRunOptions(s, &sa->o.run, &sa->controller, &sa->sample);
   s->add_option("--duration", sa->o.run.common.duration,
                 "Session length from the first master packet, s, in [1, 1200], or 0: until Ctrl-C or SIGTERM (at most 1200)")

@@ -8,8 +8,10 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdlib>
+#include <fstream>
 #include <initializer_list>
 #include <new>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,13 @@
 namespace rtw::python {
 
 namespace nb = nanobind;
+
+// A report as the CLI writes it (2-space indent, final newline).
+inline void WriteReportJson(const std::string& path, const nlohmann::json& report) {
+  std::ofstream f(path);
+  f << report.dump(2) << "\n";
+  if (!f.good()) throw std::runtime_error("cannot write " + path);
+}
 
 // A numpy array that takes over `values` (no copy): the vector lives on the
 // heap until Python drops the array.

@@ -22,12 +22,6 @@ namespace {
 
 using namespace nb::literals;
 
-void WriteJson(const std::string& path, const nlohmann::json& j) {
-  std::ofstream f(path);
-  f << j.dump(2) << "\n";
-  if (!f.good()) throw std::runtime_error("cannot write " + path);
-}
-
 experiments::TeleopRunOptions RunOptions(const std::string& controller, const nb::handle& sample, std::uint64_t seed,
                                          double k_hop, double target_force, double weber, double scale,
                                          double duration, const nb::handle& gains) {
@@ -91,7 +85,7 @@ void BindTeleopServe(nb::module_& m) {
           report = experiments::ServeReport(session, r);
           if (folder) {
             experiments::WriteServeTrials(session, r, [&](const std::string& name) { return folder->File(name); });
-            WriteJson(folder->File("report.json"), report);
+            WriteReportJson(folder->File("report.json"), report);
             folder->Commit();
           }
         }
@@ -145,7 +139,7 @@ void BindTeleopServe(nb::module_& m) {
           }
           report = experiments::ReferenceMasterJson(o, r);
           if (folder) {
-            WriteJson(folder->File("master.json"), report);
+            WriteReportJson(folder->File("master.json"), report);
             folder->Commit();
           }
         }

@@ -29,13 +29,6 @@ namespace {
 
 using namespace nb::literals;
 
-// report.json as the CLI writes it (2-space indent, final newline).
-void WriteReport(const std::string& path, const nlohmann::json& report) {
-  std::ofstream f(path);
-  f << report.dump(2) << "\n";
-  if (!f.good()) throw std::runtime_error("cannot write " + path);
-}
-
 // The scene folder: the argument, else rtwin.MJCF_DIR (the CLI's default).
 std::string MjcfDirArgument(const nb::handle& o) {
   if (!o.is_none()) return PathArgument(o);
@@ -132,7 +125,7 @@ void BindTeleopTrials(nb::module_& m) {
           report = experiments::TeleopRunReport(o, run, r);
           if (folder) {
             experiments::WriteTrialCsv(folder->File("trial.csv"), r, experiments::TeleopRunDescription(o, run));
-            WriteReport(folder->File("report.json"), report);
+            WriteReportJson(folder->File("report.json"), report);
             folder->Commit();
           }
           samples = std::move(r.samples);
@@ -241,7 +234,7 @@ void BindTeleopTrials(nb::module_& m) {
           if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
           report = experiments::RunTeleopCompare(c);
           if (folder) {
-            WriteReport(folder->File("report.json"), report);
+            WriteReportJson(folder->File("report.json"), report);
             folder->Commit();
           }
         }
