@@ -24,6 +24,7 @@
 #include "haptics/paradigms.h"
 #include "haptics/reduction.h"
 #include "python/src/bindings.h"
+#include "src/base/errors.h"
 #include "src/base/output.h"
 
 namespace rtw::python {
@@ -247,12 +248,49 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
 
 }  // namespace
 
+// The haptics libraries name their options' fields (haptic_rate_hz,
+// slab: width_m); the keywords here drop the unit suffix. An error names the
+// keyword the caller typed.
+using KeywordNames = std::vector<std::pair<std::string, std::string>>;
+
+std::string RenameFields(std::string message, const KeywordNames& names) {
+  for (const auto& [field, keyword] : names) {
+    const std::string token = field + ":";
+    for (std::size_t at = message.find(token); at != std::string::npos; at = message.find(token, at + 1)) {
+      const bool word_start = at == 0 || message[at - 1] == ' ';
+      if (word_start) message.replace(at, field.size(), keyword);
+    }
+  }
+  return message;
+}
+
+template <typename R, typename... A>
+auto WithKeywords(R (*f)(A...), const KeywordNames* names) {
+  return [f, names](A... a) -> R {
+    try {
+      return f(std::forward<A>(a)...);
+    } catch (const OptionError& e) {
+      throw std::invalid_argument(RenameFields(e.what(), *names));
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(RenameFields(e.what(), *names));
+    }
+  };
+}
+
+const KeywordNames kHapticsKeywords = {
+    {"model_rate_hz", "model_rate"}, {"haptic_rate_hz", "haptic_rate"}, {"lpf_cutoff_hz", "lpf_cutoff"},
+    {"offset_m", "offset"},          {"amplitude_m", "amplitude"},      {"frequency_hz", "frequency"},
+    {"duration_s", "duration"},      {"position_quantum_m", "position_quantum"},
+    {"force_quantum_n", "force_quantum"}, {"width_m", "width"},         {"thickness_m", "thickness"},
+    {"damping_time_s", "damping_time"}, {"young_pa", "young"},          {"depth_m", "depth"},
+    {"tangential_m", "tangential"}};
+
 void BindHaptics(nb::module_& m) {
   m.def("skin_force", &haptics::SkinForce, nb::arg("x"),
         "The thigh-skin law of thesis 6.5: force (N) at indentation x (m), valid for 0 <= x < "
         "38.36 mm.");
   const haptics::ParadigmOptions d;
-  m.def("haptics_paradigms", &Paradigms, nb::arg("model_rate") = d.model_rate_hz,
+  m.def("haptics_paradigms", WithKeywords(&Paradigms, &kHapticsKeywords), nb::arg("model_rate") = d.model_rate_hz,
         nb::arg("haptic_rate") = d.haptic_rate_hz, nb::arg("lpf_cutoff") = d.lpf_cutoff_hz,
         nb::arg("offset") = d.offset_m, nb::arg("amplitude") = d.amplitude_m,
         nb::arg("frequency") = d.frequency_hz, nb::arg("duration") = d.duration_s,
@@ -268,7 +306,7 @@ void BindHaptics(nb::module_& m) {
         "N, snr_db, snr_aligned_db (dB), lag_ms}}}. Bad options raise ValueError naming the "
         "field.");
   const haptics::SlabOptions s;
-  m.def("haptics_reduce", &Reduce, nb::arg("mesh") = std::make_tuple(s.nx, s.ny),
+  m.def("haptics_reduce", WithKeywords(&Reduce, &kHapticsKeywords), nb::arg("mesh") = std::make_tuple(s.nx, s.ny),
         nb::arg("order") = 0, nb::arg("tol") = 1e-6, nb::arg("young") = s.young_pa,
         nb::arg("poisson") = s.poisson, nb::arg("plane") = "strain",
         nb::arg("width") = s.width_m, nb::arg("thickness") = s.thickness_m,
@@ -291,7 +329,7 @@ void BindHaptics(nb::module_& m) {
         "thickness), rel_error_fro, rel_error_2, lambda_pa, mu_pa, closed_form, block_fit, "
         "full_matrix_fit, rigid_body_modes, and the 8 x 8 element stiffness matrices fem, "
         "lem_edge, lem_diag (unit square, unit thickness).");
-  m.def("haptics_local", &LocalPy, nb::arg("mesh") = std::make_tuple(s.nx, s.ny),
+  m.def("haptics_local", WithKeywords(&LocalPy, &kHapticsKeywords), nb::arg("mesh") = std::make_tuple(s.nx, s.ny),
         nb::arg("layers") = 1, nb::arg("young") = s.young_pa, nb::arg("poisson") = s.poisson,
         nb::arg("plane") = "strain", nb::arg("width") = s.width_m,
         nb::arg("thickness") = s.thickness_m, nb::arg("density") = s.density,
@@ -309,7 +347,7 @@ void BindHaptics(nb::module_& m) {
         "plots). Bad options raise ValueError naming the argument. The GIL is released.");
   const haptics::MultirateOptions mo;
   const experiments::HapticsMultirateOptions mc;
-  m.def("haptics_multirate", &MultiratePy, nb::arg("tissue") = "lem",
+  m.def("haptics_multirate", WithKeywords(&MultiratePy, &kHapticsKeywords), nb::arg("tissue") = "lem",
         nb::arg("paradigm") = "all", nb::arg("model_rate") = mo.model_rate_hz,
         nb::arg("layers") = mc.layers, nb::arg("local_kind") = "fixed",
         nb::arg("order") = nb::none(), nb::arg("rel_tol") = mc.flex_reduced.rel_tol,

@@ -169,7 +169,7 @@ def test_haptics_paradigms_equal_cli(tmp_path, rtwin_exe):
     with pytest.raises(ValueError, match="model_rate"):
         rtwin.haptics_paradigms(model_rate=-1)
     # Bounded before any work: 1e9 Hz would hold gigabytes of traces.
-    with pytest.raises(ValueError, match=r"haptic_rate_hz: must be in \(0, 10000\] Hz \(got 1e\+09\)"):
+    with pytest.raises(ValueError, match=r"haptic_rate: must be in \(0, 10000\] Hz \(got 1e\+09\)"):
         rtwin.haptics_paradigms(haptic_rate=1e9)
 
 

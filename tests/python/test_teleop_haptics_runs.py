@@ -7,6 +7,7 @@ of the 10 s experiment) keep the file fast."""
 import csv
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -38,6 +39,14 @@ def cli_message(*args):
     return r.stderr.strip().splitlines()[-1].removeprefix("rtwin: error: ")
 
 
+# The haptics library's fields and the Python keywords (rtwin.haptics_*
+# name the keyword; the CLI still prints the field: issue 28).
+HAPTICS_KEYWORDS = {"model_rate_hz": "model_rate", "haptic_rate_hz": "haptic_rate", "duration_s": "duration",
+                    "depth_m": "depth", "amplitude_m": "amplitude", "frequency_hz": "frequency",
+                    "tangential_m": "tangential", "width_m": "width", "thickness_m": "thickness",
+                    "damping_time_s": "damping_time"}
+
+
 def assert_raises_the_cli_message(function, command, call, cli, tmp_path, names_the_argument=False):
     """function(**call) raises ValueError with the message `rtwin COMMAND CLI`
     exits 2 with, and neither writes anything under tmp_path. With
@@ -50,6 +59,8 @@ def assert_raises_the_cli_message(function, command, call, cli, tmp_path, names_
         argument = flag[2:].replace("-", "_")
         assert flag.startswith("--") and argument in call, message
         message = argument + message[len(flag):]
+    for field, keyword in HAPTICS_KEYWORDS.items():
+        message = re.sub(rf"(^| ){field}:", rf"\g<1>{keyword}:", message)
     with pytest.raises(ValueError) as e:
         function(**call, out=out)
     assert str(e.value) == message
