@@ -25,7 +25,6 @@ std::string UdpAddress::ToString() const {
 }
 
 bool UdpAddress::IsLoopback() const { return (ntohl(addr.sin_addr.s_addr) >> 24) == 127; }
-bool UdpAddress::IsAny() const { return addr.sin_addr.s_addr == htonl(INADDR_ANY); }
 bool UdpAddress::operator==(const UdpAddress& o) const {
   return addr.sin_addr.s_addr == o.addr.sin_addr.s_addr && addr.sin_port == o.addr.sin_port;
 }

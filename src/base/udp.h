@@ -20,7 +20,6 @@ struct UdpAddress {
   // "127.0.0.1:47000".
   std::string ToString() const;
   bool IsLoopback() const;
-  bool IsAny() const;  // 0.0.0.0: every interface
   bool operator==(const UdpAddress& o) const;
 };
 
@@ -58,7 +57,6 @@ class UdpSocket {
   // route): UDP gives no other promise.
   bool Send(const UdpAddress& to, std::string_view bytes);
   UdpAddress local_address() const;
-  int fd() const { return fd_; }
 
  private:
   int fd_ = -1;

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <string>
 #include <thread>
 
@@ -34,25 +35,35 @@ ServeOptions Options(double duration) {
   return o;
 }
 
-// The operator's clutch (indexing): while the pedal is down the master moves
-// and the slave holds; on release the slave follows again from where it
-// held, without a jump. A raw master of the test's own, at 1 kHz.
-TEST(TeleopServeTest, ClutchHoldsTheSlaveAndReengagesWithoutAJump) {
-  ServeSession s = PrepareServe(Options(1.0));
+// Runs `s` against a raw master of the test's own: `packets` rtwin messages
+// at 1 kHz, each filled by `fill(k, message)` (seq and send time set).
+ServeResult ServeRawMaster(ServeSession& s, int packets,
+                           const std::function<void(int k, teleop::MasterMessage* m)>& fill) {
   ServeResult result;
   std::thread slave([&] { result = RunServe(s, nullptr); });
   UdpSocket master;
   const std::int64_t t0 = MonotonicNs();
-  for (int k = 0; k < 900; ++k) {
+  for (int k = 0; k < packets; ++k) {
     teleop::MasterMessage m;
     m.seq = static_cast<std::uint64_t>(k);
     m.t_send = 1e-9 * static_cast<double>(MonotonicNs());
-    m.position_M = teleop::Vec3(0.02 * 1e-3 * k, 0.0, 0.0);  // 20 mm/s along x
-    m.clutch = k >= 300 && k < 600;
+    fill(k, &m);
     master.Send(s.listen, teleop::FormatMasterMessage(m));
     SleepUntilNs(t0 + (k + 1) * 1000000LL);
   }
   slave.join();
+  return result;
+}
+
+// The operator's clutch (indexing): while the pedal is down the master moves
+// and the slave holds; on release the slave follows again from where it
+// held, without a jump.
+TEST(TeleopServeTest, ClutchHoldsTheSlaveAndReengagesWithoutAJump) {
+  ServeSession s = PrepareServe(Options(1.0));
+  const ServeResult result = ServeRawMaster(s, 900, [](int k, teleop::MasterMessage* m) {
+    m->position_M = teleop::Vec3(0.02 * 1e-3 * k, 0.0, 0.0);  // 20 mm/s along x
+    m->clutch = k >= 300 && k < 600;
+  });
   const std::vector<TrialSample>& sm = result.trial.samples;
   ASSERT_EQ(sm.size(), 1000u);
   EXPECT_TRUE(result.arms.at(0).holds.empty() || result.arms.at(0).holds.back().t_start > 0.85);
@@ -72,19 +83,9 @@ TEST(TeleopServeTest, GripperOpensTheJaws) {
   o.scene = ServeScene::kTrainingBox;
   o.arms = {"right"};
   ServeSession s = PrepareServe(o);
-  ServeResult result;
-  std::thread slave([&] { result = RunServe(s, nullptr); });
-  UdpSocket master;
-  const std::int64_t t0 = MonotonicNs();
-  for (int k = 0; k < 900; ++k) {
-    teleop::MasterMessage m;
-    m.seq = static_cast<std::uint64_t>(k);
-    m.t_send = 1e-9 * static_cast<double>(MonotonicNs());
-    m.gripper = k < 100 ? 0.0 : 1.0;
-    master.Send(s.listen, teleop::FormatMasterMessage(m));
-    SleepUntilNs(t0 + (k + 1) * 1000000LL);
-  }
-  slave.join();
+  // The master falls silent at 0.9 s: the hold keeps the jaws open.
+  const ServeResult result =
+      ServeRawMaster(s, 900, [](int k, teleop::MasterMessage* m) { m->gripper = k < 100 ? 0.0 : 1.0; });
   EXPECT_EQ(result.ended_by, "duration");
   // The jaw joint opened towards its upper limit (read from the run's data).
   EXPECT_GT(result.arms.at(0).final_grip, 0.5 * result.arms.at(0).max_grip);
