@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything rtwin needs on Debian 12: Debian packages (apt) and the
 # pinned Python packages (MuJoCo wheel, matplotlib, and for the Python package
-# rtwin: nanobind, numpy, Dask, pytest) in the project-local virtual
+# rtwin: nanobind, numpy, Dask, pytest, statsmodels, scikit-build-core) in the project-local virtual
 # environment .venv/.
 # Safe to rerun: it only installs what is missing.
 set -euo pipefail
@@ -26,6 +26,12 @@ PY_PACKAGES=(
   # tests/fuzz/batch_manifest_fuzz.py (a binary wheel; 3.0.0 is the newest pip
   # installs for Python 3.11 here).
   atheris==3.0.0
+  # Statistics of the controller study (binomial GLM, intervals).
+  statsmodels==0.15.0
+  # The pip package (pyproject.toml), report schemas, Slurm clusters.
+  scikit-build-core==1.2.1
+  jsonschema==4.26.0
+  dask-jobqueue==0.9.0
 )
 
 APT_PACKAGES=(
