@@ -256,6 +256,7 @@ void CheckModelRanges(const Model& m, const std::string& source, bool thesis_uni
   in(k.rho, 0.0, 1e3, false, "kalman.rho", "m/s^2 sqrt(s)");
   in(k.d_acc, 0.0, 1e3, false, "kalman.d_acc", "m/s^2");
   in(k.d_F, 0.0, 10.0, true, "kalman.d_F", "N");
+  in(m.force_sensor_delay, 0.0, 0.05, false, "force_sensor.delay", "s");
   in(m.kp_max, 0.0, 1e9, true, "design.kp_range[1]", "N/m");
   in(m.kd_max, 0.0, 1e7, true, "design.kd_range[1]", "N s/m");
   in(m.kf_max, 0.0, 1e3, true, "design.kf_range[1]", "");
@@ -270,7 +271,8 @@ Model LoadModel(const std::string& path) {
 Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
   Reader r{source};
   Model m = PhantomModel();
-  r.CheckKeys(j, "", {"name", "units", "master", "slave", "environment", "operator", "weights", "kalman", "design"});
+  r.CheckKeys(j, "", {"name", "units", "master", "slave", "environment", "operator", "weights", "kalman",
+                      "force_sensor", "design"});
   if (j.contains("name")) {
     m.name = JsonString(j["name"], source, "name");
   }
@@ -376,6 +378,17 @@ Model ModelFromJson(const nlohmann::json& j, const std::string& source) {
     r.Number(k, p, "d_acc", &kp.d_acc, false);
     r.Number(k, p, "d_F", &kp.d_F);
   }
+  if (j.contains("force_sensor")) {
+    // Seconds in both unit systems.
+    const auto& f = j["force_sensor"];
+    r.CheckKeys(f, "force_sensor", {"delay", "pade_order"});
+    r.Number(f, "force_sensor", "delay", &m.force_sensor_delay, false);
+    if (f.contains("pade_order")) {
+      const double n = JsonNumber(f["pade_order"], source, "force_sensor.pade_order");
+      if (!(n >= 1 && n <= 8) || n != std::floor(n)) r.Fail("force_sensor.pade_order", "must be an integer in [1, 8]");
+      m.force_sensor_pade_order = static_cast<int>(n);
+    }
+  }
   if (j.contains("design")) {
     const auto& d = j["design"];
     r.CheckKeys(d, "design", {"kp_range", "kd_range", "kf_range"});
@@ -429,7 +442,26 @@ nlohmann::json ModelToJson(const Model& m) {
       {"kalman", {{"T", k.T}, {"lambda_env_hz", k.lambda_env_hz}, {"lambda_hop_hz", k.lambda_hop_hz},
                   {"sigma2_env", k.sigma2_env}, {"sigma2_hop", k.sigma2_hop}, {"lambda_acc_hz", k.lambda_acc_hz},
                   {"d_pos", k.d_pos}, {"rho", k.rho}, {"d_acc", k.d_acc}, {"d_F", k.d_F}}},
+      {"force_sensor", {{"delay", m.force_sensor_delay}, {"pade_order", m.force_sensor_pade_order}}},
       {"design", {{"kp_range", {m.kp_min, m.kp_max}}, {"kd_range", {m.kd_min, m.kd_max}}, {"kf_range", {m.kf_min, m.kf_max}}}}};
+}
+
+std::pair<Polynomial, Polynomial> PadeDelay(double delay, int order) {
+  if (!(delay >= 0.0) || !std::isfinite(delay)) throw std::invalid_argument("PadeDelay: delay must be finite and >= 0");
+  if (order < 1 || order > 8) throw std::invalid_argument("PadeDelay: order must be in [1, 8]");
+  if (delay == 0.0) return {Polynomial::Constant(1.0), Polynomial::Constant(1.0)};
+  // c_k = (2n - k)! n! / ((2n)! k! (n - k)!), by the ratio c_k / c_{k-1}.
+  std::vector<double> num(order + 1), den(order + 1);
+  double c = 1.0, tk = 1.0;
+  for (int k = 0; k <= order; ++k) {
+    if (k > 0) {
+      c *= static_cast<double>(order - k + 1) / (static_cast<double>(k) * (2 * order - k + 1));
+      tk *= delay;
+    }
+    den[k] = c * tk;
+    num[k] = (k % 2 == 0 ? 1.0 : -1.0) * c * tk;
+  }
+  return {Polynomial(num), Polynomial(den)};
 }
 
 }  // namespace rtw::teleop

@@ -9,6 +9,7 @@
 
 #include <complex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -78,12 +79,22 @@ struct Model {
   double hop_K_min = 200.0, hop_K_max = 2000.0;
   Weight Ws, Delta, Wuh, b;
   KalmanParameters kalman;
+  // The slave force sensor's dynamics seen by the force feedback of KFF and
+  // P+FF: a pure delay (s; the spec's sensor: 6 ms, plus half its 1/540 s
+  // sample period for the hold), realised by a Pade approximant of order
+  // force_sensor_pade_order. 0 (the default) is the ideal sensor of the spec.
+  double force_sensor_delay = 0.0;
+  int force_sensor_pade_order = 4;
   // Design search box (N/m, N s/m, -).
   double kp_min = 10.0, kp_max = 1e4, kd_min = 0.1, kd_max = 100.0, kf_min = 0.01, kf_max = 10.0;
 };
 
 // The spec's Phantom 1.5 model (thesis 4.47-4.54, 4.56-4.67).
 Model PhantomModel();
+
+// The (n, n) Pade approximant of exp(-delay s): {numerator, denominator},
+// ascending in s (rad/s). Both are the constant 1 when delay is 0.
+std::pair<control::Polynomial, control::Polynomial> PadeDelay(double delay, int order);
 
 // Reads a model file: every field optional (missing ones keep the Phantom
 // default), unknown or wrong fields rejected. "units": "SI" files are read

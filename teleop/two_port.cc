@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <tuple>
 
 #include "control/norms.h"
 #include "src/base/json_file.h"
@@ -49,8 +50,11 @@ void ValidateGains(const Gains& g) {
 namespace core {
 namespace {
 
+// The force sensor D = sn / sd (teleop/model.h) multiplies F_e in the force
+// feedback: F_mc = kf[-(1 - a) C (x_m - x_s) + a D F_e]. With the ideal
+// sensor sn = sd = 1 and every product below is the spec's, bit for bit.
 struct Polys {
-  Polynomial zm, zs, c, dn;
+  Polynomial zm, zs, c, dn, sn, sd;
 };
 
 Polys MakePolys(const Model& m, const Gains& g) {
@@ -59,12 +63,22 @@ Polys MakePolys(const Model& m, const Gains& g) {
   p.zs = Polynomial({m.slave.K, m.slave.B + m.slave.Dx, m.slave.M});
   p.c = Polynomial::Linear(g.kp, g.kd);
   p.dn = p.zs + p.c;
+  std::tie(p.sn, p.sd) = PadeDelay(m.force_sensor_delay, m.force_sensor_pade_order);
   return p;
 }
 
-// kf ((1 - a) C + a Dn) C: the numerator shared by dZt/dZe and the loop gain.
+// kf ((1 - a) C sd + a Dn sn) C: the numerator shared by dZt/dZe and the
+// loop gain (whose denominators carry sd).
 Polynomial ForceNumerator(const Polys& p, const Gains& g) {
-  return g.kf * (((1.0 - g.alpha) * p.c + g.alpha * p.dn) * p.c);
+  return g.kf * (((1.0 - g.alpha) * (p.c * p.sd) + g.alpha * (p.dn * p.sn)) * p.c);
+}
+
+// The closed loop's determinant times sd: the 2x2 closed loop
+// [sd (Zm + Zhop + (1-a) kf C), -kf((1-a) C sd - a sn Ze); -C, Dn + Ze].
+Polynomial LoopDeterminant(const Polys& p, const Gains& g, const Polynomial& ze, const Polynomial& zh) {
+  const double a = g.alpha;
+  return ((p.zm + zh + ((1.0 - a) * g.kf) * p.c) * p.sd) * (p.dn + ze) -
+         g.kf * (p.c * ((1.0 - a) * (p.c * p.sd) - a * (p.sn * ze)));
 }
 
 bool RootsInLhp(const Polynomial& q) {
@@ -83,7 +97,7 @@ HybridParameters ComputeHybrid(const Model& m, const Gains& g) {
   const double a = g.alpha;
   HybridParameters h;
   h.h11 = TransferFunction(p.zm * p.dn + ((1.0 - a) * g.kf) * (p.c * p.zs), p.dn);
-  h.h12 = TransferFunction(-1.0 * (((1.0 - a) * g.kf) * p.c + (a * g.kf) * p.dn), p.dn);
+  h.h12 = TransferFunction(-1.0 * (((1.0 - a) * g.kf) * (p.c * p.sd) + (a * g.kf) * (p.dn * p.sn)), p.dn * p.sd);
   h.h21 = TransferFunction(p.c, p.dn);
   h.h22 = TransferFunction(Polynomial::Constant(1.0), p.dn);
   return h;
@@ -92,7 +106,7 @@ HybridParameters ComputeHybrid(const Model& m, const Gains& g) {
 TransferFunction ImpedanceSensitivity(const Model& m, const Gains& g, const Impedance& ze) {
   const Polys p = MakePolys(m, g);
   const Polynomial d = p.dn + ze.Poly();
-  return TransferFunction(ForceNumerator(p, g), d * d);
+  return TransferFunction(ForceNumerator(p, g), (d * d) * p.sd);
 }
 
 double Fidelity(const Model& m, const Gains& g, const Impedance& ze) {
@@ -113,14 +127,12 @@ std::vector<double> FidelitySetStiffnesses(const Model& m) {
 RobustStabilityParts ComputeRobustStabilityParts(const Model& m, const Gains& g) {
   const Polys p = MakePolys(m, g);
   const Polynomial ze = m.env_nominal.Poly(), zh = m.hop_nominal.Poly();
-  const double a = g.alpha;
-  // 2x2 closed loop [Zm + Zhop + (1-a) kf C, -kf((1-a) C - a Ze); -C, Dn + Ze].
-  const Polynomial det = (p.zm + zh + ((1.0 - a) * g.kf) * p.c) * (p.dn + ze) -
-                         g.kf * (p.c * ((1.0 - a) * p.c - a * ze));
+  const Polynomial det = LoopDeterminant(p, g, ze, zh);
   const Polynomial n = ForceNumerator(p, g) * ze;
   RobustStabilityParts r;
-  r.characteristic = p.dn * det;  // = (h11 + Zhop)(1 + h22 Ze) Dn^2 (1 + P^)
+  r.characteristic = p.dn * det;  // = (h11 + Zhop)(1 + h22 Ze) Dn^2 sd (1 + P^)
   r.T = TransferFunction(n, r.characteristic);
+  // sd is Hurwitz (a Pade denominator), so det's roots are the loop's.
   r.nominally_stable = RootsInLhp(p.dn) && RootsInLhp(det);
   return r;
 }
@@ -130,9 +142,7 @@ StateSpace WuT(const Model& m, const Gains& g) {
   const RobustStabilityParts parts = core::ComputeRobustStabilityParts(m, g);
   // W_u T = Delta / Ze^ (1 + W_uh) (Dn T) + W_uh T, with Dn T = N / det proper.
   const Polynomial ze = m.env_nominal.Poly(), zh = m.hop_nominal.Poly();
-  const double a = g.alpha;
-  const Polynomial det = (p.zm + zh + ((1.0 - a) * g.kf) * p.c) * (p.dn + ze) -
-                         g.kf * (p.c * ((1.0 - a) * p.c - a * ze));
+  const Polynomial det = LoopDeterminant(p, g, ze, zh);
   const StateSpace dn_t = TransferFunction(parts.T.num(), det).ToStateSpace();
   const StateSpace t = parts.T.ToStateSpace();
   const StateSpace wuh = m.Wuh.ToStateSpace();
@@ -224,10 +234,17 @@ double PeakEstimator::RobustStability(const Gains& g) const {
   const Polys p = MakePolys(m_, g);
   const Polynomial ze = m_.env_nominal.Poly(), zh = m_.hop_nominal.Poly();
   const double a = g.alpha;
+  const bool ideal_sensor = m_.force_sensor_delay == 0.0;
   return Peak([&](int i, Cx s) {
     const Cx zm = p.zm(s), c = p.c(s), dn = p.dn(s), zes = ze(s), zhs = zh(s);
-    const Cx det = (zm + zhs + (1.0 - a) * g.kf * c) * (dn + zes) - g.kf * c * ((1.0 - a) * c - a * zes);
-    const Cx n = g.kf * ((1.0 - a) * c + a * dn) * c * zes;
+    // The ideal sensor's expressions kept apart: the spec's designs to the bit.
+    const Cx sn = ideal_sensor ? Cx(1.0) : p.sn(s), sd = ideal_sensor ? Cx(1.0) : p.sd(s);
+    const Cx det = ideal_sensor
+                       ? (zm + zhs + (1.0 - a) * g.kf * c) * (dn + zes) - g.kf * c * ((1.0 - a) * c - a * zes)
+                       : (zm + zhs + (1.0 - a) * g.kf * c) * sd * (dn + zes) -
+                             g.kf * c * ((1.0 - a) * c * sd - a * sn * zes);
+    const Cx n = ideal_sensor ? g.kf * ((1.0 - a) * c + a * dn) * c * zes
+                              : g.kf * ((1.0 - a) * c * sd + a * dn * sn) * c * zes;
     const Cx t = n / (dn * det);
     const Cx delta = i >= 0 ? delta_[i] : m_.Delta(s), wuh = i >= 0 ? wuh_[i] : m_.Wuh(s);
     const Cx wue = delta * dn / zes;

@@ -42,6 +42,20 @@ TEST(TeleopModelTest, RoundTripsThroughJson) {
   }
 }
 
+TEST(TeleopModelTest, ForceSensorDelayIsSecondsInBothUnitSystems) {
+  for (const char* units : {"SI", "N, mm, s"}) {
+    const std::string path = WriteTemp("teleop_sensor.json", std::string(R"({"units": ")") + units +
+                                                                 R"(", "force_sensor": {"delay": 0.006, "pade_order": 3}})");
+    const Model r = LoadModel(path);
+    EXPECT_EQ(r.force_sensor_delay, 0.006) << units;
+    EXPECT_EQ(r.force_sensor_pade_order, 3) << units;
+    const Model back = ModelFromJson(ModelToJson(r), "round trip");
+    EXPECT_EQ(back.force_sensor_delay, 0.006);
+    EXPECT_EQ(back.force_sensor_pade_order, 3);
+  }
+  EXPECT_EQ(PhantomModel().force_sensor_delay, 0.0);  // the spec's ideal sensor
+}
+
 TEST(TeleopModelTest, PartialFileKeepsDefaults) {
   const std::string path =
       WriteTemp("teleop_partial.json", R"({"units": "SI", "slave": {"Dx": 1.0}, "environment": {"nominal": {"K": 500}}})");
@@ -163,6 +177,9 @@ TEST(TeleopModelTest, ErrorsNameFileAndField) {
             "field 'weights.Ws.factors[1]': the weight's order (sum of power x degree of its factors) must be at most 64 (got 72"},
            {R"({"environment": {"fidelity_set": {"samples": 0}}})",
             "field 'environment.fidelity_set.samples': 0 is out of range [1, 1000]"},
+           {R"({"force_sensor": {"delay": -0.001}})", "field 'force_sensor.delay': must be >= 0"},
+           {R"({"force_sensor": {"pade_order": 2.5}})", "field 'force_sensor.pade_order': must be an integer in [1, 8]"},
+           {R"({"force_sensor": {"lag": 1}})", "field 'force_sensor.lag': unknown field"},
        }) {
     const std::string path = WriteTemp("teleop_bad.json", c.json);
     SCOPED_TRACE(c.json);
@@ -184,6 +201,7 @@ TEST(TeleopModelTest, FieldsOutsideTheirRangesAreRefused) {
       {R"({"units":"SI","master":{"M":1e-300}})", "field 'master.M': must be in [1e-06, 100] kg (got 1e-300)"},
       {R"({"units":"SI","slave":{"K":1e30}})", "field 'slave.K': must be in [0, 1e+07] N/m"},
       {R"({"units":"SI","environment":{"nominal":{"tau":100}}})", "field 'environment.nominal.tau': must be in [0, 10] s"},
+      {R"({"units":"SI","force_sensor":{"delay":1}})", "field 'force_sensor.delay': must be in [0, 0.05] s (got 1)"},
       {R"({"units":"N, mm, s","master":{"M":1e-12}})",
        "field 'master.M': must be in [1e-06, 100] kg (got 1e-09 after conversion to SI)"},
   };

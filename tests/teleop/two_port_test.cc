@@ -15,20 +15,21 @@ using Cx = std::complex<double>;
 
 // Solves the plant and controller equations of spec sections 1-2 directly at
 // one frequency: unknowns (x_s, F_h, F_mc, F_sc) given (x_m, F_e).
-Eigen::Vector2cd SolvePlant(const Model& m, const Gains& g, Cx s, Cx xm, Cx fe) {
+// `sensor` is the force sensor's transfer D(s) (1: the spec's ideal sensor).
+Eigen::Vector2cd SolvePlant(const Model& m, const Gains& g, Cx s, Cx xm, Cx fe, Cx sensor = 1.0) {
   const Cx zm = m.master.M * s * s + m.master.B * s + m.master.K;
   const Cx zs = m.slave.M * s * s + (m.slave.B + m.slave.Dx) * s + m.slave.K;
   const Cx c = g.kp + g.kd * s;
   // Unknowns u = (x_s, F_h, F_mc, F_sc):
   //   Zs x_s - F_sc = F_e;  F_sc + C x_s = C x_m;
-  //   F_h + F_mc = Zm x_m;  F_mc - Kf(1-a) C x_s = -Kf(1-a) C x_m + Kf a F_e
+  //   F_h + F_mc = Zm x_m;  F_mc - Kf(1-a) C x_s = -Kf(1-a) C x_m + Kf a D F_e
   Eigen::Matrix4cd a = Eigen::Matrix4cd::Zero();
   Eigen::Vector4cd b;
   a(0, 0) = zs; a(0, 3) = -1.0; b(0) = fe;
   a(1, 3) = 1.0; a(1, 0) = c; b(1) = c * xm;
   a(2, 1) = 1.0; a(2, 2) = 1.0; b(2) = zm * xm;
   a(3, 2) = 1.0; a(3, 0) = -g.kf * (1.0 - g.alpha) * c;
-  b(3) = -g.kf * (1.0 - g.alpha) * c * xm + g.kf * g.alpha * fe;
+  b(3) = -g.kf * (1.0 - g.alpha) * c * xm + g.kf * g.alpha * sensor * fe;
   const Eigen::Vector4cd u = a.partialPivLu().solve(b);
   return Eigen::Vector2cd(u(1), u(0));  // (F_h, x_s)
 }
@@ -47,6 +48,88 @@ TEST(TwoPortTest, HybridParametersFollowFromThePlantEquations) {
       EXPECT_LT(std::abs(h.h22(s) - col2(1)), 1e-12 * std::abs(col2(1))) << w;
     }
   }
+}
+
+// The spec's sensor seen 6.93 ms late (6 ms and half a 540 Hz period).
+Model DelayedSensorModel() {
+  Model m = PhantomModel();
+  m.force_sensor_delay = 0.006 + 0.5 / 540.0;
+  return m;
+}
+
+TEST(TwoPortTest, PadeDelayIsAStableAllPassCloseToTheDelay) {
+  const auto [one_n, one_d] = PadeDelay(0.0, 4);
+  EXPECT_EQ(one_n.degree(), 0);
+  EXPECT_EQ(one_d(Cx(0, 3.0)), Cx(1.0));
+  for (int order : {1, 2, 4, 8}) {
+    const double tau = 0.00693;
+    const auto [num, den] = PadeDelay(tau, order);
+    ASSERT_EQ(num.degree(), order);
+    for (const auto& r : den.Roots()) EXPECT_LT(r.real(), 0.0) << order;
+    for (double w : {1.0, 30.0, 150.0, 600.0}) {
+      const Cx s(0, w), d = num(s) / den(s);
+      EXPECT_NEAR(std::abs(d), 1.0, 1e-12) << order << " " << w;
+      // The (n, n) approximant is exact to order 2n + 1 in w tau.
+      const double err = std::abs(d - std::exp(-s * tau));
+      if (w * tau < 0.5) {
+        EXPECT_LT(err, 10.0 * std::pow(w * tau, 2 * order + 1) / std::tgamma(2 * order + 2) + 1e-15) << order;
+      }
+    }
+  }
+  EXPECT_THROW(PadeDelay(-1e-3, 4), std::invalid_argument);
+  EXPECT_THROW(PadeDelay(1e-3, 9), std::invalid_argument);
+}
+
+TEST(TwoPortTest, DelayedForceSensorFollowsFromThePlantEquations) {
+  const Model m = DelayedSensorModel();
+  const auto [sn, sd] = PadeDelay(m.force_sensor_delay, m.force_sensor_pade_order);
+  for (const Gains& g : {Gains{500.0, 10.0, 1.5, 1.0}, Gains{250.0, 2.0, 0.6, 0.4}, Gains{300.0, 4.0, 0.8, 0.0}}) {
+    const HybridParameters h = ComputeHybrid(m, g);
+    for (double w : {0.5, 10.0, 80.0, 700.0}) {
+      const Cx s(0.0, w), d = sn(s) / sd(s);
+      const Eigen::Vector2cd col1 = SolvePlant(m, g, s, 1.0, 0.0, d);
+      const Eigen::Vector2cd col2 = SolvePlant(m, g, s, 0.0, 1.0, d);
+      EXPECT_LT(std::abs(h.h11(s) - col1(0)), 1e-12 * std::abs(col1(0))) << w;
+      EXPECT_LT(std::abs(h.h12(s) - col2(0)), 1e-11 * std::abs(col2(0))) << w;
+      EXPECT_LT(std::abs(h.h22(s) - col2(1)), 1e-12 * std::abs(col2(1))) << w;
+    }
+  }
+  // Without force feedback from the sensor (PERR) the delay changes nothing
+  // (the sensor's poles cancel, to round-off).
+  const Gains perr{300.0, 4.0, 0.8, 0.0};
+  const Measures delayed = Evaluate(m, perr), ideal = Evaluate(PhantomModel(), perr);
+  EXPECT_NEAR(delayed.fidelity_worst, ideal.fidelity_worst, 1e-9 * ideal.fidelity_worst);
+  EXPECT_NEAR(delayed.robust_stability, ideal.robust_stability, 1e-7 * ideal.robust_stability);
+}
+
+TEST(TwoPortTest, DelayedForceSensorStabilityMatchesItsDefinition) {
+  const Model m = DelayedSensorModel();
+  const Gains g{300.0, 4.0, 0.6, 0.7};
+  const HybridParameters h = ComputeHybrid(m, g);
+  const control::FrequencyResponse fw(WuT(m, g));
+  const Impedance ze{350.0, 0.05};
+  const control::TransferFunction dzt = ImpedanceSensitivity(m, g, ze);
+  double peak = 0.0;
+  for (double w : {0.3, 5.0, 40.0, 120.0, 900.0}) {
+    const Cx s(0, w);
+    const Cx zes = ze.Poly()(s), zhs = 1510.0 * (0.0219 * s + 1.0);
+    const Cx p = -h.h12(s) * h.h21(s) * zes / ((h.h11(s) + zhs) * (1.0 + h.h22(s) * zes));
+    const Cx t = p / (1.0 + p);
+    const Cx wue = m.Delta(s) / (h.h22(s) * zes), wuh = m.Wuh(s);
+    const Cx expect = (wue + wuh + wue * wuh) * t;
+    EXPECT_LT(std::abs(fw.AtFrequency(w)(0, 0) - expect), 1e-9 * std::abs(expect)) << w;
+    const Cx sens = -h.h12(s) * h.h21(s) / std::pow(1.0 + h.h22(s) * zes, 2);
+    EXPECT_LT(std::abs(dzt(s) - sens), 1e-11 * std::abs(sens)) << w;
+    peak = std::max(peak, std::abs(expect));
+  }
+  // The design search's estimate is a lower bound of the exact norm, close to it.
+  const double exact = Evaluate(m, g).robust_stability;
+  const double estimate = PeakEstimator(m).RobustStability(g);
+  EXPECT_GE(exact, peak * (1 - 1e-9));
+  EXPECT_LE(estimate, exact * (1 + 1e-6));
+  EXPECT_GT(estimate, exact * (1 - 1e-3));
+  // A pure delay in the loop costs stability margin at the same gains.
+  EXPECT_GT(exact, Evaluate(PhantomModel(), g).robust_stability);
 }
 
 TEST(TwoPortTest, TransmittedImpedanceAndSensitivity) {
