@@ -8,6 +8,7 @@ add_library(rtw_core
   geometry_io.cc
   gross_stage_workspace.cc
   kinematics.cc
+  kinematics_batch.cc
   kinematics_jets_a.cc
   kinematics_jets_b.cc
   training_box.cc
@@ -17,6 +18,14 @@ add_library(rtw::core ALIAS rtw_core)
 # compile in parallel (18 s each); a unity batch would join them again.
 set_source_files_properties(kinematics_jets_a.cc kinematics_jets_b.cc PROPERTIES
                             SKIP_UNITY_BUILD_INCLUSION ON)
+# The batched IK's AVX2 kernel: the only file built with -mavx2 (the CPU is
+# checked at run time; see src/kinematics_batch_kernel.h).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  target_sources(rtw_core PRIVATE kinematics_batch_avx2.cc)
+  set_source_files_properties(kinematics_batch_avx2.cc PROPERTIES
+                              COMPILE_OPTIONS "-mavx2" SKIP_UNITY_BUILD_INCLUSION ON)
+  target_compile_definitions(rtw_core PRIVATE RTW_IK_AVX2_KERNEL=1)
+endif()
 # ReferenceGeometry()'s numbers, from the one source the MJCF generator reads.
 include(rtw_reference_geometry)
 rtw_reference_geometry("${PROJECT_SOURCE_DIR}/mjcf/rtw/reference_geometry.json"

@@ -20,6 +20,9 @@ namespace internal {
 inline constexpr double kMinInsertion = 1e-9;
 // Yaw closer than this (rad) to 0 or pi is the wrist singularity.
 inline constexpr double kYawSingularTolerance = 1e-9;
+// |(p_x, p_y)| below this (relative to 1 + th_m4) is the millirobot's
+// tangent case: th_m6 free.
+inline constexpr double kMillirobotTangentTolerance = 1e-7;
 // Slack (rad) on the mechanical branch ranges, for round-off at the bounds.
 inline constexpr double kBranchSlack = 1e-12;
 
@@ -496,7 +499,7 @@ MillirobotSolution<T> SolveMillirobotIk(const Pose<T>& X_FE, int branch,
   // generic Subproblem2 orders them; close to the z axis there is one
   // (tangent) solution with th_m6 free (set to 0).
   const T r2 = p[0] * p[0] + p[1] * p[1];
-  const double tol = 1e-7, scale = 1.0 + Value(out.m4);
+  const double tol = internal::kMillirobotTangentTolerance, scale = 1.0 + Value(out.m4);
   const bool tangent = Value(r2) <= tol * tol * scale * scale;
   out.count = tangent ? 1 : 2;
   int k = branch;

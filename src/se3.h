@@ -213,6 +213,8 @@ inline constexpr double kAtanCoefficients[11] = {
     0.11111111015256361,   -0.09090904578123903, 0.07692183190826087,
     -0.06664511447381948,  0.0585814891280221,   -0.0508544973794026,
     0.03923165829558719,   -0.019176887119062257};
+// tan(pi/8): above it Atan2 reduces by pi/4.
+inline constexpr double kTanPi8 = 0.41421356237309504880;
 
 }  // namespace internal
 
@@ -226,8 +228,7 @@ inline double Atan2(double y, double x) {
   if (!(hi > 0.0 && hi < std::numeric_limits<double>::infinity())) return std::atan2(y, x);
   // atan(lo / hi) in [0, pi/4]; above tan(pi/8) as pi/4 + atan of
   // (lo - hi) / (lo + hi), so the polynomial only sees |t| <= tan(pi/8).
-  constexpr double kTanPi8 = 0.41421356237309504880;
-  const bool upper = lo > kTanPi8 * hi;
+  const bool upper = lo > internal::kTanPi8 * hi;
   const double t = upper ? (lo - hi) / (lo + hi) : lo / hi;
   const double x2 = t * t, x4 = x2 * x2, x8 = x4 * x4;
   const double* c = internal::kAtanCoefficients;

@@ -90,7 +90,7 @@ endfunction()
 # src/ (rtw::core). urdf_export checks the exported URDF with KDL's parser.
 find_package(orocos_kdl REQUIRED)
 find_library(RTW_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
-rtw_tests(src se3 subproblems geometry kinematics gross_stage_workspace continuity demand
+rtw_tests(src se3 subproblems geometry kinematics kinematics_batch gross_stage_workspace continuity demand
           training_box demo_trajectory urdf_export
           LIBS rtw::core fmt::fmt ${RTW_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES}
                urdfdom::urdfdom_model)

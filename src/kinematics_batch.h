@@ -1,0 +1,53 @@
+// The inverse kinematics over arrays of poses: SolveIk for each pose, with
+// the approximate-leg model vectorised across poses (AVX2, four poses a
+// register) where the CPU has it, chosen at run time.
+//
+// Results are bit for bit those of SolveIk (status, joints, legs, branch
+// indices): the AVX2 kernel performs the same IEEE operations in the same
+// order as the templated scalar code, and any pose that leaves its regular
+// path (yaw singularity, tangent or degenerate subproblems, no solution,
+// non-finite input) is solved by SolveIk itself.
+#ifndef RTW_SRC_KINEMATICS_BATCH_H_
+#define RTW_SRC_KINEMATICS_BATCH_H_
+
+#include <cstddef>
+#include <vector>
+
+#include "src/kinematics.h"
+
+namespace rtw {
+
+enum class IkBatchPath {
+  kAuto,    // AVX2 when the CPU has it and the options allow it, else scalar
+  kScalar,  // SolveIk pose by pose
+  kAvx2,    // the AVX2 kernel (throws std::runtime_error without AVX2)
+};
+
+// "auto", "scalar", "avx2".
+const char* IkBatchPathWord(IkBatchPath path);
+
+// Whether this build has the AVX2 kernel and this CPU can run it.
+bool IkBatchAvx2Available();
+
+// The path SolveIkBatch takes for `requested`. The kernel covers
+// LegModel::kApproximate with the default branch and without port angles
+// (IkOptions::previous is honoured: singular poses go to SolveIk); other
+// options run scalar whatever was requested, except that kAvx2 on a CPU
+// without AVX2 throws std::runtime_error.
+IkBatchPath ResolveIkBatchPath(const SlaveGeometry& geometry, const IkOptions& options,
+                               IkBatchPath requested = IkBatchPath::kAuto);
+
+// out[k] = SolveIk(geometry, X_FE[k], options) for k < n, one thread.
+// Returns how many poses the AVX2 kernel solved (the rest went to SolveIk).
+std::size_t SolveIkBatch(const SlaveGeometry& geometry, const Pose<double>* X_FE, std::size_t n,
+                  const IkOptions& options, IkSolution<double>* out,
+                  IkBatchPath path = IkBatchPath::kAuto);
+
+std::vector<IkSolution<double>> SolveIkBatch(const SlaveGeometry& geometry,
+                                             const std::vector<Pose<double>>& X_FE,
+                                             const IkOptions& options = {},
+                                             IkBatchPath path = IkBatchPath::kAuto);
+
+}  // namespace rtw
+
+#endif  // RTW_SRC_KINEMATICS_BATCH_H_

@@ -1,0 +1,145 @@
+#include "src/kinematics_batch.h"
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "src/workspace_sampling.h"
+
+namespace rtw {
+namespace {
+
+// Bit patterns, so that -0 and +0 (and NaN payloads) count as different.
+std::uint64_t Bits(double x) { return std::bit_cast<std::uint64_t>(x); }
+
+// Every field of two solutions, bit for bit; `what` names the pose.
+void ExpectSame(const IkSolution<double>& a, const IkSolution<double>& b,
+                const std::string& what) {
+  ASSERT_EQ(a.status, b.status) << what << ": " << StatusWord(a.status) << " vs "
+                                << StatusWord(b.status);
+  EXPECT_EQ(a.yaw_singular, b.yaw_singular) << what;
+  EXPECT_EQ(a.branch.millirobot, b.branch.millirobot) << what;
+  EXPECT_EQ(a.branch.t3, b.branch.t3) << what;
+  EXPECT_EQ(a.branch.t12, b.branch.t12) << what;
+  EXPECT_EQ(a.branch.t45, b.branch.t45) << what;
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(Bits(a.q.l[i]), Bits(b.q.l[i])) << what << " l" << i;
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(Bits(a.q.t[i]), Bits(b.q.t[i])) << what << " t" << i;
+  EXPECT_EQ(Bits(a.q.m4), Bits(b.q.m4)) << what;
+  EXPECT_EQ(Bits(a.q.m5), Bits(b.q.m5)) << what;
+  EXPECT_EQ(Bits(a.q.m6), Bits(b.q.m6)) << what;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(Bits(a.q.m123[i]), Bits(b.q.m123[i])) << what;
+    const LegSolution<double>& la = a.legs[i];
+    const LegSolution<double>& lb = b.legs[i];
+    EXPECT_EQ(Bits(la.length), Bits(lb.length)) << what << " leg " << i;
+    EXPECT_EQ(Bits(la.distance), Bits(lb.distance)) << what << " leg " << i;
+    EXPECT_EQ(Bits(la.th_l1), Bits(lb.th_l1)) << what;
+    EXPECT_EQ(Bits(la.th_l2), Bits(lb.th_l2)) << what;
+    EXPECT_EQ(Bits(la.th_l4), Bits(lb.th_l4)) << what;
+    EXPECT_EQ(Bits(la.th_l5), Bits(lb.th_l5)) << what;
+    EXPECT_EQ(la.ok, lb.ok) << what;
+  }
+}
+
+// Reachable poses (random configurations within the limits), unreachable
+// ones (random positions and orientations, most of them outside the
+// workspace or out of the mechanical ranges), and the special cases: yaw
+// singular, wrist at the port, non-finite, deep and negative insertion.
+std::vector<Pose<double>> Poses(const SlaveGeometry& g, int reachable, int random) {
+  std::mt19937_64 rng(7);
+  std::vector<Pose<double>> out;
+  for (int k = 0; k < reachable; ++k) out.push_back(SampleConfiguration(g, rng).fk.X_FE);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < random; ++k) {
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
+    const Eigen::Vector3d p(0.1 * u(rng), 0.1 * u(rng), -0.2 + 0.25 * u(rng));
+    out.push_back(PoseFromQuaternion(p, q));
+  }
+  for (double yaw : {0.0, 1e-10, -1e-10, kPi, kPi - 1e-10, 0.3, 1.2}) {
+    for (double m4 : {0.0, 1e-10, 0.05, 0.15, 0.3, 1.5, -0.08}) {
+      Pose<double> X = MillirobotFk<double>({0.1, -0.2, 0.3}, m4, yaw, 0.4);
+      out.push_back(X);
+      X.p.y() = std::nan("");
+      out.push_back(X);
+      X.p.y() = INFINITY;
+      out.push_back(X);
+    }
+  }
+  out.push_back(Pose<double>::Identity());
+  out.push_back(Pose<double>::Make(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 0.08)));
+  return out;
+}
+
+class KinematicsBatchTest : public ::testing::Test {
+ protected:
+  SlaveGeometry g_ = ReferenceGeometry();
+};
+
+// Both paths against SolveIk, pose by pose, for several option sets; the
+// pose count (not a multiple of 4) exercises the kernel's tail.
+TEST_F(KinematicsBatchTest, BothPathsEqualSolveIkBitForBit) {
+  const std::vector<Pose<double>> poses = Poses(g_, 3000, 3001);
+  const SlaveJoints<double> previous = SolveIk(g_, poses[0]).q;
+  std::vector<IkOptions> option_sets(5);
+  option_sets[1].check_limits = false;
+  option_sets[2].previous = &previous;
+  option_sets[3].legs = LegModel::kExact;
+  option_sets[4].port_angles = true;
+  for (std::size_t o = 0; o < option_sets.size(); ++o) {
+    const IkOptions& options = option_sets[o];
+    std::vector<IkBatchPath> paths = {IkBatchPath::kScalar, IkBatchPath::kAuto};
+    if (IkBatchAvx2Available()) paths.push_back(IkBatchPath::kAvx2);
+    for (IkBatchPath path : paths) {
+      const std::vector<IkSolution<double>> batch = SolveIkBatch(g_, poses, options, path);
+      ASSERT_EQ(batch.size(), poses.size());
+      for (std::size_t k = 0; k < poses.size(); ++k) {
+        ExpectSame(batch[k], SolveIk(g_, poses[k], options),
+                   "options " + std::to_string(o) + " path " + IkBatchPathWord(path) +
+                       " pose " + std::to_string(k));
+        if (HasFailure()) return;
+      }
+    }
+  }
+}
+
+// The kernel really solves the regular poses (the test above would also
+// pass if every pose fell back to SolveIk), and every status of the scalar
+// code occurs among the poses compared.
+TEST_F(KinematicsBatchTest, KernelSolvesRegularPosesAndStatusesVary) {
+  if (!IkBatchAvx2Available()) GTEST_SKIP() << "no AVX2 on this CPU";
+  const std::vector<Pose<double>> poses = Poses(g_, 2000, 2000);
+  std::vector<IkSolution<double>> out(poses.size());
+  const std::size_t kernel =
+      SolveIkBatch(g_, poses.data(), 2000, IkOptions(), out.data(), IkBatchPath::kAvx2);
+  EXPECT_GE(kernel, 1990u);  // reachable poses: nearly all on the regular path
+  std::vector<int> seen(static_cast<int>(Status::kSingular) + 1, 0);
+  SolveIkBatch(g_, poses.data(), poses.size(), IkOptions(), out.data(), IkBatchPath::kAvx2);
+  for (const IkSolution<double>& s : out) ++seen[static_cast<int>(s.status)];
+  for (Status s : {Status::kOk, Status::kInvalidInput, Status::kWristAtPort,
+                   Status::kOutOfReach, Status::kBranchOutOfRange, Status::kLegStrokeExceeded,
+                   Status::kYawOutOfRange}) {
+    EXPECT_GT(seen[static_cast<int>(s)], 0) << StatusWord(s);
+  }
+}
+
+TEST_F(KinematicsBatchTest, PathResolution) {
+  IkOptions exact;
+  exact.legs = LegModel::kExact;
+  EXPECT_EQ(ResolveIkBatchPath(g_, exact), IkBatchPath::kScalar);
+  EXPECT_EQ(ResolveIkBatchPath(g_, IkOptions(), IkBatchPath::kScalar), IkBatchPath::kScalar);
+  if (IkBatchAvx2Available()) {
+    EXPECT_EQ(ResolveIkBatchPath(g_, IkOptions()), IkBatchPath::kAvx2);
+  } else {
+    EXPECT_THROW(ResolveIkBatchPath(g_, IkOptions(), IkBatchPath::kAvx2), std::runtime_error);
+  }
+  EXPECT_EQ(SolveIkBatch(g_, std::vector<Pose<double>>{}).size(), 0u);
+}
+
+}  // namespace
+}  // namespace rtw
