@@ -76,14 +76,29 @@ std::vector<Pose<double>> Poses(const SlaveGeometry& g, int reachable, int rando
   return out;
 }
 
-class KinematicsBatchTest : public ::testing::Test {
+// The reference geometry with the port frame turned and the leg anchors
+// moved, as a calibration leaves them: no zero in R_BF, so the order of
+// every sum in the kernel's matrix products matters.
+SlaveGeometry Calibrated() {
+  SlaveGeometry g = ReferenceGeometry();
+  g.X_BF.R = (Eigen::AngleAxisd(0.03, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()))
+                 .toRotationMatrix();
+  g.X_BF.p += Eigen::Vector3d(1.3e-3, -0.7e-3, 0.9e-3);
+  for (int i = 0; i < 3; ++i) {
+    g.p_BoA_B[i] += Eigen::Vector3d(0.4e-3 * i, -0.3e-3, 0.2e-3 * (i - 1));
+    g.p_BoU_B[i] += Eigen::Vector3d(-0.2e-3, 0.5e-3 * (i - 1), 0.1e-3 * i);
+  }
+  return g;
+}
+
+class KinematicsBatchTest : public ::testing::TestWithParam<bool> {
  protected:
-  SlaveGeometry g_ = ReferenceGeometry();
+  SlaveGeometry g_ = GetParam() ? Calibrated() : ReferenceGeometry();
 };
 
 // Both paths against SolveIk, pose by pose, for several option sets; the
 // pose count (not a multiple of 4) exercises the kernel's tail.
-TEST_F(KinematicsBatchTest, BothPathsEqualSolveIkBitForBit) {
+TEST_P(KinematicsBatchTest, BothPathsEqualSolveIkBitForBit) {
   const std::vector<Pose<double>> poses = Poses(g_, 3000, 3001);
   const SlaveJoints<double> previous = SolveIk(g_, poses[0]).q;
   std::vector<IkOptions> option_sets(5);
@@ -111,7 +126,7 @@ TEST_F(KinematicsBatchTest, BothPathsEqualSolveIkBitForBit) {
 // The kernel really solves the regular poses (the test above would also
 // pass if every pose fell back to SolveIk), and every status of the scalar
 // code occurs among the poses compared.
-TEST_F(KinematicsBatchTest, KernelSolvesRegularPosesAndStatusesVary) {
+TEST_P(KinematicsBatchTest, KernelSolvesRegularPosesAndStatusesVary) {
   if (!IkBatchAvx2Available()) GTEST_SKIP() << "no AVX2 on this CPU";
   const std::vector<Pose<double>> poses = Poses(g_, 2000, 2000);
   std::vector<IkSolution<double>> out(poses.size());
@@ -128,7 +143,7 @@ TEST_F(KinematicsBatchTest, KernelSolvesRegularPosesAndStatusesVary) {
   }
 }
 
-TEST_F(KinematicsBatchTest, PathResolution) {
+TEST_P(KinematicsBatchTest, PathResolution) {
   IkOptions exact;
   exact.legs = LegModel::kExact;
   EXPECT_EQ(ResolveIkBatchPath(g_, exact), IkBatchPath::kScalar);
@@ -140,6 +155,9 @@ TEST_F(KinematicsBatchTest, PathResolution) {
   }
   EXPECT_EQ(SolveIkBatch(g_, std::vector<Pose<double>>{}).size(), 0u);
 }
+
+INSTANTIATE_TEST_SUITE_P(Geometries, KinematicsBatchTest, ::testing::Bool(),
+                         [](const auto& info) { return info.param ? "Calibrated" : "Reference"; });
 
 }  // namespace
 }  // namespace rtw
