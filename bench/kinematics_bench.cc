@@ -19,6 +19,7 @@
 #include <kdl_parser/kdl_parser.hpp>
 
 #include "src/kinematics.h"
+#include "src/kinematics_batch.h"
 #include "src/urdf_export.h"
 #include "src/workspace_sampling.h"
 
@@ -80,6 +81,33 @@ void BM_RtwIk(benchmark::State& state) {
       1.0 - static_cast<double>(failures) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_RtwIk);
+
+// SolveIkBatch over the fixed poses, one call per iteration; the summary
+// divides by the pose count (counter poses_per_iteration).
+void RunBatch(benchmark::State& state, IkBatchPath path) {
+  const SlaveGeometry g = ReferenceGeometry();
+  const auto& poses = Poses();
+  if (path == IkBatchPath::kAvx2 && !IkBatchAvx2Available()) {
+    state.SkipWithError("no AVX2 on this CPU");
+    return;
+  }
+  std::vector<IkSolution<double>> out(poses.size());
+  std::size_t failures = 0;
+  for (auto _ : state) {
+    SolveIkBatch(g, poses.data(), poses.size(), IkOptions(), out.data(), path);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  for (const IkSolution<double>& s : out) failures += s.status != Status::kOk;
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(poses.size()));
+  state.counters["poses_per_iteration"] = static_cast<double>(poses.size());
+  state.counters["success_rate"] =
+      1.0 - static_cast<double>(failures) / static_cast<double>(poses.size());
+}
+void BM_RtwIkBatchAvx2(benchmark::State& state) { RunBatch(state, IkBatchPath::kAvx2); }
+BENCHMARK(BM_RtwIkBatchAvx2);
+void BM_RtwIkBatchScalar(benchmark::State& state) { RunBatch(state, IkBatchPath::kScalar); }
+BENCHMARK(BM_RtwIkBatchScalar);
 
 void BM_RtwIkExactLegs(benchmark::State& state) {
   const SlaveGeometry g = ReferenceGeometry();
@@ -178,8 +206,14 @@ class RecordingReporter : public benchmark::ConsoleReporter {
     for (const Run& run : runs) {
       if (run.iterations == 0) continue;
       const std::string name = run.benchmark_name();
-      seconds_[name] = run.real_accumulated_time / static_cast<double>(run.iterations);
-      cpu_seconds_[name] = run.cpu_accumulated_time / static_cast<double>(run.iterations);
+      if (run.error_occurred) continue;
+      // Per pose: a batch benchmark solves poses_per_iteration per iteration.
+      double per = static_cast<double>(run.iterations);
+      if (const auto b = run.counters.find("poses_per_iteration"); b != run.counters.end()) {
+        per *= b->second.value;
+      }
+      seconds_[name] = run.real_accumulated_time / per;
+      cpu_seconds_[name] = run.cpu_accumulated_time / per;
       const auto it = run.counters.find("success_rate");
       if (it != run.counters.end()) success_[name] = it->second.value;
     }
@@ -219,7 +253,12 @@ int main(int argc, char** argv) {
   ratio("BM_KdlIkSerial", "BM_RtwIkSerial");
   ratio("BM_KdlIkSerialNrJl", "BM_RtwIkSerial");
   ratio("BM_KdlIkSerial", "BM_RtwIk");
+  ratio("BM_KdlIkSerial", "BM_RtwIkBatchAvx2");
+  ratio("BM_RtwIk", "BM_RtwIkBatchAvx2");
+  ratio("BM_RtwIkBatchScalar", "BM_RtwIkBatchAvx2");
+  std::printf("  AVX2 kernel on this CPU: %s\n", rtw::IkBatchAvx2Available() ? "yes" : "no");
   std::printf("  goals: BM_RtwIk <= 0.5 us/pose; KDL serial / BM_RtwIk >= 120x; "
+              "BM_RtwIkBatchAvx2 <= 0.1 us/pose; KDL serial / BM_RtwIkBatchAvx2 >= 500x; "
               "100%% success on reachable poses\n");
   return 0;
 }

@@ -48,23 +48,23 @@ bool PosesArePacked(const Pose<double>* X, std::size_t n) {
          sizeof(Pose<double>) % sizeof(double) == 0;
 }
 
-// The solution SolveIkBranch builds on its regular path.
+// The solution SolveIkBranch builds on its regular path, field by field
+// (cheaper than assigning a default-constructed IkSolution first).
 void FromLane(const SlaveGeometry& g, const internal::BatchLane& lane, bool check_limits,
               IkSolution<double>* s) {
-  *s = IkSolution<double>();
   for (int i = 0; i < 3; ++i) {
     s->q.l[i] = lane.l[i];
-    s->legs[i].length = lane.l[i];
-    s->legs[i].distance = lane.l[i];
+    s->legs[i] = {lane.l[i], lane.l[i], 0.0, 0.0, 0.0, 0.0, true};
+    s->q.m123[i] = 0.0;
   }
   for (int i = 0; i < 6; ++i) s->q.t[i] = lane.t[i];
   s->q.m4 = lane.m4;
   s->q.m5 = lane.m5;
   s->q.m6 = lane.m6;
+  s->yaw_singular = false;
   s->branch = {-1, lane.k3, lane.k12, lane.k45};
-  if (check_limits) {
-    s->status = internal::CheckLimits(g, s->legs, s->q, /*principal_values=*/true);
-  }
+  s->status = check_limits ? internal::CheckLimits(g, s->legs, s->q, /*principal_values=*/true)
+                           : Status::kOk;
 }
 
 }  // namespace

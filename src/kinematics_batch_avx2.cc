@@ -1,5 +1,5 @@
 // The approximate-leg IK of kinematics_impl.h (SolveMillirobotIk, then
-// SolveIkBranch with the default branch), four poses per AVX2 register.
+// SolveIkBranch with the default branch), eight poses in two AVX2 registers.
 //
 // Built with -mavx2 and nothing else: no FMA, so every operation here is the
 // IEEE operation the scalar code performs, in the same order (Eigen's order
@@ -21,35 +21,72 @@
 namespace rtw::internal {
 namespace {
 
+// kLanes poses in two registers: two independent dependency chains keep the
+// divider and the square-root unit busy.
+constexpr int kLanes = 8;
 struct V {
-  __m256d v;
+  __m256d a, b;
 };
-using M = __m256d;  // lane mask (all ones / all zeros)
+struct M {  // lane mask (all ones / all zeros)
+  __m256d a, b;
+};
 
-inline V Set(double x) { return {_mm256_set1_pd(x)}; }
-inline V operator+(V a, V b) { return {_mm256_add_pd(a.v, b.v)}; }
-inline V operator-(V a, V b) { return {_mm256_sub_pd(a.v, b.v)}; }
-inline V operator*(V a, V b) { return {_mm256_mul_pd(a.v, b.v)}; }
-inline V operator/(V a, V b) { return {_mm256_div_pd(a.v, b.v)}; }
-inline V operator-(V a) { return {_mm256_xor_pd(a.v, _mm256_set1_pd(-0.0))}; }
-inline V Sqrt(V a) { return {_mm256_sqrt_pd(a.v)}; }
-inline V Abs(V a) { return {_mm256_andnot_pd(_mm256_set1_pd(-0.0), a.v)}; }
-inline M Lt(V a, V b) { return _mm256_cmp_pd(a.v, b.v, _CMP_LT_OQ); }
-inline M Le(V a, V b) { return _mm256_cmp_pd(a.v, b.v, _CMP_LE_OQ); }
-inline M Gt(V a, V b) { return _mm256_cmp_pd(a.v, b.v, _CMP_GT_OQ); }
-inline M Ge(V a, V b) { return _mm256_cmp_pd(a.v, b.v, _CMP_GE_OQ); }
-inline M And(M a, M b) { return _mm256_and_pd(a, b); }
-inline M Or(M a, M b) { return _mm256_or_pd(a, b); }
-inline M Not(M a) { return _mm256_xor_pd(a, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))); }
-// mask ? a : b, lane by lane.
-inline V Select(M mask, V a, V b) { return {_mm256_blendv_pd(b.v, a.v, mask)}; }
-inline int Bits(M m) { return _mm256_movemask_pd(m); }
+inline V Set(double x) { return {_mm256_set1_pd(x), _mm256_set1_pd(x)}; }
+inline V operator+(V x, V y) { return {_mm256_add_pd(x.a, y.a), _mm256_add_pd(x.b, y.b)}; }
+inline V operator-(V x, V y) { return {_mm256_sub_pd(x.a, y.a), _mm256_sub_pd(x.b, y.b)}; }
+inline V operator*(V x, V y) { return {_mm256_mul_pd(x.a, y.a), _mm256_mul_pd(x.b, y.b)}; }
+inline V operator/(V x, V y) { return {_mm256_div_pd(x.a, y.a), _mm256_div_pd(x.b, y.b)}; }
+inline V operator-(V x) {
+  const __m256d s = _mm256_set1_pd(-0.0);
+  return {_mm256_xor_pd(x.a, s), _mm256_xor_pd(x.b, s)};
+}
+inline V Sqrt(V x) { return {_mm256_sqrt_pd(x.a), _mm256_sqrt_pd(x.b)}; }
+inline V Abs(V x) {
+  const __m256d s = _mm256_set1_pd(-0.0);
+  return {_mm256_andnot_pd(s, x.a), _mm256_andnot_pd(s, x.b)};
+}
+template <int kOp>
+inline M Cmp(V x, V y) {
+  return {_mm256_cmp_pd(x.a, y.a, kOp), _mm256_cmp_pd(x.b, y.b, kOp)};
+}
+inline M Lt(V x, V y) { return Cmp<_CMP_LT_OQ>(x, y); }
+inline M Le(V x, V y) { return Cmp<_CMP_LE_OQ>(x, y); }
+inline M Gt(V x, V y) { return Cmp<_CMP_GT_OQ>(x, y); }
+inline M Ge(V x, V y) { return Cmp<_CMP_GE_OQ>(x, y); }
+inline M And(M x, M y) { return {_mm256_and_pd(x.a, y.a), _mm256_and_pd(x.b, y.b)}; }
+inline M Or(M x, M y) { return {_mm256_or_pd(x.a, y.a), _mm256_or_pd(x.b, y.b)}; }
+inline M Not(M x) {
+  const __m256d ones = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+  return {_mm256_xor_pd(x.a, ones), _mm256_xor_pd(x.b, ones)};
+}
+inline M NoLanes() { return {_mm256_setzero_pd(), _mm256_setzero_pd()}; }
+// mask ? x : y, lane by lane.
+inline V Select(M m, V x, V y) {
+  return {_mm256_blendv_pd(y.a, x.a, m.a), _mm256_blendv_pd(y.b, x.b, m.b)};
+}
+// Bit k set when lane k is.
+inline int Bits(M m) { return _mm256_movemask_pd(m.a) | (_mm256_movemask_pd(m.b) << 4); }
+// copysign(x, y)
+inline V CopySign(V x, V y) {
+  const __m256d s = _mm256_set1_pd(-0.0);
+  return {_mm256_or_pd(_mm256_andnot_pd(s, x.a), _mm256_and_pd(s, y.a)),
+          _mm256_or_pd(_mm256_andnot_pd(s, x.b), _mm256_and_pd(s, y.b))};
+}
+inline V Ceil(V x) {
+  constexpr int kMode = _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC;
+  return {_mm256_round_pd(x.a, kMode), _mm256_round_pd(x.b, kMode)};
+}
+inline void Store(V x, double* out) {
+  _mm256_store_pd(out, x.a);
+  _mm256_store_pd(out + 4, x.b);
+}
 // Finite: |x| < inf (false for NaN).
-inline M Finite(V a) { return Lt(Abs(a), Set(INFINITY)); }
+inline M Finite(V x) { return Lt(Abs(x), Set(INFINITY)); }
 
 // Atan2 of se3.h, lane by lane. Lanes whose larger magnitude is zero or not
-// finite go to std::atan2, as there.
-V Atan2(V y, V x, const BatchGeometry& g) {
+// finite, where that calls std::atan2, are added to *bad (a library call
+// here would make the compiler keep every live register on the stack).
+[[gnu::always_inline]] inline V Atan2(V y, V x, const BatchGeometry& g, M* bad) {
   const V ax = Abs(x), ay = Abs(y);
   const M swap = Gt(ay, ax);
   const V hi = Select(swap, ay, ax), lo = Select(swap, ax, ay);
@@ -67,27 +104,13 @@ V Atan2(V y, V x, const BatchGeometry& g) {
   a = Select(upper, a + Set(0.25 * g.pi), a);
   a = Select(swap, Set(0.5 * g.pi) - a, a);
   a = Select(Lt(x, Set(0.0)), Set(g.pi) - a, a);
-  // copysign(a, y)
-  const __m256d sign = _mm256_set1_pd(-0.0);
-  V out{_mm256_or_pd(_mm256_andnot_pd(sign, a.v), _mm256_and_pd(sign, y.v))};
-  if (Bits(regular) != 0xF) {
-    alignas(32) double yy[4], xx[4], oo[4];
-    _mm256_store_pd(yy, y.v);
-    _mm256_store_pd(xx, x.v);
-    _mm256_store_pd(oo, out.v);
-    const int bits = Bits(regular);
-    for (int k = 0; k < 4; ++k) {
-      if (!(bits & (1 << k))) oo[k] = std::atan2(yy[k], xx[k]);
-    }
-    out.v = _mm256_load_pd(oo);
-  }
-  return out;
+  *bad = Or(*bad, Not(regular));
+  return CopySign(a, y);
 }
 
 // WrapToPi of se3.h.
 V WrapToPi(V angle, const BatchGeometry& g) {
-  const V k = {_mm256_round_pd(((angle - Set(g.pi)) / Set(2.0 * g.pi)).v,
-                               _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC)};
+  const V k = Ceil((angle - Set(g.pi)) / Set(2.0 * g.pi));
   return angle - Set(2.0 * g.pi) * k;
 }
 
@@ -113,15 +136,16 @@ inline void MatVec(const V R[9], const V a[3], V out[3]) {
   out[2] = R[2] * a[0] + (R[5] * a[1] + R[8] * a[2]);
 }
 
-void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* const lane[4]) {
-  // Load the four poses, element by element.
+void Solve(const BatchGeometry& g, const double* const pose[kLanes], BatchLane* const lane[kLanes]) {
+  // Load the poses, element by element.
   V X[12];
   for (int e = 0; e < 12; ++e) {
-    X[e] = {_mm256_set_pd(pose[3][e], pose[2][e], pose[1][e], pose[0][e])};
+    X[e] = {_mm256_set_pd(pose[3][e], pose[2][e], pose[1][e], pose[0][e]),
+            _mm256_set_pd(pose[7][e], pose[6][e], pose[5][e], pose[4][e])};
   }
   const V* R = X;      // R_FE, column-major: R(i, j) = R[i + 3 j]
   const V* pe = X + 9;  // p_FoEo_F
-  M bad = _mm256_setzero_pd();  // lanes that leave the regular path
+  M bad = NoLanes();  // lanes that leave the regular path
   for (int e = 0; e < 12; ++e) bad = Or(bad, Not(Finite(X[e])));
 
   // 1. Millirobot (SolveMillirobotIk, branch 1: yaw in [0, pi]).
@@ -144,8 +168,8 @@ void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* cons
   const V s5 = r * inv_m4;
   const V s6 = -p[0] * inv_r;
   const V c6 = p[1] * inv_r;
-  const V m6 = Atan2(s6, c6, g);
-  const V m5 = Atan2(s5, c5, g);
+  const V m6 = Atan2(s6, c6, g, &bad);
+  const V m5 = Atan2(s5, c5, g, &bad);
   {
     const V yaw = Abs(m5);
     const V ytol = Set(g.yaw_singular_tolerance);
@@ -219,7 +243,8 @@ void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* cons
     s2v = Select(take12, sin2[1], sin2[0]);
     c2v = Select(take12, cos2[1], cos2[0]);
   }
-  const V t1 = Atan2(s1v, c1v, g), t2 = Atan2(s2v, c2v, g), t3 = Atan2(s3v, c3v, g);
+  const V t1 = Atan2(s1v, c1v, g, &bad), t2 = Atan2(s2v, c2v, g, &bad),
+          t3 = Atan2(s3v, c3v, g, &bad);
 
   const V s23 = s2v * c3v + c2v * s3v, c23 = c2v * c3v - s2v * s3v;
   const auto rotate_back = [&](const V a[3], V out[3]) {  // R^T a
@@ -245,7 +270,7 @@ void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* cons
     const V vv = v[0] * v[0] + n2;
     const double sc = 1.0 + std::fabs(d1);
     bad = Or(bad, Gt(Abs(Set(uu) - vv), Set(2.0 * stol * sc)));
-    if (uu <= stol * stol) bad = Or(bad, Ge(Set(0.0), Set(0.0)));  // degenerate d1
+    if (uu <= stol * stol) bad = Not(NoLanes());  // degenerate d1
     bad = Or(bad, Le(n2, Set(stol * stol * sc * sc)));             // tangent
     const V gamma = Sqrt(n2);
     const V inv_gamma = Set(1.0) / gamma;
@@ -266,14 +291,14 @@ void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* cons
     s5v = Select(take45, sin2[1], sin2[0]);
     c5v = Select(take45, cos2[1], cos2[0]);
   }
-  const V t4 = Atan2(s4v, c4v, g), t5 = Atan2(s5v, c5v, g);
+  const V t4 = Atan2(s4v, c4v, g, &bad), t5 = Atan2(s5v, c5v, g, &bad);
 
   // 6. th_t6.
   V mm[3];
   rotate_back(x_t, mm);
   const V c6t = c5v * mm[0] + s4v * s5v * mm[1] - c4v * s5v * mm[2];
   const V s6t = c4v * mm[1] + s4v * mm[2];
-  const V t6 = WrapToPi(Atan2(s6t, c6t, g), g);
+  const V t6 = WrapToPi(Atan2(s6t, c6t, g, &bad), g);
 
   // 7. Legs: U-joint distances |E_b p_BoA_B - p_BoU_B|.
   const V zero = Set(0.0);
@@ -292,12 +317,12 @@ void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* cons
   }
 
   // Store, lane by lane.
-  alignas(32) double buf[15][4];
-  const V* outs[15] = {&dist[0], &dist[1], &dist[2], &t1, &t2, &t3, &t4,
-                       &t5,      &t6,      &m4,      &m5, &m6, nullptr, nullptr, nullptr};
-  for (int e = 0; e < 12; ++e) _mm256_store_pd(buf[e], outs[e]->v);
+  alignas(32) double buf[12][kLanes];
+  const V* outs[12] = {&dist[0], &dist[1], &dist[2], &t1, &t2, &t3,
+                       &t4,      &t5,      &t6,      &m4, &m5, &m6};
+  for (int e = 0; e < 12; ++e) Store(*outs[e], buf[e]);
   const int bad_bits = Bits(bad), b3 = Bits(take3), b12 = Bits(take12), b45 = Bits(take45);
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < kLanes; ++k) {
     BatchLane& o = *lane[k];
     for (int i = 0; i < 3; ++i) o.l[i] = buf[i][k];
     for (int i = 0; i < 6; ++i) o.t[i] = buf[3 + i][k];
@@ -315,23 +340,17 @@ void Solve4(const BatchGeometry& g, const double* const pose[4], BatchLane* cons
 
 void SolveIkApproxAvx2(const BatchGeometry& g, const double* poses, std::size_t stride,
                        std::size_t n, BatchLane* out) {
-  std::size_t k = 0;
-  for (; k + 4 <= n; k += 4) {
-    const double* pose[4] = {poses + k * stride, poses + (k + 1) * stride,
-                             poses + (k + 2) * stride, poses + (k + 3) * stride};
-    BatchLane* lane[4] = {out + k, out + k + 1, out + k + 2, out + k + 3};
-    Solve4(g, pose, lane);
-  }
-  if (k < n) {  // the tail: repeat the last pose in the spare lanes
-    BatchLane spare[4];
-    const double* pose[4];
-    BatchLane* lane[4];
-    for (int j = 0; j < 4; ++j) {
-      const std::size_t i = k + j < n ? k + j : n - 1;
-      pose[j] = poses + i * stride;
-      lane[j] = k + j < n ? out + k + j : &spare[j];
+  for (std::size_t k = 0; k < n; k += kLanes) {
+    // The tail repeats the last pose in the spare lanes.
+    BatchLane spare[kLanes];
+    const double* pose[kLanes];
+    BatchLane* lane[kLanes];
+    for (int j = 0; j < kLanes; ++j) {
+      const bool inside = k + j < n;
+      pose[j] = poses + (inside ? k + j : n - 1) * stride;
+      lane[j] = inside ? out + k + j : &spare[j];
     }
-    Solve4(g, pose, lane);
+    Solve(g, pose, lane);
   }
 }
 
