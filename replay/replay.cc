@@ -6,6 +6,7 @@
 
 #include "src/base/parallel.h"
 #include "src/continuity.h"
+#include "src/kinematics_batch.h"
 
 namespace rtw::replay {
 namespace {
@@ -199,16 +200,25 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
 
   // 1. IK at every sample, independent (parallel). Limits are checked later,
   //    on the unwrapped trajectory.
+  //    SolveIkBatch (the AVX2 kernel where the CPU has it) gives SolveIk's
+  //    results bit for bit, a block of poses at a time.
   ParallelFor(n, jobs, 4096, [&](std::int64_t begin, std::int64_t end) {
     IkOptions ik;
     ik.legs = options.legs;
     ik.check_limits = false;
-    for (std::int64_t i = begin; i < end; ++i) {
-      const IkSolution<double> s = SolveIk(g, X_FE[i], ik);
-      out.status[i] = s.status;
-      exactly_singular[i] = s.yaw_singular;
-      out.q[i] = s.q;
-      for (int k = 0; k < 3; ++k) distance[i][k] = s.legs[k].distance;
+    constexpr std::int64_t kBlock = 256;
+    std::vector<IkSolution<double>> block(kBlock);
+    for (std::int64_t b = begin; b < end; b += kBlock) {
+      const std::int64_t count = std::min(kBlock, end - b);
+      SolveIkBatch(g, X_FE.data() + b, static_cast<std::size_t>(count), ik, block.data());
+      for (std::int64_t j = 0; j < count; ++j) {
+        const IkSolution<double>& s = block[j];
+        const std::int64_t i = b + j;
+        out.status[i] = s.status;
+        exactly_singular[i] = s.yaw_singular;
+        out.q[i] = s.q;
+        for (int k = 0; k < 3; ++k) distance[i][k] = s.legs[k].distance;
+      }
     }
     if (progress != nullptr) progress->fetch_add(end - begin);
   });

@@ -3,6 +3,7 @@
 // X_FE, the wrist centre E in the port frame F: x, y, z (m) and a unit
 // quaternion qw, qx, qy, qz. Joints are in the column order of the joints CSV
 // of `rtwin ik`: l1, l2, l3 (m), t1..t6 (rad), m4 (m), m5, m6 (rad).
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -20,6 +21,7 @@
 #include "src/base/parallel.h"
 #include "src/geometry_io.h"
 #include "src/kinematics.h"
+#include "src/kinematics_batch.h"
 
 namespace rtw::python {
 namespace {
@@ -91,9 +93,9 @@ bool ValidPoseRow(const double* v, bool normalize) {
 using StatusOut = nb::ndarray<std::uint8_t, nb::shape<-1>, nb::c_contig, nb::device::cpu>;
 using JointOut = nb::ndarray<double, nb::shape<-1, 12>, nb::c_contig, nb::device::cpu>;
 
-// One pass over the poses, writing straight into the numpy buffers: check a
-// row, solve it with the kernel BM_RtwIk times (SolveIk), store its status
-// byte and 12 joints. A bad row stops its block; the first bad row overall
+// One pass over the poses, writing straight into the numpy buffers: check
+// the rows of a block, solve them with the kernel BM_RtwIkBatchAvx2 times
+// (SolveIkBatch, equal to SolveIk), store each status byte and 12 joints. A bad row stops its block; the first bad row overall
 // is reported after the loop (the caller drops the partly written output).
 nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, bool check_limits,
              bool normalize, int jobs, const nb::handle& out) {
@@ -140,21 +142,32 @@ nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, boo
     options.legs = Legs(exact);
     options.check_limits = check_limits;
     ParallelFor(count, jobs > 0 ? jobs : HardwareJobs(), 4096,
-                        [&](std::int64_t begin, std::int64_t end) {
-                          if (begin > first_bad.load(std::memory_order_relaxed)) return;
-                          for (std::int64_t k = begin; k < end; ++k) {
-                            const double* row = in + 7 * k;
-                            if (!ValidPoseRow(row, normalize)) {
-                              std::int64_t seen = first_bad.load();
-                              while (k < seen && !first_bad.compare_exchange_weak(seen, k)) {
-                              }
-                              return;
-                            }
-                            const IkSolution<double> s = SolveIk(g, PoseRow(row), options);
-                            status[k] = static_cast<std::uint8_t>(s.status);
-                            PutJoints(s.q, JointsComputed(s.status), joints + 12 * k);
-                          }
-                        });
+                [&](std::int64_t begin, std::int64_t end) {
+                  constexpr std::int64_t kBlock = 256;
+                  std::vector<Pose<double>> X(kBlock);
+                  std::vector<IkSolution<double>> s(kBlock);
+                  for (std::int64_t b = begin; b < end; b += kBlock) {
+                    if (b > first_bad.load(std::memory_order_relaxed)) return;
+                    const std::int64_t m = std::min(kBlock, end - b);
+                    for (std::int64_t j = 0; j < m; ++j) {
+                      const double* row = in + 7 * (b + j);
+                      if (!ValidPoseRow(row, normalize)) {
+                        const std::int64_t k = b + j;
+                        std::int64_t seen = first_bad.load();
+                        while (k < seen && !first_bad.compare_exchange_weak(seen, k)) {
+                        }
+                        return;
+                      }
+                      X[j] = PoseRow(row);
+                    }
+                    SolveIkBatch(g, X.data(), static_cast<std::size_t>(m), options, s.data());
+                    for (std::int64_t j = 0; j < m; ++j) {
+                      const std::int64_t k = b + j;
+                      status[k] = static_cast<std::uint8_t>(s[j].status);
+                      PutJoints(s[j].q, JointsComputed(s[j].status), joints + 12 * k);
+                    }
+                  }
+                });
   }
   if (const std::int64_t k = first_bad.load(); k < count) {
     CheckPoseRow(poses.data() + 7 * k, static_cast<std::size_t>(k), normalize);  // throws
