@@ -2,7 +2,8 @@
 """Benchmark of the Python package (docs/python.md, docs/benchmarks.md).
 
 1. Python ``rtwin.ik`` over 1 M poses (one thread, numpy in and out) against
-   the per-pose time of ``build/bench/kinematics_bench`` (BM_RtwIk), run in
+   the per-pose time of ``build/bench/kinematics_bench``'s batch
+   (BM_RtwIkBatchAvx2, SolveIkBatch; the scalar path without AVX2), run in
    the same process tree right before. Target: within 1.2x. Wall and CPU
    times are both printed: on a loaded machine the CPU time is the fairer.
 2. A replay batch on a local cluster with 2 workers against 1 worker, same
@@ -41,13 +42,20 @@ def cpp_ik_per_pose(build):
     exe = os.path.join(build, "bench", "kinematics_bench")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "bench.json")
-        subprocess.run([exe, "--benchmark_filter=^BM_RtwIk$", "--benchmark_repetitions=3",
+        subprocess.run([exe, "--benchmark_filter=^BM_RtwIkBatchAvx2$|^BM_RtwIkBatchScalar$",
+                        "--benchmark_repetitions=3",
                         "--benchmark_min_time=1", f"--benchmark_out={out}",
                         "--benchmark_out_format=json"], capture_output=True, check=True)
         with open(out) as f:
-            runs = [b for b in json.load(f)["benchmarks"] if b.get("run_type") == "iteration"]
+            runs = [b for b in json.load(f)["benchmarks"] if b.get("run_type") == "iteration"
+                    and not b.get("error_occurred")]
+    # The AVX2 batch where this CPU has it, else the scalar one; per pose.
+    avx2 = [b for b in runs if b["name"].startswith("BM_RtwIkBatchAvx2")]
+    runs = avx2 or runs
     unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[runs[0]["time_unit"]]
-    return (min(b["real_time"] for b in runs) * unit, min(b["cpu_time"] for b in runs) * unit)
+    per = runs[0]["poses_per_iteration"]
+    return (min(b["real_time"] for b in runs) * unit / per,
+            min(b["cpu_time"] for b in runs) * unit / per)
 
 
 def sample_poses(n, seed=42):
@@ -135,7 +143,7 @@ def main():
     if not a.batch_only:
         cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build)
         poses = sample_poses(a.poses)
-        print(f"ik: C++ BM_RtwIk {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose "
+        print(f"ik: C++ SolveIkBatch {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose "
               "CPU")
         for reuse, what in ((False, "new output arrays"), (True, "out= reused arrays")):
             py_wall, py_cpu, ok = python_ik_per_pose(poses, reuse=reuse)

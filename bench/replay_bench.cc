@@ -23,6 +23,7 @@
 #include "replay/replay.h"
 #include "replay/synthetic_trial.h"
 #include "src/kinematics.h"
+#include "src/kinematics_batch.h"
 #include "src/urdf_export.h"
 
 namespace rtw::replay {
@@ -93,6 +94,23 @@ void BM_IkOnly(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(s.t.size()));
 }
 BENCHMARK(BM_IkOnly)->Unit(benchmark::kMillisecond);
+
+// The batched IK on the same poses (what ReplayPoses calls): the AVX2 kernel
+// where the CPU has it.
+void BM_IkBatch(benchmark::State& state) {
+  const SlaveGeometry g = ReferenceGeometry();
+  const ArmStream& s = TenMinutes()[1];
+  IkOptions o;
+  o.check_limits = false;
+  std::vector<IkSolution<double>> out(s.X_FE.size());
+  for (auto _ : state) {
+    SolveIkBatch(g, s.X_FE.data(), s.X_FE.size(), o, out.data());
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(s.t.size()));
+}
+BENCHMARK(BM_IkBatch)->Unit(benchmark::kMillisecond);
 
 KDL::Frame ToKdl(const Pose<double>& X) {
   return KDL::Frame(KDL::Rotation(X.R(0, 0), X.R(0, 1), X.R(0, 2), X.R(1, 0), X.R(1, 1),
@@ -199,7 +217,7 @@ int main(int argc, char** argv) {
     // other processes on a shared machine).
     const double cpu_rate = r.at(one) * sec.at(one) / reporter.cpu_seconds_.at(one);
     std::printf("  replay, 1 thread:        %10.0f poses/s  (%.3f us/pose of CPU time; goal >= "
-                "2,000,000 poses/s per core; wall clock %.0f poses/s)\n",
+                "6,000,000 poses/s per core; wall clock %.0f poses/s)\n",
                 cpu_rate, 1e6 / cpu_rate, r.at(one));
   }
   if (r.count(all) && r.count(one) && cores > 1) {
@@ -213,6 +231,14 @@ int main(int argc, char** argv) {
     std::printf("  IK alone, 1 thread:      %10.0f poses/s  (CPU time; replay overhead over IK: "
                 "%.0f%%)\n",
                 r.at("BM_IkOnly"), 100.0 * (r.at("BM_IkOnly") / cpu_rate - 1.0));
+  }
+  if (r.count("BM_IkBatch") && r.count(one)) {
+    const double cpu_rate = r.at(one) * sec.at(one) / reporter.cpu_seconds_.at(one);
+    std::printf("  IK batch, 1 thread:      %10.0f poses/s  (CPU time; %s; %.1fx the IK alone; "
+                "replay overhead over it: %.0f%%)\n",
+                r.at("BM_IkBatch"), rtw::IkBatchAvx2Available() ? "AVX2" : "scalar",
+                r.count("BM_IkOnly") ? r.at("BM_IkBatch") / r.at("BM_IkOnly") : 0.0,
+                100.0 * (r.at("BM_IkBatch") / cpu_rate - 1.0));
   }
   if (r.count("BM_KdlIkSerial")) {
     std::printf("  KDL LMA serial IK:       %10.0f poses/s  (success %.1f%%)",
