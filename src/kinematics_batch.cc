@@ -1,5 +1,7 @@
 #include "src/kinematics_batch.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "src/kinematics_batch_kernel.h"

@@ -1,6 +1,7 @@
 // The inverse kinematics over arrays of poses: SolveIk for each pose, with
-// the approximate-leg model vectorised across poses (AVX2, four poses a
-// register) where the CPU has it, chosen at run time.
+// the approximate-leg model vectorised across poses (AVX2, eight poses in
+// two registers) where the CPU has it, chosen at run time; the build itself
+// targets the baseline x86-64 (only kinematics_batch_avx2.cc gets -mavx2).
 //
 // Results are bit for bit those of SolveIk (status, joints, legs, branch
 // indices): the AVX2 kernel performs the same IEEE operations in the same

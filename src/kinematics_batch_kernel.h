@@ -43,7 +43,7 @@ struct BatchLane {
 };
 
 // Solves n poses, each 12 doubles at poses + k * stride (R_FE column-major,
-// then p_FoEo_F), eight at a time. Requires AVX2 (see CpuHasAvx2).
+// then p_FoEo_F), eight at a time. Requires AVX2 (IkBatchAvx2Available).
 void SolveIkApproxAvx2(const BatchGeometry& g, const double* poses, std::size_t stride,
                        std::size_t n, BatchLane* out);
 
