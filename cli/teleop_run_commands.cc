@@ -16,6 +16,7 @@
 #include "cli/common.h"
 #include "cli/progress.h"
 #include "cli/teleop_video.h"
+#include "src/base/json_file.h"
 #include "src/base/output.h"
 #include "teleop/model.h"
 #include "experiments/palpation_run.h"
@@ -137,10 +138,30 @@ void RunTrial(const RunArgs& a) {
 struct CompareArgs {
   TrialCommon common;
   std::string controllers = "perr,kff,pff,probe", samples = "8,10,12,14";
-  int trials = 20, jobs = 0;
+  int trials = 20, jobs = 0, subjects = 1;
+  std::string task = "scan";
+  double position_weber = experiments::ObserverSet{}.position_weber;
+  double ideal_force_sd = experiments::ObserverSet{}.ideal_force_sd;
   std::string out;
   bool progress = false;
 };
+
+// The statistics of the study (scripts/plot_teleop_study.py: intervals,
+// paired differences, the binomial GLM, psychometric.png, paired.png) into
+// the folder; its study.json becomes the report's "statistics". Without
+// Python or its libraries the report says why and the command goes on.
+nlohmann::json RunStudyScript(const TrialCommon& c, const std::string& report, const std::string& folder) {
+  if (c.no_plots) return {{"skipped", "--no-plots"}};
+  std::string why;
+  if (!RunPlotScript(PlotPython(c.python), ScriptPath("plot_teleop_study.py"), {report, folder}, &why)) {
+    std::fprintf(stderr, "rtwin: warning: statistics and plots skipped: %s\n", why.c_str());
+    return {{"skipped", why}};
+  }
+  std::ifstream f(folder + "/study.json");
+  nlohmann::json j = nlohmann::json::parse(f, nullptr, false);
+  if (j.is_discarded()) return {{"skipped", "study.json unreadable"}};
+  return j;
+}
 
 void RunCompare(const CompareArgs& a) {
   experiments::TeleopCompareOptions co;
@@ -149,6 +170,10 @@ void RunCompare(const CompareArgs& a) {
   co.sample_depths_mm = experiments::ParseSampleList(experiments::SplitWordList(a.samples), "--samples");
   co.trials = a.trials;
   co.jobs = a.jobs;
+  co.subjects = a.subjects;
+  co.task = experiments::ParsePalpationTask(a.task, "--task");
+  co.position_weber = a.position_weber;
+  co.ideal_force_sd = a.ideal_force_sd;
   co.mjcf_dir = MjcfDir();
   if (a.out.empty()) throw std::invalid_argument("--out: required");
   OutputFolder out(a.out, "teleop compare");  // a bad --out fails before the gains are designed
@@ -168,9 +193,21 @@ void RunCompare(const CompareArgs& a) {
     std::ofstream f(out.File("report.json"));
     f << report.dump(2) << "\n";
   }
-  RunTrialPlot(a.common, {"psychometric", out.File("report.json"), out.File("psychometric.png")});
+  out.File("psychometric.png");
+  out.File("paired.png");
+  const std::string study_json = out.File("study.json");
+  nlohmann::json stats = RunStudyScript(a.common, out.File("report.json"), out.temporary_path());
+  std::remove(study_json.c_str());
+  report["statistics"] = stats;
+  RequireFiniteJson(report, "teleop compare: report.json");
+  {
+    std::ofstream f(out.File("report.json"));
+    f << report.dump(2) << "\n";
+    if (!f.good()) throw std::runtime_error("cannot write " + out.File("report.json"));
+  }
   out.Commit();
   std::cout << report["table"].get<std::string>()
+            << (stats.contains("table") && stats["table"].is_string() ? stats["table"].get<std::string>() : "")
             << fmt::format("{} trials in {:.1f} s wall, {:.1f} s CPU on {} threads\n", c.trial_count(),
                            report["wall_s"].get<double>(), report["cpu_s"].get<double>(), c.threads);
 }
@@ -206,12 +243,24 @@ void AddTeleopRunCommands(CLI::App* group) {
 
   auto ca = std::make_shared<CompareArgs>();
   CLI::App* c = group->add_subcommand(
-      "compare", "The palpation experiment (thesis 4.6): controllers x samples x trials, report.json, psychometric.png");
+      "compare", "The palpation experiment (thesis 4.6), paired: subjects x samples x trials x controllers; report.json (with the statistics), psychometric.png, paired.png");
   AddTrialCommon(c, &ca->common);
   c->add_option("--controllers", ca->controllers, "Comma-separated: perr,kff,pff,probe")->capture_default_str();
   c->add_option("--samples", ca->samples, "Comma-separated rod depths (mm): 8,10,12,14")->capture_default_str();
   c->add_option("--trials", ca->trials, "Trials per controller and sample, in [1, 1000]")->capture_default_str();
   c->add_option("--jobs", ca->jobs, "Worker threads, in [0, 256] (0: all cores)")->capture_default_str();
+  c->add_option("--subjects", ca->subjects, "Operator profiles s1 .. sN (subjects of the study), N in [1, 3]")
+      ->check(CLI::Range(1, experiments::kSubjectCount))
+      ->capture_default_str();
+  c->add_option("--task", ca->task, "scan (the thesis's 2 Hz palpation) or tap (20 Hz: force at 20-40 Hz)")
+      ->check(CLI::IsMember({"scan", "tap"}))
+      ->capture_default_str();
+  c->add_option("--position-weber", ca->position_weber, "Compliance observer's depth Weber fraction, in [0.01, 2]")
+      ->check(CLI::Range(0.01, 2.0))
+      ->capture_default_str();
+  c->add_option("--ideal-noise", ca->ideal_force_sd, "Ideal observer's force noise, N per 10 ms sample, in [0.01, 10]")
+      ->check(CLI::Range(0.01, 10.0))
+      ->capture_default_str();
   c->add_flag("--progress", ca->progress, "Show the progress bar also when stderr is not a terminal");
   c->add_option("--out", ca->out, "Output folder")->required();
   c->callback([ca] { RunCompare(*ca); });

@@ -9,6 +9,7 @@ add_library(rtw_experiments
   flex_tissue.cc
   haptics_jobs.cc
   indentation.cc
+  palpation_observers.cc
   palpation_run.cc
   palpation_trial.cc
   teleop_multirate.cc

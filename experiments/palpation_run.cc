@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -17,6 +18,7 @@
 #include "src/base/parallel.h"
 #include "teleop/design.h"
 #include "teleop/model.h"
+#include "teleop/two_port.h"
 
 namespace rtw::experiments {
 namespace {
@@ -209,8 +211,46 @@ void WriteTrialCsv(const std::string& path, const PalpationTrialResult& r, const
   if (!f.good()) throw std::runtime_error("cannot write " + path);
 }
 
-std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, int trial) {
-  std::uint64_t z = base * 0x100000001b3ULL + static_cast<std::uint64_t>(controller) * 1000003ULL +
+const char* PalpationTaskName(PalpationTask t) { return t == PalpationTask::kTap ? "tap" : "scan"; }
+
+PalpationTask ParsePalpationTask(const std::string& s, const char* option) {
+  if (s == "scan") return PalpationTask::kScan;
+  if (s == "tap") return PalpationTask::kTap;
+  throw std::invalid_argument(fmt::format("{}: unknown task '{}' (scan, tap)", option, s));
+}
+
+const SubjectProfile& Subject(int index) {
+  // s1 the nominal operator of the experiment; s2 firm, fast and precise;
+  // s3 light, slow, deep palpation and a coarser Weber fraction.
+  static constexpr SubjectProfile kSubjects[kSubjectCount] = {
+      {"s1", 1.0, 1.0, 1.0, 1.0, 1.0, 0.045},
+      {"s2", 1.5, 0.8, 1.5, 0.65, 1.7, 0.048},
+      {"s3", 0.7, 1.3, 0.75, 1.4, 0.7, 0.042},
+  };
+  if (index < 0 || index >= kSubjectCount) throw std::out_of_range("Subject: index out of range");
+  return kSubjects[index];
+}
+
+TrialOptions MakeSubjectTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind,
+                                     const teleop::Gains& g, std::uint64_t seed, int subject, PalpationTask task) {
+  const SubjectProfile& p = Subject(subject);
+  PalpationCommonOptions cs = c;
+  cs.target_force = c.target_force * p.force_factor;
+  cs.weber = c.weber * p.weber_factor;
+  TrialOptions o = MakePalpationTrialOptions(cs, kind, g, seed);
+  o.op.palpation_hz *= p.palpation_rate_factor;
+  o.op.palpation_amplitude *= p.palpation_amplitude_factor;
+  o.op.tremor_amplitude *= p.tremor_factor;
+  o.scan_half_length = p.scan_half_length;
+  if (task == PalpationTask::kTap) {
+    o.op.palpation_hz = 20.0;
+    o.op.palpation_amplitude = 0.0003 * p.palpation_amplitude_factor;
+  }
+  return o;
+}
+
+std::uint64_t CompareTrialSeed(std::uint64_t base, int subject, int depth, int trial) {
+  std::uint64_t z = base * 0x100000001b3ULL + static_cast<std::uint64_t>(subject) * 1000003ULL +
                     static_cast<std::uint64_t>(depth) * 10007ULL + static_cast<std::uint64_t>(trial) + 1;
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
@@ -311,6 +351,15 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
   if (c.depths.empty()) throw OptionError("sample_depths_mm", "empty");
   if (o.trials < 1 || o.trials > 1000) throw OptionError("trials", "must be in [1, 1000]");
   if (o.jobs < 0 || o.jobs > 256) throw OptionError("jobs", "must be in [0, 256] (0: all cores)");
+  if (o.subjects < 1 || o.subjects > kSubjectCount) {
+    throw OptionError("subjects", fmt::format("must be in [1, {}]", kSubjectCount));
+  }
+  if (!std::isfinite(o.position_weber) || o.position_weber < 0.01 || o.position_weber > 2.0) {
+    throw OptionError("position_weber", fmt::format("must be in [0.01, 2] (got {})", o.position_weber));
+  }
+  if (!std::isfinite(o.ideal_force_sd) || o.ideal_force_sd < 0.01 || o.ideal_force_sd > 10.0) {
+    throw OptionError("ideal_force_sd", fmt::format("must be in [0.01, 10] N (got {})", o.ideal_force_sd));
+  }
   CheckPalpationCommon(o.common);
   for (int d : c.depths) {
     c.scene_paths[d] = twin::PalpationScenePath(o.mjcf_dir, d).string();
@@ -326,14 +375,18 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   const std::vector<teleop::ControllerKind>& kinds = c.kinds;
   const std::vector<int>& depths = c.depths;
   struct Job {
-    int c, d, trial;
+    int c, subject, d, trial;
     std::uint64_t seed;
   };
+  // Run (subject, depth, trial) outermost, the controllers innermost: the
+  // paired runs of one seed finish together.
   std::vector<Job> jobs;
-  for (std::size_t k = 0; k < kinds.size(); ++k) {
+  for (int s = 0; s < a.subjects; ++s) {
     for (int d : depths) {
       for (int t = 0; t < a.trials; ++t) {
-        jobs.push_back({static_cast<int>(k), d, t, CompareTrialSeed(a.common.seed, static_cast<int>(kinds[k]), d, t)});
+        for (std::size_t k = 0; k < kinds.size(); ++k) {
+          jobs.push_back({static_cast<int>(k), s, d, t, CompareTrialSeed(a.common.seed, s, d, t)});
+        }
       }
     }
   }
@@ -343,7 +396,9 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   try {
     ParallelForEach(static_cast<std::int64_t>(jobs.size()), c.threads, [&](int /*worker*/, std::int64_t i) {
       const Job& jb = jobs[i];
-      const TrialOptions o = MakePalpationTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed);
+      TrialOptions o = MakeSubjectTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed, jb.subject, a.task);
+      o.position_weber = a.position_weber;
+      o.ideal_force_sd = a.ideal_force_sd;
       results[i] = RunPalpationTrial(*c.scenes.at(jb.d), teleop::PhantomModel(), o, false);
       if (progress != nullptr) progress->fetch_add(1);
     });
@@ -353,16 +408,25 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   const double cpu = ProcessCpuSeconds() - c0;
 
+  const teleop::Model model = teleop::PhantomModel();
   nlohmann::json controllers = nlohmann::json::object();
-  std::string table = fmt::format("percent correct (model observer, {} trials per cell)\n{:<8}", a.trials, "");
+  std::string table = fmt::format("percent correct (half-mean observer, {} subject(s) x {} trials per cell, task {})\n{:<8}",
+                                  a.subjects, a.trials, PalpationTaskName(a.task), "");
   for (int d : depths) table += fmt::format(" {:>7}", fmt::format("{} mm", d));
   table += fmt::format(" {:>9} {:>9} {:>9}\n", "free rms", "F err", "unstable");
+  std::string expected_table = "mean expected percent correct per observer\n" + fmt::format("{:<8}", "");
+  for (ObserverKind k : kObservers) expected_table += fmt::format(" {:>11}", ObserverName(k));
+  expected_table += fmt::format(" {:>13}\n", "felt contrast");
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   for (std::size_t k = 0; k < kinds.size(); ++k) {
     const std::string name = teleop::ControllerName(kinds[k]);
+    const bool probe = kinds[k] == teleop::ControllerKind::kProbe;
+    std::optional<teleop::HybridParameters> hybrid;
+    if (!probe) hybrid = teleop::ComputeHybrid(model, c.gains[k]);
     nlohmann::json samples = nlohmann::json::object(), runs = nlohmann::json::array();
-    double free_sum = 0, ferr_sum = 0, ratio_sum = 0, osc_sum = 0;
-    int free_n = 0, ferr_n = 0, unstable = 0;
+    double free_sum = 0, ferr_sum = 0, ratio_sum = 0, osc_sum = 0, contrast_sum = 0;
+    double expected_sum[kObserverCount] = {0, 0, 0, 0};
+    int free_n = 0, ferr_n = 0, unstable = 0, contrast_n = 0, n_all = 0;
     table += fmt::format("{:<8}", name);
     for (int d : depths) {
       int correct = 0, n = 0, stable_runs = 0;
@@ -370,9 +434,11 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
         if (jobs[i].c != static_cast<int>(k) || jobs[i].d != d) continue;
         const auto& m = results[i].metrics;
         ++n;
+        ++n_all;
         correct += m.correct;
         stable_runs += m.stable();
         unstable += !m.stable();
+        for (int o = 0; o < kObserverCount; ++o) expected_sum[o] += m.observers[o].expected_correct;
         if (std::isfinite(m.free_rms_m)) {
           free_sum += teleop::kMm * m.free_rms_m;
           ++free_n;
@@ -383,10 +449,31 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
           osc_sum += teleop::kMm * teleop::kMm * m.oscillation_energy;
           ++ferr_n;
         }
+        // The rod half and the away half (index 1 is the + half).
+        const int rod = m.rod_side > 0 ? 1 : 0, away = 1 - rod;
+        const double felt_contrast = m.felt_stiffness[rod] / m.felt_stiffness[away];
+        const double true_contrast = m.true_stiffness[rod] / m.true_stiffness[away];
+        if (m.stable() && std::isfinite(felt_contrast)) {
+          contrast_sum += felt_contrast;
+          ++contrast_n;
+        }
+        // Z_t(0) of the two-port at the environment the probe met (its true
+        // secant stiffness); the probe feels Z_e itself.
+        auto zt0 = [&](double ke) -> double {
+          if (!std::isfinite(ke)) return NAN;
+          if (probe) return ke;
+          return teleop::TransmittedImpedance(*hybrid, ke, 0.0).real();
+        };
         nlohmann::json r = MetricsJson(m);
+        r["subject"] = Subject(jobs[i].subject).name;
         r["sample_depth_mm"] = d;
         r["trial"] = jobs[i].trial;
         r["seed"] = jobs[i].seed;
+        r["contrast"] = {{"felt", num(felt_contrast)}, {"true", num(true_contrast)}};
+        r["transmitted_N_per_mm"] = {
+            {"felt", {{"rod", num(m.felt_stiffness[rod] / teleop::kMm)}, {"away", num(m.felt_stiffness[away] / teleop::kMm)}}},
+            {"two_port_Zt0", {{"rod", num(zt0(m.true_stiffness[rod]) / teleop::kMm)},
+                              {"away", num(zt0(m.true_stiffness[away]) / teleop::kMm)}}}};
         r["wall_s"] = results[i].wall_seconds;
         r["cpu_s"] = results[i].cpu_seconds;
         runs.push_back(r);
@@ -398,8 +485,19 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
     }
     const double free_mean = free_n ? free_sum / free_n : NAN, ferr_mean = ferr_n ? ferr_sum / ferr_n : NAN;
     table += fmt::format(" {:>6.3f}mm {:>7.3f}N {:>9}\n", free_mean, ferr_mean, unstable);
+    nlohmann::json expected = nlohmann::json::object();
+    expected_table += fmt::format("{:<8}", name);
+    for (ObserverKind o : kObservers) {
+      const double e = n_all ? 100.0 * expected_sum[static_cast<int>(o)] / n_all : NAN;
+      expected[ObserverName(o)] = num(e);
+      expected_table += fmt::format(" {:>10.2f}%", e);
+    }
+    const double contrast_mean = contrast_n ? contrast_sum / contrast_n : NAN;
+    expected_table += fmt::format(" {:>13.4f}\n", contrast_mean);
     controllers[name] = {{"gains", PalpationGainsJson(kinds[k], c.gains[k])},
                          {"samples", samples},
+                         {"expected_percent_correct_mean", expected},
+                         {"felt_contrast_mean", num(contrast_mean)},
                          {"tracking", {{"free_space_rms_mm_mean", num(free_mean)}}},
                          {"force", {{"rms_error_N_mean", num(ferr_mean)},
                                     {"felt_over_environment_mean", num(ferr_n ? ratio_sum / ferr_n : NAN)}}},
@@ -409,17 +507,37 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   }
   nlohmann::json scenes_json = nlohmann::json::object();
   for (int d : depths) scenes_json[std::to_string(d)] = c.scene_paths.at(d);
-  nlohmann::json report = {{"controllers", controllers},
-          {"trials", a.trials},
-          {"seed", a.common.seed},
-          {"scenes", scenes_json},
-          {"channel", {{"delay_ms", a.common.delay_ms}, {"jitter_ms", a.common.jitter_ms}, {"loss", a.common.loss}}},
-          {"observer", {{"weber", a.common.weber}, {"sigma", teleop::ObserverSigma({a.common.weber})}}},
-          {"threads", c.threads},
-          {"wall_s", wall},
-          {"cpu_s", cpu},
-          {"table", table},
-          {"note", "an unstable or incomplete run counts as a trial without a correct answer"}};
+  nlohmann::json subjects = nlohmann::json::array();
+  for (int s = 0; s < a.subjects; ++s) {
+    const SubjectProfile& p = Subject(s);
+    subjects.push_back({{"name", p.name},
+                        {"target_force_N", a.common.target_force * p.force_factor},
+                        {"weber", a.common.weber * p.weber_factor},
+                        {"palpation_rate_factor", p.palpation_rate_factor},
+                        {"palpation_amplitude_factor", p.palpation_amplitude_factor},
+                        {"tremor_factor", p.tremor_factor},
+                        {"scan_half_length_mm", p.scan_half_length / teleop::kMm}});
+  }
+  nlohmann::json report = {
+      {"controllers", controllers},
+      {"trials", a.trials},
+      {"subjects", subjects},
+      {"task", PalpationTaskName(a.task)},
+      {"design", "paired: the runs of one (subject, sample, trial) share one seed across the controllers"},
+      {"seed", a.common.seed},
+      {"scenes", scenes_json},
+      {"channel", {{"delay_ms", a.common.delay_ms}, {"jitter_ms", a.common.jitter_ms}, {"loss", a.common.loss}}},
+      {"observer",
+       {{"weber", a.common.weber},
+        {"sigma", teleop::ObserverSigma({a.common.weber})},
+        {"position_weber", a.position_weber},
+        {"ideal_force_sd_N", a.ideal_force_sd},
+        {"ideal_sample_period_s", 0.01}}},
+      {"threads", c.threads},
+      {"wall_s", wall},
+      {"cpu_s", cpu},
+      {"table", table + expected_table},
+      {"note", "an unstable or incomplete run counts as a trial without a correct answer (expected 50 %)"}};
   RequireFiniteJson(report, "teleop compare: report.json");
   return report;
 }

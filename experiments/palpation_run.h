@@ -101,12 +101,42 @@ std::string TeleopRunDescription(const TeleopRunOptions& o, const TeleopRun& run
 nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, const PalpationTrialResult& r);
 
 // ---- compare -----------------------------------------------------------
+// The palpation task: the thesis's scan (a 2 Hz, 0.8 mm palpation of the
+// depth while scanning, force content below 5 Hz), or tapping (the same scan
+// with a 20 Hz, 0.3 mm palpation: force content at 20-40 Hz, where the
+// designs' |dZ_t/dZ_e| differ most).
+enum class PalpationTask { kScan, kTap };
+const char* PalpationTaskName(PalpationTask t);  // "scan", "tap"
+// "scan" | "tap"; else std::invalid_argument naming `option`.
+PalpationTask ParsePalpationTask(const std::string& s, const char* option);
+
+// A seeded operator profile, the thesis's three subjects: factors on the
+// common options' push (target_force) and Weber fraction, the palpation's
+// rate and amplitude (the strategy), the tremor, and the scan's half length
+// (its speed: the same timeline over a longer line).
+struct SubjectProfile {
+  const char* name;
+  double force_factor, weber_factor, palpation_rate_factor, palpation_amplitude_factor, tremor_factor;
+  double scan_half_length;  // m
+};
+inline constexpr int kSubjectCount = 3;
+const SubjectProfile& Subject(int index);  // 0 .. kSubjectCount - 1
+
+// The trial options of `subject` (0-based) on `task`: MakePalpationTrialOptions
+// with the profile applied.
+TrialOptions MakeSubjectTrialOptions(const PalpationCommonOptions& c, teleop::ControllerKind kind,
+                                     const teleop::Gains& g, std::uint64_t seed, int subject, PalpationTask task);
+
 struct TeleopCompareOptions {
   PalpationCommonOptions common;
   std::vector<teleop::ControllerKind> controllers = {teleop::ControllerKind::kPerr, teleop::ControllerKind::kKff,
                                                      teleop::ControllerKind::kPff, teleop::ControllerKind::kProbe};
   std::vector<int> sample_depths_mm = {8, 10, 12, 14};  // rod depths, each once
   int trials = 20, jobs = 0;  // jobs: worker threads, 0 all cores
+  int subjects = 1;           // operator profiles 1 .. subjects (Subject), in [1, kSubjectCount]
+  PalpationTask task = PalpationTask::kScan;
+  double position_weber = ObserverSet{}.position_weber;  // compliance observer, in [0.01, 2]
+  double ideal_force_sd = ObserverSet{}.ideal_force_sd;  // ideal observer, N per 10 ms, in [0.01, 10]
   std::string mjcf_dir;
 };
 
@@ -118,19 +148,30 @@ struct TeleopCompare {
   std::map<int, std::string> scene_paths;
   std::map<int, std::unique_ptr<twin::PalpationScene>> scenes;
   int threads = 1;
-  std::size_t trial_count() const { return kinds.size() * depths.size() * static_cast<std::size_t>(options.trials); }
+  std::size_t trial_count() const {
+    return kinds.size() * depths.size() * static_cast<std::size_t>(options.trials) *
+           static_cast<std::size_t>(options.subjects);
+  }
 };
 
 // Checks the options (in the CLI's order), loads the scenes and designs the gains.
 TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o);
 
-// The seed of one trial of the experiment, from the base seed.
-std::uint64_t CompareTrialSeed(std::uint64_t base, int controller, int depth, int trial);
+// The seed of run (subject, depth, trial) of the experiment, from the base
+// seed. It does not depend on the controller: every controller meets the
+// same operator (intent, tremor, noise), sensor noise, scan direction and
+// observer noise in that run (common random numbers, a paired design).
+std::uint64_t CompareTrialSeed(std::uint64_t base, int subject, int depth, int trial);
 
 // Runs every trial on `threads` threads (adding 1 to *progress per finished
 // trial when given) and returns report.json of `rtwin teleop compare` (its
 // "table" the text the CLI prints; timing fields wall_s, cpu_s and each run's
-// wall_s, cpu_s). A failed trial throws std::runtime_error.
+// wall_s, cpu_s). Each run carries its subject, every observer's verdict and
+// exact expected percent correct, the felt and true contrast (rod half over
+// away half) and the felt stiffness next to the two-port's Z_t(0) at the
+// run's measured environment. The statistics across runs (intervals, paired
+// tests, the GLM) are the Python study's (scripts/plot_teleop_study.py). A
+// failed trial throws std::runtime_error.
 nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress = nullptr);
 
 }  // namespace rtw::experiments

@@ -40,6 +40,15 @@ nlohmann::json MetricsJson(const TrialMetrics& m) {
   j["rod_side"] = m.rod_side;
   j["answer"] = m.answer;
   j["correct"] = m.correct;
+  nlohmann::json obs = nlohmann::json::object();
+  for (ObserverKind k : kObservers) {
+    const ObserverVerdict& v = m.observers[static_cast<int>(k)];
+    obs[ObserverName(k)] = {{"answer", v.answer}, {"correct", v.correct},
+                            {"expected_percent_correct", num(100.0 * v.expected_correct)}};
+  }
+  j["observers"] = obs;
+  j["felt_depth_mm"] = {{"minus", num(kMm * m.felt_depth[0])}, {"plus", num(kMm * m.felt_depth[1])}};
+  j["ideal_distance_N"] = num(m.ideal_distance);
   j["unreachable_periods"] = m.unreachable_periods;
   return j;
 }
@@ -197,7 +206,41 @@ TrialMetrics PalpationTrialController::Metrics() const {
     env[h] += s.env;
     tdepth[h] += s.tip_depth;
   }
+  // The observers' cues: the binned secant profile, the mean depth per
+  // half, and the ideal observer's trace (every 10th in-window sample).
+  const int bins = std::max(1, static_cast<int>(std::ceil((opt_.analysis_max - opt_.analysis_min) / opt_.peak_bin - 1e-9)));
+  std::vector<double> bin_push[2], bin_depth[2];
+  std::vector<int> bin_n[2];
   for (int h = 0; h < 2; ++h) {
+    bin_push[h].assign(bins, 0.0);
+    bin_depth[h].assign(bins, 0.0);
+    bin_n[h].assign(bins, 0);
+  }
+  int count[2] = {0, 0}, kept = 0;
+  for (int i = 0; i < n; ++i) {
+    const ScanSample& s = scan_[i];
+    if (!s.contact || std::abs(s.u) < opt_.analysis_min || std::abs(s.u) > opt_.analysis_max) continue;
+    const int h = s.u > 0 ? 1 : 0;
+    ++count[h];
+    const int b = std::min(bins - 1, static_cast<int>((std::abs(s.u) - opt_.analysis_min) / opt_.peak_bin));
+    bin_push[h][b] += s.push;
+    bin_depth[h][b] += s.felt_depth;
+    ++bin_n[h][b];
+    if (i < half_window || i + half_window >= n || (kept++ % 10) != 0) continue;
+    const double mean = (c[0][i + half_window + 1] - c[0][i - half_window]) / (2.0 * half_window + 1.0);
+    m.ideal_trace.half.push_back(h == 1 ? +1 : -1);
+    m.ideal_trace.y.push_back(s.push);
+    m.ideal_trace.xbar.push_back(mean);
+    m.ideal_trace.xtilde.push_back(s.felt_depth - mean);
+  }
+  // A bin holds at least a tenth of a second of contact.
+  for (int h = 0; h < 2; ++h) {
+    for (int b = 0; b < bins; ++b) {
+      if (bin_n[h][b] >= 100 && bin_depth[h][b] > 0.0) m.bin_stiffness[h].push_back(bin_push[h][b] / bin_depth[h][b]);
+    }
+  }
+  for (int h = 0; h < 2; ++h) {
+    m.felt_depth[h] = count[h] ? mdepth[h] / count[h] : NAN;
     m.felt_stiffness[h] = mdepth[h] > 0.0 ? push[h] / mdepth[h] : NAN;
     m.true_stiffness[h] = tdepth[h] > 0.0 ? env[h] / tdepth[h] : NAN;
   }
@@ -214,6 +257,36 @@ std::string StopReasonText(const twin::RunStatus& run) {
     case twin::StopReason::kFault: return "MuJoCo: " + run.message;
   }
   return run.message;
+}
+
+void AnswerObservers(const TrialOptions& opt, TrialMetrics* m) {
+  const int rod = m->rod_side;
+  const double s_k = WeberSigma(opt.observer.weber), s_x = WeberSigma(opt.position_weber);
+  auto set = [&](ObserverKind k, int answer, double expected) {
+    ObserverVerdict& v = m->observers[static_cast<int>(k)];
+    v.answer = answer;
+    v.correct = answer != 0 && answer == rod;
+    v.expected_correct = expected;
+  };
+  const double k0 = m->felt_stiffness[0], k1 = m->felt_stiffness[1];
+  if (std::isfinite(k0) && std::isfinite(k1)) {
+    // Salt 5 as teleop::ObserverAnswer: the half-mean answers of earlier reports.
+    set(ObserverKind::kHalfMean, AnswerPair(k0, k1, s_k, true, Mix(opt.seed, 5)),
+        ExpectedCorrectPair(k0, k1, s_k, true, rod));
+  }
+  set(ObserverKind::kLocalPeak, AnswerPeak(m->bin_stiffness[0], m->bin_stiffness[1], s_k, Mix(opt.seed, 6)),
+      ExpectedCorrectPeak(m->bin_stiffness[0], m->bin_stiffness[1], s_k, rod));
+  const double d0 = m->felt_depth[0], d1 = m->felt_depth[1];
+  if (std::isfinite(d0) && std::isfinite(d1)) {
+    set(ObserverKind::kCompliance, AnswerPair(d0, d1, s_x, false, Mix(opt.seed, 7)),
+        ExpectedCorrectPair(d0, d1, s_x, false, rod));
+  }
+  const IdealModel im = FitIdeal(m->ideal_trace, rod);
+  m->ideal_distance = im.mu_diff_norm;
+  set(ObserverKind::kIdeal, AnswerIdeal(m->ideal_trace, im, opt.ideal_force_sd, rod, Mix(opt.seed, 8)),
+      ExpectedCorrectIdeal(im, opt.ideal_force_sd));
+  m->answer = m->observers[0].answer;
+  m->correct = m->observers[0].correct;
 }
 
 PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const teleop::Model& model, const TrialOptions& opt,
@@ -244,12 +317,7 @@ PalpationTrialResult RunPalpationTrial(const twin::PalpationScene& scene, const 
   r.metrics = ctrl->Metrics();
   r.metrics.run = run;
   r.metrics.simulated = loop.time();
-  if (r.metrics.stable()) {
-    const int answer = teleop::ObserverAnswer(opt.observer, r.metrics.felt_stiffness[0], r.metrics.felt_stiffness[1],
-                                              Mix(opt.seed, 5));
-    r.metrics.answer = answer;
-    r.metrics.correct = answer == r.metrics.rod_side;
-  }
+  if (r.metrics.stable()) AnswerObservers(opt, &r.metrics);
   if (record) r.samples = ctrl->samples();
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count() - observer_wall;
   r.cpu_seconds = ThreadCpuSeconds() - c0 - observer_cpu;

@@ -18,6 +18,7 @@
 #include <mujoco/mujoco.h>
 #include <nlohmann/json.hpp>
 
+#include "experiments/palpation_observers.h"
 #include "teleop/bilateral.h"
 #include "teleop/model.h"
 #include "teleop/teleoperator.h"
@@ -39,6 +40,12 @@ struct TrialOptions : teleop::TeleoperatorOptions {
   // distances from the centre along the long axis (m): away from the centre
   // line and from the gel bonded to the end walls (60 mm from the centre).
   double analysis_min = 0.005, analysis_max = 0.040;
+  // The observers other than the half-mean one (palpation_observers.h):
+  // the depth Weber fraction, the ideal observer's force noise (N per 10 ms
+  // sample) and the local-peak observer's bin width along the axis (m).
+  double position_weber = ObserverSet{}.position_weber;
+  double ideal_force_sd = ObserverSet{}.ideal_force_sd;
+  double peak_bin = 0.005;
   // The run is stopped as unstable when the probe is this far from its
   // command (m) or a force exceeds max_force (N).
   double max_tracking_error = 0.03, max_force = 40.0;
@@ -80,8 +87,17 @@ struct TrialMetrics {
   int samples_per_half[2] = {0, 0};
   double oscillation_energy = 0;  // m^2/s: integral of the >15 Hz tip velocity squared
   int rod_side = 0;               // the truth, -1 or +1
-  int answer = 0;                 // the observer: -1, +1, 0 when not answered
+  int answer = 0;                 // the half-mean observer: -1, +1, 0 when not answered
   bool correct = false;
+  // Every observer's verdict (ObserverKind order; [0] is answer/correct above)
+  // and the cues they read: the binned secant profile (N/m, per half, bins
+  // of peak_bin from analysis_min out), the mean felt depth per half (m),
+  // the ideal observer's D (N) and its trace.
+  ObserverVerdict observers[kObserverCount];
+  std::vector<double> bin_stiffness[2];
+  double felt_depth[2] = {0, 0};
+  double ideal_distance = 0;
+  IdealTrace ideal_trace;
   int unreachable_periods = 0;    // CartesianSlave held the last reachable target
 };
 // The metrics of a report: the names carry the units where they are not SI
@@ -159,6 +175,10 @@ class PalpationTrialController : public twin::Controller {
 // samples its frames here (rtwin teleop run --video). An exception thrown
 // here ends the run and leaves RunPalpationTrial.
 using TrialObserver = std::function<void(const mjData* data, const PalpationTrialController& controller)>;
+
+// Every observer's answer and expected P(correct) from the metrics' cues
+// (palpation_observers.h), each from its own seed stream of opt.seed.
+void AnswerObservers(const TrialOptions& opt, TrialMetrics* m);
 
 // Runs one trial of opt.op.duration on `scene` (its own mjData). Never
 // throws for an unstable run: a MuJoCo warning or divergence stops it, with
