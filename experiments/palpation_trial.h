@@ -140,6 +140,8 @@ class PalpationTrialController : public twin::Controller {
   const TrialSample& last_sample() const { return last_sample_; }
   TrialMetrics Metrics() const;  // from the accumulated data
   const twin::GelGeometry& gel() const { return gel_; }
+  // The master side (a teleop::Teleoperator for the first constructor).
+  const teleop::MasterSide& master() const { return *teleop_; }
 
  private:
   const twin::PalpationScene& scene_;

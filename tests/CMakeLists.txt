@@ -138,7 +138,7 @@ rtw_tests(haptics contact_mechanics paradigms lem fem lem_from_fem linear_model 
 # rtw::experiments (experiments/): short palpation trials on the MuJoCo scene,
 # the teleop run/compare studies, the flex pad, the pad in the teleoperation
 # loop, the indentation.
-rtw_tests(experiments palpation_trial palpation_run flex_tissue teleop_multirate indentation haptics_jobs teleop_serve
+rtw_tests(experiments palpation_observers palpation_trial palpation_run flex_tissue teleop_multirate indentation haptics_jobs teleop_serve
           MUJOCO_WARNINGS_FAIL LIBS rtw::experiments)
 
 # The installed package: find_package(rtwin) from a small consumer project,
@@ -185,7 +185,7 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
   foreach(_name kinematics replay twin batch batch_outputs batch_cache teleop_haptics
-                teleop_haptics_runs calibration media indentation teleop_serve api_errors)
+                teleop_haptics_runs calibration media indentation teleop_serve api_errors teleop_study)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")

@@ -21,6 +21,7 @@
 #include "tests/test_support.h"
 
 #include "src/base/errors.h"
+#include "teleop/teleoperator.h"
 
 namespace rtw::experiments {
 namespace {
@@ -180,6 +181,64 @@ TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
   EXPECT_EQ(report["controllers"]["probe"]["samples"]["8"]["correct"], correct8);
   EXPECT_EQ(CompareTrialSeed(1, 3, 8, 0), CompareTrialSeed(1, 3, 8, 0));
   EXPECT_NE(CompareTrialSeed(1, 3, 8, 0), CompareTrialSeed(2, 3, 8, 0));
+  EXPECT_NE(CompareTrialSeed(1, 0, 8, 0), CompareTrialSeed(1, 1, 8, 0));  // subjects draw their own runs
+  for (const auto& run_json : runs) {
+    EXPECT_EQ(run_json["subject"], "s1");
+    for (const char* o : {"half_mean", "local_peak", "compliance", "ideal"}) {
+      const double e = run_json["observers"][o]["expected_percent_correct"].get<double>();
+      EXPECT_GE(e, 0.0);
+      EXPECT_LE(e, 100.0);
+    }
+  }
+}
+
+// The paired design: two controllers in run (subject, sample, trial) meet
+// the same operator. With the visual correction off the operator's intent in
+// the free phase is open loop (plan, tremor), so it is the same to the bit;
+// its force noise, the scan direction and the rod are the same draws too.
+TEST(PalpationRun, ControllersShareTheOperatorOfARun) {
+  TeleopCompareOptions c;
+  c.controllers = {teleop::ControllerKind::kPerr, teleop::ControllerKind::kKff};
+  c.sample_depths_mm = {10};
+  c.common.duration = 1.0;
+  c.mjcf_dir = Mjcf();
+  const TeleopCompare prepared = PrepareTeleopCompare(c);
+  const std::uint64_t seed = CompareTrialSeed(c.common.seed, 1, 10, 3);
+  std::vector<Eigen::Vector3d> intent[2];
+  int direction[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    TrialOptions o = MakeSubjectTrialOptions(c.common, prepared.kinds[k], prepared.gains[k], seed, 1,
+                                             PalpationTask::kScan);
+    o.op.visual_gain = 0.0;
+    direction[k] = PalpationTrialController::ScanDirection(o);
+    const TrialObserver watch = [&](const mjData*, const PalpationTrialController& ctrl) {
+      if (ctrl.last_sample().phase != teleop::OperatorPhase::kFree) return;
+      const auto* t = dynamic_cast<const teleop::Teleoperator*>(&ctrl.master());
+      ASSERT_NE(t, nullptr);
+      intent[k].push_back(t->op().intent_position());
+    };
+    const PalpationTrialResult r =
+        RunPalpationTrial(*prepared.scenes.at(10), teleop::PhantomModel(), o, true, watch);
+    ASSERT_TRUE(r.metrics.stable());
+  }
+  EXPECT_EQ(direction[0], direction[1]);
+  ASSERT_GT(intent[0].size(), 100u);
+  ASSERT_EQ(intent[0].size(), intent[1].size());
+  for (std::size_t i = 0; i < intent[0].size(); ++i) ASSERT_EQ(intent[0][i], intent[1][i]) << "period " << i;
+  // Another run of the same subject is another operator (its own tremor).
+  TrialOptions other = MakeSubjectTrialOptions(c.common, prepared.kinds[0], prepared.gains[0],
+                                               CompareTrialSeed(c.common.seed, 1, 10, 4), 1, PalpationTask::kScan);
+  other.op.visual_gain = 0.0;
+  std::vector<Eigen::Vector3d> other_intent;
+  const TrialObserver watch = [&](const mjData*, const PalpationTrialController& ctrl) {
+    if (ctrl.last_sample().phase != teleop::OperatorPhase::kFree) return;
+    other_intent.push_back(dynamic_cast<const teleop::Teleoperator&>(ctrl.master()).op().intent_position());
+  };
+  RunPalpationTrial(*prepared.scenes.at(10), teleop::PhantomModel(), other, false, watch);
+  ASSERT_EQ(other_intent.size(), intent[0].size());
+  double diff = 0.0;
+  for (std::size_t i = 0; i < other_intent.size(); ++i) diff = std::max(diff, (other_intent[i] - intent[0][i]).norm());
+  EXPECT_GT(diff, 1e-7);
 }
 
 }  // namespace
