@@ -122,6 +122,7 @@ rtw_tests(calibration kinematic_calibration recording identifiability fit_status
           dynamics jobs MUJOCO_WARNINGS_FAIL LIBS rtw::calibration)
 # Monte Carlo recovery over 100 seeds: label `long` (ctest -L long).
 rtw_long_test(calibration kinematic_monte_carlo rtw::calibration)
+rtw_long_test(experiments palpation_study rtw::experiments)
 
 # rtw::control (control/): LTI numerics against analytic values and against
 # python-control + slycot (scripts/control_oracle.py in .venv).

@@ -196,7 +196,7 @@ TEST(PalpationRunTest, ShortRunReportAndComparisonAgreeWithTheirTrials) {
 // the same operator. With the visual correction off the operator's intent in
 // the free phase is open loop (plan, tremor), so it is the same to the bit;
 // its force noise, the scan direction and the rod are the same draws too.
-TEST(PalpationRun, ControllersShareTheOperatorOfARun) {
+TEST(PalpationRunTest, ControllersShareTheOperatorOfARun) {
   TeleopCompareOptions c;
   c.controllers = {teleop::ControllerKind::kPerr, teleop::ControllerKind::kKff};
   c.sample_depths_mm = {10};
