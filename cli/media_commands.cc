@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
+#include "cli/progress.h"
 #include "media/render.h"
 #include "media/renderer.h"
 #include "media/video.h"
@@ -25,8 +26,9 @@ namespace rtw::cli {
 
 void AddMediaCommands(CLI::App* app) {
   struct Args {
-    std::string scene, replay, joints, camera = "laparoscope", out, stats, quality = "fast";
-    int width = 640, height = 480;
+    std::string scene, replay, trial, joints, camera = "laparoscope", out, stats, quality = "fast";
+    int width = 640, height = 480, threads = 0;
+    bool progress = false;
     double fps = 30, duration = -1;
     int crf = 20;
   };
@@ -37,6 +39,8 @@ void AddMediaCommands(CLI::App* app) {
   cmd->add_option("--scene", a->scene, "MJCF scene (default: the training box)");
   cmd->add_option("--replay", a->replay,
                   "Directory of rtwin replay (joints_left.csv, joints_right.csv)");
+  cmd->add_option("--trial", a->trial,
+                  "The trial to render of a multi-trial replay folder (its name in report.json)");
   cmd->add_option("--joints", a->joints,
                   "Joint trajectory CSV t,arm,l1,l2,l3,t6,m5,m6,grip, simulated through the "
                   "servo");
@@ -55,12 +59,17 @@ void AddMediaCommands(CLI::App* app) {
                   "or full (the model's settings)")
       ->check(CLI::IsMember({"fast", "full"}));
   cmd->add_option("--crf", a->crf, "x264 quality, 0 (lossless) to 51")->check(CLI::Range(0, 51));
+  cmd->add_option("--threads", a->threads,
+                  "Rendering threads, one OSMesa context each (0: all cores, 1: one thread)")
+      ->check(CLI::Range(0, 64));
+  cmd->add_flag("--progress", a->progress, "Show progress on stderr even when it is not a terminal");
   cmd->add_option("--stats", a->stats,
                   "JSON with frames, width, height, render_fps, encode_fps, total_seconds");
   cmd->callback([a] {
     media::RenderOptions o;
     o.scene = a->scene.empty() ? DefaultScene() : a->scene;
     o.replay = a->replay;
+    o.trial = a->trial;
     o.joints = a->joints;
     o.camera = media::RenderCameraFromWord(a->camera);
     o.width = a->width;
@@ -69,22 +78,23 @@ void AddMediaCommands(CLI::App* app) {
     o.duration = a->duration;
     o.quality = media::ParseQualityWord(a->quality, "--quality");
     o.crf = a->crf;
+    o.threads = a->threads;
     o.out = a->out;
     // The stats file is opened before the render, so that a bad --stats
     // fails before the video is written (no output of a failed command).
     std::optional<AtomicFile> stats_file;
     if (!a->stats.empty()) stats_file.emplace(a->stats);
-    const bool progress = isatty(2) != 0;
-    const media::RenderResult r = media::RenderVideo(o, [progress](int done, int frames) {
-      if (frames > 30 && progress && (done - 1) % 10 == 0) {
-        std::fprintf(stderr, "\rrendering %d/%d", done, frames);
-      }
+    std::unique_ptr<ProgressBar> bar;
+    const media::RenderResult r = media::RenderVideo(o, [&](int done, int frames) {
+      if (!bar) bar = std::make_unique<ProgressBar>("rendering", frames, a->progress);
+      bar->counter()->store(done);
     });
-    if (r.frames > 30 && progress) std::fprintf(stderr, "\n");
+    if (bar) bar->Finish();
     nlohmann::json stats = {{"title", r.title},
                             {"frames", r.frames},
                             {"width", r.width},
                             {"height", r.height},
+                            {"threads", r.threads},
                             {"render_fps", r.frames / std::max(r.render_seconds, 1e-9)},
                             {"encode_fps", r.frames / std::max(r.encode_seconds, 1e-9)},
                             {"total_seconds", r.total_seconds}};
@@ -100,9 +110,10 @@ void AddMediaCommands(CLI::App* app) {
   });
 
   struct WsArgs {
-    std::string scene, arm = "left", out;
-    int per_leg = 18, width = 640, height = 480;
+    std::string scene, arm = "left", out, quality = "fast";
+    int per_leg = 18, width = 640, height = 480, threads = 0, crf = 20;
     double cone = 30, fps = 30, duration = 6;
+    bool progress = false;
   };
   auto w = std::make_shared<WsArgs>();
   CLI::App* ws = app->add_subcommand(
@@ -119,58 +130,40 @@ void AddMediaCommands(CLI::App* app) {
   ws->add_option("--height", w->height, "Frame height (px)")->check(CLI::Range(16, 4096));
   ws->add_option("--fps", w->fps, "Frames per second (video)")->check(CLI::Range(1.0, 240.0));
   ws->add_option("--duration", w->duration, "Orbit duration (s)")->check(CLI::Range(0.1, 600.0));
+  ws->add_option("--quality", w->quality,
+                 "fast (no shadows, reflections or antialiasing, coarser shapes) or full (the "
+                 "model's settings)")
+      ->check(CLI::IsMember({"fast", "full"}));
+  ws->add_option("--crf", w->crf, "x264 quality, 0 (lossless) to 51")->check(CLI::Range(0, 51));
+  ws->add_option("--threads", w->threads,
+                 "Rendering threads, one OSMesa context each (0: all cores, 1: one thread)")
+      ->check(CLI::Range(0, 64));
+  ws->add_flag("--progress", w->progress, "Show progress on stderr even when it is not a terminal");
   ws->callback([w] {
-    const bool png = media::HasExtension(w->out, ".png");
-    if (!png && !media::HasExtension(w->out, ".mp4")) {
-      throw std::invalid_argument(fmt::format("--out {}: give a .mp4 or .png file", w->out));
-    }
-    media::CheckVideoTarget(w->out);  // a bad --out fails before the scene is loaded
-    twin::ModelPtr model = twin::LoadModel(w->scene.empty() ? DefaultScene() : w->scene);
-    mjModel* m = model.get();
-    twin::DataPtr d = twin::MakeData(m);
-    const int key = mj_name2id(m, mjOBJ_KEY, "home");
-    if (key >= 0) mj_resetDataKeyframe(m, d.get(), key);
-    mj_forward(m, d.get());
-    std::string prefix = w->arm + "_";
-    if (twin::ArmPrefixes(m) == std::vector<std::string>{""}) prefix = "";
-    const twin::ArmBinding arm = twin::BindArm(m, prefix);
-    const SlaveGeometry g = twin::GeometryFromModel(m, arm);
-    const auto points = media::GrossStageWorkspace(g, twin::BaseInWorld(m, arm), w->per_leg,
-                                                   Eigen::Vector3d(0, 0, -1), w->cone * kPi / 180);
-    int in_cone = 0;
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (const auto& p : points) {
-      in_cone += p.in_cone;
-      centre += p.p_W;
-    }
-    if (points.empty()) throw std::runtime_error("no reachable configuration found");
-    centre /= static_cast<double>(points.size());
-    media::Renderer renderer(m, w->width, w->height, 40000, media::Quality::kFull);
-    const auto decorate = [&](mjvScene* scn) { media::DrawWorkspace(points, 0.0025, scn); };
-    media::Overlay overlay;
-    overlay.text.left_top = fmt::format("{} arm: reachable workspace of the wrist centre\n{} "
-                                        "points, {} can point within {:g} deg of down",
-                                        w->arm, points.size(), in_cone, w->cone);
-    media::Image frame;
-    const int frames = png ? 1 : std::max(1, static_cast<int>(std::lround(w->duration * w->fps)));
-    std::unique_ptr<media::VideoWriter> video;
-    if (!png) {
-      media::VideoOptions vo;
-      vo.fps = w->fps;
-      video = std::make_unique<media::VideoWriter>(w->out, w->width, w->height, vo);
-    }
-    for (int f = 0; f < frames; ++f) {
-      const mjvCamera cam = media::OrbitCamera(centre.data(), 0.9, -25, 90.0 + 360.0 * f / frames);
-      renderer.Render(d.get(), cam, &frame, decorate, &overlay);
-      if (video) video->AddFrame(frame);
-    }
-    if (video) {
-      video->Finish();
-    } else {
-      media::WritePng(w->out, frame);
-    }
-    std::cerr << fmt::format("rtwin workspace: {} reachable points ({} within the cone) -> {}\n",
-                             points.size(), in_cone, w->out);
+    media::WorkspaceOptions o;
+    o.scene = w->scene.empty() ? DefaultScene() : w->scene;
+    o.arm = w->arm;
+    o.samples = w->per_leg;
+    o.cone_deg = w->cone;
+    o.width = w->width;
+    o.height = w->height;
+    o.fps = w->fps;
+    o.duration = w->duration;
+    o.quality = media::ParseQualityWord(w->quality, "--quality");
+    o.threads = w->threads;
+    o.crf = w->crf;
+    o.out = w->out;
+    std::unique_ptr<ProgressBar> bar;
+    const media::WorkspaceResult r = media::RenderWorkspace(o, [&](int done, int frames) {
+      if (!bar) bar = std::make_unique<ProgressBar>("rendering", frames, w->progress);
+      bar->counter()->store(done);
+    });
+    if (bar) bar->Finish();
+    std::cerr << fmt::format(
+        "rtwin workspace: {} reachable points ({} within the cone) -> {} ({} frame(s) {}x{}, "
+        "{:.1f} fps render on {} thread(s), {:.1f} s)\n",
+        r.points, r.in_cone, r.path, r.frames, r.width, r.height,
+        r.frames / std::max(r.render_seconds, 1e-9), r.threads, r.total_seconds);
   });
 }
 

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "media/frame_queue.h"
 #include "media/video.h"
 #include "replay/report.h"
 #include "src/base/errors.h"
@@ -23,10 +24,6 @@
 namespace rtw::media {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
 
 // One sample of a kinematic replay (joints_<arm>.csv of rtwin replay).
 struct ReplaySample {
@@ -35,24 +32,20 @@ struct ReplaySample {
   twin::ActuatedJoints q;
 };
 
-// The replay's joints_<arm>.csv (replay::ReadReplayJoints, next to its
-// writer) as actuated joints.
-std::vector<ReplaySample> ReadReplayJoints(const std::string& path) {
-  std::vector<ReplaySample> out;
+// The trials of one joints_<arm>.csv (replay::ReadReplayJoints, next to its
+// writer) as actuated joints, in file order.
+std::vector<std::pair<std::string, std::vector<ReplaySample>>> ReadReplayTrials(
+    const std::string& path) {
+  std::vector<std::pair<std::string, std::vector<ReplaySample>>> out;
   for (const replay::ReplayJointsSample& r : replay::ReadReplayJoints(path)) {
+    if (out.empty() || out.back().first != r.trial) out.emplace_back(r.trial, std::vector<ReplaySample>{});
     ReplaySample s;
     s.t = r.t;
     s.status = r.status;
     s.q = twin::ActuatedFromIk(r.q);
-    out.push_back(s);
+    out.back().second.push_back(s);
   }
   return out;
-}
-
-// Margin of x inside [lo, hi] as a fraction of the half range (0 at a limit).
-double Margin(double x, const Range& r) {
-  const double half = 0.5 * (r.hi - r.lo);
-  return std::clamp(std::min(x - r.lo, r.hi - x) / half, -1.0, 1.0);
 }
 
 struct Trace {
@@ -109,6 +102,10 @@ void CheckOptions(const RenderOptions& o) {
   range(o.fps, 1, 240, "fps");
   if (o.duration >= 0 || std::isnan(o.duration)) range(o.duration, 0, 3600, "duration");
   range(o.crf, 0, 51, "crf");
+  range(o.threads, 0, 64, "threads");
+  if (!o.trial.empty() && o.replay.empty()) {
+    throw OptionError("trial", "picks a trial of a replay folder: give the folder too");
+  }
   CheckVideoTarget(o.out);  // before the scene is loaded and rendered
 }
 
@@ -151,19 +148,47 @@ RenderResult RenderVideo(const RenderOptions& o,
   result.path = o.out;
   result.title = "home pose";
   if (!o.replay.empty()) {
-    result.title = "replay " + ReplayTitle(o.replay);
     t_end = 0;
+    std::vector<std::string> names;  // the folder's trials, in file order
+    std::vector<std::vector<std::pair<std::string, std::vector<ReplaySample>>>> per_arm(arms.size());
     for (std::size_t k = 0; k < arms.size(); ++k) {
       const std::string side =
           arms[k].prefix.empty() ? "left" : arms[k].prefix.substr(0, arms[k].prefix.size() - 1);
       const std::string path = o.replay + "/joints_" + side + ".csv";
       if (!std::filesystem::exists(path)) continue;
-      replay[k] = ReadReplayJoints(path);
-      t_end = std::max(t_end, replay[k].back().t);
+      per_arm[k] = ReadReplayTrials(path);
+      for (const auto& [name, samples] : per_arm[k]) {
+        if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+      }
     }
-    if (t_end == 0) {
+    if (names.empty()) {
       throw std::invalid_argument(o.replay + ": no joints_left.csv or joints_right.csv");
     }
+    std::string list;
+    for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+    std::string trial = o.trial;
+    if (trial.empty()) {
+      if (names.size() > 1) {
+        throw OptionError("trial", fmt::format("{} holds {} trials ({}): pick one", o.replay,
+                                               names.size(), list));
+      }
+      trial = names.front();
+    } else if (std::find(names.begin(), names.end(), trial) == names.end()) {
+      throw OptionError("trial", fmt::format("'{}' is not a trial of {} (it has: {})", trial,
+                                             o.replay, list));
+    }
+    for (std::size_t k = 0; k < arms.size(); ++k) {
+      for (auto& [name, samples] : per_arm[k]) {
+        if (name != trial) continue;
+        replay[k] = std::move(samples);
+        t_end = std::max(t_end, replay[k].back().t);
+      }
+    }
+    // The folder's one trial: its report's name (the joints files of older
+    // folders carry none).
+    result.title = "replay " + (o.trial.empty() && names.size() == 1 && names.front().empty()
+                                    ? ReplayTitle(o.replay)
+                                    : trial);
   } else if (!o.joints.empty()) {
     result.title = "simulation " + Stem(o.joints);
     trajectories = twin::ReadJointTrajectories(o.joints, arms, &t_end);
@@ -176,19 +201,16 @@ RenderResult RenderVideo(const RenderOptions& o,
   const std::string single_name = o.camera.view == CameraView::kNamed      ? o.camera.name
                                   : o.camera.view == CameraView::kOverview ? "overview"
                                                                            : "laparoscope";
-  Renderer renderer(m, o.width, o.height, 20000, o.quality);
   const mjvCamera cam_lap = FixedCamera(m, both ? "laparoscope" : single_name);
   const mjvCamera cam_over = both ? FixedCamera(m, "overview") : cam_lap;
-  const mjvCamera& single = cam_lap;
+  const int frame_width = (both ? 2 * o.width : o.width) + kRenderPanelWidth;
   std::unique_ptr<VideoWriter> video;
   if (!png) {
     VideoOptions vo;
     vo.fps = o.fps;
     vo.crf = o.crf;
-    video = std::make_unique<VideoWriter>(o.out, both ? 2 * o.width : o.width, o.height, vo);
+    video = std::make_unique<VideoWriter>(o.out, frame_width, o.height, vo);
   }
-  std::vector<Trace> traces(arms.size());
-  Image frame, left, right;
   twin::DataPtr scratch = twin::MakeData(m);
   const bool simulate = o.replay.empty();
   // Simulated: the twin follows the trajectories through the stepping loop,
@@ -204,10 +226,32 @@ RenderResult RenderVideo(const RenderOptions& o,
                                               StatusWord(started.status)));
     }
   }
+  Image last;
+  int sunk = 0;
+  double encode_s = 0;
+  const int threads = png ? 1 : RenderThreads(o.threads);
+  FrameQueue queue(
+      threads,
+      [&] { return std::make_unique<Renderer>(m, o.width, o.height, 20000, o.quality, kRenderPanelWidth); },
+      [&](const Image& frame) {
+        const auto t0 = Clock::now();
+        if (video) {
+          video->AddFrame(frame);
+        } else {
+          last = frame;
+        }
+        encode_s += Seconds(t0, Clock::now());
+        if (frame_done) frame_done(++sunk, frames);
+      });
+  // One copy of the data per frame in flight (slot f % capacity).
+  std::vector<twin::DataPtr> slots;
+  for (int i = 0; i < queue.capacity(); ++i) slots.push_back(twin::MakeData(m));
+  std::vector<Trace> traces(arms.size());
+  const auto t_loop = Clock::now();
   for (int f = 0; f < frames; ++f) {
     const double t = png ? duration : f / o.fps;
-    Overlay overlay;
-    overlay.text.left_top = fmt::format("t = {:.2f} s\n{}", t, result.title);
+    Panel panel;
+    panel.text = fmt::format("t = {:.2f} s\n{}", t, result.title);
     if (simulate) {
       loop.StepUntil(t);  // physics up to the frame time, servo at every step
       mj_forward(m, d.get());
@@ -223,28 +267,25 @@ RenderResult RenderVideo(const RenderOptions& o,
           twin::FullQpos(m, scratch.get(), arms[k], geoms[k], s.q, d->qpos);
         }
         const std::string side = arms[k].prefix.substr(0, arms[k].prefix.size() - 1);
-        status_line += fmt::format("{}{}: {}", status_line.empty() ? "" : "\n", side, s.status);
+        status_line += fmt::format("{}{} IK: {}", status_line.empty() ? "\n" : ", ", side, s.status);
         const SlaveGeometry& g = geoms[k];
-        if (std::isfinite(s.q.m5)) {
-          overlay.bars.push_back(
-              {side + " yaw", Margin(s.q.m5, g.m5_limits), !g.m5_limits.Contains(s.q.m5)});
-          overlay.bars.push_back(
-              {side + " roll", Margin(s.q.m6, g.m6_limits), !g.m6_limits.Contains(s.q.m6)});
-          overlay.bars.push_back(
-              {side + " gross", Margin(s.q.t6, g.t6_limits), !g.t6_limits.Contains(s.q.t6)});
-          for (int i = 0; i < 3; ++i) {
-            overlay.bars.push_back({fmt::format("{} leg{}", side, i + 1),
-                                    Margin(s.q.l[i], g.stroke[i]),
-                                    !g.stroke[i].Contains(s.q.l[i])});
-          }
-          if (s.q.m5 < 5.0 * kPi / 180) {
-            overlay.text.left_bottom = fmt::format("{} arm near the yaw singularity", side);
-            overlay.text.warning = true;
-          }
+        constexpr double kDeg = 180.0 / kPi;
+        const auto deg = [&](const std::string& name, double x, const Range& r) {
+          panel.gauges.push_back({side + " " + name, x * kDeg, r.lo * kDeg, r.hi * kDeg, "deg", 1});
+        };
+        deg("yaw m5", s.q.m5, g.m5_limits);
+        deg("roll m6", s.q.m6, g.m6_limits);
+        deg("gross t6", s.q.t6, g.t6_limits);
+        for (int i = 0; i < 3; ++i) {
+          panel.gauges.push_back({fmt::format("{} leg l{}", side, i + 1), s.q.l[i] * 1e3,
+                                  g.stroke[i].lo * 1e3, g.stroke[i].hi * 1e3, "mm", 1});
+        }
+        if (std::isfinite(s.q.m5) && s.q.m5 < 5.0 * kPi / 180) {
+          panel.warning = fmt::format("{} arm near the yaw singularity", side);
         }
         traces[k].bad.push_back(!ok);
       }
-      overlay.text.right_top = status_line;
+      panel.text += status_line;
       mj_forward(m, d.get());
     }
     // Tool-tip traces from MuJoCo's sites.
@@ -259,33 +300,34 @@ RenderResult RenderVideo(const RenderOptions& o,
         traces[k].bad.erase(traces[k].bad.begin());
       }
     }
-    const auto decorate = [&](mjvScene* scn) {
-      for (const Trace& tr : traces) DrawTrace(tr, scn);
-    };
-    const auto t0 = Clock::now();
-    if (both) {
-      renderer.Render(d.get(), cam_lap, &left, decorate, &overlay);
-      renderer.Render(d.get(), cam_over, &right, decorate, nullptr);
-      frame = SideBySide(left, right);
-    } else {
-      renderer.Render(d.get(), single, &frame, decorate, &overlay);
-    }
-    const auto t1 = Clock::now();
-    if (video) video->AddFrame(frame);
-    result.render_seconds += Seconds(t0, t1);
-    result.encode_seconds += Seconds(t1, Clock::now());
-    if (frame_done) frame_done(f + 1, frames);
+    mjData* data = slots[f % queue.capacity()].get();
+    mj_copyData(data, m, d.get());
+    queue.Submit([data, traces, panel = std::move(panel), both, &cam_lap,
+                  &cam_over](Renderer& r, Image* out) {
+      const auto decorate = [&](mjvScene* scn) {
+        for (const Trace& tr : traces) DrawTrace(tr, scn);
+      };
+      Image a, b, side;
+      r.Render(data, cam_lap, &a, decorate, nullptr);
+      if (both) r.Render(data, cam_over, &b, decorate, nullptr);
+      r.RenderPanel(panel, kRenderPanelWidth, &side);
+      *out = both ? SideBySide({&a, &b, &side}) : SideBySide({&a, &side});
+    });
   }
+  queue.Finish();
+  result.render_seconds = Seconds(t_loop, Clock::now()) - encode_s;
+  result.encode_seconds = encode_s;
   const auto t_enc = Clock::now();
   if (video) {
     video->Finish();
   } else {
-    WritePng(o.out, frame);
+    WritePng(o.out, last);
   }
   result.encode_seconds += Seconds(t_enc, Clock::now());
   result.frames = frames;
-  result.width = frame.width;
-  result.height = frame.height;
+  result.width = frame_width;
+  result.height = o.height;
+  result.threads = threads;
   result.total_seconds = Seconds(t_start, Clock::now());
   return result;
 }

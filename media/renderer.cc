@@ -3,6 +3,7 @@
 #include <GL/osmesa.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -18,8 +19,10 @@ struct Renderer::GlContext {
   }
 };
 
-Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality quality)
-    : model_(model), width_(width), height_(height), gl_(std::make_unique<GlContext>()) {
+Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality quality,
+                   int panel_width)
+    : model_(model), width_(width), height_(height),
+      buffer_width_(std::max(width, panel_width)), gl_(std::make_unique<GlContext>()) {
   if (width <= 0 || height <= 0 || width > 8192 || height > 8192) {
     throw std::invalid_argument(
         fmt::format("image size {} x {} out of range (1..8192)", width, height));
@@ -32,7 +35,7 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
   if (!OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16)) {
     throw std::runtime_error("OSMesa: cannot make the GL context current");
   }
-  model->vis.global.offwidth = std::max(model->vis.global.offwidth, width);
+  model->vis.global.offwidth = std::max(model->vis.global.offwidth, buffer_width_);
   model->vis.global.offheight = std::max(model->vis.global.offheight, height);
   if (quality == Quality::kFast) {
     model->vis.quality.offsamples = 0;
@@ -60,7 +63,7 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
     scene_.flags[mjRND_SHADOW] = 0;
     scene_.flags[mjRND_REFLECTION] = 0;
   }
-  rgb_buffer_.resize(3 * static_cast<std::size_t>(width) * height);
+  rgb_buffer_.resize(3 * static_cast<std::size_t>(buffer_width_) * height);
   depth_buffer_.resize(static_cast<std::size_t>(width) * height);
 }
 
@@ -112,6 +115,96 @@ void DrawOverlay(const Overlay& o, const mjrRect& viewport, const mjrContext* co
 
 }  // namespace
 
+GaugeState GaugeStateOf(const PanelGauge& g) {
+  if (!(g.value >= g.lo && g.value <= g.hi)) return GaugeState::kBeyond;
+  const double near = 0.1 * (g.hi - g.lo);
+  return std::min(g.value - g.lo, g.hi - g.value) < near ? GaugeState::kNearLimit
+                                                         : GaugeState::kInside;
+}
+
+void Renderer::RenderPanel(const Panel& panel, int width, Image* image) {
+  if (width <= 0 || width > buffer_width_) {
+    throw std::invalid_argument(
+        fmt::format("panel width {} px out of range (1..{})", width, buffer_width_));
+  }
+  OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+  const mjrRect rect{0, 0, width, height_};
+  mjr_rectangle(rect, 0.11f, 0.12f, 0.14f, 1.0f);
+  // Rows from the top, each one text line high: the text's lines, the
+  // warning, then one row per gauge (the bar behind its label and value).
+  const int line = context_.charHeight + 4;
+  constexpr int kPad = 6;
+  struct Label {
+    std::string text;
+    int x, y;  // px of the baseline's left end from the panel's bottom left
+  };
+  std::vector<Label> labels;
+  const auto text_width = [&](const std::string& t) {
+    int w = 0;
+    for (const char c : t) w += (c >= 0 && c < 127) ? context_.charWidth[static_cast<int>(c)] : 0;
+    return w;
+  };
+  int top = height_ - 2;
+  const auto row = [&] {
+    top -= line;
+    return top;  // the row's bottom
+  };
+  std::size_t start = 0;
+  while (!panel.text.empty() && start <= panel.text.size()) {
+    const std::size_t end = std::min(panel.text.find('\n', start), panel.text.size());
+    labels.push_back({panel.text.substr(start, end - start), kPad, row() + 4});
+    start = end + 1;
+  }
+  if (!panel.warning.empty()) {
+    const int y = row();
+    mjr_rectangle(mjrRect{0, y, width, line}, 0.7f, 0.05f, 0.05f, 1.0f);
+    labels.push_back({panel.warning, kPad, y + 4});
+  }
+  top -= 4;
+  for (const PanelGauge& g : panel.gauges) {
+    const int y = row();
+    const mjrRect bar{kPad, y + 1, width - 2 * kPad, line - 2};
+    mjr_rectangle(bar, 0.24f, 0.25f, 0.28f, 1.0f);
+    const std::string value =
+        std::isfinite(g.value)
+            ? fmt::format("{:.{}f} {} [{:g}, {:g}]", g.value, g.decimals, g.unit, g.lo, g.hi)
+            : fmt::format("no value, {} [{:g}, {:g}]", g.unit, g.lo, g.hi);
+    labels.push_back({g.label, bar.left + 4, y + 4});
+    labels.push_back({value, bar.left + bar.width - 4 - text_width(value), y + 4});
+    if (!std::isfinite(g.value)) continue;
+    const GaugeState state = GaugeStateOf(g);
+    const double f = state == GaugeState::kBeyond
+                         ? 1.0
+                         : std::clamp((g.value - g.lo) / (g.hi - g.lo), 0.0, 1.0);
+    const int filled = static_cast<int>(std::lround(f * bar.width));
+    // Dark fills, so that the white text stays readable over them.
+    static constexpr float kFill[3][3] = {{0.10f, 0.42f, 0.16f},   // inside
+                                          {0.60f, 0.42f, 0.05f},   // near a limit
+                                          {0.70f, 0.08f, 0.08f}};  // beyond
+    const float* c = kFill[static_cast<int>(state)];
+    if (filled > 0) mjr_rectangle(mjrRect{bar.left, bar.bottom, filled, bar.height}, c[0], c[1], c[2], 1.0f);
+    // The value's mark: 2 px ticks at the bar's top and bottom edges (the
+    // text between them stays readable).
+    const int x = std::clamp(bar.left + filled - 1, bar.left, bar.left + bar.width - 2);
+    mjr_rectangle(mjrRect{x, bar.bottom, 2, 3}, 1.0f, 0.9f, 0.3f, 1.0f);
+    mjr_rectangle(mjrRect{x, bar.bottom + bar.height - 3, 2, 3}, 1.0f, 0.9f, 0.3f, 1.0f);
+  }
+  // mjr_text places text relative to the current viewport: the panel's.
+  glViewport(0, 0, width, height_);
+  for (const Label& l : labels) {
+    mjr_text(mjFONT_NORMAL, l.text.c_str(), &context_, static_cast<float>(l.x) / width,
+             static_cast<float>(l.y) / height_, 0.95f, 0.95f, 0.95f);
+  }
+  mjr_readPixels(rgb_buffer_.data(), nullptr, rect, &context_);
+  image->width = width;
+  image->height = height_;
+  image->rgb.resize(3 * static_cast<std::size_t>(width) * height_);
+  const std::size_t row_bytes = 3 * static_cast<std::size_t>(width);
+  for (int y = 0; y < height_; ++y) {
+    std::memcpy(&image->rgb[y * row_bytes], &rgb_buffer_[(height_ - 1 - y) * row_bytes], row_bytes);
+  }
+}
+
 void Renderer::Render(const mjData* data, const mjvCamera& camera, Image* image,
                       const SceneDecorator& decorate, const Overlay* overlay,
                       std::vector<float>* depth) {
@@ -128,7 +221,7 @@ void Renderer::Render(const mjData* data, const mjvCamera& camera, Image* image,
   // OpenGL's rows run bottom to top.
   image->width = width_;
   image->height = height_;
-  image->rgb.resize(rgb_buffer_.size());
+  image->rgb.resize(3 * static_cast<std::size_t>(width_) * height_);
   const std::size_t row = 3 * static_cast<std::size_t>(width_);
   for (int y = 0; y < height_; ++y) {
     std::memcpy(&image->rgb[y * row], &rgb_buffer_[(height_ - 1 - y) * row], row);
@@ -208,6 +301,25 @@ bool AddArrow(mjvScene* scn, const double from[3], const double to[3], double wi
   mjv_connector(g, mjGEOM_ARROW, width, from, to);
   g->category = mjCAT_DECOR;
   return true;
+}
+
+Image SideBySide(const std::vector<const Image*>& images) {
+  Image out;
+  if (images.empty()) return out;
+  out.height = images.front()->height;
+  for (const Image* i : images) {
+    if (i->height != out.height) throw std::invalid_argument("SideBySide: heights differ");
+    out.width += i->width;
+  }
+  out.rgb.resize(3 * static_cast<std::size_t>(out.width) * out.height);
+  for (int y = 0; y < out.height; ++y) {
+    int x = 0;
+    for (const Image* i : images) {
+      std::memcpy(out.pixel(x, y), i->pixel(0, y), 3 * static_cast<std::size_t>(i->width));
+      x += i->width;
+    }
+  }
+  return out;
 }
 
 Image SideBySide(const Image& a, const Image& b) {

@@ -39,6 +39,25 @@ struct Overlay {
   std::vector<OverlayBar> bars;  // drawn at the right edge, top to bottom
 };
 
+// A side panel drawn beside the views (never over them): text lines, a
+// warning line and gauges, each a value on its range with units.
+struct PanelGauge {
+  std::string label;      // e.g. "left yaw"
+  double value = 0;       // in `unit`; NaN: no value (an empty bar)
+  double lo = 0, hi = 1;  // the range, in `unit`
+  std::string unit;       // e.g. "deg", "mm", "N"
+  int decimals = 1;       // of the value
+};
+struct Panel {
+  std::string text;     // lines separated by '\n', at the top
+  std::string warning;  // drawn in red under the text ("": none)
+  std::vector<PanelGauge> gauges;  // under the text, top to bottom
+};
+// The gauges' bar: green inside the range, amber within 10 % of the range
+// from a limit, red at or beyond one (the bar then full).
+enum class GaugeState { kInside, kNearLimit, kBeyond };
+GaugeState GaugeStateOf(const PanelGauge& gauge);
+
 // Adds geoms to the scene after mjv_updateScene (traces, point clouds).
 using SceneDecorator = std::function<void(mjvScene*)>;
 
@@ -56,8 +75,10 @@ class Renderer {
   // (and, for kFast, sets its offscreen multisampling to 0 and lowers its
   // tessellation, vis.quality, to the kFast limits).
   // Throws std::runtime_error when no OpenGL context can be made.
+  // `panel_width` (px): the widest side panel RenderPanel will draw (the
+  // offscreen buffer is raised to it).
   Renderer(mjModel* model, int width, int height, int max_geoms = 20000,
-           Quality quality = Quality::kFast);
+           Quality quality = Quality::kFast, int panel_width = 0);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
@@ -74,6 +95,10 @@ class Renderer {
               const SceneDecorator& decorate = nullptr, const Overlay* overlay = nullptr,
               std::vector<float>* depth = nullptr);
 
+  // Renders `panel` into `image`, `width` x height() px (`width` at most the
+  // renderer's panel_width or width).
+  void RenderPanel(const Panel& panel, int width, Image* image);
+
   // Segmentation render: each pixel's object id (-1 for background) and type.
   void RenderSegmentation(const mjData* data, const mjvCamera& camera,
                           std::vector<int>* ids, std::vector<int>* types);
@@ -81,7 +106,7 @@ class Renderer {
  private:
   struct GlContext;
   const mjModel* model_;
-  int width_, height_;
+  int width_, height_, buffer_width_;
   std::unique_ptr<GlContext> gl_;
   mjvScene scene_;
   mjvOption option_;
@@ -107,6 +132,8 @@ bool AddArrow(mjvScene* scene, const double from[3], const double to[3], double 
 
 // Puts two images side by side (same height).
 Image SideBySide(const Image& left, const Image& right);
+// Puts images side by side, left to right (same height).
+Image SideBySide(const std::vector<const Image*>& images);
 
 }  // namespace rtw::media
 

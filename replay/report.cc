@@ -487,11 +487,23 @@ std::vector<ReplayJointsSample> ReadReplayJoints(const std::string& path) {
   int col[14];
   for (int k = 0; k < 14; ++k) col[k] = table.RequireColumn(names[k]);
   std::vector<ReplayJointsSample> out;
+  std::size_t next_comment = 0;
+  std::string trial;
   for (const CsvRow& row : table.rows) {
+    bool new_trial = false;
+    for (; next_comment < table.comments.size() && table.comments[next_comment].first < row.line;
+         ++next_comment) {
+      const std::string& c = table.comments[next_comment].second;
+      if (c.rfind(" trial: ", 0) == 0) {
+        trial = c.substr(8);
+        new_trial = true;
+      }
+    }
     ReplayJointsSample s;
+    s.trial = trial;
     s.t = table.Number(row, col[0]);
     s.status = row.fields[col[1]];
-    if (!out.empty() && !(s.t > out.back().t)) {
+    if (!new_trial && !out.empty() && !(s.t > out.back().t)) {
       table.Fail(row, col[0], fmt::format("time {} s does not increase", s.t));
     }
     // "nan": no solution at this sample (WriteJointsCsv's Num).

@@ -76,12 +76,14 @@ void WriteJointsCsv(const std::vector<TrialResult>& trials, Arm arm, std::ostrea
 
 // One row of joints_<arm>.csv; joints are NaN where the IK had no solution.
 struct ReplayJointsSample {
+  std::string trial;  // the NAME of the "# trial: NAME" line above the row ("" if none)
   double t = 0;
   std::string status;
   SlaveJoints<double> q;
 };
 
-// Reads a joints_<arm>.csv written by WriteJointsCsv. Throws InputError.
+// Reads a joints_<arm>.csv written by WriteJointsCsv (time increases within
+// each trial). Throws InputError.
 std::vector<ReplayJointsSample> ReadReplayJoints(const std::string& path);
 
 // The Table 3.2-style summary of a report (deg and mm).

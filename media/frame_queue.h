@@ -1,0 +1,81 @@
+// Frames rendered on several threads, each with its own Renderer (its own
+// OSMesa context), and handed back in order on the submitting thread (where
+// the video writer lives). One thread renders on the caller's thread, with
+// no worker: the single-thread renderer.
+#ifndef RTW_MEDIA_FRAME_QUEUE_H_
+#define RTW_MEDIA_FRAME_QUEUE_H_
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <exception>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "media/renderer.h"
+
+namespace rtw::media {
+
+using Clock = std::chrono::steady_clock;
+// Wall seconds from a to b (the results' timings).
+inline double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// Threads to render on: 0 means all cores (std::thread::hardware_concurrency).
+int RenderThreads(int requested);
+
+class FrameQueue {
+ public:
+  using MakeRenderer = std::function<std::unique_ptr<Renderer>()>;
+  // Renders one frame into the image with the thread's renderer.
+  using Job = std::function<void(Renderer&, Image*)>;
+  // Receives the frames in submission order, on the submitting thread.
+  using Sink = std::function<void(const Image&)>;
+
+  // Starts `threads` (>= 1) renderers, each made by `make` on its own thread
+  // (one at a time: a Renderer sets the model's offscreen size). At most
+  // capacity() frames are in flight: when Submit returns for frame n, every
+  // frame up to n + 1 - capacity() has been sunk, so the caller may reuse
+  // the inputs of frame n + 1 - capacity() (e.g. slot n % capacity()).
+  // Throws what `make` throws.
+  FrameQueue(int threads, const MakeRenderer& make, Sink sink);
+  ~FrameQueue();  // stops the workers; frames not sunk are dropped
+  FrameQueue(const FrameQueue&) = delete;
+  FrameQueue& operator=(const FrameQueue&) = delete;
+
+  int threads() const { return threads_; }
+  int capacity() const { return capacity_; }
+  // Queues a frame; rethrows the first exception of a job or of the sink.
+  void Submit(Job job);
+  // Waits for all frames and sinks them; rethrows as Submit.
+  void Finish();
+
+ private:
+  void Work(const MakeRenderer& make);
+  void SinkReady(bool wait_for_one);
+  void Stop();
+
+  const int threads_;
+  const int capacity_;
+  Sink sink_;
+  std::unique_ptr<Renderer> inline_;  // threads == 1
+  std::mutex mutex_;
+  std::condition_variable work_cv_, done_cv_;
+  std::deque<std::pair<std::int64_t, Job>> jobs_;
+  std::map<std::int64_t, Image> done_;
+  std::int64_t submitted_ = 0, sunk_ = 0;
+  int ready_ = 0;  // workers that made their renderer
+  bool stop_ = false;
+  std::exception_ptr error_;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace rtw::media
+
+#endif  // RTW_MEDIA_FRAME_QUEUE_H_
