@@ -103,7 +103,7 @@ void RunTrial(const RunArgs& a) {
   if (video) {
     j["video"] = {{"file", "video.mp4"},
                   {"frames", video->frames()},
-                  {"width", a.video_options.width},
+                  {"width", video->frame_width()},  // the view and its side panel
                   {"height", a.video_options.height},
                   {"fps", a.video_options.fps},
                   {"camera", video->camera()},

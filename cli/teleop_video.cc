@@ -10,8 +10,8 @@
 namespace rtw::cli {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+using media::Clock;
+using media::Seconds;
 
 // Translucent, so that the rod shows through the gel and the environment
 // force's arrow through the probe (render copy of the model only).
@@ -39,7 +39,6 @@ TrialVideo::TrialVideo(const twin::PalpationScene& scene, const std::string& pat
   data_ = twin::MakeData(model_.get());
   mjModel* m = model_.get();
   PrepareVideoModel(scene, m);
-  renderer_ = std::make_unique<media::Renderer>(m, opt_.width, opt_.height, 2000, opt_.quality);
   if (mj_name2id(m, mjOBJ_CAMERA, "laparoscope") >= 0) {
     camera_ = media::FixedCamera(m, "laparoscope");
     camera_name_ = "laparoscope";
@@ -52,7 +51,19 @@ TrialVideo::TrialVideo(const twin::PalpationScene& scene, const std::string& pat
   media::VideoOptions vo;
   vo.fps = opt_.fps;
   vo.crf = opt_.crf;
-  video_ = std::make_unique<media::VideoWriter>(path, opt_.width, opt_.height, vo);
+  video_ = std::make_unique<media::VideoWriter>(path, frame_width(), opt_.height, vo);
+  queue_ = std::make_unique<media::FrameQueue>(
+      media::RenderThreads(opt_.threads),
+      [this, m] {
+        return std::make_unique<media::Renderer>(m, opt_.width, opt_.height, 2000, opt_.quality,
+                                                 kTrialVideoPanelWidth);
+      },
+      [this](const media::Image& frame) {
+        const auto t0 = Clock::now();
+        video_->AddFrame(frame);
+        encode_s_ += Seconds(t0, Clock::now());
+      });
+  for (int i = 0; i < queue_->capacity(); ++i) slots_.push_back(twin::MakeData(m));
 }
 
 void TrialVideo::DrawForces(const experiments::TrialSample& s, double mm_per_newton, mjvScene* scene) {
@@ -72,25 +83,37 @@ void TrialVideo::Observe(const mjData* data, const experiments::PalpationTrialCo
   const experiments::TrialSample& s = controller.last_sample();
   if (s.t + 0.5 * dt_ < next_frame_ / opt_.fps) return;
   const auto t0 = Clock::now();
-  mj_copyData(data_.get(), model_.get(), data);
-  media::Overlay overlay;
-  overlay.text.left_top = fmt::format("t {:.2f} s {}{}\n{}", s.t, teleop::PhaseName(s.phase),
-                                      s.contact ? ", contact" : "", opt_.title);
-  overlay.text.right_top = fmt::format("green F_e {:.2f} N\norange F_h {:.2f} N\n{:g} mm per N", s.env_force.norm(),
-                                       s.hand_force.norm(), opt_.arrow_mm_per_newton);
-  renderer_->Render(
-      data_.get(), camera_, &frame_, [&](mjvScene* scn) { DrawForces(s, opt_.arrow_mm_per_newton, scn); }, &overlay);
-  const auto t1 = Clock::now();
-  video_->AddFrame(frame_);
-  render_s_ += Seconds(t0, t1);
-  encode_s_ += Seconds(t1, Clock::now());
+  const double encode_before = encode_s_;
+  mjData* copy = slots_[next_frame_ % queue_->capacity()].get();
+  mj_copyData(copy, model_.get(), data);
+  media::Panel panel;
+  panel.text = fmt::format("t = {:.2f} s\nphase: {}{}\n{}\narrows: {:g} mm per N", s.t,
+                           teleop::PhaseName(s.phase), s.contact ? ", contact" : "", opt_.title,
+                           opt_.arrow_mm_per_newton);
+  panel.gauges.push_back({"F_e green", s.env_force.norm(), 0.0, kTrialVideoForceScale, "N", 2, false});
+  panel.gauges.push_back({"F_h orange", s.hand_force.norm(), 0.0, kTrialVideoForceScale, "N", 2, false});
+  const double mm_per_newton = opt_.arrow_mm_per_newton;
+  const mjvCamera camera = camera_;
+  queue_->Submit([copy, s, panel = std::move(panel), mm_per_newton, camera](media::Renderer& r,
+                                                                            media::Image* out) {
+    media::Image view, side;
+    r.Render(copy, camera, &view, [&](mjvScene* scn) { DrawForces(s, mm_per_newton, scn); });
+    r.RenderPanel(panel, kTrialVideoPanelWidth, &side);
+    *out = media::SideBySide(view, side);
+  });
+  // The time on the trial's thread, less the encoder's (the sink's) share.
+  render_s_ += Seconds(t0, Clock::now()) - (encode_s_ - encode_before);
   ++next_frame_;
 }
 
 void TrialVideo::Finish() {
   const auto t0 = Clock::now();
+  const double encode_before = encode_s_;
+  queue_->Finish();
+  render_s_ += Seconds(t0, Clock::now()) - (encode_s_ - encode_before);
+  const auto t1 = Clock::now();
   video_->Finish();
-  encode_s_ += Seconds(t0, Clock::now());
+  encode_s_ += Seconds(t1, Clock::now());
 }
 
 }  // namespace rtw::cli

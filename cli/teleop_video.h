@@ -7,9 +7,11 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <mujoco/mujoco.h>
 
+#include "media/frame_queue.h"
 #include "media/renderer.h"
 #include "media/video.h"
 #include "experiments/palpation_trial.h"
@@ -23,9 +25,16 @@ struct TrialVideoOptions {
   double fps = 15;
   int crf = 23;
   media::Quality quality = media::Quality::kFast;
+  int threads = 0;  // rendering threads (media::FrameQueue): 0 all cores, 1 the trial's thread
   double arrow_mm_per_newton = 30.0;  // arrow length per N of force
   std::string title;                  // the overlay's second line
 };
+
+// Width (px) of the side panel right of the view: time, phase, title and the
+// two forces with their scale.
+inline constexpr int kTrialVideoPanelWidth = 224;
+// The force gauges' scale (N).
+inline constexpr double kTrialVideoForceScale = 5.0;
 
 // Force-arrow colours (RGBA) of the video: the environment force on the probe
 // and the operator's hand force on the master.
@@ -39,18 +48,20 @@ void PrepareVideoModel(const twin::PalpationScene& scene, mjModel* copy);
 
 class TrialVideo {
  public:
-  // Opens the renderer (throws std::runtime_error without an OpenGL
+  // Opens the renderers (throws std::runtime_error without an OpenGL
   // context) and ffmpeg for `path`. The renderer draws a copy of the scene's
   // model (its visual settings changed: translucent gel and probe), never
   // the trial's.
   TrialVideo(const twin::PalpationScene& scene, const std::string& path, const TrialVideoOptions& options);
   // The TrialObserver: renders a frame when the controller's last period
-  // reaches the next frame time (frame f at f / fps s), from a copy of `data`.
+  // reaches the next frame time (frame f at f / fps s), from a copy of `data`
+  // (rendered on the queue's threads; encoded in order).
   void Observe(const mjData* data, const experiments::PalpationTrialController& controller);
   // Closes the video (renamed into place).
   void Finish();
 
   int frames() const { return video_->frames(); }
+  int frame_width() const { return opt_.width + kTrialVideoPanelWidth; }  // view + panel, px
   const std::string& camera() const { return camera_name_; }
   double render_seconds() const { return render_s_; }
   double encode_seconds() const { return encode_s_; }
@@ -68,11 +79,11 @@ class TrialVideo {
   TrialVideoOptions opt_;
   twin::ModelPtr model_;  // the render copy
   twin::DataPtr data_;    // the frame's copy of the trial's data
-  std::unique_ptr<media::Renderer> renderer_;
   mjvCamera camera_;
   std::string camera_name_;
   std::unique_ptr<media::VideoWriter> video_;
-  media::Image frame_;
+  std::vector<twin::DataPtr> slots_;          // the data of the frames in flight
+  std::unique_ptr<media::FrameQueue> queue_;  // last: stopped before what it uses goes
   double dt_;
   int next_frame_ = 0;
   double render_s_ = 0, encode_s_ = 0;

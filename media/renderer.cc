@@ -116,6 +116,7 @@ void DrawOverlay(const Overlay& o, const mjrRect& viewport, const mjrContext* co
 }  // namespace
 
 GaugeState GaugeStateOf(const PanelGauge& g) {
+  if (!g.limits) return GaugeState::kInside;
   if (!(g.value >= g.lo && g.value <= g.hi)) return GaugeState::kBeyond;
   const double near = 0.1 * (g.hi - g.lo);
   return std::min(g.value - g.lo, g.hi - g.value) < near ? GaugeState::kNearLimit

@@ -47,6 +47,9 @@ struct PanelGauge {
   double lo = 0, hi = 1;  // the range, in `unit`
   std::string unit;       // e.g. "deg", "mm", "N"
   int decimals = 1;       // of the value
+  // The range's ends are limits (amber near one, red beyond); false: a scale
+  // only (the bar clamped, always green).
+  bool limits = true;
 };
 struct Panel {
   std::string text;     // lines separated by '\n', at the top

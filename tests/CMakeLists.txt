@@ -110,7 +110,7 @@ add_dependencies(cli_tests rtwin)
 # palpation_test checks the gel against haptics' contact mechanics.
 rtw_tests(twin arm_binding servo simulation stepping_loop model tissue palpation flex_grid
           MUJOCO_WARNINGS_FAIL LIBS rtw::twin rtw::haptics)
-rtw_tests(media renderer video workspace render MUJOCO_WARNINGS_FAIL LIBS rtw::media)
+rtw_tests(media renderer video workspace render frame_queue MUJOCO_WARNINGS_FAIL LIBS rtw::media)
 
 # rtw::replay (replay/): readers, placement, replay core, statistics, synthetic
 # trials, reports and merge, port search.

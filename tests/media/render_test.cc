@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "src/base/errors.h"
@@ -45,7 +46,7 @@ TEST(RenderTest, ClipHasTheFramesAskedFor) {
   });
   EXPECT_EQ(calls, 3);
   EXPECT_EQ(r.frames, 3);
-  EXPECT_EQ(r.width, 128);  // two cameras side by side
+  EXPECT_EQ(r.width, 128 + kRenderPanelWidth);  // two cameras side by side, the panel
   EXPECT_EQ(r.height, 48);
   EXPECT_EQ(r.path, out);
   EXPECT_EQ(r.title, "home pose");
@@ -68,7 +69,7 @@ TEST(RenderTest, StillOfOneFrame) {
   o.camera = RenderCameraFromWord("overview");
   const RenderResult r = RenderVideo(o);
   EXPECT_EQ(r.frames, 1);
-  EXPECT_EQ(r.width, 64);
+  EXPECT_EQ(r.width, 64 + kRenderPanelWidth);
   EXPECT_GT(fs::file_size(out), 100u);
 }
 
@@ -88,6 +89,12 @@ TEST(RenderTest, BadOptionsNameTheirFieldAndWriteNothing) {
   o = Small(out);
   o.crf = 52;
   RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^crf: ");
+  o = Small(out);
+  o.threads = 65;
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^threads: ");
+  o = Small(out);
+  o.trial = "a";
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^trial: picks a trial of a replay folder");
   o = Small(testing::TempPath("render_bad.avi"));
   RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^out: give a .mp4 or .png file, not '");
   o = Small(out);
@@ -102,6 +109,58 @@ TEST(RenderTest, BadOptionsNameTheirFieldAndWriteNothing) {
   RTW_EXPECT_THROWS_MESSAGE(ParseQualityWord("best", "--quality"), std::invalid_argument,
                             "^--quality 'best': expected fast or full$");
   EXPECT_EQ(ParseQualityWord("full", "quality"), Quality::kFull);
+}
+
+// A replay folder of two trials, as rtwin replay writes one of several
+// trials: joints_left.csv with a "# trial: NAME" line before each trial's rows.
+std::string TwoTrialFolder() {
+  const std::string dir = testing::TempPath("render_two_trials");
+  fs::create_directories(dir);
+  std::ofstream f(dir + "/joints_left.csv");
+  f << "t,status,l1,l2,l3,t1,t2,t3,t4,t5,t6,m4,m5,m6\n";
+  for (const char* name : {"first", "second"}) {
+    f << "# trial: " << name << "\n";
+    const double l = std::string(name) == "first" ? 0.40 : 0.42;
+    for (int i = 0; i < 3; ++i) {
+      f << 0.1 * i << ",ok," << l << "," << l << ",0.40,0,0,0,0,0,0.1,0.1,0.5,0.2\n";
+    }
+  }
+  return dir;
+}
+
+TEST(RenderTest, TrialPicksOneOfAMultiTrialFolder) {
+  const std::string dir = TwoTrialFolder();
+  RenderOptions o = Small(testing::TempPath("render_trial.png"));
+  o.replay = dir;
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError,
+                            "^trial: .*render_two_trials holds 2 trials \\(first, second\\): pick one$");
+  o.trial = "third";
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError,
+                            "^trial: 'third' is not a trial of .* \\(it has: first, second\\)$");
+  o.trial = "second";
+  const RenderResult r = RenderVideo(o);
+  EXPECT_EQ(r.title, "replay second");
+  EXPECT_EQ(r.frames, 1);
+}
+
+TEST(RenderTest, ThreadsGiveTheOneThreadVideo) {
+  std::string raw[2];
+  for (int threads : {1, 2}) {
+    const std::string out = testing::TempPath(fmt::format("render_threads{}.mp4", threads));
+    RenderOptions o = Small(out);
+    o.camera = RenderCameraFromWord("both");
+    o.duration = 0.6;
+    o.threads = threads;
+    EXPECT_EQ(RenderVideo(o).threads, threads);
+    const std::string dump = out + ".rgb";
+    const std::string cmd = "ffmpeg -v error -y -i " + out + " -f rawvideo " + dump;
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::stringstream s;
+    s << std::ifstream(dump, std::ios::binary).rdbuf();
+    raw[threads - 1] = s.str();
+  }
+  EXPECT_EQ(raw[0].size(), 6u * (128 + kRenderPanelWidth) * 48 * 3 / 2);  // yuv420p
+  EXPECT_EQ(raw[0], raw[1]);
 }
 
 }  // namespace

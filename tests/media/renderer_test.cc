@@ -187,5 +187,48 @@ TEST(RendererTest, UnknownCameraIsAClearError) {
                             R"(^the model has no camera 'endoscope' \(it has: arm_view\)$)");
 }
 
+TEST(RendererTest, GaugeStatesFollowTheLimits) {
+  PanelGauge g{"yaw", 45, 0, 90, "deg", 1};
+  EXPECT_EQ(GaugeStateOf(g), GaugeState::kInside);
+  g.value = 85;
+  EXPECT_EQ(GaugeStateOf(g), GaugeState::kNearLimit);
+  g.value = 91;
+  EXPECT_EQ(GaugeStateOf(g), GaugeState::kBeyond);
+  g.value = std::nan("");
+  EXPECT_EQ(GaugeStateOf(g), GaugeState::kBeyond);
+  g.value = 91;
+  g.limits = false;  // a scale only
+  EXPECT_EQ(GaugeStateOf(g), GaugeState::kInside);
+}
+
+// The panel: its size, text on its background, a red bar for a value beyond
+// its range and none for one inside.
+TEST(RendererTest, PanelDrawsTextAndGauges) {
+  Scene s = Home("scene_training_box.xml");
+  Renderer r(s.model.get(), 64, 120, 100, Quality::kFast, 200);
+  Panel p;
+  p.text = "t = 1.00 s\nreplay x";
+  p.gauges = {{"inside", 45, 0, 90, "deg", 1}, {"beyond", 120, 0, 90, "deg", 1}};
+  Image img;
+  r.RenderPanel(p, 200, &img);
+  ASSERT_EQ(img.width, 200);
+  ASSERT_EQ(img.height, 120);
+  int bright = 0, red_rows_top = 0;
+  for (int y = 0; y < 120; ++y) {
+    int red = 0;
+    for (int x = 0; x < 200; ++x) {
+      const std::uint8_t* c = img.pixel(x, y);
+      bright += c[0] > 200 && c[1] > 200 && c[2] > 200;
+      red += c[0] > 150 && c[1] < 40 && c[2] < 40;
+    }
+    if (red > 100) red_rows_top = red_rows_top == 0 ? y : red_rows_top;
+  }
+  EXPECT_GT(bright, 50) << "no text";
+  // Rows from the top: 2 text lines, then the inside gauge, then the beyond
+  // one: the red bar is the fourth row.
+  EXPECT_GT(red_rows_top, 40);
+  EXPECT_THROW(r.RenderPanel(p, 201, &img), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace rtw::media
