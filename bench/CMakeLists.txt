@@ -26,7 +26,7 @@ endfunction()
 
 rtw_bench(kinematics_bench rtw::core)
 rtw_bench(twin_bench rtw::twin)
-rtw_bench(media_bench rtw::media)
+rtw_bench(media_bench rtw::media rtw::twin)
 rtw_bench(replay_bench rtw::replay rtw::core)
 rtw_bench(calibration_bench rtw::calibration)
 rtw_bench(control_bench rtw::control rtw::teleop nlohmann_json::nlohmann_json)

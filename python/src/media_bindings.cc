@@ -7,11 +7,17 @@
 #include <nanobind/stl/string.h>
 
 #include "media/render.h"
+#include "media/workspace.h"
 #include "python/src/bindings.h"
 
 namespace rtw::python {
 
+namespace {
+void BindWorkspace(nb::module_& m);
+}  // namespace
+
 void BindMedia(nb::module_& m) {
+  BindWorkspace(m);
   nb::class_<media::RenderResult>(m, "RenderResult", "What rtwin.render wrote.")
       .def_ro("path", &media::RenderResult::path, "The file written (out).")
       .def_ro("title", &media::RenderResult::title,
@@ -19,8 +25,9 @@ void BindMedia(nb::module_& m) {
       .def_ro("frames", &media::RenderResult::frames,
               "Frames rendered and written (1 for a still).")
       .def_ro("width", &media::RenderResult::width,
-              "Frame width (px; camera='both': twice the width asked for).")
+              "Frame width (px): the view (camera='both': two) and the side panel.")
       .def_ro("height", &media::RenderResult::height, "Frame height (px).")
+      .def_ro("threads", &media::RenderResult::threads, "Rendering threads used.")
       .def_ro("render_seconds", &media::RenderResult::render_seconds, "Wall time rendering (s).")
       .def_ro("encode_seconds", &media::RenderResult::encode_seconds,
               "Wall time encoding and writing (s).")
@@ -34,7 +41,8 @@ void BindMedia(nb::module_& m) {
       "render",
       [](const nb::handle& out, const nb::handle& scene, const nb::handle& replay,
          const nb::handle& joints, const std::string& camera, int width, int height, double fps,
-         const nb::handle& duration, const std::string& quality, int crf) {
+         const nb::handle& duration, const std::string& quality, int crf,
+         const nb::handle& trial, int threads) {
         media::RenderOptions o;
         o.out = PathArgument(out);
         o.scene = scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene);
@@ -47,22 +55,79 @@ void BindMedia(nb::module_& m) {
         o.duration = duration.is_none() ? -1.0 : nb::cast<double>(duration);
         o.quality = media::ParseQualityWord(quality, "quality");
         o.crf = crf;
+        o.trial = trial.is_none() ? "" : nb::cast<std::string>(trial);
+        o.threads = threads;
         nb::gil_scoped_release release;
         return media::RenderVideo(o);
       },
       nb::arg("out"), nb::arg("scene") = nb::none(), nb::arg("replay") = nb::none(),
       nb::arg("joints") = nb::none(), nb::arg("camera") = "laparoscope", nb::arg("width") = 640,
       nb::arg("height") = 480, nb::arg("fps") = 30.0, nb::arg("duration") = nb::none(),
-      nb::arg("quality") = "fast", nb::arg("crf") = 20,
+      nb::arg("quality") = "fast", nb::arg("crf") = 20, nb::arg("trial") = nb::none(),
+      nb::arg("threads") = 0,
       "`rtwin render`: renders the twin headless (OSMesa) into out, an H.264 .mp4 or a .png "
       "(the frame at duration). scene: MJCF (None: MJCF_DIR/scene.xml, the training box); "
       "replay: a folder of rtwin replay (joints_<arm>.csv), or joints: a joint trajectory CSV "
       "t,arm,l1,l2,l3,t6,m5,m6,grip driven through the servo; neither: the home pose. camera: "
       "'laparoscope', 'overview', 'both' (side by side) or a camera of the model; width, height "
       "(px per camera, 16..4096), fps (1..240), duration (s; None: 2 s at home, else the whole "
-      "motion), quality ('fast' or 'full'), crf (x264, 0..51). Returns a RenderResult. The file "
+      "motion), quality ('fast' or 'full'), crf (x264, 0..51), trial (the trial of a multi-trial "
+      "replay folder), threads (0..64; 0: all cores, 1: one thread; the frames are the same). "
+      "Frames: the view(s), then a 320 px side panel (time, title, IK statuses, joint gauges "
+      "with values, ranges and units). Returns a RenderResult. The file "
       "appears only when complete; bad options raise ValueError naming the argument. The GIL is "
       "released.");
 }
+
+namespace {
+
+void BindWorkspace(nb::module_& m) {
+  nb::class_<media::WorkspaceResult>(m, "WorkspaceResult", "What rtwin.workspace wrote.")
+      .def_ro("path", &media::WorkspaceResult::path, "The file written (out).")
+      .def_ro("points", &media::WorkspaceResult::points, "Reachable points of the cloud.")
+      .def_ro("in_cone", &media::WorkspaceResult::in_cone, "Points within the cone.")
+      .def_ro("frames", &media::WorkspaceResult::frames, "Frames written (1 for a still).")
+      .def_ro("width", &media::WorkspaceResult::width, "Frame width (px).")
+      .def_ro("height", &media::WorkspaceResult::height, "Frame height (px).")
+      .def_ro("threads", &media::WorkspaceResult::threads, "Rendering threads used.")
+      .def_ro("render_seconds", &media::WorkspaceResult::render_seconds,
+              "Wall time of the frame loop outside encoding (s).")
+      .def_ro("encode_seconds", &media::WorkspaceResult::encode_seconds,
+              "Wall time encoding and writing (s).")
+      .def_ro("total_seconds", &media::WorkspaceResult::total_seconds, "Wall time of the call (s).");
+  m.def(
+      "workspace",
+      [](const nb::handle& out, const nb::handle& scene, const std::string& arm, int samples,
+         double cone, int width, int height, double fps, double duration,
+         const std::string& quality, int crf, int threads) {
+        media::WorkspaceOptions o;
+        o.out = PathArgument(out);
+        o.scene = scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene);
+        o.arm = arm;
+        o.samples = samples;
+        o.cone_deg = cone;
+        o.width = width;
+        o.height = height;
+        o.fps = fps;
+        o.duration = duration;
+        o.quality = media::ParseQualityWord(quality, "quality");
+        o.crf = crf;
+        o.threads = threads;
+        nb::gil_scoped_release release;
+        return media::RenderWorkspace(o);
+      },
+      nb::arg("out"), nb::arg("scene") = nb::none(), nb::arg("arm") = "left",
+      nb::arg("samples") = 18, nb::arg("cone") = 30.0, nb::arg("width") = 640,
+      nb::arg("height") = 480, nb::arg("fps") = 30.0, nb::arg("duration") = 6.0,
+      nb::arg("quality") = "fast", nb::arg("crf") = 20, nb::arg("threads") = 0,
+      "`rtwin workspace`: the reachable workspace of one arm's gross stage as a point cloud "
+      "in the scene, a still (.png) or an orbit video (.mp4) into out. arm: 'left' or "
+      "'right'; samples: grid points per leg stroke (4..60); cone: half-angle (deg) around "
+      "straight down (0..180); width, height (px, 16..4096), fps (1..240), duration (s of the "
+      "orbit, 0.1..600), quality ('fast' or 'full'), crf (0..51), threads (0..64; 0: all "
+      "cores). Returns a WorkspaceResult; bad options raise ValueError naming the argument.");
+}
+
+}  // namespace
 
 }  // namespace rtw::python

@@ -19,7 +19,7 @@ def test_render_writes_a_short_clip(tmp_path):
     r = rtwin.render(out, scene=SCENE, width=64, height=48, fps=10, duration=0.3)
     assert isinstance(r, rtwin.RenderResult)
     assert r.path == str(out)
-    assert (r.frames, r.width, r.height) == (3, 64, 48)
+    assert (r.frames, r.width, r.height) == (3, 64 + 320, 48)  # the view, the side panel
     assert r.title == "home pose"
     assert r.total_seconds > 0
     assert out.stat().st_size > 0
@@ -32,7 +32,7 @@ def test_render_writes_a_short_clip(tmp_path):
     stream = json.loads(probe.stdout)["streams"][0]
     assert stream["codec_name"] == "h264"
     assert int(stream["nb_read_frames"]) == r.frames
-    assert (stream["width"], stream["height"]) == (64, 48)
+    assert (stream["width"], stream["height"]) == (64 + 320, 48)
 
 
 def test_render_still_of_a_joint_trajectory(tmp_path):
@@ -42,7 +42,7 @@ def test_render_still_of_a_joint_trajectory(tmp_path):
                       "0.2,left,0.41,0.39,0.40,0.3,0.5,0.2,0.006\n")
     out = tmp_path / "still.png"
     r = rtwin.render(out, scene=SCENE, joints=joints, camera="overview", width=48, height=32)
-    assert (r.frames, r.width, r.height) == (1, 48, 32)
+    assert (r.frames, r.width, r.height) == (1, 48 + 320, 32)
     assert r.title == "simulation joints"
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -60,3 +60,21 @@ def test_render_bad_option_names_the_argument(call, message, tmp_path):
     assert not out.exists()
     with pytest.raises(ValueError, match=r"^out: give a .mp4 or .png file"):
         rtwin.render(tmp_path / "bad.avi", scene=SCENE)
+
+
+def test_render_threads_and_trial_are_keywords(tmp_path):
+    out = tmp_path / "one.png"
+    r = rtwin.render(out, scene=SCENE, width=48, height=32, threads=1, quality="full")
+    assert r.threads == 1
+    with pytest.raises(ValueError, match=r"^threads: must be in \[0, 64\]"):
+        rtwin.render(out, scene=SCENE, threads=65)
+    with pytest.raises(ValueError, match=r"^trial: picks a trial of a replay folder"):
+        rtwin.render(out, scene=SCENE, trial="a")
+
+
+def test_workspace_still(tmp_path):
+    out = tmp_path / "ws.png"
+    r = rtwin.workspace(out, scene=SCENE, samples=5, width=96, height=72)
+    assert r.points > 10 and r.frames == 1 and out.exists()
+    with pytest.raises(ValueError, match=r"^samples: must be in \[4, 60\]"):
+        rtwin.workspace(out, scene=SCENE, samples=3)
