@@ -96,7 +96,7 @@ int main(int argc, char** argv) {
   for (media::Quality q : {media::Quality::kFast, media::Quality::kFull}) {
     const bool fast = q == media::Quality::kFast;
     media::WorkspaceOptions w;
-    w.scene = kScene;
+    w.scene = media::kScene;
     w.arm = "right";
     w.quality = q;
     w.fps = 30;
@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
     for (media::Quality q : {media::Quality::kFast, media::Quality::kFull}) {
       const bool fast = q == media::Quality::kFast;
       media::RenderOptions o;
-      o.scene = kScene;
+      o.scene = media::kScene;
       o.replay = replay;
       o.camera = media::RenderCameraFromWord("both");
       o.width = 480;

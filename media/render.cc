@@ -53,7 +53,9 @@ struct Trace {
   std::vector<bool> bad;
 };
 
-void DrawTrace(const Trace& trace, mjvScene* scn) {
+// kFull: capsules of 0.6 mm; kFast: lines of 2 px (one primitive a segment,
+// not a tessellated capsule: the traces were most of a fast frame's vertices).
+void DrawTrace(const Trace& trace, Quality quality, mjvScene* scn) {
   for (std::size_t i = 1; i < trace.points.size(); ++i) {
     if (scn->ngeom >= scn->maxgeom) return;
     mjvGeom* g = &scn->geoms[scn->ngeom++];
@@ -61,7 +63,11 @@ void DrawTrace(const Trace& trace, mjvScene* scn) {
     mjv_initGeom(g, mjGEOM_NONE, nullptr, nullptr, nullptr, trace.bad[i] ? bad : ok);
     const Eigen::Vector3d& a = trace.points[i - 1];
     const Eigen::Vector3d& b = trace.points[i];
-    mjv_connector(g, mjGEOM_CAPSULE, 0.0006, a.data(), b.data());
+    if (quality == Quality::kFast) {
+      mjv_connector(g, mjGEOM_LINE, 2.0, a.data(), b.data());
+    } else {
+      mjv_connector(g, mjGEOM_CAPSULE, 0.0006, a.data(), b.data());
+    }
     g->category = mjCAT_DECOR;
   }
 }
@@ -302,10 +308,10 @@ RenderResult RenderVideo(const RenderOptions& o,
     }
     mjData* data = slots[f % queue.capacity()].get();
     mj_copyData(data, m, d.get());
-    queue.Submit([data, traces, panel = std::move(panel), both, &cam_lap,
-                  &cam_over](Renderer& r, Image* out) {
+    queue.Submit([data, traces, panel = std::move(panel), both, &cam_lap, &cam_over,
+                  quality = o.quality](Renderer& r, Image* out) {
       const auto decorate = [&](mjvScene* scn) {
-        for (const Trace& tr : traces) DrawTrace(tr, scn);
+        for (const Trace& tr : traces) DrawTrace(tr, quality, scn);
       };
       Image a, b, side;
       r.Render(data, cam_lap, &a, decorate, nullptr);

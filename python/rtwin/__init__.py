@@ -12,7 +12,8 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
   :func:`indent` (``rtwin model indent``: the sphere indentation of the
   tissue; ``out=`` writes the CLI's files).
 - Media: :func:`render` (``rtwin render``: a video or still of the twin, a
-  :class:`RenderResult`).
+  :class:`RenderResult`), :func:`workspace` (``rtwin workspace``, a
+  :class:`WorkspaceResult`).
 - Calibration (the commands ``rtwin synth-recording`` and ``rtwin calibrate
   kinematics | dynamics | tissue``): :func:`synth_recording`,
   :func:`calibrate_kinematics`, :func:`calibrate_dynamics`,
@@ -51,6 +52,7 @@ from ._rtwin import (  # noqa: F401
     TeleopModel,
     Trial,
     Twin,
+    WorkspaceResult,
     branches,
     calibrate_dynamics,
     calibrate_kinematics,
@@ -81,6 +83,7 @@ from ._rtwin import (  # noqa: F401
     teleop_run,
     teleop_serve,
     unique_trial_paths,
+    workspace,
 )
 
 __version__ = "0.1.0"
