@@ -37,7 +37,8 @@ TEST(MediaCommandsTest, RenderHomeVideoWithStats) {
       << err;
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(stats));
   EXPECT_EQ(j["frames"], 5);
-  EXPECT_EQ(j["width"], 320);  // two cameras side by side
+  EXPECT_EQ(j["width"], 320 + 320);  // two cameras side by side, the side panel
+  EXPECT_GE(j["threads"].get<int>(), 1);
   EXPECT_EQ(j["height"], 120);
   for (const char* k : {"render_fps", "encode_fps", "total_seconds"}) EXPECT_GT(j[k].get<double>(), 0);
   EXPECT_GT(fs::file_size(out), 1000u);
@@ -123,6 +124,34 @@ TEST(MediaCommandsTest, ErrorsLeaveNoPartialFile) {
   EXPECT_NE(err.find("cannot write"), std::string::npos) << err;
   EXPECT_EQ(Rtwin("render --out video.avi", &err), 2);
   EXPECT_NE(err.find("give a .mp4 or .png file"), std::string::npos) << err;
+}
+
+TEST(MediaCommandsTest, RenderOfAMultiTrialFolderNamesItsTrials) {
+  const std::string dir = ::testing::TempDir() + "two_trial_replay";
+  fs::remove_all(dir);
+  std::string err;
+  const std::string other = ::testing::TempDir() + "other_trial.csv";
+  fs::copy_file(std::string(RTW_SOURCE_DIR) + "/data/trials/synth_target1_seed1.csv", other,
+                fs::copy_options::overwrite_existing);
+  ASSERT_EQ(Rtwin(fmt::format("replay {}/data/trials/synth_target1_seed1.csv {} --no-plots --out {}",
+                              RTW_SOURCE_DIR, other, dir),
+                  &err),
+            0)
+      << err;
+  const std::string out = dir + "/v.png";
+  EXPECT_EQ(Rtwin(fmt::format("render --replay {} --out {} --width 96 --height 72", dir, out), &err), 2);
+  EXPECT_NE(err.find("--trial: " + dir + " holds 2 trials ("), std::string::npos) << err;
+  EXPECT_NE(err.find("synth_target1_seed1"), std::string::npos) << err;
+  EXPECT_NE(err.find("other_trial"), std::string::npos) << err;
+  EXPECT_NE(err.find("): pick one"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(out));
+  ASSERT_EQ(Rtwin(fmt::format("render --replay {} --trial other_trial --out {} --width 96 "
+                              "--height 72 --duration 1 --quality full --threads 1",
+                              dir, out),
+                  &err),
+            0)
+      << err;
+  EXPECT_TRUE(fs::exists(out));
 }
 
 TEST(MediaCommandsTest, WorkspaceStill) {

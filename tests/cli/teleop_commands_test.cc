@@ -229,14 +229,15 @@ TEST(TeleopRunCliTest, VideoSamplesTheTrialWithForceArrowsAndChangesNothing) {
   const nlohmann::json p = nlohmann::json::parse(ReadAll(probe))["streams"][0];
   EXPECT_EQ(p["codec_name"], "h264");
   EXPECT_EQ(p["nb_read_frames"], "20");
-  EXPECT_EQ(p["width"], 320);
+  EXPECT_EQ(p["width"], 320 + 224);  // the view, the side panel
   EXPECT_EQ(p["height"], 240);
+  EXPECT_EQ(report["video"]["width"], 320 + 224);
 
   // The decoded frames, RGB.
   const std::string raw = testing::TempPath("teleop_video_frames.rgb");
   ASSERT_EQ(std::system(("ffmpeg -v error -y -i " + video + " -f rawvideo -pix_fmt rgb24 " + raw).c_str()), 0);
   const std::string bytes = ReadAll(raw);
-  const std::size_t frame_bytes = 320 * 240 * 3;
+  const std::size_t frame_bytes = 544 * 240 * 3;
   ASSERT_EQ(bytes.size(), 20 * frame_bytes);
   std::set<std::string> distinct;
   for (int f = 0; f < 20; ++f) distinct.insert(bytes.substr(f * frame_bytes, frame_bytes));
@@ -244,6 +245,7 @@ TEST(TeleopRunCliTest, VideoSamplesTheTrialWithForceArrowsAndChangesNothing) {
   auto green = [&](int f) {
     int n = 0;
     for (std::size_t i = f * frame_bytes; i < (f + 1) * frame_bytes; i += 3) {
+      if ((i - f * frame_bytes) / 3 % 544 >= 320) continue;  // the view only, not the panel
       const auto r = static_cast<std::uint8_t>(bytes[i]), g = static_cast<std::uint8_t>(bytes[i + 1]),
                  b = static_cast<std::uint8_t>(bytes[i + 2]);
       n += g > r + 40 && g > b + 40;  // the arrow's green, lit or shaded
