@@ -64,7 +64,8 @@ void AddMediaCommands(CLI::App* app) {
       ->check(CLI::Range(0, 64));
   cmd->add_flag("--progress", a->progress, "Show progress on stderr even when it is not a terminal");
   cmd->add_option("--stats", a->stats,
-                  "JSON with frames, width, height, render_fps, encode_fps, total_seconds");
+                  "JSON with title, frames, width, height (px of the whole frame), threads, render_fps, "
+                  "encode_fps, total_seconds");
   cmd->callback([a] {
     media::RenderOptions o;
     o.scene = a->scene.empty() ? DefaultScene() : a->scene;
