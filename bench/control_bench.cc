@@ -138,7 +138,10 @@ int main(int argc, char** argv) {
                                        {"D", Json(g.D)}, {"order", 10}, {"repeats", 1}, {"Ad", Json(d.ad)},
                                        {"Bd", Json(d.bd)}, {"Q", Json(d.q)}, {"R", Json(d.r)}}
                             .dump();
-  const std::string cmd = std::string(RTW_SOURCE_DIR) + "/.venv/bin/python " + RTW_SOURCE_DIR +
+  // One BLAS thread for the peer, as rtwin's LAPACK/BLAS runs on one: like
+  // for like, and a threaded OpenBLAS spins badly on a loaded 2-core machine.
+  const std::string cmd = std::string("OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 ") + RTW_SOURCE_DIR +
+                          "/.venv/bin/python " + RTW_SOURCE_DIR +
                           "/scripts/control_oracle.py " + req;
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
@@ -162,6 +165,7 @@ int main(int argc, char** argv) {
     std::printf("%-28s %12.4f %12.4f %10.3f  (rtwin / slycot; < 1: rtwin faster)\n",
                 std::string(name).substr(3, std::string(name).find('/') - 3).c_str(), ours, theirs, ours / theirs);
   }
+  std::printf("(slycot on one OpenBLAS thread, rtwin on one core)\n");
   std::printf("slycot values: H-inf %.10g, H2 %.10g\n", s["hinf"].get<double>(), s["h2"].get<double>());
   std::printf("goals: design < 2 s on one core, 11-point alpha-curve < 30 s on 2 threads (see above)\n");
   return 0;

@@ -10,6 +10,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
@@ -237,8 +238,14 @@ void AddReduce(CLI::App* haptics_cmd) {
     const haptics::Reduction& red = r.reduction;
     experiments::WriteHapticsReduce(r, &out);
     if (!a->no_plots) {
+      // The two figures at once, one Python each (most of a plot's time is
+      // the interpreter and matplotlib). Both files are registered here first,
+      // so the threads only look them up.
+      out.File("bode.png");
+      out.File("states.png");
+      std::thread states_plot([&out] { Plot(&out, "states", "states.json", "states.png"); });
       Plot(&out, "bode", "bode.json", "bode.png");
-      Plot(&out, "states", "states.json", "states.png");
+      states_plot.join();
     }
     out.Commit();
     std::printf("full order %d, reduced order %d\n", full.states(), red.reduced.states());

@@ -20,7 +20,7 @@ HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
     r.peak_frequency = 0.0;
     return r;
   }
-  const Eigen::VectorXcd poles = Poles(g);
+  const Eigen::VectorXcd poles = BlockEigenvalues(g.A);  // O(n) in modal coordinates
   for (const auto& p : poles) {
     if (!(p.real() < 0.0)) {
       r.norm = inf;

@@ -1,5 +1,6 @@
 #include "control/state_space.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -137,6 +138,42 @@ Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a_in) {
 
 Eigen::VectorXcd Poles(const StateSpace& g) { return Eigenvalues(g.A); }
 
+std::vector<int> DiagonalBlockStarts(const Eigen::MatrixXd& a) {
+  const int n = static_cast<int>(a.rows());
+  if (a.cols() != n) throw std::invalid_argument("DiagonalBlockStarts: A is not square");
+  // reach[k]: the largest index coupled to k (a nonzero a(k, j) or a(j, k)).
+  std::vector<int> reach(n);
+  for (int k = 0; k < n; ++k) reach[k] = k;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      if (a(i, j) != 0.0) {
+        reach[i] = std::max(reach[i], j);
+        reach[j] = std::max(reach[j], i);
+      }
+    }
+  }
+  // A block ends at k when nothing before k + 1 reaches past k.
+  std::vector<int> start;
+  int end = -1;
+  for (int k = 0; k < n; ++k) {
+    if (k > end) start.push_back(k);
+    end = std::max(end, reach[k]);
+  }
+  start.push_back(n);
+  return start;
+}
+
+Eigen::VectorXcd BlockEigenvalues(const Eigen::MatrixXd& a) {
+  const std::vector<int> start = DiagonalBlockStarts(a);
+  if (start.size() <= 2) return Eigenvalues(a);
+  Eigen::VectorXcd ev(a.rows());
+  for (size_t b = 0; b + 1 < start.size(); ++b) {
+    const int s = start[b], nb = start[b + 1] - s;
+    ev.segment(s, nb) = Eigenvalues(a.block(s, s, nb, nb));
+  }
+  return ev;
+}
+
 bool IsStable(const StateSpace& g) {
   const Eigen::VectorXcd p = Poles(g);
   for (const auto& z : p) {
@@ -160,6 +197,30 @@ FrequencyResponse::FrequencyResponse(const StateSpace& g) : d_(g.D), ts_(g.sampl
     c_.resize(g.outputs(), 0);
     return;
   }
+  const std::vector<int> start = DiagonalBlockStarts(g.A);
+  if (start.size() > 2) {
+    // Block by block: H and Q block diagonal too.
+    blocks_ = start;
+    const int n = g.states();
+    h_ = Eigen::MatrixXd::Zero(n, n);
+    b_.resize(n, g.inputs());
+    c_.resize(g.outputs(), n);
+    for (size_t k = 0; k + 1 < start.size(); ++k) {
+      const int s = start[k], nb = start[k + 1] - s;
+      if (nb <= 2) {  // already Hessenberg
+        h_.block(s, s, nb, nb) = g.A.block(s, s, nb, nb);
+        b_.middleRows(s, nb) = g.B.middleRows(s, nb);
+        c_.middleCols(s, nb) = g.C.middleCols(s, nb);
+        continue;
+      }
+      Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(g.A.block(s, s, nb, nb));
+      h_.block(s, s, nb, nb) = hd.matrixH();
+      const Eigen::MatrixXd q = hd.matrixQ();
+      b_.middleRows(s, nb) = q.transpose() * g.B.middleRows(s, nb);
+      c_.middleCols(s, nb) = g.C.middleCols(s, nb) * q;
+    }
+    return;
+  }
   Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(g.A);
   h_ = hd.matrixH();
   const Eigen::MatrixXd q = hd.matrixQ();
@@ -171,6 +232,33 @@ Eigen::MatrixXcd FrequencyResponse::At(std::complex<double> s) const {
   using C = std::complex<double>;
   const int n = static_cast<int>(h_.rows());
   if (n == 0) return d_.cast<C>();
+  if (!blocks_.empty()) {
+    // G = D + sum_b C_b (s I - H_b)^-1 B_b, each block solved as below.
+    Eigen::MatrixXcd g = d_.cast<C>();
+    for (size_t k = 0; k + 1 < blocks_.size(); ++k) {
+      const int s0 = blocks_[k], nb = blocks_[k + 1] - s0;
+      Eigen::MatrixXcd m = -h_.block(s0, s0, nb, nb).cast<C>();
+      m.diagonal().array() += s;
+      Eigen::MatrixXcd x = b_.middleRows(s0, nb).cast<C>();
+      for (int i = 0; i + 1 < nb; ++i) {
+        if (std::abs(m(i + 1, i)) > std::abs(m(i, i))) {
+          m.row(i).tail(nb - i).swap(m.row(i + 1).tail(nb - i));
+          x.row(i).swap(x.row(i + 1));
+        }
+        if (m(i + 1, i) == C(0.0)) continue;
+        const C f = m(i + 1, i) / m(i, i);
+        m.row(i + 1).tail(nb - i - 1) -= f * m.row(i).tail(nb - i - 1);
+        m(i + 1, i) = 0.0;
+        x.row(i + 1) -= f * x.row(i);
+      }
+      for (int i = nb - 1; i >= 0; --i) {
+        if (i + 1 < nb) x.row(i) -= m.row(i).tail(nb - i - 1) * x.bottomRows(nb - i - 1);
+        x.row(i) /= m(i, i);
+      }
+      g.noalias() += c_.middleCols(s0, nb).cast<C>() * x;
+    }
+    return g;
+  }
   // Gaussian elimination with partial pivoting on the upper Hessenberg matrix
   // s I - H: only the subdiagonal entry of each column needs elimination.
   Eigen::MatrixXcd m = -h_.cast<C>();

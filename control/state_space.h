@@ -46,6 +46,15 @@ StateSpace Scale(const StateSpace& g, double k);
 
 // Eigenvalues of A (LAPACK dgeev with balancing).
 Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a);
+
+// The finest split of a square A into consecutive diagonal blocks with exact
+// zeros outside them (e.g. modal coordinates, or the block-diagonal A of
+// Parallel / Difference): the start of each block, then A.rows(). O(n^2).
+std::vector<int> DiagonalBlockStarts(const Eigen::MatrixXd& a);
+
+// Eigenvalues of A block by block (DiagonalBlockStarts; dgeev per block),
+// in block order: the spectrum of Eigenvalues(a), O(sum n_b^3).
+Eigen::VectorXcd BlockEigenvalues(const Eigen::MatrixXd& a);
 Eigen::VectorXcd Poles(const StateSpace& g);
 // Continuous: all poles with Re < 0; discrete: all |pole| < 1.
 bool IsStable(const StateSpace& g);
@@ -55,6 +64,9 @@ Eigen::MatrixXcd Evaluate(const StateSpace& g, std::complex<double> s);
 
 // Frequency response on many points: A is reduced to upper Hessenberg form
 // once (O(n^3)); each point then costs a Hessenberg solve, O(n^2) per input.
+// A block-diagonal A (DiagonalBlockStarts) is reduced and solved block by
+// block: O(sum n_b^3) once and O(sum n_b^2) per point (O(n) in modal
+// coordinates).
 class FrequencyResponse {
  public:
   explicit FrequencyResponse(const StateSpace& g);
@@ -68,6 +80,7 @@ class FrequencyResponse {
  private:
   Eigen::MatrixXd h_, b_, c_, d_;
   double ts_;
+  std::vector<int> blocks_;  // DiagonalBlockStarts of A when it has more than one block, else empty
 };
 
 }  // namespace rtw::control

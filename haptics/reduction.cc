@@ -89,7 +89,17 @@ Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol, bool 
   }
   const control::StateSpace g = Proper(full);
   Reduction r;
-  r.hinf_full = control::HinfNorm(g).norm;
+  // Rayleigh damping: the norms, too, in modal coordinates, where A is block
+  // diagonal (poles and each frequency-response probe O(n), not O(n^3) and
+  // O(n^2)); a similarity leaves ||G||inf unchanged.
+  // The modal form belongs to the timed truncation, as before.
+  const auto m0 = std::chrono::steady_clock::now();
+  const double mc0 = ThreadCpuSeconds();
+  Modal modal;
+  const bool use_modal = allow_modal && ModalForm(full, &modal);
+  const double modal_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - m0).count();
+  const double modal_cpu = ThreadCpuSeconds() - mc0;
+  r.hinf_full = control::HinfNorm(use_modal ? modal.g : g).norm;
   const auto t0 = std::chrono::steady_clock::now();
   const double c0 = ThreadCpuSeconds();
   // One balancing: the order is chosen from its HSVs.
@@ -100,9 +110,8 @@ Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol, bool 
     while (k < s.size() && tail > rel_tol * r.hinf_full) tail -= 2 * s(k++);
     return std::max(k, 1);
   };
-  Modal modal;
   control::BalancedTruncationResult bt;
-  if (allow_modal && ModalForm(full, &modal)) {
+  if (use_modal) {
     // Rayleigh damping: no Schur decomposition, O(n^2) gramians.
     bt = control::BalancedTruncationSchur(modal.g, choose);
     bt.left = bt.left * modal.xinv;
@@ -111,8 +120,8 @@ Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol, bool 
   } else {
     bt = control::BalancedTruncation(g, choose);
   }
-  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.cpu_time_s = ThreadCpuSeconds() - c0;
+  r.wall_time_s = modal_wall + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.cpu_time_s = modal_cpu + ThreadCpuSeconds() - c0;
   r.hsv.assign(bt.hankel_singular_values.data(), bt.hankel_singular_values.data() + bt.hankel_singular_values.size());
   r.error_bound = bt.error_bound;
   r.reduced.A = bt.reduced.A;
@@ -122,7 +131,10 @@ Reduction ReduceBalanced(const TissueLti& full, int order, double rel_tol, bool 
   r.reduced.E = full.E;
   r.projection = bt.left;
   r.shapes = bt.right;
-  r.hinf_error = HinfError(full, r.reduced);
+  // E is the same in both: the error of the proper parts, block diagonal
+  // [modal A, Ar] in modal coordinates.
+  r.hinf_error = use_modal ? control::HinfNorm(control::Difference(modal.g, Proper(r.reduced))).norm
+                           : HinfError(full, r.reduced);
   return r;
 }
 

@@ -80,5 +80,23 @@ TEST(NormsTest, DiscreteH2OfADelayLine) {
   EXPECT_LT(RelErr(H2Norm(StateSpace(a, b, c, d, 0.1)), std::sqrt(1.25)), 1e-14);
 }
 
+TEST(NormsTest, BlockDiagonalSystemEqualsItsDenseSimilarity) {
+  // Lightly damped 2x2 modes (block diagonal A, the fast path) against the
+  // same system after a dense orthogonal change of coordinates.
+  const int modes = 30;
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * modes, 2 * modes);
+  for (int i = 0; i < modes; ++i) {
+    const double w = 1.0 + 0.37 * i, z = 0.01 + 0.002 * (i % 5);
+    a.block<2, 2>(2 * i, 2 * i) << -z * w, w, -w, -z * w;
+  }
+  const StateSpace base = testing::RandomStable(2 * modes, 2, 2, 41);
+  const StateSpace block(a, base.B, base.C, base.D);
+  const Eigen::MatrixXd q = Eigen::HouseholderQR<Eigen::MatrixXd>(testing::RandomStable(2 * modes, 1, 1, 42).A).householderQ();
+  const StateSpace dense(q * a * q.transpose(), q * base.B, base.C * q.transpose(), base.D);
+  const HinfResult hb = HinfNorm(block), hd = HinfNorm(dense);
+  EXPECT_LT(RelErr(hb.norm, hd.norm), 1e-9);
+  EXPECT_LT(RelErr(hb.peak_frequency, hd.peak_frequency), 1e-4);
+}
+
 }  // namespace
 }  // namespace rtw::control

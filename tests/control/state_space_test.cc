@@ -87,5 +87,30 @@ TEST(StateSpaceTest, HessenbergFrequencyResponseMatchesDenseSolve) {
   EXPECT_LT((frd.AtFrequency(30.0) - Evaluate(d, z)).norm(), 1e-10 * Evaluate(d, z).norm());
 }
 
+TEST(StateSpaceTest, BlockDiagonalSystemsAreSolvedBlockByBlock) {
+  // Difference of two random systems: A = blkdiag(A1, A2) (sizes 7, 5), and
+  // a few 1x1 / 2x2 blocks in front (modal coordinates).
+  const StateSpace g1 = testing::RandomStable(7, 2, 3, 11), g2 = testing::RandomStable(5, 2, 3, 12);
+  StateSpace modal = testing::RandomStable(3, 2, 3, 13);
+  modal.A << -1.0, 2.0, 0.0, -3.0, -1.0, 0.0, 0.0, 0.0, -0.5;
+  const StateSpace g = Parallel(modal, Difference(g1, g2));
+  EXPECT_EQ(DiagonalBlockStarts(g.A), (std::vector<int>{0, 2, 3, 10, 15}));
+  EXPECT_EQ(DiagonalBlockStarts(g1.A), (std::vector<int>{0, 7}));
+  EXPECT_EQ(DiagonalBlockStarts(Eigen::MatrixXd(0, 0)), (std::vector<int>{0}));
+  // A coupling entry below the diagonal joins blocks too.
+  Eigen::MatrixXd lower = g.A;
+  lower(12, 1) = 1e-300;
+  EXPECT_EQ(DiagonalBlockStarts(lower), (std::vector<int>{0, 15}));
+  // The same spectrum as the dense eigenvalue problem.
+  const Eigen::VectorXcd be = BlockEigenvalues(g.A), de = Eigenvalues(g.A);
+  ASSERT_EQ(be.size(), de.size());
+  for (int i = 0; i < de.size(); ++i) EXPECT_LT((be.array() - de(i)).abs().minCoeff(), 1e-10) << de(i);
+  const FrequencyResponse fr(g);
+  for (double w : {0.0, 0.01, 0.7, 3.0, 100.0}) {
+    const Eigen::MatrixXcd a = fr.AtFrequency(w), b = Evaluate(g, C(0.0, w));
+    EXPECT_LT((a - b).norm(), 1e-10 * b.norm()) << w;
+  }
+}
+
 }  // namespace
 }  // namespace rtw::control
