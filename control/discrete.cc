@@ -7,6 +7,26 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 namespace rtw::control {
+#ifdef RTW_CONTROL_AVX2
+namespace internal {
+bool DoublingIterateAvx2(int n, const double* a, const double* g, double* h, double tol, int max_iterations);
+}  // namespace internal
+#endif
+namespace {
+#include "control/dare_doubling.inc"
+
+// The AVX2/FMA build of the iteration where the CPU has it (about 3x the
+// matrix-product speed of the baseline SSE2 one); the same algorithm, results
+// equal to round-off.
+bool Doubling(int n, const double* a, const double* g, double* h, double tol, int max_iterations) {
+#ifdef RTW_CONTROL_AVX2
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2) return internal::DoublingIterateAvx2(n, a, g, h, tol, max_iterations);
+#endif
+  return DoublingIterate(n, a, g, h, tol, max_iterations);
+}
+
+}  // namespace
 
 StateSpace DiscretizeZoh(const StateSpace& g, double t) {
   if (!(t > 0.0) || !std::isfinite(t)) throw std::invalid_argument("DiscretizeZoh: sample time must be > 0");
@@ -82,28 +102,13 @@ Eigen::MatrixXd SolveDare(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
   }
   const Eigen::LLT<Eigen::MatrixXd> rl(0.5 * (r + r.transpose()));
   if (rl.info() != Eigen::Success) throw std::invalid_argument("SolveDare: R is not positive definite");
-  // SDA: A0 = A, G0 = B R^-1 B', H0 = Q;  W = I + G H;
-  // A+ = A W^-1 A, G+ = G + A W^-1 G A', H+ = H + A' H W^-1 A;  H -> X.
-  Eigen::MatrixXd ak = a, gk = b * rl.solve(b.transpose()), hk = 0.5 * (q + q.transpose());
-  const Eigen::MatrixXd id = Eigen::MatrixXd::Identity(n, n);
-  for (int it = 0; it < opt.max_iterations; ++it) {
-    const Eigen::PartialPivLU<Eigen::MatrixXd> w(id + gk * hk);
-    const Eigen::MatrixXd wa = w.solve(ak);   // W^-1 A
-    const Eigen::MatrixXd wg = w.solve(gk);   // W^-1 G
-    const Eigen::MatrixXd h_next = hk + ak.transpose() * hk * wa;
-    const Eigen::MatrixXd g_next = gk + ak * wg * ak.transpose();
-    const Eigen::MatrixXd a_next = ak * wa;
-    if (!h_next.allFinite() || !g_next.allFinite() || !a_next.allFinite()) break;
-    const double change = (h_next - hk).norm();
-    hk = 0.5 * (h_next + h_next.transpose());
-    gk = 0.5 * (g_next + g_next.transpose());
-    ak = a_next;
-    if (change <= opt.tolerance * std::max(1e-300, hk.norm())) {
-      // The stabilising solution makes A - B K Schur stable.
-      const Eigen::MatrixXd k = (r + b.transpose() * hk * b).ldlt().solve(b.transpose() * hk * a);
-      if (!(Eigenvalues(a - b * k).cwiseAbs().maxCoeff() < 1.0)) break;
-      return hk;
-    }
+  // The doubling iteration (dare_doubling.inc) from A0 = A, G0 = B R^-1 B', H0 = Q.
+  const Eigen::MatrixXd g0 = b * rl.solve(b.transpose());
+  Eigen::MatrixXd hk = 0.5 * (q + q.transpose());
+  if (Doubling(static_cast<int>(n), a.data(), g0.data(), hk.data(), opt.tolerance, opt.max_iterations)) {
+    // The stabilising solution makes A - B K Schur stable.
+    const Eigen::MatrixXd k = (r + b.transpose() * hk * b).ldlt().solve(b.transpose() * hk * a);
+    if (Eigenvalues(a - b * k).cwiseAbs().maxCoeff() < 1.0) return hk;
   }
   throw std::runtime_error("SolveDare: the doubling iteration did not converge (is (A, B) stabilisable and (A, Q) detectable?)");
 }
