@@ -196,3 +196,12 @@ if(RTW_BUILD_PYTHON)
       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;RTWIN_BINARY_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
   endforeach()
 endif()
+
+# The palpation gel's finite-element reference (data/palpation/gel_fe_reference.json,
+# docs/palpation.md): its coarsest level recomputed for the 8 mm sample.
+add_test(NAME gel.fe_reference_coarse
+         COMMAND "${PROJECT_SOURCE_DIR}/.venv/bin/python"
+                 "${PROJECT_SOURCE_DIR}/scripts/gel_fe_reference.py" --mjcf "${PROJECT_SOURCE_DIR}/mjcf/rtw"
+                 --samples 8 --check "${PROJECT_SOURCE_DIR}/data/palpation/gel_fe_reference.json")
+set_tests_properties(gel.fe_reference_coarse PROPERTIES LABELS mjcf TIMEOUT 300
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")

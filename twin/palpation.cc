@@ -45,7 +45,7 @@ Eigen::Vector3d ProbeRigidContactForce(const mjModel* m, const ProbeBinding& p, 
 }
 
 // The modulus of the MJCF's flex "gel" (elasticity element) against the
-// numeric gel_material the code uses.
+// numerics gel_flex_young (the element modulus) and gel_material (nu).
 void CheckGelMaterial(const std::string& path, const GelGeometry& g) {
   char error[1024] = "";
   SpecPtr spec(mj_parseXML(path.c_str(), nullptr, error, sizeof error));
@@ -53,10 +53,12 @@ void CheckGelMaterial(const std::string& path, const GelGeometry& g) {
   mjsElement* e = mjs_findElement(spec.get(), mjOBJ_FLEX, "gel");
   if (e == nullptr) throw std::invalid_argument("no flex named \"gel\"");
   const mjsFlex* flex = mjs_asFlex(e);
-  if (std::abs(flex->young - g.young) > 1e-6 * g.young || std::abs(flex->poisson - g.poisson) > 1e-9) {
+  if (std::abs(flex->young - g.flex_young) > 1e-6 * g.flex_young ||
+      std::abs(flex->poisson - g.poisson) > 1e-9) {
     throw std::invalid_argument(fmt::format(
-        "flex 'gel' has young {} Pa, poisson {}; the numeric gel_material says {} Pa, {}",
-        flex->young, flex->poisson, g.young, g.poisson));
+        "flex 'gel' has young {} Pa, poisson {}; the numerics gel_flex_young and gel_material "
+        "say {} Pa, {}",
+        flex->young, flex->poisson, g.flex_young, g.poisson));
   }
 }
 
@@ -155,6 +157,9 @@ GelGeometry ReadGelGeometry(const mjModel* m) {
   const std::vector<double> material = RequireNumeric(m, "gel_material", 2);
   g.young = material[0];
   g.poisson = material[1];
+  g.flex_young = mj_name2id(m, mjOBJ_NUMERIC, "gel_flex_young") >= 0
+                     ? RequireNumeric(m, "gel_flex_young", 1)[0]
+                     : g.young;
   g.damping = m->flex_damping[flex];
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
   const Eigen::Vector3d w_axis = g.normal_W.cross(g.long_axis_W);

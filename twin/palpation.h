@@ -44,6 +44,11 @@ struct GelGeometry {
   double rod_offset = 0;
   // The gel's material: Young's modulus (Pa), Poisson ratio, Rayleigh damping (s).
   double young = 0, poisson = 0, damping = 0;
+  // The flex's element modulus (Pa, numeric gel_flex_young; young when the
+  // scene has none): the material's modulus over the stiffening of the
+  // flex's coarse cells (docs/palpation.md). Forces are compared with the
+  // bonded layer of `young`, never of this.
+  double flex_young = 0;
 };
 
 // Ids of the probe in a compiled model (prefix of its arm, "right_" in the

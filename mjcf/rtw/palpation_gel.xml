@@ -4,437 +4,648 @@
      see docs/palpation.md. SI units, radians. -->
 <mujoco>
   <worldbody>
-    <!-- Silicone gel (GE RTV 6166) with its latex skin: E = 1.569e+04 Pa, nu = 0.45,
-         Rayleigh damping 0.002 s; trilinear dofs on 16 x 2 x 4 cells,
-         33 x 5 x 5 vertices (expanded from a flexcomp so the node joints
+    <!-- Silicone gel (GE RTV 6166) with its latex skin: E = 1.569e+04 Pa, nu = 0.45
+         (element modulus 10540.9 Pa: the cells' stiffening taken out,
+         generate_palpation.py flex_young_calibrated), Rayleigh damping 0.002 s; quadratic dofs on 8 x 2 x 1 cells,
+         17 x 5 x 3 vertices (expanded from a flexcomp so the node joints
          have names). The skin is its surface: contact friction 0.3; its membrane
          stiffness is negligible (docs/palpation.md). -->
-    <body name="gel_1_1_1" pos="-0.0525 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_1_1_1" pos="-0.0525 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_1_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_1_1_1_y" />
       <joint type="slide" name="gel_1_1_1_z" />
     </body>
         
-    <body name="gel_1_1_2" pos="-0.0525 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_1_1_2" pos="-0.0525 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_1_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_1_1_2_y" />
       <joint type="slide" name="gel_1_1_2_z" />
     </body>
         
-    <body name="gel_1_1_3" pos="-0.0525 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_1_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_1_1_3_y" />
-      <joint type="slide" name="gel_1_1_3_z" />
+    <body name="gel_1_2_1" pos="-0.0525 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_1_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_1_2_1_y" />
+      <joint type="slide" name="gel_1_2_1_z" />
     </body>
         
-    <body name="gel_1_1_4" pos="-0.0525 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_1_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_1_1_4_y" />
-      <joint type="slide" name="gel_1_1_4_z" />
+    <body name="gel_1_2_2" pos="-0.0525 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_1_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_1_2_2_y" />
+      <joint type="slide" name="gel_1_2_2_z" />
     </body>
         
-    <body name="gel_2_1_1" pos="-0.045 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_1_3_1" pos="-0.0525 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_1_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_1_3_1_y" />
+      <joint type="slide" name="gel_1_3_1_z" />
+    </body>
+        
+    <body name="gel_1_3_2" pos="-0.0525 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_1_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_1_3_2_y" />
+      <joint type="slide" name="gel_1_3_2_z" />
+    </body>
+        
+    <body name="gel_2_1_1" pos="-0.045 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_2_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_2_1_1_y" />
       <joint type="slide" name="gel_2_1_1_z" />
     </body>
         
-    <body name="gel_2_1_2" pos="-0.045 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_2_1_2" pos="-0.045 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_2_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_2_1_2_y" />
       <joint type="slide" name="gel_2_1_2_z" />
     </body>
         
-    <body name="gel_2_1_3" pos="-0.045 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_2_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_2_1_3_y" />
-      <joint type="slide" name="gel_2_1_3_z" />
+    <body name="gel_2_2_1" pos="-0.045 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_2_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_2_2_1_y" />
+      <joint type="slide" name="gel_2_2_1_z" />
     </body>
         
-    <body name="gel_2_1_4" pos="-0.045 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_2_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_2_1_4_y" />
-      <joint type="slide" name="gel_2_1_4_z" />
+    <body name="gel_2_2_2" pos="-0.045 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_2_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_2_2_2_y" />
+      <joint type="slide" name="gel_2_2_2_z" />
     </body>
         
-    <body name="gel_3_1_1" pos="-0.0375 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_2_3_1" pos="-0.045 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_2_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_2_3_1_y" />
+      <joint type="slide" name="gel_2_3_1_z" />
+    </body>
+        
+    <body name="gel_2_3_2" pos="-0.045 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_2_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_2_3_2_y" />
+      <joint type="slide" name="gel_2_3_2_z" />
+    </body>
+        
+    <body name="gel_3_1_1" pos="-0.0375 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_3_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_3_1_1_y" />
       <joint type="slide" name="gel_3_1_1_z" />
     </body>
         
-    <body name="gel_3_1_2" pos="-0.0375 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_3_1_2" pos="-0.0375 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_3_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_3_1_2_y" />
       <joint type="slide" name="gel_3_1_2_z" />
     </body>
         
-    <body name="gel_3_1_3" pos="-0.0375 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_3_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_3_1_3_y" />
-      <joint type="slide" name="gel_3_1_3_z" />
+    <body name="gel_3_2_1" pos="-0.0375 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_3_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_3_2_1_y" />
+      <joint type="slide" name="gel_3_2_1_z" />
     </body>
         
-    <body name="gel_3_1_4" pos="-0.0375 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_3_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_3_1_4_y" />
-      <joint type="slide" name="gel_3_1_4_z" />
+    <body name="gel_3_2_2" pos="-0.0375 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_3_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_3_2_2_y" />
+      <joint type="slide" name="gel_3_2_2_z" />
     </body>
         
-    <body name="gel_4_1_1" pos="-0.03 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_3_3_1" pos="-0.0375 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_3_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_3_3_1_y" />
+      <joint type="slide" name="gel_3_3_1_z" />
+    </body>
+        
+    <body name="gel_3_3_2" pos="-0.0375 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_3_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_3_3_2_y" />
+      <joint type="slide" name="gel_3_3_2_z" />
+    </body>
+        
+    <body name="gel_4_1_1" pos="-0.03 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_4_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_4_1_1_y" />
       <joint type="slide" name="gel_4_1_1_z" />
     </body>
         
-    <body name="gel_4_1_2" pos="-0.03 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_4_1_2" pos="-0.03 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_4_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_4_1_2_y" />
       <joint type="slide" name="gel_4_1_2_z" />
     </body>
         
-    <body name="gel_4_1_3" pos="-0.03 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_4_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_4_1_3_y" />
-      <joint type="slide" name="gel_4_1_3_z" />
+    <body name="gel_4_2_1" pos="-0.03 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_4_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_4_2_1_y" />
+      <joint type="slide" name="gel_4_2_1_z" />
     </body>
         
-    <body name="gel_4_1_4" pos="-0.03 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_4_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_4_1_4_y" />
-      <joint type="slide" name="gel_4_1_4_z" />
+    <body name="gel_4_2_2" pos="-0.03 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_4_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_4_2_2_y" />
+      <joint type="slide" name="gel_4_2_2_z" />
     </body>
         
-    <body name="gel_5_1_1" pos="-0.0225 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_4_3_1" pos="-0.03 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_4_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_4_3_1_y" />
+      <joint type="slide" name="gel_4_3_1_z" />
+    </body>
+        
+    <body name="gel_4_3_2" pos="-0.03 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_4_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_4_3_2_y" />
+      <joint type="slide" name="gel_4_3_2_z" />
+    </body>
+        
+    <body name="gel_5_1_1" pos="-0.0225 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_5_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_5_1_1_y" />
       <joint type="slide" name="gel_5_1_1_z" />
     </body>
         
-    <body name="gel_5_1_2" pos="-0.0225 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_5_1_2" pos="-0.0225 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_5_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_5_1_2_y" />
       <joint type="slide" name="gel_5_1_2_z" />
     </body>
         
-    <body name="gel_5_1_3" pos="-0.0225 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_5_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_5_1_3_y" />
-      <joint type="slide" name="gel_5_1_3_z" />
+    <body name="gel_5_2_1" pos="-0.0225 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_5_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_5_2_1_y" />
+      <joint type="slide" name="gel_5_2_1_z" />
     </body>
         
-    <body name="gel_5_1_4" pos="-0.0225 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_5_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_5_1_4_y" />
-      <joint type="slide" name="gel_5_1_4_z" />
+    <body name="gel_5_2_2" pos="-0.0225 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_5_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_5_2_2_y" />
+      <joint type="slide" name="gel_5_2_2_z" />
     </body>
         
-    <body name="gel_6_1_1" pos="-0.015 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_5_3_1" pos="-0.0225 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_5_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_5_3_1_y" />
+      <joint type="slide" name="gel_5_3_1_z" />
+    </body>
+        
+    <body name="gel_5_3_2" pos="-0.0225 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_5_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_5_3_2_y" />
+      <joint type="slide" name="gel_5_3_2_z" />
+    </body>
+        
+    <body name="gel_6_1_1" pos="-0.015 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_6_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_6_1_1_y" />
       <joint type="slide" name="gel_6_1_1_z" />
     </body>
         
-    <body name="gel_6_1_2" pos="-0.015 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_6_1_2" pos="-0.015 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_6_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_6_1_2_y" />
       <joint type="slide" name="gel_6_1_2_z" />
     </body>
         
-    <body name="gel_6_1_3" pos="-0.015 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_6_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_6_1_3_y" />
-      <joint type="slide" name="gel_6_1_3_z" />
+    <body name="gel_6_2_1" pos="-0.015 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_6_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_6_2_1_y" />
+      <joint type="slide" name="gel_6_2_1_z" />
     </body>
         
-    <body name="gel_6_1_4" pos="-0.015 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_6_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_6_1_4_y" />
-      <joint type="slide" name="gel_6_1_4_z" />
+    <body name="gel_6_2_2" pos="-0.015 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_6_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_6_2_2_y" />
+      <joint type="slide" name="gel_6_2_2_z" />
     </body>
         
-    <body name="gel_7_1_1" pos="-0.0075 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_6_3_1" pos="-0.015 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_6_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_6_3_1_y" />
+      <joint type="slide" name="gel_6_3_1_z" />
+    </body>
+        
+    <body name="gel_6_3_2" pos="-0.015 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_6_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_6_3_2_y" />
+      <joint type="slide" name="gel_6_3_2_z" />
+    </body>
+        
+    <body name="gel_7_1_1" pos="-0.0075 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_7_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_7_1_1_y" />
       <joint type="slide" name="gel_7_1_1_z" />
     </body>
         
-    <body name="gel_7_1_2" pos="-0.0075 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_7_1_2" pos="-0.0075 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_7_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_7_1_2_y" />
       <joint type="slide" name="gel_7_1_2_z" />
     </body>
         
-    <body name="gel_7_1_3" pos="-0.0075 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_7_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_7_1_3_y" />
-      <joint type="slide" name="gel_7_1_3_z" />
+    <body name="gel_7_2_1" pos="-0.0075 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_7_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_7_2_1_y" />
+      <joint type="slide" name="gel_7_2_1_z" />
     </body>
         
-    <body name="gel_7_1_4" pos="-0.0075 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_7_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_7_1_4_y" />
-      <joint type="slide" name="gel_7_1_4_z" />
+    <body name="gel_7_2_2" pos="-0.0075 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_7_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_7_2_2_y" />
+      <joint type="slide" name="gel_7_2_2_z" />
     </body>
         
-    <body name="gel_8_1_1" pos="0 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_7_3_1" pos="-0.0075 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_7_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_7_3_1_y" />
+      <joint type="slide" name="gel_7_3_1_z" />
+    </body>
+        
+    <body name="gel_7_3_2" pos="-0.0075 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_7_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_7_3_2_y" />
+      <joint type="slide" name="gel_7_3_2_z" />
+    </body>
+        
+    <body name="gel_8_1_1" pos="0 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_8_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_8_1_1_y" />
       <joint type="slide" name="gel_8_1_1_z" />
     </body>
         
-    <body name="gel_8_1_2" pos="0 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_8_1_2" pos="0 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_8_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_8_1_2_y" />
       <joint type="slide" name="gel_8_1_2_z" />
     </body>
         
-    <body name="gel_8_1_3" pos="0 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_8_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_8_1_3_y" />
-      <joint type="slide" name="gel_8_1_3_z" />
+    <body name="gel_8_2_1" pos="0 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_8_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_8_2_1_y" />
+      <joint type="slide" name="gel_8_2_1_z" />
     </body>
         
-    <body name="gel_8_1_4" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_8_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_8_1_4_y" />
-      <joint type="slide" name="gel_8_1_4_z" />
+    <body name="gel_8_2_2" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_8_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_8_2_2_y" />
+      <joint type="slide" name="gel_8_2_2_z" />
     </body>
         
-    <body name="gel_9_1_1" pos="0.0075 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_8_3_1" pos="0 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_8_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_8_3_1_y" />
+      <joint type="slide" name="gel_8_3_1_z" />
+    </body>
+        
+    <body name="gel_8_3_2" pos="0 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_8_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_8_3_2_y" />
+      <joint type="slide" name="gel_8_3_2_z" />
+    </body>
+        
+    <body name="gel_9_1_1" pos="0.0075 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_9_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_9_1_1_y" />
       <joint type="slide" name="gel_9_1_1_z" />
     </body>
         
-    <body name="gel_9_1_2" pos="0.0075 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_9_1_2" pos="0.0075 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_9_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_9_1_2_y" />
       <joint type="slide" name="gel_9_1_2_z" />
     </body>
         
-    <body name="gel_9_1_3" pos="0.0075 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_9_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_9_1_3_y" />
-      <joint type="slide" name="gel_9_1_3_z" />
+    <body name="gel_9_2_1" pos="0.0075 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_9_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_9_2_1_y" />
+      <joint type="slide" name="gel_9_2_1_z" />
     </body>
         
-    <body name="gel_9_1_4" pos="0.0075 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_9_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_9_1_4_y" />
-      <joint type="slide" name="gel_9_1_4_z" />
+    <body name="gel_9_2_2" pos="0.0075 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_9_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_9_2_2_y" />
+      <joint type="slide" name="gel_9_2_2_z" />
     </body>
         
-    <body name="gel_10_1_1" pos="0.015 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_9_3_1" pos="0.0075 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_9_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_9_3_1_y" />
+      <joint type="slide" name="gel_9_3_1_z" />
+    </body>
+        
+    <body name="gel_9_3_2" pos="0.0075 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_9_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_9_3_2_y" />
+      <joint type="slide" name="gel_9_3_2_z" />
+    </body>
+        
+    <body name="gel_10_1_1" pos="0.015 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_10_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_10_1_1_y" />
       <joint type="slide" name="gel_10_1_1_z" />
     </body>
         
-    <body name="gel_10_1_2" pos="0.015 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_10_1_2" pos="0.015 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_10_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_10_1_2_y" />
       <joint type="slide" name="gel_10_1_2_z" />
     </body>
         
-    <body name="gel_10_1_3" pos="0.015 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_10_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_10_1_3_y" />
-      <joint type="slide" name="gel_10_1_3_z" />
+    <body name="gel_10_2_1" pos="0.015 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_10_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_10_2_1_y" />
+      <joint type="slide" name="gel_10_2_1_z" />
     </body>
         
-    <body name="gel_10_1_4" pos="0.015 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_10_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_10_1_4_y" />
-      <joint type="slide" name="gel_10_1_4_z" />
+    <body name="gel_10_2_2" pos="0.015 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_10_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_10_2_2_y" />
+      <joint type="slide" name="gel_10_2_2_z" />
     </body>
         
-    <body name="gel_11_1_1" pos="0.0225 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_10_3_1" pos="0.015 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_10_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_10_3_1_y" />
+      <joint type="slide" name="gel_10_3_1_z" />
+    </body>
+        
+    <body name="gel_10_3_2" pos="0.015 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_10_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_10_3_2_y" />
+      <joint type="slide" name="gel_10_3_2_z" />
+    </body>
+        
+    <body name="gel_11_1_1" pos="0.0225 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_11_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_11_1_1_y" />
       <joint type="slide" name="gel_11_1_1_z" />
     </body>
         
-    <body name="gel_11_1_2" pos="0.0225 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_11_1_2" pos="0.0225 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_11_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_11_1_2_y" />
       <joint type="slide" name="gel_11_1_2_z" />
     </body>
         
-    <body name="gel_11_1_3" pos="0.0225 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_11_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_11_1_3_y" />
-      <joint type="slide" name="gel_11_1_3_z" />
+    <body name="gel_11_2_1" pos="0.0225 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_11_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_11_2_1_y" />
+      <joint type="slide" name="gel_11_2_1_z" />
     </body>
         
-    <body name="gel_11_1_4" pos="0.0225 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_11_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_11_1_4_y" />
-      <joint type="slide" name="gel_11_1_4_z" />
+    <body name="gel_11_2_2" pos="0.0225 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_11_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_11_2_2_y" />
+      <joint type="slide" name="gel_11_2_2_z" />
     </body>
         
-    <body name="gel_12_1_1" pos="0.03 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_11_3_1" pos="0.0225 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_11_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_11_3_1_y" />
+      <joint type="slide" name="gel_11_3_1_z" />
+    </body>
+        
+    <body name="gel_11_3_2" pos="0.0225 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_11_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_11_3_2_y" />
+      <joint type="slide" name="gel_11_3_2_z" />
+    </body>
+        
+    <body name="gel_12_1_1" pos="0.03 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_12_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_12_1_1_y" />
       <joint type="slide" name="gel_12_1_1_z" />
     </body>
         
-    <body name="gel_12_1_2" pos="0.03 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_12_1_2" pos="0.03 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_12_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_12_1_2_y" />
       <joint type="slide" name="gel_12_1_2_z" />
     </body>
         
-    <body name="gel_12_1_3" pos="0.03 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_12_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_12_1_3_y" />
-      <joint type="slide" name="gel_12_1_3_z" />
+    <body name="gel_12_2_1" pos="0.03 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_12_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_12_2_1_y" />
+      <joint type="slide" name="gel_12_2_1_z" />
     </body>
         
-    <body name="gel_12_1_4" pos="0.03 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_12_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_12_1_4_y" />
-      <joint type="slide" name="gel_12_1_4_z" />
+    <body name="gel_12_2_2" pos="0.03 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_12_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_12_2_2_y" />
+      <joint type="slide" name="gel_12_2_2_z" />
     </body>
         
-    <body name="gel_13_1_1" pos="0.0375 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_12_3_1" pos="0.03 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_12_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_12_3_1_y" />
+      <joint type="slide" name="gel_12_3_1_z" />
+    </body>
+        
+    <body name="gel_12_3_2" pos="0.03 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_12_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_12_3_2_y" />
+      <joint type="slide" name="gel_12_3_2_z" />
+    </body>
+        
+    <body name="gel_13_1_1" pos="0.0375 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_13_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_13_1_1_y" />
       <joint type="slide" name="gel_13_1_1_z" />
     </body>
         
-    <body name="gel_13_1_2" pos="0.0375 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_13_1_2" pos="0.0375 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_13_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_13_1_2_y" />
       <joint type="slide" name="gel_13_1_2_z" />
     </body>
         
-    <body name="gel_13_1_3" pos="0.0375 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_13_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_13_1_3_y" />
-      <joint type="slide" name="gel_13_1_3_z" />
+    <body name="gel_13_2_1" pos="0.0375 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_13_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_13_2_1_y" />
+      <joint type="slide" name="gel_13_2_1_z" />
     </body>
         
-    <body name="gel_13_1_4" pos="0.0375 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_13_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_13_1_4_y" />
-      <joint type="slide" name="gel_13_1_4_z" />
+    <body name="gel_13_2_2" pos="0.0375 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_13_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_13_2_2_y" />
+      <joint type="slide" name="gel_13_2_2_z" />
     </body>
         
-    <body name="gel_14_1_1" pos="0.045 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_13_3_1" pos="0.0375 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_13_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_13_3_1_y" />
+      <joint type="slide" name="gel_13_3_1_z" />
+    </body>
+        
+    <body name="gel_13_3_2" pos="0.0375 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_13_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_13_3_2_y" />
+      <joint type="slide" name="gel_13_3_2_z" />
+    </body>
+        
+    <body name="gel_14_1_1" pos="0.045 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
       <joint type="slide" axis="1 0 0" name="gel_14_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_14_1_1_y" />
       <joint type="slide" name="gel_14_1_1_z" />
     </body>
         
-    <body name="gel_14_1_2" pos="0.045 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_14_1_2" pos="0.045 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
       <joint type="slide" axis="1 0 0" name="gel_14_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_14_1_2_y" />
       <joint type="slide" name="gel_14_1_2_z" />
     </body>
         
-    <body name="gel_14_1_3" pos="0.045 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_14_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_14_1_3_y" />
-      <joint type="slide" name="gel_14_1_3_z" />
+    <body name="gel_14_2_1" pos="0.045 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_14_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_14_2_1_y" />
+      <joint type="slide" name="gel_14_2_1_z" />
     </body>
         
-    <body name="gel_14_1_4" pos="0.045 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_14_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_14_1_4_y" />
-      <joint type="slide" name="gel_14_1_4_z" />
+    <body name="gel_14_2_2" pos="0.045 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00169043" diaginertia="2.81739e-08 2.81739e-08 2.81739e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_14_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_14_2_2_y" />
+      <joint type="slide" name="gel_14_2_2_z" />
     </body>
         
-    <body name="gel_15_1_1" pos="0.0525 0 -0.0135" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_14_3_1" pos="0.045 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_14_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_14_3_1_y" />
+      <joint type="slide" name="gel_14_3_1_z" />
+    </body>
+        
+    <body name="gel_14_3_2" pos="0.045 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_14_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_14_3_2_y" />
+      <joint type="slide" name="gel_14_3_2_z" />
+    </body>
+        
+    <body name="gel_15_1_1" pos="0.0525 -0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
       <joint type="slide" axis="1 0 0" name="gel_15_1_1_x" />
       <joint type="slide" axis="0 1 0" name="gel_15_1_1_y" />
       <joint type="slide" name="gel_15_1_1_z" />
     </body>
         
-    <body name="gel_15_1_2" pos="0.0525 0 -0.009" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
+    <body name="gel_15_1_2" pos="0.0525 -0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
       <joint type="slide" axis="1 0 0" name="gel_15_1_2_x" />
       <joint type="slide" axis="0 1 0" name="gel_15_1_2_y" />
       <joint type="slide" name="gel_15_1_2_z" />
     </body>
         
-    <body name="gel_15_1_3" pos="0.0525 0 -0.0045" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.0185143" diaginertia="3.08571e-07 3.08571e-07 3.08571e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_15_1_3_x" />
-      <joint type="slide" axis="0 1 0" name="gel_15_1_3_y" />
-      <joint type="slide" name="gel_15_1_3_z" />
+    <body name="gel_15_2_1" pos="0.0525 0 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.0135235" diaginertia="2.25391e-07 2.25391e-07 2.25391e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_15_2_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_15_2_1_y" />
+      <joint type="slide" name="gel_15_2_1_z" />
     </body>
         
-    <body name="gel_15_1_4" pos="0.0525 0 0" gravcomp="1">
-      <inertial pos="0 0 0" mass="0.00925714" diaginertia="1.54286e-07 1.54286e-07 1.54286e-07" />
-      <joint type="slide" axis="1 0 0" name="gel_15_1_4_x" />
-      <joint type="slide" axis="0 1 0" name="gel_15_1_4_y" />
-      <joint type="slide" name="gel_15_1_4_z" />
+    <body name="gel_15_2_2" pos="0.0525 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00338087" diaginertia="5.63478e-08 5.63478e-08 5.63478e-08" />
+      <joint type="slide" axis="1 0 0" name="gel_15_2_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_15_2_2_y" />
+      <joint type="slide" name="gel_15_2_2_z" />
+    </body>
+        
+    <body name="gel_15_3_1" pos="0.0525 0.01125 -0.009" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.027047" diaginertia="4.50783e-07 4.50783e-07 4.50783e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_15_3_1_x" />
+      <joint type="slide" axis="0 1 0" name="gel_15_3_1_y" />
+      <joint type="slide" name="gel_15_3_1_z" />
+    </body>
+        
+    <body name="gel_15_3_2" pos="0.0525 0.01125 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.00676174" diaginertia="1.12696e-07 1.12696e-07 1.12696e-07" />
+      <joint type="slide" axis="1 0 0" name="gel_15_3_2_x" />
+      <joint type="slide" axis="0 1 0" name="gel_15_3_2_y" />
+      <joint type="slide" name="gel_15_3_2_z" />
     </body>
       
   </worldbody>
 
   <deformable>
-    <flex name="gel" dim="3" radius="5e-05" rgba="0.75 0.85 0.95 0.85" flatskin="true" cellcount="16 2 4" dof="trilinear" body="world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world" vertex="-0.06 -0.0225 -0.018 -0.06 -0.0225 -0.0135 -0.06 -0.0225 -0.009 -0.06 -0.0225 -0.0045 -0.06 -0.0225 0 -0.06 -0.01125 -0.018 -0.06 -0.01125 -0.0135 -0.06 -0.01125 -0.009 -0.06 -0.01125 -0.0045 -0.06 -0.01125 0 -0.06 0 -0.018 -0.06 0 -0.0135 -0.06 0 -0.009 -0.06 0 -0.0045 -0.06 0 0 -0.06 0.01125 -0.018 -0.06 0.01125 -0.0135 -0.06 0.01125 -0.009 -0.06 0.01125 -0.0045 -0.06 0.01125 0 -0.06 0.0225 -0.018 -0.06 0.0225 -0.0135 -0.06 0.0225 -0.009 -0.06 0.0225 -0.0045 -0.06 0.0225 0 -0.05625 -0.0225 -0.018 -0.05625 -0.0225 -0.0135 -0.05625 -0.0225 -0.009 -0.05625 -0.0225 -0.0045 -0.05625 -0.0225 0 -0.05625 -0.01125 -0.018 -0.05625 -0.01125 -0.0135 -0.05625 -0.01125 -0.009 -0.05625 -0.01125 -0.0045 -0.05625 -0.01125 0 -0.05625 0 -0.018 -0.05625 0 -0.0135 -0.05625 0 -0.009 -0.05625 0 -0.0045 -0.05625 0 0 -0.05625 0.01125 -0.018 -0.05625 0.01125 -0.0135 -0.05625 0.01125 -0.009 -0.05625 0.01125 -0.0045 -0.05625 0.01125 0 -0.05625 0.0225 -0.018 -0.05625 0.0225 -0.0135 -0.05625 0.0225 -0.009 -0.05625 0.0225 -0.0045 -0.05625 0.0225 0 -0.0525 -0.0225 -0.018 -0.0525 -0.0225 -0.0135 -0.0525 -0.0225 -0.009 -0.0525 -0.0225 -0.0045 -0.0525 -0.0225 0 -0.0525 -0.01125 -0.018 -0.0525 -0.01125 -0.0135 -0.0525 -0.01125 -0.009 -0.0525 -0.01125 -0.0045 -0.0525 -0.01125 0 -0.0525 0 -0.018 -0.0525 0 -0.0135 -0.0525 0 -0.009 -0.0525 0 -0.0045 -0.0525 0 0 -0.0525 0.01125 -0.018 -0.0525 0.01125 -0.0135 -0.0525 0.01125 -0.009 -0.0525 0.01125 -0.0045 -0.0525 0.01125 0 -0.0525 0.0225 -0.018 -0.0525 0.0225 -0.0135 -0.0525 0.0225 -0.009 -0.0525 0.0225 -0.0045 -0.0525 0.0225 0 -0.04875 -0.0225 -0.018 -0.04875 -0.0225 -0.0135 -0.04875 -0.0225 -0.009 -0.04875 -0.0225 -0.0045 -0.04875 -0.0225 0 -0.04875 -0.01125 -0.018 -0.04875 -0.01125 -0.0135 -0.04875 -0.01125 -0.009 -0.04875 -0.01125 -0.0045 -0.04875 -0.01125 0 -0.04875 0 -0.018 -0.04875 0 -0.0135 -0.04875 0 -0.009 -0.04875 0 -0.0045 -0.04875 0 0 -0.04875 0.01125 -0.018 -0.04875 0.01125 -0.0135 -0.04875 0.01125 -0.009 -0.04875 0.01125 -0.0045 -0.04875 0.01125 0 -0.04875 0.0225 -0.018 -0.04875 0.0225 -0.0135 -0.04875 0.0225 -0.009 -0.04875 0.0225 -0.0045 -0.04875 0.0225 0 -0.045 -0.0225 -0.018 -0.045 -0.0225 -0.0135 -0.045 -0.0225 -0.009 -0.045 -0.0225 -0.0045 -0.045 -0.0225 0 -0.045 -0.01125 -0.018 -0.045 -0.01125 -0.0135 -0.045 -0.01125 -0.009 -0.045 -0.01125 -0.0045 -0.045 -0.01125 0 -0.045 0 -0.018 -0.045 0 -0.0135 -0.045 0 -0.009 -0.045 0 -0.0045 -0.045 0 0 -0.045 0.01125 -0.018 -0.045 0.01125 -0.0135 -0.045 0.01125 -0.009 -0.045 0.01125 -0.0045 -0.045 0.01125 0 -0.045 0.0225 -0.018 -0.045 0.0225 -0.0135 -0.045 0.0225 -0.009 -0.045 0.0225 -0.0045 -0.045 0.0225 0 -0.04125 -0.0225 -0.018 -0.04125 -0.0225 -0.0135 -0.04125 -0.0225 -0.009 -0.04125 -0.0225 -0.0045 -0.04125 -0.0225 0 -0.04125 -0.01125 -0.018 -0.04125 -0.01125 -0.0135 -0.04125 -0.01125 -0.009 -0.04125 -0.01125 -0.0045 -0.04125 -0.01125 0 -0.04125 0 -0.018 -0.04125 0 -0.0135 -0.04125 0 -0.009 -0.04125 0 -0.0045 -0.04125 0 0 -0.04125 0.01125 -0.018 -0.04125 0.01125 -0.0135 -0.04125 0.01125 -0.009 -0.04125 0.01125 -0.0045 -0.04125 0.01125 0 -0.04125 0.0225 -0.018 -0.04125 0.0225 -0.0135 -0.04125 0.0225 -0.009 -0.04125 0.0225 -0.0045 -0.04125 0.0225 0 -0.0375 -0.0225 -0.018 -0.0375 -0.0225 -0.0135 -0.0375 -0.0225 -0.009 -0.0375 -0.0225 -0.0045 -0.0375 -0.0225 0 -0.0375 -0.01125 -0.018 -0.0375 -0.01125 -0.0135 -0.0375 -0.01125 -0.009 -0.0375 -0.01125 -0.0045 -0.0375 -0.01125 0 -0.0375 0 -0.018 -0.0375 0 -0.0135 -0.0375 0 -0.009 -0.0375 0 -0.0045 -0.0375 0 0 -0.0375 0.01125 -0.018 -0.0375 0.01125 -0.0135 -0.0375 0.01125 -0.009 -0.0375 0.01125 -0.0045 -0.0375 0.01125 0 -0.0375 0.0225 -0.018 -0.0375 0.0225 -0.0135 -0.0375 0.0225 -0.009 -0.0375 0.0225 -0.0045 -0.0375 0.0225 0 -0.03375 -0.0225 -0.018 -0.03375 -0.0225 -0.0135 -0.03375 -0.0225 -0.009 -0.03375 -0.0225 -0.0045 -0.03375 -0.0225 0 -0.03375 -0.01125 -0.018 -0.03375 -0.01125 -0.0135 -0.03375 -0.01125 -0.009 -0.03375 -0.01125 -0.0045 -0.03375 -0.01125 0 -0.03375 0 -0.018 -0.03375 0 -0.0135 -0.03375 0 -0.009 -0.03375 0 -0.0045 -0.03375 0 0 -0.03375 0.01125 -0.018 -0.03375 0.01125 -0.0135 -0.03375 0.01125 -0.009 -0.03375 0.01125 -0.0045 -0.03375 0.01125 0 -0.03375 0.0225 -0.018 -0.03375 0.0225 -0.0135 -0.03375 0.0225 -0.009 -0.03375 0.0225 -0.0045 -0.03375 0.0225 0 -0.03 -0.0225 -0.018 -0.03 -0.0225 -0.0135 -0.03 -0.0225 -0.009 -0.03 -0.0225 -0.0045 -0.03 -0.0225 0 -0.03 -0.01125 -0.018 -0.03 -0.01125 -0.0135 -0.03 -0.01125 -0.009 -0.03 -0.01125 -0.0045 -0.03 -0.01125 0 -0.03 0 -0.018 -0.03 0 -0.0135 -0.03 0 -0.009 -0.03 0 -0.0045 -0.03 0 0 -0.03 0.01125 -0.018 -0.03 0.01125 -0.0135 -0.03 0.01125 -0.009 -0.03 0.01125 -0.0045 -0.03 0.01125 0 -0.03 0.0225 -0.018 -0.03 0.0225 -0.0135 -0.03 0.0225 -0.009 -0.03 0.0225 -0.0045 -0.03 0.0225 0 -0.02625 -0.0225 -0.018 -0.02625 -0.0225 -0.0135 -0.02625 -0.0225 -0.009 -0.02625 -0.0225 -0.0045 -0.02625 -0.0225 0 -0.02625 -0.01125 -0.018 -0.02625 -0.01125 -0.0135 -0.02625 -0.01125 -0.009 -0.02625 -0.01125 -0.0045 -0.02625 -0.01125 0 -0.02625 0 -0.018 -0.02625 0 -0.0135 -0.02625 0 -0.009 -0.02625 0 -0.0045 -0.02625 0 0 -0.02625 0.01125 -0.018 -0.02625 0.01125 -0.0135 -0.02625 0.01125 -0.009 -0.02625 0.01125 -0.0045 -0.02625 0.01125 0 -0.02625 0.0225 -0.018 -0.02625 0.0225 -0.0135 -0.02625 0.0225 -0.009 -0.02625 0.0225 -0.0045 -0.02625 0.0225 0 -0.0225 -0.0225 -0.018 -0.0225 -0.0225 -0.0135 -0.0225 -0.0225 -0.009 -0.0225 -0.0225 -0.0045 -0.0225 -0.0225 0 -0.0225 -0.01125 -0.018 -0.0225 -0.01125 -0.0135 -0.0225 -0.01125 -0.009 -0.0225 -0.01125 -0.0045 -0.0225 -0.01125 0 -0.0225 0 -0.018 -0.0225 0 -0.0135 -0.0225 0 -0.009 -0.0225 0 -0.0045 -0.0225 0 0 -0.0225 0.01125 -0.018 -0.0225 0.01125 -0.0135 -0.0225 0.01125 -0.009 -0.0225 0.01125 -0.0045 -0.0225 0.01125 0 -0.0225 0.0225 -0.018 -0.0225 0.0225 -0.0135 -0.0225 0.0225 -0.009 -0.0225 0.0225 -0.0045 -0.0225 0.0225 0 -0.01875 -0.0225 -0.018 -0.01875 -0.0225 -0.0135 -0.01875 -0.0225 -0.009 -0.01875 -0.0225 -0.0045 -0.01875 -0.0225 0 -0.01875 -0.01125 -0.018 -0.01875 -0.01125 -0.0135 -0.01875 -0.01125 -0.009 -0.01875 -0.01125 -0.0045 -0.01875 -0.01125 0 -0.01875 0 -0.018 -0.01875 0 -0.0135 -0.01875 0 -0.009 -0.01875 0 -0.0045 -0.01875 0 0 -0.01875 0.01125 -0.018 -0.01875 0.01125 -0.0135 -0.01875 0.01125 -0.009 -0.01875 0.01125 -0.0045 -0.01875 0.01125 0 -0.01875 0.0225 -0.018 -0.01875 0.0225 -0.0135 -0.01875 0.0225 -0.009 -0.01875 0.0225 -0.0045 -0.01875 0.0225 0 -0.015 -0.0225 -0.018 -0.015 -0.0225 -0.0135 -0.015 -0.0225 -0.009 -0.015 -0.0225 -0.0045 -0.015 -0.0225 0 -0.015 -0.01125 -0.018 -0.015 -0.01125 -0.0135 -0.015 -0.01125 -0.009 -0.015 -0.01125 -0.0045 -0.015 -0.01125 0 -0.015 0 -0.018 -0.015 0 -0.0135 -0.015 0 -0.009 -0.015 0 -0.0045 -0.015 0 0 -0.015 0.01125 -0.018 -0.015 0.01125 -0.0135 -0.015 0.01125 -0.009 -0.015 0.01125 -0.0045 -0.015 0.01125 0 -0.015 0.0225 -0.018 -0.015 0.0225 -0.0135 -0.015 0.0225 -0.009 -0.015 0.0225 -0.0045 -0.015 0.0225 0 -0.01125 -0.0225 -0.018 -0.01125 -0.0225 -0.0135 -0.01125 -0.0225 -0.009 -0.01125 -0.0225 -0.0045 -0.01125 -0.0225 0 -0.01125 -0.01125 -0.018 -0.01125 -0.01125 -0.0135 -0.01125 -0.01125 -0.009 -0.01125 -0.01125 -0.0045 -0.01125 -0.01125 0 -0.01125 0 -0.018 -0.01125 0 -0.0135 -0.01125 0 -0.009 -0.01125 0 -0.0045 -0.01125 0 0 -0.01125 0.01125 -0.018 -0.01125 0.01125 -0.0135 -0.01125 0.01125 -0.009 -0.01125 0.01125 -0.0045 -0.01125 0.01125 0 -0.01125 0.0225 -0.018 -0.01125 0.0225 -0.0135 -0.01125 0.0225 -0.009 -0.01125 0.0225 -0.0045 -0.01125 0.0225 0 -0.0075 -0.0225 -0.018 -0.0075 -0.0225 -0.0135 -0.0075 -0.0225 -0.009 -0.0075 -0.0225 -0.0045 -0.0075 -0.0225 0 -0.0075 -0.01125 -0.018 -0.0075 -0.01125 -0.0135 -0.0075 -0.01125 -0.009 -0.0075 -0.01125 -0.0045 -0.0075 -0.01125 0 -0.0075 0 -0.018 -0.0075 0 -0.0135 -0.0075 0 -0.009 -0.0075 0 -0.0045 -0.0075 0 0 -0.0075 0.01125 -0.018 -0.0075 0.01125 -0.0135 -0.0075 0.01125 -0.009 -0.0075 0.01125 -0.0045 -0.0075 0.01125 0 -0.0075 0.0225 -0.018 -0.0075 0.0225 -0.0135 -0.0075 0.0225 -0.009 -0.0075 0.0225 -0.0045 -0.0075 0.0225 0 -0.00375 -0.0225 -0.018 -0.00375 -0.0225 -0.0135 -0.00375 -0.0225 -0.009 -0.00375 -0.0225 -0.0045 -0.00375 -0.0225 0 -0.00375 -0.01125 -0.018 -0.00375 -0.01125 -0.0135 -0.00375 -0.01125 -0.009 -0.00375 -0.01125 -0.0045 -0.00375 -0.01125 0 -0.00375 0 -0.018 -0.00375 0 -0.0135 -0.00375 0 -0.009 -0.00375 0 -0.0045 -0.00375 0 0 -0.00375 0.01125 -0.018 -0.00375 0.01125 -0.0135 -0.00375 0.01125 -0.009 -0.00375 0.01125 -0.0045 -0.00375 0.01125 0 -0.00375 0.0225 -0.018 -0.00375 0.0225 -0.0135 -0.00375 0.0225 -0.009 -0.00375 0.0225 -0.0045 -0.00375 0.0225 0 0 -0.0225 -0.018 0 -0.0225 -0.0135 0 -0.0225 -0.009 0 -0.0225 -0.0045 0 -0.0225 0 0 -0.01125 -0.018 0 -0.01125 -0.0135 0 -0.01125 -0.009 0 -0.01125 -0.0045 0 -0.01125 0 0 0 -0.018 0 0 -0.0135 0 0 -0.009 0 0 -0.0045 0 0 0 0 0.01125 -0.018 0 0.01125 -0.0135 0 0.01125 -0.009 0 0.01125 -0.0045 0 0.01125 0 0 0.0225 -0.018 0 0.0225 -0.0135 0 0.0225 -0.009 0 0.0225 -0.0045 0 0.0225 0 0.00375 -0.0225 -0.018 0.00375 -0.0225 -0.0135 0.00375 -0.0225 -0.009 0.00375 -0.0225 -0.0045 0.00375 -0.0225 0 0.00375 -0.01125 -0.018 0.00375 -0.01125 -0.0135 0.00375 -0.01125 -0.009 0.00375 -0.01125 -0.0045 0.00375 -0.01125 0 0.00375 0 -0.018 0.00375 0 -0.0135 0.00375 0 -0.009 0.00375 0 -0.0045 0.00375 0 0 0.00375 0.01125 -0.018 0.00375 0.01125 -0.0135 0.00375 0.01125 -0.009 0.00375 0.01125 -0.0045 0.00375 0.01125 0 0.00375 0.0225 -0.018 0.00375 0.0225 -0.0135 0.00375 0.0225 -0.009 0.00375 0.0225 -0.0045 0.00375 0.0225 0 0.0075 -0.0225 -0.018 0.0075 -0.0225 -0.0135 0.0075 -0.0225 -0.009 0.0075 -0.0225 -0.0045 0.0075 -0.0225 0 0.0075 -0.01125 -0.018 0.0075 -0.01125 -0.0135 0.0075 -0.01125 -0.009 0.0075 -0.01125 -0.0045 0.0075 -0.01125 0 0.0075 0 -0.018 0.0075 0 -0.0135 0.0075 0 -0.009 0.0075 0 -0.0045 0.0075 0 0 0.0075 0.01125 -0.018 0.0075 0.01125 -0.0135 0.0075 0.01125 -0.009 0.0075 0.01125 -0.0045 0.0075 0.01125 0 0.0075 0.0225 -0.018 0.0075 0.0225 -0.0135 0.0075 0.0225 -0.009 0.0075 0.0225 -0.0045 0.0075 0.0225 0 0.01125 -0.0225 -0.018 0.01125 -0.0225 -0.0135 0.01125 -0.0225 -0.009 0.01125 -0.0225 -0.0045 0.01125 -0.0225 0 0.01125 -0.01125 -0.018 0.01125 -0.01125 -0.0135 0.01125 -0.01125 -0.009 0.01125 -0.01125 -0.0045 0.01125 -0.01125 0 0.01125 0 -0.018 0.01125 0 -0.0135 0.01125 0 -0.009 0.01125 0 -0.0045 0.01125 0 0 0.01125 0.01125 -0.018 0.01125 0.01125 -0.0135 0.01125 0.01125 -0.009 0.01125 0.01125 -0.0045 0.01125 0.01125 0 0.01125 0.0225 -0.018 0.01125 0.0225 -0.0135 0.01125 0.0225 -0.009 0.01125 0.0225 -0.0045 0.01125 0.0225 0 0.015 -0.0225 -0.018 0.015 -0.0225 -0.0135 0.015 -0.0225 -0.009 0.015 -0.0225 -0.0045 0.015 -0.0225 0 0.015 -0.01125 -0.018 0.015 -0.01125 -0.0135 0.015 -0.01125 -0.009 0.015 -0.01125 -0.0045 0.015 -0.01125 0 0.015 0 -0.018 0.015 0 -0.0135 0.015 0 -0.009 0.015 0 -0.0045 0.015 0 0 0.015 0.01125 -0.018 0.015 0.01125 -0.0135 0.015 0.01125 -0.009 0.015 0.01125 -0.0045 0.015 0.01125 0 0.015 0.0225 -0.018 0.015 0.0225 -0.0135 0.015 0.0225 -0.009 0.015 0.0225 -0.0045 0.015 0.0225 0 0.01875 -0.0225 -0.018 0.01875 -0.0225 -0.0135 0.01875 -0.0225 -0.009 0.01875 -0.0225 -0.0045 0.01875 -0.0225 0 0.01875 -0.01125 -0.018 0.01875 -0.01125 -0.0135 0.01875 -0.01125 -0.009 0.01875 -0.01125 -0.0045 0.01875 -0.01125 0 0.01875 0 -0.018 0.01875 0 -0.0135 0.01875 0 -0.009 0.01875 0 -0.0045 0.01875 0 0 0.01875 0.01125 -0.018 0.01875 0.01125 -0.0135 0.01875 0.01125 -0.009 0.01875 0.01125 -0.0045 0.01875 0.01125 0 0.01875 0.0225 -0.018 0.01875 0.0225 -0.0135 0.01875 0.0225 -0.009 0.01875 0.0225 -0.0045 0.01875 0.0225 0 0.0225 -0.0225 -0.018 0.0225 -0.0225 -0.0135 0.0225 -0.0225 -0.009 0.0225 -0.0225 -0.0045 0.0225 -0.0225 0 0.0225 -0.01125 -0.018 0.0225 -0.01125 -0.0135 0.0225 -0.01125 -0.009 0.0225 -0.01125 -0.0045 0.0225 -0.01125 0 0.0225 0 -0.018 0.0225 0 -0.0135 0.0225 0 -0.009 0.0225 0 -0.0045 0.0225 0 0 0.0225 0.01125 -0.018 0.0225 0.01125 -0.0135 0.0225 0.01125 -0.009 0.0225 0.01125 -0.0045 0.0225 0.01125 0 0.0225 0.0225 -0.018 0.0225 0.0225 -0.0135 0.0225 0.0225 -0.009 0.0225 0.0225 -0.0045 0.0225 0.0225 0 0.02625 -0.0225 -0.018 0.02625 -0.0225 -0.0135 0.02625 -0.0225 -0.009 0.02625 -0.0225 -0.0045 0.02625 -0.0225 0 0.02625 -0.01125 -0.018 0.02625 -0.01125 -0.0135 0.02625 -0.01125 -0.009 0.02625 -0.01125 -0.0045 0.02625 -0.01125 0 0.02625 0 -0.018 0.02625 0 -0.0135 0.02625 0 -0.009 0.02625 0 -0.0045 0.02625 0 0 0.02625 0.01125 -0.018 0.02625 0.01125 -0.0135 0.02625 0.01125 -0.009 0.02625 0.01125 -0.0045 0.02625 0.01125 0 0.02625 0.0225 -0.018 0.02625 0.0225 -0.0135 0.02625 0.0225 -0.009 0.02625 0.0225 -0.0045 0.02625 0.0225 0 0.03 -0.0225 -0.018 0.03 -0.0225 -0.0135 0.03 -0.0225 -0.009 0.03 -0.0225 -0.0045 0.03 -0.0225 0 0.03 -0.01125 -0.018 0.03 -0.01125 -0.0135 0.03 -0.01125 -0.009 0.03 -0.01125 -0.0045 0.03 -0.01125 0 0.03 0 -0.018 0.03 0 -0.0135 0.03 0 -0.009 0.03 0 -0.0045 0.03 0 0 0.03 0.01125 -0.018 0.03 0.01125 -0.0135 0.03 0.01125 -0.009 0.03 0.01125 -0.0045 0.03 0.01125 0 0.03 0.0225 -0.018 0.03 0.0225 -0.0135 0.03 0.0225 -0.009 0.03 0.0225 -0.0045 0.03 0.0225 0 0.03375 -0.0225 -0.018 0.03375 -0.0225 -0.0135 0.03375 -0.0225 -0.009 0.03375 -0.0225 -0.0045 0.03375 -0.0225 0 0.03375 -0.01125 -0.018 0.03375 -0.01125 -0.0135 0.03375 -0.01125 -0.009 0.03375 -0.01125 -0.0045 0.03375 -0.01125 0 0.03375 0 -0.018 0.03375 0 -0.0135 0.03375 0 -0.009 0.03375 0 -0.0045 0.03375 0 0 0.03375 0.01125 -0.018 0.03375 0.01125 -0.0135 0.03375 0.01125 -0.009 0.03375 0.01125 -0.0045 0.03375 0.01125 0 0.03375 0.0225 -0.018 0.03375 0.0225 -0.0135 0.03375 0.0225 -0.009 0.03375 0.0225 -0.0045 0.03375 0.0225 0 0.0375 -0.0225 -0.018 0.0375 -0.0225 -0.0135 0.0375 -0.0225 -0.009 0.0375 -0.0225 -0.0045 0.0375 -0.0225 0 0.0375 -0.01125 -0.018 0.0375 -0.01125 -0.0135 0.0375 -0.01125 -0.009 0.0375 -0.01125 -0.0045 0.0375 -0.01125 0 0.0375 0 -0.018 0.0375 0 -0.0135 0.0375 0 -0.009 0.0375 0 -0.0045 0.0375 0 0 0.0375 0.01125 -0.018 0.0375 0.01125 -0.0135 0.0375 0.01125 -0.009 0.0375 0.01125 -0.0045 0.0375 0.01125 0 0.0375 0.0225 -0.018 0.0375 0.0225 -0.0135 0.0375 0.0225 -0.009 0.0375 0.0225 -0.0045 0.0375 0.0225 0 0.04125 -0.0225 -0.018 0.04125 -0.0225 -0.0135 0.04125 -0.0225 -0.009 0.04125 -0.0225 -0.0045 0.04125 -0.0225 0 0.04125 -0.01125 -0.018 0.04125 -0.01125 -0.0135 0.04125 -0.01125 -0.009 0.04125 -0.01125 -0.0045 0.04125 -0.01125 0 0.04125 0 -0.018 0.04125 0 -0.0135 0.04125 0 -0.009 0.04125 0 -0.0045 0.04125 0 0 0.04125 0.01125 -0.018 0.04125 0.01125 -0.0135 0.04125 0.01125 -0.009 0.04125 0.01125 -0.0045 0.04125 0.01125 0 0.04125 0.0225 -0.018 0.04125 0.0225 -0.0135 0.04125 0.0225 -0.009 0.04125 0.0225 -0.0045 0.04125 0.0225 0 0.045 -0.0225 -0.018 0.045 -0.0225 -0.0135 0.045 -0.0225 -0.009 0.045 -0.0225 -0.0045 0.045 -0.0225 0 0.045 -0.01125 -0.018 0.045 -0.01125 -0.0135 0.045 -0.01125 -0.009 0.045 -0.01125 -0.0045 0.045 -0.01125 0 0.045 0 -0.018 0.045 0 -0.0135 0.045 0 -0.009 0.045 0 -0.0045 0.045 0 0 0.045 0.01125 -0.018 0.045 0.01125 -0.0135 0.045 0.01125 -0.009 0.045 0.01125 -0.0045 0.045 0.01125 0 0.045 0.0225 -0.018 0.045 0.0225 -0.0135 0.045 0.0225 -0.009 0.045 0.0225 -0.0045 0.045 0.0225 0 0.04875 -0.0225 -0.018 0.04875 -0.0225 -0.0135 0.04875 -0.0225 -0.009 0.04875 -0.0225 -0.0045 0.04875 -0.0225 0 0.04875 -0.01125 -0.018 0.04875 -0.01125 -0.0135 0.04875 -0.01125 -0.009 0.04875 -0.01125 -0.0045 0.04875 -0.01125 0 0.04875 0 -0.018 0.04875 0 -0.0135 0.04875 0 -0.009 0.04875 0 -0.0045 0.04875 0 0 0.04875 0.01125 -0.018 0.04875 0.01125 -0.0135 0.04875 0.01125 -0.009 0.04875 0.01125 -0.0045 0.04875 0.01125 0 0.04875 0.0225 -0.018 0.04875 0.0225 -0.0135 0.04875 0.0225 -0.009 0.04875 0.0225 -0.0045 0.04875 0.0225 0 0.0525 -0.0225 -0.018 0.0525 -0.0225 -0.0135 0.0525 -0.0225 -0.009 0.0525 -0.0225 -0.0045 0.0525 -0.0225 0 0.0525 -0.01125 -0.018 0.0525 -0.01125 -0.0135 0.0525 -0.01125 -0.009 0.0525 -0.01125 -0.0045 0.0525 -0.01125 0 0.0525 0 -0.018 0.0525 0 -0.0135 0.0525 0 -0.009 0.0525 0 -0.0045 0.0525 0 0 0.0525 0.01125 -0.018 0.0525 0.01125 -0.0135 0.0525 0.01125 -0.009 0.0525 0.01125 -0.0045 0.0525 0.01125 0 0.0525 0.0225 -0.018 0.0525 0.0225 -0.0135 0.0525 0.0225 -0.009 0.0525 0.0225 -0.0045 0.0525 0.0225 0 0.05625 -0.0225 -0.018 0.05625 -0.0225 -0.0135 0.05625 -0.0225 -0.009 0.05625 -0.0225 -0.0045 0.05625 -0.0225 0 0.05625 -0.01125 -0.018 0.05625 -0.01125 -0.0135 0.05625 -0.01125 -0.009 0.05625 -0.01125 -0.0045 0.05625 -0.01125 0 0.05625 0 -0.018 0.05625 0 -0.0135 0.05625 0 -0.009 0.05625 0 -0.0045 0.05625 0 0 0.05625 0.01125 -0.018 0.05625 0.01125 -0.0135 0.05625 0.01125 -0.009 0.05625 0.01125 -0.0045 0.05625 0.01125 0 0.05625 0.0225 -0.018 0.05625 0.0225 -0.0135 0.05625 0.0225 -0.009 0.05625 0.0225 -0.0045 0.05625 0.0225 0 0.06 -0.0225 -0.018 0.06 -0.0225 -0.0135 0.06 -0.0225 -0.009 0.06 -0.0225 -0.0045 0.06 -0.0225 0 0.06 -0.01125 -0.018 0.06 -0.01125 -0.0135 0.06 -0.01125 -0.009 0.06 -0.01125 -0.0045 0.06 -0.01125 0 0.06 0 -0.018 0.06 0 -0.0135 0.06 0 -0.009 0.06 0 -0.0045 0.06 0 0 0.06 0.01125 -0.018 0.06 0.01125 -0.0135 0.06 0.01125 -0.009 0.06 0.01125 -0.0045 0.06 0.01125 0 0.06 0.0225 -0.018 0.06 0.0225 -0.0135 0.06 0.0225 -0.009 0.06 0.0225 -0.0045 0.06 0.0225 0" element="0 5 25 6 0 25 1 6 25 5 30 6 25 30 31 6 25 26 1 6 25 31 26 6 1 6 26 7 1 26 2 7 26 6 31 7 26 31 32 7 26 27 2 7 26 32 27 7 2 7 27 8 2 27 3 8 27 7 32 8 27 32 33 8 27 28 3 8 27 33 28 8 3 8 28 9 3 28 4 9 28 8 33 9 28 33 34 9 28 29 4 9 28 34 29 9 5 10 30 11 5 30 6 11 30 10 35 11 30 35 36 11 30 31 6 11 30 36 31 11 6 11 31 12 6 31 7 12 31 11 36 12 31 36 37 12 31 32 7 12 31 37 32 12 7 12 32 13 7 32 8 13 32 12 37 13 32 37 38 13 32 33 8 13 32 38 33 13 8 13 33 14 8 33 9 14 33 13 38 14 33 38 39 14 33 34 9 14 33 39 34 14 10 15 35 16 10 35 11 16 35 15 40 16 35 40 41 16 35 36 11 16 35 41 36 16 11 16 36 17 11 36 12 17 36 16 41 17 36 41 42 17 36 37 12 17 36 42 37 17 12 17 37 18 12 37 13 18 37 17 42 18 37 42 43 18 37 38 13 18 37 43 38 18 13 18 38 19 13 38 14 19 38 18 43 19 38 43 44 19 38 39 14 19 38 44 39 19 15 20 40 21 15 40 16 21 40 20 45 21 40 45 46 21 40 41 16 21 40 46 41 21 16 21 41 22 16 41 17 22 41 21 46 22 41 46 47 22 41 42 17 22 41 47 42 22 17 22 42 23 17 42 18 23 42 22 47 23 42 47 48 23 42 43 18 23 42 48 43 23 18 23 43 24 18 43 19 24 43 23 48 24 43 48 49 24 43 44 19 24 43 49 44 24 25 30 50 31 25 50 26 31 50 30 55 31 50 55 56 31 50 51 26 31 50 56 51 31 26 31 51 32 26 51 27 32 51 31 56 32 51 56 57 32 51 52 27 32 51 57 52 32 27 32 52 33 27 52 28 33 52 32 57 33 52 57 58 33 52 53 28 33 52 58 53 33 28 33 53 34 28 53 29 34 53 33 58 34 53 58 59 34 53 54 29 34 53 59 54 34 30 35 55 36 30 55 31 36 55 35 60 36 55 60 61 36 55 56 31 36 55 61 56 36 31 36 56 37 31 56 32 37 56 36 61 37 56 61 62 37 56 57 32 37 56 62 57 37 32 37 57 38 32 57 33 38 57 37 62 38 57 62 63 38 57 58 33 38 57 63 58 38 33 38 58 39 33 58 34 39 58 38 63 39 58 63 64 39 58 59 34 39 58 64 59 39 35 40 60 41 35 60 36 41 60 40 65 41 60 65 66 41 60 61 36 41 60 66 61 41 36 41 61 42 36 61 37 42 61 41 66 42 61 66 67 42 61 62 37 42 61 67 62 42 37 42 62 43 37 62 38 43 62 42 67 43 62 67 68 43 62 63 38 43 62 68 63 43 38 43 63 44 38 63 39 44 63 43 68 44 63 68 69 44 63 64 39 44 63 69 64 44 40 45 65 46 40 65 41 46 65 45 70 46 65 70 71 46 65 66 41 46 65 71 66 46 41 46 66 47 41 66 42 47 66 46 71 47 66 71 72 47 66 67 42 47 66 72 67 47 42 47 67 48 42 67 43 48 67 47 72 48 67 72 73 48 67 68 43 48 67 73 68 48 43 48 68 49 43 68 44 49 68 48 73 49 68 73 74 49 68 69 44 49 68 74 69 49 50 55 75 56 50 75 51 56 75 55 80 56 75 80 81 56 75 76 51 56 75 81 76 56 51 56 76 57 51 76 52 57 76 56 81 57 76 81 82 57 76 77 52 57 76 82 77 57 52 57 77 58 52 77 53 58 77 57 82 58 77 82 83 58 77 78 53 58 77 83 78 58 53 58 78 59 53 78 54 59 78 58 83 59 78 83 84 59 78 79 54 59 78 84 79 59 55 60 80 61 55 80 56 61 80 60 85 61 80 85 86 61 80 81 56 61 80 86 81 61 56 61 81 62 56 81 57 62 81 61 86 62 81 86 87 62 81 82 57 62 81 87 82 62 57 62 82 63 57 82 58 63 82 62 87 63 82 87 88 63 82 83 58 63 82 88 83 63 58 63 83 64 58 83 59 64 83 63 88 64 83 88 89 64 83 84 59 64 83 89 84 64 60 65 85 66 60 85 61 66 85 65 90 66 85 90 91 66 85 86 61 66 85 91 86 66 61 66 86 67 61 86 62 67 86 66 91 67 86 91 92 67 86 87 62 67 86 92 87 67 62 67 87 68 62 87 63 68 87 67 92 68 87 92 93 68 87 88 63 68 87 93 88 68 63 68 88 69 63 88 64 69 88 68 93 69 88 93 94 69 88 89 64 69 88 94 89 69 65 70 90 71 65 90 66 71 90 70 95 71 90 95 96 71 90 91 66 71 90 96 91 71 66 71 91 72 66 91 67 72 91 71 96 72 91 96 97 72 91 92 67 72 91 97 92 72 67 72 92 73 67 92 68 73 92 72 97 73 92 97 98 73 92 93 68 73 92 98 93 73 68 73 93 74 68 93 69 74 93 73 98 74 93 98 99 74 93 94 69 74 93 99 94 74 75 80 100 81 75 100 76 81 100 80 105 81 100 105 106 81 100 101 76 81 100 106 101 81 76 81 101 82 76 101 77 82 101 81 106 82 101 106 107 82 101 102 77 82 101 107 102 82 77 82 102 83 77 102 78 83 102 82 107 83 102 107 108 83 102 103 78 83 102 108 103 83 78 83 103 84 78 103 79 84 103 83 108 84 103 108 109 84 103 104 79 84 103 109 104 84 80 85 105 86 80 105 81 86 105 85 110 86 105 110 111 86 105 106 81 86 105 111 106 86 81 86 106 87 81 106 82 87 106 86 111 87 106 111 112 87 106 107 82 87 106 112 107 87 82 87 107 88 82 107 83 88 107 87 112 88 107 112 113 88 107 108 83 88 107 113 108 88 83 88 108 89 83 108 84 89 108 88 113 89 108 113 114 89 108 109 84 89 108 114 109 89 85 90 110 91 85 110 86 91 110 90 115 91 110 115 116 91 110 111 86 91 110 116 111 91 86 91 111 92 86 111 87 92 111 91 116 92 111 116 117 92 111 112 87 92 111 117 112 92 87 92 112 93 87 112 88 93 112 92 117 93 112 117 118 93 112 113 88 93 112 118 113 93 88 93 113 94 88 113 89 94 113 93 118 94 113 118 119 94 113 114 89 94 113 119 114 94 90 95 115 96 90 115 91 96 115 95 120 96 115 120 121 96 115 116 91 96 115 121 116 96 91 96 116 97 91 116 92 97 116 96 121 97 116 121 122 97 116 117 92 97 116 122 117 97 92 97 117 98 92 117 93 98 117 97 122 98 117 122 123 98 117 118 93 98 117 123 118 98 93 98 118 99 93 118 94 99 118 98 123 99 118 123 124 99 118 119 94 99 118 124 119 99 100 105 125 106 100 125 101 106 125 105 130 106 125 130 131 106 125 126 101 106 125 131 126 106 101 106 126 107 101 126 102 107 126 106 131 107 126 131 132 107 126 127 102 107 126 132 127 107 102 107 127 108 102 127 103 108 127 107 132 108 127 132 133 108 127 128 103 108 127 133 128 108 103 108 128 109 103 128 104 109 128 108 133 109 128 133 134 109 128 129 104 109 128 134 129 109 105 110 130 111 105 130 106 111 130 110 135 111 130 135 136 111 130 131 106 111 130 136 131 111 106 111 131 112 106 131 107 112 131 111 136 112 131 136 137 112 131 132 107 112 131 137 132 112 107 112 132 113 107 132 108 113 132 112 137 113 132 137 138 113 132 133 108 113 132 138 133 113 108 113 133 114 108 133 109 114 133 113 138 114 133 138 139 114 133 134 109 114 133 139 134 114 110 115 135 116 110 135 111 116 135 115 140 116 135 140 141 116 135 136 111 116 135 141 136 116 111 116 136 117 111 136 112 117 136 116 141 117 136 141 142 117 136 137 112 117 136 142 137 117 112 117 137 118 112 137 113 118 137 117 142 118 137 142 143 118 137 138 113 118 137 143 138 118 113 118 138 119 113 138 114 119 138 118 143 119 138 143 144 119 138 139 114 119 138 144 139 119 115 120 140 121 115 140 116 121 140 120 145 121 140 145 146 121 140 141 116 121 140 146 141 121 116 121 141 122 116 141 117 122 141 121 146 122 141 146 147 122 141 142 117 122 141 147 142 122 117 122 142 123 117 142 118 123 142 122 147 123 142 147 148 123 142 143 118 123 142 148 143 123 118 123 143 124 118 143 119 124 143 123 148 124 143 148 149 124 143 144 119 124 143 149 144 124 125 130 150 131 125 150 126 131 150 130 155 131 150 155 156 131 150 151 126 131 150 156 151 131 126 131 151 132 126 151 127 132 151 131 156 132 151 156 157 132 151 152 127 132 151 157 152 132 127 132 152 133 127 152 128 133 152 132 157 133 152 157 158 133 152 153 128 133 152 158 153 133 128 133 153 134 128 153 129 134 153 133 158 134 153 158 159 134 153 154 129 134 153 159 154 134 130 135 155 136 130 155 131 136 155 135 160 136 155 160 161 136 155 156 131 136 155 161 156 136 131 136 156 137 131 156 132 137 156 136 161 137 156 161 162 137 156 157 132 137 156 162 157 137 132 137 157 138 132 157 133 138 157 137 162 138 157 162 163 138 157 158 133 138 157 163 158 138 133 138 158 139 133 158 134 139 158 138 163 139 158 163 164 139 158 159 134 139 158 164 159 139 135 140 160 141 135 160 136 141 160 140 165 141 160 165 166 141 160 161 136 141 160 166 161 141 136 141 161 142 136 161 137 142 161 141 166 142 161 166 167 142 161 162 137 142 161 167 162 142 137 142 162 143 137 162 138 143 162 142 167 143 162 167 168 143 162 163 138 143 162 168 163 143 138 143 163 144 138 163 139 144 163 143 168 144 163 168 169 144 163 164 139 144 163 169 164 144 140 145 165 146 140 165 141 146 165 145 170 146 165 170 171 146 165 166 141 146 165 171 166 146 141 146 166 147 141 166 142 147 166 146 171 147 166 171 172 147 166 167 142 147 166 172 167 147 142 147 167 148 142 167 143 148 167 147 172 148 167 172 173 148 167 168 143 148 167 173 168 148 143 148 168 149 143 168 144 149 168 148 173 149 168 173 174 149 168 169 144 149 168 174 169 149 150 155 175 156 150 175 151 156 175 155 180 156 175 180 181 156 175 176 151 156 175 181 176 156 151 156 176 157 151 176 152 157 176 156 181 157 176 181 182 157 176 177 152 157 176 182 177 157 152 157 177 158 152 177 153 158 177 157 182 158 177 182 183 158 177 178 153 158 177 183 178 158 153 158 178 159 153 178 154 159 178 158 183 159 178 183 184 159 178 179 154 159 178 184 179 159 155 160 180 161 155 180 156 161 180 160 185 161 180 185 186 161 180 181 156 161 180 186 181 161 156 161 181 162 156 181 157 162 181 161 186 162 181 186 187 162 181 182 157 162 181 187 182 162 157 162 182 163 157 182 158 163 182 162 187 163 182 187 188 163 182 183 158 163 182 188 183 163 158 163 183 164 158 183 159 164 183 163 188 164 183 188 189 164 183 184 159 164 183 189 184 164 160 165 185 166 160 185 161 166 185 165 190 166 185 190 191 166 185 186 161 166 185 191 186 166 161 166 186 167 161 186 162 167 186 166 191 167 186 191 192 167 186 187 162 167 186 192 187 167 162 167 187 168 162 187 163 168 187 167 192 168 187 192 193 168 187 188 163 168 187 193 188 168 163 168 188 169 163 188 164 169 188 168 193 169 188 193 194 169 188 189 164 169 188 194 189 169 165 170 190 171 165 190 166 171 190 170 195 171 190 195 196 171 190 191 166 171 190 196 191 171 166 171 191 172 166 191 167 172 191 171 196 172 191 196 197 172 191 192 167 172 191 197 192 172 167 172 192 173 167 192 168 173 192 172 197 173 192 197 198 173 192 193 168 173 192 198 193 173 168 173 193 174 168 193 169 174 193 173 198 174 193 198 199 174 193 194 169 174 193 199 194 174 175 180 200 181 175 200 176 181 200 180 205 181 200 205 206 181 200 201 176 181 200 206 201 181 176 181 201 182 176 201 177 182 201 181 206 182 201 206 207 182 201 202 177 182 201 207 202 182 177 182 202 183 177 202 178 183 202 182 207 183 202 207 208 183 202 203 178 183 202 208 203 183 178 183 203 184 178 203 179 184 203 183 208 184 203 208 209 184 203 204 179 184 203 209 204 184 180 185 205 186 180 205 181 186 205 185 210 186 205 210 211 186 205 206 181 186 205 211 206 186 181 186 206 187 181 206 182 187 206 186 211 187 206 211 212 187 206 207 182 187 206 212 207 187 182 187 207 188 182 207 183 188 207 187 212 188 207 212 213 188 207 208 183 188 207 213 208 188 183 188 208 189 183 208 184 189 208 188 213 189 208 213 214 189 208 209 184 189 208 214 209 189 185 190 210 191 185 210 186 191 210 190 215 191 210 215 216 191 210 211 186 191 210 216 211 191 186 191 211 192 186 211 187 192 211 191 216 192 211 216 217 192 211 212 187 192 211 217 212 192 187 192 212 193 187 212 188 193 212 192 217 193 212 217 218 193 212 213 188 193 212 218 213 193 188 193 213 194 188 213 189 194 213 193 218 194 213 218 219 194 213 214 189 194 213 219 214 194 190 195 215 196 190 215 191 196 215 195 220 196 215 220 221 196 215 216 191 196 215 221 216 196 191 196 216 197 191 216 192 197 216 196 221 197 216 221 222 197 216 217 192 197 216 222 217 197 192 197 217 198 192 217 193 198 217 197 222 198 217 222 223 198 217 218 193 198 217 223 218 198 193 198 218 199 193 218 194 199 218 198 223 199 218 223 224 199 218 219 194 199 218 224 219 199 200 205 225 206 200 225 201 206 225 205 230 206 225 230 231 206 225 226 201 206 225 231 226 206 201 206 226 207 201 226 202 207 226 206 231 207 226 231 232 207 226 227 202 207 226 232 227 207 202 207 227 208 202 227 203 208 227 207 232 208 227 232 233 208 227 228 203 208 227 233 228 208 203 208 228 209 203 228 204 209 228 208 233 209 228 233 234 209 228 229 204 209 228 234 229 209 205 210 230 211 205 230 206 211 230 210 235 211 230 235 236 211 230 231 206 211 230 236 231 211 206 211 231 212 206 231 207 212 231 211 236 212 231 236 237 212 231 232 207 212 231 237 232 212 207 212 232 213 207 232 208 213 232 212 237 213 232 237 238 213 232 233 208 213 232 238 233 213 208 213 233 214 208 233 209 214 233 213 238 214 233 238 239 214 233 234 209 214 233 239 234 214 210 215 235 216 210 235 211 216 235 215 240 216 235 240 241 216 235 236 211 216 235 241 236 216 211 216 236 217 211 236 212 217 236 216 241 217 236 241 242 217 236 237 212 217 236 242 237 217 212 217 237 218 212 237 213 218 237 217 242 218 237 242 243 218 237 238 213 218 237 243 238 218 213 218 238 219 213 238 214 219 238 218 243 219 238 243 244 219 238 239 214 219 238 244 239 219 215 220 240 221 215 240 216 221 240 220 245 221 240 245 246 221 240 241 216 221 240 246 241 221 216 221 241 222 216 241 217 222 241 221 246 222 241 246 247 222 241 242 217 222 241 247 242 222 217 222 242 223 217 242 218 223 242 222 247 223 242 247 248 223 242 243 218 223 242 248 243 223 218 223 243 224 218 243 219 224 243 223 248 224 243 248 249 224 243 244 219 224 243 249 244 224 225 230 250 231 225 250 226 231 250 230 255 231 250 255 256 231 250 251 226 231 250 256 251 231 226 231 251 232 226 251 227 232 251 231 256 232 251 256 257 232 251 252 227 232 251 257 252 232 227 232 252 233 227 252 228 233 252 232 257 233 252 257 258 233 252 253 228 233 252 258 253 233 228 233 253 234 228 253 229 234 253 233 258 234 253 258 259 234 253 254 229 234 253 259 254 234 230 235 255 236 230 255 231 236 255 235 260 236 255 260 261 236 255 256 231 236 255 261 256 236 231 236 256 237 231 256 232 237 256 236 261 237 256 261 262 237 256 257 232 237 256 262 257 237 232 237 257 238 232 257 233 238 257 237 262 238 257 262 263 238 257 258 233 238 257 263 258 238 233 238 258 239 233 258 234 239 258 238 263 239 258 263 264 239 258 259 234 239 258 264 259 239 235 240 260 241 235 260 236 241 260 240 265 241 260 265 266 241 260 261 236 241 260 266 261 241 236 241 261 242 236 261 237 242 261 241 266 242 261 266 267 242 261 262 237 242 261 267 262 242 237 242 262 243 237 262 238 243 262 242 267 243 262 267 268 243 262 263 238 243 262 268 263 243 238 243 263 244 238 263 239 244 263 243 268 244 263 268 269 244 263 264 239 244 263 269 264 244 240 245 265 246 240 265 241 246 265 245 270 246 265 270 271 246 265 266 241 246 265 271 266 246 241 246 266 247 241 266 242 247 266 246 271 247 266 271 272 247 266 267 242 247 266 272 267 247 242 247 267 248 242 267 243 248 267 247 272 248 267 272 273 248 267 268 243 248 267 273 268 248 243 248 268 249 243 268 244 249 268 248 273 249 268 273 274 249 268 269 244 249 268 274 269 249 250 255 275 256 250 275 251 256 275 255 280 256 275 280 281 256 275 276 251 256 275 281 276 256 251 256 276 257 251 276 252 257 276 256 281 257 276 281 282 257 276 277 252 257 276 282 277 257 252 257 277 258 252 277 253 258 277 257 282 258 277 282 283 258 277 278 253 258 277 283 278 258 253 258 278 259 253 278 254 259 278 258 283 259 278 283 284 259 278 279 254 259 278 284 279 259 255 260 280 261 255 280 256 261 280 260 285 261 280 285 286 261 280 281 256 261 280 286 281 261 256 261 281 262 256 281 257 262 281 261 286 262 281 286 287 262 281 282 257 262 281 287 282 262 257 262 282 263 257 282 258 263 282 262 287 263 282 287 288 263 282 283 258 263 282 288 283 263 258 263 283 264 258 283 259 264 283 263 288 264 283 288 289 264 283 284 259 264 283 289 284 264 260 265 285 266 260 285 261 266 285 265 290 266 285 290 291 266 285 286 261 266 285 291 286 266 261 266 286 267 261 286 262 267 286 266 291 267 286 291 292 267 286 287 262 267 286 292 287 267 262 267 287 268 262 287 263 268 287 267 292 268 287 292 293 268 287 288 263 268 287 293 288 268 263 268 288 269 263 288 264 269 288 268 293 269 288 293 294 269 288 289 264 269 288 294 289 269 265 270 290 271 265 290 266 271 290 270 295 271 290 295 296 271 290 291 266 271 290 296 291 271 266 271 291 272 266 291 267 272 291 271 296 272 291 296 297 272 291 292 267 272 291 297 292 272 267 272 292 273 267 292 268 273 292 272 297 273 292 297 298 273 292 293 268 273 292 298 293 273 268 273 293 274 268 293 269 274 293 273 298 274 293 298 299 274 293 294 269 274 293 299 294 274 275 280 300 281 275 300 276 281 300 280 305 281 300 305 306 281 300 301 276 281 300 306 301 281 276 281 301 282 276 301 277 282 301 281 306 282 301 306 307 282 301 302 277 282 301 307 302 282 277 282 302 283 277 302 278 283 302 282 307 283 302 307 308 283 302 303 278 283 302 308 303 283 278 283 303 284 278 303 279 284 303 283 308 284 303 308 309 284 303 304 279 284 303 309 304 284 280 285 305 286 280 305 281 286 305 285 310 286 305 310 311 286 305 306 281 286 305 311 306 286 281 286 306 287 281 306 282 287 306 286 311 287 306 311 312 287 306 307 282 287 306 312 307 287 282 287 307 288 282 307 283 288 307 287 312 288 307 312 313 288 307 308 283 288 307 313 308 288 283 288 308 289 283 308 284 289 308 288 313 289 308 313 314 289 308 309 284 289 308 314 309 289 285 290 310 291 285 310 286 291 310 290 315 291 310 315 316 291 310 311 286 291 310 316 311 291 286 291 311 292 286 311 287 292 311 291 316 292 311 316 317 292 311 312 287 292 311 317 312 292 287 292 312 293 287 312 288 293 312 292 317 293 312 317 318 293 312 313 288 293 312 318 313 293 288 293 313 294 288 313 289 294 313 293 318 294 313 318 319 294 313 314 289 294 313 319 314 294 290 295 315 296 290 315 291 296 315 295 320 296 315 320 321 296 315 316 291 296 315 321 316 296 291 296 316 297 291 316 292 297 316 296 321 297 316 321 322 297 316 317 292 297 316 322 317 297 292 297 317 298 292 317 293 298 317 297 322 298 317 322 323 298 317 318 293 298 317 323 318 298 293 298 318 299 293 318 294 299 318 298 323 299 318 323 324 299 318 319 294 299 318 324 319 299 300 305 325 306 300 325 301 306 325 305 330 306 325 330 331 306 325 326 301 306 325 331 326 306 301 306 326 307 301 326 302 307 326 306 331 307 326 331 332 307 326 327 302 307 326 332 327 307 302 307 327 308 302 327 303 308 327 307 332 308 327 332 333 308 327 328 303 308 327 333 328 308 303 308 328 309 303 328 304 309 328 308 333 309 328 333 334 309 328 329 304 309 328 334 329 309 305 310 330 311 305 330 306 311 330 310 335 311 330 335 336 311 330 331 306 311 330 336 331 311 306 311 331 312 306 331 307 312 331 311 336 312 331 336 337 312 331 332 307 312 331 337 332 312 307 312 332 313 307 332 308 313 332 312 337 313 332 337 338 313 332 333 308 313 332 338 333 313 308 313 333 314 308 333 309 314 333 313 338 314 333 338 339 314 333 334 309 314 333 339 334 314 310 315 335 316 310 335 311 316 335 315 340 316 335 340 341 316 335 336 311 316 335 341 336 316 311 316 336 317 311 336 312 317 336 316 341 317 336 341 342 317 336 337 312 317 336 342 337 317 312 317 337 318 312 337 313 318 337 317 342 318 337 342 343 318 337 338 313 318 337 343 338 318 313 318 338 319 313 338 314 319 338 318 343 319 338 343 344 319 338 339 314 319 338 344 339 319 315 320 340 321 315 340 316 321 340 320 345 321 340 345 346 321 340 341 316 321 340 346 341 321 316 321 341 322 316 341 317 322 341 321 346 322 341 346 347 322 341 342 317 322 341 347 342 322 317 322 342 323 317 342 318 323 342 322 347 323 342 347 348 323 342 343 318 323 342 348 343 323 318 323 343 324 318 343 319 324 343 323 348 324 343 348 349 324 343 344 319 324 343 349 344 324 325 330 350 331 325 350 326 331 350 330 355 331 350 355 356 331 350 351 326 331 350 356 351 331 326 331 351 332 326 351 327 332 351 331 356 332 351 356 357 332 351 352 327 332 351 357 352 332 327 332 352 333 327 352 328 333 352 332 357 333 352 357 358 333 352 353 328 333 352 358 353 333 328 333 353 334 328 353 329 334 353 333 358 334 353 358 359 334 353 354 329 334 353 359 354 334 330 335 355 336 330 355 331 336 355 335 360 336 355 360 361 336 355 356 331 336 355 361 356 336 331 336 356 337 331 356 332 337 356 336 361 337 356 361 362 337 356 357 332 337 356 362 357 337 332 337 357 338 332 357 333 338 357 337 362 338 357 362 363 338 357 358 333 338 357 363 358 338 333 338 358 339 333 358 334 339 358 338 363 339 358 363 364 339 358 359 334 339 358 364 359 339 335 340 360 341 335 360 336 341 360 340 365 341 360 365 366 341 360 361 336 341 360 366 361 341 336 341 361 342 336 361 337 342 361 341 366 342 361 366 367 342 361 362 337 342 361 367 362 342 337 342 362 343 337 362 338 343 362 342 367 343 362 367 368 343 362 363 338 343 362 368 363 343 338 343 363 344 338 363 339 344 363 343 368 344 363 368 369 344 363 364 339 344 363 369 364 344 340 345 365 346 340 365 341 346 365 345 370 346 365 370 371 346 365 366 341 346 365 371 366 346 341 346 366 347 341 366 342 347 366 346 371 347 366 371 372 347 366 367 342 347 366 372 367 347 342 347 367 348 342 367 343 348 367 347 372 348 367 372 373 348 367 368 343 348 367 373 368 348 343 348 368 349 343 368 344 349 368 348 373 349 368 373 374 349 368 369 344 349 368 374 369 349 350 355 375 356 350 375 351 356 375 355 380 356 375 380 381 356 375 376 351 356 375 381 376 356 351 356 376 357 351 376 352 357 376 356 381 357 376 381 382 357 376 377 352 357 376 382 377 357 352 357 377 358 352 377 353 358 377 357 382 358 377 382 383 358 377 378 353 358 377 383 378 358 353 358 378 359 353 378 354 359 378 358 383 359 378 383 384 359 378 379 354 359 378 384 379 359 355 360 380 361 355 380 356 361 380 360 385 361 380 385 386 361 380 381 356 361 380 386 381 361 356 361 381 362 356 381 357 362 381 361 386 362 381 386 387 362 381 382 357 362 381 387 382 362 357 362 382 363 357 382 358 363 382 362 387 363 382 387 388 363 382 383 358 363 382 388 383 363 358 363 383 364 358 383 359 364 383 363 388 364 383 388 389 364 383 384 359 364 383 389 384 364 360 365 385 366 360 385 361 366 385 365 390 366 385 390 391 366 385 386 361 366 385 391 386 366 361 366 386 367 361 386 362 367 386 366 391 367 386 391 392 367 386 387 362 367 386 392 387 367 362 367 387 368 362 387 363 368 387 367 392 368 387 392 393 368 387 388 363 368 387 393 388 368 363 368 388 369 363 388 364 369 388 368 393 369 388 393 394 369 388 389 364 369 388 394 389 369 365 370 390 371 365 390 366 371 390 370 395 371 390 395 396 371 390 391 366 371 390 396 391 371 366 371 391 372 366 391 367 372 391 371 396 372 391 396 397 372 391 392 367 372 391 397 392 372 367 372 392 373 367 392 368 373 392 372 397 373 392 397 398 373 392 393 368 373 392 398 393 373 368 373 393 374 368 393 369 374 393 373 398 374 393 398 399 374 393 394 369 374 393 399 394 374 375 380 400 381 375 400 376 381 400 380 405 381 400 405 406 381 400 401 376 381 400 406 401 381 376 381 401 382 376 401 377 382 401 381 406 382 401 406 407 382 401 402 377 382 401 407 402 382 377 382 402 383 377 402 378 383 402 382 407 383 402 407 408 383 402 403 378 383 402 408 403 383 378 383 403 384 378 403 379 384 403 383 408 384 403 408 409 384 403 404 379 384 403 409 404 384 380 385 405 386 380 405 381 386 405 385 410 386 405 410 411 386 405 406 381 386 405 411 406 386 381 386 406 387 381 406 382 387 406 386 411 387 406 411 412 387 406 407 382 387 406 412 407 387 382 387 407 388 382 407 383 388 407 387 412 388 407 412 413 388 407 408 383 388 407 413 408 388 383 388 408 389 383 408 384 389 408 388 413 389 408 413 414 389 408 409 384 389 408 414 409 389 385 390 410 391 385 410 386 391 410 390 415 391 410 415 416 391 410 411 386 391 410 416 411 391 386 391 411 392 386 411 387 392 411 391 416 392 411 416 417 392 411 412 387 392 411 417 412 392 387 392 412 393 387 412 388 393 412 392 417 393 412 417 418 393 412 413 388 393 412 418 413 393 388 393 413 394 388 413 389 394 413 393 418 394 413 418 419 394 413 414 389 394 413 419 414 394 390 395 415 396 390 415 391 396 415 395 420 396 415 420 421 396 415 416 391 396 415 421 416 396 391 396 416 397 391 416 392 397 416 396 421 397 416 421 422 397 416 417 392 397 416 422 417 397 392 397 417 398 392 417 393 398 417 397 422 398 417 422 423 398 417 418 393 398 417 423 418 398 393 398 418 399 393 418 394 399 418 398 423 399 418 423 424 399 418 419 394 399 418 424 419 399 400 405 425 406 400 425 401 406 425 405 430 406 425 430 431 406 425 426 401 406 425 431 426 406 401 406 426 407 401 426 402 407 426 406 431 407 426 431 432 407 426 427 402 407 426 432 427 407 402 407 427 408 402 427 403 408 427 407 432 408 427 432 433 408 427 428 403 408 427 433 428 408 403 408 428 409 403 428 404 409 428 408 433 409 428 433 434 409 428 429 404 409 428 434 429 409 405 410 430 411 405 430 406 411 430 410 435 411 430 435 436 411 430 431 406 411 430 436 431 411 406 411 431 412 406 431 407 412 431 411 436 412 431 436 437 412 431 432 407 412 431 437 432 412 407 412 432 413 407 432 408 413 432 412 437 413 432 437 438 413 432 433 408 413 432 438 433 413 408 413 433 414 408 433 409 414 433 413 438 414 433 438 439 414 433 434 409 414 433 439 434 414 410 415 435 416 410 435 411 416 435 415 440 416 435 440 441 416 435 436 411 416 435 441 436 416 411 416 436 417 411 436 412 417 436 416 441 417 436 441 442 417 436 437 412 417 436 442 437 417 412 417 437 418 412 437 413 418 437 417 442 418 437 442 443 418 437 438 413 418 437 443 438 418 413 418 438 419 413 438 414 419 438 418 443 419 438 443 444 419 438 439 414 419 438 444 439 419 415 420 440 421 415 440 416 421 440 420 445 421 440 445 446 421 440 441 416 421 440 446 441 421 416 421 441 422 416 441 417 422 441 421 446 422 441 446 447 422 441 442 417 422 441 447 442 422 417 422 442 423 417 442 418 423 442 422 447 423 442 447 448 423 442 443 418 423 442 448 443 423 418 423 443 424 418 443 419 424 443 423 448 424 443 448 449 424 443 444 419 424 443 449 444 424 425 430 450 431 425 450 426 431 450 430 455 431 450 455 456 431 450 451 426 431 450 456 451 431 426 431 451 432 426 451 427 432 451 431 456 432 451 456 457 432 451 452 427 432 451 457 452 432 427 432 452 433 427 452 428 433 452 432 457 433 452 457 458 433 452 453 428 433 452 458 453 433 428 433 453 434 428 453 429 434 453 433 458 434 453 458 459 434 453 454 429 434 453 459 454 434 430 435 455 436 430 455 431 436 455 435 460 436 455 460 461 436 455 456 431 436 455 461 456 436 431 436 456 437 431 456 432 437 456 436 461 437 456 461 462 437 456 457 432 437 456 462 457 437 432 437 457 438 432 457 433 438 457 437 462 438 457 462 463 438 457 458 433 438 457 463 458 438 433 438 458 439 433 458 434 439 458 438 463 439 458 463 464 439 458 459 434 439 458 464 459 439 435 440 460 441 435 460 436 441 460 440 465 441 460 465 466 441 460 461 436 441 460 466 461 441 436 441 461 442 436 461 437 442 461 441 466 442 461 466 467 442 461 462 437 442 461 467 462 442 437 442 462 443 437 462 438 443 462 442 467 443 462 467 468 443 462 463 438 443 462 468 463 443 438 443 463 444 438 463 439 444 463 443 468 444 463 468 469 444 463 464 439 444 463 469 464 444 440 445 465 446 440 465 441 446 465 445 470 446 465 470 471 446 465 466 441 446 465 471 466 446 441 446 466 447 441 466 442 447 466 446 471 447 466 471 472 447 466 467 442 447 466 472 467 447 442 447 467 448 442 467 443 448 467 447 472 448 467 472 473 448 467 468 443 448 467 473 468 448 443 448 468 449 443 468 444 449 468 448 473 449 468 473 474 449 468 469 444 449 468 474 469 449 450 455 475 456 450 475 451 456 475 455 480 456 475 480 481 456 475 476 451 456 475 481 476 456 451 456 476 457 451 476 452 457 476 456 481 457 476 481 482 457 476 477 452 457 476 482 477 457 452 457 477 458 452 477 453 458 477 457 482 458 477 482 483 458 477 478 453 458 477 483 478 458 453 458 478 459 453 478 454 459 478 458 483 459 478 483 484 459 478 479 454 459 478 484 479 459 455 460 480 461 455 480 456 461 480 460 485 461 480 485 486 461 480 481 456 461 480 486 481 461 456 461 481 462 456 481 457 462 481 461 486 462 481 486 487 462 481 482 457 462 481 487 482 462 457 462 482 463 457 482 458 463 482 462 487 463 482 487 488 463 482 483 458 463 482 488 483 463 458 463 483 464 458 483 459 464 483 463 488 464 483 488 489 464 483 484 459 464 483 489 484 464 460 465 485 466 460 485 461 466 485 465 490 466 485 490 491 466 485 486 461 466 485 491 486 466 461 466 486 467 461 486 462 467 486 466 491 467 486 491 492 467 486 487 462 467 486 492 487 467 462 467 487 468 462 487 463 468 487 467 492 468 487 492 493 468 487 488 463 468 487 493 488 468 463 468 488 469 463 488 464 469 488 468 493 469 488 493 494 469 488 489 464 469 488 494 489 469 465 470 490 471 465 490 466 471 490 470 495 471 490 495 496 471 490 491 466 471 490 496 491 471 466 471 491 472 466 491 467 472 491 471 496 472 491 496 497 472 491 492 467 472 491 497 492 472 467 472 492 473 467 492 468 473 492 472 497 473 492 497 498 473 492 493 468 473 492 498 493 473 468 473 493 474 468 493 469 474 493 473 498 474 493 498 499 474 493 494 469 474 493 499 494 474 475 480 500 481 475 500 476 481 500 480 505 481 500 505 506 481 500 501 476 481 500 506 501 481 476 481 501 482 476 501 477 482 501 481 506 482 501 506 507 482 501 502 477 482 501 507 502 482 477 482 502 483 477 502 478 483 502 482 507 483 502 507 508 483 502 503 478 483 502 508 503 483 478 483 503 484 478 503 479 484 503 483 508 484 503 508 509 484 503 504 479 484 503 509 504 484 480 485 505 486 480 505 481 486 505 485 510 486 505 510 511 486 505 506 481 486 505 511 506 486 481 486 506 487 481 506 482 487 506 486 511 487 506 511 512 487 506 507 482 487 506 512 507 487 482 487 507 488 482 507 483 488 507 487 512 488 507 512 513 488 507 508 483 488 507 513 508 488 483 488 508 489 483 508 484 489 508 488 513 489 508 513 514 489 508 509 484 489 508 514 509 489 485 490 510 491 485 510 486 491 510 490 515 491 510 515 516 491 510 511 486 491 510 516 511 491 486 491 511 492 486 511 487 492 511 491 516 492 511 516 517 492 511 512 487 492 511 517 512 492 487 492 512 493 487 512 488 493 512 492 517 493 512 517 518 493 512 513 488 493 512 518 513 493 488 493 513 494 488 513 489 494 513 493 518 494 513 518 519 494 513 514 489 494 513 519 514 494 490 495 515 496 490 515 491 496 515 495 520 496 515 520 521 496 515 516 491 496 515 521 516 496 491 496 516 497 491 516 492 497 516 496 521 497 516 521 522 497 516 517 492 497 516 522 517 497 492 497 517 498 492 517 493 498 517 497 522 498 517 522 523 498 517 518 493 498 517 523 518 498 493 498 518 499 493 518 494 499 518 498 523 499 518 523 524 499 518 519 494 499 518 524 519 499 500 505 525 506 500 525 501 506 525 505 530 506 525 530 531 506 525 526 501 506 525 531 526 506 501 506 526 507 501 526 502 507 526 506 531 507 526 531 532 507 526 527 502 507 526 532 527 507 502 507 527 508 502 527 503 508 527 507 532 508 527 532 533 508 527 528 503 508 527 533 528 508 503 508 528 509 503 528 504 509 528 508 533 509 528 533 534 509 528 529 504 509 528 534 529 509 505 510 530 511 505 530 506 511 530 510 535 511 530 535 536 511 530 531 506 511 530 536 531 511 506 511 531 512 506 531 507 512 531 511 536 512 531 536 537 512 531 532 507 512 531 537 532 512 507 512 532 513 507 532 508 513 532 512 537 513 532 537 538 513 532 533 508 513 532 538 533 513 508 513 533 514 508 533 509 514 533 513 538 514 533 538 539 514 533 534 509 514 533 539 534 514 510 515 535 516 510 535 511 516 535 515 540 516 535 540 541 516 535 536 511 516 535 541 536 516 511 516 536 517 511 536 512 517 536 516 541 517 536 541 542 517 536 537 512 517 536 542 537 517 512 517 537 518 512 537 513 518 537 517 542 518 537 542 543 518 537 538 513 518 537 543 538 518 513 518 538 519 513 538 514 519 538 518 543 519 538 543 544 519 538 539 514 519 538 544 539 519 515 520 540 521 515 540 516 521 540 520 545 521 540 545 546 521 540 541 516 521 540 546 541 521 516 521 541 522 516 541 517 522 541 521 546 522 541 546 547 522 541 542 517 522 541 547 542 522 517 522 542 523 517 542 518 523 542 522 547 523 542 547 548 523 542 543 518 523 542 548 543 523 518 523 543 524 518 543 519 524 543 523 548 524 543 548 549 524 543 544 519 524 543 549 544 524 525 530 550 531 525 550 526 531 550 530 555 531 550 555 556 531 550 551 526 531 550 556 551 531 526 531 551 532 526 551 527 532 551 531 556 532 551 556 557 532 551 552 527 532 551 557 552 532 527 532 552 533 527 552 528 533 552 532 557 533 552 557 558 533 552 553 528 533 552 558 553 533 528 533 553 534 528 553 529 534 553 533 558 534 553 558 559 534 553 554 529 534 553 559 554 534 530 535 555 536 530 555 531 536 555 535 560 536 555 560 561 536 555 556 531 536 555 561 556 536 531 536 556 537 531 556 532 537 556 536 561 537 556 561 562 537 556 557 532 537 556 562 557 537 532 537 557 538 532 557 533 538 557 537 562 538 557 562 563 538 557 558 533 538 557 563 558 538 533 538 558 539 533 558 534 539 558 538 563 539 558 563 564 539 558 559 534 539 558 564 559 539 535 540 560 541 535 560 536 541 560 540 565 541 560 565 566 541 560 561 536 541 560 566 561 541 536 541 561 542 536 561 537 542 561 541 566 542 561 566 567 542 561 562 537 542 561 567 562 542 537 542 562 543 537 562 538 543 562 542 567 543 562 567 568 543 562 563 538 543 562 568 563 543 538 543 563 544 538 563 539 544 563 543 568 544 563 568 569 544 563 564 539 544 563 569 564 544 540 545 565 546 540 565 541 546 565 545 570 546 565 570 571 546 565 566 541 546 565 571 566 546 541 546 566 547 541 566 542 547 566 546 571 547 566 571 572 547 566 567 542 547 566 572 567 547 542 547 567 548 542 567 543 548 567 547 572 548 567 572 573 548 567 568 543 548 567 573 568 548 543 548 568 549 543 568 544 549 568 548 573 549 568 573 574 549 568 569 544 549 568 574 569 549 550 555 575 556 550 575 551 556 575 555 580 556 575 580 581 556 575 576 551 556 575 581 576 556 551 556 576 557 551 576 552 557 576 556 581 557 576 581 582 557 576 577 552 557 576 582 577 557 552 557 577 558 552 577 553 558 577 557 582 558 577 582 583 558 577 578 553 558 577 583 578 558 553 558 578 559 553 578 554 559 578 558 583 559 578 583 584 559 578 579 554 559 578 584 579 559 555 560 580 561 555 580 556 561 580 560 585 561 580 585 586 561 580 581 556 561 580 586 581 561 556 561 581 562 556 581 557 562 581 561 586 562 581 586 587 562 581 582 557 562 581 587 582 562 557 562 582 563 557 582 558 563 582 562 587 563 582 587 588 563 582 583 558 563 582 588 583 563 558 563 583 564 558 583 559 564 583 563 588 564 583 588 589 564 583 584 559 564 583 589 584 564 560 565 585 566 560 585 561 566 585 565 590 566 585 590 591 566 585 586 561 566 585 591 586 566 561 566 586 567 561 586 562 567 586 566 591 567 586 591 592 567 586 587 562 567 586 592 587 567 562 567 587 568 562 587 563 568 587 567 592 568 587 592 593 568 587 588 563 568 587 593 588 568 563 568 588 569 563 588 564 569 588 568 593 569 588 593 594 569 588 589 564 569 588 594 589 569 565 570 590 571 565 590 566 571 590 570 595 571 590 595 596 571 590 591 566 571 590 596 591 571 566 571 591 572 566 591 567 572 591 571 596 572 591 596 597 572 591 592 567 572 591 597 592 572 567 572 592 573 567 592 568 573 592 572 597 573 592 597 598 573 592 593 568 573 592 598 593 573 568 573 593 574 568 593 569 574 593 573 598 574 593 598 599 574 593 594 569 574 593 599 594 574 575 580 600 581 575 600 576 581 600 580 605 581 600 605 606 581 600 601 576 581 600 606 601 581 576 581 601 582 576 601 577 582 601 581 606 582 601 606 607 582 601 602 577 582 601 607 602 582 577 582 602 583 577 602 578 583 602 582 607 583 602 607 608 583 602 603 578 583 602 608 603 583 578 583 603 584 578 603 579 584 603 583 608 584 603 608 609 584 603 604 579 584 603 609 604 584 580 585 605 586 580 605 581 586 605 585 610 586 605 610 611 586 605 606 581 586 605 611 606 586 581 586 606 587 581 606 582 587 606 586 611 587 606 611 612 587 606 607 582 587 606 612 607 587 582 587 607 588 582 607 583 588 607 587 612 588 607 612 613 588 607 608 583 588 607 613 608 588 583 588 608 589 583 608 584 589 608 588 613 589 608 613 614 589 608 609 584 589 608 614 609 589 585 590 610 591 585 610 586 591 610 590 615 591 610 615 616 591 610 611 586 591 610 616 611 591 586 591 611 592 586 611 587 592 611 591 616 592 611 616 617 592 611 612 587 592 611 617 612 592 587 592 612 593 587 612 588 593 612 592 617 593 612 617 618 593 612 613 588 593 612 618 613 593 588 593 613 594 588 613 589 594 613 593 618 594 613 618 619 594 613 614 589 594 613 619 614 594 590 595 615 596 590 615 591 596 615 595 620 596 615 620 621 596 615 616 591 596 615 621 616 596 591 596 616 597 591 616 592 597 616 596 621 597 616 621 622 597 616 617 592 597 616 622 617 597 592 597 617 598 592 617 593 598 617 597 622 598 617 622 623 598 617 618 593 598 617 623 618 598 593 598 618 599 593 618 594 599 618 598 623 599 618 623 624 599 618 619 594 599 618 624 619 599 600 605 625 606 600 625 601 606 625 605 630 606 625 630 631 606 625 626 601 606 625 631 626 606 601 606 626 607 601 626 602 607 626 606 631 607 626 631 632 607 626 627 602 607 626 632 627 607 602 607 627 608 602 627 603 608 627 607 632 608 627 632 633 608 627 628 603 608 627 633 628 608 603 608 628 609 603 628 604 609 628 608 633 609 628 633 634 609 628 629 604 609 628 634 629 609 605 610 630 611 605 630 606 611 630 610 635 611 630 635 636 611 630 631 606 611 630 636 631 611 606 611 631 612 606 631 607 612 631 611 636 612 631 636 637 612 631 632 607 612 631 637 632 612 607 612 632 613 607 632 608 613 632 612 637 613 632 637 638 613 632 633 608 613 632 638 633 613 608 613 633 614 608 633 609 614 633 613 638 614 633 638 639 614 633 634 609 614 633 639 634 614 610 615 635 616 610 635 611 616 635 615 640 616 635 640 641 616 635 636 611 616 635 641 636 616 611 616 636 617 611 636 612 617 636 616 641 617 636 641 642 617 636 637 612 617 636 642 637 617 612 617 637 618 612 637 613 618 637 617 642 618 637 642 643 618 637 638 613 618 637 643 638 618 613 618 638 619 613 638 614 619 638 618 643 619 638 643 644 619 638 639 614 619 638 644 639 619 615 620 640 621 615 640 616 621 640 620 645 621 640 645 646 621 640 641 616 621 640 646 641 621 616 621 641 622 616 641 617 622 641 621 646 622 641 646 647 622 641 642 617 622 641 647 642 622 617 622 642 623 617 642 618 623 642 622 647 623 642 647 648 623 642 643 618 623 642 648 643 623 618 623 643 624 618 643 619 624 643 623 648 624 643 648 649 624 643 644 619 624 643 649 644 624 625 630 650 631 625 650 626 631 650 630 655 631 650 655 656 631 650 651 626 631 650 656 651 631 626 631 651 632 626 651 627 632 651 631 656 632 651 656 657 632 651 652 627 632 651 657 652 632 627 632 652 633 627 652 628 633 652 632 657 633 652 657 658 633 652 653 628 633 652 658 653 633 628 633 653 634 628 653 629 634 653 633 658 634 653 658 659 634 653 654 629 634 653 659 654 634 630 635 655 636 630 655 631 636 655 635 660 636 655 660 661 636 655 656 631 636 655 661 656 636 631 636 656 637 631 656 632 637 656 636 661 637 656 661 662 637 656 657 632 637 656 662 657 637 632 637 657 638 632 657 633 638 657 637 662 638 657 662 663 638 657 658 633 638 657 663 658 638 633 638 658 639 633 658 634 639 658 638 663 639 658 663 664 639 658 659 634 639 658 664 659 639 635 640 660 641 635 660 636 641 660 640 665 641 660 665 666 641 660 661 636 641 660 666 661 641 636 641 661 642 636 661 637 642 661 641 666 642 661 666 667 642 661 662 637 642 661 667 662 642 637 642 662 643 637 662 638 643 662 642 667 643 662 667 668 643 662 663 638 643 662 668 663 643 638 643 663 644 638 663 639 644 663 643 668 644 663 668 669 644 663 664 639 644 663 669 664 644 640 645 665 646 640 665 641 646 665 645 670 646 665 670 671 646 665 666 641 646 665 671 666 646 641 646 666 647 641 666 642 647 666 646 671 647 666 671 672 647 666 667 642 647 666 672 667 647 642 647 667 648 642 667 643 648 667 647 672 648 667 672 673 648 667 668 643 648 667 673 668 648 643 648 668 649 643 668 644 649 668 648 673 649 668 673 674 649 668 669 644 649 668 674 669 649 650 655 675 656 650 675 651 656 675 655 680 656 675 680 681 656 675 676 651 656 675 681 676 656 651 656 676 657 651 676 652 657 676 656 681 657 676 681 682 657 676 677 652 657 676 682 677 657 652 657 677 658 652 677 653 658 677 657 682 658 677 682 683 658 677 678 653 658 677 683 678 658 653 658 678 659 653 678 654 659 678 658 683 659 678 683 684 659 678 679 654 659 678 684 679 659 655 660 680 661 655 680 656 661 680 660 685 661 680 685 686 661 680 681 656 661 680 686 681 661 656 661 681 662 656 681 657 662 681 661 686 662 681 686 687 662 681 682 657 662 681 687 682 662 657 662 682 663 657 682 658 663 682 662 687 663 682 687 688 663 682 683 658 663 682 688 683 663 658 663 683 664 658 683 659 664 683 663 688 664 683 688 689 664 683 684 659 664 683 689 684 664 660 665 685 666 660 685 661 666 685 665 690 666 685 690 691 666 685 686 661 666 685 691 686 666 661 666 686 667 661 686 662 667 686 666 691 667 686 691 692 667 686 687 662 667 686 692 687 667 662 667 687 668 662 687 663 668 687 667 692 668 687 692 693 668 687 688 663 668 687 693 688 668 663 668 688 669 663 688 664 669 688 668 693 669 688 693 694 669 688 689 664 669 688 694 689 669 665 670 690 671 665 690 666 671 690 670 695 671 690 695 696 671 690 691 666 671 690 696 691 671 666 671 691 672 666 691 667 672 691 671 696 672 691 696 697 672 691 692 667 672 691 697 692 672 667 672 692 673 667 692 668 673 692 672 697 673 692 697 698 673 692 693 668 673 692 698 693 673 668 673 693 674 668 693 669 674 693 673 698 674 693 698 699 674 693 694 669 674 693 699 694 674 675 680 700 681 675 700 676 681 700 680 705 681 700 705 706 681 700 701 676 681 700 706 701 681 676 681 701 682 676 701 677 682 701 681 706 682 701 706 707 682 701 702 677 682 701 707 702 682 677 682 702 683 677 702 678 683 702 682 707 683 702 707 708 683 702 703 678 683 702 708 703 683 678 683 703 684 678 703 679 684 703 683 708 684 703 708 709 684 703 704 679 684 703 709 704 684 680 685 705 686 680 705 681 686 705 685 710 686 705 710 711 686 705 706 681 686 705 711 706 686 681 686 706 687 681 706 682 687 706 686 711 687 706 711 712 687 706 707 682 687 706 712 707 687 682 687 707 688 682 707 683 688 707 687 712 688 707 712 713 688 707 708 683 688 707 713 708 688 683 688 708 689 683 708 684 689 708 688 713 689 708 713 714 689 708 709 684 689 708 714 709 689 685 690 710 691 685 710 686 691 710 690 715 691 710 715 716 691 710 711 686 691 710 716 711 691 686 691 711 692 686 711 687 692 711 691 716 692 711 716 717 692 711 712 687 692 711 717 712 692 687 692 712 693 687 712 688 693 712 692 717 693 712 717 718 693 712 713 688 693 712 718 713 693 688 693 713 694 688 713 689 694 713 693 718 694 713 718 719 694 713 714 689 694 713 719 714 694 690 695 715 696 690 715 691 696 715 695 720 696 715 720 721 696 715 716 691 696 715 721 716 696 691 696 716 697 691 716 692 697 716 696 721 697 716 721 722 697 716 717 692 697 716 722 717 697 692 697 717 698 692 717 693 698 717 697 722 698 717 722 723 698 717 718 693 698 717 723 718 698 693 698 718 699 693 718 694 699 718 698 723 699 718 723 724 699 718 719 694 699 718 724 719 699 700 705 725 706 700 725 701 706 725 705 730 706 725 730 731 706 725 726 701 706 725 731 726 706 701 706 726 707 701 726 702 707 726 706 731 707 726 731 732 707 726 727 702 707 726 732 727 707 702 707 727 708 702 727 703 708 727 707 732 708 727 732 733 708 727 728 703 708 727 733 728 708 703 708 728 709 703 728 704 709 728 708 733 709 728 733 734 709 728 729 704 709 728 734 729 709 705 710 730 711 705 730 706 711 730 710 735 711 730 735 736 711 730 731 706 711 730 736 731 711 706 711 731 712 706 731 707 712 731 711 736 712 731 736 737 712 731 732 707 712 731 737 732 712 707 712 732 713 707 732 708 713 732 712 737 713 732 737 738 713 732 733 708 713 732 738 733 713 708 713 733 714 708 733 709 714 733 713 738 714 733 738 739 714 733 734 709 714 733 739 734 714 710 715 735 716 710 735 711 716 735 715 740 716 735 740 741 716 735 736 711 716 735 741 736 716 711 716 736 717 711 736 712 717 736 716 741 717 736 741 742 717 736 737 712 717 736 742 737 717 712 717 737 718 712 737 713 718 737 717 742 718 737 742 743 718 737 738 713 718 737 743 738 718 713 718 738 719 713 738 714 719 738 718 743 719 738 743 744 719 738 739 714 719 738 744 739 719 715 720 740 721 715 740 716 721 740 720 745 721 740 745 746 721 740 741 716 721 740 746 741 721 716 721 741 722 716 741 717 722 741 721 746 722 741 746 747 722 741 742 717 722 741 747 742 722 717 722 742 723 717 742 718 723 742 722 747 723 742 747 748 723 742 743 718 723 742 748 743 723 718 723 743 724 718 743 719 724 743 723 748 724 743 748 749 724 743 744 719 724 743 749 744 724 725 730 750 731 725 750 726 731 750 730 755 731 750 755 756 731 750 751 726 731 750 756 751 731 726 731 751 732 726 751 727 732 751 731 756 732 751 756 757 732 751 752 727 732 751 757 752 732 727 732 752 733 727 752 728 733 752 732 757 733 752 757 758 733 752 753 728 733 752 758 753 733 728 733 753 734 728 753 729 734 753 733 758 734 753 758 759 734 753 754 729 734 753 759 754 734 730 735 755 736 730 755 731 736 755 735 760 736 755 760 761 736 755 756 731 736 755 761 756 736 731 736 756 737 731 756 732 737 756 736 761 737 756 761 762 737 756 757 732 737 756 762 757 737 732 737 757 738 732 757 733 738 757 737 762 738 757 762 763 738 757 758 733 738 757 763 758 738 733 738 758 739 733 758 734 739 758 738 763 739 758 763 764 739 758 759 734 739 758 764 759 739 735 740 760 741 735 760 736 741 760 740 765 741 760 765 766 741 760 761 736 741 760 766 761 741 736 741 761 742 736 761 737 742 761 741 766 742 761 766 767 742 761 762 737 742 761 767 762 742 737 742 762 743 737 762 738 743 762 742 767 743 762 767 768 743 762 763 738 743 762 768 763 743 738 743 763 744 738 763 739 744 763 743 768 744 763 768 769 744 763 764 739 744 763 769 764 744 740 745 765 746 740 765 741 746 765 745 770 746 765 770 771 746 765 766 741 746 765 771 766 746 741 746 766 747 741 766 742 747 766 746 771 747 766 771 772 747 766 767 742 747 766 772 767 747 742 747 767 748 742 767 743 748 767 747 772 748 767 772 773 748 767 768 743 748 767 773 768 748 743 748 768 749 743 768 744 749 768 748 773 749 768 773 774 749 768 769 744 749 768 774 769 749 750 755 775 756 750 775 751 756 775 755 780 756 775 780 781 756 775 776 751 756 775 781 776 756 751 756 776 757 751 776 752 757 776 756 781 757 776 781 782 757 776 777 752 757 776 782 777 757 752 757 777 758 752 777 753 758 777 757 782 758 777 782 783 758 777 778 753 758 777 783 778 758 753 758 778 759 753 778 754 759 778 758 783 759 778 783 784 759 778 779 754 759 778 784 779 759 755 760 780 761 755 780 756 761 780 760 785 761 780 785 786 761 780 781 756 761 780 786 781 761 756 761 781 762 756 781 757 762 781 761 786 762 781 786 787 762 781 782 757 762 781 787 782 762 757 762 782 763 757 782 758 763 782 762 787 763 782 787 788 763 782 783 758 763 782 788 783 763 758 763 783 764 758 783 759 764 783 763 788 764 783 788 789 764 783 784 759 764 783 789 784 764 760 765 785 766 760 785 761 766 785 765 790 766 785 790 791 766 785 786 761 766 785 791 786 766 761 766 786 767 761 786 762 767 786 766 791 767 786 791 792 767 786 787 762 767 786 792 787 767 762 767 787 768 762 787 763 768 787 767 792 768 787 792 793 768 787 788 763 768 787 793 788 768 763 768 788 769 763 788 764 769 788 768 793 769 788 793 794 769 788 789 764 769 788 794 789 769 765 770 790 771 765 790 766 771 790 770 795 771 790 795 796 771 790 791 766 771 790 796 791 771 766 771 791 772 766 791 767 772 791 771 796 772 791 796 797 772 791 792 767 772 791 797 792 772 767 772 792 773 767 792 768 773 792 772 797 773 792 797 798 773 792 793 768 773 792 798 793 773 768 773 793 774 768 793 769 774 793 773 798 774 793 798 799 774 793 794 769 774 793 799 794 774 775 780 800 781 775 800 776 781 800 780 805 781 800 805 806 781 800 801 776 781 800 806 801 781 776 781 801 782 776 801 777 782 801 781 806 782 801 806 807 782 801 802 777 782 801 807 802 782 777 782 802 783 777 802 778 783 802 782 807 783 802 807 808 783 802 803 778 783 802 808 803 783 778 783 803 784 778 803 779 784 803 783 808 784 803 808 809 784 803 804 779 784 803 809 804 784 780 785 805 786 780 805 781 786 805 785 810 786 805 810 811 786 805 806 781 786 805 811 806 786 781 786 806 787 781 806 782 787 806 786 811 787 806 811 812 787 806 807 782 787 806 812 807 787 782 787 807 788 782 807 783 788 807 787 812 788 807 812 813 788 807 808 783 788 807 813 808 788 783 788 808 789 783 808 784 789 808 788 813 789 808 813 814 789 808 809 784 789 808 814 809 789 785 790 810 791 785 810 786 791 810 790 815 791 810 815 816 791 810 811 786 791 810 816 811 791 786 791 811 792 786 811 787 792 811 791 816 792 811 816 817 792 811 812 787 792 811 817 812 792 787 792 812 793 787 812 788 793 812 792 817 793 812 817 818 793 812 813 788 793 812 818 813 793 788 793 813 794 788 813 789 794 813 793 818 794 813 818 819 794 813 814 789 794 813 819 814 794 790 795 815 796 790 815 791 796 815 795 820 796 815 820 821 796 815 816 791 796 815 821 816 796 791 796 816 797 791 816 792 797 816 796 821 797 816 821 822 797 816 817 792 797 816 822 817 797 792 797 817 798 792 817 793 798 817 797 822 798 817 822 823 798 817 818 793 798 817 823 818 798 793 798 818 799 793 818 794 799 818 798 823 799 818 823 824 799 818 819 794 799 818 824 819 799" node="world world world world world world world world world world world world world world world world world world world world world gel_1_1_1 gel_1_1_2 gel_1_1_3 gel_1_1_4 world world world world world world world world world world world gel_2_1_1 gel_2_1_2 gel_2_1_3 gel_2_1_4 world world world world world world world world world world world gel_3_1_1 gel_3_1_2 gel_3_1_3 gel_3_1_4 world world world world world world world world world world world gel_4_1_1 gel_4_1_2 gel_4_1_3 gel_4_1_4 world world world world world world world world world world world gel_5_1_1 gel_5_1_2 gel_5_1_3 gel_5_1_4 world world world world world world world world world world world gel_6_1_1 gel_6_1_2 gel_6_1_3 gel_6_1_4 world world world world world world world world world world world gel_7_1_1 gel_7_1_2 gel_7_1_3 gel_7_1_4 world world world world world world world world world world world gel_8_1_1 gel_8_1_2 gel_8_1_3 gel_8_1_4 world world world world world world world world world world world gel_9_1_1 gel_9_1_2 gel_9_1_3 gel_9_1_4 world world world world world world world world world world world gel_10_1_1 gel_10_1_2 gel_10_1_3 gel_10_1_4 world world world world world world world world world world world gel_11_1_1 gel_11_1_2 gel_11_1_3 gel_11_1_4 world world world world world world world world world world world gel_12_1_1 gel_12_1_2 gel_12_1_3 gel_12_1_4 world world world world world world world world world world world gel_13_1_1 gel_13_1_2 gel_13_1_3 gel_13_1_4 world world world world world world world world world world world gel_14_1_1 gel_14_1_2 gel_14_1_3 gel_14_1_4 world world world world world world world world world world world gel_15_1_1 gel_15_1_2 gel_15_1_3 gel_15_1_4 world world world world world world world world world world world world world world world world world world world world" nodecoord="-0.06 -0.0225 -0.018 -0.06 -0.0225 -0.0135 -0.06 -0.0225 -0.009 -0.06 -0.0225 -0.0045 -0.06 -0.0225 0 -0.06 0 -0.018 -0.06 0 -0.0135 -0.06 0 -0.009 -0.06 0 -0.0045 -0.06 0 0 -0.06 0.0225 -0.018 -0.06 0.0225 -0.0135 -0.06 0.0225 -0.009 -0.06 0.0225 -0.0045 -0.06 0.0225 0 -0.0525 -0.0225 -0.018 -0.0525 -0.0225 -0.0135 -0.0525 -0.0225 -0.009 -0.0525 -0.0225 -0.0045 -0.0525 -0.0225 0 -0.0525 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.0525 0.0225 -0.018 -0.0525 0.0225 -0.0135 -0.0525 0.0225 -0.009 -0.0525 0.0225 -0.0045 -0.0525 0.0225 0 -0.045 -0.0225 -0.018 -0.045 -0.0225 -0.0135 -0.045 -0.0225 -0.009 -0.045 -0.0225 -0.0045 -0.045 -0.0225 0 -0.045 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.045 0.0225 -0.018 -0.045 0.0225 -0.0135 -0.045 0.0225 -0.009 -0.045 0.0225 -0.0045 -0.045 0.0225 0 -0.0375 -0.0225 -0.018 -0.0375 -0.0225 -0.0135 -0.0375 -0.0225 -0.009 -0.0375 -0.0225 -0.0045 -0.0375 -0.0225 0 -0.0375 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.0375 0.0225 -0.018 -0.0375 0.0225 -0.0135 -0.0375 0.0225 -0.009 -0.0375 0.0225 -0.0045 -0.0375 0.0225 0 -0.03 -0.0225 -0.018 -0.03 -0.0225 -0.0135 -0.03 -0.0225 -0.009 -0.03 -0.0225 -0.0045 -0.03 -0.0225 0 -0.03 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.03 0.0225 -0.018 -0.03 0.0225 -0.0135 -0.03 0.0225 -0.009 -0.03 0.0225 -0.0045 -0.03 0.0225 0 -0.0225 -0.0225 -0.018 -0.0225 -0.0225 -0.0135 -0.0225 -0.0225 -0.009 -0.0225 -0.0225 -0.0045 -0.0225 -0.0225 0 -0.0225 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.0225 0.0225 -0.018 -0.0225 0.0225 -0.0135 -0.0225 0.0225 -0.009 -0.0225 0.0225 -0.0045 -0.0225 0.0225 0 -0.015 -0.0225 -0.018 -0.015 -0.0225 -0.0135 -0.015 -0.0225 -0.009 -0.015 -0.0225 -0.0045 -0.015 -0.0225 0 -0.015 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.015 0.0225 -0.018 -0.015 0.0225 -0.0135 -0.015 0.0225 -0.009 -0.015 0.0225 -0.0045 -0.015 0.0225 0 -0.0075 -0.0225 -0.018 -0.0075 -0.0225 -0.0135 -0.0075 -0.0225 -0.009 -0.0075 -0.0225 -0.0045 -0.0075 -0.0225 0 -0.0075 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 -0.0075 0.0225 -0.018 -0.0075 0.0225 -0.0135 -0.0075 0.0225 -0.009 -0.0075 0.0225 -0.0045 -0.0075 0.0225 0 0 -0.0225 -0.018 0 -0.0225 -0.0135 0 -0.0225 -0.009 0 -0.0225 -0.0045 0 -0.0225 0 0 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0 0.0225 -0.018 0 0.0225 -0.0135 0 0.0225 -0.009 0 0.0225 -0.0045 0 0.0225 0 0.0075 -0.0225 -0.018 0.0075 -0.0225 -0.0135 0.0075 -0.0225 -0.009 0.0075 -0.0225 -0.0045 0.0075 -0.0225 0 0.0075 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.0075 0.0225 -0.018 0.0075 0.0225 -0.0135 0.0075 0.0225 -0.009 0.0075 0.0225 -0.0045 0.0075 0.0225 0 0.015 -0.0225 -0.018 0.015 -0.0225 -0.0135 0.015 -0.0225 -0.009 0.015 -0.0225 -0.0045 0.015 -0.0225 0 0.015 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.015 0.0225 -0.018 0.015 0.0225 -0.0135 0.015 0.0225 -0.009 0.015 0.0225 -0.0045 0.015 0.0225 0 0.0225 -0.0225 -0.018 0.0225 -0.0225 -0.0135 0.0225 -0.0225 -0.009 0.0225 -0.0225 -0.0045 0.0225 -0.0225 0 0.0225 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.0225 0.0225 -0.018 0.0225 0.0225 -0.0135 0.0225 0.0225 -0.009 0.0225 0.0225 -0.0045 0.0225 0.0225 0 0.03 -0.0225 -0.018 0.03 -0.0225 -0.0135 0.03 -0.0225 -0.009 0.03 -0.0225 -0.0045 0.03 -0.0225 0 0.03 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.03 0.0225 -0.018 0.03 0.0225 -0.0135 0.03 0.0225 -0.009 0.03 0.0225 -0.0045 0.03 0.0225 0 0.0375 -0.0225 -0.018 0.0375 -0.0225 -0.0135 0.0375 -0.0225 -0.009 0.0375 -0.0225 -0.0045 0.0375 -0.0225 0 0.0375 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.0375 0.0225 -0.018 0.0375 0.0225 -0.0135 0.0375 0.0225 -0.009 0.0375 0.0225 -0.0045 0.0375 0.0225 0 0.045 -0.0225 -0.018 0.045 -0.0225 -0.0135 0.045 -0.0225 -0.009 0.045 -0.0225 -0.0045 0.045 -0.0225 0 0.045 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.045 0.0225 -0.018 0.045 0.0225 -0.0135 0.045 0.0225 -0.009 0.045 0.0225 -0.0045 0.045 0.0225 0 0.0525 -0.0225 -0.018 0.0525 -0.0225 -0.0135 0.0525 -0.0225 -0.009 0.0525 -0.0225 -0.0045 0.0525 -0.0225 0 0.0525 0 -0.018 0 0 0 0 0 0 0 0 0 0 0 0 0.0525 0.0225 -0.018 0.0525 0.0225 -0.0135 0.0525 0.0225 -0.009 0.0525 0.0225 -0.0045 0.0525 0.0225 0 0.06 -0.0225 -0.018 0.06 -0.0225 -0.0135 0.06 -0.0225 -0.009 0.06 -0.0225 -0.0045 0.06 -0.0225 0 0.06 0 -0.018 0.06 0 -0.0135 0.06 0 -0.009 0.06 0 -0.0045 0.06 0 0 0.06 0.0225 -0.018 0.06 0.0225 -0.0135 0.06 0.0225 -0.009 0.06 0.0225 -0.0045 0.06 0.0225 0">
+    <flex name="gel" dim="3" radius="5e-05" rgba="0.75 0.85 0.95 0.85" flatskin="true" cellcount="8 2 1" dof="quadratic" body="world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world world" vertex="-0.06 -0.0225 -0.018 -0.06 -0.0225 -0.009 -0.06 -0.0225 0 -0.06 -0.01125 -0.018 -0.06 -0.01125 -0.009 -0.06 -0.01125 0 -0.06 0 -0.018 -0.06 0 -0.009 -0.06 0 0 -0.06 0.01125 -0.018 -0.06 0.01125 -0.009 -0.06 0.01125 0 -0.06 0.0225 -0.018 -0.06 0.0225 -0.009 -0.06 0.0225 0 -0.0525 -0.0225 -0.018 -0.0525 -0.0225 -0.009 -0.0525 -0.0225 0 -0.0525 -0.01125 -0.018 -0.0525 -0.01125 -0.009 -0.0525 -0.01125 0 -0.0525 0 -0.018 -0.0525 0 -0.009 -0.0525 0 0 -0.0525 0.01125 -0.018 -0.0525 0.01125 -0.009 -0.0525 0.01125 0 -0.0525 0.0225 -0.018 -0.0525 0.0225 -0.009 -0.0525 0.0225 0 -0.045 -0.0225 -0.018 -0.045 -0.0225 -0.009 -0.045 -0.0225 0 -0.045 -0.01125 -0.018 -0.045 -0.01125 -0.009 -0.045 -0.01125 0 -0.045 0 -0.018 -0.045 0 -0.009 -0.045 0 0 -0.045 0.01125 -0.018 -0.045 0.01125 -0.009 -0.045 0.01125 0 -0.045 0.0225 -0.018 -0.045 0.0225 -0.009 -0.045 0.0225 0 -0.0375 -0.0225 -0.018 -0.0375 -0.0225 -0.009 -0.0375 -0.0225 0 -0.0375 -0.01125 -0.018 -0.0375 -0.01125 -0.009 -0.0375 -0.01125 0 -0.0375 0 -0.018 -0.0375 0 -0.009 -0.0375 0 0 -0.0375 0.01125 -0.018 -0.0375 0.01125 -0.009 -0.0375 0.01125 0 -0.0375 0.0225 -0.018 -0.0375 0.0225 -0.009 -0.0375 0.0225 0 -0.03 -0.0225 -0.018 -0.03 -0.0225 -0.009 -0.03 -0.0225 0 -0.03 -0.01125 -0.018 -0.03 -0.01125 -0.009 -0.03 -0.01125 0 -0.03 0 -0.018 -0.03 0 -0.009 -0.03 0 0 -0.03 0.01125 -0.018 -0.03 0.01125 -0.009 -0.03 0.01125 0 -0.03 0.0225 -0.018 -0.03 0.0225 -0.009 -0.03 0.0225 0 -0.0225 -0.0225 -0.018 -0.0225 -0.0225 -0.009 -0.0225 -0.0225 0 -0.0225 -0.01125 -0.018 -0.0225 -0.01125 -0.009 -0.0225 -0.01125 0 -0.0225 0 -0.018 -0.0225 0 -0.009 -0.0225 0 0 -0.0225 0.01125 -0.018 -0.0225 0.01125 -0.009 -0.0225 0.01125 0 -0.0225 0.0225 -0.018 -0.0225 0.0225 -0.009 -0.0225 0.0225 0 -0.015 -0.0225 -0.018 -0.015 -0.0225 -0.009 -0.015 -0.0225 0 -0.015 -0.01125 -0.018 -0.015 -0.01125 -0.009 -0.015 -0.01125 0 -0.015 0 -0.018 -0.015 0 -0.009 -0.015 0 0 -0.015 0.01125 -0.018 -0.015 0.01125 -0.009 -0.015 0.01125 0 -0.015 0.0225 -0.018 -0.015 0.0225 -0.009 -0.015 0.0225 0 -0.0075 -0.0225 -0.018 -0.0075 -0.0225 -0.009 -0.0075 -0.0225 0 -0.0075 -0.01125 -0.018 -0.0075 -0.01125 -0.009 -0.0075 -0.01125 0 -0.0075 0 -0.018 -0.0075 0 -0.009 -0.0075 0 0 -0.0075 0.01125 -0.018 -0.0075 0.01125 -0.009 -0.0075 0.01125 0 -0.0075 0.0225 -0.018 -0.0075 0.0225 -0.009 -0.0075 0.0225 0 0 -0.0225 -0.018 0 -0.0225 -0.009 0 -0.0225 0 0 -0.01125 -0.018 0 -0.01125 -0.009 0 -0.01125 0 0 0 -0.018 0 0 -0.009 0 0 0 0 0.01125 -0.018 0 0.01125 -0.009 0 0.01125 0 0 0.0225 -0.018 0 0.0225 -0.009 0 0.0225 0 0.0075 -0.0225 -0.018 0.0075 -0.0225 -0.009 0.0075 -0.0225 0 0.0075 -0.01125 -0.018 0.0075 -0.01125 -0.009 0.0075 -0.01125 0 0.0075 0 -0.018 0.0075 0 -0.009 0.0075 0 0 0.0075 0.01125 -0.018 0.0075 0.01125 -0.009 0.0075 0.01125 0 0.0075 0.0225 -0.018 0.0075 0.0225 -0.009 0.0075 0.0225 0 0.015 -0.0225 -0.018 0.015 -0.0225 -0.009 0.015 -0.0225 0 0.015 -0.01125 -0.018 0.015 -0.01125 -0.009 0.015 -0.01125 0 0.015 0 -0.018 0.015 0 -0.009 0.015 0 0 0.015 0.01125 -0.018 0.015 0.01125 -0.009 0.015 0.01125 0 0.015 0.0225 -0.018 0.015 0.0225 -0.009 0.015 0.0225 0 0.0225 -0.0225 -0.018 0.0225 -0.0225 -0.009 0.0225 -0.0225 0 0.0225 -0.01125 -0.018 0.0225 -0.01125 -0.009 0.0225 -0.01125 0 0.0225 0 -0.018 0.0225 0 -0.009 0.0225 0 0 0.0225 0.01125 -0.018 0.0225 0.01125 -0.009 0.0225 0.01125 0 0.0225 0.0225 -0.018 0.0225 0.0225 -0.009 0.0225 0.0225 0 0.03 -0.0225 -0.018 0.03 -0.0225 -0.009 0.03 -0.0225 0 0.03 -0.01125 -0.018 0.03 -0.01125 -0.009 0.03 -0.01125 0 0.03 0 -0.018 0.03 0 -0.009 0.03 0 0 0.03 0.01125 -0.018 0.03 0.01125 -0.009 0.03 0.01125 0 0.03 0.0225 -0.018 0.03 0.0225 -0.009 0.03 0.0225 0 0.0375 -0.0225 -0.018 0.0375 -0.0225 -0.009 0.0375 -0.0225 0 0.0375 -0.01125 -0.018 0.0375 -0.01125 -0.009 0.0375 -0.01125 0 0.0375 0 -0.018 0.0375 0 -0.009 0.0375 0 0 0.0375 0.01125 -0.018 0.0375 0.01125 -0.009 0.0375 0.01125 0 0.0375 0.0225 -0.018 0.0375 0.0225 -0.009 0.0375 0.0225 0 0.045 -0.0225 -0.018 0.045 -0.0225 -0.009 0.045 -0.0225 0 0.045 -0.01125 -0.018 0.045 -0.01125 -0.009 0.045 -0.01125 0 0.045 0 -0.018 0.045 0 -0.009 0.045 0 0 0.045 0.01125 -0.018 0.045 0.01125 -0.009 0.045 0.01125 0 0.045 0.0225 -0.018 0.045 0.0225 -0.009 0.045 0.0225 0 0.0525 -0.0225 -0.018 0.0525 -0.0225 -0.009 0.0525 -0.0225 0 0.0525 -0.01125 -0.018 0.0525 -0.01125 -0.009 0.0525 -0.01125 0 0.0525 0 -0.018 0.0525 0 -0.009 0.0525 0 0 0.0525 0.01125 -0.018 0.0525 0.01125 -0.009 0.0525 0.01125 0 0.0525 0.0225 -0.018 0.0525 0.0225 -0.009 0.0525 0.0225 0 0.06 -0.0225 -0.018 0.06 -0.0225 -0.009 0.06 -0.0225 0 0.06 -0.01125 -0.018 0.06 -0.01125 -0.009 0.06 -0.01125 0 0.06 0 -0.018 0.06 0 -0.009 0.06 0 0 0.06 0.01125 -0.018 0.06 0.01125 -0.009 0.06 0.01125 0 0.06 0.0225 -0.018 0.06 0.0225 -0.009 0.06 0.0225 0" element="0 3 15 4 0 15 1 4 15 3 18 4 15 18 19 4 15 16 1 4 15 19 16 4 1 4 16 5 1 16 2 5 16 4 19 5 16 19 20 5 16 17 2 5 16 20 17 5 3 6 18 7 3 18 4 7 18 6 21 7 18 21 22 7 18 19 4 7 18 22 19 7 4 7 19 8 4 19 5 8 19 7 22 8 19 22 23 8 19 20 5 8 19 23 20 8 6 9 21 10 6 21 7 10 21 9 24 10 21 24 25 10 21 22 7 10 21 25 22 10 7 10 22 11 7 22 8 11 22 10 25 11 22 25 26 11 22 23 8 11 22 26 23 11 9 12 24 13 9 24 10 13 24 12 27 13 24 27 28 13 24 25 10 13 24 28 25 13 10 13 25 14 10 25 11 14 25 13 28 14 25 28 29 14 25 26 11 14 25 29 26 14 15 18 30 19 15 30 16 19 30 18 33 19 30 33 34 19 30 31 16 19 30 34 31 19 16 19 31 20 16 31 17 20 31 19 34 20 31 34 35 20 31 32 17 20 31 35 32 20 18 21 33 22 18 33 19 22 33 21 36 22 33 36 37 22 33 34 19 22 33 37 34 22 19 22 34 23 19 34 20 23 34 22 37 23 34 37 38 23 34 35 20 23 34 38 35 23 21 24 36 25 21 36 22 25 36 24 39 25 36 39 40 25 36 37 22 25 36 40 37 25 22 25 37 26 22 37 23 26 37 25 40 26 37 40 41 26 37 38 23 26 37 41 38 26 24 27 39 28 24 39 25 28 39 27 42 28 39 42 43 28 39 40 25 28 39 43 40 28 25 28 40 29 25 40 26 29 40 28 43 29 40 43 44 29 40 41 26 29 40 44 41 29 30 33 45 34 30 45 31 34 45 33 48 34 45 48 49 34 45 46 31 34 45 49 46 34 31 34 46 35 31 46 32 35 46 34 49 35 46 49 50 35 46 47 32 35 46 50 47 35 33 36 48 37 33 48 34 37 48 36 51 37 48 51 52 37 48 49 34 37 48 52 49 37 34 37 49 38 34 49 35 38 49 37 52 38 49 52 53 38 49 50 35 38 49 53 50 38 36 39 51 40 36 51 37 40 51 39 54 40 51 54 55 40 51 52 37 40 51 55 52 40 37 40 52 41 37 52 38 41 52 40 55 41 52 55 56 41 52 53 38 41 52 56 53 41 39 42 54 43 39 54 40 43 54 42 57 43 54 57 58 43 54 55 40 43 54 58 55 43 40 43 55 44 40 55 41 44 55 43 58 44 55 58 59 44 55 56 41 44 55 59 56 44 45 48 60 49 45 60 46 49 60 48 63 49 60 63 64 49 60 61 46 49 60 64 61 49 46 49 61 50 46 61 47 50 61 49 64 50 61 64 65 50 61 62 47 50 61 65 62 50 48 51 63 52 48 63 49 52 63 51 66 52 63 66 67 52 63 64 49 52 63 67 64 52 49 52 64 53 49 64 50 53 64 52 67 53 64 67 68 53 64 65 50 53 64 68 65 53 51 54 66 55 51 66 52 55 66 54 69 55 66 69 70 55 66 67 52 55 66 70 67 55 52 55 67 56 52 67 53 56 67 55 70 56 67 70 71 56 67 68 53 56 67 71 68 56 54 57 69 58 54 69 55 58 69 57 72 58 69 72 73 58 69 70 55 58 69 73 70 58 55 58 70 59 55 70 56 59 70 58 73 59 70 73 74 59 70 71 56 59 70 74 71 59 60 63 75 64 60 75 61 64 75 63 78 64 75 78 79 64 75 76 61 64 75 79 76 64 61 64 76 65 61 76 62 65 76 64 79 65 76 79 80 65 76 77 62 65 76 80 77 65 63 66 78 67 63 78 64 67 78 66 81 67 78 81 82 67 78 79 64 67 78 82 79 67 64 67 79 68 64 79 65 68 79 67 82 68 79 82 83 68 79 80 65 68 79 83 80 68 66 69 81 70 66 81 67 70 81 69 84 70 81 84 85 70 81 82 67 70 81 85 82 70 67 70 82 71 67 82 68 71 82 70 85 71 82 85 86 71 82 83 68 71 82 86 83 71 69 72 84 73 69 84 70 73 84 72 87 73 84 87 88 73 84 85 70 73 84 88 85 73 70 73 85 74 70 85 71 74 85 73 88 74 85 88 89 74 85 86 71 74 85 89 86 74 75 78 90 79 75 90 76 79 90 78 93 79 90 93 94 79 90 91 76 79 90 94 91 79 76 79 91 80 76 91 77 80 91 79 94 80 91 94 95 80 91 92 77 80 91 95 92 80 78 81 93 82 78 93 79 82 93 81 96 82 93 96 97 82 93 94 79 82 93 97 94 82 79 82 94 83 79 94 80 83 94 82 97 83 94 97 98 83 94 95 80 83 94 98 95 83 81 84 96 85 81 96 82 85 96 84 99 85 96 99 100 85 96 97 82 85 96 100 97 85 82 85 97 86 82 97 83 86 97 85 100 86 97 100 101 86 97 98 83 86 97 101 98 86 84 87 99 88 84 99 85 88 99 87 102 88 99 102 103 88 99 100 85 88 99 103 100 88 85 88 100 89 85 100 86 89 100 88 103 89 100 103 104 89 100 101 86 89 100 104 101 89 90 93 105 94 90 105 91 94 105 93 108 94 105 108 109 94 105 106 91 94 105 109 106 94 91 94 106 95 91 106 92 95 106 94 109 95 106 109 110 95 106 107 92 95 106 110 107 95 93 96 108 97 93 108 94 97 108 96 111 97 108 111 112 97 108 109 94 97 108 112 109 97 94 97 109 98 94 109 95 98 109 97 112 98 109 112 113 98 109 110 95 98 109 113 110 98 96 99 111 100 96 111 97 100 111 99 114 100 111 114 115 100 111 112 97 100 111 115 112 100 97 100 112 101 97 112 98 101 112 100 115 101 112 115 116 101 112 113 98 101 112 116 113 101 99 102 114 103 99 114 100 103 114 102 117 103 114 117 118 103 114 115 100 103 114 118 115 103 100 103 115 104 100 115 101 104 115 103 118 104 115 118 119 104 115 116 101 104 115 119 116 104 105 108 120 109 105 120 106 109 120 108 123 109 120 123 124 109 120 121 106 109 120 124 121 109 106 109 121 110 106 121 107 110 121 109 124 110 121 124 125 110 121 122 107 110 121 125 122 110 108 111 123 112 108 123 109 112 123 111 126 112 123 126 127 112 123 124 109 112 123 127 124 112 109 112 124 113 109 124 110 113 124 112 127 113 124 127 128 113 124 125 110 113 124 128 125 113 111 114 126 115 111 126 112 115 126 114 129 115 126 129 130 115 126 127 112 115 126 130 127 115 112 115 127 116 112 127 113 116 127 115 130 116 127 130 131 116 127 128 113 116 127 131 128 116 114 117 129 118 114 129 115 118 129 117 132 118 129 132 133 118 129 130 115 118 129 133 130 118 115 118 130 119 115 130 116 119 130 118 133 119 130 133 134 119 130 131 116 119 130 134 131 119 120 123 135 124 120 135 121 124 135 123 138 124 135 138 139 124 135 136 121 124 135 139 136 124 121 124 136 125 121 136 122 125 136 124 139 125 136 139 140 125 136 137 122 125 136 140 137 125 123 126 138 127 123 138 124 127 138 126 141 127 138 141 142 127 138 139 124 127 138 142 139 127 124 127 139 128 124 139 125 128 139 127 142 128 139 142 143 128 139 140 125 128 139 143 140 128 126 129 141 130 126 141 127 130 141 129 144 130 141 144 145 130 141 142 127 130 141 145 142 130 127 130 142 131 127 142 128 131 142 130 145 131 142 145 146 131 142 143 128 131 142 146 143 131 129 132 144 133 129 144 130 133 144 132 147 133 144 147 148 133 144 145 130 133 144 148 145 133 130 133 145 134 130 145 131 134 145 133 148 134 145 148 149 134 145 146 131 134 145 149 146 134 135 138 150 139 135 150 136 139 150 138 153 139 150 153 154 139 150 151 136 139 150 154 151 139 136 139 151 140 136 151 137 140 151 139 154 140 151 154 155 140 151 152 137 140 151 155 152 140 138 141 153 142 138 153 139 142 153 141 156 142 153 156 157 142 153 154 139 142 153 157 154 142 139 142 154 143 139 154 140 143 154 142 157 143 154 157 158 143 154 155 140 143 154 158 155 143 141 144 156 145 141 156 142 145 156 144 159 145 156 159 160 145 156 157 142 145 156 160 157 145 142 145 157 146 142 157 143 146 157 145 160 146 157 160 161 146 157 158 143 146 157 161 158 146 144 147 159 148 144 159 145 148 159 147 162 148 159 162 163 148 159 160 145 148 159 163 160 148 145 148 160 149 145 160 146 149 160 148 163 149 160 163 164 149 160 161 146 149 160 164 161 149 150 153 165 154 150 165 151 154 165 153 168 154 165 168 169 154 165 166 151 154 165 169 166 154 151 154 166 155 151 166 152 155 166 154 169 155 166 169 170 155 166 167 152 155 166 170 167 155 153 156 168 157 153 168 154 157 168 156 171 157 168 171 172 157 168 169 154 157 168 172 169 157 154 157 169 158 154 169 155 158 169 157 172 158 169 172 173 158 169 170 155 158 169 173 170 158 156 159 171 160 156 171 157 160 171 159 174 160 171 174 175 160 171 172 157 160 171 175 172 160 157 160 172 161 157 172 158 161 172 160 175 161 172 175 176 161 172 173 158 161 172 176 173 161 159 162 174 163 159 174 160 163 174 162 177 163 174 177 178 163 174 175 160 163 174 178 175 163 160 163 175 164 160 175 161 164 175 163 178 164 175 178 179 164 175 176 161 164 175 179 176 164 165 168 180 169 165 180 166 169 180 168 183 169 180 183 184 169 180 181 166 169 180 184 181 169 166 169 181 170 166 181 167 170 181 169 184 170 181 184 185 170 181 182 167 170 181 185 182 170 168 171 183 172 168 183 169 172 183 171 186 172 183 186 187 172 183 184 169 172 183 187 184 172 169 172 184 173 169 184 170 173 184 172 187 173 184 187 188 173 184 185 170 173 184 188 185 173 171 174 186 175 171 186 172 175 186 174 189 175 186 189 190 175 186 187 172 175 186 190 187 175 172 175 187 176 172 187 173 176 187 175 190 176 187 190 191 176 187 188 173 176 187 191 188 176 174 177 189 178 174 189 175 178 189 177 192 178 189 192 193 178 189 190 175 178 189 193 190 178 175 178 190 179 175 190 176 179 190 178 193 179 190 193 194 179 190 191 176 179 190 194 191 179 180 183 195 184 180 195 181 184 195 183 198 184 195 198 199 184 195 196 181 184 195 199 196 184 181 184 196 185 181 196 182 185 196 184 199 185 196 199 200 185 196 197 182 185 196 200 197 185 183 186 198 187 183 198 184 187 198 186 201 187 198 201 202 187 198 199 184 187 198 202 199 187 184 187 199 188 184 199 185 188 199 187 202 188 199 202 203 188 199 200 185 188 199 203 200 188 186 189 201 190 186 201 187 190 201 189 204 190 201 204 205 190 201 202 187 190 201 205 202 190 187 190 202 191 187 202 188 191 202 190 205 191 202 205 206 191 202 203 188 191 202 206 203 191 189 192 204 193 189 204 190 193 204 192 207 193 204 207 208 193 204 205 190 193 204 208 205 193 190 193 205 194 190 205 191 194 205 193 208 194 205 208 209 194 205 206 191 194 205 209 206 194 195 198 210 199 195 210 196 199 210 198 213 199 210 213 214 199 210 211 196 199 210 214 211 199 196 199 211 200 196 211 197 200 211 199 214 200 211 214 215 200 211 212 197 200 211 215 212 200 198 201 213 202 198 213 199 202 213 201 216 202 213 216 217 202 213 214 199 202 213 217 214 202 199 202 214 203 199 214 200 203 214 202 217 203 214 217 218 203 214 215 200 203 214 218 215 203 201 204 216 205 201 216 202 205 216 204 219 205 216 219 220 205 216 217 202 205 216 220 217 205 202 205 217 206 202 217 203 206 217 205 220 206 217 220 221 206 217 218 203 206 217 221 218 206 204 207 219 208 204 219 205 208 219 207 222 208 219 222 223 208 219 220 205 208 219 223 220 208 205 208 220 209 205 220 206 209 220 208 223 209 220 223 224 209 220 221 206 209 220 224 221 209 210 213 225 214 210 225 211 214 225 213 228 214 225 228 229 214 225 226 211 214 225 229 226 214 211 214 226 215 211 226 212 215 226 214 229 215 226 229 230 215 226 227 212 215 226 230 227 215 213 216 228 217 213 228 214 217 228 216 231 217 228 231 232 217 228 229 214 217 228 232 229 217 214 217 229 218 214 229 215 218 229 217 232 218 229 232 233 218 229 230 215 218 229 233 230 218 216 219 231 220 216 231 217 220 231 219 234 220 231 234 235 220 231 232 217 220 231 235 232 220 217 220 232 221 217 232 218 221 232 220 235 221 232 235 236 221 232 233 218 221 232 236 233 221 219 222 234 223 219 234 220 223 234 222 237 223 234 237 238 223 234 235 220 223 234 238 235 223 220 223 235 224 220 235 221 224 235 223 238 224 235 238 239 224 235 236 221 224 235 239 236 224 225 228 240 229 225 240 226 229 240 228 243 229 240 243 244 229 240 241 226 229 240 244 241 229 226 229 241 230 226 241 227 230 241 229 244 230 241 244 245 230 241 242 227 230 241 245 242 230 228 231 243 232 228 243 229 232 243 231 246 232 243 246 247 232 243 244 229 232 243 247 244 232 229 232 244 233 229 244 230 233 244 232 247 233 244 247 248 233 244 245 230 233 244 248 245 233 231 234 246 235 231 246 232 235 246 234 249 235 246 249 250 235 246 247 232 235 246 250 247 235 232 235 247 236 232 247 233 236 247 235 250 236 247 250 251 236 247 248 233 236 247 251 248 236 234 237 249 238 234 249 235 238 249 237 252 238 249 252 253 238 249 250 235 238 249 253 250 238 235 238 250 239 235 250 236 239 250 238 253 239 250 253 254 239 250 251 236 239 250 254 251 239" node="world world world world world world world world world world world world world world world world world world world gel_1_1_1 gel_1_1_2 world gel_1_2_1 gel_1_2_2 world gel_1_3_1 gel_1_3_2 world world world world world world world gel_2_1_1 gel_2_1_2 world gel_2_2_1 gel_2_2_2 world gel_2_3_1 gel_2_3_2 world world world world world world world gel_3_1_1 gel_3_1_2 world gel_3_2_1 gel_3_2_2 world gel_3_3_1 gel_3_3_2 world world world world world world world gel_4_1_1 gel_4_1_2 world gel_4_2_1 gel_4_2_2 world gel_4_3_1 gel_4_3_2 world world world world world world world gel_5_1_1 gel_5_1_2 world gel_5_2_1 gel_5_2_2 world gel_5_3_1 gel_5_3_2 world world world world world world world gel_6_1_1 gel_6_1_2 world gel_6_2_1 gel_6_2_2 world gel_6_3_1 gel_6_3_2 world world world world world world world gel_7_1_1 gel_7_1_2 world gel_7_2_1 gel_7_2_2 world gel_7_3_1 gel_7_3_2 world world world world world world world gel_8_1_1 gel_8_1_2 world gel_8_2_1 gel_8_2_2 world gel_8_3_1 gel_8_3_2 world world world world world world world gel_9_1_1 gel_9_1_2 world gel_9_2_1 gel_9_2_2 world gel_9_3_1 gel_9_3_2 world world world world world world world gel_10_1_1 gel_10_1_2 world gel_10_2_1 gel_10_2_2 world gel_10_3_1 gel_10_3_2 world world world world world world world gel_11_1_1 gel_11_1_2 world gel_11_2_1 gel_11_2_2 world gel_11_3_1 gel_11_3_2 world world world world world world world gel_12_1_1 gel_12_1_2 world gel_12_2_1 gel_12_2_2 world gel_12_3_1 gel_12_3_2 world world world world world world world gel_13_1_1 gel_13_1_2 world gel_13_2_1 gel_13_2_2 world gel_13_3_1 gel_13_3_2 world world world world world world world gel_14_1_1 gel_14_1_2 world gel_14_2_1 gel_14_2_2 world gel_14_3_1 gel_14_3_2 world world world world world world world gel_15_1_1 gel_15_1_2 world gel_15_2_1 gel_15_2_2 world gel_15_3_1 gel_15_3_2 world world world world world world world world world world world world world world world world world world" nodecoord="-0.06 -0.0225 -0.018 -0.06 -0.0225 -0.009 -0.06 -0.0225 0 -0.06 -0.01125 -0.018 -0.06 -0.01125 -0.009 -0.06 -0.01125 0 -0.06 0 -0.018 -0.06 0 -0.009 -0.06 0 0 -0.06 0.01125 -0.018 -0.06 0.01125 -0.009 -0.06 0.01125 0 -0.06 0.0225 -0.018 -0.06 0.0225 -0.009 -0.06 0.0225 0 -0.0525 -0.0225 -0.018 -0.0525 -0.0225 -0.009 -0.0525 -0.0225 0 -0.0525 -0.01125 -0.018 0 0 0 0 0 0 -0.0525 0 -0.018 0 0 0 0 0 0 -0.0525 0.01125 -0.018 0 0 0 0 0 0 -0.0525 0.0225 -0.018 -0.0525 0.0225 -0.009 -0.0525 0.0225 0 -0.045 -0.0225 -0.018 -0.045 -0.0225 -0.009 -0.045 -0.0225 0 -0.045 -0.01125 -0.018 0 0 0 0 0 0 -0.045 0 -0.018 0 0 0 0 0 0 -0.045 0.01125 -0.018 0 0 0 0 0 0 -0.045 0.0225 -0.018 -0.045 0.0225 -0.009 -0.045 0.0225 0 -0.0375 -0.0225 -0.018 -0.0375 -0.0225 -0.009 -0.0375 -0.0225 0 -0.0375 -0.01125 -0.018 0 0 0 0 0 0 -0.0375 0 -0.018 0 0 0 0 0 0 -0.0375 0.01125 -0.018 0 0 0 0 0 0 -0.0375 0.0225 -0.018 -0.0375 0.0225 -0.009 -0.0375 0.0225 0 -0.03 -0.0225 -0.018 -0.03 -0.0225 -0.009 -0.03 -0.0225 0 -0.03 -0.01125 -0.018 0 0 0 0 0 0 -0.03 0 -0.018 0 0 0 0 0 0 -0.03 0.01125 -0.018 0 0 0 0 0 0 -0.03 0.0225 -0.018 -0.03 0.0225 -0.009 -0.03 0.0225 0 -0.0225 -0.0225 -0.018 -0.0225 -0.0225 -0.009 -0.0225 -0.0225 0 -0.0225 -0.01125 -0.018 0 0 0 0 0 0 -0.0225 0 -0.018 0 0 0 0 0 0 -0.0225 0.01125 -0.018 0 0 0 0 0 0 -0.0225 0.0225 -0.018 -0.0225 0.0225 -0.009 -0.0225 0.0225 0 -0.015 -0.0225 -0.018 -0.015 -0.0225 -0.009 -0.015 -0.0225 0 -0.015 -0.01125 -0.018 0 0 0 0 0 0 -0.015 0 -0.018 0 0 0 0 0 0 -0.015 0.01125 -0.018 0 0 0 0 0 0 -0.015 0.0225 -0.018 -0.015 0.0225 -0.009 -0.015 0.0225 0 -0.0075 -0.0225 -0.018 -0.0075 -0.0225 -0.009 -0.0075 -0.0225 0 -0.0075 -0.01125 -0.018 0 0 0 0 0 0 -0.0075 0 -0.018 0 0 0 0 0 0 -0.0075 0.01125 -0.018 0 0 0 0 0 0 -0.0075 0.0225 -0.018 -0.0075 0.0225 -0.009 -0.0075 0.0225 0 0 -0.0225 -0.018 0 -0.0225 -0.009 0 -0.0225 0 0 -0.01125 -0.018 0 0 0 0 0 0 0 0 -0.018 0 0 0 0 0 0 0 0.01125 -0.018 0 0 0 0 0 0 0 0.0225 -0.018 0 0.0225 -0.009 0 0.0225 0 0.0075 -0.0225 -0.018 0.0075 -0.0225 -0.009 0.0075 -0.0225 0 0.0075 -0.01125 -0.018 0 0 0 0 0 0 0.0075 0 -0.018 0 0 0 0 0 0 0.0075 0.01125 -0.018 0 0 0 0 0 0 0.0075 0.0225 -0.018 0.0075 0.0225 -0.009 0.0075 0.0225 0 0.015 -0.0225 -0.018 0.015 -0.0225 -0.009 0.015 -0.0225 0 0.015 -0.01125 -0.018 0 0 0 0 0 0 0.015 0 -0.018 0 0 0 0 0 0 0.015 0.01125 -0.018 0 0 0 0 0 0 0.015 0.0225 -0.018 0.015 0.0225 -0.009 0.015 0.0225 0 0.0225 -0.0225 -0.018 0.0225 -0.0225 -0.009 0.0225 -0.0225 0 0.0225 -0.01125 -0.018 0 0 0 0 0 0 0.0225 0 -0.018 0 0 0 0 0 0 0.0225 0.01125 -0.018 0 0 0 0 0 0 0.0225 0.0225 -0.018 0.0225 0.0225 -0.009 0.0225 0.0225 0 0.03 -0.0225 -0.018 0.03 -0.0225 -0.009 0.03 -0.0225 0 0.03 -0.01125 -0.018 0 0 0 0 0 0 0.03 0 -0.018 0 0 0 0 0 0 0.03 0.01125 -0.018 0 0 0 0 0 0 0.03 0.0225 -0.018 0.03 0.0225 -0.009 0.03 0.0225 0 0.0375 -0.0225 -0.018 0.0375 -0.0225 -0.009 0.0375 -0.0225 0 0.0375 -0.01125 -0.018 0 0 0 0 0 0 0.0375 0 -0.018 0 0 0 0 0 0 0.0375 0.01125 -0.018 0 0 0 0 0 0 0.0375 0.0225 -0.018 0.0375 0.0225 -0.009 0.0375 0.0225 0 0.045 -0.0225 -0.018 0.045 -0.0225 -0.009 0.045 -0.0225 0 0.045 -0.01125 -0.018 0 0 0 0 0 0 0.045 0 -0.018 0 0 0 0 0 0 0.045 0.01125 -0.018 0 0 0 0 0 0 0.045 0.0225 -0.018 0.045 0.0225 -0.009 0.045 0.0225 0 0.0525 -0.0225 -0.018 0.0525 -0.0225 -0.009 0.0525 -0.0225 0 0.0525 -0.01125 -0.018 0 0 0 0 0 0 0.0525 0 -0.018 0 0 0 0 0 0 0.0525 0.01125 -0.018 0 0 0 0 0 0 0.0525 0.0225 -0.018 0.0525 0.0225 -0.009 0.0525 0.0225 0 0.06 -0.0225 -0.018 0.06 -0.0225 -0.009 0.06 -0.0225 0 0.06 -0.01125 -0.018 0.06 -0.01125 -0.009 0.06 -0.01125 0 0.06 0 -0.018 0.06 0 -0.009 0.06 0 0 0.06 0.01125 -0.018 0.06 0.01125 -0.009 0.06 0.01125 0 0.06 0.0225 -0.018 0.06 0.0225 -0.009 0.06 0.0225 0">
       <contact conaffinity="2" priority="1" friction="0.3" solref="0.015" solimp="0.5 0.999 0.0001" selfcollide="none" />
-      <elasticity young="15690.6" poisson="0.45" damping="0.002" />
+      <elasticity young="10540.9" poisson="0.45" damping="0.002" />
     </flex>
       
   </deformable>

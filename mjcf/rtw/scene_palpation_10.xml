@@ -29,6 +29,10 @@
     <!-- Young's modulus (Pa) from K_e = 0.35 N/mm (thesis eq. 4.50) through the
          bonded layer at 3 mm (generate_palpation.py gel_modulus). -->
     <numeric name="gel_material" data="15690.6 0.45"/>
+    <!-- The flex's element modulus (Pa): gel_material's over the stiffening of its
+         coarse cells, measured by indenting the flex (generate_palpation.py
+         flex_young_calibrated; docs/palpation.md). -->
+    <numeric name="gel_flex_young" data="10540.9"/>
     <numeric name="gel_nominal_stiffness" data="350 0.003"/>
   </custom>
 
@@ -58,16 +62,16 @@
 
   <tendon>
     <fixed name="rod_top_x">
-      <joint joint="gel_4_1_1_x" coef="0.2222222222"/>
-      <joint joint="gel_4_1_2_x" coef="0.7777777778"/>
+      <joint joint="gel_4_2_1_x" coef="0.987654321"/>
+      <joint joint="gel_4_2_2_x" coef="-0.04938271605"/>
     </fixed>
     <fixed name="rod_top_y">
-      <joint joint="gel_4_1_1_y" coef="0.2222222222"/>
-      <joint joint="gel_4_1_2_y" coef="0.7777777778"/>
+      <joint joint="gel_4_2_1_y" coef="0.987654321"/>
+      <joint joint="gel_4_2_2_y" coef="-0.04938271605"/>
     </fixed>
     <fixed name="rod_top_z">
-      <joint joint="gel_4_1_1_z" coef="0.2222222222"/>
-      <joint joint="gel_4_1_2_z" coef="0.7777777778"/>
+      <joint joint="gel_4_2_1_z" coef="0.987654321"/>
+      <joint joint="gel_4_2_2_z" coef="-0.04938271605"/>
     </fixed>
   </tendon>
 
@@ -82,6 +86,6 @@
     <!-- home: the arm at the arm file's home (probe tip 20 mm above the gel
          surface on the port axis: nothing touches), every equality satisfied;
          the gel undeformed; no actuator effort. -->
-    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 3.1115569259867188e-27 0.0026712365637789359 -0.0827611116647749 -2.2697007357405799e-28 0.080089875100995966 0 0 0 0 -0.02000000000000008 0 0 0 0 -0.0827611116647749 -0.022732674576152932 -1.6158621566886907e-27 0.41404099103196385 -0.013481147340389398 3.4026625138489073e-05 0.40793716737272623 -0.01348114734038942 -3.4026625138500104e-05 0.40793716737272623" ctrl="0 0 0 0 0 0 0"/>
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 3.1115569259867188e-27 0.0026712365637789359 -0.0827611116647749 -2.2697007357405799e-28 0.080089875100995966 0 0 0 0 -0.02000000000000008 0 0 0 0 -0.0827611116647749 -0.022732674576152932 -1.6158621566886907e-27 0.41404099103196385 -0.013481147340389398 3.4026625138489073e-05 0.40793716737272623 -0.01348114734038942 -3.4026625138500104e-05 0.40793716737272623" ctrl="0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

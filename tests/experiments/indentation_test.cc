@@ -6,9 +6,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "src/base/errors.h"
 #include "tests/test_support.h"
@@ -173,9 +175,12 @@ TEST(IndentationTest, NeedlePressedWithTheDrivingForceStaysOnThePad) {
   EXPECT_NEAR(on_pad, 1.5, 0.1);
 }
 
-// `rtwin model indent` works on the gel too (a frictionless mocap sphere of
-// the probe's radius, experiments/indentation.h): the same contrast, and the bonded
-// layer's order of magnitude away from the rod.
+// `rtwin model indent` on the gel (a frictionless mocap sphere of the
+// probe's radius, experiments/indentation.h), 8 mm sample: away from the rod
+// within x0.8-1.25 of the bonded layer of the gel's modulus at 1, 2 and 3 mm,
+// and the over/away contrast at 3 mm within 10 % of the converged
+// finite-element reference (data/palpation/gel_fe_reference.json, made by
+// scripts/gel_fe_reference.py; docs/palpation.md).
 TEST(IndentationTest, IndentationOfTheGel) {
   IndentationOptions o;
   o.radius = 0.010;
@@ -185,18 +190,28 @@ TEST(IndentationTest, IndentationOfTheGel) {
   const IndentationResult away = MeasureIndentation(scene, o);
   o.at = Eigen::Vector2d(-0.03, 0);
   const IndentationResult over = MeasureIndentation(scene, o);
-  ASSERT_FALSE(away.table.empty());
+  ASSERT_EQ(away.table.size(), 3u);
   ASSERT_EQ(away.table.size(), over.table.size());
-  const IndentationSample& a = away.table.back();
-  const IndentationSample& b = over.table.back();
-  std::printf("indent at %.1f mm: away %.3f N (layer %.3f N, x%.2f), over the rod %.3f N (x%.2f)\n",
-              a.depth * 1e3, a.force, a.analytic, a.force / a.analytic, b.force, b.force / a.force);
   EXPECT_NEAR(away.thickness, 0.018, 1e-9);
   EXPECT_TRUE(away.monotone);
   EXPECT_TRUE(over.monotone);
-  EXPECT_GT(a.force, 1.5 * a.analytic);
-  EXPECT_LT(a.force, 3.5 * a.analytic);
-  EXPECT_GT(b.force, 1.3 * a.force);
+  for (size_t k = 0; k < away.table.size(); ++k) {
+    const IndentationSample& a = away.table[k];
+    const IndentationSample& b = over.table[k];
+    std::printf("indent at %.1f mm: away %.3f N (layer %.3f N, x%.2f), over the rod %.3f N (x%.3f)\n",
+                a.depth * 1e3, a.force, a.analytic, a.force / a.analytic, b.force, b.force / a.force);
+    EXPECT_GT(a.force / a.analytic, 0.8) << a.depth;
+    EXPECT_LT(a.force / a.analytic, 1.25) << a.depth;
+  }
+  std::ifstream in(std::string(RTW_SOURCE_DIR) + "/data/palpation/gel_fe_reference.json");
+  ASSERT_TRUE(in.good());
+  const nlohmann::json ref = nlohmann::json::parse(in);
+  const nlohmann::json& ext = ref["samples"]["8"]["extrapolated"];
+  ASSERT_EQ(ref["depths_mm"].back().get<double>(), 3.0);
+  const double want = ext["contrast"].back().get<double>();
+  const double got = over.table.back().force / away.table.back().force;
+  std::printf("contrast at 3 mm: %.3f, finite-element reference %.3f (x%.3f)\n", got, want, got / want);
+  EXPECT_NEAR(got / want, 1.0, 0.10);
 }
 
 }  // namespace

@@ -123,10 +123,10 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
     std::printf("away from the rod: %.3f N at %.3f mm; bonded layer %.3f N (x%.2f)\n", away,
                 p.tip_depth_at_max * 1e3, analytic, away / analytic);
     EXPECT_NEAR(p.tip_depth_at_max, 0.003, 0.0003);
-    // docs/palpation.md: two cells across the width make the flex stiffer
-    // than the layer (x2.5 measured); within x1.5-3.5.
-    EXPECT_GT(away, 1.5 * analytic);
-    EXPECT_LT(away, 3.5 * analytic);
+    // docs/palpation.md: the flex's element modulus takes its cells'
+    // stiffening out; within x0.8-1.25 of the layer.
+    EXPECT_GT(away, 0.8 * analytic);
+    EXPECT_LT(away, 1.25 * analytic);
   }
   double previous = 1e9;
   for (int depth : kPalpationDepthsMm) {
@@ -139,8 +139,9 @@ TEST(PalpationTest, GelOverTheRodIsStifferThanAwayFromIt) {
                 over, p.tip_depth_at_max * 1e3, away, over / away);
     EXPECT_EQ(p.refused, 0);
     EXPECT_NEAR(p.tip_depth_at_max, 0.003, 0.0003);
-    // Measurably stiffer: at least 5% (the 14 mm sample, docs/palpation.md).
-    EXPECT_GT(over, 1.05 * away) << depth;
+    // Measurably stiffer: at least 1.5% (the 14 mm sample, 2.5 % in the
+    // finite-element reference, docs/palpation.md).
+    EXPECT_GT(over, 1.015 * away) << depth;
     // Deeper rods are felt less.
     EXPECT_LT(over, previous) << depth;
     previous = over;
@@ -154,7 +155,7 @@ TEST(PalpationTest, StiffnessContrastOfASample) {
   const StiffnessContrast c = MeasureStiffnessContrast(s, 0.003);
   std::printf("12 mm: over %.3f N (%.1f N/m), away %.3f N (%.1f N/m), ratio %.3f\n", c.force_over,
               c.stiffness_over, c.force_away, c.stiffness_away, c.ratio);
-  EXPECT_GT(c.ratio, 1.05);
+  EXPECT_GT(c.ratio, 1.03);
   EXPECT_NEAR(c.ratio, c.force_over / c.force_away, 1e-12);
   EXPECT_NEAR(c.stiffness_away, c.force_away / c.tip_depth_away, 1e-9);
   EXPECT_NEAR(c.tip_depth_over, 0.003, 0.0003);

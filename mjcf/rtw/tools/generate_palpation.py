@@ -50,13 +50,25 @@ NOMINAL_STIFFNESS = 350.0    # N/m
 NOMINAL_DEPTH = 0.003        # m
 GEL_POISSON = 0.45
 GEL_DAMPING = 0.002
-# Discretisation: trilinear dofs on 16 x 2 x 4 background cells (7.5 x 22.5 x
-# 4.5 mm; nodes 17 x 3 x 5, of which the bottom and the four walls are pinned:
-# 15 x 1 x 4 free nodes on the scan line, 180 dofs), 33 x 5 x 5 vertices
-# (3.75 mm along the scan line). Few dofs on purpose: a 10 s trial at 1 ms
-# must run faster than real time with the arm (docs/palpation.md).
-CELLS = (16, 2, 4)
-COUNT = (33, 5, 5)
+# Discretisation: quadratic dofs on 8 x 2 x 1 background cells (15 x 22.5 x
+# 18 mm; nodes = vertices 17 x 5 x 3, of which the bottom and the four walls
+# are pinned: 15 x 3 x 2 free nodes, 270 dofs; 3.75 mm along the scan line).
+# Few dofs on purpose: a 10 s trial at 1 ms must run faster than real time
+# with the arm (docs/palpation.md). Quadratic cells lock far less at nu =
+# 0.45 than trilinear ones: the force's growth with depth is the bonded
+# layer's (x1.45-1.52 of it at 1-3 mm with the modulus itself, where 16 x 2 x
+# 4 trilinear cells gave x2.2-3.2, 16 x 6 x 4 x1.3-1.8 at 5x the cost, and
+# finer quadratic grids diverged under Euler at 1 ms).
+CELLS = (8, 2, 1)
+COUNT = (17, 5, 3)
+DOF = "quadratic"
+# The coarse cells' residual stiffening is taken out of the flex's element
+# modulus: flex_young() indents the gel (mocap sphere of the probe's radius,
+# away from the rod) and scales the modulus by the geometric mean of the
+# bonded layer's force over the flex's at CALIBRATION_DEPTHS. The material's
+# modulus (numeric gel_material, the bonded layer's) stays gel_modulus().
+CALIBRATION_DEPTHS = (0.001, 0.002, 0.003)
+_FLEX_YOUNG = []  # flex_young(), computed once
 # Mass scaling as the pad's (generate.py PAD): 1e4 kg/m^3 on the nodes keeps
 # the contact penetration a small part of the indentation.
 GEL_DENSITY = 1.0e4
@@ -94,6 +106,50 @@ def gel_modulus():
   slope = (bonded_layer_force(1.0, GEL_POISSON, PROBE_RADIUS, GEL_DEPTH, NOMINAL_DEPTH + h)
            - bonded_layer_force(1.0, GEL_POISSON, PROBE_RADIUS, GEL_DEPTH, NOMINAL_DEPTH - h)) / (2 * h)
   return NOMINAL_STIFFNESS / slope
+
+
+def indent_gel(flex_young, depths=CALIBRATION_DEPTHS, x=None, rod_mm=DEFAULT_DEPTH_MM):
+  """Forces (N) of a mocap sphere of the probe's radius pressed at 5 mm/s into
+  the gel with the element modulus flex_young, held 0.2 s at each depth, at x
+  (default: the mirror point of the rod)."""
+  import mujoco
+  _, bodies, flex, tendons, eqs, x_r, _ = gel_xml(rod_mm, flex_young=flex_young)
+  x = -x_r if x is None else x
+  xml = f"""<mujoco><option timestep="0.001" integrator="Euler" cone="elliptic"/><worldbody>
+    <body name="probe" mocap="true" pos="{x:.10g} 0 {PROBE_RADIUS + 5e-4:.10g}">
+      <geom name="probe" type="sphere" size="{PROBE_RADIUS}" contype="3" conaffinity="3"/></body>
+{bodies}
+  </worldbody><deformable>{flex}</deformable><tendon>{tendons}</tendon><equality>{eqs}</equality>
+  <sensor><contact geom1="probe" data="force" reduce="netforce" num="1"/></sensor></mujoco>"""
+  m = mujoco.MjModel.from_xml_string(xml)
+  d = mujoco.MjData(m)
+  z, out = 5e-4, []
+  for depth in depths:
+    while z > -depth + 1e-12:
+      z = max(z - 0.005 * m.opt.timestep, -depth)
+      d.mocap_pos[0] = [x, 0, PROBE_RADIUS + z]
+      mujoco.mj_step(m, d)
+    for _ in range(200):
+      mujoco.mj_step(m, d)
+    out.append(float(np.linalg.norm(d.sensordata[:3])))
+  return out
+
+
+def flex_young_calibrated():
+  """The flex's element modulus: gel_modulus() over the cells' stiffening
+  (module comment, CALIBRATION_DEPTHS), two fixed-point passes."""
+  e = young = gel_modulus()
+  want = [bonded_layer_force(young, GEL_POISSON, PROBE_RADIUS, GEL_DEPTH, t) for t in CALIBRATION_DEPTHS]
+  for _ in range(2):
+    got = indent_gel(e)
+    e *= math.exp(np.mean(np.log(np.array(want) / np.array(got))))
+  return float(f"{e:.6g}")
+
+
+def gel_xml_flex_young():
+  if not _FLEX_YOUNG:
+    _FLEX_YOUNG.append(flex_young_calibrated())
+  return _FLEX_YOUNG[0]
 
 
 def probe_xml(tip=np.array([g.D2, 0, g.D1 - g.D4 - g.WRIST_TO_TIP])):
@@ -160,23 +216,30 @@ def node_joint_name(i, j, k, axis):
   return f"gel_{i}_{j}_{k}_{'xyz'[axis]}"
 
 
-def gel_xml(depth_mm):
+def gel_xml(depth_mm, flex_young=None):
   """The gel flex, expanded (node bodies with named joints) so that the rod
   constraint can name the node joints, and the rod's tendons and equalities."""
   L, W, H = GEL_LENGTH, GEL_WIDTH, GEL_DEPTH
   cx, cy, cz = CELLS
   spacing = [L / (COUNT[0] - 1), W / (COUNT[1] - 1), H / (COUNT[2] - 1)]
   mass = GEL_DENSITY * L * W * H
-  pins = [f"0 0 0 {cx} {cy} 0", f"0 0 0 0 {cy} {cz}", f"{cx} 0 0 {cx} {cy} {cz}",
-          f"0 0 0 {cx} 0 {cz}", f"0 {cy} 0 {cx} {cy} {cz}"]
+  order = {"trilinear": 1, "quadratic": 2}[DOF]
+  nx, ny, nz = order * cx, order * cy, order * cz  # last node index per axis
+  pins = [f"0 0 0 {nx} {ny} 0", f"0 0 0 0 {ny} {nz}", f"{nx} 0 0 {nx} {ny} {nz}",
+          f"0 0 0 {nx} 0 {nz}", f"0 {ny} 0 {nx} {ny} {nz}"]
   pin_xml = "".join(f'<pin gridrange="{p}"/>' for p in pins)
   young = gel_modulus()
+  if flex_young is None:
+    if not _FLEX_YOUNG:
+      _FLEX_YOUNG.append(flex_young_calibrated())
+    flex_young = _FLEX_YOUNG[0]
+  e_flex = flex_young
   src = f"""<mujoco><option timestep="0.001" integrator="discrete"/><worldbody>
     <flexcomp name="gel" type="grid" dim="3" count="{COUNT[0]} {COUNT[1]} {COUNT[2]}"
               spacing="{g.fmt(spacing)}" pos="0 0 {-H / 2:.10g}" radius="0.00005" mass="{mass:.6g}"
-              dof="trilinear" cellcount="{cx} {cy} {cz}" rgba="0.75 0.85 0.95 0.85">
+              dof="{DOF}" cellcount="{cx} {cy} {cz}" rgba="0.75 0.85 0.95 0.85">
       <edge equality="false"/>
-      <elasticity young="{young:.6g}" poisson="{GEL_POISSON}" damping="{GEL_DAMPING}"/>
+      <elasticity young="{e_flex:.6g}" poisson="{GEL_POISSON}" damping="{GEL_DAMPING}"/>
       <contact condim="3" friction="{PROBE_FRICTION} 0.005 0.0001" solref="{GEL_CONTACT['solref']}"
                solimp="{GEL_CONTACT['solimp']}" priority="{GEL_CONTACT['priority']}" selfcollide="none"
                contype="1" conaffinity="2"/>{pin_xml}
@@ -206,17 +269,24 @@ def gel_xml(depth_mm):
   # at zero by a tendon equality over the node joints.
   d = depth_mm * 1e-3
   x_r = -L / 2 + ROD_FROM_WALL
-  fi = (x_r + L / 2) / (L / cx)
-  fk = (H - d) / (H / cz)
-  i0, k0 = int(math.floor(fi + 1e-9)), int(math.floor(fk + 1e-9))
-  si, sk = fi - i0, fk - k0
-  j = cy // 2
+
+  def weights(f, n):
+    """Node indices and shape-function weights (Lagrange of the dofs' order)
+    at the fractional cell coordinate f on an axis of n cells."""
+    c = min(int(math.floor(f + 1e-9)), n - 1)
+    t = f - c
+    if order == 1:
+      return [(c, 1 - t), (c + 1, t)]
+    return [(2 * c, 2 * (t - 0.5) * (t - 1)), (2 * c + 1, -4 * t * (t - 1)),
+            (2 * c + 2, 2 * t * (t - 0.5))]
+
+  j = ny // 2  # the node line y = 0
   terms = {}
-  for di, wi in ((0, 1 - si), (1, si)):
-    for dk, wk in ((0, 1 - sk), (1, sk)):
+  for i, wi in weights((x_r + L / 2) / (L / cx), cx):
+    for k, wk in weights((H - d) / (H / cz), cz):
       w = wi * wk
-      if w > 1e-12 and (i0 + di, j, k0 + dk) in free:
-        terms[(i0 + di, j, k0 + dk)] = w
+      if abs(w) > 1e-12 and (i, j, k) in free:
+        terms[(i, j, k)] = w
   assert terms, "the rod's top line has no free node"
   tendons, eqs = [], []
   for a in range(3):
@@ -304,8 +374,9 @@ def gel_file_xml():
      see docs/palpation.md. SI units, radians. -->
 <mujoco>
   <worldbody>
-    <!-- Silicone gel (GE RTV 6166) with its latex skin: E = {young:.4g} Pa, nu = {GEL_POISSON},
-         Rayleigh damping {GEL_DAMPING} s; trilinear dofs on {CELLS[0]} x {CELLS[1]} x {CELLS[2]} cells,
+    <!-- Silicone gel (GE RTV 6166) with its latex skin: E = {young:.4g} Pa, nu = {GEL_POISSON}
+         (element modulus {gel_xml_flex_young():.6g} Pa: the cells' stiffening taken out,
+         generate_palpation.py flex_young_calibrated), Rayleigh damping {GEL_DAMPING} s; {DOF} dofs on {CELLS[0]} x {CELLS[1]} x {CELLS[2]} cells,
          {COUNT[0]} x {COUNT[1]} x {COUNT[2]} vertices (expanded from a flexcomp so the node joints
          have names). The skin is its surface: contact friction {PROBE_FRICTION}; its membrane
          stiffness is negligible (docs/palpation.md). -->
@@ -369,6 +440,10 @@ def scene_xml(depth_mm, key_qpos=None):
     <!-- Young's modulus (Pa) from K_e = {NOMINAL_STIFFNESS * 1e-3:g} N/mm (thesis eq. 4.50) through the
          bonded layer at {NOMINAL_DEPTH * 1e3:g} mm (generate_palpation.py gel_modulus). -->
     <numeric name="gel_material" data="{gel_modulus():.6g} {GEL_POISSON}"/>
+    <!-- The flex's element modulus (Pa): gel_material's over the stiffening of its
+         coarse cells, measured by indenting the flex (generate_palpation.py
+         flex_young_calibrated; docs/palpation.md). -->
+    <numeric name="gel_flex_young" data="{gel_xml_flex_young():.6g}"/>
     <numeric name="gel_nominal_stiffness" data="{NOMINAL_STIFFNESS:g} {NOMINAL_DEPTH:g}"/>
   </custom>
 
