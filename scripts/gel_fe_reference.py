@@ -18,7 +18,7 @@ the deviatoric part, one point for the volumetric part), which do not lock at
 nu = 0.45; a tensor-product mesh graded from h_f under the probe sites and
 around the rod to 4 h_f elsewhere, h_f halved from level to level.
 
-Run: .venv/bin/python scripts/gel_fe_reference.py --mjcf mjcf/rtw --levels 2,1.4,1,0.7
+Run: .venv/bin/python scripts/gel_fe_reference.py --mjcf mjcf/rtw --levels 2,1.4,1
 (element sizes h_f in mm) --out data/palpation/gel_fe_reference.json
 Uses numpy and scipy only.
 """
@@ -66,20 +66,30 @@ def read_scene(path):
               probe_radius=float(m.geom_size[probe][0]))
 
 
-def graded(lo, hi, fine, h_f, h_c, growth=1.25):
-  """Node coordinates on [lo, hi]: spacing h_f inside the intervals `fine`,
-  growing geometrically by `growth` to at most h_c away from them."""
-  n = 4000
-  s = np.linspace(lo, hi, n)
-  dist = np.full(n, np.inf)
-  for a, b in fine:
-    dist = np.minimum(dist, np.maximum(0, np.maximum(a - s, s - b)))
-  # Spacing as a function of the distance to a fine zone: h_f + (growth-1) dist.
-  h = np.minimum(h_c, h_f + (growth - 1) * dist)
-  # Number of cells: integral of 1/h, rounded; coordinates by inverting it.
-  cum = np.concatenate([[0], np.cumsum(0.5 * (1 / h[1:] + 1 / h[:-1]) * np.diff(s))])
-  cells = max(1, int(round(cum[-1])))
-  return np.interp(np.linspace(0, cum[-1], cells + 1), cum, s)
+def graded(lo, hi, fine, h_f, h_c, breaks=(), growth=1.25):
+  """Node coordinates on [lo, hi] with a node at every point of `breaks`:
+  spacing h_f inside the intervals `fine`, growing geometrically by `growth`
+  to at most h_c away from them."""
+  def spacing(s):
+    dist = np.full(s.shape, np.inf)
+    for a, b in fine:
+      dist = np.minimum(dist, np.maximum(0, np.maximum(a - s, s - b)))
+    return np.minimum(h_c, h_f + (growth - 1) * dist)
+
+  cuts = [lo]
+  for b in sorted(breaks):
+    if lo + 1e-9 < b < hi - 1e-9 and b > cuts[-1] + 1e-9:
+      cuts.append(b)
+  cuts.append(hi)
+  out = [np.array([lo])]
+  for a, b in zip(cuts[:-1], cuts[1:]):
+    # Number of cells: the integral of 1/h, rounded; coordinates by inverting it.
+    s = np.linspace(a, b, 2000)
+    inv = 1 / spacing(s)
+    cum = np.concatenate([[0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s))])
+    cells = max(1, int(round(cum[-1])))
+    out.append(np.interp(np.linspace(0, cum[-1], cells + 1), cum, s)[1:])
+  return np.concatenate(out)
 
 
 def hex_stiffness(a, b, c, lam, mu):
@@ -132,9 +142,13 @@ def mesh(geo, h_f, sites):
   reach = 0.75 * R  # under the probe: beyond the contact radius at 3 mm (0.55 R)
   xf = [(x - reach, x + reach) for x in sites]
   xf.append((geo["rod_x"] - r - h_f, geo["rod_x"] + r + h_f))
-  xs = graded(-L / 2, L / 2, xf, h_f, 4 * h_f)
+  # Nodes on the probe sites' axes, the rod's axis and its top line: the
+  # contact is centred on a node and the rod's top is exact at every level.
+  zc = -(geo["rod_top_depth"] + r)
+  xs = graded(-L / 2, L / 2, xf, h_f, 4 * h_f, breaks=list(sites) + [geo["rod_x"]])
   ys = graded(0, W / 2, [(0, reach)], h_f, 4 * h_f)
-  zs = graded(-H, 0, [(-min(H, geo["rod_top_depth"] + 2 * r + h_f), 0)], h_f, 2 * h_f)
+  zs = graded(-H, 0, [(-min(H, geo["rod_top_depth"] + 2 * r + h_f), 0)], h_f, 2 * h_f,
+              breaks=[-geo["rod_top_depth"], zc])
   return xs, ys, zs
 
 
@@ -215,13 +229,14 @@ def solve(geo, h_f, sites, depths_m):
 
 def richardson(h, f):
   """Extrapolation to h = 0 from the three finest levels: f = f0 + c h^p
-  (p fitted, clamped to [0.5, 3]); also the order p and the finest level's
+  (p fitted, clamped to [1, 3]: contact converges at about first order
+  before the asymptotic range); also the order p and the finest level's
   estimated error."""
   h, f = np.asarray(h[-3:]), np.asarray(f[-3:])
   # Solve for p from the ratio of differences (refinement ratios may differ).
   def g(p):
     return (f[0] - f[1]) / (h[0] ** p - h[1] ** p) - (f[1] - f[2]) / (h[1] ** p - h[2] ** p)
-  ps = np.linspace(0.5, 3, 251)
+  ps = np.linspace(1, 3, 201)
   vals = [abs(g(p)) for p in ps]
   p = float(ps[int(np.argmin(vals))])
   c = (f[1] - f[2]) / (h[1] ** p - h[2] ** p)
@@ -259,7 +274,7 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
   ap.add_argument("--mjcf", default="mjcf/rtw", help="folder of the scene_palpation_<mm>.xml files")
   ap.add_argument("--samples", default="8,10,12,14", help="rod depths (mm) of the samples")
-  ap.add_argument("--levels", default="2,1.4,1,0.7", help="element sizes h_f (mm), coarse to fine")
+  ap.add_argument("--levels", default="2,1.4,1", help="element sizes h_f (mm), coarse to fine")
   ap.add_argument("--at", type=float, default=0.03, help="|x| (m) of the away and over sites")
   ap.add_argument("--out", default="", help="JSON file to write (default: print only)")
   ap.add_argument("--check", default="",

@@ -203,6 +203,24 @@ TEST(IndentationTest, IndentationOfTheGel) {
     EXPECT_GT(a.force / a.analytic, 0.8) << a.depth;
     EXPECT_LT(a.force / a.analytic, 1.25) << a.depth;
   }
+  // The tangent stiffness at 3 mm (least squares over 2.7-3 mm) against the
+  // bonded layer's, which is the teleoperator designs' nominal environment
+  // stiffness K_e there (the modulus is chosen so, numeric gel_nominal_stiffness).
+  double sxx = 0, sxy = 0, sx = 0, sy = 0, sa = 0, sxa = 0;
+  int n = 0;
+  for (const IndentationSample& c : away.curve) {
+    if (c.depth < 0.0027) continue;
+    sx += c.depth, sy += c.force, sa += c.analytic;
+    sxx += c.depth * c.depth, sxy += c.depth * c.force, sxa += c.depth * c.analytic;
+    ++n;
+  }
+  ASSERT_GT(n, 10);
+  const double den = n * sxx - sx * sx;
+  const double k_flex = (n * sxy - sx * sy) / den, k_layer = (n * sxa - sx * sa) / den;
+  std::printf("tangent stiffness at 3 mm: %.3f N/mm, bonded layer %.3f N/mm (x%.2f)\n", k_flex * 1e-3,
+              k_layer * 1e-3, k_flex / k_layer);
+  EXPECT_GT(k_flex / k_layer, 0.8);
+  EXPECT_LT(k_flex / k_layer, 1.25);
   std::ifstream in(std::string(RTW_SOURCE_DIR) + "/data/palpation/gel_fe_reference.json");
   ASSERT_TRUE(in.good());
   const nlohmann::json ref = nlohmann::json::parse(in);
