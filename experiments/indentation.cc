@@ -47,15 +47,6 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   ProbeScene p;
   p.young = flex->young;
   p.poisson = flex->poisson;
-  // The palpation gel's flex carries an element modulus (the material's over
-  // its coarse cells' stiffening); the material is the numeric gel_material
-  // (docs/palpation.md), the modulus of the bonded layer.
-  if (mjsElement* ne = mjs_findElement(spec.get(), mjOBJ_NUMERIC, "gel_material")) {
-    const mjsNumeric* n = mjs_asNumeric(ne);
-    if (n->data->size() != 2) throw std::invalid_argument(path + ": numeric gel_material needs 2 values");
-    p.young = (*n->data)[0];
-    p.poisson = (*n->data)[1];
-  }
   p.radius = radius;
   // A mocap sphere that touches the tissue and the box only.
   mjsBody* probe = mjs_addBody(mjs_findBody(spec.get(), "world"), nullptr);
@@ -77,6 +68,16 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   g->solimp[1] = 0.999;
   g->solimp[2] = 0.001;
   p.model = twin::CompileSpec(spec.get(), path + " with the indentation probe");
+  // The palpation gel's flex carries an element modulus (the material's over
+  // its coarse cells' stiffening); the material is the numeric gel_material
+  // (docs/palpation.md), the modulus of the bonded layer.
+  if (const int id = mj_name2id(p.model.get(), mjOBJ_NUMERIC, "gel_material"); id >= 0) {
+    if (p.model->numeric_size[id] != 2) {
+      throw std::invalid_argument(path + ": numeric gel_material needs 2 values");
+    }
+    p.young = p.model->numeric_data[p.model->numeric_adr[id]];
+    p.poisson = p.model->numeric_data[p.model->numeric_adr[id] + 1];
+  }
   const mjModel* m = p.model.get();
   p.data = twin::MakeData(m);
   mjData* d = p.data.get();

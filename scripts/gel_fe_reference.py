@@ -321,12 +321,12 @@ def main():
     if ext:
       print(f"{mm} mm sample, extrapolated: away {ext['away_N']}, over {ext['over_N']}, "
             f"contrast {ext['contrast']}", flush=True)
-  if a.out:
-    tmp = a.out + ".tmp"
-    with open(tmp, "w") as fh:
-      json.dump(report, fh, indent=1)
-      fh.write("\n")
-    os.replace(tmp, a.out)
+    if a.out:  # after every sample (whole file, replaced atomically)
+      tmp = a.out + ".tmp"
+      with open(tmp, "w") as fh:
+        json.dump(report, fh, indent=1)
+        fh.write("\n")
+      os.replace(tmp, a.out)
 
 
 if __name__ == "__main__":

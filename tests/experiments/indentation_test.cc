@@ -185,6 +185,7 @@ TEST(IndentationTest, IndentationOfTheGel) {
   IndentationOptions o;
   o.radius = 0.010;
   o.speed = 0.005;
+  o.report_depths = {0.001, 0.002, 0.003};
   const std::string scene = twin::PalpationScenePath(kMjcf, 8).string();
   o.at = Eigen::Vector2d(0.03, 0);
   const IndentationResult away = MeasureIndentation(scene, o);
