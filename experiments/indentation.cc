@@ -68,6 +68,16 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
   g->solimp[1] = 0.999;
   g->solimp[2] = 0.001;
   p.model = twin::CompileSpec(spec.get(), path + " with the indentation probe");
+  // The palpation gel's flex carries an element modulus (the material's over
+  // its coarse cells' stiffening); the material is the numeric gel_material
+  // (docs/palpation.md), the modulus of the bonded layer.
+  if (const int id = mj_name2id(p.model.get(), mjOBJ_NUMERIC, "gel_material"); id >= 0) {
+    if (p.model->numeric_size[id] != 2) {
+      throw std::invalid_argument(path + ": numeric gel_material needs 2 values");
+    }
+    p.young = p.model->numeric_data[p.model->numeric_adr[id]];
+    p.poisson = p.model->numeric_data[p.model->numeric_adr[id] + 1];
+  }
   const mjModel* m = p.model.get();
   p.data = twin::MakeData(m);
   mjData* d = p.data.get();
