@@ -411,9 +411,6 @@ DynamicsRun RunDynamicCalibration(const DynamicsJobOptions& opt) {
 }
 
 TissueRun RunTissueCalibration(const TissueJobOptions& opt) {
-  if (opt.curves.empty() == !opt.law) {
-    throw OptionError("curves", "give curve files or the law thigh-skin");
-  }
   CheckRange("max_strain", opt.max_strain, 0.005, 0.9);
   CheckRange("max_depth", opt.max_depth, 1e-5, 0.03);
   CheckRange("law_depth", opt.law_depth, 1e-4, 0.03);
@@ -428,6 +425,10 @@ TissueRun RunTissueCalibration(const TissueJobOptions& opt) {
   CheckPositive("punch_size", opt.punch_size);
   CheckRange("cells", opt.cells, 2, 16);
   if (opt.ramp_time) CheckRange("ramp_time", *opt.ramp_time, 0.05, 20.0);
+  // The options first (each names its field), then which input there is.
+  if (opt.curves.empty() == !opt.law) {
+    throw OptionError("curves", "give curve files or the law thigh-skin");
+  }
 
   TissueRun run;
   std::vector<ForceCurve>& curves = run.curves;

@@ -50,7 +50,9 @@ ReplaySetup MakeReplaySetup(std::optional<SlaveGeometry> geometry, Placement pla
   // 0 is the format's own rate.
   if (!(a.rate >= 0))
     throw OptionError("rate", fmt::format("must be >= 0 Hz, 0: the format's (got {})", a.rate));
-  if (a.jobs < 0) throw OptionError("jobs", "must be >= 0 (0: all cores)");
+  if (a.jobs < 0 || a.jobs > 1024) {
+    throw OptionError("jobs", fmt::format("must be in [0, 1024] (0: all cores; got {})", a.jobs));
+  }
   ReplaySetup s;
   const bool reference = !geometry.has_value();
   s.geometry = reference ? ReferenceGeometry() : *std::move(geometry);

@@ -287,6 +287,11 @@ Trial ReadDlfdTrial(const std::string& path, double rate) {
 }
 
 Trial ReadTrial(const std::string& path, TrialFormat format, double rate) {
+  // Checked for every format (the rtwin CSV has its own time stamps and
+  // ignores it), so a NaN or negative rate never passes unnoticed.
+  if (!(rate == 0 || (rate > 0 && std::isfinite(rate)))) {
+    throw OptionError("rate", fmt::format("must be 0 (the format's) or a positive number of Hz, got {}", rate));
+  }
   if (format == TrialFormat::kAuto) format = DetectTrialFormat(path);
   switch (format) {
     case TrialFormat::kJigsaws:

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <initializer_list>
 #include <new>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -76,8 +77,22 @@ nb::ndarray<nb::numpy, T> EmptyArray(std::initializer_list<size_t> shape) {
 nb::object JsonToPython(const nlohmann::json& json);
 nlohmann::json PythonToJson(const nb::handle& object);
 
-// A path argument: None -> "", else str(o) (a str or an os.PathLike).
-std::string PathArgument(const nb::handle& o);
+// A path argument named `name` (its keyword): None -> "", a str, bytes or
+// os.PathLike -> its text (os.fsdecode); anything else (a dict, a number)
+// raises TypeError naming `name`, never read as the path str(o).
+std::string PathArgument(const nb::handle& o, const char* name);
+// The same for a required path: None raises TypeError too.
+std::string RequiredPathArgument(const nb::handle& o, const char* name);
+// The paths of a list argument `name` (each as PathArgument; None refused).
+std::vector<std::string> PathListArgument(const std::vector<nb::object>& objects, const char* name);
+// An optional number argument: None -> nullopt, an int or float (or a numpy
+// scalar) -> its value; anything else (a str, a list) raises TypeError
+// naming `name` (nanobind's own cast would raise std::bad_cast).
+std::optional<double> OptionalNumberArgument(const nb::handle& o, const char* name);
+// What a bad argument is, for a message, never its repr (which can be
+// long): "an array of shape (7, 1) and dtype float64", "a list of length
+// 3", "a dict".
+std::string DescribeArgument(const nb::handle& o);
 // rtwin.MJCF_DIR: the folder of the bundled models ($RTWIN_MJCF_DIR or the
 // build's mjcf/rtw), the CLI's default.
 std::string MjcfDir();

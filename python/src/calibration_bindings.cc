@@ -80,16 +80,19 @@ nb::dict CalibrationTrial(std::uint64_t seed, int samples, const std::string& mo
 
 // The model argument: None -> MJCF_DIR/rtw_arm.xml, the default of the CLI.
 std::string ModelArg(const nb::handle& o) {
-  if (!o.is_none()) return PathArgument(o);
+  if (!o.is_none()) return PathArgument(o, "model");
   return MjcfDir() + "/rtw_arm.xml";
 }
 
 // A list of names or paths: one str (or path), or an iterable of them.
-std::vector<std::string> StringsArg(const nb::handle& o) {
+std::vector<std::string> StringsArg(const nb::handle& o, const char* name) {
   std::vector<std::string> out;
   if (o.is_none()) return out;
-  if (nb::isinstance<nb::str>(o) || nb::hasattr(o, "__fspath__")) return {PathArgument(o)};
-  for (nb::handle item : o) out.push_back(PathArgument(item));
+  if (nb::isinstance<nb::str>(o) || nb::hasattr(o, "__fspath__")) return {PathArgument(o, name)};
+  if (!nb::hasattr(o, "__iter__") || nb::isinstance<nb::dict>(o)) {
+    throw nb::type_error(fmt::format("{}: expected a str or a list of them", name).c_str());
+  }
+  for (nb::handle item : o) out.push_back(RequiredPathArgument(item, name));
   return out;
 }
 
@@ -143,7 +146,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
                         const nb::handle& perturb, const nb::handle& model,
                         const std::optional<std::string>& arm, const std::string& leg_units,
                         bool orientation, bool dynamics, double duration) {
-  const std::string dir = PathArgument(out);
+  const std::string dir = PathArgument(out, "out");
   if (dir.empty()) throw std::invalid_argument("synth_recording: out (a folder) is required");
   SynthRecordingOptions o;
   o.model = ModelArg(model);
@@ -153,7 +156,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
   o.sigma_position = sigma_position;
   o.sigma_orientation = sigma_orientation;
   o.outliers = outliers;
-  o.perturb = PathArgument(perturb);
+  o.perturb = PathArgument(perturb, "perturb");
   o.leg_units = ParseLegUnits(leg_units, "leg_units");
   o.orientation = orientation;
   o.dynamics = dynamics;
@@ -169,10 +172,10 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
                                std::optional<double> sigma_orientation, int threads,
                                int max_iterations, const nb::handle& progress) {
   KinematicsJobOptions o;
-  o.data = PathArgument(data);
+  o.data = PathArgument(data, "data");
   o.model = ModelArg(model);
   o.arm = ArmArg(arm);
-  o.freeze = StringsArg(freeze);
+  o.freeze = StringsArg(freeze, "freeze");
   o.heldout = heldout;
   o.seed = seed;
   o.loss = ParseLossType(loss, "loss");
@@ -183,7 +186,7 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
   o.threads = threads;
   o.max_iterations = max_iterations;
   o.progress = ProgressArg(progress);
-  return RunJob(&RunKinematicCalibration, o, PathArgument(out));
+  return RunJob(&RunKinematicCalibration, o, PathArgument(out, "out"));
 }
 
 nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
@@ -191,14 +194,14 @@ nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
                              const nb::handle& freeze, double segment, int threads,
                              const nb::handle& progress) {
   DynamicsJobOptions o;
-  o.data = PathArgument(data);
+  o.data = PathArgument(data, "data");
   o.model = ModelArg(model);
   o.arm = ArmArg(arm);
-  o.freeze = StringsArg(freeze);
+  o.freeze = StringsArg(freeze, "freeze");
   o.segment = segment;
   o.threads = threads;
   o.progress = ProgressArg(progress);
-  return RunJob(&RunDynamicCalibration, o, PathArgument(out));
+  return RunJob(&RunDynamicCalibration, o, PathArgument(out, "out"));
 }
 
 nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
@@ -210,7 +213,7 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
                            double punch_size, int cells, std::optional<double> ramp_time,
                            bool plot, const nb::handle& progress) {
   TissueJobOptions o;
-  o.curves = StringsArg(curves);
+  o.curves = StringsArg(curves, "curves");
   if (law) o.law = ParseTissueLaw(*law, "law");
   o.test = ParseTissueTest(test, "test");
   o.max_strain = max_strain;
@@ -227,7 +230,7 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
   o.punch_size = punch_size;
   o.cells = cells;
   o.ramp_time = ramp_time;
-  const std::string dir = PathArgument(out);
+  const std::string dir = PathArgument(out, "out");
   o.plot = plot && !dir.empty();  // the plot is a file of the set
   o.progress = ProgressArg(progress);
   TissueRun run = WithoutGil([&] { return RunTissueCalibration(o); });

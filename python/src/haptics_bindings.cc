@@ -188,7 +188,7 @@ nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poi
   experiments::HapticsLocalOptions o;
   o.slab = SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
   o.layers = layers;
-  const std::string dir = PathArgument(out);
+  const std::string dir = PathArgument(out, "out");
   nlohmann::json report;
   {
     nb::gil_scoped_release release;
@@ -229,8 +229,11 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   a.pad.cells = cells;
   a.pad.vertices_per_cell = vertices_per_cell;
   experiments::CheckHapticsMultirateOptions(a);
+  // The reduced paradigm's settings are only used on 'flex', but a bad value
+  // is an error on 'lem' too (the CLI refuses the flags there).
+  experiments::CheckFlexReducedJobOptions(a.flex_reduced);
   a.slab = SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
-  const std::string dir = PathArgument(out);
+  const std::string dir = PathArgument(out, "out");
   nlohmann::json report;
   {
     nb::gil_scoped_release release;
@@ -283,10 +286,20 @@ const KeywordNames kHapticsKeywords = {
     {"duration_s", "duration"},      {"position_quantum_m", "position_quantum"},
     {"force_quantum_n", "force_quantum"}, {"width_m", "width"},         {"thickness_m", "thickness"},
     {"damping_time_s", "damping_time"}, {"young_pa", "young"},          {"depth_m", "depth"},
-    {"tangential_m", "tangential"}};
+    {"tangential_m", "tangential"},  {"nx", "mesh[0] (nx)"},       {"ny", "mesh[1] (ny)"}};
 
 void BindHaptics(nb::module_& m) {
-  m.def("skin_force", &haptics::SkinForce, nb::arg("x"),
+  m.def(
+      "skin_force",
+      [](double x) {
+        // The law holds on [0, its singularity); outside it is no force.
+        if (!(x >= 0 && x < haptics::SkinSingularity())) {
+          throw OptionError("x", fmt::format("must be in [0, {:.5g}) m, the range of the law (got {})",
+                                             haptics::SkinSingularity(), x));
+        }
+        return haptics::SkinForce(x);
+      },
+      nb::arg("x"),
         "The thigh-skin law of thesis 6.5: force (N) at indentation x (m), valid for 0 <= x < "
         "38.36 mm.");
   const haptics::ParadigmOptions d;

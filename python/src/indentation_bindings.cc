@@ -32,8 +32,8 @@ void BindIndentation(nb::module_& m) {
         }
         o.at = Eigen::Vector2d(at[0], at[1]);
         const std::string scene_path =
-            scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene);
-        const std::string dir = PathArgument(out);
+            scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene, "scene");
+        const std::string dir = PathArgument(out, "out");
         experiments::IndentationResult r;
         {
           nb::gil_scoped_release release;

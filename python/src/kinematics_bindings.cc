@@ -6,7 +6,9 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -17,6 +19,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
+#include "src/base/errors.h"
 #include "src/base/parallel.h"
 #include "src/geometry_io.h"
 #include "src/kinematics.h"
@@ -25,6 +28,7 @@ namespace rtw::python {
 namespace {
 
 constexpr double kQuaternionTolerance = 1e-6;  // as `rtwin ik`
+constexpr int kMaxJobs = 1024;                 // as `rtwin replay --jobs`
 constexpr const char* kPoseColumns[7] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
 constexpr const char* kJointColumns[12] = {"l1", "l2", "l3", "t1", "t2", "t3",
                                            "t4", "t5", "t6", "m4", "m5", "m6"};
@@ -42,20 +46,26 @@ bool JointsComputed(Status s) {
 LegModel Legs(bool exact) { return exact ? LegModel::kExact : LegModel::kApproximate; }
 
 // Checks row k of an (n, 7) pose array as `rtwin ik` checks its CSV: finite,
-// the quaternion unit to 1e-6 (any non-zero norm with `normalize`).
-void CheckPoseRow(const double* v, std::size_t k, bool normalize) {
+// the quaternion unit to 1e-6 (any non-zero norm with `normalize`). A
+// message names the argument: "poses[k, c]", or, with k < 0, the single
+// pose "pose[c]" (branches).
+void CheckPoseRow(const double* v, std::ptrdiff_t k, bool normalize) {
+  const auto where = [k](int c) {
+    if (k < 0) return c < 0 ? std::string("pose") : fmt::format("pose[{}]", c);
+    return c < 0 ? fmt::format("poses[{}]", k) : fmt::format("poses[{}, {}]", k, c);
+  };
   for (int c = 0; c < 7; ++c) {
     if (!std::isfinite(v[c])) {
       throw std::invalid_argument(
-          fmt::format("poses[{}, {}] ({}): not a finite number", k, c, kPoseColumns[c]));
+          fmt::format("{} ({}): not a finite number", where(c), kPoseColumns[c]));
     }
   }
   const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
   if (std::abs(norm - 1.0) > kQuaternionTolerance && (!normalize || norm < 1e-9)) {
     throw std::invalid_argument(fmt::format(
-        "poses[{}] (qw,qx,qy,qz): quaternion has norm {:.9g}, off unit by {:.3g} > {:g}{}", k,
+        "{} (qw,qx,qy,qz): quaternion has norm {:.9g}, off unit by {:.3g} > {:g}{}", where(-1),
         norm, std::abs(norm - 1.0), kQuaternionTolerance,
-        norm < 1e-9 ? "" : " (pass normalize=True to normalise it)"));
+        norm < 1e-9 || k < 0 ? "" : " (pass normalize=True to normalise it)"));
   }
 }
 
@@ -66,7 +76,7 @@ Pose<double> PoseRow(const double* v) {
   return PoseFromQuaternion(Eigen::Vector3d(v[0], v[1], v[2]), q);
 }
 
-Pose<double> PoseRow(const double* v, std::size_t k, bool normalize) {
+Pose<double> PoseRow(const double* v, std::ptrdiff_t k, bool normalize) {
   CheckPoseRow(v, k, normalize);
   return PoseRow(v);
 }
@@ -97,6 +107,10 @@ using JointOut = nb::ndarray<double, nb::shape<-1, 12>, nb::c_contig, nb::device
 // is reported after the loop (the caller drops the partly written output).
 nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, bool check_limits,
              bool normalize, int jobs, const nb::handle& out) {
+  // 0 is all cores; more threads than this machine class has are a mistake.
+  if (jobs < 0 || jobs > kMaxJobs) {
+    throw OptionError("jobs", fmt::format("must be in [0, {}] (0: all cores; got {})", kMaxJobs, jobs));
+  }
   const SlaveGeometry g = GeometryArgument(geometry);
   const std::size_t n = poses.shape(0);
   nb::object status_obj, joints_obj;
@@ -157,13 +171,31 @@ nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, boo
                         });
   }
   if (const std::int64_t k = first_bad.load(); k < count) {
-    CheckPoseRow(poses.data() + 7 * k, static_cast<std::size_t>(k), normalize);  // throws
+    CheckPoseRow(poses.data() + 7 * k, static_cast<std::ptrdiff_t>(k), normalize);  // throws
   }
   return nb::make_tuple(status_obj, joints_obj);
 }
 
+// The statuses argument of fk: None, or the (n,) uint8 codes of ik. Another
+// dtype (float codes, say) is refused, not converted.
+std::optional<StatusArray> StatusesArgument(const nb::handle& o) {
+  if (o.is_none()) return std::nullopt;
+  StatusArray a;
+  if (nb::try_cast(o, a, false)) return a;
+  bool uint8 = false;
+  if (nb::hasattr(o, "dtype")) {
+    const nb::object dtype = o.attr("dtype");
+    uint8 = nb::cast<std::string>(nb::str(dtype)) == "uint8";
+  }
+  if (uint8 && nb::try_cast(o, a, true)) return a;  // a strided uint8 array: copied
+  throw nb::type_error(fmt::format("statuses: expected None or an (n,) uint8 array (the codes of ik), got {}",
+                                   DescribeArgument(o))
+                           .c_str());
+}
+
 nb::tuple Fk(const JointArray& joints, const nb::handle& geometry, bool exact,
-             std::optional<StatusArray> statuses) {
+             const nb::handle& statuses_arg) {
+  const std::optional<StatusArray> statuses = StatusesArgument(statuses_arg);
   const SlaveGeometry g = GeometryArgument(geometry);
   const std::size_t n = joints.shape(0), width = joints.shape(1);
   if (width != 12 && width != 6) {
@@ -235,7 +267,7 @@ nb::list Branches(const nb::ndarray<const double, nb::shape<7>, nb::device::cpu>
   const SlaveGeometry g = GeometryArgument(geometry);
   double v[7];
   for (int c = 0; c < 7; ++c) v[c] = pose(c);
-  const Pose<double> X = PoseRow(v, 0, false);
+  const Pose<double> X = PoseRow(v, -1, false);
   IkOptions options;
   options.legs = Legs(exact);
   options.check_limits = check_limits;
@@ -260,8 +292,7 @@ SlaveGeometry GeometryArgument(const nb::handle& object) {
   if (object.is_none()) return ReferenceGeometry();
   if (nb::isinstance<SlaveGeometry>(object)) return nb::cast<SlaveGeometry>(object);
   if (nb::isinstance<nb::str>(object) || nb::hasattr(object, "__fspath__")) {
-    const std::string path = nb::cast<std::string>(nb::str(object));
-    return LoadGeometry(path);
+    return LoadGeometry(PathArgument(object, "geometry"));
   }
   throw std::invalid_argument("geometry: expected None, a rtwin.Geometry or a path to a JSON file");
 }

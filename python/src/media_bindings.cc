@@ -2,12 +2,16 @@
 // as the CLI: a video (.mp4) or still (.png) of the twin at home, following a
 // joint trajectory, or posed by a replay folder; the typed result (frames,
 // sizes, timings). Bad options raise ValueError naming the argument.
+#include <optional>
 #include <string>
+
+#include <fmt/format.h>
 
 #include <nanobind/stl/string.h>
 
 #include "media/render.h"
 #include "python/src/bindings.h"
+#include "src/base/errors.h"
 
 namespace rtw::python {
 
@@ -36,15 +40,20 @@ void BindMedia(nb::module_& m) {
          const nb::handle& joints, const std::string& camera, int width, int height, double fps,
          const nb::handle& duration, const std::string& quality, int crf) {
         media::RenderOptions o;
-        o.out = PathArgument(out);
-        o.scene = scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene);
-        o.replay = PathArgument(replay);
-        o.joints = PathArgument(joints);
+        o.out = RequiredPathArgument(out, "out");
+        o.scene = scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene, "scene");
+        o.replay = PathArgument(replay, "replay");
+        o.joints = PathArgument(joints, "joints");
         o.camera = media::RenderCameraFromWord(camera);
         o.width = width;
         o.height = height;
         o.fps = fps;
-        o.duration = duration.is_none() ? -1.0 : nb::cast<double>(duration);
+        // None is the library's default (< 0); a number must be in its range.
+        const std::optional<double> d = OptionalNumberArgument(duration, "duration");
+        if (d && !(*d >= 0 && *d <= 3600)) {
+          throw OptionError("duration", fmt::format("must be in [0, 3600] s or None (got {})", *d));
+        }
+        o.duration = d.value_or(-1.0);
         o.quality = media::ParseQualityWord(quality, "quality");
         o.crf = crf;
         nb::gil_scoped_release release;

@@ -2,6 +2,10 @@
 // C++ exceptions keep their messages: rtw::InputError becomes
 // rtwin.InputError (a ValueError), std::invalid_argument ValueError,
 // rtw::twin::SimulationError rtwin.SimulationError (a RuntimeError).
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
 #include "calibration/solver_logging.h"
@@ -15,8 +19,67 @@ nb::object JsonToPython(const nlohmann::json& json) {
   return nb::module_::import_("json").attr("loads")(json.dump());
 }
 
-std::string PathArgument(const nb::handle& o) {
-  return o.is_none() ? std::string() : nb::cast<std::string>(nb::str(o));
+namespace {
+
+std::string TypeName(const nb::handle& o) {
+  return Py_TYPE(o.ptr())->tp_name;
+}
+
+}  // namespace
+
+std::string DescribeArgument(const nb::handle& o) {
+  if (nb::hasattr(o, "shape") && nb::hasattr(o, "dtype")) {
+    const nb::object shape = o.attr("shape"), dtype = o.attr("dtype");
+    return fmt::format("an array of shape {} and dtype {}", nb::cast<std::string>(nb::str(shape)),
+                       nb::cast<std::string>(nb::str(dtype)));
+  }
+  if (!nb::isinstance<nb::str>(o) && PySequence_Check(o.ptr()) && nb::hasattr(o, "__len__")) {
+    return fmt::format("a {} of length {}", TypeName(o), nb::len(o));
+  }
+  return fmt::format("a value of type {}", TypeName(o));
+}
+
+std::string PathArgument(const nb::handle& o, const char* name) {
+  if (o.is_none()) return std::string();
+  if (nb::isinstance<nb::str>(o) || nb::isinstance<nb::bytes>(o) || nb::hasattr(o, "__fspath__")) {
+    const nb::object text = nb::module_::import_("os").attr("fsdecode")(o);
+    if (nb::isinstance<nb::str>(text)) return nb::cast<std::string>(text);
+  }
+  throw nb::type_error(
+      fmt::format("{}: expected a path (str or os.PathLike), got {}", name, TypeName(o)).c_str());
+}
+
+std::string RequiredPathArgument(const nb::handle& o, const char* name) {
+  if (o.is_none()) {
+    throw nb::type_error(fmt::format("{}: expected a path (str or os.PathLike), got None", name).c_str());
+  }
+  return PathArgument(o, name);
+}
+
+std::vector<std::string> PathListArgument(const std::vector<nb::object>& objects, const char* name) {
+  std::vector<std::string> out;
+  out.reserve(objects.size());
+  for (std::size_t k = 0; k < objects.size(); ++k) {
+    const nb::object& o = objects[k];
+    if (o.is_none() || !(nb::isinstance<nb::str>(o) || nb::isinstance<nb::bytes>(o) ||
+                         nb::hasattr(o, "__fspath__"))) {
+      throw nb::type_error(fmt::format("{}[{}]: expected a path (str or os.PathLike), got {}", name,
+                                       k, TypeName(o))
+                               .c_str());
+    }
+    out.push_back(PathArgument(o, name));
+  }
+  return out;
+}
+
+std::optional<double> OptionalNumberArgument(const nb::handle& o, const char* name) {
+  if (o.is_none()) return std::nullopt;
+  double v = 0;
+  if (nb::isinstance<nb::bool_>(o) || nb::isinstance<nb::str>(o) || !nb::try_cast<double>(o, v)) {
+    throw nb::type_error(
+        fmt::format("{}: expected a number or None, got {}", name, TypeName(o)).c_str());
+  }
+  return v;
 }
 
 std::string MjcfDir() { return nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR")); }

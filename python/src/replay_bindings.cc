@@ -42,10 +42,8 @@ static_assert(offsetof(SlaveJoints<double>, t) == 3 * sizeof(double));
 static_assert(offsetof(SlaveJoints<double>, m4) == 9 * sizeof(double));
 static_assert(offsetof(SlaveJoints<double>, m6) == 11 * sizeof(double));
 
-std::vector<std::string> Paths(const std::vector<nb::object>& objects) {
-  std::vector<std::string> out;
-  for (const nb::object& o : objects) out.push_back(nb::cast<std::string>(nb::str(o)));
-  return out;
+std::vector<std::string> Paths(const std::vector<nb::object>& objects, const char* name) {
+  return PathListArgument(objects, name);
 }
 
 // The shared settings of `rtwin replay` and `rtwin ports` (replay/setup.h),
@@ -72,7 +70,7 @@ SetupInputs ParseSetup(const nb::handle& geometry, const nb::handle& placement,
     p.placement = PlacementFromJson(PythonToJson(placement), p.source);
     in.placement = std::move(p);
   } else if (!placement.is_none()) {
-    const std::string path = nb::cast<std::string>(nb::str(placement));
+    const std::string path = PathArgument(placement, "placement");
     in.placement = PlacementChoice{LoadPlacement(path), path};
   }
   settings.limits = ParseLimitSetWord(limits, "limits");
@@ -110,7 +108,7 @@ ReplayRunResult Replay(const std::vector<nb::object>& trial_paths, const std::st
   o.shard = shard.empty() ? Shard{} : ParseShard(shard, "shard");
   SetupInputs in = ParseSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
                               idle_speed, idle_angular, idle_min_time, jobs);
-  o.trials = Paths(trial_paths);
+  o.trials = Paths(trial_paths, "trials");
   o.geometry = std::move(in.geometry);
   o.placement = std::move(in.placement);
   o.settings = in.settings;
@@ -144,7 +142,7 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
   SetupInputs in = ParseSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
                               idle_speed, idle_angular, idle_min_time, jobs);
   PlacementChoice p = in.placement ? *std::move(in.placement)
-                                   : DefaultPlacementFor(in.settings.format, Paths(trial_paths));
+                                   : DefaultPlacementFor(in.settings.format, Paths(trial_paths, "trials"));
   const ReplaySetup s = MakeReplaySetup(std::move(in.geometry), std::move(p.placement),
                                         std::move(p.source), in.settings);
   PortSearchOptions o;
@@ -157,7 +155,7 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
   o.top = top;
   ValidatePortSearchOptions(o);
   o.jobs = s.jobs;
-  const std::vector<std::string> paths = Paths(trial_paths);
+  const std::vector<std::string> paths = Paths(trial_paths, "trials");
   PortSearchResult result;
   Placement best = s.placement;
   {
@@ -219,7 +217,7 @@ void BindReplay(nb::module_& m) {
   m.def(
       "read_trial",
       [](const nb::object& path, const std::string& format, double rate) {
-        const std::string p = nb::cast<std::string>(nb::str(path));
+        const std::string p = RequiredPathArgument(path, "path");
         nb::gil_scoped_release release;
         return ReadTrial(p, TrialFormatFromWord(format), rate);
       },
@@ -230,7 +228,7 @@ void BindReplay(nb::module_& m) {
   m.def(
       "unique_trial_paths",
       [](const std::vector<nb::object>& paths, const std::string& format) {
-        return UniqueTrialPaths(Paths(paths), TrialFormatFromWord(format));
+        return UniqueTrialPaths(Paths(paths, "paths"), TrialFormatFromWord(format));
       },
       nb::arg("paths"), nb::arg("format") = "auto",
       "The paths naming distinct trials, in order (one per d-lfd pair).");
@@ -280,7 +278,7 @@ void BindReplay(nb::module_& m) {
       .def(
           "write",
           [](const ReplayRunResult& r, const nb::object& out_dir) {
-            const std::string dir = nb::cast<std::string>(nb::str(out_dir));
+            const std::string dir = RequiredPathArgument(out_dir, "out_dir");
             nb::gil_scoped_release release;
             WriteReplayOutputs(r.report, r.trials, dir);
           },
@@ -329,8 +327,8 @@ void BindReplay(nb::module_& m) {
   m.def(
       "merge_shards",
       [](const std::vector<nb::object>& dirs, const nb::object& out_dir) {
-        const std::vector<std::string> paths = Paths(dirs);
-        const std::string out = nb::cast<std::string>(nb::str(out_dir));
+        const std::vector<std::string> paths = Paths(dirs, "dirs");
+        const std::string out = RequiredPathArgument(out_dir, "out_dir");
         nlohmann::json merged;
         {
           nb::gil_scoped_release release;

@@ -13,6 +13,7 @@
 #include <nanobind/stl/string.h>
 
 #include "python/src/bindings.h"
+#include "src/base/errors.h"
 #include "src/base/parallel.h"
 #include "teleop/design.h"
 #include "teleop/kalman_compare.h"
@@ -55,7 +56,7 @@ teleop::Model TeleopModelArgument(const nb::handle& object) {
     return teleop::ModelFromJson(PythonToJson(object), "(python teleop model)");
   }
   if (nb::isinstance<nb::str>(object) || nb::hasattr(object, "__fspath__")) {
-    return teleop::LoadModel(nb::cast<std::string>(nb::str(object)));
+    return teleop::LoadModel(PathArgument(object, "model"));
   }
   throw std::invalid_argument(
       "model: expected None (the Phantom 1.5 model), a rtwin.TeleopModel, a dict or a path to "
@@ -75,7 +76,7 @@ void BindTeleop(nb::module_& m) {
       .def_static(
           "load",
           [](const nb::object& path) {
-            return teleop::LoadModel(nb::cast<std::string>(nb::str(path)));
+            return teleop::LoadModel(RequiredPathArgument(path, "path"));
           },
           nb::arg("path"),
           "Reads a teleop model JSON file: every field optional (missing ones keep the Phantom "
@@ -153,10 +154,15 @@ void BindTeleop(nb::module_& m) {
         const Architecture a = ArchArgument(arch);
         const double al = a == Architecture::kPff ? AlphaArgument(a, alpha.value_or(0.5))
                                                   : AlphaArgument(a, alpha);
-        if (kp_points < 2 || kd_points < 2 || starts < 1 || local_iterations < 0) {
-          throw std::invalid_argument(
-              "kp_points, kd_points: must be >= 2; starts >= 1; local_iterations >= 0");
-        }
+        // The search evaluates kp_points x kd_points grid points and
+        // starts x local_iterations Nelder-Mead steps: each bounded.
+        const auto bounded = [](const char* name, int v, int lo, int hi) {
+          if (v < lo || v > hi) throw OptionError(name, fmt::format("must be in [{}, {}] (got {})", lo, hi, v));
+        };
+        bounded("kp_points", kp_points, 2, 100);
+        bounded("kd_points", kd_points, 2, 100);
+        bounded("starts", starts, 1, 100);
+        bounded("local_iterations", local_iterations, 0, 10000);
         const teleop::Model mo = TeleopModelArgument(model);
         teleop::DesignOptions o;
         o.kp_points = kp_points;

@@ -34,7 +34,7 @@ experiments::TeleopRunOptions RunOptions(const std::string& controller, const nb
   o.common.duration = duration;
   o.controller = experiments::ParseControllerOption(controller, "controller");
   o.sample_depth_mm = experiments::ParseSampleDepth(nb::cast<std::string>(nb::str(sample)), "sample");
-  o.gains = PathArgument(gains);
+  o.gains = PathArgument(gains, "gains");
   o.mjcf_dir = MjcfDir();
   return o;
 }
@@ -65,7 +65,7 @@ void BindTeleopServe(nb::module_& m) {
         o.resume_packets = resume_packets;
         o.wait_s = wait_s;
         o.realtime_priority = realtime_priority;
-        const std::string dir = PathArgument(out);
+        const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
         {
           nb::gil_scoped_release release;
@@ -117,11 +117,11 @@ void BindTeleopServe(nb::module_& m) {
         o.server = server;
         o.arm = arm;
         o.rate_hz = rate_hz;
-        o.replay_csv = PathArgument(replay);
+        o.replay_csv = PathArgument(replay, "replay");
         o.stop_sending_at = stop_sending_at;
         o.answer_wait_s = answer_wait_ms * 1e-3;
         o.realtime_priority = realtime_priority;
-        const std::string dir = PathArgument(out);
+        const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
         {
           nb::gil_scoped_release release;

@@ -31,7 +31,7 @@ using namespace nb::literals;
 
 // The scene folder: the argument, else rtwin.MJCF_DIR (the CLI's default).
 std::string MjcfDirArgument(const nb::handle& o) {
-  if (!o.is_none()) return PathArgument(o);
+  if (!o.is_none()) return PathArgument(o, "mjcf_dir");
   return MjcfDir();
 }
 
@@ -111,9 +111,9 @@ void BindTeleopTrials(nb::module_& m) {
         // The CLI's words; a message names the argument.
         o.controller = experiments::ParseControllerOption(controller, "controller");
         o.sample_depth_mm = experiments::ParseSampleDepth(nb::cast<std::string>(nb::str(sample)), "sample");
-        o.gains = PathArgument(gains);
+        o.gains = PathArgument(gains, "gains");
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
-        const std::string dir = PathArgument(out);
+        const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
         std::vector<experiments::TrialSample> samples;
         {
@@ -176,7 +176,7 @@ void BindTeleopTrials(nb::module_& m) {
         o.stroke_half_length_m = stroke;
         o.arm_xml = MjcfDirArgument(mjcf_dir) + "/rtw_arm_probe.xml";
         experiments::CheckTeleopMultirateOptions(o);
-        const std::string dir = PathArgument(out);
+        const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
         {
           nb::gil_scoped_release release;
@@ -225,7 +225,7 @@ void BindTeleopTrials(nb::module_& m) {
         o.trials = trials;
         o.jobs = jobs;
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
-        const std::string dir = PathArgument(out);
+        const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
         {
           nb::gil_scoped_release release;

@@ -80,20 +80,35 @@ class PyController : public Controller {
     callback_ = callback;
   }
   void Update(const mjModel*, const mjData*, double t, std::span<ServoTarget> targets) override;
-  // Arm index of a name; throws naming the arms there are.
-  std::function<int(const std::string&)> index;
+  // Arm index of a name, -1 when the model has no such arm; the names.
+  std::function<int(const std::string&)> find;
+  std::function<std::string()> names;
 
  private:
   std::vector<ServoTarget> targets_;
   nb::handle self_, callback_;
 };
 
+// Actuated joints (7,) from any float array-like (a list, a numpy array);
+// `what` names the argument in errors, with the shape expected.
 ActuatedJoints FromObject(const nb::handle& o, const std::string& what) {
   Actuated7 a;
-  if (!nb::try_cast<Actuated7>(o, a)) {
-    throw nb::type_error(fmt::format("{}: expected a float array of shape (7,), got {}", what,
-                                     nb::cast<std::string>(nb::repr(o)).substr(0, 80))
-                             .c_str());
+  nb::object array;  // a converted list, alive while `a` views it
+  bool ok = !nb::isinstance<nb::str>(o) && nb::try_cast<Actuated7>(o, a);
+  if (!ok && !nb::isinstance<nb::str>(o) && PySequence_Check(o.ptr())) {
+    // A list or tuple of 7 numbers, as numpy reads it (a nested or ragged one fails the shape).
+    try {
+      array = nb::module_::import_("numpy").attr("asarray")(o, nb::arg("dtype") = "float64");
+      ok = nb::try_cast<Actuated7>(array, a);
+    } catch (const nb::python_error&) {
+      ok = false;
+    }
+  }
+  if (!ok) {
+    throw nb::type_error(
+        fmt::format("{}: expected a float array of shape (7,) (l1, l2, l3, t6, m5, m6, grip), got {}",
+                    what, DescribeArgument(o))
+            .c_str());
   }
   return FromArray(a, what);
 }
@@ -105,24 +120,42 @@ void PyController::Update(const mjModel*, const mjData*, double t,
     const nb::object answer = callback_(t, self_);
     if (!answer.is_none()) {
       if (!nb::isinstance<nb::dict>(answer)) {
-        throw std::invalid_argument(
-            "controller: return None or a dict {arm: position (7,) | (position, velocity)}");
+        throw nb::type_error(fmt::format("controller: returned {}; expected None or a dict {{arm: "
+                                         "position (7,) | (position (7,), velocity (7,))}}",
+                                         DescribeArgument(answer))
+                                 .c_str());
       }
+      // Every entry checked before any target changes: a bad answer leaves
+      // the targets as they were.
+      std::vector<std::pair<int, ServoTarget>> set;
       for (const auto& [key, value] : nb::cast<nb::dict>(answer)) {
         if (!nb::isinstance<nb::str>(key)) {
-          throw nb::type_error("controller: the keys of its dict are arm names (str)");
+          throw nb::type_error(fmt::format("controller: a key of its dict is {}; the keys are arm names "
+                                           "(str: {})",
+                                           DescribeArgument(key), names())
+                                   .c_str());
         }
         const std::string arm = nb::cast<std::string>(key);
-        const int k = index(arm);
+        const int k = find(arm);
+        if (k < 0) {
+          throw std::invalid_argument(
+              fmt::format("controller: arm '{}' is not in the model (its arms: {})", arm, names()));
+        }
         const std::string what = fmt::format("controller: arm '{}'", arm);
         if (nb::isinstance<nb::tuple>(value)) {
           const nb::tuple pv = nb::cast<nb::tuple>(value);
-          if (pv.size() != 2) throw std::invalid_argument("controller: (position, velocity)");
-          targets_[k] = ServoTarget{FromObject(pv[0], what + " position"), FromObject(pv[1], what + " velocity")};
+          if (pv.size() != 2) {
+            throw std::invalid_argument(fmt::format(
+                "{}: expected position (7,) or a pair (position (7,), velocity (7,)), got a tuple of {}",
+                what, pv.size()));
+          }
+          set.emplace_back(k, ServoTarget{FromObject(pv[0], what + " position"),
+                                          FromObject(pv[1], what + " velocity")});
         } else {
-          targets_[k] = ServoTarget{FromObject(value, what + " position"), ActuatedJoints{}};
+          set.emplace_back(k, ServoTarget{FromObject(value, what + " position"), ActuatedJoints{}});
         }
       }
+      for (const auto& [k, target] : set) targets_[k] = target;
     }
   }
   for (std::size_t k = 0; k < targets.size(); ++k) targets[k] = targets_[k];
@@ -145,7 +178,8 @@ class Twin {
       geometries_.push_back(GeometryFromModel(model_.get(), arms_.back()));
     }
     controller_ = std::make_unique<PyController>(arms_.size());
-    controller_->index = [this](const std::string& arm) { return Index(arm); };
+    controller_->find = [this](const std::string& arm) { return Find(arm); };
+    controller_->names = [this] { return ArmNames(); };
     for (std::size_t k = 0; k < arms_.size(); ++k) {
       controller_->targets()[k].position = ActuatedFromQpos(arms_[k], data_->qpos);
     }
@@ -167,9 +201,9 @@ class Twin {
   // The arm at rest at the given actuated values (others keep theirs), every
   // constraint satisfied; the servo holds there, the loop's clock and
   // integrators restart.
-  void Reset(const std::string& arm, const Actuated7& joints) {
+  void Reset(const std::string& arm, const nb::handle& joints) {
     const int k = Index(arm);
-    const ActuatedJoints q = FromArray(joints, "joints");
+    const ActuatedJoints q = FromObject(joints, "joints");
     const Status s =
         FullQpos(model_.get(), scratch_.get(), arms_[k], geometries_[k], q, data_->qpos);
     if (s != Status::kOk) {
@@ -182,17 +216,17 @@ class Twin {
     loop_->StartHere();
   }
 
-  void SetTarget(const std::string& arm, const Actuated7& position,
-                 const std::optional<Actuated7>& velocity) {
+  void SetTarget(const std::string& arm, const nb::handle& position, const nb::handle& velocity) {
     const int k = Index(arm);
-    controller_->targets()[k] =
-        ServoTarget{FromArray(position, "position"), velocity ? FromArray(*velocity, "velocity") : ActuatedJoints{}};
+    controller_->targets()[k] = ServoTarget{
+        FromObject(position, "position"),
+        velocity.is_none() ? ActuatedJoints{} : FromObject(velocity, "velocity")};
   }
 
   // n control periods of the stepping loop (twin/stepping_loop.h); with a
   // callback, it gives the targets each period. Called without the GIL.
   void Step(int n, nb::handle self, nb::handle callback) {
-    if (n < 0) throw std::invalid_argument("step: n must be >= 0");
+    if (n < 0) throw std::invalid_argument(fmt::format("n: must be >= 0 (got {})", n));
     if (stepping_) throw std::runtime_error("step: called from inside a controller callback");
     stepping_ = true;
     controller_->set_callback(self, callback);
@@ -230,13 +264,21 @@ class Twin {
     if (a.prefix.empty()) return "arm";
     return a.prefix.substr(0, a.prefix.size() - 1);  // "left_" -> "left"
   }
-  int Index(const std::string& arm) const {
+  int Find(const std::string& arm) const {
     for (std::size_t k = 0; k < arms_.size(); ++k) {
       if (Name(arms_[k]) == arm) return static_cast<int>(k);
     }
+    return -1;
+  }
+  std::string ArmNames() const {
     std::string names;
     for (const ArmBinding& a : arms_) names += (names.empty() ? "" : ", ") + Name(a);
-    throw std::invalid_argument(fmt::format("arm '{}': the model has {}", arm, names));
+    return names;
+  }
+  int Index(const std::string& arm) const {
+    const int k = Find(arm);
+    if (k < 0) throw std::invalid_argument(fmt::format("arm '{}': the model has {}", arm, ArmNames()));
+    return k;
   }
 
   std::string path_;
@@ -296,6 +338,11 @@ void BindTwin(nb::module_& m) {
           "step",
           [](nb::handle self, int n, nb::handle controller) {
             Twin& t = nb::cast<Twin&>(self);
+            if (!controller.is_none() && !PyCallable_Check(controller.ptr())) {
+              throw nb::type_error(
+                  "controller: expected None or a callable controller(t, twin) returning None or "
+                  "a dict {arm: position (7,) | (position, velocity)}");
+            }
             nb::gil_scoped_release release;
             t.Step(n, self, controller);
           },

@@ -124,7 +124,7 @@ RANGE_CASES = [
     ("ik", {"poses": POSE, "jobs": -1}, "jobs"),
     ("ik", {"poses": POSE, "jobs": 100000}, "jobs"),
     ("read_trial", {"path": TRIAL, "rate": -1.0}, "rate"),
-    ("replay", {"trials": [TRIAL], "jobs": 0}, "jobs"),
+    ("replay", {"trials": [TRIAL], "jobs": 100000}, "jobs"),  # 0 is all cores, valid
     ("replay", {"trials": [TRIAL], "singular_deg": -1.0}, "singular_deg"),
     ("replay", {"trials": [TRIAL], "idle_speed": -1.0}, "idle_speed"),
     ("replay", {"trials": [TRIAL], "shard": "3/2"}, "shard"),
@@ -254,6 +254,13 @@ RANGE_CASES = [
     ("calibrate_dynamics", {"data": "DATA", "threads": 100000}, "threads"),
     ("skin_force", {"x": -0.001}, "x"),
     ("skin_force", {"x": 0.05}, "x"),
+    ("replay", {"trials": [TRIAL], "jobs": -1}, "jobs"),
+    ("search_ports", {"trials": [TRIAL], "jobs": 100000}, "jobs"),
+    ("teleop_design", {"arch": "perr", "kd_points": 1000}, "kd_points"),
+    ("teleop_design", {"arch": "perr", "local_iterations": 10 ** 6}, "local_iterations"),
+    ("render", {"out": "OUT/v.mp4", "duration": True}, "duration"),
+    ("haptics_reduce", {"mesh": (0, 4)}, "mesh"),
+    ("calibrate_kinematics", {"data": "DATA", "freeze": {}}, "freeze"),
 ]
 
 
@@ -362,6 +369,12 @@ FILE_CASES = [
     ("teleop_kalman", {"model": "FOLDER"}, "FOLDER"),
     ("teleop_run", {"controller": "perr", "gains": "BAD"}, "BAD"),
     ("calibration_trial", {"seed": 1, "samples": 12, "model": "MISSING"}, "MISSING"),
+    ("render", {"out": "OUT/v.mp4", "scene": {}}, "scene"),
+    ("render", {"out": "OUT/v.mp4", "joints": 3}, "joints"),
+    ("search_ports", {"trials": [3]}, "trials"),
+    ("replay", {"trials": [TRIAL], "placement": 3}, "placement"),
+    ("teleop_run", {"controller": "perr", "gains": {}}, "gains"),
+    ("calibrate_dynamics", {"data": 3}, "data"),
 ]
 
 
@@ -385,7 +398,8 @@ def test_bad_file_names_it(tmp_path, monkeypatch, name, kwargs, named):
 
 
 # Twin: its constructor, targets and a Python controller of the wrong shape.
-@pytest.fixture(scope="module")
+# A fresh twin per case (Twin has no whole-state reset; loading takes ms).
+@pytest.fixture
 def twin():
     return rtwin.Twin(SCENE)
 
@@ -413,8 +427,21 @@ CONTROLLER_ANSWERS = [
 
 @pytest.mark.parametrize("what,answer", CONTROLLER_ANSWERS, ids=[w for w, _ in CONTROLLER_ANSWERS])
 def test_twin_controller_of_the_wrong_shape(twin, what, answer):
-    twin.reset()
-    _expect_named(lambda: twin.step(2, controller=answer), "controller")
+    before = twin.target(twin.arms[0])
+    try:
+        twin.step(2, controller=answer)
+    except (ValueError, TypeError) as e:
+        message = str(e)
+    else:
+        pytest.fail(f"no error for a controller returning {what}")
+    assert _names(message, "controller"), message
+    # A wrong entry names its arm and the shape expected; nothing changed.
+    if what not in ("a list", "a number", "an int key"):
+        assert "'%s'" % (twin.arms[0] if what != "an unknown arm" else "nope") in message, message
+    if what in ("a short position", "a (7, 1) position", "a str position", "a short velocity",
+                "a dict position"):
+        assert "(7,)" in message, message
+    np.testing.assert_array_equal(twin.target(twin.arms[0]), before)
 
 
 def test_twin_bad_arguments(twin):
@@ -428,6 +455,19 @@ def test_twin_bad_arguments(twin):
     _expect_named(lambda: twin.set_target(arm, "x"), "position")
     _expect_named(lambda: twin.wrist_pose("nope"), "arm")
     _expect_named(lambda: twin.tracking_error("nope"), "arm")
+
+
+def test_twin_takes_a_list_for_an_array(twin):
+    """A list of 7 numbers is a position, as numpy reads it; a bad one is refused
+    before any target changes."""
+    arm = twin.arms[0]
+    twin.set_target(arm, [0.0] * 7)
+    np.testing.assert_array_equal(twin.target(arm), np.zeros(7))
+    twin.step(1, controller=lambda t, tw: {arm: [0.01] * 7})
+    np.testing.assert_array_equal(twin.target(arm), np.full(7, 0.01))
+    _expect_named(lambda: twin.step(1, controller=lambda t, tw: {arm: [0.0] * 7, "nope": [0.0] * 7}),
+                  "controller")
+    np.testing.assert_array_equal(twin.target(arm), np.full(7, 0.01))
 
 
 def _signature(name):
@@ -447,78 +487,9 @@ def test_the_tables_name_real_arguments():
     assert not wrong, wrong
 
 
-# The cases that fail on this tree (the fixes are to come, issue 28 point 5):
-# strict, so a fixed case must leave the list. By class: field names where
-# the keyword differs (haptics_*: haptic_rate_hz for haptic_rate, slab:
-# width_m ...), NaN/inf passed through (read_trial rate, skin_force x,
-# calibrate_tissue's options checked after the curves), a dict for a path
-# read as the path '{}', std::bad_cast from render(duration=...), a Python
-# controller of the wrong shape (its messages name the arm, not the
-# controller), options with no check (ik jobs, teleop_design starts,
-# haptics_multirate rel_tol/relinearize_every on lem).
-KNOWN_FAILING = {
-    "test_bad_number_names_the_argument[read_trial-rate=nan]",
-    "test_bad_number_names_the_argument[read_trial-rate=inf]",
-    "test_bad_number_names_the_argument[read_trial-rate=-inf]",
-    "test_bad_number_names_the_argument[render-duration=-inf]",
-    "test_bad_number_names_the_argument[render-duration='1.0']",
-    "test_bad_number_names_the_argument[render-duration={}]",
-    "test_bad_number_names_the_argument[render-duration=[1.0]]",
-    "test_bad_number_names_the_argument[haptics_multirate-rel_tol=nan]",
-    "test_bad_number_names_the_argument[haptics_multirate-rel_tol=inf]",
-    "test_bad_number_names_the_argument[haptics_multirate-rel_tol=-inf]",
-    "test_bad_number_names_the_argument[skin_force-x=nan]",
-    "test_bad_number_names_the_argument[skin_force-x=inf]",
-    "test_bad_number_names_the_argument[skin_force-x=-inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-max_strain=nan]",
-    "test_bad_number_names_the_argument[calibrate_tissue-max_strain=inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-max_strain=-inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-max_depth=nan]",
-    "test_bad_number_names_the_argument[calibrate_tissue-max_depth=inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-max_depth=-inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-law_depth=nan]",
-    "test_bad_number_names_the_argument[calibrate_tissue-law_depth=inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-law_depth=-inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-poisson=nan]",
-    "test_bad_number_names_the_argument[calibrate_tissue-poisson=inf]",
-    "test_bad_number_names_the_argument[calibrate_tissue-poisson=-inf]",
-    "test_out_of_range_names_the_argument[ik-jobs-0]",
-    "test_out_of_range_names_the_argument[ik-jobs-1]",
-    "test_out_of_range_names_the_argument[read_trial-rate-2]",
-    "test_out_of_range_names_the_argument[replay-jobs-3]",
-    "test_out_of_range_names_the_argument[render-duration-23]",
-    "test_out_of_range_names_the_argument[teleop_design-starts-38]",
-    "test_out_of_range_names_the_argument[haptics_local-mesh-92]",
-    "test_out_of_range_names_the_argument[haptics_multirate-rel_tol-100]",
-    "test_out_of_range_names_the_argument[haptics_multirate-relinearize_every-101]",
-    "test_out_of_range_names_the_argument[calibrate_tissue-max_strain-118]",
-    "test_out_of_range_names_the_argument[calibrate_tissue-max_depth-119]",
-    "test_out_of_range_names_the_argument[calibrate_tissue-poisson-120]",
-    "test_out_of_range_names_the_argument[skin_force-x-131]",
-    "test_out_of_range_names_the_argument[skin_force-x-132]",
-    "test_bad_array_names_the_argument[fk-statuses-14]",
-    "test_bad_array_names_the_argument[branches-pose-16]",
-    "test_bad_array_names_the_argument[branches-pose-17]",
-    "test_bad_file_names_it[read_trial-path-3]",
-    "test_bad_file_names_it[replay-trials-7]",
-    "test_bad_file_names_it[unique_trial_paths-paths-11]",
-    "test_bad_file_names_it[merge_shards-dirs-13]",
-    "test_bad_file_names_it[indent-scene-16]",
-    "test_bad_file_names_it[synth_recording-out-23]",
-    "test_bad_file_names_it[calibrate_kinematics-data-26]",
-    "test_twin_controller_of_the_wrong_shape[a list]",
-    "test_twin_controller_of_the_wrong_shape[a number]",
-    "test_twin_controller_of_the_wrong_shape[an int key]",
-    "test_twin_controller_of_the_wrong_shape[an unknown arm]",
-    "test_twin_controller_of_the_wrong_shape[a short position]",
-    "test_twin_controller_of_the_wrong_shape[a (7, 1) position]",
-    "test_twin_controller_of_the_wrong_shape[a str position]",
-    "test_twin_controller_of_the_wrong_shape[a NaN position]",
-    "test_twin_controller_of_the_wrong_shape[a 3-tuple]",
-    "test_twin_controller_of_the_wrong_shape[a short velocity]",
-    "test_twin_controller_of_the_wrong_shape[a dict position]",
-    "test_twin_bad_arguments",
-}
+# The cases that fail on this tree: strict, so a fixed case must leave the
+# list (docs/python.md, "Errors"). Empty: every case conforms.
+KNOWN_FAILING = set()
 
 
 @pytest.fixture(autouse=True)
