@@ -299,6 +299,7 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
   o.num_threads = opt.threads;
   o.max_iterations = opt.max_iterations;
   o.verbose = opt.verbose;
+  o.solver_progress = opt.solver_progress;
   o.progress = opt.progress;
   Report(opt.progress, fmt::format("{}: {} samples", opt.data, rec.samples.size()));
   KinematicsRun run;

@@ -157,6 +157,7 @@ struct KinematicsJobOptions {
   int max_iterations = 100;  // per stage, 1..1e5; a final stage that does not
                              // converge makes the fit kNotConverged
   bool verbose = false;      // Ceres' full reports into result.ceres_report
+  bool solver_progress = false;  // a `progress` line per Ceres iteration
   ProgressFn progress;
 };
 

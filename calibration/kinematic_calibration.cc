@@ -88,6 +88,22 @@ struct SolveStats {
   std::string report;
 };
 
+// One progress line per Ceres iteration (KinematicCalibrationOptions::
+// solver_progress).
+class IterationLines : public ceres::IterationCallback {
+ public:
+  explicit IterationLines(const std::function<void(const std::string&)>& progress) : progress_(progress) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    progress_(fmt::format("ceres: iteration {:3d} cost {:.6e} |gradient| {:.3e} |step| {:.3e} radius {:.3e}{}",
+                          s.iteration, s.cost, s.gradient_max_norm, s.step_norm, s.trust_region_radius,
+                          s.step_is_successful ? "" : " (step rejected)"));
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<void(const std::string&)>& progress_;
+};
+
 // `tolerance`: Ceres' function and parameter tolerances (looser for the
 // stages that only initialise the next one).
 SolveStats Solve(ceres::Problem* problem, const KinematicCalibrationOptions& o,
@@ -107,10 +123,9 @@ SolveStats Solve(ceres::Problem* problem, const KinematicCalibrationOptions& o,
   so.gradient_tolerance = 1e-12;
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
-  if (std::getenv("RTW_CERES_PROGRESS") != nullptr) {
-    so.logging_type = ceres::PER_MINIMIZER_ITERATION;
-    so.minimizer_progress_to_stdout = true;
-  }
+  // Ceres' iteration lines through the progress callback, never stdout.
+  IterationLines lines(o.progress);
+  if (o.solver_progress && o.progress) so.callbacks.push_back(&lines);
   ceres::Solver::Summary summary;
   ceres::Solve(so, problem, &summary);
   SolveStats s;

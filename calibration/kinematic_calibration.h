@@ -60,6 +60,10 @@ struct KinematicCalibrationOptions {
   int num_threads = 1;
   // Ceres' full report into the result (ceres_report).
   bool verbose = false;
+  // One `progress` line per Ceres iteration of every stage (cost, gradient
+  // and step norms, trust region radius), for watching a slow fit; nothing
+  // goes to stdout.
+  bool solver_progress = false;
   // Skip the covariance (benchmarks that time the solve alone).
   bool covariance = true;
   std::function<void(const std::string&)> progress;

@@ -159,7 +159,7 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     double sigma_position = -1, sigma_orientation = -1;
     std::uint64_t seed = 1;
     int threads = 1, max_iterations = 100;
-    bool verbose = false;
+    bool verbose = false, solver_progress = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = calibrate->add_subcommand(
@@ -195,6 +195,8 @@ void AddKinematicsCommand(CLI::App* calibrate) {
                   "is an error")
       ->check(CLI::Range(1, 100000));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full reports");
+  cmd->add_flag("--solver-progress", a->solver_progress,
+                "Print a line per Ceres iteration of every stage (cost, gradient, step) on stderr");
   cmd->callback([a] {
     KinematicsJobOptions o;
     o.data = a->data;
@@ -211,6 +213,7 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     o.threads = a->threads;
     o.max_iterations = a->max_iterations;
     o.verbose = a->verbose;
+    o.solver_progress = a->solver_progress;
     o.progress = Progress;
     const KinematicsRun run = RunKinematicCalibration(o);
     const KinematicCalibrationResult& r = run.result;

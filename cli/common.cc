@@ -124,7 +124,16 @@ bool RunPlotScript(const std::string& python, const std::string& script,
 }
 
 std::string FlagOfField(const std::string& field) {
-  std::string flag = "--" + field;
+  if (field == "nx" || field == "ny") return "--mesh";
+  std::string name = field;
+  for (const char* unit : {"_hz", "_s", "_m", "_n", "_pa"}) {
+    const std::size_t n = std::char_traits<char>::length(unit);
+    if (name.size() > n + 1 && name.compare(name.size() - n, n, unit) == 0) {
+      name.resize(name.size() - n);
+      break;
+    }
+  }
+  std::string flag = "--" + name;
   for (char& c : flag) {
     if (c == '_') c = '-';
   }

@@ -37,6 +37,9 @@ std::string ResourceDir();
 
 // The flag of an options field (rtw::OptionError::field): "delay_ms" ->
 // "--delay-ms", the CLI's naming of every option it passes on to a library.
+// A field's SI unit suffix is not part of its flag ("model_rate_hz" ->
+// "--model-rate", "young_pa" -> "--young"; no flag of rtwin ends in one of
+// _hz, _s, _m, _n, _pa); the slab's nx and ny are --mesh.
 std::string FlagOfField(const std::string& field);
 
 // Adds to every numeric option of `app` and of its subcommands, recursively,

@@ -175,6 +175,8 @@ haptics::Slab MakeJobSlab(const haptics::SlabOptions& o) {
   }
   try {
     return haptics::MakeSlab(o);
+  } catch (const OptionError&) {
+    throw;  // names its field: the front ends print their flag or keyword
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("slab: {}", e.what()));
   }
@@ -199,6 +201,8 @@ HapticsParadigmsResult RunHapticsParadigms(const HapticsParadigmsOptions& option
   haptics::ParadigmRun& run = result.run;
   try {
     run = haptics::RunParadigms(o);
+  } catch (const OptionError&) {
+    throw;  // names its field: the front ends print their flag or keyword
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("paradigms: {}", e.what()));
   }
@@ -470,8 +474,10 @@ HapticsMultirateResult RunFlexMultirateJob(const HapticsMultirateOptions& a, con
     haptics::ValidateMultirateOptions(o);
     ValidateFlexPadOptions(a.pad);
     if (o.depth_m + o.amplitude_m >= 0.8 * a.pad.thickness_m) {
-      throw std::invalid_argument("depth: depth + amplitude must stay below 80% of the pad's thickness");
+      throw OptionError("depth", "depth + amplitude must stay below 80% of the pad's thickness");
     }
+  } catch (const OptionError&) {
+    throw;  // names its field: the front ends print their flag or keyword
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
   }
@@ -549,10 +555,12 @@ HapticsMultirateResult RunLemMultirateJob(const HapticsMultirateOptions& a, cons
     haptics::ValidateMultirateOptions(o);
     const double height = a.slab.width_m * a.slab.ny / a.slab.nx;
     if (o.depth_m + o.amplitude_m >= 0.8 * height) {
-      throw std::invalid_argument(fmt::format(
-          "depth: depth + amplitude must stay below 80% of the slab's height, {:g} m (got {:g} + {:g} m)", height,
-          o.depth_m, o.amplitude_m));
+      throw OptionError("depth", fmt::format("depth + amplitude must stay below 80% of the slab's height, {:g} m "
+                                             "(got {:g} + {:g} m)",
+                                             height, o.depth_m, o.amplitude_m));
     }
+  } catch (const OptionError&) {
+    throw;  // names its field: the front ends print their flag or keyword
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("multirate: {}", e.what()));
   }

@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "src/base/errors.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -39,13 +41,12 @@ Lame LameFromYoung(double young, double poisson) {
 }
 
 void ValidateMaterial(double young, double poisson, Plane plane) {
-  if (!std::isfinite(young) || young <= 0) throw std::invalid_argument("young: must be > 0 Pa");
+  if (!std::isfinite(young) || young <= 0) throw OptionError("young", "must be > 0 Pa");
   const bool ok = std::isfinite(poisson) && poisson > -1 &&
                   (plane == Plane::kStrain ? poisson < 0.5 : poisson <= 0.5);
   if (!ok) {
-    throw std::invalid_argument(plane == Plane::kStrain
-                                    ? "poisson: must be in (-1, 0.5) for plane strain"
-                                    : "poisson: must be in (-1, 0.5] for plane stress");
+    throw OptionError("poisson", plane == Plane::kStrain ? "must be in (-1, 0.5) for plane strain"
+                                                         : "must be in (-1, 0.5] for plane stress");
   }
 }
 

@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "src/base/errors.h"
+
 namespace rtw::haptics {
 namespace {
 
@@ -19,7 +21,7 @@ constexpr double kB = 0.1418;  // 1/N
 double Quantise(double v, double q) { return q > 0 ? q * std::round(v / q) : v; }
 
 void Require(bool ok, const std::string& field, const std::string& what) {
-  if (!ok) throw std::invalid_argument(field + ": " + what);
+  if (!ok) throw OptionError(field, what);
 }
 
 }  // namespace

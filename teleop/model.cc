@@ -79,6 +79,8 @@ void AddPower(Weight* w, const TransferFunction& f, int k) {
 // The bounds of a weight in a model file: factors listed, and its order.
 constexpr int kMaxWeightFactors = 64;
 constexpr int kMaxWeightOrder = 64;
+// Largest magnitude of a weight's coefficient (and the smallest of a leading one).
+constexpr double kMaxCoefficient = 1e30;
 
 // Fields are named as in every rtwin file: "weights.Ws.factors[0].den".
 struct Reader {
@@ -107,7 +109,24 @@ struct Reader {
                           j.size()));
     }
     std::vector<double> c;
-    for (size_t i = 0; i < j.size(); ++i) c.push_back(JsonNumber(j[i], source, p + "[" + std::to_string(i) + "]"));
+    for (size_t i = 0; i < j.size(); ++i) {
+      const std::string field = p + "[" + std::to_string(i) + "]";
+      c.push_back(JsonNumber(j[i], source, field));
+      // Bounded so that the weight's realisation stays finite (a 1e308
+      // coefficient overflowed it: "StateSpace: B is not finite").
+      if (std::abs(c.back()) > kMaxCoefficient) {
+        Fail(field, fmt::format("must be in [-{:g}, {:g}] (got {:g})", kMaxCoefficient, kMaxCoefficient, c.back()));
+      }
+    }
+    for (size_t i = 0; i < c.size(); ++i) {
+      if (c[i] == 0.0) continue;
+      if (std::abs(c[i]) < 1 / kMaxCoefficient) {
+        Fail(p + "[" + std::to_string(i) + "]",
+             fmt::format("the leading non-zero coefficient must be at least {:g} in magnitude (got {:g})",
+                         1 / kMaxCoefficient, c[i]));
+      }
+      break;
+    }
     bool nonzero = false;
     for (double v : c) nonzero = nonzero || v != 0.0;
     if (!nonzero) Fail(p, "is the zero polynomial");

@@ -131,14 +131,18 @@ def _plot_calibration(json_path, png_path):
 def plot(kind, folder):
     """Runs scripts/plot_replay.py KIND FOLDER ('replay' or 'ports') with this
     Python, as the CLI does after a run; returns None, or why it did not plot."""
-    import subprocess
     import sys
+    import tempfile
     script = _os.path.join(SCRIPTS_DIR, "plot_replay.py")
     if not _os.path.exists(script):
         return f"{script} is missing"
-    r = subprocess.run([sys.executable, script, kind, str(folder)], stdout=subprocess.DEVNULL,
-                       stderr=subprocess.PIPE, text=True)
-    return None if r.returncode == 0 else (r.stderr.strip() or f"exit status {r.returncode}")
+    # A child of the output policy: a signal kills it before the output set's
+    # temporary folder, where it draws, is removed (no PNG half-written there
+    # or left behind); KeyboardInterrupt kills it the same way.
+    with tempfile.NamedTemporaryFile(prefix="rtwin-plot-", suffix=".err") as err:
+        code = _rtwin._run_output_child([sys.executable, script, kind, str(folder)], err.name)
+        text = _os.fsdecode(open(err.name, "rb").read()).strip()
+    return None if code == 0 else (text or f"exit status {code}")
 
 
 def status_words(codes):

@@ -170,7 +170,7 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
                                const std::string& loss, double loss_scale, double rank_tolerance,
                                std::optional<double> sigma_position,
                                std::optional<double> sigma_orientation, int threads,
-                               int max_iterations, const nb::handle& progress) {
+                               int max_iterations, const nb::handle& progress, bool solver_progress) {
   KinematicsJobOptions o;
   o.data = PathArgument(data, "data");
   o.model = ModelArg(model);
@@ -186,6 +186,10 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
   o.threads = threads;
   o.max_iterations = max_iterations;
   o.progress = ProgressArg(progress);
+  o.solver_progress = solver_progress;
+  if (solver_progress && !o.progress) {
+    throw std::invalid_argument("solver_progress: give progress=f(message) to receive its lines");
+  }
   return RunJob(&RunKinematicCalibration, o, PathArgument(out, "out"));
 }
 
@@ -283,7 +287,7 @@ void BindCalibration(nb::module_& m) {
         nb::arg("loss_scale") = kd.loss_scale, nb::arg("rank_tolerance") = kd.rank_tolerance,
         nb::arg("sigma_position") = nb::none(), nb::arg("sigma_orientation") = nb::none(),
         nb::arg("threads") = kd.threads, nb::arg("max_iterations") = kd.max_iterations,
-        nb::arg("progress") = nb::none(),
+        nb::arg("progress") = nb::none(), nb::arg("solver_progress") = false,
         "Kinematic calibration from tracked marker poses, as `rtwin calibrate kinematics`: "
         "Ceres fits d1..d4, the leg anchors, fulcrum, joint offsets, wrist coupling, the "
         "tracker registration X_XB (arm base B in the tracker frame X) and the tool marker to "
@@ -296,7 +300,8 @@ void BindCalibration(nb::module_& m) {
         "sigma_orientation (rad): tracker noise when the recording does not state it (None: "
         "2.5e-4 m, 0.25 deg); threads: Ceres threads; max_iterations per stage (a final stage "
         "that does not converge is report['status'] 'not_converged'); progress: None or "
-        "f(message). Returns report.json as a dict (positions m, angles rad; report['status'] "
+        "f(message); solver_progress: also a progress line per Ceres iteration of every stage "
+        "(as the CLI's --solver-progress). Returns report.json as a dict (positions m, angles rad; report['status'] "
         "'usable' or why not, report['reasons']); with out= writes report.json and, for a "
         "usable fit, scene_calibrated.xml and calibrated.urdf into that folder (one atomic "
         "set, as the CLI). The calibrated MJCF is checked against the analytic kinematics first "

@@ -2,12 +2,20 @@
 // replay of tracked trials (replay/, docs/replay.md) with the settings of
 // `rtwin replay` and `rtwin ports`, results as dicts (report.json) and numpy
 // arrays (joints in the joints-CSV column order, statuses as uint8 codes).
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <time.h>
+
 #include <array>
+#include <cerrno>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
@@ -324,6 +332,55 @@ void BindReplay(nb::module_& m) {
            "Path of `name` inside the temporary folder (removed on a signal).")
       .def("commit", &OutputFolder::Commit, "Writes the marker and swaps the set into place.")
       .def("abort", &OutputFolder::Abort, "Removes the temporary folder; the target stays.");
+  // A child that writes into an output set's temporary folder (the plot
+  // scripts): spawned through SpawnChild, so a SIGTERM/SIGHUP kills and
+  // reaps it before the temporaries go; a Python signal (KeyboardInterrupt)
+  // kills it too, before the exception reaches the output set's abort().
+  m.def(
+      "_run_output_child",
+      [](const std::vector<std::string>& argv, const std::string& stderr_path) {
+        if (argv.empty()) throw std::invalid_argument("argv: empty");
+        std::vector<char*> args;
+        for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+        args.push_back(nullptr);
+        posix_spawn_file_actions_t actions;
+        posix_spawn_file_actions_init(&actions);
+        posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+        posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+        posix_spawn_file_actions_addopen(&actions, 2, stderr_path.empty() ? "/dev/null" : stderr_path.c_str(),
+                                         O_WRONLY | O_CREAT | O_TRUNC, 0600);
+        pid_t pid = 0;
+        const int rc = SpawnChild(&pid, args[0], &actions, args.data());
+        posix_spawn_file_actions_destroy(&actions);
+        if (rc != 0) throw std::runtime_error(fmt::format("cannot start {}: {}", argv[0], std::strerror(rc)));
+        while (true) {
+          siginfo_t info{};
+          int w;
+          {
+            nb::gil_scoped_release release;
+            w = waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOWAIT | WNOHANG);
+            if (w == 0 && info.si_pid == 0) {
+              const timespec pause{0, 20'000'000};  // 20 ms
+              nanosleep(&pause, nullptr);
+            }
+          }
+          if (w == 0 && info.si_pid != 0) break;
+          if (w < 0 && errno != EINTR) break;
+          if (PyErr_CheckSignals() != 0) {
+            kill(pid, SIGKILL);
+            WaitChild(pid, nullptr);
+            throw nb::python_error();
+          }
+        }
+        int status = 0;
+        WaitChild(pid, &status);
+        if (WIFEXITED(status)) return WEXITSTATUS(status);
+        return WIFSIGNALED(status) ? -WTERMSIG(status) : -1;
+      },
+      nb::arg("argv"), nb::arg("stderr_path") = "",
+      "Runs argv (stdin and stdout /dev/null, stderr into stderr_path) as a child of the output "
+      "policy (src/base/output.h): killed on SIGINT/SIGTERM/SIGHUP before the temporaries are "
+      "removed. Returns its exit status (-N: killed by signal N).");
   m.def(
       "merge_shards",
       [](const std::vector<nb::object>& dirs, const nb::object& out_dir) {

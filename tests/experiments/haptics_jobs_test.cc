@@ -85,7 +85,7 @@ TEST(HapticsJobs, OptionErrorsNameTheField) {
   RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), OptionError, "^layers: must be in \\[1, 20\\] \\(got 0\\)$");
   l.layers = 1;
   l.slab.young_pa = -5;
-  RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), std::invalid_argument, "^slab: young: must be > 0 Pa$");
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsLocal(l), OptionError, "^young: must be > 0 Pa$");
 }
 
 TEST(HapticsJobs, ParadigmsResultAndItsReport) {
@@ -99,7 +99,7 @@ TEST(HapticsJobs, ParadigmsResultAndItsReport) {
   EXPECT_TRUE(r.sweep.is_null());
   EXPECT_EQ(r.trace["time_s"].size(), r.run.time_s.size());
   o.o.model_rate_hz = 2000;
-  RTW_EXPECT_THROWS_MESSAGE(RunHapticsParadigms(o), std::invalid_argument, "^paradigms: model_rate_hz: ");
+  RTW_EXPECT_THROWS_MESSAGE(RunHapticsParadigms(o), OptionError, "^model_rate_hz: ");
 }
 
 TEST(HapticsJobs, ReduceResultAndItsReport) {

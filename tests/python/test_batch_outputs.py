@@ -98,3 +98,54 @@ def test_sigterm_leaves_nothing(tmp_path):
     p.wait(timeout=60)
     assert p.returncode == -signal.SIGTERM
     assert [n for n in os.listdir(tmp_path) if n != "cache"] == []
+
+
+# The plot phase: a child drawing into the output set's temporary folder (as
+# rtwin.plot runs scripts/plot_replay.py) is killed before that folder is
+# removed, on SIGTERM as on SIGINT (regression: the plot subprocess outlived
+# the batch and went on writing PNGs beside or after the removed set).
+PLOTTING_BATCH = r"""
+import sys
+import rtwin, rtwin.batch
+out, marker = sys.argv[1], sys.argv[2]
+writer = r'''
+import os, sys, time
+folder, marker = sys.argv[1], sys.argv[2]
+open(marker + ".part", "w").write(str(os.getpid()))
+os.rename(marker + ".part", marker)
+k = 0
+while True:
+    with open(os.path.join(folder, f"plot_{k % 50}.png"), "wb") as f:
+        f.write(b"x" * 100000)
+    k += 1
+    time.sleep(0.002)
+'''
+with rtwin.batch.output_set(out, "rtwin.batch test") as folder:
+    open(folder.file("report.json"), "w").write("{}\n")
+    rtwin._rtwin._run_output_child([sys.executable, "-c", writer, folder.temporary_path, marker])
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_in_the_plot_phase_leaves_nothing(tmp_path, sig):
+    out, marker = tmp_path / "out", tmp_path / "plotting"
+    p = subprocess.Popen([sys.executable, "-c", PLOTTING_BATCH, str(out), str(marker)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=python_env())
+    deadline = time.monotonic() + 60
+    while not marker.exists() and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert marker.exists(), p.stderr.read() if p.poll() is not None else "timeout"
+    child = int(marker.read_text())
+    time.sleep(0.05)  # the child is writing
+    p.send_signal(sig)
+    p.wait(timeout=30)
+    assert p.returncode != 0
+    with pytest.raises(ProcessLookupError):  # killed and reaped, not left writing
+        os.kill(child, 0)
+    assert sorted(os.listdir(tmp_path)) == ["plotting"], os.listdir(tmp_path)
+
+
+def test_plot_reports_why_it_did_not_plot(tmp_path):
+    why = rtwin.plot("no-such-kind", tmp_path)
+    assert isinstance(why, str) and why
+    assert os.listdir(tmp_path) == []

@@ -7,7 +7,6 @@ of the 10 s experiment) keep the file fast."""
 import csv
 import json
 import os
-import re
 
 import numpy as np
 import pytest
@@ -39,19 +38,13 @@ def cli_message(*args):
     return r.stderr.strip().splitlines()[-1].removeprefix("rtwin: error: ")
 
 
-# The haptics library's fields and the Python keywords (rtwin.haptics_*
-# name the keyword; the CLI still prints the field: issue 28).
-HAPTICS_KEYWORDS = {"model_rate_hz": "model_rate", "haptic_rate_hz": "haptic_rate", "duration_s": "duration",
-                    "depth_m": "depth", "amplitude_m": "amplitude", "frequency_hz": "frequency",
-                    "tangential_m": "tangential", "width_m": "width", "thickness_m": "thickness",
-                    "damping_time_s": "damping_time"}
-
-
 def assert_raises_the_cli_message(function, command, call, cli, tmp_path, names_the_argument=False):
     """function(**call) raises ValueError with the message `rtwin COMMAND CLI`
     exits 2 with, and neither writes anything under tmp_path. With
     names_the_argument, the message names the keyword argument where the CLI
-    names its flag (the CLI's "--delay-ms: ..." is "delay_ms: ...")."""
+    names its flag (the CLI's "--delay-ms: ..." is "delay_ms: ..."; the
+    haptics libraries' fields, model_rate_hz say, are printed as the flag
+    --model-rate by the CLI and the keyword model_rate by Python)."""
     out = tmp_path / "out"
     message = cli_message(*command, *cli, "--no-plots", "--out", out)
     if names_the_argument:
@@ -59,8 +52,6 @@ def assert_raises_the_cli_message(function, command, call, cli, tmp_path, names_
         argument = flag[2:].replace("-", "_")
         assert flag.startswith("--") and argument in call, message
         message = argument + message[len(flag):]
-    for field, keyword in HAPTICS_KEYWORDS.items():
-        message = re.sub(rf"(^| ){field}:", rf"\g<1>{keyword}:", message)
     with pytest.raises(ValueError) as e:
         function(**call, out=out)
     assert str(e.value) == message
@@ -266,11 +257,9 @@ def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_
     (dict(young=-5.0), ["--young", "-5"]),
 ])
 def test_haptics_multirate_bad_input_raises_the_cli_message(call, cli, tmp_path, rtwin_exe):
-    # The library's option errors name the argument where the CLI names its
-    # flag; the haptics library's own ("multirate: duration_s: ...") read the same.
-    names_the_argument = "relinearize_every" in call
+    # The library's option errors name the argument where the CLI names its flag.
     assert_raises_the_cli_message(rtwin.haptics_multirate, ("haptics", "multirate"), call, cli, tmp_path,
-                                  names_the_argument=names_the_argument)
+                                  names_the_argument=True)
 
 
 def test_haptics_bad_options_the_cli_parser_checks(tmp_path):
