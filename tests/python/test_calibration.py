@@ -211,3 +211,17 @@ def test_tissue_plot_equals_cli(tmp_path, rtwin_exe):
 def rtwin_python():
     import sys
     return sys.executable
+
+
+def test_solver_progress_gives_a_line_per_ceres_iteration(tmp_path):
+    """solver_progress (the CLI's --solver-progress, no environment variable):
+    Ceres' iterations through the progress callback, none without it."""
+    rtwin.synth_recording(str(tmp_path / "r"), 1, samples=60)
+    data = str(tmp_path / "r" / "recording.csv")
+    lines, quiet = [], []
+    rtwin.calibrate_kinematics(data, progress=lines.append, solver_progress=True)
+    rtwin.calibrate_kinematics(data, progress=quiet.append)
+    assert sum(line.startswith("ceres: iteration") for line in lines) >= 3
+    assert not any("ceres:" in line for line in quiet)
+    with pytest.raises(ValueError, match="^solver_progress: "):
+        rtwin.calibrate_kinematics(data, solver_progress=True)
