@@ -2,12 +2,20 @@
 // replay of tracked trials (replay/, docs/replay.md) with the settings of
 // `rtwin replay` and `rtwin ports`, results as dicts (report.json) and numpy
 // arrays (joints in the joints-CSV column order, statuses as uint8 codes).
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <time.h>
+
 #include <array>
+#include <cerrno>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
@@ -42,10 +50,8 @@ static_assert(offsetof(SlaveJoints<double>, t) == 3 * sizeof(double));
 static_assert(offsetof(SlaveJoints<double>, m4) == 9 * sizeof(double));
 static_assert(offsetof(SlaveJoints<double>, m6) == 11 * sizeof(double));
 
-std::vector<std::string> Paths(const std::vector<nb::object>& objects) {
-  std::vector<std::string> out;
-  for (const nb::object& o : objects) out.push_back(nb::cast<std::string>(nb::str(o)));
-  return out;
+std::vector<std::string> Paths(const std::vector<nb::object>& objects, const char* name) {
+  return PathListArgument(objects, name);
 }
 
 // The shared settings of `rtwin replay` and `rtwin ports` (replay/setup.h),
@@ -72,7 +78,7 @@ SetupInputs ParseSetup(const nb::handle& geometry, const nb::handle& placement,
     p.placement = PlacementFromJson(PythonToJson(placement), p.source);
     in.placement = std::move(p);
   } else if (!placement.is_none()) {
-    const std::string path = nb::cast<std::string>(nb::str(placement));
+    const std::string path = PathArgument(placement, "placement");
     in.placement = PlacementChoice{LoadPlacement(path), path};
   }
   settings.limits = ParseLimitSetWord(limits, "limits");
@@ -110,7 +116,7 @@ ReplayRunResult Replay(const std::vector<nb::object>& trial_paths, const std::st
   o.shard = shard.empty() ? Shard{} : ParseShard(shard, "shard");
   SetupInputs in = ParseSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
                               idle_speed, idle_angular, idle_min_time, jobs);
-  o.trials = Paths(trial_paths);
+  o.trials = Paths(trial_paths, "trials");
   o.geometry = std::move(in.geometry);
   o.placement = std::move(in.placement);
   o.settings = in.settings;
@@ -144,7 +150,7 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
   SetupInputs in = ParseSetup(geometry, placement, limits, format, rate, exact_legs, singular_deg,
                               idle_speed, idle_angular, idle_min_time, jobs);
   PlacementChoice p = in.placement ? *std::move(in.placement)
-                                   : DefaultPlacementFor(in.settings.format, Paths(trial_paths));
+                                   : DefaultPlacementFor(in.settings.format, Paths(trial_paths, "trials"));
   const ReplaySetup s = MakeReplaySetup(std::move(in.geometry), std::move(p.placement),
                                         std::move(p.source), in.settings);
   PortSearchOptions o;
@@ -157,7 +163,7 @@ nb::dict SearchPortsPy(const std::vector<nb::object>& trial_paths,
   o.top = top;
   ValidatePortSearchOptions(o);
   o.jobs = s.jobs;
-  const std::vector<std::string> paths = Paths(trial_paths);
+  const std::vector<std::string> paths = Paths(trial_paths, "trials");
   PortSearchResult result;
   Placement best = s.placement;
   {
@@ -219,7 +225,7 @@ void BindReplay(nb::module_& m) {
   m.def(
       "read_trial",
       [](const nb::object& path, const std::string& format, double rate) {
-        const std::string p = nb::cast<std::string>(nb::str(path));
+        const std::string p = RequiredPathArgument(path, "path");
         nb::gil_scoped_release release;
         return ReadTrial(p, TrialFormatFromWord(format), rate);
       },
@@ -230,7 +236,7 @@ void BindReplay(nb::module_& m) {
   m.def(
       "unique_trial_paths",
       [](const std::vector<nb::object>& paths, const std::string& format) {
-        return UniqueTrialPaths(Paths(paths), TrialFormatFromWord(format));
+        return UniqueTrialPaths(Paths(paths, "paths"), TrialFormatFromWord(format));
       },
       nb::arg("paths"), nb::arg("format") = "auto",
       "The paths naming distinct trials, in order (one per d-lfd pair).");
@@ -280,7 +286,7 @@ void BindReplay(nb::module_& m) {
       .def(
           "write",
           [](const ReplayRunResult& r, const nb::object& out_dir) {
-            const std::string dir = nb::cast<std::string>(nb::str(out_dir));
+            const std::string dir = RequiredPathArgument(out_dir, "out_dir");
             nb::gil_scoped_release release;
             WriteReplayOutputs(r.report, r.trials, dir);
           },
@@ -326,11 +332,60 @@ void BindReplay(nb::module_& m) {
            "Path of `name` inside the temporary folder (removed on a signal).")
       .def("commit", &OutputFolder::Commit, "Writes the marker and swaps the set into place.")
       .def("abort", &OutputFolder::Abort, "Removes the temporary folder; the target stays.");
+  // A child that writes into an output set's temporary folder (the plot
+  // scripts): spawned through SpawnChild, so a SIGTERM/SIGHUP kills and
+  // reaps it before the temporaries go; a Python signal (KeyboardInterrupt)
+  // kills it too, before the exception reaches the output set's abort().
+  m.def(
+      "_run_output_child",
+      [](const std::vector<std::string>& argv, const std::string& stderr_path) {
+        if (argv.empty()) throw std::invalid_argument("argv: empty");
+        std::vector<char*> args;
+        for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+        args.push_back(nullptr);
+        posix_spawn_file_actions_t actions;
+        posix_spawn_file_actions_init(&actions);
+        posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+        posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+        posix_spawn_file_actions_addopen(&actions, 2, stderr_path.empty() ? "/dev/null" : stderr_path.c_str(),
+                                         O_WRONLY | O_CREAT | O_TRUNC, 0600);
+        pid_t pid = 0;
+        const int rc = SpawnChild(&pid, args[0], &actions, args.data());
+        posix_spawn_file_actions_destroy(&actions);
+        if (rc != 0) throw std::runtime_error(fmt::format("cannot start {}: {}", argv[0], std::strerror(rc)));
+        while (true) {
+          siginfo_t info{};
+          int w;
+          {
+            nb::gil_scoped_release release;
+            w = waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOWAIT | WNOHANG);
+            if (w == 0 && info.si_pid == 0) {
+              const timespec pause{0, 20'000'000};  // 20 ms
+              nanosleep(&pause, nullptr);
+            }
+          }
+          if (w == 0 && info.si_pid != 0) break;
+          if (w < 0 && errno != EINTR) break;
+          if (PyErr_CheckSignals() != 0) {
+            kill(pid, SIGKILL);
+            WaitChild(pid, nullptr);
+            throw nb::python_error();
+          }
+        }
+        int status = 0;
+        WaitChild(pid, &status);
+        if (WIFEXITED(status)) return WEXITSTATUS(status);
+        return WIFSIGNALED(status) ? -WTERMSIG(status) : -1;
+      },
+      nb::arg("argv"), nb::arg("stderr_path") = "",
+      "Runs argv (stdin and stdout /dev/null, stderr into stderr_path) as a child of the output "
+      "policy (src/base/output.h): killed on SIGINT/SIGTERM/SIGHUP before the temporaries are "
+      "removed. Returns its exit status (-N: killed by signal N).");
   m.def(
       "merge_shards",
       [](const std::vector<nb::object>& dirs, const nb::object& out_dir) {
-        const std::vector<std::string> paths = Paths(dirs);
-        const std::string out = nb::cast<std::string>(nb::str(out_dir));
+        const std::vector<std::string> paths = Paths(dirs, "dirs");
+        const std::string out = RequiredPathArgument(out_dir, "out_dir");
         nlohmann::json merged;
         {
           nb::gil_scoped_release release;
