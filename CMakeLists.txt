@@ -11,6 +11,14 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
+# Inside pip (pyproject.toml): ccache when present, so that a rebuild of the
+# wheel recompiles only what changed.
+if(SKBUILD AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(RTW_CCACHE ccache)
+  if(RTW_CCACHE)
+    set(CMAKE_CXX_COMPILER_LAUNCHER "${RTW_CCACHE}")
+  endif()
+endif()
 
 option(RTW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RTW_BUILD_BENCHMARKS "Build the Google Benchmark programs (build/bench/)" ON)
@@ -87,7 +95,10 @@ if(RTW_BUILD_PYTHON)
 endif()
 
 # install and export: find_package(rtwin) gives rtw::core, rtw::twin, ...
-include(rtw_install)
+# (inside pip the wheel's rules instead: python/CMakeLists.txt, cmake/rtw_wheel.cmake)
+if(NOT SKBUILD)
+  include(rtw_install)
+endif()
 
 # Targets made from here on choose for themselves (tests/CMakeLists.txt).
 set(CMAKE_UNITY_BUILD OFF)

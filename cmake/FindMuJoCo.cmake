@@ -7,6 +7,8 @@
 #   1. MUJOCO_DIR (CMake variable or environment variable): a folder holding
 #      include/mujoco/mujoco.h and libmujoco.so* (or lib/libmujoco.so*).
 #   2. The project-local virtual environment ${PROJECT_SOURCE_DIR}/.venv.
+#   3. The `mujoco` package of Python_EXECUTABLE when that is set (a build
+#      inside pip: scikit-build-core passes the interpreter that builds).
 #
 # Defines the imported target mujoco::mujoco and the variables MuJoCo_FOUND,
 # MuJoCo_INCLUDE_DIR, MuJoCo_LIBRARY, MuJoCo_VERSION.
@@ -20,6 +22,15 @@ endif()
 file(GLOB _mujoco_venv_dirs
      "${PROJECT_SOURCE_DIR}/.venv/lib/python3*/site-packages/mujoco")
 list(APPEND _mujoco_hints ${_mujoco_venv_dirs})
+if(DEFINED Python_EXECUTABLE)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -c
+                  "import importlib.util, os; print(os.path.dirname(importlib.util.find_spec('mujoco').origin))"
+                  OUTPUT_VARIABLE _mujoco_python_dir OUTPUT_STRIP_TRAILING_WHITESPACE
+                  RESULT_VARIABLE _mujoco_python_rc ERROR_QUIET)
+  if(_mujoco_python_rc EQUAL 0 AND IS_DIRECTORY "${_mujoco_python_dir}")
+    list(APPEND _mujoco_hints "${_mujoco_python_dir}")
+  endif()
+endif()
 
 find_path(MuJoCo_INCLUDE_DIR mujoco/mujoco.h
           HINTS ${_mujoco_hints} PATH_SUFFIXES include NO_DEFAULT_PATH)

@@ -4,7 +4,14 @@
 # package in build/python/. scripts/build.sh puts that folder on the .venv's
 # path (a .pth file), so `import rtwin` works in the project's Python.
 
-set(RTW_PYTHON_EXECUTABLE "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH
+# Inside pip (scikit-build-core sets SKBUILD and Python_EXECUTABLE): the
+# interpreter that builds the wheel.
+if(SKBUILD AND DEFINED Python_EXECUTABLE)
+  set(_rtw_default_python "${Python_EXECUTABLE}")
+else()
+  set(_rtw_default_python "${PROJECT_SOURCE_DIR}/.venv/bin/python")
+endif()
+set(RTW_PYTHON_EXECUTABLE "${_rtw_default_python}" CACHE FILEPATH
     "Python interpreter the bindings are built for (the project's .venv)")
 set(Python_EXECUTABLE "${RTW_PYTHON_EXECUTABLE}")
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
@@ -66,3 +73,8 @@ nanobind_add_stub(_rtwin_stub
 
 # Everything a Python user needs: `cmake --build build --target rtwin_python`.
 add_custom_target(rtwin_python ALL DEPENDS _rtwin _rtwin_stub rtwin_python_files)
+
+# Inside pip: the wheel's install rules (the module, the executable, the resources).
+if(SKBUILD)
+  include(rtw_wheel)
+endif()

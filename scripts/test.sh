@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command of the README: installs what is missing, builds, and runs
 # the default CTest suite (everything not labelled `long`). Extra arguments go
-# to ctest, e.g. `scripts/test.sh -L long` for the long checks.
+# to ctest, e.g. `scripts/test.sh -L long` for the long checks. With CI=true
+# and no arguments, the pip package test (`-L package`) runs after the suite.
 #
 # scripts/test.sh --sanitize [ctest args]: the sanitizer job. Builds
 # everything with clang, AddressSanitizer and UndefinedBehaviorSanitizer
@@ -54,3 +55,8 @@ args=("$@")
 if [ ${#args[@]} -eq 0 ]; then args=(-LE long); fi
 cd build
 ctest --output-on-failure -j "$jobs" "${args[@]}"
+# In CI the default suite is followed by the pip package test (label
+# `package`, also `long`: a second build of the module and the executable).
+if [ "${CI:-}" = "true" ] && [ $# -eq 0 ]; then
+  ctest --output-on-failure -L package
+fi

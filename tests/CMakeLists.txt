@@ -153,6 +153,20 @@ if(NOT RTW_SANITIZE)
                    "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
   set_tests_properties(install.consumer PROPERTIES LABELS "install" TIMEOUT 600)
 endif()
+# The pip package (tests/install/package_test.sh): the wheel built by pip,
+# installed into a fresh venv, the docs' Python walk-through, the examples and
+# the installed rtwin run from outside the repository. A second build of the
+# module and the executable (in <build>-pip, ccache-served when warm), so it
+# is labelled `package` and `long`: not in the default suite; CI runs it
+# (scripts/test.sh), `ctest -L package` by hand.
+if(RTW_BUILD_PYTHON AND NOT RTW_SANITIZE)
+  add_test(NAME install.package
+           COMMAND bash "${PROJECT_SOURCE_DIR}/tests/install/package_test.sh"
+                   "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}" "${RTW_PYTHON_EXECUTABLE}"
+                   "${CMAKE_CXX_COMPILER}" "$<IF:$<BOOL:${RTW_WERROR}>,ON,OFF>")
+  set_tests_properties(install.package PROPERTIES LABELS "package;long" TIMEOUT 2400
+                       RUN_SERIAL TRUE)
+endif()
 
 # The adversarial sweep (tests/adversarial/sweep.py, issue 28): hostile
 # options, input files and --out targets for every rtwin command; each must

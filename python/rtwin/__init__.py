@@ -36,7 +36,31 @@ import os as _os
 
 import numpy as _np
 
-from . import _rtwin
+
+
+def _preload_mujoco(error):
+    """Loads the libmujoco of the `mujoco` package wherever it is installed
+    (another site-packages than rtwin's), so that the extension, which finds
+    it next to itself when both are in one environment, finds it loaded."""
+    import ctypes
+    import glob
+    import importlib.util
+    spec = importlib.util.find_spec("mujoco")
+    libs = []
+    for d in (spec.submodule_search_locations or []) if spec else []:
+        libs += sorted(glob.glob(_os.path.join(d, "libmujoco.so.*")))
+    if not libs:
+        raise ImportError(f"rtwin needs the mujoco package (pip install mujoco): {error}") from error
+    ctypes.CDLL(libs[-1], mode=ctypes.RTLD_GLOBAL)
+
+
+try:
+    from . import _rtwin
+except ImportError as _e:
+    if "libmujoco" not in str(_e):
+        raise
+    _preload_mujoco(_e)
+    from . import _rtwin
 from ._rtwin import (  # noqa: F401
     JOINT_COLUMNS,
     MUJOCO_VERSION,
@@ -85,15 +109,21 @@ from ._rtwin import (  # noqa: F401
 
 __version__ = "0.1.0"
 
-# The build's resource folder (build/share/rtwin: links to mjcf/rtw, scripts/,
-# made by cli/CMakeLists.txt), found from this file (build/python/rtwin/).
-_SHARE = _os.path.join(_os.path.dirname(_os.path.dirname(_os.path.dirname(
-    _os.path.abspath(__file__)))), "share", "rtwin")
+# The resource folder: inside the package when installed by pip
+# (site-packages/rtwin/share/rtwin, cmake/rtw_wheel.cmake), else the build's
+# (build/share/rtwin: links to mjcf/rtw, scripts/, data/, made by
+# cli/CMakeLists.txt), found from this file (build/python/rtwin/).
+_HERE = _os.path.dirname(_os.path.abspath(__file__))
+_SHARE = _os.path.join(_HERE, "share", "rtwin")
+if not _os.path.isdir(_SHARE):
+    _SHARE = _os.path.join(_os.path.dirname(_os.path.dirname(_HERE)), "share", "rtwin")
 
 #: Folder of the bundled MuJoCo models: $RTWIN_MJCF_DIR, else the build's mjcf/rtw.
 MJCF_DIR = _os.environ.get("RTWIN_MJCF_DIR") or _os.path.join(_SHARE, "mjcf", "rtw")
 #: Folder of the plotting scripts: $RTWIN_SCRIPTS_DIR, else the build's scripts/.
 SCRIPTS_DIR = _os.environ.get("RTWIN_SCRIPTS_DIR") or _os.path.join(_SHARE, "scripts")
+#: Folder of the bundled data (trials, phantom curves): the build's or the package's data/.
+DATA_DIR = _os.path.join(_SHARE, "data")
 
 
 def calibration_trial(seed, samples=300, model=None):
