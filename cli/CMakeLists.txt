@@ -9,6 +9,7 @@ add_library(rtw_cli
   haptics_commands.cc
   media_commands.cc
   progress.cc
+  provenance.cc
   replay_commands.cc
   teleop_commands.cc
   teleop_run_commands.cc

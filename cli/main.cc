@@ -1,6 +1,7 @@
 // rtwin: the command-line front end over the rtw libraries.
 #include <cstdio>
 #include <exception>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "cli/core_commands.h"
 #include "cli/haptics_commands.h"
 #include "cli/media_commands.h"
+#include "cli/provenance.h"
 #include "cli/replay_commands.h"
 #include "cli/teleop_commands.h"
 #include "cli/twin_commands.h"
@@ -43,6 +45,11 @@ int main(int argc, char** argv) {
   rtw::cli::AddTeleopCommands(&app);
   rtw::cli::AddHapticsCommands(&app);
   rtw::cli::GuardNumericOptions(&app);
+  // Built once parsing is done, before the command's callback runs: every
+  // output folder the command commits carries it (src/base/provenance.h).
+  std::optional<rtw::ProvenanceScope> provenance;
+  app.parse_complete_callback(
+      [&] { provenance.emplace(rtw::cli::CommandProvenance(app, argc, argv)); });
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -36,7 +36,8 @@ nanobind_add_module(_rtwin NB_STATIC NOMINSIZE
   src/teleop_serve_bindings.cc
   src/haptics_bindings.cc
   src/media_bindings.cc
-  src/indentation_bindings.cc)
+  src/indentation_bindings.cc
+  src/provenance_bindings.cc)
 target_link_libraries(_rtwin PRIVATE rtw::core rtw::twin rtw::replay rtw::calibration rtw::teleop
                       rtw::haptics rtw::experiments rtw::media fmt::fmt)
 target_include_directories(_rtwin PRIVATE "${PROJECT_SOURCE_DIR}")

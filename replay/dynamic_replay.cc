@@ -203,7 +203,18 @@ nlohmann::json SimToJson(const SimResult& r) {
                           {"tip_error_max_free", a.tip_max_free},
                           {"max_equality_residual", a.max_equality_residual}};
   }
-  nlohmann::json j = {{"units", "m (tip errors), m or rad (residuals), s (times)"},
+  // Field -> unit; the tip errors of every arm block are m.
+  const nlohmann::json units = {{"duration", "s"},
+                                {"tip_error_*", "m"},
+                                {"max_equality_residual",
+                                 "largest |efc_pos| of the arm's equality rows: m (connect rows) or "
+                                 "rad (angular joint couplings), the row's own unit"},
+                                {"contacts.first_arm_arm", "s"},
+                                {"contacts.first_arm_box", "s"},
+                                {"steps", "count"},
+                                {"*_samples", "count"},
+                                {"contacts.*_steps", "count"}};
+  nlohmann::json j = {{"units", units},
                       {"duration", r.duration},
                       {"steps", r.steps},
                       {"arms", arms},

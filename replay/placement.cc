@@ -108,7 +108,8 @@ Placement PlacementFromJson(const json& j, const std::string& source) {
   Placement p = DefaultPlacement();
   p.source = source;
   JsonObject(j, source, "(top level)");
-  JsonRejectUnknown(j, {"comment", "units", "limits", "X_SX", "streams", "arms"}, source, "");
+  // "provenance": a placement_best.json of `rtwin ports` (src/base/provenance.h).
+  JsonRejectUnknown(j, {"comment", "units", "limits", "X_SX", "streams", "arms", "provenance"}, source, "");
   if (j.contains("limits")) {
     const json& l = j["limits"];
     if (l == "geometry") {

@@ -444,6 +444,7 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
                                             trials.size(), total));
   }
   json merged = first;
+  merged.erase("provenance");  // the shard's: the merge gets its own (src/base/provenance.h)
   merged["shard"] = {{"index", 0}, {"count", 1}, {"merged_from", count}};
   merged["arms"] = AggregateArms(trials, "replay-merge");
   merged["trials"] = trials;

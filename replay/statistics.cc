@@ -136,6 +136,12 @@ json ToJson(const Segment& s, bool with_trial) {
   j["margin"] = s.status.empty() ? Finite(s.margin) : json(nullptr);
   j["worst"] = s.status.empty() ? Finite(s.worst) : json(nullptr);
   j["samples"] = s.samples;
+  // The unit of margin and worst is the joint's (m or rad): named per segment.
+  json units = {{"t_start", "s"}, {"t_end", "s"}};
+  for (int k = 0; k < kJointCount; ++k) {
+    if (s.joint == JointName(k)) units["margin"] = units["worst"] = IsLengthJoint(k) ? "m" : "rad";
+  }
+  j["units"] = units;
   return j;
 }
 
@@ -182,6 +188,9 @@ json ToJson(const ArmStats& s) {
   }
   j["ranges"] = ranges;
   j["min_margin"] = margins;
+  json margin_units = json::object();
+  for (int k = 0; k < kJointCount; ++k) margin_units[JointName(k)] = IsLengthJoint(k) ? "m" : "rad";
+  j["min_margin_units"] = margin_units;
   j["histograms"] = hist;
   return j;
 }

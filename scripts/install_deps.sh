@@ -43,6 +43,7 @@ APT_PACKAGES=(
   liborocos-kdl-dev libkdl-parser-dev
   liblapack-dev libblas-dev
   nlohmann-json3-dev libcli11-dev libfmt-dev
+  libssl-dev
   python3 python3-venv python3-pip python3-dev
   clang-14 libclang-rt-14-dev
 )

@@ -98,7 +98,7 @@ target_include_directories(src_tests SYSTEM PRIVATE
                            ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
 
 # src/base/ (rtw::base): CSV, JSON, output folders, text, the parallel loop.
-rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
+rtw_tests(src/base csv json_file output provenance text parallel LIBS rtw::base fmt::fmt)
 
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands

@@ -32,6 +32,8 @@ centre E in the port (fulcrum) frame F. Joint arrays follow the joints CSV of
 - Batch runs on Dask: ``python -m rtwin.batch`` and :mod:`rtwin.batch`.
 """
 
+import functools as _functools
+import numbers as _numbers
 import os as _os
 
 import numpy as _np
@@ -84,6 +86,77 @@ from ._rtwin import (  # noqa: F401
 )
 
 __version__ = "0.1.0"
+
+
+# The names of the output folder (or file) argument of rtwin's functions.
+_OUT_NAMES = ("out", "out_dir")
+
+
+def _call_text(name, args, kwargs):
+    """The call as Python source, each argument's repr cut at 200 characters."""
+    def r(v):
+        t = repr(v)
+        return t if len(t) <= 200 else t[:197] + "..."
+    parts = [r(a) for a in args] + [f"{k}={r(v)}" for k, v in kwargs.items()]
+    return f"rtwin.{name}({', '.join(parts)})"
+
+
+def _call_inputs(args):
+    """Every argument (or item of a list/tuple argument) that names an existing
+    file or folder, but for ``out``."""
+    found = []
+    values = [v for k, v in args.items() if k not in _OUT_NAMES and k != "self"]
+    for v in values:
+        for x in (v if isinstance(v, (list, tuple)) else [v]):
+            if isinstance(x, (str, _os.PathLike)) and _os.path.exists(x):
+                found.append(_os.fspath(x))
+    return found
+
+
+def _parameter_names(f):
+    """The parameter names of a nanobind function, from its signature text
+    ("def f(out: object, seed: int, ...)"); [] when it has none."""
+    import re
+    sig = getattr(f, "__nb_signature__", None)
+    if not sig:
+        return []
+    text = sig[0][0]
+    names = re.findall(r"(?:^|, )(\w+): ", text[text.index("(") + 1:])
+    return ["self"] + names if "(self" in text else names
+
+
+def _with_provenance(name, f, more_inputs=None):
+    """`f` with, when it writes an output set (an `out` argument not None),
+    the call's provenance held for it: its JSON reports carry it
+    (docs/formats.md, "Provenance")."""
+    names = _parameter_names(f)
+    out = next((n for n in _OUT_NAMES if n in names), None)
+    if out is None:
+        return f
+
+    @_functools.wraps(f)
+    def call(*args, **kwargs):
+        bound = dict(zip(names, args), **kwargs)
+        if bound.get(out) is None:
+            return f(*args, **kwargs)
+        seeds = {k: int(v) if isinstance(v, _numbers.Integral) else v
+                 for k, v in bound.items() if "seed" in k and v is not None}
+        shown = args[1:] if names[:1] == ["self"] else args
+        inputs = _call_inputs(bound) + (more_inputs(bound) if more_inputs else [])
+        with _rtwin.ProvenanceScope([_call_text(name, shown, kwargs)], inputs, seeds):
+            return f(*args, **kwargs)
+    return call
+
+
+for _name in [n for n, v in list(globals().items())
+              if not n.startswith("_") and callable(v) and not isinstance(v, type)
+              and (type(v).__name__ == "nb_func" or getattr(v, "__module__", None) == "rtwin._rtwin")]:
+    globals()[_name] = _with_provenance(_name, globals()[_name])
+del _name
+# A replay's inputs are its trials' files (the run holds them).
+ReplayRun.write = _with_provenance(
+    "replay(...).write", ReplayRun.write,
+    lambda b: [t["path"] for t in b["self"].report.get("trials", []) if _os.path.exists(t["path"])])
 
 # The build's resource folder (build/share/rtwin: links to mjcf/rtw, scripts/,
 # made by cli/CMakeLists.txt), found from this file (build/python/rtwin/).

@@ -317,21 +317,30 @@ def _entry_ok(path):
 
 
 @contextlib.contextmanager
-def output_set(out, command):
+#: The command line of ``python -m rtwin.batch`` (main sets it), for the
+#: reports' provenance; None under the API (the command label stands in).
+_COMMAND_LINE = None
+
+
+def output_set(out, command, inputs=(), seeds=None):
     """The output policy of every rtwin command (docs/formats.md, "Outputs"),
     through rtwin's own code (``rtwin._rtwin.OutputFolder``): yields the
     folder; its files go into ``<out>.tmp-<pid>`` (``folder.file(name)``,
     ``folder.temporary_path``), swapped into place when the block ends. An
     existing ``out`` is replaced only when empty or marked ``.rtwin-output``
     (InputError otherwise, before any work); an error, KeyboardInterrupt or
-    SIGTERM/SIGHUP leaves nothing and the previous set untouched."""
-    folder = rtwin._rtwin.OutputFolder(os.fspath(out), command)
-    try:
-        yield folder
-    except BaseException:
-        folder.abort()
-        raise
-    folder.commit()
+    SIGTERM/SIGHUP leaves nothing and the previous set untouched. Its JSON
+    reports carry the provenance (docs/formats.md): the command line (or
+    `command`), the SHA-256 of `inputs` (files or folders), the `seeds` dict."""
+    with rtwin._rtwin.ProvenanceScope(_COMMAND_LINE or [command],
+                                      [os.fspath(p) for p in inputs], seeds or {}):
+        folder = rtwin._rtwin.OutputFolder(os.fspath(out), command)
+        try:
+            yield folder
+        except BaseException:
+            folder.abort()
+            raise
+        folder.commit()
 
 
 def _atomic_dir(final, fill):
@@ -766,7 +775,7 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
                                   "files": [digest[f] for f in files[path]]})
         d = os.path.join(cache, "replay", key)
         entries.append((key, d, replay_shard_task, (unique, shard, settings, d)))
-    with output_set(out, "rtwin.batch replay") as folder:
+    with output_set(out, "rtwin.batch replay", inputs=[f for fs in files.values() for f in fs]) as folder:
         computed, recomputed = _run_cached("replay", entries, client, scheduler, workers,
                                             progress, scheduler_timeout)
         dirs = [e[1] for e in entries]
@@ -837,7 +846,7 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
                                  "grid": grid, "settings": skey})
         f = os.path.join(cache, "ports", key + ".json")
         entries.append((key, f, ports_task, (trials, e, grid, settings, f)))
-    with output_set(out, "rtwin.batch ports") as folder:
+    with output_set(out, "rtwin.batch ports", inputs=[f for fs in paths.values() for f in fs]) as folder:
         computed, recomputed = _run_cached("ports", entries, client, scheduler, workers,
                                             progress, scheduler_timeout)
         parts = _load_json(e[1] for e in entries)
@@ -960,7 +969,8 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001
                                         "model": mjson})
         path = os.path.join(cache, "teleop-sweep", key + ".json")
         entries.append((key, path, teleop_point_task, (a, p, d, f, al, mjson, path)))
-    with output_set(out, "rtwin.batch teleop-sweep") as folder:
+    with output_set(out, "rtwin.batch teleop-sweep",
+                    inputs=[model] if isinstance(model, (str, os.PathLike)) else []) as folder:
         computed, recomputed = _run_cached("teleop-sweep", entries, client, scheduler, workers,
                                             progress, scheduler_timeout)
         results = _load_json(e[1] for e in entries)
@@ -1022,7 +1032,8 @@ def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", worke
                                           "model_sha256": digest})
         f = os.path.join(cache, "calibration-mc", key + ".json")
         entries.append((key, f, calibration_task, (seed, samples, model, f)))
-    with output_set(out, "rtwin.batch calibration-mc") as folder:
+    with output_set(out, "rtwin.batch calibration-mc", inputs=[model],
+                    seeds={"seeds": seeds}) as folder:
         computed, recomputed = _run_cached("calibration-mc", entries, client, scheduler, workers,
                                             progress, scheduler_timeout)
         trials = _load_json(e[1] for e in entries)
@@ -1143,6 +1154,8 @@ def main(argv=None):
     c.add_argument("--out", required=True, help="output folder (trials.json, summary.json)")
     _add_cluster(c)
     a = parser.parse_args(argv)
+    global _COMMAND_LINE
+    _COMMAND_LINE = [sys.executable, "-m", "rtwin.batch"] + list(sys.argv[1:] if argv is None else argv)
     try:
         if a.command == "calibration-mc":
             if ":" in a.seeds:

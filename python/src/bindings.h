@@ -96,6 +96,7 @@ void BindTeleopServe(nb::module_& m);
 void BindHaptics(nb::module_& m);
 void BindMedia(nb::module_& m);
 void BindIndentation(nb::module_& m);
+void BindProvenance(nb::module_& m);
 
 }  // namespace rtw::python
 

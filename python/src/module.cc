@@ -50,4 +50,5 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindHaptics(m);
   rtw::python::BindMedia(m);
   rtw::python::BindIndentation(m);
+  rtw::python::BindProvenance(m);
 }

@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 
 #include "src/base/errors.h"
+#include "src/base/provenance.h"
 
 extern char** environ;
 
@@ -251,6 +252,8 @@ void CheckOutputFile(const std::string& path) {
 
 AtomicFile::AtomicFile(std::string path) : path_(std::move(path)), tmp_path_(TempName(path_)) {
   CheckOutputFile(path_);
+  const Provenance* p = CurrentProvenance();
+  if (p != nullptr && fs::path(path_).extension() == ".json") provenance_ = ProvenanceJson(*p).dump();
   slot_ = Register(tmp_path_, kFile);
   out_.open(tmp_path_, std::ios::binary | std::ios::trunc);
   if (!out_) {
@@ -279,6 +282,15 @@ void AtomicFile::Commit() {
     std::remove(tmp_path_.c_str());
     Unregister(slot_);
     throw std::runtime_error(path_ + ": write failed");
+  }
+  if (!provenance_.empty()) {
+    try {
+      InjectProvenance(tmp_path_, nlohmann::json::parse(provenance_));
+    } catch (...) {
+      std::remove(tmp_path_.c_str());
+      Unregister(slot_);
+      throw;
+    }
   }
   const SignalHold hold;
   if (std::rename(tmp_path_.c_str(), path_.c_str()) != 0) {
@@ -329,6 +341,7 @@ void AtomicFile::CommitWithPreamble(const std::string& preamble) {
 
 OutputFolder::OutputFolder(std::string path, std::string command)
     : path_(std::move(path)), command_(std::move(command)) {
+  if (const Provenance* p = CurrentProvenance()) provenance_ = ProvenanceJson(*p).dump();
   while (path_.size() > 1 && path_.back() == '/') path_.pop_back();
   if (path_.empty()) throw InputError("(output)", 0, 0, "empty output folder name");
   tmp_path_ = TempName(path_);
@@ -389,6 +402,16 @@ std::string OutputFolder::File(const std::string& name) {
 
 void OutputFolder::Commit() {
   if (committed_) throw std::logic_error(path_ + ": output folder committed or aborted already");
+  if (!provenance_.empty()) {
+    const nlohmann::json block = nlohmann::json::parse(provenance_);
+    std::error_code ec;
+    std::vector<std::string> reports;
+    for (const auto& e : fs::directory_iterator(tmp_path_, ec)) {
+      const std::string n = e.path().filename().string();
+      if (n[0] != '.' && e.path().extension() == ".json" && e.is_regular_file(ec)) reports.push_back(e.path().string());
+    }
+    for (const std::string& r : reports) InjectProvenance(r, block);
+  }
   {
     std::ofstream marker(File(kOutputMarker), std::ios::binary | std::ios::trunc);
     marker << "rtwin output set written by: " << command_ << "\nfiles:";

@@ -27,6 +27,8 @@ namespace rtw {
 // links are followed).
 void CheckOutputFile(const std::string& path);
 
+// A `.json` target made while a ProvenanceScope is held gets the provenance
+// as OutputFolder's reports do (src/base/provenance.h), at Commit().
 class AtomicFile {
  public:
   explicit AtomicFile(std::string path);
@@ -45,6 +47,7 @@ class AtomicFile {
  private:
   std::string path_;
   std::string tmp_path_;
+  std::string provenance_;  // for a `.json` target: as OutputFolder's
   std::ofstream out_;
   int slot_ = -1;
   bool committed_ = false;
@@ -84,7 +87,9 @@ inline constexpr const char* kOutputMarker = ".rtwin-output";
 class OutputFolder {
  public:
   // Checks the target and creates the temporary folder (and the target's
-  // parent folders). `command` is written into the marker.
+  // parent folders). `command` is written into the marker. The thread's
+  // CurrentProvenance() (src/base/provenance.h), when there is one, is kept
+  // and put into every top-level JSON object file at Commit().
   OutputFolder(std::string path, std::string command);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
@@ -96,7 +101,9 @@ class OutputFolder {
   const std::string& temporary_path() const { return tmp_path_; }
   // The path of `name` inside the temporary folder (registered for cleanup).
   std::string File(const std::string& name);
-  // Writes the marker and swaps the folder into place (renameat2 with
+  // Puts the provenance (see the constructor) as "provenance" into each
+  // `*.json` file directly in the folder (not hidden ones: plot data) that
+  // holds a JSON object, writes the marker and swaps the folder into place (renameat2 with
   // RENAME_EXCHANGE where the file system has it, else two renames); the
   // previous set is deleted. SIGINT/SIGTERM are held off meanwhile.
   void Commit();
@@ -108,6 +115,7 @@ class OutputFolder {
   std::string path_;
   std::string tmp_path_;
   std::string command_;
+  std::string provenance_;  // ProvenanceJson(...).dump(), or empty
   std::vector<std::string> files_;
   std::vector<int> slots_;
   bool committed_ = false;

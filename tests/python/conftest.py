@@ -4,6 +4,7 @@ RTWIN_BINARY_DIR names the build folder (build/rtwin, build/python); the
 tests compare the Python package with the rtwin executable on the same files.
 """
 
+import json
 import os
 import subprocess
 import sys
@@ -24,6 +25,15 @@ def run_rtwin(*args, check=True, timeout=300):
     if check and r.returncode != 0:
         raise AssertionError(f"rtwin {' '.join(map(str, args))} exited {r.returncode}:\n{r.stderr}")
     return r
+
+
+def load_report(path):
+    """A JSON report file as a dict, less its "provenance" (the command and
+    time that made it): what compares with the report a call returns."""
+    with open(path) as f:
+        report = json.load(f)
+    report.pop("provenance", None)
+    return report
 
 
 def python_env():

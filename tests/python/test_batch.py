@@ -15,7 +15,7 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import BINARY_DIR, TRIAL, python_env, run_rtwin
+from conftest import BINARY_DIR, TRIAL, load_report, python_env, run_rtwin
 
 # `python -m dask`, not the .venv's `dask` script: a script's shebang names the
 # interpreter path the .venv was made with, which a moved or linked .venv lacks.
@@ -30,8 +30,8 @@ def read(path):
 
 def assert_same_as_cli(batch_dir, cli_dir):
     """report.json equal apart from the shard record; joints files identical."""
-    a = json.loads(read(os.path.join(batch_dir, "report.json")))
-    b = json.loads(read(os.path.join(cli_dir, "report.json")))
+    a = load_report(os.path.join(batch_dir, "report.json"))
+    b = load_report(os.path.join(cli_dir, "report.json"))
     assert a.pop("shard")["count"] == 1 and b.pop("shard") == {"index": 0, "count": 1}
     assert a == b
     for name in ("joints_left.csv", "joints_right.csv"):
@@ -247,8 +247,8 @@ def test_ports_batch_equals_cli(tmp_path, rtwin_exe):
     for arm in ("left", "right"):
         assert got["arms"][arm]["best"] == cli["arms"][arm]["best"]
         assert got["arms"][arm]["default"] == cli["arms"][arm]["default"]
-    assert read(tmp_path / "out" / "placement_best.json") == \
-        read(tmp_path / "cli" / "placement_best.json")
+    assert load_report(tmp_path / "out" / "placement_best.json") == \
+        load_report(tmp_path / "cli" / "placement_best.json")
     # The coverage maps: every candidate, ranked, byte for byte.
     for arm in ("left", "right"):
         name = f"coverage_{arm}.csv"
@@ -262,7 +262,7 @@ def test_calibration_mc_equals_in_process(tmp_path):
     assert (r["computed"], r["cached"]) == (3, 0)
     direct = [rtwin.calibration_trial(s, 150) for s in seeds]
     assert r["trials"] == direct
-    assert json.loads(read(tmp_path / "out" / "summary.json")) == \
+    assert load_report(tmp_path / "out" / "summary.json") == \
         rtwin.batch.summarize_calibration(direct)
     # The calibration recovers the truth: standardised errors are mostly small.
     z = [abs(v) for t in direct for v in t["z"].values()]

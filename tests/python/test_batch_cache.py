@@ -19,7 +19,7 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import SOURCE_DIR, python_env
+from conftest import SOURCE_DIR, load_report, python_env
 
 OUTPUTS = ("report.json", "joints_left.csv", "joints_right.csv")
 # The manifests' names (docs/python.md): inside a folder entry, beside a file entry.
@@ -216,8 +216,8 @@ def test_damaged_file_entry_is_recomputed(tmp_path, how, capfd):
                                        cache=tmp_path / "cache", progress=False)
     lines = DAMAGED.findall(capfd.readouterr().err)
     assert again["trials"] == first["trials"]
-    for name in ("trials.json", "summary.json"):
-        assert (tmp_path / "b" / name).read_bytes() == (tmp_path / "a" / name).read_bytes()
+    assert (tmp_path / "b" / "trials.json").read_bytes() == (tmp_path / "a" / "trials.json").read_bytes()
+    assert load_report(tmp_path / "b" / "summary.json") == load_report(tmp_path / "a" / "summary.json")
     assert [e for e, _ in lines] == [f"calibration-mc/{entries[0].name}"], lines
     assert (again["computed"], again["cached"], again["recomputed"]) == (1, 1, 1)
     assert rtwin.batch.verify_entry(entries[0]) == (True, "")

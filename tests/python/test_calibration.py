@@ -26,9 +26,10 @@ def load(path):
 
 
 def untimed(value):
-    """The report without its wall-clock fields ("seconds", at any depth)."""
+    """The report without its wall-clock fields ("seconds", at any depth) and
+    its provenance (the command and time that made it)."""
     if isinstance(value, dict):
-        return {k: untimed(v) for k, v in value.items() if k != "seconds"}
+        return {k: untimed(v) for k, v in value.items() if k not in ("seconds", "provenance")}
     if isinstance(value, list):
         return [untimed(v) for v in value]
     return value
@@ -38,7 +39,7 @@ def same_files(a, b, timed=("report.json",)):
     """The two folders hold the same files, byte for byte (reports apart from timings)."""
     assert sorted(os.listdir(a)) == sorted(os.listdir(b))
     for name in os.listdir(a):
-        if name in timed:
+        if name in timed or name.endswith(".json"):
             assert untimed(load(os.path.join(a, name))) == untimed(load(os.path.join(b, name))), name
         elif name.endswith(".png"):
             assert os.path.getsize(os.path.join(b, name)) > 1000, name
@@ -53,7 +54,7 @@ def kinematic_recording(tmp_path_factory, rtwin_exe):
     run_rtwin("synth-recording", "--seed", 3, "--samples", 60, "--out", d / "cli")
     truth = rtwin.synth_recording(d / "py", 3, samples=60)
     same_files(d / "cli", d / "py", timed=())
-    assert truth == load(d / "cli" / "truth.json")
+    assert truth == untimed(load(d / "cli" / "truth.json"))
     assert truth["samples"] == 60
     return str(d / "cli" / "recording.csv")
 
@@ -65,7 +66,7 @@ def test_synth_recording_options_equal_cli(tmp_path, rtwin_exe):
                                   sigma_orientation=0.5 * 3.141592653589793 / 180,
                                   outliers=0.1, leg_units="m", orientation=False)
     same_files(tmp_path / "cli", tmp_path / "py", timed=())
-    assert truth == load(tmp_path / "cli" / "truth.json")
+    assert truth == untimed(load(tmp_path / "cli" / "truth.json"))
 
 
 def test_kinematics_equals_cli(tmp_path, kinematic_recording):

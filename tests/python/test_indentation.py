@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import rtwin
-from conftest import run_rtwin
+from conftest import load_report, run_rtwin
 
 SCENE = os.path.join(rtwin.MJCF_DIR, "scene.xml")
 FAST = dict(max_depth=0.001, speed=0.01)
@@ -30,8 +30,8 @@ def test_indent_gives_the_cli_files_and_the_curve(tmp_path, rtwin_exe):
     # The same computation: the CSV byte for byte, the report but for its timing.
     assert ((tmp_path / "py" / "indentation.csv").read_bytes()
             == (tmp_path / "cli" / "indentation.csv").read_bytes())
-    py = json.loads((tmp_path / "py" / "indentation.json").read_text())
-    cli = json.loads((tmp_path / "cli" / "indentation.json").read_text())
+    py = load_report(tmp_path / "py" / "indentation.json")
+    cli = load_report(tmp_path / "cli" / "indentation.json")
     assert py.pop("seconds") > 0 and cli.pop("seconds") > 0
     assert py == cli
     assert {k: v for k, v in r.items() if k not in ("curve", "seconds")} == py

@@ -8,7 +8,7 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import DLFD_DIR, TRIAL, run_rtwin
+from conftest import DLFD_DIR, TRIAL, load_report, run_rtwin
 
 
 def read(path):
@@ -51,7 +51,7 @@ def test_jigsaws_through_python_equals_cli(tmp_path, rtwin_exe):
     path.write_text("\n".join(" ".join(f"{v:.6f}" for v in r) for r in rows) + "\n")
     run_rtwin("replay", path, "--no-plots", "--out", tmp_path / "cli")
     run = rtwin.replay([str(path)])
-    assert run.report == json.loads(read(tmp_path / "cli" / "report.json"))
+    assert run.report == load_report(tmp_path / "cli" / "report.json")
     assert run.report["trials"][0]["format"] == "jigsaws"
     # Without a placement, the JIGSAWS one (as in the CLI); a dict replaces it.
     assert run.report["placement"] == "(JIGSAWS default)"
@@ -70,7 +70,7 @@ def test_replay_equals_cli(tmp_path, rtwin_exe, case):
         cli_args += ["--placement", kwargs["placement"], "--limits", kwargs["limits"]]
     run_rtwin("replay", *cli_args, "--no-plots", "--out", tmp_path / "cli")
     run = rtwin.replay(args, **kwargs)
-    cli_report = json.loads(read(tmp_path / "cli" / "report.json"))
+    cli_report = load_report(tmp_path / "cli" / "report.json")
     assert run.report == cli_report
     run.write(tmp_path / "py")
     for name in sorted(os.listdir(tmp_path / "cli")):
@@ -146,7 +146,7 @@ def test_replay_sim_equals_cli(tmp_path, rtwin_exe):
     trial = tmp_path / "t.csv"
     run_rtwin("synth-trial", "--seed", 3, "--duration", 26, "--rate", 50, "--out", trial)
     run_rtwin("replay", trial, "--sim", "--no-plots", "--out", tmp_path / "cli")
-    cli = json.loads(read(tmp_path / "cli" / "report.json"))
+    cli = load_report(tmp_path / "cli" / "report.json")
     run = rtwin.replay([str(trial)], sim=True)
     assert run.report == cli
     sim = run.report["trials"][0]["sim"]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import rtwin
-from conftest import run_rtwin
+from conftest import load_report, run_rtwin
 
 # Gains SI: kp N/m, kd N s/m.
 POINTS = [("perr", 1000.0, 10.0, 0.5, None), ("kff", 300.0, 1.0, 1.0, None),
@@ -26,8 +26,7 @@ def cli_evaluate(arch, kp, kd, kf, alpha, *extra):
 
 def test_teleop_kalman_equals_cli(tmp_path, rtwin_exe):
     run_rtwin("teleop", "kalman", "--no-plots", "--out", str(tmp_path / "k"))
-    with open(tmp_path / "k" / "kalman.json") as f:
-        cli = json.load(f)
+    cli = load_report(tmp_path / "k" / "kalman.json")
     got = rtwin.teleop_kalman()
     assert got == cli
     assert sorted(got["ranking"]) == sorted(got["order"]) and len(got["order"]) == 8
@@ -42,8 +41,7 @@ def test_teleop_kalman_equals_cli(tmp_path, rtwin_exe):
     path = tmp_path / "model.json"
     path.write_text(json.dumps(j2))
     run_rtwin("teleop", "kalman", "--no-plots", "--model", str(path), "--out", str(tmp_path / "k2"))
-    with open(tmp_path / "k2" / "kalman.json") as f:
-        cli2 = json.load(f)
+    cli2 = load_report(tmp_path / "k2" / "kalman.json")
     got2 = rtwin.teleop_kalman(model=j2)
     assert got2 != got
     assert {k: v for k, v in got2.items() if k != "model"} == \

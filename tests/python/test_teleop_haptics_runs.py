@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import rtwin
-from conftest import run_rtwin
+from conftest import load_report, run_rtwin
 
 RUN_TIMINGS = ("wall_s", "cpu_s", "real_time_factor")
 
@@ -76,7 +76,7 @@ def test_teleop_run_equals_cli(tmp_path, rtwin_exe):
     run_rtwin("teleop", "run", "--controller", "perr", "--sample", 12, "--seed", 3, "--delay-ms", 5,
               "--jitter-ms", 1, "--loss", 0.05, "--k-hop", 0.8, "--duration", 1.5, "--gains", gains,
               "--no-plots", "--out", tmp_path / "cli")
-    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
+    cli = load_report(tmp_path / "cli" / "report.json")
     written = json.loads((tmp_path / "py" / "report.json").read_text())
     assert written == report
     assert without_run_timings(report) == without_run_timings(cli)
@@ -136,8 +136,8 @@ def test_teleop_compare_equals_cli(tmp_path, rtwin_exe):
                                   duration=1.0, out=tmp_path / "py")
     run_rtwin("teleop", "compare", "--controllers", "kff", "--samples", 10, "--trials", 2, "--jobs",
               2, "--seed", 5, "--duration", 1, "--no-plots", "--out", tmp_path / "cli")
-    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
-    assert json.loads((tmp_path / "py" / "report.json").read_text()) == report
+    cli = load_report(tmp_path / "cli" / "report.json")
+    assert load_report(tmp_path / "py" / "report.json") == report
     assert without_compare_timings(report) == without_compare_timings(cli)
     assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
     runs = report["controllers"]["kff"]["runs"]
@@ -220,8 +220,8 @@ def assert_json_close(a, b, rel=1e-9, where="$"):
 def test_haptics_local_equals_cli(tmp_path, rtwin_exe):
     report = rtwin.haptics_local(**SLAB, layers=2, out=tmp_path / "py")
     run_rtwin("haptics", "local", *SLAB_CLI, "--layers", 2, "--no-plots", "--out", tmp_path / "cli")
-    assert_json_close(report, json.loads((tmp_path / "cli" / "report.json").read_text()))
-    assert report == json.loads((tmp_path / "py" / "report.json").read_text())
+    assert_json_close(report, load_report(tmp_path / "cli" / "report.json"))
+    assert report == load_report(tmp_path / "py" / "report.json")
     names = sorted(os.listdir(tmp_path / "cli"))
     # One set with its marker, as the CLI writes it.
     assert names == sorted(os.listdir(tmp_path / "py")) and len(names) == 7 and ".rtwin-output" in names
@@ -229,8 +229,8 @@ def test_haptics_local_equals_cli(tmp_path, rtwin_exe):
     for name in names:
         if name == ".rtwin-output":
             continue
-        assert_json_close(json.loads((tmp_path / "py" / name).read_text()),
-                          json.loads((tmp_path / "cli" / name).read_text()), where=name)
+        assert_json_close(load_report(tmp_path / "py" / name),
+                          load_report(tmp_path / "cli" / name), where=name)
     assert report["layers"] == 2 and report["slab"]["young_pa"] == 2e4
     # A local model is smaller than the full slab and keeps its static stiffness within 2x.
     assert report["local_fixed"]["states"] < report["full"]["states"]
@@ -249,11 +249,11 @@ def test_haptics_multirate_equals_cli(tissue, extra, cli_extra, tmp_path, rtwin_
     report = rtwin.haptics_multirate(tissue=tissue, duration=0.5, **extra, out=tmp_path / "py")
     run_rtwin("haptics", "multirate", "--tissue", tissue, "--duration", 0.5, *cli_extra, "--no-plots",
               "--out", tmp_path / "cli")
-    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
-    assert json.loads((tmp_path / "py" / "report.json").read_text()) == report
+    cli = load_report(tmp_path / "cli" / "report.json")
+    assert load_report(tmp_path / "py" / "report.json") == report
     assert_json_close(without_step_timings(report), without_step_timings(cli))
-    assert_json_close(json.loads((tmp_path / "py" / "trace.json").read_text()),
-                      json.loads((tmp_path / "cli" / "trace.json").read_text()))
+    assert_json_close(load_report(tmp_path / "py" / "trace.json"),
+                      load_report(tmp_path / "cli" / "trace.json"))
     expected = ["zoh", "lpf", "local", "reduced"] if tissue == "lem" else [extra["paradigm"]]
     assert sorted(report["paradigms"]) == sorted(expected)
     assert report["paradigms"][expected[-1]]["intersample_states"] > 0
@@ -302,8 +302,8 @@ def test_haptics_teleop_equals_cli(tmp_path, rtwin_exe):
     report = rtwin.haptics_teleop("probe", model_rate=50, paradigm="zoh", duration=1.0, out=tmp_path / "py")
     run_rtwin("haptics", "multirate", "--teleop", "probe", "--model-rate", 50, "--paradigm", "zoh",
               "--duration", 1, "--no-plots", "--out", tmp_path / "cli")
-    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
-    assert json.loads((tmp_path / "py" / "report.json").read_text()) == report
+    cli = load_report(tmp_path / "cli" / "report.json")
+    assert load_report(tmp_path / "py" / "report.json") == report
     assert without_cpu(report) == without_cpu(cli)
     # Seeded: the trial is the CLI's, sample for sample.
     assert (tmp_path / "py" / "trial.csv").read_bytes() == (tmp_path / "cli" / "trial.csv").read_bytes()
