@@ -21,7 +21,9 @@ void AddOptionsOf(CLI::App& app, Provenance* p) {
   // capture_default_str reads the bound variable: after parsing, the value
   // the command runs with (given, or its default).
   for (CLI::Option* opt : app.get_options()) {
-    const std::string name = opt->get_name();
+    // get_name() is empty for a hidden option: the long name, else the
+    // positional's.
+    const std::string name = opt->get_lnames().empty() ? opt->get_name(true) : "--" + opt->get_lnames().front();
     if (name == "--help" || name == "--help-all" || name == "--version") continue;
     std::vector<std::string> values = opt->results();
     if (opt->count() == 0) {

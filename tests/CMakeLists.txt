@@ -185,7 +185,8 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
   foreach(_name kinematics replay twin batch batch_outputs batch_cache teleop_haptics
-                teleop_haptics_runs calibration media indentation teleop_serve api_errors)
+                teleop_haptics_runs calibration media indentation teleop_serve api_errors
+                report_schemas)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")

@@ -96,7 +96,6 @@ void BindTeleopServe(nb::module_& m);
 void BindHaptics(nb::module_& m);
 void BindMedia(nb::module_& m);
 void BindIndentation(nb::module_& m);
-void BindProvenance(nb::module_& m);
 
 }  // namespace rtw::python
 

@@ -27,6 +27,9 @@ nlohmann::json PythonToJson(const nb::handle& object) {
   return nlohmann::json::parse(text);
 }
 
+// python/src/provenance_bindings.cc
+void BindProvenance(nb::module_& m);
+
 }  // namespace rtw::python
 
 NB_MODULE(_rtwin, m) {

@@ -4,6 +4,8 @@
 // call, the inputs' SHA-256 and the seeds as the CLI's do.
 #include <memory>
 
+#include <nanobind/stl/vector.h>
+
 #include "python/src/bindings.h"
 #include "src/base/provenance.h"
 

@@ -152,6 +152,11 @@ TEST(StatisticsTest, JsonRoundTrip) {
   EXPECT_DOUBLE_EQ(sb.margin, -0.1);
   EXPECT_EQ(sb.samples, 51);
   EXPECT_FALSE(ToJson(seg, false).contains("trial"));
+  // The units of its numbers: m5 is an angle; l1 a length.
+  const nlohmann::json rad = {{"t_start", "s"}, {"t_end", "s"}, {"margin", "rad"}, {"worst", "rad"}};
+  EXPECT_EQ(ToJson(seg, false)["units"], rad);
+  seg.joint = "l1";
+  EXPECT_EQ(ToJson(seg, false)["units"]["margin"], "m");
 }
 
 }  // namespace
