@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""Prints a JSON Schema skeleton for an rtwin report, inferred from one
-report file: the keys it holds (required to depth 2), their JSON types
+"""Prints a JSON Schema skeleton for an rtwin report, inferred from report
+files of the kind: the keys they all hold (required to depth 2), their JSON types
 (numbers may be null: rtwin writes a non-finite value as null), arrays by
 their first item, and "provenance" as a $ref to provenance.schema.json.
 A start for docs/schemas/<kind>.schema.json, to be edited by hand (keys
 that only some options write are left out of "required").
 
-    scripts/schema_skeleton.py KIND REPORT.json "title" > docs/schemas/KIND.schema.json
+    scripts/schema_skeleton.py KIND "title" REPORT.json... > docs/schemas/KIND.schema.json
 """
 import json
 import sys
@@ -42,19 +42,56 @@ def infer(v, depth):
     return out
 
 
-def main(kind, path, title):
-    with open(path) as f:
-        report = json.load(f)
+def types(s):
+    t = s.get("type")
+    return set(t) if isinstance(t, list) else ({t} if t else set())
+
+
+def merge(a, b):
+    """A schema both inferred schemas' instances satisfy."""
+    if not a or not b:
+        return {}
+    ta, tb = types(a), types(b)
+    if ta == tb == {"object"}:
+        out = {"type": "object"}
+        if "properties" in a or "properties" in b:
+            pa, pb = a.get("properties", {}), b.get("properties", {})
+            out["properties"] = {k: merge(pa[k], pb[k]) if k in pa and k in pb else pa.get(k, pb.get(k))
+                                 for k in {**pa, **pb}}
+        if "required" in a and "required" in b:
+            out["required"] = sorted(set(a["required"]) & set(b["required"]))
+        return out
+    if ta == tb == {"array"}:
+        out = {"type": "array"}
+        if "items" in a and "items" in b:
+            out["items"] = merge(a["items"], b["items"])
+        return out
+    if ta == tb:
+        return a
+    u = ta | tb
+    if u <= {"integer", "number", "null"}:
+        return {"type": ["number", "null"]}
+    return {"type": sorted(u)}
+
+
+def main(kind, title, *paths):
+    reports = []
+    for path in paths:
+        with open(path) as f:
+            reports.append(json.load(f))
+    body = infer(reports[0], 0)
+    for r in reports[1:]:
+        body = merge(body, infer(r, 0))
     schema = {"$schema": "https://json-schema.org/draft/2020-12/schema",
               "$id": f"https://rtwin.invalid/schemas/{kind}.schema.json",
               "title": title}
-    schema.update(infer(report, 0))
-    if "provenance" in report:
+    schema.update(body)
+    if all("provenance" in r for r in reports):
         schema["properties"]["provenance"] = {"$ref": "provenance.schema.json"}
     print(json.dumps(schema, indent=1))
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 4:
+    if len(sys.argv) < 4:
         sys.exit(__doc__)
     main(*sys.argv[1:])

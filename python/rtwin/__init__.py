@@ -137,7 +137,7 @@ def _with_provenance(name, f, more_inputs=None):
     @_functools.wraps(f)
     def call(*args, **kwargs):
         bound = dict(zip(names, args), **kwargs)
-        if bound.get(out) is None:
+        if not isinstance(bound.get(out), (str, _os.PathLike)):  # None; ik's arrays
             return f(*args, **kwargs)
         seeds = {k: int(v) if isinstance(v, _numbers.Integral) else v
                  for k, v in bound.items() if "seed" in k and v is not None}

@@ -24,19 +24,22 @@ PHANTOM = os.path.join(SOURCE_DIR, "data", "phantom", "EF10_50T", "EF10_50T_A1.c
 SLAB = ["--mesh", "6x6", "--width", "0.05"]
 
 # name: (arguments after `rtwin`, {file in --out: schema kind}); the output
-# set goes to <tmp>/<name> (a single file: <tmp>/<name>.<file>).
+# set goes to <tmp>/<name>; "@NAME" in an argument is the output folder of
+# the case NAME run before.
 CLI_CASES = {
     "replay": (["replay", TRIAL, "--no-plots"], {"report.json": "replay-report"}),
     "ports": (["ports", TRIAL, "--elevation-deg", "9", "--azimuth-deg", "0", "--tilt-deg", "0",
                "--no-plots"],
               {"ports.json": "ports", "placement_best.json": "placement"}),
     "synth-recording": (["synth-recording", "--seed", "2", "--samples", "40"], {"truth.json": "synth-truth"}),
+    "calibrate-kinematics": (["calibrate", "kinematics", "--data", "@synth-recording/recording.csv"],
+                             {"report.json": "calibrate-kinematics"}),
     "calibrate-tissue": (["calibrate", "tissue", "--curve", PHANTOM, "--no-plot"],
                          {"report.json": "calibrate-tissue", "curves.json": "tissue-curves"}),
     "indent": (["model", "indent", "--max-depth", "0.002", "--speed", "0.004", "--no-plot"],
                {"indentation.json": "indentation"}),
     "teleop-design": (["teleop", "design", "--no-plots"], {"design.json": "teleop-design"}),
-    "teleop-alpha-curve": (["teleop", "alpha-curve", "--no-plots"], {"alpha_curve.json": "teleop-alpha-curve"}),
+    "teleop-alpha-curve": (["teleop", "alpha-curve", "--points", "2", "--no-plots"], {"alpha_curve.json": "teleop-alpha-curve"}),
     "teleop-kalman": (["teleop", "kalman", "--no-plots"], {"kalman.json": "teleop-kalman"}),
     "haptics-paradigms": (["haptics", "paradigms", "--sweep", "--duration", "2", "--no-plots"],
                           {"report.json": "haptics-paradigms", "trace.json": "haptics-paradigms-trace",
@@ -49,6 +52,10 @@ CLI_CASES = {
                       {"report.json": "haptics-local", "bode.json": "haptics-bode",
                        "chain_bode.json": "haptics-bode", "scaling.json": "haptics-scaling",
                        "local_fixed.json": "haptics-local-design", "local_scaled.json": "haptics-local-design"}),
+    "teleop-run": (["teleop", "run", "--controller", "perr", "--sample", "12", "--seed", "3", "--duration", "1",
+                    "--no-plots"], {"report.json": "teleop-run"}),
+    "haptics-teleop": (["haptics", "multirate", "--teleop", "probe", "--model-rate", "50", "--paradigm", "zoh",
+                        "--duration", "1", "--no-plots"], {"report.json": "haptics-teleop"}),
     "haptics-multirate": (["haptics", "multirate", *SLAB, "--model-rate", "20", "--duration", "0.5",
                            "--no-plots"],
                           {"report.json": "haptics-multirate", "trace.json": "haptics-multirate-trace"}),
@@ -87,8 +94,11 @@ def cli_runs(tmp_path_factory):
     runs = {}
     for name, (args, _) in CLI_CASES.items():
         out = root / name
-        run_rtwin(*args, "--out", out)
-        runs[name] = ([RTWIN, *map(str, args), "--out", str(out)], out)
+        args = [re.sub(r"^@([\w-]+)", lambda m: str(root / m.group(1)), str(a)) for a in args]
+        r = run_rtwin(*args, "--out", out, check=False)
+        # exit 3: the fit is not usable, its report written all the same.
+        assert r.returncode in (0, 3) and (out / ".rtwin-output").exists(), (name, r.stderr)
+        runs[name] = ([RTWIN, *args, "--out", str(out)], out)
     return runs
 
 
@@ -125,11 +135,11 @@ def test_cli_provenance(tmp_path):
     of this checkout, the start time."""
     before = datetime.datetime.now(datetime.timezone.utc)
     run_rtwin("synth-trial", "--seed", 4, "--duration", 30, "--rate", 20, "--out", tmp_path / "t.csv")
-    run_rtwin("replay", tmp_path / "t.csv", "--seed", 9, "--no-plots", "--out", tmp_path / "r")
+    run_rtwin("replay", tmp_path / "t.csv", "--no-plots", "--out", tmp_path / "r")
     prov = validate(tmp_path / "r" / "report.json", "replay-report")["provenance"]
     assert prov["inputs"] == [{"path": str(tmp_path / "t.csv"), "bytes": os.path.getsize(tmp_path / "t.csv"),
                                "sha256": sha256(tmp_path / "t.csv")}]
-    assert prov["seeds"] == {"seed": 9}
+    assert prov["seeds"] == {}  # replay has no seed option
     assert prov["rtwin_version"] == rtwin.__version__
     if os.path.exists(os.path.join(SOURCE_DIR, ".git")):
         assert re.fullmatch(r"[0-9A-Za-z._/-]+", prov["git_describe"]), prov["git_describe"]
