@@ -316,12 +316,12 @@ def _entry_ok(path):
 # Tasks (run on the workers; module-level so that they pickle by name)
 
 
-@contextlib.contextmanager
 #: The command line of ``python -m rtwin.batch`` (main sets it), for the
 #: reports' provenance; None under the API (the command label stands in).
 _COMMAND_LINE = None
 
 
+@contextlib.contextmanager
 def output_set(out, command, inputs=(), seeds=None):
     """The output policy of every rtwin command (docs/formats.md, "Outputs"),
     through rtwin's own code (``rtwin._rtwin.OutputFolder``): yields the
