@@ -780,7 +780,9 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
                                             progress, scheduler_timeout)
         dirs = [e[1] for e in entries]
         # Merged into the (empty) temporary folder, plots drawn there: one set.
-        report = rtwin.merge_shards(dirs, folder.temporary_path)
+        # The extension's own (not the wrapper): the report carries the
+        # provenance of this output set, not of the merge call.
+        report = rtwin._rtwin.merge_shards(dirs, folder.temporary_path)
         if plots:
             why = rtwin.plot("replay", folder.temporary_path)
             if why:

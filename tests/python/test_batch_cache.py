@@ -29,7 +29,10 @@ DAMAGED = re.compile(r"^rtwin\.batch: cache entry (\S+) is damaged \((.*)\); rec
 
 
 def outputs(folder):
-    return {n: (folder / n).read_bytes() for n in OUTPUTS}
+    """The output files' bytes; a JSON report's content less its provenance
+    (the time differs from run to run)."""
+    return {n: load_report(folder / n) if n.endswith(".json") else (folder / n).read_bytes()
+            for n in OUTPUTS}
 
 
 @pytest.fixture(scope="module")

@@ -74,7 +74,10 @@ def test_replay_equals_cli(tmp_path, rtwin_exe, case):
     assert run.report == cli_report
     run.write(tmp_path / "py")
     for name in sorted(os.listdir(tmp_path / "cli")):
-        assert read(tmp_path / "py" / name) == read(tmp_path / "cli" / name), name
+        if name.endswith(".json"):  # their provenance apart
+            assert load_report(tmp_path / "py" / name) == load_report(tmp_path / "cli" / name), name
+        else:
+            assert read(tmp_path / "py" / name) == read(tmp_path / "cli" / name), name
     # The arrays are the joints CSV's numbers.
     arm = "right"
     data = run.arm(0, arm)
@@ -117,7 +120,7 @@ def test_ports_equal_cli(tmp_path, rtwin_exe):
         assert scores[:5] == cli["arms"][arm]["best"]
         assert [s for s in scores if s["default"]] == [cli["arms"][arm]["default"]]
     assert r["placement_best"] == {k: v for k, v in
-                                   json.loads(read(tmp_path / "cli" / "placement_best.json")).items()
+                                   load_report(tmp_path / "cli" / "placement_best.json").items()
                                    if k != "comment"}
 
 
@@ -153,7 +156,7 @@ def test_replay_sim_equals_cli(tmp_path, rtwin_exe):
     assert sim["steps"] == 26000 and sim["arms"]["right"]["active"]
     r = rtwin.batch.replay([trial], tmp_path / "batch", scheduler="inline", cache=tmp_path / "cache",
                            progress=False, sim=True)
-    got = json.loads(read(tmp_path / "batch" / "report.json"))
+    got = load_report(tmp_path / "batch" / "report.json")
     assert got.pop("shard")["count"] == 1 and cli.pop("shard") == {"index": 0, "count": 1}
     assert got == cli and r["computed"] == 1
     # A scene whose ports are not the placement's: the C++ message.

@@ -77,7 +77,7 @@ def test_teleop_run_equals_cli(tmp_path, rtwin_exe):
               "--jitter-ms", 1, "--loss", 0.05, "--k-hop", 0.8, "--duration", 1.5, "--gains", gains,
               "--no-plots", "--out", tmp_path / "cli")
     cli = load_report(tmp_path / "cli" / "report.json")
-    written = json.loads((tmp_path / "py" / "report.json").read_text())
+    written = load_report(tmp_path / "py" / "report.json")
     assert written == report
     assert without_run_timings(report) == without_run_timings(cli)
     assert report["gains"] == {"kp_N_per_mm": 0.8, "kd_N_s_per_mm": 0.004, "kf": 0.6, "alpha": 0.0}

@@ -19,6 +19,7 @@
 #include "tests/test_support.h"
 
 namespace rtw {
+namespace provenance_test {  // named: the test files share one unity build
 namespace {
 
 namespace fs = std::filesystem;
@@ -175,4 +176,5 @@ TEST(Provenance, OutputFolderAndAtomicFileCarryTheScope) {
 }
 
 }  // namespace
+}  // namespace provenance_test
 }  // namespace rtw
