@@ -28,6 +28,13 @@ def read(path):
         return f.read()
 
 
+def same_content(a, b):
+    """The two files alike: a JSON report less its provenance, else byte for byte."""
+    if str(a).endswith(".json"):
+        return load_report(a) == load_report(b)
+    return read(a) == read(b)
+
+
 def assert_same_as_cli(batch_dir, cli_dir):
     """report.json equal apart from the shard record; joints files identical."""
     a = load_report(os.path.join(batch_dir, "report.json"))
@@ -203,7 +210,8 @@ def test_killed_worker_and_interrupted_batch(tmp_path, long_trials):
     ref = rtwin.batch.replay(long_trials, tmp_path / "ref", workers=1, cache=tmp_path / "cache1",
                              progress=False)
     assert ref["computed"] == 8
-    for name in ("report.json", "joints_left.csv", "joints_right.csv"):
+    assert load_report(out / "report.json") == load_report(tmp_path / "ref" / "report.json")
+    for name in ("joints_left.csv", "joints_right.csv"):
         assert read(out / name) == read(tmp_path / "ref" / name), name
 
     # An interrupted batch: stop it after some tasks, resume, recompute only the rest.
@@ -229,7 +237,7 @@ def test_killed_worker_and_interrupted_batch(tmp_path, long_trials):
     assert resumed.returncode == 0, resumed.stderr
     assert f"batch: {8 - finished} tasks computed, {finished} from the cache" in resumed.stdout
     for name in ("report.json", "joints_left.csv", "joints_right.csv"):
-        assert read(tmp_path / "out2" / name) == read(out / name), name
+        assert same_content(tmp_path / "out2" / name, out / name), name
 
 
 def test_ports_batch_equals_cli(tmp_path, rtwin_exe):
@@ -291,8 +299,8 @@ def test_teleop_sweep_equals_single_process_and_resumes(tmp_path, rtwin_exe):
                                    kd=[0.01], kf=[0.5, 1], alpha=[0.25], scheduler="inline",
                                    cache=tmp_path / "cache1", progress=False)
     assert one["computed"] == 8
-    for name in ("sweep.json", "sweep.csv"):
-        assert read(tmp_path / "out" / name) == read(tmp_path / "inline" / name), name
+    assert load_report(tmp_path / "out" / "sweep.json") == load_report(tmp_path / "inline" / "sweep.json")
+    assert read(tmp_path / "out" / "sweep.csv") == read(tmp_path / "inline" / "sweep.csv")
     points = json.loads(read(tmp_path / "out" / "sweep.json"))["points"]
     grid = rtwin.batch.sweep_grid(["perr", "pff"], [0.3, 1], [0.01], [0.5, 1], [0.25])
     assert [(p["arch"], p["gains"]["kp"], p["gains"]["kd"], p["gains"]["kf"]) for p in points] \
@@ -315,7 +323,7 @@ def test_teleop_sweep_equals_single_process_and_resumes(tmp_path, rtwin_exe):
                                      cache=cache, progress=False)
     assert (again["computed"], again["cached"], again["recomputed"]) == (3, 5, 3)
     for name in ("sweep.json", "sweep.csv"):
-        assert read(tmp_path / "out2" / name) == read(tmp_path / "out" / name), name
+        assert same_content(tmp_path / "out2" / name, tmp_path / "out" / name), name
     # Bad input: the C++ message, exit 2, nothing written.
     bad = subprocess.run([sys.executable, "-m", "rtwin.batch", "teleop-sweep", "--arch", "perr",
                           "--kp", "1", "--kd=-0.01", "--kf", "1", "--scheduler", "inline",
