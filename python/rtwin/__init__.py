@@ -145,6 +145,10 @@ def _with_provenance(name, f, more_inputs=None):
         inputs = _call_inputs(bound) + (more_inputs(bound) if more_inputs else [])
         with _rtwin.ProvenanceScope([_call_text(name, shown, kwargs)], inputs, seeds):
             return f(*args, **kwargs)
+    # inspect.signature: the parameter names (nanobind's own functions have none).
+    import inspect
+    call.__signature__ = inspect.Signature(
+        [inspect.Parameter(n, inspect.Parameter.POSITIONAL_OR_KEYWORD) for n in names])
     return call
 
 
