@@ -168,19 +168,21 @@ bool InjectProvenance(const std::string& path, const nlohmann::json& block) {
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     if (in.bad()) throw std::runtime_error(path + ": read error");
   }
+  // A path in argv that is not UTF-8: U+FFFD, as in the reports' own text.
+  constexpr auto kReplace = nlohmann::json::error_handler_t::replace;
   const nlohmann::json parsed = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (!parsed.is_object() || parsed.contains("provenance")) return false;
   const std::size_t open = text.find('{');
   const std::size_t next = text.find_first_not_of(" \t\r\n", open + 1);
   std::string insert;
   if (text[next] == '}') {
-    insert = "\"provenance\": " + block.dump();
+    insert = "\"provenance\": " + block.dump(-1, ' ', false, kReplace);
   } else {
     const std::size_t line = text.rfind('\n', next);
     if (line != std::string::npos && line > open) {
       // Pretty-printed: the first key's indentation, and the block in it.
       const std::string indent = text.substr(line + 1, next - line - 1);
-      std::string body = block.dump(static_cast<int>(indent.size()));
+      std::string body = block.dump(static_cast<int>(indent.size()), ' ', false, kReplace);
       std::string shifted;
       for (char c : body) {
         shifted += c;
@@ -188,7 +190,7 @@ bool InjectProvenance(const std::string& path, const nlohmann::json& block) {
       }
       insert = "\n" + indent + "\"provenance\": " + shifted + ",";
     } else {
-      insert = "\"provenance\":" + block.dump() + ",";
+      insert = "\"provenance\":" + block.dump(-1, ' ', false, kReplace) + ",";
     }
   }
   text.insert(open + 1, insert);

@@ -136,6 +136,17 @@ TEST(Provenance, InjectedFirstWithTheFilesIndentation) {
   }
 }
 
+TEST(Provenance, ArgumentsThatAreNotUtf8AreReplaced) {
+  const std::string dir = Fresh("utf8");
+  Provenance p = Sample();
+  p.command.push_back("name_\xFF.csv");
+  const ProvenanceScope scope(p);
+  OutputFolder folder(dir + "/out", "test");
+  Write(folder.File("report.json"), "{\"x\": 1}");
+  folder.Commit();
+  EXPECT_EQ(json::parse(Read(dir + "/out/report.json"))["provenance"]["command"][3], "name_\xEF\xBF\xBD.csv");
+}
+
 TEST(Provenance, OutputFolderAndAtomicFileCarryTheScope) {
   const std::string dir = Fresh("folder");
   EXPECT_EQ(CurrentProvenance(), nullptr);
