@@ -191,10 +191,10 @@ std::string ReadAll(const std::string& path) {
 }
 
 // The report without what may differ between two runs of the same trial
-// (timings) and the video's own section.
+// (timings, the provenance: command and time) and the video's own section.
 nlohmann::json TrialReport(const std::string& dir) {
   nlohmann::json j = nlohmann::json::parse(ReadAll(dir + "/report.json"));
-  for (const char* k : {"wall_s", "cpu_s", "real_time_factor", "video"}) j.erase(k);
+  for (const char* k : {"wall_s", "cpu_s", "real_time_factor", "video", "provenance"}) j.erase(k);
   return j;
 }
 
