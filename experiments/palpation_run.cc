@@ -358,7 +358,7 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
     throw OptionError("position_weber", fmt::format("must be in [0.01, 2] (got {})", o.position_weber));
   }
   if (!std::isfinite(o.ideal_force_sd) || o.ideal_force_sd < 0.01 || o.ideal_force_sd > 10.0) {
-    throw OptionError("ideal_force_sd", fmt::format("must be in [0.01, 10] N (got {})", o.ideal_force_sd));
+    throw OptionError("ideal_noise", fmt::format("must be in [0.01, 10] N (got {})", o.ideal_force_sd));
   }
   CheckPalpationCommon(o.common);
   for (int d : c.depths) {

@@ -98,7 +98,7 @@ target_include_directories(src_tests SYSTEM PRIVATE
                            ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
 
 # src/base/ (rtw::base): CSV, JSON, output folders, text, the parallel loop.
-rtw_tests(src/base csv json_file output text parallel LIBS rtw::base fmt::fmt)
+rtw_tests(src/base csv json_file output provenance text parallel LIBS rtw::base fmt::fmt)
 
 # cli/: every subcommand end to end through the built rtwin.
 rtw_tests(cli rtwin twin_commands media_commands replay_commands calibration_commands
@@ -200,7 +200,8 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
   foreach(_name kinematics replay twin batch batch_outputs batch_cache teleop_haptics
-                teleop_haptics_runs calibration media indentation teleop_serve api_errors teleop_study)
+                teleop_haptics_runs calibration media indentation teleop_serve api_errors teleop_study
+                report_schemas)
     add_test(NAME python.${_name}
              COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
                      "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_name}.py")

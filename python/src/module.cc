@@ -90,6 +90,9 @@ nlohmann::json PythonToJson(const nb::handle& object) {
   return nlohmann::json::parse(text);
 }
 
+// python/src/provenance_bindings.cc
+void BindProvenance(nb::module_& m);
+
 }  // namespace rtw::python
 
 NB_MODULE(_rtwin, m) {
@@ -113,4 +116,5 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindHaptics(m);
   rtw::python::BindMedia(m);
   rtw::python::BindIndentation(m);
+  rtw::python::BindProvenance(m);
 }

@@ -217,13 +217,18 @@ void BindTeleopTrials(nb::module_& m) {
       "teleop_compare",
       [](const nb::handle& controllers, const nb::handle& samples, int trials, int jobs, std::uint64_t seed,
          double delay_ms, double jitter_ms, double loss, double k_hop, double target_force, double weber,
-         double scale, double duration, const nb::handle& out, const nb::handle& mjcf_dir) {
+         double scale, double duration, int subjects, const std::string& task, double position_weber,
+         double ideal_noise, const nb::handle& out, const nb::handle& mjcf_dir) {
         experiments::TeleopCompareOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
         o.controllers = experiments::ParseControllerList(ListArgument(controllers), "controllers");
         o.sample_depths_mm = experiments::ParseSampleList(ListArgument(samples), "samples");
         o.trials = trials;
         o.jobs = jobs;
+        o.subjects = subjects;
+        o.task = experiments::ParsePalpationTask(task, "task");
+        o.position_weber = position_weber;
+        o.ideal_force_sd = ideal_noise;
         o.mjcf_dir = MjcfDirArgument(mjcf_dir);
         const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
@@ -244,17 +249,22 @@ void BindTeleopTrials(nb::module_& m) {
       nb::arg("trials") = 20, nb::arg("jobs") = 0, nb::arg("seed") = 1, nb::arg("delay_ms") = 0.0,
       nb::arg("jitter_ms") = 0.0, nb::arg("loss") = 0.0, nb::arg("k_hop") = kd.k_hop,
       nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
-      nb::arg("duration") = 10.0, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
+      nb::arg("duration") = 10.0, nb::arg("subjects") = 1, nb::arg("task") = "scan",
+      nb::arg("position_weber") = experiments::ObserverSet{}.position_weber,
+      nb::arg("ideal_noise") = experiments::ObserverSet{}.ideal_force_sd, nb::arg("out") = nb::none(),
+      nb::arg("mjcf_dir") = nb::none(),
       "The palpation experiment (thesis 4.6), as `rtwin teleop compare`: every controller of "
       "`controllers` (a comma-separated str or a list of 'perr', 'kff', 'pff', 'probe', each with "
       "the design tools' optimum gains) on every sample of `samples` (rod depths in mm: a str "
       "'8,10' or a list [8, 10]), `trials` seeded trials each (seeds drawn from `seed`), on `jobs` "
-      "threads (0: all cores). Channel and operator options as teleop_run (delay_ms, jitter_ms "
+      "threads (0: all cores), for `subjects` operator profiles (1-3) on `task` ('scan' or 'tap'); "
+      "position_weber and ideal_noise (N per 10 ms) parameterise the compliance and ideal observers. "
+      "Channel and operator options as teleop_run (delay_ms, jitter_ms "
       "ms; k_hop N/mm; target_force N; duration s). Returns the dict of the CLI's report.json: "
       "per controller its gains, percent correct per sample, tracking (mm) and force (N) means, "
       "unstable runs and every run's metrics; table (the text the CLI prints); wall_s, cpu_s and "
       "each run's wall_s, cpu_s are timings. With out= (a folder) writes the CLI's report.json "
-      "(no psychometric.png). Bad options raise ValueError naming the argument (the CLI's message with the argument for the flag) and write "
+      "(without the statistics block and plots, which the CLI adds from scripts/plot_teleop_study.py). Bad options raise ValueError naming the argument (the CLI's message with the argument for the flag) and write "
       "nothing. The GIL is released.");
 }
 

@@ -8,7 +8,7 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import DLFD_DIR, TRIAL, run_rtwin
+from conftest import DLFD_DIR, TRIAL, load_report, run_rtwin
 
 
 def read(path):
@@ -51,7 +51,7 @@ def test_jigsaws_through_python_equals_cli(tmp_path, rtwin_exe):
     path.write_text("\n".join(" ".join(f"{v:.6f}" for v in r) for r in rows) + "\n")
     run_rtwin("replay", path, "--no-plots", "--out", tmp_path / "cli")
     run = rtwin.replay([str(path)])
-    assert run.report == json.loads(read(tmp_path / "cli" / "report.json"))
+    assert run.report == load_report(tmp_path / "cli" / "report.json")
     assert run.report["trials"][0]["format"] == "jigsaws"
     # Without a placement, the JIGSAWS one (as in the CLI); a dict replaces it.
     assert run.report["placement"] == "(JIGSAWS default)"
@@ -70,11 +70,14 @@ def test_replay_equals_cli(tmp_path, rtwin_exe, case):
         cli_args += ["--placement", kwargs["placement"], "--limits", kwargs["limits"]]
     run_rtwin("replay", *cli_args, "--no-plots", "--out", tmp_path / "cli")
     run = rtwin.replay(args, **kwargs)
-    cli_report = json.loads(read(tmp_path / "cli" / "report.json"))
+    cli_report = load_report(tmp_path / "cli" / "report.json")
     assert run.report == cli_report
     run.write(tmp_path / "py")
     for name in sorted(os.listdir(tmp_path / "cli")):
-        assert read(tmp_path / "py" / name) == read(tmp_path / "cli" / name), name
+        if name.endswith(".json"):  # their provenance apart
+            assert load_report(tmp_path / "py" / name) == load_report(tmp_path / "cli" / name), name
+        else:
+            assert read(tmp_path / "py" / name) == read(tmp_path / "cli" / name), name
     # The arrays are the joints CSV's numbers.
     arm = "right"
     data = run.arm(0, arm)
@@ -117,7 +120,7 @@ def test_ports_equal_cli(tmp_path, rtwin_exe):
         assert scores[:5] == cli["arms"][arm]["best"]
         assert [s for s in scores if s["default"]] == [cli["arms"][arm]["default"]]
     assert r["placement_best"] == {k: v for k, v in
-                                   json.loads(read(tmp_path / "cli" / "placement_best.json")).items()
+                                   load_report(tmp_path / "cli" / "placement_best.json").items()
                                    if k != "comment"}
 
 
@@ -146,14 +149,14 @@ def test_replay_sim_equals_cli(tmp_path, rtwin_exe):
     trial = tmp_path / "t.csv"
     run_rtwin("synth-trial", "--seed", 3, "--duration", 26, "--rate", 50, "--out", trial)
     run_rtwin("replay", trial, "--sim", "--no-plots", "--out", tmp_path / "cli")
-    cli = json.loads(read(tmp_path / "cli" / "report.json"))
+    cli = load_report(tmp_path / "cli" / "report.json")
     run = rtwin.replay([str(trial)], sim=True)
     assert run.report == cli
     sim = run.report["trials"][0]["sim"]
     assert sim["steps"] == 26000 and sim["arms"]["right"]["active"]
     r = rtwin.batch.replay([trial], tmp_path / "batch", scheduler="inline", cache=tmp_path / "cache",
                            progress=False, sim=True)
-    got = json.loads(read(tmp_path / "batch" / "report.json"))
+    got = load_report(tmp_path / "batch" / "report.json")
     assert got.pop("shard")["count"] == 1 and cli.pop("shard") == {"index": 0, "count": 1}
     assert got == cli and r["computed"] == 1
     # A scene whose ports are not the placement's: the C++ message.
