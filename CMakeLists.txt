@@ -77,6 +77,13 @@ include(rtw_pch)
 option(RTW_UNITY "Unity builds of rtwin's libraries (faster build from scratch)" ON)
 set(CMAKE_UNITY_BUILD ${RTW_UNITY})
 
+# rtwin's headers under the rtwin/ prefix in the build tree: build/include/rtwin/
+# links to the code folders (src/base/CMakeLists.txt), for every target here,
+# whether or not it links rtw::base; the same prefix as installed. A header
+# read through the links is named rtwin/<folder>/... in the binaries.
+include_directories("${PROJECT_BINARY_DIR}/include")
+add_compile_options("-ffile-prefix-map=${PROJECT_BINARY_DIR}/include/=")
+
 add_subdirectory(src)
 add_subdirectory(twin)
 add_subdirectory(replay)
