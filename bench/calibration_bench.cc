@@ -17,12 +17,12 @@
 
 #include <benchmark/benchmark.h>
 
-#include "calibration/dynamics.h"
-#include "calibration/kinematic_calibration.h"
-#include "calibration/synthetic_recording.h"
-#include "calibration/tissue.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/calibration/dynamics.h"
+#include "rtwin/calibration/kinematic_calibration.h"
+#include "rtwin/calibration/synthetic_recording.h"
+#include "rtwin/calibration/tissue.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::calibration {
 namespace {

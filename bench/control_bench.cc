@@ -12,10 +12,10 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
-#include "control/balanced_truncation.h"
-#include "control/discrete.h"
-#include "control/norms.h"
-#include "teleop/design.h"
+#include "rtwin/control/balanced_truncation.h"
+#include "rtwin/control/discrete.h"
+#include "rtwin/control/norms.h"
+#include "rtwin/teleop/design.h"
 
 namespace {
 

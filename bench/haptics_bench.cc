@@ -40,11 +40,11 @@
 
 #include <benchmark/benchmark.h>
 
-#include "experiments/flex_tissue.h"
-#include "haptics/linear_model.h"
-#include "haptics/local_model.h"
-#include "haptics/multirate.h"
-#include "haptics/reduction.h"
+#include "rtwin/experiments/flex_tissue.h"
+#include "rtwin/haptics/linear_model.h"
+#include "rtwin/haptics/local_model.h"
+#include "rtwin/haptics/multirate.h"
+#include "rtwin/haptics/reduction.h"
 
 namespace rtw::haptics {
 namespace {

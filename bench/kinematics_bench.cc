@@ -18,10 +18,10 @@
 #include <kdl/chainiksolvervel_pinv.hpp>
 #include <kdl_parser/kdl_parser.hpp>
 
-#include "src/kinematics.h"
-#include "src/kinematics_batch.h"
-#include "src/urdf_export.h"
-#include "src/workspace_sampling.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/kinematics_batch.h"
+#include "rtwin/src/urdf_export.h"
+#include "rtwin/src/workspace_sampling.h"
 
 namespace rtw {
 namespace {

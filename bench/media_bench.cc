@@ -26,12 +26,12 @@
 
 #include <fmt/format.h>
 
-#include "media/frame_queue.h"
-#include "media/render.h"
-#include "media/renderer.h"
-#include "media/video.h"
-#include "media/workspace.h"
-#include "twin/model.h"
+#include "rtwin/media/frame_queue.h"
+#include "rtwin/media/render.h"
+#include "rtwin/media/renderer.h"
+#include "rtwin/media/video.h"
+#include "rtwin/media/workspace.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::media {
 namespace {

@@ -13,13 +13,13 @@
 
 #include <benchmark/benchmark.h>
 
-#include "experiments/palpation_trial.h"
-#include "src/base/cpu_clock.h"
-#include "teleop/design.h"
-#include "teleop/model.h"
-#include "twin/palpation.h"
-#include "twin/simulation.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/experiments/palpation_trial.h"
+#include "rtwin/src/base/cpu_clock.h"
+#include "rtwin/teleop/design.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/twin/palpation.h"
+#include "rtwin/twin/simulation.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::experiments {
 namespace {

@@ -18,13 +18,13 @@
 #include <kdl/chainiksolverpos_lma.hpp>
 #include <kdl_parser/kdl_parser.hpp>
 
-#include "src/base/parallel.h"
-#include "replay/placement.h"
-#include "replay/replay.h"
-#include "replay/synthetic_trial.h"
-#include "src/kinematics.h"
-#include "src/kinematics_batch.h"
-#include "src/urdf_export.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/replay.h"
+#include "rtwin/replay/synthetic_trial.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/kinematics_batch.h"
+#include "rtwin/src/urdf_export.h"
 
 namespace rtw::replay {
 namespace {

@@ -16,11 +16,11 @@
 
 #include <benchmark/benchmark.h>
 
-#include "src/base/cpu_clock.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/servo.h"
-#include "twin/simulation.h"
+#include "rtwin/src/base/cpu_clock.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/servo.h"
+#include "rtwin/twin/simulation.h"
 
 namespace rtw::twin {
 namespace {

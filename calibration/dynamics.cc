@@ -1,4 +1,4 @@
-#include "calibration/dynamics.h"
+#include "rtwin/calibration/dynamics.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,12 +11,12 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/base/parallel.h"
-#include "src/se3.h"
-#include "twin/model.h"
-#include "twin/servo.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/src/se3.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/servo.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::calibration {
 namespace {

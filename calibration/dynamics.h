@@ -28,10 +28,10 @@
 #include <mujoco/mujoco.h>
 #include <nlohmann/json.hpp>
 
-#include "calibration/fit_status.h"
-#include "calibration/identifiability.h"
-#include "calibration/recording.h"
-#include "twin/arm_binding.h"
+#include "rtwin/calibration/fit_status.h"
+#include "rtwin/calibration/identifiability.h"
+#include "rtwin/calibration/recording.h"
+#include "rtwin/twin/arm_binding.h"
 
 namespace rtw::calibration {
 

@@ -1,5 +1,5 @@
 // The usability of a fit (calibration/fit_status.h).
-#include "calibration/fit_status.h"
+#include "rtwin/calibration/fit_status.h"
 
 #include <algorithm>
 #include <cmath>

@@ -15,7 +15,7 @@
 #include <ceres/types.h>
 #include <nlohmann/json.hpp>
 
-#include "calibration/identifiability.h"
+#include "rtwin/calibration/identifiability.h"
 
 namespace rtw::calibration {
 

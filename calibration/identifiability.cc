@@ -1,4 +1,4 @@
-#include "calibration/identifiability.h"
+#include "rtwin/calibration/identifiability.h"
 
 #include <algorithm>
 #include <cmath>

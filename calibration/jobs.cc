@@ -1,7 +1,7 @@
 // The calibration jobs (calibration/jobs.h): the logic of rtwin
 // synth-recording and rtwin calibrate {kinematics, dynamics, tissue}, without
 // the command line.
-#include "calibration/jobs.h"
+#include "rtwin/calibration/jobs.h"
 
 #include <algorithm>
 #include <array>
@@ -16,12 +16,12 @@
 
 #include <fmt/format.h>
 
-#include "calibration/synthetic_recording.h"
-#include "src/base/errors.h"
-#include "src/base/output.h"
-#include "src/urdf_export.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/calibration/synthetic_recording.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/src/urdf_export.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::calibration {
 namespace {

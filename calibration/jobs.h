@@ -38,13 +38,13 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "calibration/dynamics.h"
-#include "calibration/kinematic_calibration.h"
-#include "calibration/mjcf_writer.h"
-#include "calibration/recording.h"
-#include "calibration/tissue.h"
-#include "src/geometry.h"
-#include "src/se3.h"
+#include "rtwin/calibration/dynamics.h"
+#include "rtwin/calibration/kinematic_calibration.h"
+#include "rtwin/calibration/mjcf_writer.h"
+#include "rtwin/calibration/recording.h"
+#include "rtwin/calibration/tissue.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::calibration {
 

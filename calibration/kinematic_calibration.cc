@@ -1,4 +1,4 @@
-#include "calibration/kinematic_calibration.h"
+#include "rtwin/calibration/kinematic_calibration.h"
 
 #include <algorithm>
 #include <chrono>
@@ -20,9 +20,9 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
-#include "calibration/marker_cost.h"
-#include "calibration/statistics.h"
-#include "src/base/errors.h"
+#include "rtwin/calibration/marker_cost.h"
+#include "rtwin/calibration/statistics.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::calibration {
 namespace {

@@ -28,10 +28,10 @@
 #include <ceres/types.h>
 #include <nlohmann/json.hpp>
 
-#include "calibration/fit_status.h"
-#include "calibration/identifiability.h"
-#include "calibration/kinematic_model.h"
-#include "calibration/recording.h"
+#include "rtwin/calibration/fit_status.h"
+#include "rtwin/calibration/identifiability.h"
+#include "rtwin/calibration/kinematic_model.h"
+#include "rtwin/calibration/recording.h"
 
 namespace rtw::calibration {
 

@@ -1,9 +1,9 @@
-#include "calibration/kinematic_model.h"
+#include "rtwin/calibration/kinematic_model.h"
 
 #include <ceres/jet.h>
 #include <fmt/format.h>
 
-#include "src/kinematics_impl.h"  // SolveFk for the calibration's jet size
+#include "rtwin/src/kinematics_impl.h"  // SolveFk for the calibration's jet size
 
 namespace rtw::calibration {
 namespace {

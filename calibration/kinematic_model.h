@@ -34,10 +34,10 @@
 #include <ceres/jet.h>
 #include <ceres/rotation.h>
 
-#include "calibration/recording.h"
-#include "src/geometry.h"
-#include "src/kinematics.h"
-#include "src/se3.h"
+#include "rtwin/calibration/recording.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::calibration {
 

@@ -5,7 +5,7 @@
 
 #include <ceres/types.h>
 
-#include "calibration/kinematic_calibration.h"
+#include "rtwin/calibration/kinematic_calibration.h"
 
 namespace rtw::calibration {
 

@@ -11,8 +11,8 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
-#include "calibration/kinematic_model.h"
-#include "calibration/recording.h"
+#include "rtwin/calibration/kinematic_model.h"
+#include "rtwin/calibration/recording.h"
 
 namespace rtw::calibration {
 

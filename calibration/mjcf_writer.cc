@@ -1,4 +1,4 @@
-#include "calibration/mjcf_writer.h"
+#include "rtwin/calibration/mjcf_writer.h"
 
 #include <cmath>
 #include <cstring>
@@ -12,11 +12,11 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "src/base/csv.h"
-#include "src/kinematics.h"
-#include "src/workspace_sampling.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/workspace_sampling.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 // MuJoCo's XML writer prints numbers with 6 significant digits: ~0.5 um and
 // ~0.5 urad of rounding on every anchor and axis, close to the 1e-6 m the

@@ -27,7 +27,7 @@
 #include <Eigen/Core>
 #include <mujoco/mujoco.h>
 
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 namespace rtw::calibration {
 

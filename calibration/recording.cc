@@ -1,4 +1,4 @@
-#include "calibration/recording.h"
+#include "rtwin/calibration/recording.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/csv.h"
-#include "src/base/text.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/text.h"
 
 namespace rtw::calibration {
 namespace {

@@ -1,5 +1,5 @@
 // glog set up for the solver (calibration/solver_logging.h).
-#include "calibration/solver_logging.h"
+#include "rtwin/calibration/solver_logging.h"
 
 #include <mutex>
 

@@ -1,4 +1,4 @@
-#include "calibration/statistics.h"
+#include "rtwin/calibration/statistics.h"
 
 #include <cmath>
 #include <stdexcept>

@@ -1,4 +1,4 @@
-#include "calibration/synthetic_recording.h"
+#include "rtwin/calibration/synthetic_recording.h"
 
 #include <cmath>
 #include <fstream>
@@ -8,12 +8,12 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/base/json_file.h"
-#include "src/base/text.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/src/base/text.h"
 
-#include "calibration/kinematic_calibration.h"
-#include "src/workspace_sampling.h"
+#include "rtwin/calibration/kinematic_calibration.h"
+#include "rtwin/src/workspace_sampling.h"
 
 namespace rtw::calibration {
 namespace {

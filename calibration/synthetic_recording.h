@@ -21,8 +21,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "calibration/kinematic_model.h"
-#include "calibration/recording.h"
+#include "rtwin/calibration/kinematic_model.h"
+#include "rtwin/calibration/recording.h"
 
 namespace rtw::calibration {
 

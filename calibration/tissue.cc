@@ -1,5 +1,5 @@
 // The tissue fit: material parameters of the rig by least squares (Ceres) on force curves.
-#include "calibration/tissue.h"
+#include "rtwin/calibration/tissue.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,12 +15,12 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "calibration/identifiability.h"
-#include "src/base/csv.h"
-#include "src/base/input_file.h"
-#include "src/base/text.h"
-#include "src/se3.h"
-#include "twin/model.h"
+#include "rtwin/calibration/identifiability.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/input_file.h"
+#include "rtwin/src/base/text.h"
+#include "rtwin/src/se3.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::calibration {
 namespace {

@@ -30,7 +30,7 @@
 #include <ceres/types.h>
 #include <nlohmann/json.hpp>
 
-#include "calibration/fit_status.h"
+#include "rtwin/calibration/fit_status.h"
 
 namespace rtw::calibration {
 

@@ -1,5 +1,5 @@
 // Force-indentation curves: the phantom and generic readers, the thigh-skin law.
-#include "calibration/tissue.h"
+#include "rtwin/calibration/tissue.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,10 +11,10 @@
 
 #include <fmt/format.h>
 
-#include "src/base/csv.h"
-#include "src/base/errors.h"
-#include "src/base/input_file.h"
-#include "src/base/text.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/input_file.h"
+#include "rtwin/src/base/text.h"
 
 namespace rtw::calibration {
 namespace {

@@ -1,5 +1,5 @@
 // The simulated indentation rig: a MuJoCo flexcomp pressed by a plate or punch.
-#include "calibration/tissue.h"
+#include "rtwin/calibration/tissue.h"
 
 #include <chrono>
 #include <cmath>
@@ -11,9 +11,9 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "src/se3.h"
-#include "twin/flex_grid.h"
-#include "twin/model.h"
+#include "rtwin/src/se3.h"
+#include "rtwin/twin/flex_grid.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::calibration {
 namespace {

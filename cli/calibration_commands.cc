@@ -15,8 +15,8 @@
 
 #include <fmt/format.h>
 
-#include "calibration/jobs.h"
 #include "cli/common.h"
+#include "rtwin/calibration/jobs.h"
 
 namespace rtw::cli {
 namespace {

@@ -17,8 +17,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/output.h"
-#include "src/geometry_io.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/src/geometry_io.h"
 
 extern char** environ;
 

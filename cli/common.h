@@ -11,7 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 namespace rtw::cli {
 

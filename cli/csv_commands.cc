@@ -9,8 +9,8 @@
 
 #include "cli/common.h"
 #include "cli/core_commands.h"
-#include "src/base/csv.h"
-#include "src/kinematics.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw::cli {
 namespace {

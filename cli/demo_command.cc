@@ -10,9 +10,9 @@
 
 #include "cli/common.h"
 #include "cli/core_commands.h"
-#include "src/continuity.h"
-#include "src/demo_trajectory.h"
-#include "src/kinematics.h"
+#include "rtwin/src/continuity.h"
+#include "rtwin/src/demo_trajectory.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw::cli {
 namespace {

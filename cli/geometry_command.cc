@@ -5,8 +5,8 @@
 
 #include "cli/common.h"
 #include "cli/core_commands.h"
-#include "src/geometry_io.h"
-#include "src/urdf_export.h"
+#include "rtwin/src/geometry_io.h"
+#include "rtwin/src/urdf_export.h"
 
 namespace rtw::cli {
 

@@ -17,17 +17,17 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
-#include "haptics/lem_from_fem.h"
-#include "haptics/linear_model.h"
-#include "haptics/local_model.h"
-#include "experiments/flex_tissue.h"
-#include "experiments/haptics_jobs.h"
-#include "haptics/multirate.h"
-#include "haptics/paradigms.h"
-#include "haptics/reduction.h"
-#include "experiments/teleop_multirate.h"
-#include "src/base/csv.h"
-#include "src/base/output.h"
+#include "rtwin/haptics/lem_from_fem.h"
+#include "rtwin/haptics/linear_model.h"
+#include "rtwin/haptics/local_model.h"
+#include "rtwin/experiments/flex_tissue.h"
+#include "rtwin/experiments/haptics_jobs.h"
+#include "rtwin/haptics/multirate.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/haptics/reduction.h"
+#include "rtwin/experiments/teleop_multirate.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/output.h"
 
 namespace rtw::cli {
 namespace {

@@ -10,7 +10,6 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "calibration/solver_logging.h"
 #include "cli/calibration_commands.h"
 #include "cli/common.h"
 #include "cli/core_commands.h"
@@ -20,10 +19,11 @@
 #include "cli/replay_commands.h"
 #include "cli/teleop_commands.h"
 #include "cli/twin_commands.h"
-#include "src/base/csv.h"
-#include "src/base/errors.h"
-#include "src/base/text.h"
-#include "twin/model.h"
+#include "rtwin/calibration/solver_logging.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/text.h"
+#include "rtwin/twin/model.h"
 
 int main(int argc, char** argv) {
   // Ceres' glog lines never reach stderr raw (calibration/solver_logging.h).

@@ -14,13 +14,13 @@
 
 #include "cli/common.h"
 #include "cli/progress.h"
-#include "media/render.h"
-#include "media/renderer.h"
-#include "media/video.h"
-#include "media/workspace.h"
-#include "src/base/output.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/media/render.h"
+#include "rtwin/media/renderer.h"
+#include "rtwin/media/video.h"
+#include "rtwin/media/workspace.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::cli {
 

@@ -5,7 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "src/base/provenance.h"
+#include "rtwin/src/base/provenance.h"
 
 namespace rtw::cli {
 

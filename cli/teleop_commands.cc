@@ -21,12 +21,12 @@
 #include "cli/common.h"
 #include "cli/teleop_run_commands.h"
 #include "cli/teleop_serve_commands.h"
-#include "src/base/output.h"
-#include "control/state_space.h"
-#include "teleop/design.h"
-#include "teleop/kalman_compare.h"
-#include "teleop/model.h"
-#include "teleop/two_port.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/teleop/design.h"
+#include "rtwin/teleop/kalman_compare.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::cli {
 namespace {

@@ -16,11 +16,11 @@
 #include "cli/common.h"
 #include "cli/progress.h"
 #include "cli/teleop_video.h"
-#include "src/base/json_file.h"
-#include "src/base/output.h"
-#include "teleop/model.h"
-#include "experiments/palpation_run.h"
-#include "experiments/palpation_trial.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/experiments/palpation_trial.h"
 
 namespace rtw::cli {
 namespace {

@@ -16,12 +16,12 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
-#include "experiments/palpation_run.h"
-#include "experiments/teleop_serve.h"
-#include "src/base/errors.h"
-#include "src/base/output.h"
-#include "src/base/stop_signal.h"
-#include "teleop/model.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/experiments/teleop_serve.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/src/base/stop_signal.h"
+#include "rtwin/teleop/model.h"
 
 namespace rtw::cli {
 namespace {

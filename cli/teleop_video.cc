@@ -5,7 +5,7 @@
 
 #include <fmt/format.h>
 
-#include "teleop/bilateral.h"
+#include "rtwin/teleop/bilateral.h"
 
 namespace rtw::cli {
 namespace {

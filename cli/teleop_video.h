@@ -11,12 +11,12 @@
 
 #include <mujoco/mujoco.h>
 
-#include "media/frame_queue.h"
-#include "media/renderer.h"
-#include "media/video.h"
-#include "experiments/palpation_trial.h"
-#include "twin/model.h"
-#include "twin/palpation.h"
+#include "rtwin/media/frame_queue.h"
+#include "rtwin/media/renderer.h"
+#include "rtwin/media/video.h"
+#include "rtwin/experiments/palpation_trial.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/palpation.h"
 
 namespace rtw::cli {
 

@@ -15,13 +15,13 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/common.h"
-#include "experiments/indentation.h"
-#include "src/base/csv.h"
-#include "src/base/output.h"
-#include "twin/arm_binding.h"
-#include "twin/fault_report.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
+#include "rtwin/experiments/indentation.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/fault_report.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 
 namespace rtw::cli {
 namespace {

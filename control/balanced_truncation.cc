@@ -1,4 +1,4 @@
-#include "control/balanced_truncation.h"
+#include "rtwin/control/balanced_truncation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "control/lapack.h"
-#include "control/lyapunov.h"
+#include "rtwin/control/lapack.h"
+#include "rtwin/control/lyapunov.h"
 
 namespace rtw::control {
 namespace {

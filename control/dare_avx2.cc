@@ -8,7 +8,7 @@
 
 namespace rtw::control::internal {
 namespace {
-#include "control/dare_doubling.inc"
+#include "rtwin/control/dare_doubling.inc"
 }  // namespace
 
 bool DoublingIterateAvx2(int n, const double* a, const double* g, double* h, double tol, int max_iterations) {

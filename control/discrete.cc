@@ -1,4 +1,4 @@
-#include "control/discrete.h"
+#include "rtwin/control/discrete.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -13,7 +13,7 @@ bool DoublingIterateAvx2(int n, const double* a, const double* g, double* h, dou
 }  // namespace internal
 #endif
 namespace {
-#include "control/dare_doubling.inc"
+#include "rtwin/control/dare_doubling.inc"
 
 // The AVX2/FMA build of the iteration where the CPU has it (about 3x the
 // matrix-product speed of the baseline SSE2 one); the same algorithm, results

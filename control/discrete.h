@@ -5,7 +5,7 @@
 
 #include <Eigen/Dense>
 
-#include "control/state_space.h"
+#include "rtwin/control/state_space.h"
 
 namespace rtw::control {
 

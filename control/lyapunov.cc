@@ -1,11 +1,11 @@
-#include "control/lyapunov.h"
+#include "rtwin/control/lyapunov.h"
 
 #include <complex>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "control/lapack.h"
+#include "rtwin/control/lapack.h"
 
 namespace rtw::control {
 namespace {

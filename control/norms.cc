@@ -1,11 +1,11 @@
-#include "control/norms.h"
+#include "rtwin/control/norms.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
 
-#include "control/lyapunov.h"
+#include "rtwin/control/lyapunov.h"
 
 namespace rtw::control {
 

@@ -4,7 +4,7 @@
 
 #include <limits>
 
-#include "control/state_space.h"
+#include "rtwin/control/state_space.h"
 
 namespace rtw::control {
 

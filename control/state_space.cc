@@ -1,11 +1,11 @@
-#include "control/state_space.h"
+#include "rtwin/control/state_space.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-#include "control/lapack.h"
+#include "rtwin/control/lapack.h"
 
 namespace rtw::control {
 namespace {

@@ -1,4 +1,4 @@
-#include "experiments/flex_tissue.h"
+#include "rtwin/experiments/flex_tissue.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,12 +9,12 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "control/balanced_truncation.h"
-#include "control/discrete.h"
-#include "src/base/cpu_clock.h"
-#include "src/base/errors.h"
-#include "twin/flex_grid.h"
-#include "twin/model.h"
+#include "rtwin/control/balanced_truncation.h"
+#include "rtwin/control/discrete.h"
+#include "rtwin/src/base/cpu_clock.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/twin/flex_grid.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::experiments {
 

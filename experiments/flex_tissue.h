@@ -32,10 +32,10 @@
 #include <Eigen/Dense>
 #include <mujoco/mujoco.h>
 
-#include "control/state_space.h"
-#include "haptics/multirate.h"
-#include "haptics/paradigms.h"
-#include "twin/model.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/haptics/multirate.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::experiments {
 

@@ -1,5 +1,5 @@
 // The haptics jobs as library calls (haptics_jobs.h).
-#include "experiments/haptics_jobs.h"
+#include "rtwin/experiments/haptics_jobs.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,10 +9,10 @@
 
 #include <fmt/format.h>
 
-#include "haptics/paradigms.h"
-#include "haptics/reduction.h"
-#include "src/base/errors.h"
-#include "src/base/json_file.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/haptics/reduction.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/json_file.h"
 
 namespace rtw::experiments {
 namespace {

@@ -22,14 +22,14 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "experiments/flex_tissue.h"
-#include "haptics/lem.h"
-#include "haptics/linear_model.h"
-#include "haptics/local_model.h"
-#include "haptics/multirate.h"
-#include "haptics/paradigms.h"
-#include "haptics/reduction.h"
-#include "src/base/output.h"
+#include "rtwin/experiments/flex_tissue.h"
+#include "rtwin/haptics/lem.h"
+#include "rtwin/haptics/linear_model.h"
+#include "rtwin/haptics/local_model.h"
+#include "rtwin/haptics/multirate.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/haptics/reduction.h"
+#include "rtwin/src/base/output.h"
 
 namespace rtw::experiments {
 

@@ -1,6 +1,6 @@
-#include "experiments/indentation.h"
+#include "rtwin/experiments/indentation.h"
 
-#include "src/base/json_file.h"
+#include "rtwin/src/base/json_file.h"
 
 #include <algorithm>
 #include <chrono>
@@ -13,12 +13,12 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "src/base/errors.h"
-#include "src/se3.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/servo.h"
-#include "twin/simulation.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/se3.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/servo.h"
+#include "rtwin/twin/simulation.h"
 
 namespace rtw::experiments {
 

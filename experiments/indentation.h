@@ -20,12 +20,12 @@
 #include <mujoco/mujoco.h>
 #include <nlohmann/json.hpp>
 
-#include "haptics/contact_mechanics.h"
-#include "src/base/output.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/servo.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/haptics/contact_mechanics.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/servo.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::experiments {
 

@@ -1,4 +1,4 @@
-#include "experiments/palpation_observers.h"
+#include "rtwin/experiments/palpation_observers.h"
 
 #include <algorithm>
 #include <cmath>

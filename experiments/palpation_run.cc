@@ -1,5 +1,5 @@
 // The palpation experiment's commands as library calls (palpation_run.h).
-#include "experiments/palpation_run.h"
+#include "rtwin/experiments/palpation_run.h"
 
 #include <algorithm>
 #include <chrono>
@@ -12,13 +12,13 @@
 
 #include <fmt/format.h>
 
-#include "src/base/cpu_clock.h"
-#include "src/base/errors.h"
-#include "src/base/json_file.h"
-#include "src/base/parallel.h"
-#include "teleop/design.h"
-#include "teleop/model.h"
-#include "teleop/two_port.h"
+#include "rtwin/src/base/cpu_clock.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/teleop/design.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::experiments {
 namespace {

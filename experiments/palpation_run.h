@@ -22,9 +22,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "teleop/bilateral.h"
-#include "experiments/palpation_trial.h"
-#include "twin/palpation.h"
+#include "rtwin/teleop/bilateral.h"
+#include "rtwin/experiments/palpation_trial.h"
+#include "rtwin/twin/palpation.h"
 
 namespace rtw::experiments {
 

@@ -1,11 +1,11 @@
-#include "experiments/palpation_trial.h"
+#include "rtwin/experiments/palpation_trial.h"
 
 #include <chrono>
 #include <cmath>
 #include <numbers>
 
-#include "src/base/cpu_clock.h"
-#include "twin/model.h"
+#include "rtwin/src/base/cpu_clock.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::experiments {
 namespace {

@@ -18,12 +18,12 @@
 #include <mujoco/mujoco.h>
 #include <nlohmann/json.hpp>
 
-#include "experiments/palpation_observers.h"
-#include "teleop/bilateral.h"
-#include "teleop/model.h"
-#include "teleop/teleoperator.h"
-#include "twin/palpation.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/experiments/palpation_observers.h"
+#include "rtwin/teleop/bilateral.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/teleoperator.h"
+#include "rtwin/twin/palpation.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::experiments {
 

@@ -1,4 +1,4 @@
-#include "experiments/teleop_multirate.h"
+#include "rtwin/experiments/teleop_multirate.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,9 +7,9 @@
 
 #include <fmt/format.h>
 
-#include "haptics/paradigms.h"
-#include "src/base/errors.h"
-#include "teleop/model.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/teleop/model.h"
 
 namespace rtw::experiments {
 

@@ -22,11 +22,11 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "experiments/flex_tissue.h"
-#include "experiments/haptics_jobs.h"
-#include "haptics/multirate.h"
-#include "experiments/palpation_run.h"
-#include "experiments/virtual_tissue_trial.h"
+#include "rtwin/experiments/flex_tissue.h"
+#include "rtwin/experiments/haptics_jobs.h"
+#include "rtwin/haptics/multirate.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/experiments/virtual_tissue_trial.h"
 
 namespace rtw::experiments {
 

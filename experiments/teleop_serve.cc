@@ -1,4 +1,4 @@
-#include "experiments/teleop_serve.h"
+#include "rtwin/experiments/teleop_serve.h"
 
 #include <pthread.h>
 #include <sched.h>
@@ -13,11 +13,11 @@
 
 #include <fmt/format.h>
 
-#include "src/base/cpu_clock.h"
-#include "src/base/csv.h"
-#include "src/base/errors.h"
-#include "src/base/json_file.h"
-#include "twin/model.h"
+#include "rtwin/src/base/cpu_clock.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::experiments {
 namespace {

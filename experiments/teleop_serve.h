@@ -28,10 +28,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "experiments/palpation_run.h"
-#include "experiments/palpation_trial.h"
-#include "src/base/udp.h"
-#include "teleop/remote.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/experiments/palpation_trial.h"
+#include "rtwin/src/base/udp.h"
+#include "rtwin/teleop/remote.h"
 
 namespace rtw::experiments {
 

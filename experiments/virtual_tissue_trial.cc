@@ -1,4 +1,4 @@
-#include "experiments/virtual_tissue_trial.h"
+#include "rtwin/experiments/virtual_tissue_trial.h"
 
 #include <chrono>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "src/base/cpu_clock.h"
+#include "rtwin/src/base/cpu_clock.h"
 
 namespace rtw::experiments {
 

@@ -20,14 +20,14 @@
 
 #include <mujoco/mujoco.h>
 
-#include "src/geometry.h"
-#include "teleop/model.h"
-#include "experiments/palpation_trial.h"
-#include "teleop/teleoperator.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/palpation.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/experiments/palpation_trial.h"
+#include "rtwin/teleop/teleoperator.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/palpation.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::experiments {
 

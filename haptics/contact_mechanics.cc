@@ -1,4 +1,4 @@
-#include "haptics/contact_mechanics.h"
+#include "rtwin/haptics/contact_mechanics.h"
 
 #include <cmath>
 #include <numbers>

@@ -1,10 +1,10 @@
-#include "haptics/fem.h"
+#include "rtwin/haptics/fem.h"
 
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::haptics {
 namespace {

@@ -1,4 +1,4 @@
-#include "haptics/lem.h"
+#include "rtwin/haptics/lem.h"
 
 #include <cassert>
 #include <cmath>

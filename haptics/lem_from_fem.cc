@@ -1,8 +1,8 @@
-#include "haptics/lem_from_fem.h"
+#include "rtwin/haptics/lem_from_fem.h"
 
 #include <cmath>
 
-#include "haptics/lem.h"
+#include "rtwin/haptics/lem.h"
 
 namespace rtw::haptics {
 namespace {

@@ -7,7 +7,7 @@
 
 #include <Eigen/Dense>
 
-#include "haptics/fem.h"
+#include "rtwin/haptics/fem.h"
 
 namespace rtw::haptics {
 

@@ -1,4 +1,4 @@
-#include "haptics/linear_model.h"
+#include "rtwin/haptics/linear_model.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -6,9 +6,9 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "control/state_space.h"
-#include "haptics/lem_from_fem.h"
-#include "src/base/errors.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/haptics/lem_from_fem.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::haptics {
 

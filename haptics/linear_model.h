@@ -18,8 +18,8 @@
 
 #include <Eigen/Dense>
 
-#include "haptics/fem.h"
-#include "haptics/lem.h"
+#include "rtwin/haptics/fem.h"
+#include "rtwin/haptics/lem.h"
 
 namespace rtw::haptics {
 

@@ -1,4 +1,4 @@
-#include "haptics/local_model.h"
+#include "rtwin/haptics/local_model.h"
 
 #include <cmath>
 #include <map>

@@ -20,8 +20,8 @@
 
 #include <Eigen/Dense>
 
-#include "haptics/lem.h"
-#include "haptics/linear_model.h"
+#include "rtwin/haptics/lem.h"
+#include "rtwin/haptics/linear_model.h"
 
 namespace rtw::haptics {
 

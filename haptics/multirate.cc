@@ -1,4 +1,4 @@
-#include "haptics/multirate.h"
+#include "rtwin/haptics/multirate.h"
 
 #include <chrono>
 #include <cmath>
@@ -8,8 +8,8 @@
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 
-#include "haptics/paradigms.h"
-#include "src/base/errors.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::haptics {
 

@@ -17,9 +17,9 @@
 
 #include <Eigen/Dense>
 
-#include "haptics/lem.h"
-#include "haptics/linear_model.h"
-#include "haptics/local_model.h"
+#include "rtwin/haptics/lem.h"
+#include "rtwin/haptics/linear_model.h"
+#include "rtwin/haptics/local_model.h"
 
 namespace rtw::haptics {
 

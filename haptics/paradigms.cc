@@ -1,4 +1,4 @@
-#include "haptics/paradigms.h"
+#include "rtwin/haptics/paradigms.h"
 
 #include <cmath>
 #include <numbers>
@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::haptics {
 namespace {

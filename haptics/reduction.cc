@@ -1,4 +1,4 @@
-#include "haptics/reduction.h"
+#include "rtwin/haptics/reduction.h"
 
 #include <chrono>
 #include <cmath>
@@ -7,11 +7,11 @@
 #include <string>
 
 
-#include "control/balanced_truncation.h"
-#include "control/lyapunov.h"
-#include "control/norms.h"
-#include "control/state_space.h"
-#include "src/base/cpu_clock.h"
+#include "rtwin/control/balanced_truncation.h"
+#include "rtwin/control/lyapunov.h"
+#include "rtwin/control/norms.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/src/base/cpu_clock.h"
 
 namespace rtw::haptics {
 namespace {

@@ -8,7 +8,7 @@
 
 #include <Eigen/Dense>
 
-#include "haptics/linear_model.h"
+#include "rtwin/haptics/linear_model.h"
 
 namespace rtw::haptics {
 

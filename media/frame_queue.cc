@@ -1,4 +1,4 @@
-#include "media/frame_queue.h"
+#include "rtwin/media/frame_queue.h"
 
 #include <algorithm>
 #include <stdexcept>

@@ -17,7 +17,7 @@
 #include <thread>
 #include <vector>
 
-#include "media/renderer.h"
+#include "rtwin/media/renderer.h"
 
 namespace rtw::media {
 

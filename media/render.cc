@@ -1,4 +1,4 @@
-#include "media/render.h"
+#include "rtwin/media/render.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,15 +11,15 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "media/frame_queue.h"
-#include "media/video.h"
-#include "replay/report.h"
-#include "src/base/errors.h"
-#include "src/base/json_file.h"
-#include "src/base/text.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
+#include "rtwin/media/frame_queue.h"
+#include "rtwin/media/video.h"
+#include "rtwin/replay/report.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/src/base/text.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 
 namespace rtw::media {
 namespace {

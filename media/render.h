@@ -10,7 +10,7 @@
 #include <functional>
 #include <string>
 
-#include "media/renderer.h"
+#include "rtwin/media/renderer.h"
 
 namespace rtw::media {
 

@@ -1,4 +1,4 @@
-#include "media/renderer.h"
+#include "rtwin/media/renderer.h"
 
 #include <GL/osmesa.h>
 

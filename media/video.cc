@@ -1,4 +1,4 @@
-#include "media/video.h"
+#include "rtwin/media/video.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -14,8 +14,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/base/output.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
 
 extern char** environ;
 

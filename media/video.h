@@ -8,8 +8,8 @@
 #include <string>
 #include <sys/types.h>
 
-#include "media/renderer.h"
-#include "src/base/output.h"
+#include "rtwin/media/renderer.h"
+#include "rtwin/src/base/output.h"
 
 namespace rtw::media {
 

@@ -1,4 +1,4 @@
-#include "media/workspace.h"
+#include "rtwin/media/workspace.h"
 
 #include <chrono>
 #include <cmath>
@@ -7,11 +7,11 @@
 
 #include <fmt/format.h>
 
-#include "media/frame_queue.h"
-#include "media/video.h"
-#include "src/base/errors.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/media/frame_queue.h"
+#include "rtwin/media/video.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::media {
 namespace {

@@ -10,8 +10,8 @@
 
 #include <mujoco/mujoco.h>
 
-#include "media/renderer.h"
-#include "src/gross_stage_workspace.h"
+#include "rtwin/media/renderer.h"
+#include "rtwin/src/gross_stage_workspace.h"
 
 namespace rtw::media {
 

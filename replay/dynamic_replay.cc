@@ -1,16 +1,16 @@
-#include "replay/dynamic_replay.h"
+#include "rtwin/replay/dynamic_replay.h"
 
 #include <cmath>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/kinematics.h"
-#include "twin/arm_binding.h"
-#include "twin/fault_report.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/fault_report.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 
 namespace rtw::replay {
 namespace {

@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "replay/report.h"
-#include "twin/model.h"
+#include "rtwin/replay/report.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::replay {
 

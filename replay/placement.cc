@@ -1,4 +1,4 @@
-#include "replay/placement.h"
+#include "rtwin/replay/placement.h"
 
 #include <cmath>
 #include <set>
@@ -6,8 +6,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/json_file.h"
-#include "src/se3.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::replay {
 namespace {

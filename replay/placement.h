@@ -17,9 +17,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "replay/trial.h"
-#include "src/geometry.h"
-#include "src/training_box.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/training_box.h"
 
 namespace rtw::replay {
 

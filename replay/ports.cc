@@ -1,11 +1,11 @@
-#include "replay/ports.h"
+#include "rtwin/replay/ports.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "src/base/parallel.h"
-#include "src/se3.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::replay {
 namespace {

@@ -1,12 +1,12 @@
-#include "replay/replay.h"
+#include "rtwin/replay/replay.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "src/base/parallel.h"
-#include "src/continuity.h"
-#include "src/kinematics_batch.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/src/continuity.h"
+#include "rtwin/src/kinematics_batch.h"
 
 namespace rtw::replay {
 namespace {

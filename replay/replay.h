@@ -13,10 +13,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "replay/placement.h"
-#include "replay/statistics.h"
-#include "replay/trial.h"
-#include "src/kinematics.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/statistics.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw::replay {
 

@@ -1,4 +1,4 @@
-#include "replay/report.h"
+#include "rtwin/replay/report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,11 +14,11 @@
 
 #include <fmt/format.h>
 
-#include "src/base/csv.h"
-#include "src/base/errors.h"
-#include "src/base/json_file.h"
-#include "src/base/text.h"
-#include "src/geometry_io.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/src/base/text.h"
+#include "rtwin/src/geometry_io.h"
 
 namespace rtw::replay {
 namespace {

@@ -15,9 +15,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "replay/placement.h"
-#include "replay/replay.h"
-#include "replay/trial.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/replay.h"
+#include "rtwin/replay/trial.h"
 
 namespace rtw::replay {
 

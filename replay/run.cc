@@ -1,11 +1,11 @@
-#include "replay/run.h"
+#include "rtwin/replay/run.h"
 
 #include <utility>
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "twin/fault_report.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/twin/fault_report.h"
 
 namespace rtw::replay {
 

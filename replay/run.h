@@ -16,11 +16,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "replay/dynamic_replay.h"
-#include "replay/report.h"
-#include "replay/setup.h"
-#include "src/geometry.h"
-#include "twin/model.h"
+#include "rtwin/replay/dynamic_replay.h"
+#include "rtwin/replay/report.h"
+#include "rtwin/replay/setup.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::replay {
 

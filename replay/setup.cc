@@ -1,4 +1,4 @@
-#include "replay/setup.h"
+#include "rtwin/replay/setup.h"
 
 #include <algorithm>
 #include <array>
@@ -8,9 +8,9 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/base/parallel.h"
-#include "src/se3.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::replay {
 namespace {

@@ -10,11 +10,11 @@
 #include <string>
 #include <vector>
 
-#include "replay/placement.h"
-#include "replay/replay.h"
-#include "replay/report.h"
-#include "replay/trial.h"
-#include "src/geometry.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/replay.h"
+#include "rtwin/replay/report.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/geometry.h"
 
 namespace rtw::replay {
 

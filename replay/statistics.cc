@@ -1,4 +1,4 @@
-#include "replay/statistics.h"
+#include "rtwin/replay/statistics.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "src/base/json_file.h"
+#include "rtwin/src/base/json_file.h"
 
 namespace rtw::replay {
 namespace {

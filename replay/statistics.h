@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 namespace rtw::replay {
 

@@ -1,4 +1,4 @@
-#include "replay/synthetic_trial.h"
+#include "rtwin/replay/synthetic_trial.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/se3.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::replay {
 namespace {

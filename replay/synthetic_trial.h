@@ -32,7 +32,7 @@
 #include <string>
 #include <vector>
 
-#include "replay/trial.h"
+#include "rtwin/replay/trial.h"
 
 namespace rtw::replay {
 

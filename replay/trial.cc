@@ -1,4 +1,4 @@
-#include "replay/trial.h"
+#include "rtwin/replay/trial.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,9 +9,9 @@
 #include <Eigen/SVD>
 #include <fmt/format.h>
 
-#include "src/base/csv.h"
-#include "src/base/errors.h"
-#include "src/base/text.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/text.h"
 
 namespace rtw::replay {
 namespace {

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "src/se3.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw::replay {
 

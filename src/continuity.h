@@ -11,8 +11,8 @@
 
 #include <cmath>
 
-#include "src/kinematics.h"
-#include "src/se3.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 

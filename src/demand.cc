@@ -1,4 +1,4 @@
-#include "src/demand.h"
+#include "rtwin/src/demand.h"
 
 #include <cstdio>
 #include <cstdlib>

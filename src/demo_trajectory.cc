@@ -1,9 +1,9 @@
-#include "src/demo_trajectory.h"
+#include "rtwin/src/demo_trajectory.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "src/se3.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 namespace {

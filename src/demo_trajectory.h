@@ -13,8 +13,8 @@
 
 #include <vector>
 
-#include "src/geometry.h"
-#include "src/training_box.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/training_box.h"
 
 namespace rtw {
 

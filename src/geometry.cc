@@ -1,11 +1,11 @@
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 #include <cmath>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
-#include "src/se3.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 namespace {

@@ -9,7 +9,7 @@
 #include <array>
 #include <string>
 
-#include "src/se3.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 

@@ -1,11 +1,11 @@
-#include "src/geometry_io.h"
+#include "rtwin/src/geometry_io.h"
 
 #include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
-#include "src/base/json_file.h"
+#include "rtwin/src/base/json_file.h"
 
 namespace rtw {
 namespace {

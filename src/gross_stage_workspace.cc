@@ -1,10 +1,10 @@
-#include "src/gross_stage_workspace.h"
+#include "rtwin/src/gross_stage_workspace.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 

@@ -10,8 +10,8 @@
 
 #include <Eigen/Core>
 
-#include "src/geometry.h"
-#include "src/se3.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 

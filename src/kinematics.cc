@@ -1,7 +1,7 @@
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
-#include "src/kinematics_impl.h"
-#include "src/kinematics_instantiate.h"
+#include "rtwin/src/kinematics_impl.h"
+#include "rtwin/src/kinematics_instantiate.h"
 
 namespace rtw {
 

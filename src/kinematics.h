@@ -26,8 +26,8 @@
 #include <string>
 #include <vector>
 
-#include "src/geometry.h"
-#include "src/se3.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 

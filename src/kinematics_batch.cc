@@ -1,11 +1,11 @@
-#include "src/kinematics_batch.h"
+#include "rtwin/src/kinematics_batch.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "src/kinematics_batch_kernel.h"
-#include "src/kinematics_impl.h"
+#include "rtwin/src/kinematics_batch_kernel.h"
+#include "rtwin/src/kinematics_impl.h"
 
 namespace rtw {
 namespace {

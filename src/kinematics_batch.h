@@ -14,7 +14,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 

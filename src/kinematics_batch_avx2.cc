@@ -16,7 +16,7 @@
 
 #include <cmath>
 
-#include "src/kinematics_batch_kernel.h"
+#include "rtwin/src/kinematics_batch_kernel.h"
 
 namespace rtw::internal {
 namespace {

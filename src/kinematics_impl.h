@@ -9,9 +9,9 @@
 #include <Eigen/LU>
 #include <ceres/jet.h>
 
-#include "src/continuity.h"
-#include "src/kinematics.h"
-#include "src/subproblems.h"
+#include "rtwin/src/continuity.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/subproblems.h"
 
 namespace rtw {
 namespace internal {

@@ -4,7 +4,7 @@
 #ifndef RTW_SRC_KINEMATICS_INSTANTIATE_H_
 #define RTW_SRC_KINEMATICS_INSTANTIATE_H_
 
-#include "src/kinematics_impl.h"
+#include "rtwin/src/kinematics_impl.h"
 
 #define RTW_INSTANTIATE_KINEMATICS(T)                                        \
   template MillirobotSolution<T> SolveMillirobotIk<T>(const Pose<T>&, int, bool); \

@@ -1,7 +1,7 @@
 // Jet instantiations of the kinematics (see kinematics_instantiate.h).
 #include <ceres/jet.h>
 
-#include "src/kinematics_instantiate.h"
+#include "rtwin/src/kinematics_instantiate.h"
 
 namespace rtw {
 

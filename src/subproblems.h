@@ -20,7 +20,7 @@
 #include <array>
 #include <cmath>
 
-#include "src/se3.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 

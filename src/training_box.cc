@@ -1,4 +1,4 @@
-#include "src/training_box.h"
+#include "rtwin/src/training_box.h"
 
 #include <cmath>
 

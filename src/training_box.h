@@ -8,8 +8,8 @@
 
 #include <string>
 
-#include "src/geometry.h"
-#include "src/se3.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/se3.h"
 
 namespace rtw {
 

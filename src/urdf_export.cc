@@ -1,4 +1,4 @@
-#include "src/urdf_export.h"
+#include "rtwin/src/urdf_export.h"
 
 #include <memory>
 
@@ -6,7 +6,7 @@
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
-#include "src/base/csv.h"
+#include "rtwin/src/base/csv.h"
 
 namespace rtw {
 namespace {

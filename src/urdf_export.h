@@ -10,7 +10,7 @@
 
 #include <string>
 
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 namespace rtw {
 

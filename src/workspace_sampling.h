@@ -6,7 +6,7 @@
 #include <array>
 #include <random>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 

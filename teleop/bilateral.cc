@@ -1,4 +1,4 @@
-#include "teleop/bilateral.h"
+#include "rtwin/teleop/bilateral.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "control/discrete.h"
+#include "rtwin/control/discrete.h"
 
 namespace rtw::teleop {
 

@@ -21,9 +21,9 @@
 
 #include <Eigen/Dense>
 
-#include "control/state_space.h"
-#include "teleop/model.h"
-#include "teleop/two_port.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::teleop {
 

@@ -1,4 +1,4 @@
-#include "teleop/design.h"
+#include "rtwin/teleop/design.h"
 
 #include <algorithm>
 #include <chrono>
@@ -7,11 +7,11 @@
 
 #include <fmt/format.h>
 
-#include "src/base/json_file.h"
-#include "control/norms.h"
-#include "src/base/errors.h"
-#include "src/base/parallel.h"
-#include "teleop/design_scale.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/control/norms.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/teleop/design_scale.h"
 
 namespace rtw::teleop {
 namespace {

@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "teleop/two_port.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::teleop {
 

@@ -16,8 +16,8 @@
 
 #include <vector>
 
-#include "teleop/model.h"
-#include "teleop/two_port.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::teleop::core {
 

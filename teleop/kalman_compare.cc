@@ -1,4 +1,4 @@
-#include "teleop/kalman_compare.h"
+#include "rtwin/teleop/kalman_compare.h"
 
 #include <fmt/format.h>
 
@@ -8,9 +8,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "control/discrete.h"
-#include "src/base/json_file.h"
-#include "teleop/design_scale.h"
+#include "rtwin/control/discrete.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/teleop/design_scale.h"
 
 namespace rtw::teleop {
 

@@ -9,7 +9,7 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "teleop/model.h"
+#include "rtwin/teleop/model.h"
 
 namespace rtw::teleop {
 

@@ -1,4 +1,4 @@
-#include "teleop/model.h"
+#include "rtwin/teleop/model.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +8,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/json_file.h"
-#include "teleop/design_scale.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/teleop/design_scale.h"
 
 namespace rtw::teleop {
 

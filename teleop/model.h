@@ -14,8 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "control/state_space.h"
-#include "control/transfer_function.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/control/transfer_function.h"
 
 namespace rtw::teleop {
 

@@ -1,4 +1,4 @@
-#include "teleop/remote.h"
+#include "rtwin/teleop/remote.h"
 
 #include <cmath>
 #include <numbers>

@@ -26,9 +26,9 @@
 
 #include <Eigen/Dense>
 
-#include "teleop/bilateral.h"
-#include "teleop/model.h"
-#include "teleop/teleoperator.h"
+#include "rtwin/teleop/bilateral.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/teleoperator.h"
 
 namespace rtw::teleop {
 

@@ -1,4 +1,4 @@
-#include "teleop/teleoperator.h"
+#include "rtwin/teleop/teleoperator.h"
 
 namespace rtw::teleop {
 

@@ -17,8 +17,8 @@
 #include <optional>
 #include <string>
 
-#include "teleop/bilateral.h"
-#include "teleop/model.h"
+#include "rtwin/teleop/bilateral.h"
+#include "rtwin/teleop/model.h"
 
 namespace rtw::teleop {
 

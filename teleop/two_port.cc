@@ -1,4 +1,4 @@
-#include "teleop/two_port.h"
+#include "rtwin/teleop/two_port.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,9 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "control/norms.h"
-#include "src/base/json_file.h"
-#include "teleop/design_scale.h"
+#include "rtwin/control/norms.h"
+#include "rtwin/src/base/json_file.h"
+#include "rtwin/teleop/design_scale.h"
 
 namespace rtw::teleop {
 

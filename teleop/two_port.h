@@ -13,8 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "control/transfer_function.h"
-#include "teleop/model.h"
+#include "rtwin/control/transfer_function.h"
+#include "rtwin/teleop/model.h"
 
 namespace rtw::teleop {
 

@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "twin/model.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::testing {
 namespace {

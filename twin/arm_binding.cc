@@ -1,4 +1,4 @@
-#include "twin/arm_binding.h"
+#include "rtwin/twin/arm_binding.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,9 +7,9 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
-#include "src/demand.h"
-#include "twin/mj_eigen.h"
-#include "twin/model.h"
+#include "rtwin/src/demand.h"
+#include "rtwin/twin/mj_eigen.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::twin {
 namespace {

@@ -14,8 +14,8 @@
 #include <Eigen/Core>
 #include <mujoco/mujoco.h>
 
-#include "src/geometry.h"
-#include "src/kinematics.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw::twin {
 

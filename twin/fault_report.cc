@@ -1,4 +1,4 @@
-#include "twin/fault_report.h"
+#include "rtwin/twin/fault_report.h"
 
 #include <algorithm>
 

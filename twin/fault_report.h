@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "twin/model.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::twin {
 

@@ -1,4 +1,4 @@
-#include "twin/flex_grid.h"
+#include "rtwin/twin/flex_grid.h"
 
 #include <cmath>
 #include <stdexcept>

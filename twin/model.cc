@@ -1,4 +1,4 @@
-#include "twin/model.h"
+#include "rtwin/twin/model.h"
 
 #include <atomic>
 #include <cmath>

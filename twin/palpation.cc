@@ -1,4 +1,4 @@
-#include "twin/palpation.h"
+#include "rtwin/twin/palpation.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,11 +10,11 @@
 #include <Eigen/Geometry>
 #include <fmt/format.h>
 
-#include "src/continuity.h"
-#include "src/demand.h"
-#include "twin/mj_eigen.h"
-#include "twin/simulation.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/src/continuity.h"
+#include "rtwin/src/demand.h"
+#include "rtwin/twin/mj_eigen.h"
+#include "rtwin/twin/simulation.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::twin {
 namespace {

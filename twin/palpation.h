@@ -16,11 +16,11 @@
 #include <Eigen/Core>
 #include <mujoco/mujoco.h>
 
-#include "src/geometry.h"
-#include "src/kinematics.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/servo.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/servo.h"
 
 namespace rtw::twin {
 

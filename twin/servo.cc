@@ -1,4 +1,4 @@
-#include "twin/servo.h"
+#include "rtwin/twin/servo.h"
 
 #include <algorithm>
 #include <cmath>

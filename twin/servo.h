@@ -15,7 +15,7 @@
 
 #include <mujoco/mujoco.h>
 
-#include "twin/arm_binding.h"
+#include "rtwin/twin/arm_binding.h"
 
 namespace rtw::twin {
 

@@ -1,4 +1,4 @@
-#include "twin/simulation.h"
+#include "rtwin/twin/simulation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,8 +6,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/csv.h"
-#include "twin/model.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::twin {
 namespace {

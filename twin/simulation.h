@@ -10,9 +10,9 @@
 
 #include <mujoco/mujoco.h>
 
-#include "twin/arm_binding.h"
-#include "twin/servo.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/servo.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::twin {
 

@@ -1,11 +1,11 @@
-#include "twin/stepping_loop.h"
+#include "rtwin/twin/stepping_loop.h"
 
 #include <cassert>
 #include <cmath>
 #include <stdexcept>
 
-#include "src/demand.h"
-#include "twin/model.h"
+#include "rtwin/src/demand.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::twin {
 

@@ -21,7 +21,7 @@
 #include <nanobind/stl/string.h>
 #include <nlohmann/json.hpp>
 
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 namespace rtw::python {
 

@@ -19,13 +19,13 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 
-#include "calibration/jobs.h"
-#include "calibration/kinematic_calibration.h"
-#include "calibration/kinematic_model.h"
-#include "calibration/synthetic_recording.h"
 #include "python/src/bindings.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/calibration/jobs.h"
+#include "rtwin/calibration/kinematic_calibration.h"
+#include "rtwin/calibration/kinematic_model.h"
+#include "rtwin/calibration/synthetic_recording.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::python {
 namespace {

@@ -18,14 +18,14 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
-#include "experiments/haptics_jobs.h"
-#include "haptics/lem_from_fem.h"
-#include "haptics/linear_model.h"
-#include "haptics/paradigms.h"
-#include "haptics/reduction.h"
 #include "python/src/bindings.h"
-#include "src/base/errors.h"
-#include "src/base/output.h"
+#include "rtwin/experiments/haptics_jobs.h"
+#include "rtwin/haptics/lem_from_fem.h"
+#include "rtwin/haptics/linear_model.h"
+#include "rtwin/haptics/paradigms.h"
+#include "rtwin/haptics/reduction.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
 
 namespace rtw::python {
 namespace {

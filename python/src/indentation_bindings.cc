@@ -10,10 +10,10 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
-#include "experiments/indentation.h"
 #include "python/src/bindings.h"
-#include "src/base/errors.h"
-#include "src/base/output.h"
+#include "rtwin/experiments/indentation.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
 
 namespace rtw::python {
 

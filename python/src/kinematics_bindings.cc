@@ -20,11 +20,11 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
-#include "src/base/errors.h"
-#include "src/base/parallel.h"
-#include "src/geometry_io.h"
-#include "src/kinematics.h"
-#include "src/kinematics_batch.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/src/geometry_io.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/kinematics_batch.h"
 
 namespace rtw::python {
 namespace {

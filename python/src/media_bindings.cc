@@ -9,10 +9,10 @@
 
 #include <nanobind/stl/string.h>
 
-#include "media/render.h"
-#include "media/workspace.h"
 #include "python/src/bindings.h"
-#include "src/base/errors.h"
+#include "rtwin/media/render.h"
+#include "rtwin/media/workspace.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::python {
 

@@ -8,10 +8,10 @@
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
 
-#include "calibration/solver_logging.h"
 #include "python/src/bindings.h"
-#include "src/base/csv.h"
-#include "twin/model.h"
+#include "rtwin/calibration/solver_logging.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::python {
 

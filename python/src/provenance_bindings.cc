@@ -7,7 +7,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
-#include "src/base/provenance.h"
+#include "rtwin/src/base/provenance.h"
 
 namespace rtw::python {
 namespace {

@@ -26,17 +26,17 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
-#include "replay/dynamic_replay.h"
-#include "replay/placement.h"
-#include "replay/ports.h"
-#include "replay/replay.h"
-#include "replay/report.h"
-#include "replay/run.h"
-#include "replay/setup.h"
-#include "replay/trial.h"
-#include "src/base/output.h"
-#include "src/base/parallel.h"
-#include "src/geometry_io.h"
+#include "rtwin/replay/dynamic_replay.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/ports.h"
+#include "rtwin/replay/replay.h"
+#include "rtwin/replay/report.h"
+#include "rtwin/replay/run.h"
+#include "rtwin/replay/setup.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/src/geometry_io.h"
 
 namespace rtw::python {
 namespace {

@@ -13,12 +13,12 @@
 #include <nanobind/stl/string.h>
 
 #include "python/src/bindings.h"
-#include "src/base/errors.h"
-#include "src/base/parallel.h"
-#include "teleop/design.h"
-#include "teleop/kalman_compare.h"
-#include "teleop/model.h"
-#include "teleop/two_port.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/parallel.h"
+#include "rtwin/teleop/design.h"
+#include "rtwin/teleop/kalman_compare.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::python {
 namespace {

@@ -11,11 +11,11 @@
 
 #include <nanobind/stl/string.h>
 
-#include "experiments/palpation_run.h"
-#include "experiments/teleop_serve.h"
 #include "python/src/bindings.h"
-#include "src/base/output.h"
-#include "src/base/stop_signal.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/experiments/teleop_serve.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/src/base/stop_signal.h"
 
 namespace rtw::python {
 namespace {

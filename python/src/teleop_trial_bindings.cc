@@ -17,12 +17,12 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 
-#include "experiments/teleop_multirate.h"
+#include "rtwin/experiments/teleop_multirate.h"
 #include "python/src/bindings.h"
-#include "src/base/output.h"
-#include "teleop/model.h"
-#include "experiments/palpation_run.h"
-#include "experiments/palpation_trial.h"
+#include "rtwin/src/base/output.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/experiments/palpation_trial.h"
 
 namespace rtw::python {
 namespace {

@@ -21,11 +21,11 @@
 #include <nanobind/stl/vector.h>
 
 #include "python/src/bindings.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/servo.h"
-#include "twin/simulation.h"
-#include "twin/stepping_loop.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/servo.h"
+#include "rtwin/twin/simulation.h"
+#include "rtwin/twin/stepping_loop.h"
 
 namespace rtw::python {
 namespace {

@@ -34,9 +34,10 @@ target_include_directories(rtw_base PUBLIC "$<BUILD_INTERFACE:${PROJECT_SOURCE_D
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rtwin>")
 # Code outside rtwin includes its headers under the rtwin/ prefix
 # (`#include "rtwin/src/kinematics.h"`), in the build tree (build/include/rtwin/
-# holds a link to each code folder) and installed (include/rtwin/...); rtwin's
-# own headers include each other without it. Every library links rtw::base, so
-# the prefix reaches every consumer.
+# holds a link to each code folder) and installed (include/rtwin/...), and so
+# do rtwin's own sources (scripts/dev/prefix_includes.py). The top
+# CMakeLists.txt puts build/include on every target's path; installed, every
+# library gives include/.
 file(MAKE_DIRECTORY "${PROJECT_BINARY_DIR}/include/rtwin")
 foreach(_folder src twin replay calibration media control teleop haptics experiments)
   file(CREATE_LINK "${PROJECT_SOURCE_DIR}/${_folder}" "${PROJECT_BINARY_DIR}/include/rtwin/${_folder}"

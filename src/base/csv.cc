@@ -1,4 +1,4 @@
-#include "src/base/csv.h"
+#include "rtwin/src/base/csv.h"
 
 #include <cerrno>
 #include <cmath>
@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/input_file.h"
-#include "src/base/text.h"
+#include "rtwin/src/base/input_file.h"
+#include "rtwin/src/base/text.h"
 
 namespace rtw {
 namespace {

@@ -15,8 +15,8 @@
 #include <utility>
 #include <vector>
 
-#include "src/base/errors.h"
-#include "src/base/output.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
 
 namespace rtw {
 

@@ -1,4 +1,4 @@
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 
 #include <fmt/format.h>
 

@@ -1,4 +1,4 @@
-#include "src/base/input_file.h"
+#include "rtwin/src/base/input_file.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,7 +9,7 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw {
 namespace {

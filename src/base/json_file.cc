@@ -1,4 +1,4 @@
-#include "src/base/json_file.h"
+#include "rtwin/src/base/json_file.h"
 
 #include <cerrno>
 #include <cmath>
@@ -9,9 +9,9 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/base/input_file.h"
-#include "src/base/text.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/input_file.h"
+#include "rtwin/src/base/text.h"
 
 namespace rtw {
 namespace {

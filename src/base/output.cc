@@ -1,4 +1,4 @@
-#include "src/base/output.h"
+#include "rtwin/src/base/output.h"
 
 #include <dirent.h>
 #include <fcntl.h>
@@ -19,8 +19,8 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
-#include "src/base/provenance.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/provenance.h"
 
 extern char** environ;
 

@@ -1,4 +1,4 @@
-#include "src/base/provenance.h"
+#include "rtwin/src/base/provenance.h"
 
 #include <openssl/evp.h>
 

@@ -1,4 +1,4 @@
-#include "src/base/stop_signal.h"
+#include "rtwin/src/base/stop_signal.h"
 
 namespace rtw {
 namespace {

@@ -1,4 +1,4 @@
-#include "src/base/text.h"
+#include "rtwin/src/base/text.h"
 
 #include <filesystem>
 

@@ -1,4 +1,4 @@
-#include "src/base/udp.h"
+#include "rtwin/src/base/udp.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -14,7 +14,7 @@
 
 #include <fmt/format.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw {
 

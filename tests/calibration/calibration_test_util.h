@@ -11,11 +11,11 @@
 
 #include <Eigen/Geometry>
 
-#include "calibration/kinematic_calibration.h"
-#include "calibration/synthetic_recording.h"
-#include "src/geometry.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
+#include "rtwin/calibration/kinematic_calibration.h"
+#include "rtwin/calibration/synthetic_recording.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::calibration::testing {
 

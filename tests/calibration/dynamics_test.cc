@@ -1,13 +1,13 @@
 // Dynamic identification with the twin in the loop, on recordings the twin
 // made with known (perturbed) parameters.
-#include "calibration/dynamics.h"
+#include "rtwin/calibration/dynamics.h"
 
 #include <cmath>
 #include <cstdio>
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
 

@@ -1,6 +1,6 @@
 // Whether a fit's answer is usable (calibration/fit_status.h): the reasons,
 // their messages and the status of the most severe.
-#include "calibration/fit_status.h"
+#include "rtwin/calibration/fit_status.h"
 
 #include <cmath>
 #include <limits>
@@ -10,7 +10,7 @@
 #include <Eigen/Core>
 #include <gtest/gtest.h>
 
-#include "calibration/identifiability.h"
+#include "rtwin/calibration/identifiability.h"
 
 namespace rtw::calibration {
 namespace {

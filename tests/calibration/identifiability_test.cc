@@ -1,5 +1,5 @@
 // Identifiability analysis on small matrices with known structure.
-#include "calibration/identifiability.h"
+#include "rtwin/calibration/identifiability.h"
 
 #include <cmath>
 

@@ -1,7 +1,7 @@
 // The calibration jobs (calibration/jobs.h): the words of the front ends, the
 // arm a model names, option checks naming the field, the outputs in memory
 // and their one atomic write, the refusal of a non-converged kinematic fit.
-#include "calibration/jobs.h"
+#include "rtwin/calibration/jobs.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -13,8 +13,8 @@
 
 #include <gtest/gtest.h>
 
-#include "calibration/mjcf_writer.h"
-#include "src/base/errors.h"
+#include "rtwin/calibration/mjcf_writer.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
 

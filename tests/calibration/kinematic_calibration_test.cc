@@ -2,7 +2,7 @@
 // the 100-seed Monte Carlo is kinematic_monte_carlo_test, label `long`):
 // recovery within the reported uncertainty, outliers, errors before/after,
 // and deliberately unidentifiable setups.
-#include "calibration/kinematic_calibration.h"
+#include "rtwin/calibration/kinematic_calibration.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
 

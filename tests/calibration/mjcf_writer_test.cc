@@ -1,17 +1,17 @@
 // The calibrated MJCF: written through mjSpec, it loads, reads back the
 // calibrated geometry, agrees with the analytic FK, simulates without
 // warnings, and reproduces the recording it was calibrated from.
-#include "calibration/mjcf_writer.h"
+#include "rtwin/calibration/mjcf_writer.h"
 
 #include <cmath>
 #include <cstdio>
 
 #include <gtest/gtest.h>
 
-#include "calibration/kinematic_calibration.h"
+#include "rtwin/calibration/kinematic_calibration.h"
+#include "rtwin/twin/simulation.h"
 #include "tests/calibration/calibration_test_util.h"
 #include "tests/test_support.h"
-#include "twin/simulation.h"
 
 namespace rtw::calibration {
 namespace {

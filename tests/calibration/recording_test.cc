@@ -1,14 +1,14 @@
 // The recording format: round trip, and every validation error names
 // file:line:column and the column.
-#include "calibration/recording.h"
+#include "rtwin/calibration/recording.h"
 
 #include <cmath>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
 
-#include "calibration/synthetic_recording.h"
-#include "src/base/csv.h"
+#include "rtwin/calibration/synthetic_recording.h"
+#include "rtwin/src/base/csv.h"
 #include "tests/test_support.h"
 
 namespace rtw::calibration {

@@ -1,7 +1,7 @@
 // Tissue calibration: the MuJoCo test rigs, recovery of the modulus of
 // curves the twin made itself, the real phantom curves of data/phantom/, and
 // the curve readers.
-#include "calibration/tissue.h"
+#include "rtwin/calibration/tissue.h"
 
 #include <cmath>
 #include <cstdio>
@@ -10,8 +10,8 @@
 
 #include <gtest/gtest.h>
 
-#include "src/base/csv.h"
-#include "src/se3.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/se3.h"
 #include "tests/test_support.h"
 
 namespace rtw::calibration {

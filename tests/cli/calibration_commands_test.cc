@@ -11,9 +11,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "calibration/jobs.h"
-#include "calibration/mjcf_writer.h"
-#include "src/geometry.h"
+#include "rtwin/calibration/jobs.h"
+#include "rtwin/calibration/mjcf_writer.h"
+#include "rtwin/src/geometry.h"
 #include "tests/test_support.h"
 
 namespace rtw {

@@ -13,9 +13,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "src/base/csv.h"
-#include "src/kinematics.h"
-#include "src/workspace_sampling.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/src/workspace_sampling.h"
 #include "tests/test_support.h"
 
 namespace rtw {

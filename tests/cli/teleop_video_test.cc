@@ -7,9 +7,9 @@
 
 #include <gtest/gtest.h>
 
-#include "media/renderer.h"
-#include "twin/model.h"
-#include "twin/palpation.h"
+#include "rtwin/media/renderer.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/palpation.h"
 
 namespace rtw::cli {
 namespace {

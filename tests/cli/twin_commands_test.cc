@@ -11,7 +11,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "src/base/csv.h"
+#include "rtwin/src/base/csv.h"
 #include "tests/test_support.h"
 
 namespace rtw {

@@ -1,4 +1,4 @@
-#include "control/balanced_truncation.h"
+#include "rtwin/control/balanced_truncation.h"
 
 #include <random>
 
@@ -6,10 +6,10 @@
 
 #include "tests/test_support.h"
 
-#include "control/lyapunov.h"
+#include "rtwin/control/lyapunov.h"
 
-#include "control/norms.h"
-#include "control/transfer_function.h"
+#include "rtwin/control/norms.h"
+#include "rtwin/control/transfer_function.h"
 #include "tests/control/oracle.h"
 
 namespace rtw::control {

@@ -1,4 +1,4 @@
-#include "control/discrete.h"
+#include "rtwin/control/discrete.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,8 +9,8 @@
 
 #include "tests/test_support.h"
 
-#include "control/balanced_truncation.h"
-#include "control/lyapunov.h"
+#include "rtwin/control/balanced_truncation.h"
+#include "rtwin/control/lyapunov.h"
 #include "tests/control/oracle.h"
 
 namespace rtw::control {

@@ -1,4 +1,4 @@
-#include "control/lyapunov.h"
+#include "rtwin/control/lyapunov.h"
 
 #include <gtest/gtest.h>
 

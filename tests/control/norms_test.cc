@@ -1,10 +1,10 @@
-#include "control/norms.h"
+#include "rtwin/control/norms.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-#include "control/transfer_function.h"
+#include "rtwin/control/transfer_function.h"
 #include "tests/control/oracle.h"
 
 namespace rtw::control {

@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "control/state_space.h"
+#include "rtwin/control/state_space.h"
 
 namespace rtw::control::testing {
 

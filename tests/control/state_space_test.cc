@@ -1,4 +1,4 @@
-#include "control/state_space.h"
+#include "rtwin/control/state_space.h"
 
 #include <cmath>
 
@@ -6,7 +6,7 @@
 
 #include "tests/test_support.h"
 
-#include "control/transfer_function.h"
+#include "rtwin/control/transfer_function.h"
 #include "tests/control/oracle.h"
 
 namespace rtw::control {

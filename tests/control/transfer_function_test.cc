@@ -1,4 +1,4 @@
-#include "control/transfer_function.h"
+#include "rtwin/control/transfer_function.h"
 
 #include <algorithm>
 #include <cmath>

@@ -4,7 +4,7 @@
 #ifndef RTW_TESTS_EXPERIMENTS_DESIGNED_GAINS_H_
 #define RTW_TESTS_EXPERIMENTS_DESIGNED_GAINS_H_
 
-#include "teleop/bilateral.h"
+#include "rtwin/teleop/bilateral.h"
 
 namespace rtw::testing {
 

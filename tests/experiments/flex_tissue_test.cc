@@ -1,4 +1,4 @@
-#include "experiments/flex_tissue.h"
+#include "rtwin/experiments/flex_tissue.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,9 +12,9 @@
 
 #include "tests/test_support.h"
 
-#include "control/state_space.h"
-#include "experiments/indentation.h"
-#include "twin/model.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/experiments/indentation.h"
+#include "rtwin/twin/model.h"
 
 namespace rtw::experiments {
 namespace {

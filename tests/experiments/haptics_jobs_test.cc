@@ -2,7 +2,7 @@
 // option checks naming the field, and the typed results with the report and
 // files they write (a 6 x 6 slab, half a second of the multirate loop, one
 // second of the paradigms).
-#include "experiments/haptics_jobs.h"
+#include "rtwin/experiments/haptics_jobs.h"
 
 #include <cmath>
 #include <filesystem>
@@ -12,8 +12,8 @@
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
-#include "src/base/output.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/output.h"
 #include "tests/test_support.h"
 
 namespace rtw::experiments {

@@ -2,7 +2,7 @@
 // against a bonded elastic layer of the pad's own modulus, a drag at depth that
 // keeps contact, a needle pressed with the thesis' driving force that stays on
 // the pad, and a force that never drops while the probe goes deeper.
-#include "experiments/indentation.h"
+#include "rtwin/experiments/indentation.h"
 
 #include <cmath>
 #include <cstdio>
@@ -12,9 +12,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/twin/palpation.h"
 #include "tests/test_support.h"
-#include "twin/palpation.h"
 
 namespace rtw::experiments {
 namespace {

@@ -1,6 +1,6 @@
 // The palpation observers: each one's exact expected P(correct) against a
 // Monte Carlo of the same observer (its own answer function, fresh seeds).
-#include "experiments/palpation_observers.h"
+#include "rtwin/experiments/palpation_observers.h"
 
 #include <cmath>
 #include <random>
@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "teleop/bilateral.h"
+#include "rtwin/teleop/bilateral.h"
 
 namespace rtw::experiments {
 namespace {

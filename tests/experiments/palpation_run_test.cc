@@ -2,7 +2,7 @@
 // option checks with the CLI's messages, the operator's timeline scaled to the
 // duration, the gains files, and a short run and comparison whose reports
 // agree with the trials they hold.
-#include "experiments/palpation_run.h"
+#include "rtwin/experiments/palpation_run.h"
 
 #include <unistd.h>
 
@@ -20,8 +20,8 @@
 
 #include "tests/test_support.h"
 
-#include "src/base/errors.h"
-#include "teleop/teleoperator.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/teleop/teleoperator.h"
 
 namespace rtw::experiments {
 namespace {

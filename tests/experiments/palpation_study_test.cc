@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "experiments/palpation_run.h"
+#include "rtwin/experiments/palpation_run.h"
 
 namespace rtw::experiments {
 namespace {

@@ -1,17 +1,17 @@
 // The palpation trial on the real scene (experiments/palpation_trial.h): short
 // trials (the operator's timeline compressed to 2 s) that really step the
 // MuJoCo gel through the stepping loop.
-#include "experiments/palpation_trial.h"
+#include "rtwin/experiments/palpation_trial.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-#include "teleop/bilateral.h"
-#include "teleop/model.h"
+#include "rtwin/teleop/bilateral.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/palpation.h"
 #include "tests/experiments/designed_gains.h"
-#include "twin/model.h"
-#include "twin/palpation.h"
 
 namespace rtw::experiments {
 namespace {

@@ -2,17 +2,17 @@
 // experiments/virtual_tissue_trial.h): short trials (the operator's timeline
 // compressed to 1.5 s) of the twin's probe arm on SteppingLoop, the pad
 // stepped by MuJoCo at 1 kHz or at the model rate.
-#include "experiments/teleop_multirate.h"
+#include "rtwin/experiments/teleop_multirate.h"
 
 #include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "experiments/virtual_tissue_trial.h"
-#include "teleop/bilateral.h"
-#include "teleop/model.h"
-#include "src/base/errors.h"
+#include "rtwin/experiments/virtual_tissue_trial.h"
+#include "rtwin/teleop/bilateral.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/experiments/designed_gains.h"
 #include "tests/test_support.h"
 

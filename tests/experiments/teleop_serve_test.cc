@@ -4,7 +4,7 @@
 // the slave hold, bad packets and a flood that are counted and never stall
 // the loop. Timing figures are not checked here (the machines are shared):
 // docs/benchmarks.md has them, from scripts/teleop_loopback.py.
-#include "experiments/teleop_serve.h"
+#include "rtwin/experiments/teleop_serve.h"
 
 #include <atomic>
 #include <chrono>
@@ -16,8 +16,8 @@
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
-#include "src/base/udp.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/base/udp.h"
 #include "tests/test_support.h"
 
 namespace rtw::experiments {

@@ -1,6 +1,6 @@
 // d-lfd CPose reader (replay/trial.cc ReadDlfdTrial); the second arm's file
 // is absent, so the input is read as a lone stream.
-#include "replay/trial.h"
+#include "rtwin/replay/trial.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -14,7 +14,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 
 namespace rtw::fuzz {
 

@@ -1,5 +1,5 @@
 // Slave geometry JSON (src/geometry_io.cc LoadGeometry).
-#include "src/geometry_io.h"
+#include "rtwin/src/geometry_io.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -1,5 +1,5 @@
 // JIGSAWS kinematics reader (replay/trial.cc ReadJigsawsTrial).
-#include "replay/trial.h"
+#include "rtwin/replay/trial.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

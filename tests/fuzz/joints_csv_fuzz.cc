@@ -5,12 +5,12 @@
 #include <string>
 #include <vector>
 
-#include "replay/report.h"
-#include "src/base/csv.h"
+#include "rtwin/replay/report.h"
+#include "rtwin/src/base/csv.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 #include "tests/fuzz/fuzz_support.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
 
 namespace {
 rtw::twin::ModelPtr* g_model = nullptr;

@@ -1,6 +1,6 @@
 // Perturbation JSON (calibration/synthetic_recording.cc LoadPerturbation),
 // what `rtwin synth-recording --perturb FILE` reads.
-#include "calibration/synthetic_recording.h"
+#include "rtwin/calibration/synthetic_recording.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

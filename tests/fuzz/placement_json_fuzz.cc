@@ -1,8 +1,8 @@
 // Placement JSON (replay/placement.cc LoadPlacement), resolved against the
 // bundled synthetic trial so that the centring code runs too.
-#include "replay/placement.h"
-#include "replay/trial.h"
-#include "src/geometry.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/geometry.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {

@@ -1,5 +1,5 @@
 // Calibration recording CSV (calibration/recording.cc ReadRecording).
-#include "calibration/recording.h"
+#include "rtwin/calibration/recording.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

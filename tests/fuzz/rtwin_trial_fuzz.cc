@@ -1,5 +1,5 @@
 // rtwin trial CSV reader (replay/trial.cc ReadRtwinTrial).
-#include "replay/trial.h"
+#include "rtwin/replay/trial.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

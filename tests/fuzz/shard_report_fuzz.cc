@@ -4,7 +4,7 @@
 // the batch checks and the aggregation.
 #include <filesystem>
 
-#include "replay/report.h"
+#include "rtwin/replay/report.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace fs = std::filesystem;

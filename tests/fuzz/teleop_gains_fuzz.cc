@@ -1,8 +1,8 @@
 // Gains JSON (experiments/palpation_run.cc LoadPalpationGains), what `rtwin
 // teleop run|serve --gains FILE` reads (a design.json of `teleop design` or
 // one design object), for each of the three controllers.
-#include "experiments/palpation_run.h"
-#include "teleop/bilateral.h"
+#include "rtwin/experiments/palpation_run.h"
+#include "rtwin/teleop/bilateral.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -1,7 +1,7 @@
 // Teleoperator model JSON (teleop/model.cc LoadModel), what `rtwin teleop ...
 // --model FILE` reads; an accepted model is written back and read again, so
 // that ModelToJson and the SI conversion run on what the reader let through.
-#include "teleop/model.h"
+#include "rtwin/teleop/model.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

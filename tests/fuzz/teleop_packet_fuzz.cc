@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <string_view>
 
-#include "teleop/remote.h"
+#include "rtwin/teleop/remote.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -1,5 +1,5 @@
 // Tissue force curves, both formats (calibration/tissue.cc ReadForceCurve).
-#include "calibration/tissue.h"
+#include "rtwin/calibration/tissue.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -1,6 +1,6 @@
 // The analytic references of the tissue checks: Hertz and the bonded elastic
 // layer of Dimitriadis et al. (2002) against their published forms.
-#include "haptics/contact_mechanics.h"
+#include "rtwin/haptics/contact_mechanics.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "haptics/fem.h"
+#include "rtwin/haptics/fem.h"
 
 #include <stdexcept>
 #include <string>

@@ -1,4 +1,4 @@
-#include "haptics/lem_from_fem.h"
+#include "rtwin/haptics/lem_from_fem.h"
 
 #include <stdexcept>
 

@@ -1,10 +1,10 @@
-#include "haptics/lem.h"
+#include "rtwin/haptics/lem.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-#include "haptics/fem.h"
+#include "rtwin/haptics/fem.h"
 
 namespace rtw::haptics {
 namespace {

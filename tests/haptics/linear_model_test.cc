@@ -1,4 +1,4 @@
-#include "haptics/linear_model.h"
+#include "rtwin/haptics/linear_model.h"
 
 #include <cmath>
 #include <complex>

@@ -1,4 +1,4 @@
-#include "haptics/multirate.h"
+#include "rtwin/haptics/multirate.h"
 
 #include <cmath>
 #include <stdexcept>

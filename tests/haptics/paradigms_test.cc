@@ -1,4 +1,4 @@
-#include "haptics/paradigms.h"
+#include "rtwin/haptics/paradigms.h"
 
 #include <cmath>
 #include <numbers>

@@ -1,4 +1,4 @@
-#include "haptics/reduction.h"
+#include "rtwin/haptics/reduction.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +8,8 @@
 
 #include "tests/test_support.h"
 
-#include "control/state_space.h"
-#include "haptics/local_model.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/haptics/local_model.h"
 
 namespace rtw::haptics {
 namespace {

@@ -1,14 +1,14 @@
 // FrameQueue (media/frame_queue.h): frames rendered on several OSMesa
 // contexts come back in submission order and equal to the one-thread render;
 // a job's exception reaches the caller.
-#include "media/frame_queue.h"
+#include "rtwin/media/frame_queue.h"
 
 #include <stdexcept>
 
 #include <gtest/gtest.h>
 
+#include "rtwin/twin/model.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
 
 namespace rtw::media {
 namespace {

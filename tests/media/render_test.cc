@@ -1,7 +1,7 @@
 // RenderVideo (media/render.h), the render of `rtwin render` and
 // rtwin.render: a short clip with the frames asked for, a still, and bad
 // options naming their field before anything is loaded or written.
-#include "media/render.h"
+#include "rtwin/media/render.h"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -15,7 +15,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/test_support.h"
 
 namespace rtw::media {

@@ -1,11 +1,11 @@
-#include "media/renderer.h"
+#include "rtwin/media/renderer.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
+#include "rtwin/twin/model.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
 
 namespace rtw::media {
 namespace {

@@ -1,4 +1,4 @@
-#include "media/video.h"
+#include "rtwin/media/video.h"
 
 #include <sys/wait.h>
 #include <unistd.h>

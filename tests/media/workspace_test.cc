@@ -1,11 +1,11 @@
-#include "media/workspace.h"
+#include "rtwin/media/workspace.h"
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
-#include "src/kinematics.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/twin/model.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
 
 namespace rtw::media {
 namespace {

@@ -1,14 +1,14 @@
 // Placement files: parsing, defaults, errors, centring of trials recorded
 // elsewhere.
-#include "replay/placement.h"
+#include "rtwin/replay/placement.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-#include "replay/trial.h"
-#include "src/base/errors.h"
-#include "src/training_box.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/training_box.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
 

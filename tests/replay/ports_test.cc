@@ -1,6 +1,6 @@
 // Port placement search: finds a port from which a motion designed for it is
 // fully reachable, where the training-box port is not.
-#include "replay/ports.h"
+#include "rtwin/replay/ports.h"
 
 #include <cmath>
 

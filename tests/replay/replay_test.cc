@@ -1,7 +1,7 @@
 // The replay core on trajectories built from the forward kinematics, whose
 // joint ranges, limit crossings, singular stretch and unreachable stretch are
 // known in closed form.
-#include "replay/replay.h"
+#include "rtwin/replay/replay.h"
 
 #include <cmath>
 #include <functional>
@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/training_box.h"
+#include "rtwin/src/training_box.h"
 
 namespace rtw::replay {
 namespace {

@@ -1,13 +1,13 @@
 // Reports, shards and their merge: a batch split into shards and merged
 // gives exactly the numbers of one run.
-#include "replay/report.h"
+#include "rtwin/replay/report.h"
 
 #include <filesystem>
 
 #include <gtest/gtest.h>
 
-#include "replay/synthetic_trial.h"
-#include "src/base/errors.h"
+#include "rtwin/replay/synthetic_trial.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
 

@@ -1,7 +1,7 @@
 // RunReplay (replay/run.h), the one replay of the CLI and Python: its option
 // checks name the field, a shard replays its block, and the run equals the
 // steps it is made of (ReplayTrials, BuildReport).
-#include "replay/run.h"
+#include "rtwin/replay/run.h"
 
 #include <atomic>
 #include <fstream>
@@ -10,9 +10,9 @@
 
 #include <gtest/gtest.h>
 
-#include "replay/synthetic_trial.h"
-#include "replay/trial.h"
-#include "src/base/errors.h"
+#include "rtwin/replay/synthetic_trial.h"
+#include "rtwin/replay/trial.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
 

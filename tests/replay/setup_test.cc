@@ -1,7 +1,7 @@
 // The settings shared by `rtwin replay`, `rtwin ports` and the Python package
 // (replay/setup.h): the limit rules, each bad setting naming its field, the
 // limit words, and ReplayTrials against the replay of each stream on its own.
-#include "replay/setup.h"
+#include "rtwin/replay/setup.h"
 
 #include <atomic>
 #include <cmath>
@@ -10,8 +10,8 @@
 
 #include <gtest/gtest.h>
 
-#include "replay/synthetic_trial.h"
-#include "src/base/errors.h"
+#include "rtwin/replay/synthetic_trial.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
 

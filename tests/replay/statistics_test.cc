@@ -1,5 +1,5 @@
 // Joint statistics: fixed histogram grid, exact merging, JSON round trip.
-#include "replay/statistics.h"
+#include "rtwin/replay/statistics.h"
 
 #include <cmath>
 #include <map>

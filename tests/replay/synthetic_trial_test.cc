@@ -1,7 +1,7 @@
 // The synthetic open-suturing model: frames, determinism, the needle-driving
 // geometry, human bandwidth and speeds, and the thesis's qualitative
 // findings when the trials are replayed in the training box.
-#include "replay/synthetic_trial.h"
+#include "rtwin/replay/synthetic_trial.h"
 
 #include <algorithm>
 #include <complex>
@@ -9,11 +9,11 @@
 
 #include <gtest/gtest.h>
 
-#include "replay/placement.h"
-#include "replay/replay.h"
+#include "rtwin/replay/placement.h"
+#include "rtwin/replay/replay.h"
+#include "rtwin/twin/model.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
 
 namespace rtw::replay {
 namespace {

@@ -1,6 +1,6 @@
 // The three trial readers: good files, and every malformed case pinned by its
 // exact message (file:line:column: column: what).
-#include "replay/trial.h"
+#include "rtwin/replay/trial.h"
 
 #include <cmath>
 #include <filesystem>
@@ -10,7 +10,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "src/base/csv.h"
+#include "rtwin/src/base/csv.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
 

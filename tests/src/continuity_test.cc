@@ -1,8 +1,8 @@
-#include "src/continuity.h"
+#include "rtwin/src/continuity.h"
 
 #include <gtest/gtest.h>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 namespace {

@@ -1,5 +1,5 @@
 // The assertion tier: RTW_DEMAND aborts with the condition and where.
-#include "src/demand.h"
+#include "rtwin/src/demand.h"
 
 #include <gtest/gtest.h>
 

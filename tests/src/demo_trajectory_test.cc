@@ -1,8 +1,8 @@
-#include "src/demo_trajectory.h"
+#include "rtwin/src/demo_trajectory.h"
 
 #include <gtest/gtest.h>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 namespace {

@@ -1,4 +1,4 @@
-#include "src/geometry.h"
+#include "rtwin/src/geometry.h"
 
 #include <cstdio>
 #include <fstream>
@@ -10,7 +10,7 @@
 
 #include "tests/test_support.h"
 
-#include "src/geometry_io.h"
+#include "rtwin/src/geometry_io.h"
 
 namespace rtw {
 namespace {

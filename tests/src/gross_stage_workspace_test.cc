@@ -1,4 +1,4 @@
-#include "src/gross_stage_workspace.h"
+#include "rtwin/src/gross_stage_workspace.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -7,7 +7,7 @@
 
 #include "tests/test_support.h"
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 namespace {

@@ -1,4 +1,4 @@
-#include "src/kinematics_batch.h"
+#include "rtwin/src/kinematics_batch.h"
 
 #include <bit>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "src/workspace_sampling.h"
+#include "rtwin/src/workspace_sampling.h"
 
 namespace rtw {
 namespace {

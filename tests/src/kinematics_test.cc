@@ -1,4 +1,4 @@
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 #include <cmath>
 #include <random>
@@ -6,10 +6,10 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
-#include "src/continuity.h"
-#include "src/kinematics_impl.h"
-#include "src/subproblems.h"
-#include "src/workspace_sampling.h"
+#include "rtwin/src/continuity.h"
+#include "rtwin/src/kinematics_impl.h"
+#include "rtwin/src/subproblems.h"
+#include "rtwin/src/workspace_sampling.h"
 
 namespace rtw {
 namespace {

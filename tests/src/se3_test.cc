@@ -1,4 +1,4 @@
-#include "src/se3.h"
+#include "rtwin/src/se3.h"
 
 #include <cmath>
 #include <limits>

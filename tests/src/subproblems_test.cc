@@ -1,4 +1,4 @@
-#include "src/subproblems.h"
+#include "rtwin/src/subproblems.h"
 
 #include <random>
 

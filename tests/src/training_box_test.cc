@@ -1,8 +1,8 @@
-#include "src/training_box.h"
+#include "rtwin/src/training_box.h"
 
 #include <gtest/gtest.h>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 namespace {

@@ -1,4 +1,4 @@
-#include "src/urdf_export.h"
+#include "rtwin/src/urdf_export.h"
 
 #include <random>
 
@@ -8,7 +8,7 @@
 #include <kdl_parser/kdl_parser.hpp>
 #include <urdf_parser/urdf_parser.h>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
 
 namespace rtw {
 namespace {

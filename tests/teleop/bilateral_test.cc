@@ -1,7 +1,7 @@
 // The pure models of the 3-axis teleoperator (teleop/bilateral.h): the
 // master against eq. 4.47, encoder, force sensor, channel, clutch, observer,
 // and each controller against its 1-DOF two-port in the linear limit.
-#include "teleop/bilateral.h"
+#include "rtwin/teleop/bilateral.h"
 
 #include <cmath>
 #include <complex>
@@ -11,9 +11,9 @@
 
 #include "tests/test_support.h"
 
-#include "control/state_space.h"
-#include "teleop/model.h"
-#include "teleop/two_port.h"
+#include "rtwin/control/state_space.h"
+#include "rtwin/teleop/model.h"
+#include "rtwin/teleop/two_port.h"
 
 namespace rtw::teleop {
 namespace {

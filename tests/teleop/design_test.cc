@@ -1,4 +1,4 @@
-#include "teleop/design.h"
+#include "rtwin/teleop/design.h"
 
 #include <random>
 

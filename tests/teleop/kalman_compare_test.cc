@@ -1,8 +1,8 @@
-#include "teleop/kalman_compare.h"
+#include "rtwin/teleop/kalman_compare.h"
 
 #include <gtest/gtest.h>
 
-#include "control/discrete.h"
+#include "rtwin/control/discrete.h"
 
 namespace rtw::teleop {
 namespace {

@@ -1,10 +1,10 @@
-#include "teleop/model.h"
+#include "rtwin/teleop/model.h"
 
 #include <functional>
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/test_support.h"
 
 namespace rtw::teleop {

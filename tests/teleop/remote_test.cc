@@ -1,7 +1,7 @@
 // The teleoperator split over a network (teleop/remote.h): the two halves at
 // no delay compute what the in-process Teleoperator computes; every kind of
 // bad packet is dropped with its reason and the field; no input throws.
-#include "teleop/remote.h"
+#include "rtwin/teleop/remote.h"
 
 #include <cmath>
 #include <random>
@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "teleop/teleoperator.h"
+#include "rtwin/teleop/teleoperator.h"
 
 namespace rtw::teleop {
 namespace {

@@ -1,4 +1,4 @@
-#include "teleop/two_port.h"
+#include "rtwin/teleop/two_port.h"
 
 #include <cmath>
 
@@ -6,7 +6,7 @@
 
 #include "tests/test_support.h"
 
-#include "control/norms.h"
+#include "rtwin/control/norms.h"
 
 namespace rtw::teleop {
 namespace {

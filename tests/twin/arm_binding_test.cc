@@ -1,12 +1,12 @@
-#include "twin/arm_binding.h"
+#include "rtwin/twin/arm_binding.h"
 
 #include <random>
 
 #include <gtest/gtest.h>
 
-#include "src/workspace_sampling.h"
+#include "rtwin/src/workspace_sampling.h"
+#include "rtwin/twin/model.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
 
 namespace rtw::twin {
 namespace {

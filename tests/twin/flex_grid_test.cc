@@ -1,7 +1,7 @@
 // twin::AddTrilinearGrid against the MJCF flexcomp it stands for: the same
 // compiled model (nodes, masses, dofs) and the same motion, bit for bit,
 // under a probe pressed into it; and its options checked.
-#include "twin/flex_grid.h"
+#include "rtwin/twin/flex_grid.h"
 
 #include <cstring>
 #include <string>
@@ -9,8 +9,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "rtwin/twin/model.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
 
 namespace rtw::twin {
 namespace {

@@ -1,4 +1,4 @@
-#include "twin/model.h"
+#include "rtwin/twin/model.h"
 
 #include <algorithm>
 #include <filesystem>
@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include "src/kinematics.h"
+#include "rtwin/src/kinematics.h"
+#include "rtwin/twin/arm_binding.h"
 #include "tests/mujoco_warnings.h"
 #include "tests/test_support.h"
-#include "twin/arm_binding.h"
 
 namespace rtw::twin {
 namespace {

@@ -3,7 +3,7 @@
 // slave in free space, and the gel against physics: stiffer over the rod than
 // away from it, near the bonded elastic layer away from it, stable at 1 kHz,
 // and no tunnelling.
-#include "twin/palpation.h"
+#include "rtwin/twin/palpation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,9 +12,9 @@
 
 #include <gtest/gtest.h>
 
-#include "haptics/contact_mechanics.h"
+#include "rtwin/haptics/contact_mechanics.h"
+#include "rtwin/twin/stepping_loop.h"
 #include "tests/test_support.h"
-#include "twin/stepping_loop.h"
 
 namespace rtw::twin {
 namespace {

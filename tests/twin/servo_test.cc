@@ -1,4 +1,4 @@
-#include "twin/servo.h"
+#include "rtwin/twin/servo.h"
 
 #include <cmath>
 #include <cstdio>
@@ -7,10 +7,10 @@
 
 #include <gtest/gtest.h>
 
-#include "src/workspace_sampling.h"
+#include "rtwin/src/workspace_sampling.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
 
 namespace rtw::twin {
 namespace {

@@ -1,13 +1,13 @@
 // ReadJointTrajectories (regressions): samples far in the future used to make
 // `sim` and `render --joints` run for ever; negative times ran 0 steps.
-#include "twin/simulation.h"
+#include "rtwin/twin/simulation.h"
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
 #include "tests/test_support.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
 
 namespace rtw::twin {
 namespace {

@@ -1,7 +1,7 @@
 // The stepping loop and its Controller seam: one call per control period,
 // the servo, the watchdog's power cut, starting at rest, and no step past a
 // MuJoCo warning.
-#include "twin/stepping_loop.h"
+#include "rtwin/twin/stepping_loop.h"
 
 #include <cmath>
 #include <limits>
@@ -9,10 +9,10 @@
 
 #include <gtest/gtest.h>
 
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 #include "tests/mujoco_warnings.h"
 #include "tests/test_support.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
 
 namespace rtw::twin {
 namespace {

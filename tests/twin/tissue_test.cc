@@ -2,11 +2,11 @@
 // rises with depth, and the pad returns to rest after release.
 #include <gtest/gtest.h>
 
-#include "src/training_box.h"
+#include "rtwin/src/training_box.h"
+#include "rtwin/twin/arm_binding.h"
+#include "rtwin/twin/model.h"
+#include "rtwin/twin/simulation.h"
 #include "tests/test_support.h"
-#include "twin/arm_binding.h"
-#include "twin/model.h"
-#include "twin/simulation.h"
 
 namespace rtw::twin {
 namespace {

@@ -1,4 +1,4 @@
-#include "src/base/csv.h"
+#include "rtwin/src/base/csv.h"
 
 #include <filesystem>
 #include <fstream>

@@ -1,16 +1,16 @@
 // ParseJson / ReadJsonFile and the shared field readers (regressions: deep
 // nesting, duplicate keys, overflow, BOM, quoted excerpts).
-#include "src/base/json_file.h"
+#include "rtwin/src/base/json_file.h"
 
 #include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
-#include "src/geometry.h"
-#include "src/geometry_io.h"
-#include "src/base/input_file.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/src/geometry.h"
+#include "rtwin/src/geometry_io.h"
+#include "rtwin/src/base/input_file.h"
 #include "tests/test_support.h"
 
 namespace rtw {

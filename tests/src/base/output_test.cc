@@ -1,6 +1,6 @@
 // AtomicFile and OutputFolder (regressions: non-regular targets, a mixed
 // output set, temporary files left by SIGINT/SIGTERM).
-#include "src/base/output.h"
+#include "rtwin/src/base/output.h"
 
 #include <signal.h>
 #include <sys/stat.h>
@@ -14,7 +14,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "src/base/errors.h"
+#include "rtwin/src/base/errors.h"
 #include "tests/test_support.h"
 
 namespace rtw {

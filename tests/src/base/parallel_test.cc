@@ -1,6 +1,6 @@
 // The one parallel loop: every item once, the worker index in range, the
 // first exception rethrown after every worker stopped.
-#include "src/base/parallel.h"
+#include "rtwin/src/base/parallel.h"
 
 #include <atomic>
 #include <mutex>

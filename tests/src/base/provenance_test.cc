@@ -1,7 +1,7 @@
 // Provenance: SHA-256 against the FIPS 180-2 vectors, the start time's
 // format, the inputs of a folder, the injection into JSON reports and
 // OutputFolder/AtomicFile carrying the thread's scope.
-#include "src/base/provenance.h"
+#include "rtwin/src/base/provenance.h"
 
 #include <unistd.h>
 
@@ -15,7 +15,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "src/base/output.h"
+#include "rtwin/src/base/output.h"
 #include "tests/test_support.h"
 
 namespace rtw {
