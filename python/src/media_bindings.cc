@@ -110,8 +110,8 @@ void BindWorkspace(nb::module_& m) {
          double cone, int width, int height, double fps, double duration,
          const std::string& quality, int crf, int threads) {
         media::WorkspaceOptions o;
-        o.out = PathArgument(out);
-        o.scene = scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene);
+        o.out = RequiredPathArgument(out, "out");
+        o.scene = scene.is_none() ? MjcfDir() + "/scene.xml" : PathArgument(scene, "scene");
         o.arm = arm;
         o.samples = samples;
         o.cone_deg = cone;
