@@ -68,7 +68,7 @@ TEST(HapticsCli, ParadigmsSweepAndBadRate) {
   const std::string bad = Dir("bad_rate");
   r = RunRtwin("haptics paradigms --model-rate 5000 --out " + bad);
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("model_rate_hz"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--model-rate: must be in (0, haptic rate]"), std::string::npos) << r.err;  // the flag, not the field
   EXPECT_FALSE(std::filesystem::exists(bad + "/report.json"));
 }
 

@@ -25,6 +25,9 @@ def without_compare_timings(report):
     r = json.loads(json.dumps(report))
     for key in ("wall_s", "cpu_s"):
         r.pop(key)
+    # The CLI's statistics block comes from scripts/plot_teleop_study.py, which
+    # the Python call does not run (its docstring says so).
+    r.pop("statistics", None)
     for c in r["controllers"].values():
         for run in c["runs"]:
             run.pop("wall_s")

@@ -105,7 +105,7 @@ def test_controller_errors_surface():
 
     with pytest.raises(KeyError, match="boom"):
         twin.step(5, controller=boom)
-    with pytest.raises(ValueError, match="return None or a dict"):
+    with pytest.raises(TypeError, match="expected None or a dict"):
         twin.step(1, controller=lambda t, tw: 3)
     with pytest.raises(ValueError, match="arm 'middle'"):
         twin.step(1, controller=lambda t, tw: {"middle": np.zeros(7)})

@@ -126,7 +126,7 @@ TEST(ReplaySetupTest, EachBadSettingNamesItsField) {
        R"(^idle_min_time: must be in \[0, 1000000\] \(got -0.5\)$)"},
       {[](ReplaySettings* s) { s->rate = -3; },
        R"(^rate: must be >= 0 Hz, 0: the format's \(got -3\)$)"},
-      {[](ReplaySettings* s) { s->jobs = -1; }, R"(^jobs: must be >= 0 \(0: all cores\)$)"},
+      {[](ReplaySettings* s) { s->jobs = -1; }, R"(^jobs: must be in \[0, 1024\] \(0: all cores; got -1\)$)"},
   };
   for (const Case& c : cases) {
     ReplaySettings settings;

@@ -205,10 +205,10 @@ TEST(JigsawsTrialTest, RateMustBePositive) {
   const std::string path = WriteFile(dir + "/t.txt", JigsawsRow(p, I, p, I));
   RTW_EXPECT_THROWS_MESSAGE(
       ReadTrial(path, TrialFormat::kJigsaws, std::nan("")), std::exception,
-      Exactly("rate: must be a positive number of Hz for the jigsaws reader, got nan"));
+      Exactly("rate: must be 0 (the format's) or a positive number of Hz, got nan"));
   RTW_EXPECT_THROWS_MESSAGE(
       ReadTrial(path, TrialFormat::kJigsaws, -5), std::exception,
-      Exactly("rate: must be a positive number of Hz for the jigsaws reader, got -5"));
+      Exactly("rate: must be 0 (the format's) or a positive number of Hz, got -5"));
   EXPECT_EQ(ReadTrial(path, TrialFormat::kJigsaws, 0).streams[0].t.size(), 1u);  // 0: default
 }
 
