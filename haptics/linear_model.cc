@@ -14,17 +14,6 @@ namespace rtw::haptics {
 
 namespace {
 
-// A validator's "field: detail" as the OptionError of that field (the front
-// ends print their flag or keyword for it).
-[[noreturn]] void ThrowOptionError(const std::string& what) {
-  const std::size_t colon = what.find(": ");
-  if (colon == std::string::npos || colon == 0) throw std::invalid_argument(what);
-  throw OptionError(what.substr(0, colon), what.substr(colon + 2));
-}
-
-}  // namespace
-namespace {
-
 struct Partition {
   std::vector<int> free, input;  // dof ids
 };
@@ -160,7 +149,7 @@ Eigen::VectorXd StepDiscrete(const DiscreteTissueLti& g, const Eigen::VectorXd& 
 
 void ValidateSlabOptions(const SlabOptions& o) {
   auto req = [](bool ok, const char* what) {
-    if (!ok) ThrowOptionError(what);
+    if (!ok) ThrowAsOptionError(what);
   };
   req(o.nx >= 2 && o.nx <= 200, "nx: must be in [2, 200]");
   req(o.ny >= 1 && o.ny <= 200, "ny: must be in [1, 200]");

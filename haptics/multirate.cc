@@ -13,17 +13,6 @@
 
 namespace rtw::haptics {
 
-namespace {
-
-// A validator's "field: detail" as the OptionError of that field (the front
-// ends print their flag or keyword for it).
-[[noreturn]] void ThrowOptionError(const std::string& what) {
-  const std::size_t colon = what.find(": ");
-  if (colon == std::string::npos || colon == 0) throw std::invalid_argument(what);
-  throw OptionError(what.substr(0, colon), what.substr(colon + 2));
-}
-
-}  // namespace
 
 LemState RestState(const LemMesh& mesh) {
   return {mesh.RestVector(), Eigen::VectorXd::Zero(mesh.num_dofs())};
@@ -151,7 +140,7 @@ std::string ToString(MultirateParadigm p) {
 
 void ValidateMultirateOptions(const MultirateOptions& o) {
   auto req = [](bool ok, const char* what) {
-    if (!ok) ThrowOptionError(what);
+    if (!ok) ThrowAsOptionError(what);
   };
   // Traces of duration x haptic rate samples are kept per paradigm: bounded.
   req(std::isfinite(o.haptic_rate_hz) && o.haptic_rate_hz > 0 && o.haptic_rate_hz <= 10000,

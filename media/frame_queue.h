@@ -14,10 +14,13 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "rtwin/media/renderer.h"
+#include "rtwin/media/video.h"
 
 namespace rtw::media {
 
@@ -74,6 +77,48 @@ class FrameQueue {
   bool stop_ = false;
   std::exception_ptr error_;
   std::vector<std::thread> workers_;
+};
+
+// The end of a video command's frame queue: each frame, in order, to the
+// video's encoder, or without one (a .png output) kept and written at
+// Finish; calls `frame_done` after each frame and times the encoding.
+class FrameSink {
+ public:
+  FrameSink(std::unique_ptr<VideoWriter> video, std::string png_path, int frames,
+            std::function<void(int done, int total)> frame_done)
+      : video_(std::move(video)), png_path_(std::move(png_path)), frames_(frames),
+        frame_done_(std::move(frame_done)) {}
+  void operator()(const Image& frame) {
+    const auto t0 = Clock::now();
+    if (video_) {
+      video_->AddFrame(frame);
+    } else {
+      last_ = frame;
+    }
+    encode_s_ += Seconds(t0, Clock::now());
+    if (frame_done_) frame_done_(++sunk_, frames_);
+  }
+  // Finishes the video, or writes the last frame as the PNG.
+  void Finish() {
+    const auto t0 = Clock::now();
+    if (video_) {
+      video_->Finish();
+    } else {
+      WritePng(png_path_, last_);
+    }
+    encode_s_ += Seconds(t0, Clock::now());
+  }
+  // Seconds spent encoding and writing so far.
+  double encode_seconds() const { return encode_s_; }
+
+ private:
+  std::unique_ptr<VideoWriter> video_;
+  std::string png_path_;
+  int frames_;
+  std::function<void(int done, int total)> frame_done_;
+  Image last_;
+  int sunk_ = 0;
+  double encode_s_ = 0;
 };
 
 }  // namespace rtw::media

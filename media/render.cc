@@ -232,23 +232,12 @@ RenderResult RenderVideo(const RenderOptions& o,
                                               StatusWord(started.status)));
     }
   }
-  Image last;
-  int sunk = 0;
-  double encode_s = 0;
+  FrameSink sink(std::move(video), o.out, frames, frame_done);
   const int threads = png ? 1 : RenderThreads(o.threads);
   FrameQueue queue(
       threads,
       [&] { return std::make_unique<Renderer>(m, o.width, o.height, 20000, o.quality, kRenderPanelWidth); },
-      [&](const Image& frame) {
-        const auto t0 = Clock::now();
-        if (video) {
-          video->AddFrame(frame);
-        } else {
-          last = frame;
-        }
-        encode_s += Seconds(t0, Clock::now());
-        if (frame_done) frame_done(++sunk, frames);
-      });
+      [&](const Image& frame) { sink(frame); });
   // One copy of the data per frame in flight (slot f % capacity).
   std::vector<twin::DataPtr> slots;
   for (int i = 0; i < queue.capacity(); ++i) slots.push_back(twin::MakeData(m));
@@ -321,15 +310,9 @@ RenderResult RenderVideo(const RenderOptions& o,
     });
   }
   queue.Finish();
-  result.render_seconds = Seconds(t_loop, Clock::now()) - encode_s;
-  result.encode_seconds = encode_s;
-  const auto t_enc = Clock::now();
-  if (video) {
-    video->Finish();
-  } else {
-    WritePng(o.out, last);
-  }
-  result.encode_seconds += Seconds(t_enc, Clock::now());
+  result.render_seconds = Seconds(t_loop, Clock::now()) - sink.encode_seconds();
+  sink.Finish();
+  result.encode_seconds = sink.encode_seconds();
   result.frames = frames;
   result.width = frame_width;
   result.height = o.height;

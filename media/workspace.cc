@@ -159,23 +159,12 @@ WorkspaceResult RenderWorkspace(const WorkspaceOptions& o,
     vo.crf = o.crf;
     video = std::make_unique<VideoWriter>(o.out, o.width, o.height, vo);
   }
-  Image last;
-  int sunk = 0;
-  double encode_s = 0;
+  FrameSink sink(std::move(video), o.out, frames, frame_done);
   const int threads = png ? 1 : RenderThreads(o.threads);
   const int max_geoms = o.drawing == CloudDrawing::kSpheres ? 40000 : 2000;
   FrameQueue queue(
       threads, [&] { return std::make_unique<Renderer>(m, o.width, o.height, max_geoms, o.quality); },
-      [&](const Image& frame) {
-        const auto t0 = Clock::now();
-        if (video) {
-          video->AddFrame(frame);
-        } else {
-          last = frame;
-        }
-        encode_s += Seconds(t0, Clock::now());
-        if (frame_done) frame_done(++sunk, frames);
-      });
+      [&](const Image& frame) { sink(frame); });
   // The pose is the same in every frame; each frame in flight reads its own
   // copy (mjv_updateScene takes the data as writable).
   std::vector<twin::DataPtr> slots;
@@ -197,15 +186,9 @@ WorkspaceResult RenderWorkspace(const WorkspaceOptions& o,
     });
   }
   queue.Finish();
-  result.render_seconds = Seconds(t_loop, Clock::now()) - encode_s;
-  result.encode_seconds = encode_s;
-  const auto t_enc = Clock::now();
-  if (video) {
-    video->Finish();
-  } else {
-    WritePng(o.out, last);
-  }
-  result.encode_seconds += Seconds(t_enc, Clock::now());
+  result.render_seconds = Seconds(t_loop, Clock::now()) - sink.encode_seconds();
+  sink.Finish();
+  result.encode_seconds = sink.encode_seconds();
   result.frames = frames;
   result.width = o.width;
   result.height = o.height;

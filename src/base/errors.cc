@@ -23,4 +23,10 @@ InputError::InputError(const std::string& file, int line, int column,
 OptionError::OptionError(const std::string& field, const std::string& detail)
     : std::invalid_argument(field + ": " + detail), field_(field), detail_(detail) {}
 
+void ThrowAsOptionError(const std::string& what) {
+  const std::size_t colon = what.find(": ");
+  if (colon == std::string::npos || colon == 0) throw std::invalid_argument(what);
+  throw OptionError(what.substr(0, colon), what.substr(colon + 2));
+}
+
 }  // namespace rtw

@@ -40,6 +40,11 @@ class OptionError : public std::invalid_argument {
   std::string detail_;
 };
 
+// Throws a validator's "field: detail" message as the OptionError of that
+// field (so the front ends print their flag or keyword for it); a message
+// without a field becomes std::invalid_argument.
+[[noreturn]] void ThrowAsOptionError(const std::string& what);
+
 }  // namespace rtw
 
 #endif  // RTW_SRC_BASE_ERRORS_H_
