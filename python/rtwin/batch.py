@@ -75,6 +75,12 @@ def default_cache_dir():
         os.path.expanduser("~"), ".cache", "rtwin", "batch")
 
 
+def cache_dir(cache=None):
+    """The cache folder of a batch, absolute (resolved on the client): `cache`,
+    else default_cache_dir()."""
+    return os.path.abspath(os.fspath(cache or default_cache_dir()))
+
+
 # ---------------------------------------------------------------------------
 # Keys of inputs
 
@@ -123,6 +129,28 @@ def _settings_key(settings):
             else:
                 v = {"path": str(v), "sha256": _file_digest(str(v))}
         out[k] = v
+    return out
+
+
+def _absolute_settings(settings):
+    """Replay settings with their file arguments (placement, geometry,
+    sim_scene given as paths) made absolute on the client."""
+    out = dict(settings)
+    for k in ("geometry", "placement", "sim_scene"):
+        if isinstance(out.get(k), (str, os.PathLike)) and out[k] != "":
+            out[k] = _absolute(out[k])
+    return out
+
+
+def _settings_inputs(settings, ship=False):
+    """InputFile of the files the replay settings name: placement and
+    geometry JSON (shipped with `ship`), the --sim scene (an MJCF includes
+    other files: checked on the worker, never shipped)."""
+    out = []
+    for k in ("geometry", "placement", "sim_scene"):
+        v = settings.get(k)
+        if isinstance(v, str) and v:
+            out += input_files([v], {v: _file_digest(v)}, ship and k != "sim_scene")
     return out
 
 
@@ -353,6 +381,7 @@ def _atomic_dir(final, fill):
     tmp = tempfile.mkdtemp(prefix=".tmp-", dir=parent)
     try:
         fill(tmp)
+        _relabel_json_files(tmp)
         _write_manifest(tmp, _entry_key(final))
         try:
             os.rename(tmp, final)
@@ -395,8 +424,9 @@ def _write_json(obj, path):
 
 
 def _store_json(obj, path):
-    """A file entry of the cache: the JSON file, then its manifest."""
-    _write_json(obj, path)
+    """A file entry of the cache: the JSON file (the client's paths: _relabel),
+    then its manifest."""
+    _write_json(_relabel(obj), path)
     _write_manifest(path, _entry_key(path))
 
 
@@ -413,6 +443,308 @@ def calibration_task(seed, samples, model, out_file):
     if not _entry_ok(out_file):
         _store_json(rtwin.calibration_trial(seed, samples, model), out_file)
     return out_file
+
+
+# ---------------------------------------------------------------------------
+# Inputs and results between the client and the workers. Paths are made
+# absolute on the client; a task is sent as run_task(fn, args, inputs, ship):
+# `inputs` names the files it reads (the client's path and sha256). Without
+# shipping the worker checks that it reads the same bytes at the same path (a
+# shared file system) and runs fn on the paths as they are; with shipping
+# each file travels by content, is written under the worker's local folder
+# and verified, fn runs on those copies, its outputs are relabelled with the
+# client's paths, and the cache entry comes back by content too (no shared
+# cache folder needed). Task keys are computed on the client from the
+# client's paths and contents, so shipping never changes them.
+
+
+class WorkerInputError(OSError):
+    """A worker cannot read a task's input as the client sees it (missing,
+    unreadable, or other contents): the message names the worker and the path."""
+
+
+def absolute_paths(paths):
+    """`paths` (str or PathLike) as absolute strings, resolved on the client
+    against its working directory (a worker's is elsewhere)."""
+    return [os.path.abspath(os.fspath(p)) for p in paths]
+
+
+def _absolute(p):
+    """One path argument made absolute (None and '' stay as they are)."""
+    return os.path.abspath(os.fspath(p)) if p not in (None, "") else p
+
+
+class InputFile:
+    """A file a task reads: the client's absolute `path` and `sha256`; with
+    `data` (its bytes) it is shipped, into the worker's folder `group` (the
+    files of one client folder travel together, so a d-lfd pair stays a pair).
+    A file of rtwin's bundled models (group 'mjcf:<relative path>') is found in
+    the worker's own rtwin.MJCF_DIR, wherever that is installed."""
+
+    __slots__ = ("path", "sha256", "data", "group")
+
+    def __init__(self, path, sha256, data=None, group=""):
+        self.path, self.sha256, self.data, self.group = path, sha256, data, group
+
+    def __getstate__(self):
+        return (self.path, self.sha256, self.data, self.group)
+
+    def __setstate__(self, state):
+        self.path, self.sha256, self.data, self.group = state
+
+
+def _bundled(path):
+    """The path of `path` inside rtwin.MJCF_DIR ('' if it is not there)."""
+    root = os.path.abspath(rtwin.MJCF_DIR)
+    rel = os.path.relpath(os.path.abspath(path), root)
+    return "" if rel.startswith("..") or os.path.isabs(rel) else rel.replace(os.sep, "/")
+
+
+def input_files(paths, digests, ship=False):
+    """InputFile of each of `paths` (absolute, in `digests` {path: sha256});
+    with `ship`, each carries its bytes (read now, checked against the
+    digest: a file changed since it was hashed is an InputError). Files of
+    rtwin's bundled models travel by name (see InputFile)."""
+    out = []
+    by_dir = {}
+    for p in sorted(set(paths)):
+        if _bundled(p):
+            out.append(InputFile(p, digests[p], None, "mjcf:" + _bundled(p)))
+            continue
+        by_dir.setdefault(os.path.dirname(p), []).append(p)
+    for d, ps in by_dir.items():
+        # The folder a group lands in on the worker: the client's folder and
+        # the contents, so that other contents at the same path never mix.
+        group = hashlib.sha256(json.dumps([d] + [[os.path.basename(p), digests[p]]
+                                                 for p in ps]).encode()).hexdigest()[:24]
+        for p in ps:
+            data = None
+            if ship:
+                with open(p, "rb") as f:
+                    data = f.read()
+                if hashlib.sha256(data).hexdigest() != digests[p]:
+                    raise rtwin.InputError(f"{p}: changed while the batch started (sha256)")
+            out.append(InputFile(p, digests[p], data, group))
+    return out
+
+
+def worker_label():
+    """Who runs this task, in words: 'worker tcp://HOST:PORT (name w0)', or
+    'this process' outside a Dask worker."""
+    try:
+        from distributed import get_worker
+        w = get_worker()
+    except (ImportError, ValueError):
+        return "this process"
+    name = f" (name {w.name})" if w.name is not None and str(w.name) != w.address else ""
+    return f"worker {w.address}{name}"
+
+
+def _worker_folder():
+    """The running worker's own scratch folder (removed with the worker), or
+    None outside a worker."""
+    try:
+        from distributed import get_worker
+        return get_worker().local_directory
+    except (ImportError, ValueError):
+        return None
+
+
+def _check_input(f):
+    """On the worker: the file at f.path (a bundled model file: in the
+    worker's rtwin.MJCF_DIR) is readable and has f.sha256; returns the
+    worker's path; WorkerInputError naming the worker and the path otherwise."""
+    path, hint = f.path, ("the workers must see the inputs at the client's paths (a shared "
+                          "file system), or use --ship-inputs (ship_inputs=True) to send them")
+    if f.group.startswith("mjcf:"):
+        path = os.path.join(rtwin.MJCF_DIR, *f.group[5:].split("/"))
+        hint = (f"a bundled model file ({f.group[5:]}), looked for in this worker's "
+                f"rtwin.MJCF_DIR ({rtwin.MJCF_DIR}): the workers need the client's rtwin")
+    try:
+        digest = _file_digest(path)
+    except OSError as e:
+        raise WorkerInputError(f"{worker_label()}: cannot read the input {path}: "
+                               f"{e.strerror or e}; {hint}") from None
+    if digest != f.sha256:
+        raise WorkerInputError(f"{worker_label()}: the input {path} differs from the "
+                               f"client's (sha256 {digest[:12]}..., expected {f.sha256[:12]}...): "
+                               f"it changed after the batch started, or this worker sees "
+                               f"another file at that path; {hint}")
+    return path
+
+
+def _place_input(f, root):
+    """On the worker: writes a shipped file under root/<group>/<name> (through
+    a temporary file and a rename; an existing copy with the right sha256 is
+    kept) and verifies it; returns the worker's path."""
+    d = os.path.join(root, f.group)
+    dest = os.path.join(d, os.path.basename(f.path))
+    if hashlib.sha256(f.data).hexdigest() != f.sha256:
+        raise WorkerInputError(f"{worker_label()}: the shipped input {f.path} arrived damaged "
+                               f"(sha256 differs from the client's)")
+    try:
+        if os.path.isfile(dest) and _file_digest(dest) == f.sha256:
+            return dest
+        os.makedirs(d, exist_ok=True)
+        tmp = f"{dest}.tmp-{os.getpid()}-{threading.get_ident()}"
+        with open(tmp, "wb") as out:
+            out.write(f.data)
+        os.replace(tmp, dest)
+        ok = _file_digest(dest) == f.sha256
+    except OSError as e:
+        raise WorkerInputError(f"{worker_label()}: cannot write the shipped input {f.path} "
+                               f"to {dest}: {e.strerror or e}") from None
+    if not ok:
+        raise WorkerInputError(f"{worker_label()}: the shipped input {f.path} does not verify "
+                               f"at {dest} (sha256)")
+    return dest
+
+
+def map_paths(obj, mapping):
+    """`obj` with every string equal to a key of `mapping` replaced by its
+    value, through lists, tuples and dicts (values only)."""
+    if not mapping:
+        return obj
+    if isinstance(obj, str):
+        return mapping.get(obj, obj)
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(map_paths(x, mapping) for x in obj)
+    if isinstance(obj, dict):
+        return {k: map_paths(v, mapping) for k, v in obj.items()}
+    return obj
+
+
+# The worker's paths of this thread's task -> the client's: applied to what the
+# task stores (_store_json, the JSON files of _atomic_dir), so that a shipped
+# run records the client's paths, as a run on a shared file system does.
+_LABELS = threading.local()
+
+
+def _relabel(obj):
+    return map_paths(obj, getattr(_LABELS, "mapping", None))
+
+
+def _relabel_json_files(root):
+    """Rewrites the JSON files under `root` that name a worker path (shipped
+    runs only) with the client's paths."""
+    mapping = getattr(_LABELS, "mapping", None)
+    if not mapping:
+        return
+    for d, _, names in os.walk(root):
+        for n in names:
+            if not n.endswith(".json"):
+                continue
+            p = os.path.join(d, n)
+            with open(p) as f:
+                text = f.read()
+            if any(json.dumps(k) in text for k in mapping):
+                _write_json(_relabel(json.loads(text)), p)
+
+
+def _pack_entry(path):
+    """A cache entry (folder, or file and its manifest) as {relative path: bytes}."""
+    if os.path.isdir(path):
+        files = {}
+        for d, _, names in os.walk(path):
+            for n in names:
+                full = os.path.join(d, n)
+                with open(full, "rb") as f:
+                    files[os.path.relpath(full, path).replace(os.sep, "/")] = f.read()
+        return {"folder": True, "files": files}
+    out = {}
+    for p in (path, path + FILE_MANIFEST):
+        with open(p, "rb") as f:
+            out[os.path.basename(p)] = f.read()
+    return {"folder": False, "files": out}
+
+
+def unpack_entry(path, packed, who="a worker"):
+    """Writes an entry that came back by content at the client's cache `path`
+    (a folder through a temporary folder and a rename; a file, then its
+    manifest) and verifies it; RuntimeError naming `who` if it does not."""
+    if verify_entry(path)[0]:
+        return path
+    _remove_entry(path)
+    parent = os.path.dirname(path)
+    os.makedirs(parent, exist_ok=True)
+    files = packed["files"]
+    if not all(_safe_relpath(p) for p in files):
+        raise RuntimeError(f"{who}: a result with a bad file path")
+    if packed["folder"]:
+        tmp = tempfile.mkdtemp(prefix=".tmp-", dir=parent)
+        try:
+            for rel, data in files.items():
+                os.makedirs(os.path.dirname(os.path.join(tmp, rel)), exist_ok=True)
+                with open(os.path.join(tmp, rel), "wb") as f:
+                    f.write(data)
+            os.rename(tmp, path)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    else:
+        name = os.path.basename(path)
+        for n in (name, name + FILE_MANIFEST):  # the manifest last
+            if n not in files:
+                raise RuntimeError(f"{who}: the result {name} came back without {n}")
+            tmp = os.path.join(parent, f"{n}.tmp-{os.getpid()}")
+            with open(tmp, "wb") as f:
+                f.write(files[n])
+            os.replace(tmp, os.path.join(parent, n))
+    ok, why = verify_entry(path)
+    if not ok:
+        _remove_entry(path)
+        raise RuntimeError(f"{who}: its result {os.path.basename(path)} came back damaged ({why})")
+    return path
+
+
+def run_task(fn, args, inputs=(), entry=None, ship=False):
+    """Runs fn(*args) where the task lands (a Dask worker, or this process).
+    inputs: the InputFile of every file fn reads. Without `ship`, each is
+    checked (readable, the client's sha256; WorkerInputError otherwise) and
+    fn sees the client's paths. With `ship`, each is written under the
+    worker's folder and fn sees those paths (in args, mapped by map_paths);
+    `entry`, the client's cache path that fn fills, becomes a path of the
+    worker too, and the entry comes back by content: returns (who, packed
+    entry) then, else (who, entry). An error of fn gets a note naming the worker."""
+    who = worker_label()
+    # A worker keeps the shipped inputs for its next tasks (its folder goes
+    # with it); this process keeps nothing.
+    scratch = _worker_folder()
+    own = scratch is None and ship
+    if own:
+        scratch = tempfile.mkdtemp(prefix="rtwin-task-")
+    try:
+        return who, _run_mapped(fn, args, inputs, entry, ship, scratch, who)
+    finally:
+        if own:
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _run_mapped(fn, args, inputs, entry, ship, scratch, who):
+    """run_task's work: the inputs checked or placed under `scratch`, fn run
+    on the mapped args; the entry (packed when shipped)."""
+    mapping = {}
+    for f in inputs:
+        local = (_place_input(f, os.path.join(scratch, "rtwin-inputs"))
+                 if ship and f.data is not None else _check_input(f))
+        if local != f.path:
+            mapping[f.path] = local
+    if ship and entry is not None:
+        local = tempfile.mkdtemp(prefix="rtwin-entry-", dir=scratch)
+        mapping[entry] = os.path.join(local, os.path.basename(entry))
+    _LABELS.mapping = {v: k for k, v in mapping.items() if k != entry}
+    try:
+        fn(*map_paths(args, mapping))
+    except Exception as e:
+        e.add_note(f"(on {who})")
+        raise
+    finally:
+        _LABELS.mapping = None
+    if not ship or entry is None:
+        return entry
+    try:
+        return _pack_entry(mapping[entry])
+    finally:
+        shutil.rmtree(os.path.dirname(mapping[entry]), ignore_errors=True)
 
 
 # ---------------------------------------------------------------------------
@@ -661,25 +993,52 @@ class Progress:
         self.draw(final=True)
 
 
-def _run_tasks(client, label, todo, total, progress=True):
-    """Submits `todo`, (key, function, args) of the tasks not in the cache,
-    and waits, drawing the progress; returns the number computed."""
+def _scatter_inputs(client, todo):
+    """Shipping: every task's InputFile with bytes sent to the cluster once
+    (client.scatter), the tasks' inputs replaced by the futures."""
+    files = {f.path: f for t in todo for f in t[4] if f.data is not None}
+    if not files:
+        return todo
+    paths = sorted(files)
+    futures = dict(zip(paths, client.scatter([files[p] for p in paths], hash=False)))
+    return [(key, path, fn, args, [futures.get(f.path, f) if f.data is not None else f
+                                   for f in inputs])
+            for key, path, fn, args, inputs in todo]
+
+
+def _finish(path, result, ship):
+    """The client's side of a task that returned run_task's (who, entry):
+    a shipped entry is written into the cache."""
+    who, entry = result
+    if ship:
+        unpack_entry(path, entry, who)
+
+
+def _run_tasks(client, label, todo, total, progress=True, ship=False):
+    """Submits `todo`, (key, cache path, function, args, inputs) of the tasks
+    not in the cache, through run_task, and waits, drawing the progress;
+    returns the number computed."""
     from distributed import as_completed
 
     bar = Progress(label, total, total - len(todo), progress)
-    futures = [client.submit(fn, *args, key=f"rtwin-{label}-{key}", pure=False)
-               for key, fn, args in todo]
+    if ship:
+        todo = _scatter_inputs(client, todo)
+    futures = {client.submit(run_task, fn, args, inputs, path, ship,
+                             key=f"rtwin-{label}-{key}", pure=False): path
+               for key, path, fn, args, inputs in todo}
     for future in as_completed(futures):
-        future.result()  # re-raises the task's exception with its message
+        # result() re-raises the task's exception with its message.
+        _finish(futures[future], future.result(), ship)
         bar.step()
     bar.finish()
     return len(futures)
 
 
 def _check_entries(label, entries):
-    """Which of `entries` (key, path, function, args) must run: a missing
-    entry, or one that fails verify_entry, which is removed with a line on
-    stderr. Returns (todo, number of bad entries)."""
+    """Which of `entries` (key, path, function, args[, inputs]: the
+    InputFile list of the files the task reads) must run: a missing entry,
+    or one that fails verify_entry, which is removed with a line on stderr.
+    Returns (todo, number of bad entries); todo as entries, inputs always."""
     present = [e for e in entries
                if os.path.lexists(e[1]) or os.path.lexists(e[1] + FILE_MANIFEST)]
     # Hashing is most of it; hashlib releases the GIL.
@@ -687,8 +1046,10 @@ def _check_entries(label, entries):
         verdicts = dict(zip((e[1] for e in present), pool.map(verify_entry,
                                                                (e[1] for e in present))))
     todo, bad = [], 0
-    for key, path, fn, args in entries:
+    for key, path, fn, args, *inputs in entries:
         ok, why = verdicts.get(path, (False, None))
+        if not os.path.isabs(path):  # a worker's working folder is elsewhere
+            path, args = os.path.abspath(path), map_paths(args, {path: os.path.abspath(path)})
         if ok:
             continue
         if why is not None:
@@ -696,15 +1057,17 @@ def _check_entries(label, entries):
                   f"({why}); recomputing", file=sys.stderr)
             _remove_entry(path)
             bad += 1
-        todo.append((key, fn, args))
+        todo.append((key, path, fn, args, inputs[0] if inputs else []))
     return todo, bad
 
 
 def _run_cached(label, entries, client, scheduler, workers, progress,
-                timeout=SCHEDULER_TIMEOUT):
-    """entries: (key, cache path, function, args) of every task; runs those
-    whose cache entry (file or folder) is missing or damaged, on `client` or a
-    cluster from connect(). Returns (computed, damaged entries recomputed)."""
+                timeout=SCHEDULER_TIMEOUT, ship=False):
+    """entries: (key, cache path, function, args[, inputs]) of every task;
+    runs those whose cache entry (file or folder) is missing or damaged, on
+    `client` or a cluster from connect(), through run_task (inputs checked
+    on the worker, or shipped with `ship`, see run_task). Returns (computed,
+    damaged entries recomputed)."""
     _check_workers(workers)
     _check_timeout(timeout)
     _scheduler_address(scheduler)
@@ -714,14 +1077,14 @@ def _run_cached(label, entries, client, scheduler, workers, progress,
         return 0, 0
     if client is None and scheduler == "inline":
         bar = Progress(label, len(entries), len(entries) - len(todo), progress)
-        for _, fn, args in todo:
-            fn(*args)
+        for _, path, fn, args, inputs in todo:
+            _finish(path, run_task(fn, args, inputs, path, ship), ship)
             bar.step()
         bar.finish()
         return len(todo), bad
     with (contextlib.nullcontext(client) if client is not None
           else connect(scheduler, workers, quiet=not progress, timeout=timeout)) as c:
-        return _run_tasks(c, label, todo, len(entries), progress), bad
+        return _run_tasks(c, label, todo, len(entries), progress, ship), bad
 
 
 def _load_json(paths):
@@ -738,26 +1101,28 @@ def _load_json(paths):
 
 def replay(trials, out, scheduler="local", workers=None, cache=None, client=None,
            progress=True, plots=False, sim=False, sim_scene="",
-           scheduler_timeout=SCHEDULER_TIMEOUT, **settings):
+           scheduler_timeout=SCHEDULER_TIMEOUT, ship_inputs=False, **settings):
     """``rtwin replay TRIAL... --out OUT`` on Dask: one task per trial, merged
     by rtwin's shard merge. Settings as :func:`rtwin.replay`; sim (and
     sim_scene) as ``rtwin replay --sim``: each task also drives the twin.
     scheduler_timeout: seconds a tcp:// scheduler has to answer (SchedulerError
-    otherwise). Returns a dict: report (the merged report.json), computed and
+    otherwise). Paths are made absolute here; each task's files are checked
+    on its worker (WorkerInputError), or sent by content with `ship_inputs`
+    (no shared file system: see run_task). Returns a dict: report (the merged report.json), computed and
     cached task counts, recomputed (the computed tasks whose cache entry was
     damaged), shards (the cache folders merged)."""
     _check_workers(workers)
     unknown = set(settings) - set(_REPLAY_DEFAULTS)
     if unknown:
         raise TypeError(f"replay: unknown settings {sorted(unknown)}")
-    settings = {**_REPLAY_DEFAULTS, **settings}
+    settings = _absolute_settings({**_REPLAY_DEFAULTS, **settings})
     if sim:
-        sim_scene = str(sim_scene or os.path.join(rtwin.MJCF_DIR, "scene_bimanual.xml"))
+        sim_scene = _absolute(str(sim_scene or os.path.join(rtwin.MJCF_DIR, "scene_bimanual.xml")))
         if not os.path.isfile(sim_scene):
             raise rtwin.InputError(f"{sim_scene}: cannot open the scene file")
         settings.update(sim=True, sim_scene=sim_scene)
-    trials = [str(t) for t in trials]
-    cache = cache or default_cache_dir()
+    trials = absolute_paths(trials)
+    cache = cache_dir(cache)
     unique = rtwin.unique_trial_paths(trials, settings["format"])
     if not unique:
         raise ValueError("replay: give at least one trial")
@@ -768,16 +1133,21 @@ def replay(trials, out, scheduler="local", workers=None, cache=None, client=None
     skey = _settings_key(settings)
     files = {p: _trial_files(p, settings["format"]) for p in unique}
     digest = _file_digests([f for fs in files.values() for f in fs])
+    shared = _settings_inputs(settings, ship_inputs)  # placement, geometry, scene
+    shipped = {f.path: f for f in input_files([f for fs in files.values() for f in fs], digest,
+                                              ship_inputs)}
     entries = []
     for i, path in enumerate(unique):
         shard = f"{i}/{n}"
         key = task_key("replay", {"trials": unique, "shard": shard, "settings": skey,
                                   "files": [digest[f] for f in files[path]]})
         d = os.path.join(cache, "replay", key)
-        entries.append((key, d, replay_shard_task, (unique, shard, settings, d)))
+        # A shard reads only its own trial's files.
+        entries.append((key, d, replay_shard_task, (unique, shard, settings, d),
+                        [shipped[f] for f in files[path]] + shared))
     with output_set(out, "rtwin.batch replay", inputs=[f for fs in files.values() for f in fs]) as folder:
         computed, recomputed = _run_cached("replay", entries, client, scheduler, workers,
-                                            progress, scheduler_timeout)
+                                            progress, scheduler_timeout, ship_inputs)
         dirs = [e[1] for e in entries]
         # Merged into the (empty) temporary folder, plots drawn there: one set.
         # The extension's own (not the wrapper): the report carries the
@@ -824,16 +1194,17 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
           azimuth_deg=(-60, -45, -30, -15, 0, 15, 30, 45, 60), distance=(0.2,),
           tilt_deg=(0, 10), tilt_directions=4, stride=0, top=5, scheduler="local",
           workers=None, cache=None, client=None, progress=True,
-          scheduler_timeout=SCHEDULER_TIMEOUT, **settings):
+          scheduler_timeout=SCHEDULER_TIMEOUT, ship_inputs=False, **settings):
     """``rtwin ports`` on Dask: one task per elevation of the grid; the
     candidates are ranked together as one search does. Writes out/ports.json
     (every candidate of each arm, best first, and the `top` best),
     out/placement_best.json and the coverage maps out/coverage_<arm>.csv, as
     ``rtwin ports``. Returns a dict with the result and the task counts
-    (computed, cached, recomputed: as :func:`replay`)."""
-    settings = {**_REPLAY_DEFAULTS, **settings}
-    trials = [str(t) for t in trials]
-    cache = cache or default_cache_dir()
+    (computed, cached, recomputed: as :func:`replay`; paths and ship_inputs
+    too)."""
+    settings = _absolute_settings({**_REPLAY_DEFAULTS, **settings})
+    trials = absolute_paths(trials)
+    cache = cache_dir(cache)
     grid = dict(azimuth_deg=list(azimuth_deg), distance=list(distance), tilt_deg=list(tilt_deg),
                 tilt_directions=tilt_directions, stride=stride, top=top)
     # Every file of every trial (a d-lfd pair is two).
@@ -841,16 +1212,18 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
     digest = _file_digests([f for fs in paths.values() for f in fs])
     files = {t: [digest[f] for f in fs] for t, fs in paths.items()}
     skey = _settings_key(settings)
+    inputs = input_files([f for fs in paths.values() for f in fs], digest, ship_inputs)
+    inputs += _settings_inputs(settings, ship_inputs)
     elevations = list(elevation_deg)
     entries = []
     for e in elevations:
         key = task_key("ports", {"trials": trials, "files": files, "elevation_deg": e,
                                  "grid": grid, "settings": skey})
         f = os.path.join(cache, "ports", key + ".json")
-        entries.append((key, f, ports_task, (trials, e, grid, settings, f)))
+        entries.append((key, f, ports_task, (trials, e, grid, settings, f), inputs))
     with output_set(out, "rtwin.batch ports", inputs=[f for fs in paths.values() for f in fs]) as folder:
         computed, recomputed = _run_cached("ports", entries, client, scheduler, workers,
-                                            progress, scheduler_timeout)
+                                            progress, scheduler_timeout, ship_inputs)
         parts = _load_json(e[1] for e in entries)
         result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
         best_placement = parts[0]["placement_best"]
@@ -954,7 +1327,8 @@ def merge_sweep(points, results, model_name):
 
 def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001, 0.01),
                  kf=(0.1, 0.5, 1.0), alpha=(0.5,), model=None, scheduler="local", workers=None,
-                 cache=None, client=None, progress=True, scheduler_timeout=SCHEDULER_TIMEOUT):
+                 cache=None, client=None, progress=True, scheduler_timeout=SCHEDULER_TIMEOUT,
+                 ship_inputs=False):
     """A controller-gain sweep on Dask, one task per gain point (``rtwin teleop
     evaluate`` of each; see :func:`sweep_grid` for the order): writes
     out/sweep.json (every point's measures, the best feasible point per
@@ -964,7 +1338,7 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001
     points = sweep_grid(arch, kp, kd, kf, alpha)
     mjson = _model_json(model)
     name = rtwin.TeleopModel.phantom().name if mjson is None else mjson["name"]
-    cache = cache or default_cache_dir()
+    cache = cache_dir(cache)
     entries = []
     for a, p, d, f, al in points:
         key = task_key("teleop-sweep", {"arch": a, "kp": p, "kd": d, "kf": f, "alpha": al,
@@ -974,7 +1348,7 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001
     with output_set(out, "rtwin.batch teleop-sweep",
                     inputs=[model] if isinstance(model, (str, os.PathLike)) else []) as folder:
         computed, recomputed = _run_cached("teleop-sweep", entries, client, scheduler, workers,
-                                            progress, scheduler_timeout)
+                                            progress, scheduler_timeout, ship_inputs)
         results = _load_json(e[1] for e in entries)
         sweep, csv = merge_sweep(points, results, name)
         _write_json(sweep, folder.file("sweep.json"))
@@ -1015,29 +1389,31 @@ def summarize_calibration(trials):
 
 def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", workers=None,
                    cache=None, client=None, progress=True,
-                   scheduler_timeout=SCHEDULER_TIMEOUT):
+                   scheduler_timeout=SCHEDULER_TIMEOUT, ship_inputs=False):
     """Kinematic-calibration Monte Carlo on Dask, one task per seed: writes
     out/trials.json (every seed's result, in seed order) and out/summary.json
     (summarize_calibration). Returns a dict with both and the task counts (as
     :func:`replay`)."""
-    model = str(model or os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml"))
+    model = _absolute(str(model or os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml")))
     if not os.path.isfile(model):
         raise rtwin.InputError(f"{model}: cannot open the model file")
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("calibration-mc: give at least one seed")
-    cache = cache or default_cache_dir()
+    cache = cache_dir(cache)
     digest = _file_digest(model)
+    # An MJCF includes other files: checked on the worker, never shipped.
+    inputs = input_files([model], {model: digest})
     entries = []
     for seed in seeds:
         key = task_key("calibration-mc", {"seed": seed, "samples": samples, "model": model,
                                           "model_sha256": digest})
         f = os.path.join(cache, "calibration-mc", key + ".json")
-        entries.append((key, f, calibration_task, (seed, samples, model, f)))
+        entries.append((key, f, calibration_task, (seed, samples, model, f), inputs))
     with output_set(out, "rtwin.batch calibration-mc", inputs=[model],
                     seeds={"seeds": seeds}) as folder:
         computed, recomputed = _run_cached("calibration-mc", entries, client, scheduler, workers,
-                                            progress, scheduler_timeout)
+                                            progress, scheduler_timeout, ship_inputs)
         trials = _load_json(e[1] for e in entries)
         summary = summarize_calibration(trials)
         _write_json(trials, folder.file("trials.json"))
@@ -1066,6 +1442,11 @@ def _add_cluster(p):
     p.add_argument("--cache", default=None,
                    help="folder of the cached task results (default $RTWIN_CACHE or "
                         "~/.cache/rtwin/batch); must be shared with the workers")
+    p.add_argument("--ship-inputs", action="store_true",
+                   help="send the input files to the workers by content (sha256-verified) and "
+                        "bring the results back the same way: for workers that share no file "
+                        "system with this machine (default: the workers read the inputs at "
+                        "their absolute paths, checked on each worker)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -1168,7 +1549,7 @@ def main(argv=None):
             r = calibration_mc(seeds, a.out, samples=a.samples, model=a.model,
                                scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                                progress=not a.no_progress,
-                               scheduler_timeout=a.scheduler_timeout)
+                               scheduler_timeout=a.scheduler_timeout, ship_inputs=a.ship_inputs)
             s = r["summary"]
             for name, p in s["parameters"].items():
                 print(f"{name:<24} trials {p['trials']:3d}  |z|<3 {100 * p['within_3_sigma']:5.1f}%  "
@@ -1183,7 +1564,7 @@ def main(argv=None):
                              alpha=_floats(a.alpha, "--alpha"), model=a.model,
                              scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                              progress=not a.no_progress,
-                             scheduler_timeout=a.scheduler_timeout)
+                             scheduler_timeout=a.scheduler_timeout, ship_inputs=a.ship_inputs)
             sw = r["sweep"]
             print(f"{len(sw['points'])} gain points, "
                   f"{sum(p['feasible'] for p in sw['points'])} feasible")
@@ -1196,7 +1577,8 @@ def main(argv=None):
         elif a.command == "replay":
             r = replay(a.trials, a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                        progress=not a.no_progress, scheduler_timeout=a.scheduler_timeout,
-                       plots=not a.no_plots, sim=a.sim, sim_scene=a.sim_scene, **_settings(a))
+                       plots=not a.no_plots, sim=a.sim, sim_scene=a.sim_scene,
+                       ship_inputs=a.ship_inputs, **_settings(a))
             print(rtwin.summary_table(r["report"]), end="")
             _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'report.json')}")
@@ -1208,7 +1590,7 @@ def main(argv=None):
                       tilt_directions=a.tilt_directions, stride=a.stride, top=a.top,
                       scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                       progress=not a.no_progress, scheduler_timeout=a.scheduler_timeout,
-                      **_settings(a))
+                      ship_inputs=a.ship_inputs, **_settings(a))
             for arm, e in r["result"]["arms"].items():
                 if not e["searched"]:
                     print(f"{arm:<6} no trial has a stream for this arm")
@@ -1221,14 +1603,24 @@ def main(argv=None):
                       f"{100 * d['reachable_fraction']:.1f}%)")
             _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'ports.json')}")
-    except SchedulerError as e:  # before OSError: not a bad input, exit 1
+    except (SchedulerError, WorkerInputError) as e:  # before OSError: the cluster, exit 1
         print(f"rtwin.batch: error: {e}", file=sys.stderr)
         return 1
     except (ValueError, OSError) as e:  # rtwin.InputError is a ValueError
-        print(f"rtwin.batch: error: {e}", file=sys.stderr)
+        print(_error_text(e), file=sys.stderr)
         return 2
     return 0
 
 
+def _error_text(e):
+    """The error line of the command line, with the worker that raised it
+    (run_task's note) after the message."""
+    notes = " ".join(str(n) for n in getattr(e, "__notes__", ()))
+    return f"rtwin.batch: error: {e}" + (f" {notes}" if notes else "")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run as rtwin.batch, not as __main__: the tasks then pickle by name (a
+    # worker imports rtwin.batch), not by value with this module's state.
+    from rtwin import batch as _batch
+    sys.exit(_batch.main())
