@@ -14,7 +14,7 @@ Command line::
 
     python -m rtwin.batch replay TRIAL... --out DIR [--placement P]
         [--scheduler local|tcp://HOST:PORT|inline] [--scheduler-timeout S]
-        [--workers N] [--cache DIR]
+        [--workers N] [--cache DIR] [--ship-inputs]
     python -m rtwin.batch ports TRIAL... --out DIR [grid options]
     python -m rtwin.batch teleop-sweep --arch perr,kff,pff --kp 0.1,0.3,1 \
         --kd 0.001,0.01 --kf 0.1,0.5,1 [--alpha 0.25,0.5] --out DIR
@@ -24,8 +24,14 @@ Command line::
 one single-threaded worker process per core; an address connects to a running
 scheduler (``dask scheduler``, dask-jobqueue, ...), which must answer within
 ``--scheduler-timeout`` seconds (20; exit 1 otherwise); ``inline`` runs the tasks
-one after the other in this process, without Dask (the single-process run). Workers must see the input
-files and the cache folder (a shared file system on a cluster).
+one after the other in this process, without Dask (the single-process run).
+
+Paths are made absolute on the client. By default the workers read the
+inputs and the cache at those paths (a shared file system), each task
+checking its inputs' SHA-256 on its worker first (WorkerInputError naming
+the worker and the path); ``--ship-inputs`` sends the inputs by content and
+brings the results back into the client's cache (no shared file system),
+under the same keys (see run_task).
 """
 
 import argparse
@@ -735,6 +741,9 @@ def _run_mapped(fn, args, inputs, entry, ship, scratch, who):
     try:
         fn(*map_paths(args, mapping))
     except Exception as e:
+        # The client's paths in the message, not the worker's copies.
+        for local, client in _LABELS.mapping.items():
+            e.args = tuple(a.replace(local, client) if isinstance(a, str) else a for a in e.args)
         e.add_note(f"(on {who})")
         raise
     finally:

@@ -148,6 +148,19 @@ def test_a_worker_that_cannot_see_an_input_is_named(cluster, client_dir):
         shutil.rmtree(wdir / "trials")
 
 
+def test_a_task_error_names_its_worker(cluster, client_dir):
+    (client_dir / "bad.csv").write_text("t,arm,x,y,z,qw,qx,qy,qz\n0,left,0,0,0,1,0,zero,0\n")
+    address, _ = cluster
+    for ship in ([], ["--ship-inputs"]):
+        r = batch("replay", "bad.csv", "--scheduler", address, *ship, "--cache", "cache",
+                  "--out", "out", "--no-plots", cwd=client_dir)
+        assert r.returncode == 2, r.stderr
+        line = r.stderr.strip().splitlines()[-1]
+        assert line.startswith(f"rtwin.batch: error: {client_dir}/bad.csv:2:"), line
+        assert "column 'qy'" in line and "(on worker tcp://127.0.0.1:" in line, line
+        assert not (client_dir / "out").exists()
+
+
 def test_ship_inputs_by_content_with_the_same_cache_keys(cluster, client_dir):
     """Inputs and cache at paths only the client sees: shipped, the batch
     equals the inline run, the cache (on the client only) holds the entries
@@ -175,13 +188,19 @@ def test_ship_inputs_by_content_with_the_same_cache_keys(cluster, client_dir):
     assert "batch: 0 tasks computed, 2 from the cache" in again.stdout
 
 
-def test_ship_inputs_api_teleop_sweep_and_bundled_model(cluster, tmp_path):
+def test_ship_inputs_api_teleop_sweep_and_bundled_model(cluster, tmp_path, monkeypatch):
     """A job without input files (teleop-sweep) and one with a bundled model
-    (calibration-mc: found in the worker's rtwin) through the API's client=,
-    shipped and not: the same files as inline."""
+    (calibration-mc: the client's rtwin.MJCF_DIR is a copy elsewhere, the
+    workers find the model in their own) through the API's client=, shipped
+    and not: the same results as inline; a worker that lacks the bundled
+    model is named."""
     address, _ = cluster
     from distributed import Client
     kw = dict(arch=("perr",), kp=(0.3, 1.0), kd=(0.01,), kf=(0.5,), progress=False)
+    # /proc/self/cwd/mjcf: this process's copy, not there for the workers.
+    shutil.copytree(rtwin.MJCF_DIR, tmp_path / "mjcf")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(rtwin, "MJCF_DIR", "/proc/self/cwd/mjcf")
     with Client(address, timeout="30s") as client:
         shipped = rtwin.batch.teleop_sweep(tmp_path / "s", client=client, ship_inputs=True,
                                            cache=tmp_path / "cs", **kw)
@@ -195,6 +214,15 @@ def test_ship_inputs_api_teleop_sweep_and_bundled_model(cluster, tmp_path):
     ref = rtwin.batch.calibration_mc([3], tmp_path / "mi", samples=60, scheduler="inline",
                                      cache=tmp_path / "cmi", progress=False)
     assert cal["trials"] == ref["trials"]
+    monkeypatch.setattr(rtwin, "MJCF_DIR", str(tmp_path / "mjcf"))
+    with open(tmp_path / "mjcf" / "rtw_arm.xml", "a") as f:
+        f.write("<!-- another model -->\n")
+    with Client(address, timeout="30s") as client, pytest.raises(
+            rtwin.batch.WorkerInputError,
+            match=r"^worker tcp://127.0.0.1:\d+ \(name w[01]\): the input .*/rtw_arm.xml differs "
+                  r"from the client's .*a bundled model file \(rtw_arm.xml\)"):
+        rtwin.batch.calibration_mc([4], tmp_path / "m2", samples=60, client=client,
+                                   cache=tmp_path / "cm", progress=False)
 
 
 def test_map_paths_and_a_damaged_shipment(tmp_path):
