@@ -95,6 +95,11 @@ def batch(*args, cwd, timeout=240):
                           stdin=subprocess.DEVNULL, timeout=timeout)
 
 
+def inline(trials, out, cache):
+    """The reference: the same replay in this process (the client's folder)."""
+    return rtwin.batch.replay(trials, out, scheduler="inline", cache=cache, progress=False)
+
+
 def same_set(a, b):
     """Two replay output sets alike: report.json less its provenance, the
     joints files byte for byte."""
@@ -111,9 +116,7 @@ def test_relative_paths_through_a_scheduler_equal_the_inline_run(cluster, client
               "--no-plots", cwd=client_dir)
     assert r.returncode == 0, r.stderr
     assert "batch: 2 tasks computed, 0 from the cache" in r.stdout
-    ref = batch("replay", *trials, "--scheduler", "inline", "--cache", "cache-inline",
-                "--out", "inline", "--no-plots", cwd=client_dir)
-    assert ref.returncode == 0, ref.stderr
+    inline(trials, "inline", "cache-inline")
     same_set(client_dir / "dask", client_dir / "inline")
     report = load_report(client_dir / "dask" / "report.json")
     assert [t["path"] for t in report["trials"]] == [str(client_dir / t) for t in trials]
@@ -173,19 +176,42 @@ def test_ship_inputs_by_content_with_the_same_cache_keys(cluster, client_dir):
     assert r.returncode == 0, r.stderr
     assert "batch: 2 tasks computed, 0 from the cache" in r.stdout
     assert not os.listdir(wdir)
-    ref = batch("replay", *trials, "--scheduler", "inline", "--cache", "cache-inline",
-                "--out", "inline", "--no-plots", cwd=client_dir)
-    assert ref.returncode == 0, ref.stderr
+    inline(trials, "inline", "cache-inline")
     same_set(client_dir / "shipped", client_dir / "inline")
     assert sorted(os.listdir(client_dir / "cache" / "replay")) == \
         sorted(os.listdir(client_dir / "cache-inline" / "replay"))
     report = load_report(client_dir / "shipped" / "report.json")
     assert [t["path"] for t in report["trials"]] == trials
     # The same batch in this process on the shipped cache: nothing to compute.
-    again = batch("replay", *trials, "--scheduler", "inline", "--cache", cache, "--out", "again",
-                  "--no-plots", cwd=client_dir)
-    assert again.returncode == 0, again.stderr
-    assert "batch: 0 tasks computed, 2 from the cache" in again.stdout
+    again = inline(trials, "again", cache)
+    assert (again["computed"], again["cached"]) == (0, 2)
+
+
+def test_ship_inputs_ports_with_a_placement_file(cluster, client_dir):
+    """ports with the trial and a --placement file only the client sees:
+    shipped, the files of the inline run (reports less their provenance)."""
+    address, wdir = cluster
+    grid = ["--elevation-deg", "0,30", "--azimuth-deg", "0", "--tilt-deg", "0"]
+    grid_kw = dict(elevation_deg=[0, 30], azimuth_deg=[0], tilt_deg=[0], scheduler="inline",
+                   progress=False)
+    rtwin.batch.ports(["trials/a.csv"], "first", cache="c0", **grid_kw)
+    shutil.copy(client_dir / "first" / "placement_best.json", client_dir / "place.json")
+    args = ["ports", "/proc/self/cwd/trials/a.csv", *grid, "--placement",
+            "/proc/self/cwd/place.json"]
+    r = batch(*args, "--scheduler", address, "--ship-inputs", "--cache", "/proc/self/cwd/c1",
+              "--out", "shipped", cwd=client_dir)
+    assert r.returncode == 0, r.stderr
+    assert "batch: 2 tasks computed, 0 from the cache" in r.stdout
+    rtwin.batch.ports([args[1]], "inline", cache="c2", placement=args[-1], **grid_kw)
+    names = sorted(os.listdir(client_dir / "inline"))
+    assert names == sorted(os.listdir(client_dir / "shipped"))
+    for name in names:
+        a, b = client_dir / "shipped" / name, client_dir / "inline" / name
+        if name.endswith(".json"):
+            assert load_report(a) == load_report(b), name
+        else:
+            assert a.read_text() == b.read_text(), name
+    assert not os.listdir(wdir)
 
 
 def test_ship_inputs_api_teleop_sweep_and_bundled_model(cluster, tmp_path, monkeypatch):
@@ -270,7 +296,7 @@ def test_slurm_example_builds_the_job_script():
     kwargs = slurm_batch.load_config(config)
     assert {"cores", "memory", "walltime", "python", "job_script_prologue"} <= set(kwargs)
     with slurm_batch.make_cluster(config, scheduler_options={"host": "127.0.0.1",
-                                                             "dashboard_address": None}) as c:
+                                                             "dashboard_address": "127.0.0.1:0"}) as c:
         script = c.job_script()
     lines = script.splitlines()
     for directive in ("#SBATCH -J rtwin-worker", "#SBATCH -p normal", "#SBATCH --cpus-per-task=1",
