@@ -503,7 +503,8 @@ def _bundled(path):
     """The path of `path` inside rtwin.MJCF_DIR ('' if it is not there)."""
     root = os.path.abspath(rtwin.MJCF_DIR)
     rel = os.path.relpath(os.path.abspath(path), root)
-    return "" if rel.startswith("..") or os.path.isabs(rel) else rel.replace(os.sep, "/")
+    outside = rel == os.pardir or rel.startswith(os.pardir + os.sep) or os.path.isabs(rel)
+    return "" if outside else rel.replace(os.sep, "/")
 
 
 def input_files(paths, digests, ship=False):
@@ -1343,7 +1344,8 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001
     out/sweep.json (every point's measures, the best feasible point per
     architecture) and out/sweep.csv (SWEEP_COLUMNS), the same for any scheduler.
     model: None (Phantom 1.5), a TeleopModel, a dict or a model file. Returns a
-    dict with the sweep and the task counts (as :func:`replay`)."""
+    dict with the sweep and the task counts (as :func:`replay`; ship_inputs too: the
+    results come back by content)."""
     points = sweep_grid(arch, kp, kd, kf, alpha)
     mjson = _model_json(model)
     name = rtwin.TeleopModel.phantom().name if mjson is None else mjson["name"]
@@ -1402,7 +1404,7 @@ def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", worke
     """Kinematic-calibration Monte Carlo on Dask, one task per seed: writes
     out/trials.json (every seed's result, in seed order) and out/summary.json
     (summarize_calibration). Returns a dict with both and the task counts (as
-    :func:`replay`)."""
+    :func:`replay`; ship_inputs too: the model is checked on the workers)."""
     model = _absolute(str(model or os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml")))
     if not os.path.isfile(model):
         raise rtwin.InputError(f"{model}: cannot open the model file")
