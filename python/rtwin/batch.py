@@ -469,6 +469,11 @@ class WorkerInputError(OSError):
     unreadable, or other contents): the message names the worker and the path."""
 
 
+class CacheNotSharedError(WorkerInputError):
+    """A worker stored a result in the cache where the client does not find
+    it (the cache folder is not shared, and the inputs were not shipped)."""
+
+
 def absolute_paths(paths):
     """`paths` (str or PathLike) as absolute strings, resolved on the client
     against its working directory (a worker's is elsewhere)."""
@@ -1022,6 +1027,11 @@ def _finish(path, result, ship):
     who, entry = result
     if ship:
         unpack_entry(path, entry, who)
+    elif not os.path.lexists(path) and not os.path.lexists(path + FILE_MANIFEST):
+        raise CacheNotSharedError(
+            f"{who}: stored its result at {path}, which this machine does not see: the cache "
+            f"folder (--cache) must be shared with the workers, or use --ship-inputs "
+            f"(ship_inputs=True) to bring the results back by content")
 
 
 def _run_tasks(client, label, todo, total, progress=True, ship=False):

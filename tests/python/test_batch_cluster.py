@@ -151,6 +151,21 @@ def test_a_worker_that_cannot_see_an_input_is_named(cluster, client_dir):
         shutil.rmtree(wdir / "trials")
 
 
+def test_a_cache_the_workers_do_not_share_is_named(cluster, client_dir):
+    address, wdir = cluster
+    try:
+        r = batch("replay", "trials/a.csv", "--scheduler", address, "--cache",
+                  "/proc/self/cwd/cache", "--out", "out", "--no-plots", cwd=client_dir)
+        assert r.returncode == 1, r.stderr
+        line = r.stderr.strip().splitlines()[-1]
+        assert line.startswith("rtwin.batch: error: worker tcp://127.0.0.1:"), line
+        assert "stored its result at /proc/self/cwd/cache/replay/" in line, line
+        assert "which this machine does not see" in line and "--ship-inputs" in line, line
+        assert not (client_dir / "out").exists()
+    finally:
+        shutil.rmtree(wdir / "cache", ignore_errors=True)
+
+
 def test_a_task_error_names_its_worker(cluster, client_dir):
     (client_dir / "bad.csv").write_text("t,arm,x,y,z,qw,qx,qy,qz\n0,left,0,0,0,1,0,zero,0\n")
     address, _ = cluster
