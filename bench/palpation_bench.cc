@@ -16,6 +16,9 @@
 //   iter10       solver iterations at most 10 (today 100)
 //   iter4        solver iterations at most 4
 //   no_eulerdamp mjDSBL_EULERDAMP: joint damping explicit under Euler
+//   no_rod_equality  the rod's three tendon equalities off (not a model:
+//                the gel's share of the constraint solver while it is
+//                untouched, the most a rod pinned without constraints saves)
 // (MuJoCo 4.0.1 refuses sleeping with the rod's tendon equalities, and
 // implicit/implicitfast with the flex's elasticity.) The ratio is the
 // geometric mean of the run-by-run CPU-time ratios with its 95 % interval
@@ -58,6 +61,14 @@ const std::vector<Variant>& Variants() {
       {"iter10", [](mjModel* m) { m->opt.iterations = 10; }},
       {"iter4", [](mjModel* m) { m->opt.iterations = 4; }},
       {"no_eulerdamp", [](mjModel* m) { m->opt.disableflags |= mjDSBL_EULERDAMP; }},
+      {"no_rod_equality",
+       [](mjModel* m) {
+         for (const char* name : {"rod_top_x", "rod_top_y", "rod_top_z"}) {
+           const int id = mj_name2id(m, mjOBJ_EQUALITY, name);
+           if (id < 0) throw std::invalid_argument(std::string("no equality ") + name);
+           m->eq_active0[id] = 0;
+         }
+       }},
   };
   return v;
 }
