@@ -297,4 +297,11 @@ int Main(int argc, char** argv) {
 }  // namespace
 }  // namespace rtw::experiments
 
-int main(int argc, char** argv) { return rtw::experiments::Main(argc, argv); }
+int main(int argc, char** argv) {
+  try {
+    return rtw::experiments::Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "palpation_bench: %s\n", e.what());
+    return 1;
+  }
+}
