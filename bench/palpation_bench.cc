@@ -290,7 +290,8 @@ int Main(int argc, char** argv) {
   // The study (3 subjects x 4 controllers x 4 samples x 20 trials) on 2
   // cores from today's per-run CPU time.
   const double study_min = 960.0 * (base.cpu / base.runs) / 2.0 / 60.0;
-  std::printf("full study estimate (960 runs on 2 cores, today's per-run CPU time): %.1f min\n", study_min);
+  std::printf("full study estimate (960 runs of %.1f s on 2 cores, today's per-run CPU time): %.1f min\n", a.duration,
+              study_min);
   return 0;
 }
 
