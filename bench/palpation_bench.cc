@@ -91,6 +91,20 @@ struct Args {
   std::exit(2);
 }
 
+// The whole word as a number, or a usage error naming the flag ("5x", "" and
+// out-of-range values are refused, not cut or wrapped).
+double ParseNumber(const std::string& flag, const std::string& v) {
+  std::size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    Usage(flag + ": not a number (got '" + v + "')");
+  }
+  if (used != v.size() || !std::isfinite(x)) Usage(flag + ": not a number (got '" + v + "')");
+  return x;
+}
+
 Args ParseArgs(int argc, char** argv) {
   Args a;
   for (int i = 1; i < argc; ++i) {
@@ -99,8 +113,9 @@ Args ParseArgs(int argc, char** argv) {
     const std::string v = argv[++i];
     try {
       if (flag == "--trials") {
-        a.trials = std::stoi(v);
-        if (a.trials < 1 || a.trials > 100) Usage("--trials: must be in [1, 100]");
+        const double n = ParseNumber(flag, v);
+        if (!(n >= 1 && n <= 100) || n != std::floor(n)) Usage("--trials: must be an integer in [1, 100] (got " + v + ")");
+        a.trials = static_cast<int>(n);
       } else if (flag == "--controllers") {
         a.controllers = ParseControllerList(SplitWordList(v), "--controllers");
       } else if (flag == "--samples") {
@@ -108,8 +123,8 @@ Args ParseArgs(int argc, char** argv) {
       } else if (flag == "--task") {
         a.task = ParsePalpationTask(v, "--task");
       } else if (flag == "--duration") {
-        a.duration = std::stod(v);
-        if (!(a.duration >= 1 && a.duration <= 60)) Usage("--duration: must be in [1, 60] s");
+        a.duration = ParseNumber(flag, v);
+        if (!(a.duration >= 1 && a.duration <= 60)) Usage("--duration: must be in [1, 60] s (got " + v + ")");
       } else if (flag == "--variants") {
         a.variants.clear();
         if (v != "none") a.variants = SplitWordList(v);
