@@ -99,16 +99,22 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
           ++steps_recorded;
           bool arm_arm = false, arm_box = false;
           touching = {false, false};
+          std::array<bool, 2> self{false, false}, box{false, false}, other{false, false};
           for (int c = 0; c < data->ncon; ++c) {
             const mjContact& con = data->contact[c];
             const int g1 = con.geom[0], g2 = con.geom[1];
             if (g1 < 0 || g2 < 0) continue;  // flex contacts: tissue, not the box
             if (con.dist > con.includemargin) continue;  // found ahead, no force
             const int o1 = owner[m->geom_bodyid[g1]], o2 = owner[m->geom_bodyid[g2]];
-            arm_arm = arm_arm || (o1 >= 0 && o1 < 2 && o2 >= 0 && o2 < 2 && o1 != o2);
-            arm_box = arm_box || (o1 == 2 && o2 >= 0 && o2 < 2) || (o2 == 2 && o1 >= 0 && o1 < 2);
-            for (int o : {o1, o2}) {
-              if (o == 0 || o == 1) touching[o] = true;
+            const bool arm1 = o1 == 0 || o1 == 1, arm2 = o2 == 0 || o2 == 1;
+            arm_arm = arm_arm || (arm1 && arm2 && o1 != o2);
+            arm_box = arm_box || (o1 == 2 && arm2) || (o2 == 2 && arm1);
+            if (arm1 && arm2 && o1 == o2) self[o1] = true;
+            for (const auto& [a, b] : {std::pair{o1, o2}, std::pair{o2, o1}}) {
+              if (a != 0 && a != 1) continue;
+              touching[a] = true;
+              if (b == 2) box[a] = true;
+              if (b == -1) other[a] = true;
             }
           }
           if (arm_arm) {
@@ -116,6 +122,15 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial) {
           }
           if (arm_box) {
             if (result.arm_box_contact_steps++ == 0) result.first_arm_box_contact = rec.t;
+          }
+          for (int o = 0; o < 2; ++o) {
+            if (trajectories[index[o]].samples.empty()) continue;  // not replayed
+            ContactSteps& cs = result.contact_steps[o];
+            cs.any += touching[o];
+            cs.self += self[o];
+            cs.other_arm += arm_arm;
+            cs.box += box[o];
+            cs.other += other[o];
           }
         }
         if (!trajectories[k].samples.empty()) {
@@ -202,6 +217,12 @@ nlohmann::json SimToJson(const SimResult& r) {
                           {"tip_error_rms_free", a.tip_rms_free},
                           {"tip_error_max_free", a.tip_max_free},
                           {"max_equality_residual", a.max_equality_residual}};
+    const ContactSteps& c = r.contact_steps[static_cast<int>(arm)];
+    arms[ArmName(arm)]["contact_steps"] = {{"any", c.any},
+                                           {"self", c.self},
+                                           {"other_arm", c.other_arm},
+                                           {"box", c.box},
+                                           {"other", c.other}};
   }
   // Field -> unit; the tip errors of every arm block are m.
   const nlohmann::json units = {{"duration", "s"},
@@ -211,9 +232,10 @@ nlohmann::json SimToJson(const SimResult& r) {
                                  "rad (angular joint couplings), the row's own unit"},
                                 {"contacts.first_arm_arm", "s"},
                                 {"contacts.first_arm_box", "s"},
-                                {"steps", "count"},
-                                {"*_samples", "count"},
-                                {"contacts.*_steps", "count"}};
+                                {"steps", "control steps (1 ms)"},
+                                {"*_samples", "control steps (1 ms) of the arm compared"},
+                                {"contacts.*_steps", "control steps (1 ms)"},
+                                {"arms.*.contact_steps", "control steps (1 ms)"}};
   nlohmann::json j = {{"units", units},
                       {"duration", r.duration},
                       {"steps", r.steps},
@@ -225,6 +247,24 @@ nlohmann::json SimToJson(const SimResult& r) {
                         {"first_arm_box", r.first_arm_box_contact}}}};
   twin::MarkCompletion(&j, r.fault);
   return j;
+}
+
+std::string SimContactLine(const std::string& trial, const nlohmann::json& sim) {
+  const nlohmann::json& c = sim.at("contacts");
+  std::string out = fmt::format(
+      "sim {}: {} control steps (1 ms); contact steps: arm-arm {}, arm-box {}", trial,
+      sim.at("steps").get<int>(), c.at("arm_arm_steps").get<int>(),
+      c.at("arm_box_steps").get<int>());
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    const nlohmann::json& a = sim.at("arms").at(ArmName(arm));
+    if (!a.at("active").get<bool>()) continue;
+    const nlohmann::json& s = a.at("contact_steps");
+    out += fmt::format("; {} any {} (self {}, other arm {}, box {}, other {})", ArmName(arm),
+                       s.at("any").get<int>(), s.at("self").get<int>(),
+                       s.at("other_arm").get<int>(), s.at("box").get<int>(),
+                       s.at("other").get<int>());
+  }
+  return out + "\n";
 }
 
 }  // namespace rtw::replay

@@ -35,6 +35,16 @@ struct ArmSimResult {
   double max_equality_residual = 0;  // largest loop residual (m or rad)
 };
 
+// Control steps (1 ms each) in which a geom of one arm touches a rigid body,
+// by what it touches (a step may count under several kinds; `any` once).
+struct ContactSteps {
+  int any = 0;
+  int self = 0;       // two of the arm's own links (self-contact)
+  int other_arm = 0;  // the other arm
+  int box = 0;        // the box (walls, floor)
+  int other = 0;      // anything else rigid: the needle, the laparoscope, the world
+};
+
 struct SimResult {
   std::array<ArmSimResult, 2> arms;  // indexed by Arm
   double duration = 0;               // simulated seconds
@@ -43,6 +53,7 @@ struct SimResult {
   // the box (walls, floor); first times, -1 if never.
   int arm_arm_contact_steps = 0, arm_box_contact_steps = 0;
   double first_arm_arm_contact = -1, first_arm_box_contact = -1;
+  std::array<ContactSteps, 2> contact_steps;  // indexed by Arm; active arms only
   // Set when a MuJoCo warning or an unstable state stopped the run: the
   // figures above then cover the steps before it (steps, duration up to it).
   std::optional<twin::Fault> fault;
@@ -59,6 +70,11 @@ SimResult SimulateTrial(const std::string& scene, const TrialResult& trial);
 // The "sim" object of a trial in report.json, with "complete" and, after a
 // fault, "fault": {"time_s", "cause"} (docs/formats.md).
 nlohmann::json SimToJson(const SimResult& result);
+
+// The terminal line of a trial's contacts, from its "sim" object (the same
+// numbers, in control steps of 1 ms): between the arms, with the box, and per
+// arm any contact, self-contacts, box and other rigid bodies.
+std::string SimContactLine(const std::string& trial, const nlohmann::json& sim);
 
 }  // namespace rtw::replay
 

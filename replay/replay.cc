@@ -273,6 +273,12 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
     for (int j : speed_joints) jump.emplace_back(&out.discontinuities, JointName(j), gap);
 
     std::int64_t last_solved = -1;
+    // Winding (statistics.h, Winding): K whole turns of the common motion
+    // sigma = (t6 + m6) / 2 over the steps that touch a near-singular
+    // sample; `residual` is the accumulation since K last changed.
+    std::int64_t winding = 0;
+    double residual = 0, previous_sigma = 0;
+    bool have_sigma = false, previous_near = false;
     for (std::int64_t i = 0; i < n; ++i) {
       if (out.status[i] != Status::kOk) {
         SetNaN(&out.q[i]);
@@ -318,6 +324,23 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       const bool near = q.m5 < options.singular_threshold;
       st.singular += near;
       singular.Step(near, t[i], t[i], q.m5 - options.singular_threshold, q.m5);
+      const double sigma = 0.5 * (q.t[5] + q.m6);
+      if (have_sigma && (near || previous_near)) {
+        const double step = sigma - previous_sigma;
+        st.winding.rotation += std::abs(step);
+        residual += step;
+        const auto turns = static_cast<std::int64_t>(residual / kTwoPi);  // toward zero
+        if (turns != 0) {
+          winding += turns;
+          residual -= kTwoPi * static_cast<double>(turns);
+          st.winding.turns += turns < 0 ? -turns : turns;
+        }
+      }
+      have_sigma = true;
+      previous_sigma = sigma;
+      previous_near = near;
+      st.needed_t6.Add(q.t[5] - kTwoPi * static_cast<double>(winding));
+      st.needed_m6.Add(q.m6 - kTwoPi * static_cast<double>(winding));
       // Speeds from the previous sample, when that one was solved too.
       for (int k = 0; k < 3; ++k) {
         if (last_solved != i - 1 || i == 0) {
@@ -334,6 +357,7 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       }
       last_solved = i;
     }
+    st.winding.net_turns = winding;
   }
   const auto by_start = [](const Segment& a, const Segment& b) {
     return a.t_start < b.t_start || (a.t_start == b.t_start && a.joint < b.joint);

@@ -233,6 +233,124 @@ json AggregateArms(const std::vector<json>& trials, const std::string& source) {
   return out;
 }
 
+json PerTrialRows(const std::vector<json>& trials, const std::string& source) {
+  json rows = json::array();
+  for (const json& t : trials) {
+    const bool named = t.is_object() && t.contains("name") && t["name"].is_string();
+    const std::string trial_name = named ? t["name"].get<std::string>() : std::string();
+    for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+      const std::string where = fmt::format("{}: trial '{}' arm {}", source,
+                                            named ? Clip(trial_name) : "?", ArmName(arm));
+      if (!t.is_object() || !t.contains("arms") || !t["arms"].is_object() ||
+          !t["arms"].contains(ArmName(arm)) || !t["arms"][ArmName(arm)].is_object()) {
+        throw std::invalid_argument(where + ": missing");
+      }
+      const json& a = t["arms"][ArmName(arm)];
+      if (!a.contains("active") || !a["active"].is_boolean() || !a["active"].get<bool>()) continue;
+      const ArmStats st = ArmStatsFromJson(a, where);
+      json hits = json::object();
+      std::int64_t segments = 0;
+      for (int j = 0; j < kJointCount; ++j) {
+        if (j != static_cast<int>(Joint::kM4)) hits[JointName(j)] = 0;
+      }
+      if (a.contains("violations")) {
+        if (!a["violations"].is_array()) throw std::invalid_argument(where + ": 'violations' must be an array");
+        for (const json& v : a["violations"]) {
+          const Segment seg = SegmentFromJson(v, where);
+          if (!hits.contains(seg.joint)) {
+            throw std::invalid_argument(where + ": violation of unknown joint '" + Clip(seg.joint) + "'");
+          }
+          hits[seg.joint] = hits[seg.joint].get<std::int64_t>() + 1;
+          ++segments;
+        }
+      }
+      json ranges = json::object(), units_ranges = json::object();
+      for (int j = 0; j < kJointCount; ++j) {
+        const JointStats& js = st.joints[j];
+        ranges[JointName(j)] = js.count > 0 ? json(js.range()) : json(nullptr);
+        units_ranges[JointName(j)] = IsLengthJoint(j) ? "m" : "rad";
+      }
+      const auto needed = [](const Extent& e) { return e.count > 0 ? json(e.range()) : json(nullptr); };
+      const JointStats& yaw = st.joints[static_cast<int>(Joint::kM5)];
+      json row;
+      row["trial"] = trial_name;
+      row["arm"] = ArmName(arm);
+      row["samples"] = st.samples;
+      row["unreachable_samples"] = st.samples - st.solved;
+      row["solved_fraction"] = st.solved_fraction();
+      row["reachable_fraction"] = st.reachable_fraction();
+      row["outside_limits_samples"] = st.solved - st.within_limits;
+      row["limit_segments"] = segments;
+      row["limit_segments_by_joint"] = hits;
+      row["min_yaw"] = yaw.count > 0 ? json(yaw.min) : json(nullptr);
+      row["singular_samples"] = st.singular;
+      row["ranges"] = ranges;
+      row["needed_ranges"] = {{"t6", needed(st.needed_t6)}, {"m6", needed(st.needed_m6)}};
+      row["winding_turns"] = st.winding.turns;
+      row["winding_rotation"] = st.winding.rotation;
+      row["units"] = {{"samples", "sample"},
+                      {"unreachable_samples", "sample"},
+                      {"solved_fraction", "1"},
+                      {"reachable_fraction", "1"},
+                      {"outside_limits_samples", "sample"},
+                      {"limit_segments", "segment"},
+                      {"limit_segments_by_joint", "segment"},
+                      {"min_yaw", "rad"},
+                      {"singular_samples", "sample"},
+                      {"ranges", units_ranges},
+                      {"needed_ranges", {{"t6", "rad"}, {"m6", "rad"}}},
+                      {"winding_turns", "turn"},
+                      {"winding_rotation", "rad"}};
+      rows.push_back(row);
+    }
+  }
+  return rows;
+}
+
+std::string PerTrialTable(const json& report) {
+  const json& rows = report.at("per_trial");
+  std::size_t width = 5;
+  for (const json& r : rows) width = std::max(width, r["trial"].get<std::string>().size());
+  width = std::min<std::size_t>(width, 32);
+  std::string out = fmt::format(
+      "Per trial ({} row(s), one per trial and arm; counts in samples, angles in deg, lengths "
+      "in mm; 'need': apart from the winding at the wrist singularity)\n",
+      rows.size());
+  out += fmt::format(
+      "{:<{}} {:<5} {:>8} {:>7} {:>7} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} "
+      "{:>6} {:>6} {:>6}  {}\n",
+      "trial", width, "arm", "samples", "unreach", "within%", "outside", "min yaw", "near-sg",
+      "m6 rng", "m6 need", "t6 rng", "t6 need", "m5 rng", "wind", "l1 rng", "l2 rng", "l3 rng",
+      "limit hits (segments)");
+  const auto deg = [](const json& v) {
+    return v.is_null() ? std::string("-") : fmt::format("{:.0f}", v.get<double>() * kDegPerRad);
+  };
+  const auto mm = [](const json& v) {
+    return v.is_null() ? std::string("-") : fmt::format("{:.0f}", v.get<double>() * 1e3);
+  };
+  for (const json& r : rows) {
+    std::string name = r["trial"].get<std::string>();
+    if (name.size() > width) name = name.substr(0, width - 3) + "...";
+    std::string hits;
+    for (const auto& [joint, n] : r["limit_segments_by_joint"].items()) {
+      if (n.get<std::int64_t>() == 0) continue;
+      hits += fmt::format("{}{} {}", hits.empty() ? "" : ", ", joint, n.get<std::int64_t>());
+    }
+    if (hits.empty()) hits = "none";
+    const json& rg = r["ranges"];
+    out += fmt::format(
+        "{:<{}} {:<5} {:>8} {:>7} {:>7.1f} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} "
+        "{:>6} {:>6} {:>6} {:>6}  {}\n",
+        name, width, r["arm"].get<std::string>(), r["samples"].get<std::int64_t>(),
+        r["unreachable_samples"].get<std::int64_t>(), 100.0 * r["reachable_fraction"].get<double>(),
+        r["outside_limits_samples"].get<std::int64_t>(), deg(r["min_yaw"]),
+        r["singular_samples"].get<std::int64_t>(), deg(rg["m6"]), deg(r["needed_ranges"]["m6"]),
+        deg(rg["t6"]), deg(r["needed_ranges"]["t6"]), deg(rg["m5"]),
+        r["winding_turns"].get<std::int64_t>(), mm(rg["l1"]), mm(rg["l2"]), mm(rg["l3"]), hits);
+  }
+  return out;
+}
+
 json BuildReport(const ReportSettings& s, const std::vector<json>& trials) {
   json r;
   r["schema"] = kReportSchema;
@@ -245,6 +363,7 @@ json BuildReport(const ReportSettings& s, const std::vector<json>& trials) {
   r["shard"] = {{"index", s.shard.index}, {"count", s.shard.count}};
   r["trials_total"] = s.trials_total;
   r["arms"] = AggregateArms(trials, "report");
+  r["per_trial"] = PerTrialRows(trials, "report");
   r["trials"] = trials;
   // Values without data are null by intent (Finite()); any other NaN or inf
   // is a defect, never written as null.
@@ -309,6 +428,32 @@ std::string SummaryTable(const json& report) {
                                                              lim[1].get<double>() * scale));
     out += row + "\n";
   }
+  // The roll and gross rotation apart from the winding at the singularity.
+  for (const char* joint : {"m6", "t6"}) {
+    std::string row = fmt::format("{:<6}", std::string(joint) + "*");
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    int width = 10;
+    for (const char* arm : {"left", "right"}) {
+      const json& r = arms[arm]["needed_ranges"][joint];
+      if (r["count"].get<std::int64_t>() == 0) {
+        row += fmt::format("{:>{}}{:>{}}{:>{}}", "-", width, "-", width, "-", width);
+      } else {
+        const double a = r["min"].get<double>(), b = r["max"].get<double>();
+        lo = std::min(lo, a);
+        hi = std::max(hi, b);
+        row += fmt::format("{:>{}.0f}{:>{}.0f}{:>{}.0f}", a * kDegPerRad, width, b * kDegPerRad,
+                           width, (b - a) * kDegPerRad, width);
+      }
+      width = 11;
+    }
+    row += hi >= lo ? fmt::format("{:>11.0f}", (hi - lo) * kDegPerRad) : fmt::format("{:>11}", "-");
+    out += row + "\n";
+  }
+  out += fmt::format(
+      "*: needed apart from the winding at the wrist singularity (whole turns of t6 and m6 "
+      "together shed: left {}, right {}; docs/replay.md)\n",
+      arms["left"]["winding"]["turns"].get<std::int64_t>(),
+      arms["right"]["winding"]["turns"].get<std::int64_t>());
   for (const char* arm : {"left", "right"}) {
     const json& a = arms[arm];
     if (a["trials"].get<int>() == 0) {
@@ -447,6 +592,7 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   merged.erase("provenance");  // the shard's: the merge gets its own (src/base/provenance.h)
   merged["shard"] = {{"index", 0}, {"count", 1}, {"merged_from", count}};
   merged["arms"] = AggregateArms(trials, "replay-merge");
+  merged["per_trial"] = PerTrialRows(trials, "replay-merge");
   merged["trials"] = trials;
 
   // Joints files: concatenated in shard order, one header, streamed from

@@ -69,6 +69,17 @@ nlohmann::json BuildReport(const ReportSettings& settings,
 nlohmann::json AggregateArms(const std::vector<nlohmann::json>& trials,
                              const std::string& source);
 
+// One row per trial and replayed arm, in trial order (report.json
+// "per_trial", the `--per-trial` table): samples, reachability, limit hits,
+// the smallest yaw (the margin to the wrist singularity), joint ranges, the
+// ranges apart from the winding and the winding; SI units, named in each
+// row's "units". Built from the per-trial objects (BuildReport and the merge
+// alike); throws std::invalid_argument on bad objects.
+nlohmann::json PerTrialRows(const std::vector<nlohmann::json>& trials, const std::string& source);
+
+// The per-trial table of a report (from its "per_trial"; deg, mm, samples).
+std::string PerTrialTable(const nlohmann::json& report);
+
 // joints_<arm>.csv text for some trials: header
 // t,status,l1,l2,l3,t1,t2,t3,t4,t5,t6,m4,m5,m6; each trial's rows follow a
 // "# trial: NAME" comment.

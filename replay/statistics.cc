@@ -117,6 +117,9 @@ void ArmStats::Merge(const ArmStats& o) {
   singular += o.singular;
   min_normalized_margin = std::min(min_normalized_margin, o.min_normalized_margin);
   for (int j = 0; j < kJointCount; ++j) joints[j].Merge(o.joints[j]);
+  needed_t6.Merge(o.needed_t6);
+  needed_m6.Merge(o.needed_m6);
+  winding.Merge(o.winding);
 }
 
 std::array<Range, kJointCount> JointLimits(const SlaveGeometry& g) {
@@ -192,6 +195,19 @@ json ToJson(const ArmStats& s) {
   for (int k = 0; k < kJointCount; ++k) margin_units[JointName(k)] = IsLengthJoint(k) ? "m" : "rad";
   j["min_margin_units"] = margin_units;
   j["histograms"] = hist;
+  const auto extent = [](const Extent& e) {
+    const bool any = e.count > 0;
+    return json{{"min", any ? json(e.min) : json(nullptr)},
+                {"max", any ? json(e.max) : json(nullptr)},
+                {"range", any ? json(e.range()) : json(nullptr)},
+                {"count", e.count},
+                {"unit", "rad"}};
+  };
+  j["needed_ranges"] = {{"t6", extent(s.needed_t6)}, {"m6", extent(s.needed_m6)}};
+  j["winding"] = {{"turns", s.winding.turns},
+                  {"net_turns", s.winding.net_turns},
+                  {"rotation", s.winding.rotation},
+                  {"units", {{"turns", "turn"}, {"net_turns", "turn"}, {"rotation", "rad"}}}};
   return j;
 }
 
@@ -239,6 +255,23 @@ ArmStats ArmStatsFromJson(const json& j, const std::string& source) {
       JsonFieldError(source, hp + ".bin_width", "differs from this rtwin's");
     }
   }
+  const json& needed = Get(j, "needed_ranges", source);
+  for (const char* joint : {"t6", "m6"}) {
+    Extent& e = std::string(joint) == "t6" ? s.needed_t6 : s.needed_m6;
+    const std::string np = std::string("needed_ranges.") + joint;
+    const json& r = Get(needed, joint, source, "needed_ranges");
+    e.count = GetCount(r, "count", source, np);
+    if (e.count > 0) {
+      e.min = GetNumber(r, "min", source, np);
+      e.max = GetNumber(r, "max", source, np);
+    }
+  }
+  const json& w = Get(j, "winding", source);
+  s.winding.turns = GetCount(w, "turns", source, "winding");
+  s.winding.net_turns = JsonInteger(Get(w, "net_turns", source, "winding"), source,
+                                    "winding.net_turns", -kMaxCount, kMaxCount);
+  s.winding.rotation = GetNumber(w, "rotation", source, "winding");
+  if (!(s.winding.rotation >= 0)) JsonFieldError(source, "winding.rotation", "expected a number >= 0");
   return s;
 }
 

@@ -5,6 +5,7 @@
 #ifndef RTW_REPLAY_STATISTICS_H_
 #define RTW_REPLAY_STATISTICS_H_
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -81,6 +82,44 @@ struct Segment {
   std::int64_t samples = 0;
 };
 
+// Min and max of one value (mergeable).
+struct Extent {
+  std::int64_t count = 0;
+  double min = std::numeric_limits<double>::infinity();
+  double max = -std::numeric_limits<double>::infinity();
+  void Add(double x) {
+    ++count;
+    if (x < min) min = x;
+    if (x > max) max = x;
+  }
+  void Merge(const Extent& o) {
+    count += o.count;
+    min = std::min(min, o.min);
+    max = std::max(max, o.max);
+  }
+  double range() const { return count > 0 ? max - min : 0.0; }
+};
+
+// Winding at the wrist singularity (docs/replay.md, "Winding"): near yaw 0
+// the roll m6 and the gross rotation t6 turn about one axis, and a motion
+// that circles the tool axis there winds both together by whole turns that
+// the grasper's orientation does not need (it depends on t6 - m6 alone). The
+// robot sheds such a turn by straightening the wrist for a moment, so the
+// ranges the motion needs are those of t6 - 2 pi K and m6 - 2 pi K, K the
+// whole turns of their common motion (t6 + m6) / 2 accumulated while near the
+// singularity (changed by one only when the accumulation runs a whole turn
+// past the last change: a turn of hysteresis).
+struct Winding {
+  std::int64_t turns = 0;      // sum of |changes of K|: whole turns shed
+  std::int64_t net_turns = 0;  // K at the end of the trial (summed over trials)
+  double rotation = 0;         // rad, sum of |change of (t6 + m6) / 2| near the singularity
+  void Merge(const Winding& o) {
+    turns += o.turns;
+    net_turns += o.net_turns;
+    rotation += o.rotation;
+  }
+};
+
 struct ArmStats {
   std::int64_t recorded = 0;       // samples in the stream
   std::int64_t idle = 0;           // removed as idle
@@ -92,6 +131,9 @@ struct ArmStats {
   // limit width (the port search maximises it). +inf without samples.
   double min_normalized_margin = std::numeric_limits<double>::infinity();
   std::array<JointStats, kJointCount> joints;
+  // The ranges of t6 and m6 the motion needs apart from the winding.
+  Extent needed_t6, needed_m6;
+  Winding winding;
 
   ArmStats();
   void Merge(const ArmStats& other);

@@ -159,6 +159,85 @@ TEST(ReplayTest, KnownRangesAndSegments) {
   EXPECT_EQ(u.samples, 51);
   // Smooth motion at joint speeds below the goals: nothing discontinuous.
   EXPECT_TRUE(r.discontinuities.empty());
+  // Through the singularity once, without circling it: no winding, and the
+  // ranges needed apart from the winding are the ranges.
+  EXPECT_EQ(s.winding.turns, 0);
+  EXPECT_EQ(s.winding.net_turns, 0);
+  EXPECT_DOUBLE_EQ(s.needed_m6.range(), s.joints[static_cast<int>(Joint::kM6)].range());
+  EXPECT_DOUBLE_EQ(s.needed_t6.range(), s.joints[static_cast<int>(Joint::kT6)].range());
+}
+
+// A trial that circles the tool axis 3.1 times at 3 deg of yaw (4 <= t <= 10):
+// t6 and m6 wind together by 3.1 turns while the grasper's own roll,
+// t6 - m6, moves by 0.6 rad only. The raw ranges hold the winding; the needed
+// ranges shed its three whole turns (K counts them, docs/replay.md), and the
+// winding is reported apart.
+TEST(ReplayTest, WindingAtTheSingularityIsToldApartFromTheNeededRange) {
+  const SlaveGeometry g = NextGeneration();
+  const double near = 3.0 * kPi / 180;
+  const auto m5 = [&](double t) {
+    if (t < 3) return 0.8;
+    if (t < 4) return 0.8 + (near - 0.8) * (t - 3);
+    if (t < 10) return near;
+    if (t < 11) return near + (0.8 - near) * (t - 10);
+    return 0.8;
+  };
+  const double wound = 3.1 * 2 * kPi;
+  // The common motion sigma = (t6 + m6) / 2 and the grasper roll phi = t6 - m6.
+  const auto sigma = [&](double t) {
+    return 0.2 + (t < 4 ? 0.0 : t < 10 ? wound * (t - 4) / 6 : wound);
+  };
+  const auto phi = [](double t) { return 0.6 + 0.3 * std::sin(2 * kPi * t / 14); };
+  const Design d = Build(
+      g, 14.0, [&](double t) { return sigma(t) + 0.5 * phi(t); }, m5,
+      [&](double t) { return sigma(t) - 0.5 * phi(t); });
+  const ArmReplay r = ReplayPoses(g, d.t, d.X_FE, ReplayOptions{});
+  const ArmStats& s = r.stats;
+  ASSERT_EQ(s.solved, s.samples);
+  ASSERT_EQ(r.singular_segments.size(), 1u);
+  // The raw roll range holds the 3.1 turns.
+  const JointStats& m6 = s.joints[static_cast<int>(Joint::kM6)];
+  EXPECT_GT(m6.range(), wound);
+  EXPECT_GT(m6.range() * 180 / kPi, 1100);
+  // Closed form of the needed values: the whole turns the common motion has
+  // run since it came near the singularity (monotonic here, so the turn of
+  // hysteresis changes nothing) come off both joints.
+  Extent t6_needed, m6_needed;
+  for (std::size_t i = 0; i < d.t.size(); ++i) {
+    const double k = std::floor((sigma(d.t[i]) - 0.2) / (2 * kPi));
+    t6_needed.Add(d.t6[i] - 2 * kPi * k);
+    m6_needed.Add(d.m6[i] - 2 * kPi * k);
+  }
+  // One sample step of sigma (0.032 rad) of slack where a turn completes.
+  const double step = wound / 600;
+  EXPECT_NEAR(s.needed_m6.range(), m6_needed.range(), step + 1e-9);
+  EXPECT_NEAR(s.needed_t6.range(), t6_needed.range(), step + 1e-9);
+  EXPECT_LT(s.needed_m6.range(), 2 * kPi + 0.6 + step);
+  EXPECT_LT(s.needed_m6.range(), m6.range() - 2 * (2 * kPi));
+  EXPECT_EQ(s.winding.turns, 3);
+  EXPECT_EQ(s.winding.net_turns, 3);
+  EXPECT_NEAR(s.winding.rotation, wound, 1e-6);
+  // The same trial wound the other way sheds the same turns, negative.
+  const Design back = Build(
+      g, 14.0, [&](double t) { return -sigma(t) + 0.5 * phi(t); }, m5,
+      [&](double t) { return -sigma(t) - 0.5 * phi(t); });
+  const ArmReplay rb = ReplayPoses(g, back.t, back.X_FE, ReplayOptions{});
+  EXPECT_EQ(rb.stats.winding.turns, 3);
+  EXPECT_EQ(rb.stats.winding.net_turns, -3);
+  Extent m6_back;
+  for (std::size_t i = 0; i < back.t.size(); ++i) {
+    const double k = -std::floor((sigma(back.t[i]) - 0.2) / (2 * kPi));  // toward zero
+    m6_back.Add(back.m6[i] - 2 * kPi * k);
+  }
+  EXPECT_NEAR(rb.stats.needed_m6.range(), m6_back.range(), step + 1e-9);
+  // The winding is no change of the grasper's roll: far from the
+  // singularity the same 3.1 turns of t6 alone are needed, not wound.
+  const Design far = Build(
+      g, 14.0, [&](double t) { return sigma(t) + 0.5 * phi(t); }, [](double) { return 0.8; },
+      [&](double t) { return sigma(t) - 0.5 * phi(t); });
+  const ArmReplay rf = ReplayPoses(g, far.t, far.X_FE, ReplayOptions{});
+  EXPECT_EQ(rf.stats.winding.turns, 0);
+  EXPECT_DOUBLE_EQ(rf.stats.needed_m6.range(), rf.stats.joints[static_cast<int>(Joint::kM6)].range());
 }
 
 TEST(ReplayTest, TurnOfMultiTurnJointsIsChosenToFitTheLimits) {

@@ -85,6 +85,9 @@ TEST_F(ShardTest, MergedShardsEqualOneRun) {
   const json merged = MergeShards({dir + "/s2", dir + "/s0", dir + "/s1"}, dir + "/all");
   EXPECT_EQ(merged["arms"], full["arms"]);
   EXPECT_EQ(merged["trials"], full["trials"]);
+  // The per-trial rows come through the merge identically, in trial order.
+  EXPECT_EQ(merged["per_trial"], full["per_trial"]);
+  EXPECT_EQ(PerTrialTable(merged), PerTrialTable(full));
   EXPECT_EQ(merged["shard"]["merged_from"], 3);
   EXPECT_EQ(json::parse(ReadFile(dir + "/all/report.json")), merged);
   // The joints files are the concatenation in shard order.
@@ -278,6 +281,63 @@ TEST_F(ShardTest, SummaryTableShowsTheRanges) {
   }
   EXPECT_TRUE(m5 && l1) << table;
   EXPECT_NE(table.find("5 trial(s), as_built limits"), std::string::npos) << table;
+}
+
+// One row per trial and replayed arm, with the numbers of that trial's
+// statistics and segments, units named; the table prints them.
+TEST_F(ShardTest, PerTrialRowsHoldEachTrialsNumbers) {
+  const json full = BuildReport(settings_, Json(results_));
+  const json& rows = full["per_trial"];
+  ASSERT_EQ(rows.size(), 2 * results_.size());
+  for (std::size_t k = 0; k < results_.size(); ++k) {
+    for (int a = 0; a < 2; ++a) {
+      const json& row = rows[2 * k + a];
+      const ArmReplay& r = results_[k].arms[a].replay;
+      const ArmStats& st = r.stats;
+      SCOPED_TRACE(row.dump());
+      EXPECT_EQ(row["trial"], results_[k].name);
+      EXPECT_EQ(row["arm"], a == 0 ? "left" : "right");
+      EXPECT_EQ(row["samples"].get<std::int64_t>(), st.samples);
+      EXPECT_EQ(row["unreachable_samples"].get<std::int64_t>(), st.samples - st.solved);
+      EXPECT_EQ(row["outside_limits_samples"].get<std::int64_t>(), st.solved - st.within_limits);
+      EXPECT_DOUBLE_EQ(row["reachable_fraction"].get<double>(), st.reachable_fraction());
+      EXPECT_EQ(row["limit_segments"].get<std::size_t>(), r.violations.size());
+      std::int64_t m6_hits = 0;
+      for (const Segment& v : r.violations) m6_hits += v.joint == "m6";
+      EXPECT_EQ(row["limit_segments_by_joint"]["m6"].get<std::int64_t>(), m6_hits);
+      EXPECT_DOUBLE_EQ(row["min_yaw"].get<double>(), st.joints[static_cast<int>(Joint::kM5)].min);
+      EXPECT_EQ(row["singular_samples"].get<std::int64_t>(), st.singular);
+      for (int j = 0; j < kJointCount; ++j) {
+        EXPECT_DOUBLE_EQ(row["ranges"][JointName(j)].get<double>(), st.joints[j].range());
+        EXPECT_EQ(row["units"]["ranges"][JointName(j)], IsLengthJoint(j) ? "m" : "rad");
+      }
+      EXPECT_DOUBLE_EQ(row["needed_ranges"]["m6"].get<double>(), st.needed_m6.range());
+      EXPECT_LE(st.needed_m6.range(), st.joints[static_cast<int>(Joint::kM6)].range() + 1e-12);
+      EXPECT_EQ(row["winding_turns"].get<std::int64_t>(), st.winding.turns);
+      EXPECT_EQ(row["units"]["min_yaw"], "rad");
+    }
+  }
+  // The table: a header with the units, then a row per trial and arm.
+  const std::string table = PerTrialTable(full);
+  std::istringstream lines(table);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_NE(line.find("angles in deg, lengths in mm"), std::string::npos) << line;
+  std::getline(lines, line);
+  EXPECT_NE(line.find("m6 need"), std::string::npos) << line;
+  int data_rows = 0;
+  while (std::getline(lines, line)) {
+    const json& row = rows[data_rows];
+    EXPECT_EQ(line.rfind(row["trial"].get<std::string>(), 0), 0u) << line;
+    EXPECT_NE(line.find(fmt::format(" {:.0f} ", row["ranges"]["m6"].get<double>() * 180 / kPi)),
+              std::string::npos)
+        << line;
+    ++data_rows;
+  }
+  EXPECT_EQ(data_rows, static_cast<int>(rows.size()));
+  // The pooled summary names the needed roll and gross rotation and the turns shed.
+  EXPECT_NE(SummaryTable(full).find("m6*"), std::string::npos);
+  EXPECT_NE(SummaryTable(full).find("whole turns of t6 and m6"), std::string::npos);
 }
 
 }  // namespace

@@ -116,6 +116,11 @@ TEST(StatisticsTest, JsonRoundTrip) {
     for (int k = 0; k < 9; ++k) s.joints[j].Add(0.01 * k * (j + 1) - 0.02);
   }
   s.joints[0].min_margin = 0.012;
+  s.needed_m6.Add(-0.25);
+  s.needed_m6.Add(0.5);
+  s.winding.turns = 3;
+  s.winding.net_turns = -1;
+  s.winding.rotation = 21.5;
   const nlohmann::json j = ToJson(s);
   EXPECT_DOUBLE_EQ(j["reachable_fraction"].get<double>(), 0.7);
   EXPECT_DOUBLE_EQ(j["ranges"]["m5"]["range"].get<double>(), 0.08 * 5);
@@ -129,6 +134,24 @@ TEST(StatisticsTest, JsonRoundTrip) {
     EXPECT_DOUBLE_EQ(back.joints[k].min, s.joints[k].min);
     EXPECT_DOUBLE_EQ(back.joints[k].min_margin, s.joints[k].min_margin);
   }
+  // The needed ranges and the winding (t6 has no sample: nulls).
+  EXPECT_DOUBLE_EQ(j["needed_ranges"]["m6"]["range"].get<double>(), 0.75);
+  EXPECT_TRUE(j["needed_ranges"]["t6"]["range"].is_null());
+  EXPECT_EQ(back.needed_m6.count, 2);
+  EXPECT_DOUBLE_EQ(back.needed_m6.min, -0.25);
+  EXPECT_DOUBLE_EQ(back.needed_m6.max, 0.5);
+  EXPECT_EQ(back.needed_t6.count, 0);
+  EXPECT_EQ(back.winding.turns, 3);
+  EXPECT_EQ(back.winding.net_turns, -1);
+  EXPECT_DOUBLE_EQ(back.winding.rotation, 21.5);
+  ArmStats twice = back;
+  twice.Merge(back);
+  EXPECT_EQ(twice.winding.turns, 6);
+  EXPECT_DOUBLE_EQ(twice.needed_m6.range(), 0.75);
+  nlohmann::json no_winding = j;
+  no_winding["winding"].erase("turns");
+  RTW_EXPECT_THROWS_MESSAGE(ArmStatsFromJson(no_winding, "x.json"), std::exception,
+                            "^x\\.json: field 'winding\\.turns': missing$");
   nlohmann::json bad = j;
   bad["ranges"].erase("t6");
   RTW_EXPECT_THROWS_MESSAGE(ArmStatsFromJson(bad, "x.json"), std::exception,
