@@ -143,7 +143,7 @@ void Plot(bool skip, const std::vector<std::string>& args) {
 void AddReplayCommand(CLI::App* app) {
   struct Args : CommonArgs {
     std::string shard, sim_scene;
-    bool sim = false;
+    bool sim = false, per_trial = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app->add_subcommand(
@@ -154,6 +154,10 @@ void AddReplayCommand(CLI::App* app) {
   cmd->add_option("--shard", args->shard,
                   "Replay only part I/N of the trials (I = 0..N-1, contiguous blocks); "
                   "combine the shards' folders with replay-merge");
+  cmd->add_flag("--per-trial", args->per_trial,
+                "Also print one row per trial and arm: reachability, limit hits, smallest yaw, "
+                "joint ranges, ranges apart from the winding (report.json per_trial holds them "
+                "always)");
   cmd->add_flag("--sim", args->sim,
                 "Also drive the MuJoCo twin with each joint trajectory through its 1 kHz "
                 "servo: tool-tip tracking error, loop residuals, contacts (report.json "
@@ -187,15 +191,14 @@ void AddReplayCommand(CLI::App* app) {
             "{:.3g}\n",
             r.name, ArmName(arm), 1e3 * a.tip_rms, 1e3 * a.tip_max, a.max_equality_residual);
       }
-      std::cout << fmt::format("sim {}: {} steps; contacts arm-arm {} steps, arm-box {} steps\n",
-                               r.name, sim.steps, sim.arm_arm_contact_steps,
-                               sim.arm_box_contact_steps);
+      std::cout << SimContactLine(r.name, SimToJson(sim));
     };
     const ReplayRunResult run = RunReplay(o, callbacks);
     // The plots go into the set before it is swapped in (none after a fault).
     WriteReplayOutputs(run.report, run.trials, args->out, [&](const std::string& tmp) {
       if (!run.fault) Plot(args->no_plots, {"replay", tmp});
     });
+    if (args->per_trial) std::cout << PerTrialTable(run.report);
     std::cout << SummaryTable(run.report);
     if (o.shard.count > 1) {
       std::cout << fmt::format(
@@ -217,7 +220,7 @@ void AddReplayMergeCommand(CLI::App* app) {
   struct Args {
     std::vector<std::string> dirs;
     std::string out;
-    bool no_plots = false;
+    bool no_plots = false, per_trial = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app->add_subcommand(
@@ -225,9 +228,12 @@ void AddReplayMergeCommand(CLI::App* app) {
   cmd->add_option("DIR", args->dirs, "Shard output folders (every I of 0..N-1 once)")->required();
   cmd->add_option("--out", args->out, "Output folder of the merged report")->required();
   cmd->add_flag("--no-plots", args->no_plots, "Do not run scripts/plot_replay.py");
+  cmd->add_flag("--per-trial", args->per_trial,
+                "Also print one row per trial and arm (as rtwin replay --per-trial)");
   cmd->callback([args] {
     const nlohmann::json merged =
         MergeShards(args->dirs, args->out, [&](const std::string& tmp) { Plot(args->no_plots, {"replay", tmp}); });
+    if (args->per_trial) std::cout << PerTrialTable(merged);
     std::cout << SummaryTable(merged);
     std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
   });

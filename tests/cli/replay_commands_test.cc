@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "rtwin/replay/dynamic_replay.h"
 #include "tests/replay/test_util.h"
 #include "tests/test_support.h"
 
@@ -39,6 +40,30 @@ TEST(ReplayCliTest, HelpOnEverySubcommand) {
     EXPECT_EQ(r.status, 0) << sub;
     EXPECT_NE(r.out.find("--out"), std::string::npos) << sub;
   }
+}
+
+// --per-trial prints the report's per_trial rows as a table before the
+// summary (and only then); the rows are in report.json either way.
+TEST(ReplayCliTest, PerTrialPrintsTheRowsOfTheReport) {
+  const std::string dir = TempDir("cli_per_trial");
+  for (const char* seed : {"1", "2"}) {
+    ASSERT_EQ(RunRtwin(fmt::format("synth-trial --seed {0} --duration 30 --rate 20 --out {1}/t{0}.csv",
+                                   seed, dir))
+                  .status,
+              0);
+  }
+  const RunResult r = RunRtwin(
+      fmt::format("replay {0}/t1.csv {0}/t2.csv --per-trial --no-plots --out {0}/out", dir));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json report = Report(dir + "/out");
+  ASSERT_EQ(report["per_trial"].size(), 4u);
+  EXPECT_NE(r.out.find(PerTrialTable(report)), std::string::npos) << r.out;
+  EXPECT_LT(r.out.find("Per trial (4 row(s)"), r.out.find("Joint ranges needed")) << r.out;
+  const RunResult plain =
+      RunRtwin(fmt::format("replay {0}/t1.csv {0}/t2.csv --no-plots --out {0}/plain", dir));
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  EXPECT_EQ(plain.out.find("Per trial"), std::string::npos) << plain.out;
+  EXPECT_EQ(Report(dir + "/plain")["per_trial"], report["per_trial"]);
 }
 
 TEST(ReplayCliTest, SynthTrialThenReplayWritesTheDocumentedOutputs) {
@@ -198,6 +223,23 @@ TEST(ReplayCliTest, SimDrivesTheTwin) {
         << kind;
   }
   EXPECT_NE(r.out.find("tool-tip error rms"), std::string::npos);
+  // Contacts by kind, in control steps; the terminal prints the JSON's numbers.
+  for (const char* arm : {"left", "right"}) {
+    const json& a = sim["arms"][arm];
+    const json& c = a["contact_steps"];
+    EXPECT_EQ(c["other_arm"], sim["contacts"]["arm_arm_steps"]) << arm;
+    EXPECT_LE(c["box"].get<int>(), sim["contacts"]["arm_box_steps"].get<int>()) << arm;
+    for (const char* kind : {"self", "other_arm", "box", "other"}) {
+      EXPECT_LE(c[kind].get<int>(), c["any"].get<int>()) << arm << " " << kind;
+    }
+    EXPECT_LE(c["any"].get<int>(), c["self"].get<int>() + c["other_arm"].get<int>() +
+                                        c["box"].get<int>() + c["other"].get<int>())
+        << arm;
+    EXPECT_LE(a["contact_samples"].get<int>(), c["any"].get<int>()) << arm;
+  }
+  const std::string name = Report(dir + "/out")["trials"][0]["name"].get<std::string>();
+  EXPECT_NE(r.out.find(SimContactLine(name, sim)), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("self "), std::string::npos) << r.out;
 }
 
 // A fault in the twin (here a scene that goes unstable after ~0.19 s) stops
