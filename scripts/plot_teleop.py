@@ -14,7 +14,20 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker as mticker  # noqa: E402
 import numpy as np  # noqa: E402
+
+
+def log_ticks(ax):
+    """Enough labelled ticks on a log y axis that spans less than two decades
+    (matplotlib labels decades only, which can leave one label or none)."""
+    lo, hi = ax.get_ylim()
+    if not (lo > 0 and hi / lo < 100):
+        return
+    subs = np.arange(1, 10) if hi / lo < 10 else (1.0, 2.0, 5.0)
+    ax.yaxis.set_major_locator(mticker.LogLocator(base=10, subs=subs))
+    ax.yaxis.set_major_formatter(mticker.FormatStrFormatter("%g"))
+    ax.yaxis.set_minor_formatter(mticker.NullFormatter())
 
 
 def save(fig, path):
@@ -57,19 +70,24 @@ def design(data, out):
         fig, axs = plt.subplots(3, 1, figsize=(7, 9), sharex=True)
         axs[0].loglog(w, np.array(b["Zt"]) / 1e3, label="|Z_t| at Z_e^")
         axs[0].loglog(w, np.array(b["Ze"]) / 1e3, "--", label="|Z_e^|")
-        axs[0].set_ylabel("N/mm")
+        axs[0].set_ylabel("impedance magnitude [N/mm]")
         axs[0].legend()
         axs[0].set_title(f"{arch.upper()} design: kp={g['kp'] / 1e3:.4g} N/mm kd={g['kd'] / 1e3:.4g} N s/mm "
                          f"kf={g['kf']:.4g}", fontsize=9)
         axs[1].loglog(w, b["S"], label="|S| = |1 - h21|")
         axs[1].loglog(w, b["b"], "--", label="|b| (tracking bound)")
+        axs[1].set_ylabel("tracking: |S|, |b| [-]")
         axs[1].legend()
         axs[2].loglog(w, b["WuT"], label="|W_u T|")
         axs[2].loglog(w, b["T"], label="|T|")
         axs[2].loglog(w, b["inv_Wu"], "--", label="1/|W_u|")
         axs[2].axhline(1.0, color="k", lw=0.6)
+        axs[2].set_ylabel("robustness: |W_u T|, |T|, 1/|W_u| [-]")
         axs[2].legend()
         axs[2].set_xlabel("frequency [rad/s]")
+        for ax in axs:
+            log_ticks(ax)
+            ax.grid(True, which="both", alpha=0.3)
         save(fig, os.path.join(out, f"bode_{arch}.png"))
 
 

@@ -26,10 +26,25 @@ def save(fig, path):
     os.replace(tmp, path)
 
 
+def trial_title(lines):
+    """The trial's own description, from the CSV's first comment
+    ("# rtwin teleop run: controller perr, sample 12 mm, seed 3"), never the
+    folder it lies in (a temporary one while the set is written)."""
+    for line in lines:
+        if not line.startswith("#"):
+            break
+        text = line[1:].strip()
+        if text.startswith("rtwin teleop") and ":" in text:
+            return "palpation trial: " + text.split(":", 1)[1].strip()
+    return "palpation trial"
+
+
 def trial(csv_path, out):
     cols = {}
     with open(csv_path) as f:
-        rows = [line for line in f if not line.startswith("#")]
+        lines = f.readlines()
+    title = trial_title(lines)
+    rows = [line for line in lines if not line.startswith("#")]
     reader = csv.DictReader(rows)
     for r in reader:
         for k, v in r.items():
@@ -55,9 +70,9 @@ def trial(csv_path, out):
     axs[2].set_ylabel("normal force [N]")
     axs[2].legend(fontsize=7)
     axs[3].plot(t, num["contact"], label="contact")
-    axs[3].set_ylabel("contact")
+    axs[3].set_ylabel("contact [0/1]")
     axs[3].set_xlabel("t [s]")
-    axs[0].set_title(os.path.basename(os.path.dirname(os.path.abspath(csv_path))) + ": palpation trial", fontsize=9)
+    axs[0].set_title(title, fontsize=9)
     save(fig, out)
 
 
