@@ -93,6 +93,7 @@ from ._rtwin import (  # noqa: F401
     indent,
     lem_from_fem,
     merge_shards,
+    per_trial_table,
     read_trial,
     render,
     replay,

@@ -1130,6 +1130,8 @@ def main(argv=None):
                    help="also drive the MuJoCo twin with each joint trajectory (rtwin replay --sim)")
     p.add_argument("--sim-scene", default="",
                    help="scene for --sim (default: mjcf/rtw/scene_bimanual.xml)")
+    p.add_argument("--per-trial", action="store_true",
+                   help="also print one row per trial and arm (rtwin replay --per-trial)")
     q = sub.add_parser("ports", help="rtwin ports, one task per elevation")
     _add_common(q)
     q.add_argument("--elevation-deg", default="0:60:10")
@@ -1197,6 +1199,8 @@ def main(argv=None):
             r = replay(a.trials, a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                        progress=not a.no_progress, scheduler_timeout=a.scheduler_timeout,
                        plots=not a.no_plots, sim=a.sim, sim_scene=a.sim_scene, **_settings(a))
+            if a.per_trial:
+                print(rtwin.per_trial_table(r["report"]), end="")
             print(rtwin.summary_table(r["report"]), end="")
             _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'report.json')}")

@@ -295,7 +295,11 @@ void BindReplay(nb::module_& m) {
           "(every file atomically).")
       .def(
           "summary", [](const ReplayRunResult& r) { return SummaryTable(r.report); },
-          "The Table 3.2-style summary `rtwin replay` prints (deg, mm).");
+          "The Table 3.2-style summary `rtwin replay` prints (deg, mm).")
+      .def(
+          "per_trial_table", [](const ReplayRunResult& r) { return PerTrialTable(r.report); },
+          "The table `rtwin replay --per-trial` prints: one row per trial and arm of "
+          "report['per_trial'] (deg, mm, samples).");
 
   m.def("replay", &Replay, nb::arg("trials"), nb::arg("shard") = "", RTW_SETUP_ARGS,
         nb::arg("sim") = false, nb::arg("sim_scene") = "",
@@ -399,6 +403,12 @@ void BindReplay(nb::module_& m) {
       "summary_table",
       [](const nb::handle& report) { return SummaryTable(PythonToJson(report)); },
       nb::arg("report"), "The Table 3.2-style summary of a report dict.");
+  m.def(
+      "per_trial_table",
+      [](const nb::handle& report) { return PerTrialTable(PythonToJson(report)); },
+      nb::arg("report"),
+      "The per-trial table of a report dict (its 'per_trial' rows), as `rtwin replay "
+      "--per-trial` prints it.");
 }
 
 }  // namespace rtw::python

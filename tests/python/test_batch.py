@@ -58,6 +58,10 @@ def test_local_cluster_equals_cli_and_resumes(tmp_path, synth_trials, cli_replay
                            progress=False)
     assert (r["computed"], r["cached"]) == (4, 0)
     assert_same_as_cli(tmp_path / "out", cli_replay)
+    # The per-trial rows of the merged report: one per trial and arm, in order.
+    assert [row["trial"] for row in r["report"]["per_trial"]] == [
+        t["name"] for t in r["report"]["trials"] for arm in ("left", "right")
+        if t["arms"][arm]["active"]]
     stamps = {d: os.stat(os.path.join(d, "report.json")).st_mtime_ns for d in r["shards"]}
     # The same batch again: everything from the cache, nothing recomputed.
     again = rtwin.batch.replay(synth_trials, tmp_path / "out2", workers=2, cache=cache,

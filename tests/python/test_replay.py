@@ -92,6 +92,17 @@ def test_replay_equals_cli(tmp_path, rtwin_exe, case):
                                rtol=1e-8, atol=0)
     assert not data["joints"].flags.owndata  # a view into the run, no copy
     assert run.summary() == rtwin.summary_table(cli_report)
+    # The per-trial rows: in the report always, as a table with --per-trial.
+    rows = run.report["per_trial"]
+    assert [(r["trial"], r["arm"]) for r in rows] == [
+        (t["name"], arm) for t in cli_report["trials"] for arm in ("left", "right")
+        if t["arms"][arm]["active"]]
+    assert run.per_trial_table() == rtwin.per_trial_table(cli_report)
+    printed = run_rtwin("replay", *cli_args, "--per-trial", "--no-plots", "--out", tmp_path / "cli2")
+    assert run.per_trial_table() in printed.stdout
+    for row in rows:
+        assert row["needed_ranges"]["m6"] <= row["ranges"]["m6"] + 1e-12
+        assert row["units"]["min_yaw"] == "rad"
 
 
 def test_shards_merge_to_the_whole(tmp_path, synth_trials):
@@ -102,6 +113,9 @@ def test_shards_merge_to_the_whole(tmp_path, synth_trials):
         r.write(tmp_path / f"s{i}")
         dirs.append(str(tmp_path / f"s{i}"))
     merged = rtwin.merge_shards(dirs, tmp_path / "merged")
+    # Every trial's row survives the merge as it is in one run.
+    assert merged["per_trial"] == whole.report["per_trial"]
+    assert len(merged["per_trial"]) == 2 * len(synth_trials)
     a, b = dict(merged), dict(whole.report)
     assert a.pop("shard")["merged_from"] == 3
     b.pop("shard")
