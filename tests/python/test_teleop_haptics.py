@@ -196,3 +196,44 @@ def test_haptics_reduce_equals_cli(tmp_path, rtwin_exe):
         rtwin.haptics_reduce(mesh=(5, 4))
     with pytest.raises(ValueError, match=r"^order: 999 is above the full order [0-9]+$"):
         rtwin.haptics_reduce(mesh=(4, 4), order=999)
+
+
+def _script(name):
+    """A plot script of scripts/ as a module (its functions, not its main)."""
+    import importlib.util
+    import os
+
+    from conftest import SOURCE_DIR
+    spec = importlib.util.spec_from_file_location(name, os.path.join(SOURCE_DIR, "scripts", f"{name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_trial_plot_title_is_the_trials_not_its_folders(tmp_path, rtwin_exe):
+    # The set is written in a temporary folder (out.tmp-<pid>) and the plot
+    # drawn there: the title comes from the trial's description in trial.csv.
+    out = tmp_path / "run_out"
+    run_rtwin("teleop", "run", "--controller", "perr", "--sample", "12", "--seed", "3",
+              "--duration", "1", "--no-plots", "--out", out)
+    with open(out / "trial.csv") as f:
+        title = _script("plot_teleop_trial").trial_title(f.readlines())
+    assert title == "palpation trial: controller perr, sample 12 mm, seed 3"
+    assert "run_out" not in title and ".tmp" not in title
+
+
+def test_short_log_axes_get_labelled_ticks():
+    # The Bode plot's middle panel (|S|, |b| within a factor of two) had one
+    # tick label: log_ticks labels enough ticks on any axis under two decades.
+    plot = _script("plot_teleop")
+    plt = plot.plt
+    for lo, hi in ((0.6, 1.1), (0.05, 2.0), (1e-3, 10.0)):
+        fig, ax = plt.subplots()
+        ax.loglog([1, 10], [lo, hi])
+        plot.log_ticks(ax)
+        fig.canvas.draw()
+        y0, y1 = ax.get_ylim()
+        labels = [t.get_text() for t in ax.get_yticklabels()
+                  if t.get_text() and y0 <= t.get_position()[1] <= y1]
+        plt.close(fig)
+        assert len(labels) >= 2, (lo, hi, labels)
