@@ -50,8 +50,9 @@ import urllib.parse
 import rtwin
 
 #: Bumped when the meaning or the layout of a cached result changes (2: every
-#: entry has a manifest of its files, checked before the entry is reused).
-CACHE_FORMAT = 2
+#: entry has a manifest of its files, checked before the entry is reused; 3:
+#: replay shards hold needed_ranges and winding, which the merge reads).
+CACHE_FORMAT = 3
 
 #: The manifest inside a folder entry; a file entry's is the file's path + FILE_MANIFEST.
 ENTRY_MANIFEST = ".rtwin-entry.json"

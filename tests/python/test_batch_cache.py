@@ -185,8 +185,9 @@ def test_verify_entry_never_raises(tmp_path):
     assert rtwin.batch.verify_entry(tmp_path / "nothing") == (False, "nothing: missing")
     (tmp_path / "a.json").write_text("{}\n")
     assert rtwin.batch.verify_entry(tmp_path / "a.json")[1].startswith("no manifest")
-    for text in (b"", b"\xff\xfe", b"null", b'{"cache_format": 2, "key": "a", "files": [1]}',
-                 b'{"cache_format": 2, "key": "a", "files": [{"path": "a.json", "size": 1e400,'
+    fmt = str(rtwin.batch.CACHE_FORMAT).encode()
+    for text in (b"", b"\xff\xfe", b"null", b'{"cache_format": ' + fmt + b', "key": "a", "files": [1]}',
+                 b'{"cache_format": ' + fmt + b', "key": "a", "files": [{"path": "a.json", "size": 1e400,'
                  b' "sha256": ""}]}', b'{"cache_format": NaN}', b'{"a": ' * 50000):
         (tmp_path / "a.json.manifest.json").write_bytes(text)
         ok, why = rtwin.batch.verify_entry(tmp_path / "a.json")
