@@ -97,7 +97,8 @@ struct ReplayJointsSample {
 // each trial). Throws InputError.
 std::vector<ReplayJointsSample> ReadReplayJoints(const std::string& path);
 
-// The Table 3.2-style summary of a report (deg and mm).
+// The Table 3.2-style summary of a report (deg and mm), with the rows m6*
+// and t6* of the ranges needed apart from the winding and the turns shed.
 std::string SummaryTable(const nlohmann::json& report);
 
 // Merges shard directories (each with report.json and joints_*.csv) into
