@@ -56,8 +56,9 @@ import urllib.parse
 import rtwin
 
 #: Bumped when the meaning or the layout of a cached result changes (2: every
-#: entry has a manifest of its files, checked before the entry is reused).
-CACHE_FORMAT = 2
+#: entry has a manifest of its files, checked before the entry is reused; 3:
+#: replay shards hold needed_ranges and winding, which the merge reads).
+CACHE_FORMAT = 3
 
 #: The manifest inside a folder entry; a file entry's is the file's path + FILE_MANIFEST.
 ENTRY_MANIFEST = ".rtwin-entry.json"
@@ -1532,6 +1533,8 @@ def main(argv=None):
                    help="also drive the MuJoCo twin with each joint trajectory (rtwin replay --sim)")
     p.add_argument("--sim-scene", default="",
                    help="scene for --sim (default: mjcf/rtw/scene_bimanual.xml)")
+    p.add_argument("--per-trial", action="store_true",
+                   help="also print one row per trial and arm (rtwin replay --per-trial)")
     q = sub.add_parser("ports", help="rtwin ports, one task per elevation")
     _add_common(q)
     q.add_argument("--elevation-deg", default="0:60:10")
@@ -1600,6 +1603,8 @@ def main(argv=None):
                        progress=not a.no_progress, scheduler_timeout=a.scheduler_timeout,
                        plots=not a.no_plots, sim=a.sim, sim_scene=a.sim_scene,
                        ship_inputs=a.ship_inputs, **_settings(a))
+            if a.per_trial:
+                print(rtwin.per_trial_table(r["report"]), end="")
             print(rtwin.summary_table(r["report"]), end="")
             _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'report.json')}")
