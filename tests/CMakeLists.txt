@@ -213,6 +213,36 @@ if(RTW_BUILD_PYTHON)
   endforeach()
 endif()
 
+# The docs that run (tests/docs/run_doc_blocks.py; rules and markers:
+# docs/architecture.md, "Docs that run"): the shell and Python blocks of
+# README.md and of each docs/*.md page, in order in a temporary folder, one
+# test per page, docs.<page> (label `docs`). A page with blocks marked `long`
+# also has docs.<page>.long (labels docs and long), which runs those too.
+# docs.runner tests the runner on fixture pages.
+if(RTW_BUILD_PYTHON AND TARGET rtwin)
+  file(GLOB _rtw_doc_pages CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/docs/*.md")
+  foreach(_page "${PROJECT_SOURCE_DIR}/README.md" ${_rtw_doc_pages})
+    get_filename_component(_name "${_page}" NAME_WE)
+    set(_cmd "${RTW_PYTHON_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/docs/run_doc_blocks.py"
+             --source "${PROJECT_SOURCE_DIR}" --build "${PROJECT_BINARY_DIR}"
+             --python "${RTW_PYTHON_EXECUTABLE}" "${_page}")
+    add_test(NAME docs.${_name} COMMAND ${_cmd})
+    set_tests_properties(docs.${_name} PROPERTIES LABELS docs TIMEOUT 900)
+    # Whether a page has long blocks is read here: editing a page reconfigures.
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_page}")
+    file(STRINGS "${_page}" _rtw_long_markers REGEX "<!-- *doc-test: *long")
+    if(_rtw_long_markers)
+      add_test(NAME docs.${_name}.long COMMAND ${_cmd} --long)
+      set_tests_properties(docs.${_name}.long PROPERTIES LABELS "docs;long" TIMEOUT 3600)
+    endif()
+  endforeach()
+  add_test(NAME docs.runner
+           COMMAND "${RTW_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+                   "${CMAKE_CURRENT_SOURCE_DIR}/docs/test_run_doc_blocks.py")
+  set_tests_properties(docs.runner PROPERTIES LABELS docs TIMEOUT 300
+    ENVIRONMENT "RTWIN_BINARY_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+endif()
+
 # The palpation gel's finite-element reference (data/palpation/gel_fe_reference.json,
 # docs/palpation.md): its coarsest level recomputed for the 8 mm sample.
 add_test(NAME gel.fe_reference_coarse
