@@ -26,9 +26,9 @@ every block; a `cd` or a variable does not carry to the next block, files
 do). The docs assume the repository's root as the current folder, so the
 folder holds a link to each top-level entry of SRC (data/, scripts/, mjcf/,
 .venv, ...) except build*, out and .git, and `build` links to BUILD; outputs
-(out/, trial.csv, ...) land in the temporary folder. A block that writes into
-the source tree through those links fails the page (git status before and
-after). PATH starts with a folder holding `rtwin` (BUILD/rtwin) and `python`,
+(out/, trial.csv, ...) land in the temporary folder. A block that creates a
+file in the source tree through those links fails the page (new untracked
+files in git status, before and after). PATH starts with a folder holding `rtwin` (BUILD/rtwin) and `python`,
 `python3` (PY); PYTHONPATH is BUILD/python; RTWIN_CACHE (rtwin.batch's
 cache) is inside the temporary folder; MPLBACKEND is Agg.
 
@@ -41,6 +41,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import signal
 import subprocess
@@ -184,6 +185,11 @@ def console_script(code):
 # namespace, each with its stdout and stderr (fd 1 and 2, so the extension's
 # output too) in a log file. Protocol: one JSON line per block on fd 0, one
 # JSON line back on the original fd 1.
+def cpu_seconds(who):
+    r = resource.getrusage(who)
+    return r.ru_utime + r.ru_stime
+
+
 def kernel():
     import builtins
     import traceback
@@ -202,6 +208,7 @@ def kernel():
         os.dup2(log, 2)
         os.close(log)
         ok = True
+        cpu0 = cpu_seconds(resource.RUSAGE_SELF) + cpu_seconds(resource.RUSAGE_CHILDREN)
         try:
             # Leading newlines: tracebacks give the page's own line numbers.
             code = compile("\n" * (msg["line"] - 1) + msg["code"], msg["file"], "exec")
@@ -210,12 +217,14 @@ def kernel():
             ok = e.code in (None, 0)
             if not ok:
                 print(f"SystemExit({e.code!r})", file=sys.stderr)
-        except BaseException:  # noqa: B036 - the block's failure, reported
-            traceback.print_exc()
+        except BaseException as e:  # noqa: B036 - the block's failure, reported
+            # From the block's own frame on: the kernel's frame is no news.
+            traceback.print_exception(type(e), e, e.__traceback__.tb_next)
             ok = False
         sys.stdout.flush()
         sys.stderr.flush()
-        proto_out.write(json.dumps({"ok": ok}) + "\n")
+        cpu = cpu_seconds(resource.RUSAGE_SELF) + cpu_seconds(resource.RUSAGE_CHILDREN) - cpu0
+        proto_out.write(json.dumps({"ok": ok, "cpu": cpu}) + "\n")
         proto_out.flush()
 
 
@@ -237,7 +246,8 @@ def git_untracked_and_modified(src):
                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     if r.returncode != 0:
         return None
-    return set(e for e in r.stdout.decode(errors="replace").split("\0") if e)
+    # New untracked files only: a tracked file edited meanwhile is a developer's.
+    return set(e for e in r.stdout.decode(errors="replace").split("\0") if e.startswith("?? "))
 
 
 def kill_group(proc):
@@ -255,6 +265,7 @@ class Runner:
         self.build = os.path.realpath(args.build)
         self.python = args.python
         self.kernel = None
+        self.cpu = None     # CPU seconds of the last block (its processes, all threads)
 
     def setup(self):
         self.tmp = tempfile.mkdtemp(prefix="rtwin-docs-")
@@ -284,6 +295,7 @@ class Runner:
         with open(path, "w", encoding="utf-8") as f:
             f.write("set -eo pipefail\n" + script)
         log = os.path.join(self.logs, f"block_{block.line}.log")
+        cpu0 = cpu_seconds(resource.RUSAGE_CHILDREN)
         with open(log, "wb") as out:
             proc = subprocess.Popen(["bash", path], cwd=self.tmp, env=self.env, stdin=subprocess.DEVNULL,
                                     stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
@@ -297,6 +309,7 @@ class Runner:
                 os.killpg(proc.pid, signal.SIGTERM)
             except (ProcessLookupError, PermissionError):
                 pass
+        self.cpu = cpu_seconds(resource.RUSAGE_CHILDREN) - cpu0
         return (None if rc == 0 else f"exit status {rc}"), log
 
     def run_python(self, block):
@@ -324,7 +337,9 @@ class Runner:
             rc = self.kernel.wait()
             self.kernel = None
             return f"the Python process ended (exit status {rc})", log
-        return (None if json.loads(reply)["ok"] else "raised"), log
+        reply = json.loads(reply)
+        self.cpu = reply["cpu"]
+        return (None if reply["ok"] else "raised"), log
 
     def close_kernel(self):
         if self.kernel is None:
@@ -398,18 +413,20 @@ def main(argv):
     try:
         for b in todo:
             t0 = time.monotonic()
+            runner.cpu = None
             if b.kind == "python":
                 err, log = runner.run_python(b)
             else:
                 script = console_script(b.code) if b.kind == "console" else b.code
                 err, log = runner.run_shell(b, script)
             dt = time.monotonic() - t0
+            took = f"{dt:.1f} s" + ("" if runner.cpu is None else f", CPU {runner.cpu:.1f} s")
             label = f"{rel}:{b.line}: ```{b.lang}" + (" (long)" if b.mode == "long" else "")
             if err is None:
-                print(f"run_doc_blocks: {label} ok, {dt:.1f} s", flush=True)
+                print(f"run_doc_blocks: {label} ok, {took}", flush=True)
                 continue
             failures.append(b)
-            print(f"run_doc_blocks: {label} FAILED ({err}, {dt:.1f} s); last lines of its output:\n"
+            print(f"run_doc_blocks: {label} FAILED ({err}, {took}); last lines of its output:\n"
                   f"{tail(log)}\n", file=sys.stderr, flush=True)
             if not args.keep_going:
                 break

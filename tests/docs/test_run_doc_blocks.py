@@ -28,8 +28,11 @@ def src(tmp_path):
 def run(src, text, *extra):
     page = src / "page.md"
     page.write_text(text)
+    tmp = src.parent / "tmp"            # the runner's folders (kept on failure) stay in pytest's
+    tmp.mkdir(exist_ok=True)
+    env = dict(os.environ, TMPDIR=str(tmp))
     r = subprocess.run([sys.executable, RUNNER, "--source", str(src), "--build", BUILD, *extra, str(page)],
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300, env=env)
     return r.returncode, r.stdout, r.stderr
 
 
@@ -76,6 +79,7 @@ def test_runs_the_blocks_in_order_in_one_temporary_folder(src):
         assert f"page.md:{lines.index(tag) + 1}: {tag} ok" in out
     assert "4 block(s) ran" in out
     assert not (src / "sum.txt").exists()
+    assert list((src.parent / "tmp").iterdir()) == []      # removed after a clean run
 
 
 def test_a_failing_shell_block_names_page_line_and_output(src):
@@ -86,6 +90,8 @@ def test_a_failing_shell_block_names_page_line_and_output(src):
     assert f"page.md:{line}: ```bash FAILED (exit status 1" in err
     assert "about to fail" in err and "never" not in err
     assert "the folder is kept" in err
+    kept = list((src.parent / "tmp").iterdir())
+    assert len(kept) == 1 and (kept[0] / "sum.txt").read_text().strip() == "7"
 
 
 def test_a_failing_python_block_gives_the_page_line(src):
