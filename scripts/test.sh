@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The test command of the README: installs what is missing, builds, and runs
-# the default CTest suite (everything not labelled `long`). Extra arguments go
-# to ctest, e.g. `scripts/test.sh -L long` for the long checks. With CI=true
-# and no arguments, the pip package test (`-L package`) runs after the suite.
+# the default CTest suite (everything not labelled `long` or `docs`). Extra
+# arguments go to ctest, e.g. `scripts/test.sh -L long` for the long checks.
+# With CI=true and no arguments, the docs' blocks (`-L docs`, but not their
+# long ones) and the pip package test (`-L package`) run after the suite.
 #
 # scripts/test.sh --sanitize [ctest args]: the sanitizer job. Builds
 # everything with clang, AddressSanitizer and UndefinedBehaviorSanitizer
@@ -52,11 +53,14 @@ if [ "${1:-}" = "--sanitize" ]; then
 fi
 bash scripts/build.sh
 args=("$@")
-if [ ${#args[@]} -eq 0 ]; then args=(-LE long); fi
+if [ ${#args[@]} -eq 0 ]; then args=(-LE '^(long|docs)$'); fi
 cd build
 ctest --output-on-failure -j "$jobs" "${args[@]}"
-# In CI the default suite is followed by the pip package test (label
-# `package`, also `long`: a second build of the module and the executable).
+# In CI the default suite is followed by the docs' shell and Python blocks
+# (label `docs`, minutes of CPU: docs/architecture.md, "Docs that run") and
+# the pip package test (label `package`, also `long`: a second build of the
+# module and the executable).
 if [ "${CI:-}" = "true" ] && [ $# -eq 0 ]; then
+  ctest --output-on-failure -j "$jobs" -L '^docs$' -LE '^long$'
   ctest --output-on-failure -L package
 fi

@@ -227,11 +227,14 @@ if(RTW_BUILD_PYTHON AND TARGET rtwin)
              --source "${PROJECT_SOURCE_DIR}" --build "${PROJECT_BINARY_DIR}"
              --python "${RTW_PYTHON_EXECUTABLE}" "${_page}")
     add_test(NAME docs.${_name} COMMAND ${_cmd})
-    set_tests_properties(docs.${_name} PROPERTIES LABELS docs TIMEOUT 900)
-    # Whether a page has long blocks is read here: editing a page reconfigures.
+    set_tests_properties(docs.${_name} PROPERTIES LABELS docs TIMEOUT 1800)
+    # Whether a page has long blocks is read here, by the runner's own parser
+    # (a marker shown inside a block is no marker): editing a page reconfigures.
     set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_page}")
-    file(STRINGS "${_page}" _rtw_long_markers REGEX "<!-- *doc-test: *long")
-    if(_rtw_long_markers)
+    execute_process(COMMAND "${RTW_PYTHON_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/docs/run_doc_blocks.py"
+                            --list --source "${PROJECT_SOURCE_DIR}" "${_page}"
+                    OUTPUT_VARIABLE _rtw_doc_blocks ERROR_QUIET)
+    if(_rtw_doc_blocks MATCHES ": long \\(")
       add_test(NAME docs.${_name}.long COMMAND ${_cmd} --long)
       set_tests_properties(docs.${_name}.long PROPERTIES LABELS "docs;long" TIMEOUT 3600)
     endif()
