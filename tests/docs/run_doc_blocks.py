@@ -57,6 +57,7 @@ MARKER_BODY = re.compile(r"^\s*(skip|long)\s*\((.*\S.*)\)\s*$")
 FENCE_OPEN = re.compile(r"^(\s*)(`{3,}|~{3,})(.*)$")
 LIST_ITEM = re.compile(r"^(\s*)([-*+]|\d{1,9}[.)])(\s+|$)")
 TAIL_LINES = 40
+CHILDREN = []           # the processes started (each the leader of its group)
 
 
 class PageError(Exception):
@@ -250,6 +251,29 @@ def git_untracked_and_modified(src):
     return set(e for e in r.stdout.decode(errors="replace").split("\0") if e.startswith("?? "))
 
 
+def start(*args, **kwargs):
+    """Popen with SIGTERM held until the caller has the process (so a SIGTERM
+    that ends the runner never leaves a child it did not know of); the child
+    gets the usual mask."""
+    held = {signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        proc = subprocess.Popen(*args, preexec_fn=lambda: signal.pthread_sigmask(signal.SIG_UNBLOCK, held),
+                                start_new_session=True, **kwargs)
+        CHILDREN.append(proc)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+    return proc
+
+
+def kill_children():
+    """Ends every process group the runner started that still runs."""
+    for proc in CHILDREN:
+        if proc.poll() is None:
+            kill_group(proc)
+    CHILDREN.clear()
+
+
 def kill_group(proc):
     try:
         os.killpg(proc.pid, signal.SIGKILL)
@@ -297,8 +321,8 @@ class Runner:
         log = os.path.join(self.logs, f"block_{block.line}.log")
         cpu0 = cpu_seconds(resource.RUSAGE_CHILDREN)
         with open(log, "wb") as out:
-            proc = subprocess.Popen(["bash", path], cwd=self.tmp, env=self.env, stdin=subprocess.DEVNULL,
-                                    stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+            proc = start(["bash", path], cwd=self.tmp, env=self.env, stdin=subprocess.DEVNULL,
+                         stdout=out, stderr=subprocess.STDOUT)
             try:
                 rc = proc.wait(timeout=self.args.timeout)
             except subprocess.TimeoutExpired:
@@ -314,11 +338,10 @@ class Runner:
 
     def run_python(self, block):
         if self.kernel is None:
-            self.kernel = subprocess.Popen(
-                [self.python, "-u", os.path.abspath(__file__), "--kernel"], cwd=self.tmp,
-                env=self.env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                stderr=open(os.path.join(self.logs, "kernel.log"), "wb"),
-                start_new_session=True, text=True)
+            with open(os.path.join(self.logs, "kernel.log"), "wb") as err:
+                self.kernel = start([self.python, "-u", os.path.abspath(__file__), "--kernel"],
+                                    cwd=self.tmp, env=self.env, stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, stderr=err, text=True)
         log = os.path.join(self.logs, f"block_{block.line}.log")
         msg = {"file": self.rel, "line": block.code_line, "code": block.code, "log": log}
         self.kernel.stdin.write(json.dumps(msg) + "\n")
@@ -405,6 +428,8 @@ def main(argv):
         print(f"run_doc_blocks: {rel}: no block to run ({len(blocks)} block(s) shown or marked)")
         return 0
 
+    # SIGTERM (ctest's timeout, a kill) ends the blocks' processes as well.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     runner = Runner(args.page, rel, args)
     before = git_untracked_and_modified(runner.src)
     runner.setup()
@@ -431,6 +456,9 @@ def main(argv):
             if not args.keep_going:
                 break
     finally:
+        if sys.exc_info()[0] is not None:
+            kill_children()                 # interrupted (SIGTERM, Ctrl-C): no waiting
+            runner.kernel = None
         runner.close_kernel()
     after = git_untracked_and_modified(runner.src)
     if before is not None and after is not None and after - before:

@@ -163,3 +163,24 @@ def test_a_block_that_writes_into_the_source_tree_fails(src):
 def test_a_hanging_block_times_out(src):
     rc, out, err = run(src, "```sh\nsleep 30\n```\n", "--timeout", "1")
     assert rc == 1 and "timed out after 1.0 s" in err
+
+
+def test_sigterm_ends_the_blocks_processes(src, tmp_path):
+    import signal
+    import time
+    page = src / "page.md"
+    page.write_text("```sh\necho $$ > pid.txt\nsleep 60\n```\n")
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    p = subprocess.Popen([sys.executable, RUNNER, "--source", str(src), "--build", BUILD, str(page)],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    for _ in range(200):
+        found = list(tmp_path.glob("rtwin-docs-*/pid.txt"))
+        if found and found[0].read_text().strip():
+            break
+        time.sleep(0.05)
+    shell = int(found[0].read_text())
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=30) == 128 + signal.SIGTERM
+    time.sleep(0.2)
+    with pytest.raises(ProcessLookupError):
+        os.kill(shell, 0)
