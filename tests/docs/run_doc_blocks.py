@@ -140,6 +140,9 @@ def parse(path, text):
                 i += 1
             continue
         mk = MARKER.match(line)
+        if mk is None and re.match(r"^\s*<!--.*doc-test", line):
+            raise PageError(f"{path}:{i + 1}: doc-test marker must read "
+                            f"'<!-- doc-test: skip (REASON) -->' or '<!-- doc-test: long (REASON) -->'")
         if mk:
             if marker is not None:
                 raise PageError(f"{path}:{marker[0]}: doc-test marker followed by no code block")

@@ -128,6 +128,7 @@ def test_skip_and_long_markers(src):
     ("<!-- doc-test: skip -->\n```sh\ntrue\n```\n", "page.md:1: doc-test marker must read"),
     ("<!-- doc-test: skip () -->\n```sh\ntrue\n```\n", "page.md:1: doc-test marker must read"),
     ("<!-- doc-test: later (why) -->\n```sh\ntrue\n```\n", "page.md:1: doc-test marker must read"),
+    ("<!-- doc-test skip (why) -->\n```sh\ntrue\n```\n", "page.md:1: doc-test marker must read"),
     ("<!-- doc-test: skip (why) -->\nSome text.\n\n```sh\ntrue\n```\n",
      "page.md:1: doc-test marker followed by no code block"),
     ("<!-- doc-test: long (why) -->\n```json\n{}\n```\n", "page.md:1: doc-test: long marks a block that does not run"),
