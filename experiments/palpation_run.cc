@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <optional>
+#include <tuple>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -332,23 +333,21 @@ nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, 
 }
 
 // ---- compare -----------------------------------------------------------
-TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
-  TeleopCompare c;
-  c.options = o;
-  c.kinds = o.controllers;
-  c.depths = o.sample_depths_mm;
-  for (std::size_t i = 0; i < c.kinds.size(); ++i) {
-    if (std::find(c.kinds.begin(), c.kinds.begin() + i, c.kinds[i]) != c.kinds.begin() + i) {
-      throw OptionError("controllers", fmt::format("{} given twice", teleop::ControllerName(c.kinds[i])));
+void CheckTeleopCompareOptions(const TeleopCompareOptions& o) {
+  const auto& kinds = o.controllers;
+  const auto& depths = o.sample_depths_mm;
+  for (std::size_t i = 0; i < kinds.size(); ++i) {
+    if (std::find(kinds.begin(), kinds.begin() + i, kinds[i]) != kinds.begin() + i) {
+      throw OptionError("controllers", fmt::format("{} given twice", teleop::ControllerName(kinds[i])));
     }
   }
-  for (std::size_t i = 0; i < c.depths.size(); ++i) {
-    if (std::find(c.depths.begin(), c.depths.begin() + i, c.depths[i]) != c.depths.begin() + i) {
-      throw OptionError("sample_depths_mm", fmt::format("{} given twice", c.depths[i]));
+  for (std::size_t i = 0; i < depths.size(); ++i) {
+    if (std::find(depths.begin(), depths.begin() + i, depths[i]) != depths.begin() + i) {
+      throw OptionError("sample_depths_mm", fmt::format("{} given twice", depths[i]));
     }
   }
-  if (c.kinds.empty()) throw OptionError("controllers", "empty");
-  if (c.depths.empty()) throw OptionError("sample_depths_mm", "empty");
+  if (kinds.empty()) throw OptionError("controllers", "empty");
+  if (depths.empty()) throw OptionError("sample_depths_mm", "empty");
   if (o.trials < 1 || o.trials > 1000) throw OptionError("trials", "must be in [1, 1000]");
   if (o.jobs < 0 || o.jobs > 256) throw OptionError("jobs", "must be in [0, 256] (0: all cores)");
   if (o.subjects < 1 || o.subjects > kSubjectCount) {
@@ -361,6 +360,14 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
     throw OptionError("ideal_noise", fmt::format("must be in [0.01, 10] N (got {})", o.ideal_force_sd));
   }
   CheckPalpationCommon(o.common);
+}
+
+TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
+  CheckTeleopCompareOptions(o);
+  TeleopCompare c;
+  c.options = o;
+  c.kinds = o.controllers;
+  c.depths = o.sample_depths_mm;
   for (int d : c.depths) {
     c.scene_paths[d] = twin::PalpationScenePath(o.mjcf_dir, d).string();
     c.scenes[d] = std::make_unique<twin::PalpationScene>(twin::LoadPalpationScene(c.scene_paths[d]));
@@ -370,24 +377,76 @@ TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o) {
   return c;
 }
 
-nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress) {
-  const TeleopCompareOptions& a = c.options;
-  const std::vector<teleop::ControllerKind>& kinds = c.kinds;
-  const std::vector<int>& depths = c.depths;
-  struct Job {
-    int c, subject, d, trial;
-    std::uint64_t seed;
-  };
-  // Run (subject, depth, trial) outermost, the controllers innermost: the
-  // paired runs of one seed finish together.
-  std::vector<Job> jobs;
-  for (int s = 0; s < a.subjects; ++s) {
-    for (int d : depths) {
-      for (int t = 0; t < a.trials; ++t) {
-        for (std::size_t k = 0; k < kinds.size(); ++k) {
-          jobs.push_back({static_cast<int>(k), s, d, t, CompareTrialSeed(a.common.seed, s, d, t)});
+namespace {
+
+// A run of the study: controller index, subject index, depth, trial.
+struct CompareJob {
+  int c, subject, d, trial;
+  std::uint64_t seed;
+};
+
+// The study's runs in the report's order: run (subject, depth, trial)
+// outermost, the controllers innermost (the paired runs of one seed finish
+// together).
+std::vector<CompareJob> CompareJobs(const TeleopCompare& c) {
+  std::vector<CompareJob> jobs;
+  for (int s = 0; s < c.options.subjects; ++s) {
+    for (int d : c.depths) {
+      for (int t = 0; t < c.options.trials; ++t) {
+        for (std::size_t k = 0; k < c.kinds.size(); ++k) {
+          jobs.push_back({static_cast<int>(k), s, d, t, CompareTrialSeed(c.options.common.seed, s, d, t)});
         }
       }
+    }
+  }
+  return jobs;
+}
+
+nlohmann::json NumJson(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+double JsonNum(const nlohmann::json& v) { return v.is_number() ? v.get<double>() : NAN; }
+
+template <typename T>
+bool Has(const std::vector<T>& v, const T& x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
+}
+
+std::string RunName(const TeleopCompare& c, int k, int subject, int d, int trial) {
+  return fmt::format("run ({}, {}, {} mm, trial {})", teleop::ControllerName(c.kinds[k]),
+                     subject >= 0 && subject < kSubjectCount ? Subject(subject).name : std::to_string(subject), d,
+                     trial);
+}
+
+}  // namespace
+
+void CheckTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s) {
+  auto check = [](const auto& items, const char* field, auto in_study, auto show) {
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      if (!in_study(items[i])) throw OptionError(field, fmt::format("{} is not in the study", show(items[i])));
+      if (std::find(items.begin(), items.begin() + i, items[i]) != items.begin() + i) {
+        throw OptionError(field, fmt::format("{} given twice", show(items[i])));
+      }
+    }
+  };
+  auto number = [](int v) { return std::to_string(v); };
+  check(s.subjects, "subset.subjects", [&](int v) { return v >= 0 && v < c.options.subjects; },
+        [](int v) { return v >= 0 && v < kSubjectCount ? std::string(Subject(v).name) : std::to_string(v); });
+  check(s.sample_depths_mm, "subset.sample_depths_mm", [&](int v) { return Has(c.depths, v); }, number);
+  check(s.trials, "subset.trials", [&](int v) { return v >= 0 && v < c.options.trials; }, number);
+  check(s.controllers, "subset.controllers", [&](teleop::ControllerKind k) { return Has(c.kinds, k); },
+        [](teleop::ControllerKind k) { return std::string(teleop::ControllerName(k)); });
+}
+
+nlohmann::json RunTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s,
+                                      std::atomic<std::int64_t>* progress) {
+  CheckTeleopCompareSubset(c, s);
+  const TeleopCompareOptions& a = c.options;
+  std::vector<CompareJob> jobs;
+  for (const CompareJob& jb : CompareJobs(c)) {
+    if ((s.subjects.empty() || Has(s.subjects, jb.subject)) &&
+        (s.sample_depths_mm.empty() || Has(s.sample_depths_mm, jb.d)) &&
+        (s.trials.empty() || Has(s.trials, jb.trial)) &&
+        (s.controllers.empty() || Has(s.controllers, c.kinds[jb.c]))) {
+      jobs.push_back(jb);
     }
   }
   std::vector<PalpationTrialResult> results(jobs.size());
@@ -395,8 +454,8 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   const double c0 = ProcessCpuSeconds();
   try {
     ParallelForEach(static_cast<std::int64_t>(jobs.size()), c.threads, [&](int /*worker*/, std::int64_t i) {
-      const Job& jb = jobs[i];
-      TrialOptions o = MakeSubjectTrialOptions(a.common, kinds[jb.c], c.gains[jb.c], jb.seed, jb.subject, a.task);
+      const CompareJob& jb = jobs[i];
+      TrialOptions o = MakeSubjectTrialOptions(a.common, c.kinds[jb.c], c.gains[jb.c], jb.seed, jb.subject, a.task);
       o.position_weber = a.position_weber;
       o.ideal_force_sd = a.ideal_force_sd;
       results[i] = RunPalpationTrial(*c.scenes.at(jb.d), teleop::PhantomModel(), o, false);
@@ -409,6 +468,123 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   const double cpu = ProcessCpuSeconds() - c0;
 
   const teleop::Model model = teleop::PhantomModel();
+  std::vector<std::optional<teleop::HybridParameters>> hybrid(c.kinds.size());
+  for (std::size_t k = 0; k < c.kinds.size(); ++k) {
+    if (c.kinds[k] != teleop::ControllerKind::kProbe) hybrid[k] = teleop::ComputeHybrid(model, c.gains[k]);
+  }
+  nlohmann::json runs = nlohmann::json::array();
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const CompareJob& jb = jobs[i];
+    const auto& m = results[i].metrics;
+    const bool probe = c.kinds[jb.c] == teleop::ControllerKind::kProbe;
+    // The rod half and the away half (index 1 is the + half).
+    const int rod = m.rod_side > 0 ? 1 : 0, away = 1 - rod;
+    const double felt_contrast = m.felt_stiffness[rod] / m.felt_stiffness[away];
+    const double true_contrast = m.true_stiffness[rod] / m.true_stiffness[away];
+    // Z_t(0) of the two-port at the environment the probe met (its true
+    // secant stiffness); the probe feels Z_e itself.
+    auto zt0 = [&](double ke) -> double {
+      if (!std::isfinite(ke)) return NAN;
+      if (probe) return ke;
+      return teleop::TransmittedImpedance(*hybrid[jb.c], ke, 0.0).real();
+    };
+    nlohmann::json r = MetricsJson(m);
+    r["subject"] = Subject(jb.subject).name;
+    r["sample_depth_mm"] = jb.d;
+    r["trial"] = jb.trial;
+    r["seed"] = jb.seed;
+    r["contrast"] = {{"felt", NumJson(felt_contrast)}, {"true", NumJson(true_contrast)}};
+    r["transmitted_N_per_mm"] = {
+        {"felt",
+         {{"rod", NumJson(m.felt_stiffness[rod] / teleop::kMm)}, {"away", NumJson(m.felt_stiffness[away] / teleop::kMm)}}},
+        {"two_port_Zt0",
+         {{"rod", NumJson(zt0(m.true_stiffness[rod]) / teleop::kMm)},
+          {"away", NumJson(zt0(m.true_stiffness[away]) / teleop::kMm)}}}};
+    r["wall_s"] = results[i].wall_seconds;
+    r["cpu_s"] = results[i].cpu_seconds;
+    nlohmann::json expected = nlohmann::json::array();
+    for (int o = 0; o < kObserverCount; ++o) expected.push_back(NumJson(m.observers[o].expected_correct));
+    // What the report's means are made of, unrounded (SI, fractions).
+    nlohmann::json values = {{"correct", m.correct},
+                             {"stable", m.stable()},
+                             {"expected_correct", expected},
+                             {"free_rms_m", NumJson(m.free_rms_m)},
+                             {"force_rms_error_N", NumJson(m.force_rms_error)},
+                             {"force_ratio", NumJson(m.force_ratio)},
+                             {"oscillation_energy_m2_per_s", NumJson(m.oscillation_energy)},
+                             {"felt_contrast", NumJson(felt_contrast)}};
+    runs.push_back({{"controller", teleop::ControllerName(c.kinds[jb.c])},
+                    {"subject", jb.subject},
+                    {"sample_depth_mm", jb.d},
+                    {"trial", jb.trial},
+                    {"seed", jb.seed},
+                    {"report", std::move(r)},
+                    {"values", std::move(values)}});
+  }
+  return {{"kind", "teleop-compare-part"}, {"runs", std::move(runs)}, {"wall_s", wall}, {"cpu_s", cpu}};
+}
+
+nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress) {
+  nlohmann::json part = RunTeleopCompareSubset(c, {}, progress);
+  const double wall = part["wall_s"].get<double>(), cpu = part["cpu_s"].get<double>();
+  return MergeTeleopCompare(c, {std::move(part)}, wall, cpu);
+}
+
+nlohmann::json MergeTeleopCompare(const TeleopCompare& c, const std::vector<nlohmann::json>& parts, double wall,
+                                  double cpu) {
+  const TeleopCompareOptions& a = c.options;
+  const std::vector<teleop::ControllerKind>& kinds = c.kinds;
+  const std::vector<int>& depths = c.depths;
+  const std::vector<CompareJob> jobs = CompareJobs(c);
+  // The parts' runs by (controller, subject, depth, trial).
+  std::map<std::tuple<int, int, int, int>, const nlohmann::json*> found;
+  for (std::size_t p = 0; p < parts.size(); ++p) {
+    const nlohmann::json& part = parts[p];
+    auto bad = [&](const std::string& what) {
+      return std::invalid_argument(fmt::format("teleop compare merge: part {}: {}", p, what));
+    };
+    if (!part.is_object() || part.value("kind", "") != "teleop-compare-part" || !part.contains("runs") ||
+        !part["runs"].is_array()) {
+      throw bad("not a part of teleop compare (kind \"teleop-compare-part\" with \"runs\")");
+    }
+    for (const nlohmann::json& run : part["runs"]) {
+      int k = -1, s = -1, d = -1, t = -1;
+      std::uint64_t seed = 0;
+      try {
+        const auto kind = teleop::ParseController(run.at("controller").get<std::string>());
+        for (std::size_t i = 0; kind && i < kinds.size(); ++i) {
+          if (kinds[i] == *kind) k = static_cast<int>(i);
+        }
+        s = run.at("subject").get<int>();
+        d = run.at("sample_depth_mm").get<int>();
+        t = run.at("trial").get<int>();
+        seed = run.at("seed").get<std::uint64_t>();
+        if (!run.at("report").is_object() || !run.at("values").is_object()) throw std::invalid_argument("");
+      } catch (const std::exception&) {
+        throw bad("a run without controller, subject, sample_depth_mm, trial, seed, report and values");
+      }
+      if (k < 0 || s < 0 || s >= a.subjects || !Has(depths, d) || t < 0 || t >= a.trials) {
+        throw bad(fmt::format("run ({}, subject {}, {} mm, trial {}) is not in the study", run["controller"].dump(),
+                              s, d, t));
+      }
+      if (seed != CompareTrialSeed(a.common.seed, s, d, t)) {
+        throw bad(RunName(c, k, s, d, t) + " has another seed than the study's (another --seed?)");
+      }
+      if (!found.emplace(std::tuple{k, s, d, t}, &run).second) throw bad(RunName(c, k, s, d, t) + " given twice");
+    }
+  }
+  std::vector<const nlohmann::json*> results(jobs.size());
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const CompareJob& jb = jobs[i];
+    const auto it = found.find({jb.c, jb.subject, jb.d, jb.trial});
+    if (it == found.end()) {
+      throw std::invalid_argument("teleop compare merge: " + RunName(c, jb.c, jb.subject, jb.d, jb.trial) +
+                                  " is in no part");
+    }
+    results[i] = it->second;
+  }
+  if (found.size() != jobs.size()) throw std::logic_error("MergeTeleopCompare: runs outside the study");
+
   nlohmann::json controllers = nlohmann::json::object();
   std::string table = fmt::format("percent correct (half-mean observer, {} subject(s) x {} trials per cell, task {})\n{:<8}",
                                   a.subjects, a.trials, PalpationTaskName(a.task), "");
@@ -417,12 +593,8 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   std::string expected_table = "mean expected percent correct per observer\n" + fmt::format("{:<8}", "");
   for (ObserverKind k : kObservers) expected_table += fmt::format(" {:>11}", ObserverName(k));
   expected_table += fmt::format(" {:>13}\n", "felt contrast");
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   for (std::size_t k = 0; k < kinds.size(); ++k) {
     const std::string name = teleop::ControllerName(kinds[k]);
-    const bool probe = kinds[k] == teleop::ControllerKind::kProbe;
-    std::optional<teleop::HybridParameters> hybrid;
-    if (!probe) hybrid = teleop::ComputeHybrid(model, c.gains[k]);
     nlohmann::json samples = nlohmann::json::object(), runs = nlohmann::json::array();
     double free_sum = 0, ferr_sum = 0, ratio_sum = 0, osc_sum = 0, contrast_sum = 0;
     double expected_sum[kObserverCount] = {0, 0, 0, 0};
@@ -432,51 +604,31 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
       int correct = 0, n = 0, stable_runs = 0;
       for (std::size_t i = 0; i < jobs.size(); ++i) {
         if (jobs[i].c != static_cast<int>(k) || jobs[i].d != d) continue;
-        const auto& m = results[i].metrics;
+        const nlohmann::json& v = (*results[i])["values"];
+        const bool stable = v.at("stable").get<bool>();
         ++n;
         ++n_all;
-        correct += m.correct;
-        stable_runs += m.stable();
-        unstable += !m.stable();
-        for (int o = 0; o < kObserverCount; ++o) expected_sum[o] += m.observers[o].expected_correct;
-        if (std::isfinite(m.free_rms_m)) {
-          free_sum += teleop::kMm * m.free_rms_m;
+        correct += v.at("correct").get<bool>();
+        stable_runs += stable;
+        unstable += !stable;
+        for (int o = 0; o < kObserverCount; ++o) expected_sum[o] += JsonNum(v.at("expected_correct").at(o));
+        const double free_rms = JsonNum(v.at("free_rms_m")), ferr = JsonNum(v.at("force_rms_error_N"));
+        const double ratio = JsonNum(v.at("force_ratio")), felt_contrast = JsonNum(v.at("felt_contrast"));
+        if (std::isfinite(free_rms)) {
+          free_sum += teleop::kMm * free_rms;
           ++free_n;
         }
-        if (std::isfinite(m.force_rms_error) && std::isfinite(m.force_ratio)) {
-          ferr_sum += m.force_rms_error;
-          ratio_sum += m.force_ratio;
-          osc_sum += teleop::kMm * teleop::kMm * m.oscillation_energy;
+        if (std::isfinite(ferr) && std::isfinite(ratio)) {
+          ferr_sum += ferr;
+          ratio_sum += ratio;
+          osc_sum += teleop::kMm * teleop::kMm * JsonNum(v.at("oscillation_energy_m2_per_s"));
           ++ferr_n;
         }
-        // The rod half and the away half (index 1 is the + half).
-        const int rod = m.rod_side > 0 ? 1 : 0, away = 1 - rod;
-        const double felt_contrast = m.felt_stiffness[rod] / m.felt_stiffness[away];
-        const double true_contrast = m.true_stiffness[rod] / m.true_stiffness[away];
-        if (m.stable() && std::isfinite(felt_contrast)) {
+        if (stable && std::isfinite(felt_contrast)) {
           contrast_sum += felt_contrast;
           ++contrast_n;
         }
-        // Z_t(0) of the two-port at the environment the probe met (its true
-        // secant stiffness); the probe feels Z_e itself.
-        auto zt0 = [&](double ke) -> double {
-          if (!std::isfinite(ke)) return NAN;
-          if (probe) return ke;
-          return teleop::TransmittedImpedance(*hybrid, ke, 0.0).real();
-        };
-        nlohmann::json r = MetricsJson(m);
-        r["subject"] = Subject(jobs[i].subject).name;
-        r["sample_depth_mm"] = d;
-        r["trial"] = jobs[i].trial;
-        r["seed"] = jobs[i].seed;
-        r["contrast"] = {{"felt", num(felt_contrast)}, {"true", num(true_contrast)}};
-        r["transmitted_N_per_mm"] = {
-            {"felt", {{"rod", num(m.felt_stiffness[rod] / teleop::kMm)}, {"away", num(m.felt_stiffness[away] / teleop::kMm)}}},
-            {"two_port_Zt0", {{"rod", num(zt0(m.true_stiffness[rod]) / teleop::kMm)},
-                              {"away", num(zt0(m.true_stiffness[away]) / teleop::kMm)}}}};
-        r["wall_s"] = results[i].wall_seconds;
-        r["cpu_s"] = results[i].cpu_seconds;
-        runs.push_back(r);
+        runs.push_back((*results[i])["report"]);
       }
       const double pc = n ? 100.0 * correct / n : 0.0;
       samples[std::to_string(d)] = {{"correct", correct}, {"trials", n}, {"percent_correct", pc},
@@ -489,7 +641,7 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
     expected_table += fmt::format("{:<8}", name);
     for (ObserverKind o : kObservers) {
       const double e = n_all ? 100.0 * expected_sum[static_cast<int>(o)] / n_all : NAN;
-      expected[ObserverName(o)] = num(e);
+      expected[ObserverName(o)] = NumJson(e);
       expected_table += fmt::format(" {:>10.2f}%", e);
     }
     const double contrast_mean = contrast_n ? contrast_sum / contrast_n : NAN;
@@ -497,11 +649,11 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
     controllers[name] = {{"gains", PalpationGainsJson(kinds[k], c.gains[k])},
                          {"samples", samples},
                          {"expected_percent_correct_mean", expected},
-                         {"felt_contrast_mean", num(contrast_mean)},
-                         {"tracking", {{"free_space_rms_mm_mean", num(free_mean)}}},
-                         {"force", {{"rms_error_N_mean", num(ferr_mean)},
-                                    {"felt_over_environment_mean", num(ferr_n ? ratio_sum / ferr_n : NAN)}}},
-                         {"oscillation_energy_mm2_per_s_mean", num(ferr_n ? osc_sum / ferr_n : NAN)},
+                         {"felt_contrast_mean", NumJson(contrast_mean)},
+                         {"tracking", {{"free_space_rms_mm_mean", NumJson(free_mean)}}},
+                         {"force", {{"rms_error_N_mean", NumJson(ferr_mean)},
+                                    {"felt_over_environment_mean", NumJson(ferr_n ? ratio_sum / ferr_n : NAN)}}},
+                         {"oscillation_energy_mm2_per_s_mean", NumJson(ferr_n ? osc_sum / ferr_n : NAN)},
                          {"unstable_runs", unstable},
                          {"runs", runs}};
   }

@@ -154,7 +154,9 @@ struct TeleopCompare {
   }
 };
 
-// Checks the options (in the CLI's order), loads the scenes and designs the gains.
+// Checks the options (in the CLI's order): rtw::OptionError naming the field.
+void CheckTeleopCompareOptions(const TeleopCompareOptions& o);
+// Checks the options, loads the scenes and designs the gains.
 TeleopCompare PrepareTeleopCompare(const TeleopCompareOptions& o);
 
 // The seed of run (subject, depth, trial) of the experiment, from the base
@@ -173,6 +175,36 @@ std::uint64_t CompareTrialSeed(std::uint64_t base, int subject, int depth, int t
 // tests, the GLM) are the Python study's (scripts/plot_teleop_study.py). A
 // failed trial throws std::runtime_error.
 nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t>* progress = nullptr);
+
+// ---- a study in parts (python -m rtwin.batch teleop-compare) -------------
+// A part of the study: the runs of these subjects (0-based profile index),
+// rod depths (mm), trials (0-based) and controllers, each a member of the
+// study's; an empty list is all of the study's.
+struct TeleopCompareSubset {
+  std::vector<int> subjects, sample_depths_mm, trials;
+  std::vector<teleop::ControllerKind> controllers;
+};
+
+// rtw::OptionError naming "subset.<list>" for an item outside the study or
+// given twice.
+void CheckTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s);
+
+// Runs the subset's runs of the study `c` (as RunTeleopCompare, on c.threads
+// threads) and returns the part, a JSON object: "kind" "teleop-compare-part",
+// "runs" (per run its controller, subject index, sample_depth_mm, trial and
+// seed, the run's entry of the report and the exact values the report's
+// means are made of), "wall_s", "cpu_s". The values a part holds round-trip
+// through JSON text exactly (non-finite ones are null), so a part stored on
+// disk merges as it was made.
+nlohmann::json RunTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s,
+                                      std::atomic<std::int64_t>* progress = nullptr);
+
+// report.json of the study `c` from parts (in any order, split in any way)
+// that together hold each of its runs once: the report RunTeleopCompare
+// makes, with wall_s and cpu_s as given. std::invalid_argument naming the
+// first run missing, given twice, outside the study or of another seed.
+nlohmann::json MergeTeleopCompare(const TeleopCompare& c, const std::vector<nlohmann::json>& parts,
+                                  double wall_s, double cpu_s);
 
 }  // namespace rtw::experiments
 

@@ -241,5 +241,79 @@ TEST(PalpationRunTest, ControllersShareTheOperatorOfARun) {
   EXPECT_GT(diff, 1e-7);
 }
 
+// Timing fields out: what a study run in parts must equal.
+nlohmann::json WithoutTimings(nlohmann::json r) {
+  r.erase("wall_s");
+  r.erase("cpu_s");
+  for (auto& [name, c] : r["controllers"].items()) {
+    for (auto& run : c["runs"]) {
+      run.erase("wall_s");
+      run.erase("cpu_s");
+    }
+  }
+  return r;
+}
+
+// The study in parts (one per trial, stored as JSON text and merged in
+// another order) is the one call's report; a part missing, given twice or of
+// another seed is an error naming the run.
+TEST(PalpationRunTest, StudyInPartsMergesToTheOneCallReport) {
+  TeleopCompareOptions o;
+  o.controllers = {teleop::ControllerKind::kPerr, teleop::ControllerKind::kProbe};
+  o.sample_depths_mm = {12};
+  o.trials = 2;
+  o.jobs = 2;
+  o.common.duration = 1.0;
+  o.mjcf_dir = Mjcf();
+  const TeleopCompare c = PrepareTeleopCompare(o);
+  const nlohmann::json whole = RunTeleopCompare(c);
+  std::vector<nlohmann::json> parts;
+  std::atomic<std::int64_t> done{0};
+  for (int t : {1, 0}) {
+    TeleopCompareSubset s;
+    s.trials = {t};
+    const nlohmann::json part = RunTeleopCompareSubset(c, s, &done);
+    EXPECT_EQ(part["runs"].size(), 2u);
+    parts.push_back(nlohmann::json::parse(part.dump()));  // as stored on disk
+  }
+  EXPECT_EQ(done.load(), 4);
+  const nlohmann::json merged = MergeTeleopCompare(c, parts, 1.5, 2.5);
+  EXPECT_EQ(merged["wall_s"], 1.5);
+  EXPECT_EQ(merged["cpu_s"], 2.5);
+  EXPECT_EQ(WithoutTimings(merged), WithoutTimings(whole));
+  // A split by controller merges the same.
+  TeleopCompareSubset by_perr, by_probe;
+  by_perr.controllers = {teleop::ControllerKind::kPerr};
+  by_probe.controllers = {teleop::ControllerKind::kProbe};
+  const nlohmann::json perr = RunTeleopCompareSubset(c, by_perr), probe = RunTeleopCompareSubset(c, by_probe);
+  EXPECT_EQ(WithoutTimings(MergeTeleopCompare(c, {probe, perr}, 0, 0)), WithoutTimings(whole));
+
+  auto merge_message = [&](const std::vector<nlohmann::json>& ps) {
+    return Message([&] { MergeTeleopCompare(c, ps, 0, 0); });
+  };
+  EXPECT_EQ(merge_message({parts[0]}), "teleop compare merge: run (perr, s1, 12 mm, trial 0) is in no part");
+  EXPECT_EQ(merge_message({parts[0], parts[1], parts[0]}),
+            "teleop compare merge: part 2: run (perr, s1, 12 mm, trial 1) given twice");
+  nlohmann::json reseeded = parts[1];
+  reseeded["runs"][0]["seed"] = reseeded["runs"][0]["seed"].get<std::uint64_t>() + 1;
+  EXPECT_EQ(merge_message({parts[0], reseeded}),
+            "teleop compare merge: part 1: run (perr, s1, 12 mm, trial 0) has another seed than the study's "
+            "(another --seed?)");
+  EXPECT_EQ(merge_message({nlohmann::json::object()}),
+            "teleop compare merge: part 0: not a part of teleop compare (kind \"teleop-compare-part\" with \"runs\")");
+  TeleopCompareSubset outside;
+  outside.trials = {2};
+  EXPECT_EQ(Message([&] { RunTeleopCompareSubset(c, outside); }), "subset.trials: 2 is not in the study");
+  outside = {};
+  outside.sample_depths_mm = {12, 12};
+  EXPECT_EQ(Message([&] { RunTeleopCompareSubset(c, outside); }), "subset.sample_depths_mm: 12 given twice");
+  outside = {};
+  outside.controllers = {teleop::ControllerKind::kKff};
+  EXPECT_EQ(Message([&] { RunTeleopCompareSubset(c, outside); }), "subset.controllers: kff is not in the study");
+  outside = {};
+  outside.subjects = {1};
+  EXPECT_EQ(Message([&] { RunTeleopCompareSubset(c, outside); }), "subset.subjects: s2 is not in the study");
+}
+
 }  // namespace
 }  // namespace rtw::experiments
