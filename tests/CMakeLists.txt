@@ -199,7 +199,7 @@ set_tests_properties(mjcf.generated PROPERTIES LABELS mjcf TIMEOUT 300
 # The Python package (python/, tests/python/): one CTest test per pytest file,
 # run with the project's .venv against this build (label `python`).
 if(RTW_BUILD_PYTHON)
-  foreach(_name kinematics replay twin batch batch_outputs batch_cache teleop_haptics
+  foreach(_name kinematics replay twin batch batch_outputs batch_cache batch_teleop_compare teleop_haptics
                 teleop_haptics_runs calibration media indentation teleop_serve api_errors teleop_study
                 report_schemas)
     add_test(NAME python.${_name}

@@ -102,6 +102,9 @@ from ._rtwin import (  # noqa: F401
     synth_recording,
     teleop_alpha_curve,
     teleop_compare,
+    teleop_compare_check,
+    teleop_compare_merge,
+    teleop_compare_part,
     teleop_design,
     teleop_evaluate,
     teleop_kalman,
@@ -235,6 +238,54 @@ def _plot_calibration(json_path, png_path):
     if r.returncode < 0:
         return "the plot script was killed"
     return f"the plot script failed (exit {r.returncode})"
+
+
+_STUDY_MODULE = None
+
+
+def _study_module():
+    """scripts/plot_teleop_study.py as a module (loaded once), or the reason
+    it cannot be, in the words of the CLI's warning."""
+    global _STUDY_MODULE
+    if _STUDY_MODULE is None:
+        import importlib.util
+        import sys
+        script = _os.path.join(SCRIPTS_DIR, "plot_teleop_study.py")
+        if not _os.access(script, _os.R_OK):
+            return f"plot script {script} not found (set RTWIN_SCRIPTS_DIR)"
+        spec = importlib.util.spec_from_file_location("rtwin_plot_teleop_study", script)
+        module = importlib.util.module_from_spec(spec)
+        try:
+            spec.loader.exec_module(module)
+        except SystemExit as e:  # exit 3: numpy, pandas, statsmodels, scipy or matplotlib missing
+            if e.code == 3:
+                return f"matplotlib is not available to {sys.executable}"
+            return f"the plot script failed (exit {e.code})"
+        _STUDY_MODULE = module
+    return _STUDY_MODULE
+
+
+def _teleop_study(report, folder=None, plots=True):
+    """The "statistics" block of `rtwin teleop compare`'s report.json: the
+    study.json of scripts/plot_teleop_study.py on `report` (the same analysis
+    the CLI runs), with `folder` (a str) also its psychometric.png and
+    paired.png drawn there. {"skipped": why} when plots is False (the CLI's
+    --no-plots) or without the script or its libraries (with a
+    RuntimeWarning, as the CLI's warning)."""
+    import json
+    import warnings
+    if not plots:
+        return {"skipped": "--no-plots"}
+    module = _study_module()
+    if isinstance(module, str):
+        warnings.warn(f"statistics and plots skipped: {module}", RuntimeWarning, stacklevel=3)
+        return {"skipped": module}
+    df, study = module.analyse(report)
+    if folder is not None:
+        module.plot_psychometric(df, study, _os.path.join(folder, "psychometric.png"))
+        module.plot_paired(study, _os.path.join(folder, "paired.png"))
+    # As the CLI reads it back from study.json (tuples as lists, no NaN).
+    return json.loads(json.dumps(study, allow_nan=False))
 
 
 def plot(kind, folder):

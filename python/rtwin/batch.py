@@ -1,7 +1,8 @@
 """Batch runs of rtwin on Dask (docs/python.md).
 
 One Dask task per trial (replay), per port-grid elevation (ports), per gain
-point (teleop-sweep) or per seed (calibration-mc); every
+point (teleop-sweep), per seed (calibration-mc) or per palpation run
+(subject, sample, trial) of every controller (teleop-compare); every
 finished task's result is stored on disk under a key of its inputs (the file
 contents, the settings, the rtwin version), so a batch that was interrupted
 resumes where it stopped, and a repeated batch recomputes nothing. Each cache
@@ -19,6 +20,7 @@ Command line::
     python -m rtwin.batch teleop-sweep --arch perr,kff,pff --kp 0.1,0.3,1 \
         --kd 0.001,0.01 --kf 0.1,0.5,1 [--alpha 0.25,0.5] --out DIR
     python -m rtwin.batch calibration-mc --seeds 1:100 --out DIR
+    python -m rtwin.batch teleop-compare --subjects 3 --trials 20 [--task tap] --out DIR
 
 ``--scheduler local`` (the default) starts a ``distributed.LocalCluster`` with
 one single-threaded worker process per core; an address connects to a running
@@ -1047,6 +1049,90 @@ def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", worke
 
 
 # ---------------------------------------------------------------------------
+# teleop-compare
+
+#: The study options of :func:`teleop_compare` (those of rtwin.teleop_compare
+#: and ``rtwin teleop compare``; jobs is the batch's: one thread per task).
+COMPARE_OPTIONS = ("controllers", "samples", "trials", "subjects", "task", "seed", "delay_ms",
+                   "jitter_ms", "loss", "k_hop", "target_force", "weber", "scale", "duration",
+                   "position_weber", "ideal_noise")
+
+
+def teleop_compare_task(study, subject, sample, trial, out_file):
+    """The runs (subject, sample, trial) of the study, every controller of it
+    (the paired runs of one seed): rtwin.teleop_compare_part on one thread;
+    stores the part as JSON."""
+    if not _entry_ok(out_file):
+        _store_json(rtwin.teleop_compare_part(**study, jobs=1, subset_subjects=[subject],
+                                              subset_samples=[sample], subset_trials=[trial]),
+                    out_file)
+    return out_file
+
+
+def _scenes_digest(mjcf_dir):
+    """sha256 of the scene folder's MJCF files (the palpation scenes include
+    the gel, block and arm files beside them)."""
+    names = sorted(n for n in os.listdir(mjcf_dir) if n.endswith(".xml"))
+    return _file_digests([os.path.join(mjcf_dir, n) for n in names])
+
+
+def teleop_compare(out, scheduler="local", workers=None, cache=None, client=None, progress=True,
+                   plots=True, scheduler_timeout=SCHEDULER_TIMEOUT, **study):
+    """``rtwin teleop compare --out OUT`` on Dask: the study (the options of
+    :func:`rtwin.teleop_compare` in `study`: controllers, samples, trials,
+    subjects, task, seed, the channel, operator and observer options; jobs
+    is not one: each task runs on one thread) split into one task per run
+    (subject, sample, trial), each running that run for every controller,
+    merged by rtwin's own merge (rtwin.teleop_compare_merge) into the report
+    the one command writes, with the same statistics block, psychometric.png
+    and paired.png (plots=False: none, as --no-plots). A task's cache key
+    holds the run, the controllers, every other study option, the scene
+    files' contents and the rtwin version but not trials or subjects, so a
+    larger study reuses the runs of a smaller one. wall_s of the report is
+    this call's, cpu_s the sum of its parts' (cached ones included).
+    Returns a dict: report, and the task counts (as :func:`replay`)."""
+    unknown = set(study) - set(COMPARE_OPTIONS)
+    if unknown:
+        raise TypeError(f"teleop_compare: unknown options {sorted(unknown)}")
+    _check_workers(workers)
+    _check_timeout(scheduler_timeout)
+    _scheduler_address(scheduler)
+    # Checked and normalised by the library (the messages of rtwin.teleop_compare).
+    options = rtwin.teleop_compare_check(**study)
+    options.pop("jobs")
+    mjcf_dir = options["mjcf_dir"]
+    scene_files = _scenes_digest(mjcf_dir)
+    cache = cache or default_cache_dir()
+    run_options = {k: v for k, v in options.items() if k not in ("trials", "subjects", "mjcf_dir")}
+    entries = []
+    for subject in range(1, options["subjects"] + 1):
+        for sample in options["samples"]:
+            for trial in range(options["trials"]):
+                key = task_key("teleop-compare", {"options": run_options, "subject": subject,
+                                                  "sample": sample, "trial": trial,
+                                                  "scenes": {os.path.basename(f): d for f, d
+                                                             in scene_files.items()}})
+                path = os.path.join(cache, "teleop-compare", key + ".json")
+                entries.append((key, path, teleop_compare_task,
+                                (options, subject, sample, trial, path)))
+    seeds = {"seed": options["seed"]}
+    with output_set(out, "rtwin.batch teleop-compare", inputs=list(scene_files), seeds=seeds) as folder:
+        start = time.monotonic()
+        computed, recomputed = _run_cached("teleop-compare", entries, client, scheduler, workers,
+                                            progress, scheduler_timeout)
+        parts = _load_json(e[1] for e in entries)
+        # The extension's own merge (not the wrapper: the report carries the
+        # provenance of this output set); the statistics and plots as the CLI's.
+        report = rtwin._rtwin.teleop_compare_merge(
+            parts, **options, jobs=1, plots=False, wall_s=time.monotonic() - start,
+            cpu_s=sum(p["cpu_s"] for p in parts))
+        report["statistics"] = rtwin._teleop_study(report, folder.temporary_path, plots)
+        _write_json(report, folder.file("report.json"))
+    return {"report": report, "computed": computed, "cached": len(entries) - computed,
+            "recomputed": recomputed, "parts": [e[1] for e in entries]}
+
+
+# ---------------------------------------------------------------------------
 # Command line
 
 
@@ -1149,6 +1235,30 @@ def main(argv=None):
                    help="teleop model JSON (docs/formats.md; default: the Phantom 1.5 model)")
     t.add_argument("--out", required=True, help="output folder (sweep.json, sweep.csv)")
     _add_cluster(t)
+    tc = sub.add_parser("teleop-compare",
+                        help="rtwin teleop compare (the palpation study), one task per run "
+                             "(subject, sample, trial) with every controller")
+    tc.add_argument("--controllers", default=None, help="comma-separated: perr,kff,pff,probe (default all)")
+    tc.add_argument("--samples", default=None, help="comma-separated rod depths (mm): 8,10,12,14 (default all)")
+    tc.add_argument("--trials", type=int, default=None, help="trials per controller and sample, in [1, 1000] (20)")
+    tc.add_argument("--subjects", type=int, default=None, help="operator profiles s1 .. sN, N in [1, 3] (1)")
+    tc.add_argument("--task", default=None, help="scan (the thesis's 2 Hz palpation) or tap (20 Hz) (scan)")
+    tc.add_argument("--seed", type=int, default=None, help="seed of the study, in [0, 2^64 - 1] (1)")
+    for flag, what in (("--delay-ms", "one-way channel delay, ms, in [0, 1000]"),
+                       ("--jitter-ms", "channel jitter, ms, in [0, 1000]"),
+                       ("--loss", "packet-loss probability in [0, 1)"),
+                       ("--k-hop", "operator arm stiffness, N/mm, in [0.2, 2]"),
+                       ("--target-force", "operator's push, N, in (0, 5]"),
+                       ("--weber", "stiffness Weber fraction, in [0, 2]"),
+                       ("--scale", "slave m per master m, in [0.1, 10]"),
+                       ("--duration", "trial length, s, in [1, 60]"),
+                       ("--position-weber", "compliance observer's depth Weber fraction, in [0.01, 2]"),
+                       ("--ideal-noise", "ideal observer's force noise, N per 10 ms, in [0.01, 10]")):
+        tc.add_argument(flag, type=_finite_arg, default=None, help=what + " (default: rtwin teleop compare's)")
+    tc.add_argument("--no-plots", action="store_true",
+                    help="no statistics block or plots (as rtwin teleop compare --no-plots)")
+    tc.add_argument("--out", required=True, help="output folder (report.json, psychometric.png, paired.png)")
+    _add_cluster(tc)
     c = sub.add_parser("calibration-mc", help="kinematic-calibration Monte Carlo, one task per seed")
     c.add_argument("--seeds", default="1:20", help="seeds: lo:hi (inclusive) or a,b,c")
     c.add_argument("--samples", type=int, default=300, help="poses per synthetic recording")
@@ -1177,6 +1287,16 @@ def main(argv=None):
                   f"{s['outliers']}, flagged {s['flagged']}")
             _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'summary.json')}")
+        elif a.command == "teleop-compare":
+            study = {k: getattr(a, k) for k in COMPARE_OPTIONS if getattr(a, k) is not None}
+            r = teleop_compare(a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
+                               progress=not a.no_progress, plots=not a.no_plots,
+                               scheduler_timeout=a.scheduler_timeout, **study)
+            rep = r["report"]
+            stats = rep["statistics"]
+            print(rep["table"] + (stats["table"] if isinstance(stats.get("table"), str) else ""), end="")
+            _print_counts(r)
+            print(f"wrote {os.path.join(a.out, 'report.json')}")
         elif a.command == "teleop-sweep":
             r = teleop_sweep(a.out, arch=a.arch.split(","), kp=_floats(a.kp, "--kp"),
                              kd=_floats(a.kd, "--kd"), kf=_floats(a.kf, "--kf"),

@@ -16,9 +16,11 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 
 #include "rtwin/experiments/teleop_multirate.h"
 #include "python/src/bindings.h"
+#include "rtwin/src/base/json_file.h"
 #include "rtwin/src/base/output.h"
 #include "rtwin/teleop/model.h"
 #include "rtwin/experiments/palpation_run.h"
@@ -95,6 +97,56 @@ nb::dict SeriesDict(std::vector<experiments::TrialSample>&& samples) {
   std::vector<std::uint8_t> c(contact.begin(), contact.end());
   d["contact"] = np.attr("asarray")(TakeArray(std::move(c), {n}), "dtype"_a = "bool");
   return d;
+}
+
+// The study's options, as the CLI's RunCompare sets them (a message names
+// the argument).
+experiments::TeleopCompareOptions CompareOptions(const nb::handle& controllers, const nb::handle& samples,
+                                                 int trials, int jobs, std::uint64_t seed, double delay_ms,
+                                                 double jitter_ms, double loss, double k_hop, double target_force,
+                                                 double weber, double scale, double duration, int subjects,
+                                                 const std::string& task, double position_weber,
+                                                 double ideal_noise, const nb::handle& mjcf_dir) {
+  experiments::TeleopCompareOptions o;
+  o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
+  o.controllers = experiments::ParseControllerList(ListArgument(controllers), "controllers");
+  o.sample_depths_mm = experiments::ParseSampleList(ListArgument(samples), "samples");
+  o.trials = trials;
+  o.jobs = jobs;
+  o.subjects = subjects;
+  o.task = experiments::ParsePalpationTask(task, "task");
+  o.position_weber = position_weber;
+  o.ideal_force_sd = ideal_noise;
+  o.mjcf_dir = MjcfDirArgument(mjcf_dir);
+  return o;
+}
+
+// The CLI's last step of `teleop compare`: the report's "statistics" from
+// scripts/plot_teleop_study.py (rtwin._teleop_study, with the GIL; its plots
+// drawn into the set), then report.json and the set committed.
+nb::dict FinishCompare(nlohmann::json report, OutputFolder* folder, bool plots) {
+  nb::object study = nb::module_::import_("rtwin").attr("_teleop_study");
+  nb::object where = nb::none();
+  if (folder != nullptr) {
+    folder->File("psychometric.png");
+    folder->File("paired.png");
+    where = nb::str(folder->temporary_path().c_str());
+  }
+  report["statistics"] = PythonToJson(study(JsonToPython(report), where, plots));
+  RequireFiniteJson(report, "teleop compare: report.json");
+  if (folder != nullptr) {
+    WriteReportJson(folder->File("report.json"), report);
+    folder->Commit();
+  }
+  return nb::cast<nb::dict>(JsonToPython(report));
+}
+
+// The numbers of a list argument (None: empty, all of the study's).
+std::vector<int> IntListArgument(const nb::handle& o) {
+  std::vector<int> out;
+  if (o.is_none()) return out;
+  for (nb::handle item : o) out.push_back(nb::cast<int>(item));
+  return out;
 }
 
 }  // namespace
@@ -213,46 +265,37 @@ void BindTeleopTrials(nb::module_& m) {
       "one set (no teleop.png). Bad options raise ValueError naming the argument (the CLI's "
       "message with the argument for the flag) and write nothing. The GIL is released.");
 
+#define RTW_COMPARE_PARAMS                                                                                \
+  const nb::handle &controllers, const nb::handle &samples, int trials, int jobs, std::uint64_t seed,   \
+      double delay_ms, double jitter_ms, double loss, double k_hop, double target_force, double weber, \
+      double scale, double duration, int subjects, const std::string &task, double position_weber,     \
+      double ideal_noise
+#define RTW_COMPARE_ARGS                                                                                  \
+  controllers, samples, trials, jobs, seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, \
+      duration, subjects, task, position_weber, ideal_noise
+#define RTW_COMPARE_NB_ARGS                                                                                    \
+  nb::arg("controllers") = "perr,kff,pff,probe", nb::arg("samples") = "8,10,12,14", nb::arg("trials") = 20,   \
+      nb::arg("jobs") = 0, nb::arg("seed") = 1, nb::arg("delay_ms") = 0.0, nb::arg("jitter_ms") = 0.0,         \
+      nb::arg("loss") = 0.0, nb::arg("k_hop") = kd.k_hop, nb::arg("target_force") = kd.target_force,           \
+      nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0, nb::arg("duration") = 10.0, nb::arg("subjects") = 1, \
+      nb::arg("task") = "scan", nb::arg("position_weber") = experiments::ObserverSet{}.position_weber,        \
+      nb::arg("ideal_noise") = experiments::ObserverSet{}.ideal_force_sd
   m.def(
       "teleop_compare",
-      [](const nb::handle& controllers, const nb::handle& samples, int trials, int jobs, std::uint64_t seed,
-         double delay_ms, double jitter_ms, double loss, double k_hop, double target_force, double weber,
-         double scale, double duration, int subjects, const std::string& task, double position_weber,
-         double ideal_noise, const nb::handle& out, const nb::handle& mjcf_dir) {
-        experiments::TeleopCompareOptions o;
-        o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
-        o.controllers = experiments::ParseControllerList(ListArgument(controllers), "controllers");
-        o.sample_depths_mm = experiments::ParseSampleList(ListArgument(samples), "samples");
-        o.trials = trials;
-        o.jobs = jobs;
-        o.subjects = subjects;
-        o.task = experiments::ParsePalpationTask(task, "task");
-        o.position_weber = position_weber;
-        o.ideal_force_sd = ideal_noise;
-        o.mjcf_dir = MjcfDirArgument(mjcf_dir);
+      [](RTW_COMPARE_PARAMS, bool plots, const nb::handle& out, const nb::handle& mjcf_dir) {
+        const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
         const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
+        std::unique_ptr<OutputFolder> folder;
         {
           nb::gil_scoped_release release;
           const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
-          std::unique_ptr<OutputFolder> folder;
           if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
           report = experiments::RunTeleopCompare(c);
-          if (folder) {
-            WriteReportJson(folder->File("report.json"), report);
-            folder->Commit();
-          }
         }
-        return nb::cast<nb::dict>(JsonToPython(report));
+        return FinishCompare(std::move(report), folder.get(), plots);
       },
-      nb::arg("controllers") = "perr,kff,pff,probe", nb::arg("samples") = "8,10,12,14",
-      nb::arg("trials") = 20, nb::arg("jobs") = 0, nb::arg("seed") = 1, nb::arg("delay_ms") = 0.0,
-      nb::arg("jitter_ms") = 0.0, nb::arg("loss") = 0.0, nb::arg("k_hop") = kd.k_hop,
-      nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
-      nb::arg("duration") = 10.0, nb::arg("subjects") = 1, nb::arg("task") = "scan",
-      nb::arg("position_weber") = experiments::ObserverSet{}.position_weber,
-      nb::arg("ideal_noise") = experiments::ObserverSet{}.ideal_force_sd, nb::arg("out") = nb::none(),
-      nb::arg("mjcf_dir") = nb::none(),
+      RTW_COMPARE_NB_ARGS, nb::arg("plots") = true, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
       "The palpation experiment (thesis 4.6), as `rtwin teleop compare`: every controller of "
       "`controllers` (a comma-separated str or a list of 'perr', 'kff', 'pff', 'probe', each with "
       "the design tools' optimum gains) on every sample of `samples` (rod depths in mm: a str "
@@ -262,10 +305,97 @@ void BindTeleopTrials(nb::module_& m) {
       "Channel and operator options as teleop_run (delay_ms, jitter_ms "
       "ms; k_hop N/mm; target_force N; duration s). Returns the dict of the CLI's report.json: "
       "per controller its gains, percent correct per sample, tracking (mm) and force (N) means, "
-      "unstable runs and every run's metrics; table (the text the CLI prints); wall_s, cpu_s and "
-      "each run's wall_s, cpu_s are timings. With out= (a folder) writes the CLI's report.json "
-      "(without the statistics block and plots, which the CLI adds from scripts/plot_teleop_study.py). Bad options raise ValueError naming the argument (the CLI's message with the argument for the flag) and write "
-      "nothing. The GIL is released.");
+      "unstable runs and every run's metrics; table (the text the CLI prints); statistics (the "
+      "study.json of scripts/plot_teleop_study.py, as the CLI's; plots=False: {'skipped': "
+      "'--no-plots'}, the CLI's --no-plots); wall_s, cpu_s and each run's wall_s, cpu_s are "
+      "timings. With out= (a folder) writes the CLI's set: report.json, psychometric.png and "
+      "paired.png. Bad options raise ValueError naming the argument (the CLI's message with the "
+      "argument for the flag) and write nothing. The GIL is released while the trials run.");
+
+  m.def(
+      "teleop_compare_part",
+      [](RTW_COMPARE_PARAMS, const nb::handle& subset_subjects, const nb::handle& subset_samples,
+         const nb::handle& subset_trials, const nb::handle& subset_controllers, const nb::handle& mjcf_dir) {
+        const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
+        experiments::TeleopCompareSubset s;
+        for (int k : IntListArgument(subset_subjects)) s.subjects.push_back(k - 1);  // s<k>
+        s.trials = IntListArgument(subset_trials);
+        if (!subset_samples.is_none()) {
+          s.sample_depths_mm = experiments::ParseSampleList(ListArgument(subset_samples), "subset_samples");
+        }
+        if (!subset_controllers.is_none()) {
+          s.controllers = experiments::ParseControllerList(ListArgument(subset_controllers), "subset_controllers");
+        }
+        nlohmann::json part;
+        {
+          nb::gil_scoped_release release;
+          const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
+          part = experiments::RunTeleopCompareSubset(c, s);
+        }
+        return nb::cast<nb::dict>(JsonToPython(part));
+      },
+      RTW_COMPARE_NB_ARGS, nb::arg("subset_subjects") = nb::none(), nb::arg("subset_samples") = nb::none(),
+      nb::arg("subset_trials") = nb::none(), nb::arg("subset_controllers") = nb::none(),
+      nb::arg("mjcf_dir") = nb::none(),
+      "A part of the teleop_compare study (the same options): only the runs of subset_subjects "
+      "(numbers k of the profiles s<k>), subset_samples (rod depths, mm), subset_trials (0-based, "
+      "as the report's 'trial') and subset_controllers, each None for all of the study's. Returns "
+      "the part, a JSON-able dict (kind 'teleop-compare-part'; per run its controller, subject "
+      "index, sample_depth_mm, trial, seed, its entry of the report and the exact values of the "
+      "report's means), for teleop_compare_merge. An item outside the study raises ValueError "
+      "'subset.<list>: ...'. The GIL is released.");
+
+  m.def(
+      "teleop_compare_merge",
+      [](const std::vector<nb::object>& parts, RTW_COMPARE_PARAMS, double wall_s, double cpu_s, bool plots,
+         const nb::handle& out, const nb::handle& mjcf_dir) {
+        const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
+        std::vector<nlohmann::json> ps;
+        for (const nb::object& p : parts) ps.push_back(PythonToJson(p));
+        const std::string dir = PathArgument(out, "out");
+        nlohmann::json report;
+        std::unique_ptr<OutputFolder> folder;
+        {
+          nb::gil_scoped_release release;
+          const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
+          report = experiments::MergeTeleopCompare(c, ps, wall_s, cpu_s);
+        }
+        return FinishCompare(std::move(report), folder.get(), plots);
+      },
+      nb::arg("parts"), RTW_COMPARE_NB_ARGS, nb::arg("wall_s") = 0.0, nb::arg("cpu_s") = 0.0,
+      nb::arg("plots") = true, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
+      "The teleop_compare report of a study (the same options) from its parts "
+      "(teleop_compare_part dicts, in any order, together holding each run once): the report "
+      "teleop_compare returns, statistics included, with wall_s and cpu_s (s) as given. With out= "
+      "writes teleop_compare's set. A run missing, given twice or of another seed raises "
+      "ValueError naming it.");
+  m.def(
+      "teleop_compare_check",
+      [](RTW_COMPARE_PARAMS, const nb::handle& mjcf_dir) {
+        const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
+        experiments::CheckTeleopCompareOptions(o);
+        nlohmann::json names = nlohmann::json::array();
+        for (teleop::ControllerKind k : o.controllers) names.push_back(teleop::ControllerName(k));
+        const nlohmann::json j = {{"controllers", names}, {"samples", o.sample_depths_mm},
+                                  {"trials", o.trials}, {"jobs", o.jobs}, {"seed", o.common.seed},
+                                  {"delay_ms", o.common.delay_ms}, {"jitter_ms", o.common.jitter_ms},
+                                  {"loss", o.common.loss}, {"k_hop", o.common.k_hop},
+                                  {"target_force", o.common.target_force}, {"weber", o.common.weber},
+                                  {"scale", o.common.scale}, {"duration", o.common.duration},
+                                  {"subjects", o.subjects}, {"task", experiments::PalpationTaskName(o.task)},
+                                  {"position_weber", o.position_weber}, {"ideal_noise", o.ideal_force_sd},
+                                  {"mjcf_dir", o.mjcf_dir}};
+        return nb::cast<nb::dict>(JsonToPython(j));
+      },
+      RTW_COMPARE_NB_ARGS, nb::arg("mjcf_dir") = nb::none(),
+      "Checks the options of teleop_compare (the same arguments) without running or loading "
+      "anything (ValueError naming the argument, as teleop_compare's) and returns them as a dict "
+      "of teleop_compare's keyword arguments, defaults filled in and lists as lists "
+      "(controllers' names, samples in mm).");
+#undef RTW_COMPARE_NB_ARGS
+#undef RTW_COMPARE_ARGS
+#undef RTW_COMPARE_PARAMS
 }
 
 }  // namespace rtw::python

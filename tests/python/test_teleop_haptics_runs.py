@@ -25,9 +25,6 @@ def without_compare_timings(report):
     r = json.loads(json.dumps(report))
     for key in ("wall_s", "cpu_s"):
         r.pop(key)
-    # The CLI's statistics block comes from scripts/plot_teleop_study.py, which
-    # the Python call does not run (its docstring says so).
-    r.pop("statistics", None)
     for c in r["controllers"].values():
         for run in c["runs"]:
             run.pop("wall_s")
@@ -129,11 +126,19 @@ def test_teleop_compare_equals_cli(tmp_path, rtwin_exe):
     report = rtwin.teleop_compare(controllers=["kff"], samples=[10], trials=2, jobs=2, seed=5,
                                   duration=1.0, out=tmp_path / "py")
     run_rtwin("teleop", "compare", "--controllers", "kff", "--samples", 10, "--trials", 2, "--jobs",
-              2, "--seed", 5, "--duration", 1, "--no-plots", "--out", tmp_path / "cli")
+              2, "--seed", 5, "--duration", 1, "--out", tmp_path / "cli")
     cli = load_report(tmp_path / "cli" / "report.json")
     assert load_report(tmp_path / "py" / "report.json") == report
+    # The statistics block too: the same scripts/plot_teleop_study.py analysis.
+    assert report["statistics"]["runs"] == 2 and "skipped" not in report["statistics"]
     assert without_compare_timings(report) == without_compare_timings(cli)
     assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
+    assert {"psychometric.png", "paired.png", "report.json"} <= set(os.listdir(tmp_path / "py"))
+    # plots=False is the CLI's --no-plots.
+    quiet = rtwin.teleop_compare(controllers=["kff"], samples=[10], trials=2, jobs=2, seed=5,
+                                 duration=1.0, plots=False, out=tmp_path / "py-quiet")
+    assert quiet["statistics"] == {"skipped": "--no-plots"}
+    assert sorted(os.listdir(tmp_path / "py-quiet")) == [".rtwin-output", "report.json"]
     runs = report["controllers"]["kff"]["runs"]
     assert [r["trial"] for r in runs] == [0, 1] and runs[0]["seed"] != runs[1]["seed"]
     assert report["controllers"]["kff"]["samples"]["10"]["trials"] == 2
