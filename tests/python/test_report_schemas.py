@@ -54,6 +54,9 @@ CLI_CASES = {
                        "local_fixed.json": "haptics-local-design", "local_scaled.json": "haptics-local-design"}),
     "teleop-run": (["teleop", "run", "--controller", "perr", "--sample", "12", "--seed", "3", "--duration", "1",
                     "--no-plots"], {"report.json": "teleop-run"}),
+    # With its statistics block and plots (scripts/plot_teleop_study.py).
+    "teleop-compare": (["teleop", "compare", "--controllers", "perr,probe", "--samples", "8", "--trials", "2",
+                        "--subjects", "2", "--duration", "1"], {"report.json": "teleop-compare"}),
     "haptics-teleop": (["haptics", "multirate", "--teleop", "probe", "--model-rate", "50", "--paradigm", "zoh",
                         "--duration", "1", "--no-plots"], {"report.json": "haptics-teleop"}),
     "haptics-multirate": (["haptics", "multirate", *SLAB, "--model-rate", "20", "--duration", "0.5",
@@ -180,6 +183,22 @@ def test_render_stats(tmp_path):
               "--out", tmp_path / "v.mp4")
     prov = validate(tmp_path / "s.json", "render-stats")["provenance"]
     assert prov["command"][1] == "render"
+
+
+def test_batch_teleop_compare_report(tmp_path):
+    """python -m rtwin.batch teleop-compare writes the report of teleop compare
+    (the same schema), with its own provenance; a report without its
+    statistics block does not validate."""
+    r = rtwin.batch.teleop_compare(tmp_path / "study", scheduler="inline", cache=tmp_path / "cache",
+                                   progress=False, plots=False, controllers="kff", samples="10", trials=1,
+                                   duration=1.0)
+    report = validate(tmp_path / "study" / "report.json", "teleop-compare")
+    assert report["provenance"]["command"] == ["rtwin.batch teleop-compare"]
+    assert report["statistics"] == {"skipped": "--no-plots"} == r["report"]["statistics"]
+    del report["statistics"]
+    schema = REGISTRY.contents("https://rtwin.invalid/schemas/teleop-compare.schema.json")
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.Draft202012Validator(schema, registry=REGISTRY).validate(report)
 
 
 def test_python_provenance(tmp_path):
