@@ -668,7 +668,7 @@ nlohmann::json MergeTeleopCompare(const TeleopCompare& c, const std::vector<nloh
                         {"palpation_rate_factor", p.palpation_rate_factor},
                         {"palpation_amplitude_factor", p.palpation_amplitude_factor},
                         {"tremor_factor", p.tremor_factor},
-                        {"scan_half_length_mm", p.scan_half_length / teleop::kMm}});
+                        {"scan_half_length_mm", teleop::kMm * p.scan_half_length}});
   }
   nlohmann::json report = {
       {"controllers", controllers},
