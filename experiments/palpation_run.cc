@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <optional>
 #include <tuple>
 #include <sstream>
@@ -131,8 +133,15 @@ teleop::Gains LoadPalpationGains(const std::string& path, teleop::ControllerKind
 // alpha 0.5, the design default).
 teleop::Gains DesignedPalpationGains(teleop::ControllerKind kind) {
   if (kind == teleop::ControllerKind::kProbe) return {};
+  // Deterministic and about 0.5 s each: kept for the process (a batch
+  // worker prepares a study per task).
+  static std::mutex mutex;
+  static std::map<teleop::ControllerKind, teleop::Gains> designed;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (const auto it = designed.find(kind); it != designed.end()) return it->second;
   const teleop::Model m = teleop::PhantomModel();
   const teleop::DesignResult r = teleop::Design(m, teleop::ControllerArchitecture(kind), 0.5);
+  designed.emplace(kind, r.gains);
   return r.gains;
 }
 
@@ -418,7 +427,7 @@ std::string RunName(const TeleopCompare& c, int k, int subject, int d, int trial
 
 }  // namespace
 
-void CheckTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s) {
+void CheckTeleopCompareSubset(const TeleopCompareOptions& o, const TeleopCompareSubset& s) {
   auto check = [](const auto& items, const char* field, auto in_study, auto show) {
     for (std::size_t i = 0; i < items.size(); ++i) {
       if (!in_study(items[i])) throw OptionError(field, fmt::format("{} is not in the study", show(items[i])));
@@ -428,17 +437,17 @@ void CheckTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset&
     }
   };
   auto number = [](int v) { return std::to_string(v); };
-  check(s.subjects, "subset.subjects", [&](int v) { return v >= 0 && v < c.options.subjects; },
+  check(s.subjects, "subset.subjects", [&](int v) { return v >= 0 && v < o.subjects; },
         [](int v) { return v >= 0 && v < kSubjectCount ? std::string(Subject(v).name) : std::to_string(v); });
-  check(s.sample_depths_mm, "subset.sample_depths_mm", [&](int v) { return Has(c.depths, v); }, number);
-  check(s.trials, "subset.trials", [&](int v) { return v >= 0 && v < c.options.trials; }, number);
-  check(s.controllers, "subset.controllers", [&](teleop::ControllerKind k) { return Has(c.kinds, k); },
+  check(s.sample_depths_mm, "subset.sample_depths_mm", [&](int v) { return Has(o.sample_depths_mm, v); }, number);
+  check(s.trials, "subset.trials", [&](int v) { return v >= 0 && v < o.trials; }, number);
+  check(s.controllers, "subset.controllers", [&](teleop::ControllerKind k) { return Has(o.controllers, k); },
         [](teleop::ControllerKind k) { return std::string(teleop::ControllerName(k)); });
 }
 
 nlohmann::json RunTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s,
                                       std::atomic<std::int64_t>* progress) {
-  CheckTeleopCompareSubset(c, s);
+  CheckTeleopCompareSubset(c.options, s);
   const TeleopCompareOptions& a = c.options;
   std::vector<CompareJob> jobs;
   for (const CompareJob& jb : CompareJobs(c)) {

@@ -185,9 +185,9 @@ struct TeleopCompareSubset {
   std::vector<teleop::ControllerKind> controllers;
 };
 
-// rtw::OptionError naming "subset.<list>" for an item outside the study or
-// given twice.
-void CheckTeleopCompareSubset(const TeleopCompare& c, const TeleopCompareSubset& s);
+// rtw::OptionError naming "subset.<list>" for an item outside the study of
+// the (checked) options `o` or given twice.
+void CheckTeleopCompareSubset(const TeleopCompareOptions& o, const TeleopCompareSubset& s);
 
 // Runs the subset's runs of the study `c` (as RunTeleopCompare, on c.threads
 // threads) and returns the part, a JSON object: "kind" "teleop-compare-part",

@@ -326,6 +326,8 @@ void BindTeleopTrials(nb::module_& m) {
         if (!subset_controllers.is_none()) {
           s.controllers = experiments::ParseControllerList(ListArgument(subset_controllers), "subset_controllers");
         }
+        experiments::CheckTeleopCompareOptions(o);
+        experiments::CheckTeleopCompareSubset(o, s);  // before the scenes load
         nlohmann::json part;
         {
           nb::gil_scoped_release release;

@@ -62,6 +62,12 @@ FUNCTIONS = {
                         "k_hop": float, "target_force": float, "weber": float, "scale": float,
                         "duration": float, "subjects": int, "position_weber": float,
                         "ideal_noise": float}),
+    # The study in parts: the same options, checked the same way before any work.
+    **{name: (lambda t: {"trials": 1}, {"trials": int, "jobs": int, "delay_ms": float, "duration": float,
+                                        "subjects": int, "ideal_noise": float})
+       for name in ("teleop_compare_check", "teleop_compare_part")},
+    "teleop_compare_merge": (lambda t: {"parts": [], "trials": 1},
+                             {"trials": int, "loss": float, "weber": float, "position_weber": float}),
     "haptics_paradigms": (lambda t: {}, {"model_rate": float, "haptic_rate": float, "lpf_cutoff": float,
                                          "offset": float, "amplitude": float, "frequency": float,
                                          "duration": float, "position_quantum": float,
@@ -185,6 +191,10 @@ RANGE_CASES = [
     ("teleop_run", {"controller": "perr", "duration": 0.5}, "duration"),
     ("teleop_run", {"controller": "perr", "gains": MISSING}, "gains"),
     ("teleop_compare", {"trials": 0}, "trials"),
+    ("teleop_compare_part", {"trials": 2, "subset_trials": [2]}, "subset.trials"),
+    ("teleop_compare_part", {"trials": 2, "subset_samples": "9"}, "subset_samples"),
+    ("teleop_compare_part", {"trials": 2, "subset_controllers": "perr,perr"}, "subset_controllers"),
+    ("teleop_compare_part", {"subjects": 1, "subset_subjects": [2]}, "subset.subjects"),
     ("teleop_compare", {"trials": 100000}, "trials"),
     ("teleop_compare", {"jobs": -1}, "jobs"),
     ("teleop_compare", {"controllers": "perr,nope"}, "controllers"),
