@@ -321,6 +321,11 @@ const std::array<const char*, kNumDynamic>& DynamicNames() {
   return kNames;
 }
 
+const std::array<const char*, kNumDynamic>& DynamicUnits() {
+  static const std::array<const char*, kNumDynamic> kUnits = {"N s/m", "N", "kg", "1", "N m s/rad", "s"};
+  return kUnits;
+}
+
 DynamicParameters ReadDynamics(const mjModel* m, const twin::ArmBinding& arm) {
   DynamicParameters p;
   const int leg = arm.v_leg[0];
@@ -667,7 +672,24 @@ nlohmann::json DynamicsReportJson(const DynamicsResult& r, const std::string& da
   json j;
   j["command"] = "rtwin calibrate dynamics";
   j["data"] = data_path;
-  j["units"] = "SI: N s/m, N, kg, -, N m s/rad, s; residuals m and rad";
+  // Per field (docs/formats.md, "Units"); a parameter's value, sigma and
+  // nominal share its unit.
+  json units = {{"rms_*.legs", "m"},
+                {"rms_*.gross_rotation", "rad"},
+                {"rms_*.motors", "rad"},
+                {"rms_*.wrist", "rad"},
+                {"condition_number", "1"},
+                {"variance_factor", "1"},
+                {"correlation_time", "samples"},
+                {"segments", "count"},
+                {"residuals", "count"},
+                {"solver.iterations", "count"},
+                {"solver.rollouts", "count"},
+                {"solver.seconds", "s"}};
+  for (int k = 0; k < kNumDynamic; ++k) {
+    units[fmt::format("parameters.{}.*", DynamicNames()[k])] = DynamicUnits()[k];
+  }
+  j["units"] = units;
   AddFitStatusJson(r.fit, &j);
   json params = json::object();
   for (const DynamicsEstimate& e : r.parameters) {

@@ -46,6 +46,8 @@ struct DynamicParameters {
 
 // "leg.damping", ... in DynamicParameters order.
 const std::array<const char*, kNumDynamic>& DynamicNames();
+// Their units, in DynamicNames() order ("N s/m", ..., "1" for the gear).
+const std::array<const char*, kNumDynamic>& DynamicUnits();
 
 // The values in the model (leg 1 and wrist motor 1, the yaw cable).
 DynamicParameters ReadDynamics(const mjModel* model, const twin::ArmBinding& arm);

@@ -162,6 +162,14 @@ std::string DependencyText(const Dependency& d, const std::vector<std::string>& 
 nlohmann::json IdentifiabilityToJson(const IdentifiabilityReport& r,
                                      const std::vector<std::string>& names) {
   nlohmann::json j;
+  // Of the column-scaled Jacobian: unitless (docs/formats.md, "Units").
+  j["units"] = {{"parameters", "count"},
+                {"rank", "count"},
+                {"tolerance", "1"},
+                {"singular_values", "1"},
+                {"condition_number*", "1"},
+                {"unidentifiable.same_effect_as.*", "1"},
+                {"unidentifiable.relative_residual", "1"}};
   j["parameters"] = r.parameters;
   j["rank"] = r.rank;
   j["tolerance"] = r.tolerance;

@@ -238,6 +238,11 @@ SynthRecordingRun RunSynthRecording(const SynthRecordingOptions& opt) {
     }
     t["parameters"] = params;
     t["nominal"] = nom;
+    nlohmann::json units = nlohmann::json::object();
+    for (int k = 0; k < kNumDynamic; ++k) {
+      units[fmt::format("*.{}", DynamicNames()[k])] = DynamicUnits()[k];
+    }
+    t["units"] = units;
     run.command = command;
     run.samples = static_cast<int>(rec.samples.size());
     run.files = {{"recording.csv", RecordingCsv(rec)}, {"truth.json", ReportText(t)}};

@@ -373,6 +373,7 @@ void AddPortsCommand(CLI::App* app) {
     out["objective"] =
         "maximise reachable_fraction (samples within all limits), then "
         "min_normalized_margin (smallest limit margin / limit width)";
+    out["units"] = PortsReportUnits();
     out["trials"] = nlohmann::json::array();
     for (const Trial& t : trials) out["trials"].push_back(t.path);
     out["grid"] = {{"elevation_deg", args->elevation},

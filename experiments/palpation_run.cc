@@ -326,7 +326,10 @@ nlohmann::json TeleopRunReport(const TeleopRunOptions& o, const TeleopRun& run, 
   j["wall_s"] = r.wall_seconds;
   j["cpu_s"] = r.cpu_seconds;
   j["real_time_factor"] = r.metrics.simulated / std::max(1e-9, r.wall_seconds);
-  j["units"] = "lengths mm, forces N, stiffness N/mm, time s";
+  nlohmann::json units = MetricsUnitsJson();
+  units.update(nlohmann::json{
+      {"gains.kf", "1"}, {"gains.alpha", "1"}, {"channel.loss", "1"}, {"real_time_factor", "1"}});
+  j["units"] = units;
   RequireFiniteJson(j, "teleop run: report.json");
   return j;
 }

@@ -53,6 +53,15 @@ nlohmann::json MetricsJson(const TrialMetrics& m) {
   return j;
 }
 
+nlohmann::json MetricsUnitsJson() {
+  return {{"rod_side", "side: -1 or +1"},
+          {"answer", "side: -1, +1, 0 not answered"},
+          {"observers.*.answer", "side: -1, +1, 0 not answered"},
+          {"observers.*.expected_percent_correct", "%"},
+          {"force_tracking.felt_over_environment", "1"},
+          {"unreachable_periods", "count"}};
+}
+
 PalpationTrialController::PalpationTrialController(const twin::PalpationScene& scene, const teleop::Model& model,
                                                    const TrialOptions& opt, const mjData* start_data,
                                                    bool record)

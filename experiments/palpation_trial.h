@@ -103,6 +103,9 @@ struct TrialMetrics {
 // The metrics of a report: the names carry the units where they are not SI
 // (free_space_tracking_mm, stiffness_N_per_mm, oscillation_energy_mm2_per_s).
 nlohmann::json MetricsJson(const TrialMetrics& m);
+// The "units" map of MetricsJson's fields whose names give none
+// (docs/formats.md, "Units"); a report adds its own fields' entries.
+nlohmann::json MetricsUnitsJson();
 
 // The stop reason of a trial's report: empty when it reached its end, the
 // stop rule's message, or "MuJoCo: " and the fault.

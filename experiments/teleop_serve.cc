@@ -686,7 +686,13 @@ nlohmann::json LinkStatsJson(const LinkStats& l) {
   const double rate = l.wall_s > 0.0 ? static_cast<double>(l.accepted) / l.wall_s : 0.0;
   const double expected = l.have_seq ? static_cast<double>(l.last_seq - l.first_seq + 1) : NAN;
   auto num = [](double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); };
-  return {{"master_address", l.master_address},
+  // The counts' units; the other fields name theirs (docs/formats.md, "Units").
+  const nlohmann::json units = {{"datagrams", "count"}, {"accepted", "count"}, {"dropped.*", "count"},
+                                {"lost", "count"},      {"late", "count"},     {"replies", "count"},
+                                {"replies_failed", "count"}, {"overruns", "count"},
+                                {"periods_with_new_packet", "count"}};
+  return {{"units", units},
+          {"master_address", l.master_address},
           {"format", teleop::MasterFormatName(l.format)},
           {"datagrams", l.datagrams},
           {"accepted", l.accepted},
@@ -793,7 +799,18 @@ nlohmann::json ServeReport(const ServeSession& s, const ServeResult& r) {
   j["wall_s"] = r.trial.wall_seconds;
   j["cpu_s"] = r.trial.cpu_seconds;
   j["real_time_factor"] = r.trial.metrics.simulated / std::max(1e-9, r.trial.wall_seconds);
-  j["units"] = "lengths mm, forces N, stiffness N/mm, time s; link times ms";
+  nlohmann::json units = MetricsUnitsJson();
+  units.update(nlohmann::json{{"gains.kf", "1"},
+                              {"gains.alpha", "1"},
+                              {"options.scale", "m/m"},
+                              {"options.master_rotation_wxyz", "1"},
+                              {"options.max_packets_per_period", "count"},
+                              {"options.resume_packets", "count"},
+                              {"options.realtime_priority", "SCHED_FIFO priority (0: normal)"},
+                              {"real_time_factor", "1"},
+                              {"unrouted.*", "count"},
+                              {"arms.*.*_periods", "count"}});
+  j["units"] = units;
   RequireFiniteJson(j, "teleop serve: report.json");
   return j;
 }
@@ -1023,7 +1040,13 @@ nlohmann::json ReferenceMasterJson(const ReferenceMasterOptions& o, const Refere
                       {"round_trip_ms", Distribution(r.rtt_ms)},
                       {"wall_s", r.wall_s},
                       {"scheduler", r.scheduler},
-                      {"units", "times ms unless named _s"}};
+                      {"units", {{"sent", "count"},
+                                 {"send_failed", "count"},
+                                 {"replies", "count"},
+                                 {"bad_replies", "count"},
+                                 {"hold_replies", "count"},
+                                 {"answered_in_period", "count"},
+                                 {"overruns", "count"}}}};
   RequireFiniteJson(j, "reference master: report");
   return j;
 }

@@ -190,8 +190,20 @@ nlohmann::json ToJson(const PortScore& s) {
           {"default", s.is_default}};
 }
 
+nlohmann::json PortsReportUnits() {
+  return {{"arms.*.distance", "m"},
+          {"arms.*.min_normalized_margin", "1"},
+          {"arms.*.X_SF.R", "1"},
+          {"arms.*.X_SF.p", "m"},
+          {"grid.distance", "m"},
+          {"grid.tilt_directions", "count"}};
+}
+
 nlohmann::json PlacementToJson(const Placement& p) {
   nlohmann::json j;
+  // A pose's rotation matrix R is unitless, its translation p in m; a
+  // centring point in m (docs/formats.md, "Units").
+  j["units"] = {{"*R", "1"}, {"*p", "m"}, {"streams.*.centre.point", "m"}};
   if (p.limits) j["limits"] = *p.limits == LimitSet::kAsBuilt ? "as_built" : "next_generation";
   j["X_SX"] = PoseToJson(p.X_SX);
   nlohmann::json streams = nlohmann::json::object();

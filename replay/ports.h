@@ -84,7 +84,12 @@ std::int64_t PortCandidateCount(const PortSearchOptions& options);
 
 nlohmann::json ToJson(const PortScore& score);
 
-// A placement file (LoadPlacement reads it back) with the given ports.
+// The "units" map of ports.json, for the candidates (ToJson) under "arms"
+// and the "grid" (python/rtwin/batch.py writes the same).
+nlohmann::json PortsReportUnits();
+
+// A placement file (LoadPlacement reads it back) with the given ports,
+// with its "units" map.
 nlohmann::json PlacementToJson(const Placement& placement);
 
 }  // namespace rtw::replay

@@ -2,7 +2,8 @@
 """Prints a JSON Schema skeleton for an rtwin report, inferred from report
 files of the kind: the keys they all hold (required to depth 2), their JSON types
 (numbers may be null: rtwin writes a non-finite value as null), arrays by
-their first item, and "provenance" as a $ref to provenance.schema.json.
+their first item, "provenance" as a $ref to provenance.schema.json and a
+"units" map as one to units.schema.json.
 A start for docs/schemas/<kind>.schema.json, to be edited by hand (keys
 that only some options write are left out of "required").
 
@@ -36,7 +37,9 @@ def infer(v, depth):
         return out
     out = {"type": "object"}
     if depth < MAX_DEPTH:
-        out["properties"] = {k: infer(x, depth + 1) for k, x in v.items()}
+        # A units map (docs/formats.md, "Units"): the shared schema.
+        out["properties"] = {k: {"$ref": "units.schema.json"} if k == "units" and isinstance(x, dict)
+                             else infer(x, depth + 1) for k, x in v.items()}
         if depth < 2:
             out["required"] = sorted(v)
     return out

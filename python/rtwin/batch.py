@@ -852,7 +852,13 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
         computed, recomputed = _run_cached("ports", entries, client, scheduler, workers,
                                             progress, scheduler_timeout)
         parts = _load_json(e[1] for e in entries)
-        result = {"schema": "rtwin.ports/1", "trials": trials, "arms": {}}
+        # The grid as searched (rtwin ports: the options as typed).
+        result = {"schema": "rtwin.ports/1", "objective": PORTS_OBJECTIVE, "units": dict(PORTS_UNITS),
+                  "trials": trials,
+                  "grid": {"elevation_deg": [float(e) for e in elevations],
+                           "azimuth_deg": grid["azimuth_deg"], "distance": grid["distance"],
+                           "tilt_deg": grid["tilt_deg"], "tilt_directions": tilt_directions},
+                  "arms": {}}
         best_placement = parts[0]["placement_best"]
         for arm in ("left", "right"):
             searched = any(p["arms"][arm]["searched"] for p in parts)
@@ -885,10 +891,33 @@ def ports(trials, out, elevation_deg=(0, 10, 20, 30, 40, 50, 60),
 # ---------------------------------------------------------------------------
 # teleop-sweep
 
-#: Columns of sweep.csv (units: kp N/mm, kd N s/mm, fidelity_worst_K N/mm).
+#: Columns of sweep.csv (units SI, as rtwin.teleop_evaluate: kp N/m, kd N s/m,
+#: fidelity_worst_K N/m; the others unitless).
 SWEEP_COLUMNS = ("arch", "alpha", "kp", "kd", "kf", "nominally_stable", "robust_stability",
                  "tracking", "fidelity_nominal", "fidelity_worst", "fidelity_worst_K",
                  "feasible", "violation")
+
+
+#: The "units" map of sweep.json (docs/formats.md, "Units"): the points'
+#: and the best feasible points' fields, SI as rtwin.teleop_evaluate.
+SWEEP_UNITS = {
+    "*.gains.kp": "N/m", "*.gains.kd": "N s/m", "*.gains.kf": "1", "*.alpha": "1",
+    "*.robust_stability": "1", "*.tracking": "1", "*.fidelity_nominal": "1",
+    "*.fidelity_worst": "1", "*.fidelity_worst_K": "N/m", "*.violation": "1",
+    "*.bounds_check.*.K": "N/m", "*.bounds_check.*.frequency": "rad/s",
+    "*.bounds_check.*.tau": "s",
+}
+
+#: The "units" map of ports.json: rtwin's own (rtw::replay::PortsReportUnits),
+#: for the candidates under "arms" and the "grid".
+PORTS_UNITS = {
+    "arms.*.distance": "m", "arms.*.min_normalized_margin": "1", "arms.*.X_SF.R": "1",
+    "arms.*.X_SF.p": "m", "grid.distance": "m", "grid.tilt_directions": "count",
+}
+
+#: ports.json's "objective", as rtwin ports writes it.
+PORTS_OBJECTIVE = ("maximise reachable_fraction (samples within all limits), then "
+                   "min_normalized_margin (smallest limit margin / limit width)")
 
 
 def sweep_grid(arch=("perr", "kff", "pff"), kp=(), kd=(), kf=(), alpha=(0.5,)):
@@ -934,7 +963,7 @@ def merge_sweep(points, results, model_name):
         if r["feasible"] and (tag not in best or r["fidelity_worst"] > best[tag]["fidelity_worst"]):
             best[tag] = r
     sweep = {"schema": "rtwin.teleop-sweep/1", "model": model_name,
-             "units": "kp N/mm, kd N s/mm, kf and alpha -, fidelity_worst_K N/mm",
+             "units": SWEEP_UNITS,
              "points": list(results), "best_feasible": best}
 
     def cell(v):
@@ -952,13 +981,14 @@ def merge_sweep(points, results, model_name):
     return sweep, "\n".join(rows) + "\n"
 
 
-def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(0.1, 0.3, 1.0), kd=(0.001, 0.01),
+def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(100.0, 300.0, 1000.0), kd=(1.0, 10.0),
                  kf=(0.1, 0.5, 1.0), alpha=(0.5,), model=None, scheduler="local", workers=None,
                  cache=None, client=None, progress=True, scheduler_timeout=SCHEDULER_TIMEOUT):
     """A controller-gain sweep on Dask, one task per gain point (``rtwin teleop
     evaluate`` of each; see :func:`sweep_grid` for the order): writes
     out/sweep.json (every point's measures, the best feasible point per
     architecture) and out/sweep.csv (SWEEP_COLUMNS), the same for any scheduler.
+    Gains SI as rtwin.teleop_evaluate: kp N/m, kd N s/m, kf unitless.
     model: None (Phantom 1.5), a TeleopModel, a dict or a model file. Returns a
     dict with the sweep and the task counts (as :func:`replay`)."""
     points = sweep_grid(arch, kp, kd, kf, alpha)
@@ -1141,8 +1171,8 @@ def main(argv=None):
     q.add_argument("--top", type=int, default=5)
     t = sub.add_parser("teleop-sweep", help="teleop controller gains, one task per gain point")
     t.add_argument("--arch", default="perr,kff,pff", help="architectures: perr,kff,pff")
-    t.add_argument("--kp", default="0.1,0.3,1", help="kp values (N/mm): lo:hi:step or a,b,c")
-    t.add_argument("--kd", default="0.001,0.01", help="kd values (N s/mm)")
+    t.add_argument("--kp", default="100,300,1000", help="kp values (N/m): lo:hi:step or a,b,c")
+    t.add_argument("--kd", default="1,10", help="kd values (N s/m)")
     t.add_argument("--kf", default="0.1,0.5,1", help="kf values (-)")
     t.add_argument("--alpha", default="0.5", help="P+FF blends in [0, 1] (pff only)")
     t.add_argument("--model", default=None,
@@ -1189,7 +1219,7 @@ def main(argv=None):
                   f"{sum(p['feasible'] for p in sw['points'])} feasible")
             for tag, b in sw["best_feasible"].items():
                 g = b["gains"]
-                print(f"{tag:<10} best feasible: kp {g['kp']:.6g} N/mm, kd {g['kd']:.6g} N s/mm, "
+                print(f"{tag:<10} best feasible: kp {g['kp']:.6g} N/m, kd {g['kd']:.6g} N s/m, "
                       f"kf {g['kf']:.6g}: fidelity_worst {b['fidelity_worst']:.6g}")
             _print_counts(r)
             print(f"wrote {os.path.join(a.out, 'sweep.json')}")

@@ -1,7 +1,8 @@
-"""Every JSON report rtwin writes against its schema (docs/schemas/), and
-the provenance block of each (docs/formats.md, "Provenance, units and
-schemas"): small real runs of the CLI, the Python module and the batch.
-The runs are the smallest the other tests use; each writes its set once."""
+"""Every JSON report rtwin writes against its schema (docs/schemas/), the
+provenance block of each and the units of its numbers (docs/formats.md,
+"Provenance, units and schemas"; the rule: report_units.py): small real
+runs of the CLI, the Python module and the batch. The runs are the
+smallest the other tests use; each writes its set once."""
 
 import datetime
 import hashlib
@@ -10,6 +11,7 @@ import os
 import re
 import subprocess
 import sys
+import threading
 
 import jsonschema
 import pytest
@@ -17,7 +19,8 @@ import referencing
 
 import rtwin
 import rtwin.batch
-from conftest import RTWIN, SOURCE_DIR, TRIAL, python_env, run_rtwin
+from conftest import RTWIN, SOURCE_DIR, TRIAL, load_report, python_env, run_rtwin
+from report_units import ambiguous, unitless
 
 SCHEMAS = os.path.join(SOURCE_DIR, "docs", "schemas")
 PHANTOM = os.path.join(SOURCE_DIR, "data", "phantom", "EF10_50T", "EF10_50T_A1.csv")
@@ -34,6 +37,10 @@ CLI_CASES = {
     "synth-recording": (["synth-recording", "--seed", "2", "--samples", "40"], {"truth.json": "synth-truth"}),
     "calibrate-kinematics": (["calibrate", "kinematics", "--data", "@synth-recording/recording.csv"],
                              {"report.json": "calibrate-kinematics"}),
+    "synth-recording-dynamics": (["synth-recording", "--dynamics", "--seed", "2", "--duration", "0.4"],
+                                 {"truth.json": "synth-truth-dynamics"}),
+    "calibrate-dynamics": (["calibrate", "dynamics", "--data", "@synth-recording-dynamics/recording.csv"],
+                           {"report.json": "calibrate-dynamics"}),
     "calibrate-tissue": (["calibrate", "tissue", "--curve", PHANTOM, "--no-plot"],
                          {"report.json": "calibrate-tissue", "curves.json": "tissue-curves"}),
     "indent": (["model", "indent", "--max-depth", "0.002", "--speed", "0.004", "--no-plot"],
@@ -59,6 +66,53 @@ CLI_CASES = {
     "haptics-multirate": (["haptics", "multirate", *SLAB, "--model-rate", "20", "--duration", "0.5",
                            "--no-plots"],
                           {"report.json": "haptics-multirate", "trace.json": "haptics-multirate-trace"}),
+}
+
+# The batch (python -m rtwin.batch), run inline: name -> (arguments after
+# `-m rtwin.batch`, {file in --out: schema kind}).
+BATCH_CASES = {
+    "batch-ports": (["ports", TRIAL, "--elevation-deg", "9", "--azimuth-deg", "0", "--tilt-deg", "0"],
+                    {"ports.json": "ports", "placement_best.json": "placement"}),
+    # PERR's optimum (SI, teleop design): a feasible point, so best_feasible has one.
+    "batch-teleop-sweep": (["teleop-sweep", "--arch", "perr,pff", "--kp", "201.26864783967497", "--kd",
+                            "3.4604932319618693", "--kf", "0.7373535597495791", "--alpha", "0.5"],
+                           {"sweep.json": "teleop-sweep"}),
+    "batch-calibration-mc": (["calibration-mc", "--seeds", "1:2", "--samples", "150"],
+                             {"summary.json": "batch-calibration-mc-summary"}),
+}
+
+# The served session (`teleop serve` against `teleop master`, both ways
+# between the CLI and Python): {file: schema kind}.
+SERVE_FILES = {"serve-cli/report.json": "teleop-serve", "master-py/master.json": "teleop-master",
+               "serve-py/report.json": "teleop-serve", "master-cli/master.json": "teleop-master"}
+
+# Report kinds whose numbers do not all state their units yet (the rule:
+# report_units.py): their unit check is expected to fail (strict: a kind
+# that passes must leave this list). A kind reaches the check by being
+# written by a case above; the teleop compare report (`teleop compare`)
+# joins with its case.
+UNITS_PENDING = {
+    "replay-report": "replay's trial and pooled blocks",
+    "synth-truth": "parameters, noise sigmas",
+    "calibrate-kinematics": "heldout errors, parameters",
+    "calibrate-tissue": "the rig, the estimates",
+    "tissue-curves": "force arrays",
+    "indentation": "the table, the material",
+    "teleop-design": "units 'SI' read back by --gains",
+    "teleop-alpha-curve": "units 'SI'",
+    "teleop-kalman": "covariance diagonals",
+    "haptics-paradigms": "snr_db (lowercase db is listed; the force arrays force_n)",
+    "haptics-paradigms-trace": "force_n arrays",
+    "haptics-reduce": "Hankel singular values, H-inf errors",
+    "haptics-system": "state-space matrices",
+    "haptics-states": "state shapes",
+    "haptics-local": "errors, dc gains",
+    "haptics-scaling": "scaling arrays",
+    "haptics-local-design": "state-space matrices",
+    "haptics-teleop": "pad, paradigms' ratios",
+    "haptics-multirate": "paradigms' counts and snr",
+    "haptics-multirate-trace": "force arrays",
+    "batch-calibration-mc-summary": "coverage fractions",
 }
 
 
@@ -104,7 +158,8 @@ def cli_runs(tmp_path_factory):
 
 def test_schemas_are_valid_and_every_kind_has_one():
     kinds = {k for _, files in CLI_CASES.values() for k in files.values()}
-    kinds |= {"render-stats", "batch-calibration-mc-summary", "provenance"}
+    kinds |= {k for _, files in BATCH_CASES.values() for k in files.values()}
+    kinds |= set(SERVE_FILES.values()) | {"render-stats", "provenance", "units"}
     names = {n[:-len(".schema.json")] for n in os.listdir(SCHEMAS) if n.endswith(".schema.json")}
     assert kinds <= names, kinds - names
     for n in names:
@@ -112,7 +167,7 @@ def test_schemas_are_valid_and_every_kind_has_one():
             schema = json.load(f)
         jsonschema.Draft202012Validator.check_schema(schema)
         assert schema["$id"] == f"https://rtwin.invalid/schemas/{n}.schema.json"
-        if n != "provenance":
+        if n not in ("provenance", "units"):
             assert "provenance" in schema["required"], n
 
 
@@ -201,14 +256,127 @@ def test_python_provenance(tmp_path):
     assert prov["command"][0].startswith("rtwin.replay(...).write(")
 
 
-def test_batch_provenance(tmp_path):
+def test_batch_provenance(batch_runs):
     """python -m rtwin.batch: its command line and the seeds."""
-    cmd = [sys.executable, "-m", "rtwin.batch", "calibration-mc", "--seeds", "1:2", "--samples", "150",
-           "--scheduler", "inline", "--cache", str(tmp_path / "cache"), "--no-progress", "--out",
-           str(tmp_path / "mc")]
-    r = subprocess.run(cmd, env=python_env(), capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    prov = validate(tmp_path / "mc" / "summary.json", "batch-calibration-mc-summary")["provenance"]
+    cmd, out = batch_runs["batch-calibration-mc"]
+    prov = validate(out / "summary.json", "batch-calibration-mc-summary")["provenance"]
     assert prov["command"] == cmd
     assert prov["seeds"] == {"seeds": [1, 2]}
     assert [i["path"] for i in prov["inputs"]] == [os.path.join(rtwin.MJCF_DIR, "rtw_arm.xml")]
+
+
+@pytest.fixture(scope="module")
+def batch_runs(tmp_path_factory):
+    """Each batch case run once, inline: name -> (argv, out folder)."""
+    root = tmp_path_factory.mktemp("batch")
+    runs = {}
+    for name, (args, _) in BATCH_CASES.items():
+        out = root / name
+        cmd = [sys.executable, "-m", "rtwin.batch", *args, "--scheduler", "inline", "--cache",
+               str(root / "cache"), "--no-progress", "--out", str(out)]
+        r = subprocess.run(cmd, env=python_env(), capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, (name, r.stderr)
+        runs[name] = (cmd, out)
+    return runs
+
+
+@pytest.mark.parametrize("name", sorted(BATCH_CASES))
+def test_batch_reports_validate(batch_runs, cli_runs, name):
+    argv, out = batch_runs[name]
+    for file, kind in BATCH_CASES[name][1].items():
+        report = validate(out / file, kind)
+        assert report["provenance"]["command"] == argv, file
+    if name == "batch-ports":
+        # The same units as rtwin ports' (one map, rtw::replay::PortsReportUnits).
+        cli = json.loads((cli_runs["ports"][1] / "ports.json").read_text())
+        assert json.loads((out / "ports.json").read_text())["units"] == cli["units"]
+        assert load_report(out / "placement_best.json") == load_report(cli_runs["ports"][1] / "placement_best.json")
+    if name == "batch-teleop-sweep":
+        # SI gains (kp N/m): PERR's optimum is feasible.
+        assert report["units"]["*.gains.kp"] == "N/m"
+        assert report["best_feasible"]["perr"]["gains"]["kp"] == 201.26864783967497
+
+
+def _serve_cli(out):
+    p = subprocess.Popen([RTWIN, "teleop", "serve", "--controller", "pff", "--duration", "1", "--listen",
+                          "127.0.0.1:0", "--wait", "30", "--no-plots", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = p.stderr.readline()
+    m = re.search(r"listening on UDP (127\.0\.0\.1:\d+)", line)
+    assert m, line
+    return p, m.group(1)
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory, rtwin_exe):
+    """`rtwin teleop serve` with rtwin.teleop_master(out=), then
+    rtwin.teleop_serve(out=) with `rtwin teleop master --out`, 1 s each:
+    (folder, {file: returned dict of the Python call})."""
+    root = tmp_path_factory.mktemp("served")
+    returned = {}
+    p, address = _serve_cli(root / "serve-cli")
+    returned["master-py/master.json"] = rtwin.teleop_master("pff", duration=1, server=address,
+                                                            out=str(root / "master-py"))
+    _, stderr = p.communicate(timeout=60)
+    assert p.returncode == 0, stderr
+    t = threading.Thread(target=lambda: returned.update({"serve-py/report.json": rtwin.teleop_serve(
+        "pff", duration=1, listen="127.0.0.1:47395", wait_s=30, out=str(root / "serve-py"))}))
+    t.start()
+    r = run_rtwin("teleop", "master", "--controller", "pff", "--duration", 1, "--server", "127.0.0.1:47395",
+                  "--out", root / "master-cli", check=False, timeout=60)
+    t.join(timeout=60)
+    assert r.returncode == 0, r.stderr
+    return root, returned
+
+
+def test_served_reports_validate(served):
+    root, returned = served
+    for file, kind in SERVE_FILES.items():
+        report = validate(root / file, kind)
+        if file in returned:  # the Python call returns its file's dict
+            assert load_report(root / file) == returned[file], file
+    assert validate(root / "serve-cli/report.json", "teleop-serve")["provenance"]["command"][1:3] == \
+        ["teleop", "serve"]
+    # CLI and Python write the same fields (one C++ function each).
+    for a, b in (("serve-cli/report.json", "serve-py/report.json"), ("master-cli/master.json", "master-py/master.json")):
+        ra, rb = load_report(root / a), load_report(root / b)
+        assert ra.keys() == rb.keys() and ra["units"] == rb["units"], (a, b)
+
+
+def _unit_cases():
+    cases = [(name, file, kind) for name, (_, files) in CLI_CASES.items() for file, kind in files.items()]
+    cases += [(name, file, kind) for name, (_, files) in BATCH_CASES.items() for file, kind in files.items()]
+    cases += [("served", file, kind) for file, kind in SERVE_FILES.items()]
+    return [pytest.param(name, file, kind, id=f"{name}:{file}",
+                         marks=[pytest.mark.xfail(strict=True, reason=f"units pending: {UNITS_PENDING[kind]}")]
+                         if kind in UNITS_PENDING else [])
+            for name, file, kind in cases]
+
+
+@pytest.mark.parametrize("name,file,kind", _unit_cases())
+def test_numbers_state_units(request, name, file, kind):
+    """Every number's unit in its key or a units map (report_units.py);
+    no value given two units."""
+    if name == "served":
+        root = request.getfixturevalue("served")[0]
+    elif name in BATCH_CASES:
+        root = request.getfixturevalue("batch_runs")[name][1]
+    else:
+        root = request.getfixturevalue("cli_runs")[name][1]
+    report = json.loads((root / file).read_text())
+    missing = unitless(report)
+    assert not missing, f"{kind}: {len(missing)} numbers without a unit, e.g. {missing[:8]}"
+    assert not ambiguous(report), ambiguous(report)[:8]
+
+
+def test_unit_rule():
+    """The rule itself on a hand-made report: names, maps, K_units, prose."""
+    report = {"t_s": 1.0, "n_trials": 2, "rtt_ms": {"p50": 1.0, "n": 3},
+              "units": {"arms.*.d": "m", "x": "1"}, "x": 0.5,
+              "arms": {"left": {"d": 0.2, "bad": 1.0}},
+              "seg": [{"t0": 1.0, "units": {"t0": "s"}}, {"t0": 2.0}],
+              "margin": {"l1": 0.1}, "margin_units": {"l1": "m"},
+              "prose": {"k": 3.0, "units": "SI"}, "twice": {"v": 1.0, "units": {"v": "m", "*": "s"}},
+              "provenance": {"bytes": 10}, "flag": True}
+    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/prose/k"]
+    assert ambiguous(report) == [("/twice/v", ["m", "s"])]
