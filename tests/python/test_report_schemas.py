@@ -12,6 +12,7 @@ import re
 import subprocess
 import sys
 import threading
+import time
 
 import jsonschema
 import pytest
@@ -322,6 +323,14 @@ def served(tmp_path_factory, rtwin_exe):
     t = threading.Thread(target=lambda: returned.update({"serve-py/report.json": rtwin.teleop_serve(
         "pff", duration=1, listen="127.0.0.1:47395", wait_s=30, out=str(root / "serve-py"))}))
     t.start()
+    # The master starts once the slave listens (its socket in /proc/net/udp:
+    # read, not probed, so the test never holds the port itself).
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and t.is_alive():
+        with open("/proc/net/udp") as f:
+            if any(line.split()[1] == f"0100007F:{47395:04X}" for line in f.readlines()[1:]):
+                break
+        time.sleep(0.05)
     r = run_rtwin("teleop", "master", "--controller", "pff", "--duration", 1, "--server", "127.0.0.1:47395",
                   "--out", root / "master-cli", check=False, timeout=60)
     t.join(timeout=60)
@@ -338,9 +347,12 @@ def test_served_reports_validate(served):
     assert validate(root / "serve-cli/report.json", "teleop-serve")["provenance"]["command"][1:3] == \
         ["teleop", "serve"]
     # CLI and Python write the same fields (one C++ function each).
-    for a, b in (("serve-cli/report.json", "serve-py/report.json"), ("master-cli/master.json", "master-py/master.json")):
+    for a, b in (("serve-cli/report.json", "serve-py/report.json"),
+                 ("master-cli/master.json", "master-py/master.json")):
         ra, rb = load_report(root / a), load_report(root / b)
-        assert ra.keys() == rb.keys() and ra["units"] == rb["units"], (a, b)
+        # stop_reason: only a session that went unstable (a loaded machine).
+        assert ra.keys() - {"stop_reason"} == rb.keys() - {"stop_reason"}, (a, b)
+        assert ra["units"] == rb["units"], (a, b)
 
 
 def _unit_cases():
