@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <numbers>
 #include <set>
 #include <stdexcept>
@@ -81,6 +82,14 @@ constexpr int kMaxWeightFactors = 64;
 constexpr int kMaxWeightOrder = 64;
 // Largest magnitude of a weight's coefficient (and the smallest of a leading one).
 constexpr double kMaxCoefficient = 1e30;
+// The frequencies a weight's poles and non-zero zeros may have (rad/s), and
+// the band and bound of its magnitude: the defaults' roots lie within 19-300
+// rad/s and their gains within 1e-3-1e3. Beyond them the design's
+// realisation is singular to working precision (a pole at 1e-30 rad/s or
+// 1e30 rad/s, or a gain of 1e300, made its Lyapunov solve fail).
+constexpr double kMinRootFrequency = 1e-4;
+constexpr double kMaxRootFrequency = 1e8;
+constexpr double kMaxWeightMagnitude = 1e12;
 
 // Fields are named as in every rtwin file: "weights.Ws.factors[0].den".
 struct Reader {
@@ -161,13 +170,39 @@ struct Reader {
                              "with this factor)", kMaxWeightOrder, order));
       }
       if (!tf.IsStable()) Fail(fp + ".den", "has a pole in the closed right half-plane (weights must be stable)");
+      CheckRoots(tf.Poles(), fp + ".den", "pole", false);
+      CheckRoots(tf.Zeros(), fp + ".num", "zero", true);
       AddPower(&w, tf, power);
     }
     if (!w.IsProper()) {
       Fail(path, "improper weight (numerator degree " + std::to_string(w.NumeratorDegree()) +
                      " > denominator degree " + std::to_string(w.DenominatorDegree()) + ")");
     }
+    // The magnitude over the band of the roots, 5 points a decade: its peak
+    // within [1/kMaxWeightMagnitude, kMaxWeightMagnitude].
+    double peak = 0.0;
+    for (double lg = std::log10(kMinRootFrequency); lg <= std::log10(kMaxRootFrequency) + 1e-9; lg += 0.2) {
+      peak = std::max(peak, std::abs(w(std::complex<double>(0.0, std::pow(10.0, lg)))));
+    }
+    if (!(peak <= kMaxWeightMagnitude && peak >= 1 / kMaxWeightMagnitude)) {
+      Fail(path, fmt::format("the peak of |W(jw)| over [{:g}, {:g}] rad/s must be in [{:g}, {:g}] (got {:.3g}; "
+                             "scale its gain or coefficients)",
+                             kMinRootFrequency, kMaxRootFrequency, 1 / kMaxWeightMagnitude, kMaxWeightMagnitude,
+                             peak));
+    }
     return w;
+  }
+  // Poles (and non-zero zeros; `zero_ok`: a zero at s = 0 is a weight's
+  // differentiator) within [kMinRootFrequency, kMaxRootFrequency] rad/s.
+  void CheckRoots(const Eigen::VectorXcd& roots, const std::string& p, const char* what, bool zero_ok) const {
+    for (const auto& z : roots) {
+      const double f = std::abs(z);
+      if (zero_ok && f == 0.0) continue;
+      if (!(f >= kMinRootFrequency && f <= kMaxRootFrequency)) {
+        Fail(p, fmt::format("has a {} at {:.3g} rad/s; a weight's {}s must lie within [{:g}, {:g}] rad/s{}", what, f,
+                            what, kMinRootFrequency, kMaxRootFrequency, zero_ok ? " (or at s = 0)" : ""));
+      }
+    }
   }
 };
 
