@@ -28,6 +28,9 @@ namespace {
 
 // The checks CLI11 makes on the command line, for callers without one; each
 // names the option's field.
+// The smallest specimen, pad or punch length (m) of the tissue rig.
+constexpr double kMinRigLength = 1e-3;
+
 void CheckRange(const char* field, double value, double lo, double hi) {
   if (!(value >= lo && value <= hi)) {
     throw OptionError(field, fmt::format("{} is out of range [{}, {}]", value, lo, hi));
@@ -418,12 +421,18 @@ TissueRun RunTissueCalibration(const TissueJobOptions& opt) {
   CheckRange("poisson", opt.poisson, 0.0, 0.499);
   CheckRange("damping", opt.damping, 0.0, 1.0);
   CheckPositive("young", opt.young);
-  if (opt.height) CheckPositive("height", *opt.height);
-  if (opt.diameter) CheckPositive("diameter", *opt.diameter);
+  // Lengths from 1 mm to 1 m: smaller ones gave the rig's nodes a mass below
+  // MuJoCo's smallest (its compile error named no option).
+  if (opt.height) CheckRange("height", *opt.height, kMinRigLength, 1.0);
+  if (opt.diameter) CheckRange("diameter", *opt.diameter, kMinRigLength, 1.0);
   if (opt.rate) CheckRange("rate", *opt.rate, 0.0, 1.0);
-  CheckPositive("pad_size", opt.pad_size);
-  CheckPositive("pad_thickness", opt.pad_thickness);
-  CheckPositive("punch_size", opt.punch_size);
+  CheckRange("pad_size", opt.pad_size, kMinRigLength, 1.0);
+  CheckRange("pad_thickness", opt.pad_thickness, kMinRigLength, 1.0);
+  CheckRange("punch_size", opt.punch_size, kMinRigLength, 1.0);
+  if (!(opt.punch_size < opt.pad_size)) {
+    throw OptionError("punch_size", fmt::format("must be smaller than the pad's side ({:g} m; got {:g} m)",
+                                                opt.pad_size, opt.punch_size));
+  }
   CheckRange("cells", opt.cells, 2, 16);
   if (opt.ramp_time) CheckRange("ramp_time", *opt.ramp_time, 0.05, 20.0);
   // The options first (each names its field), then which input there is.

@@ -181,11 +181,13 @@ ForceCurve ReadForceCurve(const std::string& path) {
                      "the curve has no point with positive displacement and force: nothing "
                      "to fit (an all-zero curve?)");
   }
-  if (c.height && !(*c.height <= kMaxCurveDisplacement)) {
-    throw InputError(path, 0, 0, "metadata height: beyond 1 m");
+  // As the rig's --height and --diameter: from 1 mm (a smaller specimen's
+  // nodes are lighter than MuJoCo allows) to 1 m.
+  if (c.height && !(*c.height <= kMaxCurveDisplacement && *c.height >= 1e-3)) {
+    throw InputError(path, 0, 0, fmt::format("metadata height: must be in [0.001, 1] m (got {:g})", *c.height));
   }
-  if (c.diameter && !(*c.diameter <= kMaxCurveDisplacement)) {
-    throw InputError(path, 0, 0, "metadata diameter: beyond 1 m");
+  if (c.diameter && !(*c.diameter <= kMaxCurveDisplacement && *c.diameter >= 1e-3)) {
+    throw InputError(path, 0, 0, fmt::format("metadata diameter: must be in [0.001, 1] m (got {:g})", *c.diameter));
   }
   return c;
 }

@@ -288,18 +288,18 @@ void AddTissueCommand(CLI::App* calibrate) {
   cmd->add_option("--young", a->young, "Young's modulus start, Pa (50e3)")
       ->check(PositiveUpTo(1e9));
   cmd->add_option("--height", a->height, "Specimen height, m (default: from the file, 0.03)")
-      ->check(PositiveUpTo(1));
+      ->check(CLI::Range(1e-3, 1.0));
   cmd->add_option("--diameter", a->diameter, "Specimen diameter, m (from the file, 0.05)")
-      ->check(PositiveUpTo(1));
+      ->check(CLI::Range(1e-3, 1.0));
   cmd->add_option("--rate", a->rate,
                   "Speed of the real test, m/s (default: from the time column; 0: quasi-static)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--pad-size", a->pad_size, "Indentation pad side, m (0.06)")
-      ->check(PositiveUpTo(1));
+      ->check(CLI::Range(1e-3, 1.0));
   cmd->add_option("--pad-thickness", a->pad_thickness, "Indentation pad thickness, m (0.02)")
-      ->check(PositiveUpTo(1));
-  cmd->add_option("--punch-size", a->punch_size, "Flat square punch side, m (0.02)")
-      ->check(PositiveUpTo(1));
+      ->check(CLI::Range(1e-3, 1.0));
+  cmd->add_option("--punch-size", a->punch_size, "Flat square punch side, m (0.02), smaller than --pad-size")
+      ->check(CLI::Range(1e-3, 1.0));
   cmd->add_option("--cells", a->cells, "Indentation: cells across the pad (6)")
       ->check(CLI::Range(2, 16));
   cmd->add_option("--ramp-time", a->ramp_time,
