@@ -77,14 +77,14 @@ void AddSlabOptions(CLI::App* cmd, SlabArgs* a) {
   cmd->add_option("--mesh", a->mesh, "Elements NXxNY of the tissue slab (thesis Fig. 6.4: 12x12), NX in [2, 200], NY in [1, 200]: "
                   "the slab's dense matrices' memory")
       ->capture_default_str();
-  cmd->add_option("--young", a->slab.young_pa, "Young's modulus (Pa), > 0")->capture_default_str();
+  cmd->add_option("--young", a->slab.young_pa, "Young's modulus (Pa), in [1, 1e9]")->capture_default_str();
   cmd->add_option("--poisson", a->slab.poisson, "Poisson's ratio, in (-1, 0.5) (plane stress: (-1, 0.5])")->capture_default_str();
   cmd->add_option("--plane", a->plane, "strain | stress")->check(CLI::IsMember({"strain", "stress"}))
       ->capture_default_str();
-  cmd->add_option("--width", a->slab.width_m, "Slab width (m), > 0; square elements")->capture_default_str();
-  cmd->add_option("--thickness", a->slab.thickness_m, "Slab thickness (m), > 0")->capture_default_str();
-  cmd->add_option("--density", a->slab.density, "Density (kg/m^3), > 0")->capture_default_str();
-  cmd->add_option("--damping-time", a->slab.damping_time_s, "Damper b = tau k of every spring (s), >= 0")
+  cmd->add_option("--width", a->slab.width_m, "Slab width (m), in [0.001, 1]; square elements")->capture_default_str();
+  cmd->add_option("--thickness", a->slab.thickness_m, "Slab thickness (m), in [0.0001, 1]")->capture_default_str();
+  cmd->add_option("--density", a->slab.density, "Density (kg/m^3), in [1, 1e5]")->capture_default_str();
+  cmd->add_option("--damping-time", a->slab.damping_time_s, "Damper b = tau k of every spring (s), in [0, 1] (reduce: > 0)")
       ->capture_default_str();
 }
 

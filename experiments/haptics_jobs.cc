@@ -165,6 +165,19 @@ void CheckFlexReducedJobOptions(const FlexReducedOptions& reduced) {
   }
 }
 
+// Balanced truncation (reduce, local and the multirate's local and reduced
+// paradigms) needs a stable slab: without dampers its modes sit on the
+// imaginary axis (the library said "BalancedTruncation: the system is not
+// stable", naming no option).
+namespace {
+void RequireDampedSlab(const haptics::SlabOptions& o, const char* what) {
+  if (!(o.damping_time_s > 0)) {
+    throw OptionError("damping_time_s", fmt::format("must be > 0 for {} (an undamped slab is not stable: it has no "
+                                                    "balanced truncation)", what));
+  }
+}
+}  // namespace
+
 haptics::Slab MakeJobSlab(const haptics::SlabOptions& o) {
   // Every job linearises the slab and reduces it with dense matrices of its
   // full order, about 4 (NX + 1) NY states (n^2 doubles each, n^3 work): at
@@ -270,6 +283,7 @@ HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
     throw OptionError("order", fmt::format("must be in [0, 10000], 0: from tol (got {})", options.order));
   }
   if (!(options.tol > 0 && options.tol <= 1)) throw OptionError("tol", fmt::format("must be in (0, 1] (got {:g})", options.tol));
+  RequireDampedSlab(options.slab, "the reduction");
   HapticsReduceResult result;
   result.slab = MakeJobSlab(options.slab);
   const haptics::Slab& s = result.slab;
@@ -341,6 +355,7 @@ void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out) {
 HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
   const int layers = options.layers;
   if (layers < 1 || layers > 20) throw OptionError("layers", fmt::format("must be in [1, 20] (got {})", layers));
+  RequireDampedSlab(options.slab, "the local model");
   const haptics::Slab s = MakeJobSlab(options.slab);
   const Eigen::VectorXd x0 = s.mesh.RestVector();
   const haptics::TissueLti full = haptics::LinearizeLem(s.mesh, x0, {s.contact});
@@ -547,6 +562,11 @@ HapticsMultirateResult RunFlexMultirateJob(const HapticsMultirateOptions& a, con
 
 // `haptics multirate` on the lumped element slab (options checked).
 HapticsMultirateResult RunLemMultirateJob(const HapticsMultirateOptions& a, const JobProgress& progress) {
+  for (haptics::MultirateParadigm p : a.paradigms) {
+    if (p == haptics::MultirateParadigm::kLocal || p == haptics::MultirateParadigm::kReduced) {
+      RequireDampedSlab(a.slab, "the local and reduced paradigms");
+    }
+  }
   const haptics::Slab s = MakeJobSlab(a.slab);
   const std::vector<haptics::MultirateParadigm>& ps = a.paradigms;
   haptics::MultirateOptions o = a.o;

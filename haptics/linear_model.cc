@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include <fmt/format.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "rtwin/control/state_space.h"
@@ -153,11 +154,20 @@ void ValidateSlabOptions(const SlabOptions& o) {
   };
   req(o.nx >= 2 && o.nx <= 200, "nx: must be in [2, 200]");
   req(o.ny >= 1 && o.ny <= 200, "ny: must be in [1, 200]");
-  req(std::isfinite(o.width_m) && o.width_m > 0, "width_m: must be > 0");
-  req(std::isfinite(o.thickness_m) && o.thickness_m > 0, "thickness_m: must be > 0");
-  req(std::isfinite(o.density) && o.density > 0, "density: must be > 0");
-  req(std::isfinite(o.damping_time_s) && o.damping_time_s >= 0, "damping_time_s: must be >= 0");
+  // Ranges of a tissue specimen (docs/haptics.md): beyond them the slab's
+  // modes leave what its linearisation and reduction resolve in double
+  // precision (a 1e6 m slab failed in a Lyapunov solve, a 1e300 Pa one
+  // overflowed its state space; neither message named the option).
+  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  auto text = [](const char* field, double lo, double hi, const char* unit, double v) {
+    return fmt::format("{}: must be in [{:g}, {:g}] {} (got {:g})", field, lo, hi, unit, v);
+  };
+  req(in(o.width_m, 1e-3, 1.0), text("width_m", 1e-3, 1.0, "m", o.width_m).c_str());
+  req(in(o.thickness_m, 1e-4, 1.0), text("thickness_m", 1e-4, 1.0, "m", o.thickness_m).c_str());
+  req(in(o.density, 1.0, 1e5), text("density", 1.0, 1e5, "kg/m^3", o.density).c_str());
+  req(in(o.damping_time_s, 0.0, 1.0), text("damping_time_s", 0.0, 1.0, "s", o.damping_time_s).c_str());
   ValidateMaterial(o.young_pa, o.poisson, o.plane);
+  req(in(o.young_pa, 1.0, 1e9), text("young_pa", 1.0, 1e9, "Pa", o.young_pa).c_str());
 }
 
 Slab MakeSlab(const SlabOptions& o) {

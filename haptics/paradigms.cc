@@ -63,8 +63,11 @@ void ValidateParadigmOptions(const ParadigmOptions& o) {
   Require(o.duration_s * o.haptic_rate_hz <= kMaxParadigmSamples, "duration_s",
           fmt::format("duration x haptic rate must be at most {:.0e} samples (got {:.6g} s x {:.6g} Hz)",
                       kMaxParadigmSamples, o.duration_s, o.haptic_rate_hz));
-  Require(finite(o.max_lag_s) && o.max_lag_s > 0 && o.max_lag_s < o.duration_s, "max_lag_s",
-          "must be in (0, duration)");
+  Require(finite(o.max_lag_s) && o.max_lag_s > 0, "max_lag_s", "must be > 0");
+  // The front ends set no lag window: a run shorter than it is a too short
+  // duration (the message named max_lag_s, an option no user has).
+  Require(o.max_lag_s < o.duration_s, "duration_s",
+          fmt::format("must be longer than the lag search window, {:g} s (got {:g} s)", o.max_lag_s, o.duration_s));
 }
 
 Butterworth2::Butterworth2(double cutoff_hz, double fs_hz) {
