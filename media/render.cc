@@ -207,8 +207,16 @@ RenderResult RenderVideo(const RenderOptions& o,
   const std::string single_name = o.camera.view == CameraView::kNamed      ? o.camera.name
                                   : o.camera.view == CameraView::kOverview ? "overview"
                                                                            : "laparoscope";
-  const mjvCamera cam_lap = FixedCamera(m, both ? "laparoscope" : single_name);
-  const mjvCamera cam_over = both ? FixedCamera(m, "overview") : cam_lap;
+  // A camera the scene lacks: a fault of that file (or of --camera), named.
+  auto camera = [&](const std::string& name) {
+    try {
+      return FixedCamera(m, name);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(o.scene, 0, 0, e.what());
+    }
+  };
+  const mjvCamera cam_lap = camera(both ? "laparoscope" : single_name);
+  const mjvCamera cam_over = both ? camera("overview") : cam_lap;
   const int frame_width = (both ? 2 * o.width : o.width) + kRenderPanelWidth;
   std::unique_ptr<VideoWriter> video;
   if (!png) {

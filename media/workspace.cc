@@ -119,7 +119,15 @@ WorkspaceResult RenderWorkspace(const WorkspaceOptions& o,
   if (twin::ArmPrefixes(model.get()) == std::vector<std::string>{""}) prefix = "";
   std::vector<WorkspacePoint> points;
   {
-    const twin::ArmBinding arm = twin::BindArm(model.get(), prefix);
+    // A scene without that arm: a fault of the file, named.
+    const twin::ArmBinding arm = [&] {
+      if (twin::ArmPrefixes(model.get()).empty()) throw InputError(o.scene, 0, 0, "no RTW arm in this model");
+      try {
+        return twin::BindArm(model.get(), prefix);
+      } catch (const std::invalid_argument& e) {
+        throw InputError(o.scene, 0, 0, fmt::format("no arm '{}' in this model ({})", o.arm, e.what()));
+      }
+    }();
     const SlaveGeometry g = twin::GeometryFromModel(model.get(), arm);
     points = GrossStageWorkspace(g, twin::BaseInWorld(model.get(), arm), o.samples,
                                  Eigen::Vector3d(0, 0, -1), o.cone_deg * kPi / 180);

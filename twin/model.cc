@@ -46,7 +46,11 @@ const char* WarningName(int i) {
 
 ModelPtr Finish(mjModel* m, const char* error, const std::string& name) {
   if (m == nullptr) {
-    throw std::invalid_argument(fmt::format("{}: cannot load MuJoCo model: {}", name, error));
+    // MuJoCo's text, on one line: "XML Error: ...; Element 'flexcomp', line 1".
+    std::string text = error;
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    for (std::size_t k = text.find('\n'); k != std::string::npos; k = text.find('\n', k)) text.replace(k, 1, "; ");
+    throw std::invalid_argument(fmt::format("{}: cannot load MuJoCo model: {}", name, text));
   }
   return ModelPtr(m);
 }

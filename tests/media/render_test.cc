@@ -103,8 +103,9 @@ TEST(RenderTest, BadOptionsNameTheirFieldAndWriteNothing) {
   RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), OptionError, "^joints: not with a replay folder");
   o = Small(out);
   o.camera = RenderCameraFromWord("endoscope");
-  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), std::invalid_argument,
-                            "the model has no camera 'endoscope'");
+  // Named with the scene it is missing from.
+  RTW_EXPECT_THROWS_MESSAGE(RenderVideo(o), InputError,
+                            "\\.xml: the model has no camera 'endoscope'");
   EXPECT_FALSE(fs::exists(out));
   RTW_EXPECT_THROWS_MESSAGE(ParseQualityWord("best", "--quality"), std::invalid_argument,
                             "^--quality 'best': expected fast or full$");
