@@ -216,25 +216,31 @@ def calibration_trial(seed, samples=300, model=None):
 def _plot_calibration(json_path, png_path):
     """Runs scripts/plot_calibration.py JSON PNG with this Python (the plot of
     calibrate_tissue, drawn inside the output set's temporary folder); returns
-    "" or why it did not plot, in the words of the CLI's warning."""
-    import subprocess
+    "" or why it did not plot, in the words of the CLI's warning and with the
+    script's last line on stderr."""
     import sys
+    import tempfile
     script = _os.path.join(SCRIPTS_DIR, "plot_calibration.py")
     if not _os.access(script, _os.R_OK):
         return f"plot script {script} not found (set RTWIN_SCRIPTS_DIR)"
-    try:
-        # The script reports on stderr (inherited), as under the CLI.
-        r = subprocess.run([sys.executable, script, str(json_path), str(png_path)],
-                           stdout=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
-    except OSError as e:
-        return f"cannot start {sys.executable}: {e.strerror}"
-    if r.returncode == 0:
+    # A child of the output policy, as plot()'s: a signal kills it before the
+    # output set's temporary folder, where it draws, is removed (no PNG
+    # half-written there or left behind); KeyboardInterrupt kills it the
+    # same way and propagates (the set is not committed).
+    with tempfile.NamedTemporaryFile(prefix="rtwin-plot-", suffix=".err") as err:
+        try:
+            code = _rtwin._run_output_child([sys.executable, script, str(json_path), str(png_path)], err.name)
+        except RuntimeError as e:  # cannot start
+            return str(e)
+        lines = _os.fsdecode(open(err.name, "rb").read()).strip().splitlines()
+    if code == 0:
         return ""
-    if r.returncode == 3:
-        return f"matplotlib is not available to {sys.executable}"
-    if r.returncode < 0:
-        return "the plot script was killed"
-    return f"the plot script failed (exit {r.returncode})"
+    said = f": {lines[-1][:300]}" if lines else ""
+    if code == 3:
+        return f"matplotlib is not available to {sys.executable}{said}"
+    if code < 0:
+        return f"the plot script was killed by signal {-code}"
+    return f"the plot script failed (exit {code}){said}"
 
 
 def plot(kind, folder):

@@ -72,10 +72,13 @@ nb::ndarray<nb::numpy, T> EmptyArray(std::initializer_list<size_t> shape) {
   return nb::ndarray<nb::numpy, T>(static_cast<T*>(p), shape, owner);
 }
 
-// nlohmann::json <-> Python objects, through the json module (exact for
+// nlohmann::json -> Python objects, through the json module (exact for
 // everything JSON holds; NaN never occurs in rtwin's JSON).
 nb::object JsonToPython(const nlohmann::json& json);
-nlohmann::json PythonToJson(const nb::handle& object);
+// A Python object (the argument `name`) as JSON: a value JSON cannot hold
+// (NaN, inf, a set, a non-str key) raises ValueError or TypeError naming
+// its path in the argument ("model['weights'][3]: not finite").
+nlohmann::json PythonToJson(const nb::handle& object, const char* name);
 
 // A path argument named `name` (its keyword): None -> "", a str, bytes or
 // os.PathLike -> its text (os.fsdecode); anything else (a dict, a number)

@@ -321,7 +321,7 @@ void BindKinematics(nb::module_& m) {
       .def_static(
           "from_json",
           [](const nb::handle& json, const std::string& source) {
-            return GeometryFromJson(PythonToJson(json), source);
+            return GeometryFromJson(PythonToJson(json, "json"), source);
           },
           nb::arg("json"), nb::arg("source") = "(python)",
           "A geometry from its JSON object (a dict). Every field is required, unknown fields "

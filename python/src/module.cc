@@ -2,6 +2,8 @@
 // C++ exceptions keep their messages: rtw::InputError becomes
 // rtwin.InputError (a ValueError), std::invalid_argument ValueError,
 // rtw::twin::SimulationError rtwin.SimulationError (a RuntimeError).
+#include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -84,10 +86,69 @@ std::optional<double> OptionalNumberArgument(const nb::handle& o, const char* na
 
 std::string MjcfDir() { return nb::cast<std::string>(nb::module_::import_("rtwin").attr("MJCF_DIR")); }
 
-nlohmann::json PythonToJson(const nb::handle& object) {
-  const std::string text =
-      nb::cast<std::string>(nb::module_::import_("json").attr("dumps")(object));
-  return nlohmann::json::parse(text);
+namespace {
+
+// Deeper than any rtwin file; also ends a container that holds itself.
+constexpr int kMaxJsonDepth = 256;
+
+// `object` at `path` ("model['weights'][3]") as JSON: dicts with str keys,
+// lists and tuples, str, bool, int (64-bit), finite float (also a numpy
+// scalar), None. Anything else is refused naming its path: a NaN as
+// ValueError (json.dumps wrote it as NaN, which no JSON reader takes), a
+// wrong type as TypeError.
+nlohmann::json ToJson(const nb::handle& o, const std::string& path, int depth) {
+  if (depth > kMaxJsonDepth) {
+    throw nb::value_error(fmt::format("{}: nested more than {} levels deep (or holds itself)", path,
+                                      kMaxJsonDepth).c_str());
+  }
+  if (o.is_none()) return nullptr;
+  if (PyBool_Check(o.ptr())) return o.ptr() == Py_True;
+  if (PyDict_Check(o.ptr())) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [key, value] : nb::borrow<nb::dict>(o)) {
+      if (!nb::isinstance<nb::str>(key)) {
+        throw nb::type_error(fmt::format("{}: keys must be str (got a key of type {})", path, TypeName(key)).c_str());
+      }
+      const std::string k = nb::cast<std::string>(key);
+      j[k] = ToJson(value, fmt::format("{}[{}]", path, nb::cast<std::string>(nb::repr(key))), depth + 1);
+    }
+    return j;
+  }
+  if (PyList_Check(o.ptr()) || PyTuple_Check(o.ptr())) {
+    nlohmann::json j = nlohmann::json::array();
+    std::size_t k = 0;
+    for (const nb::handle item : o) j.push_back(ToJson(item, fmt::format("{}[{}]", path, k++), depth + 1));
+    return j;
+  }
+  if (nb::isinstance<nb::str>(o)) return nb::cast<std::string>(o);
+  if (PyLong_Check(o.ptr()) || (PyIndex_Check(o.ptr()) && !PyFloat_Check(o.ptr()))) {
+    // An int or a numpy integer, through its __index__.
+    const nb::object index = nb::steal(PyNumber_Index(o.ptr()));
+    if (!index.is_valid()) throw nb::python_error();
+    int overflow = 0;
+    const long long i = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
+    if (overflow == 0) return static_cast<int64_t>(i);
+    if (overflow > 0) {
+      const unsigned long long u = PyLong_AsUnsignedLongLong(index.ptr());
+      if (!PyErr_Occurred()) return static_cast<uint64_t>(u);
+      PyErr_Clear();
+    }
+    throw nb::value_error(fmt::format("{}: integer beyond 64 bits", path).c_str());
+  }
+  double d = 0;
+  if (PyFloat_Check(o.ptr()) || (nb::hasattr(o, "dtype") && nb::try_cast<double>(o, d))) {
+    d = nb::cast<double>(o);
+    if (!std::isfinite(d)) throw nb::value_error(fmt::format("{}: not finite (got {})", path, d).c_str());
+    return d;
+  }
+  throw nb::type_error(fmt::format("{}: expected a JSON value (dict, list, str, number, bool or None), got {}",
+                                   path, TypeName(o)).c_str());
+}
+
+}  // namespace
+
+nlohmann::json PythonToJson(const nb::handle& object, const char* name) {
+  return ToJson(object, name, 0);
 }
 
 // python/src/provenance_bindings.cc

@@ -19,7 +19,7 @@ class PyProvenanceScope {
     p_.command = std::move(command);
     p_.started_utc = UtcNowIso8601();
     for (const std::string& path : inputs) AddProvenanceInput(&p_, path);
-    if (!seeds.is_none()) p_.seeds = PythonToJson(seeds);
+    if (!seeds.is_none()) p_.seeds = PythonToJson(seeds, "seeds");
     if (!p_.seeds.is_object()) throw std::invalid_argument("seeds: must be a dict (name -> seed)");
   }
   void Enter() {

@@ -75,7 +75,7 @@ SetupInputs ParseSetup(const nb::handle& geometry, const nb::handle& placement,
   if (nb::isinstance<nb::dict>(placement)) {
     PlacementChoice p;
     p.source = "(python placement)";
-    p.placement = PlacementFromJson(PythonToJson(placement), p.source);
+    p.placement = PlacementFromJson(PythonToJson(placement, "placement"), p.source);
     in.placement = std::move(p);
   } else if (!placement.is_none()) {
     const std::string path = PathArgument(placement, "placement");
@@ -397,7 +397,7 @@ void BindReplay(nb::module_& m) {
       "`rtwin replay-merge`: merges shard folders into out_dir; returns the merged report.");
   m.def(
       "summary_table",
-      [](const nb::handle& report) { return SummaryTable(PythonToJson(report)); },
+      [](const nb::handle& report) { return SummaryTable(PythonToJson(report, "report")); },
       nb::arg("report"), "The Table 3.2-style summary of a report dict.");
 }
 

@@ -53,7 +53,7 @@ teleop::Model TeleopModelArgument(const nb::handle& object) {
   if (object.is_none()) return teleop::PhantomModel();
   if (nb::isinstance<teleop::Model>(object)) return nb::cast<teleop::Model>(object);
   if (nb::isinstance<nb::dict>(object)) {
-    return teleop::ModelFromJson(PythonToJson(object), "(python teleop model)");
+    return teleop::ModelFromJson(PythonToJson(object, "model"), "(python teleop model)");
   }
   if (nb::isinstance<nb::str>(object) || nb::hasattr(object, "__fspath__")) {
     return teleop::LoadModel(PathArgument(object, "model"));
@@ -84,7 +84,7 @@ void BindTeleop(nb::module_& m) {
       .def_static(
           "from_json",
           [](const nb::handle& json, const std::string& source) {
-            return teleop::ModelFromJson(PythonToJson(json), source);
+            return teleop::ModelFromJson(PythonToJson(json, "json"), source);
           },
           nb::arg("json"), nb::arg("source") = "(python teleop model)",
           "A model from its JSON object (a dict); errors name `source` and the field.")

@@ -226,3 +226,57 @@ def test_solver_progress_gives_a_line_per_ceres_iteration(tmp_path):
     assert not any("ceres:" in line for line in quiet)
     with pytest.raises(ValueError, match="^solver_progress: "):
         rtwin.calibrate_kinematics(data, solver_progress=True)
+
+
+def _fake_plot_script(folder, body):
+    """A scripts/ folder whose plot_calibration.py is `body` (after a
+    half-written PNG: the script's second argument)."""
+    os.makedirs(folder)
+    with open(os.path.join(folder, "plot_calibration.py"), "w") as f:
+        f.write("import os, signal, sys, time\n"
+                "open(sys.argv[2], 'wb').write(b'\\x89PNG half')\n" + body)
+    return str(folder)
+
+
+def test_tissue_plot_failure_says_why_and_leaves_no_png(tmp_path, monkeypatch):
+    """The plot child follows the output policy (as rtwin.plot's): a failing
+    script's last line is in the warning and its half-written PNG is gone."""
+    monkeypatch.setattr(rtwin, "SCRIPTS_DIR", _fake_plot_script(
+        tmp_path / "scripts", "print('plot: the axes are gone', file=sys.stderr)\nsys.exit(1)\n"))
+    with pytest.warns(RuntimeWarning, match=r"plot skipped: the plot script failed \(exit 1\): "
+                                            r"plot: the axes are gone"):
+        report = rtwin.calibrate_tissue(law="thigh-skin", law_depth=0.004, out=tmp_path / "o")
+    assert report["plot"] is None
+    assert "plot: the axes are gone" in report["plot_skipped"]
+    assert sorted(os.listdir(tmp_path / "o")) == [".rtwin-output", "curves.json", "report.json"]
+
+
+def test_tissue_plot_interrupted_leaves_nothing(tmp_path, monkeypatch):
+    """SIGINT while the plot draws (the script signals its parent, then
+    hangs): KeyboardInterrupt, the child killed, no output set, no
+    temporary beside it."""
+    monkeypatch.setattr(rtwin, "SCRIPTS_DIR", _fake_plot_script(
+        tmp_path / "scripts", "os.kill(os.getppid(), signal.SIGINT)\ntime.sleep(60)\n"))
+    os.makedirs(tmp_path / "work")
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        rtwin.calibrate_tissue(law="thigh-skin", law_depth=0.004, out=tmp_path / "work" / "o")
+    assert time.monotonic() - t0 < 50, "the plot child was waited for, not killed"
+    assert os.listdir(tmp_path / "work") == []
+
+
+def test_tissue_plot_terminated_leaves_nothing(tmp_path):
+    """SIGTERM while the plot draws (in a child Python, as a user's script
+    would be killed): the output policy kills the plot child and removes the
+    temporaries; nothing is left in the folder of --out."""
+    import subprocess
+    import sys
+    scripts = _fake_plot_script(tmp_path / "scripts", "os.kill(os.getppid(), signal.SIGTERM)\ntime.sleep(60)\n")
+    os.makedirs(tmp_path / "work")
+    code = ("import rtwin; rtwin.SCRIPTS_DIR = %r; "
+            "rtwin.calibrate_tissue(law='thigh-skin', law_depth=0.004, out=%r)" % (scripts, str(tmp_path / "work" / "o")))
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == -15, r.stderr
+    assert time.monotonic() - t0 < 50
+    assert os.listdir(tmp_path / "work") == []
