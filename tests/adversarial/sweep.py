@@ -202,6 +202,28 @@ def make_fixtures(rtwin: str, f: str) -> None:
     write(f"{f}/model_deep.json", '{"a":' * 200 + "1" + "}" * 200)
     write(f"{f}/model_truncated.json", '{"units": "SI", "master": {"M": 0.1')
     write(f"{f}/model_range.json", '{"units": "SI", "design": {"kp_range": [10, 1]}}\n')
+    # Weights whose every number is in its range, yet singular to the
+    # design's numerics (a raw "ContinuousLyapunov: ..." before): a pole at
+    # 1e-30 rad/s, one at 1e30 rad/s, a gain of 1e300, a zero at 1e30 rad/s.
+    def weight(name: str, gain: str, num: str, den: str, power: int) -> str:
+        return ('{"units": "SI", "weights": {"%s": {"gain": %s, "factors": [{"num": %s, "den": %s, "power": %d}]}}}\n'
+                % (name, gain, num, den, power))
+    write(f"{f}/model_slow_pole.json", weight("Ws", "1", "[1]", "[1e30, 1]", 20))
+    write(f"{f}/model_fast_pole.json", weight("Ws", "1", "[1]", "[1, 1e30]", 1))
+    write(f"{f}/model_huge_gain.json", weight("Ws", "1e300", "[1]", "[1, 1]", 1))
+    write(f"{f}/model_far_zero.json", weight("b", "1", "[1e-30, 1]", "[1, 1]", 3))
+    write(f"{f}/model_tiny_gain.json", weight("Delta", "1e-300", "[1]", "[1, 1]", 1))
+    # Axes and a sample time each in range whose Kalman discretisation
+    # overflows (a raw "SolveDare: non-finite entry", no file named).
+    write(f"{f}/model_stiff_kalman.json", '{"units": "SI", "master": {"M": 1e-6, "K": 1e7, "B": 1e5}, '
+          '"kalman": {"T": 0.1, "lambda_acc_hz": 1e5}}\n')
+    # Scenes: valid MJCF without an RTW arm or camera, and a flexcomp whose
+    # spacing is below its radius (MuJoCo's own compile error).
+    write(f"{f}/noarm.xml", '<mujoco><worldbody><body><geom type="sphere" size="0.1"/>'
+          '<joint type="hinge"/></body></worldbody></mujoco>\n')
+    write(f"{f}/flexbad.xml", '<mujoco><worldbody><flexcomp name="pad" type="grid" dim="3" count="3 3 3" '
+          'spacing="0.00001 0.00001 0.00001" radius="0.01"><edge equality="true"/></flexcomp>'
+          '</worldbody></mujoco>\n')
     run_ok(rtwin, ["teleop", "design", "--arch", "perr", "--surface-points", "2", "--no-plots",
                    "--out", f"{f}/design"], f)
     with open(f"{f}/design/design.json") as fh:
@@ -254,6 +276,10 @@ def make_fixtures(rtwin: str, f: str) -> None:
     write(f"{f}/curve_height.csv", "# height: -5\ndisplacement,force\n0.001,0.5\n0.002,1.1\n")
     write(f"{f}/curve_height_nan.csv", "# height: nan\ndisplacement,force\n0.001,0.5\n0.002,1.1\n")
     write(f"{f}/curve_one_row.csv", "# height: 0.02\ndisplacement,force\n0.001,0.5\n")
+    # A 1 um specimen: its rig's nodes lighter than MuJoCo allows (a raw
+    # "mass and inertia of moving bodies" before).
+    write(f"{f}/curve_tiny_diameter.csv", "# height: 0.02\n# diameter: 1e-6\ndisplacement,force,time\n" +
+          "".join(f"{0.0002 * k:.4f},{0.3 * k:.2f},{k}\n" for k in range(1, 16)))
     write(f"{f}/curve_instron_truncated.csv", "EF10\nCompression test;\nCylinder Diameter: 50mm;\n"
           "Time (s),Compression (mm),Load (N)\n0.0,0.0")
 
@@ -470,6 +496,12 @@ def build_cases() -> list[Case]:
                             ("empty", "{F}/empty.csv", r"empty"), ("folder", "{F}/folder", r"folder"),
                             ("devnull", "/dev/null", r"/dev/null"), ("a CSV", "{F}/traj.csv", r"traj\.csv")]:
         add(f"sim: --scene {label}", simj + ["--scene", path], rx)
+    for label, path, rx in [("without an arm", "{F}/noarm.xml", r"noarm\.xml.*arm"),
+                            ("flex spacing", "{F}/flexbad.xml", r"flexbad\.xml.*MuJoCo")]:
+        add(f"sim: --scene {label}", simj + ["--scene", path], rx)
+        add(f"model check: --scene {label}", ["model", "check", "--scene", path], rx)
+        add(f"synth-recording: --model {label}", ["synth-recording", "--seed", "1", "--out", "{D}/o", "--model", path],
+            rx.replace("arm", "arm|RTW"))
     out_cases("sim", ["sim", "--joints", "{F}/traj.csv"], "--out", "file", ext=".csv")
 
     # ---- model
@@ -535,7 +567,8 @@ def build_cases() -> list[Case]:
     ct = ["calibrate", "tissue", "--no-plot", "--out", "{D}/o"]
     curve_files = generic_files("empty.csv") + [
         (n, f"{{F}}/curve_{n}.csv", rf"curve_{n}\.csv")
-        for n in ("nan", "dup", "wrong_header", "height", "height_nan", "one_row", "instron_truncated")]
+        for n in ("nan", "dup", "wrong_header", "height", "height_nan", "one_row", "instron_truncated",
+                  "tiny_diameter")]
     file_cases("calibrate tissue", ct, [], "--curve", curve_files, fit)
     ctc = ct + ["--curve", "{F}/curve.csv"]
     add("calibrate tissue: no curve and no law", ct, r"curve|law", fit)
@@ -544,12 +577,18 @@ def build_cases() -> list[Case]:
     option_cases("calibrate tissue", ct, "--law", WORD_BAD, fit)
     for flag, vals in [("--max-strain", ["0", "1", "nan"]), ("--max-depth", ["0", "1", "nan"]),
                        ("--poisson", ["0.5", "-0.1", "nan"]), ("--damping", ["-1", "2", "nan"]),
-                       ("--young", ["0", "-1", "1e10", "nan"]), ("--height", ["0", "2", "nan"]),
-                       ("--diameter", ["0", "-1", "inf"]), ("--rate", ["-1", "2", "nan"]),
-                       ("--pad-size", ["0", "2"]), ("--pad-thickness", ["0", "nan"]), ("--punch-size", ["0", "5"]),
+                       ("--young", ["0", "-1", "1e10", "nan"]), ("--height", ["0", "2", "nan", "1e-6"]),
+                       ("--diameter", ["0", "-1", "inf", "1e-6"]), ("--rate", ["-1", "2", "nan"]),
+                       ("--pad-size", ["0", "2", "1e-5"]), ("--pad-thickness", ["0", "nan", "1e-6"]),
+                       ("--punch-size", ["0", "5", "1e-6"]),
                        ("--cells", ["1", "17", "1e400"]), ("--ramp-time", ["0", "21", "nan"]),
                        ("--law-depth", ["0", "1"])]:
         option_cases("calibrate tissue", ctc, flag, vals, fit)
+    for v in ("0.06", "0.1"):  # the punch as wide as the pad, wider
+        add(f"calibrate tissue: indentation --punch-size={v}", ctc + ["--test", "indentation", "--punch-size", v],
+            r"punch[-_]size", fit)
+    add("calibrate tissue: indentation --pad-size below the punch", ctc + ["--test", "indentation", "--pad-size",
+                                                                          "0.01"], r"punch[-_]size|pad[-_]size", fit)
     out_cases("calibrate tissue", ["calibrate", "tissue", "--no-plot", "--curve", "{F}/curve.csv"], "--out", "dir", fit)
 
     # ---- render / workspace
@@ -569,6 +608,8 @@ def build_cases() -> list[Case]:
     option_cases("render", rd, "--quality", WORD_BAD)
     option_cases("render", rd, "--crf", ["-1", "52", "nan"])
     add("render: --scene garbage", rd + ["--scene", "{F}/garbage.bin"], r"garbage")
+    add("render: --scene without its cameras", rd + ["--scene", "{F}/noarm.xml"], r"noarm\.xml.*camera")
+    add("render: --scene flex spacing", rd + ["--scene", "{F}/flexbad.xml"], r"flexbad\.xml.*MuJoCo")
     for label, path in [("no extension", "{D}/o"), ("wrong extension", "{D}/o.gif"), ("empty", "")]:
         add(f"render: --out {label}", ["render", "--out", path], r"out")
     out_cases("render", ["render"], "--out", "file", ext=".png")
@@ -583,6 +624,7 @@ def build_cases() -> list[Case]:
     option_cases("workspace", ws, "--fps", ["0", "nan"])
     option_cases("workspace", ws, "--duration", ["0", "601", "nan"])
     add("workspace: --scene garbage", ws + ["--scene", "{F}/garbage.bin"], r"garbage")
+    add("workspace: --scene without an arm", ws + ["--scene", "{F}/noarm.xml"], r"noarm\.xml.*arm")
     add("workspace: --out wrong extension", ["workspace", "--out", "{D}/o.txt"], r"out")
     out_cases("workspace", ["workspace"], "--out", "file", ext=".png")
 
@@ -590,15 +632,18 @@ def build_cases() -> list[Case]:
     model_files = generic_files("empty.json") + [
         (n, f"{{F}}/model_{n}.json", rf"model_{n}\.json")
         for n in ("units", "unknown", "negative_mass", "zero_mass", "type", "1e999", "improper", "unstable",
-                  "huge_power", "samples", "dupkey", "deep", "truncated", "range")]
+                  "huge_power", "samples", "dupkey", "deep", "truncated", "range", "slow_pole", "fast_pole",
+                  "huge_gain", "far_zero", "tiny_gain")]
     ev = ["teleop", "evaluate", "--arch", "perr", "--kp", "100", "--kd", "1", "--kf", "1"]
     file_cases("teleop evaluate", ev, [], "--model", model_files)
     for sub, base in [("design", ["teleop", "design", "--no-plots", "--surface-points", "2", "--out", "{D}/o"]),
                       ("alpha-curve", ["teleop", "alpha-curve", "--no-plots", "--points", "2", "--out", "{D}/o"]),
                       ("kalman", ["teleop", "kalman", "--no-plots", "--out", "{D}/o"])]:
-        for n in ("units", "improper", "truncated", "huge_power"):
+        for n in ("units", "improper", "truncated", "huge_power", "slow_pole", "huge_gain", "far_zero"):
             add(f"teleop {sub}: --model {n}", base + ["--model", f"{{F}}/model_{n}.json"], rf"model_{n}\.json")
         out_cases(f"teleop {sub}", base[:-2], "--out", "dir")
+    add("teleop kalman: --model stiff_kalman", ["teleop", "kalman", "--no-plots", "--out", "{D}/o", "--model",
+                                                 "{F}/model_stiff_kalman.json"], r"model_stiff_kalman\.json")
     evb = ["teleop", "evaluate", "--kp", "100", "--kd", "1", "--kf", "1"]
     option_cases("teleop evaluate", evb, "--arch", WORD_BAD + ["probe"])
     for flag in ("--kp", "--kd", "--kf"):
@@ -681,12 +726,15 @@ def build_cases() -> list[Case]:
                        ("--frequency", ["0", "-1", "nan"]), ("--duration", ["0", "-1", "nan", "1e9"]),
                        ("--position-quantum", ["-1", "nan"]), ("--force-quantum", ["-1", "nan"])]:
         option_cases("haptics paradigms", hp, flag, vals)
+    # Shorter than the lag search window (it named max_lag_s, no option of any front end).
+    add("haptics paradigms: --duration below the lag window", hp + ["--duration", "0.2"], r"error: --duration:")
     out_cases("haptics paradigms", hp[:-2], "--out", "dir")
     slab = [("--mesh", ["", "0x0", "1x1", "12", "12x", "x12", "axb", "1000000x1000000", "12x12x12", "-2x2",
                         "12345678901234567890x2", "3x3"]),
-            ("--young", ["0", "-1", "nan", "inf"]), ("--poisson", ["0.5", "-1", "nan"]),
-            ("--plane", WORD_BAD[:3]), ("--width", ["0", "-1", "nan"]), ("--thickness", ["0", "nan"]),
-            ("--density", ["0", "-1", "nan"]), ("--damping-time", ["-1", "nan"])]
+            ("--young", ["0", "-1", "nan", "inf", "1e300", "1e-30"]), ("--poisson", ["0.5", "-1", "nan"]),
+            ("--plane", WORD_BAD[:3]), ("--width", ["0", "-1", "nan", "1e6", "1e-300"]),
+            ("--thickness", ["0", "nan", "1e300"]), ("--density", ["0", "-1", "nan", "1e300", "1e-300"]),
+            ("--damping-time", ["-1", "nan", "1e300", "0"])]
     hr = ["haptics", "reduce", "--no-plots", "--mesh", "4x4", "--out", "{D}/o"]
     for flag, vals in slab:
         option_cases("haptics reduce", hr, flag, vals)
@@ -697,6 +745,10 @@ def build_cases() -> list[Case]:
     for flag, vals in slab[:3]:
         option_cases("haptics local", hl, flag, vals[:4])
     option_cases("haptics local", hl, "--layers", ["0", "21", "nan"])
+    option_cases("haptics local", hl, "--damping-time", ["0"])
+    option_cases("haptics local", hl, "--width", ["1e-300"])
+    option_cases("haptics multirate", ["haptics", "multirate", "--no-plots", "--duration", "0.1", "--paradigm",
+                                       "reduced", "--out", "{D}/o"], "--damping-time", ["0"])
     out_cases("haptics local", hl[:-2], "--out", "dir")
     hm = ["haptics", "multirate", "--no-plots", "--duration", "0.1", "--out", "{D}/o"]
     for flag, vals in slab[:2] + [("--tissue", WORD_BAD[:3]), ("--cells", ["1", "65"]),
@@ -737,6 +789,12 @@ def snapshot(path: str) -> dict[str, tuple]:
         for n in dirnames + filenames:
             p = os.path.join(dirpath, n)
             st = os.lstat(p)
+            # A FIFO's mtime changes whenever the sweep's feeder writes into
+            # it (that is, whenever rtwin opened it in time for the feeder:
+            # timing, a flaky "folder changed: ['fifo']"): its type is kept.
+            if stat.S_ISFIFO(st.st_mode):
+                out[os.path.relpath(p, path)] = (stat.S_IFIFO,)
+                continue
             entry: tuple = (stat.S_IFMT(st.st_mode), st.st_size, st.st_mtime_ns)
             if stat.S_ISREG(st.st_mode) and st.st_size < (1 << 20):
                 with open(p, "rb") as f:

@@ -269,7 +269,23 @@ RANGE_CASES = [
     ("render", {"out": "OUT/v.mp4", "duration": True}, "duration"),
     ("haptics_reduce", {"mesh": (0, 4)}, "mesh"),
     ("calibrate_kinematics", {"data": "DATA", "freeze": {}}, "freeze"),
+    # Slab sizes and materials bounded (a raw "SchurLyapunov: ..." or
+    # "StateSpace: B is not finite" before), a slab the reduction needs damped.
+    ("haptics_reduce", {"width": 1e6}, "width"),
+    ("haptics_reduce", {"young": 1e300}, "young"),
+    ("haptics_reduce", {"density": 1e300}, "density"),
+    ("haptics_reduce", {"thickness": 1e300}, "thickness"),
+    ("haptics_reduce", {"damping_time": 0.0}, "damping_time"),
+    ("haptics_local", {"damping_time": 0.0}, "damping_time"),
+    ("haptics_local", {"width": 1e-300}, "width"),
+    ("haptics_multirate", {"young": 1e-30}, "young"),
 ]
+
+
+def test_paradigms_shorter_than_the_lag_window_names_duration():
+    """It named max_lag_s, a field no keyword sets ("max_lag_s: must be in (0, duration)")."""
+    with pytest.raises(ValueError, match=r"^duration: must be longer than the lag search window, 0\.5 s"):
+        rtwin.haptics_paradigms(duration=0.2)
 
 
 @pytest.fixture(scope="module")
@@ -493,6 +509,93 @@ def test_the_tables_name_real_arguments():
     used += [(n, k) for n, kw, _ in RANGE_CASES + ARRAY_CASES + FILE_CASES for k in kw]
     wrong = sorted({(n, a) for n, a in used if not re.search(rf"\b{a}: ", _signature(n))})
     assert not wrong, wrong
+
+
+# JSON given as Python objects (a model, a geometry, a placement, a report):
+# a value JSON cannot hold is named by its path in the argument (it reached
+# nlohmann's parser as the text NaN before: "[json.exception.parse_error.101]").
+_WEIGHT = {"units": "SI", "weights": {"Ws": {"gain": 1.0, "factors": [{"num": [1.0], "den": [1.0, 1.0]}]}}}
+
+
+def _weight_with(**change):
+    w = {"gain": 1.0, "factors": [{"num": [1.0], "den": [1.0, 1.0]}]}
+    w.update(change)
+    return {"units": "SI", "weights": {"Ws": w}}
+
+
+JSON_CASES = [
+    (lambda: rtwin.teleop_evaluate("perr", 300.0, 4.0, 0.5, model=_weight_with(
+        factors=[{"num": [math.nan], "den": [1.0, 1.0]}])),
+     "model['weights']['Ws']['factors'][0]['num'][0]: not finite", ValueError),
+    (lambda: rtwin.teleop_evaluate("perr", 300.0, 4.0, 0.5, model=_weight_with(gain=math.inf)),
+     "model['weights']['Ws']['gain']: not finite", ValueError),
+    (lambda: rtwin.teleop_kalman(model={"units": "SI", "master": {"M": {0.1}}}),
+     "model['master']['M']: expected a JSON value", TypeError),
+    (lambda: rtwin.teleop_kalman(model={"units": "SI", 3: 1}), "model: keys must be str", TypeError),
+    (lambda: rtwin.teleop_kalman(model={"units": "SI", "master": {"M": 10 ** 30}}),
+     "model['master']['M']: integer beyond 64 bits", ValueError),
+    (lambda: rtwin.TeleopModel.from_json({"kalman": {"T": -math.nan}}), "json['kalman']['T']: not finite",
+     ValueError),
+    (lambda: rtwin.Geometry.from_json({"d1": math.nan}), "json['d1']: not finite", ValueError),
+    (lambda: rtwin.replay([TRIAL], placement={"arms": {"left": {"X_SF": {"p": [math.nan, 0, 0]}}}}),
+     "placement['arms']['left']['X_SF']['p'][0]: not finite", ValueError),
+    (lambda: rtwin.summary_table({"trials": [math.inf]}), "report['trials'][0]: not finite", ValueError),
+]
+
+
+@pytest.mark.parametrize("call,message,kind", JSON_CASES, ids=[m.split(":")[0] for _, m, _ in JSON_CASES])
+def test_json_argument_names_the_path(call, message, kind):
+    with pytest.raises(kind) as e:
+        call()
+    assert message in str(e.value), str(e.value)
+
+
+def test_json_argument_nested_in_itself():
+    d = {"units": "SI"}
+    d["name"] = d
+    with pytest.raises(ValueError, match=r"^model\['name'\]\['name'\].*: nested more than 256 levels deep"):
+        rtwin.teleop_kalman(model=d)
+
+
+def test_json_argument_numpy_scalars_are_numbers():
+    m = rtwin.TeleopModel.from_json({"units": "SI", "master": {"M": np.float64(0.2), "K": np.int64(30)}})
+    assert m.to_json()["master"]["M"] == 0.2 and m.to_json()["master"]["K"] == 30.0
+
+
+# Inputs each in range whose combination only the numerics or MuJoCo can
+# refuse: named by the argument (a raw "ContinuousLyapunov: ..." or MuJoCo's
+# "mass and inertia of moving bodies ..." before).
+def _noarm(tmp):
+    p = os.path.join(tmp, "noarm.xml")
+    with open(p, "w") as f:
+        f.write('<mujoco><worldbody><body><geom type="sphere" size="0.1"/><joint type="hinge"/></body>'
+                '</worldbody></mujoco>\n')
+    return p
+
+
+COMBINATION_CASES = [
+    ("teleop_evaluate", lambda t: {"arch": "perr", "kp": 300.0, "kd": 4.0, "kf": 0.5,
+                                   "model": _weight_with(factors=[{"num": [1.0], "den": [1e30, 1.0], "power": 20}])},
+     "weights.Ws.factors[0].den"),
+    ("teleop_design", lambda t: {"arch": "perr", "model": _weight_with(gain=1e300)}, "weights.Ws"),
+    ("teleop_alpha_curve", lambda t: {"points": 2, "model": _weight_with(
+        factors=[{"num": [1.0], "den": [1.0, 1e30]}])}, "weights.Ws.factors[0].den"),
+    ("calibrate_tissue", lambda t: {"law": "thigh-skin", "diameter": 1e-6}, "diameter"),
+    ("calibrate_tissue", lambda t: {"law": "thigh-skin", "height": 1e-6}, "height"),
+    ("calibrate_tissue", lambda t: {"law": "thigh-skin", "pad_thickness": 1e-6}, "pad_thickness"),
+    ("calibrate_tissue", lambda t: {"law": "thigh-skin", "test": "indentation", "punch_size": 0.06},
+     "punch_size"),
+    ("render", lambda t: {"out": os.path.join(t, "v.png"), "scene": _noarm(t)}, "noarm.xml"),
+    ("workspace", lambda t: {"out": os.path.join(t, "w.png"), "scene": _noarm(t)}, "noarm.xml"),
+]
+
+
+@pytest.mark.parametrize("name,kwargs,named", COMBINATION_CASES,
+                         ids=[f"{n}-{a}-{i}" for i, (n, _, a) in enumerate(COMBINATION_CASES)])
+def test_combination_names_the_input(tmp_path, name, kwargs, named):
+    kw = kwargs(str(tmp_path))
+    _expect_named(lambda: getattr(rtwin, name)(**kw), kw["scene"] if named == "noarm.xml" else named)
+    assert not [n for n in os.listdir(tmp_path) if n != "noarm.xml"], "an output was made"
 
 
 # The cases that fail on this tree: strict, so a fixed case must leave the
