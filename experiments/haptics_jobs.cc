@@ -283,9 +283,9 @@ HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
     throw OptionError("order", fmt::format("must be in [0, 10000], 0: from tol (got {})", options.order));
   }
   if (!(options.tol > 0 && options.tol <= 1)) throw OptionError("tol", fmt::format("must be in (0, 1] (got {:g})", options.tol));
-  RequireDampedSlab(options.slab, "the reduction");
   HapticsReduceResult result;
-  result.slab = MakeJobSlab(options.slab);
+  result.slab = MakeJobSlab(options.slab);  // its ranges first
+  RequireDampedSlab(options.slab, "the reduction");
   const haptics::Slab& s = result.slab;
   result.full = haptics::LinearizeLem(s.mesh, s.mesh.RestVector(), {s.contact});
   const haptics::TissueLti& full = result.full;
@@ -355,8 +355,8 @@ void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out) {
 HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
   const int layers = options.layers;
   if (layers < 1 || layers > 20) throw OptionError("layers", fmt::format("must be in [1, 20] (got {})", layers));
+  const haptics::Slab s = MakeJobSlab(options.slab);  // its ranges first
   RequireDampedSlab(options.slab, "the local model");
-  const haptics::Slab s = MakeJobSlab(options.slab);
   const Eigen::VectorXd x0 = s.mesh.RestVector();
   const haptics::TissueLti full = haptics::LinearizeLem(s.mesh, x0, {s.contact});
   const auto fixed = haptics::BuildLocalModel(s.mesh, x0, s.contact,
@@ -562,12 +562,12 @@ HapticsMultirateResult RunFlexMultirateJob(const HapticsMultirateOptions& a, con
 
 // `haptics multirate` on the lumped element slab (options checked).
 HapticsMultirateResult RunLemMultirateJob(const HapticsMultirateOptions& a, const JobProgress& progress) {
+  const haptics::Slab s = MakeJobSlab(a.slab);  // its ranges first
   for (haptics::MultirateParadigm p : a.paradigms) {
     if (p == haptics::MultirateParadigm::kLocal || p == haptics::MultirateParadigm::kReduced) {
       RequireDampedSlab(a.slab, "the local and reduced paradigms");
     }
   }
-  const haptics::Slab s = MakeJobSlab(a.slab);
   const std::vector<haptics::MultirateParadigm>& ps = a.paradigms;
   haptics::MultirateOptions o = a.o;
   o.local = SlabLocalOptions(s, a.layers, a.local_kind);
