@@ -164,6 +164,13 @@ TEST(TeleopModelTest, ErrorsNameFileAndField) {
            {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1, -1]}]}}})", "field 'weights.Ws.factors[0].den': has a pole"},
            {R"({"weights": {"b": {"factors": [{"num": [1], "den": [1, 1]}]}}})", "field 'weights.b': must be biproper"},
            {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [0, 0]}]}}})", "field 'weights.Ws.factors[0].den': is the zero polynomial"},
+           // In range number by number, singular to the design's numerics.
+           {R"({"weights": {"Ws": {"factors": [{"num": [1], "den": [1e30, 1], "power": 20}]}}})",
+            "field 'weights.Ws.factors[0].den': has a pole at 1e-30 rad/s"},
+           {R"({"weights": {"b": {"factors": [{"num": [1e-30, 1], "den": [1, 1]}]}}})",
+            "field 'weights.b.factors[0].num': has a zero at 1e+30 rad/s"},
+           {R"({"weights": {"Ws": {"gain": 1e300, "factors": [{"num": [1], "den": [1, 1]}]}}})",
+            "field 'weights.Ws': the peak of |W(jw)| over [0.0001, 1e+08] rad/s must be in [1e-12, 1e+12] (got 1e+300"},
            {R"({"environment": {"fidelity_set": {"K_min": 0.6, "K_max": 0.5}}})", "field 'environment.fidelity_set.K_max': must be >= K_min"},
            {R"({"kalman": {"T": 0}})", "field 'kalman.T': must be > 0"},
            {R"({"design": {"kp_range": [1, 0.5]}})", "field 'design.kp_range': must satisfy 0 < min < max"},
@@ -185,6 +192,9 @@ TEST(TeleopModelTest, ErrorsNameFileAndField) {
     SCOPED_TRACE(c.json);
     RTW_EXPECT_THROWS_MESSAGE(LoadModel(path), std::exception, "^" + testing::RegexQuote(path + ": " + c.expect));
   }
+  // A zero at s = 0 (a differentiator) is a weight's, not out of the band.
+  EXPECT_NO_THROW(LoadModel(WriteTemp("teleop_zero_at_0.json",
+                                      R"({"weights": {"Wuh": {"factors": [{"num": [1, 0], "den": [1, 1]}]}}})")));
   const std::string bad = WriteTemp("teleop_syntax.json", "{\n \"master\": {\"M\": }\n}");
   RTW_EXPECT_THROWS_MESSAGE(LoadModel(bad), std::exception,
                             testing::RegexQuote(bad + ":2:"));
