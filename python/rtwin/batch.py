@@ -1491,6 +1491,9 @@ def teleop_compare_task(study, subject, sample, trial, out_file):
     (the paired runs of one seed): rtwin.teleop_compare_part on one thread;
     stores the part as JSON."""
     if not _entry_ok(out_file):
+        # mjcf_dir left out: the worker's own bundled scenes (checked against
+        # the client's by sha256 before the task runs, see run_task).
+        study = {k: v for k, v in study.items() if k != "mjcf_dir"}
         _store_json(rtwin.teleop_compare_part(**study, jobs=1, subset_subjects=[subject],
                                               subset_samples=[sample], subset_trials=[trial]),
                     out_file)
@@ -1505,7 +1508,7 @@ def _scenes_digest(mjcf_dir):
 
 
 def teleop_compare(out, scheduler="local", workers=None, cache=None, client=None, progress=True,
-                   plots=True, scheduler_timeout=SCHEDULER_TIMEOUT, **study):
+                   plots=True, scheduler_timeout=SCHEDULER_TIMEOUT, ship_inputs=False, **study):
     """``rtwin teleop compare --out OUT`` on Dask: the study (the options of
     :func:`rtwin.teleop_compare` in `study`: controllers, samples, trials,
     subjects, task, seed, the channel, operator and observer options; jobs
@@ -1518,6 +1521,10 @@ def teleop_compare(out, scheduler="local", workers=None, cache=None, client=None
     files' contents and the rtwin version but not trials or subjects, so a
     larger study reuses the runs of a smaller one. wall_s of the report is
     this call's, cpu_s the sum of its parts' (cached ones included).
+    The scene files are checked on each worker against the client's sha256
+    (in the worker's own rtwin.MJCF_DIR, with or without ship_inputs: an
+    MJCF includes other files and is never shipped; ship_inputs brings the
+    parts back by content, so the cache needs not be shared).
     Returns a dict: report, and the task counts (as :func:`replay`)."""
     unknown = set(study) - set(COMPARE_OPTIONS)
     if unknown:
@@ -1530,7 +1537,8 @@ def teleop_compare(out, scheduler="local", workers=None, cache=None, client=None
     options.pop("jobs")
     mjcf_dir = options["mjcf_dir"]
     scene_files = _scenes_digest(mjcf_dir)
-    cache = cache or default_cache_dir()
+    cache = cache_dir(cache)
+    inputs = input_files(list(scene_files), scene_files)
     run_options = {k: v for k, v in options.items() if k not in ("trials", "subjects", "mjcf_dir")}
     entries = []
     for subject in range(1, options["subjects"] + 1):
@@ -1542,12 +1550,12 @@ def teleop_compare(out, scheduler="local", workers=None, cache=None, client=None
                                                              in scene_files.items()}})
                 path = os.path.join(cache, "teleop-compare", key + ".json")
                 entries.append((key, path, teleop_compare_task,
-                                (options, subject, sample, trial, path)))
+                                (options, subject, sample, trial, path), inputs))
     seeds = {"seed": options["seed"]}
     with output_set(out, "rtwin.batch teleop-compare", inputs=list(scene_files), seeds=seeds) as folder:
         start = time.monotonic()
         computed, recomputed = _run_cached("teleop-compare", entries, client, scheduler, workers,
-                                            progress, scheduler_timeout)
+                                            progress, scheduler_timeout, ship_inputs)
         parts = _load_json(e[1] for e in entries)
         # The extension's own merge (not the wrapper: the report carries the
         # provenance of this output set); the statistics and plots as the CLI's.
@@ -1726,7 +1734,8 @@ def main(argv=None):
             study = {k: getattr(a, k) for k in COMPARE_OPTIONS if getattr(a, k) is not None}
             r = teleop_compare(a.out, scheduler=a.scheduler, workers=a.workers, cache=a.cache,
                                progress=not a.no_progress, plots=not a.no_plots,
-                               scheduler_timeout=a.scheduler_timeout, **study)
+                               scheduler_timeout=a.scheduler_timeout, ship_inputs=a.ship_inputs,
+                               **study)
             rep = r["report"]
             stats = rep["statistics"]
             print(rep["table"] + (stats["table"] if isinstance(stats.get("table"), str) else ""), end="")

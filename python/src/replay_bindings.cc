@@ -405,7 +405,7 @@ void BindReplay(nb::module_& m) {
       nb::arg("report"), "The Table 3.2-style summary of a report dict.");
   m.def(
       "per_trial_table",
-      [](const nb::handle& report) { return PerTrialTable(PythonToJson(report)); },
+      [](const nb::handle& report) { return PerTrialTable(PythonToJson(report, "report")); },
       nb::arg("report"),
       "The per-trial table of a report dict (its 'per_trial' rows), as `rtwin replay "
       "--per-trial` prints it.");

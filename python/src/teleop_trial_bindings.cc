@@ -132,7 +132,7 @@ nb::dict FinishCompare(nlohmann::json report, OutputFolder* folder, bool plots) 
     folder->File("paired.png");
     where = nb::str(folder->temporary_path().c_str());
   }
-  report["statistics"] = PythonToJson(study(JsonToPython(report), where, plots));
+  report["statistics"] = PythonToJson(study(JsonToPython(report), where, plots), "statistics");
   RequireFiniteJson(report, "teleop compare: report.json");
   if (folder != nullptr) {
     WriteReportJson(folder->File("report.json"), report);
@@ -353,7 +353,7 @@ void BindTeleopTrials(nb::module_& m) {
          const nb::handle& out, const nb::handle& mjcf_dir) {
         const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
         std::vector<nlohmann::json> ps;
-        for (const nb::object& p : parts) ps.push_back(PythonToJson(p));
+        for (const nb::object& p : parts) ps.push_back(PythonToJson(p, "parts"));
         const std::string dir = PathArgument(out, "out");
         nlohmann::json report;
         std::unique_ptr<OutputFolder> folder;
