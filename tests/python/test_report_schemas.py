@@ -97,6 +97,7 @@ SERVE_FILES = {"serve-cli/report.json": "teleop-serve", "master-py/master.json":
 # joins with its case.
 UNITS_PENDING = {
     "replay-report": "replay's trial and pooled blocks",
+    "teleop-compare": "percent correct, contrasts, the statistics block's GLM and paired tables",
     "synth-truth": "parameters, noise sigmas",
     "calibrate-kinematics": "heldout errors, parameters",
     "calibrate-tissue": "the rig, the estimates",
