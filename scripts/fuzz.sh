@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Fuzzes rtwin's input readers with libFuzzer (tests/fuzz/README.md).
 #
-#   scripts/fuzz.sh [--time SECONDS | --runs N] [--build DIR] [TARGET...]
-#       builds the sanitizer + fuzz build (default build-asan/, clang,
-#       -DRTW_FUZZ=ON) if needed, makes the generated seed corpora from data/
-#       and the rtwin of that build (or of build/), then runs each target (all
-#       by default) for SECONDS (default 600) or N executions, niced, one at a
-#       time, with its dictionary tests/fuzz/dict/TARGET.dict and its
-#       committed corpus tests/fuzz/corpus/TARGET/; prints seconds,
-#       executions, exec/s and crashes per target. Crash inputs land in
-#       DIR/fuzz/artifacts/.
+#   scripts/fuzz.sh [--time SECONDS] [--runs N] [--build DIR] [TARGET...]
+#       builds the fuzz targets if needed (default DIR build-fuzz/: clang 14,
+#       -O1, libFuzzer + ASan + UBSan, configured for the fuzz targets only;
+#       --build build-asan uses the -O0 sanitizer build of scripts/test.sh
+#       --sanitize), makes the generated seed corpora from data/ and the rtwin
+#       of that build (or of build/), then runs each target (all by default)
+#       for SECONDS (default 600) or N executions (both given: whichever comes
+#       first), niced, one at a time, with its dictionary
+#       tests/fuzz/dict/TARGET.dict and its committed corpus
+#       tests/fuzz/corpus/TARGET/; prints seconds, executions, exec/s and
+#       crashes per target. Crash inputs land in DIR/fuzz/artifacts/.
 #   scripts/fuzz.sh --no-build ...: the same with the targets as built.
 #   scripts/fuzz.sh --corpus-only [--build DIR] TARGET...
 #       runs each target once over its corpora (what CTest's fuzz.* tests do).
@@ -21,19 +23,20 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 src=$(pwd)
 time_s=600
+time_set=0
 runs=0
-build=build-asan
+build=build-fuzz
 corpus_only=0
 no_build=0
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    --time) time_s=$2; shift 2 ;;
+    --time) time_s=$2; time_set=1; shift 2 ;;
     --runs) runs=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --corpus-only) corpus_only=1; shift ;;
     --no-build) no_build=1; shift ;;
-    -h|--help) sed -n 2,20p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,22p "$0"; exit 0 ;;
     *) targets+=("$1"); shift ;;
   esac
 done
@@ -44,7 +47,19 @@ case "$build" in /*) ;; *) build="$src/$build" ;; esac
 
 if [ $corpus_only -eq 0 ] && [ $no_build -eq 0 ]; then
   if [ ! -f "$build/CMakeCache.txt" ]; then
-    bash scripts/test.sh --sanitize --configure-only --build "$build"
+    if [ "$(basename "$build")" = build-asan ]; then
+      bash scripts/test.sh --sanitize --configure-only --build "$build"
+    else
+      # libFuzzer's usual -O1: at the sanitizer job's -O0 the readers ran
+      # several times slower (docs/benchmarks.md, "Fuzzing"). No tests,
+      # benchmarks or Python module: only what the targets link is built.
+      launcher=()
+      command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+      cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+        -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
+        -DRTW_FUZZ=ON -DRTW_SANITIZE=ON -DRTW_BUILD_TESTS=OFF -DRTW_BUILD_BENCHMARKS=OFF \
+        -DRTW_BUILD_PYTHON=OFF "${launcher[@]}"
+    fi
   fi
   nice cmake --build "$build" -j "$(nproc 2>/dev/null || echo 2)" \
     --target $(printf 'fuzz_%s ' "${targets[@]}")
@@ -118,8 +133,13 @@ if [ $corpus_only -eq 1 ]; then
 fi
 
 mkdir -p "$build/fuzz/artifacts" "$build/fuzz/logs"
-if [ "$runs" -gt 0 ]; then limit=(-runs="$runs"); else limit=(-max_total_time="$time_s"); fi
-printf '%-16s %8s %12s %8s %8s %s\n' target seconds executions exec/s crashes log
+# --runs and --time together: whichever comes first.
+limit=()
+[ "$runs" -gt 0 ] && limit+=(-runs="$runs")
+if [ "$runs" -eq 0 ] || [ $time_set -eq 1 ]; then limit+=(-max_total_time="$time_s"); fi
+# exec/s is per second of wall time; exec/cpu-s per second of the target's own
+# CPU time (user + system), the figure that stays comparable on a shared machine.
+printf '%-16s %8s %8s %12s %8s %11s %8s %s\n' target seconds cpu-s executions exec/s exec/cpu-s crashes log
 for t in "${targets[@]}"; do
   log="$build/fuzz/logs/$t.log"
   mkdir -p "$build/fuzz/work/$t" "$build/fuzz/artifacts/$t"
@@ -127,14 +147,24 @@ for t in "${targets[@]}"; do
   # Corpus growth goes to work/; the seeds stay as they are.
   start=$(date +%s)
   # shellcheck disable=SC2046  # seeds and dict are one word or none
-  nice -n 10 "$build/fuzz/fuzz_$t" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 \
+  cpu_file="$build/fuzz/logs/$t.cpu"
+  TIMEFORMAT='%U %S'
+  { time nice -n 10 "$build/fuzz/fuzz_$t" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$build/fuzz/artifacts/$t/" \
-    $(dict "$t") -close_fd_mask=1 "$build/fuzz/work/$t" "$corpus/$t" $(seeds "$t") > "$log" 2>&1 || status=1
+    $(dict "$t") -close_fd_mask=1 "$build/fuzz/work/$t" "$corpus/$t" $(seeds "$t") > "$log" 2>&1 \
+    || status=1; } 2> "$cpu_file"
   secs=$(( $(date +%s) - start ))
+  cpu=$(awk '{printf "%.1f", $1 + $2}' "$cpu_file")
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo '?')
   rate='?'
-  case "$execs" in ''|*[!0-9]*) ;; *) rate=$(( execs / (secs > 0 ? secs : 1) )) ;; esac
+  cpu_rate='?'
+  case "$execs" in
+    ''|*[!0-9]*) ;;
+    *) rate=$(( execs / (secs > 0 ? secs : 1) ))
+       cpu_rate=$(awk -v n="$execs" -v c="$cpu" 'BEGIN {printf "%d", n / (c > 0 ? c : 0.1)}') ;;
+  esac
   after=$(ls "$build/fuzz/artifacts/$t" | wc -l)
-  printf '%-16s %8s %12s %8s %8s %s\n' "$t" "$secs" "${execs:-?}" "$rate" "$((after - before))" "$log"
+  printf '%-16s %8s %8s %12s %8s %11s %8s %s\n' "$t" "$secs" "$cpu" "${execs:-?}" "$rate" "$cpu_rate" \
+    "$((after - before))" "$log"
 done
 exit $status

@@ -5,10 +5,12 @@
 #ifndef RTW_TESTS_FUZZ_FUZZ_SUPPORT_H_
 #define RTW_TESTS_FUZZ_FUZZ_SUPPORT_H_
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -18,22 +20,52 @@
 
 namespace rtw::fuzz {
 
-// A folder private to this fuzzing process.
+// A folder private to this fuzzing process, removed when it exits normally.
+// In /dev/shm where there is one: the input is rewritten for every
+// execution, and on ext4 (/tmp here) truncating and rewriting a file makes
+// the close flush it to disk, a fifth of an execution of the JSON targets.
 inline const std::string& WorkDir() {
   static const std::string dir = [] {
-    const std::string d = std::filesystem::temp_directory_path().string() + "/rtw_fuzz_" +
-                          std::to_string(static_cast<long>(getpid()));
+    std::error_code ec;
+    const std::filesystem::path shm("/dev/shm");
+    const std::filesystem::path base =
+        std::filesystem::is_directory(shm, ec) && access("/dev/shm", W_OK) == 0
+            ? shm
+            : std::filesystem::temp_directory_path();
+    const std::string d =
+        (base / ("rtw_fuzz_" + std::to_string(static_cast<long>(getpid())))).string();
     std::filesystem::create_directories(d);
     return d;
   }();
+  static const bool cleanup = [] {
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(WorkDir(), ec);
+    });
+    return true;
+  }();
+  (void)cleanup;
   return dir;
 }
 
-// Writes the fuzz input to WorkDir()/name; returns the path.
+// Writes the fuzz input to `path` (truncated and rewritten: the targets
+// reuse one path for every input).
+inline void WriteFile(const std::string& path, const std::uint8_t* data, std::size_t size) {
+  const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) std::abort();  // the fuzzer's own folder: not an input's fault
+  for (std::size_t done = 0; done < size;) {
+    const ssize_t n = write(fd, data + done, size - done);
+    if (n <= 0) std::abort();
+    done += static_cast<std::size_t>(n);
+  }
+  close(fd);
+}
+
+// Writes the fuzz input to WorkDir()/name, the same file for every input of
+// the process; returns the path.
 inline std::string InputFile(const std::uint8_t* data, std::size_t size, const std::string& name) {
-  const std::string path = WorkDir() + "/" + name;
-  std::ofstream(path, std::ios::binary | std::ios::trunc)
-      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  std::string path = WorkDir() + "/" + name;
+  WriteFile(path, data, size);
   return path;
 }
 
