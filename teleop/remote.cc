@@ -277,7 +277,17 @@ std::optional<SlaveReply> ParseSlaveReply(std::string_view bytes) {
   }
   try {
     SlaveReply r;
-    if (j.contains("seq")) r.seq = j.at("seq").get<std::uint64_t>();
+    if (j.contains("seq")) {
+      // As the master's: an integer in [0, 2^53]; a larger number is a
+      // double here, and converting it to uint64 is undefined.
+      const json& seq = j.at("seq");
+      if (!seq.is_number_integer() ||
+          (seq.is_number_unsigned() ? seq.get<std::uint64_t>() > (1ULL << 53)
+                                    : seq.get<std::int64_t>() < 0)) {
+        return std::nullopt;
+      }
+      r.seq = seq.get<std::uint64_t>();
+    }
     r.t_send_echo = Number(j.at("t_send_echo"), "t_send_echo");
     r.t_reply = Number(j.at("t_reply"), "t_reply");
     r.t = Number(j.at("t"), "t");
