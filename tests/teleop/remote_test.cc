@@ -220,6 +220,30 @@ TEST(RemoteTest, RepliesRoundTripInBothFormats) {
   EXPECT_FALSE(ParseSlaveReply("garbage").has_value());
 }
 
+// A reply's seq outside [0, 2^53] is refused as a master's is: a 44-digit
+// number is a double, whose conversion to uint64 was undefined (found by
+// fuzz_teleop_packet).
+TEST(RemoteTest, ReplySeqOutsideTheExactIntegersIsRefused) {
+  SlaveReply r;
+  r.seq = 1;
+  r.t_send_echo = 1.5;
+  r.t_reply = 2.5;
+  r.t = 0.25;
+  r.force_M = Vec3(0.1, 0.2, -0.3);
+  r.tip_W = Vec3(0.0, 0.1, 0.2);
+  const std::string good = FormatSlaveReply(r, MasterFormat::kRtwin);
+  ASSERT_NE(good.find("\"seq\":1"), std::string::npos) << good;
+  auto with_seq = [&](const std::string& seq) {
+    std::string t = good;
+    t.replace(t.find("\"seq\":1") + 6, 1, seq);
+    return t;
+  };
+  EXPECT_TRUE(ParseSlaveReply(with_seq("9007199254740992")).has_value());  // 2^53
+  for (const char* bad : {"77777777777777777777777777777777777777777777", "9007199254740993", "-1", "1.5", "1e300"}) {
+    EXPECT_FALSE(ParseSlaveReply(with_seq(bad)).has_value()) << bad;
+  }
+}
+
 TEST(RemoteTest, HoldStopsTheSlaveAndTheForce) {
   RemoteSlave s(PhantomModel(), ControllerKind::kPff, kPffGains, 1e-3, 150.0);
   s.Reset(Vec3::Zero());
