@@ -400,27 +400,32 @@ std::string SummaryTable(const json& report) {
   out += fmt::format("{:<6}{:>10}{:>10}{:>10}{:>11}{:>11}{:>11}{:>11}{:>17}\n", "joint",
                      "left min", "left max", "left rng", "right min", "right max", "right rng",
                      "total rng", "limits");
-  const char* order[] = {"m6", "m5", "t6", "l3", "l2", "l1", "m4"};
-  for (const char* joint : order) {
-    const int j = JointFromName(joint);
-    const double scale = IsLengthJoint(j) ? 1e3 : kDegPerRad;
-    std::string row = fmt::format("{:<6}", joint);
+  // One row's min, max and range per arm and the range over both, from
+  // ranges.<joint> or needed_ranges.<joint> of each arm.
+  auto range_cells = [&arms](const char* block, const char* joint, double scale) {
+    std::string cells;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     int width = 10;
     for (const char* arm : {"left", "right"}) {
-      const json& r = arms[arm]["ranges"][joint];
+      const json& r = arms[arm][block][joint];
       if (r["count"].get<std::int64_t>() == 0) {
-        row += fmt::format("{:>{}}{:>{}}{:>{}}", "-", width, "-", width, "-", width);
+        cells += fmt::format("{:>{}}{:>{}}{:>{}}", "-", width, "-", width, "-", width);
       } else {
         const double a = r["min"].get<double>(), b = r["max"].get<double>();
         lo = std::min(lo, a);
         hi = std::max(hi, b);
-        row += fmt::format("{:>{}.0f}{:>{}.0f}{:>{}.0f}", a * scale, width, b * scale, width,
-                           (b - a) * scale, width);
+        cells += fmt::format("{:>{}.0f}{:>{}.0f}{:>{}.0f}", a * scale, width, b * scale, width,
+                             (b - a) * scale, width);
       }
       width = 11;
     }
-    row += hi >= lo ? fmt::format("{:>11.0f}", (hi - lo) * scale) : fmt::format("{:>11}", "-");
+    return cells + (hi >= lo ? fmt::format("{:>11.0f}", (hi - lo) * scale) : fmt::format("{:>11}", "-"));
+  };
+  const char* order[] = {"m6", "m5", "t6", "l3", "l2", "l1", "m4"};
+  for (const char* joint : order) {
+    const int j = JointFromName(joint);
+    const double scale = IsLengthJoint(j) ? 1e3 : kDegPerRad;
+    std::string row = fmt::format("{:<6}", joint) + range_cells("ranges", joint, scale);
     const json& lim = report["joint_limits"][joint];
     row += lim.is_null() ? fmt::format("{:>17}", "none")
                          : fmt::format("{:>17}", fmt::format("[{:.0f}, {:.0f}]",
@@ -430,24 +435,7 @@ std::string SummaryTable(const json& report) {
   }
   // The roll and gross rotation apart from the winding at the singularity.
   for (const char* joint : {"m6", "t6"}) {
-    std::string row = fmt::format("{:<6}", std::string(joint) + "*");
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    int width = 10;
-    for (const char* arm : {"left", "right"}) {
-      const json& r = arms[arm]["needed_ranges"][joint];
-      if (r["count"].get<std::int64_t>() == 0) {
-        row += fmt::format("{:>{}}{:>{}}{:>{}}", "-", width, "-", width, "-", width);
-      } else {
-        const double a = r["min"].get<double>(), b = r["max"].get<double>();
-        lo = std::min(lo, a);
-        hi = std::max(hi, b);
-        row += fmt::format("{:>{}.0f}{:>{}.0f}{:>{}.0f}", a * kDegPerRad, width, b * kDegPerRad,
-                           width, (b - a) * kDegPerRad, width);
-      }
-      width = 11;
-    }
-    row += hi >= lo ? fmt::format("{:>11.0f}", (hi - lo) * kDegPerRad) : fmt::format("{:>11}", "-");
-    out += row + "\n";
+    out += fmt::format("{:<6}", std::string(joint) + "*") + range_cells("needed_ranges", joint, kDegPerRad) + "\n";
   }
   out += fmt::format(
       "*: needed apart from the winding at the wrist singularity (whole turns of t6 and m6 "
