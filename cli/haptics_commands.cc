@@ -177,9 +177,9 @@ void AddParadigms(CLI::App* haptics_cmd) {
   cmd->add_option("--amplitude", a->o.amplitude_m, "Stimulus amplitude (m), in [0, --offset)")->capture_default_str();
   cmd->add_option("--frequency", a->o.frequency_hz, "Stimulus frequency (Hz), > 0")->capture_default_str();
   cmd->add_option("--duration", a->o.duration_s, "Duration (s); x --haptic-rate at most 1e6 samples")->capture_default_str();
-  cmd->add_option("--position-quantum", a->o.position_quantum_m, "Position quantisation (m), >= 0")
+  cmd->add_option("--position-quantum", a->o.position_quantum_m, "Position quantisation (m), in [0, 0.01]")
       ->capture_default_str();
-  cmd->add_option("--force-quantum", a->o.force_quantum_n, "Force quantisation (N), >= 0")->capture_default_str();
+  cmd->add_option("--force-quantum", a->o.force_quantum_n, "Force quantisation (N), in [0, 10]")->capture_default_str();
   cmd->add_flag("--sweep", a->sweep, "Also sweep the model rate and plot SNR against it");
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
@@ -489,8 +489,22 @@ void AddMultirate(CLI::App* haptics_cmd) {
   std::vector<CLI::Option*> lem_only = {cmd->get_option("--layers"), cmd->get_option("--local-kind"),
                                         cmd->get_option("--mesh")};
   std::vector<CLI::Option*> flex_only = {cmd->get_option("--rel-tol"), cmd->get_option("--relinearize-every")};
-  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only, flex_only, order] {
+  // The flex pad is the twin's MJCF pad (--cells, --vertices-per-cell): the
+  // lumped slab's material and geometry options do not reach it.
+  std::vector<CLI::Option*> slab_only;
+  for (const char* name : {"--mesh", "--young", "--poisson", "--plane", "--width", "--thickness", "--density", "--damping-time"}) {
+    slab_only.push_back(cmd->get_option(name));
+  }
+  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only, flex_only, slab_only, order] {
     a->order_given = order->count() > 0;
+    if (a->tissue == "flex" || teleop->count() > 0) {
+      for (const CLI::Option* opt : slab_only) {
+        if (opt->count() > 0) {
+          throw std::invalid_argument(opt->get_name() + ": an option of the lumped element slab (--tissue lem); the flex "
+                                      "pad is the twin's MJCF pad (--cells, --vertices-per-cell)");
+        }
+      }
+    }
     if (a->tissue != "flex" && teleop->count() == 0) {
       for (const CLI::Option* opt : flex_only) {
         if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": only with --tissue flex or --teleop");

@@ -13,6 +13,8 @@ namespace rtw::haptics {
 namespace {
 
 constexpr double kMaxHapticRateHz = 10000.0;
+constexpr double kMaxPositionQuantumM = 0.01;  // 10 mm
+constexpr double kMaxForceQuantumN = 10.0;
 constexpr double kMaxParadigmSamples = 1e6;
 
 constexpr double kA = 5.4398;  // mm/N
@@ -49,9 +51,12 @@ void ValidateParadigmOptions(const ParadigmOptions& o) {
           "model_rate_hz", "must be in (0, haptic rate]");
   Require(finite(o.lpf_cutoff_hz) && o.lpf_cutoff_hz >= 0 && o.lpf_cutoff_hz < o.haptic_rate_hz / 2,
           "lpf_cutoff_hz", "must be in [0, haptic rate / 2)");
-  Require(finite(o.position_quantum_m) && o.position_quantum_m >= 0, "position_quantum_m",
-          "must be >= 0");
-  Require(finite(o.force_quantum_n) && o.force_quantum_n >= 0, "force_quantum_n", "must be >= 0");
+  // A quantum beyond the stimulus (under 34.5 mm) or the device's force
+  // range (a Phantom's is under 10 N) quantises every sample to zero.
+  Require(finite(o.position_quantum_m) && o.position_quantum_m >= 0 && o.position_quantum_m <= kMaxPositionQuantumM,
+          "position_quantum_m", fmt::format("must be in [0, {:g}] m (got {:g})", kMaxPositionQuantumM, o.position_quantum_m));
+  Require(finite(o.force_quantum_n) && o.force_quantum_n >= 0 && o.force_quantum_n <= kMaxForceQuantumN, "force_quantum_n",
+          fmt::format("must be in [0, {:g}] N (got {:g})", kMaxForceQuantumN, o.force_quantum_n));
   Require(finite(o.offset_m) && finite(o.amplitude_m) && o.amplitude_m >= 0 &&
               o.offset_m - o.amplitude_m > 0,
           "amplitude_m", "the stimulus must keep contact (offset - amplitude > 0)");

@@ -724,7 +724,7 @@ def build_cases() -> list[Case]:
     for flag, vals in [("--model-rate", ["0", "-1", "nan", "1e400"]), ("--haptic-rate", ["0", "10001", "nan"]),
                        ("--lpf-cutoff", ["-1", "nan"]), ("--offset", ["nan", "inf"]), ("--amplitude", ["nan", "-1"]),
                        ("--frequency", ["0", "-1", "nan"]), ("--duration", ["0", "-1", "nan", "1e9"]),
-                       ("--position-quantum", ["-1", "nan"]), ("--force-quantum", ["-1", "nan"])]:
+                       ("--position-quantum", ["-1", "nan", "1e300", "0.011"]), ("--force-quantum", ["-1", "nan", "1e300", "11"])]:
         option_cases("haptics paradigms", hp, flag, vals)
     # Shorter than the lag search window (it named max_lag_s, no option of any front end).
     add("haptics paradigms: --duration below the lag window", hp + ["--duration", "0.2"], r"error: --duration:")
@@ -762,6 +762,13 @@ def build_cases() -> list[Case]:
                                   ("--target-force", ["nan", "-1"]), ("--k-hop", ["nan", "0"]),
                                   ("--delay-ms", ["nan", "-1"]), ("--stroke", ["nan", "-1"])]:
         option_cases("haptics multirate", hm, flag, vals)
+    # The flex pad is the MJCF pad: the slab's options were silently ignored there.
+    for flag, val in [("--width", "0.01"), ("--thickness", "0.02"), ("--density", "1000"), ("--young", "1e4"),
+                      ("--mesh", "4x4"), ("--damping-time", "0.01")]:
+        add(f"haptics multirate --tissue flex {flag} {val}", hm + ["--tissue", "flex", flag, val],
+            rf"error: {flag}: an option of the lumped element slab")
+        add(f"haptics multirate --teleop pff {flag} {val}", hm + ["--teleop", "pff", flag, val],
+            rf"error: {flag}: an option of the lumped element slab")
     out_cases("haptics multirate", hm[:-2], "--out", "dir")
 
     # ---- tissue

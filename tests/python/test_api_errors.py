@@ -213,6 +213,8 @@ RANGE_CASES = [
     ("haptics_paradigms", {"duration": 0.0}, "duration"),
     ("haptics_paradigms", {"duration": 1e9}, "duration"),
     ("haptics_paradigms", {"position_quantum": -1.0}, "position_quantum"),
+    ("haptics_paradigms", {"position_quantum": 1e300}, "position_quantum"),
+    ("haptics_paradigms", {"force_quantum": 11.0}, "force_quantum"),
     ("haptics_paradigms", {"force_quantum": -1.0}, "force_quantum"),
     ("haptics_reduce", {"mesh": (1, 1)}, "mesh"),
     ("haptics_reduce", {"mesh": (1000, 1000)}, "mesh"),
