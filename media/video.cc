@@ -88,8 +88,9 @@ std::vector<std::string> RawInput(int width, int height, double fps) {
 void CheckVideoTarget(const std::string& path) {
   CheckOutputFile(path);
   const std::string probe = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
+  // Registered, so a signal while the probe exists removes it as well.
+  const TemporaryPath guard(probe);  // removes the probe
   CheckWritable(probe, path);
-  std::remove(probe.c_str());
 }
 
 bool HasExtension(const std::string& path, const std::string& suffix) {

@@ -14,6 +14,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <mutex>
 
@@ -46,6 +47,12 @@ int g_slot_order[kSlots];
 // and reaped before the temporaries go, so none writes on after.
 constexpr int kChildSlots = 32;
 std::atomic<pid_t> g_children[kChildSlots];
+// Spawns between posix_spawnp and the child's registration. The spawning
+// thread holds the signals off, but a signal sent to the process goes to
+// another thread (a frame worker, llvmpipe's), whose handler must wait for
+// the child to be registered, or the child outlives us and writes its
+// output after the temporaries are gone.
+std::atomic<int> g_spawning{0};
 
 // Removes the folder `name` in `parent_fd` with everything in it, without
 // allocating (getdents64 into a stack buffer); `depth` bounds the recursion.
@@ -77,6 +84,12 @@ void RemoveTreeAt(int parent_fd, const char* name, int depth) {
 }
 
 void RemoveRegistered() {
+  // At most about 2 s: a spawn registers its child as soon as posix_spawnp
+  // returns.
+  for (int k = 0; k < 2000 && g_spawning.load(std::memory_order_acquire) > 0; ++k) {
+    struct timespec ms = {0, 1000000};
+    nanosleep(&ms, nullptr);
+  }
   for (std::atomic<pid_t>& c : g_children) {
     const pid_t pid = c.load(std::memory_order_acquire);
     if (pid > 0) {
@@ -203,6 +216,7 @@ int SpawnChild(pid_t* pid, const char* file, const posix_spawn_file_actions_t* a
   sigaddset(&set, SIGTERM);
   sigaddset(&set, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set, &old);
+  g_spawning.fetch_add(1, std::memory_order_acq_rel);
   posix_spawnattr_t attr;
   posix_spawnattr_init(&attr);
   posix_spawnattr_setsigmask(&attr, &old);
@@ -215,6 +229,7 @@ int SpawnChild(pid_t* pid, const char* file, const posix_spawn_file_actions_t* a
       if (c.compare_exchange_strong(expected, *pid)) break;
     }
   }
+  g_spawning.fetch_sub(1, std::memory_order_acq_rel);
   pthread_sigmask(SIG_SETMASK, &old, nullptr);
   return rc;
 }
