@@ -124,6 +124,25 @@ experiments::TeleopCompareOptions CompareOptions(const nb::handle& controllers, 
 // The CLI's last step of `teleop compare`: the report's "statistics" from
 // scripts/plot_teleop_study.py (rtwin._teleop_study, with the GIL; its plots
 // drawn into the set), then report.json and the set committed.
+nb::dict FinishCompare(nlohmann::json report, OutputFolder* folder, bool plots);
+
+// The scenes of `o` loaded and `make(c)` (the study, or the merge of its
+// parts) run without the GIL, into the output set of `out` (none: no files),
+// then FinishCompare.
+template <typename Make>
+nb::dict CompareInto(const experiments::TeleopCompareOptions& o, const nb::handle& out, bool plots, Make make) {
+  const std::string dir = PathArgument(out, "out");
+  nlohmann::json report;
+  std::unique_ptr<OutputFolder> folder;
+  {
+    nb::gil_scoped_release release;
+    const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
+    if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
+    report = make(c);
+  }
+  return FinishCompare(std::move(report), folder.get(), plots);
+}
+
 nb::dict FinishCompare(nlohmann::json report, OutputFolder* folder, bool plots) {
   nb::object study = nb::module_::import_("rtwin").attr("_teleop_study");
   nb::object where = nb::none();
@@ -284,16 +303,7 @@ void BindTeleopTrials(nb::module_& m) {
       "teleop_compare",
       [](RTW_COMPARE_PARAMS, bool plots, const nb::handle& out, const nb::handle& mjcf_dir) {
         const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
-        const std::string dir = PathArgument(out, "out");
-        nlohmann::json report;
-        std::unique_ptr<OutputFolder> folder;
-        {
-          nb::gil_scoped_release release;
-          const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
-          report = experiments::RunTeleopCompare(c);
-        }
-        return FinishCompare(std::move(report), folder.get(), plots);
+        return CompareInto(o, out, plots, [](const experiments::TeleopCompare& c) { return experiments::RunTeleopCompare(c); });
       },
       RTW_COMPARE_NB_ARGS, nb::arg("plots") = true, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
       "The palpation experiment (thesis 4.6), as `rtwin teleop compare`: every controller of "
@@ -354,16 +364,9 @@ void BindTeleopTrials(nb::module_& m) {
         const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
         std::vector<nlohmann::json> ps;
         for (const nb::object& p : parts) ps.push_back(PythonToJson(p, "parts"));
-        const std::string dir = PathArgument(out, "out");
-        nlohmann::json report;
-        std::unique_ptr<OutputFolder> folder;
-        {
-          nb::gil_scoped_release release;
-          const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
-          report = experiments::MergeTeleopCompare(c, ps, wall_s, cpu_s);
-        }
-        return FinishCompare(std::move(report), folder.get(), plots);
+        return CompareInto(o, out, plots, [&](const experiments::TeleopCompare& c) {
+          return experiments::MergeTeleopCompare(c, ps, wall_s, cpu_s);
+        });
       },
       nb::arg("parts"), RTW_COMPARE_NB_ARGS, nb::arg("wall_s") = 0.0, nb::arg("cpu_s") = 0.0,
       nb::arg("plots") = true, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),

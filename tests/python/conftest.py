@@ -6,6 +6,7 @@ tests compare the Python package with the rtwin executable on the same files.
 
 import json
 import os
+import signal
 import subprocess
 import sys
 
@@ -34,6 +35,34 @@ def load_report(path):
         report = json.load(f)
     report.pop("provenance", None)
     return report
+
+
+def without_compare_timings(report):
+    """A compare report (dict) less its provenance and every wall_s / cpu_s
+    (the study's and each run's): what two runs of one study share."""
+    r = json.loads(json.dumps(report))
+    r.pop("provenance", None)
+    for key in ("wall_s", "cpu_s"):
+        r.pop(key)
+    for c in r["controllers"].values():
+        for run in c["runs"]:
+            run.pop("wall_s")
+            run.pop("cpu_s")
+    return r
+
+
+def stop_processes(procs, timeout=15):
+    """SIGTERM to each of `procs` (subprocess.Popen, newest first), then a
+    wait for each, SIGKILL for those that outlast `timeout` s."""
+    for p in reversed(procs):
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=timeout)
 
 
 def python_env():

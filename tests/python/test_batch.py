@@ -15,7 +15,7 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import BINARY_DIR, TRIAL, load_report, python_env, run_rtwin
+from conftest import BINARY_DIR, TRIAL, load_report, python_env, run_rtwin, stop_processes
 
 # `python -m dask`, not the .venv's `dask` script: a script's shebang names the
 # interpreter path the .venv was made with, which a moved or linked .venv lacks.
@@ -141,15 +141,7 @@ def dask_cluster(tmp_path, workers=2):
             c.wait_for_workers(workers, timeout=START_TIMEOUT)
         yield address, ws
     finally:
-        for p in reversed(procs):
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=15)
+        stop_processes(procs)
         for log in logs:
             log.close()
 

@@ -9,7 +9,6 @@ job script (no Slurm needed, nothing submitted)."""
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -18,23 +17,11 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import DLFD_DIR, SOURCE_DIR, TRIAL, load_report, python_env
+from conftest import DLFD_DIR, SOURCE_DIR, TRIAL, load_report, python_env, stop_processes
 
 DASK = [sys.executable, "-m", "dask"]  # not the .venv's script (its shebang may not move)
 START_TIMEOUT = 60  # s, for the scheduler and the workers to come up
 DLFD = "Arm1_Test_10_CPose.csv"
-
-
-def _stop(procs):
-    for p in reversed(procs):
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    for p in procs:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=15)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +33,7 @@ def cluster(tmp_path_factory, request):
     wdir = root / "worker-cwd"
     wdir.mkdir()
     procs, logs = [], []
-    request.addfinalizer(lambda: (_stop(procs), [log.close() for log in logs]))
+    request.addfinalizer(lambda: (stop_processes(procs), [log.close() for log in logs]))
 
     def start(args, name):
         log = open(root / f"{name}.log", "w")

@@ -15,21 +15,9 @@ import pytest
 
 import rtwin
 import rtwin.batch
-from conftest import load_report, python_env
+from conftest import load_report, python_env, without_compare_timings
 
 STUDY = dict(controllers="perr,kff", samples="12", trials=2, seed=7, duration=1.0)
-
-
-def without_timings(report):
-    r = json.loads(json.dumps(report))
-    r.pop("provenance", None)
-    for key in ("wall_s", "cpu_s"):
-        r.pop(key)
-    for c in r["controllers"].values():
-        for run in c["runs"]:
-            run.pop("wall_s")
-            run.pop("cpu_s")
-    return r
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +35,8 @@ def test_local_cluster_equals_the_one_command(tmp_path, one_command):
                                    progress=False, **STUDY)
     assert (r["computed"], r["cached"], r["recomputed"]) == (2, 0, 0)
     written = load_report(tmp_path / "out" / "report.json")
-    assert without_timings(written) == without_timings(r["report"])
-    assert without_timings(r["report"]) == without_timings(report)
+    assert without_compare_timings(written) == without_compare_timings(r["report"])
+    assert without_compare_timings(r["report"]) == without_compare_timings(report)
     # The statistics block is the study's (not skipped), the plots are there.
     assert r["report"]["statistics"]["runs"] == 4
     assert sorted(os.listdir(tmp_path / "out")) == sorted(os.listdir(one_out))
@@ -83,14 +71,14 @@ def test_resume_recomputes_only_missing_and_damaged_entries(tmp_path, one_comman
     assert "is damaged" in capfd.readouterr().err
     assert again["parts"][:2] == first["parts"]
     # The first two trials of the larger study are the smaller study's runs.
-    small = without_timings(report)["controllers"]["perr"]["runs"]
-    large = without_timings(again["report"])["controllers"]["perr"]["runs"]
+    small = without_compare_timings(report)["controllers"]["perr"]["runs"]
+    large = without_compare_timings(again["report"])["controllers"]["perr"]["runs"]
     assert large[:2] == small and large[2]["trial"] == 2
     # Nothing left to do: all from the cache, the same report.
     third = rtwin.batch.teleop_compare(tmp_path / "b", scheduler="inline", cache=cache,
                                        progress=False, **dict(STUDY, trials=3))
     assert (third["computed"], third["cached"]) == (0, 3)
-    assert without_timings(third["report"]) == without_timings(again["report"])
+    assert without_compare_timings(third["report"]) == without_compare_timings(again["report"])
 
 
 def test_another_option_is_another_entry(tmp_path):

@@ -12,24 +12,13 @@ import numpy as np
 import pytest
 
 import rtwin
-from conftest import load_report, run_rtwin
+from conftest import load_report, run_rtwin, without_compare_timings
 
 RUN_TIMINGS = ("wall_s", "cpu_s", "real_time_factor")
 
 
 def without_run_timings(report):
     return {k: v for k, v in report.items() if k not in RUN_TIMINGS}
-
-
-def without_compare_timings(report):
-    r = json.loads(json.dumps(report))
-    for key in ("wall_s", "cpu_s"):
-        r.pop(key)
-    for c in r["controllers"].values():
-        for run in c["runs"]:
-            run.pop("wall_s")
-            run.pop("cpu_s")
-    return r
 
 
 def cli_message(*args):
