@@ -197,14 +197,20 @@ TEST(RemoteTest, MutatedPacketsNeverThrow) {
   EXPECT_GT(dropped, 10000);
 }
 
-TEST(RemoteTest, RepliesRoundTripInBothFormats) {
+// A reply with every field set.
+SlaveReply SampleReply(std::uint64_t seq) {
   SlaveReply r;
-  r.seq = 9;
+  r.seq = seq;
   r.t_send_echo = 1.5;
   r.t_reply = 2.5;
   r.t = 0.25;
   r.force_M = Vec3(0.1, 0.2, -0.3);
   r.tip_W = Vec3(0.0, 0.1, 0.2);
+  return r;
+}
+
+TEST(RemoteTest, RepliesRoundTripInBothFormats) {
+  const SlaveReply r = SampleReply(9);
   for (MasterFormat f : {MasterFormat::kRtwin, MasterFormat::kDvrk}) {
     const std::string text = FormatSlaveReply(r, f);
     const auto back = ParseSlaveReply(text);
@@ -224,14 +230,7 @@ TEST(RemoteTest, RepliesRoundTripInBothFormats) {
 // number is a double, whose conversion to uint64 was undefined (found by
 // fuzz_teleop_packet).
 TEST(RemoteTest, ReplySeqOutsideTheExactIntegersIsRefused) {
-  SlaveReply r;
-  r.seq = 1;
-  r.t_send_echo = 1.5;
-  r.t_reply = 2.5;
-  r.t = 0.25;
-  r.force_M = Vec3(0.1, 0.2, -0.3);
-  r.tip_W = Vec3(0.0, 0.1, 0.2);
-  const std::string good = FormatSlaveReply(r, MasterFormat::kRtwin);
+  const std::string good = FormatSlaveReply(SampleReply(1), MasterFormat::kRtwin);
   ASSERT_NE(good.find("\"seq\":1"), std::string::npos) << good;
   auto with_seq = [&](const std::string& seq) {
     std::string t = good;
