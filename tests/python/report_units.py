@@ -42,10 +42,11 @@ UNIT_SUFFIXES = (
 # Keys that are counts or identifiers (no unit).
 COUNT_NAMES = frozenset((
     "n", "count", "samples", "steps", "periods", "seed", "seeds", "trials", "index",
-    "iterations", "evaluations", "threads", "version",
+    "iterations", "evaluations", "threads", "version", "counts", "order", "trial",
 ))
 COUNT_PREFIXES = ("n_", "num_")
-COUNT_SUFFIXES = ("_count", "_samples", "_steps", "_index", "_iterations")
+COUNT_SUFFIXES = ("_count", "_counts", "_samples", "_steps", "_periods", "_states", "_order", "_index",
+                  "_iterations")
 
 
 def key_is_count(key):
