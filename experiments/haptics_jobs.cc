@@ -2,6 +2,7 @@
 #include "rtwin/experiments/haptics_jobs.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -33,17 +34,41 @@ nlohmann::json MatrixJson(const Eigen::MatrixXd& m) {
 }
 
 
-json SystemJson(const haptics::TissueLti& g, const std::string& what) {
+json SystemJson(const haptics::TissueLti& g, const std::string& what, LtiCoordinates coordinates) {
+  // Units of z and dz/dt per state, of u and du/dt per input, of y per output.
+  const int n = g.states(), m = g.inputs(), p = g.outputs();
+  std::vector<std::string> z, dz;
+  if (coordinates == LtiCoordinates::kMesh) {
+    assert(n % 2 == 0);
+    z.assign(n / 2, "m");
+    z.resize(n, "m/s");
+    dz.assign(n / 2, "m/s");
+    dz.resize(n, "m/s^2");
+  } else {
+    z.assign(n, "sqrt(N m s)");
+    dz.assign(n, "sqrt(N m/s)");
+  }
+  const std::vector<std::string> u(m, "m"), du(m, "m/s"), y(p, "N");
+  auto units = [](const std::vector<std::string>& rows, const std::vector<std::string>& columns) {
+    return json{{"rows", rows}, {"columns", columns}};
+  };
   return {{"description", what},
           {"convention", "dz/dt = A z + B u, y = C z + D u + E du/dt; u: instrument displacement "
                          "[x tangential, y normal] (m), y: tissue force on the instrument [x, y] (N); "
-                         "matrices as arrays of rows"},
-          {"states", g.states()},
+                         "matrices as arrays of rows; K_units: the units of the vector K's result (rows) "
+                         "and of the vector it multiplies (columns), entry (i, j) in rows[i] / columns[j]"},
+          {"units", {{"states", "count"}}},
+          {"states", n},
           {"A", MatrixJson(g.A)},
+          {"A_units", units(dz, z)},
           {"B", MatrixJson(g.B)},
+          {"B_units", units(dz, u)},
           {"C", MatrixJson(g.C)},
+          {"C_units", units(y, z)},
           {"D", MatrixJson(g.D)},
-          {"E", MatrixJson(g.E)}};
+          {"D_units", units(y, u)},
+          {"E", MatrixJson(g.E)},
+          {"E_units", units(y, du)}};
 }
 
 json SlabJson(const haptics::Slab& s) {
@@ -61,7 +86,9 @@ json SlabJson(const haptics::Slab& s) {
           {"damping_time_s", o.damping_time_s},
           {"fixed", "bottom, left and right edges"},
           {"contact_node", s.contact},
-          {"contact_position_m", {s.mesh.rest(0, s.contact), s.mesh.rest(1, s.contact)}}};
+          {"contact_position_m", {s.mesh.rest(0, s.contact), s.mesh.rest(1, s.contact)}},
+          {"units", {{"elements", "count"}, {"nodes", "count"}, {"poisson", "1"},
+                     {"contact_node", "node index i + (nx + 1) j from 0, j from the bottom edge"}}}};
 }
 
 haptics::LocalModelOptions SlabLocalOptions(const haptics::Slab& s, int layers, haptics::LocalKind kind) {
@@ -235,7 +262,8 @@ HapticsParadigmsResult RunHapticsParadigms(const HapticsParadigmsOptions& option
         {"snr_aligned_db", "the same after shifting y back by its lag (whole samples)"},
         {"lag_ms", "delay of y behind ref maximising their Pearson correlation (0-500 ms, "
                    "parabolic refinement)"}}},
-      {"paradigms", ParadigmTable(run)}};
+      {"paradigms", ParadigmTable(run)},
+      {"units", {{"options.force_quantum_n", "N"}}}};
   json& sweep_plot = result.sweep;
   if (options.sweep) {
     // From 5 Hz: below twice the stimulus frequency the hold aliases and the lag is ambiguous.
@@ -261,6 +289,7 @@ HapticsParadigmsResult RunHapticsParadigms(const HapticsParadigmsOptions& option
   json trace = {{"model_rate_hz", o.model_rate_hz}, {"time_s", run.time_s},
                 {"position_m", run.position_m}, {"reference_force_n", run.reference_force_n}};
   for (const auto& p : run.paradigms) trace["force_n"][p.name] = p.force_n;
+  trace["units"] = {{"force_n.*", "N"}, {"reference_force_n", "N"}};
   result.report = std::move(report);
   result.trace = std::move(trace);
   return result;
@@ -308,7 +337,11 @@ HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
                  {"hinf_error_relative", red.hinf_error / red.hinf_full},
                  {"error_bound", red.error_bound},
                  {"hinf_note", "norms of the proper part (A, B, C, D); E du/dt is exact in both"},
-                 {"wall_time_s", red.wall_time_s}};
+                 {"wall_time_s", red.wall_time_s},
+                 // The gain of the displacement-to-force map: N/m (Hankel
+                 // values, norms and the bound alike).
+                 {"units", {{"hsv", "N/m"}, {"hinf_full", "N/m"}, {"hinf_error", "N/m"}, {"error_bound", "N/m"},
+                            {"hinf_error_relative", "1"}}}};
   const auto w = LogGrid(0.1, 1e4, 200);
   const auto gf = haptics::FrequencyResponse(full, w), gr = haptics::FrequencyResponse(red.reduced, w);
   json bode = {{"title", fmt::format("Full (order {}) and reduced (order {}) slab (thesis Fig. 6.5)",
@@ -333,7 +366,8 @@ HapticsReduceResult RunHapticsReduce(const HapticsReduceOptions& options) {
     states.push_back(node);
   }
   json shape = {{"nx", s.options.nx}, {"ny", s.options.ny}, {"width_mm", 1e3 * s.options.width_m},
-                {"height_mm", 1e3 * s.options.width_m / s.options.nx * s.options.ny}, {"states", states}};
+                {"height_mm", 1e3 * s.options.width_m / s.options.nx * s.options.ny}, {"states", states},
+                {"units", {{"nx", "count"}, {"ny", "count"}, {"states", "1"}}}};
   result.report = std::move(report);
   result.bode = std::move(bode);
   result.states = std::move(shape);
@@ -344,8 +378,8 @@ void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out) {
   RequireFiniteJson(r.bode, "haptics reduce: bode.json");
   RequireFiniteJson(r.states, "haptics reduce: states.json");
   RequireFiniteJson(r.report, "haptics reduce: report.json");
-  WriteJobJson(out->File("full.json"), SystemJson(r.full, "linearised slab, full order"));
-  WriteJobJson(out->File("reduced.json"), SystemJson(r.reduction.reduced, "balanced truncation"));
+  WriteJobJson(out->File("full.json"), SystemJson(r.full, "linearised slab, full order", LtiCoordinates::kMesh));
+  WriteJobJson(out->File("reduced.json"), SystemJson(r.reduction.reduced, "balanced truncation", LtiCoordinates::kBalanced));
   WriteJobJson(out->File("bode.json"), r.bode);
   WriteJobJson(out->File("states.json"), r.states);
   WriteJobJson(out->File("report.json"), r.report);
@@ -394,7 +428,9 @@ HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
       {"local_scaled",
        entry("local_scaled", scaled.lti, g2, "Fig. 6.10: outer connections scaled (6.4.2), masses scaled")},
       {"reduced_same_order",
-       entry("reduced_same_order", red.reduced, gr, "balanced truncation with the local model's order")}};
+       entry("reduced_same_order", red.reduced, gr, "balanced truncation with the local model's order")},
+      {"units", {{"layers", "count"}, {"*.states", "count"}, {"*.max_rel_error_*", "1"}, {"*.hinf_error", "N/m"},
+                 {"chain.dc_gain_*", "N/m"}}}};
   // Fig. 6.16: block stiffness against mesh density.
   json scaling = {{"layers", json::array()}, {"1d", json::array()}, {"2d", json::array()}, {"3d", json::array()}};
   for (int d = 1; d <= 8; ++d) {
@@ -403,6 +439,8 @@ HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
     scaling["2d"].push_back(haptics::BlockScaling(2, d));
     scaling["3d"].push_back(d <= 6 ? haptics::BlockScaling(3, d) : NAN);
   }
+  // Block stiffness over one element's: a ratio.
+  scaling["units"] = {{"layers", "count"}, {"1d", "1"}, {"2d", "1"}, {"3d", "1"}};
   report["block_scaling"] = scaling;
   // Fig. 6.15: the four-layer chain and its two local models (thesis 6.6, 6.10, 6.12).
   const double m = 1e-3, k = 100, b = 0.2;
@@ -450,8 +488,8 @@ HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
   run.bode = std::move(bode);
   run.chain_bode = std::move(chain_bode);
   run.scaling = std::move(scaling);
-  run.local_fixed = SystemJson(fixed.lti, "local model, held boundary");
-  run.local_scaled = SystemJson(scaled.lti, "local model, scaled boundary");
+  run.local_fixed = SystemJson(fixed.lti, "local model, held boundary", LtiCoordinates::kMesh);
+  run.local_scaled = SystemJson(scaled.lti, "local model, scaled boundary", LtiCoordinates::kMesh);
   return run;
 }
 
@@ -534,7 +572,9 @@ HapticsMultirateResult RunFlexMultirateJob(const HapticsMultirateOptions& a, con
                  {"tissue", "flex"},
                  {"pad", {{"cells", a.pad.cells}, {"vertices_per_cell", a.pad.vertices_per_cell}, {"vertices", probe.vertices()}, {"dofs", probe.dofs()},
                           {"side_m", a.pad.side_m}, {"thickness_m", a.pad.thickness_m}, {"young_pa", a.pad.young_pa},
-                          {"poisson", a.pad.poisson}, {"probe_radius_m", a.pad.probe_radius_m}}},
+                          {"poisson", a.pad.poisson}, {"probe_radius_m", a.pad.probe_radius_m},
+                          {"units", {{"cells", "count"}, {"vertices_per_cell", "count"}, {"vertices", "count"},
+                                     {"dofs", "count"}, {"poisson", "1"}}}}},
                  {"full_model", "the MuJoCo flex pad with a timestep of 1 / model rate, one step per update; local: "
                                 "tangent dF/dp of that step by finite differences, f = f_k + K (p - p_k); reduced: "
                                 "the pad at the haptic rate linearised at the slow pad's state (mjd_transitionFD), "
@@ -548,9 +588,12 @@ HapticsMultirateResult RunFlexMultirateJob(const HapticsMultirateOptions& a, con
                  {"stimulus", fmt::format("sphere indentation r(t) ({} + {} sin 2 pi {} t) m, tangential {} sin(2 pi {} t) m",
                                           o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m, 0.7 * o.frequency_hz)},
                  {"definitions", "snr_db, lag_ms: normal force against the reference, as in haptics paradigms"},
-                 {"paradigms", table}};
+                 {"paradigms", table},
+                 {"units", {{"reduced_model.rel_tol", "1"}, {"reduced_model.relinearize_every", "count"},
+                            {"paradigms.*.full_updates", "count"}, {"paradigms.*linearizations", "count"}}}};
   json trace = {{"time_s", runs.front().time_s}, {"haptic_rate_hz", o.haptic_rate_hz},
-                {"model_rate_hz", o.model_rate_hz}, {"reference_n", ref}, {"runs", plot_runs}};
+                {"model_rate_hz", o.model_rate_hz}, {"reference_n", ref}, {"runs", plot_runs},
+                {"units", {{"reference_n.*", "N"}, {"runs.force_n.*", "N"}}}};
   HapticsMultirateResult run;
   run.paradigms = ps;
   run.runs = std::move(runs);
@@ -638,10 +681,13 @@ HapticsMultirateResult RunLemMultirateJob(const HapticsMultirateOptions& a, cons
                                           o.depth_m, o.amplitude_m, o.frequency_hz, o.tangential_m,
                                           0.7 * o.frequency_hz)},
                  {"definitions", "snr_db, lag_ms: normal force against the reference, as in haptics paradigms"},
-                 {"paradigms", table}};
+                 {"paradigms", table},
+                 {"units", {{"local_layers", "count"}, {"paradigms.*.full_updates", "count"},
+                            {"reduced.hinf_error", "N/m"}}}};
   if (!reduced_info.is_null()) report["reduced"] = reduced_info;
   json trace = {{"time_s", last.time_s}, {"haptic_rate_hz", o.haptic_rate_hz}, {"model_rate_hz", o.model_rate_hz},
-                {"reference_n", ref}, {"runs", plot_runs}};
+                {"reference_n", ref}, {"runs", plot_runs},
+                {"units", {{"reference_n.*", "N"}, {"runs.force_n.*", "N"}}}};
   run.paradigms = ps;
   run.report = std::move(report);
   run.trace = std::move(trace);

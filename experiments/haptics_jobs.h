@@ -35,8 +35,19 @@ namespace rtw::experiments {
 
 // ---- JSON of the haptics jobs' files ------------------------------------
 nlohmann::json MatrixJson(const Eigen::MatrixXd& m);  // array of rows
-// A linear tissue model (A..E, states, the convention) as in reduced.json.
-nlohmann::json SystemJson(const haptics::TissueLti& g, const std::string& what);
+// The state coordinates of a written tissue model, which give its units
+// (inputs m, outputs N in both).
+enum class LtiCoordinates {
+  // LinearModelFromMatrices' z = [q; w]: the free nodes' displacements (m)
+  // and their shifted velocities (m/s).
+  kMesh,
+  // Balanced coordinates (balanced truncation): equal controllability and
+  // observability Gramians, diagonal in N/m, make every state sqrt(N m s).
+  kBalanced,
+};
+// A linear tissue model (A..E, states, the convention) as in reduced.json,
+// each matrix K with its K_units {"rows", "columns"} (docs/haptics.md).
+nlohmann::json SystemJson(const haptics::TissueLti& g, const std::string& what, LtiCoordinates coordinates);
 // The slab block of a report (mesh, material, contact node).
 nlohmann::json SlabJson(const haptics::Slab& s);
 // Magnitude (dB of N/m) and unwrapped phase (deg) per channel (row-major

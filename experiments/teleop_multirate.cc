@@ -285,7 +285,10 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
         {"window", "samples from the approach to the lift (t_free <= t < t_lift), the common part of both runs"},
         {"cpu", "this thread's CPU time of the whole run (arm, master side, pad model); environment_cpu_s: "
                 "inside the pad model only"}}},
-      {"paradigms", table}};
+      {"paradigms", table},
+      {"units", {{"gains.kf", "1"}, {"gains.alpha", "1"}, {"channel.loss", "1"}, {"pad.cells", "count"},
+                 {"pad.vertices_per_cell", "count"}, {"pad.vertices", "count"}, {"pad.dofs", "count"},
+                 {"pad.poisson", "1"}, {"paradigms.*cpu_over_reference", "1"}}}};
   return run;
 }
 

@@ -18,7 +18,10 @@ A value states its unit when
   (any run of characters, `.` included), e.g. `{"arms.*.distance": "m"}`;
 - its parent holds, beside the member K the value is in, `K_units`: a
   string (every number under K) or an object mapping paths relative to K
-  (replay's `min_margin_units`).
+  (replay's `min_margin_units`), or, K being a matrix (an array of rows),
+  `{"rows": [..], "columns": [..]}`: a unit string per row and per column
+  (K maps a vector in the column units to one in the row units, so entry
+  (i, j) has unit rows[i] / columns[j]: a state-space model's A..E).
 A `units` string (prose such as "SI" or "lengths mm, forces N") states no
 unit of a field. `provenance` (its own schema) is not walked.
 """
@@ -57,6 +60,18 @@ def key_names_unit(key):
     return any(key.endswith("_" + u) for u in UNIT_SUFFIXES)
 
 
+def matrix_units(side, value):
+    """Whether `side` (a K_units) is the rows/columns form for the matrix
+    `value`: one non-empty unit string per row and per column of it."""
+    if not (isinstance(side, dict) and set(side) == {"rows", "columns"}):
+        return False
+    rows, cols = side["rows"], side["columns"]
+    if not all(isinstance(l, list) and all(isinstance(u, str) and u for u in l) for l in (rows, cols)):
+        return False
+    return (isinstance(value, list) and len(value) == len(rows)
+            and all(isinstance(r, list) and len(r) == len(cols) for r in value))
+
+
 def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -80,8 +95,9 @@ def _walk(report):
                 if k in ("units", "provenance") or (k.endswith("_units") and k[:-6] in node):
                     continue
                 side = node.get(f"{k}_units")
-                walk(v, k, f"{where}/{k}", inner, named or (isinstance(side, str) and bool(side)),
-                     side if isinstance(side, dict) else None)
+                by_side = (isinstance(side, str) and bool(side)) or matrix_units(side, v)
+                walk(v, k, f"{where}/{k}", inner, named or by_side,
+                     side if isinstance(side, dict) and not by_side else None)
         elif isinstance(node, list):
             for i, v in enumerate(node):
                 walk(v, key, f"{where}/{i}", maps, named, side_map)

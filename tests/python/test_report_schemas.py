@@ -106,17 +106,6 @@ UNITS_PENDING = {
     "teleop-design": "units 'SI' read back by --gains",
     "teleop-alpha-curve": "units 'SI'",
     "teleop-kalman": "covariance diagonals",
-    "haptics-paradigms": "snr_db (lowercase db is listed; the force arrays force_n)",
-    "haptics-paradigms-trace": "force_n arrays",
-    "haptics-reduce": "Hankel singular values, H-inf errors",
-    "haptics-system": "state-space matrices",
-    "haptics-states": "state shapes",
-    "haptics-local": "errors, dc gains",
-    "haptics-scaling": "scaling arrays",
-    "haptics-local-design": "state-space matrices",
-    "haptics-teleop": "pad, paradigms' ratios",
-    "haptics-multirate": "paradigms' counts and snr",
-    "haptics-multirate-trace": "force arrays",
     "batch-calibration-mc-summary": "coverage fractions",
 }
 
@@ -409,6 +398,8 @@ def test_unit_rule():
               "seg": [{"t0": 1.0, "units": {"t0": "s"}}, {"t0": 2.0}],
               "margin": {"l1": 0.1}, "margin_units": {"l1": "m"},
               "prose": {"k": 3.0, "units": "SI"}, "twice": {"v": 1.0, "units": {"v": "m", "*": "s"}},
-              "provenance": {"bytes": 10}, "flag": True}
-    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/prose/k"]
+              "provenance": {"bytes": 10}, "flag": True,
+              "A": [[0.0, 1.0], [-4.0, -0.1]], "A_units": {"rows": ["m/s", "m/s^2"], "columns": ["m", "m/s"]},
+              "B": [[1.0], [2.0]], "B_units": {"rows": ["m/s"], "columns": ["m"]}}
+    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/prose/k", "/B/0/0", "/B/1/0"]
     assert ambiguous(report) == [("/twice/v", ["m", "s"])]
