@@ -192,6 +192,25 @@ def test_haptics_reduce_equals_cli(tmp_path, rtwin_exe):
     g0 = lambda s: s["D"] - s["C"] @ np.linalg.solve(s["A"], s["B"])  # noqa: E731
     assert np.abs(g0(r) - g0(f)).max() <= got["error_bound"] + 1e-9
     assert got["hinf_error"] <= got["error_bound"] * (1 + 1e-9)
+    # Units (docs/formats.md, "Haptics outputs"): the full model's states
+    # are displacements then velocities, A = [0 I; . .] (entries 1/s, 1 by
+    # block); the reduced model's are balanced, P = Q = diag(hsv) (N/m), so
+    # every state is sqrt(N m s).
+    nq = full["states"] // 2
+    assert full["A_units"] == {"rows": ["m/s"] * nq + ["m/s^2"] * nq, "columns": ["m"] * nq + ["m/s"] * nq}
+    np.testing.assert_array_equal(f["A"][:nq, :nq], 0)
+    np.testing.assert_array_equal(f["A"][:nq, nq:], np.eye(nq))
+    assert full["E_units"] == reduced["E_units"] == {"rows": ["N", "N"], "columns": ["m/s", "m/s"]}
+    assert reduced["A_units"] == {"rows": ["sqrt(N m/s)"] * 6, "columns": ["sqrt(N m s)"] * 6}
+    assert reduced["C_units"] == {"rows": ["N", "N"], "columns": ["sqrt(N m s)"] * 6}
+
+    def gramian(a, bb):  # a X + X a' + bb = 0
+        n = a.shape[0]
+        return np.linalg.solve(np.kron(np.eye(n), a) + np.kron(a, np.eye(n)), -bb.reshape(-1)).reshape(n, n)
+    sv = np.diag(got["hsv"][:6])
+    P, Q = gramian(r["A"], r["B"] @ r["B"].T), gramian(r["A"].T, r["C"].T @ r["C"])
+    np.testing.assert_allclose(P, sv, atol=1e-6 * sv.max())
+    np.testing.assert_allclose(Q, sv, atol=1e-6 * sv.max())
     with pytest.raises(ValueError, match="nx must be even"):
         rtwin.haptics_reduce(mesh=(5, 4))
     with pytest.raises(ValueError, match=r"^order: 999 is above the full order [0-9]+$"):
