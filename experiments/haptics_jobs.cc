@@ -379,7 +379,8 @@ void WriteHapticsReduce(const HapticsReduceResult& r, OutputFolder* out) {
   RequireFiniteJson(r.states, "haptics reduce: states.json");
   RequireFiniteJson(r.report, "haptics reduce: report.json");
   WriteJobJson(out->File("full.json"), SystemJson(r.full, "linearised slab, full order", LtiCoordinates::kMesh));
-  WriteJobJson(out->File("reduced.json"), SystemJson(r.reduction.reduced, "balanced truncation", LtiCoordinates::kBalanced));
+  WriteJobJson(out->File("reduced.json"),
+               SystemJson(r.reduction.reduced, "balanced truncation", LtiCoordinates::kBalanced));
   WriteJobJson(out->File("bode.json"), r.bode);
   WriteJobJson(out->File("states.json"), r.states);
   WriteJobJson(out->File("report.json"), r.report);

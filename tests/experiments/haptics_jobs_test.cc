@@ -20,6 +20,7 @@ namespace rtw::experiments {
 namespace {
 
 using haptics::MultirateParadigm;
+using json = nlohmann::json;
 
 haptics::SlabOptions SmallSlab() {
   haptics::SlabOptions s;
@@ -111,6 +112,23 @@ TEST(HapticsJobs, ReduceResultAndItsReport) {
   EXPECT_EQ(r.report["full_order"], r.full.states());
   EXPECT_EQ(r.report["hinf_error"], r.reduction.hinf_error);
   EXPECT_EQ(r.states["states"].size(), 6u);
+  // Each matrix's units: a unit per row and per column (docs/formats.md):
+  // the mesh states m then m/s, the balanced ones sqrt(N m s).
+  const int n = r.full.states();
+  const json full = SystemJson(r.full, "full", LtiCoordinates::kMesh);
+  ASSERT_EQ(full["A_units"]["rows"].size(), static_cast<size_t>(n));
+  EXPECT_EQ(full["A_units"]["columns"][0], "m");
+  EXPECT_EQ(full["A_units"]["columns"][n / 2 - 1], "m");
+  EXPECT_EQ(full["A_units"]["columns"][n / 2], "m/s");
+  EXPECT_EQ(full["A_units"]["rows"][n - 1], "m/s^2");
+  EXPECT_EQ(full["B_units"], (json{{"rows", full["A_units"]["rows"]}, {"columns", {"m", "m"}}}));
+  EXPECT_EQ(full["C_units"], (json{{"rows", {"N", "N"}}, {"columns", full["A_units"]["columns"]}}));
+  EXPECT_EQ(full["D_units"], (json{{"rows", {"N", "N"}}, {"columns", {"m", "m"}}}));
+  EXPECT_EQ(full["E_units"], (json{{"rows", {"N", "N"}}, {"columns", {"m/s", "m/s"}}}));
+  const json red = SystemJson(r.reduction.reduced, "reduced", LtiCoordinates::kBalanced);
+  EXPECT_EQ(red["A_units"], (json{{"rows", std::vector<std::string>(6, "sqrt(N m/s)")},
+                                  {"columns", std::vector<std::string>(6, "sqrt(N m s)")}}));
+  EXPECT_EQ(red["units"], (json{{"states", "count"}}));
   o.order = 999;
   RTW_EXPECT_THROWS_MESSAGE(RunHapticsReduce(o), OptionError, "^order: 999 is above the full order [0-9]+$");
   o.order = 0;
