@@ -257,7 +257,9 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
                {"dofs", probe.dofs()}, {"side_m", o.pad.side_m}, {"thickness_m", o.pad.thickness_m},
                {"young_pa", o.pad.young_pa}, {"poisson", o.pad.poisson}, {"probe_radius_m", o.pad.probe_radius_m},
                {"surface_centre_W_m", {reference.p_WoSurface_W.x(), reference.p_WoSurface_W.y(),
-                                       reference.p_WoSurface_W.z()}}}},
+                                       reference.p_WoSurface_W.z()}},
+               {"units", {{"cells", "count"}, {"vertices_per_cell", "count"}, {"vertices", "count"},
+                          {"dofs", "count"}, {"poisson", "1"}}}}},
       {"haptic_rate_hz", haptic_rate},
       {"model_rate_hz", o.model_rate_hz},
       {"reference",
@@ -286,9 +288,8 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
         {"cpu", "this thread's CPU time of the whole run (arm, master side, pad model); environment_cpu_s: "
                 "inside the pad model only"}}},
       {"paradigms", table},
-      {"units", {{"gains.kf", "1"}, {"gains.alpha", "1"}, {"channel.loss", "1"}, {"pad.cells", "count"},
-                 {"pad.vertices_per_cell", "count"}, {"pad.vertices", "count"}, {"pad.dofs", "count"},
-                 {"pad.poisson", "1"}, {"paradigms.*cpu_over_reference", "1"}}}};
+      {"units", {{"gains.kf", "1"}, {"gains.alpha", "1"}, {"channel.loss", "1"},
+                 {"paradigms.*cpu_over_reference", "1"}}}};
   return run;
 }
 
