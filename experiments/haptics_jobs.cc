@@ -430,8 +430,10 @@ HapticsLocalResult RunHapticsLocal(const HapticsLocalOptions& options) {
        entry("local_scaled", scaled.lti, g2, "Fig. 6.10: outer connections scaled (6.4.2), masses scaled")},
       {"reduced_same_order",
        entry("reduced_same_order", red.reduced, gr, "balanced truncation with the local model's order")},
+      // dc_gain_normal_n_per_m ends as a length would (_m): its unit is
+      // stated here, N/m (the key is kept for its readers).
       {"units", {{"layers", "count"}, {"*.states", "count"}, {"*.max_rel_error_*", "1"}, {"*.hinf_error", "N/m"},
-                 {"chain.dc_gain_*", "N/m"}}}};
+                 {"chain.dc_gain_*", "N/m"}, {"*.dc_gain_normal_n_per_m", "N/m"}}}};
   // Fig. 6.16: block stiffness against mesh density.
   json scaling = {{"layers", json::array()}, {"1d", json::array()}, {"2d", json::array()}, {"3d", json::array()}};
   for (int d = 1; d <= 8; ++d) {
