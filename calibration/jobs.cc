@@ -355,6 +355,15 @@ KinematicsRun RunKinematicCalibration(const KinematicsJobOptions& opt) {
                           {"equality_residual", check.equality_residual},
                           {"samples", check.samples},
                           {"ok", check.ok}};
+  // The geometry check takes the largest difference over values of mixed
+  // units (lengths, the pitch h, R_BF); the equality residual over connects
+  // and joint equalities.
+  const char* const geometry_units = "m, m/rad (h) or 1 (R_BF): the largest difference";
+  report["units"]["mjcf_check.geometry_error"] = geometry_units;
+  report["units"]["mjcf_check.geometry_tolerance"] = geometry_units;
+  report["units"]["mjcf_check.wrist_error"] = "m";
+  report["units"]["mjcf_check.wrist_error_calibrated_fk"] = "m";
+  report["units"]["mjcf_check.equality_residual"] = "m (connect) or rad (joint, cable tendon): the largest";
   run.files = {{"report.json", ReportText(report)},
                {"scene_calibrated.xml", xml},
                {"calibrated.urdf", MillirobotUrdf(r.calibrated.geometry)}};

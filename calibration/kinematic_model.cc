@@ -1,5 +1,7 @@
 #include "rtwin/calibration/kinematic_model.h"
 
+#include <stdexcept>
+
 #include <ceres/jet.h>
 #include <fmt/format.h>
 
@@ -13,8 +15,22 @@ std::string fmt_U(int i, const char* axis) { return fmt::format("U{}.{}", i + 1,
 
 std::vector<TangentParameter> MakeTangentParameters() {
   std::vector<TangentParameter> out;
+  // A block's unit; the joint offsets are three leg lengths and an angle.
+  const auto unit = [](int block, int index) -> const char* {
+    switch (block) {
+      case kGeometry: return "m";
+      case kJointOffsets: return index < 3 ? "m" : "rad";
+      case kMotorOffsets: return "rad";
+      case kCoupling: return "1";  // wrist rad per motor rad
+      case kRegistrationP: return "m";
+      case kRegistrationQ: return "rad";  // rotation vector
+      case kToolP: return "m";
+      case kToolR: return "rad";  // rotation vector
+    }
+    return "";
+  };
   const auto add = [&](const std::string& name, int block, int index) {
-    out.push_back({name, block, index});
+    out.push_back({name, block, index, unit(block, index)});
   };
   const char* d[] = {"d1", "d2", "d3", "d4"};
   for (int k = 0; k < 4; ++k) add(d[k], kGeometry, k);
@@ -138,6 +154,13 @@ int TangentIndex(const std::string& name) {
     if (all[k].name == name) return static_cast<int>(k);
   }
   return -1;
+}
+
+std::string ParameterUnit(const std::string& name) {
+  if (name == "registration.rotation") return "1";
+  const int k = TangentIndex(name);
+  if (k < 0) throw std::invalid_argument("unknown kinematic parameter '" + name + "'");
+  return TangentParameters()[k].unit;
 }
 
 std::vector<std::string> ReportedNames() {

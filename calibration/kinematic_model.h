@@ -101,6 +101,9 @@ struct TangentParameter {
   std::string name;  // e.g. "A2.y", "registration.rx"
   int block = 0;
   int index = 0;  // within the block's tangent space
+  // SI unit as the reports write it: "m" (lengths, leg offsets), "rad"
+  // (angle offsets, rotation-vector components), "1" (coupling).
+  const char* unit = "";
 };
 
 // The kNumTangent tangent parameters, block by block.
@@ -111,6 +114,12 @@ int TangentIndex(const std::string& name);
 // Names as reported (registration.rx/ry/rz are reported together as
 // "registration.rotation").
 std::vector<std::string> ReportedNames();
+
+// The SI unit of a tangent or reported parameter name, from
+// TangentParameters(); "registration.rotation" is a unit quaternion [w, x,
+// y, z] ("1"; its sigma holds rotation-vector components, rad). Throws
+// std::invalid_argument for an unknown name.
+std::string ParameterUnit(const std::string& name);
 
 // Jet of the wrist-pose stage: derivatives with respect to the 25 geometry
 // values, the 4 joint offsets and (th_m5, th_m6).

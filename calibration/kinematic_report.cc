@@ -29,8 +29,43 @@ nlohmann::json KinematicReportJson(const KinematicCalibrationResult& r,
   json j;
   j["command"] = "rtwin calibrate kinematics";
   j["data"] = data_path;
-  j["units"] = "SI: m, rad; errors: position m, orientation rad";
+  // Per field (docs/formats.md, "Units"); a parameter's value, sigma and
+  // nominal share its unit (ParameterUnit), but for the rotation quaternion.
+  json units = {{"rms_*.position", "m"},
+                {"rms_*.orientation", "rad"},
+                {"max_*.position", "m"},
+                {"max_*.orientation", "rad"},
+                {"heldout.*.position", "m"},
+                {"heldout.*.orientation", "rad"},
+                {"samples.total", "count"},
+                {"samples.tracked", "count"},
+                {"samples.fit", "count"},
+                {"samples.heldout", "count"},
+                {"samples.unusable_lines", "line number in the data file"},
+                {"samples.outlier_lines", "line number in the data file"},
+                {"noise.sigma_position", "m"},
+                {"noise.sigma_orientation", "rad"},
+                {"condition_number", "1"},
+                {"variance_factor", "1"},
+                {"solver.seconds", "s"}};
+  for (const ParameterEstimate& e : r.parameters) {
+    if (e.name == "registration.rotation") {
+      units["parameters.registration.rotation.value"] = "1";
+      units["parameters.registration.rotation.nominal"] = "1";
+      units["parameters.registration.rotation.sigma"] = "rad";
+    } else {
+      units["parameters." + e.name + ".*"] = ParameterUnit(e.name);
+    }
+  }
+  j["units"] = units;
   AddFitStatusJson(r.fit, &j);
+  // A reason's value is the estimate of its first parameter, in its unit.
+  for (json& reason : j["reasons"]) {
+    const json& names = reason["parameters"];
+    if (reason["value"].is_null() || names.empty()) continue;
+    const std::string name = names[0].get<std::string>();
+    if (TangentIndex(name) >= 0) reason["units"] = {{"value", ParameterUnit(name)}};
+  }
   j["samples"] = {{"total", r.samples_total},
                   {"tracked", r.samples_tracked},
                   {"fit", r.samples_fit},

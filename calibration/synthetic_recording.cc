@@ -261,7 +261,16 @@ nlohmann::json TruthJson(const SynthResult& r, const SynthOptions& o) {
   j["command"] = "rtwin synth-recording";
   j["seed"] = o.seed;
   j["samples"] = r.recording.samples.size();
-  j["units"] = "SI: m, rad";
+  // Per field (docs/formats.md, "Units"); parameters by name (ParameterUnit).
+  json units = {{"noise.sigma_position", "m"},
+                {"noise.sigma_orientation", "rad"},
+                {"outlier_times", "s"},
+                {"outlier_lines", "line number in recording.csv"}};
+  for (const auto& [name, v] : ReportedValues(r.truth)) units["parameters." + name] = ParameterUnit(name);
+  for (const auto& [name, sigma] : r.perturbation) {
+    units["perturbation_sigma." + name] = ParameterUnit(name);
+  }
+  j["units"] = units;
   j["noise"] = {{"sigma_position", o.sigma_position},
                 {"sigma_orientation", o.sigma_orientation},
                 {"orientation_tracked", o.orientation},

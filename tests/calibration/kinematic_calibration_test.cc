@@ -199,6 +199,29 @@ TEST(KinematicCalibrationTest, ReportHasTheDocumentedFields) {
   EXPECT_TRUE(j["parameters"]["U1.y"]["sigma"].is_null());
   EXPECT_GT(j["rms_before"]["position"].get<double>(), j["rms_after"]["position"].get<double>());
   EXPECT_TRUE(j["heldout"].contains("rms_after"));
+  // Units per parameter: a leg offset is a length, the gross-rotation and
+  // motor offsets angles, the coupling rad per rad.
+  const nlohmann::json& u = j["units"];
+  EXPECT_EQ(u["parameters.d1.*"], "m");
+  EXPECT_EQ(u["parameters.offset.leg2.*"], "m");
+  EXPECT_EQ(u["parameters.offset.gross_rotation.*"], "rad");
+  EXPECT_EQ(u["parameters.offset.motor1.*"], "rad");
+  EXPECT_EQ(u["parameters.coupling.roll.motor3.*"], "1");
+  EXPECT_EQ(u["parameters.tool.rz.*"], "rad");
+  EXPECT_EQ(u["parameters.registration.rotation.value"], "1");
+  EXPECT_EQ(u["parameters.registration.rotation.sigma"], "rad");
+  EXPECT_EQ(u["heldout.*.orientation"], "rad");
+}
+
+TEST(KinematicCalibrationTest, EveryParameterHasAUnit) {
+  for (const TangentParameter& t : TangentParameters()) {
+    const std::string unit = ParameterUnit(t.name);
+    EXPECT_TRUE(unit == "m" || unit == "rad" || unit == "1") << t.name << ": " << unit;
+  }
+  for (const std::string& name : ReportedNames()) EXPECT_FALSE(ParameterUnit(name).empty()) << name;
+  EXPECT_EQ(ParameterUnit("registration.rx"), "rad");
+  EXPECT_EQ(ParameterUnit("fulcrum.z"), "m");
+  EXPECT_THROW(ParameterUnit("B1.x"), std::invalid_argument);
 }
 
 }  // namespace
