@@ -66,6 +66,32 @@ json JointLimitsJson(const SlaveGeometry& g) {
   return out;
 }
 
+// The units of the report's settings (docs/formats.md, "Units"); the arm
+// and trial blocks carry their own maps.
+json ReportUnits() {
+  json u = {{"geometry.d*", "m"},
+            {"geometry.h", "m/rad"},
+            {"geometry.p_BF", "m"},
+            {"geometry.R_BF", "1"},
+            {"geometry.legs.A", "m"},
+            {"geometry.legs.U", "m"},
+            {"geometry.legs.stroke", "m"},
+            {"geometry.limits.*", "rad"},
+            {"geometry.wrist_to_tip", "m"},
+            {"options.singular_threshold", "rad"},
+            {"options.max_speed.*", "rad/s"},
+            {"options.merge_gap", "s"},
+            {"options.idle.speed", "m/s"},
+            {"options.idle.angular", "rad/s"},
+            {"options.idle.min_time", "s"},
+            {"options.idle.window", "s"},
+            {"trials_total", "count"}};
+  for (int j = 0; j < kJointCount; ++j) {
+    u["joint_limits." + std::string(JointName(j))] = IsLengthJoint(j) ? "m" : "rad";
+  }
+  return u;
+}
+
 std::string Num(double x) { return std::isfinite(x) ? fmt::format("{:.9g}", x) : "nan"; }
 
 // Report text: invalid UTF-8 (a trial file name with byte 0xFF) becomes
@@ -170,6 +196,10 @@ json TrialToJson(const TrialResult& t) {
                  {"mean_orthonormality_error", t.notes.mean_orthonormality_error},
                  {"max_rotation_correction", t.notes.max_rotation_correction},
                  {"repaired_rotations", t.notes.repaired_rotations}};
+  j["units"] = {{"reader.max_orthonormality_error", "1"},
+                {"reader.mean_orthonormality_error", "1"},
+                {"reader.max_rotation_correction", "1"},
+                {"reader.repaired_rotations", "count"}};
   json arms = json::object();
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
     const TrialArmResult& r = t.arms[static_cast<int>(arm)];
@@ -178,6 +208,10 @@ json TrialToJson(const TrialResult& t) {
       a = ToJson(r.replay.stats);
       a["placement"] = ResolvedToJson(r.placement);
       a["turns"] = {{"t6", r.replay.t6_turns}, {"m6", r.replay.m6_turns}};
+      // A pose's rotation matrix is unitless, its translation in m.
+      a["units"]["placement.*.R"] = "1";
+      a["units"]["placement.*.p"] = "m";
+      a["units"]["turns.*"] = "turn";
       a["violations"] = Segments(r.replay.violations);
       a["singular_segments"] = Segments(r.replay.singular_segments);
       a["unreachable_segments"] = Segments(r.replay.unreachable_segments);
@@ -264,11 +298,10 @@ json PerTrialRows(const std::vector<json>& trials, const std::string& source) {
           ++segments;
         }
       }
-      json ranges = json::object(), units_ranges = json::object();
+      json ranges = json::object();
       for (int j = 0; j < kJointCount; ++j) {
         const JointStats& js = st.joints[j];
         ranges[JointName(j)] = js.count > 0 ? json(js.range()) : json(nullptr);
-        units_ranges[JointName(j)] = IsLengthJoint(j) ? "m" : "rad";
       }
       const auto needed = [](const Extent& e) { return e.count > 0 ? json(e.range()) : json(nullptr); };
       const JointStats& yaw = st.joints[static_cast<int>(Joint::kM5)];
@@ -288,19 +321,23 @@ json PerTrialRows(const std::vector<json>& trials, const std::string& source) {
       row["needed_ranges"] = {{"t6", needed(st.needed_t6)}, {"m6", needed(st.needed_m6)}};
       row["winding_turns"] = st.winding.turns;
       row["winding_rotation"] = st.winding.rotation;
-      row["units"] = {{"samples", "sample"},
-                      {"unreachable_samples", "sample"},
-                      {"solved_fraction", "1"},
-                      {"reachable_fraction", "1"},
-                      {"outside_limits_samples", "sample"},
-                      {"limit_segments", "segment"},
-                      {"limit_segments_by_joint", "segment"},
-                      {"min_yaw", "rad"},
-                      {"singular_samples", "sample"},
-                      {"ranges", units_ranges},
-                      {"needed_ranges", {{"t6", "rad"}, {"m6", "rad"}}},
-                      {"winding_turns", "turn"},
-                      {"winding_rotation", "rad"}};
+      json units = {{"samples", "sample"},
+                    {"unreachable_samples", "sample"},
+                    {"solved_fraction", "1"},
+                    {"reachable_fraction", "1"},
+                    {"outside_limits_samples", "sample"},
+                    {"limit_segments", "segment"},
+                    {"limit_segments_by_joint.*", "segment"},
+                    {"min_yaw", "rad"},
+                    {"singular_samples", "sample"},
+                    {"needed_ranges.t6", "rad"},
+                    {"needed_ranges.m6", "rad"},
+                    {"winding_turns", "turn"},
+                    {"winding_rotation", "rad"}};
+      for (int j = 0; j < kJointCount; ++j) {
+        units["ranges." + std::string(JointName(j))] = IsLengthJoint(j) ? "m" : "rad";
+      }
+      row["units"] = units;
       rows.push_back(row);
     }
   }
@@ -365,6 +402,7 @@ json BuildReport(const ReportSettings& s, const std::vector<json>& trials) {
   r["arms"] = AggregateArms(trials, "report");
   r["per_trial"] = PerTrialRows(trials, "report");
   r["trials"] = trials;
+  r["units"] = ReportUnits();
   // Values without data are null by intent (Finite()); any other NaN or inf
   // is a defect, never written as null.
   RequireFiniteJson(r, "replay: report.json");

@@ -204,6 +204,22 @@ json ToJson(const ArmStats& s) {
                 {"unit", "rad"}};
   };
   j["needed_ranges"] = {{"t6", extent(s.needed_t6)}, {"m6", extent(s.needed_m6)}};
+  // Per field (docs/formats.md, "Units"): a joint's values in its unit;
+  // first_bin is a bin index on the grid of bin_width.
+  json units = {{"solved", "sample"}, {"within_limits", "sample"}, {"min_normalized_margin", "1"}};
+  for (int k = 0; k < kJointCount; ++k) {
+    const std::string joint = JointName(k);
+    const char* unit = IsLengthJoint(k) ? "m" : "rad";
+    for (const char* f : {"min", "max", "range"}) units["ranges." + joint + "." + f] = unit;
+    units["histograms." + joint + ".bin_width"] = unit;
+    units["histograms." + joint + ".first_bin"] = "bin index";
+  }
+  for (const char* joint : {"t6", "m6"}) {
+    for (const char* f : {"min", "max", "range"}) {
+      units[std::string("needed_ranges.") + joint + "." + f] = "rad";
+    }
+  }
+  j["units"] = units;
   j["winding"] = {{"turns", s.winding.turns},
                   {"net_turns", s.winding.net_turns},
                   {"rotation", s.winding.rotation},

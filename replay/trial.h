@@ -30,7 +30,8 @@ struct Stream {
 // What a reader had to repair; reported in report.json.
 struct ReaderNotes {
   // JIGSAWS: largest and mean Frobenius norm of R^T R - I before
-  // re-orthonormalisation, and the largest rotation (rad) the repair applied.
+  // re-orthonormalisation, and the largest Frobenius norm of the repair
+  // R - R_repaired (unitless; about sqrt(2) times its angle in rad).
   double max_orthonormality_error = 0;
   double mean_orthonormality_error = 0;
   double max_rotation_correction = 0;

@@ -309,7 +309,7 @@ TEST_F(ShardTest, PerTrialRowsHoldEachTrialsNumbers) {
       EXPECT_EQ(row["singular_samples"].get<std::int64_t>(), st.singular);
       for (int j = 0; j < kJointCount; ++j) {
         EXPECT_DOUBLE_EQ(row["ranges"][JointName(j)].get<double>(), st.joints[j].range());
-        EXPECT_EQ(row["units"]["ranges"][JointName(j)], IsLengthJoint(j) ? "m" : "rad");
+        EXPECT_EQ(row["units"]["ranges." + std::string(JointName(j))], IsLengthJoint(j) ? "m" : "rad");
       }
       EXPECT_DOUBLE_EQ(row["needed_ranges"]["m6"].get<double>(), st.needed_m6.range());
       EXPECT_LE(st.needed_m6.range(), st.joints[static_cast<int>(Joint::kM6)].range() + 1e-12);
