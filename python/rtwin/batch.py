@@ -59,8 +59,9 @@ import rtwin
 
 #: Bumped when the meaning or the layout of a cached result changes (2: every
 #: entry has a manifest of its files, checked before the entry is reused; 3:
-#: replay shards hold needed_ranges and winding, which the merge reads).
-CACHE_FORMAT = 3
+#: replay shards hold needed_ranges and winding, which the merge reads; 4:
+#: replay shards and calibration trials hold their units maps).
+CACHE_FORMAT = 4
 
 #: The manifest inside a folder entry; a file entry's is the file's path + FILE_MANIFEST.
 ENTRY_MANIFEST = ".rtwin-entry.json"
@@ -1415,6 +1416,13 @@ def teleop_sweep(out, arch=("perr", "kff", "pff"), kp=(100.0, 300.0, 1000.0), kd
 # calibration-mc
 
 
+#: The "units" map of calibration-mc's summary.json (docs/formats.md, "Units"):
+#: fractions of the trials and moments of the z-scores, all dimensionless.
+CALIBRATION_MC_UNITS = {"parameters.*.within_3_sigma": "1", "parameters.*.coverage_95": "1",
+                        "parameters.*.z_mean": "1", "parameters.*.z_std": "1",
+                        "pooled_coverage_95": "1", "outliers": "count", "flagged": "count"}
+
+
 def summarize_calibration(trials):
     """Recovery statistics over Monte Carlo trials (as the long calibration
     test): per parameter the fraction of |z| < 3 and the 95% coverage
@@ -1438,7 +1446,9 @@ def summarize_calibration(trials):
     return {"schema": "rtwin.calibration-mc/1", "seeds": [t["seed"] for t in trials],
             "parameters": params, "pooled_coverage_95": covered / pairs if pairs else None,
             "outliers": sum(t["outliers"] for t in trials),
-            "flagged": sum(t["flagged"] for t in trials)}
+            "flagged": sum(t["flagged"] for t in trials),
+            "units": dict(CALIBRATION_MC_UNITS)}
+
 
 
 def calibration_mc(seeds, out, samples=300, model=None, scheduler="local", workers=None,

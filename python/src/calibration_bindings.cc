@@ -74,6 +74,15 @@ nb::dict CalibrationTrial(std::uint64_t seed, int samples, const std::string& mo
     out["heldout_after_rms_position"] = r.heldout_after.rms_position;
     out["iterations"] = r.iterations;
     out["termination"] = r.termination;
+    // docs/formats.md, "Units"; termination is Ceres's enum value.
+    out["units"] = {{"z.*", "1"},
+                    {"outliers", "count"},
+                    {"flagged", "count"},
+                    {"fit_after_rms_position", "m"},
+                    {"heldout_after_rms_position", "m"},
+                    {"termination",
+                     "ceres::TerminationType: 0 convergence, 1 no convergence, 2 failure, 3 user "
+                     "success, 4 user failure"}};
   }
   return nb::cast<nb::dict>(JsonToPython(out));
 }
@@ -354,7 +363,8 @@ void BindCalibration(nb::module_& m) {
         "samples poses, tracker noise and outliers; calibration/synthetic_recording.h) of the "
         "arm in `model`, calibrated with Ceres. Returns a dict: seed, samples, z {parameter: "
         "(estimate - truth) / sigma}, outliers (planted), flagged, fit_after_rms_position and "
-        "heldout_after_rms_position (m), iterations, termination. The GIL is released.");
+        "heldout_after_rms_position (m), iterations, termination (ceres::TerminationType), units (a "
+        "map of those units, docs/formats.md). The GIL is released.");
 }
 
 }  // namespace rtw::python
