@@ -96,10 +96,7 @@ SERVE_FILES = {"serve-cli/report.json": "teleop-serve", "master-py/master.json":
 # written by a case above; the teleop compare report (`teleop compare`)
 # joins with its case.
 UNITS_PENDING = {
-    "replay-report": "replay's trial and pooled blocks",
     "teleop-compare": "percent correct, contrasts, the statistics block's GLM and paired tables",
-    "synth-truth": "parameters, noise sigmas",
-    "calibrate-kinematics": "heldout errors, parameters",
     "calibrate-tissue": "the rig, the estimates",
     "tissue-curves": "force arrays",
     "indentation": "the table, the material",
@@ -117,7 +114,6 @@ UNITS_PENDING = {
     "haptics-teleop": "pad, paradigms' ratios",
     "haptics-multirate": "paradigms' counts and snr",
     "haptics-multirate-trace": "force arrays",
-    "batch-calibration-mc-summary": "coverage fractions",
 }
 
 
@@ -233,6 +229,25 @@ def test_units_are_stated(cli_runs, tmp_path):
         assert s["units"]["t_start"] == "s" and s["units"]["t_end"] == "s"
         if s["margin"] is not None:
             assert s["units"]["margin"] in ("m", "rad")
+
+
+def test_calibration_units_agree(cli_runs):
+    """truth.json and the calibration report give each parameter one unit,
+    the physical one (a leg offset m, a motor offset rad, a coupling 1)."""
+    truth = json.loads((cli_runs["synth-recording"][1] / "truth.json").read_text())
+    report = json.loads((cli_runs["calibrate-kinematics"][1] / "report.json").read_text())
+    tu, ru = truth["units"], report["units"]
+    for name in truth["parameters"]:
+        if name != "registration.rotation":
+            assert ru[f"parameters.{name}.*"] == tu[f"parameters.{name}"], name
+    for name in truth["perturbation_sigma"]:
+        assert tu[f"perturbation_sigma.{name}"] in ("m", "rad", "1"), name
+    expected = {"offset.leg1": "m", "offset.gross_rotation": "rad", "offset.motor2": "rad",
+                "coupling.yaw.motor1": "1", "tool.rx": "rad", "fulcrum.y": "m", "registration.z": "m"}
+    for name, unit in expected.items():
+        assert tu[f"parameters.{name}"] == unit, name
+    assert ru["parameters.registration.rotation.sigma"] == "rad"
+    assert tu["perturbation_sigma.registration.rx"] == "rad"
 
 
 def test_render_stats(tmp_path):
