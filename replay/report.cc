@@ -85,7 +85,8 @@ json ReportUnits() {
             {"options.idle.angular", "rad/s"},
             {"options.idle.min_time", "s"},
             {"options.idle.window", "s"},
-            {"trials_total", "count"}};
+            {"trials_total", "count"},
+            {"shard.merged_from", "count"}};  // shards, in a merged report
   for (int j = 0; j < kJointCount; ++j) {
     u["joint_limits." + std::string(JointName(j))] = IsLengthJoint(j) ? "m" : "rad";
   }
@@ -617,6 +618,7 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   json merged = first;
   merged.erase("provenance");  // the shard's: the merge gets its own (src/base/provenance.h)
   merged["shard"] = {{"index", 0}, {"count", 1}, {"merged_from", count}};
+  merged["units"] = ReportUnits();
   merged["arms"] = AggregateArms(trials, "replay-merge");
   merged["per_trial"] = PerTrialRows(trials, "replay-merge");
   merged["trials"] = trials;

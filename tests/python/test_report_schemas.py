@@ -205,6 +205,7 @@ def test_cli_provenance(tmp_path):
     run_rtwin("replay-merge", tmp_path / "r", "--no-plots", "--out", tmp_path / "m")
     merged = validate(tmp_path / "m" / "report.json", "replay-report")["provenance"]
     assert merged["command"][1] == "replay-merge"
+    assert not unitless(json.loads((tmp_path / "m" / "report.json").read_text()))  # shard.merged_from too
     listed = {i["path"]: i["sha256"] for i in merged["inputs"]}
     for f in ("report.json", "joints_left.csv", "joints_right.csv"):
         p = tmp_path / "r" / f
