@@ -31,7 +31,7 @@ struct Stream {
 struct ReaderNotes {
   // JIGSAWS: largest and mean Frobenius norm of R^T R - I before
   // re-orthonormalisation, and the largest Frobenius norm of the repair
-  // R - R_repaired (unitless; about sqrt(2) times its angle in rad).
+  // R - R_repaired (unitless; R_repaired the nearest rotation).
   double max_orthonormality_error = 0;
   double mean_orthonormality_error = 0;
   double max_rotation_correction = 0;
