@@ -241,7 +241,12 @@ void RunDesign(const DesignArgs& a) {
                                                {"alpha", r.alpha}};
     }
   }
-  const nlohmann::json out = {{"model", m.name}, {"units", "SI"}, {"designs", designs}, {"table", table}};
+  // "units" stays "SI" (read back by --gains); each number's unit is in "designs_units".
+  nlohmann::json designs_units = nlohmann::json::object();
+  const nlohmann::json design_units = teleop::DesignUnitsJson();  // named: items() does not extend a temporary
+  for (const auto& [path, unit] : design_units.items()) designs_units["*." + path] = unit;
+  const nlohmann::json out = {{"model", m.name}, {"units", "SI"}, {"designs", designs},
+                              {"designs_units", designs_units}, {"table", table}};
   WriteText(folder->File("design.json"), out.dump(2) + "\n");
   if (!a.common.no_plots) {
     const std::string data = folder->File(".design_plot_data.json");

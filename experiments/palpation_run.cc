@@ -542,6 +542,41 @@ nlohmann::json RunTeleopCompare(const TeleopCompare& c, std::atomic<std::int64_t
   return MergeTeleopCompare(c, {std::move(part)}, wall, cpu);
 }
 
+namespace {
+// The "units" map of the report's fields whose names give none (docs/formats.md,
+// "Units"): each run's as teleop run's, the controllers' means and counts, the
+// channel, observer and subjects' factors. The "statistics" block has its own.
+nlohmann::json TeleopCompareUnitsJson() {
+  nlohmann::json u = nlohmann::json::object();
+  const nlohmann::json run_units = MetricsUnitsJson();  // named: items() does not extend a temporary
+  for (const auto& [path, unit] : run_units.items()) u["controllers.*.runs." + path] = unit;
+  const std::string c = "controllers.*.";
+  u.update(nlohmann::json{{c + "runs.contrast.felt", "1"},  // rod half over away half, stiffness ratios
+                          {c + "runs.contrast.true", "1"},
+                          {c + "gains.kf", "1"},
+                          {c + "gains.alpha", "1"},
+                          {c + "samples.*.correct", "count"},
+                          {c + "samples.*.stable_runs", "count"},
+                          {c + "samples.*.percent_correct", "percent"},
+                          {c + "expected_percent_correct_mean.*", "percent"},
+                          {c + "felt_contrast_mean", "1"},
+                          {c + "tracking.free_space_rms_mm_mean", "mm"},
+                          {c + "force.rms_error_N_mean", "N"},
+                          {c + "force.felt_over_environment_mean", "1"},
+                          {c + "oscillation_energy_mm2_per_s_mean", "mm^2/s"},
+                          {c + "unstable_runs", "count"},
+                          {"channel.loss", "1"},
+                          {"observer.weber", "1"},
+                          {"observer.sigma", "1"},
+                          {"observer.position_weber", "1"},
+                          {"subjects.weber", "1"},
+                          {"subjects.palpation_rate_factor", "1"},
+                          {"subjects.palpation_amplitude_factor", "1"},
+                          {"subjects.tremor_factor", "1"}});
+  return u;
+}
+}  // namespace
+
 nlohmann::json MergeTeleopCompare(const TeleopCompare& c, const std::vector<nlohmann::json>& parts, double wall,
                                   double cpu) {
   const TeleopCompareOptions& a = c.options;
@@ -701,7 +736,8 @@ nlohmann::json MergeTeleopCompare(const TeleopCompare& c, const std::vector<nloh
       {"wall_s", wall},
       {"cpu_s", cpu},
       {"table", table + expected_table},
-      {"note", "an unstable or incomplete run counts as a trial without a correct answer (expected 50 %)"}};
+      {"note", "an unstable or incomplete run counts as a trial without a correct answer (expected 50 %)"},
+      {"units", TeleopCompareUnitsJson()}};
   RequireFiniteJson(report, "teleop compare: report.json");
   return report;
 }

@@ -57,7 +57,7 @@ nlohmann::json MetricsUnitsJson() {
   return {{"rod_side", "side: -1 or +1"},
           {"answer", "side: -1, +1, 0 not answered"},
           {"observers.*.answer", "side: -1, +1, 0 not answered"},
-          {"observers.*.expected_percent_correct", "%"},
+          {"observers.*.expected_percent_correct", "percent"},
           {"force_tracking.felt_over_environment", "1"},
           {"unreachable_periods", "count"}};
 }

@@ -180,12 +180,50 @@ def fmt(v, spec=".2f"):
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
 
+# The "units" map of the statistics block (docs/formats.md, "Units"). The
+# percent correct is in percent, differences of it in percentage points;
+# the GLM's coefficients and contrasts are natural log odds.
+STUDY_UNITS = {
+    "alpha": "1", "power": "1", "runs": "count",
+    "observers.*.per_controller.*.expected_percent_correct.mean": "percent",
+    "observers.*.per_controller.*.expected_percent_correct.ci95": "percent",
+    "observers.*.per_controller.*.expected_percent_correct.runs": "count",
+    "observers.*.per_controller.*.observed_percent_correct.value": "percent",
+    "observers.*.per_controller.*.observed_percent_correct.ci95": "percent",
+    "observers.*.per_controller.*.observed_percent_correct.correct": "count",
+    "observers.*.per_controller.*.observed_percent_correct.trials": "count",
+    "observers.*.paired.pairs": "count",
+    "observers.*.paired.mean_difference_pp": "percentage points",
+    "observers.*.paired.ci95": "percentage points",
+    "observers.*.paired.sd_difference_pp": "percentage points",
+    "observers.*.paired.minimum_detectable_difference_pp": "percentage points",
+    "observers.*.paired.p_paired_t": "1",
+    "observers.*.paired.binary.a_only_correct": "count",
+    "observers.*.paired.binary.b_only_correct": "count",
+    "observers.*.paired.binary.p_mcnemar": "1",
+    "observers.*.glm.deviance_table.df": "count",
+    "observers.*.glm.deviance_table.residual_df": "count",
+    "observers.*.glm.deviance_table.deviance": "1",
+    "observers.*.glm.deviance_table.residual_deviance": "1",
+    "observers.*.glm.deviance_table.p_chi2": "1",
+    "observers.*.glm.null_deviance": "1",
+    "observers.*.glm.params.*": "log odds",
+    "observers.*.glm.contrasts.log_odds": "log odds",
+    "observers.*.glm.contrasts.ci95": "log odds",
+    "observers.*.glm.contrasts.p": "1",
+    "observers.*.glm.contrasts.p_holm": "1",
+    "observers.*.binary_power.trials_per_controller": "count",
+    "observers.*.binary_power.rate": "percent",
+    "observers.*.binary_power.minimum_detectable_difference_pp": "percentage points",
+}
+
+
 def analyse(report):
     df = runs_frame(report)
     names = list(dict.fromkeys(df["controller"]))
     study = {"runs": len(df), "controllers": names, "subjects": sorted(df["subject"].unique().tolist()),
              "depths_mm": sorted(int(d) for d in df["depth"].unique()), "task": report.get("task", "scan"),
-             "alpha": ALPHA, "power": POWER, "observers": {}}
+             "alpha": ALPHA, "power": POWER, "observers": {}, "units": dict(STUDY_UNITS)}
     lines = []
     for obs in OBSERVERS:
         o = {"per_controller": per_controller(df, obs),

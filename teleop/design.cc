@@ -204,6 +204,12 @@ nlohmann::json DesignJson(const DesignResult& r) {
   return j;
 }
 
+nlohmann::json DesignUnitsJson() {
+  nlohmann::json u = MeasuresUnitsJson();
+  u.update(nlohmann::json{{"alpha", "1"}, {"gains.kp", "N/m"}, {"gains.kd", "N s/m"}, {"gains.kf", "1"}, {"seconds", "s"}});
+  return u;
+}
+
 namespace {
 // Every index of [0, n) once, from `threads` workers.
 template <typename F>
@@ -252,7 +258,19 @@ nlohmann::json AlphaCurveJson(const AlphaCurve& c) {
                    {"tracking", d.measures.tracking},
                    {"seconds", d.seconds}});
   }
-  nlohmann::json j = {{"units", "SI"},
+  const nlohmann::json m = MeasuresUnitsJson();
+  const nlohmann::json units = {{"points.alpha", "1"},
+                                {"points.fidelity_worst", m["fidelity_worst"]},
+                                {"points.gains.kp", "N/m"},
+                                {"points.gains.kd", "N s/m"},
+                                {"points.gains.kf", "1"},
+                                {"points.robust_stability", m["robust_stability"]},
+                                {"points.tracking", m["tracking"]},
+                                {"points.seconds", "s"},
+                                {"maximum.alpha", "1"},
+                                {"maximum.fidelity_worst", m["fidelity_worst"]},
+                                {"seconds", "s"}};
+  nlohmann::json j = {{"units", units},
                       {"points", pts},
                       {"maximum", {{"alpha", c.max_alpha}, {"fidelity_worst", c.max_fidelity}}},
                       {"case", c.case_name}};

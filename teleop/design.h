@@ -43,6 +43,10 @@ DesignResult Design(const Model& m, Architecture arch, double alpha, const Desig
 // The design object of design.json: MeasuresJson, arch, alpha, gains
 // {kp, kd, kf} (SI), "units": "SI", evaluations, seconds, a note if infeasible.
 nlohmann::json DesignJson(const DesignResult& r);
+// The unit of each number of DesignJson by its path in the design object
+// (MeasuresUnitsJson, alpha "1", gains.kp "N/m", gains.kd "N s/m", gains.kf
+// "1", seconds "s"): design.json's "designs_units" with "*." before each.
+nlohmann::json DesignUnitsJson();
 
 struct AlphaPoint {
   double alpha = 0;
@@ -57,6 +61,8 @@ struct AlphaCurve {
 // `progress` (optional) counts finished points.
 AlphaCurve ComputeAlphaCurve(const Model& m, int points, int threads,
                              std::atomic<int>* progress = nullptr, const DesignOptions& opt = {});
+// alpha_curve.json without its timing fields: "units" (the map of every
+// number's unit, docs/formats.md "Units"), points, maximum, case.
 nlohmann::json AlphaCurveJson(const AlphaCurve& c);
 
 // f(kp, kf) and ||W_u T||inf (estimated) on log grids over the model's kp and

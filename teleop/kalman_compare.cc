@@ -147,7 +147,9 @@ nlohmann::json KalmanJson(const std::vector<KalmanComparison>& r) {
     std::vector<double> diag(6);
     for (int i = 0; i < 6; ++i) diag[i] = c.p_post(i, i);
     cfgs[c.config.Name()] = {{"norm_mm", c.norm_mm}, {"slave_norm_mm", c.slave_norm_mm},
-                             {"master_norm_mm", c.master_norm_mm}, {"diag", diag}, {"filter_states", c.states}};
+                             {"master_norm_mm", c.master_norm_mm}, {"diag", diag},
+                             {"diag_units", {"m^2", "(m/s)^2", "N^2", "m^2", "(m/s)^2", "N^2"}},
+                             {"filter_states", c.states}};
     order.push_back(c.config.Name());
   }
   return {{"configs", cfgs},

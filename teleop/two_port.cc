@@ -400,6 +400,12 @@ nlohmann::json MeasuresJson(const Measures& r) {
           {"violation", num(r.violation)}};
 }
 
+nlohmann::json MeasuresUnitsJson() {
+  // ||G||_2 = sqrt(integral of |g(t)|^2 dt): a dimensionless G has g in 1/s.
+  return {{"robust_stability", "1"}, {"tracking", "1"},         {"fidelity_nominal", "s^-1/2"},
+          {"fidelity_worst", "s^-1/2"}, {"fidelity_worst_K", "N/m"}, {"violation", "1"}};
+}
+
 nlohmann::json BoundCheckJson(const BoundCheck& b) {
   return {{"environment", {{"max_ratio", b.env_max_ratio}, {"frequency", b.env_frequency}, {"K", b.env_K},
                            {"tau", b.env_tau}, {"violated_fraction", b.env_violated_fraction},

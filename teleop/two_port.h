@@ -97,6 +97,10 @@ struct Measures {
 };
 Measures Evaluate(const Model& m, const Gains& g);
 nlohmann::json MeasuresJson(const Measures& r);
+// The unit of each number of MeasuresJson, by key (docs/formats.md, "Units"):
+// the H-inf norms and the violation "1"; the fidelity, the H2 norm of the
+// dimensionless W_s dZt/dZe, "s^-1/2"; fidelity_worst_K "N/m".
+nlohmann::json MeasuresUnitsJson();
 
 // The check of Fig. 4.9 on a frequency grid: |(Ze - Ze^)/(1/h22 + Ze)| <=
 // |Delta| over the environment set and |(Zhop^ - Zhop)/(h11 + Zhop)| <= |W_uh|

@@ -117,7 +117,7 @@ void BindTeleop(nb::module_& m) {
       "`rtwin teleop kalman`'s kalman.json: configs {name: norm_mm, slave_norm_mm, "
       "master_norm_mm (spectral norms of the steady a-posteriori covariance P+ with lengths in "
       "mm: mm^2, (mm/s)^2, N^2, the thesis's measure), diag (P+ of x_s m^2, v_s (m/s)^2, F_env "
-      "N^2, x_m m^2, v_m (m/s)^2, F_hop N^2), filter_states}, order (the thesis table's), "
+      "N^2, x_m m^2, v_m (m/s)^2, F_hop N^2; diag_units lists them), filter_states}, order (the thesis table's), "
       "ranking (smallest norm_mm first), model. Names read master/slave, e.g. "
       "'pos+acc+F/pos'. model: None (Phantom 1.5), a TeleopModel, a dict or a path. The GIL "
       "is released.");
@@ -208,7 +208,7 @@ void BindTeleop(nb::module_& m) {
       "Best P+FF worst-case fidelity against the blend alpha (thesis 4.20, `rtwin teleop "
       "alpha-curve`): `points` values of alpha evenly on [0, 1], one design each, on `threads` "
       "threads (0: all cores). Returns the dict of alpha_curve.json without its timing "
-      "fields: units ('SI'), points [{alpha, fidelity_worst, gains (SI), feasible, robust_stability, tracking, "
+      "fields: units (each number's unit by path: gains N/m, N s/m, 1; fidelity s^-1/2), points [{alpha, fidelity_worst, gains (SI), feasible, robust_stability, tracking, "
       "seconds}], maximum {alpha, fidelity_worst}, case ('perr_end', 'kff_end', "
       "'interior'), model. The GIL is released.");
 }

@@ -18,7 +18,8 @@ A value states its unit when
   (any run of characters, `.` included), e.g. `{"arms.*.distance": "m"}`;
 - its parent holds, beside the member K the value is in, `K_units`: a
   string (every number under K) or an object mapping paths relative to K
-  (replay's `min_margin_units`).
+  (replay's `min_margin_units`), or, for an array K, a list of units,
+  one per element (kalman.json's `diag_units`).
 A `units` string (prose such as "SI" or "lengths mm, forces N") states no
 unit of a field. `provenance` (its own schema) is not walked.
 """
@@ -80,6 +81,11 @@ def _walk(report):
                 if k in ("units", "provenance") or (k.endswith("_units") and k[:-6] in node):
                     continue
                 side = node.get(f"{k}_units")
+                if (isinstance(side, list) and isinstance(v, list) and len(side) == len(v)
+                        and all(isinstance(u, str) and u for u in side)):
+                    for i, x in enumerate(v):  # one unit per element
+                        walk(x, k, f"{where}/{k}/{i}", inner, True, None)
+                    continue
                 walk(v, k, f"{where}/{k}", inner, named or (isinstance(side, str) and bool(side)),
                      side if isinstance(side, dict) else None)
         elif isinstance(node, list):

@@ -97,15 +97,11 @@ SERVE_FILES = {"serve-cli/report.json": "teleop-serve", "master-py/master.json":
 # joins with its case.
 UNITS_PENDING = {
     "replay-report": "replay's trial and pooled blocks",
-    "teleop-compare": "percent correct, contrasts, the statistics block's GLM and paired tables",
     "synth-truth": "parameters, noise sigmas",
     "calibrate-kinematics": "heldout errors, parameters",
     "calibrate-tissue": "the rig, the estimates",
     "tissue-curves": "force arrays",
     "indentation": "the table, the material",
-    "teleop-design": "units 'SI' read back by --gains",
-    "teleop-alpha-curve": "units 'SI'",
-    "teleop-kalman": "covariance diagonals",
     "haptics-paradigms": "snr_db (lowercase db is listed; the force arrays force_n)",
     "haptics-paradigms-trace": "force_n arrays",
     "haptics-reduce": "Hankel singular values, H-inf errors",
@@ -408,7 +404,8 @@ def test_unit_rule():
               "arms": {"left": {"d": 0.2, "bad": 1.0}},
               "seg": [{"t0": 1.0, "units": {"t0": "s"}}, {"t0": 2.0}],
               "margin": {"l1": 0.1}, "margin_units": {"l1": "m"},
+              "diag": [1.0, 2.0], "diag_units": ["m^2", "N^2"], "short": [1.0, 2.0], "short_units": ["m"],
               "prose": {"k": 3.0, "units": "SI"}, "twice": {"v": 1.0, "units": {"v": "m", "*": "s"}},
               "provenance": {"bytes": 10}, "flag": True}
-    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/prose/k"]
+    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/short/0", "/short/1", "/prose/k"]
     assert ambiguous(report) == [("/twice/v", ["m", "s"])]
