@@ -52,27 +52,6 @@ teleop::Model LoadModelOrDefault(const std::string& path) {
   return path.empty() ? teleop::PhantomModel() : teleop::LoadModel(path);
 }
 
-// Runs the analysis `fn` of the model read from `path`. Every field of the
-// file is in its range, yet a combination can still leave the numerics
-// (Lyapunov, DARE, polynomial products) without an answer: only they can
-// tell, and their message names their routine, not the input. Rethrown
-// naming the file (the default model is no user input: unchanged).
-template <typename F>
-auto OnModel(const std::string& path, F&& fn) -> decltype(fn()) {
-  if (path.empty()) return fn();
-  try {
-    return fn();
-  } catch (const InputError&) {
-    throw;
-  } catch (const OptionError&) {
-    throw;
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InputError(path, 0, 0, fmt::format("the teleoperator model cannot be analysed: {}", e.what()));
-  }
-}
-
 // A finite value in [0, kMaxGain] or an error naming the option (far
 // beyond any design range; larger gains overflow the loop's polynomials).
 constexpr double kMaxGain = 1e9;
@@ -179,11 +158,11 @@ void RunEvaluate(const EvaluateArgs& a) {
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   const teleop::Gains g{a.kp, a.kd, a.kf, alpha};
   if (a.json) {
-    const nlohmann::json j = OnModel(a.common.model_path, [&] { return teleop::EvaluationJson(m, arch, g); });
+    const nlohmann::json j = teleop::AnalyseModel(a.common.model_path, [&] { return teleop::EvaluationJson(m, arch, g); });
     std::cout << j.dump(2) << "\n";
     return;
   }
-  const teleop::Measures r = OnModel(a.common.model_path, [&] { return teleop::Evaluate(m, g); });
+  const teleop::Measures r = teleop::AnalyseModel(a.common.model_path, [&] { return teleop::Evaluate(m, g); });
   std::cout << fmt::format(
       "{} (alpha {:.3f}), kp {:.6g} N/mm, kd {:.6g} N s/mm, kf {:.6g}\n"
       "  nominally stable     {}\n  ||W_u T||inf         {:.6g}  (<= 1 robustly stable)\n"
@@ -225,17 +204,17 @@ void RunDesign(const DesignArgs& a) {
                                   m.name, "arch", "alpha", "fidelity_worst", "fidelity_nom", "kp [N/mm]", "kd [N s/mm]", "kf", "||WuT||", "||SWp||");
   for (Architecture arch : archs) {
     std::fprintf(stderr, "[teleop design] %s ...\n", teleop::ArchitectureName(arch));
-    const teleop::DesignResult r = OnModel(a.common.model_path, [&] { return teleop::Design(m, arch, alpha); });
+    const teleop::DesignResult r = teleop::AnalyseModel(a.common.model_path, [&] { return teleop::Design(m, arch, alpha); });
     designs[teleop::ArchitectureName(arch)] = teleop::DesignJson(r);
     table += fmt::format("{:<6} {:>6.3f} {:>16.6g} {:>16.6g} {:>11.6g} {:>11.6g} {:>11.6g} {:>9.6f} {:>9.6f}{}\n",
                          teleop::ArchitectureName(arch), r.alpha, r.measures.fidelity_worst,
                          r.measures.fidelity_nominal, r.gains.kp / teleop::kMm, r.gains.kd / teleop::kMm, r.gains.kf,
                          r.measures.robust_stability, r.measures.tracking, r.feasible ? "" : "  (infeasible: least-violating)");
     if (!a.common.no_plots) {
-      const teleop::FidelitySurface fsurf = OnModel(a.common.model_path, [&] {
+      const teleop::FidelitySurface fsurf = teleop::AnalyseModel(a.common.model_path, [&] {
         return teleop::ComputeFidelitySurface(m, arch, r.alpha, a.surface_points, a.surface_points, threads);
       });
-      const nlohmann::json bode = OnModel(a.common.model_path, [&] { return BodeData(m, r.gains); });
+      const nlohmann::json bode = teleop::AnalyseModel(a.common.model_path, [&] { return BodeData(m, r.gains); });
       plots[teleop::ArchitectureName(arch)] = {{"surface", SurfaceJson(fsurf)}, {"bode", bode},
                                                {"gains", {{"kp", r.gains.kp}, {"kd", r.gains.kd}, {"kf", r.gains.kf}}},
                                                {"alpha", r.alpha}};
@@ -292,7 +271,7 @@ void RunAlpha(const AlphaArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   teleop::AlphaCurve c;
   try {
-    c = OnModel(a.common.model_path, [&] { return teleop::ComputeAlphaCurve(m, a.points, threads, &done); });
+    c = teleop::AnalyseModel(a.common.model_path, [&] { return teleop::ComputeAlphaCurve(m, a.points, threads, &done); });
   } catch (...) {
     stop = true;
     progress.join();
@@ -326,7 +305,7 @@ void RunKalman(const KalmanArgs& a) {
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
   const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop kalman");
   std::vector<teleop::KalmanComparison> r;
-  const nlohmann::json j = OnModel(a.common.model_path, [&] { return teleop::KalmanReport(m, &r); });
+  const nlohmann::json j = teleop::AnalyseModel(a.common.model_path, [&] { return teleop::KalmanReport(m, &r); });
   WriteText(folder->File("kalman.json"), j.dump(2) + "\n");
   RunPlot(a.common, {"kalman", folder->File("kalman.json"), folder->temporary_path()});
   folder->Commit();

@@ -113,7 +113,8 @@ KalmanComparison CompareSensorConfig(const Model& m_si, const SensorConfig& cfg)
     // The numerics name their routine; the user needs the model's part.
     throw std::invalid_argument(fmt::format(
         "teleop kalman: sensor scheme {}: the model's steady-state Kalman filter cannot be computed ({}); "
-        "check the model's kalman block and the master and slave axes", cfg.Name(), e.what()));
+        "check the model's kalman block (T, lambda_*_hz, sigma2_*) and the master and slave axes (M, B, K)",
+        cfg.Name(), e.what()));
   }
   KalmanComparison out;
   out.config = cfg;

@@ -8,12 +8,15 @@
 #define RTW_TELEOP_MODEL_H_
 
 #include <complex>
+#include <new>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "rtwin/src/base/errors.h"
 #include "rtwin/control/state_space.h"
 #include "rtwin/control/transfer_function.h"
 
@@ -106,6 +109,29 @@ Model LoadModel(const std::string& path);
 Model ModelFromJson(const nlohmann::json& j, const std::string& source);
 // The model as the JSON of an SI model file ("units": "SI").
 nlohmann::json ModelToJson(const Model& m);
+
+// Runs `analysis` of a model from `source` (the file's path, or the name of
+// the front end's argument). Every field can be in its range and their
+// combination still leave the numerics (Lyapunov, DARE, polynomial products)
+// without an answer; only they can tell, and their message names their
+// routine, not the input: rethrown as InputError naming `source`. An empty
+// source (the default model, no user input), errors that already name the
+// input (InputError, OptionError) and std::bad_alloc pass unchanged.
+template <typename F>
+auto AnalyseModel(const std::string& source, F&& analysis) -> decltype(analysis()) {
+  if (source.empty()) return analysis();
+  try {
+    return analysis();
+  } catch (const InputError&) {
+    throw;
+  } catch (const OptionError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(source, 0, 0, std::string("the teleoperator model cannot be analysed: ") + e.what());
+  }
+}
 
 }  // namespace rtw::teleop
 

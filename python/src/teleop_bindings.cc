@@ -47,6 +47,14 @@ double AlphaArgument(Architecture arch, std::optional<double> alpha) {
   return *alpha;
 }
 
+// How an error names the model argument (teleop::AnalyseModel): the file
+// of a path, "model" for a dict or a TeleopModel, nothing for the default.
+std::string ModelSource(const nb::handle& object) {
+  if (object.is_none()) return "";
+  if (nb::isinstance<nb::str>(object) || nb::hasattr(object, "__fspath__")) return PathArgument(object, "model");
+  return "model";
+}
+
 }  // namespace
 
 teleop::Model TeleopModelArgument(const nb::handle& object) {
@@ -105,10 +113,11 @@ void BindTeleop(nb::module_& m) {
       "teleop_kalman",
       [](const nb::handle& model) {
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::KalmanReport(mo);
+          j = teleop::AnalyseModel(source, [&] { return teleop::KalmanReport(mo); });
         }
         return JsonToPython(j);
       },
@@ -129,10 +138,11 @@ void BindTeleop(nb::module_& m) {
         const teleop::Gains g{kp, kd, kf, AlphaArgument(a, alpha)};
         teleop::ValidateGains(g);
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::EvaluationJson(mo, a, g);
+          j = teleop::AnalyseModel(source, [&] { return teleop::EvaluationJson(mo, a, g); });
         }
         return JsonToPython(j);
       },
@@ -164,6 +174,7 @@ void BindTeleop(nb::module_& m) {
         bounded("starts", starts, 1, 100);
         bounded("local_iterations", local_iterations, 0, 10000);
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         teleop::DesignOptions o;
         o.kp_points = kp_points;
         o.kd_points = kd_points;
@@ -172,7 +183,7 @@ void BindTeleop(nb::module_& m) {
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::DesignJson(teleop::Design(mo, a, al, o));
+          j = teleop::AnalyseModel(source, [&] { return teleop::DesignJson(teleop::Design(mo, a, al, o)); });
         }
         return JsonToPython(j);
       },
@@ -195,11 +206,14 @@ void BindTeleop(nb::module_& m) {
         }
         if (threads < 0) throw std::invalid_argument("threads: must be >= 0 (0: all cores)");
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::AlphaCurveJson(
-              teleop::ComputeAlphaCurve(mo, points, threads > 0 ? threads : HardwareJobs()));
+          j = teleop::AnalyseModel(source, [&] {
+            return teleop::AlphaCurveJson(
+                teleop::ComputeAlphaCurve(mo, points, threads > 0 ? threads : HardwareJobs()));
+          });
         }
         j["model"] = mo.name;
         return JsonToPython(j);

@@ -3,6 +3,7 @@ the argument (issue 28, point 5; docs/python.md, "Errors"): a table of cases,
 each cheap (options fail before any work; sizes are small)."""
 
 import inspect
+import json
 import math
 import os
 import re
@@ -585,6 +586,10 @@ def _noarm(tmp):
     return p
 
 
+# Axes and a sample time each in range whose Kalman discretisation
+# overflows (a raw "SolveDare: non-finite entry" naming no argument before).
+STIFF_KALMAN = {"units": "SI", "master": {"M": 1e-6, "K": 1e7, "B": 1e5}, "kalman": {"T": 0.1, "lambda_acc_hz": 1e5}}
+
 COMBINATION_CASES = [
     ("teleop_evaluate", lambda t: {"arch": "perr", "kp": 300.0, "kd": 4.0, "kf": 0.5,
                                    "model": _weight_with(factors=[{"num": [1.0], "den": [1e30, 1.0], "power": 20}])},
@@ -608,6 +613,24 @@ def test_combination_names_the_input(tmp_path, name, kwargs, named):
     kw = kwargs(str(tmp_path))
     _expect_named(lambda: getattr(rtwin, name)(**kw), kw["scene"] if named == "noarm.xml" else named)
     assert not [n for n in os.listdir(tmp_path) if n != "noarm.xml"], "an output was made"
+
+
+@pytest.mark.parametrize("model", [
+    STIFF_KALMAN, "object",
+    {"units": "SI", "slave": {"M": 1e-6, "B": 0.0}, "kalman": {"T": 0.1, "lambda_env_hz": 1e5}}])
+def test_kalman_numerics_name_the_model(model):
+    # "the model's" in the library's text is not enough: the argument leads.
+    model = rtwin.TeleopModel.from_json(STIFF_KALMAN) if model == "object" else model
+    with pytest.raises(ValueError, match=r"^model: the teleoperator model cannot be analysed: .*SolveDare"):
+        rtwin.teleop_kalman(model=model)
+
+
+def test_combination_in_a_file_names_the_file(tmp_path):
+    path = tmp_path / "stiff_kalman.json"
+    path.write_text(json.dumps(STIFF_KALMAN))
+    for model in (str(path), path):
+        _expect_named(lambda: rtwin.teleop_kalman(model=model), str(path))
+    assert os.listdir(tmp_path) == ["stiff_kalman.json"], "an output was made"
 
 
 # The cases that fail on this tree: strict, so a fixed case must leave the

@@ -1,11 +1,36 @@
 #include "rtwin/teleop/kalman_compare.h"
 
+#include <stdexcept>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "rtwin/control/discrete.h"
+#include "rtwin/src/base/errors.h"
+#include "rtwin/teleop/model.h"
+#include "tests/test_support.h"
 
 namespace rtw::teleop {
 namespace {
+
+// Axes and a sample time each in range whose discretisation overflows: the
+// DARE's message names its routine; AnalyseModel (the CLI's and Python's)
+// names the model's source in front of it.
+TEST(KalmanCompareTest, AModelTheFilterCannotTakeIsNamedByItsSource) {
+  const Model m = ModelFromJson(nlohmann::json::parse(R"({"units": "SI", "master": {"M": 1e-6, "K": 1e7, "B": 1e5},
+                                                          "kalman": {"T": 0.1, "lambda_acc_hz": 1e5}})"),
+                                "stiff.json");
+  RTW_EXPECT_THROWS_MESSAGE(KalmanReport(m), std::invalid_argument, "^teleop kalman: sensor scheme pos/pos: .*SolveDare");
+  RTW_EXPECT_THROWS_MESSAGE(AnalyseModel("stiff.json", [&] { return KalmanReport(m); }), InputError,
+                            "^stiff\\.json: the teleoperator model cannot be analysed: teleop kalman: sensor scheme");
+  RTW_EXPECT_THROWS_MESSAGE(AnalyseModel("model", [&] { return KalmanReport(m); }), InputError,
+                            "^model: the teleoperator model cannot be analysed: ");
+  // The default model (no source) and errors that name their input pass unchanged.
+  RTW_EXPECT_THROWS_MESSAGE(AnalyseModel("", [&] { return KalmanReport(m); }), std::invalid_argument,
+                            "^teleop kalman: ");
+  RTW_EXPECT_THROWS_MESSAGE(AnalyseModel("model", []() -> int { throw OptionError("points", "bad"); }), OptionError,
+                            "^points: bad$");
+}
 
 TEST(KalmanCompareTest, EightConfigurationsNamedAsTheSpec) {
   std::vector<std::string> names;
