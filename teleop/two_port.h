@@ -1,8 +1,9 @@
 // The hybrid two-port of the 1-DOF teleoperator for PERR, KFF and P+FF and
 // the design measures of thesis 4.2-4.3 (rtw::teleop); spec sections 2-4.
-// Units SI (m, N, s; stiffness N/m, damping N s/m); the measures (fidelity,
-// ||W_u T||inf, ||S W_p||inf) are dimensionless. The computations run on
-// the thesis's N/mm scale inside (teleop/design_scale.h).
+// Units SI (m, N, s; stiffness N/m, damping N s/m); the H-inf measures
+// (||W_u T||inf, ||S W_p||inf) are dimensionless, the fidelity (an H2 norm of
+// a dimensionless system) s^-1/2. The computations run on the thesis's N/mm
+// scale inside (teleop/design_scale.h).
 #ifndef RTW_TELEOP_TWO_PORT_H_
 #define RTW_TELEOP_TWO_PORT_H_
 
