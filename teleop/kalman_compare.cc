@@ -113,7 +113,8 @@ KalmanComparison CompareSensorConfig(const Model& m_si, const SensorConfig& cfg)
     // The numerics name their routine; the user needs the model's part.
     throw std::invalid_argument(fmt::format(
         "teleop kalman: sensor scheme {}: the model's steady-state Kalman filter cannot be computed ({}); "
-        "check the model's kalman block and the master and slave axes", cfg.Name(), e.what()));
+        "check the model's kalman block (T, lambda_*_hz, sigma2_*) and the master and slave axes (M, B, K)",
+        cfg.Name(), e.what()));
   }
   KalmanComparison out;
   out.config = cfg;
@@ -147,7 +148,9 @@ nlohmann::json KalmanJson(const std::vector<KalmanComparison>& r) {
     std::vector<double> diag(6);
     for (int i = 0; i < 6; ++i) diag[i] = c.p_post(i, i);
     cfgs[c.config.Name()] = {{"norm_mm", c.norm_mm}, {"slave_norm_mm", c.slave_norm_mm},
-                             {"master_norm_mm", c.master_norm_mm}, {"diag", diag}, {"filter_states", c.states}};
+                             {"master_norm_mm", c.master_norm_mm}, {"diag", diag},
+                             {"diag_units", {"m^2", "(m/s)^2", "N^2", "m^2", "(m/s)^2", "N^2"}},
+                             {"filter_states", c.states}};
     order.push_back(c.config.Name());
   }
   return {{"configs", cfgs},

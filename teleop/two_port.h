@@ -1,8 +1,9 @@
 // The hybrid two-port of the 1-DOF teleoperator for PERR, KFF and P+FF and
 // the design measures of thesis 4.2-4.3 (rtw::teleop); spec sections 2-4.
-// Units SI (m, N, s; stiffness N/m, damping N s/m); the measures (fidelity,
-// ||W_u T||inf, ||S W_p||inf) are dimensionless. The computations run on
-// the thesis's N/mm scale inside (teleop/design_scale.h).
+// Units SI (m, N, s; stiffness N/m, damping N s/m); the H-inf measures
+// (||W_u T||inf, ||S W_p||inf) are dimensionless, the fidelity (an H2 norm of
+// a dimensionless system) s^-1/2. The computations run on the thesis's N/mm
+// scale inside (teleop/design_scale.h).
 #ifndef RTW_TELEOP_TWO_PORT_H_
 #define RTW_TELEOP_TWO_PORT_H_
 
@@ -97,6 +98,10 @@ struct Measures {
 };
 Measures Evaluate(const Model& m, const Gains& g);
 nlohmann::json MeasuresJson(const Measures& r);
+// The unit of each number of MeasuresJson, by key (docs/formats.md, "Units"):
+// the H-inf norms and the violation "1"; the fidelity, the H2 norm of the
+// dimensionless W_s dZt/dZe, "s^-1/2"; fidelity_worst_K "N/m".
+nlohmann::json MeasuresUnitsJson();
 
 // The check of Fig. 4.9 on a frequency grid: |(Ze - Ze^)/(1/h22 + Ze)| <=
 // |Delta| over the environment set and |(Zhop^ - Zhop)/(h11 + Zhop)| <= |W_uh|

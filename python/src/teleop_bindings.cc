@@ -47,6 +47,14 @@ double AlphaArgument(Architecture arch, std::optional<double> alpha) {
   return *alpha;
 }
 
+// How an error names the model argument (teleop::AnalyseModel): the file
+// of a path, "model" for a dict or a TeleopModel, nothing for the default.
+std::string ModelSource(const nb::handle& object) {
+  if (object.is_none()) return "";
+  if (nb::isinstance<nb::str>(object) || nb::hasattr(object, "__fspath__")) return PathArgument(object, "model");
+  return "model";
+}
+
 }  // namespace
 
 teleop::Model TeleopModelArgument(const nb::handle& object) {
@@ -105,10 +113,11 @@ void BindTeleop(nb::module_& m) {
       "teleop_kalman",
       [](const nb::handle& model) {
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::KalmanReport(mo);
+          j = teleop::AnalyseModel(source, [&] { return teleop::KalmanReport(mo); });
         }
         return JsonToPython(j);
       },
@@ -117,7 +126,7 @@ void BindTeleop(nb::module_& m) {
       "`rtwin teleop kalman`'s kalman.json: configs {name: norm_mm, slave_norm_mm, "
       "master_norm_mm (spectral norms of the steady a-posteriori covariance P+ with lengths in "
       "mm: mm^2, (mm/s)^2, N^2, the thesis's measure), diag (P+ of x_s m^2, v_s (m/s)^2, F_env "
-      "N^2, x_m m^2, v_m (m/s)^2, F_hop N^2), filter_states}, order (the thesis table's), "
+      "N^2, x_m m^2, v_m (m/s)^2, F_hop N^2; diag_units lists them), filter_states}, order (the thesis table's), "
       "ranking (smallest norm_mm first), model. Names read master/slave, e.g. "
       "'pos+acc+F/pos'. model: None (Phantom 1.5), a TeleopModel, a dict or a path. The GIL "
       "is released.");
@@ -129,10 +138,11 @@ void BindTeleop(nb::module_& m) {
         const teleop::Gains g{kp, kd, kf, AlphaArgument(a, alpha)};
         teleop::ValidateGains(g);
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::EvaluationJson(mo, a, g);
+          j = teleop::AnalyseModel(source, [&] { return teleop::EvaluationJson(mo, a, g); });
         }
         return JsonToPython(j);
       },
@@ -164,6 +174,7 @@ void BindTeleop(nb::module_& m) {
         bounded("starts", starts, 1, 100);
         bounded("local_iterations", local_iterations, 0, 10000);
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         teleop::DesignOptions o;
         o.kp_points = kp_points;
         o.kd_points = kd_points;
@@ -172,7 +183,7 @@ void BindTeleop(nb::module_& m) {
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::DesignJson(teleop::Design(mo, a, al, o));
+          j = teleop::AnalyseModel(source, [&] { return teleop::DesignJson(teleop::Design(mo, a, al, o)); });
         }
         return JsonToPython(j);
       },
@@ -195,11 +206,14 @@ void BindTeleop(nb::module_& m) {
         }
         if (threads < 0) throw std::invalid_argument("threads: must be >= 0 (0: all cores)");
         const teleop::Model mo = TeleopModelArgument(model);
+        const std::string source = ModelSource(model);
         nlohmann::json j;
         {
           nb::gil_scoped_release release;
-          j = teleop::AlphaCurveJson(
-              teleop::ComputeAlphaCurve(mo, points, threads > 0 ? threads : HardwareJobs()));
+          j = teleop::AnalyseModel(source, [&] {
+            return teleop::AlphaCurveJson(
+                teleop::ComputeAlphaCurve(mo, points, threads > 0 ? threads : HardwareJobs()));
+          });
         }
         j["model"] = mo.name;
         return JsonToPython(j);
@@ -208,7 +222,7 @@ void BindTeleop(nb::module_& m) {
       "Best P+FF worst-case fidelity against the blend alpha (thesis 4.20, `rtwin teleop "
       "alpha-curve`): `points` values of alpha evenly on [0, 1], one design each, on `threads` "
       "threads (0: all cores). Returns the dict of alpha_curve.json without its timing "
-      "fields: units ('SI'), points [{alpha, fidelity_worst, gains (SI), feasible, robust_stability, tracking, "
+      "fields: units (each number's unit by path: gains N/m, N s/m, 1; fidelity s^-1/2), points [{alpha, fidelity_worst, gains (SI), feasible, robust_stability, tracking, "
       "seconds}], maximum {alpha, fidelity_worst}, case ('perr_end', 'kff_end', "
       "'interior'), model. The GIL is released.");
 }

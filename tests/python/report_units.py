@@ -18,10 +18,12 @@ A value states its unit when
   (any run of characters, `.` included), e.g. `{"arms.*.distance": "m"}`;
 - its parent holds, beside the member K the value is in, `K_units`: a
   string (every number under K) or an object mapping paths relative to K
-  (replay's `min_margin_units`), or, K being a matrix (an array of rows),
-  `{"rows": [..], "columns": [..]}`: a unit string per row and per column
-  (K maps a vector in the column units to one in the row units, so entry
-  (i, j) has unit rows[i] / columns[j]: a state-space model's A..E).
+  (replay's `min_margin_units`), or, for an array K, a list of units,
+  one per element (kalman.json's `diag_units`), or, K being a matrix (an
+  array of rows), `{"rows": [..], "columns": [..]}`: a unit string per row
+  and per column (K maps a vector in the column units to one in the row
+  units, so entry (i, j) has unit rows[i] / columns[j]: a state-space
+  model's A..E).
 A `units` string (prose such as "SI" or "lengths mm, forces N") states no
 unit of a field. `provenance` (its own schema) is not walked.
 """
@@ -95,6 +97,11 @@ def _walk(report):
                 if k in ("units", "provenance") or (k.endswith("_units") and k[:-6] in node):
                     continue
                 side = node.get(f"{k}_units")
+                if (isinstance(side, list) and isinstance(v, list) and len(side) == len(v)
+                        and all(isinstance(u, str) and u for u in side)):
+                    for i, x in enumerate(v):  # one unit per element
+                        walk(x, k, f"{where}/{k}/{i}", inner, True, None)
+                    continue
                 by_side = (isinstance(side, str) and bool(side)) or matrix_units(side, v)
                 walk(v, k, f"{where}/{k}", inner, named or by_side,
                      side if isinstance(side, dict) and not by_side else None)

@@ -96,13 +96,9 @@ SERVE_FILES = {"serve-cli/report.json": "teleop-serve", "master-py/master.json":
 # written by a case above; the teleop compare report (`teleop compare`)
 # joins with its case.
 UNITS_PENDING = {
-    "teleop-compare": "percent correct, contrasts, the statistics block's GLM and paired tables",
     "calibrate-tissue": "the rig, the estimates",
     "tissue-curves": "force arrays",
     "indentation": "the table, the material",
-    "teleop-design": "units 'SI' read back by --gains",
-    "teleop-alpha-curve": "units 'SI'",
-    "teleop-kalman": "covariance diagonals",
 }
 
 
@@ -413,9 +409,11 @@ def test_unit_rule():
               "arms": {"left": {"d": 0.2, "bad": 1.0}},
               "seg": [{"t0": 1.0, "units": {"t0": "s"}}, {"t0": 2.0}],
               "margin": {"l1": 0.1}, "margin_units": {"l1": "m"},
+              "diag": [1.0, 2.0], "diag_units": ["m^2", "N^2"], "short": [1.0, 2.0], "short_units": ["m"],
               "prose": {"k": 3.0, "units": "SI"}, "twice": {"v": 1.0, "units": {"v": "m", "*": "s"}},
               "provenance": {"bytes": 10}, "flag": True,
               "A": [[0.0, 1.0], [-4.0, -0.1]], "A_units": {"rows": ["m/s", "m/s^2"], "columns": ["m", "m/s"]},
               "B": [[1.0], [2.0]], "B_units": {"rows": ["m/s"], "columns": ["m"]}}
-    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/prose/k", "/B/0/0", "/B/1/0"]
+    assert unitless(report) == ["/arms/left/bad", "/seg/1/t0", "/short/0", "/short/1", "/prose/k", "/B/0/0",
+                                "/B/1/0"]
     assert ambiguous(report) == [("/twice/v", ["m", "s"])]
