@@ -70,6 +70,10 @@ CLI_CASES = {
     "haptics-multirate": (["haptics", "multirate", *SLAB, "--model-rate", "20", "--duration", "0.5",
                            "--no-plots"],
                           {"report.json": "haptics-multirate", "trace.json": "haptics-multirate-trace"}),
+    # The MuJoCo flex pad's report: `tissue`, `pad` and `reduced_model` instead of the slab's blocks.
+    "haptics-multirate-flex": (["haptics", "multirate", "--tissue", "flex", "--cells", "4", "--model-rate", "20",
+                                "--duration", "0.2", "--no-plots"],
+                               {"report.json": "haptics-multirate", "trace.json": "haptics-multirate-trace"}),
 }
 
 # The batch (python -m rtwin.batch), run inline: name -> (arguments after
