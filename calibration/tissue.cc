@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <sstream>
@@ -17,6 +18,7 @@
 
 #include "rtwin/calibration/identifiability.h"
 #include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
 #include "rtwin/src/base/input_file.h"
 #include "rtwin/src/base/text.h"
 #include "rtwin/src/se3.h"
@@ -153,6 +155,70 @@ FitOutcome Solve(const TissueRig& rig, const std::vector<const ForceCurve*>& cur
 }
 
 
+// The rig of the whole measured range: a longer ramp for a curve beyond the
+// fit range.
+TissueRig FullRangeRig(const TissueRig& rig, double limit, double max_measured) {
+  TissueRig full = rig;
+  full.ramp_time = std::max(rig.ramp_time, rig.ramp_time * max_measured / limit / 3);
+  return full;
+}
+
+// Before any simulation: whether the rig resolves the test and fits in
+// bounded work (tissue.h), and the timestep of the fit (kRigCourant).
+void CheckRigFits(TissueRig* rig, const TissueFitOptions& o, double limit, double max_measured,
+                  double apparent_modulus) {
+  const bool compression = rig->test == TissueTest::kCompression;
+  if (!compression && rig->punch_size < rig->pad_size / rig->cells_xy * (1 - 1e-9)) {
+    // Narrower than a cell, the punch presses one node: a point load whose
+    // force depends on the mesh, not on the material.
+    throw OptionError("punch_size",
+                      fmt::format("{:g} m is narrower than one cell of the pad (pad_size / cells = {:g} m): the rig "
+                                  "cannot resolve it; cells must be at least {} (cells is at most 16) or the punch "
+                                  "wider",
+                                  rig->punch_size, rig->pad_size / rig->cells_xy,
+                                  static_cast<long long>(std::ceil(rig->pad_size / rig->punch_size - 1e-9))));
+  }
+  const double depth_limit = kMaxRigStrain * (compression ? rig->height : rig->pad_thickness);
+  const char* depth_field = compression ? "height" : "pad_thickness";
+  if (kOvershoot * limit > depth_limit) {
+    throw OptionError(compression ? "max_strain" : "max_depth",
+                      fmt::format("the fit range {:.4g} mm (simulated to {:.4g} mm) exceeds {:g}% of the {} ({:.4g} "
+                                  "mm): the rig cannot press that deep",
+                                  1e3 * limit, 1e3 * kOvershoot * limit, 100 * kMaxRigStrain,
+                                  compression ? "specimen's height" : "pad's thickness",
+                                  1e3 * (compression ? rig->height : rig->pad_thickness)));
+  }
+  if (kOvershoot * max_measured > depth_limit) {
+    throw OptionError(depth_field,
+                      fmt::format("{:.4g} m: the curve reaches {:.4g} mm (simulated to {:.4g} mm), beyond {:g}% of "
+                                  "it; the rig cannot press that deep (is it the tested specimen's?)",
+                                  compression ? rig->height : rig->pad_thickness, 1e3 * max_measured,
+                                  1e3 * kOvershoot * max_measured, 100 * kMaxRigStrain));
+  }
+  // The timestep the solver follows (kRigCourant), for the stiffest material
+  // the fit is likely to try.
+  const double young = std::max(o.prior.young, apparent_modulus);
+  const double wave_speed = std::sqrt(young / rig->density);
+  rig->timestep = std::min(rig->timestep, kRigCourant * RigVertexSpacing(*rig) / wave_speed);
+  const TissueRig full = FullRangeRig(*rig, limit, max_measured);
+  const double vertices = RigVertices(*rig);
+  const double work = vertices * std::max(RigSteps(*rig), RigSteps(full));
+  if (work > kMaxRigVertexSteps) {
+    const std::string what =
+        fmt::format("{:g} vertices x {} steps ({:.3g} s ramp{} at a {:.3g} s timestep, for E {:.4g} kPa over a "
+                    "{:.3g} mm vertex spacing) = {:.3g} vertex-steps per simulation, above the limit {:g}",
+                    vertices, std::max(RigSteps(*rig), RigSteps(full)), full.ramp_time,
+                    full.ramp_time > rig->ramp_time ? " to the curve's end" : "", rig->timestep, 1e-3 * young,
+                    1e3 * RigVertexSpacing(*rig), work, kMaxRigVertexSteps);
+    if (compression) {
+      throw OptionError(rig->diameter < rig->height ? "diameter" : "height",
+                        what + "; the specimen is too small for its stiffness (height, diameter)");
+    }
+    throw OptionError("cells", what + "; fewer cells, fewer layers (a thinner pad_thickness for its "
+                                      "pad_size) or a shorter ramp_time");
+  }
+}
+
 }  // namespace
 
 std::array<ParameterRange, 3> TissueRanges() {
@@ -249,6 +315,8 @@ TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig
                                   : res.rig.punch_size * res.rig.punch_size;
   res.apparent_modulus =
       compression ? slope * res.rig.height / area : slope / res.rig.punch_size;
+
+  CheckRigFits(&res.rig, o, limit, max_measured, res.apparent_modulus);
 
   // Start: scale the prior's simulated curve onto the data (force is
   // proportional to E in a displacement-controlled linear-elastic test).
@@ -385,8 +453,7 @@ TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig
 
   // The whole measured range with the fitted material: the large-strain
   // mismatch.
-  TissueRig full = res.rig;
-  full.ramp_time = std::max(full.ramp_time, full.ramp_time * max_measured / limit / 3);
+  const TissueRig full = FullRangeRig(res.rig, limit, max_measured);
   res.simulated = SimulateRig(full, res.material, kOvershoot * max_measured);
   ++res.simulations;
   double s2 = 0, ratio = 0;

@@ -101,6 +101,29 @@ struct RigCurve {
   double seconds = 0;  // wall time
 };
 
+// The rig's size: its flex vertices (compression 5 x 5 x 5; indentation
+// (2 cells_xy + 1)^2 (2 cells_z + 1)), the smallest vertex spacing (m) and
+// the steps of one simulation (ramp_time / timestep, at least 50).
+int RigVertices(const TissueRig& rig);
+double RigVertexSpacing(const TissueRig& rig);
+int RigSteps(const TissueRig& rig);
+
+// MuJoCo's solver makes the driven nodes follow their target only while
+// timestep * sqrt(E / density) / vertex spacing stays below about 200
+// (measured: above it the force saturates, whatever E); the fit chooses the
+// rig's timestep so that this number is at most kRigCourant for E the larger
+// of the prior and the data's apparent modulus, and never above 1 ms.
+inline constexpr double kRigCourant = 100;
+// One simulation of the fit is at most this many vertex-steps (RigVertices x
+// RigSteps; the default rigs need 1.25e5 and 2.5e5, one simulation of the
+// limit takes seconds and a fit tens of them): larger rigs are refused
+// before any simulation, with the options that size them.
+inline constexpr double kMaxRigVertexSteps = 1e6;
+// The rig presses at most this fraction of the specimen's height or the
+// pad's thickness (the fit range and the whole measured curve, each with the
+// fit's 15% overshoot).
+inline constexpr double kMaxRigStrain = 0.9;
+
 // Runs the rig to `max_displacement`. Throws twin::SimulationError on any
 // MuJoCo warning, std::invalid_argument for a bad rig or material.
 RigCurve SimulateRig(const TissueRig& rig, const TissueMaterial& material,
@@ -179,7 +202,12 @@ std::array<ParameterRange, 3> TissueRanges();
 
 // Fits one material to all curves (repeated tests of one material). Throws
 // std::invalid_argument for empty curves or curves without points in the fit
-// range, and for compression curves whose specimen sizes disagree.
+// range, and for compression curves whose specimen sizes disagree; before
+// any simulation, rtw::OptionError naming the option when the rig cannot
+// resolve the test or would be too large: a punch narrower than a cell
+// ("punch_size"), a fit range or curve deeper than kMaxRigStrain of the
+// specimen ("max_strain", "max_depth", "pad_thickness", "height"), a
+// simulation above kMaxRigVertexSteps ("cells", "diameter", "ramp_time", ...).
 TissueFitResult FitTissue(const std::vector<ForceCurve>& curves, const TissueRig& rig,
                           const TissueFitOptions& options);
 

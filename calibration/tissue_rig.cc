@@ -1,6 +1,7 @@
 // The simulated indentation rig: a MuJoCo flexcomp pressed by a plate or punch.
 #include "rtwin/calibration/tissue.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -183,6 +184,24 @@ double Mean(const double* qpos, const std::vector<int>& adr) {
 
 }  // namespace
 
+int RigVertices(const TissueRig& r) {
+  if (r.test == TissueTest::kCompression) return 5 * 5 * 5;
+  return (2 * r.cells_xy + 1) * (2 * r.cells_xy + 1) * (2 * r.cells_z + 1);
+}
+
+double RigVertexSpacing(const TissueRig& r) {
+  if (r.test == TissueTest::kCompression) {
+    return std::min(std::sqrt(kPi) * r.diameter / 2, r.height) / 4;  // as BuildRig's grid
+  }
+  return std::min(r.pad_size / (2 * r.cells_xy), r.pad_thickness / (2 * r.cells_z));
+}
+
+int RigSteps(const TissueRig& r) {
+  const double steps = std::max(50.0, std::round(r.ramp_time / r.timestep));
+  // Saturates instead of overflowing: a caller compares it with its bound.
+  return steps < 2e9 ? static_cast<int>(steps) : 2000000000;
+}
+
 RigCurve SimulateRig(const TissueRig& r, const TissueMaterial& material,
                      double max_displacement) {
   if (!(max_displacement > 0)) throw std::invalid_argument("max displacement must be > 0");
@@ -204,7 +223,7 @@ RigCurve SimulateRig(const TissueRig& r, const TissueMaterial& material,
   Rig rig = BuildRig(r, m_sim);
   mjModel* m = rig.model.get();
   twin::DataPtr d = twin::MakeData(m);
-  const int steps = std::max(50, static_cast<int>(std::lround(r.ramp_time / r.timestep)));
+  const int steps = RigSteps(r);
   RigCurve out;
   double last = 0;
   for (int s = 1; s <= steps; ++s) {

@@ -276,7 +276,7 @@ void AddTissueCommand(CLI::App* calibrate) {
   cmd->add_option("--max-strain", a->max_strain,
                   "Compression: fit up to this engineering strain (0.10)")
       ->check(CLI::Range(0.005, 0.9));
-  cmd->add_option("--max-depth", a->max_depth, "Indentation: fit up to this depth, m (0.002)")
+  cmd->add_option("--max-depth", a->max_depth, "Indentation: fit up to this depth, m (0.002); 1.15 x it at most 90% of --pad-thickness")
       ->check(CLI::Range(1e-5, 0.03));
   cmd->add_option("--law-depth", a->law_depth,
                   "--law: sample the law up to this depth, m (0.010)")
@@ -287,20 +287,20 @@ void AddTissueCommand(CLI::App* calibrate) {
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--young", a->young, "Young's modulus start, Pa (50e3)")
       ->check(PositiveUpTo(1e9));
-  cmd->add_option("--height", a->height, "Specimen height, m (default: from the file, 0.03)")
+  cmd->add_option("--height", a->height, "Specimen height, m (default: from the file, 0.03); 1.15 x the curve at most 90% of it")
       ->check(CLI::Range(1e-3, 1.0));
-  cmd->add_option("--diameter", a->diameter, "Specimen diameter, m (from the file, 0.05)")
+  cmd->add_option("--diameter", a->diameter, "Specimen diameter, m (from the file, 0.05); bounded work: see --cells")
       ->check(CLI::Range(1e-3, 1.0));
   cmd->add_option("--rate", a->rate,
                   "Speed of the real test, m/s (default: from the time column; 0: quasi-static)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--pad-size", a->pad_size, "Indentation pad side, m (0.06)")
       ->check(CLI::Range(1e-3, 1.0));
-  cmd->add_option("--pad-thickness", a->pad_thickness, "Indentation pad thickness, m (0.02)")
+  cmd->add_option("--pad-thickness", a->pad_thickness, "Indentation pad thickness, m (0.02); 1.15 x the curve at most 90% of it")
       ->check(CLI::Range(1e-3, 1.0));
-  cmd->add_option("--punch-size", a->punch_size, "Flat square punch side, m (0.02), smaller than --pad-size")
+  cmd->add_option("--punch-size", a->punch_size, "Flat square punch side, m (0.02), smaller than --pad-size and at least one cell (--pad-size / --cells)")
       ->check(CLI::Range(1e-3, 1.0));
-  cmd->add_option("--cells", a->cells, "Indentation: cells across the pad (6)")
+  cmd->add_option("--cells", a->cells, "Indentation: cells across the pad (6). Bounded work: one simulation is at most 1e6 vertex-steps (vertices x ramp steps; the timestep is 1 ms or less for a stiff, fine rig), else refused")
       ->check(CLI::Range(2, 16));
   cmd->add_option("--ramp-time", a->ramp_time,
                   "Simulated ramp duration, s (compression 1.0, indentation 0.3)")

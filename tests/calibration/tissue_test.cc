@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "rtwin/src/base/csv.h"
+#include "rtwin/src/base/errors.h"
 #include "rtwin/src/se3.h"
 #include "tests/test_support.h"
 
@@ -205,6 +206,47 @@ TEST(TissueTest, CurvesOutsidePhysicalRangesAreRejected) {
                             "hex_phantom\\.csv:3:5: column 'Compression \\(mm\\)': expected a "
                             "number, got '0x1p-3'");
   RTW_EXPECT_THROWS_MESSAGE(ReadForceCurve("/dev/null"), InputError, "fewer than 2 points|no header");
+}
+
+// Rigs that cannot resolve the test or would take minutes (each ran a minute
+// or more before): refused before any simulation, naming the option.
+TEST(TissueTest, RefusesRigsItCannotResolveOrSimulateInBoundedWork) {
+  ForceCurve c;
+  c.name = "linear";
+  c.height = 0.02;
+  for (int k = 1; k <= 15; ++k) {
+    c.displacement.push_back(0.0002 * k);  // to 3 mm
+    c.force.push_back(0.3 * k);
+  }
+  const TissueFitOptions o;
+  TissueRig pad;
+  pad.test = TissueTest::kIndentation;
+  pad.ramp_time = 0.3;  // the job's indentation ramp
+  TissueRig r = pad;
+  r.punch_size = 0.001;  // one node under a 10 mm cell
+  RTW_EXPECT_THROWS_MESSAGE(FitTissue({c}, r, o), OptionError,
+                            "^punch_size: 0.001 m is narrower than one cell of the pad \\(pad_size / cells = 0.01 m\\)");
+  r = pad;
+  r.pad_thickness = 0.001;  // the 2 mm fit range through a 1 mm pad
+  RTW_EXPECT_THROWS_MESSAGE(FitTissue({c}, r, o), OptionError, "^max_depth: the fit range 2 mm .* 90% of the pad's");
+  r = pad;
+  r.pad_thickness = 0.003;  // the fit range fits, the 3 mm curve not
+  TissueFitOptions shallow = o;
+  shallow.max_depth = 0.001;
+  RTW_EXPECT_THROWS_MESSAGE(FitTissue({c}, r, shallow), OptionError, "^pad_thickness: 0.003 m: the curve reaches 3 mm");
+  r = pad;
+  r.cells_xy = 16;
+  r.cells_z = 5;
+  RTW_EXPECT_THROWS_MESSAGE(FitTissue({c}, r, o), OptionError,
+                            "^cells: 11979 vertices x 300 steps .* = 3.59e\\+06 vertex-steps per simulation, above the "
+                            "limit 1e\\+06");
+  // A 1 mm specimen of this curve is 38 MPa: a 0.12 ms timestep, 8,500 steps.
+  TissueRig thin;
+  thin.diameter = 0.001;
+  RTW_EXPECT_THROWS_MESSAGE(FitTissue({c}, thin, o), OptionError, "^diameter: 125 vertices x 85[0-9][0-9] steps");
+  EXPECT_EQ(RigVertices(pad), 13 * 13 * 5);
+  EXPECT_DOUBLE_EQ(RigVertexSpacing(pad), 0.005);
+  EXPECT_EQ(RigSteps(pad), 300);
 }
 
 TEST(TissueTest, ThighSkinLawHardensAndHasItsPole) {
