@@ -149,7 +149,8 @@ void AddTwinCommands(CLI::App* app) {
       ->check(CLI::Range(1e-4, 0.05));
   indent->add_option("--max-depth", ia->max_depth, "Deepest indentation (m, default 0.003)")
       ->check(CLI::Range(1e-4, 0.009));
-  indent->add_option("--speed", ia->speed, "Indentation speed (m/s, default 0.002)")
+  indent->add_option("--speed", ia->speed, "Indentation speed (m/s, default 0.002); the ramp (0.3 s settle, 1 mm "
+                     "approach, --max-depth) is at most 20,000 steps of the scene's timestep")
       ->check(CLI::Range(1e-4, 0.1));
   indent->add_option("--at", ia->at,
                      "Where on the surface: x,y (m) in the target frame (gel_top in the palpation "

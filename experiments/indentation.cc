@@ -175,6 +175,16 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
   const double approach = 0.001;
   const double settle = 0.3;  // s at the start: the pad settles under gravity
   const double t_end = settle + (approach + o.max_depth) / o.speed;
+  // The work, before any step: the ramp's simulated time at the scene's
+  // timestep.
+  const double steps = std::ceil(t_end / p.model->opt.timestep);
+  if (steps > kMaxIndentationSteps) {
+    throw OptionError("speed", fmt::format("{:.4g} m/s: the ramp of max_depth {:.4g} mm (after a 1 mm approach and a "
+                                           "{:g} s settle) is {:.4g} s, {:.0f} steps of the scene's {:g} s timestep, "
+                                           "above the limit {:g}; a higher speed or a shallower max_depth",
+                                           o.speed, 1e3 * o.max_depth, settle, t_end, steps,
+                                           p.model->opt.timestep, kMaxIndentationSteps));
+  }
   const auto start = std::chrono::steady_clock::now();
   double peak = 0;
   // The sphere's depth below the surface at the loop's time t.

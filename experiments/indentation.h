@@ -31,6 +31,11 @@ namespace rtw::experiments {
 
 // A bad value throws rtw::OptionError naming its field (the CLI shows its
 // flag, `--max-depth`; Python the keyword, `max_depth`).
+// The most steps a measurement simulates (the default ramp is 2,300 steps of
+// a 1 ms timestep, 0.3 s settle + 4 mm at 2 mm/s): a slower or deeper ramp
+// is refused (OptionError "speed") before any step.
+inline constexpr double kMaxIndentationSteps = 20000;
+
 struct IndentationOptions {
   double radius = 0.005;     // sphere radius (m), (0, 0.05]
   double max_depth = 0.003;  // m below the undeformed surface, (0, the pad's thickness)

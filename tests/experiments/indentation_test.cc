@@ -64,6 +64,12 @@ TEST(IndentationTest, BadOptionsNameTheirField) {
   o.max_depth = 0.02;  // deeper than the 10 mm pad
   RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
                             R"(^max_depth: must be in \(0, 0\.0\d+\) m, the tissue's thickness)");
+  // A ramp of 100 s (100,000 steps) is refused before a step.
+  o = IndentationOptions{};
+  o.max_depth = 0.009;
+  o.speed = 1e-4;
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
+                            R"(^speed: 0\.0001 m/s: the ramp of max_depth 9 mm .* 100\.3 s, \d+ steps .* above the limit 20000)");
 }
 
 // The files of `rtwin model indent`: every 10th step in the CSV, the table
