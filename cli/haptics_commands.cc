@@ -433,10 +433,11 @@ void AddMultirate(CLI::App* haptics_cmd) {
   cmd->add_option("--tissue", a->tissue, "lem (lumped element slab) | flex (the twin's MuJoCo flex pad)")
       ->check(CLI::IsMember({"lem", "flex"}))
       ->capture_default_str();
-  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side (8: an 8 x 8 x 2 trilinear patch, 867 vertices)")
-      ->check(CLI::Range(2, 64))
+  cmd->add_option("--cells", a->pad.cells, "flex: trilinear cells per side, in [2, 16] (8: an 8 x 8 x 2 trilinear patch, 867 vertices); the pad's "
+                  "vertices x the run's 1 kHz steps at most 5e7 (bounded work: the default pad for 57 s)")
+      ->check(CLI::Range(2, 16))
       ->capture_default_str();
-  cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane (2: that pad's)")
+  cmd->add_option("--vertices-per-cell", a->pad.vertices_per_cell, "flex: vertices per cell in the plane, in [1, 8] (2: that pad's); cells x this at most 48")
       ->check(CLI::Range(1, 8))
       ->capture_default_str();
   cmd->add_option("--model-rate", a->o.model_rate_hz, "Full model update rate (Hz), in (0, 1000] (the 1 kHz haptic rate; --teleop: in [1, 1000])")->capture_default_str();

@@ -18,19 +18,35 @@
 
 namespace rtw::experiments {
 
+int FlexPadVertices(const FlexPadOptions& o) {
+  const int n = o.cells * o.vertices_per_cell + 1;
+  return n * n * 3;
+}
+
+void CheckFlexPadWork(const FlexPadOptions& o, double duration_s, double rate_hz) {
+  const double steps = std::ceil(duration_s * rate_hz);
+  const double work = FlexPadVertices(o) * steps;
+  if (work > kMaxFlexPadVertexSteps) {
+    throw OptionError("duration", fmt::format("{:g} s: the flex pad's {} vertices ({} cells x {} vertices per cell) x "
+                                              "{:g} steps at {:g} Hz = {:.3g} vertex-steps, above the limit {:g}; "
+                                              "a shorter duration or a smaller pad (cells, vertices_per_cell)",
+                                              duration_s, FlexPadVertices(o), o.cells, o.vertices_per_cell, steps,
+                                              rate_hz, work, kMaxFlexPadVertexSteps));
+  }
+}
+
 void ValidateFlexPadOptions(const FlexPadOptions& o) {
   auto req = [](bool ok, const char* field, const std::string& detail) {
     if (!ok) throw OptionError(field, detail);
   };
-  req(o.cells >= 2 && o.cells <= 64, "cells", fmt::format("must be in [2, 64] (got {})", o.cells));
+  req(o.cells >= 2 && o.cells <= kMaxFlexPadCells, "cells",
+      fmt::format("must be in [2, {}] (got {})", kMaxFlexPadCells, o.cells));
   req(o.vertices_per_cell >= 1 && o.vertices_per_cell <= 8, "vertices_per_cell",
       fmt::format("must be in [1, 8] (got {})", o.vertices_per_cell));
-  // The vertex grid is n x n x 3 with n = cells * vertices_per_cell + 1:
-  // at most 129 per side (50,000 vertices, a few hundred MB with the
-  // linearisation's matrices).
-  req(o.cells * o.vertices_per_cell <= 128, "vertices_per_cell",
-      fmt::format("cells x vertices_per_cell must be at most 128, a 129 x 129 vertex grid (got {} x {})", o.cells,
-                  o.vertices_per_cell));
+  // The vertex grid is n x n x 3 with n = cells * vertices_per_cell + 1.
+  req(o.cells * o.vertices_per_cell <= kMaxFlexPadGrid - 1, "vertices_per_cell",
+      fmt::format("cells x vertices_per_cell must be at most {}, a {} x {} x 3 vertex grid (got {} x {})",
+                  kMaxFlexPadGrid - 1, kMaxFlexPadGrid, kMaxFlexPadGrid, o.cells, o.vertices_per_cell));
   req(std::isfinite(o.side_m) && o.side_m > 0 && o.side_m <= 1, "side_m", "must be in (0, 1] m");
   req(std::isfinite(o.thickness_m) && o.thickness_m > 0 && o.thickness_m <= 0.5, "thickness_m", "must be in (0, 0.5] m");
   req(std::isfinite(o.mass_kg) && o.mass_kg > 0, "mass_kg", "must be > 0");

@@ -56,7 +56,21 @@ struct FlexPadOptions {
   double young_pa = 60000, poisson = 0.45, damping = 0.01;
   double probe_radius_m = 0.005;
 };
+// The pad's size is bounded by what MuJoCo compiles and steps in bounded
+// work: its compile time grows with the square of the trilinear nodes
+// ((cells + 1)^2 x 3; 16 cells, 867 nodes, take about 10 s here), the 1 kHz
+// step with the vertices (about 2.5 us per vertex; the default pad's 867
+// vertices 2.2 ms).
+inline constexpr int kMaxFlexPadCells = 16;
+inline constexpr int kMaxFlexPadGrid = 49;  // vertices per side: cells x vertices_per_cell <= 48
+// A run steps the pad at most this many vertex-steps (vertices x steps; the
+// default pad for 57 s at 1 kHz, about two minutes here).
+inline constexpr double kMaxFlexPadVertexSteps = 5e7;
+int FlexPadVertices(const FlexPadOptions& o);
 void ValidateFlexPadOptions(const FlexPadOptions& o);  // throws OptionError naming the field
+// OptionError "duration" when stepping the pad for duration_s at rate_hz
+// exceeds kMaxFlexPadVertexSteps.
+void CheckFlexPadWork(const FlexPadOptions& o, double duration_s, double rate_hz);
 
 // The model of the pad and the probe, with the given timestep, as an mjSpec
 // (the pad by twin::AddTrilinearGrid). The contact is the scene pad's

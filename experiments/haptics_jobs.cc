@@ -470,7 +470,10 @@ void CheckHapticsMultirateOptions(const HapticsMultirateOptions& a) {
   if (a.layers < 1 || a.layers > 20) throw OptionError("layers", fmt::format("must be in [1, 20] (got {})", a.layers));
   if (a.order < 1 || a.order > 10000) throw OptionError("order", fmt::format("must be in [1, 10000] (got {})", a.order));
   CheckFlexPadJobOptions(a.pad);
-  if (a.tissue == HapticsTissue::kFlex) CheckFlexReducedJobOptions(a.flex_reduced);
+  if (a.tissue == HapticsTissue::kFlex) {
+    CheckFlexReducedJobOptions(a.flex_reduced);
+    CheckFlexPadWork(a.pad, a.o.duration_s, a.o.haptic_rate_hz);
+  }
 }
 
 void WriteHapticsMultirate(const HapticsMultirateResult& r, OutputFolder* out) {

@@ -70,7 +70,8 @@ const char* LocalKindName(haptics::LocalKind kind);
 enum class HapticsTissue { kLem, kFlex };
 HapticsTissue ParseHapticsTissue(const std::string& word, const char* option);  // "lem" | "flex"
 
-// The flex pad's size (cells [2, 64], vertices_per_cell [1, 8]) and the
+// The flex pad's size (cells [2, 16], vertices_per_cell [1, 8], at most a
+// 49 x 49 x 3 vertex grid; flex_tissue.h) and the
 // reduced paradigm's settings (order, rel_tol, relinearize_every), each
 // naming its field; the pad's own checks are ValidateFlexPadOptions'.
 void CheckFlexPadJobOptions(const FlexPadOptions& pad);

@@ -156,6 +156,7 @@ TeleopMultirateRun RunTeleopMultirate(const TeleopMultirateOptions& o, const Tel
   const ProbeArmScene scene = LoadProbeArmScene(o.arm_xml);
   const double dt = scene.model->opt.timestep;
   const double haptic_rate = 1.0 / dt;
+  CheckFlexPadWork(o.pad, o.common.duration, haptic_rate);  // before any step
 
   TeleopMultirateRun run;
   run.paradigms = o.paradigms;

@@ -65,14 +65,25 @@ TEST(HapticsJobs, OptionErrorsNameTheField) {
   o = {};
   o.pad.vertices_per_cell = 9;
   RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^vertices_per_cell: must be in \\[1, 8\\]");
-  // Each in range, together a 513 x 513 vertex grid: refused before any work.
+  // Past what MuJoCo compiles in bounded work: refused before any work.
   o = {};
-  o.pad.cells = 64;
+  o.pad.cells = 17;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError, "^cells: must be in \\[2, 16\\] \\(got 17\\)$");
+  // Each in range, together a 129 x 129 vertex grid.
+  o.pad.cells = 16;
   o.pad.vertices_per_cell = 8;
   RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError,
-                            "^vertices_per_cell: cells x vertices_per_cell must be at most 128, a 129 x 129 vertex "
-                            "grid \\(got 64 x 8\\)$");
-  o.pad.vertices_per_cell = 2;
+                            "^vertices_per_cell: cells x vertices_per_cell must be at most 48, a 49 x 49 x 3 vertex "
+                            "grid \\(got 16 x 8\\)$");
+  o.pad.vertices_per_cell = 3;
+  EXPECT_NO_THROW(CheckHapticsMultirateOptions(o));
+  // The flex run's work: 7,203 vertices x 10,000 steps > 5e7 vertex-steps.
+  o.tissue = HapticsTissue::kFlex;
+  o.o.duration_s = 10;
+  RTW_EXPECT_THROWS_MESSAGE(CheckHapticsMultirateOptions(o), OptionError,
+                            "^duration: 10 s: the flex pad's 7203 vertices .* = 7.2e\\+07 vertex-steps, above the "
+                            "limit 5e\\+07");
+  o.o.duration_s = 6;
   EXPECT_NO_THROW(CheckHapticsMultirateOptions(o));
   // The flex pad's reduced paradigm is checked on the flex pad only.
   o = {};

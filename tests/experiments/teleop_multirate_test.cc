@@ -200,7 +200,7 @@ TEST(TeleopMultirate, OptionErrorsNameTheField) {
   RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError, "^delay_ms: ");
   o = Short(teleop::ControllerKind::kPff);
   o.pad.cells = 1;
-  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError, "^cells: must be in \\[2, 64\\] \\(got 1\\)$");
+  RTW_EXPECT_THROWS_MESSAGE(CheckTeleopMultirateOptions(o), OptionError, "^cells: must be in \\[2, 16\\] \\(got 1\\)$");
 }
 
 // The arm loaded by the pad's force: the servo holds the probe near its
