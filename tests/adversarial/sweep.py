@@ -518,6 +518,9 @@ def build_cases() -> list[Case]:
         option_cases("model indent", mi, flag, ["nan", "0", "-1", "1e400", "1"])
     for v in ["nan 0", "0.1 0", "0", "a b"]:
         add(f"model indent: --at {v!r}", mi + ["--at"] + v.split(), r"at")
+    # A slow, deep ramp: 100 s of simulation (100,000 steps) before the bound.
+    add("model indent: --max-depth 0.009 --speed 1e-4", mi + ["--max-depth", "0.009", "--speed", "1e-4"],
+        r"--speed: .*steps .*above the limit")
     out_cases("model indent", ["model", "indent", "--no-plot"], "--out", "dir")
 
     # ---- synth-recording
@@ -589,6 +592,20 @@ def build_cases() -> list[Case]:
             r"punch[-_]size", fit)
     add("calibrate tissue: indentation --pad-size below the punch", ctc + ["--test", "indentation", "--pad-size",
                                                                           "0.01"], r"punch[-_]size|pad[-_]size", fit)
+    # Rigs the model cannot resolve or simulate in bounded work (each ran a
+    # minute or more): checked before any simulation.
+    for label, extra, rx in [
+            ("1 mm specimen", ["--diameter", "1e-3"], r"--diameter: .*vertex-steps per simulation, above the limit"),
+            ("pad thinner than the fit range", ["--test", "indentation", "--pad-thickness", "1e-3"],
+             r"--max-depth: .*90% of the pad's thickness"),
+            ("1 m pad, 16 cells", ["--test", "indentation", "--pad-size", "1", "--pad-thickness", "1", "--cells", "16"],
+             r"--punch-size: .*narrower than one cell"),
+            ("punch narrower than a cell", ["--test", "indentation", "--punch-size", "1e-3"],
+             r"--punch-size: .*narrower than one cell"),
+            ("16 cells", ["--test", "indentation", "--cells", "16"], r"--cells: .*vertex-steps per simulation"),
+            ("curve deeper than the pad", ["--test", "indentation", "--pad-thickness", "0.003", "--max-depth", "0.001"],
+             r"--pad-thickness: .*the curve reaches")]:
+        add(f"calibrate tissue: {label}", ctc + extra, rx, fit)
     out_cases("calibrate tissue", ["calibrate", "tissue", "--no-plot", "--curve", "{F}/curve.csv"], "--out", "dir", fit)
 
     # ---- render / workspace
@@ -769,6 +786,18 @@ def build_cases() -> list[Case]:
             rf"error: {flag}: an option of the lumped element slab")
         add(f"haptics multirate --teleop pff {flag} {val}", hm + ["--teleop", "pff", flag, val],
             rf"error: {flag}: an option of the lumped element slab")
+    # Pads MuJoCo cannot compile and step in bounded work (minutes to hours).
+    for extra, rx in [(["--cells", "64", "--vertices-per-cell", "2"], r"--cells"),
+                      (["--cells", "16", "--vertices-per-cell", "4"], r"--vertices-per-cell: .*at most 48"),
+                      (["--cells", "16", "--vertices-per-cell", "3", "--duration", "600"],
+                       r"--duration: .*vertex-steps, above the limit")]:
+        if "--duration" not in extra:
+            extra = extra + ["--duration", "0.1"]
+        add(f"haptics multirate --tissue flex {' '.join(extra)}",
+            ["haptics", "multirate", "--no-plots", "--out", "{D}/o", "--tissue", "flex"] + extra, rx)
+    add("haptics multirate --teleop pff --cells 16 --vertices-per-cell 3 --duration 60",
+        ["haptics", "multirate", "--no-plots", "--out", "{D}/o", "--teleop", "pff", "--cells", "16",
+         "--vertices-per-cell", "3", "--duration", "60"], r"--duration: .*vertex-steps, above the limit")
     out_cases("haptics multirate", hm[:-2], "--out", "dir")
 
     # ---- tissue
