@@ -490,9 +490,49 @@ nlohmann::json TissueReportJson(const TissueFitResult& r, const std::vector<Forc
   using nlohmann::json;
   json j;
   j["command"] = "rtwin calibrate tissue";
-  j["units"] = "SI: Pa, s, m, N";
   AddFitStatusJson(r.fit, &j);
   const bool compression = r.rig.test == TissueTest::kCompression;
+  // The unit of every number (docs/formats.md, "Units"); a reason's value
+  // is its parameter's.
+  const std::map<std::string, std::string> parameter_unit = {
+      {"young_modulus", "Pa"}, {"poisson", "1"}, {"damping", "s"}};
+  j["units"] = {{"young_modulus.value", "Pa"},
+                {"young_modulus.sigma", "Pa"},
+                {"young_modulus.prior", "Pa"},
+                {"young_modulus.sigma_residual", "Pa"},
+                {"young_modulus.per_curve", "Pa"},
+                {"poisson.value", "1"},
+                {"poisson.sigma", "1"},
+                {"poisson.prior", "1"},
+                {"damping.value", "s"},
+                {"damping.sigma", "s"},
+                {"damping.prior", "s"},
+                {"*.relative_sensitivity", "1"},
+                {"residual_rms", "N"},
+                {"residual_rms_relative", "1"},
+                {"points", "count"},
+                {"fit_range.max", compression ? "1" : "m"},
+                {"large_strain.rms_relative_error", "1"},
+                {"large_strain.measured_over_simulated_at_max", "1"},
+                {compression ? "apparent_modulus_linear" : "apparent_modulus_punch", "Pa"},
+                {"rig.height", "m"},
+                {"rig.diameter", "m"},
+                {"rig.pad_size", "m"},
+                {"rig.pad_thickness", "m"},
+                {"rig.punch_size", "m"},
+                {"rig.cells", "count"},
+                {"rig.density", "kg/m^3"},
+                {"rig.ramp_time", "s"},
+                {"rig.test_rate", "m/s"},
+                {"rig.timestep", "s"},
+                {"solver.seconds", "s"},
+                {"solver.simulations", "count"}};
+  for (json& reason : j["reasons"]) {
+    const json& names = reason["parameters"];
+    if (reason["value"].is_number() && names.size() == 1 && parameter_unit.count(names[0].get<std::string>())) {
+      reason["units"] = {{"value", parameter_unit.at(names[0].get<std::string>())}};
+    }
+  }
   j["test"] = compression ? "compression" : "indentation";
   json files = json::array();
   for (const ForceCurve& c : curves) files.push_back(c.name);
@@ -545,6 +585,7 @@ nlohmann::json TissuePlotJson(const TissueFitResult& r, const std::vector<ForceC
   j["title"] = title;
   j["xlabel"] = r.rig.test == TissueTest::kCompression ? "compression (mm)" : "depth (mm)";
   j["ylabel"] = "force (N)";
+  j["units"] = {{"measured.force", "N"}, {"simulated.force", "N"}};
   j["fit_range_mm"] = 1e3 * r.fit_range;
   json measured = json::array();
   for (const ForceCurve& c : curves) {

@@ -241,7 +241,12 @@ nlohmann::json IndentationReport(const IndentationResult& r) {
                      {"ratio", t.force / t.analytic},
                      {"hertz", t.hertz}});
   }
-  nlohmann::json j = {{"units", "m, N, Pa"},
+  // The unit of every number (docs/formats.md, "Units").
+  const nlohmann::json units = {{"radius", "m"},          {"young_modulus", "Pa"},  {"poisson", "1"},
+                                {"thickness", "m"},       {"table.depth", "m"},     {"table.force", "N"},
+                                {"table.bonded_layer", "N"}, {"table.ratio", "1"},  {"table.hertz", "N"},
+                                {"max_force_drop", "N"},  {"seconds", "s"}};
+  nlohmann::json j = {{"units", units},
           {"scene", r.scene},
           {"radius", r.radius},
           {"young_modulus", r.young},
