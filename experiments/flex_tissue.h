@@ -59,8 +59,8 @@ struct FlexPadOptions {
 // The pad's size is bounded by what MuJoCo compiles and steps in bounded
 // work: its compile time grows with the square of the trilinear nodes
 // ((cells + 1)^2 x 3; 16 cells, 867 nodes, take about 10 s here), the 1 kHz
-// step with the vertices (about 2.5 us per vertex; the default pad's 867
-// vertices 2.2 ms).
+// step with the vertices (about 2 us per vertex; the default pad's 867
+// vertices 1.8 ms; docs/benchmarks.md).
 inline constexpr int kMaxFlexPadCells = 16;
 inline constexpr int kMaxFlexPadGrid = 49;  // vertices per side: cells x vertices_per_cell <= 48
 // A run steps the pad at most this many vertex-steps (vertices x steps; the
