@@ -108,9 +108,10 @@ int RigVertices(const TissueRig& rig);
 double RigVertexSpacing(const TissueRig& rig);
 int RigSteps(const TissueRig& rig);
 
-// MuJoCo's solver makes the driven nodes follow their target only while
-// timestep * sqrt(E / density) / vertex spacing stays below about 200
-// (measured: above it the force saturates, whatever E); the fit chooses the
+// MuJoCo's solver makes the driven nodes follow their target while
+// timestep * sqrt(E / density) / vertex spacing stays below 200 (measured,
+// docs/benchmarks.md: above it some rigs' force saturates, whatever E, the
+// lowest at 239); the fit chooses the
 // rig's timestep so that this number is at most kRigCourant for E the larger
 // of the prior and the data's apparent modulus, and never above 1 ms.
 inline constexpr double kRigCourant = 100;
