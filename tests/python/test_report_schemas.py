@@ -96,14 +96,10 @@ SERVE_FILES = {"serve-cli/report.json": "teleop-serve", "master-py/master.json":
 
 # Report kinds whose numbers do not all state their units yet (the rule:
 # report_units.py): their unit check is expected to fail (strict: a kind
-# that passes must leave this list). A kind reaches the check by being
-# written by a case above; the teleop compare report (`teleop compare`)
-# joins with its case.
-UNITS_PENDING = {
-    "calibrate-tissue": "the rig, the estimates",
-    "tissue-curves": "force arrays",
-    "indentation": "the table, the material",
-}
+# that passes must leave this list). Every kind passes now; a new kind that
+# cannot yet would be listed here with what is missing. A kind reaches the
+# check by being written by a case above.
+UNITS_PENDING: dict[str, str] = {}
 
 
 def schema_registry():
