@@ -265,10 +265,12 @@ void CheckOutputFile(const std::string& path) {
   }
 }
 
-AtomicFile::AtomicFile(std::string path) : path_(std::move(path)), tmp_path_(TempName(path_)) {
+AtomicFile::AtomicFile(std::string path) : AtomicFile(std::move(path), CurrentProvenance()) {}
+
+AtomicFile::AtomicFile(std::string path, const Provenance* provenance)
+    : path_(std::move(path)), tmp_path_(TempName(path_)) {
   CheckOutputFile(path_);
-  const Provenance* p = CurrentProvenance();
-  if (p != nullptr && fs::path(path_).extension() == ".json") provenance_ = ProvenanceJson(*p).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (provenance != nullptr && fs::path(path_).extension() == ".json") provenance_ = ProvenanceJson(*provenance).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   slot_ = Register(tmp_path_, kFile);
   out_.open(tmp_path_, std::ios::binary | std::ios::trunc);
   if (!out_) {
@@ -355,8 +357,11 @@ void AtomicFile::CommitWithPreamble(const std::string& preamble) {
 }
 
 OutputFolder::OutputFolder(std::string path, std::string command)
+    : OutputFolder(std::move(path), std::move(command), CurrentProvenance()) {}
+
+OutputFolder::OutputFolder(std::string path, std::string command, const Provenance* provenance)
     : path_(std::move(path)), command_(std::move(command)) {
-  if (const Provenance* p = CurrentProvenance()) provenance_ = ProvenanceJson(*p).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (provenance != nullptr) provenance_ = ProvenanceJson(*provenance).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   while (path_.size() > 1 && path_.back() == '/') path_.pop_back();
   if (path_.empty()) throw InputError("(output)", 0, 0, "empty output folder name");
   tmp_path_ = TempName(path_);

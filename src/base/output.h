@@ -23,14 +23,20 @@
 
 namespace rtw {
 
+struct Provenance;  // src/base/provenance.h
+
 // Throws InputError unless `path` is absent or a regular file (symbolic
 // links are followed).
 void CheckOutputFile(const std::string& path);
 
-// A `.json` target made while a ProvenanceScope is held gets the provenance
-// as OutputFolder's reports do (src/base/provenance.h), at Commit().
+// A `.json` target given a provenance gets it as OutputFolder's reports do
+// (src/base/provenance.h), at Commit().
 class AtomicFile {
  public:
+  // `provenance` (nullptr: none; CSVs, files an OutputFolder stamps) is
+  // copied here: it need not outlive the constructor.
+  AtomicFile(std::string path, const Provenance* provenance);
+  // Transitional: the thread's CurrentProvenance() (src/base/provenance.h).
   explicit AtomicFile(std::string path);
   ~AtomicFile();
   AtomicFile(const AtomicFile&) = delete;
@@ -87,9 +93,12 @@ inline constexpr const char* kOutputMarker = ".rtwin-output";
 class OutputFolder {
  public:
   // Checks the target and creates the temporary folder (and the target's
-  // parent folders). `command` is written into the marker. The thread's
-  // CurrentProvenance() (src/base/provenance.h), when there is one, is kept
-  // and put into every top-level JSON object file at Commit().
+  // parent folders). `command` is written into the marker. `provenance`
+  // (src/base/provenance.h; nullptr: none) is copied here, so it need not
+  // outlive the constructor, and put into every top-level JSON object file
+  // at Commit(), on whichever thread commits.
+  OutputFolder(std::string path, std::string command, const Provenance* provenance);
+  // Transitional: the thread's CurrentProvenance() (src/base/provenance.h).
   OutputFolder(std::string path, std::string command);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;

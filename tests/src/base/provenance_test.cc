@@ -8,9 +8,11 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <regex>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -184,6 +186,56 @@ TEST(Provenance, OutputFolderAndAtomicFileCarryTheScope) {
   Write(plain.File("report.json"), "{\"x\": 1}");
   plain.Commit();
   EXPECT_EQ(Read(dir + "/plain/report.json"), "{\"x\": 1}");
+}
+
+// The provenance is an argument, not the thread's: reports made and
+// committed on worker threads (as a frame worker or a pool's would) carry
+// the one each was given, and one given none carries none.
+TEST(Provenance, ReportsWrittenOnWorkerThreadsCarryTheirOwn) {
+  const std::string dir = Fresh("workers");
+  constexpr int kWorkers = 4;
+  std::vector<Provenance> given(kWorkers, Sample());
+  for (int k = 0; k < kWorkers; ++k) given[k].seeds["seed"] = 100 + k;
+  std::vector<std::thread> workers;
+  for (int k = 0; k < kWorkers; ++k) {
+    workers.emplace_back([&, k] {
+      const Provenance* p = k == kWorkers - 1 ? nullptr : &given[k];
+      OutputFolder folder(fmt::format("{}/out{}", dir, k), "test", p);
+      Write(folder.File("report.json"), "{\"k\": " + std::to_string(k) + "}");
+      folder.Commit();
+      AtomicFile stats(fmt::format("{}/stats{}.json", dir, k), p);
+      stats.stream() << "{\"k\": " << k << "}";
+      stats.Commit();
+    });
+  }
+  for (std::thread& t : workers) t.join();
+  for (int k = 0; k < kWorkers; ++k) {
+    const json report = json::parse(Read(fmt::format("{}/out{}/report.json", dir, k)));
+    const json stats = json::parse(Read(fmt::format("{}/stats{}.json", dir, k)));
+    EXPECT_EQ(report["k"], k);
+    EXPECT_EQ(stats["k"], k);
+    if (k == kWorkers - 1) {
+      EXPECT_FALSE(report.contains("provenance"));
+      EXPECT_FALSE(stats.contains("provenance"));
+    } else {
+      EXPECT_EQ(report["provenance"], ProvenanceJson(given[k])) << k;
+      EXPECT_EQ(stats["provenance"], ProvenanceJson(given[k])) << k;
+    }
+  }
+}
+
+// Made on one thread, committed on another: the block was taken when the
+// folder was made, and the Provenance it came from may be gone by then.
+TEST(Provenance, CopiedWhenTheFolderIsMade) {
+  const std::string dir = Fresh("copied");
+  std::optional<OutputFolder> folder;
+  {
+    const Provenance p = Sample();
+    folder.emplace(dir + "/out", "test", &p);
+  }
+  Write(folder->File("report.json"), "{}");
+  std::thread([&] { folder->Commit(); }).join();
+  EXPECT_EQ(json::parse(Read(dir + "/out/report.json"))["provenance"]["seeds"]["seed"], 7);
 }
 
 }  // namespace
