@@ -178,7 +178,8 @@ namespace {
 class OutputSet {
  public:
   // `command` goes into the set's marker file ("rtwin calibrate kinematics").
-  OutputSet(const std::string& dir, const std::string& command) : folder_(dir, command) {}
+  OutputSet(const std::string& dir, const std::string& command, const Provenance* provenance)
+      : folder_(dir, command, provenance) {}
   // Writes `name` now, into the temporary folder.
   void Add(const std::string& name, const std::string& content) {
     std::ofstream out(Path(name), std::ios::binary | std::ios::trunc);
@@ -202,8 +203,8 @@ class OutputSet {
 
 }  // namespace
 
-void WriteOutputSet(const JobOutput& output, const std::string& dir) {
-  OutputSet out(dir, output.command);
+void WriteOutputSet(const JobOutput& output, const std::string& dir, const Provenance* provenance) {
+  OutputSet out(dir, output.command, provenance);
   for (const OutputFile& f : output.files) out.Add(f.name, f.content);
   out.Commit();
 }
@@ -491,8 +492,9 @@ TissueRun RunTissueCalibration(const TissueJobOptions& opt) {
   return run;
 }
 
-std::string WriteTissueOutputSet(TissueRun* run, const std::string& dir, const TissuePlotter& plotter) {
-  OutputSet out(dir, "rtwin calibrate tissue");
+std::string WriteTissueOutputSet(TissueRun* run, const std::string& dir, const TissuePlotter& plotter,
+                                 const Provenance* provenance) {
+  OutputSet out(dir, "rtwin calibrate tissue", provenance);
   out.Add("curves.json", run->curves_json);
   std::string why;
   if (run->plot) {

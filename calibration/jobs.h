@@ -43,6 +43,7 @@
 #include "rtwin/calibration/mjcf_writer.h"
 #include "rtwin/calibration/recording.h"
 #include "rtwin/calibration/tissue.h"
+#include "rtwin/src/base/provenance.h"
 #include "rtwin/src/geometry.h"
 #include "rtwin/src/se3.h"
 
@@ -110,8 +111,9 @@ struct JobOutput {
 };
 
 // Writes the files of `output` into the folder `dir` as one set
-// (rtw::OutputFolder); throws std::runtime_error on a write error.
-void WriteOutputSet(const JobOutput& output, const std::string& dir);
+// (rtw::OutputFolder), its JSON files with `provenance` (src/base/provenance.h;
+// nullptr: none); throws std::runtime_error on a write error.
+void WriteOutputSet(const JobOutput& output, const std::string& dir, const Provenance* provenance = nullptr);
 
 // `rtwin synth-recording`: a synthetic recording with known truth.
 struct SynthRecordingOptions {
@@ -235,8 +237,9 @@ using TissuePlotter = std::function<std::string(const std::string& json, const s
 // Writes curves.json, fit.png (when run->plot, through `plotter`) and
 // report.json into `dir` as one set. A skipped plot is recorded in
 // run->report ("plot": null, "plot_skipped": why) and returned; "" when it
-// was drawn or not asked for.
-std::string WriteTissueOutputSet(TissueRun* run, const std::string& dir, const TissuePlotter& plotter);
+// was drawn or not asked for. `provenance`: as WriteOutputSet's.
+std::string WriteTissueOutputSet(TissueRun* run, const std::string& dir, const TissuePlotter& plotter,
+                                 const Provenance* provenance = nullptr);
 
 }  // namespace rtw::calibration
 

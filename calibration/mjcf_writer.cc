@@ -454,7 +454,7 @@ std::string CalibratedMjcf(const std::string& model_path, const std::string& pre
 void WriteCalibratedMjcf(const std::string& model_path, const std::string& prefix,
                          const MjcfCalibration& calibration, const std::string& out_path) {
   const std::string xml = CalibratedMjcf(model_path, prefix, calibration);
-  AtomicFile file(out_path);
+  AtomicFile file(out_path, nullptr);  // MJCF
   file.stream() << xml;
   file.Commit();
 }

@@ -311,7 +311,7 @@ std::string RecordingCsv(const Recording& rec, std::vector<int>* lines) {
 }
 
 void WriteRecording(const Recording& rec, const std::string& path) {
-  AtomicFile file(path);
+  AtomicFile file(path, nullptr);  // a CSV
   file.stream() << RecordingCsv(rec);
   file.Commit();
 }

@@ -39,7 +39,7 @@ std::optional<ArmSide> ArmOption(const std::string& word) {
   return ParseArmSide(word, "--arm");
 }
 
-void AddSynthCommand(CLI::App* app) {
+void AddSynthCommand(CLI::App* app, const Provenance* provenance) {
   struct Args {
     std::uint64_t seed = 1;
     int samples = 300;
@@ -77,7 +77,7 @@ void AddSynthCommand(CLI::App* app) {
   cmd->add_option("--duration", a->duration, "--dynamics: recording length, s (2)")
       ->check(CLI::Range(0.2, 60.0));
   cmd->add_option("--out", a->out, "Output directory: recording.csv, truth.json")->required();
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     SynthRecordingOptions o;
     o.model = a->model.empty() ? DefaultArm() : a->model;
     o.arm = ArmOption(a->arm);
@@ -92,7 +92,7 @@ void AddSynthCommand(CLI::App* app) {
     o.dynamics = a->dynamics;
     o.duration = a->duration;
     const SynthRecordingRun run = RunSynthRecording(o);
-    WriteOutputSet(run, a->out);
+    WriteOutputSet(run, a->out, provenance);
     if (a->dynamics) {
       Progress(fmt::format("wrote {}/recording.csv ({} samples, dynamics) and truth.json", a->out,
                            run.samples));
@@ -103,7 +103,7 @@ void AddSynthCommand(CLI::App* app) {
   });
 }
 
-void AddDynamicsCommand(CLI::App* calibrate) {
+void AddDynamicsCommand(CLI::App* calibrate, const Provenance* provenance) {
   struct Args {
     std::string data, out, model, arm;
     std::vector<std::string> freeze;
@@ -130,7 +130,7 @@ void AddDynamicsCommand(CLI::App* calibrate) {
       ->check(CLI::Range(0.01, 10.0));
   cmd->add_option("--threads", a->threads, "Parallel rollouts (2)")->check(CLI::Range(1, 256));
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full report");
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     DynamicsJobOptions o;
     o.data = a->data;
     o.model = a->model.empty() ? DefaultArm() : a->model;
@@ -142,7 +142,7 @@ void AddDynamicsCommand(CLI::App* calibrate) {
     o.progress = Progress;
     const DynamicsRun run = RunDynamicCalibration(o);
     if (a->verbose) std::fprintf(stderr, "%s\n", run.result.ceres_report.c_str());
-    WriteOutputSet(run, a->out);
+    WriteOutputSet(run, a->out, provenance);
     if (!run.result.fit.usable()) {
       Progress(fmt::format("wrote {}/report.json (no scene_calibrated.xml)", a->out));
       RequireUsable(run.result.fit, a->out);
@@ -151,7 +151,7 @@ void AddDynamicsCommand(CLI::App* calibrate) {
   });
 }
 
-void AddKinematicsCommand(CLI::App* calibrate) {
+void AddKinematicsCommand(CLI::App* calibrate, const Provenance* provenance) {
   struct Args {
     std::string data, out, model, arm, loss = "cauchy";
     std::vector<std::string> freeze;
@@ -197,7 +197,7 @@ void AddKinematicsCommand(CLI::App* calibrate) {
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full reports");
   cmd->add_flag("--solver-progress", a->solver_progress,
                 "Print a line per Ceres iteration of every stage (cost, gradient, step) on stderr");
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     KinematicsJobOptions o;
     o.data = a->data;
     o.model = a->model.empty() ? DefaultArm() : a->model;
@@ -218,7 +218,7 @@ void AddKinematicsCommand(CLI::App* calibrate) {
     const KinematicsRun run = RunKinematicCalibration(o);
     const KinematicCalibrationResult& r = run.result;
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
-    WriteOutputSet(run, a->out);
+    WriteOutputSet(run, a->out, provenance);
     if (!r.fit.usable()) {
       Progress(fmt::format("wrote {}/report.json (no scene_calibrated.xml, calibrated.urdf)",
                            a->out));
@@ -249,7 +249,7 @@ std::string RunPlot(const std::string& python_option, const std::string& json,
   return "";
 }
 
-void AddTissueCommand(CLI::App* calibrate) {
+void AddTissueCommand(CLI::App* calibrate, const Provenance* provenance) {
   struct Args {
     std::vector<std::string> curves;
     std::string law, test = "compression", out, python;
@@ -308,7 +308,7 @@ void AddTissueCommand(CLI::App* calibrate) {
   cmd->add_option("--python", a->python, "Python with matplotlib for the plot (.venv/bin/python)");
   cmd->add_flag("--no-plot", a->no_plot, "Skip the PNG plot");
   cmd->add_flag("--verbose", a->verbose, "Print Ceres' full report");
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     if (a->curves.empty() == a->law.empty()) {
       throw std::invalid_argument("calibrate tissue: give --curve FILE... or --law thigh-skin");
     }
@@ -338,7 +338,7 @@ void AddTissueCommand(CLI::App* calibrate) {
     if (a->verbose) std::fprintf(stderr, "%s\n", r.ceres_report.c_str());
     const std::string why = WriteTissueOutputSet(&run, a->out, [&](const std::string& json, const std::string& png) {
       return RunPlot(a->python, json, png);
-    });
+    }, provenance);
     if (!why.empty()) Progress("warning: plot skipped: " + why);
     RequireUsable(r.fit, a->out);
     Progress(fmt::format("young_modulus {:.4g} kPa (sigma {:.2g} kPa); wrote {}/report.json{}",
@@ -350,14 +350,14 @@ void AddTissueCommand(CLI::App* calibrate) {
 
 }  // namespace
 
-void AddCalibrationCommands(CLI::App* app) {
-  AddSynthCommand(app);
+void AddCalibrationCommands(CLI::App* app, const Provenance* provenance) {
+  AddSynthCommand(app, provenance);
   CLI::App* calibrate =
       app->add_subcommand("calibrate", "Calibrate the twin against recorded data");
   calibrate->require_subcommand(1);
-  AddKinematicsCommand(calibrate);
-  AddDynamicsCommand(calibrate);
-  AddTissueCommand(calibrate);
+  AddKinematicsCommand(calibrate, provenance);
+  AddDynamicsCommand(calibrate, provenance);
+  AddTissueCommand(calibrate, provenance);
 }
 
 }  // namespace rtw::cli

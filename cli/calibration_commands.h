@@ -4,9 +4,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rtwin/src/base/provenance.h"
+
 namespace rtw::cli {
 
-void AddCalibrationCommands(CLI::App* app);
+// `provenance`: as AddReplayCommands' (cli/replay_commands.h).
+void AddCalibrationCommands(CLI::App* app, const Provenance* provenance);
 
 }  // namespace rtw::cli
 

@@ -83,7 +83,7 @@ void AddIkCommand(CLI::App* app) {
     IkOptions options;
     options.legs = args->exact ? LegModel::kExact : LegModel::kApproximate;
     options.check_limits = !args->no_limits;
-    AtomicFile file(args->out);
+    AtomicFile file(args->out, nullptr);  // a joints or poses CSV
     std::ostream& out = file.stream();
     out << "status,l1,l2,l3,t1,t2,t3,t4,t5,t6,m4,m5,m6\n";
     for (const Pose<double>& X_FE : poses) {
@@ -149,7 +149,7 @@ void AddFkCommand(CLI::App* app) {
 
     FkOptions options;
     options.legs = args->exact ? LegModel::kExact : LegModel::kApproximate;
-    AtomicFile file(args->out);
+    AtomicFile file(args->out, nullptr);  // a joints or poses CSV
     std::ostream& out = file.stream();
     out << "status,x,y,z,qw,qx,qy,qz\n";
     for (const Input& in : inputs) {

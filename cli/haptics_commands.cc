@@ -159,7 +159,7 @@ void AddLemFromFem(CLI::App* tissue) {
 
 // --- haptics paradigms ---------------------------------------------------------
 
-void AddParadigms(CLI::App* haptics_cmd) {
+void AddParadigms(CLI::App* haptics_cmd, const Provenance* provenance) {
   struct Args {
     haptics::ParadigmOptions o;
     std::string out;
@@ -183,11 +183,11 @@ void AddParadigms(CLI::App* haptics_cmd) {
   cmd->add_flag("--sweep", a->sweep, "Also sweep the model rate and plot SNR against it");
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     experiments::HapticsParadigmsOptions po;
     po.o = a->o;
     po.sweep = a->sweep;
-    OutputFolder out(a->out, "haptics paradigms");  // a bad --out fails before the run
+    OutputFolder out(a->out, "haptics paradigms", provenance);  // a bad --out fails before the run
     const experiments::HapticsParadigmsResult r = experiments::RunHapticsParadigms(po);
     const haptics::ParadigmRun& run = r.run;
     const auto& o = a->o;
@@ -208,7 +208,7 @@ void AddParadigms(CLI::App* haptics_cmd) {
 
 // --- haptics reduce ---------------------------------------------------------------
 
-void AddReduce(CLI::App* haptics_cmd) {
+void AddReduce(CLI::App* haptics_cmd, const Provenance* provenance) {
   struct Args {
     SlabArgs slab;
     int order = 0;
@@ -227,12 +227,12 @@ void AddReduce(CLI::App* haptics_cmd) {
       ->capture_default_str();
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     experiments::HapticsReduceOptions ro;
     ro.slab = SlabOptionsOf(&a->slab);
     ro.order = a->order;
     ro.tol = a->tol;
-    OutputFolder out(a->out, "haptics reduce");  // a bad --out fails before the run
+    OutputFolder out(a->out, "haptics reduce", provenance);  // a bad --out fails before the run
     const experiments::HapticsReduceResult r = experiments::RunHapticsReduce(ro);
     const TissueLti& full = r.full;
     const haptics::Reduction& red = r.reduction;
@@ -260,7 +260,7 @@ void AddReduce(CLI::App* haptics_cmd) {
 
 // --- haptics local ----------------------------------------------------------------
 
-void AddLocal(CLI::App* haptics_cmd) {
+void AddLocal(CLI::App* haptics_cmd, const Provenance* provenance) {
   struct Args {
     SlabArgs slab;
     int layers = 1;
@@ -275,11 +275,11 @@ void AddLocal(CLI::App* haptics_cmd) {
       ->capture_default_str();
   cmd->add_flag("--no-plots", a->no_plots, "Do not run scripts/plot_haptics.py");
   cmd->add_option("--out", a->out, "Output directory")->required();
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     experiments::HapticsLocalOptions o;
     o.slab = SlabOptionsOf(&a->slab);
     o.layers = a->layers;
-    OutputFolder out(a->out, "haptics local");  // a bad --out fails before the run
+    OutputFolder out(a->out, "haptics local", provenance);  // a bad --out fails before the run
     const experiments::HapticsLocalResult run = experiments::RunHapticsLocal(o);
     experiments::WriteHapticsLocal(run, &out);
     if (!a->no_plots) {
@@ -329,10 +329,10 @@ experiments::JobProgress TtyProgress(std::string* last) {
 // `haptics multirate --tissue lem | flex`: the lumped element slab or the
 // twin's flex pad (experiments/haptics_jobs.h).
 template <typename Args>
-void RunMultirateCommand(Args* a) {
+void RunMultirateCommand(Args* a, const Provenance* provenance) {
   const experiments::HapticsMultirateOptions o = JobOptions(a);
   experiments::CheckHapticsMultirateOptions(o);
-  OutputFolder out(a->out, "haptics multirate");
+  OutputFolder out(a->out, "haptics multirate", provenance);
   std::string last;
   const experiments::HapticsMultirateResult run = experiments::RunHapticsMultirate(o, TtyProgress(&last));
   if (!last.empty()) std::fprintf(stderr, "\n");
@@ -364,7 +364,7 @@ void RunMultirateCommand(Args* a) {
 // (experiments/teleop_multirate.h). Everything is checked before anything runs;
 // the files appear together (OutputFolder) or not at all.
 template <typename Args>
-void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
+void RunTeleopMultirateCommand(const Args& a, bool duration_given, const Provenance* provenance) {
   experiments::TeleopMultirateOptions o;
   o.controller = experiments::ParseControllerOption(a.teleop, "--teleop");
   o.common = a.common;
@@ -378,7 +378,7 @@ void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   o.arm_xml = MjcfDir() + "/rtw_arm_probe.xml";
   experiments::CheckTeleopMultirateOptions(o);
   if (a.out.empty()) throw std::invalid_argument("--out: required");
-  OutputFolder out(a.out, "haptics multirate --teleop");
+  OutputFolder out(a.out, "haptics multirate --teleop", provenance);
   std::string last;
   const experiments::TeleopMultirateRun run = experiments::RunTeleopMultirate(o, TtyProgress(&last));
   if (!last.empty()) std::fprintf(stderr, "\n");
@@ -409,7 +409,7 @@ void RunTeleopMultirateCommand(const Args& a, bool duration_given) {
   std::printf("wrote %s\n", (std::filesystem::path(a.out) / "report.json").string().c_str());
 }
 
-void AddMultirate(CLI::App* haptics_cmd) {
+void AddMultirate(CLI::App* haptics_cmd, const Provenance* provenance) {
   struct Args {
     SlabArgs slab;
     haptics::MultirateOptions o;
@@ -495,7 +495,7 @@ void AddMultirate(CLI::App* haptics_cmd) {
   for (const char* name : {"--mesh", "--young", "--poisson", "--plane", "--width", "--thickness", "--density", "--damping-time"}) {
     slab_only.push_back(cmd->get_option(name));
   }
-  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only, flex_only, slab_only, order] {
+  cmd->callback([a, duration, stimulus, teleop, teleop_only, tissue, lem_only, flex_only, slab_only, order, provenance] {
     a->order_given = order->count() > 0;
     if (a->tissue == "flex" || teleop->count() > 0) {
       for (const CLI::Option* opt : slab_only) {
@@ -522,25 +522,25 @@ void AddMultirate(CLI::App* haptics_cmd) {
       for (const CLI::Option* opt : lem_only) {
         if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": not used with --teleop (the flex pad)");
       }
-      RunTeleopMultirateCommand(*a, duration->count() > 0);
+      RunTeleopMultirateCommand(*a, duration->count() > 0, provenance);
       return;
     }
     for (const CLI::Option* opt : teleop_only) {
       if (opt->count() > 0) throw std::invalid_argument(opt->get_name() + ": only with --teleop");
     }
-    RunMultirateCommand(a.get());
+    RunMultirateCommand(a.get(), provenance);
   });
 }
 
 }  // namespace
 
-void AddHapticsCommands(CLI::App* app) {
+void AddHapticsCommands(CLI::App* app, const Provenance* provenance) {
   CLI::App* h = app->add_subcommand("haptics", "Multirate haptics and tissue model reduction (thesis ch. 6)");
   h->require_subcommand(1);
-  AddParadigms(h);
-  AddReduce(h);
-  AddLocal(h);
-  AddMultirate(h);
+  AddParadigms(h, provenance);
+  AddReduce(h, provenance);
+  AddLocal(h, provenance);
+  AddMultirate(h, provenance);
   CLI::App* t = app->add_subcommand("tissue", "Tissue models (thesis ch. 5)");
   t->require_subcommand(1);
   AddLemFromFem(t);

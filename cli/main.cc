@@ -1,7 +1,6 @@
 // rtwin: the command-line front end over the rtw libraries.
 #include <cstdio>
 #include <exception>
-#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -38,18 +37,17 @@ int main(int argc, char** argv) {
   rtw::cli::AddIkCommand(&app);
   rtw::cli::AddFkCommand(&app);
   rtw::cli::AddDemoCommand(&app);
-  rtw::cli::AddReplayCommands(&app);
-  rtw::cli::AddTwinCommands(&app);
-  rtw::cli::AddCalibrationCommands(&app);
-  rtw::cli::AddMediaCommands(&app);
-  rtw::cli::AddTeleopCommands(&app);
-  rtw::cli::AddHapticsCommands(&app);
+  // Built once parsing is done, before the command's callback runs; the
+  // commands pass it to every report they write (src/base/provenance.h).
+  rtw::Provenance provenance;
+  rtw::cli::AddReplayCommands(&app, &provenance);
+  rtw::cli::AddTwinCommands(&app, &provenance);
+  rtw::cli::AddCalibrationCommands(&app, &provenance);
+  rtw::cli::AddMediaCommands(&app, &provenance);
+  rtw::cli::AddTeleopCommands(&app, &provenance);
+  rtw::cli::AddHapticsCommands(&app, &provenance);
   rtw::cli::GuardNumericOptions(&app);
-  // Built once parsing is done, before the command's callback runs: every
-  // output folder the command commits carries it (src/base/provenance.h).
-  std::optional<rtw::ProvenanceScope> provenance;
-  app.parse_complete_callback(
-      [&] { provenance.emplace(rtw::cli::CommandProvenance(app, argc, argv)); });
+  app.parse_complete_callback([&] { provenance = rtw::cli::CommandProvenance(app, argc, argv); });
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -24,7 +24,7 @@
 
 namespace rtw::cli {
 
-void AddMediaCommands(CLI::App* app) {
+void AddMediaCommands(CLI::App* app, const Provenance* provenance) {
   struct Args {
     std::string scene, replay, trial, joints, camera = "laparoscope", out, stats, quality = "fast";
     int width = 640, height = 480, threads = 0;
@@ -66,7 +66,7 @@ void AddMediaCommands(CLI::App* app) {
   cmd->add_option("--stats", a->stats,
                   "JSON with title, frames, width, height (px of the whole frame), threads, render_fps, "
                   "encode_fps, total_seconds");
-  cmd->callback([a] {
+  cmd->callback([a, provenance] {
     media::RenderOptions o;
     o.scene = a->scene.empty() ? DefaultScene() : a->scene;
     o.replay = a->replay;
@@ -84,7 +84,7 @@ void AddMediaCommands(CLI::App* app) {
     // The stats file is opened before the render, so that a bad --stats
     // fails before the video is written (no output of a failed command).
     std::optional<AtomicFile> stats_file;
-    if (!a->stats.empty()) stats_file.emplace(a->stats);
+    if (!a->stats.empty()) stats_file.emplace(a->stats, provenance);
     std::unique_ptr<ProgressBar> bar;
     const media::RenderResult r = media::RenderVideo(o, [&](int done, int frames) {
       if (!bar) bar = std::make_unique<ProgressBar>("rendering", frames, a->progress);

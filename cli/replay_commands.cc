@@ -140,7 +140,7 @@ void Plot(bool skip, const std::vector<std::string>& args) {
   }
 }
 
-void AddReplayCommand(CLI::App* app) {
+void AddReplayCommand(CLI::App* app, const Provenance* provenance) {
   struct Args : CommonArgs {
     std::string shard, sim_scene;
     bool sim = false, per_trial = false;
@@ -165,7 +165,7 @@ void AddReplayCommand(CLI::App* app) {
   cmd->add_option("--sim-scene", args->sim_scene,
                   "Scene for --sim (default: mjcf/rtw/scene_bimanual.xml, both arms and the "
                   "box; its ports must be the placement's)");
-  cmd->callback([args] {
+  cmd->callback([args, provenance] {
     ReplayRunOptions o;
     o.shard = args->shard.empty() ? Shard{} : ParseShard(args->shard, "--shard");
     SetupInputs in = ParseSetup(*args);
@@ -197,7 +197,7 @@ void AddReplayCommand(CLI::App* app) {
     // The plots go into the set before it is swapped in (none after a fault).
     WriteReplayOutputs(run.report, run.trials, args->out, [&](const std::string& tmp) {
       if (!run.fault) Plot(args->no_plots, {"replay", tmp});
-    });
+    }, provenance);
     if (args->per_trial) std::cout << PerTrialTable(run.report);
     std::cout << SummaryTable(run.report);
     if (o.shard.count > 1) {
@@ -216,7 +216,7 @@ void AddReplayCommand(CLI::App* app) {
   });
 }
 
-void AddReplayMergeCommand(CLI::App* app) {
+void AddReplayMergeCommand(CLI::App* app, const Provenance* provenance) {
   struct Args {
     std::vector<std::string> dirs;
     std::string out;
@@ -230,9 +230,9 @@ void AddReplayMergeCommand(CLI::App* app) {
   cmd->add_flag("--no-plots", args->no_plots, "Do not run scripts/plot_replay.py");
   cmd->add_flag("--per-trial", args->per_trial,
                 "Also print one row per trial and arm (as rtwin replay --per-trial)");
-  cmd->callback([args] {
+  cmd->callback([args, provenance] {
     const nlohmann::json merged =
-        MergeShards(args->dirs, args->out, [&](const std::string& tmp) { Plot(args->no_plots, {"replay", tmp}); });
+        MergeShards(args->dirs, args->out, [&](const std::string& tmp) { Plot(args->no_plots, {"replay", tmp}); }, provenance);
     if (args->per_trial) std::cout << PerTrialTable(merged);
     std::cout << SummaryTable(merged);
     std::cout << "wrote " << (fs::path(args->out) / "report.json").string() << "\n";
@@ -278,7 +278,7 @@ void AddSynthTrialCommand(CLI::App* app) {
     o.rotation_noise = args->noise_deg * kDeg;
     o.drift = !args->no_drift;
     const SynthResult r = SynthesizeTrial(o);
-    AtomicFile file(args->out);
+    AtomicFile file(args->out, nullptr);  // a trial CSV
     WriteRtwinTrial(r.trial, file.stream());
     file.Commit();
     std::cout << fmt::format(
@@ -322,7 +322,7 @@ std::vector<double> ParseList(const std::string& text, double unit, const std::s
   return out;
 }
 
-void AddPortsCommand(CLI::App* app) {
+void AddPortsCommand(CLI::App* app, const Provenance* provenance) {
   struct Args : CommonArgs {
     std::string elevation = "0:60:10", azimuth = "-60:60:15", distance = "0.2", tilt = "0,10";
     int tilt_directions = 4, stride = 0, top = 5;
@@ -354,7 +354,7 @@ void AddPortsCommand(CLI::App* app) {
   cmd->add_option("--top", args->top, "Best placements reported per arm")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  cmd->callback([args] {
+  cmd->callback([args, provenance] {
     const ReplaySetup s = MakeSetup(*args);
     PortSearchOptions o;
     o.elevations = ParseList(args->elevation, kDeg, "--elevation-deg");
@@ -389,7 +389,7 @@ void AddPortsCommand(CLI::App* app) {
                    {"tilt_directions", args->tilt_directions}};
     Placement best = s.placement;
     // One set, plots included, swapped in at the end (src/base/output.h).
-    OutputFolder folder(args->out, "rtwin ports");
+    OutputFolder folder(args->out, "rtwin ports", provenance);
     for (Arm arm : {Arm::kLeft, Arm::kRight}) {
       const int a = static_cast<int>(arm);
       nlohmann::json arm_json;
@@ -405,7 +405,7 @@ void AddPortsCommand(CLI::App* app) {
         }
         best.arms[a].X_SF = scores.front().X_SF;
         // Coverage map: the best candidate of each (elevation, azimuth).
-        AtomicFile f(folder.File(fmt::format("coverage_{}.csv", ArmName(arm))));
+        AtomicFile f(folder.File(fmt::format("coverage_{}.csv", ArmName(arm))), nullptr);
         f.stream() << "# rtwin ports: each candidate port of the " << ArmName(arm)
                    << " arm; deg, m\n"
                    << "elevation_deg,azimuth_deg,distance,tilt_deg,tilt_direction_deg,x,y,z,"
@@ -441,12 +441,12 @@ void AddPortsCommand(CLI::App* app) {
       out["arms"][ArmName(arm)] = arm_json;
     }
     {
-      AtomicFile f(folder.File("ports.json"));
+      AtomicFile f(folder.File("ports.json"), nullptr);  // the folder stamps it
       f.stream() << out.dump(1) << '\n';
       f.Commit();
     }
     {
-      AtomicFile f(folder.File("placement_best.json"));
+      AtomicFile f(folder.File("placement_best.json"), nullptr);  // the folder stamps it
       nlohmann::json pj = PlacementToJson(best);
       pj["comment"] = "rtwin ports: the best port of each arm; use with rtwin replay --placement";
       f.stream() << pj.dump(1) << '\n';
@@ -460,11 +460,11 @@ void AddPortsCommand(CLI::App* app) {
 
 }  // namespace
 
-void AddReplayCommands(CLI::App* app) {
-  AddReplayCommand(app);
-  AddReplayMergeCommand(app);
+void AddReplayCommands(CLI::App* app, const Provenance* provenance) {
+  AddReplayCommand(app, provenance);
+  AddReplayMergeCommand(app, provenance);
   AddSynthTrialCommand(app);
-  AddPortsCommand(app);
+  AddPortsCommand(app, provenance);
 }
 
 }  // namespace rtw::cli

@@ -4,9 +4,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rtwin/src/base/provenance.h"
+
 namespace rtw::cli {
 
-void AddReplayCommands(CLI::App* app);
+// `provenance` (src/base/provenance.h) is filled once parsing is done, before
+// any command runs; every report a command writes carries it.
+void AddReplayCommands(CLI::App* app, const Provenance* provenance);
 
 }  // namespace rtw::cli
 

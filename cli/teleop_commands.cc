@@ -92,9 +92,9 @@ void CheckAlpha(double a) {
 // The output folder (src/base/output.h): written beside the target, plots
 // included, and swapped in by Commit(); a folder rtwin did not write is
 // refused.
-std::unique_ptr<OutputFolder> PrepareOut(const std::string& out, const char* command) {
+std::unique_ptr<OutputFolder> PrepareOut(const std::string& out, const char* command, const Provenance* provenance) {
   if (out.empty()) throw std::invalid_argument("--out: required");
-  return std::make_unique<OutputFolder>(out, command);
+  return std::make_unique<OutputFolder>(out, command, provenance);
 }
 
 // Writes `text` into the temporary folder's file `path`.
@@ -202,7 +202,7 @@ struct DesignArgs {
   int surface_points = 20;
 };
 
-void RunDesign(const DesignArgs& a) {
+void RunDesign(const DesignArgs& a, const Provenance* provenance) {
   std::vector<Architecture> archs;
   if (a.arch == "all") {
     archs = {Architecture::kPerr, Architecture::kKff, Architecture::kPff};
@@ -218,7 +218,7 @@ void RunDesign(const DesignArgs& a) {
   }
   if (a.surface_points < 2 || a.surface_points > 200) throw std::invalid_argument(fmt::format("--surface-points: must be in [2, 200] (got {})", a.surface_points));
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
-  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop design");
+  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop design", provenance);
   const int threads = std::max(1u, std::thread::hardware_concurrency());
   nlohmann::json designs = nlohmann::json::object(), plots = nlohmann::json::object();
   std::string table = fmt::format("Table 4.1 analogue (model: {})\n{:<6} {:>6} {:>16} {:>16} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
@@ -261,7 +261,7 @@ struct AlphaArgs {
   std::string out;
 };
 
-void RunAlpha(const AlphaArgs& a) {
+void RunAlpha(const AlphaArgs& a, const Provenance* provenance) {
   if (a.points < 2 || a.points > 1001) {
     throw std::invalid_argument(fmt::format("--points: must be in [2, 1001] (got {})", a.points));
   }
@@ -269,7 +269,7 @@ void RunAlpha(const AlphaArgs& a) {
     throw std::invalid_argument(fmt::format("--threads: must be in [0, 256], 0: all cores (got {})", a.threads));
   }
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
-  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop alpha-curve");
+  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop alpha-curve", provenance);
   const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
   std::atomic<int> done{0};
   std::atomic<bool> stop{false};
@@ -317,9 +317,9 @@ struct KalmanArgs {
   std::string out;
 };
 
-void RunKalman(const KalmanArgs& a) {
+void RunKalman(const KalmanArgs& a, const Provenance* provenance) {
   const teleop::Model m = LoadModelOrDefault(a.common.model_path);
-  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop kalman");
+  const std::unique_ptr<OutputFolder> folder = PrepareOut(a.out, "teleop kalman", provenance);
   std::vector<teleop::KalmanComparison> r;
   const nlohmann::json j = OnModel(a.common.model_path, [&] { return teleop::KalmanReport(m, &r); });
   WriteText(folder->File("kalman.json"), j.dump(2) + "\n");
@@ -344,7 +344,7 @@ void RunKalman(const KalmanArgs& a) {
 
 }  // namespace
 
-void AddTeleopCommands(CLI::App* app) {
+void AddTeleopCommands(CLI::App* app, const Provenance* provenance) {
   CLI::App* group = app->add_subcommand(
       "teleop", "Bilateral teleoperation design of thesis ch. 4 (SI units; docs/teleop.md)");
   group->require_subcommand(1);
@@ -368,7 +368,7 @@ void AddTeleopCommands(CLI::App* app) {
   d->add_option("--out", de->out, "Output folder")->required();
   d->add_option("--surface-points", de->surface_points, "Grid size of the fidelity surfaces, in [2, 200]")->capture_default_str();
   d->add_flag("--no-plots", de->common.no_plots, "Do not run scripts/plot_teleop.py");
-  d->callback([de] { RunDesign(*de); });
+  d->callback([de, provenance] { RunDesign(*de, provenance); });
 
   auto al = std::make_shared<AlphaArgs>();
   CLI::App* c = group->add_subcommand("alpha-curve", "Best P+FF fidelity against the blend a (4.20): alpha_curve.json, plot");
@@ -377,17 +377,17 @@ void AddTeleopCommands(CLI::App* app) {
   c->add_option("--threads", al->threads, "Worker threads in [0, 256] (0: all cores)")->capture_default_str();
   c->add_option("--out", al->out, "Output folder")->required();
   c->add_flag("--no-plots", al->common.no_plots, "Do not run scripts/plot_teleop.py");
-  c->callback([al] { RunAlpha(*al); });
+  c->callback([al, provenance] { RunAlpha(*al, provenance); });
 
   auto ka = std::make_shared<KalmanArgs>();
   CLI::App* k = group->add_subcommand("kalman", "Kalman-filter comparison of the eight sensor schemes (4.4.2)");
   AddCommon(k, &ka->common);
   k->add_option("--out", ka->out, "Output folder")->required();
   k->add_flag("--no-plots", ka->common.no_plots, "Do not run scripts/plot_teleop.py");
-  k->callback([ka] { RunKalman(*ka); });
+  k->callback([ka, provenance] { RunKalman(*ka, provenance); });
 
-  AddTeleopRunCommands(group);
-  AddTeleopServeCommands(group);
+  AddTeleopRunCommands(group, provenance);
+  AddTeleopServeCommands(group, provenance);
 }
 
 }  // namespace rtw::cli

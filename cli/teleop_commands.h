@@ -4,11 +4,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rtwin/src/base/provenance.h"
+
 namespace rtw::cli {
 
 // Adds the `teleop` command group. Bad input throws std::invalid_argument
 // (exit 2) before anything is written.
-void AddTeleopCommands(CLI::App* app);
+// `provenance`: as AddReplayCommands' (cli/replay_commands.h).
+void AddTeleopCommands(CLI::App* app, const Provenance* provenance);
 
 }  // namespace rtw::cli
 

@@ -66,7 +66,7 @@ struct RunArgs {
   std::string quality = "fast";
 };
 
-void RunTrial(const RunArgs& a) {
+void RunTrial(const RunArgs& a, const Provenance* provenance) {
   if (a.out.empty()) throw std::invalid_argument("--out: required");
   if (a.video && (a.video_options.width % 2 != 0 || a.video_options.height % 2 != 0)) {
     throw std::invalid_argument(fmt::format("--width/--height: the video needs even sizes (got {} x {})",
@@ -81,7 +81,7 @@ void RunTrial(const RunArgs& a) {
   const experiments::TeleopRun run = experiments::PrepareTeleopRun(ro);
   const ControllerKind kind = run.kind;
   const int depth = run.depth;
-  OutputFolder out(a.out, "teleop run");
+  OutputFolder out(a.out, "teleop run", provenance);
   // The video samples the running trial (an observer: the trial's results
   // are the same without it); a renderer or ffmpeg that cannot start fails
   // the run before it simulates, and nothing is written.
@@ -163,7 +163,7 @@ nlohmann::json RunStudyScript(const TrialCommon& c, const std::string& report, c
   return j;
 }
 
-void RunCompare(const CompareArgs& a) {
+void RunCompare(const CompareArgs& a, const Provenance* provenance) {
   experiments::TeleopCompareOptions co;
   co.common = a.common.o;
   co.controllers = experiments::ParseControllerList(experiments::SplitWordList(a.controllers), "--controllers");
@@ -176,7 +176,7 @@ void RunCompare(const CompareArgs& a) {
   co.ideal_force_sd = a.ideal_force_sd;
   co.mjcf_dir = MjcfDir();
   if (a.out.empty()) throw std::invalid_argument("--out: required");
-  OutputFolder out(a.out, "teleop compare");  // a bad --out fails before the gains are designed
+  OutputFolder out(a.out, "teleop compare", provenance);  // a bad --out fails before the gains are designed
   const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(co);
   std::fprintf(stderr, "[teleop compare] %zu trials (%zu controllers x %zu samples x %d) on %d threads\n",
                c.trial_count(), c.kinds.size(), c.depths.size(), a.trials, c.threads);
@@ -214,7 +214,7 @@ void RunCompare(const CompareArgs& a) {
 
 }  // namespace
 
-void AddTeleopRunCommands(CLI::App* group) {
+void AddTeleopRunCommands(CLI::App* group, const Provenance* provenance) {
   auto ra = std::make_shared<RunArgs>();
   CLI::App* r = group->add_subcommand("run", "One 10 s palpation trial in the twin: trial.csv, report.json, trial.png (and video.mp4 with --video)");
   AddTrialCommon(r, &ra->common);
@@ -239,7 +239,7 @@ void AddTeleopRunCommands(CLI::App* group) {
       ->check(CLI::Range(0.1, 1000.0))
       ->capture_default_str();
   r->add_option("--out", ra->out, "Output folder")->required();
-  r->callback([ra] { RunTrial(*ra); });
+  r->callback([ra, provenance] { RunTrial(*ra, provenance); });
 
   auto ca = std::make_shared<CompareArgs>();
   CLI::App* c = group->add_subcommand(
@@ -263,7 +263,7 @@ void AddTeleopRunCommands(CLI::App* group) {
       ->capture_default_str();
   c->add_flag("--progress", ca->progress, "Show the progress bar also when stderr is not a terminal");
   c->add_option("--out", ca->out, "Output folder")->required();
-  c->callback([ca] { RunCompare(*ca); });
+  c->callback([ca, provenance] { RunCompare(*ca, provenance); });
 }
 
 }  // namespace rtw::cli

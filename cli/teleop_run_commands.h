@@ -5,10 +5,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rtwin/src/base/provenance.h"
+
 namespace rtw::cli {
 
 // Adds `run` and `compare` to the `teleop` command group.
-void AddTeleopRunCommands(CLI::App* teleop_group);
+// `provenance`: as AddReplayCommands' (cli/replay_commands.h).
+void AddTeleopRunCommands(CLI::App* teleop_group, const Provenance* provenance);
 
 }  // namespace rtw::cli
 

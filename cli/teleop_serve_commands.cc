@@ -73,7 +73,7 @@ struct ServeArgs {
   bool no_plots = false, progress = false;
 };
 
-void RunServeCommand(ServeArgs& a) {
+void RunServeCommand(ServeArgs& a, const Provenance* provenance) {
   if (a.out.empty()) throw std::invalid_argument("--out: required");
   FinishRunOptions(&a.o.run, a.controller, a.sample);
   a.o.scene = experiments::ParseServeScene(a.scene, "scene");
@@ -87,7 +87,7 @@ void RunServeCommand(ServeArgs& a) {
     for (int i = 0; i < 4; ++i) a.o.master_rotation_wxyz[static_cast<std::size_t>(i)] = a.rotation[static_cast<std::size_t>(i)];
   }
   experiments::ServeSession session = WithFlagNames([&] { return experiments::PrepareServe(a.o); });
-  OutputFolder out(a.out, "teleop serve");
+  OutputFolder out(a.out, "teleop serve", provenance);
   for (const std::string& w : session.warnings) std::fprintf(stderr, "rtwin: warning: %s\n", w.c_str());
   const std::string length = a.o.run.common.duration > 0.0 ? fmt::format("{:g} s", a.o.run.common.duration)
                                                            : std::string("until a signal (at most 1200 s)");
@@ -153,7 +153,7 @@ struct MasterArgs {
   std::string controller, sample = "10", out;
 };
 
-void RunMasterCommand(MasterArgs& a) {
+void RunMasterCommand(MasterArgs& a, const Provenance* provenance) {
   FinishRunOptions(&a.o.run, a.controller, a.sample);
   if (!(a.answer_wait_ms >= 0.0 && a.answer_wait_ms <= 900.0 / a.o.rate_hz)) {
     throw OptionError("answer_wait", fmt::format("must be in [0, 0.9 / rate] = [0, {:.6g}] ms (got {})",
@@ -161,7 +161,7 @@ void RunMasterCommand(MasterArgs& a) {
   }
   a.o.answer_wait_s = a.answer_wait_ms * 1e-3;
   std::unique_ptr<OutputFolder> out;
-  if (!a.out.empty()) out = std::make_unique<OutputFolder>(a.out, "teleop master");
+  if (!a.out.empty()) out = std::make_unique<OutputFolder>(a.out, "teleop master", provenance);
   experiments::ReferenceMasterResult r;
   {
     StopOnSignals signals;
@@ -184,7 +184,7 @@ void RunMasterCommand(MasterArgs& a) {
 
 }  // namespace
 
-void AddTeleopServeCommands(CLI::App* group) {
+void AddTeleopServeCommands(CLI::App* group, const Provenance* provenance) {
   auto sa = std::make_shared<ServeArgs>();
   sa->o.run.common.duration = 10.0;
   CLI::App* s = group->add_subcommand(
@@ -225,7 +225,7 @@ void AddTeleopServeCommands(CLI::App* group) {
   s->add_flag("--no-plots", sa->no_plots, "Do not draw trial.png");
   s->add_flag("--progress", sa->progress, "Print the link's figures every second also when stderr is not a terminal");
   s->add_option("--out", sa->out, "Output folder")->required();
-  s->callback([sa] { RunServeCommand(*sa); });
+  s->callback([sa, provenance] { RunServeCommand(*sa, provenance); });
 
   auto ma = std::make_shared<MasterArgs>();
   ma->o.run.common.duration = 10.0;
@@ -250,7 +250,7 @@ void AddTeleopServeCommands(CLI::App* group) {
                 "SCHED_FIFO priority of the loop, in [1, 99] (needs CAP_SYS_NICE); 0: the normal scheduler")
       ->capture_default_str();
   m->add_option("--out", ma->out, "Output folder for master.json (optional)");
-  m->callback([ma] { RunMasterCommand(*ma); });
+  m->callback([ma, provenance] { RunMasterCommand(*ma, provenance); });
 }
 
 }  // namespace rtw::cli

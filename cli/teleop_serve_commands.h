@@ -4,10 +4,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rtwin/src/base/provenance.h"
+
 namespace rtw::cli {
 
 // Adds `serve` and `master` to the `teleop` command group.
-void AddTeleopServeCommands(CLI::App* teleop_group);
+// `provenance`: as AddReplayCommands' (cli/replay_commands.h).
+void AddTeleopServeCommands(CLI::App* teleop_group, const Provenance* provenance);
 
 }  // namespace rtw::cli
 

@@ -65,7 +65,7 @@ void ResetHome(const mjModel* m, mjData* d) {
 
 }  // namespace
 
-void AddTwinCommands(CLI::App* app) {
+void AddTwinCommands(CLI::App* app, const Provenance* provenance) {
   CLI::App* model = app->add_subcommand("model", "Inspect the MuJoCo twin");
   model->require_subcommand(1);
 
@@ -162,7 +162,7 @@ void AddTwinCommands(CLI::App* app) {
                      "indentation.json (table, material), indentation.png")
       ->required();
   indent->add_flag("!--no-plot", ia->plot, "Skip the plot");
-  indent->callback([ia] {
+  indent->callback([ia, provenance] {
     experiments::IndentationOptions o;
     o.radius = ia->radius;
     o.max_depth = ia->max_depth;
@@ -171,7 +171,7 @@ void AddTwinCommands(CLI::App* app) {
     const std::string scene = ia->scene.empty() ? DefaultScene() : ia->scene;
     // The folder first: a bad --out fails before the run, and nothing is in
     // place until the set (with its plot) is complete.
-    OutputFolder folder(ia->out, "rtwin model indent");
+    OutputFolder folder(ia->out, "rtwin model indent", provenance);
     const experiments::IndentationResult r = experiments::MeasureIndentation(scene, o);
     experiments::WriteIndentationFiles(r, &folder);
     for (const experiments::IndentationSample& t : r.table) {
@@ -239,7 +239,7 @@ void AddTwinCommands(CLI::App* app) {
     }
     twin::DataPtr d = twin::MakeData(m);
     ResetHome(m, d.get());
-    AtomicFile file(sa->out);
+    AtomicFile file(sa->out, nullptr);  // a CSV
     std::ostream& out = file.stream();
     out << "# rtwin sim: wrist_center pose in the world frame (m, unit quaternion), "
            "tracking errors target - measured (m, rad)\n";

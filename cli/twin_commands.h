@@ -5,9 +5,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rtwin/src/base/provenance.h"
+
 namespace rtw::cli {
 
-void AddTwinCommands(CLI::App* app);
+// `provenance`: as AddReplayCommands' (cli/replay_commands.h).
+void AddTwinCommands(CLI::App* app, const Provenance* provenance);
 
 }  // namespace rtw::cli
 

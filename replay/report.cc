@@ -464,8 +464,9 @@ std::string SummaryTable(const json& report) {
 }
 
 void WriteReplayOutputs(const json& report, const std::vector<TrialResult>& trials,
-                        const std::string& out_dir, const BeforeCommit& before_commit) {
-  OutputFolder folder(out_dir, "rtwin replay");
+                        const std::string& out_dir, const BeforeCommit& before_commit,
+                        const Provenance* provenance) {
+  OutputFolder folder(out_dir, "rtwin replay", provenance);
   WriteFile(folder.File("report.json"), Dump(report) + "\n");
   for (Arm arm : {Arm::kLeft, Arm::kRight}) {
     bool any = false;
@@ -526,7 +527,8 @@ void ConcatenateJoints(const std::vector<std::string>& inputs, const std::string
 
 }  // namespace
 
-json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir, const BeforeCommit& before_commit) {
+json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir, const BeforeCommit& before_commit,
+                 const Provenance* provenance) {
   if (dirs.empty()) throw std::invalid_argument("replay-merge: give the shard folders");
   struct Input {
     std::string dir, path;
@@ -587,7 +589,7 @@ json MergeShards(const std::vector<std::string>& dirs, const std::string& out_di
   // file to file in blocks: a batch's joints run to hundreds of MB, and this
   // merge is the serial part of every sharded run. The two arms' files are
   // independent: one thread each.
-  OutputFolder folder(out_dir, "rtwin replay-merge");
+  OutputFolder folder(out_dir, "rtwin replay-merge", provenance);
   std::vector<std::pair<std::vector<std::string>, std::string>> arms;  // inputs, output
   for (const char* arm : {"left", "right"}) {
     std::vector<std::string> paths;

@@ -18,6 +18,7 @@
 #include "rtwin/replay/placement.h"
 #include "rtwin/replay/replay.h"
 #include "rtwin/replay/trial.h"
+#include "rtwin/src/base/provenance.h"
 
 namespace rtw::replay {
 
@@ -111,14 +112,18 @@ std::string SummaryTable(const nlohmann::json& report);
 // run's report and an interrupted run leaves nothing).
 using BeforeCommit = std::function<void(const std::string& temporary_folder)>;
 
+// `provenance` (src/base/provenance.h; nullptr: none) goes into the merged
+// report.json, as WriteReplayOutputs' does.
 nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir,
-                           const BeforeCommit& before_commit = nullptr);
+                           const BeforeCommit& before_commit = nullptr, const Provenance* provenance = nullptr);
 
 // Writes report.json and the joints files of a finished run as one output
 // set (src/base/output.h OutputFolder): written into `<out_dir>.tmp-<pid>`, then
 // swapped into place in one rename; the previous set in out_dir goes.
+// report.json gets `provenance` (nullptr: none) as its first key.
 void WriteReplayOutputs(const nlohmann::json& report, const std::vector<TrialResult>& trials,
-                        const std::string& out_dir, const BeforeCommit& before_commit = nullptr);
+                        const std::string& out_dir, const BeforeCommit& before_commit = nullptr,
+                        const Provenance* provenance = nullptr);
 
 }  // namespace rtw::replay
 

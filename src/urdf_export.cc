@@ -112,7 +112,7 @@ std::string MillirobotUrdf(const SlaveGeometry& g) {
 }
 
 void WriteMillirobotUrdf(const SlaveGeometry& geometry, const std::string& path) {
-  AtomicFile file(path);
+  AtomicFile file(path, nullptr);  // URDF
   file.stream() << MillirobotUrdf(geometry);
   file.Commit();
 }

@@ -165,10 +165,15 @@ def _parameter_names(f):
 
 
 def _with_provenance(name, f, more_inputs=None):
-    """`f` with, when it writes an output set (an `out` argument not None),
-    the call's provenance held for it: its JSON reports carry it
-    (docs/formats.md, "Provenance")."""
+    """`f` (a function of the extension whose keyword `provenance` goes into
+    the reports it writes) given, when it writes an output set (an `out`
+    argument not None), the call's _rtwin.Provenance: its JSON reports carry
+    it (docs/formats.md, "Provenance"). The wrapper's signature leaves
+    `provenance` out."""
     names = _parameter_names(f)
+    if "provenance" not in names:
+        return f
+    names = [n for n in names if n != "provenance"]
     out = next((n for n in _OUT_NAMES if n in names), None)
     if out is None:
         return f
@@ -176,14 +181,14 @@ def _with_provenance(name, f, more_inputs=None):
     @_functools.wraps(f)
     def call(*args, **kwargs):
         bound = dict(zip(names, args), **kwargs)
-        if not isinstance(bound.get(out), (str, _os.PathLike)):  # None; ik's arrays
+        if "provenance" in kwargs or not isinstance(bound.get(out), (str, _os.PathLike)):  # None
             return f(*args, **kwargs)
         seeds = {k: int(v) if isinstance(v, _numbers.Integral) else v
                  for k, v in bound.items() if "seed" in k and v is not None}
         shown = args[1:] if names[:1] == ["self"] else args
         inputs = _call_inputs(bound) + (more_inputs(bound) if more_inputs else [])
-        with _rtwin.ProvenanceScope([_call_text(name, shown, kwargs)], inputs, seeds):
-            return f(*args, **kwargs)
+        provenance = _rtwin.Provenance([_call_text(name, shown, kwargs)], inputs, seeds)
+        return f(*args, provenance=provenance, **kwargs)
     # inspect.signature: the parameter names (nanobind's own functions have none).
     import inspect
     call.__signature__ = inspect.Signature(

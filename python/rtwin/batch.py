@@ -369,15 +369,15 @@ def output_set(out, command, inputs=(), seeds=None):
     SIGTERM/SIGHUP leaves nothing and the previous set untouched. Its JSON
     reports carry the provenance (docs/formats.md): the command line (or
     `command`), the SHA-256 of `inputs` (files or folders), the `seeds` dict."""
-    with rtwin._rtwin.ProvenanceScope(_COMMAND_LINE or [command],
-                                      [os.fspath(p) for p in inputs], seeds or {}):
-        folder = rtwin._rtwin.OutputFolder(os.fspath(out), command)
-        try:
-            yield folder
-        except BaseException:
-            folder.abort()
-            raise
-        folder.commit()
+    provenance = rtwin._rtwin.Provenance(_COMMAND_LINE or [command],
+                                         [os.fspath(p) for p in inputs], seeds or {})
+    folder = rtwin._rtwin.OutputFolder(os.fspath(out), command, provenance)
+    try:
+        yield folder
+    except BaseException:
+        folder.abort()
+        raise
+    folder.commit()
 
 
 def _atomic_dir(final, fill):

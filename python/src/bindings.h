@@ -21,6 +21,7 @@
 #include <nanobind/stl/string.h>
 #include <nlohmann/json.hpp>
 
+#include "rtwin/src/base/provenance.h"
 #include "rtwin/src/geometry.h"
 
 namespace rtw::python {

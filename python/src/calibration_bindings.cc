@@ -132,10 +132,10 @@ auto WithoutGil(F&& run) {
 // `dir` unless it is empty, and returns its report as a dict.
 template <typename Run, typename Options>
 nb::dict RunJob(Run (*job)(const Options&), const Options& options,
-             const std::string& dir) {
+             const std::string& dir, const Provenance* provenance) {
   const nlohmann::json report = WithoutGil([&] {
     const Run run = job(options);
-    if (!dir.empty()) WriteOutputSet(run, dir);
+    if (!dir.empty()) WriteOutputSet(run, dir, provenance);
     return run.report;
   });
   return nb::cast<nb::dict>(JsonToPython(report));
@@ -145,7 +145,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
                         double sigma_position, double sigma_orientation, double outliers,
                         const nb::handle& perturb, const nb::handle& model,
                         const std::optional<std::string>& arm, const std::string& leg_units,
-                        bool orientation, bool dynamics, double duration) {
+                        bool orientation, bool dynamics, double duration, const Provenance* provenance) {
   const std::string dir = PathArgument(out, "out");
   if (dir.empty()) throw std::invalid_argument("synth_recording: out (a folder) is required");
   SynthRecordingOptions o;
@@ -161,7 +161,7 @@ nb::dict SynthRecording(const nb::handle& out, std::uint64_t seed, int samples,
   o.orientation = orientation;
   o.dynamics = dynamics;
   o.duration = duration;
-  return RunJob(&RunSynthRecording, o, dir);
+  return RunJob(&RunSynthRecording, o, dir, provenance);
 }
 
 nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
@@ -170,7 +170,8 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
                                const std::string& loss, double loss_scale, double rank_tolerance,
                                std::optional<double> sigma_position,
                                std::optional<double> sigma_orientation, int threads,
-                               int max_iterations, const nb::handle& progress, bool solver_progress) {
+                               int max_iterations, const nb::handle& progress, bool solver_progress,
+                               const Provenance* provenance) {
   KinematicsJobOptions o;
   o.data = PathArgument(data, "data");
   o.model = ModelArg(model);
@@ -190,13 +191,13 @@ nb::dict CalibrateKinematicsPy(const nb::handle& data, const nb::handle& out,
   if (solver_progress && !o.progress) {
     throw std::invalid_argument("solver_progress: give progress=f(message) to receive its lines");
   }
-  return RunJob(&RunKinematicCalibration, o, PathArgument(out, "out"));
+  return RunJob(&RunKinematicCalibration, o, PathArgument(out, "out"), provenance);
 }
 
 nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
                              const nb::handle& model, const std::optional<std::string>& arm,
                              const nb::handle& freeze, double segment, int threads,
-                             const nb::handle& progress) {
+                             const nb::handle& progress, const Provenance* provenance) {
   DynamicsJobOptions o;
   o.data = PathArgument(data, "data");
   o.model = ModelArg(model);
@@ -205,7 +206,7 @@ nb::dict CalibrateDynamicsPy(const nb::handle& data, const nb::handle& out,
   o.segment = segment;
   o.threads = threads;
   o.progress = ProgressArg(progress);
-  return RunJob(&RunDynamicCalibration, o, PathArgument(out, "out"));
+  return RunJob(&RunDynamicCalibration, o, PathArgument(out, "out"), provenance);
 }
 
 nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
@@ -215,7 +216,7 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
                            std::optional<double> height, std::optional<double> diameter,
                            std::optional<double> rate, double pad_size, double pad_thickness,
                            double punch_size, int cells, std::optional<double> ramp_time,
-                           bool plot, const nb::handle& progress) {
+                           bool plot, const nb::handle& progress, const Provenance* provenance) {
   TissueJobOptions o;
   o.curves = StringsArg(curves, "curves");
   if (law) o.law = ParseTissueLaw(*law, "law");
@@ -245,7 +246,7 @@ nb::dict CalibrateTissuePy(const nb::handle& curves, const nb::handle& out,
     const std::string why =
         WriteTissueOutputSet(&run, dir, [&](const std::string& json, const std::string& png) {
           return nb::cast<std::string>(plotter(json, png));
-        });
+        }, provenance);
     if (!why.empty() &&
         PyErr_WarnEx(PyExc_RuntimeWarning, ("plot skipped: " + why).c_str(), 1) != 0) {
       throw nb::python_error();
@@ -265,7 +266,7 @@ void BindCalibration(nb::module_& m) {
         nb::arg("perturb") = nb::none(), nb::arg("model") = nb::none(),
         nb::arg("arm") = nb::none(), nb::arg("leg_units") = "counts",
         nb::arg("orientation") = sd.orientation, nb::arg("dynamics") = sd.dynamics,
-        nb::arg("duration") = sd.duration,
+        nb::arg("duration") = sd.duration, nb::kw_only(), nb::arg("provenance").none() = nb::none(),
         "A synthetic calibration recording with known truth, as `rtwin synth-recording`: the "
         "twin of `model` (None: MJCF_DIR/rtw_arm.xml; arm None, 'left' or 'right' in a two-arm "
         "scene) perturbed by seeded known amounts (perturb: None or a JSON file {name or "
@@ -288,6 +289,7 @@ void BindCalibration(nb::module_& m) {
         nb::arg("sigma_position") = nb::none(), nb::arg("sigma_orientation") = nb::none(),
         nb::arg("threads") = kd.threads, nb::arg("max_iterations") = kd.max_iterations,
         nb::arg("progress") = nb::none(), nb::arg("solver_progress") = false,
+        nb::kw_only(), nb::arg("provenance").none() = nb::none(),
         "Kinematic calibration from tracked marker poses, as `rtwin calibrate kinematics`: "
         "Ceres fits d1..d4, the leg anchors, fulcrum, joint offsets, wrist coupling, the "
         "tracker registration X_XB (arm base B in the tracker frame X) and the tool marker to "
@@ -310,7 +312,7 @@ void BindCalibration(nb::module_& m) {
   m.def("calibrate_dynamics", &CalibrateDynamicsPy, nb::arg("data"),
         nb::arg("out") = nb::none(), nb::arg("model") = nb::none(), nb::arg("arm") = nb::none(),
         nb::arg("freeze") = nb::tuple(), nb::arg("segment") = dd.segment,
-        nb::arg("threads") = dd.threads, nb::arg("progress") = nb::none(),
+        nb::arg("threads") = dd.threads, nb::arg("progress") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
         "Dynamic identification with the MuJoCo twin in the loop, as `rtwin calibrate "
         "dynamics`: leg damping (N s/m), friction loss (N), armature (kg), actuator gain, "
         "wrist-motor damping (N m s/rad) and cable time constant (s) from the joint "
@@ -332,7 +334,7 @@ void BindCalibration(nb::module_& m) {
         nb::arg("rate") = nb::none(), nb::arg("pad_size") = td.pad_size,
         nb::arg("pad_thickness") = td.pad_thickness, nb::arg("punch_size") = td.punch_size,
         nb::arg("cells") = td.cells, nb::arg("ramp_time") = nb::none(),
-        nb::arg("plot") = td.plot, nb::arg("progress") = nb::none(),
+        nb::arg("plot") = td.plot, nb::arg("progress") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
         "Fits the flex elasticity (Young's modulus in Pa; Poisson ratio and damping in s when "
         "identifiable) so that a simulated MuJoCo test reproduces measured force (N) against "
         "displacement (m), as `rtwin calibrate tissue`. curves: a path or a list of paths "

@@ -184,7 +184,7 @@ nb::dict LemFromFemPy(double young, double poisson, const std::string& plane) {
 
 nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poisson,
                  const std::string& plane, double width, double thickness, double density,
-                 double damping_time, const nb::handle& out) {
+                 double damping_time, const nb::handle& out, const Provenance* provenance) {
   experiments::HapticsLocalOptions o;
   o.slab = SlabArgument(mesh, young, poisson, plane, width, thickness, density, damping_time);
   o.layers = layers;
@@ -194,7 +194,7 @@ nb::dict LocalPy(std::tuple<int, int> mesh, int layers, double young, double poi
     nb::gil_scoped_release release;
     const experiments::HapticsLocalResult run = experiments::RunHapticsLocal(o);
     if (!dir.empty()) {
-      OutputFolder folder(dir, "haptics local");
+      OutputFolder folder(dir, "haptics local", provenance);
       experiments::WriteHapticsLocal(run, &folder);
       folder.Commit();
     }
@@ -209,7 +209,8 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
                      double depth, double amplitude, double frequency, double tangential, int cells,
                      int vertices_per_cell, std::tuple<int, int> mesh, double young,
                      double poisson, const std::string& plane, double width, double thickness,
-                     double density, double damping_time, const nb::handle& out) {
+                     double density, double damping_time, const nb::handle& out,
+                     const Provenance* provenance) {
   // The CLI's words; a message names the argument.
   experiments::HapticsMultirateOptions a;
   a.tissue = experiments::ParseHapticsTissue(tissue, "tissue");
@@ -238,7 +239,7 @@ nb::dict MultiratePy(const std::string& tissue, const std::string& paradigm, dou
   {
     nb::gil_scoped_release release;
     std::unique_ptr<OutputFolder> folder;
-    if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate");
+    if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate", provenance);
     const experiments::HapticsMultirateResult run = experiments::RunHapticsMultirate(a);
     if (folder) {
       experiments::WriteHapticsMultirate(run, folder.get());
@@ -346,7 +347,7 @@ void BindHaptics(nb::module_& m) {
         nb::arg("layers") = 1, nb::arg("young") = s.young_pa, nb::arg("poisson") = s.poisson,
         nb::arg("plane") = "strain", nb::arg("width") = s.width_m,
         nb::arg("thickness") = s.thickness_m, nb::arg("density") = s.density,
-        nb::arg("damping_time") = s.damping_time_s, nb::arg("out") = nb::none(),
+        nb::arg("damping_time") = s.damping_time_s, nb::arg("out") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
         "The local models of thesis 6.4 (`rtwin haptics local`): the nodes within `layers` "
         "(1-20) of the instrument on the slab of haptics_reduce (same slab arguments: mesh "
         "(nx, ny), young Pa, poisson, plane, width and thickness m, density kg/m^3, "
@@ -372,7 +373,7 @@ void BindHaptics(nb::module_& m) {
         nb::arg("poisson") = s.poisson, nb::arg("plane") = "strain",
         nb::arg("width") = s.width_m, nb::arg("thickness") = s.thickness_m,
         nb::arg("density") = s.density, nb::arg("damping_time") = s.damping_time_s,
-        nb::arg("out") = nb::none(),
+        nb::arg("out") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
         "The multirate haptic loop of thesis 6.5 (`rtwin haptics multirate`): a 1 kHz haptic "
         "loop over a full model updated at model_rate (Hz), with the intersample paradigm "
         "`paradigm` (zoh, lpf, local, reduced or all; reduced: a balanced model of `order`, "

@@ -22,7 +22,7 @@ void BindIndentation(nb::module_& m) {
   m.def(
       "indent",
       [](const nb::handle& scene, double radius, double max_depth, double speed,
-         const std::vector<double>& at, const nb::handle& out) {
+         const std::vector<double>& at, const nb::handle& out, const Provenance* provenance) {
         experiments::IndentationOptions o;
         o.radius = radius;
         o.max_depth = max_depth;
@@ -38,7 +38,7 @@ void BindIndentation(nb::module_& m) {
         {
           nb::gil_scoped_release release;
           std::unique_ptr<OutputFolder> folder;
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "rtwin model indent");
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "rtwin model indent", provenance);
           r = experiments::MeasureIndentation(scene_path, o);
           if (folder) {
             experiments::WriteIndentationFiles(r, folder.get());
@@ -63,7 +63,7 @@ void BindIndentation(nb::module_& m) {
       },
       nb::arg("scene") = nb::none(), nb::arg("radius") = kd.radius,
       nb::arg("max_depth") = kd.max_depth, nb::arg("speed") = kd.speed,
-      nb::arg("at") = std::vector<double>{0.0, 0.0}, nb::arg("out") = nb::none(),
+      nb::arg("at") = std::vector<double>{0.0, 0.0}, nb::arg("out") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "`rtwin model indent`: presses a rigid frictionless sphere of radius (m) into the "
       "scene's tissue (flex 'pad' at the target, or a palpation scene's 'gel' at gel_top; "
       "None: MJCF_DIR/scene.xml) at speed (m/s) down to max_depth (m), at at = (x, y) (m) in "

@@ -167,6 +167,8 @@ NB_MODULE(_rtwin, m) {
   nb::exception<rtw::InputError>(m, "InputError", PyExc_ValueError);
   nb::exception<rtw::twin::SimulationError>(m, "SimulationError", PyExc_RuntimeError);
   m.attr("MUJOCO_VERSION") = mj_versionString();
+  // First: the functions that write reports take a Provenance.
+  rtw::python::BindProvenance(m);
   rtw::python::BindKinematics(m);
   rtw::python::BindReplay(m);
   rtw::python::BindTwin(m);
@@ -177,5 +179,4 @@ NB_MODULE(_rtwin, m) {
   rtw::python::BindHaptics(m);
   rtw::python::BindMedia(m);
   rtw::python::BindIndentation(m);
-  rtw::python::BindProvenance(m);
 }

@@ -285,12 +285,12 @@ void BindReplay(nb::module_& m) {
           "when the arm was not replayed.")
       .def(
           "write",
-          [](const ReplayRunResult& r, const nb::object& out_dir) {
+          [](const ReplayRunResult& r, const nb::object& out_dir, const Provenance* provenance) {
             const std::string dir = RequiredPathArgument(out_dir, "out_dir");
             nb::gil_scoped_release release;
-            WriteReplayOutputs(r.report, r.trials, dir);
+            WriteReplayOutputs(r.report, r.trials, dir, nullptr, provenance);
           },
-          nb::arg("out_dir"),
+          nb::arg("out_dir"), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
           "Writes report.json and joints_<arm>.csv into out_dir, as `rtwin replay --no-plots` "
           "(every file atomically).")
       .def(
@@ -327,8 +327,10 @@ void BindReplay(nb::module_& m) {
   nb::class_<OutputFolder>(m, "OutputFolder",
                            "An output set written into `<path>.tmp-<pid>` and swapped into "
                            "place by commit() (docs/formats.md, 'Outputs'); a folder that is "
-                           "neither empty nor marked .rtwin-output is refused (InputError).")
-      .def(nb::init<std::string, std::string>(), nb::arg("path"), nb::arg("command"))
+                           "neither empty nor marked .rtwin-output is refused (InputError); its "
+                           "JSON reports get `provenance` (a Provenance, or None) at commit().")
+      .def(nb::init<std::string, std::string, const Provenance*>(), nb::arg("path"), nb::arg("command"),
+           nb::arg("provenance").none() = nb::none())
       .def_prop_ro("path", &OutputFolder::path)
       .def_prop_ro("temporary_path", &OutputFolder::temporary_path,
                    "The temporary folder (its files are committed and listed).")
@@ -387,17 +389,17 @@ void BindReplay(nb::module_& m) {
       "removed. Returns its exit status (-N: killed by signal N).");
   m.def(
       "merge_shards",
-      [](const std::vector<nb::object>& dirs, const nb::object& out_dir) {
+      [](const std::vector<nb::object>& dirs, const nb::object& out_dir, const Provenance* provenance) {
         const std::vector<std::string> paths = Paths(dirs, "dirs");
         const std::string out = RequiredPathArgument(out_dir, "out_dir");
         nlohmann::json merged;
         {
           nb::gil_scoped_release release;
-          merged = MergeShards(paths, out);
+          merged = MergeShards(paths, out, nullptr, provenance);
         }
         return JsonToPython(merged);
       },
-      nb::arg("dirs"), nb::arg("out_dir"),
+      nb::arg("dirs"), nb::arg("out_dir"), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "`rtwin replay-merge`: merges shard folders into out_dir; returns the merged report.");
   m.def(
       "summary_table",

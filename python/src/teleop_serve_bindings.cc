@@ -49,7 +49,8 @@ void BindTeleopServe(nb::module_& m) {
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double k_hop,
          double target_force, double weber, double scale, double duration, const nb::handle& gains,
          const std::string& scene, const nb::handle& arms, const std::string& listen, const std::string& reply,
-         double hold_timeout_ms, int resume_packets, double wait_s, int realtime_priority, const nb::handle& out) {
+         double hold_timeout_ms, int resume_packets, double wait_s, int realtime_priority, const nb::handle& out,
+         const Provenance* provenance) {
         experiments::ServeOptions o;
         o.run = RunOptions(controller, sample, seed, k_hop, target_force, weber, scale, duration, gains);
         o.scene = experiments::ParseServeScene(scene, "scene");
@@ -72,7 +73,7 @@ void BindTeleopServe(nb::module_& m) {
           if (!std::isfinite(hold_timeout_ms)) throw OptionError("hold_timeout_ms", "must be a finite number");
           experiments::ServeSession session = experiments::PrepareServe(o);
           std::unique_ptr<OutputFolder> folder;
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop serve");
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop serve", provenance);
           experiments::ServeResult r;
           {
             StopOnSignals signals;
@@ -96,7 +97,7 @@ void BindTeleopServe(nb::module_& m) {
       nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("scene") = "palpation",
       nb::arg("arms") = "left,right", nb::arg("listen") = ks.listen, nb::arg("reply") = "", nb::arg("hold_timeout_ms") = 1e3 * ks.hold_timeout_s,
       nb::arg("resume_packets") = ks.resume_packets, nb::arg("wait_s") = ks.wait_s,
-      nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(),
+      nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "The twin as a real-time slave over UDP, as `rtwin teleop serve`: listens on `listen` "
       "(HOST:PORT), waits up to wait_s (s) for a master, then runs `scene` ('palpation': the probe over the gel; "
       "'box': the training box with `arms`, 'left', 'right' or both) with "
@@ -111,7 +112,8 @@ void BindTeleopServe(nb::module_& m) {
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double k_hop,
          double target_force, double weber, double scale, double duration, const nb::handle& gains,
          const std::string& server, const std::string& arm, double rate_hz, const nb::handle& replay,
-         double stop_sending_at, double answer_wait_ms, int realtime_priority, const nb::handle& out) {
+         double stop_sending_at, double answer_wait_ms, int realtime_priority, const nb::handle& out,
+         const Provenance* provenance) {
         experiments::ReferenceMasterOptions o;
         o.run = RunOptions(controller, sample, seed, k_hop, target_force, weber, scale, duration, gains);
         o.server = server;
@@ -131,7 +133,7 @@ void BindTeleopServe(nb::module_& m) {
                                                     std::to_string(answer_wait_ms) + ")");
           }
           std::unique_ptr<OutputFolder> folder;
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop master");
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop master", provenance);
           experiments::ReferenceMasterResult r;
           {
             StopOnSignals signals;
@@ -150,6 +152,7 @@ void BindTeleopServe(nb::module_& m) {
       nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("server") = ks.listen,
       nb::arg("arm") = "", nb::arg("rate_hz") = 1000.0, nb::arg("replay") = nb::none(), nb::arg("stop_sending_at") = -1.0,
       nb::arg("answer_wait_ms") = 0.5, nb::arg("realtime_priority") = 0, nb::arg("out") = nb::none(),
+      nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "The reference master, as `rtwin teleop master`: the palpation study's simulated operator and "
       "Phantom (seed: the operator's; controller: the device, a probe for 'probe') send rtwin "
       "messages (naming `arm`, 'left' or 'right', when not empty: the training box) "

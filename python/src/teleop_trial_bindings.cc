@@ -130,14 +130,15 @@ nb::dict FinishCompare(nlohmann::json report, OutputFolder* folder, bool plots);
 // parts) run without the GIL, into the output set of `out` (none: no files),
 // then FinishCompare.
 template <typename Make>
-nb::dict CompareInto(const experiments::TeleopCompareOptions& o, const nb::handle& out, bool plots, Make make) {
+nb::dict CompareInto(const experiments::TeleopCompareOptions& o, const nb::handle& out, bool plots,
+                     const Provenance* provenance, Make make) {
   const std::string dir = PathArgument(out, "out");
   nlohmann::json report;
   std::unique_ptr<OutputFolder> folder;
   {
     nb::gil_scoped_release release;
     const experiments::TeleopCompare c = experiments::PrepareTeleopCompare(o);
-    if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare");
+    if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop compare", provenance);
     report = make(c);
   }
   return FinishCompare(std::move(report), folder.get(), plots);
@@ -176,7 +177,8 @@ void BindTeleopTrials(nb::module_& m) {
       "teleop_run",
       [](const std::string& controller, const nb::handle& sample, std::uint64_t seed, double delay_ms,
          double jitter_ms, double loss, double k_hop, double target_force, double weber, double scale,
-         double duration, const nb::handle& gains, const nb::handle& out, const nb::handle& mjcf_dir) {
+         double duration, const nb::handle& gains, const nb::handle& out, const nb::handle& mjcf_dir,
+         const Provenance* provenance) {
         experiments::TeleopRunOptions o;
         o.common = CommonOptions(seed, delay_ms, jitter_ms, loss, k_hop, target_force, weber, scale, duration);
         // The CLI's words; a message names the argument.
@@ -191,7 +193,7 @@ void BindTeleopTrials(nb::module_& m) {
           nb::gil_scoped_release release;
           const experiments::TeleopRun run = experiments::PrepareTeleopRun(o);
           std::unique_ptr<OutputFolder> folder;
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop run");
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "teleop run", provenance);
           experiments::PalpationTrialResult r = experiments::RunPalpationTrial(*run.scene, teleop::PhantomModel(), run.trial, true);
           report = experiments::TeleopRunReport(o, run, r);
           if (folder) {
@@ -207,7 +209,7 @@ void BindTeleopTrials(nb::module_& m) {
       nb::arg("jitter_ms") = 0.0, nb::arg("loss") = 0.0, nb::arg("k_hop") = kd.k_hop,
       nb::arg("target_force") = kd.target_force, nb::arg("weber") = kd.weber, nb::arg("scale") = 1.0,
       nb::arg("duration") = 10.0, nb::arg("gains") = nb::none(), nb::arg("out") = nb::none(),
-      nb::arg("mjcf_dir") = nb::none(),
+      nb::arg("mjcf_dir") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "One palpation trial in the twin (thesis 4.6), as `rtwin teleop run`: the operator model "
       "scans the gel sample with rod depth `sample` (8, 10, 12 or 14 mm) through the bilateral "
       "`controller` ('perr', 'kff', 'pff' or 'probe') over a channel with one-way delay_ms and "
@@ -229,7 +231,7 @@ void BindTeleopTrials(nb::module_& m) {
       [](const std::string& controller, double model_rate, const std::string& paradigm, double duration,
          std::uint64_t seed, double target_force, double k_hop, double delay_ms, double stroke, int cells,
          int vertices_per_cell, std::optional<int> order, double rel_tol, int relinearize_every,
-         const nb::handle& out, const nb::handle& mjcf_dir) {
+         const nb::handle& out, const nb::handle& mjcf_dir, const Provenance* provenance) {
         experiments::TeleopMultirateOptions o;
         o.controller = experiments::ParseControllerOption(controller, "controller");
         o.common.seed = seed;
@@ -252,7 +254,7 @@ void BindTeleopTrials(nb::module_& m) {
         {
           nb::gil_scoped_release release;
           std::unique_ptr<OutputFolder> folder;
-          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate --teleop");
+          if (!dir.empty()) folder = std::make_unique<OutputFolder>(dir, "haptics multirate --teleop", provenance);
           const experiments::TeleopMultirateRun run = experiments::RunTeleopMultirate(o);
           if (folder) {
             run.WriteReport(folder->File("report.json"));
@@ -270,7 +272,7 @@ void BindTeleopTrials(nb::module_& m) {
       nb::arg("cells") = kt.pad.cells, nb::arg("vertices_per_cell") = kt.pad.vertices_per_cell,
       nb::arg("order") = nb::none(), nb::arg("rel_tol") = kt.reduced.rel_tol,
       nb::arg("relinearize_every") = kt.reduced.relinearize_every, nb::arg("out") = nb::none(),
-      nb::arg("mjcf_dir") = nb::none(),
+      nb::arg("mjcf_dir") = nb::none(), nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "Teleoperation on the multirate flex pad, as `rtwin haptics multirate --teleop`: the "
       "operator presses and strokes (+- stroke m) the haptics study pad through `controller` "
       "('perr', 'kff', 'pff' or 'probe') and the twin's probe arm; the pad's force comes from the "
@@ -301,11 +303,13 @@ void BindTeleopTrials(nb::module_& m) {
       nb::arg("ideal_noise") = experiments::ObserverSet{}.ideal_force_sd
   m.def(
       "teleop_compare",
-      [](RTW_COMPARE_PARAMS, bool plots, const nb::handle& out, const nb::handle& mjcf_dir) {
+      [](RTW_COMPARE_PARAMS, bool plots, const nb::handle& out, const nb::handle& mjcf_dir,
+         const Provenance* provenance) {
         const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
-        return CompareInto(o, out, plots, [](const experiments::TeleopCompare& c) { return experiments::RunTeleopCompare(c); });
+        return CompareInto(o, out, plots, provenance, [](const experiments::TeleopCompare& c) { return experiments::RunTeleopCompare(c); });
       },
       RTW_COMPARE_NB_ARGS, nb::arg("plots") = true, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
+      nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "The palpation experiment (thesis 4.6), as `rtwin teleop compare`: every controller of "
       "`controllers` (a comma-separated str or a list of 'perr', 'kff', 'pff', 'probe', each with "
       "the design tools' optimum gains) on every sample of `samples` (rod depths in mm: a str "
@@ -360,16 +364,17 @@ void BindTeleopTrials(nb::module_& m) {
   m.def(
       "teleop_compare_merge",
       [](const std::vector<nb::object>& parts, RTW_COMPARE_PARAMS, double wall_s, double cpu_s, bool plots,
-         const nb::handle& out, const nb::handle& mjcf_dir) {
+         const nb::handle& out, const nb::handle& mjcf_dir, const Provenance* provenance) {
         const experiments::TeleopCompareOptions o = CompareOptions(RTW_COMPARE_ARGS, mjcf_dir);
         std::vector<nlohmann::json> ps;
         for (const nb::object& p : parts) ps.push_back(PythonToJson(p, "parts"));
-        return CompareInto(o, out, plots, [&](const experiments::TeleopCompare& c) {
+        return CompareInto(o, out, plots, provenance, [&](const experiments::TeleopCompare& c) {
           return experiments::MergeTeleopCompare(c, ps, wall_s, cpu_s);
         });
       },
       nb::arg("parts"), RTW_COMPARE_NB_ARGS, nb::arg("wall_s") = 0.0, nb::arg("cpu_s") = 0.0,
       nb::arg("plots") = true, nb::arg("out") = nb::none(), nb::arg("mjcf_dir") = nb::none(),
+      nb::kw_only(), nb::arg("provenance").none() = nb::none(),
       "The teleop_compare report of a study (the same options) from its parts "
       "(teleop_compare_part dicts, in any order, together holding each run once): the report "
       "teleop_compare returns, statistics included, with wall_s and cpu_s (s) as given. With out= "
