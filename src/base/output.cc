@@ -265,8 +265,6 @@ void CheckOutputFile(const std::string& path) {
   }
 }
 
-AtomicFile::AtomicFile(std::string path) : AtomicFile(std::move(path), CurrentProvenance()) {}
-
 AtomicFile::AtomicFile(std::string path, const Provenance* provenance)
     : path_(std::move(path)), tmp_path_(TempName(path_)) {
   CheckOutputFile(path_);
@@ -355,9 +353,6 @@ void AtomicFile::CommitWithPreamble(const std::string& preamble) {
   }
   Commit();
 }
-
-OutputFolder::OutputFolder(std::string path, std::string command)
-    : OutputFolder(std::move(path), std::move(command), CurrentProvenance()) {}
 
 OutputFolder::OutputFolder(std::string path, std::string command, const Provenance* provenance)
     : path_(std::move(path)), command_(std::move(command)) {

@@ -36,8 +36,6 @@ class AtomicFile {
   // `provenance` (nullptr: none; CSVs, files an OutputFolder stamps) is
   // copied here: it need not outlive the constructor.
   AtomicFile(std::string path, const Provenance* provenance);
-  // Transitional: the thread's CurrentProvenance() (src/base/provenance.h).
-  explicit AtomicFile(std::string path);
   ~AtomicFile();
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
@@ -98,8 +96,6 @@ class OutputFolder {
   // outlive the constructor, and put into every top-level JSON object file
   // at Commit(), on whichever thread commits.
   OutputFolder(std::string path, std::string command, const Provenance* provenance);
-  // Transitional: the thread's CurrentProvenance() (src/base/provenance.h).
-  OutputFolder(std::string path, std::string command);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;

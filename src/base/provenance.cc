@@ -27,8 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-thread_local const Provenance* t_current = nullptr;
-
 struct MdCtxFree {
   void operator()(EVP_MD_CTX* c) const { EVP_MD_CTX_free(c); }
 };
@@ -151,14 +149,6 @@ nlohmann::json ProvenanceJson(const Provenance& p) {
           {"inputs", inputs},
           {"seeds", p.seeds}};
 }
-
-ProvenanceScope::ProvenanceScope(Provenance p) : provenance_(std::move(p)), previous_(t_current) {
-  t_current = &provenance_;
-}
-
-ProvenanceScope::~ProvenanceScope() { t_current = previous_; }
-
-const Provenance* CurrentProvenance() { return t_current; }
 
 bool InjectProvenance(const std::string& path, const nlohmann::json& block) {
   std::string text;

@@ -2,10 +2,12 @@
 // command that made it, rtwin's version (and `git describe` of the checkout
 // it was built from), when it started (UTC), every input file with its size
 // and SHA-256, and the seeds. Front ends (the CLI, the Python module) build a
-// Provenance from what they were asked and hold it in a ProvenanceScope for
-// the call; every OutputFolder made meanwhile on that thread puts it, as
-// "provenance", into each top-level JSON object file it commits. Libraries
-// never see argv: they only carry the scope's copy to their output folders.
+// Provenance from what they were asked and pass it, as a `const Provenance*`
+// (nullptr: none), to the library calls that write reports, which hand it to
+// their OutputFolder or AtomicFile (src/base/output.h): that puts it, as
+// "provenance", into each top-level JSON object file it commits, whichever
+// thread writes. No state is kept per thread or process; libraries never see
+// argv.
 #ifndef RTW_SRC_BASE_PROVENANCE_H_
 #define RTW_SRC_BASE_PROVENANCE_H_
 
@@ -57,23 +59,6 @@ int AddProvenanceInput(Provenance* p, const std::string& path, int max_files = 2
 // The JSON block: {"command", "rtwin_version", "git_describe" (null when
 // none), "started_utc", "inputs": [{"path", "bytes", "sha256"}], "seeds"}.
 nlohmann::json ProvenanceJson(const Provenance& p);
-
-// Holds `p` as the current provenance of this thread for its lifetime
-// (nested scopes stack; the innermost wins).
-class ProvenanceScope {
- public:
-  explicit ProvenanceScope(Provenance p);
-  ~ProvenanceScope();
-  ProvenanceScope(const ProvenanceScope&) = delete;
-  ProvenanceScope& operator=(const ProvenanceScope&) = delete;
-
- private:
-  Provenance provenance_;
-  const Provenance* previous_;
-};
-
-// The innermost ProvenanceScope's provenance on this thread, or nullptr.
-const Provenance* CurrentProvenance();
 
 // Puts `"provenance": block` into the JSON file at `path` as its first key,
 // text otherwise untouched (indentation follows the file's). Returns false,

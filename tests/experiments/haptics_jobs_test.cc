@@ -138,7 +138,7 @@ TEST(HapticsJobs, LocalResultAndItsFiles) {
   EXPECT_EQ(r.models[0].states, 20);
   const std::string dir = rtw::testing::TempPath("haptics_local");
   std::filesystem::remove_all(dir);
-  OutputFolder out(dir, "haptics local");
+  OutputFolder out(dir, "haptics local", nullptr);
   WriteHapticsLocal(r, &out);
   out.Commit();
   EXPECT_EQ(Read(dir + "/report.json"), r.report.dump(1) + "\n");
@@ -162,7 +162,7 @@ TEST(HapticsJobs, MultirateResultPerParadigm) {
   EXPECT_EQ(r.trace["runs"][0]["paradigm"], "local");
   const std::string dir = rtw::testing::TempPath("haptics_multirate");
   std::filesystem::remove_all(dir);
-  OutputFolder out(dir, "haptics multirate");
+  OutputFolder out(dir, "haptics multirate", nullptr);
   WriteHapticsMultirate(r, &out);
   out.Commit();
   EXPECT_EQ(Read(dir + "/trace.json"), r.trace.dump(1) + "\n");

@@ -105,7 +105,7 @@ TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
   const std::string tmp_prefix = std::filesystem::path(path).filename().string() + ".tmp";
   std::filesystem::remove(path);
   {
-    AtomicFile f(path);
+    AtomicFile f(path, nullptr);
     f.stream() << "partial";
     EXPECT_FALSE(std::filesystem::exists(path));
   }  // not committed
@@ -114,7 +114,7 @@ TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
     EXPECT_EQ(e.path().filename().string().find(tmp_prefix), std::string::npos);
   }
   {
-    AtomicFile f(path);
+    AtomicFile f(path, nullptr);
     f.stream() << "done\n";
     f.Commit();
   }
@@ -125,7 +125,7 @@ TEST(AtomicFileTest, CommitRenamesAndAbortLeavesNothing) {
 }
 
 TEST(AtomicFileTest, UnwritableDirectoryThrows) {
-  RTW_EXPECT_THROWS_MESSAGE(AtomicFile f("/nonexistent/dir/out.csv"), std::exception,
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile f("/nonexistent/dir/out.csv", nullptr), std::exception,
                             testing::Exactly("/nonexistent/dir/out.csv: cannot write: No such file or directory"));
 }
 

@@ -50,7 +50,7 @@ TEST(OutputTest, CommitWithPreambleKeepsWhatWasWrittenMarked) {
   const std::string path = dir + "/out.csv";
   std::ofstream(path) << "old\n";
   {
-    AtomicFile f(path);
+    AtomicFile f(path, nullptr);
     f.stream() << "t,x\n0,1\n";
     EXPECT_EQ(Read(path), "old\n");
     f.CommitWithPreamble("# incomplete: stopped\n");
@@ -59,7 +59,7 @@ TEST(OutputTest, CommitWithPreambleKeepsWhatWasWrittenMarked) {
   EXPECT_EQ(Names(dir), std::vector<std::string>{"out.csv"});
   EXPECT_EQ(internal::RegisteredTemporaries(), 0);
   {
-    AtomicFile f(dir + "/empty.csv");
+    AtomicFile f(dir + "/empty.csv", nullptr);
     f.CommitWithPreamble("# only this\n");
   }
   EXPECT_EQ(Read(dir + "/empty.csv"), "# only this\n");
@@ -67,19 +67,19 @@ TEST(OutputTest, CommitWithPreambleKeepsWhatWasWrittenMarked) {
 
 TEST(OutputTest, NonRegularTargetsAreRefusedNotReplaced) {
   // --out /dev/null used to become a regular file (as root, the real one).
-  RTW_EXPECT_THROWS_MESSAGE(AtomicFile("/dev/null"), InputError,
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile("/dev/null", nullptr), InputError,
                             "^/dev/null: output is a character device; rtwin writes only regular "
                             "files");
   const std::string dir = Fresh("fifo");
   const std::string fifo = dir + "/out.csv";
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
-  RTW_EXPECT_THROWS_MESSAGE(AtomicFile{fifo}, InputError, "output is a FIFO");
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile(fifo, nullptr), InputError, "output is a FIFO");
   struct stat st {};
   ASSERT_EQ(stat(fifo.c_str(), &st), 0);
   EXPECT_TRUE(S_ISFIFO(st.st_mode));
   EXPECT_EQ(Names(dir), std::vector<std::string>{"out.csv"});  // no temp file left
-  RTW_EXPECT_THROWS_MESSAGE(AtomicFile{dir}, InputError, "output is a folder");
-  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fifo, "test"), InputError, "output folder is a FIFO");
+  RTW_EXPECT_THROWS_MESSAGE(AtomicFile(dir, nullptr), InputError, "output is a folder");
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fifo, "test", nullptr), InputError, "output folder is a FIFO");
 }
 
 // A target that cannot be created (under a file, in a missing folder) is
@@ -91,14 +91,14 @@ TEST(OutputTest, UncreatableTargetsAreInputErrors) {
   std::ofstream(dir + "/afile") << "a user's file\n";
   for (const std::string& path : {dir + "/afile/sub.csv", dir + "/no/such/x.csv"}) {
     try {
-      AtomicFile f(path);
+      AtomicFile f(path, nullptr);
       ADD_FAILURE() << path << ": accepted";
     } catch (const InputError& e) {
       EXPECT_EQ(e.file(), path);
       EXPECT_NE(std::string(e.what()).find("cannot write"), std::string::npos) << e.what();
     }
   }
-  EXPECT_THROW(OutputFolder(dir + "/afile/sub", "test"), InputError);
+  EXPECT_THROW(OutputFolder(dir + "/afile/sub", "test", nullptr), InputError);
   EXPECT_EQ(Names(dir), std::vector<std::string>{"afile"});
   EXPECT_EQ(Read(dir + "/afile"), "a user's file\n");
   EXPECT_EQ(internal::RegisteredTemporaries(), 0);
@@ -108,7 +108,7 @@ TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
   const std::string root = Fresh("swap");
   const std::string out = root + "/result";
   {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     std::ofstream(f.File("report.json")) << "old";
     std::ofstream(f.File("joints_left.csv")) << "old left";
     f.Commit();
@@ -116,7 +116,7 @@ TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
   EXPECT_EQ(Names(out), (std::vector<std::string>{".rtwin-output", "joints_left.csv",
                                                   "report.json"}));
   {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     std::ofstream(f.File("report.json")) << "new";
     // Before the commit the old set is untouched.
     EXPECT_EQ(Read(out + "/report.json"), "old");
@@ -127,7 +127,7 @@ TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
   EXPECT_EQ(Read(out + "/report.json"), "new");
   EXPECT_EQ(Names(root), std::vector<std::string>{"result"});  // no temp or old folder
   {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     std::ofstream(f.File("report.json")) << "aborted";
   }  // destroyed uncommitted, as by an exception
   EXPECT_EQ(Read(out + "/report.json"), "new");
@@ -140,7 +140,7 @@ TEST(OutputTest, FolderIsSwappedWholeSoNoStaleFileStays) {
 TEST(OutputTest, FileAskedForTwiceIsListedOnce) {
   const std::string out = Fresh("twice") + "/result";
   {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     const std::string a = f.File("curves.json");
     std::ofstream(a) << "{}";
     EXPECT_EQ(f.File("curves.json"), a);
@@ -155,7 +155,7 @@ TEST(OutputTest, FileAskedForTwiceIsListedOnce) {
 TEST(OutputTest, FolderOfOtherFilesIsNotReplaced) {
   const std::string mine = Fresh("user_folder");
   std::ofstream(mine + "/thesis.tex") << "precious";
-  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(mine, "test"), InputError,
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(mine, "test", nullptr), InputError,
                             "holds files that are not an rtwin output set");
   EXPECT_EQ(Read(mine + "/thesis.tex"), "precious");
 }
@@ -167,19 +167,19 @@ TEST(OutputTest, ReportJsonWithoutTheMarkerIsNotRtwins) {
   const std::string mine = Fresh("report_only");
   std::ofstream(mine + "/report.json") << "my notes";
   std::ofstream(mine + "/thesis.tex") << "precious";
-  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(mine, "test"), InputError,
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(mine, "test", nullptr), InputError,
                             "holds files that are not an rtwin output set \\(no \\.rtwin-output "
                             "marker\\)");
   EXPECT_EQ(Names(mine), (std::vector<std::string>{"report.json", "thesis.tex"}));
   const std::string dev = Fresh("report_device");
   ASSERT_EQ(symlink("/dev/null", (dev + "/report.json").c_str()), 0);
-  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(dev, "test"), InputError, "not an rtwin output set");
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(dev, "test", nullptr), InputError, "not an rtwin output set");
   EXPECT_TRUE(fs::is_symlink(dev + "/report.json"));
   // A marker that is not a regular file is no marker either.
   const std::string fake = Fresh("marker_link");
   std::ofstream(fake + "/thesis.tex") << "precious";
   ASSERT_EQ(symlink("/dev/null", (fake + "/.rtwin-output").c_str()), 0);
-  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fake, "test"), InputError, "not an rtwin output set");
+  RTW_EXPECT_THROWS_MESSAGE(OutputFolder(fake, "test", nullptr), InputError, "not an rtwin output set");
   EXPECT_EQ(Read(fake + "/thesis.tex"), "precious");
 }
 
@@ -189,7 +189,7 @@ TEST(OutputTest, ReportJsonWithoutTheMarkerIsNotRtwins) {
 TEST(OutputTest, FilesOthersWroteAreCommittedAndListed) {
   const std::string out = Fresh("others") + "/set";
   {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     std::ofstream(f.File("report.json")) << "r";
     std::ofstream(f.temporary_path() + "/b.png") << "b";
     std::ofstream(f.temporary_path() + "/a.png") << "a";
@@ -205,7 +205,7 @@ void KilledWhileWriting(int sig) {
   const std::string root = Fresh(fmt::format("signal_{}", sig));
   const std::string out = root + "/result";
   {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     std::ofstream(f.File("report.json")) << "old";
     f.Commit();
   }
@@ -213,10 +213,10 @@ void KilledWhileWriting(int sig) {
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
-    OutputFolder f(out, "test");
+    OutputFolder f(out, "test", nullptr);
     std::ofstream(f.File("report.json")) << "half";
     std::ofstream(f.File("joints_left.csv")) << "half";
-    AtomicFile a(single);
+    AtomicFile a(single, nullptr);
     a.stream() << "half" << std::flush;
     // Written by others: a file not registered (a plot's PNG, ffmpeg's
     // video) and a child still writing; both used to stay.

@@ -1,6 +1,7 @@
 // Provenance: SHA-256 against the FIPS 180-2 vectors, the start time's
 // format, the inputs of a folder, the injection into JSON reports and
-// OutputFolder/AtomicFile carrying the thread's scope.
+// OutputFolder/AtomicFile carrying the provenance they are given, on any
+// thread.
 #include "rtwin/src/base/provenance.h"
 
 #include <unistd.h>
@@ -142,37 +143,29 @@ TEST(Provenance, ArgumentsThatAreNotUtf8AreReplaced) {
   const std::string dir = Fresh("utf8");
   Provenance p = Sample();
   p.command.push_back("name_\xFF.csv");
-  const ProvenanceScope scope(p);
-  OutputFolder folder(dir + "/out", "test");
+  OutputFolder folder(dir + "/out", "test", &p);
   Write(folder.File("report.json"), "{\"x\": 1}");
   folder.Commit();
   EXPECT_EQ(json::parse(Read(dir + "/out/report.json"))["provenance"]["command"][3], "name_\xEF\xBF\xBD.csv");
 }
 
-TEST(Provenance, OutputFolderAndAtomicFileCarryTheScope) {
+TEST(Provenance, OutputFolderAndAtomicFileCarryWhatTheyAreGiven) {
   const std::string dir = Fresh("folder");
-  EXPECT_EQ(CurrentProvenance(), nullptr);
   {
-    const ProvenanceScope scope(Sample());
-    ASSERT_NE(CurrentProvenance(), nullptr);
-    // Another thread has none of its own.
-    const Provenance* other = reinterpret_cast<const Provenance*>(1);
-    std::thread([&] { other = CurrentProvenance(); }).join();
-    EXPECT_EQ(other, nullptr);
-    OutputFolder folder(dir + "/out", "test");
+    const Provenance p = Sample();
+    OutputFolder folder(dir + "/out", "test", &p);
     Write(folder.File("report.json"), "{\n  \"x\": 1\n}\n");
     Write(folder.File("rows.json"), "[1]\n");
     Write(folder.File(".plot_data.json"), "{\"y\": 2}");
     Write(folder.File("t.csv"), "a\n1\n");
     folder.Commit();
-    AtomicFile stats(dir + "/stats.json");
+    AtomicFile stats(dir + "/stats.json", &p);
     stats.stream() << "{\"frames\": 3}";
     stats.Commit();
-    AtomicFile csv(dir + "/joints.csv");
+    AtomicFile csv(dir + "/joints.csv", &p);
     csv.stream() << "{\"not\": \"json\"}";
     csv.Commit();
   }
-  EXPECT_EQ(CurrentProvenance(), nullptr);
   const json report = json::parse(Read(dir + "/out/report.json"));
   EXPECT_EQ(report["provenance"]["command"][0], "rtwin");
   EXPECT_EQ(report["x"], 1);
@@ -181,8 +174,8 @@ TEST(Provenance, OutputFolderAndAtomicFileCarryTheScope) {
   EXPECT_EQ(Read(dir + "/out/t.csv"), "a\n1\n");
   EXPECT_EQ(json::parse(Read(dir + "/stats.json"))["provenance"]["seeds"]["seed"], 7);
   EXPECT_EQ(Read(dir + "/joints.csv"), "{\"not\": \"json\"}");
-  // Without a scope: the files as written.
-  OutputFolder plain(dir + "/plain", "test");
+  // Given none: the files as written.
+  OutputFolder plain(dir + "/plain", "test", nullptr);
   Write(plain.File("report.json"), "{\"x\": 1}");
   plain.Commit();
   EXPECT_EQ(Read(dir + "/plain/report.json"), "{\"x\": 1}");
