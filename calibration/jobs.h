@@ -113,7 +113,7 @@ struct JobOutput {
 // Writes the files of `output` into the folder `dir` as one set
 // (rtw::OutputFolder), its JSON files with `provenance` (src/base/provenance.h;
 // nullptr: none); throws std::runtime_error on a write error.
-void WriteOutputSet(const JobOutput& output, const std::string& dir, const Provenance* provenance = nullptr);
+void WriteOutputSet(const JobOutput& output, const std::string& dir, const Provenance* provenance);
 
 // `rtwin synth-recording`: a synthetic recording with known truth.
 struct SynthRecordingOptions {
@@ -239,7 +239,7 @@ using TissuePlotter = std::function<std::string(const std::string& json, const s
 // run->report ("plot": null, "plot_skipped": why) and returned; "" when it
 // was drawn or not asked for. `provenance`: as WriteOutputSet's.
 std::string WriteTissueOutputSet(TissueRun* run, const std::string& dir, const TissuePlotter& plotter,
-                                 const Provenance* provenance = nullptr);
+                                 const Provenance* provenance);
 
 }  // namespace rtw::calibration
 

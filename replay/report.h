@@ -112,18 +112,18 @@ std::string SummaryTable(const nlohmann::json& report);
 // run's report and an interrupted run leaves nothing).
 using BeforeCommit = std::function<void(const std::string& temporary_folder)>;
 
-// `provenance` (src/base/provenance.h; nullptr: none) goes into the merged
-// report.json, as WriteReplayOutputs' does.
+// `before_commit` may be empty. `provenance` (src/base/provenance.h; nullptr:
+// none) goes into the merged report.json, as WriteReplayOutputs' does.
 nlohmann::json MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir,
-                           const BeforeCommit& before_commit = nullptr, const Provenance* provenance = nullptr);
+                           const BeforeCommit& before_commit, const Provenance* provenance);
 
 // Writes report.json and the joints files of a finished run as one output
 // set (src/base/output.h OutputFolder): written into `<out_dir>.tmp-<pid>`, then
 // swapped into place in one rename; the previous set in out_dir goes.
 // report.json gets `provenance` (nullptr: none) as its first key.
 void WriteReplayOutputs(const nlohmann::json& report, const std::vector<TrialResult>& trials,
-                        const std::string& out_dir, const BeforeCommit& before_commit = nullptr,
-                        const Provenance* provenance = nullptr);
+                        const std::string& out_dir, const BeforeCommit& before_commit,
+                        const Provenance* provenance);
 
 }  // namespace rtw::replay
 

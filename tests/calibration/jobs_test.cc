@@ -105,7 +105,7 @@ TEST(JobsTest, SynthThenKinematicsInMemoryThenOneWrite) {
   EXPECT_EQ(synth.samples, 60);
   const std::string dir = rtw::testing::TempPath("jobs_synth");
   fs::remove_all(dir);
-  WriteOutputSet(synth, dir);
+  WriteOutputSet(synth, dir, nullptr);
   EXPECT_EQ(Read(dir + "/recording.csv"), synth.files[0].content);
   EXPECT_EQ(Read(dir + "/.rtwin-output"),
             "rtwin output set written by: rtwin synth-recording\nfiles: recording.csv "
@@ -129,7 +129,7 @@ TEST(JobsTest, SynthThenKinematicsInMemoryThenOneWrite) {
   const std::string out = rtw::testing::TempPath("jobs_kin");
   fs::remove_all(out);
   EXPECT_FALSE(fs::exists(out));
-  WriteOutputSet(run, out);
+  WriteOutputSet(run, out, nullptr);
   for (const OutputFile& f : run.files) EXPECT_EQ(Read(out + "/" + f.name), f.content) << f.name;
 
   // A final stage that does not converge: the fit is not usable, its report
@@ -179,7 +179,7 @@ TEST(JobsTest, DynamicsWithTheModelOfAnotherRobotIsNotUsable) {
   s.duration = 0.6;
   const std::string dir = rtw::testing::TempPath("jobs_dyn_other");
   fs::remove_all(dir);
-  WriteOutputSet(RunSynthRecording(s), dir);
+  WriteOutputSet(RunSynthRecording(s), dir, nullptr);
   DynamicsJobOptions d;
   d.data = dir + "/recording.csv";
   d.model = OtherRobotModel("jobs_other_robot.xml");
@@ -306,7 +306,7 @@ TEST(JobsTest, TissueWriteRecordsASkippedPlot) {
     seen_json = Read(json);
     std::ofstream(png) << "half a PNG";  // a failing plotter's leftover
     return std::string("no matplotlib here");
-  });
+  }, nullptr);
   EXPECT_EQ(why, "no matplotlib here");
   EXPECT_EQ(seen_json, run.curves_json);
   EXPECT_TRUE(run.report["plot"].is_null());

@@ -40,6 +40,6 @@ extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   rtw::fuzz::WriteFile(*g_input, data, size);
-  rtw::fuzz::ExpectCleanRejection([&] { rtw::replay::MergeShards(*g_dirs, *g_out); });
+  rtw::fuzz::ExpectCleanRejection([&] { rtw::replay::MergeShards(*g_dirs, *g_out, nullptr, nullptr); });
   return 0;
 }

@@ -67,7 +67,7 @@ class ShardTest : public ::testing::Test {
     s.shard.count = n;
     const auto [begin, end] = s.shard.Slice(5);
     const std::vector<TrialResult> part(results_.begin() + begin, results_.begin() + end);
-    WriteReplayOutputs(BuildReport(s, Json(part)), part, dir);
+    WriteReplayOutputs(BuildReport(s, Json(part)), part, dir, nullptr, nullptr);
     return dir;
   }
 
@@ -82,7 +82,7 @@ TEST_F(ShardTest, MergedShardsEqualOneRun) {
   WriteShard(0, 3, dir + "/s0");
   WriteShard(1, 3, dir + "/s1");
   WriteShard(2, 3, dir + "/s2");
-  const json merged = MergeShards({dir + "/s2", dir + "/s0", dir + "/s1"}, dir + "/all");
+  const json merged = MergeShards({dir + "/s2", dir + "/s0", dir + "/s1"}, dir + "/all", nullptr, nullptr);
   EXPECT_EQ(merged["arms"], full["arms"]);
   EXPECT_EQ(merged["trials"], full["trials"]);
   // The per-trial rows come through the merge identically, in trial order.
@@ -109,25 +109,25 @@ TEST_F(ShardTest, MergeRefusesIncompleteOrForeignShards) {
   const std::string dir = TempDir("bad_shards");
   WriteShard(0, 3, dir + "/s0");
   WriteShard(2, 3, dir + "/s2");
-  RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s2"}, dir + "/out"), std::exception,
+  RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s2"}, dir + "/out", nullptr, nullptr), std::exception,
                             Exactly("replay-merge: shard 1/3 is missing"));
   EXPECT_FALSE(fs::exists(dir + "/out"));  // nothing written
   RTW_EXPECT_THROWS_MESSAGE(
-      MergeShards({dir + "/s0", dir + "/s0"}, dir + "/out"), std::exception,
+      MergeShards({dir + "/s0", dir + "/s0"}, dir + "/out", nullptr, nullptr), std::exception,
       Exactly(fmt::format("replay-merge: shard 0/3 given twice ({0}/s0 and {0}/s0)", dir)));
   WriteShard(1, 2, dir + "/t1");
   RTW_EXPECT_THROWS_MESSAGE(
-      MergeShards({dir + "/s0", dir + "/t1"}, dir + "/out"), std::exception,
+      MergeShards({dir + "/s0", dir + "/t1"}, dir + "/out", nullptr, nullptr), std::exception,
       Exactly(fmt::format("replay-merge: {0}/t1 is shard 1/2, but {0}/s0 is of 3", dir)));
   settings_.options.singular_threshold = 0.1;
   WriteShard(1, 3, dir + "/u1");
   RTW_EXPECT_THROWS_MESSAGE(
-      MergeShards({dir + "/s0", dir + "/u1", dir + "/s2"}, dir + "/out"), std::exception,
+      MergeShards({dir + "/s0", dir + "/u1", dir + "/s2"}, dir + "/out", nullptr, nullptr), std::exception,
       Exactly(fmt::format("replay-merge: {0}/u1 has a different 'options' from {0}/s0: not shards "
                           "of one batch",
                           dir)));
   RTW_EXPECT_THROWS_MESSAGE(
-      MergeShards({dir + "/none"}, dir + "/out"), std::exception,
+      MergeShards({dir + "/none"}, dir + "/out", nullptr, nullptr), std::exception,
       Exactly(dir + "/none/report.json: cannot open (is it a replay output folder?)"));
 }
 
@@ -171,7 +171,7 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
     }
     testing::WriteFile(report, edited.dump(1));
     SCOPED_TRACE(c.pointer);
-    RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), InputError,
+    RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out", nullptr, nullptr), InputError,
                               Exactly(report + ": " + c.message));
     EXPECT_FALSE(fs::exists(dir + "/out"));
   }
@@ -180,10 +180,10 @@ TEST_F(ShardTest, MergeChecksEveryShardField) {
   json edited = original;
   edited["trials"][0]["arms"]["left"]["histograms"]["l1"]["first_bin"] = 4000000000000LL;
   testing::WriteFile(report, edited.dump(1));
-  RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"), std::exception,
+  RTW_EXPECT_THROWS_MESSAGE(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out", nullptr, nullptr), std::exception,
                             "first_bin");
   testing::WriteFile(report, original.dump(1));
-  EXPECT_NO_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out"));
+  EXPECT_NO_THROW(MergeShards({dir + "/s0", dir + "/s1"}, dir + "/out", nullptr, nullptr));
 }
 
 // Regression: a report used to hold the old joints_*.csv of an earlier run
@@ -218,7 +218,7 @@ TEST_F(ShardTest, InvalidUtf8NamesAreWrittenReplaced) {
 TEST_F(ShardTest, JointsCsvRoundTrips) {
   const std::string dir = TempDir("joints_round_trip");
   const std::vector<TrialResult> one(results_.begin(), results_.begin() + 1);
-  WriteReplayOutputs(BuildReport(settings_, Json(one)), one, dir + "/out");
+  WriteReplayOutputs(BuildReport(settings_, Json(one)), one, dir + "/out", nullptr, nullptr);
   const std::vector<ReplayJointsSample> left = ReadReplayJoints(dir + "/out/joints_left.csv");
   const ArmReplay& a = results_[0].arms[0].replay;
   ASSERT_EQ(left.size(), a.t.size());
