@@ -145,7 +145,9 @@ void AddTwinCommands(CLI::App* app, const Provenance* provenance) {
                 "palpation scene's flex `gel` at gel_top) and compare the force-indentation "
                 "curve with the bonded elastic layer");
   indent->add_option("--scene", ia->scene, "MJCF scene (default: the training box)");
-  indent->add_option("--radius", ia->radius, "Sphere radius (m, default 0.005)")
+  indent->add_option("--radius", ia->radius,
+                     "Sphere radius (m, default 0.005); at least the tissue's vertex spacing, and its "
+                     "section at the surface at --max-depth, sqrt(d (2R - d)), within the tissue around --at")
       ->check(CLI::Range(1e-4, 0.05));
   indent->add_option("--max-depth", ia->max_depth, "Deepest indentation (m, default 0.003)")
       ->check(CLI::Range(1e-4, 0.009));

@@ -98,6 +98,26 @@ ProbeScene MakeProbeScene(const std::string& path, double radius, double frictio
     hi = std::max(hi, s);
   }
   p.thickness = hi - lo;
+  // In-plane extent and spacing of the vertex grid (distinct coordinates
+  // along S's x and y, to 1 um).
+  p.extent_lo = Eigen::Vector2d::Constant(1e9);
+  p.extent_hi = Eigen::Vector2d::Constant(-1e9);
+  std::vector<double> coords[2];
+  for (int v = m->flex_vertadr[p.flex]; v < m->flex_vertadr[p.flex] + m->flex_vertnum[p.flex]; ++v) {
+    const Eigen::Vector3d p_SV = p.R_WS.transpose() * (Eigen::Vector3d(d->flexvert_xpos + 3 * v) - p.p_WS);
+    for (int k = 0; k < 2; ++k) {
+      p.extent_lo[k] = std::min(p.extent_lo[k], p_SV[k]);
+      p.extent_hi[k] = std::max(p.extent_hi[k], p_SV[k]);
+      coords[k].push_back(std::round(p_SV[k] * 1e6) * 1e-6);
+    }
+  }
+  p.spacing = 1e9;
+  for (std::vector<double>& c : coords) {
+    std::sort(c.begin(), c.end());
+    for (std::size_t i = 1; i < c.size(); ++i) {
+      if (c[i] - c[i - 1] > 0) p.spacing = std::min(p.spacing, c[i] - c[i - 1]);
+    }
+  }
   std::vector<twin::ServoTarget> home;
   for (const std::string& prefix : twin::ArmPrefixes(m)) {
     p.arms.push_back(twin::BindArm(m, prefix));
@@ -171,6 +191,31 @@ IndentationResult MeasureIndentation(const std::string& path, const IndentationO
     throw OptionError("max_depth",
                       fmt::format("must be in (0, {}) m, the tissue's thickness (got {})",
                                   r.thickness, o.max_depth));
+  }
+  // The bonded-layer solution the run is compared with is a sphere on a
+  // layer of unbounded extent, pressed over many vertices: a sphere narrower
+  // than the vertex spacing presses single nodes (a force that depends on the
+  // mesh, several times the solution's), and a sphere whose section at the
+  // undeformed surface, of radius sqrt(d (2R - d)) at depth d, reaches the
+  // tissue's edge loads the edge (and, wider than the pad, the box around it:
+  // the contact solver's work grows).
+  if (o.radius < p.spacing) {
+    throw OptionError("radius", fmt::format("{:.4g} mm is below the tissue's vertex spacing {:.4g} mm: the sphere "
+                                            "would press single nodes of the mesh",
+                                            1e3 * o.radius, 1e3 * p.spacing));
+  }
+  const double d = std::min(o.max_depth, o.radius);
+  const double contact = std::sqrt(d * (2 * o.radius - d));
+  const double edge = std::min({p.extent_hi.x() - o.at.x(), o.at.x() - p.extent_lo.x(),
+                                p.extent_hi.y() - o.at.y(), o.at.y() - p.extent_lo.y()});
+  if (contact > edge) {
+    throw OptionError("radius", fmt::format("{:.4g} mm with max_depth {:.4g} mm: the sphere's section at "
+                                            "the surface, sqrt(d (2R - d)) = {:.4g} mm, reaches past the tissue's edge, {:.4g} mm from the "
+                                            "point `at` ({:.4g}, {:.4g}) mm (the tissue spans x [{:.4g}, {:.4g}], "
+                                            "y [{:.4g}, {:.4g}] mm in the target frame)",
+                                            1e3 * o.radius, 1e3 * o.max_depth, 1e3 * contact, 1e3 * edge,
+                                            1e3 * o.at.x(), 1e3 * o.at.y(), 1e3 * p.extent_lo.x(),
+                                            1e3 * p.extent_hi.x(), 1e3 * p.extent_lo.y(), 1e3 * p.extent_hi.y()));
   }
   const double approach = 0.001;
   const double settle = 0.3;  // s at the start: the pad settles under gravity

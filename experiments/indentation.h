@@ -106,6 +106,10 @@ struct ProbeScene {
   Eigen::Matrix3d R_WS;    // target frame S in the world at home
   Eigen::Vector3d p_WS;
   double young = 0, poisson = 0, thickness = 0, radius = 0;
+  // The tissue's vertices at home in the target frame S: their in-plane
+  // extent (m; x, y) and the smallest in-plane spacing between two of them (m).
+  Eigen::Vector2d extent_lo = Eigen::Vector2d::Zero(), extent_hi = Eigen::Vector2d::Zero();
+  double spacing = 0;
   std::vector<twin::ArmBinding> arms;
   // Heap-held: the loop keeps pointers to the model, data and controller.
   std::unique_ptr<IndenterController> controller;

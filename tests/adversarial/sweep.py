@@ -521,6 +521,11 @@ def build_cases() -> list[Case]:
     # A slow, deep ramp: 100 s of simulation (100,000 steps) before the bound.
     add("model indent: --max-depth 0.009 --speed 1e-4", mi + ["--max-depth", "0.009", "--speed", "1e-4"],
         r"--speed: .*steps .*above the limit")
+    # A sphere narrower than the vertex spacing (exit 0 with 7.5x the bonded
+    # layer) or wider than the pad (past 20 s in the contact solver).
+    add("model indent: --radius 1e-4", mi + ["--radius", "1e-4"], r"--radius: .*vertex spacing")
+    add("model indent: --radius 0.05", mi + ["--radius", "0.05"], r"--radius: .*past the tissue's edge")
+    add("model indent: --at 0.009 0", mi + ["--at", "0.009", "0"], r"--radius: .*past the tissue's edge")
     out_cases("model indent", ["model", "indent", "--no-plot"], "--out", "dir")
 
     # ---- synth-recording

@@ -70,6 +70,20 @@ TEST(IndentationTest, BadOptionsNameTheirField) {
   o.speed = 1e-4;
   RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
                             R"(^speed: 0\.0001 m/s: the ramp of max_depth 9 mm .* 100\.3 s, \d+ steps .* above the limit 20000)");
+  // A sphere narrower than the pad's vertex spacing (it pressed single nodes:
+  // 7.5x the bonded layer, exit 0), and one whose section at the surface
+  // passes the pad's edge (a 50 mm sphere over the 20 mm pad ran past 20 s).
+  o = IndentationOptions{};
+  o.radius = 1e-4;
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
+                            R"(^radius: 0\.1 mm is below the tissue's vertex spacing [0-9.]+ mm)");
+  o = IndentationOptions{};
+  o.radius = 0.05;
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
+                            R"(^radius: 50 mm with max_depth 3 mm: .* = 17\.06 mm, reaches past the tissue's edge, 10 mm)");
+  o = IndentationOptions{};
+  o.at = Eigen::Vector2d(0.008, 0);  // the 5 mm sphere's 4.6 mm section 2 mm from the edge
+  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError, R"(^radius: .*reaches past the tissue's edge)");
 }
 
 // The files of `rtwin model indent`: every 10th step in the CSV, the table

@@ -43,6 +43,8 @@ def test_indent_gives_the_cli_files_and_the_curve(tmp_path, rtwin_exe):
     (dict(max_depth=0.02), r"^max_depth: must be in \(0, 0\.0\d+\) m, the tissue's thickness \(got 0.02\)$"),
     (dict(at=[0.07, 0.0]), r"^at: must be within \[-0.06, 0.06\] m"),
     (dict(at=[0.01]), r"^at: expected two values"),
+    (dict(radius=1e-4), r"^radius: 0.1 mm is below the tissue's vertex spacing"),
+    (dict(radius=0.05, max_depth=0.003), r"^radius: 50 mm with max_depth 3 mm: .*reaches past the tissue's edge"),
 ])
 def test_indent_bad_option_names_the_argument(call, message, tmp_path):
     with pytest.raises(ValueError, match=message):
