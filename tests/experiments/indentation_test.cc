@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <sstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -49,41 +51,33 @@ TEST(IndentationTest, SphereIndentationMatchesTheBondedLayer) {
 // step is run.
 TEST(IndentationTest, BadOptionsNameTheirField) {
   const std::string scene = kMjcf + "scene_training_box.xml";
-  IndentationOptions o;
-  o.radius = 0;
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
-                            R"(^radius: must be in \(0, 0.05\] m \(got 0\)$)");
-  o = IndentationOptions{};
-  o.speed = 0.2;
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
-                            R"(^speed: must be in \(0, 0.1\])");
-  o = IndentationOptions{};
-  o.at = Eigen::Vector2d(0, -0.07);
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError, R"(^at: must be within)");
-  o = IndentationOptions{};
-  o.max_depth = 0.02;  // deeper than the 10 mm pad
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
-                            R"(^max_depth: must be in \(0, 0\.0\d+\) m, the tissue's thickness)");
-  // A ramp of 100 s (100,000 steps) is refused before a step.
-  o = IndentationOptions{};
-  o.max_depth = 0.009;
-  o.speed = 1e-4;
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
-                            R"(^speed: 0\.0001 m/s: the ramp of max_depth 9 mm .* 100\.3 s, \d+ steps .* above the limit 20000)");
-  // A sphere narrower than the pad's vertex spacing (it pressed single nodes:
-  // 7.5x the bonded layer, exit 0), and one whose section at the surface
-  // passes the pad's edge (a 50 mm sphere over the 20 mm pad ran past 20 s).
-  o = IndentationOptions{};
-  o.radius = 1e-4;
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
-                            R"(^radius: 0\.1 mm is below the tissue's vertex spacing [0-9.]+ mm)");
-  o = IndentationOptions{};
-  o.radius = 0.05;
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError,
-                            R"(^radius: 50 mm with max_depth 3 mm: .* = 17\.06 mm, reaches past the tissue's edge, 10 mm)");
-  o = IndentationOptions{};
-  o.at = Eigen::Vector2d(0.008, 0);  // the 5 mm sphere's 4.6 mm section 2 mm from the edge
-  RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError, R"(^radius: .*reaches past the tissue's edge)");
+  struct Case {
+    std::function<void(IndentationOptions&)> set;
+    const char* message;
+  };
+  const std::vector<Case> cases = {
+      {[](auto& o) { o.radius = 0; }, R"(^radius: must be in \(0, 0.05\] m \(got 0\)$)"},
+      {[](auto& o) { o.speed = 0.2; }, R"(^speed: must be in \(0, 0.1\])"},
+      {[](auto& o) { o.at = Eigen::Vector2d(0, -0.07); }, R"(^at: must be within)"},
+      // Deeper than the 10 mm pad.
+      {[](auto& o) { o.max_depth = 0.02; }, R"(^max_depth: must be in \(0, 0\.0\d+\) m, the tissue's thickness)"},
+      // A ramp of 100 s (100,000 steps) is refused before a step.
+      {[](auto& o) { o.max_depth = 0.009, o.speed = 1e-4; },
+       R"(^speed: 0\.0001 m/s: the ramp of max_depth 9 mm .* 100\.3 s, \d+ steps .* above the limit 20000)"},
+      // A sphere narrower than the pad's vertex spacing (it pressed single
+      // nodes: 7.5x the bonded layer, exit 0), and spheres whose section at
+      // the surface passes the pad's edge (a 50 mm sphere over the 20 mm pad
+      // ran past 20 s; the 5 mm sphere's 4.6 mm section 2 mm from the edge).
+      {[](auto& o) { o.radius = 1e-4; }, R"(^radius: 0\.1 mm is below the tissue's vertex spacing [0-9.]+ mm)"},
+      {[](auto& o) { o.radius = 0.05; },
+       R"(^radius: 50 mm with max_depth 3 mm: .* = 17\.06 mm, reaches past the tissue's edge, 10 mm)"},
+      {[](auto& o) { o.at = Eigen::Vector2d(0.008, 0); }, R"(^radius: .*reaches past the tissue's edge)"},
+  };
+  for (const Case& c : cases) {
+    IndentationOptions o;
+    c.set(o);
+    RTW_EXPECT_THROWS_MESSAGE(MeasureIndentation(scene, o), OptionError, c.message);
+  }
 }
 
 // The files of `rtwin model indent`: every 10th step in the CSV, the table
