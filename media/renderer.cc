@@ -5,32 +5,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 namespace rtw::media {
 
-namespace {
-
-// Every OSMesa call of every Renderer runs under this lock. Debian 12's
-// OSMesa (Mesa 22, llvmpipe) crashed in mjr_readPixels, about one
-// `render --camera both` in five, with contexts of several threads drawing
-// at once; the frame workers still overlap the scene updates, the copies
-// and the encoding.
-std::mutex& GlMutex() {
-  static std::mutex m;
-  return m;
-}
-
-}  // namespace
-
 struct Renderer::GlContext {
   OSMesaContext context = nullptr;
   std::vector<std::uint8_t> buffer;  // OSMesa's default framebuffer (unused)
   ~GlContext() {
-    const std::lock_guard<std::mutex> gl_lock(GlMutex());
     if (context != nullptr) OSMesaDestroyContext(context);
   }
 };
@@ -39,7 +23,6 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
                    int panel_width)
     : model_(model), width_(width), height_(height),
       buffer_width_(std::max(width, panel_width)), gl_(std::make_unique<GlContext>()) {
-  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   if (width <= 0 || height <= 0 || width > 8192 || height > 8192) {
     throw std::invalid_argument(
         fmt::format("image size {} x {} out of range (1..8192)", width, height));
@@ -85,7 +68,6 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
 }
 
 Renderer::~Renderer() {
-  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
   mjr_freeContext(&context_);
   mjv_freeScene(&scene_);
@@ -142,7 +124,6 @@ GaugeState GaugeStateOf(const PanelGauge& g) {
 }
 
 void Renderer::RenderPanel(const Panel& panel, int width, Image* image) {
-  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   if (width <= 0 || width > buffer_width_) {
     throw std::invalid_argument(
         fmt::format("panel width {} px out of range (1..{})", width, buffer_width_));
@@ -228,7 +209,6 @@ void Renderer::RenderPanel(const Panel& panel, int width, Image* image) {
 void Renderer::Render(const mjData* data, const mjvCamera& camera, Image* image,
                       const SceneDecorator& decorate, const Overlay* overlay,
                       std::vector<float>* depth) {
-  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
   mjvCamera cam = camera;
   mjv_updateScene(model_, const_cast<mjData*>(data), &option_, nullptr, &cam, mjCAT_ALL,
