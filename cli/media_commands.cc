@@ -27,7 +27,7 @@ namespace rtw::cli {
 void AddMediaCommands(CLI::App* app, const Provenance* provenance) {
   struct Args {
     std::string scene, replay, trial, joints, camera = "laparoscope", out, stats, quality = "fast";
-    int width = 640, height = 480, threads = 0;
+    int width = 640, height = 480, threads = 1;
     bool progress = false;
     double fps = 30, duration = -1;
     int crf = 20;
@@ -60,7 +60,8 @@ void AddMediaCommands(CLI::App* app, const Provenance* provenance) {
       ->check(CLI::IsMember({"fast", "full"}));
   cmd->add_option("--crf", a->crf, "x264 quality, 0 (lossless) to 51")->check(CLI::Range(0, 51));
   cmd->add_option("--threads", a->threads,
-                  "Rendering threads, one OSMesa context each (0: all cores, 1: one thread)")
+                  "Rendering threads, one OSMesa context each (0: all cores, 1: one thread). Their GL "
+                  "calls are serialized and llvmpipe already rasterizes on all cores")
       ->check(CLI::Range(0, 64));
   cmd->add_flag("--progress", a->progress, "Show progress on stderr even when it is not a terminal");
   cmd->add_option("--stats", a->stats,
@@ -112,7 +113,7 @@ void AddMediaCommands(CLI::App* app, const Provenance* provenance) {
 
   struct WsArgs {
     std::string scene, arm = "left", out, quality = "fast";
-    int per_leg = 18, width = 640, height = 480, threads = 0, crf = 20;
+    int per_leg = 18, width = 640, height = 480, threads = 1, crf = 20;
     double cone = 30, fps = 30, duration = 6;
     bool progress = false;
   };
@@ -137,7 +138,8 @@ void AddMediaCommands(CLI::App* app, const Provenance* provenance) {
       ->check(CLI::IsMember({"fast", "full"}));
   ws->add_option("--crf", w->crf, "x264 quality, 0 (lossless) to 51")->check(CLI::Range(0, 51));
   ws->add_option("--threads", w->threads,
-                 "Rendering threads, one OSMesa context each (0: all cores, 1: one thread)")
+                 "Rendering threads, one OSMesa context each (0: all cores, 1: one thread). Their GL "
+                 "calls are serialized and llvmpipe already rasterizes on all cores")
       ->check(CLI::Range(0, 64));
   ws->add_flag("--progress", w->progress, "Show progress on stderr even when it is not a terminal");
   ws->callback([w] {

@@ -52,9 +52,12 @@ struct RenderOptions {
   double duration = -1;           // s, [0, 3600]; < 0: 2 s at home, else the whole motion
   Quality quality = Quality::kFast;
   // Rendering threads, each with its own OSMesa context: [0, 64]; 0: all
-  // cores; 1: the single-thread renderer on the caller's thread. The frames
-  // are the same for every count.
-  int threads = 0;
+  // cores; 1 (default): the single-thread renderer on the caller's thread.
+  // The frames are the same for every count. The GL calls of all contexts
+  // are serialized (Mesa 22's OSMesa is not thread-safe) and llvmpipe
+  // rasterizes on all cores anyway, so more threads overlap only the scene
+  // updates and copies (docs/benchmarks.md).
+  int threads = 1;
   int crf = 20;     // x264 quality, 0 (lossless) .. 51
   std::string out;  // .mp4 (video) or .png (the frame at `duration`)
 };

@@ -5,16 +5,33 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 namespace rtw::media {
 
+namespace {
+
+// Every OSMesa and mjr_ call of every Renderer runs under this lock: Debian
+// 12's OSMesa (Mesa 22.3, llvmpipe) is not safe with contexts drawing on
+// several threads at once (segfaults inside libOSMesa, in mjr_render,
+// mjr_readPixels and the panel's drawing, about one `render --camera both`
+// in three to five). llvmpipe already rasterizes each draw on all cores;
+// the frame workers overlap only the scene updates, copies and encoding.
+std::mutex& GlMutex() {
+  static std::mutex m;
+  return m;
+}
+
+}  // namespace
+
 struct Renderer::GlContext {
   OSMesaContext context = nullptr;
   std::vector<std::uint8_t> buffer;  // OSMesa's default framebuffer (unused)
   ~GlContext() {
+    const std::lock_guard<std::mutex> gl_lock(GlMutex());
     if (context != nullptr) OSMesaDestroyContext(context);
   }
 };
@@ -23,6 +40,7 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
                    int panel_width)
     : model_(model), width_(width), height_(height),
       buffer_width_(std::max(width, panel_width)), gl_(std::make_unique<GlContext>()) {
+  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   if (width <= 0 || height <= 0 || width > 8192 || height > 8192) {
     throw std::invalid_argument(
         fmt::format("image size {} x {} out of range (1..8192)", width, height));
@@ -68,6 +86,7 @@ Renderer::Renderer(mjModel* model, int width, int height, int max_geoms, Quality
 }
 
 Renderer::~Renderer() {
+  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
   mjr_freeContext(&context_);
   mjv_freeScene(&scene_);
@@ -124,6 +143,7 @@ GaugeState GaugeStateOf(const PanelGauge& g) {
 }
 
 void Renderer::RenderPanel(const Panel& panel, int width, Image* image) {
+  const std::lock_guard<std::mutex> gl_lock(GlMutex());
   if (width <= 0 || width > buffer_width_) {
     throw std::invalid_argument(
         fmt::format("panel width {} px out of range (1..{})", width, buffer_width_));
@@ -209,16 +229,21 @@ void Renderer::RenderPanel(const Panel& panel, int width, Image* image) {
 void Renderer::Render(const mjData* data, const mjvCamera& camera, Image* image,
                       const SceneDecorator& decorate, const Overlay* overlay,
                       std::vector<float>* depth) {
-  OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+  // The scene update and the copies need no GL: only the drawing and the
+  // read-back take the lock.
   mjvCamera cam = camera;
   mjv_updateScene(model_, const_cast<mjData*>(data), &option_, nullptr, &cam, mjCAT_ALL,
                   &scene_);
   if (decorate) decorate(&scene_);
   const mjrRect viewport{0, 0, width_, height_};
-  mjr_render(viewport, &scene_, &context_);
-  if (overlay != nullptr) DrawOverlay(*overlay, viewport, &context_);
-  mjr_readPixels(rgb_buffer_.data(), depth ? depth_buffer_.data() : nullptr, viewport,
-                 &context_);
+  {
+    const std::lock_guard<std::mutex> gl_lock(GlMutex());
+    OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+    mjr_render(viewport, &scene_, &context_);
+    if (overlay != nullptr) DrawOverlay(*overlay, viewport, &context_);
+    mjr_readPixels(rgb_buffer_.data(), depth ? depth_buffer_.data() : nullptr, viewport,
+                   &context_);
+  }
   // OpenGL's rows run bottom to top.
   image->width = width_;
   image->height = height_;

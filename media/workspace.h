@@ -49,7 +49,7 @@ struct WorkspaceOptions {
   double fps = 30;                // [1, 240]
   double duration = 6;            // s of the orbit: [0.1, 600]
   Quality quality = Quality::kFast;
-  int threads = 0;  // [0, 64]; 0: all cores, 1: one thread (as RenderOptions)
+  int threads = 1;  // [0, 64]; 0: all cores, 1: one thread (as RenderOptions)
   int crf = 20;     // x264, [0, 51]
   CloudDrawing drawing = CloudDrawing::kMesh;
   std::string out;  // .png (a still) or .mp4 (an orbit)

@@ -73,7 +73,7 @@ void BindMedia(nb::module_& m) {
       nb::arg("joints") = nb::none(), nb::arg("camera") = "laparoscope", nb::arg("width") = 640,
       nb::arg("height") = 480, nb::arg("fps") = 30.0, nb::arg("duration") = nb::none(),
       nb::arg("quality") = "fast", nb::arg("crf") = 20, nb::arg("trial") = nb::none(),
-      nb::arg("threads") = 0,
+      nb::arg("threads") = 1,
       "`rtwin render`: renders the twin headless (OSMesa) into out, an H.264 .mp4 or a .png "
       "(the frame at duration). scene: MJCF (None: MJCF_DIR/scene.xml, the training box); "
       "replay: a folder of rtwin replay (joints_<arm>.csv), or joints: a joint trajectory CSV "
@@ -81,7 +81,8 @@ void BindMedia(nb::module_& m) {
       "'laparoscope', 'overview', 'both' (side by side) or a camera of the model; width, height "
       "(px per camera, 16..4096), fps (1..240), duration (s; None: 2 s at home, else the whole "
       "motion), quality ('fast' or 'full'), crf (x264, 0..51), trial (the trial of a multi-trial "
-      "replay folder), threads (0..64; 0: all cores, 1: one thread; the frames are the same). "
+      "replay folder), threads (0..64; 0: all cores, 1 (default): one thread; the frames are "
+      "the same). "
       "Frames: the view(s), then a 320 px side panel (time, title, IK statuses, joint gauges "
       "with values, ranges and units). Returns a RenderResult. The file "
       "appears only when complete; bad options raise ValueError naming the argument. The GIL is "
@@ -128,13 +129,13 @@ void BindWorkspace(nb::module_& m) {
       nb::arg("out"), nb::arg("scene") = nb::none(), nb::arg("arm") = "left",
       nb::arg("samples") = 18, nb::arg("cone") = 30.0, nb::arg("width") = 640,
       nb::arg("height") = 480, nb::arg("fps") = 30.0, nb::arg("duration") = 6.0,
-      nb::arg("quality") = "fast", nb::arg("crf") = 20, nb::arg("threads") = 0,
+      nb::arg("quality") = "fast", nb::arg("crf") = 20, nb::arg("threads") = 1,
       "`rtwin workspace`: the reachable workspace of one arm's gross stage as a point cloud "
       "in the scene, a still (.png) or an orbit video (.mp4) into out. arm: 'left' or "
       "'right'; samples: grid points per leg stroke (4..60); cone: half-angle (deg) around "
       "straight down (0..180); width, height (px, 16..4096), fps (1..240), duration (s of the "
       "orbit, 0.1..600), quality ('fast' or 'full'), crf (0..51), threads (0..64; 0: all "
-      "cores). Returns a WorkspaceResult; bad options raise ValueError naming the argument.");
+      "cores, 1 (default): one thread). Returns a WorkspaceResult; bad options raise ValueError naming the argument.");
 }
 
 }  // namespace
