@@ -1,7 +1,8 @@
 // Frames rendered on several threads, each with its own Renderer (its own
 // OSMesa context), and handed back in order on the submitting thread (where
 // the video writer lives). One thread renders on the caller's thread, with
-// no worker: the single-thread renderer.
+// no worker: the single-thread renderer. The renderers' GL calls take turns
+// (media/renderer.cc): the workers overlap only the work around them.
 #ifndef RTW_MEDIA_FRAME_QUEUE_H_
 #define RTW_MEDIA_FRAME_QUEUE_H_
 
