@@ -135,7 +135,8 @@ void BindWorkspace(nb::module_& m) {
       "'right'; samples: grid points per leg stroke (4..60); cone: half-angle (deg) around "
       "straight down (0..180); width, height (px, 16..4096), fps (1..240), duration (s of the "
       "orbit, 0.1..600), quality ('fast' or 'full'), crf (0..51), threads (0..64; 0: all "
-      "cores, 1 (default): one thread). Returns a WorkspaceResult; bad options raise ValueError naming the argument.");
+      "cores, 1 (default): one thread). Returns a WorkspaceResult; bad options raise "
+      "ValueError naming the argument.");
 }
 
 }  // namespace

@@ -341,20 +341,19 @@ def served(tmp_path_factory, rtwin_exe):
                                                             out=str(root / "master-py"))
     _, stderr = p.communicate(timeout=60)
     assert p.returncode == 0, stderr
+    port = 29395  # below Linux's ephemeral range (32768-60999): no other test's socket gets it
     t = threading.Thread(target=lambda: returned.update({"serve-py/report.json": rtwin.teleop_serve(
-        "pff", duration=1, listen="127.0.0.1:29395", wait_s=30, out=str(root / "serve-py"))}))
+        "pff", duration=1, listen=f"127.0.0.1:{port}", wait_s=30, out=str(root / "serve-py"))}))
     t.start()
     # The master starts once the slave listens (its socket in /proc/net/udp:
-    # read, not probed, so the test never holds the port itself). The port
-    # is below Linux's ephemeral range (32768-60999), where no other test's
-    # socket is given it.
+    # read, not probed, so the test never holds the port itself).
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and t.is_alive():
         with open("/proc/net/udp") as f:
-            if any(line.split()[1] == f"0100007F:{29395:04X}" for line in f.readlines()[1:]):
+            if any(line.split()[1] == f"0100007F:{port:04X}" for line in f.readlines()[1:]):
                 break
         time.sleep(0.05)
-    r = run_rtwin("teleop", "master", "--controller", "pff", "--duration", 1, "--server", "127.0.0.1:29395",
+    r = run_rtwin("teleop", "master", "--controller", "pff", "--duration", 1, "--server", f"127.0.0.1:{port}",
                   "--out", root / "master-cli", check=False, timeout=60)
     t.join(timeout=60)
     assert r.returncode == 0, r.stderr

@@ -58,16 +58,15 @@ def test_cli_serve_with_python_master(tmp_path, rtwin_exe):
 
 
 def test_python_serve_with_module_master(tmp_path):
-    # A port below Linux's ephemeral range (32768-60999): no other socket of
-    # a concurrent test is given it.
+    address = "127.0.0.1:29391"  # below Linux's ephemeral range (32768-60999)
     result = {}
     def serve():
-        result["report"] = rtwin.teleop_serve("kff", duration=2, listen="127.0.0.1:29391", wait_s=30,
+        result["report"] = rtwin.teleop_serve("kff", duration=2, listen=address, wait_s=30,
                                               out=str(tmp_path / "s"))
     t = threading.Thread(target=serve)
     t.start()
     r = subprocess.run([PYTHON, "-m", "rtwin.master", "--controller", "kff", "--duration", "2",
-                        "--server", "127.0.0.1:29391", "--stop-sending-at", "1.5"],
+                        "--server", address, "--stop-sending-at", "1.5"],
                        capture_output=True, text=True, env=python_env(), timeout=60)
     t.join(timeout=60)
     assert r.returncode == 0, r.stderr
