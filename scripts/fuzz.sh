@@ -4,7 +4,7 @@
 #   scripts/fuzz.sh [--time SECONDS] [--runs N] [--build DIR] [TARGET...]
 #       builds the fuzz targets if needed (default DIR build-fuzz/: clang 14,
 #       -O1, libFuzzer + ASan + UBSan, configured for the fuzz targets only;
-#       --build build-asan uses the -O0 sanitizer build of scripts/test.sh
+#       --build build-asan uses the sanitizer build of scripts/test.sh
 #       --sanitize), makes the generated seed corpora from data/ and the rtwin
 #       of that build (or of build/), then runs each target (all by default)
 #       for SECONDS (default 600) or N executions (both given: whichever comes
@@ -50,9 +50,9 @@ if [ $corpus_only -eq 0 ] && [ $no_build -eq 0 ]; then
     if [ "$(basename "$build")" = build-asan ]; then
       bash scripts/test.sh --sanitize --configure-only --build "$build"
     else
-      # libFuzzer's usual -O1: at the sanitizer job's -O0 the readers ran
-      # several times slower (docs/benchmarks.md, "Fuzzing"). No tests,
-      # benchmarks or Python module: only what the targets link is built.
+      # libFuzzer's usual -O1 (at -O0 the readers ran several times slower:
+      # docs/benchmarks.md, "Fuzzing"). No tests, benchmarks or Python
+      # module: only what the targets link is built.
       launcher=()
       command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
       cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -8,7 +8,8 @@
 # scripts/test.sh --sanitize [ctest args]: the sanitizer job. Builds
 # everything with clang, AddressSanitizer and UndefinedBehaviorSanitizer
 # (-DRTW_SANITIZE=ON, plus the libFuzzer targets: -DRTW_FUZZ=ON) in its own
-# folder build-asan/ and runs the same suite there, with
+# folder build-asan/ (-O1) and runs the same suite there, but for the
+# real-time UDP sessions (label `realtime`), with
 # EIGEN_MALLOC_ALREADY_ALIGNED set (CMakeLists.txt) and third-party leaks
 # suppressed (tests/sanitizer/lsan.supp). Any sanitizer report fails the test
 # that triggered it. Options for scripts/fuzz.sh: --configure-only,
@@ -28,25 +29,26 @@ if [ "${1:-}" = "--sanitize" ]; then
     esac
   done
   bash scripts/install_deps.sh
-  if [ ! -f "$build/CMakeCache.txt" ]; then
-    launcher=()
-    command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
-    # -O0 keeps the compile time of the Eigen- and Ceres-heavy code with
-    # sanitizers down; line tables keep file:line in the reports. No Python
-    # module: an instrumented extension does not load into the uninstrumented
-    # interpreter (undefined __ubsan_* / __asan_* symbols).
-    cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O0 -gline-tables-only" \
-      -DRTW_FUZZ=ON -DRTW_SANITIZE=ON -DRTW_BUILD_BENCHMARKS=OFF -DRTW_BUILD_PYTHON=OFF \
-      "${launcher[@]}"
-  fi
+  launcher=()
+  command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  # -O1, as libFuzzer's targets: at -O0 the instrumented suite took an hour on
+  # 2 cores and real-time sessions could not keep their rates. Line tables
+  # keep file:line in the reports. No Python module: an instrumented
+  # extension does not load into the uninstrumented interpreter (undefined
+  # __ubsan_* / __asan_* symbols). Configured on every run, so that a folder
+  # made with other flags is brought to these.
+  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
+    -DRTW_FUZZ=ON -DRTW_SANITIZE=ON -DRTW_BUILD_BENCHMARKS=OFF -DRTW_BUILD_PYTHON=OFF \
+    "${launcher[@]}" >/dev/null
   [ $configure_only -eq 1 ] && exit 0
   cmake --build "$build" -j "$jobs"
   export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
   export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
   export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$(pwd)/tests/sanitizer/lsan.supp:print_suppressions=0}
   args=("$@")
-  if [ ${#args[@]} -eq 0 ]; then args=(-LE long); fi
+  # Not the `realtime` sessions: instrumented, their 1 kHz loops fall behind.
+  if [ ${#args[@]} -eq 0 ]; then args=(-LE '^(long|realtime)$'); fi
   cd "$build"
   ctest --output-on-failure -j "$jobs" --timeout 1500 "${args[@]}"
   exit 0

@@ -73,8 +73,21 @@ function(rtw_tests folder)
     target_link_libraries(${target} PRIVATE rtw::twin)
   endif()
   set_target_properties(${target} PROPERTIES UNITY_BUILD ${RTW_UNITY})
-  gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
+  gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST TEST_LIST ${target}_TESTS
                        PROPERTIES LABELS "${label}")
+  # Suites named *RealtimeTest hold sessions that must keep a wall-clock rate
+  # (UDP loops at 1 kHz): they get the label `realtime` as well, which the
+  # sanitizer job leaves out (an instrumented loop cannot keep the rate). The
+  # test names are known only once discovered, so a script included after the
+  # discovery's (in that order) sets the labels.
+  set(relabel "${CMAKE_CURRENT_BINARY_DIR}/${target}_realtime_labels.cmake")
+  file(WRITE "${relabel}"
+       "foreach(t IN LISTS ${target}_TESTS)\n"
+       "  if(t MATCHES \"RealtimeTest\\\\.\")\n"
+       "    set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${label};realtime\")\n"
+       "  endif()\n"
+       "endforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${relabel}")
 endfunction()
 
 # rtw_long_test(<folder> <name> [libs...]): the executable

@@ -3,7 +3,10 @@
 // reference master that runs the palpation task, a silent master that makes
 // the slave hold, bad packets and a flood that are counted and never stall
 // the loop. Timing figures are not checked here (the machines are shared):
-// docs/benchmarks.md has them, from scripts/teleop_loopback.py.
+// docs/benchmarks.md has them, from scripts/teleop_loopback.py. The suite
+// TeleopServeRealtimeTest counts packets and samples of sessions that need
+// the loop to keep its 1 kHz rate (CTest label `realtime`, which the
+// sanitizer job leaves out).
 #include "rtwin/experiments/teleop_serve.h"
 
 #include <atomic>
@@ -58,7 +61,7 @@ ServeResult ServeRawMaster(ServeSession& s, int packets,
 // The operator's clutch (indexing): while the pedal is down the master moves
 // and the slave holds; on release the slave follows again from where it
 // held, without a jump.
-TEST(TeleopServeTest, ClutchHoldsTheSlaveAndReengagesWithoutAJump) {
+TEST(TeleopServeRealtimeTest, ClutchHoldsTheSlaveAndReengagesWithoutAJump) {
   ServeSession s = PrepareServe(Options(1.0));
   const ServeResult result = ServeRawMaster(s, 900, [](int k, teleop::MasterMessage* m) {
     m->position_M = teleop::Vec3(0.02 * 1e-3 * k, 0.0, 0.0);  // 20 mm/s along x
@@ -146,7 +149,7 @@ TEST(TeleopServeTest, NoMasterEndsTheWait) {
 // periods of the timeout, and the palpation metrics come out of the run.
 // Bad packets sent before the master, and a flood from a foreign address
 // during it, are dropped by kind.
-TEST(TeleopServeTest, LoopbackSessionHoldsAndCountsBadPackets) {
+TEST(TeleopServeRealtimeTest, LoopbackSessionHoldsAndCountsBadPackets) {
   ServeSession s = PrepareServe(Options(2.0));
   const UdpAddress server = s.listen;
   ServeResult result;
@@ -243,7 +246,7 @@ TEST(TeleopServeTest, FreshStreamResumesAfterHold) {
 
 // The training box with both arms, each driven by its own master (named in
 // its messages); a message that names no arm goes nowhere.
-TEST(TeleopServeTest, TrainingBoxServesBothArms) {
+TEST(TeleopServeRealtimeTest, TrainingBoxServesBothArms) {
   ServeOptions o = Options(2.0);
   o.scene = ServeScene::kTrainingBox;
   o.arms = {"left", "right"};
