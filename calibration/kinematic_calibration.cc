@@ -226,8 +226,9 @@ bool KeyMatches(const std::string& key, const std::string& name) {
   if (name == key) return true;
   if (name.size() <= key.size() || name.compare(0, key.size(), key) != 0) return false;
   const char next = name[key.size()];
-  return next == '.' || std::isdigit(static_cast<unsigned char>(next)) ||
-         (key.back() == '.');
+  // key is not empty here unless name is: "" matches no name.
+  return !key.empty() && (next == '.' || std::isdigit(static_cast<unsigned char>(next)) ||
+                          key.back() == '.');
 }
 
 std::vector<double> Vec(std::initializer_list<double> v) { return std::vector<double>(v); }

@@ -161,6 +161,9 @@ TEST(KinematicCalibrationTest, FrozenParametersStayNominalAndAreReportedAsFrozen
   }
   RTW_EXPECT_THROWS_MESSAGE(MatchParameters("bogus"), OptionError,
       "^freeze: 'bogus' matches no calibration parameter \\(names: d1, A2\\.x, fulcrum\\.z, offset\\.leg1, offset\\.motor2, coupling\\.yaw\\.motor1, registration, tool\\.rx, \\.\\.\\.; a prefix such as 'A', 'coupling' or 'offset\\.motor' selects a group\\)");
+  // An empty key matches nothing (it read past the key's start before, a
+  // finding of the perturbation fuzz target).
+  RTW_EXPECT_THROWS_MESSAGE(MatchParameters(""), OptionError, "^freeze: '' matches no calibration parameter");
   EXPECT_EQ(MatchParameters("A").size(), 9u);
   EXPECT_EQ(MatchParameters("offset.motor").size(), 3u);
   EXPECT_EQ(MatchParameters("registration").size(), 6u);
