@@ -4,6 +4,7 @@
 // the speed ratios and KDL's success rate. Not a test: read the ratios.
 //
 //   build/bench/kinematics_bench [--benchmark_min_time=...]
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -108,6 +109,32 @@ void BM_RtwIkBatchAvx2(benchmark::State& state) { RunBatch(state, IkBatchPath::k
 BENCHMARK(BM_RtwIkBatchAvx2);
 void BM_RtwIkBatchScalar(benchmark::State& state) { RunBatch(state, IkBatchPath::kScalar); }
 BENCHMARK(BM_RtwIkBatchScalar);
+
+// SolveIkRows (what Python's rtwin.ik and its out= arrays run) over the same
+// poses as quaternion rows, into status bytes and 12-joint rows.
+void BM_RtwIkRows(benchmark::State& state) {
+  const SlaveGeometry g = ReferenceGeometry();
+  const auto& poses = Poses();
+  std::vector<double> rows;
+  for (const Pose<double>& X : poses) {
+    const Eigen::Quaterniond q = QuaternionFromRotation(X.R);
+    rows.insert(rows.end(), {X.p.x(), X.p.y(), X.p.z(), q.w(), q.x(), q.y(), q.z()});
+  }
+  std::vector<std::uint8_t> status(poses.size());
+  std::vector<double> joints(12 * poses.size());
+  for (auto _ : state) {
+    SolveIkRows(g, rows.data(), poses.size(), IkRowsOptions(), status.data(), joints.data());
+    benchmark::DoNotOptimize(joints.data());
+    benchmark::ClobberMemory();
+  }
+  std::size_t failures = 0;
+  for (const std::uint8_t c : status) failures += c != 0;
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(poses.size()));
+  state.counters["poses_per_iteration"] = static_cast<double>(poses.size());
+  state.counters["success_rate"] =
+      1.0 - static_cast<double>(failures) / static_cast<double>(poses.size());
+}
+BENCHMARK(BM_RtwIkRows);
 
 void BM_RtwIkExactLegs(benchmark::State& state) {
   const SlaveGeometry g = ReferenceGeometry();
@@ -256,6 +283,11 @@ int main(int argc, char** argv) {
   ratio("BM_KdlIkSerial", "BM_RtwIkBatchAvx2");
   ratio("BM_RtwIk", "BM_RtwIkBatchAvx2");
   ratio("BM_RtwIkBatchScalar", "BM_RtwIkBatchAvx2");
+  if (t.count("BM_RtwIkRows") && t.count("BM_RtwIkBatchAvx2")) {
+    std::printf("  BM_RtwIkRows / BM_RtwIkBatchAvx2 = %.2f (CPU time; wall clock %.2f)\n",
+                t.at("BM_RtwIkRows") / t.at("BM_RtwIkBatchAvx2"),
+                wall.at("BM_RtwIkRows") / wall.at("BM_RtwIkBatchAvx2"));
+  }
   std::printf("  AVX2 kernel on this CPU: %s\n", rtw::IkBatchAvx2Available() ? "yes" : "no");
   std::printf("  goals: BM_RtwIk <= 0.5 us/pose; KDL serial / BM_RtwIk >= 120x; "
               "BM_RtwIkBatchAvx2 <= 0.1 us/pose; KDL serial / BM_RtwIkBatchAvx2 >= 500x; "

@@ -11,18 +11,12 @@
 #include "cli/core_commands.h"
 #include "rtwin/src/base/csv.h"
 #include "rtwin/src/kinematics.h"
+#include "rtwin/src/kinematics_batch.h"
 
 namespace rtw::cli {
 namespace {
 
-constexpr double kQuaternionTolerance = 1e-6;
-
-// Statuses after which every joint was computed (only a limit is violated).
-bool JointsComputed(Status s) {
-  return s == Status::kOk || s == Status::kLegStrokeExceeded ||
-         s == Status::kYawOutOfRange || s == Status::kRollOutOfRange ||
-         s == Status::kGrossRotationOutOfRange;
-}
+constexpr double kQuaternionTolerance = kPoseQuaternionTolerance;
 
 std::string Num(double x) { return std::isfinite(x) ? fmt::format("{:.17g}", x) : "nan"; }
 
@@ -40,12 +34,12 @@ std::vector<Pose<double>> ReadPoses(const std::string& path, bool normalize) {
     Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
     const double norm = q.norm();
     if (std::abs(norm - 1.0) > kQuaternionTolerance) {
-      if (!normalize || norm < 1e-9) {
+      if (!normalize || norm < kMinPoseQuaternionNorm) {
         table.Fail(row, col[3],
                    fmt::format("quaternion (qw,qx,qy,qz) has norm {:.9g}, off unit "
                                "by {:.3g} > {:g}{}",
                                norm, std::abs(norm - 1.0), kQuaternionTolerance,
-                               norm < 1e-9 ? "" : " (pass --normalize to normalise it)"));
+                               norm < kMinPoseQuaternionNorm ? "" : " (pass --normalize to normalise it)"));
       }
     }
     q.normalize();

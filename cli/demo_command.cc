@@ -58,10 +58,7 @@ void AddDemoCommand(CLI::App* app) {
         options.previous = have_previous ? &previous : nullptr;
         IkSolution<double> ik = SolveIk(g, s.X, options);
         ++statuses[ik.status];
-        if (ik.status == Status::kOk || ik.status == Status::kYawOutOfRange ||
-            ik.status == Status::kRollOutOfRange ||
-            ik.status == Status::kGrossRotationOutOfRange ||
-            ik.status == Status::kLegStrokeExceeded) {
+        if (JointsComputed(ik.status)) {
           if (have_previous) UnwrapMultiTurn(previous, &ik.q);
           previous = ik.q;
           have_previous = true;

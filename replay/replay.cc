@@ -127,10 +127,7 @@ void SetNaN(SlaveJoints<double>* q) {
 
 }  // namespace
 
-bool Solved(Status s) {
-  return s == Status::kOk || s == Status::kLegStrokeExceeded || s == Status::kYawOutOfRange ||
-         s == Status::kRollOutOfRange || s == Status::kGrossRotationOutOfRange;
-}
+bool Solved(Status s) { return JointsComputed(s); }
 
 std::vector<Pose<double>> WristPoses(const ResolvedArm& arm, const Stream& stream) {
   const Pose<double> X_FX = arm.X_FX();

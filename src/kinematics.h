@@ -51,6 +51,13 @@ enum class Status {
 const char* StatusWord(Status status);
 // The inverse of StatusWord; nullopt for an unknown word.
 std::optional<Status> StatusFromWord(const std::string& word);
+// Whether an IK that ended with `status` computed every joint (only a limit
+// is violated, or none).
+constexpr bool JointsComputed(Status status) {
+  return status == Status::kOk || status == Status::kLegStrokeExceeded ||
+         status == Status::kYawOutOfRange || status == Status::kRollOutOfRange ||
+         status == Status::kGrossRotationOutOfRange;
+}
 
 // Leg-length model.
 enum class LegModel {

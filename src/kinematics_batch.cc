@@ -38,6 +38,8 @@ internal::BatchGeometry KernelGeometry(const SlaveGeometry& g) {
   b.yaw_singular_tolerance = internal::kYawSingularTolerance;
   b.subproblem_tolerance = kSubproblemTolerance;
   b.branch_slack = internal::kBranchSlack;
+  b.quaternion_tolerance = kPoseQuaternionTolerance;
+  b.min_quaternion_norm = kMinPoseQuaternionNorm;
   return b;
 }
 
@@ -133,6 +135,74 @@ std::size_t SolveIkBatch(const SlaveGeometry& g, const Pose<double>* X_FE, std::
   }
 #endif
   return solved;
+}
+
+bool ValidPoseRow(const double* v, bool normalize) {
+  bool finite = true;
+  for (int c = 0; c < 7; ++c) finite &= std::isfinite(v[c]);
+  if (!finite) return false;
+  const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+  return std::abs(norm - 1.0) <= kPoseQuaternionTolerance || (normalize && norm >= kMinPoseQuaternionNorm);
+}
+
+Pose<double> PoseFromRow(const double* v) {
+  Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
+  q.normalize();
+  return PoseFromQuaternion(Eigen::Vector3d(v[0], v[1], v[2]), q);
+}
+
+namespace {
+
+void PutJoints(const SlaveJoints<double>& q, Status status, std::uint8_t* s, double* out) {
+  *s = static_cast<std::uint8_t>(status);
+  if (!JointsComputed(status)) {
+    for (int c = 0; c < 12; ++c) out[c] = std::nan("");
+    return;
+  }
+  for (int i = 0; i < 3; ++i) out[i] = q.l[i];
+  for (int i = 0; i < 6; ++i) out[3 + i] = q.t[i];
+  out[9] = q.m4;
+  out[10] = q.m5;
+  out[11] = q.m6;
+}
+
+}  // namespace
+
+std::size_t SolveIkRows(const SlaveGeometry& g, const double* rows, std::size_t n,
+                        const IkRowsOptions& options, std::uint8_t* status, double* joints) {
+  IkSolution<double> s;
+  const auto put = [&](std::size_t k, const IkSolution<double>& solution) {
+    PutJoints(solution.q, solution.status, status + k, joints + 12 * k);
+  };
+#if defined(RTW_IK_AVX2_KERNEL)
+  if (ResolveIkBatchPath(g, options.ik, options.path) == IkBatchPath::kAvx2) {
+    // The kernel checks and converts the rows itself; a lane it leaves is
+    // solved by SolveIk from the same pose.
+    const internal::BatchGeometry bg = KernelGeometry(g);
+    constexpr std::size_t kBlock = 64;
+    internal::BatchLane lanes[kBlock];
+    for (std::size_t begin = 0; begin < n; begin += kBlock) {
+      const std::size_t size = std::min(kBlock, n - begin);
+      const std::size_t count =
+          internal::SolveIkRowsAvx2(bg, rows + 7 * begin, size, options.normalize, lanes);
+      for (std::size_t j = 0; j < count; ++j) {
+        if (lanes[j].ok) {
+          FromLane(g, lanes[j], options.ik.check_limits, &s);
+        } else {
+          s = SolveIk(g, PoseFromRow(rows + 7 * (begin + j)), options.ik);
+        }
+        put(begin + j, s);
+      }
+      if (count < size) return begin + count;
+    }
+    return n;
+  }
+#endif
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!ValidPoseRow(rows + 7 * k, options.normalize)) return k;
+    put(k, SolveIk(g, PoseFromRow(rows + 7 * k), options.ik));
+  }
+  return n;
 }
 
 std::vector<IkSolution<double>> SolveIkBatch(const SlaveGeometry& g,

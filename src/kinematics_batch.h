@@ -12,6 +12,7 @@
 #define RTW_SRC_KINEMATICS_BATCH_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "rtwin/src/kinematics.h"
@@ -48,6 +49,34 @@ std::vector<IkSolution<double>> SolveIkBatch(const SlaveGeometry& geometry,
                                              const std::vector<Pose<double>>& X_FE,
                                              const IkOptions& options = {},
                                              IkBatchPath path = IkBatchPath::kAuto);
+
+// Pose rows as `rtwin ik` and Python's rtwin.ik read them: row k of the
+// row-major n x 7 array `rows` is X_FE as x, y, z (m) and a quaternion qw,
+// qx, qy, qz.
+struct IkRowsOptions {
+  IkOptions ik;            // the options of SolveIk
+  bool normalize = false;  // accept any quaternion norm >= 1e-9 (normalised)
+  IkBatchPath path = IkBatchPath::kAuto;
+};
+
+// A row is valid when its 7 numbers are finite and its quaternion is unit
+// to kPoseQuaternionTolerance (with normalize: of norm at least
+// kMinPoseQuaternionNorm).
+inline constexpr double kPoseQuaternionTolerance = 1e-6;
+inline constexpr double kMinPoseQuaternionNorm = 1e-9;
+bool ValidPoseRow(const double* row, bool normalize);
+
+// The pose of a valid row, the quaternion normalised.
+Pose<double> PoseFromRow(const double* row);
+
+// For each valid row k < n: status[k] = SolveIk(geometry, PoseFromRow(row k),
+// options.ik).status and joints[12 k ...] its joints l1, l2, l3 (m), t1..t6
+// (rad), m4 (m), m5, m6 (rad), NaN where JointsComputed is false. On the
+// AVX2 path the kernel checks and converts the rows too, results bit for bit
+// equal. Stops at the first invalid row and returns its index (the output
+// from there on is not written); returns n when all are valid. One thread.
+std::size_t SolveIkRows(const SlaveGeometry& geometry, const double* rows, std::size_t n,
+                        const IkRowsOptions& options, std::uint8_t* status, double* joints);
 
 }  // namespace rtw
 

@@ -136,13 +136,55 @@ inline void MatVec(const V R[9], const V a[3], V out[3]) {
   out[2] = R[2] * a[0] + (R[5] * a[1] + R[8] * a[2]);
 }
 
+// Element e of eight rows of doubles.
+inline V Gather(const double* const row[kLanes], int e) {
+  return {_mm256_set_pd(row[3][e], row[2][e], row[1][e], row[0][e]),
+          _mm256_set_pd(row[7][e], row[6][e], row[5][e], row[4][e])};
+}
+
+void SolveLoaded(const BatchGeometry& g, const V X[12], BatchLane* const lane[kLanes]);
+
 void Solve(const BatchGeometry& g, const double* const pose[kLanes], BatchLane* const lane[kLanes]) {
-  // Load the poses, element by element.
   V X[12];
-  for (int e = 0; e < 12; ++e) {
-    X[e] = {_mm256_set_pd(pose[3][e], pose[2][e], pose[1][e], pose[0][e]),
-            _mm256_set_pd(pose[7][e], pose[6][e], pose[5][e], pose[4][e])};
+  for (int e = 0; e < 12; ++e) X[e] = Gather(pose, e);
+  SolveLoaded(g, X, lane);
+}
+
+// Eight pose rows x, y, z, qw, qx, qy, qz: each checked as ValidPoseRow
+// (bit k of the result set when row k is not valid) and turned into R_FE as
+// PoseFromRow does, with Eigen's operations in Eigen's order (the norm of
+// the check summed left to right; Quaternion::normalize's squared norm as
+// its packets sum it, (x^2 + z^2) + (y^2 + w^2), and a division of each
+// coefficient by its square root; toRotationMatrix's products and sums).
+int SolveRows(const BatchGeometry& g, const double* const row[kLanes], bool normalize,
+              BatchLane* const lane[kLanes]) {
+  V v[7];
+  M finite = Not(NoLanes());
+  for (int c = 0; c < 7; ++c) {
+    v[c] = Gather(row, c);
+    finite = And(finite, Finite(v[c]));
   }
+  const V norm = Sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+  M valid = Le(Abs(norm - Set(1.0)), Set(g.quaternion_tolerance));
+  if (normalize) valid = Or(valid, Ge(norm, Set(g.min_quaternion_norm)));
+  valid = And(valid, finite);
+  const V w = v[3], x = v[4], y = v[5], z = v[6];
+  const V n = Sqrt((x * x + z * z) + (y * y + w * w));
+  const V qw = w / n, qx = x / n, qy = y / n, qz = z / n;
+  const V tx = Set(2.0) * qx, ty = Set(2.0) * qy, tz = Set(2.0) * qz;
+  const V twx = tx * qw, twy = ty * qw, twz = tz * qw;
+  const V txx = tx * qx, txy = ty * qx, txz = tz * qx;
+  const V tyy = ty * qy, tyz = tz * qy, tzz = tz * qz;
+  const V one = Set(1.0);
+  const V X[12] = {one - (tyy + tzz), txy + twz, txz - twy,          // column 0
+                   txy - twz,         one - (txx + tzz), tyz + twx,  // column 1
+                   txz + twy,         tyz - twx, one - (txx + tyy),  // column 2
+                   v[0],              v[1],      v[2]};
+  SolveLoaded(g, X, lane);
+  return Bits(Not(valid));
+}
+
+void SolveLoaded(const BatchGeometry& g, const V X[12], BatchLane* const lane[kLanes]) {
   const V* R = X;      // R_FE, column-major: R(i, j) = R[i + 3 j]
   const V* pe = X + 9;  // p_FoEo_F
   M bad = NoLanes();  // lanes that leave the regular path
@@ -337,6 +379,26 @@ void Solve(const BatchGeometry& g, const double* const pose[kLanes], BatchLane* 
 }
 
 }  // namespace
+
+std::size_t SolveIkRowsAvx2(const BatchGeometry& g, const double* rows, std::size_t n,
+                            bool normalize, BatchLane* out) {
+  for (std::size_t k = 0; k < n; k += kLanes) {
+    BatchLane spare[kLanes];
+    const double* row[kLanes];
+    BatchLane* lane[kLanes];
+    for (int j = 0; j < kLanes; ++j) {
+      const bool inside = k + j < n;
+      row[j] = rows + 7 * (inside ? k + j : n - 1);
+      lane[j] = inside ? out + k + j : &spare[j];
+    }
+    const int invalid = SolveRows(g, row, normalize, lane);
+    if (invalid != 0) {
+      const std::size_t first = k + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(invalid)));
+      if (first < n) return first;
+    }
+  }
+  return n;
+}
 
 void SolveIkApproxAvx2(const BatchGeometry& g, const double* poses, std::size_t stride,
                        std::size_t n, BatchLane* out) {

@@ -28,6 +28,8 @@ struct BatchGeometry {
   double yaw_singular_tolerance; // internal::kYawSingularTolerance
   double subproblem_tolerance;   // kSubproblemTolerance
   double branch_slack;           // internal::kBranchSlack
+  double quaternion_tolerance;   // kPoseQuaternionTolerance
+  double min_quaternion_norm;    // the smallest norm normalize accepts
 };
 
 // One pose's solution on the regular path of SolveIkBranch (default branch,
@@ -46,6 +48,13 @@ struct BatchLane {
 // then p_FoEo_F), eight at a time. Requires AVX2 (IkBatchAvx2Available).
 void SolveIkApproxAvx2(const BatchGeometry& g, const double* poses, std::size_t stride,
                        std::size_t n, BatchLane* out);
+
+// The rows x, y, z, qw, qx, qy, qz of SolveIkRows (kinematics_batch.h),
+// eight at a time: each checked as ValidPoseRow and solved from the pose
+// PoseFromRow makes, bit for bit. Returns the index of the first invalid row
+// (the lanes of it and after it are not meaningful), n when none.
+std::size_t SolveIkRowsAvx2(const BatchGeometry& g, const double* rows, std::size_t n,
+                            bool normalize, BatchLane* out);
 
 }  // namespace rtw::internal
 

@@ -29,7 +29,7 @@
 namespace rtw::python {
 namespace {
 
-constexpr double kQuaternionTolerance = 1e-6;  // as `rtwin ik`
+constexpr double kQuaternionTolerance = kPoseQuaternionTolerance;  // as `rtwin ik`
 constexpr int kMaxJobs = 1024;                 // as `rtwin replay --jobs`
 constexpr const char* kPoseColumns[7] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
 constexpr const char* kJointColumns[12] = {"l1", "l2", "l3", "t1", "t2", "t3",
@@ -38,12 +38,6 @@ constexpr const char* kJointColumns[12] = {"l1", "l2", "l3", "t1", "t2", "t3",
 using PoseArray = nb::ndarray<const double, nb::shape<-1, 7>, nb::c_contig, nb::device::cpu>;
 using JointArray = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using StatusArray = nb::ndarray<const std::uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-
-// Statuses after which every joint was computed (only a limit is violated).
-bool JointsComputed(Status s) {
-  return s == Status::kOk || s == Status::kLegStrokeExceeded || s == Status::kYawOutOfRange ||
-         s == Status::kRollOutOfRange || s == Status::kGrossRotationOutOfRange;
-}
 
 LegModel Legs(bool exact) { return exact ? LegModel::kExact : LegModel::kApproximate; }
 
@@ -63,24 +57,18 @@ void CheckPoseRow(const double* v, std::ptrdiff_t k, bool normalize) {
     }
   }
   const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-  if (std::abs(norm - 1.0) > kQuaternionTolerance && (!normalize || norm < 1e-9)) {
+  if (std::abs(norm - 1.0) > kQuaternionTolerance && (!normalize || norm < kMinPoseQuaternionNorm)) {
     throw std::invalid_argument(fmt::format(
         "{} (qw,qx,qy,qz): quaternion has norm {:.9g}, off unit by {:.3g} > {:g}{}", where(-1),
         norm, std::abs(norm - 1.0), kQuaternionTolerance,
-        norm < 1e-9 || k < 0 ? "" : " (pass normalize=True to normalise it)"));
+        norm < kMinPoseQuaternionNorm || k < 0 ? "" : " (pass normalize=True to normalise it)"));
   }
 }
 
 // The pose of a checked row (the quaternion normalised, as `rtwin ik`).
-Pose<double> PoseRow(const double* v) {
-  Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
-  q.normalize();
-  return PoseFromQuaternion(Eigen::Vector3d(v[0], v[1], v[2]), q);
-}
-
 Pose<double> PoseRow(const double* v, std::ptrdiff_t k, bool normalize) {
   CheckPoseRow(v, k, normalize);
-  return PoseRow(v);
+  return PoseFromRow(v);
 }
 
 void PutJoints(const SlaveJoints<double>& q, bool computed, double* out) {
@@ -90,23 +78,13 @@ void PutJoints(const SlaveJoints<double>& q, bool computed, double* out) {
   for (int c = 0; c < 12; ++c) out[c] = computed ? v[c] : nan;
 }
 
-// A row is valid when finite with a unit quaternion (to 1e-6; any non-zero
-// norm with `normalize`): the test of CheckPoseRow without the message.
-bool ValidPoseRow(const double* v, bool normalize) {
-  bool finite = true;
-  for (int c = 0; c < 7; ++c) finite &= std::isfinite(v[c]);
-  if (!finite) return false;
-  const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-  return std::abs(norm - 1.0) <= kQuaternionTolerance || (normalize && norm >= 1e-9);
-}
-
 using StatusOut = nb::ndarray<std::uint8_t, nb::shape<-1>, nb::c_contig, nb::device::cpu>;
 using JointOut = nb::ndarray<double, nb::shape<-1, 12>, nb::c_contig, nb::device::cpu>;
 
-// One pass over the poses, writing straight into the numpy buffers: check
-// the rows of a block, solve them with the kernel BM_RtwIkBatchAvx2 times
-// (SolveIkBatch, equal to SolveIk), store each status byte and 12 joints. A bad row stops its block; the first bad row overall
-// is reported after the loop (the caller drops the partly written output).
+// One pass over the poses, writing straight into the numpy buffers
+// (SolveIkRows: the kernel BM_RtwIkBatchAvx2 times, equal to SolveIk). A bad
+// row stops its chunk; the first bad row overall is reported after the loop
+// (the caller drops the partly written output).
 nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, bool check_limits,
              bool normalize, int jobs, const nb::handle& out) {
   // 0 is all cores; more threads than this machine class has are a mistake.
@@ -152,33 +130,21 @@ nb::tuple Ik(const PoseArray& poses, const nb::handle& geometry, bool exact, boo
   {
     nb::gil_scoped_release release;
     const double* in = poses.data();
-    IkOptions options;
-    options.legs = Legs(exact);
-    options.check_limits = check_limits;
+    IkRowsOptions options;
+    options.ik.legs = Legs(exact);
+    options.ik.check_limits = check_limits;
+    options.normalize = normalize;
     ParallelFor(count, jobs > 0 ? jobs : HardwareJobs(), 4096,
                 [&](std::int64_t begin, std::int64_t end) {
-                  constexpr std::int64_t kBlock = 256;
-                  std::vector<Pose<double>> X(kBlock);
-                  std::vector<IkSolution<double>> s(kBlock);
-                  for (std::int64_t b = begin; b < end; b += kBlock) {
-                    if (b > first_bad.load(std::memory_order_relaxed)) return;
-                    const std::int64_t m = std::min(kBlock, end - b);
-                    for (std::int64_t j = 0; j < m; ++j) {
-                      const double* row = in + 7 * (b + j);
-                      if (!ValidPoseRow(row, normalize)) {
-                        const std::int64_t k = b + j;
-                        std::int64_t seen = first_bad.load();
-                        while (k < seen && !first_bad.compare_exchange_weak(seen, k)) {
-                        }
-                        return;
-                      }
-                      X[j] = PoseRow(row);
-                    }
-                    SolveIkBatch(g, X.data(), static_cast<std::size_t>(m), options, s.data());
-                    for (std::int64_t j = 0; j < m; ++j) {
-                      const std::int64_t k = b + j;
-                      status[k] = static_cast<std::uint8_t>(s[j].status);
-                      PutJoints(s[j].q, JointsComputed(s[j].status), joints + 12 * k);
+                  if (begin > first_bad.load(std::memory_order_relaxed)) return;
+                  const auto b = static_cast<std::size_t>(begin);
+                  const std::size_t size = static_cast<std::size_t>(end - begin);
+                  const std::size_t done =
+                      SolveIkRows(g, in + 7 * b, size, options, status + b, joints + 12 * b);
+                  if (done < size) {
+                    const auto k = static_cast<std::int64_t>(b + done);
+                    std::int64_t seen = first_bad.load();
+                    while (k < seen && !first_bad.compare_exchange_weak(seen, k)) {
                     }
                   }
                 });

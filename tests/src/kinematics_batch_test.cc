@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -154,6 +155,97 @@ TEST_P(KinematicsBatchTest, PathResolution) {
     EXPECT_THROW(ResolveIkBatchPath(g_, IkOptions(), IkBatchPath::kAvx2), std::runtime_error);
   }
   EXPECT_EQ(SolveIkBatch(g_, std::vector<Pose<double>>{}).size(), 0u);
+}
+
+// Quaternion rows (x, y, z, qw, qx, qy, qz) of the finite poses, the
+// quaternion scaled by `scale`.
+std::vector<double> Rows(const std::vector<Pose<double>>& poses, double scale) {
+  std::vector<double> rows;
+  for (const Pose<double>& X : poses) {
+    if (!X.p.allFinite()) continue;
+    const Eigen::Quaterniond q = QuaternionFromRotation(X.R);
+    rows.insert(rows.end(), {X.p.x(), X.p.y(), X.p.z(), scale * q.w(), scale * q.x(),
+                             scale * q.y(), scale * q.z()});
+  }
+  return rows;
+}
+
+// SolveIkRows: each row's status and 12 joints are SolveIk's of the row's
+// pose, bit for bit, on both paths and with the limits off; NaN joints where
+// the status computes none.
+TEST_P(KinematicsBatchTest, RowsEqualSolveIkOfTheirPose) {
+  const std::vector<double> rows = Rows(Poses(g_, 1500, 1501), 1.0);
+  const std::size_t n = rows.size() / 7;
+  std::vector<IkRowsOptions> option_sets(3);
+  option_sets[1].ik.check_limits = false;
+  option_sets[2].path = IkBatchPath::kScalar;
+  std::vector<int> seen(static_cast<int>(Status::kSingular) + 1, 0);
+  for (std::size_t o = 0; o < option_sets.size(); ++o) {
+    std::vector<std::uint8_t> status(n, 255);
+    std::vector<double> joints(12 * n, 7.0);
+    ASSERT_EQ(SolveIkRows(g_, rows.data(), n, option_sets[o], status.data(), joints.data()), n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const IkSolution<double> s = SolveIk(g_, PoseFromRow(&rows[7 * k]), option_sets[o].ik);
+      ASSERT_EQ(status[k], static_cast<std::uint8_t>(s.status)) << "options " << o << " row " << k;
+      ++seen[status[k]];
+      const double want[12] = {s.q.l[0], s.q.l[1], s.q.l[2], s.q.t[0], s.q.t[1], s.q.t[2],
+                               s.q.t[3], s.q.t[4], s.q.t[5], s.q.m4,   s.q.m5,   s.q.m6};
+      for (int c = 0; c < 12; ++c) {
+        const double got = joints[12 * k + c];
+        if (JointsComputed(s.status)) {
+          ASSERT_EQ(Bits(got), Bits(want[c])) << "options " << o << " row " << k << " col " << c;
+        } else {
+          ASSERT_TRUE(std::isnan(got)) << "row " << k << " col " << c;
+        }
+      }
+    }
+  }
+  EXPECT_GT(seen[static_cast<int>(Status::kOk)], 1000);
+  EXPECT_GT(seen[static_cast<int>(Status::kOutOfReach)], 0);
+}
+
+// An invalid row (not finite, a quaternion off unit) stops the solve there:
+// its index comes back and the rows before it are solved; with normalize a
+// scaled quaternion is accepted and gives the unit one's answer.
+TEST_P(KinematicsBatchTest, RowsStopAtTheFirstInvalidRow) {
+  const std::vector<Pose<double>> poses = Poses(g_, 200, 0);
+  std::vector<double> rows = Rows(poses, 1.0);
+  const std::size_t n = rows.size() / 7;
+  std::vector<std::uint8_t> status(n, 255);
+  std::vector<double> joints(12 * n, 7.0);
+  for (IkBatchPath path : {IkBatchPath::kAuto, IkBatchPath::kScalar}) {
+    IkRowsOptions options;
+    options.path = path;
+    for (const auto& [k, c, v] : {std::tuple<std::size_t, int, double>{70, 2, NAN},
+                                  {130, 5, INFINITY}, {3, 3, 1.001}, {64, 0, -INFINITY},
+                                  {n - 1, 6, NAN}}) {
+      std::vector<double> bad = rows;
+      bad[7 * k + c] = v;
+      std::fill(status.begin(), status.end(), 255);
+      EXPECT_EQ(SolveIkRows(g_, bad.data(), n, options, status.data(), joints.data()), k)
+          << IkBatchPathWord(path);
+      EXPECT_FALSE(ValidPoseRow(&bad[7 * k], false));
+      for (std::size_t i = 0; i < k; ++i) EXPECT_NE(status[i], 255) << "row " << i;
+      EXPECT_EQ(status[k], 255);
+    }
+  }
+  const std::vector<double> scaled = Rows(poses, 3.0);
+  EXPECT_EQ(SolveIkRows(g_, scaled.data(), n, IkRowsOptions(), status.data(), joints.data()), 0u);
+  IkRowsOptions normalize;
+  normalize.normalize = true;
+  std::vector<std::uint8_t> status2(n);
+  std::vector<double> joints2(12 * n);
+  ASSERT_EQ(SolveIkRows(g_, scaled.data(), n, normalize, status2.data(), joints2.data()), n);
+  ASSERT_EQ(SolveIkRows(g_, rows.data(), n, IkRowsOptions(), status.data(), joints.data()), n);
+  for (std::size_t k = 0; k < n; ++k) {
+    EXPECT_EQ(status2[k], status[k]);
+    for (int c = 0; c < 12 && JointsComputed(static_cast<Status>(status[k])); ++c) {
+      EXPECT_NEAR(joints2[12 * k + c], joints[12 * k + c], 1e-12) << "row " << k;
+    }
+  }
+  std::vector<double> zero = rows;
+  for (int c = 3; c < 7; ++c) zero[7 * 5 + c] = 0.0;
+  EXPECT_EQ(SolveIkRows(g_, zero.data(), n, normalize, status2.data(), joints2.data()), 5u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Geometries, KinematicsBatchTest, ::testing::Bool(),
