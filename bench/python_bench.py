@@ -3,9 +3,10 @@
 
 1. Python ``rtwin.ik`` over 1 M poses (one thread, numpy in and out) against
    the per-pose time of ``build/bench/kinematics_bench``'s batch
-   (BM_RtwIkBatchAvx2, SolveIkBatch; the scalar path without AVX2), run in
-   the same process tree right before. Target: within 1.2x. Wall and CPU
-   times are both printed: on a loaded machine the CPU time is the fairer.
+   (BM_RtwIkBatchAvx2, SolveIkBatch; the scalar path without AVX2), in
+   paired rounds (C++, then Python with new arrays and with out= arrays):
+   the geometric mean of the rounds' CPU-time ratios with a 95 % interval.
+   Target: within 1.2x.
 2. A replay batch on a local cluster with 2 workers against 1 worker, same
    trials, fresh caches, cluster start-up excluded. Target: >= 1.7x on 2
    cores.
@@ -38,13 +39,13 @@ import rtwin  # noqa: E402
 import rtwin.batch  # noqa: E402
 
 
-def cpp_ik_per_pose(build):
+def cpp_ik_per_pose(build, min_time=1.0, repetitions=3):
     exe = os.path.join(build, "bench", "kinematics_bench")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "bench.json")
         subprocess.run([exe, "--benchmark_filter=^BM_RtwIkBatchAvx2$|^BM_RtwIkBatchScalar$",
-                        "--benchmark_repetitions=3",
-                        "--benchmark_min_time=1", f"--benchmark_out={out}",
+                        f"--benchmark_repetitions={repetitions}",
+                        f"--benchmark_min_time={min_time}", f"--benchmark_out={out}",
                         "--benchmark_out_format=json"], capture_output=True, check=True)
         with open(out) as f:
             runs = [b for b in json.load(f)["benchmarks"] if b.get("run_type") == "iteration"
@@ -56,6 +57,16 @@ def cpp_ik_per_pose(build):
     per = runs[0]["poses_per_iteration"]
     return (min(b["real_time"] for b in runs) * unit / per,
             min(b["cpu_time"] for b in runs) * unit / per)
+
+
+def ratio_interval(ratios):
+    """Geometric mean of paired ratios with its 95 % t interval (on the logs)."""
+    from scipy import stats
+
+    logs = np.log(np.asarray(ratios))
+    mean = logs.mean()
+    half = stats.t.ppf(0.975, len(logs) - 1) * logs.std(ddof=1) / np.sqrt(len(logs))
+    return np.exp(mean), np.exp(mean - half), np.exp(mean + half)
 
 
 def sample_poses(n, seed=42):
@@ -135,22 +146,36 @@ def main():
     ap.add_argument("--trials", type=int, default=16)
     ap.add_argument("--duration", type=float, default=300, help="s per batch trial")
     ap.add_argument("--tiny", type=int, default=60, help="tasks of the overhead run")
+    ap.add_argument("--rounds", type=int, default=9, help="paired rounds of the ik comparison")
     ap.add_argument("--ik-only", action="store_true", help="only the ik comparison")
     ap.add_argument("--batch-only", action="store_true", help="skip the ik comparison")
     a = ap.parse_args()
+    if not 2 <= a.rounds <= 100:
+        ap.error(f"--rounds: must be in [2, 100] (got {a.rounds})")
+    if not 1000 <= a.poses <= 10_000_000:
+        ap.error(f"--poses: must be in [1000, 10000000] (got {a.poses})")
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()} (before)")
 
     if not a.batch_only:
-        cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build)
+        # Paired: each round times the C++ batch, then Python with new
+        # arrays and with out= arrays, so that a burst of load on a shared
+        # machine hits a pair, not one side; the ratio of each pair (CPU
+        # time), its geometric mean over the rounds and a 95 % interval.
         poses = sample_poses(a.poses)
-        print(f"ik: C++ SolveIkBatch {cpp_wall * 1e9:.0f} ns/pose wall, {cpp_cpu * 1e9:.0f} ns/pose "
-              "CPU")
+        ratios = {False: [], True: []}
+        for r in range(a.rounds):
+            cpp_wall, cpp_cpu = cpp_ik_per_pose(a.build, min_time=0.3, repetitions=1)
+            line = f"ik round {r + 1}: C++ SolveIkBatch {cpp_cpu * 1e9:.0f} ns/pose CPU"
+            for reuse, what in ((False, "new arrays"), (True, "out=")):
+                py_wall, py_cpu, ok = python_ik_per_pose(poses, repeats=1, reuse=reuse)
+                ratios[reuse].append(py_cpu / cpp_cpu)
+                line += (f"; Python ({what}) {py_cpu * 1e9:.0f} ns/pose CPU, ok {100 * ok:.1f}%, "
+                         f"ratio {py_cpu / cpp_cpu:.2f}")
+            print(line)
         for reuse, what in ((False, "new output arrays"), (True, "out= reused arrays")):
-            py_wall, py_cpu, ok = python_ik_per_pose(poses, reuse=reuse)
-            print(f"ik: Python rtwin.ik over {len(poses)} poses, {what}: {py_wall * 1e9:.0f} "
-                  f"ns/pose wall, {py_cpu * 1e9:.0f} ns/pose CPU (ok {100 * ok:.1f}%); ratio "
-                  f"Python/C++ {py_wall / cpp_wall:.2f} wall, {py_cpu / cpp_cpu:.2f} CPU (target "
-                  "<= 1.2)")
+            g, lo, hi = ratio_interval(ratios[reuse])
+            print(f"ik: Python rtwin.ik over {len(poses)} poses, {what} / C++ SolveIkBatch (CPU "
+                  f"time, {a.rounds} paired rounds): {g:.2f} [{lo:.2f}, {hi:.2f}] (target <= 1.2)")
 
     if a.ik_only:
         return 0

@@ -155,7 +155,8 @@ for t in "${targets[@]}"; do
     || status=1; } 2> "$cpu_file"
   secs=$(( $(date +%s) - start ))
   cpu=$(awk '{printf "%.1f", $1 + $2}' "$cpu_file")
-  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo '?')
+  # A finding prints the final stats twice: the last count.
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | tail -n 1 | grep -o '[0-9]*$' || echo '?')
   rate='?'
   cpu_rate='?'
   case "$execs" in
