@@ -8,8 +8,8 @@
 # scripts/test.sh --sanitize [ctest args]: the sanitizer job. Builds
 # everything with clang, AddressSanitizer and UndefinedBehaviorSanitizer
 # (-DRTW_SANITIZE=ON, plus the libFuzzer targets: -DRTW_FUZZ=ON) in its own
-# folder build-asan/ (-O1) and runs the same suite there, but for the
-# real-time UDP sessions (label `realtime`), with
+# folder build-asan/ (-O1) and runs the same suite there (the real-time UDP
+# sessions, label `realtime`, last and alone, up to 3 tries each), with
 # EIGEN_MALLOC_ALREADY_ALIGNED set (CMakeLists.txt) and third-party leaks
 # suppressed (tests/sanitizer/lsan.supp). Any sanitizer report fails the test
 # that triggered it. Options for scripts/fuzz.sh: --configure-only,
@@ -46,12 +46,25 @@ if [ "${1:-}" = "--sanitize" ]; then
   export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
   export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
   export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$(pwd)/tests/sanitizer/lsan.supp:print_suppressions=0}
-  args=("$@")
-  # Not the `realtime` sessions: instrumented, their 1 kHz loops fall behind.
-  if [ ${#args[@]} -eq 0 ]; then args=(-LE '^(long|realtime)$'); fi
   cd "$build"
-  ctest --output-on-failure -j "$jobs" --timeout 1500 "${args[@]}"
-  exit 0
+  if [ $# -gt 0 ]; then
+    ctest --output-on-failure -j "$jobs" --timeout 1500 "$@"
+    exit 0
+  fi
+  ctest --output-on-failure -j "$jobs" --timeout 1500 -LE '^(long|realtime)$'
+  # Then the real-time sessions, one at a time after the rest, each
+  # tried up to 3 times (an instrumented 1 kHz loop can fall behind on a busy
+  # machine); a sanitizer report in any try fails the job all the same.
+  log=$(mktemp)
+  status=0
+  ctest --output-on-failure -L '^realtime$' --timeout 300 --repeat until-pass:3 2>&1 | tee "$log" ||
+    status=1
+  if grep -qE 'AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer|runtime error:' "$log"; then
+    echo "test.sh --sanitize: a sanitizer report in a try of a realtime test (above)" >&2
+    status=1
+  fi
+  rm -f "$log"
+  exit $status
 fi
 bash scripts/build.sh
 args=("$@")
