@@ -378,42 +378,46 @@ void SolveLoaded(const BatchGeometry& g, const V X[12], BatchLane* const lane[kL
   }
 }
 
-}  // namespace
-
-std::size_t SolveIkRowsAvx2(const BatchGeometry& g, const double* rows, std::size_t n,
-                            bool normalize, BatchLane* out) {
+// Calls solve(item, lane) on groups of kLanes items of `stride` doubles from
+// `base`, their results in out (the tail repeats the last item in spare
+// lanes); solve returns the bits of the lanes whose input is invalid. Returns
+// the index of the first invalid item, n when none.
+template <typename Solver>
+std::size_t InGroups(const double* base, std::size_t stride, std::size_t n, BatchLane* out,
+                     const Solver& solve) {
   for (std::size_t k = 0; k < n; k += kLanes) {
     BatchLane spare[kLanes];
-    const double* row[kLanes];
+    const double* item[kLanes];
     BatchLane* lane[kLanes];
     for (int j = 0; j < kLanes; ++j) {
       const bool inside = k + j < n;
-      row[j] = rows + 7 * (inside ? k + j : n - 1);
+      item[j] = base + (inside ? k + j : n - 1) * stride;
       lane[j] = inside ? out + k + j : &spare[j];
     }
-    const int invalid = SolveRows(g, row, normalize, lane);
+    const int invalid = solve(item, lane);
     if (invalid != 0) {
-      const std::size_t first = k + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(invalid)));
+      const auto first = k + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(invalid)));
       if (first < n) return first;
     }
   }
   return n;
 }
 
+}  // namespace
+
+std::size_t SolveIkRowsAvx2(const BatchGeometry& g, const double* rows, std::size_t n,
+                            bool normalize, BatchLane* out) {
+  return InGroups(rows, 7, n, out, [&](const double* const* row, BatchLane* const* lane) {
+    return SolveRows(g, row, normalize, lane);
+  });
+}
+
 void SolveIkApproxAvx2(const BatchGeometry& g, const double* poses, std::size_t stride,
                        std::size_t n, BatchLane* out) {
-  for (std::size_t k = 0; k < n; k += kLanes) {
-    // The tail repeats the last pose in the spare lanes.
-    BatchLane spare[kLanes];
-    const double* pose[kLanes];
-    BatchLane* lane[kLanes];
-    for (int j = 0; j < kLanes; ++j) {
-      const bool inside = k + j < n;
-      pose[j] = poses + (inside ? k + j : n - 1) * stride;
-      lane[j] = inside ? out + k + j : &spare[j];
-    }
+  InGroups(poses, stride, n, out, [&](const double* const* pose, BatchLane* const* lane) {
     Solve(g, pose, lane);
-  }
+    return 0;
+  });
 }
 
 }  // namespace rtw::internal
