@@ -142,7 +142,8 @@ bool ValidPoseRow(const double* v, bool normalize) {
   for (int c = 0; c < 7; ++c) finite &= std::isfinite(v[c]);
   if (!finite) return false;
   const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-  return std::abs(norm - 1.0) <= kPoseQuaternionTolerance || (normalize && norm >= kMinPoseQuaternionNorm);
+  return std::abs(norm - 1.0) <= kPoseQuaternionTolerance ||
+         (normalize && norm >= kMinPoseQuaternionNorm);
 }
 
 Pose<double> PoseFromRow(const double* v) {

@@ -396,7 +396,8 @@ std::size_t InGroups(const double* base, std::size_t stride, std::size_t n, Batc
     }
     const int invalid = solve(item, lane);
     if (invalid != 0) {
-      const auto first = k + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(invalid)));
+      const auto lane_index = __builtin_ctz(static_cast<unsigned>(invalid));
+      const std::size_t first = k + static_cast<std::size_t>(lane_index);
       if (first < n) return first;
     }
   }

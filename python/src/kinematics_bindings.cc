@@ -57,7 +57,8 @@ void CheckPoseRow(const double* v, std::ptrdiff_t k, bool normalize) {
     }
   }
   const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-  if (std::abs(norm - 1.0) > kQuaternionTolerance && (!normalize || norm < kMinPoseQuaternionNorm)) {
+  if (std::abs(norm - 1.0) > kQuaternionTolerance &&
+      (!normalize || norm < kMinPoseQuaternionNorm)) {
     throw std::invalid_argument(fmt::format(
         "{} (qw,qx,qy,qz): quaternion has norm {:.9g}, off unit by {:.3g} > {:g}{}", where(-1),
         norm, std::abs(norm - 1.0), kQuaternionTolerance,
