@@ -16,8 +16,6 @@
 namespace rtw::cli {
 namespace {
 
-constexpr double kQuaternionTolerance = kPoseQuaternionTolerance;
-
 std::string Num(double x) { return std::isfinite(x) ? fmt::format("{:.17g}", x) : "nan"; }
 
 
@@ -33,12 +31,12 @@ std::vector<Pose<double>> ReadPoses(const std::string& path, bool normalize) {
     for (int k = 0; k < 7; ++k) v[k] = table.Number(row, col[k]);
     Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
     const double norm = q.norm();
-    if (std::abs(norm - 1.0) > kQuaternionTolerance) {
+    if (std::abs(norm - 1.0) > kPoseQuaternionTolerance) {
       if (!normalize || norm < kMinPoseQuaternionNorm) {
         table.Fail(row, col[3],
                    fmt::format("quaternion (qw,qx,qy,qz) has norm {:.9g}, off unit "
                                "by {:.3g} > {:g}{}",
-                               norm, std::abs(norm - 1.0), kQuaternionTolerance,
+                               norm, std::abs(norm - 1.0), kPoseQuaternionTolerance,
                                norm < kMinPoseQuaternionNorm ? "" : " (pass --normalize to normalise it)"));
       }
     }

@@ -29,7 +29,6 @@
 namespace rtw::python {
 namespace {
 
-constexpr double kQuaternionTolerance = kPoseQuaternionTolerance;  // as `rtwin ik`
 constexpr int kMaxJobs = 1024;                 // as `rtwin replay --jobs`
 constexpr const char* kPoseColumns[7] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
 constexpr const char* kJointColumns[12] = {"l1", "l2", "l3", "t1", "t2", "t3",
@@ -57,11 +56,11 @@ void CheckPoseRow(const double* v, std::ptrdiff_t k, bool normalize) {
     }
   }
   const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-  if (std::abs(norm - 1.0) > kQuaternionTolerance &&
+  if (std::abs(norm - 1.0) > kPoseQuaternionTolerance &&
       (!normalize || norm < kMinPoseQuaternionNorm)) {
     throw std::invalid_argument(fmt::format(
         "{} (qw,qx,qy,qz): quaternion has norm {:.9g}, off unit by {:.3g} > {:g}{}", where(-1),
-        norm, std::abs(norm - 1.0), kQuaternionTolerance,
+        norm, std::abs(norm - 1.0), kPoseQuaternionTolerance,
         norm < kMinPoseQuaternionNorm || k < 0 ? "" : " (pass normalize=True to normalise it)"));
   }
 }
