@@ -222,7 +222,13 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
 
   // 2. Continuity, in time order: the continuous split at the yaw
   //    singularity, then the turn of th_t6 and th_m6 nearest the previous
-  //    solved sample.
+  //    solved sample. The solved samples' th_t6 and th_m6 are gathered for
+  //    the turn choice, whose counting passes then run over plain arrays.
+  std::vector<double> solved_t6, solved_m6;
+  if (options.choose_turns) {
+    solved_t6.reserve(static_cast<std::size_t>(n));
+    solved_m6.reserve(static_cast<std::size_t>(n));
+  }
   const SlaveJoints<double>* previous = nullptr;
   for (std::int64_t i = 0; i < n; ++i) {
     if (out.status[i] != Status::kOk) continue;
@@ -235,20 +241,23 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       }
     }
     previous = &q;
+    if (options.choose_turns) {
+      solved_t6.push_back(q.t[5]);
+      solved_m6.push_back(q.m6);
+    }
   }
 
   // 3. Whole turns that fit the limits best.
   if (options.choose_turns) {
-    const auto solved = [&](std::int64_t i) { return out.status[i] == Status::kOk; };
-    out.t6_turns = BestTurns(n, [&](std::int64_t i) { return out.q[i].t[5]; }, solved,
+    const auto all = [](std::int64_t) { return true; };
+    const auto m = static_cast<std::int64_t>(solved_t6.size());
+    out.t6_turns = BestTurns(m, [&](std::int64_t i) { return solved_t6[i]; }, all,
                              g.t6_limits);
-    out.m6_turns = BestTurns(n, [&](std::int64_t i) { return out.q[i].m6; }, solved,
+    out.m6_turns = BestTurns(m, [&](std::int64_t i) { return solved_m6[i]; }, all,
                              g.m6_limits);
-    for (SlaveJoints<double>& q : out.q) {
-      q.t[5] += kTwoPi * out.t6_turns;
-      q.m6 += kTwoPi * out.m6_turns;
-    }
   }
+  // The turns are added to the solved samples in step 4's pass (the others
+  // become NaN there), which saves a pass over the joints.
 
   // 4. Limits, segments, statistics.
   const std::array<Range, kJointCount> limits = JointLimits(g);
@@ -269,6 +278,28 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
     jump.reserve(3);
     for (int j : speed_joints) jump.emplace_back(&out.discontinuities, JointName(j), gap);
 
+    // The smallest normalised margin: division by a positive width is
+    // monotone, so min over samples of m / w is (min over samples of m) / w,
+    // taken once per joint after the loop, bit for bit the same.
+    bool widths_positive = true;
+    for (int j = 0; j < kJointCount; ++j) {
+      if (j != static_cast<int>(Joint::kM4)) widths_positive &= limits[j].width() > 0;
+    }
+    // Joint values of solved samples, a block at a time in time order: each
+    // histogram then takes its samples in one tight loop (AddMany), the same
+    // values in the same order as sample by sample. Margins likewise.
+    constexpr std::size_t kColumn = 512;
+    std::vector<double> column(kJointCount * kColumn);
+    std::size_t filled = 0;
+    const auto flush = [&] {
+      for (int j = 0; j < kJointCount; ++j) {
+        st.joints[j].AddMany(column.data() + j * kColumn, filled);
+      }
+      filled = 0;
+    };
+    double min_margin[kJointCount];
+    for (int j = 0; j < kJointCount; ++j) min_margin[j] = st.joints[j].min_margin;
+    bool violation_open = false;  // some violation segment is open
     std::int64_t last_solved = -1;
     // Winding (statistics.h, Winding): K whole turns of the common motion
     // sigma = (t6 + m6) / 2 over the steps that touch a near-singular
@@ -280,6 +311,7 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       if (out.status[i] != Status::kOk) {
         SetNaN(&out.q[i]);
         for (SegmentBuilder& b : violation) b.Close();
+        violation_open = false;
         singular.Close();
         for (SegmentBuilder& b : jump) b.Close();
         if (!unreachable.open()) unreachable.SetStatus(StatusWord(out.status[i]));
@@ -288,28 +320,41 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       }
       unreachable.Close();
       ++st.solved;
-      const SlaveJoints<double>& q = out.q[i];
+      SlaveJoints<double>& q = out.q[i];
+      if (options.choose_turns) {
+        q.t[5] += kTwoPi * out.t6_turns;
+        q.m6 += kTwoPi * out.m6_turns;
+      }
       const std::array<double, 3>& d = distance[i];
       const double value[kJointCount] = {q.l[0], q.l[1], q.l[2], q.t[5], q.m5, q.m6, q.m4};
+      for (int j = 0; j < kJointCount; ++j) column[j * kColumn + filled] = value[j];
+      if (++filled == kColumn) flush();
       // Leg stroke limits the U-joint distance (the same as l_i in the
       // approximate model).
-      const double checked[kJointCount] = {d[0], d[1], d[2], q.t[5], q.m5, q.m6, q.m4};
+      const double checked[6] = {d[0], d[1], d[2], q.t[5], q.m5, q.m6};
+      double margin[6];
       bool inside = true;
+      for (int j = 0; j < 6; ++j) {
+        margin[j] = Margin(checked[j], limits[j]);
+        min_margin[j] = std::min(min_margin[j], margin[j]);
+        inside &= !(margin[j] < 0);
+      }
       Status status = Status::kOk;
-      double normalized = std::numeric_limits<double>::infinity();
-      for (int j = 0; j < kJointCount; ++j) {
-        st.joints[j].Add(value[j]);
-        if (j == static_cast<int>(Joint::kM4)) continue;  // no limit
-        const double m = Margin(checked[j], limits[j]);
-        st.joints[j].min_margin = std::min(st.joints[j].min_margin, m);
-        normalized = std::min(normalized, m / limits[j].width());
-        violation[j].Step(m < 0, t[i], t[i], m, value[j]);
-        if (m < 0) inside = false;
+      if (!widths_positive) {
+        double normalized = std::numeric_limits<double>::infinity();
+        for (int j = 0; j < 6; ++j) normalized = std::min(normalized, margin[j] / limits[j].width());
+        st.min_normalized_margin = std::min(st.min_normalized_margin, normalized);
+      }
+      // A sample inside every limit only closes violation segments.
+      if (!inside || violation_open) {
+        for (int j = 0; j < 6; ++j) {
+          violation[j].Step(margin[j] < 0, t[i], t[i], margin[j], value[j]);
+        }
+        violation_open = !inside;
       }
       // Report order of the first violated limit: stroke, yaw, roll, gross.
       if (!inside) {
-        const bool stroke = Margin(d[0], limits[0]) < 0 || Margin(d[1], limits[1]) < 0 ||
-                            Margin(d[2], limits[2]) < 0;
+        const bool stroke = margin[0] < 0 || margin[1] < 0 || margin[2] < 0;
         status = stroke ? Status::kLegStrokeExceeded
                  : Margin(q.m5, g.m5_limits) < 0 ? Status::kYawOutOfRange
                  : Margin(q.m6, g.m6_limits) < 0 ? Status::kRollOutOfRange
@@ -317,7 +362,6 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       }
       out.status[i] = status;
       st.within_limits += inside;
-      st.min_normalized_margin = std::min(st.min_normalized_margin, normalized);
       const bool near = q.m5 < options.singular_threshold;
       st.singular += near;
       singular.Step(near, t[i], t[i], q.m5 - options.singular_threshold, q.m5);
@@ -349,12 +393,29 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
         const double before = j == static_cast<int>(Joint::kT6)   ? p.t[5]
                               : j == static_cast<int>(Joint::kM5) ? p.m5
                                                                   : p.m6;
-        const double v = std::abs(value[j] - before) / (t[i] - t[i - 1]);
+        const double change = std::abs(value[j] - before);
+        const double dt = t[i] - t[i - 1];
+        // Below half the limit's change the speed cannot exceed it: no
+        // division (rounding moves the quotient far less than a factor 2).
+        if (change < 0.5 * (max_speed[k] * dt)) {
+          jump[k].Close();
+          continue;
+        }
+        const double v = change / dt;
         jump[k].Step(v > max_speed[k], t[i - 1], t[i], max_speed[k] - v, v);
       }
       last_solved = i;
     }
     st.winding.net_turns = winding;
+    flush();
+    for (int j = 0; j < 6; ++j) st.joints[j].min_margin = min_margin[j];
+    if (widths_positive) {
+      for (int j = 0; j < kJointCount; ++j) {
+        if (j == static_cast<int>(Joint::kM4)) continue;
+        st.min_normalized_margin =
+            std::min(st.min_normalized_margin, st.joints[j].min_margin / limits[j].width());
+      }
+    }
   }
   const auto by_start = [](const Segment& a, const Segment& b) {
     return a.t_start < b.t_start || (a.t_start == b.t_start && a.joint < b.joint);

@@ -79,6 +79,43 @@ void JointStats::AddSlow(double x) {
   ++counts[static_cast<std::size_t>(bin - first_bin)];
 }
 
+void JointStats::AddMany(const double* x, std::size_t n) {
+  constexpr std::int64_t kExact = std::int64_t{1} << 52;
+  std::size_t i = 0;
+  while (i < n) {
+    if (count == 0 || !(first_bin > -kExact && first_bin < kExact)) {
+      Add(x[i++]);
+      continue;
+    }
+    // Add's fast path on local copies, until a sample needs a new bin. With
+    // |f| < 1e15 and |first_bin| < 2^52 the bin index in integers equals
+    // Add's in doubles (every value involved is exact).
+    const double width = bin_width;
+    const std::int64_t first = first_bin;
+    const std::uint64_t size = counts.size();
+    std::int64_t* bins = counts.data();
+    double lo = min, hi = max;
+    std::int64_t c = count;
+    for (; i < n; ++i) {
+      const double v = x[i];
+      const double f = v / width;
+      if (!(std::abs(f) < 1e15)) break;
+      std::int64_t bin = static_cast<std::int64_t>(f);  // toward zero
+      bin -= static_cast<double>(bin) > f;              // floor
+      const auto k = static_cast<std::uint64_t>(bin - first);
+      if (k >= size) break;
+      ++c;
+      lo = v < lo ? v : lo;
+      hi = v > hi ? v : hi;
+      ++bins[k];
+    }
+    min = lo;
+    max = hi;
+    count = c;
+    if (i < n) AddSlow(x[i++]);
+  }
+}
+
 void JointStats::Merge(const JointStats& o) {
   if (o.count == 0) {
     min_margin = std::min(min_margin, o.min_margin);

@@ -62,6 +62,9 @@ struct JointStats {
     AddSlow(x);
   }
   void AddSlow(double x);
+  // Add(x[0]), ..., Add(x[n - 1]) in that order, the same result bit for
+  // bit, with the histogram's fields held in registers between growths.
+  void AddMany(const double* x, std::size_t n);
   void Merge(const JointStats& other);
   double range() const { return count > 0 ? max - min : 0.0; }
 };

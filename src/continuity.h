@@ -10,16 +10,32 @@
 #define RTW_SRC_CONTINUITY_H_
 
 #include <cmath>
+#include <cstdint>
 
 #include "rtwin/src/kinematics.h"
 #include "rtwin/src/se3.h"
 
 namespace rtw {
 
+// std::round(x), bit for bit (halves away from zero, the sign of zero kept,
+// NaN and inf passed through), inline: without SSE4.1 the compiler calls libm
+// for std::round, and replay unwraps two joints of every sample.
+inline double RoundHalfAway(double x) {
+  if (!(std::abs(x) < 4503599627370496.0)) return x;  // 2^52: already whole, inf or NaN
+  double r = static_cast<double>(static_cast<std::int64_t>(x));  // toward zero
+  const double rest = x - r;                                      // exact
+  if (rest >= 0.5) {
+    r += 1.0;
+  } else if (rest <= -0.5) {
+    r -= 1.0;
+  }
+  return std::copysign(r, x);
+}
+
 // angle + 2 pi k for the integer k that brings it closest to `reference`.
 template <typename T>
 T UnwrapNear(const T& angle, double reference) {
-  const double k = std::round((reference - Value(angle)) / (2.0 * kPi));
+  const double k = RoundHalfAway((reference - Value(angle)) / (2.0 * kPi));
   return angle + T(2.0 * kPi * k);
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -63,6 +64,39 @@ TEST(StatisticsTest, AddCountsEverySampleInItsBin) {
     const auto it = want.find(s.first_bin + static_cast<std::int64_t>(i));
     EXPECT_EQ(s.counts[i], it == want.end() ? 0 : it->second) << "bin " << s.first_bin + i;
   }
+}
+
+// AddMany is Add in a loop, field for field and bit for bit, also where
+// the histogram grows mid-block (on either side) and at signed zeros.
+TEST(StatisticsTest, AddManyEqualsAddOneByOne) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n(0.0, 1.5);
+  std::vector<double> x;
+  for (int k = 0; k < 5000; ++k) {
+    const int kind = static_cast<int>(rng() % 50);
+    x.push_back(kind == 0   ? -0.0
+                : kind == 1 ? 0.0
+                : kind == 2 ? 40.0 * n(rng)  // a bin far out: the histogram grows
+                            : n(rng));
+  }
+  for (const std::size_t block : {std::size_t{1}, std::size_t{7}, std::size_t{512}, x.size()}) {
+    JointStats one, many;
+    one.bin_width = many.bin_width = HistogramBinWidth(static_cast<int>(Joint::kT6));
+    for (const double v : x) one.Add(v);
+    for (std::size_t i = 0; i < x.size(); i += block) {
+      many.AddMany(x.data() + i, std::min(block, x.size() - i));
+    }
+    EXPECT_EQ(many.count, one.count) << block;
+    EXPECT_EQ(std::signbit(many.min), std::signbit(one.min)) << block;
+    EXPECT_EQ(many.min, one.min) << block;
+    EXPECT_EQ(many.max, one.max) << block;
+    EXPECT_EQ(many.first_bin, one.first_bin) << block;
+    EXPECT_EQ(many.counts, one.counts) << block;
+  }
+  JointStats empty;
+  empty.bin_width = 1.0;
+  empty.AddMany(x.data(), 0);
+  EXPECT_EQ(empty.count, 0);
 }
 
 TEST(StatisticsTest, MergeEqualsOneRun) {

@@ -1,11 +1,40 @@
 #include "rtwin/src/continuity.h"
 
+#include <cmath>
+#include <limits>
+#include <random>
+
 #include <gtest/gtest.h>
 
 #include "rtwin/src/kinematics.h"
 
 namespace rtw {
 namespace {
+
+// RoundHalfAway is std::round bit for bit: halves, the largest double below
+// a half, signed zeros, 2^52 and beyond, inf, NaN, and random values.
+TEST(ContinuityTest, RoundHalfAwayIsStdRound) {
+  const auto same = [](double x) {
+    const double want = std::round(x), got = RoundHalfAway(x);
+    if (std::isnan(want)) return std::isnan(got);
+    return got == want && std::signbit(got) == std::signbit(want);
+  };
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double x : {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994,
+                         -0.49999999999999994, 0.3, -0.3, 4503599627370495.5, 4503599627370496.0,
+                         -4503599627370497.0, 9007199254740993.0, 1e300, -1e300, inf, -inf,
+                         std::numeric_limits<double>::quiet_NaN(),
+                         std::numeric_limits<double>::denorm_min(),
+                         -std::numeric_limits<double>::denorm_min()}) {
+    EXPECT_TRUE(same(x)) << x;
+  }
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-20.0, 20.0);
+  for (int k = 0; k < 100000; ++k) {
+    const double x = k % 4 == 0 ? 0.5 * std::floor(u(rng) * 2.0) : u(rng);
+    ASSERT_TRUE(same(x)) << x;
+  }
+}
 
 TEST(ContinuityTest, UnwrapAcrossPlusMinusPi) {
   // Crossing +pi from below: the principal value jumps to -pi + eps.
