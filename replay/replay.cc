@@ -342,7 +342,9 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
       Status status = Status::kOk;
       if (!widths_positive) {
         double normalized = std::numeric_limits<double>::infinity();
-        for (int j = 0; j < 6; ++j) normalized = std::min(normalized, margin[j] / limits[j].width());
+        for (int j = 0; j < 6; ++j) {
+          normalized = std::min(normalized, margin[j] / limits[j].width());
+        }
         st.min_normalized_margin = std::min(st.min_normalized_margin, normalized);
       }
       // A sample inside every limit only closes violation segments.
