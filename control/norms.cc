@@ -2,12 +2,165 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <cstdint>
+#include <functional>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
 #include "rtwin/control/lyapunov.h"
 
 namespace rtw::control {
+
+namespace {
+
+// Poles and residues of a system with a block-diagonal A, block by block:
+// G(s) = D + sum_i cv_i wb_i' / (s - p_i) (rank-one residues; cv_i has the
+// outputs, wb_i the inputs). False when A is one block, a block is larger
+// than 64 states, or its eigenvectors are too ill-conditioned (infinity-norm
+// condition number >= 1e6) for the residues to be trusted.
+struct Residues {
+  std::vector<std::complex<double>> p;
+  std::vector<Eigen::VectorXcd> cv, wb;
+  double cond = 1.0;  // the largest block's eigenvector condition number
+};
+
+bool PoleResidues(const StateSpace& g, Residues* out) {
+  const std::vector<int> start = DiagonalBlockStarts(g.A);
+  if (start.size() <= 2) return false;  // one block: nothing to exploit
+  for (size_t b = 0; b + 1 < start.size(); ++b) {
+    const int s = start[b], nb = start[b + 1] - s;
+    if (nb > 64) return false;
+    const Eigen::MatrixXd ab = g.A.block(s, s, nb, nb);
+    Eigen::EigenSolver<Eigen::MatrixXd> es(ab);
+    if (es.info() != Eigen::Success) return false;
+    const Eigen::MatrixXcd v = es.eigenvectors();
+    const Eigen::MatrixXcd vinv = Eigen::PartialPivLU<Eigen::MatrixXcd>(v).inverse();
+    const double cond = v.cwiseAbs().rowwise().sum().maxCoeff() *
+                        vinv.cwiseAbs().rowwise().sum().maxCoeff();
+    if (!(cond < 1e6)) return false;
+    out->cond = std::max(out->cond, cond);
+    const Eigen::MatrixXcd cv = g.C.middleCols(s, nb).cast<std::complex<double>>() * v;
+    const Eigen::MatrixXcd vb = vinv * g.B.middleRows(s, nb).cast<std::complex<double>>();
+    for (int i = 0; i < nb; ++i) {
+      out->p.push_back(es.eigenvalues()(i));
+      out->cv.push_back(cv.col(i));
+      out->wb.push_back(vb.row(i).transpose());
+    }
+  }
+  return true;
+}
+
+// sigma_max of a rows x cols complex matrix (column-major in m), closed
+// form for 1 x 1 and 2 x 2 (the largest eigenvalue of M^H M).
+double MaxSingular(const std::complex<double>* m, int rows, int cols) {
+  if (rows == 1 && cols == 1) return std::abs(m[0]);
+  if (rows == 2 && cols == 2) {
+    const double a = std::norm(m[0]) + std::norm(m[1]), d = std::norm(m[2]) + std::norm(m[3]);
+    const std::complex<double> b = std::conj(m[0]) * m[2] + std::conj(m[1]) * m[3];
+    const double half = 0.5 * (a - d);
+    return std::sqrt(std::max(0.0, 0.5 * (a + d) + std::sqrt(half * half + std::norm(b))));
+  }
+  const Eigen::Map<const Eigen::MatrixXcd> mm(m, rows, cols);
+  return Eigen::JacobiSVD<Eigen::MatrixXcd>(mm).singularValues()(0);
+}
+
+// The structured certificate of HinfNorm (norms.h): raises *lb (through
+// probe, which evaluates sigma_max in the block form) at the centre of every
+// interval it bounds and returns true once every frequency is bounded by
+// (1 + 2 tol) *lb; false (nothing certified) past kMaxIntervals.
+bool BoundSearch(const Residues& z, const Eigen::MatrixXd& d, double sigma_d,
+                 const std::function<double(double)>& probe, double tol, const double* lb,
+                 std::int64_t* intervals) {
+  constexpr std::int64_t kMaxIntervals = 1000000;
+  const size_t n = z.p.size();
+  // What the arithmetic can resolve at a frequency: the round-off of
+  // sigma(G_c) as a sum of terms (a system that is a small difference of
+  // large parts, G - G_r, cannot be bounded closer than that).
+  const double noise_per_scale = 16.0 * std::numeric_limits<double>::epsilon();
+  std::vector<double> rn(n);  // ||residue_i||_2
+  double r_sum = 0.0, p_max = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    rn[i] = z.cv[i].norm() * z.wb[i].norm();
+    r_sum += rn[i];
+    p_max = std::max(p_max, std::abs(z.p[i]));
+  }
+  *intervals = 0;
+  const auto level = [&] { return (1.0 + 2.0 * tol) * *lb; };
+  if (r_sum == 0.0) return true;  // G = D
+  const double room = level() - sigma_d;
+  if (!(room > 0.0)) return false;
+  // Beyond w_top, sigma(G(jw)) <= sigma(D) + sum ||r_i|| / (w - |p_i|) <= the level.
+  const double w_top = p_max + r_sum / room;
+  if (!std::isfinite(w_top)) return false;
+  // Natural breaks at the poles' frequencies.
+  std::vector<double> cuts{0.0, w_top};
+  for (const auto& q : z.p) {
+    if (q.imag() > 0.0 && q.imag() < w_top) cuts.push_back(q.imag());
+  }
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  std::vector<std::pair<double, double>> stack;
+  for (size_t k = cuts.size() - 1; k > 0; --k) stack.push_back({cuts[k - 1], cuts[k]});
+  const int rows = static_cast<int>(d.rows()), cols = static_cast<int>(d.cols()), size = rows * cols;
+  std::complex<double> gc[16], dc[16], d2c[16], plus[16], minus[16];
+  while (!stack.empty()) {
+    if (++*intervals > kMaxIntervals) return false;
+    const auto [a, b] = stack.back();
+    stack.pop_back();
+    const double c = 0.5 * (a + b), h = 0.5 * (b - a);
+    // G(j(c + t)) = G_c + j t G'_c - t^2 / 2 G''_c + R with
+    // ||R|| <= |t|^3 / 6 sup ||G'''|| on the interval, G''' = -6 sum r_i /
+    // (s - p_i)^4; sigma(G_c + j t G'_c) is convex in t, so its largest value
+    // on [-h, h] is at an end. G'_c and G''_c are summed with their signs, so
+    // a small difference of large systems (G - G_r) keeps a small bound; only
+    // the cubic remainder adds magnitudes.
+    const std::complex<double> s(0.0, c);
+    for (int k = 0; k < size; ++k) {
+      gc[k] = d(k % rows, k / rows);
+      dc[k] = 0.0;
+      d2c[k] = 0.0;
+    }
+    double scale = sigma_d, remainder = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+      const std::complex<double> w = s - z.p[i];  // |w| >= |Re p_i| > 0
+      const std::complex<double> q = std::conj(w) / std::norm(w);
+      const std::complex<double> q2 = q * q, q3 = 2.0 * q2 * q;
+      for (int l = 0; l < cols; ++l) {
+        const std::complex<double> wl = z.wb[i](l);
+        for (int k = 0; k < rows; ++k) {
+          const std::complex<double> rkl = z.cv[i](k) * wl;
+          gc[k + rows * l] += rkl * q;
+          dc[k + rows * l] -= rkl * q2;
+          d2c[k + rows * l] += rkl * q3;
+        }
+      }
+      scale += rn[i] * std::abs(q);
+      const double re = z.p[i].real(), im = z.p[i].imag();
+      const double dy = im < a ? a - im : im > b ? im - b : 0.0;
+      const double dist2 = re * re + dy * dy;
+      remainder += rn[i] / (dist2 * dist2);
+    }
+    const std::complex<double> step(0.0, h);
+    for (int k = 0; k < size; ++k) {
+      plus[k] = gc[k] + step * dc[k];
+      minus[k] = gc[k] - step * dc[k];
+    }
+    const double sigma_c = MaxSingular(gc, rows, cols);
+    // Near the bound, the centre in the block form (accurate; raises lb).
+    if (sigma_c >= (1.0 - 1e-6) * *lb) probe(c);
+    const double upper = std::max(MaxSingular(plus, rows, cols), MaxSingular(minus, rows, cols)) +
+                         0.5 * h * h * MaxSingular(d2c, rows, cols) + h * h * h * remainder;
+    if (upper <= level() + noise_per_scale * scale) continue;
+    if (!(h > 1e-15 * std::max(1.0, c))) return false;  // cannot split further
+    stack.push_back({c, b});
+    stack.push_back({a, c});
+  }
+  return true;
+}
+
+}  // namespace
 
 HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
   if (g.discrete()) throw std::invalid_argument("HinfNorm: continuous-time systems only");
@@ -96,6 +249,18 @@ HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
     r.norm = 0.0;
     r.peak_frequency = 0.0;
     return r;
+  }
+  if (opt.structured && g.inputs() * g.outputs() <= 16) {
+    Residues z;
+    const Eigen::MatrixXd d =
+        g.D.size() == 0 ? Eigen::MatrixXd::Zero(g.outputs(), g.inputs()) : g.D;
+    if (PoleResidues(g, &z) && BoundSearch(z, d, sigma_d, probe, opt.tolerance, &lb, &r.intervals)) {
+      r.norm = lb;
+      r.peak_frequency = w_peak;
+      r.iterations = 0;
+      return r;
+    }
+    r.intervals = 0;
   }
   const Eigen::MatrixXd& A = g.A;
   const Eigen::MatrixXd& B = g.B;

@@ -2,6 +2,7 @@
 #ifndef RTW_CONTROL_NORMS_H_
 #define RTW_CONTROL_NORMS_H_
 
+#include <cstdint>
 #include <limits>
 
 #include "rtwin/control/state_space.h"
@@ -15,12 +16,17 @@ struct HinfOptions {
   // |Re lambda| <= imaginary_tolerance * max(1, |lambda|).
   double imaginary_tolerance = 1e-7;
   int max_iterations = 60;
+  // SISO systems whose A is block diagonal (modal coordinates, or a
+  // difference of such systems) are certified by a frequency-interval bound
+  // instead of Hamiltonian eigenvalue problems; false: always the Hamiltonian.
+  bool structured = true;
 };
 
 struct HinfResult {
   double norm = 0.0;            // sup_w sigma_max(G(jw)); +inf if unstable
   double peak_frequency = 0.0;  // rad/s where the sup is attained (inf: at w -> inf)
-  int iterations = 0;
+  int iterations = 0;            // Hamiltonian eigenvalue problems solved
+  std::int64_t intervals = 0;    // frequency intervals bounded (structured path)
 };
 
 // The H-infinity norm of a continuous-time system by the Boyd-Balakrishnan /
@@ -33,6 +39,24 @@ struct HinfResult {
 // golden-section search (O(n^2) per frequency) before each Hamiltonian
 // eigenvalue problem (O(n^3)): most systems need one or two of those.
 // Unstable A gives +inf. Throws for a discrete system.
+//
+// Structured path (options.structured; at most 16 input-output pairs; A with
+// at least two diagonal blocks of at most 64 states, each diagonalisable
+// with an eigenvector condition number below 1e6): with the poles p_i and
+// rank-one residues r_i of the blocks, on a frequency interval of
+// half-width h about w_c,
+//   sigma(G(jw)) <= max(sigma(G_c + j h G'_c), sigma(G_c - j h G'_c))
+//                   + h^2 / 2 sigma(G''_c) + h^3 sum ||r_i|| / d_i^4
+// (Taylor's expansion with its cubic remainder; d_i the distance of p_i to
+// the interval on the imaginary axis; G'_c and G''_c summed with their
+// signs, so a small difference of large systems keeps a small bound), and
+// beyond W = max |p_i| + sum ||r_i|| / ((1 + 2 tol) lb - sigma(D)) the tail
+// is below the bound. Intervals of [0, W], first cut at the poles'
+// frequencies, are halved until each is below (1 + 2 tol) lb (plus the
+// round-off of the residue sum), lb rising with the centres evaluated: the
+// guarantee of the level-set iteration's last step, at O(n) per interval
+// instead of O((2n)^3). Any other system, or a search past 10^6 intervals,
+// takes the Hamiltonian path.
 HinfResult HinfNorm(const StateSpace& g, const HinfOptions& options = {});
 
 // The H2 norm: sqrt(trace(C P C')), A P + P A' + B B' = 0 (continuous; +inf

@@ -1,9 +1,12 @@
 #include "rtwin/control/norms.h"
 
 #include <cmath>
+#include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
+#include "rtwin/control/balanced_truncation.h"
 #include "rtwin/control/transfer_function.h"
 #include "tests/control/oracle.h"
 
@@ -96,6 +99,68 @@ TEST(NormsTest, BlockDiagonalSystemEqualsItsDenseSimilarity) {
   const HinfResult hb = HinfNorm(block), hd = HinfNorm(dense);
   EXPECT_LT(RelErr(hb.norm, hd.norm), 1e-9);
   EXPECT_LT(RelErr(hb.peak_frequency, hd.peak_frequency), 1e-4);
+}
+
+// A modal system: `modes` 2x2 blocks (lightly damped to overdamped), a few
+// real poles, m inputs, p outputs; random B, C and (when asked) D.
+StateSpace Modal(int modes, int reals, int m, int p, unsigned seed, bool with_d) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int n = 2 * modes + reals;
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < modes; ++i) {
+    const double w = 0.5 + 40.0 * u(rng), z = i % 3 == 0 ? 0.002 + 0.01 * u(rng) : 0.05 + 0.9 * u(rng);
+    a.block<2, 2>(2 * i, 2 * i) << -z * w, w * std::sqrt(1.0 - z * z), -w * std::sqrt(1.0 - z * z), -z * w;
+  }
+  for (int i = 0; i < reals; ++i) a(2 * modes + i, 2 * modes + i) = -(0.1 + 10.0 * u(rng));
+  const StateSpace base = testing::RandomStable(n, m, p, seed + 1, with_d);
+  return StateSpace(a, base.B, base.C, base.D);
+}
+
+// The structured certificate (block-diagonal A, HinfOptions::structured)
+// against the Hamiltonian level-set iteration on the same systems: SISO and
+// MIMO, with and without D, sharp and flat peaks.
+TEST(NormsTest, StructuredPathMatchesTheHamiltonian) {
+  HinfOptions hamiltonian;
+  hamiltonian.structured = false;
+  int k = 0;
+  for (const auto& [m, p] : {std::pair{1, 1}, std::pair{2, 2}, std::pair{3, 2}}) {
+    for (const bool with_d : {false, true}) {
+      for (unsigned seed = 1; seed <= 3; ++seed, ++k) {
+        const StateSpace g = Modal(25, 4, m, p, 100 * seed + k, with_d);
+        const HinfResult fast = HinfNorm(g), ref = HinfNorm(g, hamiltonian);
+        EXPECT_EQ(fast.iterations, 0) << k;  // no Hamiltonian: the bound certified it
+        EXPECT_GT(fast.intervals, 0) << k;
+        EXPECT_GE(ref.iterations, 1) << k;
+        EXPECT_LT(RelErr(fast.norm, ref.norm), 5e-10) << k << " m " << m << " p " << p;
+      }
+    }
+  }
+}
+
+// A small difference of large systems, G - G_r with G_r a truncation of G,
+// as the reduction's error norm: the bound keeps the cancellation.
+TEST(NormsTest, StructuredPathOnAReductionError) {
+  // Modes that matter less and less (inputs decaying along the states), so
+  // that order 30 of 80 leaves a small error.
+  StateSpace g = Modal(40, 0, 2, 2, 7, false);
+  for (int i = 0; i < g.states(); ++i) g.B.row(i) *= std::exp(-0.25 * i);
+  const BalancedTruncationResult bt = BalancedTruncation(g, 30);
+  const StateSpace error = Difference(g, bt.reduced);
+  HinfOptions hamiltonian;
+  hamiltonian.structured = false;
+  const HinfResult fast = HinfNorm(error), ref = HinfNorm(error, hamiltonian);
+  EXPECT_EQ(fast.iterations, 0);
+  EXPECT_LT(fast.norm, 1e-3 * HinfNorm(g).norm);  // the error is small
+  EXPECT_LT(RelErr(fast.norm, ref.norm), 1e-8);
+  EXPECT_LE(fast.norm, bt.error_bound * (1 + 1e-9));
+}
+
+// One dense block: nothing to exploit, the Hamiltonian path.
+TEST(NormsTest, DenseSystemTakesTheHamiltonianPath) {
+  const HinfResult h = HinfNorm(testing::RandomStable(12, 1, 1, 5));
+  EXPECT_GE(h.iterations, 1);
+  EXPECT_EQ(h.intervals, 0);
 }
 
 }  // namespace
