@@ -73,7 +73,7 @@ double MaxSingular(const std::complex<double>* m, int rows, int cols) {
 bool BoundSearch(const Residues& z, const Eigen::MatrixXd& d, double sigma_d,
                  const std::function<double(double)>& probe, double tol, const double* lb,
                  std::int64_t* intervals) {
-  constexpr std::int64_t kMaxIntervals = 1000000;
+  constexpr std::int64_t kMaxIntervals = 200000;  // about one Hamiltonian of n = 500
   const size_t n = z.p.size();
   // What the arithmetic can resolve at a frequency: the round-off of
   // sigma(G_c) as a sum of terms (a system that is a small difference of
@@ -250,7 +250,8 @@ HinfResult HinfNorm(const StateSpace& g, const HinfOptions& opt) {
     r.peak_frequency = 0.0;
     return r;
   }
-  if (opt.structured && g.inputs() * g.outputs() <= 16) {
+  // Below 32 states a Hamiltonian costs less than a search.
+  if (opt.structured && n >= 32 && g.inputs() * g.outputs() <= 16) {
     Residues z;
     const Eigen::MatrixXd d =
         g.D.size() == 0 ? Eigen::MatrixXd::Zero(g.outputs(), g.inputs()) : g.D;

@@ -40,9 +40,10 @@ struct HinfResult {
 // eigenvalue problem (O(n^3)): most systems need one or two of those.
 // Unstable A gives +inf. Throws for a discrete system.
 //
-// Structured path (options.structured; at most 16 input-output pairs; A with
-// at least two diagonal blocks of at most 64 states, each diagonalisable
-// with an eigenvector condition number below 1e6): with the poles p_i and
+// Structured path (options.structured; at least 32 states and at most 16
+// input-output pairs; A with at least two diagonal blocks of at most 64
+// states, each diagonalisable with an eigenvector condition number below
+// 1e6): with the poles p_i and
 // rank-one residues r_i of the blocks, on a frequency interval of
 // half-width h about w_c,
 //   sigma(G(jw)) <= max(sigma(G_c + j h G'_c), sigma(G_c - j h G'_c))
@@ -55,8 +56,8 @@ struct HinfResult {
 // frequencies, are halved until each is below (1 + 2 tol) lb (plus the
 // round-off of the residue sum), lb rising with the centres evaluated: the
 // guarantee of the level-set iteration's last step, at O(n) per interval
-// instead of O((2n)^3). Any other system, or a search past 10^6 intervals,
-// takes the Hamiltonian path.
+// instead of O((2n)^3). Any other system, or a search past 2 x 10^5
+// intervals, takes the Hamiltonian path.
 HinfResult HinfNorm(const StateSpace& g, const HinfOptions& options = {});
 
 // The H2 norm: sqrt(trace(C P C')), A P + P A' + B B' = 0 (continuous; +inf
