@@ -81,16 +81,14 @@ class SegmentBuilder {
 double Margin(double x, const Range& r) { return std::min(x - r.lo, r.hi - x); }
 
 // Whole turns k maximising the samples with x + 2 pi k inside r, then the
-// smallest margin, then preferring small |k|. `x(i)` for the n samples
-// where `use(i)`. The smallest margin of a shift follows from min and max
-// alone, so only shifts that overlap the range need a counting pass.
-template <typename Value, typename Use>
-int BestTurns(std::int64_t n, const Value& x, const Use& use, const Range& r) {
+// smallest margin, then preferring small |k|. The smallest margin of a
+// shift follows from min and max alone, so only shifts that overlap the
+// range need a counting pass.
+int BestTurns(const std::vector<double>& x, const Range& r) {
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (std::int64_t i = 0; i < n; ++i) {
-    if (!use(i)) continue;
-    lo = std::min(lo, x(i));
-    hi = std::max(hi, x(i));
+  for (const double v : x) {
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
   }
   if (!(lo <= hi)) return 0;
   const int k_lo = static_cast<int>(std::floor((r.lo - hi) / kTwoPi)) - 1;
@@ -103,9 +101,7 @@ int BestTurns(std::int64_t n, const Value& x, const Use& use, const Range& r) {
     const double margin = std::min(lo + shift - r.lo, r.hi - hi - shift);
     std::int64_t count = 0;
     if (lo + shift <= r.hi && hi + shift >= r.lo) {  // overlaps the range
-      for (std::int64_t i = 0; i < n; ++i) {
-        if (use(i)) count += r.Contains(x(i) + shift);
-      }
+      for (const double v : x) count += r.Contains(v + shift);
     }
     const bool better =
         count > best_count || (count == best_count && margin > best_margin) ||
@@ -249,12 +245,8 @@ ArmReplay ReplayPoses(const SlaveGeometry& g, const std::vector<double>& t,
 
   // 3. Whole turns that fit the limits best.
   if (options.choose_turns) {
-    const auto all = [](std::int64_t) { return true; };
-    const auto m = static_cast<std::int64_t>(solved_t6.size());
-    out.t6_turns = BestTurns(m, [&](std::int64_t i) { return solved_t6[i]; }, all,
-                             g.t6_limits);
-    out.m6_turns = BestTurns(m, [&](std::int64_t i) { return solved_m6[i]; }, all,
-                             g.m6_limits);
+    out.t6_turns = BestTurns(solved_t6, g.t6_limits);
+    out.m6_turns = BestTurns(solved_m6, g.m6_limits);
   }
   // The turns are added to the solved samples in step 4's pass (the others
   // become NaN there), which saves a pass over the joints.
